@@ -1,0 +1,289 @@
+"""Binned-SAH BVH builder, vectorised with numpy.
+
+The tree is built top-down one level at a time: every segment (a run of triangles that will become a node or a
+leaf) of a level is binned and split in the same few numpy operations, so the Python loop runs once per level, not
+once per node. Splits follow Wald's binned SAH (centroids binned along the axis of largest centroid extent); a
+segment that binning cannot split (all centroids in one bin) and that is too large for a leaf is split at its
+median position instead, so the build always terminates with leaves of at most MAX_LEAF_SIZE triangles.
+
+Output layout (see kernels/types.h): flat node records holding both children's boxes and references; a reference
+is a node index, or, with LEAF_FLAG set, `first << 3 | (count - 1)` into the BVH's triangle order.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import gpu_types as gt
+from .scene import check_finite_triangles
+
+BIN_COUNT = 16
+TRAVERSAL_COST = 1.0  # cost of visiting a node, relative to one triangle test
+INTERSECTION_COST = 1.0
+MAX_TRIANGLES = 1 << (31 - gt.LEAF_COUNT_BITS)  # what a leaf reference can address
+
+
+@dataclass
+class BVH:
+    nodes: np.ndarray  # (M,) gpu_types.BVH_NODE
+    triangles: np.ndarray  # (N,) gpu_types.PACKED_TRIANGLE, in BVH order
+    triangle_order: np.ndarray  # (N,) int32: original index of each BVH-order triangle
+    depth: int  # inner-node levels on the longest root-to-leaf path (the traversal stack needs this many)
+    leaf_count: int
+    sah_cost: float  # expected cost of a ray through the root box, in triangle tests
+    bounds: np.ndarray  # (2, 3) scene box
+
+    @property
+    def node_count(self):
+        return int(self.nodes.shape[0])
+
+    @property
+    def stack_size(self):
+        return max(self.depth, 1) + 1
+
+    def stats(self):
+        return {"triangles": int(self.triangles.shape[0]), "nodes": self.node_count, "leaves": self.leaf_count,
+                "depth": self.depth, "sah_cost": self.sah_cost}
+
+
+def _half_area(lo, hi):
+    """Half the surface area of boxes given as (..., 3) corners; empty boxes (lo > hi) give 0."""
+    d = np.maximum(hi - lo, 0.0)
+    return d[..., 0] * d[..., 1] + d[..., 1] * d[..., 2] + d[..., 2] * d[..., 0]
+
+
+def _half_area_rows(lo, hi):
+    """_half_area for boxes stored as (3, E) rows."""
+    dx, dy, dz = hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]
+    return dx * dy + dy * dz + dz * dx
+
+
+def _leaf_ref(first, count):
+    return (np.uint32(gt.LEAF_FLAG) | (first.astype(np.uint32) << np.uint32(gt.LEAF_COUNT_BITS))
+            | (count.astype(np.uint32) - np.uint32(1)))
+
+
+class _NodeStore:
+    """Growable node arrays: both child boxes and both child references of every inner node."""
+
+    def __init__(self, capacity):
+        self.lo = np.zeros((capacity, 2, 3), np.float32)
+        self.hi = np.zeros((capacity, 2, 3), np.float32)
+        self.ref = np.zeros((capacity, 2), np.uint32)
+        self.count = 0
+
+    def allocate(self, n):
+        first = self.count
+        self.count += n
+        return np.arange(first, first + n, dtype=np.int64)
+
+
+def build_bvh(triangles, progress=None):
+    """Build a BVH over (N, 3, 3) float32 triangles. `progress(level, active_triangles)` is called per level and
+    may raise to cancel the build."""
+    tris = np.ascontiguousarray(triangles, dtype=np.float32)
+    if tris.ndim != 3 or tris.shape[1:] != (3, 3):
+        raise ValueError(f"triangles must have shape (N, 3, 3), not {tris.shape}")
+    check_finite_triangles(tris)
+    n = tris.shape[0]
+    if n >= MAX_TRIANGLES:
+        raise ValueError(f"{n} triangles exceed the BVH's limit of {MAX_TRIANGLES - 1}")
+
+    box_lo = tris.min(axis=1).T.copy()  # (3, N), structure of arrays: each row is contiguous for reductions
+    box_hi = tris.max(axis=1).T.copy()
+    store = _NodeStore(max(n, 1))  # a binary tree over n >= 2 leaves' triangles has < n inner nodes
+    order = np.zeros(n, np.int32)
+    root = store.allocate(1)
+    store.lo[root], store.hi[root] = np.inf, -np.inf  # an empty box no ray can enter
+    store.ref[root] = _leaf_ref(np.zeros(2, np.int64), np.ones(2, np.int64))  # harmless if both boxes empty
+    if n == 0:
+        return _finish(tris, store, order, depth=1, leaves=0, sah=0.0, bounds=np.zeros((2, 3), np.float32))
+    scene_lo, scene_hi = box_lo.min(axis=1), box_hi.max(axis=1)
+    root_area = max(float(_half_area(scene_lo, scene_hi)), 1e-30)
+    if n == 1:
+        store.lo[0, 0], store.hi[0, 0] = scene_lo, scene_hi
+        store.ref[0, 0] = _leaf_ref(np.zeros(1, np.int64), np.ones(1, np.int64))[0]
+        return _finish(tris, store, order, depth=1, leaves=1, sah=TRAVERSAL_COST + INTERSECTION_COST,
+                       bounds=np.stack([scene_lo, scene_hi]))
+
+    # The working set: triangles of the segments still to be processed, contiguous per segment.
+    prim = np.arange(n, dtype=np.int32)
+    seg_start = np.zeros(1, np.int64)  # start of each segment in the working arrays
+    seg_count = np.array([n], np.int64)
+    seg_global = np.zeros(1, np.int64)  # where its triangles go in the final order
+    seg_parent = np.array([-1], np.int64)  # node and side whose reference this segment fills (-1: the root)
+    seg_side = np.zeros(1, np.int64)
+    seg_lo, seg_hi = scene_lo[None, :], scene_hi[None, :]
+    sah = 0.0
+    leaves = 0
+    level = 0
+    while seg_count.size:
+        if progress is not None:
+            progress(level, int(seg_count.sum()))
+        nseg = seg_count.size
+        sid = np.repeat(np.arange(nseg, dtype=np.int32), seg_count)
+        plan = _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, force=(level == 0))
+        split, side = plan
+        is_leaf = ~split
+
+        # Leaves: write their references and their triangles' final positions.
+        if is_leaf.any():
+            leaf_seg = np.flatnonzero(is_leaf)
+            refs = _leaf_ref(seg_global[leaf_seg], seg_count[leaf_seg])
+            store.ref[seg_parent[leaf_seg], seg_side[leaf_seg]] = refs
+            in_leaf = is_leaf[sid]
+            local = np.arange(sid.size) - seg_start[sid]
+            order[(seg_global[sid] + local)[in_leaf]] = prim[in_leaf]
+            areas = _half_area(seg_lo[leaf_seg], seg_hi[leaf_seg])
+            sah += float((areas * seg_count[leaf_seg]).sum()) * INTERSECTION_COST / root_area
+            leaves += leaf_seg.size
+
+        split_seg = np.flatnonzero(split)
+        if split_seg.size == 0:
+            break
+        # Inner nodes: allocate, link from the parent, store both child boxes.
+        node = root if level == 0 else store.allocate(split_seg.size)
+        linked = seg_parent[split_seg] >= 0
+        store.ref[seg_parent[split_seg][linked], seg_side[split_seg][linked]] = node[linked].astype(np.uint32)
+        sah += float(_half_area(seg_lo[split_seg], seg_hi[split_seg]).sum()) * TRAVERSAL_COST / root_area
+
+        # Partition the triangles of split segments into their two children, keeping each side's order.
+        keep = split[sid]
+        rank_of_split = np.cumsum(split) - 1
+        child = 2 * rank_of_split[sid] + side  # child segment of each triangle (for kept ones)
+        right_before = np.cumsum(side) - side  # exclusive prefix count of right-side triangles
+        local = np.arange(sid.size) - seg_start[sid]
+        rank_right = right_before - right_before[seg_start][sid]
+        rank_in_child = np.where(side == 1, rank_right, local - rank_right)
+        child_count = np.bincount(child[keep], minlength=2 * split_seg.size)
+        child_start = np.cumsum(child_count) - child_count
+        new_pos = child_start[child[keep]] + rank_in_child[keep]
+        gather = np.empty(new_pos.size, np.int64)
+        gather[new_pos] = np.flatnonzero(keep)
+        prim = prim[gather]
+        box_lo = box_lo[:, gather]
+        box_hi = box_hi[:, gather]
+
+        left_count = child_count[0::2]
+        seg_start = child_start
+        seg_count = child_count
+        seg_global = np.stack([seg_global[split_seg], seg_global[split_seg] + left_count], axis=1).ravel()
+        seg_parent = np.repeat(node, 2)
+        seg_side = np.tile(np.array([0, 1], np.int64), split_seg.size)
+        seg_lo, seg_hi = _segment_boxes(box_lo, box_hi, seg_start)
+        store.lo[node] = seg_lo.reshape(-1, 2, 3)
+        store.hi[node] = seg_hi.reshape(-1, 2, 3)
+        level += 1
+    return _finish(tris, store, order, depth=level, leaves=leaves, sah=sah, bounds=np.stack([scene_lo, scene_hi]))
+
+
+def _segmented_accumulate(values, rank, big, op):
+    """Running min/max of `values` (..., E) restarting at each new `rank` (non-decreasing along the last axis).
+
+    Shifting each run by rank * big (in float64) makes earlier runs lose every comparison, so one plain
+    accumulate does all runs at once; the shift is undone afterwards. Exact enough for SAH costs, not for boxes.
+    """
+    sign = -1.0 if op is np.minimum else 1.0
+    shift = sign * big * rank
+    return op.accumulate(values.astype(np.float64) + shift, axis=-1) - shift
+
+
+def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, force):
+    """For every segment of a level: split it or not, and each triangle's side (0 left, 1 right).
+
+    Segments get min(BIN_COUNT, size) bins, so the bin arrays never outgrow the triangle arrays.
+    """
+    nseg = seg_count.size
+    cen = 0.5 * (box_lo + box_hi)  # (3, T)
+    cmin = np.stack([np.minimum.reduceat(cen[k], seg_start) for k in range(3)], axis=1)  # (S, 3)
+    cmax = np.stack([np.maximum.reduceat(cen[k], seg_start) for k in range(3)], axis=1)
+    extent = cmax - cmin
+    axis = np.argmax(extent, axis=1)
+    ext = extent[np.arange(nseg), axis]
+    origin = cmin[np.arange(nseg), axis]
+    nbins = np.minimum(seg_count, BIN_COUNT).astype(np.int32)
+    bin_first = (np.cumsum(nbins) - nbins).astype(np.int32)
+    scale = np.where(ext > 0, nbins / np.where(ext > 0, ext, 1), 0).astype(np.float32)
+    axis_t = axis[sid]
+    along = np.where(axis_t == 0, cen[0], np.where(axis_t == 1, cen[1], cen[2]))
+    along -= origin[sid]
+    along *= scale[sid]
+    bins = along.astype(np.int32)
+    np.minimum(bins, nbins[sid] - 1, out=bins)  # the far end lands on nbins exactly
+    key = bin_first[sid] + bins
+
+    total = int(nbins.sum())
+    counts = np.bincount(key, minlength=total)
+    bin_lo = np.full((3, total), np.inf, np.float32)
+    bin_hi = np.full((3, total), -np.inf, np.float32)
+    for k in range(3):
+        np.minimum.at(bin_lo[k], key, box_lo[k])
+        np.maximum.at(bin_hi[k], key, box_hi[k])
+
+    # Sweep each segment's bins from both ends; candidate j splits after bin j (a segment's last bin is none).
+    bin_seg = np.repeat(np.arange(nseg), nbins)
+    big = 2.0 * float(max(np.abs(seg_lo).max(), np.abs(seg_hi).max())) + 1.0
+    left_lo = _segmented_accumulate(bin_lo, bin_seg, big, np.minimum)[:, :-1]
+    left_hi = _segmented_accumulate(bin_hi, bin_seg, big, np.maximum)[:, :-1]
+    right_lo = _segmented_accumulate(bin_lo[:, ::-1], -bin_seg[::-1], big, np.minimum)[:, -2::-1]
+    right_hi = _segmented_accumulate(bin_hi[:, ::-1], -bin_seg[::-1], big, np.maximum)[:, -2::-1]
+    running = np.cumsum(counts)
+    left_n = (running - np.repeat(running[bin_first] - counts[bin_first], nbins))[:-1]
+    right_n = seg_count[bin_seg[:-1]] - left_n
+    valid = (left_n > 0) & (right_n > 0) & (bin_seg[:-1] == bin_seg[1:])
+    with np.errstate(invalid="ignore"):  # empty prefixes give inf - inf; they are masked out by `valid`
+        cost = _half_area_rows(left_lo, left_hi) * left_n + _half_area_rows(right_lo, right_hi) * right_n
+    cost = np.append(np.where(valid, cost, np.inf), np.inf)
+    best_cost = np.minimum.reduceat(cost, bin_first)
+    best = np.full(nseg, total, np.int64)
+    at_best = np.flatnonzero(cost == best_cost[bin_seg])
+    np.minimum.at(best, bin_seg[at_best], at_best)
+    best_bin = (best - bin_first).astype(np.int32)  # split after this bin of the segment
+
+    parent_area = np.maximum(_half_area(seg_lo, seg_hi), 1e-30)
+    split_cost = TRAVERSAL_COST + INTERSECTION_COST * best_cost / parent_area
+    leaf_cost = INTERSECTION_COST * seg_count
+    binned_ok = np.isfinite(best_cost)
+    too_big = seg_count > gt.MAX_LEAF_SIZE
+    split = binned_ok & ((split_cost < leaf_cost) | too_big | force)
+    median = ~binned_ok & (too_big | (force & (seg_count > 1)))
+    split |= median
+
+    side = (bins > best_bin[sid]).astype(np.int32)
+    med_t = median[sid]
+    if med_t.any():
+        local = np.arange(sid.size) - seg_start[sid]
+        side[med_t] = (local[med_t] >= (seg_count[sid] // 2)[med_t])
+    return split, side
+
+
+def _segment_boxes(box_lo, box_hi, starts):
+    """Exact boxes of contiguous runs beginning at `starts` (each ends where the next begins)."""
+    lo = np.stack([np.minimum.reduceat(box_lo[k], starts) for k in range(3)], axis=1)
+    hi = np.stack([np.maximum.reduceat(box_hi[k], starts) for k in range(3)], axis=1)
+    return lo, hi
+
+
+def _finish(tris, store, order, depth, leaves, sah, bounds):
+    m = store.count
+    raw = np.zeros((m, 16), np.float32)
+    raw[:, 0:3], raw[:, 4:7] = store.lo[:m, 0], store.hi[:m, 0]
+    raw[:, 8:11], raw[:, 12:15] = store.lo[:m, 1], store.hi[:m, 1]
+    bits = raw.view(np.uint32)
+    bits[:, 3], bits[:, 11] = store.ref[:m, 0], store.ref[:m, 1]
+    nodes = raw.view(gt.BVH_NODE).reshape(m)
+
+    ordered = tris[order]
+    packed = np.zeros((order.size, 16), np.float32)
+    packed[:, 0:3] = ordered[:, 0]
+    packed[:, 4:7] = ordered[:, 1] - ordered[:, 0]
+    packed[:, 8:11] = ordered[:, 2] - ordered[:, 0]
+    packed.view(np.int32)[:, 3] = order
+    v = ordered.astype(np.float64)
+    normal = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.where(length > 0, normal / np.where(length > 0, length, 1), 0.0)
+    packed[:, 12:15] = normal
+    packed[:, 15] = np.einsum("ij,ij->i", normal, v[:, 0])
+    return BVH(nodes=nodes, triangles=packed.view(gt.PACKED_TRIANGLE).reshape(order.size), triangle_order=order,
+               depth=int(depth), leaf_count=int(leaves), sah_cost=float(sah), bounds=bounds.astype(np.float32))

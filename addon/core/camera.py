@@ -1,0 +1,110 @@
+"""The camera, described with Blender's parameters, and its reduction to the image plane the kernels use.
+
+Conventions follow Blender: the camera looks down its local -Z with +Y up; `lens` and the sensor sizes are in
+millimetres; sensor fit AUTO fits the sensor width to the larger image dimension; lens shift is measured in units
+of the fitted image dimension; an orthographic camera's `ortho_scale` is the fitted dimension in world units.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import gpu_types as gt
+
+SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
+CAMERA_KINDS = ("PERSP", "ORTHO")
+
+
+def _identity():
+    return np.eye(4, dtype=np.float64)
+
+
+@dataclass
+class Camera:
+    kind: str = "PERSP"
+    matrix_world: np.ndarray = field(default_factory=_identity)  # camera-to-world, 4x4
+    lens: float = 50.0
+    sensor_width: float = 36.0
+    sensor_height: float = 24.0
+    sensor_fit: str = "AUTO"
+    shift_x: float = 0.0
+    shift_y: float = 0.0
+    ortho_scale: float = 6.0
+    clip_start: float = 0.1
+    clip_end: float = 1000.0
+
+    def validate(self):
+        if self.kind not in CAMERA_KINDS:
+            raise ValueError(f"camera kind must be one of {CAMERA_KINDS}, not {self.kind!r}")
+        if self.sensor_fit not in SENSOR_FITS:
+            raise ValueError(f"sensor fit must be one of {SENSOR_FITS}, not {self.sensor_fit!r}")
+        m = np.asarray(self.matrix_world, dtype=np.float64)
+        if m.shape != (4, 4) or not np.isfinite(m).all():
+            raise ValueError("camera matrix must be a finite 4x4 matrix")
+        if self.kind == "PERSP" and not (self.lens > 0 and self.sensor_width > 0 and self.sensor_height > 0):
+            raise ValueError("camera lens and sensor sizes must be positive")
+        if self.kind == "ORTHO" and not self.ortho_scale > 0:
+            raise ValueError("orthographic scale must be positive")
+        if not (0 <= self.clip_start < self.clip_end):
+            raise ValueError("camera clip start must be below clip end")
+
+    def fitted_axis(self, width, height, pixel_aspect=(1.0, 1.0)):
+        """'HORIZONTAL' or 'VERTICAL': which image dimension the sensor (or ortho scale) spans."""
+        if self.sensor_fit != "AUTO":
+            return self.sensor_fit
+        w, h = width * pixel_aspect[0], height * pixel_aspect[1]
+        return "HORIZONTAL" if w >= h else "VERTICAL"
+
+    def plane_half_extents(self, width, height, pixel_aspect=(1.0, 1.0)):
+        """Half width and half height of the image plane: at distance 1 (perspective) or in world units (ortho),
+        and the full size of the fitted dimension (the unit of lens shift)."""
+        w, h = width * pixel_aspect[0], height * pixel_aspect[1]
+        axis = self.fitted_axis(width, height, pixel_aspect)
+        if self.kind == "ORTHO":
+            fitted = self.ortho_scale
+        else:
+            sensor = self.sensor_height if self.sensor_fit == "VERTICAL" else self.sensor_width
+            fitted = sensor / self.lens
+        if axis == "HORIZONTAL":
+            half_w = 0.5 * fitted
+            half_h = half_w * h / w
+        else:
+            half_h = 0.5 * fitted
+            half_w = half_h * w / h
+        return half_w, half_h, fitted
+
+    def to_device(self, width, height, pixel_aspect=(1.0, 1.0)):
+        """The kernels' Camera record for an image of width x height pixels."""
+        self.validate()
+        m = np.asarray(self.matrix_world, dtype=np.float64)
+        # Remove scale from the basis: Blender cameras may be scaled, which must not change the view.
+        x_axis = m[:3, 0] / np.linalg.norm(m[:3, 0])
+        y_axis = m[:3, 1] / np.linalg.norm(m[:3, 1])
+        z_axis = m[:3, 2] / np.linalg.norm(m[:3, 2])
+        half_w, half_h, fitted = self.plane_half_extents(width, height, pixel_aspect)
+        rec = np.zeros((), dtype=gt.CAMERA)
+        rec["position"][:3] = m[:3, 3]
+        kind = gt.CAMERA_ORTHOGRAPHIC if self.kind == "ORTHO" else gt.CAMERA_PERSPECTIVE
+        rec["position"][3] = gt.int_bits_as_float([kind])[0]
+        rec["right"][:3] = x_axis * half_w
+        rec["up"][:3] = y_axis * half_h
+        rec["forward"][:3] = -z_axis
+        rec["forward"][3] = self.clip_start
+        rec["shift"][:3] = (self.shift_x * x_axis + self.shift_y * y_axis) * fitted
+        rec["shift"][3] = self.clip_end
+        return rec
+
+
+def look_at(eye, target, up=(0.0, 0.0, 1.0)):
+    """A Blender-style camera-to-world matrix at `eye` looking at `target` (local -Z towards it, +Y up)."""
+    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
+    back = eye - target
+    back /= np.linalg.norm(back)
+    right = np.cross(up, back)
+    if np.linalg.norm(right) < 1e-9:  # looking along `up`: any perpendicular will do
+        right = np.cross((1.0, 0.0, 0.0) if abs(back[0]) < 0.9 else (0.0, 1.0, 0.0), back)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(back, right)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, true_up, back, eye
+    return m

@@ -1,0 +1,267 @@
+"""OpenCL devices: discovery, choice, program builds with a binary cache, and errors a user can act on."""
+
+import hashlib
+import os
+import re
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
+MAIN_KERNEL = "clrt.cl"
+DEVICE_ENV = "CLRT_DEVICE"  # "0:1" (platform:device), a device index "1", or part of a device/platform name
+CACHE_ENV = "CLRT_CACHE_DIR"
+
+_INSTALL_HINT = (
+    "Install an OpenCL driver: your GPU vendor's driver (NVIDIA, AMD ROCm/Adrenalin, Intel compute runtime), or "
+    "the PoCL CPU driver (`pip install pocl-binary-distribution`, or Debian/Ubuntu `apt install pocl-opencl-icd`).")
+
+
+class DeviceError(RuntimeError):
+    """No usable OpenCL platform/device, or a device that failed us; the message says what to do."""
+
+
+class KernelBuildError(RuntimeError):
+    """A kernel failed to compile; `log` holds the compiler's output."""
+
+    def __init__(self, device_name, options, log):
+        self.device_name, self.options, self.log = device_name, options, log
+        super().__init__(f"OpenCL kernel build failed on {device_name} (options: {options}):\n{log.strip()}")
+
+
+def _cl():
+    try:
+        import pyopencl as cl
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise DeviceError(f"pyopencl is not installed ({exc}). {_INSTALL_HINT}") from exc
+    return cl
+
+
+@dataclass(frozen=True)
+class DeviceInfo:
+    platform_index: int
+    device_index: int
+    platform: str
+    name: str
+    kind: str  # "GPU", "CPU", "ACCELERATOR" or "OTHER"
+    global_memory: int
+    compute_units: int
+
+    @property
+    def key(self):
+        return f"{self.platform_index}:{self.device_index}"
+
+    @property
+    def label(self):
+        return f"{self.name} ({self.kind}, {self.platform})"
+
+
+def list_devices():
+    """Every OpenCL device of every platform; an empty list when there is no driver at all."""
+    cl = _cl()
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error:  # "no platforms found" is an error in the ICD loader
+        return []
+    found = []
+    for pi, platform in enumerate(platforms):
+        try:
+            devices = platform.get_devices()
+        except cl.Error:
+            continue
+        for di, dev in enumerate(devices):
+            t = dev.type
+            kind = ("GPU" if t & cl.device_type.GPU else "CPU" if t & cl.device_type.CPU
+                    else "ACCELERATOR" if t & cl.device_type.ACCELERATOR else "OTHER")
+            found.append(DeviceInfo(pi, di, platform.name.strip(), dev.name.strip(), kind,
+                                    int(dev.global_mem_size), int(dev.max_compute_units)))
+    return found
+
+
+def choose_device(spec=None):
+    """Pick a device: `spec` (or $CLRT_DEVICE) as "platform:device", a flat index, or a name substring; without
+    one, the first GPU, else the first device."""
+    devices = list_devices()
+    if not devices:
+        raise DeviceError(f"No OpenCL platform found. {_INSTALL_HINT}")
+    spec = spec if spec not in (None, "") else os.environ.get(DEVICE_ENV, "")
+    spec = str(spec).strip()
+    if spec:
+        if re.fullmatch(r"\d+:\d+", spec):
+            match = [d for d in devices if d.key == spec]
+        elif spec.isdigit():
+            match = [devices[int(spec)]] if int(spec) < len(devices) else []
+        else:
+            low = spec.lower()
+            match = [d for d in devices if low in d.name.lower() or low in d.platform.lower()]
+        if not match:
+            listed = "; ".join(f"{d.key} {d.label}" for d in devices)
+            raise DeviceError(f"No OpenCL device matches {spec!r}. Available: {listed}")
+        return match[0]
+    gpus = [d for d in devices if d.kind == "GPU"]
+    return (gpus or devices)[0]
+
+
+def kernel_source():
+    """The kernel program as one string: clrt.cl with its local #include "..." lines inlined, so the text that is
+    hashed for the cache is exactly the text that is compiled."""
+    seen = set()
+
+    def expand(name):
+        if name in seen:
+            return ""
+        seen.add(name)
+        text = (KERNEL_DIR / name).read_text(encoding="utf-8")
+        out = []
+        for line in text.splitlines():
+            m = re.match(r'\s*#include\s+"([^"]+)"', line)
+            out.append(expand(m.group(1)) if m else line)
+        return "\n".join(out) + "\n"
+
+    return expand(MAIN_KERNEL)
+
+
+def _cache_dir():
+    env = os.environ.get(CACHE_ENV)
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "clrt" / "kernels"
+
+
+class Device:
+    """An OpenCL context and queue on one device, with memoised program builds."""
+
+    def __init__(self, info=None, profiling=False):
+        cl = _cl()
+        self.cl = cl
+        self.info = info if isinstance(info, DeviceInfo) else choose_device(info)
+        platform = cl.get_platforms()[self.info.platform_index]
+        self.device = platform.get_devices()[self.info.device_index]
+        try:
+            self.context = cl.Context([self.device])
+            props = cl.command_queue_properties.PROFILING_ENABLE if profiling else 0
+            self.queue = cl.CommandQueue(self.context, self.device, properties=props)
+        except cl.Error as exc:
+            raise DeviceError(f"Could not open OpenCL device {self.info.label}: {exc}") from exc
+        self.profiling = profiling
+        self._programs = {}
+        self._kernels = {}
+        self._lock = threading.Lock()
+        self.last_build_seconds = 0.0
+        self.last_build_cached = False
+
+    @property
+    def name(self):
+        return self.info.name
+
+    def __repr__(self):
+        return f"Device({self.info.label})"
+
+    def program(self, defines=None):
+        """The kernel program built with -D defines (dict), from memory, the disk cache, or the compiler."""
+        import time
+        options = [f"-D{k}={v}" for k, v in sorted((defines or {}).items())]
+        opt_text = " ".join(options)
+        with self._lock:
+            if opt_text in self._programs:
+                self.last_build_cached = True
+                return self._programs[opt_text]
+            start = time.perf_counter()
+            source = kernel_source()
+            key = hashlib.sha256("\0".join([
+                source, opt_text, self.device.name, self.device.platform.name, self.device.platform.version,
+                self.device.driver_version, self.cl.VERSION_TEXT]).encode()).hexdigest()[:32]
+            path = _cache_dir() / f"{key}.bin"
+            prog = self._load_binary(path, options)
+            self.last_build_cached = prog is not None
+            if prog is None:
+                prog = self._compile(source, options)
+                self._save_binary(path, prog)
+            self.last_build_seconds = time.perf_counter() - start
+            self._programs[opt_text] = prog
+            return prog
+
+    def kernels(self, program):
+        """Every kernel of a program by name, created once per program (each retrieval costs a kernel object)."""
+        with self._lock:
+            cached = self._kernels.get(id(program))
+            if cached is None or cached[0] is not program:
+                cached = (program, {k.function_name: k for k in program.all_kernels()})
+                self._kernels[id(program)] = cached
+            return cached[1]
+
+    def _compile(self, source, options):
+        cl = self.cl
+        prog = cl.Program(self.context, source)
+        try:
+            # cache_dir=False: pyopencl's own cache is bypassed; ours is keyed on driver and device as well.
+            prog.build(options=options, devices=[self.device], cache_dir=False)
+        except cl.RuntimeError as exc:
+            try:
+                log = prog.get_build_info(self.device, cl.program_build_info.LOG)
+            except cl.Error:
+                log = ""
+            raise KernelBuildError(self.info.label, " ".join(options), log or str(exc)) from exc
+        return prog
+
+    def _load_binary(self, path, options):
+        cl = self.cl
+        try:
+            binary = path.read_bytes()
+        except OSError:
+            return None
+        try:
+            prog = cl.Program(self.context, [self.device], [binary])
+            prog.build(options=options, devices=[self.device])
+            return prog
+        except (cl.Error, cl.RuntimeError, ValueError):
+            return None  # a stale or foreign binary: compile from source instead
+
+    def _save_binary(self, path, prog):
+        try:
+            binary = prog.get_info(self.cl.program_info.BINARIES)[0]
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_bytes(bytes(binary))
+            os.replace(tmp, path)
+        except (OSError, self.cl.Error):
+            pass  # the cache is an optimisation; a read-only home must not stop a render
+
+    # --- buffers --------------------------------------------------------------------------------------------
+    def upload(self, array, writable=False):
+        """A device copy of `array` (empty arrays get a 16-byte placeholder: OpenCL has no 0-size buffers)."""
+        cl = self.cl
+        arr = np.ascontiguousarray(array)
+        flags = (cl.mem_flags.READ_WRITE if writable else cl.mem_flags.READ_ONLY) | cl.mem_flags.COPY_HOST_PTR
+        if arr.nbytes == 0:
+            arr = np.zeros(16, np.uint8)
+        return self._allocate(flags, arr.nbytes, hostbuf=arr)
+
+    def empty(self, nbytes):
+        return self._allocate(self.cl.mem_flags.READ_WRITE, max(int(nbytes), 16))
+
+    def _allocate(self, flags, nbytes, hostbuf=None):
+        cl = self.cl
+        if nbytes > self.device.max_mem_alloc_size:
+            raise DeviceError(
+                f"A {nbytes / 2**20:.1f} MiB buffer exceeds {self.info.name}'s largest allocation "
+                f"({self.device.max_mem_alloc_size / 2**20:.0f} MiB); lower the resolution or simplify the scene.")
+        try:
+            return cl.Buffer(self.context, flags, size=nbytes, hostbuf=hostbuf)
+        except cl.Error as exc:
+            raise DeviceError(f"Could not allocate {nbytes / 2**20:.1f} MiB on {self.info.name}: {exc}") from exc
+
+
+_default_devices = {}
+
+
+def get_device(spec=None, profiling=False):
+    """A shared Device per (device, profiling): a second render reuses the context and its built programs."""
+    info = spec if isinstance(spec, DeviceInfo) else choose_device(spec)
+    key = (info.key, profiling)
+    if key not in _default_devices:
+        _default_devices[key] = Device(info, profiling=profiling)
+    return _default_devices[key]

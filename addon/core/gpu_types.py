@@ -1,0 +1,56 @@
+"""Host mirrors of the structs in addon/kernels/types.h, as numpy structured dtypes.
+
+Kept in one place so that a change to the header has exactly one counterpart here; tests/core/test_layout.py asks
+the OpenCL compiler for sizeof/offsetof of each struct and compares them with these dtypes.
+"""
+
+import numpy as np
+
+LEAF_FLAG = 0x80000000
+LEAF_COUNT_BITS = 3
+MAX_LEAF_SIZE = 8
+
+LIGHT_POINT, LIGHT_SUN, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3
+AREA_RECTANGLE, AREA_ELLIPSE = 0, 1
+CAMERA_PERSPECTIVE, CAMERA_ORTHOGRAPHIC = 0, 1
+PATH_ALIVE, PATH_PRIMARY_HIT = 1, 2
+
+_f4 = (np.float32, 4)
+_i4 = np.int32
+_f = np.float32
+
+BVH_NODE = np.dtype([("left_min", _f4), ("left_max", _f4), ("right_min", _f4), ("right_max", _f4)])
+PACKED_TRIANGLE = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4), ("plane", _f4)])
+RAY = np.dtype([("origin", _f4), ("direction", _f4)])
+HIT = np.dtype([("t", _f), ("u", _f), ("v", _f), ("prim", _i4)])
+TRIANGLE_SHADING = np.dtype([("n0", _f4), ("n1", _f4), ("n2", _f4), ("ng", _f4)])
+MATERIAL = np.dtype([("albedo", _f4), ("emission", _f4)])
+LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_u", _f4), ("axis_v", _f4)])
+CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4)])
+PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
+                       ("pad", _i4)])
+SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
+RENDER_PARAMS = np.dtype([("world", _f4), ("light_count", _i4), ("max_bounces", _i4), ("rr_start_bounce", _i4),
+                          ("transparent_film", _i4), ("image_width", _i4), ("image_height", _i4),
+                          ("pixel_offset", _i4), ("slot_count", _i4), ("filter_width", _f), ("clamp", _f),
+                          ("pad0", _i4), ("pad1", _i4)])
+
+# Every mirrored struct, by its C name: the layout test walks this table.
+ALL_STRUCTS = {
+    "BVHNode": BVH_NODE,
+    "PackedTriangle": PACKED_TRIANGLE,
+    "Ray": RAY,
+    "Hit": HIT,
+    "TriangleShading": TRIANGLE_SHADING,
+    "Material": MATERIAL,
+    "Light": LIGHT,
+    "Camera": CAMERA,
+    "PathState": PATH_STATE,
+    "ShadowSample": SHADOW_SAMPLE,
+    "RenderParams": RENDER_PARAMS,
+}
+
+
+def int_bits_as_float(values):
+    """Reinterpret int32 values as float32 bits, the way the kernels read `as_int(x.w)`."""
+    return np.asarray(values, dtype=np.int64).astype(np.uint32).view(np.int32).view(np.float32)

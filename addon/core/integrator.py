@@ -1,0 +1,208 @@
+"""The wavefront path tracer's host loop.
+
+Fixed-size arrays hold one path per slot (one slot per pixel, up to `max_slots`; larger images render in
+chunks of pixels). For every sample: generate camera rays, then per bounce intersect (closest hit) -> shade
+(emission, one shadow ray, the next ray or the end of the path) -> occlusion of the shadow rays -> add the
+unoccluded light; finally add each path's radiance to the film. The same intersect kernel serves camera and
+bounce rays; validity flags mark the live slots.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import gpu_types as gt
+from .bvh import build_bvh
+from .device import get_device
+from .film import Film
+from .pixel_filter import filter_table
+from .rng import seed_states
+
+LOCAL_SIZE = 64
+STACK_ROUNDING = 8  # stack sizes are rounded up so that scenes of similar depth share one compiled program
+
+
+class RenderCancelled(Exception):
+    """Raised by a progress callback to stop a build; rendering stops through on_sample returning False."""
+
+
+@dataclass
+class RenderSettings:
+    width: int = 640
+    height: int = 480
+    samples: int = 16
+    seed: int = 0
+    max_bounces: int = 8  # Blender's Max Bounces: 0 is direct light only
+    rr_start_bounce: int = 3
+    filter_width: float = 1.5  # pixels (Blackman-Harris), Cycles' default
+    clamp: float = 0.0  # 0 = off
+    transparent_film: bool = False
+    pixel_aspect: tuple = (1.0, 1.0)
+    time_limit: float = 0.0  # seconds, 0 = none
+    max_slots: int = 1 << 21  # path slots on the device (memory is ~200 bytes per slot)
+
+    def validate(self):
+        if self.width < 1 or self.height < 1:
+            raise ValueError(f"image size must be at least 1x1, not {self.width}x{self.height}")
+        if self.samples < 0:
+            raise ValueError("samples must not be negative")
+        if self.max_bounces < 0:
+            raise ValueError("max bounces must not be negative")
+
+
+@dataclass
+class RayStats:
+    """Ray counts and kernel seconds per ray kind, filled only when the device profiles (benchmarks)."""
+    rays: dict = field(default_factory=lambda: {"primary": 0, "diffuse": 0, "shadow": 0})
+    seconds: dict = field(default_factory=lambda: {"primary": 0.0, "diffuse": 0.0, "shadow": 0.0})
+
+
+def round_up(n, multiple):
+    return ((int(n) + multiple - 1) // multiple) * multiple
+
+
+def stack_size_for(bvh):
+    return round_up(bvh.stack_size, STACK_ROUNDING)
+
+
+def shading_records(scene):
+    """Per-triangle shading data (original order) for the shade kernel."""
+    n = scene.triangle_count
+    rec = np.zeros((n, 16), np.float32)
+    rec[:, 0:3], rec[:, 4:7], rec[:, 8:11] = scene.normals[:, 0], scene.normals[:, 1], scene.normals[:, 2]
+    rec.view(np.int32)[:, 3] = scene.material_ids
+    t = scene.triangles
+    ng = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    length = np.linalg.norm(ng, axis=1, keepdims=True)
+    rec[:, 12:15] = np.where(length > 0, ng / np.where(length > 0, length, 1), 0)
+    return rec.view(gt.TRIANGLE_SHADING).reshape(n)
+
+
+def material_records(scene):
+    rec = np.zeros(scene.material_count, gt.MATERIAL)
+    rec["albedo"][:, :3] = scene.material_albedo
+    rec["emission"][:, :3] = scene.material_emission
+    return rec
+
+
+class SceneOnDevice:
+    """A scene's BVH and shading data uploaded to one device, and the program built for its BVH depth."""
+
+    def __init__(self, device, scene, bvh=None):
+        self.device = device
+        self.scene = scene.normalized()
+        self.bvh = bvh if bvh is not None else build_bvh(self.scene.triangles)
+        self.program = device.program({"BVH_STACK_SIZE": stack_size_for(self.bvh)})
+        self.kernels = device.kernels(self.program)
+        self.nodes = device.upload(self.bvh.nodes)
+        self.triangles = device.upload(self.bvh.triangles)
+        self.shading = device.upload(shading_records(self.scene))
+        self.materials = device.upload(material_records(self.scene))
+        self.lights = device.upload(self.scene.lights)
+        self.triangle_count = np.int32(self.bvh.triangles.shape[0])
+
+    @property
+    def nbytes(self):
+        return sum(b.size for b in (self.nodes, self.triangles, self.shading, self.materials, self.lights))
+
+
+def _launch(device, kernel, count, *args):
+    global_size = (round_up(max(count, 1), LOCAL_SIZE),)
+    return kernel(device.queue, global_size, (LOCAL_SIZE,), *args)
+
+
+class Renderer:
+    """Renders one scene on one device; `render` may be called again with other settings."""
+
+    def __init__(self, scene, device=None, bvh=None):
+        self.device = device if device is not None and not isinstance(device, str) else get_device(device)
+        self.on_device = scene if isinstance(scene, SceneOnDevice) else SceneOnDevice(self.device, scene, bvh)
+        self.stats = RayStats()
+        self.last_film = None
+
+    def render(self, settings, on_sample=None):
+        """Render and return the Film. `on_sample(done, total, film)` runs after each sample; returning False
+        stops the render after that sample (the film keeps what was rendered)."""
+        settings.validate()
+        dev, cl, sod = self.device, self.device.cl, self.on_device
+        scene = sod.scene
+        w, h = int(settings.width), int(settings.height)
+        pixels = w * h
+        slots = min(pixels, int(settings.max_slots))
+        film = Film(dev, w, h)
+        self.last_film = film
+
+        params = np.zeros((), gt.RENDER_PARAMS)
+        params["world"][:3] = scene.world_color
+        params["light_count"] = scene.lights.shape[0]
+        params["max_bounces"] = settings.max_bounces
+        params["rr_start_bounce"] = settings.rr_start_bounce
+        params["transparent_film"] = int(bool(settings.transparent_film))
+        params["image_width"], params["image_height"] = w, h
+        params["slot_count"] = slots
+        params["filter_width"] = settings.filter_width
+        params["clamp"] = settings.clamp
+        params_buf = dev.empty(gt.RENDER_PARAMS.itemsize)
+        camera = dev.upload(scene.camera.to_device(w, h, settings.pixel_aspect))
+        filt = dev.upload(filter_table(settings.filter_width))
+        rng = dev.upload(seed_states(slots, settings.seed), writable=True)
+        rays = dev.empty(slots * gt.RAY.itemsize)
+        hits = dev.empty(slots * gt.HIT.itemsize)
+        active = dev.empty(slots * 4)
+        paths = dev.empty(slots * gt.PATH_STATE.itemsize)
+        shadow_rays = dev.empty(slots * gt.RAY.itemsize)
+        shadow_active = dev.empty(slots * 4)
+        shadow_samples = dev.empty(slots * gt.SHADOW_SAMPLE.itemsize)
+        occluded = dev.empty(slots * 4)
+
+        k = sod.kernels
+        k_camera, k_closest, k_any = k["generate_camera_rays"], k["intersect_closest"], k["intersect_any"]
+        k_shade, k_shadow, k_film = k["shade"], k["add_unoccluded_light"], k["accumulate_samples"]
+        n_slots = np.int32(slots)
+        start = time.perf_counter()
+        for sample in range(settings.samples):
+            for offset in range(0, pixels, slots):
+                params["pixel_offset"] = offset
+                cl.enqueue_copy(dev.queue, params_buf, params)
+                _launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths)
+                for bounce in range(settings.max_bounces + 1):
+                    ev = _launch(dev, k_closest, slots, sod.nodes, sod.triangles, sod.triangle_count, rays, active,
+                                 hits, n_slots)
+                    self._count(ev, active, "primary" if bounce == 0 else "diffuse", slots)
+                    _launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.materials,
+                            sod.lights, paths, active, rng, shadow_rays, shadow_active, shadow_samples,
+                            film.albedo, film.normal, film.depth)
+                    ev = _launch(dev, k_any, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,
+                                 shadow_active, occluded, n_slots)
+                    self._count(ev, shadow_active, "shadow", slots)
+                    _launch(dev, k_shadow, slots, params_buf, shadow_active, occluded, shadow_samples, paths)
+                _launch(dev, k_film, slots, params_buf, paths, film.combined)
+            film.samples = sample + 1
+            keep_going = True
+            if on_sample is not None:
+                dev.queue.finish()
+                keep_going = on_sample(sample + 1, settings.samples, film) is not False
+            if settings.time_limit > 0 and time.perf_counter() - start >= settings.time_limit:
+                keep_going = False
+            if not keep_going:
+                break
+        dev.queue.finish()
+        return film
+
+    def _count(self, event, flags, kind, slots):
+        """With a profiling queue, count the rays a kernel traced and the seconds it took."""
+        if not self.device.profiling:
+            return
+        event.wait()
+        self.stats.seconds[kind] += (event.profile.end - event.profile.start) * 1e-9
+        live = np.empty(slots, np.int32)
+        self.device.cl.enqueue_copy(self.device.queue, live, flags)
+        self.stats.rays[kind] += int(np.count_nonzero(live))
+
+
+def render(scene, width, height, samples, seed=0, device=None, on_sample=None, **settings):
+    """Render a SceneArrays to an (H, W, 4) float32 scene-linear RGBA image (row 0 at the top)."""
+    opts = RenderSettings(width=width, height=height, samples=samples, seed=seed, **settings)
+    film = Renderer(scene, device).render(opts, on_sample)
+    return film.read_combined()

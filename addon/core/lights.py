@@ -1,0 +1,76 @@
+"""Constructors for the light table (gpu_types.LIGHT records), in physical units.
+
+The core speaks radiometry: a point or spot light has a radiant intensity (W/sr), a sun an irradiance (W/m^2) at
+normal incidence, an area light an emitted radiance (W/m^2/sr). Converting Blender's watts and strengths into
+these, with Cycles' factors, is the exporter's job, not the core's.
+"""
+
+import numpy as np
+
+from . import gpu_types as gt
+
+
+def _unit(v, what):
+    v = np.asarray(v, dtype=np.float64)
+    n = np.linalg.norm(v)
+    if not np.isfinite(n) or n == 0:
+        raise ValueError(f"{what} must be a finite non-zero vector")
+    return v / n
+
+
+def _record(kind, position, direction, color):
+    rec = np.zeros((), dtype=gt.LIGHT)
+    rec["position"][:3] = position
+    rec["position"][3] = gt.int_bits_as_float([kind])[0]
+    rec["direction"][:3] = direction
+    rec["color"][:3] = color
+    return rec
+
+
+def point_light(position, intensity, radius=0.0):
+    """A point light (a sphere of `radius` when > 0, sampled as the disk it presents) of `intensity` W/sr."""
+    rec = _record(gt.LIGHT_POINT, position, (0.0, 0.0, -1.0), intensity)
+    rec["direction"][3] = max(float(radius), 0.0)
+    return rec
+
+
+def sun_light(direction, irradiance, angle=0.0):
+    """A distant light shining along `direction`; `angle` is the full angular diameter (radians), as Blender's."""
+    rec = _record(gt.LIGHT_SUN, (0.0, 0.0, 0.0), _unit(direction, "sun direction"), irradiance)
+    rec["direction"][3] = 0.5 * max(float(angle), 0.0)
+    return rec
+
+
+def spot_light(position, direction, intensity, spot_size, spot_blend=0.0, radius=0.0):
+    """A spot light: `spot_size` is the full cone angle (radians), `spot_blend` the soft-edge fraction (0..1)."""
+    rec = _record(gt.LIGHT_SPOT, position, _unit(direction, "spot direction"), intensity)
+    rec["direction"][3] = max(float(radius), 0.0)
+    cos_half = float(np.cos(0.5 * min(max(spot_size, 0.0), np.pi)))
+    rec["color"][3] = cos_half
+    rec["axis_u"][3] = (1.0 - cos_half) * float(np.clip(spot_blend, 0.0, 1.0))
+    return rec
+
+
+def area_light(position, direction, axis_u, size_u, size_v, radiance, shape="RECTANGLE"):
+    """A one-sided area light centred at `position`, emitting along `direction`; `axis_u` orients its first side
+    (made perpendicular to `direction`), `size_u` x `size_v` its full extents; shape RECTANGLE or ELLIPSE."""
+    n = _unit(direction, "area light direction")
+    u = np.asarray(axis_u, dtype=np.float64)
+    u = _unit(u - np.dot(u, n) * n, "area light axis")
+    v = np.cross(n, u)
+    rec = _record(gt.LIGHT_AREA, position, n, radiance)
+    rec["axis_u"][:3] = u * 0.5 * float(size_u)
+    rec["axis_v"][:3] = v * 0.5 * float(size_v)
+    shapes = {"RECTANGLE": gt.AREA_RECTANGLE, "ELLIPSE": gt.AREA_ELLIPSE}
+    if shape not in shapes:
+        raise ValueError(f"area light shape must be one of {sorted(shapes)}, not {shape!r}")
+    rec["axis_v"][3] = gt.int_bits_as_float([shapes[shape]])[0]
+    return rec
+
+
+def light_table(records):
+    """Stack light records into the (L,) table SceneArrays holds."""
+    table = np.zeros(len(records), dtype=gt.LIGHT)
+    for i, rec in enumerate(records):
+        table[i] = rec
+    return table

@@ -1,0 +1,121 @@
+"""SceneArrays: everything a render needs, as plain numpy arrays with fixed dtypes.
+
+This is what the Blender exporter produces, what tests build by hand and what benchmarks load from `.npz`, so the
+renderer core runs with no Blender at all.
+"""
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from . import gpu_types as gt
+from .camera import Camera
+
+
+class SceneError(ValueError):
+    """Scene data that cannot be rendered, with a message that says what and where."""
+
+
+def _zeros(shape, dtype=np.float32):
+    return lambda: np.zeros(shape, dtype=dtype)
+
+
+@dataclass
+class SceneArrays:
+    triangles: np.ndarray = field(default_factory=_zeros((0, 3, 3)))  # (N, 3, 3) float32, world space
+    normals: np.ndarray = None  # (N, 3, 3) float32 shading normal per corner; None: flat (geometric)
+    uvs: np.ndarray = None  # (N, 3, 2) float32 per corner; None: zeros
+    material_ids: np.ndarray = None  # (N,) int32 index into the material table; None: all 0
+    material_albedo: np.ndarray = field(default_factory=lambda: np.full((1, 3), 0.8, np.float32))  # (M, 3)
+    material_emission: np.ndarray = field(default_factory=_zeros((1, 3)))  # (M, 3) radiance
+    lights: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=gt.LIGHT))  # (L,) gpu_types.LIGHT
+    camera: Camera = field(default_factory=Camera)
+    world_color: np.ndarray = field(default_factory=_zeros(3))  # (3,) constant world radiance
+
+    @property
+    def triangle_count(self):
+        return int(self.triangles.shape[0])
+
+    @property
+    def material_count(self):
+        return int(self.material_albedo.shape[0])
+
+    def normalized(self):
+        """A copy with every optional array filled in and every dtype fixed; validates as it goes."""
+        tris = np.ascontiguousarray(self.triangles, dtype=np.float32)
+        if tris.ndim != 3 or tris.shape[1:] != (3, 3):
+            raise SceneError(f"triangles must have shape (N, 3, 3), not {tris.shape}")
+        check_finite_triangles(tris)
+        n = tris.shape[0]
+        normals = geometric_normals(tris) if self.normals is None else np.asarray(self.normals, np.float32)
+        if normals.shape != (n, 3, 3):
+            raise SceneError(f"normals must have shape ({n}, 3, 3), not {normals.shape}")
+        uvs = np.zeros((n, 3, 2), np.float32) if self.uvs is None else np.asarray(self.uvs, np.float32)
+        if uvs.shape != (n, 3, 2):
+            raise SceneError(f"uvs must have shape ({n}, 3, 2), not {uvs.shape}")
+        albedo = np.atleast_2d(np.asarray(self.material_albedo, np.float32))
+        emission = np.atleast_2d(np.asarray(self.material_emission, np.float32))
+        if albedo.shape[1:] != (3,) or emission.shape != albedo.shape or albedo.shape[0] == 0:
+            raise SceneError("material_albedo and material_emission must both have shape (M, 3) with M >= 1")
+        mat = np.zeros(n, np.int32) if self.material_ids is None else np.asarray(self.material_ids, np.int32)
+        if mat.shape != (n,):
+            raise SceneError(f"material_ids must have shape ({n},), not {mat.shape}")
+        if n and (mat.min() < 0 or mat.max() >= albedo.shape[0]):
+            bad = int(np.flatnonzero((mat < 0) | (mat >= albedo.shape[0]))[0])
+            raise SceneError(f"triangle {bad} uses material {mat[bad]}, but there are {albedo.shape[0]} materials")
+        lights = np.asarray(self.lights)
+        if lights.dtype != gt.LIGHT:
+            raise SceneError("lights must be a gpu_types.LIGHT table (see core.lights)")
+        world = np.asarray(self.world_color, np.float32).reshape(3)
+        for name, arr in (("normals", normals), ("uvs", uvs), ("material albedo", albedo),
+                          ("material emission", emission), ("world colour", world)):
+            if not np.isfinite(arr).all():
+                raise SceneError(f"{name} contain NaN or infinite values")
+        self.camera.validate()
+        return SceneArrays(tris, normals, uvs, mat, albedo, emission, lights, self.camera, world)
+
+    # --- .npz round trip -------------------------------------------------------------------------------------
+    def save(self, path):
+        s = self.normalized()
+        cam = s.camera
+        np.savez_compressed(
+            path, triangles=s.triangles, normals=s.normals, uvs=s.uvs, material_ids=s.material_ids,
+            material_albedo=s.material_albedo, material_emission=s.material_emission, lights=s.lights,
+            world_color=s.world_color,
+            camera_kind=np.array(cam.kind), camera_sensor_fit=np.array(cam.sensor_fit),
+            camera_matrix_world=np.asarray(cam.matrix_world, np.float64),
+            camera_numbers=np.array([getattr(cam, f.name) for f in fields(Camera) if f.name in _CAMERA_NUMBERS]),
+        )
+
+    @classmethod
+    def load(cls, path):
+        with np.load(path, allow_pickle=False) as z:
+            numbers = dict(zip([f.name for f in fields(Camera) if f.name in _CAMERA_NUMBERS],
+                               z["camera_numbers"].tolist()))
+            cam = Camera(kind=str(z["camera_kind"]), sensor_fit=str(z["camera_sensor_fit"]),
+                         matrix_world=z["camera_matrix_world"], **numbers)
+            return cls(triangles=z["triangles"], normals=z["normals"], uvs=z["uvs"],
+                       material_ids=z["material_ids"], material_albedo=z["material_albedo"],
+                       material_emission=z["material_emission"], lights=z["lights"], camera=cam,
+                       world_color=z["world_color"]).normalized()
+
+
+_CAMERA_NUMBERS = ("lens", "sensor_width", "sensor_height", "shift_x", "shift_y", "ortho_scale", "clip_start",
+                   "clip_end")
+
+
+def check_finite_triangles(tris):
+    """Raise a SceneError naming the first triangles with NaN or infinite coordinates."""
+    finite = np.isfinite(tris).all(axis=(1, 2))
+    if not finite.all():
+        bad = np.flatnonzero(~finite)
+        listed = ", ".join(str(i) for i in bad[:5]) + (" ..." if bad.size > 5 else "")
+        raise SceneError(f"{bad.size} triangle(s) have NaN or infinite vertex coordinates: triangle {listed}")
+
+
+def geometric_normals(tris):
+    """(N, 3, 3) per-corner copies of each face's unit normal; zero-area faces get +Z so shading stays finite."""
+    n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.where(length > 0, n / np.where(length > 0, length, 1), np.array([0, 0, 1], np.float32))
+    return np.repeat(n[:, None, :], 3, axis=1).astype(np.float32)

@@ -1,0 +1,70 @@
+/* Camera rays: one per path slot, jittered within the pixel by the pixel filter. */
+#ifndef CLRT_CAMERA_CL
+#define CLRT_CAMERA_CL
+
+#define FILTER_TABLE_SIZE 256
+
+/* An offset in pixels drawn from the pixel filter: the host tabulates the inverse of the filter's CDF. */
+inline float filter_offset(__global const float *filter_table, float u)
+{
+    float x = u * (float)(FILTER_TABLE_SIZE - 1);
+    int i = min((int)x, FILTER_TABLE_SIZE - 2);
+    float f = x - (float)i;
+    return mix(filter_table[i], filter_table[i + 1], f);
+}
+
+__kernel void generate_camera_rays(__global const RenderParams *params, __global const Camera *camera,
+                                   __global const float *filter_table, __global uint2 *rng_states,
+                                   __global Ray *rays, __global int *active, __global PathState *paths)
+{
+    int i = get_global_id(0);
+    if (i >= params->slot_count) return;
+    int width = params->image_width;
+    int pixel = params->pixel_offset + i;
+    if (pixel >= width * params->image_height) {
+        active[i] = 0;
+        paths[i].flags = 0;
+        return;
+    }
+    uint2 rng = rng_states[i];
+    float sx = (float)(pixel % width) + 0.5f + filter_offset(filter_table, rng_uniform(&rng));
+    float sy = (float)(pixel / width) + 0.5f + filter_offset(filter_table, rng_uniform(&rng));
+    rng_states[i] = rng;
+    /* Film position in [-1, 1]: +x right, +y up (row 0 is the top of the image). */
+    float x = 2.0f * sx / (float)width - 1.0f;
+    float y = 1.0f - 2.0f * sy / (float)params->image_height;
+
+    Camera cam = *camera;
+    float3 forward = cam.forward.xyz;
+    float3 on_plane = cam.shift.xyz + x * cam.right.xyz + y * cam.up.xyz;
+    float3 origin, dir;
+    float tmin, tmax;
+    if (as_int(cam.position.w) == CAMERA_ORTHOGRAPHIC) {
+        origin = cam.position.xyz + on_plane;
+        dir = forward;
+        tmin = cam.forward.w;
+        tmax = cam.shift.w;
+    } else {
+        origin = cam.position.xyz;
+        dir = normalize(forward + on_plane);
+        /* Clipping is planar, as in Blender: distances along the view axis become distances along the ray. */
+        float cos_view = dot(dir, forward);
+        tmin = cam.forward.w / cos_view;
+        tmax = cam.shift.w / cos_view;
+    }
+    Ray r;
+    r.origin = (float4)(origin, tmin);
+    r.direction = (float4)(dir, tmax);
+    rays[i] = r;
+    active[i] = 1;
+    PathState p;
+    p.throughput = (float4)(1.0f, 1.0f, 1.0f, 0.0f);
+    p.radiance = (float4)(0.0f);
+    p.pixel = pixel;
+    p.bounce = 0;
+    p.flags = PATH_ALIVE;
+    p.pad = 0;
+    paths[i] = p;
+}
+
+#endif

@@ -1,0 +1,113 @@
+/* Next-event estimation: a point on a light, seen from a shading point. */
+#ifndef CLRT_LIGHTS_CL
+#define CLRT_LIGHTS_CL
+
+typedef struct {
+    float3 wi;       /* unit direction from the shading point towards the light */
+    float distance;  /* to the sampled point (CLRT_FAR for the sun) */
+    float3 weight;   /* incident radiance times geometry term over the sampling pdf, without the surface cosine */
+} LightSample;
+
+/* A uniform point on a disk of radius r perpendicular to unit axis w, centred on c. */
+inline float3 disk_point(float3 c, float3 w, float r, float u1, float u2)
+{
+    float3 t, b;
+    orthonormal_basis(w, &t, &b);
+    float rr = r * sqrt(u1);
+    float phi = 2.0f * CLRT_PI * u2;
+    return c + rr * (cos(phi) * t + sin(phi) * b);
+}
+
+/* Point and spot lights: radiant intensity I; with a radius, a disk facing the shading point of radiance
+ * I / (pi r^2), so the far field is the same as the point's. */
+inline bool sample_point_like(__global const Light *light, float3 p, float u1, float u2, LightSample *s)
+{
+    float3 centre = light->position.xyz;
+    float radius = light->direction.w;
+    float3 to_centre = centre - p;
+    float centre_dist = length(to_centre);
+    if (!(centre_dist > 0.0f)) return false;
+    float3 axis = to_centre / centre_dist;
+    float3 target = radius > 0.0f ? disk_point(centre, axis, radius, u1, u2) : centre;
+    float3 to = target - p;
+    float d2 = dot(to, to);
+    float dist = sqrt(d2);
+    s->wi = to / dist;
+    s->distance = dist;
+    float cos_light = radius > 0.0f ? fabs(dot(s->wi, axis)) : 1.0f;
+    float3 weight = light->color.xyz * (cos_light / d2);
+    if (as_int(light->position.w) == LIGHT_SPOT) {
+        float cos_angle = dot(-axis, light->direction.xyz);
+        float cos_half = light->color.w;
+        float smooth_width = light->axis_u.w;
+        if (cos_angle <= cos_half) return false;
+        if (smooth_width > 0.0f) weight *= smoothstep(0.0f, 1.0f, (cos_angle - cos_half) / smooth_width);
+    }
+    s->weight = weight;
+    return true;
+}
+
+/* The sun: irradiance E at normal incidence; with an angle, a disk of radius tan(half angle) at unit distance
+ * of radiance E / area, sampled uniformly. */
+inline bool sample_sun(__global const Light *light, float u1, float u2, LightSample *s)
+{
+    float3 towards = -light->direction.xyz;
+    float half_angle = light->direction.w;
+    float3 wi = towards;
+    float falloff = 1.0f;
+    if (half_angle > 0.0f) {
+        float3 q = disk_point(towards, towards, tan(half_angle), u1, u2);
+        float d2 = dot(q, q);
+        wi = q * rsqrt(d2);
+        falloff = rsqrt(d2) / d2; /* cos_light / distance^2 on the unit-distance disk */
+    }
+    s->wi = wi;
+    s->distance = CLRT_FAR;
+    s->weight = light->color.xyz * falloff;
+    return true;
+}
+
+/* One-sided rectangle or ellipse of radiance L, sampled uniformly by area. */
+inline bool sample_area(__global const Light *light, float3 p, float u1, float u2, LightSample *s)
+{
+    float3 u = light->axis_u.xyz;
+    float3 v = light->axis_v.xyz;
+    float3 target;
+    float area;
+    if (as_int(light->axis_v.w) == AREA_ELLIPSE) {
+        float r = sqrt(u1);
+        float phi = 2.0f * CLRT_PI * u2;
+        target = light->position.xyz + r * cos(phi) * u + r * sin(phi) * v;
+        area = CLRT_PI * length(u) * length(v);
+    } else {
+        target = light->position.xyz + (2.0f * u1 - 1.0f) * u + (2.0f * u2 - 1.0f) * v;
+        area = 4.0f * length(u) * length(v);
+    }
+    float3 to = target - p;
+    float d2 = dot(to, to);
+    float dist = sqrt(d2);
+    if (!(dist > 0.0f)) return false;
+    s->wi = to / dist;
+    s->distance = dist;
+    float cos_light = -dot(s->wi, light->direction.xyz);
+    if (cos_light <= 0.0f) return false; /* behind the emitting side */
+    s->weight = light->color.xyz * (cos_light * area / d2);
+    return true;
+}
+
+inline bool sample_light(__global const Light *light, float3 p, float u1, float u2, LightSample *s)
+{
+    switch (as_int(light->position.w)) {
+    case LIGHT_POINT:
+    case LIGHT_SPOT:
+        return sample_point_like(light, p, u1, u2, s);
+    case LIGHT_SUN:
+        return sample_sun(light, u1, u2, s);
+    case LIGHT_AREA:
+        return sample_area(light, p, u1, u2, s);
+    default:
+        return false;
+    }
+}
+
+#endif

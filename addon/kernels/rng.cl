@@ -1,0 +1,39 @@
+/* MWC64X (David B. Thomas): a multiply-with-carry generator with lag 1.
+ * State (x, c) stands for the number x + c * 2^32; one step maps it to A * x + c, whose low word is the new x
+ * and high word the new c. The output is x XOR c of the state before the step. Seeds come from the host
+ * (core/rng.py), one state per path slot, so a render is deterministic for a given seed. */
+#ifndef CLRT_RNG_CL
+#define CLRT_RNG_CL
+
+#define MWC64X_A 4294883355u
+
+inline uint mwc64x_next(uint2 *state)
+{
+    uint x = state->x;
+    uint c = state->y;
+    uint result = x ^ c;
+    uint high = mul_hi(x, MWC64X_A);
+    uint low = x * MWC64X_A;
+    uint next_x = low + c;
+    uint carry = next_x < low ? 1u : 0u; /* the low-word addition overflowed */
+    *state = (uint2)(next_x, high + carry);
+    return result;
+}
+
+/* A uniform float in [0, 1): the top 24 bits, so every value is exact in single precision. */
+inline float rng_uniform(uint2 *state)
+{
+    return (float)(mwc64x_next(state) >> 8) * (1.0f / 16777216.0f);
+}
+
+/* Raw generator output, for the tests that compare it with a big-integer reference. */
+__kernel void rng_sequence(__global uint2 *states, __global uint *out, int steps, int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    uint2 s = states[i];
+    for (int k = 0; k < steps; ++k) out[i * steps + k] = mwc64x_next(&s);
+    states[i] = s;
+}
+
+#endif

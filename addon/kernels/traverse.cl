@@ -1,0 +1,148 @@
+/* BVH traversal: closest hit and any hit, with a fixed-size stack (BVH_STACK_SIZE, from the BVH's real depth,
+ * set by the host with -D) and nearer-child-first order. */
+#ifndef CLRT_TRAVERSE_CL
+#define CLRT_TRAVERSE_CL
+
+#ifndef BVH_STACK_SIZE
+#error "BVH_STACK_SIZE must be defined by the host from the BVH depth"
+#endif
+
+/* 1/d with zero components replaced by a huge finite value, so that slab tests never compute 0 * inf. */
+inline float3 safe_inverse(float3 d)
+{
+    const float tiny = 1e-20f;
+    float3 s = (float3)(fabs(d.x) < tiny ? copysign(tiny, d.x) : d.x,
+                        fabs(d.y) < tiny ? copysign(tiny, d.y) : d.y,
+                        fabs(d.z) < tiny ? copysign(tiny, d.z) : d.z);
+    return 1.0f / s;
+}
+
+/* Slab test of box [lo, hi] against the ray interval [tmin, tmax]; *t_enter is where the ray enters it. */
+inline bool hit_box(float3 org, float3 inv, float3 lo, float3 hi, float tmin, float tmax, float *t_enter)
+{
+    float3 t0 = (lo - org) * inv;
+    float3 t1 = (hi - org) * inv;
+    float3 tn = fmin(t0, t1);
+    float3 tf = fmax(t0, t1);
+    float enter = fmax(fmax(tn.x, tn.y), fmax(tn.z, tmin));
+    float leave = fmin(fmin(tf.x, tf.y), fmin(tf.z, tmax));
+    *t_enter = enter;
+    return enter <= leave;
+}
+
+/* Moller-Trumbore. Written so that NaN (from degenerate triangles) fails every test. */
+inline bool hit_triangle(__global const PackedTriangle *tri, float3 org, float3 dir, float tmin, float tmax,
+                         float *t, float *u, float *v)
+{
+    float3 e1 = tri->e1.xyz;
+    float3 e2 = tri->e2.xyz;
+    float3 p = cross(dir, e2);
+    float det = dot(e1, p);
+    if (det == 0.0f) return false;
+    float inv_det = 1.0f / det;
+    float3 s = org - tri->v0.xyz;
+    float uu = dot(s, p) * inv_det;
+    if (!(uu >= 0.0f && uu <= 1.0f)) return false;
+    float3 q = cross(s, e1);
+    float vv = dot(dir, q) * inv_det;
+    if (!(vv >= 0.0f && uu + vv <= 1.0f)) return false;
+    float3 n = tri->plane.xyz;
+    float tt = (tri->plane.w - dot(n, org)) / dot(n, dir); /* see PackedTriangle: exact on slivers */
+    if (!(tt > tmin && tt < tmax)) return false;
+    *t = tt;
+    *u = uu;
+    *v = vv;
+    return true;
+}
+
+/* The closest hit in (tmin, tmax), or prim = -1. With any_hit, stops at the first hit found. */
+inline Hit trace_ray(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
+                     float3 org, float3 dir, float tmin, float tmax, bool any_hit)
+{
+    Hit hit;
+    hit.t = tmax;
+    hit.u = 0.0f;
+    hit.v = 0.0f;
+    hit.prim = -1;
+    if (tri_count == 0) return hit;
+    float3 inv = safe_inverse(dir);
+    int stack[BVH_STACK_SIZE];
+    float stack_t[BVH_STACK_SIZE];
+    int sp = 0;
+    int ref = 0; /* the root node */
+    for (;;) {
+        if (IS_LEAF(ref)) {
+            int first = LEAF_FIRST(ref);
+            int count = LEAF_COUNT(ref);
+            for (int k = 0; k < count; ++k) {
+                __global const PackedTriangle *tri = &tris[first + k];
+                float t, u, v;
+                if (hit_triangle(tri, org, dir, tmin, hit.t, &t, &u, &v)) {
+                    hit.t = t;
+                    hit.u = u;
+                    hit.v = v;
+                    hit.prim = as_int(tri->v0.w);
+                    if (any_hit) return hit;
+                }
+            }
+        } else {
+            __global const BVHNode *node = &nodes[ref];
+            float t_left, t_right;
+            bool left = hit_box(org, inv, node->left_min.xyz, node->left_max.xyz, tmin, hit.t, &t_left);
+            bool right = hit_box(org, inv, node->right_min.xyz, node->right_max.xyz, tmin, hit.t, &t_right);
+            int left_ref = as_int(node->left_min.w);
+            int right_ref = as_int(node->right_min.w);
+            if (left && right) {
+                bool left_first = t_left <= t_right;
+                stack[sp] = left_first ? right_ref : left_ref; /* the farther child waits */
+                stack_t[sp] = left_first ? t_right : t_left;
+                ++sp;
+                ref = left_first ? left_ref : right_ref;
+                continue;
+            }
+            if (left || right) {
+                ref = left ? left_ref : right_ref;
+                continue;
+            }
+        }
+        /* Pop the next subtree that still starts before the closest hit so far. */
+        do {
+            if (sp == 0) return hit;
+            --sp;
+        } while (stack_t[sp] > hit.t);
+        ref = stack[sp];
+    }
+}
+
+/* Closest hit for every active ray: camera, bounce and test rays all come through here. */
+__kernel void intersect_closest(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
+                                __global const Ray *rays, __global const int *active, __global Hit *hits,
+                                int ray_count)
+{
+    int i = get_global_id(0);
+    if (i >= ray_count) return;
+    if (!active[i]) {
+        hits[i].prim = -1;
+        return;
+    }
+    Ray r = rays[i];
+    hits[i] = trace_ray(nodes, tris, tri_count, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, false);
+}
+
+/* Occlusion for every active ray (shadow rays): 1 when anything lies in (tmin, tmax). */
+__kernel void intersect_any(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
+                            __global const Ray *rays, __global const int *active, __global int *occluded,
+                            int ray_count)
+{
+    int i = get_global_id(0);
+    if (i >= ray_count) return;
+    if (!active[i]) {
+        occluded[i] = 1;
+        return;
+    }
+    Ray r = rays[i];
+    Hit h = trace_ray(nodes, tris, tri_count, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, true);
+    occluded[i] = h.prim >= 0 ? 1 : 0;
+}
+
+#endif
