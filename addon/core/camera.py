@@ -32,6 +32,8 @@ class Camera:
     ortho_scale: float = 6.0
     clip_start: float = 0.1
     clip_end: float = 1000.0
+    aperture_radius: float = 0.0  # world units; 0 is a pinhole (no depth of field)
+    focus_distance: float = 10.0  # world units along the view axis
 
     def validate(self):
         if self.kind not in CAMERA_KINDS:
@@ -47,6 +49,8 @@ class Camera:
             raise ValueError("orthographic scale must be positive")
         if not (0 <= self.clip_start < self.clip_end):
             raise ValueError("camera clip start must be below clip end")
+        if self.aperture_radius < 0 or (self.aperture_radius > 0 and not self.focus_distance > 0):
+            raise ValueError("depth of field needs a non-negative aperture and a positive focus distance")
 
     def fitted_axis(self, width, height, pixel_aspect=(1.0, 1.0)):
         """'HORIZONTAL' or 'VERTICAL': which image dimension the sensor (or ortho scale) spans."""
@@ -88,6 +92,8 @@ class Camera:
         rec["position"][3] = gt.int_bits_as_float([kind])[0]
         rec["right"][:3] = x_axis * half_w
         rec["up"][:3] = y_axis * half_h
+        rec["right"][3] = self.aperture_radius if self.kind == "PERSP" else 0.0
+        rec["up"][3] = self.focus_distance
         rec["forward"][:3] = -z_axis
         rec["forward"][3] = self.clip_start
         rec["shift"][:3] = (self.shift_x * x_axis + self.shift_y * y_axis) * fitted

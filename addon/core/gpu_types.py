@@ -32,7 +32,8 @@ PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), (
 SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
 RENDER_PARAMS = np.dtype([("world", _f4), ("light_count", _i4), ("max_bounces", _i4), ("rr_start_bounce", _i4),
                           ("transparent_film", _i4), ("image_width", _i4), ("image_height", _i4),
-                          ("pixel_offset", _i4), ("slot_count", _i4), ("filter_width", _f), ("clamp", _f),
+                          ("pixel_offset", _i4), ("slot_count", _i4), ("region_x", _i4), ("region_y", _i4),
+                          ("region_width", _i4), ("region_height", _i4), ("filter_width", _f), ("clamp", _f),
                           ("pad0", _i4), ("pad1", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.

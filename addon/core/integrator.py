@@ -41,6 +41,7 @@ class RenderSettings:
     pixel_aspect: tuple = (1.0, 1.0)
     time_limit: float = 0.0  # seconds, 0 = none
     max_slots: int = 1 << 21  # path slots on the device (memory is ~200 bytes per slot)
+    region: tuple = None  # (x0, y0, x1, y1): render only this window of the frame (top-left origin, end excluded)
 
     def validate(self):
         if self.width < 1 or self.height < 1:
@@ -49,6 +50,13 @@ class RenderSettings:
             raise ValueError("samples must not be negative")
         if self.max_bounces < 0:
             raise ValueError("max bounces must not be negative")
+        x0, y0, x1, y1 = self.window()
+        if not (0 <= x0 < x1 <= self.width and 0 <= y0 < y1 <= self.height):
+            raise ValueError(f"render region {self.region} must be a non-empty window of {self.width}x{self.height}")
+
+    def window(self):
+        """(x0, y0, x1, y1) of the rendered window: the region, or the whole frame."""
+        return tuple(int(v) for v in self.region) if self.region is not None else (0, 0, self.width, self.height)
 
 
 @dataclass
@@ -128,9 +136,10 @@ class Renderer:
         dev, cl, sod = self.device, self.device.cl, self.on_device
         scene = sod.scene
         w, h = int(settings.width), int(settings.height)
-        pixels = w * h
+        x0, y0, x1, y1 = settings.window()
+        pixels = (x1 - x0) * (y1 - y0)
         slots = min(pixels, int(settings.max_slots))
-        film = Film(dev, w, h)
+        film = Film(dev, x1 - x0, y1 - y0)
         self.last_film = film
 
         params = np.zeros((), gt.RENDER_PARAMS)
@@ -141,6 +150,8 @@ class Renderer:
         params["transparent_film"] = int(bool(settings.transparent_film))
         params["image_width"], params["image_height"] = w, h
         params["slot_count"] = slots
+        params["region_x"], params["region_y"] = x0, y0
+        params["region_width"], params["region_height"] = x1 - x0, y1 - y0
         params["filter_width"] = settings.filter_width
         params["clamp"] = settings.clamp
         params_buf = dev.empty(gt.RENDER_PARAMS.itemsize)

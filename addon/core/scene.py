@@ -101,7 +101,7 @@ class SceneArrays:
 
 
 _CAMERA_NUMBERS = ("lens", "sensor_width", "sensor_height", "shift_x", "shift_y", "ortho_scale", "clip_start",
-                   "clip_end")
+                   "clip_end", "aperture_radius", "focus_distance")
 
 
 def check_finite_triangles(tris):

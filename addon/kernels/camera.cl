@@ -19,19 +19,19 @@ __kernel void generate_camera_rays(__global const RenderParams *params, __global
 {
     int i = get_global_id(0);
     if (i >= params->slot_count) return;
-    int width = params->image_width;
-    int pixel = params->pixel_offset + i;
-    if (pixel >= width * params->image_height) {
+    int pixel = params->pixel_offset + i; /* in the region, row-major from its top-left corner */
+    if (pixel >= params->region_width * params->region_height) {
         active[i] = 0;
         paths[i].flags = 0;
         return;
     }
     uint2 rng = rng_states[i];
-    float sx = (float)(pixel % width) + 0.5f + filter_offset(filter_table, rng_uniform(&rng));
-    float sy = (float)(pixel / width) + 0.5f + filter_offset(filter_table, rng_uniform(&rng));
-    rng_states[i] = rng;
-    /* Film position in [-1, 1]: +x right, +y up (row 0 is the top of the image). */
-    float x = 2.0f * sx / (float)width - 1.0f;
+    float sx = (float)(params->region_x + pixel % params->region_width) + 0.5f +
+               filter_offset(filter_table, rng_uniform(&rng));
+    float sy = (float)(params->region_y + pixel / params->region_width) + 0.5f +
+               filter_offset(filter_table, rng_uniform(&rng));
+    /* Film position in [-1, 1] over the full frame: +x right, +y up (row 0 is the top of the image). */
+    float x = 2.0f * sx / (float)params->image_width - 1.0f;
     float y = 1.0f - 2.0f * sy / (float)params->image_height;
 
     Camera cam = *camera;
@@ -51,7 +51,20 @@ __kernel void generate_camera_rays(__global const RenderParams *params, __global
         float cos_view = dot(dir, forward);
         tmin = cam.forward.w / cos_view;
         tmax = cam.shift.w / cos_view;
+        float aperture = cam.right.w;
+        if (aperture > 0.0f) {
+            /* Thin lens: rays through a uniform point of the aperture disk meet at the focus plane. */
+            float3 focus = origin + dir * (cam.up.w / cos_view);
+            float r = aperture * sqrt(rng_uniform(&rng));
+            float phi = 2.0f * CLRT_PI * rng_uniform(&rng);
+            origin += r * cos(phi) * normalize(cam.right.xyz) + r * sin(phi) * normalize(cam.up.xyz);
+            dir = normalize(focus - origin);
+            float cos_lens = dot(dir, forward);
+            tmin = cam.forward.w / cos_lens;
+            tmax = cam.shift.w / cos_lens;
+        }
     }
+    rng_states[i] = rng;
     Ray r;
     r.origin = (float4)(origin, tmin);
     r.direction = (float4)(dir, tmax);

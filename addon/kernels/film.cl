@@ -16,7 +16,7 @@ __kernel void accumulate_samples(__global const RenderParams *params, __global c
 {
     int i = get_global_id(0);
     if (i >= params->slot_count) return;
-    if (params->pixel_offset + i >= params->image_width * params->image_height) return;
+    if (params->pixel_offset + i >= params->region_width * params->region_height) return;
     PathState path = paths[i];
     float3 L = path.radiance.xyz;
     if (!(isfinite(L.x) && isfinite(L.y) && isfinite(L.z))) L = (float3)(0.0f); /* a NaN must not spread */

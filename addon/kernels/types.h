@@ -84,8 +84,8 @@ typedef struct {
  * origin by shift + x * right + y * up instead and looks along forward. */
 typedef struct {
     float4 position;  /* xyz: camera origin, w: type (CAMERA_*) as int bits */
-    float4 right;     /* xyz: world vector spanning half the image width */
-    float4 up;        /* xyz: world vector spanning half the image height */
+    float4 right;     /* xyz: world vector spanning half the image width, w: aperture radius (0: pinhole) */
+    float4 up;        /* xyz: world vector spanning half the image height, w: focus distance (view axis) */
     float4 forward;   /* xyz: unit view direction, w: clip start (distance along the view axis) */
     float4 shift;     /* xyz: world offset of the image centre (lens shift), w: clip end */
 } Camera;
@@ -113,12 +113,16 @@ typedef struct {
     int max_bounces;
     int rr_start_bounce;  /* Russian roulette from this bounce on */
     int transparent_film; /* 1: camera rays that miss leave alpha 0 and add no world */
-    int image_width;
+    int image_width;      /* the full frame the camera spans */
     int image_height;
-    int pixel_offset;  /* pixel of slot 0: images larger than the slot arrays render in chunks */
+    int pixel_offset;     /* region pixel of slot 0: regions larger than the slot arrays render in chunks */
     int slot_count;
-    float filter_width;  /* pixels */
-    float clamp;         /* 0: off; else each sample's radiance is scaled down to this max component */
+    int region_x;         /* the rendered window of the frame (render border); the film is this size */
+    int region_y;
+    int region_width;
+    int region_height;
+    float filter_width;   /* pixels */
+    float clamp;          /* 0: off; else each sample's radiance is scaled down to this max component */
     int pad0;
     int pad1;
 } RenderParams;
