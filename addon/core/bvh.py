@@ -94,15 +94,15 @@ def build_bvh(triangles, progress=None):
     store = _NodeStore(max(n, 1))  # a binary tree over n >= 2 leaves' triangles has < n inner nodes
     order = np.zeros(n, np.int32)
     root = store.allocate(1)
-    store.lo[root], store.hi[root] = np.inf, -np.inf  # an empty box no ray can enter
-    store.ref[root] = _leaf_ref(np.zeros(2, np.int64), np.ones(2, np.int64))  # harmless if both boxes empty
+    # Until the build fills it, the root's two slots hold leaf (0, 1); an empty scene keeps them (the kernels
+    # test tri_count == 0 before traversing).
+    store.ref[root] = _leaf_ref(np.zeros(2, np.int64), np.ones(2, np.int64))
     if n == 0:
         return _finish(tris, store, order, depth=1, leaves=0, sah=0.0, bounds=np.zeros((2, 3), np.float32))
     scene_lo, scene_hi = box_lo.min(axis=1), box_hi.max(axis=1)
     root_area = max(float(_half_area(scene_lo, scene_hi)), 1e-30)
-    if n == 1:
-        store.lo[0, 0], store.hi[0, 0] = scene_lo, scene_hi
-        store.ref[0, 0] = _leaf_ref(np.zeros(1, np.int64), np.ones(1, np.int64))[0]
+    if n == 1:  # both root slots hold the one leaf: no empty box (a slab test cannot reject an inverted box)
+        store.lo[0], store.hi[0] = scene_lo, scene_hi
         return _finish(tris, store, order, depth=1, leaves=1, sah=TRAVERSAL_COST + INTERSECTION_COST,
                        bounds=np.stack([scene_lo, scene_hi]))
 

@@ -1,0 +1,101 @@
+"""Depsgraph -> SceneArrays. Only `export_scene` is meant to be called from outside."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core import SceneArrays, light_table
+from . import camera, lights, materials, meshes, world
+
+
+@dataclass
+class ExportStats:
+    objects: int = 0  # geometry instances exported
+    meshes_read: int = 0  # distinct meshes read (shared data read once)
+    triangles: int = 0
+    lights: int = 0
+    warnings: list = field(default_factory=list)
+
+
+class Warnings:
+    """Collects each distinct warning once."""
+
+    def __init__(self):
+        self.messages = []
+
+    def __call__(self, message):
+        if message not in self.messages:
+            self.messages.append(message)
+
+
+def _visible_to_camera(obj):
+    return getattr(obj, "visible_camera", True)
+
+
+def _mesh_key(inst, obj):
+    """What identifies shared geometry: the evaluated mesh datablock when the object is a mesh (linked duplicates,
+    collection and geometry-nodes instances share it), else the evaluated object (curves and text are converted
+    per object)."""
+    data = obj.data
+    if obj.type == "MESH" and data is not None:
+        return ("mesh", data.as_pointer())
+    return ("object", obj.as_pointer())
+
+
+def _read_geometry(obj):
+    if obj.type == "MESH":
+        return meshes.read_mesh(obj.data)
+    mesh = obj.to_mesh()
+    try:
+        return meshes.read_mesh(mesh) if mesh is not None else None
+    finally:
+        obj.to_mesh_clear()
+
+
+def export_scene(depsgraph, camera_object=None):
+    """(SceneArrays, ExportStats) of an evaluated depsgraph."""
+    warn = Warnings()
+    stats = ExportStats()
+    table = materials.MaterialTable(warn)
+    cache = {}
+    parts_pos, parts_nrm, parts_uv, parts_mat = [], [], [], []
+    light_records = []
+    for inst in depsgraph.object_instances:
+        obj = inst.object
+        if obj.type == "LIGHT":
+            rec = lights.light_record(obj.data, meshes.matrix_to_numpy(inst.matrix_world), warn)
+            if rec is not None:
+                light_records.append(rec)
+            continue
+        if obj.type not in meshes.GEOMETRY_TYPES or not _visible_to_camera(obj):
+            continue
+        key = _mesh_key(inst, obj)
+        local = cache.get(key, False)
+        if local is False:
+            local = _read_geometry(obj)
+            cache[key] = local
+            stats.meshes_read += 1
+        if local is None or local.triangle_count == 0:
+            continue
+        positions, normals = meshes.transform(local, meshes.matrix_to_numpy(inst.matrix_world))
+        slot_ids = table.slot_table(obj)
+        parts_pos.append(positions)
+        parts_nrm.append(normals)
+        parts_uv.append(local.uvs if local.uvs is not None else np.zeros((local.triangle_count, 3, 2), np.float32))
+        parts_mat.append(slot_ids[np.clip(local.slots, 0, len(slot_ids) - 1)])
+        stats.objects += 1
+    scene = depsgraph.scene
+    albedo, emission = table.arrays()
+    arrays = SceneArrays(
+        triangles=np.concatenate(parts_pos) if parts_pos else np.zeros((0, 3, 3), np.float32),
+        normals=np.concatenate(parts_nrm) if parts_nrm else None,
+        uvs=np.concatenate(parts_uv) if parts_uv else None,
+        material_ids=np.concatenate(parts_mat).astype(np.int32) if parts_mat else None,
+        material_albedo=albedo, material_emission=emission,
+        lights=light_table(light_records),
+        camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),
+        world_color=world.world_color(scene.world, warn))
+    stats.triangles = arrays.triangle_count
+    stats.lights = len(light_records)
+    stats.warnings = warn.messages
+    return arrays, stats

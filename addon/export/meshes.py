@@ -1,0 +1,77 @@
+"""Evaluated meshes and their instances -> world-space triangle arrays, all through foreach_get."""
+
+import numpy as np
+
+# Object types whose evaluated geometry is a mesh (or converts to one through to_mesh()).
+GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
+
+
+class LocalMesh:
+    """One mesh datablock's triangles in its own space; read once and shared by every instance."""
+
+    __slots__ = ("positions", "normals", "uvs", "slots")
+
+    def __init__(self, positions, normals, uvs, slots):
+        self.positions = positions  # (N, 3, 3) float32
+        self.normals = normals  # (N, 3, 3) float32 corner normals
+        self.uvs = uvs  # (N, 3, 2) float32, or None
+        self.slots = slots  # (N,) int32 material slot index per triangle
+
+    @property
+    def triangle_count(self):
+        return self.positions.shape[0]
+
+
+def _get(collection, attr, count, width, dtype):
+    out = np.empty(count * width, dtype)
+    if count:
+        collection.foreach_get(attr, out)
+    return out.reshape(count, width) if width > 1 else out
+
+
+def read_mesh(mesh):
+    """A LocalMesh from a (evaluated) bpy.types.Mesh."""
+    mesh.calc_loop_triangles()
+    tris = mesh.loop_triangles
+    nt = len(tris)
+    corners = _get(tris, "loops", nt, 3, np.int32)  # loop (corner) index of each triangle corner
+    polys = _get(tris, "polygon_index", nt, 1, np.int32)
+    co = _get(mesh.vertices, "co", len(mesh.vertices), 3, np.float32)
+    loop_vert = _get(mesh.loops, "vertex_index", len(mesh.loops), 1, np.int32)
+    positions = co[loop_vert[corners]]
+    normals = _corner_normals(mesh, len(mesh.loops))[corners]
+    uvs = None
+    uv_layer = next((layer for layer in mesh.uv_layers if layer.active_render), None)
+    if uv_layer is not None and len(mesh.loops):
+        uvs = _get(uv_layer.data, "uv", len(mesh.loops), 2, np.float32)[corners]
+    material_index = _get(mesh.polygons, "material_index", len(mesh.polygons), 1, np.int32)
+    slots = material_index[polys] if nt else np.zeros(0, np.int32)
+    return LocalMesh(positions, normals, uvs, slots)
+
+
+def _corner_normals(mesh, loop_count):
+    """Per-corner shading normals: flat, smooth and custom split normals all end up here (Blender 4.1+ API,
+    with the pre-4.1 split-normal API as a fallback)."""
+    if hasattr(mesh, "corner_normals"):
+        return _get(mesh.corner_normals, "vector", loop_count, 3, np.float32)
+    mesh.calc_normals_split()  # pragma: no cover - Blender < 4.1
+    return _get(mesh.loops, "normal", loop_count, 3, np.float32)
+
+
+def transform(local, matrix):
+    """World-space (positions, normals) of a LocalMesh under a 4x4 matrix (normals by the inverse transpose)."""
+    m = np.asarray(matrix, np.float64)
+    lin, offset = m[:3, :3], m[:3, 3]
+    positions = (local.positions.reshape(-1, 3) @ lin.T + offset).astype(np.float32).reshape(-1, 3, 3)
+    try:
+        normal_matrix = np.linalg.inv(lin).T
+    except np.linalg.LinAlgError:  # a zero scale: the triangles are degenerate anyway
+        normal_matrix = lin
+    n = local.normals.reshape(-1, 3) @ normal_matrix.T
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.where(length > 0, n / np.where(length > 0, length, 1), 0.0)
+    return positions, n.astype(np.float32).reshape(-1, 3, 3)
+
+
+def matrix_to_numpy(matrix):
+    return np.array([list(row) for row in matrix], np.float64)

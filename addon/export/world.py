@@ -1,0 +1,26 @@
+"""The world -> the core's constant background radiance (Background node colour x strength)."""
+
+import numpy as np
+
+from .materials import active_output, input_value, linked_node
+
+
+def world_color(world, warn):
+    if world is None:
+        return np.zeros(3, np.float32)
+    if not world.use_nodes or world.node_tree is None:
+        return np.asarray(world.color[:3], np.float32)
+    out = active_output(world.node_tree, "ShaderNodeOutputWorld")
+    found = linked_node(out.inputs["Surface"]) if out is not None else None
+    if found is None:
+        return np.zeros(3, np.float32)
+    node = found[0]
+    if node.bl_idname != "ShaderNodeBackground":
+        warn(f"World {world.name!r}: the {node.bl_label} node is not supported yet (black background)")
+        return np.zeros(3, np.float32)
+    problems = []
+    color = input_value(node, ("Color",), problems) * input_value(node, ("Strength",), problems, 1.0)
+    if problems:
+        warn(f"World {world.name!r}: " + "; ".join(problems) + " (environment textures come later; using the "
+             "unlinked value)")
+    return np.asarray(color, np.float32)

@@ -1,0 +1,43 @@
+"""Render settings stored on the scene and the view layer, shown in Render and View Layer Properties."""
+
+import bpy
+from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty
+
+
+class CLRTRenderSettings(bpy.types.PropertyGroup):
+    samples: IntProperty(name="Samples", description="Samples per pixel", default=64, min=1, soft_max=4096)
+    max_bounces: IntProperty(name="Max Bounces", description="Diffuse bounces after the first hit; 0 is direct "
+                             "light only", default=8, min=0, max=1024, soft_max=32)
+    seed: IntProperty(name="Seed", description="Seed of the random numbers; the same seed gives the same image",
+                      default=0, min=0)
+    use_animated_seed: BoolProperty(name="Animated Seed", description="Add the frame number to the seed, so "
+                                    "noise changes from frame to frame", default=False)
+    clamp: FloatProperty(name="Clamp", description="Largest value a sample may add to a pixel; 0 disables "
+                         "clamping", default=0.0, min=0.0, soft_max=100.0)
+    filter_width: FloatProperty(name="Filter Width", description="Width of the Blackman-Harris pixel filter, in "
+                                "pixels", default=1.5, min=0.0, max=10.0, subtype='PIXEL')
+    time_limit: FloatProperty(name="Time Limit", description="Stop after this many seconds (after the current "
+                              "sample); 0 means no limit", default=0.0, min=0.0, subtype='TIME_ABSOLUTE',
+                              unit='TIME_ABSOLUTE')
+
+
+class CLRTViewLayerSettings(bpy.types.PropertyGroup):
+    use_pass_albedo: BoolProperty(name="Denoising Albedo", description="Albedo of the first hit, for the "
+                                  "compositor's Denoise node", default=False)
+
+
+CLASSES = (CLRTRenderSettings, CLRTViewLayerSettings)
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.Scene.clrt = PointerProperty(type=CLRTRenderSettings)
+    bpy.types.ViewLayer.clrt = PointerProperty(type=CLRTViewLayerSettings)
+
+
+def unregister():
+    del bpy.types.ViewLayer.clrt
+    del bpy.types.Scene.clrt
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

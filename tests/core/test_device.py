@@ -1,0 +1,88 @@
+"""OpenCL device choice, build errors with the compiler's log, and the binary cache."""
+
+import os
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from addon.core import Device, DeviceError, KernelBuildError, choose_device, list_devices
+from addon.core import device as device_module
+
+
+def test_build_failure_carries_the_compiler_log(device):
+    # Without BVH_STACK_SIZE the traversal source stops at its #error: a real compiler error and log.
+    with pytest.raises(KernelBuildError) as err:
+        device.program({"CLRT_TEST_PROBE": 1})
+    assert "BVH_STACK_SIZE must be defined" in err.value.log
+    assert "BVH_STACK_SIZE must be defined" in str(err.value)
+
+
+def test_binary_cache_is_reused_across_devices(tmp_path, monkeypatch, device):
+    monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path))
+    first = Device(device.info)
+    first.program({"BVH_STACK_SIZE": 24})
+    assert not first.last_build_cached
+    assert len(list(tmp_path.glob("*.bin"))) == 1
+    second = Device(device.info)  # a fresh context, as in a new Blender session
+    second.program({"BVH_STACK_SIZE": 24})
+    assert second.last_build_cached
+    # In memory, a second request costs nothing at all.
+    t = time.perf_counter()
+    second.program({"BVH_STACK_SIZE": 24})
+    assert time.perf_counter() - t < 0.01
+
+
+def test_corrupt_cache_entry_falls_back_to_compiling(tmp_path, monkeypatch, device):
+    monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path))
+    Device(device.info).program({"BVH_STACK_SIZE": 32})
+    for f in tmp_path.glob("*.bin"):
+        f.write_bytes(b"not a binary")
+    again = Device(device.info)
+    prog = again.program({"BVH_STACK_SIZE": 32})
+    assert not again.last_build_cached and prog is not None
+
+
+def test_choose_by_index_name_and_environment(monkeypatch):
+    devices = list_devices()
+    assert devices, "the test machine has an OpenCL driver (PoCL at least)"
+    first = devices[0]
+    assert choose_device(first.key) == first
+    assert choose_device("0") == first
+    assert choose_device(first.name[:6].lower()) == first
+    monkeypatch.setenv("CLRT_DEVICE", first.key)
+    assert choose_device() == first
+    with pytest.raises(DeviceError, match="No OpenCL device matches 'no-such-device'.*Available"):
+        choose_device("no-such-device")
+
+
+def test_no_platform_is_a_clear_error():
+    """With the ICD loader pointed at an empty vendor directory there is no OpenCL at all."""
+    code = textwrap.dedent("""
+        from addon.core import DeviceError, choose_device, list_devices
+        assert list_devices() == []
+        try:
+            choose_device()
+        except DeviceError as e:
+            print("ERROR:", e)
+    """)
+    env = dict(os.environ, OCL_ICD_VENDORS=os.path.join(os.path.dirname(__file__), "no-vendors-here"))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))), timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "No OpenCL platform found" in out.stdout and "pocl" in out.stdout.lower()
+
+
+def test_oversized_allocation_is_reported_with_sizes(device):
+    too_big = device.device.max_mem_alloc_size + 1
+    with pytest.raises(DeviceError, match="MiB"):
+        device.empty(too_big)
+
+
+def test_kernel_source_inlines_every_include():
+    src = device_module.kernel_source()
+    assert "#include" not in src
+    for name in ("generate_camera_rays", "intersect_closest", "intersect_any", "shade", "accumulate_samples"):
+        assert f"__kernel void {name}" in src

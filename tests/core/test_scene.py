@@ -1,0 +1,125 @@
+"""SceneArrays validation and .npz round trip; the camera's Blender conventions, checked end to end by where a
+small emitter lands in the rendered image."""
+
+import numpy as np
+import pytest
+
+from addon.core import Camera, SceneArrays, SceneError, point_light, light_table, look_at, render
+from addon.core.procedural import cornell_box, quad
+
+
+def test_npz_round_trip_keeps_every_array(tmp_path):
+    scene = cornell_box()
+    scene.camera.shift_x, scene.camera.aperture_radius, scene.camera.focus_distance = 0.1, 0.02, 3.0
+    path = tmp_path / "scene.npz"
+    scene.save(path)
+    back = SceneArrays.load(path)
+    ref = scene.normalized()
+    for name in ("triangles", "normals", "uvs", "material_ids", "material_albedo", "material_emission", "lights",
+                 "world_color"):
+        assert np.array_equal(getattr(back, name), getattr(ref, name)), name
+    for f in ref.camera.__dataclass_fields__:
+        assert np.array_equal(np.asarray(getattr(back.camera, f)), np.asarray(getattr(ref.camera, f))), f
+
+
+def test_validation_names_the_problem():
+    tris = quad((0, 0, 0), (1, 0, 0), (0, 1, 0))
+    with pytest.raises(SceneError, match="triangle 1 uses material 3"):
+        SceneArrays(triangles=tris, material_ids=[0, 3]).normalized()
+    bad = tris.copy()
+    bad[0, 0, 0] = np.nan
+    with pytest.raises(SceneError, match="triangle 0"):
+        SceneArrays(triangles=bad).normalized()
+    with pytest.raises(SceneError, match="shape"):
+        SceneArrays(triangles=np.zeros((2, 4, 3), np.float32)).normalized()
+    with pytest.raises(ValueError, match="sensor fit"):
+        SceneArrays(triangles=tris, camera=Camera(sensor_fit="DIAGONAL")).normalized()
+
+
+def emitter_scene(camera, target):
+    """A tiny emitting square at `target`, facing the camera's position, in a black world."""
+    eye = np.asarray(camera.matrix_world)[:3, 3]
+    n = eye - target
+    n /= np.linalg.norm(n)
+    u = np.cross(n, [0.3, 0.5, 0.8])
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    s = 0.01 * np.linalg.norm(eye - target)
+    tris = quad(target - s * (u + v), 2 * s * u, 2 * s * v)
+    return SceneArrays(triangles=tris, material_albedo=[[0, 0, 0]], material_emission=[[100, 100, 100]], camera=camera)
+
+
+def bright_centroid(img):
+    w = img[..., 0]
+    ys, xs = np.indices(w.shape)
+    return (w * xs).sum() / w.sum() + 0.5, (w * ys).sum() / w.sum() + 0.5  # in pixel units, top-left origin
+
+
+def expected_pixel(cam, point, width, height):
+    """Blender's projection written from its definitions: the sensor spans the fitted dimension with field of
+    view 2 atan(sensor / 2 lens) (or ortho_scale world units), the other dimension follows the aspect ratio,
+    and shift moves the image by that many fitted-dimension widths."""
+    m = np.asarray(cam.matrix_world)
+    local = np.linalg.inv(m) @ np.append(point, 1.0)
+    landscape = width >= height
+    fit = cam.sensor_fit if cam.sensor_fit != "AUTO" else ("HORIZONTAL" if landscape else "VERTICAL")
+    if cam.kind == "ORTHO":
+        span = cam.ortho_scale
+        px, py = local[0], local[1]
+    else:
+        sensor = cam.sensor_height if cam.sensor_fit == "VERTICAL" else cam.sensor_width
+        span = 2 * np.tan(np.arctan(sensor / (2 * cam.lens)))  # the fitted side at unit distance
+        px, py = local[0] / -local[2], local[1] / -local[2]
+    if fit == "HORIZONTAL":
+        span_x, span_y = span, span * height / width
+        fitted = span_x
+    else:
+        span_x, span_y = span * width / height, span
+        fitted = span_y
+    px -= cam.shift_x * fitted
+    py -= cam.shift_y * fitted
+    return (px / span_x + 0.5) * width, (0.5 - py / span_y) * height
+
+
+CAMERAS = {
+    "landscape": (Camera(lens=35), 64, 40),
+    "portrait_auto_fit": (Camera(lens=50), 40, 64),
+    "vertical_fit": (Camera(lens=30, sensor_fit="VERTICAL", sensor_height=20), 64, 40),
+    "shifted": (Camera(lens=40, shift_x=0.12, shift_y=-0.08), 64, 48),
+    "orthographic": (Camera(kind="ORTHO", ortho_scale=5.0, shift_x=0.05), 64, 40),
+}
+
+
+@pytest.mark.parametrize("name", list(CAMERAS))
+def test_camera_conventions_place_points_where_blender_does(device, name):
+    cam, w, h = CAMERAS[name]
+    cam.matrix_world = look_at((1.0, -6.0, 2.0), (0.0, 0.0, 0.5))
+    rng = np.random.default_rng(len(name))
+    for _ in range(3):
+        target = np.array([0.0, 0.0, 0.5]) + rng.uniform(-0.8, 0.8, 3)
+        ex, ey = expected_pixel(cam, target, w, h)
+        assert 2 < ex < w - 2 and 2 < ey < h - 2, "the point must be in view for this check"
+        img = render(emitter_scene(cam, target), w, h, 16, seed=1, max_bounces=0)
+        gx, gy = bright_centroid(img)
+        assert abs(gx - ex) < 0.35 and abs(gy - ey) < 0.35, (gx, gy, ex, ey)
+
+
+def test_render_region_equals_the_same_window_of_the_full_frame(device):
+    scene = cornell_box(with_spheres=False)
+    full = render(scene, 40, 30, 2, seed=3, max_bounces=1)
+    part = render(scene, 40, 30, 2, seed=3, max_bounces=1, region=(10, 5, 30, 20))
+    assert part.shape == (15, 20, 4)
+    # Same pixels, other random streams: equal within noise, not bit-equal. Compare means of both windows.
+    assert abs(part[..., :3].mean() / full[5:20, 10:30, :3].mean() - 1) < 0.15
+
+
+def test_depth_of_field_blurs_only_out_of_focus(device):
+    """With the focus on the near emitter, it stays sharp while a far one spreads over more pixels."""
+    cam = Camera(matrix_world=look_at((0, -6, 0), (0, 0, 0)), lens=50, aperture_radius=0.4, focus_distance=6.0)
+    near = emitter_scene(cam, np.array([0.3, 0.0, 0.0]))
+    far = emitter_scene(cam, np.array([0.3, 20.0, 0.0]))
+    spread = []
+    for scene in (near, far):
+        img = render(scene, 64, 64, 64, seed=2, max_bounces=0)[..., 0]
+        spread.append(int((img > 0.05 * img.max()).sum()))
+    assert spread[1] > 3 * spread[0], spread
