@@ -6,9 +6,18 @@ nodes, textures linked into the inputs) falls back to the material's viewport co
 material.
 """
 
+import bpy
 import numpy as np
 
 DEFAULT_ALBEDO = (0.8, 0.8, 0.8)  # Cycles' default surface for objects without a material
+
+
+def uses_nodes(datablock):
+    """Whether a material or world is described by its node tree (Blender 5.0 always uses nodes and deprecates
+    the `use_nodes` switch)."""
+    if getattr(datablock, "node_tree", None) is None:
+        return False
+    return bpy.app.version >= (5, 0, 0) or bool(datablock.use_nodes)
 
 
 def active_output(tree, output_type):
@@ -52,7 +61,7 @@ def surface_of(material):
     problems = []
     fallback = np.asarray(material.diffuse_color[:3], np.float64)
     zero = np.zeros(3)
-    if not material.use_nodes or material.node_tree is None:
+    if not uses_nodes(material):
         return fallback, zero, problems
     out = active_output(material.node_tree, "ShaderNodeOutputMaterial")
     found = linked_node(out.inputs["Surface"]) if out is not None else None

@@ -2,13 +2,13 @@
 
 import numpy as np
 
-from .materials import active_output, input_value, linked_node
+from .materials import active_output, input_value, linked_node, uses_nodes
 
 
 def world_color(world, warn):
     if world is None:
         return np.zeros(3, np.float32)
-    if not world.use_nodes or world.node_tree is None:
+    if not uses_nodes(world):
         return np.asarray(world.color[:3], np.float32)
     out = active_output(world.node_tree, "ShaderNodeOutputWorld")
     found = linked_node(out.inputs["Surface"]) if out is not None else None

@@ -1,0 +1,113 @@
+"""CLRT's Render Properties panels, its view-layer passes panel, and CLRT added to the stock panels it supports."""
+
+import bpy
+
+ENGINE = "CLRT"
+
+# Stock panels whose settings CLRT honours. Dimensions, output and camera lens panels show for every engine;
+# these are the ones that list their engines. Names that a Blender version lacks are skipped.
+STOCK_PANELS = (
+    "DATA_PT_light", "DATA_PT_EEVEE_light", "DATA_PT_spot", "DATA_PT_area",
+    "DATA_PT_camera_dof", "DATA_PT_camera_dof_aperture",
+    "EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface",
+    "EEVEE_WORLD_PT_surface",
+    "OBJECT_PT_visibility", "RENDER_PT_post_processing", "RENDER_PT_simplify",
+)
+_added = []  # panels we added CLRT to, so unregister removes it only where we added it
+
+
+class CLRTPanel:
+    bl_space_type = 'PROPERTIES'
+    bl_region_type = 'WINDOW'
+    bl_context = "render"
+    COMPAT_ENGINES = {ENGINE}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES
+
+
+class CLRT_PT_sampling(CLRTPanel, bpy.types.Panel):
+    bl_label = "Sampling"
+
+    def draw(self, context):
+        s = context.scene.clrt
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(s, "samples")
+        layout.prop(s, "time_limit")
+        row = layout.row(align=True)
+        row.prop(s, "seed")
+        row.prop(s, "use_animated_seed", text="", icon='TIME')
+
+
+class CLRT_PT_light_paths(CLRTPanel, bpy.types.Panel):
+    bl_label = "Light Paths"
+
+    def draw(self, context):
+        s = context.scene.clrt
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(s, "max_bounces")
+        layout.prop(s, "clamp")
+
+
+class CLRT_PT_film(CLRTPanel, bpy.types.Panel):
+    bl_label = "Film"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(context.scene.clrt, "filter_width")
+        layout.prop(context.scene.render, "film_transparent", text="Transparent")
+
+
+class CLRT_PT_device(CLRTPanel, bpy.types.Panel):
+    bl_label = "Device"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        from .. import engine
+        spec = engine.device_spec(context)
+        self.layout.label(text=f"OpenCL device: {spec or 'automatic'}")
+        self.layout.label(text="Change it in the add-on's preferences")
+
+
+class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
+    bl_label = "Passes"
+    bl_context = "view_layer"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        view_layer = context.view_layer
+        col = layout.column(heading="Include", align=True)
+        col.prop(view_layer, "use_pass_combined")
+        col.prop(view_layer, "use_pass_z")
+        col.prop(view_layer, "use_pass_normal")
+        col.prop(view_layer.clrt, "use_pass_albedo")
+
+
+CLASSES = (CLRT_PT_sampling, CLRT_PT_light_paths, CLRT_PT_film, CLRT_PT_device, CLRT_PT_passes)
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    for name in STOCK_PANELS:
+        panel = getattr(bpy.types, name, None)
+        compat = getattr(panel, "COMPAT_ENGINES", None)
+        if isinstance(compat, set) and ENGINE not in compat:
+            compat.add(ENGINE)
+            _added.append(panel)
+
+
+def unregister():
+    while _added:
+        _added.pop().COMPAT_ENGINES.discard(ENGINE)
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,241 @@
+"""Scenes the in-process tests build with bpy, and rendering them to numpy arrays (via multilayer EXR)."""
+
+import math
+import os
+import tempfile
+
+import bpy
+import numpy as np
+
+PASS_CHANNELS = {"Combined": "RGBA", "Depth": "Z", "Normal": "XYZ", "Denoising Albedo": "RGB"}
+
+
+def empty_scene(width=64, height=64):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    r = scene.render
+    r.resolution_x, r.resolution_y, r.resolution_percentage = width, height, 100
+    ims = r.image_settings
+    if hasattr(ims, "media_type"):  # Blender 5.0 moved multilayer EXR under a media type
+        ims.media_type = 'MULTI_LAYER_IMAGE'
+    ims.file_format = 'OPEN_EXR_MULTILAYER'
+    ims.color_depth = '32'
+    ims.exr_codec = 'ZIP'
+    scene.view_settings.view_transform = 'Standard'
+    world = bpy.data.worlds.new("World")
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
+    scene.world = world
+    vl = scene.view_layers[0]
+    vl.use_pass_z = True
+    vl.use_pass_normal = True
+    c = scene.cycles
+    c.device = 'CPU'
+    c.use_denoising = False
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    c.light_sampling_threshold = 0.0
+    c.use_adaptive_sampling = False
+    c.pixel_filter_type = 'BLACKMAN_HARRIS'
+    c.filter_width = 1.5
+    return scene
+
+
+def material(name, color=(0.8, 0.8, 0.8), emission=None, kind="DIFFUSE"):
+    """A material as a user would make it: Diffuse BSDF, Principled BSDF (specular off, so it is Lambertian in
+    Cycles too), or Emission."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    out = next(n for n in nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+    for n in list(nodes):
+        if n.name != out.name:
+            nodes.remove(n)
+    if kind == "EMISSION":
+        node = nodes.new("ShaderNodeEmission")
+        node.inputs["Color"].default_value = (*color, 1)
+        node.inputs["Strength"].default_value = emission
+    elif kind == "PRINCIPLED":
+        node = nodes.new("ShaderNodeBsdfPrincipled")
+        node.inputs["Base Color"].default_value = (*color, 1)
+        node.inputs["Roughness"].default_value = 1.0
+        node.inputs["Specular IOR Level"].default_value = 0.0
+        if emission is not None:
+            node.inputs["Emission Color"].default_value = (*color, 1)
+            node.inputs["Emission Strength"].default_value = emission
+    else:
+        node = nodes.new("ShaderNodeBsdfDiffuse")
+        node.inputs["Color"].default_value = (*color, 1)
+    links.new(node.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def mesh_object(name, verts, faces, mat=None, location=(0, 0, 0), smooth=False):
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(verts, [], faces)
+    mesh.update()
+    if smooth:
+        mesh.shade_smooth()
+    if mat is not None:
+        mesh.materials.append(mat)
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location = location
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def add_camera(location, target, lens=35.0, kind='PERSP', ortho_scale=6.0):
+    cam = bpy.data.cameras.new("Camera")
+    cam.type = kind
+    cam.lens = lens
+    cam.ortho_scale = ortho_scale
+    obj = bpy.data.objects.new("Camera", cam)
+    obj.location = location
+    bpy.context.scene.collection.objects.link(obj)
+    direction = np.subtract(target, location)
+    from mathutils import Vector
+    obj.rotation_euler = Vector(direction).to_track_quat('-Z', 'Y').to_euler()
+    bpy.context.scene.camera = obj
+    return obj
+
+
+def add_light(kind, location, rotation=(0, 0, 0), **props):
+    light = bpy.data.lights.new(kind.title(), kind)
+    for key, value in props.items():
+        setattr(light, key, value)
+    if hasattr(light, "use_soft_falloff"):
+        light.use_soft_falloff = False  # CLRT's sphere lights have no soft falloff (yet)
+    obj = bpy.data.objects.new(kind.title(), light)
+    obj.location = location
+    obj.rotation_euler = rotation
+    obj.visible_camera = False  # CLRT's lights are not seen by camera rays
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def quad(size, z=0.0):
+    h = size / 2
+    return [(-h, -h, z), (h, -h, z), (h, h, z), (-h, h, z)], [(0, 1, 2, 3)]
+
+
+# --- test scenes -------------------------------------------------------------------------------------------------
+def box_with_area_light(width=64, height=64):
+    """A closed 2x2x2 box (white, red and green walls) lit by a square area light under the ceiling."""
+    scene = empty_scene(width, height)
+    white = material("White", (0.73, 0.73, 0.73))
+    red = material("Red", (0.63, 0.065, 0.05))
+    green = material("Green", (0.14, 0.45, 0.091), kind="PRINCIPLED")
+    v = [(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0), (-1, -1, 2), (1, -1, 2), (1, 1, 2), (-1, 1, 2)]
+    faces = [(0, 1, 2, 3), (4, 7, 6, 5), (3, 2, 6, 7), (0, 3, 7, 4), (1, 5, 6, 2), (0, 4, 5, 1)]
+    box = mesh_object("Box", v, faces)
+    for m in (white, red, green):
+        box.data.materials.append(m)
+    box.data.polygons.foreach_set("material_index", [0, 0, 0, 1, 2, 0])
+    add_light('AREA', (0, 0, 1.98), energy=40.0, size=0.6)
+    add_camera((0, -0.95, 1.0), (0, 1, 1.0), lens=16.0)
+    return scene
+
+
+def smooth_object_on_plane(width=64, height=64):
+    """A subdivided, smooth-shaded cube (a rounded blob) on a plane, under a sun and a point light."""
+    scene = empty_scene(width, height)
+    v, f = quad(8.0)
+    mesh_object("Plane", v, f, material("Floor", (0.7, 0.7, 0.7)))
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=(0, 0, 0.6))
+    blob = bpy.context.object
+    blob.modifiers.new("Subdivision", 'SUBSURF').levels = 2
+    blob.data.shade_smooth()
+    blob.data.materials.append(material("Blob", (0.8, 0.3, 0.2)))
+    add_light('SUN', (0, 0, 5), rotation=(math.radians(35), 0, math.radians(30)), energy=2.0,
+              angle=math.radians(5))
+    add_light('POINT', (1.5, -1.5, 2.0), energy=300.0, shadow_soft_size=0.1)
+    add_camera((2.2, -2.8, 2.0), (0, 0, 0.4), lens=40.0)
+    return scene
+
+
+def instances(width=64, height=64):
+    """One mesh used by several linked duplicates and by a collection instance; an object hidden from the
+    camera and one hidden from renders."""
+    scene = empty_scene(width, height)
+    v, f = quad(10.0)
+    mesh_object("Floor", v, f, material("Floor", (0.6, 0.6, 0.6)))
+    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=2, radius=0.4, location=(0, 0, 0.4))
+    ball = bpy.context.object
+    ball.data.materials.append(material("Ball", (0.2, 0.4, 0.8)))
+    coll = bpy.data.collections.new("Balls")
+    scene.collection.children.link(coll)
+    for i, x in enumerate((-1.2, 1.2)):
+        dup = ball.copy()  # linked duplicate: shares ball.data
+        dup.location = (x, 0.0, 0.4)
+        coll.objects.link(dup)
+    empty = bpy.data.objects.new("BallsInstance", None)
+    empty.instance_type = 'COLLECTION'
+    empty.instance_collection = coll
+    empty.location = (0, 1.5, 0)
+    scene.collection.objects.link(empty)
+    hidden = ball.copy()
+    hidden.location = (0, -1.2, 0.4)
+    # Cycles would still render its shadow and bounce light; CLRT has no per-ray visibility yet and skips
+    # objects hidden from the camera, so hide it from every ray for the comparison.
+    for ray in ('camera', 'diffuse', 'glossy', 'transmission', 'volume_scatter', 'shadow'):
+        setattr(hidden, f'visible_{ray}', False)
+    scene.collection.objects.link(hidden)
+    unrendered = ball.copy()
+    unrendered.location = (0, -1.0, 1.5)
+    unrendered.hide_render = True
+    scene.collection.objects.link(unrendered)
+    add_light('SUN', (0, 0, 5), rotation=(math.radians(20), math.radians(10), 0), energy=3.0)
+    add_camera((0, -5, 3.5), (0, 0.5, 0.3), lens=35.0)
+    return scene
+
+
+# --- rendering -------------------------------------------------------------------------------------------------
+def configure(scene, engine, samples, seed=0, bounces=4):
+    scene.render.engine = engine
+    if engine == 'CYCLES':
+        c = scene.cycles
+        c.samples = samples
+        c.seed = seed
+        c.max_bounces = c.diffuse_bounces = bounces
+        c.glossy_bounces = c.transmission_bounces = c.transparent_max_bounces = bounces
+    else:
+        s = scene.clrt
+        s.samples = samples
+        s.seed = seed
+        s.max_bounces = bounces
+
+
+def render(scene, engine, samples, seed=0, bounces=4, path=None):
+    """{pass name: (H, W, C) float32, row 0 at the top} of one still render."""
+    configure(scene, engine, samples, seed, bounces)
+    tmp = None
+    if path is None:
+        tmp = tempfile.mkdtemp(prefix="clrt_test_")
+        path = os.path.join(tmp, f"{engine.lower()}.exr")
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    return read_exr(path)
+
+
+def read_exr(path):
+    """Passes of a Blender multilayer EXR, keyed by pass name."""
+    import OpenImageIO as oiio
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        raise OSError(f"cannot read {path}: {oiio.geterror()}")
+    passes = {}
+    try:
+        index = 0
+        while inp.seek_subimage(index, 0):
+            spec = inp.spec()
+            pixels = inp.read_image(index, 0, 0, spec.nchannels, oiio.FLOAT)
+            names = list(spec.channelnames)
+            by_pass = {}
+            for c, full in enumerate(names):
+                parts = full.split(".")
+                by_pass.setdefault(".".join(parts[1:-1]) if len(parts) > 2 else parts[0], []).append(c)
+            for name, chans in by_pass.items():
+                passes[name] = np.asarray(pixels[..., chans], np.float32)
+            index += 1
+    finally:
+        inp.close()
+    return passes
