@@ -43,14 +43,6 @@ def device_spec(context=None):
     return None if choice in ("", "AUTO") else choice
 
 
-def exit_on_error():
-    """Whether a failed render ends the process with exit code 1. Blender's `-b ... -f 1` exits 0 after an engine
-    reports an error, yet a render farm must see the failed frame, so a real Blender binary in background mode
-    exits 1 (after the report is printed) unless CLRT_EXIT_ON_ERROR=0. bpy imported as a Python module (tests)
-    has no binary path and keeps running."""
-    return bool(bpy.app.background and bpy.app.binary_path and os.environ.get("CLRT_EXIT_ON_ERROR", "1") != "0")
-
-
 def render_settings(scene, width, height, region):
     s = scene.clrt
     r = scene.render
@@ -87,11 +79,10 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             self._fail(f"CLRT failed: {type(exc).__name__}: {exc}")
 
     def _fail(self, message):
+        # An ERROR report ends the render; a command-line render (`blender -b ... -f 1`) then writes no image
+        # and exits with code 1 (checked by tests/cli), so a farm sees the failed frame.
         self.report({'ERROR'}, message)
         print(f"CLRT error: {message}", file=sys.stderr, flush=True)
-        if exit_on_error():
-            sys.stdout.flush()
-            os._exit(1)
 
     def _render(self, depsgraph):
         scene = depsgraph.scene

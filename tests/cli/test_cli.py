@@ -1,0 +1,111 @@
+"""The extension zip installed into a real Blender (Debian's 4.3) and used from the command line."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.blender import compare
+
+pytestmark = pytest.mark.cli
+ROOT = Path(__file__).resolve().parents[2]
+SIZE = ("64", "48")
+SAMPLES = 64
+
+
+def read_image(path):
+    import OpenImageIO as oiio
+    buf = oiio.ImageBuf(str(path))
+    pixels = buf.get_pixels(oiio.FLOAT)
+    assert pixels is not None and pixels.size, f"cannot read {path}: {buf.geterror()}"
+    return {"Combined": np.asarray(pixels, np.float32)}
+
+
+def make_scene(installed, path, *flags):
+    installed.run("-b", "--factory-startup", "--python-exit-code", "1", "--python",
+                  ROOT / "scripts" / "make_demo_blend.py", "--", path, "--size", *SIZE, *flags)
+    return path
+
+
+SETUP = """
+import bpy
+s = bpy.context.scene
+s.world.node_tree.nodes['Background'].inputs['Strength'].default_value = 0.0  # CLRT doesn't sample the world yet
+s.render.image_settings.file_format = 'OPEN_EXR'
+s.render.image_settings.color_depth = '32'
+s.cycles.samples = {samples}; s.cycles.seed = {seed}; s.cycles.use_denoising = False
+s.cycles.max_bounces = s.cycles.diffuse_bounces = 4
+s.cycles.sample_clamp_indirect = 0.0; s.cycles.light_sampling_threshold = 0.0
+s.cycles.use_adaptive_sampling = False; s.cycles.device = 'CPU'
+s.clrt.samples = {samples}; s.clrt.seed = {seed}; s.clrt.max_bounces = 4
+bpy.ops.wm.save_as_mainfile(filepath=r'{out}')
+"""
+
+
+def configured(installed, blend, tmp_path, seed):
+    out = tmp_path / f"{blend.stem}_seed{seed}.blend"
+    installed.script(blend, SETUP.format(samples=SAMPLES, seed=seed, out=out))
+    return out
+
+
+def render(installed, blend, engine, out_dir, *frames, extra=(), env=None, check=True):
+    pattern = out_dir / f"{engine.lower()}_####"
+    args = ["-b", blend, "-E", engine, "-o", pattern, *frames, *extra]
+    return installed.run(*args, env=env, check=check)
+
+
+def test_extension_installs_and_renders_a_frame_like_cycles(installed, tmp_path):
+    blend = make_scene(installed, tmp_path / "room.blend")
+    images = {}
+    for seed in (1, 2):
+        conf = configured(installed, blend, tmp_path, seed)
+        for engine in ("CLRT", "CYCLES"):
+            out_dir = tmp_path / f"{engine}_{seed}"
+            _, log = render(installed, conf, engine, out_dir, "-f", "1")
+            files = sorted(out_dir.glob("*.exr"))
+            assert [f.name for f in files] == [f"{engine.lower()}_0001.exr"], log[-2000:]
+            images[engine, seed] = read_image(files[0])
+            if engine == "CLRT":  # the bundled pyopencl found the chroot's PoCL through its ICD loader
+                assert f"CLRT: {SAMPLES} samples of {SIZE[0]}x{SIZE[1]} on " in log, log[-2000:]
+    compare.compare(images["CLRT", 1], images["CLRT", 2], images["CYCLES", 1], images["CYCLES", 2],
+                    "CLI frame (Blender 4.3, PoCL)")
+
+
+def test_animation_writes_three_different_correct_frames(installed, tmp_path):
+    blend = make_scene(installed, tmp_path / "anim.blend", "--animated")
+    frames = {}
+    for seed in (1, 2):
+        conf = configured(installed, blend, tmp_path, seed)
+        for engine in ("CLRT", "CYCLES"):
+            out_dir = tmp_path / f"{engine}_{seed}"
+            _, log = render(installed, conf, engine, out_dir, "-a")
+            files = sorted(out_dir.glob("*.exr"))
+            assert [f.name for f in files] == [f"{engine.lower()}_{i:04d}.exr" for i in (1, 2, 3)], log[-2000:]
+            frames[engine, seed] = [read_image(f) for f in files]
+    clrt = frames["CLRT", 1]
+    for i in range(3):
+        compare.compare(clrt[i], frames["CLRT", 2][i], frames["CYCLES", 1][i], frames["CYCLES", 2][i],
+                        f"CLI animation frame {i + 1}")
+    noise = np.abs(clrt[0]["Combined"] - frames["CLRT", 2][0]["Combined"]).mean()
+    for a, b in ((0, 1), (1, 2), (0, 2)):
+        change = np.abs(clrt[a]["Combined"] - clrt[b]["Combined"]).mean()
+        assert change > 3 * noise, f"frames {a + 1} and {b + 1} barely differ ({change} vs noise {noise})"
+
+
+def test_failing_render_exits_nonzero_with_the_error_in_the_log(installed, tmp_path):
+    blend = make_scene(installed, tmp_path / "room.blend")
+    rc, log = render(installed, blend, "CLRT", tmp_path / "out", "-f", "1", env={"CLRT_DEVICE": "no-such-device"},
+                     check=False)
+    assert rc != 0, log[-3000:]
+    assert "No OpenCL device matches 'no-such-device'" in log, log[-3000:]
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir()), "a failed frame wrote a file"
+
+
+def test_device_from_the_command_line(installed, tmp_path):
+    blend = make_scene(installed, tmp_path / "room.blend")
+    rc, log = render(installed, blend, "CLRT", tmp_path / "bad", "-f", "1", extra=("--", "--clrt-device", "nope"),
+                     check=False)
+    assert rc != 0 and "No OpenCL device matches 'nope'" in log, log[-3000:]
+    _, log = render(installed, blend, "CLRT", tmp_path / "good", "-f", "1", extra=("--", "--clrt-device", "0"))
+    assert len(list((tmp_path / "good").glob("*.png"))) == 1, log[-2000:]
