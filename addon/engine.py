@@ -59,6 +59,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     bl_use_preview = False
     bl_use_shading_nodes_custom = False  # Blender's own material, world and light node panels show
     bl_use_postprocess = True
+    last_export = None  # (SceneArrays, ExportStats) of the latest render, for tests and debugging
 
     def update_render_passes(self, scene=None, renderlayer=None):
         self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", 'COLOR')
@@ -97,6 +98,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         self.update_stats("", "Exporting scene")
         start = time.perf_counter()
         arrays, stats = export.export_scene(depsgraph, self.camera_override)
+        CLRTRenderEngine.last_export = (arrays, stats)
         for message in stats.warnings:
             self.report({'WARNING'}, message)
         if self.test_break():

@@ -2,8 +2,10 @@
 
 import numpy as np
 
-# Object types whose evaluated geometry is a mesh (or converts to one through to_mesh()).
-GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "FONT", "META"}
+# Object types whose geometry CLRT reads. Curves, surfaces and text evaluate (since Blender 3.0) to a geometry set
+# whose mesh the depsgraph lists as a separate instance of type MESH, so those objects themselves are skipped;
+# metaballs are converted with to_mesh().
+GEOMETRY_TYPES = {"MESH", "META"}
 
 
 class LocalMesh:

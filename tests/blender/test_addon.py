@@ -1,0 +1,169 @@
+"""Registration, export details, settings and failure handling of the add-on inside bpy."""
+
+import math
+import os
+import time
+
+import numpy as np
+import pytest
+
+from . import compare, scenes
+
+pytestmark = pytest.mark.blender
+
+
+def _engines(bpy):
+    """Render engines the scene accepts (RNA lists only the built-in ones without a context)."""
+    try:
+        bpy.context.scene.render.engine = "CLRT"
+    except TypeError:
+        return set()
+    return {"CLRT"}
+
+
+def test_register_unregister_repeatedly(bpy_clrt):
+    import addon
+    from addon.ui import panels
+    bpy = bpy_clrt
+    stock = [getattr(bpy.types, n) for n in panels.STOCK_PANELS if hasattr(bpy.types, n)]
+    assert stock and all("CLRT" in p.COMPAT_ENGINES for p in stock)
+    for _ in range(3):
+        addon.unregister()
+        assert not hasattr(bpy.types.Scene, "clrt")
+        assert all("CLRT" not in p.COMPAT_ENGINES for p in stock)
+        assert "CLRT" not in _engines(bpy)
+        addon.register()
+    assert "CLRT" in _engines(bpy)
+    assert hasattr(bpy.types.Scene, "clrt") and all("CLRT" in p.COMPAT_ENGINES for p in stock)
+    from addon.engine import CLRTRenderEngine
+    assert CLRTRenderEngine.bl_use_shading_nodes_custom is False
+
+
+def _export(bpy):
+    """Export through a real (render-mode) CLRT render of one tiny sample, returning what the engine exported."""
+    from addon.engine import CLRTRenderEngine
+    scene = bpy.context.scene
+    scenes.configure(scene, "CLRT", 1, bounces=0)
+    scene.render.resolution_x = scene.render.resolution_y = 8
+    bpy.ops.render.render()
+    return CLRTRenderEngine.last_export
+
+
+def test_instances_share_one_mesh_read_and_hidden_objects_are_skipped(fresh, bpy_clrt):
+    scenes.instances()
+    arrays, stats = _export(bpy_clrt)
+    # floor + ball + 2 linked duplicates + 2 collection-instanced duplicates; the camera-hidden and render-hidden
+    # balls are not exported; the ball mesh is read once.
+    assert stats.objects == 6, stats
+    assert stats.meshes_read == 2, stats
+    ball_tris = len(bpy_clrt.data.objects["Icosphere"].data.loop_triangles)
+    assert arrays.triangle_count == 2 + 5 * ball_tris
+
+
+def test_modifiers_curves_text_and_normals(fresh, bpy_clrt):
+    bpy = bpy_clrt
+    bpy.ops.mesh.primitive_cube_add(size=1.0)
+    cube = bpy.context.object
+    cube.modifiers.new("Subdivision", 'SUBSURF').levels = 1
+    bpy.ops.curve.primitive_bezier_circle_add(radius=1.0, location=(3, 0, 0))
+    bpy.context.object.data.bevel_depth = 0.1
+    bpy.ops.object.text_add(location=(-3, 0, 0))
+    scenes.add_camera((0, -8, 0), (0, 0, 0))
+    arrays, stats = _export(bpy)
+    assert stats.objects == 3 and stats.meshes_read == 3
+    assert arrays.triangle_count > 12 * 4  # the subdivided cube alone has 48 triangles
+    n = arrays.normals
+    assert np.allclose(np.linalg.norm(n, axis=2), 1.0, atol=1e-4)
+    # Flat shading: every corner of a cube triangle carries the face normal.
+    cube_tris = 48
+    flat = arrays.normals[:cube_tris]
+    assert np.allclose(flat[:, 0], flat[:, 1], atol=1e-5)
+    bpy.context.view_layer.objects.active = cube
+    cube.data.shade_smooth()
+    arrays, _ = _export(bpy)
+    smooth = arrays.normals[:cube_tris]
+    assert not np.allclose(smooth[:, 0], smooth[:, 1], atol=1e-3)
+
+
+def test_materials_and_slots(fresh, bpy_clrt):
+    bpy = bpy_clrt
+    v, f = scenes.quad(1.0)
+    obj = scenes.mesh_object("Q", v + [(x + 2, y, z) for x, y, z in v], f + [(4, 5, 6, 7)])
+    obj.data.materials.append(scenes.material("A", (0.1, 0.2, 0.3), kind="PRINCIPLED", emission=2.0))
+    obj.data.materials.append(scenes.material("B", (0.5, 0.6, 0.7), kind="EMISSION", emission=3.0))
+    obj.data.polygons.foreach_set("material_index", [1, 0])
+    scenes.add_camera((0, -5, 0), (0, 0, 0))
+    arrays, stats = _export(bpy)
+    ids = arrays.material_ids
+    np.testing.assert_allclose(arrays.material_albedo[ids[0]], 0)  # emission-only material
+    np.testing.assert_allclose(arrays.material_emission[ids[0]], [1.5, 1.8, 2.1], rtol=1e-6)
+    np.testing.assert_allclose(arrays.material_albedo[ids[2]], [0.1, 0.2, 0.3], rtol=1e-6)
+    np.testing.assert_allclose(arrays.material_emission[ids[2]], [0.2, 0.4, 0.6], rtol=1e-6)
+    mix = bpy.data.materials.new("Mix")
+    mix.use_nodes = True
+    nodes = mix.node_tree.nodes
+    out = next(n for n in nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+    glossy = nodes.new("ShaderNodeBsdfGlossy")
+    mix.node_tree.links.new(glossy.outputs[0], out.inputs["Surface"])
+    obj.data.materials[0] = mix
+    _, stats = _export(bpy)
+    assert any("Mix" in w and "not supported" in w for w in stats.warnings), stats.warnings
+
+
+def test_lights_match_cycles(fresh):
+    """Spot (with blend), disk and rectangle area lights over a plane: CLRT's units against Cycles'."""
+    scene = scenes.empty_scene(48, 48)
+    v, f = scenes.quad(6.0)
+    scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.8, 0.8, 0.8)))
+    scenes.add_light('SPOT', (-1.2, 0, 2.0), energy=400.0, spot_size=math.radians(50), spot_blend=0.3,
+                     shadow_soft_size=0.0)
+    scenes.add_light('AREA', (1.2, 1.0, 1.0), energy=30.0, shape='DISK', size=0.5)
+    scenes.add_light('AREA', (1.0, -1.2, 1.5), rotation=(math.radians(20), 0, 0), energy=40.0,
+                     shape='RECTANGLE', size=0.8, size_y=0.3)
+    scenes.add_camera((0, 0, 6), (0, 0, 0), lens=30.0)
+    renders = [scenes.render(scene, e, 64, seed, bounces=0) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    compare.compare(*renders, "spot + disk + rectangle area lights")
+
+
+def test_camera_ortho_shift_dof_border(fresh):
+    scene = scenes.smooth_object_on_plane(64, 48)
+    cam = scene.camera.data
+    cam.dof.use_dof = True
+    cam.dof.aperture_fstop = 0.8
+    cam.dof.focus_object = scene.objects["Cube"]
+    cam.shift_x = 0.1
+    cam.sensor_fit = 'VERTICAL'
+    # (pixel aspect != 1 is exported, but Blender 5.0 fails to write it into a multilayer EXR, so not compared)
+    renders = [scenes.render(scene, e, 64, seed, bounces=1) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    compare.compare(*renders, "perspective, shift, vertical fit, DOF")
+    cam.type = 'ORTHO'
+    cam.ortho_scale = 3.0
+    cam.dof.use_dof = False
+    scene.render.use_border = True
+    scene.render.border_min_x, scene.render.border_max_x = 0.2, 0.8
+    scene.render.border_min_y, scene.render.border_max_y = 0.1, 0.7
+    scene.render.use_crop_to_border = False
+    renders = [scenes.render(scene, e, 32, seed, bounces=1) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    compare.compare(*renders, "orthographic with a render border")
+    clrt_depth, cycles_depth = renders[0]["Depth"], renders[2]["Depth"]
+    inside = (cycles_depth[..., 0] < 1e9) & (clrt_depth[..., 0] < 1e9)
+    assert inside.any() and not inside[:4].any()  # the border leaves the top rows empty in both
+
+
+def test_failure_is_reported_without_crashing(fresh, bpy_clrt, monkeypatch):
+    scene = scenes.box_with_area_light(16, 16)
+    scenes.configure(scene, "CLRT", 1)
+    monkeypatch.setenv("CLRT_DEVICE", "no-such-device")
+    with pytest.raises(RuntimeError, match="No OpenCL device matches"):
+        bpy_clrt.ops.render.render()
+    monkeypatch.delenv("CLRT_DEVICE")
+    bpy_clrt.ops.render.render()  # and the next render works
+
+
+def test_time_limit_stops_after_a_sample(fresh, bpy_clrt):
+    scene = scenes.box_with_area_light(32, 32)
+    scenes.configure(scene, "CLRT", 100000)
+    scene.clrt.time_limit = 0.5
+    start = time.perf_counter()
+    bpy_clrt.ops.render.render()
+    assert time.perf_counter() - start < 20
