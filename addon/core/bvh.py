@@ -10,6 +10,8 @@ Output layout (see kernels/types.h): flat node records holding both children's b
 is a node index, or, with LEAF_FLAG set, `first << 3 | (count - 1)` into the BVH's triangle order.
 """
 
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +55,7 @@ def _half_area(lo, hi):
 
 
 def _half_area_rows(lo, hi):
-    """_half_area for boxes stored as (3, E) rows."""
+    """_half_area for boxes stored with the axis first: (3, ...) arrays."""
     dx, dy, dz = hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]
     return dx * dy + dy * dz + dz * dx
 
@@ -79,8 +81,11 @@ class _NodeStore:
 
 
 def build_bvh(triangles, progress=None):
-    """Build a BVH over (N, 3, 3) float32 triangles. `progress(level, active_triangles)` is called per level and
-    may raise to cancel the build."""
+    """Build a BVH over (N, 3, 3) float32 triangles.
+
+    The root is split first; its two subtrees are then built in two threads (numpy releases the GIL inside its
+    loops, so they run on two cores) and joined under the root. `progress(level, active_triangles)` is called
+    once per level of each subtree, from those threads, and may raise to cancel the build."""
     tris = np.ascontiguousarray(triangles, dtype=np.float32)
     if tris.ndim != 3 or tris.shape[1:] != (3, 3):
         raise ValueError(f"triangles must have shape (N, 3, 3), not {tris.shape}")
@@ -91,61 +96,139 @@ def build_bvh(triangles, progress=None):
 
     box_lo = tris.min(axis=1).T.copy()  # (3, N), structure of arrays: each row is contiguous for reductions
     box_hi = tris.max(axis=1).T.copy()
-    store = _NodeStore(max(n, 1))  # a binary tree over n >= 2 leaves' triangles has < n inner nodes
-    order = np.zeros(n, np.int32)
-    root = store.allocate(1)
-    # Until the build fills it, the root's two slots hold leaf (0, 1); an empty scene keeps them (the kernels
-    # test tri_count == 0 before traversing).
-    store.ref[root] = _leaf_ref(np.zeros(2, np.int64), np.ones(2, np.int64))
+    store = _NodeStore(1)
+    # An empty scene keeps leaf (0, 1) in both root slots (the kernels test tri_count == 0 before traversing);
+    # one triangle sits in both slots, so no slot needs an empty box (a slab test cannot reject an inverted one).
+    store.allocate(1)
+    store.ref[0] = _leaf_ref(np.zeros(2, np.int64), np.ones(2, np.int64))
     if n == 0:
-        return _finish(tris, store, order, depth=1, leaves=0, sah=0.0, bounds=np.zeros((2, 3), np.float32))
+        return _finish(tris, store, np.zeros(0, np.int32), depth=1, leaves=0, sah=0.0,
+                       bounds=np.zeros((2, 3), np.float32))
     scene_lo, scene_hi = box_lo.min(axis=1), box_hi.max(axis=1)
+    bounds = np.stack([scene_lo, scene_hi])
     root_area = max(float(_half_area(scene_lo, scene_hi)), 1e-30)
-    if n == 1:  # both root slots hold the one leaf: no empty box (a slab test cannot reject an inverted box)
+    if n == 1:
         store.lo[0], store.hi[0] = scene_lo, scene_hi
-        return _finish(tris, store, order, depth=1, leaves=1, sah=TRAVERSAL_COST + INTERSECTION_COST,
-                       bounds=np.stack([scene_lo, scene_hi]))
+        return _finish(tris, store, np.zeros(1, np.int32), depth=1, leaves=1,
+                       sah=TRAVERSAL_COST + INTERSECTION_COST, bounds=bounds)
 
+    if progress is not None:
+        progress(0, n)
+    _, side = _plan_splits(box_lo, box_hi, np.zeros(n, np.int32), np.zeros(1, np.int64), np.array([n]),
+                           scene_lo[None], scene_hi[None], force=True)
+    halves = [np.flatnonzero(side == k).astype(np.int32) for k in (0, 1)]
+    cancelled = threading.Event()
+
+    def build_half(prim):
+        def level_done(level, active):
+            if cancelled.is_set():
+                raise _Cancelled
+            if progress is not None:
+                try:
+                    progress(level + 1, active)
+                except BaseException:
+                    cancelled.set()
+                    raise
+        return _build_subtree(box_lo[:, prim], box_hi[:, prim], prim, level_done)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futures = [pool.submit(build_half, prim) for prim in halves]
+        try:
+            left, right = [f.result() for f in futures]
+        except _Cancelled:  # the other half raised the user's exception; report that one
+            for f in futures:
+                if f.exception() is not None and not isinstance(f.exception(), _Cancelled):
+                    raise f.exception() from None
+            raise
+
+    # Join: node 0 is the root; the left subtree's nodes follow it, then the right's.
+    n_left = halves[0].size
+    count = 1 + left.store.count + right.store.count
+    joined = _NodeStore(count)
+    joined.allocate(count)
+    for k, (sub, prim) in enumerate(((left, halves[0]), (right, halves[1]))):
+        node_offset = 1 + (0 if k == 0 else left.store.count)
+        first_offset = 0 if k == 0 else n_left
+        joined.lo[0, k], joined.hi[0, k] = box_lo[:, prim].min(axis=1), box_hi[:, prim].max(axis=1)
+        joined.ref[0, k] = _offset_refs(np.array([sub.root_ref], np.uint32), node_offset, first_offset)[0]
+        span = slice(node_offset, node_offset + sub.store.count)
+        joined.lo[span], joined.hi[span] = sub.store.lo[:sub.store.count], sub.store.hi[:sub.store.count]
+        joined.ref[span] = _offset_refs(sub.store.ref[:sub.store.count], node_offset, first_offset)
+    order = np.concatenate([left.order, right.order])
+    sah = (TRAVERSAL_COST * root_area + left.cost + right.cost) / root_area
+    return _finish(tris, joined, order, depth=1 + max(left.depth, right.depth), leaves=left.leaves + right.leaves,
+                   sah=sah, bounds=bounds)
+
+
+class _Cancelled(Exception):
+    """Stops the second half of a build when the first half's progress callback raised."""
+
+
+@dataclass
+class _Subtree:
+    store: _NodeStore  # nodes with local indices; leaf references count triangles from the subtree's first
+    root_ref: int  # node 0, or a leaf when the whole subtree is one leaf
+    order: np.ndarray  # the subtree's triangle ids (as given) in BVH order
+    depth: int  # inner-node levels (0 for a single leaf)
+    leaves: int
+    cost: float  # SAH sum, not yet divided by the root's area
+
+
+def _offset_refs(refs, node_offset, first_offset):
+    """Move references into a joined tree: node indices by node_offset, leaf ranges by first_offset."""
+    refs = refs.astype(np.uint32)
+    leaf = (refs & np.uint32(gt.LEAF_FLAG)) != 0
+    return np.where(leaf, refs + np.uint32(first_offset << gt.LEAF_COUNT_BITS), refs + np.uint32(node_offset))
+
+
+def _build_subtree(box_lo, box_hi, prim, level_done):
+    """Build a tree over one set of triangles (boxes as (3, T) rows, ids `prim`), a level at a time."""
+    n = prim.size
+    store = _NodeStore(max(n, 1))  # a binary tree whose leaves hold >= 1 triangle has < n inner nodes
+    order = np.zeros(n, np.int32)
+    root_ref = None
     # The working set: triangles of the segments still to be processed, contiguous per segment.
-    prim = np.arange(n, dtype=np.int32)
     seg_start = np.zeros(1, np.int64)  # start of each segment in the working arrays
     seg_count = np.array([n], np.int64)
-    seg_global = np.zeros(1, np.int64)  # where its triangles go in the final order
+    seg_global = np.zeros(1, np.int64)  # where its triangles go in the subtree's order
     seg_parent = np.array([-1], np.int64)  # node and side whose reference this segment fills (-1: the root)
     seg_side = np.zeros(1, np.int64)
-    seg_lo, seg_hi = scene_lo[None, :], scene_hi[None, :]
-    sah = 0.0
+    seg_lo, seg_hi = _segment_boxes(box_lo, box_hi, seg_start)
+    cost = 0.0
     leaves = 0
     level = 0
     while seg_count.size:
-        if progress is not None:
-            progress(level, int(seg_count.sum()))
+        level_done(level, int(seg_count.sum()))
         nseg = seg_count.size
         sid = np.repeat(np.arange(nseg, dtype=np.int32), seg_count)
-        plan = _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, force=(level == 0))
-        split, side = plan
+        split, side = _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, force=False)
         is_leaf = ~split
 
         # Leaves: write their references and their triangles' final positions.
         if is_leaf.any():
             leaf_seg = np.flatnonzero(is_leaf)
             refs = _leaf_ref(seg_global[leaf_seg], seg_count[leaf_seg])
-            store.ref[seg_parent[leaf_seg], seg_side[leaf_seg]] = refs
+            if level == 0:
+                root_ref = int(refs[0])
+            else:
+                store.ref[seg_parent[leaf_seg], seg_side[leaf_seg]] = refs
             in_leaf = is_leaf[sid]
             local = np.arange(sid.size) - seg_start[sid]
             order[(seg_global[sid] + local)[in_leaf]] = prim[in_leaf]
             areas = _half_area(seg_lo[leaf_seg], seg_hi[leaf_seg])
-            sah += float((areas * seg_count[leaf_seg]).sum()) * INTERSECTION_COST / root_area
+            cost += float((areas * seg_count[leaf_seg]).sum()) * INTERSECTION_COST
             leaves += leaf_seg.size
 
         split_seg = np.flatnonzero(split)
         if split_seg.size == 0:
             break
         # Inner nodes: allocate, link from the parent, store both child boxes.
-        node = root if level == 0 else store.allocate(split_seg.size)
-        linked = seg_parent[split_seg] >= 0
-        store.ref[seg_parent[split_seg][linked], seg_side[split_seg][linked]] = node[linked].astype(np.uint32)
-        sah += float(_half_area(seg_lo[split_seg], seg_hi[split_seg]).sum()) * TRAVERSAL_COST / root_area
+        node = store.allocate(split_seg.size)
+        if level == 0:
+            root_ref = int(node[0])
+        else:
+            store.ref[seg_parent[split_seg], seg_side[split_seg]] = node.astype(np.uint32)
+        cost += float(_half_area(seg_lo[split_seg], seg_hi[split_seg]).sum()) * TRAVERSAL_COST
 
         # Partition the triangles of split segments into their two children, keeping each side's order.
         keep = split[sid]
@@ -174,25 +257,11 @@ def build_bvh(triangles, progress=None):
         store.lo[node] = seg_lo.reshape(-1, 2, 3)
         store.hi[node] = seg_hi.reshape(-1, 2, 3)
         level += 1
-    return _finish(tris, store, order, depth=level, leaves=leaves, sah=sah, bounds=np.stack([scene_lo, scene_hi]))
-
-
-def _segmented_accumulate(values, rank, big, op):
-    """Running min/max of `values` (..., E) restarting at each new `rank` (non-decreasing along the last axis).
-
-    Shifting each run by rank * big (in float64) makes earlier runs lose every comparison, so one plain
-    accumulate does all runs at once; the shift is undone afterwards. Exact enough for SAH costs, not for boxes.
-    """
-    sign = -1.0 if op is np.minimum else 1.0
-    shift = sign * big * rank
-    return op.accumulate(values.astype(np.float64) + shift, axis=-1) - shift
+    return _Subtree(store=store, root_ref=root_ref, order=order, depth=level, leaves=leaves, cost=cost)
 
 
 def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, force):
-    """For every segment of a level: split it or not, and each triangle's side (0 left, 1 right).
-
-    Segments get min(BIN_COUNT, size) bins, so the bin arrays never outgrow the triangle arrays.
-    """
+    """For every segment of a level: split it or not, and each triangle's side (0 left, 1 right)."""
     nseg = seg_count.size
     cen = 0.5 * (box_lo + box_hi)  # (3, T)
     cmin = np.stack([np.minimum.reduceat(cen[k], seg_start) for k in range(3)], axis=1)  # (S, 3)
@@ -201,44 +270,44 @@ def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, forc
     axis = np.argmax(extent, axis=1)
     ext = extent[np.arange(nseg), axis]
     origin = cmin[np.arange(nseg), axis]
-    nbins = np.minimum(seg_count, BIN_COUNT).astype(np.int32)
-    bin_first = (np.cumsum(nbins) - nbins).astype(np.int32)
+    # One bin count for the level, at most the largest segment's size: deep levels, where every segment is
+    # small, then sweep few bins. Bin arrays are bin-major (3, bins, segments), so every sweep step is one
+    # contiguous vector operation over all segments of the level.
+    nbins = int(min(BIN_COUNT, seg_count.max()))
     scale = np.where(ext > 0, nbins / np.where(ext > 0, ext, 1), 0).astype(np.float32)
     axis_t = axis[sid]
     along = np.where(axis_t == 0, cen[0], np.where(axis_t == 1, cen[1], cen[2]))
     along -= origin[sid]
     along *= scale[sid]
     bins = along.astype(np.int32)
-    np.minimum(bins, nbins[sid] - 1, out=bins)  # the far end lands on nbins exactly
-    key = bin_first[sid] + bins
+    np.minimum(bins, nbins - 1, out=bins)  # the far end lands on nbins exactly
+    key = bins * nseg + sid
 
-    total = int(nbins.sum())
-    counts = np.bincount(key, minlength=total)
-    bin_lo = np.full((3, total), np.inf, np.float32)
-    bin_hi = np.full((3, total), -np.inf, np.float32)
+    counts = np.bincount(key, minlength=nbins * nseg).reshape(nbins, nseg)
+    bin_lo = np.full((3, nbins * nseg), np.inf, np.float32)
+    bin_hi = np.full((3, nbins * nseg), -np.inf, np.float32)
     for k in range(3):
         np.minimum.at(bin_lo[k], key, box_lo[k])
         np.maximum.at(bin_hi[k], key, box_hi[k])
+    bin_lo = bin_lo.reshape(3, nbins, nseg)
+    bin_hi = bin_hi.reshape(3, nbins, nseg)
 
-    # Sweep each segment's bins from both ends; candidate j splits after bin j (a segment's last bin is none).
-    bin_seg = np.repeat(np.arange(nseg), nbins)
-    big = 2.0 * float(max(np.abs(seg_lo).max(), np.abs(seg_hi).max())) + 1.0
-    left_lo = _segmented_accumulate(bin_lo, bin_seg, big, np.minimum)[:, :-1]
-    left_hi = _segmented_accumulate(bin_hi, bin_seg, big, np.maximum)[:, :-1]
-    right_lo = _segmented_accumulate(bin_lo[:, ::-1], -bin_seg[::-1], big, np.minimum)[:, -2::-1]
-    right_hi = _segmented_accumulate(bin_hi[:, ::-1], -bin_seg[::-1], big, np.maximum)[:, -2::-1]
-    running = np.cumsum(counts)
-    left_n = (running - np.repeat(running[bin_first] - counts[bin_first], nbins))[:-1]
-    right_n = seg_count[bin_seg[:-1]] - left_n
-    valid = (left_n > 0) & (right_n > 0) & (bin_seg[:-1] == bin_seg[1:])
-    with np.errstate(invalid="ignore"):  # empty prefixes give inf - inf; they are masked out by `valid`
-        cost = _half_area_rows(left_lo, left_hi) * left_n + _half_area_rows(right_lo, right_hi) * right_n
-    cost = np.append(np.where(valid, cost, np.inf), np.inf)
-    best_cost = np.minimum.reduceat(cost, bin_first)
-    best = np.full(nseg, total, np.int64)
-    at_best = np.flatnonzero(cost == best_cost[bin_seg])
-    np.minimum.at(best, bin_seg[at_best], at_best)
-    best_bin = (best - bin_first).astype(np.int32)  # split after this bin of the segment
+    # Sweep the bins from both ends: candidate j splits after bin j.
+    if nbins >= 2:
+        left_lo = np.minimum.accumulate(bin_lo, axis=1)[:, :-1]
+        left_hi = np.maximum.accumulate(bin_hi, axis=1)[:, :-1]
+        right_lo = np.minimum.accumulate(bin_lo[:, ::-1], axis=1)[:, -2::-1]
+        right_hi = np.maximum.accumulate(bin_hi[:, ::-1], axis=1)[:, -2::-1]
+        left_n = np.cumsum(counts, axis=0)[:-1]
+        right_n = seg_count[None, :] - left_n
+        with np.errstate(invalid="ignore", over="ignore"):  # empty sides give inf - inf: masked out below
+            cost = _half_area_rows(left_lo, left_hi) * left_n + _half_area_rows(right_lo, right_hi) * right_n
+        cost = np.where((left_n > 0) & (right_n > 0), cost, np.inf)
+        best_bin = np.argmin(cost, axis=0).astype(np.int32)  # split after this bin
+        best_cost = cost[best_bin, np.arange(nseg)]
+    else:
+        best_bin = np.zeros(nseg, np.int32)
+        best_cost = np.full(nseg, np.inf)
 
     parent_area = np.maximum(_half_area(seg_lo, seg_hi), 1e-30)
     split_cost = TRAVERSAL_COST + INTERSECTION_COST * best_cost / parent_area
