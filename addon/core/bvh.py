@@ -342,17 +342,21 @@ def _finish(tris, store, order, depth, leaves, sah, bounds):
     bits[:, 3], bits[:, 11] = store.ref[:m, 0], store.ref[:m, 1]
     nodes = raw.view(gt.BVH_NODE).reshape(m)
 
-    ordered = tris[order]
+    ordered = np.take(tris, order, axis=0)
     packed = np.zeros((order.size, 16), np.float32)
     packed[:, 0:3] = ordered[:, 0]
-    packed[:, 4:7] = ordered[:, 1] - ordered[:, 0]
-    packed[:, 8:11] = ordered[:, 2] - ordered[:, 0]
+    e1 = ordered[:, 1] - ordered[:, 0]
+    e2 = ordered[:, 2] - ordered[:, 0]
+    packed[:, 4:7], packed[:, 8:11] = e1, e2
     packed.view(np.int32)[:, 3] = order
-    v = ordered.astype(np.float64)
-    normal = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
-    length = np.linalg.norm(normal, axis=1, keepdims=True)
-    normal = np.where(length > 0, normal / np.where(length > 0, length, 1), 0.0)
+    # The plane in double precision from the exact float32 vertices (float32 edges lose digits on slivers).
+    a = ordered[:, 1].astype(np.float64) - ordered[:, 0]
+    b = ordered[:, 2].astype(np.float64) - ordered[:, 0]
+    normal = np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                       a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+    length = np.sqrt(np.einsum("ij,ij->i", normal, normal))[:, None]
+    normal /= np.where(length > 0, length, np.inf)  # degenerate triangles get a zero normal: never hit
     packed[:, 12:15] = normal
-    packed[:, 15] = np.einsum("ij,ij->i", normal, v[:, 0])
+    packed[:, 15] = np.einsum("ij,ij->i", normal, ordered[:, 0].astype(np.float64))
     return BVH(nodes=nodes, triangles=packed.view(gt.PACKED_TRIANGLE).reshape(order.size), triangle_order=order,
                depth=int(depth), leaf_count=int(leaves), sah_cost=float(sah), bounds=bounds.astype(np.float32))

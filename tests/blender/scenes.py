@@ -231,8 +231,8 @@ def read_exr(path):
             names = list(spec.channelnames)
             by_pass = {}
             for c, full in enumerate(names):
-                parts = full.split(".")
-                by_pass.setdefault(".".join(parts[1:-1]) if len(parts) > 2 else parts[0], []).append(c)
+                parts = full.split(".")  # "ViewLayer.Depth.Z"; a single-layer EXR has bare "R", "G", ...
+                by_pass.setdefault(".".join(parts[1:-1]) if len(parts) > 2 else "Combined", []).append(c)
             for name, chans in by_pass.items():
                 passes[name] = np.asarray(pixels[..., chans], np.float32)
             index += 1

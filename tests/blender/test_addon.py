@@ -150,6 +150,58 @@ def test_camera_ortho_shift_dof_border(fresh):
     assert inside.any() and not inside[:4].any()  # the border leaves the top rows empty in both
 
 
+def test_pixel_aspect_matches_cycles(fresh):
+    """Pixel aspect != 1 (a single-layer EXR: Blender 5.0 cannot write it into a multilayer one)."""
+    scene = scenes.smooth_object_on_plane(48, 48)
+    scene.render.pixel_aspect_x = 1.5
+    scene.render.image_settings.file_format = 'OPEN_EXR'
+    renders = [scenes.render(scene, e, 32, seed, bounces=1) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    compare.compare(*renders, "pixel aspect 1.5")
+
+
+def test_geometry_nodes_instances_read_their_mesh_once(fresh, bpy_clrt):
+    bpy = bpy_clrt
+    v, f = scenes.quad(1.0)
+    host = scenes.mesh_object("Host", v, f)
+    tree = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
+    tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    nodes = tree.nodes
+    grid = nodes.new("GeometryNodeMeshGrid")
+    grid.inputs["Vertices X"].default_value = grid.inputs["Vertices Y"].default_value = 3
+    ico = nodes.new("GeometryNodeMeshIcoSphere")
+    ico.inputs["Radius"].default_value = 0.1
+    inst = nodes.new("GeometryNodeInstanceOnPoints")
+    out = nodes.new("NodeGroupOutput")
+    tree.links.new(grid.outputs["Mesh"], inst.inputs["Points"])
+    tree.links.new(ico.outputs["Mesh"], inst.inputs["Instance"])
+    tree.links.new(inst.outputs["Instances"], out.inputs[0])
+    host.modifiers.new("Scatter", 'NODES').node_group = tree
+    scenes.add_camera((0, -5, 2), (0, 0, 0))
+    arrays, stats = _export(bpy)
+    ico_tris = 20
+    assert stats.objects == 9 and stats.meshes_read == 1, stats
+    assert arrays.triangle_count == 9 * ico_tris
+    centres = arrays.triangles.reshape(9, ico_tris * 3, 3).mean(axis=1)
+    assert len({tuple(np.round(c, 3)) for c in centres}) == 9  # each instance at its own point
+
+
+def test_escape_stops_after_the_current_sample_and_keeps_the_image(fresh, bpy_clrt, monkeypatch, tmp_path):
+    from addon.engine import CLRTRenderEngine
+    scene = scenes.box_with_area_light(32, 32)
+    calls = []
+
+    def test_break(self):  # the user presses Esc while the third sample renders
+        calls.append(1)
+        return len(calls) >= 3
+
+    monkeypatch.setattr(CLRTRenderEngine, "test_break", test_break, raising=False)
+    start = time.perf_counter()
+    image = scenes.render(scene, "CLRT", 100000, path=str(tmp_path / "partial.exr"))
+    assert time.perf_counter() - start < 30
+    assert image["Combined"][..., :3].mean() > 0.1  # the partial image was written, not a black frame
+
+
 def test_failure_is_reported_without_crashing(fresh, bpy_clrt, monkeypatch):
     scene = scenes.box_with_area_light(16, 16)
     scenes.configure(scene, "CLRT", 1)
