@@ -79,6 +79,10 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             traceback.print_exc()
             self._fail(f"CLRT failed: {type(exc).__name__}: {exc}")
 
+    def cancel_requested(self):
+        """Esc in the UI (RenderEngine.test_break); a Python method, so tests can stand in for the key press."""
+        return self.test_break()
+
     def _fail(self, message):
         # An ERROR report ends the render; a command-line render (`blender -b ... -f 1`) then writes no image
         # and exits with code 1 (checked by tests/cli), so a farm sees the failed frame.
@@ -123,7 +127,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             self.update_stats("", f"Sample {done}/{total} | {elapsed:.1f} s | {device.name} | "
                                   f"{arrays.triangle_count} triangles | device memory {mib:.1f} MiB")
             self.update_progress(done / max(total, 1))
-            stop = self.test_break()
+            stop = self.cancel_requested()
             if not stop and done < total and now - last_update[0] >= RESULT_INTERVAL:
                 self._write(layer, film, {"Combined"})
                 self.update_result(result)

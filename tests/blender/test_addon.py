@@ -154,7 +154,10 @@ def test_pixel_aspect_matches_cycles(fresh):
     """Pixel aspect != 1 (a single-layer EXR: Blender 5.0 cannot write it into a multilayer one)."""
     scene = scenes.smooth_object_on_plane(48, 48)
     scene.render.pixel_aspect_x = 1.5
-    scene.render.image_settings.file_format = 'OPEN_EXR'
+    ims = scene.render.image_settings
+    if hasattr(ims, 'media_type'):
+        ims.media_type = 'IMAGE'
+    ims.file_format = 'OPEN_EXR'
     renders = [scenes.render(scene, e, 32, seed, bounces=1) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
     compare.compare(*renders, "pixel aspect 1.5")
 
@@ -180,7 +183,7 @@ def test_geometry_nodes_instances_read_their_mesh_once(fresh, bpy_clrt):
     scenes.add_camera((0, -5, 2), (0, 0, 0))
     arrays, stats = _export(bpy)
     ico_tris = 20
-    assert stats.objects == 9 and stats.meshes_read == 1, stats
+    assert stats.objects == 9 and stats.meshes_read == 2, stats  # the host's own (empty) mesh + the ico sphere
     assert arrays.triangle_count == 9 * ico_tris
     centres = arrays.triangles.reshape(9, ico_tris * 3, 3).mean(axis=1)
     assert len({tuple(np.round(c, 3)) for c in centres}) == 9  # each instance at its own point
@@ -191,14 +194,13 @@ def test_escape_stops_after_the_current_sample_and_keeps_the_image(fresh, bpy_cl
     scene = scenes.box_with_area_light(32, 32)
     calls = []
 
-    def test_break(self):  # the user presses Esc while the third sample renders
+    def cancel_requested(self):  # the user presses Esc while the third sample renders
         calls.append(1)
         return len(calls) >= 3
 
-    monkeypatch.setattr(CLRTRenderEngine, "test_break", test_break, raising=False)
-    start = time.perf_counter()
-    image = scenes.render(scene, "CLRT", 100000, path=str(tmp_path / "partial.exr"))
-    assert time.perf_counter() - start < 30
+    monkeypatch.setattr(CLRTRenderEngine, "cancel_requested", cancel_requested)
+    image = scenes.render(scene, "CLRT", 5000, path=str(tmp_path / "partial.exr"))
+    assert len(calls) == 3, f"the render went on after Esc ({len(calls)} checks)"
     assert image["Combined"][..., :3].mean() > 0.1  # the partial image was written, not a black frame
 
 
