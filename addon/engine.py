@@ -118,7 +118,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         wanted = {p.name for p in layer.passes}
         last_update = [time.perf_counter()]
         render_start = time.perf_counter()
-        memory = renderer.on_device.nbytes
+        slot_bytes = 200 * min(rw * rh, settings.max_slots)  # the path-state arrays (core: ~200 bytes a slot)
+        memory = renderer.on_device.nbytes + slot_bytes
 
         def on_sample(done, total, film):
             now = time.perf_counter()

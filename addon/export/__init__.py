@@ -63,6 +63,8 @@ def export_scene(depsgraph, camera_object=None):
     for inst in depsgraph.object_instances:
         obj = inst.object
         if obj.type == "LIGHT":
+            if not getattr(obj, "visible_diffuse", True):
+                continue  # CLRT's surfaces are all diffuse: a light that skips diffuse rays lights nothing
             rec = lights.light_record(obj.data, meshes.matrix_to_numpy(inst.matrix_world), warn)
             if rec is not None:
                 light_records.append(rec)

@@ -2,7 +2,8 @@
 
 Cycles' conventions (measured against Cycles in tests/blender/test_lights.py):
 - point and spot: power P watts -> radiant intensity P / (4 pi) W/sr (a spot is a point light masked by its cone,
-  not brighter for a narrower cone); radius = shadow_soft_size;
+  not brighter for a narrower cone); radius = shadow_soft_size; with "normalize" off (Blender 4.x) the power is
+  no longer divided by the sphere's area 4 pi r^2, so the intensity grows with it: P / (4 pi) * 4 pi r^2;
 - sun: strength is the irradiance in W/m^2; angle is the full angular diameter;
 - area: power P -> one-sided radiance P / (pi A) (A including object scale) when "normalize" is on (default),
   else radiance P / pi; emits along the object's -Z.
@@ -29,6 +30,8 @@ def light_record(light, matrix, warn):
     if light.type in {"POINT", "SPOT"}:
         intensity = color * power / (4.0 * math.pi)
         radius = float(light.shadow_soft_size)
+        if radius > 0 and not getattr(light, "normalize", True):
+            intensity = intensity * (4.0 * math.pi * radius * radius)
         if light.type == "POINT":
             return L.point_light(position, intensity, radius)
         if np.linalg.norm(z_axis) == 0:

@@ -125,6 +125,23 @@ def test_lights_match_cycles(fresh):
     compare.compare(*renders, "spot + disk + rectangle area lights")
 
 
+def test_point_light_colour_and_unnormalized_size_match_cycles(fresh):
+    scene = scenes.empty_scene(32, 32)
+    v, f = scenes.quad(6.0)
+    scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.8, 0.8, 0.8)))
+    lamp = scenes.add_light('POINT', (0.5, 0, 1.5), energy=60.0, shadow_soft_size=0.3, color=(1.0, 0.5, 0.2))
+    lamp.data.normalize = False
+    scenes.add_light('SPOT', (-1, 0, 2.0), energy=200.0, spot_size=math.radians(70), color=(0.2, 0.4, 1.0))
+    panel = scenes.add_light('AREA', (0, 1.5, 1.0), energy=3.0, size=0.5, color=(0.3, 1.0, 0.3))
+    panel.data.normalize = False
+    scenes.add_camera((0, 0, 6), (0, 0, 0), lens=30.0)
+    renders = [scenes.render(scene, e, 64, seed, bounces=0) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    compare.compare(*renders, "coloured point and area (normalize off), spot")
+    for i in range(3):  # each colour channel on its own, not just luminance
+        channel = [{"Combined": np.repeat(r["Combined"][..., i:i + 1], 3, axis=2)} for r in renders]
+        compare.compare(*channel, f"coloured lights, channel {'RGB'[i]}")
+
+
 def test_camera_ortho_shift_dof_border(fresh):
     scene = scenes.smooth_object_on_plane(64, 48)
     cam = scene.camera.data
@@ -202,6 +219,33 @@ def test_escape_stops_after_the_current_sample_and_keeps_the_image(fresh, bpy_cl
     image = scenes.render(scene, "CLRT", 5000, path=str(tmp_path / "partial.exr"))
     assert len(calls) == 3, f"the render went on after Esc ({len(calls)} checks)"
     assert image["Combined"][..., :3].mean() > 0.1  # the partial image was written, not a black frame
+
+
+def test_animated_seed_changes_the_noise_per_frame(fresh, bpy_clrt, tmp_path):
+    scene = scenes.box_with_area_light(16, 16)
+    images = {}
+    for animated in (False, True):
+        scene.clrt.use_animated_seed = animated
+        for frame in (1, 2):
+            scene.frame_set(frame)
+            images[animated, frame] = scenes.render(scene, "CLRT", 2, seed=5,
+                                                    path=str(tmp_path / f"{animated}_{frame}.exr"))["Combined"]
+    np.testing.assert_array_equal(images[False, 1], images[False, 2])
+    assert not np.array_equal(images[True, 1], images[True, 2])
+
+
+def test_custom_split_normals_are_exported(fresh, bpy_clrt):
+    bpy = bpy_clrt
+    v, f = scenes.quad(1.0)
+    obj = scenes.mesh_object("Q", v, f)
+    custom = [(0.0, 0.6, 0.8)] * 4
+    obj.data.normals_split_custom_set(custom)
+    scenes.add_camera((0, -3, 2), (0, 0, 0))
+    arrays, _ = _export(bpy)
+    np.testing.assert_allclose(arrays.normals.reshape(-1, 3), np.tile([0.0, 0.6, 0.8], (6, 1)), atol=1e-3)
+    obj.rotation_euler = (0, 0, math.pi / 2)  # normals follow the object's rotation
+    arrays, _ = _export(bpy)
+    np.testing.assert_allclose(arrays.normals.reshape(-1, 3), np.tile([-0.6, 0.0, 0.8], (6, 1)), atol=1e-3)
 
 
 def test_failure_is_reported_without_crashing(fresh, bpy_clrt, monkeypatch):

@@ -17,6 +17,8 @@ def _four(scene, bounces):
 
 
 def _depth_normal_agree(clrt, cycles, label):
+    missed = (clrt["Depth"][..., 0] >= 1e9) & (cycles["Depth"][..., 0] >= 1e9)
+    np.testing.assert_array_equal(clrt["Depth"][..., 0][missed], cycles["Depth"][..., 0][missed])  # both 1e10
     mask = compare.both_hit(clrt, cycles)
     assert mask.mean() > 0.3, f"{label}: too few pixels hit in both renders ({mask.mean():.2f})"
     dc, dy = clrt["Depth"][..., 0][mask], cycles["Depth"][..., 0][mask]
