@@ -59,6 +59,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     bl_use_preview = False
     bl_use_shading_nodes_custom = False  # Blender's own material, world and light node panels show
     bl_use_postprocess = True
+    bl_use_eevee_viewport = True  # no interactive CLRT viewport yet: Material Preview uses EEVEE
     last_export = None  # (SceneArrays, ExportStats) of the latest render, for tests and debugging
 
     def update_render_passes(self, scene=None, renderlayer=None):

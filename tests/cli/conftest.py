@@ -5,7 +5,6 @@ Outside CI they skip when no Blender can be provisioned; under CI=true that is a
 import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -71,7 +70,7 @@ class Blender:
 
 @pytest.fixture(scope="session")
 def installed(blender, extension_zip, tmp_path_factory):
-    user = Path(tempfile.mkdtemp(prefix="clrt_blender_user_"))
+    user = tmp_path_factory.mktemp("blender_user")  # a clean BLENDER_USER_RESOURCES, not ~/.config/blender
     b = Blender(blender, user)
     _, log = b.run("--command", "extension", "install-file", "-r", "user_default", "-e", extension_zip)
     assert "Installed" in log, log
