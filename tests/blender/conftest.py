@@ -8,6 +8,12 @@ import pytest
 
 pytestmark = pytest.mark.blender
 
+try:
+    import bpy as _bpy  # noqa: F401
+except ImportError:
+    if os.environ.get("CI", "").lower() != "true":
+        collect_ignore_glob = ["test_*.py"]  # the test modules import bpy; outside CI, leave them out
+
 
 def _import_bpy():
     try:
