@@ -1,0 +1,61 @@
+"""The wavefront loop's bookkeeping: chunked slot arrays, stopping after a sample, data passes."""
+
+import numpy as np
+
+from addon.core import RenderSettings, Renderer, point_light
+from tests.core.test_physics import ALBEDO, RES, pixel_centres, plane_scene
+
+
+def analytic_plane(pos, intensity):
+    x, y = pixel_centres()
+    r2 = (x - pos[0]) ** 2 + (y - pos[1]) ** 2 + pos[2] ** 2
+    return ALBEDO / np.pi * (pos[2] / np.sqrt(r2) / r2)[..., None] * np.asarray(intensity)
+
+
+def test_images_larger_than_the_slot_arrays_render_in_chunks(device):
+    """97 slots for 48 x 48 pixels: 24 chunks, the last one partial. The point-light plane is deterministic, so
+    the chunked image must match the analytic one as tightly as the unchunked render does."""
+    pos, intensity = np.array([0.1, 0.2, 1.2]), (3.0, 3.0, 3.0)
+    renderer = Renderer(plane_scene([point_light(pos, intensity)]), device)
+    film = renderer.render(RenderSettings(width=RES, height=RES, samples=2, max_bounces=0, filter_width=1e-4,
+                                          max_slots=97))
+    np.testing.assert_allclose(film.read_combined()[..., :3], analytic_plane(pos, intensity), rtol=2e-4)
+
+
+def test_on_sample_can_stop_the_render_and_keeps_what_was_rendered(device):
+    pos, intensity = np.array([0.0, 0.0, 1.0]), (1.0, 1.0, 1.0)
+    renderer = Renderer(plane_scene([point_light(pos, intensity)]), device)
+    seen = []
+
+    def on_sample(done, total, film):
+        seen.append((done, total))
+        return done < 3
+
+    film = renderer.render(RenderSettings(width=RES, height=RES, samples=50, max_bounces=0, filter_width=1e-4),
+                           on_sample)
+    assert seen == [(1, 50), (2, 50), (3, 50)] and film.samples == 3
+    np.testing.assert_allclose(film.read_combined()[..., :3], analytic_plane(pos, intensity), rtol=2e-4)
+
+
+def test_data_passes_describe_the_first_hit(device):
+    """Orthographic camera 5 units above the plane z = 0: depth 5 everywhere, normal +z, albedo the
+    material's; alpha 1 (opaque film)."""
+    renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1))]), device)
+    film = renderer.render(RenderSettings(width=16, height=16, samples=2, max_bounces=0))
+    np.testing.assert_allclose(film.read_depth(), 5.0, rtol=1e-5)
+    np.testing.assert_allclose(film.read_normal(), np.broadcast_to([0, 0, 1], (16, 16, 3)), atol=1e-6)
+    np.testing.assert_allclose(film.read_albedo(), ALBEDO, rtol=1e-6)
+    np.testing.assert_allclose(film.read_combined()[..., 3], 1.0)
+
+
+def test_transparent_film_gives_coverage_alpha(device):
+    """A plane filling only the left half of the view: alpha 1 there, 0 on the right, and no world light."""
+    from addon.core import Camera, SceneArrays, look_at
+    from addon.core.procedural import quad
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=4.0)
+    scene = SceneArrays(triangles=quad((-3, -3, 0), (3, 0, 0), (0, 6, 0)), camera=cam,
+                        world_color=np.ones(3, np.float32))
+    img = Renderer(scene, device).render(RenderSettings(width=16, height=16, samples=4, filter_width=1e-4,
+                                                        transparent_film=True)).read_combined()
+    assert (img[:, :8, 3] == 1).all() and (img[:, 8:, 3] == 0).all()
+    assert (img[:, 8:, :3] == 0).all()
