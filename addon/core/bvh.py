@@ -23,6 +23,10 @@ BIN_COUNT = 16
 TRAVERSAL_COST = 1.0  # cost of visiting a node, relative to one triangle test
 INTERSECTION_COST = 1.0
 MAX_TRIANGLES = 1 << (31 - gt.LEAF_COUNT_BITS)  # what a leaf reference can address
+# Segments this small become leaves without a split: splitting two triangles saves a fraction of a triangle
+# test per ray at best (SAH cost +3% on a 1M soup), while it removes the deepest, widest level of the build and
+# 40% of the nodes.
+SMALL_LEAF = 2
 
 
 @dataclass
@@ -314,7 +318,7 @@ def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, forc
     leaf_cost = INTERSECTION_COST * seg_count
     binned_ok = np.isfinite(best_cost)
     too_big = seg_count > gt.MAX_LEAF_SIZE
-    split = binned_ok & ((split_cost < leaf_cost) | too_big | force)
+    split = binned_ok & ((split_cost < leaf_cost) | too_big | force) & ((seg_count > SMALL_LEAF) | force)
     median = ~binned_ok & (too_big | (force & (seg_count > 1)))
     split |= median
 
