@@ -26,15 +26,18 @@ class CLRTPanel:
     def poll(cls, context):
         return context.engine in cls.COMPAT_ENGINES
 
+    def property_layout(self):
+        """The panel's layout in Blender's property-split style (labels left, no animation decorators)."""
+        layout = self.property_layout()
+        return layout
+
 
 class CLRT_PT_sampling(CLRTPanel, bpy.types.Panel):
     bl_label = "Sampling"
 
     def draw(self, context):
         s = context.scene.clrt
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout = self.property_layout()
         layout.prop(s, "samples")
         layout.prop(s, "time_limit")
         row = layout.row(align=True)
@@ -47,9 +50,7 @@ class CLRT_PT_light_paths(CLRTPanel, bpy.types.Panel):
 
     def draw(self, context):
         s = context.scene.clrt
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout = self.property_layout()
         layout.prop(s, "max_bounces")
         layout.prop(s, "clamp")
 
@@ -58,9 +59,7 @@ class CLRT_PT_film(CLRTPanel, bpy.types.Panel):
     bl_label = "Film"
 
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout = self.property_layout()
         layout.prop(context.scene.clrt, "filter_width")
         layout.prop(context.scene.render, "film_transparent", text="Transparent")
 
@@ -81,9 +80,7 @@ class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
     bl_context = "view_layer"
 
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout = self.property_layout()
         view_layer = context.view_layer
         col = layout.column(heading="Include", align=True)
         col.prop(view_layer, "use_pass_combined")
