@@ -28,7 +28,9 @@ class CLRTPanel:
 
     def property_layout(self):
         """The panel's layout in Blender's property-split style (labels left, no animation decorators)."""
-        layout = self.property_layout()
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
         return layout
 
 

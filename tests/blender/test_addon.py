@@ -265,3 +265,32 @@ def test_time_limit_stops_after_a_sample(fresh, bpy_clrt):
     start = time.perf_counter()
     bpy_clrt.ops.render.render()
     assert time.perf_counter() - start < 20
+
+
+class _RecordingLayout:
+    """Stands in for a panel's UILayout: every prop() must name a real RNA property of its data."""
+
+    def __init__(self):
+        self.props = []
+
+    def prop(self, data, name, **_):
+        assert name in data.bl_rna.properties, f"{type(data).__name__} has no property {name!r}"
+        self.props.append(name)
+
+    def row(self, **_):
+        return self
+
+    column = row
+
+    def label(self, **_):
+        pass
+
+
+def test_every_panel_draws_real_properties(fresh, bpy_clrt):
+    """Draw each CLRT panel against the real scene and view layer (background Blender has no UI to draw in)."""
+    from addon.ui import panels
+    for cls in panels.CLASSES:
+        stub = type("Stub", (panels.CLRTPanel,), {"draw": cls.draw})()
+        stub.layout = _RecordingLayout()
+        stub.draw(bpy_clrt.context)
+        assert stub.layout.props or cls is panels.CLRT_PT_device, cls.__name__
