@@ -119,13 +119,11 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         wanted = {p.name for p in layer.passes}
         last_update = [time.perf_counter()]
         render_start = time.perf_counter()
-        slot_bytes = 200 * min(rw * rh, settings.max_slots)  # the path-state arrays (core: ~200 bytes a slot)
-        memory = renderer.on_device.nbytes + slot_bytes
+        mib = renderer.device_bytes(settings) / 2 ** 20
 
         def on_sample(done, total, film):
             now = time.perf_counter()
             elapsed = now - render_start
-            mib = (memory + film.nbytes) / 2 ** 20
             self.update_stats("", f"Sample {done}/{total} | {elapsed:.1f} s | {device.name} | "
                                   f"{arrays.triangle_count} triangles | device memory {mib:.1f} MiB")
             self.update_progress(done / max(total, 1))

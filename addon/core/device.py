@@ -4,6 +4,7 @@ import hashlib
 import os
 import re
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -162,7 +163,6 @@ class Device:
 
     def program(self, defines=None):
         """The kernel program built with -D defines (dict), from memory, the disk cache, or the compiler."""
-        import time
         options = [f"-D{k}={v}" for k, v in sorted((defines or {}).items())]
         opt_text = " ".join(options)
         with self._lock:

@@ -10,6 +10,8 @@ class Film:
     number of samples that hit something (data passes), so edges average the way Cycles' passes do.
     """
 
+    BYTES_PER_PIXEL = 16 * 3 + 8  # combined, albedo and normal float4 sums; depth (sum, hits)
+
     def __init__(self, device, width, height):
         self.device, self.width, self.height = device, int(width), int(height)
         pixels = self.width * self.height
@@ -22,7 +24,7 @@ class Film:
 
     @property
     def nbytes(self):
-        return self.width * self.height * (16 * 3 + 8)
+        return self.width * self.height * self.BYTES_PER_PIXEL
 
     def clear(self):
         cl, q = self.device.cl, self.device.queue

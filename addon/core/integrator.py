@@ -20,6 +20,10 @@ from .pixel_filter import filter_table
 from .rng import seed_states
 
 LOCAL_SIZE = 64
+# Device bytes per path slot: rays, hits, validity flags, path states, shadow rays, their flags, contributions
+# and results, and the random state.
+SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
+              + 3 * 4 + 8)
 STACK_ROUNDING = 8  # stack sizes are rounded up so that scenes of similar depth share one compiled program
 
 
@@ -40,7 +44,7 @@ class RenderSettings:
     transparent_film: bool = False
     pixel_aspect: tuple = (1.0, 1.0)
     time_limit: float = 0.0  # seconds, 0 = none
-    max_slots: int = 1 << 21  # path slots on the device (memory is ~200 bytes per slot)
+    max_slots: int = 1 << 21  # path slots on the device (SLOT_BYTES each)
     region: tuple = None  # (x0, y0, x1, y1): render only this window of the frame (top-left origin, end excluded)
 
     def validate(self):
@@ -128,6 +132,12 @@ class Renderer:
         self.on_device = scene if isinstance(scene, SceneOnDevice) else SceneOnDevice(self.device, scene, bvh)
         self.stats = RayStats()
         self.last_film = None
+
+    def device_bytes(self, settings):
+        """Device memory a render with these settings holds: scene, path slots and film."""
+        x0, y0, x1, y1 = settings.window()
+        pixels = (x1 - x0) * (y1 - y0)
+        return self.on_device.nbytes + min(pixels, int(settings.max_slots)) * SLOT_BYTES + pixels * Film.BYTES_PER_PIXEL
 
     def render(self, settings, on_sample=None):
         """Render and return the Film. `on_sample(done, total, film)` runs after each sample; returning False

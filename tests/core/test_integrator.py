@@ -59,3 +59,15 @@ def test_transparent_film_gives_coverage_alpha(device):
                                                         transparent_film=True)).read_combined()
     assert (img[:, :8, 3] == 1).all() and (img[:, 8:, 3] == 0).all()
     assert (img[:, 8:, :3] == 0).all()
+
+
+def test_device_bytes_counts_every_buffer(device):
+    """The memory figure the engine shows equals the sum of the buffers the render allocates."""
+    from addon.core.integrator import SLOT_BYTES
+    renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1))]), device)
+    settings = RenderSettings(width=20, height=10, samples=1, max_slots=64)
+    film = renderer.render(settings)
+    sod = renderer.on_device
+    scene_bytes = sum(b.size for b in (sod.nodes, sod.triangles, sod.shading, sod.materials, sod.lights))
+    assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
+    assert SLOT_BYTES == 32 + 32 + 16 + 48 + 16 + 4 * 3 + 8
