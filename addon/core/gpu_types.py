@@ -11,6 +11,7 @@ LEAF_COUNT_BITS = 3
 MAX_LEAF_SIZE = 8
 
 LIGHT_POINT, LIGHT_SUN, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3
+EMITTER_LIGHT, EMITTER_TRIANGLE, EMITTER_WORLD = 0, 1, 2
 AREA_RECTANGLE, AREA_ELLIPSE = 0, 1
 CAMERA_PERSPECTIVE, CAMERA_ORTHOGRAPHIC = 0, 1
 PATH_ALIVE, PATH_PRIMARY_HIT = 1, 2
@@ -25,6 +26,7 @@ RAY = np.dtype([("origin", _f4), ("direction", _f4)])
 HIT = np.dtype([("t", _f), ("u", _f), ("v", _f), ("prim", _i4)])
 TRIANGLE_SHADING = np.dtype([("n0", _f4), ("n1", _f4), ("n2", _f4), ("ng", _f4)])
 MATERIAL = np.dtype([("albedo", _f4), ("emission", _f4)])
+EMITTER = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4)])
 LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_u", _f4), ("axis_v", _f4)])
 CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4)])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
@@ -45,6 +47,7 @@ ALL_STRUCTS = {
     "TriangleShading": TRIANGLE_SHADING,
     "Material": MATERIAL,
     "Light": LIGHT,
+    "Emitter": EMITTER,
     "Camera": CAMERA,
     "PathState": PATH_STATE,
     "ShadowSample": SHADOW_SAMPLE,

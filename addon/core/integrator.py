@@ -16,6 +16,7 @@ from . import gpu_types as gt
 from .bvh import build_bvh
 from .device import get_device
 from .film import Film
+from .light_sampling import build_emitters, cumulative
 from .pixel_filter import filter_table
 from .rng import seed_states
 
@@ -78,8 +79,9 @@ def stack_size_for(bvh):
     return round_up(bvh.stack_size, STACK_ROUNDING)
 
 
-def shading_records(scene):
-    """Per-triangle shading data (original order) for the shade kernel."""
+def shading_records(scene, light_pick):
+    """Per-triangle shading data (original order) for the shade kernel; `light_pick` is each triangle's chance
+    of being picked by light sampling."""
     n = scene.triangle_count
     rec = np.zeros((n, 16), np.float32)
     rec[:, 0:3], rec[:, 4:7], rec[:, 8:11] = scene.normals[:, 0], scene.normals[:, 1], scene.normals[:, 2]
@@ -88,6 +90,8 @@ def shading_records(scene):
     ng = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
     length = np.linalg.norm(ng, axis=1, keepdims=True)
     rec[:, 12:15] = np.where(length > 0, ng / np.where(length > 0, length, 1), 0)
+    rec[:, 7] = 0.5 * length[:, 0]
+    rec[:, 11] = light_pick
     return rec.view(gt.TRIANGLE_SHADING).reshape(n)
 
 
@@ -109,14 +113,19 @@ class SceneOnDevice:
         self.kernels = device.kernels(self.program)
         self.nodes = device.upload(self.bvh.nodes)
         self.triangles = device.upload(self.bvh.triangles)
-        self.shading = device.upload(shading_records(self.scene))
+        emitters, triangle_pick, self.world_pick = build_emitters(self.scene)
+        self.emitter_count = emitters.shape[0]
+        self.shading = device.upload(shading_records(self.scene, triangle_pick))
         self.materials = device.upload(material_records(self.scene))
         self.lights = device.upload(self.scene.lights)
+        self.emitters = device.upload(emitters)
+        self.emitter_cdf = device.upload(cumulative(emitters))
         self.triangle_count = np.int32(self.bvh.triangles.shape[0])
 
     @property
     def nbytes(self):
-        return sum(b.size for b in (self.nodes, self.triangles, self.shading, self.materials, self.lights))
+        return sum(b.size for b in (self.nodes, self.triangles, self.shading, self.materials, self.lights,
+                                    self.emitters, self.emitter_cdf))
 
 
 def _launch(device, kernel, count, *args):
@@ -154,7 +163,8 @@ class Renderer:
 
         params = np.zeros((), gt.RENDER_PARAMS)
         params["world"][:3] = scene.world_color
-        params["light_count"] = scene.lights.shape[0]
+        params["world"][3] = sod.world_pick
+        params["light_count"] = sod.emitter_count
         params["max_bounces"] = settings.max_bounces
         params["rr_start_bounce"] = settings.rr_start_bounce
         params["transparent_film"] = int(bool(settings.transparent_film))
@@ -187,13 +197,16 @@ class Renderer:
                 params["pixel_offset"] = offset
                 cl.enqueue_copy(dev.queue, params_buf, params)
                 _launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths)
-                for bounce in range(settings.max_bounces + 1):
+                # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
+                for bounce in range(settings.max_bounces + 2):
                     ev = _launch(dev, k_closest, slots, sod.nodes, sod.triangles, sod.triangle_count, rays, active,
                                  hits, n_slots)
                     self._count(ev, active, "primary" if bounce == 0 else "diffuse", slots)
                     _launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.materials,
-                            sod.lights, paths, active, rng, shadow_rays, shadow_active, shadow_samples,
-                            film.albedo, film.normal, film.depth)
+                            sod.lights, sod.emitters, sod.emitter_cdf, paths, active, rng, shadow_rays,
+                            shadow_active, shadow_samples, film.albedo, film.normal, film.depth)
+                    if bounce > settings.max_bounces:
+                        break  # that last shade wrote no shadow rays
                     ev = _launch(dev, k_any, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,
                                  shadow_active, occluded, n_slots)
                     self._count(ev, shadow_active, "shadow", slots)

@@ -110,4 +110,46 @@ inline bool sample_light(__global const Light *light, float3 p, float u1, float 
     }
 }
 
+/* Multiple importance sampling: the power heuristic weight of a strategy with pdf a against one with pdf b. */
+inline float power_heuristic(float a, float b)
+{
+    float a2 = a * a;
+    float b2 = b * b;
+    return a2 + b2 > 0.0f ? a2 / (a2 + b2) : 0.0f;
+}
+
+/* The emitter whose CDF interval holds u: the largest i with cdf[i] <= u (cdf has count + 1 entries). */
+inline int pick_emitter(__global const float *cdf, int count, float u)
+{
+    int lo = 0;
+    int hi = count;
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if (cdf[mid] <= u) lo = mid;
+        else hi = mid;
+    }
+    return lo;
+}
+
+/* A uniform point on an emissive triangle; *pdf is the solid-angle density of picking wi (given the triangle). */
+inline bool sample_emissive_triangle(__global const Emitter *e, float3 p, float u1, float u2, float3 *wi,
+                                     float *dist, float *pdf)
+{
+    float3 e1 = e->e1.xyz;
+    float3 e2 = e->e2.xyz;
+    float su = sqrt(u1);
+    float3 q = e->v0.xyz + e1 * (su * (1.0f - u2)) + e2 * (su * u2);
+    float3 n = cross(e1, e2);
+    float twice_area = length(n);
+    float3 to = q - p;
+    float d2 = dot(to, to);
+    if (!(twice_area > 0.0f && d2 > 0.0f)) return false;
+    *dist = sqrt(d2);
+    *wi = to / *dist;
+    float cos_light = fabs(dot(n, *wi)) / twice_area; /* emission is two-sided */
+    if (!(cos_light > 0.0f)) return false;
+    *pdf = d2 / (cos_light * 0.5f * twice_area);
+    return true;
+}
+
 #endif

@@ -1,11 +1,16 @@
 /* The shade stage of the wavefront: for every live path, add what its hit emits, write one shadow ray towards
- * a light (next-event estimation), and either write the path's next ray or end it. */
+ * a light (next-event estimation), and either write the path's next ray or end it.
+ *
+ * Bounces count as in Cycles: with Max Bounces B a path gets direct light at its first B + 1 hits. So the
+ * vertex at bounce B still samples a bounce direction, and the hit that ray finds only adds what it emits
+ * (MIS-weighted against the light sample taken at bounce B) before the path ends. */
 #ifndef CLRT_SHADE_CL
 #define CLRT_SHADE_CL
 
 __kernel void shade(__global const RenderParams *params, __global const Camera *camera, __global Ray *rays,
                     __global const Hit *hits, __global const TriangleShading *shading,
-                    __global const Material *materials, __global const Light *lights, __global PathState *paths,
+                    __global const Material *materials, __global const Light *lights,
+                    __global const Emitter *emitters, __global const float *emitter_cdf, __global PathState *paths,
                     __global int *active, __global uint2 *rng_states, __global Ray *shadow_rays,
                     __global int *shadow_active, __global ShadowSample *shadow_samples,
                     __global float4 *film_albedo, __global float4 *film_normal, __global float2 *film_depth)
@@ -22,8 +27,12 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     float3 throughput = path.throughput.xyz;
     bool primary = path.bounce == 0;
 
+    float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
     if (hit.prim < 0) { /* escaped to the world */
-        if (!(primary && params->transparent_film)) path.radiance.xyz += throughput * params->world.xyz;
+        /* Light sampling draws world directions with the same cosine density as the bounce, so the pdfs
+         * differ only by the chance of picking the world. */
+        float weight = last_pdf > 0.0f ? power_heuristic(1.0f, params->world.w) : 1.0f;
+        if (!(primary && params->transparent_film)) path.radiance.xyz += throughput * params->world.xyz * weight;
         path.flags &= ~PATH_ALIVE;
         active[i] = 0;
         paths[i] = path;
@@ -41,8 +50,17 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     if (dot(ng, dir) > 0.0f) ng = -ng;
     if (dot(ns, ng) < 0.0f) ns = -ns;
     float3 p = ray.origin.xyz + hit.t * dir;
+    bool past_last_bounce = path.bounce > params->max_bounces;
 
-    path.radiance.xyz += throughput * mat.emission.xyz;
+    if (max3(mat.emission.xyz) > 0.0f) {
+        float weight = 1.0f;
+        if (last_pdf > 0.0f) { /* this emitter could also have been reached by light sampling */
+            float cos_light = fabs(dot(sh.ng.xyz, dir));
+            float light_pdf = cos_light > 0.0f ? sh.n2.w * hit.t * hit.t / (cos_light * sh.n1.w) : 0.0f;
+            weight = power_heuristic(last_pdf, light_pdf);
+        }
+        path.radiance.xyz += throughput * mat.emission.xyz * weight;
+    }
     if (primary) {
         path.flags |= PATH_PRIMARY_HIT;
         film_albedo[path.pixel] += (float4)(albedo, 1.0f);
@@ -50,33 +68,66 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         film_depth[path.pixel] += (float2)(hit.t * dot(dir, camera->forward.xyz), 1.0f);
     }
 
+    if (past_last_bounce) { /* this ray only looked for emission */
+        path.flags &= ~PATH_ALIVE;
+        active[i] = 0;
+        paths[i] = path;
+        return;
+    }
+
     uint2 rng = rng_states[i];
     float3 origin = offset_ray_origin(p, ng);
     bool reflects = max3(albedo) > 0.0f;
-    int light_count = params->light_count;
-    if (light_count > 0 && reflects) {
-        int which = min((int)(rng_uniform(&rng) * (float)light_count), light_count - 1);
+    int emitter_count = params->light_count;
+    if (emitter_count > 0 && reflects) {
+        __global const Emitter *em = &emitters[pick_emitter(emitter_cdf, emitter_count, rng_uniform(&rng))];
+        float pick = em->e2.w;
+        int kind = as_int(em->v0.w);
         float u1 = rng_uniform(&rng);
         float u2 = rng_uniform(&rng);
-        LightSample ls;
-        if (sample_light(&lights[which], p, u1, u2, &ls)) {
-            float cos_surface = dot(ns, ls.wi);
-            if (cos_surface > 0.0f && dot(ng, ls.wi) > 0.0f) {
-                /* Lambert f = albedo / pi; one light of light_count picked uniformly. */
-                float3 c = throughput * albedo * (CLRT_INV_PI * cos_surface * (float)light_count) * ls.weight;
-                if (max3(c) > 0.0f) {
-                    Ray sr;
-                    sr.origin = (float4)(origin, 0.0f);
-                    sr.direction = (float4)(ls.wi, ls.distance * (1.0f - 1e-4f));
-                    shadow_rays[i] = sr;
-                    shadow_samples[i].contribution = (float4)(c, 0.0f);
-                    shadow_active[i] = 1;
-                }
+        float3 wi = (float3)(0.0f);
+        float distance = CLRT_FAR;
+        float3 incident = (float3)(0.0f); /* radiance over pdf, MIS weight included; without the cosine */
+        bool found = false;
+        if (kind == EMITTER_LIGHT) {
+            LightSample ls;
+            found = sample_light(&lights[as_int(em->e1.w)], p, u1, u2, &ls);
+            wi = ls.wi;
+            distance = ls.distance;
+            incident = ls.weight / pick; /* analytic lights are never hit by rays: light sampling alone */
+        } else {
+            float dir_pdf = 0.0f;
+            float3 radiance;
+            if (kind == EMITTER_TRIANGLE) {
+                int prim = as_int(em->e1.w);
+                found = sample_emissive_triangle(em, p, u1, u2, &wi, &distance, &dir_pdf);
+                radiance = materials[as_int(shading[prim].n0.w)].emission.xyz;
+            } else { /* EMITTER_WORLD: cosine-distributed directions, like the diffuse bounce */
+                wi = sample_cosine_hemisphere(ns, u1, u2);
+                dir_pdf = fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI;
+                found = dir_pdf > 0.0f;
+                radiance = params->world.xyz;
+            }
+            float light_pdf = pick * dir_pdf;
+            float bsdf_pdf = fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI;
+            if (found) incident = radiance * (power_heuristic(light_pdf, bsdf_pdf) / light_pdf);
+        }
+        float cos_surface = dot(ns, wi);
+        if (found && cos_surface > 0.0f && dot(ng, wi) > 0.0f) {
+            /* Lambert f = albedo / pi. */
+            float3 c = throughput * albedo * (CLRT_INV_PI * cos_surface) * incident;
+            if (max3(c) > 0.0f) {
+                Ray sr;
+                sr.origin = (float4)(origin, 0.0f);
+                sr.direction = (float4)(wi, distance * (1.0f - 1e-4f));
+                shadow_rays[i] = sr;
+                shadow_samples[i].contribution = (float4)(c, 0.0f);
+                shadow_active[i] = 1;
             }
         }
     }
 
-    bool alive = reflects && path.bounce < params->max_bounces;
+    bool alive = reflects && path.bounce <= params->max_bounces;
     if (alive) {
         float u1 = rng_uniform(&rng);
         float u2 = rng_uniform(&rng);
@@ -93,7 +144,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
             next.origin = (float4)(origin, 0.0f);
             next.direction = (float4)(wi, CLRT_FAR);
             rays[i] = next;
-            path.throughput.xyz = throughput;
+            path.throughput = (float4)(throughput, fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI);
             path.bounce += 1;
         }
     }

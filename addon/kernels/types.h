@@ -49,10 +49,22 @@ typedef struct {
 /* Per-triangle shading data, in original triangle order. */
 typedef struct {
     float4 n0;  /* xyz: shading normal at vertex 0, w: material index (int bits) */
-    float4 n1;
-    float4 n2;
+    float4 n1;  /* w: triangle area */
+    float4 n2;  /* w: probability that light sampling picks this triangle (0 unless it emits) */
     float4 ng;  /* xyz: unit geometric normal (zero for degenerate triangles) */
 } TriangleShading;
+
+/* Next-event estimation picks one entry of the light distribution: an analytic light, an emissive triangle or
+ * the world, with probability proportional to an estimate of its power (core/light_sampling.py). */
+#define EMITTER_LIGHT 0
+#define EMITTER_TRIANGLE 1
+#define EMITTER_WORLD 2
+
+typedef struct {
+    float4 v0;  /* xyz: vertex 0, w: kind (EMITTER_*) as int bits */
+    float4 e1;  /* triangles: v1 - v0, w: index (light table index or original triangle index) as int bits */
+    float4 e2;  /* triangles: v2 - v0, w: the probability of picking this entry */
+} Emitter;
 
 typedef struct {
     float4 albedo;    /* rgb: diffuse reflectance */
@@ -94,7 +106,7 @@ typedef struct {
 #define PATH_PRIMARY_HIT 2
 
 typedef struct {
-    float4 throughput;  /* rgb: path weight so far */
+    float4 throughput;  /* rgb: path weight so far, w: solid-angle pdf of the last bounce (0: camera ray) */
     float4 radiance;    /* rgb: radiance gathered by this path in this sample */
     int pixel;
     int bounce;
@@ -108,8 +120,8 @@ typedef struct {
 
 /* Render-wide constants, one struct so kernel signatures stay short. */
 typedef struct {
-    float4 world;  /* rgb: constant world radiance */
-    int light_count;
+    float4 world;  /* rgb: constant world radiance, w: probability that light sampling picks the world */
+    int light_count;      /* entries of the emitter distribution (analytic lights, emissive triangles, world) */
     int max_bounces;
     int rr_start_bounce;  /* Russian roulette from this bounce on */
     int transparent_film; /* 1: camera rays that miss leave alpha 0 and add no world */

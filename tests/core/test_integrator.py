@@ -68,6 +68,7 @@ def test_device_bytes_counts_every_buffer(device):
     settings = RenderSettings(width=20, height=10, samples=1, max_slots=64)
     film = renderer.render(settings)
     sod = renderer.on_device
-    scene_bytes = sum(b.size for b in (sod.nodes, sod.triangles, sod.shading, sod.materials, sod.lights))
+    scene_bytes = sum(b.size for b in (sod.nodes, sod.triangles, sod.shading, sod.materials, sod.lights,
+                                       sod.emitters, sod.emitter_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
     assert SLOT_BYTES == 32 + 32 + 16 + 48 + 16 + 4 * 3 + 8

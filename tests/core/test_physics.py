@@ -138,26 +138,29 @@ def test_convex_furnace_is_albedo_times_world(device, albedo):
 
 
 def test_white_furnace_with_concave_geometry_is_the_world(device):
-    """Albedo 1 everywhere: whatever the geometry, nothing is absorbed and every pixel is L. An open box sees
-    itself for several bounces. Path weights stay exactly 1 (cosine sampling of a white Lambert surface), so
-    Russian roulette never fires and there is no noise: every path escapes well before 64 bounces."""
+    """Albedo 1 everywhere: whatever the geometry, nothing is absorbed and every pixel converges to L. An open
+    box sees itself for several bounces; the world is reached both by light sampling and by escaping bounces
+    (MIS), and occluded light samples make the noise. Measured from two seeds at 64 samples: 0.05 per pixel,
+    0.0016 for the image mean. Allow 1% on the mean (6 sigma) and 0.3 per pixel (6 sigma)."""
     parts = [quad((-1, -1, 0), (2, 0, 0), (0, 2, 0)), quad((-1, 1, 0), (2, 0, 0), (0, 0, 2)),
              quad((-1, -1, 0), (0, 2, 0), (0, 0, 2)), quad((1, -1, 0), (0, 0, 2), (0, 2, 0))]
     cam = Camera(matrix_world=look_at((0, -3, 1.5), (0, 0, 0.5)), lens=30)
     scene = SceneArrays(triangles=np.concatenate(parts), material_albedo=[[1, 1, 1]], material_emission=[[0, 0, 0]],
                         camera=cam, world_color=np.ones(3, np.float32))
-    img = render(scene, 32, 32, 16, seed=2, max_bounces=64)[..., :3]
-    np.testing.assert_allclose(img, 1.0, rtol=1e-5)
+    img = render(scene, 32, 32, 64, seed=2, max_bounces=64)[..., :3]
+    assert img.mean() == pytest.approx(1.0, rel=0.01)
+    np.testing.assert_allclose(img, 1.0, atol=0.3)
 
 
-@pytest.mark.parametrize("max_bounces, samples, rtol", [(2, 4, 1e-4), (200, 256, 0.01)])
+@pytest.mark.parametrize("max_bounces, samples, rtol", [(2, 64, 0.005), (200, 256, 0.01)])
 def test_inside_an_emitting_sphere(device, max_bounces, samples, rtol):
-    """Camera inside a closed sphere of albedo a emitting Le: every hit adds Le and reflects a fraction a, so a
-    path with up to B bounces gathers Le * (1 + a + ... + a^B), and Le / (1 - a) in the limit.
+    """Camera inside a closed sphere of albedo a emitting Le: every hit adds Le and reflects a fraction a. With
+    Max Bounces B a path gets light at its first B + 1 hits (Cycles' convention: direct light at the last
+    bounce still counts), so it gathers Le * (1 + a + ... + a^(B+1)), and Le / (1 - a) in the limit.
 
-    For B = 2 Russian roulette has not started (bounce 3), weights are exact: float32 rounding only. For
-    B = 200 roulette decides when paths end; the image mean's noise at 256 samples, measured from two seeds, is
-    ~0.15%: allow 1%."""
+    Emission arrives by light sampling of the sphere's triangles and by bounces that hit them, weighted by MIS,
+    and Russian roulette ends long paths. Noise of the image mean, measured from two seeds: 0.06% for B = 2 at
+    64 samples, 0.15% for B = 200 at 256; allow 0.5% and 1%."""
     a, le = 0.6, 0.5
     # Flat shading: with smooth normals a few bounce directions fall below the faceted surface and end the
     # path (the shading-normal terminator), which is right for rendering but not for this identity.
@@ -165,11 +168,33 @@ def test_inside_an_emitting_sphere(device, max_bounces, samples, rtol):
     cam = Camera(matrix_world=look_at((0, 0, 0), (0, 1, 0)), lens=20, clip_start=1e-3)
     scene = SceneArrays(triangles=tris, material_albedo=[[a] * 3], material_emission=[[le] * 3], camera=cam)
     img = render(scene, 24, 24, samples, seed=3, max_bounces=max_bounces)[..., :3]
-    expect = le * (1 - a ** (max_bounces + 1)) / (1 - a)
-    if max_bounces < 3:
-        np.testing.assert_allclose(img, expect, rtol=rtol)
-    else:
-        assert img.mean() == pytest.approx(expect, rel=rtol)
+    expect = le * (1 - a ** (max_bounces + 2)) / (1 - a)
+    assert img.mean() == pytest.approx(expect, rel=rtol)
+
+
+def test_emissive_quad_lights_a_plane_like_the_quadrature(device):
+    """An emitting quad (mesh emission, two-sided) 1 unit over the plane is found both by light sampling and by
+    bounces (MIS). The plane's irradiance from it is the same integral as for the area light. Noise per 4x4
+    block at 256 samples, measured from two seeds: 0.7% (max 2%); allow 3.5% (5 sigma)."""
+    from addon.core import SceneArrays
+    centre = np.array([0.2, 0.1, 1.0])
+    emitter = quad(centre - np.array([0.5, 0.25, 0.0]), (1.0, 0, 0), (0, 0.5, 0))
+    plane = quad((-20, -20, 0), (40, 0, 0), (0, 40, 0))
+    cam = plane_scene([]).camera
+    scene = SceneArrays(triangles=np.concatenate([plane, emitter]), material_ids=[0, 0, 1, 1],
+                        material_albedo=[[ALBEDO] * 3, [0, 0, 0]], material_emission=[[0, 0, 0], [2, 2, 2]],
+                        camera=cam)
+    img = render(scene, RES, RES, 256, seed=4, max_bounces=0, filter_width=1e-4)[..., 0]
+    x, y = pixel_centres()
+    pts = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
+    expect = ALBEDO / np.pi * area_irradiance_reference(centre, np.array([0.0, 0.0, -1.0]),
+                                                          np.array([0.5, 0, 0]), np.array([0, 0.25, 0]), 2.0, pts)
+    expect = expect.reshape(RES, RES)
+    # The emitter itself covers some pixels (seen from above, it shows its own radiance): leave those out.
+    covered = (np.abs(x - centre[0]) <= 0.5 + 2 * HALF / RES) & (np.abs(y - centre[1]) <= 0.25 + 2 * HALF / RES)
+    block = lambda a: a.reshape(RES // 4, 4, RES // 4, 4).mean(axis=(1, 3))
+    keep = block(covered.astype(float)) == 0
+    np.testing.assert_allclose(block(img)[keep], block(expect)[keep], rtol=0.035, atol=1e-4)
 
 
 def test_same_seed_same_image_other_seed_other_image(device):
