@@ -1,7 +1,9 @@
 """The CLRT RenderEngine: export the depsgraph, render with the core, write the passes progressively."""
 
+import dataclasses
 import os
 import sys
+import threading
 import time
 import traceback
 
@@ -9,13 +11,17 @@ import bpy
 import numpy as np
 
 from . import export
-from .core import DeviceError, KernelBuildError, Renderer, RenderSettings, SceneError, get_device
+from .core import DeviceError, KernelBuildError, Renderer, RenderSettings, SceneError, build_bvh, get_device
+from .core import gpu_types as gt
 from .core.device import DEVICE_ENV
+from .core.film import Film
+from .core.integrator import SLOT_BYTES, RenderCancelled
 
 ADDON_NAME = __package__  # "bl_ext.<repository>.clrt" when installed as an extension, "addon" in the repo tests
 DEVICE_ARG = "--clrt-device"
 RESULT_INTERVAL = 1.0  # seconds between progressive result updates (each copies every pass)
 DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
+POLL_SECONDS = 0.05  # how often Esc is looked at while the BVH and the kernels build
 
 
 def device_from_argv(argv=None):
@@ -53,6 +59,47 @@ def render_settings(scene, width, height, region):
                           time_limit=s.time_limit, region=region)
 
 
+def tile_windows(window, tile_size):
+    """The window (x0, y0, x1, y1) cut into tiles of at most tile_size x tile_size, row by row from the top;
+    the whole window when tile_size is 0 or the window fits one tile."""
+    x0, y0, x1, y1 = window
+    if tile_size <= 0 or (x1 - x0 <= tile_size and y1 - y0 <= tile_size):
+        return [window]
+    return [(x, y, min(x + tile_size, x1), min(y + tile_size, y1))
+            for y in range(y0, y1, tile_size) for x in range(x0, x1, tile_size)]
+
+
+def tile_seed(seed, index):
+    """The seed of tile `index`: the render's own seed for the first, decorrelated ones for the others (every
+    tile seeds its path slots afresh, so equal seeds would repeat one noise pattern in every tile)."""
+    return seed if index == 0 else (seed * 1_000_003 + index * 0x9E3779B1) & 0x7FFFFFFF
+
+
+def largest_buffer(settings):
+    """The largest single device buffer of a render's path slots and film."""
+    x0, y0, x1, y1 = settings.window()
+    pixels = (x1 - x0) * (y1 - y0)
+    slots = min(pixels, int(settings.max_slots))
+    return max(pixels * 16, slots * max(gt.RAY.itemsize, gt.PATH_STATE.itemsize))
+
+
+def estimate_device_bytes(triangles, settings):
+    """(total, largest buffer) device bytes before anything is built: BVH triangles, shading records and at most
+    one node per triangle, plus path slots and film; an upper bound of Renderer.device_bytes for the scene part."""
+    x0, y0, x1, y1 = settings.window()
+    pixels = (x1 - x0) * (y1 - y0)
+    per_tri = (gt.PACKED_TRIANGLE.itemsize, gt.TRIANGLE_SHADING.itemsize, gt.BVH_NODE.itemsize)
+    scene = triangles * sum(per_tri)
+    total = scene + min(pixels, int(settings.max_slots)) * SLOT_BYTES + pixels * Film.BYTES_PER_PIXEL
+    return total, max(triangles * max(per_tri), largest_buffer(settings))
+
+
+def _scene_buffers(renderer):
+    sod = renderer.on_device
+    return [b for b in (getattr(sod, n, None) for n in ("nodes", "triangles", "shading", "materials", "lights"))
+            if b is not None]
+
+
 class CLRTRenderEngine(bpy.types.RenderEngine):
     bl_idname = "CLRT"
     bl_label = "CLRT"
@@ -72,6 +119,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "Denoising Albedo", 3, "RGB", 'COLOR')
 
     def render(self, depsgraph):
+        self.phase = "starting"
+        self.result_started = False
         try:
             self._render(depsgraph)
         except (DeviceError, KernelBuildError, SceneError, ValueError, MemoryError) as exc:
@@ -80,6 +129,17 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             traceback.print_exc()
             self._fail(f"CLRT failed: {type(exc).__name__}: {exc}")
 
+    def _empty_result(self, depsgraph):
+        """Begin and end a (black) result: Blender 5.0 crashes writing a still after a render that made none."""
+        if self.result_started:
+            return
+        from .export.camera import border_region, frame_size
+        render = depsgraph.scene.render
+        width, height = frame_size(render)
+        x0, y0, x1, y1 = border_region(render, width, height) or (0, 0, width, height)
+        self.end_result(self.begin_result(0, 0, x1 - x0, y1 - y0, layer=depsgraph.view_layer.name))
+        self.result_started = True
+
     def cancel_requested(self):
         """Esc in the UI (RenderEngine.test_break); a Python method, so tests can stand in for the key press."""
         return self.test_break()
@@ -87,8 +147,9 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     def _fail(self, message):
         # An ERROR report ends the render; a command-line render (`blender -b ... -f 1`) then writes no image
         # and exits with code 1 (checked by tests/cli), so a farm sees the failed frame.
+        # Blender prints the report itself; the log line repeats only its first line, so a compiler log shows once.
         self.report({'ERROR'}, message)
-        print(f"CLRT error: {message}", file=sys.stderr, flush=True)
+        print(f"CLRT error: {message.splitlines()[0] if message else ''}", file=sys.stderr, flush=True)
 
     def _render(self, depsgraph):
         scene = depsgraph.scene
@@ -97,52 +158,138 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         width, height = frame_size(scene.render)
         region = border_region(scene.render, width, height)
         settings = render_settings(scene, width, height, region)
+        settings.validate()
         x0, y0, x1, y1 = settings.window()
         rw, rh = x1 - x0, y1 - y0
+        tiles = tile_windows(settings.window(), scene.clrt.tile_size if scene.clrt.use_tiling else 0)
 
         self.update_stats("", "Exporting scene")
+        self.phase = "export"
         start = time.perf_counter()
-        arrays, stats = export.export_scene(depsgraph, self.camera_override)
+        try:
+            arrays, stats = export.export_scene(depsgraph, self.camera_override, cancelled=self.cancel_requested)
+        except RenderCancelled:
+            print("CLRT: cancelled during export", flush=True)
+            return self._empty_result(depsgraph)
+        export_only_s = time.perf_counter() - start
         CLRTRenderEngine.last_export = (arrays, stats)
         for message in stats.warnings:
             self.report({'WARNING'}, message)
-        if self.test_break():
-            return
-        self.update_stats("", "Building BVH and kernels")
+        if self.cancel_requested():
+            return self._empty_result(depsgraph)
         device = get_device(device_spec())
-        renderer = Renderer(arrays, device)
+        largest_tile = max(tiles, key=lambda t: (t[2] - t[0]) * (t[3] - t[1]))
+        tile_settings = dataclasses.replace(settings, region=largest_tile)
+        device.check_memory(f"Rendering {rw}x{rh} ({arrays.triangle_count} triangles)",
+                            *estimate_device_bytes(arrays.triangle_count, tile_settings))
+        renderer = self._prepare(arrays, device)
+        if renderer is None:
+            return self._empty_result(depsgraph)
+        device.check_memory(f"Rendering {rw}x{rh} ({arrays.triangle_count} triangles)",
+                            renderer.device_bytes(tile_settings),
+                            max([b.size for b in _scene_buffers(renderer)] + [largest_buffer(tile_settings)]))
         export_s = time.perf_counter() - start
-
-        # The result is the window being rendered; with a border and no crop Blender places it in the frame.
-        result = self.begin_result(0, 0, rw, rh, layer=view_layer.name)
-        layer = result.layers[0]
-        wanted = {p.name for p in layer.passes}
-        last_update = [time.perf_counter()]
-        render_start = time.perf_counter()
-        mib = renderer.device_bytes(settings) / 2 ** 20
-
-        def on_sample(done, total, film):
-            now = time.perf_counter()
-            elapsed = now - render_start
-            self.update_stats("", f"Sample {done}/{total} | {elapsed:.1f} s | {device.name} | "
-                                  f"{arrays.triangle_count} triangles | device memory {mib:.1f} MiB")
-            self.update_progress(done / max(total, 1))
-            stop = self.cancel_requested()
-            if not stop and done < total and now - last_update[0] >= RESULT_INTERVAL:
-                self._write(layer, film, {"Combined"})
-                self.update_result(result)
-                last_update[0] = now
-            return not stop
-
-        try:
-            film = renderer.render(settings, on_sample)
-            self._write(layer, film, wanted)
-        finally:
-            self.end_result(result)
+        mib = renderer.device_bytes(tile_settings) / 2 ** 20
+        samples_done = self._sample_tiles(renderer, settings, tiles, (x0, y0, rw, rh), view_layer, mib, arrays)
         total = time.perf_counter() - start
-        print(f"CLRT: {film.samples} samples of {rw}x{rh} on {device.name} in {total:.2f} s "
-              f"(export + BVH + kernels {export_s:.2f} s, {stats.triangles} triangles, {stats.meshes_read} meshes "
-              f"read for {stats.objects} objects, {stats.lights} lights)", flush=True)
+        tile_note = f", {len(tiles)} tiles" if len(tiles) > 1 else ""
+        print(f"CLRT: {samples_done} samples of {rw}x{rh} on {device.name} in {total:.2f} s "
+              f"(export {export_only_s:.2f} s, BVH + kernels {export_s - export_only_s:.2f} s, kernels from "
+              f"{device.last_build_source}, "
+              f"{stats.triangles} triangles, {stats.meshes_read} meshes read for {stats.objects} objects, "
+              f"{stats.lights} lights{tile_note})", flush=True)
+
+    def _prepare(self, arrays, device):
+        """BVH build, kernel build and upload in a worker thread while this thread watches Esc: a cancel returns
+        None within POLL_SECONDS; a BVH build then stops at its next level, a kernel build runs to its end in the
+        background (and is kept for the next render), and nothing is rendered."""
+        stop = threading.Event()
+        phase = ["Building BVH"]
+        out = {}
+
+        def bvh_progress(level, active):
+            if stop.is_set():
+                raise RenderCancelled("BVH build")
+
+        self.phase = "bvh"
+
+        def work():
+            try:
+                scene = arrays.normalized()
+                bvh = build_bvh(scene.triangles, progress=bvh_progress)
+                phase[0] = "Building kernels and uploading the scene"
+                out["renderer"] = Renderer(scene, device, bvh=bvh)
+            except BaseException as exc:  # handed to the render thread
+                out["error"] = exc
+
+        worker = threading.Thread(target=work, name="clrt-prepare", daemon=True)
+        worker.start()
+        shown = None
+        while True:
+            worker.join(POLL_SECONDS)
+            if not worker.is_alive():
+                break
+            if phase[0] != shown:  # bpy is only touched from this thread
+                shown = phase[0]
+                self.phase = "bvh" if shown == "Building BVH" else "kernels"
+                self.update_stats("", shown)
+            if self.cancel_requested():
+                stop.set()
+                print(f"CLRT: cancelled while {phase[0][0].lower()}{phase[0][1:]}", flush=True)
+                return None
+        if "error" in out:
+            if isinstance(out["error"], RenderCancelled):
+                return None
+            raise out["error"]
+        return out["renderer"]
+
+    def _sample_tiles(self, renderer, settings, tiles, window, view_layer, mib, arrays):
+        """Render each tile (the whole window when untiled) and write it into Blender's result; returns the
+        samples of the last tile rendered. Esc or the time limit stop after the current sample, keep it, and
+        skip the remaining tiles."""
+        x0, y0, rw, rh = window
+        device = renderer.device
+        render_start = time.perf_counter()
+        limit = settings.time_limit
+        stopped = [False]
+        done_samples = 0
+        self.phase = "sampling"
+        for index, (tx0, ty0, tx1, ty1) in enumerate(tiles):
+            if stopped[0]:
+                break
+            tw, th = tx1 - tx0, ty1 - ty0
+            tile = dataclasses.replace(settings, region=(tx0, ty0, tx1, ty1), time_limit=0.0,
+                                       seed=tile_seed(settings.seed, index))
+            # Blender's result rows count from the bottom of the rendered window, the film's from the top.
+            result = self.begin_result(tx0 - x0, rh - (ty1 - y0), tw, th, layer=view_layer.name)
+            self.result_started = True
+            layer = result.layers[0]
+            wanted = {p.name for p in layer.passes}
+            last_update = [time.perf_counter()]
+            where = f"Tile {index + 1}/{len(tiles)} | " if len(tiles) > 1 else ""
+
+            def on_sample(done, total, film):
+                now = time.perf_counter()
+                elapsed = now - render_start
+                self.update_stats("", f"{where}Sample {done}/{total} | {elapsed:.1f} s | {device.name} | "
+                                      f"{arrays.triangle_count} triangles | device memory {mib:.1f} MiB")
+                self.update_progress((index * total + done) / max(len(tiles) * total, 1))
+                stop = self.cancel_requested() or (limit > 0 and elapsed >= limit)
+                if not stop and done < total and now - last_update[0] >= RESULT_INTERVAL:
+                    self._write(layer, film, {"Combined"})
+                    self.update_result(result)
+                    last_update[0] = now
+                stopped[0] = stop
+                return not stop
+
+            try:
+                film = renderer.render(tile, on_sample)
+                self._write(layer, film, wanted)
+                done_samples = film.samples
+            finally:
+                self.end_result(result)
+                renderer.last_film = None  # let the tile's device buffers go before the next tile
+        return done_samples
 
     @staticmethod
     def _write(layer, film, wanted):

@@ -19,6 +19,10 @@ class CLRTRenderSettings(bpy.types.PropertyGroup):
     time_limit: FloatProperty(name="Time Limit", description="Stop after this many seconds (after the current "
                               "sample); 0 means no limit", default=0.0, min=0.0, subtype='TIME_ABSOLUTE',
                               unit='TIME_ABSOLUTE')
+    use_tiling: BoolProperty(name="Use Tiling", description="Render images larger than the tile size one tile "
+                             "at a time, so device memory stays bounded (as Cycles' Use Tiling)", default=True)
+    tile_size: IntProperty(name="Tile Size", description="Width and height of a tile in pixels", default=2048,
+                           min=8, max=16384, subtype='PIXEL')
 
 
 class CLRTViewLayerSettings(bpy.types.PropertyGroup):

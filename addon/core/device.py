@@ -14,6 +14,7 @@ KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
 MAIN_KERNEL = "clrt.cl"
 DEVICE_ENV = "CLRT_DEVICE"  # "0:1" (platform:device), a device index "1", or part of a device/platform name
 CACHE_ENV = "CLRT_CACHE_DIR"
+KERNEL_DIR_ENV = "CLRT_KERNEL_DIR"  # kernel development: compile the .cl files of this folder instead
 
 _INSTALL_HINT = (
     "Install an OpenCL driver: your GPU vendor's driver (NVIDIA, AMD ROCm/Adrenalin, Intel compute runtime), or "
@@ -59,15 +60,18 @@ class DeviceInfo:
         return f"{self.name} ({self.kind}, {self.platform})"
 
 
+def _platforms(cl):
+    try:
+        return cl.get_platforms()
+    except cl.Error:  # "no platforms found" is an error in the ICD loader
+        return []
+
+
 def list_devices():
     """Every OpenCL device of every platform; an empty list when there is no driver at all."""
     cl = _cl()
-    try:
-        platforms = cl.get_platforms()
-    except cl.Error:  # "no platforms found" is an error in the ICD loader
-        return []
     found = []
-    for pi, platform in enumerate(platforms):
+    for pi, platform in enumerate(_platforms(cl)):
         try:
             devices = platform.get_devices()
         except cl.Error:
@@ -81,12 +85,29 @@ def list_devices():
     return found
 
 
+def no_device_message(devices=None):
+    """Why CLRT cannot render on this machine (no pyopencl, no OpenCL platform, platforms without devices), with
+    what to install; None when there is a device. The engine's error and the preferences show the same text."""
+    try:
+        cl = _cl()
+    except DeviceError as exc:
+        return str(exc)
+    devices = list_devices() if devices is None else devices
+    if devices:
+        return None
+    platforms = _platforms(cl)
+    if not platforms:
+        return f"No OpenCL platform found. {_INSTALL_HINT}"
+    names = ", ".join(p.name.strip() for p in platforms)
+    return f"No OpenCL device found (platforms: {names}). {_INSTALL_HINT}"
+
+
 def choose_device(spec=None):
     """Pick a device: `spec` (or $CLRT_DEVICE) as "platform:device", a flat index, or a name substring; without
     one, the first GPU, else the first device."""
     devices = list_devices()
     if not devices:
-        raise DeviceError(f"No OpenCL platform found. {_INSTALL_HINT}")
+        raise DeviceError(no_device_message(devices))
     spec = spec if spec not in (None, "") else os.environ.get(DEVICE_ENV, "")
     spec = str(spec).strip()
     if spec:
@@ -105,16 +126,24 @@ def choose_device(spec=None):
     return (gpus or devices)[0]
 
 
+def kernel_dir():
+    """Where the kernel sources are read from: $CLRT_KERNEL_DIR (kernel development), else the package's."""
+    env = os.environ.get(KERNEL_DIR_ENV)
+    return Path(env) if env else KERNEL_DIR
+
+
 def kernel_source():
     """The kernel program as one string: clrt.cl with its local #include "..." lines inlined, so the text that is
     hashed for the cache is exactly the text that is compiled."""
     seen = set()
 
+    folder = kernel_dir()
+
     def expand(name):
         if name in seen:
             return ""
         seen.add(name)
-        text = (KERNEL_DIR / name).read_text(encoding="utf-8")
+        text = (folder / name).read_text(encoding="utf-8")
         out = []
         for line in text.splitlines():
             m = re.match(r'\s*#include\s+"([^"]+)"', line)
@@ -153,6 +182,8 @@ class Device:
         self._lock = threading.Lock()
         self.last_build_seconds = 0.0
         self.last_build_cached = False
+        self.last_build_source = None  # "memory", "disk cache" or "compiler"
+        self.compile_count = 0  # programs this Device compiled from source (not from memory or the disk cache)
 
     @property
     def name(self):
@@ -162,26 +193,33 @@ class Device:
         return f"Device({self.info.label})"
 
     def program(self, defines=None):
-        """The kernel program built with -D defines (dict), from memory, the disk cache, or the compiler."""
+        """The kernel program built with -D defines (dict), from memory, the disk cache, or the compiler.
+
+        Programs are memoised by source text and options, so an edited kernel (or $CLRT_KERNEL_DIR) is rebuilt,
+        and only successful builds are kept: after a KernelBuildError the next call compiles again."""
         options = [f"-D{k}={v}" for k, v in sorted((defines or {}).items())]
         opt_text = " ".join(options)
+        source = kernel_source()
+        memo = hashlib.sha256(f"{opt_text}\0{source}".encode()).hexdigest()
         with self._lock:
-            if opt_text in self._programs:
+            if memo in self._programs:
                 self.last_build_cached = True
-                return self._programs[opt_text]
+                self.last_build_source = "memory"
+                return self._programs[memo]
             start = time.perf_counter()
-            source = kernel_source()
             key = hashlib.sha256("\0".join([
                 source, opt_text, self.device.name, self.device.platform.name, self.device.platform.version,
                 self.device.driver_version, self.cl.VERSION_TEXT]).encode()).hexdigest()[:32]
             path = _cache_dir() / f"{key}.bin"
             prog = self._load_binary(path, options)
             self.last_build_cached = prog is not None
+            self.last_build_source = "disk cache" if prog is not None else "compiler"
             if prog is None:
                 prog = self._compile(source, options)
+                self.compile_count += 1
                 self._save_binary(path, prog)
             self.last_build_seconds = time.perf_counter() - start
-            self._programs[opt_text] = prog
+            self._programs[memo] = prog
             return prog
 
     def kernels(self, program):
@@ -239,6 +277,21 @@ class Device:
         if arr.nbytes == 0:
             arr = np.zeros(16, np.uint8)
         return self._allocate(flags, arr.nbytes, hostbuf=arr)
+
+    def check_memory(self, what, total, largest):
+        """Raise a DeviceError before allocating when `total` bytes (largest single buffer `largest`) cannot fit:
+        more than the device's global memory, or a buffer beyond its largest allocation."""
+        mib = 2 ** 20
+        max_alloc, global_mem = int(self.device.max_mem_alloc_size), int(self.device.global_mem_size)
+        if largest > max_alloc:
+            raise DeviceError(
+                f"{what} needs a {largest / mib:.1f} MiB buffer, but {self.info.name}'s largest allocation is "
+                f"{max_alloc / mib:.0f} MiB ({total / mib:.1f} MiB in all); lower the resolution or the tile size, "
+                f"or simplify the scene.")
+        if total > global_mem:
+            raise DeviceError(
+                f"{what} needs {total / mib:.1f} MiB of device memory, but {self.info.name} has "
+                f"{global_mem / mib:.0f} MiB; lower the resolution or the tile size, or simplify the scene.")
 
     def empty(self, nbytes):
         return self._allocate(self.cl.mem_flags.READ_WRITE, max(int(nbytes), 16))

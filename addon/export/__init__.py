@@ -5,7 +5,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core import SceneArrays, light_table
+from ..core.integrator import RenderCancelled
 from . import camera, lights, materials, meshes, world
+
+CANCEL_CHECK_EVERY = 32  # instances between two looks at Esc (each mesh read is followed by one as well)
 
 
 @dataclass
@@ -14,6 +17,7 @@ class ExportStats:
     meshes_read: int = 0  # distinct meshes read (shared data read once)
     triangles: int = 0
     lights: int = 0
+    skipped_triangles: int = 0  # triangles left out for NaN or infinite vertex coordinates
     warnings: list = field(default_factory=list)
 
 
@@ -52,15 +56,19 @@ def _read_geometry(obj):
         obj.to_mesh_clear()
 
 
-def export_scene(depsgraph, camera_object=None):
-    """(SceneArrays, ExportStats) of an evaluated depsgraph."""
+def export_scene(depsgraph, camera_object=None, cancelled=None):
+    """(SceneArrays, ExportStats) of an evaluated depsgraph. `cancelled()` is asked every few instances and after
+    each mesh read; when it returns True the export stops with RenderCancelled. Nothing in the depsgraph or in
+    bpy.data is changed (evaluated meshes are only read; curves and text use temporary to_mesh() copies)."""
     warn = Warnings()
     stats = ExportStats()
     table = materials.MaterialTable(warn)
     cache = {}
     parts_pos, parts_nrm, parts_uv, parts_mat = [], [], [], []
     light_records = []
-    for inst in depsgraph.object_instances:
+    for index, inst in enumerate(depsgraph.object_instances):
+        if cancelled is not None and index % CANCEL_CHECK_EVERY == 0 and cancelled():
+            raise RenderCancelled("export")
         obj = inst.object
         if obj.type == "LIGHT":
             if not getattr(obj, "visible_diffuse", True):
@@ -77,14 +85,28 @@ def export_scene(depsgraph, camera_object=None):
             local = _read_geometry(obj)
             cache[key] = local
             stats.meshes_read += 1
+            if cancelled is not None and cancelled():
+                raise RenderCancelled("export")
         if local is None or local.triangle_count == 0:
             continue
         positions, normals = meshes.transform(local, meshes.matrix_to_numpy(inst.matrix_world))
+        uvs = local.uvs if local.uvs is not None else np.zeros((local.triangle_count, 3, 2), np.float32)
         slot_ids = table.slot_table(obj)
+        mats = slot_ids[np.clip(local.slots, 0, len(slot_ids) - 1)]
+        finite = np.isfinite(positions).all(axis=(1, 2))
+        if not finite.all():
+            bad = int(np.count_nonzero(~finite))
+            warn(f"Object {obj.name!r}: skipped {bad} of {finite.size} triangle(s) with NaN or infinite vertex "
+                 f"coordinates")
+            positions, normals, uvs, mats = positions[finite], normals[finite], uvs[finite], mats[finite]
+            stats.skipped_triangles += bad
+            if positions.shape[0] == 0:
+                continue
+        normals, uvs = meshes.finite_shading(positions, normals, uvs)
         parts_pos.append(positions)
         parts_nrm.append(normals)
-        parts_uv.append(local.uvs if local.uvs is not None else np.zeros((local.triangle_count, 3, 2), np.float32))
-        parts_mat.append(slot_ids[np.clip(local.slots, 0, len(slot_ids) - 1)])
+        parts_uv.append(uvs)
+        parts_mat.append(mats)
         stats.objects += 1
     scene = depsgraph.scene
     albedo, emission = table.arrays()

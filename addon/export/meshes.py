@@ -75,5 +75,20 @@ def transform(local, matrix):
     return positions, n.astype(np.float32).reshape(-1, 3, 3)
 
 
+def finite_shading(positions, normals, uvs):
+    """(normals, uvs) with non-finite values replaced: corner normals by the face's geometric normal (+Z for a
+    zero-area face), UVs by 0. Blender can hand out NaN normals for degenerate or NaN-adjacent faces."""
+    bad_n = ~np.isfinite(normals).all(axis=2)
+    if bad_n.any():
+        from ..core.scene import geometric_normals
+        with np.errstate(all="ignore"):
+            normals = np.where(bad_n[..., None], geometric_normals(positions), normals).astype(np.float32)
+        still = ~np.isfinite(normals).all(axis=2)  # a face so large that its cross product overflows
+        normals[still] = (0.0, 0.0, 1.0)
+    if not np.isfinite(uvs).all():
+        uvs = np.where(np.isfinite(uvs), uvs, 0.0).astype(np.float32)
+    return normals, uvs
+
+
 def matrix_to_numpy(matrix):
     return np.array([list(row) for row in matrix], np.float64)

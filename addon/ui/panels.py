@@ -66,6 +66,18 @@ class CLRT_PT_film(CLRTPanel, bpy.types.Panel):
         layout.prop(context.scene.render, "film_transparent", text="Transparent")
 
 
+class CLRT_PT_performance(CLRTPanel, bpy.types.Panel):
+    bl_label = "Performance"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        s = context.scene.clrt
+        layout = self.property_layout()
+        layout.prop(s, "use_tiling")
+        row = layout.row()
+        row.prop(s, "tile_size")
+
+
 class CLRT_PT_device(CLRTPanel, bpy.types.Panel):
     bl_label = "Device"
     bl_options = {'DEFAULT_CLOSED'}
@@ -91,7 +103,8 @@ class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
         col.prop(view_layer.clrt, "use_pass_albedo")
 
 
-CLASSES = (CLRT_PT_sampling, CLRT_PT_light_paths, CLRT_PT_film, CLRT_PT_device, CLRT_PT_passes)
+CLASSES = (CLRT_PT_sampling, CLRT_PT_light_paths, CLRT_PT_film, CLRT_PT_performance, CLRT_PT_device,
+           CLRT_PT_passes)
 
 
 def register():

@@ -212,6 +212,8 @@ def test_escape_stops_after_the_current_sample_and_keeps_the_image(fresh, bpy_cl
     calls = []
 
     def cancel_requested(self):  # the user presses Esc while the third sample renders
+        if self.phase != "sampling":
+            return False
         calls.append(1)
         return len(calls) >= 3
 

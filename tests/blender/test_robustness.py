@@ -1,0 +1,347 @@
+"""Issue 5 inside bpy: missing OpenCL, kernel build failures, memory that does not fit, degenerate scenes, tiles,
+cancel in every phase, determinism, and the user's data left as it was."""
+
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from . import scenes
+
+pytestmark = pytest.mark.blender
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _render_error(bpy, **kwargs):
+    with pytest.raises(RuntimeError) as err:
+        bpy.ops.render.render(**kwargs)
+    return str(err.value)
+
+
+# --- 1. no OpenCL ------------------------------------------------------------------------------------------------
+NO_OPENCL = textwrap.dedent("""
+    import sys, tempfile, os
+    sys.path.insert(0, os.getcwd())
+    import bpy, addon
+    addon.register()
+    from tests.blender import scenes
+    from addon.ui import preferences
+    scene = scenes.box_with_area_light(16, 16)
+    scenes.configure(scene, "CLRT", 1)
+    print("ENGINE", scene.render.engine)
+
+    class Layout:
+        def __init__(self):
+            self.labels, self.props = [], []
+        def box(self):
+            return self
+        def label(self, text="", **_):
+            self.labels.append(text)
+        def prop(self, data, name, **_):
+            self.props.append(name)
+    layout = Layout()
+    stub = type("Stub", (), {"layout": layout})()
+    preferences.CLRTPreferences.draw(stub, bpy.context)
+    print("PREFS", " ".join(layout.labels), "| props:", layout.props)
+    print("ITEMS", preferences.device_items(None, bpy.context))
+    scene.render.filepath = os.path.join(tempfile.mkdtemp(), "out.exr")
+    try:
+        bpy.ops.render.render(write_still=True)
+    except RuntimeError as exc:
+        print("RENDER-ERROR", exc)
+    print("ALIVE, wrote:", os.path.exists(scene.render.filepath))
+""")
+
+
+def test_no_opencl_platform_reports_what_to_install(bpy_clrt, tmp_path):
+    """With the ICD loader pointed at an empty vendor directory there is no OpenCL at all: CLRT stays the
+    selected engine, the render fails with the install hint, the preferences show the same text, nothing
+    crashes."""
+    env = dict(os.environ, OCL_ICD_VENDORS=str(tmp_path / "no-vendors"))
+    env.pop("CLRT_DEVICE", None)
+    proc = subprocess.run([sys.executable, "-c", NO_OPENCL], capture_output=True, text=True, env=env, cwd=ROOT,
+                          timeout=120)
+    out = proc.stdout
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+    assert "ENGINE CLRT" in out
+    error = next(line for line in out.splitlines() if line.startswith("RENDER-ERROR"))
+    assert "No OpenCL platform found" in error and "pocl-opencl-icd" in error, error
+    prefs = next(line for line in out.splitlines() if line.startswith("PREFS"))
+    assert "No OpenCL platform found" in prefs and "pocl-binary-distribution" in prefs, prefs
+    assert "props: []" in prefs, "the preferences show an (empty) device list instead of the message"
+    assert "ALIVE, wrote: False" in out
+
+
+# --- 2. kernel build failure -------------------------------------------------------------------------------------
+def test_kernel_build_failure_reports_the_log_once_and_the_fix_needs_no_restart(fresh, bpy_clrt, monkeypatch,
+                                                                                tmp_path):
+    from addon.core import device as device_module
+    broken = tmp_path / "kernels"
+    shutil.copytree(device_module.KERNEL_DIR, broken)
+    with open(broken / device_module.MAIN_KERNEL, "a") as f:
+        f.write("\n__kernel void clrt_broken_on_purpose(__global float *x) { x[0] = undefined_name_42; }\n")
+    monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv(device_module.KERNEL_DIR_ENV, str(broken))
+    scene = scenes.box_with_area_light(16, 16)
+    scenes.configure(scene, "CLRT", 1)
+    for attempt in range(2):  # a failed build is not memoised: the second render compiles (and fails) again
+        message = _render_error(bpy_clrt)
+        assert "OpenCL kernel build failed on" in message, message
+        assert message.count("undefined_name_42") >= 1
+        log_lines = [line for line in message.splitlines() if "undefined_name_42" in line and "error" in line]
+        assert len(log_lines) == 1, f"the compiler log should appear once:\n{message}"
+    monkeypatch.delenv(device_module.KERNEL_DIR_ENV)  # the fix
+    image = scenes.render(scene, "CLRT", 2, path=str(tmp_path / "fixed.exr"))
+    assert image["Combined"][..., :3].mean() > 0.05
+
+
+# --- 3. memory that does not fit ---------------------------------------------------------------------------------
+def test_a_frame_too_large_for_the_device_is_refused_before_allocating(fresh, bpy_clrt):
+    """Untiled, a 24000 x 24000 film needs more than PoCL's largest allocation; the pre-flight check says so with
+    the sizes, in well under a second, before any device buffer exists."""
+    scene = scenes.box_with_area_light(24000, 24000)
+    scenes.configure(scene, "CLRT", 1)
+    scene.clrt.use_tiling = False
+    from addon.core import get_device
+    dev = get_device()
+    start = time.perf_counter()
+    message = _render_error(bpy_clrt)
+    took = time.perf_counter() - start
+    print(message, f"({took:.2f} s)")
+    assert "Rendering 24000x24000" in message and "MiB" in message, message
+    assert f"{dev.device.max_mem_alloc_size / 2**20:.0f} MiB" in message or \
+        f"{dev.device.global_mem_size / 2**20:.0f} MiB" in message, message
+    assert took < 10
+
+
+def test_tiles_render_the_whole_frame_like_one_piece(fresh, bpy_clrt, tmp_path):
+    """Tiles of 16 px over a 40 x 24 frame (3 x 2 tiles, ragged at the edges) give the image of an untiled render
+    within noise, with every tile written, and the pixel passes agree exactly where they don't depend on
+    noise (Depth of a flat wall seen by a pinhole camera is the same sample for sample only in expectation,
+    so it is compared within noise too)."""
+    scene = scenes.box_with_area_light(40, 24)
+    images = {}
+    for tile_size, use in ((16, True), (2048, False)):
+        scene.clrt.use_tiling, scene.clrt.tile_size = use, tile_size
+        images[use] = scenes.render(scene, "CLRT", 64, seed=3, path=str(tmp_path / f"{use}.exr"))
+    tiled, whole = images[True]["Combined"][..., :3], images[False]["Combined"][..., :3]
+    for ty in range(0, 24, 16):
+        for tx in range(0, 40, 16):
+            assert tiled[ty:ty + 16, tx:tx + 16].mean() > 0.05, f"tile at {tx},{ty} is black"
+    assert abs(tiled.mean() / whole.mean() - 1) < 0.03
+    depth_t, depth_w = images[True]["Depth"][..., 0], images[False]["Depth"][..., 0]
+    np.testing.assert_allclose(np.median(depth_t, axis=0), np.median(depth_w, axis=0), rtol=0.05)
+
+
+# --- 4. degenerate scenes ----------------------------------------------------------------------------------------
+def test_scene_without_camera_is_reported(fresh, bpy_clrt):
+    scenes.mesh_object("Floor", *scenes.quad(2.0))
+    scenes.configure(bpy_clrt.context.scene, "CLRT", 1)
+    message = _render_error(bpy_clrt)
+    assert "camera" in message.lower(), message
+
+
+def test_empty_scene_and_only_lights_render_the_world(fresh, bpy_clrt, tmp_path):
+    scene = bpy_clrt.context.scene
+    scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 1.0
+    scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.25, 0.5, 0.75, 1)
+    scenes.add_camera((0, -3, 1), (0, 0, 0))
+    empty = scenes.render(scene, "CLRT", 1, path=str(tmp_path / "empty.exr"))
+    np.testing.assert_allclose(empty["Combined"][..., :3].reshape(-1, 3).mean(axis=0), (0.25, 0.5, 0.75),
+                               rtol=1e-5)
+    assert (empty["Depth"] == 1e10).all()
+    scenes.add_light('POINT', (0, 0, 2), energy=100.0)
+    scenes.add_light('SUN', (0, 0, 5), energy=2.0)
+    lights = scenes.render(scene, "CLRT", 1, path=str(tmp_path / "lights.exr"))
+    np.testing.assert_array_equal(lights["Combined"], empty["Combined"])  # lights are invisible to camera rays
+
+
+def test_zero_area_faces_and_nan_vertices_render_and_name_the_object(fresh, bpy_clrt, tmp_path):
+    scene = bpy_clrt.context.scene
+    floor = scenes.mesh_object("Floor", *scenes.quad(6.0))
+    # Zero-area faces: a collapsed quad, a sliver with three collinear points, a face on one repeated point.
+    degenerate = scenes.mesh_object("Slivers", [(0, 0, 1), (0, 0, 1), (1, 0, 1), (1, 0, 1),
+                                                (0, 0, 0.5), (0.5, 0, 0.5), (1, 0, 0.5), (2, 2, 2)],
+                                    [(0, 1, 2, 3), (4, 5, 6), (7, 7, 7)])
+    broken = scenes.mesh_object("Broken", [(0, 0, 0.2), (1, 0, 0.2), (1, 1, 0.2), (0, 1, 0.2), (2, 2, 0.2)],
+                                [(0, 1, 2, 3), (1, 4, 2)])
+    broken.data.vertices[4].co = (math.nan, 0.0, math.inf)
+    scenes.add_light('SUN', (0, 0, 5), energy=3.0)
+    scenes.add_camera((0, -6, 4), (0, 0, 0))
+    scenes.configure(scene, "CLRT", 4)
+    scene.render.resolution_x = scene.render.resolution_y = 24
+    from addon.engine import CLRTRenderEngine
+    image = scenes.render(scene, "CLRT", 4, path=str(tmp_path / "degenerate.exr"))
+    arrays, stats = CLRTRenderEngine.last_export
+    assert stats.skipped_triangles == 1
+    assert np.isfinite(arrays.triangles).all() and np.isfinite(arrays.normals).all()
+    assert arrays.triangle_count == 2 + 2 + 1 + 1 + 2  # floor, collapsed quad, sliver, point face, Broken minus 1
+    assert np.isfinite(image["Combined"]).all() and image["Combined"][..., :3].mean() > 0.05
+    assert floor and degenerate
+    # The warning names the object (bpy turns WARNING reports into log lines, not exceptions).
+    assert any("'Broken'" in w and "NaN or infinite" in w for w in stats.warnings), stats.warnings
+
+
+def test_zero_samples_is_one_sample_as_in_cycles(fresh, bpy_clrt, tmp_path):
+    """Samples can't go below 1 (the property's minimum, as Cycles' own Samples): 0 becomes 1, which renders."""
+    scene = scenes.box_with_area_light(16, 16)
+    scene.clrt.samples = 0
+    assert scene.clrt.samples == 1
+    scene.cycles.samples = 0
+    assert scene.cycles.samples == 1
+    scene.render.engine = "CLRT"
+    scene.render.filepath = str(tmp_path / "one.exr")
+    bpy_clrt.ops.render.render(write_still=True)
+    assert scenes.read_exr(str(tmp_path / "one.exr"))["Combined"][..., :3].mean() > 0.01
+
+
+def _fingerprint(bpy):
+    """What the user made: every datablock collection's names, mesh geometry, object transforms and settings,
+    as {item: digest}, so a failure names what changed."""
+    parts = {}
+
+    def put(key, data):
+        parts[key] = hashlib.sha256(data if isinstance(data, bytes) else str(data).encode()).hexdigest()[:16]
+
+    for attr in ("objects", "meshes", "materials", "lights", "cameras", "worlds", "collections", "node_groups",
+                 "curves", "images", "textures", "scenes"):
+        # Blender itself adds the "Render Result" image on the first render.
+        put(attr, sorted(d.name for d in getattr(bpy.data, attr) if d.name not in ("Render Result",)))
+    for mesh in bpy.data.meshes:
+        co = np.empty(len(mesh.vertices) * 3, np.float32)
+        mesh.vertices.foreach_get("co", co)
+        put(f"mesh {mesh.name}", co.tobytes() + f"{len(mesh.polygons)} {len(mesh.loops)}".encode()
+            + str([m.name for m in mesh.materials if m]).encode())
+    for obj in bpy.data.objects:
+        # The transform as the user set it (matrix_world is a cache Blender refreshes on evaluation).
+        put(f"object {obj.name}", (tuple(obj.location), tuple(obj.rotation_euler), tuple(obj.scale),
+                                   obj.parent.name if obj.parent else None, obj.hide_render,
+                                   [m.name for m in obj.modifiers], obj.data.name if obj.data else None))
+    for scene in bpy.data.scenes:
+        put(f"scene {scene.name}", (scene.frame_current, scene.camera.name if scene.camera else None,
+                                    scene.render.resolution_x, scene.render.engine,
+                                    [(p, getattr(scene.clrt, p)) for p in scene.clrt.bl_rna.properties.keys()
+                                     if p != "rna_type"]))
+    return parts
+
+
+def test_rendering_leaves_the_users_data_unchanged(fresh, bpy_clrt, tmp_path):
+    scenes.smooth_object_on_plane(24, 24)  # a modifier stack, smooth shading, two lights
+    scenes.instances(24, 24)  # a new scene replaces it; this one has instances and hidden objects
+    bpy = bpy_clrt
+    font = bpy.data.curves.new("Text", 'FONT')
+    font.body = "CLRT"
+    bpy.context.scene.collection.objects.link(bpy.data.objects.new("Text", font))
+    broken = scenes.mesh_object("Broken", [(0, 0, 0), (1, 0, 0), (math.nan, 1, 0)], [(0, 1, 2)])
+    scenes.configure(bpy.context.scene, "CLRT", 2)
+    before = _fingerprint(bpy)
+    scenes.render(bpy.context.scene, "CLRT", 2, path=str(tmp_path / "a.exr"))
+    bpy.context.scene.frame_set(2)
+    bpy.context.scene.frame_set(1)
+    scenes.render(bpy.context.scene, "CLRT", 2, path=str(tmp_path / "b.exr"))
+    assert _fingerprint(bpy) == before
+    assert math.isnan(broken.data.vertices[2].co.x)  # the broken vertex is skipped, not "repaired"
+
+
+# --- 5. cancel ---------------------------------------------------------------------------------------------------
+def _cancel_in(monkeypatch, phase):
+    """Esc pressed the first time the engine looks at it during `phase`; returns {'at': time of the press}."""
+    from addon.engine import CLRTRenderEngine
+    pressed = {}
+
+    def cancel_requested(self):
+        if self.phase == phase:
+            pressed.setdefault("at", time.perf_counter())
+            return True
+        return False
+
+    monkeypatch.setattr(CLRTRenderEngine, "cancel_requested", cancel_requested)
+    return pressed
+
+
+def _big_grid(bpy, subdivisions):
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=subdivisions, y_subdivisions=subdivisions, size=4)
+    scenes.add_camera((0, -5, 3), (0, 0, 0))
+    scenes.add_light('SUN', (0, 0, 5), rotation=(0.3, 0.2, 0), energy=3.0)
+    scene = bpy.context.scene
+    scenes.configure(scene, "CLRT", 1, bounces=1)
+    scene.render.resolution_x = scene.render.resolution_y = 16
+    return scene
+
+
+def test_a_million_triangles_render_and_esc_stops_export_and_bvh_within_a_second(fresh, bpy_clrt, monkeypatch,
+                                                                                  tmp_path, capfd):
+    from addon.engine import CLRTRenderEngine
+    bpy = bpy_clrt
+    scene = _big_grid(bpy, 720)  # 720^2 quads: 1.04M triangles
+    start = time.perf_counter()
+    image = scenes.render(scene, "CLRT", 1, bounces=1, path=str(tmp_path / "big.exr"))
+    full = time.perf_counter() - start
+    arrays, _ = CLRTRenderEngine.last_export
+    assert arrays.triangle_count == 2 * 720 * 720
+    assert image["Combined"][..., :3].mean() > 0.05
+    for phase in ("export", "bvh"):
+        pressed = _cancel_in(monkeypatch, phase)
+        start = time.perf_counter()
+        image = scenes.render(scene, "CLRT", 1, bounces=1, path=str(tmp_path / f"{phase}.exr"))
+        latency = time.perf_counter() - pressed["at"]
+        print(f"{phase}: Esc -> render returned in {latency:.3f} s (full render {full:.1f} s)")
+        assert latency < 1.0, f"Esc during {phase} took {latency:.2f} s"
+        said = "cancelled during export" if phase == "export" else "cancelled while building BVH"
+        assert said in capfd.readouterr().out
+        assert not image["Combined"].any()  # nothing was rendered, and Blender wrote the (empty) frame
+    monkeypatch.undo()
+
+
+def test_esc_during_a_cold_kernel_build_returns_at_once(fresh, bpy_clrt, monkeypatch, tmp_path, capfd):
+    """A source no cache has seen compiles from scratch (about a second or more on PoCL); Esc returns within a
+    poll interval, the build finishes in the background and the next render uses it."""
+    from addon.core import device as device_module, get_device
+    fresh_source = tmp_path / "kernels"
+    shutil.copytree(device_module.KERNEL_DIR, fresh_source)
+    with open(fresh_source / device_module.MAIN_KERNEL, "a") as f:
+        # A kernel of its own (a comment alone would hit PoCL's own cache of preprocessed sources).
+        nonce = time.time_ns() % 1_000_000_007
+        f.write(f"\n__kernel void clrt_cold_build_{nonce}(__global int *x) {{ x[0] = {nonce % 1000}; }}\n")
+    monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv(device_module.KERNEL_DIR_ENV, str(fresh_source))
+    scene = scenes.box_with_area_light(16, 16)
+    pressed = _cancel_in(monkeypatch, "kernels")
+    dev = get_device()
+    compiles = dev.compile_count
+    scenes.render(scene, "CLRT", 1, path=str(tmp_path / "cancelled.exr"))
+    latency = time.perf_counter() - pressed["at"]
+    assert "cancelled while building kernels" in capfd.readouterr().out
+    workers = [t for t in threading.enumerate() if t.name == "clrt-prepare"]
+    start = time.perf_counter()
+    for t in workers:
+        t.join(60)
+    background = time.perf_counter() - start
+    print(f"Esc during the kernel build returned in {latency:.3f} s; the build went on {background:.2f} s")
+    assert latency < 1.0
+    assert dev.compile_count == compiles + 1  # it finished in the background ...
+    from addon.engine import CLRTRenderEngine
+    monkeypatch.setattr(CLRTRenderEngine, "cancel_requested", lambda self: False)
+    image = scenes.render(scene, "CLRT", 2, path=str(tmp_path / "after.exr"))
+    assert dev.last_build_source == "memory" and dev.compile_count == compiles + 1  # ... and is reused
+    assert image["Combined"][..., :3].mean() > 0.05
+
+
+# --- 7. determinism ----------------------------------------------------------------------------------------------
+def test_same_scene_seed_and_device_give_bit_identical_passes(fresh, bpy_clrt, tmp_path):
+    scene = scenes.smooth_object_on_plane(48, 32)
+    a = scenes.render(scene, "CLRT", 8, seed=11, bounces=3, path=str(tmp_path / "a.exr"))
+    b = scenes.render(scene, "CLRT", 8, seed=11, bounces=3, path=str(tmp_path / "b.exr"))
+    c = scenes.render(scene, "CLRT", 8, seed=12, bounces=3, path=str(tmp_path / "c.exr"))
+    for name in ("Combined", "Depth", "Normal"):
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    assert not np.array_equal(a["Combined"], c["Combined"])
