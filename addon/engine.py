@@ -94,6 +94,13 @@ def estimate_device_bytes(triangles, settings):
     return total, max(triangles * max(per_tri), largest_buffer(settings))
 
 
+def host_bytes(settings, passes):
+    """Host bytes a tile needs beside the device: the film read back (a copy, its normalised copy and the
+    row-flipped copy of each pass) and Blender's result of the tile, 16 bytes per pixel and pass at most."""
+    x0, y0, x1, y1 = settings.window()
+    return (x1 - x0) * (y1 - y0) * 16 * (3 + max(passes, 1))
+
+
 def _scene_buffers(renderer):
     sod = renderer.on_device
     return [b for b in (getattr(sod, n, None) for n in ("nodes", "triangles", "shading", "materials", "lights"))
@@ -128,6 +135,12 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         except Exception as exc:  # keep Blender alive, but say what broke and where
             traceback.print_exc()
             self._fail(f"CLRT failed: {type(exc).__name__}: {exc}")
+
+    @staticmethod
+    def pass_names(depsgraph):
+        vl = depsgraph.view_layer
+        return ["Combined"] + [name for name, on in (("Depth", vl.use_pass_z), ("Normal", vl.use_pass_normal),
+                                                     ("Denoising Albedo", vl.clrt.use_pass_albedo)) if on]
 
     def _empty_result(self, depsgraph):
         """Begin and end a (black) result: Blender 5.0 crashes writing a still after a render that made none."""
@@ -180,14 +193,16 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         device = get_device(device_spec())
         largest_tile = max(tiles, key=lambda t: (t[2] - t[0]) * (t[3] - t[1]))
         tile_settings = dataclasses.replace(settings, region=largest_tile)
-        device.check_memory(f"Rendering {rw}x{rh} ({arrays.triangle_count} triangles)",
-                            *estimate_device_bytes(arrays.triangle_count, tile_settings))
+        what = f"Rendering {rw}x{rh}" + (f" in {len(tiles)} tiles" if len(tiles) > 1 else "") + \
+            f" ({arrays.triangle_count} triangles)"
+        host_extra = host_bytes(tile_settings, len(self.pass_names(depsgraph)))
+        device.check_memory(what, *estimate_device_bytes(arrays.triangle_count, tile_settings), host_extra)
         renderer = self._prepare(arrays, device)
         if renderer is None:
             return self._empty_result(depsgraph)
-        device.check_memory(f"Rendering {rw}x{rh} ({arrays.triangle_count} triangles)",
-                            renderer.device_bytes(tile_settings),
-                            max([b.size for b in _scene_buffers(renderer)] + [largest_buffer(tile_settings)]))
+        device.check_memory(what, renderer.device_bytes(tile_settings),
+                            max([b.size for b in _scene_buffers(renderer)] + [largest_buffer(tile_settings)]),
+                            host=False)
         export_s = time.perf_counter() - start
         mib = renderer.device_bytes(tile_settings) / 2 ** 20
         samples_done = self._sample_tiles(renderer, settings, tiles, (x0, y0, rw, rh), view_layer, mib, arrays)

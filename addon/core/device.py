@@ -153,6 +153,21 @@ def kernel_source():
     return expand(MAIN_KERNEL)
 
 
+def host_available_bytes():
+    """Host memory available to a new allocation (Linux MemAvailable, else free physical pages); None if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 def _cache_dir():
     env = os.environ.get(CACHE_ENV)
     if env:
@@ -278,20 +293,30 @@ class Device:
             arr = np.zeros(16, np.uint8)
         return self._allocate(flags, arr.nbytes, hostbuf=arr)
 
-    def check_memory(self, what, total, largest):
+    def check_memory(self, what, total, largest, host_extra=0, host=True):
         """Raise a DeviceError before allocating when `total` bytes (largest single buffer `largest`) cannot fit:
-        more than the device's global memory, or a buffer beyond its largest allocation."""
+        a buffer beyond the device's largest allocation, or more than its global memory. A CPU device's memory is
+        the host's, so there the host's available memory counts as well, with `host_extra` bytes the host needs
+        beside the device buffers (reading the film back, Blender's own result); host=False skips that check
+        (once the scene is uploaded, the host's available memory already excludes it)."""
         mib = 2 ** 20
         max_alloc, global_mem = int(self.device.max_mem_alloc_size), int(self.device.global_mem_size)
         if largest > max_alloc:
             raise DeviceError(
                 f"{what} needs a {largest / mib:.1f} MiB buffer, but {self.info.name}'s largest allocation is "
-                f"{max_alloc / mib:.0f} MiB ({total / mib:.1f} MiB in all); lower the resolution or the tile size, "
-                f"or simplify the scene.")
+                f"{max_alloc / mib:.0f} MiB ({total / mib:.1f} MiB in all); lower the resolution, turn on tiling "
+                f"or lower the tile size, or simplify the scene.")
         if total > global_mem:
             raise DeviceError(
                 f"{what} needs {total / mib:.1f} MiB of device memory, but {self.info.name} has "
-                f"{global_mem / mib:.0f} MiB; lower the resolution or the tile size, or simplify the scene.")
+                f"{global_mem / mib:.0f} MiB; lower the resolution, turn on tiling or lower the tile size, or "
+                f"simplify the scene.")
+        host = host_available_bytes() if host and self.info.kind == "CPU" else None
+        if host is not None and total + host_extra > host:
+            raise DeviceError(
+                f"{what} needs {(total + host_extra) / mib:.1f} MiB of host memory ({total / mib:.1f} MiB for the "
+                f"CPU device {self.info.name}), but {host / mib:.0f} MiB are available; lower the resolution, turn "
+                f"on tiling or lower the tile size, or simplify the scene.")
 
     def empty(self, nbytes):
         return self._allocate(self.cl.mem_flags.READ_WRITE, max(int(nbytes), 16))

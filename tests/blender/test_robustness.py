@@ -142,6 +142,34 @@ def test_tiles_render_the_whole_frame_like_one_piece(fresh, bpy_clrt, tmp_path):
     np.testing.assert_allclose(np.median(depth_t, axis=0), np.median(depth_w, axis=0), rtol=0.05)
 
 
+def test_a_16k_frame_renders_in_tiles_with_bounded_memory_and_esc_keeps_the_first_tile(fresh, bpy_clrt,
+                                                                                      monkeypatch, capfd):
+    """16384 x 16384 in 2048-pixel tiles: device and host memory stay at one tile's worth. The whole frame takes
+    about a minute at 1 sample on the 2-core PoCL machine, so Esc after the first tile's sample ends it: the
+    render returns at once with that tile kept and the other 63 skipped."""
+    import resource
+    scene = bpy_clrt.context.scene
+    scene.render.resolution_x = scene.render.resolution_y = 16384
+    vl = scene.view_layers[0]
+    vl.use_pass_z = vl.use_pass_normal = False
+    scenes.mesh_object("Floor", *scenes.quad(4.0))
+    scenes.add_light('SUN', (0, 0, 5), energy=3.0)
+    scenes.add_camera((0, -5, 3), (0, 0, 0))
+    scenes.configure(scene, "CLRT", 1, bounces=0)
+    assert scene.clrt.use_tiling and scene.clrt.tile_size == 2048  # the defaults
+    _cancel_in(monkeypatch, "sampling")
+    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    start = time.perf_counter()
+    bpy_clrt.ops.render.render()
+    took = time.perf_counter() - start
+    grew = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - rss_before
+    out = capfd.readouterr().out
+    print(out, f"{took:.2f} s, peak RSS grew {grew / 2**20:.0f} MiB")
+    assert "CLRT: 1 samples of 16384x16384 on" in out and "64 tiles" in out, out
+    assert took < 20
+    assert grew < 2 * 2**30, f"peak RSS grew {grew / 2**30:.1f} GiB for one 2048x2048 tile"
+
+
 # --- 4. degenerate scenes ----------------------------------------------------------------------------------------
 def test_scene_without_camera_is_reported(fresh, bpy_clrt):
     scenes.mesh_object("Floor", *scenes.quad(2.0))
