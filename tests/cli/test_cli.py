@@ -12,6 +12,7 @@ pytestmark = pytest.mark.cli
 ROOT = Path(__file__).resolve().parents[2]
 SIZE = ("64", "48")
 SAMPLES = 64
+LEAK_BOUND_KB = 12 * 1024
 
 
 def read_image(path):
@@ -109,3 +110,51 @@ def test_device_from_the_command_line(installed, tmp_path):
     assert rc != 0 and "No OpenCL device matches 'nope'" in log, log[-3000:]
     _, log = render(installed, blend, "CLRT", tmp_path / "good", "-f", "1", extra=("--", "--clrt-device", "0"))
     assert len(list((tmp_path / "good").glob("*.png"))) == 1, log[-2000:]
+
+
+LONG_ANIMATION = """
+import bpy
+s = bpy.context.scene
+s.frame_start, s.frame_end = 1, {frames}
+s.render.resolution_x, s.render.resolution_y = 32, 32
+s.render.image_settings.file_format = 'PNG'
+s.clrt.samples = 1; s.clrt.max_bounces = 1
+bpy.ops.wm.save_as_mainfile(filepath=r'{out}')
+"""
+
+RSS_PROBE = """
+import bpy
+def _clrt_rss(*_):
+    with open('/proc/self/status') as f:
+        kb = next(int(line.split()[1]) for line in f if line.startswith('VmRSS:'))
+    print('CLRT-RSS-KB', bpy.context.scene.frame_current, kb, flush=True)
+bpy.app.handlers.render_post.append(_clrt_rss)
+"""
+FRAMES = 200
+
+
+def test_long_animation_keeps_memory_flat_and_compiles_once(installed, tmp_path):
+    """200 frames (32x32, 1 sample) with `-a`: every frame is written, the kernels are built once (from the
+    compiler or the disk cache) and reused from memory for every later frame, on one OpenCL context, and the
+    process's resident memory stays flat: after the first 20 frames (allocator and driver warm-up) it grows by
+    less than LEAK_BOUND_KB over the remaining 180 frames (a leak of one frame's film and path-slot buffers alone,
+    220 KiB at 32x32, would add 39 MiB)."""
+    blend = make_scene(installed, tmp_path / "anim.blend", "--animated")  # the cube and camera move every frame
+    long = tmp_path / "long.blend"
+    installed.script(blend, LONG_ANIMATION.format(frames=FRAMES, out=long))
+    out_dir = tmp_path / "frames"
+    _, log = installed.run("-b", long, "--python-expr", RSS_PROBE, "-E", "CLRT", "-o", out_dir / "f_####", "-a",
+                           timeout=600)
+    files = sorted(out_dir.glob("*.png"))
+    assert len(files) == FRAMES, log[-3000:]
+    engine_lines = [line for line in log.splitlines() if line.startswith("CLRT: 1 samples of 32x32")]
+    assert len(engine_lines) == FRAMES, log[-3000:]
+    built = [line for line in engine_lines if "kernels from memory" not in line]
+    assert len(built) <= 1, built[:3]
+    rss = {int(f): int(kb) for _, f, kb in (line.split() for line in log.splitlines()
+                                           if line.startswith("CLRT-RSS-KB"))}
+    assert len(rss) == FRAMES, log[-3000:]
+    growth = rss[FRAMES] - rss[20]
+    print(f"RSS frame 1 {rss[1]} KiB, frame 20 {rss[20]} KiB, frame {FRAMES} {rss[FRAMES]} KiB "
+          f"(growth over the last {FRAMES - 20} frames {growth} KiB)")
+    assert growth < LEAK_BOUND_KB, f"RSS grew {growth} KiB from frame 20 to frame {FRAMES}"
