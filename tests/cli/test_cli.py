@@ -1,6 +1,11 @@
 """The extension zip installed into a real Blender (Debian's 4.3) and used from the command line."""
 
+import os
+import shutil
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -158,3 +163,64 @@ def test_long_animation_keeps_memory_flat_and_compiles_once(installed, tmp_path)
     print(f"RSS frame 1 {rss[1]} KiB, frame 20 {rss[20]} KiB, frame {FRAMES} {rss[FRAMES]} KiB "
           f"(growth over the last {FRAMES - 20} frames {growth} KiB)")
     assert growth < LEAK_BOUND_KB, f"RSS grew {growth} KiB from frame 20 to frame {FRAMES}"
+
+
+def test_no_opencl_platform_fails_the_frame_with_the_install_hint(installed, tmp_path):
+    """The bundled pyopencl's ICD loader pointed at an empty vendor directory: no OpenCL at all. The frame fails
+    with what to install, Blender exits 1 (not a crash signal) and writes no image."""
+    blend = make_scene(installed, tmp_path / "room.blend")
+    empty = tmp_path / "no-vendors"
+    empty.mkdir()
+    rc, log = render(installed, blend, "CLRT", tmp_path / "out", "-f", "1", env={"OCL_ICD_VENDORS": str(empty)},
+                     check=False)
+    assert rc == 1, (rc, log[-3000:])
+    assert "No OpenCL platform found" in log and "pocl-opencl-icd" in log, log[-3000:]
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_kernel_build_failure_shows_the_compiler_log_once(installed, tmp_path):
+    broken = tmp_path / "kernels"
+    shutil.copytree(ROOT / "addon" / "kernels", broken)
+    with open(broken / "clrt.cl", "a") as f:
+        f.write("\n__kernel void clrt_broken_on_purpose(__global float *x) { x[0] = undefined_name_42; }\n")
+    blend = make_scene(installed, tmp_path / "room.blend")
+    rc, log = render(installed, blend, "CLRT", tmp_path / "out", "-f", "1", check=False,
+                     env={"CLRT_KERNEL_DIR": str(broken), "CLRT_CACHE_DIR": str(tmp_path / "cache")})
+    assert rc == 1, (rc, log[-3000:])
+    assert "OpenCL kernel build failed on" in log, log[-3000:]
+    errors = [line for line in log.splitlines() if "undefined_name_42" in line and "error" in line]
+    assert len(errors) == 1, log[-3000:]
+
+
+def test_interrupting_an_animation_stops_blender_and_keeps_the_written_frames(installed, tmp_path):
+    """Ctrl-C (SIGINT) during `-a` ends the render: CLRT stops after its current sample and Blender exits within
+    seconds instead of rendering on or hanging; the frames finished before stay on disk, whole."""
+    blend = make_scene(installed, tmp_path / "anim.blend", "--animated")
+    long = tmp_path / "long.blend"
+    installed.script(blend, LONG_ANIMATION.format(frames=1000, out=long).replace(
+        "s.clrt.samples = 1", "s.clrt.samples = 2000"))
+    out_dir = tmp_path / "frames"
+    proc = subprocess.Popen([installed.binary, "-b", long, "-E", "CLRT", "-o", out_dir / "f_####", "-a"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=installed.env)
+    lines = []
+    try:
+        for line in proc.stdout:  # wait until two frames are written
+            lines.append(line)
+            if sum("Saved:" in x for x in lines) >= 2:
+                break
+        time.sleep(0.5)  # into the third frame's samples
+        proc.send_signal(signal.SIGINT)
+        start = time.perf_counter()
+        rest, _ = proc.communicate(timeout=30)
+        took = time.perf_counter() - start
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    log = "".join(lines) + rest
+    print(f"Blender exited {proc.returncode} {took:.2f} s after SIGINT")
+    assert took < 10, log[-3000:]
+    files = sorted(out_dir.glob("*.png"))
+    assert 2 <= len(files) < 1000, log[-3000:]
+    for f in files[:2]:
+        assert read_image(f)["Combined"].mean() > 0.01
