@@ -118,8 +118,8 @@ def build_bvh(triangles, progress=None):
 
     if progress is not None:
         progress(0, n)
-    _, side = _plan_splits(box_lo, box_hi, np.zeros(n, np.int32), np.zeros(1, np.int64), np.array([n]),
-                           scene_lo[None], scene_hi[None], force=True)
+    _, side, _, _ = _plan_splits(box_lo, box_hi, np.zeros(n, np.int32), np.zeros(1, np.int64), np.array([n]),
+                                 scene_lo[None], scene_hi[None], force=True)
     halves = [np.flatnonzero(side == k).astype(np.int32) for k in (0, 1)]
     cancelled = threading.Event()
 
@@ -205,7 +205,8 @@ def _build_subtree(box_lo, box_hi, prim, level_done):
         level_done(level, int(seg_count.sum()))
         nseg = seg_count.size
         sid = np.repeat(np.arange(nseg, dtype=np.int32), seg_count)
-        split, side = _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, force=False)
+        split, side, child_lo, child_hi = _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi,
+                                                       force=False)
         is_leaf = ~split
 
         # Leaves: write their references and their triangles' final positions.
@@ -257,9 +258,8 @@ def _build_subtree(box_lo, box_hi, prim, level_done):
         seg_global = np.stack([seg_global[split_seg], seg_global[split_seg] + left_count], axis=1).ravel()
         seg_parent = np.repeat(node, 2)
         seg_side = np.tile(np.array([0, 1], np.int64), split_seg.size)
-        seg_lo, seg_hi = _segment_boxes(box_lo, box_hi, seg_start)
-        store.lo[node] = seg_lo.reshape(-1, 2, 3)
-        store.hi[node] = seg_hi.reshape(-1, 2, 3)
+        store.lo[node], store.hi[node] = child_lo, child_hi
+        seg_lo, seg_hi = child_lo.reshape(-1, 3), child_hi.reshape(-1, 3)
         level += 1
     return _Subtree(store=store, root_ref=root_ref, order=order, depth=level, leaves=leaves, cost=cost)
 
@@ -323,11 +323,26 @@ def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, forc
     split |= median
 
     side = (bins > best_bin[sid]).astype(np.int32)
+    # The children's boxes come with the sweep: the union of a side's bins is exactly the box of its triangles.
+    s = np.flatnonzero(split)
+    child_lo = np.empty((s.size, 2, 3), np.float32)
+    child_hi = np.empty((s.size, 2, 3), np.float32)
+    if nbins >= 2:
+        b = np.minimum(best_bin[s], nbins - 2)
+        child_lo[:, 0], child_hi[:, 0] = left_lo[:, b, s].T, left_hi[:, b, s].T
+        child_lo[:, 1], child_hi[:, 1] = right_lo[:, b, s].T, right_hi[:, b, s].T
     med_t = median[sid]
-    if med_t.any():
+    if med_t.any():  # rare: no binned split exists, so halve by position and measure both halves
         local = np.arange(sid.size) - seg_start[sid]
         side[med_t] = (local[med_t] >= (seg_count[sid] // 2)[med_t])
-    return split, side
+        ms = np.flatnonzero(median[s])
+        m = s[ms]
+        starts = np.stack([seg_start[m], seg_start[m] + seg_count[m] // 2, seg_start[m] + seg_count[m]], 1).ravel()
+        for k in range(3):  # reduceat over [start, mid), [mid, end), [end, ...): padding makes `end` valid
+            lo = np.minimum.reduceat(np.append(box_lo[k], np.float32(0)), starts).reshape(-1, 3)
+            hi = np.maximum.reduceat(np.append(box_hi[k], np.float32(0)), starts).reshape(-1, 3)
+            child_lo[ms, :, k], child_hi[ms, :, k] = lo[:, :2], hi[:, :2]
+    return split, side, child_lo, child_hi
 
 
 def _segment_boxes(box_lo, box_hi, starts):
