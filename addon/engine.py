@@ -101,6 +101,16 @@ def host_bytes(settings, passes):
     return (x1 - x0) * (y1 - y0) * 16 * (3 + max(passes, 1))
 
 
+_last_bvh = {}  # {geometry_key: BVH} of the latest render: a frame whose triangles did not change reuses it
+
+
+def geometry_key(triangles):
+    """A digest of the exported world-space triangles: equal keys mean the BVH can be reused as it is."""
+    import hashlib
+    tris = np.ascontiguousarray(triangles, np.float32)
+    return (tris.shape, hashlib.blake2b(memoryview(tris).cast("B"), digest_size=16).hexdigest())
+
+
 def _scene_buffers(renderer):
     sod = renderer.on_device
     return [b for b in (getattr(sod, n, None) for n in ("nodes", "triangles", "shading", "materials", "lights"))
@@ -128,6 +138,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     def render(self, depsgraph):
         self.phase = "starting"
         self.result_started = False
+        self.bvh_reused = False
         try:
             self._render(depsgraph)
         except (DeviceError, KernelBuildError, SceneError, ValueError, MemoryError) as exc:
@@ -209,8 +220,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         total = time.perf_counter() - start
         tile_note = f", {len(tiles)} tiles" if len(tiles) > 1 else ""
         print(f"CLRT: {samples_done} samples of {rw}x{rh} on {device.name} in {total:.2f} s "
-              f"(export {export_only_s:.2f} s, BVH + kernels {export_s - export_only_s:.2f} s, kernels from "
-              f"{device.last_build_source}, "
+              f"(export {export_only_s:.2f} s, BVH + kernels {export_s - export_only_s:.2f} s, "
+              f"BVH {'reused' if self.bvh_reused else 'built'}, kernels from {device.last_build_source}, "
               f"{stats.triangles} triangles, {stats.meshes_read} meshes read for {stats.objects} objects, "
               f"{stats.lights} lights{tile_note})", flush=True)
 
@@ -231,7 +242,13 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         def work():
             try:
                 scene = arrays.normalized()
-                bvh = build_bvh(scene.triangles, progress=bvh_progress)
+                key = geometry_key(scene.triangles)
+                bvh = _last_bvh.get(key)
+                out["bvh_reused"] = bvh is not None
+                if bvh is None:
+                    _last_bvh.clear()  # one BVH at a time: memory stays flat over an animation
+                    bvh = build_bvh(scene.triangles, progress=bvh_progress)
+                    _last_bvh[key] = bvh
                 phase[0] = "Building kernels and uploading the scene"
                 out["renderer"] = Renderer(scene, device, bvh=bvh)
             except BaseException as exc:  # handed to the render thread
@@ -256,6 +273,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             if isinstance(out["error"], RenderCancelled):
                 return None
             raise out["error"]
+        self.bvh_reused = out.get("bvh_reused", False)
         return out["renderer"]
 
     def _sample_tiles(self, renderer, settings, tiles, window, view_layer, mib, arrays):

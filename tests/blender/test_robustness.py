@@ -317,6 +317,13 @@ def test_a_million_triangles_render_and_esc_stops_export_and_bvh_within_a_second
     arrays, _ = CLRTRenderEngine.last_export
     assert arrays.triangle_count == 2 * 720 * 720
     assert image["Combined"][..., :3].mean() > 0.05
+    assert "BVH built" in capfd.readouterr().out
+    start = time.perf_counter()  # unchanged geometry: the BVH of the last render is reused
+    again = scenes.render(scene, "CLRT", 1, bounces=1, path=str(tmp_path / "again.exr"))
+    second = time.perf_counter() - start
+    print(f"1M triangles: first render {full:.2f} s, second (BVH reused) {second:.2f} s")
+    assert "BVH reused" in capfd.readouterr().out
+    np.testing.assert_array_equal(again["Combined"], image["Combined"])
     for phase in ("export", "bvh"):
         pressed = _cancel_in(monkeypatch, phase)
         start = time.perf_counter()
@@ -362,6 +369,22 @@ def test_esc_during_a_cold_kernel_build_returns_at_once(fresh, bpy_clrt, monkeyp
     image = scenes.render(scene, "CLRT", 2, path=str(tmp_path / "after.exr"))
     assert dev.last_build_source == "memory" and dev.compile_count == compiles + 1  # ... and is reused
     assert image["Combined"][..., :3].mean() > 0.05
+
+
+def test_a_frame_reuses_the_bvh_only_when_no_triangle_moved(fresh, bpy_clrt, tmp_path, capfd):
+    scene = scenes.smooth_object_on_plane(16, 16)
+    built = []
+    for frame, move in ((1, None), (2, None), (3, (0.3, 0, 0.6)), (4, None)):
+        if move is not None:
+            bpy_clrt.data.objects["Cube"].location = move
+        scenes.render(scene, "CLRT", 1, path=str(tmp_path / f"{frame}.exr"))
+        out = capfd.readouterr().out
+        built.append("BVH built" in out)
+        assert ("BVH reused" in out) != built[-1], out
+    scene.camera.location.x += 0.5  # the camera is not geometry: the BVH stays
+    scenes.render(scene, "CLRT", 1, path=str(tmp_path / "camera.exr"))
+    assert "BVH reused" in capfd.readouterr().out
+    assert built == [True, False, True, False]
 
 
 # --- 7. determinism ----------------------------------------------------------------------------------------------
