@@ -108,7 +108,7 @@ def geometry_key(triangles):
     """A digest of the exported world-space triangles: equal keys mean the BVH can be reused as it is."""
     import hashlib
     tris = np.ascontiguousarray(triangles, np.float32)
-    return (tris.shape, hashlib.blake2b(memoryview(tris).cast("B"), digest_size=16).hexdigest())
+    return (tris.shape, hashlib.blake2b(tris.reshape(-1).view(np.uint8), digest_size=16).hexdigest())
 
 
 def _scene_buffers(renderer):
