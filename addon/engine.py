@@ -21,7 +21,9 @@ ADDON_NAME = __package__  # "bl_ext.<repository>.clrt" when installed as an exte
 DEVICE_ARG = "--clrt-device"
 RESULT_INTERVAL = 1.0  # seconds between progressive result updates (each copies every pass)
 DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
-POLL_SECONDS = 0.05  # how often Esc is looked at while the BVH and the kernels build
+POLL_SECONDS = 0.05  # how often Esc and the time limit are looked at (BVH, kernel build, sampling)
+SLOW_SAMPLE = 0.25  # seconds: samples this slow keep a copy of every pass, so a stop need not wait for the next
+STOP_WAIT = 0.25  # seconds a stop waits for the sample under way before returning the last finished one
 
 
 def device_from_argv(argv=None):
@@ -137,6 +139,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
 
     def render(self, depsgraph):
         self.phase = "starting"
+        self.samples_done = 0  # samples of the current tile finished (for the status line and tests)
         self.result_started = False
         self.bvh_reused = False
         try:
@@ -278,17 +281,22 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
 
     def _sample_tiles(self, renderer, settings, tiles, window, view_layer, mib, arrays):
         """Render each tile (the whole window when untiled) and write it into Blender's result; returns the
-        samples of the last tile rendered. Esc or the time limit stop after the current sample, keep it, and
-        skip the remaining tiles."""
+        samples of the last tile rendered.
+
+        Samples run in a worker thread while this thread (the only one touching bpy) watches Esc and the time
+        limit every POLL_SECONDS and shows progress. A stop ends the render after the current sample; when that
+        sample is slow (a big tile on a CPU device takes seconds), the render returns within STOP_WAIT with the
+        passes as they were after the last finished sample, and the sample finishes in the background (the next
+        render on the device waits for it). The remaining tiles are skipped."""
         x0, y0, rw, rh = window
         device = renderer.device
         render_start = time.perf_counter()
         limit = settings.time_limit
-        stopped = [False]
         done_samples = 0
         self.phase = "sampling"
+        stop = threading.Event()
         for index, (tx0, ty0, tx1, ty1) in enumerate(tiles):
-            if stopped[0]:
+            if stop.is_set():
                 break
             tw, th = tx1 - tx0, ty1 - ty0
             tile = dataclasses.replace(settings, region=(tx0, ty0, tx1, ty1), time_limit=0.0,
@@ -298,46 +306,97 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             self.result_started = True
             layer = result.layers[0]
             wanted = {p.name for p in layer.passes}
-            last_update = [time.perf_counter()]
             where = f"Tile {index + 1}/{len(tiles)} | " if len(tiles) > 1 else ""
+            state = {"done": 0, "total": tile.samples, "snapshot": None, "fresh": False}
+            last_snapshot = [time.perf_counter()]
+            last_sample = [time.perf_counter()]
 
-            def on_sample(done, total, film):
+            def on_sample(done, total, film):  # worker thread: no bpy here
                 now = time.perf_counter()
-                elapsed = now - render_start
-                self.update_stats("", f"{where}Sample {done}/{total} | {elapsed:.1f} s | {device.name} | "
-                                      f"{arrays.triangle_count} triangles | device memory {mib:.1f} MiB")
-                self.update_progress((index * total + done) / max(len(tiles) * total, 1))
-                stop = self.cancel_requested() or (limit > 0 and elapsed >= limit)
-                if not stop and done < total and now - last_update[0] >= RESULT_INTERVAL:
-                    self._write(layer, film, {"Combined"})
-                    self.update_result(result)
-                    last_update[0] = now
-                stopped[0] = stop
-                return not stop
+                slow = now - last_sample[0] >= SLOW_SAMPLE
+                last_sample[0] = now
+                state["done"] = done
+                if not stop.is_set() and done < total and (slow or now - last_snapshot[0] >= RESULT_INTERVAL):
+                    # Passes after this sample: shown as progress, and kept if Esc comes during a slow sample.
+                    state["snapshot"] = (done, read_passes(film, wanted if slow else {"Combined"}))
+                    state["fresh"] = True
+                    last_snapshot[0] = now
+                return not stop.is_set()
 
+            out = {}
+
+            def work():
+                try:
+                    with render_lock(device):
+                        out["film"] = renderer.render(tile, on_sample)
+                except BaseException as exc:  # handed to this thread
+                    out["error"] = exc
+
+            worker = threading.Thread(target=work, name="clrt-sample", daemon=True)
+            worker.start()
+            stopped_at = None
             try:
-                film = renderer.render(tile, on_sample)
-                self._write(layer, film, wanted)
-                done_samples = film.samples
+                while worker.is_alive():
+                    worker.join(POLL_SECONDS)
+                    elapsed = time.perf_counter() - render_start
+                    done, total = state["done"], state["total"]
+                    self.samples_done = done
+                    self.update_stats("", f"{where}Sample {done}/{total} | {elapsed:.1f} s | {device.name} | "
+                                          f"{arrays.triangle_count} triangles | device memory {mib:.1f} MiB")
+                    self.update_progress((index * total + done) / max(len(tiles) * total, 1))
+                    if state["fresh"]:
+                        state["fresh"] = False
+                        self._write(layer, state["snapshot"][1])
+                        self.update_result(result)
+                    if stopped_at is None and (self.cancel_requested() or (limit > 0 and elapsed >= limit)):
+                        stop.set()
+                        stopped_at = time.perf_counter()
+                    if stopped_at is not None and time.perf_counter() - stopped_at >= STOP_WAIT:
+                        break  # the sample under way is slow: keep what the last finished one left
+                if "error" in out:
+                    raise out["error"]
+                if "film" in out:
+                    self._write(layer, read_passes(out["film"], wanted))
+                    done_samples = out["film"].samples
+                else:
+                    snap = state["snapshot"]
+                    if snap is not None:
+                        self._write(layer, snap[1])
+                    done_samples = snap[0] if snap is not None else 0
+                    print(f"CLRT: stopped during a slow sample; kept the {done_samples} finished samples, the "
+                          f"sample under way finishes in the background", flush=True)
             finally:
                 self.end_result(result)
                 renderer.last_film = None  # let the tile's device buffers go before the next tile
         return done_samples
 
     @staticmethod
-    def _write(layer, film, wanted):
-        def put(name, image):
-            if name in wanted:
-                rp = layer.passes[name]
+    def _write(layer, passes):
+        for name, image in passes.items():
+            if name in layer.passes:
                 # Blender's rows start at the bottom of the image, the film's at the top.
-                rp.rect.foreach_set(np.ascontiguousarray(image[::-1], np.float32).ravel())
-        put("Combined", film.read_combined())
-        if "Depth" in wanted:
-            put("Depth", film.read_depth(DEPTH_BACKGROUND)[..., None])
-        if "Normal" in wanted:
-            put("Normal", film.read_normal())
-        if "Denoising Albedo" in wanted:
-            put("Denoising Albedo", film.read_albedo())
+                layer.passes[name].rect.foreach_set(np.ascontiguousarray(image[::-1], np.float32).ravel())
+
+
+def read_passes(film, wanted):
+    """{pass name: (H, W, C) float32} of the passes Blender asked for, read back from the film."""
+    out = {"Combined": film.read_combined()}
+    if "Depth" in wanted:
+        out["Depth"] = film.read_depth(DEPTH_BACKGROUND)[..., None]
+    if "Normal" in wanted:
+        out["Normal"] = film.read_normal()
+    if "Denoising Albedo" in wanted:
+        out["Denoising Albedo"] = film.read_albedo()
+    return out
+
+
+_render_locks = {}
+
+
+def render_lock(device):
+    """One render at a time per device: a sample left running in the background after a stop finishes before
+    the next render's kernels (which share kernel objects and arguments) are launched."""
+    return _render_locks.setdefault(id(device), threading.Lock())
 
 
 def register():
