@@ -438,3 +438,7 @@ def test_same_scene_seed_and_device_give_bit_identical_passes(fresh, bpy_clrt, t
     for name in ("Combined", "Depth", "Normal"):
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
     assert not np.array_equal(a["Combined"], c["Combined"])
+    scene.clrt.tile_size = 16  # 3 x 2 tiles, each with its own derived seed: still the same image every time
+    tiled = [scenes.render(scene, "CLRT", 8, seed=11, bounces=3, path=str(tmp_path / f"t{i}.exr")) for i in (0, 1)]
+    for name in ("Combined", "Depth", "Normal"):
+        np.testing.assert_array_equal(tiled[0][name], tiled[1][name], err_msg=f"tiled {name}")

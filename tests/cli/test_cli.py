@@ -169,8 +169,8 @@ def test_no_opencl_platform_fails_the_frame_with_the_install_hint(installed, tmp
     """The bundled pyopencl's ICD loader pointed at a missing vendor directory: no OpenCL at all. The frame fails
     with what to install, Blender exits 1 (not a crash signal) and writes no image."""
     blend = make_scene(installed, tmp_path / "room.blend")
-    empty = tmp_path / "no-vendors"  # left missing: pyopencl's bundled loader may fall back to its default vendors when
-    # OCL_ICD_VENDORS is an empty directory, but not when the path does not exist
+    # Left missing: the loader may fall back to its default vendors for an empty directory, not a missing one.
+    empty = tmp_path / "no-vendors"
     rc, log = render(installed, blend, "CLRT", tmp_path / "out", "-f", "1", env={"OCL_ICD_VENDORS": str(empty)},
                      check=False)
     assert rc == 1, (rc, log[-3000:])
