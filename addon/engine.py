@@ -327,8 +327,9 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
 
             def work():
                 try:
-                    with render_lock(device):
-                        out["film"] = renderer.render(tile, on_sample)
+                    with render_lock(device):  # behind a previous render's background sample, if any
+                        if not stop.is_set():  # Esc while waiting: start nothing
+                            out["film"] = renderer.render(tile, on_sample)
                 except BaseException as exc:  # handed to this thread
                     out["error"] = exc
 
