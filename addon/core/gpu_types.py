@@ -25,12 +25,12 @@ PACKED_TRIANGLE = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4), ("plane", _f4
 RAY = np.dtype([("origin", _f4), ("direction", _f4)])
 HIT = np.dtype([("t", _f), ("u", _f), ("v", _f), ("prim", _i4)])
 TRIANGLE_SHADING = np.dtype([("n0", _f4), ("n1", _f4), ("n2", _f4), ("ng", _f4)])
-MATERIAL = np.dtype([("albedo", _f4), ("emission", _f4)])
+MATERIAL = np.dtype([("albedo", _f4), ("emission", _f4), ("specular", _f4)])
 EMITTER = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4)])
 LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_u", _f4), ("axis_v", _f4)])
 CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4)])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
-                       ("pad", _i4)])
+                       ("world_pdf", _f)])
 SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
 RENDER_PARAMS = np.dtype([("world", _f4), ("light_count", _i4), ("max_bounces", _i4), ("rr_start_bounce", _i4),
                           ("transparent_film", _i4), ("image_width", _i4), ("image_height", _i4),

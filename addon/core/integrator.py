@@ -96,9 +96,15 @@ def shading_records(scene, light_pick):
 
 
 def material_records(scene):
+    """The kernels' Material table of a normalized scene: base colour and metallic, emission and roughness, IOR
+    and Specular IOR Level (kernels/types.h); plain data, so editing a value rebuilds nothing."""
     rec = np.zeros(scene.material_count, gt.MATERIAL)
     rec["albedo"][:, :3] = scene.material_albedo
+    rec["albedo"][:, 3] = scene.material_metallic
     rec["emission"][:, :3] = scene.material_emission
+    rec["emission"][:, 3] = scene.material_roughness
+    rec["specular"][:, 0] = scene.material_ior
+    rec["specular"][:, 1] = scene.material_specular_ior_level
     return rec
 
 

@@ -31,6 +31,16 @@ class SceneArrays:
     lights: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=gt.LIGHT))  # (L,) gpu_types.LIGHT
     camera: Camera = field(default_factory=Camera)
     world_color: np.ndarray = field(default_factory=_zeros(3))  # (3,) constant world radiance
+    # Principled BSDF parameters per material, (M,) float32 each; None: the defaults below. The defaults make a
+    # pure Lambertian surface (Specular IOR Level 0: no specular layer), so scenes built without them keep the
+    # analytic Lambert answers; the Blender export sets every one explicitly.
+    material_metallic: np.ndarray = None  # 0 dielectric .. 1 conductor (F0 = albedo)
+    material_roughness: np.ndarray = None  # Blender's roughness; GGX alpha = roughness^2
+    material_ior: np.ndarray = None  # the dielectric specular layer's IOR
+    material_specular_ior_level: np.ndarray = None  # Blender 4.x Specular IOR Level: 0.5 means F0 from the IOR
+
+    PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
+                           "material_specular_ior_level": 0.0}
 
     @property
     def triangle_count(self):
@@ -67,12 +77,23 @@ class SceneArrays:
         if lights.dtype != gt.LIGHT:
             raise SceneError("lights must be a gpu_types.LIGHT table (see core.lights)")
         world = np.asarray(self.world_color, np.float32).reshape(3)
+        m = albedo.shape[0]
+        principled = {}
+        for name, default in self.PRINCIPLED_DEFAULTS.items():
+            value = getattr(self, name)
+            arr = np.full(m, default, np.float32) if value is None else np.asarray(value, np.float32).reshape(-1)
+            if arr.shape != (m,):
+                raise SceneError(f"{name} must have shape ({m},), one value per material, not {arr.shape}")
+            principled[name] = arr
         for name, arr in (("normals", normals), ("uvs", uvs), ("material albedo", albedo),
-                          ("material emission", emission), ("world colour", world)):
+                          ("material emission", emission), ("world colour", world),
+                          *((n.replace("_", " "), a) for n, a in principled.items())):
             if not np.isfinite(arr).all():
                 raise SceneError(f"{name} contain NaN or infinite values")
+        if (principled["material_ior"] <= 0).any():
+            raise SceneError("material_ior must be positive")
         self.camera.validate()
-        return SceneArrays(tris, normals, uvs, mat, albedo, emission, lights, self.camera, world)
+        return SceneArrays(tris, normals, uvs, mat, albedo, emission, lights, self.camera, world, **principled)
 
     # --- .npz round trip -------------------------------------------------------------------------------------
     def save(self, path):
@@ -82,6 +103,7 @@ class SceneArrays:
             path, triangles=s.triangles, normals=s.normals, uvs=s.uvs, material_ids=s.material_ids,
             material_albedo=s.material_albedo, material_emission=s.material_emission, lights=s.lights,
             world_color=s.world_color,
+            **{name: getattr(s, name) for name in self.PRINCIPLED_DEFAULTS},
             camera_kind=np.array(cam.kind), camera_sensor_fit=np.array(cam.sensor_fit),
             camera_matrix_world=np.asarray(cam.matrix_world, np.float64),
             camera_numbers=np.array([getattr(cam, f.name) for f in fields(Camera) if f.name in _CAMERA_NUMBERS]),
@@ -97,7 +119,9 @@ class SceneArrays:
             return cls(triangles=z["triangles"], normals=z["normals"], uvs=z["uvs"],
                        material_ids=z["material_ids"], material_albedo=z["material_albedo"],
                        material_emission=z["material_emission"], lights=z["lights"], camera=cam,
-                       world_color=z["world_color"]).normalized()
+                       world_color=z["world_color"],
+                       # files written before these arrays existed load with the defaults
+                       **{name: z[name] for name in cls.PRINCIPLED_DEFAULTS if name in z.files}).normalized()
 
 
 _CAMERA_NUMBERS = ("lens", "sensor_width", "sensor_height", "shift_x", "shift_y", "ortho_scale", "clip_start",

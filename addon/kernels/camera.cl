@@ -76,7 +76,7 @@ __kernel void generate_camera_rays(__global const RenderParams *params, __global
     p.pixel = pixel;
     p.bounce = 0;
     p.flags = PATH_ALIVE;
-    p.pad = 0;
+    p.world_pdf = 0.0f;
     paths[i] = p;
 }
 

@@ -7,5 +7,6 @@
 #include "camera.cl"
 #include "lights.cl"
 #include "bsdf.cl"
+#include "bsdf_probe.cl"
 #include "shade.cl"
 #include "film.cl"

@@ -29,9 +29,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
 
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
     if (hit.prim < 0) { /* escaped to the world */
-        /* Light sampling draws world directions with the same cosine density as the bounce, so the pdfs
-         * differ only by the chance of picking the world. */
-        float weight = last_pdf > 0.0f ? power_heuristic(1.0f, params->world.w) : 1.0f;
+        /* The bounce could also have been drawn by light sampling of the world (path.world_pdf). */
+        float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path.world_pdf) : 1.0f;
         if (!(primary && params->transparent_film)) path.radiance.xyz += throughput * params->world.xyz * weight;
         path.flags &= ~PATH_ALIVE;
         active[i] = 0;
@@ -41,7 +40,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
 
     TriangleShading sh = shading[hit.prim];
     Material mat = materials[as_int(sh.n0.w)];
-    float3 albedo = mat.albedo.xyz;
+    Surface surf = surface_of(mat);
+    float3 albedo = surf.base;
     float w = 1.0f - hit.u - hit.v;
     float3 ns = w * sh.n0.xyz + hit.u * sh.n1.xyz + hit.v * sh.n2.xyz;
     float3 ng = sh.ng.xyz;
@@ -77,7 +77,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
 
     uint2 rng = rng_states[i];
     float3 origin = offset_ray_origin(p, ng);
-    bool reflects = max3(albedo) > 0.0f;
+    float3 wo = -dir;
+    bool reflects = surface_reflects(&surf);
     int emitter_count = params->light_count;
     if (emitter_count > 0 && reflects) {
         __global const Emitter *em = &emitters[pick_emitter(emitter_cdf, emitter_count, rng_uniform(&rng))];
@@ -88,6 +89,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         float3 wi = (float3)(0.0f);
         float distance = CLRT_FAR;
         float3 incident = (float3)(0.0f); /* radiance over pdf, MIS weight included; without the cosine */
+        float3 f = (float3)(0.0f);        /* the BSDF towards wi */
         bool found = false;
         if (kind == EMITTER_LIGHT) {
             LightSample ls;
@@ -95,6 +97,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
             wi = ls.wi;
             distance = ls.distance;
             incident = ls.weight / pick; /* analytic lights are never hit by rays: light sampling alone */
+            float bsdf_pdf;
+            if (found) f = bsdf_eval(&surf, ns, wo, wi, &bsdf_pdf);
         } else {
             float dir_pdf = 0.0f;
             float3 radiance;
@@ -109,13 +113,15 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                 radiance = params->world.xyz;
             }
             float light_pdf = pick * dir_pdf;
-            float bsdf_pdf = fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI;
-            if (found) incident = radiance * (power_heuristic(light_pdf, bsdf_pdf) / light_pdf);
+            if (found) {
+                float bsdf_pdf; /* the chance that the bounce finds this emitter in wi: MIS weight */
+                f = bsdf_eval(&surf, ns, wo, wi, &bsdf_pdf);
+                incident = radiance * (power_heuristic(light_pdf, bsdf_pdf) / light_pdf);
+            }
         }
         float cos_surface = dot(ns, wi);
         if (found && cos_surface > 0.0f && dot(ng, wi) > 0.0f) {
-            /* Lambert f = albedo / pi. */
-            float3 c = throughput * albedo * (CLRT_INV_PI * cos_surface) * incident;
+            float3 c = throughput * f * cos_surface * incident;
             if (max3(c) > 0.0f) {
                 Ray sr;
                 sr.origin = (float4)(origin, 0.0f);
@@ -129,11 +135,14 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
 
     bool alive = reflects && path.bounce <= params->max_bounces;
     if (alive) {
+        float u0 = rng_uniform(&rng);
         float u1 = rng_uniform(&rng);
         float u2 = rng_uniform(&rng);
-        float3 wi = sample_cosine_hemisphere(ns, u1, u2);
-        alive = dot(wi, ng) > 0.0f; /* a shading normal can point below the true surface */
-        throughput *= albedo;
+        float3 wi, weight;
+        float bsdf_pdf;
+        alive = bsdf_sample(&surf, ns, wo, u0, u1, u2, &wi, &weight, &bsdf_pdf);
+        alive = alive && dot(wi, ng) > 0.0f; /* a shading normal can point below the true surface */
+        throughput *= weight;
         if (alive && path.bounce + 1 >= params->rr_start_bounce) {
             float survive = fmin(max3(throughput), 1.0f);
             alive = rng_uniform(&rng) < survive;
@@ -144,7 +153,9 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
             next.origin = (float4)(origin, 0.0f);
             next.direction = (float4)(wi, CLRT_FAR);
             rays[i] = next;
-            path.throughput = (float4)(throughput, fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI);
+            path.throughput = (float4)(throughput, bsdf_pdf);
+            /* Light sampling draws world directions cosine-distributed about ns (see above). */
+            path.world_pdf = params->world.w * fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI;
             path.bounce += 1;
         }
     }

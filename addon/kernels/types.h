@@ -66,9 +66,13 @@ typedef struct {
     float4 e2;  /* triangles: v2 - v0, w: the probability of picking this entry */
 } Emitter;
 
+/* A Principled-style surface (kernels/bsdf.cl): a Lambertian base under a dielectric GGX specular layer, mixed
+ * with a GGX conductor by metallic. Plain data: editing a value never rebuilds a kernel. */
 typedef struct {
-    float4 albedo;    /* rgb: diffuse reflectance */
-    float4 emission;  /* rgb: emitted radiance (two-sided) */
+    float4 albedo;    /* rgb: base colour (diffuse reflectance; a metal's F0), w: metallic in [0, 1] */
+    float4 emission;  /* rgb: emitted radiance (two-sided), w: roughness in [0, 1] (GGX alpha = roughness^2) */
+    float4 specular;  /* x: IOR, y: specular IOR level (Blender 4.x; 0.5: F0 from the IOR, 0: no specular layer),
+                         zw: unused */
 } Material;
 
 #define LIGHT_POINT 0
@@ -111,7 +115,8 @@ typedef struct {
     int pixel;
     int bounce;
     int flags;  /* PATH_* */
-    int pad;
+    float world_pdf;  /* solid-angle pdf of light sampling choosing the last bounce's direction towards the world
+                         (its pick probability included), for the MIS weight when the ray escapes */
 } PathState;
 
 typedef struct {
