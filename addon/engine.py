@@ -86,11 +86,15 @@ def largest_buffer(settings):
 
 
 def estimate_device_bytes(triangles, settings):
-    """(total, largest buffer) device bytes before anything is built: BVH triangles, shading records and at most
-    one node per triangle, plus path slots and film; an upper bound of Renderer.device_bytes for the scene part."""
+    """(total, largest buffer) device bytes before anything is built, an upper bound of Renderer.device_bytes:
+    the scene's per-triangle records, path slots and film."""
     x0, y0, x1, y1 = settings.window()
     pixels = (x1 - x0) * (y1 - y0)
-    per_tri = (gt.PACKED_TRIANGLE.itemsize, gt.TRIANGLE_SHADING.itemsize, gt.BVH_NODE.itemsize)
+    # Per triangle: packed BVH triangle, shading record, at most one node, and (if every triangle emits) an
+    # emitter record and its CDF entry.
+    emitter = getattr(gt, "EMITTER", None)
+    per_tri = (gt.PACKED_TRIANGLE.itemsize, gt.TRIANGLE_SHADING.itemsize, gt.BVH_NODE.itemsize,
+               (emitter.itemsize + 4) if emitter is not None else 0)
     scene = triangles * sum(per_tri)
     total = scene + min(pixels, int(settings.max_slots)) * SLOT_BYTES + pixels * Film.BYTES_PER_PIXEL
     return total, max(triangles * max(per_tri), largest_buffer(settings))
@@ -114,9 +118,9 @@ def geometry_key(triangles):
 
 
 def _scene_buffers(renderer):
-    sod = renderer.on_device
-    return [b for b in (getattr(sod, n, None) for n in ("nodes", "triangles", "shading", "materials", "lights"))
-            if b is not None]
+    """Every device buffer the uploaded scene holds."""
+    cl = renderer.device.cl
+    return [v for v in vars(renderer.on_device).values() if isinstance(v, cl.MemoryObjectHolder)]
 
 
 class CLRTRenderEngine(bpy.types.RenderEngine):
