@@ -8,7 +8,8 @@ from ..core import SceneArrays, light_table
 from ..core.integrator import RenderCancelled
 from . import camera, lights, materials, meshes, world
 
-CANCEL_CHECK_EVERY = 32  # instances between two looks at Esc (each mesh read is followed by one as well)
+BIG_MESH = 100_000  # triangles: after moving an instance this big into world space, look at Esc once more
+CANCEL_CHECK_EVERY = 32  # instances between two looks at Esc (mesh reads look between their steps as well)
 
 
 @dataclass
@@ -46,29 +47,35 @@ def _mesh_key(inst, obj):
     return ("object", obj.as_pointer())
 
 
-def _read_geometry(obj):
+def _read_geometry(obj, check=None):
     if obj.type == "MESH":
-        return meshes.read_mesh(obj.data)
+        return meshes.read_mesh(obj.data, check)
     mesh = obj.to_mesh()
     try:
-        return meshes.read_mesh(mesh) if mesh is not None else None
+        return meshes.read_mesh(mesh, check) if mesh is not None else None
     finally:
         obj.to_mesh_clear()
 
 
 def export_scene(depsgraph, camera_object=None, cancelled=None):
-    """(SceneArrays, ExportStats) of an evaluated depsgraph. `cancelled()` is asked every few instances and after
-    each mesh read; when it returns True the export stops with RenderCancelled. Nothing in the depsgraph or in
-    bpy.data is changed (evaluated meshes are only read; curves and text use temporary to_mesh() copies)."""
+    """(SceneArrays, ExportStats) of an evaluated depsgraph. `cancelled()` is asked every few instances and
+    between the steps of each mesh read; when it returns True the export stops with RenderCancelled. Nothing in
+    the depsgraph or in bpy.data is changed (evaluated meshes are only read; curves and text use temporary
+    to_mesh() copies)."""
     warn = Warnings()
     stats = ExportStats()
+
+    def check():
+        if cancelled is not None and cancelled():
+            raise RenderCancelled("export")
+
     table = materials.MaterialTable(warn)
     cache = {}
     parts_pos, parts_nrm, parts_uv, parts_mat = [], [], [], []
     light_records = []
     for index, inst in enumerate(depsgraph.object_instances):
-        if cancelled is not None and index % CANCEL_CHECK_EVERY == 0 and cancelled():
-            raise RenderCancelled("export")
+        if index % CANCEL_CHECK_EVERY == 0:
+            check()
         obj = inst.object
         if obj.type == "LIGHT":
             if not getattr(obj, "visible_diffuse", True):
@@ -82,14 +89,15 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
         key = _mesh_key(inst, obj)
         local = cache.get(key, False)
         if local is False:
-            local = _read_geometry(obj)
+            local = _read_geometry(obj, check)
             cache[key] = local
             stats.meshes_read += 1
-            if cancelled is not None and cancelled():
-                raise RenderCancelled("export")
+            check()
         if local is None or local.triangle_count == 0:
             continue
         positions, normals = meshes.transform(local, meshes.matrix_to_numpy(inst.matrix_world))
+        if local.triangle_count > BIG_MESH:
+            check()
         uvs = local.uvs if local.uvs is not None else np.zeros((local.triangle_count, 3, 2), np.float32)
         slot_ids = table.slot_table(obj)
         mats = slot_ids[np.clip(local.slots, 0, len(slot_ids) - 1)]

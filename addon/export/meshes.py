@@ -31,17 +31,23 @@ def _get(collection, attr, count, width, dtype):
     return out.reshape(count, width) if width > 1 else out
 
 
-def read_mesh(mesh):
-    """A LocalMesh from a (evaluated) bpy.types.Mesh."""
+def read_mesh(mesh, check=None):
+    """A LocalMesh from a (evaluated) bpy.types.Mesh. `check()` runs between the reads (a big mesh takes about a
+    second in all) and may raise to stop."""
+    check = check or (lambda: None)
     mesh.calc_loop_triangles()
+    check()
     tris = mesh.loop_triangles
     nt = len(tris)
     corners = _get(tris, "loops", nt, 3, np.int32)  # loop (corner) index of each triangle corner
     polys = _get(tris, "polygon_index", nt, 1, np.int32)
+    check()
     co = _get(mesh.vertices, "co", len(mesh.vertices), 3, np.float32)
     loop_vert = _get(mesh.loops, "vertex_index", len(mesh.loops), 1, np.int32)
     positions = co[loop_vert[corners]]
+    check()
     normals = _corner_normals(mesh, len(mesh.loops))[corners]
+    check()
     uvs = None
     uv_layer = next((layer for layer in mesh.uv_layers if layer.active_render), None)
     if uv_layer is not None and len(mesh.loops):

@@ -312,9 +312,23 @@ def test_a_million_triangles_render_and_esc_stops_export_and_bvh_within_a_second
     from addon.engine import CLRTRenderEngine
     bpy = bpy_clrt
     scene = _big_grid(bpy, 720)  # 720^2 quads: 1.04M triangles
+    looks = []  # when the engine looked at Esc, and in which phase (it never is pressed here)
+
+    def cancel_requested(self):
+        looks.append((time.perf_counter(), self.phase))
+        return False
+
+    monkeypatch.setattr(CLRTRenderEngine, "cancel_requested", cancel_requested)
     start = time.perf_counter()
     image = scenes.render(scene, "CLRT", 1, bounces=1, path=str(tmp_path / "big.exr"))
     full = time.perf_counter() - start
+    gaps = {}
+    for (t0, phase), (t1, _) in zip(looks, looks[1:]):
+        gaps[phase] = max(gaps.get(phase, 0.0), t1 - t0)
+    print("longest time between two looks at Esc, per phase:", {k: round(v, 3) for k, v in gaps.items()})
+    assert {"export", "bvh"} <= set(gaps), gaps
+    assert max(gaps.values()) < 1.0, gaps  # Esc anywhere in a 1M-triangle render is seen within a second
+    monkeypatch.undo()
     arrays, _ = CLRTRenderEngine.last_export
     assert arrays.triangle_count == 2 * 720 * 720
     assert image["Combined"][..., :3].mean() > 0.05
