@@ -410,3 +410,4 @@ def register():
 
 def unregister():
     bpy.utils.unregister_class(CLRTRenderEngine)
+    _last_bvh.clear()  # the last render's BVH (host memory) goes with the add-on
