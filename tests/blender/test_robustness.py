@@ -171,6 +171,27 @@ def test_a_16k_frame_renders_in_tiles_with_bounded_memory_and_esc_keeps_the_firs
     assert grew < 2 * 2**30, f"peak RSS grew {grew / 2**30:.1f} GiB for one 2048x2048 tile"
 
 
+@pytest.mark.parametrize("crop", [False, True])
+def test_tiles_inside_a_render_border_land_where_the_untiled_border_does(fresh, bpy_clrt, tmp_path, crop):
+    """A border of 30 x 22 pixels cut into 8-pixel tiles (ragged on both sides) against the same border untiled:
+    the Depth pass (noise-free up to pixel-filter jitter) must agree pixel for pixel, in the frame or cropped."""
+    scene = scenes.box_with_area_light(48, 40)
+    r = scene.render
+    r.use_border, r.use_crop_to_border = True, crop
+    r.border_min_x, r.border_max_x = 0.2, 0.825
+    r.border_min_y, r.border_max_y = 0.1, 0.65
+    depth = {}
+    for use in (True, False):
+        scene.clrt.use_tiling, scene.clrt.tile_size = use, 8
+        depth[use] = scenes.render(scene, "CLRT", 16, seed=2, path=str(tmp_path / f"{use}.exr"))["Depth"][..., 0]
+    assert depth[True].shape == depth[False].shape == ((22, 30) if crop else (40, 48))
+    inside = (depth[False] > 0) & (depth[False] < 1e9)  # outside an uncropped border Blender leaves 0
+    assert inside.sum() >= 0.9 * 22 * 30, inside.sum()
+    np.testing.assert_array_equal((depth[True] > 0) & (depth[True] < 1e9), inside)  # same pixels in the border
+    hit = inside
+    np.testing.assert_allclose(depth[True][hit], depth[False][hit], rtol=0.02)
+
+
 # --- 4. degenerate scenes ----------------------------------------------------------------------------------------
 def test_scene_without_camera_is_reported(fresh, bpy_clrt):
     scenes.mesh_object("Floor", *scenes.quad(2.0))
