@@ -37,7 +37,8 @@ def _cl():
     try:
         import pyopencl as cl
     except ImportError as exc:  # pragma: no cover - depends on the installation
-        raise DeviceError(f"pyopencl is not installed ({exc}). {_INSTALL_HINT}") from exc
+        raise DeviceError(f"pyopencl is not installed ({exc}): reinstall the CLRT extension, which bundles it, "
+                          f"or `pip install pyopencl`. {_INSTALL_HINT}") from exc
     return cl
 
 

@@ -32,6 +32,8 @@ def _render_error(bpy, **kwargs):
 NO_OPENCL = textwrap.dedent("""
     import sys, tempfile, os
     sys.path.insert(0, os.getcwd())
+    if os.environ.get("CLRT_TEST_NO_PYOPENCL"):
+        sys.modules["pyopencl"] = None  # an installation without pyopencl: importing it raises ImportError
     import bpy, addon
     addon.register()
     from tests.blender import scenes
@@ -63,21 +65,25 @@ NO_OPENCL = textwrap.dedent("""
 """)
 
 
-def test_no_opencl_platform_reports_what_to_install(bpy_clrt, tmp_path):
-    """With the ICD loader pointed at an empty vendor directory there is no OpenCL at all: CLRT stays the
-    selected engine, the render fails with the install hint, the preferences show the same text, nothing
-    crashes."""
+@pytest.mark.parametrize("missing", ["driver", "pyopencl"])
+def test_no_opencl_platform_reports_what_to_install(bpy_clrt, tmp_path, missing):
+    """With the ICD loader pointed at a missing vendor directory there is no OpenCL at all (or, second case, no
+    pyopencl): CLRT stays the selected engine, the render fails with the install hint, the preferences show the
+    same text, nothing crashes."""
     env = dict(os.environ, OCL_ICD_VENDORS=str(tmp_path / "no-vendors"))
+    if missing == "pyopencl":
+        env = dict(os.environ, CLRT_TEST_NO_PYOPENCL="1")
     env.pop("CLRT_DEVICE", None)
     proc = subprocess.run([sys.executable, "-c", NO_OPENCL], capture_output=True, text=True, env=env, cwd=ROOT,
                           timeout=120)
     out = proc.stdout
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
     assert "ENGINE CLRT" in out
+    what = "No OpenCL platform found" if missing == "driver" else "pyopencl is not installed"
     error = next(line for line in out.splitlines() if line.startswith("RENDER-ERROR"))
-    assert "No OpenCL platform found" in error and "pocl-opencl-icd" in error, error
+    assert what in error and "pocl-opencl-icd" in error, error
     prefs = next(line for line in out.splitlines() if line.startswith("PREFS"))
-    assert "No OpenCL platform found" in prefs and "pocl-binary-distribution" in prefs, prefs
+    assert what in prefs and "pocl-binary-distribution" in prefs, prefs
     assert "props: []" in prefs, "the preferences show an (empty) device list instead of the message"
     assert "ALIVE, wrote: False" in out
 
