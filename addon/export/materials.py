@@ -4,8 +4,8 @@ BSDF's metallic, roughness, IOR and Specular IOR Level (core.SceneArrays' materi
 Supported: a Principled BSDF (Base Color, Metallic, Roughness, IOR, Specular IOR Level, Emission Color x Emission
 Strength), Diffuse BSDF (Color: Lambertian), Glossy BSDF (Color, Roughness: a GGX conductor with F0 = Color) or
 Emission (Color x Strength) node plugged into the active Material Output's Surface. Principled inputs CLRT does
-not render yet (transmission, coat, sheen, subsurface, anisotropy, a tinted specular) are named in the material's
-warning. Anything else (other shaders, mix nodes, textures linked into the inputs) falls back to the material's
+not render yet (transmission, coat, sheen, subsurface, anisotropy, a tinted specular) and microfacet
+distributions other than GGX (Blender's default Multiscatter GGX included) are named in the material's warning. Anything else (other shaders, mix nodes, textures linked into the inputs) falls back to the material's
 viewport colour, with one warning per material.
 """
 
@@ -83,6 +83,18 @@ _PRINCIPLED_UNSUPPORTED = (
 )
 
 
+_DISTRIBUTION_NAMES = {"MULTI_GGX": "Multiscatter GGX", "BECKMANN": "Beckmann", "ASHIKHMIN_SHIRLEY": "Ashikhmin-Shirley"}
+
+
+def _check_distribution(node, problems):
+    """CLRT's microfacet lobes are single-scattering GGX; name any other distribution (Blender's default is
+    Multiscatter GGX, which keeps the energy single scattering loses: rough surfaces render darker in CLRT)."""
+    distribution = getattr(node, "distribution", "GGX")
+    if distribution != "GGX":
+        name = _DISTRIBUTION_NAMES.get(distribution, distribution)
+        problems.append(f"{name} is not supported yet (rendered as GGX; rough surfaces come out darker)")
+
+
 def _principled(node, problems):
     row = SurfaceRow()
     row.albedo = input_value(node, ("Base Color",), problems)
@@ -96,6 +108,8 @@ def _principled(node, problems):
         value = input_value(node, names, [], neutral)
         if value is not None and np.any(np.asarray(value) != neutral):
             problems.append(f"{names[0]} is not supported yet (ignored)")
+    if row.metallic > 0 or row.specular_ior_level > 0:
+        _check_distribution(node, problems)
     tint = input_value(node, ("Specular Tint",), [], np.ones(3))
     if tint is not None and np.any(np.asarray(tint) != 1.0):
         problems.append("Specular Tint is not supported yet (white)")
@@ -122,9 +136,10 @@ def surface_of(material):
         if roughness:
             problems.append("Diffuse BSDF Roughness (Oren-Nayar) is not supported yet (Lambertian)")
         return SurfaceRow(albedo=input_value(node, ("Color",), problems)), problems
-    if kind == "ShaderNodeBsdfGlossy":
+    if kind in ("ShaderNodeBsdfGlossy", "ShaderNodeBsdfAnisotropic"):  # Blender 4.0 merged them
         row = SurfaceRow(albedo=input_value(node, ("Color",), problems), metallic=1.0,
                          roughness=float(np.clip(input_value(node, ("Roughness",), problems, 0.5), 0.0, 1.0)))
+        _check_distribution(node, problems)
         if input_value(node, ("Anisotropy",), [], 0.0):
             problems.append("Glossy BSDF Anisotropy is not supported yet (ignored)")
         return row, problems
