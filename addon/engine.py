@@ -300,7 +300,9 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         self.phase = "sampling"
         stop = threading.Event()
         for index, (tx0, ty0, tx1, ty1) in enumerate(tiles):
-            if stop.is_set():
+            # Between tiles as well: on a fast device a whole tile can finish between two polls.
+            if stop.is_set() or (index and (self.cancel_requested() or
+                                            (limit > 0 and time.perf_counter() - render_start >= limit))):
                 break
             tw, th = tx1 - tx0, ty1 - ty0
             tile = dataclasses.replace(settings, region=(tx0, ty0, tx1, ty1), time_limit=0.0,

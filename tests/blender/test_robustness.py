@@ -462,7 +462,7 @@ def test_esc_during_a_slow_sample_returns_within_a_second_and_keeps_the_finished
     print(out, f"Esc during a slow sample: the engine returned in {latency:.2f} s")
     assert latency < 1.0
     slow = "stopped during a slow sample; kept the 1 finished samples" in out
-    assert slow or "CLRT: 2 samples of 768x768" in out, out  # the sample finished in time (a fast device)
+    assert slow or re.search(r"CLRT: \d+ samples of 768x768", out), out  # a fast device finished the sample
     assert image["Combined"][..., :3].mean() > 0.05 and (image["Depth"] < 1e9).mean() > 0.9
     monkeypatch.undo()
     again = scenes.render(scene, "CLRT", 1, bounces=0,
