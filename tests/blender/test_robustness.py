@@ -113,20 +113,22 @@ def test_kernel_build_failure_reports_the_log_once_and_the_fix_needs_no_restart(
 
 # --- 3. memory that does not fit ---------------------------------------------------------------------------------
 def test_a_frame_too_large_for_the_device_is_refused_before_allocating(fresh, bpy_clrt):
-    """Untiled, a 24000 x 24000 film needs more than PoCL's largest allocation; the pre-flight check says so with
-    the sizes, in well under a second, before any device buffer exists."""
-    scene = scenes.box_with_area_light(24000, 24000)
-    scenes.configure(scene, "CLRT", 1)
-    scene.clrt.use_tiling = False
+    """Untiled, a square frame whose Combined film alone exceeds the device's largest allocation (24000 x 24000 on
+    PoCL's 8 GiB) is refused by the pre-flight check, with the sizes, in well under a second and before any
+    device buffer exists."""
     from addon.core import get_device
     dev = get_device()
+    side = max(24000, math.isqrt(dev.device.max_mem_alloc_size // 16) + 64)
+    assert side <= 65536, "Blender's largest resolution"
+    scene = scenes.box_with_area_light(side, side)
+    scenes.configure(scene, "CLRT", 1)
+    scene.clrt.use_tiling = False
     start = time.perf_counter()
     message = _render_error(bpy_clrt)
     took = time.perf_counter() - start
     print(message, f"({took:.2f} s)")
-    assert "Rendering 24000x24000" in message and "MiB" in message, message
-    assert f"{dev.device.max_mem_alloc_size / 2**20:.0f} MiB" in message or \
-        f"{dev.device.global_mem_size / 2**20:.0f} MiB" in message, message
+    assert f"Rendering {side}x{side}" in message and "MiB" in message, message
+    assert f"largest allocation is {dev.device.max_mem_alloc_size / 2**20:.0f} MiB" in message, message
     assert took < 10
 
 
