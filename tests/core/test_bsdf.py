@@ -123,9 +123,9 @@ def test_specular_lobe_is_reciprocal(device, case):
     np.testing.assert_allclose(ab[:, :3], ba[:, :3], rtol=2e-4, atol=1e-7 * ab[:, :3].max())
 
 
-def albedo_mc(device, mat, c, seed):
+def albedo_mc(device, mat, c, seed, n=SAMPLES):
     """(mean, standard error) of f cos / pdf over sampled directions: the directional albedo, per channel."""
-    _, _, wt = probe(device, mat, direction(c, 0.7)[None], [(0, 0, 1)], _uniforms(seed))
+    _, _, wt = probe(device, mat, direction(c, 0.7)[None], [(0, 0, 1)], _uniforms(seed, n))
     w = wt.astype(np.float64)
     return w.mean(axis=0), w.std(axis=0) / np.sqrt(w.shape[0])
 
@@ -171,20 +171,25 @@ def test_conductor_loses_only_single_scattering_energy(device, grid):
     assert all(a > b for a, b in zip(means, means[1:]))
 
 
-@pytest.mark.parametrize("roughness", [0.3, 0.7])
-def test_render_furnace_of_a_metal_sphere(device, grid, roughness):
-    """A convex sphere, metallic 1 with base colour 1, in a uniform world of radiance L = 1: every bounce escapes,
-    so each pixel shows L times the directional albedo at its view angle, found by NEE of the world and by BSDF
-    sampling (MIS). The expectation per pixel interpolates the quadrature albedo over cos_o (from the analytic
-    sphere; the mesh has 48 x 96 smooth-shaded faces). Measured with seeds 4 and 5 at 32 samples: rendered mean
-    0.9762 / 0.9793 against 0.9776 at roughness 0.3, 0.7035 / 0.7035 against 0.7048 at 0.7 (within 0.2%); allow
-    1%. Single pixels are noisy (NEE of the world by cosine against a sharp lobe): the brightest measured 1.15 at
-    roughness 0.3; allow L + 0.2."""
+@pytest.mark.parametrize("metallic, roughness", [(1.0, 0.05), (1.0, 0.3), (1.0, 0.7), (0.0, 0.05), (0.0, 0.3),
+                                                 (0.0, 0.8)])
+def test_render_furnace_of_a_white_sphere(device, metallic, roughness):
+    """A convex sphere with base colour 1 (a conductor with F0 = 1, or a white Lambert base under the IOR 1.5
+    dielectric layer) in a uniform world of radiance L = 1: every bounce escapes, so each pixel shows L times the
+    directional albedo at its view angle, found by NEE of the world and by BSDF sampling (MIS). The expectation
+    per pixel interpolates the sampled albedo over cos_o (from the analytic sphere; the mesh has 48 x 96
+    smooth-shaded faces). Measured at 32 samples (seeds 4 / 5 for the first two): metal 0.3 rendered 0.9762 /
+    0.9793 against 0.9776, metal 0.7 0.7035 / 0.7035 against 0.7050; every case within 0.15% of its albedo (printed:
+    metal 0.05 1.0004 against 1.0000, dielectric 0.05 / 0.3 / 0.8 0.9989 / 0.9914 / 0.9485 against 0.9999 /
+    0.9924 / 0.9486); allow 1%. Single pixels are noisy (NEE of the world by cosine against a sharp lobe): the
+    brightest measured 1.15 at roughness 0.3; allow L + 0.2. Nothing gains energy: the mean over the sphere stays
+    below L + 0.5% (noise: the smooth metal's measured 1.0004)."""
     tris, normals = uv_sphere((0, 0, 0), 1.0, 48, 96)
     cam_pos = np.array([0.0, -4.0, 0.0])
     cam = Camera(matrix_world=look_at(cam_pos, (0, 0, 0)), lens=50)
     scene = SceneArrays(triangles=tris, normals=normals, material_albedo=[[1, 1, 1]], material_emission=[[0, 0, 0]],
-                        material_metallic=[1.0], material_roughness=[roughness], material_specular_ior_level=[0.5],
+                        material_metallic=[metallic], material_roughness=[roughness],
+                        material_specular_ior_level=[0.5],
                         camera=cam, world_color=np.ones(3, np.float32))
     res = 48
     img = render(scene, res, res, 32, seed=4, max_bounces=4, filter_width=1e-4)[..., 0]
@@ -202,10 +207,11 @@ def test_render_furnace_of_a_metal_sphere(device, grid, roughness):
     mu = np.sum(n * -d, axis=-1)
     inside = hit & (mu > 0.15)  # away from the silhouette, where the faceted mesh and the sphere disagree
     mus = np.linspace(0.1, 1.0, 19)
-    mat = material((1, 1, 1), 1.0, roughness)
-    table = np.array([albedo_quadrature(device, grid, mat, m)[0] for m in mus])
+    mat = material((1, 1, 1), metallic, roughness)
+    table = np.array([albedo_mc(device, mat, m, 60 + k, 1 << 16)[0][0] for k, m in enumerate(mus)])
     expect = np.interp(mu[inside], mus, table)
-    print(f"\nfurnace roughness {roughness}: rendered {img[inside].mean():.5f}, albedo {expect.mean():.5f}, "
+    print(f"\nfurnace metallic {metallic} roughness {roughness}: rendered {img[inside].mean():.5f}, albedo {expect.mean():.5f}, "
           f"max {img[hit].max():.4f}")
     assert img[inside].mean() == pytest.approx(expect.mean(), rel=0.01)
     assert img[hit].max() <= 1.0 + 0.2
+    assert img[hit].mean() <= 1.0 + 0.005
