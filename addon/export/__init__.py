@@ -117,13 +117,12 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
         parts_mat.append(mats)
         stats.objects += 1
     scene = depsgraph.scene
-    albedo, emission = table.arrays()
     arrays = SceneArrays(
         triangles=np.concatenate(parts_pos) if parts_pos else np.zeros((0, 3, 3), np.float32),
         normals=np.concatenate(parts_nrm) if parts_nrm else None,
         uvs=np.concatenate(parts_uv) if parts_uv else None,
         material_ids=np.concatenate(parts_mat).astype(np.int32) if parts_mat else None,
-        material_albedo=albedo, material_emission=emission,
+        **table.scene_arrays(),
         lights=light_table(light_records),
         camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),
         world_color=world.world_color(scene.world, warn))

@@ -5,7 +5,6 @@ GGX, which keeps the energy single scattering loses and is brighter on rough met
 default 1 blurs glossy paths after a diffuse bounce) and the same bounce limits.
 """
 
-import dataclasses
 import math
 
 import numpy as np
@@ -79,26 +78,11 @@ def sphere_row(width=96, height=48, distribution="GGX", world=0.4):
 
 def render_clrt(bpy, scene, samples, seed, bounces):
     """Combined of a CLRT render of the scene, from the exporter's arrays through the core with the engine's
-    settings. The material table the exporter builds is recorded so that its Principled parameters reach the
-    render even where the export does not pass them on yet (export_scene builds SceneArrays from
-    MaterialTable.arrays(), i.e. base colour and emission only, until it adds **table.principled_arrays())."""
+    settings."""
     from addon.core import RenderSettings, Renderer
-    from addon.export import export_scene, materials
+    from addon.export import export_scene
 
-    tables = []
-
-    class Recording(materials.MaterialTable):
-        def __init__(self, warn):
-            super().__init__(warn)
-            tables.append(self)
-
-    original = materials.MaterialTable
-    materials.MaterialTable = Recording
-    try:
-        arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
-    finally:
-        materials.MaterialTable = original
-    arrays = dataclasses.replace(arrays, **tables[0].principled_arrays())
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
     r = scene.render
     settings = RenderSettings(width=r.resolution_x, height=r.resolution_y, samples=samples, seed=seed,
                               max_bounces=bounces, filter_width=scene.clrt.filter_width)
