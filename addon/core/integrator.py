@@ -51,8 +51,8 @@ class RenderSettings:
     def validate(self):
         if self.width < 1 or self.height < 1:
             raise ValueError(f"image size must be at least 1x1, not {self.width}x{self.height}")
-        if self.samples < 0:
-            raise ValueError("samples must not be negative")
+        if self.samples < 1:
+            raise ValueError(f"samples must be at least 1, not {self.samples} (a film of no samples is black)")
         if self.max_bounces < 0:
             raise ValueError("max bounces must not be negative")
         x0, y0, x1, y1 = self.window()

@@ -72,3 +72,10 @@ def test_device_bytes_counts_every_buffer(device):
                                        sod.emitters, sod.emitter_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
     assert SLOT_BYTES == 32 + 32 + 16 + 48 + 16 + 4 * 3 + 8
+
+
+def test_zero_samples_is_refused_not_a_black_frame(device):
+    import pytest
+    renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1))]), device)
+    with pytest.raises(ValueError, match="samples must be at least 1"):
+        renderer.render(RenderSettings(width=8, height=8, samples=0))
