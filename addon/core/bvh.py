@@ -133,7 +133,7 @@ def build_bvh(triangles, progress=None):
                 except BaseException:
                     cancelled.set()
                     raise
-        return _build_subtree(box_lo[:, prim], box_hi[:, prim], prim, level_done)
+        return _build_subtree(np.take(box_lo, prim, axis=1), np.take(box_hi, prim, axis=1), prim, level_done)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         futures = [pool.submit(build_half, prim) for prim in halves]
@@ -208,6 +208,7 @@ def _build_subtree(box_lo, box_hi, prim, level_done):
         split, side, child_lo, child_hi = _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi,
                                                        force=False)
         is_leaf = ~split
+        local = np.arange(sid.size) - np.take(seg_start, sid)  # position of each triangle in its segment
 
         # Leaves: write their references and their triangles' final positions.
         if is_leaf.any():
@@ -217,9 +218,8 @@ def _build_subtree(box_lo, box_hi, prim, level_done):
                 root_ref = int(refs[0])
             else:
                 store.ref[seg_parent[leaf_seg], seg_side[leaf_seg]] = refs
-            in_leaf = is_leaf[sid]
-            local = np.arange(sid.size) - seg_start[sid]
-            order[(seg_global[sid] + local)[in_leaf]] = prim[in_leaf]
+            in_leaf = np.take(is_leaf, sid)
+            order[(np.take(seg_global, sid) + local)[in_leaf]] = prim[in_leaf]
             areas = _half_area(seg_lo[leaf_seg], seg_hi[leaf_seg])
             cost += float((areas * seg_count[leaf_seg]).sum()) * INTERSECTION_COST
             leaves += leaf_seg.size
@@ -236,21 +236,21 @@ def _build_subtree(box_lo, box_hi, prim, level_done):
         cost += float(_half_area(seg_lo[split_seg], seg_hi[split_seg]).sum()) * TRAVERSAL_COST
 
         # Partition the triangles of split segments into their two children, keeping each side's order.
-        keep = split[sid]
+        keep = np.take(split, sid)
         rank_of_split = np.cumsum(split) - 1
-        child = 2 * rank_of_split[sid] + side  # child segment of each triangle (for kept ones)
+        child = 2 * np.take(rank_of_split, sid) + side  # child segment of each triangle (for kept ones)
         right_before = np.cumsum(side) - side  # exclusive prefix count of right-side triangles
-        local = np.arange(sid.size) - seg_start[sid]
-        rank_right = right_before - right_before[seg_start][sid]
+        rank_right = right_before - np.take(right_before[seg_start], sid)
         rank_in_child = np.where(side == 1, rank_right, local - rank_right)
         child_count = np.bincount(child[keep], minlength=2 * split_seg.size)
         child_start = np.cumsum(child_count) - child_count
         new_pos = child_start[child[keep]] + rank_in_child[keep]
         gather = np.empty(new_pos.size, np.int64)
         gather[new_pos] = np.flatnonzero(keep)
-        prim = prim[gather]
-        box_lo = box_lo[:, gather]
-        box_hi = box_hi[:, gather]
+        # np.take: a few times faster than fancy indexing for these gathers
+        prim = np.take(prim, gather)
+        box_lo = np.take(box_lo, gather, axis=1)
+        box_hi = np.take(box_hi, gather, axis=1)
 
         left_count = child_count[0::2]
         seg_start = child_start
@@ -264,10 +264,33 @@ def _build_subtree(box_lo, box_hi, prim, level_done):
     return _Subtree(store=store, root_ref=root_ref, order=order, depth=level, leaves=leaves, cost=cost)
 
 
+def _sweep(bins, op):
+    """Running op over the bins (3, B, S) from the first bin and from the last: (prefix[:, :-1], suffix[:, 1:]),
+    i.e. for each split after bin j the left and the right side. One contiguous vector operation per bin, over
+    all segments (ufunc.accumulate along the middle axis strides through memory instead)."""
+    prefix = np.empty_like(bins)
+    suffix = np.empty_like(bins)
+    prefix[:, 0] = bins[:, 0]
+    suffix[:, -1] = bins[:, -1]
+    nbins = bins.shape[1]
+    for j in range(1, nbins):
+        op(prefix[:, j - 1], bins[:, j], out=prefix[:, j])
+        op(suffix[:, nbins - j], bins[:, nbins - j - 1], out=suffix[:, nbins - j - 1])
+    return prefix[:, :-1], suffix[:, 1:]
+
+
+def _level_bin_count(seg_count):
+    """Bins for a level: BIN_COUNT, but no more than the 90th-percentile segment size (rounded up to a power of
+    two): deep levels hold hundreds of thousands of segments of a few triangles, for which more bins than
+    triangles buy nothing, while the bin arrays grow as bins x segments."""
+    typical = int(np.percentile(seg_count, 90)) if seg_count.size > 64 else int(seg_count.max())
+    return int(min(BIN_COUNT, max(2, 1 << max(typical - 1, 1).bit_length())))
+
+
 def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, force):
     """For every segment of a level: split it or not, and each triangle's side (0 left, 1 right)."""
     nseg = seg_count.size
-    cen = 0.5 * (box_lo + box_hi)  # (3, T)
+    cen = box_lo + box_hi  # (3, T): twice the centroids; binning only needs them up to scale
     cmin = np.stack([np.minimum.reduceat(cen[k], seg_start) for k in range(3)], axis=1)  # (S, 3)
     cmax = np.stack([np.maximum.reduceat(cen[k], seg_start) for k in range(3)], axis=1)
     extent = cmax - cmin
@@ -277,17 +300,17 @@ def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, forc
     # One bin count for the level, at most the largest segment's size: deep levels, where every segment is
     # small, then sweep few bins. Bin arrays are bin-major (3, bins, segments), so every sweep step is one
     # contiguous vector operation over all segments of the level.
-    nbins = int(min(BIN_COUNT, seg_count.max()))
+    nbins = _level_bin_count(seg_count)
     scale = np.where(ext > 0, nbins / np.where(ext > 0, ext, 1), 0).astype(np.float32)
-    axis_t = axis[sid]
+    axis_t = np.take(axis, sid)
     along = np.where(axis_t == 0, cen[0], np.where(axis_t == 1, cen[1], cen[2]))
-    along -= origin[sid]
-    along *= scale[sid]
+    along -= np.take(origin, sid)
+    along *= np.take(scale, sid)
     bins = along.astype(np.int32)
     np.minimum(bins, nbins - 1, out=bins)  # the far end lands on nbins exactly
     key = bins * nseg + sid
 
-    counts = np.bincount(key, minlength=nbins * nseg).reshape(nbins, nseg)
+    counts = np.bincount(key, minlength=nbins * nseg).reshape(nbins, nseg).astype(np.float32)  # exact < 2^24
     bin_lo = np.full((3, nbins * nseg), np.inf, np.float32)
     bin_hi = np.full((3, nbins * nseg), -np.inf, np.float32)
     for k in range(3):
@@ -298,12 +321,10 @@ def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, forc
 
     # Sweep the bins from both ends: candidate j splits after bin j.
     if nbins >= 2:
-        left_lo = np.minimum.accumulate(bin_lo, axis=1)[:, :-1]
-        left_hi = np.maximum.accumulate(bin_hi, axis=1)[:, :-1]
-        right_lo = np.minimum.accumulate(bin_lo[:, ::-1], axis=1)[:, -2::-1]
-        right_hi = np.maximum.accumulate(bin_hi[:, ::-1], axis=1)[:, -2::-1]
+        left_lo, right_lo = _sweep(bin_lo, np.minimum)
+        left_hi, right_hi = _sweep(bin_hi, np.maximum)
         left_n = np.cumsum(counts, axis=0)[:-1]
-        right_n = seg_count[None, :] - left_n
+        right_n = seg_count[None, :].astype(np.float32) - left_n
         with np.errstate(invalid="ignore", over="ignore"):  # empty sides give inf - inf: masked out below
             cost = _half_area_rows(left_lo, left_hi) * left_n + _half_area_rows(right_lo, right_hi) * right_n
         cost = np.where((left_n > 0) & (right_n > 0), cost, np.inf)
@@ -322,7 +343,7 @@ def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, forc
     median = ~binned_ok & (too_big | (force & (seg_count > 1)))
     split |= median
 
-    side = (bins > best_bin[sid]).astype(np.int32)
+    side = (bins > np.take(best_bin, sid)).astype(np.int32)
     # The children's boxes come with the sweep: the union of a side's bins is exactly the box of its triangles.
     s = np.flatnonzero(split)
     child_lo = np.empty((s.size, 2, 3), np.float32)
@@ -331,10 +352,10 @@ def _plan_splits(box_lo, box_hi, sid, seg_start, seg_count, seg_lo, seg_hi, forc
         b = np.minimum(best_bin[s], nbins - 2)
         child_lo[:, 0], child_hi[:, 0] = left_lo[:, b, s].T, left_hi[:, b, s].T
         child_lo[:, 1], child_hi[:, 1] = right_lo[:, b, s].T, right_hi[:, b, s].T
-    med_t = median[sid]
+    med_t = np.take(median, sid)
     if med_t.any():  # rare: no binned split exists, so halve by position and measure both halves
-        local = np.arange(sid.size) - seg_start[sid]
-        side[med_t] = (local[med_t] >= (seg_count[sid] // 2)[med_t])
+        local = np.arange(sid.size) - np.take(seg_start, sid)
+        side[med_t] = (local[med_t] >= (np.take(seg_count, sid) // 2)[med_t])
         ms = np.flatnonzero(median[s])
         m = s[ms]
         starts = np.stack([seg_start[m], seg_start[m] + seg_count[m] // 2, seg_start[m] + seg_count[m]], 1).ravel()
