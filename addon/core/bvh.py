@@ -98,8 +98,10 @@ def build_bvh(triangles, progress=None):
     if n >= MAX_TRIANGLES:
         raise ValueError(f"{n} triangles exceed the BVH's limit of {MAX_TRIANGLES - 1}")
 
-    box_lo = tris.min(axis=1).T.copy()  # (3, N), structure of arrays: each row is contiguous for reductions
-    box_hi = tris.max(axis=1).T.copy()
+    # (3, N), structure of arrays: each row is contiguous for reductions. Elementwise over the three vertices:
+    # several times faster than reducing over the middle axis.
+    box_lo = np.ascontiguousarray(np.minimum(np.minimum(tris[:, 0], tris[:, 1]), tris[:, 2]).T)
+    box_hi = np.ascontiguousarray(np.maximum(np.maximum(tris[:, 0], tris[:, 1]), tris[:, 2]).T)
     store = _NodeStore(1)
     # An empty scene keeps leaf (0, 1) in both root slots (the kernels test tri_count == 0 before traversing);
     # one triangle sits in both slots, so no slot needs an empty box (a slab test cannot reject an inverted one).
@@ -133,12 +135,13 @@ def build_bvh(triangles, progress=None):
                 except BaseException:
                     cancelled.set()
                     raise
-        return _build_subtree(np.take(box_lo, prim, axis=1), np.take(box_hi, prim, axis=1), prim, level_done)
+        sub = _build_subtree(np.take(box_lo, prim, axis=1), np.take(box_hi, prim, axis=1), prim, level_done)
+        return sub, pack_triangles(tris, sub.order)  # packing in the thread too: it is a tenth of the build
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         futures = [pool.submit(build_half, prim) for prim in halves]
         try:
-            left, right = [f.result() for f in futures]
+            (left, left_packed), (right, right_packed) = [f.result() for f in futures]
         except _Cancelled:  # the other half raised the user's exception; report that one
             for f in futures:
                 if f.exception() is not None and not isinstance(f.exception(), _Cancelled):
@@ -161,7 +164,7 @@ def build_bvh(triangles, progress=None):
     order = np.concatenate([left.order, right.order])
     sah = (TRAVERSAL_COST * root_area + left.cost + right.cost) / root_area
     return _finish(tris, joined, order, depth=1 + max(left.depth, right.depth), leaves=left.leaves + right.leaves,
-                   sah=sah, bounds=bounds)
+                   sah=sah, bounds=bounds, packed=np.concatenate([left_packed, right_packed]))
 
 
 class _Cancelled(Exception):
@@ -373,7 +376,7 @@ def _segment_boxes(box_lo, box_hi, starts):
     return lo, hi
 
 
-def _finish(tris, store, order, depth, leaves, sah, bounds):
+def _finish(tris, store, order, depth, leaves, sah, bounds, packed=None):
     m = store.count
     raw = np.zeros((m, 16), np.float32)
     raw[:, 0:3], raw[:, 4:7] = store.lo[:m, 0], store.hi[:m, 0]
@@ -382,14 +385,21 @@ def _finish(tris, store, order, depth, leaves, sah, bounds):
     bits[:, 3], bits[:, 11] = store.ref[:m, 0], store.ref[:m, 1]
     nodes = raw.view(gt.BVH_NODE).reshape(m)
 
+    if packed is None:
+        packed = pack_triangles(tris, order)
+    return BVH(nodes=nodes, triangles=packed.view(gt.PACKED_TRIANGLE).reshape(order.size), triangle_order=order,
+               depth=int(depth), leaf_count=int(leaves), sah_cost=float(sah), bounds=bounds.astype(np.float32))
+
+
+def pack_triangles(tris, order):
+    """(len(order), 16) float32 PackedTriangle rows: vertex 0, both edges, and the plane in double precision
+    from the exact float32 vertices (float32 edges lose digits on slivers)."""
     ordered = np.take(tris, order, axis=0)
     packed = np.zeros((order.size, 16), np.float32)
     packed[:, 0:3] = ordered[:, 0]
-    e1 = ordered[:, 1] - ordered[:, 0]
-    e2 = ordered[:, 2] - ordered[:, 0]
-    packed[:, 4:7], packed[:, 8:11] = e1, e2
+    packed[:, 4:7] = ordered[:, 1] - ordered[:, 0]
+    packed[:, 8:11] = ordered[:, 2] - ordered[:, 0]
     packed.view(np.int32)[:, 3] = order
-    # The plane in double precision from the exact float32 vertices (float32 edges lose digits on slivers).
     a = ordered[:, 1].astype(np.float64) - ordered[:, 0]
     b = ordered[:, 2].astype(np.float64) - ordered[:, 0]
     normal = np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
@@ -398,5 +408,4 @@ def _finish(tris, store, order, depth, leaves, sah, bounds):
     normal /= np.where(length > 0, length, np.inf)  # degenerate triangles get a zero normal: never hit
     packed[:, 12:15] = normal
     packed[:, 15] = np.einsum("ij,ij->i", normal, ordered[:, 0].astype(np.float64))
-    return BVH(nodes=nodes, triangles=packed.view(gt.PACKED_TRIANGLE).reshape(order.size), triangle_order=order,
-               depth=int(depth), leaf_count=int(leaves), sah_cost=float(sah), bounds=bounds.astype(np.float32))
+    return packed
