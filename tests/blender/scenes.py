@@ -216,8 +216,9 @@ def render(scene, engine, samples, seed=0, bounces=4, path=None):
     return read_exr(path)
 
 
-def read_exr(path):
-    """Passes of a Blender multilayer EXR, keyed by pass name."""
+def read_exr(path, keep_layer=False):
+    """Passes of a Blender multilayer EXR, keyed by pass name ("Depth"), or with keep_layer by "Layer.Pass"
+    ("ViewLayer.Combined", "Composite.Combined") for files that hold more than one layer."""
     import OpenImageIO as oiio
     inp = oiio.ImageInput.open(path)
     if inp is None:
@@ -228,11 +229,14 @@ def read_exr(path):
         while inp.seek_subimage(index, 0):
             spec = inp.spec()
             pixels = inp.read_image(index, 0, 0, spec.nchannels, oiio.FLOAT)
-            names = list(spec.channelnames)
             by_pass = {}
-            for c, full in enumerate(names):
+            for c, full in enumerate(spec.channelnames):
                 parts = full.split(".")  # "ViewLayer.Depth.Z"; a single-layer EXR has bare "R", "G", ...
-                by_pass.setdefault(".".join(parts[1:-1]) if len(parts) > 2 else "Combined", []).append(c)
+                if keep_layer:
+                    key = full.rsplit(".", 1)[0]
+                else:
+                    key = ".".join(parts[1:-1]) if len(parts) > 2 else "Combined"
+                by_pass.setdefault(key, []).append(c)
             for name, chans in by_pass.items():
                 passes[name] = np.asarray(pixels[..., chans], np.float32)
             index += 1

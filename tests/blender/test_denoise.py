@@ -28,30 +28,6 @@ REFERENCE_SAMPLES = 256
 BOUNCES = 4
 
 
-def _read_layers(path):
-    """{"Layer.Pass": (H, W, C) float32} of a multilayer EXR; unlike scenes.read_exr it keeps the layer name, so
-    the compositor's "Composite.Combined" and the render's "ViewLayer.Combined" are both there."""
-    import OpenImageIO as oiio
-    inp = oiio.ImageInput.open(path)
-    if inp is None:
-        raise OSError(f"cannot read {path}: {oiio.geterror()}")
-    layers = {}
-    try:
-        index = 0
-        while inp.seek_subimage(index, 0):
-            spec = inp.spec()
-            pixels = inp.read_image(index, 0, 0, spec.nchannels, oiio.FLOAT)
-            by_pass = {}
-            for c, full in enumerate(spec.channelnames):
-                by_pass.setdefault(full.rsplit(".", 1)[0], []).append(c)
-            for name, chans in by_pass.items():
-                layers[name] = np.asarray(pixels[..., chans], np.float32)
-            index += 1
-    finally:
-        inp.close()
-    return layers
-
-
 def _compositor(bpy, scene):
     """Render Layers -> Denoise (Image, Normal, Albedo) -> Group Output, as Blender 5.0 builds it: the compositor
     is a CompositorNodeTree data-block in scene.compositing_node_group (scene.node_tree and the Composite node are
@@ -78,7 +54,7 @@ def _render(bpy, scene, path, samples, seed, compositing):
     scene.render.use_compositing = compositing
     scene.render.filepath = str(path)
     bpy.ops.render.render(write_still=True)
-    return _read_layers(str(path))
+    return scenes.read_exr(str(path), keep_layer=True)
 
 
 def _rmse(a, b):
