@@ -45,6 +45,19 @@ def _mat(case):
     return material(base, metallic, roughness, 1.5, level)
 
 
+def upper_hemisphere_pairs(seed, n=1 << 15, min_cos=0.02):
+    """Random pairs of unit directions above the horizon, both with cos > min_cos (the same draws as before the
+    two tests shared this)."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(n, 3))
+    b = rng.normal(size=(n, 3))
+    a[:, 2], b[:, 2] = np.abs(a[:, 2]), np.abs(b[:, 2])
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    keep = (a[:, 2] > min_cos) & (b[:, 2] > min_cos)
+    return a[keep], b[keep]
+
+
 def _uniforms(seed, n=SAMPLES):
     return np.random.default_rng(seed).random((n, 3))
 
@@ -90,14 +103,7 @@ def test_eval_matches_the_float64_reference(device, case):
     height-correlated Smith G2, dielectric and Schlick Fresnel, the Fresnel-weighted diffuse base), for random
     direction pairs above the horizon (cos > 0.02). Measured worst relative difference 3e-4 (float32 near the
     roughness-0.2 peak); allow 2e-3."""
-    rng = np.random.default_rng(7)
-    wo = rng.normal(size=(1 << 15, 3))
-    wi = rng.normal(size=(1 << 15, 3))
-    wo[:, 2], wi[:, 2] = np.abs(wo[:, 2]), np.abs(wi[:, 2])
-    wo /= np.linalg.norm(wo, axis=1, keepdims=True)
-    wi /= np.linalg.norm(wi, axis=1, keepdims=True)
-    keep = (wo[:, 2] > 0.02) & (wi[:, 2] > 0.02)
-    wo, wi = wo[keep], wi[keep]
+    wo, wi = upper_hemisphere_pairs(7)
     ev, _, _ = probe(device, _mat(case), wo, wi, [(0, 0, 0)])
     _, base, metallic, roughness, level = case
     ref = reference_eval(base, metallic, roughness, 1.5, level, wo, wi)
@@ -109,14 +115,7 @@ def test_specular_lobe_is_reciprocal(device, case):
     """Conductor and dielectric specular reflection: f(wo, wi) = f(wi, wo) (D, G2 and the Fresnel of wo.h = wi.h
     are symmetric). Only float32 rounding differs: measured at most 2e-5 relative; allow 2e-4. (The diffuse base
     is scaled by 1 - F(cos_o) and is not reciprocal: the layer approximation, as in Cycles' albedo scaling.)"""
-    rng = np.random.default_rng(3)
-    a = rng.normal(size=(1 << 15, 3))
-    b = rng.normal(size=(1 << 15, 3))
-    a[:, 2], b[:, 2] = np.abs(a[:, 2]), np.abs(b[:, 2])
-    a /= np.linalg.norm(a, axis=1, keepdims=True)
-    b /= np.linalg.norm(b, axis=1, keepdims=True)
-    keep = (a[:, 2] > 0.02) & (b[:, 2] > 0.02)
-    a, b = a[keep], b[keep]
+    a, b = upper_hemisphere_pairs(3)
     mat = _mat(case)
     ab, _, _ = probe(device, mat, a, b, [(0, 0, 0)])
     ba, _, _ = probe(device, mat, b, a, [(0, 0, 0)])
