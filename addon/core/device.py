@@ -137,7 +137,6 @@ def kernel_source():
     """The kernel program as one string: clrt.cl with its local #include "..." lines inlined, so the text that is
     hashed for the cache is exactly the text that is compiled."""
     seen = set()
-
     folder = kernel_dir()
 
     def expand(name):
@@ -223,8 +222,9 @@ class Device:
                 self.last_build_source = "memory"
                 return self._programs[memo]
             start = time.perf_counter()
+            # The disk key extends the source/options digest with what makes a binary device-specific.
             key = hashlib.sha256("\0".join([
-                source, opt_text, self.device.name, self.device.platform.name, self.device.platform.version,
+                memo, self.device.name, self.device.platform.name, self.device.platform.version,
                 self.device.driver_version, self.cl.VERSION_TEXT]).encode()).hexdigest()[:32]
             path = _cache_dir() / f"{key}.bin"
             prog = self._load_binary(path, options)
