@@ -56,7 +56,10 @@ def render_settings(scene, width, height, region):
     r = scene.render
     seed = s.seed + (scene.frame_current if s.use_animated_seed else 0)
     return RenderSettings(width=width, height=height, samples=s.samples, seed=max(seed, 0) & 0x7FFFFFFF,
-                          max_bounces=s.max_bounces, filter_width=s.filter_width, clamp=s.clamp,
+                          max_bounces=s.max_bounces, max_diffuse_bounces=s.diffuse_bounces,
+                          max_glossy_bounces=s.glossy_bounces, max_transmission_bounces=s.transmission_bounces,
+                          clamp_direct=s.sample_clamp_direct, clamp_indirect=s.sample_clamp_indirect,
+                          filter_width=s.filter_width,
                           transparent_film=r.film_transparent, pixel_aspect=(r.pixel_aspect_x, r.pixel_aspect_y),
                           time_limit=s.time_limit, region=region)
 

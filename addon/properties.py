@@ -6,14 +6,24 @@ from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty
 
 class CLRTRenderSettings(bpy.types.PropertyGroup):
     samples: IntProperty(name="Samples", description="Samples per pixel", default=64, min=1, soft_max=4096)
-    max_bounces: IntProperty(name="Max Bounces", description="Diffuse bounces after the first hit; 0 is direct "
-                             "light only", default=8, min=0, max=1024, soft_max=32)
+    max_bounces: IntProperty(name="Total", description="Bounces of any kind after the first hit; 0 is direct "
+                             "light only", default=12, min=0, max=1024, soft_max=32)
+    diffuse_bounces: IntProperty(name="Diffuse", description="Diffuse bounces a path may take",
+                                 default=4, min=0, max=1024, soft_max=32)
+    glossy_bounces: IntProperty(name="Glossy", description="Glossy (specular reflection) bounces a path may take",
+                                default=4, min=0, max=1024, soft_max=32)
+    transmission_bounces: IntProperty(name="Transmission", description="Refractions a path may take (glass)",
+                                      default=12, min=0, max=1024, soft_max=32)
     seed: IntProperty(name="Seed", description="Seed of the random numbers; the same seed gives the same image",
                       default=0, min=0)
     use_animated_seed: BoolProperty(name="Animated Seed", description="Add the frame number to the seed, so "
                                     "noise changes from frame to frame", default=False)
-    clamp: FloatProperty(name="Clamp", description="Largest value a sample may add to a pixel; 0 disables "
-                         "clamping", default=0.0, min=0.0, soft_max=100.0)
+    sample_clamp_direct: FloatProperty(name="Direct Light", description="Largest value light reaching the first "
+                                       "hit may add to a sample; 0 disables clamping", default=0.0, min=0.0,
+                                       soft_max=100.0)
+    sample_clamp_indirect: FloatProperty(name="Indirect Light", description="Largest value light found after a "
+                                         "bounce may add to a sample (fireflies); 0 disables clamping",
+                                         default=10.0, min=0.0, soft_max=100.0)
     filter_width: FloatProperty(name="Filter Width", description="Width of the Blackman-Harris pixel filter, in "
                                 "pixels", default=1.5, min=0.0, max=10.0, subtype='PIXEL')
     time_limit: FloatProperty(name="Time Limit", description="Stop after this many seconds (after the current "

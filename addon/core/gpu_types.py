@@ -15,6 +15,12 @@ EMITTER_LIGHT, EMITTER_TRIANGLE, EMITTER_WORLD = 0, 1, 2
 AREA_RECTANGLE, AREA_ELLIPSE = 0, 1
 CAMERA_PERSPECTIVE, CAMERA_ORTHOGRAPHIC = 0, 1
 PATH_ALIVE, PATH_PRIMARY_HIT = 1, 2
+LOBE_DIFFUSE, LOBE_GLOSSY, LOBE_TRANSMISSION = 0, 1, 2
+MATERIAL_MAY_BE_TRANSPARENT = 1
+CLOSURE_BSDF, CLOSURE_TRANSPARENT, CLOSURE_REFRACTION = 0, 1, 2
+TEXREF_NONE, TEXREF_ALPHA = -1, 1
+TEXTURE_LINEAR, TEXTURE_CLOSEST = 0, 1
+TEXTURE_REPEAT, TEXTURE_EXTEND, TEXTURE_CLIP, TEXTURE_MIRROR = 0, 1, 2, 3
 
 _f4 = (np.float32, 4)
 _i4 = np.int32
@@ -24,19 +30,25 @@ BVH_NODE = np.dtype([("left_min", _f4), ("left_max", _f4), ("right_min", _f4), (
 PACKED_TRIANGLE = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4), ("plane", _f4)])
 RAY = np.dtype([("origin", _f4), ("direction", _f4)])
 HIT = np.dtype([("t", _f), ("u", _f), ("v", _f), ("prim", _i4)])
-TRIANGLE_SHADING = np.dtype([("n0", _f4), ("n1", _f4), ("n2", _f4), ("ng", _f4)])
-MATERIAL = np.dtype([("albedo", _f4), ("emission", _f4), ("specular", _f4)])
+TRIANGLE_SHADING = np.dtype([("n0", _f4), ("n1", _f4), ("n2", _f4), ("ng", _f4), ("uv01", _f4), ("uv2", _f4)])
+MATERIAL = np.dtype([("emission", _f4), ("closures", (np.int32, 4))])
+CLOSURE = np.dtype([("base", _f4), ("specular", _f4), ("tint", _f4), ("coat", _f4), ("weight", _f4),
+                    ("textures", (np.int32, 4))])
+TEXTURE_INFO = np.dtype([("layout", (np.int32, 4))])
 EMITTER = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4)])
 LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_u", _f4), ("axis_v", _f4)])
 CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4)])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
-                       ("world_pdf", _f)])
+                       ("world_pdf", _f), ("lobe_bounces", (np.int32, 4))])
 SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
-RENDER_PARAMS = np.dtype([("world", _f4), ("light_count", _i4), ("max_bounces", _i4), ("rr_start_bounce", _i4),
+RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("world_z", _f4),
+                          ("world_map", (np.int32, 4)), ("max_lobe_bounces", (np.int32, 4)),
+                          ("light_count", _i4), ("max_bounces", _i4), ("rr_start_bounce", _i4),
                           ("transparent_film", _i4), ("image_width", _i4), ("image_height", _i4),
                           ("pixel_offset", _i4), ("slot_count", _i4), ("region_x", _i4), ("region_y", _i4),
-                          ("region_width", _i4), ("region_height", _i4), ("filter_width", _f), ("clamp", _f),
-                          ("pad0", _i4), ("pad1", _i4)])
+                          ("region_width", _i4), ("region_height", _i4), ("filter_width", _f),
+                          ("clamp_direct", _f), ("clamp_indirect", _f), ("pad0", _i4), ("pad1", _i4),
+                          ("pad2", _i4), ("pad3", _i4), ("pad4", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {
@@ -46,6 +58,8 @@ ALL_STRUCTS = {
     "Hit": HIT,
     "TriangleShading": TRIANGLE_SHADING,
     "Material": MATERIAL,
+    "Closure": CLOSURE,
+    "TextureInfo": TEXTURE_INFO,
     "Light": LIGHT,
     "Emitter": EMITTER,
     "Camera": CAMERA,

@@ -17,6 +17,8 @@ from .bvh import build_bvh
 from .device import get_device
 from .film import Film
 from .light_sampling import build_emitters, cumulative
+from .materials import pack_materials
+from .textures import pack_textures
 from .pixel_filter import filter_table
 from .rng import seed_states
 
@@ -38,10 +40,15 @@ class RenderSettings:
     height: int = 480
     samples: int = 16
     seed: int = 0
-    max_bounces: int = 8  # Blender's Max Bounces: 0 is direct light only
+    max_bounces: int = 8  # Blender's Max Bounces (Light Paths' Total): 0 is direct light only
+    # Light Paths' per-kind limits, counted like max_bounces; None: only the total limits them.
+    max_diffuse_bounces: int = None
+    max_glossy_bounces: int = None
+    max_transmission_bounces: int = None
     rr_start_bounce: int = 3
     filter_width: float = 1.5  # pixels (Blackman-Harris), Cycles' default
-    clamp: float = 0.0  # 0 = off
+    clamp_direct: float = 0.0  # Light Paths' Clamping: largest component sum of light at the first hit; 0 = off
+    clamp_indirect: float = 0.0  # the same for light found after a bounce
     transparent_film: bool = False
     pixel_aspect: tuple = (1.0, 1.0)
     time_limit: float = 0.0  # seconds, 0 = none
@@ -53,11 +60,18 @@ class RenderSettings:
             raise ValueError(f"image size must be at least 1x1, not {self.width}x{self.height}")
         if self.samples < 1:
             raise ValueError(f"samples must be at least 1, not {self.samples} (a film of no samples is black)")
-        if self.max_bounces < 0:
-            raise ValueError("max bounces must not be negative")
+        if self.max_bounces < 0 or min(self.lobe_bounce_limits()) < 0:
+            raise ValueError("bounce limits must not be negative")
+        if self.clamp_direct < 0 or self.clamp_indirect < 0:
+            raise ValueError("clamp values must not be negative (0 turns clamping off)")
         x0, y0, x1, y1 = self.window()
         if not (0 <= x0 < x1 <= self.width and 0 <= y0 < y1 <= self.height):
             raise ValueError(f"render region {self.region} must be a non-empty window of {self.width}x{self.height}")
+
+    def lobe_bounce_limits(self):
+        """(diffuse, glossy, transmission) bounce limits; an unset one is the total."""
+        return tuple(self.max_bounces if v is None else int(v) for v in
+                     (self.max_diffuse_bounces, self.max_glossy_bounces, self.max_transmission_bounces))
 
     def window(self):
         """(x0, y0, x1, y1) of the rendered window: the region, or the whole frame."""
@@ -83,7 +97,7 @@ def shading_records(scene, light_pick):
     """Per-triangle shading data (original order) for the shade kernel; `light_pick` is each triangle's chance
     of being picked by light sampling."""
     n = scene.triangle_count
-    rec = np.zeros((n, 16), np.float32)
+    rec = np.zeros((n, 24), np.float32)
     rec[:, 0:3], rec[:, 4:7], rec[:, 8:11] = scene.normals[:, 0], scene.normals[:, 1], scene.normals[:, 2]
     rec.view(np.int32)[:, 3] = scene.material_ids
     t = scene.triangles
@@ -92,20 +106,21 @@ def shading_records(scene, light_pick):
     rec[:, 12:15] = np.where(length > 0, ng / np.where(length > 0, length, 1), 0)
     rec[:, 7] = 0.5 * length[:, 0]
     rec[:, 11] = light_pick
+    rec[:, 16:20] = scene.uvs[:, :2].reshape(n, 4)
+    rec[:, 20:22] = scene.uvs[:, 2]
     return rec.view(gt.TRIANGLE_SHADING).reshape(n)
 
 
 def material_records(scene):
-    """The kernels' Material table of a normalized scene: base colour and metallic, emission and roughness, IOR
-    and Specular IOR Level (kernels/types.h); plain data, so editing a value rebuilds nothing."""
-    rec = np.zeros(scene.material_count, gt.MATERIAL)
-    rec["albedo"][:, :3] = scene.material_albedo
-    rec["albedo"][:, 3] = scene.material_metallic
-    rec["emission"][:, :3] = scene.material_emission
-    rec["emission"][:, 3] = scene.material_roughness
-    rec["specular"][:, 0] = scene.material_ior
-    rec["specular"][:, 1] = scene.material_specular_ior_level
-    return rec
+    """(Material records, Closure records) of a normalized scene (kernels/types.h); plain data, so editing a
+    value rebuilds nothing."""
+    return pack_materials(scene.material_closures(), scene.material_emission)
+
+
+def world_distribution(scene):
+    """The environment's importance-sampling table for kernels/environment.cl (one unused float for a constant
+    world, so the kernel always gets a buffer)."""
+    return np.zeros(1, np.float32), (0, 0)
 
 
 class SceneOnDevice:
@@ -122,7 +137,15 @@ class SceneOnDevice:
         emitters, triangle_pick, self.world_pick = build_emitters(self.scene)
         self.emitter_count = emitters.shape[0]
         self.shading = device.upload(shading_records(self.scene, triangle_pick))
-        self.materials = device.upload(material_records(self.scene))
+        materials, closures = material_records(self.scene)
+        self.materials = device.upload(materials)
+        self.closures = device.upload(closures)
+        self.has_transparency = np.int32(bool((materials["closures"][:, 2] & gt.MATERIAL_MAY_BE_TRANSPARENT).any()))
+        texture_info, texels = pack_textures(self.scene.textures)
+        self.textures = device.upload(texture_info)
+        self.texels = device.upload(texels)
+        world_cdf, self.world_cdf_size = world_distribution(self.scene)
+        self.world_cdf = device.upload(world_cdf)
         self.lights = device.upload(self.scene.lights)
         self.emitters = device.upload(emitters)
         self.emitter_cdf = device.upload(cumulative(emitters))
@@ -130,8 +153,16 @@ class SceneOnDevice:
 
     @property
     def nbytes(self):
-        return sum(b.size for b in (self.nodes, self.triangles, self.shading, self.materials, self.lights,
-                                    self.emitters, self.emitter_cdf))
+        return sum(b.size for b in self.buffers())
+
+    def buffers(self):
+        return (self.nodes, self.triangles, self.shading, self.materials, self.closures, self.textures, self.texels,
+                self.lights, self.emitters, self.emitter_cdf, self.world_cdf)
+
+    def alpha_args(self, seed):
+        """The intersect kernels' trailing arguments: what stochastic transparency reads, and its seed."""
+        return (self.shading, self.materials, self.closures, self.textures, self.texels, self.has_transparency,
+                np.uint32(seed & 0xFFFFFFFF))
 
 
 def _launch(device, kernel, count, *args):
@@ -170,6 +201,10 @@ class Renderer:
         params = np.zeros((), gt.RENDER_PARAMS)
         params["world"][:3] = scene.world_color
         params["world"][3] = sod.world_pick
+        rotation = scene.world_rotation
+        params["world_x"][:3], params["world_y"][:3], params["world_z"][:3] = rotation[0], rotation[1], rotation[2]
+        params["world_map"] = (scene.world_texture, *sod.world_cdf_size, 0)
+        params["max_lobe_bounces"][:3] = settings.lobe_bounce_limits()
         params["light_count"] = sod.emitter_count
         params["max_bounces"] = settings.max_bounces
         params["rr_start_bounce"] = settings.rr_start_bounce
@@ -179,7 +214,8 @@ class Renderer:
         params["region_x"], params["region_y"] = x0, y0
         params["region_width"], params["region_height"] = x1 - x0, y1 - y0
         params["filter_width"] = settings.filter_width
-        params["clamp"] = settings.clamp
+        params["clamp_direct"] = settings.clamp_direct
+        params["clamp_indirect"] = settings.clamp_indirect
         params_buf = dev.empty(gt.RENDER_PARAMS.itemsize)
         camera = dev.upload(scene.camera.to_device(w, h, settings.pixel_aspect))
         filt = dev.upload(filter_table(settings.filter_width))
@@ -205,16 +241,19 @@ class Renderer:
                 _launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
                 for bounce in range(settings.max_bounces + 2):
+                    # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
+                    alpha_seed = settings.seed * 0x9E3779B1 + ((sample * 4096 + offset // slots) * 64 + bounce) * 2
                     ev = _launch(dev, k_closest, slots, sod.nodes, sod.triangles, sod.triangle_count, rays, active,
-                                 hits, n_slots)
+                                 hits, n_slots, *sod.alpha_args(alpha_seed))
                     self._count(ev, active, "primary" if bounce == 0 else "diffuse", slots)
                     _launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.materials,
-                            sod.lights, sod.emitters, sod.emitter_cdf, paths, active, rng, shadow_rays,
-                            shadow_active, shadow_samples, film.albedo, film.normal, film.depth)
+                            sod.closures, sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
+                            sod.world_cdf, paths, active, rng, shadow_rays, shadow_active, shadow_samples,
+                            film.albedo, film.normal, film.depth)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
                     ev = _launch(dev, k_any, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,
-                                 shadow_active, occluded, n_slots)
+                                 shadow_active, occluded, n_slots, *sod.alpha_args(alpha_seed + 1))
                     self._count(ev, shadow_active, "shadow", slots)
                     _launch(dev, k_shadow, slots, params_buf, shadow_active, occluded, shadow_samples, paths)
                 _launch(dev, k_film, slots, params_buf, paths, film.combined)

@@ -10,6 +10,7 @@ import numpy as np
 
 from . import gpu_types as gt
 from .camera import Camera
+from .materials import principled_closures, validate_closures
 
 
 class SceneError(ValueError):
@@ -38,6 +39,14 @@ class SceneArrays:
     material_roughness: np.ndarray = None  # Blender's roughness; GGX alpha = roughness^2
     material_ior: np.ndarray = None  # the dielectric specular layer's IOR
     material_specular_ior_level: np.ndarray = None  # Blender 4.x Specular IOR Level: 0.5 means F0 from the IOR
+
+    # Node-tree materials (core.materials): per material, a list of Closures; None: one Principled closure per
+    # material from the material_* arrays above. material_albedo stays the material's albedo for the Albedo pass
+    # and material_emission its emission either way.
+    closures: list = None
+    textures: list = None  # core.textures.Texture images that closures and the world refer to by index
+    world_texture: int = -1  # index into textures of an equirectangular environment (x world_color); -1: none
+    world_rotation: np.ndarray = None  # (3, 3) rotation from world directions to the environment's frame
 
     PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
                            "material_specular_ior_level": 0.0}
@@ -93,10 +102,34 @@ class SceneArrays:
         if (principled["material_ior"] <= 0).any():
             raise SceneError("material_ior must be positive")
         self.camera.validate()
-        return SceneArrays(tris, normals, uvs, mat, albedo, emission, lights, self.camera, world, **principled)
+        try:
+            textures = [t.validated() for t in (self.textures or [])]
+        except ValueError as e:
+            raise SceneError(str(e)) from None
+        if not -1 <= int(self.world_texture) < len(textures):
+            raise SceneError(f"world_texture {self.world_texture} is not one of the {len(textures)} textures")
+        rotation = np.eye(3) if self.world_rotation is None else np.asarray(self.world_rotation, np.float64)
+        if rotation.shape != (3, 3) or not np.isfinite(rotation).all():
+            raise SceneError("world_rotation must be a finite 3x3 matrix")
+        normalized = SceneArrays(tris, normals, uvs, mat, albedo, emission, lights, self.camera, world, **principled,
+                                 textures=textures, world_texture=int(self.world_texture),
+                                 world_rotation=rotation.astype(np.float32))
+        if self.closures is not None:
+            try:
+                validate_closures(self.closures, m, len(textures))
+            except ValueError as e:
+                raise SceneError(str(e)) from None
+            normalized.closures = list(self.closures)
+        return normalized
+
+    def material_closures(self):
+        """Per material, its closures: the explicit ones, or one Principled closure from the material_* arrays."""
+        return self.closures if self.closures is not None else principled_closures(self)
 
     # --- .npz round trip -------------------------------------------------------------------------------------
     def save(self, path):
+        if self.closures is not None or self.textures:
+            raise SceneError("the .npz format holds Principled material arrays only, not closures or textures")
         s = self.normalized()
         cam = s.camera
         np.savez_compressed(

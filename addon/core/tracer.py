@@ -16,6 +16,9 @@ class Tracer:
         self.nodes = self.device.upload(self.bvh.nodes)
         self.triangles = self.device.upload(self.bvh.triangles)
         self.count = np.int32(self.bvh.triangles.shape[0])
+        # Every triangle is opaque here: the alpha-test buffers are placeholders the kernels never read.
+        placeholder = self.device.upload(np.zeros(16, np.float32))
+        self.alpha_args = (placeholder,) * 5 + (np.int32(0), np.uint32(0))
 
     def _rays(self, origins, directions, tmin, tmax):
         o = np.asarray(origins, np.float32).reshape(-1, 3)
@@ -31,7 +34,7 @@ class Tracer:
 
     def _run(self, kernel, n, rays, active, out):
         kernel(self.device.queue, (round_up(max(n, 1), LOCAL_SIZE),), (LOCAL_SIZE,), self.nodes, self.triangles,
-               self.count, rays, active, out, np.int32(n))
+               self.count, rays, active, out, np.int32(n), *self.alpha_args)
 
     def closest(self, origins, directions, tmin=0.0, tmax=np.inf):
         """(t, prim, u, v) of the closest hit of each ray in (tmin, tmax); t = inf and prim = -1 on a miss.

@@ -35,10 +35,18 @@ inline float3 sample_cosine_hemisphere(float3 n, float u1, float u2)
 }
 
 typedef struct {
-    float3 base;     /* base colour */
+    float3 base;          /* base colour */
     float metallic;
-    float alpha;     /* GGX alpha */
-    float eta;       /* IOR of the dielectric specular layer; 1: there is none */
+    float alpha;          /* GGX alpha */
+    float eta;            /* IOR of the dielectric specular layer; 1: there is none */
+    float3 tint;          /* colour of the dielectric reflection (Specular Tint) */
+    float transmission;   /* Transmission Weight: the dielectric part that refracts instead of being diffuse */
+    float transmission_eta; /* relative IOR across the surface the way the ray goes (IOR entering, 1 / IOR
+                               leaving); set by the caller, which knows the side */
+    float coat;           /* Coat Weight */
+    float coat_alpha;     /* coat GGX alpha */
+    float coat_eta;       /* coat IOR */
+    int refraction_only;  /* Refraction BSDF: the refraction lobe alone */
 } Surface;
 
 inline float specular_eta(float ior, float level)
@@ -49,14 +57,27 @@ inline float specular_eta(float ior, float level)
     return (1.0f + s) / (1.0f - s);
 }
 
-inline Surface surface_of(Material m)
+inline float ggx_alpha_of(float roughness)
+{
+    float r = clamp(roughness, 0.0f, 1.0f);
+    return fmax(r * r, GGX_MIN_ALPHA);
+}
+
+/* The untextured surface of a closure (kernels/material.cl applies textures on top). */
+inline Surface surface_from_closure(__global const Closure *c)
 {
     Surface s;
-    s.base = fmax(m.albedo.xyz, (float3)(0.0f));
-    s.metallic = clamp(m.albedo.w, 0.0f, 1.0f);
-    float r = clamp(m.emission.w, 0.0f, 1.0f);
-    s.alpha = fmax(r * r, GGX_MIN_ALPHA);
-    s.eta = specular_eta(m.specular.x, m.specular.y);
+    s.base = fmax(c->base.xyz, (float3)(0.0f));
+    s.metallic = clamp(c->base.w, 0.0f, 1.0f);
+    s.alpha = ggx_alpha_of(c->specular.x);
+    s.eta = specular_eta(c->specular.y, c->specular.z);
+    s.tint = fmax(c->tint.xyz, (float3)(0.0f));
+    s.transmission = clamp(c->specular.w, 0.0f, 1.0f);
+    s.transmission_eta = c->specular.y;
+    s.coat = clamp(c->coat.x, 0.0f, 1.0f);
+    s.coat_alpha = ggx_alpha_of(c->coat.y);
+    s.coat_eta = c->coat.z;
+    s.refraction_only = as_int(c->tint.w) == CLOSURE_REFRACTION;
     return s;
 }
 
@@ -189,14 +210,16 @@ inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float 
 /* Sample wi for wo about the shading normal n: *weight = f cos_i / pdf. False when the sample is lost (below
  * the surface). */
 inline bool bsdf_sample(const Surface *s, float3 n, float3 wo, float u0, float u1, float u2, float3 *wi,
-                        float3 *weight, float *pdf)
+                        float3 *weight, float *pdf, int *lobe)
 {
     ShadingFrame fr = shading_frame(n, wo);
     float3 l;
     if (u0 < specular_pick(s, fr.wo.z)) {
         float3 h = ggx_sample_visible_normal(fr.wo, s->alpha, u1, u2);
         l = 2.0f * dot(fr.wo, h) * h - fr.wo;
+        *lobe = LOBE_GLOSSY;
     } else {
+        *lobe = LOBE_DIFFUSE;
         float r = sqrt(u1);
         float phi = 2.0f * CLRT_PI * u2;
         l = (float3)(r * cos(phi), r * sin(phi), sqrt(fmax(0.0f, 1.0f - u1)));

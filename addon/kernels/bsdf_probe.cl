@@ -5,13 +5,13 @@
 
 /* eval_out[i]: rgb f(wo[i], wi[i]), w its pdf. sample_out[i]: xyz the sampled wi for wo[i] and u[i].xyz, w its
  * pdf (0: no sample). weight_out[i]: rgb f cos / pdf of that sample. */
-__kernel void bsdf_probe(__global const Material *material, __global const float4 *wo, __global const float4 *wi,
+__kernel void bsdf_probe(__global const Closure *closure, __global const float4 *wo, __global const float4 *wi,
                          __global const float4 *u, __global float4 *eval_out, __global float4 *sample_out,
                          __global float4 *weight_out, int count)
 {
     int i = get_global_id(0);
     if (i >= count) return;
-    Surface s = surface_of(material[0]);
+    Surface s = surface_from_closure(&closure[0]);
     float3 n = (float3)(0.0f, 0.0f, 1.0f);
     float pdf;
     float3 f = bsdf_eval(&s, n, wo[i].xyz, wi[i].xyz, &pdf);
@@ -19,7 +19,8 @@ __kernel void bsdf_probe(__global const Material *material, __global const float
     float3 d = (float3)(0.0f);
     float3 weight;
     float spdf;
-    bool ok = bsdf_sample(&s, n, wo[i].xyz, u[i].x, u[i].y, u[i].z, &d, &weight, &spdf);
+    int lobe;
+    bool ok = bsdf_sample(&s, n, wo[i].xyz, u[i].x, u[i].y, u[i].z, &d, &weight, &spdf, &lobe);
     sample_out[i] = (float4)(d, ok ? spdf : 0.0f);
     weight_out[i] = (float4)(weight, ok ? 1.0f : 0.0f);
 }

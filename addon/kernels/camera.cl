@@ -77,6 +77,7 @@ __kernel void generate_camera_rays(__global const RenderParams *params, __global
     p.bounce = 0;
     p.flags = PATH_ALIVE;
     p.world_pdf = 0.0f;
+    p.lobe_bounces = (int4)(0);
     paths[i] = p;
 }
 

@@ -20,8 +20,6 @@ __kernel void accumulate_samples(__global const RenderParams *params, __global c
     PathState path = paths[i];
     float3 L = path.radiance.xyz;
     if (!(isfinite(L.x) && isfinite(L.y) && isfinite(L.z))) L = (float3)(0.0f); /* a NaN must not spread */
-    float m = max3(L);
-    if (params->clamp > 0.0f && m > params->clamp) L *= params->clamp / m;
     float alpha = (!params->transparent_film || (path.flags & PATH_PRIMARY_HIT)) ? 1.0f : 0.0f;
     film[path.pixel] += (float4)(L, alpha);
 }

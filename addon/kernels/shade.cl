@@ -3,14 +3,39 @@
  *
  * Bounces count as in Cycles: with Max Bounces B a path gets direct light at its first B + 1 hits. So the
  * vertex at bounce B still samples a bounce direction, and the hit that ray finds only adds what it emits
- * (MIS-weighted against the light sample taken at bounce B) before the path ends. */
+ * (MIS-weighted against the light sample taken at bounce B) before the path ends. The per-kind limits (diffuse,
+ * glossy, transmission) work the same way on their own counts. */
 #ifndef CLRT_SHADE_CL
 #define CLRT_SHADE_CL
 
+/* Light Paths' clamping: a contribution found at bounce 0 is scaled down to clamp_direct, later ones to
+ * clamp_indirect (the sum of its components, as Cycles; 0 turns clamping off). */
+inline float3 clamp_contribution(__global const RenderParams *params, float3 c, int bounce)
+{
+    float limit = bounce > 0 ? params->clamp_indirect : params->clamp_direct;
+    float sum = c.x + c.y + c.z;
+    return (limit > 0.0f && sum > limit) ? c * (limit / sum) : c;
+}
+
+inline bool past_bounce_limits(__global const RenderParams *params, const PathState *path)
+{
+    int4 done = path->lobe_bounces;
+    int4 limit = params->max_lobe_bounces;
+    return path->bounce > params->max_bounces || done.x > limit.x || done.y > limit.y || done.z > limit.z;
+}
+
+/* A direction wi leaves the surface on the side its shading normal says (both normals face the incoming ray). */
+inline bool consistent_side(float3 ns, float3 ng, float3 wi)
+{
+    return (dot(ns, wi) > 0.0f) == (dot(ng, wi) > 0.0f);
+}
+
 __kernel void shade(__global const RenderParams *params, __global const Camera *camera, __global Ray *rays,
                     __global const Hit *hits, __global const TriangleShading *shading,
-                    __global const Material *materials, __global const Light *lights,
-                    __global const Emitter *emitters, __global const float *emitter_cdf, __global PathState *paths,
+                    __global const Material *materials, __global const Closure *closures,
+                    __global const TextureInfo *textures, __global const float4 *texels,
+                    __global const Light *lights, __global const Emitter *emitters,
+                    __global const float *emitter_cdf, __global const float *world_cdf, __global PathState *paths,
                     __global int *active, __global uint2 *rng_states, __global Ray *shadow_rays,
                     __global int *shadow_active, __global ShadowSample *shadow_samples,
                     __global float4 *film_albedo, __global float4 *film_normal, __global float2 *film_depth)
@@ -31,56 +56,75 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     if (hit.prim < 0) { /* escaped to the world */
         /* The bounce could also have been drawn by light sampling of the world (path.world_pdf). */
         float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path.world_pdf) : 1.0f;
-        if (!(primary && params->transparent_film)) path.radiance.xyz += throughput * params->world.xyz * weight;
+        if (!(primary && params->transparent_film)) {
+            float3 L = world_radiance(params, textures, texels, dir);
+            path.radiance.xyz += clamp_contribution(params, throughput * L * weight, path.bounce);
+        }
         path.flags &= ~PATH_ALIVE;
         active[i] = 0;
         paths[i] = path;
         return;
     }
 
-    TriangleShading sh = shading[hit.prim];
-    Material mat = materials[as_int(sh.n0.w)];
-    Surface surf = surface_of(mat);
-    float3 albedo = surf.base;
+    __global const TriangleShading *tri = &shading[hit.prim];
+    TriangleShading sh = *tri;
+    __global const Material *mat = &materials[as_int(sh.n0.w)];
+    float2 uv = triangle_uv(tri, hit.u, hit.v);
+    /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
+    float opacity = 1.0f - material_transparency(mat, closures, textures, texels, uv);
+    float opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
+    uint2 rng = rng_states[i];
+    float closure_scale;
+    int chosen = pick_closure(mat, closures, textures, texels, uv, rng_uniform(&rng), &closure_scale);
+    Surface surf;
+    bool reflects = chosen >= 0;
+    if (reflects) surf = textured_surface(&closures[chosen], textures, texels, uv);
     float w = 1.0f - hit.u - hit.v;
     float3 ns = w * sh.n0.xyz + hit.u * sh.n1.xyz + hit.v * sh.n2.xyz;
     float3 ng = sh.ng.xyz;
     ns = dot(ns, ns) > 0.0f ? normalize(ns) : ng;
+    bool backface = dot(ng, dir) > 0.0f;
     /* Surfaces are two-sided: face both normals towards the incoming ray. */
-    if (dot(ng, dir) > 0.0f) ng = -ng;
+    if (backface) ng = -ng;
     if (dot(ns, ng) < 0.0f) ns = -ns;
+    if (reflects) {
+        ns = mapped_normal(&closures[chosen], tri, textures, texels, uv, ns);
+        surf.transmission_eta = backface ? 1.0f / surf.transmission_eta : surf.transmission_eta;
+        reflects = surface_reflects(&surf);
+    }
     float3 p = ray.origin.xyz + hit.t * dir;
-    bool past_last_bounce = path.bounce > params->max_bounces;
+    bool past_last_bounce = past_bounce_limits(params, &path);
 
-    if (max3(mat.emission.xyz) > 0.0f) {
+    float3 emission = mat->emission.xyz;
+    if (max3(emission) > 0.0f) {
         float weight = 1.0f;
         if (last_pdf > 0.0f) { /* this emitter could also have been reached by light sampling */
             float cos_light = fabs(dot(sh.ng.xyz, dir));
             float light_pdf = cos_light > 0.0f ? sh.n2.w * hit.t * hit.t / (cos_light * sh.n1.w) : 0.0f;
             weight = power_heuristic(last_pdf, light_pdf);
         }
-        path.radiance.xyz += throughput * mat.emission.xyz * weight;
+        path.radiance.xyz += clamp_contribution(params, throughput * emission * (weight * opaque_scale),
+                                                path.bounce);
     }
     if (primary) {
         path.flags |= PATH_PRIMARY_HIT;
-        film_albedo[path.pixel] += (float4)(albedo, 1.0f);
+        film_albedo[path.pixel] += (float4)(reflects ? surf.base : (float3)(0.0f), 1.0f);
         film_normal[path.pixel] += (float4)(ns, 1.0f);
         film_depth[path.pixel] += (float2)(hit.t * dot(dir, camera->forward.xyz), 1.0f);
     }
 
-    if (past_last_bounce) { /* this ray only looked for emission */
+    if (past_last_bounce || !reflects) { /* this ray only looked for emission, or nothing scatters here */
         path.flags &= ~PATH_ALIVE;
         active[i] = 0;
+        rng_states[i] = rng;
         paths[i] = path;
         return;
     }
+    throughput *= closure_scale * opaque_scale;
 
-    uint2 rng = rng_states[i];
-    float3 origin = offset_ray_origin(p, ng);
     float3 wo = -dir;
-    bool reflects = surface_reflects(&surf);
     int emitter_count = params->light_count;
-    if (emitter_count > 0 && reflects) {
+    if (emitter_count > 0) {
         __global const Emitter *em = &emitters[pick_emitter(emitter_cdf, emitter_count, rng_uniform(&rng))];
         float pick = em->e2.w;
         int kind = as_int(em->v0.w);
@@ -106,11 +150,9 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                 int prim = as_int(em->e1.w);
                 found = sample_emissive_triangle(em, p, u1, u2, &wi, &distance, &dir_pdf);
                 radiance = materials[as_int(shading[prim].n0.w)].emission.xyz;
-            } else { /* EMITTER_WORLD: cosine-distributed directions, like the diffuse bounce */
-                wi = sample_cosine_hemisphere(ns, u1, u2);
-                dir_pdf = fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI;
-                found = dir_pdf > 0.0f;
-                radiance = params->world.xyz;
+            } else { /* EMITTER_WORLD */
+                found = sample_world(params, world_cdf, ns, u1, u2, &wi, &dir_pdf);
+                radiance = found ? world_radiance(params, textures, texels, wi) : (float3)(0.0f);
             }
             float light_pdf = pick * dir_pdf;
             if (found) {
@@ -119,12 +161,12 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                 incident = radiance * (power_heuristic(light_pdf, bsdf_pdf) / light_pdf);
             }
         }
-        float cos_surface = dot(ns, wi);
-        if (found && cos_surface > 0.0f && dot(ng, wi) > 0.0f) {
-            float3 c = throughput * f * cos_surface * incident;
+        float cos_surface = fabs(dot(ns, wi));
+        if (found && cos_surface > 0.0f && consistent_side(ns, ng, wi)) {
+            float3 c = clamp_contribution(params, throughput * f * cos_surface * incident, path.bounce);
             if (max3(c) > 0.0f) {
                 Ray sr;
-                sr.origin = (float4)(origin, 0.0f);
+                sr.origin = (float4)(offset_ray_origin(p, dot(ng, wi) > 0.0f ? ng : -ng), 0.0f);
                 sr.direction = (float4)(wi, distance * (1.0f - 1e-4f));
                 shadow_rays[i] = sr;
                 shadow_samples[i].contribution = (float4)(c, 0.0f);
@@ -133,33 +175,32 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         }
     }
 
-    bool alive = reflects && path.bounce <= params->max_bounces;
-    if (alive) {
-        float u0 = rng_uniform(&rng);
-        float u1 = rng_uniform(&rng);
-        float u2 = rng_uniform(&rng);
-        float3 wi, weight;
-        float bsdf_pdf;
-        alive = bsdf_sample(&surf, ns, wo, u0, u1, u2, &wi, &weight, &bsdf_pdf);
-        alive = alive && dot(wi, ng) > 0.0f; /* a shading normal can point below the true surface */
-        throughput *= weight;
-        if (alive && path.bounce + 1 >= params->rr_start_bounce) {
-            float survive = fmin(max3(throughput), 1.0f);
-            alive = rng_uniform(&rng) < survive;
-            throughput /= survive;
-        }
-        if (alive) {
-            Ray next;
-            next.origin = (float4)(origin, 0.0f);
-            next.direction = (float4)(wi, CLRT_FAR);
-            rays[i] = next;
-            path.throughput = (float4)(throughput, bsdf_pdf);
-            /* Light sampling draws world directions cosine-distributed about ns (see above). */
-            path.world_pdf = params->world.w * fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI;
-            path.bounce += 1;
-        }
+    float u0 = rng_uniform(&rng);
+    float u1 = rng_uniform(&rng);
+    float u2 = rng_uniform(&rng);
+    float3 wi, weight;
+    float bsdf_pdf;
+    int lobe;
+    bool alive = bsdf_sample(&surf, ns, wo, u0, u1, u2, &wi, &weight, &bsdf_pdf, &lobe);
+    alive = alive && consistent_side(ns, ng, wi); /* a shading normal can point below the true surface */
+    throughput *= weight;
+    if (alive && path.bounce + 1 >= params->rr_start_bounce) {
+        float survive = fmin(max3(throughput), 1.0f);
+        alive = rng_uniform(&rng) < survive;
+        throughput /= survive;
     }
-    if (!alive) {
+    if (alive) {
+        Ray next;
+        next.origin = (float4)(offset_ray_origin(p, dot(ng, wi) > 0.0f ? ng : -ng), 0.0f);
+        next.direction = (float4)(wi, CLRT_FAR);
+        rays[i] = next;
+        path.throughput = (float4)(throughput, bsdf_pdf);
+        path.world_pdf = params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
+        path.bounce += 1;
+        if (lobe == LOBE_DIFFUSE) path.lobe_bounces.x += 1;
+        else if (lobe == LOBE_GLOSSY) path.lobe_bounces.y += 1;
+        else path.lobe_bounces.z += 1;
+    } else {
         path.flags &= ~PATH_ALIVE;
         active[i] = 0;
     }

@@ -55,9 +55,42 @@ inline bool hit_triangle(__global const PackedTriangle *tri, float3 org, float3 
     return true;
 }
 
+/* What traversal needs to see through transparent materials (Principled Alpha, Transparent BSDF). */
+typedef struct {
+    __global const TriangleShading *shading;
+    __global const Material *materials;
+    __global const Closure *closures;
+    __global const TextureInfo *textures;
+    __global const float4 *texels;
+    int enabled;   /* 0: every triangle is opaque (no material may be transparent) */
+    uint seed;     /* this ray's stream of random numbers for stochastic transparency */
+} AlphaTest;
+
+/* A uniform float in [0, 1) from two integers (a hash with good avalanche; Jarzynski and Olano's PCG hash). */
+inline float hash_uniform(uint a, uint b)
+{
+    uint s = a * 747796405u + 2891336453u + b * 2654435761u;
+    uint w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
+    w = (w >> 22u) ^ w;
+    return (float)(w >> 8) * (1.0f / 16777216.0f);
+}
+
+/* Whether a hit on triangle prim at barycentrics (u, v) stops the ray: always for opaque materials; with
+ * probability 1 - transparency otherwise, decided once per ray and triangle. Passing through with probability T
+ * and stopping with 1 - T is an unbiased estimate of the alpha blend (the shade kernel divides by 1 - T). */
+inline bool hit_is_opaque(const AlphaTest *alpha, int prim, float u, float v)
+{
+    if (!alpha->enabled) return true;
+    __global const TriangleShading *sh = &alpha->shading[prim];
+    __global const Material *m = &alpha->materials[as_int(sh->n0.w)];
+    if (!(m->closures.z & MATERIAL_MAY_BE_TRANSPARENT)) return true;
+    float t = material_transparency(m, alpha->closures, alpha->textures, alpha->texels, triangle_uv(sh, u, v));
+    return hash_uniform(alpha->seed, (uint)prim) >= t;
+}
+
 /* The closest hit in (tmin, tmax), or prim = -1. With any_hit, stops at the first hit found. */
 inline Hit trace_ray(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
-                     float3 org, float3 dir, float tmin, float tmax, bool any_hit)
+                     float3 org, float3 dir, float tmin, float tmax, bool any_hit, const AlphaTest *alpha)
 {
     Hit hit;
     hit.t = tmax;
@@ -78,10 +111,12 @@ inline Hit trace_ray(__global const BVHNode *nodes, __global const PackedTriangl
                 __global const PackedTriangle *tri = &tris[first + k];
                 float t, u, v;
                 if (hit_triangle(tri, org, dir, tmin, hit.t, &t, &u, &v)) {
+                    int prim = as_int(tri->v0.w);
+                    if (!hit_is_opaque(alpha, prim, u, v)) continue;
                     hit.t = t;
                     hit.u = u;
                     hit.v = v;
-                    hit.prim = as_int(tri->v0.w);
+                    hit.prim = prim;
                     if (any_hit) return hit;
                 }
             }
@@ -114,10 +149,30 @@ inline Hit trace_ray(__global const BVHNode *nodes, __global const PackedTriangl
     }
 }
 
+#define ALPHA_ARGS                                                                                          \
+    __global const TriangleShading *shading, __global const Material *materials,                            \
+        __global const Closure *closures, __global const TextureInfo *textures, __global const float4 *texels, \
+        int has_transparency, uint alpha_seed
+
+inline AlphaTest alpha_test(__global const TriangleShading *shading, __global const Material *materials,
+                            __global const Closure *closures, __global const TextureInfo *textures,
+                            __global const float4 *texels, int has_transparency, uint alpha_seed, int ray)
+{
+    AlphaTest a;
+    a.shading = shading;
+    a.materials = materials;
+    a.closures = closures;
+    a.textures = textures;
+    a.texels = texels;
+    a.enabled = has_transparency;
+    a.seed = alpha_seed ^ ((uint)ray * 0x9E3779B9u);
+    return a;
+}
+
 /* Closest hit for every active ray: camera, bounce and test rays all come through here. */
 __kernel void intersect_closest(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
                                 __global const Ray *rays, __global const int *active, __global Hit *hits,
-                                int ray_count)
+                                int ray_count, ALPHA_ARGS)
 {
     int i = get_global_id(0);
     if (i >= ray_count) return;
@@ -126,13 +181,15 @@ __kernel void intersect_closest(__global const BVHNode *nodes, __global const Pa
         return;
     }
     Ray r = rays[i];
-    hits[i] = trace_ray(nodes, tris, tri_count, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, false);
+    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, has_transparency, alpha_seed, i);
+    hits[i] = trace_ray(nodes, tris, tri_count, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, false,
+                        &alpha);
 }
 
 /* Occlusion for every active ray (shadow rays): 1 when anything lies in (tmin, tmax). */
 __kernel void intersect_any(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
                             __global const Ray *rays, __global const int *active, __global int *occluded,
-                            int ray_count)
+                            int ray_count, ALPHA_ARGS)
 {
     int i = get_global_id(0);
     if (i >= ray_count) return;
@@ -141,7 +198,9 @@ __kernel void intersect_any(__global const BVHNode *nodes, __global const Packed
         return;
     }
     Ray r = rays[i];
-    Hit h = trace_ray(nodes, tris, tri_count, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, true);
+    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, has_transparency, alpha_seed, i);
+    Hit h = trace_ray(nodes, tris, tri_count, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, true,
+                      &alpha);
     occluded[i] = h.prim >= 0 ? 1 : 0;
 }
 

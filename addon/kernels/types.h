@@ -48,10 +48,12 @@ typedef struct {
 
 /* Per-triangle shading data, in original triangle order. */
 typedef struct {
-    float4 n0;  /* xyz: shading normal at vertex 0, w: material index (int bits) */
-    float4 n1;  /* w: triangle area */
-    float4 n2;  /* w: probability that light sampling picks this triangle (0 unless it emits) */
-    float4 ng;  /* xyz: unit geometric normal (zero for degenerate triangles) */
+    float4 n0;    /* xyz: shading normal at vertex 0, w: material index (int bits) */
+    float4 n1;    /* w: triangle area */
+    float4 n2;    /* w: probability that light sampling picks this triangle (0 unless it emits) */
+    float4 ng;    /* xyz: unit geometric normal (zero for degenerate triangles) */
+    float4 uv01;  /* xy: UV at vertex 0, zw: UV at vertex 1 */
+    float4 uv2;   /* xy: UV at vertex 2, zw: unused */
 } TriangleShading;
 
 /* Next-event estimation picks one entry of the light distribution: an analytic light, an emissive triangle or
@@ -66,14 +68,52 @@ typedef struct {
     float4 e2;  /* triangles: v2 - v0, w: the probability of picking this entry */
 } Emitter;
 
-/* A Principled-style surface (kernels/bsdf.cl): a Lambertian base under a dielectric GGX specular layer, mixed
- * with a GGX conductor by metallic. Plain data: editing a value never rebuilds a kernel. */
+/* A material is its emission and a range of closures. Where a material mixes shaders (Mix/Add Shader, Principled
+Alpha), every shading point picks one closure with probability proportional to its weight (kernels/material.cl),
+so a mix costs no more than one BSDF. Plain data: editing a value never rebuilds a kernel. */
+#define MATERIAL_MAY_BE_TRANSPARENT 1 /* has a Transparent closure: traversal lets rays through it (alpha) */
+
 typedef struct {
-    float4 albedo;    /* rgb: base colour (diffuse reflectance; a metal's F0), w: metallic in [0, 1] */
-    float4 emission;  /* rgb: emitted radiance (two-sided), w: roughness in [0, 1] (GGX alpha = roughness^2) */
-    float4 specular;  /* x: IOR, y: specular IOR level (Blender 4.x; 0.5: F0 from the IOR, 0: no specular layer),
-                         zw: unused */
+    float4 emission;  /* rgb: emitted radiance (two-sided), w: unused */
+    int4 closures;    /* x: first closure, y: closure count (>= 1), z: flags (MATERIAL_*), w: unused */
 } Material;
+
+#define CLOSURE_BSDF 0        /* the Principled-style surface of kernels/bsdf.cl */
+#define CLOSURE_TRANSPARENT 1 /* straight through, untinted: handled by traversal, never shaded */
+#define CLOSURE_REFRACTION 2  /* the surface's refraction alone (Refraction BSDF): no reflection lobe */
+
+/* A texture reference: -1 for none, else (texture index << 1) | TEXREF_ALPHA when the Alpha output is used. A
+ * float input fed by a Color output reads its luminance, as Blender converts colour to float. */
+#define TEXREF_ALPHA 1
+#define TEXREF_NONE (-1)
+
+/* One closure: a Principled-style surface (kernels/bsdf.cl) with optional textures, and its mixing weight. */
+typedef struct {
+    float4 base;      /* rgb: base colour (diffuse reflectance; a metal's F0; glass tint), w: metallic in [0, 1] */
+    float4 specular;  /* x: roughness in [0, 1] (GGX alpha = roughness^2), y: IOR, z: Specular IOR Level (Blender
+                         4.x: 0.5 means F0 from the IOR, 0: no dielectric reflection), w: transmission weight */
+    float4 tint;      /* rgb: colour of the dielectric reflection (Specular Tint; Glass BSDF colour), w: kind
+                         (CLOSURE_*) as int bits */
+    float4 coat;      /* x: coat weight, y: coat roughness, z: coat IOR, w: normal map strength */
+    float4 weight;    /* x: constant mixing weight (> 0), y: weight texture reference (int bits), z: 1 when the
+                         weight is x * (1 - texture) instead of x * texture, w: unused */
+    int4 textures;    /* texture references of x: base colour, y: roughness, z: metallic, w: tangent-space normal map */
+} Closure;
+
+/* Texture interpolation (flags bits 0-1) and extension (bits 2-3), as the Image Texture node names them. */
+#define TEXTURE_LINEAR 0
+#define TEXTURE_CLOSEST 1
+#define TEXTURE_REPEAT 0
+#define TEXTURE_EXTEND 1
+#define TEXTURE_CLIP 2
+#define TEXTURE_MIRROR 3
+#define TEXTURE_INTERPOLATION(flags) ((flags) & 3)
+#define TEXTURE_EXTENSION(flags) (((flags) >> 2) & 3)
+
+/* One image in the shared texel buffer (float4 scene-linear RGBA, rows bottom to top as Blender stores them). */
+typedef struct {
+    int4 layout;  /* x: first texel, y: width, z: height, w: flags (TEXTURE_*) */
+} TextureInfo;
 
 #define LIGHT_POINT 0
 #define LIGHT_SUN 1
@@ -109,14 +149,20 @@ typedef struct {
 #define PATH_ALIVE 1
 #define PATH_PRIMARY_HIT 2
 
+/* What a bounce sampled: Light Paths' per-kind limits count these. */
+#define LOBE_DIFFUSE 0
+#define LOBE_GLOSSY 1
+#define LOBE_TRANSMISSION 2
+
 typedef struct {
     float4 throughput;  /* rgb: path weight so far, w: solid-angle pdf of the last bounce (0: camera ray) */
     float4 radiance;    /* rgb: radiance gathered by this path in this sample */
     int pixel;
-    int bounce;
-    int flags;  /* PATH_* */
-    float world_pdf;  /* solid-angle pdf of light sampling choosing the last bounce's direction towards the world
-                         (its pick probability included), for the MIS weight when the ray escapes */
+    int bounce;         /* bounces so far, of every kind */
+    int flags;          /* PATH_* */
+    float world_pdf;    /* solid-angle pdf of light sampling choosing the last bounce's direction towards the world
+                           (its pick probability included), for the MIS weight when the ray escapes */
+    int4 lobe_bounces;  /* x: diffuse, y: glossy, z: transmission bounces so far (LOBE_*), w: unused */
 } PathState;
 
 typedef struct {
@@ -125,9 +171,16 @@ typedef struct {
 
 /* Render-wide constants, one struct so kernel signatures stay short. */
 typedef struct {
-    float4 world;  /* rgb: constant world radiance, w: probability that light sampling picks the world */
+    float4 world;         /* rgb: constant world radiance, or the environment texture's multiplier (strength);
+                             w: probability that light sampling picks the world */
+    float4 world_x;       /* rows of the rotation from world directions to the environment map's frame */
+    float4 world_y;
+    float4 world_z;
+    int4 world_map;       /* x: environment texture index (-1: constant world), y, z: width and height of its
+                             importance-sampling distribution (kernels/environment.cl), w: unused */
+    int4 max_lobe_bounces; /* x: diffuse, y: glossy, z: transmission bounce limits (Light Paths), w: unused */
     int light_count;      /* entries of the emitter distribution (analytic lights, emissive triangles, world) */
-    int max_bounces;
+    int max_bounces;      /* Light Paths' Total */
     int rr_start_bounce;  /* Russian roulette from this bounce on */
     int transparent_film; /* 1: camera rays that miss leave alpha 0 and add no world */
     int image_width;      /* the full frame the camera spans */
@@ -139,9 +192,13 @@ typedef struct {
     int region_width;
     int region_height;
     float filter_width;   /* pixels */
-    float clamp;          /* 0: off; else each sample's radiance is scaled down to this max component */
+    float clamp_direct;   /* 0: off; else light reaching the first hit is scaled down to this max component */
+    float clamp_indirect; /* 0: off; the same for light after one or more bounces */
     int pad0;
     int pad1;
+    int pad2;
+    int pad3;
+    int pad4;
 } RenderParams;
 
 #endif

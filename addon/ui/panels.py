@@ -53,8 +53,14 @@ class CLRT_PT_light_paths(CLRTPanel, bpy.types.Panel):
     def draw(self, context):
         s = context.scene.clrt
         layout = self.property_layout()
-        layout.prop(s, "max_bounces")
-        layout.prop(s, "clamp")
+        col = layout.column(heading="Max Bounces", align=True)
+        col.prop(s, "max_bounces")
+        col.prop(s, "diffuse_bounces")
+        col.prop(s, "glossy_bounces")
+        col.prop(s, "transmission_bounces")
+        col = layout.column(heading="Clamping", align=True)
+        col.prop(s, "sample_clamp_direct")
+        col.prop(s, "sample_clamp_indirect")
 
 
 class CLRT_PT_film(CLRTPanel, bpy.types.Panel):

@@ -201,7 +201,8 @@ def configure(scene, engine, samples, seed=0, bounces=4):
         s = scene.clrt
         s.samples = samples
         s.seed = seed
-        s.max_bounces = bounces
+        s.max_bounces = s.diffuse_bounces = s.glossy_bounces = s.transmission_bounces = bounces
+        s.sample_clamp_direct = s.sample_clamp_indirect = 0.0
 
 
 def render(scene, engine, samples, seed=0, bounces=4, path=None):

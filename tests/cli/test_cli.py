@@ -44,7 +44,7 @@ s.cycles.samples = {samples}; s.cycles.seed = {seed}; s.cycles.use_denoising = F
 s.cycles.max_bounces = s.cycles.diffuse_bounces = 4
 s.cycles.sample_clamp_indirect = 0.0; s.cycles.light_sampling_threshold = 0.0
 s.cycles.use_adaptive_sampling = False; s.cycles.device = 'CPU'
-s.clrt.samples = {samples}; s.clrt.seed = {seed}; s.clrt.max_bounces = 4
+s.clrt.samples = {samples}; s.clrt.seed = {seed}; s.clrt.max_bounces = 4; s.clrt.sample_clamp_indirect = 0.0
 bpy.ops.wm.save_as_mainfile(filepath=r'{out}')
 """
 

@@ -3,15 +3,14 @@ BSDF written from the formulas in kernels/bsdf.cl's header, for tests/core/test_
 
 import numpy as np
 
-from addon.core import gpu_types as gt
+from addon.core.materials import Closure
 
 
-def material(base=(1.0, 1.0, 1.0), metallic=0.0, roughness=0.5, ior=1.5, level=0.5):
-    rec = np.zeros(1, gt.MATERIAL)
-    rec["albedo"][0] = (*np.broadcast_to(base, 3), metallic)
-    rec["emission"][0, 3] = roughness
-    rec["specular"][0, :2] = (ior, level)
-    return rec
+def material(base=(1.0, 1.0, 1.0), metallic=0.0, roughness=0.5, ior=1.5, level=0.5, **closure):
+    """The Closure record (as a 1-element array) the probe kernel evaluates; extra keywords go to Closure."""
+    c = Closure(base_color=tuple(np.broadcast_to(base, 3)), metallic=metallic, roughness=roughness, ior=ior,
+                specular_ior_level=level, **closure)
+    return c.record().reshape(1)
 
 
 def _f4(v):

@@ -32,12 +32,14 @@ def test_round_trip_and_records(tmp_path):
     ref = scene.normalized()
     for name in NAMES:
         assert np.array_equal(getattr(back, name), getattr(ref, name)), name
-    rec = material_records(back)
-    np.testing.assert_array_equal(rec["albedo"][:, 3], ref.material_metallic)
-    np.testing.assert_array_equal(rec["emission"][:, 3], ref.material_roughness)
-    np.testing.assert_array_equal(rec["specular"][:, 0], ref.material_ior)
-    np.testing.assert_array_equal(rec["specular"][:, 1], ref.material_specular_ior_level)
-    np.testing.assert_array_equal(rec["albedo"][:, :3], ref.material_albedo)
+    materials, closures = material_records(back)
+    np.testing.assert_array_equal(materials["closures"][:, :2], np.stack([np.arange(m), np.ones(m)], axis=1))
+    np.testing.assert_array_equal(materials["emission"][:, :3], ref.material_emission)
+    np.testing.assert_array_equal(closures["base"][:, 3], ref.material_metallic)
+    np.testing.assert_array_equal(closures["specular"][:, 0], ref.material_roughness)
+    np.testing.assert_array_equal(closures["specular"][:, 1], ref.material_ior)
+    np.testing.assert_array_equal(closures["specular"][:, 2], ref.material_specular_ior_level)
+    np.testing.assert_array_equal(closures["base"][:, :3], ref.material_albedo)
 
 
 def test_files_without_the_arrays_load_with_defaults(tmp_path):

@@ -120,9 +120,11 @@ def test_area_light_matches_quadrature(device):
 
 
 def furnace_scene(albedo, world):
-    tris, normals = uv_sphere((0, 0, 0), 1.0, 48, 96)
+    # Flat facets: with smooth shading normals a direction sampled about the shading normal falls below its facet
+    # about once in 7000 samples and is lost, which would make the furnace inexact.
+    tris, _ = uv_sphere((0, 0, 0), 1.0, 48, 96)
     cam = Camera(matrix_world=look_at((0, -4, 0), (0, 0, 0)), lens=50)
-    return SceneArrays(triangles=tris, normals=normals, material_albedo=[[albedo] * 3],
+    return SceneArrays(triangles=tris, material_albedo=[[albedo] * 3],
                        material_emission=[[0, 0, 0]], camera=cam, world_color=np.full(3, world, np.float32))
 
 

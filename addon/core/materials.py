@@ -1,0 +1,118 @@
+"""Materials as closures: what a material node tree becomes, and the device records (kernels/types.h) it packs to.
+
+A material is its emission plus one or more closures. A closure is a Principled-style surface (base colour,
+metallic, roughness, IOR, Specular IOR Level, transmission, coat, specular tint, optional textures) or a
+Transparent one, with a mixing weight: a Mix Shader multiplies its two sides' weights by (1 - factor) and factor,
+an Add Shader keeps both. The kernels pick one closure per shading point with probability proportional to its
+weight and scale the path by the weights' sum over that probability, so the expected value is the weighted sum.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import gpu_types as gt
+
+KINDS = {"bsdf": gt.CLOSURE_BSDF, "transparent": gt.CLOSURE_TRANSPARENT, "refraction": gt.CLOSURE_REFRACTION}
+
+
+@dataclass(frozen=True)
+class TextureRef:
+    """One input read from a texture of the scene's texture list: its colour, or its alpha channel."""
+    index: int
+    alpha: bool = False
+
+    def encoded(self):
+        return (int(self.index) << 1) | (gt.TEXREF_ALPHA if self.alpha else 0)
+
+
+def encode_ref(ref):
+    return gt.TEXREF_NONE if ref is None else ref.encoded()
+
+
+@dataclass
+class Closure:
+    """One closure. The defaults are Blender's Principled BSDF defaults except Specular IOR Level, which is 0 (no
+    dielectric reflection), so that a bare Closure(base_color=...) is the pure Lambertian surface core tests use."""
+    kind: str = "bsdf"
+    weight: float = 1.0
+    weight_texture: TextureRef = None  # the weight becomes weight * texture (or * (1 - texture) when inverted)
+    weight_invert: bool = False
+    base_color: tuple = (0.8, 0.8, 0.8)
+    metallic: float = 0.0
+    roughness: float = 0.5
+    ior: float = 1.5
+    specular_ior_level: float = 0.0
+    specular_tint: tuple = (1.0, 1.0, 1.0)
+    transmission: float = 0.0
+    coat_weight: float = 0.0
+    coat_roughness: float = 0.03
+    coat_ior: float = 1.5
+    normal_strength: float = 1.0
+    base_color_texture: TextureRef = None
+    roughness_texture: TextureRef = None
+    metallic_texture: TextureRef = None
+    normal_texture: TextureRef = None  # tangent-space normal map (Normal Map node)
+
+    def record(self):
+        rec = np.zeros((), gt.CLOSURE)
+        rec["base"][:3] = np.broadcast_to(np.asarray(self.base_color, np.float32), 3)
+        rec["base"][3] = self.metallic
+        rec["specular"] = (self.roughness, self.ior, self.specular_ior_level, self.transmission)
+        rec["tint"][:3] = np.broadcast_to(np.asarray(self.specular_tint, np.float32), 3)
+        rec["tint"].view(np.int32)[3] = KINDS[self.kind]
+        rec["coat"] = (self.coat_weight, self.coat_roughness, self.coat_ior, self.normal_strength)
+        rec["weight"][0] = self.weight
+        rec["weight"].view(np.int32)[1] = encode_ref(self.weight_texture)
+        rec["weight"][2] = 1.0 if self.weight_invert else 0.0
+        rec["textures"] = [encode_ref(r) for r in (self.base_color_texture, self.roughness_texture,
+                                                   self.metallic_texture, self.normal_texture)]
+        return rec
+
+
+def principled_closures(scene):
+    """One Principled closure per material from a normalized scene's material_* arrays (scenes built without
+    explicit closures)."""
+    return [[Closure(base_color=tuple(scene.material_albedo[m]), metallic=float(scene.material_metallic[m]),
+                     roughness=float(scene.material_roughness[m]), ior=float(scene.material_ior[m]),
+                     specular_ior_level=float(scene.material_specular_ior_level[m]))]
+            for m in range(scene.material_count)]
+
+
+def validate_closures(closures, material_count, texture_count):
+    """Raise ValueError naming the first bad entry of a per-material closure list."""
+    if len(closures) != material_count:
+        raise ValueError(f"closures must list {material_count} materials, not {len(closures)}")
+    for m, entries in enumerate(closures):
+        if not entries:
+            raise ValueError(f"material {m} has no closures")
+        for c in entries:
+            if c.kind not in KINDS:
+                raise ValueError(f"material {m}: unknown closure kind {c.kind!r}")
+            numbers = [c.weight, c.metallic, c.roughness, c.ior, c.specular_ior_level, c.transmission,
+                       c.coat_weight, c.coat_roughness, c.coat_ior, c.normal_strength, *np.ravel(c.base_color),
+                       *np.ravel(c.specular_tint)]
+            if not np.isfinite(numbers).all():
+                raise ValueError(f"material {m}: a closure has NaN or infinite values")
+            if not c.weight >= 0:
+                raise ValueError(f"material {m}: closure weights must not be negative")
+            if c.ior <= 0 or c.coat_ior <= 0:
+                raise ValueError(f"material {m}: IOR must be positive")
+            for ref in (c.weight_texture, c.base_color_texture, c.roughness_texture, c.metallic_texture,
+                        c.normal_texture):
+                if ref is not None and not 0 <= ref.index < texture_count:
+                    raise ValueError(f"material {m} uses texture {ref.index}, but there are {texture_count}")
+
+
+def pack_materials(closures, emission):
+    """(Material records (M,), Closure records (C,)) for per-material closure lists and (M, 3) emission."""
+    emission = np.asarray(emission, np.float32)
+    materials = np.zeros(len(closures), gt.MATERIAL)
+    records = []
+    for m, entries in enumerate(closures):
+        materials["emission"][m, :3] = emission[m]
+        transparent = any(c.kind == "transparent" for c in entries)
+        materials["closures"][m] = (len(records), len(entries),
+                                    gt.MATERIAL_MAY_BE_TRANSPARENT if transparent else 0, 0)
+        records.extend(c.record() for c in entries)
+    return materials, np.asarray(records, gt.CLOSURE).reshape(-1)

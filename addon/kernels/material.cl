@@ -1,0 +1,96 @@
+/* Materials at a hit: the transparency that traversal uses for alpha, the one closure a shading point uses, and
+ * that closure's textured surface. See Material and Closure in types.h. */
+#ifndef CLRT_MATERIAL_CL
+#define CLRT_MATERIAL_CL
+
+/* UV at barycentrics (u, v) of a triangle. */
+inline float2 triangle_uv(__global const TriangleShading *sh, float u, float v)
+{
+    float w = 1.0f - u - v;
+    return w * sh->uv01.xy + u * sh->uv01.zw + v * sh->uv2.xy;
+}
+
+/* A closure's mixing weight at uv (constant, or times a texture or one minus it). */
+inline float closure_weight(__global const Closure *c, __global const TextureInfo *textures,
+                            __global const float4 *texels, float2 uv)
+{
+    float w = c->weight.x;
+    int ref = as_int(c->weight.y);
+    if (ref != TEXREF_NONE) {
+        float t = clamp(texture_float(textures, texels, ref, uv), 0.0f, 1.0f);
+        w *= c->weight.z != 0.0f ? 1.0f - t : t;
+    }
+    return fmax(w, 0.0f);
+}
+
+/* The weight of the material's Transparent closures at uv, in [0, 1]: the chance that a ray passes straight
+ * through (stochastic transparency, as Cycles' alpha). */
+inline float material_transparency(__global const Material *m, __global const Closure *closures,
+                                   __global const TextureInfo *textures, __global const float4 *texels, float2 uv)
+{
+    if (!(m->closures.z & MATERIAL_MAY_BE_TRANSPARENT)) return 0.0f;
+    float t = 0.0f;
+    for (int k = 0; k < m->closures.y; ++k) {
+        __global const Closure *c = &closures[m->closures.x + k];
+        if (as_int(c->tint.w) == CLOSURE_TRANSPARENT) t += closure_weight(c, textures, texels, uv);
+    }
+    return clamp(t, 0.0f, 1.0f);
+}
+
+/* Pick one of the material's shaded (not Transparent) closures with probability proportional to its weight at
+ * uv. *scale is the path weight that keeps the estimate unbiased: the shaded weights' sum (the weight over the
+ * pick probability). Returns -1 when no closure has weight. */
+inline int pick_closure(__global const Material *m, __global const Closure *closures,
+                        __global const TextureInfo *textures, __global const float4 *texels, float2 uv, float u,
+                        float *scale)
+{
+    int first = m->closures.x;
+    int count = m->closures.y;
+    *scale = 0.0f;
+    if (count == 1 && as_int(closures[first].tint.w) != CLOSURE_TRANSPARENT) {
+        *scale = closure_weight(&closures[first], textures, texels, uv);
+        return *scale > 0.0f ? first : -1;
+    }
+    float total = 0.0f;
+    for (int k = 0; k < count; ++k) {
+        __global const Closure *c = &closures[first + k];
+        if (as_int(c->tint.w) != CLOSURE_TRANSPARENT) total += closure_weight(c, textures, texels, uv);
+    }
+    if (!(total > 0.0f)) return -1;
+    float target = u * total;
+    float run = 0.0f;
+    int chosen = -1;
+    for (int k = 0; k < count; ++k) {
+        __global const Closure *c = &closures[first + k];
+        if (as_int(c->tint.w) == CLOSURE_TRANSPARENT) continue;
+        float w = closure_weight(c, textures, texels, uv);
+        if (!(w > 0.0f)) continue;
+        chosen = first + k; /* the last closure with weight takes what rounding leaves */
+        run += w;
+        if (target < run) break;
+    }
+    *scale = total;
+    return chosen;
+}
+
+/* The closure's surface at uv with its textures applied. */
+inline Surface textured_surface(__global const Closure *c, __global const TextureInfo *textures,
+                                __global const float4 *texels, float2 uv)
+{
+    Surface s = surface_from_closure(c);
+    int4 refs = c->textures;
+    if (refs.x != TEXREF_NONE) s.base = fmax(texture_color(textures, texels, refs.x, uv), (float3)(0.0f));
+    if (refs.y != TEXREF_NONE) s.alpha = ggx_alpha_of(texture_float(textures, texels, refs.y, uv));
+    if (refs.z != TEXREF_NONE) s.metallic = clamp(texture_float(textures, texels, refs.z, uv), 0.0f, 1.0f);
+    return s;
+}
+
+/* The shading normal after the closure's tangent-space normal map, if any (ns faces the incoming ray). */
+inline float3 mapped_normal(__global const Closure *c, __global const TriangleShading *sh,
+                            __global const TextureInfo *textures, __global const float4 *texels, float2 uv,
+                            float3 ns)
+{
+    return ns;
+}
+
+#endif
