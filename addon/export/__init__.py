@@ -6,7 +6,7 @@ import numpy as np
 
 from ..core import SceneArrays, light_table
 from ..core.integrator import RenderCancelled
-from . import camera, lights, materials, meshes, world
+from . import camera, lights, materials, meshes, textures, world
 
 BIG_MESH = 100_000  # triangles: after moving an instance this big into world space, look at Esc once more
 CANCEL_CHECK_EVERY = 32  # instances between two looks at Esc (mesh reads look between their steps as well)
@@ -69,7 +69,8 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
         if cancelled is not None and cancelled():
             raise RenderCancelled("export")
 
-    table = materials.MaterialTable(warn)
+    texture_table = textures.TextureTable(warn)
+    table = materials.MaterialTable(warn, texture_table)
     cache = {}
     parts_pos, parts_nrm, parts_uv, parts_mat = [], [], [], []
     light_records = []
@@ -117,6 +118,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
         parts_mat.append(mats)
         stats.objects += 1
     scene = depsgraph.scene
+    background = world.export_world(scene.world, texture_table, warn)
     arrays = SceneArrays(
         triangles=np.concatenate(parts_pos) if parts_pos else np.zeros((0, 3, 3), np.float32),
         normals=np.concatenate(parts_nrm) if parts_nrm else None,
@@ -125,7 +127,8 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
         **table.scene_arrays(),
         lights=light_table(light_records),
         camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),
-        world_color=world.world_color(scene.world, warn))
+        world_color=background.color, world_texture=background.texture, world_rotation=background.rotation,
+        textures=texture_table.textures)
     stats.triangles = arrays.triangle_count
     stats.lights = len(light_records)
     stats.warnings = warn.messages

@@ -154,8 +154,9 @@ def surface_of(material):
 class MaterialTable:
     """Global material table; index 0 is the default surface. Each material is converted (and warned about) once."""
 
-    def __init__(self, warn):
+    def __init__(self, warn, textures=None):
         self.warn = warn
+        self.textures = textures  # export.textures.TextureTable: Image Texture nodes become references into it
         self.rows = [SurfaceRow()]
         self._index = {}
 

@@ -1,8 +1,23 @@
-"""The world -> the core's constant background radiance (Background node colour x strength)."""
+"""The world -> the core's background: a constant radiance (Background node colour x strength), or an environment
+texture times strength."""
+
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .materials import active_output, input_value, linked_node, uses_nodes
+
+
+@dataclass
+class Background:
+    color: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))  # radiance, or the texture's factor
+    texture: int = -1  # index into the export's textures of an equirectangular environment; -1: none
+    rotation: np.ndarray = None  # (3, 3) world -> environment frame; None: identity
+
+
+def export_world(world, texture_table, warn):
+    """The scene's Background (texture_table: export.textures.TextureTable for environment images)."""
+    return Background(color=world_color(world, warn))
 
 
 def world_color(world, warn):

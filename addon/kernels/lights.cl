@@ -37,7 +37,9 @@ inline bool sample_point_like(__global const Light *light, float3 p, float u1, f
     float cos_light = radius > 0.0f ? fabs(dot(s->wi, axis)) : 1.0f;
     float3 weight = light->color.xyz * (cos_light / d2);
     if (as_int(light->position.w) == LIGHT_SPOT) {
-        float cos_angle = dot(-axis, light->direction.xyz);
+        /* The cone is tested along the direction to the sampled point of the disk, as Cycles does, so a spot with
+         * a radius has an edge softened by the disk's angular size. */
+        float cos_angle = dot(-s->wi, light->direction.xyz);
         float cos_half = light->color.w;
         float smooth_width = light->axis_u.w;
         if (cos_angle <= cos_half) return false;
