@@ -121,7 +121,9 @@ def test_lights_match_cycles(fresh):
     scenes.add_light('AREA', (1.0, -1.2, 1.5), rotation=(math.radians(20), 0, 0), energy=40.0,
                      shape='RECTANGLE', size=0.8, size_y=0.3)
     scenes.add_camera((0, 0, 6), (0, 0, 0), lens=30.0)
-    renders = [scenes.render(scene, e, 64, seed, bounces=0) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    # 256 samples: at 64 the single-pair noise estimate of a block is itself so noisy that the 5-sigma bound was
+    # crossed by chance (1.06x) with no systematic difference (blocks agree within 2% at 1024 samples).
+    renders = [scenes.render(scene, e, 256, seed, bounces=0) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
     compare.compare(*renders, "spot + disk + rectangle area lights")
 
 
