@@ -47,8 +47,10 @@ class RenderSettings:
     max_transmission_bounces: int = None
     rr_start_bounce: int = 3
     filter_width: float = 1.5  # pixels (Blackman-Harris), Cycles' default
-    clamp_direct: float = 0.0  # Light Paths' Clamping: largest component sum of light at the first hit; 0 = off
-    clamp_indirect: float = 0.0  # the same for light found after a bounce
+    # Light Paths' Clamping (Blender's per-channel values; a contribution is scaled down when its component sum
+    # exceeds 3x the limit, as Cycles): light found at the first hit, and after one or more bounces. 0 = off.
+    clamp_direct: float = 0.0
+    clamp_indirect: float = 0.0
     transparent_film: bool = False
     pixel_aspect: tuple = (1.0, 1.0)
     time_limit: float = 0.0  # seconds, 0 = none

@@ -8,11 +8,14 @@
 #ifndef CLRT_SHADE_CL
 #define CLRT_SHADE_CL
 
-/* Light Paths' clamping: a contribution found at bounce 0 is scaled down to clamp_direct, later ones to
- * clamp_indirect (the sum of its components, as Cycles; 0 turns clamping off). */
-inline float3 clamp_contribution(__global const RenderParams *params, float3 c, int bounce)
+/* Light Paths' clamping, as Cycles: light found at the first hit (its light sample, or emission and world reached
+ * by the camera ray or the first bounce) is direct, the rest indirect; a contribution whose component sum exceeds
+ * three times the limit (Blender's values are per channel) is scaled down to it; 0 turns clamping off.
+ * `vertex_bounce` is the bounce count of the vertex whose light sample found it: for emission hit by a ray, the
+ * vertex that sent the ray (the path's bounce count minus one). */
+inline float3 clamp_contribution(__global const RenderParams *params, float3 c, int vertex_bounce)
 {
-    float limit = bounce > 0 ? params->clamp_indirect : params->clamp_direct;
+    float limit = 3.0f * (vertex_bounce > 0 ? params->clamp_indirect : params->clamp_direct);
     float sum = c.x + c.y + c.z;
     return (limit > 0.0f && sum > limit) ? c * (limit / sum) : c;
 }
@@ -58,7 +61,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path.world_pdf) : 1.0f;
         if (!(primary && params->transparent_film)) {
             float3 L = world_radiance(params, textures, texels, dir);
-            path.radiance.xyz += clamp_contribution(params, throughput * L * weight, path.bounce);
+            path.radiance.xyz += clamp_contribution(params, throughput * L * weight, path.bounce - 1);
         }
         path.flags &= ~PATH_ALIVE;
         active[i] = 0;
@@ -104,7 +107,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
             weight = power_heuristic(last_pdf, light_pdf);
         }
         path.radiance.xyz += clamp_contribution(params, throughput * emission * (weight * opaque_scale),
-                                                path.bounce);
+                                                path.bounce - 1);
     }
     if (primary) {
         path.flags |= PATH_PRIMARY_HIT;

@@ -208,10 +208,14 @@ def configure(scene, engine, samples, seed=0, bounces=4):
 def render(scene, engine, samples, seed=0, bounces=4, path=None):
     """{pass name: (H, W, C) float32, row 0 at the top} of one still render."""
     configure(scene, engine, samples, seed, bounces)
-    tmp = None
+    return render_configured(scene, path)
+
+
+def render_configured(scene, path=None):
+    """render() without configure(): for tests that change settings after configure()."""
     if path is None:
         tmp = tempfile.mkdtemp(prefix="clrt_test_")
-        path = os.path.join(tmp, f"{engine.lower()}.exr")
+        path = os.path.join(tmp, f"{scene.render.engine.lower()}.exr")
     scene.render.filepath = path
     bpy.ops.render.render(write_still=True)
     return read_exr(path)

@@ -143,16 +143,17 @@ def test_glossy_limit_does_not_limit_diffuse_paths(device):
 
 
 def test_direct_clamp_scales_each_sample_down_to_the_limit(device):
-    """Clamp Direct c: a sample whose light at the first hit sums (over r, g, b) to more than c is scaled to sum
-    c. Under one point light every sample of a pixel is the same, so the clamped image is exact: the analytic
-    radiance where its component sum is below c, else scaled to c."""
+    """Clamp Direct c: a sample whose light at the first hit sums (over r, g, b) to more than 3c (Blender's value is
+    per channel; Cycles compares the sum with three times it) is scaled to sum 3c. Under one point light every
+    sample of a pixel is the same, so the clamped image is exact: the analytic radiance where its component sum is
+    below 3c, else scaled to 3c."""
     pos, intensity = (0.0, 0.0, 1.0), (8.0, 4.0, 2.0)
-    limit = 0.5
+    limit = 0.17
     img = render_plane([point_light(pos, intensity)], clamp_direct=limit)
     expect = point_light_radiance(pos, intensity, ALBEDO)
     total = expect.sum(axis=2, keepdims=True)
-    expect = np.where(total > limit, expect * limit / total, expect)
-    assert (total > limit).mean() > 0.2 and (total < limit).mean() > 0.2  # both cases are on screen
+    expect = np.where(total > 3 * limit, expect * 3 * limit / total, expect)
+    assert (total > 3 * limit).mean() > 0.2 and (total < 3 * limit).mean() > 0.2  # both cases are on screen
     np.testing.assert_allclose(img, expect, rtol=2e-4)
 
 
@@ -165,16 +166,12 @@ def test_indirect_clamp_leaves_direct_light_alone(device):
 
 
 def test_indirect_clamp_bounds_light_after_the_first_hit(device):
-    """Inside the emitting sphere, everything after the first hit is indirect. With Clamp Indirect c, each
-    indirect contribution (a sample's light found at one vertex: emission reached by a bounce, or a light
-    sample) is at most c, so the image is at most Le (the direct part: the first hit's own emission, bounce 0)
-    + the clamped rest, and below the unclamped answer. The unclamped indirect part per sample is at least
-    a * Le (one bounce), so a limit below it must lower the mean clearly."""
+    """Inside the emitting sphere, light found beyond the first hit's own light sample and first bounce is
+    indirect. With a Clamp Indirect far below it, the mean must drop clearly, but never below the direct part:
+    the first hit's emission Le."""
     a, le = 0.6, 0.5
     clamped = render(emitting_sphere(a, le), 24, 24, 64, seed=3, max_bounces=2, clamp_indirect=0.05)[..., :3]
     full = render(emitting_sphere(a, le), 24, 24, 64, seed=3, max_bounces=2)[..., :3]
-    # Per sample: the camera hit's emission (direct, unclamped) + its light sample (direct) + bounce emission
-    # and later light samples (indirect, each summing to at most 0.05 over rgb: 0.05 / 3 per channel).
     assert full.mean() == pytest.approx(le * (1 - a ** 4) / (1 - a), rel=5e-3)
     assert clamped.mean() < full.mean() - 0.1
     assert clamped.mean() > le  # the direct light is untouched
