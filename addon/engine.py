@@ -338,7 +338,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
                 try:
                     with render_lock(device):  # behind a previous render's background sample, if any
                         if not stop.is_set():  # Esc while waiting: start nothing
-                            out["film"] = renderer.render(tile, on_sample)
+                            out["film"] = renderer.render(tile, on_sample, should_stop=stop.is_set)
                 except BaseException as exc:  # handed to this thread
                     out["error"] = exc
 

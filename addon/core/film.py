@@ -20,6 +20,7 @@ class Film:
         self.normal = device.empty(pixels * 16)
         self.depth = device.empty(pixels * 8)  # (sum of z-depth, hits)
         self.samples = 0
+        self.partial_pixels = 0  # pixels (in row order) holding one more sample: a render stopped mid-sample
         self.clear()
 
     @property
@@ -31,6 +32,7 @@ class Film:
         for buf in (self.combined, self.albedo, self.normal, self.depth):
             cl.enqueue_fill_buffer(q, buf, np.zeros(1, np.float32), 0, buf.size)
         self.samples = 0
+        self.partial_pixels = 0
 
     def _read(self, buf, channels):
         out = np.empty((self.height, self.width, channels), np.float32)
@@ -40,7 +42,9 @@ class Film:
     def read_combined(self):
         """(H, W, 4) float32 scene-linear RGBA, row 0 at the top of the image."""
         img = self._read(self.combined, 4)
-        return img / max(self.samples, 1)
+        counts = np.full(self.width * self.height, max(self.samples, 1), np.float32)
+        counts[:self.partial_pixels] = self.samples + 1
+        return img / counts.reshape(self.height, self.width, 1)
 
     def _first_hit_average(self, buf):
         sums = self._read(buf, 4)

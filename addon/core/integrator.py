@@ -187,9 +187,12 @@ class Renderer:
         pixels = (x1 - x0) * (y1 - y0)
         return self.on_device.nbytes + min(pixels, int(settings.max_slots)) * SLOT_BYTES + pixels * Film.BYTES_PER_PIXEL
 
-    def render(self, settings, on_sample=None):
+    def render(self, settings, on_sample=None, should_stop=None):
         """Render and return the Film. `on_sample(done, total, film)` runs after each sample; returning False
-        stops the render after that sample (the film keeps what was rendered)."""
+        stops the render after that sample (the film keeps what was rendered). `should_stop()`, when given, is
+        asked after every bounce (each check waits for the device), so a slow sample stops within one kernel
+        launch; the film then keeps the finished samples plus the chunks of the interrupted one that were
+        complete (Film.partial_pixels)."""
         settings.validate()
         dev, cl, sod = self.device, self.device.cl, self.on_device
         scene = sod.scene
@@ -242,6 +245,7 @@ class Renderer:
                 cl.enqueue_copy(dev.queue, params_buf, params)
                 _launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
+                interrupted = False
                 for bounce in range(settings.max_bounces + 2):
                     # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
                     alpha_seed = settings.seed * 0x9E3779B1 + ((sample * 4096 + offset // slots) * 64 + bounce) * 2
@@ -258,6 +262,15 @@ class Renderer:
                                  shadow_active, occluded, n_slots, *sod.alpha_args(alpha_seed + 1))
                     self._count(ev, shadow_active, "shadow", slots)
                     _launch(dev, k_shadow, slots, params_buf, shadow_active, occluded, shadow_samples, paths)
+                    if should_stop is not None:
+                        dev.queue.finish()
+                        if should_stop():
+                            interrupted = True
+                            break
+                if interrupted:
+                    film.partial_pixels = offset  # the chunks before this one hold one more sample
+                    dev.queue.finish()
+                    return film
                 _launch(dev, k_film, slots, params_buf, paths, film.combined)
             film.samples = sample + 1
             keep_going = True

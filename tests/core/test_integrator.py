@@ -37,6 +37,24 @@ def test_on_sample_can_stop_the_render_and_keeps_what_was_rendered(device):
     np.testing.assert_allclose(film.read_combined()[..., :3], analytic_plane(pos, intensity), rtol=2e-4)
 
 
+def test_should_stop_ends_a_sample_between_bounces_and_keeps_finished_chunks(device):
+    """A stop asked for inside the third sample of a chunked render (97 slots, 24 chunks per sample) ends it after
+    the current bounce: 2 whole samples, the chunks of the third that were complete count one sample more. The
+    point-light plane is deterministic, so any miscount (e.g. dividing those pixels by 2) shows in the image."""
+    pos, intensity = np.array([0.1, 0.2, 1.2]), (3.0, 3.0, 3.0)
+    renderer = Renderer(plane_scene([point_light(pos, intensity)]), device)
+    calls = []
+
+    def should_stop():  # max_bounces 0: asked once per chunk (after the bounce that traces shadow rays)
+        calls.append(1)
+        return len(calls) >= 2 * 24 + 10 + 1
+
+    film = renderer.render(RenderSettings(width=RES, height=RES, samples=5, max_bounces=0, filter_width=1e-4,
+                                          max_slots=97), should_stop=should_stop)
+    assert film.samples == 2 and film.partial_pixels == 10 * 97
+    np.testing.assert_allclose(film.read_combined()[..., :3], analytic_plane(pos, intensity), rtol=2e-4)
+
+
 def test_data_passes_describe_the_first_hit(device):
     """Orthographic camera 5 units above the plane z = 0: depth 5 everywhere, normal +z, albedo the
     material's; alpha 1 (opaque film)."""
