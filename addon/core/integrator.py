@@ -211,6 +211,7 @@ class Renderer:
         params["world_map"] = (scene.world_texture, *sod.world_cdf_size, 0)
         params["max_lobe_bounces"][:3] = settings.lobe_bounce_limits()
         params["light_count"] = sod.emitter_count
+        params["analytic_light_count"] = len(scene.lights)
         params["max_bounces"] = settings.max_bounces
         params["rr_start_bounce"] = settings.rr_start_bounce
         params["transparent_film"] = int(bool(settings.transparent_film))

@@ -112,6 +112,82 @@ inline bool sample_light(__global const Light *light, float3 p, float u1, float 
     }
 }
 
+/* Where the ray p + t d (t < tmax) meets a light with a size: area lights (one-sided), point and spot lights with a
+ * radius (the disk they present to p, as sampled above) and suns with an angle (directions inside their cone,
+ * for escaping rays). *radiance is what it emits towards p, *pdf the solid-angle density with which
+ * sample_light() would have drawn this direction (the pick probability not included), so that a bounce that
+ * finds the light can be weighed against light sampling (MIS). Lights are not in the BVH: like Cycles' lights
+ * they do not stop the ray. */
+inline bool hit_light(__global const Light *light, float3 p, float3 d, float tmax, float3 *radiance, float *pdf)
+{
+    int type = as_int(light->position.w);
+    if (type == LIGHT_AREA) {
+        float3 n = light->direction.xyz;
+        float denom = dot(d, n);
+        if (!(denom < 0.0f)) return false; /* behind the emitting side, or parallel */
+        float t = dot(light->position.xyz - p, n) / denom;
+        if (!(t > 0.0f && t < tmax)) return false;
+        float3 q = p + t * d - light->position.xyz;
+        float3 u = light->axis_u.xyz;
+        float3 v = light->axis_v.xyz;
+        float su = dot(q, u) / dot(u, u); /* in units of the half extents */
+        float sv = dot(q, v) / dot(v, v);
+        float area;
+        if (as_int(light->axis_v.w) == AREA_ELLIPSE) {
+            if (su * su + sv * sv > 1.0f) return false;
+            area = CLRT_PI * length(u) * length(v);
+        } else {
+            if (fabs(su) > 1.0f || fabs(sv) > 1.0f) return false;
+            area = 4.0f * length(u) * length(v);
+        }
+        *radiance = light->color.xyz;
+        *pdf = t * t / (-denom * area);
+        return true;
+    }
+    if (type == LIGHT_POINT || type == LIGHT_SPOT) {
+        float radius = light->direction.w;
+        if (!(radius > 0.0f)) return false;
+        float3 to_centre = light->position.xyz - p;
+        float centre_dist = length(to_centre);
+        if (!(centre_dist > 0.0f)) return false;
+        float3 axis = to_centre / centre_dist;
+        float cos_axis = dot(d, axis);
+        if (!(cos_axis > 0.0f)) return false;
+        float t = centre_dist / cos_axis; /* to the disk through the centre, facing p */
+        if (!(t < tmax)) return false;
+        float3 q = p + t * d - light->position.xyz;
+        if (dot(q, q) > radius * radius) return false;
+        float3 L = light->color.xyz * (1.0f / (CLRT_PI * radius * radius));
+        if (type == LIGHT_SPOT) {
+            float cos_angle = dot(-d, light->direction.xyz);
+            float cos_half = light->color.w;
+            float smooth_width = light->axis_u.w;
+            if (cos_angle <= cos_half) return false;
+            if (smooth_width > 0.0f) L *= smoothstep(0.0f, 1.0f, (cos_angle - cos_half) / smooth_width);
+        }
+        *radiance = L;
+        *pdf = t * t / (cos_axis * CLRT_PI * radius * radius);
+        return true;
+    }
+    if (type == LIGHT_SUN) {
+        float half_angle = light->direction.w;
+        if (!(half_angle > 0.0f) || tmax < CLRT_FAR) return false; /* only rays that escape see the sun */
+        float3 towards = -light->direction.xyz;
+        float c = dot(d, towards);
+        if (!(c > 0.0f)) return false;
+        float3 q = d / c; /* on the unit-distance disk that sample_sun draws from */
+        float r = tan(half_angle);
+        float3 off = q - towards;
+        if (dot(off, off) > r * r) return false;
+        float disk = CLRT_PI * r * r;
+        float d2 = dot(q, q);
+        *radiance = light->color.xyz * (1.0f / disk);
+        *pdf = d2 * sqrt(d2) / disk; /* distance^2 / cos_light with cos_light = 1 / |q| */
+        return true;
+    }
+    return false;
+}
+
 /* Multiple importance sampling: the power heuristic weight of a strategy with pdf a against one with pdf b. */
 inline float power_heuristic(float a, float b)
 {

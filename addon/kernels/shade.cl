@@ -33,6 +33,21 @@ inline bool consistent_side(float3 ns, float3 ng, float3 wi)
     return (dot(ns, wi) > 0.0f) == (dot(ng, wi) > 0.0f);
 }
 
+/* Light from the analytic lights with a size that the ray from `origin` along `dir` passes before `tmax`, each
+ * MIS-weighted against the light sample that could have found it (the bounce's pdf was last_pdf). */
+inline float3 lights_on_ray(__global const RenderParams *params, __global const Light *lights,
+                            __global const Emitter *emitters, float3 origin, float3 dir, float tmax, float last_pdf)
+{
+    float3 sum = (float3)(0.0f);
+    for (int k = 0; k < params->analytic_light_count; ++k) {
+        float3 L;
+        float pdf;
+        if (hit_light(&lights[k], origin, dir, tmax, &L, &pdf))
+            sum += L * power_heuristic(last_pdf, emitters[k].e2.w * pdf);
+    }
+    return sum;
+}
+
 __kernel void shade(__global const RenderParams *params, __global const Camera *camera, __global Ray *rays,
                     __global const Hit *hits, __global const TriangleShading *shading,
                     __global const Material *materials, __global const Closure *closures,
@@ -56,6 +71,11 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     bool primary = path.bounce == 0;
 
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
+    if (last_pdf > 0.0f && params->analytic_light_count > 0) { /* lights are invisible to camera rays */
+        float3 L = lights_on_ray(params, lights, emitters, ray.origin.xyz, dir, hit.prim < 0 ? CLRT_FAR : hit.t,
+                                 last_pdf);
+        path.radiance.xyz += clamp_contribution(params, throughput * L, path.bounce - 1);
+    }
     if (hit.prim < 0) { /* escaped to the world */
         /* The bounce could also have been drawn by light sampling of the world (path.world_pdf). */
         float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path.world_pdf) : 1.0f;
@@ -143,9 +163,17 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
             found = sample_light(&lights[as_int(em->e1.w)], p, u1, u2, &ls);
             wi = ls.wi;
             distance = ls.distance;
-            incident = ls.weight / pick; /* analytic lights are never hit by rays: light sampling alone */
             float bsdf_pdf;
-            if (found) f = bsdf_eval(&surf, ns, wo, wi, &bsdf_pdf);
+            if (found) {
+                f = bsdf_eval(&surf, ns, wo, wi, &bsdf_pdf);
+                /* A light with a size can also be found by the bounce (lights_on_ray): weigh the two; a delta
+                 * light (no size) only by light sampling. */
+                float3 L;
+                float dir_pdf;
+                float mis = hit_light(&lights[as_int(em->e1.w)], p, wi, CLRT_FAR, &L, &dir_pdf)
+                            ? power_heuristic(pick * dir_pdf, bsdf_pdf) : 1.0f;
+                incident = ls.weight * (mis / pick);
+            }
         } else {
             float dir_pdf = 0.0f;
             float3 radiance;

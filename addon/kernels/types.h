@@ -194,7 +194,7 @@ typedef struct {
     float filter_width;   /* pixels */
     float clamp_direct;   /* 0: off; else light reaching the first hit is scaled down to this max component */
     float clamp_indirect; /* 0: off; the same for light after one or more bounces */
-    int pad0;
+    int analytic_light_count; /* lights[] entries; they are also the first entries of the emitter distribution */
     int pad1;
     int pad2;
     int pad3;

@@ -175,3 +175,42 @@ def test_indirect_clamp_bounds_light_after_the_first_hit(device):
     assert full.mean() == pytest.approx(le * (1 - a ** 4) / (1 - a), rel=5e-3)
     assert clamped.mean() < full.mean() - 0.1
     assert clamped.mean() > le  # the direct light is untouched
+
+
+def glossy_plane_under(light_or_quad):
+    """A near-mirror metal plane (F0 = 1, roughness 0.15) seen straight down by an orthographic camera, with a
+    light 1 unit over the middle of the view. The camera's clip start hides the light's height, so an emissive
+    quad is not seen directly (analytic lights never are) and only the blurred reflection shows."""
+    from addon.core.procedural import quad as make_quad
+    plane = make_quad((-20, -20, 0), (40, 0, 0), (0, 40, 0))
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2 * HALF,
+                 clip_start=4.5, clip_end=100)
+    tris, ids, albedo, emission, lights = [plane], [0, 0], [[1, 1, 1]], [[0, 0, 0]], []
+    if light_or_quad == "area":
+        from addon.core import area_light
+        lights = [area_light((0, 0, 1.0), (0, 0, -1), (1, 0, 0), 0.5, 0.5, (20.0, 20.0, 20.0))]
+    else:  # the same square as an emissive mesh (its downward face is the one the plane sees)
+        tris.append(make_quad((-0.25, -0.25, 1.0), (0.5, 0, 0), (0, 0.5, 0)))
+        ids += [1, 1]
+        albedo.append([0, 0, 0])
+        emission.append([20.0, 20.0, 20.0])
+    closures = [[Closure(base_color=(1, 1, 1), metallic=1.0, roughness=0.15)]] + \
+        [[Closure(base_color=(0, 0, 0))]] * (len(albedo) - 1)
+    return SceneArrays(triangles=np.concatenate(tris), material_ids=np.array(ids, np.int32), material_albedo=albedo,
+                       material_emission=emission, lights=light_table(lights), camera=cam, closures=closures)
+
+
+def test_glossy_highlight_of_an_area_light_matches_the_same_emissive_quad(device):
+    """An area light and an emissive quad of the same shape and radiance light a near-mirror plane alike: both
+    are found by light sampling and by bounces and weighed by MIS (the quad as a mesh emitter, the light through
+    hit_light). Their means over the image agree within noise, and the area light's per-pixel noise is no worse
+    than the quad's. Measured at 64 samples from two seeds: mean absolute pixel difference 0.031 (area light) and
+    0.027 (quad), 0.16 with light sampling alone (fireflies up to 35); image means within 1.3% of each other
+    between seeds: allow 3% on the mean and 1.5x the quad's noise."""
+    area = [render(glossy_plane_under("area"), 48, 48, 64, seed=s, max_bounces=0)[..., :3] for s in (1, 2)]
+    mesh = [render(glossy_plane_under("quad"), 48, 48, 64, seed=s, max_bounces=0)[..., :3] for s in (1, 2)]
+    assert area[0].mean() > 0.05  # the highlight is on screen
+    assert area[0].mean() == pytest.approx(mesh[0].mean(), rel=0.03)
+    noise_area = np.abs(area[0] - area[1]).mean()
+    noise_mesh = np.abs(mesh[0] - mesh[1]).mean()
+    assert noise_area < 1.5 * noise_mesh
