@@ -18,7 +18,7 @@ def _luminance(rgb):
 
 
 def analytic_light_power(lights, scene_radius):
-    kind = lights["position"][:, 3].view(np.int32) if len(lights) else np.zeros(0, np.int32)
+    kind = (lights["position"][:, 3].view(np.int32) & gt.LIGHT_TYPE_MASK) if len(lights) else np.zeros(0, np.int32)
     lum = _luminance(lights["color"][:, :3]) if len(lights) else np.zeros(0)
     power = np.zeros(len(lights))
     point_like = (kind == gt.LIGHT_POINT) | (kind == gt.LIGHT_SPOT)

@@ -27,6 +27,15 @@ def _record(kind, position, direction, color):
     return rec
 
 
+def visible_to_camera(record, visible=True):
+    """The light record with camera visibility set: camera rays see a light with a size (an area light, a point
+    or spot light with a radius, a sun with an angle) as Cycles shows it; delta lights stay invisible."""
+    rec = np.array(record, dtype=gt.LIGHT)
+    bits = rec["position"][..., 3:4].view(np.int32)
+    bits[...] = (bits & ~gt.LIGHT_VISIBLE_TO_CAMERA) | (gt.LIGHT_VISIBLE_TO_CAMERA if visible else 0)
+    return rec
+
+
 def point_light(position, intensity, radius=0.0):
     """A point light (a sphere of `radius` when > 0, sampled as the disk it presents) of `intensity` W/sr."""
     rec = _record(gt.LIGHT_POINT, position, (0.0, 0.0, -1.0), intensity)

@@ -4,7 +4,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core import SceneArrays, light_table
+from ..core import SceneArrays, light_table, visible_to_camera
 from ..core.integrator import RenderCancelled
 from . import camera, lights, materials, meshes, textures, world
 
@@ -83,7 +83,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
                 continue  # CLRT's surfaces are all diffuse: a light that skips diffuse rays lights nothing
             rec = lights.light_record(obj.data, meshes.matrix_to_numpy(inst.matrix_world), warn)
             if rec is not None:
-                light_records.append(rec)
+                light_records.append(visible_to_camera(rec, _visible_to_camera(obj)))
             continue
         if obj.type not in meshes.GEOMETRY_TYPES or not _visible_to_camera(obj):
             continue

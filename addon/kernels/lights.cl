@@ -36,7 +36,7 @@ inline bool sample_point_like(__global const Light *light, float3 p, float u1, f
     s->distance = dist;
     float cos_light = radius > 0.0f ? fabs(dot(s->wi, axis)) : 1.0f;
     float3 weight = light->color.xyz * (cos_light / d2);
-    if (as_int(light->position.w) == LIGHT_SPOT) {
+    if (LIGHT_TYPE(light) == LIGHT_SPOT) {
         /* The cone is tested along the direction to the sampled point of the disk, as Cycles does, so a spot with
          * a radius has an edge softened by the disk's angular size. */
         float cos_angle = dot(-s->wi, light->direction.xyz);
@@ -99,7 +99,7 @@ inline bool sample_area(__global const Light *light, float3 p, float u1, float u
 
 inline bool sample_light(__global const Light *light, float3 p, float u1, float u2, LightSample *s)
 {
-    switch (as_int(light->position.w)) {
+    switch (LIGHT_TYPE(light)) {
     case LIGHT_POINT:
     case LIGHT_SPOT:
         return sample_point_like(light, p, u1, u2, s);
@@ -120,7 +120,7 @@ inline bool sample_light(__global const Light *light, float3 p, float u1, float 
  * they do not stop the ray. */
 inline bool hit_light(__global const Light *light, float3 p, float3 d, float tmax, float3 *radiance, float *pdf)
 {
-    int type = as_int(light->position.w);
+    int type = LIGHT_TYPE(light);
     if (type == LIGHT_AREA) {
         float3 n = light->direction.xyz;
         float denom = dot(d, n);

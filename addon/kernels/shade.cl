@@ -33,8 +33,9 @@ inline bool consistent_side(float3 ns, float3 ng, float3 wi)
     return (dot(ns, wi) > 0.0f) == (dot(ng, wi) > 0.0f);
 }
 
-/* Light from the analytic lights with a size that the ray from `origin` along `dir` passes before `tmax`, each
- * MIS-weighted against the light sample that could have found it (the bounce's pdf was last_pdf). */
+/* Light from the analytic lights with a size that the ray from `origin` along `dir` passes before `tmax`: for a
+ * bounce, each MIS-weighted against the light sample that could have found it (the bounce's pdf was last_pdf);
+ * for a camera ray (last_pdf 0), the lights visible to the camera, unweighted. */
 inline float3 lights_on_ray(__global const RenderParams *params, __global const Light *lights,
                             __global const Emitter *emitters, float3 origin, float3 dir, float tmax, float last_pdf)
 {
@@ -42,8 +43,10 @@ inline float3 lights_on_ray(__global const RenderParams *params, __global const 
     for (int k = 0; k < params->analytic_light_count; ++k) {
         float3 L;
         float pdf;
+        bool camera_ray = !(last_pdf > 0.0f);
+        if (camera_ray && !(as_int(lights[k].position.w) & LIGHT_VISIBLE_TO_CAMERA)) continue;
         if (hit_light(&lights[k], origin, dir, tmax, &L, &pdf))
-            sum += L * power_heuristic(last_pdf, emitters[k].e2.w * pdf);
+            sum += camera_ray ? L : L * power_heuristic(last_pdf, emitters[k].e2.w * pdf);
     }
     return sum;
 }
@@ -71,7 +74,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     bool primary = path.bounce == 0;
 
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
-    if (last_pdf > 0.0f && params->analytic_light_count > 0) { /* lights are invisible to camera rays */
+    if (params->analytic_light_count > 0) {
         float3 L = lights_on_ray(params, lights, emitters, ray.origin.xyz, dir, hit.prim < 0 ? CLRT_FAR : hit.t,
                                  last_pdf);
         path.radiance.xyz += clamp_contribution(params, throughput * L, path.bounce - 1);

@@ -115,6 +115,11 @@ typedef struct {
     int4 layout;  /* x: first texel, y: width, z: height, w: flags (TEXTURE_*) */
 } TextureInfo;
 
+/* Light.position.w holds the type (LIGHT_*) and flags (LIGHT_VISIBLE_TO_CAMERA) as int bits. */
+#define LIGHT_TYPE_MASK 0xFF
+#define LIGHT_VISIBLE_TO_CAMERA 0x100 /* camera rays see the light (Blender's Ray Visibility > Camera) */
+#define LIGHT_TYPE(light) (as_int((light)->position.w) & LIGHT_TYPE_MASK)
+
 #define LIGHT_POINT 0
 #define LIGHT_SUN 1
 #define LIGHT_SPOT 2
@@ -124,7 +129,7 @@ typedef struct {
 #define AREA_ELLIPSE 1
 
 typedef struct {
-    float4 position;   /* xyz, w: type (LIGHT_*) as int bits */
+    float4 position;   /* xyz, w: type (LIGHT_*) | flags (LIGHT_VISIBLE_TO_CAMERA) as int bits */
     float4 direction;  /* xyz: the way the light shines (unit), w: point/spot radius, sun half-angle (radians) */
     float4 color;      /* rgb: point/spot intensity (W/sr), sun irradiance (W/m^2), area radiance;
                           w: spot cos(half cone angle) */

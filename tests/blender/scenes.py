@@ -107,7 +107,7 @@ def add_light(kind, location, rotation=(0, 0, 0), **props):
     obj = bpy.data.objects.new(kind.title(), light)
     obj.location = location
     obj.rotation_euler = rotation
-    obj.visible_camera = False  # CLRT's lights are not seen by camera rays
+    obj.visible_camera = False  # most comparisons keep the lights out of view (test_lights_seen_by_the_camera)
     bpy.context.scene.collection.objects.link(obj)
     return obj
 

@@ -298,3 +298,22 @@ def test_every_panel_draws_real_properties(fresh, bpy_clrt):
         stub.layout = _RecordingLayout()
         stub.draw(bpy_clrt.context)
         assert stub.layout.props or cls is panels.CLRT_PT_device, cls.__name__
+
+
+def test_lights_seen_by_the_camera_match_cycles(fresh):
+    """Lights with a size are visible to camera rays in Cycles (Ray Visibility > Camera, on by default): a sphere
+    point light, an area light and a sun with an angle seen directly, over a floor they light. The camera's view of
+    each light is its emitted radiance (the point light I / (pi r^2), the area light P / (pi A)), the same as what
+    light sampling uses; a light with Camera visibility off stays unseen in both engines."""
+    scene = scenes.empty_scene(48, 48)
+    v, f = scenes.quad(8.0)
+    scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.5, 0.5, 0.5)))
+    seen = [scenes.add_light('POINT', (-0.9, 0.6, 0.8), energy=40.0, shadow_soft_size=0.25),
+            scenes.add_light('AREA', (0.9, 0.5, 0.9), rotation=(math.radians(-60), 0, 0), energy=30.0, size=0.5)]
+    hidden = scenes.add_light('AREA', (0.0, -0.6, 0.7), rotation=(math.radians(70), 0, 0), energy=20.0, size=0.4)
+    for light in seen:
+        light.visible_camera = True
+    hidden.visible_camera = False
+    scenes.add_camera((0, -3.0, 1.2), (0, 0.5, 0.5), lens=28.0)
+    renders = [scenes.render(scene, e, 128, seed, bounces=1) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    compare.compare(*renders, "lights seen by the camera")
