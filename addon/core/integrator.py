@@ -18,7 +18,7 @@ from .device import get_device
 from .film import Film
 from .light_sampling import build_emitters, cumulative
 from .materials import pack_materials
-from .textures import pack_textures
+from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
 from .rng import seed_states
 
@@ -108,6 +108,8 @@ def shading_records(scene, light_pick):
     rec[:, 11] = light_pick
     rec[:, 16:20] = scene.uvs[:, :2].reshape(n, 4)
     rec[:, 20:22] = scene.uvs[:, 2]
+    tangents = triangle_tangents(t, scene.uvs)  # the normal map's frame (kernels/material.cl, mapped_normal)
+    rec[:, 22:24], rec[:, 15] = tangents[:, :2], tangents[:, 2]
     return rec.view(gt.TRIANGLE_SHADING).reshape(n)
 
 

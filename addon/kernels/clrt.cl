@@ -11,5 +11,6 @@
 #include "lights.cl"
 #include "environment.cl"
 #include "bsdf_probe.cl"
+#include "texture_probe.cl"
 #include "shade.cl"
 #include "film.cl"

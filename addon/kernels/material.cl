@@ -85,12 +85,51 @@ inline Surface textured_surface(__global const Closure *c, __global const Textur
     return s;
 }
 
-/* The shading normal after the closure's tangent-space normal map, if any (ns faces the incoming ray). */
+/* The sign of the bitangent of a triangle's UV frame: -1 where the UV map is mirrored (the UV determinant,
+ * taken with the stored geometric normal's winding, is negative). See core/textures.py triangle_tangents(). */
+inline float uv_bitangent_sign(__global const TriangleShading *sh)
+{
+    float2 d1 = sh->uv01.zw - sh->uv01.xy;
+    float2 d2 = sh->uv2.xy - sh->uv01.xy;
+    return d1.x * d2.y - d2.x * d1.y < 0.0f ? -1.0f : 1.0f;
+}
+
+/* The shading normal after the closure's tangent-space normal map, if any (ns faces the incoming ray). As
+ * Blender's Normal Map node (Tangent space): the map's colour c (linear, Non-Color) becomes 2c - 1 in the frame
+ * (tangent T, bitangent sign * cross(N, T), N) of the surface's front side; on a back face the result is
+ * negated, like ns; Strength s then blends it as normalize(ns + s (mapped - ns)). The tangent is the
+ * triangle's dp/du (TriangleShading) made orthogonal to the front normal: per triangle, where Blender
+ * interpolates MikkTSpace tangents per vertex. Without UVs (no tangent) the normal is left alone, as Cycles
+ * does without a tangent attribute. Finally the normal is kept on the incoming side of the true surface. */
 inline float3 mapped_normal(__global const Closure *c, __global const TriangleShading *sh,
                             __global const TextureInfo *textures, __global const float4 *texels, float2 uv,
                             float3 ns)
 {
-    return ns;
+    int ref = c->textures.w;
+    if (ref == TEXREF_NONE) return ns;
+    float3 ng = sh->ng.xyz;
+    /* shade.cl faced ns (and ng) towards the ray: against the stored normal means a back face */
+    float side = dot(ns, ng) < 0.0f ? -1.0f : 1.0f;
+    float3 n = side * ns;
+    float3 tangent = (float3)(sh->uv2.z, sh->uv2.w, sh->ng.w);
+    tangent -= dot(tangent, n) * n;
+    if (!(dot(tangent, tangent) > 1e-12f)) return ns;
+    tangent = normalize(tangent);
+    float3 bitangent = uv_bitangent_sign(sh) * cross(n, tangent);
+    float3 m = 2.0f * texture_color(textures, texels, ref, uv) - 1.0f;
+    float3 mapped = m.x * tangent + m.y * bitangent + m.z * n;
+    if (!(dot(mapped, mapped) > 1e-12f)) return ns;
+    mapped = side * normalize(mapped);
+    float strength = fmax(c->coat.w, 0.0f);
+    float3 blended = ns + (mapped - ns) * strength;
+    if (!(dot(blended, blended) > 1e-12f)) return ns;
+    blended = normalize(blended);
+    /* A map can tilt the normal past the true surface; lift it back just above (the facing geometric normal
+     * is side * ng), so that the shading frame keeps an upper hemisphere on the incoming side. */
+    float3 facing = side * ng;
+    float below = dot(blended, facing);
+    if (below < 0.01f) blended = normalize(blended + (0.01f - below) * facing);
+    return blended;
 }
 
 #endif

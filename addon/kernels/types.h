@@ -51,9 +51,9 @@ typedef struct {
     float4 n0;    /* xyz: shading normal at vertex 0, w: material index (int bits) */
     float4 n1;    /* w: triangle area */
     float4 n2;    /* w: probability that light sampling picks this triangle (0 unless it emits) */
-    float4 ng;    /* xyz: unit geometric normal (zero for degenerate triangles) */
+    float4 ng;    /* xyz: unit geometric normal (zero for degenerate triangles), w: tangent z (see uv2) */
     float4 uv01;  /* xy: UV at vertex 0, zw: UV at vertex 1 */
-    float4 uv2;   /* xy: UV at vertex 2, zw: unused */
+    float4 uv2;   /* xy: UV at vertex 2, zw: x and y of the unit tangent dp/du (z in ng.w; zero: no UVs) */
 } TriangleShading;
 
 /* Next-event estimation picks one entry of the light distribution: an analytic light, an emissive triangle or
