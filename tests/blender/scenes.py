@@ -244,3 +244,92 @@ def read_exr(path, keep_layer=False):
     finally:
         inp.close()
     return passes
+
+
+# --- textured scenes (tests/blender/test_textures.py) ------------------------------------------------------------
+def checker_pixels(size, checks, colour_a, colour_b):
+    """(size, size, 4) float32 RGBA of a checker with `checks` squares per side, row 0 at the bottom (Blender's
+    order); the bottom-left square has colour_a. Colours are RGB or RGBA values as they are to be stored."""
+    a = np.broadcast_to(np.asarray(colour_a, np.float32), (4,)) if len(colour_a) == 4 else \
+        np.asarray([*colour_a, 1.0], np.float32)
+    b = np.broadcast_to(np.asarray(colour_b, np.float32), (4,)) if len(colour_b) == 4 else \
+        np.asarray([*colour_b, 1.0], np.float32)
+    cell = (np.arange(size) * checks) // size
+    odd = (cell[:, None] + cell[None, :]) % 2 == 1
+    return np.where(odd[..., None], b, a).astype(np.float32)
+
+
+def image_from_pixels(name, pixels, colorspace="sRGB", path=None):
+    """A Blender image of (H, W, 4) pixels (row 0 at the bottom). With `path`, an 8-bit PNG is written there
+    (OpenImageIO) and loaded from the file, as a user's texture would be; without, the pixels are set on a new
+    image that is then packed into the .blend (Cycles reads the packed data, CLRT Blender's pixels)."""
+    h, w = pixels.shape[:2]
+    if path is not None:
+        import OpenImageIO as oiio
+        out = oiio.ImageOutput.create(path)
+        spec = oiio.ImageSpec(w, h, 4, oiio.UINT8)
+        out.open(path, spec)
+        out.write_image(np.ascontiguousarray(np.clip(np.round(pixels[::-1] * 255), 0, 255).astype(np.uint8)))
+        out.close()
+        image = bpy.data.images.load(path)
+        image.name = name
+    else:
+        image = bpy.data.images.new(name, w, h, alpha=True)
+        image.pixels.foreach_set(np.ascontiguousarray(pixels, np.float32).ravel())
+        image.update()
+        image.pack()
+    image.colorspace_settings.name = colorspace
+    return image
+
+
+def textured_material(name, image, into="Base Color", interpolation="Linear", extension="REPEAT",
+                      base=(0.8, 0.8, 0.8), metallic=0.0, roughness=0.5, level=0.0, normal_strength=None):
+    """A Principled BSDF (GGX, Specular IOR Level `level`: 0 makes it Lambertian in both engines) with an Image
+    Texture node's Color in input `into`, or, with normal_strength, into a tangent-space Normal Map node feeding
+    the Normal input."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    node = nodes.get("Principled BSDF") or nodes.new("ShaderNodeBsdfPrincipled")
+    out = next(n for n in nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+    links.new(node.outputs[0], out.inputs["Surface"])
+    node.distribution = "GGX"
+    node.inputs["Base Color"].default_value = (*base, 1)
+    node.inputs["Metallic"].default_value = metallic
+    node.inputs["Roughness"].default_value = roughness
+    node.inputs["Specular IOR Level"].default_value = level
+    tex = nodes.new("ShaderNodeTexImage")
+    tex.image = image
+    tex.interpolation = interpolation
+    tex.extension = extension
+    if normal_strength is not None:
+        nmap = nodes.new("ShaderNodeNormalMap")
+        nmap.space = "TANGENT"
+        nmap.inputs["Strength"].default_value = normal_strength
+        links.new(tex.outputs["Color"], nmap.inputs["Color"])
+        links.new(nmap.outputs["Normal"], node.inputs["Normal"])
+    else:
+        links.new(tex.outputs["Color"], node.inputs[into])
+    return mat
+
+
+def textured_plane(scene, material, uv_range=(0.0, 1.0), sun_rotation=(35.0, 0.0, 20.0), sun_strength=3.0):
+    """Into `scene` (from empty_scene, made before the material: it resets Blender's data): a 2 x 2 plane at
+    z = 0 whose UVs run over uv_range in both u (along +x) and v (along +y), seen straight down by an
+    orthographic camera that it fills, under a sun (`sun_rotation` Euler degrees, angle 0.5 deg)."""
+    v, f = quad(2.0)
+    obj = mesh_object("Plane", v, f, material)
+    layer = obj.data.uv_layers.new(name="UVMap")
+    lo, hi = uv_range
+    for loop in obj.data.loops:
+        x, y, _ = obj.data.vertices[loop.vertex_index].co
+        layer.data[loop.index].uv = (lo + (hi - lo) * (x + 1) / 2, lo + (hi - lo) * (y + 1) / 2)
+    add_light('SUN', (0, 0, 5), rotation=tuple(math.radians(a) for a in sun_rotation), energy=sun_strength,
+              angle=math.radians(0.5))
+    add_camera((0, 0, 5), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
+    # Nearly no pixel filter in either engine, so that texel edges are compared, not the filters: CLRT's
+    # Blackman-Harris of width w spans [-w/2, w/2], Cycles' spans [-w, w] (its table doubles the width); at the
+    # default 1.5 that alone made 8x8 blocks across checker edges differ by up to 5%.
+    scene.cycles.filter_width = 0.01
+    scene.clrt.filter_width = 0.01
+    return scene
