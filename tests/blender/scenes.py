@@ -268,6 +268,7 @@ def image_from_pixels(name, pixels, colorspace="sRGB", path=None):
         import OpenImageIO as oiio
         out = oiio.ImageOutput.create(path)
         spec = oiio.ImageSpec(w, h, 4, oiio.UINT8)
+        spec.attribute("oiio:UnassociatedAlpha", 1)  # store the values as given (PNG alpha is straight)
         out.open(path, spec)
         out.write_image(np.ascontiguousarray(np.clip(np.round(pixels[::-1] * 255), 0, 255).astype(np.uint8)))
         out.close()

@@ -146,14 +146,15 @@ RES = 32
 HALF = 1.0  # the orthographic camera sees [-HALF, HALF]^2 of the plane z = 0
 
 
-def plane(closure, textures, lights, uv_corners=((0, 0), (1, 0), (1, 1), (0, 1))):
+def plane(closure, textures, lights, uv_corners=((0, 0), (1, 0), (1, 1), (0, 1)), camera_z=5.0):
     """The square [-HALF, HALF]^2 at z = 0 (normal +z) with the given UVs at its corners (-,-), (+,-), (+,+),
-    (-,+), seen straight down by an orthographic camera that it fills exactly."""
+    (-,+), seen straight down (camera_z > 0; from below: its back face) by an orthographic camera that it fills
+    exactly."""
     c = np.array([[-HALF, -HALF, 0], [HALF, -HALF, 0], [HALF, HALF, 0], [-HALF, HALF, 0]], np.float32)
     uvc = np.asarray(uv_corners, np.float32)
     tris, uvs = c[[[0, 1, 2], [0, 2, 3]]], uvc[[[0, 1, 2], [0, 2, 3]]]
-    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2 * HALF,
-                 clip_start=0.1, clip_end=100)
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, camera_z), (0, 0, 0), up=(0, 1, 0)),
+                 ortho_scale=2 * HALF, clip_start=0.1, clip_end=100)
     return SceneArrays(triangles=tris, uvs=uvs, material_albedo=[[0.5] * 3], material_emission=[[0, 0, 0]],
                        closures=[[closure]], textures=textures, lights=light_table(lights), camera=cam)
 
@@ -200,30 +201,35 @@ def constant_map(n):
     return Texture(px, "Closest", "REPEAT")
 
 
-@pytest.mark.parametrize("case", ["u along +x", "u along -x", "v mirrored", "strength 0.5"])
+@pytest.mark.parametrize("case", ["u along +x", "u along -x", "v mirrored", "strength 0.5", "back face"])
 def test_normal_map_shades_like_a_tilted_plane(device, case):
     """A flat plane with a constant tangent-space normal map (the normal tilted 25 degrees towards +u, and 15
     towards +v) lit by a sun must shade like a plane whose normal is that tilt in the surface's (dp/du, dp/dv, n)
     frame: E / pi * albedo * cos(angle between the tilted normal and the light). With the UVs' u running along
     -x the tilt must follow dp/du to -x; with v mirrored (running along -y) the bitangent must follow dp/dv to -y
     (the handedness sign). Strength 0.5 blends normalize(n + 0.5 (mapped - n)) as Blender's Normal Map node.
-    Deterministic: float32 rounding only (1e-4 relative)."""
+    Seen from below (the back face, lit from below) the normal is the front side's mapped normal negated, as
+    Cycles does. Deterministic: float32 rounding only (1e-4 relative)."""
     a, b = np.radians(25), np.radians(15)
     local = np.array([np.sin(a) * np.cos(b), np.sin(b), np.cos(a) * np.cos(b)])
     local /= np.linalg.norm(local)
-    corners = {"u along +x": ((0, 0), (1, 0), (1, 1), (0, 1)), "u along -x": ((1, 0), (0, 0), (0, 1), (1, 1)),
-               "v mirrored": ((0, 1), (1, 1), (1, 0), (0, 0)), "strength 0.5": ((0, 0), (1, 0), (1, 1), (0, 1))}
+    plain = ((0, 0), (1, 0), (1, 1), (0, 1))
+    corners = {"u along +x": plain, "u along -x": ((1, 0), (0, 0), (0, 1), (1, 1)),
+               "v mirrored": ((0, 1), (1, 1), (1, 0), (0, 0)), "strength 0.5": plain, "back face": plain}
     dpdu = {"u along -x": [-1, 0, 0]}.get(case, [1, 0, 0])
     dpdv = {"v mirrored": [0, -1, 0]}.get(case, [0, 1, 0])
     strength = 0.5 if case == "strength 0.5" else 1.0
     # The light comes from a direction where a wrong frame (no map, u or v the wrong way round) gives a clearly
     # different cosine.
-    to_light = np.array([0.4, 0.6, 0.7])
+    back = case == "back face"
+    to_light = np.array([0.4, 0.6, -0.7 if back else 0.7])
     to_light /= np.linalg.norm(to_light)
 
     def shaded(dpdu, dpdv, strength):
         n = np.array([0, 0, 1.0])
         mapped = local[0] * np.array(dpdu, float) + local[1] * np.array(dpdv, float) + local[2] * n
+        if back:  # the front side's frame, then negated, as the shading normal that faces the ray
+            n, mapped = -n, -mapped
         normal = n + strength * (mapped - n)
         return 0.6 / np.pi * 2.0 * max(float(normal @ to_light / np.linalg.norm(normal)), 0.0)
 
@@ -231,8 +237,12 @@ def test_normal_map_shades_like_a_tilted_plane(device, case):
     assert abs(expect - shaded(dpdu, dpdv, 0.0)) > 0.05 * expect  # no map
     if case in ("u along -x", "v mirrored"):
         assert abs(expect - shaded([1, 0, 0], [0, 1, 0], 1.0)) > 0.05 * expect  # the frame of unmirrored UVs
+    if back:  # the frame built on the flipped normal (tangent kept, bitangent flipped with it) is wrong
+        wrong = 0.6 / np.pi * 2.0 * max(float(np.array([local[0], -local[1], -local[2]]) @ to_light), 0.0)
+        assert abs(expect - wrong) > 0.05 * expect
     closure = Closure(base_color=(0.6, 0.6, 0.6), normal_texture=TextureRef(0), normal_strength=strength)
-    scene = plane(closure, [constant_map(local)], [sun_light(-to_light, (2.0, 2.0, 2.0))], corners[case])
+    scene = plane(closure, [constant_map(local)], [sun_light(-to_light, (2.0, 2.0, 2.0))], corners[case],
+                  camera_z=-5.0 if back else 5.0)
     img = render_once(scene)
     np.testing.assert_allclose(img, expect, rtol=1e-4)
 
