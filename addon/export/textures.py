@@ -118,6 +118,12 @@ def convert_to_linear(rgb, space):
     return np.asarray(out.get_pixels(oiio.FLOAT), np.float32).reshape(rgb.shape)
 
 
+def is_data(image):
+    """Whether the image holds data, not colour (Non-Color): used as stored, alpha never associated."""
+    settings = image.colorspace_settings
+    return bool(getattr(settings, "is_data", False)) or settings.name in ("Non-Color", "Raw", "Generic Data")
+
+
 def _file_path(image):
     """The absolute path of an image's file when its pixels should be read from it, else None."""
     if image.source != "FILE" or image.packed_file is not None or image.is_dirty or not image.filepath:
@@ -134,9 +140,8 @@ def _file_path(image):
 def image_pixels(image, warn=None):
     """ImagePixels of a Blender image, or None when it has no pixels (a missing file Blender cannot load)."""
     warn = warn or (lambda message: None)
-    settings = image.colorspace_settings
-    space = settings.name
-    data = bool(getattr(settings, "is_data", False)) or space in ("Non-Color", "Raw", "Generic Data")
+    space = image.colorspace_settings.name
+    data = is_data(image)
     path = _file_path(image)
     px = read_file(path) if path is not None else None
     source = "file"
@@ -217,9 +222,7 @@ class TextureTable:
                 self.warn(f"Image {image.name!r} has no pixels (missing file?); it renders as if unlinked")
                 self._index[key] = None
             else:
-                settings = image.colorspace_settings
-                data = bool(getattr(settings, "is_data", False)) or settings.name == "Non-Color"
-                pixels, srgb = texture_pixels(image_px, image.alpha_mode, data, associate)
+                pixels, srgb = texture_pixels(image_px, image.alpha_mode, is_data(image), associate)
                 if linear and srgb:
                     pixels[..., :3] = srgb_to_linear(pixels[..., :3])
                     srgb = False

@@ -7,7 +7,6 @@ import pytest
 
 from addon.core import Camera, SceneArrays, light_table, look_at, render, sun_light
 from addon.core.materials import Closure, TextureRef
-from addon.core.procedural import quad
 from addon.core.textures import Texture, pack_textures, triangle_tangents
 
 
