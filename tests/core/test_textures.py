@@ -246,6 +246,20 @@ def test_normal_map_shades_like_a_tilted_plane(device, case):
     np.testing.assert_allclose(img, expect, rtol=1e-4)
 
 
+def test_normal_map_pointing_below_the_surface_stays_finite_and_bounded(device):
+    """A map whose normal points 120 degrees away from the surface normal (below the surface) must still give a
+    usable shading frame: finite pixels, no light from behind (the sun is above, shading at most albedo E / pi)
+    and not all black (the normal is lifted back just above the surface, towards the map's direction, which
+    here leans towards the sun)."""
+    t = np.radians(120)
+    closure = Closure(base_color=(0.6, 0.6, 0.6), normal_texture=TextureRef(0))
+    to_light = np.array([0.8, 0.0, 0.6])
+    scene = plane(closure, [constant_map([np.sin(t), 0.0, np.cos(t)])], [sun_light(-to_light, (2.0, 2.0, 2.0))])
+    img = render_once(scene)
+    assert np.isfinite(img).all()
+    assert img.min() > 0 and img.max() <= 0.6 / np.pi * 2.0 * (1 + 1e-5)
+
+
 def test_triangle_tangents_are_dp_du():
     """dp/du of a triangle with a sheared, scaled UV map, against solving the 2x2 system directly; zero for
     degenerate UVs."""
