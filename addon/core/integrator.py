@@ -118,9 +118,12 @@ def material_records(scene):
 
 
 def world_distribution(scene):
-    """The environment's importance-sampling table for kernels/environment.cl (one unused float for a constant
-    world, so the kernel always gets a buffer)."""
-    return np.zeros(1, np.float32), (0, 0)
+    """(The environment's luminance importance-sampling table for kernels/environment.cl, (width, height)); for a
+    constant world one unused float and (0, 0), so the kernel always gets a buffer and samples cosine-weighted."""
+    if scene.world_texture < 0:
+        return np.zeros(1, np.float32), (0, 0)
+    from .environment import build_table
+    return build_table(scene.textures[scene.world_texture], scene.world_color)
 
 
 class SceneOnDevice:

@@ -1,9 +1,9 @@
 """The distribution next-event estimation draws lights from: every analytic light, every emissive triangle and the
-(constant) world, each picked with probability proportional to an estimate of the power it sends into the scene.
+world, each picked with probability proportional to an estimate of the power it sends into the scene.
 
 Power estimates (luminance-weighted, only their ratios matter): point and spot 4 pi I; area pi L A (one-sided);
 emissive triangle 2 pi L A (two-sided); sun E pi R^2 and world 4 pi^2 R^2 L for the scene's bounding sphere of
-radius R, the flux they send through it.
+radius R, the flux they send through it (L: an environment map's solid-angle mean luminance x its strength).
 """
 
 import numpy as np
@@ -48,7 +48,11 @@ def build_emitters(scene):
         np.zeros(0)
     tri_power = 2 * np.pi * _luminance(emission) * area
     emissive = np.flatnonzero(tri_power > 0)
-    world_power = 4 * np.pi ** 2 * radius ** 2 * float(_luminance(scene.world_color))
+    world_radiance = np.asarray(scene.world_color, np.float64)
+    if scene.world_texture >= 0:  # an environment map: its solid-angle mean radiance x the multiplier
+        from .environment import mean_color
+        world_radiance = world_radiance * mean_color(scene.textures[scene.world_texture])
+    world_power = 4 * np.pi ** 2 * radius ** 2 * float(_luminance(world_radiance))
 
     power = np.concatenate([light_power, tri_power[emissive], [world_power] if world_power > 0 else []])
     k = power.size

@@ -1,22 +1,108 @@
-/* The world: a constant colour, or an equirectangular environment texture times a strength. Light sampling draws
- * world directions cosine-distributed about the shading normal for a constant world. */
+/* The world: a constant colour, or an equirectangular environment texture times a strength (params->world.xyz).
+ *
+ * Directions turn into the environment's frame with the rows params->world_x/y/z, then into Blender's
+ * equirectangular coordinates u = 0.5 - atan2(y, x) / 2pi, v = 0.5 + atan2(z, hypot(x, y)) / pi (v = 1: zenith).
+ * The texture is read bilinearly (or Closest, as its flags say), repeating in u and clamped in v.
+ *
+ * Light sampling: a constant world draws directions cosine-distributed about the shading normal. A textured world
+ * draws them from the luminance table core/environment.py builds (world_cdf: the marginal CDF over the
+ * world_map.z rows, then one CDF over the world_map.y cells of each row): a row, a cell in it, a uniform point in
+ * the cell; the solid-angle pdf is pdf_uv / (2 pi^2 cos(elevation)). A textured world without a table
+ * (world_map.y == 0) falls back to cosine sampling. */
 #ifndef CLRT_ENVIRONMENT_CL
 #define CLRT_ENVIRONMENT_CL
+
+inline float3 world_to_environment(__global const RenderParams *params, float3 dir)
+{
+    return (float3)(dot(params->world_x.xyz, dir), dot(params->world_y.xyz, dir), dot(params->world_z.xyz, dir));
+}
+
+/* The inverse rotation (the transpose of the rows). */
+inline float3 environment_to_world(__global const RenderParams *params, float3 d)
+{
+    return d.x * params->world_x.xyz + d.y * params->world_y.xyz + d.z * params->world_z.xyz;
+}
+
+inline float2 equirectangular_uv(float3 d)
+{
+    return (float2)(0.5f - atan2(d.y, d.x) * (0.5f * CLRT_INV_PI),
+                    0.5f + atan2(d.z, hypot(d.x, d.y)) * CLRT_INV_PI);
+}
+
+inline float3 environment_texel(__global const float4 *texels, int4 layout, int x, int y)
+{
+    int xi = texture_wrap(x, layout.y, TEXTURE_REPEAT);
+    int yi = texture_wrap(y, layout.z, TEXTURE_EXTEND);
+    return texels[layout.x + yi * layout.y + xi].xyz;
+}
+
+/* RGB of environment texture `index` at uv: repeating around the horizon, clamped at the poles. */
+inline float3 environment_lookup(__global const TextureInfo *textures, __global const float4 *texels, int index,
+                                 float2 uv)
+{
+    int4 layout = textures[index].layout;
+    float x = uv.x * (float)layout.y;
+    float y = uv.y * (float)layout.z;
+    if (!(isfinite(x) && isfinite(y))) return (float3)(0.0f);
+    if (TEXTURE_INTERPOLATION(layout.w) == TEXTURE_CLOSEST)
+        return environment_texel(texels, layout, (int)floor(x), (int)floor(y));
+    x -= 0.5f;
+    y -= 0.5f;
+    float fx = floor(x);
+    float fy = floor(y);
+    float tx = x - fx;
+    float ty = y - fy;
+    int ix = (int)fx;
+    int iy = (int)fy;
+    float3 a = mix(environment_texel(texels, layout, ix, iy), environment_texel(texels, layout, ix + 1, iy), tx);
+    float3 b = mix(environment_texel(texels, layout, ix, iy + 1), environment_texel(texels, layout, ix + 1, iy + 1),
+                   tx);
+    return mix(a, b, ty);
+}
+
+inline bool world_has_table(__global const RenderParams *params)
+{
+    return params->world_map.x >= 0 && params->world_map.y > 0 && params->world_map.z > 0;
+}
 
 /* Radiance arriving from the world along unit direction dir. */
 inline float3 world_radiance(__global const RenderParams *params, __global const TextureInfo *textures,
                              __global const float4 *texels, float3 dir)
 {
-    return params->world.xyz;
+    int index = params->world_map.x;
+    if (index < 0) return params->world.xyz;
+    float2 uv = equirectangular_uv(world_to_environment(params, dir));
+    return params->world.xyz * environment_lookup(textures, texels, index, uv);
 }
 
 /* A direction towards the world for light sampling at a point with shading normal ns; *pdf is its solid-angle
- * density (the world's pick probability not included). */
+ * density (the world's pick probability not included). The table ignores ns: directions below the surface come
+ * back and the shade kernel drops them. */
 inline bool sample_world(__global const RenderParams *params, __global const float *world_cdf, float3 ns, float u1,
                          float u2, float3 *wi, float *pdf)
 {
-    *wi = sample_cosine_hemisphere(ns, u1, u2);
-    *pdf = fmax(dot(ns, *wi), 0.0f) * CLRT_INV_PI;
+    if (!world_has_table(params)) {
+        *wi = sample_cosine_hemisphere(ns, u1, u2);
+        *pdf = fmax(dot(ns, *wi), 0.0f) * CLRT_INV_PI;
+        return *pdf > 0.0f;
+    }
+    int width = params->world_map.y;
+    int height = params->world_map.z;
+    int j = pick_emitter(world_cdf, height, u2);
+    float p_row = world_cdf[j + 1] - world_cdf[j];
+    __global const float *row = world_cdf + (height + 1) + j * (width + 1);
+    int i = pick_emitter(row, width, u1);
+    float p_cell = row[i + 1] - row[i];
+    if (!(p_row > 0.0f && p_cell > 0.0f)) return false;
+    float u = ((float)i + (u1 - row[i]) / p_cell) / (float)width;
+    float v = ((float)j + (u2 - world_cdf[j]) / p_row) / (float)height;
+    float elevation = (v - 0.5f) * CLRT_PI;
+    float cos_elevation = cos(elevation);
+    if (!(cos_elevation > 0.0f)) return false;
+    float phi = (0.5f - u) * (2.0f * CLRT_PI);
+    float3 d = (float3)(cos_elevation * cos(phi), cos_elevation * sin(phi), sin(elevation));
+    *wi = environment_to_world(params, d);
+    *pdf = p_row * p_cell * (float)(width * height) / (2.0f * CLRT_PI * CLRT_PI * cos_elevation);
     return *pdf > 0.0f;
 }
 
@@ -24,7 +110,39 @@ inline bool sample_world(__global const RenderParams *params, __global const flo
 inline float world_direction_pdf(__global const RenderParams *params, __global const float *world_cdf, float3 ns,
                                  float3 wi)
 {
-    return fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI;
+    if (!world_has_table(params)) return fmax(dot(ns, wi), 0.0f) * CLRT_INV_PI;
+    int width = params->world_map.y;
+    int height = params->world_map.z;
+    float3 d = world_to_environment(params, wi);
+    float len = length(d);
+    float cos_elevation = len > 0.0f ? hypot(d.x, d.y) / len : 0.0f;
+    if (!(cos_elevation > 0.0f)) return 0.0f;
+    float2 uv = equirectangular_uv(d);
+    int i = clamp((int)floor(uv.x * (float)width), 0, width - 1);
+    int j = clamp((int)floor(uv.y * (float)height), 0, height - 1);
+    __global const float *row = world_cdf + (height + 1) + j * (width + 1);
+    float p_uv = (world_cdf[j + 1] - world_cdf[j]) * (row[i + 1] - row[i]) * (float)(width * height);
+    return p_uv / (2.0f * CLRT_PI * CLRT_PI * cos_elevation);
+}
+
+/* A test kernel (tests/core/test_environment.py): per row, the radiance and sampling pdf along dirs[i] (shading
+ * normal +z), and the direction sample_world draws from u[i].xy. radiance_out: rgb, w: pdf of dirs[i].
+ * sample_out: xyz the drawn direction, w its pdf (0: none drawn). */
+__kernel void world_probe(__global const RenderParams *params, __global const TextureInfo *textures,
+                          __global const float4 *texels, __global const float *world_cdf,
+                          __global const float4 *dirs, __global const float4 *u, __global float4 *radiance_out,
+                          __global float4 *sample_out, int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    float3 ns = (float3)(0.0f, 0.0f, 1.0f);
+    float3 d = dirs[i].xyz;
+    radiance_out[i] = (float4)(world_radiance(params, textures, texels, d),
+                               world_direction_pdf(params, world_cdf, ns, d));
+    float3 wi = (float3)(0.0f);
+    float pdf = 0.0f;
+    bool ok = sample_world(params, world_cdf, ns, u[i].x, u[i].y, &wi, &pdf);
+    sample_out[i] = (float4)(wi, ok ? pdf : 0.0f);
 }
 
 #endif
