@@ -113,18 +113,15 @@ def cell_weights(texture, multiplier=(1.0, 1.0, 1.0), size=None):
 
 def mean_color(texture):
     """The map's solid-angle mean RGB (what a world of it sends, averaged over the sphere), float64."""
-    width, height = table_size(texture)
-    px = np.asarray(texture.pixels, np.float64)
-    h, w = px.shape[:2]
-    linear = texture.interpolation != "Closest"
-    out = np.zeros(3)
-    elevation = (np.arange(height + 1) / height - 0.5) * np.pi
-    band = np.diff(np.sin(elevation))
-    for c in range(3):
-        along_u = _axis_integrals(px[..., c], width, periodic=True, linear=linear)
-        cells = _axis_integrals(along_u.T, height, periodic=False, linear=linear).T / ((w / width) * (h / height))
-        out[c] = float((cells * (band / width)[:, None]).sum() / 2.0)  # / (4 pi) of the integral over 2 pi band
-    return out
+    px = np.asarray(texture.pixels, np.float64)[..., :3]
+    h = px.shape[0]
+    # Around the horizon the interpolant repeats, so its mean along u is the mean of the texels, Linear or Closest.
+    rows = px.mean(axis=1).T  # (3, h)
+    bands = _axis_integrals(rows, h, periodic=False, linear=texture.interpolation != "Closest")  # per texel row
+    elevation = (np.arange(h + 1) / h - 0.5) * np.pi
+    # Each row band's mean times its solid angle share; rows are thin enough that cos(elevation) is taken as
+    # constant across one (the same approximation the table makes).
+    return (bands * (0.5 * np.diff(np.sin(elevation)))).sum(axis=1)
 
 
 def _cdf(p):

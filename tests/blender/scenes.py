@@ -244,3 +244,40 @@ def read_exr(path, keep_layer=False):
     finally:
         inp.close()
     return passes
+
+
+# --- environment worlds ------------------------------------------------------------------------------------------
+def environment_image(path, pixels, name="Environment"):
+    """Write (H, W, 3) float linear RGB (row 0 at the bottom, as Blender stores images) to an EXR at path with
+    OpenImageIO and load it as a Blender image."""
+    import OpenImageIO as oiio
+    px = np.ascontiguousarray(np.asarray(pixels, np.float32)[::-1, :, :3])  # files store the top row first
+    h, w = px.shape[:2]
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), oiio.ImageSpec(w, h, 3, oiio.FLOAT))
+    out.write_image(px)
+    out.close()
+    image = bpy.data.images.load(str(path))
+    image.name = name
+    return image
+
+
+def environment_world(scene, image, strength=1.0, rotation=None, projection='EQUIRECTANGULAR'):
+    """The scene's world becomes Background(Color <- Environment Texture(image), Strength); with a rotation (XYZ
+    Euler radians), Texture Coordinate (Generated) -> Mapping (Point, that rotation) -> the texture's Vector."""
+    nodes, links = scene.world.node_tree.nodes, scene.world.node_tree.links
+    background = nodes["Background"]
+    background.inputs["Strength"].default_value = strength
+    background.inputs["Color"].default_value = (0.0, 1.0, 0.0, 1.0)  # must not show: the texture replaces it
+    tex = nodes.new("ShaderNodeTexEnvironment")
+    tex.image = image
+    tex.projection = projection
+    links.new(tex.outputs["Color"], background.inputs["Color"])
+    if rotation is not None:
+        coords = nodes.new("ShaderNodeTexCoord")
+        mapping = nodes.new("ShaderNodeMapping")
+        mapping.vector_type = 'POINT'
+        mapping.inputs["Rotation"].default_value = rotation
+        links.new(coords.outputs["Generated"], mapping.inputs["Vector"])
+        links.new(mapping.outputs["Vector"], tex.inputs["Vector"])
+    return tex

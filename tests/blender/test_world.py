@@ -1,0 +1,123 @@
+"""Environment Texture worlds: the export of Background <- Environment Texture (strength, Mapping rotation,
+warnings), and CLRT against Cycles under an HDR sky with a sun-like hot spot."""
+
+import math
+
+import numpy as np
+import pytest
+
+from . import compare, scenes
+
+pytestmark = pytest.mark.blender
+
+
+def sky_with_sun(width=128, height=64, sun_uv=(0.3, 0.72), sun_radiance=400.0):
+    """(height, width, 3) linear RGB, row 0 at the bottom: a sky brightening towards the horizon whose colour
+    also changes with azimuth (so a wrong u or rotation shows), a dark ground below the horizon, and a 3 x 3 texel
+    sun of the given radiance centred at sun_uv."""
+    u = (np.arange(width) + 0.5) / width
+    v = (np.arange(height) + 0.5) / height
+    uu, vv = np.meshgrid(u, v)
+    elevation = (vv - 0.5) * np.pi
+    px = np.zeros((height, width, 3), np.float32)
+    sky = elevation >= 0
+    horizon = np.exp(-3.0 * np.maximum(elevation, 0.0))
+    px[..., 0] = np.where(sky, 0.15 + 0.35 * horizon * (0.6 + 0.4 * np.cos(2 * np.pi * uu)), 0.08)
+    px[..., 1] = np.where(sky, 0.25 + 0.3 * horizon, 0.06)
+    px[..., 2] = np.where(sky, 0.6 + 0.2 * np.sin(2 * np.pi * uu), 0.04)
+    i, j = int(sun_uv[0] * width), int(sun_uv[1] * height)
+    px[j - 1:j + 2, i - 1:i + 2] = sun_radiance * np.array([1.0, 0.9, 0.75], np.float32)
+    return px
+
+
+def sphere_on_ground(width=48, height=48):
+    """A smooth diffuse sphere on a grey ground square; the camera also sees the sky above the ground."""
+    import bpy
+    scene = scenes.empty_scene(width, height)
+    v, f = scenes.quad(8.0)
+    scenes.mesh_object("Ground", v, f, scenes.material("Ground", (0.5, 0.5, 0.5)))
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=0.6, location=(0.0, 0.0, 0.6))
+    ball = bpy.context.object
+    ball.data.shade_smooth()
+    ball.data.materials.append(scenes.material("Ball", (0.8, 0.8, 0.8)))
+    scenes.add_camera((0.0, -4.0, 1.3), (0.0, 0.0, 0.7), lens=30.0)
+    return scene
+
+
+def render_clrt(bpy, scene, samples, seed, bounces):
+    """Combined of a CLRT render, from the exporter's arrays through the core with the engine's settings."""
+    from addon.core import RenderSettings, Renderer
+    from addon.export import export_scene
+
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    r = scene.render
+    settings = RenderSettings(width=r.resolution_x, height=r.resolution_y, samples=samples, seed=seed,
+                              max_bounces=bounces, filter_width=scene.clrt.filter_width)
+    return {"Combined": Renderer(arrays).render(settings).read_combined()}, stats
+
+
+def test_environment_export_reads_strength_and_mapping_rotation(fresh, bpy_clrt, tmp_path):
+    """Background <- Environment Texture x Strength exports as the texture (its pixels as Blender holds them),
+    colour = strength (the Background's own Color is not used), and the Mapping node's rotation as world_rotation,
+    checked against mathutils' Euler matrix."""
+    bpy = bpy_clrt
+    from mathutils import Euler
+
+    from addon.export import export_scene
+    scene = fresh
+    scenes.add_camera((0, -3, 1), (0, 0, 0))
+    pixels = sky_with_sun(32, 16)
+    image = scenes.environment_image(tmp_path / "sky.exr", pixels)
+    rotation = (0.2, -0.3, math.radians(30))
+    scenes.environment_world(scene, image, strength=2.5, rotation=rotation)
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert not stats.warnings
+    assert arrays.world_texture == 0
+    np.testing.assert_allclose(arrays.world_color, 2.5)
+    np.testing.assert_allclose(arrays.textures[0].pixels[..., :3], pixels, rtol=1e-6)
+    np.testing.assert_allclose(arrays.world_rotation, np.array(Euler(rotation, 'XYZ').to_matrix()), atol=1e-6)
+
+
+def test_unsupported_world_setups_warn_and_fall_back(fresh, bpy_clrt, tmp_path):
+    """Mirror Ball projection: a warning (read as equirectangular). A linked Strength: a warning, its unlinked value.
+    No image: a warning and the Background's own colour x strength."""
+    bpy = bpy_clrt
+    from addon.export import export_scene
+    scene = fresh
+    scenes.add_camera((0, -3, 1), (0, 0, 0))
+    image = scenes.environment_image(tmp_path / "sky.exr", sky_with_sun(16, 8))
+    tex = scenes.environment_world(scene, image, strength=1.5, projection='MIRROR_BALL')
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert arrays.world_texture == 0 and any("MIRROR_BALL" in w for w in stats.warnings)
+
+    tex.projection = 'EQUIRECTANGULAR'
+    tree = scene.world.node_tree
+    value = tree.nodes.new("ShaderNodeValue")
+    tree.links.new(value.outputs[0], tree.nodes["Background"].inputs["Strength"])
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert any("Strength is linked" in w for w in stats.warnings)
+    np.testing.assert_allclose(arrays.world_color, 1.5)
+
+    tex.image = None
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert arrays.world_texture == -1 and any("has no image" in w for w in stats.warnings)
+    np.testing.assert_allclose(arrays.world_color, [0.0, 1.5, 0.0])
+
+
+def test_hdr_sky_with_a_sun_matches_cycles(fresh, bpy_clrt, tmp_path):
+    """A diffuse sphere on a grey ground under an HDR sky whose 3 x 3 texel sun (radiance 400, about 85% of the
+    light on the ground) casts a sharp shadow, the map turned 30 degrees about Z by a Mapping node; the camera
+    sees sky too. CLRT against Cycles, 3 bounces, two seeds each: compare.py's bounds (mean within 3%, 8 x 8
+    blocks within 5 sigma of measured noise plus 3%).
+
+    Measured (PoCL, bpy 5.0.1, 256 samples): mean +0.19%, worst block 0.38 of its bound (1.6% apart), median
+    block noise 0.26%. The bounds catch a wrong map orientation: with the Mapping rotation transposed the mean
+    is 3.3% off and a block 9.8x its bound; with the rotation dropped a block is 7.5x its bound (128 samples)."""
+    bpy = bpy_clrt
+    scene = sphere_on_ground()
+    image = scenes.environment_image(tmp_path / "sky.exr", sky_with_sun())
+    scenes.environment_world(scene, image, strength=1.0, rotation=(0.0, 0.0, math.radians(30)))
+    samples, bounces = 256, 3
+    clrt = [render_clrt(bpy, scene, samples, seed, bounces)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", samples, seed, bounces=bounces) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, "HDR sky with a sun: sphere on ground")
