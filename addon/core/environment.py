@@ -3,8 +3,9 @@ importance-sampling table kernels/environment.cl draws world directions from.
 
 Mapping (Cycles' equirectangular projection, Blender's default Environment Texture): for a unit direction d in the
 environment's frame, u = 0.5 - atan2(d.y, d.x) / (2 pi), v = 0.5 + atan2(d.z, hypot(d.x, d.y)) / pi. So u = 0.5
-looks along +x, u = 0.25 along +y, u = 0 (= 1) along -x, v = 1 is the zenith (+z). The texture is looked up bilinearly (or Closest),
-repeating in u and clamped in v.
+looks along +x, u = 0.25 along +y, u = 0 (= 1) along -x, v = 1 is the zenith (+z). The texture is looked up
+bilinearly (or Closest), repeating in u and in v: Cycles repeats environment images in v too, so within half a texel
+of a pole the top and bottom rows blend (measured in bpy's Cycles: half the top row's value at the zenith).
 
 Importance table: the map is cut into a grid of cells (the texture's size, or a coarser grid for big maps). Each
 cell's weight is the mean over the cell of the interpolated luminance (integrated exactly, so every cell where the
@@ -44,35 +45,33 @@ def uv_to_direction(uv):
 
 
 def lookup(texture, uv):
-    """(..., 4) float64 texels at (..., 2) uv: bilinear (or Closest) with u repeating and v clamped."""
+    """(..., 4) float64 texels at (..., 2) uv: bilinear (or Closest), repeating in u and v."""
     px = np.asarray(texture.pixels, np.float64)
     h, w = px.shape[:2]
     uv = np.asarray(uv, np.float64)
     x, y = uv[..., 0] * w, uv[..., 1] * h
     if texture.interpolation == "Closest":
-        return px[np.clip(np.floor(y).astype(np.int64), 0, h - 1), np.mod(np.floor(x).astype(np.int64), w)]
+        return px[np.mod(np.floor(y).astype(np.int64), h), np.mod(np.floor(x).astype(np.int64), w)]
     x, y = x - 0.5, y - 0.5
     fx, fy = np.floor(x), np.floor(y)
     tx, ty = (x - fx)[..., None], (y - fy)[..., None]
     ix, iy = fx.astype(np.int64), fy.astype(np.int64)
     x0, x1 = np.mod(ix, w), np.mod(ix + 1, w)
-    y0, y1 = np.clip(iy, 0, h - 1), np.clip(iy + 1, 0, h - 1)
+    y0, y1 = np.mod(iy, h), np.mod(iy + 1, h)
     a = px[y0, x0] * (1 - tx) + px[y0, x1] * tx
     b = px[y1, x0] * (1 - tx) + px[y1, x1] * tx
     return a * (1 - ty) + b * ty
 
 
-def _axis_integrals(values, cells, periodic, linear):
+def _axis_integrals(values, cells, linear):
     """Integrals over `cells` equal cells of [0, N] (texel units) of the function interpolated from values (..., N)
-    along the last axis: piecewise linear between texel centres (linear) or constant per texel, repeating
-    (periodic) or clamped beyond the ends."""
+    along the last axis, repeating beyond the ends: piecewise linear between texel centres (linear) or constant
+    per texel."""
     n = values.shape[-1]
     bounds = np.linspace(0.0, n, cells + 1)
     if linear:
-        # Knots at texel centres -0.5, 0.5, ..., n + 0.5 (one extra each side from the extension).
-        left = values[..., -1:] if periodic else values[..., :1]
-        right = values[..., :1] if periodic else values[..., -1:]
-        knots = np.concatenate([left, values, right], axis=-1)
+        # Knots at texel centres -0.5, 0.5, ..., n + 0.5 (one extra each side from the repetition).
+        knots = np.concatenate([values[..., -1:], values, values[..., :1]], axis=-1)
         prefix = np.concatenate([np.zeros_like(knots[..., :1]),
                                  np.cumsum(0.5 * (knots[..., :-1] + knots[..., 1:]), axis=-1)], axis=-1)
         s = bounds + 0.5
@@ -103,8 +102,8 @@ def cell_weights(texture, multiplier=(1.0, 1.0, 1.0), size=None):
     weights = np.asarray(multiplier, np.float64).reshape(3) * LUMINANCE
     lum = np.maximum(px[..., :3] @ weights, 0.0)  # a negative texel would make a negative pdf: treat it as black
     linear = texture.interpolation != "Closest"
-    along_u = _axis_integrals(lum, width, periodic=True, linear=linear)  # (h, width)
-    cells = _axis_integrals(along_u.T, height, periodic=False, linear=linear).T  # (height, width)
+    along_u = _axis_integrals(lum, width, linear)  # (h, width)
+    cells = _axis_integrals(along_u.T, height, linear).T  # (height, width)
     mean = cells / ((w / width) * (h / height))  # mean luminance over each cell
     elevation = (np.arange(height + 1) / height - 0.5) * np.pi
     band = np.diff(np.sin(elevation))  # solid angle of a row band / (2 pi)
@@ -115,9 +114,9 @@ def mean_color(texture):
     """The map's solid-angle mean RGB (what a world of it sends, averaged over the sphere), float64."""
     px = np.asarray(texture.pixels, np.float64)[..., :3]
     h = px.shape[0]
-    # Around the horizon the interpolant repeats, so its mean along u is the mean of the texels, Linear or Closest.
+    # Along u the interpolant repeats, so its mean there is the mean of the texels, Linear or Closest.
     rows = px.mean(axis=1).T  # (3, h)
-    bands = _axis_integrals(rows, h, periodic=False, linear=texture.interpolation != "Closest")  # per texel row
+    bands = _axis_integrals(rows, h, texture.interpolation != "Closest")  # per texel row
     elevation = (np.arange(h + 1) / h - 0.5) * np.pi
     # Each row band's mean times its solid angle share; rows are thin enough that cos(elevation) is taken as
     # constant across one (the same approximation the table makes).

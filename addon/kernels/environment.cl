@@ -2,7 +2,8 @@
  *
  * Directions turn into the environment's frame with the rows params->world_x/y/z, then into Blender's
  * equirectangular coordinates u = 0.5 - atan2(y, x) / 2pi, v = 0.5 + atan2(z, hypot(x, y)) / pi (v = 1: zenith).
- * The texture is read bilinearly (or Closest, as its flags say), repeating in u and clamped in v.
+ * The texture is read bilinearly (or Closest, as its flags say), repeating in u and in v as Cycles does (so within
+ * half a texel of a pole the top and bottom rows blend: Cycles shows half the top row's value at the zenith).
  *
  * Light sampling: a constant world draws directions cosine-distributed about the shading normal. A textured world
  * draws them from the luminance table core/environment.py builds (world_cdf: the marginal CDF over the
@@ -32,11 +33,11 @@ inline float2 equirectangular_uv(float3 d)
 inline float3 environment_texel(__global const float4 *texels, int4 layout, int x, int y)
 {
     int xi = texture_wrap(x, layout.y, TEXTURE_REPEAT);
-    int yi = texture_wrap(y, layout.z, TEXTURE_EXTEND);
+    int yi = texture_wrap(y, layout.z, TEXTURE_REPEAT);
     return texels[layout.x + yi * layout.y + xi].xyz;
 }
 
-/* RGB of environment texture `index` at uv: repeating around the horizon, clamped at the poles. */
+/* RGB of environment texture `index` at uv, repeating both ways. */
 inline float3 environment_lookup(__global const TextureInfo *textures, __global const float4 *texels, int index,
                                  float2 uv)
 {

@@ -44,8 +44,9 @@ def sphere_on_ground(width=48, height=48):
     return scene
 
 
-def render_clrt(bpy, scene, samples, seed, bounces):
-    """Combined of a CLRT render, from the exporter's arrays through the core with the engine's settings."""
+def render_clrt(bpy, scene, samples, seed, bounces, table=True):
+    """Combined of a CLRT render, from the exporter's arrays through the core with the engine's settings; with
+    table=False the world is light-sampled cosine-weighted instead of from its luminance table."""
     from addon.core import RenderSettings, Renderer
     from addon.export import export_scene
 
@@ -53,7 +54,10 @@ def render_clrt(bpy, scene, samples, seed, bounces):
     r = scene.render
     settings = RenderSettings(width=r.resolution_x, height=r.resolution_y, samples=samples, seed=seed,
                               max_bounces=bounces, filter_width=scene.clrt.filter_width)
-    return {"Combined": Renderer(arrays).render(settings).read_combined()}, stats
+    renderer = Renderer(arrays)
+    if not table:
+        renderer.on_device.world_cdf_size = (0, 0)
+    return {"Combined": renderer.render(settings).read_combined()}, stats
 
 
 def test_environment_export_reads_strength_and_mapping_rotation(fresh, bpy_clrt, tmp_path):
@@ -104,15 +108,20 @@ def test_unsupported_world_setups_warn_and_fall_back(fresh, bpy_clrt, tmp_path):
     np.testing.assert_allclose(arrays.world_color, [0.0, 1.5, 0.0])
 
 
-def test_hdr_sky_with_a_sun_matches_cycles(fresh, bpy_clrt, tmp_path):
+def test_hdr_sky_with_a_sun_matches_cycles_and_importance_sampling_pays(fresh, bpy_clrt, tmp_path):
     """A diffuse sphere on a grey ground under an HDR sky whose 3 x 3 texel sun (radiance 400, about 85% of the
     light on the ground) casts a sharp shadow, the map turned 30 degrees about Z by a Mapping node; the camera
-    sees sky too. CLRT against Cycles, 3 bounces, two seeds each: compare.py's bounds (mean within 3%, 8 x 8
-    blocks within 5 sigma of measured noise plus 3%).
+    sees sky too. CLRT against Cycles, 3 bounces, 256 samples, two seeds each: compare.py's bounds (mean within
+    3%, 8 x 8 blocks within 5 sigma of measured noise plus 3%).
 
-    Measured (PoCL, bpy 5.0.1, 256 samples): mean +0.19%, worst block 0.38 of its bound (1.6% apart), median
-    block noise 0.26%. The bounds catch a wrong map orientation: with the Mapping rotation transposed the mean
-    is 3.3% off and a block 9.8x its bound; with the rotation dropped a block is 7.5x its bound (128 samples)."""
+    Measured (PoCL, bpy 5.0.1): mean +0.19%, worst block 0.38 of its bound (1.6% apart), median block noise
+    0.26%. The bounds catch a wrong map orientation: with the Mapping rotation transposed the mean is 3.3% off
+    and a block 9.8x its bound; with the rotation dropped a block is 7.5x its bound (128 samples).
+
+    Then CLRT at 16 samples with and without the luminance table (cosine-weighted world sampling), per-pixel
+    luminance RMSE against the mean of the Cycles renders (whose own noise and the engines' 0.2% difference only
+    add to both errors, so the ratio is if anything understated). Measured over seeds 3-6: table 0.098-0.101,
+    cosine 1.06-1.10, ratio 10.7-11.2; assert a ratio above 4."""
     bpy = bpy_clrt
     scene = sphere_on_ground()
     image = scenes.environment_image(tmp_path / "sky.exr", sky_with_sun())
@@ -121,3 +130,28 @@ def test_hdr_sky_with_a_sun_matches_cycles(fresh, bpy_clrt, tmp_path):
     clrt = [render_clrt(bpy, scene, samples, seed, bounces)[0] for seed in (1, 2)]
     cycles = [scenes.render(scene, "CYCLES", samples, seed, bounces=bounces) for seed in (1, 2)]
     compare.compare(*clrt, *cycles, "HDR sky with a sun: sphere on ground")
+
+    reference = 0.5 * (compare.luminance(cycles[0]["Combined"]) + compare.luminance(cycles[1]["Combined"]))
+    rmse = {}
+    for table in (True, False):
+        img = compare.luminance(render_clrt(bpy, scene, 16, 3, bounces, table=table)[0]["Combined"])
+        rmse[table] = float(np.sqrt(np.mean((img - reference) ** 2)))
+    print(f"16 samples, luminance RMSE against Cycles: table {rmse[True]:.4g}, cosine {rmse[False]:.4g}, "
+          f"ratio {rmse[False] / rmse[True]:.3g}")
+    assert rmse[False] > 4.0 * rmse[True]
+
+
+def test_zenith_blends_the_top_and_bottom_rows_as_cycles(fresh, bpy_clrt, tmp_path):
+    """Cycles repeats environment images in v as well, so straight up it shows half the top row and half the
+    bottom row. A 8 x 4 map, top row 1 and the rest 0, seen by a 2000 mm lens pointing at the zenith: CLRT's
+    image mean within 2% of Cycles' (measured: Cycles 0.509; clamping v instead would give 1.0)."""
+    bpy = bpy_clrt
+    scene = scenes.empty_scene(8, 8)
+    px = np.zeros((4, 8, 3), np.float32)
+    px[3] = 1.0
+    scenes.environment_world(scene, scenes.environment_image(tmp_path / "pole.exr", px))
+    scenes.add_camera((0, 0, 0), (0, 1e-4, 1), lens=2000.0)
+    cycles = float(scenes.render(scene, "CYCLES", 16, 0)["Combined"][..., :3].mean())
+    clrt = float(render_clrt(bpy, scene, 16, 0, 1)[0]["Combined"][..., :3].mean())
+    print(f"\nzenith: CLRT {clrt:.4f}, Cycles {cycles:.4f}")
+    assert abs(clrt - cycles) < 0.02 * cycles
