@@ -25,6 +25,7 @@ import numpy as np
 from .light_sampling import LUMINANCE
 
 MAX_TABLE_WIDTH = 2048  # cells across; a bigger map is integrated onto a coarser grid (height: width / 2 at most)
+ROWS_PER_CHUNK = 256  # texel rows integrated at a time when building the table
 
 
 def direction_to_uv(d):
@@ -97,12 +98,15 @@ def cell_weights(texture, multiplier=(1.0, 1.0, 1.0), size=None):
     """(height, width) float64: each cell's solid angle x the mean over the cell (in uv) of the interpolated
     luminance of multiplier x texture."""
     width, height = size if size is not None else table_size(texture)
-    px = np.asarray(texture.pixels, np.float64)
+    px = np.asarray(texture.pixels)
     h, w = px.shape[:2]
     weights = np.asarray(multiplier, np.float64).reshape(3) * LUMINANCE
-    lum = np.maximum(px[..., :3] @ weights, 0.0)  # a negative texel would make a negative pdf: treat it as black
     linear = texture.interpolation != "Closest"
-    along_u = _axis_integrals(lum, width, linear)  # (h, width)
+    along_u = np.empty((h, width))
+    for r in range(0, h, ROWS_PER_CHUNK):  # float64 work arrays for a few hundred rows at a time, not a whole 8k map
+        rows = px[r:r + ROWS_PER_CHUNK, :, :3].astype(np.float64)
+        lum = np.maximum(rows @ weights, 0.0)  # a negative texel would make a negative pdf: treat it as black
+        along_u[r:r + ROWS_PER_CHUNK] = _axis_integrals(lum, width, linear)
     cells = _axis_integrals(along_u.T, height, linear).T  # (height, width)
     mean = cells / ((w / width) * (h / height))  # mean luminance over each cell
     elevation = (np.arange(height + 1) / height - 0.5) * np.pi
@@ -112,10 +116,11 @@ def cell_weights(texture, multiplier=(1.0, 1.0, 1.0), size=None):
 
 def mean_color(texture):
     """The map's solid-angle mean RGB (what a world of it sends, averaged over the sphere), float64."""
-    px = np.asarray(texture.pixels, np.float64)[..., :3]
+    px = np.asarray(texture.pixels)
     h = px.shape[0]
     # Along u the interpolant repeats, so its mean there is the mean of the texels, Linear or Closest.
-    rows = px.mean(axis=1).T  # (3, h)
+    rows = np.concatenate([px[r:r + ROWS_PER_CHUNK, :, :3].astype(np.float64).mean(axis=1)
+                           for r in range(0, h, ROWS_PER_CHUNK)]).T  # (3, h)
     bands = _axis_integrals(rows, h, texture.interpolation != "Closest")  # per texel row
     elevation = (np.arange(h + 1) / h - 0.5) * np.pi
     # Each row band's mean times its solid angle share; rows are thin enough that cos(elevation) is taken as
