@@ -155,3 +155,24 @@ def test_zenith_blends_the_top_and_bottom_rows_as_cycles(fresh, bpy_clrt, tmp_pa
     clrt = float(render_clrt(bpy, scene, 16, 0, 1)[0]["Combined"][..., :3].mean())
     print(f"\nzenith: CLRT {clrt:.4f}, Cycles {cycles:.4f}")
     assert abs(clrt - cycles) < 0.02 * cycles
+
+
+@pytest.mark.parametrize("vector_type", ["POINT", "VECTOR", "TEXTURE"])
+def test_sky_seen_through_a_rotated_mapping_matches_cycles(fresh, bpy_clrt, tmp_path, vector_type):
+    """No geometry: a 14 mm camera looking sideways and up at a sky whose colour changes with azimuth and
+    elevation (a dim 3 x 3 texel patch as a landmark), through a Mapping node of each vector type with a rotation
+    about all three axes. Camera rays only, so this checks the direction -> uv mapping and the rotation
+    convention (Texture type: the inverse rotation) pixel block by pixel block, with compare.py's bounds.
+
+    Measured (bpy 5.0.1, 16 samples): Point and Vector mean +0.09%, worst block 0.21 of its bound; Texture +0.01%,
+    0.13. The Texture view's mean (0.301) is 21% below the Point view's (0.381), so reading a Texture mapping's
+    rotation the Point way would fail the mean by far."""
+    bpy = bpy_clrt
+    scene = scenes.empty_scene(32, 32)
+    image = scenes.environment_image(tmp_path / "sky.exr", sky_with_sun(64, 32, sun_uv=(0.4, 0.6), sun_radiance=3.0))
+    tex = scenes.environment_world(scene, image, rotation=(0.3, -0.4, 1.0))
+    tex.inputs["Vector"].links[0].from_node.vector_type = vector_type
+    scenes.add_camera((0, 0, 0), (1.0, 0.6, 0.5), lens=14.0)
+    clrt = [render_clrt(bpy, scene, 16, seed, 1)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=1) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, f"sky through a {vector_type} mapping")
