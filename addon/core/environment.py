@@ -9,8 +9,8 @@ of a pole the top and bottom rows blend (measured in bpy's Cycles: half the top 
 
 Importance table: the map is cut into a grid of cells (the texture's size, or a coarser grid for big maps). Each
 cell's weight is the mean over the cell of the interpolated luminance (integrated exactly, so every cell where the
-looked-up radiance is not zero has a weight above zero, and MIS never meets a direction it cannot sample) times the
-cell's solid angle. Sampling picks a row from the marginal CDF, a cell in it from that row's conditional
+looked-up radiance is not zero has a weight above zero, and MIS never meets a direction it cannot sample, short of
+float32 rounding a cell's probability to zero) times the cell's solid angle. Sampling picks a row from the marginal CDF, a cell in it from that row's conditional
 CDF, and a uniform point in the cell; the solid-angle pdf of a direction is pdf_uv / (2 pi^2 cos(elevation)).
 
 Buffer layout (float32): the marginal CDF over rows (height + 1 values, 0 ... 1), then one conditional CDF per row
