@@ -176,3 +176,32 @@ def test_sky_seen_through_a_rotated_mapping_matches_cycles(fresh, bpy_clrt, tmp_
     clrt = [render_clrt(bpy, scene, 16, seed, 1)[0] for seed in (1, 2)]
     cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=1) for seed in (1, 2)]
     compare.compare(*clrt, *cycles, f"sky through a {vector_type} mapping")
+
+
+def test_glossy_spheres_under_the_hdr_sky_match_cycles(fresh, bpy_clrt, tmp_path):
+    """Where the BSDF is sharp, BSDF sampling finds the sun as often as the table does, so the MIS weights of both
+    (world_direction_pdf against sample_world) carry the sun's reflection: a rough metal (GGX, roughness 0.3) and a
+    glossy dielectric (roughness 0.2) sphere under the same sky, CLRT against Cycles (GGX, Filter Glossy 0, as in
+    test_principled), 256 samples, two seeds each, compare.py's bounds.
+
+    Measured (PoCL, bpy 5.0.1): mean -0.10%, worst block 0.51 of its bound (7.3% apart in a block whose measured
+    noise is high: the sun's fireflies via the metal on the ground), median block noise 1.3%."""
+    bpy = bpy_clrt
+    from .test_principled import principled
+    scene = scenes.empty_scene(64, 32)
+    scene.cycles.blur_glossy = 0.0
+    v, f = scenes.quad(8.0)
+    scenes.mesh_object("Ground", v, f, scenes.material("Ground", (0.5, 0.5, 0.5)))
+    for x, mat in ((-0.7, principled("Metal", (0.9, 0.75, 0.55), 1.0, 0.3)),
+                   (0.7, principled("Plastic", (0.1, 0.3, 0.7), 0.0, 0.2))):
+        bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=0.6, location=(x, 0.0, 0.6))
+        ball = bpy.context.object
+        ball.data.shade_smooth()
+        ball.data.materials.append(mat)
+    scenes.add_camera((0.0, -4.0, 1.3), (0.0, 0.0, 0.6), lens=40.0)
+    image = scenes.environment_image(tmp_path / "sky.exr", sky_with_sun())
+    scenes.environment_world(scene, image, strength=1.0, rotation=(0.0, 0.0, math.radians(200)))
+    samples, bounces = 256, 3
+    clrt = [render_clrt(bpy, scene, samples, seed, bounces)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", samples, seed, bounces=bounces) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, "glossy spheres under the HDR sky")
