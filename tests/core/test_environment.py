@@ -75,16 +75,18 @@ def test_equirectangular_mapping_round_trips_and_follows_blenders_axes():
 
 @pytest.mark.parametrize("interpolation", ["Linear", "Closest"])
 def test_kernel_lookup_matches_float64_reference(device, interpolation):
-    """Random directions (Fibonacci sphere plus the poles' neighbourhoods) through a rotation into a random 24 x 12
-    map: the kernel's radiance equals strength x the float64 bilinear / closest lookup at the mapped uv. Float32
-    atan2 and texel weights: 1e-4 relative; directions whose uv lands within 1e-4 texel of a Closest texel edge
+    """Directions (Fibonacci sphere plus the neighbourhoods of the map's poles, where rows wrap) through a rotation
+    into a random 24 x 12 map: the kernel's radiance equals strength x the float64 bilinear / closest lookup at
+    the mapped uv. Float32
+    rotation, atan2 and texel weights: 3e-4 relative (measured worst 1.2e-4, next to a pole, where rounding the
+    direction moves u by ~eps / cos(elevation)); directions whose uv lands within 1e-4 texel of a Closest texel edge
     may pick the neighbour, so those are left out."""
     rng = np.random.default_rng(2)
     px = np.concatenate([rng.uniform(0, 4, (12, 24, 3)), np.ones((12, 24, 1))], axis=2).astype(np.float32)
     tex = Texture(px, interpolation, "REPEAT")
     rotation = rotation_about((0.3, -0.5, 0.8), 1.1)
-    dirs = np.concatenate([fibonacci_sphere(4000), rng.normal(0, 0.02, (50, 3)) + [0, 0, 1],
-                           rng.normal(0, 0.02, (50, 3)) - [0, 0, 1]])
+    poles = np.concatenate([rng.normal(0, 0.02, (50, 3)) + [0, 0, 1], rng.normal(0, 0.02, (50, 3)) - [0, 0, 1]])
+    dirs = np.concatenate([fibonacci_sphere(4000), poles @ rotation])  # world directions near the map's poles
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     color = (2.0, 1.5, 0.5)
     radiance, _, _, _ = probe_world(device, tex, color, rotation, dirs=dirs)
@@ -94,7 +96,7 @@ def test_kernel_lookup_matches_float64_reference(device, interpolation):
     if interpolation == "Closest":
         frac = np.stack([uv[:, 0] * 24, uv[:, 1] * 12], axis=1) % 1.0
         keep = ((frac > 1e-4) & (frac < 1 - 1e-4)).all(axis=1)
-    np.testing.assert_allclose(radiance[keep], expect[keep], rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(radiance[keep], expect[keep], rtol=3e-4, atol=1e-5)
 
 
 # --- the importance table ------------------------------------------------------------------------------------------
