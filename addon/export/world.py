@@ -67,7 +67,8 @@ def environment_background(world, node, strength, texture_table, warn):
     if node.interpolation == "Cubic":
         warn(f"World {world.name!r}: {node.name}'s Cubic interpolation is not supported (Linear instead)")
     interpolation = "Closest" if node.interpolation == "Closest" else "Linear"
-    index = texture_table.add(node.image, interpolation, "REPEAT")
+    # Linear rgb even for an 8-bit sRGB image: environment.cl and the importance table read texels directly.
+    index = texture_table.add(node.image, interpolation, "REPEAT", linear=True)
     if index is None:
         return None
     rotation = vector_rotation(world, node, warn)
