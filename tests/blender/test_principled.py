@@ -143,6 +143,8 @@ def sphere_masks(bpy, scene):
 
 
 def test_principled_and_glossy_inputs_are_exported(fresh, bpy_clrt):
+    """The exported closures carry the values set on the nodes; Multiscatter GGX warns where there is a specular
+    lobe, and a Principled BSDF without one needs no warning."""
     bpy = bpy_clrt
     from addon.export import materials
     warnings = []
@@ -154,21 +156,23 @@ def test_principled_and_glossy_inputs_are_exported(fresh, bpy_clrt):
     glass.node_tree.nodes["Principled BSDF"].inputs["Transmission Weight"].default_value = 1.0
     ids = [table.index(m) for m in (metal, diffuse, gloss, glass)]
     albedo, _ = table.arrays()
-    p = table.principled_arrays()
+    closures = table.closures()
+    (m,), (d,), (g,), (t,) = (closures[i] for i in ids)
     np.testing.assert_allclose(albedo[ids[0]], [0.9, 0.7, 0.5], rtol=1e-6)
-    assert p["material_metallic"][ids[0]] == 1.0
-    assert p["material_roughness"][ids[0]] == pytest.approx(0.25)
-    assert p["material_ior"][ids[0]] == pytest.approx(1.45)
-    assert p["material_specular_ior_level"][ids[0]] == pytest.approx(0.7)
+    np.testing.assert_allclose(m.base_color, [0.9, 0.7, 0.5], rtol=1e-6)
+    assert m.metallic == 1.0 and m.roughness == pytest.approx(0.25)
+    assert m.ior == pytest.approx(1.45) and m.specular_ior_level == pytest.approx(0.7)
     # Diffuse BSDF: Lambertian, no specular layer.
-    assert p["material_metallic"][ids[1]] == 0.0 and p["material_specular_ior_level"][ids[1]] == 0.0
+    assert d.metallic == 0.0 and d.specular_ior_level == 0.0
     # Glossy BSDF: a conductor with F0 = its colour.
-    np.testing.assert_allclose(albedo[ids[2]], [0.2, 0.4, 0.6], rtol=1e-6)
-    assert p["material_metallic"][ids[2]] == 1.0 and p["material_roughness"][ids[2]] == pytest.approx(0.35)
+    np.testing.assert_allclose(g.base_color, [0.2, 0.4, 0.6], rtol=1e-6)
+    assert g.metallic == 1.0 and g.roughness == pytest.approx(0.35)
+    # Transmission Weight is a closure input now (rendered by the BSDF).
+    assert t.transmission == 1.0 and t.roughness == pytest.approx(0.1)
     # The default material (index 0) is Lambertian too.
-    assert p["material_specular_ior_level"][0] == 0.0
-    assert any("'T'" in w and "Transmission Weight is not supported" in w for w in warnings), warnings
-    assert not any("'M'" in w or "'G'" in w for w in warnings), warnings
+    (default_closure,) = closures[0]
+    assert default_closure.specular_ior_level == 0.0 and default_closure.metallic == 0.0
+    assert not any("'M'" in w or "'G'" in w or "'T'" in w for w in warnings), warnings
     # Blender's default distribution, Multiscatter GGX, is rendered as single-scattering GGX, and says so; a
     # Principled BSDF without a specular part needs no such warning.
     default = principled("Default", (0.5, 0.5, 0.5), 1.0, 0.5, distribution="MULTI_GGX")

@@ -1,0 +1,360 @@
+"""Material node trees -> closures: the export against the node values each test sets, and CLRT against Cycles
+for the shader setups (Mix, Add, Principled Alpha, glass, coat).
+
+The Cycles side uses the GGX distribution wherever a node has one (CLRT renders single-scattering GGX; Cycles'
+default Multiscatter GGX keeps energy that single scattering loses), Filter Glossy 0 (Cycles' default 1 blurs
+glossy paths after a diffuse bounce) and the same bounce limits.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from . import compare, scenes
+from .test_principled import render_clrt
+
+pytestmark = pytest.mark.blender
+
+
+# --- building node trees -----------------------------------------------------------------------------------------
+def empty_material(name):
+    """A material whose tree holds only its Material Output; returns (material, nodes, links, output)."""
+    import bpy
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    for n in list(nodes):
+        if n.bl_idname != "ShaderNodeOutputMaterial":
+            nodes.remove(n)
+    return mat, nodes, links, nodes["Material Output"]
+
+
+def shader_node(nodes, kind, distribution="GGX", **inputs):
+    node = nodes.new(kind)
+    if hasattr(node, "distribution"):
+        node.distribution = distribution
+    for name, value in inputs.items():
+        name = name.replace("_", " ")
+        socket = node.inputs[name]
+        socket.default_value = (*value, 1.0) if socket.type == "RGBA" else value
+    return node
+
+
+def mix(nodes, links, fac, first, second):
+    node = nodes.new("ShaderNodeMixShader")
+    node.inputs[0].default_value = fac
+    links.new(first.outputs[0], node.inputs[1])
+    links.new(second.outputs[0], node.inputs[2])
+    return node
+
+
+def image(name, values):
+    """A tiny float image (no colour management), so TextureTable reads back exactly these RGBA values."""
+    import bpy
+    img = bpy.data.images.new(name, 2, 2, alpha=True, float_buffer=True)
+    img.pixels.foreach_set(np.tile(np.asarray(values, np.float32), 4))
+    return img
+
+
+def image_node(nodes, img):
+    node = nodes.new("ShaderNodeTexImage")
+    node.image = img
+    return node
+
+
+def convert(mat):
+    """(MaterialSurface, warnings) of one material through a MaterialTable with a texture table."""
+    from addon.export import materials, textures
+    warnings = []
+    texture_table = textures.TextureTable(warnings.append)
+    table = materials.MaterialTable(warnings.append, texture_table)
+    index = table.index(mat)
+    return table.surfaces[index], warnings, texture_table
+
+
+def bsdfs(surface):
+    return [c for c in surface.closures if c.kind != "transparent"]
+
+
+# --- export ------------------------------------------------------------------------------------------------------
+def test_mix_shader_weights_follow_the_factor(fresh, bpy_clrt):
+    """Mix Fac 0.3 of Diffuse and Glossy -> weights 0.7 and 0.3 with each node's own colour and roughness; a Mix
+    nested inside another multiplies the factors down the tree."""
+    mat, nodes, links, out = empty_material("Mix")
+    diffuse = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.2, 0.4, 0.6))
+    glossy = shader_node(nodes, "ShaderNodeBsdfGlossy", Color=(0.9, 0.8, 0.7), Roughness=0.35)
+    links.new(mix(nodes, links, 0.3, diffuse, glossy).outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == []
+    d, g = surface.closures
+    assert d.weight == pytest.approx(0.7) and g.weight == pytest.approx(0.3)
+    np.testing.assert_allclose(d.base_color, [0.2, 0.4, 0.6], rtol=1e-6)
+    assert d.metallic == 0.0 and d.specular_ior_level == 0.0  # Lambertian: no specular layer
+    np.testing.assert_allclose(g.base_color, [0.9, 0.8, 0.7], rtol=1e-6)
+    assert g.metallic == 1.0 and g.roughness == pytest.approx(0.35)
+    # The Denoising Albedo colour is the weight-averaged base colour.
+    np.testing.assert_allclose(surface.albedo, 0.7 * np.array([0.2, 0.4, 0.6]) + 0.3 * np.array([0.9, 0.8, 0.7]),
+                               rtol=1e-6)
+
+    nested, nodes, links, out = empty_material("Nested")
+    a = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(1, 0, 0))
+    b = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0, 1, 0))
+    c = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0, 0, 1))
+    inner = mix(nodes, links, 0.6, a, b)
+    links.new(mix(nodes, links, 0.25, inner, c).outputs[0], out.inputs["Surface"])
+    surface, _, _ = convert(nested)
+    weights = {tuple(np.round(cl.base_color, 3)): cl.weight for cl in surface.closures}
+    assert weights[(1, 0, 0)] == pytest.approx(0.75 * 0.4)
+    assert weights[(0, 1, 0)] == pytest.approx(0.75 * 0.6)
+    assert weights[(0, 0, 1)] == pytest.approx(0.25)
+
+
+def test_add_shader_keeps_both_weights_and_emission_is_summed(fresh, bpy_clrt):
+    """Add(Diffuse, Emission) -> one closure of weight 1 and the emission Color x Strength; under a Mix of
+    factor 0.4 both are scaled by 0.4; a Reroute between nodes changes nothing."""
+    mat, nodes, links, out = empty_material("Add")
+    diffuse = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.5, 0.5, 0.5))
+    emission = shader_node(nodes, "ShaderNodeEmission", Color=(1.0, 0.5, 0.25), Strength=3.0)
+    add = nodes.new("ShaderNodeAddShader")
+    links.new(diffuse.outputs[0], add.inputs[0])
+    reroute = nodes.new("NodeReroute")
+    links.new(emission.outputs[0], reroute.inputs[0])
+    links.new(reroute.outputs[0], add.inputs[1])
+    transparent = shader_node(nodes, "ShaderNodeBsdfTransparent")
+    top = nodes.new("ShaderNodeMixShader")
+    top.inputs[0].default_value = 0.4
+    links.new(transparent.outputs[0], top.inputs[1])
+    links.new(add.outputs[0], top.inputs[2])
+    links.new(top.outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == []
+    kinds = {c.kind: c.weight for c in surface.closures}
+    assert kinds == {"transparent": pytest.approx(0.6), "bsdf": pytest.approx(0.4)}
+    np.testing.assert_allclose(surface.emission, 0.4 * 3.0 * np.array([1.0, 0.5, 0.25]), rtol=1e-6)
+
+
+def test_principled_inputs_become_one_closure(fresh, bpy_clrt):
+    """Every Principled input CLRT renders lands in the closure with the value set on the node."""
+    mat, nodes, links, out = empty_material("Principled")
+    node = shader_node(nodes, "ShaderNodeBsdfPrincipled", Base_Color=(0.9, 0.7, 0.5), Metallic=0.25,
+                       Roughness=0.4, IOR=1.33, Specular_IOR_Level=0.7, Specular_Tint=(0.9, 1.0, 0.8),
+                       Transmission_Weight=0.6, Coat_Weight=0.8, Coat_Roughness=0.15, Coat_IOR=1.6,
+                       Emission_Color=(1.0, 0.9, 0.8), Emission_Strength=2.5)
+    links.new(node.outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == []
+    (c,) = surface.closures
+    np.testing.assert_allclose(c.base_color, [0.9, 0.7, 0.5], rtol=1e-6)
+    np.testing.assert_allclose(c.specular_tint, [0.9, 1.0, 0.8], rtol=1e-6)
+    for name, expected in (("metallic", 0.25), ("roughness", 0.4), ("ior", 1.33), ("specular_ior_level", 0.7),
+                           ("transmission", 0.6), ("coat_weight", 0.8), ("coat_roughness", 0.15),
+                           ("coat_ior", 1.6), ("weight", 1.0)):
+        assert getattr(c, name) == pytest.approx(expected), name
+    np.testing.assert_allclose(surface.emission, 2.5 * np.array([1.0, 0.9, 0.8]), rtol=1e-6)
+
+
+def test_principled_alpha_splits_into_surface_and_transparent(fresh, bpy_clrt):
+    """Alpha 0.35 -> the BSDF at weight 0.35 and a transparent closure at 0.65; the emission is scaled by alpha
+    as Cycles does. A textured Alpha gives both closures the same texture, the transparent one inverted."""
+    mat, nodes, links, out = empty_material("Alpha")
+    node = shader_node(nodes, "ShaderNodeBsdfPrincipled", Alpha=0.35, Emission_Color=(1, 1, 1),
+                       Emission_Strength=2.0)
+    links.new(node.outputs[0], out.inputs["Surface"])
+    surface, _, _ = convert(mat)
+    kinds = {c.kind: c for c in surface.closures}
+    assert kinds["bsdf"].weight == pytest.approx(0.35) and kinds["transparent"].weight == pytest.approx(0.65)
+    np.testing.assert_allclose(surface.emission, [0.7, 0.7, 0.7], rtol=1e-6)
+
+    textured, nodes, links, out = empty_material("Alpha texture")
+    node = shader_node(nodes, "ShaderNodeBsdfPrincipled")
+    tex = image_node(nodes, image("Mask", (0.1, 0.2, 0.3, 0.5)))
+    links.new(tex.outputs["Alpha"], node.inputs["Alpha"])
+    links.new(node.outputs[0], out.inputs["Surface"])
+    surface, warnings, table = convert(textured)
+    assert warnings == [] or all("Multiscatter" in w for w in warnings), warnings
+    kinds = {c.kind: c for c in surface.closures}
+    assert kinds["bsdf"].weight_texture == kinds["transparent"].weight_texture
+    ref = kinds["bsdf"].weight_texture
+    assert ref.alpha and table.textures[ref.index].name == "Mask"
+    assert not kinds["bsdf"].weight_invert and kinds["transparent"].weight_invert
+    assert kinds["bsdf"].weight == 1.0 and kinds["transparent"].weight == 1.0
+
+
+def test_textured_mix_factor_and_textured_inputs(fresh, bpy_clrt):
+    """A Mix Fac from an Image Texture's Color -> the texture on both sides' weights, inverted for the first;
+    Base Color / Roughness / Metallic from textures and a tangent-space Normal Map land in their closure slots.
+    A second textured factor below the first is not representable: it warns and uses its own value."""
+    mat, nodes, links, out = empty_material("Textured")
+    mask = image_node(nodes, image("Mask", (0.3, 0.3, 0.3, 1.0)))
+    colour = image_node(nodes, image("Colour", (0.2, 0.5, 0.1, 1.0)))
+    normal = image_node(nodes, image("Normal", (0.5, 0.5, 1.0, 1.0)))
+    principled = shader_node(nodes, "ShaderNodeBsdfPrincipled", Metallic=1.0)
+    links.new(colour.outputs["Color"], principled.inputs["Base Color"])
+    links.new(mask.outputs["Color"], principled.inputs["Roughness"])
+    links.new(mask.outputs["Alpha"], principled.inputs["Metallic"])
+    normal_map = nodes.new("ShaderNodeNormalMap")
+    normal_map.inputs["Strength"].default_value = 0.7
+    links.new(normal.outputs["Color"], normal_map.inputs["Color"])
+    links.new(normal_map.outputs[0], principled.inputs["Normal"])
+    diffuse = shader_node(nodes, "ShaderNodeBsdfDiffuse")
+    top = mix(nodes, links, 0.5, diffuse, principled)
+    links.new(mask.outputs["Color"], top.inputs[0])
+    links.new(top.outputs[0], out.inputs["Surface"])
+    surface, warnings, table = convert(mat)
+    assert all("Multiscatter" in w for w in warnings), warnings
+    d, p = surface.closures
+    names = [t.name for t in table.textures]
+    assert names[d.weight_texture.index] == "Mask" and d.weight_invert and not d.weight_texture.alpha
+    assert p.weight_texture == d.weight_texture and not p.weight_invert
+    assert d.weight == 1.0 and p.weight == 1.0
+    assert names[p.base_color_texture.index] == "Colour"
+    assert names[p.roughness_texture.index] == "Mask" and not p.roughness_texture.alpha
+    assert names[p.metallic_texture.index] == "Mask" and p.metallic_texture.alpha
+    assert names[p.normal_texture.index] == "Normal" and p.normal_strength == pytest.approx(0.7)
+
+    nested, nodes, links, out = empty_material("Nested textures")
+    mask = image_node(nodes, image("Mask2", (0.3, 0.3, 0.3, 1.0)))
+    a, b, c = (shader_node(nodes, "ShaderNodeBsdfDiffuse") for _ in range(3))
+    inner = mix(nodes, links, 0.2, a, b)
+    links.new(mask.outputs["Color"], inner.inputs[0])
+    outer = mix(nodes, links, 0.5, inner, c)
+    links.new(mask.outputs["Color"], outer.inputs[0])
+    links.new(outer.outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(nested)
+    assert len(warnings) == 1 and "textured factor" in warnings[0] and inner.name in warnings[0], warnings
+    first, second, third = surface.closures
+    # The inner Mix keeps its own factor 0.2 under the outer texture's inverted weight.
+    assert first.weight == pytest.approx(0.8) and second.weight == pytest.approx(0.2)
+    assert first.weight_invert and second.weight_invert and not third.weight_invert
+
+
+def test_glass_refraction_transparent_and_diffuse_nodes(fresh, bpy_clrt):
+    """Glass -> transmission 1, its Color as base and specular tint, Specular IOR Level 0.5, its IOR and
+    roughness; Refraction -> a "refraction" closure; a tinted Transparent warns and is white."""
+    mat, nodes, links, out = empty_material("Glass")
+    glass = shader_node(nodes, "ShaderNodeBsdfGlass", Color=(0.9, 0.95, 1.0), Roughness=0.2, IOR=1.45)
+    links.new(glass.outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == []
+    (c,) = surface.closures
+    assert (c.kind, c.transmission, c.metallic, c.specular_ior_level) == ("bsdf", 1.0, 0.0, 0.5)
+    assert c.ior == pytest.approx(1.45) and c.roughness == pytest.approx(0.2)
+    np.testing.assert_allclose(c.base_color, [0.9, 0.95, 1.0], rtol=1e-6)
+    np.testing.assert_allclose(c.specular_tint, [0.9, 0.95, 1.0], rtol=1e-6)
+
+    mat, nodes, links, out = empty_material("Refraction")
+    refraction = shader_node(nodes, "ShaderNodeBsdfRefraction", Color=(0.8, 0.9, 1.0), IOR=1.33)
+    transparent = shader_node(nodes, "ShaderNodeBsdfTransparent", Color=(1.0, 0.5, 0.5))
+    links.new(mix(nodes, links, 0.25, refraction, transparent).outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(mat)
+    r, t = surface.closures
+    assert r.kind == "refraction" and r.transmission == 1.0 and r.ior == pytest.approx(1.33)
+    assert t.kind == "transparent" and t.weight == pytest.approx(0.25)
+    assert len(warnings) == 1 and "tinted Transparent" in warnings[0], warnings
+
+
+def test_unsupported_nodes_warn_once_and_use_the_socket_value(fresh, bpy_clrt):
+    """A Math node feeding two inputs and a Color Ramp feeding Base Color: each named once in the material's
+    one warning, the inputs keep their own values. An unsupported shader node renders as a Lambertian surface
+    of its Color, and says so. A material used by two objects warns once in the whole export."""
+    import bpy
+    from addon.export import export_scene
+
+    mat, nodes, links, out = empty_material("Odd")
+    node = shader_node(nodes, "ShaderNodeBsdfPrincipled", Base_Color=(0.3, 0.6, 0.9), Roughness=0.45,
+                       Metallic=0.15, distribution="MULTI_GGX")
+    math_node = nodes.new("ShaderNodeMath")
+    links.new(math_node.outputs[0], node.inputs["Roughness"])
+    links.new(math_node.outputs[0], node.inputs["IOR"])
+    ramp = nodes.new("ShaderNodeValToRGB")
+    links.new(ramp.outputs[0], node.inputs["Base Color"])
+    links.new(node.outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(mat)
+    assert len(warnings) == 1, warnings
+    message = warnings[0]
+    assert message.startswith("Material 'Odd'")
+    assert message.count(repr(math_node.name)) == 1 and message.count(repr(ramp.name)) == 1, message
+    assert "Multiscatter GGX" in message
+    (c,) = surface.closures
+    assert c.roughness == pytest.approx(0.45) and c.ior == pytest.approx(1.5) and c.metallic == pytest.approx(0.15)
+    np.testing.assert_allclose(c.base_color, [0.3, 0.6, 0.9], rtol=1e-6)
+    assert c.base_color_texture is None and c.roughness_texture is None
+
+    toon, nodes, links, out = empty_material("Toon")
+    toon_node = nodes.new("ShaderNodeBsdfToon")
+    toon_node.inputs["Color"].default_value = (0.1, 0.7, 0.2, 1)
+    links.new(toon_node.outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(toon)
+    assert len(warnings) == 1 and repr(toon_node.name) in warnings[0], warnings
+    (c,) = surface.closures
+    np.testing.assert_allclose(c.base_color, [0.1, 0.7, 0.2], rtol=1e-6)
+    assert c.metallic == 0.0 and c.specular_ior_level == 0.0
+
+    for x in (-1.0, 1.0):
+        v, f = scenes.quad(1.0)
+        scenes.mesh_object(f"Quad {x}", [(a + x, b, z) for a, b, z in v], f, mat)
+    scenes.add_camera((0, -4, 2), (0, 0, 0))
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert sum("'Odd'" in w for w in stats.warnings) == 1, stats.warnings
+    normalized = arrays.normalized()  # the exported closures pass the core's validation
+    assert len(normalized.closures) == normalized.material_count == 2
+
+
+def test_emission_only_and_unconnected_materials(fresh, bpy_clrt):
+    """An Emission-only material scatters nothing (one zero-weight closure) and emits Color x Strength; an
+    unconnected Material Output is black, as in Cycles, and says so."""
+    mat, nodes, links, out = empty_material("Lamp")
+    emission = shader_node(nodes, "ShaderNodeEmission", Color=(1.0, 0.8, 0.6), Strength=4.0)
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == []
+    assert [c.weight for c in surface.closures] == [0.0]
+    np.testing.assert_allclose(surface.emission, [4.0, 3.2, 2.4], rtol=1e-6)
+    black, _, _, _ = empty_material("Nothing")
+    surface, warnings, _ = convert(black)
+    assert "no shader is connected" in warnings[0]
+    assert [c.weight for c in surface.closures] == [0.0] and not surface.emission.any()
+
+
+# --- CLRT against Cycles -----------------------------------------------------------------------------------------
+def sphere_on_floor(mat, width=64, height=48, world=0.5, light=True):
+    """One smooth sphere (radius 0.6) with `mat` on a grey diffuse floor under a grey world and, with `light`,
+    a large soft area light, seen from the front and slightly above."""
+    import bpy
+    scene = scenes.empty_scene(width, height)
+    background = scene.world.node_tree.nodes["Background"]
+    background.inputs["Strength"].default_value = 1.0
+    background.inputs["Color"].default_value = (world, world, world, 1)
+    scene.cycles.blur_glossy = 0.0
+    scene.cycles.caustics_reflective = scene.cycles.caustics_refractive = True
+    v, f = scenes.quad(12.0)
+    scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.5, 0.5, 0.5)))
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.6, location=(0, 0, 0.6))
+    sphere = bpy.context.object
+    sphere.data.shade_smooth()
+    sphere.data.materials.append(mat)
+    if light:
+        scenes.add_light('AREA', (1.0, -1.5, 3.0), rotation=(math.radians(25), math.radians(15), 0),
+                         energy=120.0, size=2.5)
+    scenes.add_camera((0, -3.2, 1.3), (0, 0, 0.55), lens=40.0)
+    return scene
+
+
+def render_both(bpy, scene, samples, bounces=6, cycles_samples=None):
+    clrt = [render_clrt(bpy, scene, samples, seed, bounces)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", cycles_samples or samples, seed, bounces=bounces) for seed in (1, 2)]
+    return clrt, cycles
+
+
+def test_mix_of_diffuse_and_glossy_matches_cycles(fresh, bpy_clrt):
+    """Mix Shader (Fac 0.4) of an orange Diffuse and a Glossy (GGX, roughness 0.3) sphere against Cycles, two
+    seeds each, compare.py's bounds (mean within 3%, 8x8 blocks within 5 sigma of measured noise plus 3%)."""
+    bpy = bpy_clrt
+    mat, nodes, links, out = empty_material("Mix")
+    diffuse = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.8, 0.35, 0.1))
+    glossy = shader_node(nodes, "ShaderNodeBsdfGlossy", Color=(0.9, 0.9, 0.9), Roughness=0.3)
+    links.new(mix(nodes, links, 0.4, diffuse, glossy).outputs[0], out.inputs["Surface"])
+    scene = sphere_on_floor(mat)
+    clrt, cycles = render_both(bpy, scene, 256)
+    compare.compare(*clrt, *cycles, "Mix(Diffuse, Glossy)")
