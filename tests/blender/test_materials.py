@@ -318,9 +318,13 @@ def test_emission_only_and_unconnected_materials(fresh, bpy_clrt):
 
 
 # --- CLRT against Cycles -----------------------------------------------------------------------------------------
-def sphere_on_floor(mat, width=64, height=48, world=0.5, light=True):
-    """One smooth sphere (radius 0.6) with `mat` on a grey diffuse floor under a grey world and, with `light`,
-    a large soft area light, seen from the front and slightly above."""
+SPHERE_CENTRE = (0.0, 0.0, 0.6)
+LIGHT_POSITION = (2.5, -1.0, 2.0)
+
+
+def sphere_on_floor(make_material, width=64, height=48, world=0.5, light=True):
+    """One smooth sphere (radius 0.6) with the material `make_material()` builds (after the scene is reset) on a grey diffuse floor under a grey world and, with `light`,
+    an area light from the right that casts the sphere's shadow onto the floor to its left, in view."""
     import bpy
     scene = scenes.empty_scene(width, height)
     background = scene.world.node_tree.nodes["Background"]
@@ -330,31 +334,181 @@ def sphere_on_floor(mat, width=64, height=48, world=0.5, light=True):
     scene.cycles.caustics_reflective = scene.cycles.caustics_refractive = True
     v, f = scenes.quad(12.0)
     scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.5, 0.5, 0.5)))
-    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.6, location=(0, 0, 0.6))
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.6, location=SPHERE_CENTRE)
     sphere = bpy.context.object
     sphere.data.shade_smooth()
-    sphere.data.materials.append(mat)
+    sphere.data.materials.append(make_material())
     if light:
-        scenes.add_light('AREA', (1.0, -1.5, 3.0), rotation=(math.radians(25), math.radians(15), 0),
-                         energy=120.0, size=2.5)
-    scenes.add_camera((0, -3.2, 1.3), (0, 0, 0.55), lens=40.0)
+        aim = np.subtract(SPHERE_CENTRE, LIGHT_POSITION)
+        from mathutils import Vector
+        rotation = Vector(aim).to_track_quat('-Z', 'Y').to_euler()
+        scenes.add_light('AREA', LIGHT_POSITION, rotation=rotation, energy=150.0, size=1.5)
+    scenes.add_camera((0, -3.6, 1.4), (-0.3, 0, 0.45), lens=35.0)
     return scene
 
 
-def render_both(bpy, scene, samples, bounces=6, cycles_samples=None):
+def render_both(bpy, scene, samples, bounces=6):
+    """([CLRT seed 1, seed 2], [Cycles seed 1, seed 2]) Combined passes of one scene."""
     clrt = [render_clrt(bpy, scene, samples, seed, bounces)[0] for seed in (1, 2)]
-    cycles = [scenes.render(scene, "CYCLES", cycles_samples or samples, seed, bounces=bounces) for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", samples, seed, bounces=bounces) for seed in (1, 2)]
+    return clrt, cycles
+
+
+def sphere_mask(scene, name="Sphere", radius=0.6, inner=0.75):
+    """Boolean (H, W) mask of the inner part of a sphere's disk on screen (away from its silhouette, where the
+    pixel filter mixes in the background)."""
+    import bpy
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+    bpy.context.view_layer.update()  # the camera's matrix_world is stale until the depsgraph is evaluated
+    obj = scene.objects[name]
+    w, h = scene.render.resolution_x, scene.render.resolution_y
+    yy, xx = np.mgrid[0:h, 0:w] + 0.5
+    centre = world_to_camera_view(scene, scene.camera, obj.location)
+    right = scene.camera.matrix_world.to_3x3() @ Vector((radius, 0, 0))
+    edge = world_to_camera_view(scene, scene.camera, obj.location + right)
+    cx, cy, r = centre.x * w, (1 - centre.y) * h, abs(edge.x - centre.x) * w
+    return (xx - cx) ** 2 + (yy - cy) ** 2 < (inner * r) ** 2
+
+
+def shadow_mask(scene, radius_px=3.0):
+    """Pixels around the centre of the sphere's shadow on the floor: where the line from the light's centre
+    through the sphere's centre meets the floor (z = 0)."""
+    import bpy
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+    bpy.context.view_layer.update()
+    light, centre = np.asarray(LIGHT_POSITION), np.asarray(SPHERE_CENTRE)
+    point = light + (centre - light) * (light[2] / (light[2] - centre[2]))
+    w, h = scene.render.resolution_x, scene.render.resolution_y
+    screen = world_to_camera_view(scene, scene.camera, Vector(point))
+    yy, xx = np.mgrid[0:h, 0:w] + 0.5
+    return (xx - screen.x * w) ** 2 + (yy - (1 - screen.y) * h) ** 2 < radius_px ** 2
+
+
+def assert_region_matches(clrt, cycles, mask, label):
+    """The region's mean per colour channel within 3% plus 3 sigma of one render's mean, the sigma measured from
+    the two seeds of both engines (var of the difference of two seeds = 2 var of one render)."""
+    c = [r["Combined"][mask, :3].astype(np.float64).mean(axis=0) for r in clrt]
+    y = [r["Combined"][mask, :3].astype(np.float64).mean(axis=0) for r in cycles]
+    mean_c, mean_y = np.mean(c, axis=0), np.mean(y, axis=0)
+    noise = np.sqrt(((c[0] - c[1]) ** 2 + (y[0] - y[1]) ** 2) / 2)
+    rel = (mean_c - mean_y) / mean_y
+    print(f"{label}: CLRT {mean_c.round(4)}, Cycles {mean_y.round(4)}, relative {rel.round(4)}, "
+          f"noise {(noise / mean_y).round(4)}")
+    assert np.all(np.abs(mean_c - mean_y) < 0.03 * mean_y + 3 * noise), (label, mean_c, mean_y)
+
+
+def compare_sphere(bpy, scene, samples, label, bounces=6):
+    """The whole image with compare.py's bounds (mean within 3%, 8x8 blocks within 5 sigma of measured noise plus
+    3%), then the sphere on its own per colour channel (assert_region_matches)."""
+    clrt, cycles = render_both(bpy, scene, samples, bounces)
+    compare.compare(*clrt, *cycles, label)
+    assert_region_matches(clrt, cycles, sphere_mask(scene), label + ", sphere")
     return clrt, cycles
 
 
 def test_mix_of_diffuse_and_glossy_matches_cycles(fresh, bpy_clrt):
-    """Mix Shader (Fac 0.4) of an orange Diffuse and a Glossy (GGX, roughness 0.3) sphere against Cycles, two
-    seeds each, compare.py's bounds (mean within 3%, 8x8 blocks within 5 sigma of measured noise plus 3%)."""
+    """Mix Shader (Fac 0.4) of an orange Diffuse and a white Glossy (GGX, roughness 0.3) sphere against Cycles,
+    256 samples, two seeds each.
+
+    Measured (PoCL, bpy 5.0.1): MEASURE_MIX"""
     bpy = bpy_clrt
-    mat, nodes, links, out = empty_material("Mix")
-    diffuse = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.8, 0.35, 0.1))
-    glossy = shader_node(nodes, "ShaderNodeBsdfGlossy", Color=(0.9, 0.9, 0.9), Roughness=0.3)
-    links.new(mix(nodes, links, 0.4, diffuse, glossy).outputs[0], out.inputs["Surface"])
-    scene = sphere_on_floor(mat)
-    clrt, cycles = render_both(bpy, scene, 256)
-    compare.compare(*clrt, *cycles, "Mix(Diffuse, Glossy)")
+
+    def make():
+        mat, nodes, links, out = empty_material("Mix")
+        diffuse = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.8, 0.35, 0.1))
+        glossy = shader_node(nodes, "ShaderNodeBsdfGlossy", Color=(0.9, 0.9, 0.9), Roughness=0.3)
+        links.new(mix(nodes, links, 0.4, diffuse, glossy).outputs[0], out.inputs["Surface"])
+        return mat
+    compare_sphere(bpy, sphere_on_floor(make), 1024, "Mix(Diffuse, Glossy)")
+
+
+def test_add_of_diffuse_and_emission_matches_cycles(fresh, bpy_clrt):
+    """Add Shader of a blue Diffuse and an orange Emission (strength 0.6): the sphere glows and lights the floor
+    (the emission is found by BSDF sampling only, on both engines' floors), 256 samples, two seeds each.
+
+    Measured (PoCL, bpy 5.0.1): MEASURE_ADD"""
+    bpy = bpy_clrt
+
+    def make():
+        mat, nodes, links, out = empty_material("Add")
+        diffuse = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.1, 0.3, 0.7))
+        emission = shader_node(nodes, "ShaderNodeEmission", Color=(1.0, 0.5, 0.1), Strength=0.6)
+        add = nodes.new("ShaderNodeAddShader")
+        links.new(diffuse.outputs[0], add.inputs[0])
+        links.new(emission.outputs[0], add.inputs[1])
+        links.new(add.outputs[0], out.inputs["Surface"])
+        return mat
+    compare_sphere(bpy, sphere_on_floor(make), 256, "Add(Diffuse, Emission)")
+
+
+def test_principled_alpha_matches_cycles(fresh, bpy_clrt):
+    """A red Principled sphere (roughness 0.5) with Alpha 0.5 over the floor: stochastic transparency in camera,
+    bounce and shadow rays (the sphere's shadow is half as dark), 256 samples, two seeds each.
+
+    Measured (PoCL, bpy 5.0.1): MEASURE_ALPHA"""
+    bpy = bpy_clrt
+
+    def make():
+        mat, nodes, links, out = empty_material("Alpha")
+        node = shader_node(nodes, "ShaderNodeBsdfPrincipled", Base_Color=(0.8, 0.1, 0.05), Roughness=0.5,
+                           Alpha=0.5)
+        links.new(node.outputs[0], out.inputs["Surface"])
+        return mat
+    scene = sphere_on_floor(make, world=0.15)  # a dim world, so the area light's shadow stands out
+    clrt, cycles = compare_sphere(bpy, scene, 256, "Principled Alpha 0.5")
+    # Shadow rays pass the sphere with probability 1 - alpha too: the shadow's centre is half lit.
+    assert_region_matches(clrt, cycles, shadow_mask(scene), "Principled Alpha 0.5, shadow")
+
+
+def test_glass_sphere_matches_cycles(fresh, bpy_clrt):
+    """Smooth (roughness 0) and rough (0.3) Glass BSDF spheres, IOR 1.45, lit only by the grey world (no light
+    whose caustics would need light sampling through glass: every path through the glass reaches the world by
+    BSDF sampling in both engines), 8 bounces, 256 samples, two seeds each; the floor seen through the sphere is
+    part of the sphere region.
+
+    Measured (PoCL, bpy 5.0.1): MEASURE_GLASS"""
+    bpy = bpy_clrt
+    for roughness in (0.0, 0.3):
+        def make():
+            mat, nodes, links, out = empty_material(f"Glass {roughness}")
+            node = shader_node(nodes, "ShaderNodeBsdfGlass", Color=(1.0, 1.0, 1.0), Roughness=roughness,
+                               IOR=1.45)
+            links.new(node.outputs[0], out.inputs["Surface"])
+            return mat
+        scene = sphere_on_floor(make, world=1.0, light=False)
+        compare_sphere(bpy, scene, 256, f"Glass roughness {roughness}", bounces=8)
+
+
+def test_principled_transmission_matches_cycles(fresh, bpy_clrt):
+    """A Principled BSDF with Transmission Weight 1 (roughness 0.1, IOR 1.5, a light blue base colour that tints
+    the refraction), world light only as in the glass test, 8 bounces, 256 samples, two seeds each.
+
+    Measured (PoCL, bpy 5.0.1): MEASURE_TRANSMISSION"""
+    bpy = bpy_clrt
+
+    def make():
+        mat, nodes, links, out = empty_material("Principled glass")
+        node = shader_node(nodes, "ShaderNodeBsdfPrincipled", Base_Color=(0.7, 0.85, 1.0), Roughness=0.1,
+                           Transmission_Weight=1.0)
+        links.new(node.outputs[0], out.inputs["Surface"])
+        return mat
+    compare_sphere(bpy, sphere_on_floor(make, world=1.0, light=False), 256, "Principled transmission",
+                   bounces=8)
+
+
+def test_coated_sphere_matches_cycles(fresh, bpy_clrt):
+    """A rough red Principled base (roughness 0.6) under a smooth coat (Coat Weight 1, Coat Roughness 0.05, IOR
+    1.5), area light and world, 256 samples, two seeds each.
+
+    Measured (PoCL, bpy 5.0.1): MEASURE_COAT"""
+    bpy = bpy_clrt
+
+    def make():
+        mat, nodes, links, out = empty_material("Coat")
+        node = shader_node(nodes, "ShaderNodeBsdfPrincipled", Base_Color=(0.7, 0.1, 0.1), Roughness=0.6,
+                           Coat_Weight=1.0, Coat_Roughness=0.05, Coat_IOR=1.5)
+        links.new(node.outputs[0], out.inputs["Surface"])
+        return mat
+    compare_sphere(bpy, sphere_on_floor(make), 256, "Coat")
