@@ -512,3 +512,37 @@ def test_coated_sphere_matches_cycles(fresh, bpy_clrt):
         links.new(node.outputs[0], out.inputs["Surface"])
         return mat
     compare_sphere(bpy, sphere_on_floor(make), 256, "Coat")
+
+
+def test_textured_mix_factor_matches_cycles(fresh, bpy_clrt):
+    """Mix Shader of a red and a blue Diffuse with its factor from an Image Texture (4 x 4 float image of
+    stripes 0, 0.25, 0.75, 1 along U, Closest): the sphere's UV map picks the blend per stripe in both engines,
+    256 samples, two seeds each; the sphere's four quarters seen from the camera are checked one by one.
+
+    Measured (PoCL, bpy 5.0.1): MEASURE_TEXTURED_MIX"""
+    bpy = bpy_clrt
+
+    def make():
+        mat, nodes, links, out = empty_material("Textured mix")
+        red = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.8, 0.1, 0.1))
+        blue = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.1, 0.2, 0.8))
+        top = mix(nodes, links, 0.5, red, blue)
+        img = bpy.data.images.new("Stripes", 4, 4, float_buffer=True)
+        stripes = np.array([0.0, 0.25, 0.75, 1.0], np.float32)
+        pixels = np.ones((4, 4, 4), np.float32)
+        pixels[..., :3] = stripes[None, :, None]  # row-major (y, x): the value changes along U
+        img.pixels.foreach_set(pixels.ravel())
+        tex = image_node(nodes, img)
+        tex.interpolation = "Closest"
+        links.new(tex.outputs["Color"], top.inputs[0])
+        links.new(top.outputs[0], out.inputs["Surface"])
+        return mat
+    scene = sphere_on_floor(make)
+    clrt, cycles = compare_sphere(bpy, scene, 256, "Mix with an image factor")
+    disk = sphere_mask(scene)
+    columns = np.flatnonzero(disk.any(axis=0))
+    for quarter in np.array_split(columns, 4):
+        mask = disk.copy()
+        mask[:, :quarter[0]] = False
+        mask[:, quarter[-1] + 1:] = False
+        assert_region_matches(clrt, cycles, mask, f"Mix with an image factor, columns {quarter[0]}-{quarter[-1]}")
