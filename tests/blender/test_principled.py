@@ -49,10 +49,17 @@ def glossy(name, color, roughness):
     return mat
 
 
-def sphere_row(width=96, height=48, distribution="GGX", world=0.4):
-    """Five smooth spheres on a grey floor: metal (base colour 0.9, 0.7, 0.5) at roughness 0.2, 0.5 and 0.9, and
-    two dielectrics (IOR 1.5, Specular IOR Level 0.5) at roughness 0.3, one blue and one white. A square area
-    light above (hidden from the camera), and a constant grey world that the camera and the reflections see."""
+FIVE_SPHERES = (("Metal 0.2", (0.9, 0.7, 0.5), 1.0, 0.2), ("Metal 0.5", (0.9, 0.7, 0.5), 1.0, 0.5),
+                ("Metal 0.9", (0.9, 0.7, 0.5), 1.0, 0.9), ("Plastic blue", (0.1, 0.25, 0.7), 0.0, 0.3),
+                ("Plastic white", (0.8, 0.8, 0.8), 0.0, 0.3))
+
+
+def sphere_row(width=96, height=48, distribution="GGX", world=0.4, spheres=FIVE_SPHERES):
+    """Smooth spheres (radius 0.45, 1 apart) on a grey floor, one per (name, base colour, metallic, roughness)
+    Principled material of `spheres` (IOR 1.5, Specular IOR Level 0.5); by default metal (base colour 0.9, 0.7,
+    0.5) at roughness 0.2, 0.5 and 0.9, and two dielectrics at roughness 0.3, one blue and one white. A square
+    area light above (hidden from the camera), and a constant grey world that the camera and the reflections
+    see."""
     import bpy
     scene = scenes.empty_scene(width, height)
     scene.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 1.0
@@ -60,14 +67,11 @@ def sphere_row(width=96, height=48, distribution="GGX", world=0.4):
     scene.cycles.blur_glossy = 0.0
     v, f = scenes.quad(12.0)
     scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.5, 0.5, 0.5)))
-    mats = [principled("Metal 0.2", (0.9, 0.7, 0.5), 1.0, 0.2, distribution=distribution),
-            principled("Metal 0.5", (0.9, 0.7, 0.5), 1.0, 0.5, distribution=distribution),
-            principled("Metal 0.9", (0.9, 0.7, 0.5), 1.0, 0.9, distribution=distribution),
-            principled("Plastic blue", (0.1, 0.25, 0.7), 0.0, 0.3, distribution=distribution),
-            principled("Plastic white", (0.8, 0.8, 0.8), 0.0, 0.3, distribution=distribution)]
+    mats = [principled(name, base, metallic, roughness, distribution=distribution)
+            for name, base, metallic, roughness in spheres]
     for i, mat in enumerate(mats):
         bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.45,
-                                             location=(-2.0 + i * 1.0, 0, 0.45))
+                                             location=(-(len(mats) - 1) / 2 + i * 1.0, 0, 0.45))
         obj = bpy.context.object
         obj.data.shade_smooth()
         obj.data.materials.append(mat)
@@ -96,9 +100,10 @@ def test_principled_spheres_match_cycles(fresh, bpy_clrt):
     within 5 sigma of the measured noise plus 3%), then each sphere's mean per colour channel within 3% plus 3
     sigma of one render's mean, measured from the two seeds of both engines.
 
-    Measured (PoCL, bpy 5.0.1): image mean +0.06%, worst block 0.42 of its bound. Spheres, CLRT against Cycles:
-    metal 0.2 -2.0%, metal 0.5 +0.3%, metal 0.9 -0.6%, blue dielectric +0.45%, white dielectric +0.05%. CLRT's
-    noise per render mean is far above Cycles' (metal 0.2: 3.8% against 0.15%): analytic lights are found by
+    Measured (PoCL, bpy 5.0.1, closures from the node-tree export): image mean +0.26%, worst block 0.31 of its
+    bound. Spheres, CLRT against Cycles: metal 0.2 +5.3% (its bound 5.4%: near the edge), metal 0.5 +0.01%,
+    metal 0.9 -0.3%, blue dielectric +0.8% (red), white dielectric +0.7%. CLRT's noise per render mean is far
+    above Cycles' (metal 0.2: 0.8% against 0.15%): analytic lights are found by
     light sampling only (rays never hit them), so the sharp highlight of the area light has no BSDF-sampled
     MIS partner; that is why metal 0.2's bound is wide. Against Cycles' default Multiscatter GGX the image mean
     is 4.1% darker (rough metal keeps energy there that single scattering loses), which is why the Cycles
@@ -110,7 +115,13 @@ def test_principled_spheres_match_cycles(fresh, bpy_clrt):
     cycles = [scenes.render(scene, "CYCLES", samples, seed, bounces=bounces) for seed in (1, 2)]
     compare.compare(*clrt, *cycles, "Principled spheres: metal r 0.2/0.5/0.9, dielectric r 0.3")
 
-    # Each sphere on its own: the inner part of its disk on screen, per colour channel.
+    assert_each_sphere_matches(bpy, scene, clrt, cycles)
+
+
+def assert_each_sphere_matches(bpy, scene, clrt, cycles):
+    """Each sphere on its own (the inner part of its disk on screen): its mean per colour channel within 3% plus
+    3 sigma of one render's mean, the sigma measured from the two seeds of both engines."""
+    failures = []
     for name, mask in sphere_masks(bpy, scene):
         c = [r["Combined"][mask, :3].astype(np.float64).mean(axis=0) for r in clrt]
         y = [r["Combined"][mask, :3].astype(np.float64).mean(axis=0) for r in cycles]
@@ -120,7 +131,33 @@ def test_principled_spheres_match_cycles(fresh, bpy_clrt):
               f"relative {rel.round(4)}, noise {(noise / np.mean(y, axis=0)).round(4)} "
               f"(CLRT {(np.abs(c[0] - c[1]) / np.sqrt(2) / np.mean(y, axis=0)).round(4)}, "
               f"Cycles {(np.abs(y[0] - y[1]) / np.sqrt(2) / np.mean(y, axis=0)).round(4)})")
-        assert np.all(np.abs(rel) < 0.03 + 3 * noise / np.mean(y, axis=0)), (name, rel)
+        if not np.all(np.abs(rel) < 0.03 + 3 * noise / np.mean(y, axis=0)):
+            failures.append((name, rel.round(4)))
+    assert not failures, failures
+
+
+ROUGH_TO_SMOOTH = (1.0, 0.6, 0.3, 0.1)
+
+
+@pytest.mark.parametrize("kind", ["metal", "dielectric"])
+def test_rough_to_smooth_row_matches_cycles(fresh, bpy_clrt, kind):
+    """Four spheres from rough to smooth (roughness 1, 0.6, 0.3, 0.1): gold-coloured metal, or a blue dielectric
+    (IOR 1.5, Specular IOR Level 0.5), against Cycles (GGX), 6 bounces, 512 samples, two seeds each; the image
+    with compare.py's bounds, then each sphere per colour channel (assert_each_sphere_matches).
+
+    Measured (PoCL, bpy 5.0.1): metal image mean +0.19% (worst block 0.85 of its bound), spheres 1 -> 0.1:
+    -0.7%, +1.0%, -2.1%, +6.7% (red); dielectric image mean -0.43% (worst block 0.61), spheres +0.8%, +0.6%,
+    +1.5%, -4.1% (red). The sphere bounds are wide for the smooth ones: CLRT's noise of one render's sphere
+    mean is 9% (metal 0.3) and 35% (metal 0.1) against Cycles' 0.1%, because rays never hit CLRT's analytic
+    lights, so the sharp reflection of the area light comes from light sampling alone."""
+    bpy = bpy_clrt
+    base, metallic = ((0.9, 0.7, 0.5), 1.0) if kind == "metal" else ((0.1, 0.25, 0.7), 0.0)
+    scene = sphere_row(width=80, height=40, spheres=[(f"{kind} {r}", base, metallic, r) for r in ROUGH_TO_SMOOTH])
+    samples, bounces = 512, 6
+    clrt = [render_clrt(bpy, scene, samples, seed, bounces)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", samples, seed, bounces=bounces) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, f"{kind} spheres, roughness 1 -> 0.1")
+    assert_each_sphere_matches(bpy, scene, clrt, cycles)
 
 
 def sphere_masks(bpy, scene):
