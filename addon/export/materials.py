@@ -169,6 +169,8 @@ class _TreeWalk:
             self.note(f"{image_node.name}: a linked Vector input is not supported (the active UV map is used)")
         if getattr(image_node, "projection", "FLAT") != "FLAT":
             self.note(f"{image_node.name}: only Flat projection is supported")
+        if image_node.interpolation not in ("Linear", "Closest"):
+            self.note(f"{image_node.name}: {image_node.interpolation} interpolation is not supported (Linear)")
         return self.textures.reference(image_node, from_socket)  # None: no pixels, TextureTable warned
 
     def value(self, node, name, default, texture=False):
