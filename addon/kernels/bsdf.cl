@@ -1,27 +1,56 @@
-/* Surface scattering: the metallic/roughness/specular part of Blender's Principled BSDF.
+/* Surface scattering: Blender 4.x's Principled BSDF without sheen, subsurface, anisotropy and thin film, and the
+ * Refraction BSDF. Directions are world-space unit vectors; wo points away from the surface, towards where the
+ * light goes (the camera side), and the caller faces the shading normal towards wo.
  *
- *   f = (1 - metallic) * [ base / pi * (1 - F_d(cos_o))  +  GGX(wo, wi) * F_d(wo.h) ]
- *     +      metallic  *   GGX(wo, wi) * F_schlick(base, wo.h)
+ * Layers, top to bottom, as Cycles stacks them (svm_closure.h):
  *
- * GGX(wo, wi) = D(h) G2(wo, wi) / (4 cos_o cos_i): the Trowbridge-Reitz distribution with alpha = roughness^2 (as
- * Blender), Smith's height-correlated masking-shadowing G2 = 1 / (1 + Lambda(wo) + Lambda(wi)) (Cycles' choice),
- * single scattering only (Cycles' "GGX", not "Multiscatter GGX"). F_d is the exact unpolarised dielectric Fresnel
- * for the IOR that Blender 4.x derives from IOR and Specular IOR Level: F0 = ((ior - 1) / (ior + 1))^2 * 2 * level,
- * and back to an IOR. The conductor uses Schlick's Fresnel with F0 = base colour, which is what Cycles' F82-tint
- * model reduces to with a white Specular Tint (its default). The diffuse base is scaled by 1 - F_d(cos_o), the
- * Fresnel at the view angle standing in for the specular layer's directional albedo (Cycles uses a tabulated
- * albedo of the rough layer), so no energy is created; the layer's scaling makes the diffuse part non-reciprocal.
- * Alpha is clamped to GGX_MIN_ALPHA, so a smooth surface is a very sharp GGX lobe rather than a delta.
+ *   f = f_coat + k_coat * [ m f_metal + (1 - m) ( t f_glass + (1 - t) ( f_layer + k_layer * base / pi ) ) ]
  *
- * Sampling picks the specular lobe (visible normals, Heitz 2018) with a probability from the lobes' estimated
- * albedos at cos_o, else a cosine-weighted direction; the pdf is the mixture's. Directions are world-space unit
- * vectors; wo points away from the surface, towards where the light goes. */
+ *   m = Metallic, t = Transmission Weight, c = Coat Weight
+ *   f_coat  = c * GGX_r(coat alpha) * F(wo.h, coat IOR)                      exact dielectric Fresnel, untinted
+ *   k_coat  = 1 - c * F(cos_o, coat IOR)      the coat's Fresnel at the view angle stands in for its directional
+ *                                             albedo (Cycles: a tabulated albedo); coat tint is not modelled
+ *   f_metal = GGX_r(alpha) * F_schlick(base, wo.h)  Cycles' F82 tint with a white Specular Tint
+ *   f_glass = GGX_r(alpha) * R(wo.h)  for wi above the surface,
+ *             GGX_t(alpha) * (1 - R(wo.h)) * sqrt(base)  below it (refraction)
+ *   f_layer = GGX_r(alpha) * R_layer(wo.h),   k_layer = 1 - max(R_layer(cos_o))
+ *
+ * GGX_r = D(h) G2 / (4 cos_o cos_i), h = normalize(wo + wi): Trowbridge-Reitz D with alpha = roughness^2 (as
+ * Blender), Smith's height-correlated G2 = 1 / (1 + Lambda(wo) + Lambda(wi)), single scattering only (Cycles'
+ * "GGX", not "Multiscatter GGX": rough surfaces lose what would scatter between microfacets).
+ * GGX_t (Walter et al. 2007) = D(h) G2 eta^2 |wi.h| wo.h / (cos_o |cos_i| (wo.h + eta wi.h)^2), h the refraction
+ * half vector along -(wo + eta wi) turned to the +n side, zero unless wo.h > 0 > wi.h. eta = transmission_eta =
+ * n(wi side) / n(wo side): the IOR when the camera ray enters, 1 / IOR when it leaves (set by shade.cl).
+ * Radiance convention: like Cycles, GGX_t carries no 1 / eta^2 radiance scaling (it is the adjoint, "importance"
+ * form): f(wo, wi) = eta^2 f(wi, wo) with the sides swapped (tests/core/test_glass.py), a sampled refraction has
+ * weight (1 - R) sqrt(base) G2 / G1, and the eta^2 of entering and the 1 / eta^2 of leaving a closed object,
+ * which a radiance form would apply, cancel anyway.
+ *
+ * Fresnel of the Principled dielectrics (Cycles' generalized Schlick with the real Fresnel curve): with F0 from the
+ * lobe's IOR, R(cos) = mix(F0 * Specular Tint, 1, s), s = (F_exact(cos, eta) - F0) / (1 - F0), which is exactly
+ * F_exact for a white tint and 1 under total internal reflection (then nothing refracts: TIR). The glass lobe uses
+ * the IOR input itself: Specular IOR Level does not change refraction (Cycles 4.x applies the level only to the
+ * layer over the diffuse base). The layer uses the IOR that Blender 4.x derives from IOR and Specular IOR Level:
+ * F0 = ((ior - 1) / (ior + 1))^2 * 2 * level, and back to an IOR. The refracted colour is sqrt(base) at each of the
+ * two crossings of a closed object, so base colour after both, as Cycles. The Refraction BSDF (refraction_only) is
+ * GGX_t * base alone: no Fresnel factor (as Cycles), nothing where the ray would be totally reflected.
+ * The k factors scale lower layers by what the upper one reflects at the view angle, so no energy is created; they
+ * make the lower layers non-reciprocal. Alpha is clamped to GGX_MIN_ALPHA, so a smooth surface is a very sharp
+ * GGX lobe rather than a delta; an IOR within ETA_MIN_OFFSET of 1 is moved that far away (refraction through
+ * IOR 1 is a delta even for a rough surface).
+ *
+ * Sampling picks one of four strategies with probabilities from the layers' estimated albedos at cos_o: the coat's
+ * visible normals (Heitz 2018) reflected, the base's visible normals reflected (metal and layer), the base's
+ * visible normals for the glass, which then reflects with probability avg(R) / avg(R + T) of that microfacet
+ * (1 under TIR) and else refracts, and a cosine-weighted direction (diffuse). The pdf is the mixture's, so eval
+ * and sample agree for every direction. */
 #ifndef CLRT_BSDF_CL
 #define CLRT_BSDF_CL
 
 #define GGX_MIN_ALPHA 1e-3f
 #define BSDF_MIN_COS 1e-4f
-#define SPECULAR_MIN_PICK 0.1f /* a specular layer is sampled at least this often, so highlights converge */
+#define SPECULAR_MIN_PICK 0.1f /* glossy lobes are sampled at least this often, so highlights converge */
+#define ETA_MIN_OFFSET 1e-3f
 
 /* A cosine-distributed direction about unit n (pdf = cos / pi), so the Lambert weight f cos / pdf = albedo. */
 inline float3 sample_cosine_hemisphere(float3 n, float u1, float u2)
@@ -76,18 +105,21 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.transmission_eta = c->specular.y;
     s.coat = clamp(c->coat.x, 0.0f, 1.0f);
     s.coat_alpha = ggx_alpha_of(c->coat.y);
-    s.coat_eta = c->coat.z;
+    s.coat_eta = fmax(c->coat.z, 1.0f); /* as Cycles: a coat is never less dense than the outside */
     s.refraction_only = as_int(c->tint.w) == CLOSURE_REFRACTION;
     return s;
 }
 
-/* Whether the surface reflects anything at all (a black Lambert surface ends its paths). */
+/* Whether the surface scatters anything at all (a black Lambert surface ends its paths). */
 inline bool surface_reflects(const Surface *s)
 {
-    return max3(s->base) > 0.0f || (s->metallic < 1.0f && s->eta > 1.0f) || s->metallic > 0.0f;
+    if (s->refraction_only) return max3(s->base) > 0.0f;
+    return max3(s->base) > 0.0f || (s->metallic < 1.0f && (s->eta > 1.0f || s->transmission > 0.0f))
+        || s->metallic > 0.0f || (s->coat > 0.0f && s->coat_eta > 1.0f);
 }
 
-/* Unpolarised Fresnel reflectance of a dielectric of relative IOR eta >= 1, seen from outside. */
+/* Unpolarised Fresnel reflectance at a boundary of relative IOR eta (the far side over the near side; eta < 1
+ * when leaving a denser medium: 1 beyond the critical angle). */
 inline float fresnel_dielectric(float cos_i, float eta)
 {
     float c = fabs(cos_i);
@@ -106,6 +138,32 @@ inline float3 fresnel_schlick(float3 f0, float cos_i)
     return f0 + (1.0f - f0) * (m2 * m2 * m);
 }
 
+inline float f0_of_eta(float eta)
+{
+    float r = (eta - 1.0f) / (eta + 1.0f);
+    return r * r;
+}
+
+/* The Principled dielectrics' reflectance: the exact Fresnel curve remapped from [F0, 1] to [F0 * tint, 1]. */
+inline float3 fresnel_tinted(float cos_i, float eta, float3 tint)
+{
+    float f0 = f0_of_eta(eta);
+    float f = fresnel_dielectric(cos_i, eta);
+    float s = f0 < 1.0f ? clamp((f - f0) / (1.0f - f0), 0.0f, 1.0f) : 1.0f;
+    float3 t0 = f0 * tint;
+    return t0 + ((float3)(1.0f) - t0) * s;
+}
+
+inline float avg3(float3 v) { return (v.x + v.y + v.z) * (1.0f / 3.0f); }
+
+/* The relative IOR of the refraction, kept ETA_MIN_OFFSET away from 1. */
+inline float refraction_eta(const Surface *s)
+{
+    float e = s->transmission_eta;
+    if (e >= 1.0f) return fmax(e, 1.0f + ETA_MIN_OFFSET);
+    return fmin(e, 1.0f / (1.0f + ETA_MIN_OFFSET));
+}
+
 /* GGX distribution of the microfacet normal with local z = cos_h. */
 inline float ggx_d(float cos_h, float alpha)
 {
@@ -115,7 +173,7 @@ inline float ggx_d(float cos_h, float alpha)
     return a2 / (CLRT_PI * d * d);
 }
 
-/* Smith's Lambda for GGX, of a direction with local z = cos_t. */
+/* Smith's Lambda for GGX, of a direction with local z = cos_t (either side). */
 inline float ggx_lambda(float cos_t, float alpha)
 {
     float c2 = cos_t * cos_t;
@@ -161,40 +219,131 @@ inline ShadingFrame shading_frame(float3 n, float3 wo)
 inline float3 frame_local(const ShadingFrame *f, float3 v) { return (float3)(dot(v, f->t), dot(v, f->b), dot(v, f->n)); }
 inline float3 frame_world(const ShadingFrame *f, float3 v) { return v.x * f->t + v.y * f->b + v.z * f->n; }
 
-/* The probability that sampling picks the specular lobe, from both lobes' albedo estimates at cos_o. */
-inline float specular_pick(const Surface *s, float cos_o)
+/* What each layer contributes, at the view angle: the mixing weights of the lobes and the sampling strategies'
+ * probabilities. */
+typedef struct {
+    float coat_below;   /* k_coat: what the coat lets through to the layers below */
+    float metal, glass, dielectric; /* weights of the metal, glass and layer-over-diffuse parts (k_coat included) */
+    float layer_below;  /* k_layer: what the specular layer lets through to the diffuse base */
+    float p_coat, p_reflect, p_glass, p_diffuse; /* strategy probabilities, summing to 1 (or all 0) */
+} Lobes;
+
+inline Lobes surface_lobes(const Surface *s, float cos_o)
 {
-    float fd = s->eta > 1.0f ? fresnel_dielectric(cos_o, s->eta) : 0.0f;
-    float spec = (1.0f - s->metallic) * fd + s->metallic * max3(fresnel_schlick(s->base, cos_o));
-    float diff = (1.0f - s->metallic) * max3(s->base) * (1.0f - fd);
-    if (!(spec > 0.0f)) return 0.0f;
-    if (!(diff > 0.0f)) return 1.0f;
-    return fmax(spec / (spec + diff), SPECULAR_MIN_PICK);
+    Lobes l;
+    if (s->refraction_only) {
+        l.coat_below = 1.0f;
+        l.metal = l.dielectric = 0.0f;
+        l.glass = 1.0f;
+        l.layer_below = 0.0f;
+        l.p_coat = l.p_reflect = l.p_diffuse = 0.0f;
+        l.p_glass = max3(s->base) > 0.0f ? 1.0f : 0.0f;
+        return l;
+    }
+    bool has_coat = s->coat > 0.0f && s->coat_eta > 1.0f;
+    float coat_f = has_coat ? s->coat * fresnel_dielectric(cos_o, s->coat_eta) : 0.0f;
+    l.coat_below = 1.0f - coat_f;
+    l.metal = l.coat_below * s->metallic;
+    l.glass = l.coat_below * (1.0f - s->metallic) * s->transmission;
+    l.dielectric = l.coat_below * (1.0f - s->metallic) * (1.0f - s->transmission);
+    bool has_layer = s->eta > 1.0f;
+    float layer_f = has_layer ? max3(fresnel_tinted(cos_o, s->eta, s->tint)) : 0.0f;
+    l.layer_below = 1.0f - layer_f;
+    /* The albedo estimates that set the strategies' probabilities. */
+    float e_coat = coat_f;
+    float e_reflect = l.metal * max3(fresnel_schlick(s->base, cos_o)) + l.dielectric * layer_f;
+    float e_glass = 0.0f;
+    if (l.glass > 0.0f) {
+        float3 r = fresnel_tinted(cos_o, refraction_eta(s), s->tint);
+        e_glass = l.glass * (max3(r) + max3(((float3)(1.0f) - r) * sqrt(s->base)));
+    }
+    float e_diffuse = l.dielectric * l.layer_below * max3(s->base);
+    float glossy = e_coat + e_reflect + e_glass;
+    float total = glossy + e_diffuse;
+    if (!(total > 0.0f)) {
+        l.p_coat = l.p_reflect = l.p_glass = l.p_diffuse = 0.0f;
+        return l;
+    }
+    float g = glossy / total;
+    if (glossy > 0.0f && e_diffuse > 0.0f) g = fmax(g, SPECULAR_MIN_PICK);
+    float norm = glossy > 0.0f ? g / glossy : 0.0f;
+    l.p_coat = e_coat * norm;
+    l.p_reflect = e_reflect * norm;
+    l.p_glass = e_glass * norm;
+    l.p_diffuse = 1.0f - g;
+    return l;
 }
 
-/* f(wo, wi) (without the cosine) in a local frame; *pdf is the sampling density of wi (solid angle). */
+/* The glass lobe's reflectance and transmittance at a microfacet (wo.h = cos_h), and the chance that sampling
+ * reflects there. */
+inline float glass_fresnel(const Surface *s, float cos_h, float eta, float3 *reflect, float3 *transmit)
+{
+    if (s->refraction_only) {
+        *reflect = (float3)(0.0f);
+        *transmit = fresnel_dielectric(cos_h, eta) < 1.0f ? s->base : (float3)(0.0f);
+        return 0.0f;
+    }
+    float3 r = fresnel_tinted(cos_h, eta, s->tint);
+    *reflect = r;
+    *transmit = ((float3)(1.0f) - r) * sqrt(s->base);
+    float sum = avg3(*reflect + *transmit);
+    return sum > 0.0f ? avg3(*reflect) / sum : 1.0f;
+}
+
+/* f(wo, wi) (without the cosine) in a local frame, wo.z > 0; *pdf is the sampling density of wi (solid angle). */
 inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf)
 {
     *pdf = 0.0f;
     float co = wo.z;
     float ci = wi.z;
-    if (!(ci > 0.0f)) return (float3)(0.0f);
-    float p_spec = specular_pick(s, co);
-    bool has_layer = s->eta > 1.0f;
-    float fd_o = has_layer ? fresnel_dielectric(co, s->eta) : 0.0f;
-    float3 f = (1.0f - s->metallic) * (1.0f - fd_o) * CLRT_INV_PI * s->base;
-    float pd = (1.0f - p_spec) * ci * CLRT_INV_PI;
-    if ((has_layer && s->metallic < 1.0f) || s->metallic > 0.0f) {
+    Lobes l = surface_lobes(s, co);
+    float3 f = (float3)(0.0f);
+    float pd = 0.0f;
+    if (ci > 0.0f) {
         float3 h = normalize(wo + wi);
         float woh = dot(wo, h);
+        f += l.dielectric * l.layer_below * CLRT_INV_PI * s->base;
+        pd += l.p_diffuse * ci * CLRT_INV_PI;
         if (woh > 0.0f) {
+            if (s->coat > 0.0f && s->coat_eta > 1.0f) {
+                float d = ggx_d(h.z, s->coat_alpha);
+                float lo = ggx_lambda(co, s->coat_alpha);
+                float li = ggx_lambda(ci, s->coat_alpha);
+                f += s->coat * fresnel_dielectric(woh, s->coat_eta) * (d / ((1.0f + lo + li) * 4.0f * co * ci));
+                pd += l.p_coat * d / ((1.0f + lo) * 4.0f * co);
+            }
+            if (l.metal > 0.0f || l.glass > 0.0f || (l.dielectric > 0.0f && s->eta > 1.0f)) {
+                float d = ggx_d(h.z, s->alpha);
+                float lo = ggx_lambda(co, s->alpha);
+                float li = ggx_lambda(ci, s->alpha);
+                float3 fr = l.metal * fresnel_schlick(s->base, woh);
+                if (s->eta > 1.0f) fr += l.dielectric * fresnel_tinted(woh, s->eta, s->tint);
+                float pick_reflect = 0.0f;
+                if (l.glass > 0.0f) {
+                    float3 gr, gt;
+                    pick_reflect = glass_fresnel(s, woh, refraction_eta(s), &gr, &gt);
+                    fr += l.glass * gr;
+                }
+                f += fr * (d / ((1.0f + lo + li) * 4.0f * co * ci));
+                pd += (l.p_reflect + l.p_glass * pick_reflect) * d / ((1.0f + lo) * 4.0f * co);
+            }
+        }
+    } else if (ci < 0.0f && l.glass > 0.0f) {
+        float eta = refraction_eta(s);
+        float3 h = wo + eta * wi;
+        h = normalize(h.z < 0.0f ? -h : h);
+        float woh = dot(wo, h);
+        float wih = dot(wi, h);
+        float denom = woh + eta * wih;
+        if (woh > 0.0f && wih < 0.0f && denom != 0.0f) {
+            float3 gr, gt;
+            float pick_reflect = glass_fresnel(s, woh, eta, &gr, &gt);
             float d = ggx_d(h.z, s->alpha);
             float lo = ggx_lambda(co, s->alpha);
             float li = ggx_lambda(ci, s->alpha);
-            float3 fr = (1.0f - s->metallic) * (has_layer ? fresnel_dielectric(woh, s->eta) : 0.0f)
-                      + s->metallic * fresnel_schlick(s->base, woh);
-            f += fr * (d / ((1.0f + lo + li) * 4.0f * co * ci));
-            pd += p_spec * d / ((1.0f + lo) * 4.0f * co);
+            float jacobian = eta * eta * -wih / (denom * denom); /* d omega_h / d omega_i */
+            f = l.glass * gt * (d * woh * jacobian / ((1.0f + lo + li) * co * -ci));
+            pd = l.p_glass * (1.0f - pick_reflect) * d * woh * jacobian / ((1.0f + lo) * co);
         }
     }
     *pdf = pd;
@@ -207,31 +356,58 @@ inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float 
     return bsdf_eval_local(s, fr.wo, frame_local(&fr, wi), pdf);
 }
 
-/* Sample wi for wo about the shading normal n: *weight = f cos_i / pdf. False when the sample is lost (below
- * the surface). */
+/* Sample wi for wo about the shading normal n: *weight = f |cos_i| / pdf, *lobe the kind of scattering (LOBE_*).
+ * False when the sample is lost (a reflection below or a refraction above the surface, or nothing scatters). */
 inline bool bsdf_sample(const Surface *s, float3 n, float3 wo, float u0, float u1, float u2, float3 *wi,
                         float3 *weight, float *pdf, int *lobe)
 {
     ShadingFrame fr = shading_frame(n, wo);
-    float3 l;
-    if (u0 < specular_pick(s, fr.wo.z)) {
+    Lobes lb = surface_lobes(s, fr.wo.z);
+    float3 l = (float3)(0.0f);
+    bool refracted = false;
+    *weight = (float3)(0.0f);
+    *pdf = 0.0f;
+    *lobe = LOBE_GLOSSY;
+    float c_reflect = lb.p_coat + lb.p_reflect;
+    float c_glass = c_reflect + lb.p_glass;
+    if (u0 < lb.p_coat) {
+        float3 h = ggx_sample_visible_normal(fr.wo, s->coat_alpha, u1, u2);
+        l = 2.0f * dot(fr.wo, h) * h - fr.wo;
+    } else if (u0 < c_reflect) {
         float3 h = ggx_sample_visible_normal(fr.wo, s->alpha, u1, u2);
         l = 2.0f * dot(fr.wo, h) * h - fr.wo;
-        *lobe = LOBE_GLOSSY;
-    } else {
+    } else if (u0 < c_glass) {
+        float3 h = ggx_sample_visible_normal(fr.wo, s->alpha, u1, u2);
+        float eta = refraction_eta(s);
+        float woh = dot(fr.wo, h);
+        float3 gr, gt;
+        float pick_reflect = glass_fresnel(s, woh, eta, &gr, &gt);
+        /* u0's place within the glass strategy's interval decides reflection or refraction. */
+        float u = (u0 - c_reflect) / lb.p_glass;
+        float sin2_t = (1.0f - woh * woh) / (eta * eta);
+        if (u < pick_reflect || sin2_t >= 1.0f) {
+            if (s->refraction_only) return false; /* total internal reflection: the Refraction BSDF has none */
+            l = 2.0f * woh * h - fr.wo;
+        } else {
+            float cos_t = sqrt(1.0f - sin2_t);
+            l = (woh / eta - cos_t) * h - fr.wo / eta;
+            refracted = true;
+            *lobe = LOBE_TRANSMISSION;
+        }
+    } else if (lb.p_diffuse > 0.0f) {
         *lobe = LOBE_DIFFUSE;
         float r = sqrt(u1);
         float phi = 2.0f * CLRT_PI * u2;
         l = (float3)(r * cos(phi), r * sin(phi), sqrt(fmax(0.0f, 1.0f - u1)));
+    } else {
+        return false;
     }
-    *weight = (float3)(0.0f);
-    *pdf = 0.0f;
-    if (!(l.z > 0.0f)) return false;
+    if (refracted ? !(l.z < 0.0f) : !(l.z > 0.0f)) return false;
     l = normalize(l);
     float3 f = bsdf_eval_local(s, fr.wo, l, pdf);
     if (!(*pdf > 0.0f)) return false;
     *wi = normalize(frame_world(&fr, l));
-    *weight = f * (l.z / *pdf);
+    *weight = f * (fabs(l.z) / *pdf);
     return true;
 }
 

@@ -21,8 +21,10 @@ def _f4(v):
 _programs = {}
 
 
-def probe(device, mat, wo, wi, u):
-    """(eval (N, 4): rgb f and pdf, sample (N, 4): xyz wi and pdf (0: lost), weight (N, 3)) for N rows."""
+def probe(device, mat, wo, wi, u, backface=False, lobes=False):
+    """(eval (N, 4): rgb f and pdf, sample (N, 4): xyz wi and pdf (0: lost), weight (N, 3)) for N rows, and with
+    lobes=True the sampled lobe (N,) as a fourth item (LOBE_*, -1 when lost). backface: the ray leaves the object
+    (relative IOR 1 / IOR), as shade.cl sets it up."""
     prog = _programs.get(id(device))
     if prog is None:
         prog = _programs[id(device)] = device.program({"BVH_STACK_SIZE": 8})
@@ -32,10 +34,13 @@ def probe(device, mat, wo, wi, u):
     bufs = [device.upload(mat), device.upload(_f4(wo)), device.upload(_f4(wi)), device.upload(_f4(u))]
     outs = [device.empty(n * 16) for _ in range(3)]
     local = 64
-    kernel(device.queue, ((n + local - 1) // local * local,), (local,), *bufs, *outs, np.int32(n))
+    kernel(device.queue, ((n + local - 1) // local * local,), (local,), *bufs, *outs, np.int32(n),
+           np.int32(1 if backface else 0))
     res = [np.empty((n, 4), np.float32) for _ in range(3)]
     for host, buf in zip(res, outs):
         device.cl.enqueue_copy(device.queue, host, buf)
+    if lobes:
+        return res[0], res[1], res[2][:, :3], res[2][:, 3].astype(np.int32)
     return res[0], res[1], res[2][:, :3]
 
 
@@ -84,3 +89,88 @@ def reference_eval(base, metallic, roughness, ior, level, wo, wi):
     fd_o = fresnel_dielectric(co, eta) if eta > 1 else 0
     diffuse = (1 - metallic) * (1 - fd_o) * base / np.pi
     return np.where(ci > 0, diffuse + spec, 0.0)
+
+
+# --- float64 reference of the whole model (transmission, coat, Refraction BSDF), from kernels/bsdf.cl's header ---
+def _dot(a, b):
+    return np.sum(a * b, axis=1, keepdims=True)
+
+
+def _ggx_d(cos_h, alpha):
+    a2 = alpha * alpha
+    return a2 / (np.pi * (cos_h ** 2 * (a2 - 1) + 1) ** 2)
+
+
+def _ggx_lambda(c, alpha):
+    c2 = np.maximum(c * c, 1e-300)
+    return 0.5 * (np.sqrt(1 + alpha * alpha * np.maximum(1 - c2, 0) / c2) - 1)
+
+
+def _alpha(roughness):
+    return max(min(max(roughness, 0.0), 1.0) ** 2, 1e-3)
+
+
+def _f0(eta):
+    return ((eta - 1) / (eta + 1)) ** 2
+
+
+def _tinted(c, eta, tint):
+    """mix(F0 * tint, 1, s) with s the exact Fresnel's place between F0 and 1."""
+    f0 = _f0(eta)
+    s = np.clip((fresnel_dielectric(c, eta) - f0) / (1 - f0), 0, 1)
+    return f0 * tint + (1 - f0 * tint) * s
+
+
+def principled_reference(wo, wi, base=(1, 1, 1), metallic=0.0, roughness=0.5, ior=1.5, level=0.5,
+                         tint=(1, 1, 1), transmission=0.0, coat=0.0, coat_roughness=0.03, coat_ior=1.5,
+                         backface=False, refraction_only=False):
+    """f(wo, wi) (N, 3) for local unit directions, wo.z > 0, wi anywhere on the sphere, in float64."""
+    base = np.asarray(base, np.float64)
+    tint = np.asarray(tint, np.float64)
+    wo = np.asarray(wo, np.float64)
+    wi = np.asarray(wi, np.float64)
+    co, ci = wo[:, 2:3], wi[:, 2:3]
+    alpha = _alpha(roughness)
+    eta_t = 1.0 / ior if backface else ior
+    if abs(eta_t - 1) < 1e-3:
+        eta_t = 1.001 if eta_t >= 1 else 1 / 1.001
+    # Refraction (wi below): the generalized half vector, Walter et al.'s BTDF without radiance scaling.
+    ht = -(wo + eta_t * wi)
+    ht *= np.where(ht[:, 2:3] < 0, -1.0, 1.0)
+    ht /= np.maximum(np.linalg.norm(ht, axis=1, keepdims=True), 1e-300)
+    woh_t, wih_t = _dot(wo, ht), _dot(wi, ht)
+    ok_t = (ci < 0) & (woh_t > 0) & (wih_t < 0)
+    g2_t = 1 / (1 + _ggx_lambda(co, alpha) + _ggx_lambda(ci, alpha))
+    btdf = _ggx_d(ht[:, 2:3], alpha) * g2_t * eta_t ** 2 * np.abs(wih_t) * woh_t \
+        / (co * np.abs(ci) * (woh_t + eta_t * wih_t) ** 2)
+    if refraction_only:
+        no_tir = fresnel_dielectric(woh_t, eta_t) < 1
+        return np.where(ok_t & no_tir, btdf * base, 0.0)
+    # Reflection (wi above).
+    h = wo + wi
+    h /= np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-300)
+    woh = _dot(wo, h)
+    ok_r = (ci > 0) & (woh > 0)
+    cip = np.maximum(ci, 1e-300)
+
+    def brdf(a):
+        return _ggx_d(h[:, 2:3], a) / ((1 + _ggx_lambda(co, a) + _ggx_lambda(cip, a)) * 4 * co * cip)
+
+    coat_ior = max(coat_ior, 1.0)
+    has_coat = coat > 0 and coat_ior > 1
+    k_coat = 1 - coat * fresnel_dielectric(co, coat_ior) if has_coat else np.ones_like(co)
+    f_coat = coat * fresnel_dielectric(woh, coat_ior) * brdf(_alpha(coat_roughness)) if has_coat else 0.0
+    r = (ior - 1) / (ior + 1)
+    s = np.sqrt(np.clip(r * r * 2 * level, 0.0, 0.99))
+    eta_layer = (1 + s) / (1 - s)
+    has_layer = eta_layer > 1
+    layer_f = _tinted(woh, eta_layer, tint) if has_layer else 0.0
+    k_layer = 1 - np.max(_tinted(co, eta_layer, tint), axis=1, keepdims=True) if has_layer else 1.0
+    metal = base + (1 - base) * np.clip(1 - woh, 0, 1) ** 5
+    glass_r = _tinted(woh, eta_t, tint)
+    glass_t = (1 - _tinted(woh_t, eta_t, tint)) * np.sqrt(base)
+    m, t = metallic, transmission
+    reflect = f_coat + k_coat * brdf(alpha) * (m * metal + (1 - m) * (t * glass_r + (1 - t) * layer_f))
+    diffuse = k_coat * (1 - m) * (1 - t) * k_layer * base / np.pi
+    refract = k_coat * (1 - m) * t * glass_t * btdf
+    return np.where(ok_r, reflect, 0.0) + np.where(ci > 0, diffuse, 0.0) + np.where(ok_t, refract, 0.0)
