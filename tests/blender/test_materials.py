@@ -412,7 +412,11 @@ def test_mix_of_diffuse_and_glossy_matches_cycles(fresh, bpy_clrt):
     """Mix Shader (Fac 0.4) of an orange Diffuse and a white Glossy (GGX, roughness 0.3) sphere against Cycles,
     256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): MEASURE_MIX"""
+    Measured (PoCL, bpy 5.0.1): image mean +0.83%, worst block 0.45 of its bound; sphere
+    +1.4% / +1.9% / +2.4% (R/G/B) with a bound of 3% + 3 sigma, sigma 4-8% of the mean: CLRT's noise (Cycles'
+    is 0.1%), because the area light's highlight in the Glossy half comes from light sampling alone (rays never
+    hit CLRT's lights). Cycles' Glossy BSDF has no Fresnel; CLRT's conductor brightens towards grazing angles, a
+    Glossy-only sphere measured about +3% here."""
     bpy = bpy_clrt
 
     def make():
@@ -428,7 +432,8 @@ def test_add_of_diffuse_and_emission_matches_cycles(fresh, bpy_clrt):
     """Add Shader of a blue Diffuse and an orange Emission (strength 0.6): the sphere glows and lights the floor
     (the emission is found by BSDF sampling only, on both engines' floors), 256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): MEASURE_ADD"""
+    Measured (PoCL, bpy 5.0.1): image mean +0.01%, worst block 0.31 of its bound; sphere -0.04% /
+    -0.1% / -0.2% (noise 0.1-0.7%)."""
     bpy = bpy_clrt
 
     def make():
@@ -447,7 +452,8 @@ def test_principled_alpha_matches_cycles(fresh, bpy_clrt):
     """A red Principled sphere (roughness 0.5) with Alpha 0.5 over the floor: stochastic transparency in camera,
     bounce and shadow rays (the sphere's shadow is half as dark), 256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): MEASURE_ALPHA"""
+    Measured (PoCL, bpy 5.0.1): image mean -0.31%, worst block 0.66 of its bound; sphere -1.2% /
+    -0.7% / -0.6% (noise 0.5-0.7%); the shadow's centre -1.4% / -1.7% / -1.7% (noise 0.3-0.8%)."""
     bpy = bpy_clrt
 
     def make():
@@ -468,7 +474,9 @@ def test_glass_sphere_matches_cycles(fresh, bpy_clrt):
     BSDF sampling in both engines), 8 bounces, 256 samples, two seeds each; the floor seen through the sphere is
     part of the sphere region.
 
-    Measured (PoCL, bpy 5.0.1): MEASURE_GLASS"""
+    Measured (PoCL, bpy 5.0.1): roughness 0: image mean -0.06%, worst block 0.39 of its bound,
+    sphere -0.29% (noise 0.12%); roughness 0.3: image +0.02%, worst block 0.38, sphere +0.09% (noise 0.45%). Before
+    the BSDF branch's transmission landed the smooth sphere's blocks were 8.5x their bound."""
     bpy = bpy_clrt
     for roughness in (0.0, 0.3):
         def make():
@@ -485,7 +493,8 @@ def test_principled_transmission_matches_cycles(fresh, bpy_clrt):
     """A Principled BSDF with Transmission Weight 1 (roughness 0.1, IOR 1.5, a light blue base colour that tints
     the refraction), world light only as in the glass test, 8 bounces, 256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): MEASURE_TRANSMISSION"""
+    Measured (PoCL, bpy 5.0.1): image mean -0.02%, worst block 0.39 of its bound; sphere
+    +0.13% / +0.14% / +0.16% (noise 0.1-0.2%)."""
     bpy = bpy_clrt
 
     def make():
@@ -500,9 +509,14 @@ def test_principled_transmission_matches_cycles(fresh, bpy_clrt):
 
 def test_coated_sphere_matches_cycles(fresh, bpy_clrt):
     """A rough red Principled base (roughness 0.6) under a smooth coat (Coat Weight 1, Coat Roughness 0.05, IOR
-    1.5), area light and world, 256 samples, two seeds each.
+    1.5): lit by the world alone (256 samples), and by the area light and a dimmer world (1024 samples), two
+    seeds each.
 
-    Measured (PoCL, bpy 5.0.1): MEASURE_COAT"""
+    Measured (PoCL, bpy 5.0.1): world light: image mean -0.08%, worst block 0.39 of its bound,
+    sphere +0.25% / +0.1% / +0.1% (noise 0.1-0.5%); area light: image +0.9%, worst block 0.58, sphere +2.9% /
+    +11% / +11% within a bound widened by CLRT's noise (6% / 25%: the coat's sharp highlight of the area light
+    comes from light sampling alone), which is why the world-lit render carries the tight check. Before the BSDF
+    branch's coat landed the sphere was +56% in green and blue."""
     bpy = bpy_clrt
 
     def make():
@@ -511,7 +525,8 @@ def test_coated_sphere_matches_cycles(fresh, bpy_clrt):
                            Coat_Weight=1.0, Coat_Roughness=0.05, Coat_IOR=1.5)
         links.new(node.outputs[0], out.inputs["Surface"])
         return mat
-    compare_sphere(bpy, sphere_on_floor(make), 256, "Coat")
+    compare_sphere(bpy, sphere_on_floor(make, world=1.0, light=False), 256, "Coat, world light")
+    compare_sphere(bpy, sphere_on_floor(make), 1024, "Coat, area light")
 
 
 def test_textured_mix_factor_matches_cycles(fresh, bpy_clrt):
@@ -519,7 +534,9 @@ def test_textured_mix_factor_matches_cycles(fresh, bpy_clrt):
     stripes 0, 0.25, 0.75, 1 along U, Closest): the sphere's UV map picks the blend per stripe in both engines,
     256 samples, two seeds each; the sphere's four quarters seen from the camera are checked one by one.
 
-    Measured (PoCL, bpy 5.0.1): MEASURE_TEXTURED_MIX"""
+    Measured (PoCL, bpy 5.0.1): image mean +0.04%, worst block 0.32 of its bound; sphere
+    -0.1% / +0.1% / +0.3%; the four quarters within -3.8% .. +2.6% per channel (bounds 3% + 3 sigma, sigma
+    0.3-2.6%). With the texture's inversion swapped between the two sides, a block failed at 1.09x its bound."""
     bpy = bpy_clrt
 
     def make():
