@@ -386,16 +386,27 @@ def shadow_mask(scene, radius_px=3.0):
     return (xx - screen.x * w) ** 2 + (yy - (1 - screen.y) * h) ** 2 < radius_px ** 2
 
 
+def region_mean_noise(a, b, mask):
+    """Standard deviation of one render's mean over the region, per colour channel, from two renders that
+    differ only in seed: the per-pixel variance (a - b)^2 / 2 summed over the region's n pixels, over n^2.
+    That has n degrees of freedom where the difference of the two region means has one (a single pair often
+    comes out far below its expectation). It takes the pixels as independent: true of CLRT's per-pixel random
+    streams, and an overestimate for Cycles, whose blue-noise pixels partly cancel."""
+    d = a["Combined"][mask, :3].astype(np.float64) - b["Combined"][mask, :3].astype(np.float64)
+    return np.sqrt((d ** 2 / 2).sum(axis=0)) / d.shape[0]
+
+
 def assert_region_matches(clrt, cycles, mask, label):
-    """The region's mean per colour channel within 3% plus 3 sigma of one render's mean, the sigma measured from
-    the two seeds of both engines (var of the difference of two seeds = 2 var of one render)."""
+    """The region's mean per colour channel (over both seeds) within 3% plus 3 sigma of the difference of one
+    CLRT and one Cycles render's mean (region_mean_noise of each engine)."""
     c = [r["Combined"][mask, :3].astype(np.float64).mean(axis=0) for r in clrt]
     y = [r["Combined"][mask, :3].astype(np.float64).mean(axis=0) for r in cycles]
     mean_c, mean_y = np.mean(c, axis=0), np.mean(y, axis=0)
-    noise = np.sqrt(((c[0] - c[1]) ** 2 + (y[0] - y[1]) ** 2) / 2)
+    noise_c, noise_y = region_mean_noise(*clrt, mask), region_mean_noise(*cycles, mask)
+    noise = np.sqrt(noise_c ** 2 + noise_y ** 2)
     rel = (mean_c - mean_y) / mean_y
-    print(f"{label}: CLRT {mean_c.round(4)}, Cycles {mean_y.round(4)}, relative {rel.round(4)}, "
-          f"noise {(noise / mean_y).round(4)}")
+    print(f"{label}: CLRT {mean_c.round(4)}, Cycles {mean_y.round(4)}, relative {rel.round(4)}, noise "
+          f"{(noise / mean_y).round(4)} (CLRT {(noise_c / mean_y).round(4)}, Cycles {(noise_y / mean_y).round(4)})")
     assert np.all(np.abs(mean_c - mean_y) < 0.03 * mean_y + 3 * noise), (label, mean_c, mean_y)
 
 
@@ -412,10 +423,10 @@ def test_mix_of_diffuse_and_glossy_matches_cycles(fresh, bpy_clrt):
     """Mix Shader (Fac 0.4) of an orange Diffuse and a white Glossy (GGX, roughness 0.3) sphere against Cycles,
     256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): image mean +0.83%, worst block 0.45 of its bound; sphere
-    +1.4% / +1.9% / +2.4% (R/G/B) with a bound of 3% + 3 sigma, sigma 4-8% of the mean: CLRT's noise (Cycles'
-    is 0.1%), because the area light's highlight in the Glossy half comes from light sampling alone (rays never
-    hit CLRT's lights). Cycles' Glossy BSDF has no Fresnel; CLRT's conductor brightens towards grazing angles, a
+    Measured (PoCL, bpy 5.0.1): image mean +0.83%, worst block 0.45 of its bound; sphere +1.4% / +1.9% / +2.4%
+    (R/G/B) against a bound of 3% + 3 sigma, sigma 2.6-4.7% of the mean: CLRT's noise (Cycles' is 0.2%), because
+    the area light's highlight in the Glossy half comes from light sampling alone (rays never hit CLRT's
+    lights). Cycles' Glossy BSDF has no Fresnel; CLRT's conductor brightens towards grazing angles: a
     Glossy-only sphere measured about +3% here."""
     bpy = bpy_clrt
 
@@ -432,8 +443,8 @@ def test_add_of_diffuse_and_emission_matches_cycles(fresh, bpy_clrt):
     """Add Shader of a blue Diffuse and an orange Emission (strength 0.6): the sphere glows and lights the floor
     (the emission is found by BSDF sampling only, on both engines' floors), 256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): image mean +0.01%, worst block 0.31 of its bound; sphere -0.04% /
-    -0.1% / -0.2% (noise 0.1-0.7%)."""
+    Measured (PoCL, bpy 5.0.1): image mean +0.01%, worst block 0.31 of its bound; sphere -0.04% / -0.1% / -0.2%
+    (sigma 0.2-1.1%)."""
     bpy = bpy_clrt
 
     def make():
@@ -452,8 +463,9 @@ def test_principled_alpha_matches_cycles(fresh, bpy_clrt):
     """A red Principled sphere (roughness 0.5) with Alpha 0.5 over the floor: stochastic transparency in camera,
     bounce and shadow rays (the sphere's shadow is half as dark), 256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): image mean -0.31%, worst block 0.66 of its bound; sphere -1.2% /
-    -0.7% / -0.6% (noise 0.5-0.7%); the shadow's centre -1.4% / -1.7% / -1.7% (noise 0.3-0.8%)."""
+    Measured (PoCL, bpy 5.0.1), three runs (CLRT's alpha decisions differed between processes for the same seed):
+    image mean -0.09 .. -0.31%, worst block 0.37-0.66 of its bound; sphere -0.2 .. -1.2% (sigma about 1%); the
+    shadow's centre +0.6 .. -3.1% (sigma 1.5%)."""
     bpy = bpy_clrt
 
     def make():
@@ -474,9 +486,9 @@ def test_glass_sphere_matches_cycles(fresh, bpy_clrt):
     BSDF sampling in both engines), 8 bounces, 256 samples, two seeds each; the floor seen through the sphere is
     part of the sphere region.
 
-    Measured (PoCL, bpy 5.0.1): roughness 0: image mean -0.06%, worst block 0.39 of its bound,
-    sphere -0.29% (noise 0.12%); roughness 0.3: image +0.02%, worst block 0.38, sphere +0.09% (noise 0.45%). Before
-    the BSDF branch's transmission landed the smooth sphere's blocks were 8.5x their bound."""
+    Measured (PoCL, bpy 5.0.1): roughness 0: image mean -0.06%, worst block 0.39 of its bound, sphere -0.29%
+    (sigma 0.18%); roughness 0.3: image +0.02%, worst block 0.38, sphere +0.1% (sigma 0.25%). Before the BSDF
+    branch's transmission landed, the smooth sphere's blocks were 8.5x their bound."""
     bpy = bpy_clrt
     for roughness in (0.0, 0.3):
         def make():
@@ -493,8 +505,8 @@ def test_principled_transmission_matches_cycles(fresh, bpy_clrt):
     """A Principled BSDF with Transmission Weight 1 (roughness 0.1, IOR 1.5, a light blue base colour that tints
     the refraction), world light only as in the glass test, 8 bounces, 256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): image mean -0.02%, worst block 0.39 of its bound; sphere
-    +0.13% / +0.14% / +0.16% (noise 0.1-0.2%)."""
+    Measured (PoCL, bpy 5.0.1): image mean -0.02%, worst block 0.39 of its bound; sphere +0.13% / +0.14% /
+    +0.16% (sigma 0.2%)."""
     bpy = bpy_clrt
 
     def make():
@@ -512,11 +524,11 @@ def test_coated_sphere_matches_cycles(fresh, bpy_clrt):
     1.5): lit by the world alone (256 samples), and by the area light and a dimmer world (1024 samples), two
     seeds each.
 
-    Measured (PoCL, bpy 5.0.1): world light: image mean -0.08%, worst block 0.39 of its bound,
-    sphere +0.25% / +0.1% / +0.1% (noise 0.1-0.5%); area light: image +0.9%, worst block 0.58, sphere +2.9% /
-    +11% / +11% within a bound widened by CLRT's noise (6% / 25%: the coat's sharp highlight of the area light
-    comes from light sampling alone), which is why the world-lit render carries the tight check. Before the BSDF
-    branch's coat landed the sphere was +56% in green and blue."""
+    Measured (PoCL, bpy 5.0.1): world light: image mean -0.08%, worst block 0.39 of its bound, sphere +0.25% /
+    +0.1% / +0.1% (sigma 0.2-0.5%); area light: image +0.9%, worst block 0.58, sphere +2.9% / +11% / +11%
+    within a bound widened by CLRT's noise (sigma 6% / 24%: the coat's sharp highlight of the area light comes
+    from light sampling alone), which is why the world-lit render carries the tight check. Before the BSDF
+    branch's coat landed, the sphere was +56% in green and blue."""
     bpy = bpy_clrt
 
     def make():
@@ -534,9 +546,9 @@ def test_textured_mix_factor_matches_cycles(fresh, bpy_clrt):
     stripes 0, 0.25, 0.75, 1 along U, Closest): the sphere's UV map picks the blend per stripe in both engines,
     256 samples, two seeds each; the sphere's four quarters seen from the camera are checked one by one.
 
-    Measured (PoCL, bpy 5.0.1): image mean +0.04%, worst block 0.32 of its bound; sphere
-    -0.1% / +0.1% / +0.3%; the four quarters within -3.8% .. +2.6% per channel (bounds 3% + 3 sigma, sigma
-    0.3-2.6%). With the texture's inversion swapped between the two sides, a block failed at 1.09x its bound."""
+    Measured (PoCL, bpy 5.0.1): image mean +0.04%, worst block 0.32 of its bound; sphere -0.1% / +0.1% / +0.3%;
+    the four quarters within -3.8% .. +2.6% per channel (bounds 3% + 3 sigma, sigma 1.1-3.6%). With the
+    texture's inversion swapped between the two sides, a block failed at 1.09x its bound."""
     bpy = bpy_clrt
 
     def make():
@@ -563,3 +575,53 @@ def test_textured_mix_factor_matches_cycles(fresh, bpy_clrt):
         mask[:, :quarter[0]] = False
         mask[:, quarter[-1] + 1:] = False
         assert_region_matches(clrt, cycles, mask, f"Mix with an image factor, columns {quarter[0]}-{quarter[-1]}")
+
+
+def test_refraction_bsdf_matches_cycles(fresh, bpy_clrt):
+    """A Refraction BSDF sphere (GGX, roughness 0.1, IOR 1.45, a pale green Color): the refracted lobe only, no
+    reflection, lit by the world alone as in the glass test, 8 bounces, 256 samples, two seeds each.
+
+    Measured (PoCL, bpy 5.0.1): image mean +0.00%, worst block 0.37 of its bound; sphere within 0.01% (sigma
+    0.2%)."""
+    bpy = bpy_clrt
+
+    def make():
+        mat, nodes, links, out = empty_material("Refraction")
+        node = shader_node(nodes, "ShaderNodeBsdfRefraction", Color=(0.8, 1.0, 0.8), Roughness=0.1, IOR=1.45)
+        links.new(node.outputs[0], out.inputs["Surface"])
+        return mat
+    compare_sphere(bpy, sphere_on_floor(make, world=1.0, light=False), 256, "Refraction BSDF", bounces=8)
+
+
+def test_textured_alpha_matches_cycles(fresh, bpy_clrt):
+    """A Principled sphere whose Alpha comes from an Image Texture's alpha channel (stripes 1, 0.6, 0.2, 0 along
+    U, Closest): per-pixel stochastic transparency over the floor, under the area light, 256 samples, two seeds
+    each; the sphere's four quarters on screen are checked one by one, and the shadow's centre.
+
+    Measured (PoCL, bpy 5.0.1): image mean -0.17%, worst block 0.34 of its bound; sphere -0.5 .. -1.0%; quarters
+    -3.6% .. +1.2% (sigma 1.1-1.8%); shadow within 0.3% (sigma 1.6%)."""
+    bpy = bpy_clrt
+
+    def make():
+        mat, nodes, links, out = empty_material("Textured alpha")
+        node = shader_node(nodes, "ShaderNodeBsdfPrincipled", Base_Color=(0.2, 0.6, 0.1), Roughness=0.5)
+        img = bpy.data.images.new("Alpha stripes", 4, 4, alpha=True, float_buffer=True)
+        pixels = np.ones((4, 4, 4), np.float32)
+        pixels[..., 3] = np.array([1.0, 0.6, 0.2, 0.0], np.float32)[None, :]
+        img.pixels.foreach_set(pixels.ravel())
+        img.alpha_mode = "STRAIGHT"
+        tex = image_node(nodes, img)
+        tex.interpolation = "Closest"
+        links.new(tex.outputs["Alpha"], node.inputs["Alpha"])
+        links.new(node.outputs[0], out.inputs["Surface"])
+        return mat
+    scene = sphere_on_floor(make, world=0.15)
+    clrt, cycles = compare_sphere(bpy, scene, 256, "Textured Alpha")
+    disk = sphere_mask(scene)
+    columns = np.flatnonzero(disk.any(axis=0))
+    for quarter in np.array_split(columns, 4):
+        mask = disk.copy()
+        mask[:, :quarter[0]] = False
+        mask[:, quarter[-1] + 1:] = False
+        assert_region_matches(clrt, cycles, mask, f"Textured Alpha, columns {quarter[0]}-{quarter[-1]}")
+    assert_region_matches(clrt, cycles, shadow_mask(scene), "Textured Alpha, shadow")
