@@ -164,12 +164,12 @@ inline float refraction_eta(const Surface *s)
     return fmin(e, 1.0f / (1.0f + ETA_MIN_OFFSET));
 }
 
-/* GGX distribution of the microfacet normal with local z = cos_h. */
-inline float ggx_d(float cos_h, float alpha)
+/* GGX distribution of the local unit microfacet normal h. sin^2 comes from h's x and y rather than 1 - cos^2:
+ * near a sharp lobe's peak, 1 - cos^2 in float32 is off by a good part of alpha^2 (12% of D at alpha 1e-3). */
+inline float ggx_d(float3 h, float alpha)
 {
     float a2 = alpha * alpha;
-    float c2 = cos_h * cos_h;
-    float d = c2 * (a2 - 1.0f) + 1.0f;
+    float d = (h.x * h.x + h.y * h.y) + h.z * h.z * a2;
     return a2 / (CLRT_PI * d * d);
 }
 
@@ -306,14 +306,14 @@ inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf
         pd += l.p_diffuse * ci * CLRT_INV_PI;
         if (woh > 0.0f) {
             if (s->coat > 0.0f && s->coat_eta > 1.0f) {
-                float d = ggx_d(h.z, s->coat_alpha);
+                float d = ggx_d(h, s->coat_alpha);
                 float lo = ggx_lambda(co, s->coat_alpha);
                 float li = ggx_lambda(ci, s->coat_alpha);
                 f += s->coat * fresnel_dielectric(woh, s->coat_eta) * (d / ((1.0f + lo + li) * 4.0f * co * ci));
                 pd += l.p_coat * d / ((1.0f + lo) * 4.0f * co);
             }
             if (l.metal > 0.0f || l.glass > 0.0f || (l.dielectric > 0.0f && s->eta > 1.0f)) {
-                float d = ggx_d(h.z, s->alpha);
+                float d = ggx_d(h, s->alpha);
                 float lo = ggx_lambda(co, s->alpha);
                 float li = ggx_lambda(ci, s->alpha);
                 float3 fr = l.metal * fresnel_schlick(s->base, woh);
@@ -338,7 +338,7 @@ inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf
         if (woh > 0.0f && wih < 0.0f && denom != 0.0f) {
             float3 gr, gt;
             float pick_reflect = glass_fresnel(s, woh, eta, &gr, &gt);
-            float d = ggx_d(h.z, s->alpha);
+            float d = ggx_d(h, s->alpha);
             float lo = ggx_lambda(co, s->alpha);
             float li = ggx_lambda(ci, s->alpha);
             float jacobian = eta * eta * -wih / (denom * denom); /* d omega_h / d omega_i */
