@@ -78,14 +78,17 @@ inline float hash_uniform(uint a, uint b)
 /* Whether a hit on triangle prim at barycentrics (u, v) stops the ray: always for opaque materials; with
  * probability 1 - transparency otherwise, decided once per ray and triangle. Passing through with probability T
  * and stopping with 1 - T is an unbiased estimate of the alpha blend (the shade kernel divides by 1 - T). */
-inline bool hit_is_opaque(const AlphaTest *alpha, int prim, float u, float v)
+inline bool hit_is_opaque(const AlphaTest *alpha, __global const PackedTriangle *tri, int prim, float u, float v)
 {
     if (!alpha->enabled) return true;
     __global const TriangleShading *sh = &alpha->shading[prim];
     __global const Material *m = &alpha->materials[as_int(sh->n0.w)];
     if (!(m->closures.z & MATERIAL_MAY_BE_TRANSPARENT)) return true;
     float t = material_transparency(m, alpha->closures, alpha->textures, alpha->texels, triangle_uv(sh, u, v));
-    return hash_uniform(alpha->seed, (uint)prim) >= t;
+    /* Keyed on the triangle's position, not its index, so the decision does not depend on the export's order. */
+    uint key = as_uint(tri->v0.x) ^ (as_uint(tri->v0.y) * 0x85EBCA6Bu) ^ (as_uint(tri->v0.z) * 0xC2B2AE35u) ^
+               (as_uint(tri->e1.x) * 0x27D4EB2Fu) ^ (as_uint(tri->e2.y) * 0x165667B1u);
+    return hash_uniform(alpha->seed, key) >= t;
 }
 
 /* The closest hit in (tmin, tmax), or prim = -1. With any_hit, stops at the first hit found. */
@@ -112,7 +115,7 @@ inline Hit trace_ray(__global const BVHNode *nodes, __global const PackedTriangl
                 float t, u, v;
                 if (hit_triangle(tri, org, dir, tmin, hit.t, &t, &u, &v)) {
                     int prim = as_int(tri->v0.w);
-                    if (!hit_is_opaque(alpha, prim, u, v)) continue;
+                    if (!hit_is_opaque(alpha, tri, prim, u, v)) continue;
                     hit.t = t;
                     hit.u = u;
                     hit.v = v;

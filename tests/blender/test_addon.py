@@ -99,15 +99,16 @@ def test_materials_and_slots(fresh, bpy_clrt):
     np.testing.assert_allclose(arrays.material_emission[ids[0]], [1.5, 1.8, 2.1], rtol=1e-6)
     np.testing.assert_allclose(arrays.material_albedo[ids[2]], [0.1, 0.2, 0.3], rtol=1e-6)
     np.testing.assert_allclose(arrays.material_emission[ids[2]], [0.2, 0.4, 0.6], rtol=1e-6)
-    mix = bpy.data.materials.new("Mix")
-    mix.use_nodes = True
-    nodes = mix.node_tree.nodes
+    # A shader CLRT does not render is named in the report, for the material that uses it.
+    toon = bpy.data.materials.new("Cartoon")
+    toon.use_nodes = True
+    nodes = toon.node_tree.nodes
     out = next(n for n in nodes if n.bl_idname == "ShaderNodeOutputMaterial")
-    glossy = nodes.new("ShaderNodeBsdfGlossy")
-    mix.node_tree.links.new(glossy.outputs[0], out.inputs["Surface"])
-    obj.data.materials[0] = mix
+    shader = nodes.new("ShaderNodeBsdfToon")
+    toon.node_tree.links.new(shader.outputs[0], out.inputs["Surface"])
+    obj.data.materials[0] = toon
     _, stats = _export(bpy)
-    assert any("Mix" in w and "not supported" in w for w in stats.warnings), stats.warnings
+    assert any("Cartoon" in w and "Toon" in w for w in stats.warnings), stats.warnings
 
 
 def test_lights_match_cycles(fresh):

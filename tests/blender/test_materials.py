@@ -598,8 +598,8 @@ def test_textured_alpha_matches_cycles(fresh, bpy_clrt):
     U, Closest): per-pixel stochastic transparency over the floor, under the area light, 256 samples, two seeds
     each; the sphere's four quarters on screen are checked one by one, and the shadow's centre.
 
-    Measured (PoCL, bpy 5.0.1): image mean -0.17%, worst block 0.34 of its bound; sphere -0.5 .. -1.0%; quarters
-    -3.6% .. +1.2% (sigma 1.1-1.8%); shadow within 0.3% (sigma 1.6%)."""
+    Measured (PoCL, bpy 5.0.1, stripes turned 45 degrees): image mean -0.5%, worst block 0.38 of its bound; sphere
+    -0.9%; quarters -1.6% .. -0.4% (sigma 1.2-1.8%); shadow -1.3% .. -1.7% (sigma 1.7%)."""
     bpy = bpy_clrt
 
     def make():
@@ -616,6 +616,10 @@ def test_textured_alpha_matches_cycles(fresh, bpy_clrt):
         links.new(node.outputs[0], out.inputs["Surface"])
         return mat
     scene = sphere_on_floor(make, world=0.15)
+    # Turn the stripes 45 degrees about the sphere's axis: unturned, two stripe boundaries lie exactly on the
+    # silhouette, where the two engines' float rounding of U picks different Closest texels (a systematic 3-4%
+    # in the edge blocks at 1024 samples that says nothing about the renderers).
+    bpy.data.objects["Sphere"].rotation_euler.z = math.radians(45.0)
     clrt, cycles = compare_sphere(bpy, scene, 256, "Textured Alpha")
     disk = sphere_mask(scene)
     columns = np.flatnonzero(disk.any(axis=0))

@@ -182,12 +182,13 @@ def test_a_16k_frame_renders_in_tiles_with_bounded_memory_and_esc_keeps_the_firs
 @pytest.mark.parametrize("crop", [False, True])
 def test_tiles_inside_a_render_border_land_where_the_untiled_border_does(fresh, bpy_clrt, tmp_path, crop):
     """A border of 30 x 22 pixels cut into 8-pixel tiles (ragged on both sides) against the same border untiled:
-    the Depth pass (noise-free up to pixel-filter jitter) must agree pixel for pixel, in the frame or cropped."""
+    the Depth pass (noise-free with a near-zero pixel filter) must agree pixel for pixel, in the frame or cropped."""
     scene = scenes.box_with_area_light(48, 40)
     r = scene.render
     r.use_border, r.use_crop_to_border = True, crop
     r.border_min_x, r.border_max_x = 0.2, 0.825
     r.border_min_y, r.border_max_y = 0.1, 0.65
+    scene.clrt.filter_width = 0.01  # pixel centres only: Depth then depends on where pixels land, not on jitter
     depth = {}
     for use in (True, False):
         scene.clrt.use_tiling, scene.clrt.tile_size = use, 8
