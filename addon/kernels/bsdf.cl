@@ -33,7 +33,11 @@
  * layer over the diffuse base). The layer uses the IOR that Blender 4.x derives from IOR and Specular IOR Level:
  * F0 = ((ior - 1) / (ior + 1))^2 * 2 * level, and back to an IOR. The refracted colour is sqrt(base) at each of the
  * two crossings of a closed object, so base colour after both, as Cycles. The Refraction BSDF (refraction_only) is
- * GGX_t * base alone: no Fresnel factor (as Cycles), nothing where the ray would be totally reflected.
+ * GGX_t * base alone: no Fresnel factor (as Cycles), nothing where the ray would be totally reflected. The Glass
+ * BSDF (a closure of kind CLOSURE_GLASS, compiled in where types.h defines that kind) is f_glass alone with
+ * Cycles' Glass tints: R = F_exact(wo.h) * base above, (1 - F_exact) * base below; a Principled closure with
+ * transmission 1 cannot stand in for it with a coloured base (its reflection goes to white at grazing angles and
+ * its refraction is tinted by sqrt(base)).
  * The k factors scale lower layers by what the upper one reflects at the view angle, so no energy is created; they
  * make the lower layers non-reciprocal. Alpha is clamped to GGX_MIN_ALPHA, so a smooth surface is a very sharp
  * GGX lobe rather than a delta; an IOR within ETA_MIN_OFFSET of 1 is moved that far away (refraction through
@@ -76,6 +80,7 @@ typedef struct {
     float coat_alpha;     /* coat GGX alpha */
     float coat_eta;       /* coat IOR */
     int refraction_only;  /* Refraction BSDF: the refraction lobe alone */
+    int glass_bsdf;       /* Glass BSDF: exact Fresnel, reflection and refraction both tinted by base */
 } Surface;
 
 inline float specular_eta(float ior, float level)
@@ -107,6 +112,15 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.coat_alpha = ggx_alpha_of(c->coat.y);
     s.coat_eta = fmax(c->coat.z, 1.0f); /* as Cycles: a coat is never less dense than the outside */
     s.refraction_only = as_int(c->tint.w) == CLOSURE_REFRACTION;
+    s.glass_bsdf = 0;
+#ifdef CLOSURE_GLASS /* a closure kind that types.h may define: the Glass BSDF is all glass lobe */
+    if (as_int(c->tint.w) == CLOSURE_GLASS) {
+        s.glass_bsdf = 1;
+        s.metallic = 0.0f;
+        s.transmission = 1.0f;
+        s.coat = 0.0f;
+    }
+#endif
     return s;
 }
 
@@ -219,6 +233,27 @@ inline ShadingFrame shading_frame(float3 n, float3 wo)
 inline float3 frame_local(const ShadingFrame *f, float3 v) { return (float3)(dot(v, f->t), dot(v, f->b), dot(v, f->n)); }
 inline float3 frame_world(const ShadingFrame *f, float3 v) { return v.x * f->t + v.y * f->b + v.z * f->n; }
 
+/* The glass lobe's reflectance and transmittance at a microfacet (wo.h = cos_h), and the chance that sampling
+ * reflects there. */
+inline float glass_fresnel(const Surface *s, float cos_h, float eta, float3 *reflect, float3 *transmit)
+{
+    if (s->refraction_only) {
+        *reflect = (float3)(0.0f);
+        *transmit = fresnel_dielectric(cos_h, eta) < 1.0f ? s->base : (float3)(0.0f);
+        return 0.0f;
+    }
+    if (s->glass_bsdf) {
+        float f = fresnel_dielectric(cos_h, eta);
+        *reflect = f * s->base;
+        *transmit = (1.0f - f) * s->base;
+    } else {
+        *reflect = fresnel_tinted(cos_h, eta, s->tint);
+        *transmit = ((float3)(1.0f) - *reflect) * sqrt(s->base);
+    }
+    float sum = avg3(*reflect + *transmit);
+    return sum > 0.0f ? avg3(*reflect) / sum : 1.0f;
+}
+
 /* What each layer contributes, at the view angle: the mixing weights of the lobes and the sampling strategies'
  * probabilities. */
 typedef struct {
@@ -254,8 +289,9 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     float e_reflect = l.metal * max3(fresnel_schlick(s->base, cos_o)) + l.dielectric * layer_f;
     float e_glass = 0.0f;
     if (l.glass > 0.0f) {
-        float3 r = fresnel_tinted(cos_o, refraction_eta(s), s->tint);
-        e_glass = l.glass * (max3(r) + max3(((float3)(1.0f) - r) * sqrt(s->base)));
+        float3 r, t;
+        glass_fresnel(s, cos_o, refraction_eta(s), &r, &t);
+        e_glass = l.glass * (max3(r) + max3(t));
     }
     float e_diffuse = l.dielectric * l.layer_below * max3(s->base);
     float glossy = e_coat + e_reflect + e_glass;
@@ -274,21 +310,6 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     return l;
 }
 
-/* The glass lobe's reflectance and transmittance at a microfacet (wo.h = cos_h), and the chance that sampling
- * reflects there. */
-inline float glass_fresnel(const Surface *s, float cos_h, float eta, float3 *reflect, float3 *transmit)
-{
-    if (s->refraction_only) {
-        *reflect = (float3)(0.0f);
-        *transmit = fresnel_dielectric(cos_h, eta) < 1.0f ? s->base : (float3)(0.0f);
-        return 0.0f;
-    }
-    float3 r = fresnel_tinted(cos_h, eta, s->tint);
-    *reflect = r;
-    *transmit = ((float3)(1.0f) - r) * sqrt(s->base);
-    float sum = avg3(*reflect + *transmit);
-    return sum > 0.0f ? avg3(*reflect) / sum : 1.0f;
-}
 
 /* f(wo, wi) (without the cosine) in a local frame, wo.z > 0; *pdf is the sampling density of wi (solid angle). */
 inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf)

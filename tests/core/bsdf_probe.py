@@ -21,13 +21,14 @@ def _f4(v):
 _programs = {}
 
 
-def probe(device, mat, wo, wi, u, backface=False, lobes=False):
+def probe(device, mat, wo, wi, u, backface=False, lobes=False, defines=None):
     """(eval (N, 4): rgb f and pdf, sample (N, 4): xyz wi and pdf (0: lost), weight (N, 3)) for N rows, and with
     lobes=True the sampled lobe (N,) as a fourth item (LOBE_*, -1 when lost). backface: the ray leaves the object
-    (relative IOR 1 / IOR), as shade.cl sets it up."""
-    prog = _programs.get(id(device))
+    (relative IOR 1 / IOR), as shade.cl sets it up. defines: extra -D options for the program."""
+    key = (id(device), tuple(sorted((defines or {}).items())))
+    prog = _programs.get(key)
     if prog is None:
-        prog = _programs[id(device)] = device.program({"BVH_STACK_SIZE": 8})
+        prog = _programs[key] = device.program({"BVH_STACK_SIZE": 8, **(defines or {})})
     kernel = device.kernels(prog)["bsdf_probe"]
     n = max(len(wo), len(wi), len(u))
     wo, wi, u = (np.broadcast_to(np.asarray(a, np.float32), (n, 3)) for a in (wo, wi, u))
@@ -63,7 +64,7 @@ def fresnel_dielectric(c, eta):
     c = np.abs(c)
     g2 = eta * eta - 1.0 + c * c
     g = np.sqrt(np.maximum(g2, 0.0))
-    a = (g - c) / (g + c)
+    a = (g - c) / np.maximum(g + c, 1e-300)  # g = c = 0 only where g2 <= 0, which returns 1 below
     b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0)
     return np.where(g2 > 0, 0.5 * a * a * (1.0 + b * b), 1.0)
 
@@ -123,8 +124,9 @@ def _tinted(c, eta, tint):
 
 def principled_reference(wo, wi, base=(1, 1, 1), metallic=0.0, roughness=0.5, ior=1.5, level=0.5,
                          tint=(1, 1, 1), transmission=0.0, coat=0.0, coat_roughness=0.03, coat_ior=1.5,
-                         backface=False, refraction_only=False):
-    """f(wo, wi) (N, 3) for local unit directions, wo.z > 0, wi anywhere on the sphere, in float64."""
+                         backface=False, refraction_only=False, glass_bsdf=False):
+    """f(wo, wi) (N, 3) for local unit directions, wo.z > 0, wi anywhere on the sphere, in float64.
+    glass_bsdf: Cycles' Glass BSDF (exact Fresnel, both lobes tinted by base; the other layers absent)."""
     base = np.asarray(base, np.float64)
     tint = np.asarray(tint, np.float64)
     wo = np.asarray(wo, np.float64)
@@ -167,6 +169,10 @@ def principled_reference(wo, wi, base=(1, 1, 1), metallic=0.0, roughness=0.5, io
     layer_f = _tinted(woh, eta_layer, tint) if has_layer else 0.0
     k_layer = 1 - np.max(_tinted(co, eta_layer, tint), axis=1, keepdims=True) if has_layer else 1.0
     metal = base + (1 - base) * np.clip(1 - woh, 0, 1) ** 5
+    if glass_bsdf:
+        glass_r = fresnel_dielectric(woh, eta_t) * base
+        glass_t = (1 - fresnel_dielectric(woh_t, eta_t)) * base
+        return np.where(ok_r, brdf(alpha) * glass_r, 0.0) + np.where(ok_t, btdf * glass_t, 0.0)
     glass_r = _tinted(woh, eta_t, tint)
     glass_t = (1 - _tinted(woh_t, eta_t, tint)) * np.sqrt(base)
     m, t = metallic, transmission

@@ -482,3 +482,57 @@ def test_render_furnace_of_a_coated_sphere_is_the_reference_albedo(device, table
     print(f"\n{label}: rendered {img[inside].mean():.5f}, reference {expect:.5f}")
     assert img[inside].mean() == pytest.approx(expect, rel=0.01)
     assert img[hit].mean() <= 1.005
+
+
+# --- the Glass BSDF as a closure kind of its own -----------------------------------------------------------------
+def glass_kind():
+    """(kind value, extra program defines): types.h's CLOSURE_GLASS once it has one, else 3 defined for the test."""
+    from addon.core import gpu_types as gt
+    value = getattr(gt, "CLOSURE_GLASS", None)
+    return (value, None) if value is not None else (3, {"CLOSURE_GLASS": 3})
+
+
+def glass_bsdf_record(colour, roughness):
+    rec = material(base=colour, roughness=roughness)
+    value, _ = glass_kind()
+    rec["tint"].view(np.int32)[:, 3] = value
+    return rec
+
+
+@pytest.mark.parametrize("roughness", [0.3, 0.6])
+@pytest.mark.parametrize("backface", [False, True], ids=["entering", "leaving"])
+def test_glass_bsdf_kind_tints_both_lobes_with_exact_fresnel(device, grid, roughness, backface):
+    """A CLOSURE_GLASS closure is Cycles' Glass BSDF: R = F * Color, T = (1 - F) * Color with the exact Fresnel,
+    whatever the record's other fields say. Against the float64 reference: f for random pairs (measured 3.9e-4
+    relative; allow 2e-3), the pdf over the sphere integrating to the sampled fraction and the sampled albedo
+    equal to the reference's quadrature (as in the tests above: 5 sigma plus 1e-3 / 2e-3). The Principled stand-in
+    (transmission 1, base = tint = Color) differs from it by 59-89% of the lobe's peak for this coloured glass
+    (checked here against 10%, so the reason for the kind stays visible)."""
+    _, defines = glass_kind()
+    colour = (0.9, 0.5, 0.2)
+    rec = glass_bsdf_record(colour, roughness)
+    rec["base"][:, 3] = 0.7   # metallic, coat and transmission are ignored by the Glass BSDF
+    rec["coat"][:, 0] = 1.0
+    wo, wi = sphere_pairs(13)
+    ev, _, _ = probe(device, rec, wo, wi, [(0, 0, 0)], backface=backface, defines=defines)
+    ref = principled_reference(wo, wi, base=colour, roughness=roughness, ior=IOR, backface=backface,
+                               glass_bsdf=True)
+    np.testing.assert_allclose(ev[:, :3], ref, rtol=2e-3, atol=1e-6 * ref.max())
+    stand_in = principled_reference(wo, wi, base=colour, tint=colour, roughness=roughness, ior=IOR,
+                                    transmission=1.0, backface=backface)
+    assert np.max(np.abs(stand_in - ref)) > 0.1 * ref.max()
+    for k, c in enumerate(COSINES):
+        wo1 = direction(c, 0.7)
+        ev, _, _ = probe(device, rec, wo1[None], grid, [(0, 0, 0)], backface=backface, defines=defines)
+        integral = float(np.sum(ev[:, 3], dtype=np.float64) * 4 * np.pi / QUAD)
+        _, sm, wt = probe(device, rec, wo1[None], [(0, 0, 1)], _uniforms(70 + k), backface=backface,
+                          defines=defines)
+        valid = float(np.mean(sm[:, 3] > 0))
+        sigma = np.sqrt(max(valid * (1 - valid), 1e-6) / SAMPLES)
+        assert abs(integral - valid) < 5 * sigma + 1e-3, (c, integral, valid)
+        w = wt.astype(np.float64)
+        mean, err = w.mean(axis=0), w.std(axis=0) / np.sqrt(w.shape[0])
+        refq = principled_reference(np.broadcast_to(wo1, grid.shape), grid, base=colour, roughness=roughness,
+                                    ior=IOR, backface=backface, glass_bsdf=True)
+        expect = np.sum(refq * np.abs(grid[:, 2:3]), axis=0) * 4 * np.pi / QUAD
+        assert np.all(np.abs(mean - expect) < 5 * err + 2e-3), (c, mean, expect, err)
