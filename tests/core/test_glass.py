@@ -99,7 +99,7 @@ def mirror(v):
 def test_eval_matches_the_float64_reference(device, label, kw, backface):
     """The kernel's f against the float64 reference over the whole sphere (reflection, refraction with Walter's
     half vector, the remapped Fresnel, coat attenuation), for random pairs about half below the surface.
-    Measured worst relative difference 1.9e-4 (float32 near lobe peaks); allow 2e-3."""
+    Measured worst relative difference 8.6e-5 (float32 near lobe peaks); allow 2e-3."""
     wo, wi = sphere_pairs(11)
     ev, _, _ = probe(device, _mat(kw), wo, wi, [(0, 0, 0)], backface=backface)
     ref = _reference(kw, backface, wo, wi)
@@ -112,8 +112,8 @@ def test_pdf_integrates_over_the_sphere_to_the_chance_of_a_sample(device, grid, 
     """The pdf, over the whole sphere now that directions refract, integrates to the probability that sampling
     returns a direction: 1 less what reflects below or refracts above the horizon, and what the Refraction BSDF
     loses to total internal reflection (leaving at cos 0.2 only 2.7% of its samples survive). Measured: quadrature
-    and sampling agree within 6.8e-4 (1.5 sigma of the binomial noise at 2^19 samples); allow 5 sigma plus
-    1e-3 for the quadrature."""
+    and sampling agree within 9.5e-4, at most 2.1 sigma of the binomial noise at 2^19 samples; allow 5 sigma
+    plus 1e-3 for the quadrature."""
     mat = _mat(kw)
     for k, c in enumerate(COSINES):
         wo = direction(c, 0.3)
@@ -138,11 +138,11 @@ SHARP = [("smooth glass", dict(roughness=0.0, transmission=1.0), False),
 def test_sampled_pdf_and_weight_agree_with_eval(device, label, kw, backface):
     """sample() returns the pdf that eval() gives at the direction it chose, and the weight f |cos| / pdf with f
     from eval; for the cases quadrature resolves, also with f from the float64 reference. Only float32 rounding
-    of the sampled direction separates them, which the sharpest lobes amplify: measured at most 2.2e-4 relative
-    (rough), 3.7e-3 for the smooth (alpha 1e-3) lobes, where a rounding of 1e-7 in the direction is 1e-4 of the
-    lobe's width; allow 2e-3 and 2e-2."""
+    of the sampled direction separates them, which the sharpest lobes amplify: measured at most 7.9e-5 relative
+    against eval and 4.6e-4 against the reference (rough), 6.7e-4 for the smooth (alpha 1e-3) lobes, where a
+    rounding of 1e-7 in the direction is 1e-4 of the lobe's width; allow 2e-3 and 5e-3."""
     mat = _mat(kw)
-    rtol = 2e-2 if label in [c[0] for c in SHARP] else 2e-3
+    rtol = 5e-3 if label in [c[0] for c in SHARP] else 2e-3
     for k, c in enumerate(COSINES):
         wo = direction(c, 1.1)
         _, sm, wt = probe(device, mat, wo[None], [(0, 0, 1)], _uniforms(10 + k, 1 << 16), backface=backface)
@@ -153,7 +153,7 @@ def test_sampled_pdf_and_weight_agree_with_eval(device, label, kw, backface):
         np.testing.assert_allclose(ev[:, 3], sm[ok, 3], rtol=rtol)
         cos_i = np.abs(wi[:, 2:3].astype(np.float64))
         np.testing.assert_allclose(wt[ok], ev[:, :3] * cos_i / sm[ok, 3:4], rtol=rtol, atol=1e-6)
-        if rtol < 1e-2:
+        if rtol < 5e-3:
             ref = _reference(kw, backface, np.broadcast_to(wo, wi.shape), wi.astype(np.float64))
             np.testing.assert_allclose(wt[ok], ref * cos_i / sm[ok, 3:4], rtol=rtol, atol=1e-6)
 
@@ -178,7 +178,7 @@ def test_directional_albedo_is_the_references_and_never_exceeds_one(device, grid
     density pdf and weights f |cos| / pdf) equals the float64 quadrature of the reference, so the surface loses
     exactly what single-scattering GGX loses (measured for white glass at cos 1 / 0.6 / 0.2: roughness 0.3
     0.9991 / 0.9960 / 0.9567 entering, 0.9911 / 0.9753 / 0.9055 leaving), and a white surface never gives more
-    than it receives. Standard error at 2^19 samples: below 1e-3; measured differences below 3 sigma; allow 5
+    than it receives. Standard error at 2^19 samples: below 6e-4; measured differences below 2.6 sigma; allow 5
     sigma plus 2e-3 (quadrature)."""
     mat = _mat(kw)
     for k, c in enumerate(COSINES):
