@@ -22,9 +22,10 @@
  * half vector along -(wo + eta wi) turned to the +n side, zero unless wo.h > 0 > wi.h. eta = transmission_eta =
  * n(wi side) / n(wo side): the IOR when the camera ray enters, 1 / IOR when it leaves (set by shade.cl).
  * Radiance convention: like Cycles, GGX_t carries no 1 / eta^2 radiance scaling (it is the adjoint, "importance"
- * form): f(wo, wi) = eta^2 f(wi, wo) with the sides swapped (tests/core/test_glass.py), a sampled refraction has
- * weight (1 - R) sqrt(base) G2 / G1, and the eta^2 of entering and the 1 / eta^2 of leaving a closed object,
- * which a radiance form would apply, cancel anyway.
+ * form): f(wo, wi) = eta^2 f(wi, wo) with the sides swapped (tests/core/test_glass.py); a refraction sampled
+ * through a visible normal has weight (1 - R) sqrt(base) G2 / G1 over its pick probability (1 for smooth white
+ * glass), and the eta^2 of entering and the 1 / eta^2 of leaving a closed object, which a radiance form would
+ * apply, cancel anyway.
  *
  * Fresnel of the Principled dielectrics (Cycles' generalized Schlick with the real Fresnel curve): with F0 from the
  * lobe's IOR, R(cos) = mix(F0 * Specular Tint, 1, s), s = (F_exact(cos, eta) - F0) / (1 - F0), which is exactly
