@@ -13,7 +13,8 @@ import numpy as np
 
 from . import gpu_types as gt
 
-KINDS = {"bsdf": gt.CLOSURE_BSDF, "transparent": gt.CLOSURE_TRANSPARENT, "refraction": gt.CLOSURE_REFRACTION}
+KINDS = {"bsdf": gt.CLOSURE_BSDF, "transparent": gt.CLOSURE_TRANSPARENT, "refraction": gt.CLOSURE_REFRACTION,
+         "glass": gt.CLOSURE_GLASS}  # glass: Cycles' Glass BSDF (base_color, roughness, ior; the rest unused)
 
 
 @dataclass(frozen=True)

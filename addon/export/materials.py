@@ -7,8 +7,8 @@ reaches with a non-zero weight becomes closures:
   Transmission Weight, Coat Weight / Roughness / IOR, Normal map); its Emission Color x Strength goes to the
   material's emission; an Alpha below 1 (or from a texture) splits it into the BSDF with weight alpha and a
   "transparent" closure with weight 1 - alpha.
-- Diffuse (Lambertian), Glossy / Anisotropic (a GGX conductor with F0 = Color), Glass (transmission 1, Color
-  tints reflection and refraction), Refraction ("refraction": the transmitted lobe only), Transparent.
+- Diffuse (Lambertian), Glossy / Anisotropic (a GGX conductor with F0 = Color), Glass ("glass": Cycles' Glass
+  BSDF, Color tints reflection and refraction), Refraction ("refraction": the transmitted lobe only), Transparent.
 - Emission: weight x Color x Strength added to the material's emission (no closure).
 - Mix Shader: the two sides get weight x (1 - Fac) and weight x Fac; a Fac from an Image Texture becomes the
   closures' weight texture (inverted on the first side). Add Shader: both sides keep the weight.
@@ -326,7 +326,7 @@ class _TreeWalk:
 
     @_handles("ShaderNodeBsdfGlass")
     def glass(self, node, weight):
-        self._transmissive(node, weight, "bsdf")
+        self._transmissive(node, weight, "glass")
 
     @_handles("ShaderNodeBsdfRefraction")
     def refraction(self, node, weight):

@@ -35,7 +35,7 @@
  * F0 = ((ior - 1) / (ior + 1))^2 * 2 * level, and back to an IOR. The refracted colour is sqrt(base) at each of the
  * two crossings of a closed object, so base colour after both, as Cycles. The Refraction BSDF (refraction_only) is
  * GGX_t * base alone: no Fresnel factor (as Cycles), nothing where the ray would be totally reflected. The Glass
- * BSDF (a closure of kind CLOSURE_GLASS, compiled in where types.h defines that kind) is f_glass alone with
+ * BSDF (a closure of kind CLOSURE_GLASS) is f_glass alone with
  * Cycles' Glass tints: R = F_exact(wo.h) * base above, (1 - F_exact) * base below; a Principled closure with
  * transmission 1 cannot stand in for it with a coloured base (its reflection goes to white at grazing angles and
  * its refraction is tinted by sqrt(base)).
@@ -114,14 +114,12 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.coat_eta = fmax(c->coat.z, 1.0f); /* as Cycles: a coat is never less dense than the outside */
     s.refraction_only = as_int(c->tint.w) == CLOSURE_REFRACTION;
     s.glass_bsdf = 0;
-#ifdef CLOSURE_GLASS /* a closure kind that types.h may define: the Glass BSDF is all glass lobe */
-    if (as_int(c->tint.w) == CLOSURE_GLASS) {
+    if (as_int(c->tint.w) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
         s.glass_bsdf = 1;
         s.metallic = 0.0f;
         s.transmission = 1.0f;
         s.coat = 0.0f;
     }
-#endif
     return s;
 }
 

@@ -230,15 +230,15 @@ def test_textured_mix_factor_and_textured_inputs(fresh, bpy_clrt):
 
 
 def test_glass_refraction_transparent_and_diffuse_nodes(fresh, bpy_clrt):
-    """Glass -> transmission 1, its Color as base and specular tint, Specular IOR Level 0.5, its IOR and
-    roughness; Refraction -> a "refraction" closure; a tinted Transparent warns and is white."""
+    """Glass -> a "glass" closure (Cycles' Glass BSDF) with its Color, IOR and roughness; Refraction -> a
+    "refraction" closure; a tinted Transparent warns and is white."""
     mat, nodes, links, out = empty_material("Glass")
     glass = shader_node(nodes, "ShaderNodeBsdfGlass", Color=(0.9, 0.95, 1.0), Roughness=0.2, IOR=1.45)
     links.new(glass.outputs[0], out.inputs["Surface"])
     surface, warnings, _ = convert(mat)
     assert warnings == []
     (c,) = surface.closures
-    assert (c.kind, c.transmission, c.metallic, c.specular_ior_level) == ("bsdf", 1.0, 0.0, 0.5)
+    assert c.kind == "glass"
     assert c.ior == pytest.approx(1.45) and c.roughness == pytest.approx(0.2)
     np.testing.assert_allclose(c.base_color, [0.9, 0.95, 1.0], rtol=1e-6)
     np.testing.assert_allclose(c.specular_tint, [0.9, 0.95, 1.0], rtol=1e-6)
@@ -486,19 +486,22 @@ def test_glass_sphere_matches_cycles(fresh, bpy_clrt):
     BSDF sampling in both engines), 8 bounces, 256 samples, two seeds each; the floor seen through the sphere is
     part of the sphere region.
 
-    Measured (PoCL, bpy 5.0.1): roughness 0: image mean -0.06%, worst block 0.39 of its bound, sphere -0.29%
-    (sigma 0.18%); roughness 0.3: image +0.02%, worst block 0.38, sphere +0.1% (sigma 0.25%). Before the BSDF
-    branch's transmission landed, the smooth sphere's blocks were 8.5x their bound."""
+    Measured (PoCL, bpy 5.0.1): roughness 0: image mean -0.06%, worst block 0.16 of its bound, sphere -0.07%
+    (sigma 0.19%); roughness 0.3: image +0.01%, worst block 0.18, sphere +0.25% (sigma 0.23%); coloured, roughness
+    0.1: image -0.03%, worst block 0.15, sphere +0.13 .. +0.16% per channel (sigma 0.2-0.5%). Before the
+    transmission BSDF landed, the smooth sphere's blocks were 8.5x their bound."""
     bpy = bpy_clrt
-    for roughness in (0.0, 0.3):
+    # White, then a coloured glass: Cycles' Glass BSDF tints reflection (F x Color) and refraction ((1 - F) x
+    # Color) alike, unlike a Principled transmission (white reflection, Base Color after two crossings).
+    for roughness, colour in ((0.0, (1.0, 1.0, 1.0)), (0.3, (1.0, 1.0, 1.0)), (0.1, (0.9, 0.5, 0.2))):
         def make():
-            mat, nodes, links, out = empty_material(f"Glass {roughness}")
-            node = shader_node(nodes, "ShaderNodeBsdfGlass", Color=(1.0, 1.0, 1.0), Roughness=roughness,
+            mat, nodes, links, out = empty_material(f"Glass {roughness} {colour}")
+            node = shader_node(nodes, "ShaderNodeBsdfGlass", Color=colour, Roughness=roughness,
                                IOR=1.45)
             links.new(node.outputs[0], out.inputs["Surface"])
             return mat
         scene = sphere_on_floor(make, world=1.0, light=False)
-        compare_sphere(bpy, scene, 256, f"Glass roughness {roughness}", bounces=8)
+        compare_sphere(bpy, scene, 256, f"Glass roughness {roughness} colour {colour}", bounces=8)
 
 
 def test_principled_transmission_matches_cycles(fresh, bpy_clrt):
