@@ -199,9 +199,24 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         if (found && cos_surface > 0.0f && consistent_side(ns, ng, wi)) {
             float3 c = clamp_contribution(params, throughput * f * cos_surface * incident, path.bounce);
             if (max3(c) > 0.0f) {
+                float3 so = offset_ray_origin(p, dot(ng, wi) > 0.0f ? ng : -ng);
+                /* The shadow ray must stop short of the sampled point as seen from the offset origin, not from p:
+                 * the offset moves the origin towards the light by up to a few hundred ulps, which for a nearby
+                 * emitter is more than a relative margin of the distance. For an emissive triangle, measure to
+                 * its plane along wi (the ray from so meets the plane there, beside the sampled point). */
+                float reach = distance;
+                if (distance < CLRT_FAR) {
+                    float3 target = p + wi * distance;
+                    reach = dot(target - so, wi);
+                    if (kind == EMITTER_TRIANGLE) {
+                        float3 ne = cross(em->e1.xyz, em->e2.xyz);
+                        float along = dot(wi, ne);
+                        if (along != 0.0f) reach = dot(target - so, ne) / along;
+                    }
+                }
                 Ray sr;
-                sr.origin = (float4)(offset_ray_origin(p, dot(ng, wi) > 0.0f ? ng : -ng), 0.0f);
-                sr.direction = (float4)(wi, distance * (1.0f - 1e-4f));
+                sr.origin = (float4)(so, 0.0f);
+                sr.direction = (float4)(wi, reach * (1.0f - 1e-4f));
                 shadow_rays[i] = sr;
                 shadow_samples[i].contribution = (float4)(c, 0.0f);
                 shadow_active[i] = 1;

@@ -37,3 +37,20 @@ def test_indirect_clamp_matches_cycles(fresh):
         scene.clrt.sample_clamp_indirect = 0.05
 
     compare.compare(*light_path_renders(cycles, clrt), "clamp indirect 0.05")
+
+
+def test_small_emissive_quad_lights_a_room_like_cycles(fresh):
+    """The closed box lit only by a small emissive mesh quad under the ceiling (no lamp): the quad is found by
+    light sampling (emissive triangles are lights, picked by power) and by bounces, weighed by MIS, in both
+    engines; 4 bounces of indirect light fill the room."""
+    # The panel hangs 3 cm under the ceiling: the ceiling around it is lit by its back face from very close, which
+    # light sampling missed before shadow rays measured their length from the moved origin (5% darker here).
+    import bpy
+    scene = scenes.box_with_area_light(40, 40)
+    for obj in [o for o in bpy.data.objects if o.type == 'LIGHT']:
+        bpy.data.objects.remove(obj)
+    v, f = scenes.quad(0.3, z=1.97)
+    f = [tuple(reversed(face)) for face in f]  # facing down, into the room
+    scenes.mesh_object("Panel", v, f, scenes.material("Panel", (1.0, 1.0, 1.0), emission=60.0, kind="EMISSION"))
+    renders = [scenes.render(scene, e, 128, seed, bounces=4) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    compare.compare(*renders, "small emissive quad lighting a room")

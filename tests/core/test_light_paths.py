@@ -214,3 +214,28 @@ def test_glossy_highlight_of_an_area_light_matches_the_same_emissive_quad(device
     noise_area = np.abs(area[0] - area[1]).mean()
     noise_mesh = np.abs(mesh[0] - mesh[1]).mean()
     assert noise_area < 1.5 * noise_mesh
+
+
+@pytest.mark.parametrize("height, gap", [(2.0, 0.5), (2.0, 0.1), (60.0, 0.2)])
+def test_a_nearby_emissive_quad_lights_the_surface_next_to_it(device, height, gap):
+    """A ceiling at z = height lit by an emissive square (side 0.3, radiance 60) hanging `gap` below it. Light
+    sampling's shadow ray starts at the ceiling point moved off the surface by a few hundred ulps (more, the
+    farther from the origin), so it must stop short of the emitter as seen from that moved origin: measured from
+    the unmoved point, every shadow ray of a close emitter hit the emitter itself and the ceiling stayed dark
+    (5x too dark at gap 0.2). Reference: the irradiance integral over the square in float64 (600^2 cells) at the
+    centre of a 0.05-wide view. Noise of the mean at 1024 samples: 0.3%; allow 2%."""
+    size, radiance, albedo = 0.3, 60.0, 0.7
+    ceiling = quad((-20, -20, height), (0, 40, 0), (40, 0, 0))  # facing down
+    emitter = quad((-size / 2, -size / 2, height - gap), (0, size, 0), (size, 0, 0))
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, height - gap / 4), (0, 0, height + 1), up=(0, 1, 0)),
+                 ortho_scale=0.05, clip_start=1e-3, clip_end=10)
+    scene = SceneArrays(triangles=np.concatenate([ceiling, emitter]), material_ids=np.array([0, 0, 1, 1], np.int32),
+                        material_albedo=[[albedo] * 3, [0, 0, 0]], material_emission=[[0] * 3, [radiance] * 3],
+                        camera=cam)
+    img = render(scene, 4, 4, 1024, seed=1, max_bounces=0, filter_width=1e-4)[..., 0]
+    n = 600
+    g = (np.arange(n) + 0.5) / n * size - size / 2
+    ex, ey = np.meshgrid(g, g)
+    d2 = ex ** 2 + ey ** 2 + gap ** 2
+    expect = albedo / np.pi * radiance * np.sum(gap * gap / (d2 * d2)) * (size / n) ** 2
+    assert img.mean() == pytest.approx(expect, rel=0.02)
