@@ -30,35 +30,11 @@ inline float2 equirectangular_uv(float3 d)
                     0.5f + atan2(d.z, hypot(d.x, d.y)) * CLRT_INV_PI);
 }
 
-inline float3 environment_texel(__global const float4 *texels, int4 layout, int x, int y)
-{
-    int xi = texture_wrap(x, layout.y, TEXTURE_REPEAT);
-    int yi = texture_wrap(y, layout.z, TEXTURE_REPEAT);
-    return texels[layout.x + yi * layout.y + xi].xyz;
-}
-
-/* RGB of environment texture `index` at uv, repeating both ways. */
+/* RGB of environment texture `index` at uv, repeating both ways (as Cycles reads environment maps). */
 inline float3 environment_lookup(__global const TextureInfo *textures, __global const float4 *texels, int index,
                                  float2 uv)
 {
-    int4 layout = textures[index].layout;
-    float x = uv.x * (float)layout.y;
-    float y = uv.y * (float)layout.z;
-    if (!(isfinite(x) && isfinite(y))) return (float3)(0.0f);
-    if (TEXTURE_INTERPOLATION(layout.w) == TEXTURE_CLOSEST)
-        return environment_texel(texels, layout, (int)floor(x), (int)floor(y));
-    x -= 0.5f;
-    y -= 0.5f;
-    float fx = floor(x);
-    float fy = floor(y);
-    float tx = x - fx;
-    float ty = y - fy;
-    int ix = (int)fx;
-    int iy = (int)fy;
-    float3 a = mix(environment_texel(texels, layout, ix, iy), environment_texel(texels, layout, ix + 1, iy), tx);
-    float3 b = mix(environment_texel(texels, layout, ix, iy + 1), environment_texel(texels, layout, ix + 1, iy + 1),
-                   tx);
-    return mix(a, b, ty);
+    return texture_sample_extended(textures, texels, index, uv, TEXTURE_REPEAT).xyz;
 }
 
 inline bool world_has_table(__global const RenderParams *params)

@@ -35,9 +35,8 @@ inline int texture_wrap(int i, int n, int extension)
     }
 }
 
-inline float4 texel_at(__global const float4 *texels, int4 layout, int x, int y)
+inline float4 texel_at(__global const float4 *texels, int4 layout, int extension, int x, int y)
 {
-    int extension = TEXTURE_EXTENSION(layout.w);
     int xi = texture_wrap(x, layout.y, extension);
     int yi = texture_wrap(y, layout.z, extension);
     if (xi < 0 || yi < 0) return (float4)(0.0f);
@@ -50,9 +49,10 @@ inline float srgb_to_linear(float c)
     return c <= 0.04045f ? c * (1.0f / 12.92f) : pow((c + 0.055f) * (1.0f / 1.055f), 2.4f);
 }
 
-/* RGBA of texture `index` at uv: rgb scene-linear, alpha as stored. */
-inline float4 texture_sample(__global const TextureInfo *textures, __global const float4 *texels, int index,
-                             float2 uv)
+/* RGBA of texture `index` at uv with the given extension (TEXTURE_*) instead of the texture's own: rgb
+ * scene-linear, alpha as stored. The environment reads its map this way, repeating in both directions. */
+inline float4 texture_sample_extended(__global const TextureInfo *textures, __global const float4 *texels,
+                                      int index, float2 uv, int extension)
 {
     int4 layout = textures[index].layout;
     float x = uv.x * (float)layout.y;
@@ -62,7 +62,7 @@ inline float4 texture_sample(__global const TextureInfo *textures, __global cons
     y = clamp(y, -TEXTURE_MAX_COORD, TEXTURE_MAX_COORD);
     float4 t;
     if (TEXTURE_INTERPOLATION(layout.w) == TEXTURE_CLOSEST) {
-        t = texel_at(texels, layout, (int)floor(x), (int)floor(y));
+        t = texel_at(texels, layout, extension, (int)floor(x), (int)floor(y));
     } else {
         x -= 0.5f;
         y -= 0.5f;
@@ -72,13 +72,22 @@ inline float4 texture_sample(__global const TextureInfo *textures, __global cons
         float ty = y - fy;
         int ix = (int)fx;
         int iy = (int)fy;
-        float4 a = mix(texel_at(texels, layout, ix, iy), texel_at(texels, layout, ix + 1, iy), tx);
-        float4 b = mix(texel_at(texels, layout, ix, iy + 1), texel_at(texels, layout, ix + 1, iy + 1), tx);
+        float4 a = mix(texel_at(texels, layout, extension, ix, iy), texel_at(texels, layout, extension, ix + 1, iy),
+                       tx);
+        float4 b = mix(texel_at(texels, layout, extension, ix, iy + 1),
+                       texel_at(texels, layout, extension, ix + 1, iy + 1), tx);
         t = mix(a, b, ty);
     }
     if (layout.w & TEXTURE_SRGB_ENCODED)
         t = (float4)(srgb_to_linear(t.x), srgb_to_linear(t.y), srgb_to_linear(t.z), t.w);
     return t;
+}
+
+/* RGBA of texture `index` at uv with its own extension: rgb scene-linear, alpha as stored. */
+inline float4 texture_sample(__global const TextureInfo *textures, __global const float4 *texels, int index,
+                             float2 uv)
+{
+    return texture_sample_extended(textures, texels, index, uv, TEXTURE_EXTENSION(textures[index].layout.w));
 }
 
 inline float luminance(float3 c) { return dot(c, (float3)(0.2126f, 0.7152f, 0.0722f)); }
