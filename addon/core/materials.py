@@ -54,6 +54,9 @@ class Closure:
     roughness_texture: TextureRef = None
     metallic_texture: TextureRef = None
     normal_texture: TextureRef = None  # tangent-space normal map (Normal Map node)
+    # Multiscatter GGX (Blender's default distribution): the microfacet lobes get Cycles' energy compensation
+    # (kernels/bsdf.cl), so rough metals and glass keep the energy single scattering loses. Record: weight.w = 1.
+    multiscatter: bool = False
 
     def record(self):
         rec = np.zeros((), gt.CLOSURE)
@@ -66,6 +69,7 @@ class Closure:
         rec["weight"][0] = self.weight
         rec["weight"].view(np.int32)[1] = encode_ref(self.weight_texture)
         rec["weight"][2] = 1.0 if self.weight_invert else 0.0
+        rec["weight"][3] = 1.0 if self.multiscatter else 0.0
         rec["textures"] = [encode_ref(r) for r in (self.base_color_texture, self.roughness_texture,
                                                    self.metallic_texture, self.normal_texture)]
         return rec

@@ -82,6 +82,7 @@ typedef struct {
     float coat_eta;       /* coat IOR */
     int refraction_only;  /* Refraction BSDF: the refraction lobe alone */
     int glass_bsdf;       /* Glass BSDF: exact Fresnel, reflection and refraction both tinted by base */
+    int multiscatter;     /* Multiscatter GGX: the microfacet lobes carry the energy compensation (header) */
 } Surface;
 
 inline float specular_eta(float ior, float level)
@@ -114,6 +115,7 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.coat_eta = fmax(c->coat.z, 1.0f); /* as Cycles: a coat is never less dense than the outside */
     s.refraction_only = as_int(c->tint.w) == CLOSURE_REFRACTION;
     s.glass_bsdf = 0;
+    s.multiscatter = c->weight.w != 0.0f;
     if (as_int(c->tint.w) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
         s.glass_bsdf = 1;
         s.metallic = 0.0f;
@@ -253,6 +255,81 @@ inline float glass_fresnel(const Surface *s, float cos_h, float eta, float3 *ref
     return sum > 0.0f ? avg3(*reflect) / sum : 1.0f;
 }
 
+/* --- Multiscatter GGX energy compensation (tables: kernels/ggx_tables.cl, scripts/ggx_tables.py) --- */
+
+/* A table axis position: the lower entry and the weight of the next one, x clamped to the axis. */
+inline int ggx_table_cell(float x, float lo, float hi, int n, float *t)
+{
+    float p = clamp((x - lo) / (hi - lo), 0.0f, 1.0f) * (float)(n - 1);
+    int i = min((int)p, n - 2);
+    *t = p - (float)i;
+    return i;
+}
+
+/* E(cos_o) of the single-scattering reflection lobe with F = 1, and its cosine-weighted average. */
+inline float ggx_table_e(float alpha, float mu)
+{
+    float tr, tm;
+    int r = ggx_table_cell(sqrt(alpha), 0.0f, 1.0f, GGX_TABLE_ROUGH, &tr);
+    int m = ggx_table_cell(mu, GGX_TABLE_MU_LO, 1.0f, GGX_TABLE_MU, &tm);
+    __constant const float *row0 = GGX_E + r * GGX_TABLE_MU;
+    __constant const float *row1 = row0 + GGX_TABLE_MU;
+    float e0 = mix(row0[m], row0[m + 1], tm);
+    float e1 = mix(row1[m], row1[m + 1], tm);
+    return mix(e0, e1, tr);
+}
+
+inline float ggx_table_eavg(float alpha)
+{
+    float tr;
+    int r = ggx_table_cell(sqrt(alpha), 0.0f, 1.0f, GGX_TABLE_ROUGH, &tr);
+    return mix(GGX_EAVG[r], GGX_EAVG[r + 1], tr);
+}
+
+/* E(cos_o) of the untinted glass lobe (reflection + refraction) at relative IOR eta (either side), and its
+ * cosine-weighted average (*avg). */
+inline float ggx_glass_table_e(float alpha, float mu, float eta, float *avg)
+{
+    bool inv = eta < 1.0f;
+    float e = inv ? 1.0f / eta : eta;
+    __constant const float *table = inv ? GGX_GLASS_INV_E : GGX_GLASS_E;
+    __constant const float *table_avg = inv ? GGX_GLASS_INV_EAVG : GGX_GLASS_EAVG;
+    float tr, tm, tz;
+    int r = ggx_table_cell(sqrt(alpha), 0.0f, 1.0f, GGX_GLASS_TABLE_ROUGH, &tr);
+    int m = ggx_table_cell(mu, GGX_TABLE_MU_LO, 1.0f, GGX_GLASS_TABLE_MU, &tm);
+    int z = ggx_table_cell(sqrt((e - 1.0f) / (e + 1.0f)), 0.0f, GGX_GLASS_TABLE_Z_MAX, GGX_GLASS_TABLE_Z, &tz);
+    float v[2];
+    for (int k = 0; k < 2; ++k) {
+        __constant const float *p = table + ((r + k) * GGX_GLASS_TABLE_MU + m) * GGX_GLASS_TABLE_Z + z;
+        float a = mix(p[0], p[1], tz);
+        float b = mix(p[GGX_GLASS_TABLE_Z], p[GGX_GLASS_TABLE_Z + 1], tz);
+        v[k] = mix(a, b, tm);
+    }
+    __constant const float *q = table_avg + r * GGX_GLASS_TABLE_Z + z;
+    *avg = mix(mix(q[0], q[1], tz), mix(q[GGX_GLASS_TABLE_Z], q[GGX_GLASS_TABLE_Z + 1], tz), tr);
+    return mix(v[0], v[1], tr);
+}
+
+/* The factor that scales a single-scattering lobe of directional albedo e (average e_avg) and mean Fresnel fss:
+ * 1 / e for a white lobe; for a coloured one the energy a random walk would bring back after k more bounces
+ * carries fss^k (Kulla and Conty 2017, with one fss already in the single-scattering lobe):
+ * 1 + F_ms (1 - e) / e, F_ms = fss e_avg / (1 - fss (1 - e_avg)). */
+inline float3 multiscatter_factor(float e, float e_avg, float3 fss)
+{
+    float missing = (1.0f - e) / fmax(e, 1e-3f);
+    float3 f = clamp(fss, 0.0f, 1.0f);
+    float3 fms = f * e_avg / fmax((float3)(1.0f) - f * (1.0f - e_avg), (float3)(1e-6f));
+    return (float3)(1.0f) + fms * missing;
+}
+
+/* The average of 2 cos F(cos, eta) over the hemisphere for the exact dielectric Fresnel: Kulla and Conty's fit
+ * (2017, "Revisiting Physically Based Shading at Imageworks"), as Cycles uses it for the same purpose. */
+inline float fresnel_dielectric_average(float eta)
+{
+    if (eta < 1.0f) return 0.997118f + eta * (0.1014f - eta * (0.965241f + eta * 0.130607f));
+    return (eta - 1.0f) / (4.08567f + 1.00071f * eta);
+}
+
 /* What each layer contributes, at the view angle: the mixing weights of the lobes and the sampling strategies'
  * probabilities. */
 typedef struct {
@@ -260,12 +337,16 @@ typedef struct {
     float metal, glass, dielectric; /* weights of the metal, glass and layer-over-diffuse parts (k_coat included) */
     float layer_below;  /* k_layer: what the specular layer lets through to the diffuse base */
     float p_coat, p_reflect, p_glass, p_diffuse; /* strategy probabilities, summing to 1 (or all 0) */
+    float ms_coat;      /* Multiscatter GGX compensation factors of the lobes at this view angle (1: none) */
+    float3 ms_metal, ms_layer, ms_glass;
 } Lobes;
 
 inline Lobes surface_lobes(const Surface *s, float cos_o)
 {
     Lobes l;
-    if (s->refraction_only) {
+    l.ms_coat = 1.0f;
+    l.ms_metal = l.ms_layer = l.ms_glass = (float3)(1.0f);
+    if (s->refraction_only) { /* Cycles' Refraction BSDF has no energy compensation either */
         l.coat_below = 1.0f;
         l.metal = l.dielectric = 0.0f;
         l.glass = 1.0f;
@@ -275,22 +356,55 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         return l;
     }
     bool has_coat = s->coat > 0.0f && s->coat_eta > 1.0f;
+    bool has_layer = s->eta > 1.0f;
+    /* The share of a compensated lobe's albedo that its layer estimate (Fresnel at the view angle) stands for:
+     * e (1 + F_ms (1 - e) / e), what Cycles' layering reads from the compensated closure's weight. */
+    float coat_share = 1.0f, layer_share = 1.0f;
+    if (s->multiscatter) {
+        float3 base = clamp(s->base, 0.0f, 1.0f);
+        if (s->metallic > 0.0f) {
+            /* Schlick's cosine-weighted mean: F0 + (1 - F0) 2 int (1 - mu)^5 mu dmu = F0 + (1 - F0) / 21 */
+            float3 fss = base + ((float3)(1.0f) - base) * (1.0f / 21.0f);
+            l.ms_metal = multiscatter_factor(ggx_table_e(s->alpha, cos_o), ggx_table_eavg(s->alpha), fss);
+        }
+        if (has_layer && s->metallic < 1.0f && s->transmission < 1.0f) {
+            float f0 = f0_of_eta(s->eta);
+            float t = clamp((fresnel_dielectric_average(s->eta) - f0) / (1.0f - f0), 0.0f, 1.0f);
+            float3 t0 = f0 * s->tint;
+            float3 fss = t0 + ((float3)(1.0f) - t0) * t;
+            float e = ggx_table_e(s->alpha, cos_o);
+            l.ms_layer = multiscatter_factor(e, ggx_table_eavg(s->alpha), fss);
+            layer_share = e;
+        }
+        if (s->transmission > 0.0f && s->metallic < 1.0f) {
+            float e_avg;
+            float e = ggx_glass_table_e(s->alpha, cos_o, refraction_eta(s), &e_avg);
+            /* as Cycles: the refracted tint stands for the colour of the whole glass lobe */
+            float3 fss = s->glass_bsdf ? base : sqrt(base);
+            l.ms_glass = multiscatter_factor(e, e_avg, fss);
+        }
+        if (has_coat) {
+            float e = ggx_table_e(s->coat_alpha, cos_o);
+            l.ms_coat = multiscatter_factor(e, ggx_table_eavg(s->coat_alpha),
+                                            (float3)(fresnel_dielectric_average(s->coat_eta))).x;
+            coat_share = e * l.ms_coat;
+        }
+    }
     float coat_f = has_coat ? s->coat * fresnel_dielectric(cos_o, s->coat_eta) : 0.0f;
-    l.coat_below = 1.0f - coat_f;
+    l.coat_below = 1.0f - coat_f * coat_share;
     l.metal = l.coat_below * s->metallic;
     l.glass = l.coat_below * (1.0f - s->metallic) * s->transmission;
     l.dielectric = l.coat_below * (1.0f - s->metallic) * (1.0f - s->transmission);
-    bool has_layer = s->eta > 1.0f;
-    float layer_f = has_layer ? max3(fresnel_tinted(cos_o, s->eta, s->tint)) : 0.0f;
-    l.layer_below = 1.0f - layer_f;
+    float layer_f = has_layer ? max3(fresnel_tinted(cos_o, s->eta, s->tint) * l.ms_layer) : 0.0f;
+    l.layer_below = 1.0f - layer_f * layer_share;
     /* The albedo estimates that set the strategies' probabilities. */
-    float e_coat = coat_f;
-    float e_reflect = l.metal * max3(fresnel_schlick(s->base, cos_o)) + l.dielectric * layer_f;
+    float e_coat = coat_f * l.ms_coat;
+    float e_reflect = l.metal * max3(fresnel_schlick(s->base, cos_o) * l.ms_metal) + l.dielectric * layer_f;
     float e_glass = 0.0f;
     if (l.glass > 0.0f) {
         float3 r, t;
         glass_fresnel(s, cos_o, refraction_eta(s), &r, &t);
-        e_glass = l.glass * (max3(r) + max3(t));
+        e_glass = l.glass * (max3(r) + max3(t)) * max3(l.ms_glass);
     }
     float e_diffuse = l.dielectric * l.layer_below * max3(s->base);
     float glossy = e_coat + e_reflect + e_glass;
@@ -329,20 +443,21 @@ inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf
                 float d = ggx_d(h, s->coat_alpha);
                 float lo = ggx_lambda(co, s->coat_alpha);
                 float li = ggx_lambda(ci, s->coat_alpha);
-                f += s->coat * fresnel_dielectric(woh, s->coat_eta) * (d / ((1.0f + lo + li) * 4.0f * co * ci));
+                f += s->coat * l.ms_coat * fresnel_dielectric(woh, s->coat_eta)
+                     * (d / ((1.0f + lo + li) * 4.0f * co * ci));
                 pd += l.p_coat * d / ((1.0f + lo) * 4.0f * co);
             }
             if (l.metal > 0.0f || l.glass > 0.0f || (l.dielectric > 0.0f && s->eta > 1.0f)) {
                 float d = ggx_d(h, s->alpha);
                 float lo = ggx_lambda(co, s->alpha);
                 float li = ggx_lambda(ci, s->alpha);
-                float3 fr = l.metal * fresnel_schlick(s->base, woh);
-                if (s->eta > 1.0f) fr += l.dielectric * fresnel_tinted(woh, s->eta, s->tint);
+                float3 fr = l.metal * l.ms_metal * fresnel_schlick(s->base, woh);
+                if (s->eta > 1.0f) fr += l.dielectric * l.ms_layer * fresnel_tinted(woh, s->eta, s->tint);
                 float pick_reflect = 0.0f;
                 if (l.glass > 0.0f) {
                     float3 gr, gt;
                     pick_reflect = glass_fresnel(s, woh, refraction_eta(s), &gr, &gt);
-                    fr += l.glass * gr;
+                    fr += l.glass * l.ms_glass * gr;
                 }
                 f += fr * (d / ((1.0f + lo + li) * 4.0f * co * ci));
                 pd += (l.p_reflect + l.p_glass * pick_reflect) * d / ((1.0f + lo) * 4.0f * co);
@@ -362,7 +477,7 @@ inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf
             float lo = ggx_lambda(co, s->alpha);
             float li = ggx_lambda(ci, s->alpha);
             float jacobian = eta * eta * -wih / (denom * denom); /* d omega_h / d omega_i */
-            f = l.glass * gt * (d * woh * jacobian / ((1.0f + lo + li) * co * -ci));
+            f = l.glass * l.ms_glass * gt * (d * woh * jacobian / ((1.0f + lo + li) * co * -ci));
             pd = l.p_glass * (1.0f - pick_reflect) * d * woh * jacobian / ((1.0f + lo) * co);
         }
     }

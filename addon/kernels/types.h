@@ -97,7 +97,8 @@ typedef struct {
                          (CLOSURE_*) as int bits */
     float4 coat;      /* x: coat weight, y: coat roughness, z: coat IOR, w: normal map strength */
     float4 weight;    /* x: constant mixing weight (> 0), y: weight texture reference (int bits), z: 1 when the
-                         weight is x * (1 - texture) instead of x * texture, w: unused */
+                         weight is x * (1 - texture) instead of x * texture, w: 1 for Multiscatter GGX (the
+                         microfacet lobes carry the energy compensation of kernels/bsdf.cl), 0 for GGX */
     int4 textures;    /* texture references of x: base colour, y: roughness, z: metallic, w: tangent-space normal map */
 } Closure;
 

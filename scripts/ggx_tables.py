@@ -1,0 +1,200 @@
+"""Generate addon/kernels/ggx_tables.cl: the directional albedos of CLRT's own single-scattering GGX lobes, for the
+Multiscatter GGX energy compensation in kernels/bsdf.cl (Blender 4.x / Cycles: each lobe is scaled by 1 / E at the
+view angle, with a multi-bounce Fresnel colour term; see bsdf.cl's header).
+
+Tables (float32, row-major, every axis sampled at its end points so lookups interpolate bilinearly):
+
+  GGX_E[r][m]          reflection with F = 1: E(cos_o, alpha) = integral of f cos_i over the hemisphere
+  GGX_EAVG[r]          its cosine-weighted average 2 * integral of E(mu) mu dmu
+  GGX_GLASS_E[r][m][z] the glass lobe (exact dielectric Fresnel: reflection F, refraction 1 - F, both untinted,
+                       refraction in CLRT's importance form, without 1 / eta^2), entering (eta > 1)
+  GGX_GLASS_INV_E      the same leaving the denser side (eta < 1: index by 1 / eta)
+  GGX_GLASS_EAVG[r][z], GGX_GLASS_INV_EAVG[r][z]  their cosine-weighted averages
+
+Axes: r = roughness = sqrt(alpha) in [0, 1] (alpha clamped to GGX_MIN_ALPHA as the kernel does), m = cos_o in
+[MU_LO, 1] (the lookup clamps below: at grazing angles the albedo changes too fast for a coarse axis, and a
+grazing view sees little of the surface), z = sqrt((eta - 1) / (eta + 1)) in [0, GLASS_Z_MAX] for eta >= 1 (eta
+within 1e-3 of 1 is moved there, as bsdf.cl's refraction_eta).
+
+Each albedo is a deterministic midpoint-rule integral over the visible-normal parameterisation (Heitz 2018) of
+STRATA x STRATA cells: a visible normal h of wo reflects with weight F(h) G2 / G1 and refracts with (1 - F(h))
+G2 / G1, which is f |cos_i| / pdf of bsdf.cl's own sampler (so the tables describe exactly the lobes they correct).
+
+Usage: .venv/bin/python scripts/ggx_tables.py [output path]   (default: addon/kernels/ggx_tables.cl)
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+N_ROUGH = 32
+N_MU = 32
+N_GLASS_ROUGH = 16
+N_GLASS_MU = 16
+N_GLASS_Z = 12
+GLASS_Z_MAX = 0.9  # eta = (1 + z^2) / (1 - z^2) = 9.5 at the last entry; beyond it the lookup clamps
+MIN_ALPHA = 1e-3   # GGX_MIN_ALPHA in bsdf.cl
+MU_LO = 0.02
+ETA_MIN_OFFSET = 1e-3
+STRATA = 64
+
+OUTPUT = Path(__file__).resolve().parents[1] / "addon" / "kernels" / "ggx_tables.cl"
+
+
+def rough_axis(n):
+    return np.linspace(0.0, 1.0, n)
+
+
+def mu_axis(n):
+    return np.linspace(MU_LO, 1.0, n)
+
+
+def z_axis():
+    return np.linspace(0.0, GLASS_Z_MAX, N_GLASS_Z)
+
+
+def eta_of_z(z):
+    return max((1 + z * z) / (1 - z * z), 1.0 + ETA_MIN_OFFSET)
+
+
+def _alpha(r):
+    return max(r * r, MIN_ALPHA)
+
+
+def _lambda(c, alpha):
+    c2 = np.maximum(c * c, 1e-300)
+    return 0.5 * (np.sqrt(1 + alpha * alpha * np.maximum(1 - c2, 0) / c2) - 1)
+
+
+def _fresnel(c, eta):
+    c = np.abs(c)
+    g2 = eta * eta - 1.0 + c * c
+    g = np.sqrt(np.maximum(g2, 0.0))
+    a = (g - c) / np.maximum(g + c, 1e-300)
+    b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0)
+    return np.where(g2 > 0, 0.5 * a * a * (1.0 + b * b), 1.0)
+
+
+def _strata():
+    u = (np.arange(STRATA) + 0.5) / STRATA
+    u1, u2 = np.meshgrid(u, u, indexing="ij")
+    return u1.ravel(), u2.ravel()
+
+
+def visible_normals(mu, alpha, u1, u2):
+    """Heitz 2018's visible-normal sample for wo = (sin, 0, cos): unit normals (N, 3)."""
+    s = np.sqrt(max(1 - mu * mu, 0.0))
+    vh = np.array([alpha * s, 0.0, mu])
+    vh /= np.linalg.norm(vh)
+    len2 = vh[0] ** 2 + vh[1] ** 2
+    t1 = np.array([-vh[1], vh[0], 0.0]) / np.sqrt(len2) if len2 > 0 else np.array([1.0, 0.0, 0.0])
+    t2 = np.cross(vh, t1)
+    r = np.sqrt(u1)
+    phi = 2 * np.pi * u2
+    p1 = r * np.cos(phi)
+    p2 = r * np.sin(phi)
+    k = 0.5 * (1 + vh[2])
+    p2 = (1 - k) * np.sqrt(np.maximum(1 - p1 * p1, 0)) + k * p2
+    p3 = np.sqrt(np.maximum(1 - p1 * p1 - p2 * p2, 0))
+    nh = p1[:, None] * t1 + p2[:, None] * t2 + p3[:, None] * vh
+    h = np.stack([alpha * nh[:, 0], alpha * nh[:, 1], np.maximum(nh[:, 2], 0)], axis=1)
+    return h / np.linalg.norm(h, axis=1, keepdims=True), np.array([s, 0.0, mu])
+
+
+def albedo(mu, alpha, eta=None):
+    """Directional albedo of the reflection lobe (F = 1; eta None) or of the glass lobe at relative IOR eta."""
+    u1, u2 = _strata()
+    h, wo = visible_normals(mu, alpha, u1, u2)
+    woh = h @ wo
+    g1 = 1 / (1 + _lambda(mu, alpha))
+    wr = 2 * woh[:, None] * h - wo
+    ok_r = wr[:, 2] > 0
+    weight_r = np.where(ok_r, 1 / (1 + _lambda(mu, alpha) + _lambda(wr[:, 2], alpha)) / g1, 0.0)
+    if eta is None:
+        return float(np.mean(weight_r))
+    f = _fresnel(woh, eta)
+    sin2_t = (1 - woh * woh) / (eta * eta)
+    cos_t = np.sqrt(np.maximum(1 - sin2_t, 0))
+    wt = (woh / eta - cos_t)[:, None] * h - wo / eta
+    ok_t = (sin2_t < 1) & (wt[:, 2] < 0)
+    weight_t = np.where(ok_t, 1 / (1 + _lambda(mu, alpha) + _lambda(wt[:, 2], alpha)) / g1, 0.0)
+    return float(np.mean(f * weight_r + (1 - f) * weight_t))
+
+
+def cosine_average(e, mu):
+    """2 * integral of E(mu) mu dmu by the trapezoid rule over the table's own mu axis (the last axis), E held
+    at its first entry below MU_LO."""
+    return 2 * np.trapz(e * mu, mu, axis=-1) + e[..., 0] * mu[0] ** 2
+
+
+def tables():
+    """Every table as a float64 array, by name."""
+    mu = mu_axis(N_MU)
+    e = np.array([[albedo(m, _alpha(r)) for m in mu] for r in rough_axis(N_ROUGH)])
+    out = {"GGX_E": e, "GGX_EAVG": cosine_average(e, mu)}
+    gmu = mu_axis(N_GLASS_MU)
+    for name, invert in (("GGX_GLASS", False), ("GGX_GLASS_INV", True)):
+        g = np.empty((N_GLASS_ROUGH, N_GLASS_MU, N_GLASS_Z))
+        for i, r in enumerate(rough_axis(N_GLASS_ROUGH)):
+            for k, z in enumerate(z_axis()):
+                eta = eta_of_z(z)
+                eta = 1 / eta if invert else eta
+                g[i, :, k] = [albedo(m, _alpha(r), eta) for m in gmu]
+        out[name + "_E"] = g
+        out[name + "_EAVG"] = cosine_average(np.moveaxis(g, 1, 2), gmu)  # [r][z]
+    return out
+
+
+def _c_float(v):
+    """A float32 as a C float literal that reads back exactly (9 significant digits)."""
+    text = f"{float(v):.9g}"
+    return text + ("f" if any(c in text for c in ".e") else ".0f")
+
+
+def _c_array(name, values):
+    flat = np.asarray(values, np.float32).ravel()
+    lines = []
+    for start in range(0, flat.size, 8):
+        lines.append("    " + ", ".join(_c_float(v) for v in flat[start:start + 8]) + ",")
+    return f"__constant float {name}[{flat.size}] = {{\n" + "\n".join(lines) + "\n};\n"
+
+
+def source():
+    t = tables()
+    head = f"""/* GENERATED by scripts/ggx_tables.py; do not edit (tests/core/test_multiscatter.py checks it is current).
+ * Directional albedos of bsdf.cl's single-scattering GGX lobes for the Multiscatter GGX energy compensation:
+ * see the generator's docstring for the integrals and axes. Lookups: kernels/bsdf.cl (ggx_table_*). */
+#ifndef CLRT_GGX_TABLES_CL
+#define CLRT_GGX_TABLES_CL
+
+#define GGX_TABLE_ROUGH {N_ROUGH}
+#define GGX_TABLE_MU {N_MU}
+#define GGX_GLASS_TABLE_ROUGH {N_GLASS_ROUGH}
+#define GGX_GLASS_TABLE_MU {N_GLASS_MU}
+#define GGX_GLASS_TABLE_Z {N_GLASS_Z}
+#define GGX_GLASS_TABLE_Z_MAX {_c_float(GLASS_Z_MAX)}
+#define GGX_TABLE_MU_LO {_c_float(MU_LO)}
+
+"""
+    body = "\n".join(_c_array(name, t[name]) for name in
+                     ("GGX_E", "GGX_EAVG", "GGX_GLASS_E", "GGX_GLASS_EAVG", "GGX_GLASS_INV_E", "GGX_GLASS_INV_EAVG"))
+    return head + body + "\n#endif\n"
+
+
+def parse(text):
+    """{name: float32 array} of a generated file's tables (for the test that the committed file is current)."""
+    import re
+    out = {}
+    for m in re.finditer(r"__constant float (\w+)\[(\d+)\] = \{([^}]*)\};", text):
+        vals = np.array([float(v.rstrip("f")) for v in m.group(3).replace("\n", " ").split(",") if v.strip()],
+                        np.float32)
+        assert vals.size == int(m.group(2))
+        out[m.group(1)] = vals
+    return out
+
+
+if __name__ == "__main__":
+    path = Path(sys.argv[1]) if len(sys.argv) > 1 else OUTPUT
+    path.write_text(source())
+    print(f"wrote {path}")
