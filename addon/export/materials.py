@@ -84,7 +84,8 @@ def input_value(node, names, problems, default=None):
     return default
 
 
-_DISTRIBUTION_NAMES = {"MULTI_GGX": "Multiscatter GGX", "BECKMANN": "Beckmann", "ASHIKHMIN_SHIRLEY": "Ashikhmin-Shirley"}
+_DISTRIBUTION_NAMES = {"BECKMANN": "Beckmann", "ASHIKHMIN_SHIRLEY": "Ashikhmin-Shirley"}
+_RENDERED_DISTRIBUTIONS = ("GGX", "MULTI_GGX")
 
 # Principled inputs CLRT does not render, and the value at which they do nothing.
 _PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Sheen Weight", 0.0), ("Anisotropic", 0.0),
@@ -151,12 +152,14 @@ class _TreeWalk:
                   f"{into}; using that input's own value)")
 
     def check_distribution(self, node):
-        """CLRT's microfacet lobes are single-scattering GGX; name any other distribution (Blender's default is
-        Multiscatter GGX, which keeps the energy single scattering loses: rough surfaces render darker in CLRT)."""
+        """Whether the node asks for Multiscatter GGX (Blender's default; the closure's `multiscatter`: CLRT
+        scales its single-scattering GGX lobes by their missing energy, as Cycles). GGX renders as is; any other
+        distribution is named and rendered as GGX."""
         distribution = getattr(node, "distribution", "GGX")
-        if distribution != "GGX":
+        if distribution not in _RENDERED_DISTRIBUTIONS:
             name = _DISTRIBUTION_NAMES.get(distribution, distribution)
-            self.note(f"{node.name}: {name} is not supported yet (rendered as GGX; rough surfaces come out darker)")
+            self.note(f"{node.name}: {name} is not supported yet (rendered as GGX)")
+        return distribution == "MULTI_GGX"
 
     # --- inputs ----------------------------------------------------------------------------------------------
     def image_reference(self, image_node, from_socket, into):
@@ -301,12 +304,13 @@ class _TreeWalk:
     def glossy(self, node, weight):
         color, color_texture = self.value(node, "Color", np.full(3, 0.8), texture=True)
         roughness, roughness_texture = self.value(node, "Roughness", 0.5, texture=True)
-        self.check_distribution(node)
+        multiscatter = self.check_distribution(node)
         if self.constant(node, "Anisotropy", 0.0):
             self.note(f"{node.name}: Anisotropy is not supported yet (ignored)")
         closure = Closure(base_color=tuple(np.maximum(color, 0.0)), metallic=1.0,
                           roughness=float(np.clip(roughness, 0.0, 1.0)), specular_ior_level=0.0,
-                          base_color_texture=color_texture, roughness_texture=roughness_texture)
+                          base_color_texture=color_texture, roughness_texture=roughness_texture,
+                          multiscatter=multiscatter)
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
 
@@ -314,13 +318,15 @@ class _TreeWalk:
         color, color_texture = self.value(node, "Color", np.ones(3), texture=True)
         roughness, roughness_texture = self.value(node, "Roughness", 0.0, texture=True)
         ior = max(self.constant(node, "IOR", 1.5), 1e-3)
-        self.check_distribution(node)
+        # Cycles compensates the Glass BSDF's Multiscatter GGX; the Refraction BSDF has no such distribution
+        multiscatter = self.check_distribution(node) and kind == "glass"
         if self.constant(node, "Thin Film Thickness", 0.0) > 0.0:
             self.note(f"{node.name}: Thin Film is not supported yet (ignored)")
         color = tuple(np.maximum(color, 0.0))
         closure = Closure(kind=kind, base_color=color, specular_tint=color, metallic=0.0,
                           roughness=float(np.clip(roughness, 0.0, 1.0)), ior=ior, specular_ior_level=0.5,
-                          transmission=1.0, base_color_texture=color_texture, roughness_texture=roughness_texture)
+                          transmission=1.0, base_color_texture=color_texture, roughness_texture=roughness_texture,
+                          multiscatter=multiscatter)
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
 
@@ -368,7 +374,7 @@ class _TreeWalk:
                 self.note(f"{node.name}: Coat Normal is not supported yet (the surface normal is used)")
         if (closure.metallic > 0 or metallic_texture is not None or closure.specular_ior_level > 0
                 or closure.transmission > 0 or closure.coat_weight > 0):
-            self.check_distribution(node)
+            closure.multiscatter = self.check_distribution(node)
 
         alpha = float(np.clip(alpha, 0.0, 1.0))
         if alpha_texture is not None and weight.texture is not None:

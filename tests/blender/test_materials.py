@@ -275,7 +275,7 @@ def test_unsupported_nodes_warn_once_and_use_the_socket_value(fresh, bpy_clrt):
     message = warnings[0]
     assert message.startswith("Material 'Odd'")
     assert message.count(repr(math_node.name)) == 1 and message.count(repr(ramp.name)) == 1, message
-    assert "Multiscatter GGX" in message
+    assert "Multiscatter GGX" not in message  # rendered (tests/blender/test_multiscatter.py)
     (c,) = surface.closures
     assert c.roughness == pytest.approx(0.45) and c.ior == pytest.approx(1.5) and c.metallic == pytest.approx(0.15)
     np.testing.assert_allclose(c.base_color, [0.3, 0.6, 0.9], rtol=1e-6)

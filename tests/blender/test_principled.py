@@ -180,8 +180,7 @@ def sphere_masks(bpy, scene):
 
 
 def test_principled_and_glossy_inputs_are_exported(fresh, bpy_clrt):
-    """The exported closures carry the values set on the nodes; Multiscatter GGX warns where there is a specular
-    lobe, and a Principled BSDF without one needs no warning."""
+    """The exported closures carry the values set on the nodes; Multiscatter GGX (rendered) warns nowhere."""
     bpy = bpy_clrt
     from addon.export import materials
     warnings = []
@@ -210,10 +209,9 @@ def test_principled_and_glossy_inputs_are_exported(fresh, bpy_clrt):
     (default_closure,) = closures[0]
     assert default_closure.specular_ior_level == 0.0 and default_closure.metallic == 0.0
     assert not any("'M'" in w or "'G'" in w or "'T'" in w for w in warnings), warnings
-    # Blender's default distribution, Multiscatter GGX, is rendered as single-scattering GGX, and says so; a
-    # Principled BSDF without a specular part needs no such warning.
+    # Blender's default distribution, Multiscatter GGX, is rendered (energy compensation: the closure's
+    # multiscatter flag, tests/blender/test_multiscatter.py) and needs no warning.
     default = principled("Default", (0.5, 0.5, 0.5), 1.0, 0.5, distribution="MULTI_GGX")
     matte = principled("Matte", (0.5, 0.5, 0.5), 0.0, 0.5, level=0.0, distribution="MULTI_GGX")
     table.index(default), table.index(matte)
-    assert any("'Default'" in w and "Multiscatter GGX is not supported" in w for w in warnings), warnings
-    assert not any("'Matte'" in w for w in warnings), warnings
+    assert not any("'Default'" in w or "'Matte'" in w for w in warnings), warnings
