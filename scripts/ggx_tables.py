@@ -32,8 +32,9 @@ N_ROUGH = 32
 N_MU = 32
 N_GLASS_ROUGH = 16
 N_GLASS_MU = 16
-N_GLASS_Z = 12
-GLASS_Z_MAX = 0.9  # eta = (1 + z^2) / (1 - z^2) = 9.5 at the last entry; beyond it the lookup clamps
+N_GLASS_Z = 16
+GLASS_Z_MAX = 0.72  # eta = (1 + z^2) / (1 - z^2) = 3.15 at the last entry (beyond it the lookup clamps): the
+# common IORs get a fine axis, since the albedo of leaving glass curves sharply in eta (TIR)
 MIN_ALPHA = 1e-3   # GGX_MIN_ALPHA in bsdf.cl
 MU_LO = 0.02
 ETA_MIN_OFFSET = 1e-3
@@ -77,9 +78,15 @@ def _fresnel(c, eta):
 
 
 def _strata():
-    u = (np.arange(STRATA) + 0.5) / STRATA
-    u1, u2 = np.meshgrid(u, u, indexing="ij")
-    return u1.ravel(), u2.ravel()
+    """(u1, u2, weights) of the midpoint rule, u1 = 1 - (1 - s)^2 for uniform s: the visible normal's height
+    sqrt(1 - u1) becomes 1 - s, so the rule sees no square-root edge where microfacets turn sideways (uniform u1
+    left 0.7% of a sharp lobe's albedo at normal incidence); the weights are du1 / ds, averaging to 1."""
+    s = (np.arange(STRATA) + 0.5) / STRATA
+    u1 = 1 - (1 - s) ** 2
+    w1 = 2 * (1 - s)
+    u1, u2 = np.meshgrid(u1, s, indexing="ij")
+    w = np.broadcast_to(w1[:, None], u1.shape)
+    return u1.ravel(), u2.ravel(), w.ravel()
 
 
 def visible_normals(mu, alpha, u1, u2):
@@ -104,7 +111,7 @@ def visible_normals(mu, alpha, u1, u2):
 
 def albedo(mu, alpha, eta=None):
     """Directional albedo of the reflection lobe (F = 1; eta None) or of the glass lobe at relative IOR eta."""
-    u1, u2 = _strata()
+    u1, u2, cell = _strata()
     h, wo = visible_normals(mu, alpha, u1, u2)
     woh = h @ wo
     g1 = 1 / (1 + _lambda(mu, alpha))
@@ -112,14 +119,14 @@ def albedo(mu, alpha, eta=None):
     ok_r = wr[:, 2] > 0
     weight_r = np.where(ok_r, 1 / (1 + _lambda(mu, alpha) + _lambda(wr[:, 2], alpha)) / g1, 0.0)
     if eta is None:
-        return float(np.mean(weight_r))
+        return float(np.mean(cell * weight_r))
     f = _fresnel(woh, eta)
     sin2_t = (1 - woh * woh) / (eta * eta)
     cos_t = np.sqrt(np.maximum(1 - sin2_t, 0))
     wt = (woh / eta - cos_t)[:, None] * h - wo / eta
     ok_t = (sin2_t < 1) & (wt[:, 2] < 0)
     weight_t = np.where(ok_t, 1 / (1 + _lambda(mu, alpha) + _lambda(wt[:, 2], alpha)) / g1, 0.0)
-    return float(np.mean(f * weight_r + (1 - f) * weight_t))
+    return float(np.mean(cell * (f * weight_r + (1 - f) * weight_t)))
 
 
 def cosine_average(e, mu):
