@@ -16,8 +16,8 @@
  *   f_layer = GGX_r(alpha) * R_layer(wo.h),   k_layer = 1 - max(R_layer(cos_o))
  *
  * GGX_r = D(h) G2 / (4 cos_o cos_i), h = normalize(wo + wi): Trowbridge-Reitz D with alpha = roughness^2 (as
- * Blender), Smith's height-correlated G2 = 1 / (1 + Lambda(wo) + Lambda(wi)), single scattering only (Cycles'
- * "GGX", not "Multiscatter GGX": rough surfaces lose what would scatter between microfacets).
+ * Blender), Smith's height-correlated G2 = 1 / (1 + Lambda(wo) + Lambda(wi)), single scattering (Cycles' "GGX":
+ * rough surfaces lose what would scatter between microfacets), unless the closure asks for Multiscatter GGX.
  * GGX_t (Walter et al. 2007) = D(h) G2 eta^2 |wi.h| wo.h / (cos_o |cos_i| (wo.h + eta wi.h)^2), h the refraction
  * half vector along -(wo + eta wi) turned to the +n side, zero unless wo.h > 0 > wi.h. eta = transmission_eta =
  * n(wi side) / n(wo side): the IOR when the camera ray enters, 1 / IOR when it leaves (set by shade.cl).
@@ -43,6 +43,21 @@
  * make the lower layers non-reciprocal. Alpha is clamped to GGX_MIN_ALPHA, so a smooth surface is a very sharp
  * GGX lobe rather than a delta; an IOR within ETA_MIN_OFFSET of 1 is moved that far away (refraction through
  * IOR 1 is a delta even for a rough surface).
+ *
+ * Multiscatter GGX (Surface.multiscatter, the closure's weight.w; Blender's default distribution) is what Cycles
+ * 4.x/5.x does for it (bsdf_microfacet.h, microfacet_ggx_preserve_energy; no random walk any more): each
+ * microfacet lobe keeps its single-scattering shape and sampler and is scaled, at the view angle, by
+ *   1 + F_ms (1 - E) / E,   F_ms = Fss E_avg / (1 - Fss (1 - E_avg))
+ * with E(cos_o, alpha) the lobe's own single-scattering albedo for a white Fresnel and E_avg its cosine-weighted
+ * mean (tables: kernels/ggx_tables.cl from scripts/ggx_tables.py; the glass lobe's over IOR, entering and
+ * leaving), and Fss the lobe's mean Fresnel colour: F0 + (1 - F0) / 21 for the Schlick metal; mix(F0 * tint, 1,
+ * s) with s from Kulla and Conty's fit of the mean dielectric Fresnel for the specular layer; that fit for the
+ * coat; the refracted tint (sqrt(base), or the Glass BSDF's colour) for the whole glass lobe. White lobes become
+ * 1 / E: albedo 1. The layers below the coat and the specular layer are attenuated by the compensated albedo
+ * estimate: the Fresnel at the view angle times e (1 + F_ms (1 - e) / e), as Cycles' layering reads it from the
+ * compensated closure. The factor depends on wo alone, so compensated lobes are not reciprocal (as Cycles');
+ * Cycles always compensates the coat, CLRT only under Multiscatter GGX (so a GGX coat stays reciprocal); the
+ * Refraction BSDF has no compensation (Cycles has no Multiscatter GGX for it).
  *
  * Sampling picks one of four strategies with probabilities from the layers' estimated albedos at cos_o: the coat's
  * visible normals (Heitz 2018) reflected, the base's visible normals reflected (metal and layer), the base's

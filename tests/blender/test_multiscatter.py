@@ -85,13 +85,15 @@ def sphere_means(bpy, scene, renders):
 
 def test_white_furnace_matches_cycles(fresh, bpy_clrt):
     """White rough metal (Principled, roughness 0.3 / 0.6 / 1), white rough Glass BSDF (0.5 / 1) and a white
-    rough Principled glass (0.7) in a white furnace, 64 bounces, 64 samples, two seeds each: Cycles' Multiscatter
+    rough Principled glass (0.7) in a white furnace, 64 bounces, 128 samples, two seeds each: Cycles' Multiscatter
     GGX keeps nearly all energy, so do CLRT's compensated lobes. Each sphere's mean within 2% plus 3 sigma of
     Cycles (sigma measured from both engines' seeds), never above 1 by more than that noise (plus 1%), and the
     image with compare.py's bounds. Without compensation the spheres are far darker (rough glass 0.57 in CLRT).
 
-    Measured (PoCL, bpy 5.0.1): see the printed table; the run at commit time is quoted in
-    tests/core/test_multiscatter.py's docstring and the branch report."""
+    Measured (PoCL, bpy 5.0.1), CLRT / Cycles: metal 0.3 1.0067 / 1.0028, 0.6 1.0012 / 0.9995, 1 0.9962 /
+    0.9990; Glass BSDF 0.5 1.0044 / 0.9925 (+1.2%, noise 0.25%), 1 0.9908 / 0.9861; Principled glass 0.7 1.0018 /
+    0.9835 (+1.9%, noise 2.1%); image mean +0.41%, worst block 0.50 of its bound. The GGX control: metal 1 at
+    0.33 and glass 1 at 0.36 in CLRT."""
     bpy = bpy_clrt
     spheres = [(f"Metal {r}", node_material("ShaderNodeBsdfPrincipled", Base_Color=(1, 1, 1), Metallic=1.0,
                                             Roughness=r)) for r in (0.3, 0.6, 1.0)]
@@ -100,7 +102,7 @@ def test_white_furnace_matches_cycles(fresh, bpy_clrt):
     spheres += [("Principled glass 0.7", node_material("ShaderNodeBsdfPrincipled", Base_Color=(1, 1, 1),
                                                        Roughness=0.7, Transmission_Weight=1.0))]
     scene = furnace_row(spheres)
-    samples, bounces = 64, 64
+    samples, bounces = 128, 64
     clrt = [render_clrt(bpy, scene, samples, seed, bounces)[0] for seed in (1, 2)]
     cycles = [scenes.render(scene, "CYCLES", samples, seed, bounces=bounces) for seed in (1, 2)]
     c_means, y_means = sphere_means(bpy, scene, clrt), sphere_means(bpy, scene, cycles)
@@ -116,6 +118,17 @@ def test_white_furnace_matches_cycles(fresh, bpy_clrt):
             failures.append((name, c.mean(axis=0).round(4), y.mean(axis=0).round(4)))
     assert not failures, failures
     compare.compare(*clrt, *cycles, "Multiscatter furnace: metal 0.3/0.6/1, glass 0.5/1, Principled glass 0.7")
+    # The same nodes set to GGX: CLRT without compensation is far darker than Cycles' Multiscatter GGX, so the
+    # checks above can tell compensated from uncompensated lobes.
+    for obj in scene.objects:
+        if obj.type == "MESH":
+            for node in obj.data.materials[0].node_tree.nodes:
+                if hasattr(node, "distribution"):
+                    node.distribution = "GGX"
+    single = sphere_means(bpy, scene, [render_clrt(bpy, scene, samples, 1, bounces)[0]])
+    for name in ("Metal 1.0", "Glass 1.0"):
+        print(f"{name} with GGX: CLRT {single[name][0].round(4)}")
+        assert single[name][0][0] < 0.9 * y_means[name].mean(axis=0)[0], (name, single[name], y_means[name])
 
 
 METALS = (("White metal 0.3", (1, 1, 1), 1.0, 0.3), ("White metal 0.6", (1, 1, 1), 1.0, 0.6),
@@ -128,7 +141,11 @@ def test_metal_row_matches_cycles(fresh, bpy_clrt):
     grey floor, Multiscatter GGX on both engines, 6 bounces, 512 samples, two seeds each: the image with
     compare.py's bounds, each sphere per colour channel within 3% plus 3 sigma (assert_each_sphere_matches).
     The coloured metals check the multi-bounce Fresnel colour (F_ms): a plain 1 / E would over-brighten and
-    desaturate them."""
+    desaturate them.
+
+    Measured (PoCL, bpy 5.0.1): image mean -0.15%, worst block 0.30 of its bound; spheres (red channel) white
+    metal 0.3 +0.28%, 0.6 -0.46%, 1 -0.58%, gold 0.3 +0.47%, gold 0.6 0.0%, copper 1 -0.05% (green +0.15%, blue
+    +0.19%), noise 0.2-0.9%."""
     bpy = bpy_clrt
     scene = sphere_row(width=120, height=40, distribution=MULTI, spheres=METALS)
     samples, bounces = 512, 6
@@ -142,7 +159,11 @@ def test_rough_glass_and_dielectrics_match_cycles(fresh, bpy_clrt):
     """Rough glass (a tinted Glass BSDF, roughness 0.6; a Principled glass with a light blue base, roughness 0.8)
     and rough dielectric Principled spheres (blue roughness 0.6, white roughness 1, where the specular layer's
     compensation also changes what reaches the diffuse base), lit by the grey world alone (no light whose
-    caustics through glass CLRT could not sample), on a floor, 8 bounces, 256 samples, two seeds each."""
+    caustics through glass CLRT could not sample), on a floor, 8 bounces, 256 samples, two seeds each.
+
+    Measured (PoCL, bpy 5.0.1): image mean -0.16%, worst block 0.56 of its bound; spheres tinted glass +0.09% /
+    -0.16% / -0.14%, Principled glass +0.81% / +1.03% / +1.35% (noise 0.1-0.3%: within the 3%), blue dielectric
+    +0.2 .. +0.3%, white dielectric -0.06 .. -0.14%."""
     bpy = bpy_clrt
 
     def principled(base, roughness, transmission=0.0):
