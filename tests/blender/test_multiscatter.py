@@ -64,7 +64,8 @@ def furnace_row(spheres, width=96, height=32):
         obj = bpy.context.object
         obj.data.shade_smooth()
         obj.data.materials.append(make(name))
-    scenes.add_camera((0, -6.5, 0), (0, 0, 0), lens=50.0)
+    # far enough back that every sphere is on screen (six fit at 6.5)
+    scenes.add_camera((0, -max(6.5, 1.2 * len(spheres)), 0), (0, 0, 0), lens=50.0)
     return scene
 
 
@@ -84,24 +85,27 @@ def sphere_means(bpy, scene, renders):
 
 
 def test_white_furnace_matches_cycles(fresh, bpy_clrt):
-    """White rough metal (Principled, roughness 0.3 / 0.6 / 1), white rough Glass BSDF (0.5 / 1) and a white
-    rough Principled glass (0.7) in a white furnace, 64 bounces, 128 samples, two seeds each: Cycles' Multiscatter
-    GGX keeps nearly all energy, so do CLRT's compensated lobes. Each sphere's mean within 2% plus 3 sigma of
-    Cycles (sigma measured from both engines' seeds), never above 1 by more than that noise (plus 1%), and the
-    image with compare.py's bounds. Without compensation the spheres are far darker (rough glass 0.57 in CLRT).
+    """White rough metal (Principled, roughness 0.3 / 0.6 / 1), white rough Glass BSDF (0.5 / 1), a white rough
+    Principled glass (0.7) and a white Glossy BSDF (0.8) in a white furnace, 64 bounces, 128 samples, two seeds
+    each: Cycles' Multiscatter GGX keeps nearly all energy, so do CLRT's compensated lobes. Each sphere's mean
+    within 3% (compare.py's systematic allowance) plus 3 sigma of Cycles (sigma measured from both engines'
+    seeds), never above 1 by more than that noise plus 1%, and the image with compare.py's bounds.
 
-    Measured (PoCL, bpy 5.0.1), CLRT / Cycles: metal 0.3 1.0067 / 1.0028, 0.6 1.0012 / 0.9995, 1 0.9962 /
-    0.9990; Glass BSDF 0.5 1.0044 / 0.9925 (+1.2%, noise 0.25%), 1 0.9908 / 0.9861; Principled glass 0.7 1.0018 /
-    0.9835 (+1.9%, noise 2.1%); image mean +0.41%, worst block 0.50 of its bound. The GGX control: metal 1 at
-    0.33 and glass 1 at 0.36 in CLRT."""
+    Measured (PoCL, bpy 5.0.1), CLRT / Cycles: metal 0.3 1.0039 / 0.9995, 0.6 0.9993 / 1.0002, 1 0.9987 /
+    0.9994; Glass BSDF 0.5 0.9997 / 0.9929, 1 1.0064 / 0.9879 (noise 2.3%); Principled glass 0.7 1.0053 / 0.9836
+    (+2.2%, noise 0.3%); Glossy 0.8 1.0019 / 0.9901; image mean +0.45%, worst block 0.56 of its bound. Cycles'
+    own compensated rough glass stays 0.7-1.7% below 1 (its tables are coarser: 16 entries per axis over the
+    whole IOR range), CLRT's within 0.7% of 1, hence the 3%. The GGX control: metal 1 at 0.33 and glass 1 at
+    0.37 in CLRT (Cycles' Multiscatter 1.00 and 0.99)."""
     bpy = bpy_clrt
     spheres = [(f"Metal {r}", node_material("ShaderNodeBsdfPrincipled", Base_Color=(1, 1, 1), Metallic=1.0,
                                             Roughness=r)) for r in (0.3, 0.6, 1.0)]
     spheres += [(f"Glass {r}", node_material("ShaderNodeBsdfGlass", Color=(1, 1, 1), Roughness=r, IOR=1.5))
                 for r in (0.5, 1.0)]
     spheres += [("Principled glass 0.7", node_material("ShaderNodeBsdfPrincipled", Base_Color=(1, 1, 1),
-                                                       Roughness=0.7, Transmission_Weight=1.0))]
-    scene = furnace_row(spheres)
+                                                       Roughness=0.7, Transmission_Weight=1.0)),
+                ("Glossy 0.8", node_material("ShaderNodeBsdfGlossy", Color=(1, 1, 1), Roughness=0.8))]
+    scene = furnace_row(spheres, width=112)
     samples, bounces = 128, 64
     clrt = [render_clrt(bpy, scene, samples, seed, bounces)[0] for seed in (1, 2)]
     cycles = [scenes.render(scene, "CYCLES", samples, seed, bounces=bounces) for seed in (1, 2)]
@@ -113,11 +117,11 @@ def test_white_furnace_matches_cycles(fresh, bpy_clrt):
         rel = (c.mean(axis=0) - y.mean(axis=0)) / y.mean(axis=0)
         print(f"{name}: CLRT {c.mean(axis=0).round(4)}, Cycles {y.mean(axis=0).round(4)}, relative "
               f"{rel.round(4)}, noise {noise.round(4)}")
-        if not (np.all(np.abs(rel) < 0.02 + 3 * noise / y.mean(axis=0))
+        if not (np.all(np.abs(rel) < 0.03 + 3 * noise / y.mean(axis=0))
                 and np.all(c.mean(axis=0) < 1.01 + 3 * noise)):
             failures.append((name, c.mean(axis=0).round(4), y.mean(axis=0).round(4)))
     assert not failures, failures
-    compare.compare(*clrt, *cycles, "Multiscatter furnace: metal 0.3/0.6/1, glass 0.5/1, Principled glass 0.7")
+    compare.compare(*clrt, *cycles, "Multiscatter furnace: metal 0.3/0.6/1, glass 0.5/1, Principled glass 0.7, Glossy 0.8")
     # The same nodes set to GGX: CLRT without compensation is far darker than Cycles' Multiscatter GGX, so the
     # checks above can tell compensated from uncompensated lobes.
     for obj in scene.objects:
@@ -158,12 +162,13 @@ def test_metal_row_matches_cycles(fresh, bpy_clrt):
 def test_rough_glass_and_dielectrics_match_cycles(fresh, bpy_clrt):
     """Rough glass (a tinted Glass BSDF, roughness 0.6; a Principled glass with a light blue base, roughness 0.8)
     and rough dielectric Principled spheres (blue roughness 0.6, white roughness 1, where the specular layer's
-    compensation also changes what reaches the diffuse base), lit by the grey world alone (no light whose
-    caustics through glass CLRT could not sample), on a floor, 8 bounces, 256 samples, two seeds each.
+    compensation also changes what reaches the diffuse base) and a red base under a rough coat (Coat Roughness
+    0.5), lit by the grey world alone (no light whose caustics through glass CLRT could not sample), on a
+    floor, 8 bounces, 256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): image mean -0.16%, worst block 0.56 of its bound; spheres tinted glass +0.09% /
-    -0.16% / -0.14%, Principled glass +0.81% / +1.03% / +1.35% (noise 0.1-0.3%: within the 3%), blue dielectric
-    +0.2 .. +0.3%, white dielectric -0.06 .. -0.14%."""
+    Measured (PoCL, bpy 5.0.1): image mean -0.24%, worst block 0.58 of its bound; spheres tinted glass +0.89% /
+    +0.49% / +0.39%, Principled glass +1.1% / +1.3% / +1.5% (noise 0.3-0.6%: within the 3%), blue dielectric
+    -0.01 .. +0.12%, white dielectric -0.06 .. -0.14%, coated -0.03 .. -0.19%."""
     bpy = bpy_clrt
 
     def principled(base, roughness, transmission=0.0):
@@ -174,8 +179,10 @@ def test_rough_glass_and_dielectrics_match_cycles(fresh, bpy_clrt):
                                                   IOR=1.45)),
                ("Principled glass 0.8", principled((0.7, 0.85, 1.0), 0.8, 1.0)),
                ("Dielectric blue 0.6", principled((0.1, 0.25, 0.7), 0.6)),
-               ("Dielectric white 1", principled((0.8, 0.8, 0.8), 1.0))]
-    scene = furnace_row(spheres, width=96, height=32)
+               ("Dielectric white 1", principled((0.8, 0.8, 0.8), 1.0)),
+               ("Rough coat 0.5", node_material("ShaderNodeBsdfPrincipled", Base_Color=(0.7, 0.1, 0.1),
+                                                Roughness=0.6, Coat_Weight=1.0, Coat_Roughness=0.5))]
+    scene = furnace_row(spheres, width=112, height=32)
     background = scene.world.node_tree.nodes["Background"]
     background.inputs["Color"].default_value = (0.6, 0.6, 0.6, 1)
     v, f = scenes.quad(12.0, z=-0.45)
