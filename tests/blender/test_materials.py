@@ -1,8 +1,8 @@
 """Material node trees -> closures: the export against the node values each test sets, and CLRT against Cycles
 for the shader setups (Mix, Add, Principled Alpha, glass, coat).
 
-The Cycles side uses the GGX distribution wherever a node has one (CLRT renders single-scattering GGX; Cycles'
-default Multiscatter GGX keeps energy that single scattering loses), Filter Glossy 0 (Cycles' default 1 blurs
+Both sides use the GGX distribution wherever a node has one (Multiscatter GGX is compared in
+test_multiscatter.py), Filter Glossy 0 (Cycles' default 1 blurs
 glossy paths after a diffuse bounce) and the same bounce limits.
 """
 

@@ -1,7 +1,7 @@
 """Principled BSDF metallic / roughness / specular against Cycles, and the export of those inputs.
 
-CLRT renders single-scattering GGX (and warns about other distributions), so the Cycles side uses the GGX distribution (Cycles' default is Multiscatter
-GGX, which keeps the energy single scattering loses and is brighter on rough metals), Filter Glossy 0 (Cycles'
+These comparisons use the GGX distribution on both sides (Multiscatter GGX, Cycles' energy compensation, is
+compared in test_multiscatter.py), Filter Glossy 0 (Cycles'
 default 1 blurs glossy paths after a diffuse bounce) and the same bounce limits.
 """
 
