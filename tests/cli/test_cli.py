@@ -192,9 +192,11 @@ def test_kernel_build_failure_shows_the_compiler_log_once(installed, tmp_path):
     assert len(errors) == 1, log[-3000:]
 
 
-def test_interrupting_an_animation_stops_blender_and_keeps_the_written_frames(installed, tmp_path):
-    """Ctrl-C (SIGINT) during `-a` ends the render: CLRT stops after its current sample and Blender exits within
-    seconds instead of rendering on or hanging; the frames finished before stay on disk, whole."""
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupting_an_animation_stops_blender_and_keeps_the_written_frames(installed, tmp_path, sig):
+    """Ctrl-C (SIGINT) or closing Blender / a farm manager's stop (SIGTERM) during `-a` ends the render: Blender
+    exits within seconds instead of rendering on or hanging (no process is left behind: the sampling thread is a
+    daemon of Blender's process), and the frames finished before stay on disk, whole."""
     blend = make_scene(installed, tmp_path / "anim.blend", "--animated")
     long = tmp_path / "long.blend"
     installed.script(blend, LONG_ANIMATION.format(frames=1000, out=long).replace(
@@ -209,7 +211,7 @@ def test_interrupting_an_animation_stops_blender_and_keeps_the_written_frames(in
             if sum("Saved:" in x for x in lines) >= 2:
                 break
         time.sleep(0.5)  # into the third frame's samples
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         start = time.perf_counter()
         rest, _ = proc.communicate(timeout=30)
         took = time.perf_counter() - start
@@ -218,7 +220,7 @@ def test_interrupting_an_animation_stops_blender_and_keeps_the_written_frames(in
             proc.kill()
             proc.wait()
     log = "".join(lines) + rest
-    print(f"Blender exited {proc.returncode} {took:.2f} s after SIGINT")
+    print(f"Blender exited {proc.returncode} {took:.2f} s after {sig.name}")
     assert took < 10, log[-3000:]
     files = sorted(out_dir.glob("*.png"))
     assert 2 <= len(files) < 1000, log[-3000:]
