@@ -11,7 +11,8 @@ import bpy
 import numpy as np
 
 from . import export
-from .core import DeviceError, KernelBuildError, Renderer, RenderSettings, SceneError, build_bvh, get_device
+from .core import (DeviceError, DeviceMemoryError, KernelBuildError, Renderer, RenderSettings, SceneError, build_bvh,
+                   fallback_order, get_device, list_devices)
 from .core import gpu_types as gt
 from .core.device import DEVICE_ENV
 from .core.film import Film
@@ -49,6 +50,35 @@ def device_spec(context=None):
     prefs = (context or bpy.context).preferences.addons.get(ADDON_NAME)
     choice = getattr(getattr(prefs, "preferences", None), "device", "AUTO")
     return None if choice in ("", "AUTO") else choice
+
+
+def fall_back_on_memory(context=None):
+    """The add-on preference: render on another device when the chosen one lacks memory (default on)."""
+    prefs = (context or bpy.context).preferences.addons.get(ADDON_NAME)
+    return bool(getattr(getattr(prefs, "preferences", None), "fall_back_on_memory", True))
+
+
+def device_that_fits(device, check, fall_back):
+    """(device, note): `device` when check(device) passes, else with fall_back the first other device (see
+    core.fallback_order) that passes, with a note for the report. A DeviceMemoryError when none fits, saying
+    so."""
+    try:
+        check(device)
+        return device, None
+    except DeviceMemoryError as exc:
+        if not fall_back:
+            raise
+        first = exc
+    others = fallback_order(list_devices(), device.info)
+    for info in others:
+        try:
+            other = get_device(info)
+            check(other)
+        except DeviceError:  # too small as well, or it cannot be opened: try the next one
+            continue
+        return other, f"{first} Rendering on {other.name} instead."
+    raise DeviceMemoryError(f"{first} " + ("No other OpenCL device has room for it either." if others else
+                                            "There is no other OpenCL device to fall back to."))
 
 
 def render_settings(scene, width, height, region):
@@ -211,13 +241,16 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             self.report({'WARNING'}, message)
         if self.cancel_requested():
             return self._empty_result(depsgraph)
-        device = get_device(device_spec())
         largest_tile = max(tiles, key=lambda t: (t[2] - t[0]) * (t[3] - t[1]))
         tile_settings = dataclasses.replace(settings, region=largest_tile)
         what = f"Rendering {rw}x{rh}" + (f" in {len(tiles)} tiles" if len(tiles) > 1 else "") + \
             f" ({arrays.triangle_count} triangles)"
         host_extra = host_bytes(tile_settings, len(self.pass_names(depsgraph)))
-        device.check_memory(what, *estimate_device_bytes(arrays.triangle_count, tile_settings), host_extra)
+        estimate = estimate_device_bytes(arrays.triangle_count, tile_settings)
+        device, note = device_that_fits(get_device(device_spec()),
+                                        lambda d: d.check_memory(what, *estimate, host_extra), fall_back_on_memory())
+        if note:
+            self.report({'WARNING'}, note)
         renderer = self._prepare(arrays, device)
         if renderer is None:
             return self._empty_result(depsgraph)

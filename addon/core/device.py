@@ -25,6 +25,10 @@ class DeviceError(RuntimeError):
     """No usable OpenCL platform/device, or a device that failed us; the message says what to do."""
 
 
+class DeviceMemoryError(DeviceError):
+    """A render that cannot fit a device's memory (Device.check_memory, before anything is allocated)."""
+
+
 class KernelBuildError(RuntimeError):
     """A kernel failed to compile; `log` holds the compiler's output."""
 
@@ -303,18 +307,18 @@ class Device:
         mib = 2 ** 20
         max_alloc, global_mem = int(self.device.max_mem_alloc_size), int(self.device.global_mem_size)
         if largest > max_alloc:
-            raise DeviceError(
+            raise DeviceMemoryError(
                 f"{what} needs a {largest / mib:.1f} MiB buffer, but {self.info.name}'s largest allocation is "
                 f"{max_alloc / mib:.0f} MiB ({total / mib:.1f} MiB in all); lower the resolution, turn on tiling "
                 f"or lower the tile size, or simplify the scene.")
         if total > global_mem:
-            raise DeviceError(
+            raise DeviceMemoryError(
                 f"{what} needs {total / mib:.1f} MiB of device memory, but {self.info.name} has "
                 f"{global_mem / mib:.0f} MiB; lower the resolution, turn on tiling or lower the tile size, or "
                 f"simplify the scene.")
         host = host_available_bytes() if host and self.info.kind == "CPU" else None
         if host is not None and total + host_extra > host:
-            raise DeviceError(
+            raise DeviceMemoryError(
                 f"{what} needs {(total + host_extra) / mib:.1f} MiB of host memory ({total / mib:.1f} MiB for the "
                 f"CPU device {self.info.name}), but {host / mib:.0f} MiB are available; lower the resolution, turn "
                 f"on tiling or lower the tile size, or simplify the scene.")
@@ -335,6 +339,13 @@ class Device:
 
 
 _default_devices = {}
+
+
+def fallback_order(devices, chosen):
+    """The devices to try, in order, when `chosen` lacks the memory for a render: the others, GPUs and
+    accelerators before CPUs, the larger memory first."""
+    others = [d for d in devices if d.key != chosen.key]
+    return sorted(others, key=lambda d: (d.kind == "CPU", -d.global_memory, d.key))
 
 
 def get_device(spec=None, profiling=False):

@@ -1,7 +1,7 @@
 """Add-on preferences: the OpenCL device, chosen from what pyopencl finds."""
 
 import bpy
-from bpy.props import EnumProperty
+from bpy.props import BoolProperty, EnumProperty
 
 from .. import engine
 
@@ -45,6 +45,10 @@ class CLRTPreferences(bpy.types.AddonPreferences):
     device: EnumProperty(name="OpenCL Device", items=device_items,
                          description="Device CLRT renders on. Overridden by $CLRT_DEVICE or by "
                                      "`blender ... -- --clrt-device <platform:device | index | name>`")
+    fall_back_on_memory: BoolProperty(name="Fall Back When Out of Memory", default=True,
+                                      description="When a render does not fit the chosen device's memory, render "
+                                                  "on another OpenCL device that has room (GPUs first), with a "
+                                                  "warning, instead of failing")
 
     def draw(self, context):
         layout = self.layout
@@ -55,6 +59,7 @@ class CLRTPreferences(bpy.types.AddonPreferences):
                 box.label(text=line, icon='ERROR' if i == 0 else 'BLANK1')
             return
         layout.prop(self, "device")
+        layout.prop(self, "fall_back_on_memory")
         override = engine.device_from_argv() or __import__("os").environ.get("CLRT_DEVICE")
         if override:
             layout.label(text=f"Overridden by the command line or $CLRT_DEVICE: {override}", icon='INFO')

@@ -86,3 +86,19 @@ def test_kernel_source_inlines_every_include():
     assert "#include" not in src
     for name in ("generate_camera_rays", "intersect_closest", "intersect_any", "shade", "accumulate_samples"):
         assert f"__kernel void {name}" in src
+
+
+def test_fallback_order_puts_gpus_first_and_larger_memory_first(device):
+    """Which devices a render too big for the chosen one tries next: never the chosen one, GPUs and accelerators
+    before CPUs, larger memory first. The real device list and plain DeviceInfo records (descriptions, not
+    devices) of a machine with more kinds of device."""
+    from addon.core import fallback_order, list_devices
+    from addon.core.device import DeviceInfo
+    real = list_devices()
+    assert all(d.key != real[0].key for d in fallback_order(real, real[0]))
+    assert len(fallback_order(real, real[0])) == len(real) - 1
+    cpu = DeviceInfo(0, 0, "PoCL", "CPU", "CPU", 64 << 30, 16)
+    small_gpu = DeviceInfo(1, 0, "NVIDIA", "small", "GPU", 8 << 30, 40)
+    big_gpu = DeviceInfo(1, 1, "NVIDIA", "big", "GPU", 80 << 30, 132)
+    npu = DeviceInfo(2, 0, "Other", "accel", "ACCELERATOR", 16 << 30, 8)
+    assert fallback_order([cpu, small_gpu, big_gpu, npu], small_gpu) == [big_gpu, npu, cpu]
