@@ -6,6 +6,8 @@ typedef struct {
     float3 wi;       /* unit direction from the shading point towards the light */
     float distance;  /* to the sampled point (CLRT_FAR for the sun) */
     float3 weight;   /* incident radiance times geometry term over the sampling pdf, without the surface cosine */
+    float pdf;       /* solid-angle density of drawing wi (as hit_light() reports it for a bounce, for MIS);
+                        0 for a delta light (no size), which bounces never find */
 } LightSample;
 
 /* A uniform point on a disk of radius r perpendicular to unit axis w, centred on c. */
@@ -36,6 +38,7 @@ inline bool sample_point_like(__global const Light *light, float3 p, float u1, f
     s->distance = dist;
     float cos_light = radius > 0.0f ? fabs(dot(s->wi, axis)) : 1.0f;
     float3 weight = light->color.xyz * (cos_light / d2);
+    s->pdf = radius > 0.0f ? d2 / (cos_light * CLRT_PI * radius * radius) : 0.0f;
     if (LIGHT_TYPE(light) == LIGHT_SPOT) {
         /* The cone is tested along the direction to the sampled point of the disk, as Cycles does, so a spot with
          * a radius has an edge softened by the disk's angular size. */
@@ -57,11 +60,14 @@ inline bool sample_sun(__global const Light *light, float u1, float u2, LightSam
     float half_angle = light->direction.w;
     float3 wi = towards;
     float falloff = 1.0f;
+    s->pdf = 0.0f;
     if (half_angle > 0.0f) {
-        float3 q = disk_point(towards, towards, tan(half_angle), u1, u2);
+        float r = tan(half_angle);
+        float3 q = disk_point(towards, towards, r, u1, u2);
         float d2 = dot(q, q);
         wi = q * rsqrt(d2);
         falloff = rsqrt(d2) / d2; /* cos_light / distance^2 on the unit-distance disk */
+        s->pdf = d2 * sqrt(d2) / (CLRT_PI * r * r);
     }
     s->wi = wi;
     s->distance = CLRT_FAR;
@@ -94,6 +100,7 @@ inline bool sample_area(__global const Light *light, float3 p, float u1, float u
     float cos_light = -dot(s->wi, light->direction.xyz);
     if (cos_light <= 0.0f) return false; /* behind the emitting side */
     s->weight = light->color.xyz * (cos_light * area / d2);
+    s->pdf = d2 / (cos_light * area);
     return true;
 }
 

@@ -40,10 +40,10 @@ inline float3 lights_on_ray(__global const RenderParams *params, __global const 
                             __global const Emitter *emitters, float3 origin, float3 dir, float tmax, float last_pdf)
 {
     float3 sum = (float3)(0.0f);
+    bool camera_ray = !(last_pdf > 0.0f);
     for (int k = 0; k < params->analytic_light_count; ++k) {
         float3 L;
         float pdf;
-        bool camera_ray = !(last_pdf > 0.0f);
         if (camera_ray && !(as_int(lights[k].position.w) & LIGHT_VISIBLE_TO_CAMERA)) continue;
         if (hit_light(&lights[k], origin, dir, tmax, &L, &pdf))
             sum += camera_ray ? L : L * power_heuristic(last_pdf, emitters[k].e2.w * pdf);
@@ -170,11 +170,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
             if (found) {
                 f = bsdf_eval(&surf, ns, wo, wi, &bsdf_pdf);
                 /* A light with a size can also be found by the bounce (lights_on_ray): weigh the two; a delta
-                 * light (no size) only by light sampling. */
-                float3 L;
-                float dir_pdf;
-                float mis = hit_light(&lights[as_int(em->e1.w)], p, wi, CLRT_FAR, &L, &dir_pdf)
-                            ? power_heuristic(pick * dir_pdf, bsdf_pdf) : 1.0f;
+                 * light (no size, pdf 0) only by light sampling. */
+                float mis = ls.pdf > 0.0f ? power_heuristic(pick * ls.pdf, bsdf_pdf) : 1.0f;
                 incident = ls.weight * (mis / pick);
             }
         } else {
