@@ -268,17 +268,21 @@ class _TreeWalk:
     @_handles("ShaderNodeMixShader")
     def mix(self, node, weight):
         fac, texture = self.value(node, node.inputs[0].name, 0.5, texture=True)
-        fac = float(np.clip(fac, 0.0, 1.0))
+        first, second, _ = self.split(weight, float(np.clip(fac, 0.0, 1.0)), texture, node,
+                                      "a textured factor under another textured factor", "its own value")
+        self.shader(node.inputs[1], first)
+        self.shader(node.inputs[2], second)
+
+    def split(self, weight, fac, texture, node, what, value_name):
+        """(weight x (1 - fac), weight x fac, False) for a factor in [0, 1] (Mix Shader's Fac, Principled Alpha),
+        or, with an Image Texture feeding it, the texture on both (inverted on the first) and True. A closure
+        weight holds one texture: a textured factor under an already textured weight warns and uses fac."""
         if texture is not None and weight.texture is not None:
-            self.note(f"{node.name}: a textured factor under another textured factor is not supported (using "
-                      f"its own value {fac:g})")
+            self.note(f"{node.name}: {what} is not supported (using {value_name} {fac:g})")
             texture = None
         if texture is not None:
-            self.shader(node.inputs[1], Weight(weight.value, texture, invert=True))
-            self.shader(node.inputs[2], Weight(weight.value, texture, invert=False))
-        else:
-            self.shader(node.inputs[1], weight.scaled(1.0 - fac))
-            self.shader(node.inputs[2], weight.scaled(fac))
+            return Weight(weight.value, texture, invert=True), Weight(weight.value, texture, invert=False), True
+        return weight.scaled(1.0 - fac), weight.scaled(fac), False
 
     @_handles("ShaderNodeAddShader")
     def add(self, node, weight):
@@ -377,20 +381,12 @@ class _TreeWalk:
             closure.multiscatter = self.check_distribution(node)
 
         alpha = float(np.clip(alpha, 0.0, 1.0))
-        if alpha_texture is not None and weight.texture is not None:
-            self.note(f"{node.name}: a textured Alpha under a textured factor is not supported (using Alpha "
-                      f"{alpha:g})")
-            alpha_texture = None
-        if alpha_texture is not None:
-            surface_weight = Weight(weight.value, alpha_texture, invert=False)
+        transparent_weight, surface_weight, textured = self.split(
+            weight, alpha, alpha_texture, node, "a textured Alpha under a textured factor", "Alpha")
+        if textured or surface_weight.value > 0.0:
             self.add_closure(closure, surface_weight)
-            self.add_closure(Closure(kind="transparent"), Weight(weight.value, alpha_texture, invert=True))
-        else:
-            surface_weight = weight.scaled(alpha)
-            if surface_weight.value > 0.0:
-                self.add_closure(closure, surface_weight)
-            if alpha < 1.0:
-                self.add_closure(Closure(kind="transparent"), weight.scaled(1.0 - alpha))
+        if textured or alpha < 1.0:
+            self.add_closure(Closure(kind="transparent"), transparent_weight)
         # Cycles scales the Principled emission by the closure weight and alpha as well.
         emission = self.constant(node, "Emission Color", np.ones(3)) * self.constant(node, "Emission Strength", 0.0)
         self.add_emission(emission, surface_weight, node)
