@@ -10,11 +10,11 @@ The public API that tests, benchmarks and the Blender layer use:
 
 from .bvh import BVH, build_bvh
 from .camera import Camera, look_at
-from .device import (Device, DeviceError, DeviceMemoryError, KernelBuildError, choose_device, fallback_order,
-                     get_device, list_devices)
+from .device import Device, choose_device, fallback_order, get_device, list_devices
+from .errors import DeviceError, DeviceMemoryError, KernelBuildError, RenderCancelled, SceneError
 from .integrator import Renderer, RenderSettings, render
 from .lights import area_light, light_table, point_light, spot_light, sun_light, visible_to_camera
-from .scene import SceneArrays, SceneError
+from .scene import SceneArrays
 from .tracer import Tracer
 
 
@@ -29,7 +29,7 @@ def trace_occluded(triangles_or_bvh, origins, directions, tmin=0.0, tmax=float("
     return Tracer(triangles_or_bvh, device).occluded(origins, directions, tmin, tmax)
 
 
-__all__ = ["BVH", "Camera", "Device", "DeviceError", "DeviceMemoryError", "fallback_order", "KernelBuildError", "Renderer", "RenderSettings", "SceneArrays",
+__all__ = ["BVH", "Camera", "Device", "DeviceError", "DeviceMemoryError", "fallback_order", "KernelBuildError", "RenderCancelled", "Renderer", "RenderSettings", "SceneArrays",
            "SceneError", "Tracer", "area_light", "build_bvh", "choose_device", "get_device", "light_table",
            "list_devices", "look_at", "point_light", "render", "spot_light", "sun_light", "trace_closest",
            "trace_occluded", "visible_to_camera"]

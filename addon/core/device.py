@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import DeviceError, DeviceMemoryError, KernelBuildError
+
 KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
 MAIN_KERNEL = "clrt.cl"
 DEVICE_ENV = "CLRT_DEVICE"  # "0:1" (platform:device), a device index "1", or part of a device/platform name
@@ -19,22 +21,6 @@ KERNEL_DIR_ENV = "CLRT_KERNEL_DIR"  # kernel development: compile the .cl files 
 _INSTALL_HINT = (
     "Install an OpenCL driver: your GPU vendor's driver (NVIDIA, AMD ROCm/Adrenalin, Intel compute runtime), or "
     "the PoCL CPU driver (`pip install pocl-binary-distribution`, or Debian/Ubuntu `apt install pocl-opencl-icd`).")
-
-
-class DeviceError(RuntimeError):
-    """No usable OpenCL platform/device, or a device that failed us; the message says what to do."""
-
-
-class DeviceMemoryError(DeviceError):
-    """A render that cannot fit a device's memory (Device.check_memory, before anything is allocated)."""
-
-
-class KernelBuildError(RuntimeError):
-    """A kernel failed to compile; `log` holds the compiler's output."""
-
-    def __init__(self, device_name, options, log):
-        self.device_name, self.options, self.log = device_name, options, log
-        super().__init__(f"OpenCL kernel build failed on {device_name} (options: {options}):\n{log.strip()}")
 
 
 def _cl():
@@ -211,14 +197,15 @@ class Device:
     def __repr__(self):
         return f"Device({self.info.label})"
 
-    def program(self, defines=None):
+    def program(self, defines=None, extra_source=""):
         """The kernel program built with -D defines (dict), from memory, the disk cache, or the compiler.
+        `extra_source` is appended to CLRT's program (the tests' probe kernels, which users never compile).
 
         Programs are memoised by source text and options, so an edited kernel (or $CLRT_KERNEL_DIR) is rebuilt,
         and only successful builds are kept: after a KernelBuildError the next call compiles again."""
         options = [f"-D{k}={v}" for k, v in sorted((defines or {}).items())]
         opt_text = " ".join(options)
-        source = kernel_source()
+        source = kernel_source() + extra_source
         memo = hashlib.sha256(f"{opt_text}\0{source}".encode()).hexdigest()
         with self._lock:
             if memo in self._programs:

@@ -10,11 +10,8 @@ import numpy as np
 
 from . import gpu_types as gt
 from .camera import Camera
+from .errors import SceneError
 from .materials import principled_closures, validate_closures
-
-
-class SceneError(ValueError):
-    """Scene data that cannot be rendered, with a message that says what and where."""
 
 
 def _zeros(shape, dtype=np.float32):

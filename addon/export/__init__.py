@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core import SceneArrays, light_table, visible_to_camera
-from ..core.integrator import RenderCancelled
+from ..core.errors import RenderCancelled
 from . import camera, lights, materials, meshes, textures, world
 
 BIG_MESH = 100_000  # triangles: after moving an instance this big into world space, look at Esc once more

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from addon.core import SceneError, build_bvh
-from addon.core.integrator import RenderCancelled
+from addon.core.errors import RenderCancelled
 
 from .test_bvh import check_invariants
 
