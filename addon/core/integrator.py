@@ -16,22 +16,17 @@ from . import gpu_types as gt
 from .bvh import build_bvh
 from .device import get_device
 from .film import Film
+from .kernel_launch import launch, program_for
 from .light_sampling import build_emitters, cumulative
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
 from .rng import seed_states
 
-LOCAL_SIZE = 64
 # Device bytes per path slot: rays, hits, validity flags, path states, shadow rays, their flags, contributions
 # and results, and the random state.
 SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
               + 3 * 4 + 8)
-STACK_ROUNDING = 8  # stack sizes are rounded up so that scenes of similar depth share one compiled program
-
-
-class RenderCancelled(Exception):
-    """Raised by a progress callback to stop a build; rendering stops through on_sample returning False."""
 
 
 @dataclass
@@ -87,14 +82,6 @@ class RayStats:
     seconds: dict = field(default_factory=lambda: {"primary": 0.0, "diffuse": 0.0, "shadow": 0.0})
 
 
-def round_up(n, multiple):
-    return ((int(n) + multiple - 1) // multiple) * multiple
-
-
-def stack_size_for(bvh):
-    return round_up(bvh.stack_size, STACK_ROUNDING)
-
-
 def shading_records(scene, light_pick):
     """Per-triangle shading data (original order) for the shade kernel; `light_pick` is each triangle's chance
     of being picked by light sampling."""
@@ -137,7 +124,7 @@ class SceneOnDevice:
         self.device = device
         self.scene = scene.normalized()
         self.bvh = bvh if bvh is not None else build_bvh(self.scene.triangles)
-        self.program = device.program({"BVH_STACK_SIZE": stack_size_for(self.bvh)})
+        self.program = program_for(device, self.bvh)
         self.kernels = device.kernels(self.program)
         self.nodes = device.upload(self.bvh.nodes)
         self.triangles = device.upload(self.bvh.triangles)
@@ -170,11 +157,6 @@ class SceneOnDevice:
         """The intersect kernels' trailing arguments: what stochastic transparency reads, and its seed."""
         return (self.shading, self.materials, self.closures, self.textures, self.texels, self.has_transparency,
                 np.uint32(seed & 0xFFFFFFFF))
-
-
-def _launch(device, kernel, count, *args):
-    global_size = (round_up(max(count, 1), LOCAL_SIZE),)
-    return kernel(device.queue, global_size, (LOCAL_SIZE,), *args)
 
 
 class Renderer:
@@ -249,25 +231,25 @@ class Renderer:
             for offset in range(0, pixels, slots):
                 params["pixel_offset"] = offset
                 cl.enqueue_copy(dev.queue, params_buf, params)
-                _launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths)
+                launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
                 interrupted = False
                 for bounce in range(settings.max_bounces + 2):
                     # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
                     alpha_seed = settings.seed * 0x9E3779B1 + ((sample * 4096 + offset // slots) * 64 + bounce) * 2
-                    ev = _launch(dev, k_closest, slots, sod.nodes, sod.triangles, sod.triangle_count, rays, active,
+                    ev = launch(dev, k_closest, slots, sod.nodes, sod.triangles, sod.triangle_count, rays, active,
                                  hits, n_slots, *sod.alpha_args(alpha_seed))
                     self._count(ev, active, "primary" if bounce == 0 else "diffuse", slots)
-                    _launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.materials,
+                    launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.materials,
                             sod.closures, sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                             sod.world_cdf, paths, active, rng, shadow_rays, shadow_active, shadow_samples,
                             film.albedo, film.normal, film.depth)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
-                    ev = _launch(dev, k_any, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,
+                    ev = launch(dev, k_any, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,
                                  shadow_active, occluded, n_slots, *sod.alpha_args(alpha_seed + 1))
                     self._count(ev, shadow_active, "shadow", slots)
-                    _launch(dev, k_shadow, slots, params_buf, shadow_active, occluded, shadow_samples, paths)
+                    launch(dev, k_shadow, slots, params_buf, shadow_active, occluded, shadow_samples, paths)
                     if should_stop is not None:
                         dev.queue.finish()
                         if should_stop():
@@ -277,7 +259,7 @@ class Renderer:
                     film.partial_pixels = offset  # the chunks before this one hold one more sample
                     dev.queue.finish()
                     return film
-                _launch(dev, k_film, slots, params_buf, paths, film.combined)
+                launch(dev, k_film, slots, params_buf, paths, film.combined)
             film.samples = sample + 1
             keep_going = True
             if on_sample is not None:

@@ -5,14 +5,14 @@ import numpy as np
 from . import gpu_types as gt
 from .bvh import BVH, build_bvh
 from .device import get_device
-from .integrator import LOCAL_SIZE, round_up, stack_size_for
+from .kernel_launch import launch, program_for
 
 
 class Tracer:
     def __init__(self, triangles_or_bvh, device=None):
         self.device = device if device is not None and not isinstance(device, str) else get_device(device)
         self.bvh = triangles_or_bvh if isinstance(triangles_or_bvh, BVH) else build_bvh(triangles_or_bvh)
-        self.kernels = self.device.kernels(self.device.program({"BVH_STACK_SIZE": stack_size_for(self.bvh)}))
+        self.kernels = self.device.kernels(program_for(self.device, self.bvh))
         self.nodes = self.device.upload(self.bvh.nodes)
         self.triangles = self.device.upload(self.bvh.triangles)
         self.count = np.int32(self.bvh.triangles.shape[0])
@@ -33,8 +33,8 @@ class Tracer:
         return n, self.device.upload(rays), self.device.upload(np.ones(n, np.int32))
 
     def _run(self, kernel, n, rays, active, out):
-        kernel(self.device.queue, (round_up(max(n, 1), LOCAL_SIZE),), (LOCAL_SIZE,), self.nodes, self.triangles,
-               self.count, rays, active, out, np.int32(n), *self.alpha_args)
+        launch(self.device, kernel, n, self.nodes, self.triangles, self.count, rays, active, out, np.int32(n),
+               *self.alpha_args)
 
     def closest(self, origins, directions, tmin=0.0, tmax=np.inf):
         """(t, prim, u, v) of the closest hit of each ray in (tmin, tmax); t = inf and prim = -1 on a miss.
