@@ -22,7 +22,7 @@ The functions below are the host side and a float64 reference the tests hold the
 
 import numpy as np
 
-from .light_sampling import LUMINANCE
+from .gpu_types import LUMINANCE
 
 MAX_TABLE_WIDTH = 2048  # cells across; a bigger map is integrated onto a coarser grid (height: width / 2 at most)
 ROWS_PER_CHUNK = 256  # texel rows integrated at a time when building the table

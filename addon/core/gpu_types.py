@@ -4,7 +4,20 @@ Kept in one place so that a change to the header has exactly one counterpart her
 the OpenCL compiler for sizeof/offsetof of each struct and compares them with these dtypes.
 """
 
+import re
+from pathlib import Path
+
 import numpy as np
+
+
+def _header_float3(name):
+    """The three floats of `#define name (float3)(a, b, c)` in kernels/types.h: constants both sides share."""
+    text = (Path(__file__).resolve().parent.parent / "kernels" / "types.h").read_text(encoding="utf-8")
+    m = re.search(rf"#define {name} \(float3\)\(([^)]*)\)", text)
+    return np.array([float(v.strip().rstrip("f")) for v in m.group(1).split(",")])
+
+
+LUMINANCE = _header_float3("CLRT_LUMINANCE")  # Rec.709 weights, float64 on the host
 
 LEAF_FLAG = 0x80000000
 LEAF_COUNT_BITS = 3

@@ -9,12 +9,11 @@ radius R, the flux they send through it (L: an environment map's solid-angle mea
 import numpy as np
 
 from . import gpu_types as gt
-
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+from .environment import mean_color
 
 
 def _luminance(rgb):
-    return np.maximum(np.asarray(rgb, np.float64) @ LUMINANCE, 0.0)
+    return np.maximum(np.asarray(rgb, np.float64) @ gt.LUMINANCE, 0.0)
 
 
 def analytic_light_power(lights, scene_radius):
@@ -50,7 +49,6 @@ def build_emitters(scene):
     emissive = np.flatnonzero(tri_power > 0)
     world_radiance = np.asarray(scene.world_color, np.float64)
     if scene.world_texture >= 0:  # an environment map: its solid-angle mean radiance x the multiplier
-        from .environment import mean_color
         world_radiance = world_radiance * mean_color(scene.textures[scene.world_texture])
     world_power = 4 * np.pi ** 2 * radius ** 2 * float(_luminance(world_radiance))
 

@@ -90,7 +90,7 @@ inline float4 texture_sample(__global const TextureInfo *textures, __global cons
     return texture_sample_extended(textures, texels, index, uv, TEXTURE_EXTENSION(textures[index].layout.w));
 }
 
-inline float luminance(float3 c) { return dot(c, (float3)(0.2126f, 0.7152f, 0.0722f)); }
+inline float luminance(float3 c) { return dot(c, CLRT_LUMINANCE); }
 
 /* A texture reference (TEXREF_*) read as a colour: rgb, or the alpha channel as grey. */
 inline float3 texture_color(__global const TextureInfo *textures, __global const float4 *texels, int ref, float2 uv)

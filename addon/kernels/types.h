@@ -7,6 +7,11 @@
 #ifndef CLRT_TYPES_H
 #define CLRT_TYPES_H
 
+/* Rec.709 luminance weights (Blender's default colour management): colour-to-float conversion, light power
+ * estimates and the environment's importance table. The host reads this very line (core/gpu_types.py LUMINANCE),
+ * so host and kernels share one definition. */
+#define CLRT_LUMINANCE (float3)(0.2126f, 0.7152f, 0.0722f)
+
 /* A BVH child reference: a node index, or (with LEAF_FLAG set) a triangle range in the BVH's triangle order. */
 #define LEAF_FLAG 0x80000000u
 #define LEAF_COUNT_BITS 3

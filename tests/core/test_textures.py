@@ -5,9 +5,10 @@ planes."""
 import numpy as np
 import pytest
 
-from addon.core import Camera, SceneArrays, light_table, look_at, render, sun_light
+from addon.core import Camera, SceneArrays, gpu_types as gt, light_table, look_at, render, sun_light
 from addon.core.materials import Closure, TextureRef
 from addon.core.textures import Texture, pack_textures, triangle_tangents
+from tests.core.probes import probe_program
 
 
 # --- float64 reference -----------------------------------------------------------------------------------------
@@ -63,7 +64,7 @@ def probe(device, textures, index, uv, ref=None):
     """(rgba (N, 4) of texture_sample, read (N, 4): xyz texture_color(ref), w texture_float(ref))."""
     prog = _programs.get(id(device))
     if prog is None:
-        prog = _programs[id(device)] = device.program({"BVH_STACK_SIZE": 8})
+        prog = _programs[id(device)] = probe_program(device)
     kernel = device.kernels(prog)["texture_probe"]
     info, texels = pack_textures([t.validated() for t in textures])
     uv = np.ascontiguousarray(uv, np.float32)
@@ -135,7 +136,7 @@ def test_references_read_colour_alpha_and_luminance(device):
     expect = reference_sample(tex, uv.astype(np.float32).astype(np.float64))
     rgba, colour = probe(device, [tex], 0, uv, TextureRef(0))
     np.testing.assert_allclose(colour[:, :3], expect[:, :3], atol=1e-6)
-    np.testing.assert_allclose(colour[:, 3], expect[:, :3] @ [0.2126, 0.7152, 0.0722], atol=1e-6)
+    np.testing.assert_allclose(colour[:, 3], expect[:, :3] @ gt.LUMINANCE, atol=1e-6)
     _, alpha = probe(device, [tex], 0, uv, TextureRef(0, alpha=True))
     np.testing.assert_allclose(alpha, np.repeat(expect[:, 3:], 4, axis=1), atol=1e-6)
 
