@@ -11,7 +11,5 @@
 #include "camera.cl"
 #include "lights.cl"
 #include "environment.cl"
-#include "bsdf_probe.cl"
-#include "texture_probe.cl"
 #include "shade.cl"
 #include "film.cl"

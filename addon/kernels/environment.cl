@@ -102,24 +102,4 @@ inline float world_direction_pdf(__global const RenderParams *params, __global c
     return p_uv / (2.0f * CLRT_PI * CLRT_PI * cos_elevation);
 }
 
-/* A test kernel (tests/core/test_environment.py): per row, the radiance and sampling pdf along dirs[i] (shading
- * normal +z), and the direction sample_world draws from u[i].xy. radiance_out: rgb, w: pdf of dirs[i].
- * sample_out: xyz the drawn direction, w its pdf (0: none drawn). */
-__kernel void world_probe(__global const RenderParams *params, __global const TextureInfo *textures,
-                          __global const float4 *texels, __global const float *world_cdf,
-                          __global const float4 *dirs, __global const float4 *u, __global float4 *radiance_out,
-                          __global float4 *sample_out, int count)
-{
-    int i = get_global_id(0);
-    if (i >= count) return;
-    float3 ns = (float3)(0.0f, 0.0f, 1.0f);
-    float3 d = dirs[i].xyz;
-    radiance_out[i] = (float4)(world_radiance(params, textures, texels, d),
-                               world_direction_pdf(params, world_cdf, ns, d));
-    float3 wi = (float3)(0.0f);
-    float pdf = 0.0f;
-    bool ok = sample_world(params, world_cdf, ns, u[i].x, u[i].y, &wi, &pdf);
-    sample_out[i] = (float4)(wi, ok ? pdf : 0.0f);
-}
-
 #endif

@@ -26,14 +26,4 @@ inline float rng_uniform(uint2 *state)
     return (float)(mwc64x_next(state) >> 8) * (1.0f / 16777216.0f);
 }
 
-/* Raw generator output, for the tests that compare it with a big-integer reference. */
-__kernel void rng_sequence(__global uint2 *states, __global uint *out, int steps, int count)
-{
-    int i = get_global_id(0);
-    if (i >= count) return;
-    uint2 s = states[i];
-    for (int k = 0; k < steps; ++k) out[i * steps + k] = mwc64x_next(&s);
-    states[i] = s;
-}
-
 #endif

@@ -1,9 +1,10 @@
-"""Host side of the `bsdf_probe` test kernel (kernels/bsdf_probe.cl), and a float64 numpy reference of the same
+"""Host side of the `bsdf_probe` test kernel (tests/core/kernels/probes.cl), and a float64 numpy reference of the same
 BSDF written from the formulas in kernels/bsdf.cl's header, for tests/core/test_bsdf.py."""
 
 import numpy as np
 
 from addon.core.materials import Closure
+from tests.core.probes import probe_program
 
 
 def material(base=(1.0, 1.0, 1.0), metallic=0.0, roughness=0.5, ior=1.5, level=0.5, **closure):
@@ -28,7 +29,7 @@ def probe(device, mat, wo, wi, u, backface=False, lobes=False, defines=None):
     key = (id(device), tuple(sorted((defines or {}).items())))
     prog = _programs.get(key)
     if prog is None:
-        prog = _programs[key] = device.program({"BVH_STACK_SIZE": 8, **(defines or {})})
+        prog = _programs[key] = probe_program(device, defines)
     kernel = device.kernels(prog)["bsdf_probe"]
     n = max(len(wo), len(wi), len(u))
     wo, wi, u = (np.broadcast_to(np.asarray(a, np.float32), (n, 3)) for a in (wo, wi, u))

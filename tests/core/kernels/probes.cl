@@ -1,0 +1,73 @@
+/* Test kernels: compiled only by the tests (tests/core/probes.py appends this file to CLRT's program), never into
+ * a user's program. Each runs one device function over arrays so a test can hold it to a float64 reference. */
+
+/* A test kernel (tests/core/test_bsdf.py, test_glass.py): the BSDF of one material about the normal +z, evaluated
+ * and sampled for arrays of directions and random numbers. */
+
+/* eval_out[i]: rgb f(wo[i], wi[i]), w its pdf. sample_out[i]: xyz the sampled wi for wo[i] and u[i].xyz, w its
+ * pdf (0: no sample). weight_out[i]: rgb f cos / pdf of that sample, w its lobe (LOBE_*; -1: no sample).
+ * backface != 0 sets the surface up as shade.cl does for a ray leaving the object (transmission_eta = 1 / IOR). */
+__kernel void bsdf_probe(__global const Closure *closure, __global const float4 *wo, __global const float4 *wi,
+                         __global const float4 *u, __global float4 *eval_out, __global float4 *sample_out,
+                         __global float4 *weight_out, int count, int backface)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    Surface s = surface_from_closure(&closure[0]);
+    if (backface) s.transmission_eta = 1.0f / s.transmission_eta;
+    float3 n = (float3)(0.0f, 0.0f, 1.0f);
+    float pdf;
+    float3 f = bsdf_eval(&s, n, wo[i].xyz, wi[i].xyz, &pdf);
+    eval_out[i] = (float4)(f, pdf);
+    float3 d = (float3)(0.0f);
+    float3 weight;
+    float spdf;
+    int lobe;
+    bool ok = bsdf_sample(&s, n, wo[i].xyz, u[i].x, u[i].y, u[i].z, &d, &weight, &spdf, &lobe);
+    sample_out[i] = (float4)(d, ok ? spdf : 0.0f);
+    weight_out[i] = (float4)(weight, ok ? (float)lobe : -1.0f);
+}
+
+/* A test kernel (tests/core/test_textures.py): texture `index` sampled at an array of UVs, and one reference read
+ * as a colour and as a float, so the sampler can be checked against a float64 reference without a render. */
+
+/* rgba_out[i]: texture_sample at uv[i]. read_out[i]: xyz texture_color of ref at uv[i], w texture_float. */
+__kernel void texture_probe(__global const TextureInfo *textures, __global const float4 *texels, int index, int ref,
+                            __global const float2 *uv, __global float4 *rgba_out, __global float4 *read_out,
+                            int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    rgba_out[i] = texture_sample(textures, texels, index, uv[i]);
+    read_out[i] = (float4)(texture_color(textures, texels, ref, uv[i]), texture_float(textures, texels, ref, uv[i]));
+}
+
+/* A test kernel (tests/core/test_environment.py): per row, the radiance and sampling pdf along dirs[i] (shading
+ * normal +z), and the direction sample_world draws from u[i].xy. radiance_out: rgb, w: pdf of dirs[i].
+ * sample_out: xyz the drawn direction, w its pdf (0: none drawn). */
+__kernel void world_probe(__global const RenderParams *params, __global const TextureInfo *textures,
+                          __global const float4 *texels, __global const float *world_cdf,
+                          __global const float4 *dirs, __global const float4 *u, __global float4 *radiance_out,
+                          __global float4 *sample_out, int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    float3 ns = (float3)(0.0f, 0.0f, 1.0f);
+    float3 d = dirs[i].xyz;
+    radiance_out[i] = (float4)(world_radiance(params, textures, texels, d),
+                               world_direction_pdf(params, world_cdf, ns, d));
+    float3 wi = (float3)(0.0f);
+    float pdf = 0.0f;
+    bool ok = sample_world(params, world_cdf, ns, u[i].x, u[i].y, &wi, &pdf);
+    sample_out[i] = (float4)(wi, ok ? pdf : 0.0f);
+}
+
+/* Raw generator output, for the tests that compare it with a big-integer reference. */
+__kernel void rng_sequence(__global uint2 *states, __global uint *out, int steps, int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    uint2 s = states[i];
+    for (int k = 0; k < steps; ++k) out[i * steps + k] = mwc64x_next(&s);
+    states[i] = s;
+}
