@@ -117,6 +117,45 @@ def world_distribution(scene):
     return build_table(scene.textures[scene.world_texture], scene.world_color)
 
 
+def frame_bytes(settings):
+    """Device bytes of a render's path slots and film (what a render holds beside its scene)."""
+    x0, y0, x1, y1 = settings.window()
+    pixels = (x1 - x0) * (y1 - y0)
+    return min(pixels, int(settings.max_slots)) * SLOT_BYTES + pixels * Film.BYTES_PER_PIXEL
+
+
+def largest_frame_buffer(settings):
+    """The largest single device buffer of a render's path slots and film."""
+    x0, y0, x1, y1 = settings.window()
+    pixels = (x1 - x0) * (y1 - y0)
+    slots = min(pixels, int(settings.max_slots))
+    return max(pixels * 16, slots * max(gt.RAY.itemsize, gt.PATH_STATE.itemsize))
+
+
+def estimate_device_bytes(scene, settings):
+    """(total, largest buffer) device bytes of a SceneArrays before anything is built: an upper bound of
+    Renderer.device_bytes. Per triangle: packed BVH triangle, shading record, at most one BVH node, and (if every
+    triangle emits) an emitter record and its CDF entry; then the textures (and a world map's importance table),
+    materials, closures and lights, each buffer at least the 16 bytes OpenCL is given for an empty one."""
+    n = len(scene.triangles)
+    per_tri = (gt.PACKED_TRIANGLE.itemsize, gt.TRIANGLE_SHADING.itemsize, gt.BVH_NODE.itemsize,
+               gt.EMITTER.itemsize + 4)
+    textures = scene.textures or []
+    texels = sum(t.pixels.shape[0] * t.pixels.shape[1] for t in textures) * 16
+    world_table = 0
+    if scene.world_texture >= 0:
+        from .environment import table_size
+        w, h = table_size(textures[scene.world_texture])
+        world_table = ((w + 1) * h + h + 1) * 4
+    m = len(np.atleast_2d(np.asarray(scene.material_albedo)))  # the scene may not be normalized yet
+    closures = m if scene.closures is None else sum(len(c) for c in scene.closures)
+    small = (len(textures) + 1) * gt.TEXTURE_INFO.itemsize + m * gt.MATERIAL.itemsize + \
+        closures * gt.CLOSURE.itemsize + len(scene.lights) * (gt.LIGHT.itemsize + gt.EMITTER.itemsize + 4) + \
+        gt.EMITTER.itemsize + 4 + 11 * 16  # the world's emitter entry; eleven buffers of at least 16 bytes
+    largest = max(n * max(per_tri), texels, world_table, largest_frame_buffer(settings))
+    return n * sum(per_tri) + texels + world_table + small + frame_bytes(settings), largest
+
+
 class SceneOnDevice:
     """A scene's BVH and shading data uploaded to one device, and the program built for its BVH depth."""
 
@@ -170,9 +209,7 @@ class Renderer:
 
     def device_bytes(self, settings):
         """Device memory a render with these settings holds: scene, path slots and film."""
-        x0, y0, x1, y1 = settings.window()
-        pixels = (x1 - x0) * (y1 - y0)
-        return self.on_device.nbytes + min(pixels, int(settings.max_slots)) * SLOT_BYTES + pixels * Film.BYTES_PER_PIXEL
+        return self.on_device.nbytes + frame_bytes(settings)
 
     def render(self, settings, on_sample=None, should_stop=None):
         """Render and return the Film. `on_sample(done, total, film)` runs after each sample; returning False

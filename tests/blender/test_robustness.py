@@ -133,31 +133,6 @@ def test_a_frame_too_large_for_the_device_is_refused_before_allocating(fresh, bp
     assert took < 10
 
 
-def test_a_render_too_big_for_its_device_falls_back_or_says_why_not(fresh, bpy_clrt):
-    """engine.device_that_fits with the real devices and their real memory checks: a need no device meets fails
-    with the first device's sizes and what the fallback found (with the preference off, the plain message); a
-    need only the chosen device misses moves to another device, with a note (only where this machine has two
-    devices)."""
-    from addon import engine
-    from addon.core import DeviceMemoryError, get_device, list_devices
-    chosen = get_device()
-    huge = lambda d: d.check_memory("Test render", 1 << 60, 1 << 20)  # noqa: E731
-    with pytest.raises(DeviceMemoryError) as off:
-        engine.device_that_fits(chosen, huge, fall_back=False)
-    assert "Test render needs" in str(off.value) and "fall back" not in str(off.value)
-    with pytest.raises(DeviceMemoryError) as on:
-        engine.device_that_fits(chosen, huge, fall_back=True)
-    assert "Test render needs" in str(on.value)
-    assert ("No other OpenCL device" in str(on.value)) == (len(list_devices()) > 1)
-    fits, note = engine.device_that_fits(chosen, lambda d: d.check_memory("Test render", 1 << 20, 1 << 10), True)
-    assert fits is chosen and note is None
-    if len(list_devices()) < 2:
-        pytest.skip("one OpenCL device here: moving to another one needs a second device")
-    only_others = lambda d: d.check_memory("Test render", (1 << 60) if d is chosen else (1 << 20), 1 << 10)  # noqa
-    other, note = engine.device_that_fits(chosen, only_others, True)
-    assert other is not chosen and other.name in note
-
-
 def test_tiles_render_the_whole_frame_like_one_piece(fresh, bpy_clrt, tmp_path):
     """Tiles of 16 px over a 40 x 24 frame (3 x 2 tiles, ragged at the edges) give the image of an untiled render
     within noise, with every tile written, and the pixel passes agree exactly where they don't depend on

@@ -1,0 +1,324 @@
+"""A final render of one frame, without bpy: device choice with out-of-memory fallback, memory checks, the BVH
+(reused while the triangles stay the same), kernel build, tiles and their seeds, and the worker threads that let
+the caller watch Esc and the time limit while the device works.
+
+The Blender engine (addon/engine.py) exports the scene and hands this module a `FrameHost`: the few callbacks
+through which the session talks to Blender (Esc, the status line, result tiles). The session calls them only from
+the thread that called `render_frame`, so the engine may touch bpy inside them; the worker threads never do.
+"""
+
+import dataclasses
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bvh import build_bvh
+from .device import fallback_order, get_device, list_devices
+from .errors import DeviceError, DeviceMemoryError, RenderCancelled
+from .integrator import Renderer, estimate_device_bytes, largest_frame_buffer
+
+POLL_SECONDS = 0.05  # how often Esc and the time limit are looked at (BVH, kernel build, sampling)
+RESULT_INTERVAL = 1.0  # seconds between progressive result updates (each copies every pass)
+SLOW_SAMPLE = 0.25  # seconds: samples this slow keep a copy of every pass, so a stop need not wait for the next
+STOP_WAIT = 0.25  # seconds a stop waits for the sample under way before returning the last finished one
+DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
+
+
+class FrameHost:
+    """What a frame render asks of its caller. The defaults do nothing; the Blender engine overrides them."""
+
+    def cancelled(self):
+        """True once the user asked to stop (Esc)."""
+        return False
+
+    def phase(self, name):
+        """The render entered a phase: "bvh", "kernels" or "sampling"."""
+
+    def status(self, text):
+        """A line for the status bar."""
+
+    def progress(self, fraction, samples_done):
+        """Share of the frame done, and samples of the current tile finished."""
+
+    def warning(self, message):
+        """Something the user should read (a device fallback, say)."""
+
+    def begin_tile(self, tile, window):
+        """A result for tile (x0, y0, x1, y1) of the rendered window (x0, y0, x1, y1); returns a handle."""
+
+    def write_tile(self, handle, passes, final):
+        """Show or store {pass name: (h, w, c) float32 image, row 0 at the top} in the tile's result."""
+
+    def end_tile(self, handle):
+        """The tile is done (or was stopped): hand its result to the caller's image."""
+
+
+@dataclass
+class FrameReport:
+    """What a frame render did, for the log line and tests."""
+    samples: int = 0  # samples of the last tile rendered
+    device: object = None
+    bvh_reused: bool = False
+    prepared: bool = False  # the BVH and kernels were ready (False: cancelled before sampling)
+    prepare_seconds: float = 0.0  # BVH + kernels + upload
+    tiles: int = 1
+    device_mib: float = 0.0
+
+
+def tile_windows(window, tile_size):
+    """The window (x0, y0, x1, y1) cut into tiles of at most tile_size x tile_size, row by row from the top;
+    the whole window when tile_size is 0 or the window fits one tile."""
+    x0, y0, x1, y1 = window
+    if tile_size <= 0 or (x1 - x0 <= tile_size and y1 - y0 <= tile_size):
+        return [window]
+    return [(x, y, min(x + tile_size, x1), min(y + tile_size, y1))
+            for y in range(y0, y1, tile_size) for x in range(x0, x1, tile_size)]
+
+
+def tile_seed(seed, index):
+    """The seed of tile `index`: the render's own seed for the first, decorrelated ones for the others (every
+    tile seeds its path slots afresh, so equal seeds would repeat one noise pattern in every tile)."""
+    return seed if index == 0 else (seed * 1_000_003 + index * 0x9E3779B1) & 0x7FFFFFFF
+
+
+def host_bytes(settings, passes):
+    """Host bytes a tile needs beside the device: the film read back (a copy, its normalised copy and the
+    row-flipped copy of each pass) and the caller's result of the tile, 16 bytes per pixel and pass at most."""
+    x0, y0, x1, y1 = settings.window()
+    return (x1 - x0) * (y1 - y0) * 16 * (3 + max(passes, 1))
+
+
+def device_that_fits(device, check, fall_back, devices=None, open_device=get_device):
+    """(device, note): `device` when check(device) passes, else with fall_back the first other device (see
+    fallback_order; `devices` defaults to every OpenCL device) that passes, with a note for the report. A
+    DeviceMemoryError when none fits, saying so."""
+    try:
+        check(device)
+        return device, None
+    except DeviceMemoryError as exc:
+        if not fall_back:
+            raise
+        first = exc
+    others = fallback_order(list_devices() if devices is None else devices, device.info)
+    for info in others:
+        try:
+            other = open_device(info)
+            check(other)
+        except DeviceError:  # too small as well, or it cannot be opened: try the next one
+            continue
+        return other, f"{first} Rendering on {other.name} instead."
+    raise DeviceMemoryError(f"{first} " + ("No other OpenCL device has room for it either." if others else
+                                            "There is no other OpenCL device to fall back to."))
+
+
+class BVHCache:
+    """The BVH of the latest render, keyed by a digest of its triangles: a frame whose triangles did not change
+    (only the camera, lights or materials moved) reuses it. One entry, so memory stays flat over an animation."""
+
+    def __init__(self):
+        self._entries = {}
+
+    @staticmethod
+    def key(triangles):
+        import hashlib
+        tris = np.ascontiguousarray(triangles, np.float32)
+        return (tris.shape, hashlib.blake2b(tris.reshape(-1).view(np.uint8), digest_size=16).hexdigest())
+
+    def get_or_build(self, triangles, progress=None):
+        """(bvh, reused)."""
+        key = self.key(triangles)
+        bvh = self._entries.get(key)
+        if bvh is not None:
+            return bvh, True
+        self._entries.clear()
+        bvh = build_bvh(triangles, progress=progress)
+        self._entries[key] = bvh
+        return bvh, False
+
+    def clear(self):
+        self._entries.clear()
+
+
+BVH_CACHE = BVHCache()
+
+_render_locks = {}
+
+
+def render_lock(device):
+    """One render at a time per device: a sample left running in the background after a stop finishes before
+    the next render's kernels (which share kernel objects and arguments) are launched."""
+    return _render_locks.setdefault(id(device), threading.Lock())
+
+
+def read_passes(film, wanted):
+    """{pass name: (H, W, C) float32} of the passes asked for (Blender's names), read back from the film."""
+    out = {"Combined": film.read_combined()}
+    if "Depth" in wanted:
+        out["Depth"] = film.read_depth(DEPTH_BACKGROUND)[..., None]
+    if "Normal" in wanted:
+        out["Normal"] = film.read_normal()
+    if "Denoising Albedo" in wanted:
+        out["Denoising Albedo"] = film.read_albedo()
+    return out
+
+
+def render_frame(scene, settings, tiles, passes, device, host, fall_back=True, what="Rendering"):
+    """Render `scene` (SceneArrays) with `settings` tile by tile on `device` (or, when it lacks the memory and
+    fall_back is on, another device), writing each tile through `host`. Returns a FrameReport."""
+    largest_tile = max(tiles, key=lambda t: (t[2] - t[0]) * (t[3] - t[1]))
+    tile_settings = dataclasses.replace(settings, region=largest_tile)
+    host_extra = host_bytes(tile_settings, len(passes))
+    estimate = estimate_device_bytes(scene, tile_settings)
+    device, note = device_that_fits(device, lambda d: d.check_memory(what, *estimate, host_extra), fall_back)
+    if note:
+        host.warning(note)
+    report = FrameReport(device=device, tiles=len(tiles))
+    start = time.perf_counter()
+    renderer = _prepare(scene, device, host, report)
+    report.prepare_seconds = time.perf_counter() - start
+    if renderer is None:
+        return report
+    report.prepared = True
+    need = renderer.device_bytes(tile_settings)
+    device.check_memory(what, need, max([b.size for b in renderer.on_device.buffers()] +
+                                        [largest_frame_buffer(tile_settings)]), host=False)
+    report.device_mib = need / 2 ** 20
+    report.samples = _sample_tiles(renderer, settings, tiles, passes, host, report)
+    return report
+
+
+def _prepare(scene, device, host, report):
+    """BVH build, kernel build and upload in a worker thread while this thread watches Esc: a cancel returns
+    None within POLL_SECONDS; a BVH build then stops at its next level, a kernel build runs to its end in the
+    background (and is kept for the next render), and nothing is rendered."""
+    stop = threading.Event()
+    phase = ["Building BVH"]
+    out = {}
+
+    def bvh_progress(level, active):
+        if stop.is_set():
+            raise RenderCancelled("BVH build")
+
+    host.phase("bvh")
+
+    def work():
+        try:
+            normalized = scene.normalized()
+            bvh, out["bvh_reused"] = BVH_CACHE.get_or_build(normalized.triangles, progress=bvh_progress)
+            phase[0] = "Building kernels and uploading the scene"
+            out["renderer"] = Renderer(normalized, device, bvh=bvh)
+        except BaseException as exc:  # handed to the calling thread
+            out["error"] = exc
+
+    worker = threading.Thread(target=work, name="clrt-prepare", daemon=True)
+    worker.start()
+    shown = None
+    while True:
+        worker.join(POLL_SECONDS)
+        if not worker.is_alive():
+            break
+        if phase[0] != shown:
+            shown = phase[0]
+            host.phase("bvh" if shown == "Building BVH" else "kernels")
+            host.status(shown)
+        if host.cancelled():
+            stop.set()
+            print(f"CLRT: cancelled while {phase[0][0].lower()}{phase[0][1:]}", flush=True)
+            return None
+    if "error" in out:
+        if isinstance(out["error"], RenderCancelled):
+            return None
+        raise out["error"]
+    report.bvh_reused = out.get("bvh_reused", False)
+    return out["renderer"]
+
+
+def _sample_tiles(renderer, settings, tiles, passes, host, report):
+    """Render each tile (the whole window when untiled) and write it through the host; returns the samples of
+    the last tile rendered.
+
+    Samples run in a worker thread while this thread watches Esc and the time limit every POLL_SECONDS and shows
+    progress. A stop ends the render after the current sample; when that sample is slow (a big tile on a CPU
+    device takes seconds), the render returns within STOP_WAIT with the passes as they were after the last
+    finished sample, and the sample finishes in the background (the next render on the device waits for it).
+    The remaining tiles are skipped."""
+    device = renderer.device
+    window = settings.window()
+    render_start = time.perf_counter()
+    limit = settings.time_limit
+    done_samples = 0
+    host.phase("sampling")
+    stop = threading.Event()
+    wanted = set(passes)
+    for index, tile_window in enumerate(tiles):
+        # Between tiles as well: on a fast device a whole tile can finish between two polls.
+        if stop.is_set() or (index and (host.cancelled() or
+                                        (limit > 0 and time.perf_counter() - render_start >= limit))):
+            break
+        tile = dataclasses.replace(settings, region=tile_window, time_limit=0.0, seed=tile_seed(settings.seed, index))
+        handle = host.begin_tile(tile_window, window)
+        where = f"Tile {index + 1}/{len(tiles)} | " if len(tiles) > 1 else ""
+        state = {"done": 0, "total": tile.samples, "snapshot": None, "fresh": False}
+        last_snapshot = [time.perf_counter()]
+        last_sample = [time.perf_counter()]
+
+        def on_sample(done, total, film):  # worker thread: nothing of the host's here
+            now = time.perf_counter()
+            slow = now - last_sample[0] >= SLOW_SAMPLE
+            last_sample[0] = now
+            state["done"] = done
+            if not stop.is_set() and done < total and (slow or now - last_snapshot[0] >= RESULT_INTERVAL):
+                # Passes after this sample: shown as progress, and kept if Esc comes during a slow sample.
+                state["snapshot"] = (done, read_passes(film, wanted if slow else {"Combined"}))
+                state["fresh"] = True
+                last_snapshot[0] = now
+            return not stop.is_set()
+
+        out = {}
+
+        def work():
+            try:
+                with render_lock(device):  # behind a previous render's background sample, if any
+                    if not stop.is_set():  # Esc while waiting: start nothing
+                        out["film"] = renderer.render(tile, on_sample, should_stop=stop.is_set)
+            except BaseException as exc:  # handed to this thread
+                out["error"] = exc
+
+        worker = threading.Thread(target=work, name="clrt-sample", daemon=True)
+        worker.start()
+        stopped_at = None
+        try:
+            while worker.is_alive():
+                worker.join(POLL_SECONDS)
+                elapsed = time.perf_counter() - render_start
+                done, total = state["done"], state["total"]
+                host.status(f"{where}Sample {done}/{total} | {elapsed:.1f} s | {device.name} | "
+                            f"{renderer.on_device.scene.triangle_count} triangles | device memory "
+                            f"{report.device_mib:.1f} MiB")
+                host.progress((index * total + done) / max(len(tiles) * total, 1), done)
+                if state["fresh"]:
+                    state["fresh"] = False
+                    host.write_tile(handle, state["snapshot"][1], final=False)
+                if stopped_at is None and (host.cancelled() or (limit > 0 and elapsed >= limit)):
+                    stop.set()
+                    stopped_at = time.perf_counter()
+                if stopped_at is not None and time.perf_counter() - stopped_at >= STOP_WAIT:
+                    break  # the sample under way is slow: keep what the last finished one left
+            if "error" in out:
+                raise out["error"]
+            if "film" in out:
+                host.write_tile(handle, read_passes(out["film"], wanted), final=True)
+                done_samples = out["film"].samples
+            else:
+                snap = state["snapshot"]
+                if snap is not None:
+                    host.write_tile(handle, snap[1], final=True)
+                done_samples = snap[0] if snap is not None else 0
+                print(f"CLRT: stopped during a slow sample; kept the {done_samples} finished samples, the "
+                      f"sample under way finishes in the background", flush=True)
+        finally:
+            host.end_tile(handle)
+            renderer.last_film = None  # let the tile's device buffers go before the next tile
+    return done_samples
