@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .materials import active_output, input_value, linked_node, uses_nodes
+from .node_tree import active_output, input_value, linked_node, uses_nodes
 
 
 @dataclass
