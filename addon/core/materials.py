@@ -7,7 +7,8 @@ an Add Shader keeps both. The kernels pick one closure per shading point with pr
 weight and scale the path by the weights' sum over that probability, so the expected value is the weighted sum.
 """
 
-from dataclasses import dataclass, field
+import json
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -82,6 +83,28 @@ def principled_closures(scene):
                      roughness=float(scene.material_roughness[m]), ior=float(scene.material_ior[m]),
                      specular_ior_level=float(scene.material_specular_ior_level[m]))]
             for m in range(scene.material_count)]
+
+
+def _plain(value):
+    """A closure field as JSON data: numbers as Python floats (exact for float32), colours as lists."""
+    if isinstance(value, TextureRef):
+        return {"index": value.index, "alpha": value.alpha}
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return [float(v) for v in np.ravel(value)]
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def closures_to_json(closures):
+    """Per-material closure lists as JSON text (the .npz scene format): every field by name."""
+    return json.dumps([[{f.name: _plain(getattr(c, f.name)) for f in fields(Closure)} for c in entries]
+                       for entries in closures])
+
+
+def closures_from_json(text):
+    refs = {f.name for f in fields(Closure) if f.name.endswith("_texture")}
+    return [[Closure(**{k: (TextureRef(**v) if k in refs and v is not None else
+                            tuple(v) if isinstance(v, list) else v) for k, v in c.items()}) for c in entries]
+            for entries in json.loads(text)]
 
 
 def validate_closures(closures, material_count, texture_count):

@@ -4,6 +4,7 @@ This is what the Blender exporter produces, what tests build by hand and what be
 renderer core runs with no Blender at all.
 """
 
+import json
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -11,7 +12,8 @@ import numpy as np
 from . import gpu_types as gt
 from .camera import Camera
 from .errors import SceneError
-from .materials import principled_closures, validate_closures
+from .materials import closures_from_json, closures_to_json, principled_closures, validate_closures
+from .textures import Texture
 
 
 def _zeros(shape, dtype=np.float32):
@@ -38,8 +40,9 @@ class SceneArrays:
     material_specular_ior_level: np.ndarray = None  # Blender 4.x Specular IOR Level: 0.5 means F0 from the IOR
 
     # Node-tree materials (core.materials): per material, a list of Closures; None: one Principled closure per
-    # material from the material_* arrays above. material_albedo stays the material's albedo for the Albedo pass
-    # and material_emission its emission either way.
+    # material from the material_* arrays above, made by normalized(), so everything downstream of it sees
+    # closures only. material_albedo stays the material's albedo for the Albedo pass and material_emission its
+    # emission either way.
     closures: list = None
     textures: list = None  # core.textures.Texture images that closures and the world refer to by index
     world_texture: int = -1  # index into textures of an equirectangular environment (x world_color); -1: none
@@ -117,18 +120,22 @@ class SceneArrays:
             except ValueError as e:
                 raise SceneError(str(e)) from None
             normalized.closures = list(self.closures)
+        else:  # one material model downstream: the material_* arrays become one Principled closure each
+            normalized.closures = principled_closures(normalized)
         return normalized
 
     def material_closures(self):
         """Per material, its closures: the explicit ones, or one Principled closure from the material_* arrays."""
-        return self.closures if self.closures is not None else principled_closures(self)
+        return self.closures if self.closures is not None else principled_closures(self.normalized())
 
     # --- .npz round trip -------------------------------------------------------------------------------------
     def save(self, path):
-        if self.closures is not None or self.textures:
-            raise SceneError("the .npz format holds Principled material arrays only, not closures or textures")
+        """Write the scene to a .npz file (plain arrays and JSON text, no pickles): closures, textures and the
+        world map included, so benchmarks and machines without Blender can load any exported scene."""
         s = self.normalized()
         cam = s.camera
+        texture_meta = [{"interpolation": t.interpolation, "extension": t.extension, "name": t.name, "srgb": t.srgb}
+                        for t in s.textures]
         np.savez_compressed(
             path, triangles=s.triangles, normals=s.normals, uvs=s.uvs, material_ids=s.material_ids,
             material_albedo=s.material_albedo, material_emission=s.material_emission, lights=s.lights,
@@ -137,6 +144,10 @@ class SceneArrays:
             camera_kind=np.array(cam.kind), camera_sensor_fit=np.array(cam.sensor_fit),
             camera_matrix_world=np.asarray(cam.matrix_world, np.float64),
             camera_numbers=np.array([getattr(cam, f.name) for f in fields(Camera) if f.name in _CAMERA_NUMBERS]),
+            closures_json=np.array(closures_to_json(s.closures)),
+            textures_json=np.array(json.dumps(texture_meta)),
+            **{f"texture_{i}": t.pixels for i, t in enumerate(s.textures)},
+            world_texture=np.array(s.world_texture), world_rotation=s.world_rotation,
         )
 
     @classmethod
@@ -146,12 +157,19 @@ class SceneArrays:
                                z["camera_numbers"].tolist()))
             cam = Camera(kind=str(z["camera_kind"]), sensor_fit=str(z["camera_sensor_fit"]),
                          matrix_world=z["camera_matrix_world"], **numbers)
+            # files written before closures, textures and world maps were saved load without them
+            meta = json.loads(str(z["textures_json"])) if "textures_json" in z.files else []
+            textures = [Texture(z[f"texture_{i}"], **m) for i, m in enumerate(meta)]
+            closures_text = str(z["closures_json"]) if "closures_json" in z.files else ""
             return cls(triangles=z["triangles"], normals=z["normals"], uvs=z["uvs"],
                        material_ids=z["material_ids"], material_albedo=z["material_albedo"],
                        material_emission=z["material_emission"], lights=z["lights"], camera=cam,
                        world_color=z["world_color"],
-                       # files written before these arrays existed load with the defaults
-                       **{name: z[name] for name in cls.PRINCIPLED_DEFAULTS if name in z.files}).normalized()
+                       **{name: z[name] for name in cls.PRINCIPLED_DEFAULTS if name in z.files},
+                       closures=closures_from_json(closures_text) if closures_text else None,
+                       textures=textures,
+                       world_texture=int(z["world_texture"]) if "world_texture" in z.files else -1,
+                       world_rotation=z["world_rotation"] if "world_rotation" in z.files else None).normalized()
 
 
 _CAMERA_NUMBERS = ("lens", "sensor_width", "sensor_height", "shift_x", "shift_y", "ortho_scale", "clip_start",

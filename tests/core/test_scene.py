@@ -22,6 +22,32 @@ def test_npz_round_trip_keeps_every_array(tmp_path):
         assert np.array_equal(np.asarray(getattr(back.camera, f)), np.asarray(getattr(ref.camera, f))), f
 
 
+def test_npz_round_trip_of_closures_textures_and_a_world_map_renders_the_same_image(tmp_path, device):
+    """The determinism scene (every closure kind, textured weights and normal maps, a textured world) saved and
+    loaded: the closures, textures and world come back field for field, and the render is bit-identical."""
+    import importlib.util
+    from pathlib import Path
+    from addon.core import RenderSettings, Renderer
+    spec = importlib.util.spec_from_file_location(
+        "determinism", Path(__file__).resolve().parents[2] / "scripts" / "determinism.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    scene = module.materials_scene()
+    path = tmp_path / "materials.npz"
+    scene.save(path)
+    back = SceneArrays.load(path)
+    ref = scene.normalized()
+    assert back.closures == ref.closures and back.world_texture == ref.world_texture
+    assert np.array_equal(back.world_rotation, ref.world_rotation)
+    assert [(t.interpolation, t.extension, t.srgb) for t in back.textures] == \
+        [(t.interpolation, t.extension, t.srgb) for t in ref.textures]
+    assert all(np.array_equal(a.pixels, b.pixels) for a, b in zip(back.textures, ref.textures))
+    opts = RenderSettings(width=24, height=16, samples=2, seed=4)
+    a = Renderer(scene, device).render(opts).read_combined()
+    b = Renderer(back, device).render(opts).read_combined()
+    assert a.tobytes() == b.tobytes()
+
+
 def test_validation_names_the_problem():
     tris = quad((0, 0, 0), (1, 0, 0), (0, 1, 0))
     with pytest.raises(SceneError, match="triangle 1 uses material 3"):
