@@ -61,8 +61,8 @@ RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("
                           ("transparent_film", _i4), ("image_width", _i4), ("image_height", _i4),
                           ("pixel_offset", _i4), ("slot_count", _i4), ("region_x", _i4), ("region_y", _i4),
                           ("region_width", _i4), ("region_height", _i4), ("filter_width", _f),
-                          ("clamp_direct", _f), ("clamp_indirect", _f), ("analytic_light_count", _i4), ("pad1", _i4),
-                          ("pad2", _i4), ("pad3", _i4), ("pad4", _i4)])
+                          ("clamp_direct", _f), ("clamp_indirect", _f), ("analytic_light_count", _i4), ("rng_seed", np.uint32),
+                          ("sample_index", np.uint32), ("pad3", _i4), ("pad4", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {

@@ -21,7 +21,6 @@ from .light_sampling import build_emitters, cumulative
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
-from .rng import seed_states
 
 # Device bytes per path slot: rays, hits, validity flags, path states, shadow rays, their flags, contributions
 # and results, and the random state.
@@ -211,12 +210,16 @@ class Renderer:
         """Device memory a render with these settings holds: scene, path slots and film."""
         return self.on_device.nbytes + frame_bytes(settings)
 
-    def render(self, settings, on_sample=None, should_stop=None):
+    def render(self, settings, on_sample=None, should_stop=None, samples=None):
         """Render and return the Film. `on_sample(done, total, film)` runs after each sample; returning False
         stops the render after that sample (the film keeps what was rendered). `should_stop()`, when given, is
         asked after every bounce (each check waits for the device), so a slow sample stops within one kernel
         launch; the film then keeps the finished samples plus the chunks of the interrupted one that were
-        complete (Film.partial_pixels)."""
+        complete (Film.partial_pixels).
+
+        `samples`: which sample numbers of the frame to render (any iterable, read one at a time; default
+        0 .. settings.samples - 1). A sample's noise depends only on the seed, its number and the pixel, so
+        devices that render disjoint sample numbers of one frame add up to the image one device makes."""
         settings.validate()
         dev, cl, sod = self.device, self.device.cl, self.on_device
         scene = sod.scene
@@ -246,10 +249,11 @@ class Renderer:
         params["filter_width"] = settings.filter_width
         params["clamp_direct"] = settings.clamp_direct
         params["clamp_indirect"] = settings.clamp_indirect
+        params["rng_seed"] = settings.seed & 0xFFFFFFFF
         params_buf = dev.empty(gt.RENDER_PARAMS.itemsize)
         camera = dev.upload(scene.camera.to_device(w, h, settings.pixel_aspect))
         filt = dev.upload(filter_table(settings.filter_width))
-        rng = dev.upload(seed_states(slots, settings.seed), writable=True)
+        rng = dev.empty(slots * 8)  # uint2 per slot, made afresh by every camera ray (kernels/rng.cl)
         rays = dev.empty(slots * gt.RAY.itemsize)
         hits = dev.empty(slots * gt.HIT.itemsize)
         active = dev.empty(slots * 4)
@@ -264,7 +268,9 @@ class Renderer:
         k_shade, k_shadow, k_film = k["shade"], k["add_unoccluded_light"], k["accumulate_samples"]
         n_slots = np.int32(slots)
         start = time.perf_counter()
-        for sample in range(settings.samples):
+        done = 0
+        for sample in (range(settings.samples) if samples is None else samples):
+            params["sample_index"] = sample
             for offset in range(0, pixels, slots):
                 params["pixel_offset"] = offset
                 cl.enqueue_copy(dev.queue, params_buf, params)
@@ -297,11 +303,12 @@ class Renderer:
                     dev.queue.finish()
                     return film
                 launch(dev, k_film, slots, params_buf, paths, film.combined)
-            film.samples = sample + 1
+            done += 1
+            film.samples = done
             keep_going = True
             if on_sample is not None:
                 dev.queue.finish()
-                keep_going = on_sample(sample + 1, settings.samples, film) is not False
+                keep_going = on_sample(done, settings.samples, film) is not False
             if settings.time_limit > 0 and time.perf_counter() - start >= settings.time_limit:
                 keep_going = False
             if not keep_going:

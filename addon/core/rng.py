@@ -29,3 +29,25 @@ def mwc64x_reference(x, c, steps):
         value = MWC64X_A * x + c
         x, c = value & _MASK, value >> 32
     return out
+
+
+def _hash_u32(x):
+    """kernels/rng.cl's hash_u32 on uint32 values held in uint64 arrays (the "lowbias32" integer hash)."""
+    m = np.uint64(_MASK)
+    x = np.asarray(x, np.uint64) & m
+    x ^= x >> np.uint64(16)
+    x = (x * np.uint64(0x7FEB352D)) & m
+    x ^= x >> np.uint64(15)
+    x = (x * np.uint64(0x846CA68B)) & m
+    x ^= x >> np.uint64(16)
+    return x
+
+
+def path_rng_state(seed, sample, pixel):
+    """(N, 2) uint32: kernels/rng.cl's path_rng_state for arrays of frame pixels, the host's copy for tests."""
+    u = np.uint64
+    h = _hash_u32(_hash_u32(_hash_u32(u(seed & _MASK) ^ u(0x2545F491)) ^ u((sample + 0x632BE5AB) & _MASK))
+                  ^ np.asarray(pixel, u))
+    x = _hash_u32(h ^ u(0xA511E9B3))
+    c = _hash_u32(h ^ u(0x68E31DA4))
+    return np.stack([np.clip(x, u(1), u(_MASK - 1)), u(1) + c % u(MWC64X_A - 2)], axis=-1).astype(np.uint32)

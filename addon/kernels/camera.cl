@@ -25,10 +25,12 @@ __kernel void generate_camera_rays(__global const RenderParams *params, __global
         paths[i].flags = 0;
         return;
     }
-    uint2 rng = rng_states[i];
-    float sx = (float)(params->region_x + pixel % params->region_width) + 0.5f +
+    int px = params->region_x + pixel % params->region_width;
+    int py = params->region_y + pixel / params->region_width;
+    uint2 rng = path_rng_state(params->rng_seed, params->sample_index, (uint)(py * params->image_width + px));
+    float sx = (float)px + 0.5f +
                filter_offset(filter_table, rng_uniform(&rng));
-    float sy = (float)(params->region_y + pixel / params->region_width) + 0.5f +
+    float sy = (float)py + 0.5f +
                filter_offset(filter_table, rng_uniform(&rng));
     /* Film position in [-1, 1] over the full frame: +x right, +y up (row 0 is the top of the image). */
     float x = 2.0f * sx / (float)params->image_width - 1.0f;

@@ -207,8 +207,8 @@ typedef struct {
     float clamp_direct;   /* 0: off; else light reaching the first hit is scaled down to this max component */
     float clamp_indirect; /* 0: off; the same for light after one or more bounces */
     int analytic_light_count; /* lights[] entries; they are also the first entries of the emitter distribution */
-    int pad1;
-    int pad2;
+    uint rng_seed;        /* the render's seed: with sample_index and the pixel, each path's random state */
+    uint sample_index;    /* which sample of the frame this launch renders (0, 1, ...: any order, any device) */
     int pad3;
     int pad4;
 } RenderParams;

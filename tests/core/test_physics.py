@@ -143,7 +143,10 @@ def test_white_furnace_with_concave_geometry_is_the_world(device):
     """Albedo 1 everywhere: whatever the geometry, nothing is absorbed and every pixel converges to L. An open
     box sees itself for several bounces; the world is reached both by light sampling and by escaping bounces
     (MIS), and occluded light samples make the noise. Measured from two seeds at 64 samples: 0.05 per pixel,
-    0.0016 for the image mean. Allow 1% on the mean (6 sigma) and 0.3 per pixel (6 sigma)."""
+    0.0016 for the image mean. Allow 1% on the mean (6 sigma). Per pixel the noise is heavy-tailed (a corner
+    pixel whose light samples are mostly occluded): over seeds 2-5 the largest deviation of 3072 values was
+    0.23-0.32 (4.7-6.4 sigma) while 0.2-0.4% of them passed 0.2 (4 sigma). Allow 1% of the values past 4 sigma
+    and none past 0.5 (10 sigma): these catch a broken region; a bias over the image shows in the mean."""
     parts = [quad((-1, -1, 0), (2, 0, 0), (0, 2, 0)), quad((-1, 1, 0), (2, 0, 0), (0, 0, 2)),
              quad((-1, -1, 0), (0, 2, 0), (0, 0, 2)), quad((1, -1, 0), (0, 0, 2), (0, 2, 0))]
     cam = Camera(matrix_world=look_at((0, -3, 1.5), (0, 0, 0.5)), lens=30)
@@ -151,7 +154,9 @@ def test_white_furnace_with_concave_geometry_is_the_world(device):
                         camera=cam, world_color=np.ones(3, np.float32))
     img = render(scene, 32, 32, 64, seed=2, max_bounces=64)[..., :3]
     assert img.mean() == pytest.approx(1.0, rel=0.01)
-    np.testing.assert_allclose(img, 1.0, atol=0.3)
+    deviation = np.abs(img - 1.0)
+    assert (deviation > 0.2).mean() < 0.01, (deviation > 0.2).mean()
+    assert deviation.max() < 0.5
 
 
 @pytest.mark.parametrize("max_bounces, samples, rtol", [(2, 64, 0.005), (200, 256, 0.01)])

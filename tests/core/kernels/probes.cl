@@ -71,3 +71,11 @@ __kernel void rng_sequence(__global uint2 *states, __global uint *out, int steps
     for (int k = 0; k < steps; ++k) out[i * steps + k] = mwc64x_next(&s);
     states[i] = s;
 }
+
+/* path_rng_state for arrays of frame pixels (tests/core/test_rng.py compares it with core/rng.py's copy). */
+__kernel void rng_path_states(uint seed, uint sample, __global const uint *pixels, __global uint2 *out, int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    out[i] = path_rng_state(seed, sample, pixels[i]);
+}
