@@ -12,7 +12,7 @@ import numpy as np
 from . import export
 from .core import (DeviceError, KernelBuildError, RenderCancelled, RenderSettings, SceneError, get_device,
                    session)
-from .core.device import DEVICE_ENV
+from .core.device import DEVICE_ENV, choose_devices
 
 ADDON_NAME = __package__  # "bl_ext.<repository>.clrt" when installed as an extension, "addon" in the repo tests
 DEVICE_ARG = "--clrt-device"
@@ -33,14 +33,21 @@ def device_from_argv(argv=None):
 
 
 def device_spec(context=None):
-    """Which OpenCL device to use: the command line, then $CLRT_DEVICE (render farms), then the add-on
-    preferences; None means the core's default (the first GPU, else the first device)."""
+    """Which OpenCL devices to use: the command line, then $CLRT_DEVICE (render farms; a list such as `0,1`,
+    `nvidia` or `all`), then the devices ticked in the add-on preferences; None means the core's default (every
+    GPU, else the first device)."""
     spec = device_from_argv() or os.environ.get(DEVICE_ENV)
     if spec:
         return spec
     prefs = (context or bpy.context).preferences.addons.get(ADDON_NAME)
-    choice = getattr(getattr(prefs, "preferences", None), "device", "AUTO")
-    return None if choice in ("", "AUTO") else choice
+    entries = getattr(getattr(prefs, "preferences", None), "devices", None) or []
+    ticked = [e.key for e in entries if e.use]
+    return ",".join(ticked) if ticked else None
+
+
+def render_devices(context=None):
+    """The Devices to render on (core.choose_devices of device_spec)."""
+    return [get_device(info) for info in choose_devices(device_spec(context))]
 
 
 def fall_back_on_memory(context=None):
@@ -148,14 +155,16 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         what = f"Rendering {x1 - x0}x{y1 - y0}" + (f" in {len(tiles)} tiles" if len(tiles) > 1 else "") + \
             f" ({arrays.triangle_count} triangles)"
         frame = BlenderFrame(self, depsgraph.view_layer.name)
-        report = session.render_frame(arrays, settings, tiles, self.pass_names(depsgraph), get_device(device_spec()),
-                                      frame, fall_back=fall_back_on_memory(), what=what)
+        report = session.render_frame(arrays, settings, tiles, self.pass_names(depsgraph), render_devices(), frame,
+                                      fall_back=fall_back_on_memory(), what=what)
         self.bvh_reused = report.bvh_reused
         if not report.prepared:
             return self._empty_result(depsgraph)
         total = time.perf_counter() - start
         tile_note = f", {len(tiles)} tiles" if len(tiles) > 1 else ""
-        print(f"CLRT: {report.samples} samples of {x1 - x0}x{y1 - y0} on {report.device.name} in {total:.2f} s "
+        where = " + ".join(f"{name} ({n} samples)" for name, n in report.shares.items()) if report.shares else \
+            report.device.name
+        print(f"CLRT: {report.samples} samples of {x1 - x0}x{y1 - y0} on {where} in {total:.2f} s "
               f"(export {export_s:.2f} s, BVH + kernels {report.prepare_seconds:.2f} s, "
               f"BVH {'reused' if report.bvh_reused else 'built'}, kernels from {report.device.last_build_source}, "
               f"{stats.triangles} triangles, {stats.meshes_read} meshes read for {stats.objects} objects, "

@@ -24,7 +24,7 @@ import numpy as np
 os.environ.setdefault("POCL_KERNEL_CACHE", "0")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from addon.core import Camera, Device, RenderSettings, Renderer, SceneArrays, build_bvh, choose_device  # noqa: E402
+from addon.core import Camera, Device, RenderSettings, Renderer, SceneArrays, build_bvh, choose_device, list_devices  # noqa: E402
 from addon.core import lights as L  # noqa: E402
 from addon.core.camera import look_at  # noqa: E402
 from addon.core.integrator import SceneOnDevice  # noqa: E402
@@ -139,6 +139,31 @@ def sample_rate(name, scene, bvh, device, width, height, samples, max_bounces):
             "seconds": secs, "samples_per_second": rate}
 
 
+def multi_device_rates(name, scene, spec, width, height, samples, max_bounces):
+    """Samples per second of whole frames through the session on one device and on the devices of `spec`
+    (sharing each frame's samples), and the scaling efficiency rate(N) / (N x rate(1)); rate(1) is the first
+    device of the list alone."""
+    from addon.core import get_device, session
+    from addon.core.device import choose_devices
+    devices = [get_device(info) for info in choose_devices(spec)]
+    settings = RenderSettings(width=width, height=height, samples=samples, max_bounces=max_bounces, seed=3)
+    tiles = [(0, 0, width, height)]
+    rates = {}
+    for label, group in (("1", devices[:1]), (str(len(devices)), devices)):
+        warm = RenderSettings(width=width, height=height, samples=len(group), max_bounces=max_bounces)
+        session.render_frame(scene, warm, tiles, ["Combined"], group, session.FrameHost())  # kernels, BVH
+        start = time.perf_counter()
+        report = session.render_frame(scene, settings, tiles, ["Combined"], group, session.FrameHost())
+        rates[label] = {"samples_per_second": samples / (time.perf_counter() - start), "shares": report.shares}
+    n = len(devices)
+    efficiency = rates[str(n)]["samples_per_second"] / (n * rates["1"]["samples_per_second"]) if n > 1 else 1.0
+    print(f"  {name:16s} {n} devices ({', '.join(d.info.label for d in devices)}): "
+          f"{rates['1']['samples_per_second']:.3f} -> {rates[str(n)]['samples_per_second']:.3f} samples/s, "
+          f"scaling efficiency {efficiency:.2f}, shares {rates[str(n)]['shares']}", flush=True)
+    return {"scene": name, "devices": [d.info.label for d in devices], "width": width, "height": height,
+            "rates": rates, "scaling_efficiency": efficiency}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default=None, help="OpenCL device (index, platform:device or name); default "
@@ -146,6 +171,10 @@ def main():
     ap.add_argument("--meshes", default=str(Path(__file__).resolve().parents[2] / "shared" / "meshes"))
     ap.add_argument("--json", default=None, help="write the results here")
     ap.add_argument("--quick", action="store_true", help="smaller images and fewer samples (CPU drivers)")
+    ap.add_argument("--multi", default=None, help="devices that share frames for the multi-device rows "
+                    "(core.choose_devices syntax: 'all', '0:0,1:0', or '0:0/1' for a CPU's 1-unit sub-devices); "
+                    "default: every GPU when there are several, else the chosen CPU device split in 1-unit parts")
+    ap.add_argument("--only-multi", action="store_true", help="only the multi-device rows")
     args = ap.parse_args()
 
     info = choose_device(args.device)
@@ -155,6 +184,18 @@ def main():
     result = {"device": info.name, "platform": info.platform, "device_kind": info.kind,
               "compute_units": info.compute_units, "host": platform.node(), "python": platform.python_version(),
               "numpy": np.__version__, "date": time.strftime("%Y-%m-%d %H:%M:%S"), "quick": args.quick}
+
+    multi = args.multi
+    if multi is None:
+        gpus = [d for d in list_devices() if d.kind == "GPU"]
+        multi = "all" if len(gpus) > 1 else (f"{info.key}/1" if info.kind == "CPU" and info.compute_units > 1
+                                              else None)
+    if multi is not None:
+        w, h, spp = (320, 180, 8) if args.quick or info.kind == "CPU" else (1920, 1080, 64)
+        print(f"Several devices sharing each frame ({w}x{h}, {spp} spp, 4 bounces):", flush=True)
+        result["multi_device"] = [multi_device_rates("cornell", cornell_box(), multi, w, h, spp, 4)]
+    if args.only_multi:
+        return _write(result, args.json)
 
     result["compile"] = compile_latency(info)
 
@@ -200,10 +241,14 @@ def main():
     result["samples"] = [sample_rate(name, scenes[name], bvhs[name], device, 1920, 1080, spp_samples, 4)
                          for name in scenes]
 
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=2))
-        print(f"wrote {args.json}")
+    _write(result, args.json)
+
+
+def _write(result, path):
+    if path:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(json.dumps(result, indent=2))
+        print(f"wrote {path}")
 
 
 if __name__ == "__main__":

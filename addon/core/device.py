@@ -41,14 +41,32 @@ class DeviceInfo:
     kind: str  # "GPU", "CPU", "ACCELERATOR" or "OTHER"
     global_memory: int
     compute_units: int
+    sub_device: tuple = None  # (compute units per part, part index) of an EQUALLY partition of the device
 
     @property
     def key(self):
-        return f"{self.platform_index}:{self.device_index}"
+        base = f"{self.platform_index}:{self.device_index}"
+        return base if self.sub_device is None else f"{base}/{self.sub_device[0]}.{self.sub_device[1]}"
 
     @property
     def label(self):
-        return f"{self.name} ({self.kind}, {self.platform})"
+        part = "" if self.sub_device is None else \
+            f", sub-device {self.sub_device[1] + 1}, {self.sub_device[0]} compute unit(s)"
+        return f"{self.name} ({self.kind}, {self.platform}{part})"
+
+
+def split_device(info, units=1):
+    """DeviceInfos of the parts of `info` split EQUALLY into sub-devices of `units` compute units each
+    (clCreateSubDevices): on a 2-core PoCL CPU, units=1 gives two 1-core devices, each usable on its own, which
+    is how the multi-device code is tested without several GPUs."""
+    cl = _cl()
+    parent = cl.get_platforms()[info.platform_index].get_devices()[info.device_index]
+    try:
+        parts = parent.create_sub_devices([cl.device_partition_property.EQUALLY, int(units)])
+    except cl.Error as exc:
+        raise DeviceError(f"{info.label} cannot be split into parts of {units} compute units: {exc}") from exc
+    return [DeviceInfo(info.platform_index, info.device_index, info.platform, info.name, info.kind,
+                       info.global_memory, int(units), (int(units), i)) for i in range(len(parts))]
 
 
 def _platforms(cl):
@@ -117,6 +135,38 @@ def choose_device(spec=None):
     return (gpus or devices)[0]
 
 
+def choose_devices(spec=None):
+    """The devices of a multi-device render: `spec` (or $CLRT_DEVICE) as a comma-separated list of what
+    choose_device takes, "all" for every device, a name that selects every device it matches ("nvidia"), or
+    "P:D/U" for the sub-devices of U compute units of device P:D ("P:D/U.I" for the I-th alone); without one,
+    every GPU, else the first device. Duplicates are dropped, the order kept."""
+    devices = list_devices()
+    if not devices:
+        raise DeviceError(no_device_message(devices))
+    spec = spec if spec not in (None, "") else os.environ.get(DEVICE_ENV, "")
+    spec = str(spec).strip()
+    if not spec:
+        return [d for d in devices if d.kind == "GPU"] or [devices[0]]
+    if spec.lower() == "all":
+        return devices
+    chosen = []
+    for part in (p.strip() for p in spec.split(",")):
+        if not part:
+            continue
+        split = re.fullmatch(r"(\d+(?::\d+)?)/(\d+)(?:\.(\d+))?", part)
+        if split:  # "0:0/1": every 1-compute-unit sub-device of device 0:0; "0:0/1.0": the first of them
+            parts = split_device(choose_device(split.group(1)), int(split.group(2)))
+            found = parts if split.group(3) is None else [parts[int(split.group(3))]]
+        elif re.fullmatch(r"\d+(:\d+)?", part):
+            found = [choose_device(part)]
+        else:
+            low = part.lower()
+            found = [d for d in devices if low in d.name.lower() or low in d.platform.lower()] or \
+                [choose_device(part)]  # raises, listing what there is
+        chosen.extend(d for d in found if d not in chosen)
+    return chosen
+
+
 def kernel_dir():
     """Where the kernel sources are read from: $CLRT_KERNEL_DIR (kernel development), else the package's."""
     env = os.environ.get(KERNEL_DIR_ENV)
@@ -175,6 +225,9 @@ class Device:
         self.info = info if isinstance(info, DeviceInfo) else choose_device(info)
         platform = cl.get_platforms()[self.info.platform_index]
         self.device = platform.get_devices()[self.info.device_index]
+        if self.info.sub_device is not None:
+            units, index = self.info.sub_device
+            self.device = self.device.create_sub_devices([cl.device_partition_property.EQUALLY, units])[index]
         try:
             self.context = cl.Context([self.device])
             props = cl.command_queue_properties.PROFILING_ENABLE if profiling else 0

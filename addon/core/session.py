@@ -17,6 +17,7 @@ import numpy as np
 from .bvh import build_bvh
 from .device import fallback_order, get_device, list_devices
 from .errors import DeviceError, DeviceMemoryError, RenderCancelled
+from . import multi_device
 from .integrator import Renderer, estimate_device_bytes, largest_frame_buffer
 
 POLL_SECONDS = 0.05  # how often Esc and the time limit are looked at (BVH, kernel build, sampling)
@@ -59,7 +60,9 @@ class FrameHost:
 class FrameReport:
     """What a frame render did, for the log line and tests."""
     samples: int = 0  # samples of the last tile rendered
-    device: object = None
+    device: object = None  # the first device it rendered on
+    devices: list = None  # every device it rendered on
+    shares: dict = None  # several devices: samples of the last tile each rendered, by device name
     bvh_reused: bool = False
     prepared: bool = False  # the BVH and kernels were ready (False: cancelled before sampling)
     prepare_seconds: float = 0.0  # BVH + kernels + upload
@@ -165,34 +168,50 @@ def read_passes(film, wanted):
 
 
 def render_frame(scene, settings, tiles, passes, device, host, fall_back=True, what="Rendering"):
-    """Render `scene` (SceneArrays) with `settings` tile by tile on `device` (or, when it lacks the memory and
-    fall_back is on, another device), writing each tile through `host`. Returns a FrameReport."""
+    """Render `scene` (SceneArrays) with `settings` tile by tile on `device` — one Device, or a list whose devices
+    share each tile's samples (core/multi_device.py) — writing each tile through `host`. A device that lacks the
+    memory is left out with a warning; when that leaves none (or for one device) and fall_back is on, another
+    device with room renders instead. Returns a FrameReport."""
+    devices = list(device) if isinstance(device, (list, tuple)) else [device]
     largest_tile = max(tiles, key=lambda t: (t[2] - t[0]) * (t[3] - t[1]))
     tile_settings = dataclasses.replace(settings, region=largest_tile)
     host_extra = host_bytes(tile_settings, len(passes))
     estimate = estimate_device_bytes(scene, tile_settings)
-    device, note = device_that_fits(device, lambda d: d.check_memory(what, *estimate, host_extra), fall_back)
-    if note:
-        host.warning(note)
-    report = FrameReport(device=device, tiles=len(tiles))
+    check = lambda d: d.check_memory(what, *estimate, host_extra)  # noqa: E731
+    fitting = []
+    for d in devices:
+        try:
+            check(d)
+            fitting.append(d)
+        except DeviceMemoryError as exc:
+            if len(devices) > 1:
+                host.warning(f"{exc} Leaving {d.name} out of this render.")
+    if not fitting:
+        found, note = device_that_fits(devices[0], check, fall_back)
+        fitting = [found]
+        if note:
+            host.warning(note)
+    report = FrameReport(device=fitting[0], devices=fitting, tiles=len(tiles))
     start = time.perf_counter()
-    renderer = _prepare(scene, device, host, report)
+    renderers = _prepare(scene, fitting, host, report)
     report.prepare_seconds = time.perf_counter() - start
-    if renderer is None:
+    if renderers is None:
         return report
     report.prepared = True
-    need = renderer.device_bytes(tile_settings)
-    device.check_memory(what, need, max([b.size for b in renderer.on_device.buffers()] +
-                                        [largest_frame_buffer(tile_settings)]), host=False)
-    report.device_mib = need / 2 ** 20
-    report.samples = _sample_tiles(renderer, settings, tiles, passes, host, report)
+    for renderer in renderers:
+        need = renderer.device_bytes(tile_settings)
+        renderer.device.check_memory(what, need, max([b.size for b in renderer.on_device.buffers()] +
+                                                     [largest_frame_buffer(tile_settings)]), host=False)
+    report.device_mib = renderers[0].device_bytes(tile_settings) / 2 ** 20
+    report.samples = _sample_tiles(renderers, settings, tiles, passes, host, report)
     return report
 
 
-def _prepare(scene, device, host, report):
-    """BVH build, kernel build and upload in a worker thread while this thread watches Esc: a cancel returns
-    None within POLL_SECONDS; a BVH build then stops at its next level, a kernel build runs to its end in the
-    background (and is kept for the next render), and nothing is rendered."""
+def _prepare(scene, devices, host, report):
+    """BVH build, then kernel build and upload for each device, in a worker thread while this thread watches
+    Esc: a cancel returns None within POLL_SECONDS; a BVH build then stops at its next level, a kernel build runs
+    to its end in the background (and is kept for the next render), and nothing is rendered. Returns a Renderer
+    per device."""
     stop = threading.Event()
     phase = ["Building BVH"]
     out = {}
@@ -208,7 +227,7 @@ def _prepare(scene, device, host, report):
             normalized = scene.normalized()
             bvh, out["bvh_reused"] = BVH_CACHE.get_or_build(normalized.triangles, progress=bvh_progress)
             phase[0] = "Building kernels and uploading the scene"
-            out["renderer"] = Renderer(normalized, device, bvh=bvh)
+            out["renderers"] = [Renderer(normalized, d, bvh=bvh) for d in devices]
         except BaseException as exc:  # handed to the calling thread
             out["error"] = exc
 
@@ -232,93 +251,152 @@ def _prepare(scene, device, host, report):
             return None
         raise out["error"]
     report.bvh_reused = out.get("bvh_reused", False)
-    return out["renderer"]
+    return out["renderers"]
 
 
-def _sample_tiles(renderer, settings, tiles, passes, host, report):
+def _sample_tiles(renderers, settings, tiles, passes, host, report):
     """Render each tile (the whole window when untiled) and write it through the host; returns the samples of
-    the last tile rendered.
-
-    Samples run in a worker thread while this thread watches Esc and the time limit every POLL_SECONDS and shows
-    progress. A stop ends the render after the current sample; when that sample is slow (a big tile on a CPU
-    device takes seconds), the render returns within STOP_WAIT with the passes as they were after the last
-    finished sample, and the sample finishes in the background (the next render on the device waits for it).
-    The remaining tiles are skipped."""
-    device = renderer.device
-    window = settings.window()
+    the last tile rendered. The remaining tiles are skipped after a stop (Esc or the time limit)."""
     render_start = time.perf_counter()
     limit = settings.time_limit
     done_samples = 0
     host.phase("sampling")
     stop = threading.Event()
-    wanted = set(passes)
+
+    def should_stop():  # this thread, between polls
+        return host.cancelled() or (limit > 0 and time.perf_counter() - render_start >= limit)
+
     for index, tile_window in enumerate(tiles):
         # Between tiles as well: on a fast device a whole tile can finish between two polls.
-        if stop.is_set() or (index and (host.cancelled() or
-                                        (limit > 0 and time.perf_counter() - render_start >= limit))):
+        if stop.is_set() or (index and should_stop()):
             break
         tile = dataclasses.replace(settings, region=tile_window, time_limit=0.0, seed=tile_seed(settings.seed, index))
-        handle = host.begin_tile(tile_window, window)
+        handle = host.begin_tile(tile_window, settings.window())
         where = f"Tile {index + 1}/{len(tiles)} | " if len(tiles) > 1 else ""
-        state = {"done": 0, "total": tile.samples, "snapshot": None, "fresh": False}
-        last_snapshot = [time.perf_counter()]
-        last_sample = [time.perf_counter()]
-
-        def on_sample(done, total, film):  # worker thread: nothing of the host's here
-            now = time.perf_counter()
-            slow = now - last_sample[0] >= SLOW_SAMPLE
-            last_sample[0] = now
-            state["done"] = done
-            if not stop.is_set() and done < total and (slow or now - last_snapshot[0] >= RESULT_INTERVAL):
-                # Passes after this sample: shown as progress, and kept if Esc comes during a slow sample.
-                state["snapshot"] = (done, read_passes(film, wanted if slow else {"Combined"}))
-                state["fresh"] = True
-                last_snapshot[0] = now
-            return not stop.is_set()
-
-        out = {}
-
-        def work():
-            try:
-                with render_lock(device):  # behind a previous render's background sample, if any
-                    if not stop.is_set():  # Esc while waiting: start nothing
-                        out["film"] = renderer.render(tile, on_sample, should_stop=stop.is_set)
-            except BaseException as exc:  # handed to this thread
-                out["error"] = exc
-
-        worker = threading.Thread(target=work, name="clrt-sample", daemon=True)
-        worker.start()
-        stopped_at = None
+        progress = dict(host=host, where=where, index=index, tiles=len(tiles), start=render_start, report=report,
+                        triangles=renderers[0].on_device.scene.triangle_count)
         try:
-            while worker.is_alive():
-                worker.join(POLL_SECONDS)
-                elapsed = time.perf_counter() - render_start
-                done, total = state["done"], state["total"]
-                host.status(f"{where}Sample {done}/{total} | {elapsed:.1f} s | {device.name} | "
-                            f"{renderer.on_device.scene.triangle_count} triangles | device memory "
-                            f"{report.device_mib:.1f} MiB")
-                host.progress((index * total + done) / max(len(tiles) * total, 1), done)
-                if state["fresh"]:
-                    state["fresh"] = False
-                    host.write_tile(handle, state["snapshot"][1], final=False)
-                if stopped_at is None and (host.cancelled() or (limit > 0 and elapsed >= limit)):
-                    stop.set()
-                    stopped_at = time.perf_counter()
-                if stopped_at is not None and time.perf_counter() - stopped_at >= STOP_WAIT:
-                    break  # the sample under way is slow: keep what the last finished one left
-            if "error" in out:
-                raise out["error"]
-            if "film" in out:
-                host.write_tile(handle, read_passes(out["film"], wanted), final=True)
-                done_samples = out["film"].samples
+            if len(renderers) == 1:
+                done_samples = _sample_tile(renderers[0], tile, set(passes), handle, stop, should_stop, progress)
             else:
-                snap = state["snapshot"]
-                if snap is not None:
-                    host.write_tile(handle, snap[1], final=True)
-                done_samples = snap[0] if snap is not None else 0
-                print(f"CLRT: stopped during a slow sample; kept the {done_samples} finished samples, the "
-                      f"sample under way finishes in the background", flush=True)
+                done_samples = _sample_tile_shared(renderers, tile, set(passes), handle, stop, should_stop,
+                                                   progress)
         finally:
             host.end_tile(handle)
-            renderer.last_film = None  # let the tile's device buffers go before the next tile
     return done_samples
+
+
+def _show_progress(p, done, total, device_names):
+    elapsed = time.perf_counter() - p["start"]
+    p["host"].status(f"{p['where']}Sample {done}/{total} | {elapsed:.1f} s | {device_names} | "
+                     f"{p['triangles']} triangles | device memory {p['report'].device_mib:.1f} MiB")
+    p["host"].progress((p["index"] * total + done) / max(p["tiles"] * total, 1), done)
+
+
+def _sample_tile(renderer, tile, wanted, handle, stop, should_stop, progress):
+    """One device: samples run in a worker thread while this thread watches Esc and the time limit every
+    POLL_SECONDS and shows progress. A stop ends the render after the current sample; when that sample is slow
+    (a big tile on a CPU device takes seconds), the render returns within STOP_WAIT with the passes as they were
+    after the last finished sample, and the sample finishes in the background (the next render on the device
+    waits for it). Returns the samples written."""
+    host, device = progress["host"], renderer.device
+    state = {"done": 0, "total": tile.samples, "snapshot": None, "fresh": False}
+    last_snapshot = [time.perf_counter()]
+    last_sample = [time.perf_counter()]
+
+    def on_sample(done, total, film):  # worker thread: nothing of the host's here
+        now = time.perf_counter()
+        slow = now - last_sample[0] >= SLOW_SAMPLE
+        last_sample[0] = now
+        state["done"] = done
+        if not stop.is_set() and done < total and (slow or now - last_snapshot[0] >= RESULT_INTERVAL):
+            # Passes after this sample: shown as progress, and kept if Esc comes during a slow sample.
+            state["snapshot"] = (done, read_passes(film, wanted if slow else {"Combined"}))
+            state["fresh"] = True
+            last_snapshot[0] = now
+        return not stop.is_set()
+
+    out = {}
+
+    def work():
+        try:
+            with render_lock(device):  # behind a previous render's background sample, if any
+                if not stop.is_set():  # Esc while waiting: start nothing
+                    out["film"] = renderer.render(tile, on_sample, should_stop=stop.is_set)
+        except BaseException as exc:  # handed to this thread
+            out["error"] = exc
+
+    worker = threading.Thread(target=work, name="clrt-sample", daemon=True)
+    worker.start()
+    stopped_at = None
+    try:
+        while worker.is_alive():
+            worker.join(POLL_SECONDS)
+            _show_progress(progress, state["done"], state["total"], device.name)
+            if state["fresh"]:
+                state["fresh"] = False
+                host.write_tile(handle, state["snapshot"][1], final=False)
+            if stopped_at is None and should_stop():
+                stop.set()
+                stopped_at = time.perf_counter()
+            if stopped_at is not None and time.perf_counter() - stopped_at >= STOP_WAIT:
+                break  # the sample under way is slow: keep what the last finished one left
+        if "error" in out:
+            raise out["error"]
+        if "film" in out:
+            host.write_tile(handle, read_passes(out["film"], wanted), final=True)
+            return out["film"].samples
+        snap = state["snapshot"]
+        if snap is not None:
+            host.write_tile(handle, snap[1], final=True)
+        done = snap[0] if snap is not None else 0
+        print(f"CLRT: stopped during a slow sample; kept the {done} finished samples, the sample under way "
+              f"finishes in the background", flush=True)
+        return done
+    finally:
+        renderer.last_film = None  # let the tile's device buffers go before the next tile
+
+
+def _sample_tile_shared(renderers, tile, wanted, handle, stop, should_stop, progress):
+    """Several devices share the tile's samples (core/multi_device.py); this thread watches Esc and the time
+    limit, shows the sum of the devices' latest films as progress, drops a device that fails (with a warning)
+    and fails the render only when every device did. A stop lets each device finish its sample under way (no
+    partial samples are added up). Returns the samples written."""
+    host = progress["host"]
+    locks = [render_lock(r.device) for r in renderers]
+    for lock in locks:  # behind a previous render's background sample, if any
+        lock.acquire()
+    try:
+        shares, threads, queue = multi_device.render_shared(renderers, tile, stop)
+        last_shown, warned = time.perf_counter(), set()
+        names = " + ".join(r.device.name for r in renderers)
+        while any(t.is_alive() for t in threads):
+            for t in threads:
+                t.join(POLL_SECONDS / len(threads))
+            _show_progress(progress, sum(len(s.samples) for s in shares), tile.samples, names)
+            for i, share in enumerate(shares):
+                if share.error is not None and i not in warned:
+                    warned.add(i)
+                    host.warning(f"{share.name} failed during the render and was left out; its samples are "
+                                 f"rendered on the other devices ({type(share.error).__name__}: {share.error})")
+            if time.perf_counter() - last_shown >= RESULT_INTERVAL:
+                partial = multi_device.combined(shares, final=False)
+                if partial is not None:
+                    host.write_tile(handle, read_passes(partial, {"Combined"}), final=False)
+                last_shown = time.perf_counter()
+            if not stop.is_set() and should_stop():
+                stop.set()
+                queue.stop()
+        failed = [s for s in shares if s.error is not None]
+        if len(failed) == len(shares):
+            raise DeviceError("Every device failed: " + "; ".join(
+                f"{s.name}: {type(s.error).__name__}: {s.error}" for s in failed))
+        film = multi_device.combined(shares, final=True)
+        progress["report"].shares = {s.name: len(s.samples) for s in shares}
+        if film is None:
+            return 0
+        host.write_tile(handle, read_passes(film, wanted), final=True)
+        return film.samples
+    finally:
+        for lock in locks:
+            lock.release()

@@ -91,8 +91,8 @@ class CLRT_PT_device(CLRTPanel, bpy.types.Panel):
     def draw(self, context):
         from .. import engine
         spec = engine.device_spec(context)
-        self.layout.label(text=f"OpenCL device: {spec or 'automatic'}")
-        self.layout.label(text="Change it in the add-on's preferences")
+        self.layout.label(text=f"OpenCL devices: {spec or 'automatic (every GPU, else the CPU)'}")
+        self.layout.label(text="Tick them in the add-on's preferences")
 
 
 class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):

@@ -55,7 +55,7 @@ NO_OPENCL = textwrap.dedent("""
     stub = type("Stub", (), {"layout": layout})()
     preferences.CLRTPreferences.draw(stub, bpy.context)
     print("PREFS", " ".join(layout.labels), "| props:", layout.props)
-    print("ITEMS", preferences.device_items(None, bpy.context))
+    print("DEVICES", preferences._devices())
     scene.render.filepath = os.path.join(tempfile.mkdtemp(), "out.exr")
     try:
         bpy.ops.render.render(write_still=True)
