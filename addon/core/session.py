@@ -16,7 +16,7 @@ import numpy as np
 
 from .bvh import build_bvh
 from .device import fallback_order, get_device, list_devices
-from .errors import DeviceError, DeviceMemoryError, RenderCancelled
+from .errors import DeviceError, DeviceMemoryError, KernelBuildError, RenderCancelled
 from . import multi_device
 from .integrator import Renderer, estimate_device_bytes, largest_frame_buffer
 
@@ -227,7 +227,16 @@ def _prepare(scene, devices, host, report):
             normalized = scene.normalized()
             bvh, out["bvh_reused"] = BVH_CACHE.get_or_build(normalized.triangles, progress=bvh_progress)
             phase[0] = "Building kernels and uploading the scene"
-            out["renderers"] = [Renderer(normalized, d, bvh=bvh) for d in devices]
+            out["renderers"], out["failed"] = [], []
+            for d in devices:  # one device that cannot build or take the scene is left out, if others can
+                try:
+                    out["renderers"].append(Renderer(normalized, d, bvh=bvh))
+                except (KernelBuildError, DeviceError) as exc:
+                    if len(devices) == 1:
+                        raise
+                    out["failed"].append((d, exc))
+            if not out["renderers"]:
+                raise out["failed"][0][1]
         except BaseException as exc:  # handed to the calling thread
             out["error"] = exc
 
@@ -251,6 +260,9 @@ def _prepare(scene, devices, host, report):
             return None
         raise out["error"]
     report.bvh_reused = out.get("bvh_reused", False)
+    for d, exc in out["failed"]:
+        host.warning(f"{d.name} was left out of this render: {str(exc).splitlines()[0]}")
+    report.devices = [r.device for r in out["renderers"]]
     return out["renderers"]
 
 

@@ -89,6 +89,23 @@ def test_a_device_failing_mid_frame_is_dropped_and_its_samples_redone(two_device
     assert_same_image(host.passes, one_host.passes)
 
 
+def test_a_device_whose_kernels_fail_to_build_is_left_out(two_devices, monkeypatch):
+    from addon.core import KernelBuildError
+    one, one_host = render([two_devices[0]])
+    real = session.Renderer
+
+    def build(scene, device, bvh=None):
+        if device is two_devices[1]:
+            raise KernelBuildError(device.name, "-DTEST", "error: a driver that rejects the program (test)")
+        return real(scene, device, bvh=bvh)
+
+    monkeypatch.setattr(session, "Renderer", build)
+    report, host = render(two_devices)
+    assert report.devices == [two_devices[0]] and report.samples == 8
+    assert any("left out of this render" in w for w in host.warnings), host.warnings
+    assert_same_image(host.passes, one_host.passes)
+
+
 def test_every_device_failing_fails_the_render_with_the_reasons(two_devices, monkeypatch):
     class Broken(session.Renderer):
         def render(self, *a, **k):
