@@ -1,12 +1,18 @@
 #!/usr/bin/env bash
-# The core test suite and the benchmark on a GPU machine without PyPI access (such as the device machine):
-# installs wheels carried in .whl/ (pyopencl and its small dependencies for that machine's Python), registers
-# NVIDIA's OpenCL driver with the ICD loader if no ICD file names it, then runs both, logging to $OUT.
-#   OUT=out/gpu CLRT_DEVICE=NVIDIA bash scripts/gpu_run.sh [--meshes DIR]
+# The whole GPU run in one call on a machine without PyPI access (such as the device machine): installs the
+# wheels carried in .whl/ (scripts/gpu_wheels.sh fetches them: pyopencl and its small dependencies, and Mitsuba 3
+# for the peer), registers NVIDIA's OpenCL driver with the ICD loader if no ICD file names it, then runs, each
+# under its own time limit and logged to $OUT:
+#   bench  scripts/benchmark.py (BVH, compile latency, Mrays/s, samples/s, multi-device rows)
+#   peer   scripts/peer_mitsuba.py (Mitsuba 3 cuda_ad_rgb on the same scenes, resolution, spp and depth)
+#   tests  the core test suite on the GPU
+#   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]      (GPU_RUN_PARTS="bench peer tests" by default)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-out/gpu}
+PARTS=${GPU_RUN_PARTS:-bench peer tests}
 mkdir -p "$OUT"
+export PYTHONUNBUFFERED=1
 if compgen -G ".whl/*.whl" >/dev/null; then
   python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/clrt-site .whl/*.whl || exit 1
   export PYTHONPATH=/tmp/clrt-site${PYTHONPATH:+:$PYTHONPATH}
@@ -17,11 +23,18 @@ if ! grep -qs nvidia /etc/OpenCL/vendors/*.icd; then
   mkdir -p /tmp/clrt-icd && echo "${lib:-libnvidia-opencl.so.1}" > /tmp/clrt-icd/nvidia.icd
   export OCL_ICD_VENDORS=/tmp/clrt-icd
 fi
-nvidia-smi -L 2>/dev/null || true
+nvidia-smi -L 2>/dev/null | tee "$OUT/gpus.txt" || true
 export CLRT_DEVICE=${CLRT_DEVICE:-NVIDIA}
 export CLRT_CACHE_DIR=${CLRT_CACHE_DIR:-/tmp/clrt-kernel-cache}
-python3 -c 'import sys; sys.path.insert(0, "."); from addon.core import list_devices; print(*list_devices(), sep="\n")'
-python3 -m pytest tests/core -q -p no:cacheprovider 2>&1 | tee "$OUT/tests.log"
-tests_rc=${PIPESTATUS[0]}
-python3 scripts/benchmark.py --json "$OUT/bench.json" "$@" 2>&1 | tee "$OUT/bench.log"
-exit "$tests_rc"
+python3 -c 'import sys; sys.path.insert(0, "."); from addon.core import list_devices; print(*list_devices(), sep="\n")' \
+  | tee "$OUT/devices.txt"
+rc=0
+for part in $PARTS; do
+  case $part in
+    bench) timeout 300 python3 scripts/benchmark.py --json "$OUT/bench.json" "$@" 2>&1 | tee "$OUT/bench.log" ;;
+    peer) timeout 180 python3 scripts/peer_mitsuba.py --json "$OUT/mitsuba.json" "$@" 2>&1 | tee "$OUT/mitsuba.log" ;;
+    tests) timeout 300 python3 -m pytest tests/core -q -x -p no:cacheprovider 2>&1 | tee "$OUT/tests.log"
+           rc=${PIPESTATUS[0]} ;;
+  esac
+done
+exit "$rc"
