@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from . import canonical
+
 # Object types whose geometry CLRT reads. Curves, surfaces and text evaluate (since Blender 3.0) to a geometry set
 # whose mesh the depsgraph lists as a separate instance of type MESH, so those objects themselves are skipped;
 # metaballs are converted with to_mesh().
@@ -46,7 +48,7 @@ def read_mesh(mesh, check=None):
     loop_vert = _get(mesh.loops, "vertex_index", len(mesh.loops), 1, np.int32)
     positions = co[loop_vert[corners]]
     check()
-    normals = _corner_normals(mesh, len(mesh.loops))[corners]
+    normals = _canonical_corner_normals(mesh, co, loop_vert)[corners]
     check()
     uvs = None
     uv_layer = next((layer for layer in mesh.uv_layers if layer.active_render), None)
@@ -54,7 +56,19 @@ def read_mesh(mesh, check=None):
         uvs = _get(uv_layer.data, "uv", len(mesh.loops), 2, np.float32)[corners]
     material_index = _get(mesh.polygons, "material_index", len(mesh.polygons), 1, np.int32)
     slots = material_index[polys] if nt else np.zeros(0, np.int32)
-    return LocalMesh(positions, normals, uvs, slots)
+    # The same geometry in the same order in every process (canonical.py says why)
+    return LocalMesh(*canonical.canonical_order(positions, normals, uvs, slots))
+
+
+def _canonical_corner_normals(mesh, co, loop_vert):
+    """Blender's corner normals with their float32 rounding made independent of the mesh's face order."""
+    polygons = mesh.polygons
+    count = len(polygons)
+    loop_start = _get(polygons, "loop_start", count, 1, np.int32).astype(np.int64)
+    loop_total = _get(polygons, "loop_total", count, 1, np.int32).astype(np.int64)
+    smooth = _get(polygons, "use_smooth", count, 1, bool)
+    return canonical.canonical_corner_normals(_corner_normals(mesh, len(mesh.loops)), co, loop_vert, loop_start,
+                                              loop_total, smooth)
 
 
 def _corner_normals(mesh, loop_count):
@@ -70,15 +84,23 @@ def transform(local, matrix):
     """World-space (positions, normals) of a LocalMesh under a 4x4 matrix (normals by the inverse transpose)."""
     m = np.asarray(matrix, np.float64)
     lin, offset = m[:3, :3], m[:3, 3]
-    positions = (local.positions.reshape(-1, 3) @ lin.T + offset).astype(np.float32).reshape(-1, 3, 3)
+    positions = _affine(local.positions.reshape(-1, 3), lin, offset).astype(np.float32).reshape(-1, 3, 3)
     try:
         normal_matrix = np.linalg.inv(lin).T
     except np.linalg.LinAlgError:  # a zero scale: the triangles are degenerate anyway
         normal_matrix = lin
-    n = local.normals.reshape(-1, 3) @ normal_matrix.T
+    n = _affine(local.normals.reshape(-1, 3), normal_matrix, np.zeros(3))
     length = np.linalg.norm(n, axis=1, keepdims=True)
     n = np.where(length > 0, n / np.where(length > 0, length, 1), 0.0)
     return positions, n.astype(np.float32).reshape(-1, 3, 3)
+
+
+def _affine(points, lin, offset):
+    """float64 points @ lin.T + offset, summed in one fixed order per element (BLAS's matmul may sum a row in
+    another order depending on where it falls in its blocks)."""
+    p = np.asarray(points, np.float64)
+    return np.stack([p[:, 0] * lin[r, 0] + p[:, 1] * lin[r, 1] + p[:, 2] * lin[r, 2] + offset[r]
+                     for r in range(3)], axis=1)
 
 
 def finite_shading(positions, normals, uvs):
