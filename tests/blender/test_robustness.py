@@ -512,3 +512,39 @@ def test_same_scene_seed_and_device_give_bit_identical_passes(fresh, bpy_clrt, t
     tiled = [scenes.render(scene, "CLRT", 8, seed=11, bounces=3, path=str(tmp_path / f"t{i}.exr")) for i in (0, 1)]
     for name in ("Combined", "Depth", "Normal"):
         np.testing.assert_array_equal(tiled[0][name], tiled[1][name], err_msg=f"tiled {name}")
+
+
+TWO_PROCESSES = textwrap.dedent("""
+    import hashlib, os, sys
+    sys.path.insert(0, os.getcwd())
+    import bpy, addon
+    addon.register()
+    from addon.engine import CLRTRenderEngine
+    from tests.blender import scenes
+    from tests.blender.test_materials import sphere_on_floor
+    scene = sphere_on_floor(lambda: scenes.material("Sphere", (0.8, 0.5, 0.3)))
+    scenes.render(scene, "CLRT", 8, seed=7, bounces=3, path=sys.argv[1])
+    arrays, _ = CLRTRenderEngine.last_export
+    print("TRIANGLES", hashlib.sha256(arrays.triangles.tobytes() + arrays.normals.tobytes()).hexdigest())
+""")
+
+
+def test_same_scene_and_seed_give_byte_identical_images_in_two_processes(bpy_clrt, tmp_path):
+    """The suite's sphere on a floor, built by two Blender processes (bpy) with the UV-sphere operator and rendered
+    with the same seed: byte-identical passes. The operator gives the sphere's faces in another order in each
+    process, and Blender's smooth normals differ in their last bit with it; before the export made order and
+    normals canonical (addon/export/canonical.py), 82-107 of 3,072 pixels differed by up to 2.4e-7."""
+    hashes, images = [], []
+    for i in (1, 2):
+        path = str(tmp_path / f"process{i}.exr")
+        proc = subprocess.run([sys.executable, "-c", TWO_PROCESSES, path], capture_output=True, text=True,
+                              cwd=ROOT, timeout=300)
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+        hashes.append(next(line for line in proc.stdout.splitlines() if line.startswith("TRIANGLES")))
+        images.append(scenes.read_exr(path))
+    assert hashes[0] == hashes[1], "the two processes exported different triangles or normals"
+    for name in ("Combined", "Depth", "Normal"):
+        a, b = images[0][name], images[1][name]
+        differ = np.count_nonzero((a != b).any(axis=-1))
+        assert a.tobytes() == b.tobytes(), f"{name}: {differ} of {a.shape[0] * a.shape[1]} pixels differ"
+    assert images[0]["Combined"][..., :3].mean() > 0.05  # a real image, not two identical black frames
