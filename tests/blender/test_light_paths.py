@@ -5,6 +5,8 @@ import pytest
 
 from . import compare, scenes
 
+pytestmark = pytest.mark.blender
+
 
 @pytest.mark.parametrize("setting, value, label", [
     # Total 6 but Diffuse 1 in a closed diffuse box: both engines stop diffuse paths at the same vertex (the box
@@ -39,5 +41,6 @@ def test_small_emissive_quad_lights_a_room_like_cycles(fresh):
     v, f = scenes.quad(0.3, z=1.97)
     f = [tuple(reversed(face)) for face in f]  # facing down, into the room
     scenes.mesh_object("Panel", v, f, scenes.material("Panel", (1.0, 1.0, 1.0), emission=60.0, kind="EMISSION"))
-    renders = [scenes.render(scene, e, 128, seed, bounces=4) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    # 512 samples: at 128 a x1.05 quadrant was caught in only two of the four (block noise 4%)
+    renders = [scenes.render(scene, e, 512, seed, bounces=4) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
     compare.compare(*renders, "small emissive quad lighting a room")
