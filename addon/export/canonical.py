@@ -16,81 +16,86 @@ import numpy as np
 SAME_NORMAL = 1e-4
 
 
-def _corner_less(a, b):
-    """a < b per row, lexicographic over the last axis (a, b: (N, K))."""
-    less = np.zeros(a.shape[0], bool)
-    decided = np.zeros(a.shape[0], bool)
-    for k in range(a.shape[1]):
-        lt, gt = a[:, k] < b[:, k], a[:, k] > b[:, k]
-        less |= ~decided & lt
-        decided |= lt | gt
-    return less
+_PRIME = np.uint64(0x100000001B3)
 
 
-def _row_hash(rows):
-    """A 64-bit hash of each row's bytes ((N, K) 4-byte values): a tie-break that depends only on the values."""
-    words = np.ascontiguousarray(rows).view(np.uint32).astype(np.uint64)
-    h = np.full(words.shape[0], 0xCBF29CE484222325, np.uint64)
+def _mix(h, words):
+    """Fold (N, K) uint64 words into the (N,) uint64 hashes h (FNV-style multiply, xor-shift)."""
     with np.errstate(over="ignore"):
         for k in range(words.shape[1]):
-            h = (h ^ words[:, k]) * np.uint64(0x100000001B3)
+            h = (h ^ words[:, k]) * _PRIME
             h ^= h >> np.uint64(29)
     return h
 
 
+def _words(*arrays):
+    """(N, K) uint64 of the 4-byte values of (N, ...) float32/int32 arrays, laid side by side (zero-padded)."""
+    flat = np.concatenate([np.ascontiguousarray(a).reshape(a.shape[0], -1).view(np.uint32) for a in arrays], axis=1)
+    if flat.shape[1] % 2:
+        flat = np.concatenate([flat, np.zeros((flat.shape[0], 1), np.uint32)], axis=1)
+    return np.ascontiguousarray(flat).view(np.uint64)
+
+
 def canonical_order(positions, normals, uvs, slots):
-    """(positions, normals, uvs, slots) with each triangle's corners rotated so that the lexicographically
-    smallest corner comes first (the winding, hence the facing, is kept) and the triangles sorted by that corner
-    and then by all their values. uvs may be None."""
+    """(positions, normals, uvs, slots) in an order that is a function of the triangles' values alone: each
+    triangle's corners rotated to start at the corner with the smallest hash of its values (the winding, hence the
+    facing, is kept), the triangles sorted by a 64-bit hash of all their values. Only identical triangles (whose
+    order does not matter) or a hash collision (about N^2 / 2^65) could be ordered by their input order.
+    uvs may be None."""
     n = positions.shape[0]
     if n == 0:
         return positions, normals, uvs, slots
     parts = [positions, normals] + ([uvs] if uvs is not None else [])
-    corner_keys = np.concatenate(parts, axis=2)  # (N, 3, K): a corner's position first, then its shading
-    first = np.zeros(n, np.int64)
-    for c in (1, 2):
-        first = np.where(_corner_less(corner_keys[:, c], corner_keys[np.arange(n), first]), c, first)
-    idx = (first[:, None] + np.arange(3)[None, :]) % 3
-    rotate = (lambda a: np.take_along_axis(a, idx[..., None], axis=1))
-    positions, normals = rotate(positions), rotate(normals)
-    uvs = rotate(uvs) if uvs is not None else None
-    flat = [positions.reshape(n, -1), normals.reshape(n, -1), slots.reshape(n, 1).astype(np.int32).view(np.float32)]
-    if uvs is not None:
-        flat.append(uvs.reshape(n, -1))
-    tie = _row_hash(np.concatenate([f.astype(np.float32, copy=False) for f in flat], axis=1))
-    order = np.lexsort((tie, positions[:, 0, 2], positions[:, 0, 1], positions[:, 0, 0]))
-    return positions[order], normals[order], (uvs[order] if uvs is not None else None), slots[order]
+    corner_words = _words(*(a.reshape(n * 3, -1) for a in parts))
+    corner_hash = _mix(np.full(n * 3, 0xCBF29CE484222325, np.uint64), corner_words).reshape(n, 3)
+    first = np.argmin(corner_hash, axis=1)
+    rotation = (first[:, None] + np.arange(3)[None, :]) % 3
+    rotated_hash = np.take_along_axis(corner_hash, rotation, axis=1)
+    row_hash = _mix(rotated_hash[:, 0].copy(), np.concatenate(
+        [rotated_hash[:, 1:], _words(slots.reshape(n, 1).astype(np.int32))], axis=1))
+    order = np.argsort(row_hash, kind="stable")
+    corners = (rotation[order] + 3 * order[:, None]).ravel()  # rotate and sort in one gather
+
+    def gather(a):
+        return a.reshape(n * 3, -1)[corners].reshape(a.shape)
+
+    return gather(positions), gather(normals), (gather(uvs) if uvs is not None else None), slots[order]
 
 
-def _unit(v):
-    length = np.sqrt(np.einsum("ij,ij->i", v, v))
-    return np.where(length[:, None] > 0, v / np.where(length > 0, length, 1.0)[:, None], 0.0)
+def _unit(x, y, z):
+    """(N, 3) float64 of the vectors (x, y, z) normalised (zero stays zero)."""
+    length = np.sqrt(x * x + y * y + z * z)
+    inv = np.divide(1.0, length, out=np.zeros_like(length), where=length > 0)
+    return np.stack([x * inv, y * inv, z * inv], axis=1)
 
 
 def polygon_and_vertex_normals(co, loop_vert, loop_start, loop_total):
     """float64 (face normals (P, 3), vertex normals (V, 3), loop -> polygon (L,)) from float32 vertex
-    positions and the polygons' corner lists, as Blender defines them: a face's normal by Newell's method, a
-    vertex's as the sum of its faces' normals weighted by the corner angle there, normalised."""
+    positions and the polygons' corner lists, as Blender defines them: a face's normal by Newell's method (for a
+    triangle or a quad the same as Blender's cross products), a vertex's as the sum of its faces' normals
+    weighted by the corner angle there, normalised. Every per-corner value depends only on that corner and its
+    two neighbours, so only the sums see the mesh's order, and they are float64."""
     co = np.asarray(co, np.float64)
-    loops = loop_vert.shape[0]
-    loop_poly = np.repeat(np.arange(loop_start.shape[0]), loop_total)
-    order = np.arange(loops) - loop_start[loop_poly]  # position of each loop inside its polygon
-    nxt = loop_start[loop_poly] + (order + 1) % loop_total[loop_poly]
-    prv = loop_start[loop_poly] + (order - 1) % loop_total[loop_poly]
-    p, pn, pp = co[loop_vert], co[loop_vert[nxt]], co[loop_vert[prv]]
-    origin = co[loop_vert[loop_start]][loop_poly]  # relative to a corner of the face: fewer cancelled digits
-    cross = np.cross(p - origin, pn - origin)
-    face = np.zeros((loop_start.shape[0], 3))
-    for k in range(3):
-        face[:, k] = np.bincount(loop_poly, cross[:, k], minlength=loop_start.shape[0])
-    face = _unit(face)
-    e1, e2 = _unit(pn - p), _unit(pp - p)
-    angle = np.arccos(np.clip(np.einsum("ij,ij->i", e1, e2), -1.0, 1.0))
+    loops, faces, verts = loop_vert.shape[0], loop_start.shape[0], co.shape[0]
+    loop_poly = np.repeat(np.arange(faces), loop_total)
+    last = loop_start + loop_total - 1
+    nxt = np.arange(1, loops + 1)
+    nxt[last] = loop_start
+    prv = np.arange(-1, loops - 1)
+    prv[loop_start] = last
+    px, py, pz = (co[:, k][loop_vert] for k in range(3))
+    nx, ny, nz = px[nxt], py[nxt], pz[nxt]
+    # Newell: the sum over a face's edges of p x p_next
+    face = [np.bincount(loop_poly, a * b - c * d, minlength=faces)
+            for a, b, c, d in ((py, nz, pz, ny), (pz, nx, px, nz), (px, ny, py, nx))]
+    face = _unit(*face)
+    ax, ay, az = nx - px, ny - py, nz - pz
+    bx, by, bz = px[prv] - px, py[prv] - py, pz[prv] - pz
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    angle = np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
     weighted = face[loop_poly] * angle[:, None]
-    vert = np.zeros((co.shape[0], 3))
-    for k in range(3):
-        vert[:, k] = np.bincount(loop_vert, weighted[:, k], minlength=co.shape[0])
-    return face, _unit(vert), loop_poly
+    vert = _unit(*(np.bincount(loop_vert, weighted[:, k], minlength=verts) for k in range(3)))
+    return face, vert, loop_poly
 
 
 def canonical_corner_normals(blender_normals, co, loop_vert, loop_start, loop_total, smooth):

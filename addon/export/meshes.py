@@ -56,6 +56,7 @@ def read_mesh(mesh, check=None):
         uvs = _get(uv_layer.data, "uv", len(mesh.loops), 2, np.float32)[corners]
     material_index = _get(mesh.polygons, "material_index", len(mesh.polygons), 1, np.int32)
     slots = material_index[polys] if nt else np.zeros(0, np.int32)
+    check()
     # The same geometry in the same order in every process (canonical.py says why)
     return LocalMesh(*canonical.canonical_order(positions, normals, uvs, slots))
 

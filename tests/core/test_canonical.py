@@ -48,9 +48,11 @@ def test_shuffled_faces_and_rotated_corners_export_the_same_bytes():
     for x, y, name in zip(a, b, ("positions", "normals", "uvs", "slots")):
         assert x.tobytes() == y.tobytes(), name
     # nothing lost or flipped: the same set of triangles, each with its winding (facing) kept
-    original = {tuple(int(v) for v in np.roll(t, -min(range(3), key=lambda k: tuple(co[t[k]])))) for t in tris}
-    keys = {tuple(int(np.flatnonzero((co == p).all(axis=1))[0]) for p in tri) for tri in a[0]}
-    assert keys == original
+    def cyclic(tri):
+        return tuple(int(v) for v in np.roll(tri, -int(np.argmin(tri))))
+    index = {tuple(p): i for i, p in enumerate(co.tolist())}
+    exported = {cyclic([index[tuple(p)] for p in tri.tolist()]) for tri in a[0]}
+    assert exported == {cyclic(t) for t in tris}
 
 
 def test_vertex_normals_are_angle_weighted_face_normals():
