@@ -175,6 +175,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "Denoising Albedo", 3, "RGB", 'COLOR')
 
     def render(self, depsgraph):
+        CLRTRenderEngine.last_export = None  # a render whose export fails must not leave the previous one's here
         self.phase = "starting"
         self.samples_done = 0  # samples of the current tile finished (for the status line and tests)
         self.result_started = False

@@ -112,25 +112,27 @@ def test_kernel_build_failure_reports_the_log_once_and_the_fix_needs_no_restart(
 
 
 # --- 3. memory that does not fit ---------------------------------------------------------------------------------
-def test_a_frame_too_large_for_the_device_is_refused_before_allocating(fresh, bpy_clrt):
+def test_a_frame_too_large_for_the_device_is_refused_before_allocating(fresh, bpy_clrt, monkeypatch):
     """Untiled, a square frame whose Combined film alone exceeds the device's largest allocation (24000 x 24000 on
-    PoCL's 8 GiB) is refused by the pre-flight check, with the sizes, in well under a second and before any
-    device buffer exists."""
+    PoCL's 8 GiB) is refused by the pre-flight check, with the sizes, before any device buffer exists (device
+    allocations counted)."""
     from addon.core import get_device
+    from addon.core.device import Device
     dev = get_device()
+    allocations = []
+    allocate = Device._allocate
+    monkeypatch.setattr(Device, "_allocate", lambda self, *a, **k: allocations.append(a) or allocate(self, *a, **k))
     side = max(24000, math.isqrt(dev.device.max_mem_alloc_size // 16) + 64)
     assert side <= 65536, "Blender's largest resolution"
     scene = scenes.box_with_area_light(side, side)
     scenes.configure(scene, "CLRT", 1)
     scene.clrt.use_tiling = False
-    start = time.perf_counter()
     message = _render_error(bpy_clrt)
-    took = time.perf_counter() - start
-    print(message, f"({took:.2f} s)")
+    print(message)
     assert f"Rendering {side}x{side}" in message and "MiB" in message, message
     assert f"largest allocation is {dev.device.max_mem_alloc_size / 2**20:.0f} MiB" in message, message
     assert "fall back" in message or "No other OpenCL device" in message, message  # the fallback was tried
-    assert took < 10
+    assert allocations == [], f"{len(allocations)} device buffers were allocated before the refusal"
 
 
 def test_a_render_too_big_for_its_device_falls_back_or_says_why_not(fresh, bpy_clrt):
@@ -180,9 +182,14 @@ def test_tiles_render_the_whole_frame_like_one_piece(fresh, bpy_clrt, tmp_path):
 def test_a_16k_frame_renders_in_tiles_with_bounded_memory_and_esc_keeps_the_first_tile(fresh, bpy_clrt,
                                                                                       monkeypatch, capfd):
     """16384 x 16384 in 2048-pixel tiles: device and host memory stay at one tile's worth. The whole frame takes
-    about a minute at 1 sample on the 2-core PoCL machine, so Esc after the first tile's sample ends it: the
-    render returns at once with that tile kept and the other 63 skipped."""
+    about a minute at 1 sample on the 2-core PoCL machine, so Esc after the first tile's sample ends it: one tile
+    is rendered (Renderer.render calls counted) and the other 63 are skipped."""
     import resource
+    from addon.core.integrator import Renderer
+    tiles_rendered = []
+    renderer_render = Renderer.render
+    monkeypatch.setattr(Renderer, "render", lambda self, settings, *a, **k: tiles_rendered.append(settings.region)
+                        or renderer_render(self, settings, *a, **k))
     scene = bpy_clrt.context.scene
     scene.render.resolution_x = scene.render.resolution_y = 16384
     vl = scene.view_layers[0]
@@ -194,14 +201,12 @@ def test_a_16k_frame_renders_in_tiles_with_bounded_memory_and_esc_keeps_the_firs
     assert scene.clrt.use_tiling and scene.clrt.tile_size == 2048  # the defaults
     _cancel_in(monkeypatch, "sampling")
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    start = time.perf_counter()
     bpy_clrt.ops.render.render()
-    took = time.perf_counter() - start
     grew = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - rss_before
     out = capfd.readouterr().out
-    print(out, f"{took:.2f} s, peak RSS grew {grew / 2**20:.0f} MiB")
+    print(out, f"peak RSS grew {grew / 2**20:.0f} MiB")
     assert re.search(r"CLRT: [01] samples of 16384x16384 on", out) and "64 tiles" in out, out
-    assert took < 20
+    assert tiles_rendered == [(0, 0, 2048, 2048)], tiles_rendered
     assert grew < 2 * 2**30, f"peak RSS grew {grew / 2**30:.1f} GiB for one 2048x2048 tile"
 
 
@@ -339,13 +344,19 @@ def test_rendering_leaves_the_users_data_unchanged(fresh, bpy_clrt, tmp_path):
 
 # --- 5. cancel ---------------------------------------------------------------------------------------------------
 def _cancel_in(monkeypatch, phase):
-    """Esc pressed the first time the engine looks at it during `phase`; returns {'at': time of the press}."""
+    """Esc pressed the first time the engine looks at it during `phase`; returns {'looks_after': how many more
+    times the engine looked, 'phases_after': the phases it looked from after the press}."""
     from addon.engine import CLRTRenderEngine
-    pressed = {}
+    pressed = {"looks_after": 0, "phases_after": set()}
 
     def cancel_requested(self):
+        if "at" in pressed:
+            pressed["looks_after"] += 1
+            if self.phase != phase:
+                pressed["phases_after"].add(self.phase)
+            return True
         if self.phase == phase:
-            pressed.setdefault("at", time.perf_counter())
+            pressed["at"] = self.phase
             return True
         return False
 
@@ -363,8 +374,12 @@ def _big_grid(bpy, subdivisions):
     return scene
 
 
-def test_a_million_triangles_render_and_esc_stops_export_and_bvh_within_a_second(fresh, bpy_clrt, monkeypatch,
-                                                                                  tmp_path, capfd):
+def test_a_million_triangles_render_and_esc_stops_export_and_bvh(fresh, bpy_clrt, monkeypatch, tmp_path, capfd):
+    """A 1M-triangle grid: the export looks at Esc between each step of reading the mesh (looks counted; the
+    longest gap between two looks is printed, not asserted: this machine's timings are not the product's), the
+    BVH build is watched, and Esc in either phase ends the render at that look, with nothing rendered and no
+    later phase entered."""
+    from addon import engine
     from addon.engine import CLRTRenderEngine
     bpy = bpy_clrt
     scene = _big_grid(bpy, 720)  # 720^2 quads: 1.04M triangles
@@ -381,9 +396,12 @@ def test_a_million_triangles_render_and_esc_stops_export_and_bvh_within_a_second
     gaps = {}
     for (t0, phase), (t1, _) in zip(looks, looks[1:]):
         gaps[phase] = max(gaps.get(phase, 0.0), t1 - t0)
-    print("longest time between two looks at Esc, per phase:", {k: round(v, 3) for k, v in gaps.items()})
+    counts = {phase: sum(p == phase for _, p in looks) for phase in {p for _, p in looks}}
+    print("looks at Esc per phase:", counts, "longest gap (s):", {k: round(v, 3) for k, v in gaps.items()})
     assert {"export", "bvh"} <= set(gaps), gaps
-    assert max(gaps.values()) < 1.0, gaps  # Esc anywhere in a 1M-triangle render is seen within a second
+    # One instance: the look before it, five between the steps of read_mesh, one after the read and one after
+    # moving a mesh this big into world space.
+    assert counts["export"] >= 8, counts
     monkeypatch.undo()
     arrays, _ = CLRTRenderEngine.last_export
     assert arrays.triangle_count == 2 * 720 * 720
@@ -396,21 +414,25 @@ def test_a_million_triangles_render_and_esc_stops_export_and_bvh_within_a_second
     assert "BVH reused" in capfd.readouterr().out
     np.testing.assert_array_equal(again["Combined"], image["Combined"])
     for phase in ("export", "bvh"):
+        scene.objects["Grid"].location.z += 0.01  # moved geometry: the BVH must be built again
         pressed = _cancel_in(monkeypatch, phase)
-        start = time.perf_counter()
         image = scenes.render(scene, "CLRT", 1, bounces=1, path=str(tmp_path / f"{phase}.exr"))
-        latency = time.perf_counter() - pressed["at"]
-        print(f"{phase}: Esc -> render returned in {latency:.3f} s (full render {full:.1f} s)")
-        assert latency < 1.0, f"Esc during {phase} took {latency:.2f} s"
+        print(f"{phase}: looks after Esc {pressed['looks_after']}, phases after it {pressed['phases_after']}")
         said = "cancelled during export" if phase == "export" else "cancelled while building BVH"
         assert said in capfd.readouterr().out
+        assert pressed["looks_after"] == 0 and not pressed["phases_after"], pressed  # it ended at that look
         assert not image["Combined"].any()  # nothing was rendered, and Blender wrote the (empty) frame
+        if phase == "bvh":  # the build stops at its next level in the background and keeps nothing
+            for t in [t for t in threading.enumerate() if t.name == "clrt-prepare"]:
+                t.join(120)
+            assert not engine._last_bvh, "a cancelled BVH build was kept"
     monkeypatch.undo()
 
 
 def test_esc_during_a_cold_kernel_build_returns_at_once(fresh, bpy_clrt, monkeypatch, tmp_path, capfd):
-    """A source no cache has seen compiles from scratch (about a second or more on PoCL); Esc returns within a
-    poll interval, the build finishes in the background and the next render uses it."""
+    """A source no cache has seen compiles from scratch (about a second or more on PoCL); Esc at the first look
+    during the build ends the render at that look, before the build is done (its compile not yet counted when the
+    render returns), the build finishes in the background and the next render uses it."""
     from addon.core import device as device_module, get_device
     fresh_source = tmp_path / "kernels"
     shutil.copytree(device_module.KERNEL_DIR, fresh_source)
@@ -425,15 +447,13 @@ def test_esc_during_a_cold_kernel_build_returns_at_once(fresh, bpy_clrt, monkeyp
     dev = get_device()
     compiles = dev.compile_count
     scenes.render(scene, "CLRT", 1, path=str(tmp_path / "cancelled.exr"))
-    latency = time.perf_counter() - pressed["at"]
+    compiled_at_return = dev.compile_count
     assert "cancelled while building kernels" in capfd.readouterr().out
+    assert pressed["looks_after"] == 0 and not pressed["phases_after"], pressed
+    assert compiled_at_return == compiles, "the render waited for the kernel build"
     workers = [t for t in threading.enumerate() if t.name == "clrt-prepare"]
-    start = time.perf_counter()
     for t in workers:
         t.join(60)
-    background = time.perf_counter() - start
-    print(f"Esc during the kernel build returned in {latency:.3f} s; the build went on {background:.2f} s")
-    assert latency < 1.0
     built = dev.compile_count
     assert built > compiles  # it finished in the background ...
     from addon.engine import CLRTRenderEngine
@@ -459,44 +479,49 @@ def test_a_frame_reuses_the_bvh_only_when_no_triangle_moved(fresh, bpy_clrt, tmp
     assert built == [True, False, True, False]
 
 
-def test_esc_during_a_slow_sample_returns_within_a_second_and_keeps_the_finished_samples(fresh, bpy_clrt,
-                                                                                       monkeypatch, tmp_path,
-                                                                                       capfd):
-    """On the 2-core PoCL machine one sample of this 768 x 768 box at 8 bounces takes over a second: Esc in the
-    second sample returns within a second with the first sample's passes, and the sample under way finishes in
-    the background before the next render starts on the device."""
+def test_esc_during_a_slow_sample_returns_without_it_and_keeps_the_finished_samples(fresh, bpy_clrt, monkeypatch,
+                                                                                   tmp_path, capfd):
+    """Esc while the second sample is under way and does not finish (the test holds its first kernel launch):
+    the engine returns without it, with the first sample's passes, bit for bit those of a 1-sample render, says
+    so, and the held sample finishes in the background before the next render starts on the device. The sample
+    is held by the test, not slow by chance, so the check does not depend on the machine's speed."""
+    from addon import engine
+    from addon.core import integrator
     from addon.engine import CLRTRenderEngine
-    scene = scenes.box_with_area_light(768, 768)
-    pressed = {}
+    scene = scenes.box_with_area_light(48, 48)
+    one = scenes.render(scene, "CLRT", 1, bounces=8, path=str(tmp_path / "one.exr"))
+    monkeypatch.setattr(engine, "SLOW_SAMPLE", 0.0)  # keep a copy of the passes after every sample
+    release = threading.Event()
+    camera_launches = []
+    launch = integrator._launch
 
-    def cancel_requested(self):  # Esc 0.3 s into the second sample
-        if self.phase == "sampling" and self.samples_done >= 1:
-            first = pressed.setdefault("first_done", time.perf_counter())
-            if time.perf_counter() - first >= 0.3:
-                pressed.setdefault("at", time.perf_counter())
-                return True
-        return False
+    def held_launch(device, kernel, *args):
+        if kernel.function_name == "generate_camera_rays":
+            camera_launches.append(1)
+            if len(camera_launches) == 2:  # the second sample's first kernel
+                release.wait(120)
+        return launch(device, kernel, *args)
+
+    monkeypatch.setattr(integrator, "_launch", held_launch)
+    def cancel_requested(self):  # Esc once the first sample is done
+        return self.phase == "sampling" and self.samples_done >= 1
 
     monkeypatch.setattr(CLRTRenderEngine, "cancel_requested", cancel_requested)
-    engine_render = CLRTRenderEngine.render
-
-    def render(self, depsgraph):  # when the engine hands back to Blender (which then saves the EXR)
-        engine_render(self, depsgraph)
-        pressed["returned"] = time.perf_counter()
-
-    monkeypatch.setattr(CLRTRenderEngine, "render", render)
-    image = scenes.render(scene, "CLRT", 50, bounces=8, path=str(tmp_path / "kept.exr"))
-    latency = pressed["returned"] - pressed["at"]
+    try:
+        image = scenes.render(scene, "CLRT", 50, bounces=8, path=str(tmp_path / "kept.exr"))
+        held = not release.is_set()
+    finally:
+        release.set()
     out = capfd.readouterr().out
-    print(out, f"Esc during a slow sample: the engine returned in {latency:.2f} s")
-    assert latency < 1.0
-    slow = "stopped during a slow sample; kept the 1 finished samples" in out
-    assert slow or re.search(r"CLRT: \d+ samples of 768x768", out), out  # a fast device finished the sample
-    assert image["Combined"][..., :3].mean() > 0.05 and (image["Depth"] < 1e9).mean() > 0.9
+    print(out)
+    assert held and len(camera_launches) == 2, "the engine waited for the held sample"
+    assert "stopped during a slow sample; kept the 1 finished samples" in out, out
+    for name in ("Combined", "Depth", "Normal"):
+        np.testing.assert_array_equal(image[name], one[name], err_msg=name)
     monkeypatch.undo()
-    again = scenes.render(scene, "CLRT", 1, bounces=0,
+    again = scenes.render(scene, "CLRT", 1, bounces=8,
                           path=str(tmp_path / "next.exr"))  # waits for the background sample, then renders
-    assert again["Combined"][..., :3].mean() > 0.01
+    np.testing.assert_array_equal(again["Combined"], one["Combined"])
 
 
 # --- 7. determinism ----------------------------------------------------------------------------------------------

@@ -1,11 +1,11 @@
 """The extension zip installed into a real Blender (Debian's 4.3) and used from the command line."""
 
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -195,8 +195,9 @@ def test_kernel_build_failure_shows_the_compiler_log_once(installed, tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupting_an_animation_stops_blender_and_keeps_the_written_frames(installed, tmp_path, sig):
     """Ctrl-C (SIGINT) or closing Blender / a farm manager's stop (SIGTERM) during `-a` ends the render: Blender
-    exits within seconds instead of rendering on or hanging (no process is left behind: the sampling thread is a
-    daemon of Blender's process), and the frames finished before stay on disk, whole."""
+    exits inside the frame it was rendering instead of rendering on or hanging (no process is left behind: the
+    sampling thread is a daemon of Blender's process), and the frames finished before stay on disk, whole. The
+    signal comes once Blender's status line shows the third frame's first sample done (not after a sleep)."""
     blend = make_scene(installed, tmp_path / "anim.blend", "--animated")
     long = tmp_path / "long.blend"
     installed.script(blend, LONG_ANIMATION.format(frames=1000, out=long).replace(
@@ -204,25 +205,27 @@ def test_interrupting_an_animation_stops_blender_and_keeps_the_written_frames(in
     out_dir = tmp_path / "frames"
     proc = subprocess.Popen([installed.binary, "-b", long, "-E", "CLRT", "-o", out_dir / "f_####", "-a"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=installed.env)
+    progress = re.compile(r"^Fra:(\d+) .*\| Sample (\d+)/(\d+)")  # Blender's status line of each poll
     lines = []
     try:
-        for line in proc.stdout:  # wait until two frames are written
+        for line in proc.stdout:  # until the third frame has finished a sample: two written, one under way
             lines.append(line)
-            if sum("Saved:" in x for x in lines) >= 2:
+            m = progress.match(line)
+            if m and int(m.group(1)) == 3 and int(m.group(2)) >= 1:
                 break
-        time.sleep(0.5)  # into the third frame's samples
         proc.send_signal(sig)
-        start = time.perf_counter()
-        rest, _ = proc.communicate(timeout=30)
-        took = time.perf_counter() - start
+        rest, _ = proc.communicate(timeout=60)  # a guard against a hang, not a measure of speed
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
     log = "".join(lines) + rest
-    print(f"Blender exited {proc.returncode} {took:.2f} s after {sig.name}")
-    assert took < 10, log[-3000:]
+    after = [tuple(int(g) for g in m.groups()) for m in map(progress.match, rest.splitlines()) if m]
+    print(f"Blender exited {proc.returncode} after {sig.name}; {len(after)} status lines after it, last {after[-1:]}")
+    # It stopped inside the third frame: no later frame started and the third did not run to its 2000 samples.
+    assert all(frame == 3 and done < total for frame, done, total in after), log[-3000:]
+    assert "Fra:4 " not in rest, log[-3000:]
     files = sorted(out_dir.glob("*.png"))
-    assert 2 <= len(files) < 1000, log[-3000:]
+    assert 2 <= len(files) <= 3, log[-3000:]
     for f in files[:2]:
         assert read_image(f)["Combined"].mean() > 0.01

@@ -4,7 +4,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 
@@ -27,12 +26,14 @@ def test_binary_cache_is_reused_across_devices(tmp_path, monkeypatch, device):
     assert not first.last_build_cached
     assert len(list(tmp_path.glob("*.bin"))) == 1
     second = Device(device.info)  # a fresh context, as in a new Blender session
-    second.program({"BVH_STACK_SIZE": 24})
-    assert second.last_build_cached
-    # In memory, a second request costs nothing at all.
-    t = time.perf_counter()
-    second.program({"BVH_STACK_SIZE": 24})
-    assert time.perf_counter() - t < 0.01
+    program = second.program({"BVH_STACK_SIZE": 24})
+    assert second.last_build_cached and second.last_build_source == "disk cache"
+    # In memory, a second request neither compiles nor reads the disk cache: the same program object comes back,
+    # even with the cache files gone.
+    for f in tmp_path.glob("*.bin"):
+        f.unlink()
+    assert second.program({"BVH_STACK_SIZE": 24}) is program
+    assert second.last_build_source == "memory" and second.compile_count == 0
 
 
 def test_corrupt_cache_entry_falls_back_to_compiling(tmp_path, monkeypatch, device):
