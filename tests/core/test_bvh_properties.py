@@ -56,9 +56,8 @@ def test_random_and_degenerate_soups_keep_every_invariant(tris):
     check_invariants(tris, bvh)
     assert stats["triangles"] == len(tris)
     assert np.isfinite(stats["sah_cost"]) and stats["sah_cost"] >= 0
-    if len(tris):
-        np.testing.assert_array_equal(bvh.bounds[0], tris.min(axis=(0, 1)))
-        np.testing.assert_array_equal(bvh.bounds[1], tris.max(axis=(0, 1)))
+    np.testing.assert_array_equal(bvh.bounds[0], tris.min(axis=(0, 1)))
+    np.testing.assert_array_equal(bvh.bounds[1], tris.max(axis=(0, 1)))
 
 
 @settings(max_examples=40, deadline=None)
@@ -78,20 +77,22 @@ def test_nan_or_infinite_vertices_are_refused_naming_the_triangle(tris, data):
 @given(st.integers(2, 4000), st.integers(0, 30))
 def test_a_progress_callback_that_raises_cancels_the_build(n, stop_at):
     """The engine cancels a BVH build by raising from its progress callback; the exception comes out of
-    build_bvh (from whichever of the two build threads saw it first) and nothing is left half-built."""
+    build_bvh (from whichever of the two build threads saw it first) and the other thread stops at its next
+    level: at most one more progress call (a thread already inside the callback). A build with fewer levels
+    reports every one: level 0 with all triangles, then each subtree level up to the BVH's depth."""
     rng = np.random.default_rng(n)
     tris = rng.uniform(-1, 1, (n, 3, 3)).astype(np.float32)
     calls = []
 
     def progress(level, active):
-        calls.append(level)
+        calls.append((level, active))
         if len(calls) > stop_at:
             raise RenderCancelled("test")
 
     try:
         bvh = build_bvh(tris, progress=progress)
     except RenderCancelled:
-        assert len(calls) > stop_at
+        assert stop_at + 1 <= len(calls) <= stop_at + 2, (stop_at, calls)
     else:  # the build had fewer levels than stop_at: it must then be complete and valid
-        assert len(calls) <= stop_at
         check_invariants(tris, bvh)
+        assert calls[0] == (0, n) and max(level for level, _ in calls) == bvh.stats()["depth"], calls

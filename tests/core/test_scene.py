@@ -105,11 +105,33 @@ def test_camera_conventions_place_points_where_blender_does(device, name):
 
 
 def test_render_region_equals_the_same_window_of_the_full_frame(device):
-    scene = cornell_box(with_spheres=False)
-    full = render(scene, 40, 30, 2, seed=3, max_bounces=1)
-    part = render(scene, 40, 30, 2, seed=3, max_bounces=1, region=(10, 5, 30, 20))
-    assert part.shape == (15, 20, 4)
-    # Same pixels, other random streams: equal within noise, not bit-equal. Compare means of both windows.
+    """The region's Depth pass pixel by pixel against the same window of the full frame (nearly no pixel filter,
+    so a pixel's depth is that of its centre and does not depend on its random stream): a window shifted by one
+    pixel, flipped or mirrored does not match. Combined: the same pixels with other random streams, so only the
+    means are compared."""
+    from addon.core import Renderer, RenderSettings
+    scene = cornell_box(with_spheres=True)
+    films = {}
+    for name, region in (("full", None), ("part", (10, 5, 30, 20))):
+        settings = RenderSettings(width=40, height=30, samples=2, seed=3, max_bounces=1, filter_width=0.01,
+                                  region=region)
+        film = Renderer(scene, device).render(settings)
+        films[name] = (film.read_combined(), film.read_depth())
+    (full, full_depth), (part, part_depth) = films["full"], films["part"]
+    assert part.shape == (15, 20, 4) and part_depth.shape == (15, 20)
+    window = full_depth[5:20, 10:30]
+    assert np.isfinite(window).all()
+    # A pixel's samples land within filter_width / 2 of its centre in x and y, so its depth can move by up to
+    # filter_width x the depth's change to the next pixel (taken from the full frame), plus float rounding.
+    pad = np.pad(full_depth, 1, mode="edge")
+    step = np.max([np.abs(pad[1 + dy:pad.shape[0] - 1 + dy, 1 + dx:pad.shape[1] - 1 + dx] - full_depth)
+                   for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1))], axis=0)[5:20, 10:30]
+    tolerance = 0.01 * step + 1e-6 * window
+    assert np.all(np.abs(part_depth - window) <= tolerance), np.abs(part_depth - window).max()
+    # The check can fail: the window one pixel off (in x or y), flipped or mirrored puts pixels outside it (at
+    # least 10 of the 300 for each: the back wall is flat, so not all).
+    for wrong in (full_depth[6:21, 10:30], full_depth[5:20, 11:31], window[::-1], window[:, ::-1]):
+        assert np.count_nonzero(np.abs(part_depth - wrong) > tolerance) >= 10
     assert abs(part[..., :3].mean() / full[5:20, 10:30, :3].mean() - 1) < 0.15
 
 
