@@ -2,10 +2,9 @@
 or Non-Color pixels of a generated image) in Base Color, Metallic or Roughness, Closest and Linear, Repeat /
 Extend / Clip / Mirror, and a tangent-space normal map; and what the texture export reads from Blender images.
 
-CLRT's side: the scene's geometry, UVs, camera and lights come from export_scene. Where the material export does
-not yet hand out texture references (it gets them from export.textures.TextureTable.reference), the test builds
-the plane's closure itself from the material's Principled BSDF and Image Texture nodes through that same
-TextureTable, so what is tested is the texture export and the kernels, not a copy of the images.
+CLRT's side: everything (geometry, UVs, camera, lights, the material's closures and their texture references)
+comes from export_scene; a render whose export made no texture reference fails, so what is tested is the
+material and texture export and the kernels, not a copy of the images.
 """
 
 import numpy as np
@@ -18,45 +17,21 @@ pytestmark = pytest.mark.blender
 SAMPLES = 64
 
 
-def principled_closure(material, table):
-    """The closure of a Principled BSDF material whose inputs may be fed by Image Texture nodes (directly, or
-    through a tangent-space Normal Map node into Normal)."""
-    from addon.core.materials import Closure
-    node = material.node_tree.nodes["Principled BSDF"]
-
-    def ref(socket):
-        if not socket.is_linked:
-            return None
-        link = socket.links[0]
-        return table.reference(link.from_node, link.from_socket)
-
-    closure = Closure(base_color=tuple(node.inputs["Base Color"].default_value[:3]),
-                      metallic=node.inputs["Metallic"].default_value,
-                      roughness=node.inputs["Roughness"].default_value,
-                      ior=node.inputs["IOR"].default_value,
-                      specular_ior_level=node.inputs["Specular IOR Level"].default_value,
-                      base_color_texture=ref(node.inputs["Base Color"]),
-                      metallic_texture=ref(node.inputs["Metallic"]),
-                      roughness_texture=ref(node.inputs["Roughness"]))
-    normal = node.inputs["Normal"]
-    if normal.is_linked:
-        nmap = normal.links[0].from_node
-        closure.normal_texture = ref(nmap.inputs["Color"])
-        closure.normal_strength = nmap.inputs["Strength"].default_value
-    return closure
+def exported_texture_refs(arrays):
+    """Every texture reference in the exported closures."""
+    return [ref for entries in (arrays.closures or []) for c in entries
+            for ref in (c.weight_texture, c.base_color_texture, c.roughness_texture, c.metallic_texture,
+                        c.normal_texture) if ref is not None]
 
 
 def render_clrt(bpy, scene, samples, seed):
     from addon.core import RenderSettings, Renderer
-    from addon.export import export_scene, textures
+    from addon.export import export_scene
 
     arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
-    if not arrays.textures:  # the material export does not use textures yet: the plane's closure by hand
-        warnings = []
-        table = textures.TextureTable(warnings.append)
-        closure = principled_closure(bpy.data.objects["Plane"].data.materials[0], table)
-        arrays.closures = [[closure] for _ in range(arrays.material_count)]
-        arrays.textures = table.textures
+    # The material export itself must hand out the plane's texture: nothing here builds a closure for it.
+    assert arrays.textures and exported_texture_refs(arrays), (
+        f"the material export made no texture for the plane: {stats.warnings}")
     r = scene.render
     settings = RenderSettings(width=r.resolution_x, height=r.resolution_y, samples=samples, seed=seed,
                               max_bounces=4, filter_width=scene.clrt.filter_width)
@@ -64,9 +39,9 @@ def render_clrt(bpy, scene, samples, seed):
 
 
 def compare_with_cycles(bpy, scene, label, samples=SAMPLES, tight=None):
-    """compare.compare's bounds; with `tight`, also every 8x8 block within that fraction of Cycles'. The sun-lit
+    """compare.compare's bounds; with `tight`, also every 8x8 block within that fraction of Cycles' (no noise term). The sun-lit
     Lambertian planes are nearly noise-free (a delta light, a near-zero pixel filter): there the engines agree
-    far better than compare.py's 3%, and a half-texel shift or a colour-space slip would hide inside it."""
+    better than the noise term allows for, and a half-texel shift or a colour-space slip must not hide in it."""
     clrt = [render_clrt(bpy, scene, samples, seed) for seed in (1, 2)]
     cycles = [scenes.render(scene, "CYCLES", samples, seed) for seed in (1, 2)]
     report = compare.compare(*clrt, *cycles, label)

@@ -177,10 +177,10 @@ def test_render_furnace_of_a_white_sphere(device, metallic, roughness):
     dielectric layer) in a uniform world of radiance L = 1: every bounce escapes, so each pixel shows L times the
     directional albedo at its view angle, found by NEE of the world and by BSDF sampling (MIS). The expectation
     per pixel interpolates the sampled albedo over cos_o (from the analytic sphere; the mesh has 48 x 96
-    smooth-shaded faces). Measured at 32 samples (seeds 4 / 5 for the first two): metal 0.3 rendered 0.9762 /
-    0.9793 against 0.9776, metal 0.7 0.7035 / 0.7035 against 0.7050; every case within 0.15% of its albedo (printed:
-    metal 0.05 1.0004 against 1.0000, dielectric 0.05 / 0.3 / 0.8 0.9989 / 0.9914 / 0.9485 against 0.9999 /
-    0.9924 / 0.9486); allow 1%. Single pixels are noisy (NEE of the world by cosine against a sharp lobe): the
+    smooth-shaded faces). The albedo over cos_o is the float64 quadrature (2^19 directions) of the numpy reference
+    BSDF, independent of the kernel (1 for roughness 0.05, below what the quadrature resolves). Measured at 32
+    samples, seed 4: metal 0.05 / 0.3 / 0.7 +0.02 / -0.25 / -0.32%, dielectric 0.05 / 0.3 / 0.8 -0.05 / -0.11 /
+    +0.00%; allow 1%. Single pixels are noisy (NEE of the world by cosine against a sharp lobe): the
     brightest measured 1.15 at roughness 0.3; allow L + 0.2. Nothing gains energy: the mean over the sphere stays
     below L + 0.5% (noise: the smooth metal's measured 1.0004)."""
     tris, normals = uv_sphere((0, 0, 0), 1.0, 48, 96)
@@ -205,9 +205,15 @@ def test_render_furnace_of_a_white_sphere(device, metallic, roughness):
     n = cam_pos + t[..., None] * d
     mu = np.sum(n * -d, axis=-1)
     inside = hit & (mu > 0.15)  # away from the silhouette, where the faceted mesh and the sphere disagree
-    mus = np.linspace(0.1, 1.0, 19)
-    mat = material((1, 1, 1), metallic, roughness)
-    table = np.array([albedo_mc(device, mat, m, 60 + k, 1 << 16)[0][0] for k, m in enumerate(mus)])
+    mus = np.linspace(0.1, 1.0, 10)
+    if roughness < 0.2:  # too sharp a lobe for the quadrature; near-smooth, a white conductor (F0 = 1) or a
+        table = np.ones_like(mus)  # dielectric over a white base (1 - F(cos_o) of it) reflects everything
+    else:  # float64 quadrature of the independent numpy reference (bsdf_probe.reference_eval), not the kernel
+        up = fibonacci_sphere(1 << 19)
+        up = up[up[:, 2] > 0]
+        table = np.array([np.sum(reference_eval((1, 1, 1), metallic, roughness, 1.5, 0.5,
+                                                np.broadcast_to(direction(m, 0.7), up.shape), up)[:, 0] * up[:, 2])
+                          * 4 * np.pi / (1 << 19) for m in mus])
     expect = np.interp(mu[inside], mus, table)
     print(f"\nfurnace metallic {metallic} roughness {roughness}: rendered {img[inside].mean():.5f}, albedo {expect.mean():.5f}, "
           f"max {img[hit].max():.4f}")

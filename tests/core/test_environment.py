@@ -99,6 +99,33 @@ def test_kernel_lookup_matches_float64_reference(device, interpolation):
     np.testing.assert_allclose(radiance[keep], expect[keep], rtol=3e-4, atol=1e-5)
 
 
+@pytest.mark.parametrize("interpolation", ["Linear", "Closest"])
+def test_kernel_lookup_of_a_ramp_is_the_ramp(device, interpolation):
+    """A truth that does not go through core/environment.py (the float64 mirror the test above compares with):
+    a map whose texel (i, j) holds (i, j, 1) seen through a rotation. Linear interpolation of a linear function
+    is that function, so between the first and last texel centres (away from where Repeat wraps) the kernel
+    returns (u w - 1/2, v h - 1/2); Closest returns the floor of (u w, v h). Directions come from
+    uv drawn here and mapped with Blender's convention written out (u = 0.5 looks along +x, v = 1 at the zenith)."""
+    w, h = 24, 12
+    jj, ii = np.meshgrid(np.arange(h), np.arange(w), indexing="ij")
+    px = np.stack([ii, jj, np.ones_like(ii), np.ones_like(ii)], axis=-1).astype(np.float32)
+    tex = Texture(px, interpolation, "REPEAT")
+    rotation = rotation_about((0.3, -0.5, 0.8), 1.1)
+    rng = np.random.default_rng(5)
+    uv = np.stack([rng.uniform(0.6 / w, 1 - 0.6 / w, 3000), rng.uniform(0.6 / h, 1 - 0.6 / h, 3000)], axis=1)
+    phi, elevation = (0.5 - uv[:, 0]) * 2 * np.pi, (uv[:, 1] - 0.5) * np.pi
+    local = np.stack([np.cos(elevation) * np.cos(phi), np.cos(elevation) * np.sin(phi), np.sin(elevation)], axis=1)
+    radiance, _, _, _ = probe_world(device, tex, rotation=rotation, dirs=local @ rotation)
+    x, y = uv[:, 0] * w, uv[:, 1] * h
+    if interpolation == "Linear":
+        expect = np.stack([x - 0.5, y - 0.5], axis=1)
+        np.testing.assert_allclose(radiance[:, :2], expect, atol=2e-3)
+    else:
+        keep = ((x % 1 > 1e-3) & (x % 1 < 1 - 1e-3) & (y % 1 > 1e-3) & (y % 1 < 1 - 1e-3))
+        np.testing.assert_array_equal(radiance[keep, :2], np.stack([np.floor(x), np.floor(y)], axis=1)[keep])
+    np.testing.assert_allclose(radiance[:, 2], 1.0, rtol=1e-6)
+
+
 # --- the importance table ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("interpolation", ["Linear", "Closest"])
 def test_cell_weights_are_mean_luminance_times_solid_angle(interpolation):
@@ -227,7 +254,10 @@ def test_plane_under_a_map_gets_the_analytic_irradiance(device):
     """A sun-like texel, a varying sky and a bright lower hemisphere that the plane must not see (samples below the
     surface are dropped), plus a point light so the world's pick probability is below 1 and MIS has to weigh
     both: the image mean equals albedo / pi x (the map's exact cosine integral + the point light's irradiance at
-    each pixel) within 4 standard errors measured from the pixels themselves (plus 0.1% for float32 sums)."""
+    each pixel) within 4 standard errors of a fixed noise model (plus 0.1% for float32 sums): the standard error
+    of the image mean measured from the pixels' spread at 16 samples, seed 0, was 1.04-1.16% of the expectation
+    per channel; the bound uses 1.2%, and the spread must stay below 1.5x that (a noisier sampler fails instead
+    of widening its own bound)."""
     tex = hot_spot_map(lower=(5.0, 5.0, 5.0))
     color = (0.7, 0.8, 0.9)
     light_pos, intensity = np.array([0.0, 0.0, 3.0]), np.array([20.0, 20.0, 20.0])
@@ -239,9 +269,12 @@ def test_plane_under_a_map_gets_the_analytic_irradiance(device):
     expect = ALBEDO / np.pi * (closest_map_irradiance(tex, color) + point)
     residual = img - expect
     standard_error = residual.std(axis=(0, 1)) / np.sqrt(RES * RES)
-    print(f"\nplane: mean {img.mean(axis=(0, 1)).round(4)}, expected {expect.mean(axis=(0, 1)).round(4)}, "
-          f"standard error {standard_error.round(5)}")
-    assert (np.abs(residual.mean(axis=(0, 1))) <= 4 * standard_error + 1e-3 * expect.mean(axis=(0, 1))).all()
+    mean_expect = expect.mean(axis=(0, 1))
+    print(f"\nplane: mean {img.mean(axis=(0, 1)).round(4)}, expected {mean_expect.round(4)}, "
+          f"standard error {(standard_error / mean_expect).round(5)} of the expectation")
+    model = 0.012 * mean_expect
+    assert (standard_error < 1.5 * model).all(), standard_error / mean_expect
+    assert (np.abs(residual.mean(axis=(0, 1))) <= 4 * model + 1e-3 * mean_expect).all()
 
 
 def test_importance_sampling_beats_cosine_sampling_at_equal_samples(device):

@@ -365,6 +365,9 @@ def furnace(closure, tris, normals, cam_matrix, samples, seed, max_bounces):
     return render(scene, RES, RES, samples, seed=seed, max_bounces=max_bounces, filter_width=1e-4)[..., 0]
 
 
+GLASS_PLANE_NOISE = 2e-3  # standard error of the glass plane furnace's mean at 32 samples (measured, rounded up)
+
+
 @pytest.mark.parametrize("roughness", [0.0, 0.4, 0.8])
 @pytest.mark.parametrize("backface", [False, True], ids=["entering", "leaving"])
 def test_render_furnace_of_a_glass_plane_is_the_reference_albedo(device, table_grid, roughness, backface):
@@ -374,10 +377,10 @@ def test_render_furnace_of_a_glass_plane_is_the_reference_albedo(device, table_g
     float64 reference gives by quadrature (smooth glass: 1). This runs transmission through shade.cl's sidedness,
     NEE and MIS. Measured at 32 samples, rendered against expected mean: entering 0.99985 / 0.97743 / 0.85518
     against 1 / 0.97860 / 0.85746 (roughness 0 / 0.4 / 0.8), leaving 0.99967 / 0.90797 / 0.60292 against
-    1 / 0.90980 / 0.60616, all within 1.7 standard errors of the mean (estimated from the pixels' spread about
-    their expectation: 1.4e-3 .. 1.9e-3; at 128 samples the worst gap falls to 8e-4, 0.8 of them); allow 5 of
-    them plus 1e-3 for interpolating the albedo over cos_o. The brightest pixel (noise: up to 1.08) stays below
-    1 + 0.2."""
+    1 / 0.90980 / 0.60616, all within 1.7 standard errors of the mean (the pixels' spread about their
+    expectation: 1.4e-3 .. 1.9e-3; at 128 samples the worst gap falls to 8e-4, 0.8 of them); allow 5 x
+    GLASS_PLANE_NOISE plus 1e-3 for interpolating the albedo over cos_o. The brightest pixel (noise: up to 1.08)
+    stays below 1 + 0.2."""
     tris = np.concatenate([quad((-30, -30, 0), (60, 0, 0), (0, 60, 0))])
     eye = np.array([0.0, -3.0, -2.0 if backface else 2.0])
     m = look_at(eye, (0, 0, 0))
@@ -398,8 +401,14 @@ def test_render_furnace_of_a_glass_plane_is_the_reference_albedo(device, table_g
     expect = np.interp(mu[on], mus, table)
     print(f"\nglass plane r{roughness} {'leaving' if backface else 'entering'}: rendered {img[on].mean():.5f}, "
           f"expected {expect.mean():.5f}, max {img[on].max():.4f}")
+    # A fixed noise model, not the spread of this image (which would widen the bound as the noise grows): the
+    # standard error of the mean measured at 32 samples, seed 7, was at most 1.94e-3 (rough glass; 1-2e-4
+    # for smooth glass); the noise must stay below 1.5x that, and the mean within 5 x 2e-3
+    # (the measured value rounded up) plus 1e-3 for interpolating the albedo over cos_o.
     standard_error = np.std(img[on] - expect) / np.sqrt(on.sum())
-    assert abs(img[on].mean() - expect.mean()) < 5 * standard_error + 1e-3, standard_error
+    print(f"standard error of the mean {standard_error:.2e}")
+    assert standard_error < 1.5 * GLASS_PLANE_NOISE, standard_error
+    assert abs(img[on].mean() - expect.mean()) < 5 * GLASS_PLANE_NOISE + 1e-3, standard_error
     assert img[on].max() <= 1.2
 
 

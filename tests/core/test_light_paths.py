@@ -200,20 +200,53 @@ def glossy_plane_under(light_or_quad):
                        material_emission=emission, lights=light_table(lights), camera=cam, closures=closures)
 
 
-def test_glossy_highlight_of_an_area_light_matches_the_same_emissive_quad(device):
-    """An area light and an emissive quad of the same shape and radiance light a near-mirror plane alike: both
-    are found by light sampling and by bounces and weighed by MIS (the quad as a mesh emitter, the light through
-    hit_light). Their means over the image agree within noise, and the area light's per-pixel noise is no worse
-    than the quad's. Measured at 64 samples from two seeds: mean absolute pixel difference 0.031 (area light) and
-    0.027 (quad), 0.16 with light sampling alone (fireflies up to 35); image means within 1.3% of each other
-    between seeds: allow 3% on the mean and 1.5x the quad's noise."""
-    area = [render(glossy_plane_under("area"), 48, 48, 64, seed=s, max_bounces=0)[..., :3] for s in (1, 2)]
-    mesh = [render(glossy_plane_under("quad"), 48, 48, 64, seed=s, max_bounces=0)[..., :3] for s in (1, 2)]
-    assert area[0].mean() > 0.05  # the highlight is on screen
-    assert area[0].mean() == pytest.approx(mesh[0].mean(), rel=0.03)
-    noise_area = np.abs(area[0] - area[1]).mean()
-    noise_mesh = np.abs(mesh[0] - mesh[1]).mean()
-    assert noise_area < 1.5 * noise_mesh
+def glossy_plane_mean_radiance(radiance=20.0, roughness=0.15, half_light=0.25, height=1.0, n_theta=20000,
+                               n_phi=720):
+    """float64 truth for glossy_plane_under: the image's mean radiance. With the view straight down (wo = +z) the
+    image mean is (L_e / A_view) times the integral over incoming directions of f cos(theta_i) times the area
+    of view points whose ray in that direction meets the light (the light square shifted by height tan(theta_i),
+    clipped to the view). In half-vector terms (wi = reflect(wo, h), d wi = 4 (wo.h) d h) that is the integral of
+    D(h) G2 cos(theta_h) times that area: GGX D with alpha = roughness^2, Smith's height-correlated G2 (Lambda(wo)
+    = 0), Fresnel 1 (white metal), single scattering; midpoint quadrature over theta_h < 45 deg and phi (its D
+    integrates to 1 within 1e-8 at this resolution)."""
+    a2 = roughness ** 4
+    theta = (np.arange(n_theta) + 0.5) / n_theta * (np.pi / 4)
+    phi = (np.arange(n_phi) + 0.5) / n_phi * 2 * np.pi
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    c = np.cos(t)
+    d = a2 / (np.pi * (c * c * (a2 - 1) + 1) ** 2)
+    g2 = 1 / (1 + (-1 + np.sqrt(1 + a2 * np.tan(2 * t) ** 2)) / 2)
+    shift = height * np.tan(2 * t)
+
+    def overlap(s):  # the length of [-half_light, half_light] - s inside the view [-HALF, HALF]
+        return np.maximum(np.minimum(half_light - s, HALF) - np.maximum(-half_light - s, -HALF), 0.0)
+
+    area = overlap(shift * np.cos(p)) * overlap(shift * np.sin(p))
+    cell = (np.pi / 4 / n_theta) * (2 * np.pi / n_phi)
+    return radiance / (2 * HALF) ** 2 * float(np.sum(d * g2 * c * np.sin(t) * area)) * cell
+
+
+def test_glossy_highlight_of_an_area_light_and_of_the_same_emissive_quad_match_the_integral(device):
+    """An area light and an emissive quad of the same shape and radiance over a near-mirror plane: both are found
+    by light sampling and by bounces and weighed by MIS (the quad as a mesh emitter, the light through its own
+    solid-angle pdf). Each image's mean (two seeds, 256 samples) against the float64 integral
+    (glossy_plane_mean_radiance: 0.3121), within 4 sigma of its measured noise (per-pixel variance of the two
+    seeds, red channel: the image is grey) plus 0.5% for the pixel filter at the view's edge; and the area
+    light's pixel noise no worse than 1.5x the quad's. Measured (PoCL): area -0.06%, quad +0.57%, sigma of the
+    two renders' mean 0.4%."""
+    truth = glossy_plane_mean_radiance()
+    noise = {}
+    for kind in ("area", "quad"):
+        imgs = [render(glossy_plane_under(kind), 48, 48, 256, seed=s, max_bounces=0)[..., 0].astype(np.float64)
+                for s in (1, 2)]
+        mean = (imgs[0].mean() + imgs[1].mean()) / 2
+        pixel_var = (imgs[0] - imgs[1]) ** 2 / 2
+        sigma = np.sqrt(pixel_var.sum() / 2) / imgs[0].size  # of the mean of the two renders
+        noise[kind] = np.sqrt(pixel_var.mean())
+        print(f"{kind}: mean {mean:.5f}, truth {truth:.5f} ({100 * (mean / truth - 1):+.2f}%), sigma "
+              f"{100 * sigma / truth:.2f}%")
+        assert abs(mean - truth) < 4 * sigma + 0.005 * truth, (kind, mean, truth, sigma)
+    assert noise["area"] < 1.5 * noise["quad"], noise
 
 
 @pytest.mark.parametrize("height, gap", [(2.0, 0.5), (2.0, 0.1), (60.0, 0.2)])

@@ -5,8 +5,9 @@ As Cycles 4.x/5.x (bsdf_microfacet.h, microfacet_ggx_preserve_energy), a compens
 lobe times 1 + F_ms (1 - E) / E, E its directional albedo at the view angle, F_ms = Fss E_avg / (1 - Fss (1 -
 E_avg)): the shape and the sampler stay the single-scattering ones, only the weight changes. So the truths here
 are float64 integrals of the single-scattering lobes (the generator's integrator, evaluated at each exact view
-angle rather than read from the tables), the white furnace (albedo 1), and the kernel's own sampler and pdf
-(eval and sample must agree). The compensation depends on the view direction only, so it is not reciprocal (as
+angle rather than read from the tables; the generator is the code that writes the shipped tables, so it is itself
+checked against an independent half-vector quadrature written here for the reflection lobe), the white furnace
+(albedo 1), and the kernel's own sampler and pdf (eval and sample must agree: a consistency check, not a truth). The compensation depends on the view direction only, so it is not reciprocal (as
 Cycles'); closures without the flag are unchanged (tests/core/test_bsdf.py and test_glass.py, reciprocity
 included).
 """
@@ -45,6 +46,53 @@ def test_committed_tables_equal_the_generator_output():
                                    err_msg=name)
     total = sum(v.nbytes for v in committed.values())
     assert total < 40 * 1024, total
+
+
+def independent_albedo(mu, alpha, n_s=1024, n_phi=256):
+    """Float64 directional albedo of the single-scattering GGX reflection lobe with F = 1, by a quadrature that
+    shares nothing with the generator (which integrates over Heitz's visible normals): over half vectors h,
+    E = integral of D(h) G2(wo, wi) (wo.h) / cos_o dh with wi = reflect(wo, h) above the surface (the Jacobian
+    d wi = 4 (wo.h) dh cancels the BRDF's 1 / (4 cos_o cos_i) against cos_i). theta_h = atan(alpha tan s) for
+    uniform s concentrates the points where D is, midpoint rule in s and phi."""
+    s = (np.arange(n_s) + 0.5) / n_s * (np.pi / 2)
+    theta = np.arctan(alpha * np.tan(s))
+    d_theta = alpha / np.cos(s) ** 2 / (1 + (alpha * np.tan(s)) ** 2) * (np.pi / 2 / n_s)
+    phi = (np.arange(n_phi) + 0.5) / n_phi * 2 * np.pi
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    h = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1)
+    wo = np.array([np.sqrt(1 - mu * mu), 0.0, mu])
+    woh = h @ wo
+    cos_i = (2 * woh[..., None] * h - wo)[..., 2]
+    a2 = alpha * alpha
+    d = a2 / (np.pi * (np.cos(t) ** 2 * (a2 - 1) + 1) ** 2)
+
+    def lam(c):
+        c2 = np.maximum(c * c, 1e-300)
+        return 0.5 * (np.sqrt(1 + a2 * np.maximum(1 - c2, 0) / c2) - 1)
+
+    g2 = 1 / (1 + lam(mu) + lam(np.maximum(cos_i, 1e-12)))
+    f = np.where((cos_i > 0) & (woh > 0), d * g2 * woh / mu, 0.0)
+    return float(np.sum(f * np.sin(t) * d_theta[:, None]) * (2 * np.pi / n_phi))
+
+
+def test_the_generators_albedo_and_average_are_an_independent_quadrature_of_ggx():
+    """The truths below use the generator's integrator (scripts/ggx_tables.py, which also writes the shipped
+    tables); this checks it, and the committed E_avg table, against independent_albedo: E at roughness 0.3 / 0.6
+    / 1 and cos 1 / 0.6 / 0.2 / 0.05 (measured: within 2e-4), and E_avg = 2 integral E mu dmu at three table
+    roughness nodes (midpoint over 32 mu; measured within 4e-4). Allow 1e-3 and 2e-3. The glass tables are
+    checked only against the generator's own integrator and the white furnace (no independent quadrature here)."""
+    for r in (0.3, 0.6, 1.0):
+        for mu in (1.0, 0.6, 0.2, 0.05):
+            ours, theirs = independent_albedo(mu, gen._alpha(r)), gen.albedo(mu, gen._alpha(r))
+            assert abs(ours - theirs) < 1e-3, (r, mu, ours, theirs)
+    committed = gen.parse((ROOT / "addon" / "kernels" / "ggx_tables.cl").read_text())["GGX_EAVG"]
+    axis = gen.rough_axis(gen.N_ROUGH)
+    mus = (np.arange(32) + 0.5) / 32
+    for k in (len(axis) // 3, 2 * len(axis) // 3, len(axis) - 1):
+        e = np.array([independent_albedo(m, gen._alpha(axis[k]), 512, 128) for m in mus])
+        e_avg = 2 * np.mean(e * mus)
+        print(f"roughness {axis[k]:.3f}: E_avg {e_avg:.5f}, committed {committed[k]:.5f}")
+        assert abs(e_avg - committed[k]) < 2e-3, (axis[k], e_avg, committed[k])
 
 
 def _uniforms(seed, n=SAMPLES):
