@@ -411,8 +411,9 @@ def assert_region_matches(clrt, cycles, mask, label):
 
 
 def compare_sphere(bpy, scene, samples, label, bounces=6):
-    """The whole image with compare.py's bounds (mean within 3%, 8x8 blocks within 5 sigma of measured noise plus
-    3%), then the sphere on its own per colour channel (assert_region_matches)."""
+    """The whole image with compare.py's bounds (per channel: image, quadrants and blocks within 5 sigma of the
+    measured noise plus 1%; CLRT's noise ratio to Cycles guarded), then the sphere on its own per colour channel
+    (assert_region_matches)."""
     clrt, cycles = render_both(bpy, scene, samples, bounces)
     compare.compare(*clrt, *cycles, label)
     assert_region_matches(clrt, cycles, sphere_mask(scene), label + ", sphere")

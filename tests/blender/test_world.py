@@ -111,8 +111,8 @@ def test_unsupported_world_setups_warn_and_fall_back(fresh, bpy_clrt, tmp_path):
 def test_hdr_sky_with_a_sun_matches_cycles_and_importance_sampling_pays(fresh, bpy_clrt, tmp_path):
     """A diffuse sphere on a grey ground under an HDR sky whose 3 x 3 texel sun (radiance 400, about 85% of the
     light on the ground) casts a sharp shadow, the map turned 30 degrees about Z by a Mapping node; the camera
-    sees sky too. CLRT against Cycles, 3 bounces, 256 samples, two seeds each: compare.py's bounds (mean within
-    3%, 8 x 8 blocks within 5 sigma of measured noise plus 3%).
+    sees sky too. CLRT against Cycles, 3 bounces, 256 samples, two seeds each: compare.py's bounds (per channel,
+    image, quadrants and blocks within 5 sigma of measured noise plus 1%).
 
     Measured (PoCL, bpy 5.0.1): mean +0.19%, worst block 0.38 of its bound (1.6% apart), median block noise
     0.26%. The bounds catch a wrong map orientation: with the Mapping rotation transposed the mean is 3.3% off

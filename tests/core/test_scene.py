@@ -123,9 +123,9 @@ def test_render_region_equals_the_same_window_of_the_full_frame(device):
     assert np.isfinite(window).all()
     # A pixel's samples land within filter_width / 2 of its centre in x and y, so its depth can move by up to
     # filter_width x the depth's change to the next pixel (taken from the full frame), plus float rounding.
-    pad = np.pad(full_depth, 1, mode="edge")
-    step = np.max([np.abs(pad[1 + dy:pad.shape[0] - 1 + dy, 1 + dx:pad.shape[1] - 1 + dx] - full_depth)
-                   for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1))], axis=0)[5:20, 10:30]
+    around = full_depth[4:21, 9:31]  # the window and its neighbours
+    step = np.max([np.abs(around[1 + dy:16 + dy, 1 + dx:21 + dx] - window)
+                   for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1))], axis=0)
     tolerance = 0.01 * step + 1e-6 * window
     assert np.all(np.abs(part_depth - window) <= tolerance), np.abs(part_depth - window).max()
     # The check can fail: the window one pixel off (in x or y), flipped or mirrored puts pixels outside it (at
