@@ -38,6 +38,8 @@ import re
 
 import numpy as np
 
+from addon.core.gpu_types import LUMINANCE
+
 BLOCK = 8  # pixels per side of the smallest comparison block
 SCALES = (8, 16, 32)  # block sizes checked, each on its own grid; and the whole image
 SIGMAS = 5.0  # a region may differ by this many standard deviations of its measured noise ...
@@ -112,7 +114,7 @@ def key(label):
 
 
 def luminance(rgb):
-    return rgb[..., :3] @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+    return rgb[..., :3] @ LUMINANCE.astype(np.float32)
 
 
 def blocks(image, block=BLOCK, reduce="mean"):
