@@ -354,7 +354,7 @@ def test_a_million_triangles_render_and_esc_stops_export_and_bvh(fresh, bpy_clrt
     longest gap between two looks is printed, not asserted: this machine's timings are not the product's), the
     BVH build is watched, and Esc in either phase ends the render at that look, with nothing rendered and no
     later phase entered."""
-    from addon import engine
+    from addon.core import session
     from addon.engine import CLRTRenderEngine
     bpy = bpy_clrt
     scene = _big_grid(bpy, 720)  # 720^2 quads: 1.04M triangles
@@ -400,7 +400,7 @@ def test_a_million_triangles_render_and_esc_stops_export_and_bvh(fresh, bpy_clrt
         if phase == "bvh":  # the build stops at its next level in the background and keeps nothing
             for t in [t for t in threading.enumerate() if t.name == "clrt-prepare"]:
                 t.join(120)
-            assert not engine._last_bvh, "a cancelled BVH build was kept"
+            assert not session.BVH_CACHE._entries, "a cancelled BVH build was kept"
     monkeypatch.undo()
 
 
@@ -460,15 +460,15 @@ def test_esc_during_a_slow_sample_returns_without_it_and_keeps_the_finished_samp
     the engine returns without it, with the first sample's passes, bit for bit those of a 1-sample render, says
     so, and the held sample finishes in the background before the next render starts on the device. The sample
     is held by the test, not slow by chance, so the check does not depend on the machine's speed."""
-    from addon import engine
+    from addon.core import session
     from addon.core import integrator
     from addon.engine import CLRTRenderEngine
     scene = scenes.box_with_area_light(48, 48)
     one = scenes.render(scene, "CLRT", 1, bounces=8, path=str(tmp_path / "one.exr"))
-    monkeypatch.setattr(engine, "SLOW_SAMPLE", 0.0)  # keep a copy of the passes after every sample
+    monkeypatch.setattr(session, "SLOW_SAMPLE", 0.0)  # keep a copy of the passes after every sample
     release = threading.Event()
     camera_launches = []
-    launch = integrator._launch
+    launch = integrator.launch
 
     def held_launch(device, kernel, *args):
         if kernel.function_name == "generate_camera_rays":
@@ -477,7 +477,7 @@ def test_esc_during_a_slow_sample_returns_without_it_and_keeps_the_finished_samp
                 release.wait(120)
         return launch(device, kernel, *args)
 
-    monkeypatch.setattr(integrator, "_launch", held_launch)
+    monkeypatch.setattr(integrator, "launch", held_launch)
     def cancel_requested(self):  # Esc once the first sample is done
         return self.phase == "sampling" and self.samples_done >= 1
 
