@@ -89,7 +89,8 @@ def render_settings(scene, width, height, region):
                           max_bounces=s.max_bounces, max_diffuse_bounces=s.diffuse_bounces,
                           max_glossy_bounces=s.glossy_bounces, max_transmission_bounces=s.transmission_bounces,
                           clamp_direct=s.sample_clamp_direct, clamp_indirect=s.sample_clamp_indirect,
-                          filter_width=s.filter_width,
+                          filter_width=s.filter_width, filter_glossy=s.blur_glossy,
+                          caustics_reflective=s.caustics_reflective, caustics_refractive=s.caustics_refractive,
                           transparent_film=r.film_transparent, pixel_aspect=(r.pixel_aspect_x, r.pixel_aspect_y),
                           time_limit=s.time_limit, region=region)
 

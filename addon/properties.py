@@ -24,6 +24,13 @@ class CLRTRenderSettings(bpy.types.PropertyGroup):
     sample_clamp_indirect: FloatProperty(name="Indirect Light", description="Largest value light found after a "
                                          "bounce may add to a sample (fireflies); 0 disables clamping",
                                          default=10.0, min=0.0, soft_max=100.0)
+    # Light Paths > Caustics, with Cycles' names, meaning and defaults (kernels/bsdf.cl, kernels/shade.cl).
+    blur_glossy: FloatProperty(name="Filter Glossy", description="Adaptively blur glossy shaders after blurry "
+                               "bounces, to reduce noise at the cost of accuracy", default=1.0, min=0.0, max=10.0)
+    caustics_reflective: BoolProperty(name="Reflective Caustics", description="Use reflective caustics, "
+                                      "resulting in a brighter image (more noise but added realism)", default=True)
+    caustics_refractive: BoolProperty(name="Refractive Caustics", description="Use refractive caustics, "
+                                      "resulting in a brighter image (more noise but added realism)", default=True)
     filter_width: FloatProperty(name="Filter Width", description="Width of the Blackman-Harris pixel filter, in "
                                 "pixels", default=1.5, min=0.0, max=10.0, subtype='PIXEL')
     time_limit: FloatProperty(name="Time Limit", description="Stop after this many seconds (after the current "

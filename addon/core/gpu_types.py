@@ -15,7 +15,8 @@ LIGHT_TYPE_MASK, LIGHT_VISIBLE_TO_CAMERA = 0xFF, 0x100
 EMITTER_LIGHT, EMITTER_TRIANGLE, EMITTER_WORLD = 0, 1, 2
 AREA_RECTANGLE, AREA_ELLIPSE = 0, 1
 CAMERA_PERSPECTIVE, CAMERA_ORTHOGRAPHIC = 0, 1
-PATH_ALIVE, PATH_PRIMARY_HIT = 1, 2
+PATH_ALIVE, PATH_PRIMARY_HIT, PATH_AFTER_DIFFUSE = 1, 2, 4
+CAUSTICS_REFLECTIVE, CAUSTICS_REFRACTIVE = 1, 2
 LOBE_DIFFUSE, LOBE_GLOSSY, LOBE_TRANSMISSION = 0, 1, 2
 MATERIAL_MAY_BE_TRANSPARENT = 1
 CLOSURE_BSDF, CLOSURE_TRANSPARENT, CLOSURE_REFRACTION, CLOSURE_GLASS = 0, 1, 2, 3
@@ -40,7 +41,8 @@ EMITTER = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4)])
 LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_u", _f4), ("axis_v", _f4)])
 CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4)])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
-                       ("world_pdf", _f), ("lobe_bounces", (np.int32, 4))])
+                       ("world_pdf", _f), ("lobe_bounces", (np.int32, 4)), ("min_ray_pdf", _f), ("pad0", _i4),
+                       ("pad1", _i4), ("pad2", _i4)])
 SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
 RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("world_z", _f4),
                           ("world_map", (np.int32, 4)), ("max_lobe_bounces", (np.int32, 4)),
@@ -48,8 +50,8 @@ RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("
                           ("transparent_film", _i4), ("image_width", _i4), ("image_height", _i4),
                           ("pixel_offset", _i4), ("slot_count", _i4), ("region_x", _i4), ("region_y", _i4),
                           ("region_width", _i4), ("region_height", _i4), ("filter_width", _f),
-                          ("clamp_direct", _f), ("clamp_indirect", _f), ("analytic_light_count", _i4), ("pad1", _i4),
-                          ("pad2", _i4), ("pad3", _i4), ("pad4", _i4)])
+                          ("clamp_direct", _f), ("clamp_indirect", _f), ("analytic_light_count", _i4),
+                          ("filter_glossy", _f), ("caustics_off", _i4), ("pad3", _i4), ("pad4", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {

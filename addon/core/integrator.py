@@ -51,6 +51,12 @@ class RenderSettings:
     # exceeds 3x the limit, as Cycles): light found at the first hit, and after one or more bounces. 0 = off.
     clamp_direct: float = 0.0
     clamp_indirect: float = 0.0
+    # Light Paths' Caustics, as Cycles: Filter Glossy blurs glossy lobes after blurry bounces (0 = off; Blender's
+    # panel defaults to Cycles' 1.0, the core API to 0 so that a scene renders its exact light unless asked);
+    # Reflective / Refractive Caustics off cut glossy reflection / refraction after a diffuse bounce.
+    filter_glossy: float = 0.0
+    caustics_reflective: bool = True
+    caustics_refractive: bool = True
     transparent_film: bool = False
     pixel_aspect: tuple = (1.0, 1.0)
     time_limit: float = 0.0  # seconds, 0 = none
@@ -66,6 +72,8 @@ class RenderSettings:
             raise ValueError("bounce limits must not be negative")
         if self.clamp_direct < 0 or self.clamp_indirect < 0:
             raise ValueError("clamp values must not be negative (0 turns clamping off)")
+        if not self.filter_glossy >= 0:
+            raise ValueError(f"filter_glossy must not be negative (0 turns it off), not {self.filter_glossy}")
         x0, y0, x1, y1 = self.window()
         if not (0 <= x0 < x1 <= self.width and 0 <= y0 < y1 <= self.height):
             raise ValueError(f"render region {self.region} must be a non-empty window of {self.width}x{self.height}")
@@ -85,6 +93,13 @@ class RayStats:
     """Ray counts and kernel seconds per ray kind, filled only when the device profiles (benchmarks)."""
     rays: dict = field(default_factory=lambda: {"primary": 0, "diffuse": 0, "shadow": 0})
     seconds: dict = field(default_factory=lambda: {"primary": 0.0, "diffuse": 0.0, "shadow": 0.0})
+
+
+def filter_glossy_constant(filter_glossy):
+    """The kernel's Filter Glossy constant, as Cycles computes it (scene/integrator.cpp): 1 / value in float32, and
+    0 (Cycles: FLT_MAX) for off."""
+    value = np.float32(filter_glossy)
+    return np.float32(1.0) / value if value > 0 else np.float32(0.0)
 
 
 def round_up(n, multiple):
@@ -226,6 +241,9 @@ class Renderer:
         params["region_width"], params["region_height"] = x1 - x0, y1 - y0
         params["filter_width"] = settings.filter_width
         params["clamp_direct"] = settings.clamp_direct
+        params["filter_glossy"] = filter_glossy_constant(settings.filter_glossy)
+        params["caustics_off"] = ((0 if settings.caustics_reflective else gt.CAUSTICS_REFLECTIVE)
+                                  | (0 if settings.caustics_refractive else gt.CAUSTICS_REFRACTIVE))
         params["clamp_indirect"] = settings.clamp_indirect
         params_buf = dev.empty(gt.RENDER_PARAMS.itemsize)
         camera = dev.upload(scene.camera.to_device(w, h, settings.pixel_aspect))

@@ -63,7 +63,11 @@
  * visible normals (Heitz 2018) reflected, the base's visible normals reflected (metal and layer), the base's
  * visible normals for the glass, which then reflects with probability avg(R) / avg(R + T) of that microfacet
  * (1 under TIR) and else refracts, and a cosine-weighted direction (diffuse). The pdf is the mixture's, so eval
- * and sample agree for every direction. */
+ * and sample agree for every direction.
+ *
+ * Light Paths > Caustics act on a Surface before it is evaluated or sampled (kernels/shade.cl): Filter Glossy
+ * raises the microfacet lobes' alpha (surface_blur: their shapes, for light samples and bounces alike; not their
+ * weights), and Reflective / Refractive Caustics off drop lobes after a diffuse bounce (surface_cut). */
 #ifndef CLRT_BSDF_CL
 #define CLRT_BSDF_CL
 
@@ -98,6 +102,8 @@ typedef struct {
     int refraction_only;  /* Refraction BSDF: the refraction lobe alone */
     int glass_bsdf;       /* Glass BSDF: exact Fresnel, reflection and refraction both tinted by base */
     int multiscatter;     /* Multiscatter GGX: the microfacet lobes carry the energy compensation (header) */
+    float blur;           /* Filter Glossy (surface_blur): the microfacet lobes' shapes use max(alpha, blur); 0: none */
+    int cut;              /* Light Paths > Caustics (surface_cut): the CAUSTICS_* lobes this vertex leaves out */
 } Surface;
 
 inline float specular_eta(float ior, float level)
@@ -131,6 +137,8 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.refraction_only = as_int(c->tint.w) == CLOSURE_REFRACTION;
     s.glass_bsdf = 0;
     s.multiscatter = c->weight.w != 0.0f;
+    s.blur = 0.0f;
+    s.cut = 0;
     if (as_int(c->tint.w) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
         s.glass_bsdf = 1;
         s.metallic = 0.0f;
@@ -139,6 +147,38 @@ inline Surface surface_from_closure(__global const Closure *c)
     }
     return s;
 }
+
+/* Filter Glossy, as Cycles (surface_shader_prepare_closures, bsdf_microfacet_blur): with k = 1 / Filter Glossy
+ * and min_pdf the smallest pdf of the path's bounces so far, a vertex where k min_pdf < 1 raises the alpha of
+ * every microfacet lobe to at least sqrt(1 - k min_pdf) / 2 (alpha itself, not roughness: at most 0.5). The
+ * lobes' weights, layering and energy compensation stay those of the unblurred closure, as Cycles blurs closures
+ * after setting them up. k = 0: off. Returns the blur alpha, 0 for none. */
+inline float filter_glossy_blur(float k, float min_pdf)
+{
+    if (!(k > 0.0f)) return 0.0f;
+    float blur_pdf = k * min_pdf;
+    return blur_pdf < 1.0f ? sqrt(1.0f - blur_pdf) * 0.5f : 0.0f;
+}
+
+inline void surface_blur(Surface *s, float blur) { s->blur = fmax(s->blur, blur); }
+
+/* Light Paths > Caustics off, as Cycles' closure setup after a diffuse bounce (svm_closure.h): CAUSTICS_REFLECTIVE
+ * drops the coat, the metal, the specular layer (without the layer, the diffuse base below is not attenuated
+ * by it) and the glass lobe's reflection; CAUSTICS_REFRACTIVE drops the glass lobe's refraction and the
+ * Refraction BSDF. The weights of the other layers are those of the full closure (the metal still takes its
+ * Metallic share). */
+inline void surface_cut(Surface *s, int cut) { s->cut |= cut; }
+
+/* The alphas that shape the microfacet lobes: the closure's, raised by Filter Glossy's blur. */
+inline float lobe_alpha(const Surface *s) { return fmax(s->alpha, s->blur); }
+inline float coat_lobe_alpha(const Surface *s) { return fmax(s->coat_alpha, s->blur); }
+
+/* Whether the coat and the dielectric layer over the diffuse base are there (not cut by Caustics). */
+inline bool surface_has_coat(const Surface *s)
+{
+    return s->coat > 0.0f && s->coat_eta > 1.0f && !(s->cut & CAUSTICS_REFLECTIVE);
+}
+inline bool surface_has_layer(const Surface *s) { return s->eta > 1.0f && !(s->cut & CAUSTICS_REFLECTIVE); }
 
 /* Whether the surface scatters anything at all (a black Lambert surface ends its paths). */
 inline bool surface_reflects(const Surface *s)
@@ -255,7 +295,8 @@ inline float glass_fresnel(const Surface *s, float cos_h, float eta, float3 *ref
 {
     if (s->refraction_only) {
         *reflect = (float3)(0.0f);
-        *transmit = fresnel_dielectric(cos_h, eta) < 1.0f ? s->base : (float3)(0.0f);
+        bool refracts = fresnel_dielectric(cos_h, eta) < 1.0f && !(s->cut & CAUSTICS_REFRACTIVE);
+        *transmit = refracts ? s->base : (float3)(0.0f);
         return 0.0f;
     }
     if (s->glass_bsdf) {
@@ -266,6 +307,8 @@ inline float glass_fresnel(const Surface *s, float cos_h, float eta, float3 *ref
         *reflect = fresnel_tinted(cos_h, eta, s->tint);
         *transmit = ((float3)(1.0f) - *reflect) * sqrt(s->base);
     }
+    if (s->cut & CAUSTICS_REFLECTIVE) *reflect = (float3)(0.0f);
+    if (s->cut & CAUSTICS_REFRACTIVE) *transmit = (float3)(0.0f);
     float sum = avg3(*reflect + *transmit);
     return sum > 0.0f ? avg3(*reflect) / sum : 1.0f;
 }
@@ -367,11 +410,11 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         l.glass = 1.0f;
         l.layer_below = 0.0f;
         l.p_coat = l.p_reflect = l.p_diffuse = 0.0f;
-        l.p_glass = max3(s->base) > 0.0f ? 1.0f : 0.0f;
+        l.p_glass = max3(s->base) > 0.0f && !(s->cut & CAUSTICS_REFRACTIVE) ? 1.0f : 0.0f;
         return l;
     }
-    bool has_coat = s->coat > 0.0f && s->coat_eta > 1.0f;
-    bool has_layer = s->eta > 1.0f;
+    bool has_coat = surface_has_coat(s);
+    bool has_layer = surface_has_layer(s);
     /* The share of a compensated lobe's albedo that its layer estimate (Fresnel at the view angle) stands for:
      * e (1 + F_ms (1 - e) / e), what Cycles' layering reads from the compensated closure's weight. */
     float coat_share = 1.0f, layer_share = 1.0f;
@@ -394,8 +437,16 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         if (s->transmission > 0.0f && s->metallic < 1.0f) {
             float e_avg;
             float e = ggx_glass_table_e(s->alpha, cos_o, refraction_eta(s), &e_avg);
-            /* as Cycles: the refracted tint stands for the colour of the whole glass lobe */
+            /* as Cycles: the refracted tint stands for the colour of the whole glass lobe; with the refraction
+             * cut (Caustics), the reflection's mean Fresnel colour does */
             float3 fss = s->glass_bsdf ? base : sqrt(base);
+            if (s->cut & CAUSTICS_REFRACTIVE) {
+                float eta = refraction_eta(s);
+                float f0 = f0_of_eta(eta);
+                float t = clamp((fresnel_dielectric_average(eta) - f0) / (1.0f - f0), 0.0f, 1.0f);
+                float3 t0 = s->glass_bsdf ? (float3)(f0) : f0 * s->tint;
+                fss = (s->glass_bsdf ? base : (float3)(1.0f)) * (t0 + ((float3)(1.0f) - t0) * t);
+            }
             l.ms_glass = multiscatter_factor(e, e_avg, fss);
         }
         if (has_coat) {
@@ -407,7 +458,7 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     }
     float coat_f = has_coat ? s->coat * fresnel_dielectric(cos_o, s->coat_eta) : 0.0f;
     l.coat_below = 1.0f - coat_f * coat_share;
-    l.metal = l.coat_below * s->metallic;
+    l.metal = (s->cut & CAUSTICS_REFLECTIVE) ? 0.0f : l.coat_below * s->metallic;
     l.glass = l.coat_below * (1.0f - s->metallic) * s->transmission;
     l.dielectric = l.coat_below * (1.0f - s->metallic) * (1.0f - s->transmission);
     float layer_f = has_layer ? max3(fresnel_tinted(cos_o, s->eta, s->tint) * l.ms_layer) : 0.0f;
@@ -454,20 +505,22 @@ inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf
         f += l.dielectric * l.layer_below * CLRT_INV_PI * s->base;
         pd += l.p_diffuse * ci * CLRT_INV_PI;
         if (woh > 0.0f) {
-            if (s->coat > 0.0f && s->coat_eta > 1.0f) {
-                float d = ggx_d(h, s->coat_alpha);
-                float lo = ggx_lambda(co, s->coat_alpha);
-                float li = ggx_lambda(ci, s->coat_alpha);
+            if (surface_has_coat(s)) {
+                float ca = coat_lobe_alpha(s);
+                float d = ggx_d(h, ca);
+                float lo = ggx_lambda(co, ca);
+                float li = ggx_lambda(ci, ca);
                 f += s->coat * l.ms_coat * fresnel_dielectric(woh, s->coat_eta)
                      * (d / ((1.0f + lo + li) * 4.0f * co * ci));
                 pd += l.p_coat * d / ((1.0f + lo) * 4.0f * co);
             }
-            if (l.metal > 0.0f || l.glass > 0.0f || (l.dielectric > 0.0f && s->eta > 1.0f)) {
-                float d = ggx_d(h, s->alpha);
-                float lo = ggx_lambda(co, s->alpha);
-                float li = ggx_lambda(ci, s->alpha);
+            if (l.metal > 0.0f || l.glass > 0.0f || (l.dielectric > 0.0f && surface_has_layer(s))) {
+                float a = lobe_alpha(s);
+                float d = ggx_d(h, a);
+                float lo = ggx_lambda(co, a);
+                float li = ggx_lambda(ci, a);
                 float3 fr = l.metal * l.ms_metal * fresnel_schlick(s->base, woh);
-                if (s->eta > 1.0f) fr += l.dielectric * l.ms_layer * fresnel_tinted(woh, s->eta, s->tint);
+                if (surface_has_layer(s)) fr += l.dielectric * l.ms_layer * fresnel_tinted(woh, s->eta, s->tint);
                 float pick_reflect = 0.0f;
                 if (l.glass > 0.0f) {
                     float3 gr, gt;
@@ -488,9 +541,10 @@ inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf
         if (woh > 0.0f && wih < 0.0f && denom != 0.0f) {
             float3 gr, gt;
             float pick_reflect = glass_fresnel(s, woh, eta, &gr, &gt);
-            float d = ggx_d(h, s->alpha);
-            float lo = ggx_lambda(co, s->alpha);
-            float li = ggx_lambda(ci, s->alpha);
+            float a = lobe_alpha(s);
+            float d = ggx_d(h, a);
+            float lo = ggx_lambda(co, a);
+            float li = ggx_lambda(ci, a);
             float jacobian = eta * eta * -wih / (denom * denom); /* d omega_h / d omega_i */
             f = l.glass * l.ms_glass * gt * (d * woh * jacobian / ((1.0f + lo + li) * co * -ci));
             pd = l.p_glass * (1.0f - pick_reflect) * d * woh * jacobian / ((1.0f + lo) * co);
@@ -521,13 +575,13 @@ inline bool bsdf_sample(const Surface *s, float3 n, float3 wo, float u0, float u
     float c_reflect = lb.p_coat + lb.p_reflect;
     float c_glass = c_reflect + lb.p_glass;
     if (u0 < lb.p_coat) {
-        float3 h = ggx_sample_visible_normal(fr.wo, s->coat_alpha, u1, u2);
+        float3 h = ggx_sample_visible_normal(fr.wo, coat_lobe_alpha(s), u1, u2);
         l = 2.0f * dot(fr.wo, h) * h - fr.wo;
     } else if (u0 < c_reflect) {
-        float3 h = ggx_sample_visible_normal(fr.wo, s->alpha, u1, u2);
+        float3 h = ggx_sample_visible_normal(fr.wo, lobe_alpha(s), u1, u2);
         l = 2.0f * dot(fr.wo, h) * h - fr.wo;
     } else if (u0 < c_glass) {
-        float3 h = ggx_sample_visible_normal(fr.wo, s->alpha, u1, u2);
+        float3 h = ggx_sample_visible_normal(fr.wo, lobe_alpha(s), u1, u2);
         float eta = refraction_eta(s);
         float woh = dot(fr.wo, h);
         float3 gr, gt;

@@ -51,6 +51,22 @@ inline float3 lights_on_ray(__global const RenderParams *params, __global const 
     return sum;
 }
 
+/* Light Paths > Caustics, as Cycles, on the surface a path vertex evaluates and samples (light sample and bounce
+ * alike): Filter Glossy blurs its microfacet lobes by the smallest pdf of the path's bounces so far, and after a
+ * diffuse bounce the caustics turned off cut their lobes (kernels/bsdf.cl). Emission at the vertex stays. */
+inline void filter_light_path(__global const RenderParams *params, const PathState *path, Surface *surf)
+{
+    surface_blur(surf, filter_glossy_blur(params->filter_glossy, path->min_ray_pdf));
+    if (path->flags & PATH_AFTER_DIFFUSE) surface_cut(surf, params->caustics_off);
+}
+
+/* What Caustics remember of a bounce: the smallest pdf so far, and whether it was diffuse. */
+inline void record_bounce(PathState *path, float pdf, int lobe)
+{
+    path->min_ray_pdf = fmin(path->min_ray_pdf, pdf);
+    path->flags = lobe == LOBE_DIFFUSE ? path->flags | PATH_AFTER_DIFFUSE : path->flags & ~PATH_AFTER_DIFFUSE;
+}
+
 __kernel void shade(__global const RenderParams *params, __global const Camera *camera, __global Ray *rays,
                     __global const Hit *hits, __global const TriangleShading *shading,
                     __global const Material *materials, __global const Closure *closures,
@@ -117,6 +133,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         ns = mapped_normal(&closures[chosen], tri, textures, texels, uv, ns);
         surf.transmission_eta = backface ? 1.0f / surf.transmission_eta : surf.transmission_eta;
         reflects = surface_reflects(&surf);
+        filter_light_path(params, &path, &surf);
     }
     float3 p = ray.origin.xyz + hit.t * dir;
     bool past_last_bounce = past_bounce_limits(params, &path);
@@ -243,6 +260,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         path.throughput = (float4)(throughput, bsdf_pdf);
         path.world_pdf = params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
         path.bounce += 1;
+        record_bounce(&path, bsdf_pdf, lobe);
         if (lobe == LOBE_DIFFUSE) path.lobe_bounces.x += 1;
         else if (lobe == LOBE_GLOSSY) path.lobe_bounces.y += 1;
         else path.lobe_bounces.z += 1;

@@ -155,6 +155,12 @@ typedef struct {
 
 #define PATH_ALIVE 1
 #define PATH_PRIMARY_HIT 2
+#define PATH_AFTER_DIFFUSE 4 /* the last bounce was diffuse (Cycles' PATH_RAY_VISIBILITY_DIFFUSE): Caustics cut here */
+
+/* Light Paths > Caustics: the kinds of caustic a render leaves out (RenderParams.caustics_off), and the lobes a
+ * Surface drops for them (Surface.cut, kernels/bsdf.cl). */
+#define CAUSTICS_REFLECTIVE 1 /* glossy reflection after a diffuse bounce: coat, metal, specular layer, glass's */
+#define CAUSTICS_REFRACTIVE 2 /* refraction after a diffuse bounce: glass's and the Refraction BSDF's */
 
 /* What a bounce sampled: Light Paths' per-kind limits count these. */
 #define LOBE_DIFFUSE 0
@@ -170,6 +176,11 @@ typedef struct {
     float world_pdf;    /* solid-angle pdf of light sampling choosing the last bounce's direction towards the world
                            (its pick probability included), for the MIS weight when the ray escapes */
     int4 lobe_bounces;  /* x: diffuse, y: glossy, z: transmission bounces so far (LOBE_*), w: unused */
+    float min_ray_pdf;  /* the smallest solid-angle pdf of this path's bounces so far, FLT_MAX for a camera ray
+                           (Cycles' min_ray_pdf): Filter Glossy blurs by it */
+    int pad0;
+    int pad1;
+    int pad2;
 } PathState;
 
 typedef struct {
@@ -202,8 +213,8 @@ typedef struct {
     float clamp_direct;   /* 0: off; else light reaching the first hit is scaled down to this max component */
     float clamp_indirect; /* 0: off; the same for light after one or more bounces */
     int analytic_light_count; /* lights[] entries; they are also the first entries of the emitter distribution */
-    int pad1;
-    int pad2;
+    float filter_glossy;  /* Light Paths > Filter Glossy as Cycles' kernel constant, 1 / value; 0: off */
+    int caustics_off;     /* CAUSTICS_*: the kinds of caustic turned off (Light Paths > Caustics) */
     int pad3;
     int pad4;
 } RenderParams;

@@ -63,6 +63,19 @@ class CLRT_PT_light_paths(CLRTPanel, bpy.types.Panel):
         col.prop(s, "sample_clamp_indirect")
 
 
+class CLRT_PT_light_paths_caustics(CLRTPanel, bpy.types.Panel):
+    bl_label = "Caustics"
+    bl_parent_id = "CLRT_PT_light_paths"
+
+    def draw(self, context):
+        s = context.scene.clrt
+        layout = self.property_layout()
+        layout.column().prop(s, "blur_glossy")
+        col = layout.column(heading="Caustics", align=True)
+        col.prop(s, "caustics_reflective", text="Reflective")
+        col.prop(s, "caustics_refractive", text="Refractive")
+
+
 class CLRT_PT_film(CLRTPanel, bpy.types.Panel):
     bl_label = "Film"
 
@@ -109,8 +122,8 @@ class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
         col.prop(view_layer.clrt, "use_pass_albedo")
 
 
-CLASSES = (CLRT_PT_sampling, CLRT_PT_light_paths, CLRT_PT_film, CLRT_PT_performance, CLRT_PT_device,
-           CLRT_PT_passes)
+CLASSES = (CLRT_PT_sampling, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_performance,
+           CLRT_PT_device, CLRT_PT_passes)
 
 
 def register():

@@ -21,28 +21,47 @@ def _f4(v):
 _programs = {}
 
 
-def probe(device, mat, wo, wi, u, backface=False, lobes=False, defines=None):
-    """(eval (N, 4): rgb f and pdf, sample (N, 4): xyz wi and pdf (0: lost), weight (N, 3)) for N rows, and with
-    lobes=True the sampled lobe (N,) as a fourth item (LOBE_*, -1 when lost). backface: the ray leaves the object
-    (relative IOR 1 / IOR), as shade.cl sets it up. defines: extra -D options for the program."""
+def _program(device, defines=None):
     key = (id(device), tuple(sorted((defines or {}).items())))
     prog = _programs.get(key)
     if prog is None:
         prog = _programs[key] = device.program({"BVH_STACK_SIZE": 8, **(defines or {})})
-    kernel = device.kernels(prog)["bsdf_probe"]
+    return prog
+
+
+def probe(device, mat, wo, wi, u, backface=False, lobes=False, defines=None, blur=0.0, cut=0):
+    """(eval (N, 4): rgb f and pdf, sample (N, 4): xyz wi and pdf (0: lost), weight (N, 3)) for N rows, and with
+    lobes=True the sampled lobe (N,) as a fourth item (LOBE_*, -1 when lost). backface: the ray leaves the object
+    (relative IOR 1 / IOR), as shade.cl sets it up. defines: extra -D options for the program. blur, cut: Light
+    Paths > Caustics' Filter Glossy alpha and the CAUSTICS_* lobes cut (kernels/bsdf.cl)."""
+    kernel = device.kernels(_program(device, defines))["bsdf_probe"]
     n = max(len(wo), len(wi), len(u))
     wo, wi, u = (np.broadcast_to(np.asarray(a, np.float32), (n, 3)) for a in (wo, wi, u))
     bufs = [device.upload(mat), device.upload(_f4(wo)), device.upload(_f4(wi)), device.upload(_f4(u))]
     outs = [device.empty(n * 16) for _ in range(3)]
     local = 64
     kernel(device.queue, ((n + local - 1) // local * local,), (local,), *bufs, *outs, np.int32(n),
-           np.int32(1 if backface else 0))
+           np.int32(1 if backface else 0), np.float32(blur), np.int32(cut))
     res = [np.empty((n, 4), np.float32) for _ in range(3)]
     for host, buf in zip(res, outs):
         device.cl.enqueue_copy(device.queue, host, buf)
     if lobes:
         return res[0], res[1], res[2][:, :3], res[2][:, 3].astype(np.int32)
     return res[0], res[1], res[2][:, :3]
+
+
+def filter_glossy_probe(device, k, min_pdf):
+    """filter_glossy_blur(k, min_pdf) of kernels/bsdf.cl for an array of min_pdf values (float32)."""
+    kernel = device.kernels(_program(device))["filter_glossy_probe"]
+    min_pdf = np.ascontiguousarray(min_pdf, np.float32)
+    n = min_pdf.size
+    out = device.empty(n * 4)
+    local = 64
+    kernel(device.queue, ((n + local - 1) // local * local,), (local,), device.upload(min_pdf), out,
+           np.float32(k), np.int32(n))
+    res = np.empty(n, np.float32)
+    device.cl.enqueue_copy(device.queue, res, out)
+    return res
 
 
 def fibonacci_sphere(n):
