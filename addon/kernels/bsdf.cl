@@ -562,8 +562,10 @@ inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float 
 
 /* Sample wi for wo about the shading normal n: *weight = f |cos_i| / pdf, *lobe the kind of scattering (LOBE_*).
  * False when the sample is lost (a reflection below or a refraction above the surface, or nothing scatters). */
-inline bool bsdf_sample(const Surface *s, float3 n, float3 wo, float u0, float u1, float u2, float3 *wi,
-                        float3 *weight, float *pdf, int *lobe)
+/* bsdf_sample, and *sharp: whether the lobe sampled is at GGX_MIN_ALPHA (a smooth closure, not blurred), which
+ * Cycles samples as a delta (singular, pdf 1e6): Filter Glossy does not count such a bounce's pdf. */
+inline bool bsdf_sample_lobe(const Surface *s, float3 n, float3 wo, float u0, float u1, float u2, float3 *wi,
+                             float3 *weight, float *pdf, int *lobe, bool *sharp)
 {
     ShadingFrame fr = shading_frame(n, wo);
     Lobes lb = surface_lobes(s, fr.wo.z);
@@ -572,16 +574,20 @@ inline bool bsdf_sample(const Surface *s, float3 n, float3 wo, float u0, float u
     *weight = (float3)(0.0f);
     *pdf = 0.0f;
     *lobe = LOBE_GLOSSY;
+    *sharp = false;
     float c_reflect = lb.p_coat + lb.p_reflect;
     float c_glass = c_reflect + lb.p_glass;
     if (u0 < lb.p_coat) {
         float3 h = ggx_sample_visible_normal(fr.wo, coat_lobe_alpha(s), u1, u2);
         l = 2.0f * dot(fr.wo, h) * h - fr.wo;
+        *sharp = coat_lobe_alpha(s) <= GGX_MIN_ALPHA;
     } else if (u0 < c_reflect) {
         float3 h = ggx_sample_visible_normal(fr.wo, lobe_alpha(s), u1, u2);
         l = 2.0f * dot(fr.wo, h) * h - fr.wo;
+        *sharp = lobe_alpha(s) <= GGX_MIN_ALPHA;
     } else if (u0 < c_glass) {
         float3 h = ggx_sample_visible_normal(fr.wo, lobe_alpha(s), u1, u2);
+        *sharp = lobe_alpha(s) <= GGX_MIN_ALPHA;
         float eta = refraction_eta(s);
         float woh = dot(fr.wo, h);
         float3 gr, gt;
@@ -613,6 +619,13 @@ inline bool bsdf_sample(const Surface *s, float3 n, float3 wo, float u0, float u
     *wi = normalize(frame_world(&fr, l));
     *weight = f * (fabs(l.z) / *pdf);
     return true;
+}
+
+inline bool bsdf_sample(const Surface *s, float3 n, float3 wo, float u0, float u1, float u2, float3 *wi,
+                        float3 *weight, float *pdf, int *lobe)
+{
+    bool sharp;
+    return bsdf_sample_lobe(s, n, wo, u0, u1, u2, wi, weight, pdf, lobe, &sharp);
 }
 
 #endif

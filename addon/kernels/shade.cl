@@ -60,7 +60,8 @@ inline void filter_light_path(__global const RenderParams *params, const PathSta
     if (path->flags & PATH_AFTER_DIFFUSE) surface_cut(surf, params->caustics_off);
 }
 
-/* What Caustics remember of a bounce: the smallest pdf so far, and whether it was diffuse. */
+/* What Caustics remember of a bounce: the smallest pdf so far (a smooth lobe's bounce, a delta in Cycles, passes
+ * FLT_MAX), and whether it was diffuse. */
 inline void record_bounce(PathState *path, float pdf, int lobe)
 {
     path->min_ray_pdf = fmin(path->min_ray_pdf, pdf);
@@ -244,7 +245,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     float3 wi, weight;
     float bsdf_pdf;
     int lobe;
-    bool alive = bsdf_sample(&surf, ns, wo, u0, u1, u2, &wi, &weight, &bsdf_pdf, &lobe);
+    bool sharp;
+    bool alive = bsdf_sample_lobe(&surf, ns, wo, u0, u1, u2, &wi, &weight, &bsdf_pdf, &lobe, &sharp);
     alive = alive && consistent_side(ns, ng, wi); /* a shading normal can point below the true surface */
     throughput *= weight;
     if (alive && path.bounce + 1 >= params->rr_start_bounce) {
@@ -260,7 +262,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         path.throughput = (float4)(throughput, bsdf_pdf);
         path.world_pdf = params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
         path.bounce += 1;
-        record_bounce(&path, bsdf_pdf, lobe);
+        record_bounce(&path, sharp ? FLT_MAX : bsdf_pdf, lobe);
         if (lobe == LOBE_DIFFUSE) path.lobe_bounces.x += 1;
         else if (lobe == LOBE_GLOSSY) path.lobe_bounces.y += 1;
         else path.lobe_bounces.z += 1;
