@@ -161,8 +161,8 @@ def floor_pixel_variance(renders):
 def test_floor_noise_falls_with_filter_glossy_as_in_cycles(fresh):
     """Filter Glossy exists to remove the floor's caustic fireflies: the per-pixel variance of the floor at 1.0
     against 0, in each engine, from the comparisons' renders. Measured: Cycles 0.0040 -> 0.00084 (x 0.21), CLRT
-    0.030 -> 0.0031 (x 0.10; CLRT's fireflies at 0 are brighter, and its floor noise without caustics is 4x
-    Cycles' at any setting: Cycles' quasi-random samples). Require CLRT's ratio at most 1.5 x Cycles' and below
+    0.030 -> 0.0031 (x 0.10; CLRT's fireflies at 0 are brighter, and its floor noise is 4x Cycles' at any
+    setting, Reflective Caustics off included). Require CLRT's ratio at most 1.5 x Cycles' and below
     1/2. At 2.0 (blur alpha 0.46-0.5 instead of 0.41-0.5 on the floor's bounces) neither engine changes much:
     Cycles x 0.97, CLRT x 1.006; require CLRT's noise at 2.0 within 15% above its noise at 1.0."""
     var = {fg: floor_pixel_variance(_renders(False, (("blur_glossy", fg),))) for fg in (0.0, 1.0, 2.0)}
