@@ -560,10 +560,10 @@ inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float 
     return bsdf_eval_local(s, fr.wo, frame_local(&fr, wi), pdf);
 }
 
-/* Sample wi for wo about the shading normal n: *weight = f |cos_i| / pdf, *lobe the kind of scattering (LOBE_*).
- * False when the sample is lost (a reflection below or a refraction above the surface, or nothing scatters). */
-/* bsdf_sample, and *sharp: whether the lobe sampled is at GGX_MIN_ALPHA (a smooth closure, not blurred), which
- * Cycles samples as a delta (singular, pdf 1e6): Filter Glossy does not count such a bounce's pdf. */
+/* Sample wi for wo about the shading normal n: *weight = f |cos_i| / pdf, *lobe the kind of scattering (LOBE_*),
+ * *sharp whether the lobe sampled is at GGX_MIN_ALPHA (a smooth closure, not blurred), which Cycles samples as a
+ * delta (singular, pdf 1e6): Filter Glossy does not count such a bounce's pdf. False when the sample is lost (a
+ * reflection below or a refraction above the surface, or nothing scatters). */
 inline bool bsdf_sample_lobe(const Surface *s, float3 n, float3 wo, float u0, float u1, float u2, float3 *wi,
                              float3 *weight, float *pdf, int *lobe, bool *sharp)
 {
@@ -621,6 +621,7 @@ inline bool bsdf_sample_lobe(const Surface *s, float3 n, float3 wo, float u0, fl
     return true;
 }
 
+/* bsdf_sample_lobe without *sharp. */
 inline bool bsdf_sample(const Surface *s, float3 n, float3 wo, float u0, float u1, float u2, float3 *wi,
                         float3 *weight, float *pdf, int *lobe)
 {

@@ -172,3 +172,17 @@ def test_floor_noise_falls_with_filter_glossy_as_in_cycles(fresh):
     assert clrt_ratio < 0.5 and clrt_ratio <= 1.5 * cycles_ratio, \
         f"CLRT's floor variance fell x {clrt_ratio:.3f} from Filter Glossy 0 to 1, Cycles' x {cycles_ratio:.3f}"
     assert var[2.0][0] <= 1.15 * var[1.0][0], f"CLRT's floor noise rose from Filter Glossy 1 to 2: {var}"
+
+
+def test_panel_defaults_are_cycles_and_reach_the_renderer(fresh):
+    """CLRT's Caustics settings have Cycles' names and defaults (Filter Glossy 1.0, both caustics on) and the
+    engine hands them to the core (where Filter Glossy defaults to 0)."""
+    from addon import engine
+    scene = bpy.context.scene
+    for name in ("blur_glossy", "caustics_reflective", "caustics_refractive"):
+        assert getattr(scene.clrt, name) == getattr(scene.cycles, name), name
+        assert scene.clrt.bl_rna.properties[name].name == scene.cycles.bl_rna.properties[name].name, name
+    assert scene.clrt.blur_glossy == pytest.approx(1.0)
+    scene.clrt.blur_glossy, scene.clrt.caustics_refractive = 2.5, False
+    settings = engine.render_settings(scene, 8, 8, None)
+    assert (settings.filter_glossy, settings.caustics_reflective, settings.caustics_refractive) == (2.5, True, False)
