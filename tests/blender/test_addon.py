@@ -94,11 +94,16 @@ def test_materials_and_slots(fresh, bpy_clrt):
     obj.data.polygons.foreach_set("material_index", [1, 0])
     scenes.add_camera((0, -5, 0), (0, 0, 0))
     arrays, stats = _export(bpy)
-    ids = arrays.material_ids
-    np.testing.assert_allclose(arrays.material_albedo[ids[0]], 0)  # emission-only material
-    np.testing.assert_allclose(arrays.material_emission[ids[0]], [1.5, 1.8, 2.1], rtol=1e-6)
-    np.testing.assert_allclose(arrays.material_albedo[ids[2]], [0.1, 0.2, 0.3], rtol=1e-6)
-    np.testing.assert_allclose(arrays.material_emission[ids[2]], [0.2, 0.4, 0.6], rtol=1e-6)
+    # The export orders triangles canonically, not by face: tell the two quads apart by where they are.
+    left = arrays.triangles[:, :, 0].mean(axis=1) < 1.0
+    assert left.sum() == 2 and (~left).sum() == 2
+    ids_b, ids_a = set(arrays.material_ids[left]), set(arrays.material_ids[~left])
+    assert len(ids_b) == 1 and len(ids_a) == 1
+    b, a = ids_b.pop(), ids_a.pop()
+    np.testing.assert_allclose(arrays.material_albedo[b], 0)  # emission-only material
+    np.testing.assert_allclose(arrays.material_emission[b], [1.5, 1.8, 2.1], rtol=1e-6)
+    np.testing.assert_allclose(arrays.material_albedo[a], [0.1, 0.2, 0.3], rtol=1e-6)
+    np.testing.assert_allclose(arrays.material_emission[a], [0.2, 0.4, 0.6], rtol=1e-6)
     # A shader CLRT does not render is named in the report, for the material that uses it.
     toon = bpy.data.materials.new("Cartoon")
     toon.use_nodes = True

@@ -41,6 +41,23 @@ transforms = st.tuples(st.tuples(coords, coords, coords),
                        st.tuples(*[st.sampled_from([1.0, -1.0, 0.5, 3.0, 0.0, 1e-4])] * 3))
 
 
+def assert_same_triangles(got, want, rtol=1e-5, atol=1e-4):
+    """got and want hold the same triangles within tolerance, in any order and with their corners in any cyclic
+    rotation (the export's canonical order: addon/export/canonical.py), but each with its winding."""
+    assert got.shape == want.shape, (got.shape, want.shape)
+    left = list(range(len(want)))
+    for tri in got:
+        best = None
+        for k in left:
+            for r in range(3):
+                cand = np.roll(want[k], -r, axis=0)
+                err = np.max(np.abs(tri - cand) / (atol + rtol * np.abs(cand)))
+                if best is None or err < best[0]:
+                    best = (err, k)
+        assert best is not None and best[0] <= 1.0, (tri, best)
+        left.remove(best[1])
+
+
 @settings(max_examples=30, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(st.lists(st.tuples(meshes(), transforms), min_size=1, max_size=3), st.booleans())
@@ -77,7 +94,7 @@ def test_export_of_random_meshes_keeps_every_invariant(fresh, bpy_clrt, objects,
 
     assert stats.skipped_triangles == skipped
     assert arrays.triangle_count == len(want)
-    np.testing.assert_allclose(arrays.triangles, want, rtol=1e-5, atol=1e-4)
+    assert_same_triangles(arrays.triangles, want)
     for name in ("triangles", "normals", "uvs"):
         assert np.isfinite(getattr(arrays, name)).all() if arrays.triangle_count else True, name
     if arrays.triangle_count:

@@ -424,10 +424,9 @@ def test_mix_of_diffuse_and_glossy_matches_cycles(fresh, bpy_clrt):
     """Mix Shader (Fac 0.4) of an orange Diffuse and a white Glossy (GGX, roughness 0.3) sphere against Cycles,
     256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1): image mean +0.83%, worst block 0.45 of its bound; sphere +1.4% / +1.9% / +2.4%
-    (R/G/B) against a bound of 3% + 3 sigma, sigma 2.6-4.7% of the mean: CLRT's noise (Cycles' is 0.2%), because
-    the area light's highlight in the Glossy half comes from light sampling alone (rays never hit CLRT's
-    lights). Cycles' Glossy BSDF has no Fresnel; CLRT's conductor brightens towards grazing angles: a
+    Measured (PoCL, bpy 5.0.1, re-measured for issue 16): image mean +0.13% (worst region 0.35 of its bound);
+    sphere +0.55% / +0.73% / +0.92% (R/G/B) against a bound of 3% + 3 sigma, sigma 0.6-0.8% of the mean (CLRT;
+    Cycles' 0.1-0.2%). Cycles' Glossy BSDF has no Fresnel; CLRT's conductor brightens towards grazing angles: a
     Glossy-only sphere measured about +3% here."""
     bpy = bpy_clrt
 
@@ -464,9 +463,9 @@ def test_principled_alpha_matches_cycles(fresh, bpy_clrt):
     """A red Principled sphere (roughness 0.5) with Alpha 0.5 over the floor: stochastic transparency in camera,
     bounce and shadow rays (the sphere's shadow is half as dark), 256 samples, two seeds each.
 
-    Measured (PoCL, bpy 5.0.1), three runs (CLRT's alpha decisions differed between processes for the same seed):
-    image mean -0.09 .. -0.31%, worst block 0.37-0.66 of its bound; sphere -0.2 .. -1.2% (sigma about 1%); the
-    shadow's centre +0.6 .. -3.1% (sigma 1.5%)."""
+    Measured (PoCL, bpy 5.0.1, re-measured for issue 16; since the export is canonical the same seed gives the
+    same image in every process): image mean -0.81% in red (worst region 0.73 of its bound); sphere -1.6 ..
+    -1.9% (sigma about 1%); the shadow's centre -0.6 .. -1.0% (sigma 2.1-2.4%)."""
     bpy = bpy_clrt
 
     def make():
@@ -528,11 +527,10 @@ def test_coated_sphere_matches_cycles(fresh, bpy_clrt):
     1.5): lit by the world alone (256 samples), and by the area light and a dimmer world (1024 samples), two
     seeds each.
 
-    Measured (PoCL, bpy 5.0.1): world light: image mean -0.08%, worst block 0.39 of its bound, sphere +0.25% /
-    +0.1% / +0.1% (sigma 0.2-0.5%); area light: image +0.9%, worst block 0.58, sphere +2.9% / +11% / +11%
-    within a bound widened by CLRT's noise (sigma 6% / 24%: the coat's sharp highlight of the area light comes
-    from light sampling alone), which is why the world-lit render carries the tight check. Before the BSDF
-    branch's coat landed, the sphere was +56% in green and blue."""
+    Measured (PoCL, bpy 5.0.1, re-measured for issue 16): world light: image mean -0.2% (R), worst region 0.89 of
+    its bound, sphere +0.22% / +0.77% / +0.77% (sigma 0.2-0.5%); area light: image -0.39% (R), worst region 0.84,
+    sphere -0.23% / -0.36% / -0.36% (sigma 0.4-1.0%). Before the BSDF branch's coat landed, the sphere was +56%
+    in green and blue."""
     bpy = bpy_clrt
 
     def make():

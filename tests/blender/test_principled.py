@@ -101,8 +101,9 @@ def test_principled_spheres_match_cycles(fresh, bpy_clrt):
     ratio to Cycles'), then each sphere's mean per colour channel within 3% plus 3 sigma of one render's mean,
     measured from the two seeds of both engines.
 
-    Measured (PoCL, bpy 5.0.1, HEAD 04f6ea7): image mean -0.06/-0.08/-0.13% (R/G/B), worst region 0.65 of its
-    bound; CLRT's pixel noise 5-6x Cycles' at equal samples. Against Cycles' default Multiscatter GGX the image
+    Measured (PoCL, bpy 5.0.1, re-measured for issue 16): image mean -0.06/-0.08/-0.13% (R/G/B), worst region
+    0.65 of its bound; spheres: metal 0.2 / 0.5 / 0.9 +0.09% / +0.09% / -0.24%, blue and white dielectric +0.2%
+    (worst channel), sphere noise 0.1-0.5%; CLRT's pixel noise 5-6x Cycles' at equal samples. Against Cycles' default Multiscatter GGX the image
     mean is 4.1% darker (rough metal keeps energy there that single scattering loses), which is why the Cycles
     materials here are set to GGX."""
     bpy = bpy_clrt
@@ -142,11 +143,10 @@ def test_rough_to_smooth_row_matches_cycles(fresh, bpy_clrt, kind):
     (IOR 1.5, Specular IOR Level 0.5), against Cycles (GGX), 6 bounces, 512 samples, two seeds each; the image
     with compare.py's bounds, then each sphere per colour channel (assert_each_sphere_matches).
 
-    Measured (PoCL, bpy 5.0.1): metal image mean +0.19% (worst block 0.85 of its bound), spheres 1 -> 0.1:
-    -0.7%, +1.0%, -2.1%, +6.7% (red); dielectric image mean -0.43% (worst block 0.61), spheres +0.8%, +0.6%,
-    +1.5%, -4.1% (red). The sphere bounds are wide for the smooth ones: CLRT's noise of one render's sphere
-    mean is 9% (metal 0.3) and 35% (metal 0.1) against Cycles' 0.1%, because rays never hit CLRT's analytic
-    lights, so the sharp reflection of the area light comes from light sampling alone."""
+    Measured (PoCL, bpy 5.0.1, re-measured for issue 16): metal image mean -0.08% (worst region 0.31 of its
+    bound), spheres 1 -> 0.1: -0.46%, +0.71%, -0.67%, +0.18% (worst channel); dielectric image mean -0.58% in
+    blue (worst region 0.75 at the 3% local allowance), spheres -0.17%, +0.74%, +0.42%, +0.29%; the noise of
+    one render's sphere mean 0.1-1.4% (CLRT) against 0.03-0.15% (Cycles)."""
     bpy = bpy_clrt
     base, metallic = ((0.9, 0.7, 0.5), 1.0) if kind == "metal" else ((0.1, 0.25, 0.7), 0.0)
     scene = sphere_row(width=80, height=40, spheres=[(f"{kind} {r}", base, metallic, r) for r in ROUGH_TO_SMOOTH])
