@@ -104,6 +104,13 @@ MEASURED_NOISE_RATIO = {
     "sRGB_checker_file_Linear_CLIP": 0.608,
     "sRGB_checker_file_Linear_REPEAT": 0.471,
     "Textured_Alpha": 12.2,
+    # tests/blender/test_caustics.py (forest.exr world, gold and plastic spheres; the glass variant)
+    "filter_glossy_0": 1.92,
+    "filter_glossy_1_default": 1.96,
+    "filter_glossy_2": 1.96,
+    "reflective_caustics_off": 2.09,
+    "glass_caustics_on": 1.85,
+    "glass_refractive_caustics_off": 1.95,
 }
 NOISE_MARGIN = 1.5
 
