@@ -99,6 +99,8 @@ SCENES = {
     "materials_clamped": (materials_scene, dict(width=32, height=24, samples=2, seed=7, max_bounces=3,
                                                 max_glossy_bounces=2, clamp_direct=2.0, clamp_indirect=0.5,
                                                 transparent_film=True, region=(4, 2, 28, 20))),
+    "materials_caustics": (materials_scene, dict(width=32, height=24, samples=2, seed=9, filter_glossy=1.0,
+                                                 caustics_reflective=False)),
 }
 
 
