@@ -73,9 +73,10 @@ def polygon_and_vertex_normals(co, loop_vert, loop_start, loop_total):
     """float64 (face normals (P, 3), vertex normals (V, 3), loop -> polygon (L,)) from float32 vertex
     positions and the polygons' corner lists, as Blender defines them: a face's normal by Newell's method (for a
     triangle or a quad the same as Blender's cross products), a vertex's as the sum of its faces' normals
-    weighted by the corner angle there, normalised. Every per-corner value depends only on that corner and its
-    two neighbours, so only the sums see the mesh's order, and they are float64."""
-    co = np.asarray(co, np.float64)
+    weighted by the corner angle there, normalised. Every per-corner term depends only on that corner and its
+    two neighbours, so it is the same in every process and can stay float32; only the sums see the mesh's
+    order, and they are taken in float64 (np.bincount)."""
+    co = np.asarray(co, np.float32)
     loops, faces, verts = loop_vert.shape[0], loop_start.shape[0], co.shape[0]
     loop_poly = np.repeat(np.arange(faces), loop_total)
     last = loop_start + loop_total - 1
@@ -93,7 +94,7 @@ def polygon_and_vertex_normals(co, loop_vert, loop_start, loop_total):
     bx, by, bz = px[prv] - px, py[prv] - py, pz[prv] - pz
     cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     angle = np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
-    weighted = face[loop_poly] * angle[:, None]
+    weighted = face.astype(np.float32)[loop_poly] * angle[:, None]
     vert = _unit(*(np.bincount(loop_vert, weighted[:, k], minlength=verts) for k in range(3)))
     return face, vert, loop_poly
 

@@ -72,7 +72,7 @@ def test_vertex_normals_are_angle_weighted_face_normals():
             angle = np.arccos(np.dot(e1, e2) / np.linalg.norm(e1) / np.linalg.norm(e2))
             truth[t[k]] += angle * n
     truth /= np.linalg.norm(truth, axis=1, keepdims=True)
-    np.testing.assert_allclose(vert, truth, atol=1e-12)
+    np.testing.assert_allclose(vert, truth, atol=1e-6)  # per-corner terms are float32 (canonical.py says why)
 
 
 def test_flat_faces_get_newell_normals_and_custom_normals_are_kept():
