@@ -79,7 +79,8 @@ def main():
         results["colour shift"] = caught(colour_shift(ca), colour_shift(cb))
         results["doubled noise"] = caught(*doubled_noise(ca, cb))
         caught_all &= not fails and results["x1.03"] and results["colour shift"] and results["doubled noise"]
-        print(f"{name[:44]:44s} {'FAIL' if fails else 'pass'} worst {max(v for k, v in report.items() if k.startswith('worst_') and k != 'worst_block_rel_diff'):.2f}"
+        worst = max(v for k, v in report.items() if k.startswith("worst_") and k != "worst_block_rel_diff")
+        print(f"{name[:44]:44s} {'FAIL' if fails else 'pass'} worst {worst:.2f}"
               f" ratio {np.round(report['noise_ratio'], 2)} rel {np.round(100 * report['rel_mean_diff'], 2)}% | "
               + " ".join(f"{k}: {v if isinstance(v, bool) else round(v, 2)}" for k, v in results.items()))
         for f in fails:

@@ -50,7 +50,7 @@ CHANNELS = "RGB"
 # (Sobol-Burley, blue-noise) samples converge faster than CLRT's independent random numbers where the integrand
 # is smooth, so direct light alone (79x) or a sun on textured planes (84-167x) is far less noisy in Cycles, while
 # in closed rooms and glass the two are close (1.3-2.4x). Over four seed pairs of five scenes the ratio moved by
-# at most 5%. A comparison fails when CLRT's ratio exceeds NOISE_MARGIN x its measured value: doubled noise fails
+# at most 9% (the spot/disk/rectangle lights: 74-81x). A comparison fails when CLRT's ratio exceeds NOISE_MARGIN x its measured value: doubled noise fails
 # everywhere, an improvement passes (then lower the number). A new comparison must be measured and added here.
 MEASURED_NOISE_RATIO = {
     "CLI_animation_frame_1": 1.61,  # tests/cli (Blender 4.3)
@@ -147,8 +147,9 @@ def region_stats(a, b, region):
         n = mean.shape[0] * mean.shape[1]
         return mean.mean(axis=(0, 1)), var.sum(axis=(0, 1)) / n ** 2
     if region == "quadrants":
-        n = np.array([[(mean.shape[0] // 2 + (mean.shape[0] % 2) * r) * (mean.shape[1] // 2 + (mean.shape[1] % 2) * c)
-                       for c in (0, 1)] for r in (0, 1)], np.float64)[..., None]
+        h, w = mean.shape[:2]
+        rows, cols = (h // 2, h - h // 2), (w // 2, w - w // 2)
+        n = np.array([[r * c for c in cols] for r in rows], np.float64)[..., None]
         return quadrants(mean), quadrants(var) / n  # mean of the variances / n = sum / n^2
     n = region * region
     return blocks(mean, region), blocks(var, region, reduce="sum") / n ** 2
@@ -167,8 +168,8 @@ def noise_ratio(clrt_a, clrt_b, cycles_a, cycles_b):
 
 
 def _dump(label, clrt_a, clrt_b, cycles_a, cycles_b):
-    """With $CLRT_COMPARE_DUMP set, save the four Combined passes (and CLRT's Depth) of each comparison there, for
-    measuring noise ratios and for scripts/inject_compare_bias.py."""
+    """With $CLRT_COMPARE_DUMP set, save the four Combined passes of each comparison there (DIR/key(label).npz),
+    for measuring noise ratios and for scripts/inject_compare_bias.py."""
     folder = os.environ.get("CLRT_COMPARE_DUMP")
     if not folder:
         return

@@ -103,9 +103,9 @@ def test_principled_spheres_match_cycles(fresh, bpy_clrt):
 
     Measured (PoCL, bpy 5.0.1, re-measured for issue 16): image mean -0.06/-0.08/-0.13% (R/G/B), worst region
     0.65 of its bound; spheres: metal 0.2 / 0.5 / 0.9 +0.09% / +0.09% / -0.24%, blue and white dielectric +0.2%
-    (worst channel), sphere noise 0.1-0.5%; CLRT's pixel noise 5-6x Cycles' at equal samples. Against Cycles' default Multiscatter GGX the image
-    mean is 4.1% darker (rough metal keeps energy there that single scattering loses), which is why the Cycles
-    materials here are set to GGX."""
+    (worst channel), sphere noise 0.1-0.5%; CLRT's pixel noise 5-6x Cycles' at equal samples. Against Cycles'
+    default Multiscatter GGX the image mean is 4.1% darker (rough metal keeps energy there that single scattering
+    loses), which is why the Cycles materials here are set to GGX."""
     bpy = bpy_clrt
     scene = sphere_row()
     samples, bounces = 1024, 4

@@ -39,7 +39,8 @@ def render_clrt(bpy, scene, samples, seed):
 
 
 def compare_with_cycles(bpy, scene, label, samples=SAMPLES, tight=None):
-    """compare.compare's bounds; with `tight`, also every 8x8 block within that fraction of Cycles' (no noise term). The sun-lit
+    """compare.compare's bounds; with `tight`, also every 8x8 block within that fraction of Cycles' (no noise
+    term). The sun-lit
     Lambertian planes are nearly noise-free (a delta light, a near-zero pixel filter): there the engines agree
     better than the noise term allows for, and a half-texel shift or a colour-space slip must not hide in it."""
     clrt = [render_clrt(bpy, scene, samples, seed) for seed in (1, 2)]

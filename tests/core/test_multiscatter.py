@@ -1,15 +1,15 @@
-"""Multiscatter GGX energy compensation (kernels/bsdf.cl, tables in kernels/ggx_tables.cl from
-scripts/ggx_tables.py), probed on the device through the `bsdf_probe` kernel about the normal +z.
+"""Multiscatter GGX energy compensation (kernels/bsdf.cl, tables in kernels/ggx_tables.cl from scripts/ggx_tables.py),
+probed on the device through the `bsdf_probe` kernel about the normal +z.
 
 As Cycles 4.x/5.x (bsdf_microfacet.h, microfacet_ggx_preserve_energy), a compensated lobe is its single-scattering
 lobe times 1 + F_ms (1 - E) / E, E its directional albedo at the view angle, F_ms = Fss E_avg / (1 - Fss (1 -
-E_avg)): the shape and the sampler stay the single-scattering ones, only the weight changes. So the truths here
-are float64 integrals of the single-scattering lobes (the generator's integrator, evaluated at each exact view
-angle rather than read from the tables; the generator is the code that writes the shipped tables, so it is itself
-checked against an independent half-vector quadrature written here for the reflection lobe), the white furnace
-(albedo 1), and the kernel's own sampler and pdf (eval and sample must agree: a consistency check, not a truth). The compensation depends on the view direction only, so it is not reciprocal (as
-Cycles'); closures without the flag are unchanged (tests/core/test_bsdf.py and test_glass.py, reciprocity
-included).
+E_avg)): the shape and the sampler stay the single-scattering ones, only the weight changes. So the truths here are
+float64 integrals of the single-scattering lobes (the generator's integrator, evaluated at each exact view angle
+rather than read from the tables; the generator is the code that writes the shipped tables, so it is itself checked
+against an independent half-vector quadrature written here for the reflection lobe), the white furnace (albedo 1),
+and the kernel's own sampler and pdf (eval and sample must agree: a consistency check, not a truth). The
+compensation depends on the view direction only, so it is not reciprocal (as Cycles'); closures without the flag are
+unchanged (tests/core/test_bsdf.py and test_glass.py, reciprocity included).
 """
 
 import importlib.util
