@@ -105,8 +105,10 @@ def canonical_corner_normals(blender_normals, co, loop_vert, loop_start, loop_to
     bool per polygon."""
     if loop_vert.shape[0] == 0:
         return blender_normals
-    face, vert, loop_poly = polygon_and_vertex_normals(co, loop_vert, loop_start, loop_total)
+    with np.errstate(all="ignore"):  # NaN or infinite vertices give NaN candidates: those corners keep Blender's
+        face, vert, loop_poly = polygon_and_vertex_normals(co, loop_vert, loop_start, loop_total)
     candidate = np.where(np.asarray(smooth, bool)[loop_poly][:, None], vert[loop_vert], face[loop_poly])
     candidate = candidate.astype(np.float32)
-    close = np.abs(candidate - blender_normals).max(axis=1) < SAME_NORMAL
+    with np.errstate(invalid="ignore"):
+        close = np.abs(candidate - blender_normals).max(axis=1) < SAME_NORMAL
     return np.where(close[:, None], candidate, blender_normals).astype(np.float32)
