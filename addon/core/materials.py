@@ -56,7 +56,7 @@ class Closure:
     metallic_texture: TextureRef = None
     normal_texture: TextureRef = None  # tangent-space normal map (Normal Map node)
     # Multiscatter GGX (Blender's default distribution): the microfacet lobes get Cycles' energy compensation
-    # (kernels/bsdf.cl), so rough metals and glass keep the energy single scattering loses. Record: weight.w = 1.
+    # (kernels/multiscatter.cl), so rough metals and glass keep the energy single scattering loses. Record: weight.w = 1.
     multiscatter: bool = False
 
     def record(self):

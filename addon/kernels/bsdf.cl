@@ -1,4 +1,4 @@
-/* Surface scattering: Blender 4.x's Principled BSDF without sheen, subsurface, anisotropy and thin film, and the
+/* Surface scattering, the Principled composition: Blender 4.x's Principled BSDF without sheen, subsurface, anisotropy and thin film, and the
  * Refraction BSDF. Directions are world-space unit vectors; wo points away from the surface, towards where the
  * light goes (the camera side), and the caller faces the shading normal towards wo.
  *
@@ -14,18 +14,6 @@
  *   f_glass = GGX_r(alpha) * R(wo.h)  for wi above the surface,
  *             GGX_t(alpha) * (1 - R(wo.h)) * sqrt(base)  below it (refraction)
  *   f_layer = GGX_r(alpha) * R_layer(wo.h),   k_layer = 1 - max(R_layer(cos_o))
- *
- * GGX_r = D(h) G2 / (4 cos_o cos_i), h = normalize(wo + wi): Trowbridge-Reitz D with alpha = roughness^2 (as
- * Blender), Smith's height-correlated G2 = 1 / (1 + Lambda(wo) + Lambda(wi)), single scattering (Cycles' "GGX":
- * rough surfaces lose what would scatter between microfacets), unless the closure asks for Multiscatter GGX.
- * GGX_t (Walter et al. 2007) = D(h) G2 eta^2 |wi.h| wo.h / (cos_o |cos_i| (wo.h + eta wi.h)^2), h the refraction
- * half vector along -(wo + eta wi) turned to the +n side, zero unless wo.h > 0 > wi.h. eta = transmission_eta =
- * n(wi side) / n(wo side): the IOR when the camera ray enters, 1 / IOR when it leaves (set by shade.cl).
- * Radiance convention: like Cycles, GGX_t carries no 1 / eta^2 radiance scaling (it is the adjoint, "importance"
- * form): f(wo, wi) = eta^2 f(wi, wo) with the sides swapped (tests/core/test_glass.py); a refraction sampled
- * through a visible normal has weight (1 - R) sqrt(base) G2 / G1 over its pick probability (1 for smooth white
- * glass), and the eta^2 of entering and the 1 / eta^2 of leaving a closed object, which a radiance form would
- * apply, cancel anyway.
  *
  * Fresnel of the Principled dielectrics (Cycles' generalized Schlick with the real Fresnel curve): with F0 from the
  * lobe's IOR, R(cos) = mix(F0 * Specular Tint, 1, s), s = (F_exact(cos, eta) - F0) / (1 - F0), which is exactly
@@ -44,21 +32,6 @@
  * GGX lobe rather than a delta; an IOR within ETA_MIN_OFFSET of 1 is moved that far away (refraction through
  * IOR 1 is a delta even for a rough surface).
  *
- * Multiscatter GGX (Surface.multiscatter, the closure's weight.w; Blender's default distribution) is what Cycles
- * 4.x/5.x does for it (bsdf_microfacet.h, microfacet_ggx_preserve_energy; no random walk any more): each
- * microfacet lobe keeps its single-scattering shape and sampler and is scaled, at the view angle, by
- *   1 + F_ms (1 - E) / E,   F_ms = Fss E_avg / (1 - Fss (1 - E_avg))
- * with E(cos_o, alpha) the lobe's own single-scattering albedo for a white Fresnel and E_avg its cosine-weighted
- * mean (tables: kernels/ggx_tables.cl from scripts/ggx_tables.py; the glass lobe's over IOR, entering and
- * leaving), and Fss the lobe's mean Fresnel colour: F0 + (1 - F0) / 21 for the Schlick metal; mix(F0 * tint, 1,
- * s) with s from Kulla and Conty's fit of the mean dielectric Fresnel for the specular layer; that fit for the
- * coat; the refracted tint (sqrt(base), or the Glass BSDF's colour) for the whole glass lobe. White lobes become
- * 1 / E: albedo 1. The layers below the coat and the specular layer are attenuated by the compensated albedo
- * estimate: the Fresnel at the view angle times e (1 + F_ms (1 - e) / e), as Cycles' layering reads it from the
- * compensated closure. The factor depends on wo alone, so compensated lobes are not reciprocal (as Cycles');
- * Cycles always compensates the coat, CLRT only under Multiscatter GGX (so a GGX coat stays reciprocal); the
- * Refraction BSDF has no compensation (Cycles has no Multiscatter GGX for it).
- *
  * Sampling picks one of four strategies with probabilities from the layers' estimated albedos at cos_o: the coat's
  * visible normals (Heitz 2018) reflected, the base's visible normals reflected (metal and layer), the base's
  * visible normals for the glass, which then reflects with probability avg(R) / avg(R + T) of that microfacet
@@ -67,13 +40,17 @@
  *
  * Light Paths > Caustics act on a Surface before it is evaluated or sampled (kernels/shade.cl): Filter Glossy
  * raises the microfacet lobes' alpha (surface_blur: their shapes, for light samples and bounces alike; not their
- * weights), and Reflective / Refractive Caustics off drop lobes after a diffuse bounce (surface_cut). */
+ * weights), and Reflective / Refractive Caustics off drop lobes after a diffuse bounce (surface_cut).
+ *
+ * The lobe families it composes live in their own files: kernels/fresnel.cl, kernels/microfacet.cl (GGX) and
+ * kernels/multiscatter.cl (the energy compensation). */
 #ifndef CLRT_BSDF_CL
 #define CLRT_BSDF_CL
 
-#define GGX_MIN_ALPHA 1e-3f
 #define BSDF_MIN_COS 1e-4f
+
 #define SPECULAR_MIN_PICK 0.1f /* glossy lobes are sampled at least this often, so highlights converge */
+
 #define ETA_MIN_OFFSET 1e-3f
 
 /* A cosine-distributed direction about unit n (pdf = cos / pi), so the Lambert weight f cos / pdf = albedo. */
@@ -112,12 +89,6 @@ inline float specular_eta(float ior, float level)
     float f0 = clamp(r * r * 2.0f * level, 0.0f, 0.99f);
     float s = sqrt(f0);
     return (1.0f + s) / (1.0f - s);
-}
-
-inline float ggx_alpha_of(float roughness)
-{
-    float r = clamp(roughness, 0.0f, 1.0f);
-    return fmax(r * r, GGX_MIN_ALPHA);
 }
 
 /* The untextured surface of a closure (kernels/material.cl applies textures on top). */
@@ -171,6 +142,7 @@ inline void surface_cut(Surface *s, int cut) { s->cut |= cut; }
 
 /* The alphas that shape the microfacet lobes: the closure's, raised by Filter Glossy's blur. */
 inline float lobe_alpha(const Surface *s) { return fmax(s->alpha, s->blur); }
+
 inline float coat_lobe_alpha(const Surface *s) { return fmax(s->coat_alpha, s->blur); }
 
 /* Whether the coat and the dielectric layer over the diffuse base are there (not cut by Caustics). */
@@ -178,6 +150,7 @@ inline bool surface_has_coat(const Surface *s)
 {
     return s->coat > 0.0f && s->coat_eta > 1.0f && !(s->cut & CAUSTICS_REFLECTIVE);
 }
+
 inline bool surface_has_layer(const Surface *s) { return s->eta > 1.0f && !(s->cut & CAUSTICS_REFLECTIVE); }
 
 /* Whether the surface scatters anything at all (a black Lambert surface ends its paths). */
@@ -188,85 +161,12 @@ inline bool surface_reflects(const Surface *s)
         || s->metallic > 0.0f || (s->coat > 0.0f && s->coat_eta > 1.0f);
 }
 
-/* Unpolarised Fresnel reflectance at a boundary of relative IOR eta (the far side over the near side; eta < 1
- * when leaving a denser medium: 1 beyond the critical angle). */
-inline float fresnel_dielectric(float cos_i, float eta)
-{
-    float c = fabs(cos_i);
-    float g2 = eta * eta - 1.0f + c * c;
-    if (g2 <= 0.0f) return 1.0f;
-    float g = sqrt(g2);
-    float a = (g - c) / (g + c);
-    float b = (c * (g + c) - 1.0f) / (c * (g - c) + 1.0f);
-    return 0.5f * a * a * (1.0f + b * b);
-}
-
-inline float3 fresnel_schlick(float3 f0, float cos_i)
-{
-    float m = clamp(1.0f - cos_i, 0.0f, 1.0f);
-    float m2 = m * m;
-    return f0 + (1.0f - f0) * (m2 * m2 * m);
-}
-
-inline float f0_of_eta(float eta)
-{
-    float r = (eta - 1.0f) / (eta + 1.0f);
-    return r * r;
-}
-
-/* The Principled dielectrics' reflectance: the exact Fresnel curve remapped from [F0, 1] to [F0 * tint, 1]. */
-inline float3 fresnel_tinted(float cos_i, float eta, float3 tint)
-{
-    float f0 = f0_of_eta(eta);
-    float f = fresnel_dielectric(cos_i, eta);
-    float s = f0 < 1.0f ? clamp((f - f0) / (1.0f - f0), 0.0f, 1.0f) : 1.0f;
-    float3 t0 = f0 * tint;
-    return t0 + ((float3)(1.0f) - t0) * s;
-}
-
-inline float avg3(float3 v) { return (v.x + v.y + v.z) * (1.0f / 3.0f); }
-
 /* The relative IOR of the refraction, kept ETA_MIN_OFFSET away from 1. */
 inline float refraction_eta(const Surface *s)
 {
     float e = s->transmission_eta;
     if (e >= 1.0f) return fmax(e, 1.0f + ETA_MIN_OFFSET);
     return fmin(e, 1.0f / (1.0f + ETA_MIN_OFFSET));
-}
-
-/* GGX distribution of the local unit microfacet normal h. sin^2 comes from h's x and y rather than 1 - cos^2:
- * near a sharp lobe's peak, 1 - cos^2 in float32 is off by a good part of alpha^2 (12% of D at alpha 1e-3). */
-inline float ggx_d(float3 h, float alpha)
-{
-    float a2 = alpha * alpha;
-    float d = (h.x * h.x + h.y * h.y) + h.z * h.z * a2;
-    return a2 / (CLRT_PI * d * d);
-}
-
-/* Smith's Lambda for GGX, of a direction with local z = cos_t (either side). */
-inline float ggx_lambda(float cos_t, float alpha)
-{
-    float c2 = cos_t * cos_t;
-    float tan2 = fmax(1.0f - c2, 0.0f) / c2;
-    return 0.5f * (sqrt(1.0f + alpha * alpha * tan2) - 1.0f);
-}
-
-/* Visible-normal sampling (Heitz 2018, "Sampling the GGX distribution of visible normals"): a microfacet normal
- * distributed as G1(wo) max(0, wo.h) D(h) / cos_o, for a local wo with z > 0. */
-inline float3 ggx_sample_visible_normal(float3 wo, float alpha, float u1, float u2)
-{
-    float3 vh = normalize((float3)(alpha * wo.x, alpha * wo.y, wo.z));
-    float len2 = vh.x * vh.x + vh.y * vh.y;
-    float3 t1 = len2 > 0.0f ? (float3)(-vh.y, vh.x, 0.0f) * rsqrt(len2) : (float3)(1.0f, 0.0f, 0.0f);
-    float3 t2 = cross(vh, t1);
-    float r = sqrt(u1);
-    float phi = 2.0f * CLRT_PI * u2;
-    float p1 = r * cos(phi);
-    float p2 = r * sin(phi);
-    float s = 0.5f * (1.0f + vh.z);
-    p2 = (1.0f - s) * sqrt(fmax(1.0f - p1 * p1, 0.0f)) + s * p2;
-    float3 nh = p1 * t1 + p2 * t2 + sqrt(fmax(1.0f - p1 * p1 - p2 * p2, 0.0f)) * vh;
-    return normalize((float3)(alpha * nh.x, alpha * nh.y, fmax(nh.z, 0.0f)));
 }
 
 /* The local frame about the shading normal; wo is bent above the surface when a shading normal tilts it below. */
@@ -287,6 +187,7 @@ inline ShadingFrame shading_frame(float3 n, float3 wo)
 }
 
 inline float3 frame_local(const ShadingFrame *f, float3 v) { return (float3)(dot(v, f->t), dot(v, f->b), dot(v, f->n)); }
+
 inline float3 frame_world(const ShadingFrame *f, float3 v) { return v.x * f->t + v.y * f->b + v.z * f->n; }
 
 /* The glass lobe's reflectance and transmittance at a microfacet (wo.h = cos_h), and the chance that sampling
@@ -311,81 +212,6 @@ inline float glass_fresnel(const Surface *s, float cos_h, float eta, float3 *ref
     if (s->cut & CAUSTICS_REFRACTIVE) *transmit = (float3)(0.0f);
     float sum = avg3(*reflect + *transmit);
     return sum > 0.0f ? avg3(*reflect) / sum : 1.0f;
-}
-
-/* --- Multiscatter GGX energy compensation (tables: kernels/ggx_tables.cl, scripts/ggx_tables.py) --- */
-
-/* A table axis position: the lower entry and the weight of the next one, x clamped to the axis. */
-inline int ggx_table_cell(float x, float lo, float hi, int n, float *t)
-{
-    float p = clamp((x - lo) / (hi - lo), 0.0f, 1.0f) * (float)(n - 1);
-    int i = min((int)p, n - 2);
-    *t = p - (float)i;
-    return i;
-}
-
-/* E(cos_o) of the single-scattering reflection lobe with F = 1, and its cosine-weighted average. */
-inline float ggx_table_e(float alpha, float mu)
-{
-    float tr, tm;
-    int r = ggx_table_cell(sqrt(alpha), 0.0f, 1.0f, GGX_TABLE_ROUGH, &tr);
-    int m = ggx_table_cell(mu, GGX_TABLE_MU_LO, 1.0f, GGX_TABLE_MU, &tm);
-    __constant const float *row0 = GGX_E + r * GGX_TABLE_MU;
-    __constant const float *row1 = row0 + GGX_TABLE_MU;
-    float e0 = mix(row0[m], row0[m + 1], tm);
-    float e1 = mix(row1[m], row1[m + 1], tm);
-    return mix(e0, e1, tr);
-}
-
-inline float ggx_table_eavg(float alpha)
-{
-    float tr;
-    int r = ggx_table_cell(sqrt(alpha), 0.0f, 1.0f, GGX_TABLE_ROUGH, &tr);
-    return mix(GGX_EAVG[r], GGX_EAVG[r + 1], tr);
-}
-
-/* E(cos_o) of the untinted glass lobe (reflection + refraction) at relative IOR eta (either side), and its
- * cosine-weighted average (*avg). */
-inline float ggx_glass_table_e(float alpha, float mu, float eta, float *avg)
-{
-    bool inv = eta < 1.0f;
-    float e = inv ? 1.0f / eta : eta;
-    __constant const float *table = inv ? GGX_GLASS_INV_E : GGX_GLASS_E;
-    __constant const float *table_avg = inv ? GGX_GLASS_INV_EAVG : GGX_GLASS_EAVG;
-    float tr, tm, tz;
-    int r = ggx_table_cell(sqrt(alpha), 0.0f, 1.0f, GGX_GLASS_TABLE_ROUGH, &tr);
-    int m = ggx_table_cell(mu, GGX_TABLE_MU_LO, 1.0f, GGX_GLASS_TABLE_MU, &tm);
-    int z = ggx_table_cell(sqrt((e - 1.0f) / (e + 1.0f)), 0.0f, GGX_GLASS_TABLE_Z_MAX, GGX_GLASS_TABLE_Z, &tz);
-    float v[2];
-    for (int k = 0; k < 2; ++k) {
-        __constant const float *p = table + ((r + k) * GGX_GLASS_TABLE_MU + m) * GGX_GLASS_TABLE_Z + z;
-        float a = mix(p[0], p[1], tz);
-        float b = mix(p[GGX_GLASS_TABLE_Z], p[GGX_GLASS_TABLE_Z + 1], tz);
-        v[k] = mix(a, b, tm);
-    }
-    __constant const float *q = table_avg + r * GGX_GLASS_TABLE_Z + z;
-    *avg = mix(mix(q[0], q[1], tz), mix(q[GGX_GLASS_TABLE_Z], q[GGX_GLASS_TABLE_Z + 1], tz), tr);
-    return mix(v[0], v[1], tr);
-}
-
-/* The factor that scales a single-scattering lobe of directional albedo e (average e_avg) and mean Fresnel fss:
- * 1 / e for a white lobe; for a coloured one the energy a random walk would bring back after k more bounces
- * carries fss^k (Kulla and Conty 2017, with one fss already in the single-scattering lobe):
- * 1 + F_ms (1 - e) / e, F_ms = fss e_avg / (1 - fss (1 - e_avg)). */
-inline float3 multiscatter_factor(float e, float e_avg, float3 fss)
-{
-    float missing = (1.0f - e) / fmax(e, 1e-3f);
-    float3 f = clamp(fss, 0.0f, 1.0f);
-    float3 fms = f * e_avg / fmax((float3)(1.0f) - f * (1.0f - e_avg), (float3)(1e-6f));
-    return (float3)(1.0f) + fms * missing;
-}
-
-/* The average of 2 cos F(cos, eta) over the hemisphere for the exact dielectric Fresnel: Kulla and Conty's fit
- * (2017, "Revisiting Physically Based Shading at Imageworks"), as Cycles uses it for the same purpose. */
-inline float fresnel_dielectric_average(float eta)
-{
-    if (eta < 1.0f) return 0.997118f + eta * (0.1014f - eta * (0.965241f + eta * 0.130607f));
-    return (eta - 1.0f) / (4.08567f + 1.00071f * eta);
 }
 
 /* What each layer contributes, at the view angle: the mixing weights of the lobes and the sampling strategies'
@@ -488,7 +314,6 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     l.p_diffuse = 1.0f - g;
     return l;
 }
-
 
 /* f(wo, wi) (without the cosine) in a local frame, wo.z > 0; *pdf is the sampling density of wi (solid angle). */
 inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf)

@@ -7,6 +7,7 @@
 #define CLRT_FAR 1e30f
 
 inline float max3(float3 v) { return fmax(v.x, fmax(v.y, v.z)); }
+inline float avg3(float3 v) { return (v.x + v.y + v.z) * (1.0f / 3.0f); }
 
 /* Two unit vectors perpendicular to unit n (Duff et al. 2017, "Building an orthonormal basis, revisited"). */
 inline void orthonormal_basis(float3 n, float3 *t, float3 *b)

@@ -1,7 +1,8 @@
 """Multiscatter GGX (Blender's default distribution) against Cycles: the export sets each closure's multiscatter
-flag, and CLRT's energy compensation (kernels/bsdf.cl) renders rough metals, rough glass and rough dielectrics as
-bright as Cycles' Multiscatter GGX. Both engines render the same scenes with the nodes set to Multiscatter GGX,
-Filter Glossy 0 and the same bounce limits; every comparison is against a Cycles render made in the same run.
+flag, and CLRT's energy compensation (kernels/multiscatter.cl) renders rough metals, rough glass and rough
+dielectrics as bright as Cycles' Multiscatter GGX. Both engines render the same scenes with the nodes set to
+Multiscatter GGX, Filter Glossy 0 and the same bounce limits; every comparison is against a Cycles render made in
+the same run.
 """
 
 import numpy as np

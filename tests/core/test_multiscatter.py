@@ -1,4 +1,4 @@
-"""Multiscatter GGX energy compensation (kernels/bsdf.cl, tables in kernels/ggx_tables.cl from scripts/ggx_tables.py),
+"""Multiscatter GGX energy compensation (kernels/multiscatter.cl, tables in kernels/ggx_tables.cl from scripts/ggx_tables.py),
 probed on the device through the `bsdf_probe` kernel about the normal +z.
 
 As Cycles 4.x/5.x (bsdf_microfacet.h, microfacet_ggx_preserve_energy), a compensated lobe is its single-scattering

@@ -1,0 +1,63 @@
+/* The GGX (Trowbridge-Reitz) microfacet lobe: its distribution, Smith's masking and the sampling of visible
+ * normals, with alpha = roughness^2 as Blender.
+ *
+ * GGX_r = D(h) G2 / (4 cos_o cos_i), h = normalize(wo + wi): Trowbridge-Reitz D with alpha = roughness^2 (as
+ * Blender), Smith's height-correlated G2 = 1 / (1 + Lambda(wo) + Lambda(wi)), single scattering (Cycles' "GGX":
+ * rough surfaces lose what would scatter between microfacets), unless the closure asks for Multiscatter GGX.
+ * GGX_t (Walter et al. 2007) = D(h) G2 eta^2 |wi.h| wo.h / (cos_o |cos_i| (wo.h + eta wi.h)^2), h the refraction
+ * half vector along -(wo + eta wi) turned to the +n side, zero unless wo.h > 0 > wi.h. eta = transmission_eta =
+ * n(wi side) / n(wo side): the IOR when the camera ray enters, 1 / IOR when it leaves (set by shade.cl).
+ * Radiance convention: like Cycles, GGX_t carries no 1 / eta^2 radiance scaling (it is the adjoint, "importance"
+ * form): f(wo, wi) = eta^2 f(wi, wo) with the sides swapped (tests/core/test_glass.py); a refraction sampled
+ * through a visible normal has weight (1 - R) sqrt(base) G2 / G1 over its pick probability (1 for smooth white
+ * glass), and the eta^2 of entering and the 1 / eta^2 of leaving a closed object, which a radiance form would
+ * apply, cancel anyway.
+ *
+ * Alpha is clamped to GGX_MIN_ALPHA, so a smooth surface is a very sharp GGX lobe rather than a delta. */
+#ifndef CLRT_MICROFACET_CL
+#define CLRT_MICROFACET_CL
+
+#define GGX_MIN_ALPHA 1e-3f
+
+inline float ggx_alpha_of(float roughness)
+{
+    float r = clamp(roughness, 0.0f, 1.0f);
+    return fmax(r * r, GGX_MIN_ALPHA);
+}
+
+/* GGX distribution of the local unit microfacet normal h. sin^2 comes from h's x and y rather than 1 - cos^2:
+ * near a sharp lobe's peak, 1 - cos^2 in float32 is off by a good part of alpha^2 (12% of D at alpha 1e-3). */
+inline float ggx_d(float3 h, float alpha)
+{
+    float a2 = alpha * alpha;
+    float d = (h.x * h.x + h.y * h.y) + h.z * h.z * a2;
+    return a2 / (CLRT_PI * d * d);
+}
+
+/* Smith's Lambda for GGX, of a direction with local z = cos_t (either side). */
+inline float ggx_lambda(float cos_t, float alpha)
+{
+    float c2 = cos_t * cos_t;
+    float tan2 = fmax(1.0f - c2, 0.0f) / c2;
+    return 0.5f * (sqrt(1.0f + alpha * alpha * tan2) - 1.0f);
+}
+
+/* Visible-normal sampling (Heitz 2018, "Sampling the GGX distribution of visible normals"): a microfacet normal
+ * distributed as G1(wo) max(0, wo.h) D(h) / cos_o, for a local wo with z > 0. */
+inline float3 ggx_sample_visible_normal(float3 wo, float alpha, float u1, float u2)
+{
+    float3 vh = normalize((float3)(alpha * wo.x, alpha * wo.y, wo.z));
+    float len2 = vh.x * vh.x + vh.y * vh.y;
+    float3 t1 = len2 > 0.0f ? (float3)(-vh.y, vh.x, 0.0f) * rsqrt(len2) : (float3)(1.0f, 0.0f, 0.0f);
+    float3 t2 = cross(vh, t1);
+    float r = sqrt(u1);
+    float phi = 2.0f * CLRT_PI * u2;
+    float p1 = r * cos(phi);
+    float p2 = r * sin(phi);
+    float s = 0.5f * (1.0f + vh.z);
+    p2 = (1.0f - s) * sqrt(fmax(1.0f - p1 * p1, 0.0f)) + s * p2;
+    float3 nh = p1 * t1 + p2 * t2 + sqrt(fmax(1.0f - p1 * p1 - p2 * p2, 0.0f)) * vh;
+    return normalize((float3)(alpha * nh.x, alpha * nh.y, fmax(nh.z, 0.0f)));
+}
+
+#endif
