@@ -376,15 +376,44 @@ def _segment_boxes(box_lo, box_hi, starts):
     return lo, hi
 
 
-def _finish(tris, store, order, depth, leaves, sah, bounds, packed=None):
+def _pack_nodes(store):
     m = store.count
     raw = np.zeros((m, 16), np.float32)
     raw[:, 0:3], raw[:, 4:7] = store.lo[:m, 0], store.hi[:m, 0]
     raw[:, 8:11], raw[:, 12:15] = store.lo[:m, 1], store.hi[:m, 1]
     bits = raw.view(np.uint32)
     bits[:, 3], bits[:, 11] = store.ref[:m, 0], store.ref[:m, 1]
-    nodes = raw.view(gt.BVH_NODE).reshape(m)
+    return raw.view(gt.BVH_NODE).reshape(m)
 
+
+@dataclass
+class BoxTree:
+    """A BVH over boxes (the top level over instances): the same node format; leaves reference `order`."""
+    nodes: np.ndarray  # (M,) gpu_types.BVH_NODE; may be empty when the root is a leaf
+    root: int  # the root reference: node 0, or a leaf (LEAF_FLAG set) when all boxes fit one leaf
+    order: np.ndarray  # (N,) int32: the box index of each leaf position
+    depth: int  # inner-node levels on the longest path (0 when the root is a leaf)
+
+    @property
+    def stack_size(self):
+        return max(self.depth, 1) + 1
+
+
+def build_box_tree(lo, hi):
+    """A binned-SAH tree over (N, 3) boxes, by the same level-at-a-time builder as the triangles' BVH."""
+    lo = np.ascontiguousarray(np.asarray(lo, np.float32).T)
+    hi = np.ascontiguousarray(np.asarray(hi, np.float32).T)
+    n = lo.shape[1]
+    if n == 0:
+        return BoxTree(np.zeros(0, gt.BVH_NODE), int(gt.LEAF_FLAG), np.zeros(0, np.int32), 0)
+    if n >= MAX_TRIANGLES:
+        raise ValueError(f"{n} boxes exceed the BVH's limit of {MAX_TRIANGLES - 1}")
+    sub = _build_subtree(lo, hi, np.arange(n, dtype=np.int32), lambda level, active: None)
+    return BoxTree(_pack_nodes(sub.store), int(sub.root_ref), sub.order, sub.depth)
+
+
+def _finish(tris, store, order, depth, leaves, sah, bounds, packed=None):
+    nodes = _pack_nodes(store)
     if packed is None:
         packed = pack_triangles(tris, order)
     return BVH(nodes=nodes, triangles=packed.view(gt.PACKED_TRIANGLE).reshape(order.size), triangle_order=order,

@@ -18,6 +18,9 @@ CAMERA_PERSPECTIVE, CAMERA_ORTHOGRAPHIC = 0, 1
 PATH_ALIVE, PATH_PRIMARY_HIT = 1, 2
 LOBE_DIFFUSE, LOBE_GLOSSY, LOBE_TRANSMISSION = 0, 1, 2
 MATERIAL_MAY_BE_TRANSPARENT = 1
+INSTANCE_IDENTITY, INSTANCE_MIRRORED = 1, 2
+INSTANCE_VISIBLE_CAMERA, INSTANCE_VISIBLE_BOUNCE, INSTANCE_VISIBLE_SHADOW = 4, 8, 16
+INSTANCE_VISIBLE_ALL = INSTANCE_VISIBLE_CAMERA | INSTANCE_VISIBLE_BOUNCE | INSTANCE_VISIBLE_SHADOW
 CLOSURE_BSDF, CLOSURE_TRANSPARENT, CLOSURE_REFRACTION, CLOSURE_GLASS = 0, 1, 2, 3
 TEXREF_NONE, TEXREF_ALPHA = -1, 1
 TEXTURE_LINEAR, TEXTURE_CLOSEST = 0, 1
@@ -30,7 +33,10 @@ _f = np.float32
 BVH_NODE = np.dtype([("left_min", _f4), ("left_max", _f4), ("right_min", _f4), ("right_max", _f4)])
 PACKED_TRIANGLE = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4), ("plane", _f4)])
 RAY = np.dtype([("origin", _f4), ("direction", _f4)])
-HIT = np.dtype([("t", _f), ("u", _f), ("v", _f), ("prim", _i4)])
+HIT = np.dtype([("t", _f), ("u", _f), ("v", _f), ("prim", _i4), ("instance", _i4), ("pad0", _i4), ("pad1", _i4),
+                ("pad2", _i4)])
+INSTANCE = np.dtype([("to_object_x", _f4), ("to_object_y", _f4), ("to_object_z", _f4), ("to_world_x", _f4),
+                     ("to_world_y", _f4), ("to_world_z", _f4), ("info", (np.int32, 4)), ("scale", _f4)])
 TRIANGLE_SHADING = np.dtype([("n0", _f4), ("n1", _f4), ("n2", _f4), ("ng", _f4), ("uv01", _f4), ("uv2", _f4)])
 MATERIAL = np.dtype([("emission", _f4), ("closures", (np.int32, 4))])
 CLOSURE = np.dtype([("base", _f4), ("specular", _f4), ("tint", _f4), ("coat", _f4), ("weight", _f4),
@@ -57,6 +63,7 @@ ALL_STRUCTS = {
     "PackedTriangle": PACKED_TRIANGLE,
     "Ray": RAY,
     "Hit": HIT,
+    "Instance": INSTANCE,
     "TriangleShading": TRIANGLE_SHADING,
     "Material": MATERIAL,
     "Closure": CLOSURE,

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import gpu_types as gt
-from .bvh import build_bvh
+from .scene_bvh import SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .film import Film
 from .light_sampling import build_emitters, cumulative
@@ -95,9 +95,34 @@ def stack_size_for(bvh):
     return round_up(bvh.stack_size, STACK_ROUNDING)
 
 
-def shading_records(scene, light_pick):
-    """Per-triangle shading data (original order) for the shade kernel; `light_pick` is each triangle's chance
-    of being picked by light sampling."""
+def program_defines(scene_bvh):
+    """The -D defines a SceneBVH's traversal needs: both stack sizes, from the real depths."""
+    return {"BVH_STACK_SIZE": round_up(scene_bvh.blas_stack_size, STACK_ROUNDING),
+            "TLAS_STACK_SIZE": round_up(scene_bvh.tlas_stack_size, STACK_ROUNDING)}
+
+
+class BVHOnDevice:
+    """A SceneBVH's buffers on a device, in the order the intersect kernels take them (SCENE_BVH_ARGS)."""
+
+    def __init__(self, device, scene_bvh, instances=None):
+        self.scene_bvh = scene_bvh
+        placeholder = np.zeros(1, gt.BVH_NODE)
+        self.tlas = device.upload(scene_bvh.tlas.nodes if scene_bvh.tlas.nodes.size else placeholder)
+        self.instances = device.upload(instances if instances is not None else scene_bvh.instances) \
+            if scene_bvh.instance_count else device.upload(np.zeros(1, gt.INSTANCE))
+        self.nodes = device.upload(scene_bvh.nodes if scene_bvh.nodes.size else placeholder)
+        self.triangles = device.upload(scene_bvh.triangles if scene_bvh.triangles.size
+                                       else np.zeros(1, gt.PACKED_TRIANGLE))
+        self.args = (self.tlas, np.int32(np.uint32(scene_bvh.tlas.root).view(np.int32)), self.instances,
+                     np.int32(scene_bvh.instance_count), self.nodes, self.triangles)
+
+    def buffers(self):
+        return (self.tlas, self.instances, self.nodes, self.triangles)
+
+
+def shading_records(scene, emissive_rank):
+    """Per-triangle shading data (original order, object space) for the shade kernel; `emissive_rank` is each
+    triangle's rank among its mesh's emissive triangles (-1: none; light_sampling.build_emitters)."""
     n = scene.triangle_count
     rec = np.zeros((n, 24), np.float32)
     rec[:, 0:3], rec[:, 4:7], rec[:, 8:11] = scene.normals[:, 0], scene.normals[:, 1], scene.normals[:, 2]
@@ -107,7 +132,7 @@ def shading_records(scene, light_pick):
     length = np.linalg.norm(ng, axis=1, keepdims=True)
     rec[:, 12:15] = np.where(length > 0, ng / np.where(length > 0, length, 1), 0)
     rec[:, 7] = 0.5 * length[:, 0]
-    rec[:, 11] = light_pick
+    rec.view(np.int32)[:, 11] = emissive_rank
     rec[:, 16:20] = scene.uvs[:, :2].reshape(n, 4)
     rec[:, 20:22] = scene.uvs[:, 2]
     tangents = triangle_tangents(t, scene.uvs)  # the normal map's frame (kernels/material.cl, mapped_normal)
@@ -131,19 +156,29 @@ def world_distribution(scene):
 
 
 class SceneOnDevice:
-    """A scene's BVH and shading data uploaded to one device, and the program built for its BVH depth."""
+    """A scene's two-level BVH and shading data uploaded to one device, and the program built for its BVH depths.
+    `bvh` may be a prebuilt SceneBVH, or a flat BVH of a scene without instances; `blas_for` a BLAS source (a
+    core.blas_cache.BLASCache's `get`)."""
 
-    def __init__(self, device, scene, bvh=None):
+    def __init__(self, device, scene, bvh=None, blas_for=None):
         self.device = device
         self.scene = scene.normalized()
-        self.bvh = bvh if bvh is not None else build_bvh(self.scene.triangles)
-        self.program = device.program({"BVH_STACK_SIZE": stack_size_for(self.bvh)})
+        if isinstance(bvh, SceneBVH):
+            self.scene_bvh = bvh
+        elif bvh is not None:
+            self.scene_bvh = flat_scene_bvh(self.scene, bvh)
+        else:
+            self.scene_bvh = build_scene_bvh(self.scene, blas_for=blas_for)
+        self.program = device.program(program_defines(self.scene_bvh))
         self.kernels = device.kernels(self.program)
-        self.nodes = device.upload(self.bvh.nodes)
-        self.triangles = device.upload(self.bvh.triangles)
-        emitters, triangle_pick, self.world_pick = build_emitters(self.scene)
+        emitters, emissive_rank, first_emitter, self.world_pick = build_emitters(self.scene, self.scene_bvh.bounds)
+        records = self.scene_bvh.instances.copy()
+        records["info"][:, 3] = first_emitter[self.scene_bvh.instance_order]
+        self.bvh = BVHOnDevice(device, self.scene_bvh, records)
         self.emitter_count = emitters.shape[0]
-        self.shading = device.upload(shading_records(self.scene, triangle_pick))
+        self.shading = device.upload(shading_records(self.scene, emissive_rank))
+        self.material_slots = device.upload(self.scene.material_slots if self.scene.material_slots.size
+                                            else np.zeros(1, np.int32))
         materials, closures = material_records(self.scene)
         self.materials = device.upload(materials)
         self.closures = device.upload(closures)
@@ -156,20 +191,33 @@ class SceneOnDevice:
         self.lights = device.upload(self.scene.lights)
         self.emitters = device.upload(emitters)
         self.emitter_cdf = device.upload(cumulative(emitters))
-        self.triangle_count = np.int32(self.bvh.triangles.shape[0])
 
     @property
     def nbytes(self):
         return sum(b.size for b in self.buffers())
 
     def buffers(self):
-        return (self.nodes, self.triangles, self.shading, self.materials, self.closures, self.textures, self.texels,
-                self.lights, self.emitters, self.emitter_cdf, self.world_cdf)
+        return (*self.bvh.buffers(), self.shading, self.material_slots, self.materials, self.closures,
+                self.textures, self.texels, self.lights, self.emitters, self.emitter_cdf, self.world_cdf)
+
+    def memory(self):
+        """Device bytes of the geometry, split the way it scales: per unique triangle (BLAS nodes, packed
+        triangles, shading records) and per instance (TLAS nodes, Instance records, emitter entries)."""
+        sb = self.scene_bvh
+        per_triangle_bytes = self.bvh.nodes.size + self.bvh.triangles.size + self.shading.size
+        per_instance_bytes = self.bvh.tlas.size + self.bvh.instances.size
+        triangles = max(int(sb.triangles.shape[0]), 1)
+        instances = max(sb.instance_count, 1)
+        return {"triangles": int(sb.triangles.shape[0]), "instances": sb.instance_count,
+                "instanced_triangles": int(sum(int(self.scene.meshes[m, 1]) for m in
+                                               self.scene.instances["mesh"][sb.instance_order])),
+                "bytes_per_triangle": per_triangle_bytes / triangles, "bytes_per_instance": per_instance_bytes /
+                instances, "geometry_bytes": per_triangle_bytes + per_instance_bytes, "total_bytes": self.nbytes}
 
     def alpha_args(self, seed):
         """The intersect kernels' trailing arguments: what stochastic transparency reads, and its seed."""
-        return (self.shading, self.materials, self.closures, self.textures, self.texels, self.has_transparency,
-                np.uint32(seed & 0xFFFFFFFF))
+        return (self.shading, self.materials, self.closures, self.textures, self.texels, self.material_slots,
+                self.has_transparency, np.uint32(seed & 0xFFFFFFFF))
 
 
 def _launch(device, kernel, count, *args):
@@ -255,17 +303,19 @@ class Renderer:
                 for bounce in range(settings.max_bounces + 2):
                     # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
                     alpha_seed = settings.seed * 0x9E3779B1 + ((sample * 4096 + offset // slots) * 64 + bounce) * 2
-                    ev = _launch(dev, k_closest, slots, sod.nodes, sod.triangles, sod.triangle_count, rays, active,
-                                 hits, n_slots, *sod.alpha_args(alpha_seed))
+                    ray_mask = np.int32(gt.INSTANCE_VISIBLE_CAMERA if bounce == 0 else gt.INSTANCE_VISIBLE_BOUNCE)
+                    ev = _launch(dev, k_closest, slots, *sod.bvh.args, rays, active, hits, n_slots, ray_mask,
+                                 *sod.alpha_args(alpha_seed))
                     self._count(ev, active, "primary" if bounce == 0 else "diffuse", slots)
-                    _launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.materials,
+                    _launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.bvh.instances,
+                            sod.material_slots, sod.materials,
                             sod.closures, sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                             sod.world_cdf, paths, active, rng, shadow_rays, shadow_active, shadow_samples,
                             film.albedo, film.normal, film.depth)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
-                    ev = _launch(dev, k_any, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,
-                                 shadow_active, occluded, n_slots, *sod.alpha_args(alpha_seed + 1))
+                    ev = _launch(dev, k_any, slots, *sod.bvh.args, shadow_rays, shadow_active, occluded, n_slots,
+                                 *sod.alpha_args(alpha_seed + 1))
                     self._count(ev, shadow_active, "shadow", slots)
                     _launch(dev, k_shadow, slots, params_buf, shadow_active, occluded, shadow_samples, paths)
                     if should_stop is not None:

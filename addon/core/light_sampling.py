@@ -2,7 +2,7 @@
 world, each picked with probability proportional to an estimate of the power it sends into the scene.
 
 Power estimates (luminance-weighted, only their ratios matter): point and spot 4 pi I; area pi L A (one-sided);
-emissive triangle 2 pi L A (two-sided); sun E pi R^2 and world 4 pi^2 R^2 L for the scene's bounding sphere of
+emissive triangle 2 pi L A (two-sided; one entry per instance of an emissive mesh, A its world area); sun E pi R^2 and world 4 pi^2 R^2 L for the scene's bounding sphere of
 radius R, the flux they send through it (L: an environment map's solid-angle mean luminance x its strength).
 """
 
@@ -34,52 +34,95 @@ def analytic_light_power(lights, scene_radius):
     return power
 
 
-def build_emitters(scene):
-    """(emitters (K,) gpu_types.EMITTER, per-triangle pick probability (N,), world pick probability)."""
+def build_emitters(scene, bounds):
+    """(emitters (K,) gpu_types.EMITTER, each triangle's rank among its mesh's emissive triangles (N,) int32 (-1:
+    none), each scene instance's first Emitter (I,) int32 (-1: it emits nothing), world pick probability).
+
+    `bounds` is the scene's (2, 3) world box. Emissive triangles are listed per instance: instance i's entry for
+    its mesh's emissive triangle of rank r is emitters[first[i] + r], with its world-space vertices and its
+    probability, which the shade kernel looks up there when a bounce hits it (hit_shading). A mesh triangle is
+    in its mesh's emissive list when any instance gives it an emitting material and it has an area; in an
+    instance that does not make it emit, its entry has probability 0."""
     tris = scene.triangles
     n = tris.shape[0]
-    lo = tris.reshape(-1, 3).min(axis=0) if n else np.zeros(3)
-    hi = tris.reshape(-1, 3).max(axis=0) if n else np.zeros(3)
+    lo, hi = np.asarray(bounds[0]), np.asarray(bounds[1])
     radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
 
     light_power = analytic_light_power(scene.lights, radius)
-    emission = scene.material_emission[scene.material_ids] if n else np.zeros((0, 3))
-    area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1) if n else \
-        np.zeros(0)
-    tri_power = 2 * np.pi * _luminance(emission) * area
-    emissive = np.flatnonzero(tri_power > 0)
+    table, slots, meshes = scene.instances, scene.material_slots, scene.meshes
+    emits = _luminance(scene.material_emission) > 0
+    rank = np.full(n, -1, np.int32)
+    first = np.full(table.shape[0], -1, np.int32)
+    candidates = {}
+    for m in np.unique(table["mesh"]):
+        mesh_first, count = int(meshes[m, 0]), int(meshes[m, 1])
+        users = table[table["mesh"] == m]
+        slot_emits = np.zeros(int(users["slot_count"].max()) if users.size else 0, bool)
+        for off, cnt in np.unique(np.stack([users["slot_offset"], users["slot_count"]], 1), axis=0):
+            slot_emits[:cnt] |= emits[slots[off:off + cnt]]
+        if count == 0 or not slot_emits.any():
+            continue
+        t = tris[mesh_first:mesh_first + count]
+        area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+        local = np.flatnonzero(slot_emits[scene.material_ids[mesh_first:mesh_first + count]] & (area > 0))
+        if local.size:
+            candidates[m] = mesh_first + local
+            rank[mesh_first + local] = np.arange(local.size, dtype=np.int32)
+
+    parts_v, parts_power, parts_material = [], [], []
+    offset = len(light_power)
+    for i, row in enumerate(table):
+        tri_index = candidates.get(int(row["mesh"]))
+        if tri_index is None:
+            continue
+        own = slots[row["slot_offset"]:row["slot_offset"] + row["slot_count"]]
+        if not emits[own].any():
+            continue
+        t = tris[tri_index]
+        matrix = row["matrix"]
+        if not (matrix == np.eye(4)).all():
+            t = (t.reshape(-1, 3).astype(np.float64) @ matrix[:3, :3].T + matrix[:3, 3]).astype(np.float32)
+            t = t.reshape(-1, 3, 3)
+        material = own[scene.material_ids[tri_index]]
+        area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+        parts_v.append(t)
+        parts_power.append(2 * np.pi * _luminance(scene.material_emission[material]) * area)
+        parts_material.append(material)
+        first[i] = offset
+        offset += tri_index.size
+    tri_v = np.concatenate(parts_v) if parts_v else np.zeros((0, 3, 3), np.float32)
+    tri_power = np.concatenate(parts_power) if parts_power else np.zeros(0)
+    tri_material = np.concatenate(parts_material) if parts_material else np.zeros(0, np.int32)
+
     world_radiance = np.asarray(scene.world_color, np.float64)
     if scene.world_texture >= 0:  # an environment map: its solid-angle mean radiance x the multiplier
         from .environment import mean_color
         world_radiance = world_radiance * mean_color(scene.textures[scene.world_texture])
     world_power = 4 * np.pi ** 2 * radius ** 2 * float(_luminance(world_radiance))
 
-    power = np.concatenate([light_power, tri_power[emissive], [world_power] if world_power > 0 else []])
+    power = np.concatenate([light_power, tri_power, [world_power] if world_power > 0 else []])
     k = power.size
     emitters = np.zeros(k, gt.EMITTER)
-    tri_pick = np.zeros(n, np.float32)
     if k == 0:
-        return emitters, tri_pick, 0.0
+        return emitters, rank, first, 0.0
     total = power.sum()
     # A light whose estimate is 0 (black, or zero-sized) can still be picked rarely, never with probability 0
     # where it does emit, so sampling stays unbiased.
     prob = power / total if total > 0 else np.full(k, 1.0 / k)
-    nl, ne = len(light_power), emissive.size
+    nl, ne = len(light_power), tri_power.size
     kind = np.concatenate([np.full(nl, gt.EMITTER_LIGHT), np.full(ne, gt.EMITTER_TRIANGLE),
                            np.full(k - nl - ne, gt.EMITTER_WORLD)]).astype(np.int32)
-    index = np.concatenate([np.arange(nl), emissive, np.zeros(k - nl - ne, np.int64)]).astype(np.int32)
+    index = np.concatenate([np.arange(nl), tri_material, np.zeros(k - nl - ne, np.int64)]).astype(np.int32)
     raw = emitters.view(np.float32).reshape(k, 12)
     raw.view(np.int32)[:, 3] = kind
     raw.view(np.int32)[:, 7] = index
     raw[:, 11] = prob
     if ne:
-        t = tris[emissive]
-        raw[nl:nl + ne, 0:3] = t[:, 0]
-        raw[nl:nl + ne, 4:7] = t[:, 1] - t[:, 0]
-        raw[nl:nl + ne, 8:11] = t[:, 2] - t[:, 0]
-        tri_pick[emissive] = prob[nl:nl + ne]
+        raw[nl:nl + ne, 0:3] = tri_v[:, 0]
+        raw[nl:nl + ne, 4:7] = tri_v[:, 1] - tri_v[:, 0]
+        raw[nl:nl + ne, 8:11] = tri_v[:, 2] - tri_v[:, 0]
     world_pick = float(prob[-1]) if k > nl + ne else 0.0
-    return emitters, tri_pick, world_pick
+    return emitters, rank, first, world_pick
 
 
 def cumulative(emitters):

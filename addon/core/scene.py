@@ -21,9 +21,31 @@ def _zeros(shape, dtype=np.float32):
     return lambda: np.zeros(shape, dtype=dtype)
 
 
+# One row per instance of a mesh (SceneArrays.instances): which mesh, its object-to-world matrix, its material
+# slots (material_slots[slot_offset : slot_offset + slot_count]: a triangle's material_ids entry is a slot) and
+# the ray kinds that see it (gpu_types.INSTANCE_VISIBLE_*).
+INSTANCE_INPUT = np.dtype([("mesh", np.int32), ("matrix", np.float64, (4, 4)), ("slot_offset", np.int32),
+                           ("slot_count", np.int32), ("visibility", np.int32)])
+
+
+def instance_table(meshes, matrices, slot_offset=0, slot_count=None, visibility=gt.INSTANCE_VISIBLE_ALL):
+    """An INSTANCE_INPUT table from per-instance mesh indices and (I, 4, 4) matrices; slot_count None: every
+    material (with the default material_slots, a triangle's material_ids entry is then its material)."""
+    matrices = np.asarray(matrices, np.float64).reshape(-1, 4, 4)
+    table = np.zeros(matrices.shape[0], INSTANCE_INPUT)
+    table["mesh"] = meshes
+    table["matrix"] = matrices
+    table["slot_offset"] = slot_offset
+    table["slot_count"] = -1 if slot_count is None else slot_count
+    table["visibility"] = visibility
+    return table
+
+
 @dataclass
 class SceneArrays:
-    triangles: np.ndarray = field(default_factory=_zeros((0, 3, 3)))  # (N, 3, 3) float32, world space
+    # (N, 3, 3) float32: world space when there are no instances; with instances, the object-space triangles of
+    # every mesh, one run (`meshes`) after another.
+    triangles: np.ndarray = field(default_factory=_zeros((0, 3, 3)))
     normals: np.ndarray = None  # (N, 3, 3) float32 shading normal per corner; None: flat (geometric)
     uvs: np.ndarray = None  # (N, 3, 2) float32 per corner; None: zeros
     material_ids: np.ndarray = None  # (N,) int32 index into the material table; None: all 0
@@ -47,6 +69,14 @@ class SceneArrays:
     textures: list = None  # core.textures.Texture images that closures and the world refer to by index
     world_texture: int = -1  # index into textures of an equirectangular environment (x world_color); -1: none
     world_rotation: np.ndarray = None  # (3, 3) rotation from world directions to the environment's frame
+
+    # Instancing: meshes (K, 2) int64 rows of (first triangle, triangle count); instances an INSTANCE_INPUT table;
+    # material_slots (S,) int32 material indices the instances' slot ranges point into. None: one mesh holding
+    # every triangle, one identity instance of it, and material_slots = every material in order (a scene without
+    # instances is exactly that).
+    meshes: np.ndarray = None
+    instances: np.ndarray = None
+    material_slots: np.ndarray = None
 
     PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
                            "material_specular_ior_level": 0.0}
@@ -79,9 +109,12 @@ class SceneArrays:
         mat = np.zeros(n, np.int32) if self.material_ids is None else np.asarray(self.material_ids, np.int32)
         if mat.shape != (n,):
             raise SceneError(f"material_ids must have shape ({n},), not {mat.shape}")
-        if n and (mat.min() < 0 or mat.max() >= albedo.shape[0]):
+        if n and mat.min() < 0:
+            raise SceneError(f"triangle {int(np.argmin(mat))} has a negative material index")
+        if n and self.instances is None and self.material_slots is None and mat.max() >= albedo.shape[0]:
             bad = int(np.flatnonzero((mat < 0) | (mat >= albedo.shape[0]))[0])
             raise SceneError(f"triangle {bad} uses material {mat[bad]}, but there are {albedo.shape[0]} materials")
+        # (with instances, material_ids are slots, checked against each instance's slot count below)
         lights = np.asarray(self.lights)
         if lights.dtype != gt.LIGHT:
             raise SceneError("lights must be a gpu_types.LIGHT table (see core.lights)")
@@ -111,9 +144,11 @@ class SceneArrays:
         rotation = np.eye(3) if self.world_rotation is None else np.asarray(self.world_rotation, np.float64)
         if rotation.shape != (3, 3) or not np.isfinite(rotation).all():
             raise SceneError("world_rotation must be a finite 3x3 matrix")
+        meshes, instances, slots = self._normalized_instances(n, mat, m)
         normalized = SceneArrays(tris, normals, uvs, mat, albedo, emission, lights, self.camera, world, **principled,
                                  textures=textures, world_texture=int(self.world_texture),
-                                 world_rotation=rotation.astype(np.float32))
+                                 world_rotation=rotation.astype(np.float32), meshes=meshes, instances=instances,
+                                 material_slots=slots)
         if self.closures is not None:
             try:
                 validate_closures(self.closures, m, len(textures))
@@ -121,6 +156,52 @@ class SceneArrays:
                 raise SceneError(str(e)) from None
             normalized.closures = list(self.closures)
         return normalized
+
+    def _normalized_instances(self, n, mat, m):
+        """(meshes, instances, material_slots), filled in and checked."""
+        meshes = np.array([[0, n]], np.int64) if self.meshes is None else np.asarray(self.meshes, np.int64)
+        if meshes.ndim != 2 or meshes.shape[1] != 2:
+            raise SceneError(f"meshes must have shape (K, 2) (first triangle, count), not {meshes.shape}")
+        if meshes.size and (meshes.min() < 0 or (meshes[:, 0] + meshes[:, 1]).max() > n):
+            raise SceneError(f"a mesh's triangle range lies outside the {n} triangles")
+        slots = np.arange(m, dtype=np.int32) if self.material_slots is None else \
+            np.asarray(self.material_slots, np.int32).reshape(-1)
+        if slots.size and (slots.min() < 0 or slots.max() >= m):
+            raise SceneError(f"material_slots must index the {m} materials")
+        if self.instances is None:
+            instances = instance_table(0, np.eye(4)) if meshes.shape[0] == 1 else \
+                instance_table(np.arange(meshes.shape[0]), np.broadcast_to(np.eye(4), (meshes.shape[0], 4, 4)))
+        else:
+            instances = np.array(self.instances, dtype=INSTANCE_INPUT).reshape(-1)
+        instances["slot_count"] = np.where(instances["slot_count"] < 0, slots.size - instances["slot_offset"],
+                                           instances["slot_count"])
+        if instances.size == 0:
+            return meshes, instances, slots
+        if instances["mesh"].min() < 0 or instances["mesh"].max() >= meshes.shape[0]:
+            raise SceneError(f"an instance refers to a mesh that is not one of the {meshes.shape[0]} meshes")
+        matrices = instances["matrix"]
+        if not np.isfinite(matrices).all():
+            bad = int(np.flatnonzero(~np.isfinite(matrices).all(axis=(1, 2)))[0])
+            raise SceneError(f"instance {bad} has a NaN or infinite matrix")
+        det = np.linalg.det(matrices[:, :3, :3])
+        if not (np.abs(det) > 0).all() or not np.allclose(matrices[:, 3], (0, 0, 0, 1)):
+            bad = int(np.flatnonzero(~(np.abs(det) > 0) | ~np.isclose(matrices[:, 3], (0, 0, 0, 1)).all(axis=1))[0])
+            raise SceneError(f"instance {bad} has a singular or projective matrix (only affine, invertible "
+                             f"transforms can be instanced)")
+        lo, count = instances["slot_offset"], instances["slot_count"]
+        if lo.min() < 0 or (lo + count).max() > slots.size or count.min() < 1:
+            raise SceneError("an instance's material slots lie outside material_slots")
+        # Every triangle's slot must exist in every instance of its mesh.
+        top = np.full(meshes.shape[0], -1, np.int64)
+        for k, (first, cnt) in enumerate(meshes):
+            if cnt:
+                top[k] = int(mat[first:first + cnt].max())
+        short = top[instances["mesh"]] >= count
+        if short.any():
+            bad = int(np.flatnonzero(short)[0])
+            raise SceneError(f"instance {bad} has {count[bad]} material slots, but its mesh uses slot "
+                             f"{top[instances['mesh'][bad]]}")
+        return meshes, instances, slots
 
     def material_closures(self):
         """Per material, its closures: the explicit ones, or one Principled closure from the material_* arrays."""

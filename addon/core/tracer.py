@@ -1,24 +1,30 @@
-"""Ray queries against a BVH on a device: closest hit and occlusion for arrays of rays (tests, tools)."""
+"""Ray queries against a scene's BVH on a device: closest hit and occlusion for arrays of rays (tests, tools)."""
 
 import numpy as np
 
 from . import gpu_types as gt
 from .bvh import BVH, build_bvh
 from .device import get_device
-from .integrator import LOCAL_SIZE, round_up, stack_size_for
+from .integrator import LOCAL_SIZE, BVHOnDevice, program_defines, round_up
+from .scene_bvh import SceneBVH, single_instance_bvh
 
 
 class Tracer:
+    """Traces against triangles (world space), a flat BVH, or a two-level SceneBVH (core.scene_bvh)."""
+
     def __init__(self, triangles_or_bvh, device=None):
         self.device = device if device is not None and not isinstance(device, str) else get_device(device)
-        self.bvh = triangles_or_bvh if isinstance(triangles_or_bvh, BVH) else build_bvh(triangles_or_bvh)
-        self.kernels = self.device.kernels(self.device.program({"BVH_STACK_SIZE": stack_size_for(self.bvh)}))
-        self.nodes = self.device.upload(self.bvh.nodes)
-        self.triangles = self.device.upload(self.bvh.triangles)
-        self.count = np.int32(self.bvh.triangles.shape[0])
+        source = triangles_or_bvh
+        if isinstance(source, SceneBVH):
+            self.scene_bvh = source
+        else:
+            self.bvh = source if isinstance(source, BVH) else build_bvh(source)
+            self.scene_bvh = single_instance_bvh(self.bvh)
+        self.kernels = self.device.kernels(self.device.program(program_defines(self.scene_bvh)))
+        self.on_device = BVHOnDevice(self.device, self.scene_bvh)
         # Every triangle is opaque here: the alpha-test buffers are placeholders the kernels never read.
         placeholder = self.device.upload(np.zeros(16, np.float32))
-        self.alpha_args = (placeholder,) * 5 + (np.int32(0), np.uint32(0))
+        self.alpha_args = (placeholder,) * 6 + (np.int32(0), np.uint32(0))
 
     def _rays(self, origins, directions, tmin, tmax):
         o = np.asarray(origins, np.float32).reshape(-1, 3)
@@ -32,24 +38,37 @@ class Tracer:
         rays["direction"][:, 3] = np.broadcast_to(np.minimum(np.asarray(tmax, np.float64), 1e30), n)
         return n, self.device.upload(rays), self.device.upload(np.ones(n, np.int32))
 
-    def _run(self, kernel, n, rays, active, out):
-        kernel(self.device.queue, (round_up(max(n, 1), LOCAL_SIZE),), (LOCAL_SIZE,), self.nodes, self.triangles,
-               self.count, rays, active, out, np.int32(n), *self.alpha_args)
+    def _run(self, kernel, n, rays, active, out, *extra):
+        kernel(self.device.queue, (round_up(max(n, 1), LOCAL_SIZE),), (LOCAL_SIZE,), *self.on_device.args,
+               rays, active, out, np.int32(n), *extra, *self.alpha_args)
 
-    def closest(self, origins, directions, tmin=0.0, tmax=np.inf):
-        """(t, prim, u, v) of the closest hit of each ray in (tmin, tmax); t = inf and prim = -1 on a miss.
-        `prim` indexes the triangles as given, not the BVH's order."""
+    def _closest_hits(self, origins, directions, tmin, tmax, ray_mask):
         n, rays, active = self._rays(origins, directions, tmin, tmax)
         hits_buf = self.device.empty(max(n, 1) * gt.HIT.itemsize)
-        self._run(self.kernels["intersect_closest"], n, rays, active, hits_buf)
+        self._run(self.kernels["intersect_closest"], n, rays, active, hits_buf, np.int32(ray_mask))
         hits = np.empty(n, gt.HIT)
         if n:
             self.device.cl.enqueue_copy(self.device.queue, hits, hits_buf)
+        return hits
+
+    def closest(self, origins, directions, tmin=0.0, tmax=np.inf, ray_mask=gt.INSTANCE_VISIBLE_CAMERA):
+        """(t, prim, u, v) of the closest hit of each ray in (tmin, tmax); t = inf and prim = -1 on a miss.
+        `prim` indexes the triangles as given, not the BVH's order."""
+        hits = self._closest_hits(origins, directions, tmin, tmax, ray_mask)
         t = np.where(hits["prim"] >= 0, hits["t"], np.inf).astype(np.float32)
         return t, hits["prim"].copy(), hits["u"].copy(), hits["v"].copy()
 
+    def closest_instance(self, origins, directions, tmin=0.0, tmax=np.inf, ray_mask=gt.INSTANCE_VISIBLE_CAMERA):
+        """(t, prim, instance, u, v): as closest, with the scene instance hit (-1 on a miss)."""
+        hits = self._closest_hits(origins, directions, tmin, tmax, ray_mask)
+        hit = hits["prim"] >= 0
+        t = np.where(hit, hits["t"], np.inf).astype(np.float32)
+        instance = np.where(hit, self.scene_bvh.instance_order[np.maximum(hits["instance"], 0)]
+                            if self.scene_bvh.instance_count else -1, -1)
+        return t, hits["prim"].copy(), instance.astype(np.int64), hits["u"].copy(), hits["v"].copy()
+
     def occluded(self, origins, directions, tmin=0.0, tmax=np.inf):
-        """True for each ray that meets any triangle in (tmin, tmax)."""
+        """True for each ray that meets any shadow-casting triangle in (tmin, tmax)."""
         n, rays, active = self._rays(origins, directions, tmin, tmax)
         out_buf = self.device.empty(max(n, 1) * 4)
         self._run(self.kernels["intersect_any"], n, rays, active, out_buf)

@@ -7,6 +7,7 @@
 #include "bsdf.cl"
 #include "texture.cl"
 #include "material.cl"
+#include "instance.cl"
 #include "traverse.cl"
 #include "camera.cl"
 #include "lights.cl"

@@ -87,7 +87,7 @@ inline Surface textured_surface(__global const Closure *c, __global const Textur
 
 /* The sign of the bitangent of a triangle's UV frame: -1 where the UV map is mirrored (the UV determinant,
  * taken with the stored geometric normal's winding, is negative). See core/textures.py triangle_tangents(). */
-inline float uv_bitangent_sign(__global const TriangleShading *sh)
+inline float uv_bitangent_sign(const TriangleShading *sh)
 {
     float2 d1 = sh->uv01.zw - sh->uv01.xy;
     float2 d2 = sh->uv2.xy - sh->uv01.xy;
@@ -100,8 +100,10 @@ inline float uv_bitangent_sign(__global const TriangleShading *sh)
  * negated, like ns; Strength s then blends it as normalize(ns + s (mapped - ns)). The tangent is the
  * triangle's dp/du (TriangleShading) made orthogonal to the front normal: per triangle, where Blender
  * interpolates MikkTSpace tangents per vertex. Without UVs (no tangent) the normal is left alone, as Cycles
- * does without a tangent attribute. Finally the normal is kept on the incoming side of the true surface. */
-inline float3 mapped_normal(__global const Closure *c, __global const TriangleShading *sh,
+ * does without a tangent attribute. `sh` is the world-space record (hit_shading); handedness is -1 on a mirrored
+ * instance, whose world frame flips the bitangent. Finally the normal is kept on the incoming side of the true
+ * surface. */
+inline float3 mapped_normal(__global const Closure *c, const TriangleShading *sh, float handedness,
                             __global const TextureInfo *textures, __global const float4 *texels, float2 uv,
                             float3 ns)
 {
@@ -115,7 +117,7 @@ inline float3 mapped_normal(__global const Closure *c, __global const TriangleSh
     tangent -= dot(tangent, n) * n;
     if (!(dot(tangent, tangent) > 1e-12f)) return ns;
     tangent = normalize(tangent);
-    float3 bitangent = uv_bitangent_sign(sh) * cross(n, tangent);
+    float3 bitangent = handedness * uv_bitangent_sign(sh) * cross(n, tangent);
     float3 m = 2.0f * texture_color(textures, texels, ref, uv) - 1.0f;
     float3 mapped = m.x * tangent + m.y * bitangent + m.z * n;
     if (!(dot(mapped, mapped) > 1e-12f)) return ns;

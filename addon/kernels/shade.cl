@@ -53,6 +53,7 @@ inline float3 lights_on_ray(__global const RenderParams *params, __global const 
 
 __kernel void shade(__global const RenderParams *params, __global const Camera *camera, __global Ray *rays,
                     __global const Hit *hits, __global const TriangleShading *shading,
+                    __global const Instance *instances, __global const int *material_slots,
                     __global const Material *materials, __global const Closure *closures,
                     __global const TextureInfo *textures, __global const float4 *texels,
                     __global const Light *lights, __global const Emitter *emitters,
@@ -92,10 +93,10 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         return;
     }
 
-    __global const TriangleShading *tri = &shading[hit.prim];
-    TriangleShading sh = *tri;
+    float handedness;
+    TriangleShading sh = hit_shading(shading, instances, material_slots, emitters, &hit, &handedness);
     __global const Material *mat = &materials[as_int(sh.n0.w)];
-    float2 uv = triangle_uv(tri, hit.u, hit.v);
+    float2 uv = triangle_uv(&shading[hit.prim], hit.u, hit.v);
     /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
     float opacity = 1.0f - material_transparency(mat, closures, textures, texels, uv);
     float opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
@@ -114,7 +115,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     if (backface) ng = -ng;
     if (dot(ns, ng) < 0.0f) ns = -ns;
     if (reflects) {
-        ns = mapped_normal(&closures[chosen], tri, textures, texels, uv, ns);
+        ns = mapped_normal(&closures[chosen], &sh, handedness, textures, texels, uv, ns);
         surf.transmission_eta = backface ? 1.0f / surf.transmission_eta : surf.transmission_eta;
         reflects = surface_reflects(&surf);
     }
@@ -178,9 +179,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
             float dir_pdf = 0.0f;
             float3 radiance;
             if (kind == EMITTER_TRIANGLE) {
-                int prim = as_int(em->e1.w);
                 found = sample_emissive_triangle(em, p, u1, u2, &wi, &distance, &dir_pdf);
-                radiance = materials[as_int(shading[prim].n0.w)].emission.xyz;
+                radiance = materials[as_int(em->e1.w)].emission.xyz;
             } else { /* EMITTER_WORLD */
                 found = sample_world(params, world_cdf, ns, u1, u2, &wi, &dir_pdf);
                 radiance = found ? world_radiance(params, textures, texels, wi) : (float3)(0.0f);

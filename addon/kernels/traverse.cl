@@ -1,10 +1,15 @@
-/* BVH traversal: closest hit and any hit, with a fixed-size stack (BVH_STACK_SIZE, from the BVH's real depth,
- * set by the host with -D) and nearer-child-first order. */
+/* Two-level BVH traversal (core/scene_bvh.py): the top-level BVH over instances in world space, then, in each
+ * instance a ray's box test reaches, the instance's mesh BVH with the ray moved into object space. Closest hit and
+ * any hit; fixed-size stacks at both levels (TLAS_STACK_SIZE and BVH_STACK_SIZE, the deepest mesh BVH, both from
+ * the real depths, set by the host with -D); nearer child first at both levels. */
 #ifndef CLRT_TRAVERSE_CL
 #define CLRT_TRAVERSE_CL
 
 #ifndef BVH_STACK_SIZE
 #error "BVH_STACK_SIZE must be defined by the host from the BVH depth"
+#endif
+#ifndef TLAS_STACK_SIZE
+#error "TLAS_STACK_SIZE must be defined by the host from the top-level BVH depth"
 #endif
 
 /* 1/d with zero components replaced by a huge finite value, so that slab tests never compute 0 * inf. */
@@ -62,6 +67,7 @@ typedef struct {
     __global const Closure *closures;
     __global const TextureInfo *textures;
     __global const float4 *texels;
+    __global const int *material_slots;
     int enabled;   /* 0: every triangle is opaque (no material may be transparent) */
     uint seed;     /* this ray's stream of random numbers for stochastic transparency */
 } AlphaTest;
@@ -75,37 +81,41 @@ inline float hash_uniform(uint a, uint b)
     return (float)(w >> 8) * (1.0f / 16777216.0f);
 }
 
-/* Whether a hit on triangle prim at barycentrics (u, v) stops the ray: always for opaque materials; with
- * probability 1 - transparency otherwise, decided once per ray and triangle. Passing through with probability T
- * and stopping with 1 - T is an unbiased estimate of the alpha blend (the shade kernel divides by 1 - T). */
-inline bool hit_is_opaque(const AlphaTest *alpha, __global const PackedTriangle *tri, int prim, float u, float v)
+/* Whether a hit on triangle prim of an instance at barycentrics (u, v) stops the ray: always for opaque
+ * materials; with probability 1 - transparency otherwise, decided once per ray and triangle. Passing through with
+ * probability T and stopping with 1 - T is an unbiased estimate of the alpha blend (the shade kernel divides by
+ * 1 - T). */
+inline bool hit_is_opaque(const AlphaTest *alpha, __global const PackedTriangle *tri, __global const Instance *inst,
+                          int prim, float u, float v)
 {
     if (!alpha->enabled) return true;
     __global const TriangleShading *sh = &alpha->shading[prim];
-    __global const Material *m = &alpha->materials[as_int(sh->n0.w)];
+    __global const Material *m = &alpha->materials[instance_material(inst, alpha->material_slots, as_int(sh->n0.w))];
     if (!(m->closures.z & MATERIAL_MAY_BE_TRANSPARENT)) return true;
     float t = material_transparency(m, alpha->closures, alpha->textures, alpha->texels, triangle_uv(sh, u, v));
-    /* Keyed on the triangle's position, not its index, so the decision does not depend on the export's order. */
+    /* Keyed on the triangle's position, not its index, so the decision does not depend on the export's order;
+     * and on the instance's placement, so that instances of one mesh decide independently. */
     uint key = as_uint(tri->v0.x) ^ (as_uint(tri->v0.y) * 0x85EBCA6Bu) ^ (as_uint(tri->v0.z) * 0xC2B2AE35u) ^
                (as_uint(tri->e1.x) * 0x27D4EB2Fu) ^ (as_uint(tri->e2.y) * 0x165667B1u);
+    if (!(inst->info.z & INSTANCE_IDENTITY))
+        key ^= (as_uint(inst->to_world_x.w) * 0x9E3779B1u) ^ (as_uint(inst->to_world_y.w) * 0x7FEB352Du) ^
+               (as_uint(inst->to_world_z.w) * 0x846CA68Bu) ^ (as_uint(inst->to_world_x.x) * 0xA3D6B5C1u) ^
+               (as_uint(inst->to_world_y.z) * 0x5BD1E995u);
     return hash_uniform(alpha->seed, key) >= t;
 }
 
-/* The closest hit in (tmin, tmax), or prim = -1. With any_hit, stops at the first hit found. */
-inline Hit trace_ray(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
-                     float3 org, float3 dir, float tmin, float tmax, bool any_hit, const AlphaTest *alpha)
+/* The closest hit in one mesh BVH from node `root`, with the ray (org, dir) in the mesh's space, against
+ * hit->t; returns whether it found one (with any_hit, it stops at the first). */
+inline bool trace_mesh(__global const BVHNode *nodes, __global const PackedTriangle *tris, int root, float3 org,
+                       float3 dir, float tmin, bool any_hit, const AlphaTest *alpha, __global const Instance *inst,
+                       int instance, Hit *hit)
 {
-    Hit hit;
-    hit.t = tmax;
-    hit.u = 0.0f;
-    hit.v = 0.0f;
-    hit.prim = -1;
-    if (tri_count == 0) return hit;
     float3 inv = safe_inverse(dir);
     int stack[BVH_STACK_SIZE];
     float stack_t[BVH_STACK_SIZE];
     int sp = 0;
-    int ref = 0; /* the root node */
+    int ref = root;
+    bool found = false;
     for (;;) {
         if (IS_LEAF(ref)) {
             int first = LEAF_FIRST(ref);
@@ -113,21 +123,23 @@ inline Hit trace_ray(__global const BVHNode *nodes, __global const PackedTriangl
             for (int k = 0; k < count; ++k) {
                 __global const PackedTriangle *tri = &tris[first + k];
                 float t, u, v;
-                if (hit_triangle(tri, org, dir, tmin, hit.t, &t, &u, &v)) {
+                if (hit_triangle(tri, org, dir, tmin, hit->t, &t, &u, &v)) {
                     int prim = as_int(tri->v0.w);
-                    if (!hit_is_opaque(alpha, tri, prim, u, v)) continue;
-                    hit.t = t;
-                    hit.u = u;
-                    hit.v = v;
-                    hit.prim = prim;
-                    if (any_hit) return hit;
+                    if (!hit_is_opaque(alpha, tri, inst, prim, u, v)) continue;
+                    hit->t = t;
+                    hit->u = u;
+                    hit->v = v;
+                    hit->prim = prim;
+                    hit->instance = instance;
+                    found = true;
+                    if (any_hit) return true;
                 }
             }
         } else {
             __global const BVHNode *node = &nodes[ref];
             float t_left, t_right;
-            bool left = hit_box(org, inv, node->left_min.xyz, node->left_max.xyz, tmin, hit.t, &t_left);
-            bool right = hit_box(org, inv, node->right_min.xyz, node->right_max.xyz, tmin, hit.t, &t_right);
+            bool left = hit_box(org, inv, node->left_min.xyz, node->left_max.xyz, tmin, hit->t, &t_left);
+            bool right = hit_box(org, inv, node->right_min.xyz, node->right_max.xyz, tmin, hit->t, &t_right);
             int left_ref = as_int(node->left_min.w);
             int right_ref = as_int(node->right_min.w);
             if (left && right) {
@@ -145,6 +157,74 @@ inline Hit trace_ray(__global const BVHNode *nodes, __global const PackedTriangl
         }
         /* Pop the next subtree that still starts before the closest hit so far. */
         do {
+            if (sp == 0) return found;
+            --sp;
+        } while (stack_t[sp] > hit->t);
+        ref = stack[sp];
+    }
+}
+
+/* The scene's BVHs on the device, as the intersect kernels receive them. */
+#define SCENE_BVH_ARGS                                                                                      \
+    __global const BVHNode *tlas, int tlas_root, __global const Instance *instances, int instance_count,    \
+        __global const BVHNode *nodes, __global const PackedTriangle *tris
+
+/* The closest hit in (tmin, tmax) among the instances that rays of kind ray_mask (INSTANCE_VISIBLE_*) see, or
+ * prim = -1. With any_hit, stops at the first hit found. */
+inline Hit trace_ray(SCENE_BVH_ARGS, float3 org, float3 dir, float tmin, float tmax, int ray_mask, bool any_hit,
+                     const AlphaTest *alpha)
+{
+    Hit hit;
+    hit.t = tmax;
+    hit.u = 0.0f;
+    hit.v = 0.0f;
+    hit.prim = -1;
+    hit.instance = -1;
+    if (instance_count == 0) return hit;
+    float3 inv = safe_inverse(dir);
+    int stack[TLAS_STACK_SIZE];
+    float stack_t[TLAS_STACK_SIZE];
+    int sp = 0;
+    int ref = tlas_root;
+    for (;;) {
+        if (IS_LEAF(ref)) {
+            int first = LEAF_FIRST(ref);
+            int count = LEAF_COUNT(ref);
+            for (int k = 0; k < count; ++k) {
+                __global const Instance *inst = &instances[first + k];
+                int flags = inst->info.z;
+                if (!(flags & ray_mask)) continue;
+                bool found;
+                if (flags & INSTANCE_IDENTITY)
+                    found = trace_mesh(nodes, tris, inst->info.x, org, dir, tmin, any_hit, alpha, inst, first + k,
+                                       &hit);
+                else
+                    found = trace_mesh(nodes, tris, inst->info.x, instance_point_to_object(inst, org),
+                                       instance_vector_to_object(inst, dir), tmin, any_hit, alpha, inst, first + k,
+                                       &hit);
+                if (found && any_hit) return hit;
+            }
+        } else {
+            __global const BVHNode *node = &tlas[ref];
+            float t_left, t_right;
+            bool left = hit_box(org, inv, node->left_min.xyz, node->left_max.xyz, tmin, hit.t, &t_left);
+            bool right = hit_box(org, inv, node->right_min.xyz, node->right_max.xyz, tmin, hit.t, &t_right);
+            int left_ref = as_int(node->left_min.w);
+            int right_ref = as_int(node->right_min.w);
+            if (left && right) {
+                bool left_first = t_left <= t_right;
+                stack[sp] = left_first ? right_ref : left_ref;
+                stack_t[sp] = left_first ? t_right : t_left;
+                ++sp;
+                ref = left_first ? left_ref : right_ref;
+                continue;
+            }
+            if (left || right) {
+                ref = left ? left_ref : right_ref;
+                continue;
+            }
+        }
+        do {
             if (sp == 0) return hit;
             --sp;
         } while (stack_t[sp] > hit.t);
@@ -155,11 +235,12 @@ inline Hit trace_ray(__global const BVHNode *nodes, __global const PackedTriangl
 #define ALPHA_ARGS                                                                                          \
     __global const TriangleShading *shading, __global const Material *materials,                            \
         __global const Closure *closures, __global const TextureInfo *textures, __global const float4 *texels, \
-        int has_transparency, uint alpha_seed
+        __global const int *material_slots, int has_transparency, uint alpha_seed
 
 inline AlphaTest alpha_test(__global const TriangleShading *shading, __global const Material *materials,
                             __global const Closure *closures, __global const TextureInfo *textures,
-                            __global const float4 *texels, int has_transparency, uint alpha_seed, int ray)
+                            __global const float4 *texels, __global const int *material_slots, int has_transparency,
+                            uint alpha_seed, int ray)
 {
     AlphaTest a;
     a.shading = shading;
@@ -167,15 +248,16 @@ inline AlphaTest alpha_test(__global const TriangleShading *shading, __global co
     a.closures = closures;
     a.textures = textures;
     a.texels = texels;
+    a.material_slots = material_slots;
     a.enabled = has_transparency;
     a.seed = alpha_seed ^ ((uint)ray * 0x9E3779B9u);
     return a;
 }
 
-/* Closest hit for every active ray: camera, bounce and test rays all come through here. */
-__kernel void intersect_closest(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
-                                __global const Ray *rays, __global const int *active, __global Hit *hits,
-                                int ray_count, ALPHA_ARGS)
+/* Closest hit for every active ray: camera, bounce and test rays all come through here; ray_mask says which
+ * kind they are (INSTANCE_VISIBLE_CAMERA or _BOUNCE). */
+__kernel void intersect_closest(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *active,
+                                __global Hit *hits, int ray_count, int ray_mask, ALPHA_ARGS)
 {
     int i = get_global_id(0);
     if (i >= ray_count) return;
@@ -184,15 +266,15 @@ __kernel void intersect_closest(__global const BVHNode *nodes, __global const Pa
         return;
     }
     Ray r = rays[i];
-    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, has_transparency, alpha_seed, i);
-    hits[i] = trace_ray(nodes, tris, tri_count, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, false,
-                        &alpha);
+    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
+                                 alpha_seed, i);
+    hits[i] = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
+                        r.origin.w, r.direction.w, ray_mask, false, &alpha);
 }
 
-/* Occlusion for every active ray (shadow rays): 1 when anything lies in (tmin, tmax). */
-__kernel void intersect_any(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
-                            __global const Ray *rays, __global const int *active, __global int *occluded,
-                            int ray_count, ALPHA_ARGS)
+/* Occlusion for every active ray (shadow rays): 1 when anything that casts shadows lies in (tmin, tmax). */
+__kernel void intersect_any(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *active,
+                            __global int *occluded, int ray_count, ALPHA_ARGS)
 {
     int i = get_global_id(0);
     if (i >= ray_count) return;
@@ -201,9 +283,10 @@ __kernel void intersect_any(__global const BVHNode *nodes, __global const Packed
         return;
     }
     Ray r = rays[i];
-    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, has_transparency, alpha_seed, i);
-    Hit h = trace_ray(nodes, tris, tri_count, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, true,
-                      &alpha);
+    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
+                                 alpha_seed, i);
+    Hit h = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
+                      r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true, &alpha);
     occluded[i] = h.prim >= 0 ? 1 : 0;
 }
 

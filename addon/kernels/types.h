@@ -7,7 +7,8 @@
 #ifndef CLRT_TYPES_H
 #define CLRT_TYPES_H
 
-/* A BVH child reference: a node index, or (with LEAF_FLAG set) a triangle range in the BVH's triangle order. */
+/* A BVH child reference: a node index, or (with LEAF_FLAG set) a range of primitives: triangles in a bottom-level
+ * BVH (one per mesh, object space), instances in the top-level BVH (world space). Both levels use BVHNode. */
 #define LEAF_FLAG 0x80000000u
 #define LEAF_COUNT_BITS 3
 #define LEAF_COUNT_MASK 7u
@@ -43,14 +44,43 @@ typedef struct {
     float t;
     float u;
     float v;
-    int prim;  /* original triangle index, -1 on a miss */
+    int prim;      /* original triangle index (into TriangleShading), -1 on a miss */
+    int instance;  /* index of the instance hit (into the Instance table) */
+    int pad0;
+    int pad1;
+    int pad2;
 } Hit;
 
-/* Per-triangle shading data, in original triangle order. */
+/* Instance flags; the INSTANCE_VISIBLE_* bits double as the ray kinds the traversal kernels are given. */
+#define INSTANCE_IDENTITY 1        /* the matrix is exactly the identity: no transform at all (bit-exact) */
+#define INSTANCE_MIRRORED 2        /* negative determinant: the UV frame's handedness flips */
+#define INSTANCE_VISIBLE_CAMERA 4  /* camera rays see it */
+#define INSTANCE_VISIBLE_BOUNCE 8  /* bounce rays (diffuse, glossy, transmission) see it */
+#define INSTANCE_VISIBLE_SHADOW 16 /* it casts shadows */
+#define INSTANCE_VISIBLE_ALL (INSTANCE_VISIBLE_CAMERA | INSTANCE_VISIBLE_BOUNCE | INSTANCE_VISIBLE_SHADOW)
+
+/* One instance of a mesh: a leaf entry of the top-level BVH. The ray moves into object space with to_object
+ * (the parameter t is the same in both spaces: the direction is transformed, not normalised); normals come back
+ * with the transpose of to_object's 3x3 (the inverse transpose of to_world's), vectors with to_world. */
 typedef struct {
-    float4 n0;    /* xyz: shading normal at vertex 0, w: material index (int bits) */
+    float4 to_object_x;  /* rows of the world-to-object 3x4 matrix */
+    float4 to_object_y;
+    float4 to_object_z;
+    float4 to_world_x;   /* rows of the object-to-world 3x4 matrix */
+    float4 to_world_y;
+    float4 to_world_z;
+    int4 info;           /* x: root node of the mesh's BVH, y: first material slot (material_slots), z: flags
+                            (INSTANCE_*), w: first Emitter of this instance's emissive triangles (-1: none) */
+    float4 scale;        /* x: |det| of the 3x3 (world area = object area x |det| x |to_world^-T n|), yzw: unused */
+} Instance;
+
+/* Per-triangle shading data, in original triangle order, in the mesh's own (object) space; hit_shading() in
+ * instance.cl returns a hit's record in world space. */
+typedef struct {
+    float4 n0;    /* xyz: shading normal at vertex 0, w: material slot (int bits; the instance maps it to a material) */
     float4 n1;    /* w: triangle area */
-    float4 n2;    /* w: probability that light sampling picks this triangle (0 unless it emits) */
+    float4 n2;    /* w: the triangle's rank among its mesh's emissive triangles (int bits; -1: never emits): its
+                     Emitter is instance.info.w + rank. hit_shading() puts the pick probability here instead */
     float4 ng;    /* xyz: unit geometric normal (zero for degenerate triangles), w: tangent z (see uv2) */
     float4 uv01;  /* xy: UV at vertex 0, zw: UV at vertex 1 */
     float4 uv2;   /* xy: UV at vertex 2, zw: x and y of the unit tangent dp/du (z in ng.w; zero: no UVs) */
@@ -64,7 +94,7 @@ typedef struct {
 
 typedef struct {
     float4 v0;  /* xyz: vertex 0, w: kind (EMITTER_*) as int bits */
-    float4 e1;  /* triangles: v1 - v0, w: index (light table index or original triangle index) as int bits */
+    float4 e1;  /* triangles: v1 - v0 (world space), w: light table index, or a triangle's material, as int bits */
     float4 e2;  /* triangles: v2 - v0, w: the probability of picking this entry */
 } Emitter;
 

@@ -86,11 +86,12 @@ def test_device_bytes_counts_every_buffer(device):
     settings = RenderSettings(width=20, height=10, samples=1, max_slots=64)
     film = renderer.render(settings)
     sod = renderer.on_device
-    scene_bytes = sum(b.size for b in (sod.nodes, sod.triangles, sod.shading, sod.materials, sod.closures,
+    scene_bytes = sum(b.size for b in (sod.bvh.tlas, sod.bvh.instances, sod.bvh.nodes, sod.bvh.triangles,
+                                       sod.shading, sod.material_slots, sod.materials, sod.closures,
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                                        sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
-    assert SLOT_BYTES == 32 + 32 + 16 + 64 + 16 + 4 * 3 + 8
+    assert SLOT_BYTES == 32 + 32 + 32 + 64 + 16 + 4 * 3 + 8
 
 
 def test_zero_samples_is_refused_not_a_black_frame(device):

@@ -1,0 +1,70 @@
+/* Instances: moving rays into a mesh's own space, and a hit's shading record back into world space. */
+#ifndef CLRT_INSTANCE_CL
+#define CLRT_INSTANCE_CL
+
+inline float3 instance_point_to_object(__global const Instance *inst, float3 p)
+{
+    return (float3)(dot(inst->to_object_x.xyz, p) + inst->to_object_x.w,
+                    dot(inst->to_object_y.xyz, p) + inst->to_object_y.w,
+                    dot(inst->to_object_z.xyz, p) + inst->to_object_z.w);
+}
+
+/* Not normalised: the ray parameter t then means the same point in both spaces. */
+inline float3 instance_vector_to_object(__global const Instance *inst, float3 v)
+{
+    return (float3)(dot(inst->to_object_x.xyz, v), dot(inst->to_object_y.xyz, v), dot(inst->to_object_z.xyz, v));
+}
+
+inline float3 instance_vector_to_world(__global const Instance *inst, float3 v)
+{
+    return (float3)(dot(inst->to_world_x.xyz, v), dot(inst->to_world_y.xyz, v), dot(inst->to_world_z.xyz, v));
+}
+
+/* A normal by the inverse transpose of to_world, i.e. the transpose of to_object's 3x3 (not normalised). */
+inline float3 instance_normal_to_world(__global const Instance *inst, float3 n)
+{
+    return inst->to_object_x.xyz * n.x + inst->to_object_y.xyz * n.y + inst->to_object_z.xyz * n.z;
+}
+
+inline float3 normalize_or_zero(float3 v)
+{
+    float len2 = dot(v, v);
+    return len2 > 0.0f ? v * rsqrt(len2) : (float3)(0.0f);
+}
+
+/* The material of a triangle slot in an instance. */
+inline int instance_material(__global const Instance *inst, __global const int *material_slots, int slot)
+{
+    return material_slots[inst->info.y + slot];
+}
+
+/* The world-space shading record of a hit: normals by the inverse transpose (so a mirrored instance keeps its
+ * outward normals; the geometric normal comes from the stored one, not from the mirrored winding), the tangent
+ * dp/du by the matrix, the world area (n1.w), the material (n0.w) and the probability that light sampling picks
+ * this instance's triangle (n2.w, from its Emitter entry; 0 if it never emits). *handedness is -1 on a mirrored
+ * instance, where the UV frame's bitangent flips. An identity instance comes back bit for bit as stored. */
+inline TriangleShading hit_shading(__global const TriangleShading *shading, __global const Instance *instances,
+                                   __global const int *material_slots, __global const Emitter *emitters,
+                                   const Hit *hit, float *handedness)
+{
+    __global const Instance *inst = &instances[hit->instance];
+    TriangleShading sh = shading[hit->prim];
+    int rank = as_int(sh.n2.w);
+    int first_emitter = inst->info.w;
+    sh.n0.w = as_float(instance_material(inst, material_slots, as_int(sh.n0.w)));
+    sh.n2.w = (rank >= 0 && first_emitter >= 0) ? emitters[first_emitter + rank].e2.w : 0.0f;
+    *handedness = (inst->info.z & INSTANCE_MIRRORED) ? -1.0f : 1.0f;
+    if (inst->info.z & INSTANCE_IDENTITY) return sh;
+    sh.n0.xyz = normalize_or_zero(instance_normal_to_world(inst, sh.n0.xyz));
+    sh.n1.xyz = normalize_or_zero(instance_normal_to_world(inst, sh.n1.xyz));
+    sh.n2.xyz = normalize_or_zero(instance_normal_to_world(inst, sh.n2.xyz));
+    float3 ng = instance_normal_to_world(inst, sh.ng.xyz);
+    float ng_len = length(ng);
+    sh.n1.w *= inst->scale.x * ng_len; /* |cross(A e1, A e2)| = |det A| |A^-T cross(e1, e2)| */
+    float3 tangent = normalize_or_zero(instance_vector_to_world(inst, (float3)(sh.uv2.z, sh.uv2.w, sh.ng.w)));
+    sh.ng = (float4)(ng_len > 0.0f ? ng / ng_len : (float3)(0.0f), tangent.z);
+    sh.uv2.zw = tangent.xy;
+    return sh;
+}
+
+#endif
