@@ -300,3 +300,70 @@ def test_device_memory_of_many_instances(device):
     assert mem["bytes_per_instance"] <= gt.INSTANCE.itemsize + 2 * gt.BVH_NODE.itemsize
     flat_estimate = mem["instanced_triangles"] * mem["bytes_per_triangle"]
     assert mem["geometry_bytes"] < flat_estimate / 200
+
+
+def test_instanced_render_equals_the_flattened_scene(device):
+    """Shading through hit_shading: textured, smooth-normal spheres (Principled, glass, coated) instanced with
+    rotations, non-uniform and mirrored scales render like the same triangles moved into world space on the host
+    (normals by the float64 inverse transpose, as the exporter used to). Same seed, so the paths draw the same
+    numbers (no sun or world, whose pick probabilities scale with the scene's bounds, which the instance boxes
+    only bound from outside); the images differ only where float32 rounding of the moved ray flips a decision (a path's fate
+    near an edge, a Russian-roulette draw), measured here: 0.03% of pixels off by more than 1e-3, means within
+    0.01%; allow 1% and 0.2%. (With the normals left untransformed, 36% of pixels differ.)"""
+    from addon.core import Camera, area_light, look_at, light_table, point_light
+    from addon.core.materials import Closure, TextureRef
+    from addon.core.procedural import uv_sphere
+    from addon.core.textures import Texture
+    sphere, normals = uv_sphere((0, 0, 0), 0.5, 12, 24)
+    p = sphere.reshape(-1, 3).astype(np.float64)
+    uv = np.stack([np.arctan2(p[:, 1], p[:, 0]) / (2 * np.pi) + 0.5, np.arccos(np.clip(p[:, 2] / 0.5, -1, 1))
+                   / np.pi], 1).reshape(-1, 3, 2).astype(np.float32)
+    floor = quad((-3, -3, 0), (6, 0, 0), (0, 6, 0))
+    checker = np.add.outer(np.arange(8), np.arange(8)) % 2
+    texture = Texture(np.where(checker[..., None] == 0, np.float32([0.9, 0.2, 0.1, 1]),
+                               np.float32([0.1, 0.3, 0.8, 1])).astype(np.float32), "Closest", "REPEAT")
+    closures = [[Closure(base_color=(0.5, 0.5, 0.5))],
+                [Closure(base_color_texture=TextureRef(0), specular_ior_level=0.5, roughness=0.3)],
+                [Closure(kind="glass", base_color=(0.9, 1.0, 0.9), roughness=0.0, ior=1.45)],
+                [Closure(base_color=(0.2, 0.5, 0.8), coat_weight=1.0, coat_roughness=0.1, roughness=0.6)]]
+    rng = np.random.default_rng(21)
+    lin = [np.diag([1.0, 1.0, 1.0]), rotation(rng) @ np.diag([1.4, 0.7, 1.0]), np.diag([-1.0, 1.2, 0.8]),
+           rotation(rng) @ np.diag([0.8, -0.9, 1.3])]
+    centres = [(-1.6, 0, 0.6), (-0.55, 0, 0.6), (0.55, 0, 0.6), (1.6, 0, 0.6)]
+    matrices = np.zeros((4, 4, 4))
+    for k in range(4):
+        matrices[k, :3, :3], matrices[k, :3, 3], matrices[k, 3, 3] = lin[k], centres[k], 1
+    common = dict(material_albedo=np.full((4, 3), 0.5, np.float32), material_emission=np.zeros((4, 3), np.float32),
+                  lights=light_table([point_light((1, -2, 3), (40, 40, 40), radius=0.2),
+                                      area_light((-1, -1.5, 2.5), (0, 0.3, -1), (1, 0, 0), 0.8, 0.4, (5, 5, 5))]),
+                  closures=closures, textures=[texture],
+                  camera=Camera(matrix_world=look_at((0, -5, 2.2), (0, 0, 0.5)), lens=40.0))
+    n = len(sphere)
+    instanced = SceneArrays(
+        triangles=np.concatenate([floor, sphere]), normals=np.concatenate([_flat_normals(floor), normals]),
+        uvs=np.concatenate([np.zeros((2, 3, 2), np.float32), uv]), material_ids=np.zeros(2 + n, np.int32),
+        meshes=[[0, 2], [2, n]], material_slots=[0, 1, 2, 3, 1],
+        instances=np.concatenate([instance_table([0], [np.eye(4)], 0, 1),
+                                  instance_table([1] * 4, matrices, slot_offset=[1, 2, 3, 4], slot_count=1)]),
+        **common)
+    world_t, world_n = [floor], [_flat_normals(floor)]
+    for m in matrices:
+        world_t.append((sphere.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3]).reshape(-1, 3, 3).astype(np.float32))
+        nn = normals.reshape(-1, 3) @ np.linalg.inv(m[:3, :3])
+        world_n.append((nn / np.linalg.norm(nn, axis=1, keepdims=True)).reshape(-1, 3, 3).astype(np.float32))
+    flat = SceneArrays(triangles=np.concatenate(world_t), normals=np.concatenate(world_n),
+                       uvs=np.concatenate([np.zeros((2, 3, 2), np.float32)] + [uv] * 4),
+                       material_ids=np.concatenate([[0, 0]] + [np.full(n, k) for k in (1, 2, 3, 1)]).astype(np.int32),
+                       **common)
+    opts = dict(samples=16, seed=3, max_bounces=4)
+    a = render(instanced, 64, 48, **opts)[..., :3]
+    b = render(flat, 64, 48, **opts)[..., :3]
+    off = (np.abs(a - b) > 1e-3 * np.maximum(1, np.abs(b))).any(axis=-1)
+    assert off.mean() < 0.01, f"{off.mean():.2%} of pixels differ"
+    assert abs(a.mean() / b.mean() - 1) < 0.002
+    assert b.mean() > 0.05
+
+
+def _flat_normals(tris):
+    from addon.core.scene import geometric_normals
+    return geometric_normals(tris)
