@@ -11,8 +11,10 @@ import bpy
 import numpy as np
 
 from . import export
-from .core import (DeviceError, DeviceMemoryError, KernelBuildError, Renderer, RenderSettings, SceneError, build_bvh,
+from .core import (DeviceError, DeviceMemoryError, KernelBuildError, Renderer, RenderSettings, SceneError,
                    fallback_order, get_device, list_devices)
+from .core.blas_cache import BLASCache
+from .core.scene_bvh import build_scene_bvh
 from .core import gpu_types as gt
 from .core.device import DEVICE_ENV
 from .core.film import Film
@@ -140,20 +142,14 @@ def host_bytes(settings, passes):
     return (x1 - x0) * (y1 - y0) * 16 * (3 + max(passes, 1))
 
 
-_last_bvh = {}  # {geometry_key: BVH} of the latest render: a frame whose triangles did not change reuses it
-
-
-def geometry_key(triangles):
-    """A digest of the exported world-space triangles: equal keys mean the BVH can be reused as it is."""
-    import hashlib
-    tris = np.ascontiguousarray(triangles, np.float32)
-    return (tris.shape, hashlib.blake2b(tris.reshape(-1).view(np.uint8), digest_size=16).hexdigest())
+# Each mesh's BVH of the latest render: a frame whose meshes did not change (only transforms) reuses them all.
+_blas_cache = BLASCache()
 
 
 def _scene_buffers(renderer):
     """Every device buffer the uploaded scene holds."""
     cl = renderer.device.cl
-    return [v for v in vars(renderer.on_device).values() if isinstance(v, cl.MemoryObjectHolder)]
+    return [v for v in renderer.on_device.buffers() if isinstance(v, cl.MemoryObjectHolder)]
 
 
 class CLRTRenderEngine(bpy.types.RenderEngine):
@@ -179,6 +175,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         self.samples_done = 0  # samples of the current tile finished (for the status line and tests)
         self.result_started = False
         self.bvh_reused = False
+        self.blas_counts = (0, 0)
         try:
             self._render(depsgraph)
         except (DeviceError, KernelBuildError, SceneError, ValueError, MemoryError) as exc:
@@ -264,8 +261,10 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         tile_note = f", {len(tiles)} tiles" if len(tiles) > 1 else ""
         print(f"CLRT: {samples_done} samples of {rw}x{rh} on {device.name} in {total:.2f} s "
               f"(export {export_only_s:.2f} s, BVH + kernels {export_s - export_only_s:.2f} s, "
-              f"BVH {'reused' if self.bvh_reused else 'built'}, kernels from {device.last_build_source}, "
-              f"{stats.triangles} triangles, {stats.meshes_read} meshes read for {stats.objects} objects, "
+              f"BVH {'reused' if self.bvh_reused else 'built'} ({self.blas_counts[0]} mesh BVHs built, "
+              f"{self.blas_counts[1]} reused), "
+              f"kernels from {device.last_build_source}, {stats.triangles} triangles "
+              f"({stats.instanced_triangles} instanced), {stats.meshes_read} meshes read for {stats.objects} objects, "
               f"{stats.lights} lights{tile_note})", flush=True)
 
     def _prepare(self, arrays, device):
@@ -285,15 +284,13 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         def work():
             try:
                 scene = arrays.normalized()
-                key = geometry_key(scene.triangles)
-                bvh = _last_bvh.get(key)
-                out["bvh_reused"] = bvh is not None
-                if bvh is None:
-                    _last_bvh.clear()  # one BVH at a time: memory stays flat over an animation
-                    bvh = build_bvh(scene.triangles, progress=bvh_progress)
-                    _last_bvh[key] = bvh
+                _blas_cache.begin()
+                scene_bvh = build_scene_bvh(scene, blas_for=_blas_cache.source(bvh_progress))
+                _blas_cache.finish()  # only this frame's meshes stay: memory stays flat over an animation
+                out["bvh_reused"] = _blas_cache.built == 0
+                out["blas_counts"] = (_blas_cache.built, _blas_cache.reused)
                 phase[0] = "Building kernels and uploading the scene"
-                out["renderer"] = Renderer(scene, device, bvh=bvh)
+                out["renderer"] = Renderer(scene, device, bvh=scene_bvh)
             except BaseException as exc:  # handed to the render thread
                 out["error"] = exc
 
@@ -317,6 +314,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
                 return None
             raise out["error"]
         self.bvh_reused = out.get("bvh_reused", False)
+        self.blas_counts = out.get("blas_counts", (0, 0))  # (built, reused) mesh BVHs of this render
         return out["renderer"]
 
     def _sample_tiles(self, renderer, settings, tiles, window, view_layer, mib, arrays):
@@ -332,6 +330,11 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         device = renderer.device
         render_start = time.perf_counter()
         limit = settings.time_limit
+        memory = renderer.on_device.memory()
+        geometry = (f"{memory['triangles']} triangles" if memory["instances"] <= 1 else
+                    f"{memory['triangles']} triangles in {memory['instances']} instances "
+                    f"({memory['instanced_triangles']} instanced)")
+        per = f"{memory['bytes_per_triangle']:.0f} B/triangle, {memory['bytes_per_instance']:.0f} B/instance"
         done_samples = 0
         self.phase = "sampling"
         stop = threading.Event()
@@ -385,7 +388,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
                     done, total = state["done"], state["total"]
                     self.samples_done = done
                     self.update_stats("", f"{where}Sample {done}/{total} | {elapsed:.1f} s | {device.name} | "
-                                          f"{arrays.triangle_count} triangles | device memory {mib:.1f} MiB")
+                                          f"{geometry} | device memory {mib:.1f} MiB ({per})")
                     self.update_progress((index * total + done) / max(len(tiles) * total, 1))
                     if state["fresh"]:
                         state["fresh"] = False
@@ -448,4 +451,4 @@ def register():
 
 def unregister():
     bpy.utils.unregister_class(CLRTRenderEngine)
-    _last_bvh.clear()  # the last render's BVH (host memory) goes with the add-on
+    _blas_cache.clear()  # the last render's BVHs (host memory) go with the add-on

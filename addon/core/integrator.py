@@ -228,9 +228,10 @@ def _launch(device, kernel, count, *args):
 class Renderer:
     """Renders one scene on one device; `render` may be called again with other settings."""
 
-    def __init__(self, scene, device=None, bvh=None):
+    def __init__(self, scene, device=None, bvh=None, blas_for=None):
         self.device = device if device is not None and not isinstance(device, str) else get_device(device)
-        self.on_device = scene if isinstance(scene, SceneOnDevice) else SceneOnDevice(self.device, scene, bvh)
+        self.on_device = scene if isinstance(scene, SceneOnDevice) else \
+            SceneOnDevice(self.device, scene, bvh, blas_for=blas_for)
         self.stats = RayStats()
         self.last_film = None
 

@@ -4,7 +4,7 @@ This is what the Blender exporter produces, what tests build by hand and what be
 renderer core runs with no Blender at all.
 """
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -202,6 +202,28 @@ class SceneArrays:
             raise SceneError(f"instance {bad} has {count[bad]} material slots, but its mesh uses slot "
                              f"{top[instances['mesh'][bad]]}")
         return meshes, instances, slots
+
+    def flattened(self):
+        """A normalized copy without instances: every instance's triangles moved into world space (float64, then
+        float32), normals by the inverse transpose, material slots resolved to materials. For tests and tools that
+        want world-space triangles; the renderer itself never needs it."""
+        s = self.normalized()
+        parts = {"t": [], "n": [], "uv": [], "m": []}
+        for row in s.instances:
+            first, count = (int(v) for v in s.meshes[row["mesh"]])
+            lin, offset = row["matrix"][:3, :3], row["matrix"][:3, 3]
+            parts["t"].append((s.triangles[first:first + count].reshape(-1, 3) @ lin.T + offset)
+                              .astype(np.float32).reshape(-1, 3, 3))
+            n = s.normals[first:first + count].reshape(-1, 3) @ np.linalg.inv(lin)  # rows: (inv^T n)^T
+            length = np.linalg.norm(n, axis=1, keepdims=True)
+            n = np.where(length > 0, n / np.where(length > 0, length, 1), 0.0)
+            parts["n"].append(n.astype(np.float32).reshape(-1, 3, 3))
+            parts["uv"].append(s.uvs[first:first + count])
+            parts["m"].append(s.material_slots[row["slot_offset"] + s.material_ids[first:first + count]])
+        join = lambda k, shape, dtype: np.concatenate(parts[k]) if parts[k] else np.zeros(shape, dtype)
+        return replace(s, triangles=join("t", (0, 3, 3), np.float32), normals=join("n", (0, 3, 3), np.float32),
+                       uvs=join("uv", (0, 3, 2), np.float32), material_ids=join("m", (0,), np.int32).astype(np.int32),
+                       meshes=None, instances=None, material_slots=None).normalized()
 
     def material_closures(self):
         """Per material, its closures: the explicit ones, or one Principled closure from the material_* arrays."""

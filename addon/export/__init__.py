@@ -5,10 +5,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core import SceneArrays, light_table, visible_to_camera
+from ..core import gpu_types as gt
+from ..core.scene import instance_table
 from ..core.integrator import RenderCancelled
 from . import camera, lights, materials, meshes, textures, world
 
-BIG_MESH = 100_000  # triangles: after moving an instance this big into world space, look at Esc once more
 CANCEL_CHECK_EVERY = 32  # instances between two looks at Esc (mesh reads look between their steps as well)
 
 
@@ -16,7 +17,8 @@ CANCEL_CHECK_EVERY = 32  # instances between two looks at Esc (mesh reads look b
 class ExportStats:
     objects: int = 0  # geometry instances exported
     meshes_read: int = 0  # distinct meshes read (shared data read once)
-    triangles: int = 0
+    triangles: int = 0  # distinct triangles: each mesh once, however many instances it has
+    instanced_triangles: int = 0  # triangles as rendered: each mesh's count times its instances
     lights: int = 0
     skipped_triangles: int = 0  # triangles left out for NaN or infinite vertex coordinates
     warnings: list = field(default_factory=list)
@@ -35,6 +37,88 @@ class Warnings:
 
 def _visible_to_camera(obj):
     return getattr(obj, "visible_camera", True)
+
+
+def _ray_visibility(obj):
+    """The INSTANCE_VISIBLE_* bits of an object's Ray Visibility (Object Properties > Visibility)."""
+    bits = gt.INSTANCE_VISIBLE_CAMERA if _visible_to_camera(obj) else 0
+    if any(getattr(obj, f"visible_{ray}", True) for ray in ("diffuse", "glossy", "transmission")):
+        bits |= gt.INSTANCE_VISIBLE_BOUNCE
+    if getattr(obj, "visible_shadow", True):
+        bits |= gt.INSTANCE_VISIBLE_SHADOW
+    return bits
+
+
+class _Geometry:
+    """The exported meshes (object space, each once) and the instances that place them."""
+
+    def __init__(self, warn):
+        self.warn = warn
+        self.mesh_index = {}  # mesh key -> index into the mesh lists, None for a mesh with nothing to render
+        self.positions, self.normals, self.uvs, self.slots = [], [], [], []
+        self.first = 0
+        self.rows = []  # (first triangle, count) per mesh
+        self.slot_counts = []  # per mesh: the slots its triangles use (highest + 1)
+        self.slot_pool = {}  # a tuple of material indices -> its offset in slot_values
+        self.slot_values = []
+        self.inst_mesh, self.inst_matrix, self.inst_slots, self.inst_visibility = [], [], [], []
+        self.skipped_triangles = 0
+        self.instanced_triangles = 0
+
+    def add_mesh(self, key, local, obj):
+        """Index of the new mesh, or None when it has no finite triangle."""
+        index = None
+        if local is not None and local.triangle_count:
+            positions, normals, slots = local.positions, local.normals, local.slots
+            uvs = local.uvs if local.uvs is not None else np.zeros((local.triangle_count, 3, 2), np.float32)
+            finite = np.isfinite(positions).all(axis=(1, 2))
+            if not finite.all():
+                bad = int(np.count_nonzero(~finite))
+                self.warn(f"Object {obj.name!r}: skipped {bad} of {finite.size} triangle(s) with NaN or infinite "
+                          f"vertex coordinates")
+                positions, normals, uvs, slots = positions[finite], normals[finite], uvs[finite], slots[finite]
+                self.skipped_triangles += bad
+            if positions.shape[0]:
+                normals, uvs = meshes.finite_shading(positions, normals, uvs)
+                slots = np.maximum(slots, 0).astype(np.int32)
+                index = len(self.rows)
+                self.positions.append(positions)
+                self.normals.append(normals)
+                self.uvs.append(uvs)
+                self.slots.append(slots)
+                self.rows.append((self.first, positions.shape[0]))
+                self.slot_counts.append(int(slots.max()) + 1)
+                self.first += positions.shape[0]
+        self.mesh_index[key] = index
+        return index
+
+    def add_instance(self, mesh, matrix, slot_ids, visibility):
+        # A triangle's slot past the object's last slot takes the last one, as Blender clamps material_index.
+        need = self.slot_counts[mesh]
+        slots = tuple(int(v) for v in slot_ids[np.minimum(np.arange(need), len(slot_ids) - 1)])
+        offset = self.slot_pool.get(slots)
+        if offset is None:
+            offset = self.slot_pool[slots] = len(self.slot_values)
+            self.slot_values.extend(slots)
+        self.inst_mesh.append(mesh)
+        self.inst_matrix.append(matrix)
+        self.inst_slots.append((offset, need))
+        self.inst_visibility.append(visibility)
+        self.instanced_triangles += self.rows[mesh][1]
+
+    def scene_arrays(self):
+        """SceneArrays keyword arguments: triangles, normals, uvs, material_ids (slots), meshes, instances,
+        material_slots."""
+        if not self.inst_mesh:
+            return {"triangles": np.zeros((0, 3, 3), np.float32)}
+        slots = np.asarray(self.inst_slots, np.int32).reshape(-1, 2)
+        instances = instance_table(np.asarray(self.inst_mesh, np.int32), np.asarray(self.inst_matrix, np.float64),
+                                   slot_offset=slots[:, 0], slot_count=slots[:, 1],
+                                   visibility=np.asarray(self.inst_visibility, np.int32))
+        return {"triangles": np.concatenate(self.positions), "normals": np.concatenate(self.normals),
+                "uvs": np.concatenate(self.uvs), "material_ids": np.concatenate(self.slots),
+                "meshes": np.asarray(self.rows, np.int64), "instances": instances,
+                "material_slots": np.asarray(self.slot_values, np.int32)}
 
 
 def _mesh_key(inst, obj):
@@ -71,8 +155,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
 
     texture_table = textures.TextureTable(warn)
     table = materials.MaterialTable(warn, texture_table)
-    cache = {}
-    parts_pos, parts_nrm, parts_uv, parts_mat = [], [], [], []
+    geometry = _Geometry(warn)
     light_records = []
     for index, inst in enumerate(depsgraph.object_instances):
         if index % CANCEL_CHECK_EVERY == 0:
@@ -85,51 +168,38 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
             if rec is not None:
                 light_records.append(visible_to_camera(rec, _visible_to_camera(obj)))
             continue
-        if obj.type not in meshes.GEOMETRY_TYPES or not _visible_to_camera(obj):
+        if obj.type not in meshes.GEOMETRY_TYPES:
+            continue
+        visibility = _ray_visibility(obj)
+        if not visibility:
             continue
         key = _mesh_key(inst, obj)
-        local = cache.get(key, False)
-        if local is False:
+        mesh = geometry.mesh_index.get(key, False)
+        if mesh is False:
             local = _read_geometry(obj, check)
-            cache[key] = local
             stats.meshes_read += 1
+            mesh = geometry.add_mesh(key, local, obj)
             check()
-        if local is None or local.triangle_count == 0:
+        if mesh is None:
             continue
-        positions, normals = meshes.transform(local, meshes.matrix_to_numpy(inst.matrix_world))
-        if local.triangle_count > BIG_MESH:
-            check()
-        uvs = local.uvs if local.uvs is not None else np.zeros((local.triangle_count, 3, 2), np.float32)
-        slot_ids = table.slot_table(obj)
-        mats = slot_ids[np.clip(local.slots, 0, len(slot_ids) - 1)]
-        finite = np.isfinite(positions).all(axis=(1, 2))
-        if not finite.all():
-            bad = int(np.count_nonzero(~finite))
-            warn(f"Object {obj.name!r}: skipped {bad} of {finite.size} triangle(s) with NaN or infinite vertex "
-                 f"coordinates")
-            positions, normals, uvs, mats = positions[finite], normals[finite], uvs[finite], mats[finite]
-            stats.skipped_triangles += bad
-            if positions.shape[0] == 0:
-                continue
-        normals, uvs = meshes.finite_shading(positions, normals, uvs)
-        parts_pos.append(positions)
-        parts_nrm.append(normals)
-        parts_uv.append(uvs)
-        parts_mat.append(mats)
+        matrix = meshes.matrix_to_numpy(inst.matrix_world)
+        if not meshes.invertible(matrix):
+            warn(f"Object {obj.name!r}: skipped instance(s) with a singular or non-finite matrix")
+            continue
+        geometry.add_instance(mesh, matrix, table.slot_table(obj), visibility)
         stats.objects += 1
+    stats.skipped_triangles = geometry.skipped_triangles
     scene = depsgraph.scene
     background = world.export_world(scene.world, texture_table, warn)
     arrays = SceneArrays(
-        triangles=np.concatenate(parts_pos) if parts_pos else np.zeros((0, 3, 3), np.float32),
-        normals=np.concatenate(parts_nrm) if parts_nrm else None,
-        uvs=np.concatenate(parts_uv) if parts_uv else None,
-        material_ids=np.concatenate(parts_mat).astype(np.int32) if parts_mat else None,
+        **geometry.scene_arrays(),
         **table.scene_arrays(),
         lights=light_table(light_records),
         camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),
         world_color=background.color, world_texture=background.texture, world_rotation=background.rotation,
         textures=texture_table.textures)
     stats.triangles = arrays.triangle_count
+    stats.instanced_triangles = geometry.instanced_triangles
     stats.lights = len(light_records)
     stats.warnings = warn.messages
     return arrays, stats

@@ -1,4 +1,5 @@
-"""Evaluated meshes and their instances -> world-space triangle arrays, all through foreach_get."""
+"""Evaluated meshes -> object-space triangle arrays (each mesh read once, all through foreach_get), and the checks
+on the matrices that place them."""
 
 import numpy as np
 
@@ -66,19 +67,17 @@ def _corner_normals(mesh, loop_count):
     return _get(mesh.loops, "normal", loop_count, 3, np.float32)
 
 
-def transform(local, matrix):
-    """World-space (positions, normals) of a LocalMesh under a 4x4 matrix (normals by the inverse transpose)."""
+def invertible(matrix):
+    """Whether a 4x4 object-to-world matrix can place an instance: finite, affine, with an invertible 3x3 whose
+    inverse is finite too (a zero scale on any axis makes it singular)."""
     m = np.asarray(matrix, np.float64)
-    lin, offset = m[:3, :3], m[:3, 3]
-    positions = (local.positions.reshape(-1, 3) @ lin.T + offset).astype(np.float32).reshape(-1, 3, 3)
-    try:
-        normal_matrix = np.linalg.inv(lin).T
-    except np.linalg.LinAlgError:  # a zero scale: the triangles are degenerate anyway
-        normal_matrix = lin
-    n = local.normals.reshape(-1, 3) @ normal_matrix.T
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    n = np.where(length > 0, n / np.where(length > 0, length, 1), 0.0)
-    return positions, n.astype(np.float32).reshape(-1, 3, 3)
+    if not np.isfinite(m).all() or not np.allclose(m[3], (0, 0, 0, 1)):
+        return False
+    det = np.linalg.det(m[:3, :3])
+    if not np.isfinite(det) or abs(det) <= 1e-30 * max(float(np.abs(m[:3, :3]).max()), 1e-300) ** 3:
+        return False
+    with np.errstate(all="ignore"):
+        return bool(np.isfinite(np.linalg.inv(m[:3, :3])).all())
 
 
 def finite_shading(positions, normals, uvs):

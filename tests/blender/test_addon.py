@@ -57,7 +57,11 @@ def test_instances_share_one_mesh_read_and_hidden_objects_are_skipped(fresh, bpy
     assert stats.objects == 6, stats
     assert stats.meshes_read == 2, stats
     ball_tris = len(bpy_clrt.data.objects["Icosphere"].data.loop_triangles)
-    assert arrays.triangle_count == 2 + 5 * ball_tris
+    # ... and stored once: one mesh of the floor, one of the ball, six instances
+    assert arrays.triangle_count == 2 + ball_tris and stats.instanced_triangles == 2 + 5 * ball_tris
+    scene = arrays.normalized()
+    assert len(scene.meshes) == 2 and len(scene.instances) == 6
+    assert sorted(np.bincount(scene.instances["mesh"])) == [1, 5]
 
 
 def test_modifiers_curves_text_and_normals(fresh, bpy_clrt):
@@ -94,6 +98,7 @@ def test_materials_and_slots(fresh, bpy_clrt):
     obj.data.polygons.foreach_set("material_index", [1, 0])
     scenes.add_camera((0, -5, 0), (0, 0, 0))
     arrays, stats = _export(bpy)
+    arrays = arrays.flattened()  # material slots resolved to materials
     ids = arrays.material_ids
     np.testing.assert_allclose(arrays.material_albedo[ids[0]], 0)  # emission-only material
     np.testing.assert_allclose(arrays.material_emission[ids[0]], [1.5, 1.8, 2.1], rtol=1e-6)
@@ -204,8 +209,10 @@ def test_geometry_nodes_instances_read_their_mesh_once(fresh, bpy_clrt):
     arrays, stats = _export(bpy)
     ico_tris = 20
     assert stats.objects == 9 and stats.meshes_read == 2, stats  # the host's own (empty) mesh + the ico sphere
-    assert arrays.triangle_count == 9 * ico_tris
-    centres = arrays.triangles.reshape(9, ico_tris * 3, 3).mean(axis=1)
+    assert arrays.triangle_count == ico_tris and stats.instanced_triangles == 9 * ico_tris  # the mesh once
+    scene = arrays.normalized()
+    centre = arrays.triangles.reshape(-1, 3).mean(axis=0)
+    centres = scene.instances["matrix"][:, :3, :3] @ centre + scene.instances["matrix"][:, :3, 3]
     assert len({tuple(np.round(c, 3)) for c in centres}) == 9  # each instance at its own point
 
 
@@ -250,6 +257,7 @@ def test_custom_split_normals_are_exported(fresh, bpy_clrt):
     np.testing.assert_allclose(arrays.normals.reshape(-1, 3), np.tile([0.0, 0.6, 0.8], (6, 1)), atol=1e-3)
     obj.rotation_euler = (0, 0, math.pi / 2)  # normals follow the object's rotation
     arrays, _ = _export(bpy)
+    arrays = arrays.flattened()  # the mesh stays in object space; its instance carries the rotation
     np.testing.assert_allclose(arrays.normals.reshape(-1, 3), np.tile([-0.6, 0.0, 0.8], (6, 1)), atol=1e-3)
 
 

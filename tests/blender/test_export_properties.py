@@ -1,8 +1,9 @@
 """Property-based export tests (hypothesis, in bpy): random meshes with degenerate faces and NaN/inf vertices,
 under random transforms, exported from a real depsgraph.
 
-Invariants: the exported triangles are each object's evaluated triangles moved by its matrix (float64 reference),
-triangles with a non-finite corner are skipped and counted, everything exported is finite, shading normals are
+Invariants: the exported triangles (moved into world space by their instances) are each object's evaluated
+triangles moved by its matrix (float64 reference), triangles with a non-finite corner are skipped and counted, an
+object whose matrix is singular (a zero scale) is skipped with a warning, everything exported is finite, shading normals are
 unit length, material ids index the material table, the scene normalises, and its BVH keeps every invariant."""
 
 import math
@@ -53,7 +54,7 @@ def test_export_of_random_meshes_keeps_every_invariant(fresh, bpy_clrt, objects,
         for d in list(datablocks):
             datablocks.remove(d)
     scenes.add_camera((0, -10, 5), (0, 0, 0))
-    expected, skipped = [], 0
+    expected, skipped, singular = [], 0, []
     mat = scenes.material("M", (0.5, 0.2, 0.1)) if with_material else None
     for i, ((verts, faces), (loc, rot, scale)) in enumerate(objects):
         obj = scenes.mesh_object(f"Obj{i}", verts, faces, mat=mat, location=loc)
@@ -66,12 +67,20 @@ def test_export_of_random_meshes_keeps_every_invariant(fresh, bpy_clrt, objects,
         co = np.array([v.co for v in mesh.vertices], np.float64).reshape(-1, 3)
         corners = np.array([t.vertices[:] for t in mesh.loop_triangles], np.int64).reshape(-1, 3)
         m = np.array(obj.evaluated_get(depsgraph).matrix_world, np.float64)
+        local_finite = np.isfinite(co[corners]).all(axis=(1, 2))
+        skipped += int(np.count_nonzero(~local_finite))  # counted once per mesh, placed or not
+        if not local_finite.any():
+            continue
+        if abs(np.linalg.det(m[:3, :3])) == 0:
+            singular.append(obj.name)
+            continue
         with np.errstate(all="ignore"):
             world = (co[corners] @ m[:3, :3].T + m[:3, 3]).astype(np.float32)
-        finite = np.isfinite(world).all(axis=(1, 2))
-        skipped += int(np.count_nonzero(~finite))
-        expected.append(world[finite])
+        expected.append(world[local_finite])
     arrays, stats = export.export_scene(depsgraph)
+    for name in singular:
+        assert any(repr(name) in w and "singular" in w for w in stats.warnings), stats.warnings
+    arrays = arrays.flattened()
     event("some triangles skipped" if skipped else "nothing skipped")
     want = np.concatenate(expected) if expected else np.zeros((0, 3, 3), np.float32)
 

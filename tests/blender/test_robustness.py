@@ -443,20 +443,30 @@ def test_esc_during_a_cold_kernel_build_returns_at_once(fresh, bpy_clrt, monkeyp
     assert image["Combined"][..., :3].mean() > 0.05
 
 
-def test_a_frame_reuses_the_bvh_only_when_no_triangle_moved(fresh, bpy_clrt, tmp_path, capfd):
+def test_a_frame_where_only_transforms_change_builds_only_the_top_level(fresh, bpy_clrt, tmp_path, capfd):
+    """Mesh BVHs are cached by content: a frame that only moves an object reuses every mesh BVH (the top level
+    over the instances is rebuilt, and the image follows the move); editing a mesh rebuilds that mesh alone."""
+    import re
     scene = scenes.smooth_object_on_plane(16, 16)
-    built = []
-    for frame, move in ((1, None), (2, None), (3, (0.3, 0, 0.6)), (4, None)):
-        if move is not None:
-            bpy_clrt.data.objects["Cube"].location = move
-        scenes.render(scene, "CLRT", 1, path=str(tmp_path / f"{frame}.exr"))
+    counts, images = [], []
+    cube = bpy_clrt.data.objects["Cube"]
+    for frame, change in ((1, None), (2, None), (3, "move"), (4, None), (5, "edit")):
+        if change == "move":
+            cube.location = (0.3, 0, 0.6)
+        elif change == "edit":
+            cube.data.vertices[0].co.z += 0.2
+            cube.data.update()
+        images.append(scenes.render(scene, "CLRT", 1, path=str(tmp_path / f"{frame}.exr"))["Combined"])
         out = capfd.readouterr().out
-        built.append("BVH built" in out)
-        assert ("BVH reused" in out) != built[-1], out
+        built, reused = (int(v) for v in re.search(r"\((\d+) mesh BVHs built, (\d+) reused\)", out).groups())
+        counts.append((built, reused))
+        assert ("BVH reused" in out) == (built == 0), out
+    assert counts == [(2, 0), (0, 2), (0, 2), (0, 2), (1, 1)], counts
+    assert not np.array_equal(images[1], images[2])  # the moved cube shows where it moved to
+    np.testing.assert_array_equal(images[2], images[3])
     scene.camera.location.x += 0.5  # the camera is not geometry: the BVH stays
     scenes.render(scene, "CLRT", 1, path=str(tmp_path / "camera.exr"))
     assert "BVH reused" in capfd.readouterr().out
-    assert built == [True, False, True, False]
 
 
 def test_esc_during_a_slow_sample_returns_within_a_second_and_keeps_the_finished_samples(fresh, bpy_clrt,
