@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
 """CLRT benchmark: BVH build speed and quality, kernel compile latency, Mrays/s for primary, shadow and diffuse
-rays (kernel time from OpenCL profiling events, rays counted), and samples per second at 1920x1080.
+rays (kernel time from OpenCL profiling events, rays counted), and samples per second at 1920x1080; with
+--instances, instancing instead: the two-level BVH at 1000 and 10,000 instances (build, device bytes per triangle
+and per instance, render time) and the issue's Suzanne scene through bpy, Cycles and CLRT each in its own process
+(render time, peak RSS).
 
-Prints a table and writes JSON (--json). Needs no Blender: scenes are procedural or OBJ meshes from the shared
+Prints a table and writes JSON (--json). Needs no Blender (except --instances' bpy rows): scenes are procedural or OBJ meshes from the shared
 mesh folder (../shared/meshes beside the repository, or --meshes DIR). Not a test: nothing is asserted.
 
     .venv/bin/python scripts/benchmark.py --json out/bench-cpu.json            # this machine's default device
@@ -139,13 +142,150 @@ def sample_rate(name, scene, bvh, device, width, height, samples, max_bounces):
             "seconds": secs, "samples_per_second": rate}
 
 
+INSTANCE_CHILD = "--instance-child"
+
+
+def suzanne_instance_scene(bpy, count, width=320, height=180):
+    """The issue's instancing scene: `count` collection instances on a grid of one Suzanne with a level-2
+    Subdivision Surface modifier (15,744 triangles each), a sun, a camera over the grid."""
+    import math
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = width, height, 100
+    bpy.ops.mesh.primitive_monkey_add(size=0.4)
+    monkey = bpy.context.object
+    monkey.modifiers.new("Subdivision", 'SUBSURF').levels = 2
+    coll = bpy.data.collections.new("Monkey")
+    scene.collection.objects.unlink(monkey)
+    coll.objects.link(monkey)
+    side = int(math.ceil(math.sqrt(count)))
+    for i in range(count):
+        empty = bpy.data.objects.new(f"M{i}", None)
+        empty.instance_type, empty.instance_collection = 'COLLECTION', coll
+        empty.location = ((i % side) - side / 2, (i // side) - side / 2, 0)
+        empty.rotation_euler = (0, 0, 0.37 * i)
+        scene.collection.objects.link(empty)
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
+    sun.data.energy = 3.0
+    sun.rotation_euler = (0.5, 0.2, 0)
+    scene.collection.objects.link(sun)
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    cam.location = (0, -0.9 * side, 0.7 * side)
+    cam.rotation_euler = (math.radians(52), 0, 0)
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    world = bpy.data.worlds.new("World")
+    scene.world = world
+    return scene
+
+
+def instance_child(engine, count, samples):
+    """In a fresh process (so that its peak RSS is its own): build the scene in bpy and render it once with
+    `engine`; print one JSON line."""
+    import resource
+    import bpy
+    if engine == "CLRT":
+        import addon
+        addon.register()
+    scene = suzanne_instance_scene(bpy, count)
+    scene.render.engine = engine
+    if engine == "CYCLES":
+        scene.cycles.device = 'CPU'
+        scene.cycles.samples = samples
+        scene.cycles.use_denoising = False
+        scene.cycles.use_adaptive_sampling = False
+    else:
+        scene.clrt.samples = samples
+    start = time.perf_counter()
+    bpy.ops.render.render()
+    seconds = time.perf_counter() - start
+    out = {"engine": engine, "instances": count, "samples": samples, "render_s": seconds,
+           "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    if engine == "CLRT":
+        from addon.engine import CLRTRenderEngine
+        arrays, stats = CLRTRenderEngine.last_export
+        out.update(triangles=stats.triangles, instanced_triangles=stats.instanced_triangles)
+    print("RESULT " + json.dumps(out), flush=True)
+
+
+def instancing_through_bpy(counts, samples):
+    """Render time and peak RSS of the Suzanne instance scene per engine and count, each in its own process."""
+    import subprocess
+    rows = []
+    for count in counts:
+        for engine in ("CYCLES", "CLRT"):
+            proc = subprocess.run([sys.executable, __file__, INSTANCE_CHILD, engine, str(count), str(samples)],
+                                  capture_output=True, text=True, timeout=3600)
+            line = next((ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")), None)
+            if line is None:
+                print(f"  {engine} x{count}: failed\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
+                continue
+            row = json.loads(line[7:])
+            clrt_line = next((ln for ln in proc.stdout.splitlines() if ln.startswith("CLRT: ")), "")
+            row["clrt_log"] = clrt_line
+            rows.append(row)
+            print(f"  {engine:6s} {count:6d} instances: render {row['render_s']:.2f} s, peak RSS "
+                  f"{row['peak_rss_mib']:.0f} MiB", flush=True)
+    return rows
+
+
+def instancing_core(device, counts, width=320, height=180, samples=4):
+    """Without Blender: one UV sphere of 15,624 triangles (about the subdivided Suzanne's 15,744) in `count`
+    instances; BVH build time (BLAS once, TLAS), device bytes per triangle and per instance, render time."""
+    from addon.core.procedural import uv_sphere
+    from addon.core.scene import instance_table
+    from addon.core.scene_bvh import build_scene_bvh
+    mesh, _ = uv_sphere((0, 0, 0), 0.4, 64, 124)
+    rows = []
+    for count in counts:
+        side = int(np.ceil(np.sqrt(count)))
+        m = np.tile(np.eye(4), (count, 1, 1))
+        angle = 0.37 * np.arange(count)
+        m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1] = np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)
+        m[:, 0, 3], m[:, 1, 3] = np.arange(count) % side - side / 2, np.arange(count) // side - side / 2
+        cam = Camera(matrix_world=look_at((0, -0.9 * side, 0.7 * side), (0, 0, 0)), lens=35.0)
+        scene = SceneArrays(triangles=mesh, meshes=[[0, len(mesh)]], instances=instance_table(np.zeros(count, int), m),
+                            lights=L.light_table([L.sun_light((0.2, 0.5, -1), (3, 3, 3))]), camera=cam,
+                            world_color=np.full(3, 0.05, np.float32)).normalized()
+        t0 = time.perf_counter()
+        sbvh = build_scene_bvh(scene)
+        build = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        build_scene_bvh(scene, blas_for=lambda k, tris, b=sbvh.blas: b[k])
+        tlas = time.perf_counter() - t0
+        sod = SceneOnDevice(device, scene, sbvh)
+        mem = sod.memory()
+        renderer = Renderer(sod, device)
+        renderer.render(RenderSettings(width=16, height=16, samples=1))  # warm-up: the driver's first launches
+        t0 = time.perf_counter()
+        renderer.render(RenderSettings(width=width, height=height, samples=samples, max_bounces=4))
+        render_s = time.perf_counter() - t0
+        row = {"instances": count, "triangles": mem["triangles"], "instanced_triangles": mem["instanced_triangles"],
+               "build_s": build, "tlas_only_s": tlas, "render_s": render_s,
+               "bytes_per_triangle": mem["bytes_per_triangle"], "bytes_per_instance": mem["bytes_per_instance"],
+               "geometry_mib": mem["geometry_bytes"] / 2 ** 20, "device_mib": renderer.device_bytes(
+                   RenderSettings(width=width, height=height)) / 2 ** 20}
+        rows.append(row)
+        print(f"  {count:6d} instances ({row['instanced_triangles'] / 1e6:.1f} M triangles): BVH {build:.2f} s "
+              f"(TLAS alone {tlas * 1e3:.1f} ms), render {render_s:.2f} s, {row['bytes_per_triangle']:.0f} "
+              f"B/triangle, {row['bytes_per_instance']:.0f} B/instance, geometry {row['geometry_mib']:.1f} MiB",
+              flush=True)
+    return rows
+
+
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] == INSTANCE_CHILD:
+        return instance_child(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default=None, help="OpenCL device (index, platform:device or name); default "
                                                    "$CLRT_DEVICE, else the first GPU")
     ap.add_argument("--meshes", default=str(Path(__file__).resolve().parents[2] / "shared" / "meshes"))
     ap.add_argument("--json", default=None, help="write the results here")
     ap.add_argument("--quick", action="store_true", help="smaller images and fewer samples (CPU drivers)")
+    ap.add_argument("--instances", action="store_true",
+                    help="only the instancing benchmark: 1000 and 10,000 instances without Blender, and the "
+                         "Suzanne scene through bpy with Cycles and CLRT (render time, peak RSS)")
+    ap.add_argument("--no-bpy", action="store_true", help="with --instances: skip the bpy renders")
     args = ap.parse_args()
 
     info = choose_device(args.device)
@@ -155,6 +295,19 @@ def main():
     result = {"device": info.name, "platform": info.platform, "device_kind": info.kind,
               "compute_units": info.compute_units, "host": platform.node(), "python": platform.python_version(),
               "numpy": np.__version__, "date": time.strftime("%Y-%m-%d %H:%M:%S"), "quick": args.quick}
+
+    if args.instances:
+        print("Instancing without Blender (one 15,624-triangle mesh, 320x180, 4 spp):", flush=True)
+        result["instancing_core"] = instancing_core(device, (1000, 10000))
+        if not args.no_bpy:
+            print("Instancing through bpy (Suzanne level 2, 320x180, 4 spp, sun), each render its own process:",
+                  flush=True)
+            result["instancing_bpy"] = instancing_through_bpy((1000, 10000), 4)
+        if args.json:
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.json).write_text(json.dumps(result, indent=2))
+            print(f"wrote {args.json}")
+        return
 
     result["compile"] = compile_latency(info)
 

@@ -174,8 +174,8 @@ def instances(width=64, height=64):
     scene.collection.objects.link(empty)
     hidden = ball.copy()
     hidden.location = (0, -1.2, 0.4)
-    # Cycles would still render its shadow and bounce light; CLRT has no per-ray visibility yet and skips
-    # objects hidden from the camera, so hide it from every ray for the comparison.
+    # Hidden from every ray: skipped by both engines (an object hidden only from the camera still casts shadows
+    # and shows in bounces, in CLRT as in Cycles).
     for ray in ('camera', 'diffuse', 'glossy', 'transmission', 'volume_scatter', 'shadow'):
         setattr(hidden, f'visible_{ray}', False)
     scene.collection.objects.link(hidden)
