@@ -8,6 +8,8 @@ stored in TLAS order. A scene without instances is one identity instance of one 
 BVH of the scene and the TLAS is a single leaf, so traversal does the same arithmetic as a one-level BVH.
 """
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,9 +63,19 @@ def build_scene_bvh(scene, blas_for=None, progress=None):
     used = np.zeros(meshes.shape[0], bool)
     used[table["mesh"]] = True
     blas = [None] * meshes.shape[0]
-    for k in np.flatnonzero(used & (meshes[:, 1] > 0)):
+    todo = [int(k) for k in np.flatnonzero(used & (meshes[:, 1] > 0))]
+
+    def one(k):
         first, count = int(meshes[k, 0]), int(meshes[k, 1])
-        blas[k] = blas_for(int(k), None if scene.triangles is None else scene.triangles[first:first + count])
+        return blas_for(k, None if scene.triangles is None else scene.triangles[first:first + count])
+
+    if len(todo) <= 1:
+        for k in todo:
+            blas[k] = one(k)
+    else:  # independent meshes build side by side (numpy releases the GIL inside its loops)
+        with ThreadPoolExecutor(max_workers=min(len(todo), os.cpu_count() or 1)) as pool:
+            for k, b in zip(todo, pool.map(one, todo)):
+                blas[k] = b
     nodes, packed, roots = _concatenate(blas, meshes[:, 0])
 
     keep = np.flatnonzero(np.array([blas[m] is not None for m in table["mesh"]], bool))
