@@ -367,3 +367,29 @@ def test_instanced_render_equals_the_flattened_scene(device):
 def _flat_normals(tris):
     from addon.core.scene import geometric_normals
     return geometric_normals(tris)
+
+
+def test_normal_map_on_a_mirrored_instance_is_the_mirror_image(device):
+    """A normal-mapped plane (the map tilts the normal towards +u and +v) seen from straight above with a point
+    light on the mirror plane x = 0: the instance mirrored by diag(-1, 1, 1) must render as the unmirrored
+    image flipped left to right (a mirrored bitangent would tilt the normals the wrong way along y). Delta light,
+    no bounces, pixel centres: deterministic up to float32 rounding, measured max 2.3e-4 relative (a few pixels
+    near the terminator); allow 1e-3.
+    With the handedness ignored (instance.cl), pixels differ up to 185-fold."""
+    from addon.core import light_table, point_light
+    from addon.core.materials import Closure, TextureRef
+    from addon.core.textures import Texture
+    plane = quad((-2, -2, 0), (4, 0, 0), (0, 4, 0))
+    uvs = np.array([[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]]], np.float32)
+    tilt = Texture(np.tile(np.float32([0.7, 0.75, 0.8, 1.0]), (2, 2, 1)), "Closest", "REPEAT")
+    images = []
+    for sx in (1.0, -1.0):
+        scene = SceneArrays(triangles=plane, uvs=uvs, meshes=[[0, 2]],
+                            instances=instance_table([0], [np.diag([sx, 1.0, 1.0, 1.0])]),
+                            closures=[[Closure(base_color=(0.8, 0.8, 0.8), normal_texture=TextureRef(0))]],
+                            textures=[tilt], lights=light_table([point_light((0.0, 0.4, 1.2), (8, 8, 8))]),
+                            camera=plane_scene([]).camera)
+        images.append(render(scene, RES, RES, 1, max_bounces=0, filter_width=1e-4)[..., 0])
+    unmirrored, mirrored = images
+    assert unmirrored.std() > 0.1 * unmirrored.mean() and not np.allclose(unmirrored, unmirrored[:, ::-1], rtol=0.1)
+    np.testing.assert_allclose(mirrored, unmirrored[:, ::-1], rtol=1e-3, atol=1e-6)
