@@ -97,11 +97,11 @@ def compile_latency(info):
         try:
             cold = Device(info)
             t = time.perf_counter()
-            cold.program({"BVH_STACK_SIZE": 32})
+            cold.program({"BVH_STACK_SIZE": 32, "TLAS_STACK_SIZE": 8})
             first = time.perf_counter() - t
             warm = Device(info)  # a new context, as in a new Blender session: the disk cache answers
             t = time.perf_counter()
-            warm.program({"BVH_STACK_SIZE": 32})
+            warm.program({"BVH_STACK_SIZE": 32, "TLAS_STACK_SIZE": 8})
             cached = time.perf_counter() - t
         finally:
             if old is None:

@@ -61,7 +61,8 @@ class _Geometry:
         self.slot_counts = []  # per mesh: the slots its triangles use (highest + 1)
         self.slot_pool = {}  # a tuple of material indices -> its offset in slot_values
         self.slot_values = []
-        self.inst_mesh, self.inst_matrix, self.inst_slots, self.inst_visibility = [], [], [], []
+        self.inst_mesh, self.inst_matrix, self.inst_slots, self.inst_visibility, self.inst_names = [], [], [], [], []
+        self._keep = []
         self.skipped_triangles = 0
         self.instanced_triangles = 0
 
@@ -92,19 +93,41 @@ class _Geometry:
         self.mesh_index[key] = index
         return index
 
-    def add_instance(self, mesh, matrix, slot_ids, visibility):
-        # A triangle's slot past the object's last slot takes the last one, as Blender clamps material_index.
-        need = self.slot_counts[mesh]
-        slots = tuple(int(v) for v in slot_ids[np.minimum(np.arange(need), len(slot_ids) - 1)])
-        offset = self.slot_pool.get(slots)
+    def add_instance(self, mesh, matrix, named_slots, visibility):
+        """Place a mesh; named_slots is (object name, its slots' material indices), the same tuple object for
+        every instance of one object."""
+        key = (mesh, id(named_slots))
+        offset = self.slot_pool.get(key)
         if offset is None:
-            offset = self.slot_pool[slots] = len(self.slot_values)
-            self.slot_values.extend(slots)
+            # A triangle's slot past the object's last slot takes the last one, as Blender clamps material_index.
+            slot_ids = named_slots[1]
+            values = tuple(int(v) for v in slot_ids[np.minimum(np.arange(self.slot_counts[mesh]), len(slot_ids) - 1)])
+            offset = self.slot_pool.get(values)
+            if offset is None:
+                offset = self.slot_pool[values] = len(self.slot_values)
+                self.slot_values.extend(values)
+            self.slot_pool[key] = offset
+            self._keep.append(named_slots)  # id() stays unique while the tuple lives
         self.inst_mesh.append(mesh)
         self.inst_matrix.append(matrix)
-        self.inst_slots.append((offset, need))
+        self.inst_slots.append((offset, self.slot_counts[mesh]))
         self.inst_visibility.append(visibility)
-        self.instanced_triangles += self.rows[mesh][1]
+        self.inst_names.append(named_slots[0])
+
+    def drop_unplaceable(self):
+        """Leave out instances whose matrix cannot place them (singular or not finite: one warning per object);
+        returns how many instances stay."""
+        if not self.inst_mesh:
+            return 0
+        good = meshes.invertible_matrices(np.asarray(self.inst_matrix, np.float64))
+        for name in dict.fromkeys(n for n, ok in zip(self.inst_names, good) if not ok):
+            self.warn(f"Object {name!r}: skipped instance(s) with a singular or non-finite matrix")
+        keep = np.flatnonzero(good)
+        for attr in ("inst_mesh", "inst_matrix", "inst_slots", "inst_visibility", "inst_names"):
+            values = getattr(self, attr)
+            setattr(self, attr, [values[i] for i in keep])
+        self.instanced_triangles = int(sum(self.rows[m][1] for m in self.inst_mesh))
+        return len(self.inst_mesh)
 
     def scene_arrays(self):
         """SceneArrays keyword arguments: triangles, normals, uvs, material_ids (slots), meshes, instances,
@@ -156,6 +179,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
     texture_table = textures.TextureTable(warn)
     table = materials.MaterialTable(warn, texture_table)
     geometry = _Geometry(warn)
+    slot_tables = {}  # (object name, its slots' materials) -> (name, material indices): one lookup per object
     light_records = []
     for index, inst in enumerate(depsgraph.object_instances):
         if index % CANCEL_CHECK_EVERY == 0:
@@ -182,12 +206,14 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
             check()
         if mesh is None:
             continue
-        matrix = meshes.matrix_to_numpy(inst.matrix_world)
-        if not meshes.invertible(matrix):
-            warn(f"Object {obj.name!r}: skipped instance(s) with a singular or non-finite matrix")
-            continue
-        geometry.add_instance(mesh, matrix, table.slot_table(obj), visibility)
-        stats.objects += 1
+        # Keyed by the slots' materials, not by the object: the depsgraph hands geometry-nodes instances out as
+        # temporary objects whose addresses are reused.
+        key = (obj.name, tuple(s.material.as_pointer() if s.material else 0 for s in obj.material_slots))
+        slots = slot_tables.get(key)
+        if slots is None:
+            slots = slot_tables[key] = (obj.name, table.slot_table(obj))
+        geometry.add_instance(mesh, meshes.matrix_to_numpy(inst.matrix_world), slots, visibility)
+    stats.objects = geometry.drop_unplaceable()
     stats.skipped_triangles = geometry.skipped_triangles
     scene = depsgraph.scene
     background = world.export_world(scene.world, texture_table, warn)

@@ -67,17 +67,18 @@ def _corner_normals(mesh, loop_count):
     return _get(mesh.loops, "normal", loop_count, 3, np.float32)
 
 
-def invertible(matrix):
-    """Whether a 4x4 object-to-world matrix can place an instance: finite, affine, with an invertible 3x3 whose
-    inverse is finite too (a zero scale on any axis makes it singular)."""
-    m = np.asarray(matrix, np.float64)
-    if not np.isfinite(m).all() or not np.allclose(m[3], (0, 0, 0, 1)):
-        return False
-    det = np.linalg.det(m[:3, :3])
-    if not np.isfinite(det) or abs(det) <= 1e-30 * max(float(np.abs(m[:3, :3]).max()), 1e-300) ** 3:
-        return False
+def invertible_matrices(matrices):
+    """Per (I, 4, 4) object-to-world matrix, whether it can place an instance: finite, affine, with an invertible
+    3x3 whose inverse is finite too (a zero scale on any axis makes it singular)."""
+    m = np.asarray(matrices, np.float64).reshape(-1, 4, 4)
+    ok = np.isfinite(m).all(axis=(1, 2)) & np.isclose(m[:, 3], (0, 0, 0, 1)).all(axis=1)
+    lin = np.where(ok[:, None, None], m[:, :3, :3], np.eye(3))
     with np.errstate(all="ignore"):
-        return bool(np.isfinite(np.linalg.inv(m[:3, :3])).all())
+        det = np.linalg.det(lin)
+        scale = np.abs(lin).max(axis=(1, 2))
+        ok &= np.isfinite(det) & (np.abs(det) > 1e-30 * np.maximum(scale, 1e-300) ** 3)
+        inv = np.linalg.inv(np.where(ok[:, None, None], lin, np.eye(3)))
+    return ok & np.isfinite(inv).all(axis=(1, 2))
 
 
 def finite_shading(positions, normals, uvs):

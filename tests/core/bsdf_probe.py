@@ -28,7 +28,7 @@ def probe(device, mat, wo, wi, u, backface=False, lobes=False, defines=None):
     key = (id(device), tuple(sorted((defines or {}).items())))
     prog = _programs.get(key)
     if prog is None:
-        prog = _programs[key] = device.program({"BVH_STACK_SIZE": 8, **(defines or {})})
+        prog = _programs[key] = device.program({"BVH_STACK_SIZE": 8, "TLAS_STACK_SIZE": 8, **(defines or {})})
     kernel = device.kernels(prog)["bsdf_probe"]
     n = max(len(wo), len(wi), len(u))
     wo, wi, u = (np.broadcast_to(np.asarray(a, np.float32), (n, 3)) for a in (wo, wi, u))

@@ -23,25 +23,25 @@ def test_build_failure_carries_the_compiler_log(device):
 def test_binary_cache_is_reused_across_devices(tmp_path, monkeypatch, device):
     monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path))
     first = Device(device.info)
-    first.program({"BVH_STACK_SIZE": 24})
+    first.program({"BVH_STACK_SIZE": 24, "TLAS_STACK_SIZE": 8})
     assert not first.last_build_cached
     assert len(list(tmp_path.glob("*.bin"))) == 1
     second = Device(device.info)  # a fresh context, as in a new Blender session
-    second.program({"BVH_STACK_SIZE": 24})
+    second.program({"BVH_STACK_SIZE": 24, "TLAS_STACK_SIZE": 8})
     assert second.last_build_cached
     # In memory, a second request costs nothing at all.
     t = time.perf_counter()
-    second.program({"BVH_STACK_SIZE": 24})
+    second.program({"BVH_STACK_SIZE": 24, "TLAS_STACK_SIZE": 8})
     assert time.perf_counter() - t < 0.01
 
 
 def test_corrupt_cache_entry_falls_back_to_compiling(tmp_path, monkeypatch, device):
     monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path))
-    Device(device.info).program({"BVH_STACK_SIZE": 32})
+    Device(device.info).program({"BVH_STACK_SIZE": 32, "TLAS_STACK_SIZE": 8})
     for f in tmp_path.glob("*.bin"):
         f.write_bytes(b"not a binary")
     again = Device(device.info)
-    prog = again.program({"BVH_STACK_SIZE": 32})
+    prog = again.program({"BVH_STACK_SIZE": 32, "TLAS_STACK_SIZE": 8})
     assert not again.last_build_cached and prog is not None
 
 

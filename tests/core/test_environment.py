@@ -49,7 +49,7 @@ def probe_world(device, texture, color=(1.0, 1.0, 1.0), rotation=np.eye(3), dirs
     n = max(len(dirs), len(u))
     f4 = lambda a: np.concatenate([np.broadcast_to(np.asarray(a, np.float32), (n, a.shape[1])),
                                    np.zeros((n, 4 - a.shape[1]), np.float32)], axis=1)
-    prog = device.program({"BVH_STACK_SIZE": 8})
+    prog = device.program({"BVH_STACK_SIZE": 8, "TLAS_STACK_SIZE": 8})
     kernel = device.kernels(prog)["world_probe"]
     bufs = [device.upload(np.array([params])), device.upload(info), device.upload(texels), device.upload(cdf),
             device.upload(f4(dirs)), device.upload(f4(u))]

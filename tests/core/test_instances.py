@@ -393,3 +393,21 @@ def test_normal_map_on_a_mirrored_instance_is_the_mirror_image(device):
     unmirrored, mirrored = images
     assert unmirrored.std() > 0.1 * unmirrored.mean() and not np.allclose(unmirrored, unmirrored[:, ::-1], rtol=0.1)
     np.testing.assert_allclose(mirrored, unmirrored[:, ::-1], rtol=1e-3, atol=1e-6)
+
+
+def test_stochastic_alpha_of_stacked_instances_is_independent(device):
+    """Two instances of one half-transparent black quad (Transparent weight 0.5), one above the other, over a
+    white world seen from above: a camera ray reaches the world through both with probability 0.25 if the two
+    instances decide independently (0.5 if they shared their decisions, as instances of one triangle would when
+    keyed on object-space position alone). 48x48 pixels x 64 samples: the mean's binomial sigma is 0.0011;
+    allow 0.006 (measured 0.2506; 0.5006 with the instance left out of the key)."""
+    from addon.core.materials import Closure
+    square = quad((-5, -5, 0), (10, 0, 0), (0, 10, 0))
+    up = np.eye(4)
+    up[2, 3] = 1.0
+    scene = SceneArrays(triangles=square, meshes=[[0, 2]], instances=instance_table([0, 0], [np.eye(4), up]),
+                        closures=[[Closure(base_color=(0, 0, 0), weight=0.5), Closure(kind="transparent", weight=0.5)]],
+                        material_albedo=[[0, 0, 0]], world_color=np.ones(3, np.float32),
+                        camera=plane_scene([]).camera)
+    img = render(scene, RES, RES, 64, max_bounces=1, filter_width=1e-4)[..., 0]
+    assert abs(img.mean() - 0.25) < 0.006, img.mean()

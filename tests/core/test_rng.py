@@ -7,7 +7,7 @@ from addon.core.rng import MWC64X_A, mwc64x_reference, seed_states
 
 def run_device_sequence(device, states, steps):
     cl = device.cl
-    prog = device.program({"BVH_STACK_SIZE": 2})
+    prog = device.program({"BVH_STACK_SIZE": 2, "TLAS_STACK_SIZE": 2})
     buf = device.upload(states, writable=True)
     out = device.empty(states.shape[0] * steps * 4)
     device.kernels(prog)["rng_sequence"](device.queue, (states.shape[0],), None, buf, out, np.int32(steps),

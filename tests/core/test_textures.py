@@ -63,7 +63,7 @@ def probe(device, textures, index, uv, ref=None):
     """(rgba (N, 4) of texture_sample, read (N, 4): xyz texture_color(ref), w texture_float(ref))."""
     prog = _programs.get(id(device))
     if prog is None:
-        prog = _programs[id(device)] = device.program({"BVH_STACK_SIZE": 8})
+        prog = _programs[id(device)] = device.program({"BVH_STACK_SIZE": 8, "TLAS_STACK_SIZE": 8})
     kernel = device.kernels(prog)["texture_probe"]
     info, texels = pack_textures([t.validated() for t in textures])
     uv = np.ascontiguousarray(uv, np.float32)
