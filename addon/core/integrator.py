@@ -171,7 +171,7 @@ class SceneOnDevice:
             self.scene_bvh = build_scene_bvh(self.scene, blas_for=blas_for)
         self.program = device.program(program_defines(self.scene_bvh))
         self.kernels = device.kernels(self.program)
-        emitters, emissive_rank, first_emitter, self.world_pick = build_emitters(self.scene, self.scene_bvh.bounds)
+        emitters, emissive_rank, self.world_pick, first_emitter = build_emitters(self.scene, self.scene_bvh.bounds)
         records = self.scene_bvh.instances.copy()
         records["info"][:, 3] = first_emitter[self.scene_bvh.instance_order]
         self.bvh = BVHOnDevice(device, self.scene_bvh, records)

@@ -34,17 +34,19 @@ def analytic_light_power(lights, scene_radius):
     return power
 
 
-def build_emitters(scene, bounds):
+def build_emitters(scene, bounds=None):
     """(emitters (K,) gpu_types.EMITTER, each triangle's rank among its mesh's emissive triangles (N,) int32 (-1:
-    none), each scene instance's first Emitter (I,) int32 (-1: it emits nothing), world pick probability).
+    none), world pick probability, each scene instance's first Emitter (I,) int32 (-1: it emits nothing)).
 
-    `bounds` is the scene's (2, 3) world box. Emissive triangles are listed per instance: instance i's entry for
+    `bounds` is the scene's (2, 3) world box (SceneBVH.bounds); None: the instances' transformed mesh boxes. Emissive triangles are listed per instance: instance i's entry for
     its mesh's emissive triangle of rank r is emitters[first[i] + r], with its world-space vertices and its
     probability, which the shade kernel looks up there when a bounce hits it (hit_shading). A mesh triangle is
     in its mesh's emissive list when any instance gives it an emitting material and it has an area; in an
     instance that does not make it emit, its entry has probability 0."""
     tris = scene.triangles
     n = tris.shape[0]
+    if bounds is None:
+        bounds = world_bounds(scene)
     lo, hi = np.asarray(bounds[0]), np.asarray(bounds[1])
     radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
 
@@ -104,7 +106,7 @@ def build_emitters(scene, bounds):
     k = power.size
     emitters = np.zeros(k, gt.EMITTER)
     if k == 0:
-        return emitters, rank, first, 0.0
+        return emitters, rank, 0.0, first
     total = power.sum()
     # A light whose estimate is 0 (black, or zero-sized) can still be picked rarely, never with probability 0
     # where it does emit, so sampling stays unbiased.
@@ -122,7 +124,23 @@ def build_emitters(scene, bounds):
         raw[nl:nl + ne, 4:7] = tri_v[:, 1] - tri_v[:, 0]
         raw[nl:nl + ne, 8:11] = tri_v[:, 2] - tri_v[:, 0]
     world_pick = float(prob[-1]) if k > nl + ne else 0.0
-    return emitters, rank, first, world_pick
+    return emitters, rank, world_pick, first
+
+
+def world_bounds(scene):
+    """The (2, 3) world box of a normalized scene's instances, as core.scene_bvh computes it (without building)."""
+    from .scene_bvh import _instance_boxes
+    keep = [i for i, m in enumerate(scene.instances["mesh"]) if scene.meshes[m, 1] > 0]
+    if not keep:
+        return np.zeros((2, 3), np.float32)
+    boxes = []
+    for m in scene.instances["mesh"][keep]:
+        first, count = scene.meshes[m]
+        t = scene.triangles[first:first + count].reshape(-1, 3)
+        boxes.append(np.stack([t.min(axis=0), t.max(axis=0)]))
+    matrices = scene.instances["matrix"][keep]
+    lo, hi = _instance_boxes(boxes, matrices, (matrices == np.eye(4)).all(axis=(1, 2)))
+    return np.stack([lo.min(axis=0), hi.max(axis=0)]).astype(np.float32)
 
 
 def cumulative(emitters):

@@ -243,6 +243,7 @@ class SceneArrays:
             camera_kind=np.array(cam.kind), camera_sensor_fit=np.array(cam.sensor_fit),
             camera_matrix_world=np.asarray(cam.matrix_world, np.float64),
             camera_numbers=np.array([getattr(cam, f.name) for f in fields(Camera) if f.name in _CAMERA_NUMBERS]),
+            meshes=s.meshes, instances=s.instances, material_slots=s.material_slots,
         )
 
     @classmethod
@@ -257,7 +258,9 @@ class SceneArrays:
                        material_emission=z["material_emission"], lights=z["lights"], camera=cam,
                        world_color=z["world_color"],
                        # files written before these arrays existed load with the defaults
-                       **{name: z[name] for name in cls.PRINCIPLED_DEFAULTS if name in z.files}).normalized()
+                       **{name: z[name] for name in cls.PRINCIPLED_DEFAULTS if name in z.files},
+                       **{name: z[name] for name in ("meshes", "instances", "material_slots") if name in z.files}
+                       ).normalized()
 
 
 _CAMERA_NUMBERS = ("lens", "sensor_width", "sensor_height", "shift_x", "shift_y", "ortho_scale", "clip_start",

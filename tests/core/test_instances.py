@@ -222,7 +222,8 @@ def test_emitter_entries_of_instances_carry_world_geometry_and_power(device):
     scene, _ = emissive_instanced_scene()
     scene = scene.normalized()
     sod = SceneOnDevice(device, scene)
-    emitters, rank, first, _ = build_emitters(scene, sod.scene_bvh.bounds)
+    emitters, rank, _, first = build_emitters(scene, sod.scene_bvh.bounds)
+    assert np.array_equal(build_emitters(scene)[0], emitters)  # bounds from the instances without a BVH
     world, owner = flattened(scene)
     emissive = np.flatnonzero(owner[:, 0] > 0)  # instances 1 and 2: the square's two triangles each
     area = 0.5 * np.linalg.norm(np.cross(world[:, 1] - world[:, 0], world[:, 2] - world[:, 0]), axis=1)

@@ -22,6 +22,23 @@ def test_npz_round_trip_keeps_every_array(tmp_path):
         assert np.array_equal(np.asarray(getattr(back.camera, f)), np.asarray(getattr(ref.camera, f))), f
 
 
+def test_npz_round_trip_keeps_instances(tmp_path):
+    from addon.core.scene import instance_table
+    tris = np.concatenate([quad((0, 0, 0), (1, 0, 0), (0, 1, 0)), quad((0, 0, 1), (1, 0, 0), (0, 1, 0))])
+    m = np.eye(4)
+    m[:3, :3] = np.diag([-1.0, 2.0, 0.5])
+    scene = SceneArrays(triangles=tris, meshes=[[0, 2], [2, 2]], material_ids=[0, 0, 1, 0],
+                        material_albedo=[[0.5] * 3, [0.2] * 3], material_emission=[[0] * 3, [1] * 3],
+                        instances=instance_table([0, 1, 1], [np.eye(4), m, np.eye(4)], slot_offset=[0, 0, 1],
+                                                 slot_count=2, visibility=[28, 16, 4]),
+                        material_slots=[1, 0, 1])
+    scene.save(tmp_path / "inst.npz")
+    back, ref = SceneArrays.load(tmp_path / "inst.npz"), scene.normalized()
+    for name in ("triangles", "meshes", "instances", "material_slots", "material_ids"):
+        assert np.array_equal(getattr(back, name), getattr(ref, name)), name
+    assert np.array_equal(back.flattened().triangles, ref.flattened().triangles)
+
+
 def test_validation_names_the_problem():
     tris = quad((0, 0, 0), (1, 0, 0), (0, 1, 0))
     with pytest.raises(SceneError, match="triangle 1 uses material 3"):
