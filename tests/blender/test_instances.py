@@ -1,6 +1,6 @@
 """Instancing in bpy: collection instances (nested), geometry-nodes Instance on Points, an array of linked
 duplicates and mirrored, non-uniformly scaled copies, exported as meshes read once plus instances, against
-Cycles; and the host memory of 1000 instances of one mesh."""
+Cycles; hair particles as instances; and the host memory of 1000 instances of one mesh."""
 
 import math
 import tracemalloc
@@ -152,3 +152,33 @@ def test_1000_instances_of_one_mesh_stay_within_a_memory_bound(fresh, bpy_clrt):
     assert stats.triangles == 15744 and stats.instanced_triangles == 1000 * 15744
     assert sbvh.instance_count == 1000
     assert peak < 64 * 2 ** 20
+
+
+def test_particle_instances_share_the_instanced_mesh(fresh, bpy_clrt):
+    """Hair particles rendered as an object: every particle is an instance of the one instanced mesh, placed
+    on the emitter's surface."""
+    bpy = bpy_clrt
+    from addon import export
+    v, f = scenes.quad(4.0)
+    emitter = scenes.mesh_object("Ground", v, f, scenes.material("Ground", (0.5, 0.5, 0.5)))
+    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=1, radius=0.1, location=(0, 0, -5))
+    pebble = bpy.context.object
+    emitter.modifiers.new("Pebbles", 'PARTICLE_SYSTEM')
+    settings = emitter.particle_systems[0].settings
+    settings.type = 'HAIR'
+    settings.count = 40
+    settings.render_type = 'OBJECT'
+    settings.instance_object = pebble
+    settings.particle_size = 1.0
+    scenes.add_camera((0, -6, 4), (0, 0, 0))
+    arrays, stats = export.export_scene(bpy.context.evaluated_depsgraph_get())
+    s = arrays.normalized()
+    pebble_mesh = [k for k, (first, count) in enumerate(s.meshes) if count == 20]
+    assert len(pebble_mesh) == 1, s.meshes
+    placed = s.instances[s.instances["mesh"] == pebble_mesh[0]]
+    # the 40 particles, and the pebble object itself (below the ground, at z = -5)
+    assert len(placed) == 41, len(placed)
+    on_ground = placed[np.abs(placed["matrix"][:, 2, 3]) < 0.2]
+    assert len(on_ground) == 40
+    assert np.abs(on_ground["matrix"][:, :2, 3]).max() <= 2.0 + 1e-4  # on the 4 x 4 ground
+    assert stats.meshes_read <= 3
