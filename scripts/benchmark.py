@@ -5,8 +5,9 @@ rays (kernel time from OpenCL profiling events, rays counted), and samples per s
 and per instance, render time) and the issue's Suzanne scene through bpy, Cycles and CLRT each in its own process
 (render time, peak RSS).
 
-Prints a table and writes JSON (--json). Needs no Blender (except --instances' bpy rows): scenes are procedural or OBJ meshes from the shared
-mesh folder (../shared/meshes beside the repository, or --meshes DIR). Not a test: nothing is asserted.
+Prints a table and writes JSON (--json). Needs no Blender (except --instances' bpy rows): scenes are procedural or
+OBJ meshes from the shared mesh folder (../shared/meshes beside the repository, or --meshes DIR). Not a test:
+nothing is asserted.
 
     .venv/bin/python scripts/benchmark.py --json out/bench-cpu.json            # this machine's default device
     CLRT_DEVICE=nvidia .venv/bin/python scripts/benchmark.py --json bench.json  # pick a device by name

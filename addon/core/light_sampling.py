@@ -2,8 +2,9 @@
 world, each picked with probability proportional to an estimate of the power it sends into the scene.
 
 Power estimates (luminance-weighted, only their ratios matter): point and spot 4 pi I; area pi L A (one-sided);
-emissive triangle 2 pi L A (two-sided; one entry per instance of an emissive mesh, A its world area); sun E pi R^2 and world 4 pi^2 R^2 L for the scene's bounding sphere of
-radius R, the flux they send through it (L: an environment map's solid-angle mean luminance x its strength).
+emissive triangle 2 pi L A (two-sided; one entry per instance of an emissive mesh, A its world area); sun E pi R^2
+and world 4 pi^2 R^2 L for the scene's bounding sphere of radius R, the flux they send through it (L: an environment
+map's solid-angle mean luminance x its strength).
 """
 
 import numpy as np
@@ -37,11 +38,11 @@ def analytic_light_power(lights, scene_radius):
 def build_emitters(scene, bounds=None):
     """(emitters (K,) gpu_types.EMITTER, each triangle's rank among its mesh's emissive triangles (N,) int32 (-1:
     none), world pick probability, each scene instance's first Emitter (I,) int32 (-1: it emits nothing)).
-
-    `bounds` is the scene's (2, 3) world box (SceneBVH.bounds); None: the instances' transformed mesh boxes. Emissive triangles are listed per instance: instance i's entry for
-    its mesh's emissive triangle of rank r is emitters[first[i] + r], with its world-space vertices and its
-    probability, which the shade kernel looks up there when a bounce hits it (hit_shading). A mesh triangle is
-    in its mesh's emissive list when any instance gives it an emitting material and it has an area; in an
+ `bounds` is the scene's (2, 3) world box (SceneBVH.bounds); None: the instances' transformed mesh boxes. Emissive
+triangles are listed per instance: instance i's entry for its mesh's emissive triangle of rank r is
+emitters[first[i] + r], with its world-space vertices and its probability, which the shade kernel looks up there
+when a bounce hits it (hit_shading). A mesh triangle is in its mesh's emissive list when any instance gives it an
+emitting material and it has an area; in an
     instance that does not make it emit, its entry has probability 0."""
     tris = scene.triangles
     n = tris.shape[0]

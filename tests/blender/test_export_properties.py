@@ -1,10 +1,10 @@
 """Property-based export tests (hypothesis, in bpy): random meshes with degenerate faces and NaN/inf vertices,
 under random transforms, exported from a real depsgraph.
 
-Invariants: the exported triangles (moved into world space by their instances) are each object's evaluated
-triangles moved by its matrix (float64 reference), triangles with a non-finite corner are skipped and counted, an
-object whose matrix is singular (a zero scale) is skipped with a warning, everything exported is finite, shading normals are
-unit length, material ids index the material table, the scene normalises, and its BVH keeps every invariant."""
+Invariants: the exported triangles (moved into world space by their instances) are each object's evaluated triangles
+moved by its matrix (float64 reference), triangles with a non-finite corner are skipped and counted, an object whose
+matrix is singular (a zero scale) is skipped with a warning, everything exported is finite, shading normals are unit
+length, material ids index the material table, the scene normalises, and its BVH keeps every invariant."""
 
 import math
 

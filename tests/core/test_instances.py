@@ -268,10 +268,10 @@ def irradiance_from_rectangles(rects, radiance, points, n=120):
 
 
 def test_emissive_instances_light_a_plane_like_the_quadrature(device):
-    """The two emissive instances (one mirrored, one rotated, both non-uniformly scaled) light the plane below
-    them with the irradiance integral over both world rectangles (each partly hiding the other): light sampling (picking instance and
-    triangle) and bounces (MIS with the looked-up pick probability and world area) together. Noise per 4x4
-    block at 256 samples, measured from two seeds: 0.9% and 1.0% rms (max 3.4%); allow 5% (5 sigma)."""
+    """The two emissive instances (one mirrored, one rotated, both non-uniformly scaled) light the plane below them
+    with the irradiance integral over both world rectangles (each partly hiding the other): light sampling (picking
+    instance and triangle) and bounces (MIS with the looked-up pick probability and world area) together. Noise per
+    4x4 block at 256 samples, measured from two seeds: 0.9% and 1.0% rms (max 3.4%); allow 5% (5 sigma)."""
     scene, rects = emissive_instanced_scene()
     img = render(scene, RES, RES, 256, seed=4, max_bounces=0, filter_width=1e-4)[..., 0]
     x, y = pixel_centres()
@@ -307,9 +307,9 @@ def test_instanced_render_equals_the_flattened_scene(device):
     """Shading through hit_shading: textured, smooth-normal spheres (Principled, glass, coated) instanced with
     rotations, non-uniform and mirrored scales render like the same triangles moved into world space on the host
     (normals by the float64 inverse transpose, as the exporter used to). Same seed, so the paths draw the same
-    numbers (no sun or world, whose pick probabilities scale with the scene's bounds, which the instance boxes
-    only bound from outside); the images differ only where float32 rounding of the moved ray flips a decision (a path's fate
-    near an edge, a Russian-roulette draw), measured here: 0.03% of pixels off by more than 1e-3, means within
+    numbers (no sun or world, whose pick probabilities scale with the scene's bounds, which the instance boxes only
+    bound from outside); the images differ only where float32 rounding of the moved ray flips a decision (a path's
+    fate near an edge, a Russian-roulette draw), measured here: 0.03% of pixels off by more than 1e-3, means within
     0.01%; allow 1% and 0.2%. (With the normals left untransformed, 36% of pixels differ.)"""
     from addon.core import Camera, area_light, look_at, light_table, point_light
     from addon.core.materials import Closure, TextureRef
