@@ -120,9 +120,11 @@ def largest_buffer(settings):
     return max(pixels * 16, slots * max(gt.RAY.itemsize, gt.PATH_STATE.itemsize))
 
 
-def estimate_device_bytes(triangles, settings):
+def estimate_device_bytes(triangles, settings, instances=1):
     """(total, largest buffer) device bytes before anything is built, an upper bound of Renderer.device_bytes:
-    the scene's per-triangle records, path slots and film."""
+    the scene's per-triangle records (each mesh once), per-instance records, path slots and film. (Emissive
+    meshes in many instances add an emitter entry per instance and triangle; the check after the build counts
+    those.)"""
     x0, y0, x1, y1 = settings.window()
     pixels = (x1 - x0) * (y1 - y0)
     # Per triangle: packed BVH triangle, shading record, at most one node, and (if every triangle emits) an
@@ -130,7 +132,7 @@ def estimate_device_bytes(triangles, settings):
     emitter = getattr(gt, "EMITTER", None)
     per_tri = (gt.PACKED_TRIANGLE.itemsize, gt.TRIANGLE_SHADING.itemsize, gt.BVH_NODE.itemsize,
                (emitter.itemsize + 4) if emitter is not None else 0)
-    scene = triangles * sum(per_tri)
+    scene = triangles * sum(per_tri) + instances * (gt.INSTANCE.itemsize + 2 * gt.BVH_NODE.itemsize)
     total = scene + min(pixels, int(settings.max_slots)) * SLOT_BYTES + pixels * Film.BYTES_PER_PIXEL
     return total, max(triangles * max(per_tri), largest_buffer(settings))
 
@@ -243,7 +245,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         what = f"Rendering {rw}x{rh}" + (f" in {len(tiles)} tiles" if len(tiles) > 1 else "") + \
             f" ({arrays.triangle_count} triangles)"
         host_extra = host_bytes(tile_settings, len(self.pass_names(depsgraph)))
-        estimate = estimate_device_bytes(arrays.triangle_count, tile_settings)
+        estimate = estimate_device_bytes(arrays.triangle_count, tile_settings,
+                                         1 if arrays.instances is None else len(arrays.instances))
         device, note = device_that_fits(get_device(device_spec()),
                                         lambda d: d.check_memory(what, *estimate, host_extra), fall_back_on_memory())
         if note:
