@@ -274,6 +274,32 @@ def instancing_core(device, counts, width=320, height=180, samples=4):
     return rows
 
 
+def flat_against_instanced(device, bunny, copies=15, width=320, height=180, samples=4):
+    """The bunny grid as one flat mesh (one BVH over 1 M world-space triangles) and as `copies` instances of one
+    bunny (a two-level BVH): the same image, rendered in the same run; the two-level cost of moving rays into
+    object space against the smaller mesh BVH."""
+    import dataclasses
+    from addon.core.scene import instance_table
+    flat = grid_scene(grid_of(bunny, copies)).normalized()
+    side = int(np.ceil(np.sqrt(copies)))
+    size = (bunny.reshape(-1, 3).max(0) - bunny.reshape(-1, 3).min(0)).max() * 1.1
+    m = np.tile(np.eye(4), (copies, 1, 1))
+    m[:, 0, 3], m[:, 1, 3] = (np.arange(copies) % side) * size, (np.arange(copies) // side) * size
+    inst = dataclasses.replace(flat, triangles=bunny, normals=None, uvs=None, material_ids=None,
+                               meshes=[[0, len(bunny)]], instances=instance_table(np.zeros(copies, int), m),
+                               material_slots=None).normalized()
+    row = {}
+    for name, scene in (("flat", flat), ("instanced", inst)):
+        renderer = Renderer(scene, device)
+        renderer.render(RenderSettings(width=16, height=16, samples=1))  # warm-up
+        t0 = time.perf_counter()
+        renderer.render(RenderSettings(width=width, height=height, samples=samples, max_bounces=4))
+        row[name + "_render_s"] = time.perf_counter() - t0
+    print(f"  bunny grid x{copies}: flat {row['flat_render_s']:.2f} s, instanced {row['instanced_render_s']:.2f} s "
+          f"({row['instanced_render_s'] / row['flat_render_s']:.2f}x)", flush=True)
+    return row
+
+
 def main():
     if len(sys.argv) > 1 and sys.argv[1] == INSTANCE_CHILD:
         return instance_child(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
@@ -300,6 +326,11 @@ def main():
     if args.instances:
         print("Instancing without Blender (one 15,624-triangle mesh, 320x180, 4 spp):", flush=True)
         result["instancing_core"] = instancing_core(device, (1000, 10000))
+        bunny_path = Path(args.meshes) / "stanford-bunny.obj"
+        if bunny_path.exists():
+            print("One flat BVH against instances (bunny grid, 320x180, 4 spp, same run):", flush=True)
+            result["flat_vs_instanced"] = flat_against_instanced(device, fit_into_box(load_obj(bunny_path),
+                                                                                      np.zeros(3), 1.0))
         if not args.no_bpy:
             print("Instancing through bpy (Suzanne level 2, 320x180, 4 spp, sun), each render its own process:",
                   flush=True)
