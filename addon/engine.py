@@ -94,6 +94,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         self.samples_done = 0  # samples of the current tile finished (for the status line and tests)
         self.result_started = False
         self.bvh_reused = False
+        self.blas_counts = (0, 0)
         try:
             self._render(depsgraph)
         except (DeviceError, KernelBuildError, SceneError, ValueError, MemoryError) as exc:
@@ -168,8 +169,10 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             report.device.name
         print(f"CLRT: {report.samples} samples of {x1 - x0}x{y1 - y0} on {where} in {total:.2f} s "
               f"(export {export_s:.2f} s, BVH + kernels {report.prepare_seconds:.2f} s, "
-              f"BVH {'reused' if report.bvh_reused else 'built'}, kernels from {report.device.last_build_source}, "
-              f"{stats.triangles} triangles, {stats.meshes_read} meshes read for {stats.objects} objects, "
+              f"BVH {'reused' if report.bvh_reused else 'built'} ({report.blas_counts[0]} mesh BVHs built, "
+              f"{report.blas_counts[1]} reused), kernels from {report.device.last_build_source}, "
+              f"{stats.triangles} triangles ({stats.instanced_triangles} instanced), {stats.meshes_read} meshes "
+              f"read for {stats.objects} objects, "
               f"{stats.lights} lights{tile_note})", flush=True)
 
 
@@ -223,4 +226,4 @@ def register():
 
 def unregister():
     bpy.utils.unregister_class(CLRTRenderEngine)
-    session.BVH_CACHE.clear()  # the last render's BVH (host memory) goes with the add-on
+    session.BLAS_CACHE.clear()  # the last render's mesh BVHs (host memory) go with the add-on

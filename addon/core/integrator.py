@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import gpu_types as gt
-from .bvh import build_bvh
+from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .film import Film
 from .kernel_launch import launch, program_for
@@ -96,9 +96,9 @@ def filter_glossy_constant(filter_glossy):
     return np.float32(1.0) / value if value > 0 else np.float32(0.0)
 
 
-def shading_records(scene, light_pick):
-    """Per-triangle shading data (original order) for the shade kernel; `light_pick` is each triangle's chance
-    of being picked by light sampling."""
+def shading_records(scene, emissive_rank):
+    """Per-triangle shading data (original order, object space) for the shade kernel; `emissive_rank` is each
+    triangle's rank among its mesh's emissive triangles (-1: none; light_sampling.build_emitters)."""
     n = scene.triangle_count
     rec = np.zeros((n, 24), np.float32)
     rec[:, 0:3], rec[:, 4:7], rec[:, 8:11] = scene.normals[:, 0], scene.normals[:, 1], scene.normals[:, 2]
@@ -108,7 +108,7 @@ def shading_records(scene, light_pick):
     length = np.linalg.norm(ng, axis=1, keepdims=True)
     rec[:, 12:15] = np.where(length > 0, ng / np.where(length > 0, length, 1), 0)
     rec[:, 7] = 0.5 * length[:, 0]
-    rec[:, 11] = light_pick
+    rec.view(np.int32)[:, 11] = emissive_rank
     rec[:, 16:20] = scene.uvs[:, :2].reshape(n, 4)
     rec[:, 20:22] = scene.uvs[:, 2]
     tangents = triangle_tangents(t, scene.uvs)  # the normal map's frame (kernels/material.cl, mapped_normal)
@@ -165,25 +165,43 @@ def estimate_device_bytes(scene, settings):
     closures = m if scene.closures is None else sum(len(c) for c in scene.closures)
     small = (len(textures) + 1) * gt.TEXTURE_INFO.itemsize + m * gt.MATERIAL.itemsize + \
         closures * gt.CLOSURE.itemsize + len(scene.lights) * (gt.LIGHT.itemsize + gt.EMITTER.itemsize + 4) + \
-        gt.EMITTER.itemsize + 4 + 11 * 16  # the world's emitter entry; eleven buffers of at least 16 bytes
-    largest = max(n * max(per_tri), texels, world_table, largest_frame_buffer(settings))
-    return n * sum(per_tri) + texels + world_table + small + frame_bytes(settings), largest
+        gt.EMITTER.itemsize + 4 + 14 * 16  # the world's emitter entry; fourteen buffers of at least 16 bytes
+    # Per instance (a scene without instances is one): its record, at most two top-level nodes, its material
+    # slots. An emissive mesh in many instances adds an emitter entry per instance and triangle; the exact check
+    # after the upload counts those.
+    instances = 1 if getattr(scene, "instances", None) is None else max(len(scene.instances), 1)
+    slots = len(getattr(scene, "material_slots", None) if getattr(scene, "material_slots", None) is not None
+                else ()) * 4
+    per_instance = gt.INSTANCE.itemsize + 2 * gt.BVH_NODE.itemsize
+    largest = max(n * max(per_tri), texels, world_table, instances * per_instance, largest_frame_buffer(settings))
+    return (n * sum(per_tri) + texels + world_table + small + instances * per_instance + slots
+            + frame_bytes(settings), largest)
 
 
 class SceneOnDevice:
-    """A scene's BVH and shading data uploaded to one device, and the program built for its BVH depth."""
+    """A scene's two-level BVH and shading data uploaded to one device, and the program built for its BVH depths.
+    `bvh` may be a prebuilt SceneBVH, or a flat BVH of a scene without instances; `blas_for` a BLAS source (a
+    core.blas_cache.BLASCache's `get`)."""
 
-    def __init__(self, device, scene, bvh=None):
+    def __init__(self, device, scene, bvh=None, blas_for=None):
         self.device = device
         self.scene = scene.normalized()
-        self.bvh = bvh if bvh is not None else build_bvh(self.scene.triangles)
-        self.program = program_for(device, self.bvh)
+        if isinstance(bvh, SceneBVH):
+            self.scene_bvh = bvh
+        elif bvh is not None:
+            self.scene_bvh = flat_scene_bvh(self.scene, bvh)
+        else:
+            self.scene_bvh = build_scene_bvh(self.scene, blas_for=blas_for)
+        self.program = program_for(device, self.scene_bvh)
         self.kernels = device.kernels(self.program)
-        self.nodes = device.upload(self.bvh.nodes)
-        self.triangles = device.upload(self.bvh.triangles)
-        emitters, triangle_pick, self.world_pick = build_emitters(self.scene)
+        emitters, emissive_rank, self.world_pick, first_emitter = build_emitters(self.scene, self.scene_bvh.bounds)
+        records = self.scene_bvh.instances.copy()
+        records["info"][:, 3] = first_emitter[self.scene_bvh.instance_order]
+        self.bvh = BVHOnDevice(device, self.scene_bvh, records)
         self.emitter_count = emitters.shape[0]
-        self.shading = device.upload(shading_records(self.scene, triangle_pick))
+        self.shading = device.upload(shading_records(self.scene, emissive_rank))
+        self.material_slots = device.upload(self.scene.material_slots if self.scene.material_slots.size
+                                            else np.zeros(1, np.int32))
         materials, closures = material_records(self.scene)
         self.materials = device.upload(materials)
         self.closures = device.upload(closures)
@@ -196,28 +214,42 @@ class SceneOnDevice:
         self.lights = device.upload(self.scene.lights)
         self.emitters = device.upload(emitters)
         self.emitter_cdf = device.upload(cumulative(emitters))
-        self.triangle_count = np.int32(self.bvh.triangles.shape[0])
 
     @property
     def nbytes(self):
         return sum(b.size for b in self.buffers())
 
     def buffers(self):
-        return (self.nodes, self.triangles, self.shading, self.materials, self.closures, self.textures, self.texels,
-                self.lights, self.emitters, self.emitter_cdf, self.world_cdf)
+        return (*self.bvh.buffers(), self.shading, self.material_slots, self.materials, self.closures,
+                self.textures, self.texels, self.lights, self.emitters, self.emitter_cdf, self.world_cdf)
+
+    def memory(self):
+        """Device bytes of the geometry, split the way it scales: per unique triangle (BLAS nodes, packed
+        triangles, shading records) and per instance (TLAS nodes, Instance records, emitter entries)."""
+        sb = self.scene_bvh
+        per_triangle_bytes = self.bvh.nodes.size + self.bvh.triangles.size + self.shading.size
+        per_instance_bytes = self.bvh.tlas.size + self.bvh.instances.size
+        triangles = max(int(sb.triangles.shape[0]), 1)
+        instances = max(sb.instance_count, 1)
+        return {"triangles": int(sb.triangles.shape[0]), "instances": sb.instance_count,
+                "instanced_triangles": int(sum(int(self.scene.meshes[m, 1]) for m in
+                                               self.scene.instances["mesh"][sb.instance_order])),
+                "bytes_per_triangle": per_triangle_bytes / triangles, "bytes_per_instance": per_instance_bytes /
+                instances, "geometry_bytes": per_triangle_bytes + per_instance_bytes, "total_bytes": self.nbytes}
 
     def alpha_args(self, seed):
         """The intersect kernels' trailing arguments: what stochastic transparency reads, and its seed."""
-        return (self.shading, self.materials, self.closures, self.textures, self.texels, self.has_transparency,
-                np.uint32(seed & 0xFFFFFFFF))
+        return (self.shading, self.materials, self.closures, self.textures, self.texels, self.material_slots,
+                self.has_transparency, np.uint32(seed & 0xFFFFFFFF))
 
 
 class Renderer:
     """Renders one scene on one device; `render` may be called again with other settings."""
 
-    def __init__(self, scene, device=None, bvh=None):
+    def __init__(self, scene, device=None, bvh=None, blas_for=None):
         self.device = device if device is not None and not isinstance(device, str) else get_device(device)
-        self.on_device = scene if isinstance(scene, SceneOnDevice) else SceneOnDevice(self.device, scene, bvh)
+        self.on_device = scene if isinstance(scene, SceneOnDevice) else \
+            SceneOnDevice(self.device, scene, bvh, blas_for=blas_for)
         self.stats = RayStats()
         self.last_film = None
 
@@ -298,17 +330,19 @@ class Renderer:
                 for bounce in range(settings.max_bounces + 2):
                     # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
                     alpha_seed = settings.seed * 0x9E3779B1 + ((sample * 4096 + offset // slots) * 64 + bounce) * 2
-                    ev = launch(dev, k_closest, slots, sod.nodes, sod.triangles, sod.triangle_count, rays, active,
-                                 hits, n_slots, *sod.alpha_args(alpha_seed))
+                    ray_mask = np.int32(gt.INSTANCE_VISIBLE_CAMERA if bounce == 0 else gt.INSTANCE_VISIBLE_BOUNCE)
+                    ev = launch(dev, k_closest, slots, *sod.bvh.args, rays, active, hits, n_slots, ray_mask,
+                                 *sod.alpha_args(alpha_seed))
                     self._count(ev, active, "primary" if bounce == 0 else "diffuse", slots)
-                    launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.materials,
+                    launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.bvh.instances,
+                            sod.material_slots, sod.materials,
                             sod.closures, sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                             sod.world_cdf, paths, active, rng, shadow_rays, shadow_active, shadow_samples,
                             film.albedo, film.normal, film.depth)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
-                    ev = launch(dev, k_any, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,
-                                 shadow_active, occluded, n_slots, *sod.alpha_args(alpha_seed + 1))
+                    ev = launch(dev, k_any, slots, *sod.bvh.args, shadow_rays, shadow_active, occluded, n_slots,
+                                 *sod.alpha_args(alpha_seed + 1))
                     self._count(ev, shadow_active, "shadow", slots)
                     launch(dev, k_shadow, slots, params_buf, shadow_active, occluded, shadow_samples, paths)
                     if should_stop is not None:

@@ -1,5 +1,5 @@
 """How the host launches CLRT's kernels: the work-group size, the rounded global size, and the traversal stack
-size a program is compiled for. Shared by the integrator and the ray-query tracer."""
+sizes a program is compiled for. Shared by the integrator and the ray-query tracer."""
 
 LOCAL_SIZE = 64
 STACK_ROUNDING = 8  # stack sizes are rounded up so that scenes of similar depth share one compiled program
@@ -9,14 +9,16 @@ def round_up(n, multiple):
     return ((int(n) + multiple - 1) // multiple) * multiple
 
 
-def stack_size_for(bvh):
-    """BVH_STACK_SIZE for a program that traverses `bvh`: its real depth, rounded up."""
-    return round_up(bvh.stack_size, STACK_ROUNDING)
+def program_defines(scene_bvh):
+    """The -D defines a SceneBVH's traversal needs: both stack sizes (mesh BVHs and the top level), from the real
+    depths, rounded up."""
+    return {"BVH_STACK_SIZE": round_up(scene_bvh.blas_stack_size, STACK_ROUNDING),
+            "TLAS_STACK_SIZE": round_up(scene_bvh.tlas_stack_size, STACK_ROUNDING)}
 
 
-def program_for(device, bvh):
-    """The kernel program whose fixed traversal stack fits `bvh`."""
-    return device.program({"BVH_STACK_SIZE": stack_size_for(bvh)})
+def program_for(device, scene_bvh):
+    """The kernel program whose fixed traversal stacks fit `scene_bvh` (core.scene_bvh.SceneBVH)."""
+    return device.program(program_defines(scene_bvh))
 
 
 def launch(device, kernel, count, *args):

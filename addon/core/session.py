@@ -14,11 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bvh import build_bvh
+from .blas_cache import BLASCache
 from .device import fallback_order, get_device, list_devices
 from .errors import DeviceError, DeviceMemoryError, KernelBuildError, RenderCancelled
 from . import multi_device
 from .integrator import Renderer, estimate_device_bytes, largest_frame_buffer
+from .scene_bvh import build_scene_bvh
 
 POLL_SECONDS = 0.05  # how often Esc and the time limit are looked at (BVH, kernel build, sampling)
 RESULT_INTERVAL = 1.0  # seconds between progressive result updates (each copies every pass)
@@ -66,6 +67,7 @@ class FrameReport:
     bvh_reused: bool = False
     prepared: bool = False  # the BVH and kernels were ready (False: cancelled before sampling)
     prepare_seconds: float = 0.0  # BVH + kernels + upload
+    blas_counts: tuple = (0, 0)  # mesh BVHs (built, reused from the cache)
     tiles: int = 1
     device_mib: float = 0.0
 
@@ -116,35 +118,7 @@ def device_that_fits(device, check, fall_back, devices=None, open_device=get_dev
                                             "There is no other OpenCL device to fall back to."))
 
 
-class BVHCache:
-    """The BVH of the latest render, keyed by a digest of its triangles: a frame whose triangles did not change
-    (only the camera, lights or materials moved) reuses it. One entry, so memory stays flat over an animation."""
-
-    def __init__(self):
-        self._entries = {}
-
-    @staticmethod
-    def key(triangles):
-        import hashlib
-        tris = np.ascontiguousarray(triangles, np.float32)
-        return (tris.shape, hashlib.blake2b(tris.reshape(-1).view(np.uint8), digest_size=16).hexdigest())
-
-    def get_or_build(self, triangles, progress=None):
-        """(bvh, reused)."""
-        key = self.key(triangles)
-        bvh = self._entries.get(key)
-        if bvh is not None:
-            return bvh, True
-        self._entries.clear()
-        bvh = build_bvh(triangles, progress=progress)
-        self._entries[key] = bvh
-        return bvh, False
-
-    def clear(self):
-        self._entries.clear()
-
-
-BVH_CACHE = BVHCache()
+BLAS_CACHE = BLASCache()  # each mesh's BVH of the latest render: a frame that only moves objects reuses them
 
 _render_locks = {}
 
@@ -225,7 +199,11 @@ def _prepare(scene, devices, host, report):
     def work():
         try:
             normalized = scene.normalized()
-            bvh, out["bvh_reused"] = BVH_CACHE.get_or_build(normalized.triangles, progress=bvh_progress)
+            BLAS_CACHE.begin()
+            bvh = build_scene_bvh(normalized, blas_for=BLAS_CACHE.source(bvh_progress))
+            BLAS_CACHE.finish()  # only this frame's meshes stay: memory stays flat over an animation
+            out["bvh_reused"] = BLAS_CACHE.built == 0
+            out["blas_counts"] = (BLAS_CACHE.built, BLAS_CACHE.reused)
             phase[0] = "Building kernels and uploading the scene"
             out["renderers"], out["failed"] = [], []
             for d in devices:  # one device that cannot build or take the scene is left out, if others can
@@ -260,6 +238,7 @@ def _prepare(scene, devices, host, report):
             return None
         raise out["error"]
     report.bvh_reused = out.get("bvh_reused", False)
+    report.blas_counts = out.get("blas_counts", (0, 0))
     for d, exc in out["failed"]:
         host.warning(f"{d.name} was left out of this render: {str(exc).splitlines()[0]}")
     report.devices = [r.device for r in out["renderers"]]
@@ -285,8 +264,8 @@ def _sample_tiles(renderers, settings, tiles, passes, host, report):
         tile = dataclasses.replace(settings, region=tile_window, time_limit=0.0, seed=tile_seed(settings.seed, index))
         handle = host.begin_tile(tile_window, settings.window())
         where = f"Tile {index + 1}/{len(tiles)} | " if len(tiles) > 1 else ""
-        progress = dict(host=host, where=where, index=index, tiles=len(tiles), start=render_start, report=report,
-                        triangles=renderers[0].on_device.scene.triangle_count)
+        progress = dict(host=host, where=where, index=index, tiles=len(tiles), start=render_start, report=report)
+        progress["geometry"], progress["per"] = _geometry_line(renderers[0])
         try:
             if len(renderers) == 1:
                 done_samples = _sample_tile(renderers[0], tile, set(passes), handle, stop, should_stop, progress)
@@ -301,7 +280,16 @@ def _sample_tiles(renderers, settings, tiles, passes, host, report):
 def _show_progress(p, done, total, device_names):
     elapsed = time.perf_counter() - p["start"]
     p["host"].status(f"{p['where']}Sample {done}/{total} | {elapsed:.1f} s | {device_names} | "
-                     f"{p['triangles']} triangles | device memory {p['report'].device_mib:.1f} MiB")
+                     f"{p['geometry']} | device memory {p['report'].device_mib:.1f} MiB ({p['per']})")
+
+
+def _geometry_line(renderer):
+    """The status line's geometry and device bytes per triangle and per instance."""
+    memory = renderer.on_device.memory()
+    geometry = (f"{memory['triangles']} triangles" if memory["instances"] <= 1 else
+                f"{memory['triangles']} triangles in {memory['instances']} instances "
+                f"({memory['instanced_triangles']} instanced)")
+    return geometry, f"{memory['bytes_per_triangle']:.0f} B/triangle, {memory['bytes_per_instance']:.0f} B/instance"
     p["host"].progress((p["index"] * total + done) / max(p["tiles"] * total, 1), done)
 
 

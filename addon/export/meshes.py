@@ -1,4 +1,5 @@
-"""Evaluated meshes and their instances -> world-space triangle arrays, all through foreach_get."""
+"""Evaluated meshes -> object-space triangle arrays (each mesh read once, all through foreach_get), and the checks
+on the matrices that place them."""
 
 import numpy as np
 
@@ -81,27 +82,18 @@ def _corner_normals(mesh, loop_count):
     return _get(mesh.loops, "normal", loop_count, 3, np.float32)
 
 
-def transform(local, matrix):
-    """World-space (positions, normals) of a LocalMesh under a 4x4 matrix (normals by the inverse transpose)."""
-    m = np.asarray(matrix, np.float64)
-    lin, offset = m[:3, :3], m[:3, 3]
-    positions = _affine(local.positions.reshape(-1, 3), lin, offset).astype(np.float32).reshape(-1, 3, 3)
-    try:
-        normal_matrix = np.linalg.inv(lin).T
-    except np.linalg.LinAlgError:  # a zero scale: the triangles are degenerate anyway
-        normal_matrix = lin
-    n = _affine(local.normals.reshape(-1, 3), normal_matrix, np.zeros(3))
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    n = np.where(length > 0, n / np.where(length > 0, length, 1), 0.0)
-    return positions, n.astype(np.float32).reshape(-1, 3, 3)
-
-
-def _affine(points, lin, offset):
-    """float64 points @ lin.T + offset, summed in one fixed order per element (BLAS's matmul may sum a row in
-    another order depending on where it falls in its blocks)."""
-    p = np.asarray(points, np.float64)
-    return np.stack([p[:, 0] * lin[r, 0] + p[:, 1] * lin[r, 1] + p[:, 2] * lin[r, 2] + offset[r]
-                     for r in range(3)], axis=1)
+def invertible_matrices(matrices):
+    """Per (I, 4, 4) object-to-world matrix, whether it can place an instance: finite, affine, with an invertible
+    3x3 whose inverse is finite too (a zero scale on any axis makes it singular)."""
+    m = np.asarray(matrices, np.float64).reshape(-1, 4, 4)
+    ok = np.isfinite(m).all(axis=(1, 2)) & np.isclose(m[:, 3], (0, 0, 0, 1)).all(axis=1)
+    lin = np.where(ok[:, None, None], m[:, :3, :3], np.eye(3))
+    with np.errstate(all="ignore"):
+        det = np.linalg.det(lin)
+        scale = np.abs(lin).max(axis=(1, 2))
+        ok &= np.isfinite(det) & (np.abs(det) > 1e-30 * np.maximum(scale, 1e-300) ** 3)
+        inv = np.linalg.inv(np.where(ok[:, None, None], lin, np.eye(3)))
+    return ok & np.isfinite(inv).all(axis=(1, 2))
 
 
 def finite_shading(positions, normals, uvs):

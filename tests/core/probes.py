@@ -8,7 +8,7 @@ PROBES = (Path(__file__).resolve().parent / "kernels" / "probes.cl").read_text(e
 
 def probe_program(device, defines=None):
     """CLRT's program with the probe kernels, built for a small fixed stack unless `defines` say otherwise."""
-    return device.program({"BVH_STACK_SIZE": 8, **(defines or {})}, extra_source=PROBES)
+    return device.program({"BVH_STACK_SIZE": 8, "TLAS_STACK_SIZE": 8, **(defines or {})}, extra_source=PROBES)
 
 
 def probe_kernel(device, name, defines=None):

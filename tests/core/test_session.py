@@ -148,7 +148,7 @@ def test_a_tiled_frame_is_the_analytic_image_in_every_tile(device):
 
 def test_the_bvh_is_reused_only_for_the_same_triangles(device):
     scene, _ = point_plane()
-    session.BVH_CACHE.clear()
+    session.BLAS_CACHE.clear()
     first = session.render_frame(scene, settings(), [(0, 0, RES, RES)], ["Combined"], device, RecordingHost())
     again = session.render_frame(scene, settings(), [(0, 0, RES, RES)], ["Combined"], device, RecordingHost())
     moved = dataclasses.replace(scene, triangles=scene.triangles + np.float32(0.01))
@@ -163,11 +163,11 @@ def test_esc_in_each_phase_stops_there(device, phase, monkeypatch):
     kernel steps are held until the session has seen Esc (a gate, not a clock), so the phase is always caught
     in the act whatever the machine's speed."""
     scene, expect = point_plane()
-    session.BVH_CACHE.clear()
+    session.BLAS_CACHE.clear()
     gate = threading.Event()
     if phase == "bvh":
-        build = session.BVH_CACHE.get_or_build
-        monkeypatch.setattr(session.BVH_CACHE, "get_or_build", lambda *a, **k: (gate.wait(30), build(*a, **k))[1])
+        build = session.build_scene_bvh
+        monkeypatch.setattr(session, "build_scene_bvh", lambda *a, **k: (gate.wait(30), build(*a, **k))[1])
     elif phase == "kernels":
         monkeypatch.setattr(session, "Renderer", lambda *a, **k: (gate.wait(30), Renderer(*a, **k))[1])
 
