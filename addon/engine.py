@@ -124,10 +124,9 @@ def estimate_device_bytes(triangles, settings):
     x0, y0, x1, y1 = settings.window()
     pixels = (x1 - x0) * (y1 - y0)
     # Per triangle: packed BVH triangle, shading record, at most one node, and (if every triangle emits) an
-    # emitter record and its CDF entry.
-    emitter = getattr(gt, "EMITTER", None)
+    # emitter record, its CDF entry and two light tree nodes.
     per_tri = (gt.PACKED_TRIANGLE.itemsize, gt.TRIANGLE_SHADING.itemsize, gt.BVH_NODE.itemsize,
-               (emitter.itemsize + 4) if emitter is not None else 0)
+               gt.EMITTER.itemsize + 4 + 2 * gt.LIGHT_TREE_NODE.itemsize)
     scene = triangles * sum(per_tri)
     total = scene + min(pixels, int(settings.max_slots)) * SLOT_BYTES + pixels * Film.BYTES_PER_PIXEL
     return total, max(triangles * max(per_tri), largest_buffer(settings))

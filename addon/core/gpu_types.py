@@ -12,7 +12,7 @@ MAX_LEAF_SIZE = 8
 
 LIGHT_POINT, LIGHT_SUN, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3
 LIGHT_TYPE_MASK, LIGHT_VISIBLE_TO_CAMERA = 0xFF, 0x100
-EMITTER_LIGHT, EMITTER_TRIANGLE, EMITTER_WORLD = 0, 1, 2
+EMITTER_LIGHT, EMITTER_TRIANGLE, EMITTER_WORLD, EMITTER_SUN = 0, 1, 2, 3
 AREA_RECTANGLE, AREA_ELLIPSE = 0, 1
 CAMERA_PERSPECTIVE, CAMERA_ORTHOGRAPHIC = 0, 1
 PATH_ALIVE, PATH_PRIMARY_HIT = 1, 2
@@ -37,6 +37,7 @@ CLOSURE = np.dtype([("base", _f4), ("specular", _f4), ("tint", _f4), ("coat", _f
                     ("textures", (np.int32, 4))])
 TEXTURE_INFO = np.dtype([("layout", (np.int32, 4))])
 EMITTER = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4)])
+LIGHT_TREE_NODE = np.dtype([("bounds_min", _f4), ("bounds_max", _f4), ("cone", _f4), ("spread", _f4)])
 LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_u", _f4), ("axis_v", _f4)])
 CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4)])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
@@ -48,8 +49,8 @@ RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("
                           ("transparent_film", _i4), ("image_width", _i4), ("image_height", _i4),
                           ("pixel_offset", _i4), ("slot_count", _i4), ("region_x", _i4), ("region_y", _i4),
                           ("region_width", _i4), ("region_height", _i4), ("filter_width", _f),
-                          ("clamp_direct", _f), ("clamp_indirect", _f), ("analytic_light_count", _i4), ("pad1", _i4),
-                          ("pad2", _i4), ("pad3", _i4), ("pad4", _i4)])
+                          ("clamp_direct", _f), ("clamp_indirect", _f), ("analytic_light_count", _i4),
+                          ("distant_importance", _f), ("light_tree_nodes", _i4), ("pad3", _i4), ("pad4", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {
@@ -63,6 +64,7 @@ ALL_STRUCTS = {
     "TextureInfo": TEXTURE_INFO,
     "Light": LIGHT,
     "Emitter": EMITTER,
+    "LightTreeNode": LIGHT_TREE_NODE,
     "Camera": CAMERA,
     "PathState": PATH_STATE,
     "ShadowSample": SHADOW_SAMPLE,

@@ -16,7 +16,7 @@ from . import gpu_types as gt
 from .bvh import build_bvh
 from .device import get_device
 from .film import Film
-from .light_sampling import build_emitters, cumulative
+from .light_sampling import build_light_sampling
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
@@ -95,9 +95,9 @@ def stack_size_for(bvh):
     return round_up(bvh.stack_size, STACK_ROUNDING)
 
 
-def shading_records(scene, light_pick):
-    """Per-triangle shading data (original order) for the shade kernel; `light_pick` is each triangle's chance
-    of being picked by light sampling."""
+def shading_records(scene, triangle_emitter):
+    """Per-triangle shading data (original order) for the shade kernel; `triangle_emitter` is each triangle's
+    index in the light distribution (-1: it emits nothing)."""
     n = scene.triangle_count
     rec = np.zeros((n, 24), np.float32)
     rec[:, 0:3], rec[:, 4:7], rec[:, 8:11] = scene.normals[:, 0], scene.normals[:, 1], scene.normals[:, 2]
@@ -107,7 +107,7 @@ def shading_records(scene, light_pick):
     length = np.linalg.norm(ng, axis=1, keepdims=True)
     rec[:, 12:15] = np.where(length > 0, ng / np.where(length > 0, length, 1), 0)
     rec[:, 7] = 0.5 * length[:, 0]
-    rec[:, 11] = light_pick
+    rec.view(np.int32)[:, 11] = triangle_emitter
     rec[:, 16:20] = scene.uvs[:, :2].reshape(n, 4)
     rec[:, 20:22] = scene.uvs[:, 2]
     tangents = triangle_tangents(t, scene.uvs)  # the normal map's frame (kernels/material.cl, mapped_normal)
@@ -141,9 +141,15 @@ class SceneOnDevice:
         self.kernels = device.kernels(self.program)
         self.nodes = device.upload(self.bvh.nodes)
         self.triangles = device.upload(self.bvh.triangles)
-        emitters, triangle_pick, self.world_pick = build_emitters(self.scene)
+        sampling = build_light_sampling(self.scene)
+        emitters = sampling.emitters
         self.emitter_count = emitters.shape[0]
-        self.shading = device.upload(shading_records(self.scene, triangle_pick))
+        cdf = sampling.distant_cdf
+        # The world's probability within the distant group, as the kernel reads it off the CDF (float32).
+        self.world_pick = float(cdf[-1] - cdf[-2]) if sampling.world_share > 0 else 0.0
+        self.distant_importance = sampling.distant_importance
+        self.light_tree_nodes = sampling.tree.shape[0]
+        self.shading = device.upload(shading_records(self.scene, sampling.triangle_emitter))
         materials, closures = material_records(self.scene)
         self.materials = device.upload(materials)
         self.closures = device.upload(closures)
@@ -155,7 +161,9 @@ class SceneOnDevice:
         self.world_cdf = device.upload(world_cdf)
         self.lights = device.upload(self.scene.lights)
         self.emitters = device.upload(emitters)
-        self.emitter_cdf = device.upload(cumulative(emitters))
+        self.emitter_cdf = device.upload(cdf)
+        # A buffer even when there are no local emitters (kernels need one; light_tree_nodes 0 keeps it unread).
+        self.light_tree = device.upload(sampling.tree if self.light_tree_nodes else np.zeros(1, gt.LIGHT_TREE_NODE))
         self.triangle_count = np.int32(self.bvh.triangles.shape[0])
 
     @property
@@ -164,7 +172,7 @@ class SceneOnDevice:
 
     def buffers(self):
         return (self.nodes, self.triangles, self.shading, self.materials, self.closures, self.textures, self.texels,
-                self.lights, self.emitters, self.emitter_cdf, self.world_cdf)
+                self.lights, self.emitters, self.emitter_cdf, self.light_tree, self.world_cdf)
 
     def alpha_args(self, seed):
         """The intersect kernels' trailing arguments: what stochastic transparency reads, and its seed."""
@@ -217,6 +225,8 @@ class Renderer:
         params["max_lobe_bounces"][:3] = settings.lobe_bounce_limits()
         params["light_count"] = sod.emitter_count
         params["analytic_light_count"] = len(scene.lights)
+        params["distant_importance"] = sod.distant_importance
+        params["light_tree_nodes"] = sod.light_tree_nodes
         params["max_bounces"] = settings.max_bounces
         params["rr_start_bounce"] = settings.rr_start_bounce
         params["transparent_film"] = int(bool(settings.transparent_film))
@@ -260,8 +270,8 @@ class Renderer:
                     self._count(ev, active, "primary" if bounce == 0 else "diffuse", slots)
                     _launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.materials,
                             sod.closures, sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
-                            sod.world_cdf, paths, active, rng, shadow_rays, shadow_active, shadow_samples,
-                            film.albedo, film.normal, film.depth)
+                            sod.light_tree, sod.world_cdf, paths, active, rng, shadow_rays, shadow_active,
+                            shadow_samples, film.albedo, film.normal, film.depth)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
                     ev = _launch(dev, k_any, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,

@@ -1,92 +1,257 @@
-"""The distribution next-event estimation draws lights from: every analytic light, every emissive triangle and the
-world, each picked with probability proportional to an estimate of the power it sends into the scene.
+"""What next-event estimation draws lights from: every analytic light, every emissive triangle and the world.
 
-Power estimates (luminance-weighted, only their ratios matter): point and spot 4 pi I; area pi L A (one-sided);
-emissive triangle 2 pi L A (two-sided); sun E pi R^2 and world 4 pi^2 R^2 L for the scene's bounding sphere of
-radius R, the flux they send through it (L: an environment map's solid-angle mean luminance x its strength).
+Emitters fall in two groups, as in Cycles:
+- distant ones (suns and the world), picked among themselves with probability proportional to the irradiance they
+  deliver (luminance-weighted): a sun its irradiance E, the world pi L (L: its solid-angle mean radiance, an
+  environment map's mean x the strength);
+- local ones (point, spot and area lights, emissive triangles), the leaves of a light tree (kernels/lights.cl,
+  after Conty Estevez and Kulla 2018): every node bounds its emitters' positions (a box), the directions they
+  emit in (a cone of normals, theta_o, plus how far past the normal emission reaches, theta_e) and their energy
+  (luminance of the intensity at normal incidence: I for point and spot lights, L A for area lights and
+  triangles), so that at a shading point p a node's importance energy x cos(max(0, theta - theta_o - theta_u))
+  / distance^2 estimates the irradiance it sends to p. Next-event estimation walks the tree from the root,
+  choosing a child in proportion to its importance.
+At p, the local group is chosen with probability I_root(p) / (I_root(p) + I_distant), both irradiances.
+
+The tree is balanced: emitters in Morton order of their centres, every node halving its range, one emitter per
+leaf. Each local emitter keeps its trail (bit d: right child at depth d), so that a bounce that finds it can
+recompute the probability of picking it (for MIS) by walking the same path.
 """
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import gpu_types as gt
 
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+MAX_TREE_DEPTH = 31  # trails are 32-bit
 
 
 def _luminance(rgb):
     return np.maximum(np.asarray(rgb, np.float64) @ LUMINANCE, 0.0)
 
 
-def analytic_light_power(lights, scene_radius):
-    kind = (lights["position"][:, 3].view(np.int32) & gt.LIGHT_TYPE_MASK) if len(lights) else np.zeros(0, np.int32)
-    lum = _luminance(lights["color"][:, :3]) if len(lights) else np.zeros(0)
-    power = np.zeros(len(lights))
-    point_like = (kind == gt.LIGHT_POINT) | (kind == gt.LIGHT_SPOT)
-    power[point_like] = 4 * np.pi * lum[point_like]
-    sun = kind == gt.LIGHT_SUN
-    power[sun] = np.pi * scene_radius ** 2 * lum[sun]
-    area = kind == gt.LIGHT_AREA
-    if area.any():
-        u = np.linalg.norm(lights["axis_u"][area, :3], axis=1)
-        v = np.linalg.norm(lights["axis_v"][area, :3], axis=1)
-        ellipse = lights["axis_v"][area, 3].view(np.int32) == gt.AREA_ELLIPSE
-        power[area] = np.pi * lum[area] * np.where(ellipse, np.pi * u * v, 4 * u * v)
-    return power
+@dataclass
+class LightSampling:
+    emitters: np.ndarray         # (K,) gpu_types.EMITTER: analytic lights, emissive triangles, the world
+    distant_cdf: np.ndarray      # (K + 1,) float32: CDF over the distant emitters (local ones have no width)
+    distant_importance: float    # irradiance estimate of all distant emitters together
+    world_share: float           # probability of the world within the distant group
+    tree: np.ndarray             # (M,) gpu_types.LIGHT_TREE_NODE, M = 2 x local emitters - 1 (0 when none)
+    triangle_emitter: np.ndarray  # (N,) int32: each triangle's emitter index, -1 when it emits nothing
 
 
-def build_emitters(scene):
-    """(emitters (K,) gpu_types.EMITTER, per-triangle pick probability (N,), world pick probability)."""
+def scene_radius(scene):
     tris = scene.triangles
-    n = tris.shape[0]
-    lo = tris.reshape(-1, 3).min(axis=0) if n else np.zeros(3)
-    hi = tris.reshape(-1, 3).max(axis=0) if n else np.zeros(3)
-    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-3)
+    if not tris.shape[0]:
+        return 1e-3
+    pts = tris.reshape(-1, 3)
+    return max(0.5 * float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))), 1e-3)
 
-    light_power = analytic_light_power(scene.lights, radius)
-    emission = scene.material_emission[scene.material_ids] if n else np.zeros((0, 3))
-    area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1) if n else \
-        np.zeros(0)
-    tri_power = 2 * np.pi * _luminance(emission) * area
-    emissive = np.flatnonzero(tri_power > 0)
-    world_radiance = np.asarray(scene.world_color, np.float64)
+
+def world_mean_radiance(scene):
+    radiance = np.asarray(scene.world_color, np.float64)
     if scene.world_texture >= 0:  # an environment map: its solid-angle mean radiance x the multiplier
         from .environment import mean_color
-        world_radiance = world_radiance * mean_color(scene.textures[scene.world_texture])
-    world_power = 4 * np.pi ** 2 * radius ** 2 * float(_luminance(world_radiance))
+        radiance = radiance * mean_color(scene.textures[scene.world_texture])
+    return radiance
 
-    power = np.concatenate([light_power, tri_power[emissive], [world_power] if world_power > 0 else []])
-    k = power.size
+
+def _local_light_bounds(lights):
+    """(lo, hi, axis, theta_o, theta_e, energy) of analytic local lights (point, spot, area)."""
+    n = len(lights)
+    kind = lights["position"][:, 3].view(np.int32) & gt.LIGHT_TYPE_MASK
+    pos = lights["position"][:, :3].astype(np.float64)
+    direction = lights["direction"][:, :3].astype(np.float64)
+    lum = _luminance(lights["color"][:, :3])
+    lo, hi = pos.copy(), pos.copy()
+    axis = np.tile([0.0, 0.0, 1.0], (n, 1))
+    theta_o = np.full(n, np.pi)
+    theta_e = np.full(n, np.pi / 2)
+    energy = lum.copy()
+    point_like = (kind == gt.LIGHT_POINT) | (kind == gt.LIGHT_SPOT)
+    radius = np.where(point_like, lights["direction"][:, 3], 0.0)[:, None]
+    lo -= radius
+    hi += radius
+    spot = kind == gt.LIGHT_SPOT
+    axis[spot] = direction[spot]
+    theta_o[spot] = 0.0
+    # A spot with a radius tests its cone along the direction to the sampled point: the cone's apex may sit
+    # anywhere in the sphere, which the box (and theta_u) already covers.
+    theta_e[spot] = np.arccos(np.clip(lights["color"][spot, 3], -1.0, 1.0))
+    area = kind == gt.LIGHT_AREA
+    if area.any():
+        u = lights["axis_u"][area, :3].astype(np.float64)
+        v = lights["axis_v"][area, :3].astype(np.float64)
+        ellipse = lights["axis_v"][area, 3].view(np.int32) == gt.AREA_ELLIPSE
+        extent = np.abs(u) + np.abs(v)
+        lo[area] -= extent
+        hi[area] += extent
+        axis[area] = direction[area]
+        theta_o[area] = 0.0
+        size = np.where(ellipse, np.pi, 4.0) * np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1)
+        energy[area] = lum[area] * size
+    return lo, hi, axis, theta_o, theta_e, energy
+
+
+def _merge_cones(axis_a, theta_a, axis_b, theta_b, weight_a, weight_b):
+    """A cone holding both cones (conservative): about their weighted mean axis, wide enough for both."""
+    mean = axis_a * weight_a[:, None] + axis_b * weight_b[:, None]
+    norm = np.linalg.norm(mean, axis=1)
+    ok = (norm > 1e-6) & (theta_a < np.pi) & (theta_b < np.pi)
+    axis = np.where(ok[:, None], mean / np.where(norm > 0, norm, 1)[:, None], np.array([0.0, 0.0, 1.0]))
+
+    def spread(a, t):
+        return np.arccos(np.clip(np.sum(axis * a, axis=1), -1, 1)) + t
+
+    theta = np.where(ok, np.maximum(spread(axis_a, theta_a), spread(axis_b, theta_b)), np.pi)
+    return axis, np.minimum(theta, np.pi)
+
+
+def _morton(centres):
+    lo, hi = centres.min(axis=0), centres.max(axis=0)
+    q = ((centres - lo) / np.maximum(hi - lo, 1e-30) * 1023).astype(np.uint64)
+    code = np.zeros(len(centres), np.uint64)
+    for bit in range(10):
+        for a in range(3):
+            code |= ((q[:, a] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + a)
+    return code
+
+
+def build_light_tree(lo, hi, axis, theta_o, theta_e, energy):
+    """(nodes (M,) LIGHT_TREE_NODE, trails (n,) uint32 per emitter in input order) of a balanced tree, one emitter
+    per leaf; node 0 is the root and every inner node's children are consecutive."""
+    n = len(energy)
+    if n == 0:
+        return np.zeros(0, gt.LIGHT_TREE_NODE), np.zeros(0, np.uint32)
+    order = np.argsort(_morton(0.5 * (lo + hi)), kind="stable")
+    # Levels top-down: ranges [a, b) of the sorted emitters; the children of an inner node are the next two
+    # entries of the next level, in the order the inner nodes appear.
+    levels = []
+    a, b = np.array([0]), np.array([n])
+    trail, depth = np.array([0], np.uint64), 0
+    while True:
+        levels.append((a, b, trail))
+        inner = (b - a) > 1
+        if not inner.any():
+            break
+        if depth >= MAX_TREE_DEPTH:
+            raise ValueError("light tree too deep")
+        mid = (a[inner] + b[inner]) // 2
+        na = np.stack([a[inner], mid], axis=1).ravel()
+        nb = np.stack([mid, b[inner]], axis=1).ravel()
+        t = trail[inner]
+        trail = np.stack([t, t | (np.uint64(1) << np.uint64(depth))], axis=1).ravel()
+        a, b, depth = na, nb, depth + 1
+    offsets = np.cumsum([0] + [len(lv[0]) for lv in levels])
+    m = int(offsets[-1])
+    nodes = np.zeros(m, gt.LIGHT_TREE_NODE)
+    box_lo = np.zeros((m, 3))
+    box_hi = np.zeros((m, 3))
+    cone = np.zeros((m, 3))
+    t_o = np.zeros(m)
+    t_e = np.zeros(m)
+    e = np.zeros(m)
+    child = np.zeros(m, np.int64)
+    trails = np.zeros(n, np.uint32)
+    for level in range(len(levels) - 1, -1, -1):
+        a, b, trail = levels[level]
+        idx = offsets[level] + np.arange(len(a))
+        leaf = (b - a) == 1
+        li = idx[leaf]
+        em = order[a[leaf]]
+        box_lo[li], box_hi[li], cone[li] = lo[em], hi[em], axis[em]
+        t_o[li], t_e[li], e[li] = theta_o[em], theta_e[em], energy[em]
+        child[li] = -em - 1
+        trails[em] = trail[leaf].astype(np.uint32)
+        ii = idx[~leaf]
+        if len(ii):
+            first = offsets[level + 1] + 2 * np.arange(len(ii))
+            left, right = first, first + 1
+            child[ii] = first
+            box_lo[ii] = np.minimum(box_lo[left], box_lo[right])
+            box_hi[ii] = np.maximum(box_hi[left], box_hi[right])
+            e[ii] = e[left] + e[right]
+            cone[ii], t_o[ii] = _merge_cones(cone[left], t_o[left], cone[right], t_o[right],
+                                            np.maximum(e[left], 1e-30), np.maximum(e[right], 1e-30))
+            t_e[ii] = np.maximum(t_e[left], t_e[right])
+    nodes["bounds_min"][:, :3] = box_lo
+    nodes["bounds_min"][:, 3] = e
+    nodes["bounds_max"][:, :3] = box_hi
+    nodes["bounds_max"][:, 3] = gt.int_bits_as_float(child)
+    nodes["cone"][:, :3] = cone
+    nodes["cone"][:, 3] = t_o
+    nodes["spread"][:, 0] = t_e
+    return nodes, trails
+
+
+def build_light_sampling(scene):
+    """The LightSampling of a normalized scene."""
+    tris = scene.triangles
+    n = tris.shape[0]
+    lights = scene.lights
+    nl = len(lights)
+    kind = (lights["position"][:, 3].view(np.int32) & gt.LIGHT_TYPE_MASK) if nl else np.zeros(0, np.int32)
+    sun = kind == gt.LIGHT_SUN
+
+    emission = scene.material_emission[scene.material_ids] if n else np.zeros((0, 3))
+    tri_area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1) if n \
+        else np.zeros(0)
+    tri_energy = _luminance(emission) * tri_area
+    emissive = np.flatnonzero(tri_energy > 0)
+    ne = emissive.size
+    world_irradiance = np.pi * float(_luminance(world_mean_radiance(scene)))
+    has_world = world_irradiance > 0
+    k = nl + ne + int(has_world)
+
     emitters = np.zeros(k, gt.EMITTER)
-    tri_pick = np.zeros(n, np.float32)
-    if k == 0:
-        return emitters, tri_pick, 0.0
-    total = power.sum()
-    # A light whose estimate is 0 (black, or zero-sized) can still be picked rarely, never with probability 0
-    # where it does emit, so sampling stays unbiased.
-    prob = power / total if total > 0 else np.full(k, 1.0 / k)
-    nl, ne = len(light_power), emissive.size
-    kind = np.concatenate([np.full(nl, gt.EMITTER_LIGHT), np.full(ne, gt.EMITTER_TRIANGLE),
-                           np.full(k - nl - ne, gt.EMITTER_WORLD)]).astype(np.int32)
-    index = np.concatenate([np.arange(nl), emissive, np.zeros(k - nl - ne, np.int64)]).astype(np.int32)
     raw = emitters.view(np.float32).reshape(k, 12)
-    raw.view(np.int32)[:, 3] = kind
-    raw.view(np.int32)[:, 7] = index
-    raw[:, 11] = prob
+    kinds = np.concatenate([np.where(sun, gt.EMITTER_SUN, gt.EMITTER_LIGHT), np.full(ne, gt.EMITTER_TRIANGLE),
+                            np.full(int(has_world), gt.EMITTER_WORLD)]).astype(np.int32)
+    raw.view(np.int32)[:, 3] = kinds
+    raw.view(np.int32)[:, 7] = np.concatenate([np.arange(nl), emissive, np.zeros(int(has_world), np.int64)])
     if ne:
         t = tris[emissive]
         raw[nl:nl + ne, 0:3] = t[:, 0]
         raw[nl:nl + ne, 4:7] = t[:, 1] - t[:, 0]
         raw[nl:nl + ne, 8:11] = t[:, 2] - t[:, 0]
-        tri_pick[emissive] = prob[nl:nl + ne]
-    world_pick = float(prob[-1]) if k > nl + ne else 0.0
-    return emitters, tri_pick, world_pick
 
-
-def cumulative(emitters):
-    """The CDF (K + 1 floats, last exactly 1) the kernel searches to pick an emitter."""
-    prob = emitters["e2"][:, 3].astype(np.float64)
+    # Distant group: suns by irradiance, the world by pi x its mean radiance.
+    distant = np.zeros(k)
+    distant[:nl][sun] = _luminance(lights["color"][sun, :3]) if nl else 0.0
+    if has_world:
+        distant[-1] = world_irradiance
+    distant_total = float(distant.sum())
+    prob = distant / distant_total if distant_total > 0 else distant
     cdf = np.concatenate([[0.0], np.cumsum(prob)])
-    if cdf[-1] > 0:
-        cdf /= cdf[-1]
-    cdf[-1] = 1.0
-    return cdf.astype(np.float32)
+    if distant_total > 0:
+        cdf[-1] = 1.0
+    raw[:, 11] = np.where(kinds == gt.EMITTER_SUN, prob, raw[:, 11])
+    raw[:, 11] = np.where(kinds == gt.EMITTER_WORLD, prob, raw[:, 11])
+
+    # Local group: the light tree.
+    local = np.flatnonzero((kinds == gt.EMITTER_LIGHT) | (kinds == gt.EMITTER_TRIANGLE))
+    parts = []
+    if nl:
+        parts.append([x[~sun] for x in _local_light_bounds(lights)])
+    if ne:
+        t = tris[emissive].astype(np.float64)
+        parts.append((t.min(axis=1), t.max(axis=1), np.tile([0.0, 0.0, 1.0], (ne, 1)), np.full(ne, np.pi),
+                      np.full(ne, np.pi / 2), tri_energy[emissive]))
+    if parts:
+        lo, hi, axis, theta_o, theta_e, energy = (np.concatenate(c) for c in zip(*parts))
+    else:
+        lo = hi = axis = np.zeros((0, 3))
+        theta_o = theta_e = energy = np.zeros(0)
+    tree, trails = build_light_tree(lo, hi, axis, theta_o, theta_e, energy)
+    raw.view(np.uint32)[local, 11] = trails
+    refs = tree["bounds_max"][:, 3].view(np.int32)
+    leaf = refs < 0
+    refs[leaf] = -local[-refs[leaf] - 1] - 1  # leaves name emitters, not positions among the local ones
+
+    triangle_emitter = np.full(n, -1, np.int32)
+    triangle_emitter[emissive] = nl + np.arange(ne)
+    return LightSampling(emitters=emitters, distant_cdf=cdf.astype(np.float32), distant_importance=distant_total,
+                         world_share=float(prob[-1]) if has_world else 0.0, tree=tree,
+                         triangle_emitter=triangle_emitter)

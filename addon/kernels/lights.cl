@@ -20,35 +20,65 @@ inline float3 disk_point(float3 c, float3 w, float r, float u1, float u2)
     return c + rr * (cos(phi) * t + sin(phi) * b);
 }
 
-/* Point and spot lights: radiant intensity I; with a radius, a disk facing the shading point of radiance
- * I / (pi r^2), so the far field is the same as the point's. */
+/* Point and spot lights: radiant intensity I; with a radius r, a sphere of radiance I / (pi r^2) (its projected
+ * area is pi r^2 from every side, so the far field is the point's), sampled uniformly within the cone it
+ * subtends at p (solid angle 2 pi (1 - cos theta_max), sin theta_max = r / distance). A point inside the sphere
+ * gets no light from it. */
+inline float sphere_cone_one_minus_cos(float sin2_max)
+{
+    return sin2_max / (1.0f + sqrt(fmax(1.0f - sin2_max, 0.0f))); /* 1 - cos theta_max without cancellation */
+}
+
+/* The spot's cone and smooth edge, along the unit direction `towards_p` from the light to the shading point. */
+inline float spot_attenuation(__global const Light *light, float3 towards_p)
+{
+    if (LIGHT_TYPE(light) != LIGHT_SPOT) return 1.0f;
+    float cos_angle = dot(towards_p, light->direction.xyz);
+    float cos_half = light->color.w;
+    float smooth_width = light->axis_u.w;
+    if (cos_angle <= cos_half) return 0.0f;
+    return smooth_width > 0.0f ? smoothstep(0.0f, 1.0f, (cos_angle - cos_half) / smooth_width) : 1.0f;
+}
+
 inline bool sample_point_like(__global const Light *light, float3 p, float u1, float u2, LightSample *s)
 {
     float3 centre = light->position.xyz;
     float radius = light->direction.w;
     float3 to_centre = centre - p;
-    float centre_dist = length(to_centre);
-    if (!(centre_dist > 0.0f)) return false;
+    float d2 = dot(to_centre, to_centre);
+    if (!(d2 > 0.0f)) return false;
+    float centre_dist = sqrt(d2);
     float3 axis = to_centre / centre_dist;
-    float3 target = radius > 0.0f ? disk_point(centre, axis, radius, u1, u2) : centre;
-    float3 to = target - p;
-    float d2 = dot(to, to);
-    float dist = sqrt(d2);
-    s->wi = to / dist;
-    s->distance = dist;
-    float cos_light = radius > 0.0f ? fabs(dot(s->wi, axis)) : 1.0f;
-    float3 weight = light->color.xyz * (cos_light / d2);
-    s->pdf = radius > 0.0f ? d2 / (cos_light * CLRT_PI * radius * radius) : 0.0f;
-    if (LIGHT_TYPE(light) == LIGHT_SPOT) {
-        /* The cone is tested along the direction to the sampled point of the disk, as Cycles does, so a spot with
-         * a radius has an edge softened by the disk's angular size. */
-        float cos_angle = dot(-s->wi, light->direction.xyz);
-        float cos_half = light->color.w;
-        float smooth_width = light->axis_u.w;
-        if (cos_angle <= cos_half) return false;
-        if (smooth_width > 0.0f) weight *= smoothstep(0.0f, 1.0f, (cos_angle - cos_half) / smooth_width);
+    float3 weight;
+    if (radius > 0.0f) {
+        float r2 = radius * radius;
+        if (!(d2 > r2)) return false;
+        float omc = sphere_cone_one_minus_cos(r2 / d2);
+        float x = u1 * omc; /* 1 - cos theta of the sample */
+        float cos_theta = 1.0f - x;
+        float sin_theta = sqrt(fmax(x * (2.0f - x), 0.0f));
+        float phi = 2.0f * CLRT_PI * u2;
+        float3 t, b;
+        orthonormal_basis(axis, &t, &b);
+        s->wi = normalize(cos_theta * axis + sin_theta * (cos(phi) * t + sin(phi) * b));
+        /* The nearer intersection with the sphere: its distance along wi from p. */
+        float along = centre_dist * cos_theta;
+        float3 perp = to_centre - along * s->wi;
+        s->distance = along - sqrt(fmax(r2 - dot(perp, perp), 0.0f));
+        float solid_angle = 2.0f * CLRT_PI * omc;
+        s->pdf = 1.0f / solid_angle;
+        weight = light->color.xyz * (solid_angle / (CLRT_PI * r2));
+    } else {
+        s->wi = axis;
+        s->distance = centre_dist;
+        s->pdf = 0.0f;
+        weight = light->color.xyz * (1.0f / d2);
     }
-    s->weight = weight;
+    /* The cone is tested along the direction to the sampled point, as Cycles does, so a spot with a radius has an
+     * edge softened by the sphere's angular size. */
+    float spot = spot_attenuation(light, -s->wi);
+    if (!(spot > 0.0f)) return false;
+    s->weight = weight * spot;
     return true;
 }
 
@@ -75,21 +105,110 @@ inline bool sample_sun(__global const Light *light, float u1, float u2, LightSam
     return true;
 }
 
-/* One-sided rectangle or ellipse of radiance L, sampled uniformly by area. */
+/* Spherical rectangles (Urena, Fajardo and King 2013): the rectangle corner + [0, 1] ex + [0, 1] ey as seen from
+ * o, set up once for sampling it uniformly by solid angle. */
+typedef struct {
+    float3 o, x, y, z; /* the local frame: x along ex, y along ey, z facing away from o */
+    float x0, y0, z0, x1, y1;
+    float b0, b1, k, solid_angle;
+} SphericalRectangle;
+
+inline bool spherical_rectangle(float3 o, float3 corner, float3 ex, float3 ey, SphericalRectangle *r)
+{
+    float ex_len = length(ex);
+    float ey_len = length(ey);
+    r->o = o;
+    r->x = ex / ex_len;
+    r->y = ey / ey_len;
+    r->z = cross(r->x, r->y);
+    float3 d = corner - o;
+    r->x0 = dot(d, r->x);
+    r->y0 = dot(d, r->y);
+    r->z0 = dot(d, r->z);
+    if (r->z0 > 0.0f) {
+        r->z0 = -r->z0;
+        r->z = -r->z;
+    }
+    if (!(r->z0 < 0.0f)) return false; /* o in the rectangle's plane */
+    r->x1 = r->x0 + ex_len;
+    r->y1 = r->y0 + ey_len;
+    float3 v00 = (float3)(r->x0, r->y0, r->z0);
+    float3 v01 = (float3)(r->x0, r->y1, r->z0);
+    float3 v10 = (float3)(r->x1, r->y0, r->z0);
+    float3 v11 = (float3)(r->x1, r->y1, r->z0);
+    float3 n0 = normalize(cross(v00, v10));
+    float3 n1 = normalize(cross(v10, v11));
+    float3 n2 = normalize(cross(v11, v01));
+    float3 n3 = normalize(cross(v01, v00));
+    float g0 = acos(clamp(-dot(n0, n1), -1.0f, 1.0f));
+    float g1 = acos(clamp(-dot(n1, n2), -1.0f, 1.0f));
+    float g2 = acos(clamp(-dot(n2, n3), -1.0f, 1.0f));
+    float g3 = acos(clamp(-dot(n3, n0), -1.0f, 1.0f));
+    r->b0 = n0.z;
+    r->b1 = n2.z;
+    r->k = 2.0f * CLRT_PI - g2 - g3;
+    r->solid_angle = g0 + g1 - r->k;
+    return r->solid_angle > 0.0f;
+}
+
+/* The point of the rectangle whose direction from o has the uniform solid-angle coordinates (u1, u2). */
+inline float3 spherical_rectangle_point(const SphericalRectangle *r, float u1, float u2)
+{
+    float au = u1 * r->solid_angle + r->k;
+    float fu = (cos(au) * r->b0 - r->b1) / sin(au);
+    float cu = clamp(copysign(1.0f, fu) * rsqrt(fu * fu + r->b0 * r->b0), -1.0f, 1.0f);
+    float xu = clamp(-(cu * r->z0) * rsqrt(fmax(1.0f - cu * cu, 1e-20f)), r->x0, r->x1);
+    float dd = sqrt(xu * xu + r->z0 * r->z0);
+    float h0 = r->y0 * rsqrt(dd * dd + r->y0 * r->y0);
+    float h1 = r->y1 * rsqrt(dd * dd + r->y1 * r->y1);
+    float hv = h0 + u2 * (h1 - h0);
+    float hv2 = hv * hv;
+    float yv = hv2 < 1.0f - 1e-6f ? clamp(hv * dd * rsqrt(1.0f - hv2), r->y0, r->y1) : r->y1;
+    return r->o + xu * r->x + yv * r->y + r->z0 * r->z;
+}
+
+/* Rectangles that look small from p (area / distance^2 below this) are sampled by area: uniform by area is then
+ * nearly uniform by solid angle, and the spherical rectangle's solid angle (a sum of four angles near pi / 2
+ * minus 2 pi) would lose its digits. */
+#define SPHERICAL_RECTANGLE_MIN_SIZE 1e-2f
+
+inline bool rectangle_by_solid_angle(__global const Light *light, float3 p, float area)
+{
+    float3 to = light->position.xyz - p;
+    return area > SPHERICAL_RECTANGLE_MIN_SIZE * dot(to, to);
+}
+
+/* One-sided rectangle or ellipse of radiance L: rectangles by solid angle (area by area when they look small),
+ * ellipses uniformly by area. */
 inline bool sample_area(__global const Light *light, float3 p, float u1, float u2, LightSample *s)
 {
     float3 u = light->axis_u.xyz;
     float3 v = light->axis_v.xyz;
+    float3 n = light->direction.xyz;
+    if (!(dot(p - light->position.xyz, n) > 0.0f)) return false; /* behind the emitting side */
     float3 target;
     float area;
-    if (as_int(light->axis_v.w) == AREA_ELLIPSE) {
+    bool ellipse = as_int(light->axis_v.w) == AREA_ELLIPSE;
+    if (ellipse) {
         float r = sqrt(u1);
         float phi = 2.0f * CLRT_PI * u2;
         target = light->position.xyz + r * cos(phi) * u + r * sin(phi) * v;
         area = CLRT_PI * length(u) * length(v);
     } else {
-        target = light->position.xyz + (2.0f * u1 - 1.0f) * u + (2.0f * u2 - 1.0f) * v;
         area = 4.0f * length(u) * length(v);
+        if (rectangle_by_solid_angle(light, p, area)) {
+            SphericalRectangle rect;
+            if (!spherical_rectangle(p, light->position.xyz - u - v, 2.0f * u, 2.0f * v, &rect)) return false;
+            float3 to = spherical_rectangle_point(&rect, u1, u2) - p;
+            float dist = length(to);
+            if (!(dist > 0.0f)) return false;
+            s->wi = to / dist;
+            s->distance = dist;
+            s->weight = light->color.xyz * rect.solid_angle;
+            s->pdf = 1.0f / rect.solid_angle;
+            return true;
+        }
+        target = light->position.xyz + (2.0f * u1 - 1.0f) * u + (2.0f * u2 - 1.0f) * v;
     }
     float3 to = target - p;
     float d2 = dot(to, to);
@@ -97,8 +216,8 @@ inline bool sample_area(__global const Light *light, float3 p, float u1, float u
     if (!(dist > 0.0f)) return false;
     s->wi = to / dist;
     s->distance = dist;
-    float cos_light = -dot(s->wi, light->direction.xyz);
-    if (cos_light <= 0.0f) return false; /* behind the emitting side */
+    float cos_light = -dot(s->wi, n);
+    if (cos_light <= 0.0f) return false;
     s->weight = light->color.xyz * (cos_light * area / d2);
     s->pdf = d2 / (cos_light * area);
     return true;
@@ -120,7 +239,7 @@ inline bool sample_light(__global const Light *light, float3 p, float u1, float 
 }
 
 /* Where the ray p + t d (t < tmax) meets a light with a size: area lights (one-sided), point and spot lights with a
- * radius (the disk they present to p, as sampled above) and suns with an angle (directions inside their cone,
+ * radius (spheres) and suns with an angle (directions inside their cone,
  * for escaping rays). *radiance is what it emits towards p, *pdf the solid-angle density with which
  * sample_light() would have drawn this direction (the pick probability not included), so that a bounce that
  * finds the light can be weighed against light sampling (MIS). Lights are not in the BVH: like Cycles' lights
@@ -140,7 +259,8 @@ inline bool hit_light(__global const Light *light, float3 p, float3 d, float tma
         float su = dot(q, u) / dot(u, u); /* in units of the half extents */
         float sv = dot(q, v) / dot(v, v);
         float area;
-        if (as_int(light->axis_v.w) == AREA_ELLIPSE) {
+        bool ellipse_light = as_int(light->axis_v.w) == AREA_ELLIPSE;
+        if (ellipse_light) {
             if (su * su + sv * sv > 1.0f) return false;
             area = CLRT_PI * length(u) * length(v);
         } else {
@@ -148,32 +268,32 @@ inline bool hit_light(__global const Light *light, float3 p, float3 d, float tma
             area = 4.0f * length(u) * length(v);
         }
         *radiance = light->color.xyz;
-        *pdf = t * t / (-denom * area);
+        SphericalRectangle rect;
+        if (!ellipse_light && rectangle_by_solid_angle(light, p, area))
+            *pdf = spherical_rectangle(p, light->position.xyz - u - v, 2.0f * u, 2.0f * v, &rect) ?
+                   1.0f / rect.solid_angle : 0.0f;
+        else
+            *pdf = t * t / (-denom * area);
         return true;
     }
     if (type == LIGHT_POINT || type == LIGHT_SPOT) {
         float radius = light->direction.w;
         if (!(radius > 0.0f)) return false;
         float3 to_centre = light->position.xyz - p;
-        float centre_dist = length(to_centre);
-        if (!(centre_dist > 0.0f)) return false;
-        float3 axis = to_centre / centre_dist;
-        float cos_axis = dot(d, axis);
-        if (!(cos_axis > 0.0f)) return false;
-        float t = centre_dist / cos_axis; /* to the disk through the centre, facing p */
-        if (!(t < tmax)) return false;
-        float3 q = p + t * d - light->position.xyz;
-        if (dot(q, q) > radius * radius) return false;
-        float3 L = light->color.xyz * (1.0f / (CLRT_PI * radius * radius));
-        if (type == LIGHT_SPOT) {
-            float cos_angle = dot(-d, light->direction.xyz);
-            float cos_half = light->color.w;
-            float smooth_width = light->axis_u.w;
-            if (cos_angle <= cos_half) return false;
-            if (smooth_width > 0.0f) L *= smoothstep(0.0f, 1.0f, (cos_angle - cos_half) / smooth_width);
-        }
-        *radiance = L;
-        *pdf = t * t / (cos_axis * CLRT_PI * radius * radius);
+        float d2 = dot(to_centre, to_centre);
+        float r2 = radius * radius;
+        if (!(d2 > r2)) return false; /* inside the sphere: no light (as sample_point_like) */
+        float along = dot(d, to_centre);
+        if (!(along > 0.0f)) return false;
+        float3 perp = to_centre - along * d;
+        float h2 = r2 - dot(perp, perp);
+        if (!(h2 >= 0.0f)) return false;
+        float t = along - sqrt(h2);
+        if (!(t > 0.0f && t < tmax)) return false;
+        float spot = spot_attenuation(light, -d);
+        if (!(spot > 0.0f)) return false;
+        *radiance = light->color.xyz * (spot / (CLRT_PI * r2));
+        *pdf = 1.0f / (2.0f * CLRT_PI * sphere_cone_one_minus_cos(r2 / d2));
         return true;
     }
     if (type == LIGHT_SUN) {
@@ -235,6 +355,170 @@ inline bool sample_emissive_triangle(__global const Emitter *e, float3 p, float 
     if (!(cos_light > 0.0f)) return false;
     *pdf = d2 / (cos_light * 0.5f * twice_area);
     return true;
+}
+
+/* --- Light selection (core/light_sampling.py) --------------------------------------------------------------- */
+
+/* A node's importance at p: an estimate of the irradiance its emitters send to p, energy x cos(theta') /
+ * distance^2, where theta' = max(0, theta - theta_o - theta_u) is the smallest angle between an emitter's normal
+ * and the direction to p that the node's bounds allow (theta: from the cone axis to p as seen from the box centre,
+ * theta_u: the angular radius of the box's bounding sphere seen from p); 0 when theta' is past theta_e, where no
+ * emitter of the node can send p any light. The distance is clamped to the bounding sphere's radius. */
+inline float light_tree_importance(__global const LightTreeNode *node, float3 p)
+{
+    float energy = node->bounds_min.w;
+    if (!(energy > 0.0f)) return 0.0f;
+    float3 lo = node->bounds_min.xyz;
+    float3 hi = node->bounds_max.xyz;
+    float3 half_extent = 0.5f * (hi - lo);
+    float r2 = dot(half_extent, half_extent);
+    float3 to_p = p - 0.5f * (lo + hi);
+    float d2 = dot(to_p, to_p);
+    float cos_term = 1.0f;
+    float theta_o = node->cone.w;
+    if (theta_o < CLRT_PI && d2 > r2) {
+        float d = sqrt(d2);
+        float theta = acos(clamp(dot(node->cone.xyz, to_p) / d, -1.0f, 1.0f));
+        float theta_u = asin(fmin(sqrt(r2 / d2), 1.0f));
+        float reduced = fmax(theta - theta_o - theta_u, 0.0f);
+        if (reduced >= node->spread.x) return 0.0f;
+        cos_term = cos(reduced);
+    }
+    return energy * cos_term / fmax(d2, fmax(r2, 1e-20f));
+}
+
+inline int light_tree_child(__global const LightTreeNode *tree, int node)
+{
+    return as_int(tree[node].bounds_max.w);
+}
+
+/* Walk from the root to one local emitter, each step choosing a child in proportion to its importance at p and
+ * reusing u; *pdf the product of the choices. -1 when no emitter can light p. */
+inline int sample_light_tree(__global const LightTreeNode *tree, float3 p, float u, float *pdf)
+{
+    int node = 0;
+    float prob = 1.0f;
+    for (int depth = 0; depth < 32; ++depth) {
+        int child = light_tree_child(tree, node);
+        if (child < 0) {
+            *pdf = prob;
+            return -child - 1;
+        }
+        float left = light_tree_importance(&tree[child], p);
+        float right = light_tree_importance(&tree[child + 1], p);
+        float total = left + right;
+        if (!(total > 0.0f)) return -1;
+        float p_left = left / total;
+        if (u < p_left) {
+            u = u / p_left;
+            prob *= p_left;
+            node = child;
+        } else {
+            u = (u - p_left) / (1.0f - p_left);
+            prob *= 1.0f - p_left;
+            node = child + 1;
+        }
+        u = fmin(u, 0x1.fffffep-1f);
+    }
+    return -1;
+}
+
+/* The probability that sample_light_tree at p reaches the leaf at the end of `trail` (bit d: right at depth d). */
+inline float light_tree_pdf(__global const LightTreeNode *tree, uint trail, float3 p)
+{
+    int node = 0;
+    float prob = 1.0f;
+    for (int depth = 0; depth < 32; ++depth) {
+        int child = light_tree_child(tree, node);
+        if (child < 0) return prob;
+        float left = light_tree_importance(&tree[child], p);
+        float right = light_tree_importance(&tree[child + 1], p);
+        float total = left + right;
+        if (!(total > 0.0f)) return 0.0f;
+        float p_left = left / total;
+        if ((trail >> depth) & 1u) {
+            prob *= 1.0f - p_left;
+            node = child + 1;
+        } else {
+            prob *= p_left;
+            node = child;
+        }
+    }
+    return 0.0f;
+}
+
+/* The probability of choosing the local group (the light tree) rather than the distant one (suns, world) at p:
+ * the root's importance against the distant irradiance. */
+inline float local_light_share(__global const RenderParams *params, __global const LightTreeNode *tree, float3 p)
+{
+    if (params->light_tree_nodes <= 0) return 0.0f;
+    float distant = params->distant_importance;
+    if (!(distant > 0.0f)) return 1.0f;
+    float tree_share = light_tree_importance(&tree[0], p);
+    return tree_share / (tree_share + distant);
+}
+
+/* The emitter next-event estimation samples at p (-1: none can light p) and *pick, the probability of choosing
+ * it. distant_cdf: the CDF over the distant emitters (light_count + 1 entries; tree_share ones have no width). */
+inline int choose_emitter(__global const RenderParams *params, __global const LightTreeNode *tree,
+                          __global const float *distant_cdf, float3 p, float u, float *pick)
+{
+    float tree_share = local_light_share(params, tree, p);
+    if (u < tree_share) {
+        float tree_pdf;
+        int e = sample_light_tree(tree, p, fmin(u / tree_share, 0x1.fffffep-1f), &tree_pdf);
+        *pick = tree_share * tree_pdf;
+        return e;
+    }
+    if (!(params->distant_importance > 0.0f)) return -1;
+    float u_distant = fmin((u - tree_share) / (1.0f - tree_share), 0x1.fffffep-1f);
+    int e = pick_emitter(distant_cdf, params->light_count, u_distant);
+    *pick = (1.0f - tree_share) * (distant_cdf[e + 1] - distant_cdf[e]);
+    return e;
+}
+
+/* The probability that choose_emitter at p picks emitter e (for MIS when a bounce finds it). */
+inline float emitter_pick_probability(__global const RenderParams *params, __global const LightTreeNode *tree,
+                                      __global const float *distant_cdf, __global const Emitter *emitters, int e,
+                                      float3 p)
+{
+    int kind = as_int(emitters[e].v0.w);
+    float tree_share = local_light_share(params, tree, p);
+    if (kind == EMITTER_SUN || kind == EMITTER_WORLD)
+        return (1.0f - tree_share) * (distant_cdf[e + 1] - distant_cdf[e]);
+    return tree_share * light_tree_pdf(tree, as_uint(emitters[e].e2.w), p);
+}
+
+/* A test kernel (tests/core/test_light_sampling.py): for points[i], the light `light_index` sampled with u[i]
+ * (sample_out: xyz wi, w pdf (0: no sample); weight_out: rgb weight, w distance), hit_light's radiance and pdf
+ * along dirs[i] (hit_out: rgb, w pdf; 0 on a miss), and the emitter choose_emitter picks with u[i].z
+ * (pick_out: x emitter as float (-1: none), y its pick probability, z emitter_pick_probability of that emitter,
+ * w that of emitter `light_index`). */
+__kernel void light_probe(__global const RenderParams *params, __global const Light *lights,
+                          __global const Emitter *emitters, __global const LightTreeNode *tree,
+                          __global const float *distant_cdf, int light_index, __global const float4 *points,
+                          __global const float4 *u, __global const float4 *dirs, __global float4 *sample_out,
+                          __global float4 *weight_out, __global float4 *hit_out, __global float4 *pick_out, int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    float3 p = points[i].xyz;
+    LightSample ls;
+    bool ok = light_index < params->analytic_light_count &&
+              sample_light(&lights[light_index], p, u[i].x, u[i].y, &ls);
+    sample_out[i] = ok ? (float4)(ls.wi, ls.pdf) : (float4)(0.0f);
+    weight_out[i] = ok ? (float4)(ls.weight, ls.distance) : (float4)(0.0f);
+    float3 L = (float3)(0.0f);
+    float pdf = 0.0f;
+    bool hit = light_index < params->analytic_light_count &&
+               hit_light(&lights[light_index], p, dirs[i].xyz, CLRT_FAR, &L, &pdf);
+    hit_out[i] = hit ? (float4)(L, pdf) : (float4)(0.0f);
+    float pick = 0.0f;
+    int e = params->light_count > 0 ? choose_emitter(params, tree, distant_cdf, p, u[i].z, &pick) : -1;
+    float again = e >= 0 ? emitter_pick_probability(params, tree, distant_cdf, emitters, e, p) : 0.0f;
+    float of_index = light_index < params->light_count ?
+                     emitter_pick_probability(params, tree, distant_cdf, emitters, light_index, p) : 0.0f;
+    pick_out[i] = (float4)((float)e, e >= 0 ? pick : 0.0f, again, of_index);
 }
 
 #endif

@@ -37,7 +37,8 @@ inline bool consistent_side(float3 ns, float3 ng, float3 wi)
  * bounce, each MIS-weighted against the light sample that could have found it (the bounce's pdf was last_pdf);
  * for a camera ray (last_pdf 0), the lights visible to the camera, unweighted. */
 inline float3 lights_on_ray(__global const RenderParams *params, __global const Light *lights,
-                            __global const Emitter *emitters, float3 origin, float3 dir, float tmax, float last_pdf)
+                            __global const Emitter *emitters, __global const LightTreeNode *light_tree,
+                            __global const float *emitter_cdf, float3 origin, float3 dir, float tmax, float last_pdf)
 {
     float3 sum = (float3)(0.0f);
     bool camera_ray = !(last_pdf > 0.0f);
@@ -46,7 +47,8 @@ inline float3 lights_on_ray(__global const RenderParams *params, __global const 
         float pdf;
         if (camera_ray && !(as_int(lights[k].position.w) & LIGHT_VISIBLE_TO_CAMERA)) continue;
         if (hit_light(&lights[k], origin, dir, tmax, &L, &pdf))
-            sum += camera_ray ? L : L * power_heuristic(last_pdf, emitters[k].e2.w * pdf);
+            sum += camera_ray ? L : L * power_heuristic(last_pdf, pdf * emitter_pick_probability(
+                                                            params, light_tree, emitter_cdf, emitters, k, origin));
     }
     return sum;
 }
@@ -56,7 +58,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const Material *materials, __global const Closure *closures,
                     __global const TextureInfo *textures, __global const float4 *texels,
                     __global const Light *lights, __global const Emitter *emitters,
-                    __global const float *emitter_cdf, __global const float *world_cdf, __global PathState *paths,
+                    __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
+                    __global const float *world_cdf, __global PathState *paths,
                     __global int *active, __global uint2 *rng_states, __global Ray *shadow_rays,
                     __global int *shadow_active, __global ShadowSample *shadow_samples,
                     __global float4 *film_albedo, __global float4 *film_normal, __global float2 *film_depth)
@@ -75,8 +78,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
 
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
     if (params->analytic_light_count > 0) {
-        float3 L = lights_on_ray(params, lights, emitters, ray.origin.xyz, dir, hit.prim < 0 ? CLRT_FAR : hit.t,
-                                 last_pdf);
+        float3 L = lights_on_ray(params, lights, emitters, light_tree, emitter_cdf, ray.origin.xyz, dir,
+                                 hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf);
         path.radiance.xyz += clamp_contribution(params, throughput * L, path.bounce - 1);
     }
     if (hit.prim < 0) { /* escaped to the world */
@@ -124,9 +127,12 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     float3 emission = mat->emission.xyz;
     if (max3(emission) > 0.0f) {
         float weight = 1.0f;
-        if (last_pdf > 0.0f) { /* this emitter could also have been reached by light sampling */
+        int emitter = as_int(sh.n2.w); /* -1: not in the light distribution */
+        if (last_pdf > 0.0f && emitter >= 0) { /* this emitter could also have been reached by light sampling */
             float cos_light = fabs(dot(sh.ng.xyz, dir));
-            float light_pdf = cos_light > 0.0f ? sh.n2.w * hit.t * hit.t / (cos_light * sh.n1.w) : 0.0f;
+            float pick = emitter_pick_probability(params, light_tree, emitter_cdf, emitters, emitter,
+                                                  ray.origin.xyz);
+            float light_pdf = cos_light > 0.0f ? pick * hit.t * hit.t / (cos_light * sh.n1.w) : 0.0f;
             weight = power_heuristic(last_pdf, light_pdf);
         }
         path.radiance.xyz += clamp_contribution(params, throughput * emission * (weight * opaque_scale),
@@ -150,10 +156,14 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
 
     float3 wo = -dir;
     int emitter_count = params->light_count;
+    float local_share = local_light_share(params, light_tree, p);
     if (emitter_count > 0) {
-        __global const Emitter *em = &emitters[pick_emitter(emitter_cdf, emitter_count, rng_uniform(&rng))];
-        float pick = em->e2.w;
-        int kind = as_int(em->v0.w);
+        /* The light is chosen at p; a bounce that finds it recomputes the choice at its ray's origin, p moved
+         * off the surface by a few ulps (offset_ray_origin), which changes the probability by as little. */
+        float pick;
+        int chosen_emitter = choose_emitter(params, light_tree, emitter_cdf, p, rng_uniform(&rng), &pick);
+        __global const Emitter *em = &emitters[max(chosen_emitter, 0)];
+        int kind = chosen_emitter >= 0 ? as_int(em->v0.w) : -1;
         float u1 = rng_uniform(&rng);
         float u2 = rng_uniform(&rng);
         float3 wi = (float3)(0.0f);
@@ -161,7 +171,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         float3 incident = (float3)(0.0f); /* radiance over pdf, MIS weight included; without the cosine */
         float3 f = (float3)(0.0f);        /* the BSDF towards wi */
         bool found = false;
-        if (kind == EMITTER_LIGHT) {
+        if (kind == EMITTER_LIGHT || kind == EMITTER_SUN) {
             LightSample ls;
             found = sample_light(&lights[as_int(em->e1.w)], p, u1, u2, &ls);
             wi = ls.wi;
@@ -174,7 +184,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                 float mis = ls.pdf > 0.0f ? power_heuristic(pick * ls.pdf, bsdf_pdf) : 1.0f;
                 incident = ls.weight * (mis / pick);
             }
-        } else {
+        } else if (kind >= 0) {
             float dir_pdf = 0.0f;
             float3 radiance;
             if (kind == EMITTER_TRIANGLE) {
@@ -241,7 +251,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         next.direction = (float4)(wi, CLRT_FAR);
         rays[i] = next;
         path.throughput = (float4)(throughput, bsdf_pdf);
-        path.world_pdf = params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
+        path.world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
         path.bounce += 1;
         if (lobe == LOBE_DIFFUSE) path.lobe_bounces.x += 1;
         else if (lobe == LOBE_GLOSSY) path.lobe_bounces.y += 1;

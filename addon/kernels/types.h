@@ -56,17 +56,30 @@ typedef struct {
     float4 uv2;   /* xy: UV at vertex 2, zw: x and y of the unit tangent dp/du (z in ng.w; zero: no UVs) */
 } TriangleShading;
 
-/* Next-event estimation picks one entry of the light distribution: an analytic light, an emissive triangle or
- * the world, with probability proportional to an estimate of its power (core/light_sampling.py). */
-#define EMITTER_LIGHT 0
+/* Next-event estimation picks one entry of the light distribution (core/light_sampling.py): a distant emitter
+ * (a sun or the world) by its share of the distant irradiance, or a local one (a point, spot or area light, an
+ * emissive triangle) by walking the light tree (kernels/lights.cl). */
+#define EMITTER_LIGHT 0    /* a local analytic light: point, spot or area */
 #define EMITTER_TRIANGLE 1
 #define EMITTER_WORLD 2
+#define EMITTER_SUN 3      /* a distant analytic light */
 
 typedef struct {
     float4 v0;  /* xyz: vertex 0, w: kind (EMITTER_*) as int bits */
     float4 e1;  /* triangles: v1 - v0, w: index (light table index or original triangle index) as int bits */
-    float4 e2;  /* triangles: v2 - v0, w: the probability of picking this entry */
+    float4 e2;  /* triangles: v2 - v0, w: local emitters: their trail in the light tree (uint bits: bit d set = the
+                   right child at depth d); distant ones: their probability within the distant group */
 } Emitter;
+
+/* A node of the light tree over the local emitters: where they are, which way they emit and how much. */
+typedef struct {
+    float4 bounds_min;  /* xyz: box of the emitters, w: energy (luminance of I for point and spot lights, of L x
+                           area for area lights and triangles: irradiance x distance^2 at normal incidence) */
+    float4 bounds_max;  /* xyz: box, w: int bits: >= 0 the first child (the second follows it), < 0 a leaf of
+                           emitter -w - 1 */
+    float4 cone;        /* xyz: unit axis of the emitters' normals, w: theta_o, the half-angle about it (pi: any) */
+    float4 spread;      /* x: theta_e, how far past its normal an emitter still emits (pi/2 for a surface), yzw: 0 */
+} LightTreeNode;
 
 /* A material is its emission and a range of closures. Where a material mixes shaders (Mix/Add Shader, Principled
 Alpha), every shading point picks one closure with probability proportional to its weight (kernels/material.cl),
@@ -179,7 +192,7 @@ typedef struct {
 /* Render-wide constants, one struct so kernel signatures stay short. */
 typedef struct {
     float4 world;         /* rgb: constant world radiance, or the environment texture's multiplier (strength);
-                             w: probability that light sampling picks the world */
+                             w: probability of the world within the distant group */
     float4 world_x;       /* rows of the rotation from world directions to the environment map's frame */
     float4 world_y;
     float4 world_z;
@@ -202,8 +215,8 @@ typedef struct {
     float clamp_direct;   /* 0: off; else light reaching the first hit is scaled down to this max component */
     float clamp_indirect; /* 0: off; the same for light after one or more bounces */
     int analytic_light_count; /* lights[] entries; they are also the first entries of the emitter distribution */
-    int pad1;
-    int pad2;
+    float distant_importance; /* irradiance estimate of the suns and the world together (light selection) */
+    int light_tree_nodes;     /* 0: no local emitters */
     int pad3;
     int pad4;
 } RenderParams;

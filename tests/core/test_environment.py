@@ -264,10 +264,11 @@ def test_importance_sampling_beats_cosine_sampling_at_equal_samples(device):
 
 
 def test_world_share_of_light_samples_follows_the_maps_mean():
-    """Next to a point light, a textured world is picked as often as a constant world of the map's solid-angle mean
-    colour x strength, and that mean matches fine quadrature of the float64 lookup (2048 x 1024 points, within
-    0.2%: the estimate treats cos(elevation) as constant across a texel row)."""
-    from addon.core.light_sampling import build_emitters
+    """Next to a sun (the other distant emitter), a textured world is picked as often as a constant world of the
+    map's solid-angle mean colour x strength, and that mean matches fine quadrature of the float64 lookup (2048 x
+    1024 points, within 0.2%: the estimate treats cos(elevation) as constant across a texel row)."""
+    from addon.core.light_sampling import build_light_sampling
+    from addon.core.lights import sun_light
     tex = hot_spot_map(interpolation="Linear")
     n = 1024
     uu, vv = np.meshgrid((np.arange(2 * n) + 0.5) / (2 * n), (np.arange(n) + 0.5) / n)
@@ -277,10 +278,11 @@ def test_world_share_of_light_samples_follows_the_maps_mean():
     np.testing.assert_allclose(mean, quadrature, rtol=2e-3)
 
     strength = np.array([0.5, 0.7, 0.9], np.float32)
-    textured = plane_under(tex, strength, [point_light((0, 0, 1), (30, 30, 30))]).normalized()
-    constant = plane_under(tex, strength * mean, [point_light((0, 0, 1), (30, 30, 30))])
+    sun = sun_light((0.1, 0.2, -1.0), (1.0, 1.0, 1.0))
+    textured = plane_under(tex, strength, [sun]).normalized()
+    constant = plane_under(tex, strength * mean, [sun])
     constant.world_texture = -1
-    pick_textured = build_emitters(textured)[2]
-    pick_constant = build_emitters(constant.normalized())[2]
+    pick_textured = build_light_sampling(textured).world_share
+    pick_constant = build_light_sampling(constant.normalized()).world_share
     assert 0.05 < pick_textured < 0.95
     assert abs(pick_textured - pick_constant) < 1e-6

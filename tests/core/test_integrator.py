@@ -88,7 +88,7 @@ def test_device_bytes_counts_every_buffer(device):
     sod = renderer.on_device
     scene_bytes = sum(b.size for b in (sod.nodes, sod.triangles, sod.shading, sod.materials, sod.closures,
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
-                                       sod.world_cdf))
+                                       sod.light_tree, sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
     assert SLOT_BYTES == 32 + 32 + 16 + 64 + 16 + 4 * 3 + 8
 

@@ -1,0 +1,273 @@
+"""Light sampling routines of kernels/lights.cl against independent truths: sphere lights sampled by their cone,
+rectangles by solid angle (spherical rectangles), and the light tree's choice of emitter, each as samples against
+their pdf (chi-square over bins whose probabilities come from float64 geometry), pdfs against hit_light's, and
+estimates against analytic or quadrature irradiance.
+
+The chi-square bound: for k bins the statistic has mean k - 1 and standard deviation sqrt(2 (k - 1)); a test
+fails above mean + 6 sd (chance of a false failure < 1e-6 under the null)."""
+
+import numpy as np
+
+from addon.core import gpu_types as gt
+from addon.core import SceneArrays, area_light, light_table, point_light, spot_light, sun_light
+from addon.core.light_sampling import build_light_sampling
+from addon.core.procedural import quad
+
+N = 1 << 17
+_programs = {}
+
+
+def chi_square_bound(bins):
+    return (bins - 1) + 6 * np.sqrt(2 * (bins - 1))
+
+
+def chi_square(counts, expected):
+    keep = expected > 5  # pooled: bins too thin for the statistic
+    rest_c, rest_e = counts[~keep].sum(), expected[~keep].sum()
+    c = np.concatenate([counts[keep], [rest_c]]) if rest_e > 5 else counts[keep]
+    e = np.concatenate([expected[keep], [rest_e]]) if rest_e > 5 else expected[keep]
+    return float(np.sum((c - e) ** 2 / e)), len(c)
+
+
+def _f4(a):
+    a = np.asarray(a, np.float32).reshape(-1, 3)
+    return np.concatenate([a, np.zeros((len(a), 1), np.float32)], axis=1)
+
+
+def probe(device, lights, points, u, dirs, light_index=0, triangles=None, emission=None, world=(0, 0, 0)):
+    """(sample (n, 4), weight (n, 4), hit (n, 4), pick (n, 4)) from the light_probe kernel for a scene of these
+    lights (optionally emissive triangles and a constant world)."""
+    prog = _programs.get(id(device))
+    if prog is None:
+        prog = _programs[id(device)] = device.program({"BVH_STACK_SIZE": 8})
+    kernel = device.kernels(prog)["light_probe"]
+    tris = triangles if triangles is not None else np.zeros((0, 3, 3), np.float32)
+    mats = np.zeros(len(tris), np.int32)
+    scene = SceneArrays(triangles=tris, material_ids=mats, material_albedo=[[0.5] * 3],
+                        material_emission=[emission if emission is not None else [0, 0, 0]],
+                        lights=light_table(lights), world_color=np.asarray(world, np.float32)).normalized()
+    ls = build_light_sampling(scene)
+    params = np.zeros((), gt.RENDER_PARAMS)
+    params["world"][:3] = world
+    params["world"][3] = ls.distant_cdf[-1] - ls.distant_cdf[-2] if ls.world_share > 0 else 0.0
+    params["light_count"] = len(ls.emitters)
+    params["analytic_light_count"] = len(scene.lights)
+    params["distant_importance"] = ls.distant_importance
+    params["light_tree_nodes"] = len(ls.tree)
+    n = len(points)
+    tree = ls.tree if len(ls.tree) else np.zeros(1, gt.LIGHT_TREE_NODE)
+    emitters = ls.emitters if len(ls.emitters) else np.zeros(1, gt.EMITTER)
+    lights_buf = scene.lights if len(scene.lights) else np.zeros(1, gt.LIGHT)
+    bufs = [device.upload(params), device.upload(lights_buf), device.upload(emitters), device.upload(tree),
+            device.upload(ls.distant_cdf)]
+    ins = [device.upload(_f4(points)), device.upload(np.asarray(u, np.float32).reshape(n, 4) if np.shape(u)[-1] == 4
+                                                     else _f4(u)), device.upload(_f4(dirs))]
+    outs = [device.empty(n * 16) for _ in range(4)]
+    local = 64
+    kernel(device.queue, ((n + local - 1) // local * local,), (local,), *bufs, np.int32(light_index), *ins, *outs,
+           np.int32(n))
+    res = [np.empty((n, 4), np.float32) for _ in range(4)]
+    for host, buf in zip(res, outs):
+        device.cl.enqueue_copy(device.queue, host, buf)
+    return res, ls
+
+
+def uniforms(seed, n=N):
+    return np.random.default_rng(seed).random((n, 3))
+
+
+# --- sphere lights -----------------------------------------------------------------------------------------------
+def test_sphere_light_samples_its_cone_uniformly(device):
+    """Directions are uniform over the cone the sphere subtends: (1 - cos theta) / (1 - cos theta_max) and phi
+    are uniform (10 x 12 bins, chi-square); every sampled point lies on the sphere's near side (float32 rounding:
+    measured <= 3e-6 relative, allow 1e-4); hit_light finds it along wi with the same pdf, 1 / solid angle
+    (measured 2e-7, allow 1e-4)."""
+    centre, radius = np.array([0.2, -0.1, 1.3]), 0.4
+    p = np.array([0.0, 0.0, 0.0])
+    (sample, weight, hit, _), _ = probe(device, [point_light(centre, (5, 5, 5), radius=radius)],
+                                       np.tile(p, (N, 1)), uniforms(1), np.zeros((N, 3)))
+    ok = sample[:, 3] > 0
+    assert ok.all()
+    wi = sample[:, :3].astype(np.float64)
+    d = np.linalg.norm(centre - p)
+    axis = (centre - p) / d
+    omc_max = 1 - np.sqrt(1 - (radius / d) ** 2)
+    solid_angle = 2 * np.pi * omc_max
+    np.testing.assert_allclose(sample[:, 3], 1 / solid_angle, rtol=1e-4)
+    x = (1 - wi @ axis) / omc_max
+    t = np.cross(axis, [1.0, 0, 0])
+    t /= np.linalg.norm(t)
+    b = np.cross(axis, t)
+    phi = np.arctan2(wi @ b, wi @ t)
+    counts, _, _ = np.histogram2d(x, phi, bins=[10, 12], range=[[0, 1], [-np.pi, np.pi]])
+    stat, bins = chi_square(counts.ravel(), np.full(120, N / 120))
+    assert stat < chi_square_bound(bins), stat
+    q = p + wi * weight[:, 3:4]
+    np.testing.assert_allclose(np.linalg.norm(q - centre, axis=1), radius, rtol=1e-4)
+    assert np.all(np.sum((q - centre) * (p - centre), axis=1) > -1e-6)  # the near side
+    (_, _, hit, _), _ = probe(device, [point_light(centre, (5, 5, 5), radius=radius)], np.tile(p, (N, 1)),
+                              uniforms(1), wi)
+    assert (hit[:, 3] > 0).all()
+    np.testing.assert_allclose(hit[:, 3], sample[:, 3], rtol=1e-4)
+    np.testing.assert_allclose(hit[:, :3], 5 / (np.pi * radius ** 2), rtol=1e-5)
+
+
+def test_sphere_light_irradiance_is_pi_L_sin2(device):
+    """Irradiance of a sphere of radiance L on a surface facing its centre is pi L sin^2(theta_max) = I / d^2
+    (exact for a sphere, any size); the estimator's mean over 2^17 samples matches within 5 standard errors of
+    its measured spread."""
+    centre, radius, intensity = np.array([0.0, 0.0, 0.9]), 0.6, 3.0
+    (sample, weight, _, _), _ = probe(device, [point_light(centre, (intensity,) * 3, radius=radius)],
+                                      np.zeros((N, 3)), uniforms(2), np.zeros((N, 3)))
+    est = weight[:, 0].astype(np.float64) * sample[:, 2]  # cosine to the surface normal +z
+    expect = intensity / 0.9 ** 2
+    assert abs(est.mean() - expect) < 5 * est.std() / np.sqrt(N) + 1e-6 * expect, (est.mean(), expect)
+
+
+def test_spot_sphere_is_cut_by_its_cone_along_the_sampled_direction(device):
+    """A spot with a radius lights only directions inside its cone as seen from the sampled point: from a point
+    well outside the cone nothing, from its axis everything."""
+    spot = spot_light((0, 0, 2), (0, 0, -1), (4, 4, 4), spot_size=np.radians(40), radius=0.1)
+    (s_in, _, _, _), _ = probe(device, [spot], np.zeros((1000, 3)), uniforms(3, 1000), np.zeros((1000, 3)))
+    (s_out, _, _, _), _ = probe(device, [spot], np.tile([3.0, 0, 0], (1000, 1)), uniforms(3, 1000),
+                                np.zeros((1000, 3)))
+    assert (s_in[:, 3] > 0).all() and not (s_out[:, 3] > 0).any()
+
+
+# --- rectangles by solid angle -----------------------------------------------------------------------------------
+def rect_cell_solid_angles(p, centre, u, v, cells, sub=64):
+    """Float64 solid angle of each of cells x cells parts of the rectangle centre + [-1, 1] u + [-1, 1] v seen
+    from p (midpoint rule, sub x sub points per cell)."""
+    n = np.cross(u, v)
+    n /= np.linalg.norm(n)
+    g = (np.arange(cells * sub) + 0.5) / (cells * sub) * 2 - 1
+    su, sv = np.meshgrid(g, g, indexing="ij")
+    q = centre + su[..., None] * u + sv[..., None] * v
+    to = q - p
+    d2 = np.sum(to * to, axis=-1)
+    cos_l = np.abs(to @ n) / np.sqrt(d2)
+    da = 4 * np.linalg.norm(u) * np.linalg.norm(v) / (cells * sub) ** 2
+    omega = cos_l / d2 * da
+    return omega.reshape(cells, sub, cells, sub).sum(axis=(1, 3))
+
+
+def test_rectangle_samples_follow_solid_angle(device):
+    """A 1 x 2 rectangle 0.35 below-and-beside the shading point (it fills a large, skewed part of the view):
+    sampled points, binned 8 x 8 over the rectangle, follow each cell's share of the solid angle (float64
+    quadrature; chi-square); the pdf is 1 / solid angle (float32: measured 1e-5, allow 5e-4); hit_light returns
+    the same pdf along the sampled directions; the irradiance estimate matches the quadrature within 5 standard
+    errors (it has almost no variance: only the surface cosine varies)."""
+    centre = np.array([0.0, 0.0, 1.0])
+    light = area_light(centre, (0, 0, -1), (1, 0, 0), 1.0, 2.0, (2.0, 2.0, 2.0))
+    u, v = light["axis_u"][:3].astype(np.float64), light["axis_v"][:3].astype(np.float64)
+    p = np.array([0.3, 0.5, 0.65])
+    (sample, weight, _, _), _ = probe(device, [light], np.tile(p, (N, 1)), uniforms(4), np.zeros((N, 3)))
+    assert (sample[:, 3] > 0).all()
+    wi = sample[:, :3].astype(np.float64)
+    q = p + wi * weight[:, 3:4]
+    np.testing.assert_allclose(q[:, 2], 1.0, atol=1e-4)  # on the light's plane
+    su, sv = (q - centre) @ u / (u @ u), (q - centre) @ v / (v @ v)
+    assert np.all(np.abs(su) <= 1 + 1e-4) and np.all(np.abs(sv) <= 1 + 1e-4)
+    cells = 8
+    omega = rect_cell_solid_angles(p, centre, u, v, cells)
+    total = omega.sum()
+    np.testing.assert_allclose(sample[:, 3], 1 / total, rtol=5e-4)
+    counts, _, _ = np.histogram2d(su, sv, bins=[cells, cells], range=[[-1, 1], [-1, 1]])
+    stat, bins = chi_square(counts.ravel(), (omega / total).ravel() * N)
+    assert stat < chi_square_bound(bins), stat
+    (_, _, hit, _), _ = probe(device, [light], np.tile(p, (N, 1)), uniforms(4), wi)
+    np.testing.assert_allclose(hit[:, 3], sample[:, 3], rtol=5e-4)
+    # Irradiance on a surface facing up (+z) at p: quadrature of L cos_surface dOmega.
+    g = (np.arange(512) + 0.5) / 512 * 2 - 1
+    a, b = np.meshgrid(g, g, indexing="ij")
+    to = centre + a[..., None] * u + b[..., None] * v - p
+    d2 = np.sum(to * to, axis=-1)
+    e_quad = float(np.sum(2.0 * (to[..., 2] / np.sqrt(d2)) ** 2 / d2) * 4 * 0.5 * 1.0 / 512 ** 2)
+    est = weight[:, 0].astype(np.float64) * sample[:, 2]
+    assert abs(est.mean() - e_quad) < 5 * est.std() / np.sqrt(N) + 1e-4 * e_quad, (est.mean(), e_quad)
+
+
+def test_far_rectangle_falls_back_to_area_sampling_with_matching_pdfs(device):
+    """Seen from afar (area / distance^2 below 1e-2) a rectangle is sampled by area: pdf distance^2 / (cos A), and
+    hit_light agrees with it (measured 1e-6, allow 1e-4)."""
+    light = area_light((0, 0, 5.0), (0, 0, -1), (1, 0, 0), 0.2, 0.3, (1.0, 1.0, 1.0))
+    p = np.array([0.4, 0.1, 0.0])
+    (sample, weight, _, _), _ = probe(device, [light], np.tile(p, (4096, 1)), uniforms(5, 4096),
+                                      np.zeros((4096, 3)))
+    wi = sample[:, :3].astype(np.float64)
+    dist = weight[:, 3].astype(np.float64)
+    np.testing.assert_allclose(sample[:, 3], dist ** 2 / (wi[:, 2] * 0.06), rtol=1e-4)
+    (_, _, hit, _), _ = probe(device, [light], np.tile(p, (4096, 1)), uniforms(5, 4096), wi)
+    np.testing.assert_allclose(hit[:, 3], sample[:, 3], rtol=1e-4)
+
+
+# --- the light tree ----------------------------------------------------------------------------------------------
+def many_lights(seed=0, count=40):
+    rng = np.random.default_rng(seed)
+    lights = []
+    for i in range(count):
+        pos = rng.uniform(-3, 3, 3)
+        pos[2] = rng.uniform(0.2, 2.0)
+        colour = rng.uniform(0.1, 5.0, 3)
+        kind = i % 3
+        if kind == 0:
+            lights.append(point_light(pos, colour, radius=rng.uniform(0, 0.1)))
+        elif kind == 1:
+            lights.append(spot_light(pos, rng.normal(size=3), colour, spot_size=rng.uniform(0.3, 2.0), radius=0.05))
+        else:
+            lights.append(area_light(pos, rng.normal(size=3), (1, 0, 0), rng.uniform(0.1, 1), rng.uniform(0.1, 1),
+                                     colour))
+    lights.append(sun_light((0.2, 0.3, -1.0), (2.0, 2.0, 2.0), angle=0.05))
+    return lights
+
+
+def emissive_triangles():
+    return np.concatenate([quad((-1, -1, 2.5), (0.5, 0, 0), (0, 0.5, 0)),
+                           quad((2, 1, 0.5), (0, 0.3, 0), (0, 0, 0.3))]).astype(np.float32)
+
+
+def test_tree_choice_follows_its_pdf_and_the_pdfs_sum_to_one(device):
+    """40 local lights of every kind, 4 emissive triangles, a sun and a constant world. At each of 6 shading
+    points: choose_emitter's picks follow the probabilities emitter_pick_probability gives every emitter, plus
+    the walks that end at an inner node whose children both have zero importance at p (no light; the node's own
+    bound was looser), which take exactly the probability missing from the sum (chi-square over the emitters
+    and that outcome); the probability choose_emitter reports for its pick is the one emitter_pick_probability
+    recomputes (the same float operations: allow 1e-6)."""
+    lights = many_lights()
+    tris = emissive_triangles()
+    rng = np.random.default_rng(9)
+    kw = dict(triangles=tris, emission=[3.0, 3.0, 3.0], world=(0.2, 0.3, 0.4))
+    for point in rng.uniform(-3, 3, (6, 3)):
+        point[2] = abs(point[2]) * 0.3
+        n = N // 2
+        u = np.zeros((n, 4))
+        u[:, 2] = rng.random(n)
+        (_, _, _, pick), ls = probe(device, lights, np.tile(point, (n, 1)), u, np.zeros((n, 3)), **kw)
+        k = len(ls.emitters)
+        probs = np.zeros(k)
+        for e in range(k):
+            (_, _, _, pe), _ = probe(device, lights, point[None], np.zeros((1, 4)), np.zeros((1, 3)), light_index=e,
+                                     **kw)
+            probs[e] = pe[0, 3]
+        assert probs.sum() <= 1 + 1e-5 and probs.sum() > 0.5, probs.sum()
+        chosen = pick[:, 0].astype(np.int64)
+        found = chosen >= 0
+        np.testing.assert_allclose(pick[found, 1], pick[found, 2], rtol=1e-6)
+        np.testing.assert_allclose(pick[found, 1], probs[chosen[found]], rtol=1e-5)
+        counts = np.append(np.bincount(chosen[found], minlength=k), np.count_nonzero(~found))
+        expected = np.append(probs, max(1 - probs.sum(), 0.0)) * n
+        stat, bins = chi_square(counts.astype(np.float64), expected)
+        assert stat < chi_square_bound(bins), (point, stat)
+
+
+def test_tree_never_picks_a_light_that_cannot_reach_the_point(device):
+    """Behind an area light (one-sided), its pick probability is 0, and with only that light and a sun, every
+    sample goes to the sun; in front of it, both are picked."""
+    area = area_light((0, 0, 1), (0, 0, -1), (1, 0, 0), 0.5, 0.5, (5.0, 5.0, 5.0))
+    sun = sun_light((0, 0, -1), (1.0, 1.0, 1.0))
+    u = np.zeros((2000, 4))
+    u[:, 2] = np.random.default_rng(1).random(2000)
+    (_, _, _, behind), _ = probe(device, [area, sun], np.tile([0.0, 0.0, 3.0], (2000, 1)), u, np.zeros((2000, 3)))
+    assert (behind[:, 0] == 1).all() and behind[0, 3] == 0
+    (_, _, _, front), _ = probe(device, [area, sun], np.tile([0.0, 0.0, 0.0], (2000, 1)), u, np.zeros((2000, 3)))
+    assert 0 < front[0, 3] < 1 and set(front[:, 0].astype(int)) == {0, 1}
