@@ -2,8 +2,8 @@
 
 Fixed-size arrays hold one path per slot (one slot per pixel, up to `max_slots`; larger images render in
 chunks of pixels). For every sample: generate camera rays, then per bounce intersect (closest hit) -> shade
-(emission, one shadow ray, the next ray or the end of the path) -> occlusion of the shadow rays -> add the
-unoccluded light; finally add each path's radiance to the film. The same intersect kernel serves camera and
+(emission, one shadow ray, the next ray or the end of the path) -> the shadow rays, each adding its light to
+its path when unoccluded (one kernel); finally add each path's radiance to the film. The same intersect kernel serves camera and
 bounce rays; validity flags mark the live slots.
 """
 
@@ -23,10 +23,10 @@ from .pixel_filter import filter_table
 from .rng import seed_states
 
 LOCAL_SIZE = 64
-# Device bytes per path slot: rays, hits, validity flags, path states, shadow rays, their flags, contributions
-# and results, and the random state.
+# Device bytes per path slot: rays, hits, validity flags, path states, shadow rays, their flags and
+# contributions, and the random state.
 SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-              + 3 * 4 + 8)
+              + 2 * 4 + 8)
 STACK_ROUNDING = 8  # stack sizes are rounded up so that scenes of similar depth share one compiled program
 
 
@@ -203,8 +203,8 @@ class Renderer:
     def render(self, settings, on_sample=None, should_stop=None):
         """Render and return the Film. `on_sample(done, total, film)` runs after each sample; returning False
         stops the render after that sample (the film keeps what was rendered). `should_stop()`, when given, is
-        asked after every bounce (each check waits for the device), so a slow sample stops within one kernel
-        launch; the film then keeps the finished samples plus the chunks of the interrupted one that were
+        asked after every bounce (each check waits for the bounce before to finish, while the current one
+        stays queued), so a slow sample stops within about two bounces; the film then keeps the finished samples plus the chunks of the interrupted one that were
         complete (Film.partial_pixels)."""
         settings.validate()
         dev, cl, sod = self.device, self.device.cl, self.on_device
@@ -237,7 +237,6 @@ class Renderer:
         params["filter_width"] = settings.filter_width
         params["clamp_direct"] = settings.clamp_direct
         params["clamp_indirect"] = settings.clamp_indirect
-        params_buf = dev.empty(gt.RENDER_PARAMS.itemsize)
         camera = dev.upload(scene.camera.to_device(w, h, settings.pixel_aspect))
         filt = dev.upload(filter_table(settings.filter_width))
         rng = dev.upload(seed_states(slots, settings.seed), writable=True)
@@ -248,20 +247,24 @@ class Renderer:
         shadow_rays = dev.empty(slots * gt.RAY.itemsize)
         shadow_active = dev.empty(slots * 4)
         shadow_samples = dev.empty(slots * gt.SHADOW_SAMPLE.itemsize)
-        occluded = dev.empty(slots * 4)
 
         k = sod.kernels
-        k_camera, k_closest, k_any = k["generate_camera_rays"], k["intersect_closest"], k["intersect_any"]
-        k_shade, k_shadow, k_film = k["shade"], k["add_unoccluded_light"], k["accumulate_samples"]
+        k_camera, k_closest, k_shadow = k["generate_camera_rays"], k["intersect_closest"], k["trace_shadow_rays"]
+        k_shade, k_film = k["shade"], k["accumulate_samples"]
         n_slots = np.int32(slots)
+        # One parameter block per chunk of pixels, uploaded once: nothing blocks the host inside the samples.
+        chunk_params = {}
+        for offset in range(0, pixels, slots):
+            params["pixel_offset"] = offset
+            chunk_params[offset] = dev.upload(params.copy())
         start = time.perf_counter()
         for sample in range(settings.samples):
             for offset in range(0, pixels, slots):
-                params["pixel_offset"] = offset
-                cl.enqueue_copy(dev.queue, params_buf, params)
+                params_buf = chunk_params[offset]
                 _launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
                 interrupted = False
+                previous_bounce = None  # the last launch of the bounce before, for should_stop
                 for bounce in range(settings.max_bounces + 2):
                     # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
                     alpha_seed = settings.seed * 0x9E3779B1 + ((sample * 4096 + offset // slots) * 64 + bounce) * 2
@@ -274,12 +277,15 @@ class Renderer:
                             shadow_samples, film.albedo, film.normal, film.depth)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
-                    ev = _launch(dev, k_any, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,
-                                 shadow_active, occluded, n_slots, *sod.alpha_args(alpha_seed + 1))
+                    ev = _launch(dev, k_shadow, slots, sod.nodes, sod.triangles, sod.triangle_count, shadow_rays,
+                                 shadow_active, shadow_samples, paths, n_slots, *sod.alpha_args(alpha_seed + 1))
                     self._count(ev, shadow_active, "shadow", slots)
-                    _launch(dev, k_shadow, slots, params_buf, shadow_active, occluded, shadow_samples, paths)
                     if should_stop is not None:
-                        dev.queue.finish()
+                        # Wait for the bounce before this one only: this bounce's kernels stay queued, so the
+                        # device does not idle while the host looks at the stop flag.
+                        if previous_bounce is not None:
+                            previous_bounce.wait()
+                        previous_bounce = ev
                         if should_stop():
                             interrupted = True
                             break

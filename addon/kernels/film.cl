@@ -2,6 +2,22 @@
 #ifndef CLRT_FILM_CL
 #define CLRT_FILM_CL
 
+/* The shadow rays of a bounce, traced and resolved in one launch: a ray that reaches its light adds its
+ * contribution to the path (intersect_any + add_unoccluded_light without the occlusion buffer between them). */
+__kernel void trace_shadow_rays(__global const BVHNode *nodes, __global const PackedTriangle *tris, int tri_count,
+                                __global const Ray *rays, __global const int *active,
+                                __global const ShadowSample *samples, __global PathState *paths, int ray_count,
+                                ALPHA_ARGS)
+{
+    int i = get_global_id(0);
+    if (i >= ray_count || !active[i]) return;
+    Ray r = rays[i];
+    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, has_transparency, alpha_seed, i);
+    Hit h = trace_ray(nodes, tris, tri_count, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, true,
+                      &alpha);
+    if (h.prim < 0) paths[i].radiance += samples[i].contribution;
+}
+
 __kernel void add_unoccluded_light(__global const RenderParams *params, __global const int *shadow_active,
                                    __global const int *occluded, __global const ShadowSample *samples,
                                    __global PathState *paths)
