@@ -41,7 +41,7 @@ LIGHT_TREE_NODE = np.dtype([("bounds_min", _f4), ("bounds_max", _f4), ("cone", _
 LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_u", _f4), ("axis_v", _f4)])
 CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4)])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
-                       ("world_pdf", _f), ("lobe_bounces", (np.int32, 4))])
+                       ("world_pdf", _f), ("lobe_bounces", (np.int32, 4)), ("light_normal", _f4)])
 SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
 RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("world_z", _f4),
                           ("world_map", (np.int32, 4)), ("max_lobe_bounces", (np.int32, 4)),

@@ -1,16 +1,18 @@
 """What next-event estimation draws lights from: every analytic light, every emissive triangle and the world.
 
 Emitters fall in two groups, as in Cycles:
-- distant ones (suns and the world), picked among themselves with probability proportional to the irradiance they
-  deliver (luminance-weighted): a sun its irradiance E, the world pi L (L: its solid-angle mean radiance, an
-  environment map's mean x the strength);
+- distant ones (suns and an environment-map world), picked among themselves with probability proportional to the
+  irradiance they deliver (luminance-weighted): a sun its irradiance E, the world pi L (L: the map's solid-angle
+  mean radiance x the strength); a constant world is not light-sampled at all (bounces find it, as in Cycles);
 - local ones (point, spot and area lights, emissive triangles), the leaves of a light tree (kernels/lights.cl,
   after Conty Estevez and Kulla 2018): every node bounds its emitters' positions (a box), the directions they
   emit in (a cone of normals, theta_o, plus how far past the normal emission reaches, theta_e) and their energy
   (luminance of the intensity at normal incidence: I for point and spot lights, L A for area lights and
-  triangles), so that at a shading point p a node's importance energy x cos(max(0, theta - theta_o - theta_u))
-  / distance^2 estimates the irradiance it sends to p. Next-event estimation walks the tree from the root,
-  choosing a child in proportion to its importance.
+  triangles), so that at a shading point p with normal n a node's importance energy x cos(max(0, theta -
+  theta_o - theta_u)) x cos(max(0, theta_i - theta_u)) / distance^2 estimates the irradiance it sends to p
+  (theta_i: from n to the node; both sides for a refracting surface). Next-event estimation walks the tree from
+  the root, choosing a child in proportion to its importance; the path keeps n, so that a bounce that finds a
+  light can weigh it against light sampling (MIS) with the same probabilities.
 At p, the local group is chosen with probability I_root(p) / (I_root(p) + I_distant), both irradiances.
 
 The tree is balanced: emitters in Morton order of their centres, every node halving its range, one emitter per
@@ -202,7 +204,10 @@ def build_light_sampling(scene):
     emissive = np.flatnonzero(tri_energy > 0)
     ne = emissive.size
     world_irradiance = np.pi * float(_luminance(world_mean_radiance(scene)))
-    has_world = world_irradiance > 0
+    # A constant world is left to the bounces, as Cycles disables background MIS for a world that does not vary:
+    # light samples drawn by the cosine would only repeat what a diffuse bounce already finds (and take light
+    # samples away from the suns and lamps); an environment map keeps its table.
+    has_world = world_irradiance > 0 and scene.world_texture >= 0
     k = nl + ne + int(has_world)
 
     emitters = np.zeros(k, gt.EMITTER)

@@ -359,12 +359,15 @@ inline bool sample_emissive_triangle(__global const Emitter *e, float3 p, float 
 
 /* --- Light selection (core/light_sampling.py) --------------------------------------------------------------- */
 
-/* A node's importance at p: an estimate of the irradiance its emitters send to p, energy x cos(theta') /
- * distance^2, where theta' = max(0, theta - theta_o - theta_u) is the smallest angle between an emitter's normal
- * and the direction to p that the node's bounds allow (theta: from the cone axis to p as seen from the box centre,
- * theta_u: the angular radius of the box's bounding sphere seen from p); 0 when theta' is past theta_e, where no
- * emitter of the node can send p any light. The distance is clamped to the bounding sphere's radius. */
-inline float light_tree_importance(__global const LightTreeNode *node, float3 p)
+/* A node's importance at p: an estimate of the irradiance its emitters send to p, energy x cos(theta') x
+ * cos(theta_i') / distance^2, where theta' = max(0, theta - theta_o - theta_u) is the smallest angle between an
+ * emitter's normal and the direction to p that the node's bounds allow (theta: from the cone axis to p as seen
+ * from the box centre, theta_u: the angular radius of the box's bounding sphere seen from p; 0 when theta' is past
+ * theta_e, where no emitter of the node can send p any light), and theta_i' = max(0, theta_i - theta_u) the
+ * smallest angle between the receiver's normal n.xyz and a direction into the bounds (0 past pi / 2: the node is
+ * below the surface; n.w = 1: the surface transmits, both sides count; n = 0: no receiver term). The distance is
+ * clamped to the bounding sphere's radius. */
+inline float light_tree_importance(__global const LightTreeNode *node, float3 p, float4 n)
 {
     float energy = node->bounds_min.w;
     if (!(energy > 0.0f)) return 0.0f;
@@ -374,17 +377,25 @@ inline float light_tree_importance(__global const LightTreeNode *node, float3 p)
     float r2 = dot(half_extent, half_extent);
     float3 to_p = p - 0.5f * (lo + hi);
     float d2 = dot(to_p, to_p);
+    if (!(d2 > r2)) return energy / fmax(r2, 1e-20f); /* p inside the bounding sphere: every direction */
+    float d = sqrt(d2);
+    float theta_u = asin(fmin(sqrt(r2 / d2), 1.0f));
     float cos_term = 1.0f;
     float theta_o = node->cone.w;
-    if (theta_o < CLRT_PI && d2 > r2) {
-        float d = sqrt(d2);
+    if (theta_o < CLRT_PI) {
         float theta = acos(clamp(dot(node->cone.xyz, to_p) / d, -1.0f, 1.0f));
-        float theta_u = asin(fmin(sqrt(r2 / d2), 1.0f));
         float reduced = fmax(theta - theta_o - theta_u, 0.0f);
         if (reduced >= node->spread.x) return 0.0f;
         cos_term = cos(reduced);
     }
-    return energy * cos_term / fmax(d2, fmax(r2, 1e-20f));
+    if (dot(n.xyz, n.xyz) > 0.0f) {
+        float cos_i = -dot(n.xyz, to_p) / d;
+        if (n.w > 0.0f) cos_i = fabs(cos_i);
+        float reduced = fmax(acos(clamp(cos_i, -1.0f, 1.0f)) - theta_u, 0.0f);
+        if (reduced >= 0.5f * CLRT_PI) return 0.0f;
+        cos_term *= cos(reduced);
+    }
+    return energy * cos_term / d2;
 }
 
 inline int light_tree_child(__global const LightTreeNode *tree, int node)
@@ -394,7 +405,7 @@ inline int light_tree_child(__global const LightTreeNode *tree, int node)
 
 /* Walk from the root to one local emitter, each step choosing a child in proportion to its importance at p and
  * reusing u; *pdf the product of the choices. -1 when no emitter can light p. */
-inline int sample_light_tree(__global const LightTreeNode *tree, float3 p, float u, float *pdf)
+inline int sample_light_tree(__global const LightTreeNode *tree, float3 p, float4 n, float u, float *pdf)
 {
     int node = 0;
     float prob = 1.0f;
@@ -404,8 +415,8 @@ inline int sample_light_tree(__global const LightTreeNode *tree, float3 p, float
             *pdf = prob;
             return -child - 1;
         }
-        float left = light_tree_importance(&tree[child], p);
-        float right = light_tree_importance(&tree[child + 1], p);
+        float left = light_tree_importance(&tree[child], p, n);
+        float right = light_tree_importance(&tree[child + 1], p, n);
         float total = left + right;
         if (!(total > 0.0f)) return -1;
         float p_left = left / total;
@@ -424,15 +435,15 @@ inline int sample_light_tree(__global const LightTreeNode *tree, float3 p, float
 }
 
 /* The probability that sample_light_tree at p reaches the leaf at the end of `trail` (bit d: right at depth d). */
-inline float light_tree_pdf(__global const LightTreeNode *tree, uint trail, float3 p)
+inline float light_tree_pdf(__global const LightTreeNode *tree, uint trail, float3 p, float4 n)
 {
     int node = 0;
     float prob = 1.0f;
     for (int depth = 0; depth < 32; ++depth) {
         int child = light_tree_child(tree, node);
         if (child < 0) return prob;
-        float left = light_tree_importance(&tree[child], p);
-        float right = light_tree_importance(&tree[child + 1], p);
+        float left = light_tree_importance(&tree[child], p, n);
+        float right = light_tree_importance(&tree[child + 1], p, n);
         float total = left + right;
         if (!(total > 0.0f)) return 0.0f;
         float p_left = left / total;
@@ -449,24 +460,26 @@ inline float light_tree_pdf(__global const LightTreeNode *tree, uint trail, floa
 
 /* The probability of choosing the local group (the light tree) rather than the distant one (suns, world) at p:
  * the root's importance against the distant irradiance. */
-inline float local_light_share(__global const RenderParams *params, __global const LightTreeNode *tree, float3 p)
+inline float local_light_share(__global const RenderParams *params, __global const LightTreeNode *tree, float3 p,
+                               float4 n)
 {
     if (params->light_tree_nodes <= 0) return 0.0f;
     float distant = params->distant_importance;
     if (!(distant > 0.0f)) return 1.0f;
-    float tree_share = light_tree_importance(&tree[0], p);
+    float tree_share = light_tree_importance(&tree[0], p, n);
     return tree_share / (tree_share + distant);
 }
 
-/* The emitter next-event estimation samples at p (-1: none can light p) and *pick, the probability of choosing
- * it. distant_cdf: the CDF over the distant emitters (light_count + 1 entries; tree_share ones have no width). */
+/* The emitter next-event estimation samples at p for the receiver n (as light_tree_importance takes it; -1:
+ * none can light p) and *pick, the probability of choosing it. distant_cdf: the CDF over the distant emitters
+ * (light_count + 1 entries; local ones have no width). */
 inline int choose_emitter(__global const RenderParams *params, __global const LightTreeNode *tree,
-                          __global const float *distant_cdf, float3 p, float u, float *pick)
+                          __global const float *distant_cdf, float3 p, float4 n, float u, float *pick)
 {
-    float tree_share = local_light_share(params, tree, p);
+    float tree_share = local_light_share(params, tree, p, n);
     if (u < tree_share) {
         float tree_pdf;
-        int e = sample_light_tree(tree, p, fmin(u / tree_share, 0x1.fffffep-1f), &tree_pdf);
+        int e = sample_light_tree(tree, p, n, fmin(u / tree_share, 0x1.fffffep-1f), &tree_pdf);
         *pick = tree_share * tree_pdf;
         return e;
     }
@@ -477,32 +490,34 @@ inline int choose_emitter(__global const RenderParams *params, __global const Li
     return e;
 }
 
-/* The probability that choose_emitter at p picks emitter e (for MIS when a bounce finds it). */
+/* The probability that choose_emitter at (p, n) picks emitter e (for MIS when a bounce finds it). */
 inline float emitter_pick_probability(__global const RenderParams *params, __global const LightTreeNode *tree,
                                       __global const float *distant_cdf, __global const Emitter *emitters, int e,
-                                      float3 p)
+                                      float3 p, float4 n)
 {
     int kind = as_int(emitters[e].v0.w);
-    float tree_share = local_light_share(params, tree, p);
+    float tree_share = local_light_share(params, tree, p, n);
     if (kind == EMITTER_SUN || kind == EMITTER_WORLD)
         return (1.0f - tree_share) * (distant_cdf[e + 1] - distant_cdf[e]);
-    return tree_share * light_tree_pdf(tree, as_uint(emitters[e].e2.w), p);
+    return tree_share * light_tree_pdf(tree, as_uint(emitters[e].e2.w), p, n);
 }
 
-/* A test kernel (tests/core/test_light_sampling.py): for points[i], the light `light_index` sampled with u[i]
- * (sample_out: xyz wi, w pdf (0: no sample); weight_out: rgb weight, w distance), hit_light's radiance and pdf
- * along dirs[i] (hit_out: rgb, w pdf; 0 on a miss), and the emitter choose_emitter picks with u[i].z
- * (pick_out: x emitter as float (-1: none), y its pick probability, z emitter_pick_probability of that emitter,
- * w that of emitter `light_index`). */
+/* A test kernel (tests/core/test_light_sampling.py): for points[i] with receiver normals[i], the light
+ * `light_index` sampled with u[i] (sample_out: xyz wi, w pdf (0: no sample); weight_out: rgb weight, w distance),
+ * hit_light's radiance and pdf along dirs[i] (hit_out: rgb, w pdf; 0 on a miss), and the emitter choose_emitter
+ * picks with u[i].z (pick_out: x emitter as float (-1: none), y its pick probability, z emitter_pick_probability
+ * of that emitter, w that of emitter `light_index`). */
 __kernel void light_probe(__global const RenderParams *params, __global const Light *lights,
                           __global const Emitter *emitters, __global const LightTreeNode *tree,
                           __global const float *distant_cdf, int light_index, __global const float4 *points,
-                          __global const float4 *u, __global const float4 *dirs, __global float4 *sample_out,
+                          __global const float4 *normals, __global const float4 *u, __global const float4 *dirs,
+                          __global float4 *sample_out,
                           __global float4 *weight_out, __global float4 *hit_out, __global float4 *pick_out, int count)
 {
     int i = get_global_id(0);
     if (i >= count) return;
     float3 p = points[i].xyz;
+    float4 n = normals[i];
     LightSample ls;
     bool ok = light_index < params->analytic_light_count &&
               sample_light(&lights[light_index], p, u[i].x, u[i].y, &ls);
@@ -514,10 +529,10 @@ __kernel void light_probe(__global const RenderParams *params, __global const Li
                hit_light(&lights[light_index], p, dirs[i].xyz, CLRT_FAR, &L, &pdf);
     hit_out[i] = hit ? (float4)(L, pdf) : (float4)(0.0f);
     float pick = 0.0f;
-    int e = params->light_count > 0 ? choose_emitter(params, tree, distant_cdf, p, u[i].z, &pick) : -1;
-    float again = e >= 0 ? emitter_pick_probability(params, tree, distant_cdf, emitters, e, p) : 0.0f;
+    int e = params->light_count > 0 ? choose_emitter(params, tree, distant_cdf, p, n, u[i].z, &pick) : -1;
+    float again = e >= 0 ? emitter_pick_probability(params, tree, distant_cdf, emitters, e, p, n) : 0.0f;
     float of_index = light_index < params->light_count ?
-                     emitter_pick_probability(params, tree, distant_cdf, emitters, light_index, p) : 0.0f;
+                     emitter_pick_probability(params, tree, distant_cdf, emitters, light_index, p, n) : 0.0f;
     pick_out[i] = (float4)((float)e, e >= 0 ? pick : 0.0f, again, of_index);
 }
 

@@ -27,6 +27,12 @@ inline bool past_bounce_limits(__global const RenderParams *params, const PathSt
     return path->bounce > params->max_bounces || done.x > limit.x || done.y > limit.y || done.z > limit.z;
 }
 
+/* Light selection's receiver term counts both sides of a surface that refracts. */
+inline bool surface_transmits(const Surface *s)
+{
+    return s->refraction_only || s->glass_bsdf || (s->transmission > 0.0f && s->metallic < 1.0f);
+}
+
 /* A direction wi leaves the surface on the side its shading normal says (both normals face the incoming ray). */
 inline bool consistent_side(float3 ns, float3 ng, float3 wi)
 {
@@ -38,7 +44,8 @@ inline bool consistent_side(float3 ns, float3 ng, float3 wi)
  * for a camera ray (last_pdf 0), the lights visible to the camera, unweighted. */
 inline float3 lights_on_ray(__global const RenderParams *params, __global const Light *lights,
                             __global const Emitter *emitters, __global const LightTreeNode *light_tree,
-                            __global const float *emitter_cdf, float3 origin, float3 dir, float tmax, float last_pdf)
+                            __global const float *emitter_cdf, float3 origin, float4 receiver, float3 dir,
+                            float tmax, float last_pdf)
 {
     float3 sum = (float3)(0.0f);
     bool camera_ray = !(last_pdf > 0.0f);
@@ -48,7 +55,7 @@ inline float3 lights_on_ray(__global const RenderParams *params, __global const 
         if (camera_ray && !(as_int(lights[k].position.w) & LIGHT_VISIBLE_TO_CAMERA)) continue;
         if (hit_light(&lights[k], origin, dir, tmax, &L, &pdf))
             sum += camera_ray ? L : L * power_heuristic(last_pdf, pdf * emitter_pick_probability(
-                                                            params, light_tree, emitter_cdf, emitters, k, origin));
+                                                  params, light_tree, emitter_cdf, emitters, k, origin, receiver));
     }
     return sum;
 }
@@ -78,8 +85,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
 
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
     if (params->analytic_light_count > 0) {
-        float3 L = lights_on_ray(params, lights, emitters, light_tree, emitter_cdf, ray.origin.xyz, dir,
-                                 hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf);
+        float3 L = lights_on_ray(params, lights, emitters, light_tree, emitter_cdf, ray.origin.xyz,
+                                 path.light_normal, dir, hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf);
         path.radiance.xyz += clamp_contribution(params, throughput * L, path.bounce - 1);
     }
     if (hit.prim < 0) { /* escaped to the world */
@@ -131,7 +138,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         if (last_pdf > 0.0f && emitter >= 0) { /* this emitter could also have been reached by light sampling */
             float cos_light = fabs(dot(sh.ng.xyz, dir));
             float pick = emitter_pick_probability(params, light_tree, emitter_cdf, emitters, emitter,
-                                                  ray.origin.xyz);
+                                                  ray.origin.xyz, path.light_normal);
             float light_pdf = cos_light > 0.0f ? pick * hit.t * hit.t / (cos_light * sh.n1.w) : 0.0f;
             weight = power_heuristic(last_pdf, light_pdf);
         }
@@ -156,12 +163,14 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
 
     float3 wo = -dir;
     int emitter_count = params->light_count;
-    float local_share = local_light_share(params, light_tree, p);
+    float4 receiver = (float4)(ns, surface_transmits(&surf) ? 1.0f : 0.0f);
+    float local_share = local_light_share(params, light_tree, p, receiver);
     if (emitter_count > 0) {
         /* The light is chosen at p; a bounce that finds it recomputes the choice at its ray's origin, p moved
          * off the surface by a few ulps (offset_ray_origin), which changes the probability by as little. */
         float pick;
-        int chosen_emitter = choose_emitter(params, light_tree, emitter_cdf, p, rng_uniform(&rng), &pick);
+        int chosen_emitter = choose_emitter(params, light_tree, emitter_cdf, p, receiver, rng_uniform(&rng),
+                                            &pick);
         __global const Emitter *em = &emitters[max(chosen_emitter, 0)];
         int kind = chosen_emitter >= 0 ? as_int(em->v0.w) : -1;
         float u1 = rng_uniform(&rng);
@@ -251,6 +260,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         next.direction = (float4)(wi, CLRT_FAR);
         rays[i] = next;
         path.throughput = (float4)(throughput, bsdf_pdf);
+        path.light_normal = receiver;
         path.world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
         path.bounce += 1;
         if (lobe == LOBE_DIFFUSE) path.lobe_bounces.x += 1;

@@ -183,6 +183,8 @@ typedef struct {
     float world_pdf;    /* solid-angle pdf of light sampling choosing the last bounce's direction towards the world
                            (its pick probability included), for the MIS weight when the ray escapes */
     int4 lobe_bounces;  /* x: diffuse, y: glossy, z: transmission bounces so far (LOBE_*), w: unused */
+    float4 light_normal; /* the receiver (shading normal xyz, w: 1 if the surface transmits) that light selection
+                            used at the vertex that sent the ray: a bounce that finds a light weighs it with it */
 } PathState;
 
 typedef struct {

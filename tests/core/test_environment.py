@@ -264,10 +264,12 @@ def test_importance_sampling_beats_cosine_sampling_at_equal_samples(device):
 
 
 def test_world_share_of_light_samples_follows_the_maps_mean():
-    """Next to a sun (the other distant emitter), a textured world is picked as often as a constant world of the
-    map's solid-angle mean colour x strength, and that mean matches fine quadrature of the float64 lookup (2048 x
-    1024 points, within 0.2%: the estimate treats cos(elevation) as constant across a texel row)."""
-    from addon.core.light_sampling import build_light_sampling
+    """Next to a sun (the other distant emitter), a textured world's share of the distant light samples is its
+    irradiance estimate pi x luminance(mean x strength) against the sun's, where the map's solid-angle mean colour
+    matches fine quadrature of the float64 lookup (2048 x 1024 points, within 0.2%: the estimate treats
+    cos(elevation) as constant across a texel row). A constant world is not light-sampled (share 0: bounces find
+    it, as Cycles disables background MIS for a constant world)."""
+    from addon.core.light_sampling import LUMINANCE, build_light_sampling
     from addon.core.lights import sun_light
     tex = hot_spot_map(interpolation="Linear")
     n = 1024
@@ -278,11 +280,13 @@ def test_world_share_of_light_samples_follows_the_maps_mean():
     np.testing.assert_allclose(mean, quadrature, rtol=2e-3)
 
     strength = np.array([0.5, 0.7, 0.9], np.float32)
-    sun = sun_light((0.1, 0.2, -1.0), (1.0, 1.0, 1.0))
+    sun_e = 1.5
+    sun = sun_light((0.1, 0.2, -1.0), (sun_e,) * 3)
     textured = plane_under(tex, strength, [sun]).normalized()
+    world_e = np.pi * float((strength * quadrature) @ LUMINANCE)
+    share = build_light_sampling(textured).world_share
+    assert 0.05 < share < 0.95
+    np.testing.assert_allclose(share, world_e / (world_e + sun_e), rtol=3e-3)
     constant = plane_under(tex, strength * mean, [sun])
     constant.world_texture = -1
-    pick_textured = build_light_sampling(textured).world_share
-    pick_constant = build_light_sampling(constant.normalized()).world_share
-    assert 0.05 < pick_textured < 0.95
-    assert abs(pick_textured - pick_constant) < 1e-6
+    assert build_light_sampling(constant.normalized()).world_share == 0.0

@@ -34,9 +34,11 @@ def _f4(a):
     return np.concatenate([a, np.zeros((len(a), 1), np.float32)], axis=1)
 
 
-def probe(device, lights, points, u, dirs, light_index=0, triangles=None, emission=None, world=(0, 0, 0)):
+def probe(device, lights, points, u, dirs, light_index=0, triangles=None, emission=None, world=(0, 0, 0),
+          normals=None):
     """(sample (n, 4), weight (n, 4), hit (n, 4), pick (n, 4)) from the light_probe kernel for a scene of these
-    lights (optionally emissive triangles and a constant world)."""
+    lights (optionally emissive triangles and a world), light selection at receivers `normals` ((n, 4): xyz,
+    w 1 for two-sided; None: no receiver term)."""
     prog = _programs.get(id(device))
     if prog is None:
         prog = _programs[id(device)] = device.program({"BVH_STACK_SIZE": 8})
@@ -60,7 +62,9 @@ def probe(device, lights, points, u, dirs, light_index=0, triangles=None, emissi
     lights_buf = scene.lights if len(scene.lights) else np.zeros(1, gt.LIGHT)
     bufs = [device.upload(params), device.upload(lights_buf), device.upload(emitters), device.upload(tree),
             device.upload(ls.distant_cdf)]
-    ins = [device.upload(_f4(points)), device.upload(np.asarray(u, np.float32).reshape(n, 4) if np.shape(u)[-1] == 4
+    normals = np.zeros((n, 4), np.float32) if normals is None else np.broadcast_to(
+        np.asarray(normals, np.float32), (n, 4)).copy()
+    ins = [device.upload(_f4(points)), device.upload(normals), device.upload(np.asarray(u, np.float32).reshape(n, 4) if np.shape(u)[-1] == 4
                                                      else _f4(u)), device.upload(_f4(dirs))]
     outs = [device.empty(n * 16) for _ in range(4)]
     local = 64
@@ -227,8 +231,8 @@ def emissive_triangles():
 
 
 def test_tree_choice_follows_its_pdf_and_the_pdfs_sum_to_one(device):
-    """40 local lights of every kind, 4 emissive triangles, a sun and a constant world. At each of 6 shading
-    points: choose_emitter's picks follow the probabilities emitter_pick_probability gives every emitter, plus
+    """40 local lights of every kind, 4 emissive triangles and a sun. At each of 6 shading points, with a random
+    receiver normal (one-sided, or two-sided for a refracting surface, alternately): choose_emitter's picks follow the probabilities emitter_pick_probability gives every emitter, plus
     the walks that end at an inner node whose children both have zero importance at p (no light; the node's own
     bound was looser), which take exactly the probability missing from the sum (chi-square over the emitters
     and that outcome); the probability choose_emitter reports for its pick is the one emitter_pick_probability
@@ -237,8 +241,10 @@ def test_tree_choice_follows_its_pdf_and_the_pdfs_sum_to_one(device):
     tris = emissive_triangles()
     rng = np.random.default_rng(9)
     kw = dict(triangles=tris, emission=[3.0, 3.0, 3.0], world=(0.2, 0.3, 0.4))
-    for point in rng.uniform(-3, 3, (6, 3)):
+    for i, point in enumerate(rng.uniform(-3, 3, (6, 3))):
         point[2] = abs(point[2]) * 0.3
+        normal = rng.normal(size=3)
+        kw["normals"] = [*(normal / np.linalg.norm(normal)), i % 2]
         n = N // 2
         u = np.zeros((n, 4))
         u[:, 2] = rng.random(n)
@@ -258,6 +264,22 @@ def test_tree_choice_follows_its_pdf_and_the_pdfs_sum_to_one(device):
         expected = np.append(probs, max(1 - probs.sum(), 0.0)) * n
         stat, bins = chi_square(counts.astype(np.float64), expected)
         assert stat < chi_square_bound(bins), (point, stat)
+
+
+def test_receiver_below_the_light_horizon_never_picks_it_unless_two_sided(device):
+    """A point light 1 below a surface facing up (a reflecting receiver) is never picked: every sample goes to the
+    sun; for a refracting receiver (two-sided) it is picked, with the same probability as from the side it faces."""
+    lamp = point_light((0, 0, -1), (5.0, 5.0, 5.0), radius=0.05)
+    sun = sun_light((0, 0, -1), (1.0, 1.0, 1.0))
+    u = np.zeros((2000, 4))
+    u[:, 2] = np.random.default_rng(2).random(2000)
+    pts = np.zeros((2000, 3))
+    (_, _, _, one), _ = probe(device, [lamp, sun], pts, u, pts, normals=[0, 0, 1, 0])
+    assert (one[:, 0] == 1).all() and one[0, 3] == 0
+    (_, _, _, two), _ = probe(device, [lamp, sun], pts, u, pts, normals=[0, 0, 1, 1])
+    (_, _, _, facing), _ = probe(device, [lamp, sun], pts, u, pts, normals=[0, 0, -1, 0])
+    assert 0 < two[0, 3] < 1 and set(two[:, 0].astype(int)) == {0, 1}
+    np.testing.assert_allclose(two[0, 3], facing[0, 3], rtol=1e-6)
 
 
 def test_tree_never_picks_a_light_that_cannot_reach_the_point(device):
