@@ -20,13 +20,13 @@ from .light_sampling import build_light_sampling
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
-from .rng import seed_states
+from .rng import sampler_states
 
 LOCAL_SIZE = 64
 # Device bytes per path slot: rays, hits, validity flags, path states, shadow rays, their flags and
-# contributions, and the random state.
+# contributions, and the sampler state (kernels/sampler.cl).
 SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-              + 2 * 4 + 8)
+              + 2 * 4 + 16)
 STACK_ROUNDING = 8  # stack sizes are rounded up so that scenes of similar depth share one compiled program
 
 
@@ -239,7 +239,8 @@ class Renderer:
         params["clamp_indirect"] = settings.clamp_indirect
         camera = dev.upload(scene.camera.to_device(w, h, settings.pixel_aspect))
         filt = dev.upload(filter_table(settings.filter_width))
-        rng = dev.upload(seed_states(slots, settings.seed), writable=True)
+        rng = dev.upload(sampler_states(slots, settings.seed), writable=True)
+        sampler_seed = np.uint32((settings.seed * 0x9E3779B1 + 0x7F4A7C15) & 0xFFFFFFFF)
         rays = dev.empty(slots * gt.RAY.itemsize)
         hits = dev.empty(slots * gt.HIT.itemsize)
         active = dev.empty(slots * 4)
@@ -261,7 +262,8 @@ class Renderer:
         for sample in range(settings.samples):
             for offset in range(0, pixels, slots):
                 params_buf = chunk_params[offset]
-                _launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths)
+                _launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths, np.uint32(sample),
+                        sampler_seed)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
                 interrupted = False
                 previous_bounce = None  # the last launch of the bounce before, for should_stop

@@ -1,5 +1,5 @@
-"""Host side of the MWC64X generator: deterministic per-slot seeds, and a big-integer reference of the
-generator that the tests compare the device against."""
+"""Host side of the MWC64X generator: deterministic per-slot seeds, the sampler's per-slot states, and a
+big-integer reference of the generator that the tests compare the device against."""
 
 import numpy as np
 
@@ -18,6 +18,13 @@ def seed_states(count, seed):
     states[:, 0] = rng.integers(1, _MASK, size=count, dtype=np.uint64)
     states[:, 1] = rng.integers(1, MWC64X_A - 1, size=count, dtype=np.uint64)
     return states
+
+
+def sampler_states(count, seed):
+    """(count, 4) uint32 sampler states (kernels/sampler.cl) for `count` path slots. The camera kernel sets them
+    up for every sample from the render's seed and the pixel (and seeds MWC64X from them for the dimensions past
+    the table), so they start at zero; `seed` is accepted for symmetry with seed_states."""
+    return np.zeros((count, 4), np.uint32)
 
 
 def mwc64x_reference(x, c, steps):

@@ -14,8 +14,9 @@ inline float filter_offset(__global const float *filter_table, float u)
 }
 
 __kernel void generate_camera_rays(__global const RenderParams *params, __global const Camera *camera,
-                                   __global const float *filter_table, __global uint2 *rng_states,
-                                   __global Ray *rays, __global int *active, __global PathState *paths)
+                                   __global const float *filter_table, __global uint4 *rng_states,
+                                   __global Ray *rays, __global int *active, __global PathState *paths,
+                                   uint sample_index, uint sampler_seed)
 {
     int i = get_global_id(0);
     if (i >= params->slot_count) return;
@@ -25,7 +26,8 @@ __kernel void generate_camera_rays(__global const RenderParams *params, __global
         paths[i].flags = 0;
         return;
     }
-    uint2 rng = rng_states[i];
+    uint4 rng = rng_states[i];
+    sampler_begin_sample(&rng, sample_index, sampler_key(sampler_seed, (uint)pixel));
     float sx = (float)(params->region_x + pixel % params->region_width) + 0.5f +
                filter_offset(filter_table, rng_uniform(&rng));
     float sy = (float)(params->region_y + pixel / params->region_width) + 0.5f +

@@ -3,6 +3,7 @@
 #include "types.h"
 #include "geometry.cl"
 #include "rng.cl"
+#include "sampler.cl"
 #include "ggx_tables.cl"
 #include "bsdf.cl"
 #include "texture.cl"

@@ -67,7 +67,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const Light *lights, __global const Emitter *emitters,
                     __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
                     __global const float *world_cdf, __global PathState *paths,
-                    __global int *active, __global uint2 *rng_states, __global Ray *shadow_rays,
+                    __global int *active, __global uint4 *rng_states, __global Ray *shadow_rays,
                     __global int *shadow_active, __global ShadowSample *shadow_samples,
                     __global float4 *film_albedo, __global float4 *film_normal, __global float2 *film_depth)
 {
@@ -109,7 +109,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
     float opacity = 1.0f - material_transparency(mat, closures, textures, texels, uv);
     float opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
-    uint2 rng = rng_states[i];
+    uint4 rng = rng_states[i];
+    sampler_begin_bounce(&rng, path.bounce, 0);
     float closure_scale;
     int chosen = pick_closure(mat, closures, textures, texels, uv, rng_uniform(&rng), &closure_scale);
     Surface surf;
@@ -240,6 +241,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         }
     }
 
+    sampler_begin_bounce(&rng, path.bounce, 4);
     float u0 = rng_uniform(&rng);
     float u1 = rng_uniform(&rng);
     float u2 = rng_uniform(&rng);

@@ -90,7 +90,7 @@ def test_device_bytes_counts_every_buffer(device):
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                                        sod.light_tree, sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
-    assert SLOT_BYTES == 32 + 32 + 16 + 80 + 16 + 4 * 2 + 8
+    assert SLOT_BYTES == 32 + 32 + 16 + 80 + 16 + 4 * 2 + 16
 
 
 def test_zero_samples_is_refused_not_a_black_frame(device):
