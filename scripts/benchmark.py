@@ -2,10 +2,12 @@
 """CLRT benchmark: BVH build speed and quality, kernel compile latency, Mrays/s for primary, shadow and diffuse
 rays (kernel time from OpenCL profiling events, rays counted), and samples per second at 1920x1080.
 
-Prints a table and writes JSON (--json). Needs no Blender: scenes are procedural or OBJ meshes from the shared
+Prints a table and writes JSON (--json). `--equal-error` instead runs scripts/equal_error.py (CLRT against Cycles
+through bpy at equal error). Otherwise needs no Blender: scenes are procedural or OBJ meshes from the shared
 mesh folder (../shared/meshes beside the repository, or --meshes DIR). Not a test: nothing is asserted.
 
     .venv/bin/python scripts/benchmark.py --json out/bench-cpu.json            # this machine's default device
+    .venv/bin/python scripts/benchmark.py --equal-error --json out/ee.json     # against Cycles (needs bpy)
     CLRT_DEVICE=nvidia .venv/bin/python scripts/benchmark.py --json bench.json  # pick a device by name
 """
 
@@ -146,7 +148,20 @@ def main():
     ap.add_argument("--meshes", default=str(Path(__file__).resolve().parents[2] / "shared" / "meshes"))
     ap.add_argument("--json", default=None, help="write the results here")
     ap.add_argument("--quick", action="store_true", help="smaller images and fewer samples (CPU drivers)")
+    ap.add_argument("--equal-error", action="store_true",
+                    help="only the equal-error comparison with Cycles through bpy (scripts/equal_error.py, its "
+                         "defaults: 160x120, 64 spp, 1024-spp references cached under out/equal_error)")
     args = ap.parse_args()
+    if args.equal_error:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import equal_error
+        rows = equal_error.run(list(equal_error.SCENES))
+        if args.json:
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.json).write_text(json.dumps({"date": time.strftime("%Y-%m-%d %H:%M:%S"),
+                                                   "equal_error": rows}, indent=2))
+            print(f"wrote {args.json}")
+        return
 
     info = choose_device(args.device)
     device = Device(info)

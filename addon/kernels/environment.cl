@@ -5,11 +5,11 @@
  * The texture is read bilinearly (or Closest, as its flags say), repeating in u and in v as Cycles does (so within
  * half a texel of a pole the top and bottom rows blend: Cycles shows half the top row's value at the zenith).
  *
- * Light sampling: a constant world draws directions cosine-distributed about the shading normal. A textured world
- * draws them from the luminance table core/environment.py builds (world_cdf: the marginal CDF over the
+ * Light sampling: a constant world is not light-sampled (core/light_sampling.py: bounces find it). A textured world
+ * draws directions from the luminance table core/environment.py builds (world_cdf: the marginal CDF over the
  * world_map.z rows, then one CDF over the world_map.y cells of each row): a row, a cell in it, a uniform point in
  * the cell; the solid-angle pdf is pdf_uv / (2 pi^2 cos(elevation)). A textured world without a table
- * (world_map.y == 0) falls back to cosine sampling. */
+ * (world_map.y == 0) falls back to directions cosine-distributed about the shading normal. */
 #ifndef CLRT_ENVIRONMENT_CL
 #define CLRT_ENVIRONMENT_CL
 
