@@ -5,11 +5,13 @@ rays (kernel time from OpenCL profiling events, rays counted), and samples per s
 and per instance, render time) and the issue's Suzanne scene through bpy, Cycles and CLRT each in its own process
 (render time, peak RSS).
 
-Prints a table and writes JSON (--json). Needs no Blender (except --instances' bpy rows): scenes are procedural or
-OBJ meshes from the shared mesh folder (../shared/meshes beside the repository, or --meshes DIR). Not a test:
-nothing is asserted.
+Prints a table and writes JSON (--json). `--equal-error` runs scripts/equal_error.py (CLRT against Cycles through
+bpy at equal error) and `--instances` the instancing rows (bpy for its Cycles comparison); otherwise it needs no
+Blender: scenes are procedural or OBJ meshes from the shared mesh folder (../shared/meshes beside the repository,
+or --meshes DIR). Not a test: nothing is asserted.
 
     .venv/bin/python scripts/benchmark.py --json out/bench-cpu.json            # this machine's default device
+    .venv/bin/python scripts/benchmark.py --equal-error --json out/ee.json     # against Cycles (needs bpy)
     CLRT_DEVICE=nvidia .venv/bin/python scripts/benchmark.py --json bench.json  # pick a device by name
 """
 
@@ -342,7 +344,20 @@ def main():
                     help="only the instancing benchmark: 1000 and 10,000 instances without Blender, and the "
                          "Suzanne scene through bpy with Cycles and CLRT (render time, peak RSS)")
     ap.add_argument("--no-bpy", action="store_true", help="with --instances: skip the bpy renders")
+    ap.add_argument("--equal-error", action="store_true",
+                    help="only the equal-error comparison with Cycles through bpy (scripts/equal_error.py, its "
+                         "defaults: 160x120, 64 spp, 1024-spp references cached under out/equal_error)")
     args = ap.parse_args()
+    if args.equal_error:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import equal_error
+        rows = equal_error.run(list(equal_error.SCENES))
+        if args.json:
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.json).write_text(json.dumps({"date": time.strftime("%Y-%m-%d %H:%M:%S"),
+                                                   "equal_error": rows}, indent=2))
+            print(f"wrote {args.json}")
+        return
 
     info = choose_device(args.device)
     device = Device(info)

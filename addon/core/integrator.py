@@ -2,8 +2,8 @@
 
 Fixed-size arrays hold one path per slot (one slot per pixel, up to `max_slots`; larger images render in
 chunks of pixels). For every sample: generate camera rays, then per bounce intersect (closest hit) -> shade
-(emission, one shadow ray, the next ray or the end of the path) -> occlusion of the shadow rays -> add the
-unoccluded light; finally add each path's radiance to the film. The same intersect kernel serves camera and
+(emission, one shadow ray, the next ray or the end of the path) -> the shadow rays, each adding its light to
+its path when unoccluded (one kernel); finally add each path's radiance to the film. The same intersect kernel serves camera and
 bounce rays; validity flags mark the live slots.
 """
 
@@ -17,15 +17,16 @@ from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .film import Film
 from .kernel_launch import launch, program_for
-from .light_sampling import build_emitters, cumulative
+from .light_sampling import build_light_sampling
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
+from .rng import sampler_states
 
-# Device bytes per path slot: rays, hits, validity flags, path states, shadow rays, their flags, contributions
-# and results, and the random state.
+# Device bytes per path slot: rays, hits, validity flags, path states, shadow rays, their flags and
+# contributions, and the sampler state (kernels/sampler.cl).
 SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-              + 3 * 4 + 8)
+              + 2 * 4 + 16)
 
 
 @dataclass
@@ -98,7 +99,8 @@ def filter_glossy_constant(filter_glossy):
 
 def shading_records(scene, emissive_rank):
     """Per-triangle shading data (original order, object space) for the shade kernel; `emissive_rank` is each
-    triangle's rank among its mesh's emissive triangles (-1: none; light_sampling.build_emitters)."""
+    triangle's rank among its mesh's emissive triangles (-1: none; light_sampling.instance_emissive_triangles),
+    which hit_shading (kernels/instance.cl) turns into the instance's entry of the light distribution."""
     n = scene.triangle_count
     rec = np.zeros((n, 24), np.float32)
     rec[:, 0:3], rec[:, 4:7], rec[:, 8:11] = scene.normals[:, 0], scene.normals[:, 1], scene.normals[:, 2]
@@ -150,10 +152,11 @@ def estimate_device_bytes(scene, settings):
     """(total, largest buffer) device bytes of a SceneArrays before anything is built: an upper bound of
     Renderer.device_bytes. Per triangle: packed BVH triangle, shading record, at most one BVH node, and (if every
     triangle emits) an emitter record and its CDF entry; then the textures (and a world map's importance table),
-    materials, closures and lights, each buffer at least the 16 bytes OpenCL is given for an empty one."""
+    materials, closures and lights, each buffer at least the 16 bytes OpenCL is given for an empty one. (Emitter
+    entries count a CDF entry and two light-tree nodes each.)"""
     n = len(scene.triangles)
     per_tri = (gt.PACKED_TRIANGLE.itemsize, gt.TRIANGLE_SHADING.itemsize, gt.BVH_NODE.itemsize,
-               gt.EMITTER.itemsize + 4)
+               gt.EMITTER.itemsize + 4 + 2 * gt.LIGHT_TREE_NODE.itemsize)
     textures = scene.textures or []
     texels = sum(t.pixels.shape[0] * t.pixels.shape[1] for t in textures) * 16
     world_table = 0
@@ -164,8 +167,9 @@ def estimate_device_bytes(scene, settings):
     m = len(np.atleast_2d(np.asarray(scene.material_albedo)))  # the scene may not be normalized yet
     closures = m if scene.closures is None else sum(len(c) for c in scene.closures)
     small = (len(textures) + 1) * gt.TEXTURE_INFO.itemsize + m * gt.MATERIAL.itemsize + \
-        closures * gt.CLOSURE.itemsize + len(scene.lights) * (gt.LIGHT.itemsize + gt.EMITTER.itemsize + 4) + \
-        gt.EMITTER.itemsize + 4 + 14 * 16  # the world's emitter entry; fourteen buffers of at least 16 bytes
+        closures * gt.CLOSURE.itemsize + len(scene.lights) * (gt.LIGHT.itemsize + gt.EMITTER.itemsize + 4 +
+                                                             2 * gt.LIGHT_TREE_NODE.itemsize) + \
+        gt.EMITTER.itemsize + 4 + 15 * 16  # the world's emitter entry; fifteen buffers of at least 16 bytes
     # Per instance (a scene without instances is one): its record, at most two top-level nodes, its material
     # slots. An emissive mesh in many instances adds an emitter entry per instance and triangle; the exact check
     # after the upload counts those.
@@ -194,12 +198,18 @@ class SceneOnDevice:
             self.scene_bvh = build_scene_bvh(self.scene, blas_for=blas_for)
         self.program = program_for(device, self.scene_bvh)
         self.kernels = device.kernels(self.program)
-        emitters, emissive_rank, self.world_pick, first_emitter = build_emitters(self.scene, self.scene_bvh.bounds)
+        sampling = build_light_sampling(self.scene)
+        emitters = sampling.emitters
         records = self.scene_bvh.instances.copy()
-        records["info"][:, 3] = first_emitter[self.scene_bvh.instance_order]
+        records["info"][:, 3] = sampling.first_emitter[self.scene_bvh.instance_order]
         self.bvh = BVHOnDevice(device, self.scene_bvh, records)
         self.emitter_count = emitters.shape[0]
-        self.shading = device.upload(shading_records(self.scene, emissive_rank))
+        cdf = sampling.distant_cdf
+        # The world's probability within the distant group, as the kernel reads it off the CDF (float32).
+        self.world_pick = float(cdf[-1] - cdf[-2]) if sampling.world_share > 0 else 0.0
+        self.distant_importance = sampling.distant_importance
+        self.light_tree_nodes = sampling.tree.shape[0]
+        self.shading = device.upload(shading_records(self.scene, sampling.emissive_rank))
         self.material_slots = device.upload(self.scene.material_slots if self.scene.material_slots.size
                                             else np.zeros(1, np.int32))
         materials, closures = material_records(self.scene)
@@ -213,7 +223,9 @@ class SceneOnDevice:
         self.world_cdf = device.upload(world_cdf)
         self.lights = device.upload(self.scene.lights)
         self.emitters = device.upload(emitters)
-        self.emitter_cdf = device.upload(cumulative(emitters))
+        self.emitter_cdf = device.upload(cdf)
+        # A buffer even when there are no local emitters (kernels need one; light_tree_nodes 0 keeps it unread).
+        self.light_tree = device.upload(sampling.tree if self.light_tree_nodes else np.zeros(1, gt.LIGHT_TREE_NODE))
 
     @property
     def nbytes(self):
@@ -221,7 +233,7 @@ class SceneOnDevice:
 
     def buffers(self):
         return (*self.bvh.buffers(), self.shading, self.material_slots, self.materials, self.closures,
-                self.textures, self.texels, self.lights, self.emitters, self.emitter_cdf, self.world_cdf)
+                self.textures, self.texels, self.lights, self.emitters, self.emitter_cdf, self.light_tree, self.world_cdf)
 
     def memory(self):
         """Device bytes of the geometry, split the way it scales: per unique triangle (BLAS nodes, packed
@@ -260,9 +272,9 @@ class Renderer:
     def render(self, settings, on_sample=None, should_stop=None, samples=None):
         """Render and return the Film. `on_sample(done, total, film)` runs after each sample; returning False
         stops the render after that sample (the film keeps what was rendered). `should_stop()`, when given, is
-        asked after every bounce (each check waits for the device), so a slow sample stops within one kernel
-        launch; the film then keeps the finished samples plus the chunks of the interrupted one that were
-        complete (Film.partial_pixels).
+        asked after every bounce (each check waits for the bounce before to finish, while the current one stays
+        queued), so a slow sample stops within about two bounces; the film then keeps the finished samples plus the
+        chunks of the interrupted one that were complete (Film.partial_pixels).
 
         `samples`: which sample numbers of the frame to render (any iterable, read one at a time; default
         0 .. settings.samples - 1). A sample's noise depends only on the seed, its number and the pixel, so
@@ -286,6 +298,8 @@ class Renderer:
         params["max_lobe_bounces"][:3] = settings.lobe_bounce_limits()
         params["light_count"] = sod.emitter_count
         params["analytic_light_count"] = len(scene.lights)
+        params["distant_importance"] = sod.distant_importance
+        params["light_tree_nodes"] = sod.light_tree_nodes
         params["max_bounces"] = settings.max_bounces
         params["rr_start_bounce"] = settings.rr_start_bounce
         params["transparent_film"] = int(bool(settings.transparent_film))
@@ -299,11 +313,10 @@ class Renderer:
         params["caustics_off"] = ((0 if settings.caustics_reflective else gt.CAUSTICS_REFLECTIVE)
                                   | (0 if settings.caustics_refractive else gt.CAUSTICS_REFRACTIVE))
         params["clamp_indirect"] = settings.clamp_indirect
-        params["rng_seed"] = settings.seed & 0xFFFFFFFF
-        params_buf = dev.empty(gt.RENDER_PARAMS.itemsize)
         camera = dev.upload(scene.camera.to_device(w, h, settings.pixel_aspect))
         filt = dev.upload(filter_table(settings.filter_width))
-        rng = dev.empty(slots * 8)  # uint2 per slot, made afresh by every camera ray (kernels/rng.cl)
+        rng = dev.upload(sampler_states(slots, settings.seed), writable=True)
+        sampler_seed = np.uint32((settings.seed * 0x9E3779B1 + 0x7F4A7C15) & 0xFFFFFFFF)
         rays = dev.empty(slots * gt.RAY.itemsize)
         hits = dev.empty(slots * gt.HIT.itemsize)
         active = dev.empty(slots * 4)
@@ -311,22 +324,26 @@ class Renderer:
         shadow_rays = dev.empty(slots * gt.RAY.itemsize)
         shadow_active = dev.empty(slots * 4)
         shadow_samples = dev.empty(slots * gt.SHADOW_SAMPLE.itemsize)
-        occluded = dev.empty(slots * 4)
 
         k = sod.kernels
-        k_camera, k_closest, k_any = k["generate_camera_rays"], k["intersect_closest"], k["intersect_any"]
-        k_shade, k_shadow, k_film = k["shade"], k["add_unoccluded_light"], k["accumulate_samples"]
+        k_camera, k_closest, k_shadow = k["generate_camera_rays"], k["intersect_closest"], k["trace_shadow_rays"]
+        k_shade, k_film = k["shade"], k["accumulate_samples"]
         n_slots = np.int32(slots)
+        # One parameter block per chunk of pixels, uploaded once: nothing blocks the host inside the samples.
+        chunk_params = {}
+        for offset in range(0, pixels, slots):
+            params["pixel_offset"] = offset
+            chunk_params[offset] = dev.upload(params.copy())
         start = time.perf_counter()
         done = 0
         for sample in (range(settings.samples) if samples is None else samples):
-            params["sample_index"] = sample
             for offset in range(0, pixels, slots):
-                params["pixel_offset"] = offset
-                cl.enqueue_copy(dev.queue, params_buf, params)
-                launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths)
+                params_buf = chunk_params[offset]
+                launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths, np.uint32(sample),
+                       sampler_seed)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
                 interrupted = False
+                previous_bounce = None  # the last launch of the bounce before, for should_stop
                 for bounce in range(settings.max_bounces + 2):
                     # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
                     alpha_seed = settings.seed * 0x9E3779B1 + ((sample * 4096 + offset // slots) * 64 + bounce) * 2
@@ -337,16 +354,19 @@ class Renderer:
                     launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.bvh.instances,
                             sod.material_slots, sod.materials,
                             sod.closures, sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
-                            sod.world_cdf, paths, active, rng, shadow_rays, shadow_active, shadow_samples,
-                            film.albedo, film.normal, film.depth)
+                            sod.light_tree, sod.world_cdf, paths, active, rng, shadow_rays, shadow_active,
+                            shadow_samples, film.albedo, film.normal, film.depth)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
-                    ev = launch(dev, k_any, slots, *sod.bvh.args, shadow_rays, shadow_active, occluded, n_slots,
-                                 *sod.alpha_args(alpha_seed + 1))
+                    ev = launch(dev, k_shadow, slots, *sod.bvh.args, shadow_rays, shadow_active, shadow_samples,
+                                paths, n_slots, *sod.alpha_args(alpha_seed + 1))
                     self._count(ev, shadow_active, "shadow", slots)
-                    launch(dev, k_shadow, slots, params_buf, shadow_active, occluded, shadow_samples, paths)
                     if should_stop is not None:
-                        dev.queue.finish()
+                        # Wait for the bounce before this one only: this bounce's kernels stay queued, so the
+                        # device does not idle while the host looks at the stop flag.
+                        if previous_bounce is not None:
+                            previous_bounce.wait()
+                        previous_bounce = ev
                         if should_stop():
                             interrupted = True
                             break

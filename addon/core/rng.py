@@ -1,5 +1,5 @@
-"""Host side of the MWC64X generator: deterministic per-slot seeds, and a big-integer reference of the
-generator that the tests compare the device against."""
+"""Host side of the MWC64X generator: deterministic per-slot seeds, the sampler's per-slot states, and a
+big-integer reference of the generator that the tests compare the device against."""
 
 import numpy as np
 
@@ -20,6 +20,13 @@ def seed_states(count, seed):
     return states
 
 
+def sampler_states(count, seed):
+    """(count, 4) uint32 sampler states (kernels/sampler.cl) for `count` path slots. The camera kernel sets them
+    up for every sample from the render's seed and the pixel (and seeds MWC64X from them for the dimensions past
+    the table), so they start at zero; `seed` is accepted for symmetry with seed_states."""
+    return np.zeros((count, 4), np.uint32)
+
+
 def mwc64x_reference(x, c, steps):
     """The generator's outputs for `steps` steps from state (x, c), with Python integers: the state is the
     number x + c * 2^32 and one step replaces it by A * x + c."""
@@ -29,25 +36,3 @@ def mwc64x_reference(x, c, steps):
         value = MWC64X_A * x + c
         x, c = value & _MASK, value >> 32
     return out
-
-
-def _hash_u32(x):
-    """kernels/rng.cl's hash_u32 on uint32 values held in uint64 arrays (the "lowbias32" integer hash)."""
-    m = np.uint64(_MASK)
-    x = np.asarray(x, np.uint64) & m
-    x ^= x >> np.uint64(16)
-    x = (x * np.uint64(0x7FEB352D)) & m
-    x ^= x >> np.uint64(15)
-    x = (x * np.uint64(0x846CA68B)) & m
-    x ^= x >> np.uint64(16)
-    return x
-
-
-def path_rng_state(seed, sample, pixel):
-    """(N, 2) uint32: kernels/rng.cl's path_rng_state for arrays of frame pixels, the host's copy for tests."""
-    u = np.uint64
-    h = _hash_u32(_hash_u32(_hash_u32(u(seed & _MASK) ^ u(0x2545F491)) ^ u((sample + 0x632BE5AB) & _MASK))
-                  ^ np.asarray(pixel, u))
-    x = _hash_u32(h ^ u(0xA511E9B3))
-    c = _hash_u32(h ^ u(0x68E31DA4))
-    return np.stack([np.clip(x, u(1), u(_MASK - 1)), u(1) + c % u(MWC64X_A - 2)], axis=-1).astype(np.uint32)

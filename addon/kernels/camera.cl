@@ -14,8 +14,9 @@ inline float filter_offset(__global const float *filter_table, float u)
 }
 
 __kernel void generate_camera_rays(__global const RenderParams *params, __global const Camera *camera,
-                                   __global const float *filter_table, __global uint2 *rng_states,
-                                   __global Ray *rays, __global int *active, __global PathState *paths)
+                                   __global const float *filter_table, __global uint4 *rng_states,
+                                   __global Ray *rays, __global int *active, __global PathState *paths,
+                                   uint sample_index, uint sampler_seed)
 {
     int i = get_global_id(0);
     if (i >= params->slot_count) return;
@@ -27,7 +28,10 @@ __kernel void generate_camera_rays(__global const RenderParams *params, __global
     }
     int px = params->region_x + pixel % params->region_width;
     int py = params->region_y + pixel / params->region_width;
-    uint2 rng = path_rng_state(params->rng_seed, params->sample_index, (uint)(py * params->image_width + px));
+    uint4 rng = rng_states[i];
+    /* Keyed on the frame pixel and the sample's number: the same noise whichever device, tile chunk or slot
+     * renders it. */
+    sampler_begin_sample(&rng, sample_index, sampler_key(sampler_seed, (uint)(py * params->image_width + px)));
     float sx = (float)px + 0.5f +
                filter_offset(filter_table, rng_uniform(&rng));
     float sy = (float)py + 0.5f +

@@ -40,19 +40,18 @@ inline int instance_material(__global const Instance *inst, __global const int *
 
 /* The world-space shading record of a hit: normals by the inverse transpose (so a mirrored instance keeps its
  * outward normals; the geometric normal comes from the stored one, not from the mirrored winding), the tangent
- * dp/du by the matrix, the world area (n1.w), the material (n0.w) and the probability that light sampling picks
- * this instance's triangle (n2.w, from its Emitter entry; 0 if it never emits). *handedness is -1 on a mirrored
+ * dp/du by the matrix, the world area (n1.w), the material (n0.w) and this instance's entry of the triangle in
+ * the light distribution (n2.w, int bits: first_emitter + the triangle's emissive rank; -1 if it never emits). *handedness is -1 on a mirrored
  * instance, where the UV frame's bitangent flips. An identity instance comes back bit for bit as stored. */
 inline TriangleShading hit_shading(__global const TriangleShading *shading, __global const Instance *instances,
-                                   __global const int *material_slots, __global const Emitter *emitters,
-                                   const Hit *hit, float *handedness)
+                                   __global const int *material_slots, const Hit *hit, float *handedness)
 {
     __global const Instance *inst = &instances[hit->instance];
     TriangleShading sh = shading[hit->prim];
     int rank = as_int(sh.n2.w);
     int first_emitter = inst->info.w;
     sh.n0.w = as_float(instance_material(inst, material_slots, as_int(sh.n0.w)));
-    sh.n2.w = (rank >= 0 && first_emitter >= 0) ? emitters[first_emitter + rank].e2.w : 0.0f;
+    sh.n2.w = as_float((rank >= 0 && first_emitter >= 0) ? first_emitter + rank : -1);
     *handedness = (inst->info.z & INSTANCE_MIRRORED) ? -1.0f : 1.0f;
     if (inst->info.z & INSTANCE_IDENTITY) return sh;
     sh.n0.xyz = normalize_or_zero(instance_normal_to_world(inst, sh.n0.xyz));

@@ -91,17 +91,30 @@ typedef struct {
     float4 uv2;   /* xy: UV at vertex 2, zw: x and y of the unit tangent dp/du (z in ng.w; zero: no UVs) */
 } TriangleShading;
 
-/* Next-event estimation picks one entry of the light distribution: an analytic light, an emissive triangle or
- * the world, with probability proportional to an estimate of its power (core/light_sampling.py). */
-#define EMITTER_LIGHT 0
+/* Next-event estimation picks one entry of the light distribution (core/light_sampling.py): a distant emitter
+ * (a sun or the world) by its share of the distant irradiance, or a local one (a point, spot or area light, an
+ * emissive triangle) by walking the light tree (kernels/lights.cl). */
+#define EMITTER_LIGHT 0    /* a local analytic light: point, spot or area */
 #define EMITTER_TRIANGLE 1
 #define EMITTER_WORLD 2
+#define EMITTER_SUN 3      /* a distant analytic light */
 
 typedef struct {
     float4 v0;  /* xyz: vertex 0, w: kind (EMITTER_*) as int bits */
     float4 e1;  /* triangles: v1 - v0 (world space), w: light table index, or a triangle's material, as int bits */
-    float4 e2;  /* triangles: v2 - v0, w: the probability of picking this entry */
+    float4 e2;  /* triangles: v2 - v0, w: local emitters: their trail in the light tree (uint bits: bit d set = the
+                   right child at depth d); distant ones: their probability within the distant group */
 } Emitter;
+
+/* A node of the light tree over the local emitters: where they are, which way they emit and how much. */
+typedef struct {
+    float4 bounds_min;  /* xyz: box of the emitters, w: energy (luminance of I for point and spot lights, of L x
+                           area for area lights and triangles: irradiance x distance^2 at normal incidence) */
+    float4 bounds_max;  /* xyz: box, w: int bits: >= 0 the first child (the second follows it), < 0 a leaf of
+                           emitter -w - 1 */
+    float4 cone;        /* xyz: unit axis of the emitters' normals, w: theta_o, the half-angle about it (pi: any) */
+    float4 spread;      /* x: theta_e, how far past its normal an emitter still emits (pi/2 for a surface), yzw: 0 */
+} LightTreeNode;
 
 /* A material is its emission and a range of closures. Where a material mixes shaders (Mix/Add Shader, Principled
 Alpha), every shading point picks one closure with probability proportional to its weight (kernels/material.cl),
@@ -211,6 +224,8 @@ typedef struct {
     float world_pdf;    /* solid-angle pdf of light sampling choosing the last bounce's direction towards the world
                            (its pick probability included), for the MIS weight when the ray escapes */
     int4 lobe_bounces;  /* x: diffuse, y: glossy, z: transmission bounces so far (LOBE_*), w: unused */
+    float4 light_normal; /* the receiver (shading normal xyz, w: 1 if the surface transmits) that light selection
+                            used at the vertex that sent the ray: a bounce that finds a light weighs it with it */
     float min_ray_pdf;  /* the smallest solid-angle pdf of this path's bounces so far, FLT_MAX for a camera ray
                            (Cycles' min_ray_pdf): Filter Glossy blurs by it */
     int pad0;
@@ -225,7 +240,7 @@ typedef struct {
 /* Render-wide constants, one struct so kernel signatures stay short. */
 typedef struct {
     float4 world;         /* rgb: constant world radiance, or the environment texture's multiplier (strength);
-                             w: probability that light sampling picks the world */
+                             w: probability of the world within the distant group */
     float4 world_x;       /* rows of the rotation from world directions to the environment map's frame */
     float4 world_y;
     float4 world_z;
@@ -248,10 +263,10 @@ typedef struct {
     float clamp_direct;   /* 0: off; else light reaching the first hit is scaled down to this max component */
     float clamp_indirect; /* 0: off; the same for light after one or more bounces */
     int analytic_light_count; /* lights[] entries; they are also the first entries of the emitter distribution */
-    uint rng_seed;        /* the render's seed: with sample_index and the pixel, each path's random state */
-    uint sample_index;    /* which sample of the frame this launch renders (0, 1, ...: any order, any device) */
     float filter_glossy;  /* Light Paths > Filter Glossy as Cycles' kernel constant, 1 / value; 0: off */
     int caustics_off;     /* CAUSTICS_*: the kinds of caustic turned off (Light Paths > Caustics) */
+    float distant_importance; /* irradiance estimate of the suns and the world together (light selection) */
+    int light_tree_nodes;     /* 0: no local emitters */
 } RenderParams;
 
 #endif

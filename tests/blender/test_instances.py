@@ -134,7 +134,7 @@ def test_1000_instances_of_one_mesh_stay_within_a_memory_bound(fresh, bpy_clrt):
     MiB; flattened, the triangles alone would take 15.7 M x 36 B = 540 MiB, the old export several GiB."""
     bpy = bpy_clrt
     from addon import export
-    from addon.core.light_sampling import build_emitters
+    from addon.core.light_sampling import build_light_sampling
     from addon.core.scene_bvh import build_scene_bvh
     _suzanne_instances(bpy, 1000)
     depsgraph = bpy.context.evaluated_depsgraph_get()
@@ -143,7 +143,7 @@ def test_1000_instances_of_one_mesh_stay_within_a_memory_bound(fresh, bpy_clrt):
         arrays, stats = export.export_scene(depsgraph)
         scene = arrays.normalized()
         sbvh = build_scene_bvh(scene)
-        build_emitters(scene, sbvh.bounds)
+        build_light_sampling(scene)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()

@@ -8,7 +8,7 @@ import pytest
 from addon.core import SceneArrays, Tracer, build_bvh, render
 from addon.core import gpu_types as gt
 from addon.core.integrator import SceneOnDevice
-from addon.core.light_sampling import build_emitters
+from addon.core.light_sampling import build_light_sampling
 from addon.core.procedural import quad
 from addon.core.scene import SceneError, instance_table
 from addon.core.scene_bvh import build_scene_bvh
@@ -216,26 +216,29 @@ def emissive_instanced_scene(radiance=2.0):
 
 
 def test_emitter_entries_of_instances_carry_world_geometry_and_power(device):
-    """NEE's distribution lists each instance's emissive triangles with their world vertices and probability
-    2 pi L A_world / total (float64 from the flattened triangles), and a triangle's rank in its mesh finds that
-    entry for either instance (the MIS lookup of hit_shading)."""
+    """NEE's distribution lists each instance's emissive triangles with their world vertices, their material and
+    an energy L A_world in the light tree (float64 from the flattened triangles), and a triangle's rank in its
+    mesh finds that entry for either instance (the MIS lookup of hit_shading)."""
     scene, _ = emissive_instanced_scene()
     scene = scene.normalized()
-    sod = SceneOnDevice(device, scene)
-    emitters, rank, _, first = build_emitters(scene, sod.scene_bvh.bounds)
-    assert np.array_equal(build_emitters(scene)[0], emitters)  # bounds from the instances without a BVH
+    sampling = build_light_sampling(scene)
+    emitters, rank, first = sampling.emitters, sampling.emissive_rank, sampling.first_emitter
     world, owner = flattened(scene)
     emissive = np.flatnonzero(owner[:, 0] > 0)  # instances 1 and 2: the square's two triangles each
     area = 0.5 * np.linalg.norm(np.cross(world[:, 1] - world[:, 0], world[:, 2] - world[:, 0]), axis=1)
     expect = area[emissive] / area[emissive].sum()
     assert len(emitters) == 4 and (first == [-1, 0, 2]).all()
+    refs = sampling.tree["bounds_max"][:, 3].view(np.int32)
+    leaf_energy = {int(-r - 1): float(e) for r, e in zip(refs, sampling.tree["bounds_min"][:, 3]) if r < 0}
+    total = sum(leaf_energy.values())
     for k, flat in enumerate(emissive):
         inst, tri = owner[flat]
-        entry = emitters[first[inst] + rank[tri]]
+        index = first[inst] + rank[tri]
+        entry = emitters[index]
         assert entry["v0"].view(np.int32)[3] == gt.EMITTER_TRIANGLE and entry["e1"].view(np.int32)[3] == 1
         np.testing.assert_allclose(entry["v0"][:3], world[flat, 0], atol=1e-6)
         np.testing.assert_allclose(entry["e1"][:3], world[flat, 1] - world[flat, 0], atol=1e-6)
-        np.testing.assert_allclose(entry["e2"][3], expect[k], rtol=1e-6)
+        np.testing.assert_allclose(leaf_energy[index] / total, expect[k], rtol=1e-6)
     assert (rank[:2] == -1).all()
 
 

@@ -89,9 +89,9 @@ def test_device_bytes_counts_every_buffer(device):
     scene_bytes = sum(b.size for b in (sod.bvh.tlas, sod.bvh.instances, sod.bvh.nodes, sod.bvh.triangles,
                                        sod.shading, sod.material_slots, sod.materials, sod.closures,
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
-                                       sod.world_cdf))
+                                       sod.light_tree, sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
-    assert SLOT_BYTES == 32 + 32 + 32 + 80 + 16 + 4 * 3 + 8
+    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 4 * 2 + 16
 
 
 def test_zero_samples_is_refused_not_a_black_frame(device):

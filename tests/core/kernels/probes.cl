@@ -82,10 +82,47 @@ __kernel void rng_sequence(__global uint2 *states, __global uint *out, int steps
     states[i] = s;
 }
 
-/* path_rng_state for arrays of frame pixels (tests/core/test_rng.py compares it with core/rng.py's copy). */
-__kernel void rng_path_states(uint seed, uint sample, __global const uint *pixels, __global uint2 *out, int count)
+/* A test kernel (tests/core/test_light_sampling.py): for points[i] with receiver normals[i], the light
+ * `light_index` sampled with u[i] (sample_out: xyz wi, w pdf (0: no sample); weight_out: rgb weight, w distance),
+ * hit_light's radiance and pdf along dirs[i] (hit_out: rgb, w pdf; 0 on a miss), and the emitter choose_emitter
+ * picks with u[i].z (pick_out: x emitter as float (-1: none), y its pick probability, z emitter_pick_probability
+ * of that emitter, w that of emitter `light_index`). */
+__kernel void light_probe(__global const RenderParams *params, __global const Light *lights,
+                          __global const Emitter *emitters, __global const LightTreeNode *tree,
+                          __global const float *distant_cdf, int light_index, __global const float4 *points,
+                          __global const float4 *normals, __global const float4 *u, __global const float4 *dirs,
+                          __global float4 *sample_out,
+                          __global float4 *weight_out, __global float4 *hit_out, __global float4 *pick_out, int count)
 {
     int i = get_global_id(0);
     if (i >= count) return;
-    out[i] = path_rng_state(seed, sample, pixels[i]);
+    float3 p = points[i].xyz;
+    float4 n = normals[i];
+    LightSample ls;
+    bool ok = light_index < params->analytic_light_count &&
+              sample_light(&lights[light_index], p, u[i].x, u[i].y, &ls);
+    sample_out[i] = ok ? (float4)(ls.wi, ls.pdf) : (float4)(0.0f);
+    weight_out[i] = ok ? (float4)(ls.weight, ls.distance) : (float4)(0.0f);
+    float3 L = (float3)(0.0f);
+    float pdf = 0.0f;
+    bool hit = light_index < params->analytic_light_count &&
+               hit_light(&lights[light_index], p, dirs[i].xyz, CLRT_FAR, &L, &pdf);
+    hit_out[i] = hit ? (float4)(L, pdf) : (float4)(0.0f);
+    float pick = 0.0f;
+    int e = params->light_count > 0 ? choose_emitter(params, tree, distant_cdf, p, n, u[i].z, &pick) : -1;
+    float again = e >= 0 ? emitter_pick_probability(params, tree, distant_cdf, emitters, e, p, n) : 0.0f;
+    float of_index = light_index < params->light_count ?
+                     emitter_pick_probability(params, tree, distant_cdf, emitters, light_index, p, n) : 0.0f;
+    pick_out[i] = (float4)((float)e, e >= 0 ? pick : 0.0f, again, of_index);
+}
+
+/* A test kernel (tests/core/test_sampler.py): out[s * dims + d] = dimension d of sample s of the pixel with key
+ * `key`, drawn in order with rng_uniform from sampler_begin_sample. */
+__kernel void sampler_probe(__global float *out, uint key, int samples, int dims)
+{
+    int s = get_global_id(0);
+    if (s >= samples) return;
+    uint4 state = (uint4)(0u);
+    sampler_begin_sample(&state, (uint)s, key);
+    for (int d = 0; d < dims; ++d) out[s * dims + d] = rng_uniform(&state);
 }
