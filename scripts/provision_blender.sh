@@ -55,7 +55,8 @@
 #
 # Pinned (what this recipe installed when it was written, from trixie = Debian 13.8, mirror dated 2026-11-21):
 #   blender 4.3.2+dfsg-2 ("Blender 4.3.2" is the first line of `blender --version`), python3.13 3.13.5,
-#   python3-numpy 1:2.2.4+ds-1, pocl-opencl-icd 6.0-6 (LLVM/clang 18), clinfo 3.0.25.02.14-1.
+#   python3-numpy 1:2.2.4+ds-1, pocl-opencl-icd 6.0-6 (LLVM/clang 18), clinfo 3.0.25.02.14-1; for the UI tests
+#   xvfb, xauth, libgl1-mesa-dri (Mesa llvmpipe), x11-apps and imagemagick (`import -window root` screenshots).
 #   The script warns if the installed Blender is not 4.3.x. To pin the exact package version, set
 #   CLRT_BLENDER_APT_VERSION (e.g. 4.3.2+dfsg-2).
 #
@@ -79,7 +80,10 @@ SUITE=trixie
 MIRROR=${CLRT_DEBIAN_MIRROR:-http://deb.debian.org/debian}
 SECURITY_MIRROR=${CLRT_DEBIAN_SECURITY_MIRROR:-http://deb.debian.org/debian-security}
 BLENDER_PKG=blender${CLRT_BLENDER_APT_VERSION:+=$CLRT_BLENDER_APT_VERSION}
-PACKAGES=("$BLENDER_PKG" python3 python3-numpy pocl-opencl-icd ocl-icd-libopencl1 clinfo)
+# The UI tests (tests/ui) run Blender's full interface on a virtual X server with Mesa's software OpenGL and
+# take screenshots of the whole screen (ImageMagick's `import -window root`).
+UI_PACKAGES=(xvfb xauth libgl1-mesa-dri x11-apps imagemagick)
+PACKAGES=("$BLENDER_PKG" python3 python3-numpy pocl-opencl-icd ocl-icd-libopencl1 clinfo "${UI_PACKAGES[@]}")
 RECIPE_VERSION=2
 RECIPE="v$RECIPE_VERSION $SUITE ${PACKAGES[*]}"
 EXPECT_BLENDER_SERIES=4.3

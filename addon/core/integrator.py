@@ -141,6 +141,21 @@ class SceneOnDevice:
         self.kernels = device.kernels(self.program)
         self.nodes = device.upload(self.bvh.nodes)
         self.triangles = device.upload(self.bvh.triangles)
+        self._upload_shading()
+        self.triangle_count = np.int32(self.bvh.triangles.shape[0])
+
+    def update_shading(self, scene):
+        """Replace everything but the geometry: materials, closures, textures, lights, world, per-triangle
+        shading records (normals, UVs, material ids) and the light distribution, from a scene with the same
+        triangles. Neither the BVH nor the program is rebuilt (an interactive material, light or world edit)."""
+        scene = scene.normalized()
+        if not np.array_equal(scene.triangles, self.scene.triangles):
+            raise ValueError("update_shading needs the same triangles; build a new SceneOnDevice for new geometry")
+        self.scene = scene
+        self._upload_shading()
+
+    def _upload_shading(self):
+        device = self.device
         emitters, triangle_pick, self.world_pick = build_emitters(self.scene)
         self.emitter_count = emitters.shape[0]
         self.shading = device.upload(shading_records(self.scene, triangle_pick))
@@ -156,7 +171,6 @@ class SceneOnDevice:
         self.lights = device.upload(self.scene.lights)
         self.emitters = device.upload(emitters)
         self.emitter_cdf = device.upload(cumulative(emitters))
-        self.triangle_count = np.int32(self.bvh.triangles.shape[0])
 
     @property
     def nbytes(self):
