@@ -5,7 +5,7 @@ can be used and tested without Blender. The package works both as a Blender exte
 and as a plain package (`addon`), because everything inside uses relative imports.
 """
 
-_MODULES = ("properties", "engine", "ui")
+_MODULES = ("properties", "engine", "viewport", "ui")
 
 
 def _modules():

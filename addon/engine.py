@@ -10,7 +10,7 @@ import traceback
 import bpy
 import numpy as np
 
-from . import export
+from . import export, viewport
 from .core import (DeviceError, DeviceMemoryError, KernelBuildError, Renderer, RenderSettings, SceneError, build_bvh,
                    fallback_order, get_device, list_devices)
 from .core import gpu_types as gt
@@ -162,7 +162,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     bl_use_preview = False
     bl_use_shading_nodes_custom = False  # Blender's own material, world and light node panels show
     bl_use_postprocess = True
-    bl_use_eevee_viewport = True  # no interactive CLRT viewport yet: Material Preview uses EEVEE
+    # Material Preview stays EEVEE's; Rendered shading is CLRT's own (view_update/view_draw: addon/viewport.py).
+    bl_use_eevee_viewport = True
     last_export = None  # (SceneArrays, ExportStats) of the latest render, for tests and debugging
 
     def update_render_passes(self, scene=None, renderlayer=None):
@@ -173,6 +174,15 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", 'VECTOR')
         if renderlayer.clrt.use_pass_albedo:
             self.register_pass(scene, renderlayer, "Denoising Albedo", 3, "RGB", 'COLOR')
+
+    def view_update(self, context, depsgraph):
+        viewport.view_update(self, context, depsgraph)
+
+    def view_draw(self, context, depsgraph):
+        viewport.view_draw(self, context, depsgraph)
+
+    def __del__(self):
+        viewport.free(self)  # Rendered mode left, the area closed or another file loaded: the session stops
 
     def render(self, depsgraph):
         self.phase = "starting"

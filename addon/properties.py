@@ -5,7 +5,14 @@ from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty
 
 
 class CLRTRenderSettings(bpy.types.PropertyGroup):
-    samples: IntProperty(name="Samples", description="Samples per pixel", default=64, min=1, soft_max=4096)
+    samples: IntProperty(name="Render", description="Samples per pixel of a final render", default=64, min=1,
+                         soft_max=4096)
+    viewport_samples: IntProperty(name="Viewport", description="Samples the viewport accumulates in Rendered "
+                                  "shading (as Cycles' Viewport Max Samples)", default=1024, min=1, soft_max=4096)
+    viewport_start_resolution: IntProperty(name="Start Pixels", description="The viewport's first image has at "
+                                           "most this many pixels across (squared); the resolution then doubles "
+                                           "up to the Pixel Size (as Cycles' Start Pixels)", default=64, min=8,
+                                           max=16384, subtype='PIXEL')
     max_bounces: IntProperty(name="Total", description="Bounces of any kind after the first hit; 0 is direct "
                              "light only", default=12, min=0, max=1024, soft_max=32)
     diffuse_bounces: IntProperty(name="Diffuse", description="Diffuse bounces a path may take",

@@ -40,7 +40,9 @@ class CLRT_PT_sampling(CLRTPanel, bpy.types.Panel):
     def draw(self, context):
         s = context.scene.clrt
         layout = self.property_layout()
-        layout.prop(s, "samples")
+        col = layout.column(heading="Samples", align=True)
+        col.prop(s, "samples")
+        col.prop(s, "viewport_samples")
         layout.prop(s, "time_limit")
         row = layout.row(align=True)
         row.prop(s, "seed")
@@ -82,6 +84,9 @@ class CLRT_PT_performance(CLRTPanel, bpy.types.Panel):
         layout.prop(s, "use_tiling")
         row = layout.row()
         row.prop(s, "tile_size")
+        col = layout.column(heading="Viewport", align=True)
+        col.prop(context.scene.render, "preview_pixel_size", text="Pixel Size")
+        col.prop(s, "viewport_start_resolution")
 
 
 class CLRT_PT_device(CLRTPanel, bpy.types.Panel):

@@ -1,0 +1,169 @@
+"""Rendered shading in Blender's real UI (Debian's Blender 4.3, Xvfb and Mesa's llvmpipe in the chroot).
+
+Blender opens a .blend with its full interface on a virtual X screen; tests/cli/ui/driver.py (a bpy.app.timers
+state machine) maximises the 3D view, looks through the camera with overlays off and switches to Rendered
+shading. For each state (as loaded, the cube's material turned blue, the cube moved, the camera moved) it waits
+until the viewport stops changing, takes a screenshot of the X screen (`import -window root`; Blender's own
+screenshot operator gives black images under Xvfb) and renders the same scene as a final render. This test then
+compares the camera frame of each screenshot with its final render, block by block in display space (both went
+through the scene's view transform), and checks that each edit changed the screenshot. Last, the driver leaves
+Rendered mode and measures the CPU time Blender still spends.
+
+The same test runs with Cycles, which must pass it: that shows the comparison and its bound are sound. Failures
+keep their screenshots and renders under out/viewport_ui/<engine>/.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.cli
+ROOT = Path(__file__).resolve().parents[2]
+UI = Path(__file__).resolve().parent / "ui"
+SCREEN = (640, 480)  # Blender's smallest comfortable window; its 3D view fills it
+SAMPLES = 8
+GRID = (16, 12)  # blocks across the camera frame: 40x40 screen pixels, 20x20 render pixels
+# A block's mean may differ by: 5x the RMS difference of two final renders with different seeds (that RMS is
+# sqrt(2) x one render's block noise; the viewport's blocks average more pixels, so are less noisy); plus how far
+# the final render's block means move when the grid shifts by one render pixel (edge_sensitivity: the frame is
+# registered to within that, and a block cut by a sharp edge changes most); plus 0.005 for 8-bit values.
+# Measured (both engines): noise RMS 0.0005-0.0025, edge term 0.023-0.03, worst block 0.012-0.023.
+NOISE_FACTOR, QUANTISATION = 5.0, 0.005
+MEAN_ERROR = 0.01  # the frame's mean may differ by 1% (measured: at most 0.16%)
+REGISTRATION = 2.0  # screen pixels the camera frame may be shifted by to fit (see registered_frame)
+CHANGE_FACTOR = 3.0  # an edit must move some block by this many bounds
+IDLE_CPU = 0.1  # CPU seconds per second Blender may use once Rendered mode is left (measured: 0.0 for both)
+BUSY_CPU = 0.25  # ... and must have used while the viewport rendered (measured: CLRT 0.5-0.9, Cycles above 1)
+
+RUN = """
+Xvfb -displayfd 5 -screen 0 {w}x{h}x24 -nolisten tcp 5>"$OUT/display" 2>"$OUT/xvfb.log" &
+XPID=$!
+i=0; while [ ! -s "$OUT/display" ] && [ $i -lt 100 ]; do sleep 0.1; i=$((i+1)); done
+export DISPLAY=:$(cat "$OUT/display")
+blender "$BLEND" -p 0 0 {w} {h} --python "$DRIVER" -- "$OUT" "$ENGINE" >"$OUT/blender.log" 2>&1
+rc=$?
+kill $XPID
+exit $rc
+"""
+
+
+def chroot_runner(installed):
+    runner = Path(installed.binary).parent / "clrt-chroot"
+    if not runner.exists():
+        pytest.skip(f"the UI test needs provision_blender.sh's chroot ({runner} is missing)")
+    return runner
+
+
+@pytest.fixture(scope="module")
+def ui_scene(installed, tmp_path_factory):
+    path = tmp_path_factory.mktemp("ui_scene") / "viewport.blend"
+    installed.run("-b", "--python-exit-code", "1", "--python", UI / "make_scene.py", "--", path, SAMPLES)
+    return path
+
+
+def run_ui(installed, blend, engine, out):
+    env = dict(installed.env, OUT=str(out), BLEND=str(blend), DRIVER=str(UI / "driver.py"), ENGINE=engine)
+    proc = subprocess.run([str(chroot_runner(installed)), "sh", "-c", RUN.format(w=SCREEN[0], h=SCREEN[1])],
+                          env=env, capture_output=True, text=True, timeout=240)
+    log = (out / "blender.log").read_text(errors="replace") if (out / "blender.log").exists() else ""
+    result = out / "result.json"
+    assert result.exists(), f"the driver wrote nothing (exit {proc.returncode}):\n{proc.stderr[-2000:]}{log[-3000:]}"
+    return json.loads(result.read_text()), log
+
+
+def display_image(path):
+    import OpenImageIO as oiio
+    pixels = oiio.ImageBuf(str(path)).get_pixels(oiio.FLOAT)
+    assert pixels is not None and pixels.size, f"cannot read {path}"
+    return np.asarray(pixels, np.float64)[..., :3]
+
+
+def block_means(image, rect):
+    """(rows, columns, 3) means of GRID blocks over rect = (x0, y0, x1, y1) in pixels (fractions allowed)."""
+    x0, y0, x1, y1 = rect
+    xs = np.rint(np.linspace(x0, x1, GRID[0] + 1)).astype(int)
+    ys = np.rint(np.linspace(y0, y1, GRID[1] + 1)).astype(int)
+    return np.array([[image[ys[j]:ys[j + 1], xs[i]:xs[i + 1]].mean(axis=(0, 1)) for i in range(GRID[0])]
+                     for j in range(GRID[1])])
+
+
+def frame_blocks(shot_path, frame):
+    x0, y0, x1, y1 = frame
+    inset = 2.0  # the frame's outermost screen pixels are partly outside it
+    return block_means(display_image(shot_path), (x0 + inset, y0 + inset, x1 - inset, y1 - inset))
+
+
+def registered_frame(shot_path, frame, final):
+    """The camera frame shifted (by at most REGISTRATION screen pixels, in half pixels) to where the screenshot
+    fits the final render best: where Blender draws the frame and where the projected corners say it is differ
+    by about a pixel (measured: 0.5 right, 1 down), which at a sharp edge is a few percent of a block. A wrong
+    camera would be off by more and still fail."""
+    image = display_image(shot_path)
+    x0, y0, x1, y1 = frame
+    inset = 2.0  # the frame's outermost screen pixels are partly outside it
+    steps = np.arange(-REGISTRATION, REGISTRATION + 0.25, 0.5)
+    best = min(((np.abs(block_means(image, (x0 + inset + dx, y0 + inset + dy, x1 - inset + dx, y1 - inset + dy))
+                        - final).max(), dx, dy) for dx in steps for dy in steps))
+    return (x0 + best[1], y0 + best[2], x1 + best[1], y1 + best[2])
+
+
+def edge_sensitivity(path):
+    """The largest change of a block mean of a final render when the grid moves by one pixel across or down."""
+    image = display_image(path)
+    h, w = image.shape[:2]
+    blocks = block_means(image, (0, 0, w, h))
+    return max(np.abs(block_means(image, (1, 0, w + 1, h)) - blocks).max(),
+               np.abs(block_means(image, (0, 1, w, h + 1)) - blocks).max())
+
+
+def render_blocks(path):
+    image = display_image(path)
+    return block_means(image, (0, 0, image.shape[1], image.shape[0]))
+
+
+@pytest.mark.parametrize("engine", ["CYCLES", "CLRT"])
+def test_rendered_viewport_matches_final_renders_follows_edits_and_stops(installed, ui_scene, engine, tmp_path):
+    out = tmp_path / engine.lower()
+    out.mkdir()
+    try:
+        result, log = run_ui(installed, ui_scene, engine, out)
+        assert "error" not in result, result["error"] + log[-3000:]
+        names = [s["name"] for s in result["states"]]
+        assert names == ["loaded", "material", "moved", "camera"], (names, result["log"], log[-3000:])
+        first = result["states"][0]
+        noise = np.sqrt(np.mean((render_blocks(first["final"]) - render_blocks(first["final_seed1"])) ** 2))
+        frame = registered_frame(first["shot"], first["frame"], render_blocks(first["final"]))
+        previous = None
+        report = [f"frame {np.round(frame, 1).tolist()} (projected {np.round(first['frame'], 1).tolist()})"]
+        for state in result["states"]:
+            assert state["converged"], f"{state['name']}: the viewport never settled ({state['status']})"
+            shot = frame_blocks(state["shot"], frame)
+            final = render_blocks(state["final"])
+            bound = NOISE_FACTOR * noise + edge_sensitivity(state["final"]) + QUANTISATION
+            worst = np.abs(shot - final).max()
+            mean_error = abs(shot.mean() - final.mean()) / final.mean()
+            report.append(f"{state['name']}: worst block {worst:.4f} (bound {bound:.4f}), mean {mean_error:.2%}")
+            assert worst <= bound, f"{engine} {state['name']}: the viewport differs from the final render: " + \
+                "; ".join(report)
+            assert mean_error < MEAN_ERROR, "; ".join(report)
+            if previous is not None:
+                change = np.abs(shot - previous).max()
+                assert change > CHANGE_FACTOR * bound, \
+                    f"{engine} {state['name']}: the edit did not show ({change:.4f} vs bound {bound:.4f})"
+            previous = shot
+        print(f"{engine}: noise {noise:.4f}; " + "; ".join(report) + f"; {result['after_leaving']}")
+        assert max(s["cpu_while_rendering"] for s in result["states"]) > BUSY_CPU, result["states"]
+        after = result["after_leaving"]
+        assert after["cpu_fraction"] < IDLE_CPU, f"{engine} still works after leaving Rendered mode: {after}"
+        if engine == "CLRT":
+            assert after["clrt_threads"] == [] and after["live_sessions"] == 0, after
+    except BaseException:
+        keep = ROOT / "out" / "viewport_ui" / engine.lower()
+        shutil.rmtree(keep, ignore_errors=True)
+        shutil.copytree(out, keep)
+        raise
