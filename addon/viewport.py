@@ -215,6 +215,11 @@ def live_status():
     return [state.status() for state in _live.values()]
 
 
+def live_stats():
+    """What every running viewport's session has done (BVH builds, shading uploads, renders; tests read it)."""
+    return [dict(state.session.stats) for state in _live.values() if state.session is not None]
+
+
 def _rendered_clrt_views():
     """How many 3D views show Rendered shading with CLRT."""
     count = 0

@@ -23,6 +23,7 @@
 #   BASE/bin/clrt-chroot   runs any command inside the chroot, e.g. `clrt-chroot python3 -c ...` or `clrt-chroot clinfo -l`
 #   ROOT/.clrt-provisioned stamp, written only after a complete install and passing checks. Later runs take
 #                          under 0.1 s. If the recipe below changes, the next run updates the chroot with apt.
+#   ROOT/.clrt-ui-packages stamp of the UI test packages (UI_PACKAGES, installed after the rest)
 #   BASE/.provision.lock   flock, so concurrent CI jobs don't provision at the same time.
 #
 # How the wrapper works (and why it leaves no mounts behind)
@@ -80,12 +81,15 @@ SUITE=trixie
 MIRROR=${CLRT_DEBIAN_MIRROR:-http://deb.debian.org/debian}
 SECURITY_MIRROR=${CLRT_DEBIAN_SECURITY_MIRROR:-http://deb.debian.org/debian-security}
 BLENDER_PKG=blender${CLRT_BLENDER_APT_VERSION:+=$CLRT_BLENDER_APT_VERSION}
-# The UI tests (tests/ui) run Blender's full interface on a virtual X server with Mesa's software OpenGL and
-# take screenshots of the whole screen (ImageMagick's `import -window root`).
-UI_PACKAGES=(xvfb xauth libgl1-mesa-dri x11-apps imagemagick)
-PACKAGES=("$BLENDER_PKG" python3 python3-numpy pocl-opencl-icd ocl-icd-libopencl1 clinfo "${UI_PACKAGES[@]}")
+PACKAGES=("$BLENDER_PKG" python3 python3-numpy pocl-opencl-icd ocl-icd-libopencl1 clinfo)
 RECIPE_VERSION=2
 RECIPE="v$RECIPE_VERSION $SUITE ${PACKAGES[*]}"
+# The UI tests (tests/cli/test_viewport_ui.py) run Blender's full interface on a virtual X server with Mesa's
+# software OpenGL and take screenshots of the whole screen (ImageMagick's `import -window root`). These packages
+# have a recipe and stamp of their own: adding them to a provisioned chroot is one apt-get install, which neither
+# stops the processes running in it nor changes the main recipe.
+UI_PACKAGES=(xvfb xauth libgl1-mesa-dri x11-apps imagemagick)
+UI_RECIPE="ui-v1 ${UI_PACKAGES[*]}"
 EXPECT_BLENDER_SERIES=4.3
 STD_PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 
@@ -130,6 +134,7 @@ BIN=$BASE/bin
 WRAPPER=$BIN/blender
 CHROOT_RUNNER=$BIN/clrt-chroot
 STAMP=$ROOT/.clrt-provisioned
+UI_STAMP=$ROOT/.clrt-ui-packages
 STAGE_BOOTSTRAP=$ROOT/.clrt-debootstrap-done
 MARKER=$ROOT/.clrt-chroot   # written before debootstrap; we only ever delete a directory that has it
 
@@ -547,6 +552,14 @@ else
     } >"$STAMP.tmp"
     mv -f -- "$STAMP.tmp" "$STAMP"
     log "provisioned $version in $ROOT in $((SECONDS - T_START))s"
+fi
+
+if [ "$(cat "$UI_STAMP" 2>/dev/null)" != "$UI_RECIPE" ]; then
+    log "apt-get install ${UI_PACKAGES[*]} (for the UI tests, inside the chroot)"
+    { chroot_run apt-get update -q && chroot_run apt-get install -y -q --no-install-recommends "${UI_PACKAGES[@]}"; } >&2 ||
+        die "installing the UI test packages failed (rerun to retry)"
+    chroot_run apt-get clean >&2 || true
+    printf '%s\n' "$UI_RECIPE" >"$UI_STAMP"
 fi
 
 if [ "$CHECK" = 1 ]; then

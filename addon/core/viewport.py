@@ -227,7 +227,9 @@ class ViewportSession:
         self.renderer = None
         self.error = None  # the message of the last failure, shown in the viewport; cleared by the next update
         self.phase = "waiting"
-        self.stats = {"bvh_builds": 0, "shading_uploads": 0, "renders": 0, "images": 0, "geometry_fallbacks": 0}
+        # What the session did (tests, benchmarks); device_bytes: what the render under way holds on the device.
+        self.stats = {"bvh_builds": 0, "shading_uploads": 0, "renders": 0, "images": 0, "geometry_fallbacks": 0,
+                      "device_bytes": 0}
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
 
@@ -415,6 +417,7 @@ class ViewportSession:
                 return not self._interrupted(generation)
 
             self.stats["renders"] += 1
+            self.stats["device_bytes"] = renderer.device_bytes(level_settings)
             renderer.render(level_settings, on_sample, should_stop=lambda: self._interrupted(generation))
             renderer.last_film = None
             if self._interrupted(generation):

@@ -17,6 +17,7 @@ import json
 import os
 import shutil
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -162,8 +163,65 @@ def test_rendered_viewport_matches_final_renders_follows_edits_and_stops(install
         assert after["cpu_fraction"] < IDLE_CPU, f"{engine} still works after leaving Rendered mode: {after}"
         if engine == "CLRT":
             assert after["clrt_threads"] == [] and after["live_sessions"] == 0, after
+            # What each edit cost in the real UI: the material and the camera built no BVH, the move did.
+            stats = [s["stats"][0] for s in result["states"]]
+            builds = [s["bvh_builds"] for s in stats]
+            uploads = [s["shading_uploads"] for s in stats]
+            assert builds == [1, 1, 2, 2], stats
+            assert uploads[1] == uploads[0] + 1 and uploads[3] == uploads[2], stats
     except BaseException:
         keep = ROOT / "out" / "viewport_ui" / engine.lower()
+        shutil.rmtree(keep, ignore_errors=True)
+        shutil.copytree(out, keep)
+        raise
+
+
+LIFECYCLE_QUIT_SECONDS = 10.0  # from the quit to Blender's exit while a viewport renders (measured: about 1 s)
+
+
+def test_viewport_stops_on_leave_load_and_quit_and_shows_device_errors(installed, ui_scene, tmp_path):
+    out = tmp_path / "lifecycle"
+    out.mkdir()
+    env = dict(installed.env, OUT=str(out), BLEND=str(ui_scene), DRIVER=str(UI / "lifecycle.py"), ENGINE="CLRT")
+    script = RUN.format(w=SCREEN[0], h=SCREEN[1]).replace('-- "$OUT" "$ENGINE"', '-- "$OUT"')
+    try:
+        proc = subprocess.Popen([str(chroot_runner(installed)), "sh", "-c", script], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        quit_at = None
+        while proc.poll() is None:
+            if quit_at is None and (out / "quitting").exists():
+                quit_at = time.monotonic()
+            if quit_at is not None and time.monotonic() - quit_at > LIFECYCLE_QUIT_SECONDS:
+                proc.kill()
+                raise AssertionError("Blender did not exit after the quit while its viewport rendered")
+            time.sleep(0.05)
+        quit_seconds = time.monotonic() - quit_at if quit_at is not None else None
+        log = proc.stdout.read() + ((out / "blender.log").read_text(errors="replace")
+                                    if (out / "blender.log").exists() else "")
+        assert (out / "result.json").exists(), f"the driver wrote nothing (exit {proc.returncode}):\n{log[-3000:]}"
+        result = json.loads((out / "result.json").read_text())
+        assert "error" not in result, result["error"] + log[-3000:]
+        cycles = result["cycles"]
+        assert len(cycles) == 20, (result, log[-3000:])
+        assert all(c["threads"] == [] and c["sessions"] == 0 for c in cycles), cycles
+        # Memory after 20 enter/leave cycles: the host's (PoCL's device memory is host memory) may not grow by
+        # what one session holds on the device (film, path slots, scene); a leaked session would exceed it.
+        held = max(c["device_mib"] for c in cycles)
+        growth = cycles[-1]["rss_mib"] - cycles[1]["rss_mib"]
+        assert held > 0 and growth < held, f"RSS grew {growth:.1f} MiB over 19 cycles; a session holds {held} MiB"
+        assert result["before_load"] == {"threads": ["clrt-viewport"], "sessions": 1}, result
+        assert result["after_load"] == {"threads": [], "sessions": 0}, result
+        status = result["no_device_status"]
+        assert len(status) == 1 and status[0].startswith("CLRT error: No OpenCL device matches 'no-such-device'"), \
+            status
+        assert result["final_after_error"], "the final render failed after a viewport error"
+        assert result["before_quit"] == {"threads": ["clrt-viewport"], "sessions": 1}, result
+        assert proc.returncode == 0 and quit_seconds is not None, (proc.returncode, log[-3000:])
+        assert "Traceback" not in log and "Segmentation fault" not in log, log[-3000:]
+        print(f"lifecycle: first images {[c['first_image'] for c in cycles]} s, RSS {cycles[1]['rss_mib']} -> "
+              f"{cycles[-1]['rss_mib']} MiB (a session holds {held} MiB), quit in {quit_seconds:.2f} s")
+    except BaseException:
+        keep = ROOT / "out" / "viewport_ui" / "lifecycle"
         shutil.rmtree(keep, ignore_errors=True)
         shutil.copytree(out, keep)
         raise

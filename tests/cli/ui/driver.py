@@ -167,7 +167,7 @@ class Machine:
         window, area, region = view3d()
         now, cpu = time.monotonic(), cpu_seconds()
         state = {"name": name, "converged": elapsed < CONVERGE_TIMEOUT, "seconds": round(elapsed, 2),
-                 "status": status, "shot": screenshot(f"{ENGINE.lower()}_{self.state}_{name}_viewport.png"),
+                 "status": status, "stats": module.live_stats() if module is not None and ENGINE == "CLRT" else [], "shot": screenshot(f"{ENGINE.lower()}_{self.state}_{name}_viewport.png"),
                  "frame": camera_frame(window, region),
                  "cpu_while_rendering": (cpu - self.cpu_at[1]) / max(now - self.cpu_at[0], 1e-3)}
         state["final"] = final_render(f"{ENGINE.lower()}_{self.state}_{name}_final.png")
