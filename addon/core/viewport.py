@@ -32,6 +32,8 @@ from .scene import SceneError
 NONE, VIEW, SHADING, GEOMETRY = range(4)
 ACTION_NAMES = ("none", "view", "shading", "geometry")
 
+CPU_SLOTS, GPU_SLOTS = 1 << 17, 1 << 21  # path slots per launch in the viewport (see ViewportSession._slots)
+
 # ID types (bpy's ID.id_type) whose edits change only shading buffers, and those that never change the image.
 SHADING_IDS = {"MATERIAL", "LIGHT", "WORLD", "NODETREE", "IMAGE", "TEXTURE"}
 IGNORED_IDS = {"SCREEN", "WINDOWMANAGER", "WORKSPACE", "TEXT", "BRUSH", "PALETTE", "PAINTCURVE", "LINESTYLE",
@@ -406,6 +408,7 @@ class ViewportSession:
             # Coarse levels take one sample with their own seed; the last accumulates with the render's seed, so
             # the finished viewport is the image a render of that view with these settings gives.
             level_settings = replace(base, width=width, height=height, region=None, time_limit=0.0,
+                                     max_slots=min(base.max_slots, self._slots()),
                                      samples=base.samples if final else 1,
                                      seed=base.seed if final else (base.seed + 7919 * (level + 1)) & 0x7FFFFFFF)
 
@@ -423,6 +426,11 @@ class ViewportSession:
             if self._interrupted(generation):
                 return
         self.phase = "done"
+
+    def _slots(self):
+        """Path slots per launch: an edit waits for the bounce under way, which on a CPU device takes about a
+        second for a whole 1280x720 frame at once; CPU_SLOTS paths keep that wait near 0.1 s."""
+        return CPU_SLOTS if getattr(self.device.info, "kind", "GPU") == "CPU" else GPU_SLOTS
 
     def _publish(self, image):
         with self._cond:
