@@ -116,6 +116,7 @@ class ViewportState:
         self.error = None  # an export failure (the session has its own errors)
         self.warned = set()
         self.visible = {}
+        self.meshes = {}  # meshes read by the last export, reused by exports after shading-only edits
 
     def start(self, settings):
         spec = self.spec
@@ -129,6 +130,7 @@ class ViewportState:
     def stop(self):
         if self.session is not None:
             self.session.stop()
+        self.meshes.clear()
 
 
 def _state(engine):
@@ -141,7 +143,7 @@ def view_update(engine, context, depsgraph):
     try:
         scene = depsgraph.scene
         state = _state(engine)
-        if state is None:
+        if state is None or not state.session.running:  # new, or stopped by the timer while the engine lived on
             from .engine import device_spec
             state = ViewportState(device_spec(context))
             engine._clrt_viewport = state
@@ -160,7 +162,9 @@ def view_update(engine, context, depsgraph):
         state.session.set_settings(viewport_settings(engine, scene))
         if action in (core.SHADING, core.GEOMETRY):
             state.error = None
-            arrays, stats = export.export_scene(depsgraph, scene.camera or _NoCamera())
+            if action == core.GEOMETRY:
+                state.meshes.clear()  # read every mesh again: an edited mesh may keep its evaluated pointer
+            arrays, stats = export.export_scene(depsgraph, scene.camera or _NoCamera(), mesh_cache=state.meshes)
             for message in stats.warnings:
                 if message not in state.warned:
                     state.warned.add(message)
@@ -183,6 +187,9 @@ def view_draw(engine, context, depsgraph):
     """RenderEngine.view_draw: hand the session the current view and draw its latest image."""
     state = _state(engine)
     if state is None or state.session is None:
+        return
+    if not state.session.running:
+        engine.tag_update()  # stopped while the engine lived on: view_update starts a new session
         return
     try:
         scene = depsgraph.scene

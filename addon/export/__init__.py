@@ -57,11 +57,15 @@ def _read_geometry(obj, check=None):
         obj.to_mesh_clear()
 
 
-def export_scene(depsgraph, camera_object=None, cancelled=None):
+def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None):
     """(SceneArrays, ExportStats) of an evaluated depsgraph. `cancelled()` is asked every few instances and
     between the steps of each mesh read; when it returns True the export stops with RenderCancelled. Nothing in
     the depsgraph or in bpy.data is changed (evaluated meshes are only read; curves and text use temporary
-    to_mesh() copies)."""
+    to_mesh() copies).
+
+    `mesh_cache`, a dict kept by the caller, holds the meshes read (in object space) for the next export: the
+    viewport passes the same one after an edit that changed no geometry (a material, light or world edit), so
+    no mesh is read again, and clears it after any other edit (an edited mesh keeps its evaluated pointer)."""
     warn = Warnings()
     stats = ExportStats()
 
@@ -71,7 +75,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
 
     texture_table = textures.TextureTable(warn)
     table = materials.MaterialTable(warn, texture_table)
-    cache = {}
+    cache = {} if mesh_cache is None else mesh_cache
     parts_pos, parts_nrm, parts_uv, parts_mat = [], [], [], []
     light_records = []
     for index, inst in enumerate(depsgraph.object_instances):

@@ -4,7 +4,8 @@ Each edit is made through bpy as the UI would make it; the depsgraph's own updat
 depsgraph_update_post) are turned into records and planned. The truth is what the edit can change: a material,
 world or light edit changes no triangle (SHADING), a moved object or edited mesh does (GEOMETRY), a camera edit
 changes only the view (VIEW), hiding an object changes the visible set (GEOMETRY), a selection nothing.
-The export after each SHADING edit is checked to have the same triangles, and after each GEOMETRY edit others.
+The export after each SHADING edit is checked to have the same triangles, and after each GEOMETRY edit others;
+after a SHADING edit the viewport's export reuses the meshes read before, and must equal a fresh export.
 """
 
 import bpy
@@ -34,6 +35,8 @@ def edits(bpy_clrt):
 
     depsgraph = bpy.context.evaluated_depsgraph_get()
     depsgraph.update()
+    cache = {}
+    export.export_scene(depsgraph, scene.camera, mesh_cache=cache)
     state = {"visible": viewport.visible_objects(depsgraph), "triangles": exported(depsgraph)}
     bpy.app.handlers.depsgraph_update_post.append(capture)
 
@@ -48,7 +51,17 @@ def edits(bpy_clrt):
             records += viewport.visibility_records(state["visible"], visible)
             state["visible"] = visible
         before, state["triangles"] = state["triangles"], exported(depsgraph)
-        return core.plan_updates(records), not np.array_equal(before, state["triangles"])
+        action = core.plan_updates(records)
+        if action == core.SHADING:  # as view_update does: the meshes read before are reused, and equal
+            reused, stats = export.export_scene(depsgraph, depsgraph.scene.camera, mesh_cache=cache)
+            fresh = export.export_scene(depsgraph, depsgraph.scene.camera)[0]
+            assert stats.meshes_read == 0
+            for name in ("triangles", "normals", "uvs", "material_ids", "material_albedo", "lights"):
+                np.testing.assert_array_equal(getattr(reused, name), getattr(fresh, name), err_msg=name)
+        elif action == core.GEOMETRY:
+            cache.clear()
+            export.export_scene(depsgraph, depsgraph.scene.camera, mesh_cache=cache)
+        return action, not np.array_equal(before, state["triangles"])
 
     yield edit, cube, red, light
     bpy.app.handlers.depsgraph_update_post.remove(capture)
