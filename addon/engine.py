@@ -183,6 +183,9 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
 
     def __del__(self):
         viewport.free(self)  # Rendered mode left, the area closed or another file loaded: the session stops
+        parent = getattr(super(), "__del__", None)  # none in Blender 4.3 and 5.0; later versions may add one
+        if parent is not None:
+            parent()
 
     def render(self, depsgraph):
         self.phase = "starting"

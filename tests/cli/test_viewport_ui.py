@@ -16,6 +16,7 @@ keep their screenshots and renders under out/viewport_ui/<engine>/.
 import json
 import os
 import shutil
+import signal
 import subprocess
 import time
 from pathlib import Path
@@ -67,13 +68,28 @@ def ui_scene(installed, tmp_path_factory):
     return path
 
 
+def start(installed, script, env):
+    """The script in the chroot, in a process group of its own so that a failed test can end Xvfb and Blender."""
+    return subprocess.Popen([str(chroot_runner(installed)), "sh", "-c", script], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+
+def stop(proc):
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
 def run_ui(installed, blend, engine, out):
     env = dict(installed.env, OUT=str(out), BLEND=str(blend), DRIVER=str(UI / "driver.py"), ENGINE=engine)
-    proc = subprocess.run([str(chroot_runner(installed)), "sh", "-c", RUN.format(w=SCREEN[0], h=SCREEN[1])],
-                          env=env, capture_output=True, text=True, timeout=240)
-    log = (out / "blender.log").read_text(errors="replace") if (out / "blender.log").exists() else ""
+    proc = start(installed, RUN.format(w=SCREEN[0], h=SCREEN[1]), env)
+    try:
+        output = proc.communicate(timeout=240)[0]
+    finally:
+        stop(proc)
+    log = output + ((out / "blender.log").read_text(errors="replace") if (out / "blender.log").exists() else "")
     result = out / "result.json"
-    assert result.exists(), f"the driver wrote nothing (exit {proc.returncode}):\n{proc.stderr[-2000:]}{log[-3000:]}"
+    assert result.exists(), f"the driver wrote nothing (exit {proc.returncode}):\n{log[-3000:]}"
     return json.loads(result.read_text()), log
 
 
@@ -185,15 +201,17 @@ def test_viewport_stops_on_leave_load_and_quit_and_shows_device_errors(installed
     env = dict(installed.env, OUT=str(out), BLEND=str(ui_scene), DRIVER=str(UI / "lifecycle.py"), ENGINE="CLRT")
     script = RUN.format(w=SCREEN[0], h=SCREEN[1]).replace('-- "$OUT" "$ENGINE"', '-- "$OUT"')
     try:
-        proc = subprocess.Popen([str(chroot_runner(installed)), "sh", "-c", script], env=env,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        quit_at = None
+        proc = start(installed, script, env)
+        started, quit_at = time.monotonic(), None
         while proc.poll() is None:
             if quit_at is None and (out / "quitting").exists():
                 quit_at = time.monotonic()
             if quit_at is not None and time.monotonic() - quit_at > LIFECYCLE_QUIT_SECONDS:
-                proc.kill()
+                stop(proc)
                 raise AssertionError("Blender did not exit after the quit while its viewport rendered")
+            if time.monotonic() - started > 240:
+                stop(proc)
+                raise AssertionError("the lifecycle run did not finish in 240 s")
             time.sleep(0.05)
         quit_seconds = time.monotonic() - quit_at if quit_at is not None else None
         log = proc.stdout.read() + ((out / "blender.log").read_text(errors="replace")
