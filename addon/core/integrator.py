@@ -158,7 +158,13 @@ class SceneOnDevice:
         device = self.device
         emitters, triangle_pick, self.world_pick = build_emitters(self.scene)
         self.emitter_count = emitters.shape[0]
-        self.shading = device.upload(shading_records(self.scene, triangle_pick))
+        # The per-triangle records (normals, UVs, tangents, material ids, light pick) cost most of an upload on
+        # big meshes; a material colour edit leaves them as they were, so they are only rebuilt when they change.
+        inputs = (self.scene.normals, self.scene.uvs, self.scene.material_ids, triangle_pick)
+        previous = getattr(self, "_shading_inputs", None)
+        if previous is None or not all(np.array_equal(a, b) for a, b in zip(inputs, previous)):
+            self.shading = device.upload(shading_records(self.scene, triangle_pick))
+        self._shading_inputs = inputs
         materials, closures = material_records(self.scene)
         self.materials = device.upload(materials)
         self.closures = device.upload(closures)

@@ -227,6 +227,15 @@ def test_edits_trigger_only_what_they_need_and_each_image_is_right(device, monke
         assert (builds.count, device.compile_count) == (1, compiles)
         np.testing.assert_array_equal(image.pixels, reference(relit, moved_camera, W, H, base, device))
 
+        # Faces given another material: shading again (the per-triangle records change, the BVH does not).
+        ids = relit.material_ids.copy()
+        ids[4:6] = 1  # the back wall turns red
+        reassigned = dataclasses.replace(relit, material_ids=ids)
+        image = wait_done(session, session.update(SHADING, reassigned))
+        assert (builds.count, device.compile_count) == (1, compiles)
+        np.testing.assert_array_equal(image.pixels, reference(reassigned, moved_camera, W, H, base, device))
+        relit = reassigned
+
         # An object moved: the BVH is rebuilt.
         tris = relit.triangles.copy()
         sphere = slice(10, 10 + (tris.shape[0] - 12 - 10) // 2)  # the first sphere, after the box's 10 triangles
