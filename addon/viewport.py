@@ -73,11 +73,39 @@ def view_from_context(context, scene):
         cam = export.camera.export_camera(scene.camera, lambda message: None)
         aperture, focus = cam.aperture_radius, cam.focus_distance
     camera = core.camera_from_view(np.array(rv3d.view_matrix), np.array(rv3d.window_matrix), aperture, focus)
-    return core.View(camera, int(region.width), int(region.height))
+    return core.View(camera, int(region.width), int(region.height), render_window(context, scene))
+
+
+def render_window(context, scene):
+    """The render region in region pixels (x0, y0, x1, y1), top-left origin, or None: in camera view the scene's
+    render border over the camera frame (Properties > Output > Render Region), in other views the viewport's
+    own (View > Render Region)."""
+    region, rv3d, space = context.region, context.region_data, context.space_data
+    width, height = region.width, region.height
+    if rv3d.view_perspective == "CAMERA":
+        render = scene.render
+        if not render.use_border or scene.camera is None or scene.camera.type != "CAMERA":
+            return None
+        from bpy_extras.view3d_utils import location_3d_to_region_2d
+        corners = [location_3d_to_region_2d(region, rv3d, scene.camera.matrix_world @ v)
+                   for v in scene.camera.data.view_frame(scene=scene)]
+        if any(c is None for c in corners):
+            return None
+        left, right = min(c.x for c in corners), max(c.x for c in corners)
+        bottom, top = min(c.y for c in corners), max(c.y for c in corners)
+        x0, x1 = left + render.border_min_x * (right - left), left + render.border_max_x * (right - left)
+        y0, y1 = bottom + render.border_min_y * (top - bottom), bottom + render.border_max_y * (top - bottom)
+    else:
+        if not getattr(space, "use_render_border", False):
+            return None
+        x0, x1 = space.render_border_min_x * width, space.render_border_max_x * width
+        y0, y1 = space.render_border_min_y * height, space.render_border_max_y * height
+    # Blender's y goes up from the region's bottom; the core's window counts rows from the top.
+    return (int(np.floor(x0)), int(np.floor(height - y1)), int(np.ceil(x1)), int(np.ceil(height - y0)))
 
 
 class Display:
-    """The GPU texture of the latest image, drawn over the whole region."""
+    """The GPU texture of the latest image, drawn over the region (or its render region)."""
 
     def __init__(self):
         self.image = None
@@ -93,11 +121,15 @@ class Display:
             self.texture = gpu.types.GPUTexture((w, h), format="RGBA32F", data=data)
             self.image = image
         shader = gpu.shader.from_builtin("IMAGE")
-        if self.batch is None or self.size != (width, height):
-            corners = ((0, 0), (width, 0), (width, height), (0, height))
+        left, top, right, bottom = image.placement
+        # Region pixels with y up: the image's top edge is at (1 - top) of the height.
+        rect = (left * width, (1.0 - bottom) * height, right * width, (1.0 - top) * height)
+        if self.batch is None or self.size != rect:
+            x0, y0, x1, y1 = rect
+            corners = ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
             self.batch = batch_for_shader(shader, "TRI_FAN", {"pos": corners,
                                                               "texCoord": ((0, 0), (1, 0), (1, 1), (0, 1))})
-            self.size = (width, height)
+            self.size = rect
         gpu.state.blend_set("ALPHA_PREMULT")
         engine.bind_display_space_shader(scene)
         shader.uniform_sampler("image", self.texture)

@@ -143,13 +143,25 @@ class ViewportSettings:
 
 @dataclass(frozen=True)
 class View:
-    """What the viewport looks through: a core Camera and the region's size in pixels."""
+    """What the viewport looks through: a core Camera, the region's size in pixels, and the render region (Blender's
+    render border: (x0, y0, x1, y1) region pixels, top-left origin, end excluded) or None for the whole region."""
     camera: Camera
     width: int
     height: int
+    window: tuple = None
+
+    def rendered_window(self):
+        """The window clamped to the region; the whole region when there is none or it is empty."""
+        if self.window is None:
+            return (0, 0, self.width, self.height)
+        x0, y0, x1, y1 = (int(v) for v in self.window)
+        x0, x1 = min(max(x0, 0), self.width), min(max(x1, 0), self.width)
+        y0, y1 = min(max(y0, 0), self.height), min(max(y1, 0), self.height)
+        return (x0, y0, x1, y1) if x1 > x0 and y1 > y0 else (0, 0, self.width, self.height)
 
     def same_as(self, other):
-        if other is None or (self.width, self.height) != (other.width, other.height):
+        if other is None or (self.width, self.height) != (other.width, other.height) or \
+                self.rendered_window() != other.rendered_window():
             return False
         a, b = self.camera, other.camera
         return all(np.array_equal(np.asarray(getattr(a, f)), np.asarray(getattr(b, f)))
@@ -158,14 +170,16 @@ class View:
 
 @dataclass(frozen=True)
 class DisplayImage:
-    """The latest accumulated image: (h, w, 4) float32 scene-linear RGBA, row 0 at the top, covering the whole
-    region (each image pixel spans `divisor` region pixels)."""
+    """The latest accumulated image: (h, w, 4) float32 scene-linear RGBA, row 0 at the top, covering `placement`
+    of the region (each image pixel spans about `divisor` region pixels)."""
     pixels: np.ndarray
     samples: int
     target_samples: int
     divisor: int
     final_level: bool
     generation: int  # the session's update counter the image reflects
+    # (left, top, right, bottom) as fractions of the region's width and height, top-left origin: where to draw it.
+    placement: tuple = (0.0, 0.0, 1.0, 1.0)
 
     @property
     def done(self):
@@ -400,23 +414,31 @@ class ViewportSession:
         renderer = self.renderer
         # The view's camera replaces the exported one (the scene camera) in the uploaded scene's copy.
         renderer.on_device.scene.camera = view.camera
-        divisors = refinement_divisors(view.width, view.height, settings.pixel_size, settings.start_resolution)
+        wx0, wy0, wx1, wy1 = view.rendered_window()
+        divisors = refinement_divisors(wx1 - wx0, wy1 - wy0, settings.pixel_size, settings.start_resolution)
         base = settings.render
         for level, divisor in enumerate(divisors):
             final = level == len(divisors) - 1
             width, height = level_size(view.width, view.height, divisor)
+            # The render region in this level's pixels (rounded outwards), and where it lies in the region.
+            sx, sy = width / view.width, height / view.height
+            window = (int(np.floor(wx0 * sx)), int(np.floor(wy0 * sy)), max(int(np.ceil(wx1 * sx)), 1),
+                      max(int(np.ceil(wy1 * sy)), 1))
+            placement = (window[0] / width, window[1] / height, window[2] / width, window[3] / height)
+            whole = window == (0, 0, width, height)
             # Coarse levels take one sample with their own seed; the last accumulates with the render's seed, so
             # the finished viewport is the image a render of that view with these settings gives.
-            level_settings = replace(base, width=width, height=height, region=None, time_limit=0.0,
+            level_settings = replace(base, width=width, height=height, region=None if whole else window,
+                                     time_limit=0.0,
                                      max_slots=min(base.max_slots, self._slots()),
                                      samples=base.samples if final else 1,
                                      seed=base.seed if final else (base.seed + 7919 * (level + 1)) & 0x7FFFFFFF)
 
-            def on_sample(done, total, film, divisor=divisor, final=final):
+            def on_sample(done, total, film, divisor=divisor, final=final, placement=placement):
                 if self._interrupted(generation):
                     return False
                 self._publish(DisplayImage(film.read_combined(), done, base.samples if final else 1, divisor,
-                                           final, generation))
+                                           final, generation, placement))
                 return not self._interrupted(generation)
 
             self.stats["renders"] += 1

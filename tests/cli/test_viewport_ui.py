@@ -2,7 +2,8 @@
 
 Blender opens a .blend with its full interface on a virtual X screen; tests/cli/ui/driver.py (a bpy.app.timers
 state machine) maximises the 3D view, looks through the camera with overlays off and switches to Rendered
-shading. For each state (as loaded, the cube's material turned blue, the cube moved, the camera moved) it waits
+shading. For each state (as loaded, the cube's material turned blue, the cube moved, the camera moved, a render
+region set) it waits
 until the viewport stops changing, takes a screenshot of the X screen (`import -window root`; Blender's own
 screenshot operator gives black images under Xvfb) and renders the same scene as a final render. This test then
 compares the camera frame of each screenshot with its final render, block by block in display space (both went
@@ -151,7 +152,7 @@ def test_rendered_viewport_matches_final_renders_follows_edits_and_stops(install
         result, log = run_ui(installed, ui_scene, engine, out)
         assert "error" not in result, result["error"] + log[-3000:]
         names = [s["name"] for s in result["states"]]
-        assert names == ["loaded", "material", "moved", "camera"], (names, result["log"], log[-3000:])
+        assert names == ["loaded", "material", "moved", "camera", "border"], (names, result["log"], log[-3000:])
         first = result["states"][0]
         noise = np.sqrt(np.mean((render_blocks(first["final"]) - render_blocks(first["final_seed1"])) ** 2))
         frame = registered_frame(first["shot"], first["frame"], render_blocks(first["final"]))
@@ -162,13 +163,20 @@ def test_rendered_viewport_matches_final_renders_follows_edits_and_stops(install
             shot = frame_blocks(state["shot"], frame)
             final = render_blocks(state["final"])
             bound = NOISE_FACTOR * noise + edge_sensitivity(state["final"]) + QUANTISATION
+            if state["name"] == "border":
+                # The render region (the middle half of the frame): inside it the viewport is the final render
+                # (whose border it also has); around it nothing is rendered, so those blocks are all one colour.
+                outside = np.concatenate([shot[:2].reshape(-1, 3), shot[10:].reshape(-1, 3),
+                                          shot[2:10, :3].reshape(-1, 3), shot[2:10, 13:].reshape(-1, 3)])
+                assert np.ptp(outside, axis=0).max() < QUANTISATION, f"{engine}: rendered outside the region"
+                shot, final = shot[4:8, 5:11], final[4:8, 5:11]
             worst = np.abs(shot - final).max()
             mean_error = abs(shot.mean() - final.mean()) / final.mean()
             report.append(f"{state['name']}: worst block {worst:.4f} (bound {bound:.4f}), mean {mean_error:.2%}")
             assert worst <= bound, f"{engine} {state['name']}: the viewport differs from the final render: " + \
                 "; ".join(report)
             assert mean_error < MEAN_ERROR, "; ".join(report)
-            if previous is not None:
+            if previous is not None and state["name"] != "border":
                 change = np.abs(shot - previous).max()
                 assert change > CHANGE_FACTOR * bound, \
                     f"{engine} {state['name']}: the edit did not show ({change:.4f} vs bound {bound:.4f})"
@@ -183,8 +191,8 @@ def test_rendered_viewport_matches_final_renders_follows_edits_and_stops(install
             stats = [s["stats"][0] for s in result["states"]]
             builds = [s["bvh_builds"] for s in stats]
             uploads = [s["shading_uploads"] for s in stats]
-            assert builds == [1, 1, 2, 2], stats
-            assert uploads[1] == uploads[0] + 1 and uploads[3] == uploads[2], stats
+            assert builds == [1, 1, 2, 2, 2], stats
+            assert uploads[1] == uploads[0] + 1 and uploads[3] == uploads[2] == uploads[4], stats
     except BaseException:
         keep = ROOT / "out" / "viewport_ui" / engine.lower()
         shutil.rmtree(keep, ignore_errors=True)

@@ -294,6 +294,30 @@ def test_settings_change_restarts_and_pixel_size_sets_the_final_resolution(devic
         assert session.stop()
 
 
+def test_a_render_region_renders_and_places_only_that_window(device):
+    scene = cornell_box()
+    base = settings()
+    window = (10, 6, 37, 29)  # region pixels, top-left origin
+    seen = []
+    session = vp.ViewportSession(device, base, on_image=lambda: seen.append(session._image))
+    try:
+        session.update(GEOMETRY, scene)
+        generation = session.set_view(vp.View(scene.camera, W, H, window))
+        image = wait_done(session, generation)
+        # The same window again, and a window covering everything, are no new views.
+        assert session.set_view(vp.View(scene.camera, W, H, window)) == generation
+        assert vp.View(scene.camera, W, H, (0, 0, W, H)).same_as(vp.View(scene.camera, W, H))
+    finally:
+        assert session.stop()
+    assert image.pixels.shape[:2] == (window[3] - window[1], window[2] - window[0])
+    np.testing.assert_allclose(image.placement, (10 / W, 6 / H, 37 / W, 29 / H))
+    truth = Renderer(scene, device).render(dataclasses.replace(base.render, width=W, height=H, region=window))
+    np.testing.assert_array_equal(image.pixels, truth.read_combined())
+    for im in seen:  # every coarse level covers at least the window
+        left, top, right, bottom = im.placement
+        assert left * W <= window[0] and top * H <= window[1] and right * W >= window[2] and bottom * H >= window[3]
+
+
 class TrackingDevice:
     """The real device, keeping every buffer allocated through it so a test can see which are still referenced."""
 

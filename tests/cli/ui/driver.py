@@ -2,7 +2,7 @@
 
 A bpy.app.timers state machine (the UI keeps running between steps): maximise the 3D view, look through the
 camera with overlays off, switch to Rendered shading, then for each state (as loaded, material colour changed,
-cube moved, camera moved) wait until the viewport stops changing, screenshot the X screen (`import -window root`)
+cube moved, camera moved, a render region set) wait until the viewport stops changing, screenshot the X screen (`import -window root`)
 and render the same scene as a final render; last, leave Rendered mode and measure the CPU time Blender still
 uses. Everything goes to OUT/result.json (written after every step, so a hang still leaves what happened),
 with OUT/done written at the end.
@@ -95,7 +95,14 @@ EDITS = [
      .__setattr__("default_value", (0.03, 0.1, 0.8, 1.0))),
     ("moved", lambda: bpy.data.objects["Cube"].location.__setitem__(0, 1.6)),
     ("camera", lambda: bpy.context.scene.camera.location.__setitem__(2, 6.5)),
+    ("border", lambda: set_border(0.25, 0.75, 0.25, 0.75)),
 ]
+
+
+def set_border(x0, x1, y0, y1):
+    render = bpy.context.scene.render
+    render.border_min_x, render.border_max_x, render.border_min_y, render.border_max_y = x0, x1, y0, y1
+    render.use_border = True  # Render Region: in camera view the viewport renders only that part of the frame
 
 
 class Machine:
