@@ -421,9 +421,9 @@ class ViewportSession:
             final = level == len(divisors) - 1
             width, height = level_size(view.width, view.height, divisor)
             # The render region in this level's pixels (rounded outwards), and where it lies in the region.
-            sx, sy = width / view.width, height / view.height
-            window = (int(np.floor(wx0 * sx)), int(np.floor(wy0 * sy)), max(int(np.ceil(wx1 * sx)), 1),
-                      max(int(np.ceil(wy1 * sy)), 1))
+            # Integer arithmetic: a window covering the whole region must come out as the whole level exactly.
+            window = (wx0 * width // view.width, wy0 * height // view.height,
+                      min(-(-wx1 * width // view.width), width), min(-(-wy1 * height // view.height), height))
             placement = (window[0] / width, window[1] / height, window[2] / width, window[3] / height)
             whole = window == (0, 0, width, height)
             # Coarse levels take one sample with their own seed; the last accumulates with the render's seed, so

@@ -144,15 +144,33 @@ def render_blocks(path):
     return block_means(image, (0, 0, image.shape[1], image.shape[0]))
 
 
+_runs = {}  # engine -> (result, log, out): each engine's UI run, shared by the tests below
+
+
+def ui_run(installed, ui_scene, engine, tmp_path_factory):
+    if engine not in _runs:
+        out = tmp_path_factory.mktemp(engine.lower())
+        _runs[engine] = (*run_ui(installed, ui_scene, engine, out), out)
+    return _runs[engine]
+
+
+def keep_artefacts(out, name):
+    keep = ROOT / "out" / "viewport_ui" / name
+    shutil.rmtree(keep, ignore_errors=True)
+    shutil.copytree(out, keep)
+
+
+STATES = ["loaded", "material", "moved", "camera", "border", "free", "ortho"]
+
+
 @pytest.mark.parametrize("engine", ["CYCLES", "CLRT"])
-def test_rendered_viewport_matches_final_renders_follows_edits_and_stops(installed, ui_scene, engine, tmp_path):
-    out = tmp_path / engine.lower()
-    out.mkdir()
+def test_rendered_viewport_matches_final_renders_follows_edits_and_stops(installed, ui_scene, engine,
+                                                                         tmp_path_factory):
+    result, log, out = ui_run(installed, ui_scene, engine, tmp_path_factory)
     try:
-        result, log = run_ui(installed, ui_scene, engine, out)
         assert "error" not in result, result["error"] + log[-3000:]
         names = [s["name"] for s in result["states"]]
-        assert names == ["loaded", "material", "moved", "camera", "border"], (names, result["log"], log[-3000:])
+        assert names == STATES, (names, result["log"], log[-3000:])
         first = result["states"][0]
         noise = np.sqrt(np.mean((render_blocks(first["final"]) - render_blocks(first["final_seed1"])) ** 2))
         frame = registered_frame(first["shot"], first["frame"], render_blocks(first["final"]))
@@ -160,6 +178,8 @@ def test_rendered_viewport_matches_final_renders_follows_edits_and_stops(install
         report = [f"frame {np.round(frame, 1).tolist()} (projected {np.round(first['frame'], 1).tolist()})"]
         for state in result["states"]:
             assert state["converged"], f"{state['name']}: the viewport never settled ({state['status']})"
+            if "final" not in state:
+                continue  # the free views: compared across engines below
             shot = frame_blocks(state["shot"], frame)
             final = render_blocks(state["final"])
             bound = NOISE_FACTOR * noise + edge_sensitivity(state["final"]) + QUANTISATION
@@ -191,12 +211,47 @@ def test_rendered_viewport_matches_final_renders_follows_edits_and_stops(install
             stats = [s["stats"][0] for s in result["states"]]
             builds = [s["bvh_builds"] for s in stats]
             uploads = [s["shading_uploads"] for s in stats]
-            assert builds == [1, 1, 2, 2, 2], stats
-            assert uploads[1] == uploads[0] + 1 and uploads[3] == uploads[2] == uploads[4], stats
+            assert builds == [1, 1, 2, 2, 2, 2, 2], stats
+            assert uploads[1] == uploads[0] + 1 and uploads[3] == uploads[2] == uploads[4] == uploads[6], stats
     except BaseException:
-        keep = ROOT / "out" / "viewport_ui" / engine.lower()
-        shutil.rmtree(keep, ignore_errors=True)
-        shutil.copytree(out, keep)
+        keep_artefacts(out, engine.lower())
+        raise
+
+
+CROSS_MARGIN = 1.5  # free views may differ across engines by 1.5x what the camera view (checked above) does
+
+
+def test_free_perspective_and_orthographic_views_match_cycles(installed, ui_scene, tmp_path_factory):
+    """Without a camera there is no final render to compare with, so CLRT's viewport is compared with Cycles' in
+    the same free perspective and orthographic views. The bound is measured: how far the two engines' viewports
+    differ in the camera view (each of which matched its own final render above), with a margin, plus 8-bit
+    rounding; the means within 3% (CLRT's agreement with Cycles elsewhere in the tests)."""
+    runs = {engine: ui_run(installed, ui_scene, engine, tmp_path_factory) for engine in ("CYCLES", "CLRT")}
+    try:
+        states = {engine: {s["name"]: s for s in result["states"]} for engine, (result, _, _) in runs.items()}
+        for engine in runs:
+            assert list(states[engine]) == STATES, (engine, list(states[engine]))
+        width, height = runs["CLRT"][0]["window"]
+        region = (0.0, 0.0, float(width), float(height))  # the maximised 3D view fills the window and screen
+
+        def blocks(engine, name):
+            return block_means(display_image(states[engine][name]["shot"]), region)
+
+        camera_difference = np.abs(blocks("CLRT", "camera") - blocks("CYCLES", "camera")).max()
+        bound = CROSS_MARGIN * camera_difference + QUANTISATION
+        report = [f"camera view: engines differ by {camera_difference:.4f}"]
+        for name in ("free", "ortho"):
+            clrt, cycles = blocks("CLRT", name), blocks("CYCLES", name)
+            worst = np.abs(clrt - cycles).max()
+            mean_error = abs(clrt.mean() - cycles.mean()) / cycles.mean()
+            report.append(f"{name}: worst block {worst:.4f} (bound {bound:.4f}), mean {mean_error:.2%}")
+            assert worst <= bound and mean_error < 0.03, "; ".join(report)
+            # The view really changed: it is not the camera view's image.
+            assert np.abs(clrt - blocks("CLRT", "camera")).max() > CHANGE_FACTOR * bound, "; ".join(report)
+        print("; ".join(report))
+    except BaseException:
+        for engine, (_, _, out) in runs.items():
+            keep_artefacts(out, engine.lower())
         raise
 
 
@@ -235,19 +290,19 @@ def test_viewport_stops_on_leave_load_and_quit_and_shows_device_errors(installed
         held = max(c["device_mib"] for c in cycles)
         growth = cycles[-1]["rss_mib"] - cycles[1]["rss_mib"]
         assert held > 0 and growth < held, f"RSS grew {growth:.1f} MiB over 19 cycles; a session holds {held} MiB"
-        assert result["before_load"] == {"threads": ["clrt-viewport"], "sessions": 1}, result
+        for moment in ("before_load", "before_quit"):  # rendering, without an error, when it was stopped
+            state = result[moment]
+            assert state["threads"] == ["clrt-viewport"] and state["sessions"] == 1, (moment, state)
+            assert state["images"] >= 3 and not any("error" in s for s in state["status"]), (moment, state)
         assert result["after_load"] == {"threads": [], "sessions": 0}, result
         status = result["no_device_status"]
         assert len(status) == 1 and status[0].startswith("CLRT error: No OpenCL device matches 'no-such-device'"), \
             status
         assert result["final_after_error"], "the final render failed after a viewport error"
-        assert result["before_quit"] == {"threads": ["clrt-viewport"], "sessions": 1}, result
         assert proc.returncode == 0 and quit_seconds is not None, (proc.returncode, log[-3000:])
         assert "Traceback" not in log and "Segmentation fault" not in log, log[-3000:]
         print(f"lifecycle: first images {[c['first_image'] for c in cycles]} s, RSS {cycles[1]['rss_mib']} -> "
-              f"{cycles[-1]['rss_mib']} MiB (a session holds {held} MiB), quit in {quit_seconds:.2f} s")
+              f"{cycles[-1]['rss_mib']} MiB (a session holds {held} MiB), quit in {quit_seconds:.2f} s; {result['log']}")
     except BaseException:
-        keep = ROOT / "out" / "viewport_ui" / "lifecycle"
-        shutil.rmtree(keep, ignore_errors=True)
-        shutil.copytree(out, keep)
+        keep_artefacts(out, "lifecycle")
         raise

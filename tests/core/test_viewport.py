@@ -294,6 +294,19 @@ def test_settings_change_restarts_and_pixel_size_sets_the_final_resolution(devic
         assert session.stop()
 
 
+@pytest.mark.parametrize("width, height", [(527, 397), (641, 479), (1001, 13)])
+def test_levels_of_a_whole_region_are_whole_whatever_its_size(device, width, height):
+    """Odd region sizes do not divide by the level's divisor; the level must still be rendered whole."""
+    scene = cornell_box()
+    session = vp.ViewportSession(device, settings(samples=1, start_resolution=64))
+    try:
+        session.update(GEOMETRY, scene)
+        image = wait_done(session, session.set_view(vp.View(scene.camera, width, height)))
+    finally:
+        assert session.stop()
+    assert image.placement == (0.0, 0.0, 1.0, 1.0) and image.pixels.shape[:2] == (height, width)
+
+
 def test_a_render_region_renders_and_places_only_that_window(device):
     scene = cornell_box()
     base = settings()

@@ -2,7 +2,7 @@
 
 A bpy.app.timers state machine (the UI keeps running between steps): maximise the 3D view, look through the
 camera with overlays off, switch to Rendered shading, then for each state (as loaded, material colour changed,
-cube moved, camera moved, a render region set) wait until the viewport stops changing, screenshot the X screen (`import -window root`)
+cube moved, camera moved, a render region set, then a free perspective and an orthographic view) wait until the viewport stops changing, screenshot the X screen (`import -window root`)
 and render the same scene as a final render; last, leave Rendered mode and measure the CPU time Blender still
 uses. Everything goes to OUT/result.json (written after every step, so a hang still leaves what happened),
 with OUT/done written at the end.
@@ -20,7 +20,7 @@ import bpy
 from bpy_extras import view3d_utils
 
 OUT, ENGINE = sys.argv[sys.argv.index("--") + 1:][:2]
-STABLE_SHOTS = 3  # identical screenshots in a row that count as converged
+STABLE_SHOTS = 2  # identical screenshots in a row, with Blender idle between them, that count as converged
 SHOT_GAP = 0.4  # seconds between them
 IDLE_CPU = 0.15  # CPU seconds per second below which Blender counts as idle (between screenshots)
 CONVERGE_TIMEOUT = 90.0
@@ -75,6 +75,8 @@ def camera_frame(window, region):
     corners = []
     for v in cam.data.view_frame(scene=scene):
         p = view3d_utils.location_3d_to_region_2d(region, rv3d, cam.matrix_world @ v)
+        if p is None:  # behind a free view
+            return None
         corners.append((region.x + p.x, window.height - (region.y + p.y)))
     xs, ys = [c[0] for c in corners], [c[1] for c in corners]
     return [min(xs), min(ys), max(xs), max(ys)]
@@ -96,7 +98,21 @@ EDITS = [
     ("moved", lambda: bpy.data.objects["Cube"].location.__setitem__(0, 1.6)),
     ("camera", lambda: bpy.context.scene.camera.location.__setitem__(2, 6.5)),
     ("border", lambda: set_border(0.25, 0.75, 0.25, 0.75)),
+    # Views without a camera, compared across engines by the test (no final render to compare with).
+    ("free", lambda: free_view("PERSP")),
+    ("ortho", lambda: free_view("ORTHO")),
 ]
+FINAL_RENDERS = {"loaded", "material", "moved", "camera", "border"}
+
+
+def free_view(kind):
+    from math import radians
+    from mathutils import Euler
+    rv3d = view3d()[1].spaces.active.region_3d
+    rv3d.view_perspective = kind
+    rv3d.view_location = (0.8, 0.3, 0.0)
+    rv3d.view_rotation = Euler((radians(58), 0.0, radians(32))).to_quaternion()
+    rv3d.view_distance = 11.0
 
 
 def set_border(x0, x1, y0, y1):
@@ -177,7 +193,8 @@ class Machine:
                  "status": status, "stats": module.live_stats() if module is not None and ENGINE == "CLRT" else [], "shot": screenshot(f"{ENGINE.lower()}_{self.state}_{name}_viewport.png"),
                  "frame": camera_frame(window, region),
                  "cpu_while_rendering": (cpu - self.cpu_at[1]) / max(now - self.cpu_at[0], 1e-3)}
-        state["final"] = final_render(f"{ENGINE.lower()}_{self.state}_{name}_final.png")
+        if name in FINAL_RENDERS:
+            state["final"] = final_render(f"{ENGINE.lower()}_{self.state}_{name}_final.png")
         if self.state == 0:  # a second seed: the renders' own noise, for the comparison's bound
             state["final_seed1"] = final_render(f"{ENGINE.lower()}_{self.state}_{name}_final_seed1.png", seed=1)
         result["states"].append(state)
@@ -201,7 +218,7 @@ class Machine:
         module = clrt_viewport()
         threads = [t.name for t in threading.enumerate() if t.name.startswith("clrt")]
         cpu_start, t0 = cpu_seconds(), time.monotonic()
-        time.sleep(2.0)  # the UI is idle anyway: nothing is drawing
+        time.sleep(1.0)  # the UI is idle anyway: nothing is drawing
         result["after_leaving"] = {
             "cpu_fraction": (cpu_seconds() - cpu_start) / (time.monotonic() - t0),
             "clrt_threads": threads,

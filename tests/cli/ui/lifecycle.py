@@ -20,6 +20,11 @@ OUT = sys.argv[sys.argv.index("--") + 1]
 CYCLES = 20
 TIMEOUT = 60.0
 result = {"cycles": [], "log": []}
+T0 = time.monotonic()
+
+
+def mark(step):
+    result["log"].append(f"{time.monotonic() - T0:.2f} {step}")
 
 
 def save():
@@ -74,17 +79,20 @@ def steps():
                                  "threads": clrt_threads(), "sessions": len(module().live_status())})
         save()
 
+    mark("cycles done")
     # Load the file while the viewport renders.
     shading("RENDERED")
     start = time.monotonic()
     while images_so_far() < 3 and time.monotonic() - start < TIMEOUT:
         yield 0.05
-    result["before_load"] = {"threads": clrt_threads(), "sessions": len(module().live_status())}
+    result["before_load"] = {"threads": clrt_threads(), "sessions": len(module().live_status()),
+                             "images": images_so_far(), "status": module().live_status()}
     bpy.ops.wm.open_mainfile(filepath=bpy.data.filepath)
     yield 0.5
     result["after_load"] = {"threads": clrt_threads(), "sessions": len(module().live_status())}
     save()
 
+    mark("loaded")
     # No usable OpenCL device: a message, no crash, and the final render still works once the device is back.
     bpy.context.scene.render.engine = "CLRT"
     os.environ["CLRT_DEVICE"] = "no-such-device"
@@ -101,13 +109,16 @@ def steps():
     result["final_after_error"] = os.path.exists(bpy.context.scene.render.filepath)
     save()
 
+    mark("no-device checked")
     # Quit while rendering.
     bpy.context.scene.clrt.viewport_samples = 100000
     shading("RENDERED")
     start = time.monotonic()
     while images_so_far() < 3 and time.monotonic() - start < TIMEOUT:
         yield 0.05
-    result["before_quit"] = {"threads": clrt_threads(), "sessions": len(module().live_status())}
+    result["before_quit"] = {"threads": clrt_threads(), "sessions": len(module().live_status()),
+                             "images": images_so_far(), "status": module().live_status()}
+    mark("quitting")
     save()
     open(os.path.join(OUT, "quitting"), "w").close()
     bpy.ops.wm.quit_blender()
