@@ -9,7 +9,7 @@ import traceback
 import bpy
 import numpy as np
 
-from . import export
+from . import export, viewport
 from .core import (DeviceError, KernelBuildError, RenderCancelled, RenderSettings, SceneError, get_device,
                    session)
 from .core.device import DEVICE_ENV, choose_devices
@@ -76,7 +76,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     bl_use_preview = False
     bl_use_shading_nodes_custom = False  # Blender's own material, world and light node panels show
     bl_use_postprocess = True
-    bl_use_eevee_viewport = True  # no interactive CLRT viewport yet: Material Preview uses EEVEE
+    # Material Preview stays EEVEE's; Rendered shading is CLRT's own (view_update/view_draw: addon/viewport.py).
+    bl_use_eevee_viewport = True
     last_export = None  # (SceneArrays, ExportStats) of the latest render, for tests and debugging
 
     def update_render_passes(self, scene=None, renderlayer=None):
@@ -87,6 +88,18 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", 'VECTOR')
         if renderlayer.clrt.use_pass_albedo:
             self.register_pass(scene, renderlayer, "Denoising Albedo", 3, "RGB", 'COLOR')
+
+    def view_update(self, context, depsgraph):
+        viewport.view_update(self, context, depsgraph)
+
+    def view_draw(self, context, depsgraph):
+        viewport.view_draw(self, context, depsgraph)
+
+    def __del__(self):
+        viewport.free(self)  # Rendered mode left, the area closed or another file loaded: the session stops
+        parent = getattr(super(), "__del__", None)  # none in Blender 4.3 and 5.0; later versions may add one
+        if parent is not None:
+            parent()
 
     def render(self, depsgraph):
         CLRTRenderEngine.last_export = None  # a render whose export fails must not leave the previous one's here

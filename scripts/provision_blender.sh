@@ -23,6 +23,7 @@
 #   BASE/bin/clrt-chroot   runs any command inside the chroot, e.g. `clrt-chroot python3 -c ...` or `clrt-chroot clinfo -l`
 #   ROOT/.clrt-provisioned stamp, written only after a complete install and passing checks. Later runs take
 #                          under 0.1 s. If the recipe below changes, the next run updates the chroot with apt.
+#   ROOT/.clrt-ui-packages stamp of the UI test packages (UI_PACKAGES, installed after the rest)
 #   BASE/.provision.lock   flock, so concurrent CI jobs don't provision at the same time.
 #
 # How the wrapper works (and why it leaves no mounts behind)
@@ -55,7 +56,8 @@
 #
 # Pinned (what this recipe installed when it was written, from trixie = Debian 13.8, mirror dated 2026-11-21):
 #   blender 4.3.2+dfsg-2 ("Blender 4.3.2" is the first line of `blender --version`), python3.13 3.13.5,
-#   python3-numpy 1:2.2.4+ds-1, pocl-opencl-icd 6.0-6 (LLVM/clang 18), clinfo 3.0.25.02.14-1.
+#   python3-numpy 1:2.2.4+ds-1, pocl-opencl-icd 6.0-6 (LLVM/clang 18), clinfo 3.0.25.02.14-1; for the UI tests
+#   xvfb, xauth, libgl1-mesa-dri (Mesa llvmpipe), x11-apps and imagemagick (`import -window root` screenshots).
 #   The script warns if the installed Blender is not 4.3.x. To pin the exact package version, set
 #   CLRT_BLENDER_APT_VERSION (e.g. 4.3.2+dfsg-2).
 #
@@ -82,6 +84,12 @@ BLENDER_PKG=blender${CLRT_BLENDER_APT_VERSION:+=$CLRT_BLENDER_APT_VERSION}
 PACKAGES=("$BLENDER_PKG" python3 python3-numpy pocl-opencl-icd ocl-icd-libopencl1 clinfo)
 RECIPE_VERSION=2
 RECIPE="v$RECIPE_VERSION $SUITE ${PACKAGES[*]}"
+# The UI tests (tests/cli/test_viewport_ui.py) run Blender's full interface on a virtual X server with Mesa's
+# software OpenGL and take screenshots of the whole screen (ImageMagick's `import -window root`). These packages
+# have a recipe and stamp of their own: adding them to a provisioned chroot is one apt-get install, which neither
+# stops the processes running in it nor changes the main recipe.
+UI_PACKAGES=(xvfb xauth libgl1-mesa-dri x11-apps imagemagick)
+UI_RECIPE="ui-v1 ${UI_PACKAGES[*]}"
 EXPECT_BLENDER_SERIES=4.3
 STD_PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 
@@ -127,6 +135,7 @@ BIN=$BASE/bin
 WRAPPER=$BIN/blender
 CHROOT_RUNNER=$BIN/clrt-chroot
 STAMP=$ROOT/.clrt-provisioned
+UI_STAMP=$ROOT/.clrt-ui-packages
 STAGE_BOOTSTRAP=$ROOT/.clrt-debootstrap-done
 MARKER=$ROOT/.clrt-chroot   # written before debootstrap; we only ever delete a directory that has it
 
@@ -430,6 +439,14 @@ else
     } >"$STAMP.tmp"
     mv -f -- "$STAMP.tmp" "$STAMP"
     log "provisioned $version in $ROOT in $((SECONDS - T_START))s"
+fi
+
+if [ "$(cat "$UI_STAMP" 2>/dev/null)" != "$UI_RECIPE" ]; then
+    log "apt-get install ${UI_PACKAGES[*]} (for the UI tests, inside the chroot)"
+    { chroot_run apt-get update -q && chroot_run apt-get install -y -q --no-install-recommends "${UI_PACKAGES[@]}"; } >&2 ||
+        die "installing the UI test packages failed (rerun to retry)"
+    chroot_run apt-get clean >&2 || true
+    printf '%s\n' "$UI_RECIPE" >"$UI_STAMP"
 fi
 
 if [ "$CHECK" = 1 ]; then

@@ -198,18 +198,44 @@ class SceneOnDevice:
             self.scene_bvh = build_scene_bvh(self.scene, blas_for=blas_for)
         self.program = program_for(device, self.scene_bvh)
         self.kernels = device.kernels(self.program)
+        self.bvh = BVHOnDevice(device, self.scene_bvh)
+        self._upload_shading()
+
+    def update_shading(self, scene):
+        """Replace everything but the geometry: materials, closures, textures, lights, world, per-triangle
+        shading records (normals, UVs, material ids), the instances' material slots and the light distribution,
+        from a scene with the same meshes and instances. Neither a BVH nor the program is rebuilt (an interactive
+        material, light or world edit)."""
+        scene = scene.normalized()
+        if not (np.array_equal(scene.triangles, self.scene.triangles) and
+                np.array_equal(scene.meshes, self.scene.meshes) and
+                np.array_equal(scene.instances["mesh"], self.scene.instances["mesh"]) and
+                np.array_equal(scene.instances["matrix"], self.scene.instances["matrix"])):
+            raise ValueError("update_shading needs the same meshes and instances; build a new SceneOnDevice for "
+                             "new geometry")
+        self.scene = scene
+        self._upload_shading()
+
+    def _upload_shading(self):
+        device = self.device
         sampling = build_light_sampling(self.scene)
         emitters = sampling.emitters
         records = self.scene_bvh.instances.copy()
         records["info"][:, 3] = sampling.first_emitter[self.scene_bvh.instance_order]
-        self.bvh = BVHOnDevice(device, self.scene_bvh, records)
+        self.bvh.set_instances(device, records)
         self.emitter_count = emitters.shape[0]
         cdf = sampling.distant_cdf
         # The world's probability within the distant group, as the kernel reads it off the CDF (float32).
         self.world_pick = float(cdf[-1] - cdf[-2]) if sampling.world_share > 0 else 0.0
         self.distant_importance = sampling.distant_importance
         self.light_tree_nodes = sampling.tree.shape[0]
-        self.shading = device.upload(shading_records(self.scene, sampling.emissive_rank))
+        # The per-triangle records (normals, UVs, tangents, material ids, emissive ranks) cost most of an upload on
+        # big meshes; a material colour edit leaves them as they were, so they are only rebuilt when they change.
+        inputs = (self.scene.normals, self.scene.uvs, self.scene.material_ids, sampling.emissive_rank)
+        previous = getattr(self, "_shading_inputs", None)
+        if previous is None or not all(np.array_equal(a, b) for a, b in zip(inputs, previous)):
+            self.shading = device.upload(shading_records(self.scene, sampling.emissive_rank))
+        self._shading_inputs = inputs
         self.material_slots = device.upload(self.scene.material_slots if self.scene.material_slots.size
                                             else np.zeros(1, np.int32))
         materials, closures = material_records(self.scene)

@@ -191,8 +191,17 @@ class BVHOnDevice:
         self.nodes = device.upload(scene_bvh.nodes if scene_bvh.nodes.size else placeholder)
         self.triangles = device.upload(scene_bvh.triangles if scene_bvh.triangles.size
                                        else np.zeros(1, gt.PACKED_TRIANGLE))
-        self.args = (self.tlas, np.int32(np.uint32(scene_bvh.tlas.root).view(np.int32)), self.instances,
-                     np.int32(scene_bvh.instance_count), self.nodes, self.triangles)
+        self._set_args()
+
+    def set_instances(self, device, instances):
+        """Upload new Instance records (the same instances, other light-sampling entries) and keep the rest."""
+        if self.scene_bvh.instance_count:
+            self.instances = device.upload(instances)
+            self._set_args()
+
+    def _set_args(self):
+        self.args = (self.tlas, np.int32(np.uint32(self.scene_bvh.tlas.root).view(np.int32)), self.instances,
+                     np.int32(self.scene_bvh.instance_count), self.nodes, self.triangles)
 
     def buffers(self):
         return (self.tlas, self.instances, self.nodes, self.triangles)

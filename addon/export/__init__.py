@@ -164,11 +164,15 @@ def _read_geometry(obj, check=None):
         obj.to_mesh_clear()
 
 
-def export_scene(depsgraph, camera_object=None, cancelled=None):
+def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None):
     """(SceneArrays, ExportStats) of an evaluated depsgraph. `cancelled()` is asked every few instances and
     between the steps of each mesh read; when it returns True the export stops with RenderCancelled. Nothing in
     the depsgraph or in bpy.data is changed (evaluated meshes are only read; curves and text use temporary
-    to_mesh() copies)."""
+    to_mesh() copies).
+
+    `mesh_cache`, a dict kept by the caller, holds the meshes read (in object space) for the next export: the
+    viewport passes the same one after an edit that changed no geometry (a material, light or world edit), so
+    no mesh is read again, and clears it after any other edit (an edited mesh keeps its evaluated pointer)."""
     warn = Warnings()
     stats = ExportStats()
 
@@ -180,6 +184,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
     table = materials.MaterialTable(warn, texture_table)
     geometry = _Geometry(warn)
     slot_tables = {}  # (object name, its slots' materials) -> (name, material indices): one lookup per object
+    cache = {} if mesh_cache is None else mesh_cache
     light_records = []
     for index, inst in enumerate(depsgraph.object_instances):
         if index % CANCEL_CHECK_EVERY == 0:
@@ -200,8 +205,11 @@ def export_scene(depsgraph, camera_object=None, cancelled=None):
         key = _mesh_key(inst, obj)
         mesh = geometry.mesh_index.get(key, False)
         if mesh is False:
-            local = _read_geometry(obj, check)
-            stats.meshes_read += 1
+            local = cache.get(key, False)
+            if local is False:  # not read for an earlier export (the viewport's shading-only edits)
+                local = _read_geometry(obj, check)
+                cache[key] = local
+                stats.meshes_read += 1
             mesh = geometry.add_mesh(key, local, obj)
             check()
         if mesh is None:
