@@ -281,6 +281,7 @@ def _show_progress(p, done, total, device_names):
     elapsed = time.perf_counter() - p["start"]
     p["host"].status(f"{p['where']}Sample {done}/{total} | {elapsed:.1f} s | {device_names} | "
                      f"{p['geometry']} | device memory {p['report'].device_mib:.1f} MiB ({p['per']})")
+    p["host"].progress((p["index"] * total + done) / max(p["tiles"] * total, 1), done)
 
 
 def _geometry_line(renderer):
@@ -290,7 +291,6 @@ def _geometry_line(renderer):
                 f"{memory['triangles']} triangles in {memory['instances']} instances "
                 f"({memory['instanced_triangles']} instanced)")
     return geometry, f"{memory['bytes_per_triangle']:.0f} B/triangle, {memory['bytes_per_instance']:.0f} B/instance"
-    p["host"].progress((p["index"] * total + done) / max(p["tiles"] * total, 1), done)
 
 
 def _sample_tile(renderer, tile, wanted, handle, stop, should_stop, progress):

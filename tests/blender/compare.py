@@ -104,6 +104,8 @@ MEASURED_NOISE_RATIO = {
     "sRGB_checker_file_Linear_CLIP": 0.608,
     "sRGB_checker_file_Linear_REPEAT": 0.471,
     "Textured_Alpha": 12.2,
+    # tests/blender/test_instances.py
+    "collection_nested_geometry_nodes_and_duplicate_instances": 0.903,
     # tests/blender/test_caustics.py (forest.exr world, gold and plastic spheres; the glass variant)
     "filter_glossy_0": 1.92,
     "filter_glossy_1_default": 1.96,

@@ -68,7 +68,8 @@ def edits(bpy_clrt):
 
 
 def exported(depsgraph):
-    return export.export_scene(depsgraph, depsgraph.scene.camera)[0].triangles
+    """The world-space triangles the export describes (each mesh placed by its instances)."""
+    return export.export_scene(depsgraph, depsgraph.scene.camera)[0].flattened().triangles
 
 
 def base_color(material, value):
