@@ -1,5 +1,7 @@
 /* The shade stage of the wavefront: for every live path, add what its hit emits, write one shadow ray towards
- * a light (next-event estimation), and either write the path's next ray or end it.
+ * a light (next-event estimation), and either write the path's next ray or end it. One kernel, staged in inline
+ * functions (shade_escaped, shading_point, add_emission, write_first_hit_passes, next_event_estimation,
+ * sample_bounce): a new emitter kind goes into next_event_estimation, a new pass into write_first_hit_passes.
  *
  * Bounces count as in Cycles: with Max Bounces B a path gets direct light at its first B + 1 hits. So the
  * vertex at bounce B still samples a bounce direction, and the hit that ray finds only adds what it emits
@@ -77,6 +79,231 @@ inline void record_bounce(PathState *path, float pdf, int lobe)
     path->flags = lobe == LOBE_DIFFUSE ? path->flags | PATH_AFTER_DIFFUSE : path->flags & ~PATH_AFTER_DIFFUSE;
 }
 
+/* --- The stages of shade(), one inline function each (one launch: they share the path's registers) --- */
+
+/* A ray that escaped: the world's radiance, MIS-weighted against the world's light sample when a bounce made the
+ * ray (path.world_pdf); nothing for a camera ray on a transparent film. Ends the path. */
+inline void shade_escaped(__global const RenderParams *params, __global const TextureInfo *textures,
+                          __global const float4 *texels, PathState *path, float3 dir, float last_pdf)
+{
+    float3 throughput = path->throughput.xyz;
+    float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path->world_pdf) : 1.0f;
+    if (!(path->bounce == 0 && params->transparent_film)) {
+        float3 L = world_radiance(params, textures, texels, dir);
+        path->radiance.xyz += clamp_contribution(params, throughput * L * weight, path->bounce - 1);
+    }
+    path->flags &= ~PATH_ALIVE;
+}
+
+/* What the shade stages know of a hit: its world-space record, the closure picked there and the frame. */
+typedef struct {
+    TriangleShading sh;  /* world space (hit_shading) */
+    float2 uv;
+    float opaque_scale;  /* 1 / the opacity stochastic alpha let the hit stand with */
+    float closure_scale; /* the picked closure's weight over its pick probability */
+    Surface surf;        /* the picked closure, Caustics applied; valid when reflects */
+    bool reflects;       /* something scatters here */
+    float3 ns, ng;       /* shading and geometric normals, both facing the incoming ray */
+    float3 p;            /* the hit point */
+} ShadingPoint;
+
+/* The hit's shading point: material, the closure picked with the bounce's first random number (sampler set 0),
+ * two-sided normals, the normal map, the Light Paths > Caustics filters. */
+inline ShadingPoint shading_point(__global const RenderParams *params, __global const TriangleShading *shading,
+                                  __global const Instance *instances, __global const int *material_slots,
+                                  __global const Material *materials, __global const Closure *closures,
+                                  __global const TextureInfo *textures, __global const float4 *texels,
+                                  const PathState *path, const Ray *ray, const Hit *hit, uint4 *rng)
+{
+    ShadingPoint sp;
+    float3 dir = ray->direction.xyz;
+    float handedness;
+    sp.sh = hit_shading(shading, instances, material_slots, hit, &handedness);
+    __global const Material *mat = &materials[as_int(sp.sh.n0.w)];
+    sp.uv = triangle_uv(&shading[hit->prim], hit->u, hit->v);
+    /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
+    float opacity = 1.0f - material_transparency(mat, closures, textures, texels, sp.uv);
+    sp.opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
+    sampler_begin_bounce(rng, path->bounce, 0);
+    int chosen = pick_closure(mat, closures, textures, texels, sp.uv, rng_uniform(rng), &sp.closure_scale);
+    sp.reflects = chosen >= 0;
+    if (sp.reflects) sp.surf = textured_surface(&closures[chosen], textures, texels, sp.uv);
+    float w = 1.0f - hit->u - hit->v;
+    float3 ns = w * sp.sh.n0.xyz + hit->u * sp.sh.n1.xyz + hit->v * sp.sh.n2.xyz;
+    float3 ng = sp.sh.ng.xyz;
+    ns = dot(ns, ns) > 0.0f ? normalize(ns) : ng;
+    bool backface = dot(ng, dir) > 0.0f;
+    /* Surfaces are two-sided: face both normals towards the incoming ray. */
+    if (backface) ng = -ng;
+    if (dot(ns, ng) < 0.0f) ns = -ns;
+    if (sp.reflects) {
+        ns = mapped_normal(&closures[chosen], &sp.sh, handedness, textures, texels, sp.uv, ns);
+        sp.surf.transmission_eta = backface ? 1.0f / sp.surf.transmission_eta : sp.surf.transmission_eta;
+        sp.reflects = surface_reflects(&sp.surf);
+        filter_light_path(params, path, &sp.surf);
+    }
+    sp.ns = ns;
+    sp.ng = ng;
+    sp.p = ray->origin.xyz + hit->t * dir;
+    return sp;
+}
+
+/* Emission the ray found at the hit, MIS-weighted against the light sample that could have picked the same
+ * emitter (the instance's entry, sh.n2.w) from the ray's origin. */
+inline void add_emission(__global const RenderParams *params, __global const LightTreeNode *light_tree,
+                         __global const float *emitter_cdf, __global const Emitter *emitters,
+                         __global const Material *materials, PathState *path, const ShadingPoint *sp,
+                         const Ray *ray, const Hit *hit, float last_pdf)
+{
+    float3 emission = materials[as_int(sp->sh.n0.w)].emission.xyz;
+    if (!(max3(emission) > 0.0f)) return;
+    float3 dir = ray->direction.xyz;
+    float weight = 1.0f;
+    int emitter = as_int(sp->sh.n2.w); /* -1: not in the light distribution */
+    if (last_pdf > 0.0f && emitter >= 0) { /* this emitter could also have been reached by light sampling */
+        float cos_light = fabs(dot(sp->sh.ng.xyz, dir));
+        float pick = emitter_pick_probability(params, light_tree, emitter_cdf, emitters, emitter,
+                                              ray->origin.xyz, path->light_normal);
+        float light_pdf = cos_light > 0.0f ? pick * hit->t * hit->t / (cos_light * sp->sh.n1.w) : 0.0f;
+        weight = power_heuristic(last_pdf, light_pdf);
+    }
+    path->radiance.xyz += clamp_contribution(params, path->throughput.xyz * emission * (weight * sp->opaque_scale),
+                                             path->bounce - 1);
+}
+
+/* The first hit's data passes: albedo of the picked closure, shading normal, depth along the view axis. */
+inline void write_first_hit_passes(__global const Camera *camera, __global float4 *film_albedo,
+                                   __global float4 *film_normal, __global float2 *film_depth, PathState *path,
+                                   const ShadingPoint *sp, const Ray *ray, float t)
+{
+    path->flags |= PATH_PRIMARY_HIT;
+    film_albedo[path->pixel] += (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
+    film_normal[path->pixel] += (float4)(sp->ns, 1.0f);
+    film_depth[path->pixel] += (float2)(t * dot(ray->direction.xyz, camera->forward.xyz), 1.0f);
+}
+
+/* Next-event estimation: one light sample (the light tree or the distant group, chosen at p), its contribution
+ * weighed by MIS against the bounce that could find the same light. Returns whether a shadow ray was written:
+ * *shadow the ray (it stops short of the sampled point as seen from its offset origin), *contribution what
+ * reaches the path if it is unoccluded. */
+inline bool next_event_estimation(__global const RenderParams *params, __global const Light *lights,
+                                  __global const Emitter *emitters, __global const float *emitter_cdf,
+                                  __global const LightTreeNode *light_tree, __global const float *world_cdf,
+                                  __global const Material *materials, __global const TextureInfo *textures,
+                                  __global const float4 *texels, const PathState *path, const ShadingPoint *sp,
+                                  float3 throughput, float3 wo, float4 receiver, uint4 *rng, Ray *shadow,
+                                  float3 *contribution)
+{
+    if (params->light_count <= 0) return false;
+    float3 p = sp->p, ns = sp->ns, ng = sp->ng;
+    /* The light is chosen at p; a bounce that finds it recomputes the choice at its ray's origin, p moved
+     * off the surface by a few ulps (offset_ray_origin), which changes the probability by as little. */
+    float pick;
+    int chosen_emitter = choose_emitter(params, light_tree, emitter_cdf, p, receiver, rng_uniform(rng), &pick);
+    __global const Emitter *em = &emitters[max(chosen_emitter, 0)];
+    int kind = chosen_emitter >= 0 ? as_int(em->v0.w) : -1;
+    float u1 = rng_uniform(rng);
+    float u2 = rng_uniform(rng);
+    float3 wi = (float3)(0.0f);
+    float distance = CLRT_FAR;
+    float3 incident = (float3)(0.0f); /* radiance over pdf, MIS weight included; without the cosine */
+    float3 f = (float3)(0.0f);        /* the BSDF towards wi */
+    bool found = false;
+    if (kind == EMITTER_LIGHT || kind == EMITTER_SUN) {
+        LightSample ls;
+        found = sample_light(&lights[as_int(em->e1.w)], p, u1, u2, &ls);
+        wi = ls.wi;
+        distance = ls.distance;
+        float bsdf_pdf;
+        if (found) {
+            f = bsdf_eval(&sp->surf, ns, wo, wi, &bsdf_pdf);
+            /* A light with a size can also be found by the bounce (lights_on_ray): weigh the two; a delta
+             * light (no size, pdf 0) only by light sampling. */
+            float mis = ls.pdf > 0.0f ? power_heuristic(pick * ls.pdf, bsdf_pdf) : 1.0f;
+            incident = ls.weight * (mis / pick);
+        }
+    } else if (kind >= 0) {
+        float dir_pdf = 0.0f;
+        float3 radiance;
+        if (kind == EMITTER_TRIANGLE) {
+            found = sample_emissive_triangle(em, p, u1, u2, &wi, &distance, &dir_pdf);
+            radiance = materials[as_int(em->e1.w)].emission.xyz;
+        } else { /* EMITTER_WORLD */
+            found = sample_world(params, world_cdf, ns, u1, u2, &wi, &dir_pdf);
+            radiance = found ? world_radiance(params, textures, texels, wi) : (float3)(0.0f);
+        }
+        float light_pdf = pick * dir_pdf;
+        if (found) {
+            float bsdf_pdf; /* the chance that the bounce finds this emitter in wi: MIS weight */
+            f = bsdf_eval(&sp->surf, ns, wo, wi, &bsdf_pdf);
+            incident = radiance * (power_heuristic(light_pdf, bsdf_pdf) / light_pdf);
+        }
+    }
+    float cos_surface = fabs(dot(ns, wi));
+    if (!(found && cos_surface > 0.0f && consistent_side(ns, ng, wi))) return false;
+    float3 c = clamp_contribution(params, throughput * f * cos_surface * incident, path->bounce);
+    if (!(max3(c) > 0.0f)) return false;
+    float3 so = offset_ray_origin(p, dot(ng, wi) > 0.0f ? ng : -ng);
+    /* The shadow ray must stop short of the sampled point as seen from the offset origin, not from p: the
+     * offset moves the origin towards the light by up to a few hundred ulps, which for a nearby emitter is more
+     * than a relative margin of the distance. For an emissive triangle, measure to its plane along wi (the ray
+     * from so meets the plane there, beside the sampled point). */
+    float reach = distance;
+    if (distance < CLRT_FAR) {
+        float3 target = p + wi * distance;
+        reach = dot(target - so, wi);
+        if (kind == EMITTER_TRIANGLE) {
+            float3 ne = cross(em->e1.xyz, em->e2.xyz);
+            float along = dot(wi, ne);
+            if (along != 0.0f) reach = dot(target - so, ne) / along;
+        }
+    }
+    shadow->origin = (float4)(so, 0.0f);
+    shadow->direction = (float4)(wi, reach * (1.0f - 1e-4f));
+    *contribution = c;
+    return true;
+}
+
+/* The BSDF-sampled bounce (sampler set 1: lobe, direction, Russian roulette): writes the next ray and updates the
+ * path's throughput, MIS pdfs and bounce counts; false ends the path. */
+inline bool sample_bounce(__global const RenderParams *params, __global const float *world_cdf, PathState *path,
+                          const ShadingPoint *sp, float3 throughput, float3 wo, float4 receiver, float local_share,
+                          uint4 *rng, Ray *next)
+{
+    float3 ns = sp->ns, ng = sp->ng;
+    sampler_begin_bounce(rng, path->bounce, 4);
+    float u0 = rng_uniform(rng);
+    float u1 = rng_uniform(rng);
+    float u2 = rng_uniform(rng);
+    float3 wi, weight;
+    float bsdf_pdf;
+    int lobe;
+    bool sharp;
+    bool alive = bsdf_sample_lobe(&sp->surf, ns, wo, u0, u1, u2, &wi, &weight, &bsdf_pdf, &lobe, &sharp);
+    alive = alive && consistent_side(ns, ng, wi); /* a shading normal can point below the true surface */
+    throughput *= weight;
+    if (alive && path->bounce + 1 >= params->rr_start_bounce) {
+        float survive = fmin(max3(throughput), 1.0f);
+        alive = rng_uniform(rng) < survive;
+        throughput /= survive;
+    }
+    if (!alive) return false;
+    next->origin = (float4)(offset_ray_origin(sp->p, dot(ng, wi) > 0.0f ? ng : -ng), 0.0f);
+    next->direction = (float4)(wi, CLRT_FAR);
+    path->throughput = (float4)(throughput, bsdf_pdf);
+    path->light_normal = receiver;
+    path->world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
+    path->bounce += 1;
+    record_bounce(path, sharp ? FLT_MAX : bsdf_pdf, lobe);
+    if (lobe == LOBE_DIFFUSE) path->lobe_bounces.x += 1;
+    else if (lobe == LOBE_GLOSSY) path->lobe_bounces.y += 1;
+    else path->lobe_bounces.z += 1;
+    return true;
+}
+
+/* The shade stage: for every live path, the light it passed (analytic lights with a size), the world if it
+ * escaped, else what its hit emits, the first hit's passes, one shadow ray (next-event estimation) and the next
+ * ray or the end of the path. */
 __kernel void shade(__global const RenderParams *params, __global const Camera *camera, __global Ray *rays,
                     __global const Hit *hits, __global const TriangleShading *shading,
                     __global const Instance *instances, __global const int *material_slots,
@@ -98,197 +325,47 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     Ray ray = rays[i];
     Hit hit = hits[i];
     float3 dir = ray.direction.xyz;
-    float3 throughput = path.throughput.xyz;
-    bool primary = path.bounce == 0;
-
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
     if (params->analytic_light_count > 0) {
         float3 L = lights_on_ray(params, lights, emitters, light_tree, emitter_cdf, ray.origin.xyz,
                                  path.light_normal, dir, hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf);
-        path.radiance.xyz += clamp_contribution(params, throughput * L, path.bounce - 1);
+        path.radiance.xyz += clamp_contribution(params, path.throughput.xyz * L, path.bounce - 1);
     }
     if (hit.prim < 0) { /* escaped to the world */
-        /* The bounce could also have been drawn by light sampling of the world (path.world_pdf). */
-        float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path.world_pdf) : 1.0f;
-        if (!(primary && params->transparent_film)) {
-            float3 L = world_radiance(params, textures, texels, dir);
-            path.radiance.xyz += clamp_contribution(params, throughput * L * weight, path.bounce - 1);
-        }
-        path.flags &= ~PATH_ALIVE;
+        shade_escaped(params, textures, texels, &path, dir, last_pdf);
         active[i] = 0;
         paths[i] = path;
         return;
     }
 
-    float handedness;
-    TriangleShading sh = hit_shading(shading, instances, material_slots, &hit, &handedness);
-    __global const Material *mat = &materials[as_int(sh.n0.w)];
-    float2 uv = triangle_uv(&shading[hit.prim], hit.u, hit.v);
-    /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
-    float opacity = 1.0f - material_transparency(mat, closures, textures, texels, uv);
-    float opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
     uint4 rng = rng_states[i];
-    sampler_begin_bounce(&rng, path.bounce, 0);
-    float closure_scale;
-    int chosen = pick_closure(mat, closures, textures, texels, uv, rng_uniform(&rng), &closure_scale);
-    Surface surf;
-    bool reflects = chosen >= 0;
-    if (reflects) surf = textured_surface(&closures[chosen], textures, texels, uv);
-    float w = 1.0f - hit.u - hit.v;
-    float3 ns = w * sh.n0.xyz + hit.u * sh.n1.xyz + hit.v * sh.n2.xyz;
-    float3 ng = sh.ng.xyz;
-    ns = dot(ns, ns) > 0.0f ? normalize(ns) : ng;
-    bool backface = dot(ng, dir) > 0.0f;
-    /* Surfaces are two-sided: face both normals towards the incoming ray. */
-    if (backface) ng = -ng;
-    if (dot(ns, ng) < 0.0f) ns = -ns;
-    if (reflects) {
-        ns = mapped_normal(&closures[chosen], &sh, handedness, textures, texels, uv, ns);
-        surf.transmission_eta = backface ? 1.0f / surf.transmission_eta : surf.transmission_eta;
-        reflects = surface_reflects(&surf);
-        filter_light_path(params, &path, &surf);
-    }
-    float3 p = ray.origin.xyz + hit.t * dir;
+    ShadingPoint sp = shading_point(params, shading, instances, material_slots, materials, closures, textures,
+                                    texels, &path, &ray, &hit, &rng);
     bool past_last_bounce = past_bounce_limits(params, &path);
+    add_emission(params, light_tree, emitter_cdf, emitters, materials, &path, &sp, &ray, &hit, last_pdf);
+    if (path.bounce == 0) write_first_hit_passes(camera, film_albedo, film_normal, film_depth, &path, &sp, &ray,
+                                                 hit.t);
 
-    float3 emission = mat->emission.xyz;
-    if (max3(emission) > 0.0f) {
-        float weight = 1.0f;
-        int emitter = as_int(sh.n2.w); /* -1: not in the light distribution */
-        if (last_pdf > 0.0f && emitter >= 0) { /* this emitter could also have been reached by light sampling */
-            float cos_light = fabs(dot(sh.ng.xyz, dir));
-            float pick = emitter_pick_probability(params, light_tree, emitter_cdf, emitters, emitter,
-                                                  ray.origin.xyz, path.light_normal);
-            float light_pdf = cos_light > 0.0f ? pick * hit.t * hit.t / (cos_light * sh.n1.w) : 0.0f;
-            weight = power_heuristic(last_pdf, light_pdf);
-        }
-        path.radiance.xyz += clamp_contribution(params, throughput * emission * (weight * opaque_scale),
-                                                path.bounce - 1);
-    }
-    if (primary) {
-        path.flags |= PATH_PRIMARY_HIT;
-        film_albedo[path.pixel] += (float4)(reflects ? surf.base : (float3)(0.0f), 1.0f);
-        film_normal[path.pixel] += (float4)(ns, 1.0f);
-        film_depth[path.pixel] += (float2)(hit.t * dot(dir, camera->forward.xyz), 1.0f);
-    }
-
-    if (past_last_bounce || !reflects) { /* this ray only looked for emission, or nothing scatters here */
-        path.flags &= ~PATH_ALIVE;
-        active[i] = 0;
-        rng_states[i] = rng;
-        paths[i] = path;
-        return;
-    }
-    throughput *= closure_scale * opaque_scale;
-
-    float3 wo = -dir;
-    int emitter_count = params->light_count;
-    float4 receiver = (float4)(ns, surface_transmits(&surf) ? 1.0f : 0.0f);
-    float local_share = local_light_share(params, light_tree, p, receiver);
-    if (emitter_count > 0) {
-        /* The light is chosen at p; a bounce that finds it recomputes the choice at its ray's origin, p moved
-         * off the surface by a few ulps (offset_ray_origin), which changes the probability by as little. */
-        float pick;
-        int chosen_emitter = choose_emitter(params, light_tree, emitter_cdf, p, receiver, rng_uniform(&rng),
-                                            &pick);
-        __global const Emitter *em = &emitters[max(chosen_emitter, 0)];
-        int kind = chosen_emitter >= 0 ? as_int(em->v0.w) : -1;
-        float u1 = rng_uniform(&rng);
-        float u2 = rng_uniform(&rng);
-        float3 wi = (float3)(0.0f);
-        float distance = CLRT_FAR;
-        float3 incident = (float3)(0.0f); /* radiance over pdf, MIS weight included; without the cosine */
-        float3 f = (float3)(0.0f);        /* the BSDF towards wi */
-        bool found = false;
-        if (kind == EMITTER_LIGHT || kind == EMITTER_SUN) {
-            LightSample ls;
-            found = sample_light(&lights[as_int(em->e1.w)], p, u1, u2, &ls);
-            wi = ls.wi;
-            distance = ls.distance;
-            float bsdf_pdf;
-            if (found) {
-                f = bsdf_eval(&surf, ns, wo, wi, &bsdf_pdf);
-                /* A light with a size can also be found by the bounce (lights_on_ray): weigh the two; a delta
-                 * light (no size, pdf 0) only by light sampling. */
-                float mis = ls.pdf > 0.0f ? power_heuristic(pick * ls.pdf, bsdf_pdf) : 1.0f;
-                incident = ls.weight * (mis / pick);
-            }
-        } else if (kind >= 0) {
-            float dir_pdf = 0.0f;
-            float3 radiance;
-            if (kind == EMITTER_TRIANGLE) {
-                found = sample_emissive_triangle(em, p, u1, u2, &wi, &distance, &dir_pdf);
-                radiance = materials[as_int(em->e1.w)].emission.xyz;
-            } else { /* EMITTER_WORLD */
-                found = sample_world(params, world_cdf, ns, u1, u2, &wi, &dir_pdf);
-                radiance = found ? world_radiance(params, textures, texels, wi) : (float3)(0.0f);
-            }
-            float light_pdf = pick * dir_pdf;
-            if (found) {
-                float bsdf_pdf; /* the chance that the bounce finds this emitter in wi: MIS weight */
-                f = bsdf_eval(&surf, ns, wo, wi, &bsdf_pdf);
-                incident = radiance * (power_heuristic(light_pdf, bsdf_pdf) / light_pdf);
-            }
-        }
-        float cos_surface = fabs(dot(ns, wi));
-        if (found && cos_surface > 0.0f && consistent_side(ns, ng, wi)) {
-            float3 c = clamp_contribution(params, throughput * f * cos_surface * incident, path.bounce);
-            if (max3(c) > 0.0f) {
-                float3 so = offset_ray_origin(p, dot(ng, wi) > 0.0f ? ng : -ng);
-                /* The shadow ray must stop short of the sampled point as seen from the offset origin, not from p:
-                 * the offset moves the origin towards the light by up to a few hundred ulps, which for a nearby
-                 * emitter is more than a relative margin of the distance. For an emissive triangle, measure to
-                 * its plane along wi (the ray from so meets the plane there, beside the sampled point). */
-                float reach = distance;
-                if (distance < CLRT_FAR) {
-                    float3 target = p + wi * distance;
-                    reach = dot(target - so, wi);
-                    if (kind == EMITTER_TRIANGLE) {
-                        float3 ne = cross(em->e1.xyz, em->e2.xyz);
-                        float along = dot(wi, ne);
-                        if (along != 0.0f) reach = dot(target - so, ne) / along;
-                    }
-                }
-                Ray sr;
-                sr.origin = (float4)(so, 0.0f);
-                sr.direction = (float4)(wi, reach * (1.0f - 1e-4f));
-                shadow_rays[i] = sr;
-                shadow_samples[i].contribution = (float4)(c, 0.0f);
-                shadow_active[i] = 1;
-            }
-        }
-    }
-
-    sampler_begin_bounce(&rng, path.bounce, 4);
-    float u0 = rng_uniform(&rng);
-    float u1 = rng_uniform(&rng);
-    float u2 = rng_uniform(&rng);
-    float3 wi, weight;
-    float bsdf_pdf;
-    int lobe;
-    bool sharp;
-    bool alive = bsdf_sample_lobe(&surf, ns, wo, u0, u1, u2, &wi, &weight, &bsdf_pdf, &lobe, &sharp);
-    alive = alive && consistent_side(ns, ng, wi); /* a shading normal can point below the true surface */
-    throughput *= weight;
-    if (alive && path.bounce + 1 >= params->rr_start_bounce) {
-        float survive = fmin(max3(throughput), 1.0f);
-        alive = rng_uniform(&rng) < survive;
-        throughput /= survive;
-    }
+    bool alive = !(past_last_bounce || !sp.reflects); /* else the ray only looked for emission, or nothing
+                                                         scatters here */
     if (alive) {
+        float3 throughput = path.throughput.xyz * (sp.closure_scale * sp.opaque_scale);
+        float3 wo = -dir;
+        float4 receiver = (float4)(sp.ns, surface_transmits(&sp.surf) ? 1.0f : 0.0f);
+        float local_share = local_light_share(params, light_tree, sp.p, receiver);
+        Ray shadow;
+        float3 c;
+        if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials,
+                                  textures, texels, &path, &sp, throughput, wo, receiver, &rng, &shadow, &c)) {
+            shadow_rays[i] = shadow;
+            shadow_samples[i].contribution = (float4)(c, 0.0f);
+            shadow_active[i] = 1;
+        }
         Ray next;
-        next.origin = (float4)(offset_ray_origin(p, dot(ng, wi) > 0.0f ? ng : -ng), 0.0f);
-        next.direction = (float4)(wi, CLRT_FAR);
-        rays[i] = next;
-        path.throughput = (float4)(throughput, bsdf_pdf);
-        path.light_normal = receiver;
-        path.world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
-        path.bounce += 1;
-        record_bounce(&path, sharp ? FLT_MAX : bsdf_pdf, lobe);
-        if (lobe == LOBE_DIFFUSE) path.lobe_bounces.x += 1;
-        else if (lobe == LOBE_GLOSSY) path.lobe_bounces.y += 1;
-        else path.lobe_bounces.z += 1;
-    } else {
+        alive = sample_bounce(params, world_cdf, &path, &sp, throughput, wo, receiver, local_share, &rng, &next);
+        if (alive) rays[i] = next;
+    }
+    if (!alive) {
         path.flags &= ~PATH_ALIVE;
         active[i] = 0;
     }
