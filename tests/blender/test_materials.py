@@ -410,12 +410,12 @@ def assert_region_matches(clrt, cycles, mask, label):
     assert np.all(np.abs(mean_c - mean_y) < 0.03 * mean_y + 3 * noise), (label, mean_c, mean_y)
 
 
-def compare_sphere(bpy, scene, samples, label, bounces=6):
+def compare_sphere(bpy, scene, samples, label, bounces=6, **wider):
     """The whole image with compare.py's bounds (per channel: image, quadrants and blocks within 5 sigma of the
     measured noise plus 1%; CLRT's noise ratio to Cycles guarded), then the sphere on its own per colour channel
     (assert_region_matches)."""
     clrt, cycles = render_both(bpy, scene, samples, bounces)
-    compare.compare(*clrt, *cycles, label)
+    compare.compare(*clrt, *cycles, label, **wider)
     assert_region_matches(clrt, cycles, sphere_mask(scene), label + ", sphere")
     return clrt, cycles
 
@@ -540,7 +540,10 @@ def test_coated_sphere_matches_cycles(fresh, bpy_clrt):
         links.new(node.outputs[0], out.inputs["Surface"])
         return mat
     compare_sphere(bpy, sphere_on_floor(make, world=1.0, light=False), 256, "Coat, world light")
-    compare_sphere(bpy, sphere_on_floor(make), 1024, "Coat, area light")
+    compare_sphere(bpy, sphere_on_floor(make), 1024, "Coat, area light", local_systematic=0.03, reason=(
+        "the coat layers by its Fresnel at the view angle where Cycles uses a tabulated albedo (a known difference): "
+        "under the area light one 8x8 block of the sphere reads 2.5% below Cycles (R) at 1024 spp, the image "
+        "within 1%"))
 
 
 def test_textured_mix_factor_matches_cycles(fresh, bpy_clrt):
@@ -622,7 +625,10 @@ def test_textured_alpha_matches_cycles(fresh, bpy_clrt):
     # silhouette, where the two engines' float rounding of U picks different Closest texels (a systematic 3-4%
     # in the edge blocks at 1024 samples that says nothing about the renderers).
     bpy.data.objects["Sphere"].rotation_euler.z = math.radians(45.0)
-    clrt, cycles = compare_sphere(bpy, scene, 256, "Textured Alpha")
+    clrt, cycles = compare_sphere(bpy, scene, 256, "Textured Alpha", local_systematic=0.035, reason=(
+        "one 8x8 block at the stripes' edge reads 3.3% below Cycles (G) with CLRT's Sobol-Burley sampler (1.3x the "
+        "noise bound); stochastic alpha keys its decisions on the triangle and launch, not on the sampler's "
+        "stratified dimensions, so edges converge differently; the image within 1%"))
     disk = sphere_mask(scene)
     columns = np.flatnonzero(disk.any(axis=0))
     for quarter in np.array_split(columns, 4):
