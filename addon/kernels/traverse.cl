@@ -104,6 +104,42 @@ inline bool hit_is_opaque(const AlphaTest *alpha, __global const PackedTriangle 
     return hash_uniform(alpha->seed, key) >= t;
 }
 
+/* One inner node of either level: test both children's boxes against (tmin, tmax); the nearer hit child becomes
+ * *ref and the farther waits on the stack with its entry distance. False when neither box is hit. */
+inline bool visit_node(__global const BVHNode *node, float3 org, float3 inv, float tmin, float tmax, int *stack,
+                       float *stack_t, int *sp, int *ref)
+{
+    float t_left, t_right;
+    bool left = hit_box(org, inv, node->left_min.xyz, node->left_max.xyz, tmin, tmax, &t_left);
+    bool right = hit_box(org, inv, node->right_min.xyz, node->right_max.xyz, tmin, tmax, &t_right);
+    int left_ref = as_int(node->left_min.w);
+    int right_ref = as_int(node->right_min.w);
+    if (left && right) {
+        bool left_first = t_left <= t_right;
+        stack[*sp] = left_first ? right_ref : left_ref; /* the farther child waits */
+        stack_t[*sp] = left_first ? t_right : t_left;
+        ++*sp;
+        *ref = left_first ? left_ref : right_ref;
+        return true;
+    }
+    if (left || right) {
+        *ref = left ? left_ref : right_ref;
+        return true;
+    }
+    return false;
+}
+
+/* Pop the next subtree that still starts before the closest hit so far (tmax) into *ref; false when none is left. */
+inline bool pop_subtree(const int *stack, const float *stack_t, int *sp, float tmax, int *ref)
+{
+    do {
+        if (*sp == 0) return false;
+        --*sp;
+    } while (stack_t[*sp] > tmax);
+    *ref = stack[*sp];
+    return true;
+}
+
 /* The closest hit in one mesh BVH from node `root`, with the ray (org, dir) in the mesh's space, against
  * hit->t; returns whether it found one (with any_hit, it stops at the first). */
 inline bool trace_mesh(__global const BVHNode *nodes, __global const PackedTriangle *tris, int root, float3 org,
@@ -135,32 +171,10 @@ inline bool trace_mesh(__global const BVHNode *nodes, __global const PackedTrian
                     if (any_hit) return true;
                 }
             }
-        } else {
-            __global const BVHNode *node = &nodes[ref];
-            float t_left, t_right;
-            bool left = hit_box(org, inv, node->left_min.xyz, node->left_max.xyz, tmin, hit->t, &t_left);
-            bool right = hit_box(org, inv, node->right_min.xyz, node->right_max.xyz, tmin, hit->t, &t_right);
-            int left_ref = as_int(node->left_min.w);
-            int right_ref = as_int(node->right_min.w);
-            if (left && right) {
-                bool left_first = t_left <= t_right;
-                stack[sp] = left_first ? right_ref : left_ref; /* the farther child waits */
-                stack_t[sp] = left_first ? t_right : t_left;
-                ++sp;
-                ref = left_first ? left_ref : right_ref;
-                continue;
-            }
-            if (left || right) {
-                ref = left ? left_ref : right_ref;
-                continue;
-            }
+        } else if (visit_node(&nodes[ref], org, inv, tmin, hit->t, stack, stack_t, &sp, &ref)) {
+            continue;
         }
-        /* Pop the next subtree that still starts before the closest hit so far. */
-        do {
-            if (sp == 0) return found;
-            --sp;
-        } while (stack_t[sp] > hit->t);
-        ref = stack[sp];
+        if (!pop_subtree(stack, stack_t, &sp, hit->t, &ref)) return found;
     }
 }
 
@@ -204,31 +218,10 @@ inline Hit trace_ray(SCENE_BVH_ARGS, float3 org, float3 dir, float tmin, float t
                                        &hit);
                 if (found && any_hit) return hit;
             }
-        } else {
-            __global const BVHNode *node = &tlas[ref];
-            float t_left, t_right;
-            bool left = hit_box(org, inv, node->left_min.xyz, node->left_max.xyz, tmin, hit.t, &t_left);
-            bool right = hit_box(org, inv, node->right_min.xyz, node->right_max.xyz, tmin, hit.t, &t_right);
-            int left_ref = as_int(node->left_min.w);
-            int right_ref = as_int(node->right_min.w);
-            if (left && right) {
-                bool left_first = t_left <= t_right;
-                stack[sp] = left_first ? right_ref : left_ref;
-                stack_t[sp] = left_first ? t_right : t_left;
-                ++sp;
-                ref = left_first ? left_ref : right_ref;
-                continue;
-            }
-            if (left || right) {
-                ref = left ? left_ref : right_ref;
-                continue;
-            }
+        } else if (visit_node(&tlas[ref], org, inv, tmin, hit.t, stack, stack_t, &sp, &ref)) {
+            continue;
         }
-        do {
-            if (sp == 0) return hit;
-            --sp;
-        } while (stack_t[sp] > hit.t);
-        ref = stack[sp];
+        if (!pop_subtree(stack, stack_t, &sp, hit.t, &ref)) return hit;
     }
 }
 
