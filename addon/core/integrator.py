@@ -322,7 +322,7 @@ class Renderer:
         params["world_x"][:3], params["world_y"][:3], params["world_z"][:3] = rotation[0], rotation[1], rotation[2]
         params["world_map"] = (scene.world_texture, *sod.world_cdf_size, 0)
         params["max_lobe_bounces"][:3] = settings.lobe_bounce_limits()
-        params["light_count"] = sod.emitter_count
+        params["emitter_count"] = sod.emitter_count
         params["analytic_light_count"] = len(scene.lights)
         params["distant_importance"] = sod.distant_importance
         params["light_tree_nodes"] = sod.light_tree_nodes

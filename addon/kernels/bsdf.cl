@@ -105,12 +105,12 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.coat = clamp(c->coat.x, 0.0f, 1.0f);
     s.coat_alpha = ggx_alpha_of(c->coat.y);
     s.coat_eta = fmax(c->coat.z, 1.0f); /* as Cycles: a coat is never less dense than the outside */
-    s.refraction_only = as_int(c->tint.w) == CLOSURE_REFRACTION;
+    s.refraction_only = CLOSURE_KIND_OF(*c) == CLOSURE_REFRACTION;
     s.glass_bsdf = 0;
     s.multiscatter = c->weight.w != 0.0f;
     s.blur = 0.0f;
     s.cut = 0;
-    if (as_int(c->tint.w) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
+    if (CLOSURE_KIND_OF(*c) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
         s.glass_bsdf = 1;
         s.metallic = 0.0f;
         s.transmission = 1.0f;

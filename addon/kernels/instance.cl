@@ -48,9 +48,9 @@ inline TriangleShading hit_shading(__global const TriangleShading *shading, __gl
 {
     __global const Instance *inst = &instances[hit->instance];
     TriangleShading sh = shading[hit->prim];
-    int rank = as_int(sh.n2.w);
+    int rank = SHADING_EMITTER(sh);
     int first_emitter = inst->info.w;
-    sh.n0.w = as_float(instance_material(inst, material_slots, as_int(sh.n0.w)));
+    sh.n0.w = as_float(instance_material(inst, material_slots, SHADING_MATERIAL(sh)));
     sh.n2.w = as_float((rank >= 0 && first_emitter >= 0) ? first_emitter + rank : -1);
     *handedness = (inst->info.z & INSTANCE_MIRRORED) ? -1.0f : 1.0f;
     if (inst->info.z & INSTANCE_IDENTITY) return sh;

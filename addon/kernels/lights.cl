@@ -188,7 +188,7 @@ inline bool sample_area(__global const Light *light, float3 p, float u1, float u
     if (!(dot(p - light->position.xyz, n) > 0.0f)) return false; /* behind the emitting side */
     float3 target;
     float area;
-    bool ellipse = as_int(light->axis_v.w) == AREA_ELLIPSE;
+    bool ellipse = LIGHT_AREA_SHAPE(*light) == AREA_ELLIPSE;
     if (ellipse) {
         float r = sqrt(u1);
         float phi = 2.0f * CLRT_PI * u2;
@@ -259,7 +259,7 @@ inline bool hit_light(__global const Light *light, float3 p, float3 d, float tma
         float su = dot(q, u) / dot(u, u); /* in units of the half extents */
         float sv = dot(q, v) / dot(v, v);
         float area;
-        bool ellipse_light = as_int(light->axis_v.w) == AREA_ELLIPSE;
+        bool ellipse_light = LIGHT_AREA_SHAPE(*light) == AREA_ELLIPSE;
         if (ellipse_light) {
             if (su * su + sv * sv > 1.0f) return false;
             area = CLRT_PI * length(u) * length(v);
@@ -472,7 +472,7 @@ inline float local_light_share(__global const RenderParams *params, __global con
 
 /* The emitter next-event estimation samples at p for the receiver n (as light_tree_importance takes it; -1:
  * none can light p) and *pick, the probability of choosing it. distant_cdf: the CDF over the distant emitters
- * (light_count + 1 entries; local ones have no width). */
+ * (emitter_count + 1 entries; local ones have no width). */
 inline int choose_emitter(__global const RenderParams *params, __global const LightTreeNode *tree,
                           __global const float *distant_cdf, float3 p, float4 n, float u, float *pick)
 {
@@ -485,7 +485,7 @@ inline int choose_emitter(__global const RenderParams *params, __global const Li
     }
     if (!(params->distant_importance > 0.0f)) return -1;
     float u_distant = fmin((u - tree_share) / (1.0f - tree_share), 0x1.fffffep-1f);
-    int e = pick_emitter(distant_cdf, params->light_count, u_distant);
+    int e = pick_emitter(distant_cdf, params->emitter_count, u_distant);
     *pick = (1.0f - tree_share) * (distant_cdf[e + 1] - distant_cdf[e]);
     return e;
 }
@@ -495,7 +495,7 @@ inline float emitter_pick_probability(__global const RenderParams *params, __glo
                                       __global const float *distant_cdf, __global const Emitter *emitters, int e,
                                       float3 p, float4 n)
 {
-    int kind = as_int(emitters[e].v0.w);
+    int kind = EMITTER_KIND(emitters[e]);
     float tree_share = local_light_share(params, tree, p, n);
     if (kind == EMITTER_SUN || kind == EMITTER_WORLD)
         return (1.0f - tree_share) * (distant_cdf[e + 1] - distant_cdf[e]);

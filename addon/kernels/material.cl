@@ -32,7 +32,7 @@ inline float material_transparency(__global const Material *m, __global const Cl
     float t = 0.0f;
     for (int k = 0; k < m->closures.y; ++k) {
         __global const Closure *c = &closures[m->closures.x + k];
-        if (as_int(c->tint.w) == CLOSURE_TRANSPARENT) t += closure_weight(c, textures, texels, uv);
+        if (CLOSURE_KIND_OF(*c) == CLOSURE_TRANSPARENT) t += closure_weight(c, textures, texels, uv);
     }
     return clamp(t, 0.0f, 1.0f);
 }
@@ -47,14 +47,14 @@ inline int pick_closure(__global const Material *m, __global const Closure *clos
     int first = m->closures.x;
     int count = m->closures.y;
     *scale = 0.0f;
-    if (count == 1 && as_int(closures[first].tint.w) != CLOSURE_TRANSPARENT) {
+    if (count == 1 && CLOSURE_KIND_OF(closures[first]) != CLOSURE_TRANSPARENT) {
         *scale = closure_weight(&closures[first], textures, texels, uv);
         return *scale > 0.0f ? first : -1;
     }
     float total = 0.0f;
     for (int k = 0; k < count; ++k) {
         __global const Closure *c = &closures[first + k];
-        if (as_int(c->tint.w) != CLOSURE_TRANSPARENT) total += closure_weight(c, textures, texels, uv);
+        if (CLOSURE_KIND_OF(*c) != CLOSURE_TRANSPARENT) total += closure_weight(c, textures, texels, uv);
     }
     if (!(total > 0.0f)) return -1;
     float target = u * total;
@@ -62,7 +62,7 @@ inline int pick_closure(__global const Material *m, __global const Closure *clos
     int chosen = -1;
     for (int k = 0; k < count; ++k) {
         __global const Closure *c = &closures[first + k];
-        if (as_int(c->tint.w) == CLOSURE_TRANSPARENT) continue;
+        if (CLOSURE_KIND_OF(*c) == CLOSURE_TRANSPARENT) continue;
         float w = closure_weight(c, textures, texels, uv);
         if (!(w > 0.0f)) continue;
         chosen = first + k; /* the last closure with weight takes what rounding leaves */

@@ -54,7 +54,7 @@ inline float3 lights_on_ray(__global const RenderParams *params, __global const 
     for (int k = 0; k < params->analytic_light_count; ++k) {
         float3 L;
         float pdf;
-        if (camera_ray && !(as_int(lights[k].position.w) & LIGHT_VISIBLE_TO_CAMERA)) continue;
+        if (camera_ray && !(LIGHT_FLAGS(lights[k]) & LIGHT_VISIBLE_TO_CAMERA)) continue;
         if (hit_light(&lights[k], origin, dir, tmax, &L, &pdf))
             sum += camera_ray ? L : L * power_heuristic(last_pdf, pdf * emitter_pick_probability(
                                                   params, light_tree, emitter_cdf, emitters, k, origin, receiver));
@@ -119,7 +119,7 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     float3 dir = ray->direction.xyz;
     float handedness;
     sp.sh = hit_shading(shading, instances, material_slots, hit, &handedness);
-    __global const Material *mat = &materials[as_int(sp.sh.n0.w)];
+    __global const Material *mat = &materials[SHADING_MATERIAL(sp.sh)];
     sp.uv = triangle_uv(&shading[hit->prim], hit->u, hit->v);
     /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
     float opacity = 1.0f - material_transparency(mat, closures, textures, texels, sp.uv);
@@ -155,16 +155,16 @@ inline void add_emission(__global const RenderParams *params, __global const Lig
                          __global const Material *materials, PathState *path, const ShadingPoint *sp,
                          const Ray *ray, const Hit *hit, float last_pdf)
 {
-    float3 emission = materials[as_int(sp->sh.n0.w)].emission.xyz;
+    float3 emission = materials[SHADING_MATERIAL(sp->sh)].emission.xyz;
     if (!(max3(emission) > 0.0f)) return;
     float3 dir = ray->direction.xyz;
     float weight = 1.0f;
-    int emitter = as_int(sp->sh.n2.w); /* -1: not in the light distribution */
+    int emitter = SHADING_EMITTER(sp->sh); /* -1: not in the light distribution */
     if (last_pdf > 0.0f && emitter >= 0) { /* this emitter could also have been reached by light sampling */
         float cos_light = fabs(dot(sp->sh.ng.xyz, dir));
         float pick = emitter_pick_probability(params, light_tree, emitter_cdf, emitters, emitter,
                                               ray->origin.xyz, path->light_normal);
-        float light_pdf = cos_light > 0.0f ? pick * hit->t * hit->t / (cos_light * sp->sh.n1.w) : 0.0f;
+        float light_pdf = cos_light > 0.0f ? pick * hit->t * hit->t / (cos_light * SHADING_AREA(sp->sh)) : 0.0f;
         weight = power_heuristic(last_pdf, light_pdf);
     }
     path->radiance.xyz += clamp_contribution(params, path->throughput.xyz * emission * (weight * sp->opaque_scale),
@@ -194,14 +194,14 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
                                   float3 throughput, float3 wo, float4 receiver, uint4 *rng, Ray *shadow,
                                   float3 *contribution)
 {
-    if (params->light_count <= 0) return false;
+    if (params->emitter_count <= 0) return false;
     float3 p = sp->p, ns = sp->ns, ng = sp->ng;
     /* The light is chosen at p; a bounce that finds it recomputes the choice at its ray's origin, p moved
      * off the surface by a few ulps (offset_ray_origin), which changes the probability by as little. */
     float pick;
     int chosen_emitter = choose_emitter(params, light_tree, emitter_cdf, p, receiver, rng_uniform(rng), &pick);
     __global const Emitter *em = &emitters[max(chosen_emitter, 0)];
-    int kind = chosen_emitter >= 0 ? as_int(em->v0.w) : -1;
+    int kind = chosen_emitter >= 0 ? EMITTER_KIND(*em) : -1;
     float u1 = rng_uniform(rng);
     float u2 = rng_uniform(rng);
     float3 wi = (float3)(0.0f);
@@ -211,7 +211,7 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
     bool found = false;
     if (kind == EMITTER_LIGHT || kind == EMITTER_SUN) {
         LightSample ls;
-        found = sample_light(&lights[as_int(em->e1.w)], p, u1, u2, &ls);
+        found = sample_light(&lights[EMITTER_INDEX(*em)], p, u1, u2, &ls);
         wi = ls.wi;
         distance = ls.distance;
         float bsdf_pdf;
@@ -227,7 +227,7 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
         float3 radiance;
         if (kind == EMITTER_TRIANGLE) {
             found = sample_emissive_triangle(em, p, u1, u2, &wi, &distance, &dir_pdf);
-            radiance = materials[as_int(em->e1.w)].emission.xyz;
+            radiance = materials[EMITTER_INDEX(*em)].emission.xyz;
         } else { /* EMITTER_WORLD */
             found = sample_world(params, world_cdf, ns, u1, u2, &wi, &dir_pdf);
             radiance = found ? world_radiance(params, textures, texels, wi) : (float3)(0.0f);

@@ -90,7 +90,7 @@ inline bool hit_is_opaque(const AlphaTest *alpha, __global const PackedTriangle 
 {
     if (!alpha->enabled) return true;
     __global const TriangleShading *sh = &alpha->shading[prim];
-    __global const Material *m = &alpha->materials[instance_material(inst, alpha->material_slots, as_int(sh->n0.w))];
+    __global const Material *m = &alpha->materials[instance_material(inst, alpha->material_slots, SHADING_MATERIAL(*sh))];
     if (!(m->closures.z & MATERIAL_MAY_BE_TRANSPARENT)) return true;
     float t = material_transparency(m, alpha->closures, alpha->textures, alpha->texels, triangle_uv(sh, u, v));
     /* Keyed on the triangle's position, not its index, so the decision does not depend on the export's order;

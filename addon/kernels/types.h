@@ -91,6 +91,11 @@ typedef struct {
     float4 uv2;   /* xy: UV at vertex 2, zw: x and y of the unit tangent dp/du (z in ng.w; zero: no UVs) */
 } TriangleShading;
 
+/* The packed fields of TriangleShading, by name. */
+#define SHADING_MATERIAL(sh) as_int((sh).n0.w)    /* a material slot as stored; the material after hit_shading */
+#define SHADING_AREA(sh) ((sh).n1.w)              /* the triangle's area (world space after hit_shading) */
+#define SHADING_EMITTER(sh) as_int((sh).n2.w)     /* emissive rank in its mesh; the emitter entry after hit_shading */
+
 /* Next-event estimation picks one entry of the light distribution (core/light_sampling.py): a distant emitter
  * (a sun or the world) by its share of the distant irradiance, or a local one (a point, spot or area light, an
  * emissive triangle) by walking the light tree (kernels/lights.cl). */
@@ -105,6 +110,10 @@ typedef struct {
     float4 e2;  /* triangles: v2 - v0, w: local emitters: their trail in the light tree (uint bits: bit d set = the
                    right child at depth d); distant ones: their probability within the distant group */
 } Emitter;
+
+/* The packed fields of Emitter, by name. */
+#define EMITTER_KIND(em) as_int((em).v0.w)        /* EMITTER_* */
+#define EMITTER_INDEX(em) as_int((em).e1.w)       /* a light's table index, a triangle's material */
 
 /* A node of the light tree over the local emitters: where they are, which way they emit and how much. */
 typedef struct {
@@ -150,6 +159,8 @@ typedef struct {
     int4 textures;    /* texture references of x: base colour, y: roughness, z: metallic, w: tangent-space normal map */
 } Closure;
 
+#define CLOSURE_KIND_OF(c) as_int((c).tint.w)     /* CLOSURE_*: the packed kind of a Closure */
+
 /* Texture interpolation (flags bits 0-1) and extension (bits 2-3), as the Image Texture node names them. */
 #define TEXTURE_LINEAR 0
 #define TEXTURE_CLOSEST 1
@@ -186,6 +197,10 @@ typedef struct {
     float4 axis_u;     /* area: half-extent along u (world); w: spot smoothstep width in cos units */
     float4 axis_v;     /* area: half-extent along v (world); w: area shape (AREA_*) as int bits */
 } Light;
+
+/* The packed fields of Light, by name. */
+#define LIGHT_FLAGS(l) as_int((l).position.w)        /* LIGHT_* type (LIGHT_TYPE_MASK) and LIGHT_VISIBLE_TO_CAMERA */
+#define LIGHT_AREA_SHAPE(l) as_int((l).axis_v.w)     /* AREA_RECTANGLE or AREA_ELLIPSE */
 
 #define CAMERA_PERSPECTIVE 0
 #define CAMERA_ORTHOGRAPHIC 1
@@ -247,7 +262,7 @@ typedef struct {
     int4 world_map;       /* x: environment texture index (-1: constant world), y, z: width and height of its
                              importance-sampling distribution (kernels/environment.cl), w: unused */
     int4 max_lobe_bounces; /* x: diffuse, y: glossy, z: transmission bounce limits (Light Paths), w: unused */
-    int light_count;      /* entries of the emitter distribution (analytic lights, emissive triangles, world) */
+    int emitter_count;      /* entries of the emitter distribution (analytic lights, emissive triangles, world) */
     int max_bounces;      /* Light Paths' Total */
     int rr_start_bounce;  /* Russian roulette from this bounce on */
     int transparent_film; /* 1: camera rays that miss leave alpha 0 and add no world */

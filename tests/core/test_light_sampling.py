@@ -53,7 +53,7 @@ def probe(device, lights, points, u, dirs, light_index=0, triangles=None, emissi
     params = np.zeros((), gt.RENDER_PARAMS)
     params["world"][:3] = world
     params["world"][3] = ls.distant_cdf[-1] - ls.distant_cdf[-2] if ls.world_share > 0 else 0.0
-    params["light_count"] = len(ls.emitters)
+    params["emitter_count"] = len(ls.emitters)
     params["analytic_light_count"] = len(scene.lights)
     params["distant_importance"] = ls.distant_importance
     params["light_tree_nodes"] = len(ls.tree)

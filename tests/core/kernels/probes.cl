@@ -109,9 +109,9 @@ __kernel void light_probe(__global const RenderParams *params, __global const Li
                hit_light(&lights[light_index], p, dirs[i].xyz, CLRT_FAR, &L, &pdf);
     hit_out[i] = hit ? (float4)(L, pdf) : (float4)(0.0f);
     float pick = 0.0f;
-    int e = params->light_count > 0 ? choose_emitter(params, tree, distant_cdf, p, n, u[i].z, &pick) : -1;
+    int e = params->emitter_count > 0 ? choose_emitter(params, tree, distant_cdf, p, n, u[i].z, &pick) : -1;
     float again = e >= 0 ? emitter_pick_probability(params, tree, distant_cdf, emitters, e, p, n) : 0.0f;
-    float of_index = light_index < params->light_count ?
+    float of_index = light_index < params->emitter_count ?
                      emitter_pick_probability(params, tree, distant_cdf, emitters, light_index, p, n) : 0.0f;
     pick_out[i] = (float4)((float)e, e >= 0 ? pick : 0.0f, again, of_index);
 }
