@@ -185,6 +185,8 @@ def configure(sc, engine, samples, seed):
         s.seed = seed
         s.max_bounces = s.diffuse_bounces = s.glossy_bounces = s.transmission_bounces = BOUNCES
         s.sample_clamp_direct = s.sample_clamp_indirect = 0.0
+        s.caustics_reflective = s.caustics_refractive = True  # the same Light Paths > Caustics as Cycles' above
+        s.blur_glossy = 0.0
 
 
 def render(sc, engine, samples, seed, out_dir, tag):
