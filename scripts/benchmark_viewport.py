@@ -3,8 +3,9 @@
 image (the coarse start level) and to its first full-resolution image, per kind of edit.
 
 Edits: the view moved (VIEW: restart only), a material's colour and a light's power (SHADING: new shading
-buffers), an object moved (GEOMETRY: BVH rebuilt, scene uploaded). Scenes: the Cornell box and bunny-grid-1M
-(1.04 M triangles, as in scripts/benchmark.py). This is the core session only: in Blender the scene export for
+buffers), an object moved (GEOMETRY: its mesh BVH rebuilt, scene uploaded), or in the instanced scene an instance
+moved (GEOMETRY: a new top level over the cached mesh BVHs). Scenes: the Cornell box, bunny-grid-1M (1.04 M
+triangles, as in scripts/benchmark.py) and bunny-instances-1M (the same grid as 15 instances of one bunny). This is the core session only: in Blender the scene export for
 SHADING and GEOMETRY edits comes on top (see docs/benchmarks.md). Not a test: nothing is asserted.
 
     .venv/bin/python scripts/benchmark_viewport.py --json out/viewport-cpu.json
@@ -28,6 +29,7 @@ from benchmark import fit_into_box, grid_of, grid_scene  # noqa: E402
 from addon.core import RenderSettings, get_device, look_at  # noqa: E402
 from addon.core import viewport as vp  # noqa: E402
 from addon.core.procedural import cornell_box, load_obj  # noqa: E402
+from addon.core.scene import instance_table  # noqa: E402
 
 
 def edits(scene):
@@ -42,9 +44,15 @@ def edits(scene):
     tris = relit.triangles.copy()
     n = len(tris)
     tris[n // 2:] += np.array([0.01, 0.0, 0.0], np.float32)  # half the triangles move a little
+    out = [("view", vp.VIEW, None, moved_cam), ("material", vp.SHADING, recoloured, None),
+           ("light", vp.SHADING, relit, None)]
+    if scene.instances is not None and len(scene.instances) > 1:
+        # An instanced object moved: a new matrix, the same mesh (the top level alone is rebuilt).
+        instances = relit.instances.copy()
+        instances["matrix"][0] = instances["matrix"][0] @ _translation(0.01, 0.0, 0.0)
+        return out + [("instance moved", vp.GEOMETRY, dataclasses.replace(relit, instances=instances), None)]
     moved = dataclasses.replace(relit, triangles=tris)
-    return [("view", vp.VIEW, None, moved_cam), ("material", vp.SHADING, recoloured, None),
-            ("light", vp.SHADING, relit, None), ("object moved", vp.GEOMETRY, moved, None)]
+    return out + [("object moved", vp.GEOMETRY, moved, None)]
 
 
 def _translation(x, y, z):
@@ -117,7 +125,16 @@ def main():
     scenes = [("cornell", cornell_box())]
     bunny = Path(args.meshes) / "stanford-bunny.obj"
     if not args.quick and bunny.exists():
-        scenes.append(("bunny-grid-1M", grid_scene(grid_of(fit_into_box(load_obj(bunny), np.zeros(3), 1.0), 15))))
+        one = fit_into_box(load_obj(bunny), np.zeros(3), 1.0)
+        grid = grid_scene(grid_of(one, 15))
+        scenes.append(("bunny-grid-1M", grid))
+        # The same grid as 15 instances of one bunny mesh (grid_of's spacing and order).
+        side = int(np.ceil(np.sqrt(15)))
+        size = (one.reshape(-1, 3).max(0) - one.reshape(-1, 3).min(0)).max() * 1.1
+        matrices = [_translation((i % side) * size, (i // side) * size, 0.0) for i in range(15)]
+        scenes.append(("bunny-instances-1M", dataclasses.replace(
+            grid, triangles=one, normals=None, uvs=None, material_ids=None, meshes=np.array([[0, len(one)]]),
+            instances=instance_table([0] * 15, matrices))))
     rows = []
     for name, scene in scenes:
         rows += measure(name, scene, device, args.width, args.height, args.repeats)
