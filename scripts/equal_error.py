@@ -53,13 +53,7 @@ def _world_color(sc, color, strength=1.0):
 
 def _node_material(name, kind, **inputs):
     """A material of one BSDF node (ShaderNodeBsdfGlossy, ShaderNodeBsdfGlass, ...) with the given inputs."""
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nodes, links = mat.node_tree.nodes, mat.node_tree.links
-    out = next(n for n in nodes if n.bl_idname == "ShaderNodeOutputMaterial")
-    for n in list(nodes):
-        if n.name != out.name:
-            nodes.remove(n)
+    mat, nodes, links, out = S.blank_material(name)
     node = nodes.new(kind)
     for key, value in inputs.items():
         node.inputs[key].default_value = value

@@ -40,9 +40,8 @@ def empty_scene(width=64, height=64):
     return scene
 
 
-def material(name, color=(0.8, 0.8, 0.8), emission=None, kind="DIFFUSE"):
-    """A material as a user would make it: Diffuse BSDF, Principled BSDF (specular off, so it is Lambertian in
-    Cycles too), or Emission."""
+def blank_material(name):
+    """(material, its nodes, its links, its Material Output): a new node material with nothing but the output."""
     mat = bpy.data.materials.new(name)
     mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
@@ -50,6 +49,13 @@ def material(name, color=(0.8, 0.8, 0.8), emission=None, kind="DIFFUSE"):
     for n in list(nodes):
         if n.name != out.name:
             nodes.remove(n)
+    return mat, nodes, links, out
+
+
+def material(name, color=(0.8, 0.8, 0.8), emission=None, kind="DIFFUSE"):
+    """A material as a user would make it: Diffuse BSDF, Principled BSDF (specular off, so it is Lambertian in
+    Cycles too), or Emission."""
+    mat, nodes, links, out = blank_material(name)
     if kind == "EMISSION":
         node = nodes.new("ShaderNodeEmission")
         node.inputs["Color"].default_value = (*color, 1)
