@@ -21,7 +21,6 @@ from .light_sampling import build_light_sampling
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
-from .rng import sampler_states
 
 # Device bytes per path slot: rays, hits, validity flags, path states, shadow rays, their flags and
 # contributions, and the sampler state (kernels/sampler.cl).
@@ -341,7 +340,8 @@ class Renderer:
         params["clamp_indirect"] = settings.clamp_indirect
         camera = dev.upload(scene.camera.to_device(w, h, settings.pixel_aspect))
         filt = dev.upload(filter_table(settings.filter_width))
-        rng = dev.upload(sampler_states(slots, settings.seed), writable=True)
+        # uint4 sampler state per slot; the camera kernel begins every sample in it (kernels/sampler.cl)
+        rng = dev.empty(slots * 16)
         sampler_seed = np.uint32((settings.seed * 0x9E3779B1 + 0x7F4A7C15) & 0xFFFFFFFF)
         rays = dev.empty(slots * gt.RAY.itemsize)
         hits = dev.empty(slots * gt.HIT.itemsize)

@@ -20,13 +20,6 @@ def seed_states(count, seed):
     return states
 
 
-def sampler_states(count, seed):
-    """(count, 4) uint32 sampler states (kernels/sampler.cl) for `count` path slots. The camera kernel sets them
-    up for every sample from the render's seed and the pixel (and seeds MWC64X from them for the dimensions past
-    the table), so they start at zero; `seed` is accepted for symmetry with seed_states."""
-    return np.zeros((count, 4), np.uint32)
-
-
 def mwc64x_reference(x, c, steps):
     """The generator's outputs for `steps` steps from state (x, c), with Python integers: the state is the
     number x + c * 2^32 and one step replaces it by A * x + c."""
