@@ -6,11 +6,13 @@
 #   bench  scripts/benchmark.py (BVH, compile latency, Mrays/s, samples/s, multi-device rows)
 #   peer   scripts/peer_mitsuba.py (Mitsuba 3 cuda_ad_rgb on the same scenes, resolution, spp and depth)
 #   tests  the core test suite on the GPU
-#   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]      (GPU_RUN_PARTS="bench peer tests" by default)
+#   instances  scripts/benchmark.py --instances --no-bpy (1000 and 10,000 instances, flat against instanced)
+#   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]   (GPU_RUN_PARTS="bench peer tests instances" by default)
+# One device call may run 10 minutes: GPU_RUN_PARTS="bench peer" and then "tests instances" fit two calls.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-out/gpu}
-PARTS=${GPU_RUN_PARTS:-bench peer tests}
+PARTS=${GPU_RUN_PARTS:-bench peer tests instances}
 mkdir -p "$OUT"
 export PYTHONUNBUFFERED=1
 if compgen -G ".whl/*.whl" >/dev/null; then
@@ -31,10 +33,12 @@ python3 -c 'import sys; sys.path.insert(0, "."); from addon.core import list_dev
 rc=0
 for part in $PARTS; do
   case $part in
-    bench) timeout 300 python3 scripts/benchmark.py --json "$OUT/bench.json" "$@" 2>&1 | tee "$OUT/bench.log" ;;
-    peer) timeout 180 python3 scripts/peer_mitsuba.py --json "$OUT/mitsuba.json" "$@" 2>&1 | tee "$OUT/mitsuba.log" ;;
+    bench) timeout 330 python3 scripts/benchmark.py --json "$OUT/bench.json" "$@" 2>&1 | tee "$OUT/bench.log" ;;
+    peer) timeout 170 python3 scripts/peer_mitsuba.py --json "$OUT/mitsuba.json" "$@" 2>&1 | tee "$OUT/mitsuba.log" ;;
     tests) timeout 300 python3 -m pytest tests/core -q -x -p no:cacheprovider 2>&1 | tee "$OUT/tests.log"
            rc=${PIPESTATUS[0]} ;;
+    instances) timeout 240 python3 scripts/benchmark.py --instances --no-bpy --json "$OUT/instances.json" "$@" 2>&1 \
+                 | tee "$OUT/instances.log" ;;
   esac
 done
 exit "$rc"
