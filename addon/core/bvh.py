@@ -10,6 +10,7 @@ Output layout (see kernels/types.h): flat node records holding both children's b
 is a node index, or, with LEAF_FLAG set, `first << 3 | (count - 1)` into the BVH's triangle order.
 """
 
+import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -17,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import gpu_types as gt
+from . import native_bvh
+from .native_bvh import address
 from .scene import check_finite_triangles
 
 BIN_COUNT = 16
@@ -27,6 +30,10 @@ MAX_TRIANGLES = 1 << (31 - gt.LEAF_COUNT_BITS)  # what a leaf reference can addr
 # test per ray at best (SAH cost +3% on a 1M soup), while it removes the deepest, widest level of the build and
 # 40% of the nodes.
 SMALL_LEAF = 2
+BUILDERS = ("compiled", "numpy")
+# Below this many triangles both root subtrees are built in the calling thread: a thread pool's start costs more
+# than it saves, and independent small meshes already build side by side (core.scene_bvh).
+PARALLEL_MIN_TRIANGLES = 20_000
 
 
 @dataclass
@@ -84,39 +91,48 @@ class _NodeStore:
         return np.arange(first, first + n, dtype=np.int64)
 
 
-def build_bvh(triangles, progress=None):
-    """Build a BVH over (N, 3, 3) float32 triangles.
+def chosen_builder(builder=None):
+    """The builder a build uses: `builder`, else $CLRT_BVH_BUILDER ("compiled", "numpy" or "auto"), where auto
+    (the default) is the compiled builder where its library is installed and numpy elsewhere."""
+    name = builder or os.environ.get("CLRT_BVH_BUILDER") or "auto"
+    if name == "auto":
+        return "compiled" if native_bvh.library() is not None else "numpy"
+    if name not in BUILDERS:
+        raise ValueError(f"unknown BVH builder {name!r}: choose one of {', '.join(BUILDERS)} or auto")
+    if name == "compiled" and native_bvh.library() is None:
+        raise RuntimeError("the compiled BVH builder is not installed (scripts/build_native.py builds it; "
+                           "$CLRT_BVH_LIBRARY may name the library)")
+    return name
 
-    The root is split first; its two subtrees are then built in two threads (numpy releases the GIL inside its
-    loops, so they run on two cores) and joined under the root. `progress(level, active_triangles)` is called
-    once per level of each subtree, from those threads, and may raise to cancel the build."""
+
+def build_bvh(triangles, progress=None, builder=None):
+    """Build a BVH over (N, 3, 3) float32 triangles, with the compiled builder or the numpy one (chosen_builder).
+
+    The root is split first; its two subtrees are then built in two threads (the compiled builder releases the
+    GIL, numpy inside its loops, so they run on two cores) and joined under the root. `progress(level,
+    active_triangles)` is called from those threads, once per level of each subtree by the numpy builder and
+    every 65,536 triangles placed in leaves by the compiled one, and may raise to cancel the build."""
     tris = np.ascontiguousarray(triangles, dtype=np.float32)
     if tris.ndim != 3 or tris.shape[1:] != (3, 3):
         raise ValueError(f"triangles must have shape (N, 3, 3), not {tris.shape}")
-    check_finite_triangles(tris)
     n = tris.shape[0]
     if n >= MAX_TRIANGLES:
         raise ValueError(f"{n} triangles exceed the BVH's limit of {MAX_TRIANGLES - 1}")
+    if chosen_builder(builder) == "compiled":
+        return _build_compiled(tris, progress)
+    check_finite_triangles(tris)
 
     # (3, N), structure of arrays: each row is contiguous for reductions. Elementwise over the three vertices:
     # several times faster than reducing over the middle axis.
     box_lo = np.ascontiguousarray(np.minimum(np.minimum(tris[:, 0], tris[:, 1]), tris[:, 2]).T)
     box_hi = np.ascontiguousarray(np.maximum(np.maximum(tris[:, 0], tris[:, 1]), tris[:, 2]).T)
-    store = _NodeStore(1)
-    # An empty scene keeps leaf (0, 1) in both root slots (the kernels test tri_count == 0 before traversing);
-    # one triangle sits in both slots, so no slot needs an empty box (a slab test cannot reject an inverted one).
-    store.allocate(1)
-    store.ref[0] = _leaf_ref(np.zeros(2, np.int64), np.ones(2, np.int64))
     if n == 0:
-        return _finish(tris, store, np.zeros(0, np.int32), depth=1, leaves=0, sah=0.0,
-                       bounds=np.zeros((2, 3), np.float32))
+        return _trivial_bvh(tris, np.zeros((2, 3), np.float32))
     scene_lo, scene_hi = box_lo.min(axis=1), box_hi.max(axis=1)
     bounds = np.stack([scene_lo, scene_hi])
     root_area = max(float(_half_area(scene_lo, scene_hi)), 1e-30)
     if n == 1:
-        store.lo[0], store.hi[0] = scene_lo, scene_hi
-        return _finish(tris, store, np.zeros(1, np.int32), depth=1, leaves=1,
-                       sah=TRAVERSAL_COST + INTERSECTION_COST, bounds=bounds)
+        return _trivial_bvh(tris, bounds)
 
     if progress is not None:
         progress(0, n)
@@ -165,6 +181,102 @@ def build_bvh(triangles, progress=None):
     sah = (TRAVERSAL_COST * root_area + left.cost + right.cost) / root_area
     return _finish(tris, joined, order, depth=1 + max(left.depth, right.depth), leaves=left.leaves + right.leaves,
                    sah=sah, bounds=bounds, packed=np.concatenate([left_packed, right_packed]))
+
+
+def _trivial_bvh(tris, bounds):
+    """The BVH of zero or one triangle: one root node whose two slots hold the same leaf. An empty scene keeps
+    leaf (0, 1) in both slots (the kernels test tri_count == 0 before traversing); one triangle sits in both, so
+    no slot needs an empty box (a slab test cannot reject an inverted one)."""
+    n = tris.shape[0]
+    store = _NodeStore(1)
+    store.allocate(1)
+    store.ref[0] = _leaf_ref(np.zeros(2, np.int64), np.ones(2, np.int64))
+    if n == 0:
+        return _finish(tris, store, np.zeros(0, np.int32), depth=1, leaves=0, sah=0.0, bounds=bounds)
+    store.lo[0], store.hi[0] = bounds[0], bounds[1]
+    return _finish(tris, store, np.zeros(1, np.int32), depth=1, leaves=1, sah=TRAVERSAL_COST + INTERSECTION_COST,
+                   bounds=bounds)
+
+
+def _build_compiled(tris, progress):
+    """build_bvh by native/bvh_build.c: the root split, then both subtrees (each with its triangles' packing) in
+    two threads, joined under the root as the numpy builder joins its halves."""
+    lib = native_bvh.library()
+    n = tris.shape[0]
+    prims = np.empty(n, native_bvh.PRIM)
+    bounds = np.empty((2, 3), np.float32)
+    if lib.clrt_triangle_prims(address(tris), n, address(prims), address(bounds)):
+        check_finite_triangles(tris)  # raises, naming the triangles
+    if n <= 1:
+        return _trivial_bvh(tris, bounds if n else np.zeros((2, 3), np.float32))
+    if progress is not None:
+        progress(0, n)
+    child_boxes = np.empty((2, 2, 3), np.float32)  # (side, lo/hi, axis)
+    n_left = lib.clrt_split_root(address(prims), n, address(child_boxes))
+    order = np.empty(n, np.int32)
+    packed = np.empty((n, 16), np.float32)
+    cancelled = threading.Event()
+    errors = []
+
+    def report(context, depth, remaining):
+        if cancelled.is_set():
+            return 1
+        if progress is not None:
+            try:
+                progress(depth + 1, remaining)
+            except BaseException as exc:  # Esc: the user's exception goes to the caller, both halves stop
+                errors.append(exc)
+                cancelled.set()
+                return 1
+        return 0
+
+    callback = native_bvh.PROGRESS(report)
+
+    # One node array for the whole tree: the root, then room for each subtree's at most count - 1 nodes.
+    nodes = np.zeros(n - 1, gt.BVH_NODE)
+    regions = [(0, n_left, 1), (n_left, n - n_left, n_left)]  # (first triangle, count, first node)
+
+    def build_half(first, count, node_first):
+        stats = np.zeros(4, np.int64)
+        cost = np.zeros(1, np.float64)
+        status = lib.clrt_build(address(prims, first), count, address(nodes, node_first), node_first, first,
+                                address(stats), address(cost), callback, None)
+        if status == native_bvh.STATUS_NO_MEMORY:
+            raise MemoryError("the compiled BVH builder ran out of memory")
+        if status != native_bvh.STATUS_OK:
+            cancelled.set()
+            return None
+        lib.clrt_prim_order(address(prims, first), count, address(order, first))
+        lib.clrt_pack_triangles(address(tris), address(order, first), count, address(packed, first))
+        return stats, float(cost[0])
+
+    if n >= PARALLEL_MIN_TRIANGLES:
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            subs = list(pool.map(lambda r: build_half(*r), regions))
+    else:
+        subs = [build_half(*r) for r in regions]
+    if errors:
+        raise errors[0]
+    if cancelled.is_set():
+        raise _Cancelled
+    (left, left_cost), (right, right_cost) = subs
+    left_nodes, right_nodes = int(left[0]), int(right[0])
+    lib.clrt_move_nodes(address(nodes), n_left, right_nodes, 1 + left_nodes)
+    right_root = int(right[1])
+    if not right_root & gt.LEAF_FLAG:
+        right_root -= n_left - 1 - left_nodes
+    raw = nodes.view(np.float32).reshape(-1, 16)
+    bits = nodes.view(np.uint32).reshape(-1, 16)
+    for k, ref in enumerate((int(left[1]), right_root)):
+        raw[0, 8 * k:8 * k + 3], raw[0, 8 * k + 4:8 * k + 7] = child_boxes[k, 0], child_boxes[k, 1]
+        bits[0, 8 * k + 3] = ref
+    del raw, bits
+    nodes.resize(1 + left_nodes + right_nodes, refcheck=False)  # realloc: the unused tail goes back
+    root_area = max(float(_half_area(bounds[0], bounds[1])), 1e-30)
+    sah = (TRAVERSAL_COST * root_area + left_cost + right_cost) / root_area
+    return BVH(nodes=nodes, triangles=packed.view(gt.PACKED_TRIANGLE).reshape(n), triangle_order=order,
+               depth=1 + max(int(left[2]), int(right[2])), leaf_count=int(left[3] + right[3]), sah_cost=float(sah),
+               bounds=bounds)
 
 
 class _Cancelled(Exception):
@@ -399,15 +511,28 @@ class BoxTree:
         return max(self.depth, 1) + 1
 
 
-def build_box_tree(lo, hi):
-    """A binned-SAH tree over (N, 3) boxes, by the same level-at-a-time builder as the triangles' BVH."""
-    lo = np.ascontiguousarray(np.asarray(lo, np.float32).T)
-    hi = np.ascontiguousarray(np.asarray(hi, np.float32).T)
-    n = lo.shape[1]
+def build_box_tree(lo, hi, builder=None):
+    """A binned-SAH tree over (N, 3) boxes, by the same builder as the triangles' BVH (chosen_builder)."""
+    lo, hi = np.asarray(lo, np.float32), np.asarray(hi, np.float32)
+    n = lo.shape[0]
     if n == 0:
         return BoxTree(np.zeros(0, gt.BVH_NODE), int(gt.LEAF_FLAG), np.zeros(0, np.int32), 0)
     if n >= MAX_TRIANGLES:
         raise ValueError(f"{n} boxes exceed the BVH's limit of {MAX_TRIANGLES - 1}")
+    if chosen_builder(builder) == "compiled":
+        lib = native_bvh.library()
+        prims = np.zeros(n, native_bvh.PRIM)
+        prims["lo"], prims["hi"], prims["id"] = lo, hi, np.arange(n, dtype=np.uint32)
+        nodes = np.zeros(max(n - 1, 1), gt.BVH_NODE)
+        stats = np.zeros(4, np.int64)
+        cost = np.zeros(1, np.float64)
+        status = lib.clrt_build(address(prims), n, address(nodes), 0, 0, address(stats), address(cost),
+                                native_bvh.PROGRESS(), None)
+        if status != native_bvh.STATUS_OK:
+            raise MemoryError("the compiled BVH builder ran out of memory")
+        nodes.resize(int(stats[0]), refcheck=False)
+        return BoxTree(nodes, int(stats[1]), prims["id"].astype(np.int32), int(stats[2]))
+    lo, hi = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
     sub = _build_subtree(lo, hi, np.arange(n, dtype=np.int32), lambda level, active: None)
     return BoxTree(_pack_nodes(sub.store), int(sub.root_ref), sub.order, sub.depth)
 

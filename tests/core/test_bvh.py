@@ -7,6 +7,9 @@ from addon.core import SceneError, build_bvh
 from addon.core import gpu_types as gt
 from addon.core.bvh import INTERSECTION_COST, TRAVERSAL_COST
 
+# Every test here runs once with each BVH builder (tests/conftest.py).
+pytestmark = pytest.mark.usefixtures("bvh_builder")
+
 
 def walk(bvh):
     """Every (ref, box_lo, box_hi, depth) of the tree, from the root's two slots down."""

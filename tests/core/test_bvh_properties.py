@@ -15,6 +15,9 @@ from addon.core.errors import RenderCancelled
 
 from .test_bvh import check_invariants
 
+# Every test here runs once with each BVH builder (tests/conftest.py).
+pytestmark = pytest.mark.usefixtures("bvh_builder")
+
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 

@@ -9,6 +9,9 @@ from addon.core import Tracer, build_bvh
 from tests.core.reference import (brute_force_closest, edge_distance, grazed_in_range, plane_cosine,
                                   ray_triangle_t)
 
+# Every test here runs once with each BVH builder (tests/conftest.py).
+pytestmark = pytest.mark.usefixtures("bvh_builder")
+
 T_RTOL = 1e-4  # the bound on t, relative
 # Single precision limits what any float32 tracer can promise, and the references below are float64:
 # - a hit this close to an edge (world units, times the sine of the grazing angle; coordinates here are ~10 with
