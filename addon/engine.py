@@ -12,6 +12,7 @@ import numpy as np
 from . import export, viewport
 from .core import (DeviceError, KernelBuildError, RenderCancelled, RenderSettings, SceneError, get_device,
                    session)
+from .core.bvh import chosen_builder
 from .core.device import DEVICE_ENV, choose_devices
 
 ADDON_NAME = __package__  # "bl_ext.<repository>.clrt" when installed as an extension, "addon" in the repo tests
@@ -182,7 +183,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             report.device.name
         print(f"CLRT: {report.samples} samples of {x1 - x0}x{y1 - y0} on {where} in {total:.2f} s "
               f"(export {export_s:.2f} s, BVH + kernels {report.prepare_seconds:.2f} s, "
-              f"BVH {'reused' if report.bvh_reused else 'built'} ({report.blas_counts[0]} mesh BVHs built, "
+              f"BVH {'reused' if report.bvh_reused else 'built'} ({report.blas_counts[0]} mesh BVHs built by the "
+              f"{chosen_builder()} builder, "
               f"{report.blas_counts[1]} reused), kernels from {report.device.last_build_source}, "
               f"{stats.triangles} triangles ({stats.instanced_triangles} instanced), {stats.meshes_read} meshes "
               f"read for {stats.objects} objects, "

@@ -40,7 +40,7 @@
 #define CLRT_NO_MEMORY 2
 
 /* Bumped whenever a signature below changes; the loader refuses a library of another version. */
-CLRT_EXPORT int clrt_bvh_abi_version(void) { return 1; }
+CLRT_EXPORT int clrt_bvh_abi_version(void) { return 2; }
 
 typedef struct {
     float lo[3];
@@ -214,7 +214,7 @@ static void box_from_v4(Box *b, v4 lo, v4 hi) {
  * the cheapest split. */
 static void find_split(const Prim *prims, int64_t count, const Box *centroids, Split *best) {
     v4 bin_lo[3][BIN_COUNT], bin_hi[3][BIN_COUNT];
-    int64_t n[3][BIN_COUNT];
+    int32_t n[3][BIN_COUNT]; /* counts < 2^28 (MAX_TRIANGLES) */
     float origin[3], scale[3];
     int live[3];
     const int nb = bins_for(count);
@@ -253,9 +253,9 @@ static void find_split(const Prim *prims, int64_t count, const Box *centroids, S
         /* right_*[j]: union of bins j+1 .. end, swept from the far end. */
         v4 right_lo[BIN_COUNT], right_hi[BIN_COUNT];
         float right_area[BIN_COUNT];
-        int64_t right_n[BIN_COUNT];
+        int32_t right_n[BIN_COUNT];
         v4 acc_lo = empty_lo, acc_hi = empty_hi;
-        int64_t acc_n = 0;
+        int32_t acc_n = 0;
         for (int j = nb - 1; j >= 1; --j) {
             acc_lo = V4_MIN(acc_lo, bin_lo[a][j]);
             acc_hi = V4_MAX(acc_hi, bin_hi[a][j]);
@@ -290,27 +290,50 @@ static void find_split(const Prim *prims, int64_t count, const Box *centroids, S
     }
 }
 
-/* Move the left side's prims to the front; returns their count and fills both sides' centroid boxes. */
+/* Move the left side's prims to the front (Hoare's scheme: each prim is classified once, each misplaced pair
+ * swapped once); returns their count and fills both sides' centroid boxes. A prim goes left when its bin
+ * (bin_of, the same float operations as find_split's binning) is at most s->bin, i.e. when
+ * !((c - origin) * scale >= bin + 1): NaN goes left as bin_of sends it to bin 0. */
 static int64_t partition(Prim *prims, int64_t count, const Split *s, Box *left_c, Box *right_c) {
-    int64_t i = 0, j = count - 1;
     const int a = s->axis;
-    box_empty(left_c);
-    box_empty(right_c);
-    while (i <= j) {
-        float c[3];
-        for (int k = 0; k < 3; ++k)
-            c[k] = prims[i].lo[k] + prims[i].hi[k];
-        if (bin_of(c[a], s->origin, s->scale, s->bins) <= s->bin) {
-            box_grow(left_c, c, c);
+    const float origin = s->origin, scale = s->scale, limit = (float)(s->bin + 1);
+    v4 llo = V4_SET1(INFINITY), lhi = V4_SET1(-INFINITY), rlo = llo, rhi = lhi;
+#define CENTROID(k) V4_ADD(V4_LOAD(prims[k].lo), V4_LOAD(prims[k].hi))
+#define IS_LEFT(k) (!(((prims[k].lo[a] + prims[k].hi[a]) - origin) * scale >= limit))
+#define GROW(lo, hi, k)          \
+    do {                         \
+        v4 c_ = CENTROID(k);     \
+        lo = V4_MIN(lo, c_);     \
+        hi = V4_MAX(hi, c_);     \
+    } while (0)
+    int64_t i = 0, j = count - 1;
+    for (;;) {
+        while (i <= j && IS_LEFT(i)) {
+            GROW(llo, lhi, i);
             ++i;
-        } else {
-            box_grow(right_c, c, c);
-            Prim t = prims[i];
-            prims[i] = prims[j];
-            prims[j] = t;
+        }
+        while (i < j && !IS_LEFT(j)) {
+            GROW(rlo, rhi, j);
             --j;
         }
+        if (i >= j) {
+            if (i == j) /* the first scan stopped at this right-side prim */
+                GROW(rlo, rhi, i);
+            break;
+        }
+        Prim t = prims[i];
+        prims[i] = prims[j];
+        prims[j] = t;
+        GROW(llo, lhi, i);
+        GROW(rlo, rhi, j);
+        ++i;
+        --j;
     }
+#undef CENTROID
+#undef IS_LEFT
+#undef GROW
+    box_from_v4(left_c, llo, lhi);
+    box_from_v4(right_c, rlo, rhi);
     return i;
 }
 
@@ -358,9 +381,10 @@ static int64_t split_node(Prim *prims, int64_t count, const Box *box, const Box 
     return left;
 }
 
-/* Boxes of N triangles (N x 3 x 3 float32) as prims with their index; the scene box into bounds[6]. Returns the
- * number of triangles with a non-finite coordinate (the caller names them and builds nothing). */
-CLRT_EXPORT int64_t clrt_triangle_prims(const float *tris, int64_t n, Prim *prims, float *bounds) {
+/* Boxes of N triangles (N x 3 x 3 float32) as prims with their index (first_id + position: threads fill parts of
+ * one array); their box into bounds[6]. Returns the number of triangles with a non-finite coordinate (the caller
+ * names them and builds nothing). */
+CLRT_EXPORT int64_t clrt_triangle_prims(const float *tris, int64_t n, Prim *prims, float *bounds, int64_t first_id) {
     int64_t bad = 0;
     Box scene;
     box_empty(&scene);
@@ -375,7 +399,7 @@ CLRT_EXPORT int64_t clrt_triangle_prims(const float *tris, int64_t n, Prim *prim
             p->lo[k] = lo < c ? lo : c;
             p->hi[k] = hi > c ? hi : c;
         }
-        p->id = (uint32_t)i;
+        p->id = (uint32_t)(first_id + i);
         p->pad = 0;
         bad += !finite;
         box_grow(&scene, p->lo, p->hi);

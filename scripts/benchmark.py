@@ -32,6 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from addon.core import Camera, Device, RenderSettings, Renderer, SceneArrays, build_bvh, choose_device, list_devices  # noqa: E402
 from addon.core import lights as L  # noqa: E402
+from addon.core import native_bvh  # noqa: E402
+from addon.core.bvh import chosen_builder  # noqa: E402
 from addon.core.camera import look_at  # noqa: E402
 from addon.core.integrator import SceneOnDevice  # noqa: E402
 from addon.core.procedural import cornell_box, load_obj  # noqa: E402
@@ -79,18 +81,50 @@ def grid_scene(tris):
                        world_color=np.full(3, 0.3, np.float32))
 
 
-def time_bvh(name, tris, repeats=1):
+def time_bvh(name, tris, repeats=1, builder=None):
     best = np.inf
     for _ in range(repeats):
         t = time.perf_counter()
-        bvh = build_bvh(tris)
+        bvh = build_bvh(tris, builder=builder)
         best = min(best, time.perf_counter() - t)
     stats = bvh.stats()
-    row = {"scene": name, "triangles": len(tris), "seconds": best,
+    row = {"scene": name, "builder": chosen_builder(builder), "triangles": len(tris), "seconds": best,
            "seconds_per_million": best / (len(tris) / 1e6), **stats}
-    print(f"  bvh {name:<22} {len(tris):>9} tris  {best:7.3f} s  ({row['seconds_per_million']:.3f} s/M)  "
-          f"SAH {stats['sah_cost']:8.2f}  depth {stats['depth']:3d}  nodes {stats['nodes']}", flush=True)
+    print(f"  bvh {name:<22} {row['builder']:<8} {len(tris):>9} tris  {best:7.3f} s  "
+          f"({row['seconds_per_million']:.3f} s/M)  SAH {stats['sah_cost']:8.2f}  depth {stats['depth']:3d}  "
+          f"nodes {stats['nodes']}", flush=True)
     return row, bvh
+
+
+def bvh_builders():
+    """The builders to compare: both where the compiled one is installed (core.bvh.chosen_builder)."""
+    return ["compiled", "numpy"] if native_bvh.library() is not None else ["numpy"]
+
+
+def bvh_rows_for(meshes, big=True):
+    """BVH build rows: every scene by each builder in turn (the same run, interleaved, so load drifts alike),
+    each best of two builds (the first build of a process also pays for its fresh memory pages); with `big`, a
+    10 M-triangle bunny grid by the compiled builder alone (the numpy builder needs minutes and ~10 GiB there).
+    Returns (rows, {scene: BVH by the default builder}, the bunny grid or None)."""
+    scenes = {"random-soup-1M": random_soup(1_000_000)}
+    scenes.update(meshes)
+    grid = None
+    if "stanford-bunny" in meshes:
+        bunny = fit_into_box(meshes["stanford-bunny"], np.zeros(3), 1.0)
+        grid = grid_of(bunny, 15)  # 15 x 69,451 = 1.04 M triangles
+        scenes["bunny-grid-1M"] = grid
+    rows, bvhs = [], {}
+    for name, tris in scenes.items():
+        for builder in bvh_builders():
+            row, bvh = time_bvh(name, tris, repeats=2, builder=builder)
+            rows.append(row)
+            if builder == chosen_builder():
+                bvhs[name] = bvh
+    if big and "stanford-bunny" in meshes and "compiled" in bvh_builders():
+        huge = grid_of(fit_into_box(meshes["stanford-bunny"], np.zeros(3), 1.0), 144)  # 10.0 M triangles
+        rows.append(time_bvh("bunny-grid-10M", huge, repeats=1, builder="compiled")[0])
+        del huge
+    return rows, bvhs, grid
 
 
 def compile_latency(info):
@@ -340,6 +374,7 @@ def main():
                     "(core.choose_devices syntax: 'all', '0:0,1:0', or '0:0/1' for a CPU's 1-unit sub-devices); "
                     "default: every GPU when there are several, else the chosen CPU device split in 1-unit parts")
     ap.add_argument("--only-multi", action="store_true", help="only the multi-device rows")
+    ap.add_argument("--only-bvh", action="store_true", help="only the BVH build rows (both builders, same run)")
     ap.add_argument("--instances", action="store_true",
                     help="only the instancing benchmark: 1000 and 10,000 instances without Blender, and the "
                          "Suzanne scene through bpy with Cycles and CLRT (render time, peak RSS)")
@@ -380,8 +415,8 @@ def main():
                   flush=True)
             result["instancing_bpy"] = instancing_through_bpy((1000, 10000), 4)
         return _write(result, args.json)
-    multi = args.multi
-    if multi is None:
+    multi = None if args.only_bvh else args.multi
+    if multi is None and not args.only_bvh:
         gpus = [d for d in list_devices() if d.kind == "GPU"]
         multi = "all" if len(gpus) > 1 else (f"{info.key}/1" if info.kind == "CPU" and info.compute_units > 1
                                               else None)
@@ -392,7 +427,8 @@ def main():
     if args.only_multi:
         return _write(result, args.json)
 
-    result["compile"] = compile_latency(info)
+    if not args.only_bvh:
+        result["compile"] = compile_latency(info)
 
     meshes = {}
     for name in ("stanford-bunny", "nefertiti", "ogre", "beast"):
@@ -403,22 +439,18 @@ def main():
         print(f"  (no meshes in {args.meshes}: real-mesh rows skipped)")
     result["missing_meshes"] = ["crytek-sponza (not in the shared mesh folder)"]
 
-    print("BVH build (binned SAH, numpy, host CPU):", flush=True)
-    bvh_rows, bvhs, scenes = [], {}, {}
-    row, _ = time_bvh("random-soup-1M", random_soup(1_000_000))
-    bvh_rows.append(row)
-    for name, tris in meshes.items():
-        row, _ = time_bvh(name, tris)
-        bvh_rows.append(row)
-    if "stanford-bunny" in meshes:
-        bunny = meshes["stanford-bunny"]
-        grid = grid_of(fit_into_box(bunny, np.zeros(3), 1.0), 15)  # 15 x 69,451 = 1.04 M triangles
-        row, bvhs["bunny-grid-1M"] = time_bvh("bunny-grid-1M", grid)
-        bvh_rows.append(row)
-        scenes["bunny-grid-1M"] = grid_scene(grid)
-        scenes["bunny-cornell"] = mesh_in_cornell_box(bunny)
-    scenes["cornell"] = cornell_box()
+    print(f"BVH build (binned SAH, host CPU, {os.cpu_count()} cores; builders: {', '.join(bvh_builders())}):",
+          flush=True)
+    bvh_rows, built, grid = bvh_rows_for(meshes, big=not args.quick)
     result["bvh"] = bvh_rows
+    if args.only_bvh:
+        return _write(result, args.json)
+    bvhs, scenes = {}, {}
+    if grid is not None:
+        bvhs["bunny-grid-1M"] = built["bunny-grid-1M"]
+        scenes["bunny-grid-1M"] = grid_scene(grid)
+        scenes["bunny-cornell"] = mesh_in_cornell_box(meshes["stanford-bunny"])
+    scenes["cornell"] = cornell_box()
 
     width, height = (640, 360) if args.quick else (1920, 1080)
     ray_samples = 1 if args.quick else 4

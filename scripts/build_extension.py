@@ -8,11 +8,18 @@ sha256, downloaded once into a cache (.cache/wheels, or $CLRT_WHEEL_CACHE) with 
 They cover CPython 3.11 (Blender 4.2-5.0) and 3.13 (Blender 5.1+) on every platform the manifest declares;
 `--platform` builds a smaller zip for some of them (its manifest then declares only those).
 Only the standard library is needed (plus pip for the first download).
+
+The compiled BVH builder's wheel (scripts/build_native.py; one py3-none wheel serves every Python) is built here
+from native/bvh_build.c for the platform this runs on, when that platform is packaged, and bundled beside them. It
+is not in extension_wheels.sha256: that file pins what is downloaded, and this wheel is built from the
+repository's own source, not downloaded. Other platforms get no compiled builder and use the numpy one;
+`--no-native` leaves it out everywhere.
 """
 
 import argparse
 import hashlib
 import os
+import platform
 import re
 import subprocess
 import sys
@@ -99,6 +106,36 @@ def find_wheel(cache, name, version, python=None, blender_platform=None):
     return None
 
 
+def host_platform():
+    """The Blender platform name of this machine, or None for one the manifest does not know."""
+    machine = platform.machine().lower()
+    if sys.platform.startswith("linux") and machine in ("x86_64", "amd64"):
+        return "linux-x64"
+    if sys.platform == "darwin":
+        return "macos-arm64" if machine == "arm64" else "macos-x64"
+    if sys.platform == "win32" and machine in ("amd64", "x86_64"):
+        return "windows-x64"
+    return None
+
+
+def native_wheel(platforms, out_dir):
+    """The compiled BVH builder's wheel for this machine's platform when it is packaged (None otherwise, or where
+    build_native cannot build it: Windows for now)."""
+    host = host_platform()
+    if host not in platforms or host == "windows-x64":
+        return None
+    sys.path.insert(0, str(ROOT / "scripts"))
+    try:
+        import build_native
+    finally:
+        sys.path.pop(0)
+    wheel = build_native.build_wheel(out_dir)
+    others = [p for p in platforms if p != host]
+    print(f"build_extension: bundled {wheel.name}, built here from native/bvh_build.c for {host}"
+          + (f"; {', '.join(others)} use the numpy BVH builder" if others else ""), file=sys.stderr)
+    return wheel
+
+
 def collect_wheels(cache, platforms):
     cache.mkdir(parents=True, exist_ok=True)
     wheels = []
@@ -146,7 +183,7 @@ def packaged_manifest(text, wheels, platforms):
     return text.replace("\n[permissions]", f"\nwheels = [\n{listed},\n]\n\n[permissions]", 1)
 
 
-def build(out, platforms, cache, update_hashes=False):
+def build(out, platforms, cache, update_hashes=False, native=True):
     text = manifest_text()
     declared = manifest_platforms(text)
     unknown = [p for p in platforms if p not in declared]
@@ -154,6 +191,9 @@ def build(out, platforms, cache, update_hashes=False):
         raise SystemExit(f"platforms {unknown} are not declared in blender_manifest.toml ({declared})")
     wheels = collect_wheels(cache, platforms)
     verify(wheels, update_hashes)
+    compiled = native_wheel(platforms, ROOT / ".cache" / "native") if native else None
+    if compiled is not None:
+        wheels.append(compiled)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
@@ -177,9 +217,10 @@ def main(argv=None):
                     help="only these platforms (repeatable); default: every platform the manifest declares")
     ap.add_argument("--cache", type=Path, default=Path(os.environ.get("CLRT_WHEEL_CACHE", ROOT / ".cache" / "wheels")))
     ap.add_argument("--update-hashes", action="store_true", help="pin the hashes of newly downloaded wheels")
+    ap.add_argument("--no-native", action="store_true", help="leave out the compiled BVH builder")
     args = ap.parse_args(argv)
     platforms = args.platform or manifest_platforms(text)
-    out = build(args.out, platforms, args.cache, args.update_hashes)
+    out = build(args.out, platforms, args.cache, args.update_hashes, native=not args.no_native)
     print(out)
 
 

@@ -17,11 +17,23 @@ if [ -z "$PY" ]; then
 fi
 stamp=.venv/.requirements.sha256
 want=$(sha256sum requirements.txt | cut -d' ' -f1)
-if [ -x .venv/bin/python ] && [ "$(cat "$stamp" 2>/dev/null)" = "$want" ]; then
-  exit 0
+if ! [ -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  echo "CLRT setup: installing pinned dependencies into .venv (first run downloads ~400 MB, mostly bpy)" >&2
+  "$PY" -m venv .venv
+  .venv/bin/python -m pip install -q --upgrade pip==24.3.1 >&2
+  .venv/bin/python -m pip install -q -r requirements.txt >&2
+  echo "$want" > "$stamp"
 fi
-echo "CLRT setup: installing pinned dependencies into .venv (first run downloads ~400 MB, mostly bpy)" >&2
-"$PY" -m venv .venv
-.venv/bin/python -m pip install -q --upgrade pip==24.3.1 >&2
-.venv/bin/python -m pip install -q -r requirements.txt >&2
-echo "$want" > "$stamp"
+
+# The compiled BVH builder (native/bvh_build.c): built into a wheel and installed whenever its source changes.
+# Without a C compiler it is left out and the numpy builder serves (core.bvh chooses by itself).
+native_stamp=.venv/.native.sha256
+native_want=$(cat native/bvh_build.c scripts/build_native.py | sha256sum | cut -d' ' -f1)
+if [ "$(cat "$native_stamp" 2>/dev/null)" != "$native_want" ]; then
+  if wheel=$(.venv/bin/python scripts/build_native.py); then
+    .venv/bin/python -m pip install -q --no-deps --no-index --force-reinstall "$wheel" >&2
+    echo "$native_want" > "$native_stamp"
+  else
+    echo "CLRT setup: the compiled BVH builder was not built (no C compiler?); the numpy builder serves" >&2
+  fi
+fi

@@ -4,4 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+# Where a C compiler exists setup.sh built the compiled BVH builder: its tests must then run, not skip.
+if command -v cc >/dev/null || command -v gcc >/dev/null || command -v clang >/dev/null; then
+  export CLRT_REQUIRE_COMPILED_BVH=${CLRT_REQUIRE_COMPILED_BVH-1}
+fi
 exec .venv/bin/python -m pytest "$@"

@@ -199,14 +199,32 @@ def _trivial_bvh(tris, bounds):
 
 
 def _build_compiled(tris, progress):
-    """build_bvh by native/bvh_build.c: the root split, then both subtrees (each with its triangles' packing) in
-    two threads, joined under the root as the numpy builder joins its halves."""
+    """build_bvh by native/bvh_build.c: the prims (boxes), the root split, then both subtrees in two threads,
+    then the packed triangles in two threads, joined under the root into one node array."""
+    n = tris.shape[0]
+    if n >= PARALLEL_MIN_TRIANGLES:
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            return _build_compiled_with(tris, progress, lambda f, args: list(pool.map(lambda a: f(*a), args)))
+    return _build_compiled_with(tris, progress, lambda f, args: [f(*a) for a in args])
+
+
+def _build_compiled_with(tris, progress, run_both):
     lib = native_bvh.library()
     n = tris.shape[0]
-    prims = np.empty(n, native_bvh.PRIM)
-    bounds = np.empty((2, 3), np.float32)
-    if lib.clrt_triangle_prims(address(tris), n, address(prims), address(bounds)):
+    # The prims live in the first half of the packed triangles' buffer: they are done with before the triangles
+    # are packed, and fresh memory is expensive here (the kernel zeroes every page on its first touch).
+    packed = np.empty((n, 16), np.float32)
+    prims = packed.reshape(-1).view(native_bvh.PRIM)[:n]
+    halves = [(0, n // 2), (n // 2, n - n // 2)]
+    part_bounds = np.empty((2, 2, 3), np.float32)
+
+    def make_prims(k, first, count):
+        return lib.clrt_triangle_prims(address(tris, first), count, address(prims, first),
+                                       address(part_bounds[k]), first)
+
+    if sum(run_both(make_prims, [(k, *h) for k, h in enumerate(halves)])):
         check_finite_triangles(tris)  # raises, naming the triangles
+    bounds = np.stack([part_bounds[:, 0].min(axis=0), part_bounds[:, 1].max(axis=0)])
     if n <= 1:
         return _trivial_bvh(tris, bounds if n else np.zeros((2, 3), np.float32))
     if progress is not None:
@@ -214,7 +232,6 @@ def _build_compiled(tris, progress):
     child_boxes = np.empty((2, 2, 3), np.float32)  # (side, lo/hi, axis)
     n_left = lib.clrt_split_root(address(prims), n, address(child_boxes))
     order = np.empty(n, np.int32)
-    packed = np.empty((n, 16), np.float32)
     cancelled = threading.Event()
     errors = []
 
@@ -231,7 +248,6 @@ def _build_compiled(tris, progress):
         return 0
 
     callback = native_bvh.PROGRESS(report)
-
     # One node array for the whole tree: the root, then room for each subtree's at most count - 1 nodes.
     nodes = np.zeros(n - 1, gt.BVH_NODE)
     regions = [(0, n_left, 1), (n_left, n - n_left, n_left)]  # (first triangle, count, first node)
@@ -247,18 +263,19 @@ def _build_compiled(tris, progress):
             cancelled.set()
             return None
         lib.clrt_prim_order(address(prims, first), count, address(order, first))
-        lib.clrt_pack_triangles(address(tris), address(order, first), count, address(packed, first))
         return stats, float(cost[0])
 
-    if n >= PARALLEL_MIN_TRIANGLES:
-        with ThreadPoolExecutor(max_workers=2) as pool:
-            subs = list(pool.map(lambda r: build_half(*r), regions))
-    else:
-        subs = [build_half(*r) for r in regions]
+    subs = run_both(build_half, regions)
     if errors:
         raise errors[0]
     if cancelled.is_set():
         raise _Cancelled
+    del prims  # overwritten from here on
+
+    def pack(first, count):
+        lib.clrt_pack_triangles(address(tris), address(order, first), count, address(packed, first))
+
+    run_both(pack, halves)
     (left, left_cost), (right, right_cost) = subs
     left_nodes, right_nodes = int(left[0]), int(right[0])
     lib.clrt_move_nodes(address(nodes), n_left, right_nodes, 1 + left_nodes)

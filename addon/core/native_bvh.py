@@ -13,7 +13,7 @@ import threading
 
 import numpy as np
 
-ABI_VERSION = 1
+ABI_VERSION = 2
 STATUS_OK, STATUS_CANCELLED, STATUS_NO_MEMORY = 0, 1, 2
 
 # native/bvh_build.c Prim: a triangle's (or an instance's) box and its index, partitioned in place by the build.
@@ -56,7 +56,7 @@ def _load(path):
         raise RuntimeError(f"{path}: BVH builder ABI version {version}, this add-on needs {ABI_VERSION} "
                            "(rebuild it with scripts/build_native.py)")
     p, i64 = ctypes.c_void_p, ctypes.c_int64
-    lib.clrt_triangle_prims.argtypes = [p, i64, p, p]
+    lib.clrt_triangle_prims.argtypes = [p, i64, p, p, i64]
     lib.clrt_triangle_prims.restype = i64
     lib.clrt_split_root.argtypes = [p, i64, p]
     lib.clrt_split_root.restype = i64

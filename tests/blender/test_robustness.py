@@ -453,7 +453,7 @@ def test_a_frame_where_only_transforms_change_builds_only_the_top_level(fresh, b
             cube.data.update()
         images.append(scenes.render(scene, "CLRT", 1, path=str(tmp_path / f"{frame}.exr"))["Combined"])
         out = capfd.readouterr().out
-        built, reused = (int(v) for v in re.search(r"\((\d+) mesh BVHs built, (\d+) reused\)", out).groups())
+        built, reused = (int(v) for v in re.search(r"\((\d+) mesh BVHs built by the \w+ builder, (\d+) reused\)", out).groups())
         counts.append((built, reused))
         assert ("BVH reused" in out) == (built == 0), out
     assert counts == [(2, 0), (0, 2), (0, 2), (0, 2), (1, 1)], counts

@@ -74,6 +74,8 @@ def test_extension_installs_and_renders_a_frame_like_cycles(installed, tmp_path)
             images[engine, seed] = read_image(files[0])
             if engine == "CLRT":  # the bundled pyopencl found the chroot's PoCL through its ICD loader
                 assert f"CLRT: {SAMPLES} samples of {SIZE[0]}x{SIZE[1]} on " in log, log[-2000:]
+                # build_extension bundled the compiled BVH builder's wheel for this platform (built here)
+                assert "mesh BVHs built by the compiled builder" in log, log[-2000:]
     compare.compare(images["CLRT", 1], images["CLRT", 2], images["CYCLES", 1], images["CYCLES", 2],
                     "CLI frame (Blender 4.3, PoCL)")
 
