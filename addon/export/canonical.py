@@ -54,12 +54,13 @@ def canonical_order(positions, normals, uvs, slots):
     row_hash = _mix(rotated_hash[:, 0].copy(), np.concatenate(
         [rotated_hash[:, 1:], _words(slots.reshape(n, 1).astype(np.int32))], axis=1))
     order = np.argsort(row_hash, kind="stable")
-    corners = (rotation[order] + 3 * order[:, None]).ravel()  # rotate and sort in one gather
+    corners = (np.take(rotation, order, axis=0) + 3 * order[:, None]).ravel()  # rotate and sort in one gather
 
+    # np.take, not fancy indexing, for every gather here: several times faster on millions of rows
     def gather(a):
-        return a.reshape(n * 3, -1)[corners].reshape(a.shape)
+        return np.take(a.reshape(n * 3, -1), corners, axis=0).reshape(a.shape)
 
-    return gather(positions), gather(normals), (gather(uvs) if uvs is not None else None), slots[order]
+    return gather(positions), gather(normals), (gather(uvs) if uvs is not None else None), np.take(slots, order)
 
 
 def _unit(x, y, z):
@@ -84,17 +85,17 @@ def polygon_and_vertex_normals(co, loop_vert, loop_start, loop_total):
     nxt[last] = loop_start
     prv = np.arange(-1, loops - 1)
     prv[loop_start] = last
-    px, py, pz = (co[:, k][loop_vert] for k in range(3))
-    nx, ny, nz = px[nxt], py[nxt], pz[nxt]
+    px, py, pz = (np.take(co[:, k], loop_vert) for k in range(3))
+    nx, ny, nz = np.take(px, nxt), np.take(py, nxt), np.take(pz, nxt)
     # Newell: the sum over a face's edges of p x p_next
     face = [np.bincount(loop_poly, a * b - c * d, minlength=faces)
             for a, b, c, d in ((py, nz, pz, ny), (pz, nx, px, nz), (px, ny, py, nx))]
     face = _unit(*face)
     ax, ay, az = nx - px, ny - py, nz - pz
-    bx, by, bz = px[prv] - px, py[prv] - py, pz[prv] - pz
+    bx, by, bz = np.take(px, prv) - px, np.take(py, prv) - py, np.take(pz, prv) - pz
     cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     angle = np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
-    weighted = face.astype(np.float32)[loop_poly] * angle[:, None]
+    weighted = np.take(face.astype(np.float32), loop_poly, axis=0) * angle[:, None]
     vert = _unit(*(np.bincount(loop_vert, weighted[:, k], minlength=verts) for k in range(3)))
     return face, vert, loop_poly
 
@@ -107,7 +108,8 @@ def canonical_corner_normals(blender_normals, co, loop_vert, loop_start, loop_to
         return blender_normals
     with np.errstate(all="ignore"):  # NaN or infinite vertices give NaN candidates: those corners keep Blender's
         face, vert, loop_poly = polygon_and_vertex_normals(co, loop_vert, loop_start, loop_total)
-    candidate = np.where(np.asarray(smooth, bool)[loop_poly][:, None], vert[loop_vert], face[loop_poly])
+    candidate = np.where(np.take(np.asarray(smooth, bool), loop_poly)[:, None], np.take(vert, loop_vert, axis=0),
+                         np.take(face, loop_poly, axis=0))
     candidate = candidate.astype(np.float32)
     with np.errstate(invalid="ignore"):
         close = np.abs(candidate - blender_normals).max(axis=1) < SAME_NORMAL

@@ -47,16 +47,16 @@ def read_mesh(mesh, check=None):
     check()
     co = _get(mesh.vertices, "co", len(mesh.vertices), 3, np.float32)
     loop_vert = _get(mesh.loops, "vertex_index", len(mesh.loops), 1, np.int32)
-    positions = co[loop_vert[corners]]
+    positions = np.take(co, np.take(loop_vert, corners), axis=0)  # np.take: faster than fancy indexing
     check()
-    normals = _canonical_corner_normals(mesh, co, loop_vert)[corners]
+    normals = np.take(_canonical_corner_normals(mesh, co, loop_vert), corners, axis=0)
     check()
     uvs = None
     uv_layer = next((layer for layer in mesh.uv_layers if layer.active_render), None)
     if uv_layer is not None and len(mesh.loops):
-        uvs = _get(uv_layer.data, "uv", len(mesh.loops), 2, np.float32)[corners]
+        uvs = np.take(_get(uv_layer.data, "uv", len(mesh.loops), 2, np.float32), corners, axis=0)
     material_index = _get(mesh.polygons, "material_index", len(mesh.polygons), 1, np.int32)
-    slots = material_index[polys] if nt else np.zeros(0, np.int32)
+    slots = np.take(material_index, polys) if nt else np.zeros(0, np.int32)
     check()
     # The same geometry in the same order in every process (canonical.py says why)
     return LocalMesh(*canonical.canonical_order(positions, normals, uvs, slots))
