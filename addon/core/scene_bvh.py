@@ -99,23 +99,25 @@ def _concatenate(blas, mesh_first):
     if len(built) == 1 and built[0][0] == 0 and mesh_first[0] == 0:  # the common case: nothing moves
         roots[0] = 0
         return built[0][1].nodes, built[0][1].triangles, roots
-    node_parts, tri_parts = [], []
+    if not built:
+        return np.zeros(0, gt.BVH_NODE), np.zeros(0, gt.PACKED_TRIANGLE), roots
+    # Written once into arrays of the final size (not copied per BLAS and then concatenated): fresh memory is the
+    # cost here, a 1.4M-triangle scene of 16 meshes spent more time joining than building its BLASes.
+    nodes = np.empty(sum(b.nodes.shape[0] for _, b in built), gt.BVH_NODE)
+    packed = np.empty(sum(b.triangles.shape[0] for _, b in built), gt.PACKED_TRIANGLE)
     node_offset = tri_offset = 0
     for k, b in built:
         roots[k] = node_offset
-        nodes = b.nodes.copy()
-        bits = nodes.view(np.uint32).reshape(-1, 16)
+        m, t = b.nodes.shape[0], b.triangles.shape[0]
+        nodes[node_offset:node_offset + m] = b.nodes
+        bits = nodes[node_offset:node_offset + m].view(np.uint32).reshape(-1, 16)
         bits[:, 3] = _offset_refs(bits[:, 3], node_offset, tri_offset)
         bits[:, 11] = _offset_refs(bits[:, 11], node_offset, tri_offset)
-        tris = b.triangles.copy()
-        tris.view(np.int32).reshape(-1, 16)[:, 3] += np.int32(mesh_first[k])
-        node_parts.append(nodes)
-        tri_parts.append(tris)
-        node_offset += nodes.shape[0]
-        tri_offset += tris.shape[0]
-    if not built:
-        return np.zeros(0, gt.BVH_NODE), np.zeros(0, gt.PACKED_TRIANGLE), roots
-    return np.concatenate(node_parts), np.concatenate(tri_parts), roots
+        packed[tri_offset:tri_offset + t] = b.triangles
+        packed[tri_offset:tri_offset + t].view(np.int32).reshape(-1, 16)[:, 3] += np.int32(mesh_first[k])
+        node_offset += m
+        tri_offset += t
+    return nodes, packed, roots
 
 
 def _instance_boxes(mesh_bounds, matrices, identity):
