@@ -9,7 +9,9 @@
  *   - a node that binning cannot split (all centroids in one bin) and that is too large for a leaf is halved at
  *     its middle position.
  * Primitives are 32-byte records (box and original index) partitioned in place, so the final array order is the
- * BVH's triangle order and a leaf's range is its records' position.
+ * BVH's triangle order and a leaf's range is its records' position. The partition that splits a node also bins
+ * its two children (over their boxes within the node's centroid box, as their exact centroid boxes are known only
+ * when it ends), so each level costs one pass over the prims, not two.
  *
  * Node layout (kernels/types.h BVHNode, 64 bytes): left box min + left ref, left box max + pad, the same for the
  * right child. A reference is a node index, or LEAF_FLAG | first << LEAF_COUNT_BITS | (count - 1).
@@ -97,6 +99,7 @@ typedef struct {
     int axis, bin, bins;
     float origin, scale; /* bin of a doubled centroid c: (c - origin) * scale, clamped to [0, bins) */
     double cost;         /* sum over both sides of half area x count; INFINITY when no binned split exists */
+    int64_t left_count;  /* prims in bins <= bin */
     Box left, right;
 } Split;
 
@@ -210,45 +213,69 @@ static void box_from_v4(Box *b, v4 lo, v4 hi) {
     memcpy(b->hi, h, 3 * sizeof(float));
 }
 
-/* Bin the prims of [start, start + count) along every axis whose (doubled) centroid extent is positive and find
- * the cheapest split. */
-static void find_split(const Prim *prims, int64_t count, const Box *centroids, Split *best) {
-    v4 bin_lo[3][BIN_COUNT], bin_hi[3][BIN_COUNT];
+/* One node's bins along all three axes, filled before the node is processed: by a pass over its prims for a
+ * build's root, else while its parent partitions them (one pass over the prims per level, not two). */
+typedef struct {
+    v4 lo[3][BIN_COUNT], hi[3][BIN_COUNT];
     int32_t n[3][BIN_COUNT]; /* counts < 2^28 (MAX_TRIANGLES) */
-    float origin[3], scale[3];
-    int live[3];
+    v4 origin, scale;        /* bin of a doubled centroid c along axis k: (c - origin) * scale, clamped */
+    float top;               /* bins - 1 */
+    int bins, live[3];
+} Bins;
+
+/* Bins over the doubled-centroid range `range` (a dead axis, of zero extent, gets scale 0: all in bin 0). */
+static void bins_init(Bins *b, const Box *range, int64_t count) {
     const int nb = bins_for(count);
+    float origin[3], scale[3];
     const v4 empty_lo = V4_SET1(INFINITY), empty_hi = V4_SET1(-INFINITY);
     for (int a = 0; a < 3; ++a) {
-        float extent = centroids->hi[a] - centroids->lo[a];
-        live[a] = extent > 0;
-        origin[a] = centroids->lo[a];
-        scale[a] = live[a] ? (float)nb / extent : 0.0f; /* a dead axis: everything in bin 0, never swept */
+        float extent = range->hi[a] - range->lo[a];
+        b->live[a] = extent > 0;
+        origin[a] = range->lo[a];
+        scale[a] = b->live[a] ? (float)nb / extent : 0.0f;
         for (int j = 0; j < nb; ++j) {
-            bin_lo[a][j] = empty_lo;
-            bin_hi[a][j] = empty_hi;
-            n[a][j] = 0;
+            b->lo[a][j] = empty_lo;
+            b->hi[a][j] = empty_hi;
+            b->n[a][j] = 0;
         }
     }
+    b->origin = V4_SET(origin[0], origin[1], origin[2]);
+    b->scale = V4_SET(scale[0], scale[1], scale[2]);
+    b->top = (float)(nb - 1);
+    b->bins = nb;
+}
+
+static inline void bins_add(Bins *b, v4 lo, v4 hi) {
+    int k[3];
+    v4_bins(V4_ADD(lo, hi), b->origin, b->scale, b->top, k);
+    for (int a = 0; a < 3; ++a) {
+        b->lo[a][k[a]] = V4_MIN(b->lo[a][k[a]], lo);
+        b->hi[a][k[a]] = V4_MAX(b->hi[a][k[a]], hi);
+        b->n[a][k[a]] += 1;
+    }
+}
+
+static void bins_fill(Bins *b, const Prim *prims, int64_t count) {
+    for (int64_t i = 0; i < count; ++i)
+        bins_add(b, V4_LOAD(prims[i].lo), V4_LOAD(prims[i].hi));
+}
+
+static float lane(v4 v, int k) {
+    float x[4];
+    v4_store(x, v);
+    return x[k];
+}
+
+/* The cheapest split over the filled bins (the SAH sweep from both ends of every live axis). */
+static void bins_best(const Bins *b, Split *best) {
+    const int nb = b->bins;
+    const v4 empty_lo = V4_SET1(INFINITY), empty_hi = V4_SET1(-INFINITY);
     best->cost = INFINITY;
     best->axis = -1;
     best->bins = nb;
-    if (!live[0] && !live[1] && !live[2])
-        return;
-    const v4 vorigin = V4_SET(origin[0], origin[1], origin[2]), vscale = V4_SET(scale[0], scale[1], scale[2]);
-    const float top = (float)(nb - 1);
-    for (int64_t i = 0; i < count; ++i) {
-        v4 lo = V4_LOAD(prims[i].lo), hi = V4_LOAD(prims[i].hi);
-        int b[3];
-        v4_bins(V4_ADD(lo, hi), vorigin, vscale, top, b);
-        for (int a = 0; a < 3; ++a) {
-            bin_lo[a][b[a]] = V4_MIN(bin_lo[a][b[a]], lo);
-            bin_hi[a][b[a]] = V4_MAX(bin_hi[a][b[a]], hi);
-            n[a][b[a]] += 1;
-        }
-    }
+    best->left_count = 0;
     for (int a = 0; a < 3; ++a) {
-        if (!live[a])
+        if (!b->live[a])
             continue;
         /* right_*[j]: union of bins j+1 .. end, swept from the far end. */
         v4 right_lo[BIN_COUNT], right_hi[BIN_COUNT];
@@ -257,9 +284,9 @@ static void find_split(const Prim *prims, int64_t count, const Box *centroids, S
         v4 acc_lo = empty_lo, acc_hi = empty_hi;
         int32_t acc_n = 0;
         for (int j = nb - 1; j >= 1; --j) {
-            acc_lo = V4_MIN(acc_lo, bin_lo[a][j]);
-            acc_hi = V4_MAX(acc_hi, bin_hi[a][j]);
-            acc_n += n[a][j];
+            acc_lo = V4_MIN(acc_lo, b->lo[a][j]);
+            acc_hi = V4_MAX(acc_hi, b->hi[a][j]);
+            acc_n += b->n[a][j];
             right_lo[j - 1] = acc_lo;
             right_hi[j - 1] = acc_hi;
             right_n[j - 1] = acc_n;
@@ -269,69 +296,86 @@ static void find_split(const Prim *prims, int64_t count, const Box *centroids, S
         acc_hi = empty_hi;
         acc_n = 0;
         for (int j = 0; j < nb - 1; ++j) {
-            acc_lo = V4_MIN(acc_lo, bin_lo[a][j]);
-            acc_hi = V4_MAX(acc_hi, bin_hi[a][j]);
-            acc_n += n[a][j];
+            acc_lo = V4_MIN(acc_lo, b->lo[a][j]);
+            acc_hi = V4_MAX(acc_hi, b->hi[a][j]);
+            acc_n += b->n[a][j];
             if (acc_n == 0 || right_n[j] == 0)
                 continue;
-            double cost = (double)v4_half_area(acc_lo, acc_hi) * (double)acc_n + (double)right_area[j] * (double)right_n[j];
+            double cost =
+                (double)v4_half_area(acc_lo, acc_hi) * (double)acc_n + (double)right_area[j] * (double)right_n[j];
             if (cost < best->cost) {
                 best->cost = cost;
                 best->axis = a;
                 best->bin = j;
+                best->left_count = acc_n;
                 box_from_v4(&best->left, acc_lo, acc_hi);
                 box_from_v4(&best->right, right_lo[j], right_hi[j]);
             }
         }
     }
     if (best->axis >= 0) {
-        best->origin = origin[best->axis];
-        best->scale = scale[best->axis];
+        best->origin = lane(b->origin, best->axis);
+        best->scale = lane(b->scale, best->axis);
+    }
+}
+
+/* The doubled-centroid range a child's bins span: its box (doubled: every centroid of its prims lies in it)
+ * within the centroid box of its parent's prims. Wider than the child's exact centroid box (not known until the
+ * partition that fills the bins ends), so it bins a little coarser. */
+static void child_range(Box *range, const Box *box, const Box *parent_centroids) {
+    for (int k = 0; k < 3; ++k) {
+        float lo = 2.0f * box->lo[k], hi = 2.0f * box->hi[k];
+        range->lo[k] = lo > parent_centroids->lo[k] ? lo : parent_centroids->lo[k];
+        range->hi[k] = hi < parent_centroids->hi[k] ? hi : parent_centroids->hi[k];
+        if (range->hi[k] < range->lo[k])
+            range->hi[k] = range->lo[k];
     }
 }
 
 /* Move the left side's prims to the front (Hoare's scheme: each prim is classified once, each misplaced pair
- * swapped once); returns their count and fills both sides' centroid boxes. A prim goes left when its bin
- * (bin_of, the same float operations as find_split's binning) is at most s->bin, i.e. when
- * !((c - origin) * scale >= bin + 1): NaN goes left as bin_of sends it to bin 0. */
-static int64_t partition(Prim *prims, int64_t count, const Split *s, Box *left_c, Box *right_c) {
+ * swapped once); returns their count, fills both sides' exact centroid boxes and, where given, both children's
+ * bins. A prim goes left when its bin (bin_of, the same float operations as the binning) is at most s->bin, i.e.
+ * when !((c - origin) * scale >= bin + 1): NaN goes left as bin_of sends it to bin 0. */
+static int64_t partition(Prim *prims, int64_t count, const Split *s, Box *left_c, Box *right_c, Bins *left_bins,
+                         Bins *right_bins) {
     const int a = s->axis;
     const float origin = s->origin, scale = s->scale, limit = (float)(s->bin + 1);
     v4 llo = V4_SET1(INFINITY), lhi = V4_SET1(-INFINITY), rlo = llo, rhi = lhi;
-#define CENTROID(k) V4_ADD(V4_LOAD(prims[k].lo), V4_LOAD(prims[k].hi))
 #define IS_LEFT(k) (!(((prims[k].lo[a] + prims[k].hi[a]) - origin) * scale >= limit))
-#define GROW(lo, hi, k)          \
-    do {                         \
-        v4 c_ = CENTROID(k);     \
-        lo = V4_MIN(lo, c_);     \
-        hi = V4_MAX(hi, c_);     \
+#define TAKE(clo, chi, bins, k)                                  \
+    do {                                                         \
+        v4 lo_ = V4_LOAD(prims[k].lo), hi_ = V4_LOAD(prims[k].hi); \
+        v4 c_ = V4_ADD(lo_, hi_);                                \
+        clo = V4_MIN(clo, c_);                                   \
+        chi = V4_MAX(chi, c_);                                   \
+        if (bins)                                                \
+            bins_add(bins, lo_, hi_);                            \
     } while (0)
     int64_t i = 0, j = count - 1;
     for (;;) {
         while (i <= j && IS_LEFT(i)) {
-            GROW(llo, lhi, i);
+            TAKE(llo, lhi, left_bins, i);
             ++i;
         }
         while (i < j && !IS_LEFT(j)) {
-            GROW(rlo, rhi, j);
+            TAKE(rlo, rhi, right_bins, j);
             --j;
         }
         if (i >= j) {
             if (i == j) /* the first scan stopped at this right-side prim */
-                GROW(rlo, rhi, i);
+                TAKE(rlo, rhi, right_bins, i);
             break;
         }
         Prim t = prims[i];
         prims[i] = prims[j];
         prims[j] = t;
-        GROW(llo, lhi, i);
-        GROW(rlo, rhi, j);
+        TAKE(llo, lhi, left_bins, i);
+        TAKE(rlo, rhi, right_bins, j);
         ++i;
         --j;
     }
-#undef CENTROID
 #undef IS_LEFT
-#undef GROW
+#undef TAKE
     box_from_v4(left_c, llo, lhi);
     box_from_v4(right_c, rlo, rhi);
     return i;
@@ -350,15 +394,16 @@ static void measure(const Prim *prims, int64_t count, Box *box, Box *centroids) 
     }
 }
 
-/* The decision for one node: 0 leaf, else the left side's count (prims reordered, boxes filled). */
-static int64_t split_node(Prim *prims, int64_t count, const Box *box, const Box *centroids, int force, Box *lbox,
-                          Box *rbox, Box *lc, Box *rc) {
+/* The decision for one node whose bins are filled: 0 leaf, else the left side's count (prims reordered, boxes
+ * filled, and the children's bins where they are given and the child will not be a small leaf). */
+static int64_t split_node(Prim *prims, int64_t count, const Box *box, const Box *centroids, const Bins *bins,
+                          int force, Box *lbox, Box *rbox, Box *lc, Box *rc, Bins *left_bins, Bins *right_bins) {
     if (count <= SMALL_LEAF && !force)
         return 0;
     if (count < 2)
         return 0;
     Split s;
-    find_split(prims, count, centroids, &s);
+    bins_best(bins, &s);
     int too_big = count > MAX_LEAF_SIZE;
     if (s.axis >= 0) {
         double area = half_area(box);
@@ -368,16 +413,37 @@ static int64_t split_node(Prim *prims, int64_t count, const Box *box, const Box 
         double leaf_cost = INTERSECTION_COST * (double)count;
         if (!(split_cost < leaf_cost || too_big || force))
             return 0;
-        int64_t left = partition(prims, count, &s, lc, rc);
+        Bins *lb = NULL, *rb = NULL;
+        if (left_bins && s.left_count > SMALL_LEAF) {
+            Box range;
+            child_range(&range, &s.left, centroids);
+            bins_init(left_bins, &range, s.left_count);
+            lb = left_bins;
+        }
+        if (right_bins && count - s.left_count > SMALL_LEAF) {
+            Box range;
+            child_range(&range, &s.right, centroids);
+            bins_init(right_bins, &range, count - s.left_count);
+            rb = right_bins;
+        }
+        int64_t left = partition(prims, count, &s, lc, rc, lb, rb);
         *lbox = s.left;
         *rbox = s.right;
         return left;
     }
     if (!too_big && !force)
         return 0;
-    int64_t left = count / 2;
+    int64_t left = count / 2; /* no binned split: halve by position, measure and bin both halves */
     measure(prims, left, lbox, lc);
     measure(prims + left, count - left, rbox, rc);
+    if (left_bins) {
+        bins_init(left_bins, lc, left);
+        bins_fill(left_bins, prims, left);
+    }
+    if (right_bins) {
+        bins_init(right_bins, rc, count - left);
+        bins_fill(right_bins, prims + left, count - left);
+    }
     return left;
 }
 
@@ -413,8 +479,14 @@ CLRT_EXPORT int64_t clrt_triangle_prims(const float *tris, int64_t n, Prim *prim
  * Returns the left side's count; child_boxes gets left lo, left hi, right lo, right hi (12 floats). */
 CLRT_EXPORT int64_t clrt_split_root(Prim *prims, int64_t n, float *child_boxes) {
     Box box, centroids, lbox, rbox, lc, rc;
+    Bins *bins = (Bins *)malloc(sizeof(Bins));
+    if (!bins)
+        return -1;
     measure(prims, n, &box, &centroids);
-    int64_t left = split_node(prims, n, &box, &centroids, 1, &lbox, &rbox, &lc, &rc);
+    bins_init(bins, &centroids, n);
+    bins_fill(bins, prims, n);
+    int64_t left = split_node(prims, n, &box, &centroids, bins, 1, &lbox, &rbox, &lc, &rc, NULL, NULL);
+    free(bins);
     memcpy(child_boxes, lbox.lo, 3 * sizeof(float));
     memcpy(child_boxes + 3, lbox.hi, 3 * sizeof(float));
     memcpy(child_boxes + 6, rbox.lo, 3 * sizeof(float));
@@ -424,8 +496,8 @@ CLRT_EXPORT int64_t clrt_split_root(Prim *prims, int64_t n, float *child_boxes) 
 
 typedef struct {
     int64_t start, count;
-    Box box, centroids;
-    int64_t parent; /* node whose child slot this task fills; -1 for the root */
+    Box box, centroids; /* centroids: the exact centroid box of the node's prims */
+    int64_t parent;     /* node whose child slot this task fills; -1 for the root */
     int side;
     int32_t depth; /* inner nodes above this one */
 } Task;
@@ -439,14 +511,21 @@ typedef struct {
  * CLRT_NO_MEMORY. */
 CLRT_EXPORT int clrt_build(Prim *prims, int64_t n, Node *nodes, int64_t node_base, int64_t first_base,
                            int64_t *stats, double *cost, progress_fn progress, void *context) {
+    /* Task k of the stack owns bins[k]: a popped task's bins are read (swept) before its children's bins, at its
+     * own position and the next, are filled, so no bins are ever copied. */
     int64_t capacity = 64, top = 0;
     Task *stack = (Task *)malloc((size_t)capacity * sizeof(Task));
-    if (!stack)
+    Bins *bins = (Bins *)malloc((size_t)(capacity + 1) * sizeof(Bins));
+    if (!stack || !bins) {
+        free(stack);
+        free(bins);
         return CLRT_NO_MEMORY;
+    }
     int64_t node_count = 0, leaves = 0, placed = 0, next_report = 0;
     int32_t depth = 0, reported_depth = -1;
     uint32_t root_ref = 0;
     double sum = 0;
+    int status = CLRT_OK;
 
     Task root;
     root.start = 0;
@@ -455,21 +534,42 @@ CLRT_EXPORT int clrt_build(Prim *prims, int64_t n, Node *nodes, int64_t node_bas
     root.parent = -1;
     root.side = 0;
     root.depth = 0;
+    if (n > SMALL_LEAF) {
+        bins_init(&bins[0], &root.centroids, n);
+        bins_fill(&bins[0], prims, n);
+    }
     stack[top++] = root;
     while (top) {
         Task t = stack[--top];
+        const int64_t here = top; /* this task's bins; its children's go to here (right) and here + 1 (left) */
         /* Reported every PROGRESS_STEP triangles and at every new depth, so the callback sees each level. */
         if (progress && (placed >= next_report || t.depth > reported_depth)) {
             if (progress(context, t.depth, n - placed)) {
-                free(stack);
-                return CLRT_CANCELLED;
+                status = CLRT_CANCELLED;
+                break;
             }
             next_report = placed + PROGRESS_STEP;
             if (t.depth > reported_depth)
                 reported_depth = t.depth;
         }
+        if (here + 2 > capacity) {
+            capacity *= 2;
+            Task *grown = (Task *)realloc(stack, (size_t)capacity * sizeof(Task));
+            if (grown)
+                stack = grown;
+            Bins *grown_bins = (Bins *)realloc(bins, (size_t)(capacity + 1) * sizeof(Bins));
+            if (grown_bins)
+                bins = grown_bins;
+            if (!grown || !grown_bins) {
+                status = CLRT_NO_MEMORY;
+                break;
+            }
+        }
+        /* The children's bins are filled over the parent's, which the split has read by then; the right child's
+         * bins must not be the ones being read: split_node sweeps before it initialises either child's. */
         Box lbox, rbox, lc, rc;
-        int64_t left = split_node(prims + t.start, t.count, &t.box, &t.centroids, 0, &lbox, &rbox, &lc, &rc);
+        int64_t left = split_node(prims + t.start, t.count, &t.box, &t.centroids, &bins[here], 0, &lbox, &rbox, &lc,
+                                  &rc, &bins[here + 1], &bins[here]);
         uint32_t ref;
         if (left == 0) {
             ref = LEAF_FLAG | ((uint32_t)(first_base + t.start) << LEAF_COUNT_BITS) | (uint32_t)(t.count - 1);
@@ -488,19 +588,10 @@ CLRT_EXPORT int clrt_build(Prim *prims, int64_t n, Node *nodes, int64_t node_bas
             memcpy(nd->child[0].hi, lbox.hi, sizeof lbox.hi);
             memcpy(nd->child[1].lo, rbox.lo, sizeof rbox.lo);
             memcpy(nd->child[1].hi, rbox.hi, sizeof rbox.hi);
-            if (top + 2 > capacity) {
-                capacity *= 2;
-                Task *grown = (Task *)realloc(stack, (size_t)capacity * sizeof(Task));
-                if (!grown) {
-                    free(stack);
-                    return CLRT_NO_MEMORY;
-                }
-                stack = grown;
-            }
             Task r = {t.start + left, t.count - left, rbox, rc, id, 1, t.depth + 1};
             Task l = {t.start, left, lbox, lc, id, 0, t.depth + 1};
-            stack[top++] = r; /* the left child is built next, so its nodes follow its parent's */
-            stack[top++] = l;
+            stack[top++] = r; /* bins[here] */
+            stack[top++] = l; /* bins[here + 1]; built next, so its nodes follow its parent's */
         }
         if (t.parent < 0)
             root_ref = ref;
@@ -508,6 +599,9 @@ CLRT_EXPORT int clrt_build(Prim *prims, int64_t n, Node *nodes, int64_t node_bas
             nodes[t.parent].child[t.side].ref = ref;
     }
     free(stack);
+    free(bins);
+    if (status != CLRT_OK)
+        return status;
     stats[0] = node_count;
     stats[1] = (int64_t)root_ref;
     stats[2] = depth;

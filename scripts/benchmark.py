@@ -82,17 +82,19 @@ def grid_scene(tris):
 
 
 def time_bvh(name, tris, repeats=1, builder=None):
-    best = np.inf
+    best = cpu = np.inf
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         bvh = build_bvh(tris, builder=builder)
-        best = min(best, time.perf_counter() - t)
+        best, cpu = min(best, time.perf_counter() - t), min(cpu, time.process_time() - c)
     stats = bvh.stats()
+    # CPU seconds (all threads, user + system): on a machine shared with other work the wall time says how many
+    # cores were free as much as how fast the build is.
     row = {"scene": name, "builder": chosen_builder(builder), "triangles": len(tris), "seconds": best,
-           "seconds_per_million": best / (len(tris) / 1e6), **stats}
+           "seconds_per_million": best / (len(tris) / 1e6), "cpu_seconds": cpu, **stats}
     print(f"  bvh {name:<22} {row['builder']:<8} {len(tris):>9} tris  {best:7.3f} s  "
-          f"({row['seconds_per_million']:.3f} s/M)  SAH {stats['sah_cost']:8.2f}  depth {stats['depth']:3d}  "
-          f"nodes {stats['nodes']}", flush=True)
+          f"({row['seconds_per_million']:.3f} s/M, CPU {cpu:6.3f} s)  SAH {stats['sah_cost']:8.2f}  "
+          f"depth {stats['depth']:3d}  nodes {stats['nodes']}", flush=True)
     return row, bvh
 
 
