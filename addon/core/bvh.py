@@ -1,10 +1,13 @@
-"""Binned-SAH BVH builder, vectorised with numpy.
+"""Binned-SAH BVH builders: the compiled one (native/bvh_build.c through core/native_bvh.py, depth first; where its
+library is installed) and this module's numpy one, which `chosen_builder` falls back to. Both make the tree
+described here, under the same leaf rules, cost model and output layout.
 
-The tree is built top-down one level at a time: every segment (a run of triangles that will become a node or a
-leaf) of a level is binned and split in the same few numpy operations, so the Python loop runs once per level, not
-once per node. Splits follow Wald's binned SAH (centroids binned along the axis of largest centroid extent); a
-segment that binning cannot split (all centroids in one bin) and that is too large for a leaf is split at its
-median position instead, so the build always terminates with leaves of at most MAX_LEAF_SIZE triangles.
+The numpy builder builds the tree top-down one level at a time: every segment (a run of triangles that will
+become a node or a leaf) of a level is binned and split in the same few numpy operations, so the Python loop runs
+once per level, not once per node. Splits follow Wald's binned SAH (centroids binned along the axis of largest
+centroid extent; the compiled builder bins all three); a segment that binning cannot split (all centroids in one
+bin) and that is too large for a leaf is split at its median position instead, so the build always terminates
+with leaves of at most MAX_LEAF_SIZE triangles.
 
 Output layout (see kernels/types.h): flat node records holding both children's boxes and references; a reference
 is a node index, or, with LEAF_FLAG set, `first << 3 | (count - 1)` into the BVH's triangle order.
@@ -110,8 +113,9 @@ def build_bvh(triangles, progress=None, builder=None):
 
     The root is split first; its two subtrees are then built in two threads (the compiled builder releases the
     GIL, numpy inside its loops, so they run on two cores) and joined under the root. `progress(level,
-    active_triangles)` is called from those threads, once per level of each subtree by the numpy builder and
-    every 65,536 triangles placed in leaves by the compiled one, and may raise to cancel the build."""
+    active_triangles)` is called from those threads, once per level of each subtree by the numpy builder, and
+    at each new depth and every 65,536 triangles placed in leaves by the compiled one; it may raise to cancel the
+    build."""
     tris = np.ascontiguousarray(triangles, dtype=np.float32)
     if tris.ndim != 3 or tris.shape[1:] != (3, 3):
         raise ValueError(f"triangles must have shape (N, 3, 3), not {tris.shape}")
@@ -231,6 +235,8 @@ def _build_compiled_with(tris, progress, run_both):
         progress(0, n)
     child_boxes = np.empty((2, 2, 3), np.float32)  # (side, lo/hi, axis)
     n_left = lib.clrt_split_root(address(prims), n, address(child_boxes))
+    if n_left < 0:
+        raise MemoryError("the compiled BVH builder ran out of memory")
     order = np.empty(n, np.int32)
     cancelled = threading.Event()
     errors = []
