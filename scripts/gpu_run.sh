@@ -19,6 +19,10 @@ if compgen -G ".whl/*.whl" >/dev/null; then
   python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/clrt-site .whl/*.whl || exit 1
   export PYTHONPATH=/tmp/clrt-site${PYTHONPATH:+:$PYTHONPATH}
 fi
+# The compiled BVH builder where the machine has a C compiler (numpy's builder otherwise; the log says which).
+if python3 scripts/build_native.py --library-only /tmp/clrt-native-libclrt_bvh.so >/dev/null 2>"$OUT/native.log"; then
+  export CLRT_BVH_LIBRARY=/tmp/clrt-native-libclrt_bvh.so
+fi
 if ! grep -qs nvidia /etc/OpenCL/vendors/*.icd; then
   lib=$(ldconfig -p | awk '/libnvidia-opencl\.so\.1/ {print $NF; exit}')
   [ -n "$lib" ] || lib=$(find / -xdev -name 'libnvidia-opencl.so.1' 2>/dev/null | head -n 1)
