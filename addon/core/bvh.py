@@ -278,10 +278,14 @@ def _build_compiled_with(tris, progress, run_both):
         raise _Cancelled
     del prims  # overwritten from here on
 
-    def pack(first, count):
-        lib.clrt_pack_triangles(address(tris), address(order, first), count, address(packed, first))
+    def pack(*parts):
+        for first, count in parts:
+            lib.clrt_pack_triangles(address(tris), address(order, first), count, address(packed, first))
 
-    run_both(pack, halves)
+    # Rows [0, n/2) lie where the prims were, rows [n/2, n) on pages not touched yet, which cost far more: each
+    # thread packs a quarter of both.
+    q = [0, n // 4, n // 2, n // 2 + (n - n // 2) // 2, n]
+    run_both(pack, [((q[0], q[1] - q[0]), (q[2], q[3] - q[2])), ((q[1], q[2] - q[1]), (q[3], q[4] - q[3]))])
     (left, left_cost), (right, right_cost) = subs
     left_nodes, right_nodes = int(left[0]), int(right[0])
     lib.clrt_move_nodes(address(nodes), n_left, right_nodes, 1 + left_nodes)
