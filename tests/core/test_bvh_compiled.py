@@ -79,12 +79,16 @@ def test_random_soup_is_valid_and_no_costlier_than_numpy(lib):
     assert compiled.sah_cost <= SAH_RATIO_BOUND * build_bvh(tris, builder="numpy").sah_cost
 
 
-def test_box_tree_holds_every_box_once_inside_its_parents(lib):
+@pytest.mark.parametrize("builder", ["compiled", "numpy"])
+def test_box_tree_holds_every_box_once_inside_its_parents(builder, request):
+    """The top level's tree over instance boxes (core.scene_bvh), by either builder."""
+    if builder == "compiled":
+        request.getfixturevalue("lib")
     rng = np.random.default_rng(7)
     for n in (1, 2, 9, 1000):
         lo = rng.uniform(-10, 10, (n, 3)).astype(np.float32)
         hi = lo + rng.uniform(0, 2, (n, 3)).astype(np.float32)
-        tree = build_box_tree(lo, hi, builder="compiled")
+        tree = build_box_tree(lo, hi, builder=builder)
         raw = tree.nodes.view(np.float32).reshape(-1, 16)
         bits = tree.nodes.view(np.uint32).reshape(-1, 16)
         seen = np.zeros(n, int)
