@@ -42,7 +42,7 @@
 #define CLRT_NO_MEMORY 2
 
 /* Bumped whenever a signature below changes; the loader refuses a library of another version. */
-CLRT_EXPORT int clrt_bvh_abi_version(void) { return 2; }
+CLRT_EXPORT int clrt_bvh_abi_version(void) { return 3; }
 
 typedef struct {
     float lo[3];
@@ -61,6 +61,12 @@ typedef struct {
 typedef struct {
     Child child[2];
 } Node;
+
+/* The record sizes, checked by the loader against its numpy mirrors (core/native_bvh.PRIM, gpu_types.BVH_NODE). */
+CLRT_EXPORT void clrt_bvh_record_sizes(int64_t *sizes) {
+    sizes[0] = (int64_t)sizeof(Prim);
+    sizes[1] = (int64_t)sizeof(Node);
+}
 
 /* Called every PROGRESS_STEP triangles with (context, depth of the current node, triangles not yet in a leaf);
  * a nonzero return cancels the build. */

@@ -13,7 +13,9 @@ import threading
 
 import numpy as np
 
-ABI_VERSION = 2
+from . import gpu_types as gt
+
+ABI_VERSION = 3
 STATUS_OK, STATUS_CANCELLED, STATUS_NO_MEMORY = 0, 1, 2
 
 # native/bvh_build.c Prim: a triangle's (or an instance's) box and its index, partitioned in place by the build.
@@ -56,6 +58,13 @@ def _load(path):
         raise RuntimeError(f"{path}: BVH builder ABI version {version}, this add-on needs {ABI_VERSION} "
                            "(rebuild it with scripts/build_native.py)")
     p, i64 = ctypes.c_void_p, ctypes.c_int64
+    lib.clrt_bvh_record_sizes.argtypes = [p]
+    lib.clrt_bvh_record_sizes.restype = None
+    sizes = np.zeros(2, np.int64)
+    lib.clrt_bvh_record_sizes(sizes.ctypes.data)
+    if tuple(sizes) != (PRIM.itemsize, gt.BVH_NODE.itemsize):
+        raise RuntimeError(f"{path}: record sizes {tuple(sizes)} differ from this add-on's "
+                           f"{(PRIM.itemsize, gt.BVH_NODE.itemsize)} (rebuild it with scripts/build_native.py)")
     lib.clrt_triangle_prims.argtypes = [p, i64, p, p, i64]
     lib.clrt_triangle_prims.restype = i64
     lib.clrt_split_root.argtypes = [p, i64, p]

@@ -179,6 +179,12 @@ def test_a_library_of_another_abi_is_refused(lib, monkeypatch):
         native_bvh._load(native_bvh.library_path())
 
 
+def test_a_library_whose_records_differ_is_refused(lib, monkeypatch):
+    monkeypatch.setattr(native_bvh, "PRIM", np.dtype([("lo", np.float32, 3), ("id", np.uint32)]))
+    with pytest.raises(RuntimeError, match="record sizes"):
+        native_bvh._load(native_bvh.library_path())
+
+
 def test_parallel_threshold_does_not_change_the_tree(lib, monkeypatch):
     """Both halves built in two threads or one after the other: the same tree, bit for bit."""
     tris = clustered(np.random.default_rng(2), 40_000)
