@@ -72,7 +72,7 @@ def build_scene_bvh(scene, blas_for=None, progress=None):
     if len(todo) <= 1:
         for k in todo:
             blas[k] = one(k)
-    else:  # independent meshes build side by side (numpy releases the GIL inside its loops)
+    else:  # independent meshes build side by side (both builders release the GIL: ctypes calls, numpy loops)
         with ThreadPoolExecutor(max_workers=min(len(todo), os.cpu_count() or 1)) as pool:
             for k, b in zip(todo, pool.map(one, todo)):
                 blas[k] = b
