@@ -51,7 +51,11 @@ def library():
 
 
 def _load(path):
-    lib = ctypes.CDLL(os.fspath(path))
+    try:
+        lib = ctypes.CDLL(os.fspath(path))
+    except OSError as exc:
+        raise RuntimeError(f"the compiled BVH builder at {path} cannot be loaded ({exc}); rebuild it with "
+                           "scripts/build_native.py, or set CLRT_BVH_BUILDER=numpy") from exc
     lib.clrt_bvh_abi_version.restype = ctypes.c_int
     version = lib.clrt_bvh_abi_version()
     if version != ABI_VERSION:

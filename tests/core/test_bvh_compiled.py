@@ -179,6 +179,15 @@ def test_a_library_of_another_abi_is_refused(lib, monkeypatch):
         native_bvh._load(native_bvh.library_path())
 
 
+def test_a_library_that_cannot_be_loaded_says_so(tmp_path, monkeypatch):
+    broken = tmp_path / "libclrt_bvh.so"
+    broken.write_bytes(b"not a shared library")
+    monkeypatch.setenv("CLRT_BVH_LIBRARY", str(broken))
+    monkeypatch.delenv("CLRT_BVH_BUILDER", raising=False)
+    with pytest.raises(RuntimeError, match="cannot be loaded.*CLRT_BVH_BUILDER=numpy"):
+        build_bvh(np.zeros((4, 3, 3), np.float32))
+
+
 def test_a_library_whose_records_differ_is_refused(lib, monkeypatch):
     monkeypatch.setattr(native_bvh, "PRIM", np.dtype([("lo", np.float32, 3), ("id", np.uint32)]))
     with pytest.raises(RuntimeError, match="record sizes"):
