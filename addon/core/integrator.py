@@ -118,9 +118,35 @@ def shading_records(scene, emissive_rank):
 
 
 def material_records(scene):
-    """(Material records, Closure records) of a normalized scene (kernels/types.h); plain data, so editing a
-    value rebuilds nothing."""
-    return pack_materials(scene.material_closures(), scene.material_emission)
+    """(Material records, Closure records, shader program buffer) of a normalized scene (kernels/types.h); plain
+    data, so editing a value or a node link rebuilds nothing."""
+    return pack_materials(scene.material_closures(), scene.material_emission, scene.programs)
+
+
+def texture_space(triangles):
+    """(centre, 1 / half-extent) of object-space triangles' box, as Blender's automatic texture space (a flat
+    or empty axis gets half-extent 1, a tiny one 1e-5): Generated coordinates map the box to [0, 1]."""
+    if len(triangles) == 0:
+        return np.zeros(3), np.ones(3)
+    pts = np.asarray(triangles, np.float64).reshape(-1, 3)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    half = (hi - lo) / 2.0
+    half = np.where(half == 0.0, 1.0, np.maximum(half, 1e-5))
+    return (lo + hi) / 2.0, 1.0 / half
+
+
+def object_shading_records(scene, instance_order):
+    """ObjectShading records (kernels/types.h) in Instance record order: each instance's mesh texture space
+    (Generated coordinates) and its Object Info colour and random number."""
+    spaces = [texture_space(scene.triangles[first:first + count]) for first, count in scene.meshes]
+    rec = np.zeros(max(len(instance_order), 1), gt.OBJECT_SHADING)
+    for j, i in enumerate(instance_order):
+        centre, inv = spaces[scene.instances["mesh"][i]]
+        rec["texspace_center"][j, :3] = centre
+        rec["texspace_center"][j, 3] = scene.instance_random[i]
+        rec["texspace_inv_size"][j, :3] = inv
+        rec["color"][j] = scene.instance_color[i]
+    return rec
 
 
 def world_distribution(scene):
@@ -165,17 +191,19 @@ def estimate_device_bytes(scene, settings):
         world_table = ((w + 1) * h + h + 1) * 4
     m = len(np.atleast_2d(np.asarray(scene.material_albedo)))  # the scene may not be normalized yet
     closures = m if scene.closures is None else sum(len(c) for c in scene.closures)
-    small = (len(textures) + 1) * gt.TEXTURE_INFO.itemsize + m * gt.MATERIAL.itemsize + \
+    # shader programs: their records and the buffer's leading SVM_END
+    program_bytes = 16 * (1 + sum(p.records.shape[0] for p in (scene.programs or []) if p is not None))
+    small = program_bytes + (len(textures) + 1) * gt.TEXTURE_INFO.itemsize + m * gt.MATERIAL.itemsize + \
         closures * gt.CLOSURE.itemsize + len(scene.lights) * (gt.LIGHT.itemsize + gt.EMITTER.itemsize + 4 +
                                                              2 * gt.LIGHT_TREE_NODE.itemsize) + \
-        gt.EMITTER.itemsize + 4 + 15 * 16  # the world's emitter entry; fifteen buffers of at least 16 bytes
+        gt.EMITTER.itemsize + 4 + 17 * 16  # the world's emitter entry; seventeen buffers of at least 16 bytes
     # Per instance (a scene without instances is one): its record, at most two top-level nodes, its material
     # slots. An emissive mesh in many instances adds an emitter entry per instance and triangle; the exact check
     # after the upload counts those.
     instances = 1 if getattr(scene, "instances", None) is None else max(len(scene.instances), 1)
     slots = len(getattr(scene, "material_slots", None) if getattr(scene, "material_slots", None) is not None
                 else ()) * 4
-    per_instance = gt.INSTANCE.itemsize + 2 * gt.BVH_NODE.itemsize
+    per_instance = gt.INSTANCE.itemsize + 2 * gt.BVH_NODE.itemsize + gt.OBJECT_SHADING.itemsize
     largest = max(n * max(per_tri), texels, world_table, instances * per_instance, largest_frame_buffer(settings))
     return (n * sum(per_tri) + texels + world_table + small + instances * per_instance + slots
             + frame_bytes(settings), largest)
@@ -195,8 +223,8 @@ class SceneOnDevice:
             self.scene_bvh = flat_scene_bvh(self.scene, bvh)
         else:
             self.scene_bvh = build_scene_bvh(self.scene, blas_for=blas_for)
-        self.program = program_for(device, self.scene_bvh)
-        self.kernels = device.kernels(self.program)
+        self.kernel_program = program_for(device, self.scene_bvh)
+        self.kernels = device.kernels(self.kernel_program)
         self.bvh = BVHOnDevice(device, self.scene_bvh)
         self._upload_shading()
 
@@ -237,9 +265,12 @@ class SceneOnDevice:
         self._shading_inputs = inputs
         self.material_slots = device.upload(self.scene.material_slots if self.scene.material_slots.size
                                             else np.zeros(1, np.int32))
-        materials, closures = material_records(self.scene)
+        materials, closures, program = material_records(self.scene)
         self.materials = device.upload(materials)
         self.closures = device.upload(closures)
+        self.program = device.upload(program)  # shader programs (kernels/svm_run.cl): data, never a rebuild
+        self.program_records = int(program.shape[0])
+        self.object_shading = device.upload(object_shading_records(self.scene, self.scene_bvh.instance_order))
         self.has_transparency = np.int32(bool((materials["closures"][:, 2] & gt.MATERIAL_MAY_BE_TRANSPARENT).any()))
         texture_info, texels = pack_textures(self.scene.textures)
         self.textures = device.upload(texture_info)
@@ -258,7 +289,7 @@ class SceneOnDevice:
 
     def buffers(self):
         return (*self.bvh.buffers(), self.shading, self.material_slots, self.materials, self.closures,
-                self.textures, self.texels, self.lights, self.emitters, self.emitter_cdf, self.light_tree, self.world_cdf)
+                self.program, self.object_shading, self.textures, self.texels, self.lights, self.emitters, self.emitter_cdf, self.light_tree, self.world_cdf)
 
     def memory(self):
         """Device bytes of the geometry, split the way it scales: per unique triangle (BLAS nodes, packed
@@ -379,7 +410,7 @@ class Renderer:
                     self._count(ev, active, "primary" if bounce == 0 else "diffuse", slots)
                     launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.bvh.instances,
                             sod.material_slots, sod.materials,
-                            sod.closures, sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
+                            sod.closures, sod.program, sod.object_shading, sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                             sod.light_tree, sod.world_cdf, paths, active, rng, shadow_rays, shadow_active,
                             shadow_samples, film.albedo, film.normal, film.depth)
                     if bounce > settings.max_bounces:

@@ -73,6 +73,7 @@ class Closure:
         rec["weight"][3] = 1.0 if self.multiscatter else 0.0
         rec["textures"] = [encode_ref(r) for r in (self.base_color_texture, self.roughness_texture,
                                                    self.metallic_texture, self.normal_texture)]
+        rec["inputs"] = -1  # every byte SVM_UNBOUND: no program input (pack_materials sets them from a Program)
         return rec
 
 
@@ -132,15 +133,27 @@ def validate_closures(closures, material_count, texture_count):
                     raise ValueError(f"material {m} uses texture {ref.index}, but there are {texture_count}")
 
 
-def pack_materials(closures, emission):
-    """(Material records (M,), Closure records (C,)) for per-material closure lists and (M, 3) emission."""
+def pack_materials(closures, emission, programs=None):
+    """(Material records (M,), Closure records (C,), program buffer (K, 4) float32) for per-material closure
+    lists, (M, 3) emission and per-material shader programs (core.svm.Program or None; None: no programs). A
+    material without a program gets program start -1 and an unbound emission register, so it shades exactly as
+    its constant closures say."""
+    from .svm import pack_programs
     emission = np.asarray(emission, np.float32)
+    programs = list(programs) if programs is not None else [None] * len(closures)
+    buffer, starts = pack_programs(programs)
     materials = np.zeros(len(closures), gt.MATERIAL)
     records = []
     for m, entries in enumerate(closures):
         materials["emission"][m, :3] = emission[m]
+        program = programs[m]
+        materials["emission"].view(np.int32)[m, 3] = program.emission if program is not None else -1
         transparent = any(c.kind == "transparent" for c in entries)
         materials["closures"][m] = (len(records), len(entries),
-                                    gt.MATERIAL_MAY_BE_TRANSPARENT if transparent else 0, 0)
-        records.extend(c.record() for c in entries)
-    return materials, np.asarray(records, gt.CLOSURE).reshape(-1)
+                                    gt.MATERIAL_MAY_BE_TRANSPARENT if transparent else 0, starts[m])
+        for k, c in enumerate(entries):
+            rec = c.record()
+            if program is not None:
+                rec["inputs"] = program.closure_inputs(k)
+            records.append(rec)
+    return materials, np.asarray(records, gt.CLOSURE).reshape(-1), buffer

@@ -13,6 +13,7 @@ from . import gpu_types as gt
 from .camera import Camera
 from .errors import SceneError
 from .materials import closures_from_json, closures_to_json, principled_closures, validate_closures
+from .svm import Program
 from .textures import Texture
 
 
@@ -77,6 +78,12 @@ class SceneArrays:
     meshes: np.ndarray = None
     instances: np.ndarray = None
     material_slots: np.ndarray = None
+    # Shader programs (core.svm.Program) per material, None where a material has none (its closures are constant
+    # or image-textured); None: no programs at all. Object Info per instance: colour (I, 4) RGBA and random (I,)
+    # in [0, 1); None: white, and a hash of the instance's index.
+    programs: list = None
+    instance_color: np.ndarray = None
+    instance_random: np.ndarray = None
 
     PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
                            "material_specular_ior_level": 0.0}
@@ -157,7 +164,33 @@ class SceneArrays:
             normalized.closures = list(self.closures)
         else:  # one material model downstream: the material_* arrays become one Principled closure each
             normalized.closures = principled_closures(normalized)
+        normalized.programs = self._normalized_programs(m, normalized.closures)
+        count = instances.shape[0]
+        color = np.ones((count, 4), np.float32) if self.instance_color is None else \
+            np.asarray(self.instance_color, np.float32).reshape(-1, 4)
+        rand = default_instance_random(count) if self.instance_random is None else \
+            np.asarray(self.instance_random, np.float32).reshape(-1)
+        if color.shape[0] != count or rand.shape[0] != count or not (np.isfinite(color).all() and
+                                                                      np.isfinite(rand).all()):
+            raise SceneError(f"instance_color and instance_random must give {count} finite rows, one per instance")
+        normalized.instance_color, normalized.instance_random = color, rand
         return normalized
+
+    def _normalized_programs(self, m, closures):
+        if self.programs is None:
+            return [None] * m
+        if len(self.programs) != m:
+            raise SceneError(f"programs must list {m} materials (None for those without), not {len(self.programs)}")
+        for k, program in enumerate(self.programs):
+            if program is None:
+                continue
+            try:
+                program.validate()
+            except ValueError as e:
+                raise SceneError(f"material {k}: {e}") from None
+            if any(not 0 <= c < len(closures[k]) for c in program.bindings):
+                raise SceneError(f"material {k}: its program binds a closure it does not have")
+        return list(self.programs)
 
     def _normalized_instances(self, n, mat, m):
         """(meshes, instances, material_slots), filled in and checked."""
@@ -225,7 +258,8 @@ class SceneArrays:
         join = lambda k, shape, dtype: np.concatenate(parts[k]) if parts[k] else np.zeros(shape, dtype)
         return replace(s, triangles=join("t", (0, 3, 3), np.float32), normals=join("n", (0, 3, 3), np.float32),
                        uvs=join("uv", (0, 3, 2), np.float32), material_ids=join("m", (0,), np.int32).astype(np.int32),
-                       meshes=None, instances=None, material_slots=None).normalized()
+                       meshes=None, instances=None, material_slots=None, instance_color=None,
+                       instance_random=None).normalized()
 
     def material_closures(self):
         """Per material, its closures: the explicit ones, or one Principled closure from the material_* arrays."""
@@ -252,6 +286,8 @@ class SceneArrays:
             **{f"texture_{i}": t.pixels for i, t in enumerate(s.textures)},
             world_texture=np.array(s.world_texture), world_rotation=s.world_rotation,
             meshes=s.meshes, instances=s.instances, material_slots=s.material_slots,
+            programs_json=np.array(json.dumps([None if p is None else p.to_json() for p in s.programs])),
+            instance_color=s.instance_color, instance_random=s.instance_random,
         )
 
     @classmethod
@@ -274,12 +310,24 @@ class SceneArrays:
                        textures=textures,
                        world_texture=int(z["world_texture"]) if "world_texture" in z.files else -1,
                        world_rotation=z["world_rotation"] if "world_rotation" in z.files else None,
-                       **{name: z[name] for name in ("meshes", "instances", "material_slots") if name in z.files}
+                       programs=([None if p is None else Program.from_json(p)
+                                  for p in json.loads(str(z["programs_json"]))] if "programs_json" in z.files
+                                 else None),
+                       **{name: z[name] for name in ("meshes", "instances", "material_slots", "instance_color",
+                                                     "instance_random") if name in z.files}
                        ).normalized()
 
 
 _CAMERA_NUMBERS = ("lens", "sensor_width", "sensor_height", "shift_x", "shift_y", "ortho_scale", "clip_start",
                    "clip_end", "aperture_radius", "focus_distance")
+
+
+def default_instance_random(count):
+    """Object Info > Random of instances the export gave none: a hash of the instance index in [0, 1)."""
+    k = np.arange(count, dtype=np.uint64)
+    h = (k * np.uint64(0x9E3779B97F4A7C15) + np.uint64(0x632BE59BD9B4E019)) & np.uint64(0xFFFFFFFFFFFFFFFF)
+    h ^= h >> np.uint64(31)
+    return ((h >> np.uint64(40)).astype(np.float64) / float(1 << 24)).astype(np.float32)
 
 
 def check_finite_triangles(tris):

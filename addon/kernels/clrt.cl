@@ -11,6 +11,8 @@
 #include "bsdf.cl"
 #include "texture.cl"
 #include "material.cl"
+#include "svm.cl"
+#include "svm_run.cl"
 #include "instance.cl"
 #include "traverse.cl"
 #include "camera.cl"

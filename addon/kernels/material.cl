@@ -37,24 +37,45 @@ inline float material_transparency(__global const Material *m, __global const Cl
     return clamp(t, 0.0f, 1.0f);
 }
 
+/* The register (SVM_UNBOUND: none) in which a material's shader program leaves closure input k (SVM_INPUT_*). */
+inline int closure_input_register(__global const Closure *c, int k)
+{
+    int4 in = c->inputs;
+    int word = k < 4 ? in.x : k < 8 ? in.y : k < 12 ? in.z : in.w;
+    return (word >> (8 * (k & 3))) & 0xFF;
+}
+
+/* A shaded closure's weight: closure_weight, times the factor its material's program computed (reg: the
+ * program's registers, 0 for a material without a program). */
+inline float shaded_closure_weight(__global const Closure *c, __global const TextureInfo *textures,
+                                   __global const float4 *texels, float2 uv, const float4 *reg)
+{
+    float w = closure_weight(c, textures, texels, uv);
+    if (reg) {
+        int r = closure_input_register(c, SVM_INPUT_WEIGHT);
+        if (r != SVM_UNBOUND) w *= fmax(reg[r % SVM_REGISTERS].x, 0.0f);
+    }
+    return w;
+}
+
 /* Pick one of the material's shaded (not Transparent) closures with probability proportional to its weight at
  * uv. *scale is the path weight that keeps the estimate unbiased: the shaded weights' sum (the weight over the
- * pick probability). Returns -1 when no closure has weight. */
+ * pick probability). Returns -1 when no closure has weight. `reg`: the material's program registers, or 0. */
 inline int pick_closure(__global const Material *m, __global const Closure *closures,
                         __global const TextureInfo *textures, __global const float4 *texels, float2 uv, float u,
-                        float *scale)
+                        const float4 *reg, float *scale)
 {
     int first = m->closures.x;
     int count = m->closures.y;
     *scale = 0.0f;
     if (count == 1 && CLOSURE_KIND_OF(closures[first]) != CLOSURE_TRANSPARENT) {
-        *scale = closure_weight(&closures[first], textures, texels, uv);
+        *scale = shaded_closure_weight(&closures[first], textures, texels, uv, reg);
         return *scale > 0.0f ? first : -1;
     }
     float total = 0.0f;
     for (int k = 0; k < count; ++k) {
         __global const Closure *c = &closures[first + k];
-        if (CLOSURE_KIND_OF(*c) != CLOSURE_TRANSPARENT) total += closure_weight(c, textures, texels, uv);
+        if (CLOSURE_KIND_OF(*c) != CLOSURE_TRANSPARENT) total += shaded_closure_weight(c, textures, texels, uv, reg);
     }
     if (!(total > 0.0f)) return -1;
     float target = u * total;
@@ -63,7 +84,7 @@ inline int pick_closure(__global const Material *m, __global const Closure *clos
     for (int k = 0; k < count; ++k) {
         __global const Closure *c = &closures[first + k];
         if (CLOSURE_KIND_OF(*c) == CLOSURE_TRANSPARENT) continue;
-        float w = closure_weight(c, textures, texels, uv);
+        float w = shaded_closure_weight(c, textures, texels, uv, reg);
         if (!(w > 0.0f)) continue;
         chosen = first + k; /* the last closure with weight takes what rounding leaves */
         run += w;

@@ -105,13 +105,73 @@ typedef struct {
     bool reflects;       /* something scatters here */
     float3 ns, ng;       /* shading and geometric normals, both facing the incoming ray */
     float3 p;            /* the hit point */
+    float3 emission;     /* what the material emits here (its constant, or its program's) */
 } ShadingPoint;
 
-/* The hit's shading point: material, the closure picked with the bounce's first random number (sampler set 0),
- * two-sided normals, the normal map, the Light Paths > Caustics filters. */
-inline ShadingPoint shading_point(__global const RenderParams *params, __global const TriangleShading *shading,
+/* What a material's shader program may read at a hit (kernels/svm.cl SvmContext). */
+inline SvmContext svm_context(__global const Camera *camera, __global const RenderParams *params,
+                              __global const Instance *inst, __global const ObjectShading *object,
+                              const PathState *path, const ShadingPoint *sp, float3 dir, float t, bool backface)
+{
+    SvmContext ctx;
+    ctx.P = sp->p;
+    ctx.N = sp->ns;
+    ctx.Ng = sp->ng;
+    ctx.I = -normalize(dir);
+    ctx.uv = sp->uv;
+    ctx.backfacing = backface;
+    ctx.to_object_x = inst->to_object_x.xyz;
+    ctx.to_object_y = inst->to_object_y.xyz;
+    ctx.to_object_z = inst->to_object_z.xyz;
+    ctx.to_object_w = (float3)(inst->to_object_x.w, inst->to_object_y.w, inst->to_object_z.w);
+    ctx.object = svm_to_object(&ctx, sp->p);
+    /* Texture Coordinate > Normal: the normal in object space (the inverse of the normal transform) */
+    float3 n = sp->ns;
+    ctx.object_normal = svm_safe_normalize((float3)(dot(inst->to_world_x.xyz, n), dot(inst->to_world_y.xyz, n),
+                                                    dot(inst->to_world_z.xyz, n)));
+    ctx.texspace_center = object->texspace_center.xyz;
+    ctx.texspace_inv_size = object->texspace_inv_size.xyz;
+    ctx.generated = (ctx.object - ctx.texspace_center) * ctx.texspace_inv_size * 0.5f + 0.5f;
+    ctx.object_location = (float3)(inst->to_world_x.w, inst->to_world_y.w, inst->to_world_z.w);
+    ctx.object_color = object->color.xyz;
+    ctx.object_random = object->texspace_center.w;
+    /* Camera space as Cycles' (x right, y up, z forward) and the Window (frame) coordinates. */
+    float3 d = sp->p - camera->position.xyz;
+    float3 right = camera->right.xyz, up = camera->up.xyz, fwd = camera->forward.xyz;
+    ctx.camera = (float3)(dot(d, normalize(right)), dot(d, normalize(up)), dot(d, fwd));
+    float depth = dot(d, fwd);
+    float3 q = as_int(camera->position.w) == CAMERA_ORTHOGRAPHIC ? d - camera->shift.xyz
+                                                                  : d / (depth != 0.0f ? depth : 1.0f) - camera->shift.xyz;
+    ctx.window = (float3)(0.5f + 0.5f * dot(q, right) / dot(right, right), 0.5f + 0.5f * dot(q, up) / dot(up, up),
+                          0.0f);
+    /* Bump's height samples: a pixel's footprint at the hit (no ray differentials: the camera's pixel angle
+     * times the distance), along the tangent plane; UV offsets are not known, so UV-driven heights stay flat. */
+    float pixel = 2.0f * length(right) / (float)max(params->image_width, 1);
+    float footprint = as_int(camera->position.w) == CAMERA_ORTHOGRAPHIC ? pixel : pixel * fmax(t, 1e-6f);
+    float3 tx, ty;
+    orthonormal_basis(sp->ns, &tx, &ty);
+    ctx.dPdx = tx * footprint;
+    ctx.dPdy = ty * footprint;
+    ctx.duvdx = ctx.duvdy = (float2)(0.0f);
+    ctx.bump_offset = 0;
+    ctx.ray_length = t;
+    ctx.ray_depth = path->bounce;
+    ctx.diffuse_depth = path->lobe_bounces.x;
+    ctx.glossy_depth = path->lobe_bounces.y;
+    ctx.transmission_depth = path->lobe_bounces.z;
+    ctx.camera_ray = path->bounce == 0;
+    ctx.diffuse_ray = path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
+    return ctx;
+}
+
+/* The hit's shading point: material (its shader program run here, if it has one), the closure picked with the
+ * bounce's first random number (sampler set 0), two-sided normals, the normal map, the Light Paths > Caustics
+ * filters. */
+inline ShadingPoint shading_point(__global const RenderParams *params, __global const Camera *camera,
+                                  __global const TriangleShading *shading,
                                   __global const Instance *instances, __global const int *material_slots,
                                   __global const Material *materials, __global const Closure *closures,
+                                  __global const float4 *programs, __global const ObjectShading *objects,
                                   __global const TextureInfo *textures, __global const float4 *texels,
                                   const PathState *path, const Ray *ray, const Hit *hit, uint4 *rng)
 {
@@ -121,13 +181,6 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     sp.sh = hit_shading(shading, instances, material_slots, hit, &handedness);
     __global const Material *mat = &materials[SHADING_MATERIAL(sp.sh)];
     sp.uv = triangle_uv(&shading[hit->prim], hit->u, hit->v);
-    /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
-    float opacity = 1.0f - material_transparency(mat, closures, textures, texels, sp.uv);
-    sp.opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
-    sampler_begin_bounce(rng, path->bounce, 0);
-    int chosen = pick_closure(mat, closures, textures, texels, sp.uv, rng_uniform(rng), &sp.closure_scale);
-    sp.reflects = chosen >= 0;
-    if (sp.reflects) sp.surf = textured_surface(&closures[chosen], textures, texels, sp.uv);
     float w = 1.0f - hit->u - hit->v;
     float3 ns = w * sp.sh.n0.xyz + hit->u * sp.sh.n1.xyz + hit->v * sp.sh.n2.xyz;
     float3 ng = sp.sh.ng.xyz;
@@ -136,15 +189,38 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     /* Surfaces are two-sided: face both normals towards the incoming ray. */
     if (backface) ng = -ng;
     if (dot(ns, ng) < 0.0f) ns = -ns;
+    sp.ns = ns;
+    sp.ng = ng;
+    sp.p = ray->origin.xyz + hit->t * dir;
+    sp.emission = mat->emission.xyz;
+    /* The material's shader program, once per shading point: its registers hold the closure inputs. */
+    float4 reg[SVM_REGISTERS];
+    int program = mat->closures.w;
+    if (program >= 0) {
+        SvmContext ctx = svm_context(camera, params, &instances[hit->instance], &objects[hit->instance], path, &sp,
+                                     dir, hit->t, backface);
+        svm_run(programs, program, &ctx, reg, textures, texels);
+        int er = as_int(mat->emission.w);
+        if (er >= 0) sp.emission = fmax(reg[er % SVM_REGISTERS].xyz, (float3)(0.0f));
+    }
+    const float4 *program_reg = program >= 0 ? reg : 0;
+    /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
+    float opacity = 1.0f - material_transparency(mat, closures, textures, texels, sp.uv);
+    sp.opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
+    sampler_begin_bounce(rng, path->bounce, 0);
+    int chosen = pick_closure(mat, closures, textures, texels, sp.uv, rng_uniform(rng), program_reg,
+                              &sp.closure_scale);
+    sp.reflects = chosen >= 0;
     if (sp.reflects) {
+        sp.surf = textured_surface(&closures[chosen], textures, texels, sp.uv);
+        if (program_reg) svm_apply_surface(&closures[chosen], program_reg, &sp.surf);
         ns = mapped_normal(&closures[chosen], &sp.sh, handedness, textures, texels, sp.uv, ns);
+        if (program_reg) ns = svm_normal(&closures[chosen], program_reg, ns, ng);
         sp.surf.transmission_eta = backface ? 1.0f / sp.surf.transmission_eta : sp.surf.transmission_eta;
         sp.reflects = surface_reflects(&sp.surf);
         filter_light_path(params, path, &sp.surf);
     }
     sp.ns = ns;
-    sp.ng = ng;
-    sp.p = ray->origin.xyz + hit->t * dir;
     return sp;
 }
 
@@ -155,7 +231,7 @@ inline void add_emission(__global const RenderParams *params, __global const Lig
                          __global const Material *materials, PathState *path, const ShadingPoint *sp,
                          const Ray *ray, const Hit *hit, float last_pdf)
 {
-    float3 emission = materials[SHADING_MATERIAL(sp->sh)].emission.xyz;
+    float3 emission = sp->emission;
     if (!(max3(emission) > 0.0f)) return;
     float3 dir = ray->direction.xyz;
     float weight = 1.0f;
@@ -308,6 +384,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const Hit *hits, __global const TriangleShading *shading,
                     __global const Instance *instances, __global const int *material_slots,
                     __global const Material *materials, __global const Closure *closures,
+                    __global const float4 *programs, __global const ObjectShading *objects,
                     __global const TextureInfo *textures, __global const float4 *texels,
                     __global const Light *lights, __global const Emitter *emitters,
                     __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
@@ -339,8 +416,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     }
 
     uint4 rng = rng_states[i];
-    ShadingPoint sp = shading_point(params, shading, instances, material_slots, materials, closures, textures,
-                                    texels, &path, &ray, &hit, &rng);
+    ShadingPoint sp = shading_point(params, camera, shading, instances, material_slots, materials, closures,
+                                    programs, objects, textures, texels, &path, &ray, &hit, &rng);
     bool past_last_bounce = past_bounce_limits(params, &path);
     add_emission(params, light_tree, emitter_cdf, emitters, materials, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) write_first_hit_passes(camera, film_albedo, film_normal, film_depth, &path, &sp, &ray,

@@ -131,8 +131,10 @@ so a mix costs no more than one BSDF. Plain data: editing a value never rebuilds
 #define MATERIAL_MAY_BE_TRANSPARENT 1 /* has a Transparent closure: traversal lets rays through it (alpha) */
 
 typedef struct {
-    float4 emission;  /* rgb: emitted radiance (two-sided), w: unused */
-    int4 closures;    /* x: first closure, y: closure count (>= 1), z: flags (MATERIAL_*), w: unused */
+    float4 emission;  /* rgb: emitted radiance (two-sided), w: SVM register holding the emission instead (int bits;
+                         -1: the constant rgb); see kernels/svm.cl */
+    int4 closures;    /* x: first closure, y: closure count (>= 1), z: flags (MATERIAL_*), w: first record of the
+                         material's shader program in the program buffer (-1: no program) */
 } Material;
 
 #define CLOSURE_BSDF 0        /* the Principled-style surface of kernels/bsdf.cl */
@@ -157,9 +159,231 @@ typedef struct {
                          weight is x * (1 - texture) instead of x * texture, w: 1 for Multiscatter GGX (the
                          microfacet lobes carry the energy compensation of kernels/bsdf.cl), 0 for GGX */
     int4 textures;    /* texture references of x: base colour, y: roughness, z: metallic, w: tangent-space normal map */
+    int4 inputs;      /* the closure inputs the material's shader program computes: 16 bytes (byte k of the int4
+                         read as uchar16 is input k, SVM_INPUT_*), each an SVM register, SVM_UNBOUND (255): none */
 } Closure;
 
 #define CLOSURE_KIND_OF(c) as_int((c).tint.w)     /* CLOSURE_*: the packed kind of a Closure */
+
+/* --- Shader programs (kernels/svm.cl; host encoder core/svm.py, which reads these defines from this file) ---
+ *
+ * A material whose node graph computes closure inputs (Math, Color Ramp, Texture Coordinate, ...) has a program:
+ * a run of float4 records in one program buffer for the whole scene, starting at Material.closures.w. Each
+ * instruction is a header record read as int4
+ *     x: opcode (bits 0-7) | variant (bits 8-31: the node's operation, blend mode, output, ...)
+ *     y: registers a, b, c, d (one byte each, a in the low byte): a is the destination
+ *     z: registers e, f, g, h (bytes, e low): further inputs
+ *     w: flags (SVM_FLAG_*) or a count of the records that follow
+ * followed by as many data records as the opcode says (constants, tables). Registers are float4 (a float in .x,
+ * a vector or colour in .xyz); an instruction reads all its inputs before it writes its destination, so the
+ * destination may be one of its inputs. SVM_END ends a program. After it ran, Closure.inputs and
+ * Material.emission.w name the registers that hold the closure inputs and the emission. */
+#define SVM_REGISTERS 32
+#define SVM_UNBOUND 255
+
+/* Closure inputs a program may compute (byte k of Closure.inputs). */
+#define SVM_INPUT_WEIGHT 0          /* x: multiplies the closure's mixing weight */
+#define SVM_INPUT_BASE_COLOR 1      /* xyz */
+#define SVM_INPUT_METALLIC 2
+#define SVM_INPUT_ROUGHNESS 3
+#define SVM_INPUT_IOR 4
+#define SVM_INPUT_SPECULAR_LEVEL 5
+#define SVM_INPUT_SPECULAR_TINT 6   /* xyz */
+#define SVM_INPUT_TRANSMISSION 7
+#define SVM_INPUT_COAT_WEIGHT 8
+#define SVM_INPUT_COAT_ROUGHNESS 9
+#define SVM_INPUT_COAT_IOR 10
+#define SVM_INPUT_NORMAL 11         /* xyz: world-space shading normal (Bump, a linked Normal input) */
+#define SVM_INPUT_COUNT 12
+
+#define SVM_FLAG_CLAMP 1            /* clamp the result to [0, 1] (Math, Mix result, Map Range's own clamp) */
+#define SVM_FLAG_CLAMP_FACTOR 2     /* Mix: clamp the factor to [0, 1] */
+#define SVM_FLAG_VALUE 4            /* Vector Math: write the Value output (float) instead of the Vector */
+
+/* Opcodes. Record counts after the header in brackets. */
+#define SVM_END 0
+#define SVM_CONST 1            /* a = [1] record */
+#define SVM_CONVERT 2          /* a = convert b; variant SVM_CONVERT_* */
+#define SVM_GEOMETRY 3         /* a = shading-point quantity; variant SVM_GEOM_* */
+#define SVM_MATH 4             /* a = op(b, c, d); variant SVM_MATH_*; SVM_FLAG_CLAMP */
+#define SVM_VECTOR_MATH 5      /* a = op(b, c, d) (d: Scale in .x for SCALE, a vector otherwise); SVM_FLAG_VALUE */
+#define SVM_MIX 6              /* a = mix(b: factor, c: A, d: B); variant SVM_MIX_FLOAT/VECTOR/VECTOR_NONUNIFORM,
+                                  or SVM_MIX_COLOR + blend mode (SVM_BLEND_*) */
+#define SVM_MAP_RANGE 7        /* a = map(b value, c from_min, d from_max, e to_min, f to_max, g steps); variant
+                                  SVM_MAP_RANGE_*; SVM_FLAG_CLAMP */
+#define SVM_CLAMP 8            /* a = clamp(b, c min, d max); variant 0 MINMAX, 1 RANGE */
+#define SVM_RAMP 9             /* a = table(b.x) [w records: RGBA table over [0, 1]]; variant 1: interpolate */
+#define SVM_CURVES 10          /* a = mix(c, curves(c), b fac) [w records: 1 range (x: min_x, y: 1/(max_x-min_x)),
+                                  then the rgb table]; extrapolated as Cycles */
+#define SVM_SEPARATE 11        /* a.x = component (variant >> 2) of b in space (variant & 3: SVM_COLOR_*) */
+#define SVM_COMBINE 12         /* a = (b.x, c.x, d.x) from space variant (SVM_COLOR_*) to RGB */
+#define SVM_INVERT 13          /* a = mix(c, 1 - c, b fac) */
+#define SVM_GAMMA 14           /* a = c ^ b.x */
+#define SVM_BRIGHT_CONTRAST 15 /* a = (b colour, c bright, d contrast) */
+#define SVM_HSV 16             /* a = (b hue, c saturation, d value, e fac, f colour) */
+#define SVM_FRESNEL 17         /* a = fresnel(b IOR, c normal; c SVM_UNBOUND: the shading normal) */
+#define SVM_LAYER_WEIGHT 18    /* a = (b blend, c normal); variant 0 Fresnel, 1 Facing */
+#define SVM_MAPPING 19         /* a = map(b vector, c location, d rotation, e scale); variant SVM_MAPPING_* */
+#define SVM_IMAGE 20           /* a = image texture w (TEXREF) at b.xy; .w the alpha (a float read picks one) */
+#define SVM_BUMP 21            /* a = normal(b strength, c distance, d height, e height at P + dx, f at P + dy,
+                                  g normal); variant 1: invert. The program evaluates the height three times. */
+#define SVM_BUMP_OFFSET 22     /* variant 0/1/2: evaluate what follows at P, P + dPdx, P + dPdy (Bump) */
+
+/* Texture opcodes: SVM_TEXTURE_FIRST .. SVM_TEXTURE_LAST are kept for the procedural textures (kernels/
+ * svm_textures.cl, entry point svm_texture in kernels/svm.cl). Their encoding: opcode = which texture, variant =
+ * its settings (dimensions, type, ...; 24 bits), a = the destination (one instruction per used output: the
+ * variant says which), b = the Vector input (a register; the compiler gives Generated coordinates when unlinked),
+ * c..h = the node's next inputs in socket order (registers), w = how many records follow: record 0 as int4 holds
+ * 16 further input registers (bytes, low first; SVM_UNBOUND where unused), the rest are constants. */
+#define SVM_TEXTURE_FIRST 64
+#define SVM_TEXTURE_LAST 127
+
+#define SVM_CONVERT_LUMINANCE 0     /* colour -> float (Blender: luminance) */
+#define SVM_CONVERT_AVERAGE 1       /* vector -> float: (x + y + z) / 3 */
+#define SVM_CONVERT_SPLAT 2         /* float -> vector / colour: (x, x, x) */
+#define SVM_CONVERT_ALPHA 3         /* an image's alpha (.w) -> float */
+
+#define SVM_GEOM_POSITION 0
+#define SVM_GEOM_NORMAL 1           /* shading normal, facing the incoming ray */
+#define SVM_GEOM_TRUE_NORMAL 2
+#define SVM_GEOM_INCOMING 3         /* towards where the ray came from */
+#define SVM_GEOM_BACKFACING 4
+#define SVM_GEOM_UV 5
+#define SVM_GEOM_GENERATED 6        /* object space, the mesh's bounding box mapped to [0, 1] */
+#define SVM_GEOM_OBJECT 7           /* object-space position */
+#define SVM_GEOM_OBJECT_NORMAL 8    /* Texture Coordinate > Normal: object-space normal */
+#define SVM_GEOM_CAMERA 9
+#define SVM_GEOM_WINDOW 10
+#define SVM_GEOM_REFLECTION 11
+#define SVM_GEOM_OBJECT_LOCATION 12
+#define SVM_GEOM_OBJECT_RANDOM 13
+#define SVM_GEOM_IS_CAMERA_RAY 14
+#define SVM_GEOM_IS_DIFFUSE_RAY 15
+#define SVM_GEOM_RAY_LENGTH 16
+#define SVM_GEOM_RAY_DEPTH 17
+#define SVM_GEOM_DIFFUSE_DEPTH 18
+#define SVM_GEOM_GLOSSY_DEPTH 19
+#define SVM_GEOM_TRANSMISSION_DEPTH 20
+#define SVM_GEOM_OBJECT_COLOR 21
+
+#define SVM_COLOR_RGB 0
+#define SVM_COLOR_HSV 1
+#define SVM_COLOR_HSL 2
+
+#define SVM_MAPPING_POINT 0
+#define SVM_MAPPING_TEXTURE 1
+#define SVM_MAPPING_VECTOR 2
+#define SVM_MAPPING_NORMAL 3
+
+#define SVM_MAP_RANGE_LINEAR 0
+#define SVM_MAP_RANGE_STEPPED 1
+#define SVM_MAP_RANGE_SMOOTHSTEP 2
+#define SVM_MAP_RANGE_SMOOTHERSTEP 3
+
+#define SVM_MIX_FLOAT 0
+#define SVM_MIX_VECTOR 1
+#define SVM_MIX_VECTOR_NONUNIFORM 2
+#define SVM_MIX_COLOR 16            /* + SVM_BLEND_* */
+
+#define SVM_BLEND_MIX 0
+#define SVM_BLEND_ADD 1
+#define SVM_BLEND_MULTIPLY 2
+#define SVM_BLEND_SUBTRACT 3
+#define SVM_BLEND_SCREEN 4
+#define SVM_BLEND_DIVIDE 5
+#define SVM_BLEND_DIFFERENCE 6
+#define SVM_BLEND_EXCLUSION 7
+#define SVM_BLEND_DARKEN 8
+#define SVM_BLEND_LIGHTEN 9
+#define SVM_BLEND_OVERLAY 10
+#define SVM_BLEND_DODGE 11
+#define SVM_BLEND_BURN 12
+#define SVM_BLEND_HUE 13
+#define SVM_BLEND_SATURATION 14
+#define SVM_BLEND_VALUE 15
+#define SVM_BLEND_COLOR 16
+#define SVM_BLEND_SOFT_LIGHT 17
+#define SVM_BLEND_LINEAR_LIGHT 18
+
+#define SVM_MATH_ADD 0
+#define SVM_MATH_SUBTRACT 1
+#define SVM_MATH_MULTIPLY 2
+#define SVM_MATH_DIVIDE 3
+#define SVM_MATH_MULTIPLY_ADD 4
+#define SVM_MATH_POWER 5
+#define SVM_MATH_LOGARITHM 6
+#define SVM_MATH_SQRT 7
+#define SVM_MATH_INVERSE_SQRT 8
+#define SVM_MATH_ABSOLUTE 9
+#define SVM_MATH_EXPONENT 10
+#define SVM_MATH_MINIMUM 11
+#define SVM_MATH_MAXIMUM 12
+#define SVM_MATH_LESS_THAN 13
+#define SVM_MATH_GREATER_THAN 14
+#define SVM_MATH_SIGN 15
+#define SVM_MATH_COMPARE 16
+#define SVM_MATH_SMOOTH_MIN 17
+#define SVM_MATH_SMOOTH_MAX 18
+#define SVM_MATH_ROUND 19
+#define SVM_MATH_FLOOR 20
+#define SVM_MATH_CEIL 21
+#define SVM_MATH_TRUNC 22
+#define SVM_MATH_FRACT 23
+#define SVM_MATH_MODULO 24
+#define SVM_MATH_FLOORED_MODULO 25
+#define SVM_MATH_WRAP 26
+#define SVM_MATH_SNAP 27
+#define SVM_MATH_PINGPONG 28
+#define SVM_MATH_SINE 29
+#define SVM_MATH_COSINE 30
+#define SVM_MATH_TANGENT 31
+#define SVM_MATH_ARCSINE 32
+#define SVM_MATH_ARCCOSINE 33
+#define SVM_MATH_ARCTANGENT 34
+#define SVM_MATH_ARCTAN2 35
+#define SVM_MATH_SINH 36
+#define SVM_MATH_COSH 37
+#define SVM_MATH_TANH 38
+#define SVM_MATH_RADIANS 39
+#define SVM_MATH_DEGREES 40
+
+#define SVM_VECTOR_MATH_ADD 0
+#define SVM_VECTOR_MATH_SUBTRACT 1
+#define SVM_VECTOR_MATH_MULTIPLY 2
+#define SVM_VECTOR_MATH_DIVIDE 3
+#define SVM_VECTOR_MATH_MULTIPLY_ADD 4
+#define SVM_VECTOR_MATH_CROSS_PRODUCT 5
+#define SVM_VECTOR_MATH_PROJECT 6
+#define SVM_VECTOR_MATH_REFLECT 7
+#define SVM_VECTOR_MATH_REFRACT 8
+#define SVM_VECTOR_MATH_FACEFORWARD 9
+#define SVM_VECTOR_MATH_DOT_PRODUCT 10
+#define SVM_VECTOR_MATH_DISTANCE 11
+#define SVM_VECTOR_MATH_LENGTH 12
+#define SVM_VECTOR_MATH_SCALE 13
+#define SVM_VECTOR_MATH_NORMALIZE 14
+#define SVM_VECTOR_MATH_ABSOLUTE 15
+#define SVM_VECTOR_MATH_POWER 16
+#define SVM_VECTOR_MATH_SIGN 17
+#define SVM_VECTOR_MATH_MINIMUM 18
+#define SVM_VECTOR_MATH_MAXIMUM 19
+#define SVM_VECTOR_MATH_FLOOR 20
+#define SVM_VECTOR_MATH_CEIL 21
+#define SVM_VECTOR_MATH_FRACTION 22
+#define SVM_VECTOR_MATH_MODULO 23
+#define SVM_VECTOR_MATH_WRAP 24
+#define SVM_VECTOR_MATH_SNAP 25
+#define SVM_VECTOR_MATH_SINE 26
+#define SVM_VECTOR_MATH_COSINE 27
+#define SVM_VECTOR_MATH_TANGENT 28
+
+/* What a program needs of an instance besides its matrices (one per Instance record, same order): Generated
+ * coordinates (the mesh's bounding box as Blender's auto texture space), Object Info. */
+typedef struct {
+    float4 texspace_center;   /* xyz: object-space centre of the mesh's box, w: Object Info > Random in [0, 1) */
+    float4 texspace_inv_size; /* xyz: 1 / half-extent (a flat axis: 1, as Blender), w: unused */
+    float4 color;             /* rgb: Object Info > Color, w: alpha */
+} ObjectShading;
 
 /* Texture interpolation (flags bits 0-1) and extension (bits 2-3), as the Image Texture node names them. */
 #define TEXTURE_LINEAR 0

@@ -32,7 +32,7 @@ def test_round_trip_and_records(tmp_path):
     ref = scene.normalized()
     for name in NAMES:
         assert np.array_equal(getattr(back, name), getattr(ref, name)), name
-    materials, closures = material_records(back)
+    materials, closures, _ = material_records(back)
     np.testing.assert_array_equal(materials["closures"][:, :2], np.stack([np.arange(m), np.ones(m)], axis=1))
     np.testing.assert_array_equal(materials["emission"][:, :3], ref.material_emission)
     np.testing.assert_array_equal(closures["base"][:, 3], ref.material_metallic)
