@@ -121,6 +121,7 @@ class ProgramBuilder:
         self._consts = {}
         self.bindings = {}
         self.emission = None
+        self._preloaded = {}  # Value -> register filled before the program runs (tests' probe kernel)
 
     def _value(self):
         self._next += 1
@@ -160,6 +161,12 @@ class ProgramBuilder:
     def convert(self, kind, v):
         return self.emit(DEFINES["SVM_CONVERT"], DEFINES[f"SVM_CONVERT_{kind.upper()}"], (v,))
 
+    def preloaded(self, register):
+        """A value the caller puts in `register` before the program runs (the probe kernel's inputs)."""
+        v = self._value()
+        self._preloaded[v] = register
+        return v
+
     def bind(self, closure_index, input_name, value):
         if input_name not in INPUTS:
             raise KeyError(input_name)
@@ -173,9 +180,10 @@ class ProgramBuilder:
         return not self.bindings and self.emission is None
 
     # --- encoding --------------------------------------------------------------------------------------------
-    def finish(self):
-        """The Program: registers allocated (a value's register is free after its last reader), headers packed."""
-        pinned = {v for regs in self.bindings.values() for v in regs.values()}
+    def finish(self, keep=()):
+        """The Program: registers allocated (a value's register is free after its last reader), headers packed.
+        `keep`: further values to keep to the end; `Program.registers` then tells where they are."""
+        pinned = {v for regs in self.bindings.values() for v in regs.values()} | set(keep)
         if self.emission is not None:
             pinned.add(self.emission)
         last_use = {}
@@ -184,8 +192,9 @@ class ProgramBuilder:
                 if a is not None:
                     last_use[a] = k
         n_regs = DEFINES["SVM_REGISTERS"]
-        free = list(range(n_regs - 1, -1, -1))
-        where = {}
+        where = dict(self._preloaded)
+        pinned |= set(self._preloaded)
+        free = [r for r in range(n_regs - 1, -1, -1) if r not in where.values()]
         out = []
         for k, ins in enumerate(self.instructions):
             regs = []
@@ -222,7 +231,9 @@ class ProgramBuilder:
         records = np.concatenate(out).astype(np.float32)
         bindings = {c: {name: where[v] for name, v in regs.items()} for c, regs in self.bindings.items()}
         emission = where[self.emission] if self.emission is not None else -1
-        return Program(records, bindings, emission)
+        program = Program(records, bindings, emission)
+        program.registers = {v: where[v] for v in keep}
+        return program
 
 
 def pack_programs(programs):

@@ -3,7 +3,9 @@ function over arrays. Users' programs never contain them."""
 
 from pathlib import Path
 
-PROBES = (Path(__file__).resolve().parent / "kernels" / "probes.cl").read_text(encoding="utf-8")
+_KERNELS = Path(__file__).resolve().parent / "kernels"
+# probes.cl, then the shader programs' probe (svm_probes.cl): one test program for every probe
+PROBES = "\n".join((_KERNELS / name).read_text(encoding="utf-8") for name in ("probes.cl", "svm_probes.cl"))
 
 
 def probe_program(device, defines=None):
