@@ -55,6 +55,7 @@ class _Instruction:
     flags: int = 0
     records: np.ndarray = None  # (K, 4) float32 data after the header (K goes in w unless flags are given)
     count_in_w: bool = False
+    extra_args: tuple = ()  # texture opcodes: up to 16 more input Values, their registers in record 0's bytes
 
 
 @dataclass
@@ -127,14 +128,17 @@ class ProgramBuilder:
         self._next += 1
         return Value(self._next)
 
-    def emit(self, opcode, variant=0, args=(), flags=0, records=None, result=True):
-        if len(args) > 7:
-            raise ProgramError("an instruction has at most 7 register operands")
+    def emit(self, opcode, variant=0, args=(), flags=0, records=None, result=True, extra_args=()):
+        if len(args) > 7 or len(extra_args) > 16:
+            raise ProgramError("an instruction has at most 7 register operands (and a texture 16 more)")
         dst = self._value() if result else None
         recs = None if records is None else np.asarray(records, np.float32).reshape(-1, 4)
         count_in_w = opcode == DEFINES["SVM_RAMP"] or opcode == DEFINES["SVM_CURVES"] or \
             DEFINES["SVM_TEXTURE_FIRST"] <= opcode <= DEFINES["SVM_TEXTURE_LAST"]
-        self.instructions.append(_Instruction(opcode, variant, dst, tuple(args), flags, recs, count_in_w))
+        if extra_args and (recs is None or recs.shape[0] < 1):
+            raise ProgramError("extra operands ride in the first data record: give at least one")
+        self.instructions.append(_Instruction(opcode, variant, dst, tuple(args), flags, recs, count_in_w,
+                                              tuple(extra_args)))
         return dst
 
     # --- convenience -----------------------------------------------------------------------------------------
@@ -188,7 +192,7 @@ class ProgramBuilder:
             pinned.add(self.emission)
         last_use = {}
         for k, ins in enumerate(self.instructions):
-            for a in ins.args:
+            for a in ins.args + ins.extra_args:
                 if a is not None:
                     last_use[a] = k
         n_regs = DEFINES["SVM_REGISTERS"]
@@ -198,14 +202,16 @@ class ProgramBuilder:
         out = []
         for k, ins in enumerate(self.instructions):
             regs = []
-            for a in ins.args:
+            for a in ins.args + ins.extra_args:
                 if a is None:
                     regs.append(DEFINES["SVM_UNBOUND"])
                 else:
                     if a not in where:
                         raise ProgramError("an instruction reads a value before it is computed")
                     regs.append(where[a])
-            for a in set(a for a in ins.args if a is not None):
+            extra = regs[len(ins.args):]
+            regs = regs[:len(ins.args)]
+            for a in set(a for a in ins.args + ins.extra_args if a is not None):
                 if last_use.get(a) == k and a not in pinned:
                     free.append(where[a])
             dst = DEFINES["SVM_UNBOUND"]
@@ -223,6 +229,9 @@ class ProgramBuilder:
             header[1] = int(np.array([dst, *regs[:3]], np.uint8).view(np.int32)[0])
             header[2] = int(np.array([*regs[3:7], DEFINES["SVM_UNBOUND"]][:4], np.uint8).view(np.int32)[0])
             recs = ins.records if ins.records is not None else np.zeros((0, 4), np.float32)
+            if ins.extra_args:
+                recs = recs.copy()
+                recs[0] = np.array(extra + [DEFINES["SVM_UNBOUND"]] * (16 - len(extra)), np.uint8).view(np.float32)
             header[3] = recs.shape[0] if ins.count_in_w else ins.flags
             out.append(header.view(np.float32)[None, :])
             if recs.shape[0]:

@@ -15,9 +15,13 @@ reaches with a non-zero weight becomes closures:
 - Reroutes are looked through; a muted node passes its first shader input on, as Blender does.
 
 Inputs may come from an Image Texture node where the core has a texture slot (Base Color, Metallic, Roughness,
-Principled Alpha, Mix Fac, and a tangent-space Normal Map's Color). Anything else linked into an input (Math,
-Color Ramp, RGB Curves, ...) is named once per material in the render report and the input's own (unlinked)
-value is used. Shader nodes CLRT does not render (Subsurface Scattering, Sheen, Toon, Translucent, Holdout,
+Principled Alpha, Mix Fac, and a tangent-space Normal Map's Color). Other graphs feeding a closure input (Base
+Color, Metallic, Roughness, IOR, Specular IOR Level and Tint, Transmission, Coat, Normal through Bump, Emission
+Color and Strength, Mix Shader Fac) compile into the material's shader program (export/shader_graph.py,
+core/svm.py), evaluated per shading point on the device. What the compiler cannot evaluate (and a linked Alpha,
+which traversal reads without a program) is named once per material in the render report and the input's own
+(unlinked) value is used. A material whose inputs are all constants or image textures gets no program and
+renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Subsurface Scattering, Sheen, Toon, Translucent, Holdout,
 groups, ...) are named too and render as a Lambertian surface of their Color input (else the viewport colour).
 """
 
@@ -25,8 +29,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..core import svm
 from ..core.materials import Closure
 from .node_tree import active_output, linked_node, socket_value, uses_nodes
+from .shader_graph import GraphCompiler
+from .textures import _is_plain_uv
 
 DEFAULT_ALBEDO = (0.8, 0.8, 0.8)  # Cycles' default surface for objects without a material
 
@@ -56,9 +63,15 @@ class Weight:
     value: float = 1.0
     texture: object = None  # core.materials.TextureRef
     invert: bool = False
+    program: object = None  # core.svm.Value: a factor the material's shader program computes (Mix Shader Fac)
 
     def scaled(self, factor):
         return replace(self, value=self.value * factor)
+
+    def times(self, value, builder):
+        """This weight times a program value."""
+        product = value if self.program is None else builder.math("MULTIPLY", self.program, value)
+        return replace(self, program=product)
 
 
 @dataclass
@@ -69,6 +82,11 @@ class MaterialSurface:
     emission: np.ndarray = field(default_factory=lambda: np.zeros(3))
     albedo: np.ndarray = field(default_factory=lambda: np.asarray(DEFAULT_ALBEDO, np.float64))
     problems: list = field(default_factory=list)
+    program: object = None  # core.svm.Program computing closure inputs and emission, or None
+
+
+# The kind of value each program-computed input reads (Blender converts to it).
+_SLOT_KINDS = {"base_color": "color", "specular_tint": "color", "normal": "vector", "emission_color": "color"}
 
 
 def lambertian(color, weight=Weight()):
@@ -84,6 +102,9 @@ class _TreeWalk:
         self.textures = textures
         self.result = MaterialSurface()
         self._named_nodes = set()
+        self.graph = GraphCompiler(textures, note=self.graph_problem)
+        self.pending = {}  # closure input (core.svm.INPUTS name, or emission_*/fac) -> program Value
+        self.emission_terms = []  # program Values (rgb) added to the emission
 
     # --- problems ------------------------------------------------------------------------------------------
     def note(self, message):
@@ -97,6 +118,14 @@ class _TreeWalk:
         self._named_nodes.add(node.name)
         self.note(f"the {node.bl_label or node.bl_idname} node {node.name!r} is not supported (linked into "
                   f"{into}; using that input's own value)")
+
+    def graph_problem(self, message, node=None):
+        """What the shader-graph compiler could not compile: named once per node."""
+        if node is not None:
+            if node.name in self._named_nodes:
+                return
+            self._named_nodes.add(node.name)
+        self.note(message)
 
     def check_distribution(self, node):
         """Whether the node asks for Multiscatter GGX (Blender's default; the closure's `multiscatter`: CLRT
@@ -123,22 +152,42 @@ class _TreeWalk:
             self.note(f"{image_node.name}: {image_node.interpolation} interpolation is not supported (Linear)")
         return self.textures.reference(image_node, from_socket)  # None: no pixels, TextureTable warned
 
-    def value(self, node, name, default, texture=False):
+    def value(self, node, name, default, texture=False, slot=None):
         """(value, TextureRef or None) of an input: its own value, and a texture when an Image Texture feeds it
-        and `texture` says the core can read one there. Other links are named and fall back to the value."""
+        (on its UV map) and `texture` says the core can read one there. Another graph feeding an input with a
+        `slot` compiles into the material's program (its Value waits in self.pending[slot] for add_closure);
+        what cannot be compiled is named and falls back to the value."""
         socket = node.inputs.get(name)
         if socket is None:
             return default, None
         own = socket_value(socket)
         found = linked_node(socket)
-        if found is None:
+        if found is None and not (slot is not None and socket.is_linked):
             return own, None
-        source, from_socket = found
         into = f"{node.name} {name}"
-        if texture and source.bl_idname == "ShaderNodeTexImage":
-            return own, self.image_reference(source, from_socket, into)
+        if found is not None:
+            source, from_socket = found
+            vector = source.inputs.get("Vector") if source.bl_idname == "ShaderNodeTexImage" else None
+            plain = vector is None or not vector.is_linked or _is_plain_uv(vector)
+            if texture and source.bl_idname == "ShaderNodeTexImage" and (plain or slot is None):
+                return own, self.image_reference(source, from_socket, into)
+        if slot is not None:
+            value = self.graph.input(socket, _SLOT_KINDS.get(slot, "float"))
+            if value is not None:
+                self.pending[slot] = value
+            return own, None
         self.unsupported_link(source, into)
         return own, None
+
+    def procedural_emission(self, color, strength):
+        """The program value of Color x Strength when either is procedural (self.pending), else None."""
+        pc, ps = self.pending.pop("emission_color", None), self.pending.pop("emission_strength", None)
+        if pc is None and ps is None:
+            return None
+        b = self.graph.b
+        return b.emit(svm.SVM_VECTOR_MATH, svm.VECTOR_MATH_OPS["SCALE"],
+                      (pc if pc is not None else b.const(color), None,
+                       ps if ps is not None else b.const(float(strength))))
 
     def constant(self, node, name, default):
         return self.value(node, name, default)[0]
@@ -153,7 +202,9 @@ class _TreeWalk:
         source = found[0]
         into = f"{node.name} Normal"
         if source.bl_idname != "ShaderNodeNormalMap":
-            self.unsupported_link(source, into)
+            value = self.graph.input(socket, "vector")  # Bump, Geometry, ...: the program's normal
+            if value is not None:
+                self.pending["normal"] = value
             return
         if source.space != "TANGENT":
             self.note(f"{source.name}: only Tangent Space normal maps are supported (ignored)")
@@ -184,17 +235,40 @@ class _TreeWalk:
                 self.shader(through[0], weight)
             return
         handler = _SHADER_HANDLERS.get(node.bl_idname)
+        self.pending = {}
         if handler is None:
             self.unsupported_shader(node, weight)
         else:
             handler(self, node, weight)
 
     def add_closure(self, closure, weight):
+        """Add a closure; the inputs a program computes for it (self.pending) are bound to it."""
         closure.weight, closure.weight_texture, closure.weight_invert = weight.value, weight.texture, weight.invert
+        index = len(self.result.closures)
         self.result.closures.append(closure)
+        for slot, value in self.pending.items():
+            if slot in svm.INPUTS:
+                self.graph.b.bind(index, slot, value)
+        self.pending = {}
+        if weight.program is not None:
+            if closure.kind == "transparent":
+                self.note("a Transparent BSDF under a procedural Mix factor is not supported (its constant factor "
+                          "is used)")
+            else:
+                self.graph.b.bind(index, "weight", weight.program)
         return closure
 
-    def add_emission(self, radiance, weight, node):
+    def add_emission(self, radiance, weight, node, procedural=None):
+        """Add weight x radiance to the emission; `procedural`: a program Value that replaces radiance."""
+        if procedural is not None or weight.program is not None:
+            b = self.graph.b
+            term = procedural if procedural is not None else b.const(np.maximum(radiance, 0.0))
+            factor = b.const(float(weight.value))
+            if weight.program is not None:
+                factor = b.math("MULTIPLY", weight.program, factor)
+            self.emission_terms.append(b.emit(svm.SVM_VECTOR_MATH, svm.VECTOR_MATH_OPS["SCALE"],
+                                              (term, None, factor)))
+            return
         radiance = np.maximum(np.asarray(radiance, np.float64), 0.0)
         if not radiance.any():
             return
@@ -214,9 +288,15 @@ class _TreeWalk:
 
     @_handles("ShaderNodeMixShader")
     def mix(self, node, weight):
-        fac, texture = self.value(node, node.inputs[0].name, 0.5, texture=True)
-        first, second, _ = self.split(weight, float(np.clip(fac, 0.0, 1.0)), texture, node,
-                                      "a textured factor under another textured factor", "its own value")
+        fac, texture = self.value(node, node.inputs[0].name, 0.5, texture=True, slot="fac")
+        procedural = self.pending.pop("fac", None)
+        if procedural is not None:
+            b = self.graph.b
+            f = b.math("ADD", procedural, b.const(0.0), clamp=True)
+            first, second = weight.times(b.math("SUBTRACT", b.const(1.0), f), b), weight.times(f, b)
+        else:
+            first, second, _ = self.split(weight, float(np.clip(fac, 0.0, 1.0)), texture, node,
+                                          "a textured factor under another textured factor", "its own value")
         self.shader(node.inputs[1], first)
         self.shader(node.inputs[2], second)
 
@@ -238,12 +318,13 @@ class _TreeWalk:
 
     @_handles("ShaderNodeEmission")
     def emission(self, node, weight):
-        color = self.constant(node, "Color", np.ones(3))
-        self.add_emission(color * self.constant(node, "Strength", 1.0), weight, node)
+        color = self.value(node, "Color", np.ones(3), slot="emission_color")[0]
+        strength = self.value(node, "Strength", 1.0, slot="emission_strength")[0]
+        self.add_emission(color * strength, weight, node, self.procedural_emission(color, strength))
 
     @_handles("ShaderNodeBsdfDiffuse")
     def diffuse(self, node, weight):
-        color, texture = self.value(node, "Color", np.full(3, 0.8), texture=True)
+        color, texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
         if self.constant(node, "Roughness", 0.0) > 0.0:
             self.note(f"{node.name}: Diffuse Roughness (Oren-Nayar) is not supported yet (Lambertian)")
         closure = lambertian(color)
@@ -253,8 +334,8 @@ class _TreeWalk:
 
     @_handles("ShaderNodeBsdfGlossy", "ShaderNodeBsdfAnisotropic")  # Blender 4.0 merged them
     def glossy(self, node, weight):
-        color, color_texture = self.value(node, "Color", np.full(3, 0.8), texture=True)
-        roughness, roughness_texture = self.value(node, "Roughness", 0.5, texture=True)
+        color, color_texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
+        roughness, roughness_texture = self.value(node, "Roughness", 0.5, texture=True, slot="roughness")
         multiscatter = self.check_distribution(node)
         if self.constant(node, "Anisotropy", 0.0):
             self.note(f"{node.name}: Anisotropy is not supported yet (ignored)")
@@ -266,9 +347,11 @@ class _TreeWalk:
         self.add_closure(closure, weight)
 
     def _transmissive(self, node, weight, kind):
-        color, color_texture = self.value(node, "Color", np.ones(3), texture=True)
-        roughness, roughness_texture = self.value(node, "Roughness", 0.0, texture=True)
-        ior = max(self.constant(node, "IOR", 1.5), 1e-3)
+        color, color_texture = self.value(node, "Color", np.ones(3), texture=True, slot="base_color")
+        if "base_color" in self.pending:  # the colour tints both lobes
+            self.pending["specular_tint"] = self.pending["base_color"]
+        roughness, roughness_texture = self.value(node, "Roughness", 0.0, texture=True, slot="roughness")
+        ior = max(self.value(node, "IOR", 1.5, slot="ior")[0], 1e-3)
         # Cycles compensates the Glass BSDF's Multiscatter GGX; the Refraction BSDF has no such distribution
         multiscatter = self.check_distribution(node) and kind == "glass"
         if self.constant(node, "Thin Film Thickness", 0.0) > 0.0:
@@ -298,19 +381,20 @@ class _TreeWalk:
 
     @_handles("ShaderNodeBsdfPrincipled")
     def principled(self, node, weight):
-        base, base_texture = self.value(node, "Base Color", np.full(3, 0.8), texture=True)
-        metallic, metallic_texture = self.value(node, "Metallic", 0.0, texture=True)
-        roughness, roughness_texture = self.value(node, "Roughness", 0.5, texture=True)
+        base, base_texture = self.value(node, "Base Color", np.full(3, 0.8), texture=True, slot="base_color")
+        metallic, metallic_texture = self.value(node, "Metallic", 0.0, texture=True, slot="metallic")
+        roughness, roughness_texture = self.value(node, "Roughness", 0.5, texture=True, slot="roughness")
         alpha, alpha_texture = self.value(node, "Alpha", 1.0, texture=True)
+        p = lambda name, default, slot: self.value(node, name, default, slot=slot)[0]
         closure = Closure(
             base_color=tuple(np.maximum(base, 0.0)), metallic=float(np.clip(metallic, 0.0, 1.0)),
-            roughness=float(np.clip(roughness, 0.0, 1.0)), ior=max(self.constant(node, "IOR", 1.5), 1e-3),
-            specular_ior_level=max(self.constant(node, "Specular IOR Level", 0.5), 0.0),
-            specular_tint=tuple(np.maximum(self.constant(node, "Specular Tint", np.ones(3)), 0.0)),
-            transmission=float(np.clip(self.constant(node, "Transmission Weight", 0.0), 0.0, 1.0)),
-            coat_weight=float(np.clip(self.constant(node, "Coat Weight", 0.0), 0.0, 1.0)),
-            coat_roughness=float(np.clip(self.constant(node, "Coat Roughness", 0.03), 0.0, 1.0)),
-            coat_ior=max(self.constant(node, "Coat IOR", 1.5), 1e-3),
+            roughness=float(np.clip(roughness, 0.0, 1.0)), ior=max(p("IOR", 1.5, "ior"), 1e-3),
+            specular_ior_level=max(p("Specular IOR Level", 0.5, "specular_level"), 0.0),
+            specular_tint=tuple(np.maximum(p("Specular Tint", np.ones(3), "specular_tint"), 0.0)),
+            transmission=float(np.clip(p("Transmission Weight", 0.0, "transmission"), 0.0, 1.0)),
+            coat_weight=float(np.clip(p("Coat Weight", 0.0, "coat_weight"), 0.0, 1.0)),
+            coat_roughness=float(np.clip(p("Coat Roughness", 0.03, "coat_roughness"), 0.0, 1.0)),
+            coat_ior=max(p("Coat IOR", 1.5, "coat_ior"), 1e-3),
             base_color_texture=base_texture, metallic_texture=metallic_texture,
             roughness_texture=roughness_texture)
         self.normal_map(node, closure)
@@ -324,8 +408,13 @@ class _TreeWalk:
             if "Coat Normal" in node.inputs and linked_node(node.inputs["Coat Normal"]) is not None:
                 self.note(f"{node.name}: Coat Normal is not supported yet (the surface normal is used)")
         if (closure.metallic > 0 or metallic_texture is not None or closure.specular_ior_level > 0
-                or closure.transmission > 0 or closure.coat_weight > 0):
+                or closure.transmission > 0 or closure.coat_weight > 0
+                or self.pending.keys() & {"metallic", "specular_level", "transmission", "coat_weight"}):
             closure.multiscatter = self.check_distribution(node)
+        # Cycles scales the Principled emission by the closure weight and alpha as well.
+        emission_color = self.value(node, "Emission Color", np.ones(3), slot="emission_color")[0]
+        emission_strength = self.value(node, "Emission Strength", 0.0, slot="emission_strength")[0]
+        procedural_emission = self.procedural_emission(emission_color, emission_strength)
 
         alpha = float(np.clip(alpha, 0.0, 1.0))
         transparent_weight, surface_weight, textured = self.split(
@@ -334,9 +423,7 @@ class _TreeWalk:
             self.add_closure(closure, surface_weight)
         if textured or alpha < 1.0:
             self.add_closure(Closure(kind="transparent"), transparent_weight)
-        # Cycles scales the Principled emission by the closure weight and alpha as well.
-        emission = self.constant(node, "Emission Color", np.ones(3)) * self.constant(node, "Emission Strength", 0.0)
-        self.add_emission(emission, surface_weight, node)
+        self.add_emission(emission_color * emission_strength, surface_weight, node, procedural_emission)
 
     # --- the material ----------------------------------------------------------------------------------------
     def run(self):
@@ -361,7 +448,27 @@ class _TreeWalk:
         if not result.closures:
             # Emission only (or nothing): a closure of zero weight scatters nothing and keeps the record valid.
             result.closures.append(Closure(weight=0.0, base_color=(0.0, 0.0, 0.0)))
+        self.finish_program()
         return result
+
+    def finish_program(self):
+        """Encode the material's program, if any input is procedural; the constant emission then joins the
+        program's (a procedurally emitting material is left out of light sampling: rays find it)."""
+        b, result = self.graph.b, self.result
+        if self.emission_terms:
+            total = b.const(np.asarray(result.emission, np.float64))
+            for term in self.emission_terms:
+                total = b.emit(svm.SVM_VECTOR_MATH, svm.VECTOR_MATH_OPS["ADD"], (total, term))
+            b.bind_emission(total)
+        if b.empty:
+            return
+        try:
+            result.program = b.finish()
+        except svm.ProgramError as e:
+            self.note(f"the node graph is too large for a shader program ({e}); its inputs use their own values")
+            return
+        if self.emission_terms:
+            result.emission = np.zeros(3)
 
 
 def surface_of(material, textures=None):
@@ -407,6 +514,9 @@ class MaterialTable:
         return [list(s.closures) for s in self.surfaces]
 
     def scene_arrays(self):
-        """Every material array as SceneArrays keyword arguments: material_albedo, material_emission, closures."""
+        """Every material array as SceneArrays keyword arguments: material_albedo, material_emission, closures,
+        programs (None when no material has a shader program)."""
         albedo, emission = self.arrays()
-        return {"material_albedo": albedo, "material_emission": emission, "closures": self.closures()}
+        programs = [s.program for s in self.surfaces]
+        return {"material_albedo": albedo, "material_emission": emission, "closures": self.closures(),
+                "programs": programs if any(p is not None for p in programs) else None}

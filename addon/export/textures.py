@@ -230,8 +230,9 @@ class TextureTable:
                 self.textures.append(Texture(pixels, interpolation, extension, image.name, srgb=srgb))
         return self._index[key]
 
-    def reference(self, node, socket):
-        """A TextureRef for an Image Texture node's Color or Alpha output, or None when it cannot be used."""
+    def reference(self, node, socket, vector_in_program=False):
+        """A TextureRef for an Image Texture node's Color or Alpha output, or None when it cannot be used.
+        `vector_in_program`: a shader program computes its Vector input (export/shader_graph.py)."""
         image = node.image
         if image is None:
             return None
@@ -243,7 +244,7 @@ class TextureTable:
         if node.projection != "FLAT":
             self.warn(f"{label}: {node.projection.title()} projection is not supported; using the UV map")
         vector = node.inputs.get("Vector")
-        if vector is not None and vector.is_linked and not _is_plain_uv(vector):
+        if vector is not None and vector.is_linked and not vector_in_program and not _is_plain_uv(vector):
             self.warn(f"{label}: its Vector input is linked (Mapping or other coordinates are not supported); "
                       f"using the UV map")
         if image.source in ("SEQUENCE", "MOVIE", "TILED"):
