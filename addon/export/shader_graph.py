@@ -510,8 +510,10 @@ def _bump(c, node, out):
     if not c.linked(node, "Height"):
         return (normal if normal is not None else c.b.geometry("normal")), "vector"
     heights = []
+    # Filter Width (Blender 4.2 on): the fraction of the footprint the height samples step by; before it, 1
+    width = c.inp(node, "Filter Width", "float") if node.inputs.get("Filter Width") else c.b.const(1.0)
     for offset in (1, 2):
-        c.b.emit(svm.SVM_BUMP_OFFSET, offset, result=False)
+        c.b.emit(svm.SVM_BUMP_OFFSET, offset, (width,), result=False)
         c._bump = offset
         try:
             heights.append(c.inp(node, "Height", "float"))

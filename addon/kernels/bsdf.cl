@@ -81,6 +81,8 @@ typedef struct {
     int multiscatter;     /* Multiscatter GGX: the microfacet lobes carry the energy compensation (header) */
     float blur;           /* Filter Glossy (surface_blur): the microfacet lobes' shapes use max(alpha, blur); 0: none */
     int cut;              /* Light Paths > Caustics (surface_cut): the CAUSTICS_* lobes this vertex leaves out */
+    float3 bump_ng;       /* a shader program bent the normal (Bump): the smooth shading normal it bent, for the
+                             bump shadowing (bump_shadowing); zero: not bent */
 } Surface;
 
 inline float specular_eta(float ior, float level)
@@ -110,6 +112,7 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.multiscatter = c->weight.w != 0.0f;
     s.blur = 0.0f;
     s.cut = 0;
+    s.bump_ng = (float3)(0.0f);
     if (CLOSURE_KIND_OF(*c) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
         s.glass_bsdf = 1;
         s.metallic = 0.0f;
@@ -315,8 +318,32 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     return l;
 }
 
-/* f(wo, wi) (without the cosine) in a local frame, wo.z > 0; *pdf is the sampling density of wi (solid angle). */
-inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf)
+/* Bump shadowing, as Cycles does for a normal a Bump bent away from the smooth shading normal (s->bump_ng holds
+ * the smooth one): light from the other side of the smooth surface than the bent normal says gets nothing, and
+ * the diffuse lobe is shadowed like a GGX microsurface whose slopes are as steep as the bend (Conty Estevez,
+ * Lecocq and Stein, "A Microfacet-Based Shadowing Function to Solve the Bump Terminator Problem", Ray Tracing
+ * Gems 2019): alpha^2 = tan^2(bend) / 8, G1 = 2 / (1 + sqrt(1 + alpha^2 tan^2(theta_i))). Returns the diffuse
+ * factor; *side is 0 where nothing reaches wi. An unbent surface gets 1 and 1. */
+inline float bump_shadowing(const Surface *s, float3 n, float3 wi, float *side)
+{
+    *side = 1.0f;
+    float3 smooth = s->bump_ng;
+    if (!(dot(smooth, smooth) > 0.0f)) return 1.0f;
+    float cos_si = dot(smooth, wi), cos_sn = dot(smooth, n);
+    if (cos_si * cos_sn * dot(n, wi) < 0.0f) {
+        *side = 0.0f;
+        return 0.0f;
+    }
+    float ci = fabs(cos_si), cd = fabs(cos_sn);
+    if (cd >= 1.0f || ci >= 1.0f) return 1.0f;
+    if (ci < 1e-6f) return 0.0f;
+    float alpha2 = clamp(0.125f * (1.0f / (cd * cd) - 1.0f), 0.0f, 1.0f);
+    return 2.0f / (1.0f + sqrt(1.0f + alpha2 * (1.0f / (ci * ci) - 1.0f)));
+}
+
+/* f(wo, wi) (without the cosine) in a local frame, wo.z > 0; *pdf is the sampling density of wi (solid angle).
+ * `shadow` scales the diffuse lobe (bump_shadowing; 1 for an unbent normal). */
+inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float shadow, float *pdf)
 {
     *pdf = 0.0f;
     float co = wo.z;
@@ -327,7 +354,7 @@ inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf
     if (ci > 0.0f) {
         float3 h = normalize(wo + wi);
         float woh = dot(wo, h);
-        f += l.dielectric * l.layer_below * CLRT_INV_PI * s->base;
+        f += (l.dielectric * l.layer_below * CLRT_INV_PI * shadow) * s->base;
         pd += l.p_diffuse * ci * CLRT_INV_PI;
         if (woh > 0.0f) {
             if (surface_has_coat(s)) {
@@ -382,7 +409,9 @@ inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float *pdf
 inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float *pdf)
 {
     ShadingFrame fr = shading_frame(n, wo);
-    return bsdf_eval_local(s, fr.wo, frame_local(&fr, wi), pdf);
+    float side;
+    float shadow = bump_shadowing(s, n, wi, &side);
+    return bsdf_eval_local(s, fr.wo, frame_local(&fr, wi), shadow, pdf) * side;
 }
 
 /* Sample wi for wo about the shading normal n: *weight = f |cos_i| / pdf, *lobe the kind of scattering (LOBE_*),
@@ -439,9 +468,12 @@ inline bool bsdf_sample_lobe(const Surface *s, float3 n, float3 wo, float u0, fl
     }
     if (refracted ? !(l.z < 0.0f) : !(l.z > 0.0f)) return false;
     l = normalize(l);
-    float3 f = bsdf_eval_local(s, fr.wo, l, pdf);
+    float3 world = normalize(frame_world(&fr, l));
+    float side;
+    float shadow = bump_shadowing(s, n, world, &side);
+    float3 f = bsdf_eval_local(s, fr.wo, l, shadow, pdf) * side;
     if (!(*pdf > 0.0f)) return false;
-    *wi = normalize(frame_world(&fr, l));
+    *wi = world;
     *weight = f * (fabs(l.z) / *pdf);
     return true;
 }

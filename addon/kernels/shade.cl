@@ -144,16 +144,29 @@ inline SvmContext svm_context(__global const Camera *camera, __global const Rend
                                                                   : d / (depth != 0.0f ? depth : 1.0f) - camera->shift.xyz;
     ctx.window = (float3)(0.5f + 0.5f * dot(q, right) / dot(right, right), 0.5f + 0.5f * dot(q, up) / dot(up, up),
                           0.0f);
-    /* Bump's height samples: a pixel's footprint at the hit (no ray differentials: the camera's pixel angle
-     * times the distance), along the tangent plane; UV offsets are not known, so UV-driven heights stay flat. */
-    float pixel = 2.0f * length(right) / (float)max(params->image_width, 1);
-    float footprint = as_int(camera->position.w) == CAMERA_ORTHOGRAPHIC ? pixel : pixel * fmax(t, 1e-6f);
-    float3 tx, ty;
-    orthonormal_basis(sp->ns, &tx, &ty);
-    ctx.dPdx = tx * footprint;
-    ctx.dPdy = ty * footprint;
+    /* Bump's height samples: the hit point moved by one pixel along the image's x and y (no ray differentials:
+     * the pixel's step on the image plane, scaled to the hit's depth for a perspective camera, then slid along
+     * the ray onto the tangent plane), as Cycles' dPdx and dPdy of a camera ray; bounce hits use a tangent
+     * frame at the same footprint. UV offsets are not known, so UV-driven heights stay flat. */
+    bool ortho = as_int(camera->position.w) == CAMERA_ORTHOGRAPHIC;
+    float scale = ortho ? 1.0f : fmax(depth, 1e-6f);
+    float3 step_x = right * (2.0f / (float)max(params->image_width, 1)) * scale;
+    float3 step_y = up * (2.0f / (float)max(params->image_height, 1)) * scale;
+    float3 ray_dir = normalize(dir);
+    float along = dot(ray_dir, sp->ns);
+    if (path->bounce == 0 && fabs(along) > 1e-4f) {
+        ctx.dPdx = step_x - ray_dir * (dot(step_x, sp->ns) / along);
+        ctx.dPdy = step_y - ray_dir * (dot(step_y, sp->ns) / along);
+    } else {
+        float3 tx, ty;
+        orthonormal_basis(sp->ns, &tx, &ty);
+        float footprint = length(step_x) * (ortho ? 1.0f : fmax(t, 1e-6f) / scale);
+        ctx.dPdx = tx * footprint;
+        ctx.dPdy = ty * footprint;
+    }
     ctx.duvdx = ctx.duvdy = (float2)(0.0f);
     ctx.bump_offset = 0;
+    ctx.bump_scale = 1.0f;
     ctx.ray_length = t;
     ctx.ray_depth = path->bounce;
     ctx.diffuse_depth = path->lobe_bounces.x;
@@ -215,7 +228,11 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
         sp.surf = textured_surface(&closures[chosen], textures, texels, sp.uv);
         if (program_reg) svm_apply_surface(&closures[chosen], program_reg, &sp.surf);
         ns = mapped_normal(&closures[chosen], &sp.sh, handedness, textures, texels, sp.uv, ns);
-        if (program_reg) ns = svm_normal(&closures[chosen], program_reg, ns, ng);
+        if (program_reg) {
+            float3 bent = svm_normal(&closures[chosen], program_reg, ns, ng);
+            if (any(bent != ns)) sp.surf.bump_ng = ns; /* the smooth normal, for bump shadowing */
+            ns = bent;
+        }
         sp.surf.transmission_eta = backface ? 1.0f / sp.surf.transmission_eta : sp.surf.transmission_eta;
         sp.reflects = surface_reflects(&sp.surf);
         filter_light_path(params, path, &sp.surf);

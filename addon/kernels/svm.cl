@@ -38,7 +38,8 @@ typedef struct {
     int backfacing;
     int ray_depth, diffuse_depth, glossy_depth, transmission_depth;
     int camera_ray, diffuse_ray;
-    int bump_offset;   /* 0: at P; 1, 2: at P + dPdx, P + dPdy (SVM_BUMP_OFFSET) */
+    int bump_offset;   /* 0: at P; 1, 2: at P + dPdx, P + dPdy (SVM_BUMP_OFFSET), each times bump_scale */
+    float bump_scale;  /* Bump's Filter Width: the fraction of the footprint its height samples step by */
     float3 to_object_x, to_object_y, to_object_z, to_object_w; /* the instance's world-to-object matrix */
     float3 texspace_center, texspace_inv_size;
 } SvmContext;
@@ -429,7 +430,8 @@ inline float3 svm_mapping(int type, float3 v, float3 loc, float3 rot, float3 sca
 /* The shading point's quantities, moved by the Bump offset when one is active. */
 inline float3 svm_point(const SvmContext *ctx)
 {
-    return ctx->P + (ctx->bump_offset == 1 ? ctx->dPdx : ctx->bump_offset == 2 ? ctx->dPdy : (float3)(0.0f));
+    return ctx->P + ctx->bump_scale * (ctx->bump_offset == 1 ? ctx->dPdx : ctx->bump_offset == 2 ? ctx->dPdy
+                                                                                            : (float3)(0.0f));
 }
 
 inline float3 svm_to_object(const SvmContext *ctx, float3 p)
@@ -448,8 +450,8 @@ inline float4 svm_geometry(const SvmContext *ctx, int which)
     case SVM_GEOM_INCOMING: return (float4)(ctx->I, 0.0f);
     case SVM_GEOM_BACKFACING: return (float4)(ctx->backfacing ? 1.0f : 0.0f);
     case SVM_GEOM_UV: {
-        float2 uv = ctx->uv + (ctx->bump_offset == 1 ? ctx->duvdx : ctx->bump_offset == 2 ? ctx->duvdy
-                                                                                          : (float2)(0.0f));
+        float2 uv = ctx->uv + ctx->bump_scale * (ctx->bump_offset == 1 ? ctx->duvdx : ctx->bump_offset == 2
+                                                                                          ? ctx->duvdy : (float2)(0.0f));
         return (float4)(uv, 0.0f, 0.0f);
     }
     case SVM_GEOM_GENERATED: {
@@ -479,7 +481,7 @@ inline float4 svm_geometry(const SvmContext *ctx, int which)
 inline float3 svm_bump(const SvmContext *ctx, bool invert, float strength, float dist, float h, float hx, float hy,
                        float3 normal)
 {
-    float3 dPdx = ctx->dPdx, dPdy = ctx->dPdy;
+    float3 dPdx = ctx->dPdx * ctx->bump_scale, dPdy = ctx->dPdy * ctx->bump_scale;
     float3 Rx = cross(dPdy, normal);
     float3 Ry = cross(normal, dPdx);
     float det = dot(dPdx, Rx);

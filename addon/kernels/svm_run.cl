@@ -180,7 +180,10 @@ inline void svm_run(__global const float4 *program, int pc, const SvmContext *ct
             out = (float4)(svm_bump(&ctx, variant != 0, b.x, c.x, hh, hx, hy, n), 0.0f);
             break;
         }
-        case SVM_BUMP_OFFSET: ctx.bump_offset = variant; continue;
+        case SVM_BUMP_OFFSET:
+            ctx.bump_offset = variant;
+            if (variant) ctx.bump_scale = b.x;
+            continue;
         default:
             if (op >= SVM_TEXTURE_FIRST && op <= SVM_TEXTURE_LAST) {
                 out = svm_texture(h, reg, &program[pc], flags, &ctx);

@@ -227,7 +227,8 @@ typedef struct {
 #define SVM_IMAGE 20           /* a = image texture w (TEXREF) at b.xy; .w the alpha (a float read picks one) */
 #define SVM_BUMP 21            /* a = normal(b strength, c distance, d height, e height at P + dx, f at P + dy,
                                   g normal); variant 1: invert. The program evaluates the height three times. */
-#define SVM_BUMP_OFFSET 22     /* variant 0/1/2: evaluate what follows at P, P + dPdx, P + dPdy (Bump) */
+#define SVM_BUMP_OFFSET 22     /* variant 0/1/2: evaluate what follows at P, P + dPdx, P + dPdy (Bump), the offsets
+                                  times b.x (Filter Width; kept for the SVM_BUMP that follows) */
 
 /* Texture opcodes: SVM_TEXTURE_FIRST .. SVM_TEXTURE_LAST are kept for the procedural textures (kernels/
  * svm_textures.cl, entry point svm_texture in kernels/svm.cl). Their encoding: opcode = which texture, variant =

@@ -134,3 +134,164 @@ def test_groups_reroutes_muted_nodes_and_cycles(fresh, bpy_clrt):
     assert text.count(f"'{unknown.name}'") == 1 and "cycle" not in text, text
     assert set(surface.program.bindings[0]) == {"roughness"}
     assert surface.closures[0].metallic == 0.0 and surface.closures[0].ior == pytest.approx(1.5)
+
+
+# --- CLRT against Cycles -----------------------------------------------------------------------------------------
+def test_ramped_principled_matches_cycles(fresh, bpy_clrt):
+    """The ramped Principled sphere (Color Ramp of Generated z, Math roughness, Map Range metallic) under the area
+    light, 512 samples, two seeds each: the image with compare.py's bounds, then the sphere per colour channel.
+
+    Measured (PoCL, bpy 5.0.1): image mean -0.48/-0.36/-0.39% (R/G/B), worst quadrant 1.07 of the default bound;
+    the worst 8x8 block 4.6% below Cycles on the sphere's right rim, where the program makes it rough (roughness
+    clamped to 1): the known rough-silhouette difference (test_principled.py: 3.3-4% there for roughness 1; a
+    constant Principled sphere here, roughness 0.4, measured 1.8% in the same block)."""
+    compare_sphere(bpy_clrt, sphere_on_floor(ramped_principled), 512, "Ramped Principled (shader program)",
+                   local_systematic=0.05, reason=(
+                       "the rough (1.0) rim of the sphere reads 4.6% darker in CLRT in one 8x8 block, as every rough "
+                       "Principled silhouette does (test_principled.py); measured, not yet explained"))
+
+
+def layer_weight_mix():
+    """Mix Shader of an orange Diffuse and a white Glossy (GGX, roughness 0.25) by Layer Weight's Facing (blend
+    0.35): glossy towards the silhouette."""
+    mat, nodes, links, out = empty_material("Layered")
+    diffuse = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.8, 0.35, 0.1))
+    glossy = shader_node(nodes, "ShaderNodeBsdfGlossy", Color=(0.9, 0.9, 0.9), Roughness=0.25)
+    weight = nodes.new("ShaderNodeLayerWeight")
+    weight.inputs["Blend"].default_value = 0.35
+    mix = nodes.new("ShaderNodeMixShader")
+    links.new(weight.outputs["Facing"], mix.inputs[0])
+    links.new(diffuse.outputs[0], mix.inputs[1])
+    links.new(glossy.outputs[0], mix.inputs[2])
+    links.new(mix.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def test_layer_weight_mix_matches_cycles(fresh, bpy_clrt):
+    """Layer Weight (Facing) as a Mix Shader factor: each closure's weight comes from the program, 512 samples.
+
+    Measured (PoCL, bpy 5.0.1): image mean +0.03%, worst 8x8 block 0.22 of its bound (0.65%)."""
+    compare_sphere(bpy_clrt, sphere_on_floor(layer_weight_mix), 512, "Layer Weight mix (shader program)")
+
+
+def colour_group_material():
+    """Base Color from a node group: Object coordinates -> Mapping (rotated, scaled) -> Separate XYZ -> Combine
+    Color (HSV: hue from x, saturation 0.7, value from a Map Range of z) -> Gamma 1.4 -> Hue/Saturation (hue
+    +0.1) -> Invert 0.2, with a Mix (Multiply) by Fresnel in front of the output."""
+    import bpy
+    group = bpy.data.node_groups.new("Colour", "ShaderNodeTree")
+    group.interface.new_socket("Vector", in_out="INPUT", socket_type="NodeSocketVector")
+    group.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
+    g, gl = group.nodes, group.links
+    gin, gout = g.new("NodeGroupInput"), g.new("NodeGroupOutput")
+    mapping = g.new("ShaderNodeMapping")
+    mapping.inputs["Rotation"].default_value = (0.3, 0.0, 0.8)
+    mapping.inputs["Scale"].default_value = (1.2, 1.0, 0.8)
+    mapping.inputs["Location"].default_value = (0.5, 0.5, 0.5)
+    gl.new(gin.outputs[0], mapping.inputs["Vector"])
+    sep = g.new("ShaderNodeSeparateXYZ")
+    gl.new(mapping.outputs[0], sep.inputs[0])
+    hue = g.new("ShaderNodeMath")
+    hue.operation = "FRACT"
+    gl.new(sep.outputs["X"], hue.inputs[0])
+    value = g.new("ShaderNodeMapRange")
+    value.inputs["From Min"].default_value = 0.0
+    value.inputs["From Max"].default_value = 1.0
+    value.inputs["To Min"].default_value = 0.3
+    value.inputs["To Max"].default_value = 0.95
+    gl.new(sep.outputs["Z"], value.inputs["Value"])
+    combine = g.new("ShaderNodeCombineColor")
+    combine.mode = "HSV"
+    combine.inputs[1].default_value = 0.7
+    gl.new(hue.outputs[0], combine.inputs[0])
+    gl.new(value.outputs[0], combine.inputs[2])
+    gamma = g.new("ShaderNodeGamma")
+    gamma.inputs["Gamma"].default_value = 1.4
+    gl.new(combine.outputs[0], gamma.inputs["Color"])
+    hsv = g.new("ShaderNodeHueSaturation")
+    hsv.inputs["Hue"].default_value = 0.6
+    gl.new(gamma.outputs[0], hsv.inputs["Color"])
+    invert = g.new("ShaderNodeInvert")
+    invert.inputs["Fac"].default_value = 0.2
+    gl.new(hsv.outputs[0], invert.inputs["Color"])
+    gl.new(invert.outputs[0], gout.inputs[0])
+
+    mat, nodes, links, out = empty_material("Grouped colour")
+    bsdf = shader_node(nodes, "ShaderNodeBsdfPrincipled", Roughness=0.4)
+    links.new(bsdf.outputs[0], out.inputs["Surface"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    node = nodes.new("ShaderNodeGroup")
+    node.node_tree = group
+    links.new(coords.outputs["Object"], node.inputs[0])
+    fresnel = nodes.new("ShaderNodeFresnel")
+    fresnel.inputs["IOR"].default_value = 1.8
+    mixer = nodes.new("ShaderNodeMix")
+    mixer.data_type = "RGBA"
+    mixer.blend_type = "MULTIPLY"
+    mixer.inputs["Factor"].default_value = 0.6
+    links.new(node.outputs[0], mixer.inputs[6])  # A_Color (the Mix node lists every data type's sockets)
+    links.new(fresnel.outputs[0], mixer.inputs[7])
+    links.new(mixer.outputs[2], bsdf.inputs["Base Color"])
+    return mat
+
+
+def test_node_group_colour_matches_cycles(fresh, bpy_clrt):
+    """A node group (Mapping, Separate/Combine HSV, Gamma, Hue/Saturation, Invert) and a Mix Multiply by Fresnel
+    drive the Base Color, 512 samples.
+
+    Measured (PoCL, bpy 5.0.1): image mean -0.18/-0.16/-0.13%, worst 16x16 block 1.04 and 8x8 block 1.66 of the
+    default bound (2.0%), both on the sphere's right rim, where a constant Principled sphere (roughness 0.4)
+    measured 1.8% in the same block (test_principled.py's rough-silhouette difference)."""
+    surface, warnings, _ = convert(colour_group_material())
+    assert warnings == [] and surface.program is not None
+    compare_sphere(bpy_clrt, sphere_on_floor(colour_group_material), 512, "Node group colour (shader program)",
+                   local_systematic=0.025, reason=(
+                       "the sphere's rim reads 2% darker in CLRT in one 8x8 block, as a constant Principled sphere "
+                       "does there (1.8%); measured, not yet explained"))
+
+
+def bumped_plane(scene_size=64, sun_tilt=78):
+    """A diffuse plane seen from above whose normal comes from Bump (strength 1, distance 0.15) of the height
+    sin(4 x) cos(3 y) (Object coordinates), lit by a sun 12 degrees above the horizon: the bumps' lit and
+    shaded flanks are the image."""
+    import bpy
+    scene = scenes.empty_scene(scene_size, scene_size)
+    mat, nodes, links, out = empty_material("Bumped")
+    bsdf = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.7, 0.7, 0.7))
+    links.new(bsdf.outputs[0], out.inputs["Surface"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    sep = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(coords.outputs["Object"], sep.inputs[0])
+    sx = math_node(nodes, links, "SINE", math_node(nodes, links, "MULTIPLY", sep.outputs["X"], 4.0).outputs[0])
+    cy = math_node(nodes, links, "COSINE", math_node(nodes, links, "MULTIPLY", sep.outputs["Y"], 3.0).outputs[0])
+    height = math_node(nodes, links, "MULTIPLY", sx.outputs[0], cy.outputs[0])
+    bump = nodes.new("ShaderNodeBump")
+    bump.inputs["Strength"].default_value = 1.0
+    bump.inputs["Distance"].default_value = 0.15
+    links.new(height.outputs[0], bump.inputs["Height"])
+    links.new(bump.outputs[0], bsdf.inputs["Normal"])
+    v, f = scenes.quad(4.0)
+    scenes.mesh_object("Plane", v, f, mat)
+    scenes.add_light('SUN', (0, 0, 5), rotation=(math.radians(sun_tilt), 0, math.radians(30)), energy=4.0, angle=0.01)
+    scenes.add_camera((0, 0, 5), (0, 0, 0), lens=50.0)
+    return scene
+
+
+def test_bump_on_a_plane_under_a_grazing_light_matches_cycles(fresh, bpy_clrt):
+    """Bump from a Math height graph, evaluated at the shading point and two offset points (the program compiles
+    the height three times, stepping by Filter Width x one pixel), under a sun 12 degrees above the horizon, 128
+    samples: the bumps' light and shade, with compare.py's bounds. Cycles shades a bent normal's diffuse light
+    with a microfacet shadowing term (Conty Estevez et al. 2019), which CLRT applies too (kernels/bsdf.cl
+    bump_shadowing): without it CLRT was 8% brighter here.
+
+    Measured (PoCL, bpy 5.0.1): image mean -0.00%, worst 16x16 block 0.77 of its bound; the worst 8x8 block 5.5%
+    (the darkest, 0.035, at the bumps' terminator)."""
+    scene = bumped_plane()
+    clrt = [render_clrt(bpy_clrt, scene, 128, seed, 2)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 128, seed, bounces=2) for seed in (1, 2)]
+    flat = np.std(cycles[0]["Combined"][..., 0])
+    assert flat > 0.05 * np.mean(cycles[0]["Combined"][..., 0])  # the bumps show: the image is not flat
+    compare.compare(*clrt, *cycles, "Bump on a plane (shader program)", local_systematic=0.06, reason=(
+        "the darkest 8x8 blocks, where the sun grazes the bumps' terminator, differ by up to 5.5%: there the "
+        "height's finite differences (Cycles: ray differentials; CLRT: one pixel's step on the image plane) "
+        "decide how much light a pixel gets; the image mean agrees within 0.01%"))

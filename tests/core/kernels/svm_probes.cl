@@ -39,6 +39,7 @@ __kernel void svm_probe(__global const float4 *program, __global const float4 *i
     ctx.dPdy = ty * 1e-3f;
     ctx.duvdx = ctx.duvdy = (float2)(0.0f);
     ctx.bump_offset = 0;
+    ctx.bump_scale = 1.0f;
     ctx.ray_length = 1.0f;
     ctx.ray_depth = ctx.diffuse_depth = ctx.glossy_depth = ctx.transmission_depth = 0;
     ctx.camera_ray = 1;

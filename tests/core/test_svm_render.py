@@ -1,0 +1,128 @@
+"""Shader programs in whole renders: a program is data (changing it rebuilds no kernel), its results reach the
+shading (emission, closure inputs, closure weights), and a scene without programs keeps its images."""
+
+import numpy as np
+
+from addon.core import SceneArrays
+from addon.core import svm
+from addon.core.camera import Camera, look_at
+from addon.core.device import Device
+from addon.core.integrator import Renderer, RenderSettings
+from addon.core.materials import Closure
+from addon.core.procedural import quad
+from addon.core.svm import ProgramBuilder
+
+
+def emitting_plane(program=None, emission=(0.0, 0.0, 0.0)):
+    """A unit square (UV = its xy) filling an orthographic camera's view exactly, black, emitting `emission` or
+    what its material's program says."""
+    tris = quad((0, 0, 0), (1, 0, 0), (0, 1, 0))
+    uvs = tris[:, :, :2].copy()
+    cam = Camera(kind="ORTHO", ortho_scale=1.0, matrix_world=look_at((0.5, 0.5, 2.0), (0.5, 0.5, 0.0), (0, 1, 0)),
+                 sensor_fit="HORIZONTAL")
+    return SceneArrays(triangles=tris, uvs=uvs, material_albedo=[[0, 0, 0]], material_emission=[emission],
+                       camera=cam, closures=[[Closure(base_color=(0, 0, 0))]],
+                       programs=None if program is None else [program])
+
+
+def uv_emission_program(scale=1.0, op="MULTIPLY"):
+    """emission = (u, v, 0) op scale."""
+    b = ProgramBuilder()
+    uv = b.geometry("uv")
+    b.bind_emission(b.emit(svm.SVM_VECTOR_MATH, svm.VECTOR_MATH_OPS[op], (uv, b.const(scale), None)))
+    return b.finish()
+
+
+def test_program_emission_is_the_uv_at_each_pixel(device):
+    """The emission program (u, v, 0) on a square that fills the view: each pixel is its centre's UV (the pixel
+    filter is symmetric and the emission linear, so filtering leaves the centre's value in expectation). The
+    filter's random offsets are the only noise: measured max error 0.0052 over the inner pixels at 8 samples,
+    so 0.0013 at 128; the bound is 0.002 (a UV off by one pixel is 0.06)."""
+    w = h = 16
+    image = Renderer(emitting_plane(uv_emission_program()), device).render(
+        RenderSettings(width=w, height=h, samples=128, max_bounces=0)).read_combined()
+    x = (np.arange(w) + 0.5) / w
+    y = 1.0 - (np.arange(h) + 0.5) / h  # row 0 at the top
+    inner = (slice(2, -2), slice(2, -2))  # the filter reaches past the square's edges at the border
+    np.testing.assert_allclose(image[..., 0][inner], np.broadcast_to(x, (h, w))[inner], atol=2e-3)
+    np.testing.assert_allclose(image[..., 1][inner], np.broadcast_to(y[:, None], (h, w))[inner], atol=2e-3)
+    assert np.abs(image[..., 2]).max() < 1e-6
+
+
+def test_editing_a_program_rebuilds_no_kernel(tmp_path, monkeypatch, device):
+    """Renders of programs that differ in a value and in an operation (a link edit) build one OpenCL program:
+    the program buffer changes, the compiled kernels do not. The images follow the programs."""
+    monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path))
+    fresh = Device(device.info)
+    settings = RenderSettings(width=8, height=8, samples=2, max_bounces=0)
+    images, kernel_programs = [], []
+    for program in (uv_emission_program(1.0), uv_emission_program(2.0), uv_emission_program(0.5, "ADD")):
+        renderer = Renderer(emitting_plane(program), fresh)
+        images.append(renderer.render(settings).read_combined())
+        kernel_programs.append(renderer.on_device.kernel_program)
+    assert fresh.compile_count == 1
+    assert all(p is kernel_programs[0] for p in kernel_programs)
+    np.testing.assert_allclose(images[1][..., :2], 2 * images[0][..., :2], rtol=1e-5)
+    inner = (slice(2, -2), slice(2, -2), slice(0, 2))  # border pixels' filters also see the black background
+    np.testing.assert_allclose(images[2][inner], images[0][inner] + 0.5, rtol=1e-5)
+    # update_shading (the viewport's material edit) swaps the program buffer alone
+    on_device = renderer.on_device
+    on_device.update_shading(emitting_plane(uv_emission_program(3.0)))
+    again = Renderer(on_device, fresh).render(settings).read_combined()
+    assert fresh.compile_count == 1
+    np.testing.assert_allclose(again[..., :2], 3 * images[0][..., :2], rtol=1e-5)
+
+
+def lit_plane(closures, programs=None):
+    """A plane under a sun, a perspective camera above it: one material with the given closures."""
+    from addon.core import lights as L
+    tris = quad((-1, -1, 0), (2, 0, 0), (0, 2, 0))
+    cam = Camera(matrix_world=look_at((0.3, -0.4, 2.5), (0, 0, 0)), lens=30.0)
+    return SceneArrays(triangles=tris, uvs=np.zeros((2, 3, 2), np.float32), material_albedo=[[0.5, 0.5, 0.5]],
+                       material_emission=[[0, 0, 0]], camera=cam, closures=[closures], programs=programs,
+                       lights=L.light_table([L.sun_light((0.3, 0.2, -1.0), 2.0)]))
+
+
+def test_a_program_computing_the_constants_renders_the_constant_material(device):
+    """Closure inputs from a program that computes the material's own constants (base colour, roughness,
+    metallic, the weights of a two-closure mix) render the same image as the constant material, sample for
+    sample (the same random numbers pick the same closures): exactly equal up to float rounding."""
+    base = [Closure(base_color=(0.7, 0.3, 0.2), roughness=0.4, specular_ior_level=0.5, weight=0.6),
+            Closure(base_color=(0.2, 0.5, 0.8), metallic=1.0, roughness=0.25, weight=0.4)]
+    b = ProgramBuilder()
+    half = b.const(0.5)
+    b.bind(0, "base_color", b.emit(svm.SVM_MIX, svm.SVM_MIX_COLOR, (half, b.const((0.6, 0.2, 0.1)),
+                                                                     b.const((0.8, 0.4, 0.3)))))
+    b.bind(0, "roughness", b.math("MULTIPLY", b.const(0.8), half))
+    b.bind(1, "metallic", b.math("ADD", half, half))
+    b.bind(1, "roughness", b.math("SQRT", b.const(0.0625)))
+    # weights as a factor on each closure: the constant weights 0.6, 0.4 times 1 from the program
+    b.bind(0, "weight", b.math("SUBTRACT", b.const(1.5), half))
+    b.bind(1, "weight", b.math("ADD", half, half))
+    program = b.finish()
+    settings = RenderSettings(width=24, height=16, samples=4, max_bounces=2, seed=3)
+    constant = Renderer(lit_plane(base), device).render(settings).read_combined()
+    procedural = Renderer(lit_plane(base, [program]), device).render(settings).read_combined()
+    assert constant[..., :3].mean() > 0.05
+    np.testing.assert_allclose(procedural, constant, rtol=1e-5, atol=1e-6)
+
+
+def test_programs_round_trip_through_npz(tmp_path):
+    scene = emitting_plane(uv_emission_program(2.0))
+    scene.save(tmp_path / "p.npz")
+    back = SceneArrays.load(tmp_path / "p.npz")
+    assert np.array_equal(back.programs[0].records.view(np.int32), scene.programs[0].records.view(np.int32))
+    assert back.programs[0].emission == scene.programs[0].emission
+    assert SceneArrays.load(tmp_path / "p.npz").normalized().programs[0].bindings == {}
+
+
+def test_bad_programs_are_refused_with_a_clear_error():
+    import pytest
+    from addon.core import SceneError
+    bad = svm.Program(np.full((2, 4), svm.SVM_MATH, np.int32).view(np.float32))  # Math, Math, no SVM_END
+    with pytest.raises(SceneError, match="material 0"):
+        emitting_plane(bad).normalized()
+    b = ProgramBuilder()
+    b.bind(3, "roughness", b.const(0.2))
+    with pytest.raises(SceneError, match="closure it does not have"):
+        emitting_plane(b.finish()).normalized()
