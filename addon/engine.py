@@ -186,7 +186,16 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
               f"{report.blas_counts[1]} reused), kernels from {report.device.last_build_source}, "
               f"{stats.triangles} triangles ({stats.instanced_triangles} instanced), {stats.meshes_read} meshes "
               f"read for {stats.objects} objects, "
-              f"{stats.lights} lights{tile_note})", flush=True)
+              f"{stats.lights} lights{tile_note}{_program_note(stats)})", flush=True)
+
+
+def _program_note(stats):
+    """The render report's shader-program part: how many materials have one and their buffer's bytes."""
+    programs = stats.shader_programs
+    if not programs:
+        return ""
+    listed = ", ".join(f"{name} {size} B" for name, size in sorted(programs.items()))
+    return f", shader programs: {listed}"
 
 
 class BlenderFrame(session.FrameHost):

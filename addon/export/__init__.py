@@ -21,6 +21,7 @@ class ExportStats:
     instanced_triangles: int = 0  # triangles as rendered: each mesh's count times its instances
     lights: int = 0
     skipped_triangles: int = 0  # triangles left out for NaN or infinite vertex coordinates
+    shader_programs: dict = field(default_factory=dict)  # material name -> its shader program's device bytes
     warnings: list = field(default_factory=list)
 
 
@@ -235,5 +236,6 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
     stats.triangles = arrays.triangle_count
     stats.instanced_triangles = geometry.instanced_triangles
     stats.lights = len(light_records)
+    stats.shader_programs = table.program_bytes()
     stats.warnings = warn.messages
     return arrays, stats

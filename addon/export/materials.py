@@ -484,6 +484,7 @@ class MaterialTable:
         self.textures = textures  # export.textures.TextureTable: Image Texture nodes become references into it
         self.surfaces = [MaterialSurface(closures=[lambertian(np.asarray(DEFAULT_ALBEDO))])]
         self._index = {}
+        self._names = ["(default)"]
 
     def index(self, material):
         if material is None:
@@ -496,8 +497,14 @@ class MaterialTable:
                 self.warn(f"Material {material.name!r}: " + "; ".join(surface.problems))
             found = len(self.surfaces)
             self.surfaces.append(surface)
+            self._names.append(material.name)
             self._index[key] = found
         return found
+
+    def program_bytes(self):
+        """{material name: device bytes of its shader program} of the materials that have one (render stats)."""
+        return {name: int(s.program.records.nbytes) for name, s in zip(self._names, self.surfaces)
+                if s.program is not None}
 
     def slot_table(self, obj):
         """Global material index for each of an object's material slots (at least one entry)."""

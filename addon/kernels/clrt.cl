@@ -12,6 +12,7 @@
 #include "texture.cl"
 #include "material.cl"
 #include "svm.cl"
+/* the procedural textures (svm_textures.cl, defining CLRT_SVM_TEXTURES and svm_texture) go here */
 #include "svm_run.cl"
 #include "instance.cl"
 #include "traverse.cl"

@@ -255,8 +255,8 @@ def test_glass_refraction_transparent_and_diffuse_nodes(fresh, bpy_clrt):
 
 
 def test_unsupported_nodes_warn_once_and_use_the_socket_value(fresh, bpy_clrt):
-    """A Math node feeding two inputs and a Color Ramp feeding Base Color: each named once in the material's
-    one warning, the inputs keep their own values. An unsupported shader node renders as a Lambertian surface
+    """An Attribute node feeding two inputs and a Blackbody feeding Base Color (nodes the shader programs do not
+    compile): each named once in the material's one warning, the inputs keep their own values. An unsupported shader node renders as a Lambertian surface
     of its Color, and says so. A material used by two objects warns once in the whole export."""
     import bpy
     from addon.export import export_scene
@@ -264,10 +264,10 @@ def test_unsupported_nodes_warn_once_and_use_the_socket_value(fresh, bpy_clrt):
     mat, nodes, links, out = empty_material("Odd")
     node = shader_node(nodes, "ShaderNodeBsdfPrincipled", Base_Color=(0.3, 0.6, 0.9), Roughness=0.45,
                        Metallic=0.15, distribution="MULTI_GGX")
-    math_node = nodes.new("ShaderNodeMath")
-    links.new(math_node.outputs[0], node.inputs["Roughness"])
-    links.new(math_node.outputs[0], node.inputs["IOR"])
-    ramp = nodes.new("ShaderNodeValToRGB")
+    math_node = nodes.new("ShaderNodeAttribute")
+    links.new(math_node.outputs["Fac"], node.inputs["Roughness"])
+    links.new(math_node.outputs["Fac"], node.inputs["IOR"])
+    ramp = nodes.new("ShaderNodeBlackbody")
     links.new(ramp.outputs[0], node.inputs["Base Color"])
     links.new(node.outputs[0], out.inputs["Surface"])
     surface, warnings, _ = convert(mat)
