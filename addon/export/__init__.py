@@ -2,6 +2,8 @@
 
 from dataclasses import dataclass, field
 
+import zlib
+
 import numpy as np
 
 from ..core import SceneArrays, light_table, visible_to_camera
@@ -63,6 +65,7 @@ class _Geometry:
         self.slot_pool = {}  # a tuple of material indices -> its offset in slot_values
         self.slot_values = []
         self.inst_mesh, self.inst_matrix, self.inst_slots, self.inst_visibility, self.inst_names = [], [], [], [], []
+        self.inst_color, self.inst_random = [], []  # Object Info > Color and Random (shader programs)
         self._keep = []
         self.skipped_triangles = 0
         self.instanced_triangles = 0
@@ -94,9 +97,9 @@ class _Geometry:
         self.mesh_index[key] = index
         return index
 
-    def add_instance(self, mesh, matrix, named_slots, visibility):
+    def add_instance(self, mesh, matrix, named_slots, visibility, color=(1.0, 1.0, 1.0, 1.0), random=0.0):
         """Place a mesh; named_slots is (object name, its slots' material indices), the same tuple object for
-        every instance of one object."""
+        every instance of one object; color and random are its Object Info."""
         key = (mesh, id(named_slots))
         offset = self.slot_pool.get(key)
         if offset is None:
@@ -114,6 +117,8 @@ class _Geometry:
         self.inst_slots.append((offset, self.slot_counts[mesh]))
         self.inst_visibility.append(visibility)
         self.inst_names.append(named_slots[0])
+        self.inst_color.append(tuple(color))
+        self.inst_random.append(random)
 
     def drop_unplaceable(self):
         """Leave out instances whose matrix cannot place them (singular or not finite: one warning per object);
@@ -124,7 +129,8 @@ class _Geometry:
         for name in dict.fromkeys(n for n, ok in zip(self.inst_names, good) if not ok):
             self.warn(f"Object {name!r}: skipped instance(s) with a singular or non-finite matrix")
         keep = np.flatnonzero(good)
-        for attr in ("inst_mesh", "inst_matrix", "inst_slots", "inst_visibility", "inst_names"):
+        for attr in ("inst_mesh", "inst_matrix", "inst_slots", "inst_visibility", "inst_names", "inst_color",
+                     "inst_random"):
             values = getattr(self, attr)
             setattr(self, attr, [values[i] for i in keep])
         self.instanced_triangles = int(sum(self.rows[m][1] for m in self.inst_mesh))
@@ -142,7 +148,19 @@ class _Geometry:
         return {"triangles": np.concatenate(self.positions), "normals": np.concatenate(self.normals),
                 "uvs": np.concatenate(self.uvs), "material_ids": np.concatenate(self.slots),
                 "meshes": np.asarray(self.rows, np.int64), "instances": instances,
-                "material_slots": np.asarray(self.slot_values, np.int32)}
+                "material_slots": np.asarray(self.slot_values, np.int32),
+                "instance_color": np.asarray(self.inst_color, np.float32).reshape(-1, 4),
+                "instance_random": np.asarray(self.inst_random, np.float32)}
+
+
+def _instance_random(inst):
+    """Object Info > Random of a depsgraph instance in [0, 1]: its random_id (Blender's per-instance number of
+    instanced objects) scaled as Cycles scales it in float32; an object that is not an instance (random_id 0)
+    gets a hash of its name instead. Not guaranteed to be Cycles' numbers."""
+    rid = getattr(inst, "random_id", 0) & 0xFFFFFFFF
+    if rid == 0:
+        rid = zlib.crc32(inst.object.name.encode("utf-8"))
+    return float(np.float32(rid) * (np.float32(1.0) / np.float32(4294967295.0)))
 
 
 def _mesh_key(inst, obj):
@@ -221,7 +239,8 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
         slots = slot_tables.get(key)
         if slots is None:
             slots = slot_tables[key] = (obj.name, table.slot_table(obj))
-        geometry.add_instance(mesh, meshes.matrix_to_numpy(inst.matrix_world), slots, visibility)
+        geometry.add_instance(mesh, meshes.matrix_to_numpy(inst.matrix_world), slots, visibility,
+                              tuple(obj.color), _instance_random(inst))
     stats.objects = geometry.drop_unplaceable()
     stats.skipped_triangles = geometry.skipped_triangles
     scene = depsgraph.scene

@@ -295,3 +295,28 @@ def test_bump_on_a_plane_under_a_grazing_light_matches_cycles(fresh, bpy_clrt):
         "the darkest 8x8 blocks, where the sun grazes the bumps' terminator, differ by up to 5.5%: there the "
         "height's finite differences (Cycles: ray differentials; CLRT: one pixel's step on the image plane) "
         "decide how much light a pixel gets; the image mean agrees within 0.01%"))
+
+
+def test_object_info_and_instances_reach_the_program(fresh, bpy_clrt):
+    """Object Info's Color and Random come from each instance: two objects sharing one material whose Base
+    Color is Object Info > Color export their colours and random numbers per instance (distinct, in [0, 1]:
+    a hash of the name for objects that are not instances)."""
+    import bpy
+    from addon.export import export_scene
+    mat, nodes, links, out = empty_material("Per object")
+    bsdf = shader_node(nodes, "ShaderNodeBsdfDiffuse")
+    links.new(bsdf.outputs[0], out.inputs["Surface"])
+    info = nodes.new("ShaderNodeObjectInfo")
+    links.new(info.outputs["Color"], bsdf.inputs["Color"])
+    colours = {"Red": (0.9, 0.1, 0.1, 1.0), "Blue": (0.1, 0.2, 0.9, 1.0)}
+    for k, (name, colour) in enumerate(colours.items()):
+        v, f = scenes.quad(1.0)
+        obj = scenes.mesh_object(name, [(a + 2 * k, b, z) for a, b, z in v], f, mat)
+        obj.color = colour
+    scenes.add_camera((1, -4, 2), (1, 0, 0))
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert stats.warnings == [] and set(stats.shader_programs) == {"Per object"}
+    got = sorted(map(tuple, np.asarray(arrays.instance_color, np.float64)))
+    np.testing.assert_allclose(got, sorted(colours.values()), atol=1e-6)
+    randoms = arrays.instance_random
+    assert randoms.shape == (2,) and np.all((randoms >= 0) & (randoms <= 1)) and randoms[0] != randoms[1]
