@@ -320,3 +320,60 @@ def test_object_info_and_instances_reach_the_program(fresh, bpy_clrt):
     np.testing.assert_allclose(got, sorted(colours.values()), atol=1e-6)
     randoms = arrays.instance_random
     assert randoms.shape == (2,) and np.all((randoms >= 0) & (randoms <= 1)) and randoms[0] != randoms[1]
+
+
+def coordinate_emitter(name, output, scale=1.0, offset=0.0):
+    """An Emission material whose colour is a Texture Coordinate output x scale + offset (Vector Math)."""
+    mat, nodes, links, out = empty_material(name)
+    emission = shader_node(nodes, "ShaderNodeEmission", Strength=1.0)
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    vm = nodes.new("ShaderNodeVectorMath")
+    vm.operation = "MULTIPLY_ADD"
+    vm.inputs[1].default_value = (scale, scale, scale)
+    vm.inputs[2].default_value = (offset, offset, offset)
+    links.new(coords.outputs[output], vm.inputs[0])
+    absolute = nodes.new("ShaderNodeVectorMath")
+    absolute.operation = "ABSOLUTE"
+    links.new(vm.outputs[0], absolute.inputs[0])
+    links.new(absolute.outputs[0], emission.inputs["Color"])
+    return mat
+
+
+def test_texture_coordinates_match_cycles(fresh, bpy_clrt):
+    """Texture Coordinate outputs shown as emission, where both engines' images are the coordinates themselves
+    (filtered by the pixel filter): Generated on a rotated, scaled and moved box instance (its texture space is
+    the mesh's box, the object's transform leaves it alone), Object on a second instance of the same mesh, Camera
+    and Window on the backdrop and a card, Normal and Reflection on two spheres. 16 samples, compare.py's bounds.
+
+    Measured (PoCL, bpy 5.0.1): image mean within 0.04% per channel, worst 8x8 block 0.32 of its bound; the two
+    images side by side look the same."""
+    import bpy
+    scene = scenes.empty_scene(64, 48)
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=(-1.2, 0.5, 0.3), rotation=(0.4, 0.2, 0.7), scale=(1.3, 0.8, 0.6))
+    cube = bpy.context.object
+    cube.data.materials.append(coordinate_emitter("Generated", "Generated"))
+    twin = cube.copy()  # a linked duplicate: the same mesh, another transform
+    twin.location = (0.2, 0.8, -0.6)
+    twin.rotation_euler = (-0.3, 0.5, 0.1)
+    twin.data = cube.data
+    scene.collection.objects.link(twin)
+    twin.material_slots[0].link = "OBJECT"
+    twin.material_slots[0].material = coordinate_emitter("Object", "Object", 0.6, 0.5)
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=0.6, location=(1.3, 0.0, 0.2))
+    sphere = bpy.context.object
+    sphere.data.shade_smooth()
+    sphere.data.materials.append(coordinate_emitter("Normal", "Normal", 0.5, 0.5))
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=0.4, location=(1.0, -0.6, -0.8))
+    ball = bpy.context.object
+    ball.data.shade_smooth()
+    ball.data.materials.append(coordinate_emitter("Reflection", "Reflection", 0.5, 0.5))
+    v, f = scenes.quad(12.0)
+    back = scenes.mesh_object("Backdrop", [(x, 3.0, z) for x, z, _ in v], f, coordinate_emitter("Window", "Window"))
+    v, f = scenes.quad(1.2)
+    scenes.mesh_object("Camera card", [(x - 0.2, -1.0, z - 1.0) for x, z, _ in v], f,
+                       coordinate_emitter("Camera", "Camera", 0.3))
+    scenes.add_camera((0, -6, 0.3), (0, 0, 0), lens=40.0)
+    clrt = [render_clrt(bpy_clrt, scene, 16, seed, 0)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=0) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, "Texture coordinates (shader program)")
