@@ -103,6 +103,10 @@ class Program:
             raise ValueError(f"a shader program's emission register {self.emission} is out of range")
 
 
+def _is_texture(op):
+    return DEFINES["SVM_TEXTURE_FIRST"] <= op <= DEFINES["SVM_TEXTURE_LAST"]
+
+
 def _record_count(op, w):
     """How many data records follow a header of opcode `op` with w field `w`."""
     if op == DEFINES["SVM_CONST"]:
@@ -135,8 +139,8 @@ class ProgramBuilder:
         recs = None if records is None else np.asarray(records, np.float32).reshape(-1, 4)
         count_in_w = opcode == DEFINES["SVM_RAMP"] or opcode == DEFINES["SVM_CURVES"] or \
             DEFINES["SVM_TEXTURE_FIRST"] <= opcode <= DEFINES["SVM_TEXTURE_LAST"]
-        if extra_args and (recs is None or recs.shape[0] < 1):
-            raise ProgramError("extra operands ride in the first data record: give at least one")
+        if (extra_args or _is_texture(opcode)) and (recs is None or recs.shape[0] < 1):
+            raise ProgramError("a texture instruction's extra inputs ride in its first data record: give one")
         self.instructions.append(_Instruction(opcode, variant, dst, tuple(args), flags, recs, count_in_w,
                                               tuple(extra_args)))
         return dst
@@ -229,7 +233,7 @@ class ProgramBuilder:
             header[1] = int(np.array([dst, *regs[:3]], np.uint8).view(np.int32)[0])
             header[2] = int(np.array([*regs[3:7], DEFINES["SVM_UNBOUND"]][:4], np.uint8).view(np.int32)[0])
             recs = ins.records if ins.records is not None else np.zeros((0, 4), np.float32)
-            if ins.extra_args:
+            if ins.extra_args or _is_texture(ins.opcode):  # record 0: the extra inputs, SVM_UNBOUND when none
                 recs = recs.copy()
                 recs[0] = np.array(extra + [DEFINES["SVM_UNBOUND"]] * (16 - len(extra)), np.uint8).view(np.float32)
             header[3] = recs.shape[0] if ins.count_in_w else ins.flags

@@ -46,6 +46,23 @@ typedef struct {
 
 #define SVM_REG(packed, k) (((packed) >> (8 * (k))) & 0xFF)
 
+/* Input k of an instruction as types.h encodes its registers: k = 0..2 the header's b, c, d; 3..6 its e..h; 7..22
+ * the bytes of data[0] (the texture opcodes' extra inputs). Unbound inputs read zero. The procedural textures
+ * (svm_textures.cl) read their operands with it. */
+inline float4 svm_operand(int4 header, __global const float4 *data, const float4 *reg, int k)
+{
+    int r;
+    if (k < 3) r = SVM_REG(header.y, k + 1);
+    else if (k < 7) r = SVM_REG(header.z, k - 3);
+    else {
+        int4 extra = as_int4(data[0]);
+        int j = k - 7;
+        int word = j < 4 ? extra.x : j < 8 ? extra.y : j < 12 ? extra.z : extra.w;
+        r = SVM_REG(word, j & 3);
+    }
+    return r == SVM_UNBOUND ? (float4)(0.0f) : reg[r % SVM_REGISTERS];
+}
+
 inline float svm_safe_divide(float a, float b) { return b != 0.0f ? a / b : 0.0f; }
 inline float svm_fract(float a) { return a - floor(a); }
 

@@ -383,3 +383,33 @@ def test_too_many_live_values_is_a_clear_error():
         else:
             with pytest.raises(svm.ProgramError):
                 b.finish(keep=values)
+
+
+def test_texture_opcode_operands(device):
+    """A texture instruction (SVM_TEXTURE_FIRST..LAST) carries its Vector and 21 more inputs as types.h says:
+    six in the header, the rest in its first data record; svm_operand reads them back in order, unbound ones as
+    zero, and the constants follow that record."""
+    b = ProgramBuilder()
+    values = [b.preloaded(k) for k in range(svm.SVM_REGISTERS)]
+    inputs = [values[(5 * k + 3) % svm.SVM_REGISTERS] for k in range(22)]
+    inputs[9] = None
+    constants = np.arange(8, dtype=np.float32).reshape(2, 4)
+    records = np.concatenate([np.zeros((1, 4), np.float32), constants])
+    b.emit(svm.SVM_TEXTURE_FIRST, 5, inputs[:7], records=records, extra_args=inputs[7:])
+    program = b.finish(keep=values)
+    assert program.records.view(np.int32)[0, 3] == 3  # three data records follow the header
+    np.testing.assert_array_equal(program.records[2:4], constants)
+    out = np.zeros((23, 4), np.float32)
+    buf = device.empty(out.nbytes)
+    probe_kernel(device, "svm_operand_probe")(device.queue, (1,), None, device.upload(program.records), buf)
+    device.cl.enqueue_copy(device.queue, out, buf)
+    want = [0.0 if v is None else float(program.registers[v] + 1) for v in inputs] + [0.0]
+    np.testing.assert_array_equal(out[:, 0], want)
+    # a texture with only header inputs: record 0 says "unbound" for the rest, not register 0
+    b = ProgramBuilder()
+    values = [b.preloaded(k) for k in range(svm.SVM_REGISTERS)]
+    b.emit(svm.SVM_TEXTURE_FIRST, 0, (values[4],), records=np.zeros((1, 4), np.float32))
+    program = b.finish(keep=values)
+    probe_kernel(device, "svm_operand_probe")(device.queue, (1,), None, device.upload(program.records), buf)
+    device.cl.enqueue_copy(device.queue, out, buf)
+    np.testing.assert_array_equal(out[:, 0], [float(program.registers[values[4]] + 1)] + [0.0] * 22)

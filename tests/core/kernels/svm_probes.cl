@@ -47,3 +47,13 @@ __kernel void svm_probe(__global const float4 *program, __global const float4 *i
     svm_run(program, 0, &ctx, reg, textures, texels);
     out[i] = reg[out_reg % SVM_REGISTERS];
 }
+
+/* out[k] = svm_operand of the instruction at program[0] (its data records after it), k = 0 .. 22, with register j
+ * holding j + 1 (so that register 0 and an unbound input read differently). */
+__kernel void svm_operand_probe(__global const float4 *program, __global float4 *out)
+{
+    float4 reg[SVM_REGISTERS];
+    for (int j = 0; j < SVM_REGISTERS; ++j) reg[j] = (float4)((float)(j + 1));
+    int4 header = as_int4(program[0]);
+    for (int k = 0; k < 23; ++k) out[k] = svm_operand(header, &program[1], reg, k);
+}
