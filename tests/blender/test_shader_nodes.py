@@ -377,3 +377,39 @@ def test_texture_coordinates_match_cycles(fresh, bpy_clrt):
     clrt = [render_clrt(bpy_clrt, scene, 16, seed, 0)[0] for seed in (1, 2)]
     cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=0) for seed in (1, 2)]
     compare.compare(*clrt, *cycles, "Texture coordinates (shader program)")
+
+
+def test_image_texture_inside_a_graph_matches_cycles(fresh, bpy_clrt):
+    """An Image Texture read by the program: its Vector from a Mapping (Texture Coordinate UV, scaled 2.5 and
+    rotated 20 degrees, Point type), its Color through Hue/Saturation into an Emission, on a plane that fills an
+    orthographic view, 16 samples. Mapping the UVs was unsupported before programs (the UV map was used).
+
+    Measured (PoCL, bpy 5.0.1): image mean within 0.25% per channel, worst 8x8 block 0.37 of its bound."""
+    import bpy
+    scene = scenes.empty_scene(48, 48)
+    image = scenes.image_from_pixels("Checks", scenes.checker_pixels(16, 4, (0.9, 0.3, 0.1), (0.1, 0.4, 0.8)),
+                                     colorspace="Non-Color")
+    mat, nodes, links, out = empty_material("Mapped image")
+    emission = shader_node(nodes, "ShaderNodeEmission", Strength=1.0)
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    mapping = nodes.new("ShaderNodeMapping")
+    mapping.inputs["Scale"].default_value = (2.5, 2.5, 1.0)
+    mapping.inputs["Rotation"].default_value = (0.0, 0.0, math.radians(20))
+    links.new(coords.outputs["UV"], mapping.inputs["Vector"])
+    tex = nodes.new("ShaderNodeTexImage")
+    tex.image = image
+    tex.interpolation = "Closest"
+    links.new(mapping.outputs[0], tex.inputs["Vector"])
+    hsv = nodes.new("ShaderNodeHueSaturation")
+    hsv.inputs["Hue"].default_value = 0.6
+    links.new(tex.outputs["Color"], hsv.inputs["Color"])
+    links.new(hsv.outputs[0], emission.inputs["Color"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    bpy.ops.mesh.primitive_plane_add(size=2.0)
+    bpy.context.object.data.materials.append(mat)
+    scenes.add_camera((0, 0, 3), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
+    clrt = [render_clrt(bpy_clrt, scene, 16, seed, 0)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=0) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, "Mapped image texture (shader program)")
