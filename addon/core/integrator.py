@@ -192,7 +192,8 @@ def estimate_device_bytes(scene, settings):
     m = len(np.atleast_2d(np.asarray(scene.material_albedo)))  # the scene may not be normalized yet
     closures = m if scene.closures is None else sum(len(c) for c in scene.closures)
     # shader programs: their records and the buffer's leading SVM_END
-    program_bytes = 16 * (1 + sum(p.records.shape[0] for p in (scene.programs or []) if p is not None))
+    program_bytes = 16 * (1 + sum(p.records.shape[0] for p in [*(scene.programs or []), scene.world_program]
+                                  if p is not None))
     small = program_bytes + (len(textures) + 1) * gt.TEXTURE_INFO.itemsize + m * gt.MATERIAL.itemsize + \
         closures * gt.CLOSURE.itemsize + len(scene.lights) * (gt.LIGHT.itemsize + gt.EMITTER.itemsize + 4 +
                                                              2 * gt.LIGHT_TREE_NODE.itemsize) + \
@@ -266,6 +267,10 @@ class SceneOnDevice:
         self.material_slots = device.upload(self.scene.material_slots if self.scene.material_slots.size
                                             else np.zeros(1, np.int32))
         materials, closures, program = material_records(self.scene)
+        self.world_program = (-1, -1)  # (first record, radiance register) of the world's program
+        if self.scene.world_program is not None:
+            self.world_program = (program.shape[0], self.scene.world_program.emission)
+            program = np.concatenate([program, self.scene.world_program.records])
         self.materials = device.upload(materials)
         self.closures = device.upload(closures)
         self.program = device.upload(program)  # shader programs (kernels/svm_run.cl): data, never a rebuild
@@ -352,6 +357,7 @@ class Renderer:
         params["world_x"][:3], params["world_y"][:3], params["world_z"][:3] = rotation[0], rotation[1], rotation[2]
         params["world_map"] = (scene.world_texture, *sod.world_cdf_size, 0)
         params["max_lobe_bounces"][:3] = settings.lobe_bounce_limits()
+        params["world_program"][:2] = sod.world_program
         params["emitter_count"] = sod.emitter_count
         params["analytic_light_count"] = len(scene.lights)
         params["distant_importance"] = sod.distant_importance

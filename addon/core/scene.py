@@ -82,6 +82,7 @@ class SceneArrays:
     # or image-textured); None: no programs at all. Object Info per instance: colour (I, 4) RGBA and random (I,)
     # in [0, 1); None: white, and a hash of the instance's index.
     programs: list = None
+    world_program: object = None  # core.svm.Program whose emission register is the world's radiance; None: none
     instance_color: np.ndarray = None
     instance_random: np.ndarray = None
 
@@ -165,6 +166,14 @@ class SceneArrays:
         else:  # one material model downstream: the material_* arrays become one Principled closure each
             normalized.closures = principled_closures(normalized)
         normalized.programs = self._normalized_programs(m, normalized.closures)
+        if self.world_program is not None:
+            try:
+                self.world_program.validate()
+            except ValueError as e:
+                raise SceneError(f"world: {e}") from None
+            if self.world_program.emission < 0:
+                raise SceneError("world: its shader program gives no radiance (emission register)")
+        normalized.world_program = self.world_program
         count = instances.shape[0]
         color = np.ones((count, 4), np.float32) if self.instance_color is None else \
             np.asarray(self.instance_color, np.float32).reshape(-1, 4)
@@ -287,6 +296,7 @@ class SceneArrays:
             world_texture=np.array(s.world_texture), world_rotation=s.world_rotation,
             meshes=s.meshes, instances=s.instances, material_slots=s.material_slots,
             programs_json=np.array(json.dumps([None if p is None else p.to_json() for p in s.programs])),
+            world_program_json=np.array(json.dumps(None if s.world_program is None else s.world_program.to_json())),
             instance_color=s.instance_color, instance_random=s.instance_random,
         )
 
@@ -313,6 +323,9 @@ class SceneArrays:
                        programs=([None if p is None else Program.from_json(p)
                                   for p in json.loads(str(z["programs_json"]))] if "programs_json" in z.files
                                  else None),
+                       world_program=(Program.from_json(json.loads(str(z["world_program_json"])))
+                                      if "world_program_json" in z.files and
+                                      json.loads(str(z["world_program_json"])) is not None else None),
                        **{name: z[name] for name in ("meshes", "instances", "material_slots", "instance_color",
                                                      "instance_random") if name in z.files}
                        ).normalized()

@@ -251,6 +251,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
         lights=light_table(light_records),
         camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),
         world_color=background.color, world_texture=background.texture, world_rotation=background.rotation,
+        world_program=background.program,
         textures=texture_table.textures)
     stats.triangles = arrays.triangle_count
     stats.instanced_triangles = geometry.instanced_triangles

@@ -4,7 +4,12 @@ texture times strength.
 As in Cycles, a Background whose Color is linked to an Environment Texture emits the texture's colour times
 Strength (the unlinked Color value plays no part). The texture's Vector input may come straight from a Texture
 Coordinate node's Generated output (the view direction, what an unlinked input means too) or through a Mapping
-node whose only effect is a rotation; its rotation becomes the core's world_rotation."""
+node whose only effect is a rotation; its rotation becomes the core's world_rotation.
+
+Any other graph feeding the Background's Color or Strength (Light Path, Mix, Math, Texture Coordinate, ...)
+compiles into the world's shader program (export/shader_graph.py), which the kernels run for every ray that
+escapes and every light sample of the world. Light sampling then weighs the world by the unlinked Color x
+Strength (an estimate: the samples stay unbiased, only their share changes)."""
 
 from dataclasses import dataclass, field
 
@@ -18,6 +23,7 @@ class Background:
     color: np.ndarray = field(default_factory=lambda: np.zeros(3, np.float32))  # radiance, or the texture's factor
     texture: int = -1  # index into the export's textures of an equirectangular environment; -1: none
     rotation: np.ndarray = None  # (3, 3) world -> environment frame; None: identity
+    program: object = None  # core.svm.Program whose emission register is the radiance; None: color/texture
 
 
 def export_world(world, texture_table, warn):
@@ -34,10 +40,15 @@ def export_world(world, texture_table, warn):
     if node.bl_idname != "ShaderNodeBackground":
         warn(f"World {world.name!r}: the {node.bl_label} node is not supported yet (black background)")
         return Background()
-    problems = []
-    strength = input_value(node, ("Strength",), problems, 1.0)
     color_socket = node.inputs["Color"]
     source = linked_node(color_socket)
+    environment = source is not None and source[0].bl_idname == "ShaderNodeTexEnvironment"
+    if (source is not None and not environment) or linked_node(node.inputs["Strength"]) is not None:
+        programmed = program_background(world, node, texture_table, warn)
+        if programmed is not None:
+            return programmed
+    problems = []
+    strength = input_value(node, ("Strength",), problems, 1.0)
     background = None
     if source is not None:
         tex_node, out_socket = source
@@ -53,6 +64,30 @@ def export_world(world, texture_table, warn):
         return background
     color = np.asarray(color_socket.default_value[:3], np.float64) * strength
     return Background(color=np.asarray(color, np.float32))
+
+
+def program_background(world, node, texture_table, warn):
+    """The Background of a world whose Color or Strength a node graph computes: its shader program (radiance =
+    Color x Strength), or None (warned) when the graph cannot be compiled."""
+    from ..core import svm
+    from .shader_graph import GraphCompiler
+    problems = []
+    graph = GraphCompiler(texture_table, note=lambda message, node=None: problems.append(message))
+    color = graph.input(node.inputs["Color"], "color")
+    strength = graph.input(node.inputs["Strength"], "float")
+    if color is None or strength is None:
+        warn(f"World {world.name!r}: " + "; ".join(problems))
+        return None
+    b = graph.b
+    b.bind_emission(b.emit(svm.SVM_VECTOR_MATH, svm.VECTOR_MATH_OPS["SCALE"], (color, None, strength)))
+    try:
+        program = b.finish()
+    except svm.ProgramError as e:
+        warn(f"World {world.name!r}: the node graph is too large for a shader program ({e})")
+        return None
+    estimate = np.asarray(node.inputs["Color"].default_value[:3], np.float64) * \
+        float(node.inputs["Strength"].default_value)
+    return Background(color=np.asarray(np.maximum(estimate, 0.0), np.float32), program=program)
 
 
 def environment_background(world, node, strength, texture_table, warn):

@@ -81,15 +81,58 @@ inline void record_bounce(PathState *path, float pdf, int lobe)
 
 /* --- The stages of shade(), one inline function each (one launch: they share the path's registers) --- */
 
+/* The world's radiance towards dir: its shader program's, where it has one (run with the world's context, as
+ * Cycles shades the background: P the direction, N and I its opposite), else world_radiance. `camera_ray`:
+ * Light Path's Is Camera Ray (a camera ray that escaped, not a light sample). */
+inline float3 background_radiance(__global const RenderParams *params, __global const Camera *camera,
+                                  __global const float4 *programs, __global const TextureInfo *textures,
+                                  __global const float4 *texels, const PathState *path, float3 dir, bool camera_ray)
+{
+    int start = params->world_program.x;
+    if (start < 0) return world_radiance(params, textures, texels, dir);
+    SvmContext ctx;
+    float3 d = normalize(dir);
+    ctx.P = ctx.generated = ctx.object = d;
+    ctx.N = ctx.Ng = ctx.I = ctx.object_normal = -d;
+    ctx.uv = ctx.duvdx = ctx.duvdy = (float2)(0.0f);
+    ctx.backfacing = 0;
+    ctx.to_object_x = (float3)(1.0f, 0.0f, 0.0f);
+    ctx.to_object_y = (float3)(0.0f, 1.0f, 0.0f);
+    ctx.to_object_z = (float3)(0.0f, 0.0f, 1.0f);
+    ctx.to_object_w = (float3)(0.0f);
+    ctx.texspace_center = (float3)(0.0f);
+    ctx.texspace_inv_size = (float3)(1.0f);
+    float3 right = camera->right.xyz, up = camera->up.xyz, fwd = camera->forward.xyz;
+    ctx.camera = (float3)(dot(d, normalize(right)), dot(d, normalize(up)), dot(d, fwd));
+    ctx.window = (float3)(0.0f);
+    ctx.object_location = (float3)(0.0f);
+    ctx.object_color = (float3)(1.0f);
+    ctx.object_random = 0.0f;
+    ctx.dPdx = ctx.dPdy = (float3)(0.0f);
+    ctx.bump_offset = 0;
+    ctx.bump_scale = 1.0f;
+    ctx.ray_length = CLRT_FAR;
+    ctx.ray_depth = path->bounce;
+    ctx.diffuse_depth = path->lobe_bounces.x;
+    ctx.glossy_depth = path->lobe_bounces.y;
+    ctx.transmission_depth = path->lobe_bounces.z;
+    ctx.camera_ray = camera_ray;
+    ctx.diffuse_ray = !camera_ray && path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
+    float4 reg[SVM_REGISTERS];
+    svm_run(programs, start, &ctx, reg, textures, texels);
+    return fmax(reg[params->world_program.y % SVM_REGISTERS].xyz, (float3)(0.0f));
+}
+
 /* A ray that escaped: the world's radiance, MIS-weighted against the world's light sample when a bounce made the
  * ray (path.world_pdf); nothing for a camera ray on a transparent film. Ends the path. */
-inline void shade_escaped(__global const RenderParams *params, __global const TextureInfo *textures,
+inline void shade_escaped(__global const RenderParams *params, __global const Camera *camera,
+                          __global const float4 *programs, __global const TextureInfo *textures,
                           __global const float4 *texels, PathState *path, float3 dir, float last_pdf)
 {
     float3 throughput = path->throughput.xyz;
     float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path->world_pdf) : 1.0f;
     if (!(path->bounce == 0 && params->transparent_film)) {
-        float3 L = world_radiance(params, textures, texels, dir);
+        float3 L = background_radiance(params, camera, programs, textures, texels, path, dir, path->bounce == 0);
         path->radiance.xyz += clamp_contribution(params, throughput * L * weight, path->bounce - 1);
     }
     path->flags &= ~PATH_ALIVE;
@@ -282,7 +325,8 @@ inline void write_first_hit_passes(__global const Camera *camera, __global float
 inline bool next_event_estimation(__global const RenderParams *params, __global const Light *lights,
                                   __global const Emitter *emitters, __global const float *emitter_cdf,
                                   __global const LightTreeNode *light_tree, __global const float *world_cdf,
-                                  __global const Material *materials, __global const TextureInfo *textures,
+                                  __global const Material *materials, __global const Camera *camera,
+                                  __global const float4 *programs, __global const TextureInfo *textures,
                                   __global const float4 *texels, const PathState *path, const ShadingPoint *sp,
                                   float3 throughput, float3 wo, float4 receiver, uint4 *rng, Ray *shadow,
                                   float3 *contribution)
@@ -323,7 +367,8 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
             radiance = materials[EMITTER_INDEX(*em)].emission.xyz;
         } else { /* EMITTER_WORLD */
             found = sample_world(params, world_cdf, ns, u1, u2, &wi, &dir_pdf);
-            radiance = found ? world_radiance(params, textures, texels, wi) : (float3)(0.0f);
+            radiance = found ? background_radiance(params, camera, programs, textures, texels, path, wi, false)
+                             : (float3)(0.0f);
         }
         float light_pdf = pick * dir_pdf;
         if (found) {
@@ -426,7 +471,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         path.radiance.xyz += clamp_contribution(params, path.throughput.xyz * L, path.bounce - 1);
     }
     if (hit.prim < 0) { /* escaped to the world */
-        shade_escaped(params, textures, texels, &path, dir, last_pdf);
+        shade_escaped(params, camera, programs, textures, texels, &path, dir, last_pdf);
         active[i] = 0;
         paths[i] = path;
         return;
@@ -449,8 +494,9 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         float local_share = local_light_share(params, light_tree, sp.p, receiver);
         Ray shadow;
         float3 c;
-        if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials,
-                                  textures, texels, &path, &sp, throughput, wo, receiver, &rng, &shadow, &c)) {
+        if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials, camera,
+                                  programs, textures, texels, &path, &sp, throughput, wo, receiver, &rng, &shadow,
+                                  &c)) {
             shadow_rays[i] = shadow;
             shadow_samples[i].contribution = (float4)(c, 0.0f);
             shadow_active[i] = 1;

@@ -472,7 +472,8 @@ inline float4 svm_geometry(const SvmContext *ctx, int which)
         return (float4)(uv, 0.0f, 0.0f);
     }
     case SVM_GEOM_GENERATED: {
-        float3 o = ctx->bump_offset ? svm_to_object(ctx, p) : ctx->object;
+        if (!ctx->bump_offset) return (float4)(ctx->generated, 0.0f); /* the world's: the direction itself */
+        float3 o = svm_to_object(ctx, p);
         return (float4)((o - ctx->texspace_center) * ctx->texspace_inv_size * 0.5f + 0.5f, 0.0f);
     }
     case SVM_GEOM_OBJECT: return (float4)(ctx->bump_offset ? svm_to_object(ctx, p) : ctx->object, 0.0f);

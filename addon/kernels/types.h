@@ -487,6 +487,8 @@ typedef struct {
     int4 world_map;       /* x: environment texture index (-1: constant world), y, z: width and height of its
                              importance-sampling distribution (kernels/environment.cl), w: unused */
     int4 max_lobe_bounces; /* x: diffuse, y: glossy, z: transmission bounce limits (Light Paths), w: unused */
+    int4 world_program;   /* x: first record of the world's shader program (-1: none; world and world_map then
+                             give its radiance), y: the register holding its radiance (rgb), zw: unused */
     int emitter_count;      /* entries of the emitter distribution (analytic lights, emissive triangles, world) */
     int max_bounces;      /* Light Paths' Total */
     int rr_start_bounce;  /* Russian roulette from this bounce on */

@@ -61,6 +61,7 @@ MEASURED_NOISE_RATIO = {
     "Bump_on_a_plane_shader_program": 0.49,
     "Texture_coordinates_shader_program": 0.82,
     "Mapped_image_texture_shader_program": 0.95,
+    "World_program_shader_program": 1.39,
     "CLI_animation_frame_1": 1.61,  # tests/cli (Blender 4.3)
     "CLI_animation_frame_2": 1.56,
     "CLI_animation_frame_3": 1.5,

@@ -413,3 +413,46 @@ def test_image_texture_inside_a_graph_matches_cycles(fresh, bpy_clrt):
     clrt = [render_clrt(bpy_clrt, scene, 16, seed, 0)[0] for seed in (1, 2)]
     cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=0) for seed in (1, 2)]
     compare.compare(*clrt, *cycles, "Mapped image texture (shader program)")
+
+
+def test_world_program_matches_cycles(fresh, bpy_clrt):
+    """A world whose Background Color is a Mix (Color) by Light Path's Is Camera Ray: the camera sees orange, the
+    scene is lit blue, plus a Math-driven Strength (Texture Coordinate Generated z: brighter overhead). A grey
+    sphere on a grey floor under it, no lights, 256 samples, compare.py's bounds.
+
+    Measured (PoCL, bpy 5.0.1): image mean within 0.01% per channel, worst 8x8 block 0.15 of its bound. (The
+    world's Generated coordinates are the direction itself: read through the mesh texture-space mapping, they
+    were off by 30% here.)"""
+    import bpy
+    scene = scenes.empty_scene(64, 48)
+    world = scene.world
+    nodes, links = world.node_tree.nodes, world.node_tree.links
+    background = nodes["Background"]
+    path = nodes.new("ShaderNodeLightPath")
+    mix = nodes.new("ShaderNodeMix")
+    mix.data_type = "RGBA"
+    mix.inputs[6].default_value = (0.2, 0.4, 0.9, 1.0)  # A: what lights the scene
+    mix.inputs[7].default_value = (0.9, 0.5, 0.2, 1.0)  # B: what the camera sees
+    links.new(path.outputs["Is Camera Ray"], mix.inputs["Factor"])
+    links.new(mix.outputs[2], background.inputs["Color"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    sep = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(coords.outputs["Generated"], sep.inputs[0])
+    strength = math_node(nodes, links, "MULTIPLY_ADD", sep.outputs["Z"], 0.8)
+    strength.inputs[2].default_value = 1.0
+    links.new(strength.outputs[0], background.inputs["Strength"])
+    v, f = scenes.quad(12.0)
+    scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.5, 0.5, 0.5)))
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.6, location=(0, 0, 0.6))
+    sphere = bpy.context.object
+    sphere.data.shade_smooth()
+    sphere.data.materials.append(scenes.material("Grey", (0.7, 0.7, 0.7)))
+    scenes.add_camera((0, -3.6, 1.4), (-0.3, 0, 0.45), lens=35.0)
+    from addon.export import export_scene
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert arrays.world_program is not None and stats.warnings == []
+    clrt = [render_clrt(bpy_clrt, scene, 256, seed, 4)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 256, seed, bounces=4) for seed in (1, 2)]
+    top = cycles[0]["Combined"][:4, :, :3].mean(axis=(0, 1))
+    assert top[0] > top[2]  # the camera sees the orange sky
+    compare.compare(*clrt, *cycles, "World program (shader program)")

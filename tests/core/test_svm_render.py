@@ -126,3 +126,28 @@ def test_bad_programs_are_refused_with_a_clear_error():
     b.bind(3, "roughness", b.const(0.2))
     with pytest.raises(SceneError, match="closure it does not have"):
         emitting_plane(b.finish()).normalized()
+
+
+def test_world_program_lights_the_scene_and_knows_camera_rays(device):
+    """A world whose program is (0.6, 0.6, 0.6) for every ray but camera rays, which see black (Light Path's Is
+    Camera Ray, the usual 'light the scene, hide the sky' trick). A white Lambertian square seen from above under
+    it reflects albedo x L = 0.5 x 0.6 (the upper hemisphere is unoccluded: a furnace), found both by light
+    sampling and by bounces; the sky around it is exactly black. Tolerance: 4 sigma of the square's mean, sigma
+    from the pixel spread."""
+    b = ProgramBuilder()
+    camera_ray = b.geometry("is_camera_ray")
+    sky = b.emit(svm.SVM_MIX, svm.SVM_MIX_VECTOR, (camera_ray, b.const((0.6, 0.6, 0.6)), b.const((0.0, 0.0, 0.0))))
+    b.bind_emission(sky)
+    world = b.finish()
+    tris = quad((-1, -1, 0), (2, 0, 0), (0, 2, 0))
+    cam = Camera(kind="ORTHO", ortho_scale=3.0, matrix_world=look_at((0, 0, 3), (0, 0, 0), (0, 1, 0)),
+                 sensor_fit="HORIZONTAL")
+    scene = SceneArrays(triangles=tris, material_albedo=[[0.5, 0.5, 0.5]], material_emission=[[0, 0, 0]],
+                        camera=cam, closures=[[Closure(base_color=(0.5, 0.5, 0.5))]], world_color=(0.6, 0.6, 0.6),
+                        world_program=world)
+    image = Renderer(scene, device).render(RenderSettings(width=30, height=30, samples=64, max_bounces=1)
+                                           ).read_combined()
+    square = image[7:23, 7:23, :3]
+    sigma = square.std() / np.sqrt(square.size)
+    assert abs(square.mean() - 0.3) < 4 * sigma + 1e-3, (square.mean(), sigma)
+    assert np.all(image[:3, :, :3] == 0.0) and np.all(image[-3:, :, :3] == 0.0)
