@@ -62,6 +62,10 @@ MEASURED_NOISE_RATIO = {
     "Texture_coordinates_shader_program": 0.82,
     "Mapped_image_texture_shader_program": 0.95,
     "World_program_shader_program": 1.39,
+    "Color_Ramp_CONSTANT_and_RGB_Curves_shader_program": 0.82,
+    "Color_Ramp_EASE_and_RGB_Curves_shader_program": 0.8,
+    "Color_Ramp_CARDINAL_and_RGB_Curves_shader_program": 0.78,
+    "Color_Ramp_B_SPLINE_and_RGB_Curves_shader_program": 0.8,
     "CLI_animation_frame_1": 1.61,  # tests/cli (Blender 4.3)
     "CLI_animation_frame_2": 1.56,
     "CLI_animation_frame_3": 1.5,

@@ -456,3 +456,49 @@ def test_world_program_matches_cycles(fresh, bpy_clrt):
     top = cycles[0]["Combined"][:4, :, :3].mean(axis=(0, 1))
     assert top[0] > top[2]  # the camera sees the orange sky
     compare.compare(*clrt, *cycles, "World program (shader program)")
+
+
+@pytest.mark.parametrize("interpolation", ["CONSTANT", "EASE", "CARDINAL", "B_SPLINE"])
+def test_color_ramp_and_rgb_curves_match_cycles(fresh, bpy_clrt, interpolation):
+    """Emission = RGB Curves (a bent combined curve and red curve, points past [0, 1] so the table extrapolates)
+    of a Color Ramp (four stops, each interpolation) of UV x on a plane filling an orthographic view: both
+    engines show the baked tables themselves, 16 samples, compare.py's bounds.
+
+    Measured (PoCL, bpy 5.0.1): image means within 0.25% per channel; worst 8x8 block 0.67 of its bound
+    (Constant, at its steps) and 0.21 (Ease, Cardinal, B-Spline)."""
+    import bpy
+    scene = scenes.empty_scene(64, 16)
+    mat, nodes, links, out = empty_material("Ramp " + interpolation)
+    emission = shader_node(nodes, "ShaderNodeEmission", Strength=1.0)
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    sep = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(coords.outputs["UV"], sep.inputs[0])
+    ramp = nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.interpolation = interpolation
+    stops = ramp.color_ramp.elements
+    stops[0].position, stops[0].color = 0.1, (0.05, 0.1, 0.6, 1)
+    stops[1].position, stops[1].color = 0.9, (1.0, 0.9, 0.2, 1)
+    for pos, colour in ((0.35, (0.9, 0.1, 0.1, 1)), (0.6, (0.1, 0.8, 0.3, 1))):
+        stops.new(pos).color = colour
+    links.new(sep.outputs["X"], ramp.inputs["Fac"])
+    curves = nodes.new("ShaderNodeRGBCurve")
+    mapping = curves.mapping
+    combined = mapping.curves[3]
+    combined.points[0].location = (-0.2, 0.05)
+    combined.points[1].location = (1.2, 0.9)
+    combined.points.new(0.5, 0.7)
+    mapping.curves[0].points.new(0.3, 0.5)
+    mapping.update()
+    links.new(ramp.outputs["Color"], curves.inputs["Color"])
+    links.new(curves.outputs[0], emission.inputs["Color"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    bpy.ops.mesh.primitive_plane_add(size=2.0)
+    plane = bpy.context.object
+    plane.scale = (1.0, 0.25, 1.0)
+    plane.data.materials.append(mat)
+    scenes.add_camera((0, 0, 3), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
+    clrt = [render_clrt(bpy_clrt, scene, 16, seed, 0)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=0) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, f"Color Ramp {interpolation} and RGB Curves (shader program)")
