@@ -63,7 +63,7 @@ LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_
 CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4)])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
                        ("world_pdf", _f), ("lobe_bounces", (np.int32, 4)), ("light_normal", _f4),
-                       ("min_ray_pdf", _f), ("pad0", _i4), ("pad1", _i4), ("pad2", _i4)])
+                       ("min_ray_pdf", _f), ("last_bounce", _i4), ("pad1", _i4), ("pad2", _i4)])
 SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
 RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("world_z", _f4),
                           ("world_map", (np.int32, 4)), ("max_lobe_bounces", (np.int32, 4)),

@@ -304,7 +304,9 @@ def _object_info(c, node, out):
     return c.b.geometry(found[0]), found[1]
 
 
-_LIGHT_PATH = {"Is Camera Ray": "is_camera_ray", "Is Diffuse Ray": "is_diffuse_ray", "Ray Length": "ray_length",
+_LIGHT_PATH = {"Is Camera Ray": "is_camera_ray", "Is Diffuse Ray": "is_diffuse_ray", "Is Glossy Ray": "is_glossy_ray",
+               "Is Transmission Ray": "is_transmission_ray", "Is Reflection Ray": "is_reflection_ray",
+               "Is Singular Ray": "is_singular_ray", "Ray Length": "ray_length",
                "Ray Depth": "ray_depth", "Diffuse Depth": "diffuse_depth", "Glossy Depth": "glossy_depth",
                "Transmission Depth": "transmission_depth"}
 

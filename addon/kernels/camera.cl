@@ -85,7 +85,8 @@ __kernel void generate_camera_rays(__global const RenderParams *params, __global
     p.world_pdf = 0.0f;
     p.lobe_bounces = (int4)(0);
     p.min_ray_pdf = FLT_MAX; /* a camera ray is as sharp as paths get: Filter Glossy leaves its first hit alone */
-    p.pad0 = p.pad1 = p.pad2 = 0;
+    p.last_bounce = -1;
+    p.pad1 = p.pad2 = 0;
     paths[i] = p;
 }
 

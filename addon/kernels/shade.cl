@@ -118,6 +118,7 @@ inline float3 background_radiance(__global const RenderParams *params, __global 
     ctx.transmission_depth = path->lobe_bounces.z;
     ctx.camera_ray = camera_ray;
     ctx.diffuse_ray = !camera_ray && path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
+    ctx.last_bounce = camera_ray ? -1 : path->last_bounce; /* a light sample: no bounce made it */
     float4 reg[SVM_REGISTERS];
     svm_run(programs, start, &ctx, reg, textures, texels);
     return fmax(reg[params->world_program.y % SVM_REGISTERS].xyz, (float3)(0.0f));
@@ -217,6 +218,7 @@ inline SvmContext svm_context(__global const Camera *camera, __global const Rend
     ctx.transmission_depth = path->lobe_bounces.z;
     ctx.camera_ray = path->bounce == 0;
     ctx.diffuse_ray = path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
+    ctx.last_bounce = path->last_bounce;
     return ctx;
 }
 
@@ -433,6 +435,7 @@ inline bool sample_bounce(__global const RenderParams *params, __global const fl
     path->world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
     path->bounce += 1;
     record_bounce(path, sharp ? FLT_MAX : bsdf_pdf, lobe);
+    path->last_bounce = lobe | (sharp ? LAST_BOUNCE_SINGULAR : 0);
     if (lobe == LOBE_DIFFUSE) path->lobe_bounces.x += 1;
     else if (lobe == LOBE_GLOSSY) path->lobe_bounces.y += 1;
     else path->lobe_bounces.z += 1;

@@ -38,6 +38,7 @@ typedef struct {
     int backfacing;
     int ray_depth, diffuse_depth, glossy_depth, transmission_depth;
     int camera_ray, diffuse_ray;
+    int last_bounce;   /* PathState.last_bounce: -1 camera ray (or light sample), else LOBE_* | singular flag */
     int bump_offset;   /* 0: at P; 1, 2: at P + dPdx, P + dPdy (SVM_BUMP_OFFSET), each times bump_scale */
     float bump_scale;  /* Bump's Filter Width: the fraction of the footprint its height samples step by */
     float3 to_object_x, to_object_y, to_object_z, to_object_w; /* the instance's world-to-object matrix */
@@ -486,6 +487,14 @@ inline float4 svm_geometry(const SvmContext *ctx, int which)
     case SVM_GEOM_OBJECT_COLOR: return (float4)(ctx->object_color, 0.0f);
     case SVM_GEOM_IS_CAMERA_RAY: return (float4)(ctx->camera_ray ? 1.0f : 0.0f);
     case SVM_GEOM_IS_DIFFUSE_RAY: return (float4)(ctx->diffuse_ray ? 1.0f : 0.0f);
+    case SVM_GEOM_IS_GLOSSY_RAY:
+        return (float4)(ctx->last_bounce >= 0 && (ctx->last_bounce & 3) == LOBE_GLOSSY ? 1.0f : 0.0f);
+    case SVM_GEOM_IS_TRANSMISSION_RAY:
+        return (float4)(ctx->last_bounce >= 0 && (ctx->last_bounce & 3) == LOBE_TRANSMISSION ? 1.0f : 0.0f);
+    case SVM_GEOM_IS_REFLECTION_RAY:
+        return (float4)(ctx->last_bounce >= 0 && (ctx->last_bounce & 3) != LOBE_TRANSMISSION ? 1.0f : 0.0f);
+    case SVM_GEOM_IS_SINGULAR_RAY:
+        return (float4)(ctx->last_bounce >= 0 && (ctx->last_bounce & LAST_BOUNCE_SINGULAR) ? 1.0f : 0.0f);
     case SVM_GEOM_RAY_LENGTH: return (float4)(ctx->ray_length);
     case SVM_GEOM_RAY_DEPTH: return (float4)((float)ctx->ray_depth);
     case SVM_GEOM_DIFFUSE_DEPTH: return (float4)((float)ctx->diffuse_depth);

@@ -266,6 +266,10 @@ typedef struct {
 #define SVM_GEOM_GLOSSY_DEPTH 19
 #define SVM_GEOM_TRANSMISSION_DEPTH 20
 #define SVM_GEOM_OBJECT_COLOR 21
+#define SVM_GEOM_IS_GLOSSY_RAY 22
+#define SVM_GEOM_IS_TRANSMISSION_RAY 23
+#define SVM_GEOM_IS_REFLECTION_RAY 24
+#define SVM_GEOM_IS_SINGULAR_RAY 25
 
 #define SVM_COLOR_RGB 0
 #define SVM_COLOR_HSV 1
@@ -454,6 +458,7 @@ typedef struct {
 #define LOBE_DIFFUSE 0
 #define LOBE_GLOSSY 1
 #define LOBE_TRANSMISSION 2
+#define LAST_BOUNCE_SINGULAR 4 /* PathState.last_bounce: the bounce sampled a smooth (singular in Cycles) lobe */
 
 typedef struct {
     float4 throughput;  /* rgb: path weight so far, w: solid-angle pdf of the last bounce (0: camera ray) */
@@ -468,7 +473,8 @@ typedef struct {
                             used at the vertex that sent the ray: a bounce that finds a light weighs it with it */
     float min_ray_pdf;  /* the smallest solid-angle pdf of this path's bounces so far, FLT_MAX for a camera ray
                            (Cycles' min_ray_pdf): Filter Glossy blurs by it */
-    int pad0;
+    int last_bounce;    /* the lobe (LOBE_*) of the bounce that made the ray, | LAST_BOUNCE_SINGULAR when it was a
+                           smooth lobe's; -1 for a camera ray (Light Path's Is Glossy / Singular / ... Ray) */
     int pad1;
     int pad2;
 } PathState;

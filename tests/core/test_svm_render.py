@@ -151,3 +151,36 @@ def test_world_program_lights_the_scene_and_knows_camera_rays(device):
     sigma = square.std() / np.sqrt(square.size)
     assert abs(square.mean() - 0.3) < 4 * sigma + 1e-3, (square.mean(), sigma)
     assert np.all(image[:3, :, :3] == 0.0) and np.all(image[-3:, :, :3] == 0.0)
+
+
+def test_light_path_ray_kinds(device):
+    """A vertical emitter standing on a smooth metal mirror, seen directly and in the mirror: with a program that
+    emits only to glossy rays (Light Path's Is Glossy Ray) the camera sees only its reflection; with one that
+    emits only to camera rays (Is Camera Ray) only the emitter itself. The two bright regions are disjoint, the
+    reflection below the emitter, and the reflection is the emission times the mirror's reflectance (F0 0.9,
+    Schlick: between 0.9 and 1)."""
+    b = ProgramBuilder()
+    b.bind_emission(b.convert("splat", b.geometry("is_glossy_ray")))
+    glossy_only = b.finish()
+    b = ProgramBuilder()
+    b.bind_emission(b.convert("splat", b.geometry("is_camera_ray")))
+    camera_only = b.finish()
+    mirror = quad((-3, -3, 0), (6, 0, 0), (0, 6, 0))
+    emitter = quad((-0.5, 1.0, 0.2), (1, 0, 0), (0, 0, 1))
+    cam = Camera(matrix_world=look_at((0, -3, 1.0), (0, 1, 0.3)), lens=35.0)
+    images = []
+    for program in (glossy_only, camera_only):
+        scene = SceneArrays(triangles=np.concatenate([mirror, emitter]), material_ids=[0, 0, 1, 1],
+                            material_albedo=[[0.9] * 3, [0] * 3], material_emission=[[0] * 3] * 2, camera=cam,
+                            closures=[[Closure(base_color=(0.9, 0.9, 0.9), metallic=1.0, roughness=0.0)],
+                                      [Closure(weight=0.0)]], programs=[None, program])
+        images.append(Renderer(scene, device).render(RenderSettings(width=48, height=36, samples=4, max_bounces=2)
+                                                     ).read_combined()[..., 0])
+    reflected, direct = (img > 0.5 for img in images)
+    assert reflected.sum() > 20 and direct.sum() > 20
+    assert not (reflected & direct).any()
+    rows = np.arange(36)[:, None]
+    assert rows[reflected.any(axis=1)].min() > rows[direct.any(axis=1)].mean()  # the reflection is lower
+    inner = images[0][reflected]
+    assert 0.88 < np.median(inner) <= 1.0 + 1e-6, np.median(inner)
+    assert np.median(images[1][direct]) == 1.0

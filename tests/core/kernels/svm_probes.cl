@@ -44,6 +44,7 @@ __kernel void svm_probe(__global const float4 *program, __global const float4 *i
     ctx.ray_depth = ctx.diffuse_depth = ctx.glossy_depth = ctx.transmission_depth = 0;
     ctx.camera_ray = 1;
     ctx.diffuse_ray = 0;
+    ctx.last_bounce = -1;
     svm_run(program, 0, &ctx, reg, textures, texels);
     out[i] = reg[out_reg % SVM_REGISTERS];
 }
