@@ -212,8 +212,12 @@ class _TreeWalk:
         color = linked_node(source.inputs["Color"])
         if color is None:
             return  # the Normal Map's own colour is the flat normal
-        if color[0].bl_idname != "ShaderNodeTexImage":
-            self.unsupported_link(color[0], f"{source.name} Color")
+        vector = color[0].inputs.get("Vector") if color[0].bl_idname == "ShaderNodeTexImage" else None
+        mapped = vector is not None and vector.is_linked and not _is_plain_uv(vector)
+        if color[0].bl_idname != "ShaderNodeTexImage" or mapped or linked_node(source.inputs["Strength"]):
+            value = self.graph.input(socket, "vector")  # a computed colour: the program's Normal Map
+            if value is not None:
+                self.pending["normal"] = value
             return
         ref = self.image_reference(color[0], color[1], f"{source.name} Color")
         if ref is not None:

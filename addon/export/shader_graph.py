@@ -527,6 +527,19 @@ def _bump(c, node, out):
     return c.b.emit(svm.SVM_BUMP, 1 if node.invert else 0, args), "vector"
 
 
+def normal_map(c, node):
+    """A tangent-space Normal Map node as an instruction (its Color and Strength compiled)."""
+    if node.space != "TANGENT":
+        raise Unsupported(node, f"{node.space.title()} space")
+    args = (c.inp(node, "Color", "color"), c.inp(node, "Strength", "float"))
+    return c.b.emit(svm.SVM_NORMAL_MAP, 0, args)
+
+
+@_node("ShaderNodeNormalMap")
+def _normal_map(c, node, out):
+    return normal_map(c, node), "vector"
+
+
 @_node("ShaderNodeGroup")
 def _group(c, node, out):
     return c._group(node, out)

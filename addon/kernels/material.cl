@@ -115,6 +115,34 @@ inline float uv_bitangent_sign(const TriangleShading *sh)
     return d1.x * d2.y - d2.x * d1.y < 0.0f ? -1.0f : 1.0f;
 }
 
+/* The Normal Map node's tangent-space normal (mapped_normal's work once the colour is known; shader programs
+ * call it with a computed colour): ng the stored (unfaced) true normal, tangent the UV frame's dp/du,
+ * bitangent_sign its handedness, color the map's (linear) value, ns the shading normal facing the ray. */
+inline float3 tangent_space_normal(float3 ng, float3 tangent, float bitangent_sign, float3 color, float strength,
+                                   float3 ns)
+{
+    /* shade.cl faced ns (and ng) towards the ray: against the stored normal means a back face */
+    float side = dot(ns, ng) < 0.0f ? -1.0f : 1.0f;
+    float3 n = side * ns;
+    tangent -= dot(tangent, n) * n;
+    if (!(dot(tangent, tangent) > 1e-12f)) return ns;
+    tangent = normalize(tangent);
+    float3 bitangent = bitangent_sign * cross(n, tangent);
+    float3 m = 2.0f * color - 1.0f;
+    float3 mapped = m.x * tangent + m.y * bitangent + m.z * n;
+    if (!(dot(mapped, mapped) > 1e-12f)) return ns;
+    mapped = side * normalize(mapped);
+    float3 blended = ns + (mapped - ns) * strength;
+    if (!(dot(blended, blended) > 1e-12f)) return ns;
+    blended = normalize(blended);
+    /* A map can tilt the normal past the true surface; lift it back just above (the facing geometric normal
+     * is side * ng), so that the shading frame keeps an upper hemisphere on the incoming side. */
+    float3 facing = side * ng;
+    float below = dot(blended, facing);
+    if (below < 0.01f) blended = normalize(blended + (0.01f - below) * facing);
+    return blended;
+}
+
 /* The shading normal after the closure's tangent-space normal map, if any (ns faces the incoming ray). As
  * Blender's Normal Map node (Tangent space): the map's colour c (linear, Non-Color) becomes 2c - 1 in the frame
  * (tangent T, bitangent sign * cross(N, T), N) of the surface's front side; on a back face the result is
@@ -130,29 +158,9 @@ inline float3 mapped_normal(__global const Closure *c, const TriangleShading *sh
 {
     int ref = c->textures.w;
     if (ref == TEXREF_NONE) return ns;
-    float3 ng = sh->ng.xyz;
-    /* shade.cl faced ns (and ng) towards the ray: against the stored normal means a back face */
-    float side = dot(ns, ng) < 0.0f ? -1.0f : 1.0f;
-    float3 n = side * ns;
     float3 tangent = (float3)(sh->uv2.z, sh->uv2.w, sh->ng.w);
-    tangent -= dot(tangent, n) * n;
-    if (!(dot(tangent, tangent) > 1e-12f)) return ns;
-    tangent = normalize(tangent);
-    float3 bitangent = handedness * uv_bitangent_sign(sh) * cross(n, tangent);
-    float3 m = 2.0f * texture_color(textures, texels, ref, uv) - 1.0f;
-    float3 mapped = m.x * tangent + m.y * bitangent + m.z * n;
-    if (!(dot(mapped, mapped) > 1e-12f)) return ns;
-    mapped = side * normalize(mapped);
-    float strength = fmax(c->coat.w, 0.0f);
-    float3 blended = ns + (mapped - ns) * strength;
-    if (!(dot(blended, blended) > 1e-12f)) return ns;
-    blended = normalize(blended);
-    /* A map can tilt the normal past the true surface; lift it back just above (the facing geometric normal
-     * is side * ng), so that the shading frame keeps an upper hemisphere on the incoming side. */
-    float3 facing = side * ng;
-    float below = dot(blended, facing);
-    if (below < 0.01f) blended = normalize(blended + (0.01f - below) * facing);
-    return blended;
+    return tangent_space_normal(sh->ng.xyz, tangent, handedness * uv_bitangent_sign(sh),
+                                texture_color(textures, texels, ref, uv), fmax(c->coat.w, 0.0f), ns);
 }
 
 #endif

@@ -102,6 +102,8 @@ inline float3 background_radiance(__global const RenderParams *params, __global 
     ctx.to_object_w = (float3)(0.0f);
     ctx.texspace_center = (float3)(0.0f);
     ctx.texspace_inv_size = (float3)(1.0f);
+    ctx.tangent = ctx.stored_ng = (float3)(0.0f);
+    ctx.bitangent_sign = 1.0f;
     float3 right = camera->right.xyz, up = camera->up.xyz, fwd = camera->forward.xyz;
     ctx.camera = (float3)(dot(d, normalize(right)), dot(d, normalize(up)), dot(d, fwd));
     ctx.window = (float3)(0.0f);
@@ -155,9 +157,13 @@ typedef struct {
 /* What a material's shader program may read at a hit (kernels/svm.cl SvmContext). */
 inline SvmContext svm_context(__global const Camera *camera, __global const RenderParams *params,
                               __global const Instance *inst, __global const ObjectShading *object,
-                              const PathState *path, const ShadingPoint *sp, float3 dir, float t, bool backface)
+                              const PathState *path, const ShadingPoint *sp, float3 dir, float t, bool backface,
+                              float handedness)
 {
     SvmContext ctx;
+    ctx.tangent = (float3)(sp->sh.uv2.z, sp->sh.uv2.w, sp->sh.ng.w);
+    ctx.stored_ng = sp->sh.ng.xyz;
+    ctx.bitangent_sign = handedness * uv_bitangent_sign(&sp->sh);
     ctx.P = sp->p;
     ctx.N = sp->ns;
     ctx.Ng = sp->ng;
@@ -256,7 +262,7 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     int program = mat->closures.w;
     if (program >= 0) {
         SvmContext ctx = svm_context(camera, params, &instances[hit->instance], &objects[hit->instance], path, &sp,
-                                     dir, hit->t, backface);
+                                     dir, hit->t, backface, handedness);
         svm_run(programs, program, &ctx, reg, textures, texels);
         int er = as_int(mat->emission.w);
         if (er >= 0) sp.emission = fmax(reg[er % SVM_REGISTERS].xyz, (float3)(0.0f));

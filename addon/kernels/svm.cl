@@ -43,6 +43,9 @@ typedef struct {
     float bump_scale;  /* Bump's Filter Width: the fraction of the footprint its height samples step by */
     float3 to_object_x, to_object_y, to_object_z, to_object_w; /* the instance's world-to-object matrix */
     float3 texspace_center, texspace_inv_size;
+    float3 tangent;        /* the UV frame's dp/du (world), zero without UVs */
+    float3 stored_ng;      /* the true normal as stored (not faced), for the Normal Map's side */
+    float bitangent_sign;  /* the UV frame's handedness (mirrored UVs, mirrored instances) */
 } SvmContext;
 
 #define SVM_REG(packed, k) (((packed) >> (8 * (k))) & 0xFF)

@@ -227,6 +227,7 @@ typedef struct {
 #define SVM_IMAGE 20           /* a = image texture w (TEXREF) at b.xy; .w the alpha (a float read picks one) */
 #define SVM_BUMP 21            /* a = normal(b strength, c distance, d height, e height at P + dx, f at P + dy,
                                   g normal); variant 1: invert. The program evaluates the height three times. */
+#define SVM_NORMAL_MAP 23      /* a = tangent-space Normal Map (b colour, c strength) */
 #define SVM_BUMP_OFFSET 22     /* variant 0/1/2: evaluate what follows at P, P + dPdx, P + dPdy (Bump), the offsets
                                   times b.x (Filter Width; kept for the SVM_BUMP that follows) */
 

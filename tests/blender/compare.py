@@ -62,6 +62,7 @@ MEASURED_NOISE_RATIO = {
     "Texture_coordinates_shader_program": 0.82,
     "Mapped_image_texture_shader_program": 0.95,
     "World_program_shader_program": 1.39,
+    "mapped_normal_map_shader_program": 1.92,
     "Color_Ramp_CONSTANT_and_RGB_Curves_shader_program": 0.82,
     "Color_Ramp_EASE_and_RGB_Curves_shader_program": 0.8,
     "Color_Ramp_CARDINAL_and_RGB_Curves_shader_program": 0.78,

@@ -502,3 +502,29 @@ def test_color_ramp_and_rgb_curves_match_cycles(fresh, bpy_clrt, interpolation):
     clrt = [render_clrt(bpy_clrt, scene, 16, seed, 0)[0] for seed in (1, 2)]
     cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=0) for seed in (1, 2)]
     compare.compare(*clrt, *cycles, f"Color Ramp {interpolation} and RGB Curves (shader program)")
+
+
+def test_mapped_normal_map_matches_cycles(bpy_clrt):
+    """A tangent-space Normal Map whose image's Vector is a Mapping (UV scaled 2 x 1.5, so the four tilted bands
+    repeat): the program reads the image and applies the Normal Map (the texture path cannot map UVs). The plane
+    and sun of test_textures.py's normal-map comparison, its 1.5% bound.
+
+    Measured (PoCL, bpy 5.0.1): image mean within 0.01%, worst 8x8 block 0.016% from Cycles (the bent normal's
+    bump shadowing included, as Cycles applies it to normal maps too)."""
+    from .test_textures import SAMPLES, normal_map_pixels
+    scene = scenes.empty_scene(48, 48)
+    image = scenes.image_from_pixels("Normals", normal_map_pixels(), "Non-Color")
+    mat = scenes.textured_material("Normals", image, interpolation="Closest", normal_strength=0.8)
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    tex = next(n for n in nodes if n.bl_idname == "ShaderNodeTexImage")
+    coords, mapping = nodes.new("ShaderNodeTexCoord"), nodes.new("ShaderNodeMapping")
+    mapping.inputs["Scale"].default_value = (2.0, 1.5, 1.0)
+    links.new(coords.outputs["UV"], mapping.inputs["Vector"])
+    links.new(mapping.outputs[0], tex.inputs["Vector"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and set(surface.program.bindings[0]) == {"normal"}
+    scenes.textured_plane(scene, mat, sun_rotation=(40.0, 0.0, 60.0))
+    clrt = [render_clrt(bpy_clrt, scene, SAMPLES, seed, 4)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", SAMPLES, seed) for seed in (1, 2)]
+    report = compare.compare(*clrt, *cycles, "mapped normal map (shader program)")
+    assert report["worst_block_rel_diff"] < 0.015, report

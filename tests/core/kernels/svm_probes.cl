@@ -45,6 +45,8 @@ __kernel void svm_probe(__global const float4 *program, __global const float4 *i
     ctx.camera_ray = 1;
     ctx.diffuse_ray = 0;
     ctx.last_bounce = -1;
+    ctx.tangent = ctx.stored_ng = (float3)(0.0f);
+    ctx.bitangent_sign = 1.0f;
     svm_run(program, 0, &ctx, reg, textures, texels);
     out[i] = reg[out_reg % SVM_REGISTERS];
 }
