@@ -61,7 +61,7 @@ def scene(variant):
     return s
 
 
-def run_variant(variant, width, height, spp, rounds_json):
+def run_variant(variant, width, height, spp):
     from addon.core import Renderer, RenderSettings
     from addon.core.device import get_device
     device = get_device()
@@ -94,7 +94,7 @@ def main():
     args = ap.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
     if args.variant:
-        run_variant(args.variant, width, height, args.spp, None)
+        run_variant(args.variant, width, height, args.spp)
         return
     variants = (["base"] if args.base else []) + ["none", "program"]
     results = {v: [] for v in variants}

@@ -64,6 +64,7 @@ class Program:
     records: np.ndarray
     bindings: dict = field(default_factory=dict)  # closure index -> {input name: register}
     emission: int = -1  # register of the emission (rgb), -1: the material's constant emission
+    registers: dict = field(default_factory=dict)  # Value -> register of the values finish(keep=...) kept (tests)
 
     def closure_inputs(self, closure_index):
         """The 16 register bytes of Closure.inputs for one closure, packed as an int32 x 4."""
@@ -244,9 +245,7 @@ class ProgramBuilder:
         records = np.concatenate(out).astype(np.float32)
         bindings = {c: {name: where[v] for name, v in regs.items()} for c, regs in self.bindings.items()}
         emission = where[self.emission] if self.emission is not None else -1
-        program = Program(records, bindings, emission)
-        program.registers = {v: where[v] for v in keep}
-        return program
+        return Program(records, bindings, emission, {v: where[v] for v in keep})
 
 
 def pack_programs(programs):
