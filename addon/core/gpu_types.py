@@ -54,7 +54,8 @@ INSTANCE = np.dtype([("to_object_x", _f4), ("to_object_y", _f4), ("to_object_z",
 TRIANGLE_SHADING = np.dtype([("n0", _f4), ("n1", _f4), ("n2", _f4), ("ng", _f4), ("uv01", _f4), ("uv2", _f4)])
 MATERIAL = np.dtype([("emission", _f4), ("closures", (np.int32, 4))])
 CLOSURE = np.dtype([("base", _f4), ("specular", _f4), ("tint", _f4), ("coat", _f4), ("weight", _f4),
-                    ("textures", (np.int32, 4))])
+                    ("textures", (np.int32, 4)), ("inputs", (np.int32, 4))])
+OBJECT_SHADING = np.dtype([("texspace_center", _f4), ("texspace_inv_size", _f4), ("color", _f4)])
 TEXTURE_INFO = np.dtype([("layout", (np.int32, 4))])
 EMITTER = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4)])
 LIGHT_TREE_NODE = np.dtype([("bounds_min", _f4), ("bounds_max", _f4), ("cone", _f4), ("spread", _f4)])
@@ -62,10 +63,11 @@ LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_
 CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4)])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
                        ("world_pdf", _f), ("lobe_bounces", (np.int32, 4)), ("light_normal", _f4),
-                       ("min_ray_pdf", _f), ("pad0", _i4), ("pad1", _i4), ("pad2", _i4)])
+                       ("min_ray_pdf", _f), ("last_bounce", _i4), ("pad1", _i4), ("pad2", _i4)])
 SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
 RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("world_z", _f4),
                           ("world_map", (np.int32, 4)), ("max_lobe_bounces", (np.int32, 4)),
+                          ("world_program", (np.int32, 4)),
                           ("emitter_count", _i4), ("max_bounces", _i4), ("rr_start_bounce", _i4),
                           ("transparent_film", _i4), ("image_width", _i4), ("image_height", _i4),
                           ("pixel_offset", _i4), ("slot_count", _i4), ("region_x", _i4), ("region_y", _i4),
@@ -84,6 +86,7 @@ ALL_STRUCTS = {
     "TriangleShading": TRIANGLE_SHADING,
     "Material": MATERIAL,
     "Closure": CLOSURE,
+    "ObjectShading": OBJECT_SHADING,
     "TextureInfo": TEXTURE_INFO,
     "Light": LIGHT,
     "Emitter": EMITTER,

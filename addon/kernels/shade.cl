@@ -81,15 +81,61 @@ inline void record_bounce(PathState *path, float pdf, int lobe)
 
 /* --- The stages of shade(), one inline function each (one launch: they share the path's registers) --- */
 
+/* The world's radiance towards dir: its shader program's, where it has one (run with the world's context, as
+ * Cycles shades the background: P the direction, N and I its opposite), else world_radiance. `camera_ray`:
+ * Light Path's Is Camera Ray (a camera ray that escaped, not a light sample). */
+inline float3 background_radiance(__global const RenderParams *params, __global const Camera *camera,
+                                  __global const float4 *programs, __global const TextureInfo *textures,
+                                  __global const float4 *texels, const PathState *path, float3 dir, bool camera_ray)
+{
+    int start = params->world_program.x;
+    if (start < 0) return world_radiance(params, textures, texels, dir);
+    SvmContext ctx;
+    float3 d = normalize(dir);
+    ctx.P = ctx.generated = ctx.object = d;
+    ctx.N = ctx.Ng = ctx.I = ctx.object_normal = -d;
+    ctx.uv = ctx.duvdx = ctx.duvdy = (float2)(0.0f);
+    ctx.backfacing = 0;
+    ctx.to_object_x = (float3)(1.0f, 0.0f, 0.0f);
+    ctx.to_object_y = (float3)(0.0f, 1.0f, 0.0f);
+    ctx.to_object_z = (float3)(0.0f, 0.0f, 1.0f);
+    ctx.to_object_w = (float3)(0.0f);
+    ctx.texspace_center = (float3)(0.0f);
+    ctx.texspace_inv_size = (float3)(1.0f);
+    ctx.tangent = ctx.stored_ng = (float3)(0.0f);
+    ctx.bitangent_sign = 1.0f;
+    float3 right = camera->right.xyz, up = camera->up.xyz, fwd = camera->forward.xyz;
+    ctx.camera = (float3)(dot(d, normalize(right)), dot(d, normalize(up)), dot(d, fwd));
+    ctx.window = (float3)(0.0f);
+    ctx.object_location = (float3)(0.0f);
+    ctx.object_color = (float3)(1.0f);
+    ctx.object_random = 0.0f;
+    ctx.dPdx = ctx.dPdy = (float3)(0.0f);
+    ctx.bump_offset = 0;
+    ctx.bump_scale = 1.0f;
+    ctx.ray_length = CLRT_FAR;
+    ctx.ray_depth = path->bounce;
+    ctx.diffuse_depth = path->lobe_bounces.x;
+    ctx.glossy_depth = path->lobe_bounces.y;
+    ctx.transmission_depth = path->lobe_bounces.z;
+    ctx.camera_ray = camera_ray;
+    ctx.diffuse_ray = !camera_ray && path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
+    ctx.last_bounce = camera_ray ? -1 : path->last_bounce; /* a light sample: no bounce made it */
+    float4 reg[SVM_REGISTERS];
+    svm_run(programs, start, &ctx, reg, textures, texels);
+    return fmax(reg[params->world_program.y % SVM_REGISTERS].xyz, (float3)(0.0f));
+}
+
 /* A ray that escaped: the world's radiance, MIS-weighted against the world's light sample when a bounce made the
  * ray (path.world_pdf); nothing for a camera ray on a transparent film. Ends the path. */
-inline void shade_escaped(__global const RenderParams *params, __global const TextureInfo *textures,
+inline void shade_escaped(__global const RenderParams *params, __global const Camera *camera,
+                          __global const float4 *programs, __global const TextureInfo *textures,
                           __global const float4 *texels, PathState *path, float3 dir, float last_pdf)
 {
     float3 throughput = path->throughput.xyz;
     float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path->world_pdf) : 1.0f;
     if (!(path->bounce == 0 && params->transparent_film)) {
-        float3 L = world_radiance(params, textures, texels, dir);
+        float3 L = background_radiance(params, camera, programs, textures, texels, path, dir, path->bounce == 0);
         path->radiance.xyz += clamp_contribution(params, throughput * L * weight, path->bounce - 1);
     }
     path->flags &= ~PATH_ALIVE;
@@ -105,13 +151,91 @@ typedef struct {
     bool reflects;       /* something scatters here */
     float3 ns, ng;       /* shading and geometric normals, both facing the incoming ray */
     float3 p;            /* the hit point */
+    float3 emission;     /* what the material emits here (its constant, or its program's) */
 } ShadingPoint;
 
-/* The hit's shading point: material, the closure picked with the bounce's first random number (sampler set 0),
- * two-sided normals, the normal map, the Light Paths > Caustics filters. */
-inline ShadingPoint shading_point(__global const RenderParams *params, __global const TriangleShading *shading,
+/* What a material's shader program may read at a hit (kernels/svm.cl SvmContext). */
+inline SvmContext svm_context(__global const Camera *camera, __global const RenderParams *params,
+                              __global const Instance *inst, __global const ObjectShading *object,
+                              const PathState *path, const ShadingPoint *sp, float3 dir, float t, bool backface,
+                              float handedness)
+{
+    SvmContext ctx;
+    ctx.tangent = (float3)(sp->sh.uv2.z, sp->sh.uv2.w, sp->sh.ng.w);
+    ctx.stored_ng = sp->sh.ng.xyz;
+    ctx.bitangent_sign = handedness * uv_bitangent_sign(&sp->sh);
+    ctx.P = sp->p;
+    ctx.N = sp->ns;
+    ctx.Ng = sp->ng;
+    ctx.I = -normalize(dir);
+    ctx.uv = sp->uv;
+    ctx.backfacing = backface;
+    ctx.to_object_x = inst->to_object_x.xyz;
+    ctx.to_object_y = inst->to_object_y.xyz;
+    ctx.to_object_z = inst->to_object_z.xyz;
+    ctx.to_object_w = (float3)(inst->to_object_x.w, inst->to_object_y.w, inst->to_object_z.w);
+    ctx.object = svm_to_object(&ctx, sp->p);
+    /* Texture Coordinate > Normal: the normal in object space (the inverse of the normal transform) */
+    float3 n = sp->ns;
+    ctx.object_normal = svm_safe_normalize((float3)(dot(inst->to_world_x.xyz, n), dot(inst->to_world_y.xyz, n),
+                                                    dot(inst->to_world_z.xyz, n)));
+    ctx.texspace_center = object->texspace_center.xyz;
+    ctx.texspace_inv_size = object->texspace_inv_size.xyz;
+    ctx.generated = (ctx.object - ctx.texspace_center) * ctx.texspace_inv_size * 0.5f + 0.5f;
+    ctx.object_location = (float3)(inst->to_world_x.w, inst->to_world_y.w, inst->to_world_z.w);
+    ctx.object_color = object->color.xyz;
+    ctx.object_random = object->texspace_center.w;
+    /* Camera space as Cycles' (x right, y up, z forward) and the Window (frame) coordinates. */
+    float3 d = sp->p - camera->position.xyz;
+    float3 right = camera->right.xyz, up = camera->up.xyz, fwd = camera->forward.xyz;
+    ctx.camera = (float3)(dot(d, normalize(right)), dot(d, normalize(up)), dot(d, fwd));
+    float depth = dot(d, fwd);
+    float3 q = as_int(camera->position.w) == CAMERA_ORTHOGRAPHIC ? d - camera->shift.xyz
+                                                                  : d / (depth != 0.0f ? depth : 1.0f) - camera->shift.xyz;
+    ctx.window = (float3)(0.5f + 0.5f * dot(q, right) / dot(right, right), 0.5f + 0.5f * dot(q, up) / dot(up, up),
+                          0.0f);
+    /* Bump's height samples: the hit point moved by one pixel along the image's x and y (no ray differentials:
+     * the pixel's step on the image plane, scaled to the hit's depth for a perspective camera, then slid along
+     * the ray onto the tangent plane), as Cycles' dPdx and dPdy of a camera ray; bounce hits use a tangent
+     * frame at the same footprint. UV offsets are not known, so UV-driven heights stay flat. */
+    bool ortho = as_int(camera->position.w) == CAMERA_ORTHOGRAPHIC;
+    float scale = ortho ? 1.0f : fmax(depth, 1e-6f);
+    float3 step_x = right * (2.0f / (float)max(params->image_width, 1)) * scale;
+    float3 step_y = up * (2.0f / (float)max(params->image_height, 1)) * scale;
+    float3 ray_dir = normalize(dir);
+    float along = dot(ray_dir, sp->ns);
+    if (path->bounce == 0 && fabs(along) > 1e-4f) {
+        ctx.dPdx = step_x - ray_dir * (dot(step_x, sp->ns) / along);
+        ctx.dPdy = step_y - ray_dir * (dot(step_y, sp->ns) / along);
+    } else {
+        float3 tx, ty;
+        orthonormal_basis(sp->ns, &tx, &ty);
+        float footprint = length(step_x) * (ortho ? 1.0f : fmax(t, 1e-6f) / scale);
+        ctx.dPdx = tx * footprint;
+        ctx.dPdy = ty * footprint;
+    }
+    ctx.duvdx = ctx.duvdy = (float2)(0.0f);
+    ctx.bump_offset = 0;
+    ctx.bump_scale = 1.0f;
+    ctx.ray_length = t;
+    ctx.ray_depth = path->bounce;
+    ctx.diffuse_depth = path->lobe_bounces.x;
+    ctx.glossy_depth = path->lobe_bounces.y;
+    ctx.transmission_depth = path->lobe_bounces.z;
+    ctx.camera_ray = path->bounce == 0;
+    ctx.diffuse_ray = path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
+    ctx.last_bounce = path->last_bounce;
+    return ctx;
+}
+
+/* The hit's shading point: material (its shader program run here, if it has one), the closure picked with the
+ * bounce's first random number (sampler set 0), two-sided normals, the normal map, the Light Paths > Caustics
+ * filters. */
+inline ShadingPoint shading_point(__global const RenderParams *params, __global const Camera *camera,
+                                  __global const TriangleShading *shading,
                                   __global const Instance *instances, __global const int *material_slots,
                                   __global const Material *materials, __global const Closure *closures,
+                                  __global const float4 *programs, __global const ObjectShading *objects,
                                   __global const TextureInfo *textures, __global const float4 *texels,
                                   const PathState *path, const Ray *ray, const Hit *hit, uint4 *rng)
 {
@@ -121,13 +245,6 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     sp.sh = hit_shading(shading, instances, material_slots, hit, &handedness);
     __global const Material *mat = &materials[SHADING_MATERIAL(sp.sh)];
     sp.uv = triangle_uv(&shading[hit->prim], hit->u, hit->v);
-    /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
-    float opacity = 1.0f - material_transparency(mat, closures, textures, texels, sp.uv);
-    sp.opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
-    sampler_begin_bounce(rng, path->bounce, 0);
-    int chosen = pick_closure(mat, closures, textures, texels, sp.uv, rng_uniform(rng), &sp.closure_scale);
-    sp.reflects = chosen >= 0;
-    if (sp.reflects) sp.surf = textured_surface(&closures[chosen], textures, texels, sp.uv);
     float w = 1.0f - hit->u - hit->v;
     float3 ns = w * sp.sh.n0.xyz + hit->u * sp.sh.n1.xyz + hit->v * sp.sh.n2.xyz;
     float3 ng = sp.sh.ng.xyz;
@@ -136,15 +253,42 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     /* Surfaces are two-sided: face both normals towards the incoming ray. */
     if (backface) ng = -ng;
     if (dot(ns, ng) < 0.0f) ns = -ns;
+    sp.ns = ns;
+    sp.ng = ng;
+    sp.p = ray->origin.xyz + hit->t * dir;
+    sp.emission = mat->emission.xyz;
+    /* The material's shader program, once per shading point: its registers hold the closure inputs. */
+    float4 reg[SVM_REGISTERS];
+    int program = mat->closures.w;
+    if (program >= 0) {
+        SvmContext ctx = svm_context(camera, params, &instances[hit->instance], &objects[hit->instance], path, &sp,
+                                     dir, hit->t, backface, handedness);
+        svm_run(programs, program, &ctx, reg, textures, texels);
+        int er = as_int(mat->emission.w);
+        if (er >= 0) sp.emission = fmax(reg[er % SVM_REGISTERS].xyz, (float3)(0.0f));
+    }
+    const float4 *program_reg = program >= 0 ? reg : 0;
+    /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
+    float opacity = 1.0f - material_transparency(mat, closures, textures, texels, sp.uv);
+    sp.opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
+    sampler_begin_bounce(rng, path->bounce, 0);
+    int chosen = pick_closure(mat, closures, textures, texels, sp.uv, rng_uniform(rng), program_reg,
+                              &sp.closure_scale);
+    sp.reflects = chosen >= 0;
     if (sp.reflects) {
+        sp.surf = textured_surface(&closures[chosen], textures, texels, sp.uv);
+        if (program_reg) svm_apply_surface(&closures[chosen], program_reg, &sp.surf);
         ns = mapped_normal(&closures[chosen], &sp.sh, handedness, textures, texels, sp.uv, ns);
+        if (program_reg) {
+            float3 bent = svm_normal(&closures[chosen], program_reg, ns, ng);
+            if (any(bent != ns)) sp.surf.bump_ng = ns; /* the smooth normal, for bump shadowing */
+            ns = bent;
+        }
         sp.surf.transmission_eta = backface ? 1.0f / sp.surf.transmission_eta : sp.surf.transmission_eta;
         sp.reflects = surface_reflects(&sp.surf);
         filter_light_path(params, path, &sp.surf);
     }
     sp.ns = ns;
-    sp.ng = ng;
-    sp.p = ray->origin.xyz + hit->t * dir;
     return sp;
 }
 
@@ -155,7 +299,7 @@ inline void add_emission(__global const RenderParams *params, __global const Lig
                          __global const Material *materials, PathState *path, const ShadingPoint *sp,
                          const Ray *ray, const Hit *hit, float last_pdf)
 {
-    float3 emission = materials[SHADING_MATERIAL(sp->sh)].emission.xyz;
+    float3 emission = sp->emission;
     if (!(max3(emission) > 0.0f)) return;
     float3 dir = ray->direction.xyz;
     float weight = 1.0f;
@@ -189,7 +333,8 @@ inline void write_first_hit_passes(__global const Camera *camera, __global float
 inline bool next_event_estimation(__global const RenderParams *params, __global const Light *lights,
                                   __global const Emitter *emitters, __global const float *emitter_cdf,
                                   __global const LightTreeNode *light_tree, __global const float *world_cdf,
-                                  __global const Material *materials, __global const TextureInfo *textures,
+                                  __global const Material *materials, __global const Camera *camera,
+                                  __global const float4 *programs, __global const TextureInfo *textures,
                                   __global const float4 *texels, const PathState *path, const ShadingPoint *sp,
                                   float3 throughput, float3 wo, float4 receiver, uint4 *rng, Ray *shadow,
                                   float3 *contribution)
@@ -230,7 +375,8 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
             radiance = materials[EMITTER_INDEX(*em)].emission.xyz;
         } else { /* EMITTER_WORLD */
             found = sample_world(params, world_cdf, ns, u1, u2, &wi, &dir_pdf);
-            radiance = found ? world_radiance(params, textures, texels, wi) : (float3)(0.0f);
+            radiance = found ? background_radiance(params, camera, programs, textures, texels, path, wi, false)
+                             : (float3)(0.0f);
         }
         float light_pdf = pick * dir_pdf;
         if (found) {
@@ -295,6 +441,7 @@ inline bool sample_bounce(__global const RenderParams *params, __global const fl
     path->world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
     path->bounce += 1;
     record_bounce(path, sharp ? FLT_MAX : bsdf_pdf, lobe);
+    path->last_bounce = lobe | (sharp ? LAST_BOUNCE_SINGULAR : 0);
     if (lobe == LOBE_DIFFUSE) path->lobe_bounces.x += 1;
     else if (lobe == LOBE_GLOSSY) path->lobe_bounces.y += 1;
     else path->lobe_bounces.z += 1;
@@ -308,6 +455,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const Hit *hits, __global const TriangleShading *shading,
                     __global const Instance *instances, __global const int *material_slots,
                     __global const Material *materials, __global const Closure *closures,
+                    __global const float4 *programs, __global const ObjectShading *objects,
                     __global const TextureInfo *textures, __global const float4 *texels,
                     __global const Light *lights, __global const Emitter *emitters,
                     __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
@@ -332,15 +480,15 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         path.radiance.xyz += clamp_contribution(params, path.throughput.xyz * L, path.bounce - 1);
     }
     if (hit.prim < 0) { /* escaped to the world */
-        shade_escaped(params, textures, texels, &path, dir, last_pdf);
+        shade_escaped(params, camera, programs, textures, texels, &path, dir, last_pdf);
         active[i] = 0;
         paths[i] = path;
         return;
     }
 
     uint4 rng = rng_states[i];
-    ShadingPoint sp = shading_point(params, shading, instances, material_slots, materials, closures, textures,
-                                    texels, &path, &ray, &hit, &rng);
+    ShadingPoint sp = shading_point(params, camera, shading, instances, material_slots, materials, closures,
+                                    programs, objects, textures, texels, &path, &ray, &hit, &rng);
     bool past_last_bounce = past_bounce_limits(params, &path);
     add_emission(params, light_tree, emitter_cdf, emitters, materials, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) write_first_hit_passes(camera, film_albedo, film_normal, film_depth, &path, &sp, &ray,
@@ -355,8 +503,9 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         float local_share = local_light_share(params, light_tree, sp.p, receiver);
         Ray shadow;
         float3 c;
-        if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials,
-                                  textures, texels, &path, &sp, throughput, wo, receiver, &rng, &shadow, &c)) {
+        if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials, camera,
+                                  programs, textures, texels, &path, &sp, throughput, wo, receiver, &rng, &shadow,
+                                  &c)) {
             shadow_rays[i] = shadow;
             shadow_samples[i].contribution = (float4)(c, 0.0f);
             shadow_active[i] = 1;
