@@ -10,6 +10,7 @@
 #include "multiscatter.cl"
 #include "bsdf.cl"
 #include "texture.cl"
+#include "svm_textures.cl"
 #include "material.cl"
 #include "instance.cl"
 #include "traverse.cl"

@@ -284,4 +284,38 @@ typedef struct {
     int light_tree_nodes;     /* 0: no local emitters */
 } RenderParams;
 
+/* Procedural texture node modes (kernels/svm_textures.cl), in the order of CLRT's own numbering; the exporter
+ * maps Blender's enum names onto them (core/gpu_types.py mirrors these values). */
+#define NOISE_FBM 0
+#define NOISE_MULTIFRACTAL 1
+#define NOISE_HYBRID_MULTIFRACTAL 2
+#define NOISE_RIDGED_MULTIFRACTAL 3
+#define NOISE_HETERO_TERRAIN 4
+#define VORONOI_F1 0
+#define VORONOI_F2 1
+#define VORONOI_SMOOTH_F1 2
+#define VORONOI_DISTANCE_TO_EDGE 3
+#define VORONOI_N_SPHERE_RADIUS 4
+#define VORONOI_EUCLIDEAN 0
+#define VORONOI_MANHATTAN 1
+#define VORONOI_CHEBYCHEV 2
+#define VORONOI_MINKOWSKI 3
+#define WAVE_BANDS 0
+#define WAVE_RINGS 1
+#define WAVE_DIRECTION_X 0
+#define WAVE_DIRECTION_Y 1
+#define WAVE_DIRECTION_Z 2
+#define WAVE_DIRECTION_DIAGONAL 3  /* bands */
+#define WAVE_DIRECTION_SPHERICAL 3 /* rings */
+#define WAVE_SINE 0
+#define WAVE_SAW 1
+#define WAVE_TRIANGLE 2
+#define GRADIENT_LINEAR 0
+#define GRADIENT_QUADRATIC 1
+#define GRADIENT_EASING 2
+#define GRADIENT_DIAGONAL 3
+#define GRADIENT_SPHERICAL 4
+#define GRADIENT_QUADRATIC_SPHERE 5
+#define GRADIENT_RADIAL 6
+
 #endif

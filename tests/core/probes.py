@@ -1,9 +1,12 @@
-"""The tests' probe kernels (tests/core/kernels/probes.cl): CLRT's program plus kernels that run one device
-function over arrays. Users' programs never contain them."""
+"""The tests' probe kernels (tests/core/kernels/*.cl): CLRT's program plus kernels that run one device function
+over arrays. Users' programs never contain them."""
 
 from pathlib import Path
 
-PROBES = (Path(__file__).resolve().parent / "kernels" / "probes.cl").read_text(encoding="utf-8")
+_KERNELS = Path(__file__).resolve().parent / "kernels"
+# Appended in this order: probes.cl (BSDFs, textures, world, rng...), then the shader-texture probes.
+PROBE_FILES = ("probes.cl", "svm_texture_probes.cl")
+PROBES = "\n".join((_KERNELS / name).read_text(encoding="utf-8") for name in PROBE_FILES)
 
 
 def probe_program(device, defines=None):
