@@ -130,15 +130,75 @@ inline float3 hash_color(float4 k, int dims)
     return (float3)(hash_f4(k), hash_f4(k.zxwy), hash_f4(k.wzyx));
 }
 
-/* A point in the unit cell from a cell's corner (hash_float{,2,3,4}_to_float{,2,3,4}); unused components 0. */
-inline float4 hash_cell_point(float4 k, int dims)
+/* PCG 2D/3D/4D (Jarzynski and Olano, "Hash Functions for GPU Rendering", JCGT 2020) as Cycles' util/hash.h
+ * has them since Blender 4.5 for Voronoi's integer cells: signed 32-bit wrap-around arithmetic (done here in
+ * uint, the same bits), an arithmetic shift, and the sign bit cleared. */
+inline uint pcg_shift(uint v) { return v ^ (uint)(as_int(v) >> 16); }
+
+inline uint2 pcg2d(int2 k)
+{
+    uint2 v = as_uint2(k) * 1664525u + 1013904223u;
+    v.x += v.y * 1664525u;
+    v.y += v.x * 1664525u;
+    v = (uint2)(pcg_shift(v.x), pcg_shift(v.y));
+    v.x += v.y * 1664525u;
+    v.y += v.x * 1664525u;
+    return v & 0x7FFFFFFFu;
+}
+
+inline uint4 pcg3d(int4 k) /* xyz; w unused */
+{
+    uint4 v = as_uint4(k) * 1664525u + 1013904223u;
+    v.x += v.y * v.z;
+    v.y += v.z * v.x;
+    v.z += v.x * v.y;
+    v = (uint4)(pcg_shift(v.x), pcg_shift(v.y), pcg_shift(v.z), 0u);
+    v.x += v.y * v.z;
+    v.y += v.z * v.x;
+    v.z += v.x * v.y;
+    return v & 0x7FFFFFFFu;
+}
+
+inline uint4 pcg4d(int4 k)
+{
+    uint4 v = as_uint4(k) * 1664525u + 1013904223u;
+    v.x += v.y * v.w;
+    v.y += v.z * v.x;
+    v.z += v.x * v.y;
+    v.w += v.y * v.z;
+    v = (uint4)(pcg_shift(v.x), pcg_shift(v.y), pcg_shift(v.z), pcg_shift(v.w));
+    v.x += v.y * v.w;
+    v.y += v.z * v.x;
+    v.z += v.x * v.y;
+    v.w += v.y * v.z;
+    return v & 0x7FFFFFFFu;
+}
+
+/* hash_int{2,3,4}_to_float{2,3,4}: a PCG word over (float)0x7FFFFFFF, which is 2^31 in float32. */
+inline float4 pcg_unit(uint4 h) { return convert_float4(h) * (1.0f / 2147483648.0f); }
+
+/* The feature point of Voronoi cell k (its corner's integer coordinates, unused components 0), in the unit
+ * cell: 1D hash_float_to_float of the corner's float bits; 2D-4D PCG of the integer corner. */
+inline float4 voronoi_cell_point(float4 k, int dims)
 {
     if (dims == 1) return (float4)(hash_f1(k.x), 0.0f, 0.0f, 0.0f);
-    if (dims == 2) return (float4)(hash_f2(k.x, k.y), hash_f3(k.x, k.y, 1.0f), 0.0f, 0.0f);
-    if (dims == 3)
-        return (float4)(hash_f3(k.x, k.y, k.z), hash_f4((float4)(k.xyz, 1.0f)), hash_f4((float4)(k.xyz, 2.0f)),
-                        0.0f);
-    return (float4)(hash_f4(k), hash_f4(k.wxyz), hash_f4(k.zwxy), hash_f4(k.yzwx));
+    int4 c = convert_int4(k);
+    if (dims == 2) {
+        uint2 h = pcg2d(c.xy);
+        return (float4)(pcg_unit((uint4)(h, 0u, 0u)).xy, 0.0f, 0.0f);
+    }
+    if (dims == 3) return (float4)(pcg_unit(pcg3d((int4)(c.xyz, 0))).xyz, 0.0f);
+    return pcg_unit(pcg4d(c));
+}
+
+/* The colour of Voronoi cell k: 1D hash_float_to_float3; 2D PCG 3D of (x, y, 0); 3D PCG 3D; 4D PCG 4D's xyz. */
+inline float3 voronoi_cell_color(float4 k, int dims)
+{
+    if (dims == 1) return hash_color(k, 1);
+    int4 c = convert_int4(k);
+    if (dims == 2) return pcg_unit(pcg3d((int4)(c.xy, 0, 0))).xyz;
+    if (dims == 3) return pcg_unit(pcg3d((int4)(c.xyz, 0))).xyz;
+    return pcg_unit(pcg4d(c)).xyz;
 }
 
 /* ---- Perlin gradient noise (noise.h, after Ken Perlin's improved noise as OSL has it): quintic fade, gradients
@@ -388,8 +448,9 @@ float white_noise_texture(int dims, float3 vector, float w, float3 *color)
 }
 
 /* ---- Voronoi (voronoi.h, after Inigo Quilez's cellular noise; Smooth F1 after Omar Emara's GSoC 2019 notes):
- * one feature point per unit cell, at the cell corner plus randomness times the cell's hashed point. The
- * neighbourhood is +-1 cells (+-2 for Smooth F1) on each of the `dims` axes. ---- */
+ * one feature point per unit cell, at the cell corner plus randomness times the cell's hashed point
+ * (voronoi_cell_point: PCG on integer cells for 2D-4D since Blender 4.5). The neighbourhood is +-1 cells (+-2 for
+ * Smooth F1) on each of the `dims` axes. ---- */
 
 inline float voronoi_metric(float4 d, int dims, int metric, float exponent)
 {
@@ -447,19 +508,20 @@ VoronoiOctave voronoi_octave(float4 coord, int dims, int feature, int metric, fl
     float4 in_cell = coord - cell;
     VoronoiOctave out;
     if (feature == VORONOI_SMOOTH_F1) {
-        float sd = 8.0f;
+        float sd = 0.0f;
         float3 sc = (float3)(0.0f);
         float4 sp = (float4)(0.0f);
         int count = voronoi_block(dims, 2);
         for (int n = 0; n < count; n++) {
             float4 o = voronoi_offset(n, dims, 2);
-            float4 point = o + hash_cell_point(cell + o, dims) * randomness;
+            float4 point = o + voronoi_cell_point(cell + o, dims) * randomness;
             float d = voronoi_metric(point - in_cell, dims, metric, exponent);
-            float h = smoothstep(0.0f, 1.0f, 0.5f + 0.5f * (sd - d) / smoothness);
+            /* the first cell is taken whole (Blender 4.5+: h = 1), the others blended in smoothly */
+            float h = n == 0 ? 1.0f : smoothstep(0.0f, 1.0f, 0.5f + 0.5f * (sd - d) / smoothness);
             float correction = smoothness * h * (1.0f - h);
             sd = mix(sd, d, h) - correction;
             correction /= 1.0f + 3.0f * smoothness;
-            sc = mix(sc, hash_color(cell + o, dims), h) - correction;
+            sc = mix(sc, voronoi_cell_color(cell + o, dims), h) - correction;
             sp = mix(sp, point, h) - correction;
         }
         out.distance = sd;
@@ -472,7 +534,7 @@ VoronoiOctave voronoi_octave(float4 coord, int dims, int feature, int metric, fl
     int count = voronoi_block(dims, 1);
     for (int n = 0; n < count; n++) {
         float4 o = voronoi_offset(n, dims, 1);
-        float4 point = o + hash_cell_point(cell + o, dims) * randomness;
+        float4 point = o + voronoi_cell_point(cell + o, dims) * randomness;
         float d = voronoi_metric(point - in_cell, dims, metric, exponent);
         if (d < d1) {
             d2 = d1; o2 = o1; p2 = p1;
@@ -484,7 +546,7 @@ VoronoiOctave voronoi_octave(float4 coord, int dims, int feature, int metric, fl
     }
     bool f2 = feature == VORONOI_F2;
     out.distance = f2 ? d2 : d1;
-    out.color = hash_color(cell + (f2 ? o2 : o1), dims);
+    out.color = voronoi_cell_color(cell + (f2 ? o2 : o1), dims);
     out.position = voronoi_as_position((f2 ? p2 : p1) + cell, dims);
     return out;
 }
@@ -506,7 +568,7 @@ float voronoi_edge_distance(float4 coord, int dims, float randomness)
     float4 closest = (float4)(0.0f);
     for (int n = 0; n < count; n++) {
         float4 o = voronoi_offset(n, dims, 1);
-        float4 v = o + hash_cell_point(cell + o, dims) * randomness - in_cell;
+        float4 v = o + voronoi_cell_point(cell + o, dims) * randomness - in_cell;
         float d = dot(v, v);
         if (d < best) {
             best = d;
@@ -516,7 +578,7 @@ float voronoi_edge_distance(float4 coord, int dims, float randomness)
     best = 8.0f;
     for (int n = 0; n < count; n++) {
         float4 o = voronoi_offset(n, dims, 1);
-        float4 v = o + hash_cell_point(cell + o, dims) * randomness - in_cell;
+        float4 v = o + voronoi_cell_point(cell + o, dims) * randomness - in_cell;
         float4 perpendicular = v - closest;
         float len2 = dot(perpendicular, perpendicular);
         if (len2 > 0.0001f) best = fmin(best, dot((closest + v) / 2.0f, perpendicular / sqrt(len2)));
@@ -535,7 +597,7 @@ float voronoi_nsphere_radius(float4 coord, int dims, float randomness)
     float4 closest = (float4)(0.0f), closest_offset = (float4)(0.0f);
     for (int n = 0; n < count; n++) {
         float4 o = voronoi_offset(n, dims, 1);
-        float4 point = o + hash_cell_point(cell + o, dims) * randomness;
+        float4 point = o + voronoi_cell_point(cell + o, dims) * randomness;
         float d = length(point - in_cell);
         if (d < best) {
             best = d;
@@ -549,7 +611,7 @@ float voronoi_nsphere_radius(float4 coord, int dims, float randomness)
         float4 o = voronoi_offset(n, dims, 1);
         if (o.x == 0.0f && o.y == 0.0f && o.z == 0.0f && o.w == 0.0f) continue;
         o += closest_offset;
-        float4 point = o + hash_cell_point(cell + o, dims) * randomness;
+        float4 point = o + voronoi_cell_point(cell + o, dims) * randomness;
         float d = length(closest - point);
         if (d < best) {
             best = d;
@@ -563,7 +625,7 @@ float voronoi_nsphere_radius(float4 coord, int dims, float randomness)
  * fractal_voronoi_distance_to_edge): detail in [0, 15], roughness and randomness in [0, 1], smoothness halved and
  * clamped to [0, 0.5]; octaves i <= detail are added with amplitude roughness^i at lacunarity^i, the fractional
  * one blended by detail's fraction; Normalize divides by the amplitude sum (and the largest distance possible).
- * Detail, roughness or lacunarity 0 means one plain octave. */
+ * Detail or roughness 0 means one plain octave; Smooth F1 with smoothness 0 is F1. */
 void voronoi_texture(int dims, int feature, int metric, int normalize, float3 vector, float w, float scale,
                      float detail, float roughness, float lacunarity, float smoothness, float exponent,
                      float randomness, float *distance, float3 *color, float3 *position, float *w_out,
@@ -579,7 +641,8 @@ void voronoi_texture(int dims, int feature, int metric, int normalize, float3 ve
     *position = (float3)(0.0f);
     *w_out = 0.0f;
     *radius = 0.0f;
-    bool single = detail == 0.0f || roughness == 0.0f || lacunarity == 0.0f;
+    bool single = detail == 0.0f || roughness == 0.0f; /* Blender 4.5+: lacunarity 0 is not a single octave */
+    if (feature == VORONOI_SMOOTH_F1 && smoothness == 0.0f) feature = VORONOI_F1; /* as Cycles: no 0 / 0 */
     int last = (int)ceil(detail);
     float rmd = detail - floor(detail);
     if (feature == VORONOI_N_SPHERE_RADIUS) {

@@ -123,6 +123,60 @@ def hash_to_point(p, dims):
     return out
 
 
+def _pcg(v, dims):
+    """PCG 2D/3D/4D (JCGT 2020) on int32 columns as Cycles' hash_pcg{2,3,4}d_i: wrap-around products, an arithmetic
+    shift by 16, the sign bit cleared. v: list of dims int arrays."""
+    with np.errstate(over="ignore"):
+        v = [np.asarray(c).astype(np.int64).astype(np.int32).view(U32) * U32(1664525) + U32(1013904223) for c in v]
+
+        def rounds(v):
+            if dims == 2:
+                v[0] = v[0] + v[1] * U32(1664525)
+                v[1] = v[1] + v[0] * U32(1664525)
+            elif dims == 3:
+                v[0] = v[0] + v[1] * v[2]
+                v[1] = v[1] + v[2] * v[0]
+                v[2] = v[2] + v[0] * v[1]
+            else:
+                v[0] = v[0] + v[1] * v[3]
+                v[1] = v[1] + v[2] * v[0]
+                v[2] = v[2] + v[0] * v[1]
+                v[3] = v[3] + v[1] * v[2]
+            return v
+
+        v = rounds(v)
+        v = [c ^ (c.view(np.int32) >> 16).view(U32) for c in v]
+        v = rounds(v)
+        return [c & U32(0x7FFFFFFF) for c in v]
+
+
+def _pcg_unit(words):
+    """hash_int*_to_float*: float32(word) * (1 / float32(0x7FFFFFFF)) = float32(word) / 2^31."""
+    return [w.astype(F32).astype(np.float64) / 2147483648.0 for w in words]
+
+
+def voronoi_cell_point(cell, dims):
+    """A Voronoi cell's feature point in the unit cell (N x 4): 1D the float hash of the corner; 2D-4D (Blender
+    4.5+) PCG of the integer corner."""
+    if dims == 1:
+        return hash_to_point(cell, 1)
+    c = np.floor(cell).astype(np.int64)
+    out = np.zeros((len(cell), 4))
+    out[:, :dims] = np.stack(_pcg_unit(_pcg([c[:, i] for i in range(dims)], dims)), 1)
+    return out
+
+
+def voronoi_cell_color(cell, dims):
+    """A Voronoi cell's colour: 1D hash_float_to_float3; 2D PCG 3D of (x, y, 0); 3D PCG 3D; 4D PCG 4D's xyz."""
+    if dims == 1:
+        return hash_to_color(cell, 1)
+    c = np.floor(cell).astype(np.int64)
+    cols = [c[:, i] for i in range(dims)]
+    if dims == 2:
+        cols.append(np.zeros(len(cell), np.int64))
+    return np.stack(_pcg_unit(_pcg(cols, max(dims, 3))), 1)[:, :3]
+
+
 # ---- noise.h: Perlin noise ----
 
 def _gradient(h, d, dims):
@@ -407,23 +461,26 @@ def _voronoi_octave(coord, dims, feature, metric, exponent, randomness, smoothne
     local = coord - cell
     n = len(coord)
     rnd = np.asarray(randomness, np.float64)[:, None]
+    sm = np.asarray(smoothness, np.float64)
+    if feature == G.VORONOI_SMOOTH_F1 and np.all(sm == 0):
+        feature = G.VORONOI_F1  # Cycles evaluates F1 for smoothness 0
     if feature == G.VORONOI_SMOOTH_F1:
-        sm = np.asarray(smoothness, np.float64)
-        sd, sc, sp = np.full(n, 8.0), np.zeros((n, 3)), np.zeros((n, 4))
-        for o in _neighbours(dims, 2):
-            point = o + hash_to_point(cell + o, dims) * rnd
+        assert np.all(sm > 0), "rows of smoothness 0 and > 0 mixed: call separately"
+        sd, sc, sp = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 4))
+        for k, o in enumerate(_neighbours(dims, 2)):
+            point = o + voronoi_cell_point(cell + o, dims) * rnd
             d = _metric(point - local, dims, metric, exponent)
             h = np.clip(0.5 + 0.5 * (sd - d) / sm, 0.0, 1.0)
-            h = h * h * (3 - 2 * h)
+            h = h * h * (3 - 2 * h) if k else np.ones(n)  # the first cell whole (Blender 4.5+)
             corr = sm * h * (1 - h)
             sd = sd + h * (d - sd) - corr
             corr = corr / (1 + 3 * sm)
-            sc = sc + h[:, None] * (hash_to_color(cell + o, dims) - sc) - corr[:, None]
+            sc = sc + h[:, None] * (voronoi_cell_color(cell + o, dims) - sc) - corr[:, None]
             sp = sp + h[:, None] * (point - sp) - corr[:, None]
         return sd, sc, _as_position(cell + sp, dims), np.full(n, np.inf)
     cand = []
     for o in _neighbours(dims, 1):
-        point = o + hash_to_point(cell + o, dims) * rnd
+        point = o + voronoi_cell_point(cell + o, dims) * rnd
         cand.append((_metric(point - local, dims, metric, exponent), o, point))
     dist = np.stack([c[0] for c in cand], 1)
     order = np.argsort(dist, axis=1, kind="stable")
@@ -434,7 +491,7 @@ def _voronoi_octave(coord, dims, feature, metric, exponent, randomness, smoothne
     pts = np.stack([c[2] for c in cand], 1)[rows, pick]
     sorted_d = np.take_along_axis(dist, order, 1)
     margin = np.minimum(sorted_d[:, k + 1] - sorted_d[:, k], sorted_d[:, k] - sorted_d[:, k - 1] if k else np.inf)
-    return sorted_d[:, k], hash_to_color(cell + offs, dims), _as_position(pts + cell, dims), margin
+    return sorted_d[:, k], voronoi_cell_color(cell + offs, dims), _as_position(pts + cell, dims), margin
 
 
 def _as_position(p, dims):
@@ -456,7 +513,7 @@ def _edge_distance(coord, dims, randomness):
         left = -1 + hash_floats((x - 1).astype(F32)) * rnd
         right = 1 + hash_floats((x + 1).astype(F32)) * rnd
         return np.minimum(np.abs((mid + left) / 2 - local[:, 0]), np.abs((mid + right) / 2 - local[:, 0]))
-    vecs = [o + hash_to_point(cell + o, dims) * rnd[:, None] - local for o in _neighbours(dims, 1)]
+    vecs = [o + voronoi_cell_point(cell + o, dims) * rnd[:, None] - local for o in _neighbours(dims, 1)]
     d2 = np.stack([(v * v).sum(1) for v in vecs], 1)
     closest = np.stack(vecs, 1)[np.arange(len(coord)), np.argmin(d2, 1)]
     best = np.full(len(coord), 8.0)
@@ -476,7 +533,7 @@ def _nsphere_radius(coord, dims, randomness):
     n = len(coord)
     rows = np.arange(n)
     offs = _neighbours(dims, 1)
-    pts = np.stack([o + hash_to_point(cell + o, dims) * rnd for o in offs], 1)
+    pts = np.stack([o + voronoi_cell_point(cell + o, dims) * rnd for o in offs], 1)
     k = np.argmin(np.linalg.norm(pts - local[:, None], axis=2), 1)
     closest, base = pts[rows, k], np.stack(offs)[k]
     best, neighbour = np.full(n, 8.0), np.zeros((n, 4))
@@ -484,7 +541,7 @@ def _nsphere_radius(coord, dims, randomness):
         if not o.any():
             continue
         oo = o + base
-        point = oo + hash_to_point(cell + oo, dims) * rnd
+        point = oo + voronoi_cell_point(cell + oo, dims) * rnd
         d = np.linalg.norm(closest - point, axis=1)
         better = d < best
         best = np.where(better, d, best)
@@ -492,8 +549,15 @@ def _nsphere_radius(coord, dims, randomness):
     return np.linalg.norm(neighbour - closest, axis=1) / 2
 
 
-def voronoi(dims, feature, metric, normalize, vector, w, scale, detail, roughness, lacunarity, smoothness,
-            exponent, randomness):
+def voronoi(*args):
+    """voronoi_outputs, with lacunarity 0's divisions by a zero octave scale allowed (Cycles makes the same inf/nan
+    in Position there)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return voronoi_outputs(*args)
+
+
+def voronoi_outputs(dims, feature, metric, normalize, vector, w, scale, detail, roughness, lacunarity, smoothness,
+                    exponent, randomness):
     """Dict of the Voronoi node's outputs (voronoi.h): distance, color (N x 3), position (N x 3), w, radius, and
     margin (the smallest F1/F2 distance gap over the octaves: colour and position are discontinuous where it is 0)."""
     n = len(vector)
@@ -510,7 +574,7 @@ def voronoi(dims, feature, metric, normalize, vector, w, scale, detail, roughnes
         out["radius"] = _nsphere_radius(coord32, dims, randomness)
         return out
     lacunarity = np.asarray(lacunarity, np.float64)
-    single = (detail == 0) | (roughness == 0) | (lacunarity == 0)
+    single = (detail == 0) | (roughness == 0)  # lacunarity 0 is not "one octave" (Blender 4.5+)
     last = int(np.ceil(detail).max())
     rmd = detail - np.floor(detail)
     scales = [np.ones(n, F32)]

@@ -272,6 +272,28 @@ def test_voronoi_metrics_match_reference(device, dims, metric, feature):
     assert_close(out[clear, 1], want["color"][clear, 0], 2e-5, 1e-5, f"color {dims}D metric {metric}")
 
 
+@pytest.mark.parametrize("dims", [2, 3])
+def test_voronoi_limit_parameters_match_reference(device, dims):
+    """Lacunarity 0 with detail > 0 (the later octaves are evaluated at the origin, as Blender 4.5+ does), and
+    Smooth F1 with smoothness 0 (Cycles evaluates F1, not 0 / 0): Distance and Colour, bound as above."""
+    rng = np.random.default_rng(40 + dims)
+    n = 800
+    pts = random_points(rng, n, spread=6.0)
+    params = params_of(rng.uniform(0.5, 3, n), rng.uniform(0.5, 3, n), rng.uniform(0.1, 1, n), np.zeros(n),
+                       np.ones(n), np.ones(n), rng.uniform(0, 1, n))
+    cols = [params[:, i].astype(np.float64) for i in range(7)]
+    out = run(device, "voronoi_texture_probe", pts, params, dims, G.VORONOI_F1, G.VORONOI_EUCLIDEAN, 0)
+    want = ref.voronoi(dims, G.VORONOI_F1, G.VORONOI_EUCLIDEAN, False, pts[:, :3], pts[:, 3], *cols)
+    assert_close(out[:, 0], want["distance"], 2e-5, 1e-5, "distance, lacunarity 0")
+    clear = want["margin"] > 1e-4
+    assert_close(out[clear, 1], want["color"][clear, 0], 2e-5, 1e-5, "colour, lacunarity 0")
+    params[:, 1] = 0.0  # detail 0
+    params[:, 4] = 0.0  # smoothness 0
+    smooth = run(device, "voronoi_texture_probe", pts, params, dims, G.VORONOI_SMOOTH_F1, G.VORONOI_EUCLIDEAN, 0)
+    f1 = run(device, "voronoi_texture_probe", pts, params, dims, G.VORONOI_F1, G.VORONOI_EUCLIDEAN, 0)
+    assert np.array_equal(smooth, f1)
+
+
 def test_voronoi_f1_is_the_nearest_feature_point(device):
     """An independent check of F1's meaning: for 3D, randomness 1, detail 0, the Distance is the minimum over a
     5x5x5 block (not just the 3x3x3 that Cycles searches) of the distances to the hashed feature points, so the
@@ -287,7 +309,7 @@ def test_voronoi_f1_is_the_nearest_feature_point(device):
     cell = np.floor(p)
     best = np.full(n, np.inf)
     for o in ref._neighbours(3, 2):
-        fp = cell + o + ref.hash_to_point(cell + o, 3)
+        fp = cell + o + ref.voronoi_cell_point(cell + o, 3)
         best = np.minimum(best, np.linalg.norm(fp - p, axis=1))
     assert_close(out[:, 0], best, 2e-6, what="F1 distance against a 5^3 search")
     assert_close(np.linalg.norm(out[:, 4:7] - pts[:, :3], axis=1), best, 2e-5, what="|Position - p|")
