@@ -12,7 +12,7 @@ That point is the pixel centre's plane point, moved by the pixel filter's jitter
 pixel is therefore the reference's own variation over that square (evaluated at its corners), times 1.5, plus
 2e-5 for float32 arithmetic (Cycles' SSE noise rounds differently from the reference's float64); discontinuous
 outputs (cell colours, saw waves, checker squares) are compared only where the reference shows no jump within the
-square. 64 x 64 pixels, 14 renders.
+square. 64 x 64 pixels, 18 renders.
 """
 
 import numpy as np
@@ -368,6 +368,90 @@ def white_noise_reference(p):
                      ref.white_noise(4, snapped, np.full(n, 0.25))[0]], 1)
 
 
+def channel(nodes, links, color_socket, index):
+    sep = nodes.new("ShaderNodeSeparateColor")
+    links.new(color_socket, sep.inputs[0])
+    return sep.outputs[index]
+
+
+K1, K2, K4 = dict(s=6, x=1.0), dict(s=5, x=0.8), dict(s=4, x=1.0)
+
+
+def voronoi_colors_case(nodes, links, coords):
+    a = voronoi_node(nodes, links, coords, '1D', 'F1', 'EUCLIDEAN', K1, w_from_x=True)
+    b = voronoi_node(nodes, links, coords, '2D', 'F2', 'EUCLIDEAN', K2)
+    c = voronoi_node(nodes, links, coords, '4D', 'F1', 'EUCLIDEAN', K4, w=0.3)
+    return combine(nodes, links, channel(nodes, links, a.outputs["Color"], 1),
+                   channel(nodes, links, b.outputs["Color"], 2), channel(nodes, links, c.outputs["Color"], 1))
+
+
+def voronoi_colors_reference(p):
+    return np.stack([voronoi_ref(p, 1, G.VORONOI_F1, G.VORONOI_EUCLIDEAN, K1, w_from_x=True)["color"][:, 1],
+                     voronoi_ref(p, 2, G.VORONOI_F2, G.VORONOI_EUCLIDEAN, K2)["color"][:, 2],
+                     voronoi_ref(p, 4, G.VORONOI_F1, G.VORONOI_EUCLIDEAN, K4, w=0.3)["color"][:, 1]], 1)
+
+
+def snapped(nodes, links, coords):
+    snap = nodes.new("ShaderNodeVectorMath")
+    snap.operation = 'SNAP'
+    snap.inputs[1].default_value = (0.125, 0.125, 0.125)
+    links.new(coords, snap.inputs[0])
+    return snap.outputs[0]
+
+
+def white_noise_colors_case(nodes, links, coords):
+    v = snapped(nodes, links, coords)
+    a = texture(nodes, links, v, "ShaderNodeTexWhiteNoise", dict(noise_dimensions='1D'), w_from_x=True)
+    b = texture(nodes, links, v, "ShaderNodeTexWhiteNoise", dict(noise_dimensions='2D'))
+    c = texture(nodes, links, v, "ShaderNodeTexWhiteNoise", dict(noise_dimensions='4D'), {"W": 0.25})
+    return combine(nodes, links, channel(nodes, links, a.outputs["Color"], 2),
+                   channel(nodes, links, b.outputs["Color"], 1), channel(nodes, links, c.outputs["Color"], 2))
+
+
+def white_noise_colors_reference(p):
+    v = np.floor(p.astype(np.float64) / 0.125) * 0.125
+    n = len(p)
+    return np.stack([ref.white_noise(1, v, v[:, 0])[1][:, 2], ref.white_noise(2, v, np.zeros(n))[1][:, 1],
+                     ref.white_noise(4, v, np.full(n, 0.25))[1][:, 2]], 1)
+
+
+def white_noise_color_3d_case(nodes, links, coords):
+    v = snapped(nodes, links, coords)
+    return texture(nodes, links, v, "ShaderNodeTexWhiteNoise", dict(noise_dimensions='3D')).outputs["Color"]
+
+
+def white_noise_color_3d_reference(p):
+    v = np.floor(p.astype(np.float64) / 0.125) * 0.125
+    return ref.white_noise(3, v, np.zeros(len(p)))[1]
+
+
+BRICK_COLORS = ((0.8, 0.1, 0.1), (0.2, 0.6, 0.3), (0.05, 0.05, 0.5))
+
+
+def brick_magic_colors_case(nodes, links, coords):
+    b = texture(nodes, links, coords, "ShaderNodeTexBrick", dict(offset=BRICK["offset"], offset_frequency=2,
+                                                                  squash=BRICK["squash"], squash_frequency=3),
+                {"Scale": BRICK["scale"], "Mortar Size": BRICK["mortar"], "Mortar Smooth": BRICK["smooth"],
+                 "Bias": BRICK["bias"], "Brick Width": BRICK["width"], "Row Height": BRICK["height"],
+                 "Color1": (*BRICK_COLORS[0], 1), "Color2": (*BRICK_COLORS[1], 1),
+                 "Mortar": (*BRICK_COLORS[2], 1)})
+    m = texture(nodes, links, coords, "ShaderNodeTexMagic", dict(turbulence_depth=2), {"Scale": 1.5,
+                                                                                       "Distortion": 2.0})
+    return combine(nodes, links, channel(nodes, links, b.outputs["Color"], 0),
+                   channel(nodes, links, b.outputs["Color"], 1), channel(nodes, links, m.outputs["Color"], 2))
+
+
+def brick_magic_colors_reference(p):
+    n = len(p)
+    b = BRICK
+    f, tint, _ = ref.brick(p, np.full(n, b["scale"]), np.full(n, b["mortar"]), np.full(n, b["smooth"]),
+                           np.full(n, b["bias"]), np.full(n, b["width"]), np.full(n, b["height"]), b["offset"], 2,
+                           b["squash"], 3)
+    color = ref.brick_color(f, tint, *(np.array(c) for c in BRICK_COLORS))
+    _, magic = ref.magic(2, p.astype(np.float64), np.full(n, 1.5), np.full(n, 2.0))
+    return np.stack([color[:, 0], color[:, 1], magic[:, 2]], 1)
+
+
 CASES = {
     "noise fBm 3D, ridged 4D, hybrid 2D": (noise_case, noise_reference, (True, True, True)),
     "noise multifractal 1D, hetero 3D, fBm 4D": (noise_more_case, noise_more_reference, (True, True, True)),
@@ -385,6 +469,10 @@ CASES = {
     "gradient quadratic sphere": (*gradient_case(['QUADRATIC_SPHERE', 'LINEAR', 'EASING']), (True, True, True)),
     "checker, brick, magic": (patterns_case, patterns_reference, (False, False, True)),
     "white noise": (white_noise_case, white_noise_reference, (False, False, False)),
+    "white noise colours 1D, 2D, 4D": (white_noise_colors_case, white_noise_colors_reference, (False,) * 3),
+    "white noise colour 3D": (white_noise_color_3d_case, white_noise_color_3d_reference, (False,) * 3),
+    "voronoi colours 1D, 2D, 4D": (voronoi_colors_case, voronoi_colors_reference, (False,) * 3),
+    "brick and magic colours": (brick_magic_colors_case, brick_magic_colors_reference, (False, False, True)),
 }
 
 
