@@ -4,8 +4,9 @@ over arrays. Users' programs never contain them."""
 from pathlib import Path
 
 _KERNELS = Path(__file__).resolve().parent / "kernels"
-# Appended in this order: probes.cl (BSDFs, textures, world, rng...), then the shader-texture probes.
-PROBE_FILES = ("probes.cl", "svm_texture_probes.cl")
+# Appended in this order: probes.cl (BSDFs, textures, world, rng...), the shader programs' probe (svm_probes.cl),
+# then the procedural textures' probes: one test program for every probe.
+PROBE_FILES = ("probes.cl", "svm_probes.cl", "svm_texture_probes.cl")
 PROBES = "\n".join((_KERNELS / name).read_text(encoding="utf-8") for name in PROBE_FILES)
 
 
