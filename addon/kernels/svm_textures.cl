@@ -855,4 +855,76 @@ float magic_texture(int depth, float3 vector, float scale, float distortion, flo
     return (color->x + color->y + color->z) / 3.0f;
 }
 
+/* ---- The shader VM's texture opcodes (types.h SVM_TEX_*): decode one instruction's registers and variant and
+ * call the node's function. Included after svm.cl and before svm_run.cl, which calls svm_texture. ---- */
+
+#define CLRT_SVM_TEXTURES
+
+/* Input k of a texture instruction: 0 = c, ..., 5 = h (header), 6.. = record 0's bytes. An unbound one reads 0. */
+inline float4 svm_tex_input(int4 header, const float4 *reg, __global const float4 *data, int k)
+{
+    int r;
+    if (k < 2) r = SVM_REG(header.y, k + 2);
+    else if (k < 6) r = SVM_REG(header.z, k - 2);
+    else r = SVM_REG(as_int4(data[0])[(k - 6) >> 2], (k - 6) & 3);
+    return r == SVM_UNBOUND ? (float4)(0.0f) : reg[r % SVM_REGISTERS];
+}
+
+inline float4 svm_texture(int4 header, const float4 *reg, __global const float4 *data, int data_count,
+                          const SvmContext *ctx)
+{
+    int op = header.x & 0xFF;
+    int v = header.x >> 8;
+    int rb = SVM_REG(header.y, 1);
+    float3 vector = rb == SVM_UNBOUND ? (float3)(0.0f) : reg[rb % SVM_REGISTERS].xyz;
+#define IN(k) svm_tex_input(header, reg, data, (k))
+#define INF(k) IN(k).x
+    bool want_color = (v >> SVM_TEX_COLOR_BIT) & 1;
+    float3 color = (float3)(0.0f);
+    float f = 0.0f;
+    switch (op) {
+    case SVM_TEX_WHITE_NOISE:
+        f = white_noise_texture(v & 7, vector, INF(0), &color);
+        break;
+    case SVM_TEX_NOISE:
+        f = noise_texture(v & 7, (v >> 3) & 7, (v >> 6) & 1, vector, INF(0), INF(1), INF(2), INF(3), INF(4), INF(5),
+                          INF(6), INF(7), want_color, &color);
+        break;
+    case SVM_TEX_VORONOI: {
+        float distance, w_out, radius;
+        float3 position;
+        voronoi_texture(v & 7, (v >> 3) & 7, (v >> 6) & 3, (v >> 8) & 1, vector, INF(0), INF(1), INF(2), INF(3),
+                        INF(4), INF(5), INF(6), INF(7), &distance, &color, &position, &w_out, &radius);
+        int which = (v >> 9) & 7;
+        if (which == SVM_VORONOI_OUT_COLOR) return (float4)(color, 0.0f);
+        if (which == SVM_VORONOI_OUT_POSITION) return (float4)(position, 0.0f);
+        f = which == SVM_VORONOI_OUT_W ? w_out : which == SVM_VORONOI_OUT_RADIUS ? radius : distance;
+        return (float4)(f);
+    }
+    case SVM_TEX_WAVE:
+        f = wave_texture(v & 1, (v >> 1) & 3, (v >> 3) & 3, vector, INF(0), INF(1), INF(2), INF(3), INF(4), INF(5));
+        break;
+    case SVM_TEX_GRADIENT:
+        f = gradient_texture(v & 7, vector);
+        break;
+    case SVM_TEX_CHECKER:
+        f = checker_texture(vector, IN(0).xyz, IN(1).xyz, INF(2), &color);
+        break;
+    case SVM_TEX_BRICK: {
+        float4 amounts = data_count > 1 ? data[1] : (float4)(0.0f);
+        f = brick_texture(vector, IN(0).xyz, IN(1).xyz, IN(2).xyz, INF(3), INF(4), INF(5), INF(6), INF(7), INF(8),
+                          amounts.x, v & 127, amounts.y, (v >> 9) & 127, &color);
+        break;
+    }
+    case SVM_TEX_MAGIC:
+        f = magic_texture(v & 15, vector, INF(0), INF(1), &color);
+        break;
+    default:
+        return (float4)(0.0f);
+    }
+#undef INF
+#undef IN
+    return want_color ? (float4)(color, 0.0f) : (float4)(f);
+}
+
 #pragma OPENCL FP_CONTRACT DEFAULT

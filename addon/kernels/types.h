@@ -238,6 +238,41 @@ typedef struct {
 #define SVM_TEXTURE_FIRST 64
 #define SVM_TEXTURE_LAST 127
 
+/* The texture opcodes (kernels/svm_textures.cl svm_texture; host encoder core/svm_textures.py). Float outputs are
+ * written to every component. Registers after b (the Vector), in the order they are passed: c..h, then record 0's
+ * bytes x0, x1, ...; constants after record 0. Variant bits per texture:
+ *   WHITE_NOISE  c W.                                     variant: dims (0-2), 8: Color (else Value)
+ *   NOISE        c W, d Scale, e Detail, f Roughness, g Lacunarity, h Offset, x0 Gain, x1 Distortion.
+ *                                                         variant: dims (0-2), type NOISE_* (3-5), 6: normalize,
+ *                                                         8: Color (else Fac)
+ *   VORONOI      c W, d Scale, e Detail, f Roughness, g Lacunarity, h Smoothness, x0 Exponent, x1 Randomness.
+ *                                                         variant: dims (0-2), feature VORONOI_* (3-5), metric
+ *                                                         (6-7), 8: normalize, output SVM_VORONOI_OUT_* (9-11)
+ *   WAVE         c Scale, d Distortion, e Detail, f Detail Scale, g Detail Roughness, h Phase Offset.
+ *                                                         variant: type WAVE_BANDS/RINGS (0), direction (1-2),
+ *                                                         profile (3-4)
+ *   GRADIENT     -                                        variant: type GRADIENT_* (0-2)
+ *   CHECKER      c Color1, d Color2, e Scale.             variant: 8: Color (else Fac)
+ *   BRICK        c Color1, d Color2, e Mortar, f Scale, g Mortar Size, h Mortar Smooth, x0 Bias, x1 Brick Width,
+ *                x2 Row Height; constants record 1: x offset amount, y squash amount.
+ *                                                         variant: offset frequency (0-6), squash frequency (9-15),
+ *                                                         8: Color (else Fac)
+ *   MAGIC        c Scale, d Distortion.                   variant: depth (0-3), 8: Color (else Fac) */
+#define SVM_TEX_WHITE_NOISE 64
+#define SVM_TEX_NOISE 65
+#define SVM_TEX_VORONOI 66
+#define SVM_TEX_WAVE 67
+#define SVM_TEX_GRADIENT 68
+#define SVM_TEX_CHECKER 69
+#define SVM_TEX_BRICK 70
+#define SVM_TEX_MAGIC 71
+#define SVM_TEX_COLOR_BIT 8
+#define SVM_VORONOI_OUT_DISTANCE 0
+#define SVM_VORONOI_OUT_COLOR 1
+#define SVM_VORONOI_OUT_POSITION 2
+#define SVM_VORONOI_OUT_W 3
+#define SVM_VORONOI_OUT_RADIUS 4
+
 #define SVM_CONVERT_LUMINANCE 0     /* colour -> float (Blender: luminance) */
 #define SVM_CONVERT_AVERAGE 1       /* vector -> float: (x + y + z) / 3 */
 #define SVM_CONVERT_SPLAT 2         /* float -> vector / colour: (x, x, x) */
