@@ -543,3 +543,7 @@ def _image(c, node, out):
     if out.name == "Alpha":
         return c.b.convert("alpha", value), "float"
     return value, "color"
+
+
+# The procedural textures register themselves in TEXTURE_NODES (imported last: that module imports this one).
+from . import texture_nodes  # noqa: E402,F401

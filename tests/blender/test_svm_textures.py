@@ -8,7 +8,8 @@ outputs combined into R, G, B, or one Color output). No light, a black world, no
 transform, a multilayer EXR (linear float): every pixel is the texture at the point its one camera ray hits.
 
 That point is the pixel centre's plane point, moved by the pixel filter's jitter: the filter width is 0.01 pixel
-(Cycles' smallest), so the sample lies within 0.005 pixel = 1.6e-4 plane units of the centre. The tolerance per
+(Cycles' smallest) and its window spans twice that, so the sample lies within 0.01 pixel = 3.1e-4 plane units
+of the centre. The tolerance per
 pixel is therefore the reference's own variation over that square (evaluated at its corners), times 1.5, plus
 2e-5 for float32 arithmetic (Cycles' SSE noise rounds differently from the reference's float64); discontinuous
 outputs (cell colours, saw waves, checker squares) are compared only where the reference shows no jump within the
@@ -28,7 +29,9 @@ pytestmark = pytest.mark.blender
 SIZE = 64
 PLANE_Z = 0.37
 FILTER_WIDTH = 0.01  # pixels
-JITTER = FILTER_WIDTH / 2 * 2.0 / SIZE  # plane units: half the filter width, 2 units over SIZE pixels
+# plane units: Cycles' Blackman-Harris window spans twice the Filter Width (core/pixel_filter.py), so a sample lies
+# within one Filter Width of the pixel centre; 2 units over SIZE pixels
+JITTER = FILTER_WIDTH * 2.0 / SIZE
 
 
 def pixel_points(offset=(0.0, 0.0)):
@@ -39,9 +42,10 @@ def pixel_points(offset=(0.0, 0.0)):
     return pts.astype(np.float32)
 
 
-def render_emission(bpy, build):
-    """The Cycles image of the plane whose Emission colour `build(nodes, links, coords_socket)` returns a socket
-    for: (SIZE*SIZE, 3)."""
+def render_emission(bpy, build, engine="CYCLES"):
+    """The image of the plane whose Emission colour `build(nodes, links, coords_socket)` returns a socket for:
+    (SIZE*SIZE, 3), rendered by Cycles or (engine "CLRT") by CLRT from its own export, which must compile the
+    texture nodes into the material's shader program without a warning."""
     scene = scenes.empty_scene(SIZE, SIZE)
     mat, nodes, links, out = scenes.blank_material("Texture")
     coords = nodes.new("ShaderNodeTexCoord")
@@ -53,7 +57,18 @@ def render_emission(bpy, build):
     scenes.mesh_object("Plane", verts, faces, mat)
     scenes.add_camera((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), kind='ORTHO', ortho_scale=2.0)
     scene.cycles.filter_width = FILTER_WIDTH
-    image = scenes.render(scene, "CYCLES", samples=1, seed=0, bounces=0)["Combined"]
+    if engine == "CYCLES":
+        image = scenes.render(scene, "CYCLES", samples=1, seed=0, bounces=0)["Combined"]
+    else:
+        from addon.core import RenderSettings, Renderer
+        from addon.export import export_scene
+        scenes.configure(scene, "CLRT", 1, 0, 0)
+        arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+        assert stats.warnings == [], stats.warnings
+        assert arrays.programs and any(p is not None for p in arrays.programs), "no shader program exported"
+        settings = RenderSettings(width=SIZE, height=SIZE, samples=1, seed=0, max_bounces=0,
+                                  filter_width=FILTER_WIDTH)
+        image = Renderer(arrays).render(settings).read_combined()
     return image[..., :3].reshape(-1, 3).astype(np.float64)
 
 
@@ -481,3 +496,15 @@ def test_reference_matches_cycles(bpy_clrt, label):
     build, reference, continuous = CASES[label]
     cycles = render_emission(bpy_clrt, build)
     check(cycles, reference, label, continuous)
+
+
+@pytest.mark.parametrize("label", list(CASES))
+def test_clrt_matches_reference(bpy_clrt, label):
+    """The same scenes rendered by CLRT: export -> shader program (export/texture_nodes.py) -> interpreter ->
+    kernels/svm_textures.cl, against the reference with the same jitter-square bound. With the Cycles test above
+    this is CLRT against Cycles, pixel by pixel, without sampling noise."""
+    build, reference, continuous = CASES[label]
+    clrt = render_emission(bpy_clrt, build, engine="CLRT")
+    # CLRT clamps a program's emission at 0 (kernels/shade.cl); Cycles emits negative colours as they are (the
+    # non-normalized fractals go below 0 here): a known difference of the emission, not of the textures
+    check(clrt, lambda p: np.maximum(reference(p), 0.0), label + " (CLRT)", continuous)
