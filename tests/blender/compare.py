@@ -113,6 +113,9 @@ MEASURED_NOISE_RATIO = {
     "reflective_caustics_off": 2.09,
     "glass_caustics_on": 1.85,
     "glass_refractive_caustics_off": 1.95,
+    # tests/blender/test_texture_materials.py (procedural textures in shader programs)
+    "Noise_Principled_texture_program": 0.992,
+    "Ramped_Voronoi_texture_program": 1.03,
 }
 NOISE_MARGIN = 1.5
 
