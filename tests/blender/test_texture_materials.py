@@ -57,6 +57,17 @@ def test_texture_material_compiles_without_warning(fresh, bpy_clrt, make):
     surface.program.validate()
 
 
+def test_texture_mapping_other_than_identity_is_named(fresh, bpy_clrt):
+    """Cycles applies a texture node's own Texture Mapping; CLRT does not yet, so it warns naming the node and
+    renders the input's own value instead of a wrong texture."""
+    mat = noise_principled()
+    noise = next(n for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeTexNoise")
+    noise.texture_mapping.scale = (2.0, 1.0, 1.0)
+    surface, warnings, _ = convert(mat)
+    assert any("Texture Mapping" in w and noise.name in w for w in warnings), warnings
+    assert surface.program is None or "base_color" not in surface.program.bindings.get(0, {})
+
+
 def test_noise_principled_matches_cycles(fresh, bpy_clrt):
     """512 samples, two seeds per engine; compare.py's bounds and the sphere's mean per channel.
 
