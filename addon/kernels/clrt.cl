@@ -12,7 +12,7 @@
 #include "texture.cl"
 #include "material.cl"
 #include "svm.cl"
-#include "svm_textures.cl"
+#include "svm_textures.cl"  /* defines CLRT_SVM_TEXTURES and svm_texture, which svm_run.cl calls */
 #include "svm_run.cl"
 #include "instance.cl"
 #include "traverse.cl"
