@@ -106,23 +106,6 @@ def hash_to_color(p, dims):
     return np.stack([hash_floats(x, y, z, w), hash_floats(z, x, w, y), hash_floats(w, z, y, x)], 1)
 
 
-def hash_to_point(p, dims):
-    """hash_float_to_float, hash_float{2,3,4}_to_float{2,3,4}: N x 4, unused columns 0."""
-    x, y, z, w = (p[:, i] for i in range(4))
-    out = np.zeros((len(x), 4))
-    one, two = np.ones_like(x), np.full_like(x, 2.0)
-    if dims == 1:
-        out[:, 0] = hash_floats(x)
-    elif dims == 2:
-        out[:, 0], out[:, 1] = hash_floats(x, y), hash_floats(x, y, one)
-    elif dims == 3:
-        out[:, :3] = np.stack([hash_floats(x, y, z), hash_floats(x, y, z, one), hash_floats(x, y, z, two)], 1)
-    else:
-        out[:] = np.stack([hash_floats(x, y, z, w), hash_floats(w, x, y, z), hash_floats(z, w, x, y),
-                           hash_floats(y, z, w, x)], 1)
-    return out
-
-
 def _pcg(v, dims):
     """PCG 2D/3D/4D (JCGT 2020) on int32 columns as Cycles' hash_pcg{2,3,4}d_i: wrap-around products, an arithmetic
     shift by 16, the sign bit cleared. v: list of dims int arrays."""
@@ -158,10 +141,11 @@ def _pcg_unit(words):
 def voronoi_cell_point(cell, dims):
     """A Voronoi cell's feature point in the unit cell (N x 4): 1D the float hash of the corner; 2D-4D (Blender
     4.5+) PCG of the integer corner."""
-    if dims == 1:
-        return hash_to_point(cell, 1)
-    c = np.floor(cell).astype(np.int64)
     out = np.zeros((len(cell), 4))
+    if dims == 1:
+        out[:, 0] = hash_floats(cell[:, 0])
+        return out
+    c = np.floor(cell).astype(np.int64)
     out[:, :dims] = np.stack(_pcg_unit(_pcg([c[:, i] for i in range(dims)], dims)), 1)
     return out
 
