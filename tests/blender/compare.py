@@ -120,6 +120,7 @@ MEASURED_NOISE_RATIO = {
     # tests/blender/test_texture_materials.py (procedural textures in shader programs)
     "Noise_Principled_texture_program": 0.992,
     "Ramped_Voronoi_texture_program": 1.03,
+    "Noise_bump_texture_program": 0.788,
 }
 NOISE_MARGIN = 1.5
 

@@ -1,5 +1,6 @@
 """Whole materials with procedural textures against Cycles (compare.py's bounds): a Principled sphere whose Base
-Color and Roughness come from a Noise Texture, and one whose Base Color is a Color Ramp of a Voronoi distance.
+Color and Roughness come from a Noise Texture, one whose Base Color is a Color Ramp of a Voronoi distance, and a
+plane bumped by a Noise height.
 
 The textures themselves are held to Cycles pixel by pixel in tests/blender/test_svm_textures.py; here they meet
 the rest of the chain: Generated coordinates of a real mesh (the unlinked Vector), conversions into closure
@@ -84,3 +85,50 @@ def test_ramped_voronoi_matches_cycles(fresh, bpy_clrt):
     8x8 block, on the rim, 2.5% below Cycles (RIM); noise ratio 1.03."""
     compare_sphere(bpy_clrt, sphere_on_floor(ramped_voronoi), 512, "Ramped Voronoi (texture program)",
                    local_systematic=0.03, reason=RIM)
+
+
+def noise_bumped_plane(sun_tilt=55):
+    """A diffuse plane seen from above whose normal is Bump (strength 1, distance 0.1) of a Noise Fac (3D fBm,
+    scale 3, detail 2, Object coordinates), under a sun 35 degrees above the horizon."""
+    import math
+
+    import bpy  # noqa: F401
+    from . import scenes
+    scene = scenes.empty_scene(64, 64)
+    mat, nodes, links, out = empty_material("Noise Bump")
+    bsdf = shader_node(nodes, "ShaderNodeBsdfDiffuse", Color=(0.7, 0.7, 0.7))
+    links.new(bsdf.outputs[0], out.inputs["Surface"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    noise = nodes.new("ShaderNodeTexNoise")
+    noise.inputs["Scale"].default_value = 3.0
+    noise.inputs["Detail"].default_value = 2.0
+    links.new(coords.outputs["Object"], noise.inputs["Vector"])
+    bump = nodes.new("ShaderNodeBump")
+    bump.inputs["Strength"].default_value = 1.0
+    bump.inputs["Distance"].default_value = 0.1
+    links.new(noise.outputs["Fac"], bump.inputs["Height"])
+    links.new(bump.outputs[0], bsdf.inputs["Normal"])
+    v, f = scenes.quad(4.0)
+    scenes.mesh_object("Plane", v, f, mat)
+    scenes.add_light('SUN', (0, 0, 5), rotation=(math.radians(sun_tilt), 0, math.radians(30)), energy=4.0,
+                     angle=0.01)
+    scenes.add_camera((0, 0, 5), (0, 0, 0), lens=50.0)
+    return scene
+
+
+def test_noise_bump_matches_cycles(fresh, bpy_clrt):
+    """Bump of a Noise height: the program evaluates the Noise at the shading point and at two points a pixel's
+    step away (Generated/Object coordinates moved by Bump's offsets), 128 samples, compare.py's bounds.
+
+    Measured (PoCL, bpy 5.0.1): image mean -0.01%, worst 8x8 block 0.25 of its bound (0.28% off); noise ratio
+    0.79."""
+    import numpy as np
+
+    from . import compare, scenes
+    from .test_principled import render_clrt
+    scene = noise_bumped_plane()
+    clrt = [render_clrt(bpy_clrt, scene, 128, seed, 2)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 128, seed, bounces=2) for seed in (1, 2)]
+    image = cycles[0]["Combined"][..., 0]
+    assert np.std(image) > 0.05 * np.mean(image)  # the bumps show
+    compare.compare(*clrt, *cycles, "Noise bump (texture program)")
