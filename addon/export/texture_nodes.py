@@ -3,12 +3,14 @@ kernels/svm_textures.cl evaluates with Cycles' definitions). Registered with sha
 function returns (Value, kind) for the output socket asked for, one instruction per used output.
 
 Inputs the node's dimensions do not use (W in 2D/3D, Vector in 1D) are not read: Blender 5 does not expose
-unavailable sockets by name. A node whose Texture Mapping panel is not the identity is refused (named once, its
-own output value used), since Cycles applies that mapping and CLRT does not yet."""
+unavailable sockets by name. A node's own Texture Mapping panel (Cycles' TextureMapping: translation, rotation,
+scale as Point, Texture, Vector or Normal) becomes a Mapping instruction before the texture; its axis remapping
+and min/max clamps are refused by name."""
 
 import numpy as np
 
 from ..core import gpu_types as G
+from ..core import svm
 from ..core import svm_textures as T
 from .shader_graph import Unsupported, texture_node
 
@@ -36,14 +38,26 @@ def _setting(node, table, attribute):
 
 
 def _vector(c, node, dims=3):
-    """The node's Vector (Generated coordinates when unlinked, as Cycles), after checking its Texture Mapping."""
+    """The node's Vector (Generated coordinates when unlinked, as Cycles), through its Texture Mapping."""
+    if dims == 1:
+        return None
+    vector = c.texture_vector(node)
     mapping = getattr(node, "texture_mapping", None)
-    if mapping is not None:
-        identity = (np.allclose(mapping.translation, 0) and np.allclose(mapping.rotation, 0)
-                    and np.allclose(mapping.scale, 1) and not mapping.use_min and not mapping.use_max)
-        if not identity:
-            raise Unsupported(node, "a Texture Mapping other than the identity")
-    return None if dims == 1 else c.texture_vector(node)
+    if mapping is None:
+        return vector
+    translation, rotation = np.asarray(mapping.translation, np.float64), np.asarray(mapping.rotation, np.float64)
+    scale = np.asarray(mapping.scale, np.float64)
+    axes = (mapping.mapping_x, mapping.mapping_y, mapping.mapping_z)
+    if axes != ("X", "Y", "Z") or mapping.use_min or mapping.use_max:
+        raise Unsupported(node, "a Texture Mapping with remapped axes or min/max")
+    if not translation.any() and not rotation.any() and np.all(scale == 1.0):
+        return vector  # Cycles skips the identity too
+    kind = mapping.vector_type
+    if kind in ("TEXTURE", "NORMAL"):
+        # Cycles keeps the matrix invertible: |scale| at least 1e-5 (signf(0) = +1)
+        scale = np.where(np.abs(scale) < 1e-5, np.where(scale < 0, -1e-5, 1e-5), scale)
+    args = (vector, c.b.const(translation), c.b.const(rotation), c.b.const(scale))
+    return c.b.emit(svm.SVM_MAPPING, getattr(svm, f"SVM_MAPPING_{kind}"), args)
 
 
 def _w(c, node, dims):

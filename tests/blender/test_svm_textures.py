@@ -13,7 +13,7 @@ of the centre. The tolerance per
 pixel is therefore the reference's own variation over that square (evaluated at its corners), times 1.5, plus
 2e-5 for float32 arithmetic (Cycles' SSE noise rounds differently from the reference's float64); discontinuous
 outputs (cell colours, saw waves, checker squares) are compared only where the reference shows no jump within the
-square. 64 x 64 pixels, 18 renders.
+square. 64 x 64 pixels, 19 renders per engine.
 """
 
 import numpy as np
@@ -467,6 +467,53 @@ def brick_magic_colors_reference(p):
     return np.stack([color[:, 0], color[:, 1], magic[:, 2]], 1)
 
 
+MAPPINGS = {"POINT": ((0.3, -0.2, 0.1), (0.4, 0.2, 0.7), (1.5, 0.8, 1.2)),
+            "TEXTURE": ((0.2, 0.1, -0.3), (-0.3, 0.5, 0.2), (0.7, 1.3, 0.9)),
+            "VECTOR": ((0.5, 0.5, 0.5), (0.0, 0.0, 0.6), (1.2, 0.9, 1.0))}
+
+
+def mapped(p, kind):
+    """Cycles' TextureMapping of the points: Point R (S p) + T, Texture its inverse, Vector R (S p), with R the XYZ
+    Euler rotation (mathutils, not CLRT's code)."""
+    from mathutils import Euler
+    t, r, sc = (np.asarray(v, np.float64) for v in MAPPINGS[kind])
+    rot = np.array(Euler(r, 'XYZ').to_matrix())
+    p = p.astype(np.float64)
+    if kind == "POINT":
+        q = (p * sc) @ rot.T + t
+    elif kind == "TEXTURE":
+        q = ((p - t) @ rot) / sc
+    else:
+        q = (p * sc) @ rot.T
+    return q.astype(np.float32)
+
+
+def with_mapping(node, kind):
+    m = node.texture_mapping
+    m.vector_type = kind
+    m.translation, m.rotation, m.scale = MAPPINGS[kind]
+    return node
+
+
+def mapping_case(nodes, links, coords):
+    a = with_mapping(texture(nodes, links, coords, "ShaderNodeTexNoise", dict(noise_dimensions='3D'),
+                             {"Scale": 3.0, "Detail": 2.0}), "POINT")
+    b = with_mapping(voronoi_node(nodes, links, coords, '3D', 'F1', 'EUCLIDEAN', dict(s=4, x=1.0)), "TEXTURE")
+    c = with_mapping(texture(nodes, links, coords, "ShaderNodeTexWave", dict(wave_type='BANDS', bands_direction='X'),
+                             {"Scale": 1.0, "Distortion": 0.0}), "VECTOR")
+    return combine(nodes, links, a.outputs["Fac"], b.outputs["Distance"], c.outputs["Fac"])
+
+
+def mapping_reference(p):
+    n = len(p)
+    a, _ = ref.noise_texture(3, G.NOISE_FBM, True, mapped(p, "POINT"), np.zeros(n),
+                             *rows(n, s=3, d=2, r=0.5, l=2, o=0, g=1, t=0).values())
+    b = voronoi_ref(mapped(p, "TEXTURE"), 3, G.VORONOI_F1, G.VORONOI_EUCLIDEAN, dict(s=4, x=1.0))["distance"]
+    c = ref.wave(G.WAVE_BANDS, G.WAVE_DIRECTION_X, G.WAVE_SINE, mapped(p, "VECTOR"),
+                 *rows(n, s=1, t=0, d=2, ds=1, dr=0.5, ph=0).values())
+    return np.stack([a, b, c], 1)
+
+
 CASES = {
     "noise fBm 3D, ridged 4D, hybrid 2D": (noise_case, noise_reference, (True, True, True)),
     "noise multifractal 1D, hetero 3D, fBm 4D": (noise_more_case, noise_more_reference, (True, True, True)),
@@ -488,6 +535,7 @@ CASES = {
     "white noise colour 3D": (white_noise_color_3d_case, white_noise_color_3d_reference, (False,) * 3),
     "voronoi colours 1D, 2D, 4D": (voronoi_colors_case, voronoi_colors_reference, (False,) * 3),
     "brick and magic colours": (brick_magic_colors_case, brick_magic_colors_reference, (False, False, True)),
+    "texture mapping point, texture, vector": (mapping_case, mapping_reference, (True, True, True)),
 }
 
 

@@ -58,12 +58,16 @@ def test_texture_material_compiles_without_warning(fresh, bpy_clrt, make):
     surface.program.validate()
 
 
-def test_texture_mapping_other_than_identity_is_named(fresh, bpy_clrt):
-    """Cycles applies a texture node's own Texture Mapping; CLRT does not yet, so it warns naming the node and
-    renders the input's own value instead of a wrong texture."""
+def test_texture_mapping_compiles_and_its_axis_remapping_is_named(fresh, bpy_clrt):
+    """A node's own Texture Mapping (scale here) becomes a Mapping instruction (tests/blender/test_svm_textures.py
+    renders Point, Texture and Vector mappings against Cycles); remapped axes are refused, naming the node, and
+    the input's own value is used instead of a wrong texture."""
     mat = noise_principled()
     noise = next(n for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeTexNoise")
     noise.texture_mapping.scale = (2.0, 1.0, 1.0)
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and "base_color" in surface.program.bindings[0]
+    noise.texture_mapping.mapping_x = 'Y'
     surface, warnings, _ = convert(mat)
     assert any("Texture Mapping" in w and noise.name in w for w in warnings), warnings
     assert surface.program is None or "base_color" not in surface.program.bindings.get(0, {})
