@@ -13,7 +13,7 @@ of the centre. The tolerance per
 pixel is therefore the reference's own variation over that square (evaluated at its corners), times 1.5, plus
 2e-5 for float32 arithmetic (Cycles' SSE noise rounds differently from the reference's float64); discontinuous
 outputs (cell colours, saw waves, checker squares) are compared only where the reference shows no jump within the
-square. 64 x 64 pixels, 19 renders per engine.
+square. 64 x 64 pixels, 20 renders per engine.
 """
 
 import numpy as np
@@ -469,12 +469,13 @@ def brick_magic_colors_reference(p):
 
 MAPPINGS = {"POINT": ((0.3, -0.2, 0.1), (0.4, 0.2, 0.7), (1.5, 0.8, 1.2)),
             "TEXTURE": ((0.2, 0.1, -0.3), (-0.3, 0.5, 0.2), (0.7, 1.3, 0.9)),
-            "VECTOR": ((0.5, 0.5, 0.5), (0.0, 0.0, 0.6), (1.2, 0.9, 1.0))}
+            "VECTOR": ((0.5, 0.5, 0.5), (0.0, 0.0, 0.6), (1.2, 0.9, 1.0)),
+            "NORMAL": ((0.2, -0.1, 0.3), (0.3, -0.4, 0.5), (1.4, 0.7, 1.1))}
 
 
 def mapped(p, kind):
-    """Cycles' TextureMapping of the points: Point R (S p) + T, Texture its inverse, Vector R (S p), with R the XYZ
-    Euler rotation (mathutils, not CLRT's code)."""
+    """Cycles' TextureMapping of the points: Point R (S p) + T, Texture its inverse, Vector R (S p), Normal
+    normalize(R (p / S)), with R the XYZ Euler rotation (mathutils, not CLRT's code)."""
     from mathutils import Euler
     t, r, sc = (np.asarray(v, np.float64) for v in MAPPINGS[kind])
     rot = np.array(Euler(r, 'XYZ').to_matrix())
@@ -483,8 +484,11 @@ def mapped(p, kind):
         q = (p * sc) @ rot.T + t
     elif kind == "TEXTURE":
         q = ((p - t) @ rot) / sc
-    else:
+    elif kind == "VECTOR":
         q = (p * sc) @ rot.T
+    else:
+        q = (p / sc) @ rot.T
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
     return q.astype(np.float32)
 
 
@@ -514,6 +518,20 @@ def mapping_reference(p):
     return np.stack([a, b, c], 1)
 
 
+NORMAL_GRADIENTS = ('LINEAR', 'DIAGONAL', 'RADIAL')
+
+
+def normal_mapping_case(nodes, links, coords):
+    outs = [with_mapping(texture(nodes, links, coords, "ShaderNodeTexGradient", dict(gradient_type=k)), "NORMAL")
+            for k in NORMAL_GRADIENTS]
+    return combine(nodes, links, *(o.outputs["Fac"] for o in outs))
+
+
+def normal_mapping_reference(p):
+    q = mapped(p, "NORMAL")
+    return np.stack([ref.gradient(GRADIENTS[k], q) for k in NORMAL_GRADIENTS], 1)
+
+
 CASES = {
     "noise fBm 3D, ridged 4D, hybrid 2D": (noise_case, noise_reference, (True, True, True)),
     "noise multifractal 1D, hetero 3D, fBm 4D": (noise_more_case, noise_more_reference, (True, True, True)),
@@ -536,6 +554,7 @@ CASES = {
     "voronoi colours 1D, 2D, 4D": (voronoi_colors_case, voronoi_colors_reference, (False,) * 3),
     "brick and magic colours": (brick_magic_colors_case, brick_magic_colors_reference, (False, False, True)),
     "texture mapping point, texture, vector": (mapping_case, mapping_reference, (True, True, True)),
+    "texture mapping normal": (normal_mapping_case, normal_mapping_reference, (True, True, True)),
 }
 
 
