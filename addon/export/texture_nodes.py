@@ -4,8 +4,8 @@ function returns (Value, kind) for the output socket asked for, one instruction 
 
 Inputs the node's dimensions do not use (W in 2D/3D, Vector in 1D) are not read: Blender 5 does not expose
 unavailable sockets by name. A node's own Texture Mapping panel (Cycles' TextureMapping: translation, rotation,
-scale as Point, Texture, Vector or Normal) becomes a Mapping instruction before the texture; its axis remapping
-and min/max clamps are refused by name."""
+scale as Point, Texture, Vector or Normal; axis remapping) becomes instructions before the texture; its Min/Max
+are ignored, as in Cycles."""
 
 import numpy as np
 
@@ -37,8 +37,14 @@ def _setting(node, table, attribute):
     return table[value]
 
 
+_AXES = {"X": 0, "Y": 1, "Z": 2}
+
+
 def _vector(c, node, dims=3):
-    """The node's Vector (Generated coordinates when unlinked, as Cycles), through its Texture Mapping."""
+    """The node's Vector (Generated coordinates when unlinked, as Cycles), through its Texture Mapping as Cycles'
+    TextureMapping applies it: the axis remapping first (output x = input `mapping_x`, NONE: 0), then the
+    transform (a Normal mapping normalized). The panel's Min/Max clamps are ignored, as Cycles ignores them for
+    texture nodes (its Blender sync does not pass them: tests/blender/test_svm_textures.py renders them)."""
     if dims == 1:
         return None
     vector = c.texture_vector(node)
@@ -48,16 +54,22 @@ def _vector(c, node, dims=3):
     translation, rotation = np.asarray(mapping.translation, np.float64), np.asarray(mapping.rotation, np.float64)
     scale = np.asarray(mapping.scale, np.float64)
     axes = (mapping.mapping_x, mapping.mapping_y, mapping.mapping_z)
-    if axes != ("X", "Y", "Z") or mapping.use_min or mapping.use_max:
-        raise Unsupported(node, "a Texture Mapping with remapped axes or min/max")
-    if not translation.any() and not rotation.any() and np.all(scale == 1.0):
-        return vector  # Cycles skips the identity too
     kind = mapping.vector_type
-    if kind in ("TEXTURE", "NORMAL"):
-        # Cycles keeps the matrix invertible: |scale| at least 1e-5 (signf(0) = +1)
-        scale = np.where(np.abs(scale) < 1e-5, np.where(scale < 0, -1e-5, 1e-5), scale)
-    args = (vector, c.b.const(translation), c.b.const(rotation), c.b.const(scale))
-    return c.b.emit(svm.SVM_MAPPING, getattr(svm, f"SVM_MAPPING_{kind}"), args)
+    transform = translation.any() or rotation.any() or not np.all(scale == 1.0)
+    if not transform and axes == ("X", "Y", "Z"):
+        return vector  # Cycles skips the identity too
+    if axes != ("X", "Y", "Z"):
+        zero = c.b.const(0.0)
+        parts = [zero if a == "NONE" else c.b.emit(svm.SVM_SEPARATE, _AXES[a] << 2 | svm.SVM_COLOR_RGB, (vector,))
+                 for a in axes]
+        vector = c.b.emit(svm.SVM_COMBINE, svm.SVM_COLOR_RGB, tuple(parts))
+    if transform or kind == "NORMAL":
+        if kind in ("TEXTURE", "NORMAL"):
+            # Cycles keeps the matrix invertible: |scale| at least 1e-5 (signf(0) = +1)
+            scale = np.where(np.abs(scale) < 1e-5, np.where(scale < 0, -1e-5, 1e-5), scale)
+        args = (vector, c.b.const(translation), c.b.const(rotation), c.b.const(scale))
+        vector = c.b.emit(svm.SVM_MAPPING, getattr(svm, f"SVM_MAPPING_{kind}"), args)
+    return vector
 
 
 def _w(c, node, dims):

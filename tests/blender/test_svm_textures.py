@@ -13,7 +13,7 @@ of the centre. The tolerance per
 pixel is therefore the reference's own variation over that square (evaluated at its corners), times 1.5, plus
 2e-5 for float32 arithmetic (Cycles' SSE noise rounds differently from the reference's float64); discontinuous
 outputs (cell colours, saw waves, checker squares) are compared only where the reference shows no jump within the
-square. 64 x 64 pixels, 20 renders per engine.
+square. 64 x 64 pixels, 21 renders per engine.
 """
 
 import numpy as np
@@ -518,6 +518,27 @@ def mapping_reference(p):
     return np.stack([a, b, c], 1)
 
 
+def remap_case(nodes, links, coords):
+    """Axis remapping (x <- z, y <- x, z <- none) under a Point transform, with the panel's Min and Max set: Cycles
+    ignores those for texture nodes (its Blender sync does not pass them; measured here: clamping at Max would be
+    0.3 off), and so does CLRT."""
+    outs = []
+    for k in ('LINEAR', 'DIAGONAL', 'RADIAL'):
+        g = with_mapping(texture(nodes, links, coords, "ShaderNodeTexGradient", dict(gradient_type=k)), "POINT")
+        m = g.texture_mapping
+        m.mapping_x, m.mapping_y, m.mapping_z = 'Z', 'X', 'NONE'
+        m.use_min, m.use_max = True, True
+        m.min, m.max = (-0.4, -0.6, -1.0), (0.7, 0.5, 1.0)
+        outs.append(g.outputs["Fac"])
+    return combine(nodes, links, *outs)
+
+
+def remap_reference(p):
+    q = np.stack([p[:, 2], p[:, 0], np.zeros(len(p), np.float32)], 1)  # the remap comes before the transform
+    q = mapped(q, "POINT")  # no Min/Max clamp
+    return np.stack([ref.gradient(GRADIENTS[k], q) for k in ('LINEAR', 'DIAGONAL', 'RADIAL')], 1)
+
+
 NORMAL_GRADIENTS = ('LINEAR', 'DIAGONAL', 'RADIAL')
 
 
@@ -555,6 +576,7 @@ CASES = {
     "brick and magic colours": (brick_magic_colors_case, brick_magic_colors_reference, (False, False, True)),
     "texture mapping point, texture, vector": (mapping_case, mapping_reference, (True, True, True)),
     "texture mapping normal": (normal_mapping_case, normal_mapping_reference, (True, True, True)),
+    "texture mapping axes, min/max ignored": (remap_case, remap_reference, (True, True, True)),
 }
 
 

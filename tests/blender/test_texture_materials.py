@@ -58,19 +58,18 @@ def test_texture_material_compiles_without_warning(fresh, bpy_clrt, make):
     surface.program.validate()
 
 
-def test_texture_mapping_compiles_and_its_axis_remapping_is_named(fresh, bpy_clrt):
-    """A node's own Texture Mapping (scale here) becomes a Mapping instruction (tests/blender/test_svm_textures.py
-    renders Point, Texture and Vector mappings against Cycles); remapped axes are refused, naming the node, and
-    the input's own value is used instead of a wrong texture."""
+def test_texture_mapping_compiles(fresh, bpy_clrt):
+    """A node's own Texture Mapping (scale, then also remapped axes) compiles into the program without a warning
+    (tests/blender/test_svm_textures.py renders every mapping type against Cycles)."""
     mat = noise_principled()
     noise = next(n for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeTexNoise")
     noise.texture_mapping.scale = (2.0, 1.0, 1.0)
     surface, warnings, _ = convert(mat)
     assert warnings == [] and "base_color" in surface.program.bindings[0]
+    records = len(surface.program.records)
     noise.texture_mapping.mapping_x = 'Y'
     surface, warnings, _ = convert(mat)
-    assert any("Texture Mapping" in w and noise.name in w for w in warnings), warnings
-    assert surface.program is None or "base_color" not in surface.program.bindings.get(0, {})
+    assert warnings == [] and len(surface.program.records) > records  # the remap's instructions
 
 
 def test_noise_principled_matches_cycles(fresh, bpy_clrt):
