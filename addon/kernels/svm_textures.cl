@@ -1,11 +1,12 @@
 /* Procedural texture nodes with Cycles' definitions: White Noise, Noise (five fractal types), Voronoi, Wave,
  * Gradient, Checker, Brick and Magic, each in 1D-4D where Blender offers it.
  *
- * Written for CLRT from the mathematics of Blender 4.x/5.0's Cycles kernels (intern/cycles/kernel/svm/noise.h,
- * fractal_noise.h, noisetex.h, voronoi.h, wave.h, gradient.h, checker.h, brick.h, magic.h, white_noise.h and
- * intern/cycles/util/hash.h), so that the same inputs give the same values as Cycles; tests/core/
- * test_svm_textures.py holds them to a float64 numpy reference (tests/core/svm_texture_reference.py), and
- * tests/blender/test_svm_textures.py holds that reference to Cycles renders.
+ * Written for CLRT from the mathematics of Blender 5.0's Cycles kernels (intern/cycles/kernel/svm/noise.h,
+ * fractal_noise.h, noisetex.h, voronoi.h (as changed in 4.5: PCG hashes of integer cells), wave.h, gradient.h,
+ * checker.h, brick.h, magic.h, white_noise.h and intern/cycles/util/hash.h), so that the same inputs give the
+ * same values as Cycles; tests/core/test_svm_textures.py holds them to a float64 numpy reference
+ * (tests/core/svm_texture_reference.py), and tests/blender/test_svm_textures.py holds that reference to Cycles
+ * renders (and CLRT's, through the shader programs).
  *
  * Entry points, one per node, callable from a shader VM with its inputs read from registers. Every input is the
  * node socket's own value (the VM applies no scale or clamp of its own); modes are the NOISE_*, VORONOI_*,
@@ -20,8 +21,8 @@
  *       -> Fac; *color = Color when want_color (two more fractal evaluations), else left unwritten.
  *   float noise_fractal(float4 p, int dims, int type, float detail, float roughness, float lacunarity,
  *                       float offset, float gain, int normalize)
- *       -> the fractal alone at p (first `dims` components), no scale/distortion/clamp: what Wave's distortion
- *          and other nodes reuse.
+ *       -> the fractal alone at p (first `dims` components), no scale/distortion/clamp, for other nodes to
+ *          reuse (Wave's distortion calls noise_fbm, its fBm case, directly).
  *   void voronoi_texture(int dims, int feature, int metric, int normalize, float3 vector, float w, float scale,
  *                        float detail, float roughness, float lacunarity, float smoothness, float exponent,
  *                        float randomness, float *distance, float3 *color, float3 *position, float *w_out,
