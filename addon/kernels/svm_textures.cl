@@ -861,24 +861,13 @@ float magic_texture(int depth, float3 vector, float scale, float distortion, flo
 
 #define CLRT_SVM_TEXTURES
 
-/* Input k of a texture instruction: 0 = c, ..., 5 = h (header), 6.. = record 0's bytes. An unbound one reads 0. */
-inline float4 svm_tex_input(int4 header, const float4 *reg, __global const float4 *data, int k)
-{
-    int r;
-    if (k < 2) r = SVM_REG(header.y, k + 2);
-    else if (k < 6) r = SVM_REG(header.z, k - 2);
-    else r = SVM_REG(as_int4(data[0])[(k - 6) >> 2], (k - 6) & 3);
-    return r == SVM_UNBOUND ? (float4)(0.0f) : reg[r % SVM_REGISTERS];
-}
-
 inline float4 svm_texture(int4 header, const float4 *reg, __global const float4 *data, int data_count,
                           const SvmContext *ctx)
 {
     int op = header.x & 0xFF;
     int v = header.x >> 8;
-    int rb = SVM_REG(header.y, 1);
-    float3 vector = rb == SVM_UNBOUND ? (float3)(0.0f) : reg[rb % SVM_REGISTERS].xyz;
-#define IN(k) svm_tex_input(header, reg, data, (k))
+    float3 vector = svm_operand(header, data, reg, 0).xyz;
+#define IN(k) svm_operand(header, data, reg, (k) + 1) /* the node's inputs after the Vector, as types.h orders them */
 #define INF(k) IN(k).x
     bool want_color = (v >> SVM_TEX_COLOR_BIT) & 1;
     float3 color = (float3)(0.0f);

@@ -320,3 +320,185 @@ def test_object_info_and_instances_reach_the_program(fresh, bpy_clrt):
     np.testing.assert_allclose(got, sorted(colours.values()), atol=1e-6)
     randoms = arrays.instance_random
     assert randoms.shape == (2,) and np.all((randoms >= 0) & (randoms <= 1)) and randoms[0] != randoms[1]
+
+
+def coordinate_emitter(name, output, scale=1.0, offset=0.0):
+    """An Emission material whose colour is a Texture Coordinate output x scale + offset (Vector Math)."""
+    mat, nodes, links, out = empty_material(name)
+    emission = shader_node(nodes, "ShaderNodeEmission", Strength=1.0)
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    vm = nodes.new("ShaderNodeVectorMath")
+    vm.operation = "MULTIPLY_ADD"
+    vm.inputs[1].default_value = (scale, scale, scale)
+    vm.inputs[2].default_value = (offset, offset, offset)
+    links.new(coords.outputs[output], vm.inputs[0])
+    absolute = nodes.new("ShaderNodeVectorMath")
+    absolute.operation = "ABSOLUTE"
+    links.new(vm.outputs[0], absolute.inputs[0])
+    links.new(absolute.outputs[0], emission.inputs["Color"])
+    return mat
+
+
+def test_texture_coordinates_match_cycles(fresh, bpy_clrt):
+    """Texture Coordinate outputs shown as emission, where both engines' images are the coordinates themselves
+    (filtered by the pixel filter): Generated on a rotated, scaled and moved box instance (its texture space is
+    the mesh's box, the object's transform leaves it alone), Object on a second instance of the same mesh, Camera
+    and Window on the backdrop and a card, Normal and Reflection on two spheres. 16 samples, compare.py's bounds.
+
+    Measured (PoCL, bpy 5.0.1): image mean within 0.04% per channel, worst 8x8 block 0.32 of its bound; the two
+    images side by side look the same."""
+    import bpy
+    scene = scenes.empty_scene(64, 48)
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=(-1.2, 0.5, 0.3), rotation=(0.4, 0.2, 0.7), scale=(1.3, 0.8, 0.6))
+    cube = bpy.context.object
+    cube.data.materials.append(coordinate_emitter("Generated", "Generated"))
+    twin = cube.copy()  # a linked duplicate: the same mesh, another transform
+    twin.location = (0.2, 0.8, -0.6)
+    twin.rotation_euler = (-0.3, 0.5, 0.1)
+    twin.data = cube.data
+    scene.collection.objects.link(twin)
+    twin.material_slots[0].link = "OBJECT"
+    twin.material_slots[0].material = coordinate_emitter("Object", "Object", 0.6, 0.5)
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=0.6, location=(1.3, 0.0, 0.2))
+    sphere = bpy.context.object
+    sphere.data.shade_smooth()
+    sphere.data.materials.append(coordinate_emitter("Normal", "Normal", 0.5, 0.5))
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=0.4, location=(1.0, -0.6, -0.8))
+    ball = bpy.context.object
+    ball.data.shade_smooth()
+    ball.data.materials.append(coordinate_emitter("Reflection", "Reflection", 0.5, 0.5))
+    v, f = scenes.quad(12.0)
+    back = scenes.mesh_object("Backdrop", [(x, 3.0, z) for x, z, _ in v], f, coordinate_emitter("Window", "Window"))
+    v, f = scenes.quad(1.2)
+    scenes.mesh_object("Camera card", [(x - 0.2, -1.0, z - 1.0) for x, z, _ in v], f,
+                       coordinate_emitter("Camera", "Camera", 0.3))
+    scenes.add_camera((0, -6, 0.3), (0, 0, 0), lens=40.0)
+    clrt = [render_clrt(bpy_clrt, scene, 16, seed, 0)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=0) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, "Texture coordinates (shader program)")
+
+
+def test_image_texture_inside_a_graph_matches_cycles(fresh, bpy_clrt):
+    """An Image Texture read by the program: its Vector from a Mapping (Texture Coordinate UV, scaled 2.5 and
+    rotated 20 degrees, Point type), its Color through Hue/Saturation into an Emission, on a plane that fills an
+    orthographic view, 16 samples. Mapping the UVs was unsupported before programs (the UV map was used).
+
+    Measured (PoCL, bpy 5.0.1): image mean within 0.25% per channel, worst 8x8 block 0.37 of its bound."""
+    import bpy
+    scene = scenes.empty_scene(48, 48)
+    image = scenes.image_from_pixels("Checks", scenes.checker_pixels(16, 4, (0.9, 0.3, 0.1), (0.1, 0.4, 0.8)),
+                                     colorspace="Non-Color")
+    mat, nodes, links, out = empty_material("Mapped image")
+    emission = shader_node(nodes, "ShaderNodeEmission", Strength=1.0)
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    mapping = nodes.new("ShaderNodeMapping")
+    mapping.inputs["Scale"].default_value = (2.5, 2.5, 1.0)
+    mapping.inputs["Rotation"].default_value = (0.0, 0.0, math.radians(20))
+    links.new(coords.outputs["UV"], mapping.inputs["Vector"])
+    tex = nodes.new("ShaderNodeTexImage")
+    tex.image = image
+    tex.interpolation = "Closest"
+    links.new(mapping.outputs[0], tex.inputs["Vector"])
+    hsv = nodes.new("ShaderNodeHueSaturation")
+    hsv.inputs["Hue"].default_value = 0.6
+    links.new(tex.outputs["Color"], hsv.inputs["Color"])
+    links.new(hsv.outputs[0], emission.inputs["Color"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    bpy.ops.mesh.primitive_plane_add(size=2.0)
+    bpy.context.object.data.materials.append(mat)
+    scenes.add_camera((0, 0, 3), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
+    clrt = [render_clrt(bpy_clrt, scene, 16, seed, 0)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=0) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, "Mapped image texture (shader program)")
+
+
+def test_world_program_matches_cycles(fresh, bpy_clrt):
+    """A world whose Background Color is a Mix (Color) by Light Path's Is Camera Ray: the camera sees orange, the
+    scene is lit blue, plus a Math-driven Strength (Texture Coordinate Generated z: brighter overhead). A grey
+    sphere on a grey floor under it, no lights, 256 samples, compare.py's bounds.
+
+    Measured (PoCL, bpy 5.0.1): image mean within 0.01% per channel, worst 8x8 block 0.15 of its bound. (The
+    world's Generated coordinates are the direction itself: read through the mesh texture-space mapping, they
+    were off by 30% here.)"""
+    import bpy
+    scene = scenes.empty_scene(64, 48)
+    world = scene.world
+    nodes, links = world.node_tree.nodes, world.node_tree.links
+    background = nodes["Background"]
+    path = nodes.new("ShaderNodeLightPath")
+    mix = nodes.new("ShaderNodeMix")
+    mix.data_type = "RGBA"
+    mix.inputs[6].default_value = (0.2, 0.4, 0.9, 1.0)  # A: what lights the scene
+    mix.inputs[7].default_value = (0.9, 0.5, 0.2, 1.0)  # B: what the camera sees
+    links.new(path.outputs["Is Camera Ray"], mix.inputs["Factor"])
+    links.new(mix.outputs[2], background.inputs["Color"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    sep = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(coords.outputs["Generated"], sep.inputs[0])
+    strength = math_node(nodes, links, "MULTIPLY_ADD", sep.outputs["Z"], 0.8)
+    strength.inputs[2].default_value = 1.0
+    links.new(strength.outputs[0], background.inputs["Strength"])
+    v, f = scenes.quad(12.0)
+    scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.5, 0.5, 0.5)))
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.6, location=(0, 0, 0.6))
+    sphere = bpy.context.object
+    sphere.data.shade_smooth()
+    sphere.data.materials.append(scenes.material("Grey", (0.7, 0.7, 0.7)))
+    scenes.add_camera((0, -3.6, 1.4), (-0.3, 0, 0.45), lens=35.0)
+    from addon.export import export_scene
+    arrays, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert arrays.world_program is not None and stats.warnings == []
+    clrt = [render_clrt(bpy_clrt, scene, 256, seed, 4)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 256, seed, bounces=4) for seed in (1, 2)]
+    top = cycles[0]["Combined"][:4, :, :3].mean(axis=(0, 1))
+    assert top[0] > top[2]  # the camera sees the orange sky
+    compare.compare(*clrt, *cycles, "World program (shader program)")
+
+
+@pytest.mark.parametrize("interpolation", ["CONSTANT", "EASE", "CARDINAL", "B_SPLINE"])
+def test_color_ramp_and_rgb_curves_match_cycles(fresh, bpy_clrt, interpolation):
+    """Emission = RGB Curves (a bent combined curve and red curve, points past [0, 1] so the table extrapolates)
+    of a Color Ramp (four stops, each interpolation) of UV x on a plane filling an orthographic view: both
+    engines show the baked tables themselves, 16 samples, compare.py's bounds.
+
+    Measured (PoCL, bpy 5.0.1): image means within 0.25% per channel; worst 8x8 block 0.67 of its bound
+    (Constant, at its steps) and 0.21 (Ease, Cardinal, B-Spline)."""
+    import bpy
+    scene = scenes.empty_scene(64, 16)
+    mat, nodes, links, out = empty_material("Ramp " + interpolation)
+    emission = shader_node(nodes, "ShaderNodeEmission", Strength=1.0)
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    coords = nodes.new("ShaderNodeTexCoord")
+    sep = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(coords.outputs["UV"], sep.inputs[0])
+    ramp = nodes.new("ShaderNodeValToRGB")
+    ramp.color_ramp.interpolation = interpolation
+    stops = ramp.color_ramp.elements
+    stops[0].position, stops[0].color = 0.1, (0.05, 0.1, 0.6, 1)
+    stops[1].position, stops[1].color = 0.9, (1.0, 0.9, 0.2, 1)
+    for pos, colour in ((0.35, (0.9, 0.1, 0.1, 1)), (0.6, (0.1, 0.8, 0.3, 1))):
+        stops.new(pos).color = colour
+    links.new(sep.outputs["X"], ramp.inputs["Fac"])
+    curves = nodes.new("ShaderNodeRGBCurve")
+    mapping = curves.mapping
+    combined = mapping.curves[3]
+    combined.points[0].location = (-0.2, 0.05)
+    combined.points[1].location = (1.2, 0.9)
+    combined.points.new(0.5, 0.7)
+    mapping.curves[0].points.new(0.3, 0.5)
+    mapping.update()
+    links.new(ramp.outputs["Color"], curves.inputs["Color"])
+    links.new(curves.outputs[0], emission.inputs["Color"])
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    bpy.ops.mesh.primitive_plane_add(size=2.0)
+    plane = bpy.context.object
+    plane.scale = (1.0, 0.25, 1.0)
+    plane.data.materials.append(mat)
+    scenes.add_camera((0, 0, 3), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
+    clrt = [render_clrt(bpy_clrt, scene, 16, seed, 0)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 16, seed, bounces=0) for seed in (1, 2)]
+    compare.compare(*clrt, *cycles, f"Color Ramp {interpolation} and RGB Curves (shader program)")
