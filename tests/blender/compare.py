@@ -128,6 +128,7 @@ MEASURED_NOISE_RATIO = {
     "Noise_Principled_texture_program": 0.992,
     "Ramped_Voronoi_texture_program": 1.03,
     "Noise_bump_texture_program": 0.788,
+    "Noise_world_texture_program": 0.624,
 }
 NOISE_MARGIN = 1.5
 

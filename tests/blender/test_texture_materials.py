@@ -1,6 +1,6 @@
 """Whole materials with procedural textures against Cycles (compare.py's bounds): a Principled sphere whose Base
-Color and Roughness come from a Noise Texture, one whose Base Color is a Color Ramp of a Voronoi distance, and a
-plane bumped by a Noise height.
+Color and Roughness come from a Noise Texture, one whose Base Color is a Color Ramp of a Voronoi distance, a
+plane bumped by a Noise height, and a world whose colour is a Noise Texture.
 
 The textures themselves are held to Cycles pixel by pixel in tests/blender/test_svm_textures.py; here they meet
 the rest of the chain: Generated coordinates of a real mesh (the unlinked Vector), conversions into closure
@@ -135,3 +135,36 @@ def test_noise_bump_matches_cycles(fresh, bpy_clrt):
     image = cycles[0]["Combined"][..., 0]
     assert np.std(image) > 0.05 * np.mean(image)  # the bumps show
     compare.compare(*clrt, *cycles, "Noise bump (texture program)")
+
+
+def test_noise_world_matches_cycles(fresh, bpy_clrt):
+    """A world whose Background Color is a Noise Texture's Color (3D fBm, scale 3, detail 3; the unlinked Vector
+    is the world's Generated coordinates, the direction), strength 1: the camera sees the noise sky, and it
+    lights a grey sphere on a grey floor (no lights), 256 samples, compare.py's bounds.
+
+    Measured (PoCL, bpy 5.0.1): image mean within 0.01% per channel, worst 8x8 block 0.19 of its bound (0.45%
+    off); noise ratio 0.62."""
+    import bpy
+
+    from . import compare, scenes
+    from .test_principled import render_clrt
+    scene = scenes.empty_scene(64, 48)
+    nodes, links = scene.world.node_tree.nodes, scene.world.node_tree.links
+    background = nodes["Background"]
+    background.inputs["Strength"].default_value = 1.0
+    noise = nodes.new("ShaderNodeTexNoise")
+    noise.inputs["Scale"].default_value = 3.0
+    noise.inputs["Detail"].default_value = 3.0
+    links.new(noise.outputs["Color"], background.inputs["Color"])
+    v, f = scenes.quad(12.0)
+    scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.5, 0.5, 0.5)))
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.6, location=(0, 0, 0.6))
+    sphere = bpy.context.object
+    sphere.data.shade_smooth()
+    sphere.data.materials.append(scenes.material("Grey", (0.7, 0.7, 0.7)))
+    scenes.add_camera((0, -3.6, 1.4), (-0.3, 0.0, 1.2), lens=35.0)
+    clrt = [render_clrt(bpy_clrt, scene, 256, seed, 4)[0] for seed in (1, 2)]
+    cycles = [scenes.render(scene, "CYCLES", 256, seed, bounces=4) for seed in (1, 2)]
+    sky = cycles[0]["Combined"][:12, :, :3]  # the top rows see the world
+    assert sky.std(axis=(0, 1)).min() > 0.03  # the noise shows in every channel: not a flat sky
+    compare.compare(*clrt, *cycles, "Noise world (texture program)")
