@@ -75,8 +75,9 @@ def test_texture_mapping_compiles(fresh, bpy_clrt):
 def test_noise_principled_matches_cycles(fresh, bpy_clrt):
     """512 samples, two seeds per engine; compare.py's bounds and the sphere's mean per channel.
 
-    Measured (PoCL, bpy 5.0.1): image mean -0.37% (R, G, B), worst quadrant 0.70 of its bound at the default 1%; the worst 8x8
-    block, on the sphere's rim, 2.9% below Cycles (hence local_systematic 3%, RIM); noise ratio 0.99."""
+    Measured (PoCL, bpy 5.0.1): image mean -0.37% (R, G, B), worst quadrant 0.70 of its bound at the default
+    1%; the worst 8x8 block, on the sphere's rim, 2.9% below Cycles (hence local_systematic 3%, RIM); noise ratio
+    0.99."""
     compare_sphere(bpy_clrt, sphere_on_floor(noise_principled), 512, "Noise Principled (texture program)",
                    local_systematic=0.03, reason=RIM)
 
@@ -95,7 +96,6 @@ def noise_bumped_plane(sun_tilt=55):
     scale 3, detail 2, Object coordinates), under a sun 35 degrees above the horizon."""
     import math
 
-    import bpy  # noqa: F401
     from . import scenes
     scene = scenes.empty_scene(64, 64)
     mat, nodes, links, out = empty_material("Noise Bump")
