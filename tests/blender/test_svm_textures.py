@@ -13,7 +13,7 @@ of the centre. The tolerance per
 pixel is therefore the reference's own variation over that square (evaluated at its corners), times 1.5, plus
 2e-5 for float32 arithmetic (Cycles' SSE noise rounds differently from the reference's float64); discontinuous
 outputs (cell colours, saw waves, checker squares) are compared only where the reference shows no jump within the
-square. 64 x 64 pixels, 21 renders per engine.
+square. 64 x 64 pixels, 24 renders per engine.
 """
 
 import numpy as np
@@ -467,6 +467,62 @@ def brick_magic_colors_reference(p):
     return np.stack([color[:, 0], color[:, 1], magic[:, 2]], 1)
 
 
+NC = dict(Scale=2.5, Detail=2.0, Roughness=0.5, Lacunarity=2.0, Distortion=0.4)
+
+
+def noise_colors_case(nodes, links, coords):
+    a = texture(nodes, links, coords, "ShaderNodeTexNoise", dict(noise_dimensions='1D'), NC, w_from_x=True)
+    b = texture(nodes, links, coords, "ShaderNodeTexNoise", dict(noise_dimensions='2D'), NC)
+    c = texture(nodes, links, coords, "ShaderNodeTexNoise", dict(noise_dimensions='4D'), dict(NC, W=0.6))
+    return combine(nodes, links, channel(nodes, links, a.outputs["Color"], 1),
+                   channel(nodes, links, b.outputs["Color"], 2), channel(nodes, links, c.outputs["Color"], 1))
+
+
+def noise_colors_reference(p):
+    n = len(p)
+    v = rows(n, s=2.5, d=2, r=0.5, l=2, o=0, g=1, t=0.4).values()
+    return np.stack([ref.noise_texture(1, G.NOISE_FBM, True, p, p[:, 0].astype(np.float64), *v)[1][:, 1],
+                     ref.noise_texture(2, G.NOISE_FBM, True, p, np.zeros(n), *v)[1][:, 2],
+                     ref.noise_texture(4, G.NOISE_FBM, True, p, np.full(n, 0.6), *v)[1][:, 1]], 1)
+
+
+M1, M2, M3 = dict(s=3, x=0.9, d=1.0, r=0.5, l=2.0), dict(s=4, x=1.0, e=1.5), dict(s=4, x=0.8)
+
+
+def voronoi_more_case(nodes, links, coords):
+    a = voronoi_node(nodes, links, coords, '4D', 'DISTANCE_TO_EDGE', 'EUCLIDEAN', M1, w=0.4)
+    b = voronoi_node(nodes, links, coords, '2D', 'F1', 'MINKOWSKI', M2)
+    c = voronoi_node(nodes, links, coords, '3D', 'N_SPHERE_RADIUS', 'EUCLIDEAN', M3)
+    return combine(nodes, links, a.outputs["Distance"], b.outputs["Distance"], c.outputs["Radius"])
+
+
+def voronoi_more_reference(p):
+    return np.stack([voronoi_ref(p, 4, G.VORONOI_DISTANCE_TO_EDGE, G.VORONOI_EUCLIDEAN, M1, w=0.4)["distance"],
+                     voronoi_ref(p, 2, G.VORONOI_F1, G.VORONOI_MINKOWSKI, M2)["distance"],
+                     voronoi_ref(p, 3, G.VORONOI_N_SPHERE_RADIUS, G.VORONOI_EUCLIDEAN, M3)["radius"]], 1)
+
+
+WAVES = (('BANDS', 'Y', 'TRI', G.WAVE_BANDS, G.WAVE_DIRECTION_Y, G.WAVE_TRIANGLE),
+         ('RINGS', 'Y', 'SIN', G.WAVE_RINGS, G.WAVE_DIRECTION_Y, G.WAVE_SINE),
+         ('RINGS', 'Z', 'TRI', G.WAVE_RINGS, G.WAVE_DIRECTION_Z, G.WAVE_TRIANGLE))
+
+
+def wave_more_case(nodes, links, coords):
+    outs = []
+    for kind, direction, profile, *_ in WAVES:
+        props = dict(wave_type=kind, wave_profile=profile)
+        props['bands_direction' if kind == 'BANDS' else 'rings_direction'] = direction
+        outs.append(texture(nodes, links, coords, "ShaderNodeTexWave", props,
+                            {"Scale": 1.5, "Distortion": 1.5, "Detail": 1.0, "Phase Offset": 1.0}).outputs["Fac"])
+    return combine(nodes, links, *outs)
+
+
+def wave_more_reference(p):
+    n = len(p)
+    return np.stack([ref.wave(k, d, pr, p, *rows(n, s=1.5, t=1.5, d=1, ds=1, dr=0.5, ph=1).values())
+                     for *_, k, d, pr in WAVES], 1)
+
+
 MAPPINGS = {"POINT": ((0.3, -0.2, 0.1), (0.4, 0.2, 0.7), (1.5, 0.8, 1.2)),
             "TEXTURE": ((0.2, 0.1, -0.3), (-0.3, 0.5, 0.2), (0.7, 1.3, 0.9)),
             "VECTOR": ((0.5, 0.5, 0.5), (0.0, 0.0, 0.6), (1.2, 0.9, 1.0)),
@@ -574,6 +630,9 @@ CASES = {
     "white noise colour 3D": (white_noise_color_3d_case, white_noise_color_3d_reference, (False,) * 3),
     "voronoi colours 1D, 2D, 4D": (voronoi_colors_case, voronoi_colors_reference, (False,) * 3),
     "brick and magic colours": (brick_magic_colors_case, brick_magic_colors_reference, (False, False, True)),
+    "noise colours 1D, 2D, 4D": (noise_colors_case, noise_colors_reference, (True, True, True)),
+    "voronoi edge 4D, Minkowski 2D, radius 3D": (voronoi_more_case, voronoi_more_reference, (True, True, False)),
+    "wave bands Y, rings Y and Z": (wave_more_case, wave_more_reference, (True, True, True)),
     "texture mapping point, texture, vector": (mapping_case, mapping_reference, (True, True, True)),
     "texture mapping normal": (normal_mapping_case, normal_mapping_reference, (True, True, True)),
     "texture mapping axes, min/max ignored": (remap_case, remap_reference, (True, True, True)),
