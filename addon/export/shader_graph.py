@@ -298,7 +298,9 @@ def _object_info(c, node, out):
     return c.b.geometry(found[0]), found[1]
 
 
-_LIGHT_PATH = {"Is Camera Ray": "is_camera_ray", "Is Diffuse Ray": "is_diffuse_ray", "Ray Length": "ray_length",
+_LIGHT_PATH = {"Is Camera Ray": "is_camera_ray", "Is Diffuse Ray": "is_diffuse_ray", "Is Glossy Ray": "is_glossy_ray",
+               "Is Transmission Ray": "is_transmission_ray", "Is Reflection Ray": "is_reflection_ray",
+               "Is Singular Ray": "is_singular_ray", "Ray Length": "ray_length",
                "Ray Depth": "ray_depth", "Diffuse Depth": "diffuse_depth", "Glossy Depth": "glossy_depth",
                "Transmission Depth": "transmission_depth"}
 
@@ -517,6 +519,19 @@ def _bump(c, node, out):
     h = c.inp(node, "Height", "float")
     args = (c.inp(node, "Strength", "float"), c.inp(node, "Distance", "float"), h, heights[0], heights[1], normal)
     return c.b.emit(svm.SVM_BUMP, 1 if node.invert else 0, args), "vector"
+
+
+def normal_map(c, node):
+    """A tangent-space Normal Map node as an instruction (its Color and Strength compiled)."""
+    if node.space != "TANGENT":
+        raise Unsupported(node, f"{node.space.title()} space")
+    args = (c.inp(node, "Color", "color"), c.inp(node, "Strength", "float"))
+    return c.b.emit(svm.SVM_NORMAL_MAP, 0, args)
+
+
+@_node("ShaderNodeNormalMap")
+def _normal_map(c, node, out):
+    return normal_map(c, node), "vector"
 
 
 @_node("ShaderNodeGroup")
