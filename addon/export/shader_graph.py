@@ -17,6 +17,7 @@ conversions). Procedural textures register the same way, in TEXTURE_NODES (see `
 import numpy as np
 
 from ..core import svm
+from ..core import svm_textures
 from ..core.svm import ProgramBuilder
 
 # bl_idname -> method(compiler, node, output socket) -> (Value, kind)
@@ -235,18 +236,11 @@ class GraphCompiler:
 
     def emit_texture(self, opcode, variant, vector, inputs=(), constants=None):
         """One texture instruction (opcode in SVM_TEXTURE_FIRST .. LAST) as types.h encodes it: the Vector and the
-        first six inputs in the header, up to 16 more in the first data record, then the constant records."""
+        first six inputs in the header, up to 16 more in the first data record, then the constant records
+        (core/svm_textures.emit, which export/texture_nodes.py's nodes use through their own encoders)."""
         if not svm.SVM_TEXTURE_FIRST <= opcode <= svm.SVM_TEXTURE_LAST:
             raise ValueError(f"texture opcodes are {svm.SVM_TEXTURE_FIRST}..{svm.SVM_TEXTURE_LAST}")
-        inputs = list(inputs)
-        head, more = inputs[:6], inputs[6:]
-        if len(more) > 16:
-            raise ValueError("a texture instruction takes at most 22 inputs")
-        # the extra inputs' registers are known after allocation: the builder writes them into record 0
-        records = [np.zeros(4, np.float32)]
-        if constants is not None:
-            records.extend(np.asarray(constants, np.float32).reshape(-1, 4))
-        return self.b.emit(opcode, variant, (vector, *head), records=np.asarray(records), extra_args=more)
+        return svm_textures.emit(self.b, opcode, variant, vector, inputs, constants)
 
 
 # --- input and coordinate nodes ----------------------------------------------------------------------------
@@ -560,3 +554,7 @@ def _image(c, node, out):
     if out.name == "Alpha":
         return c.b.convert("alpha", value), "float"
     return value, "color"
+
+
+# The procedural textures register themselves in TEXTURE_NODES (imported last: that module imports this one).
+from . import texture_nodes  # noqa: E402,F401

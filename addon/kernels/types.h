@@ -232,13 +232,48 @@ typedef struct {
                                   times b.x (Filter Width; kept for the SVM_BUMP that follows) */
 
 /* Texture opcodes: SVM_TEXTURE_FIRST .. SVM_TEXTURE_LAST are kept for the procedural textures (kernels/
- * svm_textures.cl, entry point svm_texture in kernels/svm.cl). Their encoding: opcode = which texture, variant =
+ * svm_textures.cl, entry point svm_texture there). Their encoding: opcode = which texture, variant =
  * its settings (dimensions, type, ...; 24 bits), a = the destination (one instruction per used output: the
  * variant says which), b = the Vector input (a register; the compiler gives Generated coordinates when unlinked),
  * c..h = the node's next inputs in socket order (registers), w = how many records follow: record 0 as int4 holds
  * 16 further input registers (bytes, low first; SVM_UNBOUND where unused), the rest are constants. */
 #define SVM_TEXTURE_FIRST 64
 #define SVM_TEXTURE_LAST 127
+
+/* The texture opcodes (kernels/svm_textures.cl svm_texture; host encoder core/svm_textures.py). Float outputs are
+ * written to every component. Registers after b (the Vector), in the order they are passed: c..h, then record 0's
+ * bytes x0, x1, ...; constants after record 0. Variant bits per texture:
+ *   WHITE_NOISE  c W.                                     variant: dims (0-2), 8: Color (else Value)
+ *   NOISE        c W, d Scale, e Detail, f Roughness, g Lacunarity, h Offset, x0 Gain, x1 Distortion.
+ *                                                         variant: dims (0-2), type NOISE_* (3-5), 6: normalize,
+ *                                                         8: Color (else Fac)
+ *   VORONOI      c W, d Scale, e Detail, f Roughness, g Lacunarity, h Smoothness, x0 Exponent, x1 Randomness.
+ *                                                         variant: dims (0-2), feature VORONOI_* (3-5), metric
+ *                                                         (6-7), 8: normalize, output SVM_VORONOI_OUT_* (9-11)
+ *   WAVE         c Scale, d Distortion, e Detail, f Detail Scale, g Detail Roughness, h Phase Offset.
+ *                                                         variant: type WAVE_BANDS/RINGS (0), direction (1-2),
+ *                                                         profile (3-4)
+ *   GRADIENT     -                                        variant: type GRADIENT_* (0-2)
+ *   CHECKER      c Color1, d Color2, e Scale.             variant: 8: Color (else Fac)
+ *   BRICK        c Color1, d Color2, e Mortar, f Scale, g Mortar Size, h Mortar Smooth, x0 Bias, x1 Brick Width,
+ *                x2 Row Height; constants record 1: x offset amount, y squash amount.
+ *                                                         variant: offset frequency (0-6), squash frequency (9-15),
+ *                                                         8: Color (else Fac)
+ *   MAGIC        c Scale, d Distortion.                   variant: depth (0-3), 8: Color (else Fac) */
+#define SVM_TEX_WHITE_NOISE 64
+#define SVM_TEX_NOISE 65
+#define SVM_TEX_VORONOI 66
+#define SVM_TEX_WAVE 67
+#define SVM_TEX_GRADIENT 68
+#define SVM_TEX_CHECKER 69
+#define SVM_TEX_BRICK 70
+#define SVM_TEX_MAGIC 71
+#define SVM_TEX_COLOR_BIT 8
+#define SVM_VORONOI_OUT_DISTANCE 0
+#define SVM_VORONOI_OUT_COLOR 1
+#define SVM_VORONOI_OUT_POSITION 2
+#define SVM_VORONOI_OUT_W 3
+#define SVM_VORONOI_OUT_RADIUS 4
 
 #define SVM_CONVERT_LUMINANCE 0     /* colour -> float (Blender: luminance) */
 #define SVM_CONVERT_AVERAGE 1       /* vector -> float: (x + y + z) / 3 */
@@ -517,5 +552,39 @@ typedef struct {
     float distant_importance; /* irradiance estimate of the suns and the world together (light selection) */
     int light_tree_nodes;     /* 0: no local emitters */
 } RenderParams;
+
+/* Procedural texture node modes (kernels/svm_textures.cl), in the order of CLRT's own numbering; the exporter
+ * maps Blender's enum names onto them (core/gpu_types.py mirrors these values). */
+#define NOISE_FBM 0
+#define NOISE_MULTIFRACTAL 1
+#define NOISE_HYBRID_MULTIFRACTAL 2
+#define NOISE_RIDGED_MULTIFRACTAL 3
+#define NOISE_HETERO_TERRAIN 4
+#define VORONOI_F1 0
+#define VORONOI_F2 1
+#define VORONOI_SMOOTH_F1 2
+#define VORONOI_DISTANCE_TO_EDGE 3
+#define VORONOI_N_SPHERE_RADIUS 4
+#define VORONOI_EUCLIDEAN 0
+#define VORONOI_MANHATTAN 1
+#define VORONOI_CHEBYCHEV 2
+#define VORONOI_MINKOWSKI 3
+#define WAVE_BANDS 0
+#define WAVE_RINGS 1
+#define WAVE_DIRECTION_X 0
+#define WAVE_DIRECTION_Y 1
+#define WAVE_DIRECTION_Z 2
+#define WAVE_DIRECTION_DIAGONAL 3  /* bands */
+#define WAVE_DIRECTION_SPHERICAL 3 /* rings */
+#define WAVE_SINE 0
+#define WAVE_SAW 1
+#define WAVE_TRIANGLE 2
+#define GRADIENT_LINEAR 0
+#define GRADIENT_QUADRATIC 1
+#define GRADIENT_EASING 2
+#define GRADIENT_DIAGONAL 3
+#define GRADIENT_SPHERICAL 4
+#define GRADIENT_QUADRATIC_SPHERE 5
+#define GRADIENT_RADIAL 6
 
 #endif

@@ -1,11 +1,13 @@
-"""The tests' probe kernels (tests/core/kernels/probes.cl): CLRT's program plus kernels that run one device
-function over arrays. Users' programs never contain them."""
+"""The tests' probe kernels (tests/core/kernels/*.cl): CLRT's program plus kernels that run one device function
+over arrays. Users' programs never contain them."""
 
 from pathlib import Path
 
 _KERNELS = Path(__file__).resolve().parent / "kernels"
-# probes.cl, then the shader programs' probe (svm_probes.cl): one test program for every probe
-PROBES = "\n".join((_KERNELS / name).read_text(encoding="utf-8") for name in ("probes.cl", "svm_probes.cl"))
+# Appended in this order: probes.cl (BSDFs, textures, world, rng...), the shader programs' probe (svm_probes.cl),
+# then the procedural textures' probes: one test program for every probe.
+PROBE_FILES = ("probes.cl", "svm_probes.cl", "svm_texture_probes.cl")
+PROBES = "\n".join((_KERNELS / name).read_text(encoding="utf-8") for name in PROBE_FILES)
 
 
 def probe_program(device, defines=None):
