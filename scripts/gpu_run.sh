@@ -8,6 +8,7 @@
 #   tests  the core test suite on the GPU
 #   instances  scripts/benchmark.py --instances --no-bpy (1000 and 10,000 instances, flat against instanced)
 #   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]   (GPU_RUN_PARTS="bench peer tests instances" by default)
+# Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S (seconds).
 # One device call may run 10 minutes: GPU_RUN_PARTS="bench peer" and then "tests instances" fit two calls.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -37,11 +38,11 @@ python3 -c 'import sys; sys.path.insert(0, "."); from addon.core import list_dev
 rc=0
 for part in $PARTS; do
   case $part in
-    bench) timeout 330 python3 scripts/benchmark.py --json "$OUT/bench.json" "$@" 2>&1 | tee "$OUT/bench.log" ;;
-    peer) timeout 170 python3 scripts/peer_mitsuba.py --json "$OUT/mitsuba.json" "$@" 2>&1 | tee "$OUT/mitsuba.log" ;;
-    tests) timeout 300 python3 -m pytest tests/core -q -x -p no:cacheprovider 2>&1 | tee "$OUT/tests.log"
+    bench) timeout "${GPU_BENCH_S:-330}" python3 scripts/benchmark.py --json "$OUT/bench.json" "$@" 2>&1 | tee "$OUT/bench.log" ;;
+    peer) timeout "${GPU_PEER_S:-170}" python3 scripts/peer_mitsuba.py --json "$OUT/mitsuba.json" "$@" 2>&1 | tee "$OUT/mitsuba.log" ;;
+    tests) timeout "${GPU_TESTS_S:-300}" python3 -m pytest tests/core -q -x -p no:cacheprovider 2>&1 | tee "$OUT/tests.log"
            rc=${PIPESTATUS[0]} ;;
-    instances) timeout 240 python3 scripts/benchmark.py --instances --no-bpy --json "$OUT/instances.json" "$@" 2>&1 \
+    instances) timeout "${GPU_INSTANCES_S:-240}" python3 scripts/benchmark.py --instances --no-bpy --json "$OUT/instances.json" "$@" 2>&1 \
                  | tee "$OUT/instances.log" ;;
   esac
 done
