@@ -247,6 +247,11 @@ class Device:
     def name(self):
         return self.info.name
 
+    @property
+    def is_pocl(self):
+        """PoCL, the CPU driver, which calls builtins and non-forced inline functions out of line."""
+        return "portable computing language" in self.device.platform.name.lower()
+
     def __repr__(self):
         return f"Device({self.info.label})"
 
@@ -256,7 +261,10 @@ class Device:
 
         Programs are memoised by source text and options, so an edited kernel (or $CLRT_KERNEL_DIR) is rebuilt,
         and only successful builds are kept: after a KernelBuildError the next call compiles again."""
-        options = [f"-D{k}={v}" for k, v in sorted((defines or {}).items())]
+        defines = dict(defines or {})
+        if self.is_pocl:
+            defines["CLRT_POCL"] = 1  # kernels/pocl_builtins.cl: inline functions and builtins on PoCL
+        options = [f"-D{k}={v}" for k, v in sorted(defines.items())]
         opt_text = " ".join(options)
         source = kernel_source() + extra_source
         memo = hashlib.sha256(f"{opt_text}\0{source}".encode()).hexdigest()

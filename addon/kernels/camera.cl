@@ -5,7 +5,7 @@
 #define FILTER_TABLE_SIZE 256
 
 /* An offset in pixels drawn from the pixel filter: the host tabulates the inverse of the filter's CDF. */
-inline float filter_offset(__global const float *filter_table, float u)
+HOT_INLINE float filter_offset(__global const float *filter_table, float u)
 {
     float x = u * (float)(FILTER_TABLE_SIZE - 1);
     int i = min((int)x, FILTER_TABLE_SIZE - 2);

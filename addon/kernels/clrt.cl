@@ -1,5 +1,6 @@
 /* The CLRT kernel program. The host inlines these includes (core/device.py) and compiles the result once per
- * device and set of -D defines. */
+ * device and set of -D defines. pocl_builtins.cl comes first: on PoCL it redefines inline and some builtins. */
+#include "pocl_builtins.cl"
 #include "types.h"
 #include "geometry.cl"
 #include "rng.cl"

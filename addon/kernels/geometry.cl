@@ -6,11 +6,11 @@
 #define CLRT_INV_PI 0.31830988618379067154f
 #define CLRT_FAR 1e30f
 
-inline float max3(float3 v) { return fmax(v.x, fmax(v.y, v.z)); }
-inline float avg3(float3 v) { return (v.x + v.y + v.z) * (1.0f / 3.0f); }
+HOT_INLINE float max3(float3 v) { return fmax(v.x, fmax(v.y, v.z)); }
+HOT_INLINE float avg3(float3 v) { return (v.x + v.y + v.z) * (1.0f / 3.0f); }
 
 /* Two unit vectors perpendicular to unit n (Duff et al. 2017, "Building an orthonormal basis, revisited"). */
-inline void orthonormal_basis(float3 n, float3 *t, float3 *b)
+HOT_INLINE void orthonormal_basis(float3 n, float3 *t, float3 *b)
 {
     float sign = n.z >= 0.0f ? 1.0f : -1.0f;
     float a = -1.0f / (sign + n.z);
@@ -22,7 +22,7 @@ inline void orthonormal_basis(float3 n, float3 *t, float3 *b)
 /* Move a surface point off its surface along the geometric normal n, by an amount that grows with the point's
  * magnitude so that float rounding of the hit point cannot put it back behind the surface (the integer-ulp
  * offset of Waechter and Binder, Ray Tracing Gems ch. 6, with a fixed offset near the origin). */
-inline float3 offset_ray_origin(float3 p, float3 n)
+HOT_INLINE float3 offset_ray_origin(float3 p, float3 n)
 {
     const float near_origin = 1.0f / 32.0f;
     const float float_scale = 1.0f / 65536.0f;

@@ -2,7 +2,7 @@
 #ifndef CLRT_INSTANCE_CL
 #define CLRT_INSTANCE_CL
 
-inline float3 instance_point_to_object(__global const Instance *inst, float3 p)
+HOT_INLINE float3 instance_point_to_object(__global const Instance *inst, float3 p)
 {
     return (float3)(dot(inst->to_object_x.xyz, p) + inst->to_object_x.w,
                     dot(inst->to_object_y.xyz, p) + inst->to_object_y.w,
@@ -10,30 +10,30 @@ inline float3 instance_point_to_object(__global const Instance *inst, float3 p)
 }
 
 /* Not normalised: the ray parameter t then means the same point in both spaces. */
-inline float3 instance_vector_to_object(__global const Instance *inst, float3 v)
+HOT_INLINE float3 instance_vector_to_object(__global const Instance *inst, float3 v)
 {
     return (float3)(dot(inst->to_object_x.xyz, v), dot(inst->to_object_y.xyz, v), dot(inst->to_object_z.xyz, v));
 }
 
-inline float3 instance_vector_to_world(__global const Instance *inst, float3 v)
+HOT_INLINE float3 instance_vector_to_world(__global const Instance *inst, float3 v)
 {
     return (float3)(dot(inst->to_world_x.xyz, v), dot(inst->to_world_y.xyz, v), dot(inst->to_world_z.xyz, v));
 }
 
 /* A normal by the inverse transpose of to_world, i.e. the transpose of to_object's 3x3 (not normalised). */
-inline float3 instance_normal_to_world(__global const Instance *inst, float3 n)
+HOT_INLINE float3 instance_normal_to_world(__global const Instance *inst, float3 n)
 {
     return inst->to_object_x.xyz * n.x + inst->to_object_y.xyz * n.y + inst->to_object_z.xyz * n.z;
 }
 
-inline float3 normalize_or_zero(float3 v)
+HOT_INLINE float3 normalize_or_zero(float3 v)
 {
     float len2 = dot(v, v);
     return len2 > 0.0f ? v * rsqrt(len2) : (float3)(0.0f);
 }
 
 /* The material of a triangle slot in an instance. */
-inline int instance_material(__global const Instance *inst, __global const int *material_slots, int slot)
+HOT_INLINE int instance_material(__global const Instance *inst, __global const int *material_slots, int slot)
 {
     return material_slots[inst->info.y + slot];
 }
@@ -43,7 +43,7 @@ inline int instance_material(__global const Instance *inst, __global const int *
  * dp/du by the matrix, the world area (n1.w), the material (n0.w) and this instance's entry of the triangle in
  * the light distribution (n2.w, int bits: first_emitter + the triangle's emissive rank; -1 if it never emits). *handedness is -1 on a mirrored
  * instance, where the UV frame's bitangent flips. An identity instance comes back bit for bit as stored. */
-inline TriangleShading hit_shading(__global const TriangleShading *shading, __global const Instance *instances,
+HOT_INLINE TriangleShading hit_shading(__global const TriangleShading *shading, __global const Instance *instances,
                                    __global const int *material_slots, const Hit *hit, float *handedness)
 {
     __global const Instance *inst = &instances[hit->instance];

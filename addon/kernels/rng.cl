@@ -7,7 +7,7 @@
 
 #define MWC64X_A 4294883355u
 
-inline uint mwc64x_next(uint2 *state)
+HOT_INLINE uint mwc64x_next(uint2 *state)
 {
     uint x = state->x;
     uint c = state->y;
@@ -21,7 +21,7 @@ inline uint mwc64x_next(uint2 *state)
 }
 
 /* A uniform float in [0, 1): the top 24 bits, so every value is exact in single precision. */
-inline float mwc64x_uniform(uint2 *state)
+HOT_INLINE float mwc64x_uniform(uint2 *state)
 {
     return (float)(mwc64x_next(state) >> 8) * (1.0f / 16777216.0f);
 }

@@ -49,7 +49,7 @@ __constant uint SOBOL_DIRECTIONS[4][32] = {
     0x58800080u, 0xe54000c0u, 0x79e00020u, 0xb6d00050u, 0x800800f8u, 0xc00c0074u, 0x200200a2u, 0x50050093u
 };
 
-inline uint reverse_bits32(uint x)
+HOT_INLINE uint reverse_bits32(uint x)
 {
     x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
     x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
@@ -60,7 +60,7 @@ inline uint reverse_bits32(uint x)
 
 /* Component `component` of Sobol point `index`. Index bits from 24 up only reach output bits below 8, which the
  * 24-bit floats drop (the scramble's flips of a bit depend only on the bits above it), so they are skipped. */
-inline uint sobol_component(uint index, int component)
+HOT_INLINE uint sobol_component(uint index, int component)
 {
     if (component == 0) return reverse_bits32(index);
     uint x = 0u;
@@ -72,7 +72,7 @@ inline uint sobol_component(uint index, int component)
 
 /* Burley's hash-based Owen scramble: a Laine-Karras style permutation of the bit-reversed value, in which every
  * bit is flipped depending only on the bits above it (nested uniform scrambling). */
-inline uint owen_scramble(uint x, uint seed)
+HOT_INLINE uint owen_scramble(uint x, uint seed)
 {
     x = reverse_bits32(x);
     x += seed;
@@ -84,7 +84,7 @@ inline uint owen_scramble(uint x, uint seed)
 }
 
 /* A 32-bit integer hash (a "lowbias32" style xorshift-multiply mix) for deriving scramble seeds. */
-inline uint sampler_hash(uint x)
+HOT_INLINE uint sampler_hash(uint x)
 {
     x ^= x >> 16;
     x *= 0x21f0aaadu;
@@ -94,7 +94,7 @@ inline uint sampler_hash(uint x)
     return x;
 }
 
-inline uint sampler_key(uint seed, uint pixel)
+HOT_INLINE uint sampler_key(uint seed, uint pixel)
 {
     return sampler_hash(seed ^ sampler_hash(pixel + 0x9e3779b9u));
 }
@@ -102,7 +102,7 @@ inline uint sampler_key(uint seed, uint pixel)
 /* Which Sobol component each draw of a set uses (see the header): the camera's set keeps its order; a bounce's
  * first set (closure, light pick, light u1, u2) puts the light position on 0, 1; its second (lobe, BSDF u1, u2,
  * roulette) puts the BSDF direction on 0, 1. */
-inline int sampler_component(uint dimension)
+HOT_INLINE int sampler_component(uint dimension)
 {
     if (dimension < SAMPLER_CAMERA_DIMENSIONS) return (int)dimension;
     uint d = dimension - SAMPLER_CAMERA_DIMENSIONS;
@@ -112,13 +112,13 @@ inline int sampler_component(uint dimension)
 }
 
 /* The seed of dimension set `set` of the pixel with key `key`, and the set's shuffled sample index. */
-inline uint sampler_set_seed(uint key, uint set)
+HOT_INLINE uint sampler_set_seed(uint key, uint set)
 {
     return sampler_hash(key ^ sampler_hash(set + 0x632be5abu));
 }
 
 /* Component `dimension` of a set whose seed and shuffled index are given, in [0, 1) (24 bits, exact in float). */
-inline float sobol_burley(uint shuffled, uint dimension, uint set_seed)
+HOT_INLINE float sobol_burley(uint shuffled, uint dimension, uint set_seed)
 {
     int component = sampler_component(dimension);
     uint x = owen_scramble(sobol_component(shuffled, component), sampler_hash(set_seed + (uint)component + 1u));
@@ -128,7 +128,7 @@ inline float sobol_burley(uint shuffled, uint dimension, uint set_seed)
 /* The next random number of a path. Within the table, state xy caches the current set's seed and shuffled
  * index (computed at the set's first dimension, where every jump lands); past it, xy is a MWC64X state seeded
  * from the pixel's key and the sample index. */
-inline float rng_uniform(uint4 *state)
+HOT_INLINE float rng_uniform(uint4 *state)
 {
     uint dimension = state->w & SAMPLER_DIMENSION_MASK;
     uint index = state->w >> SAMPLER_DIMENSION_BITS;
@@ -154,14 +154,14 @@ inline float rng_uniform(uint4 *state)
 }
 
 /* Start sample `index` of the pixel with key `key` at dimension 0 (the camera's). */
-inline void sampler_begin_sample(uint4 *state, uint index, uint key)
+HOT_INLINE void sampler_begin_sample(uint4 *state, uint index, uint key)
 {
     state->z = key;
     state->w = index << SAMPLER_DIMENSION_BITS;
 }
 
 /* Move to dimension `offset` of a bounce's decisions (0: the first set, 4: the BSDF's). */
-inline void sampler_begin_bounce(uint4 *state, int bounce, int offset)
+HOT_INLINE void sampler_begin_bounce(uint4 *state, int bounce, int offset)
 {
     uint first = bounce < SAMPLER_BOUNCES ?
                  (uint)(SAMPLER_CAMERA_DIMENSIONS + bounce * SAMPLER_BOUNCE_DIMENSIONS + offset) : SAMPLER_DIMENSIONS;

@@ -13,7 +13,7 @@
 #endif
 
 /* 1/d with zero components replaced by a huge finite value, so that slab tests never compute 0 * inf. */
-inline float3 safe_inverse(float3 d)
+HOT_INLINE float3 safe_inverse(float3 d)
 {
     const float tiny = 1e-20f;
     float3 s = (float3)(fabs(d.x) < tiny ? copysign(tiny, d.x) : d.x,
@@ -23,7 +23,7 @@ inline float3 safe_inverse(float3 d)
 }
 
 /* Slab test of box [lo, hi] against the ray interval [tmin, tmax]; *t_enter is where the ray enters it. */
-inline bool hit_box(float3 org, float3 inv, float3 lo, float3 hi, float tmin, float tmax, float *t_enter)
+HOT_INLINE bool hit_box(float3 org, float3 inv, float3 lo, float3 hi, float tmin, float tmax, float *t_enter)
 {
     float3 t0 = (lo - org) * inv;
     float3 t1 = (hi - org) * inv;
@@ -36,7 +36,7 @@ inline bool hit_box(float3 org, float3 inv, float3 lo, float3 hi, float tmin, fl
 }
 
 /* Moller-Trumbore. Written so that NaN (from degenerate triangles) fails every test. */
-inline bool hit_triangle(__global const PackedTriangle *tri, float3 org, float3 dir, float tmin, float tmax,
+HOT_INLINE bool hit_triangle(__global const PackedTriangle *tri, float3 org, float3 dir, float tmin, float tmax,
                          float *t, float *u, float *v)
 {
     float3 e1 = tri->e1.xyz;
@@ -73,7 +73,7 @@ typedef struct {
 } AlphaTest;
 
 /* A uniform float in [0, 1) from two integers (a hash with good avalanche; Jarzynski and Olano's PCG hash). */
-inline float hash_uniform(uint a, uint b)
+HOT_INLINE float hash_uniform(uint a, uint b)
 {
     uint s = a * 747796405u + 2891336453u + b * 2654435761u;
     uint w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
@@ -85,7 +85,7 @@ inline float hash_uniform(uint a, uint b)
  * materials; with probability 1 - transparency otherwise, decided once per ray and triangle. Passing through with
  * probability T and stopping with 1 - T is an unbiased estimate of the alpha blend (the shade kernel divides by
  * 1 - T). */
-inline bool hit_is_opaque(const AlphaTest *alpha, __global const PackedTriangle *tri, __global const Instance *inst,
+HOT_INLINE bool hit_is_opaque(const AlphaTest *alpha, __global const PackedTriangle *tri, __global const Instance *inst,
                           int prim, float u, float v)
 {
     if (!alpha->enabled) return true;
@@ -106,7 +106,7 @@ inline bool hit_is_opaque(const AlphaTest *alpha, __global const PackedTriangle 
 
 /* One inner node of either level: test both children's boxes against (tmin, tmax); the nearer hit child becomes
  * *ref and the farther waits on the stack with its entry distance. False when neither box is hit. */
-inline bool visit_node(__global const BVHNode *node, float3 org, float3 inv, float tmin, float tmax, int *stack,
+HOT_INLINE bool visit_node(__global const BVHNode *node, float3 org, float3 inv, float tmin, float tmax, int *stack,
                        float *stack_t, int *sp, int *ref)
 {
     float t_left, t_right;
@@ -130,7 +130,7 @@ inline bool visit_node(__global const BVHNode *node, float3 org, float3 inv, flo
 }
 
 /* Pop the next subtree that still starts before the closest hit so far (tmax) into *ref; false when none is left. */
-inline bool pop_subtree(const int *stack, const float *stack_t, int *sp, float tmax, int *ref)
+HOT_INLINE bool pop_subtree(const int *stack, const float *stack_t, int *sp, float tmax, int *ref)
 {
     do {
         if (*sp == 0) return false;
@@ -142,7 +142,7 @@ inline bool pop_subtree(const int *stack, const float *stack_t, int *sp, float t
 
 /* The closest hit in one mesh BVH from node `root`, with the ray (org, dir) in the mesh's space, against
  * hit->t; returns whether it found one (with any_hit, it stops at the first). */
-inline bool trace_mesh(__global const BVHNode *nodes, __global const PackedTriangle *tris, int root, float3 org,
+HOT_INLINE bool trace_mesh(__global const BVHNode *nodes, __global const PackedTriangle *tris, int root, float3 org,
                        float3 dir, float tmin, bool any_hit, const AlphaTest *alpha, __global const Instance *inst,
                        int instance, Hit *hit)
 {
@@ -185,7 +185,7 @@ inline bool trace_mesh(__global const BVHNode *nodes, __global const PackedTrian
 
 /* The closest hit in (tmin, tmax) among the instances that rays of kind ray_mask (INSTANCE_VISIBLE_*) see, or
  * prim = -1. With any_hit, stops at the first hit found. */
-inline Hit trace_ray(SCENE_BVH_ARGS, float3 org, float3 dir, float tmin, float tmax, int ray_mask, bool any_hit,
+HOT_INLINE Hit trace_ray(SCENE_BVH_ARGS, float3 org, float3 dir, float tmin, float tmax, int ray_mask, bool any_hit,
                      const AlphaTest *alpha)
 {
     Hit hit;
@@ -230,7 +230,7 @@ inline Hit trace_ray(SCENE_BVH_ARGS, float3 org, float3 dir, float tmin, float t
         __global const Closure *closures, __global const TextureInfo *textures, __global const float4 *texels, \
         __global const int *material_slots, int has_transparency, uint alpha_seed
 
-inline AlphaTest alpha_test(__global const TriangleShading *shading, __global const Material *materials,
+HOT_INLINE AlphaTest alpha_test(__global const TriangleShading *shading, __global const Material *materials,
                             __global const Closure *closures, __global const TextureInfo *textures,
                             __global const float4 *texels, __global const int *material_slots, int has_transparency,
                             uint alpha_seed, int ray)
