@@ -16,7 +16,7 @@ from . import gpu_types as gt
 from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .film import Film
-from .kernel_launch import launch, program_for
+from .kernel_launch import enqueue, program_for
 from .light_sampling import build_light_sampling
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
@@ -362,30 +362,46 @@ class Renderer:
             chunk_params[offset] = dev.upload(params.copy())
         start = time.perf_counter()
         done = 0
+        # Each kernel's arguments are set once per sample and chunk; a bounce changes only the intersect kernels'
+        # alpha seeds and, after the camera rays, the closest-hit kernel's ray mask (pyopencl's call would set every
+        # argument of every launch again: 60-70 scalar arguments per sample, ~8 us of host time each on PoCL).
+        bvh_args = sod.bvh.args
+        ray_mask_arg = len(bvh_args) + 4  # intersect_closest(SCENE_BVH_ARGS, rays, active, hits, count, ray_mask, ..)
         for sample in (range(settings.samples) if samples is None else samples):
             for offset in range(0, pixels, slots):
                 params_buf = chunk_params[offset]
-                launch(dev, k_camera, slots, params_buf, camera, filt, rng, rays, active, paths, np.uint32(sample),
-                       sampler_seed)
+                # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
+                alpha_seed_base = settings.seed * 0x9E3779B1 + (sample * 4096 + offset // slots) * 64 * 2
+                k_camera.set_args(params_buf, camera, filt, rng, rays, active, paths, np.uint32(sample), sampler_seed)
+                closest_args = (*bvh_args, rays, active, hits, n_slots, np.int32(gt.INSTANCE_VISIBLE_CAMERA),
+                                *sod.alpha_args(alpha_seed_base))
+                k_closest.set_args(*closest_args)
+                k_shade.set_args(params_buf, camera, rays, hits, sod.shading, sod.bvh.instances, sod.material_slots,
+                                 sod.materials, sod.closures, sod.textures, sod.texels, sod.lights, sod.emitters,
+                                 sod.emitter_cdf, sod.light_tree, sod.world_cdf, paths, active, rng, shadow_rays,
+                                 shadow_active, shadow_samples, film.albedo, film.normal, film.depth)
+                shadow_args = (*bvh_args, shadow_rays, shadow_active, shadow_samples, paths, n_slots,
+                               *sod.alpha_args(alpha_seed_base + 1))
+                k_shadow.set_args(*shadow_args)
+                k_film.set_args(params_buf, paths, film.combined)
+                enqueue(dev, k_camera, slots)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
                 interrupted = False
                 previous_bounce = None  # the last launch of the bounce before, for should_stop
                 for bounce in range(settings.max_bounces + 2):
-                    # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
-                    alpha_seed = settings.seed * 0x9E3779B1 + ((sample * 4096 + offset // slots) * 64 + bounce) * 2
-                    ray_mask = np.int32(gt.INSTANCE_VISIBLE_CAMERA if bounce == 0 else gt.INSTANCE_VISIBLE_BOUNCE)
-                    ev = launch(dev, k_closest, slots, *sod.bvh.args, rays, active, hits, n_slots, ray_mask,
-                                 *sod.alpha_args(alpha_seed))
+                    alpha_seed = alpha_seed_base + bounce * 2
+                    if bounce > 0:
+                        k_closest.set_arg(len(closest_args) - 1, np.uint32(alpha_seed & 0xFFFFFFFF))
+                    if bounce == 1:
+                        k_closest.set_arg(ray_mask_arg, np.int32(gt.INSTANCE_VISIBLE_BOUNCE))
+                    ev = enqueue(dev, k_closest, slots)
                     self._count(ev, active, "primary" if bounce == 0 else "diffuse", slots)
-                    launch(dev, k_shade, slots, params_buf, camera, rays, hits, sod.shading, sod.bvh.instances,
-                            sod.material_slots, sod.materials,
-                            sod.closures, sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
-                            sod.light_tree, sod.world_cdf, paths, active, rng, shadow_rays, shadow_active,
-                            shadow_samples, film.albedo, film.normal, film.depth)
+                    enqueue(dev, k_shade, slots)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
-                    ev = launch(dev, k_shadow, slots, *sod.bvh.args, shadow_rays, shadow_active, shadow_samples,
-                                paths, n_slots, *sod.alpha_args(alpha_seed + 1))
+                    if bounce > 0:
+                        k_shadow.set_arg(len(shadow_args) - 1, np.uint32((alpha_seed + 1) & 0xFFFFFFFF))
+                    ev = enqueue(dev, k_shadow, slots)
                     self._count(ev, shadow_active, "shadow", slots)
                     if should_stop is not None:
                         # Wait for the bounce before this one only: this bounce's kernels stay queued, so the
@@ -400,7 +416,7 @@ class Renderer:
                     film.partial_pixels = offset  # the chunks before this one hold one more sample
                     dev.queue.finish()
                     return film
-                launch(dev, k_film, slots, params_buf, paths, film.combined)
+                enqueue(dev, k_film, slots)
             done += 1
             film.samples = done
             keep_going = True

@@ -24,3 +24,10 @@ def program_for(device, scene_bvh):
 def launch(device, kernel, count, *args):
     """Run `kernel` over `count` work items (padded to whole work groups; kernels ignore the padding)."""
     return kernel(device.queue, (round_up(max(count, 1), LOCAL_SIZE),), (LOCAL_SIZE,), *args)
+
+
+def enqueue(device, kernel, count):
+    """As launch, with the arguments already set on the kernel (Kernel.set_args, set_arg): the integrator's loop
+    sets only what changes between launches, since setting a scalar argument costs PoCL about 8 us of host time."""
+    return device.cl.enqueue_nd_range_kernel(device.queue, kernel, (round_up(max(count, 1), LOCAL_SIZE),),
+                                             (LOCAL_SIZE,))
