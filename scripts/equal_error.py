@@ -13,7 +13,9 @@ counted twice; the warm-up absorbs CLRT's kernel compile) and the efficiency
 (> 1: CLRT reaches a given error sooner). The reference's own noise adds the same amount to both MSEs and so
 pulls the ratio towards 1; it is printed (MSE of the reference / (ref spp / spp)) so it can be judged.
 
-Not a test: nothing is asserted. Timings on a shared machine are noisy: compare numbers from one run.
+Not a test: nothing is asserted. Timings on a shared machine are noisy: compare numbers from one run, alternate the
+engines (--repeats), and read the CPU-time columns too (the process's CPU seconds, all threads: what the render
+cost, which other processes' load disturbs less than wall time).
 
     .venv/bin/python scripts/equal_error.py                     # every scene, 160x120, 64 spp, 1024-spp refs
     .venv/bin/python scripts/equal_error.py --scenes cornell --json out/ee.json
@@ -186,16 +188,16 @@ def configure(sc, engine, samples, seed):
 def render(sc, engine, samples, seed, out_dir, tag):
     configure(sc, engine, samples, seed)
     path = str(out_dir / f"{tag}-{engine.lower()}-{samples}-{seed}.exr")
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     img = S.render_configured(sc, path)["Combined"][..., :3]
-    return img, time.perf_counter() - t
+    return img, time.perf_counter() - t, time.process_time() - cpu
 
 
 def reference(name, sc, w, h, ref_spp, out_dir):
     cache = out_dir / f"ref-{name}-{w}x{h}-{ref_spp}.npy"
     if cache.exists():
         return np.load(cache), None
-    img, secs = render(sc, 'CYCLES', ref_spp, 987654, out_dir, name)
+    img, secs, _ = render(sc, 'CYCLES', ref_spp, 987654, out_dir, name)
     np.save(cache, img)
     return img, secs
 
@@ -204,43 +206,60 @@ def mse(img, ref):
     return float(np.mean((img.astype(np.float64) - ref) ** 2))
 
 
-def measure(name, w, h, spp, ref_spp, seeds, out_dir):
+def measure(name, w, h, spp, ref_spp, seeds, out_dir, repeats=1):
+    """One scene's row. With repeats > 1 the engines' renders alternate (Cycles, CLRT, CLRT, Cycles, ...) that many
+    times and the times are medians, so that load from other processes on a shared machine falls on both; the
+    MSE comes from the first round (the images repeat)."""
     sc = SCENES[name](w, h)
     ref, ref_secs = reference(name, sc, w, h, ref_spp, out_dir)
     row = {"scene": name, "width": w, "height": h, "spp": spp, "ref_spp": ref_spp,
-           "ref_seconds": ref_secs, "ref_mean": float(ref.mean())}
-    for engine in ('CYCLES', 'CLRT'):
+           "ref_seconds": ref_secs, "ref_mean": float(ref.mean()), "repeats": repeats}
+    engines = ('CYCLES', 'CLRT')
+    for engine in engines:
         render(sc, engine, 1, 1, out_dir, name)  # warm-up: kernel build, caches
-        errs, times, means = [], [], []
-        for seed in seeds:
-            img, secs = render(sc, engine, spp, seed, out_dir, name)
-            errs.append(mse(img, ref))
-            times.append(secs)
-            means.append(float(img.mean()))
-        key = engine.lower()
-        row[key] = {"mse": float(np.mean(errs)), "mse_runs": errs, "seconds": float(np.mean(times)),
-                    "seconds_runs": times, "seconds_per_sample": float(np.mean(times)) / spp,
-                    "mean": float(np.mean(means))}
+    errs, times, cpu_times, means = ({e: [] for e in engines} for _ in range(4))
+    for round_ in range(repeats):
+        for engine in (engines if round_ % 2 == 0 else engines[::-1]):
+            for seed in seeds:
+                img, secs, cpu = render(sc, engine, spp, seed, out_dir, name)
+                times[engine].append(secs)
+                cpu_times[engine].append(cpu)
+                if round_ == 0:
+                    errs[engine].append(mse(img, ref))
+                    means[engine].append(float(img.mean()))
+    for engine in engines:
+        seconds, cpu = float(np.median(times[engine])), float(np.median(cpu_times[engine]))
+        row[engine.lower()] = {"mse": float(np.mean(errs[engine])), "mse_runs": errs[engine], "seconds": seconds,
+                               "seconds_runs": times[engine], "seconds_per_sample": seconds / spp,
+                               "cpu_seconds": cpu, "cpu_seconds_runs": cpu_times[engine],
+                               "cpu_seconds_per_sample": cpu / spp, "mean": float(np.mean(means[engine]))}
     c, l = row["cycles"], row["clrt"]
     row["mse_ratio"] = l["mse"] / c["mse"]
     row["time_ratio"] = l["seconds"] / c["seconds"]
     row["efficiency"] = (c["seconds"] * c["mse"]) / (l["seconds"] * l["mse"])
+    # The same with the process's CPU time (all its threads), which load from other processes disturbs less.
+    row["cpu_time_ratio"] = l["cpu_seconds"] / c["cpu_seconds"]
+    row["cpu_efficiency"] = (c["cpu_seconds"] * c["mse"]) / (l["cpu_seconds"] * l["mse"])
     print(f"  {name:<18} MSE Cycles {c['mse']:.3e} CLRT {l['mse']:.3e} (x{row['mse_ratio']:.2f})  "
           f"s/spp Cycles {c['seconds_per_sample']:.4f} CLRT {l['seconds_per_sample']:.4f} "
           f"(x{row['time_ratio']:.2f})  mean ref {row['ref_mean']:.4f} Cycles {c['mean']:.4f} "
-          f"CLRT {l['mean']:.4f}  efficiency {row['efficiency']:.3f}", flush=True)
+          f"CLRT {l['mean']:.4f}  efficiency {row['efficiency']:.3f}  CPU s/spp Cycles {c['cpu_seconds_per_sample']:.4f} "
+          f"CLRT {l['cpu_seconds_per_sample']:.4f} (x{row['cpu_time_ratio']:.2f}) CPU efficiency "
+          f"{row['cpu_efficiency']:.3f}", flush=True)
     return row
 
 
-def run(names, w=160, h=120, spp=64, ref_spp=1024, seeds=(11,), out_dir=None):
+def run(names, w=160, h=120, spp=64, ref_spp=1024, seeds=(11,), out_dir=None, repeats=1):
     out_dir = Path(out_dir or ROOT / "out" / "equal_error")
     out_dir.mkdir(parents=True, exist_ok=True)
     import addon
     addon.register()
     try:
-        print(f"Equal error against Cycles {bpy.app.version_string} CPU ({os.cpu_count()} CPU threads), "
+        print(f"Equal error against Cycles {bpy.app.version_string} CPU ({os.cpu_count()} CPU threads; load average "
+              f"{os.getloadavg()}), "
               f"{w}x{h}, {spp} spp, {BOUNCES} bounces of each kind, references {ref_spp} spp:", flush=True)
-        rows = [measure(n, w, h, spp, ref_spp, seeds, out_dir) for n in names]
+        rows = [measure(n, w, h, spp, ref_spp, seeds, out_dir, repeats) for n in names]
+        print(f"load average at the end: {os.getloadavg()}", flush=True)
     finally:
         addon.unregister()
     return rows
@@ -253,12 +272,14 @@ def main():
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--ref-spp", type=int, default=1024)
     ap.add_argument("--seeds", default="11", help="comma-separated seeds; MSE and time are averaged over them")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="alternate the engines' renders this many times; times are medians (a shared machine)")
     ap.add_argument("--json", default=None)
     ap.add_argument("--out-dir", default=None, help="renders and cached references (default out/equal_error)")
     args = ap.parse_args()
     w, h = (int(v) for v in args.size.split("x"))
     rows = run(args.scenes.split(","), w, h, args.spp, args.ref_spp, tuple(int(s) for s in args.seeds.split(",")),
-               args.out_dir)
+               args.out_dir, args.repeats)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps({"date": time.strftime("%Y-%m-%d %H:%M:%S"), "rows": rows}, indent=2))
