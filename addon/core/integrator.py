@@ -39,7 +39,7 @@ class RenderSettings:
     max_diffuse_bounces: int = None
     max_glossy_bounces: int = None
     max_transmission_bounces: int = None
-    rr_start_bounce: int = 3
+    rr_start_bounce: int = 2  # Russian roulette for rays after this many bounces, as Cycles (kernels/shade.cl)
     filter_width: float = 1.5  # pixels (Blackman-Harris), Cycles' default
     # Light Paths' Clamping (Blender's per-channel values; a contribution is scaled down when its component sum
     # exceeds 3x the limit, as Cycles): light found at the first hit, and after one or more bounces. 0 = off.

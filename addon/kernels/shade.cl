@@ -283,7 +283,11 @@ inline bool sample_bounce(__global const RenderParams *params, __global const fl
     alive = alive && consistent_side(ns, ng, wi); /* a shading normal can point below the true surface */
     throughput *= weight;
     if (alive && path->bounce + 1 >= params->rr_start_bounce) {
-        float survive = fmin(max3(throughput), 1.0f);
+        /* Russian roulette as Cycles (path_state_continuation_probability): survival on the square root of the
+         * throughput, from the ray after the second bounce (rr_start_bounce 2: Cycles' Min Bounces 0 plus the one
+         * it adds internally). Clamped light depends on these odds (a survivor's throughput is divided by them),
+         * so Light Paths > Clamping matches Cycles only with the same roulette (tests/blender/test_light_paths). */
+        float survive = fmin(sqrt(max3(throughput)), 1.0f);
         alive = rng_uniform(rng) < survive;
         throughput /= survive;
     }

@@ -16,7 +16,8 @@ ranged 0.4x-4.6x a four-seed estimate). Every region is checked per colour chann
 
 `systematic` is 1% by default: the image means of the two engines agree within 0.5% per channel in 44 of the
 suite's 49 comparisons, within 0.62% in 47 (the other two: clamp indirect 1.1% and the coloured point light
-1.8% in R, both inside their measured noise). A test may widen it, or only the quadrants' and blocks'
+1.8% in R, both inside their measured noise; clamp indirect agrees within 0.06% since CLRT's Russian roulette is
+Cycles'). A test may widen it, or only the quadrants' and blocks'
 (`local_systematic`), with a stated reason.
 
 Checked by injection (scripts/inject_compare_bias.py on the suite's own renders, saved with CLRT_COMPARE_DUMP=DIR;

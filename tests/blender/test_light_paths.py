@@ -25,11 +25,10 @@ def test_light_path_setting_matches_cycles(fresh, setting, value, label):
             scenes.configure(scene, engine, 128, seed, bounces=6)
             setattr(scene.clrt if engine == "CLRT" else scene.cycles, setting, value)
             renders.append(scenes.render_configured(scene))
-    wider = {} if setting != "sample_clamp_indirect" else dict(local_systematic=0.025, reason=(
-        "clamping is a biased estimator whose expectation depends on the per-sample contributions it clamps: with "
-        "CLRT's Sobol-Burley sampler and light tree (issue 9) a 16x16 block near the light reads 2.1% below Cycles "
-        "(R), the whole image agrees within 1%"))
-    compare.compare(*renders, label, **wider)
+    # Clamping is a biased estimator whose expectation depends on the contributions it clamps, and so on Russian
+    # roulette's odds (a survivor's throughput is divided by them): with Cycles' roulette (kernels/shade.cl) clamp
+    # indirect agrees within 0.06% on the image mean (1% off, and a 2.5% block allowance, before).
+    compare.compare(*renders, label)
 
 
 def test_small_emissive_quad_lights_a_room_like_cycles(fresh):
