@@ -534,6 +534,17 @@ def _normal_map(c, node, out):
     return normal_map(c, node), "vector"
 
 
+# --- spectral (kernels/svm_spectral.cl) ------------------------------------------------------------------------
+@_node("ShaderNodeBlackbody")
+def _blackbody(c, node, out):
+    return c.b.emit(svm.SVM_BLACKBODY, 0, (c.inp(node, "Temperature", "float"),)), "color"
+
+
+@_node("ShaderNodeWavelength")
+def _wavelength(c, node, out):
+    return c.b.emit(svm.SVM_WAVELENGTH, 0, (c.inp(node, "Wavelength", "float"),)), "color"
+
+
 @_node("ShaderNodeGroup")
 def _group(c, node, out):
     return c._group(node, out)

@@ -13,6 +13,7 @@
 #include "texture.cl"
 #include "material.cl"
 #include "svm.cl"
+#include "svm_spectral.cl"
 #include "svm_textures.cl"  /* defines CLRT_SVM_TEXTURES and svm_texture, which svm_run.cl calls */
 #include "svm_run.cl"
 #include "instance.cl"

@@ -184,6 +184,8 @@ inline void svm_run(__global const float4 *program, int pc, const SvmContext *ct
             out = (float4)(tangent_space_normal(ctx.stored_ng, ctx.tangent, ctx.bitangent_sign, b.xyz,
                                                 fmax(c.x, 0.0f), ctx.N), 0.0f);
             break;
+        case SVM_BLACKBODY: out = (float4)(svm_blackbody(b.x), 0.0f); break;
+        case SVM_WAVELENGTH: out = (float4)(svm_wavelength(b.x), 0.0f); break;
         case SVM_BUMP_OFFSET:
             ctx.bump_offset = variant;
             if (variant) ctx.bump_scale = b.x;

@@ -230,6 +230,8 @@ typedef struct {
 #define SVM_NORMAL_MAP 23      /* a = tangent-space Normal Map (b colour, c strength) */
 #define SVM_BUMP_OFFSET 22     /* variant 0/1/2: evaluate what follows at P, P + dPdx, P + dPdy (Bump), the offsets
                                   times b.x (Filter Width; kept for the SVM_BUMP that follows) */
+#define SVM_BLACKBODY 24       /* a = colour of a black body at b.x kelvin (kernels/svm_spectral.cl) */
+#define SVM_WAVELENGTH 25      /* a = colour of light of wavelength b.x nm (kernels/svm_spectral.cl) */
 
 /* Texture opcodes: SVM_TEXTURE_FIRST .. SVM_TEXTURE_LAST are kept for the procedural textures (kernels/
  * svm_textures.cl, entry point svm_texture there). Their encoding: opcode = which texture, variant =

@@ -528,3 +528,42 @@ def test_mapped_normal_map_matches_cycles(bpy_clrt):
     cycles = [scenes.render(scene, "CYCLES", SAMPLES, seed) for seed in (1, 2)]
     report = compare.compare(*clrt, *cycles, "mapped normal map (shader program)")
     assert report["worst_block_rel_diff"] < 0.015, report
+
+
+SPECTRAL_VALUES = {"ShaderNodeBlackbody": (500.0, 900.0, 1500.0, 3000.0, 6500.0, 10000.0, 15000.0),
+                   "ShaderNodeWavelength": (379.0, 400.0, 450.0, 500.0, 550.0, 600.0, 650.0, 700.0, 779.0)}
+
+
+@pytest.mark.parametrize("kind", sorted(SPECTRAL_VALUES))
+def test_blackbody_and_wavelength_match_cycles(fresh, bpy_clrt, kind):
+    """An emitting plane filling a 2x2 orthographic view, its colour a Blackbody or Wavelength node whose input is
+    a Math node (value + 0, so the program computes it): one value edit and render per temperature or wavelength,
+    each engine's pixels against the other's. Camera rays see the emission directly, so neither render has noise
+    and the bound is the definitions' own difference.
+
+    Measured (PoCL, bpy 5.0.1): Wavelength within 2.4e-4 of Cycles relative to the brightest component (the
+    tables agree: 379 and 779 nm, where the rounding shows, are within 2e-4 relative; the rest is Cycles' XYZ ->
+    scene-linear matrix, which it derives from the OpenColorIO config's ACES chain, against the sRGB one);
+    Blackbody within 8.9e-3 at 800 K and below (0.17% of the red; Cycles evaluates a fit of what CLRT sums) and
+    6.1e-4 elsewhere (6500 K)."""
+    scene = fresh
+    scene.render.resolution_x = scene.render.resolution_y = 2
+    mat, nodes, links, out = empty_material(kind)
+    emission = shader_node(nodes, "ShaderNodeEmission")
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    node = nodes.new(kind)
+    value = math_node(nodes, links, "ADD", 0.0, 0.0)
+    links.new(value.outputs[0], node.inputs[0])
+    links.new(node.outputs[0], emission.inputs["Color"])
+    scenes.mesh_object("Plane", *scenes.quad(10.0), mat=mat)
+    scenes.add_camera((0, 0, 5), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    for v in SPECTRAL_VALUES[kind]:
+        value.inputs[0].default_value = v
+        clrt = render_clrt(bpy_clrt, scene, 1, 1, 0)[0]["Combined"][..., :3].reshape(-1, 3)
+        cycles = scenes.render(scene, "CYCLES", 1, 1, bounces=0)["Combined"][..., :3].reshape(-1, 3)
+        assert np.ptp(cycles, axis=0).max() < 1e-6  # a uniform image: the emission itself
+        diff = np.abs(clrt - cycles).max()
+        bound = 4e-4 * cycles.max() + 1e-6 if kind == "ShaderNodeWavelength" else (1.2e-2 if v < 1000 else 1e-3)
+        assert diff < bound, (v, clrt[0], cycles[0])

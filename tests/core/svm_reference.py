@@ -314,3 +314,46 @@ def mapping(kind, v, loc, rot, scale):
     if kind == "VECTOR":
         return np.einsum("nij,nj->ni", m, v * scale)
     return safe_normalize(np.einsum("nij,nj->ni", m, safe_divide(v, scale)))
+
+
+# --- spectral nodes (kernels/svm_spectral.cl) --------------------------------------------------------------------
+def cie_1931_table():
+    """(81, 3) float64: the kernel's CIE 1931 table at 5 nm from 380 nm, read from the kernel source (its values
+    are checked against the CIE's published properties in tests/core/test_svm_spectral.py)."""
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[2] / "addon" / "kernels" / "svm_spectral.cl").read_text()
+    body = text[text.index("svm_cie_1931[SVM_CIE_COUNT * 3] = {"):]
+    body = re.sub(r"/\*.*?\*/", "", body[body.index("{") + 1:body.index("};")])
+    return np.array([float(v.strip().rstrip("f")) for v in body.split(",")], np.float64).reshape(81, 3)
+
+
+XYZ_TO_REC709 = np.array([[3.2404542, -1.5371385, -0.4985314],  # D65 white, the sRGB specification's matrix
+                          [-0.9692660, 1.8760108, 0.0415560],
+                          [0.0556434, -0.2040259, 1.0572252]])
+REC709_LUMINANCE = np.array([0.2126729, 0.7151522, 0.0721750])
+
+
+def wavelength(nm, table):
+    """Cycles' Wavelength node: the table rounded to 4 decimals (as Cycles tabulates it), interpolated linearly
+    with the index truncated toward zero (black outside [0, 80)), to Rec.709, / 2.52, clamped at zero."""
+    rounded = np.round(table, 4)
+    x = (np.asarray(nm, np.float64) - 380.0) / 5.0
+    i = np.trunc(x).astype(np.int64)
+    inside = (i >= 0) & (i < 80) & (x > -1)
+    k = np.clip(i, 0, 79)
+    t = (x - k)[:, None]
+    xyz = rounded[k] + t * (rounded[k + 1] - rounded[k])
+    rgb = xyz @ XYZ_TO_REC709.T / 2.52
+    return np.where(inside[:, None], np.maximum(rgb, 0.0), 0.0)
+
+
+def blackbody(kelvin, table, step_nm=5.0, first_nm=380.0):
+    """Cycles' Blackbody node's definition: Planck's radiance at the temperature clamped to [800, 12000] K,
+    weighted by the colour matching functions `table` (rows every step_nm from first_nm), in Rec.709, normalised
+    to luminance 1, clamped at zero."""
+    t = np.clip(np.asarray(kelvin, np.float64), 800.0, 12000.0)
+    um = (first_nm + step_nm * np.arange(table.shape[0])) * 1e-3
+    radiance = 1.0 / (um[None, :] ** 5 * np.expm1(1.4388e4 / (um[None, :] * t[:, None])))
+    rgb = (radiance @ table) @ XYZ_TO_REC709.T
+    return np.maximum(rgb / (rgb @ REC709_LUMINANCE)[:, None], 0.0)
