@@ -85,6 +85,9 @@ class SceneArrays:
     world_program: object = None  # core.svm.Program whose emission register is the world's radiance; None: none
     instance_color: np.ndarray = None
     instance_random: np.ndarray = None
+    # Color Attribute: (N, 3, 4) float32 RGBA per triangle corner (each mesh's render colour attribute, zero for a
+    # mesh without one); None: no triangle has colours (the node then reads zero, as in Cycles).
+    corner_colors: np.ndarray = None
 
     PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
                            "material_specular_ior_level": 0.0}
@@ -174,6 +177,13 @@ class SceneArrays:
             if self.world_program.emission < 0:
                 raise SceneError("world: its shader program gives no radiance (emission register)")
         normalized.world_program = self.world_program
+        if self.corner_colors is not None:
+            colors = np.ascontiguousarray(self.corner_colors, np.float32)
+            if colors.shape != (n, 3, 4):
+                raise SceneError(f"corner_colors must have shape ({n}, 3, 4), not {colors.shape}")
+            if not np.isfinite(colors).all():
+                raise SceneError("corner colors contain NaN or infinite values")
+            normalized.corner_colors = colors
         count = instances.shape[0]
         color = np.ones((count, 4), np.float32) if self.instance_color is None else \
             np.asarray(self.instance_color, np.float32).reshape(-1, 4)
@@ -252,7 +262,7 @@ class SceneArrays:
         float32), normals by the inverse transpose, material slots resolved to materials. For tests and tools that
         want world-space triangles; the renderer itself never needs it."""
         s = self.normalized()
-        parts = {"t": [], "n": [], "uv": [], "m": []}
+        parts = {"t": [], "n": [], "uv": [], "m": [], "c": []}
         for row in s.instances:
             first, count = (int(v) for v in s.meshes[row["mesh"]])
             lin, offset = row["matrix"][:3, :3], row["matrix"][:3, 3]
@@ -263,12 +273,16 @@ class SceneArrays:
             n = np.where(length > 0, n / np.where(length > 0, length, 1), 0.0)
             parts["n"].append(n.astype(np.float32).reshape(-1, 3, 3))
             parts["uv"].append(s.uvs[first:first + count])
+            if s.corner_colors is not None:
+                parts["c"].append(s.corner_colors[first:first + count])
             parts["m"].append(s.material_slots[row["slot_offset"] + s.material_ids[first:first + count]])
         join = lambda k, shape, dtype: np.concatenate(parts[k]) if parts[k] else np.zeros(shape, dtype)
         return replace(s, triangles=join("t", (0, 3, 3), np.float32), normals=join("n", (0, 3, 3), np.float32),
                        uvs=join("uv", (0, 3, 2), np.float32), material_ids=join("m", (0,), np.int32).astype(np.int32),
                        meshes=None, instances=None, material_slots=None, instance_color=None,
-                       instance_random=None).normalized()
+                       instance_random=None,
+                       corner_colors=None if s.corner_colors is None else join("c", (0, 3, 4), np.float32)
+                       ).normalized()
 
     def material_closures(self):
         """Per material, its closures: the explicit ones, or one Principled closure from the material_* arrays."""
@@ -298,6 +312,7 @@ class SceneArrays:
             programs_json=np.array(json.dumps([None if p is None else p.to_json() for p in s.programs])),
             world_program_json=np.array(json.dumps(None if s.world_program is None else s.world_program.to_json())),
             instance_color=s.instance_color, instance_random=s.instance_random,
+            **({} if s.corner_colors is None else {"corner_colors": s.corner_colors}),
         )
 
     @classmethod
@@ -327,7 +342,7 @@ class SceneArrays:
                                       if "world_program_json" in z.files and
                                       json.loads(str(z["world_program_json"])) is not None else None),
                        **{name: z[name] for name in ("meshes", "instances", "material_slots", "instance_color",
-                                                     "instance_random") if name in z.files}
+                                                     "instance_random", "corner_colors") if name in z.files}
                        ).normalized()
 
 

@@ -59,6 +59,7 @@ class _Geometry:
         self.warn = warn
         self.mesh_index = {}  # mesh key -> index into the mesh lists, None for a mesh with nothing to render
         self.positions, self.normals, self.uvs, self.slots = [], [], [], []
+        self.colors = []  # per mesh: (N, 3, 4) corner colours or None (Color Attribute)
         self.first = 0
         self.rows = []  # (first triangle, count) per mesh
         self.slot_counts = []  # per mesh: the slots its triangles use (highest + 1)
@@ -76,12 +77,14 @@ class _Geometry:
         if local is not None and local.triangle_count:
             positions, normals, slots = local.positions, local.normals, local.slots
             uvs = local.uvs if local.uvs is not None else np.zeros((local.triangle_count, 3, 2), np.float32)
+            colors = getattr(local, "colors", None)
             finite = np.isfinite(positions).all(axis=(1, 2))
             if not finite.all():
                 bad = int(np.count_nonzero(~finite))
                 self.warn(f"Object {obj.name!r}: skipped {bad} of {finite.size} triangle(s) with NaN or infinite "
                           f"vertex coordinates")
                 positions, normals, uvs, slots = positions[finite], normals[finite], uvs[finite], slots[finite]
+                colors = None if colors is None else colors[finite]
                 self.skipped_triangles += bad
             if positions.shape[0]:
                 normals, uvs = meshes.finite_shading(positions, normals, uvs)
@@ -91,6 +94,8 @@ class _Geometry:
                 self.normals.append(normals)
                 self.uvs.append(uvs)
                 self.slots.append(slots)
+                self.colors.append(None if colors is None else
+                                   np.where(np.isfinite(colors), colors, 0.0).astype(np.float32))
                 self.rows.append((self.first, positions.shape[0]))
                 self.slot_counts.append(int(slots.max()) + 1)
                 self.first += positions.shape[0]
@@ -150,7 +155,16 @@ class _Geometry:
                 "meshes": np.asarray(self.rows, np.int64), "instances": instances,
                 "material_slots": np.asarray(self.slot_values, np.int32),
                 "instance_color": np.asarray(self.inst_color, np.float32).reshape(-1, 4),
-                "instance_random": np.asarray(self.inst_random, np.float32)}
+                "instance_random": np.asarray(self.inst_random, np.float32),
+                "corner_colors": self._corner_colors()}
+
+    def _corner_colors(self):
+        """Every mesh's corner colours in one (N, 3, 4) array (zero for a mesh without a colour attribute, as
+        Cycles reads one), or None when no mesh has any: such scenes carry no colour buffer."""
+        if all(c is None for c in self.colors):
+            return None
+        return np.concatenate([np.zeros((p.shape[0], 3, 4), np.float32) if c is None else c
+                               for p, c in zip(self.positions, self.colors)])
 
 
 def _instance_random(inst):

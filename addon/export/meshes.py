@@ -14,13 +14,14 @@ GEOMETRY_TYPES = {"MESH", "META"}
 class LocalMesh:
     """One mesh datablock's triangles in its own space; read once and shared by every instance."""
 
-    __slots__ = ("positions", "normals", "uvs", "slots")
+    __slots__ = ("positions", "normals", "uvs", "slots", "colors")
 
-    def __init__(self, positions, normals, uvs, slots):
+    def __init__(self, positions, normals, uvs, slots, colors=None):
         self.positions = positions  # (N, 3, 3) float32
         self.normals = normals  # (N, 3, 3) float32 corner normals
         self.uvs = uvs  # (N, 3, 2) float32, or None
         self.slots = slots  # (N,) int32 material slot index per triangle
+        self.colors = colors  # (N, 3, 4) float32 RGBA per corner: the render colour attribute, or None
 
     @property
     def triangle_count(self):
@@ -58,8 +59,29 @@ def read_mesh(mesh, check=None):
     material_index = _get(mesh.polygons, "material_index", len(mesh.polygons), 1, np.int32)
     slots = np.take(material_index, polys) if nt else np.zeros(0, np.int32)
     check()
+    colors = render_colors(mesh, corners, loop_vert)
     # The same geometry in the same order in every process (canonical.py says why)
-    return LocalMesh(*canonical.canonical_order(positions, normals, uvs, slots))
+    return LocalMesh(*canonical.canonical_order(positions, normals, uvs, slots, colors))
+
+
+def render_colors(mesh, corners, loop_vert):
+    """(N, 3, 4) float32 RGBA per triangle corner of the mesh's render colour attribute (what a Color Attribute
+    node with an empty name reads, in Cycles too), or None without one. Point-domain colours go to every corner
+    of their vertex; byte colours are read in scene linear (Blender converts them from sRGB, as Cycles does)."""
+    attrs = getattr(mesh, "color_attributes", None)
+    if attrs is None or not len(attrs) or not len(corners):
+        return None
+    index = getattr(attrs, "render_color_index", -1)
+    if not 0 <= index < len(attrs):
+        return None
+    attr = attrs[index]
+    if attr.domain == "CORNER":
+        values = _get(attr.data, "color", len(mesh.loops), 4, np.float32)
+        return np.take(values, corners, axis=0)
+    if attr.domain == "POINT":
+        values = _get(attr.data, "color", len(mesh.vertices), 4, np.float32)
+        return np.take(values, np.take(loop_vert, corners), axis=0)
+    return None
 
 
 def _canonical_corner_normals(mesh, co, loop_vert):

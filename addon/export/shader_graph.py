@@ -315,6 +315,19 @@ def _light_path(c, node, out):
     return c.b.geometry(found), "float"
 
 
+@_node("ShaderNodeVertexColor")
+def _color_attribute(c, node, out):
+    """Color Attribute: the mesh's render colour attribute (export/meshes.py render_colors), which is what an
+    empty name reads; a named one is another attribute, which CLRT does not export."""
+    if getattr(node, "layer_name", ""):
+        raise Unsupported(node, f"the named attribute {node.layer_name!r}: only the render colour attribute (an "
+                                f"empty name) is exported")
+    value = c.b.geometry("color_attribute")
+    if out.name == "Alpha":
+        return c.b.convert("alpha", value), "float"
+    return value, "color"
+
+
 # --- math ------------------------------------------------------------------------------------------------------
 @_node("ShaderNodeMath")
 def _math(c, node, out):

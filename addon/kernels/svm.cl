@@ -46,6 +46,7 @@ typedef struct {
     float3 tangent;        /* the UV frame's dp/du (world), zero without UVs */
     float3 stored_ng;      /* the true normal as stored (not faced), for the Normal Map's side */
     float bitangent_sign;  /* the UV frame's handedness (mirrored UVs, mirrored instances) */
+    float4 color_attribute; /* the mesh's corner colours interpolated at the hit; zero without them */
 } SvmContext;
 
 #define SVM_REG(packed, k) (((packed) >> (8 * (k))) & 0xFF)
@@ -488,6 +489,7 @@ inline float4 svm_geometry(const SvmContext *ctx, int which)
     case SVM_GEOM_OBJECT_LOCATION: return (float4)(ctx->object_location, 0.0f);
     case SVM_GEOM_OBJECT_RANDOM: return (float4)(ctx->object_random);
     case SVM_GEOM_OBJECT_COLOR: return (float4)(ctx->object_color, 0.0f);
+    case SVM_GEOM_COLOR_ATTRIBUTE: return ctx->color_attribute;
     case SVM_GEOM_IS_CAMERA_RAY: return (float4)(ctx->camera_ray ? 1.0f : 0.0f);
     case SVM_GEOM_IS_DIFFUSE_RAY: return (float4)(ctx->diffuse_ray ? 1.0f : 0.0f);
     case SVM_GEOM_IS_GLOSSY_RAY:

@@ -308,6 +308,7 @@ typedef struct {
 #define SVM_GEOM_IS_TRANSMISSION_RAY 23
 #define SVM_GEOM_IS_REFLECTION_RAY 24
 #define SVM_GEOM_IS_SINGULAR_RAY 25
+#define SVM_GEOM_COLOR_ATTRIBUTE 26 /* the mesh's colour attribute at the hit (rgb, alpha in .w); 0 without one */
 
 #define SVM_COLOR_RGB 0
 #define SVM_COLOR_HSV 1
@@ -553,6 +554,8 @@ typedef struct {
     int caustics_off;     /* CAUSTICS_*: the kinds of caustic turned off (Light Paths > Caustics) */
     float distant_importance; /* irradiance estimate of the suns and the world together (light selection) */
     int light_tree_nodes;     /* 0: no local emitters */
+    int corner_color_triangles; /* triangles with corner colours (Color Attribute), the first ones; 0: none */
+    int params_pad0, params_pad1, params_pad2;  /* to the struct's 16-byte size */
 } RenderParams;
 
 /* Procedural texture node modes (kernels/svm_textures.cl), in the order of CLRT's own numbering; the exporter

@@ -567,3 +567,45 @@ def test_blackbody_and_wavelength_match_cycles(fresh, bpy_clrt, kind):
         diff = np.abs(clrt - cycles).max()
         bound = 4e-4 * cycles.max() + 1e-6 if kind == "ShaderNodeWavelength" else (1.2e-2 if v < 1000 else 1e-3)
         assert diff < bound, (v, clrt[0], cycles[0])
+
+
+@pytest.mark.parametrize("domain, data_type", [("CORNER", "FLOAT_COLOR"), ("POINT", "BYTE_COLOR")])
+def test_color_attribute_matches_cycles(fresh, bpy_clrt, domain, data_type):
+    """A 2x2-face plane whose render colour attribute (corner floats, or point bytes in sRGB) varies per corner,
+    emitting Color Attribute (empty name: the render attribute) times 1, plus its Alpha in blue through a Combine:
+    an orthographic 16x16 view, 1024 samples. Camera rays see the emission directly, so the only noise is the
+    pixel filter's offsets across the colour gradients (which fall as 1/sqrt(samples): 9.4e-3 at 64 samples).
+
+    Measured (PoCL, bpy 5.0.1): inner pixels within 1.8e-3 of Cycles (corner floats; CLRT's own seed-to-seed
+    difference 1.1e-3) and 2.8e-4 (point bytes); mean signed difference -8e-6 and 5e-6. Interchanged corners
+    (a wrong barycentric order) would differ by tenths."""
+    scene = fresh
+    scene.render.resolution_x = scene.render.resolution_y = 16
+    mat, nodes, links, out = empty_material("Colours")
+    emission = shader_node(nodes, "ShaderNodeEmission")
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    attr = nodes.new("ShaderNodeVertexColor")
+    sep, comb = nodes.new("ShaderNodeSeparateColor"), nodes.new("ShaderNodeCombineColor")
+    links.new(attr.outputs["Color"], sep.inputs[0])
+    links.new(sep.outputs[0], comb.inputs[0])
+    links.new(sep.outputs[1], comb.inputs[1])
+    links.new(attr.outputs["Alpha"], comb.inputs[2])
+    links.new(comb.outputs[0], emission.inputs["Color"])
+    verts = [(x, y, 0.0) for y in (-1.0, 0.0, 1.0) for x in (-1.0, 0.0, 1.0)]
+    faces = [(0, 1, 4, 3), (1, 2, 5, 4), (3, 4, 7, 6), (4, 5, 8, 7)]
+    obj = scenes.mesh_object("Plane", verts, faces, mat=mat)
+    mesh = obj.data
+    layer = mesh.color_attributes.new("Col", data_type, domain)
+    mesh.color_attributes.render_color_index = 0
+    rng = np.random.default_rng(7)
+    for item in layer.data:
+        item.color = (*rng.uniform(0.05, 0.95, 3), rng.uniform(0.2, 1.0))
+    mesh.update()
+    scenes.add_camera((0, 0, 5), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    clrt = render_clrt(bpy_clrt, scene, 1024, 1, 0)[0]["Combined"][..., :3]
+    cycles = scenes.render(scene, "CYCLES", 1024, 1, bounces=0)["Combined"][..., :3]
+    inner = (slice(1, -1), slice(1, -1))
+    assert np.abs(clrt[inner] - cycles[inner]).max() < 4e-3
+    assert abs((clrt[inner] - cycles[inner]).mean()) < 1e-4

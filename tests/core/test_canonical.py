@@ -38,15 +38,17 @@ def export_like(co, tris, rng, blender_noise=True):
     positions = co[loop_vert].reshape(-1, 3, 3)
     uvs = positions[..., :2].copy()
     slots = (order % 2).astype(np.int32)  # a material slot per face, travelling with it
-    return canonical.canonical_order(positions, normals.reshape(-1, 3, 3), uvs, slots)
+    colors = np.concatenate([positions, np.ones(positions.shape[:2] + (1,))], -1).astype(np.float32)
+    return canonical.canonical_order(positions, normals.reshape(-1, 3, 3), uvs, slots, colors)
 
 
 def test_shuffled_faces_and_rotated_corners_export_the_same_bytes():
     co, tris = bumpy_grid()
     a = export_like(co, tris, np.random.default_rng(1))
     b = export_like(co, tris, np.random.default_rng(2))
-    for x, y, name in zip(a, b, ("positions", "normals", "uvs", "slots")):
+    for x, y, name in zip(a, b, ("positions", "normals", "uvs", "slots", "colors")):
         assert x.tobytes() == y.tobytes(), name
+    np.testing.assert_array_equal(a[4][..., :3], a[0])  # corner colours travel with their corners
     # nothing lost or flipped: the same set of triangles, each with its winding (facing) kept
     def cyclic(tri):
         return tuple(int(v) for v in np.roll(tri, -int(np.argmin(tri))))

@@ -47,6 +47,7 @@ __kernel void svm_probe(__global const float4 *program, __global const float4 *i
     ctx.last_bounce = -1;
     ctx.tangent = ctx.stored_ng = (float3)(0.0f);
     ctx.bitangent_sign = 1.0f;
+    ctx.color_attribute = (float4)(0.0f);
     svm_run(program, 0, &ctx, reg, textures, texels);
     out[i] = reg[out_reg % SVM_REGISTERS];
 }
