@@ -478,16 +478,16 @@ def test_esc_during_a_slow_sample_returns_without_it_and_keeps_the_finished_samp
     monkeypatch.setattr(session, "SLOW_SAMPLE", 0.0)  # keep a copy of the passes after every sample
     release = threading.Event()
     camera_launches = []
-    launch = integrator.launch
+    enqueue = integrator.enqueue
 
-    def held_launch(device, kernel, *args):
+    def held_enqueue(device, kernel, *args):
         if kernel.function_name == "generate_camera_rays":
             camera_launches.append(1)
             if len(camera_launches) == 2:  # the second sample's first kernel
                 release.wait(120)
-        return launch(device, kernel, *args)
+        return enqueue(device, kernel, *args)
 
-    monkeypatch.setattr(integrator, "launch", held_launch)
+    monkeypatch.setattr(integrator, "enqueue", held_enqueue)
     def cancel_requested(self):  # Esc once the first sample is done
         return self.phase == "sampling" and self.samples_done >= 1
 
