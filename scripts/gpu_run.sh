@@ -5,7 +5,7 @@
 # under its own time limit and logged to $OUT:
 #   bench  scripts/benchmark.py (BVH, compile latency, Mrays/s, samples/s, multi-device rows)
 #   peer   scripts/peer_mitsuba.py (Mitsuba 3 cuda_ad_rgb on the same scenes, resolution, spp and depth)
-#   tests  the core test suite on the GPU
+#   tests  the core test suite on the GPU (but test_canonical.py: it tests export code, which needs bpy)
 #   instances  scripts/benchmark.py --instances --no-bpy (1000 and 10,000 instances, flat against instanced)
 #   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]   (GPU_RUN_PARTS="bench peer tests instances" by default)
 # Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S (seconds).
@@ -40,7 +40,7 @@ for part in $PARTS; do
   case $part in
     bench) timeout "${GPU_BENCH_S:-330}" python3 scripts/benchmark.py --json "$OUT/bench.json" "$@" 2>&1 | tee "$OUT/bench.log" ;;
     peer) timeout "${GPU_PEER_S:-170}" python3 scripts/peer_mitsuba.py --json "$OUT/mitsuba.json" "$@" 2>&1 | tee "$OUT/mitsuba.log" ;;
-    tests) timeout "${GPU_TESTS_S:-300}" python3 -m pytest tests/core -q -x -p no:cacheprovider 2>&1 | tee "$OUT/tests.log"
+    tests) timeout "${GPU_TESTS_S:-300}" python3 -m pytest tests/core -q -x -p no:cacheprovider --ignore=tests/core/test_canonical.py 2>&1 | tee "$OUT/tests.log"
            rc=${PIPESTATUS[0]} ;;
     instances) timeout "${GPU_INSTANCES_S:-240}" python3 scripts/benchmark.py --instances --no-bpy --json "$OUT/instances.json" "$@" 2>&1 \
                  | tee "$OUT/instances.log" ;;
