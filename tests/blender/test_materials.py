@@ -255,8 +255,8 @@ def test_glass_refraction_transparent_and_diffuse_nodes(fresh, bpy_clrt):
 
 
 def test_unsupported_nodes_warn_once_and_use_the_socket_value(fresh, bpy_clrt):
-    """An Attribute node feeding two inputs and a Blackbody feeding Base Color (nodes the shader programs do not
-    compile): each named once in the material's one warning, the inputs keep their own values. An unsupported shader node renders as a Lambertian surface
+    """An Attribute node feeding two inputs and a Vector Transform feeding Base Color (nodes the shader programs do
+    not compile): each named once in the material's one warning, the inputs keep their own values. An unsupported shader node renders as a Lambertian surface
     of its Color, and says so. A material used by two objects warns once in the whole export."""
     import bpy
     from addon.export import export_scene
@@ -267,7 +267,7 @@ def test_unsupported_nodes_warn_once_and_use_the_socket_value(fresh, bpy_clrt):
     math_node = nodes.new("ShaderNodeAttribute")
     links.new(math_node.outputs["Fac"], node.inputs["Roughness"])
     links.new(math_node.outputs["Fac"], node.inputs["IOR"])
-    ramp = nodes.new("ShaderNodeBlackbody")
+    ramp = nodes.new("ShaderNodeVectorTransform")
     links.new(ramp.outputs[0], node.inputs["Base Color"])
     links.new(node.outputs[0], out.inputs["Surface"])
     surface, warnings, _ = convert(mat)
