@@ -273,26 +273,20 @@ def _uvmap(c, node, out):
     return c.b.geometry("uv"), "vector"  # the active UV map (CLRT exports one)
 
 
-_GEOMETRY = {"Position": ("position", "vector"), "Normal": ("normal", "vector"),
-             "True Normal": ("true_normal", "vector"), "Incoming": ("incoming", "vector"),
-             "Backfacing": ("backfacing", "float")}
+# Nodes whose outputs are quantities the interpreter's context already holds (SVM_GEOM_*): output -> (quantity,
+# kind). Outputs not listed are unsupported.
+_CONTEXT_OUTPUTS = {
+    "ShaderNodeNewGeometry": {"Position": ("position", "vector"), "Normal": ("normal", "vector"),
+                              "True Normal": ("true_normal", "vector"), "Incoming": ("incoming", "vector"),
+                              "Backfacing": ("backfacing", "float")},
+    "ShaderNodeObjectInfo": {"Location": ("object_location", "vector"), "Random": ("object_random", "float"),
+                             "Color": ("object_color", "color")},
+}
 
 
-@_node("ShaderNodeNewGeometry")
-def _geometry(c, node, out):
-    found = _GEOMETRY.get(out.name)
-    if found is None:
-        raise Unsupported(node, f"output {out.name}")
-    return c.b.geometry(found[0]), found[1]
-
-
-_OBJECT_INFO = {"Location": ("object_location", "vector"), "Random": ("object_random", "float"),
-                "Color": ("object_color", "color")}
-
-
-@_node("ShaderNodeObjectInfo")
-def _object_info(c, node, out):
-    found = _OBJECT_INFO.get(out.name)
+@_node(*_CONTEXT_OUTPUTS)
+def _context_output(c, node, out):
+    found = _CONTEXT_OUTPUTS[node.bl_idname].get(out.name)
     if found is None:
         raise Unsupported(node, f"output {out.name}")
     return c.b.geometry(found[0]), found[1]
