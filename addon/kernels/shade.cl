@@ -81,6 +81,26 @@ inline void record_bounce(PathState *path, float pdf, int lobe)
 
 /* --- The stages of shade(), one inline function each (one launch: they share the path's registers) --- */
 
+/* Camera space as Cycles' (x right, y up, z forward) of an offset d from the camera (a direction for the world). */
+inline float3 svm_camera_space(__global const Camera *camera, float3 d)
+{
+    return (float3)(dot(d, normalize(camera->right.xyz)), dot(d, normalize(camera->up.xyz)),
+                    dot(d, camera->forward.xyz));
+}
+
+/* The context's fields that come from the path, shared by the world's and the surfaces' contexts: Light Path's
+ * depths and ray length, and Bump's unshifted evaluation. */
+inline void svm_context_path(SvmContext *ctx, const PathState *path, float ray_length)
+{
+    ctx->bump_offset = 0;
+    ctx->bump_scale = 1.0f;
+    ctx->ray_length = ray_length;
+    ctx->ray_depth = path->bounce;
+    ctx->diffuse_depth = path->lobe_bounces.x;
+    ctx->glossy_depth = path->lobe_bounces.y;
+    ctx->transmission_depth = path->lobe_bounces.z;
+}
+
 /* The world's radiance towards dir: its shader program's, where it has one (run with the world's context, as
  * Cycles shades the background: P the direction, N and I its opposite), else world_radiance. `camera_ray`:
  * Light Path's Is Camera Ray (a camera ray that escaped, not a light sample). */
@@ -105,20 +125,13 @@ inline float3 background_radiance(__global const RenderParams *params, __global 
     ctx.texspace_inv_size = (float3)(1.0f);
     ctx.tangent = ctx.stored_ng = (float3)(0.0f);
     ctx.bitangent_sign = 1.0f;
-    float3 right = camera->right.xyz, up = camera->up.xyz, fwd = camera->forward.xyz;
-    ctx.camera = (float3)(dot(d, normalize(right)), dot(d, normalize(up)), dot(d, fwd));
+    ctx.camera = svm_camera_space(camera, d);
     ctx.window = (float3)(0.0f);
     ctx.object_location = (float3)(0.0f);
     ctx.object_color = (float3)(1.0f);
     ctx.object_random = 0.0f;
     ctx.dPdx = ctx.dPdy = (float3)(0.0f);
-    ctx.bump_offset = 0;
-    ctx.bump_scale = 1.0f;
-    ctx.ray_length = CLRT_FAR;
-    ctx.ray_depth = path->bounce;
-    ctx.diffuse_depth = path->lobe_bounces.x;
-    ctx.glossy_depth = path->lobe_bounces.y;
-    ctx.transmission_depth = path->lobe_bounces.z;
+    svm_context_path(&ctx, path, CLRT_FAR);
     ctx.camera_ray = camera_ray;
     ctx.diffuse_ray = !camera_ray && path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
     ctx.last_bounce = camera_ray ? -1 : path->last_bounce; /* a light sample: no bounce made it */
@@ -189,7 +202,7 @@ inline SvmContext svm_context(__global const Camera *camera, __global const Rend
     /* Camera space as Cycles' (x right, y up, z forward) and the Window (frame) coordinates. */
     float3 d = sp->p - camera->position.xyz;
     float3 right = camera->right.xyz, up = camera->up.xyz, fwd = camera->forward.xyz;
-    ctx.camera = (float3)(dot(d, normalize(right)), dot(d, normalize(up)), dot(d, fwd));
+    ctx.camera = svm_camera_space(camera, d);
     float depth = dot(d, fwd);
     float3 q = as_int(camera->position.w) == CAMERA_ORTHOGRAPHIC ? d - camera->shift.xyz
                                                                   : d / (depth != 0.0f ? depth : 1.0f) - camera->shift.xyz;
@@ -216,13 +229,7 @@ inline SvmContext svm_context(__global const Camera *camera, __global const Rend
         ctx.dPdy = ty * footprint;
     }
     ctx.duvdx = ctx.duvdy = (float2)(0.0f);
-    ctx.bump_offset = 0;
-    ctx.bump_scale = 1.0f;
-    ctx.ray_length = t;
-    ctx.ray_depth = path->bounce;
-    ctx.diffuse_depth = path->lobe_bounces.x;
-    ctx.glossy_depth = path->lobe_bounces.y;
-    ctx.transmission_depth = path->lobe_bounces.z;
+    svm_context_path(&ctx, path, t);
     ctx.camera_ray = path->bounce == 0;
     ctx.diffuse_ray = path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
     ctx.last_bounce = path->last_bounce;
