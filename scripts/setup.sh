@@ -37,3 +37,23 @@ if [ "$(cat "$native_stamp" 2>/dev/null)" != "$native_want" ]; then
     echo "CLRT setup: the compiled BVH builder was not built (no C compiler?); the numpy builder serves" >&2
   fi
 fi
+
+# An OpenCL device that compiles: the PoCL wheel (3.0, LLVM 14) fails on CPUs newer than its LLVM ("unknown target
+# CPU 'generic'", e.g. AMD Zen 5). There, Debian's PoCL (3.1 on LLVM 15 in Debian 12, whose packaging picks a
+# known CPU target itself) is installed from apt when this runs as root; the ICD loader then lists it first.
+if ! .venv/bin/python scripts/check_opencl.py >/tmp/clrt-opencl-check.txt 2>&1; then
+  cat /tmp/clrt-opencl-check.txt >&2
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    # Pinned where Debian 12 offers the version this was tested with; another release gets its own candidate.
+    pkg=pocl-opencl-icd
+    if apt-cache madison pocl-opencl-icd 2>/dev/null | grep -q "3.1-3+deb12u1"; then pkg="pocl-opencl-icd=3.1-3+deb12u1"; fi
+    echo "CLRT setup: no OpenCL device here compiles kernels; installing Debian's PoCL ($pkg)" >&2
+    { DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "$pkg" || { apt-get update -q && \
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "$pkg"; }; } >&2 </dev/null
+    .venv/bin/python scripts/check_opencl.py >&2 || {
+      echo "CLRT setup: still no OpenCL device that compiles kernels (see above)" >&2; exit 1; }
+  else
+    echo "CLRT setup: no OpenCL device compiles kernels here; install an OpenCL driver (e.g. apt install pocl-opencl-icd)" >&2
+    exit 1
+  fi
+fi

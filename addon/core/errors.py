@@ -14,7 +14,19 @@ class KernelBuildError(RuntimeError):
 
     def __init__(self, device_name, options, log):
         self.device_name, self.options, self.log = device_name, options, log
-        super().__init__(f"OpenCL kernel build failed on {device_name} (options: {options}):\n{log.strip()}")
+        super().__init__(f"OpenCL kernel build failed on {device_name} (options: {options}):\n{log.strip()}"
+                         + build_failure_hint(log))
+
+
+def build_failure_hint(log):
+    """What a user can do about a build failure whose cause is known, as a sentence to append (or "")."""
+    if "unknown target CPU" in log:
+        # PoCL asks its LLVM for the host CPU's name; an LLVM older than the CPU answers 'generic', which its
+        # own compiler then rejects (the PoCL 3.0 wheel's LLVM 14 on AMD Zen 5, for one).
+        return ("\nThis PoCL's compiler does not know this CPU (its LLVM is older than the processor). Install a "
+                "newer PoCL, e.g. your distribution's (apt install pocl-opencl-icd), or choose another OpenCL "
+                "device in CLRT's preferences.")
+    return ""
 
 
 class SceneError(ValueError):

@@ -103,3 +103,14 @@ def test_fallback_order_puts_gpus_first_and_larger_memory_first(device):
     big_gpu = DeviceInfo(1, 1, "NVIDIA", "big", "GPU", 80 << 30, 132)
     npu = DeviceInfo(2, 0, "Other", "accel", "ACCELERATOR", 16 << 30, 8)
     assert fallback_order([cpu, small_gpu, big_gpu, npu], small_gpu) == [big_gpu, npu, cpu]
+
+
+def test_build_error_names_an_unknown_cpu_and_what_to_do():
+    """PoCL whose LLVM predates the CPU reports it as 'generic' and rejects it (seen: the PoCL 3.0 wheel on AMD
+    Zen 5); the error must then say what to install, while other build errors carry only the compiler's log."""
+    from addon.core.errors import KernelBuildError
+    cpu = KernelBuildError("pthread-AMD EPYC", "-DX=1", "error: unknown target CPU 'generic'\n")
+    assert "unknown target CPU 'generic'" in str(cpu)
+    assert "apt install pocl-opencl-icd" in str(cpu)
+    other = KernelBuildError("GPU", "-DX=1", "error: use of undeclared identifier 'x'")
+    assert "pocl-opencl-icd" not in str(other) and "undeclared identifier" in str(other)
