@@ -173,9 +173,9 @@ def kernel_dir():
     return Path(env) if env else KERNEL_DIR
 
 
-def kernel_source():
-    """The kernel program as one string: clrt.cl with its local #include "..." lines inlined, so the text that is
-    hashed for the cache is exactly the text that is compiled."""
+def kernel_source(main=MAIN_KERNEL):
+    """The kernel program as one string: clrt.cl (or another top-level file of kernels/, `main`) with its local
+    #include "..." lines inlined, so the text that is hashed for the cache is exactly the text that is compiled."""
     seen = set()
     folder = kernel_dir()
 
@@ -190,7 +190,7 @@ def kernel_source():
             out.append(expand(m.group(1)) if m else line)
         return "\n".join(out) + "\n"
 
-    return expand(MAIN_KERNEL)
+    return expand(main)
 
 
 def host_available_bytes():
@@ -255,9 +255,10 @@ class Device:
     def __repr__(self):
         return f"Device({self.info.label})"
 
-    def program(self, defines=None, extra_source=""):
+    def program(self, defines=None, extra_source="", main=MAIN_KERNEL):
         """The kernel program built with -D defines (dict), from memory, the disk cache, or the compiler.
-        `extra_source` is appended to CLRT's program (the tests' probe kernels, which users never compile).
+        `extra_source` is appended to CLRT's program (the tests' probe kernels, which users never compile);
+        `main` names another top-level kernel file (kernels/constant_program.cl, the constant-graph evaluator).
 
         Programs are memoised by source text and options, so an edited kernel (or $CLRT_KERNEL_DIR) is rebuilt,
         and only successful builds are kept: after a KernelBuildError the next call compiles again."""
@@ -266,7 +267,7 @@ class Device:
             defines["CLRT_POCL"] = 1  # kernels/pocl_builtins.cl: inline functions and builtins on PoCL
         options = [f"-D{k}={v}" for k, v in sorted(defines.items())]
         opt_text = " ".join(options)
-        source = kernel_source() + extra_source
+        source = kernel_source(main) + extra_source
         memo = hashlib.sha256(f"{opt_text}\0{source}".encode()).hexdigest()
         with self._lock:
             if memo in self._programs:

@@ -87,21 +87,38 @@ class Program:
         rec = np.asarray(self.records)
         if rec.ndim != 2 or rec.shape[1] != 4 or rec.dtype != np.float32 or rec.shape[0] < 1:
             raise ValueError("a shader program is a (K, 4) float32 array with at least its SVM_END")
-        ints = rec.view(np.int32)
-        pc = 0
-        while True:
-            if pc >= rec.shape[0]:
-                raise ValueError("a shader program runs past its end (no SVM_END)")
-            op = int(ints[pc, 0]) & 0xFF
-            if op == DEFINES["SVM_END"]:
-                break
-            pc += 1 + _record_count(op, int(ints[pc, 3]))
+        instruction_opcodes(rec)  # raises when the headers run past the end
         for regs in self.bindings.values():
             for name, reg in regs.items():
                 if name not in INPUTS or not 0 <= reg < DEFINES["SVM_REGISTERS"]:
                     raise ValueError(f"a shader program binds {name!r} to register {reg}")
         if not -1 <= self.emission < DEFINES["SVM_REGISTERS"]:
             raise ValueError(f"a shader program's emission register {self.emission} is out of range")
+
+
+# Opcodes that read the shading point (SvmContext: position, normals, uv, the ray, the instance, an image at a
+# coordinate) or move it (Bump's offsets). A program without any computes one value everywhere, so it can be run
+# once on any context (core/constant_programs.py). The texture opcodes read only their registers: they depend on
+# the shading point through their Vector, an SVM_GEOMETRY when unlinked.
+CONTEXT_OPCODES = frozenset(DEFINES[f"SVM_{name}"] for name in (
+    "GEOMETRY", "FRESNEL", "LAYER_WEIGHT", "IMAGE", "BUMP", "BUMP_OFFSET", "NORMAL_MAP"))
+
+
+def instruction_opcodes(records):
+    """The opcode of every instruction of encoded `records`, in order (the k-th is the builder's k-th
+    instruction), without the final SVM_END; ValueError when the headers run past the end."""
+    rec = np.asarray(records, np.float32)
+    ints = rec.view(np.int32)
+    ops = []
+    pc = 0
+    while True:
+        if pc >= rec.shape[0]:
+            raise ValueError("a shader program runs past its end (no SVM_END)")
+        op = int(ints[pc, 0]) & 0xFF
+        if op == DEFINES["SVM_END"]:
+            return ops
+        ops.append(op)
+        pc += 1 + _record_count(op, int(ints[pc, 3]))
 
 
 def _is_texture(op):
