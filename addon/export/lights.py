@@ -7,7 +7,9 @@ Cycles' conventions (measured against Cycles in tests/blender/test_lights.py):
 - sun: strength is the irradiance in W/m^2; angle is the full angular diameter;
 - area: power P -> one-sided radiance P / (pi A) (A including object scale) when "normalize" is on (default),
   else radiance P / pi; emits along the object's -Z.
-Every value is multiplied by the light colour.
+Every value is multiplied by the light colour, and by the emission of the light's node tree where it has one
+(export/light_nodes.py: Cycles multiplies colour x power by the tree's Emission, Color x Strength, for every
+type alike). A tree that emits nothing leaves the light out, as Cycles does.
 """
 
 import math
@@ -15,6 +17,7 @@ import math
 import numpy as np
 
 from ..core import lights as L
+from .light_nodes import emission_factor
 
 
 def _axes(matrix):
@@ -26,6 +29,11 @@ def light_record(light, matrix, warn):
     """The core record of one light datablock under its object's world matrix, or None to skip it."""
     position, x_axis, y_axis, z_axis = _axes(matrix)
     color = np.asarray(light.color[:3], np.float64)
+    factor = emission_factor(light, warn)
+    if factor is not None:
+        if not factor.any():
+            return None
+        color = color * factor
     power = float(light.energy)
     if light.type in {"POINT", "SPOT"}:
         intensity = color * power / (4.0 * math.pi)

@@ -78,6 +78,7 @@ class GraphCompiler:
         self._visiting = set()
         self._groups = ()  # the group nodes we are inside, outermost first
         self._bump = 0  # 0, or the Bump offset (1, 2) the height being compiled is evaluated at
+        self.origins = {}  # builder instruction index -> the node that emitted it (see _compile)
 
     # --- entry point -----------------------------------------------------------------------------------------
     def input(self, socket, want):
@@ -163,6 +164,17 @@ class GraphCompiler:
         return result
 
     def _compile(self, node, out):
+        """Compile one node's output, and note it as the origin of the instructions it emitted itself (the nodes
+        it reads were compiled first and keep theirs): `origins[k]` is the node of the builder's k-th
+        instruction, so a property of the encoded program (an opcode that reads the shading point) can be
+        traced to a node by name."""
+        start = len(self.b.instructions)
+        result = self._compile_node(node, out)
+        for k in range(start, len(self.b.instructions)):
+            self.origins.setdefault(k, node)
+        return result
+
+    def _compile_node(self, node, out):
         kind = node.bl_idname
         if kind == "NodeGroupInput":
             return self._group_input(node, out)
@@ -539,6 +551,19 @@ def normal_map(c, node):
 @_node("ShaderNodeNormalMap")
 def _normal_map(c, node, out):
     return normal_map(c, node), "vector"
+
+
+@_node("ShaderNodeLightFalloff")
+def _light_falloff(c, node, out):
+    """Cycles' Light Falloff (svm_node_light_falloff): Quadratic passes its Strength through, since the physical
+    inverse-square falloff is the light's own, and Linear and Constant multiply it by the ray length and its square;
+    a Smooth above 0 then multiplies by r^2 / (Smooth + r^2). Only the Quadratic output without Smooth is a
+    plain value; the others need the distance from the light, which no context here gives the node."""
+    smooth = node.inputs["Smooth"]
+    if out.name == "Quadratic" and not c.linked(node, "Smooth") and float(smooth.default_value) <= 0.0:
+        return c.inp(node, "Strength", "float"), "float"
+    detail = f"its {out.name} output" if out.name != "Quadratic" else "a Smooth above 0"
+    raise Unsupported(node, f"{detail} depends on the distance to the light")
 
 
 # --- spectral (kernels/svm_spectral.cl) ------------------------------------------------------------------------
