@@ -126,6 +126,11 @@ MEASURED_NOISE_RATIO = {
     "reflective_caustics_off": 2.09,
     "glass_caustics_on": 1.85,
     "glass_refractive_caustics_off": 1.95,
+    # tests/blender/test_light_nodes.py (lights with node trees, folded once per export; direct light only)
+    "point_light_with_a_Blackbody_colour": 0.685,
+    "area_light_with_a_Math_strength": 0.81,
+    "spot_light_with_an_RGB_colour_and_Light_Falloff": 0.652,
+    "sun_with_an_Emission_strength_and_a_Mix_colour": 0.93,
     # tests/blender/test_texture_materials.py (procedural textures in shader programs)
     "Noise_Principled_texture_program": 0.992,
     "Ramped_Voronoi_texture_program": 1.03,
