@@ -159,7 +159,9 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         start = time.perf_counter()
         CLRTRenderEngine.last_export = None
         try:
-            arrays, stats = export.export_scene(depsgraph, self.camera_override, cancelled=self.cancel_requested)
+            # light node trees run on the first device the frame renders on (asked only when a tree needs it)
+            arrays, stats = export.export_scene(depsgraph, self.camera_override, cancelled=self.cancel_requested,
+                                                light_device=lambda: render_devices()[0])
         except RenderCancelled:
             print("CLRT: cancelled during export", flush=True)
             return self._empty_result(depsgraph)

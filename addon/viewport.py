@@ -19,6 +19,7 @@ import numpy as np
 from gpu_extras.batch import batch_for_shader
 
 from . import export
+from .core import get_device
 from .core import viewport as core
 from .core.errors import RenderCancelled
 
@@ -196,7 +197,8 @@ def view_update(engine, context, depsgraph):
             state.error = None
             if action == core.GEOMETRY:
                 state.meshes.clear()  # read every mesh again: an edited mesh may keep its evaluated pointer
-            arrays, stats = export.export_scene(depsgraph, scene.camera or _NoCamera(), mesh_cache=state.meshes)
+            arrays, stats = export.export_scene(depsgraph, scene.camera or _NoCamera(), mesh_cache=state.meshes,
+                                                light_device=lambda: get_device(state.spec))
             for message in stats.warnings:
                 if message not in state.warned:
                     state.warned.add(message)

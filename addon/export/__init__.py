@@ -197,7 +197,7 @@ def _read_geometry(obj, check=None):
         obj.to_mesh_clear()
 
 
-def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None):
+def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None, light_device=None):
     """(SceneArrays, ExportStats) of an evaluated depsgraph. `cancelled()` is asked every few instances and
     between the steps of each mesh read; when it returns True the export stops with RenderCancelled. Nothing in
     the depsgraph or in bpy.data is changed (evaluated meshes are only read; curves and text use temporary
@@ -205,7 +205,10 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
 
     `mesh_cache`, a dict kept by the caller, holds the meshes read (in object space) for the next export: the
     viewport passes the same one after an edit that changed no geometry (a material, light or world edit), so
-    no mesh is read again, and clears it after any other edit (an edited mesh keeps its evaluated pointer)."""
+    no mesh is read again, and clears it after any other edit (an edited mesh keeps its evaluated pointer).
+
+    `light_device`, a function returning a core Device, is where light node trees are run (export/light_nodes.py),
+    asked only when one needs the device; None: core.get_device()."""
     warn = Warnings()
     stats = ExportStats()
 
@@ -226,7 +229,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
         if obj.type == "LIGHT":
             if not getattr(obj, "visible_diffuse", True):
                 continue  # CLRT's surfaces are all diffuse: a light that skips diffuse rays lights nothing
-            rec = lights.light_record(obj.data, meshes.matrix_to_numpy(inst.matrix_world), warn)
+            rec = lights.light_record(obj.data, meshes.matrix_to_numpy(inst.matrix_world), warn, light_device)
             if rec is not None:
                 light_records.append(visible_to_camera(rec, _visible_to_camera(obj)))
             continue

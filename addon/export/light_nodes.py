@@ -53,9 +53,10 @@ def _light_tree(light):
     return tree
 
 
-def emission_factor(light, warn):
+def emission_factor(light, warn, device=None):
     """The (3,) float64 factor Cycles multiplies the light's colour x power by, or None for a light without a
-    node tree (factor 1). Problems are warned once per light, naming the node."""
+    node tree (factor 1). Problems are warned once per light, naming the node. `device`: where programs run
+    (constant_programs.evaluate's argument: a Device, a function returning one, or None for the default)."""
     tree = _light_tree(light)
     if tree is None:
         return None
@@ -73,7 +74,7 @@ def emission_factor(light, warn):
         return np.asarray(node.inputs["Color"].default_value[:3], np.float64) * float(
             node.inputs["Strength"].default_value)
     try:
-        factor = _evaluated(output, lambda message: warn(f"{where}: {message}"))
+        factor = _evaluated(output, lambda message: warn(f"{where}: {message}"), device)
     except _Plain as e:
         warn(f"{where}: {e}; using the light's own colour")
         return None
@@ -84,7 +85,7 @@ def emission_factor(light, warn):
     return factor
 
 
-def _evaluated(output, note):
+def _evaluated(output, note, device):
     """The emission reaching `output`'s Surface, run on the device; nodes reading the shading point are left out
     (their inputs' own values used), each noted once."""
     refused = set()
@@ -112,8 +113,8 @@ def _evaluated(output, note):
     for message in notes:
         note(message)
     try:
-        value = constant_programs.evaluate(program, [program.registers[emission]])
-    except (DeviceError, KernelBuildError, RuntimeError) as e:  # pyopencl errors are RuntimeErrors
+        value = constant_programs.evaluate(program, [program.registers[emission]], device)
+    except (DeviceError, KernelBuildError) as e:
         raise _Plain(f"its node tree could not be evaluated on the OpenCL device ({e})")
     return value[0, :3].astype(np.float64)
 

@@ -25,11 +25,12 @@ def _axes(matrix):
     return m[:3, 3], m[:3, 0], m[:3, 1], m[:3, 2]
 
 
-def light_record(light, matrix, warn):
-    """The core record of one light datablock under its object's world matrix, or None to skip it."""
+def light_record(light, matrix, warn, device=None):
+    """The core record of one light datablock under its object's world matrix, or None to skip it. `device`
+    runs the light's node tree (light_nodes.emission_factor)."""
     position, x_axis, y_axis, z_axis = _axes(matrix)
     color = np.asarray(light.color[:3], np.float64)
-    factor = emission_factor(light, warn)
+    factor = emission_factor(light, warn, device)
     if factor is not None:
         if not factor.any():
             return None

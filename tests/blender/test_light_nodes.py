@@ -167,3 +167,26 @@ def test_an_unchanged_tree_is_evaluated_once(fresh):
     next(n for n in lamp.data.node_tree.nodes if n.bl_idname == "ShaderNodeBlackbody").inputs[0].default_value = 5000
     edited = _export(bpy)[0].lights["color"]
     assert constant_programs.runs == before + 2 and not (edited == first[0]).all()
+
+
+def test_a_device_that_cannot_run_the_tree_leaves_the_light_its_own_colour(fresh):
+    """No OpenCL device for the light's program: a warning naming the light, and its plain colour x power."""
+    import bpy
+    import numpy as np
+    from addon import export
+    from addon.core import constant_programs
+    from addon.core.errors import DeviceError
+    _floor()
+    _blackbody_point()
+    scenes.add_camera((0, 0, 6), (0, 0, 0), lens=30.0)
+    constant_programs.clear_cache()
+
+    def no_device():
+        raise DeviceError("no OpenCL device (test)")
+
+    arrays, stats = export.export_scene(bpy.context.evaluated_depsgraph_get(), light_device=no_device)
+    lamp = next(o for o in bpy.context.scene.objects if o.type == 'LIGHT').data
+    said = [w for w in stats.warnings if repr(lamp.name) in w]
+    assert len(said) == 1 and "no OpenCL device (test)" in said[0], stats.warnings
+    np.testing.assert_allclose(arrays.lights["color"][0, :3], np.array(lamp.color[:3]) * lamp.energy / (4 * math.pi),
+                               rtol=1e-6)
