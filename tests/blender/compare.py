@@ -131,6 +131,7 @@ MEASURED_NOISE_RATIO = {
     "area_light_with_a_Math_strength": 0.81,
     "spot_light_with_an_RGB_colour_and_Light_Falloff": 0.652,
     "sun_with_an_Emission_strength_and_a_Mix_colour": 0.93,
+    "point_light_with_mixed_and_added_shaders": 0.654,
     # tests/blender/test_texture_materials.py (procedural textures in shader programs)
     "Noise_Principled_texture_program": 0.992,
     "Ramped_Voronoi_texture_program": 1.03,

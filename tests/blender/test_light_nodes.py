@@ -71,10 +71,38 @@ def _strong_sun():
     tree.links.new(mix.outputs["Result"], emission.inputs["Color"])
 
 
+def _mixed_shaders_point():
+    """Mix Shader (Fac 0.3 from a Value node) of an Emission coloured by a Color Ramp and an Add Shader of an
+    Emission (Strength 2) and a Diffuse BSDF, which emits nothing on a light (Cycles reads only emission)."""
+    lamp = scenes.add_light('POINT', (-0.2, 0.3, 1.4), energy=60.0, shadow_soft_size=0.1)
+    tree, first = _tree(lamp.data)
+    output = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputLight")
+    ramp = tree.nodes.new("ShaderNodeValToRGB")
+    ramp.inputs["Fac"].default_value = 0.4
+    ramp.color_ramp.elements[0].color = (1.0, 0.2, 0.05, 1.0)
+    ramp.color_ramp.elements[1].color = (0.1, 0.4, 1.0, 1.0)
+    tree.links.new(ramp.outputs["Color"], first.inputs["Color"])
+    second = tree.nodes.new("ShaderNodeEmission")
+    second.inputs["Strength"].default_value = 2.0
+    second.inputs["Color"].default_value = (0.3, 1.0, 0.5, 1.0)
+    diffuse = tree.nodes.new("ShaderNodeBsdfDiffuse")
+    add = tree.nodes.new("ShaderNodeAddShader")
+    tree.links.new(second.outputs[0], add.inputs[0])
+    tree.links.new(diffuse.outputs[0], add.inputs[1])
+    fac = tree.nodes.new("ShaderNodeValue")
+    fac.outputs[0].default_value = 0.3
+    mix = tree.nodes.new("ShaderNodeMixShader")
+    tree.links.new(fac.outputs[0], mix.inputs["Fac"])
+    tree.links.new(first.outputs[0], mix.inputs[1])
+    tree.links.new(add.outputs[0], mix.inputs[2])
+    tree.links.new(mix.outputs[0], output.inputs["Surface"])
+
+
 LIGHTS = {"point light with a Blackbody colour": _blackbody_point,
           "area light with a Math strength": _math_area,
           "spot light with an RGB colour and Light Falloff": _rgb_spot,
-          "sun with an Emission strength and a Mix colour": _strong_sun}
+          "sun with an Emission strength and a Mix colour": _strong_sun,
+          "point light with mixed and added shaders": _mixed_shaders_point}
 
 
 @pytest.mark.parametrize("label", LIGHTS)
@@ -129,8 +157,8 @@ def test_a_tree_reading_the_shading_point_warns_once(fresh):
 
 
 def test_a_tree_that_emits_nothing_leaves_the_light_out(fresh):
-    """Emission Strength 0 (through a Value node), and a black Emission colour: no light in CLRT's table, and
-    Cycles renders both black."""
+    """Emission Strength 0 (through a Value node), a black Emission colour, a Light Output with nothing linked:
+    no light in CLRT's table, and Cycles renders all three black."""
     import bpy
     import numpy as np
     _floor()
@@ -142,6 +170,10 @@ def test_a_tree_that_emits_nothing_leaves_the_light_out(fresh):
     black = scenes.add_light('AREA', (0.5, 0, 1.0), energy=50.0, size=0.5)
     _, emission = _tree(black.data)
     emission.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
+    unlinked = scenes.add_light('SUN', (0, 0, 3), energy=3.0)  # nothing into the Light Output's Surface
+    tree, _ = _tree(unlinked.data)
+    output = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputLight")
+    tree.links.remove(output.inputs["Surface"].links[0])
     scenes.add_camera((0, 0, 6), (0, 0, 0), lens=30.0)
     arrays, stats = _export(bpy)
     assert len(arrays.lights) == 0 and stats.lights == 0
