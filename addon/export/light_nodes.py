@@ -43,6 +43,8 @@ class _LightCompiler(GraphCompiler):
     def _compile_node(self, node, out):
         if node.as_pointer() in self.refused:
             raise Unsupported(node, _CONTEXT_NOTE)
+        if node.bl_idname == "ShaderNodeTexImage":  # images are read at a coordinate (and not uploaded for lights)
+            raise Unsupported(node, "an image " + _CONTEXT_NOTE)
         return super()._compile_node(node, out)
 
 
