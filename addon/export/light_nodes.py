@@ -152,6 +152,11 @@ def _shader(c, socket):
         # Cycles clamps a Mix Shader's factor to [0, 1]
         return c.b.emit(svm.SVM_MIX, svm.SVM_MIX_VECTOR, (fac, zero if a is None else a, zero if b is None else b),
                         svm.SVM_FLAG_CLAMP_FACTOR)
+    if kind == "ShaderNodeBsdfPrincipled":
+        strength = node.inputs.get("Emission Strength")
+        if strength is not None and (strength.is_linked or float(strength.default_value) != 0.0):
+            raise _Plain(f"the Principled BSDF {node.name!r}'s emission on the Light Output is not supported")
+        return None
     if kind.startswith("ShaderNodeBsdf") or kind in ("ShaderNodeHoldout", "ShaderNodeSubsurfaceScattering"):
         return None  # closures that do not emit: no light, as in Cycles
     raise _Plain(f"the {node.bl_label or kind} node {node.name!r} on the Light Output is not supported")
