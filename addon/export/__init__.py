@@ -222,6 +222,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     slot_tables = {}  # (object name, its slots' materials) -> (name, material indices): one lookup per object
     cache = {} if mesh_cache is None else mesh_cache
     light_records = []
+    light_factors = {}  # light datablock -> its node tree's factor (lights.light_record)
     for index, inst in enumerate(depsgraph.object_instances):
         if index % CANCEL_CHECK_EVERY == 0:
             check()
@@ -229,7 +230,8 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         if obj.type == "LIGHT":
             if not getattr(obj, "visible_diffuse", True):
                 continue  # CLRT's surfaces are all diffuse: a light that skips diffuse rays lights nothing
-            rec = lights.light_record(obj.data, meshes.matrix_to_numpy(inst.matrix_world), warn, light_device)
+            rec = lights.light_record(obj.data, meshes.matrix_to_numpy(inst.matrix_world), warn, light_device,
+                                      light_factors)
             if rec is not None:
                 light_records.append(visible_to_camera(rec, _visible_to_camera(obj)))
             continue

@@ -25,12 +25,19 @@ def _axes(matrix):
     return m[:3, 3], m[:3, 0], m[:3, 1], m[:3, 2]
 
 
-def light_record(light, matrix, warn, device=None):
+def light_record(light, matrix, warn, device=None, factors=None):
     """The core record of one light datablock under its object's world matrix, or None to skip it. `device`
-    runs the light's node tree (light_nodes.emission_factor)."""
+    runs the light's node tree (light_nodes.emission_factor); `factors`, a dict kept for one export, holds each
+    light datablock's factor, so that instances of one light compile its tree once."""
     position, x_axis, y_axis, z_axis = _axes(matrix)
     color = np.asarray(light.color[:3], np.float64)
-    factor = emission_factor(light, warn, device)
+    key = light.as_pointer()
+    if factors is not None and key in factors:
+        factor = factors[key]
+    else:
+        factor = emission_factor(light, warn, device)
+        if factors is not None:
+            factors[key] = factor
     if factor is not None:
         if not factor.any():
             return None
