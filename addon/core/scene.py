@@ -88,6 +88,12 @@ class SceneArrays:
     # Color Attribute: (N, 3, 4) float32 RGBA per triangle corner (each mesh's render colour attribute, zero for a
     # mesh without one); None: no triangle has colours (the node then reads zero, as in Cycles).
     corner_colors: np.ndarray = None
+    # Named attributes (Attribute node, a named Color Attribute; kernels/svm.cl svm_attribute): (C, N, 3, 4) float32,
+    # per channel a value per triangle corner as types.h "SVM_ATTRIBUTE" encodes it (xyz the value, w the alpha; a
+    # triangle of a mesh without the attribute: zeros, its first corner's w -0.0); attribute_names (C,) the names
+    # the channels were exported for. None: no channels.
+    corner_attributes: np.ndarray = None
+    attribute_names: list = None
 
     PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
                            "material_specular_ior_level": 0.0}
@@ -184,6 +190,15 @@ class SceneArrays:
             if not np.isfinite(colors).all():
                 raise SceneError("corner colors contain NaN or infinite values")
             normalized.corner_colors = colors
+        if self.corner_attributes is not None:
+            channels = np.ascontiguousarray(self.corner_attributes, np.float32)
+            names = list(self.attribute_names or [])
+            if channels.ndim != 4 or channels.shape[1:] != (n, 3, 4) or channels.shape[0] != len(names):
+                raise SceneError(f"corner_attributes must have shape (channels, {n}, 3, 4), one channel per "
+                                 f"attribute name ({len(names)}), not {channels.shape}")
+            if not np.isfinite(channels).all():
+                raise SceneError("corner attributes contain NaN or infinite values")
+            normalized.corner_attributes, normalized.attribute_names = channels, names
         count = instances.shape[0]
         color = np.ones((count, 4), np.float32) if self.instance_color is None else \
             np.asarray(self.instance_color, np.float32).reshape(-1, 4)
@@ -262,7 +277,7 @@ class SceneArrays:
         float32), normals by the inverse transpose, material slots resolved to materials. For tests and tools that
         want world-space triangles; the renderer itself never needs it."""
         s = self.normalized()
-        parts = {"t": [], "n": [], "uv": [], "m": [], "c": []}
+        parts = {"t": [], "n": [], "uv": [], "m": [], "c": [], "a": []}
         for row in s.instances:
             first, count = (int(v) for v in s.meshes[row["mesh"]])
             lin, offset = row["matrix"][:3, :3], row["matrix"][:3, 3]
@@ -275,14 +290,18 @@ class SceneArrays:
             parts["uv"].append(s.uvs[first:first + count])
             if s.corner_colors is not None:
                 parts["c"].append(s.corner_colors[first:first + count])
+            if s.corner_attributes is not None:
+                parts["a"].append(s.corner_attributes[:, first:first + count])
             parts["m"].append(s.material_slots[row["slot_offset"] + s.material_ids[first:first + count]])
         join = lambda k, shape, dtype: np.concatenate(parts[k]) if parts[k] else np.zeros(shape, dtype)
         return replace(s, triangles=join("t", (0, 3, 3), np.float32), normals=join("n", (0, 3, 3), np.float32),
                        uvs=join("uv", (0, 3, 2), np.float32), material_ids=join("m", (0,), np.int32).astype(np.int32),
                        meshes=None, instances=None, material_slots=None, instance_color=None,
                        instance_random=None,
-                       corner_colors=None if s.corner_colors is None else join("c", (0, 3, 4), np.float32)
-                       ).normalized()
+                       corner_colors=None if s.corner_colors is None else join("c", (0, 3, 4), np.float32),
+                       corner_attributes=None if s.corner_attributes is None else
+                       (np.concatenate(parts["a"], axis=1) if parts["a"] else
+                        np.zeros((len(s.attribute_names), 0, 3, 4), np.float32))).normalized()
 
     def material_closures(self):
         """Per material, its closures: the explicit ones, or one Principled closure from the material_* arrays."""
@@ -313,6 +332,8 @@ class SceneArrays:
             world_program_json=np.array(json.dumps(None if s.world_program is None else s.world_program.to_json())),
             instance_color=s.instance_color, instance_random=s.instance_random,
             **({} if s.corner_colors is None else {"corner_colors": s.corner_colors}),
+            **({} if s.corner_attributes is None else {"corner_attributes": s.corner_attributes,
+                                                       "attribute_names_json": np.array(json.dumps(s.attribute_names))}),
         )
 
     @classmethod
@@ -342,7 +363,10 @@ class SceneArrays:
                                       if "world_program_json" in z.files and
                                       json.loads(str(z["world_program_json"])) is not None else None),
                        **{name: z[name] for name in ("meshes", "instances", "material_slots", "instance_color",
-                                                     "instance_random", "corner_colors") if name in z.files}
+                                                     "instance_random", "corner_colors", "corner_attributes")
+                          if name in z.files},
+                       attribute_names=(json.loads(str(z["attribute_names_json"])) if "attribute_names_json" in z.files
+                                        else None)
                        ).normalized()
 
 

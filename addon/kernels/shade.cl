@@ -116,6 +116,10 @@ inline float3 background_radiance(__global const RenderParams *params, __global 
     ctx.N = ctx.Ng = ctx.I = ctx.object_normal = -d;
     ctx.uv = ctx.duvdx = ctx.duvdy = (float2)(0.0f);
     ctx.color_attribute = (float4)(0.0f);
+    ctx.attributes = 0;
+    ctx.attribute_triangles = 0;
+    ctx.attribute_prim = -1;
+    ctx.attribute_uv = (float2)(0.0f);
     ctx.backfacing = 0;
     ctx.to_object_x = (float3)(1.0f, 0.0f, 0.0f);
     ctx.to_object_y = (float3)(0.0f, 1.0f, 0.0f);
@@ -246,6 +250,7 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
                                   __global const float4 *programs, __global const ObjectShading *objects,
                                   __global const TextureInfo *textures, __global const float4 *texels,
                                   __global const float4 *corner_colors, int corner_color_triangles,
+                                  __global const float4 *corner_attributes,
                                   const PathState *path, const Ray *ray, const Hit *hit, uint4 *rng)
 {
     ShadingPoint sp;
@@ -279,6 +284,10 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
             __global const float4 *cc = &corner_colors[3 * hit->prim];
             ctx.color_attribute = (1.0f - hit->u - hit->v) * cc[0] + hit->u * cc[1] + hit->v * cc[2];
         }
+        ctx.attributes = corner_attributes;
+        ctx.attribute_triangles = params->attribute_triangles;
+        ctx.attribute_prim = hit->prim;
+        ctx.attribute_uv = (float2)(hit->u, hit->v);
         svm_run(programs, program, &ctx, reg, textures, texels);
         int er = as_int(mat->emission.w);
         if (er >= 0) sp.emission = fmax(reg[er % SVM_REGISTERS].xyz, (float3)(0.0f));
@@ -477,7 +486,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const Material *materials, __global const Closure *closures,
                     __global const float4 *programs, __global const ObjectShading *objects,
                     __global const TextureInfo *textures, __global const float4 *texels,
-                    __global const float4 *corner_colors, __global const Light *lights, __global const Emitter *emitters,
+                    __global const float4 *corner_colors, __global const float4 *corner_attributes,
+                    __global const Light *lights, __global const Emitter *emitters,
                     __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
                     __global const float *world_cdf, __global PathState *paths,
                     __global int *active, __global uint4 *rng_states, __global Ray *shadow_rays,
@@ -509,7 +519,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     uint4 rng = rng_states[i];
     ShadingPoint sp = shading_point(params, camera, shading, instances, material_slots, materials, closures,
                                     programs, objects, textures, texels, corner_colors, params->corner_color_triangles,
-                                    &path, &ray, &hit, &rng);
+                                    corner_attributes, &path, &ray, &hit, &rng);
     bool past_last_bounce = past_bounce_limits(params, &path);
     add_emission(params, light_tree, emitter_cdf, emitters, materials, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) write_first_hit_passes(camera, film_albedo, film_normal, film_depth, &path, &sp, &ray,

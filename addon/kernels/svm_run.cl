@@ -42,6 +42,7 @@ inline void svm_run(__global const float4 *program, int pc, const SvmContext *ct
             else out = (float4)(b.x, b.x, b.x, 0.0f);
             break;
         case SVM_GEOMETRY: out = svm_geometry(&ctx, variant); break;
+        case SVM_ATTRIBUTE: out = svm_attribute(&ctx, variant); break;
         case SVM_MATH: {
             float v = svm_math(variant, b.x, c.x, d.x);
             out = (float4)(flags & SVM_FLAG_CLAMP ? clamp(v, 0.0f, 1.0f) : v);

@@ -232,6 +232,10 @@ typedef struct {
                                   times b.x (Filter Width; kept for the SVM_BUMP that follows) */
 #define SVM_BLACKBODY 24       /* a = colour of a black body at b.x kelvin (kernels/svm_spectral.cl) */
 #define SVM_WAVELENGTH 25      /* a = colour of light of wavelength b.x nm (kernels/svm_spectral.cl) */
+#define SVM_ATTRIBUTE 26       /* a = named attribute channel (variant >> SVM_ATTRIBUTE_CHANNEL_SHIFT) of the hit's
+                                  triangle at its barycentrics (kernels/svm.cl svm_attribute); variant & 3: the
+                                  output SVM_ATTRIBUTE_OUT_*, SVM_ATTRIBUTE_MISSING_ALPHA_ZERO: a triangle without
+                                  the attribute reads alpha 0 (Color Attribute) instead of 1 (Attribute) */
 
 /* Texture opcodes: SVM_TEXTURE_FIRST .. SVM_TEXTURE_LAST are kept for the procedural textures (kernels/
  * svm_textures.cl, entry point svm_texture there). Their encoding: opcode = which texture, variant =
@@ -309,6 +313,15 @@ typedef struct {
 #define SVM_GEOM_IS_REFLECTION_RAY 24
 #define SVM_GEOM_IS_SINGULAR_RAY 25
 #define SVM_GEOM_COLOR_ATTRIBUTE 26 /* the mesh's colour attribute at the hit (rgb, alpha in .w); 0 without one */
+
+/* SVM_ATTRIBUTE. The channels (SceneArrays.corner_attributes) are float4 per triangle corner: xyz the value (a
+ * float f as (f, f, f), a 2D value as (x, y, 0)), w the alpha (1 for every type but colours). A triangle whose mesh
+ * lacks the attribute has the bits of -0.0 in its first corner's w (its values are zero). */
+#define SVM_ATTRIBUTE_OUT_VECTOR 0  /* Color / Vector: (xyz, 0) */
+#define SVM_ATTRIBUTE_OUT_FAC 1     /* Fac: the average of xyz */
+#define SVM_ATTRIBUTE_OUT_ALPHA 2   /* Alpha: w */
+#define SVM_ATTRIBUTE_MISSING_ALPHA_ZERO 4
+#define SVM_ATTRIBUTE_CHANNEL_SHIFT 3
 
 #define SVM_COLOR_RGB 0
 #define SVM_COLOR_HSV 1
@@ -555,7 +568,8 @@ typedef struct {
     float distant_importance; /* irradiance estimate of the suns and the world together (light selection) */
     int light_tree_nodes;     /* 0: no local emitters */
     int corner_color_triangles; /* triangles with corner colours (Color Attribute), the first ones; 0: none */
-    int params_pad0, params_pad1, params_pad2;  /* to the struct's 16-byte size */
+    int attribute_triangles;    /* triangles of each named attribute channel (SVM_ATTRIBUTE); 0: no channels */
+    int params_pad1, params_pad2;  /* to the struct's 16-byte size */
 } RenderParams;
 
 /* Procedural texture node modes (kernels/svm_textures.cl), in the order of CLRT's own numbering; the exporter

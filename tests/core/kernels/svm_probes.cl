@@ -48,6 +48,10 @@ __kernel void svm_probe(__global const float4 *program, __global const float4 *i
     ctx.tangent = ctx.stored_ng = (float3)(0.0f);
     ctx.bitangent_sign = 1.0f;
     ctx.color_attribute = (float4)(0.0f);
+    ctx.attributes = 0;
+    ctx.attribute_triangles = 0;
+    ctx.attribute_prim = -1;
+    ctx.attribute_uv = (float2)(0.0f);
     svm_run(program, 0, &ctx, reg, textures, texels);
     out[i] = reg[out_reg % SVM_REGISTERS];
 }
