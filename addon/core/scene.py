@@ -90,7 +90,8 @@ class SceneArrays:
     corner_colors: np.ndarray = None
     # Named attributes (Attribute node, a named Color Attribute; kernels/svm.cl svm_attribute): (C, N, 3, 4) float32,
     # per channel a value per triangle corner as types.h "SVM_ATTRIBUTE" encodes it (xyz the value, w the alpha; a
-    # triangle of a mesh without the attribute: zeros, its first corner's w -0.0); attribute_names (C,) the names
+    # triangle of a mesh without the attribute: zeros, its first corner's w -0.0; a 2D value: its second corner's
+    # w -0.0); attribute_names (C,) the names
     # the channels were exported for. None: no channels.
     corner_attributes: np.ndarray = None
     attribute_names: list = None

@@ -10,7 +10,7 @@ from ..core import SceneArrays, light_table, visible_to_camera
 from ..core import gpu_types as gt
 from ..core.errors import RenderCancelled
 from ..core.scene import instance_table
-from . import camera, lights, materials, meshes, textures, world
+from . import attributes, camera, lights, materials, meshes, textures, world
 
 CANCEL_CHECK_EVERY = 32  # instances between two looks at Esc (mesh reads look between their steps as well)
 
@@ -60,6 +60,8 @@ class _Geometry:
         self.mesh_index = {}  # mesh key -> index into the mesh lists, None for a mesh with nothing to render
         self.positions, self.normals, self.uvs, self.slots = [], [], [], []
         self.colors = []  # per mesh: (N, 3, 4) corner colours or None (Color Attribute)
+        self.locals, self.kept = [], []  # per mesh: its LocalMesh, and the triangles kept of it (None: all)
+        self.channels = []  # per mesh: attribute name -> (N, 3, 4) channel values, None where the mesh lacks it
         self.first = 0
         self.rows = []  # (first triangle, count) per mesh
         self.slot_counts = []  # per mesh: the slots its triangles use (highest + 1)
@@ -79,6 +81,7 @@ class _Geometry:
             uvs = local.uvs if local.uvs is not None else np.zeros((local.triangle_count, 3, 2), np.float32)
             colors = getattr(local, "colors", None)
             finite = np.isfinite(positions).all(axis=(1, 2))
+            kept = None if finite.all() else finite
             if not finite.all():
                 bad = int(np.count_nonzero(~finite))
                 self.warn(f"Object {obj.name!r}: skipped {bad} of {finite.size} triangle(s) with NaN or infinite "
@@ -97,10 +100,34 @@ class _Geometry:
                 self.colors.append(None if colors is None else
                                    np.where(np.isfinite(colors), colors, 0.0).astype(np.float32))
                 self.rows.append((self.first, positions.shape[0]))
+                self.locals.append(local)
+                self.kept.append(kept)
+                self.channels.append({})
                 self.slot_counts.append(int(slots.max()) + 1)
                 self.first += positions.shape[0]
         self.mesh_index[key] = index
         return index
+
+    def read_attributes(self, mesh, obj, names):
+        """Make mesh `mesh` (an index) carry every attribute in `names` that it has, read from obj's geometry
+        where its LocalMesh has not read it yet (a material of this instance may have asked for a new name)."""
+        have = self.channels[mesh]
+        wanted = [name for name in names if name not in have]
+        if not wanted:
+            return
+        local, kept = self.locals[mesh], self.kept[mesh]
+
+        def read(bpy_mesh):
+            for name in wanted:
+                values = meshes.read_attribute(local, bpy_mesh, name, self.warn)
+                have[name] = values if values is None or kept is None else values[kept]
+
+        if all(name in local.attributes for name in wanted):
+            read(None)
+        else:
+            _with_mesh(obj, read)
+        for name in wanted:
+            have.setdefault(name, None)
 
     def add_instance(self, mesh, matrix, named_slots, visibility, color=(1.0, 1.0, 1.0, 1.0), random=0.0):
         """Place a mesh; named_slots is (object name, its slots' material indices), the same tuple object for
@@ -141,9 +168,9 @@ class _Geometry:
         self.instanced_triangles = int(sum(self.rows[m][1] for m in self.inst_mesh))
         return len(self.inst_mesh)
 
-    def scene_arrays(self):
+    def scene_arrays(self, attribute_names=()):
         """SceneArrays keyword arguments: triangles, normals, uvs, material_ids (slots), meshes, instances,
-        material_slots."""
+        material_slots, corner colours and the channels of `attribute_names`."""
         if not self.inst_mesh:
             return {"triangles": np.zeros((0, 3, 3), np.float32)}
         slots = np.asarray(self.inst_slots, np.int32).reshape(-1, 2)
@@ -156,7 +183,17 @@ class _Geometry:
                 "material_slots": np.asarray(self.slot_values, np.int32),
                 "instance_color": np.asarray(self.inst_color, np.float32).reshape(-1, 4),
                 "instance_random": np.asarray(self.inst_random, np.float32),
-                "corner_colors": self._corner_colors()}
+                "corner_colors": self._corner_colors(), **self._corner_attributes(attribute_names)}
+
+    def _corner_attributes(self, names):
+        """corner_attributes (one channel per name: every mesh's values, the missing marker where a mesh lacks
+        it) and attribute_names; nothing when no material reads an attribute."""
+        if not names:
+            return {}
+        channels = np.stack([np.concatenate([
+            values if (values := have.get(name)) is not None else attributes.missing(p.shape[0])
+            for p, have in zip(self.positions, self.channels)]) for name in names])
+        return {"corner_attributes": channels, "attribute_names": list(names)}
 
     def _corner_colors(self):
         """Every mesh's corner colours in one (N, 3, 4) array (zero for a mesh without a colour attribute, as
@@ -187,6 +224,19 @@ def _mesh_key(inst, obj):
     return ("object", obj.as_pointer())
 
 
+def _with_mesh(obj, use):
+    """use(bpy mesh) on obj's evaluated geometry (a temporary to_mesh() copy for curves, text and metaballs)."""
+    if obj.type == "MESH":
+        use(obj.data)
+        return
+    mesh = obj.to_mesh()
+    try:
+        if mesh is not None:
+            use(mesh)
+    finally:
+        obj.to_mesh_clear()
+
+
 def _read_geometry(obj, check=None):
     if obj.type == "MESH":
         return meshes.read_mesh(obj.data, check)
@@ -214,7 +264,8 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
             raise RenderCancelled("export")
 
     texture_table = textures.TextureTable(warn)
-    table = materials.MaterialTable(warn, texture_table)
+    channels = attributes.AttributeChannels()  # the attribute names the materials read, filled as they compile
+    table = materials.MaterialTable(warn, texture_table, channels)
     geometry = _Geometry(warn)
     slot_tables = {}  # (object name, its slots' materials) -> (name, material indices): one lookup per object
     cache = {} if mesh_cache is None else mesh_cache
@@ -253,6 +304,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
         slots = slot_tables.get(key)
         if slots is None:
             slots = slot_tables[key] = (obj.name, table.slot_table(obj))
+        geometry.read_attributes(mesh, obj, channels.names)  # what its materials (and earlier ones) read
         geometry.add_instance(mesh, meshes.matrix_to_numpy(inst.matrix_world), slots, visibility,
                               tuple(obj.color), _instance_random(inst))
     stats.objects = geometry.drop_unplaceable()
@@ -260,7 +312,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
     scene = depsgraph.scene
     background = world.export_world(scene.world, texture_table, warn)
     arrays = SceneArrays(
-        **geometry.scene_arrays(),
+        **geometry.scene_arrays(channels.names),
         **table.scene_arrays(),
         lights=light_table(light_records),
         camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),

@@ -36,16 +36,18 @@ def _words(*arrays):
     return np.ascontiguousarray(flat).view(np.uint64)
 
 
-def canonical_order(positions, normals, uvs, slots, colors=None):
+def canonical_order(positions, normals, uvs, slots, colors=None, followers=()):
     """(positions, normals, uvs, slots) in an order that is a function of the triangles' values alone: each
     triangle's corners rotated to start at the corner with the smallest hash of its values (the winding, hence the
     facing, is kept), the triangles sorted by a 64-bit hash of all their values. Only identical triangles (whose
     order does not matter) or a hash collision (about N^2 / 2^65) could be ordered by their input order.
     uvs may be None. Corner colours (None or (N, 3, 4)) follow their corners; they are not hashed, so a mesh's
-    order does not depend on whether it has them."""
+    order does not depend on whether it has them. `followers`: more per-corner arrays ((N, 3) or (N, 3, k)) that
+    follow their corners the same way, returned after the colours (the corners' loop indices, which attributes
+    read later are gathered by)."""
     n = positions.shape[0]
     if n == 0:
-        return positions, normals, uvs, slots, colors
+        return (positions, normals, uvs, slots, colors, *followers)
     parts = [positions, normals] + ([uvs] if uvs is not None else [])
     corner_words = _words(*(a.reshape(n * 3, -1) for a in parts))
     corner_hash = _mix(np.full(n * 3, 0xCBF29CE484222325, np.uint64), corner_words).reshape(n, 3)
@@ -62,7 +64,7 @@ def canonical_order(positions, normals, uvs, slots, colors=None):
         return np.take(a.reshape(n * 3, -1), corners, axis=0).reshape(a.shape)
 
     return (gather(positions), gather(normals), (gather(uvs) if uvs is not None else None), np.take(slots, order),
-            gather(colors) if colors is not None else None)
+            gather(colors) if colors is not None else None, *(gather(a) for a in followers))
 
 
 def _unit(x, y, z):

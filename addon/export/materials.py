@@ -97,12 +97,12 @@ def lambertian(color, weight=Weight()):
 class _TreeWalk:
     """Converts one material's node tree; collects closures, emission and problems (each named once)."""
 
-    def __init__(self, material, textures):
+    def __init__(self, material, textures, attributes=None):
         self.material = material
         self.textures = textures
         self.result = MaterialSurface()
         self._named_nodes = set()
-        self.graph = GraphCompiler(textures, note=self.graph_problem)
+        self.graph = GraphCompiler(textures, note=self.graph_problem, attributes=attributes)
         self.pending = {}  # closure input (core.svm.INPUTS name, or emission_*/fac) -> program Value
         self.emission_terms = []  # program Values (rgb) added to the emission
 
@@ -475,17 +475,19 @@ class _TreeWalk:
             result.emission = np.zeros(3)
 
 
-def surface_of(material, textures=None):
-    """MaterialSurface of one material (textures: export.textures.TextureTable, or None for no textures)."""
-    return _TreeWalk(material, textures).run()
+def surface_of(material, textures=None, attributes=None):
+    """MaterialSurface of one material (textures: export.textures.TextureTable, or None for no textures;
+    attributes: the export.attributes.AttributeChannels its Attribute nodes add their names to)."""
+    return _TreeWalk(material, textures, attributes).run()
 
 
 class MaterialTable:
     """Global material table; index 0 is the default surface. Each material is converted (and warned about) once."""
 
-    def __init__(self, warn, textures=None):
+    def __init__(self, warn, textures=None, attributes=None):
         self.warn = warn
         self.textures = textures  # export.textures.TextureTable: Image Texture nodes become references into it
+        self.attributes = attributes  # export.attributes.AttributeChannels: the names Attribute nodes read
         self.surfaces = [MaterialSurface(closures=[lambertian(np.asarray(DEFAULT_ALBEDO))])]
         self._index = {}
         self._names = ["(default)"]
@@ -496,7 +498,7 @@ class MaterialTable:
         key = material.original.name_full if hasattr(material, "original") else material.name_full
         found = self._index.get(key)
         if found is None:
-            surface = surface_of(material, self.textures)
+            surface = surface_of(material, self.textures, self.attributes)
             if surface.problems:
                 self.warn(f"Material {material.name!r}: " + "; ".join(surface.problems))
             found = len(self.surfaces)

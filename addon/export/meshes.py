@@ -3,7 +3,7 @@ on the matrices that place them."""
 
 import numpy as np
 
-from . import canonical
+from . import attributes, canonical
 
 # Object types whose geometry CLRT reads. Curves, surfaces and text evaluate (since Blender 3.0) to a geometry set
 # whose mesh the depsgraph lists as a separate instance of type MESH, so those objects themselves are skipped;
@@ -14,14 +14,20 @@ GEOMETRY_TYPES = {"MESH", "META"}
 class LocalMesh:
     """One mesh datablock's triangles in its own space; read once and shared by every instance."""
 
-    __slots__ = ("positions", "normals", "uvs", "slots", "colors")
+    __slots__ = ("positions", "normals", "uvs", "slots", "colors", "corner_loops", "corner_verts", "tri_faces",
+                 "attributes")
 
-    def __init__(self, positions, normals, uvs, slots, colors=None):
+    def __init__(self, positions, normals, uvs, slots, colors=None, corner_loops=None, corner_verts=None,
+                 tri_faces=None):
         self.positions = positions  # (N, 3, 3) float32
         self.normals = normals  # (N, 3, 3) float32 corner normals
         self.uvs = uvs  # (N, 3, 2) float32, or None
         self.slots = slots  # (N,) int32 material slot index per triangle
         self.colors = colors  # (N, 3, 4) float32 RGBA per corner: the render colour attribute, or None
+        # Where each triangle corner came from, in this order: (N, 3) loop and vertex indices, (N,) the face; named
+        # attributes (export/attributes.py) are read through them when a material asks for one
+        self.corner_loops, self.corner_verts, self.tri_faces = corner_loops, corner_verts, tri_faces
+        self.attributes = {}  # name -> (N, 3, 4) float32 channel values, or None: the mesh has no such attribute
 
     @property
     def triangle_count(self):
@@ -61,7 +67,18 @@ def read_mesh(mesh, check=None):
     check()
     colors = render_colors(mesh, corners, loop_vert)
     # The same geometry in the same order in every process (canonical.py says why)
-    return LocalMesh(*canonical.canonical_order(positions, normals, uvs, slots, colors))
+    origin = (corners, np.take(loop_vert, corners), np.repeat(polys.reshape(-1, 1), 3, axis=1))
+    *arrays, loops, verts, faces = canonical.canonical_order(positions, normals, uvs, slots, colors, followers=origin)
+    return LocalMesh(*arrays, corner_loops=loops, corner_verts=verts, tri_faces=faces[:, 0].copy())
+
+
+def read_attribute(local, mesh, name, warn=None):
+    """The mesh's attribute `name` on the LocalMesh's corners (read once, then kept in local.attributes), or None
+    when it has none. `mesh`: the bpy mesh the LocalMesh was read from."""
+    if name not in local.attributes:
+        local.attributes[name] = None if local.corner_loops is None else attributes.read_channel(
+            mesh, name, local.corner_loops, local.corner_verts, local.tri_faces, warn)
+    return local.attributes[name]
 
 
 def render_colors(mesh, corners, loop_vert):

@@ -19,6 +19,7 @@ import numpy as np
 from ..core import svm
 from ..core import svm_textures
 from ..core.svm import ProgramBuilder
+from .attributes import AttributeChannels
 
 # bl_idname -> method(compiler, node, output socket) -> (Value, kind)
 _NODES = {}
@@ -70,9 +71,12 @@ def _by_identifier(sockets, identifier):
 class GraphCompiler:
     """Compiles the inputs of one material's closures into one program."""
 
-    def __init__(self, textures=None, note=None):
+    def __init__(self, textures=None, note=None, attributes=None):
         self.b = ProgramBuilder()
         self.textures = textures  # export.textures.TextureTable for Image Texture nodes read in a program
+        # export.attributes.AttributeChannels: the attribute names read, each a channel of the scene (the world's
+        # own registry goes nowhere: the background reads every attribute as missing, as Cycles does)
+        self.attributes = attributes if attributes is not None else AttributeChannels()
         self.note = note or (lambda message, node=None: None)  # note(message, node): a problem, once per node
         self._memo = {}
         self._visiting = set()
@@ -311,15 +315,42 @@ def _light_path(c, node, out):
 
 @_node("ShaderNodeVertexColor")
 def _color_attribute(c, node, out):
-    """Color Attribute: the mesh's render colour attribute (export/meshes.py render_colors), which is what an
-    empty name reads; a named one is another attribute, which CLRT does not export."""
-    if getattr(node, "layer_name", ""):
-        raise Unsupported(node, f"the named attribute {node.layer_name!r}: only the render colour attribute (an "
-                                f"empty name) is exported")
+    """Color Attribute: an empty name is the mesh's render colour attribute (export/meshes.py render_colors); a
+    named one reads that attribute's channel (export/attributes.py), black with alpha 0 where a mesh lacks it, as
+    Cycles' svm_node_vertex_color."""
+    name = getattr(node, "layer_name", "")
+    if name:
+        channel = c.attributes.channel(name)
+        if out.name == "Alpha":
+            return c.b.attribute(channel, "alpha", missing_alpha=0.0), "float"
+        return c.b.attribute(channel, "vector"), "color"
     value = c.b.geometry("color_attribute")
     if out.name == "Alpha":
         return c.b.convert("alpha", value), "float"
     return value, "color"
+
+
+_ATTRIBUTE_OUTPUTS = {"Color": ("vector", "color"), "Vector": ("vector", "vector"), "Fac": ("fac", "float"),
+                      "Alpha": ("alpha", "float")}
+
+
+@_node("ShaderNodeAttribute")
+def _attribute(c, node, out):
+    """Attribute (Geometry): the mesh's attribute of that name on the hit's triangle, as Cycles' svm_node_attr
+    reads it: Color and Vector its value, Fac the average of its components, Alpha its alpha (1 but for colours);
+    zero, alpha 1, where a mesh lacks it (an empty name never exists). Object, Instancer and View Layer
+    attributes are not read."""
+    kind = getattr(node, "attribute_type", "GEOMETRY")
+    if kind != "GEOMETRY":
+        raise Unsupported(node, f"{kind.replace('_', ' ').title()} attributes: only Geometry attributes are read")
+    found = _ATTRIBUTE_OUTPUTS.get(out.identifier)  # identifiers: Blender 5 names Fac "Factor"
+    if found is None:
+        raise Unsupported(node, f"output {out.name}")
+    output, socket_kind = found
+    name = node.attribute_name
+    if not name:
+        return c.b.const(1.0 if output == "alpha" else 0.0), socket_kind
+    return c.b.attribute(c.attributes.channel(name), output), socket_kind
 
 
 # --- math ------------------------------------------------------------------------------------------------------

@@ -518,24 +518,25 @@ inline float4 svm_geometry(const SvmContext *ctx, int which)
 /* Attribute and named Color Attribute nodes (SVM_ATTRIBUTE), as Cycles' svm_node_attr and svm_node_vertex_color
  * read a surface attribute: the channel's three corners blended by the hit's barycentrics (a point or face
  * attribute was spread onto the corners at export); Fac is the average of the value's components (a float's
- * (f, f, f) gives f back), Alpha its w. A missing attribute reads zero, and alpha 1 (Attribute) or 0 (Color
+ * (f, f, f) gives f back; a 2D value's x), Alpha its w (1 for a 2D value). A missing attribute reads zero, and alpha 1 (Attribute) or 0 (Color
  * Attribute). Bump's offset points read the value at the hit itself. */
 inline float4 svm_attribute(const SvmContext *ctx, int variant)
 {
     int channel = variant >> SVM_ATTRIBUTE_CHANNEL_SHIFT;
     int prim = ctx->attribute_prim;
-    bool found = false;
+    bool found = false, planar = false;
     float4 a = (float4)(0.0f);
     if (prim >= 0 && prim < ctx->attribute_triangles) {
         __global const float4 *c = &ctx->attributes[3 * ((long)channel * ctx->attribute_triangles + prim)];
         found = as_int(c[0].w) != (int)0x80000000;
+        planar = as_int(c[1].w) == (int)0x80000000;
         if (found) a = (1.0f - ctx->attribute_uv.x - ctx->attribute_uv.y) * c[0] + ctx->attribute_uv.x * c[1] +
                        ctx->attribute_uv.y * c[2];
     }
     switch (variant & 3) {
-    case SVM_ATTRIBUTE_OUT_FAC: return (float4)((a.x + a.y + a.z) * (1.0f / 3.0f));
+    case SVM_ATTRIBUTE_OUT_FAC: return (float4)(planar ? a.x : (a.x + a.y + a.z) * (1.0f / 3.0f));
     case SVM_ATTRIBUTE_OUT_ALPHA:
-        return (float4)(found ? a.w : (variant & SVM_ATTRIBUTE_MISSING_ALPHA_ZERO) ? 0.0f : 1.0f);
+        return (float4)(found ? (planar ? 1.0f : a.w) : (variant & SVM_ATTRIBUTE_MISSING_ALPHA_ZERO) ? 0.0f : 1.0f);
     }
     return (float4)(a.xyz, 0.0f);
 }

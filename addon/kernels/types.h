@@ -315,10 +315,12 @@ typedef struct {
 #define SVM_GEOM_COLOR_ATTRIBUTE 26 /* the mesh's colour attribute at the hit (rgb, alpha in .w); 0 without one */
 
 /* SVM_ATTRIBUTE. The channels (SceneArrays.corner_attributes) are float4 per triangle corner: xyz the value (a
- * float f as (f, f, f), a 2D value as (x, y, 0)), w the alpha (1 for every type but colours). A triangle whose mesh
- * lacks the attribute has the bits of -0.0 in its first corner's w (its values are zero). */
+ * float f as (f, f, f), a 2D value as (x, y, 0)), w the alpha (1 for every type but colours). Two signed zeros mark
+ * what a value cannot say (a stored alpha of -0.0 is written as +0.0): -0.0 in a triangle's first corner's w, its
+ * mesh lacks the attribute (its values are zero); -0.0 in its second corner's w, the value is 2D (Fac is x, Alpha
+ * 1, as Cycles reads a float2). */
 #define SVM_ATTRIBUTE_OUT_VECTOR 0  /* Color / Vector: (xyz, 0) */
-#define SVM_ATTRIBUTE_OUT_FAC 1     /* Fac: the average of xyz */
+#define SVM_ATTRIBUTE_OUT_FAC 1     /* Fac: the average of xyz (x of a 2D value) */
 #define SVM_ATTRIBUTE_OUT_ALPHA 2   /* Alpha: w */
 #define SVM_ATTRIBUTE_MISSING_ALPHA_ZERO 4
 #define SVM_ATTRIBUTE_CHANNEL_SHIFT 3

@@ -97,6 +97,24 @@ def test_a_triangle_without_the_attribute_reads_the_missing_values(device, outpu
     np.testing.assert_allclose(image[clear], want[clear], atol=2e-3)
 
 
+@pytest.mark.parametrize("output", ["vector", "fac", "alpha"])
+def test_a_2d_value_reads_fac_x_and_alpha_1(device, output):
+    """A channel marked 2D (its triangles' second corner's w -0.0, as the export writes a FLOAT2 attribute or a UV
+    map): Vector (x, y, 0) as stored, Fac x and Alpha 1, as Cycles reads a float2 (the average would be off by
+    0.1 or more here, the stored w by 0.25)."""
+    w = h = 16
+    scene = plane(program(0, "vector" if output == "vector" else output))
+    channels = scene.corner_attributes.copy()
+    channels[0, :, :, 2] = 0.0
+    channels[0, :, 1, 3] = MISSING
+    image = render(device, replace(scene, corner_attributes=channels), w, h)
+    v = field(pixel_centres(w, h), 0).astype(np.float64)
+    want = {"vector": np.stack([v[..., 0], v[..., 1], 0 * v[..., 0]], -1),
+            "fac": np.repeat(v[..., :1], 3, -1), "alpha": np.ones_like(v[..., :3])}[output]
+    inner = (slice(2, -2), slice(2, -2))
+    np.testing.assert_allclose(image[inner], want[inner], atol=2e-3)
+
+
 def test_without_channels_every_attribute_is_missing(device):
     """A scene with no channels at all (attribute_triangles 0): Color 0, Alpha 1, as Cycles' missing attribute
     (the border pixels' filter offsets may leave the plane)."""

@@ -1,0 +1,104 @@
+"""Named mesh attributes -> per-triangle-corner float4 channels (SceneArrays.corner_attributes, read by the
+Attribute node and a named Color Attribute; encoding in kernels/types.h "SVM_ATTRIBUTE").
+
+Only the names the scene's compiled materials read are exported (`AttributeChannels`, filled by the shader-graph
+compiler). Each mesh's attribute of that name is converted as Cycles converts it when it syncs a mesh: a float,
+integer or boolean f becomes (f, f, f), a 2D vector (x, y, 0), a vector (x, y, z), all with alpha 1; colours keep
+their alpha; byte colours are read in scene linear (Blender converts them from sRGB, as Cycles does). A point
+value goes to every corner of its vertex, a face value to the corners of its triangles, an edge value is averaged
+onto its vertices (as Cycles does). UV maps are corner FLOAT2 attributes, so a UV map named by an Attribute node is
+its (u, v, 0) (and its Fac u: 2D values are marked, types.h says how). A mesh without the attribute gets the missing marker (zeros, -0.0 in each triangle's first
+corner's w)."""
+
+import numpy as np
+
+# data type -> (the bpy field foreach_get reads, its width, numpy dtype of the read)
+_FIELDS = {"FLOAT": ("value", 1, np.float32), "INT": ("value", 1, np.int32), "INT8": ("value", 1, np.int32),
+           "BOOLEAN": ("value", 1, bool), "FLOAT2": ("vector", 2, np.float32), "INT32_2D": ("value", 2, np.int32),
+           "FLOAT_VECTOR": ("vector", 3, np.float32), "FLOAT_COLOR": ("color", 4, np.float32),
+           "BYTE_COLOR": ("color", 4, np.float32)}
+_DOMAINS = ("POINT", "CORNER", "FACE", "EDGE")
+
+
+class AttributeChannels:
+    """The attribute names the scene's materials read, each given a channel index on first use."""
+
+    def __init__(self):
+        self.names = []
+        self._index = {}
+
+    def channel(self, name):
+        found = self._index.get(name)
+        if found is None:
+            found = self._index[name] = len(self.names)
+            self.names.append(name)
+        return found
+
+
+def missing(count):
+    """The channel of `count` triangles without the attribute (types.h: zeros, -0.0 in the first corner's w)."""
+    values = np.zeros((count, 3, 4), np.float32)
+    values[:, 0, 3] = np.float32(-0.0)
+    return values
+
+
+def _as_float4(values, width, data_type):
+    """(E, 4) float32 of the attribute's values (E, width) as types.h encodes them."""
+    v = np.asarray(values, np.float64).reshape(-1, width)
+    out = np.zeros((v.shape[0], 4), np.float64)
+    out[:, 3] = 1.0
+    if width == 1:
+        out[:, :3] = v
+    elif data_type in ("FLOAT_COLOR", "BYTE_COLOR"):
+        out[:] = v
+    else:
+        out[:, :width] = v
+    out = np.where(np.isfinite(out), out, 0.0)
+    out[:, 3] = np.where(out[:, 3] == 0.0, 0.0, out[:, 3])  # a stored -0.0 alpha is +0.0: -0.0 marks "missing"
+    return out.astype(np.float32)
+
+
+def _edge_to_vertices(mesh, values):
+    """An edge attribute on the vertices: each vertex the mean of its edges' values (zero without edges)."""
+    edges = np.empty(len(mesh.edges) * 2, np.int32)
+    if len(mesh.edges):
+        mesh.edges.foreach_get("vertices", edges)
+    edges = edges.reshape(-1, 2)
+    sums = np.zeros((len(mesh.vertices), values.shape[1]), np.float64)
+    counts = np.zeros(len(mesh.vertices), np.float64)
+    for end in (0, 1):
+        np.add.at(sums, edges[:, end], values)
+        np.add.at(counts, edges[:, end], 1.0)
+    return (sums / np.maximum(counts, 1.0)[:, None]).astype(np.float32)
+
+
+def read_channel(mesh, name, corner_loops, corner_verts, tri_faces, warn=None):
+    """(N, 3, 4) float32 of the mesh's attribute `name` on its N triangles' corners (given as their loop indices,
+    vertex indices and faces, (N, 3), (N, 3), (N,)), or None when the mesh has no such attribute (or one CLRT
+    cannot convert: `warn` names it)."""
+    attr = mesh.attributes.get(name) if name else None
+    if attr is None:
+        return None
+    found = _FIELDS.get(attr.data_type)
+    if found is None or attr.domain not in _DOMAINS:
+        if warn is not None:
+            warn(f"Mesh {mesh.name!r}: the attribute {name!r} ({attr.data_type} on {attr.domain}) cannot be read "
+                 f"by a shader (it reads zero)")
+        return None
+    field, width, dtype = found
+    count = len(attr.data)
+    raw = np.empty(count * width, dtype)
+    if count:
+        attr.data.foreach_get(field, raw)
+    values = _as_float4(raw, width, attr.data_type)
+    if attr.domain == "EDGE":
+        values = _edge_to_vertices(mesh, values)
+    if attr.domain in ("POINT", "EDGE"):
+        corners = np.take(values, corner_verts, axis=0)
+    elif attr.domain == "CORNER":
+        corners = np.take(values, corner_loops, axis=0)
+    else:  # FACE
+        corners = np.repeat(np.take(values, tri_faces, axis=0)[:, None, :], 3, axis=1)
+    if width == 2:
+        corners[:, 1, 3] = np.float32(-0.0)  # types.h: a 2D value (Fac its x)
+    return corners

@@ -1,0 +1,234 @@
+"""The Attribute node and the named Color Attribute (export/attributes.py, export/shader_graph.py, kernels/svm.cl
+svm_attribute) against Cycles: mesh attributes of every domain and the common types, a UV map by name, a missing
+attribute, rendered as emission (camera rays see it directly: the only noise is the pixel filter's offsets across
+the attribute's gradients and face edges) and as a Principled Base Color.
+
+The channels' interpolation and the outputs' definitions are tested against numpy in tests/core/test_attributes.py."""
+
+import numpy as np
+import pytest
+
+from . import scenes
+from .test_materials import convert, empty_material, shader_node
+from .test_principled import render_clrt
+
+pytestmark = pytest.mark.blender
+
+# A 2x2-face plane over [-1, 1]^2, filling an orthographic 16x16 view.
+VERTS = [(x, y, 0.0) for y in (-1.0, 0.0, 1.0) for x in (-1.0, 0.0, 1.0)]
+FACES = [(0, 1, 4, 3), (1, 2, 5, 4), (3, 4, 7, 6), (4, 5, 8, 7)]
+SIZE = 16
+SAMPLES = 1024
+FIELD = {"FLOAT": "value", "INT": "value", "INT8": "value", "BOOLEAN": "value", "FLOAT_VECTOR": "vector",
+         "FLOAT2": "vector", "FLOAT_COLOR": "color", "BYTE_COLOR": "color"}
+
+
+def random_values(data_type, count, rng):
+    """Per element values for one attribute, in ranges that emit visibly."""
+    if data_type == "FLOAT":
+        return rng.uniform(0.05, 0.95, count)
+    if data_type in ("INT", "INT8"):
+        return rng.integers(0, 3, count)
+    if data_type == "BOOLEAN":
+        return rng.integers(0, 2, count).astype(bool)
+    if data_type == "FLOAT_VECTOR":
+        return rng.uniform(0.05, 0.95, (count, 3))
+    if data_type == "FLOAT2":
+        return rng.uniform(0.05, 0.95, (count, 2))
+    return np.concatenate([rng.uniform(0.05, 0.95, (count, 3)), rng.uniform(0.2, 1.0, (count, 1))], 1)
+
+
+def add_attribute(mesh, name, data_type, domain, seed):
+    attr = mesh.attributes.new(name, data_type, domain)
+    values = random_values(data_type, len(attr.data), np.random.default_rng(seed))
+    attr.data.foreach_set(FIELD[data_type], values.ravel())
+    mesh.update()
+    return attr
+
+
+def combine(nodes, links, r, g, b):
+    """A Combine Color of three float sockets (or numbers)."""
+    node = nodes.new("ShaderNodeCombineColor")
+    for k, v in enumerate((r, g, b)):
+        if isinstance(v, (int, float)):
+            node.inputs[k].default_value = v
+        else:
+            links.new(v, node.inputs[k])
+    return node
+
+
+def emitting(name):
+    mat, nodes, links, out = empty_material(name)
+    emission = shader_node(nodes, "ShaderNodeEmission")
+    links.new(emission.outputs[0], out.inputs["Surface"])
+    return mat, nodes, links, emission
+
+
+def attribute_node(nodes, name):
+    node = nodes.new("ShaderNodeAttribute")
+    node.attribute_name = name
+    return node
+
+
+def rgb_fac_alpha(nodes, links, node, color="Color"):
+    """Emission colour (red of Color, Fac, Alpha) of an Attribute node."""
+    sep = nodes.new("ShaderNodeSeparateColor")
+    links.new(node.outputs[color], sep.inputs[0])
+    return combine(nodes, links, sep.outputs[0], node.outputs[2], node.outputs["Alpha"])
+
+
+def render_both(scene, mat):
+    """(CLRT, CLRT at another seed, Cycles) emission images."""
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    clrt, again = (render_clrt(scene_bpy(), scene, SAMPLES, seed, 0)[0]["Combined"][..., :3] for seed in (1, 2))
+    cycles = scenes.render(scene, "CYCLES", SAMPLES, 1, bounces=0)["Combined"][..., :3]
+    import os
+    if os.environ.get("CLRT_MEASURE"):
+        d, n = clrt[INNER] - cycles[INNER], clrt[INNER] - again[INNER]
+        print(f"\nMEASURE max {np.abs(d).max():.3g} mean {d.mean():.3g} seed-to-seed max {np.abs(n).max():.3g} "
+              f"range {cycles[INNER].max():.3g}")
+    return clrt, again, cycles
+
+
+def scene_bpy():
+    import bpy
+    return bpy
+
+
+def set_up(scene):
+    scene.render.resolution_x = scene.render.resolution_y = SIZE
+    scenes.add_camera((0, 0, 5), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
+
+
+INNER = (slice(1, -1), slice(1, -1))
+
+
+def assert_like_cycles(clrt, again, cycles):
+    """Inner pixels within three times CLRT's own seed-to-seed difference (the filter noise of this scene in this
+    run; measured: CLRT - Cycles at most 2.2 times it where it is above 2e-4) plus 5e-4 (the smooth scenes' floor:
+    measured 1.9e-4 with no noise to speak of), the mean within 1e-4 (measured at most 3.7e-5); a corner order
+    mixed up or a wrong conversion is off by tenths."""
+    diff, noise = clrt[INNER] - cycles[INNER], np.abs(clrt[INNER] - again[INNER]).max()
+    assert np.abs(diff).max() < 3 * noise + 5e-4, (np.abs(diff).max(), noise)
+    assert abs(diff.mean()) < 1e-4
+    assert cycles[INNER].max() > 0.1  # the attribute did reach Cycles' shader
+
+
+@pytest.mark.parametrize("data_type, domain", [
+    ("FLOAT", "POINT"), ("FLOAT_COLOR", "FACE"), ("BYTE_COLOR", "CORNER"), ("FLOAT_VECTOR", "CORNER"),
+    ("INT", "FACE"), ("BOOLEAN", "POINT"), ("INT8", "CORNER"), ("FLOAT", "EDGE")])
+def test_mesh_attribute_matches_cycles(fresh, bpy_clrt, data_type, domain):
+    """A generic attribute on the plane, emitted as (red of Color, Fac, Alpha) of an Attribute node: Cycles'
+    conversion of each type (a number f is (f, f, f) with Fac f and alpha 1, a colour keeps its alpha, Fac is the
+    average), each domain spread onto the corners as Cycles does (an edge value averaged onto its vertices).
+
+    Measured (PoCL, bpy 5.0.1): inner pixels within 5.9e-3 of Cycles (integer corners, whose steps of up to 2
+    between faces are the steepest; CLRT's seed-to-seed difference there 2.7e-3), 1.9e-4 for the smooth float
+    points, mean signed difference at most 3.7e-5."""
+    scene = fresh
+    set_up(scene)
+    mat, nodes, links, emission = emitting("Attribute")
+    node = attribute_node(nodes, "attr")
+    links.new(rgb_fac_alpha(nodes, links, node).outputs[0], emission.inputs["Color"])
+    obj = scenes.mesh_object("Plane", VERTS, FACES, mat=mat)
+    add_attribute(obj.data, "attr", data_type, domain, seed=11)
+    clrt, again, cycles = render_both(scene, mat)
+    assert_like_cycles(clrt, again, cycles)
+
+
+def test_named_color_attribute_and_uv_map_by_name_match_cycles(fresh, bpy_clrt):
+    """A named Color Attribute node reading a byte corner colour that is not the render colour attribute (its
+    Color's red and Alpha), and an Attribute node naming the second, non-active UV map (its Vector (u, v, 0), Fac
+    u), emitted as (red, Fac + z, alpha / 2 + v / 2).
+
+    Measured (PoCL, bpy 5.0.1): inner pixels within 7.8e-4 of Cycles (seed-to-seed 5.2e-4), mean signed difference
+    4e-7."""
+    scene = fresh
+    set_up(scene)
+    mat, nodes, links, emission = emitting("Named")
+    colour = nodes.new("ShaderNodeVertexColor")
+    colour.layer_name = "Paint"
+    uv = attribute_node(nodes, "Second")
+    sep_colour, sep_uv = nodes.new("ShaderNodeSeparateColor"), nodes.new("ShaderNodeSeparateXYZ")
+    links.new(colour.outputs["Color"], sep_colour.inputs[0])
+    links.new(uv.outputs["Vector"], sep_uv.inputs[0])
+    green = shader_math(nodes, links, "ADD", uv.outputs[2], sep_uv.outputs[2])  # Fac (u) + z (0)
+    blue = shader_math(nodes, links, "MULTIPLY_ADD", colour.outputs["Alpha"], 0.5)  # alpha / 2 + v / 2
+    links.new(shader_math(nodes, links, "MULTIPLY", sep_uv.outputs[1], 0.5).outputs[0], blue.inputs[2])
+    links.new(combine(nodes, links, sep_colour.outputs[0], green.outputs[0], blue.outputs[0]).outputs[0],
+              emission.inputs["Color"])
+    obj = scenes.mesh_object("Plane", VERTS, FACES, mat=mat)
+    mesh = obj.data
+    render = mesh.color_attributes.new("Render", "FLOAT_COLOR", "CORNER")
+    mesh.color_attributes.render_color_index = 0
+    for item in render.data:
+        item.color = (0.9, 0.1, 0.1, 1.0)
+    add_attribute(mesh, "Paint", "BYTE_COLOR", "CORNER", seed=5)
+    mesh.uv_layers.new(name="First")
+    second = mesh.uv_layers.new(name="Second")
+    mesh.uv_layers.active = mesh.uv_layers["First"]
+    mesh.uv_layers["First"].active_render = True
+    rng = np.random.default_rng(3)
+    second.data.foreach_set("uv", rng.uniform(0.05, 0.95, 2 * len(second.data)))
+    mesh.update()
+    clrt, again, cycles = render_both(scene, mat)
+    assert_like_cycles(clrt, again, cycles)
+    assert cycles[INNER][..., 2].max() > 0.1
+
+
+def test_missing_attribute_matches_cycles(fresh, bpy_clrt):
+    """Two planes share one material; only the left one has the attribute. Where it is missing Cycles' Attribute
+    gives Color 0, Fac 0 and Alpha 1, a named Color Attribute Alpha 0: emitted as (Attribute Alpha, Color
+    Attribute Alpha, Fac + Color's red + 0.25), the right plane is (1, 0, 0.25), the left its values. No noise
+    but the filter's at the planes' edges (those pixels are left out)."""
+    scene = fresh
+    set_up(scene)
+    mat, nodes, links, emission = emitting("Missing")
+    node = attribute_node(nodes, "attr")
+    colour = nodes.new("ShaderNodeVertexColor")
+    colour.layer_name = "attr"
+    sep = nodes.new("ShaderNodeSeparateColor")
+    links.new(node.outputs["Color"], sep.inputs[0])
+    total = shader_math(nodes, links, "ADD", node.outputs[2], sep.outputs[0])
+    total = shader_math(nodes, links, "ADD", total.outputs[0], 0.25)
+    links.new(combine(nodes, links, node.outputs["Alpha"], colour.outputs["Alpha"], total.outputs[0]).outputs[0],
+              emission.inputs["Color"])
+    left = scenes.mesh_object("Left", VERTS, FACES, mat=mat)
+    add_attribute(left.data, "attr", "FLOAT_COLOR", "FACE", seed=2)
+    right = scenes.mesh_object("Right", VERTS, FACES, mat=mat)
+    left.scale = right.scale = (0.5, 1.0, 1.0)
+    left.location, right.location = (-0.5, 0.0, 0.0), (0.5, 0.0, 0.0)
+    bpy_clrt.context.view_layer.update()
+    clrt, again, cycles = render_both(scene, mat)
+    keep = np.ones((SIZE, SIZE), bool)
+    keep[:, SIZE // 2 - 1:SIZE // 2 + 1] = False  # the planes' common edge
+    keep[:, SIZE // 4 - 1:SIZE // 4 + 1] = keep[:, 3 * SIZE // 4 - 1:3 * SIZE // 4 + 1] = False  # face edges
+    keep[SIZE // 2 - 1:SIZE // 2 + 1] = False
+    keep[0], keep[-1], keep[:, 0], keep[:, -1] = False, False, False, False
+    np.testing.assert_allclose(clrt[keep], cycles[keep], atol=1e-3)
+    right_side = cycles[:, SIZE // 2 + 1:-1][keep[:, SIZE // 2 + 1:-1]]
+    np.testing.assert_allclose(right_side, np.broadcast_to([1.0, 0.0, 0.25], right_side.shape), atol=1e-3)  # Cycles' own missing values, so the test checks what it thinks
+
+
+def shader_math(nodes, links, op, a, b):
+    node = nodes.new("ShaderNodeMath")
+    node.operation = op
+    for k, v in enumerate((a, b)):
+        if isinstance(v, (int, float)):
+            node.inputs[k].default_value = v
+        else:
+            links.new(v, node.inputs[k])
+    return node
+
+
+def test_unsupported_attribute_types_are_named(fresh, bpy_clrt):
+    """Object, Instancer and View Layer attributes are not read: the node is named and the input keeps its
+    value."""
+    for kind in ("OBJECT", "INSTANCER", "VIEW_LAYER"):
+        mat, nodes, links, emission = emitting(f"Kind {kind}")
+        node = attribute_node(nodes, "prop")
+        node.attribute_type = kind
+        links.new(node.outputs["Color"], emission.inputs["Color"])
+        surface, warnings, _ = convert(mat)
+        assert len(warnings) == 1 and repr(node.name) in warnings[0] and "attributes" in warnings[0], warnings
