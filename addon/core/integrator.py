@@ -185,6 +185,8 @@ def estimate_device_bytes(scene, settings):
     corner_colors = 0 if getattr(scene, "corner_colors", None) is None else 48 * n  # three float4 per triangle
     channels = getattr(scene, "corner_attributes", None)
     attributes = 0 if channels is None else 48 * n * int(np.shape(channels)[0])  # the same, per named channel
+    per_object = getattr(scene, "instance_attributes", None)
+    attributes += 0 if per_object is None else 16 * int(np.prod(np.shape(per_object)[:2]))  # float4 per channel
     textures = scene.textures or []
     texels = sum(t.pixels.shape[0] * t.pixels.shape[1] for t in textures) * 16
     world_table = 0
@@ -200,7 +202,7 @@ def estimate_device_bytes(scene, settings):
     small = program_bytes + (len(textures) + 1) * gt.TEXTURE_INFO.itemsize + m * gt.MATERIAL.itemsize + \
         closures * gt.CLOSURE.itemsize + len(scene.lights) * (gt.LIGHT.itemsize + gt.EMITTER.itemsize + 4 +
                                                              2 * gt.LIGHT_TREE_NODE.itemsize) + \
-        gt.EMITTER.itemsize + 4 + 19 * 16  # the world's emitter entry; nineteen buffers of at least 16 bytes
+        gt.EMITTER.itemsize + 4 + 20 * 16  # the world's emitter entry; twenty buffers of at least 16 bytes
     # Per instance (a scene without instances is one): its record, at most two top-level nodes, its material
     # slots. An emissive mesh in many instances adds an emitter entry per instance and triangle; the exact check
     # after the upload counts those.
@@ -280,6 +282,12 @@ class SceneOnDevice:
         self.attribute_triangles = 0 if channels is None or not channels.shape[0] else int(channels.shape[1])
         self.corner_attributes = device.upload(np.zeros((1, 4), np.float32) if not self.attribute_triangles else
                                                np.ascontiguousarray(channels.reshape(-1, 4), np.float32))
+        # Object and Instancer attributes: per instance, in Instance record order as ObjectShading, its channels
+        per_object = self.scene.instance_attributes
+        self.instance_attribute_channels = 0 if per_object is None else int(per_object.shape[1])
+        rows = np.zeros((0, 4), np.float32) if not self.instance_attribute_channels else \
+            np.ascontiguousarray(per_object[self.scene_bvh.instance_order].reshape(-1, 4), np.float32)
+        self.instance_attributes = device.upload(rows if rows.size else np.zeros((1, 4), np.float32))
         self.material_slots = device.upload(self.scene.material_slots if self.scene.material_slots.size
                                             else np.zeros(1, np.int32))
         materials, closures, program = material_records(self.scene)
@@ -311,7 +319,7 @@ class SceneOnDevice:
     def buffers(self):
         return (*self.bvh.buffers(), self.shading, self.material_slots, self.materials, self.closures,
                 self.program, self.object_shading, self.textures, self.texels, self.corner_colors,
-                self.corner_attributes, self.lights, self.emitters, self.emitter_cdf, self.light_tree, self.world_cdf)
+                self.corner_attributes, self.instance_attributes, self.lights, self.emitters, self.emitter_cdf, self.light_tree, self.world_cdf)
 
     def memory(self):
         """Device bytes of the geometry, split the way it scales: per unique triangle (BLAS nodes, packed
@@ -381,6 +389,7 @@ class Renderer:
         params["light_tree_nodes"] = sod.light_tree_nodes
         params["corner_color_triangles"] = sod.corner_color_triangles
         params["attribute_triangles"] = sod.attribute_triangles
+        params["instance_attribute_channels"] = sod.instance_attribute_channels
         params["max_bounces"] = settings.max_bounces
         params["rr_start_bounce"] = settings.rr_start_bounce
         params["transparent_film"] = int(bool(settings.transparent_film))
@@ -434,7 +443,8 @@ class Renderer:
                 k_closest.set_args(*closest_args)
                 k_shade.set_args(params_buf, camera, rays, hits, sod.shading, sod.bvh.instances, sod.material_slots,
                                  sod.materials, sod.closures, sod.program, sod.object_shading, sod.textures,
-                                 sod.texels, sod.corner_colors, sod.corner_attributes, sod.lights, sod.emitters,
+                                 sod.texels, sod.corner_colors, sod.corner_attributes,
+                                 sod.instance_attributes, sod.lights, sod.emitters,
                                  sod.emitter_cdf, sod.light_tree, sod.world_cdf, paths, active, rng, shadow_rays,
                                  shadow_active, shadow_samples, film.albedo, film.normal, film.depth)
                 shadow_args = (*bvh_args, shadow_rays, shadow_active, shadow_samples, paths, n_slots,

@@ -95,6 +95,11 @@ class SceneArrays:
     # the channels were exported for. None: no channels.
     corner_attributes: np.ndarray = None
     attribute_names: list = None
+    # Object and Instancer attributes (SVM_ATTRIBUTE_INSTANCE): (I, K, 4) float32, per instance the RGBA of each
+    # property Blender finds for it (zero where it finds none); instance_attribute_names (K,) what each channel was
+    # exported for. None: no such channels. flattened() drops them (they are per instance).
+    instance_attributes: np.ndarray = None
+    instance_attribute_names: list = None
 
     PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
                            "material_specular_ior_level": 0.0}
@@ -209,6 +214,15 @@ class SceneArrays:
                                                                       np.isfinite(rand).all()):
             raise SceneError(f"instance_color and instance_random must give {count} finite rows, one per instance")
         normalized.instance_color, normalized.instance_random = color, rand
+        if self.instance_attributes is not None:
+            values = np.ascontiguousarray(self.instance_attributes, np.float32)
+            names = list(self.instance_attribute_names or [])
+            if values.ndim != 3 or values.shape != (count, len(names), 4):
+                raise SceneError(f"instance_attributes must have shape ({count}, {len(names)}, 4): one row per "
+                                 f"instance, one channel per instance attribute name; not {values.shape}")
+            if not np.isfinite(values).all():
+                raise SceneError("instance attributes contain NaN or infinite values")
+            normalized.instance_attributes, normalized.instance_attribute_names = values, names
         return normalized
 
     def _normalized_programs(self, m, closures):
@@ -298,7 +312,7 @@ class SceneArrays:
         return replace(s, triangles=join("t", (0, 3, 3), np.float32), normals=join("n", (0, 3, 3), np.float32),
                        uvs=join("uv", (0, 3, 2), np.float32), material_ids=join("m", (0,), np.int32).astype(np.int32),
                        meshes=None, instances=None, material_slots=None, instance_color=None,
-                       instance_random=None,
+                       instance_random=None, instance_attributes=None, instance_attribute_names=None,
                        corner_colors=None if s.corner_colors is None else join("c", (0, 3, 4), np.float32),
                        corner_attributes=None if s.corner_attributes is None else
                        (np.concatenate(parts["a"], axis=1) if parts["a"] else
@@ -335,6 +349,9 @@ class SceneArrays:
             **({} if s.corner_colors is None else {"corner_colors": s.corner_colors}),
             **({} if s.corner_attributes is None else {"corner_attributes": s.corner_attributes,
                                                        "attribute_names_json": np.array(json.dumps(s.attribute_names))}),
+            **({} if s.instance_attributes is None else {
+                "instance_attributes": s.instance_attributes,
+                "instance_attribute_names_json": np.array(json.dumps(s.instance_attribute_names))}),
         )
 
     @classmethod
@@ -364,10 +381,12 @@ class SceneArrays:
                                       if "world_program_json" in z.files and
                                       json.loads(str(z["world_program_json"])) is not None else None),
                        **{name: z[name] for name in ("meshes", "instances", "material_slots", "instance_color",
-                                                     "instance_random", "corner_colors", "corner_attributes")
-                          if name in z.files},
+                                                     "instance_random", "corner_colors", "corner_attributes",
+                                                     "instance_attributes") if name in z.files},
                        attribute_names=(json.loads(str(z["attribute_names_json"])) if "attribute_names_json" in z.files
-                                        else None)
+                                        else None),
+                       instance_attribute_names=(json.loads(str(z["instance_attribute_names_json"]))
+                                                 if "instance_attribute_names_json" in z.files else None)
                        ).normalized()
 
 

@@ -164,13 +164,15 @@ class ProgramBuilder:
     def geometry(self, which):
         return self.emit(DEFINES["SVM_GEOMETRY"], DEFINES[f"SVM_GEOM_{which.upper()}"])
 
-    def attribute(self, channel, output, missing_alpha=1.0):
-        """Named attribute channel `channel` (SceneArrays.corner_attributes) at the hit: output "vector" (Color or
-        Vector), "fac" or "alpha"; `missing_alpha` 1 (Attribute node) or 0 (Color Attribute node) is what Alpha
-        reads on a mesh without the attribute."""
+    def attribute(self, channel, output, missing_alpha=1.0, instance=False):
+        """Named attribute channel `channel` (SceneArrays.corner_attributes; with `instance`, of
+        SceneArrays.instance_attributes) at the hit: output "vector" (Color or Vector), "fac" or "alpha";
+        `missing_alpha` 1 (Attribute node) or 0 (Color Attribute node) is what Alpha reads on a mesh without the
+        attribute."""
         variant = (int(channel) << DEFINES["SVM_ATTRIBUTE_CHANNEL_SHIFT"]) | \
             DEFINES[f"SVM_ATTRIBUTE_OUT_{output.upper()}"] | \
-            (DEFINES["SVM_ATTRIBUTE_MISSING_ALPHA_ZERO"] if missing_alpha == 0 else 0)
+            (DEFINES["SVM_ATTRIBUTE_MISSING_ALPHA_ZERO"] if missing_alpha == 0 else 0) | \
+            (DEFINES["SVM_ATTRIBUTE_INSTANCE"] if instance else 0)
         return self.emit(DEFINES["SVM_ATTRIBUTE"], variant)
 
     def math(self, op, a, b=None, c=None, clamp=False):

@@ -69,6 +69,7 @@ class _Geometry:
         self.slot_values = []
         self.inst_mesh, self.inst_matrix, self.inst_slots, self.inst_visibility, self.inst_names = [], [], [], [], []
         self.inst_color, self.inst_random = [], []  # Object Info > Color and Random (shader programs)
+        self.inst_attributes = []  # per instance: the RGBA of each Object / Instancer attribute known by then
         self._keep = []
         self.skipped_triangles = 0
         self.instanced_triangles = 0
@@ -129,9 +130,11 @@ class _Geometry:
         for name in wanted:
             have.setdefault(name, None)
 
-    def add_instance(self, mesh, matrix, named_slots, visibility, color=(1.0, 1.0, 1.0, 1.0), random=0.0):
+    def add_instance(self, mesh, matrix, named_slots, visibility, color=(1.0, 1.0, 1.0, 1.0), random=0.0,
+                     attributes=()):
         """Place a mesh; named_slots is (object name, its slots' material indices), the same tuple object for
-        every instance of one object; color and random are its Object Info."""
+        every instance of one object; color and random are its Object Info; attributes the RGBA of the Object /
+        Instancer attributes known so far (a later channel is never read by this instance's materials)."""
         key = (mesh, id(named_slots))
         offset = self.slot_pool.get(key)
         if offset is None:
@@ -151,6 +154,7 @@ class _Geometry:
         self.inst_names.append(named_slots[0])
         self.inst_color.append(tuple(color))
         self.inst_random.append(random)
+        self.inst_attributes.append(tuple(attributes))
 
     def drop_unplaceable(self):
         """Leave out instances whose matrix cannot place them (singular or not finite: one warning per object);
@@ -162,15 +166,16 @@ class _Geometry:
             self.warn(f"Object {name!r}: skipped instance(s) with a singular or non-finite matrix")
         keep = np.flatnonzero(good)
         for attr in ("inst_mesh", "inst_matrix", "inst_slots", "inst_visibility", "inst_names", "inst_color",
-                     "inst_random"):
+                     "inst_random", "inst_attributes"):
             values = getattr(self, attr)
             setattr(self, attr, [values[i] for i in keep])
         self.instanced_triangles = int(sum(self.rows[m][1] for m in self.inst_mesh))
         return len(self.inst_mesh)
 
-    def scene_arrays(self, attribute_names=()):
+    def scene_arrays(self, attribute_names=(), instance_keys=()):
         """SceneArrays keyword arguments: triangles, normals, uvs, material_ids (slots), meshes, instances,
-        material_slots, corner colours and the channels of `attribute_names`."""
+        material_slots, corner colours, the channels of `attribute_names` and the per-instance ones of
+        `instance_keys` ((kind, name) pairs)."""
         if not self.inst_mesh:
             return {"triangles": np.zeros((0, 3, 3), np.float32)}
         slots = np.asarray(self.inst_slots, np.int32).reshape(-1, 2)
@@ -183,7 +188,20 @@ class _Geometry:
                 "material_slots": np.asarray(self.slot_values, np.int32),
                 "instance_color": np.asarray(self.inst_color, np.float32).reshape(-1, 4),
                 "instance_random": np.asarray(self.inst_random, np.float32),
-                "corner_colors": self._corner_colors(), **self._corner_attributes(attribute_names)}
+                "corner_colors": self._corner_colors(), **self._corner_attributes(attribute_names),
+                **self._instance_attributes(instance_keys)}
+
+    def _instance_attributes(self, keys):
+        """instance_attributes (I, K, 4): each instance's values, zero for a channel added after it) and their
+        names ("object:name", "instancer:name"); nothing when no material reads one."""
+        if not keys:
+            return {}
+        values = np.zeros((len(self.inst_attributes), len(keys), 4), np.float32)
+        for i, row in enumerate(self.inst_attributes):
+            if row:
+                values[i, :len(row)] = row
+        return {"instance_attributes": values,
+                "instance_attribute_names": [f"{kind.lower()}:{name}" for kind, name in keys]}
 
     def _corner_attributes(self, names):
         """corner_attributes (one channel per name: every mesh's values, the missing marker where a mesh lacks
@@ -306,13 +324,15 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
             slots = slot_tables[key] = (obj.name, table.slot_table(obj))
         geometry.read_attributes(mesh, obj, channels.names)  # what its materials (and earlier ones) read
         geometry.add_instance(mesh, meshes.matrix_to_numpy(inst.matrix_world), slots, visibility,
-                              tuple(obj.color), _instance_random(inst))
+                              tuple(obj.color), _instance_random(inst),
+                              [attributes.instance_rgba(inst, obj, kind, name)
+                               for kind, name in channels.instance_keys])
     stats.objects = geometry.drop_unplaceable()
     stats.skipped_triangles = geometry.skipped_triangles
     scene = depsgraph.scene
     background = world.export_world(scene.world, texture_table, warn)
     arrays = SceneArrays(
-        **geometry.scene_arrays(channels.names),
+        **geometry.scene_arrays(channels.names, channels.instance_keys),
         **table.scene_arrays(),
         lights=light_table(light_records),
         camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),

@@ -21,18 +21,76 @@ _DOMAINS = ("POINT", "CORNER", "FACE", "EDGE")
 
 
 class AttributeChannels:
-    """The attribute names the scene's materials read, each given a channel index on first use."""
+    """The attribute names the scene's materials read, each given a channel index on first use: mesh attributes
+    (`names`, SceneArrays.corner_attributes) and Object / Instancer ones (`instance_keys`, (kind, name) pairs,
+    SceneArrays.instance_attributes)."""
 
     def __init__(self):
         self.names = []
+        self.instance_keys = []
         self._index = {}
 
     def channel(self, name):
-        found = self._index.get(name)
+        return self._add(self.names, name)
+
+    def instance_channel(self, kind, name):
+        """kind: "OBJECT" or "INSTANCER"."""
+        return self._add(self.instance_keys, (kind, name))
+
+    def _add(self, table, key):
+        found = self._index.get((id(table), key))
         if found is None:
-            found = self._index[name] = len(self.names)
-            self.names.append(name)
+            found = self._index[(id(table), key)] = len(table)
+            table.append(key)
         return found
+
+
+def _property_rgba(block, name):
+    """Blender's RGBA of the ID's property `name` (a custom property first, then an RNA path such as "color"):
+    a number v is (v, v, v, 1), a float array of up to 4 fills (0, 0, 0, 1) from the start; None when there is
+    none or it is something else (text, an integer array)."""
+    if block is None:
+        return None
+    value = None
+    try:
+        value = block.get(name)
+    except (TypeError, AttributeError):
+        pass
+    if value is None:
+        try:
+            value = block.path_resolve(name)
+        except (ValueError, TypeError, AttributeError):
+            return None
+    if isinstance(value, (bool, int, float)):
+        v = float(value)
+        return (v, v, v, 1.0)
+    try:
+        items = list(value)
+    except TypeError:
+        return None
+    if not 1 <= len(items) <= 4 or not all(isinstance(x, float) for x in items):
+        return None
+    rgba = [0.0, 0.0, 0.0, 1.0]
+    rgba[:len(items)] = items
+    return tuple(rgba)
+
+
+def instance_rgba(inst, obj, kind, name):
+    """The value an Object (or Instancer) attribute `name` has for one depsgraph instance, as Blender looks it up
+    for Cycles: for Instancer on an instance, its particle settings' and then its instancer's property first; then
+    the object's and its data's; zero RGBA where none has it. (Geometry-nodes instance attributes are not read.)"""
+    blocks = []
+    if kind == "INSTANCER" and getattr(inst, "is_instance", False):
+        psys = getattr(inst, "particle_system", None)
+        if psys is not None:
+            blocks.append(psys.settings)
+        blocks.append(getattr(inst, "parent", None))
+    blocks += [obj, getattr(obj, "data", None)]
+    for block in blocks:
+        found = _property_rgba(block, name)
+        if found is not None and all(np.isfinite(found)):
+            return found
+    return (0.0, 0.0, 0.0, 0.0)
 
 
 def missing(count):

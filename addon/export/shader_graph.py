@@ -338,16 +338,19 @@ _ATTRIBUTE_OUTPUTS = {"Color": ("vector", "color"), "Vector": ("vector", "vector
 def _attribute(c, node, out):
     """Attribute (Geometry): the mesh's attribute of that name on the hit's triangle, as Cycles' svm_node_attr
     reads it: Color and Vector its value, Fac the average of its components, Alpha its alpha (1 but for colours);
-    zero, alpha 1, where a mesh lacks it (an empty name never exists). Object, Instancer and View Layer
-    attributes are not read."""
+    zero, alpha 1, where a mesh lacks it (an empty name never exists). Object and Instancer: each instance's value
+    of the property (export/attributes.py instance_rgba). View Layer attributes are not read."""
     kind = getattr(node, "attribute_type", "GEOMETRY")
-    if kind != "GEOMETRY":
-        raise Unsupported(node, f"{kind.replace('_', ' ').title()} attributes: only Geometry attributes are read")
+    if kind not in ("GEOMETRY", "OBJECT", "INSTANCER"):
+        raise Unsupported(node, f"{kind.replace('_', ' ').title()} attributes: Geometry, Object and Instancer "
+                                f"attributes are read")
     found = _ATTRIBUTE_OUTPUTS.get(out.identifier)  # identifiers: Blender 5 names Fac "Factor"
     if found is None:
         raise Unsupported(node, f"output {out.name}")
     output, socket_kind = found
     name = node.attribute_name
+    if kind != "GEOMETRY":
+        return c.b.attribute(c.attributes.instance_channel(kind, name), output, instance=True), socket_kind
     if not name:
         return c.b.const(1.0 if output == "alpha" else 0.0), socket_kind
     return c.b.attribute(c.attributes.channel(name), output), socket_kind

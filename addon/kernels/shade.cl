@@ -120,6 +120,9 @@ inline float3 background_radiance(__global const RenderParams *params, __global 
     ctx.attribute_triangles = 0;
     ctx.attribute_prim = -1;
     ctx.attribute_uv = (float2)(0.0f);
+    ctx.instance_attributes = 0;
+    ctx.instance_attribute_channels = 0;
+    ctx.attribute_instance = -1;
     ctx.backfacing = 0;
     ctx.to_object_x = (float3)(1.0f, 0.0f, 0.0f);
     ctx.to_object_y = (float3)(0.0f, 1.0f, 0.0f);
@@ -251,6 +254,7 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
                                   __global const TextureInfo *textures, __global const float4 *texels,
                                   __global const float4 *corner_colors, int corner_color_triangles,
                                   __global const float4 *corner_attributes,
+                                  __global const float4 *instance_attributes,
                                   const PathState *path, const Ray *ray, const Hit *hit, uint4 *rng)
 {
     ShadingPoint sp;
@@ -288,6 +292,9 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
         ctx.attribute_triangles = params->attribute_triangles;
         ctx.attribute_prim = hit->prim;
         ctx.attribute_uv = (float2)(hit->u, hit->v);
+        ctx.instance_attributes = instance_attributes;
+        ctx.instance_attribute_channels = params->instance_attribute_channels;
+        ctx.attribute_instance = hit->instance;
         svm_run(programs, program, &ctx, reg, textures, texels);
         int er = as_int(mat->emission.w);
         if (er >= 0) sp.emission = fmax(reg[er % SVM_REGISTERS].xyz, (float3)(0.0f));
@@ -487,7 +494,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const float4 *programs, __global const ObjectShading *objects,
                     __global const TextureInfo *textures, __global const float4 *texels,
                     __global const float4 *corner_colors, __global const float4 *corner_attributes,
-                    __global const Light *lights, __global const Emitter *emitters,
+                    __global const float4 *instance_attributes, __global const Light *lights, __global const Emitter *emitters,
                     __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
                     __global const float *world_cdf, __global PathState *paths,
                     __global int *active, __global uint4 *rng_states, __global Ray *shadow_rays,
@@ -519,7 +526,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
     uint4 rng = rng_states[i];
     ShadingPoint sp = shading_point(params, camera, shading, instances, material_slots, materials, closures,
                                     programs, objects, textures, texels, corner_colors, params->corner_color_triangles,
-                                    corner_attributes, &path, &ray, &hit, &rng);
+                                    corner_attributes, instance_attributes, &path, &ray, &hit, &rng);
     bool past_last_bounce = past_bounce_limits(params, &path);
     add_emission(params, light_tree, emitter_cdf, emitters, materials, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) write_first_hit_passes(camera, film_albedo, film_normal, film_depth, &path, &sp, &ray,

@@ -53,6 +53,11 @@ typedef struct {
     int attribute_triangles;
     int attribute_prim;
     float2 attribute_uv;
+    /* Object and Instancer attributes (SVM_ATTRIBUTE_INSTANCE): instance_attribute_channels float4 per instance;
+     * the hit's instance (-1: none, every such attribute reads zero) */
+    __global const float4 *instance_attributes;
+    int instance_attribute_channels;
+    int attribute_instance;
 } SvmContext;
 
 #define SVM_REG(packed, k) (((packed) >> (8 * (k))) & 0xFF)
@@ -519,14 +524,19 @@ inline float4 svm_geometry(const SvmContext *ctx, int which)
  * read a surface attribute: the channel's three corners blended by the hit's barycentrics (a point or face
  * attribute was spread onto the corners at export); Fac is the average of the value's components (a float's
  * (f, f, f) gives f back; a 2D value's x), Alpha its w (1 for a 2D value). A missing attribute reads zero, and alpha 1 (Attribute) or 0 (Color
- * Attribute). Bump's offset points read the value at the hit itself. */
+ * Attribute). An Object or Instancer attribute is the instance's one value (Fac the average, Alpha its w).
+ * Bump's offset points read the value at the hit itself. */
 inline float4 svm_attribute(const SvmContext *ctx, int variant)
 {
     int channel = variant >> SVM_ATTRIBUTE_CHANNEL_SHIFT;
     int prim = ctx->attribute_prim;
     bool found = false, planar = false;
     float4 a = (float4)(0.0f);
-    if (prim >= 0 && prim < ctx->attribute_triangles) {
+    if (variant & SVM_ATTRIBUTE_INSTANCE) {
+        found = true; /* a property the object lacks is Blender's zero RGBA */
+        if (ctx->attribute_instance >= 0 && channel < ctx->instance_attribute_channels)
+            a = ctx->instance_attributes[(long)ctx->attribute_instance * ctx->instance_attribute_channels + channel];
+    } else if (prim >= 0 && prim < ctx->attribute_triangles) {
         __global const float4 *c = &ctx->attributes[3 * ((long)channel * ctx->attribute_triangles + prim)];
         found = as_int(c[0].w) != (int)0x80000000;
         planar = as_int(c[1].w) == (int)0x80000000;

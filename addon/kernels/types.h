@@ -233,9 +233,10 @@ typedef struct {
 #define SVM_BLACKBODY 24       /* a = colour of a black body at b.x kelvin (kernels/svm_spectral.cl) */
 #define SVM_WAVELENGTH 25      /* a = colour of light of wavelength b.x nm (kernels/svm_spectral.cl) */
 #define SVM_ATTRIBUTE 26       /* a = named attribute channel (variant >> SVM_ATTRIBUTE_CHANNEL_SHIFT) of the hit's
-                                  triangle at its barycentrics (kernels/svm.cl svm_attribute); variant & 3: the
-                                  output SVM_ATTRIBUTE_OUT_*, SVM_ATTRIBUTE_MISSING_ALPHA_ZERO: a triangle without
-                                  the attribute reads alpha 0 (Color Attribute) instead of 1 (Attribute) */
+                                  triangle at its barycentrics, or with SVM_ATTRIBUTE_INSTANCE of the hit's instance
+                                  (kernels/svm.cl svm_attribute); variant & 3: the output SVM_ATTRIBUTE_OUT_*,
+                                  SVM_ATTRIBUTE_MISSING_ALPHA_ZERO: a triangle without the attribute reads alpha 0
+                                  (Color Attribute) instead of 1 (Attribute) */
 
 /* Texture opcodes: SVM_TEXTURE_FIRST .. SVM_TEXTURE_LAST are kept for the procedural textures (kernels/
  * svm_textures.cl, entry point svm_texture there). Their encoding: opcode = which texture, variant =
@@ -323,7 +324,9 @@ typedef struct {
 #define SVM_ATTRIBUTE_OUT_FAC 1     /* Fac: the average of xyz (x of a 2D value) */
 #define SVM_ATTRIBUTE_OUT_ALPHA 2   /* Alpha: w */
 #define SVM_ATTRIBUTE_MISSING_ALPHA_ZERO 4
-#define SVM_ATTRIBUTE_CHANNEL_SHIFT 3
+#define SVM_ATTRIBUTE_INSTANCE 8    /* an Object or Instancer attribute: SceneArrays.instance_attributes, one float4
+                                       per instance and channel (Blender's RGBA of the property; zero where none) */
+#define SVM_ATTRIBUTE_CHANNEL_SHIFT 4
 
 #define SVM_COLOR_RGB 0
 #define SVM_COLOR_HSV 1
@@ -571,7 +574,8 @@ typedef struct {
     int light_tree_nodes;     /* 0: no local emitters */
     int corner_color_triangles; /* triangles with corner colours (Color Attribute), the first ones; 0: none */
     int attribute_triangles;    /* triangles of each named attribute channel (SVM_ATTRIBUTE); 0: no channels */
-    int params_pad1, params_pad2;  /* to the struct's 16-byte size */
+    int instance_attribute_channels; /* float4 per instance in instance_attributes (SVM_ATTRIBUTE_INSTANCE) */
+    int params_pad2;            /* to the struct's 16-byte size */
 } RenderParams;
 
 /* Procedural texture node modes (kernels/svm_textures.cl), in the order of CLRT's own numbering; the exporter

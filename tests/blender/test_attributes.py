@@ -222,13 +222,92 @@ def shader_math(nodes, links, op, a, b):
     return node
 
 
-def test_unsupported_attribute_types_are_named(fresh, bpy_clrt):
-    """Object, Instancer and View Layer attributes are not read: the node is named and the input keeps its
-    value."""
-    for kind in ("OBJECT", "INSTANCER", "VIEW_LAYER"):
-        mat, nodes, links, emission = emitting(f"Kind {kind}")
-        node = attribute_node(nodes, "prop")
-        node.attribute_type = kind
-        links.new(node.outputs["Color"], emission.inputs["Color"])
-        surface, warnings, _ = convert(mat)
-        assert len(warnings) == 1 and repr(node.name) in warnings[0] and "attributes" in warnings[0], warnings
+def object_attribute_material(name, kind):
+    """Emission (red of Color, Fac, Alpha) of an Object / Instancer Attribute node."""
+    mat, nodes, links, emission = emitting(f"{kind} {name}")
+    node = attribute_node(nodes, name)
+    node.attribute_type = kind
+    links.new(rgb_fac_alpha(nodes, links, node).outputs[0], emission.inputs["Color"])
+    return mat
+
+
+def four_planes(mat):
+    """Four planes in a row (each 0.5 wide, filling the view), sharing `mat`."""
+    objs = []
+    for k in range(4):
+        obj = scenes.mesh_object(f"P{k}", VERTS, FACES, mat=mat)
+        obj.scale = (0.25, 1.0, 1.0)
+        obj.location = (-0.75 + 0.5 * k, 0.0, 0.0)
+        objs.append(obj)
+    return objs
+
+
+def columns(image):
+    """Each plane's pixels (its 4 columns, less the one at each of its edges), rows 1 .. -1."""
+    return [image[1:-1, 4 * k + 1:4 * k + 3] for k in range(4)]
+
+
+@pytest.mark.parametrize("name", ["tint", "color"])
+def test_object_attribute_matches_cycles(fresh, bpy_clrt, name):
+    """An Object attribute: the custom property "tint" of each object (a float array of 3, of 4, a float, none) or
+    the RNA property "color" (the object colour), as each engine reads it per object: red of Color, Fac (the
+    average) and Alpha (1 for a number or a 3-array, 0 where the property is missing). Constant per plane: no noise
+    but the filter's at the planes' edges (those columns are left out); measured: equal to 1e-6."""
+    scene = fresh
+    set_up(scene)
+    mat = object_attribute_material(name, "OBJECT")
+    objs = four_planes(mat)
+    objs[0]["tint"] = (0.2, 0.5, 0.8)
+    objs[1]["tint"] = (0.9, 0.3, 0.6, 0.4)
+    objs[2]["tint"] = 0.35
+    for obj, colour in zip(objs, [(0.1, 0.2, 0.3, 1.0), (0.7, 0.6, 0.2, 0.5), (0.4, 0.9, 0.1, 0.25),
+                                  (0.3, 0.3, 0.8, 0.75)]):
+        obj.color = colour
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    clrt = render_clrt(bpy_clrt, scene, 16, 1, 0)[0]["Combined"][..., :3]
+    cycles = scenes.render(scene, "CYCLES", 16, 1, bounces=0)["Combined"][..., :3]
+    for k, (ours, theirs) in enumerate(zip(columns(clrt), columns(cycles))):
+        np.testing.assert_allclose(ours, theirs, atol=1e-5, err_msg=f"plane {k}")
+    assert np.ptp(np.stack([c.mean((0, 1)) for c in columns(cycles)]), axis=0).max() > 0.1  # planes differ
+
+
+def test_instancer_attribute_matches_cycles(fresh, bpy_clrt):
+    """An Instancer attribute on a collection instanced by two empties, each with its own "tint" (one a colour
+    array, one a float), and the plane itself with another: an instance reads its instancer's property; the plane
+    left in the scene (not an instance) reads its own. Measured: equal to 1e-6."""
+    import bpy
+    scene = fresh
+    set_up(scene)
+    mat = object_attribute_material("tint", "INSTANCER")
+    plane = scenes.mesh_object("Source", VERTS, FACES, mat=mat)
+    plane.scale = (0.25, 1.0, 1.0)
+    plane.location = (-0.75, 0.0, 0.0)
+    plane["tint"] = (0.8, 0.1, 0.1, 1.0)
+    collection = bpy.data.collections.new("Instanced")
+    collection.objects.link(plane)
+    for k, tint in ((1, (0.2, 0.7, 0.4, 0.5)), (2, 0.6)):
+        empty = bpy.data.objects.new(f"Instancer{k}", None)
+        empty.instance_type = "COLLECTION"
+        empty.instance_collection = collection
+        empty.location = (0.5 * k, 0.0, 0.0)
+        empty["tint"] = tint
+        scene.collection.objects.link(empty)
+    bpy.context.view_layer.update()
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    clrt = render_clrt(bpy_clrt, scene, 16, 1, 0)[0]["Combined"][..., :3]
+    cycles = scenes.render(scene, "CYCLES", 16, 1, bounces=0)["Combined"][..., :3]
+    for k, (ours, theirs) in enumerate(zip(columns(clrt)[:3], columns(cycles)[:3])):
+        np.testing.assert_allclose(ours, theirs, atol=1e-5, err_msg=f"plane {k}")
+    assert np.ptp(np.stack([c.mean((0, 1)) for c in columns(cycles)[:3]]), axis=0).max() > 0.1
+
+
+def test_view_layer_attributes_are_named(fresh, bpy_clrt):
+    """View Layer attributes are not read: the node is named and the input keeps its value."""
+    mat, nodes, links, emission = emitting("View layer")
+    node = attribute_node(nodes, "prop")
+    node.attribute_type = "VIEW_LAYER"
+    links.new(node.outputs["Color"], emission.inputs["Color"])
+    surface, warnings, _ = convert(mat)
+    assert len(warnings) == 1 and repr(node.name) in warnings[0] and "View Layer" in warnings[0], warnings

@@ -145,3 +145,60 @@ def test_channels_are_counted_validated_and_saved(tmp_path):
         replace(scene, corner_attributes=np.zeros((2, 1, 3, 4))).normalized()
     with pytest.raises(SceneError, match="corner attributes"):
         replace(scene, corner_attributes=np.full((2, 2, 3, 4), np.inf)).normalized()
+
+
+INSTANCE_VALUES = np.array([[[0.7, 0.7, 0.7, 1.0], [0.2, 0.4, 0.6, 0.8]],
+                            [[0.1, 0.1, 0.1, 1.0], [0.9, 0.1, 0.3, 0.5]]], np.float32)  # (instance, channel, rgba)
+
+
+def two_instances(prog):
+    """The emitting square as two instances of its left half (x in [0, 0.5]), the second moved right by 0.5; each
+    instance has two Object-attribute channels."""
+    from addon.core.procedural import quad
+    from addon.core.scene import instance_table
+    scene = emitting_plane(prog)
+    half = quad((0, 0, 0), (0.5, 0, 0), (0, 1, 0))
+    moved = np.eye(4)
+    moved[0, 3] = 0.5
+    return replace(scene, triangles=half, uvs=half[:, :, :2].copy(), meshes=[[0, 2]],
+                   instances=instance_table([0, 0], [np.eye(4), moved]), instance_attributes=INSTANCE_VALUES,
+                   instance_attribute_names=["object:tint", "object:color"])
+
+
+@pytest.mark.parametrize("output", ["vector", "fac", "alpha"])
+def test_instance_attributes_read_the_hit_instance_s_value(device, output):
+    """An Object attribute (SVM_ATTRIBUTE_INSTANCE) is its instance's value: Color its rgb, Fac their average, Alpha
+    its w (Blender's RGBA of the property), constant over each instance, whatever the Instance records' order.
+    The filter mixes only the two pixel columns at the seam (left out); elsewhere the value is exact up to float
+    rounding (1e-6)."""
+    b = ProgramBuilder()
+    value = b.attribute(1, output, instance=True)
+    b.bind_emission(value if output == "vector" else b.convert("splat", value))
+    w = h = 16
+    image = render(device, two_instances(b.finish()), w, h, samples=4)
+    v = INSTANCE_VALUES[:, 1].astype(np.float64)
+    want = {"vector": v[:, :3], "fac": np.repeat(v[:, :3].mean(1, keepdims=True), 3, 1),
+            "alpha": np.repeat(v[:, 3:], 3, 1)}[output]
+    np.testing.assert_allclose(image[2:-2, 2:w // 2 - 2], np.broadcast_to(want[0], (h - 4, w // 2 - 4, 3)), atol=1e-6)
+    np.testing.assert_allclose(image[2:-2, w // 2 + 2:-2], np.broadcast_to(want[1], (h - 4, w // 2 - 4, 3)),
+                               atol=1e-6)
+
+
+def test_instance_attributes_are_counted_validated_and_saved(tmp_path):
+    b = ProgramBuilder()
+    b.bind_emission(b.attribute(0, "vector", instance=True))
+    scene = two_instances(b.finish())
+    settings = RenderSettings(width=8, height=8, samples=1)
+    with_values, _ = estimate_device_bytes(scene, settings)
+    without, _ = estimate_device_bytes(replace(scene, instance_attributes=None, instance_attribute_names=None),
+                                       settings)
+    assert with_values - without == 2 * 2 * 16
+    scene.save(tmp_path / "scene.npz")
+    loaded = SceneArrays.load(tmp_path / "scene.npz")
+    np.testing.assert_array_equal(loaded.instance_attributes, INSTANCE_VALUES)
+    assert loaded.instance_attribute_names == ["object:tint", "object:color"]
+    assert scene.flattened().instance_attributes is None
+    with pytest.raises(SceneError, match="instance_attributes"):
+        replace(scene, instance_attributes=INSTANCE_VALUES[:1]).normalized()
+    with pytest.raises(SceneError, match="instance attributes"):
+        replace(scene, instance_attributes=INSTANCE_VALUES * np.inf).normalized()

@@ -87,7 +87,8 @@ def test_device_bytes_counts_every_buffer(device):
     film = renderer.render(settings)
     sod = renderer.on_device
     scene_bytes = sum(b.size for b in (sod.bvh.tlas, sod.bvh.instances, sod.bvh.nodes, sod.bvh.triangles,
-                                       sod.shading, sod.corner_colors, sod.corner_attributes, sod.material_slots,
+                                       sod.shading, sod.corner_colors, sod.corner_attributes, sod.instance_attributes,
+                                       sod.material_slots,
                                        sod.materials, sod.closures, sod.program, sod.object_shading,
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                                        sod.light_tree, sod.world_cdf))

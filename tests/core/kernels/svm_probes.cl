@@ -52,6 +52,9 @@ __kernel void svm_probe(__global const float4 *program, __global const float4 *i
     ctx.attribute_triangles = 0;
     ctx.attribute_prim = -1;
     ctx.attribute_uv = (float2)(0.0f);
+    ctx.instance_attributes = 0;
+    ctx.instance_attribute_channels = 0;
+    ctx.attribute_instance = -1;
     svm_run(program, 0, &ctx, reg, textures, texels);
     out[i] = reg[out_reg % SVM_REGISTERS];
 }
