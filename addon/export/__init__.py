@@ -282,7 +282,9 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
             raise RenderCancelled("export")
 
     texture_table = textures.TextureTable(warn)
-    channels = attributes.AttributeChannels()  # the attribute names the materials read, filled as they compile
+    # the attribute names the materials read, filled as they compile; View Layer ones folded from this view layer
+    channels = attributes.AttributeChannels(
+        lambda name: attributes.view_layer_rgba(depsgraph.scene, depsgraph.view_layer, name))
     table = materials.MaterialTable(warn, texture_table, channels)
     geometry = _Geometry(warn)
     slot_tables = {}  # (object name, its slots' materials) -> (name, material indices): one lookup per object

@@ -25,10 +25,13 @@ class AttributeChannels:
     (`names`, SceneArrays.corner_attributes) and Object / Instancer ones (`instance_keys`, (kind, name) pairs,
     SceneArrays.instance_attributes)."""
 
-    def __init__(self):
+    def __init__(self, view_layer_rgba=None):
         self.names = []
         self.instance_keys = []
         self._index = {}
+        # name -> RGBA of a View Layer attribute (view_layer_rgba below, bound to the exported view layer); None:
+        # every View Layer attribute is missing
+        self.view_layer_rgba = view_layer_rgba or (lambda name: (0.0, 0.0, 0.0, 0.0))
 
     def channel(self, name):
         return self._add(self.names, name)
@@ -160,3 +163,13 @@ def read_channel(mesh, name, corner_loops, corner_verts, tri_faces, warn=None):
     if width == 2:
         corners[:, 1, 3] = np.float32(-0.0)  # types.h: a 2D value (Fac its x)
     return corners
+
+
+def view_layer_rgba(scene, view_layer, name):
+    """The value of a View Layer attribute, as Blender looks it up for Cycles: the view layer's property, else the
+    scene's, else its world's; zero RGBA where none has it. One constant for the whole render."""
+    for block in (view_layer, scene, getattr(scene, "world", None)):
+        found = _property_rgba(block, name)
+        if found is not None and all(np.isfinite(found)):
+            return found
+    return (0.0, 0.0, 0.0, 0.0)

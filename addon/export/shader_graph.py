@@ -339,16 +339,21 @@ def _attribute(c, node, out):
     """Attribute (Geometry): the mesh's attribute of that name on the hit's triangle, as Cycles' svm_node_attr
     reads it: Color and Vector its value, Fac the average of its components, Alpha its alpha (1 but for colours);
     zero, alpha 1, where a mesh lacks it (an empty name never exists). Object and Instancer: each instance's value
-    of the property (export/attributes.py instance_rgba). View Layer attributes are not read."""
+    of the property (export/attributes.py instance_rgba). View Layer: one value for the render, folded into a
+    constant here (attributes.view_layer_rgba)."""
     kind = getattr(node, "attribute_type", "GEOMETRY")
-    if kind not in ("GEOMETRY", "OBJECT", "INSTANCER"):
-        raise Unsupported(node, f"{kind.replace('_', ' ').title()} attributes: Geometry, Object and Instancer "
-                                f"attributes are read")
+    if kind not in ("GEOMETRY", "OBJECT", "INSTANCER", "VIEW_LAYER"):
+        raise Unsupported(node, f"{kind.replace('_', ' ').title()} attributes")
     found = _ATTRIBUTE_OUTPUTS.get(out.identifier)  # identifiers: Blender 5 names Fac "Factor"
     if found is None:
         raise Unsupported(node, f"output {out.name}")
     output, socket_kind = found
     name = node.attribute_name
+    if kind == "VIEW_LAYER":
+        rgba = np.asarray(c.attributes.view_layer_rgba(name), np.float64)
+        value = {"vector": rgba[:3], "fac": float(np.float32(rgba[:3].astype(np.float32).sum()) / np.float32(3.0)),
+                 "alpha": rgba[3]}[output]
+        return c.b.const(value), socket_kind
     if kind != "GEOMETRY":
         return c.b.attribute(c.attributes.instance_channel(kind, name), output, instance=True), socket_kind
     if not name:

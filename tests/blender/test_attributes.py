@@ -303,11 +303,35 @@ def test_instancer_attribute_matches_cycles(fresh, bpy_clrt):
     assert np.ptp(np.stack([c.mean((0, 1)) for c in columns(cycles)[:3]]), axis=0).max() > 0.1
 
 
-def test_view_layer_attributes_are_named(fresh, bpy_clrt):
-    """View Layer attributes are not read: the node is named and the input keeps its value."""
-    mat, nodes, links, emission = emitting("View layer")
-    node = attribute_node(nodes, "prop")
+def test_view_layer_attribute_matches_cycles(fresh, bpy_clrt):
+    """View Layer attributes, one constant for the render: a view layer's custom property (a colour array), a
+    scene's (a float), a world's (an integer), the RNA path "frame_current" of the scene, and a missing name, each
+    on its own plane as (red of Color, Fac, Alpha). Measured: equal to 1e-6."""
+    import bpy
+    scene = fresh
+    set_up(scene)
+    view_layer = bpy.context.view_layer
+    view_layer["layer_tint"] = (0.3, 0.6, 0.9, 0.5)
+    scene["scene_tint"] = 0.45
+    scene.world["world_tint"] = 2
+    scene.frame_current = 3
+    names = ["layer_tint", "scene_tint", "world_tint", "frame_current"]
+    for k, name in enumerate(names):
+        mat = object_attribute_material(name, "VIEW_LAYER")
+        obj = scenes.mesh_object(f"P{k}", VERTS, FACES, mat=mat)
+        obj.scale = (0.25, 1.0, 1.0)
+        obj.location = (-0.75 + 0.5 * k, 0.0, 0.0)
+    missing, nodes, links, emission = emitting("Missing")
+    node = attribute_node(nodes, "nothing")
     node.attribute_type = "VIEW_LAYER"
-    links.new(node.outputs["Color"], emission.inputs["Color"])
-    surface, warnings, _ = convert(mat)
-    assert len(warnings) == 1 and repr(node.name) in warnings[0] and "View Layer" in warnings[0], warnings
+    links.new(rgb_fac_alpha(nodes, links, node).outputs[0], emission.inputs["Color"])
+    clrt = render_clrt(bpy_clrt, scene, 16, 1, 0)[0]["Combined"][..., :3]
+    cycles = scenes.render(scene, "CYCLES", 16, 1, bounces=0)["Combined"][..., :3]
+    for k, (ours, theirs) in enumerate(zip(columns(clrt), columns(cycles))):
+        np.testing.assert_allclose(ours, theirs, atol=1e-5, err_msg=names[k])
+    assert np.ptp(np.stack([c.mean((0, 1)) for c in columns(cycles)]), axis=0).max() > 0.1
+    obj = bpy.data.objects["P3"]
+    obj.data.materials[0] = missing
+    clrt = render_clrt(bpy_clrt, scene, 16, 1, 0)[0]["Combined"][..., :3]
+    cycles = scenes.render(scene, "CYCLES", 16, 1, bounces=0)["Combined"][..., :3]
+    np.testing.assert_allclose(columns(clrt)[3], columns(cycles)[3], atol=1e-5, err_msg="missing")

@@ -255,7 +255,7 @@ def test_glass_refraction_transparent_and_diffuse_nodes(fresh, bpy_clrt):
 
 
 def test_unsupported_nodes_warn_once_and_use_the_socket_value(fresh, bpy_clrt):
-    """An (Object) Attribute node feeding two inputs and a Vector Transform feeding Base Color (nodes the shader programs do
+    """A Wireframe node feeding two inputs and a Vector Transform feeding Base Color (nodes the shader programs do
     not compile): each named once in the material's one warning, the inputs keep their own values. An unsupported shader node renders as a Lambertian surface
     of its Color, and says so. A material used by two objects warns once in the whole export."""
     import bpy
@@ -264,8 +264,7 @@ def test_unsupported_nodes_warn_once_and_use_the_socket_value(fresh, bpy_clrt):
     mat, nodes, links, out = empty_material("Odd")
     node = shader_node(nodes, "ShaderNodeBsdfPrincipled", Base_Color=(0.3, 0.6, 0.9), Roughness=0.45,
                        Metallic=0.15, distribution="MULTI_GGX")
-    math_node = nodes.new("ShaderNodeAttribute")
-    math_node.attribute_type = "OBJECT"  # Object attributes are not read
+    math_node = nodes.new("ShaderNodeWireframe")
     links.new(math_node.outputs["Fac"], node.inputs["Roughness"])
     links.new(math_node.outputs["Fac"], node.inputs["IOR"])
     ramp = nodes.new("ShaderNodeVectorTransform")

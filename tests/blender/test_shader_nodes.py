@@ -126,8 +126,7 @@ def test_groups_reroutes_muted_nodes_and_cycles(fresh, bpy_clrt):
     b = math_node(nodes, links, "ADD", a.outputs[0], 0.2)
     links.new(b.outputs[0], a.inputs[0])
     links.new(b.outputs[0], bsdf.inputs["Roughness"])
-    unknown = nodes.new("ShaderNodeAttribute")
-    unknown.attribute_type = "OBJECT"  # Object attributes are not read
+    unknown = nodes.new("ShaderNodeWireframe")
     links.new(unknown.outputs["Fac"], bsdf.inputs["Metallic"])
     links.new(unknown.outputs["Fac"], bsdf.inputs["IOR"])
     surface, warnings, _ = convert(cyc)
