@@ -274,7 +274,14 @@ def _texcoord(c, node, out):
 
 @_node("ShaderNodeUVMap")
 def _uvmap(c, node, out):
-    return c.b.geometry("uv"), "vector"  # the active UV map (CLRT exports one)
+    """UV Map: an empty name is the active render UV map; a named map is read as the attribute of that name (a
+    mesh's UV maps are 2D corner attributes; zero where a mesh has no such map, as in Cycles)."""
+    if getattr(node, "from_instancer", False):
+        raise Unsupported(node, "From Instancer")
+    name = getattr(node, "uv_map", "")
+    if name:
+        return c.b.attribute(c.attributes.channel(name), "vector"), "vector"
+    return c.b.geometry("uv"), "vector"
 
 
 # Nodes whose outputs are quantities the interpreter's context already holds (SVM_GEOM_*): output -> (quantity,

@@ -258,8 +258,9 @@ class TextureTable:
 
 
 def _is_plain_uv(vector_socket):
-    """Whether a linked Vector input just carries the UV map (a UV Map node or Texture Coordinate's UV), which is
-    what an unlinked input means too; another UV map than the active one is not told apart."""
+    """Whether a linked Vector input just carries the active UV map (a UV Map node without a map name, or Texture
+    Coordinate's UV), which is what an unlinked input means too; a UV Map node naming a map is read by the shader
+    program (as the attribute of that name)."""
     link = vector_socket.links[0] if vector_socket.links else None
     if link is None:
         return True
@@ -268,5 +269,5 @@ def _is_plain_uv(vector_socket):
         link = node.inputs[0].links[0]
         node = link.from_node
     if node.bl_idname == "ShaderNodeUVMap":
-        return True
+        return not getattr(node, "uv_map", "") and not getattr(node, "from_instancer", False)
     return node.bl_idname == "ShaderNodeTexCoord" and link.from_socket.name == "UV"

@@ -177,6 +177,45 @@ def test_named_color_attribute_and_uv_map_by_name_match_cycles(fresh, bpy_clrt):
     assert cycles[INNER][..., 2].max() > 0.1
 
 
+def test_uv_map_node_by_name_matches_cycles(fresh, bpy_clrt):
+    """A UV Map node naming the second, non-active UV map, read directly and through an Image Texture (a 2x2
+    image, Closest): the emission is (u, v, 0) + the image's colour / 4 (a Mix Add at factor 0.25). Before named
+    maps were read, this rendered the active map (the first, all zeros here).
+
+    Measured (PoCL, bpy 5.0.1): inner pixels within 1.2e-3 of Cycles (seed-to-seed 1.2e-3: the image's texel
+    edges), mean signed difference 3e-6."""
+    import bpy
+    scene = fresh
+    set_up(scene)
+    mat, nodes, links, emission = emitting("UV map")
+    uv = nodes.new("ShaderNodeUVMap")
+    uv.uv_map = "Second"
+    image = bpy.data.images.new("Checker", 2, 2, float_buffer=True)
+    image.colorspace_settings.name = "Non-Color"
+    image.pixels.foreach_set(np.array([0.8, 0.2, 0.4, 1, 0.1, 0.9, 0.3, 1, 0.5, 0.5, 0.9, 1, 0.2, 0.1, 0.7, 1],
+                                      np.float32))
+    tex = nodes.new("ShaderNodeTexImage")
+    tex.image, tex.interpolation = image, "Closest"
+    links.new(uv.outputs["UV"], tex.inputs["Vector"])
+    add = nodes.new("ShaderNodeMix")
+    add.data_type, add.blend_type = "RGBA", "ADD"
+    add.inputs["Factor"].default_value = 0.25
+    links.new(uv.outputs["UV"], add.inputs["A"])
+    links.new(tex.outputs["Color"], add.inputs["B"])
+    links.new(add.outputs["Result"], emission.inputs["Color"])
+    obj = scenes.mesh_object("Plane", VERTS, FACES, mat=mat)
+    mesh = obj.data
+    first = mesh.uv_layers.new(name="First")
+    second = mesh.uv_layers.new(name="Second")
+    first.data.foreach_set("uv", np.zeros(2 * len(first.data)))
+    mesh.uv_layers.active = first
+    first.active_render = True
+    second.data.foreach_set("uv", np.random.default_rng(9).uniform(0.05, 0.95, 2 * len(second.data)))
+    mesh.update()
+    clrt, again, cycles = render_both(scene, mat)
+    assert_like_cycles(clrt, again, cycles)
+
+
 def test_missing_attribute_matches_cycles(fresh, bpy_clrt):
     """Two planes share one material; only the left one has the attribute. Where it is missing Cycles' Attribute
     gives Color 0, Fac 0 and Alpha 1, a named Color Attribute Alpha 0: emitted as (Attribute Alpha, Color
