@@ -56,6 +56,7 @@ CHANNELS = "RGB"
 # at most 9% (the spot/disk/rectangle lights: 74-81x). A comparison fails when CLRT's ratio exceeds NOISE_MARGIN x its measured value: doubled noise fails
 # everywhere, an improvement passes (then lower the number). A new comparison must be measured and added here.
 MEASURED_NOISE_RATIO = {
+    "Attribute_driven_Principled": 1.27,  # tests/blender/test_attributes.py
     "Ramped_Principled_shader_program": 0.98,  # tests/blender/test_shader_nodes.py
     "Layer_Weight_mix_shader_program": 1.34,
     "Node_group_colour_shader_program": 1.0,

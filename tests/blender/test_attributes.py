@@ -41,7 +41,9 @@ def random_values(data_type, count, rng):
 def add_attribute(mesh, name, data_type, domain, seed):
     attr = mesh.attributes.new(name, data_type, domain)
     values = random_values(data_type, len(attr.data), np.random.default_rng(seed))
-    attr.data.foreach_set(FIELD[data_type], values.ravel())
+    # foreach_set reads the array's buffer: give it the property's own item type
+    dtype = bool if data_type == "BOOLEAN" else np.int32 if data_type in ("INT", "INT8") else np.float32
+    attr.data.foreach_set(FIELD[data_type], values.astype(dtype).ravel())
     mesh.update()
     return attr
 
@@ -170,7 +172,7 @@ def test_named_color_attribute_and_uv_map_by_name_match_cycles(fresh, bpy_clrt):
     mesh.uv_layers.active = mesh.uv_layers["First"]
     mesh.uv_layers["First"].active_render = True
     rng = np.random.default_rng(3)
-    second.data.foreach_set("uv", rng.uniform(0.05, 0.95, 2 * len(second.data)))
+    second.data.foreach_set("uv", rng.uniform(0.05, 0.95, 2 * len(second.data)).astype(np.float32))
     mesh.update()
     clrt, again, cycles = render_both(scene, mat)
     assert_like_cycles(clrt, again, cycles)
@@ -207,10 +209,10 @@ def test_uv_map_node_by_name_matches_cycles(fresh, bpy_clrt):
     mesh = obj.data
     first = mesh.uv_layers.new(name="First")
     second = mesh.uv_layers.new(name="Second")
-    first.data.foreach_set("uv", np.zeros(2 * len(first.data)))
+    first.data.foreach_set("uv", np.zeros(2 * len(first.data), np.float32))
     mesh.uv_layers.active = first
     first.active_render = True
-    second.data.foreach_set("uv", np.random.default_rng(9).uniform(0.05, 0.95, 2 * len(second.data)))
+    second.data.foreach_set("uv", np.random.default_rng(9).uniform(0.05, 0.95, 2 * len(second.data)).astype(np.float32))
     mesh.update()
     clrt, again, cycles = render_both(scene, mat)
     assert_like_cycles(clrt, again, cycles)
@@ -374,3 +376,45 @@ def test_view_layer_attribute_matches_cycles(fresh, bpy_clrt):
     clrt = render_clrt(bpy_clrt, scene, 16, 1, 0)[0]["Combined"][..., :3]
     cycles = scenes.render(scene, "CYCLES", 16, 1, bounces=0)["Combined"][..., :3]
     np.testing.assert_allclose(columns(clrt)[3], columns(cycles)[3], atol=1e-5, err_msg="missing")
+
+
+def test_attribute_driven_principled_matches_cycles(fresh, bpy_clrt):
+    """The sphere on the floor (test_materials.sphere_on_floor) with a Principled BSDF whose Base Color is a point
+    colour attribute (a colour field over the sphere's vertices) and whose Roughness is a face float attribute's
+    Fac: the whole image with compare.py's bounds, then the sphere per colour channel, 512 samples, two seeds each.
+
+    Measured (PoCL, bpy 5.0.1): image mean -0.43/-0.26/-0.38% (R/G/B), noise ratio 1.26, sphere within 0.07%;
+    the worst 8x8 block 3.3% from Cycles (about 2.8x the default 1% bound). That is the Principled sphere's own
+    difference, not the attributes': with the roughness constant, the same scene with its Base Color from the
+    attribute and from Object coordinates (the same linear field: a point attribute is interpolated as the
+    positions are) gives images equal within 5e-7 in either engine and the same comparison to the last digit
+    (worst block 3.4%); test_shader_nodes' Ramped Principled allows 5% in its blocks for the same reason."""
+    from .test_materials import compare_sphere, sphere_on_floor
+
+    def make():
+        mat, nodes, links, out = empty_material("Attribute Principled")
+        bsdf = shader_node(nodes, "ShaderNodeBsdfPrincipled")
+        links.new(bsdf.outputs[0], out.inputs["Surface"])
+        links.new(attribute_node(nodes, "paint").outputs["Color"], bsdf.inputs["Base Color"])
+        links.new(attribute_node(nodes, "rough").outputs[2], bsdf.inputs["Roughness"])
+        return mat
+
+    scene = sphere_on_floor(make)
+    sphere = next(o for o in scene.objects if o.name.startswith("Sphere"))
+    mesh = sphere.data
+    co = np.empty(3 * len(mesh.vertices), np.float32)
+    mesh.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3) / 0.6
+    paint = mesh.attributes.new("paint", "FLOAT_COLOR", "POINT")
+    rgba = np.concatenate([0.5 + 0.45 * co, np.ones((co.shape[0], 1))], 1)
+    paint.data.foreach_set("color", rgba.astype(np.float32).ravel())
+    rough = mesh.attributes.new("rough", "FLOAT", "FACE")
+    # a function of each face's centre (the primitive's face order differs from one Blender process to the next)
+    centres = np.empty(3 * len(mesh.polygons), np.float32)
+    mesh.polygons.foreach_get("center", centres)
+    x, y, z = centres.reshape(-1, 3).T / 0.6
+    rough.data.foreach_set("value", (0.5 + 0.3 * np.sin(9.0 * x) * np.cos(7.0 * y + 3.0 * z)).astype(np.float32))
+    mesh.update()
+    compare_sphere(bpy_clrt, scene, 512, "Attribute-driven Principled", local_systematic=0.05, reason=(
+        "the Principled sphere's blocks differ from Cycles by 3-4% whether its Base Color comes from an "
+        "attribute or from Object coordinates (measured identical), as in test_shader_nodes' Ramped Principled"))
