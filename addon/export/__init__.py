@@ -332,7 +332,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
     stats.objects = geometry.drop_unplaceable()
     stats.skipped_triangles = geometry.skipped_triangles
     scene = depsgraph.scene
-    background = world.export_world(scene.world, texture_table, warn)
+    background = world.export_world(scene.world, texture_table, warn, channels.view_layer_rgba)
     arrays = SceneArrays(
         **geometry.scene_arrays(channels.names, channels.instance_keys),
         **table.scene_arrays(),

@@ -26,8 +26,9 @@ class Background:
     program: object = None  # core.svm.Program whose emission register is the radiance; None: color/texture
 
 
-def export_world(world, texture_table, warn):
-    """The scene's Background (texture_table: export.textures.TextureTable for environment images)."""
+def export_world(world, texture_table, warn, view_layer_rgba=None):
+    """The scene's Background (texture_table: export.textures.TextureTable for environment images;
+    view_layer_rgba: what a View Layer Attribute node reads, export/attributes.py)."""
     if world is None:
         return Background()
     if not uses_nodes(world):
@@ -44,7 +45,7 @@ def export_world(world, texture_table, warn):
     source = linked_node(color_socket)
     environment = source is not None and source[0].bl_idname == "ShaderNodeTexEnvironment"
     if (source is not None and not environment) or linked_node(node.inputs["Strength"]) is not None:
-        programmed = program_background(world, node, texture_table, warn)
+        programmed = program_background(world, node, texture_table, warn, view_layer_rgba)
         if programmed is not None:
             return programmed
     problems = []
@@ -66,13 +67,17 @@ def export_world(world, texture_table, warn):
     return Background(color=np.asarray(color, np.float32))
 
 
-def program_background(world, node, texture_table, warn):
+def program_background(world, node, texture_table, warn, view_layer_rgba=None):
     """The Background of a world whose Color or Strength a node graph computes: its shader program (radiance =
-    Color x Strength), or None (warned) when the graph cannot be compiled."""
+    Color x Strength), or None (warned) when the graph cannot be compiled. Its attribute channels are its own:
+    the background reads every mesh and object attribute as missing, as Cycles does; View Layer ones are
+    constants."""
     from ..core import svm
+    from .attributes import AttributeChannels
     from .shader_graph import GraphCompiler
     problems = []
-    graph = GraphCompiler(texture_table, note=lambda message, node=None: problems.append(message))
+    graph = GraphCompiler(texture_table, note=lambda message, node=None: problems.append(message),
+                          attributes=AttributeChannels(view_layer_rgba))
     color = graph.input(node.inputs["Color"], "color")
     strength = graph.input(node.inputs["Strength"], "float")
     if color is None or strength is None:

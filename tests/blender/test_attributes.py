@@ -418,3 +418,27 @@ def test_attribute_driven_principled_matches_cycles(fresh, bpy_clrt):
     compare_sphere(bpy_clrt, scene, 512, "Attribute-driven Principled", local_systematic=0.05, reason=(
         "the Principled sphere's blocks differ from Cycles by 3-4% whether its Base Color comes from an "
         "attribute or from Object coordinates (measured identical), as in test_shader_nodes' Ramped Principled"))
+
+
+def test_world_attributes_match_cycles(fresh, bpy_clrt):
+    """A world whose Background colour is (red of a View Layer attribute's Color, a Geometry attribute's Alpha, an
+    Object attribute's Fac): the view layer's property, and what the background reads for the others (a missing
+    attribute's alpha 1, an object's zero). The camera sees only the world: no noise (equal to 1e-5)."""
+    import bpy
+    scene = fresh
+    set_up(scene)
+    bpy.context.view_layer["sky"] = (0.35, 0.2, 0.1)
+    tree = scene.world.node_tree
+    background = tree.nodes["Background"]
+    background.inputs["Strength"].default_value = 1.0
+    nodes, links = tree.nodes, tree.links
+    layer, geometry, obj = (attribute_node(nodes, name) for name in ("sky", "paint", "tint"))
+    layer.attribute_type, obj.attribute_type = "VIEW_LAYER", "OBJECT"
+    sep = nodes.new("ShaderNodeSeparateColor")
+    links.new(layer.outputs["Color"], sep.inputs[0])
+    links.new(combine(nodes, links, sep.outputs[0], geometry.outputs["Alpha"], obj.outputs[2]).outputs[0],
+              background.inputs["Color"])
+    clrt = render_clrt(bpy_clrt, scene, 4, 1, 0)[0]["Combined"][..., :3]
+    cycles = scenes.render(scene, "CYCLES", 4, 1, bounces=0)["Combined"][..., :3]
+    np.testing.assert_allclose(clrt, cycles, atol=1e-5)
+    np.testing.assert_allclose(cycles, np.broadcast_to([0.35, 1.0, 0.0], cycles.shape), atol=1e-5)
