@@ -323,7 +323,8 @@ class SceneOnDevice:
 
     def memory(self):
         """Device bytes of the geometry, split the way it scales: per unique triangle (BLAS nodes, packed
-        triangles, shading records) and per instance (TLAS nodes, Instance records, emitter entries)."""
+        triangles, shading records) and per instance (TLAS nodes, Instance records, emitter entries); the
+        attribute buffers (attribute_bytes) apart, as they depend on what the materials read."""
         sb = self.scene_bvh
         per_triangle_bytes = self.bvh.nodes.size + self.bvh.triangles.size + self.shading.size
         per_instance_bytes = self.bvh.tlas.size + self.bvh.instances.size
@@ -333,7 +334,16 @@ class SceneOnDevice:
                 "instanced_triangles": int(sum(int(self.scene.meshes[m, 1]) for m in
                                                self.scene.instances["mesh"][sb.instance_order])),
                 "bytes_per_triangle": per_triangle_bytes / triangles, "bytes_per_instance": per_instance_bytes /
-                instances, "geometry_bytes": per_triangle_bytes + per_instance_bytes, "total_bytes": self.nbytes}
+                instances, "geometry_bytes": per_triangle_bytes + per_instance_bytes,
+                "attribute_bytes": self.attribute_bytes, "total_bytes": self.nbytes}
+
+    @property
+    def attribute_bytes(self):
+        """Device bytes of the corner colours and the named attribute channels (per corner and per instance); the
+        placeholders of a scene without them count 0."""
+        return sum(buf.size for buf, used in ((self.corner_colors, self.corner_color_triangles),
+                                              (self.corner_attributes, self.attribute_triangles),
+                                              (self.instance_attributes, self.instance_attribute_channels)) if used)
 
     def alpha_args(self, seed):
         """The intersect kernels' trailing arguments: what stochastic transparency reads, and its seed."""

@@ -124,12 +124,15 @@ def test_without_channels_every_attribute_is_missing(device):
     assert np.abs(render(device, scene, 8, 8, 1)).max() == 0.0
 
 
-def test_channels_are_counted_validated_and_saved(tmp_path):
+def test_channels_are_counted_validated_and_saved(device, tmp_path):
+    from addon.core.integrator import SceneOnDevice
     scene = plane(program(0, "vector"), missing_triangle=1)
     settings = RenderSettings(width=8, height=8, samples=1)
     with_channels, _ = estimate_device_bytes(scene, settings)
     without, _ = estimate_device_bytes(replace(scene, corner_attributes=None, attribute_names=None), settings)
     assert with_channels - without == 2 * 48 * scene.triangles.shape[0]
+    assert SceneOnDevice(device, scene).memory()["attribute_bytes"] == 2 * 48 * scene.triangles.shape[0]
+    assert SceneOnDevice(device, emitting_plane(program(0, "vector"))).memory()["attribute_bytes"] == 0
     path = tmp_path / "scene.npz"
     scene.save(path)
     loaded = SceneArrays.load(path)
@@ -184,7 +187,8 @@ def test_instance_attributes_read_the_hit_instance_s_value(device, output):
                                atol=1e-6)
 
 
-def test_instance_attributes_are_counted_validated_and_saved(tmp_path):
+def test_instance_attributes_are_counted_validated_and_saved(device, tmp_path):
+    from addon.core.integrator import SceneOnDevice
     b = ProgramBuilder()
     b.bind_emission(b.attribute(0, "vector", instance=True))
     scene = two_instances(b.finish())
@@ -193,6 +197,7 @@ def test_instance_attributes_are_counted_validated_and_saved(tmp_path):
     without, _ = estimate_device_bytes(replace(scene, instance_attributes=None, instance_attribute_names=None),
                                        settings)
     assert with_values - without == 2 * 2 * 16
+    assert SceneOnDevice(device, scene).memory()["attribute_bytes"] == 2 * 2 * 16
     scene.save(tmp_path / "scene.npz")
     loaded = SceneArrays.load(tmp_path / "scene.npz")
     np.testing.assert_array_equal(loaded.instance_attributes, INSTANCE_VALUES)
