@@ -4,7 +4,7 @@ Attribute node and a named Color Attribute; encoding in kernels/types.h "SVM_ATT
 Only the names the scene's compiled materials read are exported (`AttributeChannels`, filled by the shader-graph
 compiler). Each mesh's attribute of that name is converted as Cycles converts it when it syncs a mesh: a float,
 integer or boolean f becomes (f, f, f), a 2D vector (x, y, 0), a vector (x, y, z), all with alpha 1; colours keep
-their alpha; byte colours are read in scene linear (Blender converts them from sRGB, as Cycles does). A point
+their alpha (a quaternion is read as the colour (w, x, y, z), as Cycles reads it); byte colours are read in scene linear (Blender converts them from sRGB, as Cycles does). A point
 value goes to every corner of its vertex, a face value to the corners of its triangles, an edge value is averaged
 onto its vertices (as Cycles does). UV maps are corner FLOAT2 attributes, so a UV map named by an Attribute node is
 its (u, v, 0) (and its Fac u: 2D values are marked, types.h says how). A mesh without the attribute gets the missing marker (zeros, -0.0 in each triangle's first
@@ -12,11 +12,13 @@ corner's w)."""
 
 import numpy as np
 
-# data type -> (the bpy field foreach_get reads, its width, numpy dtype of the read)
+# data type -> (the bpy field foreach_get reads, its width, numpy dtype of the read): the types Cycles reads (a
+# quaternion as the float4 (w, x, y, z); 2D integers and matrices as missing: measured in
+# tests/blender/test_attributes.py)
 _FIELDS = {"FLOAT": ("value", 1, np.float32), "INT": ("value", 1, np.int32), "INT8": ("value", 1, np.int32),
-           "BOOLEAN": ("value", 1, bool), "FLOAT2": ("vector", 2, np.float32), "INT32_2D": ("value", 2, np.int32),
+           "BOOLEAN": ("value", 1, bool), "FLOAT2": ("vector", 2, np.float32),
            "FLOAT_VECTOR": ("vector", 3, np.float32), "FLOAT_COLOR": ("color", 4, np.float32),
-           "BYTE_COLOR": ("color", 4, np.float32)}
+           "BYTE_COLOR": ("color", 4, np.float32), "QUATERNION": ("value", 4, np.float32)}
 _DOMAINS = ("POINT", "CORNER", "FACE", "EDGE")
 
 
@@ -103,14 +105,14 @@ def missing(count):
     return values
 
 
-def _as_float4(values, width, data_type):
+def _as_float4(values, width):
     """(E, 4) float32 of the attribute's values (E, width) as types.h encodes them."""
     v = np.asarray(values, np.float64).reshape(-1, width)
     out = np.zeros((v.shape[0], 4), np.float64)
     out[:, 3] = 1.0
     if width == 1:
         out[:, :3] = v
-    elif data_type in ("FLOAT_COLOR", "BYTE_COLOR"):
+    elif width == 4:  # colours and quaternions: all four components, the fourth the alpha
         out[:] = v
     else:
         out[:, :width] = v
@@ -151,7 +153,7 @@ def read_channel(mesh, name, corner_loops, corner_verts, tri_faces, warn=None):
     raw = np.empty(count * width, dtype)
     if count:
         attr.data.foreach_get(field, raw)
-    values = _as_float4(raw, width, attr.data_type)
+    values = _as_float4(raw, width)
     if attr.domain == "EDGE":
         values = _edge_to_vertices(mesh, values)
     if attr.domain in ("POINT", "EDGE"):

@@ -20,7 +20,8 @@ FACES = [(0, 1, 4, 3), (1, 2, 5, 4), (3, 4, 7, 6), (4, 5, 8, 7)]
 SIZE = 16
 SAMPLES = 1024
 FIELD = {"FLOAT": "value", "INT": "value", "INT8": "value", "BOOLEAN": "value", "FLOAT_VECTOR": "vector",
-         "FLOAT2": "vector", "FLOAT_COLOR": "color", "BYTE_COLOR": "color"}
+         "FLOAT2": "vector", "INT32_2D": "value", "FLOAT_COLOR": "color", "BYTE_COLOR": "color",
+         "QUATERNION": "value"}
 
 
 def random_values(data_type, count, rng):
@@ -35,6 +36,8 @@ def random_values(data_type, count, rng):
         return rng.uniform(0.05, 0.95, (count, 3))
     if data_type == "FLOAT2":
         return rng.uniform(0.05, 0.95, (count, 2))
+    if data_type == "INT32_2D":
+        return rng.integers(0, 3, (count, 2))
     return np.concatenate([rng.uniform(0.05, 0.95, (count, 3)), rng.uniform(0.2, 1.0, (count, 1))], 1)
 
 
@@ -42,7 +45,7 @@ def add_attribute(mesh, name, data_type, domain, seed):
     attr = mesh.attributes.new(name, data_type, domain)
     values = random_values(data_type, len(attr.data), np.random.default_rng(seed))
     # foreach_set reads the array's buffer: give it the property's own item type
-    dtype = bool if data_type == "BOOLEAN" else np.int32 if data_type in ("INT", "INT8") else np.float32
+    dtype = bool if data_type == "BOOLEAN" else np.int32 if data_type in ("INT", "INT8", "INT32_2D") else np.float32
     attr.data.foreach_set(FIELD[data_type], values.astype(dtype).ravel())
     mesh.update()
     return attr
@@ -119,11 +122,13 @@ def assert_like_cycles(clrt, again, cycles):
 
 @pytest.mark.parametrize("data_type, domain", [
     ("FLOAT", "POINT"), ("FLOAT_COLOR", "FACE"), ("BYTE_COLOR", "CORNER"), ("FLOAT_VECTOR", "CORNER"),
-    ("INT", "FACE"), ("BOOLEAN", "POINT"), ("INT8", "CORNER"), ("FLOAT", "EDGE")])
+    ("INT", "FACE"), ("BOOLEAN", "POINT"), ("INT8", "CORNER"), ("FLOAT", "EDGE"), ("FLOAT2", "POINT"),
+    ("QUATERNION", "CORNER")])
 def test_mesh_attribute_matches_cycles(fresh, bpy_clrt, data_type, domain):
     """A generic attribute on the plane, emitted as (red of Color, Fac, Alpha) of an Attribute node: Cycles'
-    conversion of each type (a number f is (f, f, f) with Fac f and alpha 1, a colour keeps its alpha, Fac is the
-    average), each domain spread onto the corners as Cycles does (an edge value averaged onto its vertices).
+    conversion of each type (a number f is (f, f, f) with Fac f and alpha 1, a 2D value (x, y, 0) with Fac x, a
+    colour keeps its alpha, a quaternion is the float4 (w, x, y, z), Fac is the average), each domain spread onto
+    the corners as Cycles does (an edge value averaged onto its vertices).
 
     Measured (PoCL, bpy 5.0.1): inner pixels within 5.9e-3 of Cycles (integer corners, whose steps of up to 2
     between faces are the steepest; CLRT's seed-to-seed difference there 2.7e-3), 1.9e-4 for the smooth float
@@ -137,6 +142,30 @@ def test_mesh_attribute_matches_cycles(fresh, bpy_clrt, data_type, domain):
     add_attribute(obj.data, "attr", data_type, domain, seed=11)
     clrt, again, cycles = render_both(scene, mat)
     assert_like_cycles(clrt, again, cycles)
+
+
+@pytest.mark.parametrize("data_type", ["INT32_2D", "FLOAT4X4"])
+def test_types_cycles_does_not_read_are_missing(fresh, bpy_clrt, data_type):
+    """A 2D integer or matrix attribute: Cycles renders it as a missing attribute (Color and Fac 0, Alpha 1,
+    measured); so does CLRT, and its export says so. No noise: a constant image (equal to 1e-5)."""
+    from addon.export import export_scene
+    scene = fresh
+    set_up(scene)
+    mat, nodes, links, emission = emitting("Unread")
+    node = attribute_node(nodes, "attr")
+    links.new(rgb_fac_alpha(nodes, links, node).outputs[0], emission.inputs["Color"])
+    obj = scenes.mesh_object("Plane", VERTS, FACES, mat=mat)
+    attr = obj.data.attributes.new("attr", data_type, "POINT")
+    width = len(attr.data[0].value) if data_type != "FLOAT4X4" else 16
+    attr.data.foreach_set("value", np.full(width * len(attr.data), 1, np.int32 if data_type == "INT32_2D"
+                                           else np.float32))
+    obj.data.update()
+    _, stats = export_scene(bpy_clrt.context.evaluated_depsgraph_get())
+    assert any("'attr'" in w and data_type in w for w in stats.warnings), stats.warnings
+    clrt = render_clrt(bpy_clrt, scene, 4, 1, 0)[0]["Combined"][..., :3]
+    cycles = scenes.render(scene, "CYCLES", 4, 1, bounces=0)["Combined"][..., :3]
+    np.testing.assert_allclose(clrt[INNER], cycles[INNER], atol=1e-5)
+    np.testing.assert_allclose(cycles[INNER], np.broadcast_to([0.0, 0.0, 1.0], cycles[INNER].shape), atol=1e-5)
 
 
 def test_named_color_attribute_and_uv_map_by_name_match_cycles(fresh, bpy_clrt):
