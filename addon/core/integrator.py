@@ -319,7 +319,8 @@ class SceneOnDevice:
     def buffers(self):
         return (*self.bvh.buffers(), self.shading, self.material_slots, self.materials, self.closures,
                 self.program, self.object_shading, self.textures, self.texels, self.corner_colors,
-                self.corner_attributes, self.instance_attributes, self.lights, self.emitters, self.emitter_cdf, self.light_tree, self.world_cdf)
+                self.corner_attributes, self.instance_attributes, self.lights, self.emitters, self.emitter_cdf,
+                self.light_tree, self.world_cdf)
 
     def memory(self):
         """Device bytes of the geometry, split the way it scales: per unique triangle (BLAS nodes, packed

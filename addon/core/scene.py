@@ -347,8 +347,9 @@ class SceneArrays:
             world_program_json=np.array(json.dumps(None if s.world_program is None else s.world_program.to_json())),
             instance_color=s.instance_color, instance_random=s.instance_random,
             **({} if s.corner_colors is None else {"corner_colors": s.corner_colors}),
-            **({} if s.corner_attributes is None else {"corner_attributes": s.corner_attributes,
-                                                       "attribute_names_json": np.array(json.dumps(s.attribute_names))}),
+            **({} if s.corner_attributes is None else {
+                "corner_attributes": s.corner_attributes,
+                "attribute_names_json": np.array(json.dumps(s.attribute_names))}),
             **({} if s.instance_attributes is None else {
                 "instance_attributes": s.instance_attributes,
                 "instance_attribute_names_json": np.array(json.dumps(s.instance_attribute_names))}),

@@ -288,6 +288,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
     table = materials.MaterialTable(warn, texture_table, channels)
     geometry = _Geometry(warn)
     slot_tables = {}  # (object name, its slots' materials) -> (name, material indices): one lookup per object
+    instancer_cache = {}  # (instancer, name) -> its geometry-nodes instance attribute (Instancer attributes)
     cache = {} if mesh_cache is None else mesh_cache
     light_records = []
     for index, inst in enumerate(depsgraph.object_instances):
@@ -327,7 +328,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None)
         geometry.read_attributes(mesh, obj, channels.names)  # what its materials (and earlier ones) read
         geometry.add_instance(mesh, meshes.matrix_to_numpy(inst.matrix_world), slots, visibility,
                               tuple(obj.color), _instance_random(inst),
-                              [attributes.instance_rgba(inst, obj, kind, name)
+                              [attributes.instance_rgba(inst, obj, kind, name, instancer_cache)
                                for kind, name in channels.instance_keys])
     stats.objects = geometry.drop_unplaceable()
     stats.skipped_triangles = geometry.skipped_triangles

@@ -1,14 +1,16 @@
 """Named mesh attributes -> per-triangle-corner float4 channels (SceneArrays.corner_attributes, read by the
-Attribute node and a named Color Attribute; encoding in kernels/types.h "SVM_ATTRIBUTE").
+Attribute node, a named Color Attribute and a named UV Map; encoding in kernels/types.h "SVM_ATTRIBUTE"), and the
+Object, Instancer and View Layer lookups.
 
 Only the names the scene's compiled materials read are exported (`AttributeChannels`, filled by the shader-graph
 compiler). Each mesh's attribute of that name is converted as Cycles converts it when it syncs a mesh: a float,
 integer or boolean f becomes (f, f, f), a 2D vector (x, y, 0), a vector (x, y, z), all with alpha 1; colours keep
-their alpha (a quaternion is read as the colour (w, x, y, z), as Cycles reads it); byte colours are read in scene linear (Blender converts them from sRGB, as Cycles does). A point
-value goes to every corner of its vertex, a face value to the corners of its triangles, an edge value is averaged
-onto its vertices (as Cycles does). UV maps are corner FLOAT2 attributes, so a UV map named by an Attribute node is
-its (u, v, 0) (and its Fac u: 2D values are marked, types.h says how). A mesh without the attribute gets the missing marker (zeros, -0.0 in each triangle's first
-corner's w)."""
+their alpha (a quaternion is read as the colour (w, x, y, z), as Cycles reads it); byte colours are read in scene
+linear (Blender converts them from sRGB, as Cycles does). A point value goes to every corner of its vertex, a face
+value to the corners of its triangles, an edge value is averaged onto its vertices (as Cycles does). UV maps are
+corner FLOAT2 attributes, so a UV map named by an Attribute node is its (u, v, 0) (and its Fac u: 2D values are
+marked, types.h says how). A mesh without the attribute gets the missing marker (zeros, -0.0 in each triangle's
+first corner's w)."""
 
 import numpy as np
 
@@ -80,12 +82,17 @@ def _property_rgba(block, name):
     return tuple(rgba)
 
 
-def instance_rgba(inst, obj, kind, name):
+def instance_rgba(inst, obj, kind, name, cache=None):
     """The value an Object (or Instancer) attribute `name` has for one depsgraph instance, as Blender looks it up
-    for Cycles: for Instancer on an instance, its particle settings' and then its instancer's property first; then
-    the object's and its data's; zero RGBA where none has it. (Geometry-nodes instance attributes are not read.)"""
+    for Cycles: for Instancer on an instance, the geometry-nodes instance attribute of that name first (of the
+    instancer's own instances: one level), then its particle settings' and its instancer's property; then the
+    object's and its data's; zero RGBA where none has it. `cache`: a dict kept for one export (each instancer's
+    instance attributes are read once)."""
     blocks = []
     if kind == "INSTANCER" and getattr(inst, "is_instance", False):
+        found = _geometry_instance_rgba(inst, name, {} if cache is None else cache)
+        if found is not None:
+            return found
         psys = getattr(inst, "particle_system", None)
         if psys is not None:
             blocks.append(psys.settings)
@@ -96,6 +103,34 @@ def instance_rgba(inst, obj, kind, name):
         if found is not None and all(np.isfinite(found)):
             return found
     return (0.0, 0.0, 0.0, 0.0)
+
+
+def _geometry_instance_rgba(inst, name, cache):
+    """The instancer's geometry-nodes instance attribute `name` at this instance, as Blender reads it for Cycles
+    (converted to RGBA as a mesh attribute is): the instancer's own instances are the persistent id's second
+    level (the first is 0), so a nested instance reads its outer instance's value (Blender would ask the nested
+    instances first). None when the instancer has no instances or no such attribute."""
+    parent = getattr(inst, "parent", None)
+    if parent is None or not hasattr(parent, "evaluated_geometry"):
+        return None
+    key = (parent.as_pointer(), name)
+    if key not in cache:
+        cache[key] = None
+        geometry = parent.evaluated_geometry()
+        points = geometry.instances_pointcloud() if geometry is not None else None
+        attr = points.attributes.get(name) if points is not None else None
+        found = _FIELDS.get(attr.data_type) if attr is not None else None
+        if found is not None:
+            field, width, dtype = found
+            raw = np.empty(len(attr.data) * width, dtype)
+            if len(attr.data):
+                attr.data.foreach_get(field, raw)
+            cache[key] = _as_float4(raw, width)
+    values = cache[key]
+    index = int(inst.persistent_id[1])  # 2147483647 past the last level: out of range below
+    if values is None or not 0 <= index < values.shape[0]:
+        return None
+    return tuple(float(v) for v in values[index])
 
 
 def missing(count):

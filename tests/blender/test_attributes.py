@@ -471,3 +471,58 @@ def test_world_attributes_match_cycles(fresh, bpy_clrt):
     cycles = scenes.render(scene, "CYCLES", 4, 1, bounces=0)["Combined"][..., :3]
     np.testing.assert_allclose(clrt, cycles, atol=1e-5)
     np.testing.assert_allclose(cycles, np.broadcast_to([0.35, 1.0, 0.0], cycles.shape), atol=1e-5)
+
+
+def test_geometry_nodes_instance_attribute_matches_cycles(fresh, bpy_clrt):
+    """Geometry nodes put four planes on a line (Instance on Points) and store a float "tint" on the instance
+    domain (0.1 + 0.25 x index), joined with the host's own (tiny) mesh; the host has its own "tint" property
+    too. An Instancer attribute reads the
+    instance attribute first, as Cycles: (red of Color, Fac, Alpha) = (tint, tint, 1) per plane. Constant per
+    plane: equal to 1e-5."""
+    import bpy
+    scene = fresh
+    set_up(scene)
+    mat = object_attribute_material("tint", "INSTANCER")
+    host = scenes.mesh_object("Host", *scenes.quad(0.01), location=(0, 0, -1))
+    host["tint"] = 0.9
+    tree = bpy.data.node_groups.new("Line", "GeometryNodeTree")
+    tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    nodes, links = tree.nodes, tree.links
+    line = nodes.new("GeometryNodeMeshLine")
+    line.inputs["Count"].default_value = 4
+    line.inputs["Start Location"].default_value = (-0.75, 0.0, 0.0)
+    line.inputs["Offset"].default_value = (0.5, 0.0, 0.0)
+    plane = nodes.new("GeometryNodeMeshGrid")
+    plane.inputs["Size X"].default_value, plane.inputs["Size Y"].default_value = 0.5, 2.0
+    plane.inputs["Vertices X"].default_value = plane.inputs["Vertices Y"].default_value = 2
+    setmat = nodes.new("GeometryNodeSetMaterial")
+    setmat.inputs["Material"].default_value = mat
+    links.new(plane.outputs["Mesh"], setmat.inputs["Geometry"])
+    inst = nodes.new("GeometryNodeInstanceOnPoints")
+    links.new(line.outputs["Mesh"], inst.inputs["Points"])
+    links.new(setmat.outputs["Geometry"], inst.inputs["Instance"])
+    store = nodes.new("GeometryNodeStoreNamedAttribute")
+    store.data_type, store.domain = "FLOAT", "INSTANCE"
+    store.inputs["Name"].default_value = "tint"
+    index = nodes.new("GeometryNodeInputIndex")
+    value = shader_math(nodes, links, "MULTIPLY_ADD", index.outputs[0], 0.25)
+    value.inputs[2].default_value = 0.1
+    links.new(inst.outputs["Instances"], store.inputs["Geometry"])
+    links.new(value.outputs[0], store.inputs["Value"])
+    out = nodes.new("NodeGroupOutput")
+    join = nodes.new("GeometryNodeJoinGeometry")
+    group_in = nodes.new("NodeGroupInput")
+    links.new(store.outputs["Geometry"], join.inputs[0])
+    links.new(group_in.outputs[0], join.inputs[0])
+    links.new(join.outputs[0], out.inputs[0])
+    host.modifiers.new("Line", "NODES").node_group = tree
+    bpy.context.view_layer.update()
+    surface, warnings, _ = convert(mat)
+    assert warnings == [] and surface.program is not None
+    clrt = render_clrt(bpy_clrt, scene, 16, 1, 0)[0]["Combined"][..., :3]
+    cycles = scenes.render(scene, "CYCLES", 16, 1, bounces=0)["Combined"][..., :3]
+    for k, (ours, theirs) in enumerate(zip(columns(clrt), columns(cycles))):
+        np.testing.assert_allclose(theirs, np.broadcast_to([0.1 + 0.25 * k, 0.1 + 0.25 * k, 1.0], theirs.shape),
+                                   atol=1e-5, err_msg=f"Cycles, plane {k}")
+        np.testing.assert_allclose(ours, theirs, atol=1e-5, err_msg=f"plane {k}")
