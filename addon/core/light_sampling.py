@@ -15,9 +15,11 @@ Emitters fall in two groups, as in Cycles:
   light can weigh it against light sampling (MIS) with the same probabilities.
 At p, the local group is chosen with probability I_root(p) / (I_root(p) + I_distant), both irradiances.
 
-The tree is balanced: emitters in Morton order of their centres, every node halving its range, one emitter per
-leaf. Each local emitter keeps its trail (bit d: right child at depth d), so that a bounce that finds it can
-recompute the probability of picking it (for MIS) by walking the same path.
+The tree splits the emitters' Morton order (codes on a cube around their centres) where the codes' highest
+differing bit changes, i.e. along octree planes, so that each node is a compact part of the scene (halving a
+range where the codes agree or a spatial split would make the tree deeper than the 32 levels trails hold); one
+emitter per leaf. Each local emitter keeps its trail (bit d: right child at depth d), so that a bounce that
+finds it can recompute the probability of picking it (for MIS) by walking the same path.
 
 Emissive triangles are listed per instance (a mesh's emissive triangles with each instance's world vertices and
 its material): instance i's entry for its mesh's emissive triangle of rank r is emitters[first_emitter[i] + r],
@@ -108,8 +110,12 @@ def _merge_cones(axis_a, theta_a, axis_b, theta_b, weight_a, weight_b):
 
 
 def _morton(centres):
-    lo, hi = centres.min(axis=0), centres.max(axis=0)
-    q = ((centres - lo) / np.maximum(hi - lo, 1e-30) * 1023).astype(np.uint64)
+    """30-bit Morton codes of the centres, quantized on a cube (the same step on every axis): scaling each axis to
+    its own extent would weigh a flat group's thin axis like its long ones, so that a grid of lights at a few
+    heights would split by height first, every node spanning the whole grid."""
+    lo = centres.min(axis=0)
+    extent = float((centres.max(axis=0) - lo).max())
+    q = np.minimum((centres - lo) / max(extent, 1e-30) * 1024, 1023).astype(np.uint64)
     code = np.zeros(len(centres), np.uint64)
     for bit in range(10):
         for a in range(3):
@@ -117,13 +123,38 @@ def _morton(centres):
     return code
 
 
+def _ceil_log2(n):
+    return np.ceil(np.log2(np.maximum(n, 1))).astype(np.int64)
+
+
+def _split_points(codes, a, b, depth):
+    """Where the inner nodes [a, b) of sorted Morton codes split: at the highest bit in which their codes differ
+    (the octree plane through the node's cell, so that each child is a compact cell of the scene), halving where
+    every code is the same or where the spatial split would leave a child too many emitters for the trails' 32
+    levels (halving always fits: a node that fits needs one level fewer for each half)."""
+    mid = (a + b) // 2
+    first, last = codes[a], codes[b - 1]
+    differ = first ^ last
+    top = np.zeros(len(a), np.uint64)
+    for bit in range(30):
+        top = np.where((differ >> np.uint64(bit)) & np.uint64(1), np.uint64(bit), top)
+    boundary = ((first >> top) | np.uint64(1)) << top
+    spatial = np.searchsorted(codes, boundary)
+    budget = MAX_TREE_DEPTH - (depth + 1)
+    fits = np.maximum(_ceil_log2(spatial - a), _ceil_log2(b - spatial)) <= budget
+    return np.where((differ > 0) & fits, spatial, mid)
+
+
 def build_light_tree(lo, hi, axis, theta_o, theta_e, energy):
-    """(nodes (M,) LIGHT_TREE_NODE, trails (n,) uint32 per emitter in input order) of a balanced tree, one emitter
-    per leaf; node 0 is the root and every inner node's children are consecutive."""
+    """(nodes (M,) LIGHT_TREE_NODE, trails (n,) uint32 per emitter in input order) of a binary tree over the
+    emitters' Morton order, split spatially (_split_points), one emitter per leaf; node 0 is the root and every
+    inner node's children are consecutive."""
     n = len(energy)
     if n == 0:
         return np.zeros(0, gt.LIGHT_TREE_NODE), np.zeros(0, np.uint32)
-    order = np.argsort(_morton(0.5 * (lo + hi)), kind="stable")
+    codes = _morton(0.5 * (lo + hi))
+    order = np.argsort(codes, kind="stable")
+    codes = codes[order]
     # Levels top-down: ranges [a, b) of the sorted emitters; the children of an inner node are the next two
     # entries of the next level, in the order the inner nodes appear.
     levels = []
@@ -136,7 +167,7 @@ def build_light_tree(lo, hi, axis, theta_o, theta_e, energy):
             break
         if depth >= MAX_TREE_DEPTH:
             raise ValueError("light tree too deep")
-        mid = (a[inner] + b[inner]) // 2
+        mid = _split_points(codes, a[inner], b[inner], depth)
         na = np.stack([a[inner], mid], axis=1).ravel()
         nb = np.stack([mid, b[inner]], axis=1).ravel()
         t = trail[inner]

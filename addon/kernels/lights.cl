@@ -365,8 +365,11 @@ inline bool sample_emissive_triangle(__global const Emitter *e, float3 p, float 
  * from the box centre, theta_u: the angular radius of the box's bounding sphere seen from p; 0 when theta' is past
  * theta_e, where no emitter of the node can send p any light), and theta_i' = max(0, theta_i - theta_u) the
  * smallest angle between the receiver's normal n.xyz and a direction into the bounds (0 past pi / 2: the node is
- * below the surface; n.w = 1: the surface transmits, both sides count; n = 0: no receiver term). The distance is
- * clamped to the bounding sphere's radius. */
+ * below the surface; n.w = 1: the surface transmits, both sides count; n = 0: no receiver term). Inside the
+ * bounding sphere every direction is possible (no angular terms) and the distance to the centre is clamped to half
+ * the sphere's radius (as Cycles clamps it): clamping to the whole radius would give every node that holds p the
+ * same importance per unit energy, so a shading point just below a flat group of lights could not tell its nearby
+ * half from its far one. */
 inline float light_tree_importance(__global const LightTreeNode *node, float3 p, float4 n)
 {
     float energy = node->bounds_min.w;
@@ -377,7 +380,7 @@ inline float light_tree_importance(__global const LightTreeNode *node, float3 p,
     float r2 = dot(half_extent, half_extent);
     float3 to_p = p - 0.5f * (lo + hi);
     float d2 = dot(to_p, to_p);
-    if (!(d2 > r2)) return energy / fmax(r2, 1e-20f); /* p inside the bounding sphere: every direction */
+    if (!(d2 > r2)) return energy / fmax(fmax(d2, 0.25f * r2), 1e-20f); /* p inside the bounding sphere */
     float d = sqrt(d2);
     float theta_u = asin(fmin(sqrt(r2 / d2), 1.0f));
     float cos_term = 1.0f;

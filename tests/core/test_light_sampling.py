@@ -294,3 +294,89 @@ def test_tree_never_picks_a_light_that_cannot_reach_the_point(device):
     assert (behind[:, 0] == 1).all() and behind[0, 3] == 0
     (_, _, _, front), _ = probe(device, [area, sun], np.tile([0.0, 0.0, 0.0], (2000, 1)), u, np.zeros((2000, 3)))
     assert 0 < front[0, 3] < 1 and set(front[:, 0].astype(int)) == {0, 1}
+
+
+def _tree_children(tree):
+    """{inner node: first child} and {leaf node: emitter} of a LIGHT_TREE_NODE array."""
+    refs = tree["bounds_max"][:, 3].view(np.int32)
+    return {i: int(r) for i, r in enumerate(refs) if r >= 0}, {i: int(-r - 1) for i, r in enumerate(refs) if r < 0}
+
+
+def _leaf_depths(tree):
+    inner, leaves = _tree_children(tree)
+    depth, stack = {}, [(0, 0)]
+    while stack:
+        node, d = stack.pop()
+        if node in leaves:
+            depth[leaves[node]] = d
+        else:
+            stack += [(inner[node], d + 1), (inner[node] + 1, d + 1)]
+    return depth
+
+
+def grid_lights(seed=7):
+    """The equal-error many_lights layout: 10 x 10 point lights 1 apart, at heights 0.25-0.75."""
+    rng = np.random.default_rng(seed)
+    return [point_light((-4.5 + i, -4.5 + j, 0.25 + 0.5 * rng.random()), rng.uniform(0.2, 1.0, 3), radius=0.03)
+            for j in range(10) for i in range(10)]
+
+
+def test_tree_splits_a_flat_grid_of_lights_across_it():
+    """A 10 x 10 grid of lights 1 apart whose heights vary by 0.5: every inner node of 4 or more lights splits
+    them into two groups side by side (their boxes are apart along x or y), not into a high and a low layer that
+    each span the grid (which a Morton code scaled to each axis's own extent did: its height bit came first)."""
+    scene = SceneArrays(triangles=np.zeros((0, 3, 3), np.float32), material_ids=np.zeros(0, np.int32),
+                        material_albedo=[[0.5] * 3], material_emission=[[0, 0, 0]],
+                        lights=light_table(grid_lights())).normalized()
+    tree = build_light_sampling(scene).tree
+    inner, leaves = _tree_children(tree)
+    counts = {}
+
+    def count(node):
+        counts[node] = 1 if node in leaves else count(inner[node]) + count(inner[node] + 1)
+        return counts[node]
+
+    count(0)
+    lo, hi = tree["bounds_min"][:, :3], tree["bounds_max"][:, :3]
+    checked = 0
+    for node, first in inner.items():
+        if counts[node] < 4:
+            continue
+        a, b = first, first + 1
+        apart = (hi[a, :2] < lo[b, :2]) | (hi[b, :2] < lo[a, :2])
+        assert apart.any(), (node, lo[a], hi[a], lo[b], hi[b])
+        checked += 1
+    assert checked >= 20
+
+
+def test_tree_stays_within_32_levels_where_spatial_splits_would_not(device):
+    """Emitters at 2^j / 512 (j = 0..9) along each axis and 64 more at the origin: their Morton codes differ
+    from the origin's in one bit each, from bit 3 to bit 29, so splitting at the highest differing bit would peel
+    them off one level at a time and reach the cluster at the origin (one code, six more levels by halving) 33
+    levels deep; the builder halves instead where a spatial split would not fit the trails' 32 levels. Every leaf
+    is at most 31 deep and has its own trail, and the choice at a point follows the probabilities the trails give
+    (chi-square, as test_tree_choice_follows_its_pdf_and_the_pdfs_sum_to_one)."""
+    positions = [np.eye(3)[a] * 2.0 ** j / 512 for j in range(10) for a in range(3)] + [np.zeros(3)] * 64
+    lights = [point_light(x, (1.0, 1.0, 1.0), radius=0.0) for x in positions]
+    scene = SceneArrays(triangles=np.zeros((0, 3, 3), np.float32), material_ids=np.zeros(0, np.int32),
+                        material_albedo=[[0.5] * 3], material_emission=[[0, 0, 0]],
+                        lights=light_table(lights)).normalized()
+    ls = build_light_sampling(scene)
+    depth = _leaf_depths(ls.tree)
+    assert sorted(depth) == list(range(len(lights)))
+    assert max(depth.values()) <= 31
+    trails = ls.emitters.view(np.uint32).reshape(-1, 12)[:, 11]
+    paths = {(int(trails[e]) & ((1 << d) - 1), d) for e, d in depth.items()}
+    assert len(paths) == len(lights)
+    point = np.array([0.3, 0.5, 0.2])
+    n = N // 2
+    u = np.zeros((n, 4))
+    u[:, 2] = np.random.default_rng(4).random(n)
+    (_, _, _, pick), _ = probe(device, lights, np.tile(point, (n, 1)), u, np.zeros((n, 3)))
+    probs = np.array([probe(device, lights, point[None], np.zeros((1, 4)), np.zeros((1, 3)), light_index=e)[0][3][0, 3]
+                      for e in range(len(lights))])
+    np.testing.assert_allclose(probs.sum(), 1.0, rtol=1e-5)
+    chosen = pick[:, 0].astype(np.int64)
+    assert (chosen >= 0).all()
+    stat, bins = chi_square(np.bincount(chosen, minlength=len(lights)).astype(np.float64), probs * n)
+    assert stat < chi_square_bound(bins), stat
