@@ -77,7 +77,7 @@ PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), (
 SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
 RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("world_z", _f4),
                           ("world_map", (np.int32, 4)), ("max_lobe_bounces", (np.int32, 4)),
-                          ("world_program", (np.int32, 4)),
+                          ("world_program", (np.int32, 4)), ("distant_cone", _f4),
                           ("emitter_count", _i4), ("max_bounces", _i4), ("rr_start_bounce", _i4),
                           ("transparent_film", _i4), ("image_width", _i4), ("image_height", _i4),
                           ("pixel_offset", _i4), ("slot_count", _i4), ("region_x", _i4), ("region_y", _i4),

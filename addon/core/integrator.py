@@ -258,6 +258,7 @@ class SceneOnDevice:
         # The world's probability within the distant group, as the kernel reads it off the CDF (float32).
         self.world_pick = float(cdf[-1] - cdf[-2]) if sampling.world_share > 0 else 0.0
         self.distant_importance = sampling.distant_importance
+        self.distant_cone = sampling.distant_cone
         self.light_tree_nodes = sampling.tree.shape[0]
         # The per-triangle records (normals, UVs, tangents, material ids, emissive ranks) cost most of an upload on
         # big meshes; a material colour edit leaves them as they were, so they are only rebuilt when they change.
@@ -369,6 +370,7 @@ class Renderer:
         params["emitter_count"] = sod.emitter_count
         params["analytic_light_count"] = len(scene.lights)
         params["distant_importance"] = sod.distant_importance
+        params["distant_cone"] = sod.distant_cone
         params["light_tree_nodes"] = sod.light_tree_nodes
         params["corner_color_triangles"] = sod.corner_color_triangles
         params["max_bounces"] = settings.max_bounces

@@ -13,7 +13,10 @@ Emitters fall in two groups, as in Cycles:
   (theta_i: from n to the node; both sides for a refracting surface). Next-event estimation walks the tree from
   the root, choosing a child in proportion to its importance; the path keeps n, so that a bounce that finds a
   light can weigh it against light sampling (MIS) with the same probabilities.
-At p, the local group is chosen with probability I_root(p) / (I_root(p) + I_distant), both irradiances.
+At p, the local group is chosen with probability I_root(p) / (I_root(p) + I_distant(p)), both irradiances; when
+the distant group has only suns, I_distant(p) is their irradiance times the receiver's cosine bound to a cone
+holding their directions (distant_cone, as a tree node's theta_i'), so that a surface facing away from the suns
+spends no samples on them; a world comes from every direction and keeps I_distant constant.
 
 The tree splits the emitters' Morton order (codes on a cube around their centres) where the codes' highest
 differing bit changes, i.e. along octree planes, so that each node is a compact part of the scene (halving a
@@ -46,6 +49,7 @@ class LightSampling:
     distant_cdf: np.ndarray      # (K + 1,) float32: CDF over the distant emitters (local ones have no width)
     distant_importance: float    # irradiance estimate of all distant emitters together
     world_share: float           # probability of the world within the distant group
+    distant_cone: np.ndarray     # (4,) float32: axis towards the suns (xyz) and half-angle holding them; 0: none
     tree: np.ndarray             # (M,) gpu_types.LIGHT_TREE_NODE, M = 2 x local emitters - 1 (0 when none)
     emissive_rank: np.ndarray    # (N,) int32: each mesh triangle's rank among its mesh's emissive ones, -1: none
     first_emitter: np.ndarray    # (I,) int32: each instance's first emissive-triangle entry, -1: it emits nothing
@@ -333,8 +337,29 @@ def build_light_sampling(scene):
     refs[leaf] = -local[-refs[leaf] - 1] - 1  # leaves name emitters, not positions among the local ones
 
     return LightSampling(emitters=emitters, distant_cdf=cdf.astype(np.float32), distant_importance=distant_total,
+                         distant_cone=_distant_cone(lights[sun] if nl else lights, has_world),
                          world_share=float(prob[-1]) if has_world else 0.0, tree=tree, emissive_rank=rank,
                          first_emitter=first)
+
+
+def _distant_cone(suns, has_world):
+    """(4,) float32: a cone holding the directions towards every sun and its disk (xyz the unit axis, w the
+    half-angle), merged as the tree merges its nodes' cones; zeros (no bound) with a world or without suns."""
+    cone = np.zeros(4, np.float32)
+    if has_world or len(suns) == 0:
+        return cone
+    towards = -suns["direction"][:, :3].astype(np.float64)
+    towards /= np.linalg.norm(towards, axis=1, keepdims=True)
+    half = suns["direction"][:, 3].astype(np.float64)
+    weight = np.maximum(_luminance(suns["color"][:, :3]), 1e-30)
+    axis, theta, w = towards[:1], half[:1], weight[:1]
+    for i in range(1, len(suns)):
+        axis, theta = _merge_cones(axis, theta, towards[i:i + 1], half[i:i + 1], w, weight[i:i + 1])
+        w = w + weight[i:i + 1]
+    if theta[0] >= np.pi / 2:  # the suns span a hemisphere or more: no receiver can be below all of them
+        return cone
+    cone[:3], cone[3] = axis[0], theta[0]
+    return cone
 
 
 def world_bounds(scene):

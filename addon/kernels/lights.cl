@@ -462,15 +462,24 @@ inline float light_tree_pdf(__global const LightTreeNode *tree, uint trail, floa
 }
 
 /* The probability of choosing the local group (the light tree) rather than the distant one (suns, world) at p:
- * the root's importance against the distant irradiance. */
+ * the root's importance against the distant irradiance, which for suns alone (params->distant_cone) is bounded by
+ * the receiver's cosine as a tree node's is (0 when every sun is below the receiver's horizon). */
 inline float local_light_share(__global const RenderParams *params, __global const LightTreeNode *tree, float3 p,
                                float4 n)
 {
     if (params->light_tree_nodes <= 0) return 0.0f;
     float distant = params->distant_importance;
     if (!(distant > 0.0f)) return 1.0f;
+    float4 cone = params->distant_cone;
+    if (dot(cone.xyz, cone.xyz) > 0.0f && dot(n.xyz, n.xyz) > 0.0f) {
+        float cos_i = dot(n.xyz, cone.xyz);
+        if (n.w > 0.0f) cos_i = fabs(cos_i);
+        float reduced = fmax(acos(clamp(cos_i, -1.0f, 1.0f)) - cone.w, 0.0f);
+        distant = reduced < 0.5f * CLRT_PI ? distant * cos(reduced) : 0.0f;
+    }
     float tree_share = light_tree_importance(&tree[0], p, n);
-    return tree_share / (tree_share + distant);
+    float total = tree_share + distant;
+    return total > 0.0f ? tree_share / total : 1.0f;
 }
 
 /* The emitter next-event estimation samples at p for the receiver n (as light_tree_importance takes it; -1:

@@ -56,6 +56,7 @@ def probe(device, lights, points, u, dirs, light_index=0, triangles=None, emissi
     params["emitter_count"] = len(ls.emitters)
     params["analytic_light_count"] = len(scene.lights)
     params["distant_importance"] = ls.distant_importance
+    params["distant_cone"] = ls.distant_cone
     params["light_tree_nodes"] = len(ls.tree)
     n = len(points)
     tree = ls.tree if len(ls.tree) else np.zeros(1, gt.LIGHT_TREE_NODE)
@@ -268,8 +269,10 @@ def test_tree_choice_follows_its_pdf_and_the_pdfs_sum_to_one(device):
 
 
 def test_receiver_below_the_light_horizon_never_picks_it_unless_two_sided(device):
-    """A point light 1 below a surface facing up (a reflecting receiver) is never picked: every sample goes to the
-    sun; for a refracting receiver (two-sided) it is picked, with the same probability as from the side it faces."""
+    """A point light 1 below a surface and a sun overhead. Facing up (a reflecting receiver) the lamp is never
+    picked: every sample goes to the sun; facing down, the sun is behind the surface and every sample goes to the
+    lamp; for a refracting receiver (two-sided) both are picked, each by its irradiance at normal incidence
+    (lamp I / d^2 = 5 against the sun's 1, in luminance)."""
     lamp = point_light((0, 0, -1), (5.0, 5.0, 5.0), radius=0.05)
     sun = sun_light((0, 0, -1), (1.0, 1.0, 1.0))
     u = np.zeros((2000, 4))
@@ -277,10 +280,48 @@ def test_receiver_below_the_light_horizon_never_picks_it_unless_two_sided(device
     pts = np.zeros((2000, 3))
     (_, _, _, one), _ = probe(device, [lamp, sun], pts, u, pts, normals=[0, 0, 1, 0])
     assert (one[:, 0] == 1).all() and one[0, 3] == 0
-    (_, _, _, two), _ = probe(device, [lamp, sun], pts, u, pts, normals=[0, 0, 1, 1])
     (_, _, _, facing), _ = probe(device, [lamp, sun], pts, u, pts, normals=[0, 0, -1, 0])
-    assert 0 < two[0, 3] < 1 and set(two[:, 0].astype(int)) == {0, 1}
-    np.testing.assert_allclose(two[0, 3], facing[0, 3], rtol=1e-6)
+    assert (facing[:, 0] == 0).all() and facing[0, 3] == 1
+    (_, _, _, two), _ = probe(device, [lamp, sun], pts, u, pts, normals=[0, 0, 1, 1])
+    assert set(two[:, 0].astype(int)) == {0, 1}
+    # The lamp's sphere (radius 0.05 at distance 1) widens its node's receiver bound: still cos 0 = 1 here.
+    np.testing.assert_allclose(two[0, 3], 5.0 / 6.0, rtol=1e-5)
+
+
+def test_suns_behind_the_receiver_are_never_picked_and_the_choice_follows_its_pdf(device):
+    """Two suns (directions 20 deg apart, one with a 10 deg disk) and local lights of every kind: for receivers
+    facing away from both suns by more than the cone holding them (and their disks), the suns' pick probability
+    is 0 and no sample picks them; for receivers facing them, or two-sided, they are picked, and at every
+    receiver choose_emitter's picks follow emitter_pick_probability (chi-square, as
+    test_tree_choice_follows_its_pdf_and_the_pdfs_sum_to_one), whose sum is 1."""
+    lights = many_lights(seed=3, count=12)[:-1]
+    suns = [sun_light((0.0, 0.0, -1.0), (2.0, 2.0, 2.0)),
+            sun_light((np.sin(0.35), 0.0, -np.cos(0.35)), (1.0, 1.0, 1.0), angle=np.radians(20))]
+    lights = lights + suns
+    k = len(lights)
+    point = np.array([0.5, -0.3, 0.4])
+    rng = np.random.default_rng(5)
+    away = [0.0, 0.0, -1.0, 0.0]
+    tilted = np.array([np.sin(1.2), 0.0, np.cos(1.2)])
+    for normal in (away, [0.0, 0.0, 1.0, 0.0], [*tilted, 0.0], [0.0, 0.0, -1.0, 1.0]):
+        n = N // 2
+        u = np.zeros((n, 4))
+        u[:, 2] = rng.random(n)
+        (_, _, _, pick), _ = probe(device, lights, np.tile(point, (n, 1)), u, np.zeros((n, 3)), normals=normal)
+        probs = np.array([probe(device, lights, point[None], np.zeros((1, 4)), np.zeros((1, 3)), light_index=e,
+                                normals=normal)[0][3][0, 3] for e in range(k)])
+        chosen = pick[:, 0].astype(np.int64)
+        found = chosen >= 0
+        sun_picked = np.isin(chosen, [k - 2, k - 1]).mean()
+        if normal is away:
+            assert probs[-2:].max() == 0 and sun_picked == 0
+        else:
+            assert probs[-2:].min() > 0 and sun_picked > 0
+        assert abs(probs.sum() + (~found).mean() - 1) < 6 * np.sqrt(1.0 / n) + 1e-5, probs.sum()
+        counts = np.append(np.bincount(chosen[found], minlength=k), np.count_nonzero(~found))
+        expected = np.append(probs, max(1 - probs.sum(), 0.0)) * n
+        stat, bins = chi_square(counts.astype(np.float64), expected)
+        assert stat < chi_square_bound(bins), (normal, stat)
 
 
 def test_tree_never_picks_a_light_that_cannot_reach_the_point(device):
