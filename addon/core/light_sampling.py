@@ -49,7 +49,7 @@ class LightSampling:
     distant_cdf: np.ndarray      # (K + 1,) float32: CDF over the distant emitters (local ones have no width)
     distant_importance: float    # irradiance estimate of all distant emitters together
     world_share: float           # probability of the world within the distant group
-    distant_cone: np.ndarray     # (4,) float32: axis towards the suns (xyz) and half-angle holding them; 0: none
+    distant_cone: np.ndarray     # (4,) float32: axis towards the suns (xyz), cos of the half-angle holding them
     tree: np.ndarray             # (M,) gpu_types.LIGHT_TREE_NODE, M = 2 x local emitters - 1 (0 when none)
     emissive_rank: np.ndarray    # (N,) int32: each mesh triangle's rank among its mesh's emissive ones, -1: none
     first_emitter: np.ndarray    # (I,) int32: each instance's first emissive-triangle entry, -1: it emits nothing
@@ -344,7 +344,8 @@ def build_light_sampling(scene):
 
 def _distant_cone(suns, has_world):
     """(4,) float32: a cone holding the directions towards every sun and its disk (xyz the unit axis, w the
-    half-angle), merged as the tree merges its nodes' cones; zeros (no bound) with a world or without suns."""
+    cosine of its half-angle), merged as the tree merges its nodes' cones; zeros (no bound) with a world, without
+    suns, or when the cone is a hemisphere or wider."""
     cone = np.zeros(4, np.float32)
     if has_world or len(suns) == 0:
         return cone
@@ -358,7 +359,7 @@ def _distant_cone(suns, has_world):
         w = w + weight[i:i + 1]
     if theta[0] >= np.pi / 2:  # the suns span a hemisphere or more: no receiver can be below all of them
         return cone
-    cone[:3], cone[3] = axis[0], theta[0]
+    cone[:3], cone[3] = axis[0], np.cos(theta[0])
     return cone
 
 

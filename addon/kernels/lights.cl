@@ -472,10 +472,12 @@ inline float local_light_share(__global const RenderParams *params, __global con
     if (!(distant > 0.0f)) return 1.0f;
     float4 cone = params->distant_cone;
     if (dot(cone.xyz, cone.xyz) > 0.0f && dot(n.xyz, n.xyz) > 0.0f) {
-        float cos_i = dot(n.xyz, cone.xyz);
+        /* cos(max(theta_i - theta_c, 0)), 0 past the horizon, from the cosines (cone.w = cos theta_c) */
+        float cos_i = clamp(dot(n.xyz, cone.xyz), -1.0f, 1.0f);
         if (n.w > 0.0f) cos_i = fabs(cos_i);
-        float reduced = fmax(acos(clamp(cos_i, -1.0f, 1.0f)) - cone.w, 0.0f);
-        distant = reduced < 0.5f * CLRT_PI ? distant * cos(reduced) : 0.0f;
+        float cos_c = cone.w;
+        if (cos_i < cos_c)
+            distant *= fmax(cos_i * cos_c + sqrt((1.0f - cos_i * cos_i) * (1.0f - cos_c * cos_c)), 0.0f);
     }
     float tree_share = light_tree_importance(&tree[0], p, n);
     float total = tree_share + distant;

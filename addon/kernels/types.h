@@ -535,7 +535,7 @@ typedef struct {
     int4 world_program;   /* x: first record of the world's shader program (-1: none; world and world_map then
                              give its radiance), y: the register holding its radiance (rgb), zw: unused */
     float4 distant_cone;  /* a cone holding every distant emitter's directions (xyz: unit axis towards them, w:
-                             half-angle), so that light selection can weigh the distant group by the receiver's
+                             cosine of its half-angle), so that light selection can weigh the distant group by the receiver's
                              cosine as it weighs the tree's nodes; xyz 0: no bound (a world, or no distant
                              emitters) */
     int emitter_count;      /* entries of the emitter distribution (analytic lights, emissive triangles, world) */
