@@ -216,6 +216,9 @@ def build_light_tree(lo, hi, axis, theta_o, theta_e, energy):
     nodes["cone"][:, :3] = cone
     nodes["cone"][:, 3] = t_o
     nodes["spread"][:, 0] = t_e
+    nodes["spread"][:, 1] = np.cos(t_o)
+    nodes["spread"][:, 2] = np.sin(t_o)
+    nodes["spread"][:, 3] = np.cos(t_e)
     return nodes, trails
 
 

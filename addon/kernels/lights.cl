@@ -381,22 +381,33 @@ inline float light_tree_importance(__global const LightTreeNode *node, float3 p,
     float3 to_p = p - 0.5f * (lo + hi);
     float d2 = dot(to_p, to_p);
     if (!(d2 > r2)) return energy / fmax(fmax(d2, 0.25f * r2), 1e-20f); /* p inside the bounding sphere */
-    float d = sqrt(d2);
-    float theta_u = asin(fmin(sqrt(r2 / d2), 1.0f));
+    /* The angles are combined through their cosines and sines (no inverse trigonometry): theta_u's from the
+     * sphere, theta_o's and theta_e's precomputed in node->spread. */
+    float inv_d = rsqrt(d2);
+    float sin_u = sqrt(r2 / d2);
+    float cos_u = sqrt(1.0f - r2 / d2);
     float cos_term = 1.0f;
-    float theta_o = node->cone.w;
-    if (theta_o < CLRT_PI) {
-        float theta = acos(clamp(dot(node->cone.xyz, to_p) / d, -1.0f, 1.0f));
-        float reduced = fmax(theta - theta_o - theta_u, 0.0f);
-        if (reduced >= node->spread.x) return 0.0f;
-        cos_term = cos(reduced);
+    if (node->cone.w < CLRT_PI) {
+        float cos_t = clamp(dot(node->cone.xyz, to_p) * inv_d, -1.0f, 1.0f);
+        float c = 1.0f; /* cos(max(theta - theta_u - theta_o, 0)) */
+        if (cos_t < cos_u) {
+            float sin_t = sqrt(fmax(1.0f - cos_t * cos_t, 0.0f));
+            float c1 = cos_t * cos_u + sin_t * sin_u; /* theta - theta_u > 0 */
+            float s1 = sin_t * cos_u - cos_t * sin_u;
+            float cos_o = node->spread.y;
+            if (c1 < cos_o) c = c1 * cos_o + s1 * node->spread.z;
+        }
+        if (c <= node->spread.w) return 0.0f; /* past theta_e */
+        cos_term = c;
     }
     if (dot(n.xyz, n.xyz) > 0.0f) {
-        float cos_i = -dot(n.xyz, to_p) / d;
+        float cos_i = clamp(-dot(n.xyz, to_p) * inv_d, -1.0f, 1.0f);
         if (n.w > 0.0f) cos_i = fabs(cos_i);
-        float reduced = fmax(acos(clamp(cos_i, -1.0f, 1.0f)) - theta_u, 0.0f);
-        if (reduced >= 0.5f * CLRT_PI) return 0.0f;
-        cos_term *= cos(reduced);
+        if (cos_i < cos_u) {
+            float c = cos_i * cos_u + sqrt(fmax(1.0f - cos_i * cos_i, 0.0f)) * sin_u; /* cos(theta_i - theta_u) */
+            if (c <= 0.0f) return 0.0f; /* the node is below the surface */
+            cos_term *= c;
+        }
     }
     return energy * cos_term / d2;
 }

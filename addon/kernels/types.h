@@ -122,7 +122,8 @@ typedef struct {
     float4 bounds_max;  /* xyz: box, w: int bits: >= 0 the first child (the second follows it), < 0 a leaf of
                            emitter -w - 1 */
     float4 cone;        /* xyz: unit axis of the emitters' normals, w: theta_o, the half-angle about it (pi: any) */
-    float4 spread;      /* x: theta_e, how far past its normal an emitter still emits (pi/2 for a surface), yzw: 0 */
+    float4 spread;      /* x: theta_e, how far past its normal an emitter still emits (pi/2 for a surface),
+                           y, z: cos and sin of theta_o, w: cos of theta_e (light_tree_importance works in cosines) */
 } LightTreeNode;
 
 /* A material is its emission and a range of closures. Where a material mixes shaders (Mix/Add Shader, Principled
