@@ -365,8 +365,11 @@ inline bool sample_emissive_triangle(__global const Emitter *e, float3 p, float 
  * from the box centre, theta_u: the angular radius of the box's bounding sphere seen from p; 0 when theta' is past
  * theta_e, where no emitter of the node can send p any light), and theta_i' = max(0, theta_i - theta_u) the
  * smallest angle between the receiver's normal n.xyz and a direction into the bounds (0 past pi / 2: the node is
- * below the surface; n.w = 1: the surface transmits, both sides count; n = 0: no receiver term). The distance is
- * clamped to the bounding sphere's radius. */
+ * below the surface; n.w = 1: the surface transmits, both sides count; n = 0: no receiver term). Inside the
+ * bounding sphere every direction is possible (no angular terms) and the distance to the centre is clamped to half
+ * the sphere's radius (as Cycles clamps it): clamping to the whole radius would give every node that holds p the
+ * same importance per unit energy, so a shading point just below a flat group of lights could not tell its nearby
+ * half from its far one. */
 inline float light_tree_importance(__global const LightTreeNode *node, float3 p, float4 n)
 {
     float energy = node->bounds_min.w;
@@ -377,23 +380,34 @@ inline float light_tree_importance(__global const LightTreeNode *node, float3 p,
     float r2 = dot(half_extent, half_extent);
     float3 to_p = p - 0.5f * (lo + hi);
     float d2 = dot(to_p, to_p);
-    if (!(d2 > r2)) return energy / fmax(r2, 1e-20f); /* p inside the bounding sphere: every direction */
-    float d = sqrt(d2);
-    float theta_u = asin(fmin(sqrt(r2 / d2), 1.0f));
+    if (!(d2 > r2)) return energy / fmax(fmax(d2, 0.25f * r2), 1e-20f); /* p inside the bounding sphere */
+    /* The angles are combined through their cosines and sines (no inverse trigonometry): theta_u's from the
+     * sphere, theta_o's and theta_e's precomputed in node->spread. */
+    float inv_d = rsqrt(d2);
+    float sin_u = sqrt(r2 / d2);
+    float cos_u = sqrt(1.0f - r2 / d2);
     float cos_term = 1.0f;
-    float theta_o = node->cone.w;
-    if (theta_o < CLRT_PI) {
-        float theta = acos(clamp(dot(node->cone.xyz, to_p) / d, -1.0f, 1.0f));
-        float reduced = fmax(theta - theta_o - theta_u, 0.0f);
-        if (reduced >= node->spread.x) return 0.0f;
-        cos_term = cos(reduced);
+    if (node->cone.w < CLRT_PI) {
+        float cos_t = clamp(dot(node->cone.xyz, to_p) * inv_d, -1.0f, 1.0f);
+        float c = 1.0f; /* cos(max(theta - theta_u - theta_o, 0)) */
+        if (cos_t < cos_u) {
+            float sin_t = sqrt(fmax(1.0f - cos_t * cos_t, 0.0f));
+            float c1 = cos_t * cos_u + sin_t * sin_u; /* theta - theta_u > 0 */
+            float s1 = sin_t * cos_u - cos_t * sin_u;
+            float cos_o = node->spread.y;
+            if (c1 < cos_o) c = c1 * cos_o + s1 * node->spread.z;
+        }
+        if (c <= node->spread.w) return 0.0f; /* past theta_e */
+        cos_term = c;
     }
     if (dot(n.xyz, n.xyz) > 0.0f) {
-        float cos_i = -dot(n.xyz, to_p) / d;
+        float cos_i = clamp(-dot(n.xyz, to_p) * inv_d, -1.0f, 1.0f);
         if (n.w > 0.0f) cos_i = fabs(cos_i);
-        float reduced = fmax(acos(clamp(cos_i, -1.0f, 1.0f)) - theta_u, 0.0f);
-        if (reduced >= 0.5f * CLRT_PI) return 0.0f;
-        cos_term *= cos(reduced);
+        if (cos_i < cos_u) {
+            float c = cos_i * cos_u + sqrt(fmax(1.0f - cos_i * cos_i, 0.0f)) * sin_u; /* cos(theta_i - theta_u) */
+            if (c <= 0.0f) return 0.0f; /* the node is below the surface */
+            cos_term *= c;
+        }
     }
     return energy * cos_term / d2;
 }
@@ -459,15 +473,26 @@ inline float light_tree_pdf(__global const LightTreeNode *tree, uint trail, floa
 }
 
 /* The probability of choosing the local group (the light tree) rather than the distant one (suns, world) at p:
- * the root's importance against the distant irradiance. */
+ * the root's importance against the distant irradiance, which for suns alone (params->distant_cone) is bounded by
+ * the receiver's cosine as a tree node's is (0 when every sun is below the receiver's horizon). */
 inline float local_light_share(__global const RenderParams *params, __global const LightTreeNode *tree, float3 p,
                                float4 n)
 {
     if (params->light_tree_nodes <= 0) return 0.0f;
     float distant = params->distant_importance;
     if (!(distant > 0.0f)) return 1.0f;
+    float4 cone = params->distant_cone;
+    if (dot(cone.xyz, cone.xyz) > 0.0f && dot(n.xyz, n.xyz) > 0.0f) {
+        /* cos(max(theta_i - theta_c, 0)), 0 past the horizon, from the cosines (cone.w = cos theta_c) */
+        float cos_i = clamp(dot(n.xyz, cone.xyz), -1.0f, 1.0f);
+        if (n.w > 0.0f) cos_i = fabs(cos_i);
+        float cos_c = cone.w;
+        if (cos_i < cos_c)
+            distant *= fmax(cos_i * cos_c + sqrt((1.0f - cos_i * cos_i) * (1.0f - cos_c * cos_c)), 0.0f);
+    }
     float tree_share = light_tree_importance(&tree[0], p, n);
-    return tree_share / (tree_share + distant);
+    float total = tree_share + distant;
+    return total > 0.0f ? tree_share / total : 1.0f;
 }
 
 /* The emitter next-event estimation samples at p for the receiver n (as light_tree_importance takes it; -1:

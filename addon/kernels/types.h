@@ -122,7 +122,8 @@ typedef struct {
     float4 bounds_max;  /* xyz: box, w: int bits: >= 0 the first child (the second follows it), < 0 a leaf of
                            emitter -w - 1 */
     float4 cone;        /* xyz: unit axis of the emitters' normals, w: theta_o, the half-angle about it (pi: any) */
-    float4 spread;      /* x: theta_e, how far past its normal an emitter still emits (pi/2 for a surface), yzw: 0 */
+    float4 spread;      /* x: theta_e, how far past its normal an emitter still emits (pi/2 for a surface),
+                           y, z: cos and sin of theta_o, w: cos of theta_e (light_tree_importance works in cosines) */
 } LightTreeNode;
 
 /* A material is its emission and a range of closures. Where a material mixes shaders (Mix/Add Shader, Principled
@@ -552,6 +553,10 @@ typedef struct {
     int4 max_lobe_bounces; /* x: diffuse, y: glossy, z: transmission bounce limits (Light Paths), w: unused */
     int4 world_program;   /* x: first record of the world's shader program (-1: none; world and world_map then
                              give its radiance), y: the register holding its radiance (rgb), zw: unused */
+    float4 distant_cone;  /* a cone holding every distant emitter's directions (xyz: unit axis towards them, w:
+                             cosine of its half-angle), so that light selection can weigh the distant group by the receiver's
+                             cosine as it weighs the tree's nodes; xyz 0: no bound (a world, or no distant
+                             emitters) */
     int emitter_count;      /* entries of the emitter distribution (analytic lights, emissive triangles, world) */
     int max_bounces;      /* Light Paths' Total */
     int rr_start_bounce;  /* Russian roulette from this bounce on */
