@@ -36,16 +36,18 @@ class Tracer:
         rays["origin"][:, :3], rays["direction"][:, :3] = o, d
         rays["origin"][:, 3] = np.broadcast_to(np.asarray(tmin, np.float32), n)
         rays["direction"][:, 3] = np.broadcast_to(np.minimum(np.asarray(tmax, np.float64), 1e30), n)
-        return n, self.device.upload(rays), self.device.upload(np.ones(n, np.int32))
+        return n, self.device.upload(rays)
 
-    def _run(self, kernel, n, rays, active, out, *extra):
-        launch(self.device, kernel, n, *self.on_device.args, rays, active, out, np.int32(n), *extra,
-               *self.alpha_args)
+    def _run(self, kernel, n, rays, out, *extra):
+        """Run an intersect kernel over all n rays: its work list (kernels/work_list.cl) is every index in order."""
+        every_ray = self.device.upload(np.arange(max(n, 1), dtype=np.int32))
+        launch(self.device, kernel, n, *self.on_device.args, rays, every_ray, self.device.upload(np.int32([n])),
+               out, *extra, *self.alpha_args)
 
     def _closest_hits(self, origins, directions, tmin, tmax, ray_mask):
-        n, rays, active = self._rays(origins, directions, tmin, tmax)
+        n, rays = self._rays(origins, directions, tmin, tmax)
         hits_buf = self.device.empty(max(n, 1) * gt.HIT.itemsize)
-        self._run(self.kernels["intersect_closest"], n, rays, active, hits_buf, np.int32(ray_mask))
+        self._run(self.kernels["intersect_closest"], n, rays, hits_buf, np.int32(ray_mask))
         hits = np.empty(n, gt.HIT)
         if n:
             self.device.cl.enqueue_copy(self.device.queue, hits, hits_buf)
@@ -69,9 +71,9 @@ class Tracer:
 
     def occluded(self, origins, directions, tmin=0.0, tmax=np.inf):
         """True for each ray that meets any shadow-casting triangle in (tmin, tmax)."""
-        n, rays, active = self._rays(origins, directions, tmin, tmax)
+        n, rays = self._rays(origins, directions, tmin, tmax)
         out_buf = self.device.empty(max(n, 1) * 4)
-        self._run(self.kernels["intersect_any"], n, rays, active, out_buf)
+        self._run(self.kernels["intersect_any"], n, rays, out_buf)
         out = np.empty(n, np.int32)
         if n:
             self.device.cl.enqueue_copy(self.device.queue, out, out_buf)

@@ -17,6 +17,7 @@
 #include "svm_textures.cl"  /* defines CLRT_SVM_TEXTURES and svm_texture, which svm_run.cl calls */
 #include "svm_run.cl"
 #include "instance.cl"
+#include "work_list.cl"
 #include "traverse.cl"
 #include "camera.cl"
 #include "lights.cl"

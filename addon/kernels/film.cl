@@ -4,12 +4,12 @@
 
 /* The shadow rays of a bounce, traced and resolved in one launch: a ray that reaches its light adds its
  * contribution to the path (intersect_any + add_unoccluded_light without the occlusion buffer between them). */
-__kernel void trace_shadow_rays(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *active,
-                                __global const ShadowSample *samples, __global PathState *paths, int ray_count,
-                                ALPHA_ARGS)
+__kernel void trace_shadow_rays(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *list,
+                                __global const int *count, __global const ShadowSample *samples,
+                                __global PathState *paths, ALPHA_ARGS)
 {
-    int i = get_global_id(0);
-    if (i >= ray_count || !active[i]) return;
+    int i = work_item_slot(list, count);
+    if (i < 0) return;
     Ray r = rays[i];
     AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
                                  alpha_seed, i);

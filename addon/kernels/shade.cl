@@ -480,14 +480,13 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const float4 *corner_colors, __global const Light *lights, __global const Emitter *emitters,
                     __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
                     __global const float *world_cdf, __global PathState *paths,
-                    __global int *active, __global uint4 *rng_states, __global Ray *shadow_rays,
-                    __global int *shadow_active, __global ShadowSample *shadow_samples,
+                    __global const int *live, __global const int *live_count, __global int *active,
+                    __global uint4 *rng_states, __global Ray *shadow_rays, __global int *shadow_list,
+                    __global int *shadow_count, __global ShadowSample *shadow_samples,
                     __global float4 *film_albedo, __global float4 *film_normal, __global float2 *film_depth)
 {
-    int i = get_global_id(0);
-    if (i >= params->slot_count) return;
-    shadow_active[i] = 0;
-    if (!active[i]) return;
+    int i = work_item_slot(live, live_count); /* a live path's slot (work_list.cl) */
+    if (i < 0) return;
 
     PathState path = paths[i];
     Ray ray = rays[i];
@@ -529,7 +528,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                                   &c)) {
             shadow_rays[i] = shadow;
             shadow_samples[i].contribution = (float4)(c, 0.0f);
-            shadow_active[i] = 1;
+            append_slot(shadow_list, shadow_count, i);
         }
         Ray next;
         alive = sample_bounce(params, world_cdf, &path, &sp, throughput, wo, receiver, local_share, &rng, &next);

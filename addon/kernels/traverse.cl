@@ -247,17 +247,13 @@ HOT_INLINE AlphaTest alpha_test(__global const TriangleShading *shading, __globa
     return a;
 }
 
-/* Closest hit for every active ray: camera, bounce and test rays all come through here; ray_mask says which
- * kind they are (INSTANCE_VISIBLE_CAMERA or _BOUNCE). */
-__kernel void intersect_closest(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *active,
-                                __global Hit *hits, int ray_count, int ray_mask, ALPHA_ARGS)
+/* Closest hit for every listed ray (work_list.cl): camera, bounce and test rays all come through here; ray_mask
+ * says which kind they are (INSTANCE_VISIBLE_CAMERA or _BOUNCE). */
+__kernel void intersect_closest(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *list,
+                                __global const int *count, __global Hit *hits, int ray_mask, ALPHA_ARGS)
 {
-    int i = get_global_id(0);
-    if (i >= ray_count) return;
-    if (!active[i]) {
-        hits[i].prim = -1;
-        return;
-    }
+    int i = work_item_slot(list, count);
+    if (i < 0) return;
     Ray r = rays[i];
     AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
                                  alpha_seed, i);
@@ -265,16 +261,12 @@ __kernel void intersect_closest(SCENE_BVH_ARGS, __global const Ray *rays, __glob
                         r.origin.w, r.direction.w, ray_mask, false, &alpha);
 }
 
-/* Occlusion for every active ray (shadow rays): 1 when anything that casts shadows lies in (tmin, tmax). */
-__kernel void intersect_any(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *active,
-                            __global int *occluded, int ray_count, ALPHA_ARGS)
+/* Occlusion for every listed ray (work_list.cl): 1 when anything that casts shadows lies in (tmin, tmax). */
+__kernel void intersect_any(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *list,
+                            __global const int *count, __global int *occluded, ALPHA_ARGS)
 {
-    int i = get_global_id(0);
-    if (i >= ray_count) return;
-    if (!active[i]) {
-        occluded[i] = 1;
-        return;
-    }
+    int i = work_item_slot(list, count);
+    if (i < 0) return;
     Ray r = rays[i];
     AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
                                  alpha_seed, i);

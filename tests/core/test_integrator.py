@@ -92,7 +92,29 @@ def test_device_bytes_counts_every_buffer(device):
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                                        sod.light_tree, sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
-    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 4 * 2 + 16
+    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 4 * 3 + 16  # ..., validity flags and two work lists, sampler
+
+
+def test_profiling_counts_the_rays_each_kind_traced(device):
+    """A plane filling the left half of a 20 x 10 view, lit by a point light above it, one bounce: every pixel
+    traces a camera ray, the 100 pixels on the plane one shadow ray and one bounce ray each (a bounce ray leaves
+    the plane upwards and escapes: no further rays). 97 slots make three chunks, the last with 91 idle slots,
+    which must not count. The counts come from the device's work lists (kernels/work_list.cl)."""
+    from addon.core import Camera, SceneArrays, get_device, look_at
+    from addon.core.procedural import quad
+    from addon.core.lights import light_table
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=4.0)
+    scene = SceneArrays(triangles=quad((-3, -3, 0), (3, 0, 0), (0, 6, 0)), camera=cam,
+                        lights=light_table([point_light((-1.0, 0.0, 1.0), (1, 1, 1))]),
+                        world_color=np.zeros(3, np.float32))
+    renderer = Renderer(scene, get_device(device.info, profiling=True))
+    samples = 3
+    film = renderer.render(RenderSettings(width=20, height=10, samples=samples, max_bounces=1, filter_width=1e-4,
+                                          max_slots=97))
+    covered = film.read_albedo()[..., 0] > 0  # the pixels whose camera ray hit the plane
+    assert covered.sum() == 100 and covered[:, :10].all()
+    assert renderer.stats.rays == {"primary": 200 * samples, "shadow": 100 * samples, "diffuse": 100 * samples}
+    assert all(renderer.stats.seconds[kind] > 0 for kind in ("primary", "shadow", "diffuse"))
 
 
 def test_zero_samples_is_refused_not_a_black_frame(device):
