@@ -7,8 +7,10 @@
 #   peer   scripts/peer_mitsuba.py (Mitsuba 3 cuda_ad_rgb on the same scenes, resolution, spp and depth)
 #   tests  the core test suite on the GPU (but test_canonical.py: it tests export code, which needs bpy)
 #   instances  scripts/benchmark.py --instances --no-bpy (1000 and 10,000 instances, flat against instanced)
+#   ab     scripts/ab_render_time.py: time per sample at 1920x1080 of the trees in $GPU_AB_TREES (default "."),
+#          alternately (an older commit's tree: `mkdir ab-base && git archive <commit> addon scripts | tar -x -C ab-base`)
 #   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]   (GPU_RUN_PARTS="bench peer tests instances" by default)
-# Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S (seconds).
+# Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S, GPU_AB_S (seconds).
 # One device call may run 10 minutes: GPU_RUN_PARTS="bench peer" and then "tests instances" fit two calls.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -42,6 +44,8 @@ for part in $PARTS; do
     peer) timeout "${GPU_PEER_S:-170}" python3 scripts/peer_mitsuba.py --json "$OUT/mitsuba.json" "$@" 2>&1 | tee "$OUT/mitsuba.log" ;;
     tests) timeout "${GPU_TESTS_S:-300}" python3 -m pytest tests/core -q -x -p no:cacheprovider --ignore=tests/core/test_canonical.py 2>&1 | tee "$OUT/tests.log"
            rc=${PIPESTATUS[0]} ;;
+    ab) timeout "${GPU_AB_S:-400}" python3 scripts/ab_render_time.py ${GPU_AB_TREES:-.} --size 1920x1080 --samples 16 \
+          --json "$OUT/ab.json" "$@" 2>&1 | tee "$OUT/ab.log" ;;
     instances) timeout "${GPU_INSTANCES_S:-240}" python3 scripts/benchmark.py --instances --no-bpy --json "$OUT/instances.json" "$@" 2>&1 \
                  | tee "$OUT/instances.log" ;;
   esac
