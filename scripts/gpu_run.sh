@@ -9,8 +9,9 @@
 #   instances  scripts/benchmark.py --instances --no-bpy (1000 and 10,000 instances, flat against instanced)
 #   ab     scripts/ab_render_time.py: time per sample at 1920x1080 of the trees in $GPU_AB_TREES (default "."),
 #          alternately (an older commit's tree: `mkdir ab-base && git archive <commit> addon scripts | tar -x -C ab-base`)
+#   det    scripts/determinism.py: --save by the first tree of $GPU_AB_TREES, --check by each other one
 #   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]   (GPU_RUN_PARTS="bench peer tests instances" by default)
-# Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S, GPU_AB_S (seconds).
+# Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S, GPU_AB_S, GPU_DET_S (seconds).
 # One device call may run 10 minutes: GPU_RUN_PARTS="bench peer" and then "tests instances" fit two calls.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -46,6 +47,14 @@ for part in $PARTS; do
            rc=${PIPESTATUS[0]} ;;
     ab) timeout "${GPU_AB_S:-400}" python3 scripts/ab_render_time.py ${GPU_AB_TREES:-.} --size 1920x1080 --samples 16 \
           --json "$OUT/ab.json" "$@" 2>&1 | tee "$OUT/ab.log" ;;
+    det) trees=(${GPU_AB_TREES:-.})
+         timeout "${GPU_DET_S:-240}" python3 "${trees[0]}/scripts/determinism.py" --save "$OUT/determinism" \
+           > "$OUT/determinism.log" 2>&1 || rc=1
+         for tree in "${trees[@]:1}"; do
+           timeout "${GPU_DET_S:-240}" python3 "$tree/scripts/determinism.py" --check "$OUT/determinism" \
+             >> "$OUT/determinism.log" 2>&1 || rc=1
+         done
+         cat "$OUT/determinism.log" ;;
     instances) timeout "${GPU_INSTANCES_S:-240}" python3 scripts/benchmark.py --instances --no-bpy --json "$OUT/instances.json" "$@" 2>&1 \
                  | tee "$OUT/instances.log" ;;
   esac
