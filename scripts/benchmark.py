@@ -152,7 +152,8 @@ def compile_latency(info):
 
 
 def ray_rates(name, scene, bvh, profiling_device, width, height, samples, max_bounces):
-    """Mrays/s per ray kind from profiling events (kernel time only, rays counted from the validity flags)."""
+    """Mrays/s per ray kind from profiling events (kernel time only, rays counted by the lengths of the
+    device's work lists, kernels/work_list.cl)."""
     r = Renderer(SceneOnDevice(profiling_device, scene, bvh), profiling_device)
     r.render(RenderSettings(width=width, height=height, samples=1, max_bounces=max_bounces, seed=9))  # warm-up
     r.stats.rays = dict.fromkeys(r.stats.rays, 0)

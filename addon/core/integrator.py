@@ -4,9 +4,9 @@ Fixed-size arrays hold one path per slot (one slot per pixel, up to `max_slots`;
 chunks of pixels). For every sample: generate camera rays, then per bounce intersect (closest hit) -> shade
 (emission, one shadow ray, the next ray or the end of the path) -> the shadow rays, each adding its light to
 its path when unoccluded (one kernel); finally add each path's radiance to the film. The same intersect kernel serves camera and
-bounce rays; validity flags mark the live slots. Before each bounce the live slots are gathered into a list on the
-device (kernels/work_list.cl), and shade lists the slots that wrote a shadow ray: the intersect, shade and shadow
-launches serve the listed slots from their first work items, so lanes without a path are contiguous at the end.
+bounce rays; validity flags mark the live slots and the shadow rays. After the camera rays and after each shade the
+flagged slots are gathered into lists on the device (kernels/work_list.cl): the intersect, shade and shadow launches
+serve the listed slots from their first work items, so lanes without a path are contiguous at the end.
 """
 
 import time
@@ -24,10 +24,10 @@ from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
 
-# Device bytes per path slot: rays, hits, validity flags, path states, shadow rays and their contributions, the
-# live-path and shadow-ray lists (kernels/work_list.cl), and the sampler state (kernels/sampler.cl).
+# Device bytes per path slot: rays, hits, path states, shadow rays and their contributions, the validity flags of
+# paths and shadow rays and their work lists (kernels/work_list.cl), and the sampler state (kernels/sampler.cl).
 SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-              + 3 * 4 + 16)
+              + 4 * 4 + 16)
 
 
 @dataclass
@@ -396,18 +396,27 @@ class Renderer:
         active = dev.empty(slots * 4)
         paths = dev.empty(slots * gt.PATH_STATE.itemsize)
         shadow_rays = dev.empty(slots * gt.RAY.itemsize)
+        shadow_active = dev.empty(slots * 4)
         shadow_samples = dev.empty(slots * gt.SHADOW_SAMPLE.itemsize)
-        # Work lists (kernels/work_list.cl): the live paths' slots and the slots with a shadow ray, each with its
-        # count; both are written and read on the device only.
+        # Work lists (kernels/work_list.cl): the live paths' slots and the shadow rays' slots, each with its count;
+        # written and read on the device only.
         live, live_count = dev.empty(slots * 4), dev.empty(4)
         shadow_list, shadow_count = dev.empty(slots * 4), dev.empty(4)
-        zero = np.int32(0)
 
         k = sod.kernels
         k_camera, k_closest, k_shadow = k["generate_camera_rays"], k["intersect_closest"], k["trace_shadow_rays"]
-        k_shade, k_film, k_gather = k["shade"], k["accumulate_samples"], k["gather_live_paths"]
+        k_shade, k_film, k_gather = k["shade"], k["accumulate_samples"], k["gather_work_lists"]
         n_slots = np.int32(slots)
-        k_gather.set_args(active, n_slots, live, live_count, shadow_count)
+        k_gather.set_args(active, shadow_active, n_slots, live, live_count, shadow_list, shadow_count)
+        zero = np.int32(0)
+
+        def gather_work_lists():
+            """List the flagged slots: the live paths for the next intersect and shade, the shadow rays for the
+            next shadow launch (after the camera rays, none). The counts are zeroed on the device: the host never
+            waits for them."""
+            for count in (live_count, shadow_count):
+                cl.enqueue_fill_buffer(dev.queue, count, zero, 0, 4)
+            enqueue(dev, k_gather, slots)
         # One parameter block per chunk of pixels, uploaded once: nothing blocks the host inside the samples.
         chunk_params = {}
         for offset in range(0, pixels, slots):
@@ -425,7 +434,8 @@ class Renderer:
                 params_buf = chunk_params[offset]
                 # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
                 alpha_seed_base = settings.seed * 0x9E3779B1 + (sample * 4096 + offset // slots) * 64 * 2
-                k_camera.set_args(params_buf, camera, filt, rng, rays, active, paths, np.uint32(sample), sampler_seed)
+                k_camera.set_args(params_buf, camera, filt, rng, rays, active, shadow_active, paths, np.uint32(sample),
+                                  sampler_seed)
                 closest_args = (*bvh_args, rays, live, live_count, hits, np.int32(gt.INSTANCE_VISIBLE_CAMERA),
                                 *sod.alpha_args(alpha_seed_base))
                 k_closest.set_args(*closest_args)
@@ -433,13 +443,13 @@ class Renderer:
                                  sod.materials, sod.closures, sod.program, sod.object_shading, sod.textures,
                                  sod.texels, sod.corner_colors, sod.lights, sod.emitters,
                                  sod.emitter_cdf, sod.light_tree, sod.world_cdf, paths, live, live_count, active, rng,
-                                 shadow_rays, shadow_list, shadow_count, shadow_samples, film.albedo, film.normal,
-                                 film.depth)
+                                 shadow_rays, shadow_active, shadow_samples, film.albedo, film.normal, film.depth)
                 shadow_args = (*bvh_args, shadow_rays, shadow_list, shadow_count, shadow_samples, paths,
                                *sod.alpha_args(alpha_seed_base + 1))
                 k_shadow.set_args(*shadow_args)
                 k_film.set_args(params_buf, paths, film.combined)
                 enqueue(dev, k_camera, slots)
+                gather_work_lists()
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
                 interrupted = False
                 previous_bounce = None  # the last launch of the bounce before, for should_stop
@@ -449,14 +459,12 @@ class Renderer:
                         k_closest.set_arg(len(closest_args) - 1, np.uint32(alpha_seed & 0xFFFFFFFF))
                     if bounce == 1:
                         k_closest.set_arg(ray_mask_arg, np.int32(gt.INSTANCE_VISIBLE_BOUNCE))
-                    # The paths the camera or the last shade left alive, listed; this also empties the shadow list.
-                    cl.enqueue_fill_buffer(dev.queue, live_count, zero, 0, 4)
-                    enqueue(dev, k_gather, slots)
                     ev = enqueue(dev, k_closest, slots)
                     self._count(ev, live_count, "primary" if bounce == 0 else "diffuse")
                     enqueue(dev, k_shade, slots)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
+                    gather_work_lists()  # this bounce's shadow rays, the paths that go on
                     if bounce > 0:
                         k_shadow.set_arg(len(shadow_args) - 1, np.uint32((alpha_seed + 1) & 0xFFFFFFFF))
                     ev = enqueue(dev, k_shadow, slots)

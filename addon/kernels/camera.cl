@@ -15,12 +15,13 @@ HOT_INLINE float filter_offset(__global const float *filter_table, float u)
 
 __kernel void generate_camera_rays(__global const RenderParams *params, __global const Camera *camera,
                                    __global const float *filter_table, __global uint4 *rng_states,
-                                   __global Ray *rays, __global int *active, __global PathState *paths,
-                                   uint sample_index, uint sampler_seed)
+                                   __global Ray *rays, __global int *active, __global int *shadow_active,
+                                   __global PathState *paths, uint sample_index, uint sampler_seed)
 {
     int i = get_global_id(0);
     if (i >= params->slot_count) return;
     int pixel = params->pixel_offset + i; /* in the region, row-major from its top-left corner */
+    shadow_active[i] = 0; /* no shadow ray yet (work_list.cl clears each flag it lists) */
     if (pixel >= params->region_width * params->region_height) {
         active[i] = 0;
         paths[i].flags = 0;

@@ -481,8 +481,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
                     __global const float *world_cdf, __global PathState *paths,
                     __global const int *live, __global const int *live_count, __global int *active,
-                    __global uint4 *rng_states, __global Ray *shadow_rays, __global int *shadow_list,
-                    __global int *shadow_count, __global ShadowSample *shadow_samples,
+                    __global uint4 *rng_states, __global Ray *shadow_rays, __global int *shadow_active,
+                    __global ShadowSample *shadow_samples,
                     __global float4 *film_albedo, __global float4 *film_normal, __global float2 *film_depth)
 {
     int i = work_item_slot(live, live_count); /* a live path's slot (work_list.cl) */
@@ -528,7 +528,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                                   &c)) {
             shadow_rays[i] = shadow;
             shadow_samples[i].contribution = (float4)(c, 0.0f);
-            append_slot(shadow_list, shadow_count, i);
+            shadow_active[i] = 1;
         }
         Ray next;
         alive = sample_bounce(params, world_cdf, &path, &sp, throughput, wo, receiver, local_share, &rng, &next);

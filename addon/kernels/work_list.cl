@@ -18,29 +18,34 @@ HOT_INLINE int work_item_slot(__global const int *list, __global const int *coun
     return j < *count ? list[j] : -1;
 }
 
-HOT_INLINE void append_slot(__global int *list, __global int *count, int slot)
+/* After the camera rays or a shade: the slots of the live paths (`active`, which the camera sets and shade
+ * clears when a path ends) and of the shadow rays shade wrote (`shadow_active`, cleared here once listed, so
+ * no flag outlives its bounce), into lists whose counts the host zeroed before this launch. A work group counts
+ * its slots of each kind in local memory and takes their places in each list with one global atomic, so the
+ * counters see one atomic per group, not one per path, and a group's slots stay together in the list. */
+__kernel void gather_work_lists(__global const int *active, __global int *shadow_active, int slot_count,
+                                __global int *live, __global int *live_count, __global int *shadow_list,
+                                __global int *shadow_count)
 {
-    list[atomic_inc(count)] = slot;
-}
-
-/* The live paths' slots (active flags set by the camera and shade kernels) into `live`, whose count the host
- * zeroed before this launch. A work group counts its live slots in local memory and takes their places in the
- * list with one global atomic, so the global counter sees one atomic per group, not one per path. This launch
- * also empties the shadow-ray list, which the next shade fills: nothing reads it between the two. */
-__kernel void gather_live_paths(__global const int *active, int slot_count, __global int *live,
-                                __global int *live_count, __global int *shadow_count)
-{
-    __local int group_live, group_first;
+    __local int group_live, group_shadow, first_live, first_shadow;
     int i = get_global_id(0);
-    if (i == 0) *shadow_count = 0;
-    if (get_local_id(0) == 0) group_live = 0;
+    if (get_local_id(0) == 0) group_live = group_shadow = 0;
     barrier(CLK_LOCAL_MEM_FENCE);
     bool is_live = i < slot_count && active[i];
-    int place = is_live ? atomic_inc(&group_live) : 0;
+    bool has_shadow = i < slot_count && shadow_active[i];
+    int live_place = is_live ? atomic_inc(&group_live) : 0;
+    int shadow_place = has_shadow ? atomic_inc(&group_shadow) : 0;
     barrier(CLK_LOCAL_MEM_FENCE);
-    if (get_local_id(0) == 0) group_first = atomic_add(live_count, group_live);
+    if (get_local_id(0) == 0) {
+        first_live = atomic_add(live_count, group_live);
+        first_shadow = atomic_add(shadow_count, group_shadow);
+    }
     barrier(CLK_LOCAL_MEM_FENCE);
-    if (is_live) live[group_first + place] = i;
+    if (is_live) live[first_live + live_place] = i;
+    if (has_shadow) {
+        shadow_list[first_shadow + shadow_place] = i;
+        shadow_active[i] = 0;
+    }
 }
 
 #endif

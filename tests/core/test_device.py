@@ -85,7 +85,7 @@ def test_oversized_allocation_is_reported_with_sizes(device):
 def test_kernel_source_inlines_every_include():
     src = device_module.kernel_source()
     assert "#include" not in src
-    for name in ("generate_camera_rays", "gather_live_paths", "intersect_closest", "intersect_any", "shade",
+    for name in ("generate_camera_rays", "gather_work_lists", "intersect_closest", "intersect_any", "shade",
                  "accumulate_samples"):
         assert f"__kernel void {name}" in src
 

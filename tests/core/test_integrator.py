@@ -92,7 +92,7 @@ def test_device_bytes_counts_every_buffer(device):
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                                        sod.light_tree, sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
-    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 4 * 3 + 16  # ..., validity flags and two work lists, sampler
+    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 4 * 4 + 16  # ..., two validity flags, two work lists, sampler
 
 
 def test_profiling_counts_the_rays_each_kind_traced(device):
