@@ -497,14 +497,13 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const float4 *instance_attributes, __global const Light *lights, __global const Emitter *emitters,
                     __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
                     __global const float *world_cdf, __global PathState *paths,
-                    __global int *active, __global uint4 *rng_states, __global Ray *shadow_rays,
-                    __global int *shadow_active, __global ShadowSample *shadow_samples,
+                    __global const int *live, __global const int *live_count, __global int *active,
+                    __global uint4 *rng_states, __global Ray *shadow_rays, __global int *shadow_active,
+                    __global ShadowSample *shadow_samples,
                     __global float4 *film_albedo, __global float4 *film_normal, __global float2 *film_depth)
 {
-    int i = get_global_id(0);
-    if (i >= params->slot_count) return;
-    shadow_active[i] = 0;
-    if (!active[i]) return;
+    int i = work_item_slot(live, live_count); /* a live path's slot (work_list.cl) */
+    if (i < 0) return;
 
     PathState path = paths[i];
     Ray ray = rays[i];
