@@ -17,6 +17,9 @@ MAIN_KERNEL = "clrt.cl"
 DEVICE_ENV = "CLRT_DEVICE"  # "0:1" (platform:device), a device index "1", or part of a device/platform name
 CACHE_ENV = "CLRT_CACHE_DIR"
 KERNEL_DIR_ENV = "CLRT_KERNEL_DIR"  # kernel development: compile the .cl files of this folder instead
+# Kernel development: "1" keeps the shader interpreter out of line (kernels/svm_run.cl); a candidate against
+# NVIDIA's build time and registers, off by default until it is measured on a GPU (docs/benchmarks.md).
+SVM_OUTLINED_ENV = "CLRT_SVM_OUTLINED"
 
 _INSTALL_HINT = (
     "Install an OpenCL driver: your GPU vendor's driver (NVIDIA, AMD ROCm/Adrenalin, Intel compute runtime), or "
@@ -265,6 +268,8 @@ class Device:
         defines = dict(defines or {})
         if self.is_pocl:
             defines["CLRT_POCL"] = 1  # kernels/pocl_builtins.cl: inline functions and builtins on PoCL
+        if os.environ.get(SVM_OUTLINED_ENV) == "1":
+            defines["CLRT_SVM_OUTLINED"] = 1  # kernels/svm_run.cl: the interpreter as one function, not inlined
         options = [f"-D{k}={v}" for k, v in sorted(defines.items())]
         opt_text = " ".join(options)
         source = kernel_source(main) + extra_source

@@ -16,8 +16,19 @@ inline float4 svm_texture(int4 header, const float4 *reg, __global const float4 
 }
 #endif
 
+/* The interpreter is called from three places in the shade kernel (the surface, the escaped ray's world, the world's
+ * light sample). A GPU compiler that inlines every call (NVIDIA's does) then builds three copies of it with every
+ * node and texture function, and schedules the whole kernel's registers around them. With CLRT_SVM_OUTLINED
+ * (the host defines it when $CLRT_SVM_OUTLINED is 1; not yet the default, as it is unmeasured on a GPU) the
+ * interpreter stays one real function (PoCL keeps its calls out of line anyway, see pocl_builtins.cl). */
+#ifdef CLRT_SVM_OUTLINED
+#define SVM_ENTRY __attribute__((noinline))
+#else
+#define SVM_ENTRY inline
+#endif
+
 /* Run the program at `pc` on `ctx`, leaving its results in `reg`. */
-inline void svm_run(__global const float4 *program, int pc, const SvmContext *ctx_in, float4 *reg,
+SVM_ENTRY void svm_run(__global const float4 *program, int pc, const SvmContext *ctx_in, float4 *reg,
                     __global const TextureInfo *textures, __global const float4 *texels)
 {
     SvmContext ctx = *ctx_in;

@@ -861,7 +861,12 @@ float magic_texture(int depth, float3 vector, float scale, float distortion, flo
 
 #define CLRT_SVM_TEXTURES
 
-inline float4 svm_texture(int4 header, const float4 *reg, __global const float4 *data, int data_count,
+#ifdef CLRT_SVM_OUTLINED
+__attribute__((noinline)) /* one copy, beside the interpreter's (svm_run.cl) */
+#else
+inline
+#endif
+float4 svm_texture(int4 header, const float4 *reg, __global const float4 *data, int data_count,
                           const SvmContext *ctx)
 {
     int op = header.x & 0xFF;

@@ -184,3 +184,30 @@ def test_light_path_ray_kinds(device):
     inner = images[0][reflected]
     assert 0.88 < np.median(inner) <= 1.0 + 1e-6, np.median(inner)
     assert np.median(images[1][direct]) == 1.0
+
+
+def test_the_outlined_interpreter_renders_the_same_image(tmp_path, monkeypatch, device):
+    """$CLRT_SVM_OUTLINED=1 builds the kernels with the interpreter and the texture functions out of line (a GPU
+    build-time candidate, kernels/svm_run.cl). Inlining or not changes no arithmetic, so a program using the
+    interpreter's texture path (a colour Noise texture of the UV) renders the bit-identical image either way;
+    each build is fresh (own cache folder), so both variants are compiled and compared."""
+    from addon.core import svm_textures
+    b = ProgramBuilder()
+    noise = svm_textures.noise(b, b.geometry("uv"), b.const(0.0), b.const(6.0), b.const(3.0), b.const(0.5),
+                               b.const(2.0), b.const(0.0), b.const(1.0), b.const(0.3), dims=3, kind=0,
+                               normalize=True, color=True)
+    b.bind_emission(noise)
+    scene = emitting_plane(b.finish())
+    settings = RenderSettings(width=16, height=16, samples=4, max_bounces=1)
+    images = []
+    for outlined in ("0", "1"):
+        monkeypatch.setenv("CLRT_SVM_OUTLINED", outlined)
+        monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path / outlined))
+        fresh = Device(device.info)
+        renderer = Renderer(scene, fresh)
+        images.append(renderer.render(settings).read_combined())
+        assert fresh.compile_count == 1
+        options = renderer.on_device.kernel_program.get_build_info(fresh.device, fresh.cl.program_build_info.OPTIONS)
+        assert ("-DCLRT_SVM_OUTLINED=1" in options) == (outlined == "1"), options
+    assert images[0][..., :3].std() > 0.01  # the texture varies over the square: the interpreter really ran
+    np.testing.assert_array_equal(images[0], images[1])
