@@ -11,10 +11,38 @@
 #ifndef CLRT_WORK_LIST_CL
 #define CLRT_WORK_LIST_CL
 
+/* The list position a work item serves. On a GPU, the work item's own index: the live lanes fill the first
+ * warps. PoCL's pthread driver deals a launch's work groups to its threads in order, each thread taking a chunk
+ * of up to 32 x threads consecutive groups (64 groups, 4096 work items, on two threads), so a list shorter than a
+ * chunk would run on one thread while the others take the chunks of lanes that exit at once: on 2 cores a third
+ * of the CPU idled. There the first
+ * 2^k groups take the list's blocks in bit-reversed order (any prefix of the list is spread evenly over the
+ * launch, so every chunk holds its share), the groups past 2^k keep their own blocks. A group's lanes stay one
+ * contiguous block of the list. */
+HOT_INLINE int work_list_position(void)
+{
+#ifdef CLRT_POCL
+    uint groups = (uint)get_num_groups(0), group = (uint)get_group_id(0);
+    uint bits = 31u - clz(groups); /* 2^bits <= groups */
+    if (bits > 0u && group < (1u << bits)) {
+        uint r = group;
+        r = ((r >> 1) & 0x55555555u) | ((r & 0x55555555u) << 1);
+        r = ((r >> 2) & 0x33333333u) | ((r & 0x33333333u) << 2);
+        r = ((r >> 4) & 0x0F0F0F0Fu) | ((r & 0x0F0F0F0Fu) << 4);
+        r = ((r >> 8) & 0x00FF00FFu) | ((r & 0x00FF00FFu) << 8);
+        r = (r >> 16) | (r << 16);
+        group = r >> (32u - bits);
+    }
+    return (int)(group * (uint)get_local_size(0) + (uint)get_local_id(0));
+#else
+    return get_global_id(0);
+#endif
+}
+
 /* The slot this work item serves, or -1 (the list is shorter: return). */
 HOT_INLINE int work_item_slot(__global const int *list, __global const int *count)
 {
-    int j = get_global_id(0);
+    int j = work_list_position();
     return j < *count ? list[j] : -1;
 }
 

@@ -126,3 +126,9 @@ __kernel void sampler_probe(__global float *out, uint key, int samples, int dims
     sampler_begin_sample(&state, (uint)s, key);
     for (int d = 0; d < dims; ++d) out[s * dims + d] = rng_uniform(&state);
 }
+
+/* A test kernel (tests/core/test_work_list.py): out[work item] = the list position it serves (work_list.cl). */
+__kernel void work_list_position_probe(__global int *out)
+{
+    out[get_global_id(0)] = work_list_position();
+}
