@@ -20,6 +20,12 @@ KERNEL_DIR_ENV = "CLRT_KERNEL_DIR"  # kernel development: compile the .cl files 
 # Kernel development: "1" keeps the shader interpreter out of line (kernels/svm_run.cl); a candidate against
 # NVIDIA's build time and registers, off by default until it is measured on a GPU (docs/benchmarks.md).
 SVM_OUTLINED_ENV = "CLRT_SVM_OUTLINED"
+# PoCL builds with the floating-point freedoms of Cycles' CPU kernels (-ffast-math there): reassociation, fused
+# multiply-adds, reciprocals, no signed zeros. Not -cl-finite-math-only (-cl-fast-relaxed-math): the film's NaN
+# guard and the texture lookups test isfinite, which that option folds to true, and the slab tests may overflow to
+# infinity. 7-15% less time per sample on the CPU (docs/benchmarks.md); GPUs keep strict math, unmeasured there.
+POCL_MATH_OPTIONS = ["-cl-unsafe-math-optimizations"]
+STRICT_MATH_ENV = "CLRT_STRICT_MATH"  # "1": build PoCL's programs without POCL_MATH_OPTIONS (A/B measurements)
 
 _INSTALL_HINT = (
     "Install an OpenCL driver: your GPU vendor's driver (NVIDIA, AMD ROCm/Adrenalin, Intel compute runtime), or "
@@ -271,6 +277,8 @@ class Device:
         if os.environ.get(SVM_OUTLINED_ENV) == "1":
             defines["CLRT_SVM_OUTLINED"] = 1  # kernels/svm_run.cl: the interpreter as one function, not inlined
         options = [f"-D{k}={v}" for k, v in sorted(defines.items())]
+        if self.is_pocl and os.environ.get(STRICT_MATH_ENV) != "1":
+            options += POCL_MATH_OPTIONS
         opt_text = " ".join(options)
         source = kernel_source(main) + extra_source
         memo = hashlib.sha256(f"{opt_text}\0{source}".encode()).hexdigest()

@@ -10,7 +10,10 @@
  * evaluates dot and cross without contraction to fused multiply-adds (a float4 dot in pairs), fmax/fmin return the other operand when one
  * is NaN and the second operand when both compare equal (+0 and -0), clamp is fmin(fmax(x, lo), hi), and normalize
  * is v * (1 / sqrt(dot(v, v))) for ordinary lengths. tests/core/test_pocl_builtins.py compares them with the builtins bit for bit, on
- * ordinary, huge, tiny, signed-zero and NaN inputs. Other devices compile the builtins as they are. */
+ * ordinary, huge, tiny, signed-zero and NaN inputs, in a strict-math build. Other devices compile the builtins as
+ * they are. PoCL's programs are built with -cl-unsafe-math-optimizations by default (core/device.py), which lets the
+ * compiler approximate 1/sqrt and reassociate sums in these inline definitions too: images then differ in the last
+ * bits from a strict build, never in what they converge to. */
 #ifndef CLRT_POCL_BUILTINS_CL
 #define CLRT_POCL_BUILTINS_CL
 

@@ -190,8 +190,15 @@ def test_samples_follow_the_pdf_and_report_it(device):
 
     table, size = env.build_table(tex)
     local = drawn.astype(np.float64) @ rotation.T
-    np.testing.assert_allclose(env.direction_pdf(table, size, local), pdf, rtol=2e-3)
     ref_uv, _ = env.sample_uv(table, size, u[:, 0], u[:, 1])
+    # A direction drawn on a cell's edge (float32 on the device) may round into the neighbouring cell, whose pdf
+    # the float64 lookup then reports (1 of 200k did): samples within 2e-6 cells of an edge (a few float32 ulps of
+    # uv) are left out of the pdf comparison. Uniformly about n x 2 dims x 4e-6 = 1.6 of them are expected; more
+    # than 12 would mean the kernel piles samples onto edges.
+    cell = ref_uv * np.asarray(size, np.float64)
+    on_edge = (np.abs(cell - np.round(cell)) < 2e-6).any(axis=1)
+    assert on_edge.sum() <= 12
+    np.testing.assert_allclose(env.direction_pdf(table, size, local)[~on_edge], pdf[~on_edge], rtol=2e-3)
     got_uv = env.direction_to_uv(local)
     du = (got_uv[:, 0] - ref_uv[:, 0] + 0.5) % 1.0 - 0.5  # u wraps
     assert np.abs(du).max() < 1e-4 and np.abs(got_uv[:, 1] - ref_uv[:, 1]).max() < 1e-4

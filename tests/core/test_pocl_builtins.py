@@ -6,6 +6,7 @@ rename fmax to _cl_fmax, and so on), on ordinary, huge, tiny, signed-zero, infin
 import numpy as np
 import pytest
 
+from addon.core.device import STRICT_MATH_ENV
 from tests.core.probes import PROBES
 
 # Each replaced builtin, with its arguments' types; the probe writes (builtin, replacement) pairs.
@@ -58,9 +59,14 @@ def _inputs(n, seed):
 
 
 @pytest.mark.parametrize("case", range(len(CASES)), ids=["{}({},{})".format(*c) for c in CASES])
-def test_inline_builtin_matches_pocl_bit_for_bit(device, case):
+def test_inline_builtin_matches_pocl_bit_for_bit(device, case, monkeypatch):
+    """Under strict math (CLRT_STRICT_MATH=1: what the inline definitions are written against). The default PoCL
+    build adds -cl-unsafe-math-optimizations (core/device.py), under which the compiler may approximate the inline
+    1/sqrt of normalize or reassociate a dot, as Cycles' -ffast-math kernels do; the images' agreement with
+    Cycles and the analytic tests check that build."""
     if not device.is_pocl:
         pytest.skip("the inline builtins are compiled on PoCL only")
+    monkeypatch.setenv(STRICT_MATH_ENV, "1")
     program = device.program({"BVH_STACK_SIZE": 8, "TLAS_STACK_SIZE": 8},
                              extra_source=PROBES + _probe_source())
     kernel = device.kernels(program)[f"probe_builtin_{case}"]
