@@ -22,15 +22,27 @@ HOT_INLINE float3 safe_inverse(float3 d)
     return 1.0f / s;
 }
 
+/* The slab distances hold no NaN (safe_inverse keeps 1/d finite; corners and origins are finite), so on PoCL plain
+ * selects stand in for fmin/fmax, whose NaN rule costs x86 two more instructions each (vcmpunord, blend: a tenth
+ * of the closest-hit kernel's samples in perf). Where both compare equal both give the second operand, as PoCL's
+ * fmin/fmax do, so the image keeps its bits. GPUs have min/max instructions that follow the NaN rule for free. */
+#ifdef CLRT_POCL
+#define SLAB_MIN(a, b) ((a) < (b) ? (a) : (b))
+#define SLAB_MAX(a, b) ((a) > (b) ? (a) : (b))
+#else
+#define SLAB_MIN(a, b) fmin(a, b)
+#define SLAB_MAX(a, b) fmax(a, b)
+#endif
+
 /* Slab test of box [lo, hi] against the ray interval [tmin, tmax]; *t_enter is where the ray enters it. */
 HOT_INLINE bool hit_box(float3 org, float3 inv, float3 lo, float3 hi, float tmin, float tmax, float *t_enter)
 {
     float3 t0 = (lo - org) * inv;
     float3 t1 = (hi - org) * inv;
-    float3 tn = fmin(t0, t1);
-    float3 tf = fmax(t0, t1);
-    float enter = fmax(fmax(tn.x, tn.y), fmax(tn.z, tmin));
-    float leave = fmin(fmin(tf.x, tf.y), fmin(tf.z, tmax));
+    float3 tn = SLAB_MIN(t0, t1);
+    float3 tf = SLAB_MAX(t0, t1);
+    float enter = SLAB_MAX(SLAB_MAX(tn.x, tn.y), SLAB_MAX(tn.z, tmin));
+    float leave = SLAB_MIN(SLAB_MIN(tf.x, tf.y), SLAB_MIN(tf.z, tmax));
     *t_enter = enter;
     return enter <= leave;
 }
