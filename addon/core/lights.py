@@ -45,8 +45,19 @@ def point_light(position, intensity, radius=0.0):
 
 def sun_light(direction, irradiance, angle=0.0):
     """A distant light shining along `direction`; `angle` is the full angular diameter (radians), as Blender's."""
-    rec = _record(gt.LIGHT_SUN, (0.0, 0.0, 0.0), _unit(direction, "sun direction"), irradiance)
-    rec["direction"][3] = 0.5 * max(float(angle), 0.0)
+    towards = -np.asarray(_unit(direction, "sun direction"), dtype=np.float64)
+    rec = _record(gt.LIGHT_SUN, (0.0, 0.0, 0.0), -towards, irradiance)
+    half = 0.5 * max(float(angle), 0.0)
+    rec["direction"][3] = half
+    # The disk the kernels sample and hit (kernels/lights.cl), set up once instead of per sample: its radius
+    # tan(half angle) at unit distance and two perpendicular radii spanning it.
+    radius = float(np.tan(min(half, 0.5 * np.pi - 1e-6))) if half > 0.0 else 0.0
+    helper = np.array([1.0, 0.0, 0.0]) if abs(towards[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t = np.cross(towards, helper)
+    t /= np.linalg.norm(t)
+    rec["axis_u"][:3] = t * radius
+    rec["axis_u"][3] = radius
+    rec["axis_v"][:3] = np.cross(towards, t) * radius
     return rec
 
 

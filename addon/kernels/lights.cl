@@ -10,16 +10,6 @@ typedef struct {
                         0 for a delta light (no size), which bounces never find */
 } LightSample;
 
-/* A uniform point on a disk of radius r perpendicular to unit axis w, centred on c. */
-inline float3 disk_point(float3 c, float3 w, float r, float u1, float u2)
-{
-    float3 t, b;
-    orthonormal_basis(w, &t, &b);
-    float rr = r * sqrt(u1);
-    float phi = 2.0f * CLRT_PI * u2;
-    return c + rr * (cos(phi) * t + sin(phi) * b);
-}
-
 /* Point and spot lights: radiant intensity I; with a radius r, a sphere of radiance I / (pi r^2) (its projected
  * area is pi r^2 from every side, so the far field is the point's), sampled uniformly within the cone it
  * subtends at p (solid angle 2 pi (1 - cos theta_max), sin theta_max = r / distance). A point inside the sphere
@@ -82,8 +72,9 @@ inline bool sample_point_like(__global const Light *light, float3 p, float u1, f
     return true;
 }
 
-/* The sun: irradiance E at normal incidence; with an angle, a disk of radius tan(half angle) at unit distance
- * of radiance E / area, sampled uniformly. */
+/* The sun: irradiance E at normal incidence; with an angle, a disk of radius r = tan(half angle) at unit distance
+ * of radiance E / area, sampled uniformly. The host stores r (axis_u.w) and two perpendicular radii of the disk
+ * (axis_u.xyz, axis_v.xyz; core/lights.py), which a tan and a basis per sample cost before. */
 inline bool sample_sun(__global const Light *light, float u1, float u2, LightSample *s)
 {
     float3 towards = -light->direction.xyz;
@@ -92,8 +83,10 @@ inline bool sample_sun(__global const Light *light, float u1, float u2, LightSam
     float falloff = 1.0f;
     s->pdf = 0.0f;
     if (half_angle > 0.0f) {
-        float r = tan(half_angle);
-        float3 q = disk_point(towards, towards, r, u1, u2);
+        float r = light->axis_u.w;
+        float rr = sqrt(u1);
+        float phi = 2.0f * CLRT_PI * u2;
+        float3 q = towards + rr * (cos(phi) * light->axis_u.xyz + sin(phi) * light->axis_v.xyz);
         float d2 = dot(q, q);
         wi = q * rsqrt(d2);
         falloff = rsqrt(d2) / d2; /* cos_light / distance^2 on the unit-distance disk */
@@ -303,7 +296,7 @@ inline bool hit_light(__global const Light *light, float3 p, float3 d, float tma
         float c = dot(d, towards);
         if (!(c > 0.0f)) return false;
         float3 q = d / c; /* on the unit-distance disk that sample_sun draws from */
-        float r = tan(half_angle);
+        float r = light->axis_u.w; /* tan(half_angle) */
         float3 off = q - towards;
         if (dot(off, off) > r * r) return false;
         float disk = CLRT_PI * r * r;
