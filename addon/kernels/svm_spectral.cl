@@ -115,9 +115,12 @@ inline float3 svm_xyz_to_rec709(float3 c)
  * scaled by 1 / 2.52 (Cycles' constant, so that every component stays within 1) and clamped at zero. */
 inline float3 svm_wavelength(float nm)
 {
+    /* The range is tested on nm itself: under PoCL's -cl-unsafe-math-optimizations the compiler may evaluate x
+     * as nm * 0.2 - 76, which puts 375 nm a rounding above x = -1; the clamp keeps such roundings in the table. */
+    const float last_nm = SVM_CIE_FIRST_NM + SVM_CIE_STEP_NM * (float)(SVM_CIE_COUNT - 1);
+    if (!(nm > SVM_CIE_FIRST_NM - SVM_CIE_STEP_NM && nm < last_nm)) return (float3)(0.0f);  /* and NaN */
     float x = (nm - SVM_CIE_FIRST_NM) * (1.0f / SVM_CIE_STEP_NM);
-    if (!(x > -1.0f && x < (float)(SVM_CIE_COUNT - 1))) return (float3)(0.0f);  /* and NaN */
-    int i = (int)x;
+    int i = clamp((int)x, 0, SVM_CIE_COUNT - 2); /* toward zero, as Cycles: 375-380 nm extrapolates entry 0 */
     float t = x - (float)i;
     float3 a = rint(svm_cie_entry(i) * 1e4f) * 1e-4f;
     float3 b = rint(svm_cie_entry(i + 1) * 1e4f) * 1e-4f;
