@@ -30,3 +30,20 @@ def bvh_builder(request):
         del os.environ["CLRT_BVH_BUILDER"]
     else:
         os.environ["CLRT_BVH_BUILDER"] = before
+
+
+@pytest.fixture(params=["strict", "reassociating"])
+def math_build(request, device, monkeypatch):
+    """Runs a test once per build of PoCL's programs: strict IEEE float32 (CLRT_STRICT_MATH=1), whose rounding the
+    references' float32 emulation reproduces exactly, and the default -cl-unsafe-math-optimizations build
+    (core/device.py), in which the compiler may reassociate and contract, so intermediate values round
+    differently. Yields True for the latter, whose bounds the test then widens by what it measured. Other devices
+    build strictly only: their second run is skipped."""
+    from addon.core.device import STRICT_MATH_ENV
+    if request.param == "strict":
+        monkeypatch.setenv(STRICT_MATH_ENV, "1")
+        return False
+    if not device.is_pocl:
+        pytest.skip("only PoCL's programs are built with -cl-unsafe-math-optimizations")
+    monkeypatch.delenv(STRICT_MATH_ENV, raising=False)
+    return True

@@ -46,7 +46,7 @@ def points(rng, spread=4.0):
 
 @pytest.mark.parametrize("dims", [1, 2, 3, 4])
 @pytest.mark.parametrize("kind", [G.NOISE_FBM, G.NOISE_RIDGED_MULTIFRACTAL, G.NOISE_HETERO_TERRAIN])
-def test_noise_opcode(device, dims, kind):
+def test_noise_opcode(device, dims, kind, math_build):
     rng = np.random.default_rng(10 * dims + kind)
     p, w = points(rng), uniform(rng, -3, 3)
     vals = [uniform(rng, 0.5, 3), uniform(rng, 0, 4), uniform(rng, 0, 1), uniform(rng, 1.5, 2.5),
@@ -57,12 +57,15 @@ def test_noise_opcode(device, dims, kind):
     # octaves (as tests/core/test_svm_textures.py measures): 20 ulp * sensitivity on top
     ulp = np.spacing(np.float32(np.abs(p).max(1) * vals[0] + 200)).astype(np.float64)
     seeded = 20 * ulp * octave_sensitivity(vals[1], vals[2], vals[3]) * (1 + np.abs(color).max(1))
+    # PoCL's reassociating build moves the distorted Fac's point by ulps of those offset points too (the
+    # distortion's noises are evaluated there; tests/core/test_svm_textures.py measures it): the same bound
+    fac_atol = 1e-5 + seeded if math_build else 1e-5
     for want_color in (False, True):
         out = run_program(device, lambda b, *v: T.noise(b, *v, dims, kind, True, color=want_color), inputs)
         if want_color:
             close(out[:, :3], color, f"noise colour {dims}D {kind}", atol=1e-5 + seeded)
         else:
-            close(out, np.repeat(fac[:, None], 4, 1), f"noise fac {dims}D {kind}")
+            close(out, np.repeat(fac[:, None], 4, 1), f"noise fac {dims}D {kind}", atol=fac_atol)
 
 
 @pytest.mark.parametrize("dims", [1, 3, 4])

@@ -10,10 +10,13 @@ land on different sides: the reference reports how far each point is from one, a
 are left out (a handful of thousands).
 """
 
+import os
+
 import numpy as np
 import pytest
 
 from addon.core import gpu_types as G
+from addon.core.device import STRICT_MATH_ENV
 from tests.core import svm_texture_reference as ref
 from tests.core.probes import probe_program
 
@@ -23,9 +26,10 @@ _programs = {}
 
 def run(device, name, points, params, *modes):
     """out (N, 8) of probe kernel `name` over points (N, 4), params (N, 8) or None, and int modes."""
-    prog = _programs.get(id(device))
+    key = (id(device), os.environ.get(STRICT_MATH_ENV))  # the math_build fixture switches PoCL's build
+    prog = _programs.get(key)
     if prog is None:
-        prog = _programs[id(device)] = probe_program(device)
+        prog = _programs[key] = probe_program(device)
     kernel = device.kernels(prog)[name]
     points = np.ascontiguousarray(points, np.float32)
     n = len(points)
@@ -95,15 +99,20 @@ def octave_sensitivity(detail, roughness, lacunarity):
 
 @pytest.mark.parametrize("kind", NOISE_TYPES)
 @pytest.mark.parametrize("dims", [1, 2, 3, 4])
-def test_noise_texture_matches_reference(device, dims, kind):
+def test_noise_texture_matches_reference(device, dims, kind, math_build):
     """Random detail (fractional, 0-8), roughness, lacunarity (1.5-2.5), offset, gain, distortion (half the rows
     0) and scale: Fac and Color.
 
-    Undistorted, the octaves see the same float32 points on both sides, and the error is float32 rounding of the
-    sums: measured worst 1.4e-6 * (1 + |value|) over all types (hetero terrain reaches values ~100); bound
-    5e-6 * (1 + |value|). Distorted, the device's float32 noise displacement rounds the point to a neighbouring
-    float32 now and then (an ulp of the coordinate), and the octaves amplify that by octave_sensitivity: measured
-    worst 7.7 ulp * sensitivity * (1 + |value|); bound 20 of those on top."""
+    Strict build: undistorted, the octaves see the same float32 points on both sides, and the error is float32
+    rounding of the sums: measured worst 1.4e-6 * (1 + |value|) over all types (hetero terrain reaches values
+    ~100); bound 5e-6 * (1 + |value|). Distorted, the device's float32 noise displacement rounds the point to a
+    neighbouring float32 now and then (an ulp of the coordinate), and the octaves amplify that by
+    octave_sensitivity: measured worst 7.7 ulp * sensitivity * (1 + |value|); bound 20 of those on top.
+
+    Reassociating build (PoCL's default): the distortion's noises at the point plus seed offsets in [100, 200]
+    round there differently, so a displaced point moves by ulps of that offset point, and the seeded Color
+    channels' points do too, distorted or not: measured worst 5.4 (distorted) and 2.1 (undistorted) such ulps *
+    sensitivity * (1 + |value|) over all dims and types (Zen 3, PoCL 3.0); bound 20 of those on top, every row."""
     rng = np.random.default_rng(100 * dims + kind)
     pts = random_points(rng)
     n = len(pts)
@@ -122,6 +131,8 @@ def test_noise_texture_matches_reference(device, dims, kind):
     # Color's green and blue are at the point plus a seed offset in [100, 200]: an ulp there is larger
     ulp_seeded = np.spacing(np.float32(np.abs(pts).max(1) * cols[0] + 200.0)).astype(np.float64)
     moved_seeded = np.where(cols[6] != 0, 20.0 * ulp_seeded * sensitivity, 0.0)
+    if math_build:
+        moved = moved_seeded = 20.0 * ulp_seeded * sensitivity
     for normalize in (0, 1) if kind == G.NOISE_FBM else (0,):
         out = run(device, "noise_texture_probe", pts, params, dims, kind, normalize)
         fac, color = ref.noise_texture(dims, kind, bool(normalize), pts[:, :3], pts[:, 3], *cols)
