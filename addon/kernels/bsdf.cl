@@ -58,10 +58,9 @@ inline float3 sample_cosine_hemisphere(float3 n, float u1, float u2)
 {
     float3 t, b;
     orthonormal_basis(n, &t, &b);
-    float r = sqrt(u1);
-    float phi = 2.0f * CLRT_PI * u2;
+    float2 cs = sqrt(u1) * unit_circle(u2);
     float z = sqrt(fmax(0.0f, 1.0f - u1));
-    return normalize(r * cos(phi) * t + r * sin(phi) * b + z * n);
+    return normalize(cs.x * t + cs.y * b + z * n);
 }
 
 typedef struct {
@@ -460,9 +459,8 @@ inline bool bsdf_sample_lobe(const Surface *s, float3 n, float3 wo, float u0, fl
         }
     } else if (lb.p_diffuse > 0.0f) {
         *lobe = LOBE_DIFFUSE;
-        float r = sqrt(u1);
-        float phi = 2.0f * CLRT_PI * u2;
-        l = (float3)(r * cos(phi), r * sin(phi), sqrt(fmax(0.0f, 1.0f - u1)));
+        float2 cs = sqrt(u1) * unit_circle(u2);
+        l = (float3)(cs.x, cs.y, sqrt(fmax(0.0f, 1.0f - u1)));
     } else {
         return false;
     }

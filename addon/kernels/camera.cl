@@ -63,8 +63,8 @@ __kernel void generate_camera_rays(__global const RenderParams *params, __global
             /* Thin lens: rays through a uniform point of the aperture disk meet at the focus plane. */
             float3 focus = origin + dir * (cam.up.w / cos_view);
             float r = aperture * sqrt(rng_uniform(&rng));
-            float phi = 2.0f * CLRT_PI * rng_uniform(&rng);
-            origin += r * cos(phi) * normalize(cam.right.xyz) + r * sin(phi) * normalize(cam.up.xyz);
+            float2 cs = r * unit_circle(rng_uniform(&rng));
+            origin += cs.x * normalize(cam.right.xyz) + cs.y * normalize(cam.up.xyz);
             dir = normalize(focus - origin);
             float cos_lens = dot(dir, forward);
             tmin = cam.forward.w / cos_lens;

@@ -73,11 +73,11 @@ inline bool sample_world(__global const RenderParams *params, __global const flo
     if (!(p_row > 0.0f && p_cell > 0.0f)) return false;
     float u = ((float)i + (u1 - row[i]) / p_cell) / (float)width;
     float v = ((float)j + (u2 - world_cdf[j]) / p_row) / (float)height;
-    float elevation = (v - 0.5f) * CLRT_PI;
-    float cos_elevation = cos(elevation);
+    float2 elevation = unit_circle(0.5f * v - 0.25f); /* (cos, sin) of the elevation (v - 1/2) pi */
+    float cos_elevation = elevation.x;
     if (!(cos_elevation > 0.0f)) return false;
-    float phi = (0.5f - u) * (2.0f * CLRT_PI);
-    float3 d = (float3)(cos_elevation * cos(phi), cos_elevation * sin(phi), sin(elevation));
+    float2 phi = unit_circle(0.5f - u);
+    float3 d = (float3)(cos_elevation * phi.x, cos_elevation * phi.y, elevation.y);
     *wi = environment_to_world(params, d);
     *pdf = p_row * p_cell * (float)(width * height) / (2.0f * CLRT_PI * CLRT_PI * cos_elevation);
     return *pdf > 0.0f;

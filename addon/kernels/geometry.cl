@@ -9,6 +9,15 @@
 HOT_INLINE float max3(float3 v) { return fmax(v.x, fmax(v.y, v.z)); }
 HOT_INLINE float avg3(float3 v) { return (v.x + v.y + v.z) * (1.0f / 3.0f); }
 
+/* (cos, sin) of the angle 2 pi u: one sincos, so the argument reduction that PoCL's sin and cos would each repeat
+ * is done once (a few percent of the shade kernel on PoCL). */
+HOT_INLINE float2 unit_circle(float u)
+{
+    float c;
+    float s = sincos(2.0f * CLRT_PI * u, &c);
+    return (float2)(c, s);
+}
+
 /* Two unit vectors perpendicular to unit n (Duff et al. 2017, "Building an orthonormal basis, revisited"). */
 HOT_INLINE void orthonormal_basis(float3 n, float3 *t, float3 *b)
 {

@@ -47,10 +47,10 @@ inline bool sample_point_like(__global const Light *light, float3 p, float u1, f
         float x = u1 * omc; /* 1 - cos theta of the sample */
         float cos_theta = 1.0f - x;
         float sin_theta = sqrt(fmax(x * (2.0f - x), 0.0f));
-        float phi = 2.0f * CLRT_PI * u2;
+        float2 cs = unit_circle(u2);
         float3 t, b;
         orthonormal_basis(axis, &t, &b);
-        s->wi = normalize(cos_theta * axis + sin_theta * (cos(phi) * t + sin(phi) * b));
+        s->wi = normalize(cos_theta * axis + sin_theta * (cs.x * t + cs.y * b));
         /* The nearer intersection with the sphere: its distance along wi from p. */
         float along = centre_dist * cos_theta;
         float3 perp = to_centre - along * s->wi;
@@ -84,9 +84,8 @@ inline bool sample_sun(__global const Light *light, float u1, float u2, LightSam
     s->pdf = 0.0f;
     if (half_angle > 0.0f) {
         float r = light->axis_u.w;
-        float rr = sqrt(u1);
-        float phi = 2.0f * CLRT_PI * u2;
-        float3 q = towards + rr * (cos(phi) * light->axis_u.xyz + sin(phi) * light->axis_v.xyz);
+        float2 cs = sqrt(u1) * unit_circle(u2);
+        float3 q = towards + cs.x * light->axis_u.xyz + cs.y * light->axis_v.xyz;
         float d2 = dot(q, q);
         wi = q * rsqrt(d2);
         falloff = rsqrt(d2) / d2; /* cos_light / distance^2 on the unit-distance disk */
@@ -148,7 +147,9 @@ inline bool spherical_rectangle(float3 o, float3 corner, float3 ex, float3 ey, S
 inline float3 spherical_rectangle_point(const SphericalRectangle *r, float u1, float u2)
 {
     float au = u1 * r->solid_angle + r->k;
-    float fu = (cos(au) * r->b0 - r->b1) / sin(au);
+    float cos_au;
+    float sin_au = sincos(au, &cos_au);
+    float fu = (cos_au * r->b0 - r->b1) / sin_au;
     float cu = clamp(copysign(1.0f, fu) * rsqrt(fu * fu + r->b0 * r->b0), -1.0f, 1.0f);
     float xu = clamp(-(cu * r->z0) * rsqrt(fmax(1.0f - cu * cu, 1e-20f)), r->x0, r->x1);
     float dd = sqrt(xu * xu + r->z0 * r->z0);
@@ -183,9 +184,8 @@ inline bool sample_area(__global const Light *light, float3 p, float u1, float u
     float area;
     bool ellipse = LIGHT_AREA_SHAPE(*light) == AREA_ELLIPSE;
     if (ellipse) {
-        float r = sqrt(u1);
-        float phi = 2.0f * CLRT_PI * u2;
-        target = light->position.xyz + r * cos(phi) * u + r * sin(phi) * v;
+        float2 cs = sqrt(u1) * unit_circle(u2);
+        target = light->position.xyz + cs.x * u + cs.y * v;
         area = CLRT_PI * length(u) * length(v);
     } else {
         area = 4.0f * length(u) * length(v);

@@ -50,10 +50,9 @@ inline float3 ggx_sample_visible_normal(float3 wo, float alpha, float u1, float 
     float len2 = vh.x * vh.x + vh.y * vh.y;
     float3 t1 = len2 > 0.0f ? (float3)(-vh.y, vh.x, 0.0f) * rsqrt(len2) : (float3)(1.0f, 0.0f, 0.0f);
     float3 t2 = cross(vh, t1);
-    float r = sqrt(u1);
-    float phi = 2.0f * CLRT_PI * u2;
-    float p1 = r * cos(phi);
-    float p2 = r * sin(phi);
+    float2 cs = sqrt(u1) * unit_circle(u2);
+    float p1 = cs.x;
+    float p2 = cs.y;
     float s = 0.5f * (1.0f + vh.z);
     p2 = (1.0f - s) * sqrt(fmax(1.0f - p1 * p1, 0.0f)) + s * p2;
     float3 nh = p1 * t1 + p2 * t2 + sqrt(fmax(1.0f - p1 * p1 - p2 * p2, 0.0f)) * vh;

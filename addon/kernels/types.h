@@ -481,8 +481,10 @@ typedef struct {
     float4 direction;  /* xyz: the way the light shines (unit), w: point/spot radius, sun half-angle (radians) */
     float4 color;      /* rgb: point/spot intensity (W/sr), sun irradiance (W/m^2), area radiance;
                           w: spot cos(half cone angle) */
-    float4 axis_u;     /* area: half-extent along u (world); w: spot smoothstep width in cos units */
-    float4 axis_v;     /* area: half-extent along v (world); w: area shape (AREA_*) as int bits */
+    float4 axis_u;     /* area: half-extent along u (world); sun: a radius of its disk at unit distance;
+                          w: spot smoothstep width in cos units, sun disk radius tan(half-angle) */
+    float4 axis_v;     /* area: half-extent along v (world); sun: the disk's radius perpendicular to axis_u;
+                          w: area shape (AREA_*) as int bits */
 } Light;
 
 /* The packed fields of Light, by name. */
