@@ -8,7 +8,7 @@
  *
  * Each definition computes the very bits PoCL's builtin does (so the image does not change): PoCL's library
  * evaluates dot and cross without contraction to fused multiply-adds (a float4 dot in pairs), fmax/fmin return the other operand when one
- * is NaN and the second operand when both compare equal (+0 and -0), clamp is fmin(fmax(x, lo), hi), and normalize
+ * is NaN and the second operand when both compare equal (+0 and -0), clamp is fmin(fmax(x, lo), hi), sqrt is correctly rounded, and normalize
  * is v * (1 / sqrt(dot(v, v))) for ordinary lengths. tests/core/test_pocl_builtins.py compares them with the builtins bit for bit, on
  * ordinary, huge, tiny, signed-zero and NaN inputs, in a strict-math build. Other devices compile the builtins as
  * they are. PoCL's programs are built with -cl-unsafe-math-optimizations by default (core/device.py), which lets the
@@ -77,23 +77,36 @@ CLRT_BUILTIN float3 clrt_cross(float3 a, float3 b)
     return (float3)(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
 }
 
+/* sqrt: a call to PoCL's library (about 3% of the sun + sky scene's profile, normalize's included); the
+ * compiler's own is the same correctly rounded square root, in one instruction. */
+CLRT_BUILTIN float clrt_sqrt(float x) { return __builtin_sqrtf(x); }
+CLRT_BUILTIN float2 clrt_sqrt(float2 v) { return (float2)(__builtin_sqrtf(v.x), __builtin_sqrtf(v.y)); }
+CLRT_BUILTIN float3 clrt_sqrt(float3 v)
+{
+    return (float3)(__builtin_sqrtf(v.x), __builtin_sqrtf(v.y), __builtin_sqrtf(v.z));
+}
+CLRT_BUILTIN float4 clrt_sqrt(float4 v)
+{
+    return (float4)(__builtin_sqrtf(v.x), __builtin_sqrtf(v.y), __builtin_sqrtf(v.z), __builtin_sqrtf(v.w));
+}
+
 /* PoCL's normalize rescales vectors whose squared length overflows or is subnormal; those go to it (by its own
  * name, _cl_normalize), the ordinary ones are computed here. */
 CLRT_BUILTIN bool clrt_ordinary_length2(float d) { return d >= FLT_MIN && d <= FLT_MAX; }
 CLRT_BUILTIN float2 clrt_normalize(float2 v)
 {
     float d = clrt_dot(v, v);
-    return clrt_ordinary_length2(d) ? (1.0f / sqrt(d)) * v : _cl_normalize(v);
+    return clrt_ordinary_length2(d) ? (1.0f / clrt_sqrt(d)) * v : _cl_normalize(v);
 }
 CLRT_BUILTIN float3 clrt_normalize(float3 v)
 {
     float d = clrt_dot(v, v);
-    return clrt_ordinary_length2(d) ? (1.0f / sqrt(d)) * v : _cl_normalize(v);
+    return clrt_ordinary_length2(d) ? (1.0f / clrt_sqrt(d)) * v : _cl_normalize(v);
 }
 CLRT_BUILTIN float4 clrt_normalize(float4 v)
 {
     float d = clrt_dot(v, v);
-    return clrt_ordinary_length2(d) ? (1.0f / sqrt(d)) * v : _cl_normalize(v);
+    return clrt_ordinary_length2(d) ? (1.0f / clrt_sqrt(d)) * v : _cl_normalize(v);
 }
 
 #undef fmax
@@ -108,6 +121,8 @@ CLRT_BUILTIN float4 clrt_normalize(float4 v)
 #define cross(a, b) clrt_cross(a, b)
 #undef normalize
 #define normalize(v) clrt_normalize(v)
+#undef sqrt
+#define sqrt(x) clrt_sqrt(x)
 
 #endif
 

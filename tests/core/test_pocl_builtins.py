@@ -16,6 +16,7 @@ CASES = [
     ("dot", "float3", "float3"), ("dot", "float2", "float2"), ("dot", "float4", "float4"),
     ("cross", "float3", "float3"), ("normalize", "float3", None), ("normalize", "float2", None),
     ("clamp", "float", "float"), ("clamp", "float3", "float"),
+    ("sqrt", "float", None), ("sqrt", "float3", None), ("sqrt", "float4", None),
 ]
 
 
