@@ -9,13 +9,24 @@
 HOT_INLINE float max3(float3 v) { return fmax(v.x, fmax(v.y, v.z)); }
 HOT_INLINE float avg3(float3 v) { return (v.x + v.y + v.z) * (1.0f / 3.0f); }
 
-/* (cos, sin) of the angle 2 pi u: one sincos, so the argument reduction that PoCL's sin and cos would each repeat
- * is done once (a few percent of the shade kernel on PoCL). */
+/* (cos, sin) of the angle 2 pi u, for the sampled angles (u a fraction of a turn): the turn is reduced exactly
+ * (u - rint(u), then quarter turns), and the rest, |a| <= pi/4, goes to Taylor polynomials of degree 9 and 8
+ * (truncation below 3e-9). Within 2.5e-7 of cos and sin over all floats (tests/core/test_geometry.py); PoCL's
+ * sincos, a call with its argument reduction, was 5% of the sun + sky scene's time. */
 HOT_INLINE float2 unit_circle(float u)
 {
-    float c;
-    float s = sincos(2.0f * CLRT_PI * u, &c);
-    return (float2)(c, s);
+    float t = u - rint(u);               /* [-1/2, 1/2] turn, exact */
+    float q = rint(4.0f * t);            /* nearest quarter turn, -2..2 */
+    float a = (2.0f * CLRT_PI) * (t - 0.25f * q); /* t - q/4 is exact; |a| <= pi/4 */
+    float a2 = a * a;
+    float s = a * (1.0f + a2 * (-1.0f / 6.0f + a2 * (1.0f / 120.0f + a2 * (-1.0f / 5040.0f + a2 * (1.0f / 362880.0f)))));
+    float c = 1.0f + a2 * (-0.5f + a2 * (1.0f / 24.0f + a2 * (-1.0f / 720.0f + a2 * (1.0f / 40320.0f))));
+    int quarter = (int)q & 3;            /* -1 -> 3, -2 -> 2 */
+    float2 r = (float2)(c, s);
+    if (quarter == 1) r = (float2)(-s, c);
+    else if (quarter == 2) r = (float2)(-c, -s);
+    else if (quarter == 3) r = (float2)(s, -c);
+    return r;
 }
 
 /* Two unit vectors perpendicular to unit n (Duff et al. 2017, "Building an orthonormal basis, revisited"). */

@@ -90,6 +90,12 @@ CLRT_BUILTIN float4 clrt_sqrt(float4 v)
     return (float4)(__builtin_sqrtf(v.x), __builtin_sqrtf(v.y), __builtin_sqrtf(v.z), __builtin_sqrtf(v.w));
 }
 
+/* rint (round half to even) and rsqrt: calls to PoCL's library too; rint is one instruction, and PoCL's rsqrt is
+ * 1 / sqrt, both correctly rounded. */
+CLRT_BUILTIN float clrt_rint(float x) { return __builtin_rintf(x); }
+CLRT_BUILTIN float3 clrt_rint(float3 v) { return (float3)(__builtin_rintf(v.x), __builtin_rintf(v.y), __builtin_rintf(v.z)); }
+CLRT_BUILTIN float clrt_rsqrt(float x) { return 1.0f / __builtin_sqrtf(x); }
+
 /* PoCL's normalize rescales vectors whose squared length overflows or is subnormal; those go to it (by its own
  * name, _cl_normalize), the ordinary ones are computed here. */
 CLRT_BUILTIN bool clrt_ordinary_length2(float d) { return d >= FLT_MIN && d <= FLT_MAX; }
@@ -123,6 +129,10 @@ CLRT_BUILTIN float4 clrt_normalize(float4 v)
 #define normalize(v) clrt_normalize(v)
 #undef sqrt
 #define sqrt(x) clrt_sqrt(x)
+#undef rint
+#define rint(x) clrt_rint(x)
+#undef rsqrt
+#define rsqrt(x) clrt_rsqrt(x)
 
 #endif
 

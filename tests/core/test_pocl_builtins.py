@@ -17,6 +17,7 @@ CASES = [
     ("cross", "float3", "float3"), ("normalize", "float3", None), ("normalize", "float2", None),
     ("clamp", "float", "float"), ("clamp", "float3", "float"),
     ("sqrt", "float", None), ("sqrt", "float3", None), ("sqrt", "float4", None),
+    ("rint", "float", None), ("rint", "float3", None), ("rsqrt", "float", None),
 ]
 
 

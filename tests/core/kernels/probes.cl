@@ -132,3 +132,10 @@ __kernel void work_list_position_probe(__global int *out)
 {
     out[get_global_id(0)] = work_list_position();
 }
+
+/* unit_circle (kernels/geometry.cl) over the given fractions of a turn: out[i] = (cos, sin). */
+__kernel void unit_circle_probe(__global const float *u, __global float2 *out, int count)
+{
+    int i = get_global_id(0);
+    if (i < count) out[i] = unit_circle(u[i]);
+}
