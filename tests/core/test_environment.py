@@ -185,19 +185,20 @@ def test_samples_follow_the_pdf_and_report_it(device):
     u = np.random.default_rng(4).uniform(0, 1, (n, 2)).astype(np.float32)
     _, _, drawn, pdf = probe_world(device, tex, rotation=rotation, u=u)
     assert (pdf > 0).all()
-    _, pdf_again, _, _ = probe_world(device, tex, rotation=rotation, dirs=drawn)
-    np.testing.assert_allclose(pdf_again, pdf, rtol=2e-3)
 
     table, size = env.build_table(tex)
     local = drawn.astype(np.float64) @ rotation.T
     ref_uv, _ = env.sample_uv(table, size, u[:, 0], u[:, 1])
-    # A direction drawn on a cell's edge (float32 on the device) may round into the neighbouring cell, whose pdf
-    # the float64 lookup then reports (1 of 200k did): samples within 2e-6 cells of an edge (a few float32 ulps of
-    # uv) are left out of the pdf comparison. Uniformly about n x 2 dims x 4e-6 = 1.6 of them are expected; more
+    # A direction drawn on a cell's edge (float32 on the device; its angles' cos and sin within 2.5e-7,
+    # kernels/geometry.cl unit_circle) may round into the neighbouring cell, whose pdf the lookups then report
+    # (1 of 200k did, in each comparison below): samples within 2e-6 cells of an edge (a few float32 ulps of uv)
+    # are left out of the pdf comparisons. Uniformly about n x 2 dims x 4e-6 = 1.6 of them are expected; more
     # than 12 would mean the kernel piles samples onto edges.
     cell = ref_uv * np.asarray(size, np.float64)
     on_edge = (np.abs(cell - np.round(cell)) < 2e-6).any(axis=1)
     assert on_edge.sum() <= 12
+    _, pdf_again, _, _ = probe_world(device, tex, rotation=rotation, dirs=drawn)
+    np.testing.assert_allclose(pdf_again[~on_edge], pdf[~on_edge], rtol=2e-3)
     np.testing.assert_allclose(env.direction_pdf(table, size, local)[~on_edge], pdf[~on_edge], rtol=2e-3)
     got_uv = env.direction_to_uv(local)
     du = (got_uv[:, 0] - ref_uv[:, 0] + 0.5) % 1.0 - 0.5  # u wraps
