@@ -45,8 +45,9 @@ def point_light(position, intensity, radius=0.0):
 
 def sun_light(direction, irradiance, angle=0.0):
     """A distant light shining along `direction`; `angle` is the full angular diameter (radians), as Blender's."""
-    towards = -np.asarray(_unit(direction, "sun direction"), dtype=np.float64)
-    rec = _record(gt.LIGHT_SUN, (0.0, 0.0, 0.0), -towards, irradiance)
+    direction = np.asarray(_unit(direction, "sun direction"), dtype=np.float64)
+    towards = -direction
+    rec = _record(gt.LIGHT_SUN, (0.0, 0.0, 0.0), direction, irradiance)
     half = 0.5 * max(float(angle), 0.0)
     rec["direction"][3] = half
     # The disk the kernels sample and hit (kernels/lights.cl), set up once instead of per sample: its radius

@@ -19,7 +19,8 @@ HOT_INLINE float2 unit_circle(float u)
     float q = rint(4.0f * t);            /* nearest quarter turn, -2..2 */
     float a = (2.0f * CLRT_PI) * (t - 0.25f * q); /* t - q/4 is exact; |a| <= pi/4 */
     float a2 = a * a;
-    float s = a * (1.0f + a2 * (-1.0f / 6.0f + a2 * (1.0f / 120.0f + a2 * (-1.0f / 5040.0f + a2 * (1.0f / 362880.0f)))));
+    float s = a * (1.0f + a2 * (-1.0f / 6.0f + a2 * (1.0f / 120.0f
+                                                     + a2 * (-1.0f / 5040.0f + a2 * (1.0f / 362880.0f)))));
     float c = 1.0f + a2 * (-0.5f + a2 * (1.0f / 24.0f + a2 * (-1.0f / 720.0f + a2 * (1.0f / 40320.0f))));
     int quarter = (int)q & 3;            /* -1 -> 3, -2 -> 2 */
     float2 r = (float2)(c, s);

@@ -90,10 +90,13 @@ CLRT_BUILTIN float4 clrt_sqrt(float4 v)
     return (float4)(__builtin_sqrtf(v.x), __builtin_sqrtf(v.y), __builtin_sqrtf(v.z), __builtin_sqrtf(v.w));
 }
 
-/* rint (round half to even) and rsqrt: calls to PoCL's library too; rint is one instruction, and PoCL's rsqrt is
- * 1 / sqrt, both correctly rounded. */
+/* rint (round half to even) and rsqrt: calls to PoCL's library too; rint is one instruction, and PoCL's rsqrt
+ * computes 1 / sqrt, the same bits as this (the builtin test). */
 CLRT_BUILTIN float clrt_rint(float x) { return __builtin_rintf(x); }
-CLRT_BUILTIN float3 clrt_rint(float3 v) { return (float3)(__builtin_rintf(v.x), __builtin_rintf(v.y), __builtin_rintf(v.z)); }
+CLRT_BUILTIN float3 clrt_rint(float3 v)
+{
+    return (float3)(__builtin_rintf(v.x), __builtin_rintf(v.y), __builtin_rintf(v.z));
+}
 CLRT_BUILTIN float clrt_rsqrt(float x) { return 1.0f / __builtin_sqrtf(x); }
 
 /* PoCL's normalize rescales vectors whose squared length overflows or is subnormal; those go to it (by its own
