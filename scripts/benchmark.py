@@ -130,25 +130,32 @@ def bvh_rows_for(meshes, big=True):
 
 
 def compile_latency(info):
-    with tempfile.TemporaryDirectory() as tmp:
-        old = os.environ.get("CLRT_CACHE_DIR")
-        os.environ["CLRT_CACHE_DIR"] = tmp
-        try:
-            cold = Device(info)
-            t = time.perf_counter()
-            cold.program({"BVH_STACK_SIZE": 32, "TLAS_STACK_SIZE": 8})
-            first = time.perf_counter() - t
-            warm = Device(info)  # a new context, as in a new Blender session: the disk cache answers
-            t = time.perf_counter()
-            warm.program({"BVH_STACK_SIZE": 32, "TLAS_STACK_SIZE": 8})
-            cached = time.perf_counter() - t
-        finally:
-            if old is None:
-                os.environ.pop("CLRT_CACHE_DIR")
-            else:
-                os.environ["CLRT_CACHE_DIR"] = old
-    print(f"  kernel build: first {first:.2f} s, from cache {cached:.3f} s", flush=True)
-    return {"first_build_seconds": first, "cached_build_seconds": cached}
+    """Cold and cached build times of the render program, without the shader interpreter (a scene without
+    shader programs) and with it (the first render of a scene with node trees), each into an empty cache."""
+    out = {}
+    for label, svm in (("", 0), ("svm_", 1)):
+        defines = {"BVH_STACK_SIZE": 32, "TLAS_STACK_SIZE": 8, "CLRT_FEATURE_SVM": svm}
+        with tempfile.TemporaryDirectory() as tmp:
+            old = os.environ.get("CLRT_CACHE_DIR")
+            os.environ["CLRT_CACHE_DIR"] = tmp
+            try:
+                cold = Device(info)
+                t = time.perf_counter()
+                cold.program(defines)
+                first = time.perf_counter() - t
+                warm = Device(info)  # a new context, as in a new Blender session: the disk cache answers
+                t = time.perf_counter()
+                warm.program(defines)
+                cached = time.perf_counter() - t
+            finally:
+                if old is None:
+                    os.environ.pop("CLRT_CACHE_DIR")
+                else:
+                    os.environ["CLRT_CACHE_DIR"] = old
+        print(f"  kernel build {'with' if svm else 'without'} the shader interpreter: first {first:.2f} s, "
+              f"from cache {cached:.3f} s", flush=True)
+        out[f"{label}first_build_seconds"], out[f"{label}cached_build_seconds"] = first, cached
+    return out
 
 
 def ray_rates(name, scene, bvh, profiling_device, width, height, samples, max_bounces):

@@ -232,9 +232,8 @@ class SceneOnDevice:
             self.scene_bvh = flat_scene_bvh(self.scene, bvh)
         else:
             self.scene_bvh = build_scene_bvh(self.scene, blas_for=blas_for)
-        self.kernel_program = program_for(device, self.scene_bvh)
-        self.kernels = device.kernels(self.kernel_program)
         self.bvh = BVHOnDevice(device, self.scene_bvh)
+        self.kernel_program = None
         self._upload_shading()
 
     def update_shading(self, scene):
@@ -250,10 +249,19 @@ class SceneOnDevice:
             raise ValueError("update_shading needs the same meshes and instances; build a new SceneOnDevice for "
                              "new geometry")
         self.scene = scene
-        self._upload_shading()
+        self._upload_shading()  # a shader program added or removed switches the kernel program (_choose_program)
+
+    def _choose_program(self):
+        """The kernel program for this scene: with the shader interpreter only where a material or the world has
+        a shader program (kernels/types.h CLRT_FEATURE_SVM), built or taken from the caches by Device.program."""
+        programs = self.scene.programs
+        uses = self.scene.world_program is not None or (programs is not None and any(p is not None for p in programs))
+        self.kernel_program = program_for(self.device, self.scene_bvh, shader_programs=uses)
+        self.kernels = self.device.kernels(self.kernel_program)
 
     def _upload_shading(self):
         device = self.device
+        self._choose_program()
         sampling = build_light_sampling(self.scene)
         emitters = sampling.emitters
         records = self.scene_bvh.instances.copy()

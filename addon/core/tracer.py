@@ -20,7 +20,8 @@ class Tracer:
         else:
             self.bvh = source if isinstance(source, BVH) else build_bvh(source)
             self.scene_bvh = single_instance_bvh(self.bvh)
-        self.kernels = self.device.kernels(program_for(self.device, self.scene_bvh))
+        # Rays only, no shading: the build without the shader interpreter.
+        self.kernels = self.device.kernels(program_for(self.device, self.scene_bvh, shader_programs=False))
         self.on_device = BVHOnDevice(self.device, self.scene_bvh)
         # Every triangle is opaque here: the alpha-test buffers are placeholders the kernels never read.
         placeholder = self.device.upload(np.zeros(16, np.float32))

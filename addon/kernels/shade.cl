@@ -108,7 +108,7 @@ inline float3 background_radiance(__global const RenderParams *params, __global 
                                   __global const float4 *programs, __global const TextureInfo *textures,
                                   __global const float4 *texels, const PathState *path, float3 dir, bool camera_ray)
 {
-    int start = params->world_program.x;
+    int start = CLRT_FEATURE_SVM ? params->world_program.x : -1;
     if (start < 0) return world_radiance(params, textures, texels, dir);
     SvmContext ctx;
     float3 d = normalize(dir);
@@ -277,7 +277,7 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     sp.emission = mat->emission.xyz;
     /* The material's shader program, once per shading point: its registers hold the closure inputs. */
     float4 reg[SVM_REGISTERS];
-    int program = mat->closures.w;
+    int program = CLRT_FEATURE_SVM ? mat->closures.w : -1; /* a constant -1 drops the interpreter */
     if (program >= 0) {
         SvmContext ctx = svm_context(camera, params, &instances[hit->instance], &objects[hit->instance], path, &sp,
                                      dir, hit->t, backface, handedness);

@@ -180,6 +180,12 @@ typedef struct {
  * destination may be one of its inputs. SVM_END ends a program. After it ran, Closure.inputs and
  * Material.emission.w name the registers that hold the closure inputs and the emission. */
 #define SVM_REGISTERS 32
+/* Whether the program's shade kernel runs shader programs at all: the host defines it 0 for a scene without any
+ * (core/kernel_launch.program_defines), so that the compiler drops the interpreter, its 32 registers and every
+ * node and texture function from that build (as Cycles compiles only the features a scene uses). */
+#ifndef CLRT_FEATURE_SVM
+#define CLRT_FEATURE_SVM 1
+#endif
 #define SVM_UNBOUND 255
 
 /* Closure inputs a program may compute (byte k of Closure.inputs). */

@@ -7,7 +7,7 @@ from addon.core import SceneArrays
 from addon.core import svm
 from addon.core.camera import Camera, look_at
 from addon.core.device import Device
-from addon.core.integrator import Renderer, RenderSettings
+from addon.core.integrator import Renderer, RenderSettings, SceneOnDevice
 from addon.core.materials import Closure
 from addon.core.procedural import quad
 from addon.core.svm import ProgramBuilder
@@ -71,6 +71,33 @@ def test_editing_a_program_rebuilds_no_kernel(tmp_path, monkeypatch, device):
     again = Renderer(on_device, fresh).render(settings).read_combined()
     assert fresh.compile_count == 1
     np.testing.assert_allclose(again[..., :2], 3 * images[0][..., :2], rtol=1e-5)
+
+
+def test_the_interpreter_is_built_only_for_scenes_with_programs(tmp_path, monkeypatch, device):
+    """A scene without shader programs gets the build without the interpreter (CLRT_FEATURE_SVM 0: a smaller
+    shade kernel, 1.3x the samples/s on an H100), one with programs the build with it; update_shading (the viewport's
+    material edit) switches between them when a program appears or goes, and each image is the fresh render's.
+    Without the switch the program's emission would be ignored (the build without the interpreter renders the
+    material's own emission, black here)."""
+    monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path))
+    fresh = Device(device.info)
+    settings = RenderSettings(width=8, height=8, samples=2, max_bounces=0)
+    plain = emitting_plane(emission=(0.25, 0.5, 0.75))
+    programmed = emitting_plane(uv_emission_program(1.0))
+    on_device = SceneOnDevice(fresh, plain)
+    first = on_device.kernel_program
+    plain_image = Renderer(on_device, fresh).render(settings).read_combined()
+    np.testing.assert_allclose(plain_image[2:-2, 2:-2, :3], np.broadcast_to((0.25, 0.5, 0.75), (4, 4, 3)),
+                               rtol=1e-5)
+    on_device.update_shading(programmed)
+    assert on_device.kernel_program is not first and fresh.compile_count == 2
+    switched = Renderer(on_device, fresh).render(settings).read_combined()
+    reference = Renderer(SceneOnDevice(fresh, programmed), fresh).render(settings).read_combined()
+    assert switched[..., 0].max() > 0.5  # the UV ramp, not black
+    np.testing.assert_array_equal(switched, reference)
+    on_device.update_shading(plain)  # and back: the first build again, from memory
+    assert on_device.kernel_program is first and fresh.compile_count == 2
+    np.testing.assert_array_equal(Renderer(on_device, fresh).render(settings).read_combined(), plain_image)
 
 
 def lit_plane(closures, programs=None):
