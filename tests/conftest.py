@@ -34,16 +34,13 @@ def bvh_builder(request):
 
 @pytest.fixture(params=["strict", "reassociating"])
 def math_build(request, device, monkeypatch):
-    """Runs a test once per build of PoCL's programs: strict IEEE float32 (CLRT_STRICT_MATH=1), whose rounding the
+    """Runs a test once per build of the programs: strict IEEE float32 (CLRT_STRICT_MATH=1), whose rounding the
     references' float32 emulation reproduces exactly, and the default -cl-unsafe-math-optimizations build
     (core/device.py), in which the compiler may reassociate and contract, so intermediate values round
-    differently. Yields True for the latter, whose bounds the test then widens by what it measured. Other devices
-    build strictly only: their second run is skipped."""
+    differently. Yields True for the latter, whose bounds the test then widens by what it measured."""
     from addon.core.device import STRICT_MATH_ENV
     if request.param == "strict":
         monkeypatch.setenv(STRICT_MATH_ENV, "1")
         return False
-    if not device.is_pocl:
-        pytest.skip("only PoCL's programs are built with -cl-unsafe-math-optimizations")
     monkeypatch.delenv(STRICT_MATH_ENV, raising=False)
     return True

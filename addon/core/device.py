@@ -20,12 +20,16 @@ KERNEL_DIR_ENV = "CLRT_KERNEL_DIR"  # kernel development: compile the .cl files 
 # Kernel development: "1" keeps the shader interpreter out of line (kernels/svm_run.cl); a candidate against
 # NVIDIA's build time and registers, off by default until it is measured on a GPU (docs/benchmarks.md).
 SVM_OUTLINED_ENV = "CLRT_SVM_OUTLINED"
-# PoCL builds with the floating-point freedoms of Cycles' CPU kernels (-ffast-math there): reassociation, fused
-# multiply-adds, reciprocals, no signed zeros. Not -cl-finite-math-only (-cl-fast-relaxed-math): the film's NaN
-# guard and the texture lookups test isfinite, which that option folds to true, and the slab tests may overflow to
-# infinity. 7-15% less time per sample on the CPU (docs/benchmarks.md); GPUs keep strict math, unmeasured there.
-POCL_MATH_OPTIONS = ["-cl-unsafe-math-optimizations"]
-STRICT_MATH_ENV = "CLRT_STRICT_MATH"  # "1": build PoCL's programs without POCL_MATH_OPTIONS (A/B measurements)
+# Programs are built with the floating-point freedoms of Cycles' kernels (-ffast-math on the CPU, --use_fast_math
+# on CUDA): reassociation, fused multiply-adds, reciprocals, no signed zeros. Not -cl-finite-math-only
+# (-cl-fast-relaxed-math): the film's NaN guard and the texture lookups test isfinite, which that option folds to
+# true, and the slab tests may overflow to infinity. 7-15% less time per sample on PoCL, 1.2x the samples/s on an
+# H100 (docs/benchmarks.md).
+MATH_OPTIONS = ["-cl-unsafe-math-optimizations"]
+STRICT_MATH_ENV = "CLRT_STRICT_MATH"  # "1": build without MATH_OPTIONS (A/B measurements, float32-exact tests)
+# Kernel development: more build options for every program, e.g. "-cl-nv-verbose" (NVIDIA's register and spill
+# report in the build log, scripts/gpu_profile.py) or a math option to measure on a GPU.
+BUILD_OPTIONS_ENV = "CLRT_BUILD_OPTIONS"
 
 _INSTALL_HINT = (
     "Install an OpenCL driver: your GPU vendor's driver (NVIDIA, AMD ROCm/Adrenalin, Intel compute runtime), or "
@@ -277,8 +281,9 @@ class Device:
         if os.environ.get(SVM_OUTLINED_ENV) == "1":
             defines["CLRT_SVM_OUTLINED"] = 1  # kernels/svm_run.cl: the interpreter as one function, not inlined
         options = [f"-D{k}={v}" for k, v in sorted(defines.items())]
-        if self.is_pocl and os.environ.get(STRICT_MATH_ENV) != "1":
-            options += POCL_MATH_OPTIONS
+        if os.environ.get(STRICT_MATH_ENV) != "1":
+            options += MATH_OPTIONS
+        options += os.environ.get(BUILD_OPTIONS_ENV, "").split()
         opt_text = " ".join(options)
         source = kernel_source(main) + extra_source
         memo = hashlib.sha256(f"{opt_text}\0{source}".encode()).hexdigest()
