@@ -5,13 +5,18 @@
 # under its own time limit and logged to $OUT:
 #   bench  scripts/benchmark.py (BVH, compile latency, Mrays/s, samples/s, multi-device rows)
 #   peer   scripts/peer_mitsuba.py (Mitsuba 3 cuda_ad_rgb on the same scenes, resolution, spp and depth)
-#   tests  the core test suite on the GPU (but test_canonical.py: it tests export code, which needs bpy)
+#   tests  the core test suite on the GPU (but test_canonical.py: it tests export code, which needs bpy); $GPU_TESTS
+#          names other pytest arguments (default "tests/core -x")
 #   instances  scripts/benchmark.py --instances --no-bpy (1000 and 10,000 instances, flat against instanced)
 #   ab     scripts/ab_render_time.py: time per sample at 1920x1080 of the trees in $GPU_AB_TREES (default "."),
 #          alternately (an older commit's tree: `mkdir ab-base && git archive <commit> addon scripts | tar -x -C ab-base`)
 #   det    scripts/determinism.py: --save by the first tree of $GPU_AB_TREES, --check by each other one
+#   profile  scripts/gpu_profile.py: cold build time, ptxas registers and spills, time per kernel and samples/s of
+#          each kernel program variant ($GPU_PROFILE_VARIANTS, default all)
+#   probe  scripts/instances_probe.py: the many-instance render case by case ($GPU_PROBE_CASES, default all)
 #   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]   (GPU_RUN_PARTS="bench peer tests instances" by default)
-# Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S, GPU_AB_S, GPU_DET_S (seconds).
+# Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S, GPU_AB_S, GPU_DET_S, GPU_PROFILE_S,
+# GPU_PROBE_S (seconds).
 # One device call may run 10 minutes: GPU_RUN_PARTS="bench peer" and then "tests instances" fit two calls.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -43,7 +48,8 @@ for part in $PARTS; do
   case $part in
     bench) timeout "${GPU_BENCH_S:-330}" python3 scripts/benchmark.py --json "$OUT/bench.json" "$@" 2>&1 | tee "$OUT/bench.log" ;;
     peer) timeout "${GPU_PEER_S:-170}" python3 scripts/peer_mitsuba.py --json "$OUT/mitsuba.json" "$@" 2>&1 | tee "$OUT/mitsuba.log" ;;
-    tests) timeout "${GPU_TESTS_S:-300}" python3 -m pytest tests/core -q -x -p no:cacheprovider --ignore=tests/core/test_canonical.py 2>&1 | tee "$OUT/tests.log"
+    tests) timeout "${GPU_TESTS_S:-300}" python3 -m pytest ${GPU_TESTS:-tests/core -x} -q -p no:cacheprovider \
+             --ignore=tests/core/test_canonical.py 2>&1 | tee "$OUT/tests.log"
            rc=${PIPESTATUS[0]} ;;
     ab) timeout "${GPU_AB_S:-400}" python3 scripts/ab_render_time.py ${GPU_AB_TREES:-.} --size 1920x1080 --samples 16 \
           --json "$OUT/ab.json" "$@" 2>&1 | tee "$OUT/ab.log" ;;
@@ -55,6 +61,10 @@ for part in $PARTS; do
              >> "$OUT/determinism.log" 2>&1 || rc=1
          done
          cat "$OUT/determinism.log" ;;
+    profile) timeout "${GPU_PROFILE_S:-400}" python3 scripts/gpu_profile.py --json "$OUT/profile.json" \
+               ${GPU_PROFILE_VARIANTS:+--variants "$GPU_PROFILE_VARIANTS"} "$@" 2>&1 | tee "$OUT/profile.log" ;;
+    probe) timeout "${GPU_PROBE_S:-300}" python3 scripts/instances_probe.py ${GPU_PROBE_CASES:+--cases "$GPU_PROBE_CASES"} \
+             2>&1 | tee "$OUT/probe.log" ;;
     instances) timeout "${GPU_INSTANCES_S:-240}" python3 scripts/benchmark.py --instances --no-bpy --json "$OUT/instances.json" "$@" 2>&1 \
                  | tee "$OUT/instances.log" ;;
   esac
