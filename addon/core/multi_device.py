@@ -67,12 +67,26 @@ class DeviceShare:
     seconds: float = 0.0
 
 
+def share_names(renderers):
+    """A name per renderer's device for reports: the device's name (a sub-device's label), numbered where several
+    are alike (two cards of one model: "NVIDIA H100 #1", "NVIDIA H100 #2"), so that no share hides another."""
+    names = [r.device.info.label if r.device.info.sub_device else r.device.name for r in renderers]
+    seen = {}
+    out = []
+    for name in names:
+        if names.count(name) > 1:
+            seen[name] = seen.get(name, 0) + 1
+            name = f"{name} #{seen[name]}"
+        out.append(name)
+    return out
+
+
 def render_shared(renderers, settings, stop):
     """Render settings.samples samples of settings' window on every renderer at once; returns (shares, threads,
     queue). The caller watches the threads (each renders until the queue is empty, `stop` is set, or its device
     fails), calls queue.stop() with stop.set() so no device waits for work, and combines the shares' films."""
     queue = SampleQueue(settings.samples)
-    shares = [DeviceShare(r.device.info.label if r.device.info.sub_device else r.device.name) for r in renderers]
+    shares = [DeviceShare(name) for name in share_names(renderers)]
 
     def work(index, renderer, share):
         taken = []

@@ -62,7 +62,11 @@ def test_the_split_frame_is_the_one_device_frame(two_devices):
     one, one_host = render([two_devices[0]])
     both, both_host = render(two_devices)
     assert one.samples == both.samples == 8 and sum(both.shares.values()) == 8
-    assert all(n > 0 for n in both.shares.values()), both.shares  # both devices did part of it
+    assert len(both.shares) == 2, both.shares  # one entry per device, also for two of one model
+    if two_devices[0].info.sub_device is not None:
+        # Both sub-devices did part of it. Not asserted for two contexts of one GPU: there a 32x24 sample takes
+        # well under a millisecond, so the first context may take all 8 before the second has its buffers.
+        assert all(n > 0 for n in both.shares.values()), both.shares
     assert_same_image(both_host.passes, one_host.passes)
     assert not np.array_equal(both_host.passes["Combined"], render([two_devices[0]], samples=7)[1].passes["Combined"])
 
