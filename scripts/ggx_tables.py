@@ -129,10 +129,14 @@ def albedo(mu, alpha, eta=None):
     return float(np.mean(cell * (f * weight_r + (1 - f) * weight_t)))
 
 
+# numpy 2.0 renamed trapz to trapezoid and 2.4 removed trapz; Blender ships 1.26 (trapz only) or 2.x.
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz
+
+
 def cosine_average(e, mu):
     """2 * integral of E(mu) mu dmu by the trapezoid rule over the table's own mu axis (the last axis), E held
     at its first entry below MU_LO."""
-    return 2 * np.trapz(e * mu, mu, axis=-1) + e[..., 0] * mu[0] ** 2
+    return 2 * _trapezoid(e * mu, mu, axis=-1) + e[..., 0] * mu[0] ** 2
 
 
 def tables():

@@ -195,6 +195,7 @@ def test_compensated_eval_is_the_single_scattering_lobe_times_a_view_factor(devi
         ms, _, _ = probe(device, material(base, 1.0, roughness, multiscatter=True), wo, wi, [(0, 0, 0)])
         ok = ss[:, 0] > 1e-6
         ratio = ms[ok, :3] / ss[ok, :3]
+        print(f"cos {c}: pdf max relative difference {np.max(np.abs(ms[:, 3] / ss[:, 3] - 1)):.2e}")
         np.testing.assert_allclose(ms[:, 3], ss[:, 3], rtol=1e-6)
         assert np.all(np.ptp(ratio, axis=0) < 1e-4 * ratio.mean(axis=0)), (c, np.ptp(ratio, axis=0))
         ref = reference_factor(c, roughness, base + (1 - base) / 21, e_avg)
