@@ -140,7 +140,8 @@ def main():
                 proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=args.timeout)
                 text, rc = proc.stdout + proc.stderr, proc.returncode
             except subprocess.TimeoutExpired as exc:
-                text, rc = (exc.stdout or b"").decode() if isinstance(exc.stdout, bytes) else (exc.stdout or ""), "timeout"
+                out = exc.stdout or b""
+                text, rc = (out.decode() if isinstance(out, bytes) else out), "timeout"
         lines = text.splitlines()
         print("\n".join(line for line in lines if not line.startswith("RESULT ")), flush=True)
         found = [json.loads(line[7:]) for line in lines if line.startswith("RESULT ")]

@@ -36,11 +36,22 @@ def visible_to_camera(record, visible=True):
     return rec
 
 
-def point_light(position, intensity, radius=0.0):
-    """A point light (a sphere of `radius` when > 0, sampled as the disk it presents) of `intensity` W/sr."""
+def soft_falloff(record, soft=True):
+    """The point or spot light record as Blender's Soft Falloff (on by default) makes Cycles render it: its radius a
+    disk facing each shading point, not a sphere (kernels/lights.cl). The same far away; near the light a disk
+    gives I / (d^2 + r^2) on its axis where a sphere gives I / d^2, and lights a surface it cuts smoothly."""
+    rec = np.array(record, dtype=gt.LIGHT)
+    bits = rec["position"][..., 3:4].view(np.int32)
+    bits[...] = (bits & ~gt.LIGHT_SOFT_FALLOFF) | (gt.LIGHT_SOFT_FALLOFF if soft else 0)
+    return rec
+
+
+def point_light(position, intensity, radius=0.0, soft=False):
+    """A point light of `intensity` W/sr; with a radius > 0 a sphere of that radius, sampled within the cone it
+    subtends, or with `soft` (Blender's Soft Falloff) a disk of that radius facing the shading point."""
     rec = _record(gt.LIGHT_POINT, position, (0.0, 0.0, -1.0), intensity)
     rec["direction"][3] = max(float(radius), 0.0)
-    return rec
+    return soft_falloff(rec, soft)
 
 
 def sun_light(direction, irradiance, angle=0.0):
@@ -62,14 +73,15 @@ def sun_light(direction, irradiance, angle=0.0):
     return rec
 
 
-def spot_light(position, direction, intensity, spot_size, spot_blend=0.0, radius=0.0):
-    """A spot light: `spot_size` is the full cone angle (radians), `spot_blend` the soft-edge fraction (0..1)."""
+def spot_light(position, direction, intensity, spot_size, spot_blend=0.0, radius=0.0, soft=False):
+    """A spot light: `spot_size` is the full cone angle (radians), `spot_blend` the soft-edge fraction (0..1);
+    its radius as point_light's."""
     rec = _record(gt.LIGHT_SPOT, position, _unit(direction, "spot direction"), intensity)
     rec["direction"][3] = max(float(radius), 0.0)
     cos_half = float(np.cos(0.5 * min(max(spot_size, 0.0), np.pi)))
     rec["color"][3] = cos_half
     rec["axis_u"][3] = (1.0 - cos_half) * float(np.clip(spot_blend, 0.0, 1.0))
-    return rec
+    return soft_falloff(rec, soft)
 
 
 def area_light(position, direction, axis_u, size_u, size_v, radiance, shape="RECTANGLE"):

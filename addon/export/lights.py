@@ -2,7 +2,8 @@
 
 Cycles' conventions (measured against Cycles in tests/blender/test_lights.py):
 - point and spot: power P watts -> radiant intensity P / (4 pi) W/sr (a spot is a point light masked by its cone,
-  not brighter for a narrower cone); radius = shadow_soft_size; with "normalize" off (Blender 4.x) the power is
+  not brighter for a narrower cone); radius = shadow_soft_size, a disk facing the shading point with Soft Falloff
+  (the default), else a sphere; with "normalize" off (Blender 4.x) the power is
   no longer divided by the sphere's area 4 pi r^2, so the intensity grows with it: P / (4 pi) * 4 pi r^2;
 - sun: strength is the irradiance in W/m^2; angle is the full angular diameter;
 - area: power P -> one-sided radiance P / (pi A) (A including object scale) when "normalize" is on (default),
@@ -48,11 +49,13 @@ def light_record(light, matrix, warn, device=None, factors=None):
         radius = float(light.shadow_soft_size)
         if radius > 0 and not getattr(light, "normalize", True):
             intensity = intensity * (4.0 * math.pi * radius * radius)
+        soft = bool(getattr(light, "use_soft_falloff", True))  # Cycles: a sphere only with Soft Falloff off
         if light.type == "POINT":
-            return L.point_light(position, intensity, radius)
+            return L.point_light(position, intensity, radius, soft)
         if np.linalg.norm(z_axis) == 0:
             return None
-        return L.spot_light(position, -z_axis, intensity, float(light.spot_size), float(light.spot_blend), radius)
+        return L.spot_light(position, -z_axis, intensity, float(light.spot_size), float(light.spot_blend), radius,
+                            soft)
     if light.type == "SUN":
         if np.linalg.norm(z_axis) == 0:
             return None

@@ -13,7 +13,9 @@ typedef struct {
 /* Point and spot lights: radiant intensity I; with a radius r, a sphere of radiance I / (pi r^2) (its projected
  * area is pi r^2 from every side, so the far field is the point's), sampled uniformly within the cone it
  * subtends at p (solid angle 2 pi (1 - cos theta_max), sin theta_max = r / distance). A point inside the sphere
- * gets no light from it. */
+ * gets no light from it. With LIGHT_SOFT_FALLOFF (Blender's Soft Falloff, Cycles' default) the radius is instead
+ * a disk of the same radiance facing p, sampled uniformly by area: the far field is the same, near the light it
+ * gives less (I / (d^2 + r^2) on its axis), and a surface through the light is lit smoothly. */
 inline float sphere_cone_one_minus_cos(float sin2_max)
 {
     return sin2_max / (1.0f + sqrt(fmax(1.0f - sin2_max, 0.0f))); /* 1 - cos theta_max without cancellation */
@@ -40,7 +42,19 @@ inline bool sample_point_like(__global const Light *light, float3 p, float u1, f
     float centre_dist = sqrt(d2);
     float3 axis = to_centre / centre_dist;
     float3 weight;
-    if (radius > 0.0f) {
+    if (radius > 0.0f && (LIGHT_FLAGS(*light) & LIGHT_SOFT_FALLOFF)) {
+        float3 t, b;
+        orthonormal_basis(axis, &t, &b);
+        float2 cs = (radius * sqrt(u1)) * unit_circle(u2);
+        float3 to_q = to_centre + cs.x * t + cs.y * b; /* a uniform point of the disk facing p */
+        float dist2 = dot(to_q, to_q);
+        s->distance = sqrt(dist2);
+        s->wi = to_q / s->distance;
+        float cos_light = dot(s->wi, axis); /* the disk's normal is -axis */
+        if (!(cos_light > 0.0f)) return false;
+        s->pdf = dist2 / (cos_light * CLRT_PI * radius * radius);
+        weight = light->color.xyz * (cos_light / dist2); /* (I / (pi r^2)) / pdf */
+    } else if (radius > 0.0f) {
         float r2 = radius * radius;
         if (!(d2 > r2)) return false;
         float omc = sphere_cone_one_minus_cos(r2 / d2);
@@ -275,6 +289,21 @@ inline bool hit_light(__global const Light *light, float3 p, float3 d, float tma
         float3 to_centre = light->position.xyz - p;
         float d2 = dot(to_centre, to_centre);
         float r2 = radius * radius;
+        if (LIGHT_FLAGS(*light) & LIGHT_SOFT_FALLOFF) { /* the disk facing p (sample_point_like) */
+            if (!(d2 > 0.0f)) return false;
+            float3 axis = to_centre * rsqrt(d2);
+            float cos_light = dot(d, axis);
+            if (!(cos_light > 0.0f)) return false;
+            float t = sqrt(d2) / cos_light; /* to the disk's plane through the centre */
+            if (!(t < tmax)) return false;
+            float3 off = p + t * d - light->position.xyz;
+            if (!(dot(off, off) <= r2)) return false;
+            float spot = spot_attenuation(light, -d);
+            if (!(spot > 0.0f)) return false;
+            *radiance = light->color.xyz * (spot / (CLRT_PI * r2));
+            *pdf = t * t / (cos_light * CLRT_PI * r2);
+            return true;
+        }
         if (!(d2 > r2)) return false; /* inside the sphere: no light (as sample_point_like) */
         float along = dot(d, to_centre);
         if (!(along > 0.0f)) return false;

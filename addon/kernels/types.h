@@ -472,6 +472,8 @@ typedef struct {
 /* Light.position.w holds the type (LIGHT_*) and flags (LIGHT_VISIBLE_TO_CAMERA) as int bits. */
 #define LIGHT_TYPE_MASK 0xFF
 #define LIGHT_VISIBLE_TO_CAMERA 0x100 /* camera rays see the light (Blender's Ray Visibility > Camera) */
+#define LIGHT_SOFT_FALLOFF 0x200 /* point/spot with a radius: a disk facing the shading point (Blender's Soft
+                                    Falloff, on by default, as Cycles renders it), else a sphere */
 #define LIGHT_TYPE(light) (as_int((light)->position.w) & LIGHT_TYPE_MASK)
 
 #define LIGHT_POINT 0
@@ -494,7 +496,8 @@ typedef struct {
 } Light;
 
 /* The packed fields of Light, by name. */
-#define LIGHT_FLAGS(l) as_int((l).position.w)        /* LIGHT_* type (LIGHT_TYPE_MASK) and LIGHT_VISIBLE_TO_CAMERA */
+/* LIGHT_* type (LIGHT_TYPE_MASK), LIGHT_VISIBLE_TO_CAMERA, LIGHT_SOFT_FALLOFF */
+#define LIGHT_FLAGS(l) as_int((l).position.w)
 #define LIGHT_AREA_SHAPE(l) as_int((l).axis_v.w)     /* AREA_RECTANGLE or AREA_ELLIPSE */
 
 #define CAMERA_PERSPECTIVE 0

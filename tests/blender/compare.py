@@ -81,6 +81,7 @@ MEASURED_NOISE_RATIO = {
     "Coat_area_light": 6.46,
     "Coat_world_light": 2.43,
     "coloured_point_and_area_normalize_off_spot": 6.12,
+    "soft_falloff_point_and_spot_lights_near_the_floor": 1.37,  # test_addon.py: disks facing the point
     "dielectric_spheres_roughness_1_0_1": 10.3,
     "diffuse_bounces_1_of_6": 3.49,
     "generated_Color_Grid_Linear": 1.07,

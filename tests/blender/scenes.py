@@ -109,7 +109,7 @@ def add_light(kind, location, rotation=(0, 0, 0), **props):
     for key, value in props.items():
         setattr(light, key, value)
     if hasattr(light, "use_soft_falloff"):
-        light.use_soft_falloff = False  # CLRT's sphere lights have no soft falloff (yet)
+        light.use_soft_falloff = False  # sphere lights; test_soft_falloff_lights_match_cycles: the disks
     obj = bpy.data.objects.new(kind.title(), light)
     obj.location = location
     obj.rotation_euler = rotation

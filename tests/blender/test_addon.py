@@ -154,6 +154,26 @@ def test_point_light_colour_and_unnormalized_size_match_cycles(fresh):
     compare.compare(*renders, "coloured point and area (normalize off), spot")
 
 
+def test_soft_falloff_lights_match_cycles(fresh):
+    """Blender's Soft Falloff (on by default): Cycles renders a point or spot light with a radius as a disk facing
+    the shading point, not a sphere. Close to the floor the two differ by far more than the noise (on the point
+    light's axis, height 0.7 and radius 0.6: I / (d^2 + r^2) against the sphere's I / d^2, 1.7x), so this compares
+    against Cycles where the sphere would not match; one light passes through the floor (a disk lights it
+    smoothly, a sphere not at all inside)."""
+    scene = scenes.empty_scene(32, 32)
+    v, f = scenes.quad(6.0)
+    scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.8, 0.8, 0.8)))
+    lamps = [scenes.add_light('POINT', (0.6, 0.3, 0.7), energy=80.0, shadow_soft_size=0.6),
+             scenes.add_light('SPOT', (-1.0, -0.4, 1.0), energy=300.0, spot_size=math.radians(80), spot_blend=0.2,
+                              shadow_soft_size=0.5),
+             scenes.add_light('POINT', (-0.6, 1.1, 0.15), energy=30.0, shadow_soft_size=0.4, color=(0.3, 0.6, 1.0))]
+    for lamp in lamps:
+        lamp.data.use_soft_falloff = True
+    scenes.add_camera((0, 0, 6), (0, 0, 0), lens=30.0)
+    renders = [scenes.render(scene, e, 256, seed, bounces=0) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    compare.compare(*renders, "soft-falloff point and spot lights near the floor")
+
+
 def test_camera_ortho_shift_dof_border(fresh):
     scene = scenes.smooth_object_on_plane(64, 48)
     cam = scene.camera.data

@@ -140,6 +140,58 @@ def test_spot_sphere_is_cut_by_its_cone_along_the_sampled_direction(device):
     assert (s_in[:, 3] > 0).all() and not (s_out[:, 3] > 0).any()
 
 
+def test_soft_falloff_disk_is_sampled_uniformly_by_area_facing_the_point(device):
+    """With Soft Falloff (Cycles' default for a point light with a radius) the light is a disk of radius r facing
+    the shading point: sampled points lie on that disk (plane through the centre perpendicular to the axis: measured
+    3e-7, allow 1e-5), uniformly by area (r^2 fraction and angle in 10 x 12 bins, chi-square); the pdf is
+    d^2 / (cos pi r^2) (float64 from the sampled points, measured 2e-6, allow 1e-4) and hit_light reports the same
+    pdf and the radiance I / (pi r^2) along the sampled directions."""
+    centre, radius, intensity = np.array([0.3, -0.2, 1.1]), 0.5, 5.0
+    p = np.array([0.0, 0.1, 0.0])
+    light = point_light(centre, (intensity,) * 3, radius=radius, soft=True)
+    (sample, weight, _, _), _ = probe(device, [light], np.tile(p, (N, 1)), uniforms(11), np.zeros((N, 3)))
+    assert (sample[:, 3] > 0).all()
+    wi = sample[:, :3].astype(np.float64)
+    q = p + wi * weight[:, 3:4].astype(np.float64)
+    axis = (centre - p) / np.linalg.norm(centre - p)
+    off = q - centre
+    np.testing.assert_allclose(off @ axis, 0.0, atol=1e-5)
+    t = np.cross(axis, [1.0, 0, 0])
+    t /= np.linalg.norm(t)
+    b = np.cross(axis, t)
+    frac = np.sum(off * off, axis=1) / radius ** 2
+    assert frac.max() <= 1 + 1e-5
+    phi = np.arctan2(off @ b, off @ t)
+    counts, _, _ = np.histogram2d(frac, phi, bins=[10, 12], range=[[0, 1], [-np.pi, np.pi]])
+    stat, bins = chi_square(counts.ravel(), np.full(120, N / 120))
+    assert stat < chi_square_bound(bins), stat
+    dist2 = np.sum((q - p) ** 2, axis=1)
+    cos_light = wi @ axis
+    np.testing.assert_allclose(sample[:, 3], dist2 / (cos_light * np.pi * radius ** 2), rtol=1e-4)
+    (_, _, hit, _), _ = probe(device, [light], np.tile(p, (N, 1)), uniforms(11), wi)
+    assert (hit[:, 3] > 0).all()
+    np.testing.assert_allclose(hit[:, 3], sample[:, 3], rtol=1e-4)
+    np.testing.assert_allclose(hit[:, :3], intensity / (np.pi * radius ** 2), rtol=1e-5)
+    # A direction past the disk's rim misses it.
+    rim = centre + 1.01 * radius * t - p
+    (_, _, miss, _), _ = probe(device, [light], p[None], uniforms(11, 1), (rim / np.linalg.norm(rim))[None])
+    assert miss[0, 3] == 0
+
+
+def test_soft_falloff_irradiance_on_axis_is_I_over_d2_plus_r2(device):
+    """A disk of radiance L = I / (pi r^2) facing a surface on its axis at distance d gives it pi L r^2 / (d^2 + r^2)
+    = I / (d^2 + r^2), where the sphere of the same radius gives I / d^2 (here 1.56x more): the estimator's mean over
+    2^17 samples matches within 5 standard errors of its measured spread, also with the point inside the radius."""
+    for height, radius in ((0.8, 0.6), (0.3, 0.6)):
+        centre, intensity = np.array([0.0, 0.0, height]), 3.0
+        light = point_light(centre, (intensity,) * 3, radius=radius, soft=True)
+        (sample, weight, _, _), _ = probe(device, [light], np.zeros((N, 3)), uniforms(12), np.zeros((N, 3)))
+        assert (sample[:, 3] > 0).all()
+        est = weight[:, 0].astype(np.float64) * sample[:, 2]  # cosine to the surface normal +z
+        expect = intensity / (height ** 2 + radius ** 2)
+        assert abs(est.mean() - expect) < 5 * est.std() / np.sqrt(N) + 1e-6 * expect, (height, est.mean(), expect)
+
+
 # --- rectangles by solid angle -----------------------------------------------------------------------------------
 def rect_cell_solid_angles(p, centre, u, v, cells, sub=64):
     """Float64 solid angle of each of cells x cells parts of the rectangle centre + [-1, 1] u + [-1, 1] v seen
