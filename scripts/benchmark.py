@@ -301,24 +301,30 @@ def instancing_through_bpy(counts, samples):
     return rows
 
 
-def instancing_core(device, counts, width=320, height=180, samples=4):
-    """Without Blender: one UV sphere of 15,624 triangles (about the subdivided Suzanne's 15,744) in `count`
-    instances; BVH build time (BLAS once, TLAS), device bytes per triangle and per instance, render time."""
+def sphere_instance_scene(count):
+    """The instancing rows' scene: one UV sphere of 15,624 triangles (about the subdivided Suzanne's 15,744) in
+    `count` instances on a square grid, each turned about z, under a sun, seen from above one side."""
     from addon.core.procedural import uv_sphere
     from addon.core.scene import instance_table
-    from addon.core.scene_bvh import build_scene_bvh
     mesh, _ = uv_sphere((0, 0, 0), 0.4, 64, 124)
+    side = int(np.ceil(np.sqrt(count)))
+    m = np.tile(np.eye(4), (count, 1, 1))
+    angle = 0.37 * np.arange(count)
+    m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1] = np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)
+    m[:, 0, 3], m[:, 1, 3] = np.arange(count) % side - side / 2, np.arange(count) // side - side / 2
+    cam = Camera(matrix_world=look_at((0, -0.9 * side, 0.7 * side), (0, 0, 0)), lens=35.0)
+    return SceneArrays(triangles=mesh, meshes=[[0, len(mesh)]], instances=instance_table(np.zeros(count, int), m),
+                       lights=L.light_table([L.sun_light((0.2, 0.5, -1), (3, 3, 3))]), camera=cam,
+                       world_color=np.full(3, 0.05, np.float32)).normalized()
+
+
+def instancing_core(device, counts, width=320, height=180, samples=4):
+    """Without Blender: sphere_instance_scene with `count` instances; BVH build time (BLAS once, TLAS), device
+    bytes per triangle and per instance, render time."""
+    from addon.core.scene_bvh import build_scene_bvh
     rows = []
     for count in counts:
-        side = int(np.ceil(np.sqrt(count)))
-        m = np.tile(np.eye(4), (count, 1, 1))
-        angle = 0.37 * np.arange(count)
-        m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1] = np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)
-        m[:, 0, 3], m[:, 1, 3] = np.arange(count) % side - side / 2, np.arange(count) // side - side / 2
-        cam = Camera(matrix_world=look_at((0, -0.9 * side, 0.7 * side), (0, 0, 0)), lens=35.0)
-        scene = SceneArrays(triangles=mesh, meshes=[[0, len(mesh)]], instances=instance_table(np.zeros(count, int), m),
-                            lights=L.light_table([L.sun_light((0.2, 0.5, -1), (3, 3, 3))]), camera=cam,
-                            world_color=np.full(3, 0.05, np.float32)).normalized()
+        scene = sphere_instance_scene(count)
         t0 = time.perf_counter()
         sbvh = build_scene_bvh(scene)
         build = time.perf_counter() - t0

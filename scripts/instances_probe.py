@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Diagnosis of the many-instance render (issue 10: 10,000 instances faulted on an H200 with
-INVALID_COMMAND_QUEUE, rendered on PoCL): the benchmark's instance scene (scripts/benchmark.py instancing_core) by
+INVALID_COMMAND_QUEUE, rendered on PoCL): the benchmark's instance scene (scripts/benchmark.py sphere_instance_scene) by
 case, each in its own process so that a device fault ends only that case. Every case first checks the two-level
 BVH's arrays on the host (references in range, every instance and triangle in exactly one leaf, depths against
 the stack sizes the program is built with), then renders. Not a test.
@@ -26,6 +26,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))
 
 import numpy as np  # noqa: E402
 
@@ -86,29 +87,19 @@ def case(kind, count):
     kind = kind.removesuffix("-sync")
     if kind == "numpy":
         os.environ["CLRT_BVH_BUILDER"] = "numpy"
-    from addon.core import Camera, Device, RenderSettings, Renderer, SceneArrays, choose_device
-    from addon.core import kernel_launch, lights as L
-    from addon.core.camera import look_at
+    from addon.core import Device, RenderSettings, Renderer, choose_device
+    from addon.core import kernel_launch
     from addon.core.integrator import SceneOnDevice
-    from addon.core.procedural import uv_sphere
-    from addon.core.scene import instance_table
     from addon.core.scene_bvh import build_scene_bvh
+    from benchmark import sphere_instance_scene
     from addon.core.tracer import Tracer
     if sync:
         from addon.core import integrator
         synchronous_launches(integrator)
     if kind == "stack64":
         kernel_launch.STACK_ROUNDING = 64
-    mesh, _ = uv_sphere((0, 0, 0), 0.4, 64, 124)
-    side = int(np.ceil(np.sqrt(count)))
-    m = np.tile(np.eye(4), (count, 1, 1))
-    angle = 0.37 * np.arange(count)
-    m[:, 0, 0], m[:, 0, 1], m[:, 1, 0], m[:, 1, 1] = np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)
-    m[:, 0, 3], m[:, 1, 3] = np.arange(count) % side - side / 2, np.arange(count) // side - side / 2
-    cam = Camera(matrix_world=look_at((0, -0.9 * side, 0.7 * side), (0, 0, 0)), lens=35.0)
-    scene = SceneArrays(triangles=mesh, meshes=[[0, len(mesh)]], instances=instance_table(np.zeros(count, int), m),
-                        lights=L.light_table([L.sun_light((0.2, 0.5, -1), (3, 3, 3))]), camera=cam,
-                        world_color=np.full(3, 0.05, np.float32)).normalized()
+    scene = sphere_instance_scene(count)
+    cam = scene.camera
     sbvh = build_scene_bvh(scene)
     defines = kernel_launch.program_defines(sbvh, False)
     tlas_depth = check_tree(sbvh.tlas.nodes, sbvh.tlas.root, sbvh.instance_count, defines["TLAS_STACK_SIZE"], "TLAS")
