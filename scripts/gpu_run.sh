@@ -14,9 +14,10 @@
 #   profile  scripts/gpu_profile.py: cold build time, ptxas registers and spills, time per kernel and samples/s of
 #          each kernel program variant ($GPU_PROFILE_VARIANTS, default all)
 #   probe  scripts/instances_probe.py: the many-instance render case by case ($GPU_PROBE_CASES, default all)
+#   guard  scripts/buffer_guard_probe.py: every buffer guarded, writes past an end and reads of unwritten memory
 #   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]   (GPU_RUN_PARTS="bench peer tests instances" by default)
 # Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S, GPU_AB_S, GPU_DET_S, GPU_PROFILE_S,
-# GPU_PROBE_S (seconds).
+# GPU_PROBE_S, GPU_GUARD_S (seconds).
 # One device call may run 10 minutes: GPU_RUN_PARTS="bench peer" and then "tests instances" fit two calls.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -65,6 +66,8 @@ for part in $PARTS; do
                ${GPU_PROFILE_VARIANTS:+--variants "$GPU_PROFILE_VARIANTS"} "$@" 2>&1 | tee "$OUT/profile.log" ;;
     probe) timeout "${GPU_PROBE_S:-300}" python3 scripts/instances_probe.py ${GPU_PROBE_CASES:+--cases "$GPU_PROBE_CASES"} \
              2>&1 | tee "$OUT/probe.log" ;;
+    guard) timeout "${GPU_GUARD_S:-240}" python3 scripts/buffer_guard_probe.py 2>&1 | tee "$OUT/guard.log"
+           [ "${PIPESTATUS[0]}" = 0 ] || rc=1 ;;
     instances) timeout "${GPU_INSTANCES_S:-240}" python3 scripts/benchmark.py --instances --no-bpy --json "$OUT/instances.json" "$@" 2>&1 \
                  | tee "$OUT/instances.log" ;;
   esac
