@@ -85,7 +85,8 @@ RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("
                           ("clamp_direct", _f), ("clamp_indirect", _f), ("analytic_light_count", _i4),
                           ("filter_glossy", _f), ("caustics_off", _i4), ("distant_importance", _f),
                           ("light_tree_nodes", _i4), ("corner_color_triangles", _i4),
-                          ("attribute_triangles", _i4), ("instance_attribute_channels", _i4), ("params_pad2", _i4)])
+                          ("attribute_triangles", _i4), ("instance_attribute_channels", _i4),
+                          ("split_light_groups", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {

@@ -28,6 +28,8 @@ from .pixel_filter import filter_table
 # paths and shadow rays and their work lists (kernels/work_list.cl), and the sampler state (kernels/sampler.cl).
 SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
               + 4 * 4 + 16)
+# A scene with both light groups (light_sampling.LightSampling.split_groups) holds a second shadow ray per slot.
+SPLIT_LIGHT_SLOT_BYTES = gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize
 
 
 @dataclass
@@ -160,11 +162,13 @@ def world_distribution(scene):
     return build_table(scene.textures[scene.world_texture], scene.world_color)
 
 
-def frame_bytes(settings):
-    """Device bytes of a render's path slots and film (what a render holds beside its scene)."""
+def frame_bytes(settings, split_light_groups=True):
+    """Device bytes of a render's path slots and film (what a render holds beside its scene); a scene whose light
+    groups are not split holds one shadow ray per slot (before the scene's lights are known: assume two)."""
     x0, y0, x1, y1 = settings.window()
     pixels = (x1 - x0) * (y1 - y0)
-    return min(pixels, int(settings.max_slots)) * SLOT_BYTES + pixels * Film.BYTES_PER_PIXEL
+    per_slot = SLOT_BYTES + (SPLIT_LIGHT_SLOT_BYTES if split_light_groups else 0)
+    return min(pixels, int(settings.max_slots)) * per_slot + pixels * Film.BYTES_PER_PIXEL
 
 
 def largest_frame_buffer(settings):
@@ -274,6 +278,7 @@ class SceneOnDevice:
         self.distant_importance = sampling.distant_importance
         self.distant_cone = sampling.distant_cone
         self.light_tree_nodes = sampling.tree.shape[0]
+        self.split_light_groups = sampling.split_groups
         # The per-triangle records (normals, UVs, tangents, material ids, emissive ranks) cost most of an upload on
         # big meshes; a material colour edit leaves them as they were, so they are only rebuilt when they change.
         inputs = (self.scene.normals, self.scene.uvs, self.scene.material_ids, sampling.emissive_rank)
@@ -375,7 +380,7 @@ class Renderer:
 
     def device_bytes(self, settings):
         """Device memory a render with these settings holds: scene, path slots and film."""
-        return self.on_device.nbytes + frame_bytes(settings)
+        return self.on_device.nbytes + frame_bytes(settings, self.on_device.split_light_groups)
 
     def render(self, settings, on_sample=None, should_stop=None, samples=None):
         """Render and return the Film. `on_sample(done, total, film)` runs after each sample; returning False
@@ -410,6 +415,7 @@ class Renderer:
         params["distant_importance"] = sod.distant_importance
         params["distant_cone"] = sod.distant_cone
         params["light_tree_nodes"] = sod.light_tree_nodes
+        params["split_light_groups"] = int(sod.split_light_groups)
         params["corner_color_triangles"] = sod.corner_color_triangles
         params["attribute_triangles"] = sod.attribute_triangles
         params["instance_attribute_channels"] = sod.instance_attribute_channels
@@ -435,9 +441,11 @@ class Renderer:
         hits = dev.empty(slots * gt.HIT.itemsize)
         active = dev.empty(slots * 4)
         paths = dev.empty(slots * gt.PATH_STATE.itemsize)
-        shadow_rays = dev.empty(slots * gt.RAY.itemsize)
+        # Two shadow rays per slot where light groups are split (slot i's second at i + slots: kernels/film.cl).
+        shadow_entries = slots * (2 if sod.split_light_groups else 1)
+        shadow_rays = dev.empty(shadow_entries * gt.RAY.itemsize)
         shadow_active = dev.empty(slots * 4)
-        shadow_samples = dev.empty(slots * gt.SHADOW_SAMPLE.itemsize)
+        shadow_samples = dev.empty(shadow_entries * gt.SHADOW_SAMPLE.itemsize)
         # Work lists (kernels/work_list.cl): the live paths' slots and the shadow rays' slots, each with its count;
         # written and read on the device only.
         live, live_count = dev.empty(slots * 4), dev.empty(4)
@@ -485,7 +493,7 @@ class Renderer:
                                  sod.instance_attributes, sod.lights, sod.emitters,
                                  sod.emitter_cdf, sod.light_tree, sod.world_cdf, paths, live, live_count, active, rng,
                                  shadow_rays, shadow_active, shadow_samples, film.albedo, film.normal, film.depth)
-                shadow_args = (*bvh_args, shadow_rays, shadow_list, shadow_count, shadow_samples, paths,
+                shadow_args = (*bvh_args, shadow_rays, shadow_list, shadow_count, shadow_samples, paths, n_slots,
                                *sod.alpha_args(alpha_seed_base + 1))
                 k_shadow.set_args(*shadow_args)
                 k_film.set_args(params_buf, paths, film.combined)

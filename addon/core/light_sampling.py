@@ -18,6 +18,13 @@ the distant group has only suns, I_distant(p) is their irradiance times the rece
 holding their directions (distant_cone, as a tree node's theta_i'), so that a surface facing away from the suns
 spends no samples on them; a world comes from every direction and keeps I_distant constant.
 
+Where a scene has emitters of both groups, next-event estimation instead takes one light sample from each group
+at every vertex (split_groups; the kernels then pick within a group as above, with the group's probability 1):
+the choice between a sun and a nearby lamp, whose contributions are often alike and whose shadows differ, was the
+largest part of the direct light's variance (sun + point light over a floor: 10x the two lights' own variances
+together, measured in docs/benchmarks.md), for one more shadow ray. $CLRT_LIGHT_GROUPS=mixed keeps one sample
+from either group (A/B measurements).
+
 The tree splits the emitters' Morton order (codes on a cube around their centres) where the codes' highest
 differing bit changes, i.e. along octree planes, so that each node is a compact part of the scene (halving a
 range where the codes agree or a spatial split would make the tree deeper than the 32 levels trails hold); one
@@ -29,6 +36,7 @@ its material): instance i's entry for its mesh's emissive triangle of rank r is 
 which the shade kernel finds from a hit (hit_shading) to weigh emission against light sampling.
 """
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +45,7 @@ from . import gpu_types as gt
 from .environment import mean_color
 
 MAX_TREE_DEPTH = 31  # trails are 32-bit
+LIGHT_GROUPS_ENV = "CLRT_LIGHT_GROUPS"  # "mixed": one light sample from either group even where both exist
 
 
 def _luminance(rgb):
@@ -53,6 +62,13 @@ class LightSampling:
     tree: np.ndarray             # (M,) gpu_types.LIGHT_TREE_NODE, M = 2 x local emitters - 1 (0 when none)
     emissive_rank: np.ndarray    # (N,) int32: each mesh triangle's rank among its mesh's emissive ones, -1: none
     first_emitter: np.ndarray    # (I,) int32: each instance's first emissive-triangle entry, -1: it emits nothing
+
+    @property
+    def split_groups(self):
+        """Whether next-event estimation samples both groups at every vertex: the scene has local and distant
+        emitters (and $CLRT_LIGHT_GROUPS is not 'mixed')."""
+        return (len(self.tree) > 0 and self.distant_importance > 0
+                and os.environ.get(LIGHT_GROUPS_ENV, "split") != "mixed")
 
 
 def world_mean_radiance(scene):

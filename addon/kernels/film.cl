@@ -3,19 +3,25 @@
 #define CLRT_FILM_CL
 
 /* The shadow rays of a bounce, traced and resolved in one launch: a ray that reaches its light adds its
- * contribution to the path (intersect_any + add_unoccluded_light without the occlusion buffer between them). */
+ * contribution to the path (intersect_any + add_unoccluded_light without the occlusion buffer between them).
+ * A listed slot i holds one or two rays (split light groups, shade.cl): at i and at i + slot_count, their
+ * number in samples[i].contribution.w. One work item takes both, so no two add to one path at once. */
 __kernel void trace_shadow_rays(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *list,
                                 __global const int *count, __global const ShadowSample *samples,
-                                __global PathState *paths, ALPHA_ARGS)
+                                __global PathState *paths, int slot_count, ALPHA_ARGS)
 {
     int i = work_item_slot(list, count);
     if (i < 0) return;
-    Ray r = rays[i];
-    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
-                                 alpha_seed, i);
-    Hit h = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
-                      r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true, &alpha);
-    if (h.prim < 0) paths[i].radiance += samples[i].contribution;
+    int n = (int)samples[i].contribution.w;
+    for (int k = 0; k < n; ++k) {
+        int s = i + k * slot_count;
+        Ray r = rays[s];
+        AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots,
+                                     has_transparency, alpha_seed, s);
+        Hit h = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
+                          r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true, &alpha);
+        if (h.prim < 0) paths[i].radiance.xyz += samples[s].contribution.xyz;
+    }
 }
 
 __kernel void accumulate_samples(__global const RenderParams *params, __global const PathState *paths,

@@ -517,20 +517,28 @@ inline float local_light_share(__global const RenderParams *params, __global con
     return total > 0.0f ? tree_share / total : 1.0f;
 }
 
+/* Which emitters a light sample chooses among (RenderParams.split_light_groups): every one, by the local share
+ * (one light sample per vertex); or, where the scene has both groups, one sample of each group per vertex, each
+ * group's emitter chosen with the probability of its own group alone. */
+#define LIGHT_GROUPS_MIXED 0
+#define LIGHT_GROUP_LOCAL 1
+#define LIGHT_GROUP_DISTANT 2
+
 /* The emitter next-event estimation samples at p for the receiver n (as light_tree_importance takes it; -1:
- * none can light p) and *pick, the probability of choosing it. distant_cdf: the CDF over the distant emitters
- * (emitter_count + 1 entries; local ones have no width). */
+ * none can light p) from `group` (LIGHT_GROUP*) and *pick, the probability of choosing it. distant_cdf: the CDF
+ * over the distant emitters (emitter_count + 1 entries; local ones have no width). */
 inline int choose_emitter(__global const RenderParams *params, __global const LightTreeNode *tree,
-                          __global const float *distant_cdf, float3 p, float4 n, float u, float *pick)
+                          __global const float *distant_cdf, float3 p, float4 n, float u, int group, float *pick)
 {
-    float tree_share = local_light_share(params, tree, p, n);
+    float tree_share = group == LIGHT_GROUP_LOCAL ? (params->light_tree_nodes > 0 ? 1.0f : 0.0f)
+                     : group == LIGHT_GROUP_DISTANT ? 0.0f : local_light_share(params, tree, p, n);
     if (u < tree_share) {
         float tree_pdf;
         int e = sample_light_tree(tree, p, n, fmin(u / tree_share, 0x1.fffffep-1f), &tree_pdf);
         *pick = tree_share * tree_pdf;
         return e;
     }
-    if (!(params->distant_importance > 0.0f)) return -1;
+    if (!(params->distant_importance > 0.0f) || group == LIGHT_GROUP_LOCAL) return -1;
     float u_distant = fmin((u - tree_share) / (1.0f - tree_share), 0x1.fffffep-1f);
     int e = pick_emitter(distant_cdf, params->emitter_count, u_distant);
     *pick = (1.0f - tree_share) * (distant_cdf[e + 1] - distant_cdf[e]);
@@ -543,8 +551,10 @@ inline float emitter_pick_probability(__global const RenderParams *params, __glo
                                       float3 p, float4 n)
 {
     int kind = EMITTER_KIND(emitters[e]);
-    float tree_share = local_light_share(params, tree, p, n);
-    if (kind == EMITTER_SUN || kind == EMITTER_WORLD)
+    bool distant = kind == EMITTER_SUN || kind == EMITTER_WORLD;
+    /* Split groups: each group's own sample found it, chosen within its group alone. */
+    float tree_share = params->split_light_groups ? (distant ? 0.0f : 1.0f) : local_light_share(params, tree, p, n);
+    if (distant)
         return (1.0f - tree_share) * (distant_cdf[e + 1] - distant_cdf[e]);
     return tree_share * light_tree_pdf(tree, as_uint(emitters[e].e2.w), p, n);
 }

@@ -13,7 +13,8 @@
  * numbers). Sample indices wrap at 2^20 samples.
  *
  * Dimensions: the camera's set 0 (pixel filter x, y; lens u, v), then two sets per bounce in shade.cl's draw order:
- * (closure pick, light pick, light u1, u2) and (BSDF lobe, BSDF u1, u2, Russian roulette). Within a set, draws are
+ * (closure pick, light pick, light u1, u2) and (BSDF lobe, BSDF u1, u2, Russian roulette), then one set per bounce
+ * for the second light sample (unused, light pick, light u1, u2) where light groups are split. Within a set, draws are
  * mapped to Sobol components so that the pairs that form a 2D point (a light position, a BSDF direction) get
  * components 0 and 1, whose projection is a (0, 2)-sequence.
  *
@@ -28,7 +29,10 @@
 #define SAMPLER_CAMERA_DIMENSIONS 4
 #define SAMPLER_BOUNCE_DIMENSIONS 8
 #define SAMPLER_BOUNCES 32 /* bounces with stratified dimensions; later ones draw from MWC64X */
-#define SAMPLER_DIMENSIONS (SAMPLER_CAMERA_DIMENSIONS + SAMPLER_BOUNCES * SAMPLER_BOUNCE_DIMENSIONS)
+/* The second light sample of each bounce where light groups are split (shade.cl): one set per bounce after all
+ * the bounces' own sets, so that adding it renumbered none of theirs. */
+#define SAMPLER_SECOND_LIGHT_FIRST (SAMPLER_CAMERA_DIMENSIONS + SAMPLER_BOUNCES * SAMPLER_BOUNCE_DIMENSIONS)
+#define SAMPLER_DIMENSIONS (SAMPLER_SECOND_LIGHT_FIRST + SAMPLER_BOUNCES * 4)
 
 __constant uint SOBOL_DIRECTIONS[4][32] = {
     0x80000000u, 0x40000000u, 0x20000000u, 0x10000000u, 0x08000000u, 0x04000000u, 0x02000000u, 0x01000000u,
@@ -107,7 +111,8 @@ HOT_INLINE int sampler_component(uint dimension)
     if (dimension < SAMPLER_CAMERA_DIMENSIONS) return (int)dimension;
     uint d = dimension - SAMPLER_CAMERA_DIMENSIONS;
     uint k = d & 3u;
-    if ((d & 4u) == 0u) return (int)((k + 2u) & 3u); /* 0 -> 2, 1 -> 3, 2 -> 0, 3 -> 1 */
+    if ((d & 4u) == 0u || dimension >= SAMPLER_SECOND_LIGHT_FIRST)
+        return (int)((k + 2u) & 3u); /* 0 -> 2, 1 -> 3, 2 -> 0, 3 -> 1 */
     return k == 0u ? 2 : (k == 3u ? 3 : (int)k - 1); /* 0 -> 2, 1 -> 0, 2 -> 1, 3 -> 3 */
 }
 
@@ -160,11 +165,32 @@ HOT_INLINE void sampler_begin_sample(uint4 *state, uint index, uint key)
     state->w = index << SAMPLER_DIMENSION_BITS;
 }
 
-/* Move to dimension `offset` of a bounce's decisions (0: the first set, 4: the BSDF's). */
+/* Move to the second light sample's set of a bounce, at its dimension 1: the light pick, then the position on
+ * components 0 and 1, as the first set's. Its dimension 0 is drawn and dropped: the first draw of a set computes
+ * its seed and shuffled index. Past the table the draws simply go on in the tail's generator. */
+HOT_INLINE void sampler_begin_second_light(uint4 *state, int bounce)
+{
+    if (bounce >= SAMPLER_BOUNCES) return;
+    uint first = (uint)(SAMPLER_SECOND_LIGHT_FIRST + bounce * 4);
+    state->w = (state->w & ~SAMPLER_DIMENSION_MASK) | first;
+    (void)rng_uniform(state);
+}
+
+/* Move to dimension `offset` of a bounce's decisions (0: the first set, 4: the BSDF's). Past the table each
+ * (bounce, offset) seeds a MWC64X stream of its own from the pixel's key and the sample index: entering the tail
+ * at its start every time would reseed one stream, and every set of every such bounce would repeat its numbers. */
 HOT_INLINE void sampler_begin_bounce(uint4 *state, int bounce, int offset)
 {
-    uint first = bounce < SAMPLER_BOUNCES ?
-                 (uint)(SAMPLER_CAMERA_DIMENSIONS + bounce * SAMPLER_BOUNCE_DIMENSIONS + offset) : SAMPLER_DIMENSIONS;
+    if (bounce >= SAMPLER_BOUNCES) {
+        uint index = state->w >> SAMPLER_DIMENSION_BITS;
+        uint h = sampler_hash(state->z ^ sampler_hash(index + 0x2545f491u) ^
+                              sampler_hash((uint)(bounce * SAMPLER_BOUNCE_DIMENSIONS + offset) + 0x68e31da5u));
+        state->x = h | 1u;
+        state->y = 1u + sampler_hash(h) % (MWC64X_A - 2u);
+        state->w = (state->w & ~SAMPLER_DIMENSION_MASK) | (SAMPLER_DIMENSIONS + 1u);
+        return;
+    }
+    uint first = (uint)(SAMPLER_CAMERA_DIMENSIONS + bounce * SAMPLER_BOUNCE_DIMENSIONS + offset);
     state->w = (state->w & ~SAMPLER_DIMENSION_MASK) | first;
 }
 

@@ -368,15 +368,16 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
                                   __global const Material *materials, __global const Camera *camera,
                                   __global const float4 *programs, __global const TextureInfo *textures,
                                   __global const float4 *texels, const PathState *path, const ShadingPoint *sp,
-                                  float3 throughput, float3 wo, float4 receiver, uint4 *rng, Ray *shadow,
-                                  float3 *contribution)
+                                  float3 throughput, float3 wo, float4 receiver, int group, uint4 *rng,
+                                  Ray *shadow, float3 *contribution)
 {
     if (params->emitter_count <= 0) return false;
     float3 p = sp->p, ns = sp->ns, ng = sp->ng;
     /* The light is chosen at p; a bounce that finds it recomputes the choice at its ray's origin, p moved
      * off the surface by a few ulps (offset_ray_origin), which changes the probability by as little. */
     float pick;
-    int chosen_emitter = choose_emitter(params, light_tree, emitter_cdf, p, receiver, rng_uniform(rng), &pick);
+    int chosen_emitter = choose_emitter(params, light_tree, emitter_cdf, p, receiver, rng_uniform(rng), group,
+                                        &pick);
     __global const Emitter *em = &emitters[max(chosen_emitter, 0)];
     int kind = chosen_emitter >= 0 ? EMITTER_KIND(*em) : -1;
     float u1 = rng_uniform(rng);
@@ -537,14 +538,32 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         float3 throughput = path.throughput.xyz * (sp.closure_scale * sp.opaque_scale);
         float3 wo = -dir;
         float4 receiver = (float4)(sp.ns, surface_transmits(&sp.surf) ? 1.0f : 0.0f);
-        float local_share = local_light_share(params, light_tree, sp.p, receiver);
+        /* With split groups a bounce that reaches the world was the world's group's own choice. */
+        float local_share = params->split_light_groups ? 0.0f : local_light_share(params, light_tree, sp.p, receiver);
         Ray shadow;
         float3 c;
+        int split = params->split_light_groups;
+        int shadows = 0; /* this vertex's shadow rays: slot i, then slot i + slot_count (film.cl) */
         if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials, camera,
-                                  programs, textures, texels, &path, &sp, throughput, wo, receiver, &rng, &shadow,
-                                  &c)) {
+                                  programs, textures, texels, &path, &sp, throughput, wo, receiver,
+                                  split ? LIGHT_GROUP_LOCAL : LIGHT_GROUPS_MIXED, &rng, &shadow, &c)) {
             shadow_rays[i] = shadow;
-            shadow_samples[i].contribution = (float4)(c, 0.0f);
+            shadow_samples[i].contribution = (float4)(c, 1.0f);
+            shadows = 1;
+        }
+        if (split) {
+            sampler_begin_second_light(&rng, path.bounce);
+            if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials,
+                                      camera, programs, textures, texels, &path, &sp, throughput, wo, receiver,
+                                      LIGHT_GROUP_DISTANT, &rng, &shadow, &c)) {
+                int s = i + shadows * params->slot_count;
+                shadow_rays[s] = shadow;
+                shadow_samples[s].contribution = (float4)(c, 0.0f);
+                shadows += 1;
+            }
+        }
+        if (shadows > 0) {
+            shadow_samples[i].contribution.w = (float)shadows;
             shadow_active[i] = 1;
         }
         Ray next;

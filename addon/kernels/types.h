@@ -549,7 +549,9 @@ typedef struct {
 } PathState;
 
 typedef struct {
-    float4 contribution;  /* rgb: radiance to add to the path if the shadow ray is unoccluded */
+    float4 contribution;  /* rgb: radiance to add to the path if the shadow ray is unoccluded; w (a slot's first
+                             entry): how many shadow rays the slot holds this bounce (1, or 2 with split light
+                             groups: the second at slot + slot_count) */
 } ShadowSample;
 
 /* Render-wide constants, one struct so kernel signatures stay short. */
@@ -591,7 +593,9 @@ typedef struct {
     int corner_color_triangles; /* triangles with corner colours (Color Attribute), the first ones; 0: none */
     int attribute_triangles;    /* triangles of each named attribute channel (SVM_ATTRIBUTE); 0: no channels */
     int instance_attribute_channels; /* float4 per instance in instance_attributes (SVM_ATTRIBUTE_INSTANCE) */
-    int params_pad2;            /* to the struct's 16-byte size */
+    int split_light_groups;     /* 1: next-event estimation takes one light sample from each group, the light tree's
+                                   local emitters and the distant ones (suns, world), at every vertex (the scene
+                                   has both; kernels/lights.cl LIGHT_GROUP_*); 0: one sample from either */
 } RenderParams;
 
 /* Procedural texture node modes (kernels/svm_textures.cl), in the order of CLRT's own numbering; the exporter

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from addon.core import RenderSettings, Renderer, point_light
+from addon.core import RenderSettings, Renderer, point_light, sun_light
 from tests.core.test_physics import ALBEDO, RES, pixel_centres, plane_scene
 
 
@@ -94,6 +94,12 @@ def test_device_bytes_counts_every_buffer(device):
                                        sod.light_tree, sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
     assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 4 * 4 + 16  # ..., two validity flags, two work lists, sampler
+    # With a sun beside the point light (both light groups), each slot holds a second shadow ray and its sample.
+    renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1)), sun_light((0, 0, -1), (1, 1, 1))]),
+                        device)
+    film = renderer.render(settings)
+    assert renderer.on_device.split_light_groups
+    assert renderer.device_bytes(settings) == renderer.on_device.nbytes + 64 * (SLOT_BYTES + 32 + 16) + film.nbytes
 
 
 def test_profiling_counts_the_rays_each_kind_traced(device):

@@ -36,10 +36,11 @@ def _f4(a):
 
 
 def probe(device, lights, points, u, dirs, light_index=0, triangles=None, emission=None, world=(0, 0, 0),
-          normals=None):
+          normals=None, split=False):
     """(sample (n, 4), weight (n, 4), hit (n, 4), pick (n, 4)) from the light_probe kernel for a scene of these
     lights (optionally emissive triangles and a world), light selection at receivers `normals` ((n, 4): xyz,
-    w 1 for two-sided; None: no receiver term)."""
+    w 1 for two-sided; None: no receiver term); u[:, 3] the group to choose from (kernels/lights.cl
+    LIGHT_GROUP*), `split` the render's split_light_groups (the probabilities a bounce's MIS uses)."""
     prog = _programs.get(id(device))
     if prog is None:
         prog = _programs[id(device)] = probe_program(device)
@@ -58,6 +59,7 @@ def probe(device, lights, points, u, dirs, light_index=0, triangles=None, emissi
     params["distant_importance"] = ls.distant_importance
     params["distant_cone"] = ls.distant_cone
     params["light_tree_nodes"] = len(ls.tree)
+    params["split_light_groups"] = int(split)
     n = len(points)
     tree = ls.tree if len(ls.tree) else np.zeros(1, gt.LIGHT_TREE_NODE)
     emitters = ls.emitters if len(ls.emitters) else np.zeros(1, gt.EMITTER)
@@ -374,6 +376,49 @@ def test_suns_behind_the_receiver_are_never_picked_and_the_choice_follows_its_pd
         expected = np.append(probs, max(1 - probs.sum(), 0.0)) * n
         stat, bins = chi_square(counts.astype(np.float64), expected)
         assert stat < chi_square_bound(bins), (normal, stat)
+
+
+def test_split_groups_choose_within_their_own_group_by_its_pdf(device):
+    """Split light groups (a scene with local and distant emitters: one light sample from each group at every
+    vertex). Local lights of every kind, emissive triangles and two suns: the local group's sample picks only local
+    emitters and the distant group's only suns, each following the probabilities emitter_pick_probability gives
+    under split groups (chi-square, as test_tree_choice_follows_its_pdf_and_the_pdfs_sum_to_one), which sum to 1
+    within each group (the local one's with the walks that find no light), and the probability reported for a
+    pick is the one recomputed for MIS (same float operations: 1e-6). The scene does split by default."""
+    lights = many_lights(seed=4, count=12)[:-1]
+    suns = [sun_light((0.0, 0.0, -1.0), (2.0, 2.0, 2.0)),
+            sun_light((np.sin(0.35), 0.0, -np.cos(0.35)), (1.0, 1.0, 1.0), angle=np.radians(20))]
+    lights = lights + suns
+    kw = dict(triangles=emissive_triangles(), emission=[3.0, 3.0, 3.0], split=True)
+    rng = np.random.default_rng(8)
+    point = np.array([0.3, 0.2, 0.5])
+    n = N // 2
+    for normal in ([0.0, 0.0, 1.0, 0.0], [0.0, 0.0, -1.0, 1.0]):
+        kw["normals"] = normal
+        for group in (1, 2):
+            u = np.zeros((n, 4))
+            u[:, 2], u[:, 3] = rng.random(n), group
+            (_, _, _, pick), ls = probe(device, lights, np.tile(point, (n, 1)), u, np.zeros((n, 3)), **kw)
+            assert ls.split_groups
+            k = len(ls.emitters)
+            distant = np.zeros(k, bool)
+            distant[len(lights) - 2:len(lights)] = True  # the suns are the last analytic lights
+            probs = np.array([probe(device, lights, point[None], np.zeros((1, 4)), np.zeros((1, 3)), light_index=e,
+                                    **kw)[0][3][0, 3] for e in range(k)])
+            chosen = pick[:, 0].astype(np.int64)
+            found = chosen >= 0
+            own = distant if group == 2 else ~distant
+            assert own[chosen[found]].all(), "a sample chose outside its group"
+            np.testing.assert_allclose(pick[found, 1], pick[found, 2], rtol=1e-6)
+            group_probs = np.where(own, probs, 0.0)
+            if group == 2:
+                assert found.all()
+                np.testing.assert_allclose(group_probs.sum(), 1.0, rtol=1e-5)
+            assert group_probs.sum() <= 1 + 1e-5 and group_probs.sum() > 0.5, group_probs.sum()
+            counts = np.append(np.bincount(chosen[found], minlength=k)[own], np.count_nonzero(~found))
+            expected = np.append(group_probs[own], max(1 - group_probs.sum(), 0.0)) * n
+            stat, bins = chi_square(counts.astype(np.float64), expected)
+            assert stat < chi_square_bound(bins), (normal, group, stat)
 
 
 def test_tree_never_picks_a_light_that_cannot_reach_the_point(device):

@@ -67,6 +67,22 @@ def test_sun_gives_uniform_cosine_irradiance(device):
     np.testing.assert_allclose(img.reshape(-1, 3), np.broadcast_to(expect, (RES * RES, 3)), rtol=2e-4)
 
 
+def test_sun_and_point_light_both_light_every_sample(device):
+    """A sun and a point light over the plane: the scene has a distant and a local emitter, so every vertex takes
+    one light sample from each group (kernels/lights.cl, split_light_groups), and with delta lights and nothing
+    to occlude them each pixel is exact at 1 sample: the sum of the two analytic answers, up to float32 rounding
+    (one sample from either group, CLRT_LIGHT_GROUPS=mixed, fails this: each pixel gets one light or the other)."""
+    pos, intensity = np.array([0.3, -0.2, 1.5]), np.array([10.0, 5.0, 2.0])
+    direction = np.array([0.3, 0.4, -1.0])
+    direction /= np.linalg.norm(direction)
+    lights = [point_light(pos, intensity), sun_light(direction, (3.0, 2.0, 1.0))]
+    x, y = pixel_centres()
+    r2 = (x - pos[0]) ** 2 + (y - pos[1]) ** 2 + pos[2] ** 2
+    expect = ALBEDO / np.pi * ((pos[2] / np.sqrt(r2) / r2)[..., None] * intensity
+                               - direction[2] * np.array([3.0, 2.0, 1.0]))
+    np.testing.assert_allclose(render_plane(lights, samples=1), expect, rtol=2e-4)
+
+
 def test_spot_light_cone_and_blend(device):
     """Inside the cone and its blend zone, a spot light is a point light times Cycles' smoothstep; outside,
     nothing."""

@@ -85,7 +85,8 @@ __kernel void rng_sequence(__global uint2 *states, __global uint *out, int steps
 /* A test kernel (tests/core/test_light_sampling.py): for points[i] with receiver normals[i], the light
  * `light_index` sampled with u[i] (sample_out: xyz wi, w pdf (0: no sample); weight_out: rgb weight, w distance),
  * hit_light's radiance and pdf along dirs[i] (hit_out: rgb, w pdf; 0 on a miss), and the emitter choose_emitter
- * picks with u[i].z (pick_out: x emitter as float (-1: none), y its pick probability, z emitter_pick_probability
+ * picks with u[i].z from group (int)u[i].w (LIGHT_GROUP*: 0 both, as one sample; 1 local, 2 distant, as split
+ * groups choose) (pick_out: x emitter as float (-1: none), y its pick probability, z emitter_pick_probability
  * of that emitter, w that of emitter `light_index`). */
 __kernel void light_probe(__global const RenderParams *params, __global const Light *lights,
                           __global const Emitter *emitters, __global const LightTreeNode *tree,
@@ -109,7 +110,8 @@ __kernel void light_probe(__global const RenderParams *params, __global const Li
                hit_light(&lights[light_index], p, dirs[i].xyz, CLRT_FAR, &L, &pdf);
     hit_out[i] = hit ? (float4)(L, pdf) : (float4)(0.0f);
     float pick = 0.0f;
-    int e = params->emitter_count > 0 ? choose_emitter(params, tree, distant_cdf, p, n, u[i].z, &pick) : -1;
+    int e = params->emitter_count > 0 ? choose_emitter(params, tree, distant_cdf, p, n, u[i].z, (int)u[i].w, &pick)
+                                     : -1;
     float again = e >= 0 ? emitter_pick_probability(params, tree, distant_cdf, emitters, e, p, n) : 0.0f;
     float of_index = light_index < params->emitter_count ?
                      emitter_pick_probability(params, tree, distant_cdf, emitters, light_index, p, n) : 0.0f;
@@ -125,6 +127,23 @@ __kernel void sampler_probe(__global float *out, uint key, int samples, int dims
     uint4 state = (uint4)(0u);
     sampler_begin_sample(&state, (uint)s, key);
     for (int d = 0; d < dims; ++d) out[s * dims + d] = rng_uniform(&state);
+}
+
+/* A test kernel (tests/core/test_sampler.py): for sample s, the draws shade makes at bounce `bounce`: 4 from the
+ * first set (sampler_begin_bounce offset 0), 4 from the second light's set, 4 from the BSDF's set (offset 4), into
+ * out[s * 12 ..]. */
+__kernel void sampler_bounce_probe(__global float *out, uint key, int samples, int bounce)
+{
+    int s = get_global_id(0);
+    if (s >= samples) return;
+    uint4 state = (uint4)(0u);
+    sampler_begin_sample(&state, (uint)s, key);
+    sampler_begin_bounce(&state, bounce, 0);
+    for (int d = 0; d < 4; ++d) out[s * 12 + d] = rng_uniform(&state);
+    sampler_begin_second_light(&state, bounce);
+    for (int d = 4; d < 8; ++d) out[s * 12 + d] = rng_uniform(&state);
+    sampler_begin_bounce(&state, bounce, 4);
+    for (int d = 8; d < 12; ++d) out[s * 12 + d] = rng_uniform(&state);
 }
 
 /* A test kernel (tests/core/test_work_list.py): out[work item] = the list position it serves (work_list.cl). */
