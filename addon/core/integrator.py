@@ -6,7 +6,9 @@ chunks of pixels). For every sample: generate camera rays, then per bounce inter
 its path when unoccluded (one kernel); finally add each path's radiance to the film. The same intersect kernel serves camera and
 bounce rays; validity flags mark the live slots and the shadow rays. After the camera rays and after each shade the
 flagged slots are gathered into lists on the device (kernels/work_list.cl): the intersect, shade and shadow launches
-serve the listed slots from their first work items, so lanes without a path are contiguous at the end.
+serve the listed slots from their first work items, so lanes without a path are contiguous at the end. A shade's
+gather looks only at the slots of the list that shade served. Launches cover every slot, or on a CPU only the
+listed ones (core/launch_sizes.py).
 """
 
 import time
@@ -19,15 +21,17 @@ from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .film import Film
 from .kernel_launch import enqueue, program_for
+from .launch_sizes import LaunchSizes, exact_launch_sizes
 from .light_sampling import build_light_sampling
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
 
 # Device bytes per path slot: rays, hits, path states, shadow rays and their contributions, the validity flags of
-# paths and shadow rays and their work lists (kernels/work_list.cl), and the sampler state (kernels/sampler.cl).
+# paths and shadow rays and their work lists (two live lists and a shadow list: kernels/work_list.cl), and the
+# sampler state (kernels/sampler.cl).
 SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-              + 4 * 4 + 16)
+              + 5 * 4 + 16)
 # A scene with both light groups (light_sampling.LightSampling.split_groups) holds a second shadow ray per slot.
 SPLIT_LIGHT_SLOT_BYTES = gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize
 
@@ -448,23 +452,39 @@ class Renderer:
         shadow_samples = dev.empty(shadow_entries * gt.SHADOW_SAMPLE.itemsize)
         # Work lists (kernels/work_list.cl): the live paths' slots and the shadow rays' slots, each with its count;
         # written and read on the device only.
-        live, live_count = dev.empty(slots * 4), dev.empty(4)
+        # Two live lists: a bounce's gather reads the list its shade served and writes the other.
+        live_lists = (dev.empty(slots * 4), dev.empty(slots * 4))
+        live_counts = (dev.empty(4), dev.empty(4))
         shadow_list, shadow_count = dev.empty(slots * 4), dev.empty(4)
 
         k = sod.kernels
         k_camera, k_closest, k_shadow = k["generate_camera_rays"], k["intersect_closest"], k["trace_shadow_rays"]
         k_shade, k_film, k_gather = k["shade"], k["accumulate_samples"], k["gather_work_lists"]
         n_slots = np.int32(slots)
-        k_gather.set_args(active, shadow_active, n_slots, live, live_count, shadow_list, shadow_count)
         zero = np.int32(0)
 
-        def gather_work_lists():
-            """List the flagged slots: the live paths for the next intersect and shade, the shadow rays for the
-            next shadow launch (after the camera rays, none). The counts are zeroed on the device: the host never
-            waits for them."""
-            for count in (live_count, shadow_count):
+        # The gather's arguments that change: which list it reads (none after the camera rays) and writes.
+        k_gather.set_args(active, shadow_active, n_slots, np.int32(0), live_lists[0], live_counts[0], live_lists[1],
+                          live_counts[1], shadow_list, shadow_count)
+        from_slots, from_list = np.int32(0), np.int32(1)
+
+        def gather_work_lists(served=None, served_paths=None):
+            """List the flagged slots into a live list: the live paths for the next intersect and shade, the shadow
+            rays for the next shadow launch. After the camera rays (`served` None) every slot is looked at and
+            list 0 written; after a shade only the slots of live list `served` (its launches had `served_paths`
+            work items), and the other list written. The counts are zeroed on the device: the host never waits
+            for them. Returns the index of the list written."""
+            written = 0 if served is None else 1 - served
+            for count in (live_counts[written], shadow_count):
                 cl.enqueue_fill_buffer(dev.queue, count, zero, 0, 4)
-            enqueue(dev, k_gather, slots)
+            k_gather.set_arg(3, from_slots if served is None else from_list)
+            k_gather.set_arg(4, live_lists[1 - written])
+            k_gather.set_arg(5, live_counts[1 - written])
+            k_gather.set_arg(6, live_lists[written])
+            k_gather.set_arg(7, live_counts[written])
+            enqueue(dev, k_gather, slots if served is None else served_paths)
+            return written
+
         # One parameter block per chunk of pixels, uploaded once: nothing blocks the host inside the samples.
         chunk_params = {}
         for offset in range(0, pixels, slots):
@@ -484,21 +504,24 @@ class Renderer:
                 alpha_seed_base = settings.seed * 0x9E3779B1 + (sample * 4096 + offset // slots) * 64 * 2
                 k_camera.set_args(params_buf, camera, filt, rng, rays, active, shadow_active, paths, np.uint32(sample),
                                   sampler_seed)
-                closest_args = (*bvh_args, rays, live, live_count, hits, np.int32(gt.INSTANCE_VISIBLE_CAMERA),
-                                *sod.alpha_args(alpha_seed_base))
+                closest_args = (*bvh_args, rays, live_lists[0], live_counts[0], hits,
+                                np.int32(gt.INSTANCE_VISIBLE_CAMERA), *sod.alpha_args(alpha_seed_base))
                 k_closest.set_args(*closest_args)
-                k_shade.set_args(params_buf, camera, rays, hits, sod.shading, sod.bvh.instances, sod.material_slots,
-                                 sod.materials, sod.closures, sod.program, sod.object_shading, sod.textures,
-                                 sod.texels, sod.corner_colors, sod.corner_attributes,
-                                 sod.instance_attributes, sod.lights, sod.emitters,
-                                 sod.emitter_cdf, sod.light_tree, sod.world_cdf, paths, live, live_count, active, rng,
-                                 shadow_rays, shadow_active, shadow_samples, film.albedo, film.normal, film.depth)
+                shade_args = (params_buf, camera, rays, hits, sod.shading, sod.bvh.instances, sod.material_slots,
+                              sod.materials, sod.closures, sod.program, sod.object_shading, sod.textures, sod.texels,
+                              sod.corner_colors, sod.corner_attributes, sod.instance_attributes, sod.lights,
+                              sod.emitters, sod.emitter_cdf, sod.light_tree, sod.world_cdf, paths)
+                shade_list_arg = len(shade_args)  # shade(..., paths, live, live_count, active, ...)
+                k_shade.set_args(*shade_args, live_lists[0], live_counts[0], active, rng, shadow_rays, shadow_active,
+                                 shadow_samples, film.albedo, film.normal, film.depth)
                 shadow_args = (*bvh_args, shadow_rays, shadow_list, shadow_count, shadow_samples, paths, n_slots,
                                *sod.alpha_args(alpha_seed_base + 1))
                 k_shadow.set_args(*shadow_args)
                 k_film.set_args(params_buf, paths, film.combined)
                 enqueue(dev, k_camera, slots)
-                gather_work_lists()
+                served = gather_work_lists()
+                # Every slot (the lists' lengths stay on the device), or on a CPU the lists' lengths (launch_sizes.py)
+                sizes = LaunchSizes(dev, live_counts, slots, exact_launch_sizes(dev), served)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
                 interrupted = False
                 previous_bounce = None  # the last launch of the bounce before, for should_stop
@@ -506,17 +529,24 @@ class Renderer:
                     alpha_seed = alpha_seed_base + bounce * 2
                     if bounce > 0:
                         k_closest.set_arg(len(closest_args) - 1, np.uint32(alpha_seed & 0xFFFFFFFF))
+                        for kernel, arg in ((k_closest, len(bvh_args) + 1), (k_shade, shade_list_arg)):
+                            kernel.set_arg(arg, live_lists[served])
+                            kernel.set_arg(arg + 1, live_counts[served])
                     if bounce == 1:
                         k_closest.set_arg(ray_mask_arg, np.int32(gt.INSTANCE_VISIBLE_BOUNCE))
-                    ev = enqueue(dev, k_closest, slots)
-                    self._count(ev, live_count, "primary" if bounce == 0 else "diffuse")
-                    enqueue(dev, k_shade, slots)
+                    live_paths = sizes.live()
+                    if live_paths == 0:
+                        break  # every path of this chunk has ended: the bounces left would find no work
+                    ev = enqueue(dev, k_closest, live_paths)
+                    self._count(ev, live_counts[served], "primary" if bounce == 0 else "diffuse")
+                    enqueue(dev, k_shade, live_paths)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
-                    gather_work_lists()  # this bounce's shadow rays, the paths that go on
+                    served = gather_work_lists(served, live_paths)  # this bounce's shadow rays, the paths that go on
+                    sizes.listed(served)
                     if bounce > 0:
                         k_shadow.set_arg(len(shadow_args) - 1, np.uint32((alpha_seed + 1) & 0xFFFFFFFF))
-                    ev = enqueue(dev, k_shadow, slots)
+                    ev = enqueue(dev, k_shadow, live_paths)  # at most one list entry per path shaded
                     self._count(ev, shadow_count, "shadow")
                     if should_stop is not None:
                         # Wait for the bounce before this one only: this bounce's kernels stay queued, so the

@@ -48,19 +48,29 @@ HOT_INLINE int work_item_slot(__global const int *list, __global const int *coun
 
 /* After the camera rays or a shade: the slots of the live paths (`active`, which the camera sets and shade
  * clears when a path ends) and of the shadow rays shade wrote (`shadow_active`, cleared here once listed, so
- * no flag outlives its bounce), into lists whose counts the host zeroed before this launch. A work group counts
- * its slots of each kind in local memory and takes their places in each list with one global atomic, so the
- * counters see one atomic per group, not one per path, and a group's slots stay together in the list. */
+ * no flag outlives its bounce), into lists whose counts the host zeroed before this launch. After the camera
+ * rays (`from_list` 0) every slot is looked at; after a shade only the slots of the list that shade served
+ * (`from`, `from_count`: the only paths that can still be live or have written a shadow ray), so the gather's
+ * cost follows the live paths, not the slots. A work group counts its slots of each kind in local memory and
+ * takes their places in each list with one global atomic, so the counters see one atomic per group, not one per
+ * path, and a group's slots stay together in the list. */
 __kernel void gather_work_lists(__global const int *active, __global int *shadow_active, int slot_count,
+                                int from_list, __global const int *from, __global const int *from_count,
                                 __global int *live, __global int *live_count, __global int *shadow_list,
                                 __global int *shadow_count)
 {
     __local int group_live, group_shadow, first_live, first_shadow;
-    int i = get_global_id(0);
+    int i;
+    if (from_list) {
+        int j = work_list_position();
+        i = j < *from_count ? from[j] : -1;
+    } else {
+        i = (int)get_global_id(0) < slot_count ? (int)get_global_id(0) : -1;
+    }
     if (get_local_id(0) == 0) group_live = group_shadow = 0;
     barrier(CLK_LOCAL_MEM_FENCE);
-    bool is_live = i < slot_count && active[i];
-    bool has_shadow = i < slot_count && shadow_active[i];
+    bool is_live = i >= 0 && active[i];
+    bool has_shadow = i >= 0 && shadow_active[i];
     int live_place = is_live ? atomic_inc(&group_live) : 0;
     int shadow_place = has_shadow ? atomic_inc(&group_shadow) : 0;
     barrier(CLK_LOCAL_MEM_FENCE);

@@ -5,6 +5,7 @@ must be spread over the launch so that every thread of the driver gets its share
 import numpy as np
 import pytest
 
+from addon.core import RenderSettings, Renderer
 from addon.core.kernel_launch import LOCAL_SIZE
 from tests.core.probes import probe_kernel
 
@@ -46,3 +47,78 @@ def test_a_short_list_is_spread_over_the_launch_on_pocl(device):
         return
     per_chunk = np.bincount(serving // 64, minlength=5)
     np.testing.assert_array_equal(per_chunk[:4], [8, 8, 8, 8])
+
+
+def gather(device, active, shadow_active, served=None, work_items=None):
+    """Run gather_work_lists once: over every slot (`served` None, as after the camera rays) or over the slots of
+    the list `served` (as after a shade) with `work_items` work items. Returns (live list, shadow list, the shadow
+    flags after)."""
+    cl, ctx, q = device.cl, device.context, device.queue
+    mf = cl.mem_flags
+    slots = len(active)
+
+    def buf(a):
+        return cl.Buffer(ctx, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(a, np.int32))
+
+    # The served list's buffer is longer than its count and the rest holds flagged slots that are not in it:
+    # reading past the count would list them.
+    flagged = np.flatnonzero(np.asarray(active) | np.asarray(shadow_active))
+    served_list = np.zeros(slots + LOCAL_SIZE, np.int32) if served is None else \
+        np.concatenate([served, np.setdiff1d(flagged, served)[:LOCAL_SIZE]]).astype(np.int32)
+    from_buf, from_count = buf(served_list), buf([0 if served is None else len(served)])
+    active_buf, shadow_buf = buf(active), buf(shadow_active)
+    live, shadow_list = buf(np.full(slots, -1)), buf(np.full(slots, -1))
+    live_count, shadow_count = buf([0]), buf([0])
+    n = slots if served is None else work_items
+    groups = max(1, -(-n // LOCAL_SIZE))
+    probe_kernel(device, "gather_work_lists")(
+        q, (groups * LOCAL_SIZE,), (LOCAL_SIZE,), active_buf, shadow_buf, np.int32(slots),
+        np.int32(served is not None), from_buf, from_count, live, live_count, shadow_list, shadow_count)
+    out = {}
+    for name, b, size in (("live", live, slots), ("shadow", shadow_list, slots), ("flags", shadow_buf, slots),
+                          ("live_count", live_count, 1), ("shadow_count", shadow_count, 1)):
+        out[name] = np.empty(size, np.int32)
+        cl.enqueue_copy(q, out[name], b)
+    return (out["live"][:out["live_count"][0]], out["shadow"][:out["shadow_count"][0]], out["flags"])
+
+
+@pytest.mark.parametrize("mode", ["every slot", "served list, its length", "served list, every slot"])
+def test_gather_lists_exactly_the_flagged_slots(device, mode):
+    """gather_work_lists against numpy: 5,000 slots (not a whole number of groups), about 40% live and 30% with
+    shadow rays. After the camera rays it looks at every slot; after a shade only at the 1,500 slots (in random
+    order) of the list that shade served, launched over the list's length (a CPU) or every slot (a GPU). Each
+    list must hold each flagged slot once and nothing else, and only the listed shadow flags are cleared."""
+    rng = np.random.default_rng(5)
+    slots = 5000
+    active = (rng.random(slots) < 0.4).astype(np.int32)
+    shadow_active = (rng.random(slots) < 0.3).astype(np.int32)
+    if mode == "every slot":
+        served, looked_at, work_items = None, np.arange(slots), None
+    else:
+        served = rng.permutation(slots)[:1500].astype(np.int32)
+        # a shade only flags the paths it served: flags elsewhere are left from nothing
+        others = np.setdiff1d(np.arange(slots), served)
+        active[others[: len(others) // 2]] = 0
+        looked_at, work_items = served, (len(served) if mode.endswith("its length") else slots)
+    live, shadow, flags = gather(device, active, shadow_active, served, work_items)
+    np.testing.assert_array_equal(np.sort(live), np.sort(looked_at[active[looked_at] == 1]))
+    np.testing.assert_array_equal(np.sort(shadow), np.sort(looked_at[shadow_active[looked_at] == 1]))
+    expect_flags = shadow_active.copy()
+    expect_flags[shadow] = 0
+    np.testing.assert_array_equal(flags, expect_flags)
+
+
+@pytest.mark.parametrize("launch_sizes", ["slots", "lists"])
+def test_paths_end_early_in_either_launch_mode(device, monkeypatch, launch_sizes):
+    """A diffuse plane (albedo 0.5) under a constant white world, 8 bounces allowed: every camera ray hits the
+    plane and every bounce leaves it for the sky, so each pixel is exactly albedo x world (cosine sampling of a
+    Lambertian BSDF under a constant world has no variance), and every path has ended after the second bounce,
+    so with launches sized by the lists (a CPU's mode, core/launch_sizes.py) the remaining bounces are skipped.
+    Chunked (97 slots for 48 x 48 pixels). A dropped or twice-shaded path would show as a pixel off 0.5."""
+    from tests.core.test_physics import RES, plane_scene
+    monkeypatch.setenv("CLRT_LAUNCH_SIZES", launch_sizes)
+    scene = plane_scene([])
+    scene.world_color = np.ones(3, np.float32)
+    film = Renderer(scene, device).render(RenderSettings(width=RES, height=RES, samples=3, max_bounces=8,
+                                                         filter_width=1e-4, max_slots=97))
+    np.testing.assert_allclose(film.read_combined()[..., :3], 0.5, rtol=1e-5)
