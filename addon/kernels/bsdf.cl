@@ -340,14 +340,16 @@ inline float bump_shadowing(const Surface *s, float3 n, float3 wi, float *side)
     return 2.0f / (1.0f + sqrt(1.0f + alpha2 * (1.0f / (ci * ci) - 1.0f)));
 }
 
-/* f(wo, wi) (without the cosine) in a local frame, wo.z > 0; *pdf is the sampling density of wi (solid angle).
+/* f(wo, wi) (without the cosine) in a local frame, wo.z > 0, with the lobe weights at wo; *pdf is the sampling
+ * density of wi (solid angle).
  * `shadow` scales the diffuse lobe (bump_shadowing; 1 for an unbent normal). */
-inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float shadow, float *pdf)
+inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, float3 wi, float shadow,
+                              float *pdf)
 {
     *pdf = 0.0f;
     float co = wo.z;
     float ci = wi.z;
-    Lobes l = surface_lobes(s, co);
+    const Lobes l = *lobes;
     float3 f = (float3)(0.0f);
     float pd = 0.0f;
     if (ci > 0.0f) {
@@ -405,23 +407,53 @@ inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float shad
     return f;
 }
 
-inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float *pdf)
+/* bsdf_eval_lobes with the lobe weights at wo. */
+inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float shadow, float *pdf)
 {
-    ShadingFrame fr = shading_frame(n, wo);
-    float side;
-    float shadow = bump_shadowing(s, n, wi, &side);
-    return bsdf_eval_local(s, fr.wo, frame_local(&fr, wi), shadow, pdf) * side;
+    Lobes l = surface_lobes(s, wo.z);
+    return bsdf_eval_lobes(s, &l, wo, wi, shadow, pdf);
 }
 
-/* Sample wi for wo about the shading normal n: *weight = f |cos_i| / pdf, *lobe the kind of scattering (LOBE_*),
- * *sharp whether the lobe sampled is at GGX_MIN_ALPHA (a smooth closure, not blurred), which Cycles samples as a
- * delta (singular, pdf 1e6): Filter Glossy does not count such a bounce's pdf. False when the sample is lost (a
- * reflection below or a refraction above the surface, or nothing scatters). */
-inline bool bsdf_sample_lobe(const Surface *s, float3 n, float3 wo, float u0, float u1, float u2, float3 *wi,
-                             float3 *weight, float *pdf, int *lobe, bool *sharp)
+/* What every BSDF call at one shading point shares: the frame about the shading normal facing wo, and the lobe
+ * weights at wo. The shade kernel makes it once per vertex for its light samples and its bounce (the weights were
+ * computed anew by each call: 5% of an outdoor render's time, docs/benchmarks.md 2026-12-25). */
+typedef struct {
+    ShadingFrame fr;
+    Lobes lobes;
+} BsdfVertex;
+
+inline BsdfVertex bsdf_vertex(const Surface *s, float3 n, float3 wo)
 {
-    ShadingFrame fr = shading_frame(n, wo);
-    Lobes lb = surface_lobes(s, fr.wo.z);
+    BsdfVertex v;
+    v.fr = shading_frame(n, wo);
+    v.lobes = surface_lobes(s, v.fr.wo.z);
+    return v;
+}
+
+/* f(wo, wi) (without the cosine) about the shading normal n of vertex v (made for n and wo); *pdf as
+ * bsdf_eval_local's. */
+inline float3 bsdf_eval_at(const Surface *s, const BsdfVertex *v, float3 n, float3 wi, float *pdf)
+{
+    float side;
+    float shadow = bump_shadowing(s, n, wi, &side);
+    return bsdf_eval_lobes(s, &v->lobes, v->fr.wo, frame_local(&v->fr, wi), shadow, pdf) * side;
+}
+
+inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float *pdf)
+{
+    BsdfVertex v = bsdf_vertex(s, n, wo);
+    return bsdf_eval_at(s, &v, n, wi, pdf);
+}
+
+/* Sample wi for wo about the shading normal n (vertex v, made for n and wo): *weight = f |cos_i| / pdf, *lobe the
+ * kind of scattering (LOBE_*), *sharp whether the lobe sampled is at GGX_MIN_ALPHA (a smooth closure, not blurred),
+ * which Cycles samples as a delta (singular, pdf 1e6): Filter Glossy does not count such a bounce's pdf. False when
+ * the sample is lost (a reflection below or a refraction above the surface, or nothing scatters). */
+inline bool bsdf_sample_at(const Surface *s, const BsdfVertex *v, float3 n, float u0, float u1, float u2,
+                           float3 *wi, float3 *weight, float *pdf, int *lobe, bool *sharp)
+{
+    const ShadingFrame fr = v->fr;
+    const Lobes lb = v->lobes;
     float3 l = (float3)(0.0f);
     bool refracted = false;
     *weight = (float3)(0.0f);
@@ -469,11 +501,19 @@ inline bool bsdf_sample_lobe(const Surface *s, float3 n, float3 wo, float u0, fl
     float3 world = normalize(frame_world(&fr, l));
     float side;
     float shadow = bump_shadowing(s, n, world, &side);
-    float3 f = bsdf_eval_local(s, fr.wo, l, shadow, pdf) * side;
+    float3 f = bsdf_eval_lobes(s, &lb, fr.wo, l, shadow, pdf) * side;
     if (!(*pdf > 0.0f)) return false;
     *wi = world;
     *weight = f * (fabs(l.z) / *pdf);
     return true;
+}
+
+/* bsdf_sample_at for wo about n. */
+inline bool bsdf_sample_lobe(const Surface *s, float3 n, float3 wo, float u0, float u1, float u2, float3 *wi,
+                             float3 *weight, float *pdf, int *lobe, bool *sharp)
+{
+    BsdfVertex v = bsdf_vertex(s, n, wo);
+    return bsdf_sample_at(s, &v, n, u0, u1, u2, wi, weight, pdf, lobe, sharp);
 }
 
 /* bsdf_sample_lobe without *sharp. */

@@ -368,7 +368,7 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
                                   __global const Material *materials, __global const Camera *camera,
                                   __global const float4 *programs, __global const TextureInfo *textures,
                                   __global const float4 *texels, const PathState *path, const ShadingPoint *sp,
-                                  float3 throughput, float3 wo, float4 receiver, int group, uint4 *rng,
+                                  const BsdfVertex *bv, float3 throughput, float4 receiver, int group, uint4 *rng,
                                   Ray *shadow, float3 *contribution)
 {
     if (params->emitter_count <= 0) return false;
@@ -394,7 +394,7 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
         distance = ls.distance;
         float bsdf_pdf;
         if (found) {
-            f = bsdf_eval(&sp->surf, ns, wo, wi, &bsdf_pdf);
+            f = bsdf_eval_at(&sp->surf, bv, ns, wi, &bsdf_pdf);
             /* A light with a size can also be found by the bounce (lights_on_ray): weigh the two; a delta
              * light (no size, pdf 0) only by light sampling. */
             float mis = ls.pdf > 0.0f ? power_heuristic(pick * ls.pdf, bsdf_pdf) : 1.0f;
@@ -414,7 +414,7 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
         float light_pdf = pick * dir_pdf;
         if (found) {
             float bsdf_pdf; /* the chance that the bounce finds this emitter in wi: MIS weight */
-            f = bsdf_eval(&sp->surf, ns, wo, wi, &bsdf_pdf);
+            f = bsdf_eval_at(&sp->surf, bv, ns, wi, &bsdf_pdf);
             incident = radiance * (power_heuristic(light_pdf, bsdf_pdf) / light_pdf);
         }
     }
@@ -446,8 +446,8 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
 /* The BSDF-sampled bounce (sampler set 1: lobe, direction, Russian roulette): writes the next ray and updates the
  * path's throughput, MIS pdfs and bounce counts; false ends the path. */
 inline bool sample_bounce(__global const RenderParams *params, __global const float *world_cdf, PathState *path,
-                          const ShadingPoint *sp, float3 throughput, float3 wo, float4 receiver, float local_share,
-                          uint4 *rng, Ray *next)
+                          const ShadingPoint *sp, const BsdfVertex *bv, float3 throughput, float4 receiver,
+                          float local_share, uint4 *rng, Ray *next)
 {
     float3 ns = sp->ns, ng = sp->ng;
     sampler_begin_bounce(rng, path->bounce, 4);
@@ -458,7 +458,7 @@ inline bool sample_bounce(__global const RenderParams *params, __global const fl
     float bsdf_pdf;
     int lobe;
     bool sharp;
-    bool alive = bsdf_sample_lobe(&sp->surf, ns, wo, u0, u1, u2, &wi, &weight, &bsdf_pdf, &lobe, &sharp);
+    bool alive = bsdf_sample_at(&sp->surf, bv, ns, u0, u1, u2, &wi, &weight, &bsdf_pdf, &lobe, &sharp);
     alive = alive && consistent_side(ns, ng, wi); /* a shading normal can point below the true surface */
     throughput *= weight;
     if (alive && path->bounce + 1 >= params->rr_start_bounce) {
@@ -536,7 +536,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                                                          scatters here */
     if (alive) {
         float3 throughput = path.throughput.xyz * (sp.closure_scale * sp.opaque_scale);
-        float3 wo = -dir;
+        BsdfVertex bv = bsdf_vertex(&sp.surf, sp.ns, -dir); /* what its light samples and bounce share */
         float4 receiver = (float4)(sp.ns, surface_transmits(&sp.surf) ? 1.0f : 0.0f);
         /* With split groups a bounce that reaches the world was the world's group's own choice. */
         float local_share = params->split_light_groups ? 0.0f : local_light_share(params, light_tree, sp.p, receiver);
@@ -545,7 +545,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         int split = params->split_light_groups;
         int shadows = 0; /* this vertex's shadow rays: slot i, then slot i + slot_count (film.cl) */
         if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials, camera,
-                                  programs, textures, texels, &path, &sp, throughput, wo, receiver,
+                                  programs, textures, texels, &path, &sp, &bv, throughput, receiver,
                                   split ? LIGHT_GROUP_LOCAL : LIGHT_GROUPS_MIXED, &rng, &shadow, &c)) {
             shadow_rays[i] = shadow;
             shadow_samples[i].contribution = (float4)(c, 1.0f);
@@ -554,7 +554,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
         if (split) {
             sampler_begin_second_light(&rng, path.bounce);
             if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials,
-                                      camera, programs, textures, texels, &path, &sp, throughput, wo, receiver,
+                                      camera, programs, textures, texels, &path, &sp, &bv, throughput, receiver,
                                       LIGHT_GROUP_DISTANT, &rng, &shadow, &c)) {
                 int s = i + shadows * params->slot_count;
                 shadow_rays[s] = shadow;
@@ -567,7 +567,7 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
             shadow_active[i] = 1;
         }
         Ray next;
-        alive = sample_bounce(params, world_cdf, &path, &sp, throughput, wo, receiver, local_share, &rng, &next);
+        alive = sample_bounce(params, world_cdf, &path, &sp, &bv, throughput, receiver, local_share, &rng, &next);
         if (alive) rays[i] = next;
     }
     if (!alive) {
