@@ -463,10 +463,11 @@ class Renderer:
         n_slots = np.int32(slots)
         zero = np.int32(0)
 
-        # The gather's arguments that change: which list it reads (none after the camera rays) and writes.
-        k_gather.set_args(active, shadow_active, n_slots, np.int32(0), live_lists[0], live_counts[0], live_lists[1],
-                          live_counts[1], shadow_list, shadow_count)
+        # Set once here; each gather then sets its arguments 3-7: whether it reads a list (not after the camera
+        # rays), the list it reads and the one it writes.
         from_slots, from_list = np.int32(0), np.int32(1)
+        k_gather.set_args(active, shadow_active, n_slots, from_slots, live_lists[1], live_counts[1], live_lists[0],
+                          live_counts[0], shadow_list, shadow_count)
 
         def gather_work_lists(served=None, served_paths=None):
             """List the flagged slots into a live list: the live paths for the next intersect and shade, the shadow

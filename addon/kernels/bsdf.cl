@@ -407,13 +407,6 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
     return f;
 }
 
-/* bsdf_eval_lobes with the lobe weights at wo. */
-inline float3 bsdf_eval_local(const Surface *s, float3 wo, float3 wi, float shadow, float *pdf)
-{
-    Lobes l = surface_lobes(s, wo.z);
-    return bsdf_eval_lobes(s, &l, wo, wi, shadow, pdf);
-}
-
 /* What every BSDF call at one shading point shares: the frame about the shading normal facing wo, and the lobe
  * weights at wo. The shade kernel makes it once per vertex for its light samples and its bounce (the weights were
  * computed anew by each call: 5% of an outdoor render's time, docs/benchmarks.md 2026-12-25). */
@@ -431,7 +424,7 @@ inline BsdfVertex bsdf_vertex(const Surface *s, float3 n, float3 wo)
 }
 
 /* f(wo, wi) (without the cosine) about the shading normal n of vertex v (made for n and wo); *pdf as
- * bsdf_eval_local's. */
+ * bsdf_eval_lobes'. */
 inline float3 bsdf_eval_at(const Surface *s, const BsdfVertex *v, float3 n, float3 wi, float *pdf)
 {
     float side;

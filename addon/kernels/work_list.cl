@@ -60,13 +60,8 @@ __kernel void gather_work_lists(__global const int *active, __global int *shadow
                                 __global int *shadow_count)
 {
     __local int group_live, group_shadow, first_live, first_shadow;
-    int i;
-    if (from_list) {
-        int j = work_list_position();
-        i = j < *from_count ? from[j] : -1;
-    } else {
-        i = (int)get_global_id(0) < slot_count ? (int)get_global_id(0) : -1;
-    }
+    int i = from_list ? work_item_slot(from, from_count)
+                      : ((int)get_global_id(0) < slot_count ? (int)get_global_id(0) : -1);
     if (get_local_id(0) == 0) group_live = group_shadow = 0;
     barrier(CLK_LOCAL_MEM_FENCE);
     bool is_live = i >= 0 && active[i];
