@@ -185,7 +185,10 @@ def test_compensated_eval_is_the_single_scattering_lobe_times_a_view_factor(devi
     """f_ms(wo, wi) = factor(wo) f_ss(wo, wi) for every wi (only the weight changes, as Cycles' energy_scale),
     the factor against the float64 reference_factor at each view angle, and the pdf unchanged (the sampler is
     the single-scattering one). Measured: factor within 0.09% of the reference (bilinear table interpolation;
-    worst at cos 0.15); allow 1%. Ratio spread over wi: float32 rounding (< 1e-5); allow 1e-4."""
+    worst at cos 0.15); allow 1%. Ratio spread over wi: float32 rounding (< 1e-5); allow 1e-4. The pdf: the same
+    code in two programs, which a GPU compiler may contract into different fused multiply-adds: equal on PoCL,
+    2.2e-6 apart at cos 0.15 on an H200 and above 1e-6 on an H100 (2026-12-24/25); allow 1e-5 (about 80
+    float32 ulps), far below what any other sampler would give."""
     base = np.asarray(base, np.float64)
     e_avg = float(np.interp(roughness, gen.rough_axis(gen.N_ROUGH), gen.tables()["GGX_EAVG"]))
     wi = upper_pairs(3)
@@ -196,7 +199,7 @@ def test_compensated_eval_is_the_single_scattering_lobe_times_a_view_factor(devi
         ok = ss[:, 0] > 1e-6
         ratio = ms[ok, :3] / ss[ok, :3]
         print(f"cos {c}: pdf max relative difference {np.max(np.abs(ms[:, 3] / ss[:, 3] - 1)):.2e}")
-        np.testing.assert_allclose(ms[:, 3], ss[:, 3], rtol=1e-6)
+        np.testing.assert_allclose(ms[:, 3], ss[:, 3], rtol=1e-5)
         assert np.all(np.ptp(ratio, axis=0) < 1e-4 * ratio.mean(axis=0)), (c, np.ptp(ratio, axis=0))
         ref = reference_factor(c, roughness, base + (1 - base) / 21, e_avg)
         print(f"base {base} r{roughness} cos {c}: factor {ratio.mean(axis=0).round(4)}, reference {ref.round(4)}")

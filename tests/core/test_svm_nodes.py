@@ -6,7 +6,11 @@ the same float32 inputs.
 Tolerance: float32 evaluation of the same formula, 1e-4 relative plus 1e-5 absolute (transcendental functions
 in OpenCL are within a few ulp). Functions with jumps (floor, comparisons, modulo, ...) can land on the other side
 of a jump when float32 and float64 round an intermediate differently: at most 0.2% of the items may differ there,
-and only those items whose reference has a jump within 1e-4 of the input; everything else must match."""
+and only those items whose reference has a jump within 1e-4 of the input; everything else must match.
+Logarithm to a base near 1 divides by log(b) near 0: there the allowance grows by what an absolute error of 2^-21
+in each log makes of the quotient (the OpenCL C spec's bound for log in [0.5, 2] under
+-cl-fast-relaxed-math, which GPU builds use; an H200 missed the plain tolerance on 1 of 4000 items, 5748.87 for
+5747.75, base 1.0001)."""
 
 import numpy as np
 import pytest
@@ -56,11 +60,12 @@ def f4(x):
     return out
 
 
-def assert_close(got, want, inputs_jump=None, what=""):
+def assert_close(got, want, inputs_jump=None, what="", allowance=0.0):
+    """`allowance`: absolute error allowed on top of the float32 tolerance (per item or one number)."""
     want = np.asarray(want, np.float64)
     got = np.asarray(got, np.float64)
     finite = np.isfinite(want)
-    bad = ~(np.abs(got - want) <= 1e-5 + 1e-4 * np.abs(want)) & finite
+    bad = ~(np.abs(got - want) <= 1e-5 + 1e-4 * np.abs(want) + allowance) & finite
     if want.ndim > 1:
         bad = bad.any(axis=-1)
     if inputs_jump is not None:
@@ -84,6 +89,14 @@ def near_jump(f, *args, eps=1e-4):
             moved[k] = a + s * eps * (1 + np.abs(a))
             jump |= np.abs(np.asarray(f(*moved)) - base) > 1e-3 * (1 + np.abs(base))
     return jump
+
+
+def log_quotient_allowance(a, b, want):
+    """The error of log(a) / log(b) when each log is off by up to 2^-21 absolute (module docstring):
+    |d(la / lb)| <= e / |lb| + e |la / lb| / |lb|."""
+    lb = np.abs(np.log(np.where(b > 0, b, 1.0)))
+    with np.errstate(divide="ignore"):
+        return np.where((a > 0) & (b > 0) & (lb > 0), 2.0 ** -21 * (1 + np.abs(want)) / lb, 0.0)
 
 
 JUMPY_MATH = {"LESS_THAN", "GREATER_THAN", "SIGN", "COMPARE", "ROUND", "FLOOR", "CEIL", "TRUNC", "FRACT",
@@ -116,7 +129,9 @@ def test_math(device, op, clamp):
         if op in JUMPY_MATH else None
     if op == "TANGENT":  # tan near its poles: compare where it is tame
         want = np.where(np.abs(np.cos(a)) > 1e-2, want, np.nan)
-    assert_close(got, want, jump, op)
+    allowance = log_quotient_allowance(a.astype(np.float64), b.astype(np.float64), want) \
+        if op == "LOGARITHM" else 0.0
+    assert_close(got, want, jump, op, allowance)
 
 
 @pytest.mark.parametrize("op", sorted(svm.VECTOR_MATH_OPS))
