@@ -364,7 +364,8 @@ def flat_against_instanced(device, bunny, copies=15, width=320, height=180, samp
     m[:, 0, 3], m[:, 1, 3] = (np.arange(copies) % side) * size, (np.arange(copies) // side) * size
     inst = dataclasses.replace(flat, triangles=bunny, normals=None, uvs=None, material_ids=None,
                                meshes=[[0, len(bunny)]], instances=instance_table(np.zeros(copies, int), m),
-                               material_slots=None).normalized()
+                               material_slots=None, instance_color=None, instance_random=None,
+                               instance_attributes=None, corner_colors=None, corner_attributes=None).normalized()
     row = {}
     for name, scene in (("flat", flat), ("instanced", inst)):
         renderer = Renderer(scene, device)

@@ -13,7 +13,8 @@
 #   det    scripts/determinism.py: --save by the first tree of $GPU_AB_TREES, --check by each other one
 #   profile  scripts/gpu_profile.py: cold build time, ptxas registers and spills, time per kernel and samples/s of
 #          each kernel program variant ($GPU_PROFILE_VARIANTS, default all)
-#   probe  scripts/instances_probe.py: the many-instance render case by case ($GPU_PROBE_CASES, default all)
+#   probe  scripts/instances_probe.py: the many-instance render case by case ($GPU_PROBE_CASES, default all;
+#          $GPU_PROBE_ARGS adds its other options, such as "--repeat 20 --rounds 6")
 #   guard  scripts/buffer_guard_probe.py: every buffer guarded, writes past an end and reads of unwritten memory
 #   OUT=out/gpu bash scripts/gpu_run.sh [--meshes DIR]   (GPU_RUN_PARTS="bench peer tests instances" by default)
 # Each part's limit: GPU_BENCH_S, GPU_PEER_S, GPU_TESTS_S, GPU_INSTANCES_S, GPU_AB_S, GPU_DET_S, GPU_PROFILE_S,
@@ -65,6 +66,7 @@ for part in $PARTS; do
     profile) timeout "${GPU_PROFILE_S:-400}" python3 scripts/gpu_profile.py --json "$OUT/profile.json" \
                ${GPU_PROFILE_VARIANTS:+--variants "$GPU_PROFILE_VARIANTS"} "$@" 2>&1 | tee "$OUT/profile.log" ;;
     probe) timeout "${GPU_PROBE_S:-300}" python3 scripts/instances_probe.py ${GPU_PROBE_CASES:+--cases "$GPU_PROBE_CASES"} \
+             ${GPU_PROBE_ARGS:-} \
              2>&1 | tee "$OUT/probe.log" ;;
     guard) timeout "${GPU_GUARD_S:-240}" python3 scripts/buffer_guard_probe.py 2>&1 | tee "$OUT/guard.log"
            [ "${PIPESTATUS[0]}" = 0 ] || rc=1 ;;

@@ -12,7 +12,11 @@ Cases (--cases, comma-separated; COUNT is the number of instances):
   primary:COUNT    camera rays only (no bounce)
   tracer:COUNT     closest hits of the camera's rays through core.tracer (intersect only, no shading)
   big:COUNT        the render at 1280x720
+  lists:COUNT      the render with launches sized by the live lists' lengths (CLRT_LAUNCH_SIZES=lists)
   KIND-sync:COUNT  any of these with every launch waited for (a fault names its kernel)
+
+--repeat R renders (or traces) R times in each case's process after one set-up; --rounds N runs the case list N
+times. The summary counts, per case, the processes that faulted and the renders done before a fault.
 
     CLRT_DEVICE=NVIDIA python3 scripts/instances_probe.py --cases render:1000,render:10000,numpy:10000
 """
@@ -82,11 +86,13 @@ def synchronous_launches(integrator):
     integrator.enqueue = enqueue
 
 
-def case(kind, count):
+def case(kind, count, repeat=1):
     sync = kind.endswith("-sync")
     kind = kind.removesuffix("-sync")
     if kind == "numpy":
         os.environ["CLRT_BVH_BUILDER"] = "numpy"
+    if kind == "lists":
+        os.environ["CLRT_LAUNCH_SIZES"] = "lists"
     from addon.core import Device, RenderSettings, Renderer, choose_device
     from addon.core import kernel_launch
     from addon.core.integrator import SceneOnDevice
@@ -120,18 +126,22 @@ def case(kind, count):
         fwd, right, up = d["forward"][:3], d["right"][:3], d["up"][:3]
         dirs = fwd + sx[..., None] * right + sy[..., None] * up
         dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
-        hits = tracer.closest(np.broadcast_to(cam.matrix_world[:3, 3], dirs.shape).reshape(-1, 3),
-                              dirs.reshape(-1, 3))
-        print(f"  {kind}:{count}: traced {dirs.shape[0] * dirs.shape[1]} rays, "
-              f"{int((hits[1] >= 0).sum())} hit, {time.perf_counter() - t:.2f} s", flush=True)
+        for r in range(repeat):
+            t = time.perf_counter()
+            hits = tracer.closest(np.broadcast_to(cam.matrix_world[:3, 3], dirs.shape).reshape(-1, 3),
+                                  dirs.reshape(-1, 3))
+            print(f"  {kind}:{count}: repeat {r + 1}: traced {dirs.shape[0] * dirs.shape[1]} rays, "
+                  f"{int((hits[1] >= 0).sum())} hit, {time.perf_counter() - t:.2f} s", flush=True)
         return
     renderer = Renderer(SceneOnDevice(device, scene, sbvh), device)
     renderer.render(RenderSettings(width=16, height=16, samples=1))
     bounces = 0 if kind == "primary" else 4
-    film = renderer.render(RenderSettings(width=w, height=h, samples=4, max_bounces=bounces))
-    img = film.combined_image() if hasattr(film, "combined_image") else None
-    print(f"  {kind}:{count}: rendered {w}x{h}, 4 spp, {bounces} bounces in {time.perf_counter() - t:.2f} s"
-          + ("" if img is None else f", mean {float(np.mean(img[..., :3])):.4f}"), flush=True)
+    for r in range(repeat):
+        t = time.perf_counter()
+        film = renderer.render(RenderSettings(width=w, height=h, samples=4, max_bounces=bounces))
+        img = film.read_combined()
+        print(f"  {kind}:{count}: repeat {r + 1}: rendered {w}x{h}, 4 spp, {bounces} bounces in "
+              f"{time.perf_counter() - t:.2f} s, mean {float(np.mean(img[..., :3])):.4f}", flush=True)
 
 
 def main():
@@ -139,16 +149,19 @@ def main():
     ap.add_argument("--cases", default="render:1000,render:10000,numpy:10000,stack64:10000,primary:10000,"
                                        "tracer:10000,render:4000,render:7000")
     ap.add_argument("--timeout", type=float, default=90.0)
+    ap.add_argument("--repeat", type=int, default=1, help="renders per case process (after one set-up)")
+    ap.add_argument("--rounds", type=int, default=1, help="times the whole case list runs")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         kind, count = args.child.split(":")
-        return case(kind, int(count))
-    for spec in args.cases.split(","):
+        return case(kind, int(count), args.repeat)
+    tally = {}
+    for spec in [s for _ in range(args.rounds) for s in args.cases.split(",")]:
         t = time.perf_counter()
         try:
-            proc = subprocess.run([sys.executable, __file__, "--child", spec], capture_output=True, text=True,
-                                  timeout=args.timeout)
+            proc = subprocess.run([sys.executable, __file__, "--child", spec, "--repeat", str(args.repeat)],
+                                  capture_output=True, text=True, timeout=args.timeout)
             lines = (proc.stdout + proc.stderr).strip().splitlines()
             status = "ok" if proc.returncode == 0 else f"FAILED (exit {proc.returncode})"
         except subprocess.TimeoutExpired as exc:
@@ -157,6 +170,13 @@ def main():
         print(f"{spec}: {status} after {time.perf_counter() - t:.1f} s", flush=True)
         shown = lines if status == "ok" else lines[-12:]
         print("\n".join("    " + line for line in shown), flush=True)
+        runs = tally.setdefault(spec, [0, 0, 0])  # processes, processes that did not end well, renders done
+        runs[0] += 1
+        runs[1] += status != "ok"
+        runs[2] += sum(": repeat " in line for line in lines)
+    print("summary (case: processes, of them faulted or timed out, renders done):", flush=True)
+    for spec, (runs, bad, renders) in tally.items():
+        print(f"  {spec}: {runs}, {bad}, {renders}", flush=True)
 
 
 if __name__ == "__main__":
