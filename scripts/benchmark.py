@@ -251,6 +251,25 @@ def suzanne_instance_scene(bpy, count, width=320, height=180):
     return scene
 
 
+def reset_peak_rss():
+    """Reset this process's peak RSS (VmHWM) to its current RSS; False where the kernel does not allow it."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def peak_rss_mib():
+    """VmHWM of /proc/self/status in MiB: the peak RSS since the process began or since reset_peak_rss."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return None
+
+
 def instance_child(engine, count, samples):
     """In a fresh process (so that its peak RSS is its own): build the scene in bpy and render it once with
     `engine`; print one JSON line."""
@@ -268,11 +287,15 @@ def instance_child(engine, count, samples):
         scene.cycles.use_adaptive_sampling = False
     else:
         scene.clrt.samples = samples
+    # The process's peak is often bpy's own (its import peaks above a small render): Linux can reset the peak
+    # (clear_refs 5), so the render's own peak is measured too, where the kernel allows it.
+    render_peak = reset_peak_rss()
     start = time.perf_counter()
     bpy.ops.render.render()
     seconds = time.perf_counter() - start
     out = {"engine": engine, "instances": count, "samples": samples, "render_s": seconds,
-           "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+           "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+           "render_peak_rss_mib": peak_rss_mib() if render_peak else None}
     if engine == "CLRT":
         from addon.engine import CLRTRenderEngine
         arrays, stats = CLRTRenderEngine.last_export
@@ -296,8 +319,10 @@ def instancing_through_bpy(counts, samples):
             clrt_line = next((ln for ln in proc.stdout.splitlines() if ln.startswith("CLRT: ")), "")
             row["clrt_log"] = clrt_line
             rows.append(row)
+            during = row.get("render_peak_rss_mib")
             print(f"  {engine:6s} {count:6d} instances: render {row['render_s']:.2f} s, peak RSS "
-                  f"{row['peak_rss_mib']:.0f} MiB", flush=True)
+                  f"{row['peak_rss_mib']:.0f} MiB" + ("" if during is None else f" ({during:.0f} MiB while rendering)"),
+                  flush=True)
     return rows
 
 
