@@ -86,7 +86,8 @@ RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("
                           ("filter_glossy", _f), ("caustics_off", _i4), ("distant_importance", _f),
                           ("light_tree_nodes", _i4), ("corner_color_triangles", _i4),
                           ("attribute_triangles", _i4), ("instance_attribute_channels", _i4),
-                          ("split_light_groups", _i4)])
+                          ("split_light_groups", _i4), ("sample_slots", _i4), ("wave_slots", _i4),
+                          ("pad0", _i4), ("pad1", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {

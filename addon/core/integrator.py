@@ -1,7 +1,7 @@
 """The wavefront path tracer's host loop.
 
 Fixed-size arrays hold one path per slot (one slot per pixel, up to `max_slots`; larger images render in
-chunks of pixels). For every sample: generate camera rays, then per bounce intersect (closest hit) -> shade
+chunks of pixels, smaller ones several samples per wave: core/sample_waves.py). For every wave: generate camera rays, then per bounce intersect (closest hit) -> shade
 (emission, one shadow ray, the next ray or the end of the path) -> the shadow rays, each adding its light to
 its path when unoccluded (one kernel); finally add each path's radiance to the film. The same intersect kernel serves camera and
 bounce rays; validity flags mark the live slots and the shadow rays. After the camera rays and after each shade the
@@ -11,6 +11,7 @@ gather looks only at the slots of the list that shade served. Launches cover eve
 listed ones (core/launch_sizes.py).
 """
 
+import itertools
 import time
 from dataclasses import dataclass, field
 
@@ -26,12 +27,16 @@ from .light_sampling import build_light_sampling
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
+from .sample_waves import wave_shape
 
 # Device bytes per path slot: rays, hits, path states, shadow rays and their contributions, the validity flags of
-# paths and shadow rays and their work lists (two live lists and a shadow list: kernels/work_list.cl), and the
-# sampler state (kernels/sampler.cl).
+# paths and shadow rays and their work lists (two live lists and a shadow list: kernels/work_list.cl), the
+# sampler state (kernels/sampler.cl) and the first hit's passes until the film takes them (albedo, normal, depth).
 SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-              + 5 * 4 + 16)
+              + 5 * 4 + 16 + 16 + 16 + 8)
+# Stochastic transparency's seed per sample number (kernels/types.h ALPHA_SEED_SAMPLE_STRIDE): 4096 pixel chunks
+# of 64 bounces, two launches (closest hit, shadow rays) each.
+ALPHA_SEED_SAMPLE_STRIDE = 4096 * 64 * 2
 # A scene with both light groups (light_sampling.LightSampling.split_groups) holds a second shadow ray per slot.
 SPLIT_LIGHT_SLOT_BYTES = gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize
 
@@ -63,6 +68,8 @@ class RenderSettings:
     pixel_aspect: tuple = (1.0, 1.0)
     time_limit: float = 0.0  # seconds, 0 = none
     max_slots: int = 1 << 21  # path slots on the device (SLOT_BYTES each)
+    # Samples per wave of a small image (core/sample_waves.py): 0 = as many as the wave target fits; N caps them.
+    max_wave_samples: int = 0
     region: tuple = None  # (x0, y0, x1, y1): render only this window of the frame (top-left origin, end excluded)
 
     def validate(self):
@@ -166,20 +173,27 @@ def world_distribution(scene):
     return build_table(scene.textures[scene.world_texture], scene.world_color)
 
 
-def frame_bytes(settings, split_light_groups=True):
+def frame_slots(settings, device_kind=None):
+    """(pixels, path slots, samples per wave) of a render with these settings on a device of this kind (None: the
+    most slots any kind would take)."""
+    x0, y0, x1, y1 = settings.window()
+    pixels = (x1 - x0) * (y1 - y0)
+    slots, per_wave = wave_shape(pixels, settings.samples, settings.max_slots, device_kind,
+                                 settings.max_wave_samples)
+    return pixels, slots, per_wave
+
+
+def frame_bytes(settings, split_light_groups=True, device_kind=None):
     """Device bytes of a render's path slots and film (what a render holds beside its scene); a scene whose light
     groups are not split holds one shadow ray per slot (before the scene's lights are known: assume two)."""
-    x0, y0, x1, y1 = settings.window()
-    pixels = (x1 - x0) * (y1 - y0)
+    pixels, slots, _ = frame_slots(settings, device_kind)
     per_slot = SLOT_BYTES + (SPLIT_LIGHT_SLOT_BYTES if split_light_groups else 0)
-    return min(pixels, int(settings.max_slots)) * per_slot + pixels * Film.BYTES_PER_PIXEL
+    return slots * per_slot + pixels * Film.BYTES_PER_PIXEL
 
 
-def largest_frame_buffer(settings):
+def largest_frame_buffer(settings, device_kind=None):
     """The largest single device buffer of a render's path slots and film."""
-    x0, y0, x1, y1 = settings.window()
-    pixels = (x1 - x0) * (y1 - y0)
-    slots = min(pixels, int(settings.max_slots))
+    pixels, slots, _ = frame_slots(settings, device_kind)
     return max(pixels * 16, slots * max(gt.RAY.itemsize, gt.PATH_STATE.itemsize))
 
 
@@ -366,10 +380,11 @@ class SceneOnDevice:
                                               (self.corner_attributes, self.attribute_triangles),
                                               (self.instance_attributes, self.instance_attribute_channels)) if used)
 
-    def alpha_args(self, seed):
-        """The intersect kernels' trailing arguments: what stochastic transparency reads, and its seed."""
+    def alpha_args(self, seed, wave_samples, sample_slots):
+        """The intersect kernels' trailing arguments: what stochastic transparency reads, its seed (for the wave's
+        first sample), the wave's sample numbers and its slots per sample (kernels/traverse.cl alpha_test)."""
         return (self.shading, self.materials, self.closures, self.textures, self.texels, self.material_slots,
-                self.has_transparency, np.uint32(seed & 0xFFFFFFFF))
+                self.has_transparency, np.uint32(seed & 0xFFFFFFFF), wave_samples, np.int32(sample_slots))
 
 
 class Renderer:
@@ -384,25 +399,29 @@ class Renderer:
 
     def device_bytes(self, settings):
         """Device memory a render with these settings holds: scene, path slots and film."""
-        return self.on_device.nbytes + frame_bytes(settings, self.on_device.split_light_groups)
+        return self.on_device.nbytes + frame_bytes(settings, self.on_device.split_light_groups,
+                                                   self.device.info.kind)
 
     def render(self, settings, on_sample=None, should_stop=None, samples=None):
-        """Render and return the Film. `on_sample(done, total, film)` runs after each sample; returning False
-        stops the render after that sample (the film keeps what was rendered). `should_stop()`, when given, is
-        asked after every bounce (each check waits for the bounce before to finish, while the current one stays
-        queued), so a slow sample stops within about two bounces; the film then keeps the finished samples plus the
-        chunks of the interrupted one that were complete (Film.partial_pixels).
+        """Render and return the Film. `on_sample(done, total, film)` runs after each wave (one sample, or several
+        of a small image: core/sample_waves.py); returning False stops the render there (the film keeps what was
+        rendered). `should_stop()`, when given, is asked after every bounce (each check waits for the bounce
+        before to finish, while the current one stays queued), so a slow sample stops within about two bounces;
+        the film then keeps the finished samples plus the chunks of the interrupted one that were complete
+        (Film.partial_pixels).
 
-        `samples`: which sample numbers of the frame to render (any iterable, read one at a time; default
-        0 .. settings.samples - 1). A sample's noise depends only on the seed, its number and the pixel, so
+        `samples`: which sample numbers of the frame to render (any iterable, read a wave's worth at a time;
+        default 0 .. settings.samples - 1). A sample's noise depends only on the seed, its number and the pixel, so
         devices that render disjoint sample numbers of one frame add up to the image one device makes."""
         settings.validate()
         dev, cl, sod = self.device, self.device.cl, self.on_device
         scene = sod.scene
         w, h = int(settings.width), int(settings.height)
         x0, y0, x1, y1 = settings.window()
-        pixels = (x1 - x0) * (y1 - y0)
-        slots = min(pixels, int(settings.max_slots))
+        pixels, slots, per_wave = frame_slots(settings, dev.info.kind)
+        # One sample per wave: chunks of `slots` pixels; several: the whole region, `pixels` slots per sample.
+        sample_slots = slots if per_wave == 1 else pixels
+        chunk_offsets = range(0, pixels, slots) if per_wave == 1 else range(1)
         film = Film(dev, x1 - x0, y1 - y0)
         self.last_film = film
 
@@ -428,6 +447,7 @@ class Renderer:
         params["transparent_film"] = int(bool(settings.transparent_film))
         params["image_width"], params["image_height"] = w, h
         params["slot_count"] = slots
+        params["sample_slots"] = sample_slots
         params["region_x"], params["region_y"] = x0, y0
         params["region_width"], params["region_height"] = x1 - x0, y1 - y0
         params["filter_width"] = settings.filter_width
@@ -456,6 +476,10 @@ class Renderer:
         live_lists = (dev.empty(slots * 4), dev.empty(slots * 4))
         live_counts = (dev.empty(4), dev.empty(4))
         shadow_list, shadow_count = dev.empty(slots * 4), dev.empty(4)
+        # The first hit's passes per slot (shade writes them, accumulate_samples adds them to the film).
+        first_hit = (dev.empty(slots * 16), dev.empty(slots * 16), dev.empty(slots * 8))
+        # The sample numbers of the wave under way (kernels/camera.cl, traverse.cl alpha_test).
+        wave_samples = dev.empty(per_wave * 4)
 
         k = sod.kernels
         k_camera, k_closest, k_shadow = k["generate_camera_rays"], k["intersect_closest"], k["trace_shadow_rays"]
@@ -486,27 +510,41 @@ class Renderer:
             enqueue(dev, k_gather, slots if served is None else served_paths)
             return written
 
-        # One parameter block per chunk of pixels, uploaded once: nothing blocks the host inside the samples.
+        # One parameter block per chunk of pixels and wave length, uploaded once: nothing blocks the host inside the
+        # samples.
         chunk_params = {}
-        for offset in range(0, pixels, slots):
-            params["pixel_offset"] = offset
-            chunk_params[offset] = dev.upload(params.copy())
+
+        def params_for(offset, wave_slots):
+            if (offset, wave_slots) not in chunk_params:
+                params["pixel_offset"], params["wave_slots"] = offset, wave_slots
+                chunk_params[offset, wave_slots] = dev.upload(params.copy())
+            return chunk_params[offset, wave_slots]
+
         start = time.perf_counter()
         done = 0
+        numbers = iter(range(settings.samples) if samples is None else samples)
+        uploads = []  # the waves' sample-number copies, kept until the queue has run them
         # Each kernel's arguments are set once per sample and chunk; a bounce changes only the intersect kernels'
         # alpha seeds and, after the camera rays, the closest-hit kernel's ray mask (pyopencl's call would set every
         # argument of every launch again: 60-70 scalar arguments per sample, ~8 us of host time each on PoCL).
         bvh_args = sod.bvh.args
         ray_mask_arg = len(bvh_args) + 4  # intersect_closest(SCENE_BVH_ARGS, rays, list, count, hits, ray_mask, ..)
-        for sample in (range(settings.samples) if samples is None else samples):
-            for offset in range(0, pixels, slots):
-                params_buf = chunk_params[offset]
+        while True:
+            wave = list(itertools.islice(numbers, per_wave))
+            if not wave:
+                break
+            uploads.append(cl.enqueue_copy(dev.queue, wave_samples,
+                                           np.asarray([n & 0xFFFFFFFF for n in wave], np.uint32), is_blocking=False))
+            for offset in chunk_offsets:
+                params_buf = params_for(offset, slots if per_wave == 1 else pixels * len(wave))
                 # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
-                alpha_seed_base = settings.seed * 0x9E3779B1 + (sample * 4096 + offset // slots) * 64 * 2
-                k_camera.set_args(params_buf, camera, filt, rng, rays, active, shadow_active, paths, np.uint32(sample),
+                alpha_seed_base = settings.seed * 0x9E3779B1 + (wave[0] * 4096 + offset // slots) * 64 * 2
+                k_camera.set_args(params_buf, camera, filt, rng, rays, active, shadow_active, paths, wave_samples,
                                   sampler_seed)
                 closest_args = (*bvh_args, rays, live_lists[0], live_counts[0], hits,
-                                np.int32(gt.INSTANCE_VISIBLE_CAMERA), *sod.alpha_args(alpha_seed_base))
+                                np.int32(gt.INSTANCE_VISIBLE_CAMERA),
+                                *sod.alpha_args(alpha_seed_base, wave_samples, sample_slots))
+                closest_seed_arg = len(closest_args) - 3  # alpha_args: (..., seed, wave_samples, sample_slots)
                 k_closest.set_args(*closest_args)
                 shade_args = (params_buf, camera, rays, hits, sod.shading, sod.bvh.instances, sod.material_slots,
                               sod.materials, sod.closures, sod.program, sod.object_shading, sod.textures, sod.texels,
@@ -514,11 +552,12 @@ class Renderer:
                               sod.emitters, sod.emitter_cdf, sod.light_tree, sod.world_cdf, paths)
                 shade_list_arg = len(shade_args)  # shade(..., paths, live, live_count, active, ...)
                 k_shade.set_args(*shade_args, live_lists[0], live_counts[0], active, rng, shadow_rays, shadow_active,
-                                 shadow_samples, film.albedo, film.normal, film.depth)
+                                 shadow_samples, *first_hit)
                 shadow_args = (*bvh_args, shadow_rays, shadow_list, shadow_count, shadow_samples, paths, n_slots,
-                               *sod.alpha_args(alpha_seed_base + 1))
+                               *sod.alpha_args(alpha_seed_base + 1, wave_samples, sample_slots))
+                shadow_seed_arg = len(shadow_args) - 3
                 k_shadow.set_args(*shadow_args)
-                k_film.set_args(params_buf, paths, film.combined)
+                k_film.set_args(params_buf, paths, *first_hit, film.combined, film.albedo, film.normal, film.depth)
                 enqueue(dev, k_camera, slots)
                 served = gather_work_lists()
                 # Every slot (the lists' lengths stay on the device), or on a CPU the lists' lengths (launch_sizes.py)
@@ -529,7 +568,7 @@ class Renderer:
                 for bounce in range(settings.max_bounces + 2):
                     alpha_seed = alpha_seed_base + bounce * 2
                     if bounce > 0:
-                        k_closest.set_arg(len(closest_args) - 1, np.uint32(alpha_seed & 0xFFFFFFFF))
+                        k_closest.set_arg(closest_seed_arg, np.uint32(alpha_seed & 0xFFFFFFFF))
                         for kernel, arg in ((k_closest, len(bvh_args) + 1), (k_shade, shade_list_arg)):
                             kernel.set_arg(arg, live_lists[served])
                             kernel.set_arg(arg + 1, live_counts[served])
@@ -546,7 +585,7 @@ class Renderer:
                     served = gather_work_lists(served, live_paths)  # this bounce's shadow rays, the paths that go on
                     sizes.listed(served)
                     if bounce > 0:
-                        k_shadow.set_arg(len(shadow_args) - 1, np.uint32((alpha_seed + 1) & 0xFFFFFFFF))
+                        k_shadow.set_arg(shadow_seed_arg, np.uint32((alpha_seed + 1) & 0xFFFFFFFF))
                     ev = enqueue(dev, k_shadow, live_paths)  # at most one list entry per path shaded
                     self._count(ev, shadow_count, "shadow")
                     if should_stop is not None:
@@ -562,12 +601,13 @@ class Renderer:
                     film.partial_pixels = offset  # the chunks before this one hold one more sample
                     dev.queue.finish()
                     return film
-                enqueue(dev, k_film, slots)
-            done += 1
+                enqueue(dev, k_film, sample_slots)
+            done += len(wave)
             film.samples = done
             keep_going = True
             if on_sample is not None:
                 dev.queue.finish()
+                uploads.clear()
                 keep_going = on_sample(done, settings.samples, film) is not False
             if settings.time_limit > 0 and time.perf_counter() - start >= settings.time_limit:
                 keep_going = False

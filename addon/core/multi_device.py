@@ -10,7 +10,7 @@ it took goes back to the queue for the others; the frame fails only when no devi
 
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 SNAPSHOT_INTERVAL = 1.0  # seconds between a device's progressive copies of its film
 
@@ -87,6 +87,11 @@ def render_shared(renderers, settings, stop):
     fails), calls queue.stop() with stop.set() so no device waits for work, and combines the shares' films."""
     queue = SampleQueue(settings.samples)
     shares = [DeviceShare(name) for name in share_names(renderers)]
+    # A device takes a wave's samples at once (core/sample_waves.py): at most an eighth of its fair share per wave,
+    # so that one device cannot take the frame while the others start.
+    fair = max(1, settings.samples // (8 * len(renderers)))
+    cap = fair if settings.max_wave_samples <= 0 else min(fair, settings.max_wave_samples)
+    settings = replace(settings, max_wave_samples=cap)
 
     def work(index, renderer, share):
         taken = []

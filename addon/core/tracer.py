@@ -25,7 +25,7 @@ class Tracer:
         self.on_device = BVHOnDevice(self.device, self.scene_bvh)
         # Every triangle is opaque here: the alpha-test buffers are placeholders the kernels never read.
         placeholder = self.device.upload(np.zeros(16, np.float32))
-        self.alpha_args = (placeholder,) * 6 + (np.int32(0), np.uint32(0))
+        self.alpha_args = (placeholder,) * 6 + (np.int32(0), np.uint32(0), placeholder, np.int32(1))
 
     def _rays(self, origins, directions, tmin, tmax):
         o = np.asarray(origins, np.float32).reshape(-1, 3)

@@ -439,6 +439,7 @@ class ViewportSession:
             level_settings = replace(base, width=width, height=height, region=None if whole else window,
                                      time_limit=0.0,
                                      max_slots=min(base.max_slots, self._slots()),
+                                     max_wave_samples=1,  # every sample shows (core/sample_waves.py)
                                      samples=base.samples if final else 1,
                                      seed=base.seed if final else (base.seed + 7919 * (level + 1)) & 0x7FFFFFFF)
 

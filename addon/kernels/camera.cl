@@ -1,4 +1,5 @@
-/* Camera rays: one per path slot, jittered within the pixel by the pixel filter. */
+/* Camera rays: one per path slot, jittered within the pixel by the pixel filter. A wave may hold several
+ * samples of a small image (core/sample_waves.py): slot i renders sample i / sample_slots of the wave. */
 #ifndef CLRT_CAMERA_CL
 #define CLRT_CAMERA_CL
 
@@ -16,17 +17,21 @@ HOT_INLINE float filter_offset(__global const float *filter_table, float u)
 __kernel void generate_camera_rays(__global const RenderParams *params, __global const Camera *camera,
                                    __global const float *filter_table, __global uint4 *rng_states,
                                    __global Ray *rays, __global int *active, __global int *shadow_active,
-                                   __global PathState *paths, uint sample_index, uint sampler_seed)
+                                   __global PathState *paths, __global const uint *wave_samples,
+                                   uint sampler_seed)
 {
     int i = get_global_id(0);
     if (i >= params->slot_count) return;
-    int pixel = params->pixel_offset + i; /* in the region, row-major from its top-left corner */
+    int sub = i / params->sample_slots; /* which of the wave's samples this slot renders */
+    int pixel = params->pixel_offset + (i - sub * params->sample_slots); /* in the region, row-major from its
+                                                                             top-left corner */
     shadow_active[i] = 0; /* no shadow ray yet (work_list.cl clears each flag it lists) */
-    if (pixel >= params->region_width * params->region_height) {
+    if (i >= params->wave_slots || pixel >= params->region_width * params->region_height) {
         active[i] = 0;
         paths[i].flags = 0;
         return;
     }
+    uint sample_index = wave_samples[sub];
     int px = params->region_x + pixel % params->region_width;
     int py = params->region_y + pixel / params->region_width;
     uint4 rng = rng_states[i];

@@ -17,24 +17,40 @@ __kernel void trace_shadow_rays(SCENE_BVH_ARGS, __global const Ray *rays, __glob
         int s = i + k * slot_count;
         Ray r = rays[s];
         AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots,
-                                     has_transparency, alpha_seed, s);
+                                     has_transparency, alpha_seed, wave_samples, sample_slots, i, k);
         Hit h = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
                           r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true, &alpha);
         if (h.prim < 0) paths[i].radiance.xyz += samples[s].contribution.xyz;
     }
 }
 
+/* A wave's samples into the film, one work item per pixel of the wave: each adds the wave's samples of its pixel
+ * in sample order (so no two work items add to one pixel, and the sums round as one sample per wave would), and
+ * with each the first hit's passes that shade left in the slot (first_hit_*, written where PATH_PRIMARY_HIT). */
 __kernel void accumulate_samples(__global const RenderParams *params, __global const PathState *paths,
-                                 __global float4 *film)
+                                 __global const float4 *first_hit_albedo, __global const float4 *first_hit_normal,
+                                 __global const float2 *first_hit_depth, __global float4 *film,
+                                 __global float4 *film_albedo, __global float4 *film_normal,
+                                 __global float2 *film_depth)
 {
-    int i = get_global_id(0);
-    if (i >= params->slot_count) return;
-    if (params->pixel_offset + i >= params->region_width * params->region_height) return;
-    PathState path = paths[i];
-    float3 L = path.radiance.xyz;
-    if (!(isfinite(L.x) && isfinite(L.y) && isfinite(L.z))) L = (float3)(0.0f); /* a NaN must not spread */
-    float alpha = (!params->transparent_film || (path.flags & PATH_PRIMARY_HIT)) ? 1.0f : 0.0f;
-    film[path.pixel] += (float4)(L, alpha);
+    int p = get_global_id(0);
+    int stride = params->sample_slots;
+    if (p >= stride) return;
+    if (params->pixel_offset + p >= params->region_width * params->region_height) return;
+    for (int i = p; i < params->wave_slots; i += stride) {
+        PathState path = paths[i];
+        float3 L = path.radiance.xyz;
+        if (!(isfinite(L.x) && isfinite(L.y) && isfinite(L.z))) L = (float3)(0.0f); /* a NaN must not spread */
+        bool primary_hit = (path.flags & PATH_PRIMARY_HIT) != 0;
+        float alpha = (!params->transparent_film || primary_hit) ? 1.0f : 0.0f;
+        film[path.pixel] += (float4)(L, alpha);
+        if (primary_hit) {
+            film_albedo[path.pixel] += first_hit_albedo[i];
+            film_normal[path.pixel] += first_hit_normal[i];
+            float2 depth = first_hit_depth[i]; /* (t, view cosine): depth along the view axis is their product */
+            film_depth[path.pixel] += (float2)(depth.x * depth.y, 1.0f);
+        }
+    }
 }
 
 #endif

@@ -347,15 +347,17 @@ inline void add_emission(__global const RenderParams *params, __global const Lig
                                              path->bounce - 1);
 }
 
-/* The first hit's data passes: albedo of the picked closure, shading normal, depth along the view axis. */
-inline void write_first_hit_passes(__global const Camera *camera, __global float4 *film_albedo,
-                                   __global float4 *film_normal, __global float2 *film_depth, PathState *path,
-                                   const ShadingPoint *sp, const Ray *ray, float t)
+/* The first hit's data passes: albedo of the picked closure, shading normal, depth along the view axis, kept in
+ * the path's slot; accumulate_samples adds them to the film (several slots of a wave may share a pixel). */
+inline void write_first_hit_passes(__global const Camera *camera, __global float4 *first_hit_albedo,
+                                   __global float4 *first_hit_normal, __global float2 *first_hit_depth, int slot,
+                                   PathState *path, const ShadingPoint *sp, const Ray *ray, float t)
 {
     path->flags |= PATH_PRIMARY_HIT;
-    film_albedo[path->pixel] += (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
-    film_normal[path->pixel] += (float4)(sp->ns, 1.0f);
-    film_depth[path->pixel] += (float2)(t * dot(ray->direction.xyz, camera->forward.xyz), 1.0f);
+    first_hit_albedo[slot] = (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
+    first_hit_normal[slot] = (float4)(sp->ns, 1.0f);
+    /* t and the view cosine apart: the film multiplies them where it adds them, as a GPU compiler may fuse */
+    first_hit_depth[slot] = (float2)(t, dot(ray->direction.xyz, camera->forward.xyz));
 }
 
 /* Next-event estimation: one light sample (the light tree or the distant group, chosen at p), its contribution
@@ -501,7 +503,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                     __global const int *live, __global const int *live_count, __global int *active,
                     __global uint4 *rng_states, __global Ray *shadow_rays, __global int *shadow_active,
                     __global ShadowSample *shadow_samples,
-                    __global float4 *film_albedo, __global float4 *film_normal, __global float2 *film_depth)
+                    __global float4 *first_hit_albedo, __global float4 *first_hit_normal,
+                    __global float2 *first_hit_depth)
 {
     int i = work_item_slot(live, live_count); /* a live path's slot (work_list.cl) */
     if (i < 0) return;
@@ -529,8 +532,8 @@ __kernel void shade(__global const RenderParams *params, __global const Camera *
                                     corner_attributes, instance_attributes, &path, &ray, &hit, &rng);
     bool past_last_bounce = past_bounce_limits(params, &path);
     add_emission(params, light_tree, emitter_cdf, emitters, materials, &path, &sp, &ray, &hit, last_pdf);
-    if (path.bounce == 0) write_first_hit_passes(camera, film_albedo, film_normal, film_depth, &path, &sp, &ray,
-                                                 hit.t);
+    if (path.bounce == 0) write_first_hit_passes(camera, first_hit_albedo, first_hit_normal, first_hit_depth, i,
+                                                 &path, &sp, &ray, hit.t);
 
     bool alive = !(past_last_bounce || !sp.reflects); /* else the ray only looked for emission, or nothing
                                                          scatters here */

@@ -240,12 +240,18 @@ HOT_INLINE Hit trace_ray(SCENE_BVH_ARGS, float3 org, float3 dir, float tmin, flo
 #define ALPHA_ARGS                                                                                          \
     __global const TriangleShading *shading, __global const Material *materials,                            \
         __global const Closure *closures, __global const TextureInfo *textures, __global const float4 *texels, \
-        __global const int *material_slots, int has_transparency, uint alpha_seed
+        __global const int *material_slots, int has_transparency, uint alpha_seed,                          \
+        __global const uint *wave_samples, int sample_slots
 
+/* The alpha test of slot `slot`'s ray (`group` 1: its second shadow ray). alpha_seed is the launch's seed for the
+ * wave's first sample; a slot of a later sample of the wave (slot / sample_slots) moves it by that sample's number,
+ * and the ray is keyed on its place within its sample, so each ray draws the numbers it would draw in a wave of
+ * one sample. */
 HOT_INLINE AlphaTest alpha_test(__global const TriangleShading *shading, __global const Material *materials,
                             __global const Closure *closures, __global const TextureInfo *textures,
                             __global const float4 *texels, __global const int *material_slots, int has_transparency,
-                            uint alpha_seed, int ray)
+                            uint alpha_seed, __global const uint *wave_samples, int sample_slots, int slot,
+                            int group)
 {
     AlphaTest a;
     a.shading = shading;
@@ -255,7 +261,13 @@ HOT_INLINE AlphaTest alpha_test(__global const TriangleShading *shading, __globa
     a.texels = texels;
     a.material_slots = material_slots;
     a.enabled = has_transparency;
-    a.seed = alpha_seed ^ ((uint)ray * 0x9E3779B9u);
+    a.seed = 0u;
+    if (has_transparency) {
+        int sub = slot / sample_slots;
+        uint seed = alpha_seed + (wave_samples[sub] - wave_samples[0]) * ALPHA_SEED_SAMPLE_STRIDE;
+        int ray = slot - sub * sample_slots + group * sample_slots;
+        a.seed = seed ^ ((uint)ray * 0x9E3779B9u);
+    }
     return a;
 }
 
@@ -268,7 +280,7 @@ __kernel void intersect_closest(SCENE_BVH_ARGS, __global const Ray *rays, __glob
     if (i < 0) return;
     Ray r = rays[i];
     AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
-                                 alpha_seed, i);
+                                 alpha_seed, wave_samples, sample_slots, i, 0);
     hits[i] = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
                         r.origin.w, r.direction.w, ray_mask, false, &alpha);
 }
@@ -281,7 +293,7 @@ __kernel void intersect_any(SCENE_BVH_ARGS, __global const Ray *rays, __global c
     if (i < 0) return;
     Ray r = rays[i];
     AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
-                                 alpha_seed, i);
+                                 alpha_seed, wave_samples, sample_slots, i, 0);
     Hit h = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
                       r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true, &alpha);
     occluded[i] = h.prim >= 0 ? 1 : 0;

@@ -596,7 +596,16 @@ typedef struct {
     int split_light_groups;     /* 1: next-event estimation takes one light sample from each group, the light tree's
                                    local emitters and the distant ones (suns, world), at every vertex (the scene
                                    has both; kernels/lights.cl LIGHT_GROUP_*); 0: one sample from either */
+    int sample_slots; /* slots per sample in this wave (core/sample_waves.py): slot i renders pixel
+                         pixel_offset + i % sample_slots, sample wave_samples[i / sample_slots]; slot_count
+                         (the arrays' length) where a wave holds one sample */
+    int wave_slots;   /* slots this wave uses (sample_slots times its samples); the others stay idle */
+    int pad0, pad1;   /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
 } RenderParams;
+
+/* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:
+ * 4096 chunks of 64 bounces, two launches each, per sample). */
+#define ALPHA_SEED_SAMPLE_STRIDE 524288u
 
 /* Procedural texture node modes (kernels/svm_textures.cl), in the order of CLRT's own numbering; the exporter
  * maps Blender's enum names onto them (core/gpu_types.py mirrors these values). */

@@ -476,6 +476,9 @@ def test_esc_during_a_slow_sample_returns_without_it_and_keeps_the_finished_samp
     scene = scenes.box_with_area_light(48, 48)
     one = scenes.render(scene, "CLRT", 1, bounces=8, path=str(tmp_path / "one.exr"))
     monkeypatch.setattr(session, "SLOW_SAMPLE", 0.0)  # keep a copy of the passes after every sample
+    # One sample per wave: a 48x48 frame would otherwise render many samples per wave (core/sample_waves.py), and
+    # Esc keeps the finished waves.
+    monkeypatch.setenv("CLRT_WAVE_SLOTS", "1")
     release = threading.Event()
     camera_launches = []
     enqueue = integrator.enqueue

@@ -22,7 +22,9 @@ def test_images_larger_than_the_slot_arrays_render_in_chunks(device):
     np.testing.assert_allclose(film.read_combined()[..., :3], analytic_plane(pos, intensity), rtol=2e-4)
 
 
-def test_on_sample_can_stop_the_render_and_keeps_what_was_rendered(device):
+def test_on_sample_can_stop_the_render_and_keeps_what_was_rendered(device, monkeypatch):
+    """One sample per wave here (test_sample_waves.py has the waves of several)."""
+    monkeypatch.setenv("CLRT_WAVE_SLOTS", "1")
     pos, intensity = np.array([0.0, 0.0, 1.0]), (1.0, 1.0, 1.0)
     renderer = Renderer(plane_scene([point_light(pos, intensity)]), device)
     seen = []
@@ -79,7 +81,7 @@ def test_transparent_film_gives_coverage_alpha(device):
     assert (img[:, 8:, :3] == 0).all()
 
 
-def test_device_bytes_counts_every_buffer(device):
+def test_device_bytes_counts_every_buffer(device, monkeypatch):
     """The memory figure the engine shows equals the sum of the buffers the render allocates."""
     from addon.core.integrator import SLOT_BYTES
     renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1))]), device)
@@ -93,13 +95,19 @@ def test_device_bytes_counts_every_buffer(device):
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                                        sod.light_tree, sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
-    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 16  # ..., two validity flags, three work lists, sampler
+    # ..., two validity flags, three work lists, sampler, the first hit's albedo, normal and depth
+    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 16 + 16 + 16 + 8
     # With a sun beside the point light (both light groups), each slot holds a second shadow ray and its sample.
     renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1)), sun_light((0, 0, -1), (1, 1, 1))]),
                         device)
     film = renderer.render(settings)
     assert renderer.on_device.split_light_groups
     assert renderer.device_bytes(settings) == renderer.on_device.nbytes + 64 * (SLOT_BYTES + 32 + 16) + film.nbytes
+    # Waves of several samples (core/sample_waves.py) hold a slot per pixel and sample of the wave.
+    monkeypatch.setenv("CLRT_WAVE_SLOTS", "800")
+    settings = RenderSettings(width=20, height=10, samples=8)
+    film = renderer.render(settings)
+    assert renderer.device_bytes(settings) == renderer.on_device.nbytes + 800 * (SLOT_BYTES + 32 + 16) + film.nbytes
 
 
 def test_profiling_counts_the_rays_each_kind_traced(device):
