@@ -1,14 +1,14 @@
 """The wavefront path tracer's host loop.
 
 Fixed-size arrays hold one path per slot (one slot per pixel, up to `max_slots`; larger images render in
-chunks of pixels, smaller ones several samples per wave: core/sample_waves.py). For every wave: generate camera rays, then per bounce intersect (closest hit) -> shade
-(emission, one shadow ray, the next ray or the end of the path) -> the shadow rays, each adding its light to
-its path when unoccluded (one kernel); finally add each path's radiance to the film. The same intersect kernel serves camera and
-bounce rays; validity flags mark the live slots and the shadow rays. After the camera rays and after each shade the
-flagged slots are gathered into lists on the device (kernels/work_list.cl): the intersect, shade and shadow launches
-serve the listed slots from their first work items, so lanes without a path are contiguous at the end. A shade's
-gather looks only at the slots of the list that shade served. Launches cover every slot, or on a CPU only the
-listed ones (core/launch_sizes.py).
+chunks of pixels, smaller ones several samples per wave: core/sample_waves.py). For every wave: generate camera
+rays, then per bounce intersect (closest hit) -> shade (emission, one shadow ray, the next ray or the end of the
+path) -> the shadow rays, each adding its light to its path when unoccluded (one kernel); finally add each path's
+radiance to the film. The same intersect kernel serves camera and bounce rays; validity flags mark the live slots
+and the shadow rays. After the camera rays and after each shade the flagged slots are gathered into lists on the
+device (kernels/work_list.cl): the intersect, shade and shadow launches serve the listed slots from their first
+work items, so lanes without a path are contiguous at the end. A shade's gather looks only at the slots of the
+list that shade served. Launches cover every slot, or on a CPU only the listed ones (core/launch_sizes.py).
 """
 
 import itertools
@@ -538,7 +538,8 @@ class Renderer:
             for offset in chunk_offsets:
                 params_buf = params_for(offset, slots if per_wave == 1 else pixels * len(wave))
                 # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
-                alpha_seed_base = settings.seed * 0x9E3779B1 + (wave[0] * 4096 + offset // slots) * 64 * 2
+                alpha_seed_base = (settings.seed * 0x9E3779B1 + wave[0] * ALPHA_SEED_SAMPLE_STRIDE
+                                   + (offset // slots) * 64 * 2)
                 k_camera.set_args(params_buf, camera, filt, rng, rays, active, shadow_active, paths, wave_samples,
                                   sampler_seed)
                 closest_args = (*bvh_args, rays, live_lists[0], live_counts[0], hits,

@@ -37,3 +37,13 @@ def test_device_structs_match_host_dtypes(device):
             assert got[k] == dtype.fields[field][1], f"{name}.{field}: device {got[k]}, host {dtype.fields[field][1]}"
             k += 1
         assert dtype.itemsize % 16 == 0, f"{name} must be a multiple of 16 bytes for float4 alignment"
+
+
+def test_device_constants_match_the_host():
+    """A constant the host and the kernels both compute with (stochastic transparency's seed per sample number):
+    the header's value against the host's."""
+    import re
+    from addon.core import integrator
+    header = (KERNEL_DIR / "types.h").read_text()
+    value = re.search(r"#define ALPHA_SEED_SAMPLE_STRIDE (\d+)u", header)
+    assert value is not None and int(value.group(1)) == integrator.ALPHA_SEED_SAMPLE_STRIDE
