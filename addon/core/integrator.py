@@ -529,10 +529,12 @@ class Renderer:
         # argument of every launch again: 60-70 scalar arguments per sample, ~8 us of host time each on PoCL).
         bvh_args = sod.bvh.args
         ray_mask_arg = len(bvh_args) + 4  # intersect_closest(SCENE_BVH_ARGS, rays, list, count, hits, ray_mask, ..)
+        wave_length = 1  # the first wave one sample, each next one twice as many, up to per_wave (sample_waves.py)
         while True:
-            wave = list(itertools.islice(numbers, per_wave))
+            wave = list(itertools.islice(numbers, wave_length))
             if not wave:
                 break
+            wave_length = min(per_wave, 2 * wave_length)
             uploads.append(cl.enqueue_copy(dev.queue, wave_samples,
                                            np.asarray([n & 0xFFFFFFFF for n in wave], np.uint32), is_blocking=False))
             for offset in chunk_offsets:

@@ -9,11 +9,13 @@ small image has too few paths to fill the card.
 
 So an image smaller than the target slot count gets `target // pixels` samples per wave (never more than the
 render asks for): slot i renders pixel i % pixels of the wave's sample i // pixels (kernels/camera.cl); larger
-images keep one sample per wave, in chunks of up to `max_slots` pixels. Every sample draws the same numbers in
-any wave (the sampler, stochastic transparency and the film's order of addition do not depend on the wave), so
-the image is the same bit for bit. Targets (measured in docs/benchmarks.md, 2026-12-25): a CPU's caches favour
-waves of about 2^16 slots; a GPU takes up to `max_slots`. $CLRT_WAVE_SLOTS=N sets the target (1: one sample per
-wave, for A/B)."""
+images keep one sample per wave, in chunks of up to `max_slots` pixels. The first wave holds one sample and each
+next one twice as many, up to that number, so the first image (and what an early Esc keeps) comes after one
+sample's time, as before. Every sample draws the same numbers in any wave (the sampler, stochastic transparency
+and the film's order of addition do not depend on the wave), so the image is the same bit for bit. Targets
+(docs/benchmarks.md, 2026-12-25): 2^16 slots on a CPU (2^17 and 2^18 measured no better on 2-core PoCL), 2^20
+on a GPU (an H100 holds about 2^18 threads at once; not tuned further). $CLRT_WAVE_SLOTS=N sets the target (1:
+one sample per wave, for A/B)."""
 
 import os
 

@@ -4,7 +4,7 @@ Every sample draws the same random numbers whichever wave holds it (the sampler 
 number, stochastic transparency on the sample number and the ray's place within its sample) and the film adds
 a pixel's samples in sample order, so a render in waves of several samples must be bit for bit the render with
 one sample per wave: on a scene that reaches every per-sample path of the kernels (textures, transparency, glass,
-both light groups with two shadow rays per vertex, data passes, a render region, transparent film), with a last
+both light groups with two shadow rays per vertex, data passes, a render region, transparent film), with a first
 wave shorter than the others, and with the sample numbers a device of a multi-device frame gets (any order)."""
 
 import numpy as np
@@ -69,20 +69,21 @@ def test_waves_of_several_samples_render_the_image_of_one_sample_per_wave(device
     one = _passes(renderer.render(settings, samples=numbers))
     assert launches == [pixels] * 5
     launches.clear()
-    monkeypatch.setenv(WAVE_SLOTS_ENV, str(2 * pixels))  # waves of 2, 2 and 1 samples
+    monkeypatch.setenv(WAVE_SLOTS_ENV, str(2 * pixels))  # waves of 1, 2 and 2 samples
     film = renderer.render(settings, samples=numbers)
     assert film.samples == 5
-    assert launches == [2 * pixels] * 3  # the last wave's slots past its one sample stay idle
+    assert launches == [2 * pixels] * 3  # the first wave's slots past its one sample stay idle
     for name, image in _passes(film).items():
         assert image.tobytes() == one[name].tobytes(), f"{name} differs between waves of 1 and 2 samples"
     assert np.isfinite(one["combined"]).all() and one["combined"][..., :3].max() > 0
 
 
 def test_on_sample_reports_each_wave(device, monkeypatch):
-    """on_sample runs once per wave with the samples done so far; stopping there keeps those samples."""
+    """Waves of 1, 2, 4, then 4 samples (twice as many each time, up to what the target fits): on_sample runs
+    once per wave with the samples done so far, and stopping there keeps those samples."""
     scene = determinism.materials_scene()
-    monkeypatch.setenv(WAVE_SLOTS_ENV, str(3 * 16 * 12))
+    monkeypatch.setenv(WAVE_SLOTS_ENV, str(4 * 16 * 12))
     seen = []
-    film = Renderer(scene, device).render(RenderSettings(width=16, height=12, samples=8, max_bounces=2),
-                                          lambda done, total, film: seen.append((done, total)) or done < 5)
-    assert seen == [(3, 8), (6, 8)] and film.samples == 6
+    film = Renderer(scene, device).render(RenderSettings(width=16, height=12, samples=16, max_bounces=2),
+                                          lambda done, total, film: seen.append((done, total)) or done < 9)
+    assert seen == [(1, 16), (3, 16), (7, 16), (11, 16)] and film.samples == 11
