@@ -419,9 +419,9 @@ class Renderer:
         w, h = int(settings.width), int(settings.height)
         x0, y0, x1, y1 = settings.window()
         pixels, slots, per_wave = frame_slots(settings, dev.info.kind)
-        # One sample per wave: chunks of `slots` pixels; several: the whole region, `pixels` slots per sample.
-        sample_slots = slots if per_wave == 1 else pixels
-        chunk_offsets = range(0, pixels, slots) if per_wave == 1 else range(1)
+        # One sample per wave: chunks of `slots` pixels; several: one chunk, the whole region, `pixels` slots per
+        # sample (slots is pixels * per_wave then).
+        sample_slots = slots // per_wave
         film = Film(dev, x1 - x0, y1 - y0)
         self.last_film = film
 
@@ -524,7 +524,7 @@ class Renderer:
         done = 0
         numbers = iter(range(settings.samples) if samples is None else samples)
         uploads = []  # the waves' sample-number copies, kept until the queue has run them
-        # Each kernel's arguments are set once per sample and chunk; a bounce changes only the intersect kernels'
+        # Each kernel's arguments are set once per wave and chunk; a bounce changes only the intersect kernels'
         # alpha seeds and, after the camera rays, the closest-hit kernel's ray mask (pyopencl's call would set every
         # argument of every launch again: 60-70 scalar arguments per sample, ~8 us of host time each on PoCL).
         bvh_args = sod.bvh.args
@@ -537,8 +537,8 @@ class Renderer:
             wave_length = min(per_wave, 2 * wave_length)
             uploads.append(cl.enqueue_copy(dev.queue, wave_samples,
                                            np.asarray([n & 0xFFFFFFFF for n in wave], np.uint32), is_blocking=False))
-            for offset in chunk_offsets:
-                params_buf = params_for(offset, slots if per_wave == 1 else pixels * len(wave))
+            for offset in range(0, pixels, slots):
+                params_buf = params_for(offset, sample_slots * len(wave))
                 # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
                 alpha_seed_base = (settings.seed * 0x9E3779B1 + wave[0] * ALPHA_SEED_SAMPLE_STRIDE
                                    + (offset // slots) * 64 * 2)
