@@ -10,10 +10,19 @@ Tables (float32, row-major, every axis sampled at its end points so lookups inte
                        refraction in CLRT's importance form, without 1 / eta^2), entering (eta > 1)
   GGX_GLASS_INV_E      the same leaving the denser side (eta < 1: index by 1 / eta)
   GGX_GLASS_EAVG[r][z], GGX_GLASS_INV_EAVG[r][z]  their cosine-weighted averages
+  GGX_LAYER_S[r][l][z] the dielectric layer's Fresnel share S / E at cos_o (layer_fresnel_share) less the smooth
+                       surface's s(cos_o): the reflection lobe's albedo is E mix(F0 * tint, 1, S / E), which is
+                       what the Principled specular layer and the coat take from the layers below them (bsdf.cl's
+                       surface_lobes). Stored as the difference so that a smooth layer (where the difference is 0)
+                       takes exactly the Fresnel reflectance: the share itself, interpolated, let a smooth coat
+                       over white metal reflect 1.0015 at cos 0.1
 
-Axes: r = roughness = sqrt(alpha) in [0, 1] (alpha clamped to GGX_MIN_ALPHA as the kernel does), m = cos_o in
+Axes: r = roughness = sqrt(alpha) in [0, 1] (alpha clamped to GGX_MIN_ALPHA as the kernel does; GGX_LAYER_S's from
+sqrt(GGX_MIN_ALPHA)), m = cos_o in
 [MU_LO, 1] (the lookup clamps below: at grazing angles the albedo changes too fast for a coarse axis, and a
-grazing view sees little of the surface), z = sqrt((eta - 1) / (eta + 1)) in [0, GLASS_Z_MAX] for eta >= 1 (eta
+grazing view sees little of the surface; GGX_LAYER_S's axis l = sqrt(cos_o) in [sqrt(MU_LO), 1] instead, since the
+share changes fastest at grazing angles: measured on 300 random points, the largest error of the layer albedo
+(1 - F0) S / E is 0.0053 on the sqrt axis and 0.019 on a linear one), z = sqrt((eta - 1) / (eta + 1)) in [0, GLASS_Z_MAX] for eta >= 1 (eta
 within 1e-3 of 1 is moved there, as bsdf.cl's refraction_eta).
 
 Each albedo is a deterministic midpoint-rule integral over the visible-normal parameterisation (Heitz 2018) of
@@ -35,6 +44,8 @@ N_GLASS_MU = 16
 N_GLASS_Z = 16
 GLASS_Z_MAX = 0.72  # eta = (1 + z^2) / (1 - z^2) = 3.15 at the last entry (beyond it the lookup clamps): the
 # common IORs get a fine axis, since the albedo of leaving glass curves sharply in eta (TIR)
+N_LAYER = 16      # GGX_LAYER_S: 16 x 16 x 16 (16 KiB of __constant memory; the tables total 55 KiB of the 64 KiB
+#                   an OpenCL device guarantees)
 MIN_ALPHA = 1e-3   # GGX_MIN_ALPHA in bsdf.cl
 MU_LO = 0.02
 ETA_MIN_OFFSET = 1e-3
@@ -51,8 +62,20 @@ def mu_axis(n):
     return np.linspace(MU_LO, 1.0, n)
 
 
-def z_axis():
-    return np.linspace(0.0, GLASS_Z_MAX, N_GLASS_Z)
+def z_axis(n=None):
+    return np.linspace(0.0, GLASS_Z_MAX, N_GLASS_Z if n is None else n)
+
+
+def layer_rough_axis():
+    """sqrt(alpha) of GGX_LAYER_S's entries, from the smallest alpha the kernel uses (GGX_MIN_ALPHA): the share
+    changes fast near smooth, and an axis from 0 put alpha 1e-3 halfway to the next entry (a smooth coat then
+    reflected 1.0007 at cos 0.1)."""
+    return np.linspace(np.sqrt(MIN_ALPHA), 1.0, N_LAYER)
+
+
+def layer_mu_axis():
+    """cos_o of GGX_LAYER_S's entries: uniform in sqrt(cos_o)."""
+    return np.linspace(np.sqrt(MU_LO), 1.0, N_LAYER) ** 2
 
 
 def eta_of_z(z):
@@ -129,6 +152,28 @@ def albedo(mu, alpha, eta=None):
     return float(np.mean(cell * (f * weight_r + (1 - f) * weight_t)))
 
 
+def layer_fresnel_share(mu, alpha, eta):
+    """The dielectric layer's Fresnel share at cos_o = mu: S / E, where E is the reflection lobe's albedo with F = 1
+    and S the same integral weighted by s(h) = (F_exact(wo.h, eta) - F0) / (1 - F0), the real Fresnel remapped to
+    0..1 (bsdf.cl's fresnel_tinted is mix(F0 * tint, 1, s)). So the lobe's albedo is E mix(F0 * tint, 1, S / E) for
+    any tint: what the layer takes from the diffuse base below it (Cycles' bsdf_microfacet_estimate_albedo)."""
+    u1, u2, cell = _strata()
+    h, wo = visible_normals(mu, alpha, u1, u2)
+    woh = h @ wo
+    lo = _lambda(mu, alpha)
+    wr = 2 * woh[:, None] * h - wo
+    weight = cell * np.where(wr[:, 2] > 0, (1 + lo) / (1 + lo + _lambda(wr[:, 2], alpha)), 0.0)
+    f0 = ((eta - 1) / (eta + 1)) ** 2
+    s = (_fresnel(woh, eta) - f0) / (1 - f0)
+    return float(np.sum(weight * s) / np.sum(weight))
+
+
+def smooth_share(mu, eta):
+    """s(cos_o) = (F_exact(cos_o) - F0) / (1 - F0): the share of a smooth layer."""
+    f0 = ((eta - 1) / (eta + 1)) ** 2
+    return float((_fresnel(np.array(mu), eta) - f0) / (1 - f0))
+
+
 # numpy 2.0 renamed trapz to trapezoid and 2.4 removed trapz; Blender ships 1.26 (trapz only) or 2.x.
 _trapezoid = getattr(np, "trapezoid", None) or np.trapz
 
@@ -154,6 +199,9 @@ def tables():
                 g[i, :, k] = [albedo(m, _alpha(r), eta) for m in gmu]
         out[name + "_E"] = g
         out[name + "_EAVG"] = cosine_average(np.moveaxis(g, 1, 2), gmu)  # [r][z]
+    out["GGX_LAYER_S"] = np.array([[[layer_fresnel_share(m, r * r, eta_of_z(z)) - smooth_share(m, eta_of_z(z))
+                                     for z in z_axis(N_LAYER)] for m in layer_mu_axis()]
+                                   for r in layer_rough_axis()])
     return out
 
 
@@ -187,10 +235,13 @@ def source():
 #define GGX_GLASS_TABLE_Z {N_GLASS_Z}
 #define GGX_GLASS_TABLE_Z_MAX {_c_float(GLASS_Z_MAX)}
 #define GGX_TABLE_MU_LO {_c_float(MU_LO)}
+#define GGX_LAYER_TABLE {N_LAYER}
+#define GGX_LAYER_ROUGH_LO {_c_float(np.sqrt(MIN_ALPHA))}
 
 """
     body = "\n".join(_c_array(name, t[name]) for name in
-                     ("GGX_E", "GGX_EAVG", "GGX_GLASS_E", "GGX_GLASS_EAVG", "GGX_GLASS_INV_E", "GGX_GLASS_INV_EAVG"))
+                     ("GGX_E", "GGX_EAVG", "GGX_GLASS_E", "GGX_GLASS_EAVG", "GGX_GLASS_INV_E", "GGX_GLASS_INV_EAVG",
+                      "GGX_LAYER_S"))
     return head + body + "\n#endif\n"
 
 

@@ -8,12 +8,20 @@
  *
  *   m = Metallic, t = Transmission Weight, c = Coat Weight
  *   f_coat  = c * GGX_r(coat alpha) * F(wo.h, coat IOR)                      exact dielectric Fresnel, untinted
- *   k_coat  = 1 - c * F(cos_o, coat IOR)      the coat's Fresnel at the view angle stands in for its directional
- *                                             albedo (Cycles: a tabulated albedo); coat tint is not modelled
+ *   k_coat  = 1 - c * A_coat(cos_o)           the coat lobe's directional albedo at the view angle; coat tint is
+ *                                             not modelled
  *   f_metal = GGX_r(alpha) * F_schlick(base, wo.h)  Cycles' F82 tint with a white Specular Tint
  *   f_glass = GGX_r(alpha) * R(wo.h)  for wi above the surface,
  *             GGX_t(alpha) * (1 - R(wo.h)) * sqrt(base)  below it (refraction)
- *   f_layer = GGX_r(alpha) * R_layer(wo.h),   k_layer = 1 - max(R_layer(cos_o))
+ *   f_layer = GGX_r(alpha) * R_layer(wo.h),   k_layer = 1 - max(A_layer(cos_o))
+ *
+ * A_layer and A_coat are what the layer reflects of light from the view direction, as Cycles' layering weights
+ * (closure_layering_weight with bsdf_microfacet_estimate_albedo): the lobe's Fresnel averaged over its directions,
+ * mix(F0 * tint, 1, S / E) (kernels/multiscatter.cl ggx_layer_fresnel_share), times the Multiscatter GGX lobe's
+ * energy e (1 + F_ms (1 - e) / e), so that a white base under the layer reflects everything (a white furnace).
+ * Under plain GGX the factor is 1, as Cycles' (whose estimate then exceeds the single-scattering lobe's albedo).
+ * The Fresnel at the view angle, used before 12-25, is the smooth surface's albedo only: at roughness 0.9 seen
+ * 17 degrees above the plane it took twice what the lobe reflects (a plane 9% darker than Cycles').
  *
  * Fresnel of the Principled dielectrics (Cycles' generalized Schlick with the real Fresnel curve): with F0 from the
  * lobe's IOR, R(cos) = mix(F0 * Specular Tint, 1, s), s = (F_exact(cos, eta) - F0) / (1 - F0), which is exactly
@@ -243,8 +251,8 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     }
     bool has_coat = surface_has_coat(s);
     bool has_layer = surface_has_layer(s);
-    /* The share of a compensated lobe's albedo that its layer estimate (Fresnel at the view angle) stands for:
-     * e (1 + F_ms (1 - e) / e), what Cycles' layering reads from the compensated closure's weight. */
+    /* The energy of a compensated lobe over its single-scattering Fresnel average: e (1 + F_ms (1 - e) / e), what
+     * Cycles' layering reads from the compensated closure's weight (1 without the compensation). */
     float coat_share = 1.0f, layer_share = 1.0f;
     if (s->multiscatter) {
         float3 base = clamp(s->base, 0.0f, 1.0f);
@@ -284,12 +292,23 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
             coat_share = e * l.ms_coat;
         }
     }
-    float coat_f = has_coat ? s->coat * fresnel_dielectric(cos_o, s->coat_eta) : 0.0f;
+    /* The coat's and the layer's Fresnel averaged over their lobes at cos_o (the closures' roughness: Filter
+     * Glossy blurs the lobes' shapes, not the layering, as Cycles). */
+    float coat_f = 0.0f;
+    if (has_coat) {
+        float f0 = f0_of_eta(s->coat_eta);
+        coat_f = s->coat * mix(f0, 1.0f, ggx_layer_fresnel_share(s->coat_alpha, cos_o, s->coat_eta));
+    }
     l.coat_below = 1.0f - coat_f * coat_share;
     l.metal = (s->cut & CAUSTICS_REFLECTIVE) ? 0.0f : l.coat_below * s->metallic;
     l.glass = l.coat_below * (1.0f - s->metallic) * s->transmission;
     l.dielectric = l.coat_below * (1.0f - s->metallic) * (1.0f - s->transmission);
-    float layer_f = has_layer ? max3(fresnel_tinted(cos_o, s->eta, s->tint) * l.ms_layer) : 0.0f;
+    float layer_f = 0.0f;
+    if (has_layer) {
+        float3 t0 = f0_of_eta(s->eta) * s->tint;
+        float share = ggx_layer_fresnel_share(s->alpha, cos_o, s->eta);
+        layer_f = max3((t0 + ((float3)(1.0f) - t0) * share) * l.ms_layer);
+    }
     l.layer_below = 1.0f - layer_f * layer_share;
     /* The albedo estimates that set the strategies' probabilities. */
     float e_coat = coat_f * l.ms_coat;

@@ -10,9 +10,11 @@
  * leaving), and Fss the lobe's mean Fresnel colour: F0 + (1 - F0) / 21 for the Schlick metal; mix(F0 * tint, 1,
  * s) with s from Kulla and Conty's fit of the mean dielectric Fresnel for the specular layer; that fit for the
  * coat; the refracted tint (sqrt(base), or the Glass BSDF's colour) for the whole glass lobe. White lobes become
- * 1 / E: albedo 1. The layers below the coat and the specular layer are attenuated by the compensated albedo
- * estimate: the Fresnel at the view angle times e (1 + F_ms (1 - e) / e), as Cycles' layering reads it from the
- * compensated closure. The factor depends on wo alone, so compensated lobes are not reciprocal (as Cycles');
+ * 1 / E: albedo 1. The layers below the coat and the specular layer are attenuated by the layer's albedo at the
+ * view angle, as Cycles' layering reads it from the compensated closure (bsdf_microfacet_estimate_albedo times the
+ * closure's weight): mix(F0 * tint, 1, S / E) (ggx_layer_fresnel_share, the lobe's Fresnel averaged over its
+ * directions) times e (1 + F_ms (1 - e) / e), which is the compensated lobe's albedo, so a white base under the
+ * layer is a white furnace. The factor depends on wo alone, so compensated lobes are not reciprocal (as Cycles');
  * Cycles always compensates the coat, CLRT only under Multiscatter GGX (so a GGX coat stays reciprocal); the
  * Refraction BSDF has no compensation (Cycles has no Multiscatter GGX for it). */
 #ifndef CLRT_MULTISCATTER_CL
@@ -69,6 +71,29 @@ inline float ggx_glass_table_e(float alpha, float mu, float eta, float *avg)
     __constant const float *q = table_avg + r * GGX_GLASS_TABLE_Z + z;
     *avg = mix(mix(q[0], q[1], tz), mix(q[GGX_GLASS_TABLE_Z], q[GGX_GLASS_TABLE_Z + 1], tz), tr);
     return mix(v[0], v[1], tr);
+}
+
+/* The dielectric layer's Fresnel share at cos_o = mu (scripts/ggx_tables.py layer_fresnel_share): its reflection
+ * lobe of IOR eta (>= 1) and colour mix(F0 * tint, 1, s(wo.h)) has the directional albedo E mix(F0 * tint, 1,
+ * share), E = ggx_table_e. The table holds the share less the smooth surface's s(mu), so a smooth layer gets the
+ * exact Fresnel. */
+inline float ggx_layer_fresnel_share(float alpha, float mu, float eta)
+{
+    float f0 = f0_of_eta(eta);
+    float smooth = clamp((fresnel_dielectric(mu, eta) - f0) / (1.0f - f0), 0.0f, 1.0f);
+    float tr, tm, tz;
+    int r = ggx_table_cell(sqrt(alpha), GGX_LAYER_ROUGH_LO, 1.0f, GGX_LAYER_TABLE, &tr);
+    int m = ggx_table_cell(sqrt(mu), sqrt(GGX_TABLE_MU_LO), 1.0f, GGX_LAYER_TABLE, &tm);
+    int z = ggx_table_cell(sqrt(fmax(eta - 1.0f, 0.0f) / (eta + 1.0f)), 0.0f, GGX_GLASS_TABLE_Z_MAX, GGX_LAYER_TABLE,
+                           &tz);
+    float v[2];
+    for (int k = 0; k < 2; ++k) {
+        __constant const float *p = GGX_LAYER_S + ((r + k) * GGX_LAYER_TABLE + m) * GGX_LAYER_TABLE + z;
+        float a = mix(p[0], p[1], tz);
+        float b = mix(p[GGX_LAYER_TABLE], p[GGX_LAYER_TABLE + 1], tz);
+        v[k] = mix(a, b, tm);
+    }
+    return clamp(smooth + mix(v[0], v[1], tr), 0.0f, 1.0f);
 }
 
 /* The factor that scales a single-scattering lobe of directional albedo e (average e_avg) and mean Fresnel fss:

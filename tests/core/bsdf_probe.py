@@ -89,6 +89,55 @@ def fresnel_dielectric(c, eta):
     return np.where(g2 > 0, 0.5 * a * a * (1.0 + b * b), 1.0)
 
 
+# The diffuse base under a dielectric layer keeps 1 - A(cos_o), A the layer's albedo from the view direction (the
+# layer's Fresnel averaged over its lobe: bsdf.cl's header). The kernel reads the average from a 16^3 table
+# (kernels/ggx_tables.cl GGX_LAYER_S); the reference integrates it in float64, independently: over microfacet
+# normals drawn from D cos (not the generator's visible normals), on a midpoint grid. The table's interpolation
+# error in (1 - F0) S / E was measured at most 0.0053 over 300 random (roughness, cos, IOR) points: the tests
+# allow LAYER_SHARE_ERROR of the base's diffuse term for it.
+LAYER_SHARE_ERROR = 0.006
+
+
+def _share_at(co, alpha, eta, n=384):
+    """S / E at one cos_o: the exact Fresnel remapped to 0..1, s = (F(wo.h) - F0) / (1 - F0), averaged over the
+    single-scattering GGX reflection lobe (F = 1) with weights f cos_i."""
+    u = (np.arange(n) + 0.5) / n
+    uu, pp = np.meshgrid(u, u * 2 * np.pi, indexing="ij")
+    tan2 = alpha * alpha * uu / (1 - uu)  # GGX's D cos_h dw_h = du dphi / 2 pi
+    ch = 1 / np.sqrt(1 + tan2)
+    sh = np.sqrt(np.maximum(1 - ch * ch, 0))
+    h = np.stack([sh * np.cos(pp), sh * np.sin(pp), ch], -1).reshape(-1, 3)
+    wo = np.array([np.sqrt(max(1 - co * co, 0)), 0.0, co])
+    woh = h @ wo
+    wi = 2 * woh[:, None] * h - wo
+    ok = (woh > 0) & (wi[:, 2] > 0)
+    g2 = 1 / (1 + _ggx_lambda(co, alpha) + _ggx_lambda(np.maximum(wi[:, 2], 1e-300), alpha))
+    w = np.where(ok, g2 * woh / h[:, 2], 0.0)  # f cos_i / (D cos_h), up to the constant 1 / cos_o
+    f0 = _f0(eta)
+    s = np.clip((fresnel_dielectric(woh, eta) - f0) / (1 - f0), 0, 1)
+    return float(np.sum(w * s) / np.sum(w))
+
+
+_SHARE_CACHE = {}
+
+
+def layer_fresnel_share(co, alpha, eta):
+    """S / E for each cos_o of co (any shape), interpolated from 96 float64 integrals uniform in sqrt(cos_o) over
+    [0.01, 1]."""
+    key = (float(alpha), float(eta))
+    if key not in _SHARE_CACHE:
+        x = np.linspace(0.1, 1.0, 96)
+        _SHARE_CACHE[key] = (x, np.array([_share_at(c * c, alpha, eta) for c in x]))
+    x, v = _SHARE_CACHE[key]
+    return np.interp(np.sqrt(np.clip(co, 0.01, 1.0)), x, v)
+
+
+def layer_albedo(co, alpha, eta, tint=1.0):
+    """The single-scattering layer's reflectance from the view direction, mix(F0 tint, 1, S / E)."""
+    t0 = _f0(eta) * np.asarray(tint, np.float64)
+    return t0 + (1 - t0) * layer_fresnel_share(co, alpha, eta)
+
+
 def reference_eval(base, metallic, roughness, ior, level, wo, wi):
     """f(wo, wi) (N, 3) for local unit directions with wo.z > 0, in float64."""
     base = np.asarray(base, np.float64)
@@ -107,7 +156,7 @@ def reference_eval(base, metallic, roughness, ior, level, wo, wi):
     fr = (1 - metallic) * (fresnel_dielectric(woh, eta) if eta > 1 else 0) \
         + metallic * (base + (1 - base) * (1 - woh) ** 5)
     spec = fr * d * g2 / (4 * co * np.maximum(ci, 1e-12))
-    fd_o = fresnel_dielectric(co, eta) if eta > 1 else 0
+    fd_o = layer_albedo(co, alpha, eta) if eta > 1 else 0
     diffuse = (1 - metallic) * (1 - fd_o) * base / np.pi
     return np.where(ci > 0, diffuse + spec, 0.0)
 
@@ -144,9 +193,11 @@ def _tinted(c, eta, tint):
 
 def principled_reference(wo, wi, base=(1, 1, 1), metallic=0.0, roughness=0.5, ior=1.5, level=0.5,
                          tint=(1, 1, 1), transmission=0.0, coat=0.0, coat_roughness=0.03, coat_ior=1.5,
-                         backface=False, refraction_only=False, glass_bsdf=False):
+                         backface=False, refraction_only=False, glass_bsdf=False, slack=False):
     """f(wo, wi) (N, 3) for local unit directions, wo.z > 0, wi anywhere on the sphere, in float64.
-    glass_bsdf: Cycles' Glass BSDF (exact Fresnel, both lobes tinted by base; the other layers absent)."""
+    glass_bsdf: Cycles' Glass BSDF (exact Fresnel, both lobes tinted by base; the other layers absent).
+    slack: return (f, how much f may differ for the kernel's tabulated layer albedos), the second being
+    LAYER_SHARE_ERROR times what the coat's and the layer's k factors multiply."""
     base = np.asarray(base, np.float64)
     tint = np.asarray(tint, np.float64)
     wo = np.asarray(wo, np.float64)
@@ -167,7 +218,8 @@ def principled_reference(wo, wi, base=(1, 1, 1), metallic=0.0, roughness=0.5, io
         / (co * np.abs(ci) * (woh_t + eta_t * wih_t) ** 2)
     if refraction_only:
         no_tir = fresnel_dielectric(woh_t, eta_t) < 1
-        return np.where(ok_t & no_tir, btdf * base, 0.0)
+        f = np.where(ok_t & no_tir, btdf * base, 0.0)
+        return (f, np.zeros_like(f)) if slack else f
     # Reflection (wi above).
     h = wo + wi
     h /= np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-300)
@@ -180,23 +232,31 @@ def principled_reference(wo, wi, base=(1, 1, 1), metallic=0.0, roughness=0.5, io
 
     coat_ior = max(coat_ior, 1.0)
     has_coat = coat > 0 and coat_ior > 1
-    k_coat = 1 - coat * fresnel_dielectric(co, coat_ior) if has_coat else np.ones_like(co)
+    k_coat = 1 - coat * layer_albedo(co, _alpha(coat_roughness), coat_ior) if has_coat else np.ones_like(co)
     f_coat = coat * fresnel_dielectric(woh, coat_ior) * brdf(_alpha(coat_roughness)) if has_coat else 0.0
     r = (ior - 1) / (ior + 1)
     s = np.sqrt(np.clip(r * r * 2 * level, 0.0, 0.99))
     eta_layer = (1 + s) / (1 - s)
     has_layer = eta_layer > 1
     layer_f = _tinted(woh, eta_layer, tint) if has_layer else 0.0
-    k_layer = 1 - np.max(_tinted(co, eta_layer, tint), axis=1, keepdims=True) if has_layer else 1.0
+    k_layer = 1 - np.max(layer_albedo(co, alpha, eta_layer, tint), axis=1, keepdims=True) if has_layer else 1.0
     metal = base + (1 - base) * np.clip(1 - woh, 0, 1) ** 5
     if glass_bsdf:
         glass_r = fresnel_dielectric(woh, eta_t) * base
         glass_t = (1 - fresnel_dielectric(woh_t, eta_t)) * base
-        return np.where(ok_r, brdf(alpha) * glass_r, 0.0) + np.where(ok_t, btdf * glass_t, 0.0)
+        f = np.where(ok_r, brdf(alpha) * glass_r, 0.0) + np.where(ok_t, btdf * glass_t, 0.0)
+        return (f, np.zeros_like(f)) if slack else f
     glass_r = _tinted(woh, eta_t, tint)
     glass_t = (1 - _tinted(woh_t, eta_t, tint)) * np.sqrt(base)
     m, t = metallic, transmission
-    reflect = f_coat + k_coat * brdf(alpha) * (m * metal + (1 - m) * (t * glass_r + (1 - t) * layer_f))
+    below = brdf(alpha) * (m * metal + (1 - m) * (t * glass_r + (1 - t) * layer_f))
+    reflect = f_coat + k_coat * below
     diffuse = k_coat * (1 - m) * (1 - t) * k_layer * base / np.pi
     refract = k_coat * (1 - m) * t * glass_t * btdf
-    return np.where(ok_r, reflect, 0.0) + np.where(ci > 0, diffuse, 0.0) + np.where(ok_t, refract, 0.0)
+    f = np.where(ok_r, reflect, 0.0) + np.where(ci > 0, diffuse, 0.0) + np.where(ok_t, refract, 0.0)
+    if not slack:
+        return f
+    under_coat = np.where(ok_r, below, 0.0) + np.where(ci > 0, diffuse / k_coat, 0.0) \
+        + np.where(ok_t, refract / k_coat, 0.0)
+    d_layer = k_coat * (1 - m) * (1 - t) * base / np.pi if has_layer else 0.0
+    return f, LAYER_SHARE_ERROR * (np.where(ci > 0, d_layer, 0.0) + (coat * under_coat if has_coat else 0.0))

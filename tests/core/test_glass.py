@@ -53,13 +53,22 @@ def _mat(kw):
     return material(**kw)
 
 
-def _reference(kw, backface, wo, wi):
+def _reference(kw, backface, wo, wi, slack=False):
+    """The float64 reference; with slack, also how far the kernel's tabulated layer albedos may move f
+    (bsdf_probe.LAYER_SHARE_ERROR)."""
     keys = dict(base="base", metallic="metallic", roughness="roughness", specular_tint="tint",
                 transmission="transmission", coat_weight="coat", coat_roughness="coat_roughness",
                 coat_ior="coat_ior")
     args = {keys[k]: v for k, v in kw.items() if k in keys}
     return principled_reference(wo, wi, ior=IOR, level=0.5, backface=backface,
-                                refraction_only=kw.get("kind") == "refraction", **args)
+                                refraction_only=kw.get("kind") == "refraction", slack=slack, **args)
+
+
+def assert_near_reference(actual, ref, slack, rtol, atol):
+    """|actual - ref| <= rtol |ref| + atol + slack, elementwise."""
+    bad = np.abs(actual - ref) > rtol * np.abs(ref) + atol + slack
+    assert not bad.any(), (f"{np.count_nonzero(bad)} of {bad.size} beyond the tolerance; worst excess "
+                           f"{np.max(np.abs(actual - ref) - rtol * np.abs(ref) - slack):.3g}")
 
 
 @pytest.fixture(scope="module")
@@ -99,12 +108,13 @@ def mirror(v):
 def test_eval_matches_the_float64_reference(device, label, kw, backface):
     """The kernel's f against the float64 reference over the whole sphere (reflection, refraction with Walter's
     half vector, the remapped Fresnel, coat attenuation), for random pairs about half below the surface.
-    Measured worst relative difference 8.6e-5 (float32 near lobe peaks); allow 2e-3."""
+    Measured worst relative difference 8.6e-5 (float32 near lobe peaks); allow 2e-3, and the slack of the
+    tabulated layer albedos (bsdf_probe.LAYER_SHARE_ERROR)."""
     wo, wi = sphere_pairs(11)
     ev, _, _ = probe(device, _mat(kw), wo, wi, [(0, 0, 0)], backface=backface)
-    ref = _reference(kw, backface, wo, wi)
+    ref, slack = _reference(kw, backface, wo, wi, slack=True)
     assert np.count_nonzero(ref[wi[:, 2] < 0]) > 1000 or "coat over" in label and "glass" not in label
-    np.testing.assert_allclose(ev[:, :3], ref, rtol=2e-3, atol=1e-6 * max(ref.max(), 1e-3))
+    assert_near_reference(ev[:, :3], ref, slack, 2e-3, 1e-6 * max(ref.max(), 1e-3))
 
 
 @pytest.mark.parametrize("label, kw, backface", CASES, ids=IDS)
@@ -154,8 +164,9 @@ def test_sampled_pdf_and_weight_agree_with_eval(device, label, kw, backface):
         cos_i = np.abs(wi[:, 2:3].astype(np.float64))
         np.testing.assert_allclose(wt[ok], ev[:, :3] * cos_i / sm[ok, 3:4], rtol=rtol, atol=1e-6)
         if rtol < 5e-3:
-            ref = _reference(kw, backface, np.broadcast_to(wo, wi.shape), wi.astype(np.float64))
-            np.testing.assert_allclose(wt[ok], ref * cos_i / sm[ok, 3:4], rtol=rtol, atol=1e-6)
+            ref, slack = _reference(kw, backface, np.broadcast_to(wo, wi.shape), wi.astype(np.float64), slack=True)
+            scale = cos_i / sm[ok, 3:4]
+            assert_near_reference(wt[ok], ref * scale, slack * scale, rtol, 1e-6)
 
 
 def albedo_mc(device, mat, c, seed, backface=False, n=SAMPLES, phi=0.7):
@@ -325,9 +336,10 @@ def test_sampled_lobes_name_the_scattering(device):
 
 def test_coat_never_creates_energy(device):
     """A coat of any roughness and IOR over white metal, a white diffuse base under its specular layer, or smooth
-    white glass (both sides) reflects at most what arrives: the layers below are scaled by 1 - F_coat(cos_o),
-    which is at least one minus the coat's directional albedo. Measured: the largest albedo 1.0000009 (0.3
-    standard errors above 1, smooth coat over smooth glass); allow 5 standard errors plus 1e-5."""
+    white glass (both sides) reflects at most what arrives: the layers below are scaled by 1 - A_coat(cos_o), the
+    coat's tabulated albedo (its Fresnel averaged over its lobe), which is at least one minus the coat's directional
+    albedo. Measured: the largest albedo 1.0000009 (0.3 standard errors above 1, smooth coat over smooth glass);
+    allow 5 standard errors plus 1e-5."""
     u = _uniforms(60, 1 << 17)
     unders = [(dict(metallic=1.0, roughness=0.05), False), (dict(metallic=1.0, roughness=0.5), False),
               (dict(roughness=0.5), False), (dict(roughness=0.0, transmission=1.0), False),

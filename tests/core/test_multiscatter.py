@@ -37,7 +37,8 @@ gen = _generator()
 def test_committed_tables_equal_the_generator_output():
     """addon/kernels/ggx_tables.cl is what scripts/ggx_tables.py computes now (float32, printed with 9 digits so
     it reads back exactly; 1e-6 relative allows for a last-bit float64 difference between machines), and the
-    tables stay well under OpenCL's 64 KB of __constant memory."""
+    tables stay under the 64 KiB of __constant memory every OpenCL device offers (CL_DEVICE_MAX_CONSTANT_BUFFER_SIZE
+    is at least 64 KiB), with room for the kernels' other __constant data (the CIE table: 972 bytes)."""
     committed = gen.parse((ROOT / "addon" / "kernels" / "ggx_tables.cl").read_text())
     fresh = gen.tables()
     assert sorted(committed) == sorted(fresh)
@@ -45,7 +46,7 @@ def test_committed_tables_equal_the_generator_output():
         np.testing.assert_allclose(committed[name], np.asarray(values, np.float32).ravel(), rtol=1e-6, atol=1e-7,
                                    err_msg=name)
     total = sum(v.nbytes for v in committed.values())
-    assert total < 40 * 1024, total
+    assert total < 60 * 1024, total
 
 
 def independent_albedo(mu, alpha, n_s=1024, n_phi=256):
