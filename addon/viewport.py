@@ -9,7 +9,6 @@ and quitting stop every session.
 """
 
 import atexit
-import dataclasses
 import sys
 import traceback
 
@@ -22,6 +21,7 @@ from . import export
 from .core import get_device
 from .core import viewport as core
 from .core.errors import RenderCancelled
+from .settings import device_spec, viewport_settings
 
 REDRAW_INTERVAL = 1.0 / 30.0  # seconds between looks for a new image (and for viewports that left Rendered mode)
 _live = {}  # id(engine) -> ViewportState: every running viewport, so nothing outlives a file load or quit
@@ -56,13 +56,6 @@ def visibility_records(before, after):
     """Objects that appeared or disappeared, as geometry updates."""
     changed = set(before.items()) ^ set(after.items())
     return [core.UpdateRecord("OBJECT", name, kind, geometry=True) for name, kind in sorted(changed)]
-
-
-def viewport_settings(engine, scene):
-    from .engine import render_settings
-    base = render_settings(scene, 1, 1, None)
-    base = dataclasses.replace(base, samples=scene.clrt.viewport_samples, time_limit=0.0, pixel_aspect=(1.0, 1.0))
-    return core.ViewportSettings(base, engine.get_preview_pixel_size(scene), scene.clrt.viewport_start_resolution)
 
 
 def view_from_context(context, scene):
@@ -177,7 +170,6 @@ def view_update(engine, context, depsgraph):
         scene = depsgraph.scene
         state = _state(engine)
         if state is None or not state.session.running:  # new, or stopped by the timer while the engine lived on
-            from .engine import device_spec
             state = ViewportState(device_spec(context))
             engine._clrt_viewport = state
             _live[id(engine)] = state

@@ -22,7 +22,8 @@ import numpy as np
 from ..core import constant_programs, svm
 from ..core.errors import DeviceError, KernelBuildError
 from .node_tree import active_output
-from .shader_graph import GraphCompiler, Unsupported
+from .shader_graph import GraphCompiler
+from .unsupported import Unsupported
 
 _EMITTERS = ("ShaderNodeEmission",)
 _CONTEXT_NOTE = "reads the shading point, and a light's node tree is evaluated once per light"

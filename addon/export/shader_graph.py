@@ -11,7 +11,9 @@ refused with a warning.
 Adding a node: a method decorated with @_node("ShaderNodeX") that returns (Value, kind) for the requested output
 socket, built with the ProgramBuilder (`self.b`) from its inputs (`self.input(node.inputs[...], kind)`). Kinds
 are "float", "vector" and "color" (a colour is a vector in registers; the kinds decide Blender's implicit
-conversions). Procedural textures register the same way, in TEXTURE_NODES (see `emit_texture`).
+conversions). Procedural textures are compiled by export/texture_nodes.py, whose TEXTURE_NODES table this module
+reads (see `emit_texture`); neither module imports the other's compiler (a node function gets the GraphCompiler as
+its first argument).
 """
 
 import numpy as np
@@ -20,12 +22,11 @@ from ..core import svm
 from ..core import svm_textures
 from ..core.svm import ProgramBuilder
 from .attributes import AttributeChannels
+from .texture_nodes import TEXTURE_NODES
+from .unsupported import Unsupported
 
 # bl_idname -> method(compiler, node, output socket) -> (Value, kind)
 _NODES = {}
-# Procedural texture nodes (kernels/svm_textures.cl): bl_idname -> function(compiler, node, output socket) ->
-# (Value, kind), registered with @texture_node by the module that defines them.
-TEXTURE_NODES = {}
 
 
 def _node(*kinds):
@@ -34,24 +35,6 @@ def _node(*kinds):
             _NODES[kind] = method
         return method
     return register
-
-
-def texture_node(*kinds):
-    """Register a procedural texture's compiler function (it gets the GraphCompiler, the node and the output)."""
-    def register(function):
-        for kind in kinds:
-            TEXTURE_NODES[kind] = function
-        return function
-    return register
-
-
-class Unsupported(Exception):
-    """A node (or one of its settings) the compiler cannot evaluate; the message names it."""
-
-    def __init__(self, node, detail=None):
-        self.node = node
-        label = node.bl_label or node.bl_idname
-        super().__init__(f"the {label} node {node.name!r}" + (f" ({detail})" if detail else ""))
 
 
 class GraphCycle(Exception):
@@ -643,7 +626,3 @@ def _image(c, node, out):
     if out.name == "Alpha":
         return c.b.convert("alpha", value), "float"
     return value, "color"
-
-
-# The procedural textures register themselves in TEXTURE_NODES (imported last: that module imports this one).
-from . import texture_nodes  # noqa: E402,F401

@@ -1,6 +1,7 @@
 """Blender's procedural texture nodes -> the texture opcodes of shader programs (core/svm_textures.py encodes,
-kernels/svm_textures.cl evaluates with Cycles' definitions). Registered with shader_graph.texture_node; each
-function returns (Value, kind) for the output socket asked for, one instruction per used output.
+kernels/svm_textures.cl evaluates with Cycles' definitions). Each node's function is registered with
+@texture_node in TEXTURE_NODES, the table export/shader_graph.py's GraphCompiler looks nodes up in; it gets the
+compiler, the node and the output socket asked for and returns (Value, kind), one instruction per used output.
 
 Inputs the node's dimensions do not use (W in 2D/3D, Vector in 1D) are not read: Blender 5 does not expose
 unavailable sockets by name. A node's own Texture Mapping panel (Cycles' TextureMapping: translation, rotation,
@@ -12,7 +13,19 @@ import numpy as np
 from ..core import gpu_types as G
 from ..core import svm
 from ..core import svm_textures as T
-from .shader_graph import Unsupported, texture_node
+from .unsupported import Unsupported
+
+# bl_idname -> function(compiler, node, output socket) -> (Value, kind)
+TEXTURE_NODES = {}
+
+
+def texture_node(*kinds):
+    """Register a procedural texture's compiler function under the nodes' bl_idnames."""
+    def register(function):
+        for kind in kinds:
+            TEXTURE_NODES[kind] = function
+        return function
+    return register
 
 DIMENSIONS = {"1D": 1, "2D": 2, "3D": 3, "4D": 4}
 NOISE_TYPES = {"FBM": G.NOISE_FBM, "MULTIFRACTAL": G.NOISE_MULTIFRACTAL,

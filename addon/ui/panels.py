@@ -107,8 +107,8 @@ class CLRT_PT_device(CLRTPanel, bpy.types.Panel):
     bl_options = {'DEFAULT_CLOSED'}
 
     def draw(self, context):
-        from .. import engine
-        spec = engine.device_spec(context)
+        from .. import settings
+        spec = settings.device_spec(context)
         self.layout.label(text=f"OpenCL devices: {spec or 'automatic (every GPU, else the CPU)'}")
         self.layout.label(text="Tick them in the add-on's preferences")
 

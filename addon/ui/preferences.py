@@ -3,7 +3,7 @@
 import bpy
 from bpy.props import BoolProperty, CollectionProperty, StringProperty
 
-from .. import engine
+from .. import settings
 
 def _devices():
     """(devices, problem): what pyopencl finds, and why nothing can render (None when a device exists)."""
@@ -34,7 +34,7 @@ class CLRTDeviceEntry(bpy.types.PropertyGroup):
 
 
 class CLRTPreferences(bpy.types.AddonPreferences):
-    bl_idname = engine.ADDON_NAME
+    bl_idname = settings.ADDON_NAME
 
     devices: CollectionProperty(type=CLRTDeviceEntry)
     fall_back_on_memory: BoolProperty(name="Fall Back When Out of Memory", default=True,
@@ -71,7 +71,7 @@ class CLRTPreferences(bpy.types.AddonPreferences):
             if entry.key in present:
                 box.prop(entry, "use", text=entry.label)
         layout.prop(self, "fall_back_on_memory")
-        override = engine.device_from_argv() or __import__("os").environ.get("CLRT_DEVICE")
+        override = settings.device_from_argv() or __import__("os").environ.get("CLRT_DEVICE")
         if override:
             layout.label(text=f"Overridden by the command line or $CLRT_DEVICE: {override}", icon='INFO')
 

@@ -177,12 +177,12 @@ def test_floor_noise_falls_with_filter_glossy_as_in_cycles(fresh):
 def test_panel_defaults_are_cycles_and_reach_the_renderer(fresh):
     """CLRT's Caustics settings have Cycles' names and defaults (Filter Glossy 1.0, both caustics on) and the
     engine hands them to the core (where Filter Glossy defaults to 0)."""
-    from addon import engine
+    from addon.settings import render_settings
     scene = bpy.context.scene
     for name in ("blur_glossy", "caustics_reflective", "caustics_refractive"):
         assert getattr(scene.clrt, name) == getattr(scene.cycles, name), name
         assert scene.clrt.bl_rna.properties[name].name == scene.cycles.bl_rna.properties[name].name, name
     assert scene.clrt.blur_glossy == pytest.approx(1.0)
     scene.clrt.blur_glossy, scene.clrt.caustics_refractive = 2.5, False
-    settings = engine.render_settings(scene, 8, 8, None)
+    settings = render_settings(scene, 8, 8, None)
     assert (settings.filter_glossy, settings.caustics_reflective, settings.caustics_refractive) == (2.5, True, False)

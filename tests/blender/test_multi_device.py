@@ -27,14 +27,14 @@ def test_preferences_list_every_device_with_the_default_ticked(bpy_clrt, monkeyp
     prefs.refresh_devices(devices)  # a second look adds nothing and keeps the user's ticks
     assert len(prefs.devices) == len(devices)
     assert preferences._devices()[1] is None
-    from addon import engine
+    from addon import settings
     monkeypatch.delenv("CLRT_DEVICE", raising=False)
     for e in prefs.devices:
         e.use = True
-    assert engine.device_spec() == ",".join(d.key for d in devices)  # what the renders use
+    assert settings.device_spec() == ",".join(d.key for d in devices)  # what the renders use
     for e in prefs.devices:
         e.use = False
-    assert engine.device_spec() is None  # nothing ticked: the default choice
+    assert settings.device_spec() is None  # nothing ticked: the default choice
     prefs.devices.clear()
 
 

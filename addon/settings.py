@@ -1,0 +1,80 @@
+"""Blender's settings -> the core's: the render settings of a scene (Render Properties, the film, the seed), the
+viewport's, and which OpenCL devices to use (command line, $CLRT_DEVICE, the add-on preferences). The engine
+(final renders), the viewport (Rendered shading) and the UI read them here, so neither of the first two borrows
+from the other."""
+
+import dataclasses
+import os
+import sys
+
+import bpy
+
+from .core import RenderSettings, get_device
+from .core import viewport as core_viewport
+from .core.device import DEVICE_ENV, choose_devices
+
+ADDON_NAME = __package__  # "bl_ext.<repository>.clrt" when installed as an extension, "addon" in the repo tests
+DEVICE_ARG = "--clrt-device"
+
+
+def device_from_argv(argv=None):
+    """`--clrt-device X` (or `--clrt-device=X`) among the arguments after `--` on Blender's command line."""
+    argv = sys.argv if argv is None else argv
+    if "--" not in argv:
+        return None
+    args = argv[argv.index("--") + 1:]
+    for i, arg in enumerate(args):
+        if arg == DEVICE_ARG and i + 1 < len(args):
+            return args[i + 1]
+        if arg.startswith(DEVICE_ARG + "="):
+            return arg.split("=", 1)[1]
+    return None
+
+
+def device_spec(context=None):
+    """Which OpenCL devices to use: the command line, then $CLRT_DEVICE (render farms; a list such as `0,1`,
+    `nvidia` or `all`), then the devices ticked in the add-on preferences; None means the core's default (every
+    GPU, else the first device)."""
+    spec = device_from_argv() or os.environ.get(DEVICE_ENV)
+    if spec:
+        return spec
+    prefs = (context or bpy.context).preferences.addons.get(ADDON_NAME)
+    entries = getattr(getattr(prefs, "preferences", None), "devices", None) or []
+    ticked = [e.key for e in entries if e.use]
+    return ",".join(ticked) if ticked else None
+
+
+def render_devices(context=None):
+    """The Devices to render on (core.choose_devices of device_spec)."""
+    return [get_device(info) for info in choose_devices(device_spec(context))]
+
+
+def fall_back_on_memory(context=None):
+    """The add-on preference: render on another device when the chosen one lacks memory (default on)."""
+    prefs = (context or bpy.context).preferences.addons.get(ADDON_NAME)
+    return bool(getattr(getattr(prefs, "preferences", None), "fall_back_on_memory", True))
+
+
+def render_settings(scene, width, height, region):
+    """A final render's RenderSettings from the scene's CLRT and Output settings, for a width x height frame
+    and its region (x0, y0, x1, y1) or None."""
+    s = scene.clrt
+    r = scene.render
+    seed = s.seed + (scene.frame_current if s.use_animated_seed else 0)
+    return RenderSettings(width=width, height=height, samples=s.samples, seed=max(seed, 0) & 0x7FFFFFFF,
+                          max_bounces=s.max_bounces, max_diffuse_bounces=s.diffuse_bounces,
+                          max_glossy_bounces=s.glossy_bounces, max_transmission_bounces=s.transmission_bounces,
+                          clamp_direct=s.sample_clamp_direct, clamp_indirect=s.sample_clamp_indirect,
+                          filter_width=s.filter_width, filter_glossy=s.blur_glossy,
+                          caustics_reflective=s.caustics_reflective, caustics_refractive=s.caustics_refractive,
+                          transparent_film=r.film_transparent, pixel_aspect=(r.pixel_aspect_x, r.pixel_aspect_y),
+                          time_limit=s.time_limit, region=region)
+
+
+def viewport_settings(engine, scene):
+    """Rendered shading's ViewportSettings: the final render's settings with the viewport's sample count, no time
+    limit and square pixels, the viewport's Pixel Size and Start Pixels."""
+    base = render_settings(scene, 1, 1, None)
+    base = dataclasses.replace(base, samples=scene.clrt.viewport_samples, time_limit=0.0, pixel_aspect=(1.0, 1.0))
+    return core_viewport.ViewportSettings(base, engine.get_preview_pixel_size(scene),
+                                          scene.clrt.viewport_start_resolution)
