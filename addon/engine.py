@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 
 from . import export, viewport
-from .core import DeviceError, KernelBuildError, RenderCancelled, SceneError, session
+from .core import DeviceError, KernelBuildError, RenderCancelled, SceneError, passes, session
 from .core.bvh import chosen_builder
 from .settings import fall_back_on_memory, render_devices, render_settings
 
@@ -24,13 +24,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     last_export = None  # (SceneArrays, ExportStats) of the latest render, for tests and debugging
 
     def update_render_passes(self, scene=None, renderlayer=None):
-        self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", 'COLOR')
-        if renderlayer.use_pass_z:
-            self.register_pass(scene, renderlayer, "Depth", 1, "Z", 'VALUE')
-        if renderlayer.use_pass_normal:
-            self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", 'VECTOR')
-        if renderlayer.clrt.use_pass_albedo:
-            self.register_pass(scene, renderlayer, "Denoising Albedo", 3, "RGB", 'COLOR')
+        for p in passes.enabled_passes(renderlayer):  # the pass registry, core/passes.py
+            self.register_pass(scene, renderlayer, p.name, p.channels, p.chan_id, p.kind)
 
     def view_update(self, context, depsgraph):
         viewport.view_update(self, context, depsgraph)
@@ -61,9 +56,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
 
     @staticmethod
     def pass_names(depsgraph):
-        vl = depsgraph.view_layer
-        return ["Combined"] + [name for name, on in (("Depth", vl.use_pass_z), ("Normal", vl.use_pass_normal),
-                                                     ("Denoising Albedo", vl.clrt.use_pass_albedo)) if on]
+        return [p.name for p in passes.enabled_passes(depsgraph.view_layer)]
 
     def _empty_result(self, depsgraph):
         """Begin and end a (black) result: Blender 5.0 crashes writing a still after a render that made none."""

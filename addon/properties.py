@@ -3,6 +3,8 @@
 import bpy
 from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty
 
+from .core.passes import own_toggles
+
 
 class CLRTRenderSettings(bpy.types.PropertyGroup):
     samples: IntProperty(name="Render", description="Samples per pixel of a final render", default=64, min=1,
@@ -50,8 +52,9 @@ class CLRTRenderSettings(bpy.types.PropertyGroup):
 
 
 class CLRTViewLayerSettings(bpy.types.PropertyGroup):
-    use_pass_albedo: BoolProperty(name="Denoising Albedo", description="Albedo of the first hit, for the "
-                                  "compositor's Denoise node", default=False)
+    # CLRT's own pass toggles (view_layer.clrt.use_pass_albedo, ...), one per pass of the registry that has one.
+    __annotations__ = {name: BoolProperty(name=p.name, description=p.description, default=False)
+                       for name, p in own_toggles().items()}
 
 
 CLASSES = (CLRTRenderSettings, CLRTViewLayerSettings)

@@ -1,24 +1,26 @@
-"""The film: per-pixel sums on the device, read back and normalised on demand."""
+"""The film: per-pixel sums on the device (one buffer per core/passes.py FILM_BUFFERS entry), read back and
+normalised into passes on demand."""
 
 import numpy as np
 
+from . import passes as P
+
 
 class Film:
-    """Accumulation buffers for Combined (RGBA) and the first-hit data passes (Albedo, Normal, Depth).
+    """The device buffers of FILM_BUFFERS, each an attribute of its name (film.combined, film.depth, ...).
 
-    Everything is summed per sample on the device; readback divides by the sample count (Combined) or by the
-    number of samples that hit something (data passes), so edges average the way Cycles' passes do.
+    Everything is summed per sample on the device; `read(pass)` divides the pass's sums as its registry entry says
+    (Combined by the sample count, the first-hit data passes by the number of samples that hit something, so
+    edges average the way Cycles' passes do).
     """
 
-    BYTES_PER_PIXEL = 16 * 3 + 8  # combined, albedo and normal float4 sums; depth (sum, hits)
+    BYTES_PER_PIXEL = sum(b.bytes_per_pixel for b in P.FILM_BUFFERS)
 
     def __init__(self, device, width, height):
         self.device, self.width, self.height = device, int(width), int(height)
         pixels = self.width * self.height
-        self.combined = device.empty(pixels * 16)
-        self.albedo = device.empty(pixels * 16)
-        self.normal = device.empty(pixels * 16)
-        self.depth = device.empty(pixels * 8)  # (sum of z-depth, hits)
+        for b in P.FILM_BUFFERS:
+            setattr(self, b.name, device.empty(pixels * b.bytes_per_pixel))
         self.samples = 0
         self.partial_pixels = 0  # pixels (in row order) holding one more sample: a render stopped mid-sample
         self.clear()
@@ -27,88 +29,71 @@ class Film:
     def nbytes(self):
         return self.width * self.height * self.BYTES_PER_PIXEL
 
+    def buffers(self):
+        """{name: device buffer} in FILM_BUFFERS order."""
+        return {b.name: getattr(self, b.name) for b in P.FILM_BUFFERS}
+
     def clear(self):
         cl, q = self.device.cl, self.device.queue
-        for buf in (self.combined, self.albedo, self.normal, self.depth):
+        for buf in self.buffers().values():
             cl.enqueue_fill_buffer(q, buf, np.zeros(1, np.float32), 0, buf.size)
         self.samples = 0
         self.partial_pixels = 0
 
-    def _read(self, buf, channels):
-        out = np.empty((self.height, self.width, channels), np.float32)
-        self.device.cl.enqueue_copy(self.device.queue, out, buf)
+    def sums(self, name):
+        """(H, W, floats) float32: the raw sums of FILM_BUFFERS entry `name`, row 0 at the top."""
+        floats = next(b.floats for b in P.FILM_BUFFERS if b.name == name)
+        out = np.empty((self.height, self.width, floats), np.float32)
+        self.device.cl.enqueue_copy(self.device.queue, out, getattr(self, name))
         return out
 
     def read_sums(self):
         """The raw per-pixel sums (FilmSums): what devices that render parts of one frame's samples add up."""
-        return FilmSums(self._read(self.combined, 4), self._read(self.albedo, 4), self._read(self.normal, 4),
-                        self._read(self.depth, 2), self.samples, self.partial_pixels)
+        return FilmSums({b.name: self.sums(b.name) for b in P.FILM_BUFFERS}, self.samples, self.partial_pixels)
+
+    # The readers below are shared with FilmSums (they read through `sums`).
+    def read(self, render_pass):
+        """A pass (RenderPass or its name) as its registry entry normalises it: (H, W, channels) float32."""
+        p = P.by_name(render_pass) if isinstance(render_pass, str) else render_pass
+        return p.normalise(self.sums(p.buffer), self.samples, self.partial_pixels)
 
     def read_combined(self):
         """(H, W, 4) float32 scene-linear RGBA, row 0 at the top of the image."""
-        return combined_image(self._read(self.combined, 4), self.samples, self.partial_pixels)
+        return self.read(P.COMBINED)
 
     def read_albedo(self):
         """(H, W, 3) diffuse albedo of the first hit (0 where every sample missed)."""
-        return first_hit_average(self._read(self.albedo, 4))
+        return self.read("Denoising Albedo")
 
     def read_normal(self):
         """(H, W, 3) world-space shading normal of the first hit, renormalised (0 where every sample missed)."""
-        return unit_normals(first_hit_average(self._read(self.normal, 4)))
+        return self.read("Normal")
 
     def read_depth(self, background=np.inf):
         """(H, W) distance from the camera plane along the view axis, averaged over the samples that hit;
-        `background` where none did."""
-        return depth_image(self._read(self.depth, 2), background)
+        `background` where none did (the Depth pass holds passes.DEPTH_BACKGROUND there)."""
+        return P.depth_image(self.sums("depth"), background)
 
 
 class FilmSums:
-    """A film's sums read back to the host, with the same read_* methods as Film. `+` adds two films of one
-    window (disjoint samples of the same frame, rendered on different devices) in float64."""
+    """A film's sums read back to the host ({FILM_BUFFERS name: (H, W, floats)}), with the same read methods as
+    Film. `+` adds two films of one window (disjoint samples of the same frame, rendered on different devices) in
+    float64."""
 
-    def __init__(self, combined, albedo, normal, depth, samples, partial_pixels=0):
-        self.combined, self.albedo, self.normal, self.depth = combined, albedo, normal, depth
-        self.samples, self.partial_pixels = samples, partial_pixels
+    def __init__(self, buffers, samples, partial_pixels=0):
+        self.buffers, self.samples, self.partial_pixels = dict(buffers), samples, partial_pixels
 
     def __add__(self, other):
         if self.partial_pixels or other.partial_pixels:
             raise ValueError("films holding part of a sample cannot be added")
-        add = lambda a, b: np.add(a, b, dtype=np.float64)  # noqa: E731
-        return FilmSums(add(self.combined, other.combined), add(self.albedo, other.albedo),
-                        add(self.normal, other.normal), add(self.depth, other.depth), self.samples + other.samples)
+        return FilmSums({name: np.add(sums, other.buffers[name], dtype=np.float64)
+                         for name, sums in self.buffers.items()}, self.samples + other.samples)
 
-    def read_combined(self):
-        return combined_image(self.combined, self.samples, self.partial_pixels)
+    def sums(self, name):
+        return self.buffers[name]
 
-    def read_albedo(self):
-        return first_hit_average(self.albedo)
-
-    def read_normal(self):
-        return unit_normals(first_hit_average(self.normal))
-
-    def read_depth(self, background=np.inf):
-        return depth_image(self.depth, background)
-
-
-def combined_image(sums, samples, partial_pixels=0):
-    """Combined sums over their sample counts (pixels before `partial_pixels` hold one sample more)."""
-    h, w = sums.shape[:2]
-    counts = np.full(w * h, max(samples, 1), sums.dtype)  # float32 sums: the division a device film always had
-    counts[:partial_pixels] = samples + 1
-    return (sums / counts.reshape(h, w, 1)).astype(np.float32)
-
-
-def first_hit_average(sums):
-    """rgb sums over the samples that hit something (w), 0 where none did."""
-    hits = sums[..., 3:4]
-    return np.where(hits > 0, sums[..., :3] / np.maximum(hits, 1), 0.0).astype(np.float32)
-
-
-def unit_normals(n):
-    length = np.linalg.norm(n, axis=-1, keepdims=True)
-    return np.where(length > 0, n / np.maximum(length, 1e-30), 0.0).astype(np.float32)
-
-
-def depth_image(sums, background):
-    hits = sums[..., 1]
-    return np.where(hits > 0, sums[..., 0] / np.maximum(hits, 1), background).astype(np.float32)
+    read = Film.read
+    read_combined = Film.read_combined
+    read_albedo = Film.read_albedo
+    read_normal = Film.read_normal
+    read_depth = Film.read_depth

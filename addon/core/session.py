@@ -19,13 +19,13 @@ from .device import fallback_order, get_device, list_devices
 from .errors import DeviceError, DeviceMemoryError, KernelBuildError, RenderCancelled
 from . import multi_device
 from .integrator import Renderer, estimate_device_bytes, largest_frame_buffer
+from .passes import PASSES, by_name
 from .scene_bvh import build_scene_bvh
 
 POLL_SECONDS = 0.05  # how often Esc and the time limit are looked at (BVH, kernel build, sampling)
 RESULT_INTERVAL = 1.0  # seconds between progressive result updates (each copies every pass)
 SLOW_SAMPLE = 0.25  # seconds: samples this slow keep a copy of every pass, so a stop need not wait for the next
 STOP_WAIT = 0.25  # seconds a stop waits for the sample under way before returning the last finished one
-DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
 
 
 class FrameHost:
@@ -130,15 +130,9 @@ def render_lock(device):
 
 
 def read_passes(film, wanted):
-    """{pass name: (H, W, C) float32} of the passes asked for (Blender's names), read back from the film."""
-    out = {"Combined": film.read_combined()}
-    if "Depth" in wanted:
-        out["Depth"] = film.read_depth(DEPTH_BACKGROUND)[..., None]
-    if "Normal" in wanted:
-        out["Normal"] = film.read_normal()
-    if "Denoising Albedo" in wanted:
-        out["Denoising Albedo"] = film.read_albedo()
-    return out
+    """{pass name: (H, W, C) float32} of the passes asked for (Blender's names) and those always written
+    (Combined), read back from the film as the pass registry (core/passes.py) says."""
+    return {p.name: film.read(p) for p in PASSES if p.toggle is None or p.name in wanted}
 
 
 def render_frame(scene, settings, tiles, passes, device, host, fall_back=True, what="Rendering"):
@@ -146,6 +140,8 @@ def render_frame(scene, settings, tiles, passes, device, host, fall_back=True, w
     share each tile's samples (core/multi_device.py) — writing each tile through `host`. A device that lacks the
     memory is left out with a warning; when that leaves none (or for one device) and fall_back is on, another
     device with room renders instead. Returns a FrameReport."""
+    for name in passes:
+        by_name(name)  # a pass the registry does not know: a clear error before any work
     devices = list(device) if isinstance(device, (list, tuple)) else [device]
     largest_tile = max(tiles, key=lambda t: (t[2] - t[0]) * (t[3] - t[1]))
     tile_settings = dataclasses.replace(settings, region=largest_tile)
@@ -310,8 +306,9 @@ def _sample_tile(renderer, tile, wanted, handle, stop, should_stop, progress):
         last_sample[0] = now
         state["done"] = done
         if not stop.is_set() and done < total and (slow or now - last_snapshot[0] >= RESULT_INTERVAL):
-            # Passes after this sample: shown as progress, and kept if Esc comes during a slow sample.
-            state["snapshot"] = (done, read_passes(film, wanted if slow else {"Combined"}))
+            # Passes after this sample: shown as progress (only the passes always written: () asks for no other),
+            # and every pass asked for when the sample was slow, kept if Esc comes during the next.
+            state["snapshot"] = (done, read_passes(film, wanted if slow else ()))
             state["fresh"] = True
             last_snapshot[0] = now
         return not stop.is_set()
@@ -382,7 +379,7 @@ def _sample_tile_shared(renderers, tile, wanted, handle, stop, should_stop, prog
             if time.perf_counter() - last_shown >= RESULT_INTERVAL:
                 partial = multi_device.combined(shares, final=False)
                 if partial is not None:
-                    host.write_tile(handle, read_passes(partial, {"Combined"}), final=False)
+                    host.write_tile(handle, read_passes(partial, ()), final=False)
                 last_shown = time.perf_counter()
             if not stop.is_set() and should_stop():
                 stop.set()

@@ -27,6 +27,7 @@ from .camera import Camera
 from .device import Device, choose_device
 from .errors import DeviceError, KernelBuildError, RenderCancelled, SceneError
 from .integrator import Renderer, RenderSettings
+from .passes import COMBINED
 from .scene_bvh import build_scene_bvh
 
 # What an update needs, cheapest first; a batch of updates needs the most expensive of its records.
@@ -446,7 +447,7 @@ class ViewportSession:
             def on_sample(done, total, film, divisor=divisor, final=final, placement=placement):
                 if self._interrupted(generation):
                     return False
-                self._publish(DisplayImage(film.read_combined(), done, base.samples if final else 1, divisor,
+                self._publish(DisplayImage(film.read(COMBINED), done, base.samples if final else 1, divisor,
                                            final, generation, placement))
                 return not self._interrupted(generation)
 

@@ -2,6 +2,8 @@
 
 import bpy
 
+from ..core import passes
+
 ENGINE = "CLRT"
 
 # Stock panels whose settings CLRT honours. Dimensions, output and camera lens panels show for every engine;
@@ -122,9 +124,9 @@ class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
         view_layer = context.view_layer
         col = layout.column(heading="Include", align=True)
         col.prop(view_layer, "use_pass_combined")
-        col.prop(view_layer, "use_pass_z")
-        col.prop(view_layer, "use_pass_normal")
-        col.prop(view_layer.clrt, "use_pass_albedo")
+        for p in passes.PASSES:  # the pass registry (core/passes.py): each toggle, Blender's or CLRT's own
+            if p.toggle is not None:
+                col.prop(*passes.toggle_owner(view_layer, p.toggle))
 
 
 CLASSES = (CLRT_PT_sampling, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_performance,

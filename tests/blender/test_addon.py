@@ -368,3 +368,34 @@ def test_lights_seen_by_the_camera_match_cycles(fresh):
         "darker in CLRT in every channel (an 8x8 block 4.4%, its quadrant 2.2%, at 512 samples); the coloured "
         "point light of test_point_light_colour_and_unnormalized_size_match_cycles reads 1.8% dark too: measured, "
         "not yet explained"))
+
+
+def test_the_engine_writes_the_registry_passes(fresh, bpy_clrt, tmp_path):
+    """What a render through bpy writes is the pass registry (core/passes.py): with every toggle on, each pass
+    under its name with its channel letters; with every toggle off, the passes that have none (Combined). The
+    channels are read from the EXR as Blender wrote them ("ViewLayer.<pass>.<letter>")."""
+    import OpenImageIO as oiio
+    from addon.core import passes
+    scene = scenes.box_with_area_light(16, 16)
+    scenes.configure(scene, "CLRT", 2)
+    layer = scene.view_layers[0]
+    for on in (True, False):
+        for p in passes.PASSES:
+            if p.toggle is not None:
+                setattr(*passes.toggle_owner(layer, p.toggle), on)
+        path = str(tmp_path / f"{on}.exr")
+        scenes.render_configured(scene, path)
+        inp = oiio.ImageInput.open(path)
+        names, index = [], 0
+        while inp.seek_subimage(index, 0):  # a multilayer EXR may hold each pass in a part of its own
+            names += list(inp.spec().channelnames)
+            index += 1
+        inp.close()
+        written = {}
+        for full in names:
+            _, name, letter = full.split(".")
+            written[name] = written.get(name, "") + letter
+        expected = [p for p in passes.PASSES if on or p.toggle is None]
+        # EXR stores a pass's channels in alphabetical order (RGBA as ABGR), so compare them as sets.
+        assert {name: sorted(letters) for name, letters in written.items()} == \
+            {p.name: sorted(p.chan_id) for p in expected}, (on, names)

@@ -1,0 +1,140 @@
+"""The render passes, each described once: the film buffer the device sums it into, how the host turns those sums
+into the pass's pixels, and what Blender calls it. The film (core/film.py) allocates FILM_BUFFERS; the session
+(core/session.py) and the viewport (core/viewport.py) read passes through `Film.read`; the engine registers
+`enabled_passes(view layer)` with Blender, the View Layer panel shows their toggles and properties.py defines
+CLRT's own toggles from `own_toggles()`. No bpy here: a view layer is read with getattr only.
+
+Adding a pass: a FILM_BUFFERS entry if it needs a new sum, and a PASSES entry. The device side writes the sum:
+shade.cl leaves the first hit's value in a per-slot buffer and kernels/film.cl's accumulate_samples adds it to
+the film buffer (its argument film_<buffer name>), bound by core/integrator.py.
+"""
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
+
+
+@dataclass(frozen=True)
+class FilmBuffer:
+    """One per-pixel sum on the device, a Film attribute of this name (kernels/film.cl: accumulate_samples'
+    `film` for combined, `film_<name>` for the others)."""
+    name: str
+    floats: int  # float32s per pixel: a float4 or float2 on the device
+
+    @property
+    def bytes_per_pixel(self):
+        return 4 * self.floats
+
+
+FILM_BUFFERS = (
+    FilmBuffer("combined", 4),  # radiance rgb and alpha summed over the samples
+    FilmBuffer("albedo", 4),  # the first hit's diffuse albedo rgb summed over the samples that hit, and their count
+    FilmBuffer("normal", 4),  # the first hit's world-space shading normal, the same way
+    FilmBuffer("depth", 2),  # (sum of the first hit's distance along the view axis, samples that hit)
+)
+
+
+def combined_image(sums, samples, partial_pixels=0):
+    """Combined sums over their sample counts (pixels before `partial_pixels` hold one sample more)."""
+    h, w = sums.shape[:2]
+    counts = np.full(w * h, max(samples, 1), sums.dtype)  # float32 sums: the division a device film always had
+    counts[:partial_pixels] = samples + 1
+    return (sums / counts.reshape(h, w, 1)).astype(np.float32)
+
+
+def first_hit_average(sums):
+    """rgb sums over the samples that hit something (w), 0 where none did: edges average the way Cycles' data
+    passes do."""
+    hits = sums[..., 3:4]
+    return np.where(hits > 0, sums[..., :3] / np.maximum(hits, 1), 0.0).astype(np.float32)
+
+
+def unit_normals(n):
+    length = np.linalg.norm(n, axis=-1, keepdims=True)
+    return np.where(length > 0, n / np.maximum(length, 1e-30), 0.0).astype(np.float32)
+
+
+def depth_image(sums, background):
+    """(H, W) depth averaged over the samples that hit; `background` where none did."""
+    hits = sums[..., 1]
+    return np.where(hits > 0, sums[..., 0] / np.maximum(hits, 1), background).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class RenderPass:
+    """A pass as Blender sees it and as the film holds it."""
+    name: str  # Blender's pass name (RenderEngine.register_pass, the render result's layer passes)
+    chan_id: str  # Blender's channel letters, one per channel
+    kind: str  # Blender's pass type: 'COLOR', 'VALUE' or 'VECTOR'
+    buffer: str  # the FILM_BUFFERS entry it reads
+    # (buffer sums (H, W, floats), samples, partial_pixels) -> (H, W, channels) float32, row 0 at the top
+    normalise: Callable
+    # The view layer property that turns it on: Blender's ("use_pass_z") or CLRT's own ("clrt.use_pass_albedo",
+    # defined by properties.py from own_toggles()); None: always written.
+    toggle: Optional[str] = None
+    description: str = ""  # CLRT's own toggle's tooltip
+
+    @property
+    def channels(self):
+        return len(self.chan_id)
+
+
+def _depth(sums, samples, partial_pixels):
+    return depth_image(sums, DEPTH_BACKGROUND)[..., None]
+
+
+def _normal(sums, samples, partial_pixels):
+    return unit_normals(first_hit_average(sums))
+
+
+def _albedo(sums, samples, partial_pixels):
+    return first_hit_average(sums)
+
+
+PASSES = (
+    RenderPass("Combined", "RGBA", "COLOR", "combined", combined_image),
+    RenderPass("Depth", "Z", "VALUE", "depth", _depth, toggle="use_pass_z"),
+    RenderPass("Normal", "XYZ", "VECTOR", "normal", _normal, toggle="use_pass_normal"),
+    RenderPass("Denoising Albedo", "RGB", "COLOR", "albedo", _albedo, toggle="clrt.use_pass_albedo",
+               description="Albedo of the first hit, for the compositor's Denoise node"),
+)
+COMBINED = PASSES[0]
+_BY_NAME = {p.name: p for p in PASSES}
+
+
+def by_name(name):
+    """The RenderPass called `name`; a ValueError naming the passes there are for any other name."""
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        raise ValueError(f"CLRT has no pass {name!r} (it has {', '.join(_BY_NAME)})") from None
+
+
+def toggle_owner(view_layer, toggle):
+    """(object, property name) of a toggle path on a view layer: ("use_pass_z") -> (view_layer, "use_pass_z"),
+    ("clrt.use_pass_albedo") -> (view_layer.clrt, "use_pass_albedo")."""
+    *path, attribute = toggle.split(".")
+    owner = view_layer
+    for part in path:
+        owner = getattr(owner, part)
+    return owner, attribute
+
+
+def is_enabled(render_pass, view_layer):
+    if render_pass.toggle is None:
+        return True
+    owner, attribute = toggle_owner(view_layer, render_pass.toggle)
+    return bool(getattr(owner, attribute))
+
+
+def enabled_passes(view_layer):
+    """The passes a view layer asks for, in PASSES order (Combined first, always)."""
+    return [p for p in PASSES if is_enabled(p, view_layer)]
+
+
+def own_toggles(group="clrt"):
+    """{property name: RenderPass} of the toggles CLRT defines itself in the view layer's `group` settings."""
+    return {p.toggle.split(".", 1)[1]: p for p in PASSES if p.toggle and p.toggle.startswith(group + ".")}
