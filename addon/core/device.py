@@ -188,22 +188,36 @@ def kernel_dir():
 
 def kernel_source(main=MAIN_KERNEL):
     """The kernel program as one string: clrt.cl (or another top-level file of kernels/, `main`) with its local
-    #include "..." lines inlined, so the text that is hashed for the cache is exactly the text that is compiled."""
+    #include "..." lines inlined, so the text that is hashed for the cache is exactly the text that is compiled.
+
+    Each kernel file includes what it uses, behind an include guard. A file is inlined once, where an include
+    first reaches it (depth first, in the order of the include lines); later includes of it inline nothing, so the
+    guards are never needed here and a file included by many still compiles once. An include is looked up beside
+    the including file, then in the kernel folder (so kernels/lights/x.cl may include "types.h")."""
     seen = set()
     folder = kernel_dir()
 
-    def expand(name):
-        if name in seen:
+    def expand(path, included_from):
+        key = path.resolve()
+        if key in seen:
             return ""
-        seen.add(name)
-        text = (folder / name).read_text(encoding="utf-8")
+        seen.add(key)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise FileNotFoundError(f"kernel file {path.name} (included by {included_from}) is not in {folder}") \
+                from None
         out = []
         for line in text.splitlines():
             m = re.match(r'\s*#include\s+"([^"]+)"', line)
-            out.append(expand(m.group(1)) if m else line)
+            if m:
+                beside = path.parent / m.group(1)
+                out.append(expand(beside if beside.exists() else folder / m.group(1), path.name))
+            else:
+                out.append(line)
         return "\n".join(out) + "\n"
 
-    return expand(main)
+    return expand(folder / main, "the host")
 
 
 def host_available_bytes():

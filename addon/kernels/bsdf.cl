@@ -46,6 +46,12 @@
  * kernels/multiscatter.cl (the energy compensation). */
 #ifndef CLRT_BSDF_CL
 #define CLRT_BSDF_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "geometry.cl"
+#include "fresnel.cl"
+#include "microfacet.cl"
+#include "multiscatter.cl"
 
 #define BSDF_MIN_COS 1e-4f
 

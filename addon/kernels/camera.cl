@@ -2,6 +2,10 @@
  * samples of a small image (core/sample_waves.py): slot i renders sample i / sample_slots of the wave. */
 #ifndef CLRT_CAMERA_CL
 #define CLRT_CAMERA_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "geometry.cl"
+#include "sampler.cl"
 
 #define FILTER_TABLE_SIZE 256
 

@@ -1,26 +1,9 @@
-/* The CLRT kernel program. The host inlines these includes (core/device.py) and compiles the result once per
- * device and set of -D defines. pocl_builtins.cl comes first: on PoCL it redefines inline and some builtins. */
-#include "pocl_builtins.cl"
-#include "types.h"
-#include "geometry.cl"
-#include "rng.cl"
-#include "sampler.cl"
-#include "ggx_tables.cl"
-#include "fresnel.cl"
-#include "microfacet.cl"
-#include "multiscatter.cl"
-#include "bsdf.cl"
-#include "texture.cl"
-#include "material.cl"
-#include "svm.cl"
-#include "svm_spectral.cl"
-#include "svm_textures.cl"  /* defines CLRT_SVM_TEXTURES and svm_texture, which svm_run.cl calls */
-#include "svm_run.cl"
-#include "instance.cl"
-#include "work_list.cl"
-#include "traverse.cl"
-#include "camera.cl"
-#include "lights.cl"
-#include "environment.cl"
-#include "shade.cl"
-#include "film.cl"
+/* The CLRT kernel program: the files that hold its kernels. Each file includes what it uses, behind include
+ * guards (pocl_builtins.cl first: on PoCL it redefines inline and some builtins); the host inlines the includes,
+ * each file once where it is first included (core/device.py kernel_source), and compiles the result once per
+ * device and set of -D defines. */
+#include "camera.cl"     /* generate_camera_rays */
+#include "work_list.cl"  /* gather_work_lists */
+#include "traverse.cl"   /* intersect_closest, intersect_any */
+#include "shade.cl"      /* shade */
+#include "film.cl"       /* trace_shadow_rays, accumulate_samples */

@@ -1,23 +1,7 @@
-/* A second, small kernel program: the shader-program interpreter (svm_run.cl) and one kernel that runs a program
- * once on a fixed context, for node graphs that read nothing of the shading point (a light's node tree, evaluated
- * once per export by core/constant_programs.py and folded into the light's colour). Built from its own top-level
- * file so the render program (clrt.cl) and its kernels stay as they are; the includes are clrt.cl's, up to the
- * interpreter (material.cl's tangent_space_normal and texture.cl's texture_sample are what svm_run.cl calls). */
-#include "pocl_builtins.cl"
-#include "types.h"
-#include "geometry.cl"
-#include "rng.cl"
-#include "sampler.cl"
-#include "ggx_tables.cl"
-#include "fresnel.cl"
-#include "microfacet.cl"
-#include "multiscatter.cl"
-#include "bsdf.cl"
-#include "texture.cl"
-#include "material.cl"
-#include "svm.cl"
-#include "svm_spectral.cl"
-#include "svm_textures.cl"
+/* A second, small kernel program: the shader-program interpreter (svm_run.cl, with what it includes) and one
+ * kernel that runs a program once on a fixed context, for node graphs that read nothing of the shading point (a
+ * light's node tree, evaluated once per export by core/constant_programs.py and folded into the light's colour).
+ * Built from its own top-level file so the render program (clrt.cl) and its kernels stay as they are. */
 #include "svm_run.cl"
 
 /* out[k] = register out_regs[k] after the program at record 0 ran with every register and the whole context zero

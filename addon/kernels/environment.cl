@@ -12,6 +12,12 @@
  * (world_map.y == 0) falls back to directions cosine-distributed about the shading normal. */
 #ifndef CLRT_ENVIRONMENT_CL
 #define CLRT_ENVIRONMENT_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "geometry.cl"
+#include "bsdf.cl"
+#include "texture.cl"
+#include "lights.cl"
 
 inline float3 world_to_environment(__global const RenderParams *params, float3 dir)
 {

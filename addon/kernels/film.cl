@@ -1,6 +1,10 @@
 /* Shadow-ray results and the film: per-sample radiance is summed per pixel; the host divides by the count. */
 #ifndef CLRT_FILM_CL
 #define CLRT_FILM_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "work_list.cl"
+#include "traverse.cl"
 
 /* The shadow rays of a bounce, traced and resolved in one launch: a ray that reaches its light adds its
  * contribution to the path (intersect_any + add_unoccluded_light without the occlusion buffer between them).

@@ -3,6 +3,7 @@
  * curve that the Multiscatter GGX compensation needs. How the Principled layers use them: kernels/bsdf.cl. */
 #ifndef CLRT_FRESNEL_CL
 #define CLRT_FRESNEL_CL
+#include "pocl_builtins.cl"
 
 /* Unpolarised Fresnel reflectance at a boundary of relative IOR eta (the far side over the near side; eta < 1
  * when leaving a denser medium: 1 beyond the critical angle). */

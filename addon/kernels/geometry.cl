@@ -1,6 +1,7 @@
 /* Small vector helpers shared by the kernels. */
 #ifndef CLRT_GEOMETRY_CL
 #define CLRT_GEOMETRY_CL
+#include "pocl_builtins.cl"
 
 #define CLRT_PI 3.14159265358979323846f
 #define CLRT_INV_PI 0.31830988618379067154f

@@ -1,6 +1,8 @@
 /* Instances: moving rays into a mesh's own space, and a hit's shading record back into world space. */
 #ifndef CLRT_INSTANCE_CL
 #define CLRT_INSTANCE_CL
+#include "pocl_builtins.cl"
+#include "types.h"
 
 HOT_INLINE float3 instance_point_to_object(__global const Instance *inst, float3 p)
 {

@@ -1,6 +1,9 @@
 /* Next-event estimation: a point on a light, seen from a shading point. */
 #ifndef CLRT_LIGHTS_CL
 #define CLRT_LIGHTS_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "geometry.cl"
 
 typedef struct {
     float3 wi;       /* unit direction from the shading point towards the light */

@@ -2,6 +2,11 @@
  * that closure's textured surface. See Material and Closure in types.h. */
 #ifndef CLRT_MATERIAL_CL
 #define CLRT_MATERIAL_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "microfacet.cl"
+#include "bsdf.cl"
+#include "texture.cl"
 
 /* UV at barycentrics (u, v) of a triangle. */
 inline float2 triangle_uv(__global const TriangleShading *sh, float u, float v)

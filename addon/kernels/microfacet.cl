@@ -16,6 +16,8 @@
  * Alpha is clamped to GGX_MIN_ALPHA, so a smooth surface is a very sharp GGX lobe rather than a delta. */
 #ifndef CLRT_MICROFACET_CL
 #define CLRT_MICROFACET_CL
+#include "pocl_builtins.cl"
+#include "geometry.cl"
 
 #define GGX_MIN_ALPHA 1e-3f
 

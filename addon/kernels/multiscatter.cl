@@ -17,6 +17,8 @@
  * Refraction BSDF has no compensation (Cycles has no Multiscatter GGX for it). */
 #ifndef CLRT_MULTISCATTER_CL
 #define CLRT_MULTISCATTER_CL
+#include "pocl_builtins.cl"
+#include "ggx_tables.cl"
 
 /* A table axis position: the lower entry and the weight of the next one, x clamped to the axis. */
 inline int ggx_table_cell(float x, float lo, float hi, int n, float *t)

@@ -4,6 +4,7 @@
  * draws from it past its stratified bounces, seeded from the pixel's key and the sample's number. */
 #ifndef CLRT_RNG_CL
 #define CLRT_RNG_CL
+#include "pocl_builtins.cl"
 
 #define MWC64X_A 4294883355u
 

@@ -23,6 +23,8 @@
  * Kuo's table), expanded by the standard recurrence. */
 #ifndef CLRT_SAMPLER_CL
 #define CLRT_SAMPLER_CL
+#include "pocl_builtins.cl"
+#include "rng.cl"
 
 #define SAMPLER_DIMENSION_BITS 12
 #define SAMPLER_DIMENSION_MASK ((1u << SAMPLER_DIMENSION_BITS) - 1u)

@@ -9,6 +9,18 @@
  * glossy, transmission) work the same way on their own counts. */
 #ifndef CLRT_SHADE_CL
 #define CLRT_SHADE_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "geometry.cl"
+#include "sampler.cl"
+#include "bsdf.cl"
+#include "material.cl"
+#include "svm.cl"
+#include "svm_run.cl"
+#include "instance.cl"
+#include "work_list.cl"
+#include "lights.cl"
+#include "environment.cl"
 
 /* Light Paths' clamping, as Cycles: light found at the first hit (its light sample, or emission and world reached
  * by the camera ray or the first bounce) is direct, the rest indirect; a contribution whose component sum exceeds

@@ -16,6 +16,9 @@
  * (tests/core/test_svm_nodes.py). */
 #ifndef CLRT_SVM_CL
 #define CLRT_SVM_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "geometry.cl"
 
 /* What a program may ask of the shading point (private, built by shade.cl's svm_context). */
 typedef struct {

@@ -1,20 +1,16 @@
-/* The shader virtual machine's interpreter (the program format is described in kernels/svm.cl and types.h).
- * Included after svm.cl and, where it exists, svm_textures.cl, which provides svm_texture (CLRT_SVM_TEXTURES). */
+/* The shader virtual machine's interpreter (the program format is described in kernels/svm.cl and types.h); the
+ * texture opcodes go to svm_textures.cl's svm_texture. */
 #ifndef CLRT_SVM_RUN_CL
 #define CLRT_SVM_RUN_CL
-
-#ifndef CLRT_SVM_TEXTURES
-/* The procedural textures' entry point (kernels/svm_textures.cl defines CLRT_SVM_TEXTURES and its own svm_texture
- * before this file). Operands, as types.h says: `header` is the instruction (its variant the texture's settings,
- * register a the output, registers b-h the inputs: b the Vector); `data` the `data_count` records after it:
- * data[0] as int4 = 16 more input registers (bytes), then constants. Without it the compiler emits no texture
- * opcode, and one would write black. */
-inline float4 svm_texture(int4 header, const float4 *reg, __global const float4 *data, int data_count,
-                          const SvmContext *ctx)
-{
-    return (float4)(0.0f);
-}
-#endif
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "microfacet.cl"
+#include "bsdf.cl"
+#include "texture.cl"
+#include "material.cl"
+#include "svm.cl"
+#include "svm_spectral.cl"
+#include "svm_textures.cl"
 
 /* The interpreter is called from three places in the shade kernel (the surface, the escaped ray's world, the world's
  * light sample). A GPU compiler that inlines every call (NVIDIA's does) then builds three copies of it with every

@@ -8,6 +8,7 @@
  * decimals, so the Wavelength node rounds them the same way. */
 #ifndef CLRT_SVM_SPECTRAL_CL
 #define CLRT_SVM_SPECTRAL_CL
+#include "pocl_builtins.cl"
 
 #define SVM_CIE_FIRST_NM 380.0f
 #define SVM_CIE_STEP_NM 5.0f

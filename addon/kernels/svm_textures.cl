@@ -43,6 +43,12 @@
  * octave coordinates become lattice positions, where one ulp is visible after lacunarity^detail, so every
  * product and sum rounds on its own, as the C++ Cycles kernel and the numpy reference do. Restored at the end.
  */
+#ifndef CLRT_SVM_TEXTURES_CL
+#define CLRT_SVM_TEXTURES_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "svm.cl"
+
 #pragma OPENCL FP_CONTRACT OFF
 
 /* ---- Hashes (util/hash.h): Bob Jenkins' lookup3 final()/mix() on 1-4 words, seeded with 0xdeadbeef plus
@@ -857,9 +863,7 @@ float magic_texture(int depth, float3 vector, float scale, float distortion, flo
 }
 
 /* ---- The shader VM's texture opcodes (types.h SVM_TEX_*): decode one instruction's registers and variant and
- * call the node's function. Included after svm.cl and before svm_run.cl, which calls svm_texture. ---- */
-
-#define CLRT_SVM_TEXTURES
+ * call the node's function (svm_run.cl's interpreter calls svm_texture). ---- */
 
 #ifdef CLRT_SVM_OUTLINED
 __attribute__((noinline)) /* one copy, beside the interpreter's (svm_run.cl) */
@@ -923,3 +927,5 @@ float4 svm_texture(int4 header, const float4 *reg, __global const float4 *data, 
 }
 
 #pragma OPENCL FP_CONTRACT DEFAULT
+
+#endif

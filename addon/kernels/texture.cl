@@ -7,6 +7,8 @@
  * the outer half texel as in Cycles. */
 #ifndef CLRT_TEXTURE_CL
 #define CLRT_TEXTURE_CL
+#include "pocl_builtins.cl"
+#include "types.h"
 
 /* Flags bit 4 (core/textures.py TEXTURE_SRGB): rgb is stored sRGB-encoded and linearised after interpolation,
  * as Cycles stores sRGB images. */

@@ -4,6 +4,11 @@
  * the real depths, set by the host with -D); nearer child first at both levels. */
 #ifndef CLRT_TRAVERSE_CL
 #define CLRT_TRAVERSE_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "material.cl"
+#include "instance.cl"
+#include "work_list.cl"
 
 #ifndef BVH_STACK_SIZE
 #error "BVH_STACK_SIZE must be defined by the host from the BVH depth"

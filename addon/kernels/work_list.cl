@@ -10,6 +10,7 @@
  * the slot. */
 #ifndef CLRT_WORK_LIST_CL
 #define CLRT_WORK_LIST_CL
+#include "pocl_builtins.cl"
 
 /* The list position a work item serves. On a GPU, the work item's own index: the live lanes fill the first
  * warps. PoCL's pthread driver deals a launch's work groups to its threads in order, each thread taking a chunk
