@@ -8,8 +8,9 @@ Blender layer makes of `depsgraph.updates`):
 
     VIEW      the view or camera moved: restart only, nothing is exported or uploaded
     SHADING   a material, light or world edit: new shading buffers, no BVH build, no kernel compile
-    GEOMETRY  an object moved or a mesh edited: the BVH is rebuilt (the whole BVH: there is no two-level BVH
-              yet) and the scene uploaded again; the program is rebuilt only if the BVH's stack depth changed
+    GEOMETRY  an object moved or a mesh edited: the top-level BVH is built again over the session's cached mesh
+              BVHs (an edited mesh builds its own), and the scene uploaded again; the program is rebuilt only if
+              the BVH's stack depth changed
 
 `stop()` ends the thread at the next bounce and drops every device buffer the session holds; the Device goes
 back to its pool for the next session.
