@@ -43,6 +43,7 @@ import numpy as np
 
 from . import gpu_types as gt
 from .environment import mean_color
+from .lights import TREE_KINDS
 
 MAX_TREE_DEPTH = 31  # trails are 32-bit
 LIGHT_GROUPS_ENV = "CLRT_LIGHT_GROUPS"  # "mixed": one light sample from either group even where both exist
@@ -79,7 +80,9 @@ def world_mean_radiance(scene):
 
 
 def _local_light_bounds(lights):
-    """(lo, hi, axis, theta_o, theta_e, energy) of analytic local lights (point, spot, area)."""
+    """(lo, hi, axis, theta_o, theta_e, energy) of analytic local lights (point, spot, area): a point with an
+    omnidirectional cone and its luminance, to which each kind of the tree adds its own (core/lights/<kind>.py
+    tree_bounds)."""
     n = len(lights)
     kind = lights["position"][:, 3].view(np.int32) & gt.LIGHT_TYPE_MASK
     pos = lights["position"][:, :3].astype(np.float64)
@@ -90,28 +93,8 @@ def _local_light_bounds(lights):
     theta_o = np.full(n, np.pi)
     theta_e = np.full(n, np.pi / 2)
     energy = lum.copy()
-    point_like = (kind == gt.LIGHT_POINT) | (kind == gt.LIGHT_SPOT)
-    radius = np.where(point_like, lights["direction"][:, 3], 0.0)[:, None]
-    lo -= radius
-    hi += radius
-    spot = kind == gt.LIGHT_SPOT
-    axis[spot] = direction[spot]
-    theta_o[spot] = 0.0
-    # A spot with a radius tests its cone along the direction to the sampled point: the cone's apex may sit
-    # anywhere in the sphere, which the box (and theta_u) already covers.
-    theta_e[spot] = np.arccos(np.clip(lights["color"][spot, 3], -1.0, 1.0))
-    area = kind == gt.LIGHT_AREA
-    if area.any():
-        u = lights["axis_u"][area, :3].astype(np.float64)
-        v = lights["axis_v"][area, :3].astype(np.float64)
-        ellipse = lights["axis_v"][area, 3].view(np.int32) == gt.AREA_ELLIPSE
-        extent = np.abs(u) + np.abs(v)
-        lo[area] -= extent
-        hi[area] += extent
-        axis[area] = direction[area]
-        theta_o[area] = 0.0
-        size = np.where(ellipse, np.pi, 4.0) * np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1)
-        energy[area] = lum[area] * size
+    for light_kind in TREE_KINDS:
+        light_kind.tree_bounds(lights, kind, direction, lo, hi, axis, theta_o, theta_e, energy)
     return lo, hi, axis, theta_o, theta_e, energy
 
 

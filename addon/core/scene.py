@@ -140,7 +140,7 @@ class SceneArrays:
         # (with instances, material_ids are slots, checked against each instance's slot count below)
         lights = np.asarray(self.lights)
         if lights.dtype != gt.LIGHT:
-            raise SceneError("lights must be a gpu_types.LIGHT table (see core.lights)")
+            raise SceneError("lights must be a gpu_types.LIGHT table (see core/lights/)")
         world = np.asarray(self.world_color, np.float32).reshape(3)
         m = albedo.shape[0]
         principled = {}

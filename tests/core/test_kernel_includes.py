@@ -11,7 +11,7 @@ import pytest
 from addon.core import device as device_module
 from addon.core.device import KERNEL_DIR, kernel_source
 
-KERNEL_FILES = sorted(p.name for p in KERNEL_DIR.glob("*.cl"))
+KERNEL_FILES = sorted(p.relative_to(KERNEL_DIR).as_posix() for p in KERNEL_DIR.rglob("*.cl"))  # lights/ too
 
 
 @pytest.mark.parametrize("name", KERNEL_FILES)
