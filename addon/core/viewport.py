@@ -8,8 +8,9 @@ Blender layer makes of `depsgraph.updates`):
 
     VIEW      the view or camera moved: restart only, nothing is exported or uploaded
     SHADING   a material, light or world edit: new shading buffers, no BVH build, no kernel compile
-    GEOMETRY  an object moved or a mesh edited: the BVH is rebuilt (the whole BVH: there is no two-level BVH
-              yet) and the scene uploaded again; the program is rebuilt only if the BVH's stack depth changed
+    GEOMETRY  an object moved or a mesh edited: the top-level BVH is built again over the session's cached mesh
+              BVHs (an edited mesh builds its own), and the scene uploaded again; the program is rebuilt only if
+              the BVH's stack depth changed
 
 `stop()` ends the thread at the next bounce and drops every device buffer the session holds; the Device goes
 back to its pool for the next session.
@@ -27,6 +28,7 @@ from .camera import Camera
 from .device import Device, choose_device
 from .errors import DeviceError, KernelBuildError, RenderCancelled, SceneError
 from .integrator import Renderer, RenderSettings
+from .passes import COMBINED
 from .scene_bvh import build_scene_bvh
 
 # What an update needs, cheapest first; a batch of updates needs the most expensive of its records.
@@ -446,7 +448,7 @@ class ViewportSession:
             def on_sample(done, total, film, divisor=divisor, final=final, placement=placement):
                 if self._interrupted(generation):
                     return False
-                self._publish(DisplayImage(film.read_combined(), done, base.samples if final else 1, divisor,
+                self._publish(DisplayImage(film.read(COMBINED), done, base.samples if final else 1, divisor,
                                            final, generation, placement))
                 return not self._interrupted(generation)
 

@@ -2,6 +2,8 @@
 
 import bpy
 
+from ..core import passes
+
 ENGINE = "CLRT"
 
 # Stock panels whose settings CLRT honours. Dimensions, output and camera lens panels show for every engine;
@@ -107,8 +109,8 @@ class CLRT_PT_device(CLRTPanel, bpy.types.Panel):
     bl_options = {'DEFAULT_CLOSED'}
 
     def draw(self, context):
-        from .. import engine
-        spec = engine.device_spec(context)
+        from .. import settings
+        spec = settings.device_spec(context)
         self.layout.label(text=f"OpenCL devices: {spec or 'automatic (every GPU, else the CPU)'}")
         self.layout.label(text="Tick them in the add-on's preferences")
 
@@ -122,9 +124,9 @@ class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
         view_layer = context.view_layer
         col = layout.column(heading="Include", align=True)
         col.prop(view_layer, "use_pass_combined")
-        col.prop(view_layer, "use_pass_z")
-        col.prop(view_layer, "use_pass_normal")
-        col.prop(view_layer.clrt, "use_pass_albedo")
+        for p in passes.PASSES:  # the pass registry (core/passes.py): each toggle, Blender's or CLRT's own
+            if p.toggle is not None:
+                col.prop(*passes.toggle_owner(view_layer, p.toggle))
 
 
 CLASSES = (CLRT_PT_sampling, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_performance,
