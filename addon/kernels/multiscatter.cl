@@ -21,6 +21,7 @@
 #define CLRT_MULTISCATTER_CL
 #include "pocl_builtins.cl"
 #include "ggx_tables.cl"
+#include "fresnel.cl"
 
 /* A table axis position: the lower entry and the weight of the next one, x clamped to the axis. */
 inline int ggx_table_cell(float x, float lo, float hi, int n, float *t)

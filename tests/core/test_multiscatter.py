@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .bsdf_probe import direction, material, probe
+from .bsdf_probe import LAYER_SHARE_ERROR, direction, material, probe
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = 1 << 18
@@ -234,18 +234,20 @@ def test_sampled_weight_and_pdf_agree_with_eval(device, label, kw, backface):
         np.testing.assert_allclose(w[ok], expect, rtol=1e-3, atol=1e-6, err_msg=label)
 
 
-@pytest.mark.parametrize("roughness", [0.3, 0.6, 1.0])
-def test_compensated_dielectric_and_coat_conserve_energy(device, roughness):
-    """A white dielectric (base 1, IOR 1.5, Specular IOR Level 0.5) and the same under a rough coat: with the
-    compensation the specular layer reflects more and lets through less, as Cycles' layering reads the
-    compensated closure's albedo, so the white furnace stays at or below 1 (measured 0.56 for the coat over
-    the dielectric at roughness 1, cos 0.15, to 1.0011: the layering's Fresnel-at-the-view-angle estimate loses
-    energy at grazing angles, with or without compensation) and the compensated albedo is at least the
-    single-scattering one (measured +0.04% .. +43%). Allow 5 sigma above 1."""
-    for kw in (dict(), dict(coat_weight=1.0, coat_roughness=roughness)):
-        for k, c in enumerate((1.0, 0.5, 0.15)):
+@pytest.mark.parametrize("roughness", [0.05, 0.3, 0.6, 1.0])
+def test_compensated_dielectric_and_coat_are_a_white_furnace(device, roughness):
+    """A white dielectric (base 1, Specular IOR Level 0.5, IOR 1.5 and 1.33) and the same under a coat of the same
+    roughness: with the compensation each layer takes from what lies below exactly the compensated lobe's albedo
+    (its Fresnel averaged over the lobe times e (1 + F_ms (1 - e) / e), as Cycles' layering), so the white
+    furnace is 1 at every view angle, and the compensated albedo is at least the single-scattering one. Measured:
+    0.9969-1.0064 (the largest departures at cos 0.05: 1.0051 for the smooth dielectric, 1.0064 under a smooth
+    coat), within the tables' interpolation error. Allow 5 sigma plus LAYER_SHARE_ERROR per layer. (With the
+    Fresnel at the view angle for the layering, before 12-25, the coat over the dielectric at roughness 1, cos
+    0.15 reflected 0.56.)"""
+    for kw, layers in ((dict(), 1), (dict(ior=1.33), 1), (dict(coat_weight=1.0, coat_roughness=roughness), 2)):
+        for k, c in enumerate((1.0, 0.5, 0.15, 0.05)):
             ms, se = sampled_albedo(device, material((1, 1, 1), 0.0, roughness, multiscatter=True, **kw), c, 30 + k)
             ss, se2 = sampled_albedo(device, material((1, 1, 1), 0.0, roughness, **kw), c, 30 + k)
             print(f"dielectric {kw} r{roughness} cos {c}: compensated {ms[0]:.4f}, single {ss[0]:.4f}")
-            assert ms[0] <= 1 + 5 * se[0], (kw, c, ms, se)
+            assert abs(ms[0] - 1) <= 5 * se[0] + layers * LAYER_SHARE_ERROR, (kw, c, ms, se)
             assert ms[0] >= ss[0] - 5 * np.hypot(se[0], se2[0]), (kw, c, ms, ss)
