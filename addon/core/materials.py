@@ -15,7 +15,8 @@ import numpy as np
 from . import gpu_types as gt
 
 KINDS = {"bsdf": gt.CLOSURE_BSDF, "transparent": gt.CLOSURE_TRANSPARENT, "refraction": gt.CLOSURE_REFRACTION,
-         "glass": gt.CLOSURE_GLASS}  # glass: Cycles' Glass BSDF (base_color, roughness, ior; the rest unused)
+         "glass": gt.CLOSURE_GLASS,  # glass: Cycles' Glass BSDF (base_color, roughness, ior; the rest unused)
+         "glossy": gt.CLOSURE_GLOSSY}  # glossy: Cycles' Glossy BSDF (base_color, roughness; reflects base_color)
 
 
 @dataclass(frozen=True)

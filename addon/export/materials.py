@@ -7,7 +7,7 @@ reaches with a non-zero weight becomes closures:
   Transmission Weight, Coat Weight / Roughness / IOR, Normal map); its Emission Color x Strength goes to the
   material's emission; an Alpha below 1 (or from a texture) splits it into the BSDF with weight alpha and a
   "transparent" closure with weight 1 - alpha.
-- Diffuse (Lambertian), Glossy / Anisotropic (a GGX conductor with F0 = Color), Glass ("glass": Cycles' Glass
+- Diffuse (Lambertian), Glossy / Anisotropic ("glossy": a GGX reflection of Color at every angle, as Cycles), Glass ("glass": Cycles' Glass
   BSDF, Color tints reflection and refraction), Refraction ("refraction": the transmitted lobe only), Transparent.
 - Emission: weight x Color x Strength added to the material's emission (no closure).
 - Mix Shader: the two sides get weight x (1 - Fac) and weight x Fac; a Fac from an Image Texture becomes the
@@ -343,7 +343,7 @@ class _TreeWalk:
         multiscatter = self.check_distribution(node)
         if self.constant(node, "Anisotropy", 0.0):
             self.note(f"{node.name}: Anisotropy is not supported yet (ignored)")
-        closure = Closure(base_color=tuple(np.maximum(color, 0.0)), metallic=1.0,
+        closure = Closure(kind="glossy", base_color=tuple(np.maximum(color, 0.0)), metallic=1.0,
                           roughness=float(np.clip(roughness, 0.0, 1.0)), specular_ior_level=0.0,
                           base_color_texture=color_texture, roughness_texture=roughness_texture,
                           multiscatter=multiscatter)

@@ -10,7 +10,8 @@
  *   f_coat  = c * GGX_r(coat alpha) * F(wo.h, coat IOR)                      exact dielectric Fresnel, untinted
  *   k_coat  = 1 - c * A_coat(cos_o)           the coat lobe's directional albedo at the view angle; coat tint is
  *                                             not modelled
- *   f_metal = GGX_r(alpha) * F_schlick(base, wo.h)  Cycles' F82 tint with a white Specular Tint
+ *   f_metal = GGX_r(alpha) * F_schlick(base, wo.h)  Cycles' F82 tint with a white Specular Tint; for the Glossy
+ *             BSDF (CLOSURE_GLOSSY) GGX_r(alpha) * base, no Fresnel, as Cycles' Glossy
  *   f_glass = GGX_r(alpha) * R(wo.h)  for wi above the surface,
  *             GGX_t(alpha) * (1 - R(wo.h)) * sqrt(base)  below it (refraction)
  *   f_layer = GGX_r(alpha) * R_layer(wo.h),   k_layer = 1 - max(A_layer(cos_o))
@@ -91,6 +92,8 @@ typedef struct {
     float coat_eta;       /* coat IOR */
     int refraction_only;  /* Refraction BSDF: the refraction lobe alone */
     int glass_bsdf;       /* Glass BSDF: exact Fresnel, reflection and refraction both tinted by base */
+    int glossy_bsdf;      /* Glossy BSDF: the metal lobe reflects base at every angle (Cycles' Glossy has no
+                             Fresnel: its Color is the closure's weight) */
     int multiscatter;     /* Multiscatter GGX: the microfacet lobes carry the energy compensation (header) */
     float blur;           /* Filter Glossy (surface_blur): the microfacet lobes' shapes use max(alpha, blur); 0: none */
     int cut;              /* Light Paths > Caustics (surface_cut): the CAUSTICS_* lobes this vertex leaves out */
@@ -122,6 +125,8 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.coat_eta = fmax(c->coat.z, 1.0f); /* as Cycles: a coat is never less dense than the outside */
     s.refraction_only = CLOSURE_KIND_OF(*c) == CLOSURE_REFRACTION;
     s.glass_bsdf = 0;
+    s.glossy_bsdf = CLOSURE_KIND_OF(*c) == CLOSURE_GLOSSY;
+    if (s.glossy_bsdf) s.metallic = 1.0f;
     s.multiscatter = c->weight.w != 0.0f;
     s.blur = 0.0f;
     s.cut = 0;
@@ -160,6 +165,13 @@ inline void surface_cut(Surface *s, int cut) { s->cut |= cut; }
 inline float lobe_alpha(const Surface *s) { return fmax(s->alpha, s->blur); }
 
 inline float coat_lobe_alpha(const Surface *s) { return fmax(s->coat_alpha, s->blur); }
+
+/* The metal lobe's reflectance at a microfacet (wo.h = cos_h): Schlick's with F0 = base (Cycles' F82 tint with a
+ * white Specular Tint), or base itself for the Glossy BSDF. */
+inline float3 metal_fresnel(const Surface *s, float cos_h)
+{
+    return s->glossy_bsdf ? s->base : fresnel_schlick(s->base, cos_h);
+}
 
 /* Whether the coat and the dielectric layer over the diffuse base are there (not cut by Caustics). */
 inline bool surface_has_coat(const Surface *s)
@@ -263,8 +275,9 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     if (s->multiscatter) {
         float3 base = clamp(s->base, 0.0f, 1.0f);
         if (s->metallic > 0.0f) {
-            /* Schlick's cosine-weighted mean: F0 + (1 - F0) 2 int (1 - mu)^5 mu dmu = F0 + (1 - F0) / 21 */
-            float3 fss = base + ((float3)(1.0f) - base) * (1.0f / 21.0f);
+            /* Schlick's cosine-weighted mean: F0 + (1 - F0) 2 int (1 - mu)^5 mu dmu = F0 + (1 - F0) / 21; the
+             * Glossy BSDF's Fresnel is its colour (Cycles' bsdf_microfacet_setup_fresnel_constant) */
+            float3 fss = s->glossy_bsdf ? base : base + ((float3)(1.0f) - base) * (1.0f / 21.0f);
             l.ms_metal = multiscatter_factor(ggx_table_e(s->alpha, cos_o), ggx_table_eavg(s->alpha), fss);
         }
         if (has_layer && s->metallic < 1.0f && s->transmission < 1.0f) {
@@ -318,7 +331,7 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     l.layer_below = 1.0f - layer_f * layer_share;
     /* The albedo estimates that set the strategies' probabilities. */
     float e_coat = coat_f * l.ms_coat;
-    float e_reflect = l.metal * max3(fresnel_schlick(s->base, cos_o) * l.ms_metal) + l.dielectric * layer_f;
+    float e_reflect = l.metal * max3(metal_fresnel(s, cos_o) * l.ms_metal) + l.dielectric * layer_f;
     float e_glass = 0.0f;
     if (l.glass > 0.0f) {
         float3 r, t;
@@ -397,7 +410,7 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
                 float d = ggx_d(h, a);
                 float lo = ggx_lambda(co, a);
                 float li = ggx_lambda(ci, a);
-                float3 fr = l.metal * l.ms_metal * fresnel_schlick(s->base, woh);
+                float3 fr = l.metal * l.ms_metal * metal_fresnel(s, woh);
                 if (surface_has_layer(s)) fr += l.dielectric * l.ms_layer * fresnel_tinted(woh, s->eta, s->tint);
                 float pick_reflect = 0.0f;
                 if (l.glass > 0.0f) {

@@ -1,4 +1,4 @@
-"""The Principled BSDF in a white furnace against Cycles, over a grid of its parameters (issue #24).
+"""The Principled and Glossy BSDFs in a white furnace against Cycles, over a grid of their parameters (issue #24).
 
 A smooth sphere seen by an orthographic camera in a uniform white world: the sphere never sees itself, so each
 pixel shows the BSDF's directional albedo at that pixel's view angle (mu = cos between the normal and the view),
@@ -15,7 +15,8 @@ Tolerance: each ring may differ by SIGMAS standard deviations of the two engines
 renders twice, seeds 1 and 2; a pixel's variance is (a - b)^2 / 2) plus SYSTEMATIC of its value. SYSTEMATIC is 1%,
 the issue's bound. Measured after the fix (PoCL, bpy 5.0.1): the largest ring differences per material 0.44% (IOR
 2.0) to 0.73% (IOR 1.33), and 1.02% for the coat at roughness 0.5, mu 0.15-0.3 (noise 0.0014 there), where both
-engines' tables of the layer albedo interpolate most.
+engines' tables of the layer albedo interpolate most. The Glossy BSDF (white, orange and blue; GGX and Multiscatter
+GGX): at most 1.01% (blue at roughness 1, mu 0.15-0.3, in its dark red channel).
 """
 
 import math
@@ -45,13 +46,8 @@ MATERIALS = (
 )
 
 
-def furnace_sphere(inputs, roughness):
+def principled_material(inputs, roughness):
     import bpy
-    scene = scenes.empty_scene(SIZE, SIZE)
-    background = scene.world.node_tree.nodes["Background"]
-    background.inputs["Color"].default_value = (1, 1, 1, 1)
-    background.inputs["Strength"].default_value = 1.0
-    scene.cycles.blur_glossy = 0.0
     mat = bpy.data.materials.new("Principled")
     mat.use_nodes = True
     node = mat.node_tree.nodes["Principled BSDF"]
@@ -59,10 +55,31 @@ def furnace_sphere(inputs, roughness):
     node.inputs["Roughness"].default_value = roughness
     for name, value in inputs.items():
         node.inputs[name].default_value = value
+    return mat
+
+
+def glossy_material(color, roughness, distribution):
+    mat, nodes, links, out = scenes.blank_material("Glossy")
+    node = nodes.new("ShaderNodeBsdfGlossy")
+    node.distribution = distribution
+    node.inputs["Color"].default_value = (*color, 1)
+    node.inputs["Roughness"].default_value = roughness
+    links.new(node.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def furnace_sphere(make_material, roughness):
+    """The furnace scene with make_material(roughness) on the sphere (made after the factory reset)."""
+    import bpy
+    scene = scenes.empty_scene(SIZE, SIZE)
+    background = scene.world.node_tree.nodes["Background"]
+    background.inputs["Color"].default_value = (1, 1, 1, 1)
+    background.inputs["Strength"].default_value = 1.0
+    scene.cycles.blur_glossy = 0.0
     bpy.ops.mesh.primitive_uv_sphere_add(segments=128, ring_count=64, radius=1.0)
     obj = bpy.context.object
     obj.data.shade_smooth()
-    obj.data.materials.append(mat)
+    obj.data.materials.append(make_material(roughness))
     scenes.add_camera((0, -10, 0), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
     return scene
 
@@ -90,12 +107,12 @@ def render_pair(scene, engine):
     return [scenes.render(scene, engine, SAMPLES, seed=seed, bounces=2)["Combined"][..., :3] for seed in (1, 2)]
 
 
-@pytest.mark.parametrize("label, inputs", MATERIALS, ids=[m[0] for m in MATERIALS])
-def test_principled_furnace_matches_cycles_over_roughness_and_view_angle(fresh, label, inputs):
+def check_furnace_grid(label, make_material):
+    """Every roughness of ROUGHNESS: each ring of CLRT's furnace sphere against Cycles'."""
     mu = view_cosines()
     failures, worst = [], 0.0
     for roughness in ROUGHNESS:
-        scene = furnace_sphere(inputs, roughness)
+        scene = furnace_sphere(make_material, roughness)
         clrt = rings(*render_pair(scene, 'CLRT'), mu)
         cycles = rings(*render_pair(scene, 'CYCLES'), mu)
         for (ring, c, cs), (_, y, ys) in zip(clrt, cycles):
@@ -108,3 +125,19 @@ def test_principled_furnace_matches_cycles_over_roughness_and_view_angle(fresh, 
                 failures.append((roughness, ring, c.round(4), y.round(4)))
     print(f"{label}: largest relative ring difference {worst:.4f}")
     assert not failures, failures
+
+
+@pytest.mark.parametrize("label, inputs", MATERIALS, ids=[m[0] for m in MATERIALS])
+def test_principled_furnace_matches_cycles_over_roughness_and_view_angle(fresh, label, inputs):
+    check_furnace_grid(label, lambda roughness: principled_material(inputs, roughness))
+
+
+GLOSSY = (("white GGX", (1.0, 1.0, 1.0), "GGX"), ("orange GGX", (0.9, 0.4, 0.1), "GGX"),
+          ("orange Multiscatter", (0.9, 0.4, 0.1), "MULTI_GGX"), ("blue Multiscatter", (0.1, 0.3, 0.8), "MULTI_GGX"))
+
+
+@pytest.mark.parametrize("label, color, distribution", GLOSSY, ids=[g[0] for g in GLOSSY])
+def test_glossy_furnace_matches_cycles_over_roughness_and_view_angle(fresh, label, color, distribution):
+    """The Glossy BSDF keeps its Color at every angle, as Cycles' (no Fresnel). Before 12-25 CLRT's Schlick conductor
+    rose towards white at grazing angles."""
+    check_furnace_grid(label, lambda roughness: glossy_material(color, roughness, distribution))
