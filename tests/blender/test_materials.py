@@ -92,7 +92,7 @@ def test_mix_shader_weights_follow_the_factor(fresh, bpy_clrt):
     np.testing.assert_allclose(d.base_color, [0.2, 0.4, 0.6], rtol=1e-6)
     assert d.metallic == 0.0 and d.specular_ior_level == 0.0  # Lambertian: no specular layer
     np.testing.assert_allclose(g.base_color, [0.9, 0.8, 0.7], rtol=1e-6)
-    assert g.metallic == 1.0 and g.roughness == pytest.approx(0.35)
+    assert g.kind == "glossy" and g.metallic == 1.0 and g.roughness == pytest.approx(0.35)
     # The Denoising Albedo colour is the weight-averaged base colour.
     np.testing.assert_allclose(surface.albedo, 0.7 * np.array([0.2, 0.4, 0.6]) + 0.3 * np.array([0.9, 0.8, 0.7]),
                                rtol=1e-6)
@@ -426,8 +426,8 @@ def test_mix_of_diffuse_and_glossy_matches_cycles(fresh, bpy_clrt):
 
     Measured (PoCL, bpy 5.0.1, re-measured for issue 16): image mean +0.13% (worst region 0.35 of its bound);
     sphere +0.55% / +0.73% / +0.92% (R/G/B) against a bound of 3% + 3 sigma, sigma 0.6-0.8% of the mean (CLRT;
-    Cycles' 0.1-0.2%). Cycles' Glossy BSDF has no Fresnel; CLRT's conductor brightens towards grazing angles: a
-    Glossy-only sphere measured about +3% here."""
+    Cycles' 0.1-0.2%), with the Glossy BSDF then a Schlick conductor (a Glossy-only sphere about +3%); since 12-25
+    it keeps its Color at every angle, as Cycles' (test_principled_furnace.py's glossy grid)."""
     bpy = bpy_clrt
 
     def make():

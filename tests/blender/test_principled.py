@@ -203,7 +203,8 @@ def test_principled_and_glossy_inputs_are_exported(fresh, bpy_clrt):
     assert m.ior == pytest.approx(1.45) and m.specular_ior_level == pytest.approx(0.7)
     # Diffuse BSDF: Lambertian, no specular layer.
     assert d.metallic == 0.0 and d.specular_ior_level == 0.0
-    # Glossy BSDF: a conductor with F0 = its colour.
+    # Glossy BSDF: a GGX reflection of its colour at every angle (the glossy kind).
+    assert g.kind == "glossy"
     np.testing.assert_allclose(g.base_color, [0.2, 0.4, 0.6], rtol=1e-6)
     assert g.metallic == 1.0 and g.roughness == pytest.approx(0.35)
     # Transmission Weight is a closure input now (rendered by the BSDF).
