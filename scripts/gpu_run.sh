@@ -26,23 +26,29 @@ OUT=${OUT:-out/gpu}
 PARTS=${GPU_RUN_PARTS:-bench peer tests instances}
 mkdir -p "$OUT"
 export PYTHONUNBUFFERED=1
+# Everything this run installs, builds or caches goes into a private folder (mktemp -d: 0700, a fresh name), not
+# fixed /tmp paths: a wheel, library, ICD file or kernel binary that another user of the machine could plant there
+# would run as native code in this run. The kernel cache is therefore cold each run unless $CLRT_CACHE_DIR names
+# a folder of one's own.
+WORK=$(mktemp -d) || exit 1
+trap 'rm -rf "$WORK"' EXIT
 if compgen -G ".whl/*.whl" >/dev/null; then
-  python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/clrt-site .whl/*.whl || exit 1
-  export PYTHONPATH=/tmp/clrt-site${PYTHONPATH:+:$PYTHONPATH}
+  python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target "$WORK/site" .whl/*.whl || exit 1
+  export PYTHONPATH=$WORK/site${PYTHONPATH:+:$PYTHONPATH}
 fi
 # The compiled BVH builder where the machine has a C compiler (numpy's builder otherwise; the log says which).
-if python3 scripts/build_native.py --library-only /tmp/clrt-native-libclrt_bvh.so >/dev/null 2>"$OUT/native.log"; then
-  export CLRT_BVH_LIBRARY=/tmp/clrt-native-libclrt_bvh.so
+if python3 scripts/build_native.py --library-only "$WORK/libclrt_bvh.so" >/dev/null 2>"$OUT/native.log"; then
+  export CLRT_BVH_LIBRARY="$WORK/libclrt_bvh.so"
 fi
 if ! grep -qs nvidia /etc/OpenCL/vendors/*.icd; then
   lib=$(ldconfig -p | awk '/libnvidia-opencl\.so\.1/ {print $NF; exit}')
   [ -n "$lib" ] || lib=$(find / -xdev -name 'libnvidia-opencl.so.1' 2>/dev/null | head -n 1)
-  mkdir -p /tmp/clrt-icd && echo "${lib:-libnvidia-opencl.so.1}" > /tmp/clrt-icd/nvidia.icd
-  export OCL_ICD_VENDORS=/tmp/clrt-icd
+  mkdir -p "$WORK/icd" && echo "${lib:-libnvidia-opencl.so.1}" > "$WORK/icd/nvidia.icd"
+  export OCL_ICD_VENDORS=$WORK/icd
 fi
 nvidia-smi -L 2>/dev/null | tee "$OUT/gpus.txt" || true
 export CLRT_DEVICE=${CLRT_DEVICE:-NVIDIA}
-export CLRT_CACHE_DIR=${CLRT_CACHE_DIR:-/tmp/clrt-kernel-cache}
+export CLRT_CACHE_DIR=${CLRT_CACHE_DIR:-$WORK/kernel-cache}
 python3 -c 'import sys; sys.path.insert(0, "."); from addon.core import list_devices; print(*list_devices(), sep="\n")' \
   | tee "$OUT/devices.txt"
 rc=0

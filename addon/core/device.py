@@ -10,12 +10,13 @@ from pathlib import Path
 
 import numpy as np
 
+from . import kernel_cache
 from .errors import DeviceError, DeviceMemoryError, KernelBuildError
+from .kernel_cache import CACHE_ENV
 
 KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
 MAIN_KERNEL = "clrt.cl"
 DEVICE_ENV = "CLRT_DEVICE"  # "0:1" (platform:device), a device index "1", or part of a device/platform name
-CACHE_ENV = "CLRT_CACHE_DIR"
 KERNEL_DIR_ENV = "CLRT_KERNEL_DIR"  # kernel development: compile the .cl files of this folder instead
 # Kernel development: "1" keeps the shader interpreter out of line (kernels/svm_run.cl); a candidate against
 # NVIDIA's build time and registers, off by default until it is measured on a GPU (docs/benchmarks.md).
@@ -221,12 +222,11 @@ def host_available_bytes():
         return None
 
 
-def _cache_dir():
-    env = os.environ.get(CACHE_ENV)
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "clrt" / "kernels"
+def declared_kernels(source):
+    """The names of the kernels `source` declares (comments stripped): a program loaded from the disk cache must
+    have every one of them, or it is another program's binary."""
+    text = re.sub(r"/\*.*?\*/|//[^\n]*", " ", source, flags=re.S)
+    return set(re.findall(r"(?:__kernel|\bkernel)\s+void\s+(\w+)\s*\(", text))
 
 
 class Device:
@@ -293,18 +293,26 @@ class Device:
                 self.last_build_source = "memory"
                 return self._programs[memo]
             start = time.perf_counter()
-            # The disk key extends the source/options digest with what makes a binary device-specific.
-            key = hashlib.sha256("\0".join([
-                memo, self.device.name, self.device.platform.name, self.device.platform.version,
-                self.device.driver_version, self.cl.VERSION_TEXT]).encode()).hexdigest()[:32]
-            path = _cache_dir() / f"{key}.bin"
-            prog = self._load_binary(path, options)
+            # The disk entry's inputs extend the source/options digest with what makes a binary device-specific;
+            # the cache stores them in the entry's header and checks them, with the binary's hash, before loading.
+            inputs = {"source_and_options": memo, "options": opt_text, "device": self.device.name,
+                      "platform": self.device.platform.name, "platform_version": self.device.platform.version,
+                      "driver": self.device.driver_version, "pyopencl": self.cl.VERSION_TEXT}
+            key = kernel_cache.entry_key(inputs)
+            cache = kernel_cache.KernelCache.open()  # None (after one warning) for a directory others control
+            prog = None
+            binary = cache.read(key, inputs) if cache is not None else None
+            if binary is not None:
+                prog = self._load_binary(binary, options, declared_kernels(source))
+                if prog is None:
+                    cache.discard(key)  # the driver rejected it, or it lacks a kernel: compiled and stored again
             self.last_build_cached = prog is not None
             self.last_build_source = "disk cache" if prog is not None else "compiler"
             if prog is None:
                 prog = self._compile(source, options)
                 self.compile_count += 1
-                self._save_binary(path, prog)
+                if cache is not None:
+                    self._save_binary(cache, key, inputs, prog)
             self.last_build_seconds = time.perf_counter() - start
             self._programs[memo] = prog
             return prog
@@ -332,28 +340,24 @@ class Device:
             raise KernelBuildError(self.info.label, " ".join(options), log or str(exc)) from exc
         return prog
 
-    def _load_binary(self, path, options):
+    def _load_binary(self, binary, options, kernel_names):
+        """The program of a verified cache binary, or None when the driver rejects it or it lacks one of
+        `kernel_names`."""
         cl = self.cl
-        try:
-            binary = path.read_bytes()
-        except OSError:
-            return None
         try:
             prog = cl.Program(self.context, [self.device], [binary])
             prog.build(options=options, devices=[self.device])
-            return prog
+            have = set(prog.get_info(cl.program_info.KERNEL_NAMES).split(";"))
         except (cl.Error, cl.RuntimeError, ValueError):
-            return None  # a stale or foreign binary: compile from source instead
+            return None  # a stale binary: compile from source instead
+        return prog if kernel_names <= have else None
 
-    def _save_binary(self, path, prog):
+    def _save_binary(self, cache, key, inputs, prog):
         try:
             binary = prog.get_info(self.cl.program_info.BINARIES)[0]
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_bytes(bytes(binary))
-            os.replace(tmp, path)
-        except (OSError, self.cl.Error):
-            pass  # the cache is an optimisation; a read-only home must not stop a render
+        except self.cl.Error:
+            return  # the cache is an optimisation; a driver that cannot give binaries must not stop a render
+        cache.write(key, inputs, binary)
 
     # --- buffers --------------------------------------------------------------------------------------------
     def upload(self, array, writable=False):
