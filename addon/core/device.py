@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import kernel_cache
-from .errors import DeviceError, DeviceMemoryError, KernelBuildError
+from .errors import DeviceError, DeviceMemoryError, DeviceSpecError, KernelBuildError
 from .kernel_cache import CACHE_ENV
 
 KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
@@ -125,6 +125,31 @@ def no_device_message(devices=None):
     return f"No OpenCL device found (platforms: {names}). {_INSTALL_HINT}"
 
 
+DEVICE_SPEC_GRAMMAR = (
+    '"all", or a comma-separated list of: P:D (platform and device numbers, as listed), N (the N-th device of '
+    'all platforms), P:D/U (every sub-device of U compute units of device P:D), P:D/U.I (the I-th of those), or '
+    'part of a device or platform name; numbers in the digits 0-9')
+# ASCII digits only: Python's \d and str.isdigit accept every script's digits ("\u0660", Arabic-Indic zero), which
+# int() reads but the C++ below pyopencl does not.
+_KEY = r"[0-9]+:[0-9]+"
+_INDEX = r"[0-9]+"
+_SPLIT = rf"({_KEY}|{_INDEX})/([0-9]+)(?:\.([0-9]+))?"
+
+
+def _spec_error(spec, why):
+    return DeviceSpecError(f"The device spec {spec!r} {why}. Accepted: {DEVICE_SPEC_GRAMMAR}.")
+
+
+def _check_spec_part(spec, part):
+    """Reject what can only be a mistyped number: non-ASCII digits, or digits and separators off the grammar
+    ("0:", "1.5", "0:0/1.2.3"), which would otherwise be looked up as a device name and fail less clearly."""
+    odd = [ch for ch in part if ch.isdigit() and not ch.isascii()]
+    if odd:
+        raise _spec_error(spec, f"has the non-ASCII digit {odd[0]!r} (in {part!r})")
+    if re.fullmatch(r"[0-9:/.]+", part) and not re.fullmatch(rf"{_KEY}|{_INDEX}|{_SPLIT}", part):
+        raise _spec_error(spec, f"has {part!r}, which is none of the forms")
+
+
 def choose_device(spec=None):
     """Pick a device: `spec` (or $CLRT_DEVICE) as "platform:device", a flat index, or a name substring; without
     one, the first GPU, else the first device."""
@@ -134,9 +159,12 @@ def choose_device(spec=None):
     spec = spec if spec not in (None, "") else os.environ.get(DEVICE_ENV, "")
     spec = str(spec).strip()
     if spec:
-        if re.fullmatch(r"\d+:\d+", spec):
+        if not spec.strip(", "):
+            raise _spec_error(spec, "names no device")
+        _check_spec_part(spec, spec)
+        if re.fullmatch(_KEY, spec):
             match = [d for d in devices if d.key == spec]
-        elif spec.isdigit():
+        elif re.fullmatch(_INDEX, spec):
             match = [devices[int(spec)]] if int(spec) < len(devices) else []
         else:
             low = spec.lower()
@@ -153,7 +181,8 @@ def choose_devices(spec=None):
     """The devices of a multi-device render: `spec` (or $CLRT_DEVICE) as a comma-separated list of what
     choose_device takes, "all" for every device, a name that selects every device it matches ("nvidia"), or
     "P:D/U" for the sub-devices of U compute units of device P:D ("P:D/U.I" for the I-th alone); without one,
-    every GPU, else the first device. Duplicates are dropped, the order kept."""
+    every GPU, else the first device. Duplicates are dropped, the order kept. A spec off this grammar (see
+    DEVICE_SPEC_GRAMMAR), or one that names nothing (","), raises a DeviceSpecError quoting it."""
     devices = list_devices()
     if not devices:
         raise DeviceError(no_device_message(devices))
@@ -163,15 +192,27 @@ def choose_devices(spec=None):
         return [d for d in devices if d.kind == "GPU"] or [devices[0]]
     if spec.lower() == "all":
         return devices
+    parts = [p.strip() for p in spec.split(",") if p.strip()]
+    if not parts:
+        raise _spec_error(spec, "names no device")
+    for part in parts:
+        _check_spec_part(spec, part)
     chosen = []
-    for part in (p.strip() for p in spec.split(",")):
-        if not part:
-            continue
-        split = re.fullmatch(r"(\d+(?::\d+)?)/(\d+)(?:\.(\d+))?", part)
+    for part in parts:
+        split = re.fullmatch(_SPLIT, part)
         if split:  # "0:0/1": every 1-compute-unit sub-device of device 0:0; "0:0/1.0": the first of them
-            parts = split_device(choose_device(split.group(1)), int(split.group(2)))
-            found = parts if split.group(3) is None else [parts[int(split.group(3))]]
-        elif re.fullmatch(r"\d+(:\d+)?", part):
+            base, units = choose_device(split.group(1)), int(split.group(2))
+            if units < 1:
+                raise _spec_error(spec, f"splits {split.group(1)} into parts of {units} compute unit(s)")
+            pieces = split_device(base, units)
+            if split.group(3) is None:
+                found = pieces
+            elif int(split.group(3)) < len(pieces):
+                found = [pieces[int(split.group(3))]]
+            else:
+                raise _spec_error(spec, f"asks for part {split.group(3)} of {base.key} ({base.name}) split into "
+                                        f"parts of {units} compute unit(s), which has parts 0-{len(pieces) - 1}")
+        elif re.fullmatch(rf"{_KEY}|{_INDEX}", part):
             found = [choose_device(part)]
         else:
             low = part.lower()

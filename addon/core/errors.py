@@ -5,6 +5,11 @@ class DeviceError(RuntimeError):
     """No usable OpenCL platform/device, or a device that failed us; the message says what to do."""
 
 
+class DeviceSpecError(DeviceError):
+    """A device spec ($CLRT_DEVICE, --clrt-device, a script's argument) that is not of the accepted grammar, or
+    names a sub-device that does not exist; the message quotes the spec and the grammar."""
+
+
 class DeviceMemoryError(DeviceError):
     """A render that cannot fit a device's memory (Device.check_memory, before anything is allocated)."""
 

@@ -9,6 +9,8 @@ import pytest
 
 from addon.core import Device, DeviceError, KernelBuildError, choose_device, list_devices
 from addon.core import device as device_module
+from addon.core.device import DEVICE_SPEC_GRAMMAR, choose_devices
+from addon.core.errors import DeviceSpecError
 
 
 def test_build_failure_carries_the_compiler_log(device):
@@ -57,6 +59,39 @@ def test_choose_by_index_name_and_environment(monkeypatch):
     assert choose_device() == first
     with pytest.raises(DeviceError, match="No OpenCL device matches 'no-such-device'.*Available"):
         choose_device("no-such-device")
+
+
+@pytest.mark.parametrize("spec, why", [
+    (",", "names no device"),
+    (" , ,", "names no device"),
+    ("0:0/1.999999", "asks for part 999999 of 0:0"),  # more parts than any device has compute units
+    ("0:0/0", "parts of 0 compute unit"),
+    ("\u0660", "non-ASCII digit '\u0660'"),  # Arabic-Indic zero: str.isdigit and int() accept it
+    ("0:\u0661", "non-ASCII digit"),
+    ("0:", "none of the forms"),
+    ("1.5", "none of the forms"),
+    ("0:0/1.2.3", "none of the forms"),
+])
+@pytest.mark.parametrize("chooser", [choose_devices, device_module.choose_device])
+def test_a_malformed_device_spec_names_itself_and_the_grammar(spec, why, chooser, monkeypatch):
+    if chooser is device_module.choose_device and "/" in spec and "none" not in why:
+        pytest.skip("one device: sub-device specs are choose_devices' grammar, looked up as names here")
+    for given in (spec, None):  # as an argument, and as $CLRT_DEVICE
+        monkeypatch.setenv("CLRT_DEVICE", spec)
+        with pytest.raises(DeviceError) as err:
+            chooser(given)
+        if "cannot be split" in str(err.value):
+            pytest.skip("this device cannot be split into sub-devices (a GPU driver)")
+        assert isinstance(err.value, DeviceSpecError)
+        message = str(err.value)
+        assert repr(spec.strip()) in message and why in message and DEVICE_SPEC_GRAMMAR in message
+
+
+def test_sub_device_specs_within_range_still_choose(device):
+    units = list_devices()[0].compute_units
+    last = choose_devices(f"0:0/1.{units - 1}")
+    assert len(last) == 1 and last[0].sub_device == (1, units - 1)
+    assert len(choose_devices("0:0/1")) == units
 
 
 def test_no_platform_is_a_clear_error():
