@@ -2,6 +2,7 @@
 device buffer they pack into (kernels/texture.cl reads it), and the per-triangle tangents that tangent-space
 normal maps need."""
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,8 +31,9 @@ class Texture:
         px = np.asarray(self.pixels, np.float32)
         if px.ndim != 3 or px.shape[2] != 4 or px.shape[0] < 1 or px.shape[1] < 1:
             raise ValueError(f"texture {self.name!r}: pixels must have shape (H, W, 4), not {px.shape}")
-        if not np.isfinite(px).all():
-            raise ValueError(f"texture {self.name!r} has NaN or infinite pixels")
+        px, bad = finite_texels(px)
+        if bad:  # the export zeroes and reports them itself; a core caller hears of it here
+            warnings.warn(nonfinite_message(self.name or "(unnamed)", bad), RuntimeWarning, stacklevel=2)
         if self.interpolation not in INTERPOLATIONS or self.extension not in EXTENSIONS:
             raise ValueError(f"texture {self.name!r}: unknown interpolation {self.interpolation!r} or extension "
                              f"{self.extension!r}")
@@ -41,6 +43,24 @@ class Texture:
     def flags(self):
         return (INTERPOLATIONS[self.interpolation] | (EXTENSIONS[self.extension] << 2)
                 | (TEXTURE_SRGB if self.srgb else 0))
+
+
+def finite_texels(pixels):
+    """(pixels, count): (H, W, 4) float pixels with every texel that has a NaN or infinite channel set to
+    (0, 0, 0, 0), and how many there were. Cycles' image loading does this to float images once they are scene
+    linear and associated, all four channels at once, so that one bad channel cannot leave a texel of a wholly
+    different hue; the film would otherwise discard every sample that reads it. The input is not modified."""
+    bad = ~np.isfinite(pixels).all(axis=-1)
+    count = int(bad.sum())
+    if count:
+        pixels = pixels.copy()
+        pixels[bad] = 0.0
+    return pixels, count
+
+
+def nonfinite_message(image_name, count):
+    return (f"Image {image_name!r}: {count} texel(s) with NaN or infinite values read as black with zero alpha, "
+            f"as Cycles reads them")
 
 
 def pack_textures(textures):

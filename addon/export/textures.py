@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.materials import TextureRef
-from ..core.textures import Texture
+from ..core.textures import Texture, finite_texels, nonfinite_message
 
 LINEAR_SPACES = ("Linear Rec.709", "Working Space", "Linear", "Scene Linear", "scene_linear")
 SUPPORTED_INTERPOLATIONS = ("Linear", "Closest")
@@ -203,6 +203,7 @@ class TextureTable:
         self.textures = []
         self._index = {}
         self._pixels = {}
+        self._warned_nonfinite = set()  # image names: one warning per image, whatever its uses
 
     def _image_pixels(self, image):
         key = image.name_full
@@ -226,6 +227,11 @@ class TextureTable:
                 if linear and srgb:
                     pixels[..., :3] = srgb_to_linear(pixels[..., :3])
                     srgb = False
+                # Last, as Cycles (after the colour space and alpha): a NaN alpha spoils the associated colour.
+                pixels, bad = finite_texels(pixels)
+                if bad and image.name_full not in self._warned_nonfinite:
+                    self._warned_nonfinite.add(image.name_full)
+                    self.warn(nonfinite_message(image.name, bad))
                 self._index[key] = len(self.textures)
                 self.textures.append(Texture(pixels, interpolation, extension, image.name, srgb=srgb))
         return self._index[key]

@@ -99,6 +99,7 @@ MEASURED_NOISE_RATIO = {
     "Multiscatter_glass_and_dielectrics": 1.61,
     "Multiscatter_metals_white_and_coloured_roughness_0_3_0_6_1": 4.52,
     "Non_Color_generated_checker_Closest_Extend": 8.04,
+    "float_checker_with_NaN_and_infinite_texels": 1.85,  # tests/blender/test_textures.py
     "normal_map_strength_0_5": 29.5,
     "normal_map_strength_1_0": 28.9,
     "orthographic_with_a_render_border": 14.6,

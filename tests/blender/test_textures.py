@@ -154,6 +154,43 @@ def test_blender_generated_image_matches_cycles(bpy_clrt):
     compare_with_cycles(bpy, scene, "generated Color Grid, Linear", tight=0.01)
 
 
+def test_nonfinite_float_texels_render_black_as_in_cycles(bpy_clrt):
+    """A float image (Blender's pixels, Non-Color, Closest) of the known checker with a NaN, +inf and -inf texel
+    and a NaN alpha in the Base Color: CLRT rendered no frame ('texture ... has NaN or infinite pixels'); now the
+    export zeroes those texels (all four channels) as Cycles' image loading does, with one warning naming the
+    image, and the frame matches Cycles' within the same tight bound as the clean checkers (a texel spans 3
+    pixels: each bad one is a visible black patch, so keeping or clamping it would put its block 5-14% off).
+
+    Cycles 5.0's loop over the texels steps 4 texels at a time and checks only those whose index is a multiple
+    of 4 (measured: a 4 x 4 image whose every R is NaN renders 1/4 black, the rest with R = 0 and G, B kept, a
+    NaN or -inf channel reading 0 in its BSDF, +inf spoiling the sample); CLRT zeroes every bad texel, as that
+    code means to. So the bad texels here sit where Cycles checks them, x a multiple of 4 in a 16-wide image."""
+    bpy = bpy_clrt
+    from addon.export import export_scene
+    scene = scenes.empty_scene(48, 48)
+    px = known_checker()
+    spoiled = {(3, 4, 0): np.nan, (9, 12, 1): np.inf, (12, 8, 2): -np.inf, (6, 0, 3): np.nan}
+    for (y, x, c), value in spoiled.items():
+        px[y, x, c] = value
+    image = bpy.data.images.new("Spoiled", 16, 16, alpha=True, float_buffer=True)
+    # The colour space first: changing it regenerates a generated image's pixels (and in a linear space
+    # Blender's update turns +inf into FLT_MAX). Packed, as EXR: Cycles reads the file, CLRT Blender's pixels.
+    image.colorspace_settings.name = "Non-Color"
+    image.pixels.foreach_set(np.ascontiguousarray(px, np.float32).ravel())
+    image.update()
+    image.pack()
+    stored = np.empty(16 * 16 * 4, np.float32)
+    image.pixels.foreach_get(stored)
+    assert (~np.isfinite(stored)).sum() == 4, "Blender kept the non-finite texels"
+    mat = scenes.textured_material("Spoiled", image, interpolation="Closest", extension="EXTEND")
+    scenes.textured_plane(scene, mat)
+    _, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert [w for w in stats.warnings if "'Spoiled'" in w and "NaN or infinite" in w and "4 texel" in w] == \
+        [w for w in stats.warnings if "NaN" in w], stats.warnings
+    assert len([w for w in stats.warnings if "NaN" in w]) == 1
+    compare_with_cycles(bpy, scene, "float checker with NaN and infinite texels", tight=0.01)
+
+
 # --- what the export reads ---------------------------------------------------------------------------------------
 def image_texture_tree(image, alpha_linked=False, interpolation="Linear", vector_from=None):
     """A material whose Image Texture node's Color feeds a Principled Base Color (and Alpha its Alpha when

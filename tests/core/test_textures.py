@@ -7,7 +7,7 @@ import pytest
 
 from addon.core import Camera, SceneArrays, gpu_types as gt, light_table, look_at, render, sun_light
 from addon.core.materials import Closure, TextureRef
-from addon.core.textures import Texture, pack_textures, triangle_tangents
+from addon.core.textures import Texture, finite_texels, pack_textures, triangle_tangents
 from tests.core.probes import probe_program
 
 
@@ -185,6 +185,49 @@ def test_textured_plane_is_albedo_from_texture_times_irradiance(device, interpol
     scene = plane(Closure(base_color_texture=TextureRef(0)), [tex], [sun_light(direction, irradiance)])
     img = render_once(scene)
     albedo = reference_sample(tex, pixel_uvs())[:, :3].reshape(RES, RES, 3)
+    expect = albedo / np.pi * irradiance * np.cos(np.radians(30))
+    np.testing.assert_allclose(img, expect, rtol=1e-4, atol=1e-6)
+
+
+def test_nonfinite_texels_read_as_cycles_zeroes_them():
+    """Cycles zeroes all four channels of a float texel with any NaN or infinite channel; each texel checked here
+    one by one against that rule, the input left as it was."""
+    rng = np.random.default_rng(5)
+    px = rng.uniform(size=(6, 7, 4)).astype(np.float32)
+    spoiled = {(0, 0, 0): np.nan, (2, 3, 1): np.inf, (5, 6, 3): -np.inf, (4, 1, 2): np.nan, (4, 1, 0): np.inf}
+    for (y, x, c), value in spoiled.items():
+        px[y, x, c] = value
+    before = px.copy()
+    out, count = finite_texels(px)
+    assert count == 4
+    for y in range(6):
+        for x in range(7):
+            bad = any((y, x) == k[:2] for k in spoiled)
+            np.testing.assert_array_equal(out[y, x], 0.0 if bad else before[y, x])
+    np.testing.assert_array_equal(px, before)  # the caller's pixels untouched (NaN == NaN per this assertion)
+
+
+@pytest.mark.parametrize("interpolation", ["Closest", "Linear"])
+def test_a_texture_with_nonfinite_texels_renders_with_them_zeroed(device, interpolation):
+    """The textured plane of the test above, with a NaN, an infinite and a -inf texel: the frame renders (it
+    failed with 'texture has NaN or infinite pixels') with one warning naming the texture, and every pixel is the
+    analytic value of the texture with those texels (0, 0, 0, 0): Linear blends them in as black. Same
+    tolerance as above."""
+    rng = np.random.default_rng(11)
+    px = rng.uniform(0.05, 1.0, size=(4, 4, 4)).astype(np.float32)
+    clean = Texture(px.copy(), interpolation, "REPEAT", srgb=True)
+    px[1, 2, 0], px[3, 0, 3], px[0, 3, 1] = np.nan, np.inf, -np.inf
+    tex = Texture(px, interpolation, "REPEAT", name="spoiled.exr", srgb=True)
+    zeroed = Texture(finite_texels(px)[0], interpolation, "REPEAT", srgb=True)
+    direction = np.array([np.sin(np.radians(30)), 0.0, -np.cos(np.radians(30))])
+    irradiance = np.array([3.0, 2.0, 1.0])
+    scene = plane(Closure(base_color_texture=TextureRef(0)), [tex], [sun_light(direction, irradiance)])
+    with pytest.warns(RuntimeWarning, match=r"'spoiled.exr': 3 texel\(s\) with NaN or infinite") as caught:
+        img = render_once(scene)
+    assert len([w for w in caught if "spoiled.exr" in str(w.message)]) == 1
+    albedo = reference_sample(zeroed, pixel_uvs())[:, :3].reshape(RES, RES, 3)
+    # the zeroed texels show: many pixels differ from the texture before it was spoiled
+    assert (albedo != reference_sample(clean, pixel_uvs())[:, :3].reshape(RES, RES, 3)).any(axis=-1).sum() > 20
     expect = albedo / np.pi * irradiance * np.cos(np.radians(30))
     np.testing.assert_allclose(img, expect, rtol=1e-4, atol=1e-6)
 
