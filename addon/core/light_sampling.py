@@ -52,6 +52,14 @@ def _luminance(rgb):
     return np.maximum(np.asarray(rgb, np.float64) @ gt.LUMINANCE, 0.0)
 
 
+def _importance(rgb):
+    """What a light's colour (or an emissive material's emission) weighs in the light distribution: the luminance of its magnitude. A light
+    of negative strength subtracts light (its radiance keeps the sign in the kernels) and must be sampled as
+    often as its positive twin, as Cycles' light tree takes the absolute value of a light's energy; clamping it
+    to 0 left it unsampled, so it subtracted nothing."""
+    return np.abs(np.asarray(rgb, np.float64)) @ gt.LUMINANCE
+
+
 @dataclass
 class LightSampling:
     emitters: np.ndarray         # (K,) gpu_types.EMITTER: analytic lights, emissive triangles, the world
@@ -84,7 +92,7 @@ def _local_light_bounds(lights):
     kind = lights["position"][:, 3].view(np.int32) & gt.LIGHT_TYPE_MASK
     pos = lights["position"][:, :3].astype(np.float64)
     direction = lights["direction"][:, :3].astype(np.float64)
-    lum = _luminance(lights["color"][:, :3])
+    lum = _importance(lights["color"][:, :3])
     lo, hi = pos.copy(), pos.copy()
     axis = np.tile([0.0, 0.0, 1.0], (n, 1))
     theta_o = np.full(n, np.pi)
@@ -247,7 +255,7 @@ def instance_emissive_triangles(scene, first_entry):
     tris = scene.triangles
     n = tris.shape[0]
     table, slots, meshes = scene.instances, scene.material_slots, scene.meshes
-    emits = _luminance(scene.material_emission) > 0
+    emits = _importance(scene.material_emission) > 0  # negative emission subtracts: sampled by its magnitude
     rank = np.full(n, -1, np.int32)
     first = np.full(table.shape[0], -1, np.int32)
     candidates = {}
@@ -283,7 +291,7 @@ def instance_emissive_triangles(scene, first_entry):
         material = own[scene.material_ids[tri_index]]
         area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
         parts_v.append(t)
-        parts_power.append(2 * np.pi * _luminance(scene.material_emission[material]) * area)
+        parts_power.append(2 * np.pi * _importance(scene.material_emission[material]) * area)
         parts_material.append(material)
         first[i] = offset
         offset += tri_index.size
@@ -324,7 +332,7 @@ def build_light_sampling(scene):
 
     # Distant group: suns by irradiance, the world by pi x its mean radiance.
     distant = np.zeros(k)
-    distant[:nl][sun] = _luminance(lights["color"][sun, :3]) if nl else 0.0
+    distant[:nl][sun] = _importance(lights["color"][sun, :3]) if nl else 0.0
     if has_world:
         distant[-1] = world_irradiance
     distant_total = float(distant.sum())
@@ -371,7 +379,7 @@ def _distant_cone(suns, has_world):
     towards = -suns["direction"][:, :3].astype(np.float64)
     towards /= np.linalg.norm(towards, axis=1, keepdims=True)
     half = suns["direction"][:, 3].astype(np.float64)
-    weight = np.maximum(_luminance(suns["color"][:, :3]), 1e-30)
+    weight = np.maximum(_importance(suns["color"][:, :3]), 1e-30)
     axis, theta, w = towards[:1], half[:1], weight[:1]
     for i in range(1, len(suns)):
         axis, theta = _merge_cones(axis, theta, towards[i:i + 1], half[i:i + 1], w, weight[i:i + 1])

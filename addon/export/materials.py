@@ -266,14 +266,14 @@ class _TreeWalk:
         """Add weight x radiance to the emission; `procedural`: a program Value that replaces radiance."""
         if procedural is not None or weight.program is not None:
             b = self.graph.b
-            term = procedural if procedural is not None else b.const(np.maximum(radiance, 0.0))
+            term = procedural if procedural is not None else b.const(np.asarray(radiance, np.float64))
             factor = b.const(float(weight.value))
             if weight.program is not None:
                 factor = b.math("MULTIPLY", weight.program, factor)
             self.emission_terms.append(b.emit(svm.SVM_VECTOR_MATH, svm.VECTOR_MATH_OPS["SCALE"],
                                               (term, None, factor)))
             return
-        radiance = np.maximum(np.asarray(radiance, np.float64), 0.0)
+        radiance = np.asarray(radiance, np.float64)  # signed: a negative Strength subtracts light, as in Cycles
         if not radiance.any():
             return
         if weight.texture is not None:
@@ -518,9 +518,10 @@ class MaterialTable:
         return np.asarray(ids or [0], np.int32)
 
     def arrays(self):
-        """(albedo (M, 3) in [0, 1], emission (M, 3) >= 0) float32."""
+        """(albedo (M, 3) in [0, 1], emission (M, 3)) float32; emission keeps its sign: a negative Strength
+        subtracts light, as in Cycles."""
         return (np.clip(np.asarray([s.albedo for s in self.surfaces], np.float32), 0.0, 1.0),
-                np.maximum(np.asarray([s.emission for s in self.surfaces], np.float32), 0.0))
+                np.asarray([s.emission for s in self.surfaces], np.float32))
 
     def closures(self):
         """Per material, its list of core Closures."""

@@ -12,13 +12,14 @@
 
 /* Light Paths' clamping, as Cycles: light found at the first hit (its light sample, or emission and world reached
  * by the camera ray or the first bounce) is direct, the rest indirect; a contribution whose component sum exceeds
- * three times the limit (Blender's values are per channel) is scaled down to it; 0 turns clamping off.
+ * three times the limit (Blender's values are per channel) is scaled down to it (magnitudes summed, so a negative
+ * light's is clamped alike); 0 turns clamping off.
  * `vertex_bounce` is the bounce count of the vertex whose light sample found it: for emission hit by a ray, the
  * vertex that sent the ray (the path's bounce count minus one). */
 inline float3 clamp_contribution(__global const RenderParams *params, float3 c, int vertex_bounce)
 {
     float limit = 3.0f * (vertex_bounce > 0 ? params->clamp_indirect : params->clamp_direct);
-    float sum = c.x + c.y + c.z;
+    float sum = fabs(c.x) + fabs(c.y) + fabs(c.z); /* as Cycles: a negative light's contribution clamps too */
     return (limit > 0.0f && sum > limit) ? c * (limit / sum) : c;
 }
 
@@ -297,7 +298,7 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
         ctx.attribute_instance = hit->instance;
         svm_run(programs, program, &ctx, reg, textures, texels);
         int er = as_int(mat->emission.w);
-        if (er >= 0) sp.emission = fmax(reg[er % SVM_REGISTERS].xyz, (float3)(0.0f));
+        if (er >= 0) sp.emission = reg[er % SVM_REGISTERS].xyz; /* signed: negative emission subtracts */
     }
     const float4 *program_reg = program >= 0 ? reg : 0;
     /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
@@ -332,7 +333,7 @@ inline void add_emission(__global const RenderParams *params, __global const Lig
                          const Ray *ray, const Hit *hit, float last_pdf)
 {
     float3 emission = sp->emission;
-    if (!(max3(emission) > 0.0f)) return;
+    if (!(max3(fabs(emission)) > 0.0f)) return; /* negative emission subtracts light, as in Cycles */
     float3 dir = ray->direction.xyz;
     float weight = 1.0f;
     int emitter = SHADING_EMITTER(sp->sh); /* -1: not in the light distribution */
@@ -423,7 +424,7 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
     float cos_surface = fabs(dot(ns, wi));
     if (!(found && cos_surface > 0.0f && consistent_side(ns, ng, wi))) return false;
     float3 c = clamp_contribution(params, throughput * f * cos_surface * incident, path->bounce);
-    if (!(max3(c) > 0.0f)) return false;
+    if (!(max3(fabs(c)) > 0.0f)) return false; /* a light of negative strength subtracts: keep its sample */
     float3 so = offset_ray_origin(p, dot(ng, wi) > 0.0f ? ng : -ng);
     /* The shadow ray must stop short of the sampled point as seen from the offset origin, not from p: the
      * offset moves the origin towards the light by up to a few hundred ulps, which for a nearby emitter is more

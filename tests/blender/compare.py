@@ -100,6 +100,11 @@ MEASURED_NOISE_RATIO = {
     "Multiscatter_metals_white_and_coloured_roughness_0_3_0_6_1": 4.52,
     "Non_Color_generated_checker_Closest_Extend": 8.04,
     "float_checker_with_NaN_and_infinite_texels": 1.85,  # tests/blender/test_textures.py
+    "negative_area_light": 0.964,  # tests/blender/test_negative_lights.py
+    "negative_emission_light": 0.267,
+    "negative_point_light": 1.01,
+    "negative_spot_light": 1.03,
+    "negative_sun_light": 0.928,
     "normal_map_strength_0_5": 29.5,
     "normal_map_strength_1_0": 28.9,
     "orthographic_with_a_render_border": 14.6,
