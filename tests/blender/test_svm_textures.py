@@ -653,6 +653,5 @@ def test_clrt_matches_reference(bpy_clrt, label):
     this is CLRT against Cycles, pixel by pixel, without sampling noise."""
     build, reference, continuous = CASES[label]
     clrt = render_emission(bpy_clrt, build, engine="CLRT")
-    # CLRT clamps a program's emission at 0 (kernels/shade.cl); Cycles emits negative colours as they are (the
-    # non-normalized fractals go below 0 here): a known difference of the emission, not of the textures
-    check(clrt, lambda p: np.maximum(reference(p), 0.0), label + " (CLRT)", continuous)
+    # Negative colours (the non-normalized fractals go below 0 here) are emitted as they are, as in Cycles.
+    check(clrt, reference, label + " (CLRT)", continuous)
