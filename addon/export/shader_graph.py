@@ -121,12 +121,50 @@ class GraphCompiler:
         return self.b.convert("splat", value)
 
     def _socket(self, socket, want):
-        """The value of an input socket (its link, or its own value)."""
-        link = self._link(socket)
-        if link is None:
-            return self.constant(socket, want)
-        node, out = link
-        value, kind = self.output(node, out)
+        """The value of an input socket (its link, or its own value).
+
+        Group boundaries are crossed in this loop, not by recursion: into a Group node (to the input of its
+        Group Output that feeds the output read) and out through a Group Input (to the group node's input), so
+        groups nested 500 deep cost no Python stack (each level used to take six frames: Python's recursion
+        limit, or bpy's 'couldn't create BPy_rna object', stopped the export at 60-90 levels; Cycles flattens
+        them). Each boundary converts to its socket's kind on the way out, in order, as compiling each level
+        did; the node finally reached is compiled (and memoised) under the group context found."""
+        saved = self._groups
+        through = []  # the kinds of the boundary sockets crossed, outermost first: converted to, innermost first
+        seen = set()
+        try:
+            while True:
+                link = self._link(socket)
+                if link is None:
+                    value, kind = self.constant(socket, _SOCKET_KINDS.get(socket.type, "float")), \
+                        _SOCKET_KINDS.get(socket.type, "float")
+                    break
+                node, out = link
+                kind_name = node.bl_idname if node is not None else None
+                if kind_name not in ("ShaderNodeGroup", "NodeGroupInput"):
+                    value, kind = self.output(node, out)
+                    break
+                place = (tuple(g.as_pointer() for g in self._groups), node.as_pointer(), out.identifier)
+                if place in seen:
+                    raise GraphCycle()
+                seen.add(place)
+                through.append(_SOCKET_KINDS.get(out.type, "float"))
+                if kind_name == "ShaderNodeGroup":
+                    socket = self._group_output_socket(node, out)
+                    self._groups = self._groups + (node,)
+                    continue
+                if not self._groups:
+                    raise Unsupported(node, "a Group Input outside a group")
+                group = self._groups[-1]
+                socket = _by_identifier(group.inputs, out.identifier)
+                if socket is None:  # an input the group node lacks (a stale interface): Blender reads zero
+                    value, kind = self.b.const(0.0), through.pop()
+                    break
+                self._groups = self._groups[:-1]
+        finally:
+            self._groups = saved
+        for boundary in reversed(through):
+            value, kind = self.convert(value, kind, boundary), boundary
         return self.convert(value, kind, want)
 
     def _link(self, socket):
@@ -180,8 +218,6 @@ class GraphCompiler:
 
     def _compile_node(self, node, out):
         kind = node.bl_idname
-        if kind == "NodeGroupInput":
-            return self._group_input(node, out)
         method = _NODES.get(kind)
         if method is not None:
             return method(self, node, out)
@@ -210,7 +246,8 @@ class GraphCompiler:
                 return n
         return outs[0] if outs else None
 
-    def _group(self, node, out):
+    def _group_output_socket(self, node, out):
+        """The input of a Group node's Group Output that feeds its output `out`."""
         tree = node.node_tree
         if tree is None:
             raise Unsupported(node, "no node group")
@@ -220,27 +257,7 @@ class GraphCompiler:
         socket = _by_identifier(gout.inputs, out.identifier)
         if socket is None:
             raise Unsupported(node, f"the group has no output {out.name!r}")
-        self._groups = self._groups + (node,)
-        try:
-            value = self._socket(socket, _SOCKET_KINDS.get(out.type, "float"))
-        finally:
-            self._groups = self._groups[:-1]
-        return value, _SOCKET_KINDS.get(out.type, "float")
-
-    def _group_input(self, node, out):
-        if not self._groups:
-            raise Unsupported(node, "a Group Input outside a group")
-        group = self._groups[-1]
-        socket = _by_identifier(group.inputs, out.identifier)
-        kind = _SOCKET_KINDS.get(out.type, "float")
-        if socket is None:
-            return self.b.const(0.0), kind
-        self._groups = self._groups[:-1]
-        try:
-            value = self._socket(socket, kind)
-        finally:
-            self._groups = self._groups + (group,)
-        return value, kind
+        return socket
 
     # --- textures --------------------------------------------------------------------------------------------
     def texture_vector(self, node, default="generated"):
@@ -623,9 +640,6 @@ def _wavelength(c, node, out):
     return c.b.emit(svm.SVM_WAVELENGTH, 0, (c.inp(node, "Wavelength", "float"),)), "color"
 
 
-@_node("ShaderNodeGroup")
-def _group(c, node, out):
-    return c._group(node, out)
 
 
 @_node("ShaderNodeTexImage")

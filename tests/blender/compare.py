@@ -100,6 +100,7 @@ MEASURED_NOISE_RATIO = {
     "Multiscatter_metals_white_and_coloured_roughness_0_3_0_6_1": 4.52,
     "Non_Color_generated_checker_Closest_Extend": 8.04,
     "float_checker_with_NaN_and_infinite_texels": 1.85,  # tests/blender/test_textures.py
+    "a_hundred_nested_groups": 1.77,  # tests/blender/test_nested_groups.py
     "negative_area_light": 0.964,  # tests/blender/test_negative_lights.py
     "negative_emission_light": 0.267,
     "negative_point_light": 1.01,
