@@ -79,7 +79,11 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     bl_use_postprocess = True
     # Material Preview stays EEVEE's; Rendered shading is CLRT's own (view_update/view_draw: addon/viewport.py).
     bl_use_eevee_viewport = True
-    last_export = None  # (SceneArrays, ExportStats) of the latest render, for tests and debugging
+    last_export = None  # (SceneArrays, ExportStats) of the latest render, kept only with keep_last_export
+    # Tests and scripts/benchmark.py turn this on. Off, the export (its textures: an 8k float image is 1 GiB) is
+    # released with the render instead of staying until the next one; the mesh BVHs stay (core/session.py
+    # BLAS_CACHE: a frame that only moves objects reuses them).
+    keep_last_export = False
 
     def update_render_passes(self, scene=None, renderlayer=None):
         self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", 'COLOR')
@@ -166,7 +170,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             print("CLRT: cancelled during export", flush=True)
             return self._empty_result(depsgraph)
         export_s = time.perf_counter() - start
-        CLRTRenderEngine.last_export = (arrays, stats)
+        if CLRTRenderEngine.keep_last_export:
+            CLRTRenderEngine.last_export = (arrays, stats)
         for message in stats.warnings:
             self.report({'WARNING'}, message)
         if self.cancel_requested():

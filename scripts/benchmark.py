@@ -277,7 +277,9 @@ def instance_child(engine, count, samples):
     import bpy
     if engine == "CLRT":
         import addon
+        from addon.engine import CLRTRenderEngine
         addon.register()
+        CLRTRenderEngine.keep_last_export = True  # the export's triangle counts, read after the render
     scene = suzanne_instance_scene(bpy, count)
     scene.render.engine = engine
     if engine == "CYCLES":

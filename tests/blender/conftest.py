@@ -59,8 +59,11 @@ def bpy_clrt():
     """bpy with the CLRT add-on registered from the repository (package `addon`)."""
     bpy = _import_bpy()
     import addon
+    from addon.engine import CLRTRenderEngine
     addon.register()
+    CLRTRenderEngine.keep_last_export = True  # tests read the export of the render they made
     yield bpy
+    CLRTRenderEngine.keep_last_export = False
     addon.unregister()
 
 

@@ -561,3 +561,39 @@ def test_same_scene_and_seed_give_byte_identical_images_in_two_processes(bpy_clr
         differ = np.count_nonzero((a != b).any(axis=-1))
         assert a.tobytes() == b.tobytes(), f"{name}: {differ} of {a.shape[0] * a.shape[1]} pixels differ"
     assert images[0]["Combined"][..., :3].mean() > 0.05  # a real image, not two identical black frames
+
+
+def test_a_finished_render_releases_its_export_and_device_scene(fresh, bpy_clrt, monkeypatch, tmp_path):
+    """After a render, nothing of its scene stays in memory but the mesh BVHs (kept for the next frame): the
+    export's SceneArrays (textures included: a 1024 x 1024 float image here, 16 MiB) and every Renderer and
+    SceneOnDevice are gone once Python's collector has run, where the engine's last_export used to hold the
+    export until the next render (an 8k texture: 1382 MiB held, 358 MiB once released). Checked by the objects
+    alive (gc), which is exact, not by RSS, which the allocator's caching blurs. keep_last_export (the tests'
+    default) is turned off as a user's Blender has it."""
+    import gc
+    import numpy as np
+    from addon.core import SceneArrays
+    from addon.core.integrator import Renderer, SceneOnDevice
+    from addon.engine import CLRTRenderEngine
+    from . import scenes
+    monkeypatch.setattr(CLRTRenderEngine, "keep_last_export", False)
+    monkeypatch.setattr(CLRTRenderEngine, "last_export", None)  # an earlier test's
+    image = bpy_clrt.data.images.new("Big", 1024, 1024, alpha=True, float_buffer=True)
+    image.colorspace_settings.name = "Non-Color"
+    image.pixels.foreach_set(np.random.default_rng(1).uniform(size=1024 * 1024 * 4).astype(np.float32))
+    image.update()
+    scenes.textured_plane(fresh, scenes.textured_material("Big", image))
+
+    def alive():
+        gc.collect()
+        return [type(o).__name__ for o in gc.get_objects() if isinstance(o, (SceneArrays, Renderer, SceneOnDevice))]
+    before = alive()  # what other tests left (none, run alone)
+    passes = scenes.render(fresh, "CLRT", 2, 1, path=str(tmp_path / "big.exr"))
+    assert passes["Combined"][..., :3].mean() > 0.01  # it rendered the plane
+    assert CLRTRenderEngine.last_export is None
+    assert alive() == before
+    # With keep_last_export the export stays, and the device scene still does not.
+    monkeypatch.setattr(CLRTRenderEngine, "keep_last_export", True)
+    scenes.render(fresh, "CLRT", 2, 1, path=str(tmp_path / "big2.exr"))
+    assert sorted(alive()) == sorted(before + ["SceneArrays"])
+    assert CLRTRenderEngine.last_export[0].textures[0].pixels.nbytes == 1024 * 1024 * 16
