@@ -71,11 +71,15 @@ def _property_rgba(block, name):
     if isinstance(value, (bool, int, float)):
         v = float(value)
         return (v, v, v, 1.0)
+    # The length first: a path such as "data.vertices" resolves to a collection whose listing makes a Python
+    # object per element (0.12-0.24 s for 90k vertices, per instance: 31 s for an export). Only 1-4 floats count.
     try:
+        if not 1 <= len(value) <= 4:
+            return None
         items = list(value)
     except TypeError:
         return None
-    if not 1 <= len(items) <= 4 or not all(isinstance(x, float) for x in items):
+    if not all(isinstance(x, float) for x in items):
         return None
     rgba = [0.0, 0.0, 0.0, 1.0]
     rgba[:len(items)] = items

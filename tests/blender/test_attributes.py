@@ -342,6 +342,30 @@ def test_object_attribute_matches_cycles(fresh, bpy_clrt, name):
     assert np.ptp(np.stack([c.mean((0, 1)) for c in columns(cycles)]), axis=0).max() > 0.1  # planes differ
 
 
+def test_an_object_attribute_named_like_a_collection_is_missing_and_fast(fresh, bpy_clrt):
+    """An Object attribute named like an RNA path to a collection ("data.vertices") reads as missing, as Cycles
+    reads only numbers and arrays of up to 4 floats, and costs no more than any name: the lookup listed the
+    collection first, a Python object per vertex (measured 0.12-0.24 s per instance for 90,601 vertices, 31 s for an
+    export of many instances). Bound: the fastest of 5 lookups under 20 ms (measured 0.01 ms), a sixth of the
+    old cost. Short paths still resolve: "location" is (x, y, z, 1), "data.vertices[1].co" a vertex."""
+    import time
+    import bpy
+    from addon.export import attributes
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=300, y_subdivisions=300, size=2, location=(0.5, 0.25, 0.0))
+    obj = bpy.context.active_object
+    assert len(obj.data.vertices) == 90601
+    seconds = []
+    for _ in range(5):
+        start = time.perf_counter()
+        value = attributes.instance_rgba(None, obj, "OBJECT", "data.vertices")
+        seconds.append(time.perf_counter() - start)
+    assert value == (0.0, 0.0, 0.0, 0.0)  # missing
+    assert min(seconds) < 0.02, seconds
+    assert attributes.instance_rgba(None, obj, "OBJECT", "location") == (0.5, 0.25, 0.0, 1.0)
+    co = tuple(obj.data.vertices[1].co)
+    np.testing.assert_allclose(attributes.instance_rgba(None, obj, "OBJECT", "data.vertices[1].co"), (*co, 1.0))
+
+
 def test_instancer_attribute_matches_cycles(fresh, bpy_clrt):
     """An Instancer attribute on a collection instanced by two empties, each with its own "tint" (one a colour
     array, one a float), and the plane itself with another: an instance reads its instancer's property; the plane
