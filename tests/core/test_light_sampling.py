@@ -194,6 +194,79 @@ def test_soft_falloff_irradiance_on_axis_is_I_over_d2_plus_r2(device):
         assert abs(est.mean() - expect) < 5 * est.std() / np.sqrt(N) + 1e-6 * expect, (height, est.mean(), expect)
 
 
+# --- sun disks -----------------------------------------------------------------------------------------------
+SUN_TOWARDS = np.array([0.3, -0.2, 0.93]) / np.linalg.norm([0.3, -0.2, 0.93])  # towards the sun
+
+
+def sun_disk_coordinates(wi, towards, radius):
+    """(rho^2, phi) of directions on the sun's disk of `radius` (tan of its half-angle) at unit distance along
+    `towards`: where wi meets the plane perpendicular to `towards` at distance 1, in units of the radius."""
+    q = wi / (wi @ towards)[:, None]
+    off = q - towards
+    t = np.cross(towards, [1.0, 0.0, 0.0])
+    t /= np.linalg.norm(t)
+    b = np.cross(towards, t)
+    x, y = off @ t / radius, off @ b / radius
+    return x * x + y * y, np.arctan2(y, x)
+
+
+def test_sun_disk_samples_cover_its_angle_uniformly_by_area(device):
+    """A sun of 12 deg (Blender's Angle, the full diameter) is a disk of radius tan(6 deg) at unit distance, of
+    uniform radiance (the convention hit_light shares), sampled uniformly by its area: rho^2 and phi uniform.
+    Chi-square over 10 x 12 bins of the disk plus one bin of rho^2 in (1, 4] for directions up to twice the
+    radius (a disk sampled twice as wide puts 3/4 of its samples there: soft shadows twice as wide, which only a
+    17-minute Cycles comparison noticed). The pdf is d^3 / (pi r^2) (d = |q|, float64), hit_light reports the
+    same pdf and radiance along each sampled direction (rel 1e-4), and the weight is radiance / pdf."""
+    half = np.radians(6.0)
+    r = np.tan(half)
+    color = np.array([2.0, 1.5, 1.0])
+    sun = sun_light(-SUN_TOWARDS, color, angle=2 * half)
+    (sample, weight, _, _), _ = probe(device, [sun], np.zeros((N, 3)), uniforms(11), np.zeros((N, 3)))
+    assert (sample[:, 3] > 0).all()
+    wi = sample[:, :3].astype(np.float64)
+    np.testing.assert_allclose(np.linalg.norm(wi, axis=1), 1.0, rtol=1e-5)
+    rho2, phi = sun_disk_coordinates(wi, SUN_TOWARDS, r)
+    inside = np.histogram2d(rho2, phi, bins=[10, 12], range=[[0, 1], [-np.pi, np.pi]])[0].ravel()
+    beyond = np.count_nonzero((rho2 > 1) & (rho2 <= 4))
+    counts = np.append(inside, [beyond, N - inside.sum() - beyond])
+    expected = np.append(np.full(120, N / 120), [0.0, 0.0])
+    stat, bins = chi_square(counts, expected + 1e-9)
+    assert beyond <= 1e-4 * N and counts[-1] == 0  # rounding at the rim only
+    assert stat < chi_square_bound(bins), stat
+    d = 1.0 / (wi @ SUN_TOWARDS)  # |q|
+    np.testing.assert_allclose(sample[:, 3], d ** 3 / (np.pi * r * r), rtol=1e-4)
+    np.testing.assert_allclose(weight[:, :3], color * (1 / d ** 3)[:, None], rtol=1e-4)
+    (_, _, hit, _), _ = probe(device, [sun], np.zeros((N, 3)), uniforms(11), wi)
+    inner = rho2 < 1 - 1e-4  # directions on the rim may fall either side in float32
+    assert inner.mean() > 0.999 and (hit[inner, 3] > 0).all()
+    np.testing.assert_allclose(hit[inner, 3], sample[inner, 3], rtol=1e-4)
+    np.testing.assert_allclose(hit[inner, :3], np.broadcast_to(color / (np.pi * r * r), (inner.sum(), 3)),
+                               rtol=1e-5)
+
+
+def test_sun_pdf_integrates_to_one_and_is_zero_outside_the_disk(device):
+    """hit_light's pdf for the sun, integrated over directions drawn uniformly from a cone of twice the sun's
+    half-angle (float64 solid angle), is 1 within 5 standard errors: what the sampler claims is a density over
+    exactly the disk, no wider and no narrower. Directions outside the disk find no sun."""
+    half = np.radians(8.0)
+    sun = sun_light(-SUN_TOWARDS, (1.0, 1.0, 1.0), angle=2 * half)
+    cone = 2 * half
+    u = np.random.default_rng(12).random((N, 2))
+    cos_t = 1 - u[:, 0] * (1 - np.cos(cone))
+    sin_t = np.sqrt(1 - cos_t ** 2)
+    t = np.cross(SUN_TOWARDS, [1.0, 0.0, 0.0])
+    t /= np.linalg.norm(t)
+    b = np.cross(SUN_TOWARDS, t)
+    phi = 2 * np.pi * u[:, 1]
+    dirs = (cos_t[:, None] * SUN_TOWARDS + sin_t[:, None] * (np.cos(phi)[:, None] * t + np.sin(phi)[:, None] * b))
+    (_, _, hit, _), _ = probe(device, [sun], np.zeros((N, 3)), uniforms(12), dirs)
+    solid_angle = 2 * np.pi * (1 - np.cos(cone))
+    est = hit[:, 3].astype(np.float64) * solid_angle
+    assert abs(est.mean() - 1) < 5 * est.std() / np.sqrt(N), est.mean()
+    rho2, _ = sun_disk_coordinates(dirs, SUN_TOWARDS, np.tan(half))
+    assert (hit[rho2 > 1 + 1e-4, 3] == 0).all() and (hit[rho2 < 1 - 1e-4, 3] > 0).all()
+
+
 # --- rectangles by solid angle -----------------------------------------------------------------------------------
 def rect_cell_solid_angles(p, centre, u, v, cells, sub=64):
     """Float64 solid angle of each of cells x cells parts of the rectangle centre + [-1, 1] u + [-1, 1] v seen
