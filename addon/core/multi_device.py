@@ -12,6 +12,8 @@ import threading
 import time
 from dataclasses import dataclass, field, replace
 
+from . import background
+
 SNAPSHOT_INTERVAL = 1.0  # seconds between a device's progressive copies of its film
 
 
@@ -128,10 +130,8 @@ def render_shared(renderers, settings, stop):
             share.seconds = time.perf_counter() - start
             renderer.last_film = None
 
-    threads = [threading.Thread(target=work, args=(i, r, s), name=f"clrt-device-{i}", daemon=True)
+    threads = [background.start(work, f"clrt-device-{i}", (i, r, s))  # waited for at exit
                for i, (r, s) in enumerate(zip(renderers, shares))]
-    for t in threads:
-        t.start()
     return shares, threads, queue
 
 

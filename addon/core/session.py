@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import background
 from .blas_cache import BLASCache
 from .device import fallback_order, get_device, list_devices
 from .errors import DeviceError, DeviceMemoryError, KernelBuildError, RenderCancelled
@@ -218,8 +219,7 @@ def _prepare(scene, devices, host, report):
         except BaseException as exc:  # handed to the calling thread
             out["error"] = exc
 
-    worker = threading.Thread(target=work, name="clrt-prepare", daemon=True)
-    worker.start()
+    worker = background.start(work, "clrt-prepare")  # the process waits for it at exit (core/background.py)
     shown = None
     while True:
         worker.join(POLL_SECONDS)
@@ -326,8 +326,7 @@ def _sample_tile(renderer, tile, wanted, handle, stop, should_stop, progress):
         except BaseException as exc:  # handed to this thread
             out["error"] = exc
 
-    worker = threading.Thread(target=work, name="clrt-sample", daemon=True)
-    worker.start()
+    worker = background.start(work, "clrt-sample")
     stopped_at = None
     try:
         while worker.is_alive():
