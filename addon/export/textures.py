@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.device import host_available_bytes
 from ..core.materials import TextureRef
 from ..core.textures import Texture, finite_texels, nonfinite_message
 
@@ -137,6 +138,49 @@ def _file_path(image):
     return path if os.path.isfile(path) else None
 
 
+# Host bytes an image costs per texel while it is exported and packed: float RGBA read (16 B), converted
+# (texture_pixels' copy, 16 B) and packed with the others (core/textures.py pack_textures, 16 B). Measured: a
+# 16k x 16k PNG (940 KB on disk) peaked at 12.6 GiB, 47 B per texel; the device's copy is checked later, with the
+# rest of the scene (Device.check_memory).
+TEXEL_HOST_BYTES = 48
+
+
+def texel_count(image):
+    """Width x height of an image, from its file's header where its pixels come from the file (nothing decoded),
+    else from Blender's image; 0 when unknown."""
+    path = _file_path(image)
+    if path is not None:
+        try:
+            import OpenImageIO as oiio
+            inp = oiio.ImageInput.open(path)
+        except ImportError:
+            inp = None
+        if inp is not None:
+            try:
+                spec = inp.spec()
+                return int(spec.width) * int(spec.height)
+            finally:
+                inp.close()
+    w, h = image.size[:2]
+    return int(w) * int(h)
+
+
+def memory_refusal(image):
+    """Why an image cannot be exported in the host memory available now (a message naming it and the sizes), or
+    None when it fits or the available memory is unknown."""
+    available = host_available_bytes()
+    if available is None:
+        return None
+    texels = texel_count(image)
+    need = texels * TEXEL_HOST_BYTES
+    if need <= available:
+        return None
+    gib = 2 ** 30
+    return (f"Image {image.name!r} ({texels / 1e6:.0f} M texels) needs about {need / gib:.1f} GiB of memory to "
+            f"render (float RGBA, {TEXEL_HOST_BYTES} bytes a texel while exported), but {available / gib:.1f} GiB "
+            f"are available; it renders as if unlinked. Scale the image down (Image > Resize) or free memory.")
+
+
 def image_pixels(image, warn=None):
     """ImagePixels of a Blender image, or None when it has no pixels (a missing file Blender cannot load)."""
     warn = warn or (lambda message: None)
@@ -204,6 +248,7 @@ class TextureTable:
         self._index = {}
         self._pixels = {}
         self._warned_nonfinite = set()  # image names: one warning per image, whatever its uses
+        self._refused = set()  # image names too large for the host memory (memory_refusal), warned once
 
     def _image_pixels(self, image):
         key = image.name_full
@@ -217,6 +262,14 @@ class TextureTable:
         scene-linear even for sRGB images, for readers that do not go through texture.cl's texture_sample (which
         decodes sRGB after interpolating) or that need linear values on the host (an importance table)."""
         key = (image.name_full, interpolation, extension, associate, linear)
+        name = image.name_full
+        if key not in self._index and name not in self._pixels and name not in self._refused:
+            refusal = memory_refusal(image)  # before reading a texel: a 16k PNG would take 12 GiB
+            if refusal is not None:
+                self.warn(refusal)
+                self._refused.add(name)
+        if name in self._refused:
+            self._index[key] = None  # warned once, above
         if key not in self._index:
             image_px = self._image_pixels(image)
             if image_px is None:

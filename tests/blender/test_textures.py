@@ -320,6 +320,33 @@ def primaries_matrix(primaries, white=D65_XY):
     return xyz * scale
 
 
+@pytest.mark.parametrize("source", ["file", "blender pixels"])
+def test_an_image_the_host_memory_cannot_hold_is_refused_before_it_is_read(bpy_clrt, tmp_path, monkeypatch,
+                                                                          source):
+    """A 16k x 16k PNG (940 KB on disk) took 12.6 GiB while exported, with no check. Now the texel count (from
+    the file's header, or Blender's image) times TEXEL_HOST_BYTES is checked against the host's available memory
+    before a texel is read: an image 1 byte too large is refused with one warning naming it and the sizes
+    (whatever its uses: two samplings here) and renders as if unlinked; one that just fits is read. The
+    available memory is set by the test (the machine's own would need a 16k image)."""
+    from addon.export import textures
+    scenes.empty_scene(8, 8)
+    path = str(tmp_path / "wide.png") if source == "file" else None
+    image = scenes.image_from_pixels("Wide", byte_pixels(48, 80, 5), path=path)
+    texels = 48 * 80
+    assert textures.texel_count(image) == texels
+    need = texels * textures.TEXEL_HOST_BYTES
+    monkeypatch.setattr(textures, "host_available_bytes", lambda: need - 1)
+    warnings = []
+    table = textures.TextureTable(warnings.append)
+    assert table.add(image) is None and table.add(image, "Closest") is None and table.textures == []
+    assert len(warnings) == 1, warnings
+    assert "'Wide'" in warnings[0] and "renders as if unlinked" in warnings[0] and "GiB" in warnings[0]
+    monkeypatch.setattr(textures, "host_available_bytes", lambda: need)
+    table = textures.TextureTable(warnings.append)
+    index = table.add(image)
+    assert index is not None and table.textures[index].pixels.shape == (48, 80, 4) and len(warnings) == 1
+
+
 def test_unsupported_inputs_warn_and_missing_files_give_none(bpy_clrt, tmp_path):
     """Cubic interpolation falls back to Linear, a Mapping node in Vector is ignored (the UV map is used), a
     UV Map node in Vector is just the UV map; each says so (or not) once. An image whose file is gone has no
