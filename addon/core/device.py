@@ -10,12 +10,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DeviceError, DeviceMemoryError, KernelBuildError
+from . import kernel_cache
+from .errors import DeviceError, DeviceMemoryError, DeviceSpecError, KernelBuildError
+from .kernel_cache import CACHE_ENV
 
 KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
 MAIN_KERNEL = "clrt.cl"
 DEVICE_ENV = "CLRT_DEVICE"  # "0:1" (platform:device), a device index "1", or part of a device/platform name
-CACHE_ENV = "CLRT_CACHE_DIR"
 KERNEL_DIR_ENV = "CLRT_KERNEL_DIR"  # kernel development: compile the .cl files of this folder instead
 # Kernel development: "1" keeps the shader interpreter out of line (kernels/svm_run.cl); a candidate against
 # NVIDIA's build time and registers, off by default until it is measured on a GPU (docs/benchmarks.md).
@@ -124,6 +125,31 @@ def no_device_message(devices=None):
     return f"No OpenCL device found (platforms: {names}). {_INSTALL_HINT}"
 
 
+DEVICE_SPEC_GRAMMAR = (
+    '"all", or a comma-separated list of: P:D (platform and device numbers, as listed), N (the N-th device of '
+    'all platforms), P:D/U (every sub-device of U compute units of device P:D), P:D/U.I (the I-th of those), or '
+    'part of a device or platform name; numbers in the digits 0-9')
+# ASCII digits only: Python's \d and str.isdigit accept every script's digits ("\u0660", Arabic-Indic zero), which
+# int() reads but the C++ below pyopencl does not.
+_KEY = r"[0-9]+:[0-9]+"
+_INDEX = r"[0-9]+"
+_SPLIT = rf"({_KEY}|{_INDEX})/([0-9]+)(?:\.([0-9]+))?"
+
+
+def _spec_error(spec, why):
+    return DeviceSpecError(f"The device spec {spec!r} {why}. Accepted: {DEVICE_SPEC_GRAMMAR}.")
+
+
+def _check_spec_part(spec, part):
+    """Reject what can only be a mistyped number: non-ASCII digits, or digits and separators off the grammar
+    ("0:", "1.5", "0:0/1.2.3"), which would otherwise be looked up as a device name and fail less clearly."""
+    odd = [ch for ch in part if ch.isdigit() and not ch.isascii()]
+    if odd:
+        raise _spec_error(spec, f"has the non-ASCII digit {odd[0]!r} (in {part!r})")
+    if re.fullmatch(r"[0-9:/.]+", part) and not re.fullmatch(rf"{_KEY}|{_INDEX}|{_SPLIT}", part):
+        raise _spec_error(spec, f"has {part!r}, which is none of the forms")
+
+
 def choose_device(spec=None):
     """Pick a device: `spec` (or $CLRT_DEVICE) as "platform:device", a flat index, or a name substring; without
     one, the first GPU, else the first device."""
@@ -133,9 +159,12 @@ def choose_device(spec=None):
     spec = spec if spec not in (None, "") else os.environ.get(DEVICE_ENV, "")
     spec = str(spec).strip()
     if spec:
-        if re.fullmatch(r"\d+:\d+", spec):
+        if not spec.strip(", "):
+            raise _spec_error(spec, "names no device")
+        _check_spec_part(spec, spec)
+        if re.fullmatch(_KEY, spec):
             match = [d for d in devices if d.key == spec]
-        elif spec.isdigit():
+        elif re.fullmatch(_INDEX, spec):
             match = [devices[int(spec)]] if int(spec) < len(devices) else []
         else:
             low = spec.lower()
@@ -152,7 +181,8 @@ def choose_devices(spec=None):
     """The devices of a multi-device render: `spec` (or $CLRT_DEVICE) as a comma-separated list of what
     choose_device takes, "all" for every device, a name that selects every device it matches ("nvidia"), or
     "P:D/U" for the sub-devices of U compute units of device P:D ("P:D/U.I" for the I-th alone); without one,
-    every GPU, else the first device. Duplicates are dropped, the order kept."""
+    every GPU, else the first device. Duplicates are dropped, the order kept. A spec off this grammar (see
+    DEVICE_SPEC_GRAMMAR), or one that names nothing (","), raises a DeviceSpecError quoting it."""
     devices = list_devices()
     if not devices:
         raise DeviceError(no_device_message(devices))
@@ -162,15 +192,27 @@ def choose_devices(spec=None):
         return [d for d in devices if d.kind == "GPU"] or [devices[0]]
     if spec.lower() == "all":
         return devices
+    parts = [p.strip() for p in spec.split(",") if p.strip()]
+    if not parts:
+        raise _spec_error(spec, "names no device")
+    for part in parts:
+        _check_spec_part(spec, part)
     chosen = []
-    for part in (p.strip() for p in spec.split(",")):
-        if not part:
-            continue
-        split = re.fullmatch(r"(\d+(?::\d+)?)/(\d+)(?:\.(\d+))?", part)
+    for part in parts:
+        split = re.fullmatch(_SPLIT, part)
         if split:  # "0:0/1": every 1-compute-unit sub-device of device 0:0; "0:0/1.0": the first of them
-            parts = split_device(choose_device(split.group(1)), int(split.group(2)))
-            found = parts if split.group(3) is None else [parts[int(split.group(3))]]
-        elif re.fullmatch(r"\d+(:\d+)?", part):
+            base, units = choose_device(split.group(1)), int(split.group(2))
+            if units < 1:
+                raise _spec_error(spec, f"splits {split.group(1)} into parts of {units} compute unit(s)")
+            pieces = split_device(base, units)
+            if split.group(3) is None:
+                found = pieces
+            elif int(split.group(3)) < len(pieces):
+                found = [pieces[int(split.group(3))]]
+            else:
+                raise _spec_error(spec, f"asks for part {split.group(3)} of {base.key} ({base.name}) split into "
+                                        f"parts of {units} compute unit(s), which has parts 0-{len(pieces) - 1}")
+        elif re.fullmatch(rf"{_KEY}|{_INDEX}", part):
             found = [choose_device(part)]
         else:
             low = part.lower()
@@ -235,12 +277,11 @@ def host_available_bytes():
         return None
 
 
-def _cache_dir():
-    env = os.environ.get(CACHE_ENV)
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "clrt" / "kernels"
+def declared_kernels(source):
+    """The names of the kernels `source` declares (comments stripped): a program loaded from the disk cache must
+    have every one of them, or it is another program's binary."""
+    text = re.sub(r"/\*.*?\*/|//[^\n]*", " ", source, flags=re.S)
+    return set(re.findall(r"(?:__kernel|\bkernel)\s+void\s+(\w+)\s*\(", text))
 
 
 class Device:
@@ -307,18 +348,26 @@ class Device:
                 self.last_build_source = "memory"
                 return self._programs[memo]
             start = time.perf_counter()
-            # The disk key extends the source/options digest with what makes a binary device-specific.
-            key = hashlib.sha256("\0".join([
-                memo, self.device.name, self.device.platform.name, self.device.platform.version,
-                self.device.driver_version, self.cl.VERSION_TEXT]).encode()).hexdigest()[:32]
-            path = _cache_dir() / f"{key}.bin"
-            prog = self._load_binary(path, options)
+            # The disk entry's inputs extend the source/options digest with what makes a binary device-specific;
+            # the cache stores them in the entry's header and checks them, with the binary's hash, before loading.
+            inputs = {"source_and_options": memo, "options": opt_text, "device": self.device.name,
+                      "platform": self.device.platform.name, "platform_version": self.device.platform.version,
+                      "driver": self.device.driver_version, "pyopencl": self.cl.VERSION_TEXT}
+            key = kernel_cache.entry_key(inputs)
+            cache = kernel_cache.KernelCache.open()  # None (after one warning) for a directory others control
+            prog = None
+            binary = cache.read(key, inputs) if cache is not None else None
+            if binary is not None:
+                prog = self._load_binary(binary, options, declared_kernels(source))
+                if prog is None:
+                    cache.discard(key)  # the driver rejected it, or it lacks a kernel: compiled and stored again
             self.last_build_cached = prog is not None
             self.last_build_source = "disk cache" if prog is not None else "compiler"
             if prog is None:
                 prog = self._compile(source, options)
                 self.compile_count += 1
-                self._save_binary(path, prog)
+                if cache is not None:
+                    self._save_binary(cache, key, inputs, prog)
             self.last_build_seconds = time.perf_counter() - start
             self._programs[memo] = prog
             return prog
@@ -346,28 +395,24 @@ class Device:
             raise KernelBuildError(self.info.label, " ".join(options), log or str(exc)) from exc
         return prog
 
-    def _load_binary(self, path, options):
+    def _load_binary(self, binary, options, kernel_names):
+        """The program of a verified cache binary, or None when the driver rejects it or it lacks one of
+        `kernel_names`."""
         cl = self.cl
-        try:
-            binary = path.read_bytes()
-        except OSError:
-            return None
         try:
             prog = cl.Program(self.context, [self.device], [binary])
             prog.build(options=options, devices=[self.device])
-            return prog
+            have = set(prog.get_info(cl.program_info.KERNEL_NAMES).split(";"))
         except (cl.Error, cl.RuntimeError, ValueError):
-            return None  # a stale or foreign binary: compile from source instead
+            return None  # a stale binary: compile from source instead
+        return prog if kernel_names <= have else None
 
-    def _save_binary(self, path, prog):
+    def _save_binary(self, cache, key, inputs, prog):
         try:
             binary = prog.get_info(self.cl.program_info.BINARIES)[0]
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_bytes(bytes(binary))
-            os.replace(tmp, path)
-        except (OSError, self.cl.Error):
-            pass  # the cache is an optimisation; a read-only home must not stop a render
+        except self.cl.Error:
+            return  # the cache is an optimisation; a driver that cannot give binaries must not stop a render
+        cache.write(key, inputs, binary)
 
     # --- buffers --------------------------------------------------------------------------------------------
     def upload(self, array, writable=False):
