@@ -21,6 +21,7 @@ from . import gpu_types as gt
 from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .film import Film
+from .kernel_interface import KERNELS, KernelArgs, slot_bytes
 from .kernel_launch import enqueue, program_for
 from .launch_sizes import LaunchSizes, exact_launch_sizes
 from .light_sampling import build_light_sampling
@@ -29,16 +30,15 @@ from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
 from .sample_waves import wave_shape
 
-# Device bytes per path slot: rays, hits, path states, shadow rays and their contributions, the validity flags of
-# paths and shadow rays and their work lists (two live lists and a shadow list: kernels/work_list.cl), the
-# sampler state (kernels/sampler.cl) and the first hit's passes until the film takes them (albedo, normal, depth).
-SLOT_BYTES = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-              + 5 * 4 + 16 + 16 + 16 + 8)
+# Device bytes per path slot: the wave buffers of the interface table (core/kernel_interface.py), each at its
+# size rule (rays, hits, path states, shadow rays and their contributions, the validity flags, the work lists, the
+# sampler state and the first hit's passes until the film takes them).
+SLOT_BYTES = slot_bytes()
 # Stochastic transparency's seed per sample number (kernels/types.h ALPHA_SEED_SAMPLE_STRIDE): 4096 pixel chunks
 # of 64 bounces, two launches (closest hit, shadow rays) each.
 ALPHA_SEED_SAMPLE_STRIDE = 4096 * 64 * 2
 # A scene with both light groups (light_sampling.LightSampling.split_groups) holds a second shadow ray per slot.
-SPLIT_LIGHT_SLOT_BYTES = gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize
+SPLIT_LIGHT_SLOT_BYTES = slot_bytes(split_light_groups=True) - SLOT_BYTES
 
 
 @dataclass
@@ -380,11 +380,15 @@ class SceneOnDevice:
                                               (self.corner_attributes, self.attribute_triangles),
                                               (self.instance_attributes, self.instance_attribute_channels)) if used)
 
-    def alpha_args(self, seed, wave_samples, sample_slots):
-        """The intersect kernels' trailing arguments: what stochastic transparency reads, its seed (for the wave's
-        first sample), the wave's sample numbers and its slots per sample (kernels/traverse.cl alpha_test)."""
-        return (self.shading, self.materials, self.closures, self.textures, self.texels, self.material_slots,
-                self.has_transparency, np.uint32(seed & 0xFFFFFFFF), wave_samples, np.int32(sample_slots))
+    def scene_args(self):
+        """The scene group's arguments by name (core/kernel_interface.py SCENE_PARAMS)."""
+        return {**self.bvh.scene_args, "shading": self.shading, "material_slots": self.material_slots,
+                "materials": self.materials, "closures": self.closures, "programs": self.program,
+                "objects": self.object_shading, "textures": self.textures, "texels": self.texels,
+                "corner_colors": self.corner_colors, "corner_attributes": self.corner_attributes,
+                "instance_attributes": self.instance_attributes, "lights": self.lights, "emitters": self.emitters,
+                "emitter_cdf": self.emitter_cdf, "light_tree": self.light_tree, "world_cdf": self.world_cdf,
+                "has_transparency": self.has_transparency}
 
 
 class Renderer:
@@ -481,17 +485,17 @@ class Renderer:
         # The sample numbers of the wave under way (kernels/camera.cl, traverse.cl alpha_test).
         wave_samples = dev.empty(per_wave * 4)
 
-        k = sod.kernels
+        k = {name: KernelArgs(kernel, name) for name, kernel in sod.kernels.items() if name in KERNELS}
         k_camera, k_closest, k_shadow = k["generate_camera_rays"], k["intersect_closest"], k["trace_shadow_rays"]
         k_shade, k_film, k_gather = k["shade"], k["accumulate_samples"], k["gather_work_lists"]
-        n_slots = np.int32(slots)
         zero = np.int32(0)
+        scene_args = sod.scene_args()
 
-        # Set once here; each gather then sets its arguments 3-7: whether it reads a list (not after the camera
-        # rays), the list it reads and the one it writes.
-        from_slots, from_list = np.int32(0), np.int32(1)
-        k_gather.set_args(active, shadow_active, n_slots, from_slots, live_lists[1], live_counts[1], live_lists[0],
-                          live_counts[0], shadow_list, shadow_count)
+        # Set once here; each gather then sets whether it reads a list (not after the camera rays), the list it
+        # reads and the one it writes.
+        k_gather.set(active=active, shadow_active=shadow_active, slot_count=slots, from_list=0,
+                     served=live_lists[1], served_count=live_counts[1], live=live_lists[0],
+                     live_count=live_counts[0], shadow_list=shadow_list, shadow_count=shadow_count)
 
         def gather_work_lists(served=None, served_paths=None):
             """List the flagged slots into a live list: the live paths for the next intersect and shade, the shadow
@@ -502,12 +506,10 @@ class Renderer:
             written = 0 if served is None else 1 - served
             for count in (live_counts[written], shadow_count):
                 cl.enqueue_fill_buffer(dev.queue, count, zero, 0, 4)
-            k_gather.set_arg(3, from_slots if served is None else from_list)
-            k_gather.set_arg(4, live_lists[1 - written])
-            k_gather.set_arg(5, live_counts[1 - written])
-            k_gather.set_arg(6, live_lists[written])
-            k_gather.set_arg(7, live_counts[written])
-            enqueue(dev, k_gather, slots if served is None else served_paths)
+            k_gather.set(from_list=served is not None, served=live_lists[1 - written],
+                         served_count=live_counts[1 - written], live=live_lists[written],
+                         live_count=live_counts[written])
+            enqueue(dev, k_gather.check(), slots if served is None else served_paths)
             return written
 
         # One parameter block per chunk of pixels and wave length, uploaded once: nothing blocks the host inside the
@@ -527,8 +529,6 @@ class Renderer:
         # Each kernel's arguments are set once per wave and chunk; a bounce changes only the intersect kernels'
         # alpha seeds and, after the camera rays, the closest-hit kernel's ray mask (pyopencl's call would set every
         # argument of every launch again: 60-70 scalar arguments per sample, ~8 us of host time each on PoCL).
-        bvh_args = sod.bvh.args
-        ray_mask_arg = len(bvh_args) + 4  # intersect_closest(SCENE_BVH_ARGS, rays, list, count, hits, ray_mask, ..)
         wave_length = 1  # the first wave one sample, each next one twice as many, up to per_wave (sample_waves.py)
         while True:
             wave = list(itertools.islice(numbers, wave_length))
@@ -542,26 +542,28 @@ class Renderer:
                 # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
                 alpha_seed_base = (settings.seed * 0x9E3779B1 + wave[0] * ALPHA_SEED_SAMPLE_STRIDE
                                    + (offset // slots) * 64 * 2)
-                k_camera.set_args(params_buf, camera, filt, rng, rays, active, shadow_active, paths, wave_samples,
-                                  sampler_seed)
-                closest_args = (*bvh_args, rays, live_lists[0], live_counts[0], hits,
-                                np.int32(gt.INSTANCE_VISIBLE_CAMERA),
-                                *sod.alpha_args(alpha_seed_base, wave_samples, sample_slots))
-                closest_seed_arg = len(closest_args) - 3  # alpha_args: (..., seed, wave_samples, sample_slots)
-                k_closest.set_args(*closest_args)
-                shade_args = (params_buf, camera, rays, hits, sod.shading, sod.bvh.instances, sod.material_slots,
-                              sod.materials, sod.closures, sod.program, sod.object_shading, sod.textures, sod.texels,
-                              sod.corner_colors, sod.corner_attributes, sod.instance_attributes, sod.lights,
-                              sod.emitters, sod.emitter_cdf, sod.light_tree, sod.world_cdf, paths)
-                shade_list_arg = len(shade_args)  # shade(..., paths, live, live_count, active, ...)
-                k_shade.set_args(*shade_args, live_lists[0], live_counts[0], active, rng, shadow_rays, shadow_active,
-                                 shadow_samples, *first_hit)
-                shadow_args = (*bvh_args, shadow_rays, shadow_list, shadow_count, shadow_samples, paths, n_slots,
-                               *sod.alpha_args(alpha_seed_base + 1, wave_samples, sample_slots))
-                shadow_seed_arg = len(shadow_args) - 3
-                k_shadow.set_args(*shadow_args)
-                k_film.set_args(params_buf, paths, *first_hit, film.combined, film.albedo, film.normal, film.depth)
-                enqueue(dev, k_camera, slots)
+                k_camera.set(params=params_buf, camera=camera, filter_table=filt, rng_states=rng, rays=rays,
+                             active=active, shadow_active=shadow_active, paths=paths, wave_samples=wave_samples,
+                             sampler_seed=sampler_seed)
+                k_closest.set_from(scene_args).set(
+                    rays=rays, work_list=live_lists[0], work_count=live_counts[0], hits=hits,
+                    ray_mask=gt.INSTANCE_VISIBLE_CAMERA, alpha_seed=alpha_seed_base, wave_samples=wave_samples,
+                    sample_slots=sample_slots)
+                k_shade.set_from(scene_args).set(
+                    params=params_buf, camera=camera, rays=rays, hits=hits, paths=paths, work_list=live_lists[0],
+                    work_count=live_counts[0], active=active, rng_states=rng, shadow_rays=shadow_rays,
+                    shadow_active=shadow_active, shadow_samples=shadow_samples, first_hit_albedo=first_hit[0],
+                    first_hit_normal=first_hit[1], first_hit_depth=first_hit[2])
+                k_shadow.set_from(scene_args).set(
+                    shadow_rays=shadow_rays, work_list=shadow_list, work_count=shadow_count,
+                    shadow_samples=shadow_samples, paths=paths, slot_count=slots, alpha_seed=alpha_seed_base + 1,
+                    wave_samples=wave_samples, sample_slots=sample_slots)
+                k_film.set(params=params_buf, paths=paths, first_hit_albedo=first_hit[0],
+                           first_hit_normal=first_hit[1], first_hit_depth=first_hit[2], film=film.combined,
+                           film_albedo=film.albedo, film_normal=film.normal, film_depth=film.depth)
+                for kernel in (k_camera, k_closest, k_shade, k_shadow, k_film):
+                    kernel.check()
+                enqueue(dev, k_camera.kernel, slots)
                 served = gather_work_lists()
                 # Every slot (the lists' lengths stay on the device), or on a CPU the lists' lengths (launch_sizes.py)
                 sizes = LaunchSizes(dev, live_counts, slots, exact_launch_sizes(dev), served)
@@ -571,25 +573,24 @@ class Renderer:
                 for bounce in range(settings.max_bounces + 2):
                     alpha_seed = alpha_seed_base + bounce * 2
                     if bounce > 0:
-                        k_closest.set_arg(closest_seed_arg, np.uint32(alpha_seed & 0xFFFFFFFF))
-                        for kernel, arg in ((k_closest, len(bvh_args) + 1), (k_shade, shade_list_arg)):
-                            kernel.set_arg(arg, live_lists[served])
-                            kernel.set_arg(arg + 1, live_counts[served])
+                        k_closest.set(alpha_seed=alpha_seed)
+                        for kernel in (k_closest, k_shade):
+                            kernel.set(work_list=live_lists[served], work_count=live_counts[served])
                     if bounce == 1:
-                        k_closest.set_arg(ray_mask_arg, np.int32(gt.INSTANCE_VISIBLE_BOUNCE))
+                        k_closest.set(ray_mask=gt.INSTANCE_VISIBLE_BOUNCE)
                     live_paths = sizes.live()
                     if live_paths == 0:
                         break  # every path of this chunk has ended: the bounces left would find no work
-                    ev = enqueue(dev, k_closest, live_paths)
+                    ev = enqueue(dev, k_closest.kernel, live_paths)
                     self._count(ev, live_counts[served], "primary" if bounce == 0 else "diffuse")
-                    enqueue(dev, k_shade, live_paths)
+                    enqueue(dev, k_shade.kernel, live_paths)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
                     served = gather_work_lists(served, live_paths)  # this bounce's shadow rays, the paths that go on
                     sizes.listed(served)
                     if bounce > 0:
-                        k_shadow.set_arg(shadow_seed_arg, np.uint32((alpha_seed + 1) & 0xFFFFFFFF))
-                    ev = enqueue(dev, k_shadow, live_paths)  # at most one list entry per path shaded
+                        k_shadow.set(alpha_seed=alpha_seed + 1)
+                    ev = enqueue(dev, k_shadow.kernel, live_paths)  # at most one list entry per path shaded
                     self._count(ev, shadow_count, "shadow")
                     if should_stop is not None:
                         # Wait for the bounce before this one only: this bounce's kernels stay queued, so the
@@ -604,7 +605,7 @@ class Renderer:
                     film.partial_pixels = offset  # the chunks before this one hold one more sample
                     dev.queue.finish()
                     return film
-                enqueue(dev, k_film, sample_slots)
+                enqueue(dev, k_film.kernel, sample_slots)
             done += len(wave)
             film.samples = done
             keep_going = True

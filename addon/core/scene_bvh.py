@@ -182,7 +182,7 @@ def flat_scene_bvh(scene, bvh):
 
 
 class BVHOnDevice:
-    """A SceneBVH's buffers on a device, in the order the intersect kernels take them (SCENE_BVH_ARGS)."""
+    """A SceneBVH's buffers on a device; `scene_args` names them as the kernels do (core/kernel_interface.py)."""
 
     def __init__(self, device, scene_bvh, instances=None):
         self.scene_bvh = scene_bvh
@@ -202,8 +202,9 @@ class BVHOnDevice:
             self._set_args()
 
     def _set_args(self):
-        self.args = (self.tlas, np.int32(np.uint32(self.scene_bvh.tlas.root).view(np.int32)), self.instances,
-                     np.int32(self.scene_bvh.instance_count), self.nodes, self.triangles)
+        self.scene_args = {"tlas": self.tlas, "tlas_root": np.uint32(self.scene_bvh.tlas.root).view(np.int32),
+                           "instances": self.instances, "instance_count": self.scene_bvh.instance_count,
+                           "nodes": self.nodes, "tris": self.triangles}
 
     def buffers(self):
         return (self.tlas, self.instances, self.nodes, self.triangles)

@@ -5,7 +5,8 @@ import numpy as np
 from . import gpu_types as gt
 from .bvh import BVH, build_bvh
 from .device import get_device
-from .kernel_launch import launch, program_for
+from .kernel_interface import SCENE_PARAMS, KernelArgs
+from .kernel_launch import enqueue, program_for
 from .scene_bvh import BVHOnDevice, SceneBVH, single_instance_bvh
 
 
@@ -23,9 +24,12 @@ class Tracer:
         # Rays only, no shading: the build without the shader interpreter.
         self.kernels = self.device.kernels(program_for(self.device, self.scene_bvh, shader_programs=False))
         self.on_device = BVHOnDevice(self.device, self.scene_bvh)
-        # Every triangle is opaque here: the alpha-test buffers are placeholders the kernels never read.
+        # Every triangle is opaque here (has_transparency 0): the scene's shading buffers are placeholders the
+        # intersect kernels never read, and so is wave_samples.
         placeholder = self.device.upload(np.zeros(16, np.float32))
-        self.alpha_args = (placeholder,) * 6 + (np.int32(0), np.uint32(0), placeholder, np.int32(1))
+        self.scene_args = {p.name: placeholder if p.is_buffer else 0 for p in SCENE_PARAMS}
+        self.scene_args.update(self.on_device.scene_args)
+        self.scene_args.update(wave_samples=placeholder, alpha_seed=0, sample_slots=1)
 
     def _rays(self, origins, directions, tmin, tmax):
         o = np.asarray(origins, np.float32).reshape(-1, 3)
@@ -39,16 +43,19 @@ class Tracer:
         rays["direction"][:, 3] = np.broadcast_to(np.minimum(np.asarray(tmax, np.float64), 1e30), n)
         return n, self.device.upload(rays)
 
-    def _run(self, kernel, n, rays, out, *extra):
+    def _run(self, name, n, rays, **results):
         """Run an intersect kernel over all n rays: its work list (kernels/work_list.cl) is every index in order."""
+        # Held in locals until the launch is queued: a kernel argument does not keep its buffer alive.
         every_ray = self.device.upload(np.arange(max(n, 1), dtype=np.int32))
-        launch(self.device, kernel, n, *self.on_device.args, rays, every_ray, self.device.upload(np.int32([n])),
-               out, *extra, *self.alpha_args)
+        count = self.device.upload(np.int32([n]))
+        args = KernelArgs(self.kernels[name], name).set_from(self.scene_args)
+        args.set(rays=rays, work_list=every_ray, work_count=count, **results)
+        enqueue(self.device, args.check(), n)
 
     def _closest_hits(self, origins, directions, tmin, tmax, ray_mask):
         n, rays = self._rays(origins, directions, tmin, tmax)
         hits_buf = self.device.empty(max(n, 1) * gt.HIT.itemsize)
-        self._run(self.kernels["intersect_closest"], n, rays, hits_buf, np.int32(ray_mask))
+        self._run("intersect_closest", n, rays, hits=hits_buf, ray_mask=ray_mask)
         hits = np.empty(n, gt.HIT)
         if n:
             self.device.cl.enqueue_copy(self.device.queue, hits, hits_buf)
@@ -74,7 +81,7 @@ class Tracer:
         """True for each ray that meets any shadow-casting triangle in (tmin, tmax)."""
         n, rays = self._rays(origins, directions, tmin, tmax)
         out_buf = self.device.empty(max(n, 1) * 4)
-        self._run(self.kernels["intersect_any"], n, rays, out_buf)
+        self._run("intersect_any", n, rays, occluded=out_buf)
         out = np.empty(n, np.int32)
         if n:
             self.device.cl.enqueue_copy(self.device.queue, out, out_buf)

@@ -14,11 +14,7 @@ HOT_INLINE float filter_offset(__global const float *filter_table, float u)
     return mix(filter_table[i], filter_table[i + 1], f);
 }
 
-__kernel void generate_camera_rays(__global const RenderParams *params, __global const Camera *camera,
-                                   __global const float *filter_table, __global uint4 *rng_states,
-                                   __global Ray *rays, __global int *active, __global int *shadow_active,
-                                   __global PathState *paths, __global const uint *wave_samples,
-                                   uint sampler_seed)
+__kernel void generate_camera_rays(GENERATE_CAMERA_RAYS_PARAMS)
 {
     int i = get_global_id(0);
     if (i >= params->slot_count) return;

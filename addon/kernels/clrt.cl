@@ -2,6 +2,7 @@
  * device and set of -D defines. pocl_builtins.cl comes first: on PoCL it redefines inline and some builtins. */
 #include "pocl_builtins.cl"
 #include "types.h"
+#include "kernel_interface.h" /* generated: each kernel's parameters (core/kernel_interface.py) */
 #include "geometry.cl"
 #include "rng.cl"
 #include "sampler.cl"

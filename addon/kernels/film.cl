@@ -6,32 +6,26 @@
  * contribution to the path (intersect_any + add_unoccluded_light without the occlusion buffer between them).
  * A listed slot i holds one or two rays (split light groups, shade.cl): at i and at i + slot_count, their
  * number in samples[i].contribution.w. One work item takes both, so no two add to one path at once. */
-__kernel void trace_shadow_rays(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *list,
-                                __global const int *count, __global const ShadowSample *samples,
-                                __global PathState *paths, int slot_count, ALPHA_ARGS)
+__kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
 {
-    int i = work_item_slot(list, count);
+    int i = work_item_slot(work_list, work_count);
     if (i < 0) return;
-    int n = (int)samples[i].contribution.w;
+    int n = (int)shadow_samples[i].contribution.w;
     for (int k = 0; k < n; ++k) {
         int s = i + k * slot_count;
-        Ray r = rays[s];
+        Ray r = shadow_rays[s];
         AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots,
                                      has_transparency, alpha_seed, wave_samples, sample_slots, i, k);
         Hit h = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
                           r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true, &alpha);
-        if (h.prim < 0) paths[i].radiance.xyz += samples[s].contribution.xyz;
+        if (h.prim < 0) paths[i].radiance.xyz += shadow_samples[s].contribution.xyz;
     }
 }
 
 /* A wave's samples into the film, one work item per pixel of the wave: each adds the wave's samples of its pixel
  * in sample order (so no two work items add to one pixel, and the sums round as one sample per wave would), and
  * with each the first hit's passes that shade left in the slot (first_hit_*, written where PATH_PRIMARY_HIT). */
-__kernel void accumulate_samples(__global const RenderParams *params, __global const PathState *paths,
-                                 __global const float4 *first_hit_albedo, __global const float4 *first_hit_normal,
-                                 __global const float2 *first_hit_depth, __global float4 *film,
-                                 __global float4 *film_albedo, __global float4 *film_normal,
-                                 __global float2 *film_depth)
+__kernel void accumulate_samples(ACCUMULATE_SAMPLES_PARAMS)
 {
     int p = get_global_id(0);
     int stride = params->sample_slots;

@@ -490,23 +490,9 @@ inline bool sample_bounce(__global const RenderParams *params, __global const fl
 /* The shade stage: for every live path, the light it passed (analytic lights with a size), the world if it
  * escaped, else what its hit emits, the first hit's passes, one shadow ray (next-event estimation) and the next
  * ray or the end of the path. */
-__kernel void shade(__global const RenderParams *params, __global const Camera *camera, __global Ray *rays,
-                    __global const Hit *hits, __global const TriangleShading *shading,
-                    __global const Instance *instances, __global const int *material_slots,
-                    __global const Material *materials, __global const Closure *closures,
-                    __global const float4 *programs, __global const ObjectShading *objects,
-                    __global const TextureInfo *textures, __global const float4 *texels,
-                    __global const float4 *corner_colors, __global const float4 *corner_attributes,
-                    __global const float4 *instance_attributes, __global const Light *lights, __global const Emitter *emitters,
-                    __global const float *emitter_cdf, __global const LightTreeNode *light_tree,
-                    __global const float *world_cdf, __global PathState *paths,
-                    __global const int *live, __global const int *live_count, __global int *active,
-                    __global uint4 *rng_states, __global Ray *shadow_rays, __global int *shadow_active,
-                    __global ShadowSample *shadow_samples,
-                    __global float4 *first_hit_albedo, __global float4 *first_hit_normal,
-                    __global float2 *first_hit_depth)
+__kernel void shade(SHADE_PARAMS)
 {
-    int i = work_item_slot(live, live_count); /* a live path's slot (work_list.cl) */
+    int i = work_item_slot(work_list, work_count); /* a live path's slot (work_list.cl) */
     if (i < 0) return;
 
     PathState path = paths[i];

@@ -237,12 +237,6 @@ HOT_INLINE Hit trace_ray(SCENE_BVH_ARGS, float3 org, float3 dir, float tmin, flo
     }
 }
 
-#define ALPHA_ARGS                                                                                          \
-    __global const TriangleShading *shading, __global const Material *materials,                            \
-        __global const Closure *closures, __global const TextureInfo *textures, __global const float4 *texels, \
-        __global const int *material_slots, int has_transparency, uint alpha_seed,                          \
-        __global const uint *wave_samples, int sample_slots
-
 /* The alpha test of slot `slot`'s ray (`group` 1: its second shadow ray). alpha_seed is the launch's seed for the
  * wave's first sample; a slot of a later sample of the wave (slot / sample_slots) moves it by that sample's number,
  * and the ray is keyed on its place within its sample, so each ray draws the numbers it would draw in a wave of
@@ -273,10 +267,9 @@ HOT_INLINE AlphaTest alpha_test(__global const TriangleShading *shading, __globa
 
 /* Closest hit for every listed ray (work_list.cl): camera, bounce and test rays all come through here; ray_mask
  * says which kind they are (INSTANCE_VISIBLE_CAMERA or _BOUNCE). */
-__kernel void intersect_closest(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *list,
-                                __global const int *count, __global Hit *hits, int ray_mask, ALPHA_ARGS)
+__kernel void intersect_closest(INTERSECT_CLOSEST_PARAMS)
 {
-    int i = work_item_slot(list, count);
+    int i = work_item_slot(work_list, work_count);
     if (i < 0) return;
     Ray r = rays[i];
     AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
@@ -286,10 +279,9 @@ __kernel void intersect_closest(SCENE_BVH_ARGS, __global const Ray *rays, __glob
 }
 
 /* Occlusion for every listed ray (work_list.cl): 1 when anything that casts shadows lies in (tmin, tmax). */
-__kernel void intersect_any(SCENE_BVH_ARGS, __global const Ray *rays, __global const int *list,
-                            __global const int *count, __global int *occluded, ALPHA_ARGS)
+__kernel void intersect_any(INTERSECT_ANY_PARAMS)
 {
-    int i = work_item_slot(list, count);
+    int i = work_item_slot(work_list, work_count);
     if (i < 0) return;
     Ray r = rays[i];
     AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,

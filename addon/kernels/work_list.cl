@@ -50,17 +50,14 @@ HOT_INLINE int work_item_slot(__global const int *list, __global const int *coun
  * clears when a path ends) and of the shadow rays shade wrote (`shadow_active`, cleared here once listed, so
  * no flag outlives its bounce), into lists whose counts the host zeroed before this launch. After the camera
  * rays (`from_list` 0) every slot is looked at; after a shade only the slots of the list that shade served
- * (`from`, `from_count`: the only paths that can still be live or have written a shadow ray), so the gather's
+ * (`served`, `served_count`: the only paths that can still be live or have written a shadow ray), so the gather's
  * cost follows the live paths, not the slots. A work group counts its slots of each kind in local memory and
  * takes their places in each list with one global atomic, so the counters see one atomic per group, not one per
  * path, and a group's slots stay together in the list. */
-__kernel void gather_work_lists(__global const int *active, __global int *shadow_active, int slot_count,
-                                int from_list, __global const int *from, __global const int *from_count,
-                                __global int *live, __global int *live_count, __global int *shadow_list,
-                                __global int *shadow_count)
+__kernel void gather_work_lists(GATHER_WORK_LISTS_PARAMS)
 {
     __local int group_live, group_shadow, first_live, first_shadow;
-    int i = from_list ? work_item_slot(from, from_count)
+    int i = from_list ? work_item_slot(served, served_count)
                       : ((int)get_global_id(0) < slot_count ? (int)get_global_id(0) : -1);
     if (get_local_id(0) == 0) group_live = group_shadow = 0;
     barrier(CLK_LOCAL_MEM_FENCE);

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from addon.core import RenderSettings, Renderer
+from addon.core.kernel_interface import KernelArgs
 from addon.core.kernel_launch import LOCAL_SIZE
 from tests.core.probes import probe_kernel
 
@@ -71,9 +72,11 @@ def gather(device, active, shadow_active, served=None, work_items=None):
     live_count, shadow_count = buf([0]), buf([0])
     n = slots if served is None else work_items
     groups = max(1, -(-n // LOCAL_SIZE))
-    probe_kernel(device, "gather_work_lists")(
-        q, (groups * LOCAL_SIZE,), (LOCAL_SIZE,), active_buf, shadow_buf, np.int32(slots),
-        np.int32(served is not None), from_buf, from_count, live, live_count, shadow_list, shadow_count)
+    kernel = KernelArgs(probe_kernel(device, "gather_work_lists")).set(
+        active=active_buf, shadow_active=shadow_buf, slot_count=slots, from_list=served is not None,
+        served=from_buf, served_count=from_count, live=live, live_count=live_count, shadow_list=shadow_list,
+        shadow_count=shadow_count).check()
+    cl.enqueue_nd_range_kernel(q, kernel, (groups * LOCAL_SIZE,), (LOCAL_SIZE,))
     out = {}
     for name, b, size in (("live", live, slots), ("shadow", shadow_list, slots), ("flags", shadow_buf, slots),
                           ("live_count", live_count, 1), ("shadow_count", shadow_count, 1)):

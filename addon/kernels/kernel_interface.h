@@ -1,0 +1,244 @@
+/* GENERATED from the table in core/kernel_interface.py by `python -m addon.core.kernel_interface`:
+ * edit the table, not this file (tests/core/test_kernel_interface.py checks that they agree).
+ *
+ * Each kernel's parameter list, and SceneBuffers: the scene's buffers and counts in one private struct
+ * that device helpers take as `const SceneBuffers *`. */
+#ifndef CLRT_KERNEL_INTERFACE_H
+#define CLRT_KERNEL_INTERFACE_H
+
+/* The scene group: every SCENE_KERNELS kernel takes it whole. */
+typedef struct {
+    __global const BVHNode *tlas; /* top-level BVH nodes over the instances (core/scene_bvh.py) */
+    int tlas_root; /* the top-level BVH's root reference */
+    __global const Instance *instances; /* Instance records, top-level order */
+    int instance_count; /* Instance records */
+    __global const BVHNode *nodes; /* every mesh's BVH nodes, one after another */
+    __global const PackedTriangle *tris; /* every mesh's packed triangles, BVH order */
+    __global const TriangleShading *shading; /* per-triangle normals, UVs, tangents, material slot, emissive rank */
+    __global const int *material_slots; /* each instance's material per slot */
+    __global const Material *materials; /* Material records */
+    __global const Closure *closures; /* Closure records */
+    __global const float4 *programs; /* shader programs (kernels/svm_run.cl), the world's last */
+    __global const ObjectShading *objects; /* texture space and Object Info per instance, Instance order */
+    __global const TextureInfo *textures; /* texture layouts (core/textures.py) */
+    __global const float4 *texels; /* every texture's texels */
+    __global const float4 *corner_colors; /* Color Attribute: three per triangle (a placeholder without) */
+    __global const float4 *corner_attributes; /* named attributes: three per triangle and channel */
+    __global const float4 *instance_attributes; /* Object attributes: one per instance and channel */
+    __global const Light *lights; /* analytic lights (core/lights.py) */
+    __global const Emitter *emitters; /* the light distribution's entries (core/light_sampling.py) */
+    __global const float *emitter_cdf; /* the distant group's CDF */
+    __global const LightTreeNode *light_tree; /* the local group's light tree */
+    __global const float *world_cdf; /* the world map's importance table (core/environment.py) */
+    int has_transparency; /* whether any material has a Transparent closure (alpha test) */
+} SceneBuffers;
+
+/* Inside a kernel that takes the scene group: a SceneBuffers named s from its parameters. */
+#define SCENE_BUFFERS(s)                          \
+    SceneBuffers s;                               \
+    s.tlas = tlas;                                \
+    s.tlas_root = tlas_root;                      \
+    s.instances = instances;                      \
+    s.instance_count = instance_count;            \
+    s.nodes = nodes;                              \
+    s.tris = tris;                                \
+    s.shading = shading;                          \
+    s.material_slots = material_slots;            \
+    s.materials = materials;                      \
+    s.closures = closures;                        \
+    s.programs = programs;                        \
+    s.objects = objects;                          \
+    s.textures = textures;                        \
+    s.texels = texels;                            \
+    s.corner_colors = corner_colors;              \
+    s.corner_attributes = corner_attributes;      \
+    s.instance_attributes = instance_attributes;  \
+    s.lights = lights;                            \
+    s.emitters = emitters;                        \
+    s.emitter_cdf = emitter_cdf;                  \
+    s.light_tree = light_tree;                    \
+    s.world_cdf = world_cdf;                      \
+    s.has_transparency = has_transparency
+
+/* generate_camera_rays */
+#define GENERATE_CAMERA_RAYS_PARAMS       \
+    __global const RenderParams *params,  \
+    __global const Camera *camera,        \
+    __global const float *filter_table,   \
+    __global uint4 *rng_states,           \
+    __global Ray *rays,                   \
+    __global int *active,                 \
+    __global PathState *paths,            \
+    __global int *shadow_active,          \
+    __global const uint *wave_samples,    \
+    uint sampler_seed
+
+/* intersect_closest */
+#define INTERSECT_CLOSEST_PARAMS                 \
+    __global const BVHNode *tlas,                \
+    int tlas_root,                               \
+    __global const Instance *instances,          \
+    int instance_count,                          \
+    __global const BVHNode *nodes,               \
+    __global const PackedTriangle *tris,         \
+    __global const TriangleShading *shading,     \
+    __global const int *material_slots,          \
+    __global const Material *materials,          \
+    __global const Closure *closures,            \
+    __global const float4 *programs,             \
+    __global const ObjectShading *objects,       \
+    __global const TextureInfo *textures,        \
+    __global const float4 *texels,               \
+    __global const float4 *corner_colors,        \
+    __global const float4 *corner_attributes,    \
+    __global const float4 *instance_attributes,  \
+    __global const Light *lights,                \
+    __global const Emitter *emitters,            \
+    __global const float *emitter_cdf,           \
+    __global const LightTreeNode *light_tree,    \
+    __global const float *world_cdf,             \
+    int has_transparency,                        \
+    __global const Ray *rays,                    \
+    __global Hit *hits,                          \
+    __global const uint *wave_samples,           \
+    __global const int *work_list,               \
+    __global const int *work_count,              \
+    int ray_mask,                                \
+    uint alpha_seed,                             \
+    int sample_slots
+
+/* intersect_any */
+#define INTERSECT_ANY_PARAMS                     \
+    __global const BVHNode *tlas,                \
+    int tlas_root,                               \
+    __global const Instance *instances,          \
+    int instance_count,                          \
+    __global const BVHNode *nodes,               \
+    __global const PackedTriangle *tris,         \
+    __global const TriangleShading *shading,     \
+    __global const int *material_slots,          \
+    __global const Material *materials,          \
+    __global const Closure *closures,            \
+    __global const float4 *programs,             \
+    __global const ObjectShading *objects,       \
+    __global const TextureInfo *textures,        \
+    __global const float4 *texels,               \
+    __global const float4 *corner_colors,        \
+    __global const float4 *corner_attributes,    \
+    __global const float4 *instance_attributes,  \
+    __global const Light *lights,                \
+    __global const Emitter *emitters,            \
+    __global const float *emitter_cdf,           \
+    __global const LightTreeNode *light_tree,    \
+    __global const float *world_cdf,             \
+    int has_transparency,                        \
+    __global const Ray *rays,                    \
+    __global const uint *wave_samples,           \
+    __global const int *work_list,               \
+    __global const int *work_count,              \
+    __global int *occluded,                      \
+    uint alpha_seed,                             \
+    int sample_slots
+
+/* shade */
+#define SHADE_PARAMS                             \
+    __global const RenderParams *params,         \
+    __global const Camera *camera,               \
+    __global const BVHNode *tlas,                \
+    int tlas_root,                               \
+    __global const Instance *instances,          \
+    int instance_count,                          \
+    __global const BVHNode *nodes,               \
+    __global const PackedTriangle *tris,         \
+    __global const TriangleShading *shading,     \
+    __global const int *material_slots,          \
+    __global const Material *materials,          \
+    __global const Closure *closures,            \
+    __global const float4 *programs,             \
+    __global const ObjectShading *objects,       \
+    __global const TextureInfo *textures,        \
+    __global const float4 *texels,               \
+    __global const float4 *corner_colors,        \
+    __global const float4 *corner_attributes,    \
+    __global const float4 *instance_attributes,  \
+    __global const Light *lights,                \
+    __global const Emitter *emitters,            \
+    __global const float *emitter_cdf,           \
+    __global const LightTreeNode *light_tree,    \
+    __global const float *world_cdf,             \
+    int has_transparency,                        \
+    __global uint4 *rng_states,                  \
+    __global Ray *rays,                          \
+    __global const Hit *hits,                    \
+    __global int *active,                        \
+    __global PathState *paths,                   \
+    __global Ray *shadow_rays,                   \
+    __global int *shadow_active,                 \
+    __global ShadowSample *shadow_samples,       \
+    __global float4 *first_hit_albedo,           \
+    __global float4 *first_hit_normal,           \
+    __global float2 *first_hit_depth,            \
+    __global const int *work_list,               \
+    __global const int *work_count
+
+/* trace_shadow_rays */
+#define TRACE_SHADOW_RAYS_PARAMS                  \
+    __global const BVHNode *tlas,                 \
+    int tlas_root,                                \
+    __global const Instance *instances,           \
+    int instance_count,                           \
+    __global const BVHNode *nodes,                \
+    __global const PackedTriangle *tris,          \
+    __global const TriangleShading *shading,      \
+    __global const int *material_slots,           \
+    __global const Material *materials,           \
+    __global const Closure *closures,             \
+    __global const float4 *programs,              \
+    __global const ObjectShading *objects,        \
+    __global const TextureInfo *textures,         \
+    __global const float4 *texels,                \
+    __global const float4 *corner_colors,         \
+    __global const float4 *corner_attributes,     \
+    __global const float4 *instance_attributes,   \
+    __global const Light *lights,                 \
+    __global const Emitter *emitters,             \
+    __global const float *emitter_cdf,            \
+    __global const LightTreeNode *light_tree,     \
+    __global const float *world_cdf,              \
+    int has_transparency,                         \
+    __global PathState *paths,                    \
+    __global const Ray *shadow_rays,              \
+    __global const ShadowSample *shadow_samples,  \
+    __global const uint *wave_samples,            \
+    __global const int *work_list,                \
+    __global const int *work_count,               \
+    uint alpha_seed,                              \
+    int sample_slots,                             \
+    int slot_count
+
+/* gather_work_lists */
+#define GATHER_WORK_LISTS_PARAMS       \
+    __global const int *active,        \
+    __global int *shadow_active,       \
+    __global const int *served,        \
+    __global const int *served_count,  \
+    __global int *live,                \
+    __global int *live_count,          \
+    __global int *shadow_list,         \
+    __global int *shadow_count,        \
+    int slot_count,                    \
+    int from_list
+
+/* accumulate_samples */
+#define ACCUMULATE_SAMPLES_PARAMS             \
+    __global const RenderParams *params,      \
+    __global const PathState *paths,          \
+    __global const float4 *first_hit_albedo,  \
+    __global const float4 *first_hit_normal,  \
+    __global const float2 *first_hit_depth,   \
+    __global float4 *film,                    \
+    __global float4 *film_albedo,             \
+    __global float4 *film_normal,             \
+    __global float2 *film_depth
+
+#endif

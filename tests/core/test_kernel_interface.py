@@ -1,0 +1,90 @@
+"""The kernel interface table (core/kernel_interface.py) against what it describes: the generated header, the
+compiled kernels' own parameter lists, the scene's and the tracer's arguments, and binding by name."""
+
+import numpy as np
+import pytest
+
+from addon.core import kernel_interface as ki
+from addon.core.device import Device
+
+
+def test_the_generated_header_is_the_table_s():
+    """kernels/kernel_interface.h is what the table generates: an edited table without a regenerated header (or a
+    hand edit of the header) fails here. Regenerate with `python -m addon.core.kernel_interface`."""
+    assert ki.HEADER_PATH.read_text(encoding="utf-8") == ki.render_header()
+
+
+def test_compiled_kernels_take_the_table_s_parameters(tmp_path, monkeypatch, device):
+    """The OpenCL compiler's own account of every kernel (clGetKernelArgInfo, which needs -cl-kernel-arg-info and a
+    fresh build): each parameter's name, address space and constness in the table's order, so the host's
+    binding by name sets the argument the kernel means."""
+    cl = device.cl
+    monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CLRT_BUILD_OPTIONS", "-cl-kernel-arg-info")
+    fresh = Device(device.info)
+    kernels = fresh.kernels(fresh.program({"BVH_STACK_SIZE": 8, "TLAS_STACK_SIZE": 8, "CLRT_FEATURE_SVM": 1}))
+    info = cl.kernel_arg_info
+    for name in ki.KERNELS:
+        kernel = kernels[name]
+        params = ki.kernel_params(name)
+        assert kernel.num_args == len(params), name
+        for i, p in enumerate(params):
+            assert kernel.get_arg_info(i, info.NAME) == p.name, (name, i)
+            space = kernel.get_arg_info(i, info.ADDRESS_QUALIFIER)
+            qualifier = kernel.get_arg_info(i, info.TYPE_QUALIFIER)
+            if p.is_buffer:
+                assert space == cl.kernel_arg_address_qualifier.GLOBAL, (name, p.name)
+                const = bool(qualifier & cl.kernel_arg_type_qualifier.CONST)
+                assert const == (name not in p.writes), (name, p.name)
+                assert kernel.get_arg_info(i, info.TYPE_NAME).rstrip("*").strip() == p.ctype, (name, p.name)
+            else:
+                assert space == cl.kernel_arg_address_qualifier.PRIVATE, (name, p.name)
+                assert kernel.get_arg_info(i, info.TYPE_NAME) == p.ctype, (name, p.name)
+
+
+def test_every_parameter_is_read_or_written_by_a_kernel():
+    """A row that no kernel takes would be dead weight; a kernel the table names must exist in KERNELS."""
+    for p in ki.PARAMS:
+        assert p.kernels, p.name
+        assert set(p.reads) | set(p.writes) <= set(ki.KERNELS), p.name
+    assert len(ki.BY_NAME) == len(ki.PARAMS), "parameter names must be unique"
+
+
+def test_scene_and_tracer_name_every_scene_parameter(device):
+    """SceneOnDevice and the ray-query tracer bind the scene group by name: each names exactly the table's scene
+    parameters (a buffer added to the table but not uploaded fails here, before any kernel runs)."""
+    from addon.core.integrator import SceneOnDevice
+    from addon.core.procedural import cornell_box
+    from addon.core.tracer import Tracer
+    names = {p.name for p in ki.SCENE_PARAMS}
+    scene = cornell_box()
+    assert set(SceneOnDevice(device, scene).scene_args()) == names
+    tracer = Tracer(scene.triangles, device)
+    assert names <= set(tracer.scene_args)
+
+
+def test_binding_by_name_refuses_unknown_and_missing_arguments(device):
+    from addon.core.tracer import Tracer
+    from addon.core.procedural import cornell_box
+    kernel = Tracer(cornell_box().triangles, device).kernels["intersect_any"]
+    args = ki.KernelArgs(kernel, "intersect_any")
+    with pytest.raises(KeyError, match="no parameter 'hits'"):
+        args.set(hits=None)
+    args.set(alpha_seed=-1)  # a uint wraps to 32 bits, as the kernel reads it
+    with pytest.raises(RuntimeError, match="never set"):
+        args.check()
+    with pytest.raises(KeyError, match="not a kernel"):
+        ki.kernel_params("no_such_kernel")
+
+
+def test_slot_bytes_follow_the_size_rules():
+    """Bytes per path slot from the table, against the wave buffers counted by hand: rays and shadow rays (Ray),
+    hits, path states, shadow samples, five int lists and flags (active, shadow_active, two live lists, the shadow
+    list), the sampler state (uint4) and the first hit's albedo, normal (float4) and depth (float2); split light
+    groups add a second shadow ray and sample."""
+    from addon.core import gpu_types as gt
+    by_hand = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
+               + 5 * 4 + 16 + 16 + 16 + 8)
+    assert ki.slot_bytes() == by_hand
+    assert ki.slot_bytes(split_light_groups=True) == by_hand + gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize
+    assert np.int32(ki._scalar("uint", -1).view(np.int32)) == -1
