@@ -10,14 +10,14 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
 {
     int i = work_item_slot(work_list, work_count);
     if (i < 0) return;
+    SCENE_BUFFERS(scene);
     int n = (int)shadow_samples[i].contribution.w;
     for (int k = 0; k < n; ++k) {
         int s = i + k * slot_count;
         Ray r = shadow_rays[s];
-        AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots,
-                                     has_transparency, alpha_seed, wave_samples, sample_slots, i, k);
-        Hit h = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
-                          r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true, &alpha);
+        AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, k);
+        Hit h = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW,
+                          true, &alpha);
         if (h.prim < 0) paths[i].radiance.xyz += shadow_samples[s].contribution.xyz;
     }
 }

@@ -44,11 +44,10 @@ inline bool consistent_side(float3 ns, float3 ng, float3 wi)
 /* Light from the analytic lights with a size that the ray from `origin` along `dir` passes before `tmax`: for a
  * bounce, each MIS-weighted against the light sample that could have found it (the bounce's pdf was last_pdf);
  * for a camera ray (last_pdf 0), the lights visible to the camera, unweighted. */
-inline float3 lights_on_ray(__global const RenderParams *params, __global const Light *lights,
-                            __global const Emitter *emitters, __global const LightTreeNode *light_tree,
-                            __global const float *emitter_cdf, float3 origin, float4 receiver, float3 dir,
-                            float tmax, float last_pdf)
+inline float3 lights_on_ray(__global const RenderParams *params, const SceneBuffers *scene, float3 origin,
+                            float4 receiver, float3 dir, float tmax, float last_pdf)
 {
+    __global const Light *lights = scene->lights;
     float3 sum = (float3)(0.0f);
     bool camera_ray = !(last_pdf > 0.0f);
     for (int k = 0; k < params->analytic_light_count; ++k) {
@@ -57,7 +56,8 @@ inline float3 lights_on_ray(__global const RenderParams *params, __global const 
         if (camera_ray && !(LIGHT_FLAGS(lights[k]) & LIGHT_VISIBLE_TO_CAMERA)) continue;
         if (hit_light(&lights[k], origin, dir, tmax, &L, &pdf))
             sum += camera_ray ? L : L * power_heuristic(last_pdf, pdf * emitter_pick_probability(
-                                                  params, light_tree, emitter_cdf, emitters, k, origin, receiver));
+                                                  params, scene->light_tree, scene->emitter_cdf, scene->emitters, k,
+                                                  origin, receiver));
     }
     return sum;
 }
@@ -105,11 +105,10 @@ inline void svm_context_path(SvmContext *ctx, const PathState *path, float ray_l
  * Cycles shades the background: P the direction, N and I its opposite), else world_radiance. `camera_ray`:
  * Light Path's Is Camera Ray (a camera ray that escaped, not a light sample). */
 inline float3 background_radiance(__global const RenderParams *params, __global const Camera *camera,
-                                  __global const float4 *programs, __global const TextureInfo *textures,
-                                  __global const float4 *texels, const PathState *path, float3 dir, bool camera_ray)
+                                  const SceneBuffers *scene, const PathState *path, float3 dir, bool camera_ray)
 {
     int start = CLRT_FEATURE_SVM ? params->world_program.x : -1;
-    if (start < 0) return world_radiance(params, textures, texels, dir);
+    if (start < 0) return world_radiance(params, scene->textures, scene->texels, dir);
     SvmContext ctx;
     float3 d = normalize(dir);
     ctx.P = ctx.generated = ctx.object = d;
@@ -143,20 +142,19 @@ inline float3 background_radiance(__global const RenderParams *params, __global 
     ctx.diffuse_ray = !camera_ray && path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
     ctx.last_bounce = camera_ray ? -1 : path->last_bounce; /* a light sample: no bounce made it */
     float4 reg[SVM_REGISTERS];
-    svm_run(programs, start, &ctx, reg, textures, texels);
+    svm_run(scene->programs, start, &ctx, reg, scene->textures, scene->texels);
     return fmax(reg[params->world_program.y % SVM_REGISTERS].xyz, (float3)(0.0f));
 }
 
 /* A ray that escaped: the world's radiance, MIS-weighted against the world's light sample when a bounce made the
  * ray (path.world_pdf); nothing for a camera ray on a transparent film. Ends the path. */
 inline void shade_escaped(__global const RenderParams *params, __global const Camera *camera,
-                          __global const float4 *programs, __global const TextureInfo *textures,
-                          __global const float4 *texels, PathState *path, float3 dir, float last_pdf)
+                          const SceneBuffers *scene, PathState *path, float3 dir, float last_pdf)
 {
     float3 throughput = path->throughput.xyz;
     float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path->world_pdf) : 1.0f;
     if (!(path->bounce == 0 && params->transparent_film)) {
-        float3 L = background_radiance(params, camera, programs, textures, texels, path, dir, path->bounce == 0);
+        float3 L = background_radiance(params, camera, scene, path, dir, path->bounce == 0);
         path->radiance.xyz += clamp_contribution(params, throughput * L * weight, path->bounce - 1);
     }
     path->flags &= ~PATH_ALIVE;
@@ -247,21 +245,18 @@ inline SvmContext svm_context(__global const Camera *camera, __global const Rend
  * bounce's first random number (sampler set 0), two-sided normals, the normal map, the Light Paths > Caustics
  * filters. */
 inline ShadingPoint shading_point(__global const RenderParams *params, __global const Camera *camera,
-                                  __global const TriangleShading *shading,
-                                  __global const Instance *instances, __global const int *material_slots,
-                                  __global const Material *materials, __global const Closure *closures,
-                                  __global const float4 *programs, __global const ObjectShading *objects,
-                                  __global const TextureInfo *textures, __global const float4 *texels,
-                                  __global const float4 *corner_colors, int corner_color_triangles,
-                                  __global const float4 *corner_attributes,
-                                  __global const float4 *instance_attributes,
-                                  const PathState *path, const Ray *ray, const Hit *hit, uint4 *rng)
+                                  const SceneBuffers *scene, const PathState *path, const Ray *ray, const Hit *hit,
+                                  uint4 *rng)
 {
+    __global const TriangleShading *shading = scene->shading;
+    __global const Closure *closures = scene->closures;
+    __global const TextureInfo *textures = scene->textures;
+    __global const float4 *texels = scene->texels;
     ShadingPoint sp;
     float3 dir = ray->direction.xyz;
     float handedness;
-    sp.sh = hit_shading(shading, instances, material_slots, hit, &handedness);
-    __global const Material *mat = &materials[SHADING_MATERIAL(sp.sh)];
+    sp.sh = hit_shading(shading, scene->instances, scene->material_slots, hit, &handedness);
+    __global const Material *mat = &scene->materials[SHADING_MATERIAL(sp.sh)];
     sp.uv = triangle_uv(&shading[hit->prim], hit->u, hit->v);
     float w = 1.0f - hit->u - hit->v;
     float3 ns = w * sp.sh.n0.xyz + hit->u * sp.sh.n1.xyz + hit->v * sp.sh.n2.xyz;
@@ -279,23 +274,23 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     float4 reg[SVM_REGISTERS];
     int program = CLRT_FEATURE_SVM ? mat->closures.w : -1; /* a constant -1 drops the interpreter */
     if (program >= 0) {
-        SvmContext ctx = svm_context(camera, params, &instances[hit->instance], &objects[hit->instance], path, &sp,
-                                     dir, hit->t, backface, handedness);
+        SvmContext ctx = svm_context(camera, params, &scene->instances[hit->instance], &scene->objects[hit->instance],
+                                     path, &sp, dir, hit->t, backface, handedness);
         /* Color Attribute: the triangle's corner colours by the hit's barycentrics, as Cycles interpolates a
          * corner (or point) attribute; triangles past the exported ones (a mesh without colours) read zero. */
         ctx.color_attribute = (float4)(0.0f);
-        if (hit->prim < corner_color_triangles) {
-            __global const float4 *cc = &corner_colors[3 * hit->prim];
+        if (hit->prim < params->corner_color_triangles) {
+            __global const float4 *cc = &scene->corner_colors[3 * hit->prim];
             ctx.color_attribute = (1.0f - hit->u - hit->v) * cc[0] + hit->u * cc[1] + hit->v * cc[2];
         }
-        ctx.attributes = corner_attributes;
+        ctx.attributes = scene->corner_attributes;
         ctx.attribute_triangles = params->attribute_triangles;
         ctx.attribute_prim = hit->prim;
         ctx.attribute_uv = (float2)(hit->u, hit->v);
-        ctx.instance_attributes = instance_attributes;
+        ctx.instance_attributes = scene->instance_attributes;
         ctx.instance_attribute_channels = params->instance_attribute_channels;
         ctx.attribute_instance = hit->instance;
-        svm_run(programs, program, &ctx, reg, textures, texels);
+        svm_run(scene->programs, program, &ctx, reg, textures, texels);
         int er = as_int(mat->emission.w);
         if (er >= 0) sp.emission = fmax(reg[er % SVM_REGISTERS].xyz, (float3)(0.0f));
     }
@@ -326,10 +321,8 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
 
 /* Emission the ray found at the hit, MIS-weighted against the light sample that could have picked the same
  * emitter (the instance's entry, sh.n2.w) from the ray's origin. */
-inline void add_emission(__global const RenderParams *params, __global const LightTreeNode *light_tree,
-                         __global const float *emitter_cdf, __global const Emitter *emitters,
-                         __global const Material *materials, PathState *path, const ShadingPoint *sp,
-                         const Ray *ray, const Hit *hit, float last_pdf)
+inline void add_emission(__global const RenderParams *params, const SceneBuffers *scene, PathState *path,
+                         const ShadingPoint *sp, const Ray *ray, const Hit *hit, float last_pdf)
 {
     float3 emission = sp->emission;
     if (!(max3(emission) > 0.0f)) return;
@@ -338,7 +331,7 @@ inline void add_emission(__global const RenderParams *params, __global const Lig
     int emitter = SHADING_EMITTER(sp->sh); /* -1: not in the light distribution */
     if (last_pdf > 0.0f && emitter >= 0) { /* this emitter could also have been reached by light sampling */
         float cos_light = fabs(dot(sp->sh.ng.xyz, dir));
-        float pick = emitter_pick_probability(params, light_tree, emitter_cdf, emitters, emitter,
+        float pick = emitter_pick_probability(params, scene->light_tree, scene->emitter_cdf, scene->emitters, emitter,
                                               ray->origin.xyz, path->light_normal);
         float light_pdf = cos_light > 0.0f ? pick * hit->t * hit->t / (cos_light * SHADING_AREA(sp->sh)) : 0.0f;
         weight = power_heuristic(last_pdf, light_pdf);
@@ -364,12 +357,8 @@ inline void write_first_hit_passes(__global const Camera *camera, __global float
  * weighed by MIS against the bounce that could find the same light. Returns whether a shadow ray was written:
  * *shadow the ray (it stops short of the sampled point as seen from its offset origin), *contribution what
  * reaches the path if it is unoccluded. */
-inline bool next_event_estimation(__global const RenderParams *params, __global const Light *lights,
-                                  __global const Emitter *emitters, __global const float *emitter_cdf,
-                                  __global const LightTreeNode *light_tree, __global const float *world_cdf,
-                                  __global const Material *materials, __global const Camera *camera,
-                                  __global const float4 *programs, __global const TextureInfo *textures,
-                                  __global const float4 *texels, const PathState *path, const ShadingPoint *sp,
+inline bool next_event_estimation(__global const RenderParams *params, __global const Camera *camera,
+                                  const SceneBuffers *scene, const PathState *path, const ShadingPoint *sp,
                                   const BsdfVertex *bv, float3 throughput, float4 receiver, int group, uint4 *rng,
                                   Ray *shadow, float3 *contribution)
 {
@@ -378,9 +367,9 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
     /* The light is chosen at p; a bounce that finds it recomputes the choice at its ray's origin, p moved
      * off the surface by a few ulps (offset_ray_origin), which changes the probability by as little. */
     float pick;
-    int chosen_emitter = choose_emitter(params, light_tree, emitter_cdf, p, receiver, rng_uniform(rng), group,
-                                        &pick);
-    __global const Emitter *em = &emitters[max(chosen_emitter, 0)];
+    int chosen_emitter = choose_emitter(params, scene->light_tree, scene->emitter_cdf, p, receiver, rng_uniform(rng),
+                                        group, &pick);
+    __global const Emitter *em = &scene->emitters[max(chosen_emitter, 0)];
     int kind = chosen_emitter >= 0 ? EMITTER_KIND(*em) : -1;
     float u1 = rng_uniform(rng);
     float u2 = rng_uniform(rng);
@@ -391,7 +380,7 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
     bool found = false;
     if (kind == EMITTER_LIGHT || kind == EMITTER_SUN) {
         LightSample ls;
-        found = sample_light(&lights[EMITTER_INDEX(*em)], p, u1, u2, &ls);
+        found = sample_light(&scene->lights[EMITTER_INDEX(*em)], p, u1, u2, &ls);
         wi = ls.wi;
         distance = ls.distance;
         float bsdf_pdf;
@@ -407,11 +396,10 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
         float3 radiance;
         if (kind == EMITTER_TRIANGLE) {
             found = sample_emissive_triangle(em, p, u1, u2, &wi, &distance, &dir_pdf);
-            radiance = materials[EMITTER_INDEX(*em)].emission.xyz;
+            radiance = scene->materials[EMITTER_INDEX(*em)].emission.xyz;
         } else { /* EMITTER_WORLD */
-            found = sample_world(params, world_cdf, ns, u1, u2, &wi, &dir_pdf);
-            radiance = found ? background_radiance(params, camera, programs, textures, texels, path, wi, false)
-                             : (float3)(0.0f);
+            found = sample_world(params, scene->world_cdf, ns, u1, u2, &wi, &dir_pdf);
+            radiance = found ? background_radiance(params, camera, scene, path, wi, false) : (float3)(0.0f);
         }
         float light_pdf = pick * dir_pdf;
         if (found) {
@@ -447,7 +435,7 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
 
 /* The BSDF-sampled bounce (sampler set 1: lobe, direction, Russian roulette): writes the next ray and updates the
  * path's throughput, MIS pdfs and bounce counts; false ends the path. */
-inline bool sample_bounce(__global const RenderParams *params, __global const float *world_cdf, PathState *path,
+inline bool sample_bounce(__global const RenderParams *params, const SceneBuffers *scene, PathState *path,
                           const ShadingPoint *sp, const BsdfVertex *bv, float3 throughput, float4 receiver,
                           float local_share, uint4 *rng, Ray *next)
 {
@@ -477,7 +465,7 @@ inline bool sample_bounce(__global const RenderParams *params, __global const fl
     next->direction = (float4)(wi, CLRT_FAR);
     path->throughput = (float4)(throughput, bsdf_pdf);
     path->light_normal = receiver;
-    path->world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, world_cdf, ns, wi);
+    path->world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, scene->world_cdf, ns, wi);
     path->bounce += 1;
     record_bounce(path, sharp ? FLT_MAX : bsdf_pdf, lobe);
     path->last_bounce = lobe | (sharp ? LAST_BOUNCE_SINGULAR : 0);
@@ -494,6 +482,7 @@ __kernel void shade(SHADE_PARAMS)
 {
     int i = work_item_slot(work_list, work_count); /* a live path's slot (work_list.cl) */
     if (i < 0) return;
+    SCENE_BUFFERS(scene);
 
     PathState path = paths[i];
     Ray ray = rays[i];
@@ -501,23 +490,21 @@ __kernel void shade(SHADE_PARAMS)
     float3 dir = ray.direction.xyz;
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
     if (params->analytic_light_count > 0) {
-        float3 L = lights_on_ray(params, lights, emitters, light_tree, emitter_cdf, ray.origin.xyz,
-                                 path.light_normal, dir, hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf);
+        float3 L = lights_on_ray(params, &scene, ray.origin.xyz, path.light_normal, dir,
+                                 hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf);
         path.radiance.xyz += clamp_contribution(params, path.throughput.xyz * L, path.bounce - 1);
     }
     if (hit.prim < 0) { /* escaped to the world */
-        shade_escaped(params, camera, programs, textures, texels, &path, dir, last_pdf);
+        shade_escaped(params, camera, &scene, &path, dir, last_pdf);
         active[i] = 0;
         paths[i] = path;
         return;
     }
 
     uint4 rng = rng_states[i];
-    ShadingPoint sp = shading_point(params, camera, shading, instances, material_slots, materials, closures,
-                                    programs, objects, textures, texels, corner_colors, params->corner_color_triangles,
-                                    corner_attributes, instance_attributes, &path, &ray, &hit, &rng);
+    ShadingPoint sp = shading_point(params, camera, &scene, &path, &ray, &hit, &rng);
     bool past_last_bounce = past_bounce_limits(params, &path);
-    add_emission(params, light_tree, emitter_cdf, emitters, materials, &path, &sp, &ray, &hit, last_pdf);
+    add_emission(params, &scene, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) write_first_hit_passes(camera, first_hit_albedo, first_hit_normal, first_hit_depth, i,
                                                  &path, &sp, &ray, hit.t);
 
@@ -533,8 +520,7 @@ __kernel void shade(SHADE_PARAMS)
         float3 c;
         int split = params->split_light_groups;
         int shadows = 0; /* this vertex's shadow rays: slot i, then slot i + slot_count (film.cl) */
-        if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials, camera,
-                                  programs, textures, texels, &path, &sp, &bv, throughput, receiver,
+        if (next_event_estimation(params, camera, &scene, &path, &sp, &bv, throughput, receiver,
                                   split ? LIGHT_GROUP_LOCAL : LIGHT_GROUPS_MIXED, &rng, &shadow, &c)) {
             shadow_rays[i] = shadow;
             shadow_samples[i].contribution = (float4)(c, 1.0f);
@@ -542,8 +528,7 @@ __kernel void shade(SHADE_PARAMS)
         }
         if (split) {
             sampler_begin_second_light(&rng, path.bounce);
-            if (next_event_estimation(params, lights, emitters, emitter_cdf, light_tree, world_cdf, materials,
-                                      camera, programs, textures, texels, &path, &sp, &bv, throughput, receiver,
+            if (next_event_estimation(params, camera, &scene, &path, &sp, &bv, throughput, receiver,
                                       LIGHT_GROUP_DISTANT, &rng, &shadow, &c)) {
                 int s = i + shadows * params->slot_count;
                 shadow_rays[s] = shadow;
@@ -556,7 +541,7 @@ __kernel void shade(SHADE_PARAMS)
             shadow_active[i] = 1;
         }
         Ray next;
-        alive = sample_bounce(params, world_cdf, &path, &sp, &bv, throughput, receiver, local_share, &rng, &next);
+        alive = sample_bounce(params, &scene, &path, &sp, &bv, throughput, receiver, local_share, &rng, &next);
         if (alive) rays[i] = next;
     }
     if (!alive) {

@@ -190,16 +190,15 @@ HOT_INLINE bool trace_mesh(__global const BVHNode *nodes, __global const PackedT
     }
 }
 
-/* The scene's BVHs on the device, as the intersect kernels receive them. */
-#define SCENE_BVH_ARGS                                                                                      \
-    __global const BVHNode *tlas, int tlas_root, __global const Instance *instances, int instance_count,    \
-        __global const BVHNode *nodes, __global const PackedTriangle *tris
-
-/* The closest hit in (tmin, tmax) among the instances that rays of kind ray_mask (INSTANCE_VISIBLE_*) see, or
- * prim = -1. With any_hit, stops at the first hit found. */
-HOT_INLINE Hit trace_ray(SCENE_BVH_ARGS, float3 org, float3 dir, float tmin, float tmax, int ray_mask, bool any_hit,
-                     const AlphaTest *alpha)
+/* The closest hit in (tmin, tmax) among the instances of the scene's two-level BVH that rays of kind ray_mask
+ * (INSTANCE_VISIBLE_*) see, or prim = -1. With any_hit, stops at the first hit found. */
+HOT_INLINE Hit trace_ray(const SceneBuffers *scene, float3 org, float3 dir, float tmin, float tmax, int ray_mask,
+                         bool any_hit, const AlphaTest *alpha)
 {
+    __global const BVHNode *tlas = scene->tlas, *nodes = scene->nodes;
+    __global const Instance *instances = scene->instances;
+    __global const PackedTriangle *tris = scene->tris;
+    int instance_count = scene->instance_count, tlas_root = scene->tlas_root;
     Hit hit;
     hit.t = tmax;
     hit.u = 0.0f;
@@ -241,22 +240,19 @@ HOT_INLINE Hit trace_ray(SCENE_BVH_ARGS, float3 org, float3 dir, float tmin, flo
  * wave's first sample; a slot of a later sample of the wave (slot / sample_slots) moves it by that sample's number,
  * and the ray is keyed on its place within its sample, so each ray draws the numbers it would draw in a wave of
  * one sample. */
-HOT_INLINE AlphaTest alpha_test(__global const TriangleShading *shading, __global const Material *materials,
-                            __global const Closure *closures, __global const TextureInfo *textures,
-                            __global const float4 *texels, __global const int *material_slots, int has_transparency,
-                            uint alpha_seed, __global const uint *wave_samples, int sample_slots, int slot,
-                            int group)
+HOT_INLINE AlphaTest alpha_test(const SceneBuffers *scene, uint alpha_seed, __global const uint *wave_samples,
+                                int sample_slots, int slot, int group)
 {
     AlphaTest a;
-    a.shading = shading;
-    a.materials = materials;
-    a.closures = closures;
-    a.textures = textures;
-    a.texels = texels;
-    a.material_slots = material_slots;
-    a.enabled = has_transparency;
+    a.shading = scene->shading;
+    a.materials = scene->materials;
+    a.closures = scene->closures;
+    a.textures = scene->textures;
+    a.texels = scene->texels;
+    a.material_slots = scene->material_slots;
+    a.enabled = scene->has_transparency;
     a.seed = 0u;
-    if (has_transparency) {
+    if (a.enabled) {
         int sub = slot / sample_slots;
         uint seed = alpha_seed + (wave_samples[sub] - wave_samples[0]) * ALPHA_SEED_SAMPLE_STRIDE;
         int ray = slot - sub * sample_slots + group * sample_slots;
@@ -271,11 +267,10 @@ __kernel void intersect_closest(INTERSECT_CLOSEST_PARAMS)
 {
     int i = work_item_slot(work_list, work_count);
     if (i < 0) return;
+    SCENE_BUFFERS(scene);
     Ray r = rays[i];
-    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
-                                 alpha_seed, wave_samples, sample_slots, i, 0);
-    hits[i] = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
-                        r.origin.w, r.direction.w, ray_mask, false, &alpha);
+    AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, 0);
+    hits[i] = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, ray_mask, false, &alpha);
 }
 
 /* Occlusion for every listed ray (work_list.cl): 1 when anything that casts shadows lies in (tmin, tmax). */
@@ -283,11 +278,11 @@ __kernel void intersect_any(INTERSECT_ANY_PARAMS)
 {
     int i = work_item_slot(work_list, work_count);
     if (i < 0) return;
+    SCENE_BUFFERS(scene);
     Ray r = rays[i];
-    AlphaTest alpha = alpha_test(shading, materials, closures, textures, texels, material_slots, has_transparency,
-                                 alpha_seed, wave_samples, sample_slots, i, 0);
-    Hit h = trace_ray(tlas, tlas_root, instances, instance_count, nodes, tris, r.origin.xyz, r.direction.xyz,
-                      r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true, &alpha);
+    AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, 0);
+    Hit h = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true,
+                      &alpha);
     occluded[i] = h.prim >= 0 ? 1 : 0;
 }
 
