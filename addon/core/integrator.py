@@ -21,14 +21,15 @@ from . import gpu_types as gt
 from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .film import Film
-from .kernel_interface import KERNELS, KernelArgs, slot_bytes
+from .kernel_interface import KernelArgs, slot_bytes
 from .kernel_launch import enqueue, program_for
 from .launch_sizes import LaunchSizes, exact_launch_sizes
 from .light_sampling import build_light_sampling
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
-from .sample_waves import wave_shape
+from .render_params import ChunkParams, FrameLayout, render_params
+from .wave_buffers import WaveBuffers
 
 # Device bytes per path slot: the wave buffers of the interface table (core/kernel_interface.py), each at its
 # size rule (rays, hits, path states, shadow rays and their contributions, the validity flags, the work lists, the
@@ -104,13 +105,6 @@ class RayStats:
     seconds: dict = field(default_factory=lambda: {"primary": 0.0, "diffuse": 0.0, "shadow": 0.0})
 
 
-def filter_glossy_constant(filter_glossy):
-    """The kernel's Filter Glossy constant, as Cycles computes it (scene/integrator.cpp): 1 / value in float32, and
-    0 (Cycles: FLT_MAX) for off."""
-    value = np.float32(filter_glossy)
-    return np.float32(1.0) / value if value > 0 else np.float32(0.0)
-
-
 def shading_records(scene, emissive_rank):
     """Per-triangle shading data (original order, object space) for the shade kernel; `emissive_rank` is each
     triangle's rank among its mesh's emissive triangles (-1: none; light_sampling.instance_emissive_triangles),
@@ -176,11 +170,8 @@ def world_distribution(scene):
 def frame_slots(settings, device_kind=None):
     """(pixels, path slots, samples per wave) of a render with these settings on a device of this kind (None: the
     most slots any kind would take)."""
-    x0, y0, x1, y1 = settings.window()
-    pixels = (x1 - x0) * (y1 - y0)
-    slots, per_wave = wave_shape(pixels, settings.samples, settings.max_slots, device_kind,
-                                 settings.max_wave_samples)
-    return pixels, slots, per_wave
+    layout = FrameLayout.of(settings, device_kind)
+    return layout.pixels, layout.slots, layout.per_wave
 
 
 def frame_bytes(settings, split_light_groups=True, device_kind=None):
@@ -418,207 +409,49 @@ class Renderer:
         default 0 .. settings.samples - 1). A sample's noise depends only on the seed, its number and the pixel, so
         devices that render disjoint sample numbers of one frame add up to the image one device makes."""
         settings.validate()
-        dev, cl, sod = self.device, self.device.cl, self.on_device
-        scene = sod.scene
-        w, h = int(settings.width), int(settings.height)
-        x0, y0, x1, y1 = settings.window()
-        pixels, slots, per_wave = frame_slots(settings, dev.info.kind)
-        # One sample per wave: chunks of `slots` pixels; several: one chunk, the whole region, `pixels` slots per
-        # sample (slots is pixels * per_wave then).
-        sample_slots = slots // per_wave
-        film = Film(dev, x1 - x0, y1 - y0)
-        self.last_film = film
-
-        params = np.zeros((), gt.RENDER_PARAMS)
-        params["world"][:3] = scene.world_color
-        params["world"][3] = sod.world_pick
-        rotation = scene.world_rotation
-        params["world_x"][:3], params["world_y"][:3], params["world_z"][:3] = rotation[0], rotation[1], rotation[2]
-        params["world_map"] = (scene.world_texture, *sod.world_cdf_size, 0)
-        params["max_lobe_bounces"][:3] = settings.lobe_bounce_limits()
-        params["world_program"][:2] = sod.world_program
-        params["emitter_count"] = sod.emitter_count
-        params["analytic_light_count"] = len(scene.lights)
-        params["distant_importance"] = sod.distant_importance
-        params["distant_cone"] = sod.distant_cone
-        params["light_tree_nodes"] = sod.light_tree_nodes
-        params["split_light_groups"] = int(sod.split_light_groups)
-        params["corner_color_triangles"] = sod.corner_color_triangles
-        params["attribute_triangles"] = sod.attribute_triangles
-        params["instance_attribute_channels"] = sod.instance_attribute_channels
-        params["max_bounces"] = settings.max_bounces
-        params["rr_start_bounce"] = settings.rr_start_bounce
-        params["transparent_film"] = int(bool(settings.transparent_film))
-        params["image_width"], params["image_height"] = w, h
-        params["slot_count"] = slots
-        params["sample_slots"] = sample_slots
-        params["region_x"], params["region_y"] = x0, y0
-        params["region_width"], params["region_height"] = x1 - x0, y1 - y0
-        params["filter_width"] = settings.filter_width
-        params["clamp_direct"] = settings.clamp_direct
-        params["filter_glossy"] = filter_glossy_constant(settings.filter_glossy)
-        params["caustics_off"] = ((0 if settings.caustics_reflective else gt.CAUSTICS_REFLECTIVE)
-                                  | (0 if settings.caustics_refractive else gt.CAUSTICS_REFRACTIVE))
-        params["clamp_indirect"] = settings.clamp_indirect
-        camera = dev.upload(scene.camera.to_device(w, h, settings.pixel_aspect))
-        filt = dev.upload(filter_table(settings.filter_width))
-        # uint4 sampler state per slot; the camera kernel begins every sample in it (kernels/sampler.cl)
-        rng = dev.empty(slots * 16)
-        sampler_seed = np.uint32((settings.seed * 0x9E3779B1 + 0x7F4A7C15) & 0xFFFFFFFF)
-        rays = dev.empty(slots * gt.RAY.itemsize)
-        hits = dev.empty(slots * gt.HIT.itemsize)
-        active = dev.empty(slots * 4)
-        paths = dev.empty(slots * gt.PATH_STATE.itemsize)
-        # Two shadow rays per slot where light groups are split (slot i's second at i + slots: kernels/film.cl).
-        shadow_entries = slots * (2 if sod.split_light_groups else 1)
-        shadow_rays = dev.empty(shadow_entries * gt.RAY.itemsize)
-        shadow_active = dev.empty(slots * 4)
-        shadow_samples = dev.empty(shadow_entries * gt.SHADOW_SAMPLE.itemsize)
-        # Work lists (kernels/work_list.cl): the live paths' slots and the shadow rays' slots, each with its count;
-        # written and read on the device only.
-        # Two live lists: a bounce's gather reads the list its shade served and writes the other.
-        live_lists = (dev.empty(slots * 4), dev.empty(slots * 4))
-        live_counts = (dev.empty(4), dev.empty(4))
-        shadow_list, shadow_count = dev.empty(slots * 4), dev.empty(4)
-        # The first hit's passes per slot (shade writes them, accumulate_samples adds them to the film).
-        first_hit = (dev.empty(slots * 16), dev.empty(slots * 16), dev.empty(slots * 8))
-        # The sample numbers of the wave under way (kernels/camera.cl, traverse.cl alpha_test).
-        wave_samples = dev.empty(per_wave * 4)
-
-        k = {name: KernelArgs(kernel, name) for name, kernel in sod.kernels.items() if name in KERNELS}
-        k_camera, k_closest, k_shadow = k["generate_camera_rays"], k["intersect_closest"], k["trace_shadow_rays"]
-        k_shade, k_film, k_gather = k["shade"], k["accumulate_samples"], k["gather_work_lists"]
-        zero = np.int32(0)
-        scene_args = sod.scene_args()
-
-        # Set once here; each gather then sets whether it reads a list (not after the camera rays), the list it
-        # reads and the one it writes.
-        k_gather.set(active=active, shadow_active=shadow_active, slot_count=slots, from_list=0,
-                     served=live_lists[1], served_count=live_counts[1], live=live_lists[0],
-                     live_count=live_counts[0], shadow_list=shadow_list, shadow_count=shadow_count)
-
-        def gather_work_lists(served=None, served_paths=None):
-            """List the flagged slots into a live list: the live paths for the next intersect and shade, the shadow
-            rays for the next shadow launch. After the camera rays (`served` None) every slot is looked at and
-            list 0 written; after a shade only the slots of live list `served` (its launches had `served_paths`
-            work items), and the other list written. The counts are zeroed on the device: the host never waits
-            for them. Returns the index of the list written."""
-            written = 0 if served is None else 1 - served
-            for count in (live_counts[written], shadow_count):
-                cl.enqueue_fill_buffer(dev.queue, count, zero, 0, 4)
-            k_gather.set(from_list=served is not None, served=live_lists[1 - written],
-                         served_count=live_counts[1 - written], live=live_lists[written],
-                         live_count=live_counts[written])
-            enqueue(dev, k_gather.check(), slots if served is None else served_paths)
-            return written
-
-        # One parameter block per chunk of pixels and wave length, uploaded once: nothing blocks the host inside the
-        # samples.
-        chunk_params = {}
-
-        def params_for(offset, wave_slots):
-            if (offset, wave_slots) not in chunk_params:
-                params["pixel_offset"], params["wave_slots"] = offset, wave_slots
-                chunk_params[offset, wave_slots] = dev.upload(params.copy())
-            return chunk_params[offset, wave_slots]
-
+        layout = FrameLayout.of(settings, self.device.info.kind)
+        film = self.last_film = Film(self.device, layout.width, layout.height)
+        front = Wavefront(self, settings, layout, film)
         start = time.perf_counter()
         done = 0
-        numbers = iter(range(settings.samples) if samples is None else samples)
-        uploads = []  # the waves' sample-number copies, kept until the queue has run them
-        # Each kernel's arguments are set once per wave and chunk; a bounce changes only the intersect kernels'
-        # alpha seeds and, after the camera rays, the closest-hit kernel's ray mask (pyopencl's call would set every
-        # argument of every launch again: 60-70 scalar arguments per sample, ~8 us of host time each on PoCL).
-        wave_length = 1  # the first wave one sample, each next one twice as many, up to per_wave (sample_waves.py)
-        while True:
-            wave = list(itertools.islice(numbers, wave_length))
-            if not wave:
-                break
-            wave_length = min(per_wave, 2 * wave_length)
-            uploads.append(cl.enqueue_copy(dev.queue, wave_samples,
-                                           np.asarray([n & 0xFFFFFFFF for n in wave], np.uint32), is_blocking=False))
-            for offset in range(0, pixels, slots):
-                params_buf = params_for(offset, sample_slots * len(wave))
-                # Stochastic transparency draws fresh numbers for every launch (see traverse.cl).
-                alpha_seed_base = (settings.seed * 0x9E3779B1 + wave[0] * ALPHA_SEED_SAMPLE_STRIDE
-                                   + (offset // slots) * 64 * 2)
-                k_camera.set(params=params_buf, camera=camera, filter_table=filt, rng_states=rng, rays=rays,
-                             active=active, shadow_active=shadow_active, paths=paths, wave_samples=wave_samples,
-                             sampler_seed=sampler_seed)
-                k_closest.set_from(scene_args).set(
-                    rays=rays, work_list=live_lists[0], work_count=live_counts[0], hits=hits,
-                    ray_mask=gt.INSTANCE_VISIBLE_CAMERA, alpha_seed=alpha_seed_base, wave_samples=wave_samples,
-                    sample_slots=sample_slots)
-                k_shade.set_from(scene_args).set(
-                    params=params_buf, camera=camera, rays=rays, hits=hits, paths=paths, work_list=live_lists[0],
-                    work_count=live_counts[0], active=active, rng_states=rng, shadow_rays=shadow_rays,
-                    shadow_active=shadow_active, shadow_samples=shadow_samples, first_hit_albedo=first_hit[0],
-                    first_hit_normal=first_hit[1], first_hit_depth=first_hit[2])
-                k_shadow.set_from(scene_args).set(
-                    shadow_rays=shadow_rays, work_list=shadow_list, work_count=shadow_count,
-                    shadow_samples=shadow_samples, paths=paths, slot_count=slots, alpha_seed=alpha_seed_base + 1,
-                    wave_samples=wave_samples, sample_slots=sample_slots)
-                k_film.set(params=params_buf, paths=paths, first_hit_albedo=first_hit[0],
-                           first_hit_normal=first_hit[1], first_hit_depth=first_hit[2], film=film.combined,
-                           film_albedo=film.albedo, film_normal=film.normal, film_depth=film.depth)
-                for kernel in (k_camera, k_closest, k_shade, k_shadow, k_film):
-                    kernel.check()
-                enqueue(dev, k_camera.kernel, slots)
-                served = gather_work_lists()
-                # Every slot (the lists' lengths stay on the device), or on a CPU the lists' lengths (launch_sizes.py)
-                sizes = LaunchSizes(dev, live_counts, slots, exact_launch_sizes(dev), served)
+        for wave in sample_waves(range(settings.samples) if samples is None else samples, layout.per_wave):
+            front.begin_wave(wave)
+            for offset in layout.chunks():
+                front.begin_chunk(offset, wave)
+                front.camera_rays()
+                stop = StopCheck(should_stop)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
-                interrupted = False
-                previous_bounce = None  # the last launch of the bounce before, for should_stop
                 for bounce in range(settings.max_bounces + 2):
-                    alpha_seed = alpha_seed_base + bounce * 2
-                    if bounce > 0:
-                        k_closest.set(alpha_seed=alpha_seed)
-                        for kernel in (k_closest, k_shade):
-                            kernel.set(work_list=live_lists[served], work_count=live_counts[served])
-                    if bounce == 1:
-                        k_closest.set(ray_mask=gt.INSTANCE_VISIBLE_BOUNCE)
-                    live_paths = sizes.live()
+                    live_paths = front.begin_bounce(bounce)
                     if live_paths == 0:
                         break  # every path of this chunk has ended: the bounces left would find no work
-                    ev = enqueue(dev, k_closest.kernel, live_paths)
-                    self._count(ev, live_counts[served], "primary" if bounce == 0 else "diffuse")
-                    enqueue(dev, k_shade.kernel, live_paths)
+                    front.intersect(bounce, live_paths)
+                    front.shade(live_paths)
                     if bounce > settings.max_bounces:
                         break  # that last shade wrote no shadow rays
-                    served = gather_work_lists(served, live_paths)  # this bounce's shadow rays, the paths that go on
-                    sizes.listed(served)
-                    if bounce > 0:
-                        k_shadow.set(alpha_seed=alpha_seed + 1)
-                    ev = enqueue(dev, k_shadow.kernel, live_paths)  # at most one list entry per path shaded
-                    self._count(ev, shadow_count, "shadow")
-                    if should_stop is not None:
-                        # Wait for the bounce before this one only: this bounce's kernels stay queued, so the
-                        # device does not idle while the host looks at the stop flag.
-                        if previous_bounce is not None:
-                            previous_bounce.wait()
-                        previous_bounce = ev
-                        if should_stop():
-                            interrupted = True
-                            break
-                if interrupted:
-                    film.partial_pixels = offset  # the chunks before this one hold one more sample
-                    dev.queue.finish()
-                    return film
-                enqueue(dev, k_film.kernel, sample_slots)
+                    front.gather_after_shade(live_paths)  # this bounce's shadow rays, the paths that go on
+                    if stop.after(front.trace_shadow_rays(bounce, live_paths)):
+                        film.partial_pixels = offset  # the chunks before this one hold one more sample
+                        self.device.queue.finish()
+                        return film
+                front.accumulate()
             done += len(wave)
             film.samples = done
-            keep_going = True
-            if on_sample is not None:
-                dev.queue.finish()
-                uploads.clear()
-                keep_going = on_sample(done, settings.samples, film) is not False
-            if settings.time_limit > 0 and time.perf_counter() - start >= settings.time_limit:
-                keep_going = False
-            if not keep_going:
+            if not self._keep_going(on_sample, done, settings, film, front, start):
                 break
-        dev.queue.finish()
+        self.device.queue.finish()
         return film
+
+    def _keep_going(self, on_sample, done, settings, film, front, start):
+        """After a wave: whether to render the next (on_sample's answer, the time limit)."""
+        keep_going = True
+        if on_sample is not None:
+            self.device.queue.finish()
+            front.uploads.clear()
+            keep_going = on_sample(done, settings.samples, film) is not False
+        if settings.time_limit > 0 and time.perf_counter() - start >= settings.time_limit:
+            keep_going = False
+        return keep_going
 
     def _count(self, event, count, kind):
         """With a profiling queue, count the rays a kernel traced (the length of its work list, read before any
@@ -630,6 +463,151 @@ class Renderer:
         rays = np.empty(1, np.int32)
         self.device.cl.enqueue_copy(self.device.queue, rays, count)
         self.stats.rays[kind] += int(rays[0])
+
+
+def sample_waves(numbers, per_wave):
+    """The sample numbers in waves: the first wave one sample, each next one twice as many, up to per_wave
+    (core/sample_waves.py)."""
+    numbers = iter(numbers)
+    length = 1
+    while True:
+        wave = list(itertools.islice(numbers, length))
+        if not wave:
+            return
+        yield wave
+        length = min(per_wave, 2 * length)
+
+
+class StopCheck:
+    """should_stop, asked after each bounce once the bounce before has finished (so the current one stays queued
+    and the device does not idle while the host looks at the stop flag)."""
+
+    def __init__(self, should_stop):
+        self.should_stop, self.previous = should_stop, None
+
+    def after(self, event):
+        if self.should_stop is None:
+            return False
+        if self.previous is not None:
+            self.previous.wait()
+        self.previous = event
+        return bool(self.should_stop())
+
+
+class Wavefront:
+    """One render's stages (the kernels of the wavefront, bound by name to the scene's, the path slots' and the
+    film's buffers) and what they share between launches: the live list served last and the launch sizes.
+
+    Each kernel's arguments are set at every chunk (by name, from core/kernel_interface.py's table); a bounce
+    changes only the intersect kernels' alpha seeds, the work lists and, after the camera rays, the closest-hit
+    kernel's ray mask (setting every argument of every launch would cost 60-70 scalar arguments per sample,
+    ~8 us of host time each on PoCL)."""
+
+    KERNELS = ("generate_camera_rays", "gather_work_lists", "intersect_closest", "shade", "trace_shadow_rays",
+               "accumulate_samples")
+
+    def __init__(self, renderer, settings, layout, film):
+        dev, sod = renderer.device, renderer.on_device
+        self.device, self.layout, self.count = dev, layout, renderer._count
+        self.params = ChunkParams(dev, render_params(settings, sod, layout))
+        self.buffers = WaveBuffers(dev, layout.slots, layout.per_wave, sod.split_light_groups)
+        self.seed = settings.seed
+        self.camera = dev.upload(sod.scene.camera.to_device(int(settings.width), int(settings.height),
+                                                            settings.pixel_aspect))
+        self.filter_table = dev.upload(filter_table(settings.filter_width))
+        self.args = {**sod.scene_args(), **self.buffers.args, "camera": self.camera,
+                     "filter_table": self.filter_table, "film": film.combined, "film_albedo": film.albedo,
+                     "film_normal": film.normal, "film_depth": film.depth, "slot_count": layout.slots,
+                     "sample_slots": layout.sample_slots,
+                     # the sampler's seed (kernels/sampler.cl): the camera kernel begins every sample with it
+                     "sampler_seed": (settings.seed * 0x9E3779B1 + 0x7F4A7C15) & 0xFFFFFFFF}
+        self.kernels = {name: KernelArgs(sod.kernels[name], name) for name in self.KERNELS}
+        self.uploads = []  # the waves' sample-number copies, kept until the queue has run them
+
+    def begin_wave(self, wave):
+        """The wave's sample numbers into wave_samples (kernels/camera.cl, traverse.cl alpha_test)."""
+        self.wave = wave
+        numbers = np.asarray([n & 0xFFFFFFFF for n in wave], np.uint32)
+        self.uploads.append(self.device.cl.enqueue_copy(self.device.queue, self.buffers.wave_samples, numbers,
+                                                        is_blocking=False))
+
+    def begin_chunk(self, offset, wave):
+        """Every kernel's arguments for the chunk of pixels from `offset`: the parameter record of this chunk and
+        wave length, the camera rays' ray mask and work lists, and the chunk's stochastic-transparency seed."""
+        k, live = self.kernels, self.buffers.live
+        self.alpha_seed_base = (self.seed * 0x9E3779B1 + wave[0] * ALPHA_SEED_SAMPLE_STRIDE
+                                + (offset // self.layout.slots) * 64 * 2)
+        params = self.params.buffer(offset, self.layout.sample_slots * len(wave))
+        for kernel in k.values():
+            kernel.set_from(self.args).set_from({"params": params})
+        k["intersect_closest"].set(work_list=live[0], work_count=self.buffers.live_count[0],
+                                   ray_mask=gt.INSTANCE_VISIBLE_CAMERA, alpha_seed=self.alpha_seed_base)
+        k["shade"].set(work_list=live[0], work_count=self.buffers.live_count[0])
+        k["trace_shadow_rays"].set(work_list=self.buffers.shadow_list, work_count=self.buffers.shadow_count,
+                                   alpha_seed=self.alpha_seed_base + 1)
+        k["gather_work_lists"].set(from_list=0, served=live[1], served_count=self.buffers.live_count[1],
+                                   live=live[0], live_count=self.buffers.live_count[0])
+        for kernel in k.values():
+            kernel.check()
+
+    def camera_rays(self):
+        """A camera ray per slot, then the first live list; the launch sizes follow it (core/launch_sizes.py)."""
+        enqueue(self.device, self.kernels["generate_camera_rays"].kernel, self.layout.slots)
+        self.served = self.gather_work_lists()
+        # Every slot (the lists' lengths stay on the device), or on a CPU the lists' lengths
+        self.sizes = LaunchSizes(self.device, self.buffers.live_count, self.layout.slots,
+                                 exact_launch_sizes(self.device), self.served)
+
+    def begin_bounce(self, bounce):
+        """The bounce's work lists and seeds; returns how many work items its launches get (0: no path left)."""
+        k, served = self.kernels, self.served
+        if bounce > 0:
+            k["intersect_closest"].set(alpha_seed=self.alpha_seed_base + bounce * 2)
+            for name in ("intersect_closest", "shade"):
+                k[name].set(work_list=self.buffers.live[served], work_count=self.buffers.live_count[served])
+        if bounce == 1:
+            k["intersect_closest"].set(ray_mask=gt.INSTANCE_VISIBLE_BOUNCE)
+        return self.sizes.live()
+
+    def intersect(self, bounce, live_paths):
+        ev = enqueue(self.device, self.kernels["intersect_closest"].kernel, live_paths)
+        self.count(ev, self.buffers.live_count[self.served], "primary" if bounce == 0 else "diffuse")
+
+    def shade(self, live_paths):
+        enqueue(self.device, self.kernels["shade"].kernel, live_paths)
+
+    def gather_after_shade(self, live_paths):
+        """The shadow rays and the paths that go on, from the slots the shade served."""
+        self.served = self.gather_work_lists(self.served, live_paths)
+        self.sizes.listed(self.served)
+
+    def trace_shadow_rays(self, bounce, live_paths):
+        """The bounce's shadow rays, each adding its light where unoccluded; returns the launch's event."""
+        k = self.kernels["trace_shadow_rays"]
+        if bounce > 0:
+            k.set(alpha_seed=self.alpha_seed_base + bounce * 2 + 1)
+        ev = enqueue(self.device, k.kernel, live_paths)  # at most one list entry per path shaded
+        self.count(ev, self.buffers.shadow_count, "shadow")
+        return ev
+
+    def accumulate(self):
+        enqueue(self.device, self.kernels["accumulate_samples"].kernel, self.layout.sample_slots)
+
+    def gather_work_lists(self, served=None, served_paths=None):
+        """List the flagged slots into a live list: the live paths for the next intersect and shade, the shadow
+        rays for the next shadow launch. After the camera rays (`served` None) every slot is looked at and list 0
+        written; after a shade only the slots of live list `served` (its launches had `served_paths` work
+        items), and the other list written. The counts are zeroed on the device: the host never waits for them.
+        Returns the index of the list written."""
+        b, dev = self.buffers, self.device
+        written = 0 if served is None else 1 - served
+        for count in (b.live_count[written], b.shadow_count):
+            dev.cl.enqueue_fill_buffer(dev.queue, count, np.int32(0), 0, 4)
+        gather = self.kernels["gather_work_lists"]
+        gather.set(from_list=served is not None, served=b.live[1 - written], served_count=b.live_count[1 - written],
+                   live=b.live[written], live_count=b.live_count[written])
+        enqueue(dev, gather.kernel, self.layout.slots if served is None else served_paths)
+        return written
 
 
 def render(scene, width, height, samples, seed=0, device=None, on_sample=None, **settings):

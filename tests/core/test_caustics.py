@@ -7,7 +7,7 @@ import pytest
 
 from addon.core import Camera, RenderSettings, SceneArrays, look_at, render
 from addon.core import gpu_types as gt
-from addon.core.integrator import filter_glossy_constant
+from addon.core.render_params import filter_glossy_constant
 from addon.core.materials import Closure
 from addon.core.procedural import quad, uv_sphere
 

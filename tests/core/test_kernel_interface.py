@@ -88,3 +88,36 @@ def test_slot_bytes_follow_the_size_rules():
     assert ki.slot_bytes() == by_hand
     assert ki.slot_bytes(split_light_groups=True) == by_hand + gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize
     assert np.int32(ki._scalar("uint", -1).view(np.int32)) == -1
+
+
+def helper_parameter_counts():
+    """{function: parameter count} of every device function defined in addon/kernels (not the kernels, whose lists
+    the table generates): a definition is a name and a balanced parameter list followed by its body."""
+    import re
+    from addon.core.device import KERNEL_DIR
+    counts = {}
+    start = re.compile(r"^(?:HOT_INLINE|inline|static|CLRT_BUILTIN)\b[^\n(;=]*?\b(\w+)\s*\(", re.M)
+    for path in sorted(KERNEL_DIR.glob("*.cl")):
+        text = path.read_text(encoding="utf-8")
+        for m in start.finditer(text):
+            depth, k, commas = 1, m.end(), 0
+            while depth:
+                c = text[k]
+                depth += c == "("
+                depth -= c == ")"
+                commas += c == "," and depth == 1
+                k += 1
+            if text[k:].lstrip().startswith("{"):
+                params = text[m.end():k - 1].strip()
+                counts[m.group(1)] = 0 if params in ("", "void") else commas + 1
+    return counts
+
+
+def test_no_device_helper_takes_more_than_12_parameters():
+    """What a helper needs of the scene travels as one const SceneBuffers *; a helper that grows past 12
+    parameters should take a struct as well. The parser must see the helpers it is meant to bound."""
+    counts = helper_parameter_counts()
+    assert counts["shading_point"] == 7 and counts["next_event_estimation"] == 12 and counts["trace_ray"] == 8
+    assert len(counts) > 100
+    too_many = {name: n for name, n in counts.items() if n > 12}
+    assert not too_many, too_many
