@@ -1,54 +1,21 @@
 """Host mirrors of the structs in addon/kernels/types.h, as numpy structured dtypes.
 
 Kept in one place so that a change to the header has exactly one counterpart here; tests/core/test_layout.py asks
-the OpenCL compiler for sizeof/offsetof of each struct and compares them with these dtypes.
+the OpenCL compiler for sizeof/offsetof of each struct and compares them with these dtypes. The constants are not
+copied: they are read from the header (core/header_constants.py).
 """
-
-import re
-from pathlib import Path
 
 import numpy as np
 
+from .header_constants import header_constants, integer_constants
 
-def _header_float3(name):
-    """The three floats of `#define name (float3)(a, b, c)` in kernels/types.h: constants both sides share."""
-    text = (Path(__file__).resolve().parent.parent / "kernels" / "types.h").read_text(encoding="utf-8")
-    m = re.search(rf"#define {name} \(float3\)\(([^)]*)\)", text)
-    return np.array([float(v.strip().rstrip("f")) for v in m.group(1).split(",")])
-
-
-LUMINANCE = _header_float3("CLRT_LUMINANCE")  # Rec.709 weights, float64 on the host
-
-LEAF_FLAG = 0x80000000
-LEAF_COUNT_BITS = 3
-MAX_LEAF_SIZE = 8
-
-LIGHT_POINT, LIGHT_SUN, LIGHT_SPOT, LIGHT_AREA = 0, 1, 2, 3
-LIGHT_TYPE_MASK, LIGHT_VISIBLE_TO_CAMERA, LIGHT_SOFT_FALLOFF = 0xFF, 0x100, 0x200
-EMITTER_LIGHT, EMITTER_TRIANGLE, EMITTER_WORLD, EMITTER_SUN = 0, 1, 2, 3
-AREA_RECTANGLE, AREA_ELLIPSE = 0, 1
-CAMERA_PERSPECTIVE, CAMERA_ORTHOGRAPHIC = 0, 1
-PATH_ALIVE, PATH_PRIMARY_HIT, PATH_AFTER_DIFFUSE = 1, 2, 4
-CAUSTICS_REFLECTIVE, CAUSTICS_REFRACTIVE = 1, 2
-LOBE_DIFFUSE, LOBE_GLOSSY, LOBE_TRANSMISSION = 0, 1, 2
-MATERIAL_MAY_BE_TRANSPARENT = 1
-INSTANCE_IDENTITY, INSTANCE_MIRRORED = 1, 2
-INSTANCE_VISIBLE_CAMERA, INSTANCE_VISIBLE_BOUNCE, INSTANCE_VISIBLE_SHADOW = 4, 8, 16
-INSTANCE_VISIBLE_ALL = INSTANCE_VISIBLE_CAMERA | INSTANCE_VISIBLE_BOUNCE | INSTANCE_VISIBLE_SHADOW
-CLOSURE_BSDF, CLOSURE_TRANSPARENT, CLOSURE_REFRACTION, CLOSURE_GLASS = 0, 1, 2, 3
-TEXREF_NONE, TEXREF_ALPHA = -1, 1
-TEXTURE_LINEAR, TEXTURE_CLOSEST = 0, 1
-TEXTURE_REPEAT, TEXTURE_EXTEND, TEXTURE_CLIP, TEXTURE_MIRROR = 0, 1, 2, 3
-# Procedural texture node modes (kernels/svm_textures.cl)
-NOISE_FBM, NOISE_MULTIFRACTAL, NOISE_HYBRID_MULTIFRACTAL, NOISE_RIDGED_MULTIFRACTAL, NOISE_HETERO_TERRAIN = range(5)
-VORONOI_F1, VORONOI_F2, VORONOI_SMOOTH_F1, VORONOI_DISTANCE_TO_EDGE, VORONOI_N_SPHERE_RADIUS = range(5)
-VORONOI_EUCLIDEAN, VORONOI_MANHATTAN, VORONOI_CHEBYCHEV, VORONOI_MINKOWSKI = range(4)
-WAVE_BANDS, WAVE_RINGS = 0, 1
-WAVE_DIRECTION_X, WAVE_DIRECTION_Y, WAVE_DIRECTION_Z, WAVE_DIRECTION_DIAGONAL = range(4)
-WAVE_DIRECTION_SPHERICAL = 3
-WAVE_SINE, WAVE_SAW, WAVE_TRIANGLE = range(3)
-(GRADIENT_LINEAR, GRADIENT_QUADRATIC, GRADIENT_EASING, GRADIENT_DIAGONAL, GRADIENT_SPHERICAL,
- GRADIENT_QUADRATIC_SPHERE, GRADIENT_RADIAL) = range(7)
+# Every integer constant of kernels/types.h, as a module constant: LEAF_*, LIGHT_*, EMITTER_*, AREA_*, CAMERA_*,
+# PATH_*, CAUSTICS_*, LOBE_*, MATERIAL_*, INSTANCE_*, CLOSURE_*, TEXREF_*, TEXTURE_*, the procedural texture modes
+# (NOISE_*, VORONOI_*, WAVE_*, GRADIENT_*), ALPHA_SEED_SAMPLE_STRIDE, SVM_* (core/svm.py names those). The header is
+# their one definition (core/header_constants.py); tests/core/test_layout.py checks the parsed values against the
+# compiler's.
+globals().update(integer_constants())
+LUMINANCE = np.array(header_constants()["CLRT_LUMINANCE"])  # Rec.709 weights, float64 on the host
 
 _f4 = (np.float32, 4)
 _i4 = np.int32

@@ -35,9 +35,9 @@ from .wave_buffers import WaveBuffers
 # size rule (rays, hits, path states, shadow rays and their contributions, the validity flags, the work lists, the
 # sampler state and the first hit's passes until the film takes them).
 SLOT_BYTES = slot_bytes()
-# Stochastic transparency's seed per sample number (kernels/types.h ALPHA_SEED_SAMPLE_STRIDE): 4096 pixel chunks
-# of 64 bounces, two launches (closest hit, shadow rays) each.
-ALPHA_SEED_SAMPLE_STRIDE = 4096 * 64 * 2
+# Stochastic transparency's seed per sample number (kernels/types.h): 4096 pixel chunks of 64 bounces, two
+# launches (closest hit, shadow rays) each.
+ALPHA_SEED_SAMPLE_STRIDE = gt.ALPHA_SEED_SAMPLE_STRIDE
 # A scene with both light groups (light_sampling.LightSampling.split_groups) holds a second shadow ray per slot.
 SPLIT_LIGHT_SLOT_BYTES = slot_bytes(split_light_groups=True) - SLOT_BYTES
 

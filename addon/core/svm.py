@@ -10,20 +10,15 @@ The encoder is SSA-like: every instruction returns a Value; `finish()` gives eac
 register of a value after its last use, and keeps the bound values (the outputs) alive to the end.
 """
 
-import re
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-
-def _header_defines(prefix):
-    """{name: int} of `#define PREFIX_NAME number` in kernels/types.h: the opcodes have one definition."""
-    text = (Path(__file__).resolve().parent.parent / "kernels" / "types.h").read_text(encoding="utf-8")
-    return {m.group(1): int(m.group(2)) for m in re.finditer(rf"#define ({prefix}\w*) (-?\d+)\b", text)}
+from .header_constants import integer_constants
 
 
-DEFINES = _header_defines("SVM_")
+# The opcodes, variants, flags and input slots have one definition, in kernels/types.h (core/header_constants.py).
+DEFINES = integer_constants("SVM_")
 globals().update(DEFINES)  # SVM_MATH_ADD, SVM_GEOM_UV, ... as module constants
 
 MATH_OPS = {k[len("SVM_MATH_"):]: v for k, v in DEFINES.items() if k.startswith("SVM_MATH_")}

@@ -420,14 +420,3 @@ def test_magic_matches_reference(device, depth):
     assert_close(out[:, 0], fac, tol, what=f"magic fac depth {depth}")
     for k in range(3):
         assert_close(out[:, 1 + k], color[:, k], tol, what=f"magic colour depth {depth}")
-
-
-def test_mode_constants_match_the_header():
-    """core/gpu_types.py's texture mode numbers are the values kernels/types.h defines."""
-    import re
-    from pathlib import Path
-    text = (Path(G.__file__).resolve().parent.parent / "kernels" / "types.h").read_text(encoding="utf-8")
-    names = re.findall(r"#define ((?:NOISE|VORONOI|WAVE|GRADIENT)_[A-Z0-9_]+) (\d+)", text)
-    assert len(names) >= 31
-    for name, value in names:
-        assert getattr(G, name) == int(value), name
