@@ -498,10 +498,10 @@ class Wavefront:
     """One render's stages (the kernels of the wavefront, bound by name to the scene's, the path slots' and the
     film's buffers) and what they share between launches: the live list served last and the launch sizes.
 
-    Each kernel's arguments are set at every chunk (by name, from core/kernel_interface.py's table); a bounce
-    changes only the intersect kernels' alpha seeds, the work lists and, after the camera rays, the closest-hit
-    kernel's ray mask (setting every argument of every launch would cost 60-70 scalar arguments per sample,
-    ~8 us of host time each on PoCL)."""
+    Each kernel's buffers are set at every wave and what varies per chunk at every chunk (by name, from
+    core/kernel_interface.py's table); a bounce changes only the intersect kernels' alpha seeds, the work lists
+    and, after the camera rays, the closest-hit kernel's ray mask (setting all 130 arguments costs about 1.2 ms of
+    host time on PoCL, ~8 us each)."""
 
     KERNELS = ("generate_camera_rays", "gather_work_lists", "intersect_closest", "shade", "trace_shadow_rays",
                "accumulate_samples")
@@ -525,21 +525,25 @@ class Wavefront:
         self.uploads = []  # the waves' sample-number copies, kept until the queue has run them
 
     def begin_wave(self, wave):
-        """The wave's sample numbers into wave_samples (kernels/camera.cl, traverse.cl alpha_test)."""
+        """The wave's sample numbers into wave_samples (kernels/camera.cl, traverse.cl alpha_test), and every
+        kernel's buffers by name: set again at each wave, since kernels are shared by the renders of one program
+        and on_sample, between waves, may render something else."""
         self.wave = wave
         numbers = np.asarray([n & 0xFFFFFFFF for n in wave], np.uint32)
         self.uploads.append(self.device.cl.enqueue_copy(self.device.queue, self.buffers.wave_samples, numbers,
                                                         is_blocking=False))
+        for kernel in self.kernels.values():
+            kernel.set_from(self.args)
 
     def begin_chunk(self, offset, wave):
-        """Every kernel's arguments for the chunk of pixels from `offset`: the parameter record of this chunk and
-        wave length, the camera rays' ray mask and work lists, and the chunk's stochastic-transparency seed."""
+        """What changes per chunk of pixels (from `offset`): the parameter record of this chunk and wave length,
+        the camera rays' ray mask and work lists, and the chunk's stochastic-transparency seed."""
         k, live = self.kernels, self.buffers.live
         self.alpha_seed_base = (self.seed * 0x9E3779B1 + wave[0] * ALPHA_SEED_SAMPLE_STRIDE
                                 + (offset // self.layout.slots) * 64 * 2)
         params = self.params.buffer(offset, self.layout.sample_slots * len(wave))
         for kernel in k.values():
-            kernel.set_from(self.args).set_from({"params": params})
+            kernel.set_from({"params": params})  # the kernels that take it (core/kernel_interface.py)
         k["intersect_closest"].set(work_list=live[0], work_count=self.buffers.live_count[0],
                                    ray_mask=gt.INSTANCE_VISIBLE_CAMERA, alpha_seed=self.alpha_seed_base)
         k["shade"].set(work_list=live[0], work_count=self.buffers.live_count[0])
