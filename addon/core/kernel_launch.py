@@ -24,13 +24,9 @@ def program_for(device, scene_bvh, shader_programs=True):
     return device.program(program_defines(scene_bvh, shader_programs))
 
 
-def launch(device, kernel, count, *args):
-    """Run `kernel` over `count` work items (padded to whole work groups; kernels ignore the padding)."""
-    return kernel(device.queue, (round_up(max(count, 1), LOCAL_SIZE),), (LOCAL_SIZE,), *args)
-
-
 def enqueue(device, kernel, count):
-    """As launch, with the arguments already set on the kernel (Kernel.set_args, set_arg): the integrator's loop
-    sets only what changes between launches, since setting a scalar argument costs PoCL about 8 us of host time."""
+    """Run `kernel` over `count` work items (padded to whole work groups; kernels ignore the padding), with the
+    arguments already set on it by name (core/kernel_interface.KernelArgs): the integrator's loop sets only what
+    changes between launches, since setting a scalar argument costs PoCL about 8 us of host time."""
     return device.cl.enqueue_nd_range_kernel(device.queue, kernel, (round_up(max(count, 1), LOCAL_SIZE),),
                                              (LOCAL_SIZE,))

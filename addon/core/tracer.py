@@ -27,9 +27,9 @@ class Tracer:
         # Every triangle is opaque here (has_transparency 0): the scene's shading buffers are placeholders the
         # intersect kernels never read, and so is wave_samples.
         placeholder = self.device.upload(np.zeros(16, np.float32))
-        self.scene_args = {p.name: placeholder if p.is_buffer else 0 for p in SCENE_PARAMS}
-        self.scene_args.update(self.on_device.scene_args)
-        self.scene_args.update(wave_samples=placeholder, alpha_seed=0, sample_slots=1)
+        self.args = {p.name: placeholder if p.is_buffer else 0 for p in SCENE_PARAMS}
+        self.args.update(self.on_device.scene_args)
+        self.args.update(wave_samples=placeholder, alpha_seed=0, sample_slots=1)
 
     def _rays(self, origins, directions, tmin, tmax):
         o = np.asarray(origins, np.float32).reshape(-1, 3)
@@ -48,7 +48,7 @@ class Tracer:
         # Held in locals until the launch is queued: a kernel argument does not keep its buffer alive.
         every_ray = self.device.upload(np.arange(max(n, 1), dtype=np.int32))
         count = self.device.upload(np.int32([n]))
-        args = KernelArgs(self.kernels[name], name).set_from(self.scene_args)
+        args = KernelArgs(self.kernels[name], name).set_from(self.args)
         args.set(rays=rays, work_list=every_ray, work_count=count, **results)
         enqueue(self.device, args.check(), n)
 

@@ -60,7 +60,7 @@ def test_scene_and_tracer_name_every_scene_parameter(device):
     scene = cornell_box()
     assert set(SceneOnDevice(device, scene).scene_args()) == names
     tracer = Tracer(scene.triangles, device)
-    assert names <= set(tracer.scene_args)
+    assert names <= set(tracer.args)
 
 
 def test_binding_by_name_refuses_unknown_and_missing_arguments(device):
