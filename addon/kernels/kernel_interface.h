@@ -1,4 +1,4 @@
-/* GENERATED from the table in core/kernel_interface.py by `python -m addon.core.kernel_interface`:
+/* GENERATED from the table in core/kernel_interface.py by `scripts/generate_kernel_interface.py`:
  * edit the table, not this file (tests/core/test_kernel_interface.py checks that they agree).
  *
  * Each kernel's parameter list, and SceneBuffers: the scene's buffers and counts in one private struct

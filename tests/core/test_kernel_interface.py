@@ -10,7 +10,7 @@ from addon.core.device import Device
 
 def test_the_generated_header_is_the_table_s():
     """kernels/kernel_interface.h is what the table generates: an edited table without a regenerated header (or a
-    hand edit of the header) fails here. Regenerate with `python -m addon.core.kernel_interface`."""
+    hand edit of the header) fails here. Regenerate with `scripts/generate_kernel_interface.py`."""
     assert ki.HEADER_PATH.read_text(encoding="utf-8") == ki.render_header()
 
 
