@@ -21,6 +21,7 @@ from . import gpu_types as gt
 from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .film import Film
+from .passes import FILM_BUFFERS
 from .kernel_interface import KernelArgs, slot_bytes
 from .kernel_launch import enqueue, program_for
 from .launch_sizes import LaunchSizes, exact_launch_sizes
@@ -516,8 +517,8 @@ class Wavefront:
                                                             settings.pixel_aspect))
         self.filter_table = dev.upload(filter_table(settings.filter_width))
         self.args = {**sod.scene_args(), **self.buffers.args, "camera": self.camera,
-                     "filter_table": self.filter_table, "film": film.combined, "film_albedo": film.albedo,
-                     "film_normal": film.normal, "film_depth": film.depth, "slot_count": layout.slots,
+                     "filter_table": self.filter_table, "slot_count": layout.slots,
+                     **{b.kernel_param: getattr(film, b.name) for b in FILM_BUFFERS},
                      "sample_slots": layout.sample_slots,
                      # the sampler's seed (kernels/sampler.cl): the camera kernel begins every sample with it
                      "sampler_seed": (settings.seed * 0x9E3779B1 + 0x7F4A7C15) & 0xFFFFFFFF}

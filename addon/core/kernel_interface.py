@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from . import gpu_types as gt
+from .passes import FILM_BUFFERS
 
 HEADER_PATH = Path(__file__).resolve().parent.parent / "kernels" / "kernel_interface.h"
 
@@ -166,14 +167,9 @@ PARAMS = (
           allocated=False, reads=_SERVED),
     Param("work_count", "int", "wave", "its length", size=ONE, allocated=False, reads=_SERVED),
     # --- the film (core/film.py): per-pixel sums ---
-    Param("film", "float4", "film", "Combined (RGBA) sums", size=PIXEL, reads=("accumulate_samples",),
-          writes=("accumulate_samples",)),
-    Param("film_albedo", "float4", "film", "Albedo sums", size=PIXEL, reads=("accumulate_samples",),
-          writes=("accumulate_samples",)),
-    Param("film_normal", "float4", "film", "Normal sums", size=PIXEL, reads=("accumulate_samples",),
-          writes=("accumulate_samples",)),
-    Param("film_depth", "float2", "film", "Depth (sum, hits)", size=PIXEL, reads=("accumulate_samples",),
-          writes=("accumulate_samples",)),
+    # one row per FILM_BUFFERS entry of the pass registry (core/passes.py)
+    *(Param(b.kernel_param, f"float{b.floats}", "film", b.doc, size=PIXEL, reads=("accumulate_samples",),
+            writes=("accumulate_samples",)) for b in FILM_BUFFERS),
     # --- ray queries' results (core/tracer.py) ---
     Param("occluded", "int", "query", "1 where the ray meets a shadow caster", size=QUERY,
           writes=("intersect_any",)),

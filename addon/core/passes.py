@@ -5,8 +5,9 @@ into the pass's pixels, and what Blender calls it. The film (core/film.py) alloc
 CLRT's own toggles from `own_toggles()`. No bpy here: a view layer is read with getattr only.
 
 Adding a pass: a FILM_BUFFERS entry if it needs a new sum, and a PASSES entry. The device side writes the sum:
-shade.cl leaves the first hit's value in a per-slot buffer and kernels/film.cl's accumulate_samples adds it to
-the film buffer (its argument film_<buffer name>), bound by core/integrator.py.
+shade.cl leaves the first hit's value in a per-slot buffer (a row of core/kernel_interface.py) and
+kernels/film.cl's accumulate_samples adds it to the film buffer (its argument film_<buffer name>: the interface
+table makes that parameter from FILM_BUFFERS, and core/integrator.py binds every film buffer by it).
 """
 
 from dataclasses import dataclass
@@ -23,6 +24,12 @@ class FilmBuffer:
     `film` for combined, `film_<name>` for the others)."""
     name: str
     floats: int  # float32s per pixel: a float4 or float2 on the device
+    doc: str = ""  # what it sums (the comment of its kernel parameter in kernels/kernel_interface.h)
+
+    @property
+    def kernel_param(self):
+        """accumulate_samples' parameter for it (core/kernel_interface.py's film rows)."""
+        return "film" if self.name == "combined" else f"film_{self.name}"
 
     @property
     def bytes_per_pixel(self):
@@ -30,10 +37,12 @@ class FilmBuffer:
 
 
 FILM_BUFFERS = (
-    FilmBuffer("combined", 4),  # radiance rgb and alpha summed over the samples
-    FilmBuffer("albedo", 4),  # the first hit's diffuse albedo rgb summed over the samples that hit, and their count
-    FilmBuffer("normal", 4),  # the first hit's world-space shading normal, the same way
-    FilmBuffer("depth", 2),  # (sum of the first hit's distance along the view axis, samples that hit)
+    FilmBuffer("combined", 4, "Combined (RGBA) sums"),  # radiance rgb and alpha summed over the samples
+    # the first hit's diffuse albedo rgb summed over the samples that hit, and their count
+    FilmBuffer("albedo", 4, "Albedo sums"),
+    FilmBuffer("normal", 4, "Normal sums"),  # the first hit's world-space shading normal, the same way
+    # (sum of the first hit's distance along the view axis, samples that hit)
+    FilmBuffer("depth", 2, "Depth (sum, hits)"),
 )
 
 

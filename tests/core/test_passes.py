@@ -33,13 +33,17 @@ def test_every_pass_reads_a_film_buffer_and_names_are_unique():
 
 
 def test_the_film_buffers_are_the_ones_accumulate_samples_sums_into():
-    """kernels/film.cl's accumulate_samples ends with one __global floatN argument per film buffer: `film` for
-    combined, `film_<name>` for the others, in FILM_BUFFERS order (the order core/integrator.py binds them)."""
-    source = (KERNEL_DIR / "film.cl").read_text()
-    signature = re.search(r"__kernel void accumulate_samples\((.*?)\)\s*\{", source, re.S).group(1)
-    declared = re.findall(r"__global\s+float(\d)\s*\*\s*(film\w*)", signature)
+    """kernels/film.cl's accumulate_samples takes one __global floatN parameter per film buffer: `film` for
+    combined, `film_<name>` for the others, in FILM_BUFFERS order, as its generated parameter list
+    (kernels/kernel_interface.h, from core/kernel_interface.py's table, which makes these rows from the registry)
+    declares them; test_kernel_interface holds the compiled kernel to that list."""
+    from addon.core import kernel_interface as ki
+    header = (KERNEL_DIR / "kernel_interface.h").read_text()
+    block = re.search(r"#define ACCUMULATE_SAMPLES_PARAMS(.*?)\n\n", header, re.S).group(1)
+    declared = re.findall(r"__global\s+float(\d)\s*\*\s*(film\w*)", block)
     expected = [(str(b.floats), "film" if b.name == "combined" else f"film_{b.name}") for b in P.FILM_BUFFERS]
     assert declared == expected
+    assert [p.name for p in ki.kernel_params("accumulate_samples") if p.group == "film"] == [n for _, n in expected]
 
 
 def test_the_film_allocates_the_registry_buffers_and_nothing_else(device):
