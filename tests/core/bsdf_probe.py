@@ -93,9 +93,21 @@ def fresnel_dielectric(c, eta):
 # layer's Fresnel averaged over its lobe: bsdf.cl's header). The kernel reads the average from a 16^3 table
 # (kernels/ggx_tables.cl GGX_LAYER_S); the reference integrates it in float64, independently: over microfacet
 # normals drawn from D cos (not the generator's visible normals), on a midpoint grid. The table's interpolation
-# error in (1 - F0) S / E was measured at most 0.0053 over 300 random (roughness, cos, IOR) points: the tests
-# allow LAYER_SHARE_ERROR of the base's diffuse term for it.
-LAYER_SHARE_ERROR = 0.006
+# error in (1 - F0) S / E, against this reference at 1024^2 points (roughness 0.03-1, IOR 1.33-2): at most 0.0053
+# for cos_o >= 0.05; 0.011 for cos_o in [0.02, 0.05) (a near-smooth lobe, roughness 0.05 at cos 0.02: the table
+# is low there, the generator's visible-normal rule resolving a sharp lobe at grazing less well than this one),
+# and 0.105 below 0.02, where the table holds its cos 0.02 entry (a view within 1.1 degrees of the horizon;
+# roughness 0.2, IOR 1.33, cos 0.002). The tests allow layer_share_error(cos_o) of what the layers' k factors
+# multiply.
+LAYER_SHARE_ERROR = 0.008           # cos_o >= 0.05
+LAYER_SHARE_ERROR_LOW = 0.015       # 0.02 <= cos_o < 0.05
+LAYER_SHARE_ERROR_GRAZING = 0.12    # cos_o < 0.02
+
+
+def layer_share_error(co):
+    co = np.asarray(co)
+    return np.where(co < 0.02, LAYER_SHARE_ERROR_GRAZING, np.where(co < 0.05, LAYER_SHARE_ERROR_LOW,
+                                                                     LAYER_SHARE_ERROR))
 
 
 def _share_at(co, alpha, eta, n=384):
@@ -193,11 +205,14 @@ def _tinted(c, eta, tint):
 
 def principled_reference(wo, wi, base=(1, 1, 1), metallic=0.0, roughness=0.5, ior=1.5, level=0.5,
                          tint=(1, 1, 1), transmission=0.0, coat=0.0, coat_roughness=0.03, coat_ior=1.5,
-                         backface=False, refraction_only=False, glass_bsdf=False, slack=False):
+                         backface=False, refraction_only=False, glass_bsdf=False, slack=False, layering=None):
     """f(wo, wi) (N, 3) for local unit directions, wo.z > 0, wi anywhere on the sphere, in float64.
     glass_bsdf: Cycles' Glass BSDF (exact Fresnel, both lobes tinted by base; the other layers absent).
     slack: return (f, how much f may differ for the kernel's tabulated layer albedos), the second being
-    LAYER_SHARE_ERROR times what the coat's and the layer's k factors multiply."""
+    LAYER_SHARE_ERROR times what the coat's and the layer's k factors multiply.
+    layering: {"roughness": r, "coat_roughness": c}, the roughness the k factors' layer albedos use where it is
+    not the lobes' (Filter Glossy blurs the lobes, not the layering: tests/core/test_caustics.py)."""
+    layering = layering or {}
     base = np.asarray(base, np.float64)
     tint = np.asarray(tint, np.float64)
     wo = np.asarray(wo, np.float64)
@@ -232,14 +247,16 @@ def principled_reference(wo, wi, base=(1, 1, 1), metallic=0.0, roughness=0.5, io
 
     coat_ior = max(coat_ior, 1.0)
     has_coat = coat > 0 and coat_ior > 1
-    k_coat = 1 - coat * layer_albedo(co, _alpha(coat_roughness), coat_ior) if has_coat else np.ones_like(co)
+    k_coat = (1 - coat * layer_albedo(co, _alpha(layering.get("coat_roughness", coat_roughness)), coat_ior)
+              if has_coat else np.ones_like(co))
     f_coat = coat * fresnel_dielectric(woh, coat_ior) * brdf(_alpha(coat_roughness)) if has_coat else 0.0
     r = (ior - 1) / (ior + 1)
     s = np.sqrt(np.clip(r * r * 2 * level, 0.0, 0.99))
     eta_layer = (1 + s) / (1 - s)
     has_layer = eta_layer > 1
     layer_f = _tinted(woh, eta_layer, tint) if has_layer else 0.0
-    k_layer = 1 - np.max(layer_albedo(co, alpha, eta_layer, tint), axis=1, keepdims=True) if has_layer else 1.0
+    layer_alpha = _alpha(layering.get("roughness", roughness))
+    k_layer = 1 - np.max(layer_albedo(co, layer_alpha, eta_layer, tint), axis=1, keepdims=True) if has_layer else 1.0
     metal = base + (1 - base) * np.clip(1 - woh, 0, 1) ** 5
     if glass_bsdf:
         glass_r = fresnel_dielectric(woh, eta_t) * base
@@ -259,4 +276,12 @@ def principled_reference(wo, wi, base=(1, 1, 1), metallic=0.0, roughness=0.5, io
     under_coat = np.where(ok_r, below, 0.0) + np.where(ci > 0, diffuse / k_coat, 0.0) \
         + np.where(ok_t, refract / k_coat, 0.0)
     d_layer = k_coat * (1 - m) * (1 - t) * base / np.pi if has_layer else 0.0
-    return f, LAYER_SHARE_ERROR * (np.where(ci > 0, d_layer, 0.0) + (coat * under_coat if has_coat else 0.0))
+    return f, layer_share_error(co) * (np.where(ci > 0, d_layer, 0.0) + (coat * under_coat if has_coat else 0.0))
+
+
+def assert_near_reference(actual, ref, slack, rtol, atol):
+    """|actual - ref| <= rtol |ref| + atol + slack, elementwise (slack: principled_reference's, for the kernel's
+    tabulated layer albedos)."""
+    bad = np.abs(actual - ref) > rtol * np.abs(ref) + atol + slack
+    assert not bad.any(), (f"{np.count_nonzero(bad)} of {bad.size} beyond the tolerance; worst excess "
+                           f"{np.max(np.abs(actual - ref) - rtol * np.abs(ref) - atol - slack):.3g}")

@@ -13,7 +13,8 @@ import pytest
 from addon.core import Camera, SceneArrays, look_at, render
 from addon.core.procedural import uv_sphere
 
-from .bsdf_probe import LAYER_SHARE_ERROR, direction, fibonacci_sphere, material, probe, reference_eval
+from .bsdf_probe import (assert_near_reference, direction, fibonacci_sphere, layer_share_error, material, probe,
+                         reference_eval)
 
 QUAD = 1 << 20
 SAMPLES = 1 << 19
@@ -102,14 +103,14 @@ def test_eval_matches_the_float64_reference(device, case):
     """The kernel's f against an independent float64 numpy implementation of the same formulas (GGX D,
     height-correlated Smith G2, dielectric and Schlick Fresnel, the Fresnel-weighted diffuse base), for random
     direction pairs above the horizon (cos > 0.02). Measured worst relative difference 3e-4 (float32 near the
-    roughness-0.2 peak); allow 2e-3, and LAYER_SHARE_ERROR of the diffuse term for the layer's tabulated albedo
-    (measured 0.0035 at roughness 0.3)."""
+    roughness-0.2 peak); allow 2e-3, and layer_share_error(cos_o) of the diffuse term for the layer's tabulated
+    albedo (bsdf_probe: measured 0.0035 here, at roughness 0.3)."""
     wo, wi = upper_hemisphere_pairs(7)
     ev, _, _ = probe(device, _mat(case), wo, wi, [(0, 0, 0)])
     _, base, metallic, roughness, level = case
     ref = reference_eval(base, metallic, roughness, 1.5, level, wo, wi)
-    table = LAYER_SHARE_ERROR * (1 - metallic) * max(base) / np.pi if level > 0 else 0.0
-    np.testing.assert_allclose(ev[:, :3], ref, rtol=2e-3, atol=1e-6 * max(ref.max(), 1e-3) + table)
+    table = layer_share_error(wo[:, 2:3]) * (1 - metallic) * max(base) / np.pi if level > 0 else 0.0
+    assert_near_reference(ev[:, :3], ref, table, 2e-3, 1e-6 * max(ref.max(), 1e-3))
 
 
 @pytest.mark.parametrize("case", [CASES[0], CASES[2], CASES[3], CASES[7]], ids=[IDS[0], IDS[2], IDS[3], IDS[7]])

@@ -11,7 +11,8 @@ from addon.core.integrator import filter_glossy_constant
 from addon.core.materials import Closure
 from addon.core.procedural import quad, uv_sphere
 
-from .bsdf_probe import direction, fibonacci_sphere, filter_glossy_probe, material, principled_reference, probe
+from .bsdf_probe import (assert_near_reference, direction, fibonacci_sphere, filter_glossy_probe, material,
+                         principled_reference, probe)
 
 FLT_MAX = np.finfo(np.float32).max
 IOR = 1.5
@@ -88,14 +89,17 @@ def _alpha(roughness):
     return max(min(max(roughness, 0.0), 1.0) ** 2, 1e-3)
 
 
-def reference(kw, wo, wi, blur=0.0):
+def reference(kw, wo, wi, blur=0.0, slack=False):
     """principled_reference with every microfacet lobe's alpha raised to max(alpha, blur): Cycles'
-    bsdf_microfacet_blur. (Without Multiscatter GGX, no weight of the model depends on alpha.)"""
+    bsdf_microfacet_blur. The layering keeps the closure's own roughness (the layer albedos are the unblurred
+    closure's, as Cycles blurs after setting up the weights); without Multiscatter GGX no other weight depends on
+    alpha. slack: also principled_reference's slack for the kernel's tabulated layer albedos."""
     args = {_KEYS[k]: v for k, v in kw.items() if k in _KEYS}
     args["roughness"] = np.sqrt(max(_alpha(kw.get("roughness", 0.5)), blur))
     args["coat_roughness"] = np.sqrt(max(_alpha(kw.get("coat_roughness", 0.03)), blur))
+    layering = {"roughness": kw.get("roughness", 0.5), "coat_roughness": kw.get("coat_roughness", 0.03)}
     return principled_reference(wo, wi, ior=IOR, level=0.5, refraction_only=kw.get("kind") == "refraction",
-                                **args)
+                                slack=slack, layering=layering, **args)
 
 
 def _mat(kw):
@@ -107,11 +111,12 @@ def _mat(kw):
 def test_blurred_surface_is_the_reference_with_raised_alpha(device, label, kw, blur):
     """f of a blurred surface equals the float64 reference with alpha -> max(alpha, blur) in every microfacet
     lobe (coat, metal, specular layer, glass, Refraction BSDF); the diffuse base is untouched. Directions anywhere
-    on the sphere. Tolerance as tests/core/test_glass.py's eval test (measured here at most 1e-4; allow 2e-3)."""
+    on the sphere. Tolerance as tests/core/test_glass.py's eval test (measured here at most 1e-4; allow 2e-3, and
+    the slack of the tabulated layer albedos)."""
     wo, wi = sphere_pairs(5)
     ev, _, _ = probe(device, _mat(kw), wo, wi, [(0, 0, 0)], blur=blur)
-    ref = reference(kw, wo, wi, blur)
-    np.testing.assert_allclose(ev[:, :3], ref, rtol=2e-3, atol=1e-6 * max(ref.max(), 1e-3))
+    ref, slack = reference(kw, wo, wi, blur, slack=True)
+    assert_near_reference(ev[:, :3], ref, slack, 2e-3, 1e-6 * max(ref.max(), 1e-3))
 
 
 @pytest.mark.parametrize("label, kw", SURFACES, ids=SURFACE_IDS)
@@ -134,9 +139,10 @@ def test_blurred_surface_samples_what_it_evaluates(device, grid, label, kw):
         assert ok.mean() > 0.5, (label, c)
         ev, _, _ = probe(device, mat, wo[None], sm[ok, :3], [(0, 0, 0)], blur=blur)
         np.testing.assert_allclose(ev[:, 3], sm[ok, 3], rtol=2e-3)
-        ref = reference(kw, np.broadcast_to(wo, (int(ok.sum()), 3)), sm[ok, :3].astype(np.float64), blur)
-        cos_i = np.abs(sm[ok, 2:3])
-        np.testing.assert_allclose(wt[ok], ref * cos_i / sm[ok, 3:4], rtol=2e-3, atol=1e-6)
+        ref, slack = reference(kw, np.broadcast_to(wo, (int(ok.sum()), 3)), sm[ok, :3].astype(np.float64), blur,
+                               slack=True)
+        scale = np.abs(sm[ok, 2:3]) / sm[ok, 3:4]
+        assert_near_reference(wt[ok], ref * scale, slack * scale, 2e-3, 1e-6)
         w = np.where(ok[:, None], wt, 0.0).astype(np.float64)
         sigma = w.std(axis=0) / np.sqrt(len(w))
         assert (np.abs(w.mean(axis=0) - quadrature) <= 5 * sigma + 2e-3).all(), (label, c, w.mean(0), quadrature)
@@ -166,10 +172,10 @@ def cut_reference(kw, wo, wi, cut):
     """What Cycles' closure setup keeps after a diffuse bounce with caustics off (svm_closure.h): reflective off
     drops coat, metal (its Metallic share of the weight still taken), specular layer (the diffuse base then not
     attenuated by it) and glass reflection; refractive off drops the glass refraction and the Refraction BSDF."""
-    full = reference(kw, wo, wi)
+    full, slack = reference(kw, wo, wi, slack=True)
     up = wi[:, 2:3] > 0
     if kw.get("kind") == "refraction":
-        return np.zeros_like(full) if cut & gt.CAUSTICS_REFRACTIVE else full
+        return (np.zeros_like(full) if cut & gt.CAUSTICS_REFRACTIVE else full), slack
     if cut & gt.CAUSTICS_REFLECTIVE:
         m, t = kw.get("metallic", 0.0), kw.get("transmission", 0.0)
         diffuse = (1 - m) * (1 - t) * np.asarray(kw.get("base", (0.8, 0.8, 0.8))) / np.pi
@@ -179,7 +185,7 @@ def cut_reference(kw, wo, wi, cut):
         kept = full
     if cut & gt.CAUSTICS_REFRACTIVE:
         kept = np.where(up, kept, 0.0)
-    return np.broadcast_to(kept, full.shape)
+    return np.broadcast_to(kept, full.shape), slack  # the full surface's slack bounds what is kept
 
 
 @pytest.mark.parametrize("cut", [gt.CAUSTICS_REFLECTIVE, gt.CAUSTICS_REFRACTIVE,
@@ -192,8 +198,8 @@ def test_cut_surface_keeps_what_cycles_keeps(device, label, kw, cut):
     wo, wi = sphere_pairs(11)
     mat = _mat(kw)
     ev, _, _ = probe(device, mat, wo, wi, [(0, 0, 0)], cut=cut)
-    ref = cut_reference(kw, wo, wi, cut)
-    np.testing.assert_allclose(ev[:, :3], ref, rtol=2e-3, atol=1e-6 * max(ref.max(), 1e-3))
+    ref, slack = cut_reference(kw, wo, wi, cut)
+    assert_near_reference(ev[:, :3], ref, slack, 2e-3, 1e-6 * max(ref.max(), 1e-3))
     u = np.random.default_rng(3).random((1 << 13, 3))
     _, sm, _ = probe(device, mat, direction(0.7, 0.2)[None], [(0, 0, 1)], u, cut=cut)
     ok = sm[:, 3] > 0

@@ -17,7 +17,8 @@ from addon.core import Camera, SceneArrays, look_at, render
 from addon.core.materials import Closure
 from addon.core.procedural import quad, uv_sphere
 
-from .bsdf_probe import direction, fibonacci_sphere, fresnel_dielectric, material, principled_reference, probe
+from .bsdf_probe import (assert_near_reference, direction, fibonacci_sphere, fresnel_dielectric, material,
+                         principled_reference, probe)
 
 QUAD = 1 << 20
 SAMPLES = 1 << 19
@@ -63,12 +64,6 @@ def _reference(kw, backface, wo, wi, slack=False):
     return principled_reference(wo, wi, ior=IOR, level=0.5, backface=backface,
                                 refraction_only=kw.get("kind") == "refraction", slack=slack, **args)
 
-
-def assert_near_reference(actual, ref, slack, rtol, atol):
-    """|actual - ref| <= rtol |ref| + atol + slack, elementwise."""
-    bad = np.abs(actual - ref) > rtol * np.abs(ref) + atol + slack
-    assert not bad.any(), (f"{np.count_nonzero(bad)} of {bad.size} beyond the tolerance; worst excess "
-                           f"{np.max(np.abs(actual - ref) - rtol * np.abs(ref) - slack):.3g}")
 
 
 @pytest.fixture(scope="module")
