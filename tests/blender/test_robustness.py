@@ -533,6 +533,7 @@ TWO_PROCESSES = textwrap.dedent("""
     import bpy, addon
     addon.register()
     from addon.engine import CLRTRenderEngine
+    CLRTRenderEngine.keep_last_export = True  # the export is read below
     from tests.blender import scenes
     from tests.blender.test_materials import sphere_on_floor
     scene = sphere_on_floor(lambda: scenes.material("Sphere", (0.8, 0.5, 0.3)))
