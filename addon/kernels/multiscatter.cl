@@ -32,6 +32,21 @@ inline int ggx_table_cell(float x, float lo, float hi, int n, float *t)
     return i;
 }
 
+/* A [rough][mu][z] table (n_mu x n_z per roughness) at cell (r, m, z) with weights (tr, tm, tz) of the next entries:
+ * z first, then mu, then roughness. */
+inline float ggx_table_trilinear(__constant const float *table, int n_mu, int n_z, int r, int m, int z, float tr,
+                                 float tm, float tz)
+{
+    float v[2];
+    for (int k = 0; k < 2; ++k) {
+        __constant const float *p = table + ((r + k) * n_mu + m) * n_z + z;
+        float a = mix(p[0], p[1], tz);
+        float b = mix(p[n_z], p[n_z + 1], tz);
+        v[k] = mix(a, b, tm);
+    }
+    return mix(v[0], v[1], tr);
+}
+
 /* E(cos_o) of the single-scattering reflection lobe with F = 1, and its cosine-weighted average. */
 inline float ggx_table_e(float alpha, float mu)
 {
@@ -64,16 +79,9 @@ inline float ggx_glass_table_e(float alpha, float mu, float eta, float *avg)
     int r = ggx_table_cell(sqrt(alpha), 0.0f, 1.0f, GGX_GLASS_TABLE_ROUGH, &tr);
     int m = ggx_table_cell(mu, GGX_TABLE_MU_LO, 1.0f, GGX_GLASS_TABLE_MU, &tm);
     int z = ggx_table_cell(sqrt((e - 1.0f) / (e + 1.0f)), 0.0f, GGX_GLASS_TABLE_Z_MAX, GGX_GLASS_TABLE_Z, &tz);
-    float v[2];
-    for (int k = 0; k < 2; ++k) {
-        __constant const float *p = table + ((r + k) * GGX_GLASS_TABLE_MU + m) * GGX_GLASS_TABLE_Z + z;
-        float a = mix(p[0], p[1], tz);
-        float b = mix(p[GGX_GLASS_TABLE_Z], p[GGX_GLASS_TABLE_Z + 1], tz);
-        v[k] = mix(a, b, tm);
-    }
     __constant const float *q = table_avg + r * GGX_GLASS_TABLE_Z + z;
     *avg = mix(mix(q[0], q[1], tz), mix(q[GGX_GLASS_TABLE_Z], q[GGX_GLASS_TABLE_Z + 1], tz), tr);
-    return mix(v[0], v[1], tr);
+    return ggx_table_trilinear(table, GGX_GLASS_TABLE_MU, GGX_GLASS_TABLE_Z, r, m, z, tr, tm, tz);
 }
 
 /* The dielectric layer's Fresnel share at cos_o = mu (scripts/ggx_tables.py layer_fresnel_share): its reflection
@@ -89,14 +97,8 @@ inline float ggx_layer_fresnel_share(float alpha, float mu, float eta)
     int m = ggx_table_cell(sqrt(mu), sqrt(GGX_TABLE_MU_LO), 1.0f, GGX_LAYER_TABLE, &tm);
     int z = ggx_table_cell(sqrt(fmax(eta - 1.0f, 0.0f) / (eta + 1.0f)), 0.0f, GGX_GLASS_TABLE_Z_MAX, GGX_LAYER_TABLE,
                            &tz);
-    float v[2];
-    for (int k = 0; k < 2; ++k) {
-        __constant const float *p = GGX_LAYER_S + ((r + k) * GGX_LAYER_TABLE + m) * GGX_LAYER_TABLE + z;
-        float a = mix(p[0], p[1], tz);
-        float b = mix(p[GGX_LAYER_TABLE], p[GGX_LAYER_TABLE + 1], tz);
-        v[k] = mix(a, b, tm);
-    }
-    return clamp(smooth + mix(v[0], v[1], tr), 0.0f, 1.0f);
+    float delta = ggx_table_trilinear(GGX_LAYER_S, GGX_LAYER_TABLE, GGX_LAYER_TABLE, r, m, z, tr, tm, tz);
+    return clamp(smooth + delta, 0.0f, 1.0f);
 }
 
 /* The factor that scales a single-scattering lobe of directional albedo e (average e_avg) and mean Fresnel fss:
