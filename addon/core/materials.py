@@ -14,9 +14,10 @@ import numpy as np
 
 from . import gpu_types as gt
 
-KINDS = {"bsdf": gt.CLOSURE_BSDF, "transparent": gt.CLOSURE_TRANSPARENT, "refraction": gt.CLOSURE_REFRACTION,
-         "glass": gt.CLOSURE_GLASS,  # glass: Cycles' Glass BSDF (base_color, roughness, ior; the rest unused)
-         "glossy": gt.CLOSURE_GLOSSY}  # glossy: Cycles' Glossy BSDF (base_color, roughness; reflects base_color)
+# The closure kinds by name ("bsdf", "glossy", ...): every CLOSURE_<NAME> kind that kernels/types.h defines (gpu_types
+# reads them there), so a new BSDF kind is its define and its kernel code, nothing to list here.
+KINDS = {name[len("CLOSURE_"):].lower(): value for name, value in vars(gt).items()
+         if name.startswith("CLOSURE_") and isinstance(value, int)}
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ Color and Strength, Mix Shader Fac) compile into the material's shader program (
 core/svm.py), evaluated per shading point on the device. What the compiler cannot evaluate (and a linked Alpha,
 which traversal reads without a program) is named once per material in the render report and the input's own
 (unlinked) value is used. A material whose inputs are all constants or image textures gets no program and
-renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Subsurface Scattering, Sheen, Toon, Translucent, Holdout,
+renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Subsurface Scattering, Sheen, Toon, Holdout,
 groups, ...) are named too and render as a Lambertian surface of their Color input (else the viewport colour).
 """
 
@@ -333,6 +333,14 @@ class _TreeWalk:
             self.note(f"{node.name}: Diffuse Roughness (Oren-Nayar) is not supported yet (Lambertian)")
         closure = lambertian(color)
         closure.base_color_texture = texture
+        self.normal_map(node, closure)
+        self.add_closure(closure, weight)
+
+    @_handles("ShaderNodeBsdfTranslucent")
+    def translucent(self, node, weight):
+        color, texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
+        closure = Closure(kind="translucent", base_color=tuple(np.maximum(color, 0.0)), specular_ior_level=0.0,
+                          base_color_texture=texture)
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
 

@@ -12,6 +12,9 @@
  *                                             not modelled
  *   f_metal = GGX_r(alpha) * F_schlick(base, wo.h)  Cycles' F82 tint with a white Specular Tint; for the Glossy
  *             BSDF (CLOSURE_GLOSSY) GGX_r(alpha) * base, no Fresnel, as Cycles' Glossy
+ *
+ * The Translucent BSDF (CLOSURE_TRANSLUCENT) is none of these layers: f = base / pi for wi on the other side of
+ * the surface than wo, 0 on wo's side, sampled by the cosine below (Cycles' bsdf_translucent).
  *   f_glass = GGX_r(alpha) * R(wo.h)  for wi above the surface,
  *             GGX_t(alpha) * (1 - R(wo.h)) * sqrt(base)  below it (refraction)
  *   f_layer = GGX_r(alpha) * R_layer(wo.h),   k_layer = 1 - max(A_layer(cos_o))
@@ -94,6 +97,7 @@ typedef struct {
     int glass_bsdf;       /* Glass BSDF: exact Fresnel, reflection and refraction both tinted by base */
     int glossy_bsdf;      /* Glossy BSDF: the metal lobe reflects base at every angle (Cycles' Glossy has no
                              Fresnel: its Color is the closure's weight) */
+    int translucent;      /* Translucent BSDF: base / pi to the other side of the surface, nothing reflected */
     int multiscatter;     /* Multiscatter GGX: the microfacet lobes carry the energy compensation (header) */
     float blur;           /* Filter Glossy (surface_blur): the microfacet lobes' shapes use max(alpha, blur); 0: none */
     int cut;              /* Light Paths > Caustics (surface_cut): the CAUSTICS_* lobes this vertex leaves out */
@@ -127,6 +131,11 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.glass_bsdf = 0;
     s.glossy_bsdf = CLOSURE_KIND_OF(*c) == CLOSURE_GLOSSY;
     if (s.glossy_bsdf) s.metallic = 1.0f;
+    s.translucent = CLOSURE_KIND_OF(*c) == CLOSURE_TRANSLUCENT;
+    if (s.translucent) { /* no layer, coat, metal or refraction above the transmission */
+        s.metallic = s.transmission = s.coat = 0.0f;
+        s.eta = 1.0f;
+    }
     s.multiscatter = c->weight.w != 0.0f;
     s.blur = 0.0f;
     s.cut = 0;
@@ -184,9 +193,15 @@ inline bool surface_has_layer(const Surface *s) { return s->eta > 1.0f && !(s->c
 /* Whether the surface scatters anything at all (a black Lambert surface ends its paths). */
 inline bool surface_reflects(const Surface *s)
 {
-    if (s->refraction_only) return max3(s->base) > 0.0f;
+    if (s->refraction_only || s->translucent) return max3(s->base) > 0.0f;
     return max3(s->base) > 0.0f || (s->metallic < 1.0f && (s->eta > 1.0f || s->transmission > 0.0f))
         || s->metallic > 0.0f || (s->coat > 0.0f && s->coat_eta > 1.0f);
+}
+
+/* Whether light reaches the surface from both sides (light selection's receiver term, kernels/shade.cl). */
+inline bool surface_transmits(const Surface *s)
+{
+    return s->refraction_only || s->glass_bsdf || s->translucent || (s->transmission > 0.0f && s->metallic < 1.0f);
 }
 
 /* The relative IOR of the refraction, kept ETA_MIN_OFFSET away from 1. */
@@ -249,6 +264,7 @@ typedef struct {
     float metal, glass, dielectric; /* weights of the metal, glass and layer-over-diffuse parts (k_coat included) */
     float layer_below;  /* k_layer: what the specular layer lets through to the diffuse base */
     float p_coat, p_reflect, p_glass, p_diffuse; /* strategy probabilities, summing to 1 (or all 0) */
+    float p_translucent; /* the Translucent BSDF's one strategy: 1 (0 for every other surface) */
     float ms_coat;      /* Multiscatter GGX compensation factors of the lobes at this view angle (1: none) */
     float3 ms_metal, ms_layer, ms_glass;
 } Lobes;
@@ -258,6 +274,14 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     Lobes l;
     l.ms_coat = 1.0f;
     l.ms_metal = l.ms_layer = l.ms_glass = (float3)(1.0f);
+    l.p_translucent = 0.0f;
+    if (s->translucent) { /* one lobe below the surface, sampled by its cosine; no energy compensation to apply */
+        l.coat_below = 1.0f;
+        l.metal = l.glass = l.dielectric = l.layer_below = 0.0f;
+        l.p_coat = l.p_reflect = l.p_glass = l.p_diffuse = 0.0f;
+        l.p_translucent = max3(s->base) > 0.0f ? 1.0f : 0.0f;
+        return l;
+    }
     if (s->refraction_only) { /* Cycles' Refraction BSDF has no energy compensation either */
         l.coat_below = 1.0f;
         l.metal = l.dielectric = 0.0f;
@@ -422,6 +446,9 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
                 pd += (l.p_reflect + l.p_glass * pick_reflect) * d / ((1.0f + lo) * 4.0f * co);
             }
         }
+    } else if (ci < 0.0f && s->translucent) {
+        f = (CLRT_INV_PI * shadow) * s->base;
+        pd = l.p_translucent * -ci * CLRT_INV_PI;
     } else if (ci < 0.0f && l.glass > 0.0f) {
         float eta = refraction_eta(s);
         float3 h = wo + eta * wi;
@@ -520,6 +547,12 @@ inline bool bsdf_sample_at(const Surface *s, const BsdfVertex *v, float3 n, floa
             refracted = true;
             *lobe = LOBE_TRANSMISSION;
         }
+    } else if (lb.p_translucent > 0.0f) {
+        /* Cycles counts it as a transmission bounce (path_state_next: a transmitted ray, whatever its lobe) */
+        *lobe = LOBE_TRANSMISSION;
+        float2 cs = sqrt(u1) * unit_circle(u2);
+        l = (float3)(cs.x, cs.y, -sqrt(fmax(0.0f, 1.0f - u1)));
+        refracted = true;
     } else if (lb.p_diffuse > 0.0f) {
         *lobe = LOBE_DIFFUSE;
         float2 cs = sqrt(u1) * unit_circle(u2);

@@ -43,12 +43,6 @@ inline bool past_bounce_limits(__global const RenderParams *params, const PathSt
     return path->bounce > params->max_bounces || done.x > limit.x || done.y > limit.y || done.z > limit.z;
 }
 
-/* Light selection's receiver term counts both sides of a surface that refracts. */
-inline bool surface_transmits(const Surface *s)
-{
-    return s->refraction_only || s->glass_bsdf || (s->transmission > 0.0f && s->metallic < 1.0f);
-}
-
 /* A direction wi leaves the surface on the side its shading normal says (both normals face the incoming ray). */
 inline bool consistent_side(float3 ns, float3 ng, float3 wi)
 {

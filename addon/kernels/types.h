@@ -143,6 +143,7 @@ typedef struct {
 #define CLOSURE_REFRACTION 2  /* the surface's refraction alone (Refraction BSDF): no reflection lobe */
 #define CLOSURE_GLASS 3       /* Cycles' Glass BSDF: reflection F * Color and refraction (1 - F) * Color */
 #define CLOSURE_GLOSSY 4      /* Cycles' Glossy BSDF: a GGX reflection of Color at every angle (no Fresnel) */
+#define CLOSURE_TRANSLUCENT 5 /* Cycles' Translucent BSDF: Lambertian transmission of Color to the other side */
 
 /* A texture reference: -1 for none, else (texture index << 1) | TEXREF_ALPHA when the Alpha output is used. A
  * float input fed by a Color output reads its luminance, as Blender converts colour to float. */
