@@ -43,7 +43,7 @@ import numpy as np
 
 from . import gpu_types as gt
 from .environment import mean_color
-from .lights import TREE_KINDS
+from .lights import DISTANT_TYPES, TREE_KINDS
 
 MAX_TREE_DEPTH = 31  # trails are 32-bit
 LIGHT_GROUPS_ENV = "CLRT_LIGHT_GROUPS"  # "mixed": one light sample from either group even where both exist
@@ -289,7 +289,7 @@ def build_light_sampling(scene):
     lights = scene.lights
     nl = len(lights)
     kind = (lights["position"][:, 3].view(np.int32) & gt.LIGHT_TYPE_MASK) if nl else np.zeros(0, np.int32)
-    sun = kind == gt.LIGHT_SUN
+    sun = np.isin(kind, DISTANT_TYPES)  # the distant kinds (suns; core/lights: GROUP = DISTANT)
 
     world_tris, tri_power, tri_material, rank, first = instance_emissive_triangles(scene, nl)
     tri_energy = tri_power / (2 * np.pi)  # the tree's energy: L A (luminance)

@@ -11,6 +11,10 @@ import numpy as np
 
 from .. import gpu_types as gt
 
+# A kind module's GROUP (core/lights/__init__.py): the light tree holds it, or it is distant (with the world).
+TREE = "tree"
+DISTANT = "distant"
+
 
 def _unit(v, what):
     v = np.asarray(v, dtype=np.float64)

@@ -1,18 +1,25 @@
-"""Sun lights (gt.LIGHT_SUN): irradiance at normal incidence and an angular diameter. Suns are the distant group
+"""Sun lights (LIGHT_SUN): irradiance at normal incidence and an angular diameter. Suns are the distant group
 of light sampling (core/light_sampling.py: by their irradiance, with the cone that holds them), not in the light
 tree. kernels/lights/sun.cl samples and hits them."""
 
 import numpy as np
 
-from .. import gpu_types as gt
-from .record import _record, _unit
+from .record import DISTANT, _record, _unit
+
+DEVICE_KINDS = {"LIGHT_SUN": 1}  # stored in light records: keep the number
+DEVICE_SAMPLE = "sample_sun"
+DEVICE_HIT = "hit_sun"
+GROUP = DISTANT
+SUN = DEVICE_KINDS["LIGHT_SUN"]
+
+__all__ = ["sun_light"]
 
 
 def sun_light(direction, irradiance, angle=0.0):
     """A distant light shining along `direction`; `angle` is the full angular diameter (radians), as Blender's."""
     direction = np.asarray(_unit(direction, "sun direction"), dtype=np.float64)
     towards = -direction
-    rec = _record(gt.LIGHT_SUN, (0.0, 0.0, 0.0), direction, irradiance)
+    rec = _record(SUN, (0.0, 0.0, 0.0), direction, irradiance)
     half = 0.5 * max(float(angle), 0.0)
     rec["direction"][3] = half
     # The disk the kernels sample and hit (kernels/lights.cl), set up once instead of per sample: its radius
