@@ -1,5 +1,6 @@
-"""The constants of kernels/types.h as the host reads them: one parser, so a number both sides use has one
-definition, the header's. core/gpu_types.py takes every integer constant (light, emitter, closure, instance and
+"""The constants of kernels/types.h and kernels/light_kinds.h (the light kinds' numbers, generated from
+core/lights/<kind>.py) as the host reads them: one parser, so a number both sides use has one definition, the
+header's. core/gpu_types.py takes every integer constant (light, emitter, closure, instance and
 path flags, texture modes, ...) and the luminance weights from here, core/svm.py the shader-program opcodes;
 tests/core/test_layout.py compares every value with what the OpenCL compiler makes of the same header."""
 
@@ -9,6 +10,7 @@ from functools import lru_cache
 from pathlib import Path
 
 TYPES_H = Path(__file__).resolve().parent.parent / "kernels" / "types.h"
+HEADERS = (TYPES_H, TYPES_H.parent / "light_kinds.h")  # types.h first: a header's own constants may use its names
 
 _DEFINE = re.compile(r"^\s*#\s*define\s+(\w+)\b(?!\()[ \t]*(.*?)\s*$", re.M)  # object-like only: no NAME(
 _INT = re.compile(r"\b(0[xX][0-9a-fA-F]+|\d+)[uU]?\b")
@@ -21,7 +23,7 @@ _UNARY = {ast.USub: lambda a: -a, ast.UAdd: lambda a: a, ast.Invert: lambda a: ~
 
 
 class HeaderError(ValueError):
-    """kernels/types.h defines one name twice with different values."""
+    """The headers define one name twice with different values."""
 
 
 def parse_defines(text):
@@ -88,8 +90,8 @@ def _integer(expression, lookup):
 
 @lru_cache(maxsize=None)
 def header_constants():
-    """The constants of kernels/types.h (parse_defines), read once."""
-    return parse_defines(TYPES_H.read_text(encoding="utf-8"))
+    """The constants of HEADERS (parse_defines, as one text: a name defined by two of them must agree), read once."""
+    return parse_defines("\n".join(path.read_text(encoding="utf-8") for path in HEADERS))
 
 
 def integer_constants(prefix=""):

@@ -1,25 +1,20 @@
 /* Next-event estimation: a point on a light, seen from a shading point. Each kind samples and hits itself
- * (kernels/lights/<kind>.cl); this file picks the kind, and holds emissive triangles and light selection. */
+ * (kernels/lights/<kind>.cl); this file picks the kind, and holds emissive triangles and light selection. The
+ * kinds' files and their cases come from light_dispatch.h, generated from core/lights/<kind>.py, so a new kind
+ * adds no line here. */
 #ifndef CLRT_LIGHTS_CL
 #define CLRT_LIGHTS_CL
 #include "pocl_builtins.cl"
 #include "types.h"
 #include "geometry.cl"
 #include "lights/light_sample.cl"
-#include "lights/point.cl"
-#include "lights/sun.cl"
-#include "lights/area.cl"
+#include "light_dispatch.h"
 
+/* A point on the light, seen from p: each kind's sample function (DEVICE_SAMPLE) takes these arguments. */
 inline bool sample_light(__global const Light *light, float3 p, float u1, float u2, LightSample *s)
 {
     switch (LIGHT_TYPE(light)) {
-    case LIGHT_POINT:
-    case LIGHT_SPOT:
-        return sample_point_like(light, p, u1, u2, s);
-    case LIGHT_SUN:
-        return sample_sun(light, u1, u2, s);
-    case LIGHT_AREA:
-        return sample_area(light, p, u1, u2, s);
+    LIGHT_SAMPLE_CASES(light, p, u1, u2, s)
     default:
         return false;
     }
@@ -33,11 +28,11 @@ inline bool sample_light(__global const Light *light, float3 p, float u1, float 
  * they do not stop the ray. */
 inline bool hit_light(__global const Light *light, float3 p, float3 d, float tmax, float3 *radiance, float *pdf)
 {
-    int type = LIGHT_TYPE(light);
-    if (type == LIGHT_AREA) return hit_area(light, p, d, tmax, radiance, pdf);
-    if (type == LIGHT_POINT || type == LIGHT_SPOT) return hit_point_like(light, p, d, tmax, radiance, pdf);
-    if (type == LIGHT_SUN) return hit_sun(light, p, d, tmax, radiance, pdf);
-    return false;
+    switch (LIGHT_TYPE(light)) {
+    LIGHT_HIT_CASES(light, p, d, tmax, radiance, pdf) /* each kind's DEVICE_HIT takes these arguments */
+    default:
+        return false;
+    }
 }
 
 /* Multiple importance sampling: the power heuristic weight of a strategy with pdf a against one with pdf b. */

@@ -470,17 +470,14 @@ typedef struct {
     int4 layout;  /* x: first texel, y: width, z: height, w: flags (TEXTURE_*) */
 } TextureInfo;
 
-/* Light.position.w holds the type (LIGHT_*) and flags (LIGHT_VISIBLE_TO_CAMERA) as int bits. */
+/* Light.position.w holds the type (light_kinds.h LIGHT_*) and flags (LIGHT_VISIBLE_TO_CAMERA) as int bits. */
 #define LIGHT_TYPE_MASK 0xFF
 #define LIGHT_VISIBLE_TO_CAMERA 0x100 /* camera rays see the light (Blender's Ray Visibility > Camera) */
 #define LIGHT_SOFT_FALLOFF 0x200 /* point/spot with a radius: a disk facing the shading point (Blender's Soft
                                     Falloff, on by default, as Cycles renders it), else a sphere */
 #define LIGHT_TYPE(light) (as_int((light)->position.w) & LIGHT_TYPE_MASK)
 
-#define LIGHT_POINT 0
-#define LIGHT_SUN 1
-#define LIGHT_SPOT 2
-#define LIGHT_AREA 3
+/* The kinds' numbers (LIGHT_POINT, ...) are in light_kinds.h, generated from core/lights/<kind>.py. */
 
 #define AREA_RECTANGLE 0
 #define AREA_ELLIPSE 1

@@ -8,10 +8,23 @@ from addon.core import kernel_interface as ki
 from addon.core.device import Device
 
 
-def test_the_generated_header_is_the_table_s():
-    """kernels/kernel_interface.h is what the table generates: an edited table without a regenerated header (or a
-    hand edit of the header) fails here. Regenerate with `scripts/generate_kernel_interface.py`."""
-    assert ki.HEADER_PATH.read_text(encoding="utf-8") == ki.render_header()
+def test_the_generated_headers_are_their_sources():
+    """Every header the generator writes is what its source generates now: kernels/kernel_interface.h the table's,
+    kernels/light_kinds.h and light_dispatch.h the light kind modules' (core/lights). An edited table or a new kind
+    without regenerated headers (or a hand edit of one) fails here. Regenerate with
+    `scripts/generate_kernel_interface.py`."""
+    import importlib.util
+    from pathlib import Path
+    from addon.core import lights
+    script = Path(__file__).resolve().parents[2] / "scripts" / "generate_kernel_interface.py"
+    spec = importlib.util.spec_from_file_location("generate_kernel_interface", script)
+    generator = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(generator)
+    headers = generator.generated()
+    assert {ki.HEADER_PATH, lights.KINDS_HEADER_PATH, lights.DISPATCH_HEADER_PATH} <= set(headers)
+    assert headers[ki.HEADER_PATH] == ki.render_header()
+    for path, text in headers.items():
+        assert path.read_text(encoding="utf-8") == text, f"{path.name} is out of date"
 
 
 def test_compiled_kernels_take_the_table_s_parameters(tmp_path, monkeypatch, device):

@@ -40,17 +40,17 @@ def test_device_structs_match_host_dtypes(device):
 
 
 def test_every_header_constant_is_the_compiler_s_value(device):
-    """The host reads types.h's constants with its own parser (core/header_constants.py: gpu_types, svm, the
-    integrator's alpha seed stride); the OpenCL compiler evaluates the same defines in a probe kernel, every
-    integer as a long and the float3 components as floats, and each must equal the host's."""
-    from addon.core.header_constants import header_constants
+    """The host reads the constants of types.h and light_kinds.h with its own parser (core/header_constants.py:
+    gpu_types, svm, the integrator's alpha seed stride); the OpenCL compiler evaluates the same defines in a probe
+    kernel, every integer as a long and the float3 components as floats, and each must equal the host's."""
+    from addon.core.header_constants import HEADERS, header_constants
     constants = header_constants()
     ints = [k for k, v in constants.items() if type(v) is int]
     floats = [(k, i) for k, v in constants.items() if isinstance(v, tuple) for i in range(len(v))]
     assert len(ints) > 250 and ("CLRT_LUMINANCE", 0) in floats
     body = [f"  ints[{j}] = (long)({name});" for j, name in enumerate(ints)]
     body += [f"  floats[{j}] = ({name}).s{i};" for j, (name, i) in enumerate(floats)]
-    source = "\n".join([(KERNEL_DIR / "types.h").read_text(),
+    source = "\n".join([*(path.read_text() for path in HEADERS),
                          "__kernel void constants_probe(__global long *ints, __global float *floats) {", *body, "}"])
     cl = device.cl
     prog = cl.Program(device.context, source).build()

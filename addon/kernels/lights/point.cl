@@ -3,6 +3,7 @@
 #define CLRT_LIGHTS_POINT_CL
 #include "pocl_builtins.cl"
 #include "types.h"
+#include "light_kinds.h"
 #include "geometry.cl"
 #include "light_sample.cl"
 

@@ -9,8 +9,9 @@
 /* The sun: irradiance E at normal incidence; with an angle, a disk of radius r = tan(half angle) at unit distance
  * of radiance E / area, sampled uniformly. The host stores r (axis_u.w) and two perpendicular radii of the disk
  * (axis_u.xyz, axis_v.xyz; core/lights/sun.py), which a tan and a basis per sample cost before. */
-inline bool sample_sun(__global const Light *light, float u1, float u2, LightSample *s)
+inline bool sample_sun(__global const Light *light, float3 p, float u1, float u2, LightSample *s)
 {
+    (void)p; /* the same from every point; taken for the signature every kind's sample function has */
     float3 towards = -light->direction.xyz;
     float half_angle = light->direction.w;
     float3 wi = towards;
