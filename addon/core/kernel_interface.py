@@ -9,7 +9,9 @@ write it. Everything else follows from the table:
   a kernel only reads is `__global const`), the `SceneBuffers` struct of the scene group and `SCENE_BUFFERS(s)`,
   which fills one from the kernel's parameters. Device helpers take `const SceneBuffers *` instead of the scene's
   twenty-odd buffers (OpenCL 1.2 allows __global pointers in a private struct; only kernel arguments may not
-  hold them, so the struct is built inside each kernel).
+  hold them, so the struct is built inside each kernel). The first hit's pass buffers come the same way: the
+  `FirstHitPasses` struct and `FIRST_HIT_PASSES(f)` for shade, `ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)` for
+  accumulate_samples, all from core/passes.py's FILM_BUFFERS (their first_hit rows are made here from it).
 - the host binds arguments by name (KernelArgs): the parameter's place in the kernel comes from the table, so no
   host code counts positions.
 - the path slots' device bytes (slot_bytes) and the wave buffers' allocation (core/wave_buffers.py) follow the
@@ -146,12 +148,10 @@ PARAMS = (
           reads=("gather_work_lists",), writes=("generate_camera_rays", "shade", "gather_work_lists")),
     Param("shadow_samples", "ShadowSample", "wave", "what each shadow ray adds if unoccluded", size=SHADOW_ENTRY,
           reads=("trace_shadow_rays",), writes=("shade",)),
-    Param("first_hit_albedo", "float4", "wave", "the first hit's albedo until the film takes it", size=SLOT,
-          reads=("accumulate_samples",), writes=("shade",)),
-    Param("first_hit_normal", "float4", "wave", "the first hit's shading normal", size=SLOT,
-          reads=("accumulate_samples",), writes=("shade",)),
-    Param("first_hit_depth", "float2", "wave", "the first hit's (t, view cosine)", size=SLOT,
-          reads=("accumulate_samples",), writes=("shade",)),
+    # the first hit's passes, one per FILM_BUFFERS entry with a first_hit buffer (core/passes.py): shade writes
+    # them (through FirstHitPasses), accumulate_samples adds them to the film (ACCUMULATE_FIRST_HIT_PASSES)
+    *(Param(b.first_hit_param, b.first_hit.ctype, "wave", b.first_hit.doc, size=SLOT,
+            reads=("accumulate_samples",), writes=("shade",)) for b in FILM_BUFFERS if b.first_hit is not None),
     Param("wave_samples", "uint", "wave", "the sample numbers of the wave under way", size=WAVE_SAMPLE,
           reads=("generate_camera_rays",) + _INTERSECT),
     # work lists (kernels/work_list.cl): the gather reads one live list and writes the other
@@ -189,6 +189,7 @@ PARAMS = (
 
 BY_NAME = {p.name: p for p in PARAMS}
 SCENE_PARAMS = tuple(p for p in PARAMS if p.group == "scene")
+FIRST_HIT_BUFFERS = tuple(b for b in FILM_BUFFERS if b.first_hit is not None)
 
 
 def kernel_params(kernel):
@@ -227,12 +228,36 @@ def render_header():
     out.append(_macro("SCENE_BUFFERS(s)", ["SceneBuffers s"] + [f"s.{p.name} = {p.name}" for p in SCENE_PARAMS],
                       separator=";"))
     out.append("")
+    out += _first_hit_passes()
     for kernel in KERNELS:
         out.append(f"/* {kernel} */")
         out.append(_macro(f"{kernel.upper()}_PARAMS", [p.declaration(kernel) for p in kernel_params(kernel)]))
         out.append("")
     out.append("#endif")
     return "\n".join(out) + "\n"
+
+
+def _first_hit_passes():
+    """The header's lines for the first hit's passes (FILM_BUFFERS entries with a first_hit buffer)."""
+    out = ["/* The first hit's per-slot pass buffers (core/passes.py FILM_BUFFERS with first_hit), as shade's",
+           " * write_first_hit_passes takes them: first_hit->name[slot] is the wave buffer first_hit_<name>. */",
+           "typedef struct {"]
+    for b in FIRST_HIT_BUFFERS:
+        out.append(f"    __global {b.first_hit.ctype} *{b.name}; /* {b.first_hit.doc} */")
+    out.append("} FirstHitPasses;")
+    out.append("")
+    out.append("/* Inside shade: a FirstHitPasses named f from its parameters. */")
+    out.append(_macro("FIRST_HIT_PASSES(f)", ["FirstHitPasses f"] + [f"f.{b.name} = {b.first_hit_param}"
+                                                                      for b in FIRST_HIT_BUFFERS], separator=";"))
+    out.append("")
+    out.append("/* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of")
+    out.append(" * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says. */")
+    out.append(_macro("ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)",
+                      [f"{{ {b.first_hit.ctype} v = {b.first_hit_param}[slot]; "
+                       f"{b.kernel_param}[pixel] += {b.first_hit.accumulate}; }}" for b in FIRST_HIT_BUFFERS],
+                      separator=""))
+    out.append("")
+    return out
 
 
 def slot_bytes(split_light_groups=False):

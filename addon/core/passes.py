@@ -4,10 +4,13 @@ into the pass's pixels, and what Blender calls it. The film (core/film.py) alloc
 `enabled_passes(view layer)` with Blender, the View Layer panel shows their toggles and properties.py defines
 CLRT's own toggles from `own_toggles()`. No bpy here: a view layer is read with getattr only.
 
-Adding a pass: a FILM_BUFFERS entry if it needs a new sum, and a PASSES entry. The device side writes the sum:
-shade.cl leaves the first hit's value in a per-slot buffer (a row of core/kernel_interface.py) and
-kernels/film.cl's accumulate_samples adds it to the film buffer (its argument film_<buffer name>: the interface
-table makes that parameter from FILM_BUFFERS, and core/integrator.py binds every film buffer by it).
+Adding a pass: a PASSES entry; if it needs a new sum, a FILM_BUFFERS entry too. A first-hit sum declares its
+per-slot buffer there (`first_hit`: its type, doc and how the film adds it): core/kernel_interface.py makes the
+wave buffer's row (`first_hit_<name>`, a shade argument) and the film buffer's row (`film_<name>`) from it, and
+the generated kernels/kernel_interface.h gives shade.cl a FirstHitPasses struct with one pointer per such buffer
+and film.cl the ACCUMULATE_FIRST_HIT_PASSES(slot, pixel) statements that add them. What is left is the line of
+shade.cl's write_first_hit_passes that writes the first hit's value (`first_hit->name[slot] = ...`), then
+`scripts/generate_kernel_interface.py`. core/integrator.py binds every film and wave buffer by name.
 """
 
 from dataclasses import dataclass
@@ -19,17 +22,34 @@ DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
 
 
 @dataclass(frozen=True)
+class FirstHit:
+    """A film buffer's per-path-slot buffer of the first hit's value (a wave buffer `first_hit_<name>`): shade.cl's
+    write_first_hit_passes writes it where the camera ray hits, accumulate_samples adds `accumulate` of it to the
+    film buffer for every sample that hit."""
+    ctype: str  # its OpenCL type ("float4", "float2")
+    doc: str  # the comment of its kernel parameter in kernels/kernel_interface.h
+    # A C expression of `v` (the slot's value) that accumulate_samples adds to film_<name>[pixel]; as is by default.
+    accumulate: str = "v"
+
+
+@dataclass(frozen=True)
 class FilmBuffer:
     """One per-pixel sum on the device, a Film attribute of this name (kernels/film.cl: accumulate_samples'
     `film` for combined, `film_<name>` for the others)."""
     name: str
     floats: int  # float32s per pixel: a float4 or float2 on the device
     doc: str = ""  # what it sums (the comment of its kernel parameter in kernels/kernel_interface.h)
+    first_hit: Optional[FirstHit] = None  # a sum of the first hit's values: its per-slot buffer
 
     @property
     def kernel_param(self):
         """accumulate_samples' parameter for it (core/kernel_interface.py's film rows)."""
         return "film" if self.name == "combined" else f"film_{self.name}"
+
+    @property
+    def first_hit_param(self):
+        """The per-slot buffer's parameter (shade writes it, accumulate_samples reads it); None without one."""
+        return f"first_hit_{self.name}" if self.first_hit is not None else None
 
     @property
     def bytes_per_pixel(self):
@@ -38,11 +58,14 @@ class FilmBuffer:
 
 FILM_BUFFERS = (
     FilmBuffer("combined", 4, "Combined (RGBA) sums"),  # radiance rgb and alpha summed over the samples
-    # the first hit's diffuse albedo rgb summed over the samples that hit, and their count
-    FilmBuffer("albedo", 4, "Albedo sums"),
-    FilmBuffer("normal", 4, "Normal sums"),  # the first hit's world-space shading normal, the same way
-    # (sum of the first hit's distance along the view axis, samples that hit)
-    FilmBuffer("depth", 2, "Depth (sum, hits)"),
+    # the first hit's diffuse albedo rgb summed over the samples that hit, and their count (w 1 per sample)
+    FilmBuffer("albedo", 4, "Albedo sums", FirstHit("float4", "the first hit's albedo until the film takes it")),
+    FilmBuffer("normal", 4, "Normal sums",  # the first hit's world-space shading normal, the same way
+               FirstHit("float4", "the first hit's shading normal")),
+    # (sum of the first hit's distance along the view axis, samples that hit): the slot keeps t and the view
+    # cosine apart, the film multiplies them where it adds them (as a GPU compiler may fuse)
+    FilmBuffer("depth", 2, "Depth (sum, hits)",
+               FirstHit("float2", "the first hit's (t, view cosine)", accumulate="(float2)(v.x * v.y, 1.0f)")),
 )
 
 

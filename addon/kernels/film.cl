@@ -43,11 +43,8 @@ __kernel void accumulate_samples(ACCUMULATE_SAMPLES_PARAMS)
         bool primary_hit = (path.flags & PATH_PRIMARY_HIT) != 0;
         float alpha = (!params->transparent_film || primary_hit) ? 1.0f : 0.0f;
         film[path.pixel] += (float4)(L, alpha);
-        if (primary_hit) {
-            film_albedo[path.pixel] += first_hit_albedo[i];
-            film_normal[path.pixel] += first_hit_normal[i];
-            float2 depth = first_hit_depth[i]; /* (t, view cosine): depth along the view axis is their product */
-            film_depth[path.pixel] += (float2)(depth.x * depth.y, 1.0f);
+        if (primary_hit) { /* generated from core/passes.py's FILM_BUFFERS (kernels/kernel_interface.h) */
+            ACCUMULATE_FIRST_HIT_PASSES(i, path.pixel)
         }
     }
 }

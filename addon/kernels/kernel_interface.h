@@ -62,6 +62,28 @@ typedef struct {
     s.world_cdf = world_cdf;                      \
     s.has_transparency = has_transparency
 
+/* The first hit's per-slot pass buffers (core/passes.py FILM_BUFFERS with first_hit), as shade's
+ * write_first_hit_passes takes them: first_hit->name[slot] is the wave buffer first_hit_<name>. */
+typedef struct {
+    __global float4 *albedo; /* the first hit's albedo until the film takes it */
+    __global float4 *normal; /* the first hit's shading normal */
+    __global float2 *depth; /* the first hit's (t, view cosine) */
+} FirstHitPasses;
+
+/* Inside shade: a FirstHitPasses named f from its parameters. */
+#define FIRST_HIT_PASSES(f)       \
+    FirstHitPasses f;             \
+    f.albedo = first_hit_albedo;  \
+    f.normal = first_hit_normal;  \
+    f.depth = first_hit_depth
+
+/* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of
+ * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says. */
+#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                           \
+    { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                        \
+    { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                        \
+    { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }
+
 /* generate_camera_rays */
 #define GENERATE_CAMERA_RAYS_PARAMS       \
     __global const RenderParams *params,  \

@@ -355,16 +355,16 @@ inline void add_emission(__global const RenderParams *params, const SceneBuffers
 }
 
 /* The first hit's data passes: albedo of the picked closure, shading normal, depth along the view axis, kept in
- * the path's slot; accumulate_samples adds them to the film (several slots of a wave may share a pixel). */
-inline void write_first_hit_passes(__global const Camera *camera, __global float4 *first_hit_albedo,
-                                   __global float4 *first_hit_normal, __global float2 *first_hit_depth, int slot,
+ * the path's slot; accumulate_samples adds them to the film (several slots of a wave may share a pixel). One
+ * line per FILM_BUFFERS entry with a first_hit buffer (core/passes.py; FirstHitPasses is generated from it). */
+inline void write_first_hit_passes(__global const Camera *camera, const FirstHitPasses *first_hit, int slot,
                                    PathState *path, const ShadingPoint *sp, const Ray *ray, float t)
 {
     path->flags |= PATH_PRIMARY_HIT;
-    first_hit_albedo[slot] = (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
-    first_hit_normal[slot] = (float4)(sp->ns, 1.0f);
+    first_hit->albedo[slot] = (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
+    first_hit->normal[slot] = (float4)(sp->ns, 1.0f);
     /* t and the view cosine apart: the film multiplies them where it adds them, as a GPU compiler may fuse */
-    first_hit_depth[slot] = (float2)(t, dot(ray->direction.xyz, camera->forward.xyz));
+    first_hit->depth[slot] = (float2)(t, dot(ray->direction.xyz, camera->forward.xyz));
 }
 
 /* Next-event estimation: one light sample (the light tree or the distant group, chosen at p), its contribution
@@ -519,8 +519,10 @@ __kernel void shade(SHADE_PARAMS)
     ShadingPoint sp = shading_point(params, camera, &scene, &path, &ray, &hit, &rng);
     bool past_last_bounce = past_bounce_limits(params, &path);
     add_emission(params, &scene, &path, &sp, &ray, &hit, last_pdf);
-    if (path.bounce == 0) write_first_hit_passes(camera, first_hit_albedo, first_hit_normal, first_hit_depth, i,
-                                                 &path, &sp, &ray, hit.t);
+    if (path.bounce == 0) {
+        FIRST_HIT_PASSES(first_hit); /* generated: every first_hit_* parameter (kernels/kernel_interface.h) */
+        write_first_hit_passes(camera, &first_hit, i, &path, &sp, &ray, hit.t);
+    }
 
     bool alive = !(past_last_bounce || !sp.reflects); /* else the ray only looked for emission, or nothing
                                                          scatters here */
