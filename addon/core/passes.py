@@ -66,6 +66,8 @@ FILM_BUFFERS = (
     # cosine apart, the film multiplies them where it adds them (as a GPU compiler may fuse)
     FilmBuffer("depth", 2, "Depth (sum, hits)",
                FirstHit("float2", "the first hit's (t, view cosine)", accumulate="(float2)(v.x * v.y, 1.0f)")),
+    # the first hit's world-space position summed over the samples that hit, and their count
+    FilmBuffer("position", 4, "Position sums", FirstHit("float4", "the first hit's world-space position")),
 )
 
 
@@ -126,10 +128,15 @@ def _albedo(sums, samples, partial_pixels):
     return first_hit_average(sums)
 
 
+def _position(sums, samples, partial_pixels):
+    return first_hit_average(sums)  # 0 where no sample hit, as Cycles leaves its Position pass there
+
+
 PASSES = (
     RenderPass("Combined", "RGBA", "COLOR", "combined", combined_image),
     RenderPass("Depth", "Z", "VALUE", "depth", _depth, toggle="use_pass_z"),
     RenderPass("Normal", "XYZ", "VECTOR", "normal", _normal, toggle="use_pass_normal"),
+    RenderPass("Position", "XYZ", "VECTOR", "position", _position, toggle="use_pass_position"),
     RenderPass("Denoising Albedo", "RGB", "COLOR", "albedo", _albedo, toggle="clrt.use_pass_albedo",
                description="Albedo of the first hit, for the compositor's Denoise node"),
 )

@@ -68,21 +68,24 @@ typedef struct {
     __global float4 *albedo; /* the first hit's albedo until the film takes it */
     __global float4 *normal; /* the first hit's shading normal */
     __global float2 *depth; /* the first hit's (t, view cosine) */
+    __global float4 *position; /* the first hit's world-space position */
 } FirstHitPasses;
 
 /* Inside shade: a FirstHitPasses named f from its parameters. */
-#define FIRST_HIT_PASSES(f)       \
-    FirstHitPasses f;             \
-    f.albedo = first_hit_albedo;  \
-    f.normal = first_hit_normal;  \
-    f.depth = first_hit_depth
+#define FIRST_HIT_PASSES(f)          \
+    FirstHitPasses f;                \
+    f.albedo = first_hit_albedo;     \
+    f.normal = first_hit_normal;     \
+    f.depth = first_hit_depth;       \
+    f.position = first_hit_position
 
 /* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of
  * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says. */
 #define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                           \
     { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                        \
     { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                        \
-    { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }
+    { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }  \
+    { float4 v = first_hit_position[slot]; film_position[pixel] += v; }
 
 /* generate_camera_rays */
 #define GENERATE_CAMERA_RAYS_PARAMS       \
@@ -202,6 +205,7 @@ typedef struct {
     __global float4 *first_hit_albedo,           \
     __global float4 *first_hit_normal,           \
     __global float2 *first_hit_depth,            \
+    __global float4 *first_hit_position,         \
     __global const int *work_list,               \
     __global const int *work_count
 
@@ -254,15 +258,17 @@ typedef struct {
     int from_list
 
 /* accumulate_samples */
-#define ACCUMULATE_SAMPLES_PARAMS             \
-    __global const RenderParams *params,      \
-    __global const PathState *paths,          \
-    __global const float4 *first_hit_albedo,  \
-    __global const float4 *first_hit_normal,  \
-    __global const float2 *first_hit_depth,   \
-    __global float4 *film,                    \
-    __global float4 *film_albedo,             \
-    __global float4 *film_normal,             \
-    __global float2 *film_depth
+#define ACCUMULATE_SAMPLES_PARAMS               \
+    __global const RenderParams *params,        \
+    __global const PathState *paths,            \
+    __global const float4 *first_hit_albedo,    \
+    __global const float4 *first_hit_normal,    \
+    __global const float2 *first_hit_depth,     \
+    __global const float4 *first_hit_position,  \
+    __global float4 *film,                      \
+    __global float4 *film_albedo,               \
+    __global float4 *film_normal,               \
+    __global float2 *film_depth,                \
+    __global float4 *film_position
 
 #endif

@@ -354,9 +354,9 @@ inline void add_emission(__global const RenderParams *params, const SceneBuffers
                                              path->bounce - 1);
 }
 
-/* The first hit's data passes: albedo of the picked closure, shading normal, depth along the view axis, kept in
- * the path's slot; accumulate_samples adds them to the film (several slots of a wave may share a pixel). One
- * line per FILM_BUFFERS entry with a first_hit buffer (core/passes.py; FirstHitPasses is generated from it). */
+/* The first hit's data passes: albedo of the picked closure, shading normal, depth along the view axis and
+ * world-space position, kept in the path's slot; accumulate_samples adds them to the film (several slots of a
+ * wave may share a pixel). One line per FILM_BUFFERS entry with a first_hit buffer (core/passes.py; FirstHitPasses is generated from it). */
 inline void write_first_hit_passes(__global const Camera *camera, const FirstHitPasses *first_hit, int slot,
                                    PathState *path, const ShadingPoint *sp, const Ray *ray, float t)
 {
@@ -365,6 +365,7 @@ inline void write_first_hit_passes(__global const Camera *camera, const FirstHit
     first_hit->normal[slot] = (float4)(sp->ns, 1.0f);
     /* t and the view cosine apart: the film multiplies them where it adds them, as a GPU compiler may fuse */
     first_hit->depth[slot] = (float2)(t, dot(ray->direction.xyz, camera->forward.xyz));
+    first_hit->position[slot] = (float4)(sp->p, 1.0f);
 }
 
 /* Next-event estimation: one light sample (the light tree or the distant group, chosen at p), its contribution
