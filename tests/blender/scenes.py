@@ -7,7 +7,7 @@ import tempfile
 import bpy
 import numpy as np
 
-PASS_CHANNELS = {"Combined": "RGBA", "Depth": "Z", "Normal": "XYZ", "Denoising Albedo": "RGB"}
+PASS_CHANNELS = {"Combined": "RGBA", "Depth": "Z", "Normal": "XYZ", "Position": "XYZ", "Denoising Albedo": "RGB"}
 
 
 def empty_scene(width=64, height=64):

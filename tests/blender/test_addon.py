@@ -399,3 +399,38 @@ def test_the_engine_writes_the_registry_passes(fresh, bpy_clrt, tmp_path):
         # EXR stores a pass's channels in alphabetical order (RGBA as ABGR), so compare them as sets.
         assert {name: sorted(letters) for name, letters in written.items()} == \
             {p.name: sorted(p.chan_id) for p in expected}, (on, names)
+
+
+def _shrink(mask, r):
+    """Pixels of `mask` whose (2r+1)^2 neighbourhood lies in it (outside the image counts as outside)."""
+    pad = np.pad(mask, r, constant_values=False)
+    h, w = mask.shape
+    out = np.ones_like(mask)
+    for dy in range(2 * r + 1):
+        for dx in range(2 * r + 1):
+            out &= pad[dy:dy + h, dx:dx + w]
+    return out
+
+
+def test_the_position_pass_matches_cycles(fresh):
+    """View Layer > Passes > Data > Position (use_pass_position) against Cycles' on a rounded blob on a plane.
+    Cycles writes the world-space point its pixel-centre camera ray hits (measured: the same at 1, 16 and 256
+    samples and for seeds 1 and 2, within 0.0004 of the float64 pixel-centre ray on a plane) and 0 where it hits
+    nothing; CLRT averages the points its filtered samples hit. Away from silhouettes (compare.both_hit, shrunk by
+    a pixel) the two agree to 0.012 per pixel (measured 0.0074 at 64 CLRT samples, mean 0.0011, where a pixel
+    spans 0.077 of the plane); a point written 0.01 off the surface fails (its mean error 0.0100). Where
+    Cycles' pixel is background and so is everything within the pixel filter's reach (Blackman-Harris 1.5:
+    1.5 pixels either way), CLRT's is exactly 0."""
+    scene = scenes.smooth_object_on_plane(40, 40)
+    scene.view_layers[0].use_pass_position = True
+    clrt = scenes.render(scene, "CLRT", 64, 1, bounces=1)
+    cycles = scenes.render(scene, "CYCLES", 4, 1, bounces=1)
+    ours, theirs = clrt["Position"], cycles["Position"]
+    assert ours.shape == theirs.shape == (40, 40, 3)
+    away = _shrink(compare.both_hit(clrt, cycles), 1)
+    assert away.sum() > 600, away.sum()
+    error = np.abs(ours - theirs).max(axis=-1)[away]
+    assert error.max() < 0.012 and error.mean() < 0.002, (error.max(), error.mean())
+    empty = _shrink((theirs == 0).all(axis=-1), 2)
+    assert empty.sum() > 100, empty.sum()
+    np.testing.assert_array_equal(ours[empty], 0.0)

@@ -129,3 +129,95 @@ def test_the_view_layer_toggles_pick_the_passes():
     assert P.enabled_passes(everything) == list(P.PASSES)
     assert P.own_toggles() == {"use_pass_albedo": P.by_name("Denoising Albedo")}
     assert P.toggle_owner(everything, "clrt.use_pass_albedo") == (everything.clrt, "use_pass_albedo")
+
+
+def position_scene(camera, z=0.0, extent=((-1.0, -0.8), (1.2, 1.5))):
+    """The plane at height z over the rectangle `extent` ((x0, y0), (x1, y1)) under `camera`: part of the frame
+    sees it, the rest the (black) world."""
+    (x0, y0), (x1, y1) = extent
+    tris = quad((x0, y0, z), (x1 - x0, 0, 0), (0, y1 - y0, 0))
+    return SceneArrays(triangles=tris, material_albedo=[[ALBEDO] * 3], material_emission=[[0, 0, 0]],
+                       lights=light_table([point_light((0, 0, 3), (1, 1, 1))]), camera=camera)
+
+
+def render_scene_passes(device, scene, names, res=RES, samples=2, filter_width=1e-4):
+    host = PassHost()
+    settings = RenderSettings(width=res, height=res, samples=samples, max_bounces=0, filter_width=filter_width)
+    session.render_frame(scene, settings, [settings.window()], names, device, host)
+    return host.final
+
+
+def plane_hits(camera, res, z, extent, offsets):
+    """float64 ray-plane intersections of the camera rays through the film points (x + ox, y + oy) of every
+    pixel for each (ox, oy) in `offsets` (pixel units, row 0 at the top): (len(offsets), res, res, 3), NaN where
+    the ray misses the rectangle."""
+    (x0, y0), (x1, y1) = extent
+    half_w, half_h, _ = camera.plane_half_extents(res, res)
+    m = np.asarray(camera.matrix_world, np.float64)
+    out = []
+    for ox, oy in offsets:
+        col, row = np.meshgrid(np.arange(res) + ox, np.arange(res) + oy)
+        u = (2.0 * col / res - 1.0) * half_w
+        v = (1.0 - 2.0 * row / res) * half_h
+        if camera.kind == "ORTHO":
+            origin = m[:3, 3] + u[..., None] * m[:3, 0] + v[..., None] * m[:3, 1]
+            direction = np.broadcast_to(-m[:3, 2], origin.shape)
+        else:
+            origin = np.broadcast_to(m[:3, 3], u.shape + (3,))
+            direction = u[..., None] * m[:3, 0] + v[..., None] * m[:3, 1] - m[:3, 2]
+        t = (z - origin[..., 2]) / direction[..., 2]
+        p = origin + t[..., None] * direction
+        inside = (t > 0) & (p[..., 0] > x0) & (p[..., 0] < x1) & (p[..., 1] > y0) & (p[..., 1] < y1)
+        out.append(np.where(inside[..., None], p, np.nan))
+    return np.array(out)
+
+
+def test_the_position_pass_is_the_camera_ray_s_hit_on_a_plane(device):
+    """Position under a perspective camera looking down at a plane at an angle: each pixel holds the world-space
+    point where its camera ray meets the plane, against the float64 intersection of the ray through the pixel's
+    centre (the filter is a point, so every sample takes that ray), and exactly 0 where the ray misses, as
+    Cycles writes there. Pixels the rectangle's edge crosses (a corner on the other side) are left out."""
+    res, z, extent = 24, 0.25, ((-1.0, -0.8), (1.2, 1.5))
+    cam = Camera(kind="PERSP", matrix_world=look_at((0.7, -3.0, 2.5), (0.2, 0.3, 0.0)), lens=55.0,
+                 clip_start=0.1, clip_end=100)
+    out = render_scene_passes(device, position_scene(cam, z, extent), ["Position"], res)
+    position = out["Position"]
+    assert position.shape == (res, res, 3) and position.dtype == np.float32
+    centre, *corners = plane_hits(cam, res, z, extent, [(0.5, 0.5), (0, 0), (1, 0), (0, 1), (1, 1)])
+    every = np.isfinite(np.array(corners)[..., 0]).all(axis=0) & np.isfinite(centre[..., 0])
+    none = ~np.isfinite(np.array(corners)[..., 0]).any(axis=0) & ~np.isfinite(centre[..., 0])
+    assert every.sum() > res * res // 4 and none.sum() > res * res // 8  # both plane and world in view
+    np.testing.assert_allclose(position[every], centre[every], rtol=0, atol=2e-5)
+    np.testing.assert_array_equal(position[none], 0.0)
+
+
+def test_the_position_pass_averages_the_samples_that_hit(device):
+    """Pixels half on a plane at height 1 (an orthographic camera above, the plane's edge crossing pixels, a wide
+    pixel filter): the samples that hit average to a point on the plane, z exactly 1, not diluted towards the
+    world's 0 by the samples that missed; x and y stay within the filter's reach of the pixel."""
+    res, z, extent = 16, 1.0, ((-20.0, -20.0), (0.3, 20.0))
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2.0,
+                 clip_start=0.1, clip_end=100)
+    position = render_scene_passes(device, position_scene(cam, z, extent), ["Position"], res, samples=16,
+                                   filter_width=1.5)["Position"]
+    centre = plane_hits(cam, res, z, extent, [(0.5, 0.5)])[0]
+    edge_col = int(np.floor((0.3 + 1.0) / 2.0 * res))  # the column the plane's edge x = 0.3 crosses
+    edge = position[:, edge_col]
+    assert np.isfinite(centre[:, edge_col - 1, 0]).all() and not np.isfinite(centre[:, edge_col + 2, 0]).any()
+    np.testing.assert_allclose(edge[:, 2], z, rtol=0, atol=1e-6)
+    pixel = 2.0 / res
+    col_x = (edge_col + 0.5) * pixel - 1.0
+    assert (np.abs(edge[:, 0] - col_x) < 1.5 * pixel).all() and (edge[:, 0] < 0.3).all()
+    np.testing.assert_array_equal(position[:, edge_col + 2:], 0.0)  # beyond the filter's reach: nothing hit
+    touched = (position != 0).any(axis=-1)  # every pixel some sample hit, inside or on the edge
+    assert touched[:, :edge_col + 1].all()
+    np.testing.assert_allclose(position[touched][:, 2], z, rtol=0, atol=1e-6)
+
+
+def test_every_first_hit_buffer_is_written_by_shade():
+    """A FILM_BUFFERS entry with a first_hit buffer needs its line in shade.cl's write_first_hit_passes
+    (`first_hit->name[slot] = ...`): the generated struct gives it the pointer, not the value."""
+    source = (KERNEL_DIR / "shade.cl").read_text()
+    body = re.search(r"void write_first_hit_passes\(.*?\)\s*\{(.*?)\n\}", source, re.S).group(1)
+    written = re.findall(r"first_hit->(\w+)\[slot\]\s*=", body)
+    assert sorted(written) == sorted(b.name for b in P.FILM_BUFFERS if b.first_hit is not None)
