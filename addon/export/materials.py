@@ -86,7 +86,8 @@ class MaterialSurface:
 
 
 # The kind of value each program-computed input reads (Blender converts to it).
-_SLOT_KINDS = {"base_color": "color", "specular_tint": "color", "normal": "vector", "emission_color": "color"}
+_SLOT_KINDS = {"base_color": "color", "specular_tint": "color", "normal": "vector", "emission_color": "color",
+               "coat_tint": "color"}
 
 
 def lambertian(color, weight=Weight()):
@@ -407,6 +408,7 @@ class _TreeWalk:
             coat_weight=float(np.clip(p("Coat Weight", 0.0, "coat_weight"), 0.0, 1.0)),
             coat_roughness=float(np.clip(p("Coat Roughness", 0.03, "coat_roughness"), 0.0, 1.0)),
             coat_ior=max(p("Coat IOR", 1.5, "coat_ior"), 1e-3),
+            coat_tint=tuple(np.maximum(p("Coat Tint", np.ones(3), "coat_tint"), 0.0)),
             base_color_texture=base_texture, metallic_texture=metallic_texture,
             roughness_texture=roughness_texture)
         self.normal_map(node, closure)
@@ -414,9 +416,6 @@ class _TreeWalk:
             if name in node.inputs and self.constant(node, name, neutral) != neutral:
                 self.note(f"{node.name}: {name} is not supported yet (ignored)")
         if closure.coat_weight > 0.0:
-            tint = self.constant(node, "Coat Tint", np.ones(3))
-            if np.any(np.abs(np.asarray(tint) - 1.0) > 1e-6):
-                self.note(f"{node.name}: a non-white Coat Tint is not supported yet (white)")
             if "Coat Normal" in node.inputs and linked_node(node.inputs["Coat Normal"]) is not None:
                 self.note(f"{node.name}: Coat Normal is not supported yet (the surface normal is used)")
         if (closure.metallic > 0 or metallic_texture is not None or closure.specular_ior_level > 0

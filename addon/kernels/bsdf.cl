@@ -8,8 +8,11 @@
  *
  *   m = Metallic, t = Transmission Weight, c = Coat Weight
  *   f_coat  = c * GGX_r(coat alpha) * F(wo.h, coat IOR)                      exact dielectric Fresnel, untinted
- *   k_coat  = 1 - c * A_coat(cos_o)           the coat lobe's directional albedo at the view angle; coat tint is
- *                                             not modelled
+ *   k_coat  = (1 - c * A_coat(cos_o)) * mix(1, Coat Tint ^ (1 / cos_t), c)   the coat lobe's directional
+ *             albedo at the view angle, and the coat's absorption as Cycles' path-length rule: cos_t the view
+ *             direction's cosine refracted into the coat (Beer's law over a coat of unit thickness, Coat Tint
+ *             its transmittance at normal incidence; the way out assumed as long as the way in). The tint also
+ *             applies where Caustics cut the coat's lobe, as Cycles
  *   f_metal = GGX_r(alpha) * F_schlick(base, wo.h)  Cycles' F82 tint with a white Specular Tint; for the Glossy
  *             BSDF (CLOSURE_GLOSSY) GGX_r(alpha) * base, no Fresnel, as Cycles' Glossy
  *
@@ -93,6 +96,7 @@ typedef struct {
     float coat;           /* Coat Weight */
     float coat_alpha;     /* coat GGX alpha */
     float coat_eta;       /* coat IOR */
+    float3 coat_tint;     /* Coat Tint: what the coat leaves of light crossing it at normal incidence */
     int refraction_only;  /* Refraction BSDF: the refraction lobe alone */
     int glass_bsdf;       /* Glass BSDF: exact Fresnel, reflection and refraction both tinted by base */
     int glossy_bsdf;      /* Glossy BSDF: the metal lobe reflects base at every angle (Cycles' Glossy has no
@@ -127,6 +131,7 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.coat = clamp(c->coat.x, 0.0f, 1.0f);
     s.coat_alpha = ggx_alpha_of(c->coat.y);
     s.coat_eta = fmax(c->coat.z, 1.0f); /* as Cycles: a coat is never less dense than the outside */
+    s.coat_tint = fmax(c->coat_tint.xyz, (float3)(0.0f));
     s.refraction_only = CLOSURE_KIND_OF(*c) == CLOSURE_REFRACTION;
     s.glass_bsdf = 0;
     s.glossy_bsdf = CLOSURE_KIND_OF(*c) == CLOSURE_GLOSSY;
@@ -265,6 +270,8 @@ typedef struct {
     float layer_below;  /* k_layer: what the specular layer lets through to the diffuse base */
     float p_coat, p_reflect, p_glass, p_diffuse; /* strategy probabilities, summing to 1 (or all 0) */
     float p_translucent; /* the Translucent BSDF's one strategy: 1 (0 for every other surface) */
+    int tinted;         /* a Coat Tint colours the layers below the coat (their f times below_tint) */
+    float3 below_tint;  /* mix(1, Coat Tint ^ (1 / cos_t), coat): the coat's absorption at this view angle */
     float ms_coat;      /* Multiscatter GGX compensation factors of the lobes at this view angle (1: none) */
     float3 ms_metal, ms_layer, ms_glass;
 } Lobes;
@@ -275,6 +282,8 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     l.ms_coat = 1.0f;
     l.ms_metal = l.ms_layer = l.ms_glass = (float3)(1.0f);
     l.p_translucent = 0.0f;
+    l.tinted = 0;
+    l.below_tint = (float3)(1.0f);
     if (s->translucent) { /* one lobe below the surface, sampled by its cosine; no energy compensation to apply */
         l.coat_below = 1.0f;
         l.metal = l.glass = l.dielectric = l.layer_below = 0.0f;
@@ -353,6 +362,13 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         layer_f = max3((t0 + ((float3)(1.0f) - t0) * share) * l.ms_layer);
     }
     l.layer_below = 1.0f - layer_f * layer_share;
+    if (s->coat > 0.0f && any(s->coat_tint != (float3)(1.0f))) { /* Cycles' Principled: coat_weight > cutoff */
+        float inv_eta = 1.0f / s->coat_eta;
+        float cos_t = sqrt(fmax(1.0f - inv_eta * inv_eta * (1.0f - cos_o * cos_o), 0.0f));
+        float3 through = pow(s->coat_tint, (float3)(1.0f / fmax(cos_t, 1e-6f)));
+        l.below_tint = mix((float3)(1.0f), through, s->coat);
+        l.tinted = 1;
+    }
     /* The albedo estimates that set the strategies' probabilities. */
     float e_coat = coat_f * l.ms_coat;
     float e_reflect = l.metal * max3(metal_fresnel(s, cos_o) * l.ms_metal) + l.dielectric * layer_f;
@@ -363,6 +379,12 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         e_glass = l.glass * (max3(r) + max3(t)) * max3(l.ms_glass);
     }
     float e_diffuse = l.dielectric * l.layer_below * max3(s->base);
+    if (l.tinted) { /* the layers below the coat reflect what its tint leaves */
+        float t = max3(l.below_tint);
+        e_reflect *= t;
+        e_glass *= t;
+        e_diffuse *= t;
+    }
     float glossy = e_coat + e_reflect + e_glass;
     float total = glossy + e_diffuse;
     if (!(total > 0.0f)) {
@@ -417,7 +439,8 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
     if (ci > 0.0f) {
         float3 h = normalize(wo + wi);
         float woh = dot(wo, h);
-        f += (l.dielectric * l.layer_below * CLRT_INV_PI * shadow) * s->base;
+        float3 diffuse = (l.dielectric * l.layer_below * CLRT_INV_PI * shadow) * s->base;
+        f += l.tinted ? diffuse * l.below_tint : diffuse;
         pd += l.p_diffuse * ci * CLRT_INV_PI;
         if (woh > 0.0f) {
             if (surface_has_coat(s)) {
@@ -442,6 +465,7 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
                     pick_reflect = glass_fresnel(s, woh, refraction_eta(s), &gr, &gt);
                     fr += l.glass * l.ms_glass * gr;
                 }
+                if (l.tinted) fr *= l.below_tint;
                 f += fr * (d / ((1.0f + lo + li) * 4.0f * co * ci));
                 pd += (l.p_reflect + l.p_glass * pick_reflect) * d / ((1.0f + lo) * 4.0f * co);
             }
@@ -465,6 +489,7 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
             float li = ggx_lambda(ci, a);
             float jacobian = eta * eta * -wih / (denom * denom); /* d omega_h / d omega_i */
             f = l.glass * l.ms_glass * gt * (d * woh * jacobian / ((1.0f + lo + li) * co * -ci));
+            if (l.tinted) f *= l.below_tint;
             pd = l.p_glass * (1.0f - pick_reflect) * d * woh * jacobian / ((1.0f + lo) * co);
         }
     }

@@ -16,7 +16,9 @@ renders twice, seeds 1 and 2; a pixel's variance is (a - b)^2 / 2) plus SYSTEMAT
 the issue's bound. Measured after the fix (PoCL, bpy 5.0.1): the largest ring differences per material 0.44% (IOR
 2.0) to 0.73% (IOR 1.33), and 1.02% for the coat at roughness 0.5, mu 0.15-0.3 (noise 0.0014 there), where both
 engines' tables of the layer albedo interpolate most. The Glossy BSDF (white, orange and blue; GGX and Multiscatter
-GGX): at most 1.01% (blue at roughness 1, mu 0.15-0.3, in its dark red channel).
+GGX): at most 1.01% (blue at roughness 1, mu 0.15-0.3, in its dark red channel). Coat Tint (orange over a grey
+base, half a blue tint over a metal): at most 0.94% (orange, the rim ring); ignored as before (white), the layers
+under the orange coat keep 10x the blue that its tint (0.1) lets through at normal incidence.
 """
 
 import math
@@ -43,6 +45,15 @@ MATERIALS = (
                            "Base Color": (0.8, 0.8, 0.8, 1)}),
     ("metallic", {"Metallic": 1.0, "Base Color": (0.9, 0.6, 0.3, 1)}),
     ("coat over default", {"Coat Weight": 1.0, "Coat Roughness": 0.5}),
+    ("orange coat tint", {"Coat Weight": 1.0, "Coat Roughness": 0.2, "Coat Tint": (0.9, 0.35, 0.1, 1),
+                          "Base Color": (0.8, 0.8, 0.8, 1)}),
+    # Coat Roughness 0.2, not the default 0.03: a smooth coat over a smooth metal differs near the rim for a reason
+    # of its own (Cycles bends a smooth lobe's normal so its mirror direction clears the mesh's facets,
+    # ensure_valid_specular_reflection; CLRT does not): untinted 0.7% / 1.0% (R / B) at mu 0.15-0.3, which the
+    # tint's 1 / cos_t exponent there magnifies to 10% in the strongly absorbed red
+    ("half blue coat tint IOR 1.8 metallic", {"Coat Weight": 0.5, "Coat IOR": 1.8, "Coat Roughness": 0.2,
+                                              "Coat Tint": (0.2, 0.5, 0.9, 1), "Metallic": 1.0,
+                                              "Base Color": (0.9, 0.8, 0.6, 1)}),
 )
 
 
