@@ -53,6 +53,7 @@ class Closure:
     coat_roughness: float = 0.03
     coat_ior: float = 1.5
     coat_tint: tuple = (1.0, 1.0, 1.0)  # what crossing the coat at normal incidence leaves of each colour
+    diffuse_roughness: float = 0.0  # the diffuse base's Oren-Nayar sigma (kernels/oren_nayar.cl); 0: Lambertian
     normal_strength: float = 1.0
     base_color_texture: TextureRef = None
     roughness_texture: TextureRef = None
@@ -77,6 +78,7 @@ class Closure:
         rec["textures"] = [encode_ref(r) for r in (self.base_color_texture, self.roughness_texture,
                                                    self.metallic_texture, self.normal_texture)]
         rec["coat_tint"][:3] = np.broadcast_to(np.asarray(self.coat_tint, np.float32), 3)
+        rec["diffuse"][0] = self.diffuse_roughness
         rec["inputs"] = -1  # every byte SVM_UNBOUND: no program input (pack_materials sets them from a Program)
         return rec
 
@@ -123,7 +125,7 @@ def validate_closures(closures, material_count, texture_count):
             if c.kind not in KINDS:
                 raise ValueError(f"material {m}: unknown closure kind {c.kind!r}")
             numbers = [c.weight, c.metallic, c.roughness, c.ior, c.specular_ior_level, c.transmission,
-                       c.coat_weight, c.coat_roughness, c.coat_ior, c.normal_strength, *np.ravel(c.base_color),
+                       c.coat_weight, c.coat_roughness, c.coat_ior, c.normal_strength, c.diffuse_roughness, *np.ravel(c.base_color),
                        *np.ravel(c.specular_tint), *np.ravel(c.coat_tint)]
             if not np.isfinite(numbers).all():
                 raise ValueError(f"material {m}: a closure has NaN or infinite values")

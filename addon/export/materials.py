@@ -43,7 +43,7 @@ _RENDERED_DISTRIBUTIONS = ("GGX", "MULTI_GGX")
 
 # Principled inputs CLRT does not render, and the value at which they do nothing.
 _PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Sheen Weight", 0.0), ("Anisotropic", 0.0),
-                       ("Thin Film Thickness", 0.0), ("Diffuse Roughness", 0.0))
+                       ("Thin Film Thickness", 0.0))
 
 # Shader nodes the walk understands (the others are named and become a Lambertian fallback).
 _SHADER_HANDLERS = {}
@@ -330,9 +330,9 @@ class _TreeWalk:
     @_handles("ShaderNodeBsdfDiffuse")
     def diffuse(self, node, weight):
         color, texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
-        if self.constant(node, "Roughness", 0.0) > 0.0:
-            self.note(f"{node.name}: Diffuse Roughness (Oren-Nayar) is not supported yet (Lambertian)")
         closure = lambertian(color)
+        closure.diffuse_roughness = float(np.clip(self.value(node, "Roughness", 0.0, slot="diffuse_roughness")[0],
+                                                  0.0, 1.0))
         closure.base_color_texture = texture
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
@@ -409,6 +409,7 @@ class _TreeWalk:
             coat_roughness=float(np.clip(p("Coat Roughness", 0.03, "coat_roughness"), 0.0, 1.0)),
             coat_ior=max(p("Coat IOR", 1.5, "coat_ior"), 1e-3),
             coat_tint=tuple(np.maximum(p("Coat Tint", np.ones(3), "coat_tint"), 0.0)),
+            diffuse_roughness=float(np.clip(p("Diffuse Roughness", 0.0, "diffuse_roughness"), 0.0, 1.0)),
             base_color_texture=base_texture, metallic_texture=metallic_texture,
             roughness_texture=roughness_texture)
         self.normal_map(node, closure)

@@ -21,6 +21,7 @@
  *   f_glass = GGX_r(alpha) * R(wo.h)  for wi above the surface,
  *             GGX_t(alpha) * (1 - R(wo.h)) * sqrt(base)  below it (refraction)
  *   f_layer = GGX_r(alpha) * R_layer(wo.h),   k_layer = 1 - max(A_layer(cos_o))
+ *   base / pi is Oren-Nayar's base * f_on (kernels/oren_nayar.cl) where Diffuse Roughness > 0
  *
  * A_layer and A_coat are what the layer reflects of light from the view direction, as Cycles' layering weights
  * (closure_layering_weight with bsdf_microfacet_estimate_albedo): the lobe's Fresnel averaged over its directions,
@@ -67,6 +68,7 @@
 #include "fresnel.cl"
 #include "microfacet.cl"
 #include "multiscatter.cl"
+#include "oren_nayar.cl"
 
 #define BSDF_MIN_COS 1e-4f
 
@@ -97,6 +99,7 @@ typedef struct {
     float coat_alpha;     /* coat GGX alpha */
     float coat_eta;       /* coat IOR */
     float3 coat_tint;     /* Coat Tint: what the coat leaves of light crossing it at normal incidence */
+    float diffuse_roughness; /* Diffuse Roughness: the diffuse base's Oren-Nayar sigma (kernels/oren_nayar.cl) */
     int refraction_only;  /* Refraction BSDF: the refraction lobe alone */
     int glass_bsdf;       /* Glass BSDF: exact Fresnel, reflection and refraction both tinted by base */
     int glossy_bsdf;      /* Glossy BSDF: the metal lobe reflects base at every angle (Cycles' Glossy has no
@@ -132,6 +135,7 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.coat_alpha = ggx_alpha_of(c->coat.y);
     s.coat_eta = fmax(c->coat.z, 1.0f); /* as Cycles: a coat is never less dense than the outside */
     s.coat_tint = fmax(c->coat_tint.xyz, (float3)(0.0f));
+    s.diffuse_roughness = clamp(c->diffuse.x, 0.0f, 1.0f);
     s.refraction_only = CLOSURE_KIND_OF(*c) == CLOSURE_REFRACTION;
     s.glass_bsdf = 0;
     s.glossy_bsdf = CLOSURE_KIND_OF(*c) == CLOSURE_GLOSSY;
@@ -439,8 +443,14 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
     if (ci > 0.0f) {
         float3 h = normalize(wo + wi);
         float woh = dot(wo, h);
-        float3 diffuse = (l.dielectric * l.layer_below * CLRT_INV_PI * shadow) * s->base;
-        f += l.tinted ? diffuse * l.below_tint : diffuse;
+        if (s->diffuse_roughness > 0.0f) { /* Oren-Nayar; the Lambertian branch's arithmetic stays as it was */
+            float3 diffuse = (l.dielectric * l.layer_below * shadow)
+                             * oren_nayar(s->base, s->diffuse_roughness, co, ci, dot(wo, wi));
+            f += l.tinted ? diffuse * l.below_tint : diffuse;
+        } else {
+            float3 diffuse = (l.dielectric * l.layer_below * CLRT_INV_PI * shadow) * s->base;
+            f += l.tinted ? diffuse * l.below_tint : diffuse;
+        }
         pd += l.p_diffuse * ci * CLRT_INV_PI;
         if (woh > 0.0f) {
             if (surface_has_coat(s)) {

@@ -241,6 +241,8 @@ inline void svm_apply_surface(__global const Closure *c, const float4 *reg, Surf
         s->coat_eta = fmax(reg[r % SVM_REGISTERS].x, 1.0f);
     if ((r = closure_input_register(c, SVM_INPUT_COAT_TINT)) != SVM_UNBOUND && !glass)
         s->coat_tint = fmax(reg[r % SVM_REGISTERS].xyz, (float3)(0.0f));
+    if ((r = closure_input_register(c, SVM_INPUT_DIFFUSE_ROUGHNESS)) != SVM_UNBOUND && !glass)
+        s->diffuse_roughness = clamp(reg[r % SVM_REGISTERS].x, 0.0f, 1.0f);
 }
 
 /* The shading normal a program computed for the chosen closure (Bump, a linked Normal), or ns; kept on the

@@ -166,6 +166,8 @@ typedef struct {
                          read as uchar16 is input k, SVM_INPUT_*), each an SVM register, SVM_UNBOUND (255): none */
     float4 coat_tint; /* rgb: Coat Tint, the coat's colour for light crossing it at normal incidence (white: none),
                          w: unused */
+    float4 diffuse;   /* x: Diffuse Roughness, the Oren-Nayar sigma of the diffuse base in [0, 1] (0: Lambertian),
+                         yzw: unused */
 } Closure;
 
 #define CLOSURE_KIND_OF(c) as_int((c).tint.w)     /* CLOSURE_*: the packed kind of a Closure */
@@ -206,7 +208,8 @@ typedef struct {
 #define SVM_INPUT_COAT_IOR 10
 #define SVM_INPUT_NORMAL 11         /* xyz: world-space shading normal (Bump, a linked Normal input) */
 #define SVM_INPUT_COAT_TINT 12      /* xyz */
-#define SVM_INPUT_COUNT 13
+#define SVM_INPUT_DIFFUSE_ROUGHNESS 13
+#define SVM_INPUT_COUNT 14
 
 #define SVM_FLAG_CLAMP 1            /* clamp the result to [0, 1] (Math, Mix result, Map Range's own clamp) */
 #define SVM_FLAG_CLAMP_FACTOR 2     /* Mix: clamp the factor to [0, 1] */
