@@ -3,6 +3,11 @@
 Conventions follow Blender: the camera looks down its local -Z with +Y up; `lens` and the sensor sizes are in
 millimetres; sensor fit AUTO fits the sensor width to the larger image dimension; lens shift is measured in units
 of the fitted image dimension; an orthographic camera's `ortho_scale` is the fitted dimension in world units.
+
+A panoramic camera (kind PANO) projects as Cycles does (kernel/camera/projection.h) one of PANORAMA_TYPES, with
+Blender's parameters: latitude and longitude ranges (radians) for the equirectangular, `fisheye_fov` (radians) for
+both fisheyes, `fisheye_lens` (mm) and the sensor for the equisolid one; lens shift moves Cycles' [0, 1]^2
+viewplane. No image plane: the record keeps the camera's unit axes and the projection's numbers.
 """
 
 from dataclasses import dataclass, field
@@ -12,7 +17,10 @@ import numpy as np
 from . import gpu_types as gt
 
 SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
-CAMERA_KINDS = ("PERSP", "ORTHO")
+CAMERA_KINDS = ("PERSP", "ORTHO", "PANO")
+PANORAMA_TYPES = ("EQUIRECTANGULAR", "FISHEYE_EQUIDISTANT", "FISHEYE_EQUISOLID", "MIRRORBALL")
+_PANORAMA_KIND = {"EQUIRECTANGULAR": gt.CAMERA_EQUIRECTANGULAR, "FISHEYE_EQUIDISTANT": gt.CAMERA_FISHEYE_EQUIDISTANT,
+                  "FISHEYE_EQUISOLID": gt.CAMERA_FISHEYE_EQUISOLID, "MIRRORBALL": gt.CAMERA_MIRRORBALL}
 
 
 def _identity():
@@ -34,10 +42,25 @@ class Camera:
     clip_end: float = 1000.0
     aperture_radius: float = 0.0  # world units; 0 is a pinhole (no depth of field)
     focus_distance: float = 10.0  # world units along the view axis
+    # Panoramic cameras (kind PANO), Blender's defaults
+    panorama_type: str = "EQUIRECTANGULAR"
+    fisheye_fov: float = np.pi  # radians
+    fisheye_lens: float = 10.5  # mm
+    latitude_min: float = -0.5 * np.pi
+    latitude_max: float = 0.5 * np.pi
+    longitude_min: float = -np.pi
+    longitude_max: float = np.pi
 
     def validate(self):
         if self.kind not in CAMERA_KINDS:
             raise ValueError(f"camera kind must be one of {CAMERA_KINDS}, not {self.kind!r}")
+        if self.kind == "PANO" and self.panorama_type not in PANORAMA_TYPES:
+            raise ValueError(f"panorama type must be one of {PANORAMA_TYPES}, not {self.panorama_type!r}")
+        if self.kind == "PANO" and self.panorama_type.startswith("FISHEYE") and not self.fisheye_fov > 0:
+            raise ValueError("fisheye field of view must be positive")
+        if self.kind == "PANO" and self.panorama_type == "FISHEYE_EQUISOLID" and not (
+                self.fisheye_lens > 0 and self.sensor_width > 0 and self.sensor_height > 0):
+            raise ValueError("equisolid fisheye lens and sensor sizes must be positive")
         if self.sensor_fit not in SENSOR_FITS:
             raise ValueError(f"sensor fit must be one of {SENSOR_FITS}, not {self.sensor_fit!r}")
         m = np.asarray(self.matrix_world, dtype=np.float64)
@@ -80,6 +103,8 @@ class Camera:
     def to_device(self, width, height, pixel_aspect=(1.0, 1.0)):
         """The kernels' Camera record for an image of width x height pixels."""
         self.validate()
+        if self.kind == "PANO":
+            return self._panorama_record(width, height, pixel_aspect)
         m = np.asarray(self.matrix_world, dtype=np.float64)
         # Remove scale from the basis: Blender cameras may be scaled, which must not change the view.
         x_axis = m[:3, 0] / np.linalg.norm(m[:3, 0])
@@ -98,6 +123,40 @@ class Camera:
         rec["forward"][3] = self.clip_start
         rec["shift"][:3] = (self.shift_x * x_axis + self.shift_y * y_axis) * fitted
         rec["shift"][3] = self.clip_end
+        return rec
+
+    def sensor_fitted(self, width, height, pixel_aspect=(1.0, 1.0)):
+        """The sensor's (width, height) in mm as Cycles fits it to the image for the equisolid fisheye: the fitted
+        sensor size spans the fitted dimension, the other follows the image's aspect."""
+        w, h = width * pixel_aspect[0], height * pixel_aspect[1]
+        size = self.sensor_height if self.sensor_fit == "VERTICAL" else self.sensor_width
+        if self.fitted_axis(width, height, pixel_aspect) == "HORIZONTAL":
+            return size, size * h / w
+        return size * w / h, size
+
+    def _panorama_record(self, width, height, pixel_aspect):
+        m = np.asarray(self.matrix_world, dtype=np.float64)
+        rec = np.zeros((), dtype=gt.CAMERA)
+        rec["position"][:3] = m[:3, 3]
+        rec["position"][3] = gt.int_bits_as_float([_PANORAMA_KIND[self.panorama_type]])[0]
+        rec["right"][:3] = m[:3, 0] / np.linalg.norm(m[:3, 0])
+        rec["up"][:3] = m[:3, 1] / np.linalg.norm(m[:3, 1])
+        rec["forward"][:3] = -m[:3, 2] / np.linalg.norm(m[:3, 2])
+        rec["forward"][3] = self.clip_start
+        rec["shift"][:3] = (0.5 + self.shift_x, 0.5 + self.shift_y, 0.0)  # Cycles: the viewplane [0, 1]^2 + shift
+        rec["shift"][3] = self.clip_end
+        t = self.panorama_type
+        if t == "EQUIRECTANGULAR":
+            # The left edge (u = 0) at longitude_min, the bottom (v = 0) at latitude_min; Blender's longitude grows
+            # to the right, Cycles' phi (about the panorama frame's up, from its view axis) to the left.
+            rec["panorama"] = (self.longitude_min - self.longitude_max, -self.longitude_min,
+                               self.latitude_min - self.latitude_max, 0.5 * np.pi - self.latitude_min)
+        elif t == "FISHEYE_EQUIDISTANT":
+            rec["panorama"] = (0.5 * self.fisheye_fov, 0.0, 0.0, 0.0)
+        elif t == "FISHEYE_EQUISOLID":
+            sensor_w, sensor_h = self.sensor_fitted(width, height, pixel_aspect)
+            rec["panorama"] = (2.0 * self.fisheye_lens, 2.0 * self.fisheye_lens * np.sin(0.25 * self.fisheye_fov),
+                               sensor_w, sensor_h)
         return rec
 
 

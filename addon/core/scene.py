@@ -336,6 +336,7 @@ class SceneArrays:
             world_color=s.world_color,
             **{name: getattr(s, name) for name in self.PRINCIPLED_DEFAULTS},
             camera_kind=np.array(cam.kind), camera_sensor_fit=np.array(cam.sensor_fit),
+            camera_panorama_type=np.array(cam.panorama_type),
             camera_matrix_world=np.asarray(cam.matrix_world, np.float64),
             camera_numbers=np.array([getattr(cam, f.name) for f in fields(Camera) if f.name in _CAMERA_NUMBERS]),
             closures_json=np.array(closures_to_json(s.closures)),
@@ -360,6 +361,8 @@ class SceneArrays:
         with np.load(path, allow_pickle=False) as z:
             numbers = dict(zip([f.name for f in fields(Camera) if f.name in _CAMERA_NUMBERS],
                                z["camera_numbers"].tolist()))
+            if "camera_panorama_type" in z.files:
+                numbers["panorama_type"] = str(z["camera_panorama_type"])
             cam = Camera(kind=str(z["camera_kind"]), sensor_fit=str(z["camera_sensor_fit"]),
                          matrix_world=z["camera_matrix_world"], **numbers)
             # files written before closures, textures and world maps were saved load without them
@@ -391,8 +394,10 @@ class SceneArrays:
                        ).normalized()
 
 
+# (files written before panoramic cameras hold the first ten)
 _CAMERA_NUMBERS = ("lens", "sensor_width", "sensor_height", "shift_x", "shift_y", "ortho_scale", "clip_start",
-                   "clip_end", "aperture_radius", "focus_distance")
+                   "clip_end", "aperture_radius", "focus_distance", "fisheye_fov", "fisheye_lens", "latitude_min",
+                   "latitude_max", "longitude_min", "longitude_max")
 
 
 def default_instance_random(count):

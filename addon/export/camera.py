@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..core import Camera
+from ..core.camera import PANORAMA_TYPES
 
 
 def frame_size(render):
@@ -45,7 +46,18 @@ def export_camera(cam_obj, warn):
         return Camera(matrix_world=np.asarray(cam_obj.matrix_world, np.float64))
     cam = cam_obj.data
     kind = cam.type
-    if kind not in {"PERSP", "ORTHO"}:
+    panorama = {}
+    if kind == "PANO":
+        pano_type = cam.panorama_type
+        if pano_type in PANORAMA_TYPES:
+            panorama = dict(panorama_type=pano_type, fisheye_fov=float(cam.fisheye_fov),
+                            fisheye_lens=float(cam.fisheye_lens), latitude_min=float(cam.latitude_min),
+                            latitude_max=float(cam.latitude_max), longitude_min=float(cam.longitude_min),
+                            longitude_max=float(cam.longitude_max))
+        else:
+            warn(f"Camera {cam.name!r}: the {pano_type} panorama is not supported yet; rendering it as perspective")
+            kind = "PERSP"
+    elif kind not in {"PERSP", "ORTHO"}:
         warn(f"Camera {cam.name!r}: {kind} cameras are not supported yet; rendering it as perspective")
         kind = "PERSP"
     aperture, focus = 0.0, 10.0
@@ -54,12 +66,14 @@ def export_camera(cam_obj, warn):
         # Cycles: the lens (mm) over twice the f-number, in scene units without the unit scale.
         aperture = cam.lens * 1e-3 / (2.0 * fstop) if kind == "PERSP" else 0.0
         focus = max(focus_distance(cam_obj, cam), 1e-6)
-        if kind == "ORTHO":
-            warn(f"Camera {cam.name!r}: depth of field of orthographic cameras is not supported yet")
+        if kind in {"ORTHO", "PANO"}:
+            warn(f"Camera {cam.name!r}: depth of field of {'orthographic' if kind == 'ORTHO' else 'panoramic'} "
+                 "cameras is not supported yet")
         if cam.dof.aperture_blades >= 3:
             warn(f"Camera {cam.name!r}: aperture blades are not supported yet (round aperture)")
     return Camera(kind=kind, matrix_world=np.asarray(cam_obj.matrix_world, np.float64), lens=float(cam.lens),
                   sensor_width=float(cam.sensor_width), sensor_height=float(cam.sensor_height),
                   sensor_fit=cam.sensor_fit, shift_x=float(cam.shift_x), shift_y=float(cam.shift_y),
                   ortho_scale=float(cam.ortho_scale), clip_start=float(cam.clip_start),
-                  clip_end=float(cam.clip_end), aperture_radius=float(aperture), focus_distance=float(focus))
+                  clip_end=float(cam.clip_end), aperture_radius=float(aperture), focus_distance=float(focus),
+                  **panorama)

@@ -19,6 +19,59 @@ HOT_INLINE float filter_offset(__global const float *filter_table, float u)
     return mix(filter_table[i], filter_table[i + 1], f);
 }
 
+/* A panoramic camera's ray direction for the film position (x, y) in [-1, 1]^2, as Cycles projects it
+ * (kernel/camera/projection.h, with the frames its Blender sync gives the camera):
+ * - (u, v) = shift.xy + (x, y) / 2 is Cycles' raster position on its [0, 1]^2 viewplane: u to the right, v up.
+ * - Equirectangular: longitude phi = panorama.x u + panorama.y, polar angle theta = panorama.z v + panorama.w
+ *   about the camera's up, phi = 0 the view axis and phi > 0 to its left.
+ * - Fisheyes: the film offset (a, b) from the centre, r = |(a, b)|, looks theta off the view axis towards the
+ *   same side of the image: equidistant (a, b) = 2 (u, v) - 1, theta = r fov / 2, no ray where r > 1;
+ *   equisolid (a, b) = ((u, v) - 1/2) x the fitted sensor, theta = 2 asin(r / (2 lens)), no ray beyond the
+ *   circle of radius 2 lens sin(fov / 4).
+ * - Mirror ball: a viewer on the camera's forward axis sees a unit ball; the image is the ball, (2u - 1, 2v - 1)
+ *   its point along the camera's right and up, and the ray is the view reflected there (the centre looks forward,
+ *   the rim back); no ray off the ball.
+ * Returns false where no ray leaves the camera: Cycles traces nothing there (the sample adds no light). */
+inline bool panorama_direction(const Camera *cam, int kind, float x, float y, float3 *dir)
+{
+    float u = cam->shift.x + 0.5f * x, v = cam->shift.y + 0.5f * y;
+    float4 p = cam->panorama;
+    float3 right = cam->right.xyz, up = cam->up.xyz, forward = cam->forward.xyz;
+    if (kind == CAMERA_EQUIRECTANGULAR) {
+        float phi = p.x * u + p.y, theta = p.z * v + p.w;
+        float s = sin(theta);
+        *dir = s * cos(phi) * forward - s * sin(phi) * right + cos(theta) * up;
+        return true;
+    }
+    if (kind == CAMERA_MIRRORBALL) {
+        float a = 2.0f * u - 1.0f, b = 2.0f * v - 1.0f;
+        float r2 = a * a + b * b;
+        if (r2 > 1.0f) return false;
+        float c = sqrt(fmax(1.0f - r2, 0.0f)); /* the ball's normal (a, b, c) on (right, up, forward) */
+        /* the direction to the viewer, (0, 0, 1) in those axes, reflected about it: 2 c n - (0, 0, 1) */
+        *dir = (2.0f * c) * (a * right + b * up) + (2.0f * c * c - 1.0f) * forward;
+        return true;
+    }
+    float a, b, theta;
+    if (kind == CAMERA_FISHEYE_EQUIDISTANT) {
+        a = 2.0f * u - 1.0f;
+        b = 2.0f * v - 1.0f;
+        float r = sqrt(a * a + b * b);
+        if (r > 1.0f) return false;
+        theta = r * p.x;
+    } else { /* CAMERA_FISHEYE_EQUISOLID */
+        a = (u - 0.5f) * p.z;
+        b = (v - 0.5f) * p.w;
+        float r = sqrt(a * a + b * b);
+        if (r > p.y) return false;
+        theta = 2.0f * asin(r / p.x);
+    }
+    float r = sqrt(a * a + b * b);
+    float s = r > 0.0f ? sin(theta) / r : 0.0f;
+    *dir = cos(theta) * forward + s * (a * right + b * up);
+    return true;
+}
+
 __kernel void generate_camera_rays(GENERATE_CAMERA_RAYS_PARAMS)
 {
     int i = get_global_id(0);
@@ -52,7 +105,16 @@ __kernel void generate_camera_rays(GENERATE_CAMERA_RAYS_PARAMS)
     float3 on_plane = cam.shift.xyz + x * cam.right.xyz + y * cam.up.xyz;
     float3 origin, dir;
     float tmin, tmax;
-    if (as_int(cam.position.w) == CAMERA_ORTHOGRAPHIC) {
+    int kind = as_int(cam.position.w);
+    bool has_ray = true;
+    if (CAMERA_IS_PANORAMA(kind)) {
+        /* Clipping is spherical, as Cycles clips panoramic rays: distances along the ray. */
+        origin = cam.position.xyz;
+        has_ray = panorama_direction(&cam, kind, x, y, &dir);
+        dir = has_ray ? normalize(dir) : forward;
+        tmin = cam.forward.w;
+        tmax = cam.shift.w;
+    } else if (kind == CAMERA_ORTHOGRAPHIC) {
         origin = cam.position.xyz + on_plane;
         dir = forward;
         tmin = cam.forward.w;
@@ -82,13 +144,13 @@ __kernel void generate_camera_rays(GENERATE_CAMERA_RAYS_PARAMS)
     r.origin = (float4)(origin, tmin);
     r.direction = (float4)(dir, tmax);
     rays[i] = r;
-    active[i] = 1;
+    active[i] = has_ray; /* no ray (outside a fisheye's circle): the slot's sample adds nothing but its alpha */
     PathState p;
     p.throughput = (float4)(1.0f, 1.0f, 1.0f, 0.0f);
     p.radiance = (float4)(0.0f);
     p.pixel = pixel;
     p.bounce = 0;
-    p.flags = PATH_ALIVE;
+    p.flags = has_ray ? PATH_ALIVE : 0;
     p.world_pdf = 0.0f;
     p.lobe_bounces = (int4)(0);
     p.min_ray_pdf = FLT_MAX; /* a camera ray is as sharp as paths get: Filter Glossy leaves its first hit alone */

@@ -357,8 +357,11 @@ inline void write_first_hit_passes(__global const Camera *camera, const FirstHit
     path->flags |= PATH_PRIMARY_HIT;
     first_hit->albedo[slot] = (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
     first_hit->normal[slot] = (float4)(sp->ns, 1.0f);
-    /* t and the view cosine apart: the film multiplies them where it adds them, as a GPU compiler may fuse */
-    first_hit->depth[slot] = (float2)(t, dot(ray->direction.xyz, camera->forward.xyz));
+    /* t and the view cosine apart: the film multiplies them where it adds them, as a GPU compiler may fuse; a
+     * panoramic camera's depth is the distance, as Cycles' */
+    float view_cos = CAMERA_IS_PANORAMA(as_int(camera->position.w)) ? 1.0f : dot(ray->direction.xyz,
+                                                                                  camera->forward.xyz);
+    first_hit->depth[slot] = (float2)(t, view_cos);
     first_hit->position[slot] = (float4)(sp->p, 1.0f);
 }
 

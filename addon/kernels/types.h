@@ -507,16 +507,30 @@ typedef struct {
 
 #define CAMERA_PERSPECTIVE 0
 #define CAMERA_ORTHOGRAPHIC 1
+/* Blender's Panoramic cameras, one kind per projection (Cycles' kernel/camera/projection.h): no image plane, a
+ * direction per film position (kernels/camera.cl panorama_direction). */
+#define CAMERA_EQUIRECTANGULAR 2
+#define CAMERA_FISHEYE_EQUIDISTANT 3
+#define CAMERA_FISHEYE_EQUISOLID 4
+#define CAMERA_MIRRORBALL 5
+#define CAMERA_IS_PANORAMA(kind) ((kind) >= CAMERA_EQUIRECTANGULAR)
 
 /* The camera, already reduced to an image plane. A film position (x, y) in [-1, 1]^2 maps to the plane point
  * forward + shift + x * right + y * up (camera at distance 1 for perspective); an orthographic camera moves the
- * origin by shift + x * right + y * up instead and looks along forward. */
+ * origin by shift + x * right + y * up instead and looks along forward. A panoramic camera keeps right, up and
+ * forward as unit axes, shift.xy is the image centre's Cycles raster position (u, v) = (0.5, 0.5) + lens shift,
+ * and `panorama` holds its projection's numbers (one float4 added for these kinds: they need up to four). */
 typedef struct {
     float4 position;  /* xyz: camera origin, w: type (CAMERA_*) as int bits */
     float4 right;     /* xyz: world vector spanning half the image width, w: aperture radius (0: pinhole) */
     float4 up;        /* xyz: world vector spanning half the image height, w: focus distance (view axis) */
-    float4 forward;   /* xyz: unit view direction, w: clip start (distance along the view axis) */
+    float4 forward;   /* xyz: unit view direction, w: clip start (distance along the view axis; along the ray for a
+                         panoramic camera, as Cycles clips those) */
     float4 shift;     /* xyz: world offset of the image centre (lens shift), w: clip end */
+    float4 panorama;  /* equirectangular: longitude phi = x u + y and polar angle theta = z v + w of the raster
+                         position (u, v); equidistant fisheye: x half the field of view; equisolid fisheye: x twice
+                         the lens, y the circle's radius, zw the sensor's width and height (mm, as fitted to the
+                         image); mirror ball and the plane cameras: unused */
 } Camera;
 
 #define PATH_ALIVE 1
