@@ -146,6 +146,12 @@ MEASURED_NOISE_RATIO = {
     "Ramped_Voronoi_texture_program": 1.03,
     "Noise_bump_texture_program": 0.788,
     "Noise_world_texture_program": 0.624,
+    # tests/blender/test_panorama_camera.py (panoramic cameras in a closed room)
+    "Equirectangular_camera_in_a_room": 1.03,
+    "Equirectangular_ranges_camera_in_a_room": 1.02,
+    "Equidistant_fisheye_in_a_room": 1.03,
+    "Equisolid_fisheye_in_a_room": 1.03,
+    "Mirror_ball_camera_in_a_room": 1.03,
 }
 NOISE_MARGIN = 1.5
 
