@@ -70,7 +70,8 @@ class Film:
         return self.read("Normal")
 
     def read_depth(self, background=np.inf):
-        """(H, W) distance from the camera plane along the view axis, averaged over the samples that hit;
+        """(H, W) distance from the camera plane along the view axis (from the camera, for a panoramic one),
+        averaged over the samples that hit;
         `background` where none did (the Depth pass holds passes.DEPTH_BACKGROUND there)."""
         return P.depth_image(self.sums("depth"), background)
 
