@@ -52,21 +52,12 @@ inline bool panorama_direction(const Camera *cam, int kind, float x, float y, fl
         *dir = (2.0f * c) * (a * right + b * up) + (2.0f * c * c - 1.0f) * forward;
         return true;
     }
-    float a, b, theta;
-    if (kind == CAMERA_FISHEYE_EQUIDISTANT) {
-        a = 2.0f * u - 1.0f;
-        b = 2.0f * v - 1.0f;
-        float r = sqrt(a * a + b * b);
-        if (r > 1.0f) return false;
-        theta = r * p.x;
-    } else { /* CAMERA_FISHEYE_EQUISOLID */
-        a = (u - 0.5f) * p.z;
-        b = (v - 0.5f) * p.w;
-        float r = sqrt(a * a + b * b);
-        if (r > p.y) return false;
-        theta = 2.0f * asin(r / p.x);
-    }
+    bool equidistant = kind == CAMERA_FISHEYE_EQUIDISTANT; /* else CAMERA_FISHEYE_EQUISOLID */
+    float a = equidistant ? 2.0f * u - 1.0f : (u - 0.5f) * p.z;
+    float b = equidistant ? 2.0f * v - 1.0f : (v - 0.5f) * p.w;
     float r = sqrt(a * a + b * b);
+    if (r > (equidistant ? 1.0f : p.y)) return false;
+    float theta = equidistant ? r * p.x : 2.0f * asin(r / p.x);
     float s = r > 0.0f ? sin(theta) / r : 0.0f;
     *dir = cos(theta) * forward + s * (a * right + b * up);
     return true;
