@@ -54,6 +54,8 @@ class Closure:
     coat_ior: float = 1.5
     coat_tint: tuple = (1.0, 1.0, 1.0)  # what crossing the coat at normal incidence leaves of each colour
     diffuse_roughness: float = 0.0  # the diffuse base's Oren-Nayar sigma (kernels/oren_nayar.cl); 0: Lambertian
+    thin_film_thickness: float = 0.0  # nm over the metal, glass and specular layer (kernels/fresnel.cl); 0: none
+    thin_film_ior: float = 1.33
     normal_strength: float = 1.0
     base_color_texture: TextureRef = None
     roughness_texture: TextureRef = None
@@ -79,6 +81,7 @@ class Closure:
                                                    self.metallic_texture, self.normal_texture)]
         rec["coat_tint"][:3] = np.broadcast_to(np.asarray(self.coat_tint, np.float32), 3)
         rec["diffuse"][0] = self.diffuse_roughness
+        rec["thin_film"][:2] = (self.thin_film_thickness, self.thin_film_ior)
         rec["inputs"] = -1  # every byte SVM_UNBOUND: no program input (pack_materials sets them from a Program)
         return rec
 
@@ -125,8 +128,8 @@ def validate_closures(closures, material_count, texture_count):
             if c.kind not in KINDS:
                 raise ValueError(f"material {m}: unknown closure kind {c.kind!r}")
             numbers = [c.weight, c.metallic, c.roughness, c.ior, c.specular_ior_level, c.transmission,
-                       c.coat_weight, c.coat_roughness, c.coat_ior, c.normal_strength, c.diffuse_roughness, *np.ravel(c.base_color),
-                       *np.ravel(c.specular_tint), *np.ravel(c.coat_tint)]
+                       c.coat_weight, c.coat_roughness, c.coat_ior, c.normal_strength, c.diffuse_roughness,
+                       c.thin_film_thickness, c.thin_film_ior, *np.ravel(c.base_color), *np.ravel(c.specular_tint), *np.ravel(c.coat_tint)]
             if not np.isfinite(numbers).all():
                 raise ValueError(f"material {m}: a closure has NaN or infinite values")
             if not c.weight >= 0:

@@ -100,6 +100,9 @@ typedef struct {
     float coat_eta;       /* coat IOR */
     float3 coat_tint;     /* Coat Tint: what the coat leaves of light crossing it at normal incidence */
     float diffuse_roughness; /* Diffuse Roughness: the diffuse base's Oren-Nayar sigma (kernels/oren_nayar.cl) */
+    float film_thickness; /* Thin Film Thickness (nm) over the metal, the glass and the specular layer; at most
+                             THIN_FILM_CUTOFF: no film (surface_has_film) */
+    float film_ior;       /* Thin Film IOR */
     int refraction_only;  /* Refraction BSDF: the refraction lobe alone */
     int glass_bsdf;       /* Glass BSDF: exact Fresnel, reflection and refraction both tinted by base */
     int glossy_bsdf;      /* Glossy BSDF: the metal lobe reflects base at every angle (Cycles' Glossy has no
@@ -136,6 +139,8 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.coat_eta = fmax(c->coat.z, 1.0f); /* as Cycles: a coat is never less dense than the outside */
     s.coat_tint = fmax(c->coat_tint.xyz, (float3)(0.0f));
     s.diffuse_roughness = clamp(c->diffuse.x, 0.0f, 1.0f);
+    s.film_thickness = c->thin_film.x;
+    s.film_ior = fmax(c->thin_film.y, 1e-5f);
     s.refraction_only = CLOSURE_KIND_OF(*c) == CLOSURE_REFRACTION;
     s.glass_bsdf = 0;
     s.glossy_bsdf = CLOSURE_KIND_OF(*c) == CLOSURE_GLOSSY;
@@ -145,6 +150,7 @@ inline Surface surface_from_closure(__global const Closure *c)
         s.metallic = s.transmission = s.coat = 0.0f;
         s.eta = 1.0f;
     }
+    if (s.translucent || s.refraction_only || s.glossy_bsdf) s.film_thickness = 0.0f; /* no Fresnel to film */
     s.multiscatter = c->weight.w != 0.0f;
     s.blur = 0.0f;
     s.cut = 0;
@@ -184,11 +190,27 @@ inline float lobe_alpha(const Surface *s) { return fmax(s->alpha, s->blur); }
 
 inline float coat_lobe_alpha(const Surface *s) { return fmax(s->coat_alpha, s->blur); }
 
+/* Whether a Thin Film covers the metal, the glass and the specular layer (Cycles: thickness > its cutoff). */
+inline bool surface_has_film(const Surface *s) { return s->film_thickness > THIN_FILM_CUTOFF; }
+
 /* The metal lobe's reflectance at a microfacet (wo.h = cos_h): Schlick's with F0 = base (Cycles' F82 tint with a
- * white Specular Tint), or base itself for the Glossy BSDF. */
+ * white Specular Tint), or base itself for the Glossy BSDF; under a Thin Film the film over that F82 metal. */
 inline float3 metal_fresnel(const Surface *s, float cos_h)
 {
-    return s->glossy_bsdf ? s->base : fresnel_schlick(s->base, cos_h);
+    if (s->glossy_bsdf) return s->base;
+    if (surface_has_film(s))
+        return fresnel_film_f82(cos_h, clamp(s->base, 0.0f, 1.0f), s->film_thickness, s->film_ior);
+    return fresnel_schlick(s->base, cos_h);
+}
+
+/* The specular layer's reflectance at a microfacet: R_layer, or under a Thin Film the film over the layer's IOR,
+ * coloured by Specular Tint as Cycles colours it (film_tinted). */
+inline float3 layer_fresnel(const Surface *s, float cos_h)
+{
+    if (surface_has_film(s))
+        return film_tinted(fresnel_film_dielectric(cos_h, s->eta, s->film_thickness, s->film_ior),
+                           f0_of_eta(s->eta), s->tint);
+    return fresnel_tinted(cos_h, s->eta, s->tint);
 }
 
 /* Whether the coat and the dielectric layer over the diffuse base are there (not cut by Caustics). */
@@ -197,14 +219,18 @@ inline bool surface_has_coat(const Surface *s)
     return s->coat > 0.0f && s->coat_eta > 1.0f && !(s->cut & CAUSTICS_REFLECTIVE);
 }
 
-inline bool surface_has_layer(const Surface *s) { return s->eta > 1.0f && !(s->cut & CAUSTICS_REFLECTIVE); }
+inline bool surface_has_layer(const Surface *s)
+{
+    /* as Cycles: a film makes the layer even at IOR 1 (then it is the film alone) */
+    return (s->eta > 1.0f || surface_has_film(s)) && !(s->cut & CAUSTICS_REFLECTIVE);
+}
 
 /* Whether the surface scatters anything at all (a black Lambert surface ends its paths). */
 inline bool surface_reflects(const Surface *s)
 {
     if (s->refraction_only || s->translucent) return max3(s->base) > 0.0f;
     return max3(s->base) > 0.0f || (s->metallic < 1.0f && (s->eta > 1.0f || s->transmission > 0.0f))
-        || s->metallic > 0.0f || (s->coat > 0.0f && s->coat_eta > 1.0f);
+        || s->metallic > 0.0f || (s->coat > 0.0f && s->coat_eta > 1.0f) || surface_has_film(s);
 }
 
 /* Whether light reaches the surface from both sides (light selection's receiver term, kernels/shade.cl). */
@@ -252,7 +278,18 @@ inline float glass_fresnel(const Surface *s, float cos_h, float eta, float3 *ref
         *transmit = refracts ? s->base : (float3)(0.0f);
         return 0.0f;
     }
-    if (s->glass_bsdf) {
+    if (surface_has_film(s)) {
+        /* Cycles: leaving the glass, the film's IOR is taken relative to the glass's (film / IOR) */
+        float film_ior = eta < 1.0f ? s->film_ior * eta : s->film_ior;
+        float3 f = fresnel_film_dielectric(cos_h, eta, s->film_thickness, film_ior);
+        if (s->glass_bsdf) {
+            *reflect = f * s->base;
+            *transmit = ((float3)(1.0f) - f) * s->base;
+        } else {
+            *reflect = film_tinted(f, f0_of_eta(eta), s->tint);
+            *transmit = ((float3)(1.0f) - *reflect) * sqrt(s->base);
+        }
+    } else if (s->glass_bsdf) {
         float f = fresnel_dielectric(cos_h, eta);
         *reflect = f * s->base;
         *transmit = (1.0f - f) * s->base;
@@ -360,7 +397,10 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     l.glass = l.coat_below * (1.0f - s->metallic) * s->transmission;
     l.dielectric = l.coat_below * (1.0f - s->metallic) * (1.0f - s->transmission);
     float layer_f = 0.0f;
-    if (has_layer) {
+    if (has_layer && surface_has_film(s)) {
+        /* Cycles estimates a filmed layer's albedo by the film's reflectance at the view angle (no table) */
+        layer_f = max3(layer_fresnel(s, cos_o) * l.ms_layer);
+    } else if (has_layer) {
         float3 t0 = f0_of_eta(s->eta) * s->tint;
         float share = ggx_layer_fresnel_share(s->alpha, cos_o, s->eta);
         layer_f = max3((t0 + ((float3)(1.0f) - t0) * share) * l.ms_layer);
@@ -468,7 +508,7 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
                 float lo = ggx_lambda(co, a);
                 float li = ggx_lambda(ci, a);
                 float3 fr = l.metal * l.ms_metal * metal_fresnel(s, woh);
-                if (surface_has_layer(s)) fr += l.dielectric * l.ms_layer * fresnel_tinted(woh, s->eta, s->tint);
+                if (surface_has_layer(s)) fr += l.dielectric * l.ms_layer * layer_fresnel(s, woh);
                 float pick_reflect = 0.0f;
                 if (l.glass > 0.0f) {
                     float3 gr, gt;

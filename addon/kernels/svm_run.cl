@@ -243,6 +243,11 @@ inline void svm_apply_surface(__global const Closure *c, const float4 *reg, Surf
         s->coat_tint = fmax(reg[r % SVM_REGISTERS].xyz, (float3)(0.0f));
     if ((r = closure_input_register(c, SVM_INPUT_DIFFUSE_ROUGHNESS)) != SVM_UNBOUND && !glass)
         s->diffuse_roughness = clamp(reg[r % SVM_REGISTERS].x, 0.0f, 1.0f);
+    if ((r = closure_input_register(c, SVM_INPUT_THIN_FILM_THICKNESS)) != SVM_UNBOUND
+        && !(s->translucent || s->refraction_only || s->glossy_bsdf))
+        s->film_thickness = reg[r % SVM_REGISTERS].x;
+    if ((r = closure_input_register(c, SVM_INPUT_THIN_FILM_IOR)) != SVM_UNBOUND)
+        s->film_ior = fmax(reg[r % SVM_REGISTERS].x, 1e-5f);
 }
 
 /* The shading normal a program computed for the chosen closure (Bump, a linked Normal), or ns; kept on the

@@ -168,6 +168,7 @@ typedef struct {
                          w: unused */
     float4 diffuse;   /* x: Diffuse Roughness, the Oren-Nayar sigma of the diffuse base in [0, 1] (0: Lambertian),
                          yzw: unused */
+    float4 thin_film; /* x: Thin Film Thickness (nm; at most THIN_FILM_CUTOFF: none), y: Thin Film IOR, zw: unused */
 } Closure;
 
 #define CLOSURE_KIND_OF(c) as_int((c).tint.w)     /* CLOSURE_*: the packed kind of a Closure */
@@ -209,7 +210,9 @@ typedef struct {
 #define SVM_INPUT_NORMAL 11         /* xyz: world-space shading normal (Bump, a linked Normal input) */
 #define SVM_INPUT_COAT_TINT 12      /* xyz */
 #define SVM_INPUT_DIFFUSE_ROUGHNESS 13
-#define SVM_INPUT_COUNT 14
+#define SVM_INPUT_THIN_FILM_THICKNESS 14
+#define SVM_INPUT_THIN_FILM_IOR 15
+#define SVM_INPUT_COUNT 16
 
 #define SVM_FLAG_CLAMP 1            /* clamp the result to [0, 1] (Math, Mix result, Map Range's own clamp) */
 #define SVM_FLAG_CLAMP_FACTOR 2     /* Mix: clamp the factor to [0, 1] */

@@ -158,3 +158,20 @@ __kernel void unit_circle_probe(__global const float *u, __global float2 *out, i
     int i = get_global_id(0);
     if (i < count) out[i] = unit_circle(u[i]);
 }
+
+/* A test kernel (tests/core/test_thin_film.py): out[i] = rgb of the thin-film Fresnel (kernels/fresnel.cl) at
+ * cos_i[i], for a film of `thickness` nm and IOR film_ior: mode 0 over a dielectric of relative IOR eta
+ * (fresnel_film_dielectric), 1 over the F82 metal of colour f0 (fresnel_film_f82), 2 the dielectric's reflectance
+ * as the Principled layer colours it with Specular Tint f0 (film_tinted); w: the plain fresnel_dielectric. */
+__kernel void thin_film_probe(__global const float *cos_i, __global float4 *out, int mode, float eta, float4 f0,
+                              float thickness, float film_ior, int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    float c = cos_i[i];
+    float3 r;
+    if (mode == 1) r = fresnel_film_f82(c, f0.xyz, thickness, film_ior);
+    else r = fresnel_film_dielectric(c, eta, thickness, film_ior);
+    if (mode == 2) r = film_tinted(r, f0_of_eta(eta), f0.xyz);
+    out[i] = (float4)(r, fresnel_dielectric(c, eta));
+}
