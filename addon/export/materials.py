@@ -4,7 +4,7 @@ The conversion walks the shader tree from the active Material Output's Surface i
 reaches with a non-zero weight becomes closures:
 
 - Principled BSDF: one "bsdf" closure (Base Color, Metallic, Roughness, IOR, Specular IOR Level, Specular Tint,
-  Transmission Weight, Coat Weight / Roughness / IOR, Normal map); its Emission Color x Strength goes to the
+  Transmission Weight, Coat Weight / Roughness / IOR, Thin Film Thickness / IOR, Normal map); its Emission Color x Strength goes to the
   material's emission; an Alpha below 1 (or from a texture) splits it into the BSDF with weight alpha and a
   "transparent" closure with weight 1 - alpha.
 - Diffuse (Lambertian), Glossy / Anisotropic ("glossy": a GGX reflection of Color at every angle, as Cycles), Glass ("glass": Cycles' Glass
@@ -42,8 +42,7 @@ _DISTRIBUTION_NAMES = {"BECKMANN": "Beckmann", "ASHIKHMIN_SHIRLEY": "Ashikhmin-S
 _RENDERED_DISTRIBUTIONS = ("GGX", "MULTI_GGX")
 
 # Principled inputs CLRT does not render, and the value at which they do nothing.
-_PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Sheen Weight", 0.0), ("Anisotropic", 0.0),
-                       ("Thin Film Thickness", 0.0))
+_PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Sheen Weight", 0.0), ("Anisotropic", 0.0))
 
 # Shader nodes the walk understands (the others are named and become a Lambertian fallback).
 _SHADER_HANDLERS = {}
@@ -367,15 +366,22 @@ class _TreeWalk:
         ior = max(self.value(node, "IOR", 1.5, slot="ior")[0], 1e-3)
         # Cycles compensates the Glass BSDF's Multiscatter GGX; the Refraction BSDF has no such distribution
         multiscatter = self.check_distribution(node) and kind == "glass"
-        if self.constant(node, "Thin Film Thickness", 0.0) > 0.0:
-            self.note(f"{node.name}: Thin Film is not supported yet (ignored)")
         color = tuple(np.maximum(color, 0.0))
         closure = Closure(kind=kind, base_color=color, specular_tint=color, metallic=0.0,
                           roughness=float(np.clip(roughness, 0.0, 1.0)), ior=ior, specular_ior_level=0.5,
                           transmission=1.0, base_color_texture=color_texture, roughness_texture=roughness_texture,
                           multiscatter=multiscatter)
+        if kind == "glass":  # the Refraction BSDF has no Thin Film inputs
+            self.thin_film(node, closure)
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
+
+    def thin_film(self, node, closure):
+        """Thin Film Thickness (nm) and IOR (Principled and Glass BSDF): the film over the closure's Fresnel."""
+        if "Thin Film Thickness" not in node.inputs:
+            return
+        closure.thin_film_thickness = float(self.value(node, "Thin Film Thickness", 0.0, slot="thin_film_thickness")[0])
+        closure.thin_film_ior = float(self.value(node, "Thin Film IOR", 1.33, slot="thin_film_ior")[0])
 
     @_handles("ShaderNodeBsdfGlass")
     def glass(self, node, weight):
@@ -413,6 +419,7 @@ class _TreeWalk:
             base_color_texture=base_texture, metallic_texture=metallic_texture,
             roughness_texture=roughness_texture)
         self.normal_map(node, closure)
+        self.thin_film(node, closure)
         for name, neutral in _PRINCIPLED_IGNORED:
             if name in node.inputs and self.constant(node, name, neutral) != neutral:
                 self.note(f"{node.name}: {name} is not supported yet (ignored)")
