@@ -1,4 +1,4 @@
-/* Surface scattering, the Principled composition: Blender 4.x's Principled BSDF without sheen, subsurface, anisotropy and thin film, and the
+/* Surface scattering, the Principled composition: Blender 4.x's Principled BSDF without sheen, subsurface and anisotropy, and the
  * Refraction BSDF. Directions are world-space unit vectors; wo points away from the surface, towards where the
  * light goes (the camera side), and the caller faces the shading normal towards wo.
  *
@@ -43,6 +43,13 @@
  * Cycles' Glass tints: R = F_exact(wo.h) * base above, (1 - F_exact) * base below; a Principled closure with
  * transmission 1 cannot stand in for it with a coloured base (its reflection goes to white at grazing angles and
  * its refraction is tinted by sqrt(base)).
+ * Thin Film (Surface.film_thickness > THIN_FILM_CUTOFF, as Cycles): the film's reflectance (kernels/fresnel.cl)
+ * takes the place of the metal's F_schlick (fresnel_film_f82), of R_layer (the film over the layer's IOR, then
+ * Specular Tint by Cycles' rule, film_tinted; with a film the layer exists even at IOR 1) and of the glass lobe's
+ * Fresnel (Principled: R = film_tinted(film), T = (1 - R) sqrt(base); Glass BSDF: film x base, (1 - film) x base;
+ * leaving the glass the film's IOR is film / IOR). A_layer is then the film's reflectance at the view angle (Cycles
+ * has no table for it), times the same energy factor; the Multiscatter compensation keeps the film-free mean
+ * Fresnel colours. The coat has no film.
  * The k factors scale lower layers by what the upper one reflects at the view angle, so no energy is created; they
  * make the lower layers non-reciprocal. Alpha is clamped to GGX_MIN_ALPHA, so a smooth surface is a very sharp
  * GGX lobe rather than a delta; an IOR within ETA_MIN_OFFSET of 1 is moved that far away (refraction through
