@@ -29,7 +29,7 @@ HIT = np.dtype([("t", _f), ("u", _f), ("v", _f), ("prim", _i4), ("instance", _i4
 INSTANCE = np.dtype([("to_object_x", _f4), ("to_object_y", _f4), ("to_object_z", _f4), ("to_world_x", _f4),
                      ("to_world_y", _f4), ("to_world_z", _f4), ("info", (np.int32, 4)), ("scale", _f4)])
 TRIANGLE_SHADING = np.dtype([("n0", _f4), ("n1", _f4), ("n2", _f4), ("ng", _f4), ("uv01", _f4), ("uv2", _f4)])
-MATERIAL = np.dtype([("emission", _f4), ("closures", (np.int32, 4))])
+MATERIAL = np.dtype([("emission", _f4), ("closures", (np.int32, 4)), ("info", (np.int32, 4))])
 CLOSURE = np.dtype([("base", _f4), ("specular", _f4), ("tint", _f4), ("coat", _f4), ("weight", _f4),
                     ("textures", (np.int32, 4)), ("inputs", (np.int32, 4)), ("coat_tint", _f4),
                     ("diffuse", _f4)])
@@ -55,7 +55,8 @@ RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("
                           ("light_tree_nodes", _i4), ("corner_color_triangles", _i4),
                           ("attribute_triangles", _i4), ("instance_attribute_channels", _i4),
                           ("split_light_groups", _i4), ("sample_slots", _i4), ("wave_slots", _i4),
-                          ("pad0", _i4), ("pad1", _i4)])
+                          ("mist_start", _f), ("mist_inv_depth", _f), ("mist_falloff", _f),
+                          ("pad0", _i4), ("pad1", _i4), ("pad2", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {

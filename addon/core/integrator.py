@@ -130,7 +130,8 @@ def shading_records(scene, emissive_rank):
 def material_records(scene):
     """(Material records, Closure records, shader program buffer) of a normalized scene (kernels/types.h); plain
     data, so editing a value or a node link rebuilds nothing."""
-    return pack_materials(scene.material_closures(), scene.material_emission, scene.programs)
+    return pack_materials(scene.material_closures(), scene.material_emission, scene.programs,
+                          scene.material_pass_index)
 
 
 def texture_space(triangles):
@@ -147,7 +148,7 @@ def texture_space(triangles):
 
 def object_shading_records(scene, instance_order):
     """ObjectShading records (kernels/types.h) in Instance record order: each instance's mesh texture space
-    (Generated coordinates) and its Object Info colour and random number."""
+    (Generated coordinates), its Object Info colour and random number, and its object's pass index."""
     spaces = [texture_space(scene.triangles[first:first + count]) for first, count in scene.meshes]
     rec = np.zeros(max(len(instance_order), 1), gt.OBJECT_SHADING)
     for j, i in enumerate(instance_order):
@@ -155,6 +156,7 @@ def object_shading_records(scene, instance_order):
         rec["texspace_center"][j, :3] = centre
         rec["texspace_center"][j, 3] = scene.instance_random[i]
         rec["texspace_inv_size"][j, :3] = inv
+        rec["texspace_inv_size"][j, 3] = scene.instance_pass_index[i]
         rec["color"][j] = scene.instance_color[i]
     return rec
 

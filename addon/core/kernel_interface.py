@@ -153,7 +153,7 @@ PARAMS = (
     *(Param(b.first_hit_param, b.first_hit.ctype, "wave", b.first_hit.doc, size=SLOT,
             reads=("accumulate_samples",), writes=("shade",)) for b in FILM_BUFFERS if b.first_hit is not None),
     Param("wave_samples", "uint", "wave", "the sample numbers of the wave under way", size=WAVE_SAMPLE,
-          reads=("generate_camera_rays",) + _INTERSECT),
+          reads=("generate_camera_rays", "accumulate_samples") + _INTERSECT),
     # work lists (kernels/work_list.cl): the gather reads one live list and writes the other
     Param("served", "int", "wave", "the live list the shade before served, which the gather reads", size=SLOT,
           allocated=False, reads=("gather_work_lists",)),
@@ -168,8 +168,8 @@ PARAMS = (
     Param("work_count", "int", "wave", "its length", size=ONE, allocated=False, reads=_SERVED),
     # --- the film (core/film.py): per-pixel sums ---
     # one row per FILM_BUFFERS entry of the pass registry (core/passes.py)
-    *(Param(b.kernel_param, f"float{b.floats}", "film", b.doc, size=PIXEL, reads=("accumulate_samples",),
-            writes=("accumulate_samples",)) for b in FILM_BUFFERS),
+    *(Param(b.kernel_param, "float" if b.floats == 1 else f"float{b.floats}", "film", b.doc, size=PIXEL,
+            reads=("accumulate_samples",), writes=("accumulate_samples",)) for b in FILM_BUFFERS),
     # --- ray queries' results (core/tracer.py) ---
     Param("occluded", "int", "query", "1 where the ray meets a shadow caster", size=QUERY,
           writes=("intersect_any",)),

@@ -139,16 +139,18 @@ def validate_closures(closures, material_count, texture_count):
                     raise ValueError(f"material {m} uses texture {ref.index}, but there are {texture_count}")
 
 
-def pack_materials(closures, emission, programs=None):
+def pack_materials(closures, emission, programs=None, pass_index=None):
     """(Material records (M,), Closure records (C,), program buffer (K, 4) float32) for per-material closure
     lists, (M, 3) emission and per-material shader programs (core.svm.Program or None; None: no programs). A
     material without a program gets program start -1 and an unbound emission register, so it shades exactly as
-    its constant closures say."""
+    its constant closures say. pass_index (M,): each material's pass index (Material Index pass); None: 0."""
     from .svm import pack_programs
     emission = np.asarray(emission, np.float32)
     programs = list(programs) if programs is not None else [None] * len(closures)
     buffer, starts = pack_programs(programs)
     materials = np.zeros(len(closures), gt.MATERIAL)
+    if pass_index is not None:
+        materials["info"][:, 0] = pass_index
     records = []
     for m, entries in enumerate(closures):
         materials["emission"][m, :3] = emission[m]

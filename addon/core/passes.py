@@ -29,6 +29,7 @@ class FirstHit:
     ctype: str  # its OpenCL type ("float4", "float2")
     doc: str  # the comment of its kernel parameter in kernels/kernel_interface.h
     # A C expression of `v` (the slot's value) that accumulate_samples adds to film_<name>[pixel]; as is by default.
+    # It may read `sample`, the slot's sample number (uint).
     accumulate: str = "v"
 
 
@@ -37,7 +38,7 @@ class FilmBuffer:
     """One per-pixel sum on the device, a Film attribute of this name (kernels/film.cl: accumulate_samples'
     `film` for combined, `film_<name>` for the others)."""
     name: str
-    floats: int  # float32s per pixel: a float4 or float2 on the device
+    floats: int  # float32s per pixel: a float4, float2 or float on the device
     doc: str = ""  # what it sums (the comment of its kernel parameter in kernels/kernel_interface.h)
     first_hit: Optional[FirstHit] = None  # a sum of the first hit's values: its per-slot buffer
 
@@ -68,6 +69,17 @@ FILM_BUFFERS = (
                FirstHit("float2", "the first hit's (t, view cosine)", accumulate="(float2)(v.x * v.y, 1.0f)")),
     # the first hit's world-space position summed over the samples that hit, and their count
     FilmBuffer("position", 4, "Position sums", FirstHit("float4", "the first hit's world-space position")),
+    # the first hit's active-render UV map (u, v, 1; 0 0 0 without one) summed over the samples that hit: the
+    # host divides by every sample, so misses count as 0, as Cycles' UV pass averages
+    FilmBuffer("uv", 4, "UV sums (u, v, has UVs)", FirstHit("float4", "the first hit's (u, v, has UVs)")),
+    # (object pass index, material pass index) of the first hit of the pixel's sample 0 only (`sample`, the
+    # slot's sample number in accumulate_samples): indices are not averaged, 0 where sample 0 missed, as Cycles
+    FilmBuffer("index", 2, "(Object, Material) pass index of sample 0",
+               FirstHit("float2", "the first hit's (object, material) pass index",
+                        accumulate="(sample == 0u ? v : (float2)(0.0f))")),
+    # 1 - the first hit's mist (World > Mist Pass: start, depth, falloff) summed over the samples that hit; the
+    # host takes 1 - sum / every sample, so a miss counts as mist 1, as Cycles' Mist pass
+    FilmBuffer("mist", 1, "Mist sums (1 - mist)", FirstHit("float", "1 - the first hit's mist")),
 )
 
 
@@ -132,11 +144,31 @@ def _position(sums, samples, partial_pixels):
     return first_hit_average(sums)  # 0 where no sample hit, as Cycles leaves its Position pass there
 
 
+def _uv(sums, samples, partial_pixels):
+    return combined_image(sums[..., :3], samples, partial_pixels)  # over every sample: misses dilute, as Cycles
+
+
+def _object_index(sums, samples, partial_pixels):
+    return sums[..., 0:1].copy()  # sample 0's index as is, 0 where it missed
+
+
+def _material_index(sums, samples, partial_pixels):
+    return sums[..., 1:2].copy()
+
+
+def _mist(sums, samples, partial_pixels):
+    return np.clip(1.0 - combined_image(sums, samples, partial_pixels), 0.0, 1.0)  # a miss: 1, as Cycles
+
+
 PASSES = (
     RenderPass("Combined", "RGBA", "COLOR", "combined", combined_image),
     RenderPass("Depth", "Z", "VALUE", "depth", _depth, toggle="use_pass_z"),
     RenderPass("Normal", "XYZ", "VECTOR", "normal", _normal, toggle="use_pass_normal"),
     RenderPass("Position", "XYZ", "VECTOR", "position", _position, toggle="use_pass_position"),
+    RenderPass("UV", "UVA", "VECTOR", "uv", _uv, toggle="use_pass_uv"),
+    RenderPass("Object Index", "X", "VALUE", "index", _object_index, toggle="use_pass_object_index"),
+    RenderPass("Material Index", "X", "VALUE", "index", _material_index, toggle="use_pass_material_index"),
+    RenderPass("Mist", "Z", "VALUE", "mist", _mist, toggle="use_pass_mist"),
     RenderPass("Denoising Albedo", "RGB", "COLOR", "albedo", _albedo, toggle="clrt.use_pass_albedo",
                description="Albedo of the first hit, for the compositor's Denoise node"),
 )

@@ -73,6 +73,10 @@ def render_params(settings, on_device, layout):
     params["distant_cone"] = on_device.distant_cone
     params["light_tree_nodes"] = on_device.light_tree_nodes
     params["split_light_groups"] = int(on_device.split_light_groups)
+    # World > Mist Pass (kernels/shade.cl mist_at)
+    start, depth, falloff = scene.mist
+    params["mist_start"], params["mist_falloff"] = start, falloff
+    params["mist_inv_depth"] = 1.0 / depth if depth > 0 else 0.0
     # what the shader programs' attribute reads may index
     params["corner_color_triangles"] = on_device.corner_color_triangles
     params["attribute_triangles"] = on_device.attribute_triangles

@@ -85,6 +85,12 @@ class SceneArrays:
     world_program: object = None  # core.svm.Program whose emission register is the world's radiance; None: none
     instance_color: np.ndarray = None
     instance_random: np.ndarray = None
+    # The Object Index and Material Index passes: each instance's object pass_index (I,) and each material's
+    # pass_index (M,); None: 0. The Mist pass: World > Mist Pass (start, depth, falloff exponent: 2 quadratic, 1
+    # linear, 0.5 inverse quadratic); None: Blender's defaults (5, 25, quadratic).
+    instance_pass_index: np.ndarray = None
+    material_pass_index: np.ndarray = None
+    mist: np.ndarray = None
     # Color Attribute: (N, 3, 4) float32 RGBA per triangle corner (each mesh's render colour attribute, zero for a
     # mesh without one); None: no triangle has colours (the node then reads zero, as in Cycles).
     corner_colors: np.ndarray = None
@@ -214,6 +220,12 @@ class SceneArrays:
                                                                       np.isfinite(rand).all()):
             raise SceneError(f"instance_color and instance_random must give {count} finite rows, one per instance")
         normalized.instance_color, normalized.instance_random = color, rand
+        normalized.instance_pass_index = _pass_indices(self.instance_pass_index, count, "instance_pass_index")
+        normalized.material_pass_index = _pass_indices(self.material_pass_index, m, "material_pass_index")
+        mist = np.asarray(DEFAULT_MIST if self.mist is None else self.mist, np.float32).reshape(-1)
+        if mist.shape != (3,) or not np.isfinite(mist).all() or mist[1] < 0 or mist[2] <= 0:
+            raise SceneError(f"mist must be (start, depth >= 0, falloff exponent > 0), not {self.mist}")
+        normalized.mist = mist
         if self.instance_attributes is not None:
             values = np.ascontiguousarray(self.instance_attributes, np.float32)
             names = list(self.instance_attribute_names or [])
@@ -312,7 +324,8 @@ class SceneArrays:
         return replace(s, triangles=join("t", (0, 3, 3), np.float32), normals=join("n", (0, 3, 3), np.float32),
                        uvs=join("uv", (0, 3, 2), np.float32), material_ids=join("m", (0,), np.int32).astype(np.int32),
                        meshes=None, instances=None, material_slots=None, instance_color=None,
-                       instance_random=None, instance_attributes=None, instance_attribute_names=None,
+                       instance_random=None, instance_pass_index=None, instance_attributes=None,
+                       instance_attribute_names=None,
                        corner_colors=None if s.corner_colors is None else join("c", (0, 3, 4), np.float32),
                        corner_attributes=None if s.corner_attributes is None else
                        (np.concatenate(parts["a"], axis=1) if parts["a"] else
@@ -346,6 +359,7 @@ class SceneArrays:
             programs_json=np.array(json.dumps([None if p is None else p.to_json() for p in s.programs])),
             world_program_json=np.array(json.dumps(None if s.world_program is None else s.world_program.to_json())),
             instance_color=s.instance_color, instance_random=s.instance_random,
+            instance_pass_index=s.instance_pass_index, material_pass_index=s.material_pass_index, mist=s.mist,
             **({} if s.corner_colors is None else {"corner_colors": s.corner_colors}),
             **({} if s.corner_attributes is None else {
                 "corner_attributes": s.corner_attributes,
@@ -383,7 +397,8 @@ class SceneArrays:
                                       json.loads(str(z["world_program_json"])) is not None else None),
                        **{name: z[name] for name in ("meshes", "instances", "material_slots", "instance_color",
                                                      "instance_random", "corner_colors", "corner_attributes",
-                                                     "instance_attributes") if name in z.files},
+                                                     "instance_attributes", "instance_pass_index",
+                                                     "material_pass_index", "mist") if name in z.files},
                        attribute_names=(json.loads(str(z["attribute_names_json"])) if "attribute_names_json" in z.files
                                         else None),
                        instance_attribute_names=(json.loads(str(z["instance_attribute_names_json"]))
@@ -393,6 +408,16 @@ class SceneArrays:
 
 _CAMERA_NUMBERS = ("lens", "sensor_width", "sensor_height", "shift_x", "shift_y", "ortho_scale", "clip_start",
                    "clip_end", "aperture_radius", "focus_distance")
+
+
+DEFAULT_MIST = (5.0, 25.0, 2.0)  # Blender's World > Mist Pass defaults: start 5, depth 25, quadratic falloff
+
+
+def _pass_indices(values, count, name):
+    out = np.zeros(count, np.int32) if values is None else np.asarray(values, np.int32).reshape(-1)
+    if out.shape != (count,):
+        raise SceneError(f"{name} must give {count} values, not {out.shape[0]}")
+    return out
 
 
 def default_instance_random(count):

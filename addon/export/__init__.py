@@ -70,6 +70,7 @@ class _Geometry:
         self.inst_mesh, self.inst_matrix, self.inst_slots, self.inst_visibility, self.inst_names = [], [], [], [], []
         self.inst_color, self.inst_random = [], []  # Object Info > Color and Random (shader programs)
         self.inst_attributes = []  # per instance: the RGBA of each Object / Instancer attribute known by then
+        self.inst_pass_index = []  # per instance: its object's pass_index (Object Index pass)
         self._keep = []
         self.skipped_triangles = 0
         self.instanced_triangles = 0
@@ -131,10 +132,11 @@ class _Geometry:
             have.setdefault(name, None)
 
     def add_instance(self, mesh, matrix, named_slots, visibility, color=(1.0, 1.0, 1.0, 1.0), random=0.0,
-                     attributes=()):
+                     attributes=(), pass_index=0):
         """Place a mesh; named_slots is (object name, its slots' material indices), the same tuple object for
-        every instance of one object; color and random are its Object Info; attributes the RGBA of the Object /
-        Instancer attributes known so far (a later channel is never read by this instance's materials)."""
+        every instance of one object; color and random are its Object Info, pass_index its object's (Object
+        Index pass); attributes the RGBA of the Object / Instancer attributes known so far (a later channel is
+        never read by this instance's materials)."""
         key = (mesh, id(named_slots))
         offset = self.slot_pool.get(key)
         if offset is None:
@@ -155,6 +157,7 @@ class _Geometry:
         self.inst_color.append(tuple(color))
         self.inst_random.append(random)
         self.inst_attributes.append(tuple(attributes))
+        self.inst_pass_index.append(int(pass_index))
 
     def drop_unplaceable(self):
         """Leave out instances whose matrix cannot place them (singular or not finite: one warning per object);
@@ -166,7 +169,7 @@ class _Geometry:
             self.warn(f"Object {name!r}: skipped instance(s) with a singular or non-finite matrix")
         keep = np.flatnonzero(good)
         for attr in ("inst_mesh", "inst_matrix", "inst_slots", "inst_visibility", "inst_names", "inst_color",
-                     "inst_random", "inst_attributes"):
+                     "inst_random", "inst_attributes", "inst_pass_index"):
             values = getattr(self, attr)
             setattr(self, attr, [values[i] for i in keep])
         self.instanced_triangles = int(sum(self.rows[m][1] for m in self.inst_mesh))
@@ -188,6 +191,7 @@ class _Geometry:
                 "material_slots": np.asarray(self.slot_values, np.int32),
                 "instance_color": np.asarray(self.inst_color, np.float32).reshape(-1, 4),
                 "instance_random": np.asarray(self.inst_random, np.float32),
+                "instance_pass_index": np.asarray(self.inst_pass_index, np.int32),
                 "corner_colors": self._corner_colors(), **self._corner_attributes(attribute_names),
                 **self._instance_attributes(instance_keys)}
 
@@ -334,7 +338,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         geometry.add_instance(mesh, meshes.matrix_to_numpy(inst.matrix_world), slots, visibility,
                               tuple(obj.color), _instance_random(inst),
                               [attributes.instance_rgba(inst, obj, kind, name, instancer_cache)
-                               for kind, name in channels.instance_keys])
+                               for kind, name in channels.instance_keys], obj.pass_index)
     stats.objects = geometry.drop_unplaceable()
     stats.skipped_triangles = geometry.skipped_triangles
     scene = depsgraph.scene
@@ -345,7 +349,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         lights=light_table(light_records),
         camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),
         world_color=background.color, world_texture=background.texture, world_rotation=background.rotation,
-        world_program=background.program,
+        world_program=background.program, mist=world.export_mist(scene.world),
         textures=texture_table.textures)
     stats.triangles = arrays.triangle_count
     stats.instanced_triangles = geometry.instanced_triangles

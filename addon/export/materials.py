@@ -499,6 +499,7 @@ class MaterialTable:
         self.surfaces = [MaterialSurface(closures=[lambertian(np.asarray(DEFAULT_ALBEDO))])]
         self._index = {}
         self._names = ["(default)"]
+        self._pass_index = [0]  # each material's pass_index (Material Index pass)
 
     def index(self, material):
         if material is None:
@@ -512,6 +513,7 @@ class MaterialTable:
             found = len(self.surfaces)
             self.surfaces.append(surface)
             self._names.append(material.name)
+            self._pass_index.append(int(material.pass_index))
             self._index[key] = found
         return found
 
@@ -537,8 +539,9 @@ class MaterialTable:
 
     def scene_arrays(self):
         """Every material array as SceneArrays keyword arguments: material_albedo, material_emission, closures,
-        programs (None when no material has a shader program)."""
+        programs (None when no material has a shader program), material_pass_index."""
         albedo, emission = self.arrays()
         programs = [s.program for s in self.surfaces]
         return {"material_albedo": albedo, "material_emission": emission, "closures": self.closures(),
+                "material_pass_index": np.asarray(self._pass_index, np.int32),
                 "programs": programs if any(p is not None for p in programs) else None}

@@ -26,6 +26,17 @@ class Background:
     program: object = None  # core.svm.Program whose emission register is the radiance; None: color/texture
 
 
+MIST_FALLOFF = {"QUADRATIC": 2.0, "LINEAR": 1.0, "INVERSE_QUADRATIC": 0.5}  # the exponent of each falloff
+
+
+def export_mist(world):
+    """World > Mist Pass as SceneArrays.mist (start, depth, falloff exponent); None without a world (defaults)."""
+    if world is None:
+        return None
+    ms = world.mist_settings
+    return np.array([ms.start, ms.depth, MIST_FALLOFF.get(ms.falloff, 2.0)], np.float32)
+
+
 def export_world(world, texture_table, warn, view_layer_rgba=None):
     """The scene's Background (texture_table: export.textures.TextureTable for environment images;
     view_layer_rgba: what a View Layer Attribute node reads, export/attributes.py)."""

@@ -29,7 +29,8 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
 
 /* A wave's samples into the film, one work item per pixel of the wave: each adds the wave's samples of its pixel
  * in sample order (so no two work items add to one pixel, and the sums round as one sample per wave would), and
- * with each the first hit's passes that shade left in the slot (first_hit_*, written where PATH_PRIMARY_HIT). */
+ * with each the first hit's passes that shade left in the slot (first_hit_*, written where PATH_PRIMARY_HIT;
+ * a FirstHit's accumulate may read the sample's number, `sample`: the index passes keep sample 0's). */
 __kernel void accumulate_samples(ACCUMULATE_SAMPLES_PARAMS)
 {
     int p = get_global_id(0);
@@ -44,6 +45,7 @@ __kernel void accumulate_samples(ACCUMULATE_SAMPLES_PARAMS)
         float alpha = (!params->transparent_film || primary_hit) ? 1.0f : 0.0f;
         film[path.pixel] += (float4)(L, alpha);
         if (primary_hit) { /* generated from core/passes.py's FILM_BUFFERS (kernels/kernel_interface.h) */
+            uint sample = wave_samples[i / stride]; /* the slot's sample number, which accumulate may read */
             ACCUMULATE_FIRST_HIT_PASSES(i, path.pixel)
         }
     }

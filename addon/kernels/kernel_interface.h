@@ -69,23 +69,32 @@ typedef struct {
     __global float4 *normal; /* the first hit's shading normal */
     __global float2 *depth; /* the first hit's (t, view cosine) */
     __global float4 *position; /* the first hit's world-space position */
+    __global float4 *uv; /* the first hit's (u, v, has UVs) */
+    __global float2 *index; /* the first hit's (object, material) pass index */
+    __global float *mist; /* 1 - the first hit's mist */
 } FirstHitPasses;
 
 /* Inside shade: a FirstHitPasses named f from its parameters. */
-#define FIRST_HIT_PASSES(f)          \
-    FirstHitPasses f;                \
-    f.albedo = first_hit_albedo;     \
-    f.normal = first_hit_normal;     \
-    f.depth = first_hit_depth;       \
-    f.position = first_hit_position
+#define FIRST_HIT_PASSES(f)           \
+    FirstHitPasses f;                 \
+    f.albedo = first_hit_albedo;      \
+    f.normal = first_hit_normal;      \
+    f.depth = first_hit_depth;        \
+    f.position = first_hit_position;  \
+    f.uv = first_hit_uv;              \
+    f.index = first_hit_index;        \
+    f.mist = first_hit_mist
 
 /* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of
  * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says. */
-#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                           \
-    { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                        \
-    { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                        \
-    { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }  \
-    { float4 v = first_hit_position[slot]; film_position[pixel] += v; }
+#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                                     \
+    { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                                  \
+    { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                                  \
+    { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }            \
+    { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                              \
+    { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                          \
+    { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }  \
+    { float v = first_hit_mist[slot]; film_mist[pixel] += v; }
 
 /* generate_camera_rays */
 #define GENERATE_CAMERA_RAYS_PARAMS       \
@@ -206,6 +215,9 @@ typedef struct {
     __global float4 *first_hit_normal,           \
     __global float2 *first_hit_depth,            \
     __global float4 *first_hit_position,         \
+    __global float4 *first_hit_uv,               \
+    __global float2 *first_hit_index,            \
+    __global float *first_hit_mist,              \
     __global const int *work_list,               \
     __global const int *work_count
 
@@ -265,10 +277,17 @@ typedef struct {
     __global const float4 *first_hit_normal,    \
     __global const float2 *first_hit_depth,     \
     __global const float4 *first_hit_position,  \
+    __global const float4 *first_hit_uv,        \
+    __global const float2 *first_hit_index,     \
+    __global const float *first_hit_mist,       \
+    __global const uint *wave_samples,          \
     __global float4 *film,                      \
     __global float4 *film_albedo,               \
     __global float4 *film_normal,               \
     __global float2 *film_depth,                \
-    __global float4 *film_position
+    __global float4 *film_position,             \
+    __global float4 *film_uv,                   \
+    __global float2 *film_index,                \
+    __global float *film_mist
 
 #endif

@@ -348,18 +348,39 @@ inline void add_emission(__global const RenderParams *params, const SceneBuffers
                                              path->bounce - 1);
 }
 
-/* The first hit's data passes: albedo of the picked closure, shading normal, depth along the view axis and
- * world-space position, kept in the path's slot; accumulate_samples adds them to the film (several slots of a
- * wave may share a pixel). One line per FILM_BUFFERS entry with a first_hit buffer (core/passes.py; FirstHitPasses is generated from it). */
-inline void write_first_hit_passes(__global const Camera *camera, const FirstHitPasses *first_hit, int slot,
-                                   PathState *path, const ShadingPoint *sp, const Ray *ray, float t)
+/* World > Mist Pass at a hit: 0 before start, rising to 1 at start + depth with the falloff's exponent, of the
+ * distance from the camera (along the view axis for an orthographic camera), as Cycles' Mist pass. */
+inline float mist_at(__global const RenderParams *params, __global const Camera *camera, float3 p)
+{
+    float3 d = p - camera->position.xyz;
+    float distance = as_int(camera->position.w) == CAMERA_ORTHOGRAPHIC ? fabs(dot(d, camera->forward.xyz))
+                                                                       : length(d);
+    float m = clamp((distance - params->mist_start) * params->mist_inv_depth, 0.0f, 1.0f);
+    float falloff = params->mist_falloff;
+    return falloff == 2.0f ? m * m : falloff == 1.0f ? m : falloff == 0.5f ? sqrt(m) : pow(m, falloff);
+}
+
+/* The first hit's data passes: albedo of the picked closure, shading normal, depth along the view axis,
+ * world-space position, the UV map, the object's and material's pass indices and 1 - mist, kept in the path's
+ * slot; accumulate_samples adds them to the film (several slots of a wave may share a pixel). One line per
+ * FILM_BUFFERS entry with a first_hit buffer (core/passes.py; FirstHitPasses is generated from it). */
+inline void write_first_hit_passes(__global const RenderParams *params, __global const Camera *camera,
+                                   const SceneBuffers *scene, const FirstHitPasses *first_hit, int slot,
+                                   PathState *path, const ShadingPoint *sp, const Ray *ray, const Hit *hit)
 {
     path->flags |= PATH_PRIMARY_HIT;
     first_hit->albedo[slot] = (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
     first_hit->normal[slot] = (float4)(sp->ns, 1.0f);
     /* t and the view cosine apart: the film multiplies them where it adds them, as a GPU compiler may fuse */
-    first_hit->depth[slot] = (float2)(t, dot(ray->direction.xyz, camera->forward.xyz));
+    first_hit->depth[slot] = (float2)(hit->t, dot(ray->direction.xyz, camera->forward.xyz));
     first_hit->position[slot] = (float4)(sp->p, 1.0f);
+    /* a mesh without UVs has a zero tangent (uv2.zw, ng.w): Cycles writes 0 0 0 there, 1 in the third channel
+     * where the mesh has a UV map */
+    bool has_uv = sp->sh.uv2.z != 0.0f || sp->sh.uv2.w != 0.0f || sp->sh.ng.w != 0.0f;
+    first_hit->uv[slot] = has_uv ? (float4)(sp->uv, 1.0f, 0.0f) : (float4)(0.0f);
+    first_hit->index[slot] = (float2)(scene->objects[hit->instance].texspace_inv_size.w,
+                                      (float)scene->materials[SHADING_MATERIAL(sp->sh)].info.x);
+    first_hit->mist[slot] = 1.0f - mist_at(params, camera, sp->p);
 }
 
 /* Next-event estimation: one light sample (the light tree or the distant group, chosen at p), its contribution
@@ -516,7 +537,7 @@ __kernel void shade(SHADE_PARAMS)
     add_emission(params, &scene, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) {
         FIRST_HIT_PASSES(first_hit); /* generated: every first_hit_* parameter (kernels/kernel_interface.h) */
-        write_first_hit_passes(camera, &first_hit, i, &path, &sp, &ray, hit.t);
+        write_first_hit_passes(params, camera, &scene, &first_hit, i, &path, &sp, &ray, &hit);
     }
 
     bool alive = !(past_last_bounce || !sp.reflects); /* else the ray only looked for emission, or nothing

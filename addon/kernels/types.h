@@ -136,6 +136,7 @@ typedef struct {
                          -1: the constant rgb); see kernels/svm.cl */
     int4 closures;    /* x: first closure, y: closure count (>= 1), z: flags (MATERIAL_*), w: first record of the
                          material's shader program in the program buffer (-1: no program) */
+    int4 info;        /* x: the material's pass index (Material Index pass), yzw: unused */
 } Material;
 
 #define CLOSURE_BSDF 0        /* the Principled-style surface of kernels/bsdf.cl */
@@ -458,7 +459,8 @@ typedef struct {
  * coordinates (the mesh's bounding box as Blender's auto texture space), Object Info. */
 typedef struct {
     float4 texspace_center;   /* xyz: object-space centre of the mesh's box, w: Object Info > Random in [0, 1) */
-    float4 texspace_inv_size; /* xyz: 1 / half-extent (a flat axis: 1, as Blender), w: unused */
+    float4 texspace_inv_size; /* xyz: 1 / half-extent (a flat axis: 1, as Blender), w: the object's pass index
+                                 (Object Index pass) */
     float4 color;             /* rgb: Object Info > Color, w: alpha */
 } ObjectShading;
 
@@ -605,7 +607,10 @@ typedef struct {
                          pixel_offset + i % sample_slots, sample wave_samples[i / sample_slots]; slot_count
                          (the arrays' length) where a wave holds one sample */
     int wave_slots;   /* slots this wave uses (sample_slots times its samples); the others stay idle */
-    int pad0, pad1;   /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
+    float mist_start;     /* World > Mist Pass: the distance where mist begins */
+    float mist_inv_depth; /* 1 / its depth (0 for depth 0) */
+    float mist_falloff;   /* the exponent of its falloff: 2 quadratic, 1 linear, 0.5 inverse quadratic */
+    int pad0, pad1, pad2; /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
 } RenderParams;
 
 /* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:

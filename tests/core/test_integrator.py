@@ -95,8 +95,9 @@ def test_device_bytes_counts_every_buffer(device, monkeypatch):
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                                        sod.light_tree, sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
-    # ..., two validity flags, three work lists, sampler, the first hit's albedo, normal, depth and position
-    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 16 + 16 + 16 + 8 + 16
+    # ..., two validity flags, three work lists, sampler, the first hit's albedo, normal, depth, position, UV,
+    # pass indices and mist
+    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 16 + 16 + 16 + 8 + 16 + 16 + 8 + 4
     # With a sun beside the point light (both light groups), each slot holds a second shadow ray and its sample.
     renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1)), sun_light((0, 0, -1), (1, 1, 1))]),
                         device)

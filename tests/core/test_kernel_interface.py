@@ -93,11 +93,11 @@ def test_binding_by_name_refuses_unknown_and_missing_arguments(device):
 def test_slot_bytes_follow_the_size_rules():
     """Bytes per path slot from the table, against the wave buffers counted by hand: rays and shadow rays (Ray),
     hits, path states, shadow samples, five int lists and flags (active, shadow_active, two live lists, the shadow
-    list), the sampler state (uint4) and the first hit's albedo, normal, position (float4) and depth (float2);
-    split light groups add a second shadow ray and sample."""
+    list), the sampler state (uint4) and the first hit's albedo, normal, position, UV (float4), depth, pass
+    indices (float2) and mist (float); split light groups add a second shadow ray and sample."""
     from addon.core import gpu_types as gt
     by_hand = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-               + 5 * 4 + 16 + 16 + 16 + 16 + 8)
+               + 5 * 4 + 16 + 16 + 16 + 16 + 8 + 16 + 8 + 4)
     assert ki.slot_bytes() == by_hand
     assert ki.slot_bytes(split_light_groups=True) == by_hand + gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize
     assert np.int32(ki._scalar("uint", -1).view(np.int32)) == -1

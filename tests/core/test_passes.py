@@ -40,8 +40,9 @@ def test_the_film_buffers_are_the_ones_accumulate_samples_sums_into():
     from addon.core import kernel_interface as ki
     header = (KERNEL_DIR / "kernel_interface.h").read_text()
     block = re.search(r"#define ACCUMULATE_SAMPLES_PARAMS(.*?)\n\n", header, re.S).group(1)
-    declared = re.findall(r"__global\s+float(\d)\s*\*\s*(film\w*)", block)
-    expected = [(str(b.floats), "film" if b.name == "combined" else f"film_{b.name}") for b in P.FILM_BUFFERS]
+    declared = re.findall(r"__global\s+float(\d?)\s*\*\s*(film\w*)", block)
+    expected = [("" if b.floats == 1 else str(b.floats), "film" if b.name == "combined" else f"film_{b.name}")
+                for b in P.FILM_BUFFERS]
     assert declared == expected
     assert [p.name for p in ki.kernel_params("accumulate_samples") if p.group == "film"] == [n for _, n in expected]
 
@@ -107,8 +108,8 @@ def test_the_session_writes_the_registry_passes_with_their_first_hit_values(devi
 def test_the_session_writes_only_what_was_asked_for_and_refuses_unknown_passes(device):
     assert list(render_passes(device, [])) == ["Combined"]
     assert list(render_passes(device, ["Normal"])) == ["Combined", "Normal"]
-    with pytest.raises(ValueError, match="no pass 'Mist'"):
-        render_passes(device, ["Normal", "Mist"])
+    with pytest.raises(ValueError, match="no pass 'Shadow'"):
+        render_passes(device, ["Normal", "Shadow"])
 
 
 def view_layer(**on):
@@ -221,3 +222,4 @@ def test_every_first_hit_buffer_is_written_by_shade():
     body = re.search(r"void write_first_hit_passes\(.*?\)\s*\{(.*?)\n\}", source, re.S).group(1)
     written = re.findall(r"first_hit->(\w+)\[slot\]\s*=", body)
     assert sorted(written) == sorted(b.name for b in P.FILM_BUFFERS if b.first_hit is not None)
+
