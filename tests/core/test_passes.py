@@ -223,3 +223,152 @@ def test_every_first_hit_buffer_is_written_by_shade():
     written = re.findall(r"first_hit->(\w+)\[slot\]\s*=", body)
     assert sorted(written) == sorted(b.name for b in P.FILM_BUFFERS if b.first_hit is not None)
 
+
+def uv_of(points, extent, uv_scale=(0.5, 2.0), uv_offset=(0.1, -0.3)):
+    """The plane's UV map at world points (x, y): linear in x and y over the rectangle `extent`."""
+    (x0, y0), (x1, y1) = extent
+    u = (points[..., 0] - x0) / (x1 - x0) * uv_scale[0] + uv_offset[0]
+    v = (points[..., 1] - y0) / (y1 - y0) * uv_scale[1] + uv_offset[1]
+    return np.stack([u, v], axis=-1)
+
+
+def uv_scene(camera, z, extent, with_uvs=True):
+    """position_scene's plane with the UV map uv_of (None: a mesh without UVs)."""
+    scene = position_scene(camera, z, extent)
+    if with_uvs:
+        scene.uvs = uv_of(scene.triangles[..., :2], extent).astype(np.float32)
+    return scene
+
+
+def test_the_uv_pass_is_the_uv_map_at_the_camera_ray_s_hit(device):
+    """UV under a perspective camera on a plane whose UV map is linear in x and y (u 0.1..0.6, v -0.3..1.7):
+    (u, v, 1) at each pixel from the float64 ray-plane hit of the pixel centre's ray (point filter), within
+    2e-5 (measured worst 5.7e-6: the float32 hit and barycentric interpolation); 0 0 0 where the ray misses, and
+    0 0 0 on the same plane without a UV map, as Cycles writes a mesh without one."""
+    res, z, extent = 24, 0.25, ((-1.0, -0.8), (1.2, 1.5))
+    cam = Camera(kind="PERSP", matrix_world=look_at((0.7, -3.0, 2.5), (0.2, 0.3, 0.0)), lens=55.0,
+                 clip_start=0.1, clip_end=100)
+    uv = render_scene_passes(device, uv_scene(cam, z, extent), ["UV"], res)["UV"]
+    assert uv.shape == (res, res, 3) and uv.dtype == np.float32
+    centre, *corners = plane_hits(cam, res, z, extent, [(0.5, 0.5), (0, 0), (1, 0), (0, 1), (1, 1)])
+    every = np.isfinite(np.array(corners)[..., 0]).all(axis=0) & np.isfinite(centre[..., 0])
+    none = ~np.isfinite(np.array(corners)[..., 0]).any(axis=0) & ~np.isfinite(centre[..., 0])
+    assert every.sum() > res * res // 4 and none.sum() > res * res // 8
+    expected = uv_of(centre, extent)
+    np.testing.assert_allclose(uv[every][:, :2], expected[every], rtol=0, atol=2e-5)
+    np.testing.assert_array_equal(uv[every][:, 2], 1.0)
+    np.testing.assert_array_equal(uv[none], 0.0)
+    bare = render_scene_passes(device, uv_scene(cam, z, extent, with_uvs=False), ["UV"], res)["UV"]
+    np.testing.assert_array_equal(bare, 0.0)
+
+
+def test_the_uv_pass_averages_over_every_sample(device):
+    """Pixels half on a UV-mapped plane (orthographic, a wide filter, 16 samples): the third channel is the
+    share of the pixel's samples that hit (k / 16), and u, v are diluted by the misses as Cycles' UV pass is
+    (measured: its third channel takes the values k / 64 at 64 samples): (u, v) / that share is a UV of the
+    plane within the filter's reach of the pixel."""
+    res, z, extent = 16, 1.0, ((-20.0, -20.0), (0.3, 20.0))
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2.0,
+                 clip_start=0.1, clip_end=100)
+    samples = 16
+    uv = render_scene_passes(device, uv_scene(cam, z, extent), ["UV"], res, samples=samples,
+                             filter_width=1.5)["UV"]
+    share = uv[..., 2]
+    np.testing.assert_allclose(share * samples, np.round(share * samples), rtol=0, atol=1e-5)
+    partial = (share > 0) & (share < 1)
+    assert partial.sum() >= res, partial.sum()  # the edge's column (and its filter's reach) is partly covered
+    full = share == 1
+    pixel = 2.0 / res
+    col, row = np.meshgrid(np.arange(res), np.arange(res))
+    centre = np.stack([(col + 0.5) * pixel - 1.0, 1.0 - (row + 0.5) * pixel], axis=-1)
+    undiluted = uv[..., :2] / np.maximum(share, 1e-30)[..., None]
+    expected = uv_of(centre, extent)
+    reach = 1.5 * pixel * np.array([0.5 / 20.3, 2.0 / 40.0])  # the filter's reach in UV units
+    touched = share > 0
+    assert (np.abs(undiluted - expected)[touched] <= reach + 1e-5).all()
+    assert (np.abs(undiluted - expected)[full].max(axis=0) > 0).all()  # filtered, not the centre's ray
+    np.testing.assert_array_equal(uv[:, int(np.floor((0.3 + 1.0) / 2.0 * res)) + 2:], 0.0)
+
+
+def mist_reference(points, camera, start, depth, falloff):
+    """Cycles' mist at world points, float64: the distance from the camera (along the view axis for an
+    orthographic one) from start over depth, clamped to [0, 1], to the falloff's power."""
+    m = np.asarray(camera.matrix_world, np.float64)
+    d = points - m[:3, 3]
+    distance = np.abs(d @ -m[:3, 2]) if camera.kind == "ORTHO" else np.linalg.norm(d, axis=-1)
+    return np.clip((distance - start) / depth, 0.0, 1.0) ** falloff
+
+
+@pytest.mark.parametrize("kind, start, depth, falloff", [("PERSP", 3.0, 2.5, 1.0), ("PERSP", 3.1, 2.2, 2.0),
+                                                         ("PERSP", 2.9, 2.6, 0.5), ("ORTHO", 2.6, 2.0, 2.0)])
+def test_the_mist_pass_follows_the_distance_formula(device, kind, start, depth, falloff):
+    """Mist on a plane seen at an angle (point filter, so every sample takes the pixel centre's ray): the World's
+    Mist Pass settings applied to the distance from the camera, Euclidean for a perspective camera and along
+    the view axis for an orthographic one, against the float64 formula within 2e-5 (measured worst 4.3e-6,
+    quadratic: float32 hits and distances); exactly 1 where the ray misses, as Cycles writes the background (measured)."""
+    res, z, extent = 24, 0.25, ((-1.0, -0.8), (1.2, 1.5))
+    if kind == "PERSP":
+        cam = Camera(kind="PERSP", matrix_world=look_at((0.7, -3.0, 2.5), (0.2, 0.3, 0.0)), lens=55.0,
+                     clip_start=0.1, clip_end=100)
+    else:
+        cam = Camera(kind="ORTHO", matrix_world=look_at((0.5, -2.5, 2.5), (0.2, 0.3, 0.0)), ortho_scale=3.0,
+                     clip_start=0.1, clip_end=100)
+    scene = position_scene(cam, z, extent)
+    scene.mist = (start, depth, falloff)
+    mist = render_scene_passes(device, scene, ["Mist"], res)["Mist"]
+    assert mist.shape == (res, res, 1) and mist.dtype == np.float32
+    centre, *corners = plane_hits(cam, res, z, extent, [(0.5, 0.5), (0, 0), (1, 0), (0, 1), (1, 1)])
+    every = np.isfinite(np.array(corners)[..., 0]).all(axis=0) & np.isfinite(centre[..., 0])
+    none = ~np.isfinite(np.array(corners)[..., 0]).any(axis=0) & ~np.isfinite(centre[..., 0])
+    assert every.sum() > res * res // 4 and none.sum() > res * res // 8
+    expected = mist_reference(centre, cam, start, depth, falloff)
+    assert 0.0 < expected[every].min() and expected[every].max() < 1.0  # every pixel on the ramp
+    np.testing.assert_allclose(mist[every][:, 0], expected[every], rtol=0, atol=2e-5)
+    np.testing.assert_array_equal(mist[none], 1.0)
+
+
+def index_scene(camera):
+    """Two rectangles side by side at heights 0 and 0.5, two instances of two meshes: the left one's object pass
+    index 3, material 7; the right one's 5 and 2 (its material is the scene's second)."""
+    left = quad((-0.9, -0.6, 0.0), (0.9, 0, 0), (0, 1.2, 0))
+    right = quad((0.0, -0.6, 0.5), (0.9, 0, 0), (0, 1.2, 0))
+    from addon.core.scene import instance_table
+    return SceneArrays(triangles=np.concatenate([left, right]), material_ids=np.array([0, 0, 1, 1], np.int32),
+                       material_albedo=[[ALBEDO] * 3] * 2, material_emission=[[0, 0, 0]] * 2,
+                       meshes=np.array([[0, 2], [2, 2]]), instances=instance_table([0, 1], np.stack([np.eye(4)] * 2)),
+                       instance_pass_index=[3, 5], material_pass_index=[7, 2],
+                       lights=light_table([point_light((0, 0, 3), (1, 1, 1))]), camera=camera)
+
+
+def test_the_index_passes_are_sample_0_s_and_never_averaged(device):
+    """Object Index and Material Index of two rectangles (orthographic from above, a wide filter, 16 samples):
+    each pixel holds the indices of what its sample 0 hit, exactly (3 / 7 on the left, 5 / 2 on the right, 0 where
+    sample 0 missed): never a mix at the edges, and the same as a 1-sample render's, as Cycles writes both
+    (measured: integers only at object edges, identical at 1 and 64 samples)."""
+    res = 16
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2.0,
+                 clip_start=0.1, clip_end=100)
+    names = ["Object Index", "Material Index", "Mist"]
+    scene = index_scene(cam)
+    scene.mist = (100.0, 1.0, 1.0)  # no mist before 100: the Mist pass is 1 - the share of samples that hit
+    many = render_scene_passes(device, scene, names, res, samples=16, filter_width=1.5)
+    one = render_scene_passes(device, scene, names, res, samples=1, filter_width=1.5)
+    ob, ma = many["Object Index"][..., 0], many["Material Index"][..., 0]
+    assert many["Object Index"].shape == (res, res, 1)
+    np.testing.assert_array_equal(ob, one["Object Index"][..., 0])
+    np.testing.assert_array_equal(ma, one["Material Index"][..., 0])
+    assert set(np.unique(ob)) == {0.0, 3.0, 5.0} and set(np.unique(ma)) == {0.0, 2.0, 7.0}
+    np.testing.assert_array_equal(ma[ob == 3], 7.0)
+    np.testing.assert_array_equal(ma[ob == 5], 2.0)
+    np.testing.assert_array_equal(ma[ob == 0], 0.0)
+    col, row = np.meshgrid(np.arange(res), np.arange(res))
+    x, y = (col + 0.5) / res * 2 - 1, 1 - (row + 0.5) / res * 2
+    inside_y = np.abs(y) < 0.6 - 0.2
+    np.testing.assert_array_equal(ob[inside_y & (x > -0.7) & (x < -0.2)], 3.0)  # well inside: constant
+    np.testing.assert_array_equal(ob[inside_y & (x > 0.2) & (x < 0.7)], 5.0)
+    np.testing.assert_array_equal(ob[(np.abs(x) > 0.9 + 0.2) | (np.abs(y) > 0.6 + 0.2)], 0.0)
+    # where the filter mixes hits and misses the indices stay whole: sample 0's, 0 or the object's
+    share = 1.0 - many["Mist"][..., 0]
+    mixed = (share > 0) & (share < 1)
+    assert mixed.sum() >= 2 * res, mixed.sum()
+    assert set(np.unique(ob[mixed])) == {0.0, 3.0, 5.0}
