@@ -7,7 +7,8 @@ import tempfile
 import bpy
 import numpy as np
 
-PASS_CHANNELS = {"Combined": "RGBA", "Depth": "Z", "Normal": "XYZ", "Position": "XYZ", "Denoising Albedo": "RGB"}
+PASS_CHANNELS = {"Combined": "RGBA", "Depth": "Z", "Normal": "XYZ", "Position": "XYZ", "UV": "UVA", "Object Index": "X",
+                 "Material Index": "X", "Mist": "Z", "Denoising Albedo": "RGB"}
 
 
 def empty_scene(width=64, height=64):
@@ -155,6 +156,31 @@ def smooth_object_on_plane(width=64, height=64):
               angle=math.radians(5))
     add_light('POINT', (1.5, -1.5, 2.0), energy=300.0, shadow_soft_size=0.1)
     add_camera((2.2, -2.8, 2.0), (0, 0, 0.4), lens=40.0)
+    return scene
+
+
+def data_pass_scene(width=40, height=40, mist=(4.0, 3.0, 'LINEAR')):
+    """The data passes' scene (UV, Object Index, Material Index, Mist): a 4 x 4 plane with a UV map linear in x and
+    y (u 0.1..0.6, v -0.3..1.7), object pass index 3, material 7, and above it a 1 x 1 square without a UV map,
+    pass index 5, material 2; a perspective camera looking down, a sun; World > Mist Pass (start, depth,
+    falloff)."""
+    scene = empty_scene(width, height)
+    plane = mesh_object("Plane", [(-2, -2, 0), (2, -2, 0), (2, 2, 0), (-2, 2, 0)], [(0, 1, 2, 3)],
+                        material("Floor", (0.7, 0.7, 0.7)))
+    layer = plane.data.uv_layers.new(name="UVMap")
+    for k, loop in enumerate(plane.data.loops):
+        co = plane.data.vertices[loop.vertex_index].co
+        layer.data[k].uv = ((co.x + 2) / 4 * 0.5 + 0.1, (co.y + 2) / 4 * 2.0 - 0.3)
+    plane.pass_index, plane.active_material.pass_index = 3, 7
+    square = mesh_object("Square", [(-.5, -.5, 0), (.5, -.5, 0), (.5, .5, 0), (-.5, .5, 0)], [(0, 1, 2, 3)],
+                         material("Top", (0.3, 0.5, 0.8)), location=(0.3, 0.2, 0.8))
+    square.pass_index, square.active_material.pass_index = 5, 2
+    add_camera((0.2, -1.0, 6.0), (0, 0, 0), lens=40.0)
+    add_light('SUN', (0, 0, 5), energy=2.0)
+    layer = scene.view_layers[0]
+    layer.use_pass_uv = layer.use_pass_object_index = layer.use_pass_material_index = layer.use_pass_mist = True
+    ms = scene.world.mist_settings
+    ms.start, ms.depth, ms.falloff = mist
     return scene
 
 

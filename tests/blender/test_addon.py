@@ -337,8 +337,13 @@ class _RecordingLayout:
 
 
 def test_every_panel_draws_real_properties(fresh, bpy_clrt):
-    """Draw each CLRT panel against the real scene and view layer (background Blender has no UI to draw in)."""
+    """Draw each CLRT panel against the real scene and view layer (background Blender has no UI to draw in), with
+    an active object that has a material (the material tab's panel)."""
     from addon.ui import panels
+    obj = bpy_clrt.data.objects.new("Panels", bpy_clrt.data.meshes.new("Panels"))
+    obj.data.materials.append(bpy_clrt.data.materials.new("Panels"))
+    bpy_clrt.context.scene.collection.objects.link(obj)
+    bpy_clrt.context.view_layer.objects.active = obj
     for cls in panels.CLASSES:
         stub = type("Stub", (panels.CLRTPanel,), {"draw": cls.draw})()
         stub.layout = _RecordingLayout()
@@ -434,3 +439,49 @@ def test_the_position_pass_matches_cycles(fresh):
     empty = _shrink((theirs == 0).all(axis=-1), 2)
     assert empty.sum() > 100, empty.sum()
     np.testing.assert_array_equal(ours[empty], 0.0)
+
+
+def _uva(uv):
+    """A UV pass as read from the EXR (channels A, U, V, alphabetical) in Blender's order U, V, A."""
+    return uv[..., [1, 2, 0]]
+
+
+# CLRT (64 samples) against Cycles (64 samples) away from silhouettes, per pixel: measured worst UV 1.95e-3 (mean
+# 4.7e-4; a pixel spans 0.017 of u and 0.068 of v) and Mist 5.3e-4 (quadratic; mean 9.7e-5), the filters' noise
+UV_TOLERANCE = 0.004
+MIST_TOLERANCE = 0.0015
+
+
+@pytest.mark.parametrize("falloff", ["LINEAR", "QUADRATIC", "INVERSE_QUADRATIC"])
+def test_the_data_passes_match_cycles(fresh, falloff):
+    """UV, Object Index, Material Index and Mist against Cycles' on data_pass_scene (a UV-mapped plane under a
+    square without UVs). Measured of Cycles: UV is (u, v, 1) averaged over every sample (0 0 0 on a miss and on a
+    mesh without a UV map, so the third channel is the share of samples that hit a UV-mapped surface); the index
+    passes are sample 0's (pixel centre's) object / material pass_index, 0 where it missed, integers at every
+    edge and identical at 1 and 64 samples; Mist is the World's Mist Pass ramp of the distance from the camera
+    (within 2e-7 of the float64 formula at the pixel centre at 1 sample), averaged over every sample, 1 on a
+    miss. Away from silhouettes (both_hit shrunk by 2 pixels: the filter reaches further than its width) CLRT's
+    UV and Mist agree within the tolerances below and the indices exactly; far from any geometry CLRT's Mist is
+    exactly 1 and the rest exactly 0."""
+    scene = scenes.data_pass_scene(40, 40, (4.0, 3.0, falloff))
+    clrt = scenes.render(scene, "CLRT", 64, 1, bounces=1)
+    cycles = scenes.render(scene, "CYCLES", 64, 1, bounces=1)
+    for name, channels in (("UV", 3), ("Object Index", 1), ("Material Index", 1), ("Mist", 1)):
+        assert clrt[name].shape == cycles[name].shape == (40, 40, channels), name
+    away = _shrink(compare.both_hit(clrt, cycles), 2)
+    assert away.sum() > 250, away.sum()
+    ours, theirs = _uva(clrt["UV"]), _uva(cycles["UV"])
+    uv_error = np.abs(ours - theirs).max(axis=-1)[away]
+    mist_error = np.abs(clrt["Mist"] - cycles["Mist"])[..., 0][away]
+    print(f"UV worst {uv_error.max():.2e} mean {uv_error.mean():.2e}; Mist worst {mist_error.max():.2e} "
+          f"mean {mist_error.mean():.2e}")
+    assert uv_error.max() < UV_TOLERANCE and mist_error.max() < MIST_TOLERANCE, (uv_error.max(), mist_error.max())
+    assert set(np.unique(theirs[away][:, 2])) <= {0.0, 1.0}  # the square has no UVs, the plane has
+    for name, values in (("Object Index", {0.0, 3.0, 5.0}), ("Material Index", {0.0, 2.0, 7.0})):
+        assert set(np.unique(clrt[name])) == set(np.unique(cycles[name])) == values, name
+        np.testing.assert_array_equal(clrt[name][away], cycles[name][away], err_msg=name)
+    empty = _shrink(cycles["Depth"][..., 0] > 1e9, 3)
+    assert empty.sum() > 30, empty.sum()
+    np.testing.assert_array_equal(clrt["Mist"][empty], 1.0)
+    for name in ("UV", "Object Index", "Material Index"):
+        np.testing.assert_array_equal(clrt[name][empty], 0.0, err_msg=name)
