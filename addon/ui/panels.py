@@ -12,7 +12,7 @@ STOCK_PANELS = (
     "DATA_PT_light", "DATA_PT_EEVEE_light", "DATA_PT_spot", "DATA_PT_area",
     "DATA_PT_camera_dof", "DATA_PT_camera_dof_aperture",
     "EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface",
-    "EEVEE_WORLD_PT_surface",
+    "EEVEE_WORLD_PT_surface", "EEVEE_WORLD_PT_mist",  # World > Mist Pass: start, depth, falloff (Mist pass)
     "OBJECT_PT_visibility", "RENDER_PT_post_processing", "RENDER_PT_simplify",
 )
 _added = []  # panels we added CLRT to, so unregister removes it only where we added it
@@ -129,8 +129,30 @@ class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
                 col.prop(*passes.toggle_owner(view_layer, p.toggle))
 
 
+class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):
+    """The material's Pass Index (the Material Index pass), where Cycles shows it."""
+    bl_label = "Settings"
+    bl_context = "material"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    @staticmethod
+    def material(context):
+        mat = getattr(context, "material", None)  # the material tab's; else the active object's
+        obj = getattr(context, "active_object", None)
+        return mat if mat is not None else getattr(obj, "active_material", None)
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES and cls.material(context) is not None
+
+    def draw(self, context):
+        mat = CLRT_PT_material_settings.material(context)
+        if mat is not None:
+            self.property_layout().prop(mat, "pass_index")
+
+
 CLASSES = (CLRT_PT_sampling, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_performance,
-           CLRT_PT_device, CLRT_PT_passes)
+           CLRT_PT_device, CLRT_PT_passes, CLRT_PT_material_settings)
 
 
 def register():
