@@ -102,6 +102,8 @@ def render(dev, make, opts):
     if opts.pop("warm_up", False):  # as instances_probe.py: a 16x16 frame first, so the frame's buffers regrow
         renderer.render(RenderSettings(width=16, height=16, samples=1))
     film = renderer.render(RenderSettings(**opts))
+    if opts.get("passes") is not None:  # a film of some passes: those (and Combined)
+        return {name: film.read(name) for name in ("Combined", *opts["passes"])}
     return {"combined": film.read_combined(), "albedo": film.read_albedo(), "normal": film.read_normal(),
             "depth": film.read_depth(1e10)}
 

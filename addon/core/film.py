@@ -14,24 +14,33 @@ class Film:
     edges average the way Cycles' passes do).
     """
 
-    BYTES_PER_PIXEL = sum(b.bytes_per_pixel for b in P.FILM_BUFFERS)
+    BYTES_PER_PIXEL = sum(b.bytes_per_pixel for b in P.FILM_BUFFERS)  # holding every buffer
 
-    def __init__(self, device, width, height):
+    @staticmethod
+    def bytes_per_pixel(held=P.FILM_BUFFERS):
+        return sum(b.bytes_per_pixel for b in held)
+
+    def __init__(self, device, width, height, held=P.FILM_BUFFERS):
+        """`held`: the FILM_BUFFERS it holds (passes.held_buffers of the passes asked for); each other one is a
+        16-byte stand-in the kernels never touch (RenderParams.first_hit_passes), and reading it is an error."""
         self.device, self.width, self.height = device, int(width), int(height)
+        self.held = tuple(held)
         pixels = self.width * self.height
+        names = {b.name for b in self.held}
         for b in P.FILM_BUFFERS:
-            setattr(self, b.name, device.empty(pixels * b.bytes_per_pixel))
+            setattr(self, b.name, device.empty(pixels * b.bytes_per_pixel if b.name in names else 16))
         self.samples = 0
         self.partial_pixels = 0  # pixels (in row order) holding one more sample: a render stopped mid-sample
         self.clear()
 
     @property
     def nbytes(self):
-        return self.width * self.height * self.BYTES_PER_PIXEL
+        """Bytes of the buffers it holds (the stand-ins not counted)."""
+        return self.width * self.height * self.bytes_per_pixel(self.held)
 
     def buffers(self):
-        """{name: device buffer} in FILM_BUFFERS order."""
-        return {b.name: getattr(self, b.name) for b in P.FILM_BUFFERS}
+        """{name: device buffer} of the buffers it holds, in FILM_BUFFERS order."""
+        return {b.name: getattr(self, b.name) for b in self.held}
 
     def clear(self):
         cl, q = self.device.cl, self.device.queue
@@ -42,14 +51,17 @@ class Film:
 
     def sums(self, name):
         """(H, W, floats) float32: the raw sums of FILM_BUFFERS entry `name`, row 0 at the top."""
-        floats = next(b.floats for b in P.FILM_BUFFERS if b.name == name)
+        floats = next((b.floats for b in self.held if b.name == name), None)
+        if floats is None:
+            raise ValueError(f"this film holds no {name!r} buffer: the render was not asked for a pass that reads it "
+                             f"(RenderSettings.passes)")
         out = np.empty((self.height, self.width, floats), np.float32)
         self.device.cl.enqueue_copy(self.device.queue, out, getattr(self, name))
         return out
 
     def read_sums(self):
         """The raw per-pixel sums (FilmSums): what devices that render parts of one frame's samples add up."""
-        return FilmSums({b.name: self.sums(b.name) for b in P.FILM_BUFFERS}, self.samples, self.partial_pixels)
+        return FilmSums({b.name: self.sums(b.name) for b in self.held}, self.samples, self.partial_pixels)
 
     # The readers below are shared with FilmSums (they read through `sums`).
     def read(self, render_pass):

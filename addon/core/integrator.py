@@ -21,7 +21,7 @@ from . import gpu_types as gt
 from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .film import Film
-from .passes import FILM_BUFFERS
+from .passes import FILM_BUFFERS, held_buffers
 from .kernel_interface import KernelArgs, slot_bytes
 from .kernel_launch import enqueue, program_for
 from .launch_sizes import LaunchSizes, exact_launch_sizes
@@ -73,6 +73,9 @@ class RenderSettings:
     # Samples per wave of a small image (core/sample_waves.py): 0 = as many as the wave target fits; N caps them.
     max_wave_samples: int = 0
     region: tuple = None  # (x0, y0, x1, y1): render only this window of the frame (top-left origin, end excluded)
+    # The passes the render's film holds (Blender's names; Combined always): the film and path-slot buffers of the
+    # others are not allocated (core/passes.py held_buffers). None: every pass.
+    passes: tuple = None
 
     def validate(self):
         if self.width < 1 or self.height < 1:
@@ -181,8 +184,9 @@ def frame_bytes(settings, split_light_groups=True, device_kind=None):
     """Device bytes of a render's path slots and film (what a render holds beside its scene); a scene whose light
     groups are not split holds one shadow ray per slot (before the scene's lights are known: assume two)."""
     pixels, slots, _ = frame_slots(settings, device_kind)
-    per_slot = SLOT_BYTES + (SPLIT_LIGHT_SLOT_BYTES if split_light_groups else 0)
-    return slots * per_slot + pixels * Film.BYTES_PER_PIXEL
+    held = held_buffers(settings.passes)
+    per_slot = slot_bytes(first_hit={b.name for b in held}) + (SPLIT_LIGHT_SLOT_BYTES if split_light_groups else 0)
+    return slots * per_slot + pixels * Film.bytes_per_pixel(held)
 
 
 def largest_frame_buffer(settings, device_kind=None):
@@ -413,7 +417,7 @@ class Renderer:
         devices that render disjoint sample numbers of one frame add up to the image one device makes."""
         settings.validate()
         layout = FrameLayout.of(settings, self.device.info.kind)
-        film = self.last_film = Film(self.device, layout.width, layout.height)
+        film = self.last_film = Film(self.device, layout.width, layout.height, held_buffers(settings.passes))
         front = Wavefront(self, settings, layout, film)
         start = time.perf_counter()
         done = 0
@@ -513,7 +517,8 @@ class Wavefront:
         dev, sod = renderer.device, renderer.on_device
         self.device, self.layout, self.count = dev, layout, renderer._count
         self.params = ChunkParams(dev, render_params(settings, sod, layout))
-        self.buffers = WaveBuffers(dev, layout.slots, layout.per_wave, sod.split_light_groups)
+        self.buffers = WaveBuffers(dev, layout.slots, layout.per_wave, sod.split_light_groups,
+                                   {b.name for b in film.held})
         self.seed = settings.seed
         self.camera = dev.upload(sod.scene.camera.to_device(int(settings.width), int(settings.height),
                                                             settings.pixel_aspect))

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from . import gpu_types as gt
-from .passes import FILM_BUFFERS
+from .passes import FILM_BUFFERS, first_hit_bit
 
 HEADER_PATH = Path(__file__).resolve().parent.parent / "kernels" / "kernel_interface.h"
 
@@ -246,32 +246,44 @@ def _first_hit_passes():
         out.append(f"    __global {b.first_hit.ctype} *{b.name}; /* {b.first_hit.doc} */")
     out.append("} FirstHitPasses;")
     out.append("")
-    out.append("/* Inside shade: a FirstHitPasses named f from its parameters. */")
-    out.append(_macro("FIRST_HIT_PASSES(f)", ["FirstHitPasses f"] + [f"f.{b.name} = {b.first_hit_param}"
-                                                                      for b in FIRST_HIT_BUFFERS], separator=";"))
+    out.append("/* Inside shade: a FirstHitPasses named f from its parameters; a buffer the render does not hold")
+    out.append(" * (its bit of params->first_hit_passes clear, core/passes.py first_hit_bit) is a null pointer. */")
+    out.append(_macro("FIRST_HIT_PASSES(f)", ["FirstHitPasses f"] + [
+        f"f.{b.name} = (params->first_hit_passes & {first_hit_bit(b)}) ? {b.first_hit_param} : 0"
+        for b in FIRST_HIT_BUFFERS], separator=";"))
     out.append("")
     out.append("/* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of")
-    out.append(" * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says. */")
+    out.append(" * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says, for")
+    out.append(" * the buffers the render holds. */")
     out.append(_macro("ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)",
-                      [f"{{ {b.first_hit.ctype} v = {b.first_hit_param}[slot]; "
+                      [f"if (params->first_hit_passes & {first_hit_bit(b)}) {{ "
+                       f"{b.first_hit.ctype} v = {b.first_hit_param}[slot]; "
                        f"{b.kernel_param}[pixel] += {b.first_hit.accumulate}; }}" for b in FIRST_HIT_BUFFERS],
                       separator=""))
     out.append("")
     return out
 
 
-def slot_bytes(split_light_groups=False):
+def slot_bytes(split_light_groups=False, first_hit=None):
     """Device bytes per path slot of the wave buffers the host allocates (a shadow entry twice where the light
-    groups are split)."""
+    groups are split); `first_hit`: the names of the first-hit buffers the render holds (None: every one; the
+    others take one element, core/wave_buffers.py)."""
     total = 0
     for p in PARAMS:
-        if p.group != "wave" or not p.allocated:
+        if p.group != "wave" or not p.allocated or not _held(p, first_hit):
             continue
         if p.size == SLOT:
             total += p.copies * p.itemsize
         elif p.size == SHADOW_ENTRY:
             total += p.copies * p.itemsize * (2 if split_light_groups else 1)
     return total
+
+
+def _held(param, first_hit):
+    """Whether a render holding the first-hit buffers `first_hit` (names; None: all) allocates wave row `param`
+    at its size (a first-hit row it does not hold gets one element)."""
+    name = param.name[len("first_hit_"):] if param.name.startswith("first_hit_") else None
+    return first_hit is None or name is None or name in first_hit
 
 
 class KernelArgs:

@@ -9,8 +9,10 @@ per-slot buffer there (`first_hit`: its type, doc and how the film adds it): cor
 wave buffer's row (`first_hit_<name>`, a shade argument) and the film buffer's row (`film_<name>`) from it, and
 the generated kernels/kernel_interface.h gives shade.cl a FirstHitPasses struct with one pointer per such buffer
 and film.cl the ACCUMULATE_FIRST_HIT_PASSES(slot, pixel) statements that add them. What is left is the line of
-shade.cl's write_first_hit_passes that writes the first hit's value (`first_hit->name[slot] = ...`), then
-`scripts/generate_kernel_interface.py`. core/integrator.py binds every film and wave buffer by name.
+shade.cl's write_first_hit_passes that writes the first hit's value (`if (first_hit->name) first_hit->name[slot] =
+...`: the pointer is null where the render holds no such buffer), then `scripts/generate_kernel_interface.py`.
+core/integrator.py binds every film and wave buffer by name. A render holds only the buffers of the passes it was
+asked for (held_buffers; RenderSettings.passes).
 """
 
 from dataclasses import dataclass
@@ -81,6 +83,29 @@ FILM_BUFFERS = (
     # host takes 1 - sum / every sample, so a miss counts as mist 1, as Cycles' Mist pass
     FilmBuffer("mist", 1, "Mist sums (1 - mist)", FirstHit("float", "1 - the first hit's mist")),
 )
+
+
+FIRST_HIT_FILM_BUFFERS = tuple(b for b in FILM_BUFFERS if b.first_hit is not None)
+
+
+def first_hit_bit(buffer):
+    """A first-hit buffer's bit in RenderParams.first_hit_passes (set: the render holds it, shade writes it and
+    accumulate_samples adds it): 1 << its place among FILM_BUFFERS' first-hit entries."""
+    return 1 << next(k for k, b in enumerate(FIRST_HIT_FILM_BUFFERS) if b.name == buffer.name)
+
+
+def held_buffers(passes=None):
+    """The FILM_BUFFERS a render of these passes (Blender's names; None: every pass) holds: Combined's and those
+    the passes read. The others cost no film and no path-slot memory (core/film.py, core/wave_buffers.py)."""
+    if passes is None:
+        return FILM_BUFFERS
+    wanted = {COMBINED.buffer} | {by_name(name).buffer for name in passes}
+    return tuple(b for b in FILM_BUFFERS if b.name in wanted)
+
+
+def first_hit_mask(buffers):
+    """RenderParams.first_hit_passes of a render holding `buffers` (FilmBuffers)."""
+    return sum(first_hit_bit(b) for b in buffers if b.first_hit is not None)
 
 
 def combined_image(sums, samples, partial_pixels=0):

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import gpu_types as gt
+from .passes import first_hit_mask, held_buffers
 from .sample_waves import wave_shape
 
 
@@ -73,6 +74,8 @@ def render_params(settings, on_device, layout):
     params["distant_cone"] = on_device.distant_cone
     params["light_tree_nodes"] = on_device.light_tree_nodes
     params["split_light_groups"] = int(on_device.split_light_groups)
+    # the first-hit buffers the render holds (the passes asked for: settings.passes)
+    params["first_hit_passes"] = first_hit_mask(held_buffers(settings.passes))
     # World > Mist Pass (kernels/shade.cl mist_at)
     start, depth, falloff = scene.mist
     params["mist_start"], params["mist_falloff"] = start, falloff

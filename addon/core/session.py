@@ -143,6 +143,8 @@ def render_frame(scene, settings, tiles, passes, device, host, fall_back=True, w
     device with room renders instead. Returns a FrameReport."""
     for name in passes:
         by_name(name)  # a pass the registry does not know: a clear error before any work
+    # the film and path slots hold only the buffers of the passes asked for (and Combined's)
+    settings = dataclasses.replace(settings, passes=tuple(passes))
     devices = list(device) if isinstance(device, (list, tuple)) else [device]
     largest_tile = max(tiles, key=lambda t: (t[2] - t[0]) * (t[3] - t[1]))
     tile_settings = dataclasses.replace(settings, region=largest_tile)

@@ -442,6 +442,7 @@ class ViewportSession:
                                      time_limit=0.0,
                                      max_slots=min(base.max_slots, self._slots()),
                                      max_wave_samples=1,  # every sample shows (core/sample_waves.py)
+                                     passes=(),  # the view shows Combined alone: no data passes' buffers
                                      samples=base.samples if final else 1,
                                      seed=base.seed if final else (base.seed + 7919 * (level + 1)) & 0x7FFFFFFF)
 

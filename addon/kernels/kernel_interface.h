@@ -74,27 +74,29 @@ typedef struct {
     __global float *mist; /* 1 - the first hit's mist */
 } FirstHitPasses;
 
-/* Inside shade: a FirstHitPasses named f from its parameters. */
-#define FIRST_HIT_PASSES(f)           \
-    FirstHitPasses f;                 \
-    f.albedo = first_hit_albedo;      \
-    f.normal = first_hit_normal;      \
-    f.depth = first_hit_depth;        \
-    f.position = first_hit_position;  \
-    f.uv = first_hit_uv;              \
-    f.index = first_hit_index;        \
-    f.mist = first_hit_mist
+/* Inside shade: a FirstHitPasses named f from its parameters; a buffer the render does not hold
+ * (its bit of params->first_hit_passes clear, core/passes.py first_hit_bit) is a null pointer. */
+#define FIRST_HIT_PASSES(f)                                                \
+    FirstHitPasses f;                                                      \
+    f.albedo = (params->first_hit_passes & 1) ? first_hit_albedo : 0;      \
+    f.normal = (params->first_hit_passes & 2) ? first_hit_normal : 0;      \
+    f.depth = (params->first_hit_passes & 4) ? first_hit_depth : 0;        \
+    f.position = (params->first_hit_passes & 8) ? first_hit_position : 0;  \
+    f.uv = (params->first_hit_passes & 16) ? first_hit_uv : 0;             \
+    f.index = (params->first_hit_passes & 32) ? first_hit_index : 0;       \
+    f.mist = (params->first_hit_passes & 64) ? first_hit_mist : 0
 
 /* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of
- * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says. */
-#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                                     \
-    { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                                  \
-    { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                                  \
-    { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }            \
-    { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                              \
-    { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                          \
-    { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }  \
-    { float v = first_hit_mist[slot]; film_mist[pixel] += v; }
+ * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says, for
+ * the buffers the render holds. */
+#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                                                                        \
+    if (params->first_hit_passes & 1) { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                                   \
+    if (params->first_hit_passes & 2) { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                                   \
+    if (params->first_hit_passes & 4) { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }             \
+    if (params->first_hit_passes & 8) { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                               \
+    if (params->first_hit_passes & 16) { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                          \
+    if (params->first_hit_passes & 32) { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }  \
+    if (params->first_hit_passes & 64) { float v = first_hit_mist[slot]; film_mist[pixel] += v; }
 
 /* generate_camera_rays */
 #define GENERATE_CAMERA_RAYS_PARAMS       \

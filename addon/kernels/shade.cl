@@ -369,18 +369,20 @@ inline void write_first_hit_passes(__global const RenderParams *params, __global
                                    PathState *path, const ShadingPoint *sp, const Ray *ray, const Hit *hit)
 {
     path->flags |= PATH_PRIMARY_HIT;
-    first_hit->albedo[slot] = (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
-    first_hit->normal[slot] = (float4)(sp->ns, 1.0f);
+    /* a buffer the render does not hold (no pass asked for reads it) is null: nothing to write */
+    if (first_hit->albedo) first_hit->albedo[slot] = (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
+    if (first_hit->normal) first_hit->normal[slot] = (float4)(sp->ns, 1.0f);
     /* t and the view cosine apart: the film multiplies them where it adds them, as a GPU compiler may fuse */
-    first_hit->depth[slot] = (float2)(hit->t, dot(ray->direction.xyz, camera->forward.xyz));
-    first_hit->position[slot] = (float4)(sp->p, 1.0f);
+    if (first_hit->depth) first_hit->depth[slot] = (float2)(hit->t, dot(ray->direction.xyz, camera->forward.xyz));
+    if (first_hit->position) first_hit->position[slot] = (float4)(sp->p, 1.0f);
     /* a mesh without UVs has a zero tangent (uv2.zw, ng.w): Cycles writes 0 0 0 there, 1 in the third channel
      * where the mesh has a UV map */
     bool has_uv = sp->sh.uv2.z != 0.0f || sp->sh.uv2.w != 0.0f || sp->sh.ng.w != 0.0f;
-    first_hit->uv[slot] = has_uv ? (float4)(sp->uv, 1.0f, 0.0f) : (float4)(0.0f);
-    first_hit->index[slot] = (float2)(scene->objects[hit->instance].texspace_inv_size.w,
-                                      (float)scene->materials[SHADING_MATERIAL(sp->sh)].info.x);
-    first_hit->mist[slot] = 1.0f - mist_at(params, camera, sp->p);
+    if (first_hit->uv) first_hit->uv[slot] = has_uv ? (float4)(sp->uv, 1.0f, 0.0f) : (float4)(0.0f);
+    if (first_hit->index)
+        first_hit->index[slot] = (float2)(scene->objects[hit->instance].texspace_inv_size.w,
+                                          (float)scene->materials[SHADING_MATERIAL(sp->sh)].info.x);
+    if (first_hit->mist) first_hit->mist[slot] = 1.0f - mist_at(params, camera, sp->p);
 }
 
 /* Next-event estimation: one light sample (the light tree or the distant group, chosen at p), its contribution

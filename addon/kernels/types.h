@@ -610,7 +610,9 @@ typedef struct {
     float mist_start;     /* World > Mist Pass: the distance where mist begins */
     float mist_inv_depth; /* 1 / its depth (0 for depth 0) */
     float mist_falloff;   /* the exponent of its falloff: 2 quadratic, 1 linear, 0.5 inverse quadratic */
-    int pad0, pad1, pad2; /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
+    int first_hit_passes; /* the first-hit buffers the render holds, a bit each (core/passes.py first_hit_bit):
+                             shade writes and accumulate_samples adds only these (kernel_interface.h) */
+    int pad1, pad2;       /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
 } RenderParams;
 
 /* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:

@@ -50,6 +50,9 @@ def _cases():
     small = dict(width=40, height=24, samples=2)
     yield "cornell", determinism.SCENES["cornell"]
     yield "materials_clamped", determinism.SCENES["materials_clamped"]  # border, transparent film, clamps
+    # a film of two passes: the other first-hit and film buffers are one-element stand-ins the kernels must not touch
+    make_cornell, cornell_opts = determinism.SCENES["cornell"]
+    yield "cornell-mist-and-normal-only", (make_cornell, dict(cornell_opts, passes=("Mist", "Normal")))
     make_instances = lambda: _load("benchmark").sphere_instance_scene(300)  # noqa: E731
     yield "instances-direct-after-16x16", (make_instances, dict(small, max_bounces=0, warm_up=True))
     yield "instances-4-bounces", (make_instances, dict(small, max_bounces=4))

@@ -217,10 +217,11 @@ def test_the_position_pass_averages_the_samples_that_hit(device):
 
 def test_every_first_hit_buffer_is_written_by_shade():
     """A FILM_BUFFERS entry with a first_hit buffer needs its line in shade.cl's write_first_hit_passes
-    (`first_hit->name[slot] = ...`): the generated struct gives it the pointer, not the value."""
+    (`if (first_hit->name) first_hit->name[slot] = ...`): the generated struct gives it the pointer, not the
+    value, and a null pointer where the render holds no such buffer (test_only_the_passes_asked_for_cost_memory)."""
     source = (KERNEL_DIR / "shade.cl").read_text()
     body = re.search(r"void write_first_hit_passes\(.*?\)\s*\{(.*?)\n\}", source, re.S).group(1)
-    written = re.findall(r"first_hit->(\w+)\[slot\]\s*=", body)
+    written = re.findall(r"if \(first_hit->(\w+)\)\s*first_hit->\1\[slot\]\s*=", body)
     assert sorted(written) == sorted(b.name for b in P.FILM_BUFFERS if b.first_hit is not None)
 
 
@@ -372,3 +373,44 @@ def test_the_index_passes_are_sample_0_s_and_never_averaged(device):
     mixed = (share > 0) & (share < 1)
     assert mixed.sum() >= 2 * res, mixed.sum()
     assert set(np.unique(ob[mixed])) == {0.0, 3.0, 5.0}
+
+
+def test_only_the_passes_asked_for_cost_memory(device, monkeypatch):
+    """A render asked for Normal alone (RenderSettings.passes, as the session asks for the view layer's passes)
+    holds the film buffers of Combined and Normal and the Normal's first-hit slot buffer, no others (16-byte /
+    one-element stand-ins that the kernels leave alone, RenderParams.first_hit_passes): the film's and path
+    slots' bytes drop by the other buffers' and the memory figure follows. Combined and Normal stay bit-identical
+    to a render holding every buffer, and a pass whose buffer the film does not hold cannot be read."""
+    from addon.core import Renderer, integrator
+    from addon.core import kernel_interface as ki
+    made = []
+
+    class Recording(integrator.WaveBuffers):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            made.append(self)
+
+    monkeypatch.setattr(integrator, "WaveBuffers", Recording)
+    cam = Camera(kind="PERSP", matrix_world=look_at((0.7, -3.0, 2.5), (0.2, 0.3, 0.0)), lens=55.0,
+                 clip_start=0.1, clip_end=100)
+    renderer = Renderer(uv_scene(cam, 0.25, ((-1.0, -0.8), (1.2, 1.5))), device)
+    every = RenderSettings(width=RES, height=RES, samples=2, max_slots=64)
+    normal_only = RenderSettings(width=RES, height=RES, samples=2, max_slots=64, passes=("Normal",))
+    full = renderer.render(every)
+    few = renderer.render(normal_only)
+    assert [b.name for b in few.held] == ["combined", "normal"]
+    assert few.nbytes == RES * RES * (16 + 16)
+    assert full.nbytes == RES * RES * sum(b.bytes_per_pixel for b in P.FILM_BUFFERS)
+    others = [b for b in P.FILM_BUFFERS if b.first_hit is not None and b.name != "normal"]
+    others_slot = sum(ki._VECTOR_BYTES[b.first_hit.ctype] for b in others)
+    assert made[0].nbytes - made[1].nbytes == (64 - 1) * others_slot
+    assert renderer.device_bytes(every) - renderer.device_bytes(normal_only) == \
+        64 * others_slot + full.nbytes - few.nbytes
+    np.testing.assert_array_equal(few.read_combined(), full.read_combined())
+    np.testing.assert_array_equal(few.read("Normal"), full.read("Normal"))
+    assert (few.read("Normal") != 0).any()
+    with pytest.raises(ValueError, match="no 'uv' buffer"):
+        few.read("UV")
+    named = {b.name: b for b in P.FILM_BUFFERS}
+    assert P.first_hit_mask(P.held_buffers(("UV", "Object Index", "Material Index"))) == \
+        P.first_hit_bit(named["uv"]) | P.first_hit_bit(named["index"])
