@@ -57,16 +57,23 @@ def test_npz_round_trip_keeps_instances(tmp_path):
                         material_albedo=[[0.5] * 3, [0.2] * 3], material_emission=[[0] * 3, [1] * 3],
                         instances=instance_table([0, 1, 1], [np.eye(4), m, np.eye(4)], slot_offset=[0, 0, 1],
                                                  slot_count=2, visibility=[28, 16, 4]),
-                        material_slots=[1, 0, 1])
+                        material_slots=[1, 0, 1], instance_pass_index=[4, 0, 9], material_pass_index=[2, 7],
+                        mist=(1.0, 6.0, 0.5))
     scene.save(tmp_path / "inst.npz")
     back, ref = SceneArrays.load(tmp_path / "inst.npz"), scene.normalized()
-    for name in ("triangles", "meshes", "instances", "material_slots", "material_ids"):
+    for name in ("triangles", "meshes", "instances", "material_slots", "material_ids", "instance_pass_index",
+                 "material_pass_index", "mist"):
         assert np.array_equal(getattr(back, name), getattr(ref, name)), name
     assert np.array_equal(back.flattened().triangles, ref.flattened().triangles)
 
 
 def test_validation_names_the_problem():
     tris = quad((0, 0, 0), (1, 0, 0), (0, 1, 0))
+    with pytest.raises(SceneError, match="material_pass_index must give 1 values"):
+        SceneArrays(triangles=tris, material_pass_index=[1, 2]).normalized()
+    with pytest.raises(SceneError, match="mist must be"):
+        SceneArrays(triangles=tris, mist=(0.0, -1.0, 2.0)).normalized()
+    assert list(SceneArrays(triangles=tris).normalized().mist) == [5.0, 25.0, 2.0]  # Blender's defaults
     with pytest.raises(SceneError, match="triangle 1 uses material 3"):
         SceneArrays(triangles=tris, material_ids=[0, 3]).normalized()
     bad = tris.copy()
