@@ -374,11 +374,9 @@ inline void write_first_hit_passes(__global const RenderParams *params, __global
     if (first_hit->normal) first_hit->normal[slot] = (float4)(sp->ns, 1.0f);
     /* t and the view cosine apart: the film multiplies them where it adds them, as a GPU compiler may fuse; a
      * panoramic camera's depth is the distance, as Cycles' */
-    if (first_hit->depth) {
-        float view_cos = CAMERA_IS_PANORAMA(as_int(camera->position.w)) ? 1.0f : dot(ray->direction.xyz,
-                                                                                      camera->forward.xyz);
-        first_hit->depth[slot] = (float2)(hit->t, view_cos);
-    }
+    float view_cos = CAMERA_IS_PANORAMA(as_int(camera->position.w)) ? 1.0f : dot(ray->direction.xyz,
+                                                                                  camera->forward.xyz);
+    if (first_hit->depth) first_hit->depth[slot] = (float2)(hit->t, view_cos);
     if (first_hit->position) first_hit->position[slot] = (float4)(sp->p, 1.0f);
     /* a mesh without UVs has a zero tangent (uv2.zw, ng.w): Cycles writes 0 0 0 there, 1 in the third channel
      * where the mesh has a UV map */
