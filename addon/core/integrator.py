@@ -43,12 +43,19 @@ ALPHA_SEED_SAMPLE_STRIDE = gt.ALPHA_SEED_SAMPLE_STRIDE
 SPLIT_LIGHT_SLOT_BYTES = slot_bytes(split_light_groups=True) - SLOT_BYTES
 
 
+# Sample indices wrap at 2^20 (kernels/sampler.cl: SAMPLER_DIMENSION_BITS of the state's w hold the dimension).
+MAX_SAMPLE_NUMBERS = 1 << 20
+
+
 @dataclass
 class RenderSettings:
     width: int = 640
     height: int = 480
     samples: int = 16
     seed: int = 0
+    # The first sample number: a render draws sample numbers sample_start .. sample_start + samples - 1, so parts
+    # of one frame's samples (a render farm's split: core/film_parts.py) add up to the whole render.
+    sample_start: int = 0
     max_bounces: int = 8  # Blender's Max Bounces (Light Paths' Total): 0 is direct light only
     # Light Paths' per-kind limits, counted like max_bounces; None: only the total limits them.
     max_diffuse_bounces: int = None
@@ -79,6 +86,9 @@ class RenderSettings:
             raise ValueError(f"image size must be at least 1x1, not {self.width}x{self.height}")
         if self.samples < 1:
             raise ValueError(f"samples must be at least 1, not {self.samples} (a film of no samples is black)")
+        if not 0 <= self.sample_start or self.sample_start + self.samples > MAX_SAMPLE_NUMBERS:
+            raise ValueError(f"sample numbers {self.sample_start} .. {self.sample_start + self.samples - 1} must lie "
+                             f"in 0 .. {MAX_SAMPLE_NUMBERS - 1} (the sampler's indices wrap there)")
         if self.max_bounces < 0 or min(self.lobe_bounce_limits()) < 0:
             raise ValueError("bounce limits must not be negative")
         if self.clamp_direct < 0 or self.clamp_indirect < 0:
@@ -88,6 +98,10 @@ class RenderSettings:
         x0, y0, x1, y1 = self.window()
         if not (0 <= x0 < x1 <= self.width and 0 <= y0 < y1 <= self.height):
             raise ValueError(f"render region {self.region} must be a non-empty window of {self.width}x{self.height}")
+
+    def sample_numbers(self):
+        """The sample numbers this render draws, in order."""
+        return range(self.sample_start, self.sample_start + self.samples)
 
     def lobe_bounce_limits(self):
         """(diffuse, glossy, transmission) bounce limits; an unset one is the total."""
@@ -407,7 +421,7 @@ class Renderer:
         (Film.partial_pixels).
 
         `samples`: which sample numbers of the frame to render (any iterable, read a wave's worth at a time;
-        default 0 .. settings.samples - 1). A sample's noise depends only on the seed, its number and the pixel, so
+        default settings.sample_numbers(): sample_start .. sample_start + samples - 1). A sample's noise depends only on the seed, its number and the pixel, so
         devices that render disjoint sample numbers of one frame add up to the image one device makes."""
         settings.validate()
         layout = FrameLayout.of(settings, self.device.info.kind)
@@ -415,7 +429,7 @@ class Renderer:
         front = Wavefront(self, settings, layout, film)
         start = time.perf_counter()
         done = 0
-        for wave in sample_waves(range(settings.samples) if samples is None else samples, layout.per_wave):
+        for wave in sample_waves(settings.sample_numbers() if samples is None else samples, layout.per_wave):
             front.begin_wave(wave)
             for offset in layout.chunks():
                 front.begin_chunk(offset, wave)

@@ -18,11 +18,11 @@ SNAPSHOT_INTERVAL = 1.0  # seconds between a device's progressive copies of its 
 
 
 class SampleQueue:
-    """Sample numbers 0 .. total - 1 handed out one at a time. A device asking when none are left waits while
+    """Sample numbers (an iterable: a range) handed out one at a time. A device asking when none are left waits while
     another device is still rendering (its samples may come back if it fails) and gets None once none is."""
 
-    def __init__(self, total):
-        self._pending = list(range(total))
+    def __init__(self, numbers):
+        self._pending = list(numbers)
         self._busy = set()
         self._cond = threading.Condition()
         self.stopped = False
@@ -84,10 +84,10 @@ def share_names(renderers):
 
 
 def render_shared(renderers, settings, stop):
-    """Render settings.samples samples of settings' window on every renderer at once; returns (shares, threads,
+    """Render settings.sample_numbers() of settings' window on every renderer at once; returns (shares, threads,
     queue). The caller watches the threads (each renders until the queue is empty, `stop` is set, or its device
     fails), calls queue.stop() with stop.set() so no device waits for work, and combines the shares' films."""
-    queue = SampleQueue(settings.samples)
+    queue = SampleQueue(settings.sample_numbers())
     shares = [DeviceShare(name) for name in share_names(renderers)]
     # A device takes a wave's samples at once (core/sample_waves.py): at most an eighth of its fair share per wave,
     # so that one device cannot take the frame while the others start.

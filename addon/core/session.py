@@ -57,6 +57,12 @@ class FrameHost:
     def end_tile(self, handle):
         """The tile is done (or was stopped): hand its result to the caller's image."""
 
+    def film_done(self, tile, film):
+        """The film (Film or FilmSums: raw sums, .samples, .partial_pixels) of tile (x0, y0, x1, y1) after its
+        last sample, before its passes are written; not called for a tile stopped during a slow sample (its
+        film is still being rendered) or skipped by a stop. A render farm's sample parts read the sums here
+        (core/film_parts.py)."""
+
 
 @dataclass
 class FrameReport:
@@ -340,6 +346,7 @@ def _sample_tile(renderer, tile, wanted, handle, stop, should_stop, progress):
         if "error" in out:
             raise out["error"]
         if "film" in out:
+            host.film_done(tile.window(), out["film"])
             host.write_tile(handle, read_passes(out["film"], wanted), final=True)
             return out["film"].samples
         snap = state["snapshot"]
@@ -391,6 +398,7 @@ def _sample_tile_shared(renderers, tile, wanted, handle, stop, should_stop, prog
         progress["report"].shares = {s.name: len(s.samples) for s in shares}
         if film is None:
             return 0
+        host.film_done(tile.window(), film)
         host.write_tile(handle, read_passes(film, wanted), final=True)
         return film.samples
     finally:
