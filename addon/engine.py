@@ -9,9 +9,9 @@ import bpy
 import numpy as np
 
 from . import export, viewport
-from .core import DeviceError, KernelBuildError, RenderCancelled, SceneError, passes, session
+from .core import DeviceError, KernelBuildError, RenderCancelled, SceneError, film_parts, passes, session
 from .core.bvh import chosen_builder
-from .settings import fall_back_on_memory, render_devices, render_settings
+from .settings import fall_back_on_memory, render_devices, render_settings, sums_path
 
 class CLRTRenderEngine(bpy.types.RenderEngine):
     bl_idname = "CLRT"
@@ -92,6 +92,23 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         settings.validate()
         x0, y0, x1, y1 = settings.window()
         tiles = session.tile_windows(settings.window(), scene.clrt.tile_size if scene.clrt.use_tiling else 0)
+        # -- --clrt-sums PART.npz: the raw sums of the frame's samples, for a farm's merge (core/film_parts.py).
+        # Written whatever happens once sampling may start, so a stopped part says so and the merge refuses it.
+        part_path = sums_path(scene.frame_current)
+        self.part = film_parts.PartSums(settings, tiles, scene.clrt.samples) if part_path else None
+        try:
+            self._render_tiles(depsgraph, settings, tiles)
+        finally:
+            if self.part is not None:
+                self.part.save(part_path)
+                x = self.part.settings
+                state = "complete" if self.part.complete() else "INCOMPLETE"
+                print(f"CLRT: sums of samples {x.sample_start} .. {x.sample_start + x.samples - 1} ({state}) "
+                      f"written to {part_path}", flush=True)
+
+    def _render_tiles(self, depsgraph, settings, tiles):
+        scene = depsgraph.scene
+        x0, y0, x1, y1 = settings.window()
 
         self.update_stats("", "Exporting scene")
         self.phase = "export"
@@ -113,7 +130,7 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             return self._empty_result(depsgraph)
         what = f"Rendering {x1 - x0}x{y1 - y0}" + (f" in {len(tiles)} tiles" if len(tiles) > 1 else "") + \
             f" ({arrays.triangle_count} triangles)"
-        frame = BlenderFrame(self, depsgraph.view_layer.name)
+        frame = BlenderFrame(self, depsgraph.view_layer.name, self.part)
         report = session.render_frame(arrays, settings, tiles, self.pass_names(depsgraph), render_devices(), frame,
                                       fall_back=fall_back_on_memory(), what=what)
         self.bvh_reused = report.bvh_reused
@@ -123,7 +140,9 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         tile_note = f", {len(tiles)} tiles" if len(tiles) > 1 else ""
         where = " + ".join(f"{name} ({n} samples)" for name, n in report.shares.items()) if report.shares else \
             report.device.name
-        print(f"CLRT: {report.samples} samples of {x1 - x0}x{y1 - y0} on {where} in {total:.2f} s "
+        picked = f" (sample numbers {settings.sample_start} .. {settings.sample_start + settings.samples - 1})" \
+            if settings.sample_start or self.part is not None else ""
+        print(f"CLRT: {report.samples} samples{picked} of {x1 - x0}x{y1 - y0} on {where} in {total:.2f} s "
               f"(export {export_s:.2f} s, BVH + kernels {report.prepare_seconds:.2f} s, "
               f"BVH {'reused' if report.bvh_reused else 'built'} ({report.blas_counts[0]} mesh BVHs built by the "
               f"{chosen_builder()} builder, "
@@ -146,8 +165,12 @@ class BlenderFrame(session.FrameHost):
     """The session's callbacks, answered with the engine's bpy calls (the session calls them from the engine's
     own thread)."""
 
-    def __init__(self, engine, layer):
-        self.engine, self.layer = engine, layer
+    def __init__(self, engine, layer, part=None):
+        self.engine, self.layer, self.part = engine, layer, part
+
+    def film_done(self, tile, film):
+        if self.part is not None:
+            self.part.add_tile(tile, film)
 
     def cancelled(self):
         return self.engine.cancel_requested()

@@ -9,26 +9,48 @@ import sys
 
 import bpy
 
-from .core import RenderSettings, get_device
+from .core import RenderSettings, film_parts, get_device
 from .core import viewport as core_viewport
 from .core.device import DEVICE_ENV, choose_devices
 
 ADDON_NAME = __package__  # "bl_ext.<repository>.clrt" when installed as an extension, "addon" in the repo tests
 DEVICE_ARG = "--clrt-device"
+SAMPLES_ARG = "--clrt-samples"  # START:COUNT or PART/PARTS: render only these sample numbers (docs/farm.md)
+SUMS_ARG = "--clrt-sums"  # PART.npz: also write the film's raw sums (core/film_parts.py); # = the frame number
 
 
-def device_from_argv(argv=None):
-    """`--clrt-device X` (or `--clrt-device=X`) among the arguments after `--` on Blender's command line."""
+def option_from_argv(name, argv=None):
+    """`NAME X` (or `NAME=X`) among the arguments after `--` on Blender's command line."""
     argv = sys.argv if argv is None else argv
     if "--" not in argv:
         return None
     args = argv[argv.index("--") + 1:]
     for i, arg in enumerate(args):
-        if arg == DEVICE_ARG and i + 1 < len(args):
+        if arg == name and i + 1 < len(args):
             return args[i + 1]
-        if arg.startswith(DEVICE_ARG + "="):
+        if arg.startswith(name + "="):
             return arg.split("=", 1)[1]
     return None
+
+
+def device_from_argv(argv=None):
+    """`--clrt-device X` (or `--clrt-device=X`) among the arguments after `--` on Blender's command line."""
+    return option_from_argv(DEVICE_ARG, argv)
+
+
+def sums_path(frame, argv=None):
+    """`--clrt-sums PATH` with a run of # replaced by the frame number, zero-padded to its length (as Blender's
+    -o does); None without the option."""
+    path = option_from_argv(SUMS_ARG, argv)
+    if not path:
+        return None
+    if "#" in path:
+        i = path.index("#")
+        j = i
+        while j < len(path) and path[j] == "#":
+            j += 1
+        path = f"{path[:i]}{frame:0{j - i}d}{path[j:]}"
+    return os.path.abspath(path)
 
 
 def device_spec(context=None):
@@ -55,26 +77,32 @@ def fall_back_on_memory(context=None):
     return bool(getattr(getattr(prefs, "preferences", None), "fall_back_on_memory", True))
 
 
-def render_settings(scene, width, height, region):
+def render_settings(scene, width, height, region, argv=None):
     """A final render's RenderSettings from the scene's CLRT and Output settings, for a width x height frame
-    and its region (x0, y0, x1, y1) or None."""
+    and its region (x0, y0, x1, y1) or None; `--clrt-samples` on the command line (final renders only: the
+    viewport passes argv=[]) picks the sample numbers."""
     s = scene.clrt
     r = scene.render
     seed = s.seed + (scene.frame_current if s.use_animated_seed else 0)
-    return RenderSettings(width=width, height=height, samples=s.samples, seed=max(seed, 0) & 0x7FFFFFFF,
-                          max_bounces=s.max_bounces, max_diffuse_bounces=s.diffuse_bounces,
-                          max_glossy_bounces=s.glossy_bounces, max_transmission_bounces=s.transmission_bounces,
-                          clamp_direct=s.sample_clamp_direct, clamp_indirect=s.sample_clamp_indirect,
-                          filter_width=s.filter_width, filter_glossy=s.blur_glossy,
-                          caustics_reflective=s.caustics_reflective, caustics_refractive=s.caustics_refractive,
-                          transparent_film=r.film_transparent, pixel_aspect=(r.pixel_aspect_x, r.pixel_aspect_y),
-                          time_limit=s.time_limit, region=region)
+    settings = RenderSettings(width=width, height=height, samples=s.samples, seed=max(seed, 0) & 0x7FFFFFFF,
+                              max_bounces=s.max_bounces, max_diffuse_bounces=s.diffuse_bounces,
+                              max_glossy_bounces=s.glossy_bounces, max_transmission_bounces=s.transmission_bounces,
+                              clamp_direct=s.sample_clamp_direct, clamp_indirect=s.sample_clamp_indirect,
+                              filter_width=s.filter_width, filter_glossy=s.blur_glossy,
+                              caustics_reflective=s.caustics_reflective, caustics_refractive=s.caustics_refractive,
+                              transparent_film=r.film_transparent, pixel_aspect=(r.pixel_aspect_x, r.pixel_aspect_y),
+                              time_limit=s.time_limit, region=region)
+    picked = option_from_argv(SAMPLES_ARG, argv)
+    if picked:
+        start, count = film_parts.parse_range(picked, s.samples)
+        settings = dataclasses.replace(settings, sample_start=start, samples=count)
+    return settings
 
 
 def viewport_settings(engine, scene):
     """Rendered shading's ViewportSettings: the final render's settings with the viewport's sample count, no time
     limit and square pixels, the viewport's Pixel Size and Start Pixels."""
-    base = render_settings(scene, 1, 1, None)
+    base = render_settings(scene, 1, 1, None, argv=[])
     base = dataclasses.replace(base, samples=scene.clrt.viewport_samples, time_limit=0.0, pixel_aspect=(1.0, 1.0))
     return core_viewport.ViewportSettings(base, engine.get_preview_pixel_size(scene),
                                           scene.clrt.viewport_start_resolution)

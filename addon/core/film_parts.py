@@ -99,6 +99,7 @@ class PartSums:
     def save(self, path):
         """Writes the part (atomically: a file of that name is always whole)."""
         path = os.fspath(path)
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         tmp = f"{path}.tmp{os.getpid()}.npz"
         np.savez(tmp, **self.arrays())
         os.replace(tmp, path)
