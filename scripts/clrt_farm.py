@@ -360,14 +360,25 @@ def _part_paths(out_dir, frame, parts):
     return [Path(out_dir) / ".clrt-parts" / f"{frame_name(frame)}_part{i}.npz" for i in range(parts)]
 
 
-def openjd_template(blend, frames, split=0, out_dir=None, python=None):
+def openjd_template(blend, frames, split=0, out_dir=None, python=None, template_dir="."):
     """An Open Job Description job template (jobtemplate-2023-09) as a dict: a Render step over the frames (and,
-    with split samples, over the parts), and a Merge step per frame depending on it."""
-    blend = str(Path(blend).resolve())
-    out_dir = str(Path(out_dir).resolve()) if out_dir else str(Path(blend).parent / "render")
+    with split samples, over the parts), and a Merge step per frame depending on it. OpenJD joins a PATH
+    parameter's default to the template's folder, so the defaults are relative to `template_dir` (where the
+    template will be saved); a submission may pass any path instead (-p BlendFile=...)."""
+    def path_param(name, path, **kw):
+        """A PATH parameter; its default only where the path lies under template_dir (OpenJD refuses others:
+        a submission then passes -p NAME=PATH)."""
+        param = {"name": name, "type": "PATH", **kw}
+        relative = os.path.relpath(Path(path).resolve(), Path(template_dir).resolve())
+        if not relative.startswith(".."):
+            param["default"] = relative
+        return param
+
+    blend = Path(blend).resolve()
+    out_dir = Path(out_dir).resolve() if out_dir else blend.parent / "render"
     params = [
-        {"name": "BlendFile", "type": "PATH", "objectType": "FILE", "dataFlow": "IN", "default": blend},
-        {"name": "OutputDir", "type": "PATH", "objectType": "DIRECTORY", "dataFlow": "OUT", "default": out_dir},
+        path_param("BlendFile", blend, objectType="FILE", dataFlow="IN"),
+        path_param("OutputDir", out_dir, objectType="DIRECTORY", dataFlow="OUT"),
         {"name": "Frames", "type": "STRING", "default": frames},
         {"name": "Blender", "type": "STRING", "default": "blender",
          "description": "The Blender that has the CLRT extension installed"},
@@ -389,8 +400,8 @@ def openjd_template(blend, frames, split=0, out_dir=None, python=None):
     else:
         params.append({"name": "Python", "type": "STRING", "default": python or sys.executable,
                        "description": "A Python with numpy and OpenImageIO (this repository's .venv) for the merge"})
-        params.append({"name": "ClrtFarm", "type": "PATH", "objectType": "FILE", "dataFlow": "IN",
-                       "default": str(Path(__file__).resolve())})
+        params.append({"name": "ClrtFarm", "type": "STRING", "default": str(Path(__file__).resolve()),
+                       "description": "scripts/clrt_farm.py of a CLRT checkout the workers can run"})
         render = {"name": "Render",
                   "parameterSpace": {"taskParameterDefinitions": [
                       frame_param, {"name": "Part", "type": "INT", "range": f"0-{split - 1}"}]},
@@ -409,14 +420,15 @@ def openjd_template(blend, frames, split=0, out_dir=None, python=None):
                      "args": ["{{Param.ClrtFarm}}", "merge", "--dir", "{{Param.OutputDir}}",
                               "--frame", "{{Task.Param.Frame}}", "--split-samples", str(split)]}}}}
         steps = [render, merge]
-    return {"specificationVersion": "jobtemplate-2023-09", "name": f"CLRT {Path(blend).name}",
+    return {"specificationVersion": "jobtemplate-2023-09", "name": f"CLRT {blend.name}",
             "parameterDefinitions": params, "steps": steps}
 
 
 def cmd_openjd(args):
     import json
     parse_frames(args.frames)  # a clear error now rather than on the farm
-    template = openjd_template(args.scene, args.frames, args.split_samples, args.out)
+    template = openjd_template(args.scene, args.frames, args.split_samples, args.out,
+                               template_dir=args.template_dir)
     print(json.dumps(template, indent=2))
     return 0
 
@@ -453,6 +465,8 @@ def main(argv=None):
     o.add_argument("--frames", required=True)
     o.add_argument("--split-samples", type=int, default=0, metavar="K")
     o.add_argument("--out", help="the template's default output folder (default: render/ beside the scene)")
+    o.add_argument("--template-dir", default=".", help="the folder the template will be saved in: its default "
+                                                      "paths are relative to it (default: the current folder)")
     args = ap.parse_args(argv)
     if args.command == "render":
         if bool(args.split_samples) == bool(args.frames) or (args.split_samples and args.frame is None):

@@ -206,16 +206,18 @@ def test_a_stopped_part_is_refused(scenes, farm_env, installed, tmp_path):
     assert not (tmp_path / "merged.exr").exists()
 
 
-def test_openjd_templates_pass_openjd_check(scenes, farm_env, tmp_path):
+def test_openjd_templates_pass_check_and_run(scenes, farm_env, installed, tmp_path):
+    """`openjd check` of both templates; `openjd run` of two frames, and of one frame in 2 sample parts and its
+    merge (the Merge step with its dependency), which equals the plain frame within float32 rounding."""
     need("openjd.cli")
-    for split in (0, 4):
+    out = tmp_path / "out"
+    for split in (0, 2):
         rc, text = farm(farm_env, "openjd", scenes["tiny"], "--frames", "1-250", "--split-samples", split,
-                        "--out", tmp_path / "out")
+                        "--out", out / f"split{split}", "--template-dir", tmp_path)
         assert rc == 0, text
         template = json.loads(text)
         assert template["specificationVersion"] == "jobtemplate-2023-09"
-        steps = [s["name"] for s in template["steps"]]
-        assert steps == (["Render", "Merge"] if split else ["Render"])
+        assert [s["name"] for s in template["steps"]] == (["Render", "Merge"] if split else ["Render"])
         if split:
             assert template["steps"][1]["dependencies"] == [{"dependsOn": "Render"}]
         path = tmp_path / f"job{split}.json"
@@ -223,6 +225,19 @@ def test_openjd_templates_pass_openjd_check(scenes, farm_env, tmp_path):
         proc = subprocess.run([sys.executable, "-m", "openjd", "check", str(path)], capture_output=True,
                               text=True, env=farm_env, timeout=60)
         assert proc.returncode == 0, proc.stdout + proc.stderr
+        # The scene lies outside the template's folder: no default (OpenJD refuses those), the run passes it.
+        assert "default" not in template["parameterDefinitions"][0]
+        step = ["--step", "Merge", "--run-dependencies"] if split else ["--step", "Render"]
+        proc = subprocess.run([sys.executable, "-m", "openjd", "run", str(path), *step,
+                               "-p", f"BlendFile={scenes['tiny']}", "-p", f"Blender={installed.binary}",
+                               "-p", f"Frames={'1' if split else '1-2'}"],
+                              capture_output=True, text=True, env=farm_env, timeout=TIMEOUT)
+        log = proc.stdout + proc.stderr
+        assert proc.returncode == 0 and "All actions completed successfully" in log, log[-4000:]
+    assert sorted(p.name for p in (out / "split0").glob("*.exr")) == ["frame_0001.exr", "frame_0002.exr"]
+    plain, merged = read_exr(out / "split0" / "frame_0001.exr"), read_exr(out / "split2" / "frame_0001.exr")
+    for c in "RGBA":
+        assert np.abs(merged[c] - plain[c]).max() <= ROUNDING * max(np.abs(plain[c]).max(), 1e-30), c
 
 
 def test_a_worker_killed_mid_frame_has_its_frame_finished_by_the_other(cluster, scenes, farm_env, tmp_path):
