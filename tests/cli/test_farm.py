@@ -2,7 +2,7 @@
 frames (both get work, a rerun skips what is done, a worker killed mid-frame has its frame finished by the other),
 one frame's samples in 4 parts merge into the 1-part render, a stopped part is refused, and the Open Job
 Description template passes `openjd check`. Every process a test starts is stopped by it (the workers' Blenders
-die with their worker: clrt_farm's PR_SET_PDEATHSIG)."""
+die with their worker: clrt_farm's PR_SET_PDEATHSIG, checked)."""
 
 import json
 import os
@@ -256,7 +256,15 @@ def test_a_worker_killed_mid_frame_has_its_frame_finished_by_the_other(cluster, 
             time.sleep(0.05)
         assert victim in ("w1", "w2"), "the frame did not start"
         time.sleep(1.0)  # Blender is up and rendering
+        mine = f"{out / '.clrt-partial'}/frame_0001-{victim}-"
+        assert rendering_into(mine), "the killed worker's Blender was not found"
         procs.stop(victim, signal.SIGKILL)
+        # Its Blender dies with it (PR_SET_PDEATHSIG; without it, the closed log pipe ends it at its next status
+        # line, as measured), long before the frame (about 6 s) would have finished.
+        deadline = time.monotonic() + 3
+        while time.monotonic() < deadline and rendering_into(mine):
+            time.sleep(0.1)
+        assert not rendering_into(mine), rendering_into(mine)
         log, _ = client.communicate(timeout=TIMEOUT)
     finally:
         if client.poll() is None:
@@ -266,3 +274,17 @@ def test_a_worker_killed_mid_frame_has_its_frame_finished_by_the_other(cluster, 
     assert client.returncode == 0, log
     assert f"frame 1 done on {other} " in log, (victim, log)
     assert (out / "frame_0001.exr").exists() and read_exr(out / "frame_0001.exr")["R"].mean() > 0.01
+    assert not rendering_into(out), rendering_into(out)
+
+
+def rendering_into(folder):
+    """Command lines of the processes that name `folder` (a path or its start: a Blender writing a frame there)."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        try:
+            cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if str(folder) in cmd and "blender" in cmd and proc.name != str(os.getpid()):
+            found.append(cmd)
+    return found
