@@ -204,6 +204,9 @@ def test_a_stopped_part_is_refused(scenes, farm_env, installed, tmp_path):
     rc, log = farm(farm_env, "merge", part, "--out", tmp_path / "merged.exr")
     assert rc == 1 and "merge refused" in log and "is incomplete" in log and "the render was stopped" in log, log
     assert not (tmp_path / "merged.exr").exists()
+    rc, log = installed.run("-b", scenes["tiny"], "-E", "CLRT", "-o", tmp_path / "bad_####", "-f", "1", "--",
+                            "--clrt-samples", "5", check=False)
+    assert rc != 0 and "--clrt-samples takes START:COUNT or PART/PARTS" in log, log[-2000:]
 
 
 def test_openjd_templates_pass_check_and_run(scenes, farm_env, installed, tmp_path):
