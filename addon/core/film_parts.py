@@ -69,14 +69,17 @@ class PartSums:
         self.settings, self.tiles = settings, [tuple(map(int, t)) for t in tiles]
         self.scene_samples = settings.samples if scene_samples is None else int(scene_samples)
         x0, y0, x1, y1 = self.window = settings.window()
-        self.sums = {b.name: np.zeros((y1 - y0, x1 - x0, b.floats), np.float32) for b in P.FILM_BUFFERS}
+        # the sums of the FILM_BUFFERS the render holds (core/passes.held_buffers: those its passes read), made
+        # from the first tile's film
+        self.sums = {}
         self.done = {}  # tile -> (samples, partial_pixels)
 
     def add_tile(self, tile, film):
         tx0, ty0, tx1, ty1 = tile = tuple(map(int, tile))
-        x0, y0 = self.window[:2]
-        for name, out in self.sums.items():
-            out[ty0 - y0:ty1 - y0, tx0 - x0:tx1 - x0] = film.sums(name)
+        x0, y0, x1, y1 = self.window
+        for b in film.held:
+            out = self.sums.setdefault(b.name, np.zeros((y1 - y0, x1 - x0, b.floats), np.float32))
+            out[ty0 - y0:ty1 - y0, tx0 - x0:tx1 - x0] = film.sums(b.name)
         self.done[tile] = (int(film.samples), int(film.partial_pixels))
 
     def arrays(self):
@@ -112,7 +115,8 @@ def load_part(path):
             part = {k: f[k] for k in f.files}
     except (OSError, ValueError) as exc:
         raise PartError(f"{path}: not a CLRT sample part ({exc})") from None
-    missing = [f"sums_{b.name}" for b in P.FILM_BUFFERS if f"sums_{b.name}" not in part]
+    missing = "sums_combined" not in part or any(k[len("sums_"):] not in {b.name for b in P.FILM_BUFFERS}
+                                                 for k in part if k.startswith("sums_"))
     if "format" not in part or int(part["format"]) != FORMAT or missing:
         raise PartError(f"{path}: not a CLRT sample part of format {FORMAT}")
     part["path"] = os.fspath(path)
@@ -149,6 +153,9 @@ def merge_parts(parts, total=None):
             raise PartError(f"{name(p)} is incomplete, refusing to merge it: {reason}")
     first = parts[0]
     for p in parts[1:]:
+        held = sorted(k for k in first if k.startswith("sums_"))
+        if sorted(k for k in p if k.startswith("sums_")) != held:
+            raise PartError(f"{name(p)} holds other passes' sums than {name(first)} ({', '.join(held)})")
         for key in ("fingerprint", "size", "window", "seed", "scene_samples"):
             if not np.array_equal(p[key], first[key]):
                 raise PartError(f"{name(p)} is not a part of the render {name(first)} is a part of (its {key} "
@@ -165,6 +172,8 @@ def merge_parts(parts, total=None):
                         f"(a part is missing)")
     buffers = {}
     for b in P.FILM_BUFFERS:
+        if f"sums_{b.name}" not in first:
+            continue  # a buffer the render did not hold: no pass asked for it
         total = np.zeros(first[f"sums_{b.name}"].shape, np.float64)
         for p in parts:
             total += p[f"sums_{b.name}"]
@@ -173,6 +182,7 @@ def merge_parts(parts, total=None):
 
 
 def merged_passes(parts, total=None):
-    """{pass name: (H, W, C) float32} of every CLRT pass of the merged parts (core/passes.py's normalisation)."""
+    """{pass name: (H, W, C) float32} of every CLRT pass whose sums the merged parts hold (core/passes.py's
+    normalisation)."""
     film = merge_parts(parts, total)
-    return {p.name: film.read(p) for p in P.PASSES}
+    return {p.name: film.read(p) for p in P.PASSES if p.buffer in film.buffers}

@@ -39,7 +39,8 @@ def settings(**kw):
 def render_part(device, start, count, tiles):
     s = settings(sample_start=start, samples=count)
     part = FP.PartSums(s, tiles, scene_samples=SAMPLES)
-    report = session.render_frame(cornell_box(), s, tiles, ["Combined"], device, SumsHost(part))
+    # every pass, so that the film holds every buffer (a render holds only those its passes read)
+    report = session.render_frame(cornell_box(), s, tiles, [p.name for p in PASSES], device, SumsHost(part))
     assert report.samples == count
     return part
 
@@ -61,6 +62,7 @@ def test_four_parts_merge_to_the_one_part_render(device, tiles, tmp_path):
         part.save(paths[-1])
     merged = FP.merged_passes(paths[::-1], total=SAMPLES)  # in any order
     worst = {}
+    assert sorted(merged) == sorted(p.name for p in PASSES)
     for p in PASSES:
         a, b = merged[p.name].astype(np.float64), reference[p.name].astype(np.float64)
         if p.name == "Depth":  # where no sample hit both hold the background value (1e10)
