@@ -34,6 +34,11 @@ def encode_ref(ref):
     return gt.TEXREF_NONE if ref is None else ref.encoded()
 
 
+# Closure.tangent's names -> the TANGENT_* sources of kernels/types.h (Closure.aniso.z).
+TANGENTS = {name[len("TANGENT_"):].lower(): value for name, value in vars(gt).items()
+            if name.startswith("TANGENT_") and isinstance(value, int)}
+
+
 @dataclass
 class Closure:
     """One closure. The defaults are Blender's Principled BSDF defaults except Specular IOR Level, which is 0 (no
@@ -56,6 +61,13 @@ class Closure:
     diffuse_roughness: float = 0.0  # the diffuse base's Oren-Nayar sigma (kernels/oren_nayar.cl); 0: Lambertian
     thin_film_thickness: float = 0.0  # nm over the metal, glass and specular layer (kernels/fresnel.cl); 0: none
     thin_film_ior: float = 1.33
+    # Anisotropic GGX of the metal and specular layer (Principled Anisotropic in [0, 1], Cycles' alpha_x = r^2 /
+    # sqrt(1 - 0.9 a), alpha_y = r^2 sqrt(1 - 0.9 a)) or of the Glossy BSDF (Anisotropy in [-0.99, 0.99], Cycles'
+    # alpha_x = r^2 (1 - a), alpha_y = r^2 / (1 - a)); 0: isotropic. Rotation in turns about the normal; the tangent
+    # from tangent ("radial_z", the default of an unlinked Tangent input, "radial_x", "radial_y" or "uv_map").
+    anisotropy: float = 0.0
+    anisotropic_rotation: float = 0.0
+    tangent: str = "radial_z"
     normal_strength: float = 1.0
     base_color_texture: TextureRef = None
     roughness_texture: TextureRef = None
@@ -82,6 +94,7 @@ class Closure:
         rec["coat_tint"][:3] = np.broadcast_to(np.asarray(self.coat_tint, np.float32), 3)
         rec["diffuse"][0] = self.diffuse_roughness
         rec["thin_film"][:2] = (self.thin_film_thickness, self.thin_film_ior)
+        rec["aniso"][:3] = (self.anisotropy, self.anisotropic_rotation, TANGENTS[self.tangent])
         rec["inputs"] = -1  # every byte SVM_UNBOUND: no program input (pack_materials sets them from a Program)
         return rec
 
@@ -127,9 +140,11 @@ def validate_closures(closures, material_count, texture_count):
         for c in entries:
             if c.kind not in KINDS:
                 raise ValueError(f"material {m}: unknown closure kind {c.kind!r}")
+            if c.tangent not in TANGENTS:
+                raise ValueError(f"material {m}: unknown tangent {c.tangent!r} (one of {sorted(TANGENTS)})")
             numbers = [c.weight, c.metallic, c.roughness, c.ior, c.specular_ior_level, c.transmission,
                        c.coat_weight, c.coat_roughness, c.coat_ior, c.normal_strength, c.diffuse_roughness,
-                       c.thin_film_thickness, c.thin_film_ior, *np.ravel(c.base_color), *np.ravel(c.specular_tint), *np.ravel(c.coat_tint)]
+                       c.thin_film_thickness, c.thin_film_ior, c.anisotropy, c.anisotropic_rotation, *np.ravel(c.base_color), *np.ravel(c.specular_tint), *np.ravel(c.coat_tint)]
             if not np.isfinite(numbers).all():
                 raise ValueError(f"material {m}: a closure has NaN or infinite values")
             if not c.weight >= 0:

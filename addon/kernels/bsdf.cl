@@ -120,7 +120,29 @@ typedef struct {
     int cut;              /* Light Paths > Caustics (surface_cut): the CAUSTICS_* lobes this vertex leaves out */
     float3 bump_ng;       /* a shader program bent the normal (Bump): the smooth shading normal it bent, for the
                              bump shadowing (bump_shadowing); zero: not bent */
+    float aniso_k;        /* anisotropic GGX of the metal and the specular layer: alpha_x = alpha k along `tangent`,
+                             alpha_y = alpha / k (aniso_ratio); exactly 1: isotropic (surface_anisotropic) */
+    float aniso_rotation; /* Anisotropic Rotation: the tangent turned about the normal by 2 pi of it (surface_orient) */
+    float3 tangent;       /* the anisotropic lobes' world-space unit tangent, set by surface_orient; zero: none (an
+                             arbitrary frame) */
 } Surface;
+
+/* alpha_x / alpha of an anisotropic closure, as Cycles: the Principled BSDF's Anisotropic a in [0, 1] gives
+ * alpha_x = r^2 / sqrt(1 - 0.9 a), alpha_y = r^2 sqrt(1 - 0.9 a) (only where a > 0); the Glossy BSDF's Anisotropy a
+ * in [-0.99, 0.99] gives alpha_x = r^2 (1 - a), alpha_y = r^2 / (1 - a) for a > 0 and alpha_x = r^2 / (1 + a),
+ * alpha_y = r^2 (1 + a) below (isotropic where |a| <= 1e-4). alpha_x alpha_y = r^4 either way. */
+inline float aniso_ratio(int glossy, float a)
+{
+    if (glossy) {
+        a = clamp(a, -0.99f, 0.99f);
+        if (fabs(a) <= 1e-4f) return 1.0f;
+        return a < 0.0f ? 1.0f / (1.0f + a) : 1.0f - a;
+    }
+    if (!(a > 0.0f)) return 1.0f;
+    return 1.0f / sqrt(1.0f - fmin(a, 1.0f) * 0.9f);
+}
+
+inline bool surface_anisotropic(const Surface *s) { return s->aniso_k != 1.0f; }
 
 inline float specular_eta(float ior, float level)
 {
@@ -162,6 +184,9 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.blur = 0.0f;
     s.cut = 0;
     s.bump_ng = (float3)(0.0f);
+    s.aniso_k = (s.translucent || s.refraction_only) ? 1.0f : aniso_ratio(s.glossy_bsdf, c->aniso.x);
+    s.aniso_rotation = c->aniso.y;
+    s.tangent = (float3)(0.0f);
     if (CLOSURE_KIND_OF(*c) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
         s.glass_bsdf = 1;
         s.metallic = 0.0f;
@@ -196,6 +221,45 @@ inline void surface_cut(Surface *s, int cut) { s->cut |= cut; }
 inline float lobe_alpha(const Surface *s) { return fmax(s->alpha, s->blur); }
 
 inline float coat_lobe_alpha(const Surface *s) { return fmax(s->coat_alpha, s->blur); }
+
+/* The anisotropic metal and specular layer's (alpha_x, alpha_y), each clamped to [GGX_MIN_ALPHA, 1] as Cycles
+ * saturates them; the lobe shapes raise both to the blur (Cycles' bsdf_microfacet_blur). The glass and the coat stay
+ * isotropic, as in Cycles' Principled BSDF. */
+inline float2 aniso_alpha(const Surface *s)
+{
+    return (float2)(clamp(s->alpha * s->aniso_k, GGX_MIN_ALPHA, 1.0f), clamp(s->alpha / s->aniso_k, GGX_MIN_ALPHA, 1.0f));
+}
+
+inline float2 aniso_lobe_alpha(const Surface *s) { return fmax(aniso_alpha(s), (float2)(s->blur)); }
+
+/* The alpha of the metal's and the specular layer's albedo tables (energy compensation, layering): Cycles reads its
+ * isotropic tables at sqrt(alpha_x alpha_y), which is alpha unless the clamps cut an alpha. */
+inline float table_alpha(const Surface *s)
+{
+    if (!surface_anisotropic(s)) return s->alpha;
+    float2 a = aniso_alpha(s);
+    return sqrt(a.x * a.y);
+}
+
+/* Orient an anisotropic surface at a shading point: t (the closure's tangent source, kernels/shade.cl) made
+ * orthogonal to the shading normal n and turned about n by 2 pi Anisotropic Rotation (Rodrigues' rotation, as
+ * Cycles' rotate_around_axis). A tangent along n (a radial tangent on its axis) leaves none: an arbitrary frame. */
+inline void surface_orient(Surface *s, float3 n, float3 t)
+{
+    if (!surface_anisotropic(s)) return;
+    t -= dot(t, n) * n;
+    float len2 = dot(t, t);
+    if (!(len2 > 1e-20f)) {
+        s->tangent = (float3)(0.0f);
+        return;
+    }
+    t *= rsqrt(len2);
+    if (s->aniso_rotation != 0.0f) {
+        float2 cs = unit_circle(s->aniso_rotation);
+        t = t * cs.x + cross(n, t) * cs.y;
+    }
+    s->tangent = t;
+}
 
 /* Whether a Thin Film covers the metal, the glass and the specular layer (Cycles: thickness > its cutoff). */
 inline bool surface_has_film(const Surface *s) { return s->film_thickness > THIN_FILM_CUTOFF; }
@@ -265,6 +329,20 @@ inline ShadingFrame shading_frame(float3 n, float3 wo)
     ShadingFrame f;
     f.n = n;
     orthonormal_basis(n, &f.t, &f.b);
+    float3 l = (float3)(dot(wo, f.t), dot(wo, f.b), dot(wo, n));
+    if (l.z < BSDF_MIN_COS) l.z = BSDF_MIN_COS;
+    f.wo = normalize(l);
+    return f;
+}
+
+/* The frame of an anisotropic surface: x along its unit tangent t (orthogonal to n), y = n x t, as Cycles'
+ * make_orthonormals_tangent. */
+inline ShadingFrame tangent_frame(float3 n, float3 t, float3 wo)
+{
+    ShadingFrame f;
+    f.n = n;
+    f.t = t;
+    f.b = cross(n, t);
     float3 l = (float3)(dot(wo, f.t), dot(wo, f.b), dot(wo, n));
     if (l.z < BSDF_MIN_COS) l.z = BSDF_MIN_COS;
     f.wo = normalize(l);
@@ -359,15 +437,17 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
             /* Schlick's cosine-weighted mean: F0 + (1 - F0) 2 int (1 - mu)^5 mu dmu = F0 + (1 - F0) / 21; the
              * Glossy BSDF's Fresnel is its colour (Cycles' bsdf_microfacet_setup_fresnel_constant) */
             float3 fss = s->glossy_bsdf ? base : base + ((float3)(1.0f) - base) * (1.0f / 21.0f);
-            l.ms_metal = multiscatter_factor(ggx_table_e(s->alpha, cos_o), ggx_table_eavg(s->alpha), fss);
+            float ta = table_alpha(s);
+            l.ms_metal = multiscatter_factor(ggx_table_e(ta, cos_o), ggx_table_eavg(ta), fss);
         }
         if (has_layer && s->metallic < 1.0f && s->transmission < 1.0f) {
             float f0 = f0_of_eta(s->eta);
             float t = clamp((fresnel_dielectric_average(s->eta) - f0) / (1.0f - f0), 0.0f, 1.0f);
             float3 t0 = f0 * s->tint;
             float3 fss = t0 + ((float3)(1.0f) - t0) * t;
-            float e = ggx_table_e(s->alpha, cos_o);
-            l.ms_layer = multiscatter_factor(e, ggx_table_eavg(s->alpha), fss);
+            float ta = table_alpha(s);
+            float e = ggx_table_e(ta, cos_o);
+            l.ms_layer = multiscatter_factor(e, ggx_table_eavg(ta), fss);
             layer_share = e;
         }
         if (s->transmission > 0.0f && s->metallic < 1.0f) {
@@ -409,7 +489,7 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         layer_f = max3(layer_fresnel(s, cos_o) * l.ms_layer);
     } else if (has_layer) {
         float3 t0 = f0_of_eta(s->eta) * s->tint;
-        float share = ggx_layer_fresnel_share(s->alpha, cos_o, s->eta);
+        float share = ggx_layer_fresnel_share(table_alpha(s), cos_o, s->eta);
         layer_f = max3((t0 + ((float3)(1.0f) - t0) * share) * l.ms_layer);
     }
     l.layer_below = 1.0f - layer_f * layer_share;
@@ -509,7 +589,32 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
                      * (d / ((1.0f + lo + li) * 4.0f * co * ci));
                 pd += l.p_coat * d / ((1.0f + lo) * 4.0f * co);
             }
-            if (l.metal > 0.0f || l.glass > 0.0f || (l.dielectric > 0.0f && surface_has_layer(s))) {
+            if (surface_anisotropic(s)) {
+                /* the anisotropic metal and layer (aniso_lobe_alpha), and the isotropic glass reflection */
+                if (l.metal > 0.0f || (l.dielectric > 0.0f && surface_has_layer(s))) {
+                    float2 a = aniso_lobe_alpha(s);
+                    float d = ggx_d_aniso(h, a.x, a.y);
+                    float lo = ggx_lambda_aniso(wo, a.x, a.y);
+                    float li = ggx_lambda_aniso(wi, a.x, a.y);
+                    float3 fr = l.metal * l.ms_metal * metal_fresnel(s, woh);
+                    if (surface_has_layer(s)) fr += l.dielectric * l.ms_layer * layer_fresnel(s, woh);
+                    if (l.tinted) fr *= l.below_tint;
+                    f += fr * (d / ((1.0f + lo + li) * 4.0f * co * ci));
+                    pd += l.p_reflect * d / ((1.0f + lo) * 4.0f * co);
+                }
+                if (l.glass > 0.0f) {
+                    float a = lobe_alpha(s);
+                    float d = ggx_d(h, a);
+                    float lo = ggx_lambda(co, a);
+                    float li = ggx_lambda(ci, a);
+                    float3 gr, gt;
+                    float pick_reflect = glass_fresnel(s, woh, refraction_eta(s), &gr, &gt);
+                    float3 fr = l.glass * l.ms_glass * gr;
+                    if (l.tinted) fr *= l.below_tint;
+                    f += fr * (d / ((1.0f + lo + li) * 4.0f * co * ci));
+                    pd += l.p_glass * pick_reflect * d / ((1.0f + lo) * 4.0f * co);
+                }
+            } else if (l.metal > 0.0f || l.glass > 0.0f || (l.dielectric > 0.0f && surface_has_layer(s))) {
                 float a = lobe_alpha(s);
                 float d = ggx_d(h, a);
                 float lo = ggx_lambda(co, a);
@@ -565,7 +670,10 @@ typedef struct {
 inline BsdfVertex bsdf_vertex(const Surface *s, float3 n, float3 wo)
 {
     BsdfVertex v;
-    v.fr = shading_frame(n, wo);
+    if (surface_anisotropic(s) && dot(s->tangent, s->tangent) > 0.0f)
+        v.fr = tangent_frame(n, s->tangent, wo);
+    else
+        v.fr = shading_frame(n, wo);
     v.lobes = surface_lobes(s, v.fr.wo.z);
     return v;
 }
@@ -606,6 +714,11 @@ inline bool bsdf_sample_at(const Surface *s, const BsdfVertex *v, float3 n, floa
         float3 h = ggx_sample_visible_normal(fr.wo, coat_lobe_alpha(s), u1, u2);
         l = 2.0f * dot(fr.wo, h) * h - fr.wo;
         *sharp = coat_lobe_alpha(s) <= GGX_MIN_ALPHA;
+    } else if (u0 < c_reflect && surface_anisotropic(s)) {
+        float2 a = aniso_lobe_alpha(s);
+        float3 h = ggx_sample_visible_normal_aniso(fr.wo, a.x, a.y, u1, u2);
+        l = 2.0f * dot(fr.wo, h) * h - fr.wo;
+        *sharp = fmax(a.x, a.y) <= GGX_MIN_ALPHA;
     } else if (u0 < c_reflect) {
         float3 h = ggx_sample_visible_normal(fr.wo, lobe_alpha(s), u1, u2);
         l = 2.0f * dot(fr.wo, h) * h - fr.wo;

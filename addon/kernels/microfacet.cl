@@ -13,7 +13,13 @@
  * glass), and the eta^2 of entering and the 1 / eta^2 of leaving a closed object, which a radiance form would
  * apply, cancel anyway.
  *
- * Alpha is clamped to GGX_MIN_ALPHA, so a smooth surface is a very sharp GGX lobe rather than a delta. */
+ * Alpha is clamped to GGX_MIN_ALPHA, so a smooth surface is a very sharp GGX lobe rather than a delta.
+ *
+ * Anisotropic GGX (the _aniso functions): alpha_x along the local frame's x (the tangent), alpha_y along y,
+ * D(h) = 1 / (pi ax ay ((hx / ax)^2 + (hy / ay)^2 + hz^2)^2), Lambda(w) = (sqrt(1 + (ax^2 wx^2 + ay^2 wy^2) / wz^2)
+ * - 1) / 2, and the visible normals sampled in the stretched frame (Heitz 2018 is written for two alphas). With
+ * ax = ay they are the isotropic lobe; the isotropic functions stay separate so isotropic closures keep their
+ * arithmetic. */
 #ifndef CLRT_MICROFACET_CL
 #define CLRT_MICROFACET_CL
 #include "pocl_builtins.cl"
@@ -59,6 +65,38 @@ inline float3 ggx_sample_visible_normal(float3 wo, float alpha, float u1, float 
     p2 = (1.0f - s) * sqrt(fmax(1.0f - p1 * p1, 0.0f)) + s * p2;
     float3 nh = p1 * t1 + p2 * t2 + sqrt(fmax(1.0f - p1 * p1 - p2 * p2, 0.0f)) * vh;
     return normalize((float3)(alpha * nh.x, alpha * nh.y, fmax(nh.z, 0.0f)));
+}
+
+/* Anisotropic GGX distribution of the local unit microfacet normal h (alpha_x along x, alpha_y along y). */
+inline float ggx_d_aniso(float3 h, float ax, float ay)
+{
+    float x = h.x / ax, y = h.y / ay;
+    float d = x * x + y * y + h.z * h.z;
+    return 1.0f / (CLRT_PI * ax * ay * d * d);
+}
+
+/* Smith's Lambda for anisotropic GGX, of a local direction w (either side). */
+inline float ggx_lambda_aniso(float3 w, float ax, float ay)
+{
+    float t2 = (ax * ax * w.x * w.x + ay * ay * w.y * w.y) / (w.z * w.z);
+    return 0.5f * (sqrt(1.0f + t2) - 1.0f);
+}
+
+/* Visible-normal sampling of anisotropic GGX: ggx_sample_visible_normal with wo stretched by (ax, ay, 1) and the
+ * hemisphere's normal unstretched by the same alphas. */
+inline float3 ggx_sample_visible_normal_aniso(float3 wo, float ax, float ay, float u1, float u2)
+{
+    float3 vh = normalize((float3)(ax * wo.x, ay * wo.y, wo.z));
+    float len2 = vh.x * vh.x + vh.y * vh.y;
+    float3 t1 = len2 > 0.0f ? (float3)(-vh.y, vh.x, 0.0f) * rsqrt(len2) : (float3)(1.0f, 0.0f, 0.0f);
+    float3 t2 = cross(vh, t1);
+    float2 cs = sqrt(u1) * unit_circle(u2);
+    float p1 = cs.x;
+    float p2 = cs.y;
+    float s = 0.5f * (1.0f + vh.z);
+    p2 = (1.0f - s) * sqrt(fmax(1.0f - p1 * p1, 0.0f)) + s * p2;
+    float3 nh = p1 * t1 + p2 * t2 + sqrt(fmax(1.0f - p1 * p1 - p2 * p2, 0.0f)) * vh;
+    return normalize((float3)(ax * nh.x, ay * nh.y, fmax(nh.z, 0.0f)));
 }
 
 #endif

@@ -249,6 +249,23 @@ inline SvmContext svm_context(__global const Camera *camera, __global const Rend
     return ctx;
 }
 
+/* The tangent source of an anisotropic closure at world point p, before surface_orient makes it orthogonal to the
+ * normal and rotates it: Cycles' Tangent node, whose radial directions come from the Generated coordinates g
+ * (about Z: (-(g.y - 1/2), g.x - 1/2, 0)) taken to world space as a normal (Cycles' object_normal_transform), and
+ * whose UV Map direction is the UV map's dp/du (per triangle here; Cycles interpolates MikkTSpace tangents). An
+ * unlinked Tangent input is the radial one about Z, as Cycles' default. */
+inline float3 closure_tangent(__global const Closure *c, __global const Instance *inst,
+                              __global const ObjectShading *object, const TriangleShading *sh, float3 p)
+{
+    int source = (int)c->aniso.z;
+    if (source == TANGENT_UV_MAP) return (float3)(sh->uv2.z, sh->uv2.w, sh->ng.w);
+    float3 g = (instance_point_to_object(inst, p) - object->texspace_center.xyz) * object->texspace_inv_size.xyz
+               * 0.5f; /* Generated - 1/2 */
+    float3 t = source == TANGENT_RADIAL_X ? (float3)(0.0f, -g.z, g.y)
+             : source == TANGENT_RADIAL_Y ? (float3)(-g.z, 0.0f, g.x) : (float3)(-g.y, g.x, 0.0f);
+    return instance_normal_to_world(inst, t);
+}
+
 /* The hit's shading point: material (its shader program run here, if it has one), the closure picked with the
  * bounce's first random number (sampler set 0), two-sided normals, the normal map, the Light Paths > Caustics
  * filters. */
@@ -322,6 +339,9 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
         sp.surf.transmission_eta = backface ? 1.0f / sp.surf.transmission_eta : sp.surf.transmission_eta;
         sp.reflects = surface_reflects(&sp.surf);
         filter_light_path(params, path, &sp.surf);
+        if (surface_anisotropic(&sp.surf))
+            surface_orient(&sp.surf, ns, closure_tangent(&closures[chosen], &scene->instances[hit->instance],
+                                                         &scene->objects[hit->instance], &sp.sh, sp.p));
     }
     sp.ns = ns;
     return sp;

@@ -170,7 +170,17 @@ typedef struct {
     float4 diffuse;   /* x: Diffuse Roughness, the Oren-Nayar sigma of the diffuse base in [0, 1] (0: Lambertian),
                          yzw: unused */
     float4 thin_film; /* x: Thin Film Thickness (nm; at most THIN_FILM_CUTOFF: none), y: Thin Film IOR, zw: unused */
+    float4 aniso;     /* x: anisotropy (Principled Anisotropic in [0, 1]; Glossy BSDF Anisotropy in [-1, 1]; 0: none),
+                         y: its rotation about the normal in turns, z: the tangent's source (TANGENT_* as a float),
+                         w: unused */
 } Closure;
+
+/* Where an anisotropic closure's tangent comes from (Closure.aniso.z): Cycles' Tangent node, radial about an axis
+ * of the object's Generated coordinates (an unlinked Tangent input: about Z), or the UV map's tangent. */
+#define TANGENT_RADIAL_Z 0
+#define TANGENT_RADIAL_X 1
+#define TANGENT_RADIAL_Y 2
+#define TANGENT_UV_MAP 3
 
 #define CLOSURE_KIND_OF(c) as_int((c).tint.w)     /* CLOSURE_*: the packed kind of a Closure */
 

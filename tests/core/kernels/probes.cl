@@ -19,6 +19,7 @@ __kernel void bsdf_probe(__global const Closure *closure, __global const float4 
     surface_blur(&s, blur);
     surface_cut(&s, cut);
     float3 n = (float3)(0.0f, 0.0f, 1.0f);
+    surface_orient(&s, n, (float3)(1.0f, 0.0f, 0.0f)); /* an anisotropic closure's tangent: +x, then its rotation */
     float pdf;
     float3 f = bsdf_eval(&s, n, wo[i].xyz, wi[i].xyz, &pdf);
     eval_out[i] = (float4)(f, pdf);
