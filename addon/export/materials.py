@@ -4,10 +4,12 @@ The conversion walks the shader tree from the active Material Output's Surface i
 reaches with a non-zero weight becomes closures:
 
 - Principled BSDF: one "bsdf" closure (Base Color, Metallic, Roughness, IOR, Specular IOR Level, Specular Tint,
-  Transmission Weight, Coat Weight / Roughness / IOR, Thin Film Thickness / IOR, Normal map); its Emission Color x Strength goes to the
+  Transmission Weight, Coat Weight / Roughness / IOR, Thin Film Thickness / IOR, Anisotropic / Anisotropic Rotation
+  / Tangent (constants; the Tangent from a Tangent node or Cycles' default), Normal map); its Emission Color x Strength goes to the
   material's emission; an Alpha below 1 (or from a texture) splits it into the BSDF with weight alpha and a
   "transparent" closure with weight 1 - alpha.
-- Diffuse (Lambertian), Glossy / Anisotropic ("glossy": a GGX reflection of Color at every angle, as Cycles), Glass ("glass": Cycles' Glass
+- Diffuse (Lambertian), Glossy / Anisotropic ("glossy": a GGX reflection of Color at every angle, as Cycles, with
+  its Anisotropy / Rotation / Tangent as the Principled BSDF's), Glass ("glass": Cycles' Glass
   BSDF, Color tints reflection and refraction), Refraction ("refraction": the transmitted lobe only), Transparent.
 - Emission: weight x Color x Strength added to the material's emission (no closure).
 - Mix Shader: the two sides get weight x (1 - Fac) and weight x Fac; a Fac from an Image Texture becomes the
@@ -42,7 +44,7 @@ _DISTRIBUTION_NAMES = {"BECKMANN": "Beckmann", "ASHIKHMIN_SHIRLEY": "Ashikhmin-S
 _RENDERED_DISTRIBUTIONS = ("GGX", "MULTI_GGX")
 
 # Principled inputs CLRT does not render, and the value at which they do nothing.
-_PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Sheen Weight", 0.0), ("Anisotropic", 0.0))
+_PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Sheen Weight", 0.0))
 
 # Shader nodes the walk understands (the others are named and become a Lambertian fallback).
 _SHADER_HANDLERS = {}
@@ -349,12 +351,11 @@ class _TreeWalk:
         color, color_texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
         roughness, roughness_texture = self.value(node, "Roughness", 0.5, texture=True, slot="roughness")
         multiscatter = self.check_distribution(node)
-        if self.constant(node, "Anisotropy", 0.0):
-            self.note(f"{node.name}: Anisotropy is not supported yet (ignored)")
         closure = Closure(kind="glossy", base_color=tuple(np.maximum(color, 0.0)), metallic=1.0,
                           roughness=float(np.clip(roughness, 0.0, 1.0)), specular_ior_level=0.0,
                           base_color_texture=color_texture, roughness_texture=roughness_texture,
                           multiscatter=multiscatter)
+        self.anisotropy(node, closure, "Anisotropy", "Rotation", -0.99, 0.99)
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
 
@@ -375,6 +376,27 @@ class _TreeWalk:
             self.thin_film(node, closure)
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
+
+    def anisotropy(self, node, closure, amount, rotation, low, high):
+        """Anisotropic GGX (constants: a linked amount or rotation is named and its own value used) and its Tangent
+        input: unlinked, Cycles' default radial tangent about the object's Z; from a Tangent node, its radial axis
+        or its UV map (the triangles' dp/du of the UV map CLRT exports); any other link is named and the default
+        used."""
+        if amount not in node.inputs:
+            return
+        closure.anisotropy = float(np.clip(self.constant(node, amount, 0.0), low, high))
+        closure.anisotropic_rotation = float(self.constant(node, rotation, 0.0))
+        socket = node.inputs.get("Tangent")
+        found = linked_node(socket) if socket is not None else None
+        if found is None or closure.anisotropy == 0.0:
+            return
+        source = found[0]
+        if source.bl_idname != "ShaderNodeTangent":
+            self.unsupported_link(source, f"{node.name} Tangent")
+        elif source.direction_type == "UV_MAP":
+            closure.tangent = "uv_map"
+        else:
+            closure.tangent = "radial_" + source.axis.lower()
 
     def thin_film(self, node, closure):
         """Thin Film Thickness (nm) and IOR (Principled and Glass BSDF): the film over the closure's Fresnel."""
@@ -420,6 +442,7 @@ class _TreeWalk:
             roughness_texture=roughness_texture)
         self.normal_map(node, closure)
         self.thin_film(node, closure)
+        self.anisotropy(node, closure, "Anisotropic", "Anisotropic Rotation", 0.0, 1.0)
         for name, neutral in _PRINCIPLED_IGNORED:
             if name in node.inputs and self.constant(node, name, neutral) != neutral:
                 self.note(f"{node.name}: {name} is not supported yet (ignored)")
