@@ -1,4 +1,4 @@
-/* Surface scattering, the Principled composition: Blender 4.x's Principled BSDF without sheen, subsurface and anisotropy, and the
+/* Surface scattering, the Principled composition: Blender 4.x's Principled BSDF without sheen and subsurface, and the
  * Refraction BSDF. Directions are world-space unit vectors; wo points away from the surface, towards where the
  * light goes (the camera side), and the caller faces the shading normal towards wo.
  *
@@ -64,6 +64,16 @@
  * Light Paths > Caustics act on a Surface before it is evaluated or sampled (kernels/shade.cl): Filter Glossy
  * raises the microfacet lobes' alpha (surface_blur: their shapes, for light samples and bounces alike; not their
  * weights), and Reflective / Refractive Caustics off drop lobes after a diffuse bounce (surface_cut).
+ *
+ * Anisotropy (Surface.aniso_k != 1, as Cycles): the metal lobe (the Glossy BSDF's too) and the specular layer are
+ * anisotropic GGX (kernels/microfacet.cl's _aniso functions) with alpha_x = alpha k along Surface.tangent and
+ * alpha_y = alpha / k (aniso_ratio: Principled k = 1 / sqrt(1 - 0.9 Anisotropic), Glossy k = 1 - Anisotropy, or
+ * 1 / (1 + Anisotropy) below 0), each clamped to [GGX_MIN_ALPHA, 1]; the coat and the glass lobe stay isotropic
+ * (Cycles' Principled gives them no tangent). The vertex's frame is then the tangent's (tangent_frame: x the
+ * tangent, which surface_orient made orthogonal to the shading normal and turned by 2 pi Rotation; y = n x t);
+ * the energy compensation and layering tables, which are isotropic, are read at sqrt(alpha_x alpha_y) as Cycles
+ * (table_alpha: alpha itself unless a clamp cut one). Filter Glossy raises both alphas. An isotropic closure
+ * keeps the arbitrary frame and its arithmetic.
  *
  * The lobe families it composes live in their own files: kernels/fresnel.cl, kernels/microfacet.cl (GGX) and
  * kernels/multiscatter.cl (the energy compensation). */
