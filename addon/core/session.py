@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import background
+from . import background, denoise
 from .blas_cache import BLASCache
 from .device import fallback_order, get_device, list_devices
 from .errors import DeviceError, DeviceMemoryError, KernelBuildError, RenderCancelled
@@ -77,6 +77,8 @@ class FrameReport:
     blas_counts: tuple = (0, 0)  # mesh BVHs (built, reused from the cache)
     tiles: int = 1
     device_mib: float = 0.0
+    denoise_seconds: float = 0.0  # OIDN's time over every tile
+    denoiser: str = ""  # "OpenImageDenoise 2.3.3" where the image was denoised
 
 
 def tile_windows(window, tile_size):
@@ -142,13 +144,16 @@ def read_passes(film, wanted):
     return {p.name: film.read(p) for p in PASSES if p.toggle is None or p.name in wanted}
 
 
-def render_frame(scene, settings, tiles, passes, device, host, fall_back=True, what="Rendering"):
+def render_frame(scene, settings, tiles, passes, device, host, fall_back=True, what="Rendering", denoising=None):
     """Render `scene` (SceneArrays) with `settings` tile by tile on `device` — one Device, or a list whose devices
     share each tile's samples (core/multi_device.py) — writing each tile through `host`. A device that lacks the
     memory is left out with a warning; when that leaves none (or for one device) and fall_back is on, another
-    device with room renders instead. Returns a FrameReport."""
+    device with room renders instead. `denoising` (core/denoise.py DenoiseSettings; None: off) denoises each
+    tile's final Combined, also writing the noisy one as the "Noisy Image" pass. Returns a FrameReport."""
     for name in passes:
         by_name(name)  # a pass the registry does not know: a clear error before any work
+    finisher = _Finisher(host, passes, denoising)
+    passes = finisher.film_passes
     # the film and path slots hold only the buffers of the passes asked for (and Combined's)
     settings = dataclasses.replace(settings, passes=tuple(passes))
     devices = list(device) if isinstance(device, (list, tuple)) else [device]
@@ -182,8 +187,58 @@ def render_frame(scene, settings, tiles, passes, device, host, fall_back=True, w
         renderer.device.check_memory(what, need, max([b.size for b in renderer.on_device.buffers()] +
                                                      [largest_frame_buffer(tile_settings)]), host=False)
     report.device_mib = renderers[0].device_bytes(tile_settings) / 2 ** 20
-    report.samples = _sample_tiles(renderers, settings, tiles, passes, host, report)
+    report.samples = _sample_tiles(renderers, settings, tiles, passes, finisher, report)
+    report.denoise_seconds, report.denoiser = finisher.seconds, finisher.library_note
     return report
+
+
+class _Finisher:
+    """Writes a tile's final passes: as read back, or denoised (core/denoise.py) with the noisy Combined kept as
+    the Noisy Image pass. Esc before or during the denoise writes the noisy image; a missing OIDN library warns
+    once and writes it too."""
+
+    def __init__(self, host, passes, denoising):
+        self.host, self.asked, self.denoising = host, tuple(passes), denoising
+        self.film_passes = self.asked
+        self.seconds, self.library_note, self.library, self.missing = 0.0, "", None, False
+        if denoising is not None:
+            denoising.validate()
+            self.film_passes = self.asked + tuple(g for g in denoising.guide_passes if g not in self.asked)
+
+    def _library(self):
+        if self.library is None and not self.missing:
+            try:
+                self.library = denoise.find_library(self.denoising.library_folders)
+                self.library_note = f"OpenImageDenoise {self.library.version()}"
+            except denoise.DenoiseUnavailable as exc:
+                self.missing = True
+                self.host.warning(str(exc))
+        return self.library
+
+    def write(self, handle, images):
+        """images: read_passes of the film (the asked passes and the guides)."""
+        if self.denoising is not None:
+            noisy = images["Combined"]
+            images = dict(images, **{denoise.NOISY_PASS: noisy})
+            guided = all(g in images for g in self.denoising.guide_passes)  # not in a fast sample's snapshot
+            library = None if self.host.cancelled() or not guided else self._library()
+            if library is not None:
+                self.host.phase("denoising")
+                self.host.status(f"Denoising {noisy.shape[1]}x{noisy.shape[0]}")
+                start = time.perf_counter()
+                clean = denoise.denoise(noisy, images.get(denoise.ALBEDO_PASS), images.get(denoise.NORMAL_PASS),
+                                        self.denoising, library=library, cancelled=self.host.cancelled,
+                                        progress=lambda f: self.host.status(f"Denoising {100 * f:.0f}%"))
+                seconds = time.perf_counter() - start
+                self.seconds += seconds
+                if clean is None:
+                    print("CLRT: denoising cancelled; the noisy image is kept", flush=True)
+                else:
+                    images["Combined"] = clean
+                    print(f"CLRT: denoised {noisy.shape[1]}x{noisy.shape[0]} with {self.library_note} "
+                          f"({denoise.describe(self.denoising)}) in {seconds:.2f} s", flush=True)
+            images = {k: v for k, v in images.items() if k in self.asked or k in ("Combined", denoise.NOISY_PASS)}
+        self.host.write_tile(handle, images, final=True)
 
 
 def _prepare(scene, devices, host, report):
@@ -249,9 +304,10 @@ def _prepare(scene, devices, host, report):
     return out["renderers"]
 
 
-def _sample_tiles(renderers, settings, tiles, passes, host, report):
+def _sample_tiles(renderers, settings, tiles, passes, finisher, report):
     """Render each tile (the whole window when untiled) and write it through the host; returns the samples of
     the last tile rendered. The remaining tiles are skipped after a stop (Esc or the time limit)."""
+    host = finisher.host
     render_start = time.perf_counter()
     limit = settings.time_limit
     done_samples = 0
@@ -268,7 +324,7 @@ def _sample_tiles(renderers, settings, tiles, passes, host, report):
         tile = dataclasses.replace(settings, region=tile_window, time_limit=0.0, seed=tile_seed(settings.seed, index))
         handle = host.begin_tile(tile_window, settings.window())
         where = f"Tile {index + 1}/{len(tiles)} | " if len(tiles) > 1 else ""
-        progress = dict(host=host, where=where, index=index, tiles=len(tiles), start=render_start, report=report)
+        progress = dict(host=host, finisher=finisher, where=where, index=index, tiles=len(tiles), start=render_start, report=report)
         progress["geometry"], progress["per"] = _geometry_line(renderers[0])
         try:
             if len(renderers) == 1:
@@ -349,11 +405,11 @@ def _sample_tile(renderer, tile, wanted, handle, stop, should_stop, progress):
             raise out["error"]
         if "film" in out:
             host.film_done(tile.window(), out["film"])
-            host.write_tile(handle, read_passes(out["film"], wanted), final=True)
+            progress["finisher"].write(handle, read_passes(out["film"], wanted))
             return out["film"].samples
         snap = state["snapshot"]
         if snap is not None:
-            host.write_tile(handle, snap[1], final=True)
+            progress["finisher"].write(handle, snap[1])
         done = snap[0] if snap is not None else 0
         print(f"CLRT: stopped during a slow sample; kept the {done} finished samples, the sample under way "
               f"finishes in the background", flush=True)
@@ -401,7 +457,7 @@ def _sample_tile_shared(renderers, tile, wanted, handle, stop, should_stop, prog
         if film is None:
             return 0
         host.film_done(tile.window(), film)
-        host.write_tile(handle, read_passes(film, wanted), final=True)
+        progress["finisher"].write(handle, read_passes(film, wanted))
         return film.samples
     finally:
         for lock in locks:
