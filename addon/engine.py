@@ -11,7 +11,8 @@ import numpy as np
 from . import export, viewport
 from .core import DeviceError, KernelBuildError, RenderCancelled, SceneError, film_parts, passes, session
 from .core.bvh import chosen_builder
-from .settings import fall_back_on_memory, render_devices, render_settings, sums_path
+from .core.denoise import NOISY_PASS
+from .settings import denoise_settings, fall_back_on_memory, render_devices, render_settings, sums_path
 
 class CLRTRenderEngine(bpy.types.RenderEngine):
     bl_idname = "CLRT"
@@ -30,6 +31,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     def update_render_passes(self, scene=None, renderlayer=None):
         for p in passes.enabled_passes(renderlayer):  # the pass registry, core/passes.py
             self.register_pass(scene, renderlayer, p.name, p.channels, p.chan_id, p.kind)
+        if scene is not None and scene.clrt.use_denoising and renderlayer.clrt.use_denoising:
+            self.register_pass(scene, renderlayer, NOISY_PASS, 4, "RGBA", 'COLOR')  # as Cycles' engine.py
 
     def view_update(self, context, depsgraph):
         viewport.view_update(self, context, depsgraph)
@@ -132,7 +135,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             f" ({arrays.triangle_count} triangles)"
         frame = BlenderFrame(self, depsgraph.view_layer.name, self.part)
         report = session.render_frame(arrays, settings, tiles, self.pass_names(depsgraph), render_devices(), frame,
-                                      fall_back=fall_back_on_memory(), what=what)
+                                      fall_back=fall_back_on_memory(), what=what,
+                                      denoising=denoise_settings(scene, depsgraph.view_layer))
         self.bvh_reused = report.bvh_reused
         if not report.prepared:
             return self._empty_result(depsgraph)
@@ -149,7 +153,9 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
               f"{report.blas_counts[1]} reused), kernels from {report.device.last_build_source}, "
               f"{stats.triangles} triangles ({stats.instanced_triangles} instanced), {stats.meshes_read} meshes "
               f"read for {stats.objects} objects, "
-              f"{stats.lights} lights{tile_note}{_program_note(stats)})", flush=True)
+              f"{stats.lights} lights{tile_note}{_program_note(stats)}"
+              f"{f', denoised by {report.denoiser} in {report.denoise_seconds:.2f} s' if report.denoiser else ''})",
+              flush=True)
 
 
 def _program_note(stats):

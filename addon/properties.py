@@ -1,9 +1,38 @@
 """Render settings stored on the scene and the view layer, shown in Render and View Layer Properties."""
 
 import bpy
-from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
 
 from .core.passes import own_toggles
+
+
+def update_render_passes(self, context):
+    """A denoise setting changed: the view layer's passes (Noisy Image) are registered anew, as Cycles does."""
+    view_layer = getattr(context, "view_layer", None)
+    if view_layer is not None:
+        view_layer.update_render_passes()
+
+
+# Render Properties > Sampling > Denoise: Cycles' names, items (with their numbers) and defaults, except
+# use_denoising, off by default (core/denoise.py; README "Denoising" says why).
+DENOISERS = (('OPENIMAGEDENOISE', "OpenImageDenoise", "Use Intel OpenImageDenoise AI denoiser, on the CPU", 4),)
+INPUT_PASSES = (
+    ('RGB', "None", "Don't use utility passes for denoising", 1),
+    ('RGB_ALBEDO', "Albedo", "Use albedo pass for denoising", 2),
+    ('RGB_ALBEDO_NORMAL', "Albedo and Normal", "Use albedo and normal passes for denoising", 3),
+)
+PREFILTERS = (
+    ('NONE', "None", "No prefiltering, use when guiding passes are noise-free", 1),
+    ('FAST', "Fast", "Denoise color and guiding passes together. Improves quality when guiding passes are noisy "
+     "using least amount of extra processing time", 2),
+    ('ACCURATE', "Accurate", "Prefilter noisy guiding passes before denoising color. Improves quality when "
+     "guiding passes are noisy using extra processing time", 3),
+)
+QUALITIES = (
+    ('HIGH', "High", "High quality", 1),
+    ('BALANCED', "Balanced", "Balanced between performance and quality", 2),
+    ('FAST', "Fast", "High performance", 3),
+)
 
 
 class CLRTRenderSettings(bpy.types.PropertyGroup):
@@ -49,12 +78,29 @@ class CLRTRenderSettings(bpy.types.PropertyGroup):
                              "at a time, so device memory stays bounded (as Cycles' Use Tiling)", default=True)
     tile_size: IntProperty(name="Tile Size", description="Width and height of a tile in pixels", default=2048,
                            min=8, max=16384, subtype='PIXEL')
+    use_denoising: BoolProperty(name="Use Denoising", description="Denoise the rendered image (OpenImageDenoise "
+                                "on the CPU; the noisy image stays as the Noisy Image pass)", default=False,
+                                update=update_render_passes)
+    denoiser: EnumProperty(name="Denoiser", description="Denoise the image with the selected denoiser. For "
+                           "denoising the image after rendering", items=DENOISERS, default='OPENIMAGEDENOISE',
+                           update=update_render_passes)
+    denoising_input_passes: EnumProperty(name="Denoising Input Passes", description="Passes used by the denoiser "
+                                         "to distinguish noise from shader and geometry detail",
+                                         items=INPUT_PASSES, default='RGB_ALBEDO_NORMAL')
+    denoising_prefilter: EnumProperty(name="Denoising Prefilter", description="Prefilter noisy guiding (albedo "
+                                      "and normal) passes to improve denoising quality when using "
+                                      "OpenImageDenoise", items=PREFILTERS, default='ACCURATE')
+    denoising_quality: EnumProperty(name="Denoising Quality", description="Overall denoising quality when using "
+                                    "OpenImageDenoise", items=QUALITIES, default='HIGH')
 
 
 class CLRTViewLayerSettings(bpy.types.PropertyGroup):
     # CLRT's own pass toggles (view_layer.clrt.use_pass_albedo, ...), one per pass of the registry that has one.
     __annotations__ = {name: BoolProperty(name=p.name, description=p.description, default=False)
                        for name, p in own_toggles().items()}
+    # as Cycles' view_layer.cycles.use_denoising: a layer may opt out of the scene's denoising
+    __annotations__["use_denoising"] = BoolProperty(name="Denoising", description="Denoise the rendered image",
+                                                    default=True, update=update_render_passes)
 
 
 CLASSES = (CLRTRenderSettings, CLRTViewLayerSettings)

@@ -10,6 +10,7 @@ import sys
 import bpy
 
 from .core import RenderSettings, film_parts, get_device
+from .core.denoise import DenoiseSettings
 from .core import viewport as core_viewport
 from .core.device import DEVICE_ENV, choose_devices
 
@@ -97,6 +98,29 @@ def render_settings(scene, width, height, region, argv=None):
         start, count = film_parts.parse_range(picked, s.samples)
         settings = dataclasses.replace(settings, sample_start=start, samples=count)
     return settings
+
+
+def blender_library_folders():
+    """Where Blender keeps its shared libraries (its OpenImageDenoise among them): lib/ beside the executable
+    (Linux), blender.shared/ (Windows), Resources/lib (macOS), lib/ of the bpy package (bpy from PyPI)."""
+    folders = []
+    binary = bpy.app.binary_path
+    if binary:
+        here = os.path.dirname(binary)
+        folders += [os.path.join(here, "lib"), os.path.join(here, "blender.shared"),
+                    os.path.join(here, os.pardir, "Resources", "lib")]
+    folders.append(os.path.join(os.path.dirname(bpy.__file__), "lib"))
+    return tuple(f for f in folders if os.path.isdir(f))
+
+
+def denoise_settings(scene, view_layer):
+    """The final render's DenoiseSettings (Render Properties > Sampling > Denoise), None where it is off for
+    the scene or the view layer (view_layer.clrt.use_denoising, as Cycles')."""
+    s = scene.clrt
+    if not (s.use_denoising and view_layer.clrt.use_denoising):
+        return None
+    return DenoiseSettings(input_passes=s.denoising_input_passes, prefilter=s.denoising_prefilter,
+                           quality=s.denoising_quality, library_folders=blender_library_folders())
 
 
 def viewport_settings(engine, scene):

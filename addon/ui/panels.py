@@ -51,6 +51,25 @@ class CLRT_PT_sampling(CLRTPanel, bpy.types.Panel):
         row.prop(s, "use_animated_seed", text="", icon='TIME')
 
 
+class CLRT_PT_sampling_denoise(CLRTPanel, bpy.types.Panel):
+    """Render Properties > Sampling > Denoise, laid out as Cycles' (CYCLES_RENDER_PT_sampling_render_denoise)."""
+    bl_label = "Denoise"
+    bl_parent_id = "CLRT_PT_sampling"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.clrt, "use_denoising", text="")
+
+    def draw(self, context):
+        s = context.scene.clrt
+        col = self.property_layout().column()
+        col.active = s.use_denoising
+        col.prop(s, "denoiser", text="Denoiser")
+        col.prop(s, "denoising_input_passes", text="Passes")
+        col.prop(s, "denoising_prefilter", text="Prefilter")
+        col.prop(s, "denoising_quality", text="Quality")
+
+
 class CLRT_PT_light_paths(CLRTPanel, bpy.types.Panel):
     bl_label = "Light Paths"
 
@@ -127,6 +146,7 @@ class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
         for p in passes.PASSES:  # the pass registry (core/passes.py): each toggle, Blender's or CLRT's own
             if p.toggle is not None:
                 col.prop(*passes.toggle_owner(view_layer, p.toggle))
+        col.prop(view_layer.clrt, "use_denoising")  # the Noisy Image pass comes with denoising, as in Cycles
 
 
 class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):
@@ -151,7 +171,7 @@ class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):
             self.property_layout().prop(mat, "pass_index")
 
 
-CLASSES = (CLRT_PT_sampling, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_performance,
+CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_performance,
            CLRT_PT_device, CLRT_PT_passes, CLRT_PT_material_settings)
 
 

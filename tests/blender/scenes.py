@@ -235,6 +235,7 @@ def configure(scene, engine, samples, seed=0, bounces=4):
         s.seed = seed
         s.max_bounces = s.diffuse_bounces = s.glossy_bounces = s.transmission_bounces = bounces
         s.sample_clamp_direct = s.sample_clamp_indirect = 0.0
+        s.use_denoising = False  # comparisons are of the raw renders (the default; Cycles' side is set above)
 
 
 def render(scene, engine, samples, seed=0, bounces=4, path=None):

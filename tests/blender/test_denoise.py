@@ -136,3 +136,67 @@ def test_normal_and_albedo_guides_are_used(renders):
     unguided = _rmse(renders["unguided"]["Composite.Combined"], reference)
     print(f"\ndenoise guides: RMSE guided {guided:.4f}, unguided {unguided:.4f}, ratio {guided / unguided:.3f}")
     assert guided < 0.97 * unguided, f"Normal/Albedo guides did not help: {guided:.4f} vs {unguided:.4f} unguided"
+
+
+# CLRT's own denoiser (Render Properties > Sampling > Denoise: core/denoise.py, OIDN on the CPU) on the same scene.
+# Measured here (bpy 5.0.1's OIDN 2.3.3 through ctypes; RMSE over RGB against the 256-sample reference above):
+#   noisy 0.0854, denoised 0.0213 -> ratio 0.250 (the compositor's node above, on the same render, today: also
+#   0.250); means reference 0.5869, noisy 0.5860, denoised 0.5874 (+0.24% of its input). Tolerances as the node's: ratio < 0.45, mean within 3%
+#   of the reference and 1.5% of the noisy input. With use_denoising off the Noisy Image pass is absent and the
+#   ratio is 1, so the test cannot pass vacuously.
+CYCLES_NAMES = ("denoiser", "denoising_input_passes", "denoising_prefilter", "denoising_quality")
+
+
+def test_denoise_properties_have_cycles_names_items_and_defaults(bpy_clrt):
+    bpy = bpy_clrt
+    scene, layer = bpy.context.scene, bpy.context.scene.view_layers[0]
+    ours, cycles = scene.clrt.bl_rna.properties, scene.cycles.bl_rna.properties
+    # Cycles' denoiser is a dynamic enum (OptiX only with an NVIDIA device) whose default is its item 4
+    assert [(i.identifier, i.value) for i in ours["denoiser"].enum_items] == [('OPENIMAGEDENOISE', 4)]
+    assert scene.clrt.denoiser == 'OPENIMAGEDENOISE' and scene.cycles.denoiser == 'OPENIMAGEDENOISE'
+    for name in CYCLES_NAMES[1:]:
+        assert ours[name].default == cycles[name].default, name
+    for name in ("denoising_input_passes", "denoising_prefilter", "denoising_quality"):
+        assert [(i.identifier, i.value) for i in ours[name].enum_items] == \
+            [(i.identifier, i.value) for i in cycles[name].enum_items], name
+    assert ours["use_denoising"].default is False and cycles["use_denoising"].default is True  # README says why
+    assert layer.clrt.bl_rna.properties["use_denoising"].default is True
+    assert layer.cycles.bl_rna.properties["use_denoising"].default is True
+
+
+@pytest.fixture(scope="module")
+def denoised(bpy_clrt, renders, tmp_path_factory):
+    bpy = bpy_clrt
+    tmp = tmp_path_factory.mktemp("clrt_denoise")
+    scene = bpy.context.scene
+    scene.render.use_compositing = False
+    scene.view_layers[0].use_pass_normal = False  # the denoiser reads its guides whether they are written or not
+    scene.view_layers[0].clrt.use_pass_albedo = False
+    off = _render(bpy, scene, tmp / "off.exr", NOISY_SAMPLES, 1, compositing=False)
+    scenes.configure(scene, 'CLRT', NOISY_SAMPLES, 1, BOUNCES)
+    scene.clrt.use_denoising = True
+    try:
+        scene.render.filepath = str(tmp / "on.exr")
+        bpy.ops.render.render(write_still=True)
+    finally:
+        scene.clrt.use_denoising = False
+    return off, scenes.read_exr(str(tmp / "on.exr"), keep_layer=True)
+
+
+def test_a_render_with_denoising_writes_the_denoised_combined_and_the_noisy_image(renders, denoised):
+    off, on = denoised
+    assert "ViewLayer.Noisy Image" not in off and "ViewLayer.Normal" not in off
+    assert "ViewLayer.Normal" not in on and "ViewLayer.Denoising Albedo" not in on
+    noisy, clean = on["ViewLayer.Noisy Image"], on["ViewLayer.Combined"]
+    assert noisy.shape == clean.shape == (SIZE, SIZE, 4)
+    np.testing.assert_array_equal(noisy, off["ViewLayer.Combined"])  # the same seed's render, as it came
+    np.testing.assert_array_equal(noisy, renders["guided"]["ViewLayer.Combined"])
+    reference = renders["reference"]["ViewLayer.Combined"]
+    e_noisy, e_clean = _rmse(noisy, reference), _rmse(clean, reference)
+    ratio = e_clean / e_noisy
+    m_ref, m_noisy, m_clean = _mean(reference), _mean(noisy), _mean(clean)
+    print(f"\nCLRT denoise: RMSE to {REFERENCE_SAMPLES} spp: noisy {e_noisy:.4f}, denoised {e_clean:.4f}, ratio "
+          f"{ratio:.3f}; mean reference {m_ref:.4f}, noisy {m_noisy:.4f}, denoised {m_clean:.4f}")
+    assert ratio < 0.45, f"denoised RMSE {e_clean:.4f} is {ratio:.2f}x the noisy {e_noisy:.4f} (want < 0.45)"
+    assert abs(m_clean / m_ref - 1) < 0.03, f"denoised mean {m_clean:.4f} vs reference {m_ref:.4f}"
+    assert abs(m_clean / m_noisy - 1) < 0.015, f"denoised mean {m_clean:.4f} vs its input {m_noisy:.4f}"
