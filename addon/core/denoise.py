@@ -19,7 +19,6 @@ import glob
 import os
 import sys
 import threading
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -313,9 +312,3 @@ def describe(settings):
     prefilter = f", prefilter {settings.prefilter.lower()}" if settings.input_passes != "RGB" else ""
     return f"{guides}{prefilter}, quality {settings.quality.lower()}"
 
-
-def timed(fn, *args, **kwargs):
-    """(result, seconds) of fn(*args, **kwargs)."""
-    start = time.perf_counter()
-    value = fn(*args, **kwargs)
-    return value, time.perf_counter() - start
