@@ -67,7 +67,7 @@ class Film:
     def read(self, render_pass):
         """A pass (RenderPass or its name) as its registry entry normalises it: (H, W, channels) float32."""
         p = P.by_name(render_pass) if isinstance(render_pass, str) else render_pass
-        return p.normalise(self.sums(p.buffer), self.samples, self.partial_pixels)
+        return P.read_pass(p, self.sums, self.samples, self.partial_pixels)
 
     def read_combined(self):
         """(H, W, 4) float32 scene-linear RGBA, row 0 at the top of the image."""

@@ -185,4 +185,4 @@ def merged_passes(parts, total=None):
     """{pass name: (H, W, C) float32} of every CLRT pass whose sums the merged parts hold (core/passes.py's
     normalisation)."""
     film = merge_parts(parts, total)
-    return {p.name: film.read(p) for p in P.PASSES if p.buffer in film.buffers}
+    return {p.name: film.read(p) for p in P.PASSES if all(b in film.buffers for b in p.buffers)}

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from . import gpu_types as gt
-from .passes import FILM_BUFFERS, first_hit_bit
+from .passes import FILM_BUFFERS, first_hit_bit, light_bit
 
 HEADER_PATH = Path(__file__).resolve().parent.parent / "kernels" / "kernel_interface.h"
 
@@ -63,6 +63,7 @@ class Param:
     size: str = None  # a buffer's size rule; None for a scalar
     copies: int = 1  # wave buffers the host allocates for it (the two live lists a bounce alternates between)
     allocated: bool = True  # False: a role that other buffers are bound to (a kernel's work list)
+    light: bool = False  # a light passes' wave buffer: held only where the render holds a light pass
 
     @property
     def is_buffer(self):
@@ -101,7 +102,7 @@ _SERVED = ("intersect_closest", "intersect_any", "shade", "trace_shadow_rays")  
 PARAMS = (
     # --- the frame: one per render (the parameter record one per chunk of pixels and wave length) ---
     Param("params", "RenderParams", "frame", "settings and scene counts (core/render_params.py)", size=ONE,
-          reads=("generate_camera_rays", "shade", "accumulate_samples")),
+          reads=("generate_camera_rays", "shade", "trace_shadow_rays", "accumulate_samples")),
     Param("camera", "Camera", "frame", "the camera of the frame (core/camera.py)", size=ONE,
           reads=("generate_camera_rays", "shade")),
     Param("filter_table", "float", "frame", "the pixel filter's inverse CDF (core/pixel_filter.py)", size=TABLE,
@@ -152,6 +153,22 @@ PARAMS = (
     # them (through FirstHitPasses), accumulate_samples adds them to the film (ACCUMULATE_FIRST_HIT_PASSES)
     *(Param(b.first_hit_param, b.first_hit.ctype, "wave", b.first_hit.doc, size=SLOT,
             reads=("accumulate_samples",), writes=("shade",)) for b in FILM_BUFFERS if b.first_hit is not None),
+    # the light passes, one per FILM_BUFFERS entry with a light sum (core/passes.py): shade and trace_shadow_rays
+    # add to them (through LightPasses), accumulate_samples adds them to the film (ACCUMULATE_LIGHT_PASSES)
+    *(Param(b.light_param, "float4", "wave", b.light.doc, size=SLOT, light=True,
+            reads=("shade", "trace_shadow_rays", "accumulate_samples"), writes=("shade", "trace_shadow_rays"))
+      for b in FILM_BUFFERS if b.light is not None),
+    # what the light passes keep of a path beside the sums, held with them: the first bounce's split of the
+    # path's weight (the rest of the path's light divides as it does) and each shadow ray's split
+    *(Param(name, "float4", "wave", doc, size=size, light=True, reads=reads, writes=("shade",))
+      for name, doc, size, reads in (
+          ("light_diffuse_weight", "the first bounce's diffuse share of the path weight (rgb)", SLOT,
+           ("shade", "trace_shadow_rays")),
+          ("light_glossy_weight", "the first bounce's glossy share of the path weight (rgb)", SLOT,
+           ("shade", "trace_shadow_rays")),
+          ("shadow_light_diffuse", "a shadow ray's diffuse part (rgb), w 1: direct light", SHADOW_ENTRY,
+           ("trace_shadow_rays",)),
+          ("shadow_light_glossy", "a shadow ray's glossy part (rgb)", SHADOW_ENTRY, ("trace_shadow_rays",)))),
     Param("wave_samples", "uint", "wave", "the sample numbers of the wave under way", size=WAVE_SAMPLE,
           reads=("generate_camera_rays", "accumulate_samples") + _INTERSECT),
     # work lists (kernels/work_list.cl): the gather reads one live list and writes the other
@@ -190,6 +207,8 @@ PARAMS = (
 BY_NAME = {p.name: p for p in PARAMS}
 SCENE_PARAMS = tuple(p for p in PARAMS if p.group == "scene")
 FIRST_HIT_BUFFERS = tuple(b for b in FILM_BUFFERS if b.first_hit is not None)
+LIGHT_BUFFERS = tuple(b for b in FILM_BUFFERS if b.light is not None)
+LIGHT_AUX = ("light_diffuse_weight", "light_glossy_weight", "shadow_light_diffuse", "shadow_light_glossy")
 
 
 def kernel_params(kernel):
@@ -261,6 +280,37 @@ def _first_hit_passes():
                        f"{b.kernel_param}[pixel] += {b.first_hit.accumulate}; }}" for b in FIRST_HIT_BUFFERS],
                       separator=""))
     out.append("")
+    out += _light_passes()
+    return out
+
+
+def _light_passes():
+    """The header's lines for the light passes (FILM_BUFFERS entries with a light sum)."""
+    out = ["/* The light passes' per-slot sums (core/passes.py FILM_BUFFERS with light) and what the light passes keep",
+           " * beside them, as shade and trace_shadow_rays take them: light->name[slot] is the wave buffer",
+           " * light_<name>. */",
+           "typedef struct {"]
+    for b in LIGHT_BUFFERS:
+        out.append(f"    __global float4 *{b.name}; /* {b.light.doc} */")
+    for name in LIGHT_AUX:
+        out.append(f"    __global float4 *{name}; /* {BY_NAME[name].doc} */")
+    out.append("} LightPasses;")
+    out.append("")
+    out.append("/* Inside shade and trace_shadow_rays: a LightPasses named l from their parameters; a sum the render does")
+    out.append(" * not hold (its bit of params->light_passes clear, core/passes.py light_bit) is a null pointer, and")
+    out.append(" * so is everything where it holds none. */")
+    items = ["LightPasses l"]
+    items += [f"l.{b.name} = (params->light_passes & {light_bit(b)}) ? {b.light_param} : 0" for b in LIGHT_BUFFERS]
+    # (a kernel that only reads one has it const: the struct's pointer is cast, the kernel never writes it)
+    items += [f"l.{name} = params->light_passes ? (__global float4 *){name} : 0" for name in LIGHT_AUX]
+    out.append(_macro("LIGHT_PASSES(l)", items, separator=";"))
+    out.append("")
+    out.append("/* Inside accumulate_samples, for every sample: each light sum of `slot` added to its film buffer at")
+    out.append(" * `pixel`, for the sums the render holds. */")
+    out.append(_macro("ACCUMULATE_LIGHT_PASSES(slot, pixel)",
+                      [f"if (params->light_passes & {light_bit(b)}) {b.kernel_param}[pixel] += {b.light_param}[slot];"
+                       for b in LIGHT_BUFFERS], separator=""))
+    out.append("")
     return out
 
 
@@ -282,8 +332,14 @@ def slot_bytes(split_light_groups=False, first_hit=None):
 def _held(param, first_hit):
     """Whether a render holding the first-hit buffers `first_hit` (names; None: all) allocates wave row `param`
     at its size (a first-hit row it does not hold gets one element)."""
-    name = param.name[len("first_hit_"):] if param.name.startswith("first_hit_") else None
-    return first_hit is None or name is None or name in first_hit
+    if first_hit is None:
+        return True
+    if param.name in LIGHT_AUX:  # the light passes' own buffers: held with any light pass
+        return any(b.name in first_hit for b in LIGHT_BUFFERS)
+    for prefix in ("first_hit_", "light_"):
+        if param.name.startswith(prefix):
+            return param.name[len(prefix):] in first_hit
+    return True
 
 
 class KernelArgs:

@@ -36,6 +36,15 @@ class FirstHit:
 
 
 @dataclass(frozen=True)
+class PathSum:
+    """A film buffer's per-path-slot sum of the radiance a path adds to Combined that falls in one light pass (a wave
+    buffer `light_<name>`, float4): shade.cl clears it at the camera ray's hit and adds to it where it adds to the
+    path's radiance (light_pass_add, by the first bounce's lobe and direct / indirect), trace_shadow_rays adds
+    the shadow rays' share, accumulate_samples adds it to the film for every sample, as Combined."""
+    doc: str
+
+
+@dataclass(frozen=True)
 class FilmBuffer:
     """One per-pixel sum on the device, a Film attribute of this name (kernels/film.cl: accumulate_samples'
     `film` for combined, `film_<name>` for the others)."""
@@ -43,6 +52,7 @@ class FilmBuffer:
     floats: int  # float32s per pixel: a float4, float2 or float on the device
     doc: str = ""  # what it sums (the comment of its kernel parameter in kernels/kernel_interface.h)
     first_hit: Optional[FirstHit] = None  # a sum of the first hit's values: its per-slot buffer
+    light: Optional[PathSum] = None  # a sum of part of the path's radiance (a light pass): its per-slot buffer
 
     @property
     def kernel_param(self):
@@ -53,6 +63,11 @@ class FilmBuffer:
     def first_hit_param(self):
         """The per-slot buffer's parameter (shade writes it, accumulate_samples reads it); None without one."""
         return f"first_hit_{self.name}" if self.first_hit is not None else None
+
+    @property
+    def light_param(self):
+        """A light pass's per-slot sum (shade and trace_shadow_rays add to it, accumulate_samples reads it)."""
+        return f"light_{self.name}" if self.light is not None else None
 
     @property
     def bytes_per_pixel(self):
@@ -82,10 +97,29 @@ FILM_BUFFERS = (
     # 1 - the first hit's mist (World > Mist Pass: start, depth, falloff) summed over the samples that hit; the
     # host takes 1 - sum / every sample, so a miss counts as mist 1, as Cycles' Mist pass
     FilmBuffer("mist", 1, "Mist sums (1 - mist)", FirstHit("float", "1 - the first hit's mist")),
+    # The light passes' colours: the first hit's albedo of its diffuse, glossy and transmission lobes (as Cycles'
+    # Color passes, the closure's weight times its Fresnel at the view angle; kernels/bsdf.cl surface_pass_colors)
+    # times the path's weight there, summed over every sample (a miss adds 0); w unused
+    FilmBuffer("diffuse_color", 4, "Diffuse Color sums",
+               FirstHit("float4", "the first hit's diffuse albedo times its weight")),
+    FilmBuffer("glossy_color", 4, "Glossy Color sums",
+               FirstHit("float4", "the first hit's glossy albedo times its weight")),
+    FilmBuffer("transmission_color", 4, "Transmission Color sums",
+               FirstHit("float4", "the first hit's transmission albedo times its weight")),
+    # The light passes: the path's radiance (as Combined adds it, clamped) split by the first bounce's lobes and
+    # by direct (light reaching the first hit: its light sample, or what the first bounce's ray finds) and
+    # indirect (the rest); Emission and Environment what the camera ray itself finds; summed over every sample,
+    # w unused. Diffuse + Glossy + Transmission Direct and Indirect + Emission + Environment = Combined's rgb.
+    *(FilmBuffer(f"{lobe}_{kind}", 4, f"{lobe.title()} {kind.title()} sums",
+                 light=PathSum(f"this sample's {lobe} {kind} light so far"))
+      for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect")),
+    FilmBuffer("emission", 4, "Emission sums", light=PathSum("what the camera ray found emitting")),
+    FilmBuffer("environment", 4, "Environment sums", light=PathSum("the world the camera ray found")),
 )
 
 
 FIRST_HIT_FILM_BUFFERS = tuple(b for b in FILM_BUFFERS if b.first_hit is not None)
+LIGHT_FILM_BUFFERS = tuple(b for b in FILM_BUFFERS if b.light is not None)
 
 
 def first_hit_bit(buffer):
@@ -99,7 +133,7 @@ def held_buffers(passes=None):
     the passes read. The others cost no film and no path-slot memory (core/film.py, core/wave_buffers.py)."""
     if passes is None:
         return FILM_BUFFERS
-    wanted = {COMBINED.buffer} | {by_name(name).buffer for name in passes}
+    wanted = {COMBINED.buffer} | {b for name in passes for b in by_name(name).buffers}
     return tuple(b for b in FILM_BUFFERS if b.name in wanted)
 
 
@@ -108,12 +142,35 @@ def first_hit_mask(buffers):
     return sum(first_hit_bit(b) for b in buffers if b.first_hit is not None)
 
 
+def light_bit(buffer):
+    """A light pass buffer's bit in RenderParams.light_passes: 1 << its place among FILM_BUFFERS' light entries."""
+    return 1 << next(k for k, b in enumerate(LIGHT_FILM_BUFFERS) if b.name == buffer.name)
+
+
+def light_mask(buffers):
+    """RenderParams.light_passes of a render holding `buffers` (FilmBuffers); nonzero: shade splits the path's
+    radiance into the light passes held (and keeps the first bounce's split, the wave's light_* weights)."""
+    return sum(light_bit(b) for b in buffers if b.light is not None)
+
+
 def combined_image(sums, samples, partial_pixels=0):
     """Combined sums over their sample counts (pixels before `partial_pixels` hold one sample more)."""
     h, w = sums.shape[:2]
     counts = np.full(w * h, max(samples, 1), sums.dtype)  # float32 sums: the division a device film always had
     counts[:partial_pixels] = samples + 1
     return (sums / counts.reshape(h, w, 1)).astype(np.float32)
+
+
+def safe_divide_even_color(a, b):
+    """a / b per channel, as Cycles divides a light pass by its colour: 0 where b is 0, except that a channel whose
+    colour is 0 takes the others' ratio (their mean) where some other channel's is not, so a grey stays grey."""
+    a = np.asarray(a, np.float64)
+    b = np.asarray(b, np.float64)
+    zero = b == 0
+    q = np.where(zero, 0.0, a / np.where(zero, 1.0, b))
+    nonzero = (~zero).sum(axis=-1, keepdims=True)
+    fill = np.where(nonzero > 0, q.sum(axis=-1, keepdims=True) / np.maximum(nonzero, 1), 0.0)
+    return np.where(zero, fill, q)
 
 
 def first_hit_average(sums):
@@ -147,10 +204,27 @@ class RenderPass:
     # defined by properties.py from own_toggles()); None: always written.
     toggle: Optional[str] = None
     description: str = ""  # CLRT's own toggle's tooltip
+    # A second FILM_BUFFERS entry whose sums the pass is divided by (read_pass: a light pass by its colour, as
+    # Cycles writes Diffuse Direct etc.); the render holds it too.
+    divide_by: Optional[str] = None
 
     @property
     def channels(self):
         return len(self.chan_id)
+
+    @property
+    def buffers(self):
+        """The FILM_BUFFERS entries it reads."""
+        return (self.buffer,) + ((self.divide_by,) if self.divide_by else ())
+
+
+def read_pass(render_pass, sums, samples, partial_pixels=0):
+    """A pass's pixels from a film's sums (`sums(name)`: a FILM_BUFFERS entry's (H, W, floats)): its
+    normalisation, or for a pass divided by another buffer the quotient of their sums (Film.read, FilmSums.read)."""
+    p = render_pass
+    if p.divide_by:
+        return safe_divide_even_color(sums(p.buffer)[..., :3], sums(p.divide_by)[..., :3]).astype(np.float32)
+    return p.normalise(sums(p.buffer), samples, partial_pixels)
 
 
 def _depth(sums, samples, partial_pixels):
@@ -181,6 +255,10 @@ def _material_index(sums, samples, partial_pixels):
     return sums[..., 1:2].copy()
 
 
+def _rgb(sums, samples, partial_pixels):
+    return combined_image(sums[..., :3], samples, partial_pixels)  # over every sample, as Combined
+
+
 def _mist(sums, samples, partial_pixels):
     return np.clip(1.0 - combined_image(sums, samples, partial_pixels), 0.0, 1.0)  # a miss: 1, as Cycles
 
@@ -196,6 +274,15 @@ PASSES = (
     RenderPass("Mist", "Z", "VALUE", "mist", _mist, toggle="use_pass_mist"),
     RenderPass("Denoising Albedo", "RGB", "COLOR", "albedo", _albedo, toggle="clrt.use_pass_albedo",
                description="Albedo of the first hit, for the compositor's Denoise node"),
+    # The light passes, as Cycles writes them: Direct and Indirect are divided by their Color (so that Direct x
+    # Color + Indirect x Color + ... + Emission + Environment = Combined, Cycles' compositing recipe)
+    *(RenderPass(f"{lobe.title()} {kind.title()}", "RGB", "COLOR", f"{lobe}_{kind}", _rgb,
+                 toggle=f"use_pass_{lobe}_{kind}", divide_by=f"{lobe}_color")
+      if kind != "color" else
+      RenderPass(f"{lobe.title()} Color", "RGB", "COLOR", f"{lobe}_color", _rgb, toggle=f"use_pass_{lobe}_color")
+      for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect", "color")),
+    RenderPass("Emission", "RGB", "COLOR", "emission", _rgb, toggle="use_pass_emit"),
+    RenderPass("Environment", "RGB", "COLOR", "environment", _rgb, toggle="use_pass_environment"),
 )
 COMBINED = PASSES[0]
 _BY_NAME = {p.name: p for p in PASSES}

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import gpu_types as gt
-from .passes import first_hit_mask, held_buffers
+from .passes import first_hit_mask, held_buffers, light_mask
 from .sample_waves import wave_shape
 
 
@@ -76,6 +76,7 @@ def render_params(settings, on_device, layout):
     params["split_light_groups"] = int(on_device.split_light_groups)
     # the first-hit buffers the render holds (the passes asked for: settings.passes)
     params["first_hit_passes"] = first_hit_mask(held_buffers(settings.passes))
+    params["light_passes"] = light_mask(held_buffers(settings.passes))  # and the light passes' (the same way)
     # World > Mist Pass (kernels/shade.cl mist_at)
     start, depth, falloff = scene.mist
     params["mist_start"], params["mist_falloff"] = start, falloff

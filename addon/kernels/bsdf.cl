@@ -579,6 +579,68 @@ inline float3 bsdf_eval_at(const Surface *s, const BsdfVertex *v, float3 n, floa
     return bsdf_eval_lobes(s, &v->lobes, v->fr.wo, frame_local(&v->fr, wi), shadow, pdf) * side;
 }
 
+/* --- The light passes (core/passes.py): what of a surface's scattering is diffuse, glossy or transmission, as
+ * Cycles sorts its closures: the diffuse base and the Translucent BSDF diffuse, every microfacet reflection
+ * (metal, specular layer, coat, glass reflecting) glossy, refraction transmission. --- */
+
+/* The diffuse part of bsdf_eval_at(s, v, n, wi) (the same terms as bsdf_eval_lobes' diffuse base and
+ * Translucent lobe; the rest of f is glossy above the surface and transmission below it). */
+inline float3 bsdf_diffuse_part(const Surface *s, const BsdfVertex *v, float3 n, float3 wi)
+{
+    float side;
+    float shadow = bump_shadowing(s, n, wi, &side);
+    float3 wo = v->fr.wo, l = frame_local(&v->fr, wi);
+    const Lobes lb = v->lobes;
+    float3 f = (float3)(0.0f);
+    if (l.z > 0.0f) {
+        f = s->diffuse_roughness > 0.0f
+                ? (lb.dielectric * lb.layer_below * shadow) * oren_nayar(s->base, s->diffuse_roughness, wo.z, l.z,
+                                                                          dot(wo, l))
+                : (lb.dielectric * lb.layer_below * CLRT_INV_PI * shadow) * s->base;
+        if (lb.tinted) f *= lb.below_tint;
+    } else if (l.z < 0.0f && s->translucent) {
+        f = (CLRT_INV_PI * shadow) * s->base;
+    }
+    return f * side;
+}
+
+/* The shares of f (= bsdf_eval_at towards wi) that are diffuse and glossy (rgb, 0 where f is; transmission
+ * takes the rest): how the light passes split light arriving from wi. */
+inline void bsdf_pass_shares(const Surface *s, const BsdfVertex *v, float3 n, float3 wi, float3 f,
+                             float3 *diffuse, float3 *glossy)
+{
+    float3 d = bsdf_diffuse_part(s, v, n, wi);
+    int3 some = isnotequal(f, (float3)(0.0f));
+    float3 share = select((float3)(0.0f), d / select((float3)(1.0f), f, some), some);
+    *diffuse = share;
+    bool above = dot(wi, v->fr.n) > 0.0f;
+    *glossy = above ? select((float3)(0.0f), (float3)(1.0f) - share, some) : (float3)(0.0f);
+}
+
+/* The light passes' colours of a surface seen from v's wo (Cycles' Diffuse / Glossy / Transmission Color: each
+ * closure's weight times its Fresnel at the view angle): the diffuse base's share (under the layers above it)
+ * and the Translucent BSDF's colour; the metal's, the specular layer's, the coat's and the glass's reflectance;
+ * the glass's transmittance. */
+inline void surface_pass_colors(const Surface *s, const BsdfVertex *v, float3 *diffuse, float3 *glossy,
+                                float3 *transmission)
+{
+    const Lobes lb = v->lobes;
+    float co = v->fr.wo.z;
+    float3 below = lb.tinted ? lb.below_tint : (float3)(1.0f);
+    *diffuse = s->translucent ? s->base : (lb.dielectric * lb.layer_below) * s->base * below;
+    float3 g = (float3)(0.0f), t = (float3)(0.0f);
+    if (lb.metal > 0.0f) g += lb.metal * metal_fresnel(s, co);
+    if (lb.dielectric > 0.0f && surface_has_layer(s)) g += lb.dielectric * layer_fresnel(s, co);
+    if (lb.glass > 0.0f) {
+        float3 gr, gt;
+        glass_fresnel(s, co, refraction_eta(s), &gr, &gt);
+        g += lb.glass * gr;
+        t = lb.glass * gt;
+    }
+    *glossy = g * below + (surface_has_coat(s) ? (float3)(s->coat * fresnel_dielectric(co, s->coat_eta)) : 0.0f);
+    *transmission = t * below;
+}
+
 inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float *pdf)
 {
     BsdfVertex v = bsdf_vertex(s, n, wo);

@@ -72,19 +72,25 @@ typedef struct {
     __global float4 *uv; /* the first hit's (u, v, has UVs) */
     __global float2 *index; /* the first hit's (object, material) pass index */
     __global float *mist; /* 1 - the first hit's mist */
+    __global float4 *diffuse_color; /* the first hit's diffuse albedo times its weight */
+    __global float4 *glossy_color; /* the first hit's glossy albedo times its weight */
+    __global float4 *transmission_color; /* the first hit's transmission albedo times its weight */
 } FirstHitPasses;
 
 /* Inside shade: a FirstHitPasses named f from its parameters; a buffer the render does not hold
  * (its bit of params->first_hit_passes clear, core/passes.py first_hit_bit) is a null pointer. */
-#define FIRST_HIT_PASSES(f)                                                \
-    FirstHitPasses f;                                                      \
-    f.albedo = (params->first_hit_passes & 1) ? first_hit_albedo : 0;      \
-    f.normal = (params->first_hit_passes & 2) ? first_hit_normal : 0;      \
-    f.depth = (params->first_hit_passes & 4) ? first_hit_depth : 0;        \
-    f.position = (params->first_hit_passes & 8) ? first_hit_position : 0;  \
-    f.uv = (params->first_hit_passes & 16) ? first_hit_uv : 0;             \
-    f.index = (params->first_hit_passes & 32) ? first_hit_index : 0;       \
-    f.mist = (params->first_hit_passes & 64) ? first_hit_mist : 0
+#define FIRST_HIT_PASSES(f)                                                                     \
+    FirstHitPasses f;                                                                           \
+    f.albedo = (params->first_hit_passes & 1) ? first_hit_albedo : 0;                           \
+    f.normal = (params->first_hit_passes & 2) ? first_hit_normal : 0;                           \
+    f.depth = (params->first_hit_passes & 4) ? first_hit_depth : 0;                             \
+    f.position = (params->first_hit_passes & 8) ? first_hit_position : 0;                       \
+    f.uv = (params->first_hit_passes & 16) ? first_hit_uv : 0;                                  \
+    f.index = (params->first_hit_passes & 32) ? first_hit_index : 0;                            \
+    f.mist = (params->first_hit_passes & 64) ? first_hit_mist : 0;                              \
+    f.diffuse_color = (params->first_hit_passes & 128) ? first_hit_diffuse_color : 0;           \
+    f.glossy_color = (params->first_hit_passes & 256) ? first_hit_glossy_color : 0;             \
+    f.transmission_color = (params->first_hit_passes & 512) ? first_hit_transmission_color : 0
 
 /* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of
  * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says, for
@@ -96,7 +102,58 @@ typedef struct {
     if (params->first_hit_passes & 8) { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                               \
     if (params->first_hit_passes & 16) { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                          \
     if (params->first_hit_passes & 32) { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }  \
-    if (params->first_hit_passes & 64) { float v = first_hit_mist[slot]; film_mist[pixel] += v; }
+    if (params->first_hit_passes & 64) { float v = first_hit_mist[slot]; film_mist[pixel] += v; }                                       \
+    if (params->first_hit_passes & 128) { float4 v = first_hit_diffuse_color[slot]; film_diffuse_color[pixel] += v; }                   \
+    if (params->first_hit_passes & 256) { float4 v = first_hit_glossy_color[slot]; film_glossy_color[pixel] += v; }                     \
+    if (params->first_hit_passes & 512) { float4 v = first_hit_transmission_color[slot]; film_transmission_color[pixel] += v; }
+
+/* The light passes' per-slot sums (core/passes.py FILM_BUFFERS with light) and what the light passes keep
+ * beside them, as shade and trace_shadow_rays take them: light->name[slot] is the wave buffer
+ * light_<name>. */
+typedef struct {
+    __global float4 *diffuse_direct; /* this sample's diffuse direct light so far */
+    __global float4 *diffuse_indirect; /* this sample's diffuse indirect light so far */
+    __global float4 *glossy_direct; /* this sample's glossy direct light so far */
+    __global float4 *glossy_indirect; /* this sample's glossy indirect light so far */
+    __global float4 *transmission_direct; /* this sample's transmission direct light so far */
+    __global float4 *transmission_indirect; /* this sample's transmission indirect light so far */
+    __global float4 *emission; /* what the camera ray found emitting */
+    __global float4 *environment; /* the world the camera ray found */
+    __global float4 *light_diffuse_weight; /* the first bounce's diffuse share of the path weight (rgb) */
+    __global float4 *light_glossy_weight; /* the first bounce's glossy share of the path weight (rgb) */
+    __global float4 *shadow_light_diffuse; /* a shadow ray's diffuse part (rgb), w 1: direct light */
+    __global float4 *shadow_light_glossy; /* a shadow ray's glossy part (rgb) */
+} LightPasses;
+
+/* Inside shade and trace_shadow_rays: a LightPasses named l from their parameters; a sum the render does
+ * not hold (its bit of params->light_passes clear, core/passes.py light_bit) is a null pointer, and
+ * so is everything where it holds none. */
+#define LIGHT_PASSES(l)                                                                           \
+    LightPasses l;                                                                                \
+    l.diffuse_direct = (params->light_passes & 1) ? light_diffuse_direct : 0;                     \
+    l.diffuse_indirect = (params->light_passes & 2) ? light_diffuse_indirect : 0;                 \
+    l.glossy_direct = (params->light_passes & 4) ? light_glossy_direct : 0;                       \
+    l.glossy_indirect = (params->light_passes & 8) ? light_glossy_indirect : 0;                   \
+    l.transmission_direct = (params->light_passes & 16) ? light_transmission_direct : 0;          \
+    l.transmission_indirect = (params->light_passes & 32) ? light_transmission_indirect : 0;      \
+    l.emission = (params->light_passes & 64) ? light_emission : 0;                                \
+    l.environment = (params->light_passes & 128) ? light_environment : 0;                         \
+    l.light_diffuse_weight = params->light_passes ? (__global float4 *)light_diffuse_weight : 0;  \
+    l.light_glossy_weight = params->light_passes ? (__global float4 *)light_glossy_weight : 0;    \
+    l.shadow_light_diffuse = params->light_passes ? (__global float4 *)shadow_light_diffuse : 0;  \
+    l.shadow_light_glossy = params->light_passes ? (__global float4 *)shadow_light_glossy : 0
+
+/* Inside accumulate_samples, for every sample: each light sum of `slot` added to its film buffer at
+ * `pixel`, for the sums the render holds. */
+#define ACCUMULATE_LIGHT_PASSES(slot, pixel)                                                                \
+    if (params->light_passes & 1) film_diffuse_direct[pixel] += light_diffuse_direct[slot];                 \
+    if (params->light_passes & 2) film_diffuse_indirect[pixel] += light_diffuse_indirect[slot];             \
+    if (params->light_passes & 4) film_glossy_direct[pixel] += light_glossy_direct[slot];                   \
+    if (params->light_passes & 8) film_glossy_indirect[pixel] += light_glossy_indirect[slot];               \
+    if (params->light_passes & 16) film_transmission_direct[pixel] += light_transmission_direct[slot];      \
+    if (params->light_passes & 32) film_transmission_indirect[pixel] += light_transmission_indirect[slot];  \
+    if (params->light_passes & 64) film_emission[pixel] += light_emission[slot];                            \
+    if (params->light_passes & 128) film_environment[pixel] += light_environment[slot];
 
 /* generate_camera_rays */
 #define GENERATE_CAMERA_RAYS_PARAMS       \
@@ -179,83 +236,111 @@ typedef struct {
     int sample_slots
 
 /* shade */
-#define SHADE_PARAMS                             \
-    __global const RenderParams *params,         \
-    __global const Camera *camera,               \
-    __global const BVHNode *tlas,                \
-    int tlas_root,                               \
-    __global const Instance *instances,          \
-    int instance_count,                          \
-    __global const BVHNode *nodes,               \
-    __global const PackedTriangle *tris,         \
-    __global const TriangleShading *shading,     \
-    __global const int *material_slots,          \
-    __global const Material *materials,          \
-    __global const Closure *closures,            \
-    __global const float4 *programs,             \
-    __global const ObjectShading *objects,       \
-    __global const TextureInfo *textures,        \
-    __global const float4 *texels,               \
-    __global const float4 *corner_colors,        \
-    __global const float4 *corner_attributes,    \
-    __global const float4 *instance_attributes,  \
-    __global const Light *lights,                \
-    __global const Emitter *emitters,            \
-    __global const float *emitter_cdf,           \
-    __global const LightTreeNode *light_tree,    \
-    __global const float *world_cdf,             \
-    int has_transparency,                        \
-    __global uint4 *rng_states,                  \
-    __global Ray *rays,                          \
-    __global const Hit *hits,                    \
-    __global int *active,                        \
-    __global PathState *paths,                   \
-    __global Ray *shadow_rays,                   \
-    __global int *shadow_active,                 \
-    __global ShadowSample *shadow_samples,       \
-    __global float4 *first_hit_albedo,           \
-    __global float4 *first_hit_normal,           \
-    __global float2 *first_hit_depth,            \
-    __global float4 *first_hit_position,         \
-    __global float4 *first_hit_uv,               \
-    __global float2 *first_hit_index,            \
-    __global float *first_hit_mist,              \
-    __global const int *work_list,               \
+#define SHADE_PARAMS                                \
+    __global const RenderParams *params,            \
+    __global const Camera *camera,                  \
+    __global const BVHNode *tlas,                   \
+    int tlas_root,                                  \
+    __global const Instance *instances,             \
+    int instance_count,                             \
+    __global const BVHNode *nodes,                  \
+    __global const PackedTriangle *tris,            \
+    __global const TriangleShading *shading,        \
+    __global const int *material_slots,             \
+    __global const Material *materials,             \
+    __global const Closure *closures,               \
+    __global const float4 *programs,                \
+    __global const ObjectShading *objects,          \
+    __global const TextureInfo *textures,           \
+    __global const float4 *texels,                  \
+    __global const float4 *corner_colors,           \
+    __global const float4 *corner_attributes,       \
+    __global const float4 *instance_attributes,     \
+    __global const Light *lights,                   \
+    __global const Emitter *emitters,               \
+    __global const float *emitter_cdf,              \
+    __global const LightTreeNode *light_tree,       \
+    __global const float *world_cdf,                \
+    int has_transparency,                           \
+    __global uint4 *rng_states,                     \
+    __global Ray *rays,                             \
+    __global const Hit *hits,                       \
+    __global int *active,                           \
+    __global PathState *paths,                      \
+    __global Ray *shadow_rays,                      \
+    __global int *shadow_active,                    \
+    __global ShadowSample *shadow_samples,          \
+    __global float4 *first_hit_albedo,              \
+    __global float4 *first_hit_normal,              \
+    __global float2 *first_hit_depth,               \
+    __global float4 *first_hit_position,            \
+    __global float4 *first_hit_uv,                  \
+    __global float2 *first_hit_index,               \
+    __global float *first_hit_mist,                 \
+    __global float4 *first_hit_diffuse_color,       \
+    __global float4 *first_hit_glossy_color,        \
+    __global float4 *first_hit_transmission_color,  \
+    __global float4 *light_diffuse_direct,          \
+    __global float4 *light_diffuse_indirect,        \
+    __global float4 *light_glossy_direct,           \
+    __global float4 *light_glossy_indirect,         \
+    __global float4 *light_transmission_direct,     \
+    __global float4 *light_transmission_indirect,   \
+    __global float4 *light_emission,                \
+    __global float4 *light_environment,             \
+    __global float4 *light_diffuse_weight,          \
+    __global float4 *light_glossy_weight,           \
+    __global float4 *shadow_light_diffuse,          \
+    __global float4 *shadow_light_glossy,           \
+    __global const int *work_list,                  \
     __global const int *work_count
 
 /* trace_shadow_rays */
-#define TRACE_SHADOW_RAYS_PARAMS                  \
-    __global const BVHNode *tlas,                 \
-    int tlas_root,                                \
-    __global const Instance *instances,           \
-    int instance_count,                           \
-    __global const BVHNode *nodes,                \
-    __global const PackedTriangle *tris,          \
-    __global const TriangleShading *shading,      \
-    __global const int *material_slots,           \
-    __global const Material *materials,           \
-    __global const Closure *closures,             \
-    __global const float4 *programs,              \
-    __global const ObjectShading *objects,        \
-    __global const TextureInfo *textures,         \
-    __global const float4 *texels,                \
-    __global const float4 *corner_colors,         \
-    __global const float4 *corner_attributes,     \
-    __global const float4 *instance_attributes,   \
-    __global const Light *lights,                 \
-    __global const Emitter *emitters,             \
-    __global const float *emitter_cdf,            \
-    __global const LightTreeNode *light_tree,     \
-    __global const float *world_cdf,              \
-    int has_transparency,                         \
-    __global PathState *paths,                    \
-    __global const Ray *shadow_rays,              \
-    __global const ShadowSample *shadow_samples,  \
-    __global const uint *wave_samples,            \
-    __global const int *work_list,                \
-    __global const int *work_count,               \
-    uint alpha_seed,                              \
-    int sample_slots,                             \
+#define TRACE_SHADOW_RAYS_PARAMS                   \
+    __global const RenderParams *params,           \
+    __global const BVHNode *tlas,                  \
+    int tlas_root,                                 \
+    __global const Instance *instances,            \
+    int instance_count,                            \
+    __global const BVHNode *nodes,                 \
+    __global const PackedTriangle *tris,           \
+    __global const TriangleShading *shading,       \
+    __global const int *material_slots,            \
+    __global const Material *materials,            \
+    __global const Closure *closures,              \
+    __global const float4 *programs,               \
+    __global const ObjectShading *objects,         \
+    __global const TextureInfo *textures,          \
+    __global const float4 *texels,                 \
+    __global const float4 *corner_colors,          \
+    __global const float4 *corner_attributes,      \
+    __global const float4 *instance_attributes,    \
+    __global const Light *lights,                  \
+    __global const Emitter *emitters,              \
+    __global const float *emitter_cdf,             \
+    __global const LightTreeNode *light_tree,      \
+    __global const float *world_cdf,               \
+    int has_transparency,                          \
+    __global PathState *paths,                     \
+    __global const Ray *shadow_rays,               \
+    __global const ShadowSample *shadow_samples,   \
+    __global float4 *light_diffuse_direct,         \
+    __global float4 *light_diffuse_indirect,       \
+    __global float4 *light_glossy_direct,          \
+    __global float4 *light_glossy_indirect,        \
+    __global float4 *light_transmission_direct,    \
+    __global float4 *light_transmission_indirect,  \
+    __global float4 *light_emission,               \
+    __global float4 *light_environment,            \
+    __global const float4 *light_diffuse_weight,   \
+    __global const float4 *light_glossy_weight,    \
+    __global const float4 *shadow_light_diffuse,   \
+    __global const float4 *shadow_light_glossy,    \
+    __global const uint *wave_samples,             \
+    __global const int *work_list,                 \
+    __global const int *work_count,                \
+    uint alpha_seed,                               \
+    int sample_slots,                              \
     int slot_count
 
 /* gather_work_lists */
@@ -272,24 +357,46 @@ typedef struct {
     int from_list
 
 /* accumulate_samples */
-#define ACCUMULATE_SAMPLES_PARAMS               \
-    __global const RenderParams *params,        \
-    __global const PathState *paths,            \
-    __global const float4 *first_hit_albedo,    \
-    __global const float4 *first_hit_normal,    \
-    __global const float2 *first_hit_depth,     \
-    __global const float4 *first_hit_position,  \
-    __global const float4 *first_hit_uv,        \
-    __global const float2 *first_hit_index,     \
-    __global const float *first_hit_mist,       \
-    __global const uint *wave_samples,          \
-    __global float4 *film,                      \
-    __global float4 *film_albedo,               \
-    __global float4 *film_normal,               \
-    __global float2 *film_depth,                \
-    __global float4 *film_position,             \
-    __global float4 *film_uv,                   \
-    __global float2 *film_index,                \
-    __global float *film_mist
+#define ACCUMULATE_SAMPLES_PARAMS                         \
+    __global const RenderParams *params,                  \
+    __global const PathState *paths,                      \
+    __global const float4 *first_hit_albedo,              \
+    __global const float4 *first_hit_normal,              \
+    __global const float2 *first_hit_depth,               \
+    __global const float4 *first_hit_position,            \
+    __global const float4 *first_hit_uv,                  \
+    __global const float2 *first_hit_index,               \
+    __global const float *first_hit_mist,                 \
+    __global const float4 *first_hit_diffuse_color,       \
+    __global const float4 *first_hit_glossy_color,        \
+    __global const float4 *first_hit_transmission_color,  \
+    __global const float4 *light_diffuse_direct,          \
+    __global const float4 *light_diffuse_indirect,        \
+    __global const float4 *light_glossy_direct,           \
+    __global const float4 *light_glossy_indirect,         \
+    __global const float4 *light_transmission_direct,     \
+    __global const float4 *light_transmission_indirect,   \
+    __global const float4 *light_emission,                \
+    __global const float4 *light_environment,             \
+    __global const uint *wave_samples,                    \
+    __global float4 *film,                                \
+    __global float4 *film_albedo,                         \
+    __global float4 *film_normal,                         \
+    __global float2 *film_depth,                          \
+    __global float4 *film_position,                       \
+    __global float4 *film_uv,                             \
+    __global float2 *film_index,                          \
+    __global float *film_mist,                            \
+    __global float4 *film_diffuse_color,                  \
+    __global float4 *film_glossy_color,                   \
+    __global float4 *film_transmission_color,             \
+    __global float4 *film_diffuse_direct,                 \
+    __global float4 *film_diffuse_indirect,               \
+    __global float4 *film_glossy_direct,                  \
+    __global float4 *film_glossy_indirect,                \
+    __global float4 *film_transmission_direct,            \
+    __global float4 *film_transmission_indirect,          \
+    __global float4 *film_emission,                       \
+    __global float4 *film_environment
 
 #endif

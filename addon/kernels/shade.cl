@@ -22,6 +22,7 @@
 #include "work_list.cl"
 #include "lights.cl"
 #include "environment.cl"
+#include "light_passes.cl"
 
 /* Light Paths' clamping, as Cycles: light found at the first hit (its light sample, or emission and world reached
  * by the camera ray or the first bounce) is direct, the rest indirect; a contribution whose component sum exceeds
@@ -157,13 +158,16 @@ inline float3 background_radiance(__global const RenderParams *params, __global 
 /* A ray that escaped: the world's radiance, MIS-weighted against the world's light sample when a bounce made the
  * ray (path.world_pdf); nothing for a camera ray on a transparent film. Ends the path. */
 inline void shade_escaped(__global const RenderParams *params, __global const Camera *camera,
-                          const SceneBuffers *scene, PathState *path, float3 dir, float last_pdf)
+                          const SceneBuffers *scene, const LightPasses *light, int slot, PathState *path, float3 dir,
+                          float last_pdf)
 {
     float3 throughput = path->throughput.xyz;
     float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path->world_pdf) : 1.0f;
     if (!(path->bounce == 0 && params->transparent_film)) {
         float3 L = background_radiance(params, camera, scene, path, dir, path->bounce == 0);
-        path->radiance.xyz += clamp_contribution(params, throughput * L * weight, path->bounce - 1);
+        float3 c = clamp_contribution(params, throughput * L * weight, path->bounce - 1);
+        path->radiance.xyz += c;
+        light_pass_found(light, slot, path->bounce, c, true);
     }
     path->flags &= ~PATH_ALIVE;
 }
@@ -329,8 +333,9 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
 
 /* Emission the ray found at the hit, MIS-weighted against the light sample that could have picked the same
  * emitter (the instance's entry, sh.n2.w) from the ray's origin. */
-inline void add_emission(__global const RenderParams *params, const SceneBuffers *scene, PathState *path,
-                         const ShadingPoint *sp, const Ray *ray, const Hit *hit, float last_pdf)
+inline void add_emission(__global const RenderParams *params, const SceneBuffers *scene,
+                         const LightPasses *light, int slot, PathState *path, const ShadingPoint *sp, const Ray *ray,
+                         const Hit *hit, float last_pdf)
 {
     float3 emission = sp->emission;
     if (!(max3(fabs(emission)) > 0.0f)) return; /* negative emission subtracts light, as in Cycles */
@@ -344,8 +349,10 @@ inline void add_emission(__global const RenderParams *params, const SceneBuffers
         float light_pdf = cos_light > 0.0f ? pick * hit->t * hit->t / (cos_light * SHADING_AREA(sp->sh)) : 0.0f;
         weight = power_heuristic(last_pdf, light_pdf);
     }
-    path->radiance.xyz += clamp_contribution(params, path->throughput.xyz * emission * (weight * sp->opaque_scale),
-                                             path->bounce - 1);
+    float3 c = clamp_contribution(params, path->throughput.xyz * emission * (weight * sp->opaque_scale),
+                                  path->bounce - 1);
+    path->radiance.xyz += c;
+    light_pass_found(light, slot, path->bounce, c, false);
 }
 
 /* World > Mist Pass at a hit: 0 before start, rising to 1 at start + depth with the falloff's exponent, of the
@@ -386,6 +393,16 @@ inline void write_first_hit_passes(__global const RenderParams *params, __global
         first_hit->index[slot] = (float2)(scene->objects[hit->instance].texspace_inv_size.w,
                                           (float)scene->materials[SHADING_MATERIAL(sp->sh)].info.x);
     if (first_hit->mist) first_hit->mist[slot] = 1.0f - mist_at(params, camera, sp->p);
+    /* the light passes' colours: the picked closure's, times its weight over its pick probability */
+    float3 diffuse = (float3)(0.0f), glossy = (float3)(0.0f), transmission = (float3)(0.0f);
+    if (sp->reflects && (first_hit->diffuse_color || first_hit->glossy_color || first_hit->transmission_color)) {
+        BsdfVertex bv = bsdf_vertex(&sp->surf, sp->ns, -ray->direction.xyz);
+        surface_pass_colors(&sp->surf, &bv, &diffuse, &glossy, &transmission);
+    }
+    float3 weight = path->throughput.xyz * (sp->closure_scale * sp->opaque_scale);
+    if (first_hit->diffuse_color) first_hit->diffuse_color[slot] = (float4)(diffuse * weight, 0.0f);
+    if (first_hit->glossy_color) first_hit->glossy_color[slot] = (float4)(glossy * weight, 0.0f);
+    if (first_hit->transmission_color) first_hit->transmission_color[slot] = (float4)(transmission * weight, 0.0f);
 }
 
 /* Next-event estimation: one light sample (the light tree or the distant group, chosen at p), its contribution
@@ -510,6 +527,26 @@ inline bool sample_bounce(__global const RenderParams *params, const SceneBuffer
     return true;
 }
 
+/* A shadow ray's split into the light passes (shadow entry s of slot `slot`), which trace_shadow_rays adds if it
+ * reaches its light: at the first hit by the BSDF's shares towards the light (direct light), later by the
+ * first bounce's (indirect). */
+inline void light_pass_shadow(const LightPasses *light, int slot, int s, const PathState *path,
+                              const ShadingPoint *sp, const BsdfVertex *bv, float3 wi, float3 c)
+{
+    if (!light_passes_held(light)) return;
+    float3 diffuse, glossy;
+    if (path->bounce == 0) {
+        float pdf;
+        bsdf_pass_shares(&sp->surf, bv, sp->ns, wi, bsdf_eval_at(&sp->surf, bv, sp->ns, wi, &pdf), &diffuse,
+                         &glossy);
+    } else {
+        diffuse = light->light_diffuse_weight[slot].xyz;
+        glossy = light->light_glossy_weight[slot].xyz;
+    }
+    light->shadow_light_diffuse[s] = (float4)(c * diffuse, path->bounce == 0 ? 1.0f : 0.0f);
+    light->shadow_light_glossy[s] = (float4)(c * glossy, 0.0f);
+}
+
 /* The shade stage: for every live path, the light it passed (analytic lights with a size), the world if it
  * escaped, else what its hit emits, the first hit's passes, one shadow ray (next-event estimation) and the next
  * ray or the end of the path. */
@@ -524,13 +561,17 @@ __kernel void shade(SHADE_PARAMS)
     Hit hit = hits[i];
     float3 dir = ray.direction.xyz;
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
+    LIGHT_PASSES(light); /* generated (kernel_interface.h): null pointers where the render holds no light pass */
+    if (path.bounce == 0 && light_passes_held(&light)) light_pass_clear(&light, i);
     if (params->analytic_light_count > 0) {
         float3 L = lights_on_ray(params, &scene, ray.origin.xyz, path.light_normal, dir,
                                  hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf);
-        path.radiance.xyz += clamp_contribution(params, path.throughput.xyz * L, path.bounce - 1);
+        float3 c = clamp_contribution(params, path.throughput.xyz * L, path.bounce - 1);
+        path.radiance.xyz += c;
+        light_pass_found(&light, i, path.bounce, c, false);
     }
     if (hit.prim < 0) { /* escaped to the world */
-        shade_escaped(params, camera, &scene, &path, dir, last_pdf);
+        shade_escaped(params, camera, &scene, &light, i, &path, dir, last_pdf);
         active[i] = 0;
         paths[i] = path;
         return;
@@ -539,7 +580,7 @@ __kernel void shade(SHADE_PARAMS)
     uint4 rng = rng_states[i];
     ShadingPoint sp = shading_point(params, camera, &scene, &path, &ray, &hit, &rng);
     bool past_last_bounce = past_bounce_limits(params, &path);
-    add_emission(params, &scene, &path, &sp, &ray, &hit, last_pdf);
+    add_emission(params, &scene, &light, i, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) {
         FIRST_HIT_PASSES(first_hit); /* generated: every first_hit_* parameter (kernels/kernel_interface.h) */
         write_first_hit_passes(params, camera, &scene, &first_hit, i, &path, &sp, &ray, &hit);
@@ -561,6 +602,7 @@ __kernel void shade(SHADE_PARAMS)
                                   split ? LIGHT_GROUP_LOCAL : LIGHT_GROUPS_MIXED, &rng, &shadow, &c)) {
             shadow_rays[i] = shadow;
             shadow_samples[i].contribution = (float4)(c, 1.0f);
+            light_pass_shadow(&light, i, i, &path, &sp, &bv, shadow.direction.xyz, c);
             shadows = 1;
         }
         if (split) {
@@ -570,6 +612,7 @@ __kernel void shade(SHADE_PARAMS)
                 int s = i + shadows * params->slot_count;
                 shadow_rays[s] = shadow;
                 shadow_samples[s].contribution = (float4)(c, 0.0f);
+                light_pass_shadow(&light, i, s, &path, &sp, &bv, shadow.direction.xyz, c);
                 shadows += 1;
             }
         }
@@ -580,6 +623,15 @@ __kernel void shade(SHADE_PARAMS)
         Ray next;
         alive = sample_bounce(params, &scene, &path, &sp, &bv, throughput, receiver, local_share, &rng, &next);
         if (alive) rays[i] = next;
+        if (alive && path.bounce == 1 && light_passes_held(&light)) { /* the first bounce: keep its split */
+            float pdf;
+            float3 wi = next.direction.xyz;
+            float3 diffuse, glossy;
+            bsdf_pass_shares(&sp.surf, &bv, sp.ns, wi, bsdf_eval_at(&sp.surf, &bv, sp.ns, wi, &pdf), &diffuse,
+                             &glossy);
+            light.light_diffuse_weight[i] = (float4)(diffuse, 0.0f);
+            light.light_glossy_weight[i] = (float4)(glossy, 0.0f);
+        }
     }
     if (!alive) {
         path.flags &= ~PATH_ALIVE;

@@ -1,0 +1,61 @@
+/* The light passes (core/passes.py FILM_BUFFERS with `light`): each path slot's sums of the radiance the path adds
+ * to Combined, split as Cycles splits it, by the first hit's lobes (diffuse, glossy, transmission: kernels/bsdf.cl
+ * bsdf_pass_shares) and by direct (the first hit's light sample, or what the ray of the first bounce finds) or
+ * indirect; what the camera ray itself finds is Emission or Environment. shade and trace_shadow_rays add to
+ * them beside the path's radiance, never changing it; accumulate_samples adds them to the film. A render that
+ * holds no light pass has null pointers here (LIGHT_PASSES, kernel_interface.h) and does none of this. */
+#ifndef CLRT_LIGHT_PASSES_CL
+#define CLRT_LIGHT_PASSES_CL
+#include "pocl_builtins.cl"
+#include "types.h"
+#include "kernel_interface.h" /* generated: LightPasses (core/kernel_interface.py) */
+
+/* Whether the render holds any light pass (its per-slot shares are there with every one). */
+inline bool light_passes_held(const LightPasses *l) { return l->light_diffuse_weight != 0; }
+
+/* A new sample in the slot: its sums start at zero. */
+inline void light_pass_clear(const LightPasses *l, int slot)
+{
+    float4 z = (float4)(0.0f);
+    if (l->diffuse_direct) l->diffuse_direct[slot] = z;
+    if (l->diffuse_indirect) l->diffuse_indirect[slot] = z;
+    if (l->glossy_direct) l->glossy_direct[slot] = z;
+    if (l->glossy_indirect) l->glossy_indirect[slot] = z;
+    if (l->transmission_direct) l->transmission_direct[slot] = z;
+    if (l->transmission_indirect) l->transmission_indirect[slot] = z;
+    if (l->emission) l->emission[slot] = z;
+    if (l->environment) l->environment[slot] = z;
+}
+
+/* c, added to the path's radiance, into the passes: d its diffuse part, g its glossy part, the rest
+ * transmission; `direct`: light that reached the first hit. */
+inline void light_pass_add(const LightPasses *l, int slot, float3 c, float3 d, float3 g, bool direct)
+{
+    float4 t = (float4)(c - d - g, 0.0f);
+    if (direct) {
+        if (l->diffuse_direct) l->diffuse_direct[slot] += (float4)(d, 0.0f);
+        if (l->glossy_direct) l->glossy_direct[slot] += (float4)(g, 0.0f);
+        if (l->transmission_direct) l->transmission_direct[slot] += t;
+    } else {
+        if (l->diffuse_indirect) l->diffuse_indirect[slot] += (float4)(d, 0.0f);
+        if (l->glossy_indirect) l->glossy_indirect[slot] += (float4)(g, 0.0f);
+        if (l->transmission_indirect) l->transmission_indirect[slot] += t;
+    }
+}
+
+/* c, what the ray of a path with `bounce` bounces found (emission, a light with a size, the world): the camera
+ * ray's is Emission (Environment for the world); after that the first bounce's shares split it, direct where
+ * that bounce's own ray found it. */
+inline void light_pass_found(const LightPasses *l, int slot, int bounce, float3 c, bool world)
+{
+    if (!light_passes_held(l)) return;
+    if (bounce == 0) {
+        __global float4 *to = world ? l->environment : l->emission;
+        if (to) to[slot] += (float4)(c, 0.0f);
+        return;
+    }
+    light_pass_add(l, slot, c, c * l->light_diffuse_weight[slot].xyz, c * l->light_glossy_weight[slot].xyz,
+                   bounce == 1);
+}
+
+#endif
