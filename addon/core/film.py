@@ -20,23 +20,34 @@ class Film:
     def bytes_per_pixel(held=P.FILM_BUFFERS):
         return sum(b.bytes_per_pixel for b in held)
 
-    def __init__(self, device, width, height, held=P.FILM_BUFFERS):
+    # adaptive sampling's own buffers (core/adaptive.py): the half-sample sums and converged flag (float4) and the
+    # check's mask (int) per pixel
+    ADAPTIVE_BYTES_PER_PIXEL = 16 + 4
+
+    def __init__(self, device, width, height, held=P.FILM_BUFFERS, adaptive=False):
         """`held`: the FILM_BUFFERS it holds (passes.held_buffers of the passes asked for); each other one is a
-        16-byte stand-in the kernels never touch (RenderParams.first_hit_passes), and reading it is an error."""
+        16-byte stand-in the kernels never touch (RenderParams.first_hit_passes), and reading it is an error.
+        `adaptive`: it holds adaptive sampling's buffers (else 16-byte stand-ins)."""
         self.device, self.width, self.height = device, int(width), int(height)
         self.held = tuple(held)
+        self.adaptive = bool(adaptive)
         pixels = self.width * self.height
         names = {b.name for b in self.held}
         for b in P.FILM_BUFFERS:
             setattr(self, b.name, device.empty(pixels * b.bytes_per_pixel if b.name in names else 16))
+        self.adaptive_aux = device.empty(pixels * 16 if adaptive else 16)
+        self.adaptive_mask = device.empty(pixels * 4 if adaptive else 16)
+        self.unconverged_count = device.empty(16)
         self.samples = 0
+        self.sample_limit = None  # the samples the render was asked for (adaptive sampling may stop before)
         self.partial_pixels = 0  # pixels (in row order) holding one more sample: a render stopped mid-sample
         self.clear()
 
     @property
     def nbytes(self):
         """Bytes of the buffers it holds (the stand-ins not counted)."""
-        return self.width * self.height * self.bytes_per_pixel(self.held)
+        return self.width * self.height * (self.bytes_per_pixel(self.held) +
+                                           (self.ADAPTIVE_BYTES_PER_PIXEL if self.adaptive else 0))
 
     def buffers(self):
         """{name: device buffer} of the buffers it holds, in FILM_BUFFERS order."""
@@ -44,7 +55,7 @@ class Film:
 
     def clear(self):
         cl, q = self.device.cl, self.device.queue
-        for buf in self.buffers().values():
+        for buf in [*self.buffers().values(), *((self.adaptive_aux,) if self.adaptive else ())]:
             cl.enqueue_fill_buffer(q, buf, np.zeros(1, np.float32), 0, buf.size)
         self.samples = 0
         self.partial_pixels = 0
@@ -61,12 +72,34 @@ class Film:
 
     def read_sums(self):
         """The raw per-pixel sums (FilmSums): what devices that render parts of one frame's samples add up."""
-        return FilmSums({b.name: self.sums(b.name) for b in self.held}, self.samples, self.partial_pixels)
+        return FilmSums({b.name: self.sums(b.name) for b in self.held}, self.samples, self.partial_pixels,
+                        self.sample_limit)
+
+    def read_adaptive(self):
+        """(H, W, 4) float32 of adaptive sampling's half-sample sums (rgb: twice the class-A samples' radiance)
+        and converged flag (w)."""
+        if not self.adaptive:
+            raise ValueError("this film holds no adaptive sampling buffers (RenderSettings.use_adaptive_sampling)")
+        out = np.empty((self.height, self.width, 4), np.float32)
+        self.device.cl.enqueue_copy(self.device.queue, out, self.adaptive_aux)
+        return out
 
     # The readers below are shared with FilmSums (they read through `sums`).
+    def pixel_samples(self):
+        """(H, W) float32 of the samples each pixel took, where the film counts them (adaptive sampling, the
+        Debug Sample Count pass); None where it does not (every pixel took `samples`)."""
+        held = {b.name for b in self.held} if hasattr(self, "held") else set(self.buffers)
+        return self.sums(P.SAMPLE_COUNT_BUFFER)[..., 0] if P.SAMPLE_COUNT_BUFFER in held else None
+
     def read(self, render_pass):
-        """A pass (RenderPass or its name) as its registry entry normalises it: (H, W, channels) float32."""
+        """A pass (RenderPass or its name) as its registry entry normalises it: (H, W, channels) float32. Where
+        the film counts each pixel's samples the passes divide by those counts."""
         p = P.by_name(render_pass) if isinstance(render_pass, str) else render_pass
+        if p.per_render:
+            return p.normalise(self.sums(p.buffer), self.sample_limit or self.samples, 0)
+        counts = self.pixel_samples()
+        if counts is not None:
+            return p.normalise(self.sums(p.buffer), counts, 0)
         return p.normalise(self.sums(p.buffer), self.samples, self.partial_pixels)
 
     def read_combined(self):
@@ -93,8 +126,9 @@ class FilmSums:
     Film. `+` adds two films of one window (disjoint samples of the same frame, rendered on different devices) in
     float64."""
 
-    def __init__(self, buffers, samples, partial_pixels=0):
+    def __init__(self, buffers, samples, partial_pixels=0, sample_limit=None):
         self.buffers, self.samples, self.partial_pixels = dict(buffers), samples, partial_pixels
+        self.sample_limit = sample_limit
 
     def __add__(self, other):
         if self.partial_pixels or other.partial_pixels:
@@ -105,6 +139,7 @@ class FilmSums:
     def sums(self, name):
         return self.buffers[name]
 
+    pixel_samples = Film.pixel_samples
     read = Film.read
     read_combined = Film.read_combined
     read_albedo = Film.read_albedo

@@ -20,6 +20,7 @@ import numpy as np
 from . import gpu_types as gt
 from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
+from .adaptive import AdaptiveSampling
 from .film import Film
 from .passes import FILM_BUFFERS, held_buffers
 from .kernel_interface import KernelArgs, slot_bytes
@@ -83,6 +84,12 @@ class RenderSettings:
     # The passes the render's film holds (Blender's names; Combined always): the film and path-slot buffers of the
     # others are not allocated (core/passes.py held_buffers). None: every pass.
     passes: tuple = None
+    # Adaptive sampling (core/adaptive.py), Cycles' Noise Threshold: off in the core API, so a render takes every
+    # sample unless asked (Blender's panel defaults to Cycles' on, 0.01, 0). Threshold 0: automatic from the
+    # samples; min samples 0: automatic from the threshold.
+    use_adaptive_sampling: bool = False
+    adaptive_threshold: float = 0.01
+    adaptive_min_samples: int = 0
 
     def validate(self):
         if self.width < 1 or self.height < 1:
@@ -98,9 +105,19 @@ class RenderSettings:
             raise ValueError("clamp values must not be negative (0 turns clamping off)")
         if not self.filter_glossy >= 0:
             raise ValueError(f"filter_glossy must not be negative (0 turns it off), not {self.filter_glossy}")
+        if not self.adaptive_threshold >= 0 or self.adaptive_min_samples < 0:
+            raise ValueError("the adaptive threshold and min samples must not be negative (0: automatic)")
         x0, y0, x1, y1 = self.window()
         if not (0 <= x0 < x1 <= self.width and 0 <= y0 < y1 <= self.height):
             raise ValueError(f"render region {self.region} must be a non-empty window of {self.width}x{self.height}")
+
+    def film_buffers(self):
+        """The FILM_BUFFERS a render with these settings holds (core/passes.py held_buffers)."""
+        return held_buffers(self.passes, self.adaptive() is not None)
+
+    def adaptive(self):
+        """The render's AdaptiveSampling (core/adaptive.py), None when it takes every sample."""
+        return AdaptiveSampling.of(self)
 
     def sample_numbers(self):
         """The sample numbers this render draws, in order."""
@@ -198,9 +215,10 @@ def frame_bytes(settings, split_light_groups=True, device_kind=None):
     """Device bytes of a render's path slots and film (what a render holds beside its scene); a scene whose light
     groups are not split holds one shadow ray per slot (before the scene's lights are known: assume two)."""
     pixels, slots, _ = frame_slots(settings, device_kind)
-    held = held_buffers(settings.passes)
+    held = settings.film_buffers()
     per_slot = slot_bytes(first_hit={b.name for b in held}) + (SPLIT_LIGHT_SLOT_BYTES if split_light_groups else 0)
-    return slots * per_slot + pixels * Film.bytes_per_pixel(held)
+    adaptive = Film.ADAPTIVE_BYTES_PER_PIXEL if settings.adaptive() is not None else 0
+    return slots * per_slot + pixels * (Film.bytes_per_pixel(held) + adaptive)
 
 
 def largest_frame_buffer(settings, device_kind=None):
@@ -431,11 +449,17 @@ class Renderer:
         devices that render disjoint sample numbers of one frame add up to the image one device makes."""
         settings.validate()
         layout = FrameLayout.of(settings, self.device.info.kind)
-        film = self.last_film = Film(self.device, layout.width, layout.height, held_buffers(settings.passes))
+        adaptive = settings.adaptive()
+        film = self.last_film = Film(self.device, layout.width, layout.height, settings.film_buffers(),
+                                     adaptive is not None)
+        film.sample_limit = settings.samples if adaptive is not None else None
         front = Wavefront(self, settings, layout, film)
         start = time.perf_counter()
         done = 0
-        for wave in sample_waves(settings.sample_numbers() if samples is None else samples, layout.per_wave):
+        # With adaptive sampling a wave ends where a convergence check comes (core/adaptive.py)
+        next_stop = None if adaptive is None else adaptive.next_check
+        for wave in sample_waves(settings.sample_numbers() if samples is None else samples, layout.per_wave,
+                                 next_stop):
             front.begin_wave(wave)
             for offset in layout.chunks():
                 front.begin_chunk(offset, wave)
@@ -458,8 +482,9 @@ class Renderer:
                 front.accumulate()
             done += len(wave)
             film.samples = done
-            if not self._keep_going(on_sample, done, settings, film, front, start):
-                break
+            converged = adaptive is not None and adaptive.checks_after(done) and front.converge() == 0
+            if not self._keep_going(on_sample, done, settings, film, front, start) or converged:
+                break  # stopped, or adaptive sampling: every pixel has converged
         self.device.queue.finish()
         return film
 
@@ -486,16 +511,19 @@ class Renderer:
         self.stats.rays[kind] += int(rays[0])
 
 
-def sample_waves(numbers, per_wave):
+def sample_waves(numbers, per_wave, next_stop=None):
     """The sample numbers in waves: the first wave one sample, each next one twice as many, up to per_wave
-    (core/sample_waves.py)."""
+    (core/sample_waves.py). `next_stop(done)`, when given, is the sample count after `done` at which a wave must
+    end (adaptive sampling's next convergence check)."""
     numbers = iter(numbers)
-    length = 1
+    length, done = 1, 0
     while True:
-        wave = list(itertools.islice(numbers, length))
+        take = length if next_stop is None else max(1, min(length, next_stop(done) - done))
+        wave = list(itertools.islice(numbers, take))
         if not wave:
             return
         yield wave
+        done += len(wave)
         length = min(per_wave, 2 * length)
 
 
@@ -525,11 +553,11 @@ class Wavefront:
     host time on PoCL, ~8 us each)."""
 
     KERNELS = ("generate_camera_rays", "gather_work_lists", "intersect_closest", "shade", "trace_shadow_rays",
-               "accumulate_samples")
+               "accumulate_samples", "adaptive_check", "adaptive_filter")
 
     def __init__(self, renderer, settings, layout, film):
         dev, sod = renderer.device, renderer.on_device
-        self.device, self.layout, self.count = dev, layout, renderer._count
+        self.device, self.layout, self.count, self.film = dev, layout, renderer._count, film
         self.params = ChunkParams(dev, render_params(settings, sod, layout))
         self.buffers = WaveBuffers(dev, layout.slots, layout.per_wave, sod.split_light_groups,
                                    {b.name for b in film.held})
@@ -540,6 +568,8 @@ class Wavefront:
         self.args = {**sod.scene_args(), **self.buffers.args, "camera": self.camera,
                      "filter_table": self.filter_table, "slot_count": layout.slots,
                      **{b.kernel_param: getattr(film, b.name) for b in FILM_BUFFERS},
+                     "adaptive_aux": film.adaptive_aux, "adaptive_mask": film.adaptive_mask,
+                     "unconverged_count": film.unconverged_count,
                      "sample_slots": layout.sample_slots,
                      # the sampler's seed (kernels/sampler.cl): the camera kernel begins every sample with it
                      "sampler_seed": (settings.seed * 0x9E3779B1 + 0x7F4A7C15) & 0xFFFFFFFF}
@@ -618,6 +648,18 @@ class Wavefront:
 
     def accumulate(self):
         enqueue(self.device, self.kernels["accumulate_samples"].kernel, self.layout.sample_slots)
+
+    def converge(self):
+        """Adaptive sampling's convergence check over the film (kernels/film.cl adaptive_check, adaptive_filter:
+        core/adaptive.py); returns how many pixels still take samples (one blocking read per check)."""
+        dev, film = self.device, self.film
+        pixels = self.layout.pixels
+        dev.cl.enqueue_fill_buffer(dev.queue, film.unconverged_count, np.int32(0), 0, 4)
+        for name in ("adaptive_check", "adaptive_filter"):
+            enqueue(dev, self.kernels[name].kernel, pixels)
+        left = np.empty(1, np.int32)
+        dev.cl.enqueue_copy(dev.queue, left, film.unconverged_count)
+        return int(left[0])
 
     def gather_work_lists(self, served=None, served_paths=None):
         """List the flagged slots into a live list: the live paths for the next intersect and shade, the shadow

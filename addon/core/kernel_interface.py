@@ -34,7 +34,7 @@ HEADER_PATH = Path(__file__).resolve().parent.parent / "kernels" / "kernel_inter
 
 # The kernels of the wavefront and the ray queries, in the order their macros appear in the header.
 KERNELS = ("generate_camera_rays", "intersect_closest", "intersect_any", "shade", "trace_shadow_rays",
-           "gather_work_lists", "accumulate_samples")
+           "gather_work_lists", "accumulate_samples", "adaptive_check", "adaptive_filter")
 # The kernels that take the whole scene group (and build a SceneBuffers from it).
 SCENE_KERNELS = ("intersect_closest", "intersect_any", "shade", "trace_shadow_rays")
 
@@ -56,7 +56,7 @@ _VECTOR_BYTES = {"int": 4, "uint": 4, "float": 4, "float2": 8, "float4": 16, "ui
 class Param:
     name: str
     ctype: str  # a buffer's element type (a struct of kernels/types.h or a vector type), or a scalar's type
-    group: str  # "frame", "scene", "wave", "film", "query" or "launch" (a scalar set per launch)
+    group: str  # "frame", "scene", "wave", "film", "adaptive", "query" or "launch" (a scalar set per launch)
     doc: str
     reads: tuple = ()  # kernels that read it (a scene parameter: every SCENE_KERNELS kernel)
     writes: tuple = ()  # kernels that write it
@@ -95,13 +95,16 @@ def _scene(name, ctype, doc, size=SCENE):
 
 
 _CAMERA = ("generate_camera_rays",)
+_ADAPTIVE = ("adaptive_check", "adaptive_filter")  # adaptive sampling's convergence test (core/adaptive.py)
+# film buffers the convergence test reads beside accumulate_samples: the Combined sums and the sample counts
+_FILM_READERS = {"combined": ("adaptive_check",), "sample_count": ("adaptive_check",)}
 _INTERSECT = ("intersect_closest", "intersect_any", "trace_shadow_rays")
 _SERVED = ("intersect_closest", "intersect_any", "shade", "trace_shadow_rays")  # kernels that serve a work list
 
 PARAMS = (
     # --- the frame: one per render (the parameter record one per chunk of pixels and wave length) ---
     Param("params", "RenderParams", "frame", "settings and scene counts (core/render_params.py)", size=ONE,
-          reads=("generate_camera_rays", "shade", "accumulate_samples")),
+          reads=("generate_camera_rays", "shade", "accumulate_samples") + _ADAPTIVE),
     Param("camera", "Camera", "frame", "the camera of the frame (core/camera.py)", size=ONE,
           reads=("generate_camera_rays", "shade")),
     Param("filter_table", "float", "frame", "the pixel filter's inverse CDF (core/pixel_filter.py)", size=TABLE,
@@ -169,7 +172,19 @@ PARAMS = (
     # --- the film (core/film.py): per-pixel sums ---
     # one row per FILM_BUFFERS entry of the pass registry (core/passes.py)
     *(Param(b.kernel_param, "float" if b.floats == 1 else f"float{b.floats}", "film", b.doc, size=PIXEL,
-            reads=("accumulate_samples",), writes=("accumulate_samples",)) for b in FILM_BUFFERS),
+            reads=("accumulate_samples",) + _FILM_READERS.get(b.name, ()), writes=("accumulate_samples",))
+      for b in FILM_BUFFERS),
+    # --- adaptive sampling (core/adaptive.py), beside the film (core/film.py; 16-byte stand-ins where it is
+    # off) ---
+    # the half-sample sums: rgb twice the sum of the class-A
+    # samples, w 1 once the pixel has converged (it then takes no more samples)
+    Param("adaptive_aux", "float4", "adaptive", "half-sample sums (rgb) and the converged flag (w)", size=PIXEL,
+          reads=("generate_camera_rays", "accumulate_samples", "adaptive_check"),
+          writes=("accumulate_samples", "adaptive_filter")),
+    Param("adaptive_mask", "int", "adaptive", "each pixel's own convergence at the last check", size=PIXEL,
+          reads=("adaptive_filter",), writes=("adaptive_check",)),
+    Param("unconverged_count", "int", "adaptive", "the pixels still sampling after the last check", size=ONE,
+          writes=("adaptive_filter",)),
     # --- ray queries' results (core/tracer.py) ---
     Param("occluded", "int", "query", "1 where the ray meets a shadow caster", size=QUERY,
           writes=("intersect_any",)),

@@ -82,6 +82,9 @@ FILM_BUFFERS = (
     # 1 - the first hit's mist (World > Mist Pass: start, depth, falloff) summed over the samples that hit; the
     # host takes 1 - sum / every sample, so a miss counts as mist 1, as Cycles' Mist pass
     FilmBuffer("mist", 1, "Mist sums (1 - mist)", FirstHit("float", "1 - the first hit's mist")),
+    # the samples each pixel took (1 per sample added to the film): adaptive sampling's converged pixels stop
+    # taking them (core/adaptive.py), so every pass divides by its pixel's own count where the film holds this
+    FilmBuffer("sample_count", 1, "samples taken per pixel"),
 )
 
 
@@ -94,12 +97,15 @@ def first_hit_bit(buffer):
     return 1 << next(k for k, b in enumerate(FIRST_HIT_FILM_BUFFERS) if b.name == buffer.name)
 
 
-def held_buffers(passes=None):
+def held_buffers(passes=None, adaptive=False):
     """The FILM_BUFFERS a render of these passes (Blender's names; None: every pass) holds: Combined's and those
-    the passes read. The others cost no film and no path-slot memory (core/film.py, core/wave_buffers.py)."""
+    the passes read, and with adaptive sampling the per-pixel sample count. The others cost no film and no
+    path-slot memory (core/film.py, core/wave_buffers.py)."""
     if passes is None:
         return FILM_BUFFERS
     wanted = {COMBINED.buffer} | {by_name(name).buffer for name in passes}
+    if adaptive:
+        wanted.add(SAMPLE_COUNT_BUFFER)
     return tuple(b for b in FILM_BUFFERS if b.name in wanted)
 
 
@@ -108,9 +114,16 @@ def first_hit_mask(buffers):
     return sum(first_hit_bit(b) for b in buffers if b.first_hit is not None)
 
 
+SAMPLE_COUNT_BUFFER = "sample_count"
+
+
 def combined_image(sums, samples, partial_pixels=0):
-    """Combined sums over their sample counts (pixels before `partial_pixels` hold one sample more)."""
+    """Combined sums over their sample counts: `samples` for every pixel (those before `partial_pixels` hold one
+    sample more), or an (H, W) array of each pixel's own count (the film's sample_count buffer)."""
     h, w = sums.shape[:2]
+    if np.ndim(samples) > 0:  # per-pixel counts: integers, exact in float32 up to 2^24
+        counts = np.maximum(np.asarray(samples, sums.dtype).reshape(h, w, 1), 1)
+        return (sums / counts).astype(np.float32)
     counts = np.full(w * h, max(samples, 1), sums.dtype)  # float32 sums: the division a device film always had
     counts[:partial_pixels] = samples + 1
     return (sums / counts.reshape(h, w, 1)).astype(np.float32)
@@ -147,6 +160,8 @@ class RenderPass:
     # defined by properties.py from own_toggles()); None: always written.
     toggle: Optional[str] = None
     description: str = ""  # CLRT's own toggle's tooltip
+    # True: `normalise` gets the render's sample limit (the samples it was asked for), not the pixels' counts
+    per_render: bool = False
 
     @property
     def channels(self):
@@ -185,6 +200,11 @@ def _mist(sums, samples, partial_pixels):
     return np.clip(1.0 - combined_image(sums, samples, partial_pixels), 0.0, 1.0)  # a miss: 1, as Cycles
 
 
+def _sample_count(sums, samples, partial_pixels):
+    # Cycles' Debug Sample Count: the samples a pixel took over the render's maximum (1 without adaptive sampling)
+    return (sums[..., 0:1] / np.float32(max(samples, 1))).astype(np.float32)
+
+
 PASSES = (
     RenderPass("Combined", "RGBA", "COLOR", "combined", combined_image),
     RenderPass("Depth", "Z", "VALUE", "depth", _depth, toggle="use_pass_z"),
@@ -196,6 +216,10 @@ PASSES = (
     RenderPass("Mist", "Z", "VALUE", "mist", _mist, toggle="use_pass_mist"),
     RenderPass("Denoising Albedo", "RGB", "COLOR", "albedo", _albedo, toggle="clrt.use_pass_albedo",
                description="Albedo of the first hit, for the compositor's Denoise node"),
+    RenderPass("Debug Sample Count", "X", "VALUE", "sample_count", _sample_count,
+               toggle="clrt.pass_debug_sample_count", per_render=True,
+               description="Number of samples per pixel taken, divided by the maximum number of samples. To "
+                           "analyze adaptive sampling"),
 )
 COMBINED = PASSES[0]
 _BY_NAME = {p.name: p for p in PASSES}

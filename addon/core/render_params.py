@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import gpu_types as gt
-from .passes import first_hit_mask, held_buffers
+from .passes import SAMPLE_COUNT_BUFFER, first_hit_mask
 from .sample_waves import wave_shape
 
 
@@ -75,7 +75,12 @@ def render_params(settings, on_device, layout):
     params["light_tree_nodes"] = on_device.light_tree_nodes
     params["split_light_groups"] = int(on_device.split_light_groups)
     # the first-hit buffers the render holds (the passes asked for: settings.passes)
-    params["first_hit_passes"] = first_hit_mask(held_buffers(settings.passes))
+    held = settings.film_buffers()
+    params["first_hit_passes"] = first_hit_mask(held)
+    # adaptive sampling (core/adaptive.py): the scaled threshold (0: off), and whether the film counts samples
+    adaptive = settings.adaptive()
+    params["adaptive_threshold"] = adaptive.threshold if adaptive is not None else 0.0
+    params["count_samples"] = int(any(b.name == SAMPLE_COUNT_BUFFER for b in held))
     # World > Mist Pass (kernels/shade.cl mist_at)
     start, depth, falloff = scene.mist
     params["mist_start"], params["mist_falloff"] = start, falloff

@@ -257,6 +257,11 @@ def _sample_tiles(renderers, settings, tiles, passes, host, report):
     done_samples = 0
     host.phase("sampling")
     stop = threading.Event()
+    if len(renderers) > 1 and settings.adaptive() is not None:
+        # Adaptive sampling decides per pixel from all of its samples in one film, so one device renders it
+        host.warning(f"adaptive sampling renders on one device ({renderers[0].device.name}); turn Noise "
+                     f"Threshold off to share the samples among {len(renderers)} devices")
+        renderers = renderers[:1]
 
     def should_stop():  # this thread, between polls
         return host.cancelled() or (limit > 0 and time.perf_counter() - render_start >= limit)

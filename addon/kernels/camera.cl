@@ -76,6 +76,13 @@ __kernel void generate_camera_rays(GENERATE_CAMERA_RAYS_PARAMS)
         paths[i].flags = 0;
         return;
     }
+    if (params->adaptive_threshold > 0.0f && adaptive_aux[pixel].w != 0.0f) {
+        /* adaptive sampling: the pixel has converged (core/adaptive.py), its slots take no sample and the work
+         * lists skip them; accumulate_samples adds nothing for it */
+        active[i] = 0;
+        paths[i].flags = 0;
+        return;
+    }
     uint sample_index = wave_samples[sub];
     int px = params->region_x + pixel % params->region_width;
     int py = params->region_y + pixel / params->region_width;

@@ -1,4 +1,5 @@
-/* Shadow-ray results and the film: per-sample radiance is summed per pixel; the host divides by the count. */
+/* Shadow-ray results and the film: per-sample radiance is summed per pixel; the host divides by the count. Adaptive
+ * sampling's convergence test (core/adaptive.py) works on the film too. */
 #ifndef CLRT_FILM_CL
 #define CLRT_FILM_CL
 #include "pocl_builtins.cl"
@@ -27,16 +28,29 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
     }
 }
 
+/* Adaptive sampling's half of the samples (core/adaptive.py sample_is_class_a): the parity of the sample number's
+ * odd bits. */
+HOT_INLINE bool sample_is_class_a(uint sample)
+{
+    return (popcount(sample & 0xAAAAAAAAu) & 1u) != 0u;
+}
+
 /* A wave's samples into the film, one work item per pixel of the wave: each adds the wave's samples of its pixel
  * in sample order (so no two work items add to one pixel, and the sums round as one sample per wave would), and
  * with each the first hit's passes that shade left in the slot (first_hit_*, written where PATH_PRIMARY_HIT;
- * a FirstHit's accumulate may read the sample's number, `sample`: the index passes keep sample 0's). */
+ * a FirstHit's accumulate may read the sample's number, `sample`: the index passes keep sample 0's). With
+ * adaptive sampling a converged pixel (adaptive_aux w, which changes only between waves) took no sample in
+ * this wave and adds nothing; the others add twice their class-A samples' radiance to the half-sample sums. Where
+ * the film counts samples, each sample added counts 1 in film_sample_count. */
 __kernel void accumulate_samples(ACCUMULATE_SAMPLES_PARAMS)
 {
     int p = get_global_id(0);
     int stride = params->sample_slots;
     if (p >= stride) return;
-    if (params->pixel_offset + p >= params->region_width * params->region_height) return;
+    int pixel = params->pixel_offset + p;
+    if (pixel >= params->region_width * params->region_height) return;
+    bool adaptive = params->adaptive_threshold > 0.0f;
+    if (adaptive && adaptive_aux[pixel].w != 0.0f) return; /* converged: its slots made no camera ray */
     for (int i = p; i < params->wave_slots; i += stride) {
         PathState path = paths[i];
         float3 L = path.radiance.xyz;
@@ -44,11 +58,52 @@ __kernel void accumulate_samples(ACCUMULATE_SAMPLES_PARAMS)
         bool primary_hit = (path.flags & PATH_PRIMARY_HIT) != 0;
         float alpha = (!params->transparent_film || primary_hit) ? 1.0f : 0.0f;
         film[path.pixel] += (float4)(L, alpha);
+        uint sample = wave_samples[i / stride]; /* the slot's sample number, which accumulate may read */
+        if (params->count_samples) film_sample_count[path.pixel] += 1.0f;
+        if (adaptive && sample_is_class_a(sample)) adaptive_aux[path.pixel] += (float4)(2.0f * L, 0.0f);
         if (primary_hit) { /* generated from core/passes.py's FILM_BUFFERS (kernels/kernel_interface.h) */
-            uint sample = wave_samples[i / stride]; /* the slot's sample number, which accumulate may read */
             ACCUMULATE_FIRST_HIT_PASSES(i, path.pixel)
         }
     }
+}
+
+/* Adaptive sampling's convergence test, one work item per pixel of the film (core/adaptive.py has the rule): a
+ * pixel that converged before stays so; another compares its Combined sums I with its half-sample sums A over
+ * its own sample count. The result goes to adaptive_mask; adaptive_filter then spreads it. */
+__kernel void adaptive_check(ADAPTIVE_CHECK_PARAMS)
+{
+    int p = get_global_id(0);
+    if (p >= params->region_width * params->region_height) return;
+    float4 A = adaptive_aux[p];
+    if (A.w != 0.0f) {
+        adaptive_mask[p] = 1;
+        return;
+    }
+    float4 I = film[p];
+    float inv_n = 1.0f / fmax(film_sample_count[p], 1.0f);
+    float difference = (fabs(I.x - A.x) + fabs(I.y - A.y) + fabs(I.z - A.z)) * inv_n;
+    float intensity = (I.x + I.y + I.z) * inv_n;
+    float normalize_by = intensity < 1.0f ? sqrt(fmax(intensity, 0.0f)) : intensity;
+    adaptive_mask[p] = difference / (0.0001f + normalize_by) < params->adaptive_threshold ? 1 : 0;
+}
+
+/* A pixel stops only where it and its 8 neighbours (within the film) converged: the x-then-y box filter of the
+ * mask, so a noisy region's edge keeps sampling. Writes the converged flag (aux w) and counts the pixels left. */
+__kernel void adaptive_filter(ADAPTIVE_FILTER_PARAMS)
+{
+    int p = get_global_id(0);
+    int w = params->region_width, h = params->region_height;
+    if (p >= w * h) return;
+    int x = p % w, y = p / w;
+    bool converged = true;
+    for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+            int qx = x + dx, qy = y + dy;
+            if (qx >= 0 && qx < w && qy >= 0 && qy < h && adaptive_mask[qy * w + qx] == 0) converged = false;
+        }
+    }
+    adaptive_aux[p].w = converged ? 1.0f : 0.0f;
+    if (!converged) atomic_inc(unconverged_count);
 }
 
 #endif

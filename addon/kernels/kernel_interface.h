@@ -109,6 +109,7 @@ typedef struct {
     __global PathState *paths,            \
     __global int *shadow_active,          \
     __global const uint *wave_samples,    \
+    __global const float4 *adaptive_aux,  \
     uint sampler_seed
 
 /* intersect_closest */
@@ -290,6 +291,23 @@ typedef struct {
     __global float4 *film_position,             \
     __global float4 *film_uv,                   \
     __global float2 *film_index,                \
-    __global float *film_mist
+    __global float *film_mist,                  \
+    __global float *film_sample_count,          \
+    __global float4 *adaptive_aux
+
+/* adaptive_check */
+#define ADAPTIVE_CHECK_PARAMS                 \
+    __global const RenderParams *params,      \
+    __global const float4 *film,              \
+    __global const float *film_sample_count,  \
+    __global const float4 *adaptive_aux,      \
+    __global int *adaptive_mask
+
+/* adaptive_filter */
+#define ADAPTIVE_FILTER_PARAMS            \
+    __global const RenderParams *params,  \
+    __global float4 *adaptive_aux,        \
+    __global const int *adaptive_mask,    \
+    __global int *unconverged_count
 
 #endif

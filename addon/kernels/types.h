@@ -629,7 +629,9 @@ typedef struct {
     float mist_falloff;   /* the exponent of its falloff: 2 quadratic, 1 linear, 0.5 inverse quadratic */
     int first_hit_passes; /* the first-hit buffers the render holds, a bit each (core/passes.py first_hit_bit):
                              shade writes and accumulate_samples adds only these (kernel_interface.h) */
-    int pad1, pad2;       /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
+    float adaptive_threshold; /* adaptive sampling (core/adaptive.py): the Noise Threshold x 5; 0: off (every
+                                 pixel takes every sample, no half-sample buffer) */
+    int count_samples;    /* 1: accumulate_samples counts each pixel's samples (film_sample_count is held) */
 } RenderParams;
 
 /* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:

@@ -49,10 +49,13 @@ def test_the_film_buffers_are_the_ones_accumulate_samples_sums_into():
 
 def test_the_film_allocates_the_registry_buffers_and_nothing_else(device):
     film = Film(device, 5, 3)
+    adaptive = ("adaptive_aux", "adaptive_mask", "unconverged_count")  # adaptive sampling's: stand-ins when off
     on_device = {name: value for name, value in vars(film).items() if isinstance(value, device.cl.Buffer)}
+    assert {name: on_device.pop(name).size for name in adaptive} == {name: 16 for name in adaptive}
     assert {name: buf.size for name, buf in on_device.items()} == \
         {b.name: 15 * b.bytes_per_pixel for b in P.FILM_BUFFERS}
     assert film.nbytes == sum(buf.size for buf in on_device.values())
+    assert Film(device, 5, 3, adaptive=True).nbytes == film.nbytes + 15 * Film.ADAPTIVE_BYTES_PER_PIXEL
     for b in P.FILM_BUFFERS:  # cleared: every sum starts at zero
         np.testing.assert_array_equal(film.sums(b.name), np.zeros((3, 5, b.floats), np.float32))
 
@@ -128,7 +131,8 @@ def test_the_view_layer_toggles_pick_the_passes():
         ["Combined", "Depth", "Denoising Albedo"]
     everything = view_layer(**{p.name: True for p in P.PASSES})
     assert P.enabled_passes(everything) == list(P.PASSES)
-    assert P.own_toggles() == {"use_pass_albedo": P.by_name("Denoising Albedo")}
+    assert P.own_toggles() == {"use_pass_albedo": P.by_name("Denoising Albedo"),
+                               "pass_debug_sample_count": P.by_name("Debug Sample Count")}
     assert P.toggle_owner(everything, "clrt.use_pass_albedo") == (everything.clrt, "use_pass_albedo")
 
 
