@@ -11,6 +11,28 @@ class CLRTRenderSettings(bpy.types.PropertyGroup):
                          soft_max=4096)
     viewport_samples: IntProperty(name="Viewport", description="Samples the viewport accumulates in Rendered "
                                   "shading (as Cycles' Viewport Max Samples)", default=1024, min=1, soft_max=4096)
+    # Sampling > Noise Threshold, with Cycles' names, meaning and defaults (core/adaptive.py)
+    use_adaptive_sampling: BoolProperty(name="Use Adaptive Sampling", description="Automatically reduce the "
+                                        "number of samples per pixel based on estimated noise level", default=True)
+    adaptive_threshold: FloatProperty(name="Adaptive Sampling Threshold", description="Noise level step to stop "
+                                      "sampling at, lower values reduce noise at the cost of render time. Zero for "
+                                      "automatic setting based on number of AA samples", default=0.01, min=0.0,
+                                      max=1.0, soft_min=0.001, precision=4)
+    adaptive_min_samples: IntProperty(name="Adaptive Min Samples", description="Minimum AA samples for adaptive "
+                                      "sampling, to discover noisy features before stopping sampling. Zero for "
+                                      "automatic setting based on noise threshold", default=0, min=0, max=4096)
+    use_preview_adaptive_sampling: BoolProperty(name="Use Adaptive Sampling", description="Automatically reduce "
+                                                "the number of samples per pixel based on estimated noise level, "
+                                                "for viewport renders", default=True)
+    preview_adaptive_threshold: FloatProperty(name="Adaptive Sampling Threshold", description="Noise level step "
+                                              "to stop sampling at, lower values reduce noise at the cost of render "
+                                              "time. Zero for automatic setting based on number of AA samples, for "
+                                              "viewport renders", default=0.1, min=0.0, max=1.0, soft_min=0.001,
+                                              precision=4)
+    preview_adaptive_min_samples: IntProperty(name="Adaptive Min Samples", description="Minimum AA samples for "
+                                              "adaptive sampling, to discover noisy features before stopping "
+                                              "sampling. Zero for automatic setting based on noise threshold, for "
+                                              "viewport renders", default=0, min=0, max=4096)
     viewport_start_resolution: IntProperty(name="Start Pixels", description="The viewport's first image has at "
                                            "most this many pixels across (squared); the resolution then doubles "
                                            "up to the Pixel Size (as Cycles' Start Pixels)", default=64, min=8,

@@ -91,18 +91,26 @@ def render_settings(scene, width, height, region, argv=None):
                               filter_width=s.filter_width, filter_glossy=s.blur_glossy,
                               caustics_reflective=s.caustics_reflective, caustics_refractive=s.caustics_refractive,
                               transparent_film=r.film_transparent, pixel_aspect=(r.pixel_aspect_x, r.pixel_aspect_y),
-                              time_limit=s.time_limit, region=region)
+                              time_limit=s.time_limit, region=region,
+                              use_adaptive_sampling=s.use_adaptive_sampling, adaptive_threshold=s.adaptive_threshold,
+                              adaptive_min_samples=s.adaptive_min_samples)
     picked = option_from_argv(SAMPLES_ARG, argv)
     if picked:
+        # A part of the frame's samples takes them all: adaptive sampling decides from every sample of a pixel,
+        # which no part holds (docs/farm.md)
         start, count = film_parts.parse_range(picked, s.samples)
-        settings = dataclasses.replace(settings, sample_start=start, samples=count)
+        settings = dataclasses.replace(settings, sample_start=start, samples=count, use_adaptive_sampling=False)
     return settings
 
 
 def viewport_settings(engine, scene):
-    """Rendered shading's ViewportSettings: the final render's settings with the viewport's sample count, no time
-    limit and square pixels, the viewport's Pixel Size and Start Pixels."""
+    """Rendered shading's ViewportSettings: the final render's settings with the viewport's sample count and
+    Noise Threshold, no time limit and square pixels, the viewport's Pixel Size and Start Pixels."""
     base = render_settings(scene, 1, 1, None, argv=[])
-    base = dataclasses.replace(base, samples=scene.clrt.viewport_samples, time_limit=0.0, pixel_aspect=(1.0, 1.0))
+    s = scene.clrt
+    base = dataclasses.replace(base, samples=s.viewport_samples, time_limit=0.0, pixel_aspect=(1.0, 1.0),
+                               use_adaptive_sampling=s.use_preview_adaptive_sampling,
+                               adaptive_threshold=s.preview_adaptive_threshold,
+                               adaptive_min_samples=s.preview_adaptive_min_samples)
     return core_viewport.ViewportSettings(base, engine.get_preview_pixel_size(scene),
                                           scene.clrt.viewport_start_resolution)

@@ -289,6 +289,7 @@ def instance_child(engine, count, samples):
         scene.cycles.use_adaptive_sampling = False
     else:
         scene.clrt.samples = samples
+        scene.clrt.use_adaptive_sampling = False  # every sample, as Cycles' above (its Noise Threshold is on too)
     # The process's peak is often bpy's own (its import peaks above a small render): Linux can reset the peak
     # (clear_refs 5), so the render's own peak is measured too, where the kernel allows it.
     render_peak = reset_peak_rss()

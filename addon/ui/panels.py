@@ -42,7 +42,18 @@ class CLRT_PT_sampling(CLRTPanel, bpy.types.Panel):
     def draw(self, context):
         s = context.scene.clrt
         layout = self.property_layout()
-        col = layout.column(heading="Samples", align=True)
+        # Noise Threshold as Cycles draws it: the toggle and the threshold on one row, Min Samples below it
+        for label, prefix in (("Noise Threshold", ""), ("Viewport Noise Threshold", "preview_")):
+            heading = layout.column(align=True, heading=label)
+            row = heading.row(align=True)
+            row.prop(s, f"use_{prefix}adaptive_sampling", text="")
+            sub = row.row()
+            sub.active = getattr(s, f"use_{prefix}adaptive_sampling")
+            sub.prop(s, f"{prefix}adaptive_threshold", text="")
+            if getattr(s, f"use_{prefix}adaptive_sampling"):
+                heading.prop(s, f"{prefix}adaptive_min_samples", text="Min Samples")
+        adaptive = s.use_adaptive_sampling or s.use_preview_adaptive_sampling
+        col = layout.column(heading="Max Samples" if adaptive else "Samples", align=True)
         col.prop(s, "samples")
         col.prop(s, "viewport_samples")
         layout.prop(s, "time_limit")

@@ -38,7 +38,16 @@ def empty_scene(width=64, height=64):
     c.use_adaptive_sampling = False
     c.pixel_filter_type = 'BLACKMAN_HARRIS'
     c.filter_width = 1.5
+    fixed_samples(scene)
     return scene
+
+
+def fixed_samples(scene):
+    """Every pixel takes every sample in both engines (their Noise Threshold defaults to on): the comparisons
+    hold fixed sample counts; tests/blender/test_adaptive.py turns it back on."""
+    scene.cycles.use_adaptive_sampling = scene.cycles.use_preview_adaptive_sampling = False
+    if hasattr(scene, "clrt"):
+        scene.clrt.use_adaptive_sampling = scene.clrt.use_preview_adaptive_sampling = False
 
 
 def blank_material(name):
@@ -235,6 +244,7 @@ def configure(scene, engine, samples, seed=0, bounces=4):
         s.seed = seed
         s.max_bounces = s.diffuse_bounces = s.glossy_bounces = s.transmission_bounces = bounces
         s.sample_clamp_direct = s.sample_clamp_indirect = 0.0
+    fixed_samples(scene)  # test_adaptive.py turns Noise Threshold on after configure()
 
 
 def render(scene, engine, samples, seed=0, bounces=4, path=None):
