@@ -115,6 +115,9 @@ FILM_BUFFERS = (
       for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect")),
     FilmBuffer("emission", 4, "Emission sums", light=PathSum("what the camera ray found emitting")),
     FilmBuffer("environment", 4, "Environment sums", light=PathSum("the world the camera ray found")),
+    # the samples each pixel took (1 per sample added to the film): adaptive sampling's converged pixels stop
+    # taking them (core/adaptive.py), so every pass divides by its pixel's own count where the film holds this
+    FilmBuffer("sample_count", 1, "samples taken per pixel"),
 )
 
 
@@ -128,12 +131,15 @@ def first_hit_bit(buffer):
     return 1 << next(k for k, b in enumerate(FIRST_HIT_FILM_BUFFERS) if b.name == buffer.name)
 
 
-def held_buffers(passes=None):
+def held_buffers(passes=None, adaptive=False):
     """The FILM_BUFFERS a render of these passes (Blender's names; None: every pass) holds: Combined's and those
-    the passes read. The others cost no film and no path-slot memory (core/film.py, core/wave_buffers.py)."""
+    the passes read, and with adaptive sampling the per-pixel sample count. The others cost no film and no
+    path-slot memory (core/film.py, core/wave_buffers.py)."""
     if passes is None:
         return FILM_BUFFERS
     wanted = {COMBINED.buffer} | {b for name in passes for b in by_name(name).buffers}
+    if adaptive:
+        wanted.add(SAMPLE_COUNT_BUFFER)
     return tuple(b for b in FILM_BUFFERS if b.name in wanted)
 
 
@@ -153,9 +159,16 @@ def light_mask(buffers):
     return sum(light_bit(b) for b in buffers if b.light is not None)
 
 
+SAMPLE_COUNT_BUFFER = "sample_count"
+
+
 def combined_image(sums, samples, partial_pixels=0):
-    """Combined sums over their sample counts (pixels before `partial_pixels` hold one sample more)."""
+    """Combined sums over their sample counts: `samples` for every pixel (those before `partial_pixels` hold one
+    sample more), or an (H, W) array of each pixel's own count (the film's sample_count buffer)."""
     h, w = sums.shape[:2]
+    if np.ndim(samples) > 0:  # per-pixel counts: integers, exact in float32 up to 2^24
+        counts = np.maximum(np.asarray(samples, sums.dtype).reshape(h, w, 1), 1)
+        return (sums / counts).astype(np.float32)
     counts = np.full(w * h, max(samples, 1), sums.dtype)  # float32 sums: the division a device film always had
     counts[:partial_pixels] = samples + 1
     return (sums / counts.reshape(h, w, 1)).astype(np.float32)
@@ -207,6 +220,8 @@ class RenderPass:
     # A second FILM_BUFFERS entry whose sums the pass is divided by (read_pass: a light pass by its colour, as
     # Cycles writes Diffuse Direct etc.); the render holds it too.
     divide_by: Optional[str] = None
+    # True: `normalise` gets the render's sample limit (the samples it was asked for), not the pixels' counts
+    per_render: bool = False
 
     @property
     def channels(self):
@@ -263,6 +278,11 @@ def _mist(sums, samples, partial_pixels):
     return np.clip(1.0 - combined_image(sums, samples, partial_pixels), 0.0, 1.0)  # a miss: 1, as Cycles
 
 
+def _sample_count(sums, samples, partial_pixels):
+    # Cycles' Debug Sample Count: the samples a pixel took over the render's maximum (1 without adaptive sampling)
+    return (sums[..., 0:1] / np.float32(max(samples, 1))).astype(np.float32)
+
+
 PASSES = (
     RenderPass("Combined", "RGBA", "COLOR", "combined", combined_image),
     RenderPass("Depth", "Z", "VALUE", "depth", _depth, toggle="use_pass_z"),
@@ -283,6 +303,10 @@ PASSES = (
       for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect", "color")),
     RenderPass("Emission", "RGB", "COLOR", "emission", _rgb, toggle="use_pass_emit"),
     RenderPass("Environment", "RGB", "COLOR", "environment", _rgb, toggle="use_pass_environment"),
+    RenderPass("Debug Sample Count", "X", "VALUE", "sample_count", _sample_count,
+               toggle="clrt.pass_debug_sample_count", per_render=True,
+               description="Number of samples per pixel taken, divided by the maximum number of samples. To "
+                           "analyze adaptive sampling"),
 )
 COMBINED = PASSES[0]
 _BY_NAME = {p.name: p for p in PASSES}

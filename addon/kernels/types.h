@@ -641,7 +641,10 @@ typedef struct {
                              shade writes and accumulate_samples adds only these (kernel_interface.h) */
     int light_passes;     /* the light passes' buffers the render holds, a bit each (core/passes.py light_bit); 0:
                              shade keeps no light passes (kernel_interface.h LIGHT_PASSES) */
-    int pad2;             /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
+    float adaptive_threshold; /* adaptive sampling (core/adaptive.py): the Noise Threshold x 5; 0: off (every
+                                 pixel takes every sample, no half-sample buffer) */
+    int count_samples;    /* 1: accumulate_samples counts each pixel's samples (film_sample_count is held) */
+    int pad1, pad2, pad3; /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
 } RenderParams;
 
 /* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:
