@@ -119,8 +119,13 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         CLRTRenderEngine.last_export = None
         try:
             # light node trees run on the first device the frame renders on (asked only when a tree needs it)
+            # motion blur: the camera's and the instances' matrices at the shutter's start and end (frame_set)
+            motion_warnings = []
+            motion = export.motion.sample_shutter(self, depsgraph, self.camera_override or depsgraph.scene.camera,
+                                                  motion_warnings.append)
             arrays, stats = export.export_scene(depsgraph, self.camera_override, cancelled=self.cancel_requested,
-                                                light_device=lambda: render_devices()[0])
+                                                light_device=lambda: render_devices()[0], motion=motion)
+            stats.warnings = motion_warnings + list(stats.warnings)
         except RenderCancelled:
             print("CLRT: cancelled during export", flush=True)
             return self._empty_result(depsgraph)

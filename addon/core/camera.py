@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import gpu_types as gt
+from . import motion
 
 SENSOR_FITS = ("AUTO", "HORIZONTAL", "VERTICAL")
 CAMERA_KINDS = ("PERSP", "ORTHO", "PANO")
@@ -50,6 +51,8 @@ class Camera:
     latitude_max: float = 0.5 * np.pi
     longitude_min: float = -np.pi
     longitude_max: float = np.pi
+    # Camera motion blur (core/motion.py): (2, 4, 4) camera-to-world at the shutter's start and end; None: still.
+    motion: np.ndarray = None
 
     def validate(self):
         if self.kind not in CAMERA_KINDS:
@@ -70,6 +73,10 @@ class Camera:
             raise ValueError("camera lens and sensor sizes must be positive")
         if self.kind == "ORTHO" and not self.ortho_scale > 0:
             raise ValueError("orthographic scale must be positive")
+        if self.motion is not None:
+            mm = np.asarray(self.motion, np.float64)
+            if mm.shape != (2, 4, 4) or not np.isfinite(mm).all():
+                raise ValueError("camera motion must be two finite 4x4 matrices (the shutter's start and end)")
         if not (0 <= self.clip_start < self.clip_end):
             raise ValueError("camera clip start must be below clip end")
         if self.aperture_radius < 0 or (self.aperture_radius > 0 and not self.focus_distance > 0):
@@ -100,11 +107,22 @@ class Camera:
             half_w = half_h * w / h
         return half_w, half_h, fitted
 
-    def to_device(self, width, height, pixel_aspect=(1.0, 1.0)):
-        """The kernels' Camera record for an image of width x height pixels."""
+    def to_device(self, width, height, pixel_aspect=(1.0, 1.0), ray_times=False):
+        """The kernels' Camera record for an image of width x height pixels; `ray_times`: rays carry a time in the
+        shutter (motion blur of the camera or of objects)."""
         self.validate()
-        if self.kind == "PANO":
-            return self._panorama_record(width, height, pixel_aspect)
+        rec = self._panorama_record(width, height, pixel_aspect) if self.kind == "PANO" else \
+            self._plane_record(width, height, pixel_aspect)
+        moves = self.motion is not None and motion.moves(self.motion[0], self.motion[1])
+        if moves:
+            frame = motion.rigid(self.matrix_world)
+            inverse = np.linalg.inv(frame)
+            rec["from_frame"] = inverse[:3]
+            rec["motion"] = motion.motion_record(motion.rigid(self.motion[0]), motion.rigid(self.motion[1]))
+        rec["motion_info"][:2] = (1.0 if moves else 0.0, 1.0 if (moves or ray_times) else 0.0)
+        return rec
+
+    def _plane_record(self, width, height, pixel_aspect):
         m = np.asarray(self.matrix_world, dtype=np.float64)
         # Remove scale from the basis: Blender cameras may be scaled, which must not change the view.
         x_axis = m[:3, 0] / np.linalg.norm(m[:3, 0])

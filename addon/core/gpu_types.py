@@ -39,7 +39,8 @@ EMITTER = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4)])
 LIGHT_TREE_NODE = np.dtype([("bounds_min", _f4), ("bounds_max", _f4), ("cone", _f4), ("spread", _f4)])
 LIGHT = np.dtype([("position", _f4), ("direction", _f4), ("color", _f4), ("axis_u", _f4), ("axis_v", _f4)])
 CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _f4), ("shift", _f4),
-                   ("panorama", _f4)])
+                   ("panorama", _f4), ("motion_info", _f4), ("motion", np.float32, (8, 4)),
+                   ("from_frame", np.float32, (3, 4))])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
                        ("world_pdf", _f), ("lobe_bounces", (np.int32, 4)), ("light_normal", _f4),
                        ("min_ray_pdf", _f), ("last_bounce", _i4), ("pad1", _i4), ("pad2", _i4)])

@@ -24,7 +24,7 @@ from .adaptive import AdaptiveSampling
 from .film import Film
 from .passes import FILM_BUFFERS, held_buffers
 from .kernel_interface import KernelArgs, slot_bytes
-from .kernel_launch import enqueue, program_for
+from .kernel_launch import enqueue, program_for, scene_bvh_moves
 from .launch_sizes import LaunchSizes, exact_launch_sizes
 from .light_sampling import build_light_sampling
 from .materials import pack_materials
@@ -256,7 +256,7 @@ def estimate_device_bytes(scene, settings):
     small = program_bytes + (len(textures) + 1) * gt.TEXTURE_INFO.itemsize + m * gt.MATERIAL.itemsize + \
         closures * gt.CLOSURE.itemsize + len(scene.lights) * (gt.LIGHT.itemsize + gt.EMITTER.itemsize + 4 +
                                                              2 * gt.LIGHT_TREE_NODE.itemsize) + \
-        gt.EMITTER.itemsize + 4 + 20 * 16  # the world's emitter entry; twenty buffers of at least 16 bytes
+        gt.EMITTER.itemsize + 4 + 21 * 16  # the world's emitter entry; 21 buffers of at least 16 bytes
     # Per instance (a scene without instances is one): its record, at most two top-level nodes, its material
     # slots. An emissive mesh in many instances adds an emitter entry per instance and triangle; the exact check
     # after the upload counts those.
@@ -264,6 +264,8 @@ def estimate_device_bytes(scene, settings):
     slots = len(getattr(scene, "material_slots", None) if getattr(scene, "material_slots", None) is not None
                 else ()) * 4
     per_instance = gt.INSTANCE.itemsize + 2 * gt.BVH_NODE.itemsize + gt.OBJECT_SHADING.itemsize
+    if getattr(scene, "instance_motion", None) is not None:  # a moving instance's motion record (core/motion.py)
+        per_instance += 8 * 16
     largest = max(n * max(per_tri), corner_colors, attributes, texels, world_table, instances * per_instance,
                   largest_frame_buffer(settings))
     return (n * sum(per_tri) + corner_colors + attributes + texels + world_table + small +
@@ -288,6 +290,13 @@ class SceneOnDevice:
         self.kernel_program = None
         self._upload_shading()
 
+    @property
+    def moves(self):
+        """Whether anything moves over the shutter (motion blur, core/motion.py): an instance or the camera."""
+        cam = self.scene.camera.motion
+        from .motion import moves
+        return scene_bvh_moves(self.scene_bvh) or (cam is not None and moves(cam[0], cam[1]))
+
     def update_shading(self, scene):
         """Replace everything but the geometry: materials, closures, textures, lights, world, per-triangle
         shading records (normals, UVs, material ids), the instances' material slots and the light distribution,
@@ -308,7 +317,7 @@ class SceneOnDevice:
         a shader program (kernels/types.h CLRT_FEATURE_SVM), built or taken from the caches by Device.program."""
         programs = self.scene.programs
         uses = self.scene.world_program is not None or (programs is not None and any(p is not None for p in programs))
-        self.kernel_program = program_for(self.device, self.scene_bvh, shader_programs=uses)
+        self.kernel_program = program_for(self.device, self.scene_bvh, shader_programs=uses, motion=self.moves)
         self.kernels = self.device.kernels(self.kernel_program)
 
     def _upload_shading(self):
@@ -562,8 +571,9 @@ class Wavefront:
         self.buffers = WaveBuffers(dev, layout.slots, layout.per_wave, sod.split_light_groups,
                                    {b.name for b in film.held})
         self.seed = settings.seed
+        # rays carry a time in the shutter where anything moves (motion blur: core/motion.py)
         self.camera = dev.upload(sod.scene.camera.to_device(int(settings.width), int(settings.height),
-                                                            settings.pixel_aspect))
+                                                            settings.pixel_aspect, ray_times=sod.moves))
         self.filter_table = dev.upload(filter_table(settings.filter_width))
         self.args = {**sod.scene_args(), **self.buffers.args, "camera": self.camera,
                      "filter_table": self.filter_table, "slot_count": layout.slots,

@@ -106,6 +106,9 @@ class SceneArrays:
     # exported for. None: no such channels. flattened() drops them (they are per instance).
     instance_attributes: np.ndarray = None
     instance_attribute_names: list = None
+    # Transform motion blur (core/motion.py): (I, 2, 4, 4) float64, each instance's object-to-world matrix at the
+    # shutter's start and end (a static instance's are its matrix twice). None: nothing moves.
+    instance_motion: np.ndarray = None
 
     PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
                            "material_specular_ior_level": 0.0}
@@ -235,6 +238,14 @@ class SceneArrays:
             if not np.isfinite(values).all():
                 raise SceneError("instance attributes contain NaN or infinite values")
             normalized.instance_attributes, normalized.instance_attribute_names = values, names
+        if self.instance_motion is not None:
+            motion = np.asarray(self.instance_motion, np.float64)
+            if motion.shape != (count, 2, 4, 4) or not np.isfinite(motion).all():
+                raise SceneError(f"instance_motion must be ({count}, 2, 4, 4) finite matrices: each instance's at "
+                                 f"the shutter's start and end; not {motion.shape}")
+            if np.abs(np.linalg.det(motion[:, :, :3, :3])).min(initial=1.0) < 1e-12:
+                raise SceneError("instance_motion holds a singular matrix")
+            normalized.instance_motion = motion
         return normalized
 
     def _normalized_programs(self, m, closures):
@@ -365,6 +376,8 @@ class SceneArrays:
             **({} if s.corner_attributes is None else {
                 "corner_attributes": s.corner_attributes,
                 "attribute_names_json": np.array(json.dumps(s.attribute_names))}),
+            **({} if s.instance_motion is None else {"instance_motion": s.instance_motion}),
+            **({} if cam.motion is None else {"camera_motion": np.asarray(cam.motion, np.float64)}),
             **({} if s.instance_attributes is None else {
                 "instance_attributes": s.instance_attributes,
                 "instance_attribute_names_json": np.array(json.dumps(s.instance_attribute_names))}),
@@ -378,7 +391,8 @@ class SceneArrays:
             if "camera_panorama_type" in z.files:
                 numbers["panorama_type"] = str(z["camera_panorama_type"])
             cam = Camera(kind=str(z["camera_kind"]), sensor_fit=str(z["camera_sensor_fit"]),
-                         matrix_world=z["camera_matrix_world"], **numbers)
+                         matrix_world=z["camera_matrix_world"], **numbers,
+                         motion=z["camera_motion"] if "camera_motion" in z.files else None)
             # files written before closures, textures and world maps were saved load without them
             meta = json.loads(str(z["textures_json"])) if "textures_json" in z.files else []
             textures = [Texture(z[f"texture_{i}"], **m) for i, m in enumerate(meta)]
@@ -401,7 +415,7 @@ class SceneArrays:
                        **{name: z[name] for name in ("meshes", "instances", "material_slots", "instance_color",
                                                      "instance_random", "corner_colors", "corner_attributes",
                                                      "instance_attributes", "instance_pass_index",
-                                                     "material_pass_index", "mist") if name in z.files},
+                                                     "material_pass_index", "mist", "instance_motion") if name in z.files},
                        attribute_names=(json.loads(str(z["attribute_names_json"])) if "attribute_names_json" in z.files
                                         else None),
                        instance_attribute_names=(json.loads(str(z["instance_attribute_names_json"]))

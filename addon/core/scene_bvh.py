@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import gpu_types as gt
+from . import motion
 from .bvh import BVH, build_box_tree, build_bvh, _offset_refs
 
 # A transformed instance's world box is widened by this much of its largest coordinate: the ray moved into object
@@ -33,6 +34,9 @@ class SceneBVH:
     instances: np.ndarray  # (J,) gpu_types.INSTANCE records, TLAS order (info.w filled by the light sampler)
     bounds: np.ndarray  # (2, 3) world box of every instance
     blas_depth: int
+    # (M * 8, 4) float32: the moving instances' motion records (core/motion.py; Instance.scale.y points in), one
+    # placeholder row where nothing moves
+    motion: np.ndarray = None
 
     @property
     def blas_stack_size(self):
@@ -82,13 +86,27 @@ def build_scene_bvh(scene, blas_for=None, progress=None):
     matrices = table["matrix"][keep]
     identity = (matrices == np.eye(4)).all(axis=(1, 2))
     lo, hi = _instance_boxes([blas[m].bounds for m in table["mesh"][keep]], matrices, identity)
+    steps = getattr(scene, "instance_motion", None)
+    moving = np.zeros(keep.size, bool)
+    if steps is not None:
+        steps = np.asarray(steps, np.float64)[keep]
+        moving = np.array([motion.moves(a, b) for a, b in steps], bool)
+        for j in np.flatnonzero(moving):
+            lo[j], hi[j] = _motion_box(blas[table["mesh"][keep[j]]].bounds, steps[j])
+        identity &= ~moving
     tlas = build_box_tree(lo, hi)
     order = keep[tlas.order]
     records = _instance_records(table[order], identity[tlas.order], roots)
+    motion_records = np.zeros((1, 4), np.float32)  # a placeholder where nothing moves
+    moved = np.flatnonzero(moving[tlas.order])
+    if moved.size:
+        motion_records = np.concatenate([motion.motion_record(*steps[tlas.order[j]]) for j in moved])
+        records["info"][moved, 2] |= gt.INSTANCE_MOTION
+        records["scale"][moved, 1] = gt.int_bits_as_float(np.arange(moved.size) * motion.MOTION_RECORD_FLOAT4)
     bounds = np.stack([lo.min(axis=0), hi.max(axis=0)]) if keep.size else np.zeros((2, 3), np.float32)
     depth = max((b.depth for b in blas if b is not None), default=1)
     return SceneBVH(blas=blas, nodes=nodes, triangles=packed, blas_root=roots, tlas=tlas, instance_order=order,
-                    instances=records, bounds=bounds.astype(np.float32), blas_depth=depth)
+                    instances=records, bounds=bounds.astype(np.float32), blas_depth=depth, motion=motion_records)
 
 
 def _concatenate(blas, mesh_first):
@@ -137,6 +155,15 @@ def _instance_boxes(mesh_bounds, matrices, identity):
     exact = b.astype(np.float32)
     lo32[identity], hi32[identity] = exact[identity, 0], exact[identity, 1]
     return lo32, hi32
+
+
+def _motion_box(mesh_bounds, steps):
+    """The float32 world box of a moving instance over the whole shutter (core/motion.py motion_bounds), rounded
+    outwards and widened by BOX_MARGIN as a still instance's."""
+    lo, hi = motion.motion_bounds(mesh_bounds, steps[0], steps[1])
+    margin = BOX_MARGIN * max(np.abs(lo).max(), np.abs(hi).max())
+    return (np.nextafter((lo - margin).astype(np.float32), np.float32(-np.inf)),
+            np.nextafter((hi + margin).astype(np.float32), np.float32(np.inf)))
 
 
 def _instance_records(rows, identity, roots):
@@ -193,6 +220,7 @@ class BVHOnDevice:
         self.nodes = device.upload(scene_bvh.nodes if scene_bvh.nodes.size else placeholder)
         self.triangles = device.upload(scene_bvh.triangles if scene_bvh.triangles.size
                                        else np.zeros(1, gt.PACKED_TRIANGLE))
+        self.motion = device.upload(scene_bvh.motion if scene_bvh.motion is not None else np.zeros((1, 4), np.float32))
         self._set_args()
 
     def set_instances(self, device, instances):
@@ -204,7 +232,7 @@ class BVHOnDevice:
     def _set_args(self):
         self.scene_args = {"tlas": self.tlas, "tlas_root": np.uint32(self.scene_bvh.tlas.root).view(np.int32),
                            "instances": self.instances, "instance_count": self.scene_bvh.instance_count,
-                           "nodes": self.nodes, "tris": self.triangles}
+                           "nodes": self.nodes, "tris": self.triangles, "motion": self.motion}
 
     def buffers(self):
-        return (self.tlas, self.instances, self.nodes, self.triangles)
+        return (self.tlas, self.instances, self.nodes, self.triangles, self.motion)

@@ -31,6 +31,11 @@ class Tracer:
         self.args.update(self.on_device.scene_args)
         self.args.update(wave_samples=placeholder, alpha_seed=0, sample_slots=1)
 
+    def _times(self, n, times):
+        """The rays' times in the shutter (motion blur), [0, 1]; None: all 0.5."""
+        t = np.broadcast_to(np.asarray(0.5 if times is None else times, np.float32), (max(n, 1),))
+        return self.device.upload(np.ascontiguousarray(t))
+
     def _rays(self, origins, directions, tmin, tmax):
         o = np.asarray(origins, np.float32).reshape(-1, 3)
         d = np.asarray(directions, np.float32).reshape(-1, 3)
@@ -52,10 +57,11 @@ class Tracer:
         args.set(rays=rays, work_list=every_ray, work_count=count, **results)
         enqueue(self.device, args.check(), n)
 
-    def _closest_hits(self, origins, directions, tmin, tmax, ray_mask):
+    def _closest_hits(self, origins, directions, tmin, tmax, ray_mask, times=None):
         n, rays = self._rays(origins, directions, tmin, tmax)
         hits_buf = self.device.empty(max(n, 1) * gt.HIT.itemsize)
-        self._run("intersect_closest", n, rays, hits=hits_buf, ray_mask=ray_mask)
+        ray_time = self._times(n, times)
+        self._run("intersect_closest", n, rays, hits=hits_buf, ray_mask=ray_mask, ray_time=ray_time)
         hits = np.empty(n, gt.HIT)
         if n:
             self.device.cl.enqueue_copy(self.device.queue, hits, hits_buf)
@@ -68,9 +74,11 @@ class Tracer:
         t = np.where(hits["prim"] >= 0, hits["t"], np.inf).astype(np.float32)
         return t, hits["prim"].copy(), hits["u"].copy(), hits["v"].copy()
 
-    def closest_instance(self, origins, directions, tmin=0.0, tmax=np.inf, ray_mask=gt.INSTANCE_VISIBLE_CAMERA):
-        """(t, prim, instance, u, v): as closest, with the scene instance hit (-1 on a miss)."""
-        hits = self._closest_hits(origins, directions, tmin, tmax, ray_mask)
+    def closest_instance(self, origins, directions, tmin=0.0, tmax=np.inf, ray_mask=gt.INSTANCE_VISIBLE_CAMERA,
+                         times=None):
+        """(t, prim, instance, u, v): as closest, with the scene instance hit (-1 on a miss); `times`: each ray's
+        time in the shutter, [0, 1] (motion blur; None: 0.5)."""
+        hits = self._closest_hits(origins, directions, tmin, tmax, ray_mask, times)
         hit = hits["prim"] >= 0
         t = np.where(hit, hits["t"], np.inf).astype(np.float32)
         instance = np.where(hit, self.scene_bvh.instance_order[np.maximum(hits["instance"], 0)]
@@ -81,7 +89,8 @@ class Tracer:
         """True for each ray that meets any shadow-casting triangle in (tmin, tmax)."""
         n, rays = self._rays(origins, directions, tmin, tmax)
         out_buf = self.device.empty(max(n, 1) * 4)
-        self._run("intersect_any", n, rays, occluded=out_buf)
+        ray_time = self._times(n, None)
+        self._run("intersect_any", n, rays, occluded=out_buf, ray_time=ray_time)
         out = np.empty(n, np.int32)
         if n:
             self.device.cl.enqueue_copy(self.device.queue, out, out_buf)

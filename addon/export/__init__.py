@@ -11,6 +11,7 @@ from ..core import gpu_types as gt
 from ..core.errors import RenderCancelled
 from ..core.scene import instance_table
 from . import attributes, camera, lights, materials, meshes, textures, world
+from . import motion as shutter
 
 CANCEL_CHECK_EVERY = 32  # instances between two looks at Esc (mesh reads look between their steps as well)
 
@@ -71,6 +72,7 @@ class _Geometry:
         self.inst_color, self.inst_random = [], []  # Object Info > Color and Random (shader programs)
         self.inst_attributes = []  # per instance: the RGBA of each Object / Instancer attribute known by then
         self.inst_pass_index = []  # per instance: its object's pass_index (Object Index pass)
+        self.inst_motion = []  # per instance: its (2, 4, 4) matrices at the shutter's start and end, or None
         self._keep = []
         self.skipped_triangles = 0
         self.instanced_triangles = 0
@@ -132,7 +134,7 @@ class _Geometry:
             have.setdefault(name, None)
 
     def add_instance(self, mesh, matrix, named_slots, visibility, color=(1.0, 1.0, 1.0, 1.0), random=0.0,
-                     attributes=(), pass_index=0):
+                     attributes=(), pass_index=0, motion=None):
         """Place a mesh; named_slots is (object name, its slots' material indices), the same tuple object for
         every instance of one object; color and random are its Object Info, pass_index its object's (Object
         Index pass); attributes the RGBA of the Object / Instancer attributes known so far (a later channel is
@@ -158,6 +160,7 @@ class _Geometry:
         self.inst_random.append(random)
         self.inst_attributes.append(tuple(attributes))
         self.inst_pass_index.append(int(pass_index))
+        self.inst_motion.append(motion)
 
     def drop_unplaceable(self):
         """Leave out instances whose matrix cannot place them (singular or not finite: one warning per object);
@@ -169,7 +172,7 @@ class _Geometry:
             self.warn(f"Object {name!r}: skipped instance(s) with a singular or non-finite matrix")
         keep = np.flatnonzero(good)
         for attr in ("inst_mesh", "inst_matrix", "inst_slots", "inst_visibility", "inst_names", "inst_color",
-                     "inst_random", "inst_attributes", "inst_pass_index"):
+                     "inst_random", "inst_attributes", "inst_pass_index", "inst_motion"):
             values = getattr(self, attr)
             setattr(self, attr, [values[i] for i in keep])
         self.instanced_triangles = int(sum(self.rows[m][1] for m in self.inst_mesh))
@@ -193,7 +196,14 @@ class _Geometry:
                 "instance_random": np.asarray(self.inst_random, np.float32),
                 "instance_pass_index": np.asarray(self.inst_pass_index, np.int32),
                 "corner_colors": self._corner_colors(), **self._corner_attributes(attribute_names),
-                **self._instance_attributes(instance_keys)}
+                **self._instance_attributes(instance_keys), "instance_motion": self._instance_motion()}
+
+    def _instance_motion(self):
+        """(I, 2, 4, 4) matrices at the shutter's start and end (motion blur), None where no instance has any."""
+        if all(m is None for m in self.inst_motion):
+            return None
+        return np.stack([np.stack([m, m]) if steps is None else steps
+                         for m, steps in zip(self.inst_matrix, self.inst_motion)])
 
     def _instance_attributes(self, keys):
         """instance_attributes (I, K, 4): each instance's values, zero for a channel added after it) and their
@@ -269,7 +279,7 @@ def _read_geometry(obj, check=None):
         obj.to_mesh_clear()
 
 
-def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None, light_device=None):
+def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None, light_device=None, motion=None):
     """(SceneArrays, ExportStats) of an evaluated depsgraph. `cancelled()` is asked every few instances and
     between the steps of each mesh read; when it returns True the export stops with RenderCancelled. Nothing in
     the depsgraph or in bpy.data is changed (evaluated meshes are only read; curves and text use temporary
@@ -280,7 +290,10 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     no mesh is read again, and clears it after any other edit (an edited mesh keeps its evaluated pointer).
 
     `light_device`, a function returning a core Device, is where light node trees are run (export/light_nodes.py),
-    asked only when one needs the device; None: core.get_device()."""
+    asked only when one needs the device; None: core.get_device().
+
+    `motion`, an export.motion.ShutterMotion (motion blur: the camera's and the instances' matrices at the
+    shutter's start and end), becomes the camera's and the instances' motion; None: nothing moves."""
     warn = Warnings()
     stats = ExportStats()
 
@@ -335,19 +348,24 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         if slots is None:
             slots = slot_tables[key] = (obj.name, table.slot_table(obj))
         geometry.read_attributes(mesh, obj, channels.names)  # what its materials (and earlier ones) read
-        geometry.add_instance(mesh, meshes.matrix_to_numpy(inst.matrix_world), slots, visibility,
+        matrix = meshes.matrix_to_numpy(inst.matrix_world)
+        geometry.add_instance(mesh, matrix, slots, visibility,
                               tuple(obj.color), _instance_random(inst),
                               [attributes.instance_rgba(inst, obj, kind, name, instancer_cache)
-                               for kind, name in channels.instance_keys], obj.pass_index)
+                               for kind, name in channels.instance_keys], obj.pass_index,
+                              None if motion is None else motion.instance(shutter.instance_key(inst), matrix))
     stats.objects = geometry.drop_unplaceable()
     stats.skipped_triangles = geometry.skipped_triangles
     scene = depsgraph.scene
     background = world.export_world(scene.world, texture_table, warn, channels.view_layer_rgba)
+    cam = camera.export_camera(camera_object if camera_object is not None else scene.camera, warn)
+    if motion is not None and motion.camera is not None:
+        cam.motion = motion.camera
     arrays = SceneArrays(
         **geometry.scene_arrays(channels.names, channels.instance_keys),
         **table.scene_arrays(),
         lights=light_table(light_records),
-        camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),
+        camera=cam,
         world_color=background.color, world_texture=background.texture, world_rotation=background.rotation,
         world_program=background.program, mist=world.export_mist(scene.world),
         textures=texture_table.textures)

@@ -7,6 +7,7 @@
 #include "kernel_interface.h" /* generated: the kernels' parameters (core/kernel_interface.py) */
 #include "geometry.cl"
 #include "sampler.cl"
+#include "motion.cl"
 
 #define FILTER_TABLE_SIZE 256
 
@@ -89,7 +90,8 @@ __kernel void generate_camera_rays(GENERATE_CAMERA_RAYS_PARAMS)
     uint4 rng = rng_states[i];
     /* Keyed on the frame pixel and the sample's number: the same noise whichever device, tile chunk or slot
      * renders it. */
-    sampler_begin_sample(&rng, sample_index, sampler_key(sampler_seed, (uint)(py * params->image_width + px)));
+    uint key = sampler_key(sampler_seed, (uint)(py * params->image_width + px));
+    sampler_begin_sample(&rng, sample_index, key);
     float sx = (float)px + 0.5f +
                filter_offset(filter_table, rng_uniform(&rng));
     float sy = (float)py + 0.5f +
@@ -137,6 +139,22 @@ __kernel void generate_camera_rays(GENERATE_CAMERA_RAYS_PARAMS)
             tmax = cam.shift.w / cos_lens;
         }
     }
+#if CLRT_FEATURE_MOTION
+    float time = 0.5f;
+    if (cam.motion_info.y != 0.0f) { /* motion blur: the ray's time in the shutter (sampler.cl) */
+        time = sampler_time(key, sample_index);
+        if (cam.motion_info.x != 0.0f) { /* the camera moves: by its motion at that time from the frame's place */
+            float4 mx, my, mz;
+            motion_transform(camera->motion, time, &mx, &my, &mz);
+            float4 fx = cam.from_frame[0], fy = cam.from_frame[1], fz = cam.from_frame[2];
+            float3 lo = (float3)(dot(fx.xyz, origin) + fx.w, dot(fy.xyz, origin) + fy.w, dot(fz.xyz, origin) + fz.w);
+            float3 ld = (float3)(dot(fx.xyz, dir), dot(fy.xyz, dir), dot(fz.xyz, dir));
+            origin = (float3)(dot(mx.xyz, lo) + mx.w, dot(my.xyz, lo) + my.w, dot(mz.xyz, lo) + mz.w);
+            dir = normalize((float3)(dot(mx.xyz, ld), dot(my.xyz, ld), dot(mz.xyz, ld)));
+        }
+    }
+    ray_time[i] = time;
+#endif
     rng_states[i] = rng;
     Ray r;
     r.origin = (float4)(origin, tmin);

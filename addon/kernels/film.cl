@@ -25,7 +25,7 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
         Ray r = shadow_rays[s];
         AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, k);
         Hit h = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW,
-                          true, &alpha);
+                          true, &alpha, ray_time[i]);
         if (h.prim < 0) {
             paths[i].radiance.xyz += shadow_samples[s].contribution.xyz;
             if (light_passes_held(&light)) { /* the ray's split, as shade made it (light_passes.cl) */

@@ -3,27 +3,46 @@
 #define CLRT_INSTANCE_CL
 #include "pocl_builtins.cl"
 #include "types.h"
+#include "motion.cl"
+
+/* The matrices' arithmetic, one body for a stored record (__global, the traversal) and a private copy (shading, a
+ * moving instance at the ray's time: kernels/motion.cl). */
+#define INSTANCE_POINT_TO_OBJECT(inst, p)                                                                          \
+    ((float3)(dot((inst)->to_object_x.xyz, p) + (inst)->to_object_x.w,                                             \
+              dot((inst)->to_object_y.xyz, p) + (inst)->to_object_y.w,                                             \
+              dot((inst)->to_object_z.xyz, p) + (inst)->to_object_z.w))
+#define INSTANCE_VECTOR_TO_OBJECT(inst, v)                                                                         \
+    ((float3)(dot((inst)->to_object_x.xyz, v), dot((inst)->to_object_y.xyz, v), dot((inst)->to_object_z.xyz, v)))
 
 HOT_INLINE float3 instance_point_to_object(__global const Instance *inst, float3 p)
 {
-    return (float3)(dot(inst->to_object_x.xyz, p) + inst->to_object_x.w,
-                    dot(inst->to_object_y.xyz, p) + inst->to_object_y.w,
-                    dot(inst->to_object_z.xyz, p) + inst->to_object_z.w);
+    return INSTANCE_POINT_TO_OBJECT(inst, p);
 }
 
 /* Not normalised: the ray parameter t then means the same point in both spaces. */
 HOT_INLINE float3 instance_vector_to_object(__global const Instance *inst, float3 v)
 {
-    return (float3)(dot(inst->to_object_x.xyz, v), dot(inst->to_object_y.xyz, v), dot(inst->to_object_z.xyz, v));
+    return INSTANCE_VECTOR_TO_OBJECT(inst, v);
 }
 
-HOT_INLINE float3 instance_vector_to_world(__global const Instance *inst, float3 v)
+/* The same for a private record (a moving instance at the ray's time, or a copy of the stored one). */
+HOT_INLINE float3 instance_point_to_object_p(const Instance *inst, float3 p)
+{
+    return INSTANCE_POINT_TO_OBJECT(inst, p);
+}
+
+HOT_INLINE float3 instance_vector_to_object_p(const Instance *inst, float3 v)
+{
+    return INSTANCE_VECTOR_TO_OBJECT(inst, v);
+}
+
+HOT_INLINE float3 instance_vector_to_world(const Instance *inst, float3 v)
 {
     return (float3)(dot(inst->to_world_x.xyz, v), dot(inst->to_world_y.xyz, v), dot(inst->to_world_z.xyz, v));
 }
 
 /* A normal by the inverse transpose of to_world, i.e. the transpose of to_object's 3x3 (not normalised). */
-HOT_INLINE float3 instance_normal_to_world(__global const Instance *inst, float3 n)
+HOT_INLINE float3 instance_normal_to_world(const Instance *inst, float3 n)
 {
     return inst->to_object_x.xyz * n.x + inst->to_object_y.xyz * n.y + inst->to_object_z.xyz * n.z;
 }
@@ -44,15 +63,15 @@ HOT_INLINE int instance_material(__global const Instance *inst, __global const i
  * outward normals; the geometric normal comes from the stored one, not from the mirrored winding), the tangent
  * dp/du by the matrix, the world area (n1.w), the material (n0.w) and this instance's entry of the triangle in
  * the light distribution (n2.w, int bits: first_emitter + the triangle's emissive rank; -1 if it never emits). *handedness is -1 on a mirrored
- * instance, where the UV frame's bitangent flips. An identity instance comes back bit for bit as stored. */
-HOT_INLINE TriangleShading hit_shading(__global const TriangleShading *shading, __global const Instance *instances,
+ * instance, where the UV frame's bitangent flips. An identity instance comes back bit for bit as stored. `inst` is
+ * the hit's instance record (a moving one's at the ray's time: shade.cl hit_instance). */
+HOT_INLINE TriangleShading hit_shading(__global const TriangleShading *shading, const Instance *inst,
                                    __global const int *material_slots, const Hit *hit, float *handedness)
 {
-    __global const Instance *inst = &instances[hit->instance];
     TriangleShading sh = shading[hit->prim];
     int rank = SHADING_EMITTER(sh);
     int first_emitter = inst->info.w;
-    sh.n0.w = as_float(instance_material(inst, material_slots, SHADING_MATERIAL(sh)));
+    sh.n0.w = as_float(material_slots[inst->info.y + SHADING_MATERIAL(sh)]);
     sh.n2.w = as_float((rank >= 0 && first_emitter >= 0) ? first_emitter + rank : -1);
     *handedness = (inst->info.z & INSTANCE_MIRRORED) ? -1.0f : 1.0f;
     if (inst->info.z & INSTANCE_IDENTITY) return sh;

@@ -33,6 +33,7 @@ typedef struct {
     __global const LightTreeNode *light_tree; /* the local group's light tree */
     __global const float *world_cdf; /* the world map's importance table (core/environment.py) */
     int has_transparency; /* whether any material has a Transparent closure (alpha test) */
+    __global const float4 *motion; /* moving instances' transforms at the shutter's start and end (core/motion.py) */
 } SceneBuffers;
 
 /* Inside a kernel that takes the scene group: a SceneBuffers named s from its parameters. */
@@ -60,7 +61,8 @@ typedef struct {
     s.emitter_cdf = emitter_cdf;                  \
     s.light_tree = light_tree;                    \
     s.world_cdf = world_cdf;                      \
-    s.has_transparency = has_transparency
+    s.has_transparency = has_transparency;        \
+    s.motion = motion
 
 /* The first hit's per-slot pass buffers (core/passes.py FILM_BUFFERS with first_hit), as shade's
  * write_first_hit_passes takes them: first_hit->name[slot] is the wave buffer first_hit_<name>. */
@@ -162,6 +164,7 @@ typedef struct {
     __global const float *filter_table,   \
     __global uint4 *rng_states,           \
     __global Ray *rays,                   \
+    __global float *ray_time,             \
     __global int *active,                 \
     __global PathState *paths,            \
     __global int *shadow_active,          \
@@ -194,7 +197,9 @@ typedef struct {
     __global const LightTreeNode *light_tree,    \
     __global const float *world_cdf,             \
     int has_transparency,                        \
+    __global const float4 *motion,               \
     __global const Ray *rays,                    \
+    __global const float *ray_time,              \
     __global Hit *hits,                          \
     __global const uint *wave_samples,           \
     __global const int *work_list,               \
@@ -228,7 +233,9 @@ typedef struct {
     __global const LightTreeNode *light_tree,    \
     __global const float *world_cdf,             \
     int has_transparency,                        \
+    __global const float4 *motion,               \
     __global const Ray *rays,                    \
+    __global const float *ray_time,              \
     __global const uint *wave_samples,           \
     __global const int *work_list,               \
     __global const int *work_count,              \
@@ -263,8 +270,10 @@ typedef struct {
     __global const LightTreeNode *light_tree,       \
     __global const float *world_cdf,                \
     int has_transparency,                           \
+    __global const float4 *motion,                  \
     __global uint4 *rng_states,                     \
     __global Ray *rays,                             \
+    __global const float *ray_time,                 \
     __global const Hit *hits,                       \
     __global int *active,                           \
     __global PathState *paths,                      \
@@ -322,6 +331,8 @@ typedef struct {
     __global const LightTreeNode *light_tree,      \
     __global const float *world_cdf,               \
     int has_transparency,                          \
+    __global const float4 *motion,                 \
+    __global const float *ray_time,                \
     __global PathState *paths,                     \
     __global const Ray *shadow_rays,               \
     __global const ShadowSample *shadow_samples,   \

@@ -18,6 +18,12 @@
  * mapped to Sobol components so that the pairs that form a 2D point (a light position, a BSDF direction) get
  * components 0 and 1, whose projection is a (0, 2)-sequence.
  *
+ * A ray's time in the shutter (motion blur, kernels/camera.cl) is a dimension of its own, outside the table's
+ * numbering so that no other decision moves: component 0 of set SAMPLER_TIME_SET (the first set number past the
+ * table, which no path state ever reaches: the tail draws from MWC64X), drawn without touching the path's state
+ * (sampler_time). Its scramble and shuffle are the set's own, so the time is stratified over the pixel's samples
+ * and independent of the pixel filter's and the lens' positions. Without motion blur it is never drawn.
+ *
  * Direction numbers: component 0 is the van der Corput sequence; components 1-3 are Sobol dimensions 2-4 from the
  * primitive polynomials x + 1, x^2 + x + 1, x^3 + x + 1 with initial numbers (1), (1, 3), (1, 3, 1) (Joe and
  * Kuo's table), expanded by the standard recurrence. */
@@ -35,6 +41,7 @@
  * the bounces' own sets, so that adding it renumbered none of theirs. */
 #define SAMPLER_SECOND_LIGHT_FIRST (SAMPLER_CAMERA_DIMENSIONS + SAMPLER_BOUNCES * SAMPLER_BOUNCE_DIMENSIONS)
 #define SAMPLER_DIMENSIONS (SAMPLER_SECOND_LIGHT_FIRST + SAMPLER_BOUNCES * 4)
+#define SAMPLER_TIME_SET (SAMPLER_DIMENSIONS / 4) /* motion blur's time (see the header) */
 
 __constant uint SOBOL_DIRECTIONS[4][32] = {
     0x80000000u, 0x40000000u, 0x20000000u, 0x10000000u, 0x08000000u, 0x04000000u, 0x02000000u, 0x01000000u,
@@ -165,6 +172,15 @@ HOT_INLINE void sampler_begin_sample(uint4 *state, uint index, uint key)
 {
     state->z = key;
     state->w = index << SAMPLER_DIMENSION_BITS;
+}
+
+/* A ray's time in the shutter, in [0, 1), for sample `index` of the pixel with key `key` (see the header). */
+HOT_INLINE float sampler_time(uint key, uint index)
+{
+    uint set_seed = sampler_set_seed(key, SAMPLER_TIME_SET);
+    uint x = owen_scramble(sobol_component(owen_scramble(index, sampler_hash(set_seed)), 0),
+                           sampler_hash(set_seed + 1u));
+    return (float)(x >> 8) * (1.0f / 16777216.0f);
 }
 
 /* Move to the second light sample's set of a bounce, at its dimension 1: the light pick, then the position on

@@ -187,7 +187,7 @@ typedef struct {
 
 /* What a material's shader program may read at a hit (kernels/svm.cl SvmContext). */
 inline SvmContext svm_context(__global const Camera *camera, __global const RenderParams *params,
-                              __global const Instance *inst, __global const ObjectShading *object,
+                              const Instance *inst, __global const ObjectShading *object,
                               const PathState *path, const ShadingPoint *sp, float3 dir, float t, bool backface,
                               float handedness)
 {
@@ -258,12 +258,12 @@ inline SvmContext svm_context(__global const Camera *camera, __global const Rend
  * (about Z: (-(g.y - 1/2), g.x - 1/2, 0)) taken to world space as a normal (Cycles' object_normal_transform), and
  * whose UV Map direction is the UV map's dp/du (per triangle here; Cycles interpolates MikkTSpace tangents). An
  * unlinked Tangent input is the radial one about Z, as Cycles' default. */
-inline float3 closure_tangent(__global const Closure *c, __global const Instance *inst,
+inline float3 closure_tangent(__global const Closure *c, const Instance *inst,
                               __global const ObjectShading *object, const TriangleShading *sh, float3 p)
 {
     int source = (int)c->aniso.z;
     if (source == TANGENT_UV_MAP) return (float3)(sh->uv2.z, sh->uv2.w, sh->ng.w);
-    float3 g = (instance_point_to_object(inst, p) - object->texspace_center.xyz) * object->texspace_inv_size.xyz
+    float3 g = (instance_point_to_object_p(inst, p) - object->texspace_center.xyz) * object->texspace_inv_size.xyz
                * 0.5f; /* Generated - 1/2 */
     float3 t = source == TANGENT_RADIAL_X ? (float3)(0.0f, -g.z, g.y)
              : source == TANGENT_RADIAL_Y ? (float3)(-g.z, 0.0f, g.x) : (float3)(-g.y, g.x, 0.0f);
@@ -275,7 +275,7 @@ inline float3 closure_tangent(__global const Closure *c, __global const Instance
  * filters. */
 inline ShadingPoint shading_point(__global const RenderParams *params, __global const Camera *camera,
                                   const SceneBuffers *scene, const PathState *path, const Ray *ray, const Hit *hit,
-                                  uint4 *rng)
+                                  uint4 *rng, float time)
 {
     __global const TriangleShading *shading = scene->shading;
     __global const Closure *closures = scene->closures;
@@ -284,7 +284,14 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     ShadingPoint sp;
     float3 dir = ray->direction.xyz;
     float handedness;
-    sp.sh = hit_shading(shading, scene->instances, scene->material_slots, hit, &handedness);
+    /* The hit's instance: a copy of its record, or a moving one's at the ray's time (motion blur) */
+    __global const Instance *stored = &scene->instances[hit->instance];
+#if CLRT_FEATURE_MOTION
+    Instance inst = (stored->info.z & INSTANCE_MOTION) ? instance_at_time(stored, scene->motion, time) : *stored;
+#else
+    Instance inst = *stored;
+#endif
+    sp.sh = hit_shading(shading, &inst, scene->material_slots, hit, &handedness);
     __global const Material *mat = &scene->materials[SHADING_MATERIAL(sp.sh)];
     sp.uv = triangle_uv(&shading[hit->prim], hit->u, hit->v);
     float w = 1.0f - hit->u - hit->v;
@@ -303,7 +310,7 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     float4 reg[SVM_REGISTERS];
     int program = CLRT_FEATURE_SVM ? mat->closures.w : -1; /* a constant -1 drops the interpreter */
     if (program >= 0) {
-        SvmContext ctx = svm_context(camera, params, &scene->instances[hit->instance], &scene->objects[hit->instance],
+        SvmContext ctx = svm_context(camera, params, &inst, &scene->objects[hit->instance],
                                      path, &sp, dir, hit->t, backface, handedness);
         /* Color Attribute: the triangle's corner colours by the hit's barycentrics, as Cycles interpolates a
          * corner (or point) attribute; triangles past the exported ones (a mesh without colours) read zero. */
@@ -344,7 +351,7 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
         sp.reflects = surface_reflects(&sp.surf);
         filter_light_path(params, path, &sp.surf);
         if (surface_anisotropic(&sp.surf))
-            surface_orient(&sp.surf, ns, closure_tangent(&closures[chosen], &scene->instances[hit->instance],
+            surface_orient(&sp.surf, ns, closure_tangent(&closures[chosen], &inst,
                                                          &scene->objects[hit->instance], &sp.sh, sp.p));
     }
     sp.ns = ns;
@@ -598,7 +605,7 @@ __kernel void shade(SHADE_PARAMS)
     }
 
     uint4 rng = rng_states[i];
-    ShadingPoint sp = shading_point(params, camera, &scene, &path, &ray, &hit, &rng);
+    ShadingPoint sp = shading_point(params, camera, &scene, &path, &ray, &hit, &rng, ray_time[i]);
     bool past_last_bounce = past_bounce_limits(params, &path);
     add_emission(params, &scene, &light, i, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) {

@@ -197,9 +197,11 @@ HOT_INLINE bool trace_mesh(__global const BVHNode *nodes, __global const PackedT
 }
 
 /* The closest hit in (tmin, tmax) among the instances of the scene's two-level BVH that rays of kind ray_mask
- * (INSTANCE_VISIBLE_*) see, or prim = -1. With any_hit, stops at the first hit found. */
+ * (INSTANCE_VISIBLE_*) see, or prim = -1. With any_hit, stops at the first hit found. `time` in [0, 1] is the
+ * ray's time in the shutter: a moving instance (INSTANCE_MOTION) is met where it is then (its TLAS box encloses
+ * its whole motion, core/motion.py); the alpha test keys on the stored record. */
 HOT_INLINE Hit trace_ray(const SceneBuffers *scene, float3 org, float3 dir, float tmin, float tmax, int ray_mask,
-                         bool any_hit, const AlphaTest *alpha)
+                         bool any_hit, const AlphaTest *alpha, float time)
 {
     __global const BVHNode *tlas = scene->tlas, *nodes = scene->nodes;
     __global const Instance *instances = scene->instances;
@@ -226,13 +228,19 @@ HOT_INLINE Hit trace_ray(const SceneBuffers *scene, float3 org, float3 dir, floa
                 int flags = inst->info.z;
                 if (!(flags & ray_mask)) continue;
                 bool found;
-                if (flags & INSTANCE_IDENTITY)
+                if (flags & INSTANCE_IDENTITY) {
                     found = trace_mesh(nodes, tris, inst->info.x, org, dir, tmin, any_hit, alpha, inst, first + k,
                                        &hit);
-                else
+                } else if (!CLRT_FEATURE_MOTION || !(flags & INSTANCE_MOTION)) {
                     found = trace_mesh(nodes, tris, inst->info.x, instance_point_to_object(inst, org),
                                        instance_vector_to_object(inst, dir), tmin, any_hit, alpha, inst, first + k,
                                        &hit);
+                } else {
+                    Instance moved = instance_at_time(inst, scene->motion, time);
+                    found = trace_mesh(nodes, tris, inst->info.x, instance_point_to_object_p(&moved, org),
+                                       instance_vector_to_object_p(&moved, dir), tmin, any_hit, alpha, inst,
+                                       first + k, &hit);
+                }
                 if (found && any_hit) return hit;
             }
         } else if (visit_node(&tlas[ref], org, inv, tmin, hit.t, stack, stack_t, &sp, &ref)) {
@@ -276,7 +284,8 @@ __kernel void intersect_closest(INTERSECT_CLOSEST_PARAMS)
     SCENE_BUFFERS(scene);
     Ray r = rays[i];
     AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, 0);
-    hits[i] = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, ray_mask, false, &alpha);
+    hits[i] = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, ray_mask, false, &alpha,
+                        ray_time[i]);
 }
 
 /* Occlusion for every listed ray (work_list.cl): 1 when anything that casts shadows lies in (tmin, tmax). */
@@ -288,7 +297,7 @@ __kernel void intersect_any(INTERSECT_ANY_PARAMS)
     Ray r = rays[i];
     AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, 0);
     Hit h = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true,
-                      &alpha);
+                      &alpha, ray_time[i]);
     occluded[i] = h.prim >= 0 ? 1 : 0;
 }
 

@@ -63,6 +63,7 @@ typedef struct {
 #define INSTANCE_VISIBLE_BOUNCE 8  /* bounce rays (diffuse, glossy, transmission) see it */
 #define INSTANCE_VISIBLE_SHADOW 16 /* it casts shadows */
 #define INSTANCE_VISIBLE_ALL (INSTANCE_VISIBLE_CAMERA | INSTANCE_VISIBLE_BOUNCE | INSTANCE_VISIBLE_SHADOW)
+#define INSTANCE_MOTION 32         /* transform motion blur: the matrices follow the ray's time (kernels/motion.cl) */
 
 /* One instance of a mesh: a leaf entry of the top-level BVH. The ray moves into object space with to_object
  * (the parameter t is the same in both spaces: the direction is transformed, not normalised); normals come back
@@ -76,7 +77,9 @@ typedef struct {
     float4 to_world_z;
     int4 info;           /* x: root node of the mesh's BVH, y: first material slot (material_slots), z: flags
                             (INSTANCE_*), w: first Emitter of this instance's emissive triangles (-1: none) */
-    float4 scale;        /* x: |det| of the 3x3 (world area = object area x |det| x |to_world^-T n|), yzw: unused */
+    float4 scale;        /* x: |det| of the 3x3 (world area = object area x |det| x |to_world^-T n|), y: with
+                            INSTANCE_MOTION, the first float4 of its record in the scene's motion buffer (int bits;
+                            core/motion.py), zw: unused */
 } Instance;
 
 /* Per-triangle shading data, in original triangle order, in the mesh's own (object) space; hit_shading() in
@@ -201,6 +204,13 @@ typedef struct {
 /* Whether the program's shade kernel runs shader programs at all: the host defines it 0 for a scene without any
  * (core/kernel_launch.program_defines), so that the compiler drops the interpreter, its 32 registers and every
  * node and texture function from that build (as Cycles compiles only the features a scene uses). */
+/* Motion blur (core/motion.py): 1 builds the code that gives rays a time and moves the camera and instances with
+ * it; a program for a scene where nothing moves is built with 0 and holds none of it, so its images are those of
+ * a build before motion blur existed (scripts/determinism.py). */
+#ifndef CLRT_FEATURE_MOTION
+#define CLRT_FEATURE_MOTION 1
+#endif
+
 #ifndef CLRT_FEATURE_SVM
 #define CLRT_FEATURE_SVM 1
 #endif
@@ -546,6 +556,12 @@ typedef struct {
                          position (u, v); equidistant fisheye: x half the field of view; equisolid fisheye: x twice
                          the lens, y the circle's radius, zw the sensor's width and height (mm, as fitted to the
                          image); mirror ball and the plane cameras: unused */
+    float4 motion_info;   /* x: 1 where the camera moves over the shutter, y: 1 where rays carry a time (camera or
+                             object motion blur; core/motion.py), zw: unused */
+    float4 motion[8];     /* the camera-to-world matrix (scale removed) at the shutter's start and end, decomposed
+                             (kernels/motion.cl) */
+    float4 from_frame[3]; /* rows of the inverse of the frame's camera-to-world matrix (scale removed), from which
+                             the rest of this record was made: a ray moves by motion(t) * from_frame */
 } Camera;
 
 #define PATH_ALIVE 1

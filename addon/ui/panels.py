@@ -119,6 +119,22 @@ class CLRT_PT_film(CLRTPanel, bpy.types.Panel):
         layout.prop(context.scene.render, "film_transparent", text="Transparent")
 
 
+class CLRT_PT_motion_blur(CLRTPanel, bpy.types.Panel):
+    """Cycles' Motion Blur panel: camera and object transform motion (core/motion.py); the shutter curve is not
+    applied (a render with a curve that is not flat warns)."""
+    bl_label = "Motion Blur"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.render, "use_motion_blur", text="")
+
+    def draw(self, context):
+        layout = self.property_layout()
+        layout.active = context.scene.render.use_motion_blur
+        layout.prop(context.scene.clrt, "motion_blur_position", text="Position")
+        layout.prop(context.scene.render, "motion_blur_shutter")
+
+
 class CLRT_PT_performance(CLRTPanel, bpy.types.Panel):
     bl_label = "Performance"
     bl_options = {'DEFAULT_CLOSED'}
@@ -182,7 +198,7 @@ class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):
             self.property_layout().prop(mat, "pass_index")
 
 
-CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_performance,
+CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_motion_blur, CLRT_PT_performance,
            CLRT_PT_device, CLRT_PT_passes, CLRT_PT_material_settings)
 
 

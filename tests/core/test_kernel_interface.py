@@ -93,14 +93,14 @@ def test_binding_by_name_refuses_unknown_and_missing_arguments(device):
 def test_slot_bytes_follow_the_size_rules():
     """Bytes per path slot from the table, against the wave buffers counted by hand: rays and shadow rays (Ray),
     hits, path states, shadow samples, five int lists and flags (active, shadow_active, two live lists, the shadow
-    list), the sampler state (uint4) and the first hit's albedo, normal, position, UV (float4), depth, pass
+    list), the ray's time in the shutter (float, motion blur), the sampler state (uint4) and the first hit's albedo, normal, position, UV (float4), depth, pass
     indices (float2) and mist (float), the light passes' three colours, eight sums and the first bounce's two
     shares (float4) and each shadow ray's two splits (float4); split light groups add a second shadow ray, sample
     and split. Without a light pass asked for, none of the light passes' buffers."""
     from addon.core import gpu_types as gt
     light = 3 * 16 + 8 * 16 + 2 * 16 + 2 * 16
     by_hand = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-               + 5 * 4 + 16 + 16 + 16 + 16 + 8 + 16 + 8 + 4 + light)
+               + 5 * 4 + 4 + 16 + 16 + 16 + 16 + 8 + 16 + 8 + 4 + light)
     assert ki.slot_bytes() == by_hand
     assert ki.slot_bytes(split_light_groups=True) == by_hand + gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize + 2 * 16
     data = {"albedo", "normal", "depth", "position", "uv", "index", "mist"}
@@ -136,7 +136,7 @@ def test_no_device_helper_takes_more_than_12_parameters():
     """What a helper needs of the scene travels as one const SceneBuffers *; a helper that grows past 12
     parameters should take a struct as well. The parser must see the helpers it is meant to bound."""
     counts = helper_parameter_counts()
-    assert counts["shading_point"] == 7 and counts["next_event_estimation"] == 12 and counts["trace_ray"] == 8
+    assert counts["shading_point"] == 8 and counts["next_event_estimation"] == 12 and counts["trace_ray"] == 9
     assert len(counts) > 100
     too_many = {name: n for name, n in counts.items() if n > 12}
     assert not too_many, too_many

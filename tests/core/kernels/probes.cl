@@ -176,3 +176,25 @@ __kernel void thin_film_probe(__global const float *cos_i, __global float4 *out,
     if (mode == 2) r = film_tinted(r, f0_of_eta(eta), f0.xyz);
     out[i] = (float4)(r, fresnel_dielectric(c, eta));
 }
+
+/* Motion blur (tests/core/test_motion.py): the shutter time sampler_time gives sample s of pixel p (out[p * samples
+ * + s]), and the transform motion_transform makes of a motion record at times[i] (out: three rows per time). */
+__kernel void sampler_time_probe(__global float *out, uint seed, int pixels, int samples)
+{
+    int i = get_global_id(0);
+    if (i >= pixels * samples) return;
+    int p = i / samples;
+    out[i] = sampler_time(sampler_key(seed, (uint)p), (uint)(i - p * samples));
+}
+
+__kernel void motion_probe(__global const float4 *record, __global const float *times, __global float4 *out,
+                           int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    float4 x, y, z;
+    motion_transform(record, times[i], &x, &y, &z);
+    out[3 * i] = x;
+    out[3 * i + 1] = y;
+    out[3 * i + 2] = z;
+}
