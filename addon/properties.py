@@ -36,14 +36,6 @@ QUALITIES = (
 
 
 class CLRTRenderSettings(bpy.types.PropertyGroup):
-    # Motion Blur > Position, with Cycles' name, items and default (scene.cycles.motion_blur_position); the rest
-    # of the panel is Blender's own (scene.render.use_motion_blur, motion_blur_shutter, the shutter curve)
-    motion_blur_position: EnumProperty(
-        name="Motion Blur Position", description="Offset for the shutter's time interval, allows to change the "
-        "motion blur trails", default="CENTER",
-        items=(("START", "Start on Frame", "The shutter opens at the current frame"),
-               ("CENTER", "Center on Frame", "The shutter is open during the current frame"),
-               ("END", "End on Frame", "The shutter closes at the current frame")))
     samples: IntProperty(name="Render", description="Samples per pixel of a final render", default=64, min=1,
                          soft_max=4096)
     viewport_samples: IntProperty(name="Viewport", description="Samples the viewport accumulates in Rendered "

@@ -2,9 +2,8 @@
 and end (core/motion.py interpolates them on the device), read by evaluating the render's depsgraph at those
 times through RenderEngine.frame_set, as Cycles' sync does (blender/sync.cpp sync_motion), and the frame put back.
 
-Cycles' settings: Render Properties > Motion Blur (scene.render.use_motion_blur, motion_blur_shutter in frames),
-Position (Cycles' scene.cycles.motion_blur_position; CLRT's scene.clrt.motion_blur_position, same name and
-default): CENTER takes [frame - shutter / 2, frame + shutter / 2], START [frame, frame + shutter], END
+Cycles' settings, Blender's own since 4.2 (Cycles and EEVEE share them): Render Properties > Motion Blur
+(scene.render.use_motion_blur, motion_blur_shutter in frames, motion_blur_position): CENTER takes [frame - shutter / 2, frame + shutter / 2], START [frame, frame + shutter], END
 [frame - shutter, frame]. Only transforms move: a mesh that deforms keeps its shape at the frame (deformation motion
 is not done); the shutter curve is not applied (a curve that is not flat warns); lights and emissive triangles'
 light samples stay where they are at the frame.
@@ -72,7 +71,7 @@ def sample_shutter(engine, depsgraph, camera_object, warn):
         return None
     if not shutter_curve_is_flat(render):
         warn("Motion Blur: the shutter curve is not applied (CLRT's shutter is open evenly)")
-    position = getattr(getattr(scene, "clrt", None), "motion_blur_position", "CENTER")
+    position = getattr(render, "motion_blur_position", "CENTER")
     frame, subframe = scene.frame_current, scene.frame_subframe
     times = shutter_interval(frame + subframe, float(render.motion_blur_shutter), position)
     steps = []

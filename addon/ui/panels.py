@@ -120,8 +120,9 @@ class CLRT_PT_film(CLRTPanel, bpy.types.Panel):
 
 
 class CLRT_PT_motion_blur(CLRTPanel, bpy.types.Panel):
-    """Cycles' Motion Blur panel: camera and object transform motion (core/motion.py); the shutter curve is not
-    applied (a render with a curve that is not flat warns)."""
+    """Cycles' Motion Blur panel, on Blender's own settings (scene.render: use_motion_blur, motion_blur_position,
+    motion_blur_shutter, which Cycles and EEVEE share since Blender 4.2): camera and object transform motion
+    (core/motion.py); the shutter curve is not applied (a render with a curve that is not flat warns)."""
     bl_label = "Motion Blur"
     bl_options = {'DEFAULT_CLOSED'}
 
@@ -131,7 +132,7 @@ class CLRT_PT_motion_blur(CLRTPanel, bpy.types.Panel):
     def draw(self, context):
         layout = self.property_layout()
         layout.active = context.scene.render.use_motion_blur
-        layout.prop(context.scene.clrt, "motion_blur_position", text="Position")
+        layout.prop(context.scene.render, "motion_blur_position", text="Position")
         layout.prop(context.scene.render, "motion_blur_shutter")
 
 

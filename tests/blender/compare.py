@@ -152,6 +152,10 @@ MEASURED_NOISE_RATIO = {
     "Equidistant_fisheye_in_a_room": 1.03,
     "Equisolid_fisheye_in_a_room": 1.03,
     "Mirror_ball_camera_in_a_room": 1.03,
+    # tests/blender/test_motion_blur.py (shutter 0.5 at frame 2 of a linear animation)
+    "Sliding_cube_with_motion_blur": 1.04,
+    "Rotating_bar_with_motion_blur": 0.941,
+    "Panning_camera_with_motion_blur": 1.02,
 }
 NOISE_MARGIN = 1.5
 
