@@ -89,26 +89,30 @@ def test_device_bytes_counts_every_buffer(device, monkeypatch):
     film = renderer.render(settings)
     sod = renderer.on_device
     scene_bytes = sum(b.size for b in (sod.bvh.tlas, sod.bvh.instances, sod.bvh.nodes, sod.bvh.triangles,
-                                       sod.shading, sod.corner_colors, sod.corner_attributes, sod.instance_attributes,
+                                       sod.bvh.motion, sod.shading, sod.corner_colors, sod.corner_attributes, sod.instance_attributes,
                                        sod.material_slots,
                                        sod.materials, sod.closures, sod.program, sod.object_shading,
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                                        sod.light_tree, sod.world_cdf))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
-    # ..., two validity flags, three work lists, sampler, the first hit's albedo, normal, depth, position, UV,
-    # pass indices and mist
-    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 16 + 16 + 16 + 8 + 16 + 16 + 8 + 4
-    # With a sun beside the point light (both light groups), each slot holds a second shadow ray and its sample.
+    # ..., two validity flags, three work lists, the ray's time (motion blur), sampler, the first hit's albedo,
+    # normal, depth, position, UV, pass indices and mist, and the light passes' three colours, eight sums, two
+    # first-bounce shares and two shadow-ray splits (float4 each)
+    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 4 + 16 + 16 + 16 + 8 + 16 + 16 + 8 + 4 + 15 * 16
+    # With a sun beside the point light (both light groups), each slot holds a second shadow ray, its sample and
+    # its two light-pass splits.
     renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1)), sun_light((0, 0, -1), (1, 1, 1))]),
                         device)
     film = renderer.render(settings)
     assert renderer.on_device.split_light_groups
-    assert renderer.device_bytes(settings) == renderer.on_device.nbytes + 64 * (SLOT_BYTES + 32 + 16) + film.nbytes
+    assert renderer.device_bytes(settings) == renderer.on_device.nbytes + 64 * (SLOT_BYTES + 32 + 16 + 32) + \
+        film.nbytes
     # Waves of several samples (core/sample_waves.py) hold a slot per pixel and sample of the wave.
     monkeypatch.setenv("CLRT_WAVE_SLOTS", "800")
     settings = RenderSettings(width=20, height=10, samples=8)
     film = renderer.render(settings)
-    assert renderer.device_bytes(settings) == renderer.on_device.nbytes + 800 * (SLOT_BYTES + 32 + 16) + film.nbytes
+    assert renderer.device_bytes(settings) == renderer.on_device.nbytes + 800 * (SLOT_BYTES + 32 + 16 + 32) + \
+        film.nbytes
 
 
 def test_profiling_counts_the_rays_each_kind_traced(device):

@@ -158,3 +158,17 @@ def test_panning_camera_coverage_matches_the_integral(device):
     rows = render_row(square_scene(camera_motion=np.stack([cam0, cam1])))
     err = np.abs(rows - analytic_coverage(pixel_x())[None]).max()
     assert err < 0.012, err
+
+
+def test_motion_survives_the_npz_round_trip(tmp_path):
+    """instance_motion and the camera's motion are saved and loaded with the scene; a scene without keeps none."""
+    steps = np.stack([affine(t=(START, 0, 0)), affine(t=(START + TRAVEL, 0, 0))])[None]
+    cams = np.stack([look_at((x, 0, 5), (x, 0, 0), up=(0, 1, 0)) for x in (0.1, -0.1)])
+    scene = square_scene(object_motion=steps, camera_motion=cams)
+    scene.save(tmp_path / "m.npz")
+    back = SceneArrays.load(tmp_path / "m.npz")
+    np.testing.assert_array_equal(back.instance_motion, steps)
+    np.testing.assert_array_equal(back.camera.motion, cams)
+    square_scene().save(tmp_path / "s.npz")
+    still = SceneArrays.load(tmp_path / "s.npz")
+    assert still.instance_motion is None and still.camera.motion is None
