@@ -53,6 +53,9 @@ class Camera:
     longitude_max: float = np.pi
     # Camera motion blur (core/motion.py): (2, 4, 4) camera-to-world at the shutter's start and end; None: still.
     motion: np.ndarray = None
+    # The shutter curve (Motion Blur > Shutter Curve): its values at evenly spaced times of [0, 1] (None or flat:
+    # open evenly); rays' times follow it (core/motion.py shutter_table)
+    shutter_curve: np.ndarray = None
 
     def validate(self):
         if self.kind not in CAMERA_KINDS:
@@ -119,8 +122,17 @@ class Camera:
             inverse = np.linalg.inv(frame)
             rec["from_frame"] = inverse[:3]
             rec["motion"] = motion.motion_record(motion.rigid(self.motion[0]), motion.rigid(self.motion[1]))
-        rec["motion_info"][:2] = (1.0 if moves else 0.0, 1.0 if (moves or ray_times) else 0.0)
+        times = moves or ray_times
+        rec["motion_info"][:3] = (1.0 if moves else 0.0, 1.0 if times else 0.0,
+                                  1.0 if times and not motion.curve_is_flat(self.shutter_curve) else 0.0)
         return rec
+
+    def frame_tables(self, filter_table):
+        """The camera kernel's table buffer: the pixel filter's, then the shutter curve's inverse CDF where the
+        curve is not flat (Camera.motion_info.z)."""
+        if motion.curve_is_flat(self.shutter_curve):
+            return filter_table
+        return np.concatenate([filter_table, motion.shutter_table(self.shutter_curve)]).astype(np.float32)
 
     def _plane_record(self, width, height, pixel_aspect):
         m = np.asarray(self.matrix_world, dtype=np.float64)

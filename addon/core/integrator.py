@@ -574,7 +574,7 @@ class Wavefront:
         # rays carry a time in the shutter where anything moves (motion blur: core/motion.py)
         self.camera = dev.upload(sod.scene.camera.to_device(int(settings.width), int(settings.height),
                                                             settings.pixel_aspect, ray_times=sod.moves))
-        self.filter_table = dev.upload(filter_table(settings.filter_width))
+        self.filter_table = dev.upload(sod.scene.camera.frame_tables(filter_table(settings.filter_width)))
         self.args = {**sod.scene_args(), **self.buffers.args, "camera": self.camera,
                      "filter_table": self.filter_table, "slot_count": layout.slots,
                      **{b.kernel_param: getattr(film, b.name) for b in FILM_BUFFERS},

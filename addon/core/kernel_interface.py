@@ -108,7 +108,7 @@ PARAMS = (
           reads=("generate_camera_rays", "shade", "trace_shadow_rays", "accumulate_samples") + _ADAPTIVE),
     Param("camera", "Camera", "frame", "the camera of the frame (core/camera.py)", size=ONE,
           reads=("generate_camera_rays", "shade")),
-    Param("filter_table", "float", "frame", "the pixel filter's inverse CDF (core/pixel_filter.py)", size=TABLE,
+    Param("filter_table", "float", "frame", "the pixel filter's inverse CDF (core/pixel_filter.py), then the shutter curve's (core/motion.py)", size=TABLE,
           reads=_CAMERA),
     # --- the scene (SceneOnDevice): the two-level BVH, then shading, materials, textures, lights ---
     _scene("tlas", "BVHNode", "top-level BVH nodes over the instances (core/scene_bvh.py)"),

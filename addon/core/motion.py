@@ -131,6 +131,33 @@ def motion_bounds(box, m0, m1):
     return lo, hi
 
 
+SHUTTER_TABLE_SIZE = 256  # entries of the shutter curve's inverse CDF (kernels/camera.cl, after the pixel filter's)
+
+
+def curve_is_flat(curve):
+    """Whether a shutter curve (values on [0, 1], evenly spaced) opens the shutter evenly (None: flat)."""
+    if curve is None:
+        return True
+    c = np.asarray(curve, np.float64)
+    return bool(np.all(c == c[0]))
+
+
+def shutter_table(curve, size=SHUTTER_TABLE_SIZE):
+    """(size,) float32: the times in [0, 1] at evenly spaced CDF values of the shutter's openness over time, the
+    curve's values taken as piecewise linear between evenly spaced points (Cycles' shutter_curve_eval and
+    util_cdf_inverted: a ray's time is this table at its uniform number). A curve that is zero everywhere is flat."""
+    c = np.maximum(np.asarray(curve, np.float64).reshape(-1), 0.0)
+    if c.size < 2 or c.sum() <= 0:
+        return np.linspace(0.0, 1.0, size).astype(np.float32)
+    x = np.linspace(0.0, 1.0, c.size)
+    fine = np.linspace(0.0, 1.0, 16 * size + 1)
+    density = np.interp(fine, x, c)
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(fine))])
+    cdf /= cdf[-1]
+    # where the CDF is flat (a closed shutter) any time of the gap would do: take the first
+    return np.interp(np.linspace(0.0, 1.0, size), cdf, fine).astype(np.float32)
+
+
 def rigid(m):
     """A camera matrix with its scale removed (unit axes), as the camera record is built (core/camera.py)."""
     m = np.array(m, np.float64)

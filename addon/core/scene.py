@@ -378,6 +378,7 @@ class SceneArrays:
                 "attribute_names_json": np.array(json.dumps(s.attribute_names))}),
             **({} if s.instance_motion is None else {"instance_motion": s.instance_motion}),
             **({} if cam.motion is None else {"camera_motion": np.asarray(cam.motion, np.float64)}),
+            **({} if cam.shutter_curve is None else {"camera_shutter_curve": np.asarray(cam.shutter_curve)}),
             **({} if s.instance_attributes is None else {
                 "instance_attributes": s.instance_attributes,
                 "instance_attribute_names_json": np.array(json.dumps(s.instance_attribute_names))}),
@@ -392,7 +393,8 @@ class SceneArrays:
                 numbers["panorama_type"] = str(z["camera_panorama_type"])
             cam = Camera(kind=str(z["camera_kind"]), sensor_fit=str(z["camera_sensor_fit"]),
                          matrix_world=z["camera_matrix_world"], **numbers,
-                         motion=z["camera_motion"] if "camera_motion" in z.files else None)
+                         motion=z["camera_motion"] if "camera_motion" in z.files else None,
+                         shutter_curve=z["camera_shutter_curve"] if "camera_shutter_curve" in z.files else None)
             # files written before closures, textures and world maps were saved load without them
             meta = json.loads(str(z["textures_json"])) if "textures_json" in z.files else []
             textures = [Texture(z[f"texture_{i}"], **m) for i, m in enumerate(meta)]

@@ -359,8 +359,8 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     scene = depsgraph.scene
     background = world.export_world(scene.world, texture_table, warn, channels.view_layer_rgba)
     cam = camera.export_camera(camera_object if camera_object is not None else scene.camera, warn)
-    if motion is not None and motion.camera is not None:
-        cam.motion = motion.camera
+    if motion is not None:
+        cam.motion, cam.shutter_curve = motion.camera, motion.shutter_curve
     arrays = SceneArrays(
         **geometry.scene_arrays(channels.names, channels.instance_keys),
         **table.scene_arrays(),

@@ -5,8 +5,9 @@ times through RenderEngine.frame_set, as Cycles' sync does (blender/sync.cpp syn
 Cycles' settings, Blender's own since 4.2 (Cycles and EEVEE share them): Render Properties > Motion Blur
 (scene.render.use_motion_blur, motion_blur_shutter in frames, motion_blur_position): CENTER takes [frame - shutter / 2, frame + shutter / 2], START [frame, frame + shutter], END
 [frame - shutter, frame]. Only transforms move: a mesh that deforms keeps its shape at the frame (deformation motion
-is not done); the shutter curve is not applied (a curve that is not flat warns); lights and emissive triangles'
-light samples stay where they are at the frame.
+is not done); the shutter curve (Motion Blur > Shutter Curve) weighs the rays' times as Cycles' does (read at 256
+evenly spaced times, as Cycles' curvemapping_to_array); lights and emissive triangles' light samples stay where
+they are at the frame.
 """
 
 from dataclasses import dataclass, field
@@ -23,6 +24,7 @@ class ShutterMotion:
     (2, 4, 4) (instance_key)."""
     camera: np.ndarray = None
     instances: dict = field(default_factory=dict)
+    shutter_curve: np.ndarray = None  # the shutter curve's values on [0, 1] where it is not flat
 
     def instance(self, key, matrix):
         """An instance's two matrices; one not seen at both steps keeps its frame matrix (it does not move)."""
@@ -52,14 +54,23 @@ def _matrices(depsgraph, camera_object):
     return cam, out
 
 
-def shutter_curve_is_flat(render):
+CURVE_POINTS = 256  # Cycles' RAMP_TABLE_SIZE
+
+
+def shutter_curve(render, warn):
+    """The shutter curve's values at CURVE_POINTS evenly spaced times of [0, 1], None where it is flat or
+    cannot be read."""
     curve = getattr(render, "motion_blur_shutter_curve", None)
     if curve is None:
-        return True
+        return None
     try:
-        return all(abs(p.location[1] - 1.0) < 1e-6 for c in curve.curves for p in c.points)
-    except (AttributeError, TypeError):
-        return True
+        curve.initialize()
+        values = np.array([curve.evaluate(curve.curves[0], i / (CURVE_POINTS - 1)) for i in range(CURVE_POINTS)],
+                          np.float64)
+    except (AttributeError, TypeError, IndexError, RuntimeError) as exc:
+        warn(f"Motion Blur: the shutter curve could not be read ({exc}); the shutter is open evenly")
+        return None
+    return None if np.all(values == values[0]) else values
 
 
 def sample_shutter(engine, depsgraph, camera_object, warn):
@@ -69,8 +80,6 @@ def sample_shutter(engine, depsgraph, camera_object, warn):
     render = scene.render
     if not render.use_motion_blur or render.motion_blur_shutter <= 0:
         return None
-    if not shutter_curve_is_flat(render):
-        warn("Motion Blur: the shutter curve is not applied (CLRT's shutter is open evenly)")
     position = getattr(render, "motion_blur_position", "CENTER")
     frame, subframe = scene.frame_current, scene.frame_subframe
     times = shutter_interval(frame + subframe, float(render.motion_blur_shutter), position)
@@ -82,7 +91,7 @@ def sample_shutter(engine, depsgraph, camera_object, warn):
             steps.append(_matrices(depsgraph, camera_object))
     finally:
         engine.frame_set(frame, subframe)
-    motion = ShutterMotion()
+    motion = ShutterMotion(shutter_curve=shutter_curve(render, warn))
     if camera_object is not None:
         motion.camera = np.stack([steps[0][0], steps[1][0]])
     for key, m0 in steps[0][1].items():

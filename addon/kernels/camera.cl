@@ -143,6 +143,8 @@ __kernel void generate_camera_rays(GENERATE_CAMERA_RAYS_PARAMS)
     float time = 0.5f;
     if (cam.motion_info.y != 0.0f) { /* motion blur: the ray's time in the shutter (sampler.cl) */
         time = sampler_time(key, sample_index);
+        /* the shutter curve: its inverse CDF, after the filter's table (core/motion.py shutter_table) */
+        if (cam.motion_info.z != 0.0f) time = filter_offset(filter_table + FILTER_TABLE_SIZE, time);
         if (cam.motion_info.x != 0.0f) { /* the camera moves: by its motion at that time from the frame's place */
             float4 mx, my, mz;
             motion_transform(camera->motion, time, &mx, &my, &mz);

@@ -557,7 +557,8 @@ typedef struct {
                          the lens, y the circle's radius, zw the sensor's width and height (mm, as fitted to the
                          image); mirror ball and the plane cameras: unused */
     float4 motion_info;   /* x: 1 where the camera moves over the shutter, y: 1 where rays carry a time (camera or
-                             object motion blur; core/motion.py), zw: unused */
+                             object motion blur; core/motion.py), z: 1 where the shutter curve is not flat (its
+                             inverse CDF follows the pixel filter's table), w: unused */
     float4 motion[8];     /* the camera-to-world matrix (scale removed) at the shutter's start and end, decomposed
                              (kernels/motion.cl) */
     float4 from_frame[3]; /* rows of the inverse of the frame's camera-to-world matrix (scale removed), from which

@@ -122,7 +122,7 @@ class CLRT_PT_film(CLRTPanel, bpy.types.Panel):
 class CLRT_PT_motion_blur(CLRTPanel, bpy.types.Panel):
     """Cycles' Motion Blur panel, on Blender's own settings (scene.render: use_motion_blur, motion_blur_position,
     motion_blur_shutter, which Cycles and EEVEE share since Blender 4.2): camera and object transform motion
-    (core/motion.py); the shutter curve is not applied (a render with a curve that is not flat warns)."""
+    (core/motion.py), the shutter curve in its subpanel."""
     bl_label = "Motion Blur"
     bl_options = {'DEFAULT_CLOSED'}
 
@@ -134,6 +134,19 @@ class CLRT_PT_motion_blur(CLRTPanel, bpy.types.Panel):
         layout.active = context.scene.render.use_motion_blur
         layout.prop(context.scene.render, "motion_blur_position", text="Position")
         layout.prop(context.scene.render, "motion_blur_shutter")
+
+
+class CLRT_PT_motion_blur_curve(CLRTPanel, bpy.types.Panel):
+    """Cycles' Shutter Curve subpanel: the rays' times follow the curve (core/motion.py shutter_table)."""
+    bl_label = "Shutter Curve"
+    bl_parent_id = "CLRT_PT_motion_blur"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        rd = context.scene.render
+        layout = self.layout
+        layout.active = rd.use_motion_blur
+        layout.template_curve_mapping(rd, "motion_blur_shutter_curve")
 
 
 class CLRT_PT_performance(CLRTPanel, bpy.types.Panel):
@@ -199,7 +212,8 @@ class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):
             self.property_layout().prop(mat, "pass_index")
 
 
-CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_motion_blur, CLRT_PT_performance,
+CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_motion_blur,
+           CLRT_PT_motion_blur_curve, CLRT_PT_performance,
            CLRT_PT_device, CLRT_PT_passes, CLRT_PT_material_settings)
 
 

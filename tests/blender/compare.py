@@ -156,6 +156,7 @@ MEASURED_NOISE_RATIO = {
     "Sliding_cube_with_motion_blur": 1.04,
     "Rotating_bar_with_motion_blur": 0.941,
     "Panning_camera_with_motion_blur": 1.02,
+    "Sliding_cube_with_a_shutter_curve": 1.01,
 }
 NOISE_MARGIN = 1.5
 

@@ -331,6 +331,7 @@ class _RecordingLayout:
         return self
 
     column = row
+    template_curve_mapping = prop  # (Motion Blur > Shutter Curve) a real curve-mapping property as well
 
     def label(self, **_):
         pass

@@ -1,6 +1,7 @@
 """Motion blur against Cycles, rendered in the same run: a sliding cube, a rotating bar and a panning camera, each
 animated linearly between keyframes at frames 1 and 3 and rendered at frame 2 with shutter 0.5 (Render Properties >
-Motion Blur, position Center), so the shutter spans frames 1.75-2.25. Compared with compare.py's bounds (the whole
+Motion Blur, position Center), so the shutter spans frames 1.75-2.25; and the sliding cube with a shutter curve
+that opens over the first half. Compared with compare.py's bounds (the whole
 image, its quadrants and every 8x8, 16x16 and 32x32 block per channel within 5 sigma of both engines' noise, two
 seeds each, plus 1%), and against CLRT's own render without motion blur, which must fail those bounds (the test can
 fail). Also: the export reads the shutter's two steps, and leaves a scene without motion blur without them."""
@@ -90,7 +91,18 @@ def panning_camera(bpy):
     return scene
 
 
-CASES = [(sliding_cube, "Sliding cube with motion blur"), (rotating_bar, "Rotating bar with motion blur"),
+def sliding_cube_shutter_curve(bpy):
+    """The sliding cube with a shutter that opens over the first half of the interval (the curve from 0 at the
+    start, through 1 at the middle, to 1 at the end)."""
+    scene = sliding_cube(bpy)
+    curve = scene.render.motion_blur_shutter_curve
+    curve.curves[0].points[0].location = (0.0, 0.0)
+    curve.update()
+    return scene
+
+
+CASES = [(sliding_cube, "Sliding cube with motion blur"),
+         (sliding_cube_shutter_curve, "Sliding cube with a shutter curve"), (rotating_bar, "Rotating bar with motion blur"),
          (panning_camera, "Panning camera with motion blur")]
 
 
@@ -103,6 +115,14 @@ def test_motion_blur_matches_cycles(fresh, build, label):
     clrt = [scenes.render(scene, 'CLRT', SAMPLES, seed=seed, bounces=BOUNCES) for seed in (1, 2)]
     cycles = [scenes.render(scene, 'CYCLES', SAMPLES, seed=seed, bounces=BOUNCES) for seed in (1, 2)]
     compare.compare(*clrt, *cycles, label)
+    if build is sliding_cube_shutter_curve:  # an even shutter fails as well: the curve is applied
+        curve = scene.render.motion_blur_shutter_curve
+        curve.curves[0].points[0].location = (0.0, 1.0)
+        curve.update()
+        even = [scenes.render(scene, 'CLRT', SAMPLES, seed=seed, bounces=BOUNCES) for seed in (1, 2)]
+        failures, report = compare.check(*(x["Combined"] for x in even), *(y["Combined"] for y in cycles))
+        assert failures, "the render with an even shutter passed as well: the comparison cannot see the curve"
+        print(f"{label}, with an even shutter: worst 8x8 block at {report['worst_8']:.3g}x its bound")
     scene.render.use_motion_blur = False
     sharp = [scenes.render(scene, 'CLRT', SAMPLES, seed=seed, bounces=BOUNCES) for seed in (1, 2)]
     failures, report = compare.check(*(x["Combined"] for x in sharp), *(y["Combined"] for y in cycles))

@@ -172,3 +172,22 @@ def test_motion_survives_the_npz_round_trip(tmp_path):
     square_scene().save(tmp_path / "s.npz")
     still = SceneArrays.load(tmp_path / "s.npz")
     assert still.instance_motion is None and still.camera.motion is None
+
+
+def test_shutter_curve_weighs_the_times(device):
+    """A shutter curve rising linearly from closed to open (openness t): the sliding square's coverage of x is
+    then the integral of 2t over the times it covers x, leave^2 - enter^2. Measured max error 0.0056, bound 0.012;
+    the even shutter's coverage is far off (so the curve is applied)."""
+    steps = np.stack([affine(t=(START, 0, 0)), affine(t=(START + TRAVEL, 0, 0))])[None]
+    scene = square_scene(object_motion=steps)
+    scene.camera.shutter_curve = np.linspace(0.0, 1.0, 256)
+    rows = render_row(scene)
+    x = pixel_x()
+    enter = np.clip((x - 0.5 * SQUARE - START) / TRAVEL, 0, 1)
+    leave = np.clip((x + 0.5 * SQUARE - START) / TRAVEL, 0, 1)
+    err = np.abs(rows - (leave ** 2 - enter ** 2)[None]).max()
+    assert err < 0.012, err
+    assert np.abs(rows - analytic_coverage(x)[None]).max() > 0.1
+    # the table itself: the inverse of t^2 is sqrt
+    table = motion.shutter_table(np.linspace(0.0, 1.0, 256))
+    assert np.abs(table - np.sqrt(np.linspace(0, 1, 256))).max() < 1e-5  # measured 1.2e-7
