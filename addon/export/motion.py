@@ -5,7 +5,7 @@ times through RenderEngine.frame_set, as Cycles' sync does (blender/sync.cpp syn
 Cycles' settings, Blender's own since 4.2 (Cycles and EEVEE share them): Render Properties > Motion Blur
 (scene.render.use_motion_blur, motion_blur_shutter in frames, motion_blur_position): CENTER takes [frame - shutter / 2, frame + shutter / 2], START [frame, frame + shutter], END
 [frame - shutter, frame]. Only transforms move: a mesh that deforms keeps its shape at the frame (deformation motion
-is not done); the shutter curve (Motion Blur > Shutter Curve) weighs the rays' times as Cycles' does (read at 256
+is not done; warn_deforming names such objects once); the shutter curve (Motion Blur > Shutter Curve) weighs the rays' times as Cycles' does (read at 256
 evenly spaced times, as Cycles' curvemapping_to_array); lights and emissive triangles' light samples stay where
 they are at the frame.
 """
@@ -73,6 +73,24 @@ def shutter_curve(render, warn):
     return None if np.all(values == values[0]) else values
 
 
+def warn_deforming(depsgraph, warn):
+    """One warning naming the objects whose mesh deforms (Blender's is_deform_modified, as Cycles asks it before it
+    takes deformation motion): their shape stays the frame's."""
+    names = []
+    for obj in depsgraph.objects:
+        if obj.type not in meshes.GEOMETRY_TYPES:
+            continue
+        original = getattr(obj, "original", None) or obj
+        try:
+            if original.is_deform_modified(depsgraph.scene, 'RENDER'):
+                names.append(original.name)
+        except (AttributeError, TypeError, RuntimeError):
+            continue
+    if names:
+        listed = ", ".join(repr(n) for n in sorted(names)[:5]) + (" ..." if len(names) > 5 else "")
+        warn(f"Motion Blur: deformation motion is not done; {len(names)} object(s) keep the frame's shape: {listed}")
+
+
 def sample_shutter(engine, depsgraph, camera_object, warn):
     """ShutterMotion of a final render with motion blur on (None when off): the depsgraph evaluated at the
     shutter's start and end through engine.frame_set, then put back at the frame."""
@@ -92,6 +110,7 @@ def sample_shutter(engine, depsgraph, camera_object, warn):
     finally:
         engine.frame_set(frame, subframe)
     motion = ShutterMotion(shutter_curve=shutter_curve(render, warn))
+    warn_deforming(depsgraph, warn)
     if camera_object is not None:
         motion.camera = np.stack([steps[0][0], steps[1][0]])
     for key, m0 in steps[0][1].items():

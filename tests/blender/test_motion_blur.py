@@ -134,7 +134,7 @@ def test_motion_blur_matches_cycles(fresh, build, label):
 def test_export_reads_the_shutter_steps(fresh):
     """The export's instance matrices at the shutter's start and end (frames 1.75 and 2.25 of the sliding cube:
     x = -0.8 and +0.8), the camera's (still), Position Start and End (frames 2-2.5 and 1.5-2), and nothing with motion
-    blur off."""
+    blur off; a deforming mesh warns (only with motion blur on)."""
     import bpy
     from addon.engine import CLRTRenderEngine
     scene = sliding_cube(bpy)
@@ -156,7 +156,13 @@ def test_export_reads_the_shutter_steps(fresh):
     scenes.render(scene, 'CLRT', 1)
     arrays, _ = CLRTRenderEngine.last_export
     np.testing.assert_allclose(arrays.instance_motion[moving[0], :, 0, 3], (-1.6, 0.0), atol=1e-5)
+    assert not any("deformation" in w for w in stats.warnings)
+    bpy.data.objects["Cube"].modifiers.new("Wave", 'WAVE')  # a deforming mesh: one warning names it
+    scenes.render(scene, 'CLRT', 1)
+    _, stats = CLRTRenderEngine.last_export
+    assert [w for w in stats.warnings if "deformation" in w and "'Cube'" in w]
     scene.render.use_motion_blur = False
     scenes.render(scene, 'CLRT', 1)
-    arrays, _ = CLRTRenderEngine.last_export
+    arrays, stats = CLRTRenderEngine.last_export
     assert arrays.instance_motion is None and arrays.camera.motion is None
+    assert not any("deformation" in w for w in stats.warnings)
