@@ -3,6 +3,7 @@ normalised into passes on demand."""
 
 import numpy as np
 
+from . import cryptomatte
 from . import passes as P
 
 
@@ -133,8 +134,15 @@ class FilmSums:
     def __add__(self, other):
         if self.partial_pixels or other.partial_pixels:
             raise ValueError("films holding part of a sample cannot be added")
-        return FilmSums({name: np.add(sums, other.buffers[name], dtype=np.float64)
-                         for name, sums in self.buffers.items()}, self.samples + other.samples)
+        out = {name: np.add(sums, other.buffers[name], dtype=np.float64) for name, sums in self.buffers.items()
+               if not name.startswith("crypto_")}
+        # Cryptomatte tables are not sums: each kind's pairs of both films merged by id and ranked again
+        for kind, _ in cryptomatte.KINDS:
+            names = [n for n in (f"crypto_{kind}_{k}" for k in range(cryptomatte.MAX_PASSES)) if n in self.buffers]
+            if names:
+                out.update(zip(names, cryptomatte.merge([self.buffers[n] for n in names],
+                                                        [other.buffers[n] for n in names])))
+        return FilmSums({name: out[name] for name in self.buffers}, self.samples + other.samples)
 
     def sums(self, name):
         return self.buffers[name]

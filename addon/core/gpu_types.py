@@ -58,7 +58,8 @@ RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("
                           ("split_light_groups", _i4), ("sample_slots", _i4), ("wave_slots", _i4),
                           ("mist_start", _f), ("mist_inv_depth", _f), ("mist_falloff", _f),
                           ("first_hit_passes", _i4), ("light_passes", _i4), ("adaptive_threshold", _f),
-                          ("count_samples", _i4), ("pad1", _i4), ("pad2", _i4), ("pad3", _i4)])
+                          ("count_samples", _i4), ("cryptomatte_object_slots", _i4),
+                          ("cryptomatte_material_slots", _i4), ("cryptomatte_asset_slots", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {

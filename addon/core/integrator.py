@@ -22,6 +22,7 @@ from .scene_bvh import BVHOnDevice, SceneBVH, build_scene_bvh, flat_scene_bvh
 from .device import get_device
 from .adaptive import AdaptiveSampling
 from .film import Film
+from . import cryptomatte
 from .passes import FILM_BUFFERS, held_buffers
 from .kernel_interface import KernelArgs, slot_bytes
 from .kernel_launch import enqueue, program_for
@@ -195,6 +196,18 @@ def object_shading_records(scene, instance_order):
     return rec
 
 
+def cryptomatte_records(scene, instance_order):
+    """(Cryptomatte (object id, asset id) float2 per instance in Instance record order, id float per material):
+    the hashes of their names (core/cryptomatte.py), 0 where a name is None."""
+    objects = cryptomatte.name_ids(scene.object_names)
+    assets = cryptomatte.name_ids(scene.asset_names)
+    per_instance = np.zeros((max(len(instance_order), 1), 2), np.float32)
+    for j, i in enumerate(instance_order):
+        per_instance[j] = objects[i], assets[i]
+    materials = cryptomatte.name_ids(scene.material_names)
+    return per_instance, materials if materials.size else np.zeros(1, np.float32)
+
+
 def world_distribution(scene):
     """(The environment's luminance importance-sampling table for kernels/environment.cl, (width, height)); for a
     constant world one unused float and (0, 0), so the kernel always gets a buffer and samples cosine-weighted."""
@@ -256,7 +269,7 @@ def estimate_device_bytes(scene, settings):
     small = program_bytes + (len(textures) + 1) * gt.TEXTURE_INFO.itemsize + m * gt.MATERIAL.itemsize + \
         closures * gt.CLOSURE.itemsize + len(scene.lights) * (gt.LIGHT.itemsize + gt.EMITTER.itemsize + 4 +
                                                              2 * gt.LIGHT_TREE_NODE.itemsize) + \
-        gt.EMITTER.itemsize + 4 + 20 * 16  # the world's emitter entry; twenty buffers of at least 16 bytes
+        gt.EMITTER.itemsize + 4 + 22 * 16  # the world's emitter entry; 22 buffers of at least 16 bytes
     # Per instance (a scene without instances is one): its record, at most two top-level nodes, its material
     # slots. An emissive mesh in many instances adds an emitter entry per instance and triangle; the exact check
     # after the upload counts those.
@@ -364,6 +377,8 @@ class SceneOnDevice:
         self.program = device.upload(program)  # shader programs (kernels/svm_run.cl): data, never a rebuild
         self.program_records = int(program.shape[0])
         self.object_shading = device.upload(object_shading_records(self.scene, self.scene_bvh.instance_order))
+        ids = cryptomatte_records(self.scene, self.scene_bvh.instance_order)
+        self.cryptomatte_instance, self.cryptomatte_material = device.upload(ids[0]), device.upload(ids[1])
         self.has_transparency = np.int32(bool((materials["closures"][:, 2] & gt.MATERIAL_MAY_BE_TRANSPARENT).any()))
         texture_info, texels = pack_textures(self.scene.textures)
         self.textures = device.upload(texture_info)
@@ -384,7 +399,7 @@ class SceneOnDevice:
         return (*self.bvh.buffers(), self.shading, self.material_slots, self.materials, self.closures,
                 self.program, self.object_shading, self.textures, self.texels, self.corner_colors,
                 self.corner_attributes, self.instance_attributes, self.lights, self.emitters, self.emitter_cdf,
-                self.light_tree, self.world_cdf)
+                self.light_tree, self.world_cdf, self.cryptomatte_instance, self.cryptomatte_material)
 
     def memory(self):
         """Device bytes of the geometry, split the way it scales: per unique triangle (BLAS nodes, packed
@@ -418,7 +433,8 @@ class SceneOnDevice:
                 "corner_colors": self.corner_colors, "corner_attributes": self.corner_attributes,
                 "instance_attributes": self.instance_attributes, "lights": self.lights, "emitters": self.emitters,
                 "emitter_cdf": self.emitter_cdf, "light_tree": self.light_tree, "world_cdf": self.world_cdf,
-                "has_transparency": self.has_transparency}
+                "has_transparency": self.has_transparency, "cryptomatte_instance": self.cryptomatte_instance,
+                "cryptomatte_material": self.cryptomatte_material}
 
 
 class Renderer:

@@ -134,6 +134,8 @@ PARAMS = (
     _scene("light_tree", "LightTreeNode", "the local group's light tree"),
     _scene("world_cdf", "float", "the world map's importance table (core/environment.py)"),
     Param("has_transparency", "int", "scene", "whether any material has a Transparent closure (alpha test)"),
+    _scene("cryptomatte_instance", "float2", "Cryptomatte (object id, asset id) per instance, Instance order"),
+    _scene("cryptomatte_material", "float", "Cryptomatte id per material"),
     # --- the wave: per path slot (core/wave_buffers.py) ---
     Param("rng_states", "uint4", "wave", "each slot's sampler state (kernels/sampler.cl)", size=SLOT,
           reads=("shade",), writes=("generate_camera_rays", "shade")),
@@ -291,8 +293,9 @@ def _first_hit_passes():
     out.append(" * the buffers the render holds. */")
     out.append(_macro("ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)",
                       [f"if (params->first_hit_passes & {first_hit_bit(b)}) {{ "
-                       f"{b.first_hit.ctype} v = {b.first_hit_param}[slot]; "
-                       f"{b.kernel_param}[pixel] += {b.first_hit.accumulate}; }}" for b in FIRST_HIT_BUFFERS],
+                       f"{b.first_hit.ctype} v = {b.first_hit_param}[slot]; " +
+                       (b.first_hit.statement or f"{b.kernel_param}[pixel] += {b.first_hit.accumulate};") + " }"
+                       for b in FIRST_HIT_BUFFERS],
                       separator=""))
     out.append("")
     out += _light_passes()

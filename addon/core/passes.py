@@ -20,6 +20,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from . import cryptomatte
+
 DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
 
 
@@ -33,6 +35,9 @@ class FirstHit:
     # A C expression of `v` (the slot's value) that accumulate_samples adds to film_<name>[pixel]; as is by default.
     # It may read `sample`, the slot's sample number (uint).
     accumulate: str = "v"
+    # Instead of adding: a C statement of `v`, `pixel` and the film buffers that accumulate_samples runs (the
+    # Cryptomatte tables, kernels/film.cl cryptomatte_add)
+    statement: Optional[str] = None
 
 
 @dataclass(frozen=True)
@@ -118,6 +123,19 @@ FILM_BUFFERS = (
     # the samples each pixel took (1 per sample added to the film): adaptive sampling's converged pixels stop
     # taking them (core/adaptive.py), so every pass divides by its pixel's own count where the film holds this
     FilmBuffer("sample_count", 1, "samples taken per pixel"),
+    # Cryptomatte (core/cryptomatte.py): per kind (object, material, asset) a table of (id, weight) pairs per pixel,
+    # two in each of up to 8 buffers (crypto_<kind>_<k>, float4: id, weight, id, weight; the pass CryptoObject0k
+    # reads buffer k). accumulate_samples adds 1 per sample to the weight of the id its camera ray hit (the pixel
+    # filter is importance sampled: every sample weighs 1) and keeps the table ranked by weight; an id that finds
+    # the table full is dropped, as Cycles' film_write_cryptomatte_slots. The per-slot first-hit id (a float, 0
+    # for none) sits on buffer 0 of each kind; the table holds as many pairs as the render holds buffers of the
+    # kind (RenderParams.cryptomatte_<kind>_slots).
+    *(FilmBuffer(f"crypto_{kind}_{k}", 4, f"Cryptomatte {kind} (id, weight) pairs {2 * k} and {2 * k + 1}",
+                 FirstHit("float", f"the first hit's Cryptomatte {kind} id", statement=(
+                     f"cryptomatte_add(v, params->cryptomatte_{kind}_slots, pixel, " +
+                     ", ".join(f"film_crypto_{kind}_{j}" for j in range(cryptomatte.MAX_PASSES)) + ");"))
+                 if k == 0 else None)
+      for kind, _ in cryptomatte.KINDS for k in range(cryptomatte.MAX_PASSES)),
 )
 
 
@@ -141,6 +159,14 @@ def held_buffers(passes=None, adaptive=False):
     if adaptive:
         wanted.add(SAMPLE_COUNT_BUFFER)
     return tuple(b for b in FILM_BUFFERS if b.name in wanted)
+
+
+def cryptomatte_slots(buffers):
+    """RenderParams.cryptomatte_<kind>_slots of a render holding `buffers`: per kind (object, material, asset) the
+    (id, weight) pairs its table holds, two per buffer of the kind held (held_buffers holds them from 0 on)."""
+    names = {b.name for b in buffers}
+    return tuple(2 * sum(f"crypto_{kind}_{k}" in names for k in range(cryptomatte.MAX_PASSES))
+                 for kind, _ in cryptomatte.KINDS)
 
 
 def first_hit_mask(buffers):
@@ -222,6 +248,11 @@ class RenderPass:
     divide_by: Optional[str] = None
     # True: `normalise` gets the render's sample limit (the samples it was asked for), not the pixels' counts
     per_render: bool = False
+    # A Cryptomatte pass: its number (CryptoObject00: 0); it is written while `level` < the view layer's
+    # pass_cryptomatte_depth / 2 (rounded up, at most 8), and the film holds the kind's buffers 0 .. level with it
+    level: Optional[int] = None
+    # further FILM_BUFFERS entries the render holds with it (not read by `normalise`)
+    also_holds: tuple = ()
 
     @property
     def channels(self):
@@ -230,7 +261,7 @@ class RenderPass:
     @property
     def buffers(self):
         """The FILM_BUFFERS entries it reads."""
-        return (self.buffer,) + ((self.divide_by,) if self.divide_by else ())
+        return (self.buffer,) + ((self.divide_by,) if self.divide_by else ()) + self.also_holds
 
 
 def read_pass(render_pass, sums, samples, partial_pixels=0):
@@ -278,6 +309,16 @@ def _mist(sums, samples, partial_pixels):
     return np.clip(1.0 - combined_image(sums, samples, partial_pixels), 0.0, 1.0)  # a miss: 1, as Cycles
 
 
+def _cryptomatte(sums, samples, partial_pixels):
+    # (id, coverage, id, coverage): ids as the film holds them, weights over the pixel's samples, as Cycles
+    if np.ndim(samples) == 0 and partial_pixels:
+        h, w = sums.shape[:2]
+        counts = np.full(h * w, samples, np.float64)
+        counts[:partial_pixels] += 1
+        samples = counts.reshape(h, w)
+    return cryptomatte.coverage(sums, samples)
+
+
 def _sample_count(sums, samples, partial_pixels):
     # Cycles' Debug Sample Count: the samples a pixel took over the render's maximum (1 without adaptive sampling)
     return (sums[..., 0:1] / np.float32(max(samples, 1))).astype(np.float32)
@@ -307,6 +348,12 @@ PASSES = (
                toggle="clrt.pass_debug_sample_count", per_render=True,
                description="Number of samples per pixel taken, divided by the maximum number of samples. To "
                            "analyze adaptive sampling"),
+    # Cryptomatte, as Cycles writes it (view_layer.use_pass_cryptomatte_object etc. and pass_cryptomatte_depth):
+    # CryptoObject00, 01, ... each RGBA = (id, coverage, id, coverage) of ranks 2k and 2k + 1
+    *(RenderPass(f"{prefix}{k:02d}", "RGBA", "COLOR", f"crypto_{kind}_{k}", _cryptomatte,
+                 toggle=f"use_pass_cryptomatte_{kind}", level=k,
+                 also_holds=tuple(f"crypto_{kind}_{j}" for j in range(k)))
+      for kind, prefix in cryptomatte.KINDS for k in range(cryptomatte.MAX_PASSES)),
 )
 COMBINED = PASSES[0]
 _BY_NAME = {p.name: p for p in PASSES}
@@ -330,10 +377,19 @@ def toggle_owner(view_layer, toggle):
     return owner, attribute
 
 
+def cryptomatte_passes(depth):
+    """The Crypto passes of each kind a view layer of this pass_cryptomatte_depth (Levels) writes, as Cycles:
+    the levels rounded up to an even number, two per pass, at most 8 passes."""
+    return min((min(int(depth), cryptomatte.MAX_LEVELS) + 1) // 2, cryptomatte.MAX_PASSES)
+
+
 def is_enabled(render_pass, view_layer):
     if render_pass.toggle is None:
         return True
     owner, attribute = toggle_owner(view_layer, render_pass.toggle)
+    if render_pass.level is not None and render_pass.level >= cryptomatte_passes(
+            getattr(view_layer, "pass_cryptomatte_depth", 6)):
+        return False
     return bool(getattr(owner, attribute))
 
 

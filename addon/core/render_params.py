@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import gpu_types as gt
-from .passes import SAMPLE_COUNT_BUFFER, first_hit_mask, light_mask
+from .passes import SAMPLE_COUNT_BUFFER, cryptomatte_slots, first_hit_mask, light_mask
 from .sample_waves import wave_shape
 
 
@@ -78,6 +78,8 @@ def render_params(settings, on_device, layout):
     held = settings.film_buffers()
     params["first_hit_passes"] = first_hit_mask(held)
     params["light_passes"] = light_mask(held)  # and the light passes' (the same way)
+    (params["cryptomatte_object_slots"], params["cryptomatte_material_slots"],
+     params["cryptomatte_asset_slots"]) = cryptomatte_slots(held)  # the Cryptomatte tables' sizes
     # adaptive sampling (core/adaptive.py): the scaled threshold (0: off), and whether the film counts samples
     adaptive = settings.adaptive()
     params["adaptive_threshold"] = adaptive.threshold if adaptive is not None else 0.0

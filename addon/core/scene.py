@@ -91,6 +91,11 @@ class SceneArrays:
     instance_pass_index: np.ndarray = None
     material_pass_index: np.ndarray = None
     mist: np.ndarray = None
+    # Cryptomatte (core/cryptomatte.py): each instance's object name and asset name (its object's top parent's)
+    # (I,), each material's name (M,): the IDs are their hashes; None (or a None entry): no ID (0)
+    object_names: list = None
+    asset_names: list = None
+    material_names: list = None
     # Color Attribute: (N, 3, 4) float32 RGBA per triangle corner (each mesh's render colour attribute, zero for a
     # mesh without one); None: no triangle has colours (the node then reads zero, as in Cycles).
     corner_colors: np.ndarray = None
@@ -222,6 +227,12 @@ class SceneArrays:
         normalized.instance_color, normalized.instance_random = color, rand
         normalized.instance_pass_index = _pass_indices(self.instance_pass_index, count, "instance_pass_index")
         normalized.material_pass_index = _pass_indices(self.material_pass_index, m, "material_pass_index")
+        for name, n in (("object_names", count), ("asset_names", count), ("material_names", m)):
+            values = getattr(self, name)
+            values = [None] * n if values is None else [None if v is None else str(v) for v in values]
+            if len(values) != n:
+                raise SceneError(f"{name} must give {n} names, not {len(values)}")
+            setattr(normalized, name, values)
         mist = np.asarray(DEFAULT_MIST if self.mist is None else self.mist, np.float32).reshape(-1)
         if mist.shape != (3,) or not np.isfinite(mist).all() or mist[1] < 0 or mist[2] <= 0:
             raise SceneError(f"mist must be (start, depth >= 0, falloff exponent > 0), not {self.mist}")
@@ -325,6 +336,7 @@ class SceneArrays:
                        uvs=join("uv", (0, 3, 2), np.float32), material_ids=join("m", (0,), np.int32).astype(np.int32),
                        meshes=None, instances=None, material_slots=None, instance_color=None,
                        instance_random=None, instance_pass_index=None, instance_attributes=None,
+                       object_names=None, asset_names=None,
                        instance_attribute_names=None,
                        corner_colors=None if s.corner_colors is None else join("c", (0, 3, 4), np.float32),
                        corner_attributes=None if s.corner_attributes is None else
@@ -361,6 +373,8 @@ class SceneArrays:
             world_program_json=np.array(json.dumps(None if s.world_program is None else s.world_program.to_json())),
             instance_color=s.instance_color, instance_random=s.instance_random,
             instance_pass_index=s.instance_pass_index, material_pass_index=s.material_pass_index, mist=s.mist,
+            cryptomatte_names_json=np.array(json.dumps({"object_names": s.object_names, "asset_names": s.asset_names,
+                                                        "material_names": s.material_names})),
             **({} if s.corner_colors is None else {"corner_colors": s.corner_colors}),
             **({} if s.corner_attributes is None else {
                 "corner_attributes": s.corner_attributes,
@@ -404,6 +418,8 @@ class SceneArrays:
                                                      "material_pass_index", "mist") if name in z.files},
                        attribute_names=(json.loads(str(z["attribute_names_json"])) if "attribute_names_json" in z.files
                                         else None),
+                       **(json.loads(str(z["cryptomatte_names_json"])) if "cryptomatte_names_json" in z.files
+                          else {}),
                        instance_attribute_names=(json.loads(str(z["instance_attribute_names_json"]))
                                                  if "instance_attribute_names_json" in z.files else None)
                        ).normalized()

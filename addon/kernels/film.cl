@@ -44,6 +44,49 @@ HOT_INLINE bool sample_is_class_a(uint sample)
     return (popcount(sample & 0xAAAAAAAAu) & 1u) != 0u;
 }
 
+/* Cryptomatte: one sample's camera-ray id into a pixel's table of (id, weight) pairs, `slots` of them, pair k in
+ * t[k / 2] (xy for even k, zw for odd): the id's pair gains weight 1 (a new id takes the first empty pair, id 0;
+ * one that finds the table full is dropped, as Cycles' film_write_cryptomatte_slots), then moves up past the
+ * pairs of less weight, so the table stays ranked by weight (ties: the one ranked first stays first). An id of
+ * 0 (a name the scene has not) is not written. */
+HOT_INLINE float2 cryptomatte_pair(__global float4 *const *t, int pixel, int k)
+{
+    float4 e = t[k >> 1][pixel];
+    return (k & 1) ? e.zw : e.xy;
+}
+
+HOT_INLINE void cryptomatte_set(__global float4 *const *t, int pixel, int k, float2 pair)
+{
+    __global float4 *e = t[k >> 1] + pixel;
+    if (k & 1) (*e).zw = pair;
+    else (*e).xy = pair;
+}
+
+inline void cryptomatte_add(float id, int slots, int pixel, __global float4 *t0, __global float4 *t1,
+                            __global float4 *t2, __global float4 *t3, __global float4 *t4, __global float4 *t5,
+                            __global float4 *t6, __global float4 *t7)
+{
+    if (id == 0.0f) return;
+    __global float4 *const t[8] = {t0, t1, t2, t3, t4, t5, t6, t7};
+    int k = 0;
+    float weight = 1.0f;
+    for (; k < slots; ++k) {
+        float2 pair = cryptomatte_pair(t, pixel, k);
+        if (pair.x == id) {
+            weight += pair.y;
+            break;
+        }
+        if (pair.x == 0.0f) break;
+    }
+    if (k == slots) return;
+    for (; k > 0; --k) {
+        float2 above = cryptomatte_pair(t, pixel, k - 1);
+        if (above.y >= weight) break;
+        cryptomatte_set(t, pixel, k, above);
+    }
+    cryptomatte_set(t, pixel, k, (float2)(id, weight));
+}
+
 /* A wave's samples into the film, one work item per pixel of the wave: each adds the wave's samples of its pixel
  * in sample order (so no two work items add to one pixel, and the sums round as one sample per wave would), and
  * with each the first hit's passes that shade left in the slot (first_hit_*, written where PATH_PRIMARY_HIT;

@@ -33,34 +33,38 @@ typedef struct {
     __global const LightTreeNode *light_tree; /* the local group's light tree */
     __global const float *world_cdf; /* the world map's importance table (core/environment.py) */
     int has_transparency; /* whether any material has a Transparent closure (alpha test) */
+    __global const float2 *cryptomatte_instance; /* Cryptomatte (object id, asset id) per instance, Instance order */
+    __global const float *cryptomatte_material; /* Cryptomatte id per material */
 } SceneBuffers;
 
 /* Inside a kernel that takes the scene group: a SceneBuffers named s from its parameters. */
-#define SCENE_BUFFERS(s)                          \
-    SceneBuffers s;                               \
-    s.tlas = tlas;                                \
-    s.tlas_root = tlas_root;                      \
-    s.instances = instances;                      \
-    s.instance_count = instance_count;            \
-    s.nodes = nodes;                              \
-    s.tris = tris;                                \
-    s.shading = shading;                          \
-    s.material_slots = material_slots;            \
-    s.materials = materials;                      \
-    s.closures = closures;                        \
-    s.programs = programs;                        \
-    s.objects = objects;                          \
-    s.textures = textures;                        \
-    s.texels = texels;                            \
-    s.corner_colors = corner_colors;              \
-    s.corner_attributes = corner_attributes;      \
-    s.instance_attributes = instance_attributes;  \
-    s.lights = lights;                            \
-    s.emitters = emitters;                        \
-    s.emitter_cdf = emitter_cdf;                  \
-    s.light_tree = light_tree;                    \
-    s.world_cdf = world_cdf;                      \
-    s.has_transparency = has_transparency
+#define SCENE_BUFFERS(s)                            \
+    SceneBuffers s;                                 \
+    s.tlas = tlas;                                  \
+    s.tlas_root = tlas_root;                        \
+    s.instances = instances;                        \
+    s.instance_count = instance_count;              \
+    s.nodes = nodes;                                \
+    s.tris = tris;                                  \
+    s.shading = shading;                            \
+    s.material_slots = material_slots;              \
+    s.materials = materials;                        \
+    s.closures = closures;                          \
+    s.programs = programs;                          \
+    s.objects = objects;                            \
+    s.textures = textures;                          \
+    s.texels = texels;                              \
+    s.corner_colors = corner_colors;                \
+    s.corner_attributes = corner_attributes;        \
+    s.instance_attributes = instance_attributes;    \
+    s.lights = lights;                              \
+    s.emitters = emitters;                          \
+    s.emitter_cdf = emitter_cdf;                    \
+    s.light_tree = light_tree;                      \
+    s.world_cdf = world_cdf;                        \
+    s.has_transparency = has_transparency;          \
+    s.cryptomatte_instance = cryptomatte_instance;  \
+    s.cryptomatte_material = cryptomatte_material
 
 /* The first hit's per-slot pass buffers (core/passes.py FILM_BUFFERS with first_hit), as shade's
  * write_first_hit_passes takes them: first_hit->name[slot] is the wave buffer first_hit_<name>. */
@@ -75,37 +79,46 @@ typedef struct {
     __global float4 *diffuse_color; /* the first hit's diffuse albedo times its weight */
     __global float4 *glossy_color; /* the first hit's glossy albedo times its weight */
     __global float4 *transmission_color; /* the first hit's transmission albedo times its weight */
+    __global float *crypto_object_0; /* the first hit's Cryptomatte object id */
+    __global float *crypto_material_0; /* the first hit's Cryptomatte material id */
+    __global float *crypto_asset_0; /* the first hit's Cryptomatte asset id */
 } FirstHitPasses;
 
 /* Inside shade: a FirstHitPasses named f from its parameters; a buffer the render does not hold
  * (its bit of params->first_hit_passes clear, core/passes.py first_hit_bit) is a null pointer. */
-#define FIRST_HIT_PASSES(f)                                                                     \
-    FirstHitPasses f;                                                                           \
-    f.albedo = (params->first_hit_passes & 1) ? first_hit_albedo : 0;                           \
-    f.normal = (params->first_hit_passes & 2) ? first_hit_normal : 0;                           \
-    f.depth = (params->first_hit_passes & 4) ? first_hit_depth : 0;                             \
-    f.position = (params->first_hit_passes & 8) ? first_hit_position : 0;                       \
-    f.uv = (params->first_hit_passes & 16) ? first_hit_uv : 0;                                  \
-    f.index = (params->first_hit_passes & 32) ? first_hit_index : 0;                            \
-    f.mist = (params->first_hit_passes & 64) ? first_hit_mist : 0;                              \
-    f.diffuse_color = (params->first_hit_passes & 128) ? first_hit_diffuse_color : 0;           \
-    f.glossy_color = (params->first_hit_passes & 256) ? first_hit_glossy_color : 0;             \
-    f.transmission_color = (params->first_hit_passes & 512) ? first_hit_transmission_color : 0
+#define FIRST_HIT_PASSES(f)                                                                      \
+    FirstHitPasses f;                                                                            \
+    f.albedo = (params->first_hit_passes & 1) ? first_hit_albedo : 0;                            \
+    f.normal = (params->first_hit_passes & 2) ? first_hit_normal : 0;                            \
+    f.depth = (params->first_hit_passes & 4) ? first_hit_depth : 0;                              \
+    f.position = (params->first_hit_passes & 8) ? first_hit_position : 0;                        \
+    f.uv = (params->first_hit_passes & 16) ? first_hit_uv : 0;                                   \
+    f.index = (params->first_hit_passes & 32) ? first_hit_index : 0;                             \
+    f.mist = (params->first_hit_passes & 64) ? first_hit_mist : 0;                               \
+    f.diffuse_color = (params->first_hit_passes & 128) ? first_hit_diffuse_color : 0;            \
+    f.glossy_color = (params->first_hit_passes & 256) ? first_hit_glossy_color : 0;              \
+    f.transmission_color = (params->first_hit_passes & 512) ? first_hit_transmission_color : 0;  \
+    f.crypto_object_0 = (params->first_hit_passes & 1024) ? first_hit_crypto_object_0 : 0;       \
+    f.crypto_material_0 = (params->first_hit_passes & 2048) ? first_hit_crypto_material_0 : 0;   \
+    f.crypto_asset_0 = (params->first_hit_passes & 4096) ? first_hit_crypto_asset_0 : 0
 
 /* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of
  * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says, for
  * the buffers the render holds. */
-#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                                                                        \
-    if (params->first_hit_passes & 1) { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                                   \
-    if (params->first_hit_passes & 2) { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                                   \
-    if (params->first_hit_passes & 4) { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }             \
-    if (params->first_hit_passes & 8) { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                               \
-    if (params->first_hit_passes & 16) { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                          \
-    if (params->first_hit_passes & 32) { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }  \
-    if (params->first_hit_passes & 64) { float v = first_hit_mist[slot]; film_mist[pixel] += v; }                                       \
-    if (params->first_hit_passes & 128) { float4 v = first_hit_diffuse_color[slot]; film_diffuse_color[pixel] += v; }                   \
-    if (params->first_hit_passes & 256) { float4 v = first_hit_glossy_color[slot]; film_glossy_color[pixel] += v; }                     \
-    if (params->first_hit_passes & 512) { float4 v = first_hit_transmission_color[slot]; film_transmission_color[pixel] += v; }
+#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                                                                                                                                                                                                                                                                                          \
+    if (params->first_hit_passes & 1) { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                                                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 2) { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                                                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 4) { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }                                                                                                                                                                                                                               \
+    if (params->first_hit_passes & 8) { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                                                                                                                                                                                                                                                 \
+    if (params->first_hit_passes & 16) { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                                                                                                                                                                                                                                            \
+    if (params->first_hit_passes & 32) { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }                                                                                                                                                                                                                    \
+    if (params->first_hit_passes & 64) { float v = first_hit_mist[slot]; film_mist[pixel] += v; }                                                                                                                                                                                                                                                         \
+    if (params->first_hit_passes & 128) { float4 v = first_hit_diffuse_color[slot]; film_diffuse_color[pixel] += v; }                                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 256) { float4 v = first_hit_glossy_color[slot]; film_glossy_color[pixel] += v; }                                                                                                                                                                                                                                       \
+    if (params->first_hit_passes & 512) { float4 v = first_hit_transmission_color[slot]; film_transmission_color[pixel] += v; }                                                                                                                                                                                                                           \
+    if (params->first_hit_passes & 1024) { float v = first_hit_crypto_object_0[slot]; cryptomatte_add(v, params->cryptomatte_object_slots, pixel, film_crypto_object_0, film_crypto_object_1, film_crypto_object_2, film_crypto_object_3, film_crypto_object_4, film_crypto_object_5, film_crypto_object_6, film_crypto_object_7); }                      \
+    if (params->first_hit_passes & 2048) { float v = first_hit_crypto_material_0[slot]; cryptomatte_add(v, params->cryptomatte_material_slots, pixel, film_crypto_material_0, film_crypto_material_1, film_crypto_material_2, film_crypto_material_3, film_crypto_material_4, film_crypto_material_5, film_crypto_material_6, film_crypto_material_7); }  \
+    if (params->first_hit_passes & 4096) { float v = first_hit_crypto_asset_0[slot]; cryptomatte_add(v, params->cryptomatte_asset_slots, pixel, film_crypto_asset_0, film_crypto_asset_1, film_crypto_asset_2, film_crypto_asset_3, film_crypto_asset_4, film_crypto_asset_5, film_crypto_asset_6, film_crypto_asset_7); }
 
 /* The light passes' per-slot sums (core/passes.py FILM_BUFFERS with light) and what the light passes keep
  * beside them, as shade and trace_shadow_rays take them: light->name[slot] is the wave buffer
@@ -170,70 +183,74 @@ typedef struct {
     uint sampler_seed
 
 /* intersect_closest */
-#define INTERSECT_CLOSEST_PARAMS                 \
-    __global const BVHNode *tlas,                \
-    int tlas_root,                               \
-    __global const Instance *instances,          \
-    int instance_count,                          \
-    __global const BVHNode *nodes,               \
-    __global const PackedTriangle *tris,         \
-    __global const TriangleShading *shading,     \
-    __global const int *material_slots,          \
-    __global const Material *materials,          \
-    __global const Closure *closures,            \
-    __global const float4 *programs,             \
-    __global const ObjectShading *objects,       \
-    __global const TextureInfo *textures,        \
-    __global const float4 *texels,               \
-    __global const float4 *corner_colors,        \
-    __global const float4 *corner_attributes,    \
-    __global const float4 *instance_attributes,  \
-    __global const Light *lights,                \
-    __global const Emitter *emitters,            \
-    __global const float *emitter_cdf,           \
-    __global const LightTreeNode *light_tree,    \
-    __global const float *world_cdf,             \
-    int has_transparency,                        \
-    __global const Ray *rays,                    \
-    __global Hit *hits,                          \
-    __global const uint *wave_samples,           \
-    __global const int *work_list,               \
-    __global const int *work_count,              \
-    int ray_mask,                                \
-    uint alpha_seed,                             \
+#define INTERSECT_CLOSEST_PARAMS                  \
+    __global const BVHNode *tlas,                 \
+    int tlas_root,                                \
+    __global const Instance *instances,           \
+    int instance_count,                           \
+    __global const BVHNode *nodes,                \
+    __global const PackedTriangle *tris,          \
+    __global const TriangleShading *shading,      \
+    __global const int *material_slots,           \
+    __global const Material *materials,           \
+    __global const Closure *closures,             \
+    __global const float4 *programs,              \
+    __global const ObjectShading *objects,        \
+    __global const TextureInfo *textures,         \
+    __global const float4 *texels,                \
+    __global const float4 *corner_colors,         \
+    __global const float4 *corner_attributes,     \
+    __global const float4 *instance_attributes,   \
+    __global const Light *lights,                 \
+    __global const Emitter *emitters,             \
+    __global const float *emitter_cdf,            \
+    __global const LightTreeNode *light_tree,     \
+    __global const float *world_cdf,              \
+    int has_transparency,                         \
+    __global const float2 *cryptomatte_instance,  \
+    __global const float *cryptomatte_material,   \
+    __global const Ray *rays,                     \
+    __global Hit *hits,                           \
+    __global const uint *wave_samples,            \
+    __global const int *work_list,                \
+    __global const int *work_count,               \
+    int ray_mask,                                 \
+    uint alpha_seed,                              \
     int sample_slots
 
 /* intersect_any */
-#define INTERSECT_ANY_PARAMS                     \
-    __global const BVHNode *tlas,                \
-    int tlas_root,                               \
-    __global const Instance *instances,          \
-    int instance_count,                          \
-    __global const BVHNode *nodes,               \
-    __global const PackedTriangle *tris,         \
-    __global const TriangleShading *shading,     \
-    __global const int *material_slots,          \
-    __global const Material *materials,          \
-    __global const Closure *closures,            \
-    __global const float4 *programs,             \
-    __global const ObjectShading *objects,       \
-    __global const TextureInfo *textures,        \
-    __global const float4 *texels,               \
-    __global const float4 *corner_colors,        \
-    __global const float4 *corner_attributes,    \
-    __global const float4 *instance_attributes,  \
-    __global const Light *lights,                \
-    __global const Emitter *emitters,            \
-    __global const float *emitter_cdf,           \
-    __global const LightTreeNode *light_tree,    \
-    __global const float *world_cdf,             \
-    int has_transparency,                        \
-    __global const Ray *rays,                    \
-    __global const uint *wave_samples,           \
-    __global const int *work_list,               \
-    __global const int *work_count,              \
-    __global int *occluded,                      \
-    uint alpha_seed,                             \
+#define INTERSECT_ANY_PARAMS                      \
+    __global const BVHNode *tlas,                 \
+    int tlas_root,                                \
+    __global const Instance *instances,           \
+    int instance_count,                           \
+    __global const BVHNode *nodes,                \
+    __global const PackedTriangle *tris,          \
+    __global const TriangleShading *shading,      \
+    __global const int *material_slots,           \
+    __global const Material *materials,           \
+    __global const Closure *closures,             \
+    __global const float4 *programs,              \
+    __global const ObjectShading *objects,        \
+    __global const TextureInfo *textures,         \
+    __global const float4 *texels,                \
+    __global const float4 *corner_colors,         \
+    __global const float4 *corner_attributes,     \
+    __global const float4 *instance_attributes,   \
+    __global const Light *lights,                 \
+    __global const Emitter *emitters,             \
+    __global const float *emitter_cdf,            \
+    __global const LightTreeNode *light_tree,     \
+    __global const float *world_cdf,              \
+    int has_transparency,                         \
+    __global const float2 *cryptomatte_instance,  \
+    __global const float *cryptomatte_material,   \
+    __global const Ray *rays,                     \
+    __global const uint *wave_samples,            \
+    __global const int *work_list,                \
+    __global const int *work_count,               \
+    __global int *occluded,                       \
+    uint alpha_seed,                              \
     int sample_slots
 
 /* shade */
@@ -263,6 +280,8 @@ typedef struct {
     __global const LightTreeNode *light_tree,       \
     __global const float *world_cdf,                \
     int has_transparency,                           \
+    __global const float2 *cryptomatte_instance,    \
+    __global const float *cryptomatte_material,     \
     __global uint4 *rng_states,                     \
     __global Ray *rays,                             \
     __global const Hit *hits,                       \
@@ -281,6 +300,9 @@ typedef struct {
     __global float4 *first_hit_diffuse_color,       \
     __global float4 *first_hit_glossy_color,        \
     __global float4 *first_hit_transmission_color,  \
+    __global float *first_hit_crypto_object_0,      \
+    __global float *first_hit_crypto_material_0,    \
+    __global float *first_hit_crypto_asset_0,       \
     __global float4 *light_diffuse_direct,          \
     __global float4 *light_diffuse_indirect,        \
     __global float4 *light_glossy_direct,           \
@@ -322,6 +344,8 @@ typedef struct {
     __global const LightTreeNode *light_tree,      \
     __global const float *world_cdf,               \
     int has_transparency,                          \
+    __global const float2 *cryptomatte_instance,   \
+    __global const float *cryptomatte_material,    \
     __global PathState *paths,                     \
     __global const Ray *shadow_rays,               \
     __global const ShadowSample *shadow_samples,   \
@@ -371,6 +395,9 @@ typedef struct {
     __global const float4 *first_hit_diffuse_color,       \
     __global const float4 *first_hit_glossy_color,        \
     __global const float4 *first_hit_transmission_color,  \
+    __global const float *first_hit_crypto_object_0,      \
+    __global const float *first_hit_crypto_material_0,    \
+    __global const float *first_hit_crypto_asset_0,       \
     __global const float4 *light_diffuse_direct,          \
     __global const float4 *light_diffuse_indirect,        \
     __global const float4 *light_glossy_direct,           \
@@ -400,6 +427,30 @@ typedef struct {
     __global float4 *film_emission,                       \
     __global float4 *film_environment,                    \
     __global float *film_sample_count,                    \
+    __global float4 *film_crypto_object_0,                \
+    __global float4 *film_crypto_object_1,                \
+    __global float4 *film_crypto_object_2,                \
+    __global float4 *film_crypto_object_3,                \
+    __global float4 *film_crypto_object_4,                \
+    __global float4 *film_crypto_object_5,                \
+    __global float4 *film_crypto_object_6,                \
+    __global float4 *film_crypto_object_7,                \
+    __global float4 *film_crypto_material_0,              \
+    __global float4 *film_crypto_material_1,              \
+    __global float4 *film_crypto_material_2,              \
+    __global float4 *film_crypto_material_3,              \
+    __global float4 *film_crypto_material_4,              \
+    __global float4 *film_crypto_material_5,              \
+    __global float4 *film_crypto_material_6,              \
+    __global float4 *film_crypto_material_7,              \
+    __global float4 *film_crypto_asset_0,                 \
+    __global float4 *film_crypto_asset_1,                 \
+    __global float4 *film_crypto_asset_2,                 \
+    __global float4 *film_crypto_asset_3,                 \
+    __global float4 *film_crypto_asset_4,                 \
+    __global float4 *film_crypto_asset_5,                 \
+    __global float4 *film_crypto_asset_6,                 \
+    __global float4 *film_crypto_asset_7,                 \
     __global float4 *adaptive_aux
 
 /* adaptive_check */

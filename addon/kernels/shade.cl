@@ -413,6 +413,11 @@ inline void write_first_hit_passes(__global const RenderParams *params, __global
         first_hit->index[slot] = (float2)(scene->objects[hit->instance].texspace_inv_size.w,
                                           (float)scene->materials[SHADING_MATERIAL(sp->sh)].info.x);
     if (first_hit->mist) first_hit->mist[slot] = 1.0f - mist_at(params, camera, sp->p);
+    /* Cryptomatte: the hashes of the object's, its asset's (top parent's) and the material's names */
+    if (first_hit->crypto_object_0) first_hit->crypto_object_0[slot] = scene->cryptomatte_instance[hit->instance].x;
+    if (first_hit->crypto_asset_0) first_hit->crypto_asset_0[slot] = scene->cryptomatte_instance[hit->instance].y;
+    if (first_hit->crypto_material_0)
+        first_hit->crypto_material_0[slot] = scene->cryptomatte_material[SHADING_MATERIAL(sp->sh)];
     /* the light passes' colours: the picked closure's, times its weight over its pick probability */
     float3 diffuse = (float3)(0.0f), glossy = (float3)(0.0f), transmission = (float3)(0.0f);
     if (sp->reflects && (first_hit->diffuse_color || first_hit->glossy_color || first_hit->transmission_color)) {

@@ -644,7 +644,10 @@ typedef struct {
     float adaptive_threshold; /* adaptive sampling (core/adaptive.py): the Noise Threshold x 5; 0: off (every
                                  pixel takes every sample, no half-sample buffer) */
     int count_samples;    /* 1: accumulate_samples counts each pixel's samples (film_sample_count is held) */
-    int pad1, pad2, pad3; /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
+    /* Cryptomatte (core/passes.py cryptomatte_slots): the (id, weight) pairs of each kind's per-pixel table, 0
+     * where the render holds none (kernels/film.cl cryptomatte_add); three ints that also keep the struct's size
+     * a multiple of its float4 alignment, as the host's dtype */
+    int cryptomatte_object_slots, cryptomatte_material_slots, cryptomatte_asset_slots;
 } RenderParams;
 
 /* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:

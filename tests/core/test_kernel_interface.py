@@ -94,13 +94,13 @@ def test_slot_bytes_follow_the_size_rules():
     """Bytes per path slot from the table, against the wave buffers counted by hand: rays and shadow rays (Ray),
     hits, path states, shadow samples, five int lists and flags (active, shadow_active, two live lists, the shadow
     list), the sampler state (uint4) and the first hit's albedo, normal, position, UV (float4), depth, pass
-    indices (float2) and mist (float), the light passes' three colours, eight sums and the first bounce's two
+    indices (float2), mist and the three Cryptomatte ids (float), the light passes' three colours, eight sums and the first bounce's two
     shares (float4) and each shadow ray's two splits (float4); split light groups add a second shadow ray, sample
     and split. Without a light pass asked for, none of the light passes' buffers."""
     from addon.core import gpu_types as gt
     light = 3 * 16 + 8 * 16 + 2 * 16 + 2 * 16
     by_hand = (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
-               + 5 * 4 + 16 + 16 + 16 + 16 + 8 + 16 + 8 + 4 + light)
+               + 5 * 4 + 16 + 16 + 16 + 16 + 8 + 16 + 8 + 4 + 3 * 4 + light)
     assert ki.slot_bytes() == by_hand
     assert ki.slot_bytes(split_light_groups=True) == by_hand + gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize + 2 * 16
     data = {"albedo", "normal", "depth", "position", "uv", "index", "mist"}

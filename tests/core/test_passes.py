@@ -115,13 +115,14 @@ def test_the_session_writes_only_what_was_asked_for_and_refuses_unknown_passes(d
         render_passes(device, ["Normal", "Shadow"])
 
 
-def view_layer(**on):
-    """A stand-in for bpy's ViewLayer: Blender's toggles as attributes, CLRT's own under .clrt."""
-    layer = SimpleNamespace(clrt=SimpleNamespace())
+def view_layer(depth=6, **on):
+    """A stand-in for bpy's ViewLayer: Blender's toggles as attributes, CLRT's own under .clrt; `depth` its
+    Cryptomatte Levels (pass_cryptomatte_depth, Blender's default 6)."""
+    layer = SimpleNamespace(clrt=SimpleNamespace(), pass_cryptomatte_depth=depth)
     for p in P.PASSES:
         if p.toggle is not None:
             owner, attribute = P.toggle_owner(layer, p.toggle)
-            setattr(owner, attribute, on.get(p.name, False))
+            setattr(owner, attribute, getattr(owner, attribute, False) or on.get(p.name, False))
     return layer
 
 
@@ -129,8 +130,13 @@ def test_the_view_layer_toggles_pick_the_passes():
     assert [p.name for p in P.enabled_passes(view_layer())] == ["Combined"]
     assert [p.name for p in P.enabled_passes(view_layer(**{"Denoising Albedo": True, "Depth": True}))] == \
         ["Combined", "Depth", "Denoising Albedo"]
-    everything = view_layer(**{p.name: True for p in P.PASSES})
+    everything = view_layer(depth=16, **{p.name: True for p in P.PASSES})
     assert P.enabled_passes(everything) == list(P.PASSES)
+    # Cryptomatte Levels: two per pass, rounded up (Cycles), one toggle for all of a kind's passes
+    for depth, count in ((6, 3), (5, 3), (2, 1), (1, 1), (16, 8), (32, 8)):
+        layer = view_layer(depth=depth, CryptoObject00=True)
+        assert [p.name for p in P.enabled_passes(layer)] == \
+            ["Combined"] + [f"CryptoObject{k:02d}" for k in range(count)], depth
     assert P.own_toggles() == {"use_pass_albedo": P.by_name("Denoising Albedo"),
                                "pass_debug_sample_count": P.by_name("Debug Sample Count")}
     assert P.toggle_owner(everything, "clrt.use_pass_albedo") == (everything.clrt, "use_pass_albedo")
