@@ -104,8 +104,8 @@ def test_slot_bytes_follow_the_size_rules():
     assert ki.slot_bytes() == by_hand
     assert ki.slot_bytes(split_light_groups=True) == by_hand + gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize + 2 * 16
     data = {"albedo", "normal", "depth", "position", "uv", "index", "mist"}
-    assert ki.slot_bytes(first_hit=data) == by_hand - light
-    assert ki.slot_bytes(first_hit=data | {"diffuse_direct"}) == by_hand - light + 16 + 2 * 16 + 2 * 16
+    assert ki.slot_bytes(first_hit=data) == by_hand - 3 * 4 - light  # no Cryptomatte id either
+    assert ki.slot_bytes(first_hit=data | {"diffuse_direct"}) == by_hand - 3 * 4 - light + 16 + 2 * 16 + 2 * 16
     assert np.int32(ki._scalar("uint", -1).view(np.int32)) == -1
 
 
