@@ -133,7 +133,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             return self._empty_result(depsgraph)
         what = f"Rendering {x1 - x0}x{y1 - y0}" + (f" in {len(tiles)} tiles" if len(tiles) > 1 else "") + \
             f" ({arrays.triangle_count} triangles)"
-        frame = BlenderFrame(self, depsgraph.view_layer.name, self.part)
+        frame = BlenderFrame(self, depsgraph.view_layer.name, self.part,
+                             cryptomatte_metadata(arrays, depsgraph.view_layer.name, self.pass_names(depsgraph)))
         report = session.render_frame(arrays, settings, tiles, self.pass_names(depsgraph), render_devices(), frame,
                                       fall_back=fall_back_on_memory(), what=what,
                                       denoising=denoise_settings(scene, depsgraph.view_layer))
@@ -158,6 +159,18 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
               flush=True)
 
 
+def cryptomatte_metadata(arrays, layer_name, pass_names):
+    """{render result metadata key: value} of the Cryptomatte layers asked for (name, hash, conversion and the
+    manifest of the scene's names, as Cycles writes them): what the compositor's Cryptomatte node reads."""
+    from .core import cryptomatte
+    out = {}
+    names = {"object": arrays.object_names, "material": arrays.material_names, "asset": arrays.asset_names}
+    for kind, prefix in cryptomatte.KINDS:
+        if f"{prefix}00" in pass_names:
+            out.update(cryptomatte.metadata(layer_name, prefix, names[kind] or []))
+    return out
+
+
 def _program_note(stats):
     """The render report's shader-program part: how many materials have one and their buffer's bytes."""
     programs = stats.shader_programs
@@ -171,8 +184,9 @@ class BlenderFrame(session.FrameHost):
     """The session's callbacks, answered with the engine's bpy calls (the session calls them from the engine's
     own thread)."""
 
-    def __init__(self, engine, layer, part=None):
+    def __init__(self, engine, layer, part=None, metadata=None):
         self.engine, self.layer, self.part = engine, layer, part
+        self.metadata = metadata or {}  # stamped on the render result once (Cryptomatte's manifest)
 
     def film_done(self, tile, film):
         if self.part is not None:
@@ -208,6 +222,13 @@ class BlenderFrame(session.FrameHost):
             if name in layer.passes:
                 # Blender's rows start at the bottom of the image, the film's at the top.
                 layer.passes[name].rect.foreach_set(np.ascontiguousarray(image[::-1], np.float32).ravel())
+        if final and self.metadata:
+            # on the render's own result (as Cycles: RE_engine_get_result), not the tile's: Blender writes that
+            # one's stamp data to the file and the compositor's Cryptomatte node reads it
+            whole = self.engine.get_result()
+            for key, value in self.metadata.items():
+                whole.stamp_data_add_field(key, value)
+            self.metadata = {}
         if not final:
             self.engine.update_result(result)
 

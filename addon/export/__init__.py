@@ -71,6 +71,7 @@ class _Geometry:
         self.inst_color, self.inst_random = [], []  # Object Info > Color and Random (shader programs)
         self.inst_attributes = []  # per instance: the RGBA of each Object / Instancer attribute known by then
         self.inst_pass_index = []  # per instance: its object's pass_index (Object Index pass)
+        self.inst_assets = []  # per instance: its object's top parent's name (Cryptomatte Asset)
         self._keep = []
         self.skipped_triangles = 0
         self.instanced_triangles = 0
@@ -132,7 +133,7 @@ class _Geometry:
             have.setdefault(name, None)
 
     def add_instance(self, mesh, matrix, named_slots, visibility, color=(1.0, 1.0, 1.0, 1.0), random=0.0,
-                     attributes=(), pass_index=0):
+                     attributes=(), pass_index=0, asset=None):
         """Place a mesh; named_slots is (object name, its slots' material indices), the same tuple object for
         every instance of one object; color and random are its Object Info, pass_index its object's (Object
         Index pass); attributes the RGBA of the Object / Instancer attributes known so far (a later channel is
@@ -158,6 +159,7 @@ class _Geometry:
         self.inst_random.append(random)
         self.inst_attributes.append(tuple(attributes))
         self.inst_pass_index.append(int(pass_index))
+        self.inst_assets.append(named_slots[0] if asset is None else asset)
 
     def drop_unplaceable(self):
         """Leave out instances whose matrix cannot place them (singular or not finite: one warning per object);
@@ -169,7 +171,7 @@ class _Geometry:
             self.warn(f"Object {name!r}: skipped instance(s) with a singular or non-finite matrix")
         keep = np.flatnonzero(good)
         for attr in ("inst_mesh", "inst_matrix", "inst_slots", "inst_visibility", "inst_names", "inst_color",
-                     "inst_random", "inst_attributes", "inst_pass_index"):
+                     "inst_random", "inst_attributes", "inst_pass_index", "inst_assets"):
             values = getattr(self, attr)
             setattr(self, attr, [values[i] for i in keep])
         self.instanced_triangles = int(sum(self.rows[m][1] for m in self.inst_mesh))
@@ -192,6 +194,7 @@ class _Geometry:
                 "instance_color": np.asarray(self.inst_color, np.float32).reshape(-1, 4),
                 "instance_random": np.asarray(self.inst_random, np.float32),
                 "instance_pass_index": np.asarray(self.inst_pass_index, np.int32),
+                "object_names": list(self.inst_names), "asset_names": list(self.inst_assets),
                 "corner_colors": self._corner_colors(), **self._corner_attributes(attribute_names),
                 **self._instance_attributes(instance_keys)}
 
@@ -338,7 +341,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         geometry.add_instance(mesh, meshes.matrix_to_numpy(inst.matrix_world), slots, visibility,
                               tuple(obj.color), _instance_random(inst),
                               [attributes.instance_rgba(inst, obj, kind, name, instancer_cache)
-                               for kind, name in channels.instance_keys], obj.pass_index)
+                               for kind, name in channels.instance_keys], obj.pass_index, _asset_name(obj))
     stats.objects = geometry.drop_unplaceable()
     stats.skipped_triangles = geometry.skipped_triangles
     scene = depsgraph.scene
@@ -357,3 +360,11 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     stats.shader_programs = table.program_bytes()
     stats.warnings = warn.messages
     return arrays, stats
+
+
+def _asset_name(obj):
+    """Cryptomatte's asset of an object: its top parent's name, its own without a parent (as Cycles)."""
+    top = obj
+    while top.parent is not None:
+        top = top.parent
+    return top.name

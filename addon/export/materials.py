@@ -574,4 +574,6 @@ class MaterialTable:
         programs = [s.program for s in self.surfaces]
         return {"material_albedo": albedo, "material_emission": emission, "closures": self.closures(),
                 "material_pass_index": np.asarray(self._pass_index, np.int32),
+                # Cryptomatte Material: the materials' names; the default material (no material) has no ID
+                "material_names": [None] + list(self._names[1:]),
                 "programs": programs if any(p is not None for p in programs) else None}
