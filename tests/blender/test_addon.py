@@ -384,6 +384,7 @@ def test_the_engine_writes_the_registry_passes(fresh, bpy_clrt, tmp_path):
     scene = scenes.box_with_area_light(16, 16)
     scenes.configure(scene, "CLRT", 2)
     layer = scene.view_layers[0]
+    layer.pass_cryptomatte_depth = 16  # every Crypto pass of the registry (8 per kind)
     for on in (True, False):
         for p in passes.PASSES:
             if p.toggle is not None:
