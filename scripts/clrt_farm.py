@@ -170,11 +170,13 @@ def _engine_line(log):
 
 def exr_channels(passes):
     """(channel names, (H, W, C) float32) of a merged frame: Combined as R, G, B, A, then every other pass as
-    `<pass>.<channel>` (Depth.Z, Normal.X, ...)."""
+    `<pass>.<channel>` (Depth.Z, Normal.X, ...), of the passes the merged parts hold."""
     import numpy as np
     from addon.core.passes import PASSES
     names, planes = [], []
     for p in PASSES:
+        if p.name not in passes:
+            continue  # a pass the render's view layer did not ask for (its film held no sums for it)
         image = passes[p.name]
         for i, c in enumerate(p.chan_id):
             names.append(c if p.name == "Combined" else f"{p.name}.{c}")

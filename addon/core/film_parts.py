@@ -15,6 +15,8 @@ their sample range: such a merge would not be the render it claims to be.
 """
 
 import dataclasses
+import functools
+import operator
 import os
 
 import numpy as np
@@ -170,14 +172,10 @@ def merge_parts(parts, total=None):
     if total is not None and expect != int(total):
         raise PartError(f"the parts render samples 0 .. {expect - 1}, not the {int(total)} samples asked for "
                         f"(a part is missing)")
-    buffers = {}
-    for b in P.FILM_BUFFERS:
-        if f"sums_{b.name}" not in first:
-            continue  # a buffer the render did not hold: no pass asked for it
-        total = np.zeros(first[f"sums_{b.name}"].shape, np.float64)
-        for p in parts:
-            total += p[f"sums_{b.name}"]
-        buffers[b.name] = total
+    # FilmSums' `+` adds the sums in float64 and merges what is not a sum (the Cryptomatte tables, by id)
+    films = [FilmSums({b.name: p[f"sums_{b.name}"] for b in P.FILM_BUFFERS if f"sums_{b.name}" in first},
+                      int(p["sample_count"])) for p in parts]
+    buffers = {k: np.asarray(v, np.float64) for k, v in functools.reduce(operator.add, films).buffers.items()}
     return FilmSums(buffers, expect)
 
 

@@ -137,3 +137,32 @@ def test_sample_ranges_parse_and_are_checked():
             FP.parse_range(bad, 10)
     with pytest.raises(ValueError, match="sample numbers"):
         settings(sample_start=(1 << 20) - 4, samples=8).validate()
+
+
+def test_cryptomatte_tables_of_parts_merge_by_id_not_as_sums(device, tmp_path):
+    """Cryptomatte's film buffers are ranked (id, weight) tables, not sums: parts merge them by id (FilmSums' `+`,
+    as devices sharing a frame do). The two-object scene of test_cryptomatte split into 4 parts: the merged
+    CryptoObject00 holds the 1-part render's ids, and coverage within float32 rounding (measured 0; allowed 1e-6).
+    Added as sums, the ids would be 4x their value (a float id that names no object)."""
+    from addon.core.camera import Camera, look_at
+    from tests.core.test_cryptomatte import two_objects
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2.0,
+                 clip_start=0.1, clip_end=100)
+    scene = two_objects(cam, -1.0 + 3.8 * (2.0 / 8))
+    passes = ["Combined", "CryptoObject00"]
+
+    def part(start, count):
+        s = RenderSettings(width=8, height=8, samples=count, sample_start=start, seed=3, max_bounces=1)
+        p = FP.PartSums(s, [(0, 0, 8, 8)], scene_samples=16)
+        session.render_frame(scene, s, [(0, 0, 8, 8)], passes, device, SumsHost(p))
+        return p
+
+    part(0, 16).save(tmp_path / "one.npz")
+    for i in range(4):
+        part(4 * i, 4).save(tmp_path / f"p{i}.npz")
+    one = FP.merged_passes([tmp_path / "one.npz"], total=16)["CryptoObject00"]
+    four = FP.merged_passes([tmp_path / f"p{i}.npz" for i in range(4)], total=16)["CryptoObject00"]
+    assert np.count_nonzero(one[..., 0]) > 0
+    np.testing.assert_array_equal(four[..., 0].view(np.uint32), one[..., 0].view(np.uint32))
+    np.testing.assert_array_equal(four[..., 2].view(np.uint32), one[..., 2].view(np.uint32))
+    np.testing.assert_allclose(four[..., [1, 3]], one[..., [1, 3]], atol=1e-6)
