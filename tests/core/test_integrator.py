@@ -93,12 +93,13 @@ def test_device_bytes_counts_every_buffer(device, monkeypatch):
                                        sod.material_slots,
                                        sod.materials, sod.closures, sod.program, sod.object_shading,
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
-                                       sod.light_tree, sod.world_cdf))
+                                       sod.light_tree, sod.world_cdf, sod.cryptomatte_instance,
+                                       sod.cryptomatte_material))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
     # ..., two validity flags, three work lists, the ray's time (motion blur), sampler, the first hit's albedo,
     # normal, depth, position, UV, pass indices and mist, and the light passes' three colours, eight sums, two
-    # first-bounce shares and two shadow-ray splits (float4 each)
-    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 4 + 16 + 16 + 16 + 8 + 16 + 16 + 8 + 4 + 15 * 16
+    # first-bounce shares and two shadow-ray splits (float4 each), and the three Cryptomatte ids (float each)
+    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 4 + 16 + 16 + 16 + 8 + 16 + 16 + 8 + 4 + 15 * 16 + 3 * 4
     # With a sun beside the point light (both light groups), each slot holds a second shadow ray, its sample and
     # its two light-pass splits.
     renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1)), sun_light((0, 0, -1), (1, 1, 1))]),
