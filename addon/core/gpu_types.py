@@ -42,7 +42,7 @@ CAMERA = np.dtype([("position", _f4), ("right", _f4), ("up", _f4), ("forward", _
                    ("panorama", _f4)])
 PATH_STATE = np.dtype([("throughput", _f4), ("radiance", _f4), ("pixel", _i4), ("bounce", _i4), ("flags", _i4),
                        ("world_pdf", _f), ("lobe_bounces", (np.int32, 4)), ("light_normal", _f4),
-                       ("min_ray_pdf", _f), ("last_bounce", _i4), ("pad1", _i4), ("pad2", _i4)])
+                       ("min_ray_pdf", _f), ("last_bounce", _i4), ("medium", _i4), ("volume_bounces", _i4)])
 SHADOW_SAMPLE = np.dtype([("contribution", _f4)])
 RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("world_z", _f4),
                           ("world_map", (np.int32, 4)), ("max_lobe_bounces", (np.int32, 4)),
@@ -58,7 +58,7 @@ RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("
                           ("split_light_groups", _i4), ("sample_slots", _i4), ("wave_slots", _i4),
                           ("mist_start", _f), ("mist_inv_depth", _f), ("mist_falloff", _f),
                           ("first_hit_passes", _i4), ("light_passes", _i4), ("adaptive_threshold", _f),
-                          ("count_samples", _i4), ("pad1", _i4), ("pad2", _i4), ("pad3", _i4)])
+                          ("count_samples", _i4), ("max_volume_bounces", _i4), ("pad2", _i4), ("pad3", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {

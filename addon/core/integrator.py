@@ -30,6 +30,7 @@ from .light_sampling import build_light_sampling
 from .materials import pack_materials
 from .textures import pack_textures, triangle_tangents
 from .pixel_filter import filter_table
+from .header_constants import header_constants
 from .render_params import ChunkParams, FrameLayout, render_params
 from .wave_buffers import WaveBuffers
 
@@ -62,6 +63,9 @@ class RenderSettings:
     max_diffuse_bounces: int = None
     max_glossy_bounces: int = None
     max_transmission_bounces: int = None
+    # Light Paths > Volume: scatter events in participating media, counted like the per-kind limits (Cycles'
+    # default 0: single scattering, the scatter point's light sample and one ray that only looks for emission).
+    max_volume_bounces: int = 0
     rr_start_bounce: int = 2  # Russian roulette for rays after this many bounces, as Cycles (kernels/shade.cl)
     filter_width: float = 1.5  # pixels (Blackman-Harris), Cycles' default
     # Light Paths' Clamping (Blender's per-channel values; a contribution is scaled down when its component sum
@@ -308,7 +312,9 @@ class SceneOnDevice:
         a shader program (kernels/types.h CLRT_FEATURE_SVM), built or taken from the caches by Device.program."""
         programs = self.scene.programs
         uses = self.scene.world_program is not None or (programs is not None and any(p is not None for p in programs))
-        self.kernel_program = program_for(self.device, self.scene_bvh, shader_programs=uses)
+        self.has_volumes = self.scene.has_volumes
+        self.kernel_program = program_for(self.device, self.scene_bvh, shader_programs=uses,
+                                          volumes=self.has_volumes)
         self.kernels = self.device.kernels(self.kernel_program)
 
     def _upload_shading(self):
@@ -355,6 +361,7 @@ class SceneOnDevice:
         self.material_slots = device.upload(self.scene.material_slots if self.scene.material_slots.size
                                             else np.zeros(1, np.int32))
         materials, closures, program = material_records(self.scene)
+        materials["info"][:, 1] = self.scene.material_volume_flags()  # MATERIAL_VOLUME* (kernels/types.h)
         self.world_program = (-1, -1)  # (first record, radiance register) of the world's program
         if self.scene.world_program is not None:
             self.world_program = (program.shape[0], self.scene.world_program.emission)
@@ -373,6 +380,8 @@ class SceneOnDevice:
         self.lights = device.upload(self.scene.lights)
         self.emitters = device.upload(emitters)
         self.emitter_cdf = device.upload(cdf)
+        # The homogeneous media (kernels/volume.cl): the world's, then one per material (zeros where none).
+        self.volumes = device.upload(np.ascontiguousarray(self.scene.volume_records().reshape(-1, 4), np.float32))
         # A buffer even when there are no local emitters (kernels need one; light_tree_nodes 0 keeps it unread).
         self.light_tree = device.upload(sampling.tree if self.light_tree_nodes else np.zeros(1, gt.LIGHT_TREE_NODE))
 
@@ -384,7 +393,7 @@ class SceneOnDevice:
         return (*self.bvh.buffers(), self.shading, self.material_slots, self.materials, self.closures,
                 self.program, self.object_shading, self.textures, self.texels, self.corner_colors,
                 self.corner_attributes, self.instance_attributes, self.lights, self.emitters, self.emitter_cdf,
-                self.light_tree, self.world_cdf)
+                self.light_tree, self.world_cdf, self.volumes)
 
     def memory(self):
         """Device bytes of the geometry, split the way it scales: per unique triangle (BLAS nodes, packed
@@ -418,7 +427,7 @@ class SceneOnDevice:
                 "corner_colors": self.corner_colors, "corner_attributes": self.corner_attributes,
                 "instance_attributes": self.instance_attributes, "lights": self.lights, "emitters": self.emitters,
                 "emitter_cdf": self.emitter_cdf, "light_tree": self.light_tree, "world_cdf": self.world_cdf,
-                "has_transparency": self.has_transparency}
+                "volumes": self.volumes, "has_transparency": self.has_transparency}
 
 
 class Renderer:
@@ -466,13 +475,15 @@ class Renderer:
                 front.camera_rays()
                 stop = StopCheck(should_stop)
                 # Bounces 0 .. B shade and sample lights; one more ray per path looks for emission only.
-                for bounce in range(settings.max_bounces + 2):
+                # A scene with volumes adds rounds for the volume boundaries rays pass (they are no bounce).
+                extra = min(header_constants()["VOLUME_MAX_CROSSINGS"], 62 - settings.max_bounces) if self.on_device.has_volumes else 0
+                for bounce in range(settings.max_bounces + 2 + extra):
                     live_paths = front.begin_bounce(bounce)
                     if live_paths == 0:
                         break  # every path of this chunk has ended: the bounces left would find no work
                     front.intersect(bounce, live_paths)
                     front.shade(live_paths)
-                    if bounce > settings.max_bounces:
+                    if bounce > settings.max_bounces + extra:
                         break  # that last shade wrote no shadow rays
                     front.gather_after_shade(live_paths)  # this bounce's shadow rays, the paths that go on
                     if stop.after(front.trace_shadow_rays(bounce, live_paths)):

@@ -133,6 +133,7 @@ PARAMS = (
     _scene("emitter_cdf", "float", "the distant group's CDF"),
     _scene("light_tree", "LightTreeNode", "the local group's light tree"),
     _scene("world_cdf", "float", "the world map's importance table (core/environment.py)"),
+    _scene("volumes", "float4", "homogeneous media: the world's, then each material's (VOLUME_ROWS each)"),
     Param("has_transparency", "int", "scene", "whether any material has a Transparent closure (alpha test)"),
     # --- the wave: per path slot (core/wave_buffers.py) ---
     Param("rng_states", "uint4", "wave", "each slot's sampler state (kernels/sampler.cl)", size=SLOT,

@@ -92,6 +92,7 @@ def render_params(settings, on_device, layout):
     params["instance_attribute_channels"] = on_device.instance_attribute_channels
     # Light Paths
     params["max_lobe_bounces"][:3] = settings.lobe_bounce_limits()
+    params["max_volume_bounces"] = int(getattr(settings, "max_volume_bounces", 0))
     params["max_bounces"] = settings.max_bounces
     params["rr_start_bounce"] = settings.rr_start_bounce
     params["clamp_direct"] = settings.clamp_direct

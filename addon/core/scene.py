@@ -106,6 +106,12 @@ class SceneArrays:
     # exported for. None: no such channels. flattened() drops them (they are per instance).
     instance_attributes: np.ndarray = None
     instance_attribute_names: list = None
+    # Homogeneous participating media (kernels/volume.cl), each three rows of four: (sigma_s rgb, HG anisotropy g),
+    # (sigma_a rgb, 0), (emission rgb, boundary): world_volume (3, 4) the World's Volume filling all space;
+    # material_volume (M, 3, 4) each material's Volume inside its closed meshes, a zero record where it has none,
+    # boundary 1 where its Surface is unlinked (the mesh only bounds the volume: rays pass it). None: no volume.
+    world_volume: np.ndarray = None
+    material_volume: np.ndarray = None
 
     PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
                            "material_specular_ior_level": 0.0}
@@ -235,7 +241,41 @@ class SceneArrays:
             if not np.isfinite(values).all():
                 raise SceneError("instance attributes contain NaN or infinite values")
             normalized.instance_attributes, normalized.instance_attribute_names = values, names
+        for name, shape in (("world_volume", (3, 4)), ("material_volume", (m, 3, 4))):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            value = np.ascontiguousarray(value, np.float32)
+            if value.shape != shape or not np.isfinite(value).all():
+                raise SceneError(f"{name} must be finite with shape {shape}, not {value.shape}")
+            if (value[..., :2, :3] < 0).any() or (np.abs(value[..., 0, 3]) >= 1).any():
+                raise SceneError(f"{name}: coefficients must not be negative, anisotropy within (-1, 1)")
+            setattr(normalized, name, value)
         return normalized
+
+    @property
+    def has_volumes(self):
+        """Whether any medium scatters or absorbs (the kernels then build with CLRT_FEATURE_VOLUME)."""
+        return any(v is not None and (v[..., :2, :3] > 0).any() for v in (self.world_volume, self.material_volume))
+
+    def volume_records(self):
+        """(M + 1, 3, 4) float32: the world's medium, then each material's (kernels/types.h VOLUME_ROWS)."""
+        records = np.zeros((self.material_count + 1, 3, 4), np.float32)
+        if self.world_volume is not None:
+            records[0] = self.world_volume
+        if self.material_volume is not None:
+            records[1:] = self.material_volume
+        records[0, 2, 3] = 0.0
+        return records
+
+    def material_volume_flags(self):
+        """(M,) int32 kernels/types.h MATERIAL_VOLUME* flags of each material."""
+        flags = np.zeros(self.material_count, np.int32)
+        if self.material_volume is not None:
+            v = self.material_volume
+            flags |= np.where((v[:, :2, :3] > 0).any(axis=(1, 2)), 1, 0).astype(np.int32)
+            flags |= np.where(v[:, 2, 3] > 0, 2, 0).astype(np.int32)
+        return flags
 
     def _normalized_programs(self, m, closures):
         if self.programs is None:
@@ -362,6 +402,8 @@ class SceneArrays:
             instance_color=s.instance_color, instance_random=s.instance_random,
             instance_pass_index=s.instance_pass_index, material_pass_index=s.material_pass_index, mist=s.mist,
             **({} if s.corner_colors is None else {"corner_colors": s.corner_colors}),
+            **({} if s.world_volume is None else {"world_volume": s.world_volume}),
+            **({} if s.material_volume is None else {"material_volume": s.material_volume}),
             **({} if s.corner_attributes is None else {
                 "corner_attributes": s.corner_attributes,
                 "attribute_names_json": np.array(json.dumps(s.attribute_names))}),
@@ -401,7 +443,8 @@ class SceneArrays:
                        **{name: z[name] for name in ("meshes", "instances", "material_slots", "instance_color",
                                                      "instance_random", "corner_colors", "corner_attributes",
                                                      "instance_attributes", "instance_pass_index",
-                                                     "material_pass_index", "mist") if name in z.files},
+                                                     "material_pass_index", "mist", "world_volume",
+                                                     "material_volume") if name in z.files},
                        attribute_names=(json.loads(str(z["attribute_names_json"])) if "attribute_names_json" in z.files
                                         else None),
                        instance_attribute_names=(json.loads(str(z["instance_attribute_names_json"]))

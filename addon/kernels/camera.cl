@@ -153,7 +153,7 @@ __kernel void generate_camera_rays(GENERATE_CAMERA_RAYS_PARAMS)
     p.lobe_bounces = (int4)(0);
     p.min_ray_pdf = FLT_MAX; /* a camera ray is as sharp as paths get: Filter Glossy leaves its first hit alone */
     p.last_bounce = -1;
-    p.pad1 = p.pad2 = 0;
+    p.medium = p.volume_bounces = 0; /* the world's medium */
     paths[i] = p;
 }
 

@@ -8,6 +8,36 @@
 #include "work_list.cl"
 #include "traverse.cl"
 #include "light_passes.cl"
+#if CLRT_FEATURE_VOLUME
+#include "instance.cl"
+#include "volume.cl"
+
+/* What of a shadow ray gets through: 0 where an opaque surface blocks it, else the product of exp(-sigma_t d)
+ * over the media it crosses, starting in `medium` and following the volume-only boundaries it passes (entering
+ * through a front face, leaving through a back face), at most VOLUME_MAX_CROSSINGS of them. */
+inline float3 shadow_transmittance(const SceneBuffers *scene, const AlphaTest *alpha, Ray r, int medium)
+{
+    float3 T = (float3)(1.0f);
+    float3 o = r.origin.xyz, d = r.direction.xyz;
+    float tmin = r.origin.w, tmax = r.direction.w;
+    for (int k = 0; k <= VOLUME_MAX_CROSSINGS; ++k) {
+        Hit h = trace_ray(scene, o, d, tmin, tmax, INSTANCE_VISIBLE_SHADOW, false, alpha);
+        Medium m = medium_at(scene->volumes, medium);
+        float end = h.prim < 0 ? tmax : h.t;
+        if (medium_present(&m)) T *= medium_transmittance(&m, end - tmin);
+        if (h.prim < 0) return T;
+        if (k == VOLUME_MAX_CROSSINGS) break;
+        float handedness;
+        TriangleShading sh = hit_shading(scene->shading, scene->instances, scene->material_slots, &h, &handedness);
+        int material = SHADING_MATERIAL(sh);
+        int flags = scene->materials[material].info.y;
+        if (!(flags & MATERIAL_VOLUME_BOUNDARY)) break;
+        medium = dot(sh.ng.xyz, d) < 0.0f && (flags & MATERIAL_VOLUME) ? material + 1 : 0;
+        tmin = h.t + fmax(1e-5f * h.t, 1e-6f);
+    }
+    return (float3)(0.0f);
+}
+#endif
 
 /* The shadow rays of a bounce, traced and resolved in one launch: a ray that reaches its light adds its
  * contribution to the path (intersect_any + add_unoccluded_light without the occlusion buffer between them).
@@ -24,6 +54,17 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
         int s = i + k * slot_count;
         Ray r = shadow_rays[s];
         AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, k);
+#if CLRT_FEATURE_VOLUME
+        float3 T = shadow_transmittance(&scene, &alpha, r, paths[i].medium);
+        if (max3(T) > 0.0f) {
+            float3 c = shadow_samples[s].contribution.xyz * T;
+            paths[i].radiance.xyz += c;
+            if (light_passes_held(&light)) {
+                float4 d = light.shadow_light_diffuse[s];
+                light_pass_add(&light, i, c, d.xyz * T, light.shadow_light_glossy[s].xyz * T, d.w > 0.0f);
+            }
+        }
+#else
         Hit h = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW,
                           true, &alpha);
         if (h.prim < 0) {
@@ -34,6 +75,7 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
                                light.shadow_light_glossy[s].xyz, d.w > 0.0f);
             }
         }
+#endif
     }
 }
 

@@ -32,6 +32,7 @@ typedef struct {
     __global const float *emitter_cdf; /* the distant group's CDF */
     __global const LightTreeNode *light_tree; /* the local group's light tree */
     __global const float *world_cdf; /* the world map's importance table (core/environment.py) */
+    __global const float4 *volumes; /* homogeneous media: the world's, then each material's (VOLUME_ROWS each) */
     int has_transparency; /* whether any material has a Transparent closure (alpha test) */
 } SceneBuffers;
 
@@ -60,6 +61,7 @@ typedef struct {
     s.emitter_cdf = emitter_cdf;                  \
     s.light_tree = light_tree;                    \
     s.world_cdf = world_cdf;                      \
+    s.volumes = volumes;                          \
     s.has_transparency = has_transparency
 
 /* The first hit's per-slot pass buffers (core/passes.py FILM_BUFFERS with first_hit), as shade's
@@ -193,6 +195,7 @@ typedef struct {
     __global const float *emitter_cdf,           \
     __global const LightTreeNode *light_tree,    \
     __global const float *world_cdf,             \
+    __global const float4 *volumes,              \
     int has_transparency,                        \
     __global const Ray *rays,                    \
     __global Hit *hits,                          \
@@ -227,6 +230,7 @@ typedef struct {
     __global const float *emitter_cdf,           \
     __global const LightTreeNode *light_tree,    \
     __global const float *world_cdf,             \
+    __global const float4 *volumes,              \
     int has_transparency,                        \
     __global const Ray *rays,                    \
     __global const uint *wave_samples,           \
@@ -262,6 +266,7 @@ typedef struct {
     __global const float *emitter_cdf,              \
     __global const LightTreeNode *light_tree,       \
     __global const float *world_cdf,                \
+    __global const float4 *volumes,                 \
     int has_transparency,                           \
     __global uint4 *rng_states,                     \
     __global Ray *rays,                             \
@@ -321,6 +326,7 @@ typedef struct {
     __global const float *emitter_cdf,             \
     __global const LightTreeNode *light_tree,      \
     __global const float *world_cdf,               \
+    __global const float4 *volumes,                \
     int has_transparency,                          \
     __global PathState *paths,                     \
     __global const Ray *shadow_rays,               \

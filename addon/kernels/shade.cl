@@ -23,6 +23,9 @@
 #include "lights.cl"
 #include "environment.cl"
 #include "light_passes.cl"
+#if CLRT_FEATURE_VOLUME
+#include "volume.cl"
+#endif
 
 /* Light Paths' clamping, as Cycles: light found at the first hit (its light sample, or emission and world reached
  * by the camera ray or the first bounce) is direct, the rest indirect; a contribution whose component sum exceeds
@@ -505,6 +508,107 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
     return true;
 }
 
+#if CLRT_FEATURE_VOLUME
+/* --- Participating media (kernels/volume.cl): only in builds for scenes with a volume --- */
+
+/* The distance along origin + t dir at which the ray meets light k, known to lie in (lo, hi]: bisection on
+ * hit_light, which reports only whether the ray meets the light before its tmax. */
+inline float light_hit_distance(__global const Light *light, float3 origin, float3 dir, float lo, float hi)
+{
+    float3 L;
+    float pdf;
+    for (int k = 0; k < 32; ++k) {
+        float mid = 0.5f * (lo + hi);
+        if (hit_light(light, origin, dir, mid, &L, &pdf)) hi = mid;
+        else lo = mid;
+    }
+    return hi;
+}
+
+/* lights_on_ray for the part [t0, t1) of a ray in a medium: each light it passes there, weighed by the weight of
+ * reaching it unscattered (medium_pass_weight) relative to `entry`, the throughput where the segment began. */
+inline float3 lights_on_volume_ray(__global const RenderParams *params, const SceneBuffers *scene, float3 origin,
+                                   float4 receiver, float3 dir, float t0, float t1, float last_pdf,
+                                   const Medium *medium, bool in_medium, float3 channel_p, bool sampled)
+{
+    __global const Light *lights = scene->lights;
+    float3 sum = (float3)(0.0f);
+    bool camera_ray = !(last_pdf > 0.0f);
+    for (int k = 0; k < params->analytic_light_count; ++k) {
+        float3 L, L0;
+        float pdf, pdf0;
+        if (camera_ray && !(LIGHT_FLAGS(lights[k]) & LIGHT_VISIBLE_TO_CAMERA)) continue;
+        if (!hit_light(&lights[k], origin, dir, t1, &L, &pdf)) continue;
+        if (t0 > 0.0f && hit_light(&lights[k], origin, dir, t0, &L0, &pdf0)) continue; /* an earlier segment's */
+        float3 w = (float3)(1.0f);
+        if (in_medium) {
+            float d = t1 >= CLRT_FAR ? CLRT_FAR : light_hit_distance(&lights[k], origin, dir, t0, t1);
+            w = medium_pass_weight(medium, channel_p, sampled, d - t0);
+        }
+        sum += w * (camera_ray ? L : L * power_heuristic(last_pdf, pdf * emitter_pick_probability(
+                                             params, scene->light_tree, scene->emitter_cdf, scene->emitters, k,
+                                             origin, receiver)));
+    }
+    return sum;
+}
+
+/* Next-event estimation at a scatter point p of a ray along dir in a medium of anisotropy g: as
+ * next_event_estimation with the phase function for the BSDF (no cosine, no side) and no normal for light
+ * selection. The world is not light-sampled from a medium (its bounce then weighs 1: PathState.world_pdf 0). */
+inline bool volume_next_event(__global const RenderParams *params, const SceneBuffers *scene, const PathState *path,
+                              float3 p, float3 dir, float g, float3 throughput, int group, uint4 *rng, Ray *shadow,
+                              float3 *contribution)
+{
+    if (params->emitter_count <= 0) return false;
+    float4 receiver = (float4)(0.0f);
+    float pick;
+    int chosen_emitter = choose_emitter(params, scene->light_tree, scene->emitter_cdf, p, receiver, rng_uniform(rng),
+                                        group, &pick);
+    __global const Emitter *em = &scene->emitters[max(chosen_emitter, 0)];
+    int kind = chosen_emitter >= 0 ? EMITTER_KIND(*em) : -1;
+    float u1 = rng_uniform(rng);
+    float u2 = rng_uniform(rng);
+    float3 wi = (float3)(0.0f);
+    float distance = CLRT_FAR;
+    float3 incident = (float3)(0.0f);
+    float phase = 0.0f;
+    bool found = false;
+    if (kind == EMITTER_LIGHT || kind == EMITTER_SUN) {
+        LightSample ls;
+        found = sample_light(&scene->lights[EMITTER_INDEX(*em)], p, u1, u2, &ls);
+        if (found) {
+            wi = ls.wi;
+            distance = ls.distance;
+            phase = hg_phase(dot(dir, wi), g);
+            float mis = ls.pdf > 0.0f ? power_heuristic(pick * ls.pdf, phase) : 1.0f;
+            incident = ls.weight * (mis / pick);
+        }
+    } else if (kind == EMITTER_TRIANGLE) {
+        float dir_pdf = 0.0f;
+        found = sample_emissive_triangle(em, p, u1, u2, &wi, &distance, &dir_pdf);
+        float light_pdf = pick * dir_pdf;
+        if (found && light_pdf > 0.0f) {
+            phase = hg_phase(dot(dir, wi), g);
+            incident = scene->materials[EMITTER_INDEX(*em)].emission.xyz *
+                       (power_heuristic(light_pdf, phase) / light_pdf);
+        }
+    }
+    if (!found) return false;
+    float3 c = clamp_contribution(params, throughput * phase * incident, path->bounce);
+    if (!(max3(fabs(c)) > 0.0f)) return false;
+    float reach = distance;
+    if (distance < CLRT_FAR && kind == EMITTER_TRIANGLE) {
+        float3 ne = cross(em->e1.xyz, em->e2.xyz);
+        float along = dot(wi, ne);
+        if (along != 0.0f) reach = dot(p + wi * distance - p, ne) / along;
+    }
+    shadow->origin = (float4)(p, 0.0f);
+    shadow->direction = (float4)(wi, reach * (1.0f - 1e-4f));
+    *contribution = c;
+    return true;
+}
+#endif
+
 /* The BSDF-sampled bounce (sampler set 1: lobe, direction, Russian roulette): writes the next ray and updates the
  * path's throughput, MIS pdfs and bounce counts; false ends the path. */
 inline bool sample_bounce(__global const RenderParams *params, const SceneBuffers *scene, PathState *path,
@@ -547,6 +651,56 @@ inline bool sample_bounce(__global const RenderParams *params, const SceneBuffer
     return true;
 }
 
+#if CLRT_FEATURE_VOLUME
+/* A scatter event at distance t along the ray in a medium of anisotropy g, as a path vertex: one light sample (two
+ * with split light groups: shadow[0..1], c their contributions, *shadows how many) with the phase function, then a
+ * phase-sampled bounce into *next (a bounce and a volume bounce, Light Paths > Volume); false ends the path. */
+inline bool volume_scatter(__global const RenderParams *params, const SceneBuffers *scene, PathState *path,
+                           const Ray *ray, float t, float g, uint4 *rng, Ray *shadow, float3 *c, int *shadows,
+                           Ray *next)
+{
+    float3 dir = normalize(ray->direction.xyz);
+    float3 p = ray->origin.xyz + t * ray->direction.xyz;
+    float3 throughput = path->throughput.xyz;
+    if (path->bounce == 0) path->flags |= PATH_PRIMARY_HIT; /* the film's alpha: the medium stands in front */
+    sampler_begin_bounce(rng, path->bounce, 0);
+    (void)rng_uniform(rng); /* the closure pick's number: a medium has one phase function */
+    int split = params->split_light_groups;
+    *shadows = 0;
+    if (volume_next_event(params, scene, path, p, dir, g, throughput, split ? LIGHT_GROUP_LOCAL : LIGHT_GROUPS_MIXED,
+                          rng, &shadow[0], &c[0]))
+        *shadows = 1;
+    if (split) {
+        sampler_begin_second_light(rng, path->bounce);
+        if (volume_next_event(params, scene, path, p, dir, g, throughput, LIGHT_GROUP_DISTANT, rng,
+                              &shadow[*shadows], &c[*shadows]))
+            *shadows += 1;
+    }
+    sampler_begin_bounce(rng, path->bounce, 4);
+    (void)rng_uniform(rng); /* the lobe's number */
+    float u1 = rng_uniform(rng);
+    float u2 = rng_uniform(rng);
+    float pdf;
+    float3 wi = hg_sample(dir, g, u1, u2, &pdf); /* sampled exactly: phase / pdf = 1 */
+    if (path->bounce + 1 >= params->rr_start_bounce) {
+        float survive = fmin(sqrt(max3(throughput)), 1.0f);
+        if (!(rng_uniform(rng) < survive)) return false;
+        throughput /= survive;
+    }
+    if (!(pdf > 0.0f)) return false;
+    next->origin = (float4)(p, 0.0f);
+    next->direction = (float4)(wi, CLRT_FAR);
+    path->throughput = (float4)(throughput, pdf);
+    path->light_normal = (float4)(0.0f);
+    path->world_pdf = 0.0f;
+    path->bounce += 1;
+    path->volume_bounces += 1;
+    record_bounce(path, pdf, -1);
+    path->last_bounce = 3; /* not diffuse, glossy or transmission (Light Path node) */
+    return true;
+}
+#endif
+
 /* A shadow ray's split into the light passes (shadow entry s of slot `slot`), which trace_shadow_rays adds if it
  * reaches its light: at the first hit by the BSDF's shares towards the light (direct light), later by the
  * first bounce's (indirect). */
@@ -583,6 +737,89 @@ __kernel void shade(SHADE_PARAMS)
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
     LIGHT_PASSES(light); /* generated (kernel_interface.h): null pointers where the render holds no light pass */
     if (path.bounce == 0 && light_passes_held(&light)) light_pass_clear(&light, i);
+#if CLRT_FEATURE_VOLUME
+    /* The ray's segment in its medium, from its start (origin.w: a ray that passed a volume boundary keeps its
+     * vertex as origin, for MIS, and starts past the boundary) to the hit: a free-flight distance, and a scatter
+     * there becomes this bounce's vertex (volume_scatter). */
+    {
+        float t0 = ray.origin.w;
+        float t1 = hit.prim < 0 ? CLRT_FAR : hit.t;
+        Medium medium = medium_at(scene.volumes, path.medium);
+        bool in_medium = medium_present(&medium);
+        float3 entry = path.throughput.xyz;
+        float3 channel_p = (float3)(1.0f / 3.0f);
+        bool sampled = false, scatters = false;
+        float t_scatter = t1;
+        if (in_medium) {
+            sampled = max3(medium.sigma_s) > 0.0f && path.volume_bounces <= params->max_volume_bounces &&
+                      !past_bounce_limits(params, &path);
+            float3 weight;
+            if (sampled) {
+                uint4 vrng = rng_states[i];
+                sampler_begin_volume(&vrng, path.bounce, as_uint(t0));
+                float uc = rng_uniform(&vrng);
+                float ud = rng_uniform(&vrng);
+                rng_states[i] = vrng;
+                channel_p = medium_channel_probabilities(&medium, entry);
+                float ts;
+                scatters = medium_sample_distance(&medium, t1 - t0, channel_p, uc, ud, &ts, &weight);
+                t_scatter = t0 + ts;
+            } else {
+                weight = medium_transmittance(&medium, t1 - t0); /* scattering past the limits: absorption */
+            }
+            path.throughput.xyz = entry * weight;
+        }
+        if (params->analytic_light_count > 0) {
+            float3 L = lights_on_volume_ray(params, &scene, ray.origin.xyz, path.light_normal, dir, t0,
+                                            scatters ? t_scatter : t1, last_pdf, &medium, in_medium, channel_p,
+                                            sampled);
+            float3 c = clamp_contribution(params, entry * L, path.bounce - 1);
+            path.radiance.xyz += c;
+            light_pass_found(&light, i, path.bounce, c, false);
+        }
+        if (scatters) {
+            uint4 rng = rng_states[i];
+            Ray shadow[2], next;
+            float3 c[2];
+            int shadows;
+            bool alive = volume_scatter(params, &scene, &path, &ray, t_scatter, medium.g, &rng, shadow, c, &shadows,
+                                        &next);
+            for (int k = 0; k < shadows; ++k) { /* slot i, then i + slot_count (film.cl) */
+                int s = i + k * params->slot_count;
+                shadow_rays[s] = shadow[k];
+                shadow_samples[s].contribution = (float4)(c[k], k == 0 ? (float)shadows : 0.0f);
+                if (light_passes_held(&light)) { /* volume light is in no surface light pass */
+                    light.shadow_light_diffuse[s] = (float4)(0.0f);
+                    light.shadow_light_glossy[s] = (float4)(0.0f);
+                }
+            }
+            if (shadows > 0) shadow_active[i] = 1;
+            if (alive) rays[i] = next;
+            if (!alive) {
+                path.flags &= ~PATH_ALIVE;
+                active[i] = 0;
+            }
+            rng_states[i] = rng;
+            paths[i] = path;
+            return;
+        }
+        if (hit.prim >= 0) { /* a volume-only material's boundary: pass it, entering or leaving its medium */
+            float handedness;
+            TriangleShading sh = hit_shading(scene.shading, scene.instances, scene.material_slots, &hit, &handedness);
+            int material = SHADING_MATERIAL(sh);
+            int flags = scene.materials[material].info.y;
+            if (flags & MATERIAL_VOLUME_BOUNDARY) {
+                bool entering = dot(sh.ng.xyz, dir) < 0.0f;
+                path.medium = entering && (flags & MATERIAL_VOLUME) ? material + 1 : 0;
+                ray.origin.w = hit.t + fmax(1e-5f * hit.t, 1e-6f);
+                ray.direction.w = CLRT_FAR;
+                rays[i] = ray;
+                paths[i] = path;
+                return;
+            }
+        }
+    }
+#else
     if (params->analytic_light_count > 0) {
         float3 L = lights_on_ray(params, &scene, ray.origin.xyz, path.light_normal, dir,
                                  hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf);
@@ -590,6 +827,7 @@ __kernel void shade(SHADE_PARAMS)
         path.radiance.xyz += c;
         light_pass_found(&light, i, path.bounce, c, false);
     }
+#endif
     if (hit.prim < 0) { /* escaped to the world */
         shade_escaped(params, camera, &scene, &light, i, &path, dir, last_pdf);
         active[i] = 0;

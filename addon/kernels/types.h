@@ -136,8 +136,17 @@ typedef struct {
                          -1: the constant rgb); see kernels/svm.cl */
     int4 closures;    /* x: first closure, y: closure count (>= 1), z: flags (MATERIAL_*), w: first record of the
                          material's shader program in the program buffer (-1: no program) */
-    int4 info;        /* x: the material's pass index (Material Index pass), yzw: unused */
+    int4 info;        /* x: the material's pass index (Material Index pass), y: MATERIAL_VOLUME* flags, zw: unused */
 } Material;
+
+/* Material.info.y: the material has a homogeneous Volume (its medium is volumes[VOLUME_ROWS * (index + 1)]); its
+ * Surface is unlinked, so the mesh is only the volume's boundary, which rays pass (Cycles' volume-only material). */
+#define MATERIAL_VOLUME 1
+#define MATERIAL_VOLUME_BOUNDARY 2
+/* A homogeneous medium in the volumes buffer: three float4 (xyz sigma_s, w the HG anisotropy g; xyz sigma_a;
+ * xyz emission, unused), medium 0 the world's (all zero: none), medium m + 1 material m's. */
+#define VOLUME_ROWS 3
+#define VOLUME_MAX_CROSSINGS 16 /* boundary crossings a shadow ray follows, and the bounce loop's extra rounds */
 
 #define CLOSURE_BSDF 0        /* the Principled-style surface of kernels/bsdf.cl */
 #define CLOSURE_TRANSPARENT 1 /* straight through, untinted: handled by traversal, never shaded */
@@ -203,6 +212,12 @@ typedef struct {
  * node and texture function from that build (as Cycles compiles only the features a scene uses). */
 #ifndef CLRT_FEATURE_SVM
 #define CLRT_FEATURE_SVM 1
+#endif
+/* Whether the build handles participating media (kernels/volume.cl): 0 for a scene with no World Volume and no
+ * material Volume (core/kernel_launch.program_defines), so that a surface-only scene's kernels keep their code
+ * and arithmetic exactly (scripts/determinism.py). */
+#ifndef CLRT_FEATURE_VOLUME
+#define CLRT_FEATURE_VOLUME 1
 #endif
 #define SVM_UNBOUND 255
 
@@ -578,8 +593,8 @@ typedef struct {
                            (Cycles' min_ray_pdf): Filter Glossy blurs by it */
     int last_bounce;    /* the lobe (LOBE_*) of the bounce that made the ray, | LAST_BOUNCE_SINGULAR when it was a
                            smooth lobe's; -1 for a camera ray (Light Path's Is Glossy / Singular / ... Ray) */
-    int pad1;
-    int pad2;
+    int medium;         /* the medium the ray travels in (volumes buffer: 0 the world's, m + 1 material m's) */
+    int volume_bounces; /* volume scatter events so far (Light Paths > Volume) */
 } PathState;
 
 typedef struct {
@@ -644,7 +659,8 @@ typedef struct {
     float adaptive_threshold; /* adaptive sampling (core/adaptive.py): the Noise Threshold x 5; 0: off (every
                                  pixel takes every sample, no half-sample buffer) */
     int count_samples;    /* 1: accumulate_samples counts each pixel's samples (film_sample_count is held) */
-    int pad1, pad2, pad3; /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
+    int max_volume_bounces; /* Light Paths > Volume, counted like the other per-kind limits */
+    int pad2, pad3; /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
 } RenderParams;
 
 /* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:

@@ -176,3 +176,16 @@ __kernel void thin_film_probe(__global const float *cos_i, __global float4 *out,
     if (mode == 2) r = film_tinted(r, f0_of_eta(eta), f0.xyz);
     out[i] = (float4)(r, fresnel_dielectric(c, eta));
 }
+
+/* A test kernel (tests/core/test_volume.py): Henyey-Greenstein sampling of kernels/volume.cl about the propagation
+ * direction d for random numbers u[i].xy: out[i] xyz the direction, w its pdf; eval_out[i] hg_phase of cos[i]. */
+__kernel void hg_probe(float4 d, float g, __global const float2 *u, __global const float *cosines,
+                       __global float4 *out, __global float *eval_out, int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    float pdf;
+    float3 w = hg_sample(d.xyz, g, u[i].x, u[i].y, &pdf);
+    out[i] = (float4)(w, pdf);
+    eval_out[i] = hg_phase(cosines[i], g);
+}
