@@ -74,6 +74,8 @@ class CLRTRenderSettings(bpy.types.PropertyGroup):
                                 default=4, min=0, max=1024, soft_max=32)
     transmission_bounces: IntProperty(name="Transmission", description="Refractions a path may take (glass)",
                                       default=12, min=0, max=1024, soft_max=32)
+    volume_bounces: IntProperty(name="Volume", description="Scatter events in volumes a path may take; 0 is "
+                                "single scattering (as Cycles' default)", default=0, min=0, max=1024, soft_max=32)
     seed: IntProperty(name="Seed", description="Seed of the random numbers; the same seed gives the same image",
                       default=0, min=0)
     use_animated_seed: BoolProperty(name="Animated Seed", description="Add the frame number to the seed, so "

@@ -88,6 +88,7 @@ def render_settings(scene, width, height, region, argv=None):
     settings = RenderSettings(width=width, height=height, samples=s.samples, seed=max(seed, 0) & 0x7FFFFFFF,
                               max_bounces=s.max_bounces, max_diffuse_bounces=s.diffuse_bounces,
                               max_glossy_bounces=s.glossy_bounces, max_transmission_bounces=s.transmission_bounces,
+                              max_volume_bounces=s.volume_bounces,
                               clamp_direct=s.sample_clamp_direct, clamp_indirect=s.sample_clamp_indirect,
                               filter_width=s.filter_width, filter_glossy=s.blur_glossy,
                               caustics_reflective=s.caustics_reflective, caustics_refractive=s.caustics_refractive,

@@ -350,6 +350,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         camera=camera.export_camera(camera_object if camera_object is not None else scene.camera, warn),
         world_color=background.color, world_texture=background.texture, world_rotation=background.rotation,
         world_program=background.program, mist=world.export_mist(scene.world),
+        world_volume=world.export_world_volume(scene.world, warn),
         textures=texture_table.textures)
     stats.triangles = arrays.triangle_count
     stats.instanced_triangles = geometry.instanced_triangles

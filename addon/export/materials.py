@@ -29,6 +29,8 @@ groups, ...) are named too and render as a Lambertian surface of their Color inp
 
 from dataclasses import dataclass, field, replace
 
+from . import volumes as volume_records
+
 import numpy as np
 
 from ..core import svm
@@ -84,6 +86,7 @@ class MaterialSurface:
     albedo: np.ndarray = field(default_factory=lambda: np.asarray(DEFAULT_ALBEDO, np.float64))
     problems: list = field(default_factory=list)
     program: object = None  # core.svm.Program computing closure inputs and emission, or None
+    volume: np.ndarray = None  # export.volumes record of the Material Output's Volume, or None
 
 
 # The kind of value each program-computed input reads (Blender converts to it).
@@ -475,14 +478,23 @@ class _TreeWalk:
             result.albedo = np.asarray(material.diffuse_color[:3], np.float64)
             return result
         out = active_output(material.node_tree, "ShaderNodeOutputMaterial")
-        if out is None or linked_node(out.inputs["Surface"]) is None:
-            self.note("no shader is connected to the Material Output (black)")
-        else:
+        surface_linked = out is not None and linked_node(out.inputs["Surface"]) is not None
+        volume_in = out.inputs.get("Volume") if out is not None else None
+        if volume_in is not None and linked_node(volume_in) is not None:
+            if surface_linked:
+                self.note("a Volume under a connected Surface is not supported yet (the Volume is ignored; "
+                          "a volume-only material renders its volume)")
+            else:
+                problems = []
+                result.volume = volume_records.volume_record(volume_in, problems, boundary=True)
+                for problem in problems:
+                    self.note(problem)
+        if surface_linked:
             self.shader(out.inputs["Surface"], Weight())
-        if out is not None:
-            for name in ("Volume", "Displacement"):
-                if name in out.inputs and linked_node(out.inputs[name]) is not None:
-                    self.note(f"the Material Output's {name} is not supported (ignored)")
+        elif result.volume is None:
+            self.note("no shader is connected to the Material Output (black)")
+        if out is not None and "Displacement" in out.inputs and linked_node(out.inputs["Displacement"]) is not None:
+            self.note("the Material Output's Displacement is not supported (ignored)")
         shaded = [c for c in result.closures if c.kind != "transparent"]
         total = sum(c.weight for c in shaded)
         result.albedo = (sum(np.asarray(c.base_color) * c.weight for c in shaded) / total if total > 0
@@ -572,6 +584,10 @@ class MaterialTable:
         programs (None when no material has a shader program), material_pass_index."""
         albedo, emission = self.arrays()
         programs = [s.program for s in self.surfaces]
+        volumes = [s.volume for s in self.surfaces]
+        material_volume = (np.stack([np.zeros((3, 4), np.float32) if v is None else v for v in volumes])
+                           if any(v is not None for v in volumes) else None)
         return {"material_albedo": albedo, "material_emission": emission, "closures": self.closures(),
+                "material_volume": material_volume,
                 "material_pass_index": np.asarray(self._pass_index, np.int32),
                 "programs": programs if any(p is not None for p in programs) else None}

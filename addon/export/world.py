@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .node_tree import active_output, input_value, linked_node, uses_nodes
+from .volumes import volume_record
 
 
 @dataclass
@@ -35,6 +36,20 @@ def export_mist(world):
         return None
     ms = world.mist_settings
     return np.array([ms.start, ms.depth, MIST_FALLOFF.get(ms.falloff, 2.0)], np.float32)
+
+
+def export_world_volume(world, warn):
+    """The World Output's Volume as a homogeneous medium filling all space (export.volumes record), or None."""
+    if world is None or not uses_nodes(world):
+        return None
+    out = active_output(world.node_tree, "ShaderNodeOutputWorld")
+    if out is None or out.inputs.get("Volume") is None:
+        return None
+    problems = []
+    record = volume_record(out.inputs["Volume"], problems)
+    if problems:
+        warn(f"World {world.name!r} Volume: " + "; ".join(problems))
+    return record
 
 
 def export_world(world, texture_table, warn, view_layer_rgba=None):

@@ -44,6 +44,11 @@ inline bool past_bounce_limits(__global const RenderParams *params, const PathSt
 {
     int4 done = path->lobe_bounces;
     int4 limit = params->max_lobe_bounces;
+#if CLRT_FEATURE_VOLUME
+    /* past Light Paths > Volume, a path only looks for emission, as past the other limits (Cycles' terminate after
+     * transparent, set by each kind's counter) */
+    if (path->volume_bounces > params->max_volume_bounces) return true;
+#endif
     return path->bounce > params->max_bounces || done.x > limit.x || done.y > limit.y || done.z > limit.z;
 }
 
@@ -751,8 +756,7 @@ __kernel void shade(SHADE_PARAMS)
         bool sampled = false, scatters = false;
         float t_scatter = t1;
         if (in_medium) {
-            sampled = max3(medium.sigma_s) > 0.0f && path.volume_bounces <= params->max_volume_bounces &&
-                      !past_bounce_limits(params, &path);
+            sampled = max3(medium.sigma_s) > 0.0f && !past_bounce_limits(params, &path);
             float3 weight;
             if (sampled) {
                 uint4 vrng = rng_states[i];

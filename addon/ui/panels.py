@@ -92,6 +92,7 @@ class CLRT_PT_light_paths(CLRTPanel, bpy.types.Panel):
         col.prop(s, "diffuse_bounces")
         col.prop(s, "glossy_bounces")
         col.prop(s, "transmission_bounces")
+        col.prop(s, "volume_bounces")
         col = layout.column(heading="Clamping", align=True)
         col.prop(s, "sample_clamp_direct")
         col.prop(s, "sample_clamp_indirect")

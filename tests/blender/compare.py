@@ -56,6 +56,13 @@ CHANNELS = "RGB"
 # at most 9% (the spot/disk/rectangle lights: 74-81x). A comparison fails when CLRT's ratio exceeds NOISE_MARGIN x its measured value: doubled noise fails
 # everywhere, an improvement passes (then lower the number). A new comparison must be measured and added here.
 MEASURED_NOISE_RATIO = {
+    # tests/blender/test_volumes.py: homogeneous volumes (world fog: distance sampling only, no equiangular)
+    "volume_fog_spot": 1.40,
+    "volume_fog_sun_and_point": 2.42,
+    "volume_scatter_cube": 1.71,
+    "volume_scatter_cube_volume_bounces_4": 1.30,
+    "volume_absorption_cube": 0.82,
+    "volume_principled_cube": 1.38,
     "Attribute_driven_Principled": 1.27,  # tests/blender/test_attributes.py
     "Ramped_Principled_shader_program": 0.98,  # tests/blender/test_shader_nodes.py
     "Layer_Weight_mix_shader_program": 1.34,

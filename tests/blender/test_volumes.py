@@ -1,0 +1,110 @@
+"""Homogeneous volumes against Cycles (issue 25): world fog (a World Output's Volume) lit by a spot light (a light
+shaft over a floor) and by a sun, and volume-only cubes (Material Output Volume, Surface unlinked) of Volume
+Scatter, Volume Absorption and Principled Volume, lit by an area light over a floor, each rendered by both engines
+with two seeds and compared by compare.py (image, quadrants, 32/16/8-pixel blocks within 5 sigma of both engines'
+noise plus the systematic allowance; CLRT's noise against its measured ratio to Cycles'). Light Paths > Volume 0
+(both engines' default: single scattering) except where a case says otherwise.
+
+Measured agreement (PoCL, bpy 5.0.1, seeds 1 and 2): see MEASURED below, printed by each test (rel_mean_diff)."""
+
+import math
+
+import pytest
+
+from . import compare, scenes
+
+pytestmark = pytest.mark.blender
+
+SIZE = 32
+SAMPLES = 64
+
+
+def volume_node(nodes, kind, color=(0.8, 0.8, 0.8), density=1.0, anisotropy=0.0, absorption=(0.0, 0.0, 0.0)):
+    node = nodes.new({"scatter": "ShaderNodeVolumeScatter", "absorption": "ShaderNodeVolumeAbsorption",
+                      "principled": "ShaderNodeVolumePrincipled"}[kind])
+    node.inputs["Color"].default_value = (*color, 1)
+    node.inputs["Density"].default_value = density
+    if kind != "absorption":
+        node.inputs["Anisotropy"].default_value = anisotropy
+    if kind == "principled":
+        node.inputs["Absorption Color"].default_value = (*absorption, 1)
+    return node
+
+
+def floor(scene, size=8.0):
+    v, f = scenes.quad(size)
+    scenes.mesh_object("Floor", v, f, scenes.material("Floor", (0.8, 0.8, 0.8)))
+
+
+def world_fog(scene, density, anisotropy):
+    nodes, links = scene.world.node_tree.nodes, scene.world.node_tree.links
+    out = next(n for n in nodes if n.bl_idname == "ShaderNodeOutputWorld")
+    links.new(volume_node(nodes, "scatter", (1.0, 1.0, 1.0), density, anisotropy).outputs[0], out.inputs["Volume"])
+
+
+def fog_spot():
+    scene = scenes.empty_scene(SIZE, SIZE)
+    floor(scene)
+    world_fog(scene, 0.15, 0.3)
+    scenes.add_light('SPOT', (0.5, 0.0, 3.0), rotation=(0, math.radians(15), 0), energy=600.0,
+                     spot_size=math.radians(35), spot_blend=0.2, shadow_soft_size=0.1)
+    scenes.add_camera((0, -6, 2.0), (0, 0, 0.3), lens=40.0)  # the light itself just out of view (see below)
+    return scene
+
+
+def fog_sun():
+    scene = scenes.empty_scene(SIZE, SIZE)
+    floor(scene)
+    world_fog(scene, 0.1, 0.0)
+    scenes.add_light('SUN', (0, 0, 5), rotation=(math.radians(30), 0, 0), energy=3.0, angle=0.0)
+    scenes.add_light('POINT', (0.0, 0.0, 1.5), energy=100.0, shadow_soft_size=0.1)
+    scenes.add_camera((0, -6, 2.0), (0, 0, 0.5), lens=30.0)
+    return scene
+
+
+def cube(scene, node_kind, **params):
+    mat, nodes, links, out = scenes.blank_material(f"Volume {node_kind}")
+    links.new(volume_node(nodes, node_kind, **params).outputs[0], out.inputs["Volume"])
+    h = 0.8
+    verts = [(x, y, z) for z in (0.05, 0.05 + 2 * h) for y in (-h, h) for x in (-h, h)]
+    faces = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    scenes.mesh_object("Cube", verts, faces, mat)
+
+
+def cube_scene(node_kind, **params):
+    scene = scenes.empty_scene(SIZE, SIZE)
+    floor(scene)
+    cube(scene, node_kind, **params)
+    scenes.add_light('AREA', (1.0, -1.0, 3.5), rotation=(math.radians(20), math.radians(15), 0), energy=500.0,
+                     size=1.5)
+    scenes.add_camera((0, -5.5, 2.5), (0, 0, 0.8), lens=35.0)
+    return scene
+
+
+CASES = {
+    "fog spot": (fog_spot, 0),
+    "fog sun and point": (fog_sun, 0),
+    "scatter cube": (lambda: cube_scene("scatter", color=(0.9, 0.9, 0.9), density=1.5, anisotropy=0.4), 0),
+    "scatter cube volume bounces 4": (lambda: cube_scene("scatter", color=(0.9, 0.9, 0.9), density=1.5,
+                                                         anisotropy=0.4), 4),
+    "absorption cube": (lambda: cube_scene("absorption", color=(0.2, 0.5, 0.9), density=1.0), 0),
+    "principled cube": (lambda: cube_scene("principled", color=(0.9, 0.6, 0.3), density=2.0, anisotropy=-0.3,
+                                           absorption=(0.5, 0.5, 0.9)), 0),
+}
+
+
+def render_volume(scene, engine, seed, volume_bounces):
+    scenes.configure(scene, engine, SAMPLES, seed, bounces=4)
+    if engine == "CYCLES":
+        scene.cycles.volume_bounces = volume_bounces
+    else:
+        scene.clrt.volume_bounces = volume_bounces
+    return scenes.render_configured(scene)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_homogeneous_volume_matches_cycles(fresh, case):
+    build, volume_bounces = CASES[case]
+    scene = build()
+    renders = [render_volume(scene, e, seed, volume_bounces) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    compare.compare(*renders, f"volume {case}")
