@@ -199,3 +199,34 @@ def test_hg_sampling_chi_square_against_its_pdf(device, g):
     k = keep.sum() - 1
     z = ((chi2 / k) ** (1 / 3) - (1 - 2 / (9 * k))) / np.sqrt(2 / (9 * k))  # Wilson-Hilferty: chi2 -> normal
     assert z < 3.09, (chi2, k)  # p > 1e-3
+
+
+def test_world_fog_in_scatter_of_a_point_light_matches_quadrature(device):
+    """A point light in world fog (scattering and absorbing, HG g 0.3), seen from above by the orthographic camera
+    with nothing else in the scene: each camera ray's single-scattered radiance is the integral along it of
+    sigma_s p_HG I / r^2 exp(-sigma_t (t - clip + r)), from the clip start to infinity (float64 quadrature;
+    the fog before the clip start is not there, as in Cycles, whose camera rays start at it). The light is
+    beside the view (every ray passes it at 1 or more), so distance sampling's noise stays bounded. Error of the
+    image mean at 64 samples, measured over 4 seeds: up to 0.71%; allowed 2%. The fog between the light and the
+    scatter point left out of the shadow ray makes the reference 1.4-3.5x brighter; attenuating the camera ray
+    from the camera instead of the clip start, 1-4% darker (the first reference written so)."""
+    sigma_s, sigma_a, g = np.array([0.3, 0.2, 0.1]), np.array([0.05, 0.1, 0.0]), 0.3
+    pos, intensity = np.array([3.0, 0.0, 0.0]), np.array([20.0, 20.0, 20.0])
+    far = quad((-1, -1, 50), (2, 0, 0), (0, 2, 0))  # a triangle behind the camera: the scene needs one
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2 * HALF,
+                 clip_start=CLIP, clip_end=100)
+    scene = SceneArrays(triangles=far, material_albedo=[[0.0] * 3], material_emission=[[0, 0, 0]],
+                        lights=light_table([point_light(pos, intensity)]), camera=cam)
+    scene.world_volume = medium(sigma_s, sigma_a, g)
+    img = render(scene, 24, 24, 64, max_bounces=2, filter_width=1e-4, max_volume_bounces=0)[..., :3]
+    c = (np.arange(24) + 0.5) / 24 * 2 * HALF - HALF
+    x, y = np.meshgrid(c, -c)
+    t = np.concatenate([np.linspace(CLIP, 30, 60001), np.linspace(30.001, 400, 20001)])
+    depth = 5.0 - t  # the ray's z
+    r = np.sqrt((x[..., None] - pos[0]) ** 2 + (y[..., None] - pos[1]) ** 2 + depth ** 2)
+    cos = (depth - pos[2]) / r  # d = -z against the direction towards the light
+    sigma_t = sigma_s + sigma_a
+    integrand = (sigma_s * hg_reference(cos, g)[..., None] * intensity / (r * r)[..., None] *
+                 np.exp(-sigma_t * (t[:, None] - CLIP + r[..., None])))
+    expect = trapezoid(np.moveaxis(integrand, 2, 0), t).mean(axis=(0, 1))
+    np.testing.assert_allclose(img.reshape(-1, 3).mean(axis=0), expect, rtol=0.02)
