@@ -5,7 +5,15 @@ with two seeds and compared by compare.py (image, quadrants, 32/16/8-pixel block
 noise plus the systematic allowance; CLRT's noise against its measured ratio to Cycles'). Light Paths > Volume 0
 (both engines' default: single scattering) except where a case says otherwise.
 
-Measured agreement (PoCL, bpy 5.0.1, seeds 1 and 2): see MEASURED below, printed by each test (rel_mean_diff)."""
+Measured (PoCL, bpy 5.0.1, 32x32, 64 samples, seeds 1 and 2; image mean CLRT / Cycles - 1 per channel, its
+1-sigma noise, CLRT's noise over Cycles'): absorption cube +0.02% (noise 0.03%, 0.82x), Principled cube +0.06%
+(0.1%, 1.38x), scatter cube +0.10% (0.09%, 1.71x), the same with Light Paths > Volume 4 -0.29% (0.2%, 1.30x), fog
+with a sun and a point light -3.7% (1.9%, 2.42x), fog with a spot light -10.9% (7%, 1.40x). The fog is noisy in
+CLRT near its lights: CLRT samples scatter distances only (Cycles adds equiangular sampling towards the light), so
+the in-scattered light of a point or spot light, which grows as 1 / distance to the light, is heavy-tailed; the
+spot light itself is kept just out of view. At high sample counts (CLRT 8192, Cycles 2048, one seed) the fog
+scenes differ by -1.0% (sun and point) and -4.9% (spot), not resolved further here; tests/core/test_volume.py
+holds world fog lit by a point light to a float64 quadrature within 0.7%."""
 
 import math
 
@@ -48,7 +56,7 @@ def fog_spot():
     world_fog(scene, 0.15, 0.3)
     scenes.add_light('SPOT', (0.5, 0.0, 3.0), rotation=(0, math.radians(15), 0), energy=600.0,
                      spot_size=math.radians(35), spot_blend=0.2, shadow_soft_size=0.1)
-    scenes.add_camera((0, -6, 2.0), (0, 0, 0.3), lens=40.0)  # the light itself just out of view (see below)
+    scenes.add_camera((0, -6, 2.0), (0, 0, 0.3), lens=40.0)  # the light itself just out of view (see above)
     return scene
 
 
