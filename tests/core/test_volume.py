@@ -230,3 +230,19 @@ def test_world_fog_in_scatter_of_a_point_light_matches_quadrature(device):
                  np.exp(-sigma_t * (t[:, None] - CLIP + r[..., None])))
     expect = trapezoid(np.moveaxis(integrand, 2, 0), t).mean(axis=(0, 1))
     np.testing.assert_allclose(img.reshape(-1, 3).mean(axis=0), expect, rtol=0.02)
+
+
+def test_volumes_are_compiled_in_only_for_scenes_that_have_one(device, tmp_path):
+    """CLRT_FEATURE_VOLUME follows the scene (a surface-only scene's build has none of the volume code, so its
+    images stay bit-identical: scripts/determinism.py), and the media survive .npz save and load."""
+    from addon.core.integrator import SceneOnDevice
+    plain = plane_scene([point_light((0, 0, 2), (1, 1, 1))])
+    foggy = plane_scene([point_light((0, 0, 2), (1, 1, 1))])
+    foggy.world_volume = medium(sigma_s=(0.1, 0.1, 0.1), g=0.2)
+    assert not plain.normalized().has_volumes and foggy.normalized().has_volumes
+    assert SceneOnDevice(device, plain).kernel_program is not SceneOnDevice(device, foggy).kernel_program
+    assert not SceneOnDevice(device, plain).has_volumes and SceneOnDevice(device, foggy).has_volumes
+    foggy.save(tmp_path / "fog.npz")
+    loaded = SceneArrays.load(tmp_path / "fog.npz")
+    np.testing.assert_array_equal(loaded.world_volume, foggy.normalized().world_volume)
+    assert loaded.material_volume is None
