@@ -54,6 +54,9 @@ inline void light_pass_found(const LightPasses *l, int slot, int bounce, float3 
         if (to) to[slot] += (float4)(c, 0.0f);
         return;
     }
+#if CLRT_FEATURE_VOLUME
+    if (l->light_diffuse_weight[slot].w < 0.0f) return; /* the path's first vertex scattered in a medium */
+#endif
     light_pass_add(l, slot, c, c * l->light_diffuse_weight[slot].xyz, c * l->light_glossy_weight[slot].xyz,
                    bounce == 1);
 }

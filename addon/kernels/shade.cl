@@ -724,6 +724,9 @@ inline void light_pass_shadow(const LightPasses *light, int slot, int s, const P
     }
     light->shadow_light_diffuse[s] = (float4)(c * diffuse, path->bounce == 0 ? 1.0f : 0.0f);
     light->shadow_light_glossy[s] = (float4)(c * glossy, 0.0f);
+#if CLRT_FEATURE_VOLUME
+    if (path->bounce > 0 && light->light_diffuse_weight[slot].w < 0.0f) light->shadow_light_diffuse[s].w = -1.0f;
+#endif
 }
 
 /* The shade stage: for every live path, the light it passed (analytic lights with a size), the world if it
@@ -783,18 +786,27 @@ __kernel void shade(SHADE_PARAMS)
         }
         if (scatters) {
             uint4 rng = rng_states[i];
+            if (path.bounce == 0 && light_passes_held(&light)) { /* a volume path: in no surface light pass */
+                light.light_diffuse_weight[i] = (float4)(0.0f, 0.0f, 0.0f, -1.0f);
+                light.light_glossy_weight[i] = (float4)(0.0f);
+            }
             Ray shadow[2], next;
             float3 c[2];
             int shadows;
+            int vertex_bounce = path.bounce;
             bool alive = volume_scatter(params, &scene, &path, &ray, t_scatter, medium.g, &rng, shadow, c, &shadows,
                                         &next);
             for (int k = 0; k < shadows; ++k) { /* slot i, then i + slot_count (film.cl) */
                 int s = i + k * params->slot_count;
                 shadow_rays[s] = shadow[k];
                 shadow_samples[s].contribution = (float4)(c[k], k == 0 ? (float)shadows : 0.0f);
-                if (light_passes_held(&light)) { /* volume light is in no surface light pass */
-                    light.shadow_light_diffuse[s] = (float4)(0.0f);
-                    light.shadow_light_glossy[s] = (float4)(0.0f);
+                if (light_passes_held(&light)) {
+                    /* as a surface's indirect light sample: split by the first bounce's shares; a path whose first
+                     * vertex scattered in a medium is in no surface light pass (w -1: film.cl) */
+                    float4 dw = vertex_bounce == 0 ? (float4)(0.0f, 0.0f, 0.0f, -1.0f) : light.light_diffuse_weight[i];
+                    light.shadow_light_diffuse[s] = (float4)(c[k] * dw.xyz, dw.w < 0.0f ? -1.0f : 0.0f);
+                    light.shadow_light_glossy[s] = (float4)(vertex_bounce == 0 ? (float3)(0.0f) :
+                                                            c[k] * light.light_glossy_weight[i].xyz, 0.0f);
                 }
             }
             if (shadows > 0) shadow_active[i] = 1;

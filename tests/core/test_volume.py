@@ -246,3 +246,25 @@ def test_volumes_are_compiled_in_only_for_scenes_that_have_one(device, tmp_path)
     loaded = SceneArrays.load(tmp_path / "fog.npz")
     np.testing.assert_array_equal(loaded.world_volume, foggy.normalized().world_volume)
     assert loaded.material_volume is None
+
+
+def test_volume_light_is_in_no_surface_light_pass(device):
+    """The light passes hold surface light only (Cycles' Volume passes are not there yet): light scattered at a
+    path's first vertex in a medium is in none of them (the slab alone: every light pass 0, Combined not), light
+    scattered after a surface bounce is split by that bounce as a surface's (the fogged plane: Diffuse Indirect
+    gets some), and no pass reads a weight a volume vertex left unwritten (they once summed to NaN)."""
+    from addon.core import Renderer, RenderSettings
+    from .test_light_passes import LIGHT
+    sun_dir = np.array([0.3, 0.4, -1.0]) / np.linalg.norm([0.3, 0.4, -1.0])
+    film = Renderer(slab_scene((1.0, 1.0, 1.0), (0, 0, 0), 0.0, 1.0, sun_dir, (1.0, 1.0, 1.0)), device).render(
+        RenderSettings(width=16, height=16, samples=4))
+    assert film.sums("combined")[..., :3].sum() > 10
+    for name in LIGHT:
+        assert np.abs(film.sums(name)[..., :3]).max() == 0.0, name
+    scene = plane_scene([point_light((0.3, -0.2, 1.5), (10.0, 5.0, 2.0))])
+    scene.world_volume = medium(sigma_s=(0.1, 0.1, 0.1))
+    film = Renderer(scene, device).render(RenderSettings(width=16, height=16, samples=4))
+    sums = {name: film.sums(name)[..., :3].astype(np.float64) for name in LIGHT}
+    assert all(np.isfinite(v).all() for v in sums.values())
+    assert sums["diffuse_indirect"].sum() > 0
+    assert sum(v.sum() for v in sums.values()) < film.sums("combined")[..., :3].sum()
