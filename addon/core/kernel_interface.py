@@ -133,6 +133,7 @@ PARAMS = (
     _scene("emitter_cdf", "float", "the distant group's CDF"),
     _scene("light_tree", "LightTreeNode", "the local group's light tree"),
     _scene("world_cdf", "float", "the world map's importance table (core/environment.py)"),
+    _scene("volumes", "float4", "homogeneous media: the world's, then each material's (VOLUME_ROWS each)"),
     Param("has_transparency", "int", "scene", "whether any material has a Transparent closure (alpha test)"),
     _scene("motion", "float4", "moving instances' transforms at the shutter's start and end (core/motion.py)"),
     _scene("cryptomatte_instance", "float2", "Cryptomatte (object id, asset id) per instance, Instance order"),

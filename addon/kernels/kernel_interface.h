@@ -32,6 +32,7 @@ typedef struct {
     __global const float *emitter_cdf; /* the distant group's CDF */
     __global const LightTreeNode *light_tree; /* the local group's light tree */
     __global const float *world_cdf; /* the world map's importance table (core/environment.py) */
+    __global const float4 *volumes; /* homogeneous media: the world's, then each material's (VOLUME_ROWS each) */
     int has_transparency; /* whether any material has a Transparent closure (alpha test) */
     __global const float4 *motion; /* moving instances' transforms at the shutter's start and end (core/motion.py) */
     __global const float2 *cryptomatte_instance; /* Cryptomatte (object id, asset id) per instance, Instance order */
@@ -63,6 +64,7 @@ typedef struct {
     s.emitter_cdf = emitter_cdf;                    \
     s.light_tree = light_tree;                      \
     s.world_cdf = world_cdf;                        \
+    s.volumes = volumes;                            \
     s.has_transparency = has_transparency;          \
     s.motion = motion;                              \
     s.cryptomatte_instance = cryptomatte_instance;  \
@@ -209,6 +211,7 @@ typedef struct {
     __global const float *emitter_cdf,            \
     __global const LightTreeNode *light_tree,     \
     __global const float *world_cdf,              \
+    __global const float4 *volumes,               \
     int has_transparency,                         \
     __global const float4 *motion,                \
     __global const float2 *cryptomatte_instance,  \
@@ -247,6 +250,7 @@ typedef struct {
     __global const float *emitter_cdf,            \
     __global const LightTreeNode *light_tree,     \
     __global const float *world_cdf,              \
+    __global const float4 *volumes,               \
     int has_transparency,                         \
     __global const float4 *motion,                \
     __global const float2 *cryptomatte_instance,  \
@@ -286,6 +290,7 @@ typedef struct {
     __global const float *emitter_cdf,              \
     __global const LightTreeNode *light_tree,       \
     __global const float *world_cdf,                \
+    __global const float4 *volumes,                 \
     int has_transparency,                           \
     __global const float4 *motion,                  \
     __global const float2 *cryptomatte_instance,    \
@@ -352,6 +357,7 @@ typedef struct {
     __global const float *emitter_cdf,             \
     __global const LightTreeNode *light_tree,      \
     __global const float *world_cdf,               \
+    __global const float4 *volumes,                \
     int has_transparency,                          \
     __global const float4 *motion,                 \
     __global const float2 *cryptomatte_instance,   \

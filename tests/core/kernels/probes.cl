@@ -198,3 +198,16 @@ __kernel void motion_probe(__global const float4 *record, __global const float *
     out[3 * i + 1] = y;
     out[3 * i + 2] = z;
 }
+
+/* A test kernel (tests/core/test_volume.py): Henyey-Greenstein sampling of kernels/volume.cl about the propagation
+ * direction d for random numbers u[i].xy: out[i] xyz the direction, w its pdf; eval_out[i] hg_phase of cos[i]. */
+__kernel void hg_probe(float4 d, float g, __global const float2 *u, __global const float *cosines,
+                       __global float4 *out, __global float *eval_out, int count)
+{
+    int i = get_global_id(0);
+    if (i >= count) return;
+    float pdf;
+    float3 w = hg_sample(d.xyz, g, u[i].x, u[i].y, &pdf);
+    out[i] = (float4)(w, pdf);
+    eval_out[i] = hg_phase(cosines[i], g);
+}
