@@ -15,20 +15,21 @@
 /* What of a shadow ray gets through: 0 where an opaque surface blocks it, else the product of exp(-sigma_t d)
  * over the media it crosses, starting in `medium` and following the volume-only boundaries it passes (entering
  * through a front face, leaving through a back face), at most VOLUME_MAX_CROSSINGS of them. */
-inline float3 shadow_transmittance(const SceneBuffers *scene, const AlphaTest *alpha, Ray r, int medium)
+inline float3 shadow_transmittance(const SceneBuffers *scene, const AlphaTest *alpha, Ray r, int medium, float time)
 {
     float3 T = (float3)(1.0f);
     float3 o = r.origin.xyz, d = r.direction.xyz;
     float tmin = r.origin.w, tmax = r.direction.w;
     for (int k = 0; k <= VOLUME_MAX_CROSSINGS; ++k) {
-        Hit h = trace_ray(scene, o, d, tmin, tmax, INSTANCE_VISIBLE_SHADOW, false, alpha);
+        Hit h = trace_ray(scene, o, d, tmin, tmax, INSTANCE_VISIBLE_SHADOW, false, alpha, time);
         Medium m = medium_at(scene->volumes, medium);
         float end = h.prim < 0 ? tmax : h.t;
         if (medium_present(&m)) T *= medium_transmittance(&m, end - tmin);
         if (h.prim < 0) return T;
         if (k == VOLUME_MAX_CROSSINGS) break;
         float handedness;
-        TriangleShading sh = hit_shading(scene->shading, scene->instances, scene->material_slots, &h, &handedness);
+        Instance inst = instance_for_time(scene->instances, scene->motion, h.instance, time);
+        TriangleShading sh = hit_shading(scene->shading, &inst, scene->material_slots, &h, &handedness);
         int material = SHADING_MATERIAL(sh);
         int flags = scene->materials[material].info.y;
         if (!(flags & MATERIAL_VOLUME_BOUNDARY)) break;
@@ -55,7 +56,7 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
         Ray r = shadow_rays[s];
         AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, k);
 #if CLRT_FEATURE_VOLUME
-        float3 T = shadow_transmittance(&scene, &alpha, r, paths[i].medium);
+        float3 T = shadow_transmittance(&scene, &alpha, r, paths[i].medium, ray_time[i]);
         if (max3(T) > 0.0f) {
             float3 c = shadow_samples[s].contribution.xyz * T;
             paths[i].radiance.xyz += c;

@@ -87,4 +87,16 @@ HOT_INLINE TriangleShading hit_shading(__global const TriangleShading *shading, 
     return sh;
 }
 
+/* The record of instance `index` as a ray at `time` meets it: a copy of it, or a moving one's at that time
+ * (motion blur), as hit_shading takes it. */
+HOT_INLINE Instance instance_for_time(__global const Instance *instances, __global const float4 *motion, int index,
+                                      float time)
+{
+    __global const Instance *stored = &instances[index];
+#if CLRT_FEATURE_MOTION
+    if (stored->info.z & INSTANCE_MOTION) return instance_at_time(stored, motion, time);
+#endif
+    return *stored;
+}
+
 #endif

@@ -833,7 +833,8 @@ __kernel void shade(SHADE_PARAMS)
         }
         if (hit.prim >= 0) { /* a volume-only material's boundary: pass it, entering or leaving its medium */
             float handedness;
-            TriangleShading sh = hit_shading(scene.shading, scene.instances, scene.material_slots, &hit, &handedness);
+            Instance inst = instance_for_time(scene.instances, scene.motion, hit.instance, ray_time[i]);
+            TriangleShading sh = hit_shading(scene.shading, &inst, scene.material_slots, &hit, &handedness);
             int material = SHADING_MATERIAL(sh);
             int flags = scene.materials[material].info.y;
             if (flags & MATERIAL_VOLUME_BOUNDARY) {

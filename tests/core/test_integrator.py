@@ -94,7 +94,7 @@ def test_device_bytes_counts_every_buffer(device, monkeypatch):
                                        sod.materials, sod.closures, sod.program, sod.object_shading,
                                        sod.textures, sod.texels, sod.lights, sod.emitters, sod.emitter_cdf,
                                        sod.light_tree, sod.world_cdf, sod.cryptomatte_instance,
-                                       sod.cryptomatte_material))
+                                       sod.cryptomatte_material, sod.volumes))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
     # ..., two validity flags, three work lists, the ray's time (motion blur), sampler, the first hit's albedo,
     # normal, depth, position, UV, pass indices and mist, and the light passes' three colours, eight sums, two

@@ -191,3 +191,19 @@ def test_shutter_curve_weighs_the_times(device):
     # the table itself: the inverse of t^2 is sqrt
     table = motion.shutter_table(np.linspace(0.0, 1.0, 256))
     assert np.abs(table - np.sqrt(np.linspace(0, 1, 256))).max() < 1e-5  # measured 1.2e-7
+
+
+def test_a_moving_object_in_an_absorbing_world_is_its_coverage_times_the_transmittance(device):
+    """Motion blur and volumes together (both compiled in): the sliding emissive square of the test above seen
+    through an absorbing world fog. Absorption alone is deterministic, so each pixel is the coverage integral times
+    exp(-sigma_a (5 - clip start)) per channel, the camera ray's path through the fog (float64). Same bound as the
+    sliding square's (0.012); without the fog's attenuation the red channel would be 2.7x too bright."""
+    from tests.core.test_volume import medium
+    sigma_a = np.array([0.2, 0.1, 0.05])
+    steps = np.stack([affine(t=(START, 0, 0)), affine(t=(START + TRAVEL, 0, 0))])[None]
+    scene = square_scene(object_motion=steps)
+    scene.world_volume = medium(sigma_a=sigma_a)
+    img = render(scene, WIDTH, ROWS, 256, max_bounces=0, filter_width=1e-4)[..., :3].astype(np.float64)
+    expect = analytic_coverage(pixel_x())[None, :, None] * np.exp(-sigma_a * (5.0 - 0.1))
+    err = np.abs(img - expect).max()
+    assert err < 0.012, err
