@@ -183,7 +183,8 @@ def test_split_samples_merge_equals_the_one_part_render(cluster, scenes, farm_en
     assert sorted(plain) == ["A", "B", "G", "R"]
     for c in "RGBA":
         np.testing.assert_array_equal(merged[1][c], plain[c], err_msg=c)
-    assert sorted(merged[4]) == sorted(merged[1]) and "Depth.Z" in merged[4] and "Normal.X" in merged[4]
+    # the passes the view layer asks for (here Combined alone), as Blender's own EXR holds them
+    assert sorted(merged[4]) == sorted(merged[1]) == sorted(plain)
     worst = {}
     for name, ref in merged[1].items():
         ref = np.where(ref >= 1e9, 0, ref).astype(np.float64)  # Depth's background (1e10) where nothing was hit
