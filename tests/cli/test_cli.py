@@ -231,3 +231,36 @@ def test_interrupting_an_animation_stops_blender_and_keeps_the_written_frames(in
     assert 2 <= len(files) <= 3, log[-3000:]
     for f in files[:2]:
         assert read_image(f)["Combined"].mean() > 0.01
+
+
+SIGINT_TRIES = 6
+
+
+def test_ctrl_c_while_the_kernels_build_ends_blender_without_an_abort(installed, tmp_path):
+    """Ctrl-C (SIGINT) while the kernels build (each try with an empty kernel cache, so the driver is compiling):
+    Blender ends without a crash signal and without "terminate called without an active exception". Before
+    core/background.py (the process waits at exit for OpenCL work under way) it aborted with rc -6 in 3 of 8 tries
+    (issue 32); if it still did, all SIGINT_TRIES tries would pass with probability (5/8)^6 = 6%. The signal comes
+    once Blender's status line says the kernels are building (not after a sleep)."""
+    blend = make_scene(installed, tmp_path / "room.blend")
+    for attempt in range(SIGINT_TRIES):
+        env = dict(installed.env, CLRT_CACHE_DIR=str(tmp_path / f"cache_{attempt}"))
+        proc = subprocess.Popen([installed.binary, "-b", blend, "-E", "CLRT", "-o", tmp_path / f"out_{attempt}_####",
+                                 "-f", "1"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+        lines = []
+        try:
+            for line in proc.stdout:
+                lines.append(line)
+                if "Building kernels" in line:
+                    break
+            proc.send_signal(signal.SIGINT)
+            rest, _ = proc.communicate(timeout=300)  # a guard against a hang: the build finishes, then Blender exits
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        log = "".join(lines) + rest
+        print(f"try {attempt}: Blender exited {proc.returncode} after SIGINT during the kernel build")
+        assert any("Building kernels" in line for line in lines), log[-3000:]
+        assert proc.returncode >= 0, (attempt, proc.returncode, log[-3000:])
+        assert "terminate called" not in log, (attempt, log[-3000:])
