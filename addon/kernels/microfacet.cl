@@ -50,22 +50,6 @@ inline float ggx_lambda(float cos_t, float alpha)
     return 0.5f * (sqrt(1.0f + alpha * alpha * tan2) - 1.0f);
 }
 
-/* Visible-normal sampling (Heitz 2018, "Sampling the GGX distribution of visible normals"): a microfacet normal
- * distributed as G1(wo) max(0, wo.h) D(h) / cos_o, for a local wo with z > 0. */
-inline float3 ggx_sample_visible_normal(float3 wo, float alpha, float u1, float u2)
-{
-    float3 vh = normalize((float3)(alpha * wo.x, alpha * wo.y, wo.z));
-    float len2 = vh.x * vh.x + vh.y * vh.y;
-    float3 t1 = len2 > 0.0f ? (float3)(-vh.y, vh.x, 0.0f) * rsqrt(len2) : (float3)(1.0f, 0.0f, 0.0f);
-    float3 t2 = cross(vh, t1);
-    float2 cs = sqrt(u1) * unit_circle(u2);
-    float p1 = cs.x;
-    float p2 = cs.y;
-    float s = 0.5f * (1.0f + vh.z);
-    p2 = (1.0f - s) * sqrt(fmax(1.0f - p1 * p1, 0.0f)) + s * p2;
-    float3 nh = p1 * t1 + p2 * t2 + sqrt(fmax(1.0f - p1 * p1 - p2 * p2, 0.0f)) * vh;
-    return normalize((float3)(alpha * nh.x, alpha * nh.y, fmax(nh.z, 0.0f)));
-}
 
 /* Anisotropic GGX distribution of the local unit microfacet normal h (alpha_x along x, alpha_y along y). */
 inline float ggx_d_aniso(float3 h, float ax, float ay)
@@ -82,8 +66,9 @@ inline float ggx_lambda_aniso(float3 w, float ax, float ay)
     return 0.5f * (sqrt(1.0f + t2) - 1.0f);
 }
 
-/* Visible-normal sampling of anisotropic GGX: ggx_sample_visible_normal with wo stretched by (ax, ay, 1) and the
- * hemisphere's normal unstretched by the same alphas. */
+/* Visible-normal sampling of anisotropic GGX (Heitz 2018, "Sampling the GGX distribution of visible normals"): wo
+ * stretched by (ax, ay, 1), a point of the hemisphere's projection sampled, its normal unstretched by the same
+ * alphas; a microfacet normal distributed as G1(wo) max(0, wo.h) D(h) / cos_o, for a local wo with z > 0. */
 inline float3 ggx_sample_visible_normal_aniso(float3 wo, float ax, float ay, float u1, float u2)
 {
     float3 vh = normalize((float3)(ax * wo.x, ay * wo.y, wo.z));
@@ -97,6 +82,14 @@ inline float3 ggx_sample_visible_normal_aniso(float3 wo, float ax, float ay, flo
     p2 = (1.0f - s) * sqrt(fmax(1.0f - p1 * p1, 0.0f)) + s * p2;
     float3 nh = p1 * t1 + p2 * t2 + sqrt(fmax(1.0f - p1 * p1 - p2 * p2, 0.0f)) * vh;
     return normalize((float3)(ax * nh.x, ay * nh.y, fmax(nh.z, 0.0f)));
+}
+
+/* Visible-normal sampling (Heitz 2018, "Sampling the GGX distribution of visible normals"): a microfacet normal
+ * distributed as G1(wo) max(0, wo.h) D(h) / cos_o, for a local wo with z > 0; the anisotropic sampler with equal
+ * alphas. */
+inline float3 ggx_sample_visible_normal(float3 wo, float alpha, float u1, float u2)
+{
+    return ggx_sample_visible_normal_aniso(wo, alpha, alpha, u1, u2);
 }
 
 #endif
