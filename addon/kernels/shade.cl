@@ -613,14 +613,10 @@ inline bool volume_next_event(__global const RenderParams *params, const SceneBu
     if (!found) return false;
     float3 c = clamp_contribution(params, throughput * phase * incident, path->bounce);
     if (!(max3(fabs(c)) > 0.0f)) return false;
-    float reach = distance;
-    if (distance < CLRT_FAR && kind == EMITTER_TRIANGLE) {
-        float3 ne = cross(em->e1.xyz, em->e2.xyz);
-        float along = dot(wi, ne);
-        if (along != 0.0f) reach = dot(p + wi * distance - p, ne) / along;
-    }
+    /* The shadow ray starts at p itself (no surface to offset from), so the sampled distance is its reach; the
+     * surface's next_event_estimation re-measures it only because its origin moves off the surface. */
     shadow->origin = (float4)(p, 0.0f);
-    shadow->direction = (float4)(wi, reach * (1.0f - 1e-4f));
+    shadow->direction = (float4)(wi, distance * (1.0f - 1e-4f));
     *contribution = c;
     return true;
 }
