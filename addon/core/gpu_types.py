@@ -32,7 +32,8 @@ TRIANGLE_SHADING = np.dtype([("n0", _f4), ("n1", _f4), ("n2", _f4), ("ng", _f4),
 MATERIAL = np.dtype([("emission", _f4), ("closures", (np.int32, 4)), ("info", (np.int32, 4))])
 CLOSURE = np.dtype([("base", _f4), ("specular", _f4), ("tint", _f4), ("coat", _f4), ("weight", _f4),
                     ("textures", (np.int32, 4)), ("inputs", (np.int32, 4)), ("coat_tint", _f4),
-                    ("diffuse", _f4), ("thin_film", _f4), ("aniso", _f4)])
+                    ("diffuse", _f4), ("thin_film", _f4), ("aniso", _f4), ("inputs_hi", (np.int32, 4)),
+                    ("sheen", _f4), ("sheen_tint", _f4), ("subsurface", _f4), ("subsurface_radius", _f4)])
 OBJECT_SHADING = np.dtype([("texspace_center", _f4), ("texspace_inv_size", _f4), ("color", _f4)])
 TEXTURE_INFO = np.dtype([("layout", (np.int32, 4))])
 EMITTER = np.dtype([("v0", _f4), ("e1", _f4), ("e2", _f4)])

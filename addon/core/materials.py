@@ -96,6 +96,7 @@ class Closure:
         rec["thin_film"][:2] = (self.thin_film_thickness, self.thin_film_ior)
         rec["aniso"][:3] = (self.anisotropy, self.anisotropic_rotation, TANGENTS[self.tangent])
         rec["inputs"] = -1  # every byte SVM_UNBOUND: no program input (pack_materials sets them from a Program)
+        rec["inputs_hi"] = -1
         return rec
 
 
@@ -180,6 +181,7 @@ def pack_materials(closures, emission, programs=None, pass_index=None):
         for k, c in enumerate(entries):
             rec = c.record()
             if program is not None:
-                rec["inputs"] = program.closure_inputs(k)
+                words = program.closure_inputs(k)
+                rec["inputs"], rec["inputs_hi"] = words[:4], words[4:]
             records.append(rec)
     return materials, np.asarray(records, gt.CLOSURE).reshape(-1), buffer

@@ -62,8 +62,9 @@ class Program:
     registers: dict = field(default_factory=dict)  # Value -> register of the values finish(keep=...) kept (tests)
 
     def closure_inputs(self, closure_index):
-        """The 16 register bytes of Closure.inputs for one closure, packed as an int32 x 4."""
-        regs = np.full(16, DEFINES["SVM_UNBOUND"], np.uint8)
+        """The SVM_INPUT_COUNT register bytes of one closure's inputs, packed as int32s: the first 4 are
+        Closure.inputs (inputs 0-15), the next 4 Closure.inputs_hi (16-31)."""
+        regs = np.full(DEFINES["SVM_INPUT_COUNT"], DEFINES["SVM_UNBOUND"], np.uint8)
         for name, reg in self.bindings.get(closure_index, {}).items():
             regs[INPUTS[name]] = reg
         return regs.view(np.int32)

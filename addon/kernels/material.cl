@@ -45,8 +45,9 @@ inline float material_transparency(__global const Material *m, __global const Cl
 /* The register (SVM_UNBOUND: none) in which a material's shader program leaves closure input k (SVM_INPUT_*). */
 inline int closure_input_register(__global const Closure *c, int k)
 {
-    int4 in = c->inputs;
-    int word = k < 4 ? in.x : k < 8 ? in.y : k < 12 ? in.z : in.w;
+    int4 in = k < 16 ? c->inputs : c->inputs_hi;
+    int j = k & 15;
+    int word = j < 4 ? in.x : j < 8 ? in.y : j < 12 ? in.z : in.w;
     return (word >> (8 * (k & 3))) & 0xFF;
 }
 

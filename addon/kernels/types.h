@@ -176,7 +176,8 @@ typedef struct {
                          microfacet lobes carry the energy compensation of kernels/bsdf.cl), 0 for GGX */
     int4 textures;    /* texture references of x: base colour, y: roughness, z: metallic, w: tangent-space normal map */
     int4 inputs;      /* the closure inputs the material's shader program computes: 16 bytes (byte k of the int4
-                         read as uchar16 is input k, SVM_INPUT_*), each an SVM register, SVM_UNBOUND (255): none */
+                         read as uchar16 is input k, SVM_INPUT_* 0-15; inputs_hi has 16-31), each an SVM
+                         register, SVM_UNBOUND (255): none */
     float4 coat_tint; /* rgb: Coat Tint, the coat's colour for light crossing it at normal incidence (white: none),
                          w: unused */
     float4 diffuse;   /* x: Diffuse Roughness, the Oren-Nayar sigma of the diffuse base in [0, 1] (0: Lambertian),
@@ -185,6 +186,12 @@ typedef struct {
     float4 aniso;     /* x: anisotropy (Principled Anisotropic in [0, 1]; Glossy BSDF Anisotropy in [-1, 1]; 0: none),
                          y: its rotation about the normal in turns, z: the tangent's source (TANGENT_* as a float),
                          w: unused */
+    int4 inputs_hi;   /* closure inputs 16-31 of the shader program (SVM_INPUT_*), as `inputs` holds 0-15 */
+    float4 sheen;     /* reserved for the Sheen lobe (x: Sheen Weight, y: Sheen Roughness; 0 weight: none) */
+    float4 sheen_tint;/* reserved: rgb Sheen Tint */
+    float4 subsurface;        /* reserved for subsurface scattering (x: Subsurface Weight, 0: none; y: Scale,
+                                 z: Subsurface IOR, w: Subsurface Anisotropy) */
+    float4 subsurface_radius; /* reserved: rgb Subsurface Radius, w: the method */
 } Closure;
 
 /* Where an anisotropic closure's tangent comes from (Closure.aniso.z): Cycles' Tangent node, radial about an axis
@@ -248,7 +255,19 @@ typedef struct {
 #define SVM_INPUT_DIFFUSE_ROUGHNESS 13
 #define SVM_INPUT_THIN_FILM_THICKNESS 14
 #define SVM_INPUT_THIN_FILM_IOR 15
-#define SVM_INPUT_COUNT 16
+/* Inputs 16-31 ride in Closure.inputs_hi. */
+#define SVM_INPUT_SHEEN_WEIGHT 16
+#define SVM_INPUT_SHEEN_ROUGHNESS 17
+#define SVM_INPUT_SHEEN_TINT 18     /* xyz */
+#define SVM_INPUT_COAT_NORMAL 19    /* xyz: world-space coat normal */
+#define SVM_INPUT_SUBSURFACE_WEIGHT 20
+#define SVM_INPUT_SUBSURFACE_RADIUS 21 /* xyz */
+#define SVM_INPUT_SUBSURFACE_SCALE 22
+#define SVM_INPUT_SUBSURFACE_IOR 23
+#define SVM_INPUT_SUBSURFACE_ANISOTROPY 24
+#define SVM_INPUT_ANISOTROPIC 25
+#define SVM_INPUT_ANISOTROPIC_ROTATION 26
+#define SVM_INPUT_COUNT 32
 
 #define SVM_FLAG_CLAMP 1            /* clamp the result to [0, 1] (Math, Mix result, Map Range's own clamp) */
 #define SVM_FLAG_CLAMP_FACTOR 2     /* Mix: clamp the factor to [0, 1] */
