@@ -310,6 +310,9 @@ class Device:
         self.last_build_cached = False
         self.last_build_source = None  # "memory", "disk cache" or "compiler"
         self.compile_count = 0  # programs this Device compiled from source (not from memory or the disk cache)
+        # perf_counter() when the compile from source now running began, None when none runs: the session shows
+        # the build's time in the status line, so that a first render's long driver build does not look frozen
+        self.compiling_since = None
 
     @property
     def name(self):
@@ -364,7 +367,11 @@ class Device:
             self.last_build_cached = prog is not None
             self.last_build_source = "disk cache" if prog is not None else "compiler"
             if prog is None:
-                prog = self._compile(source, options)
+                self.compiling_since = time.perf_counter()
+                try:
+                    prog = self._compile(source, options)
+                finally:
+                    self.compiling_since = None
                 self.compile_count += 1
                 if cache is not None:
                     self._save_binary(cache, key, inputs, prog)

@@ -284,9 +284,15 @@ def _prepare(scene, devices, host, report):
         worker.join(POLL_SECONDS)
         if not worker.is_alive():
             break
-        if phase[0] != shown:
-            shown = phase[0]
-            host.phase("bvh" if shown == "Building BVH" else "kernels")
+        text = _compile_status(devices) or phase[0]
+        if text != shown:
+            if (shown == "Building BVH") != (text == "Building BVH") or shown is None:
+                host.phase("bvh" if text == "Building BVH" else "kernels")
+            if text.startswith("Compiling") and not (shown or "").startswith("Compiling"):
+                what = text.split(":")[0]  # "Compiling kernels for <device>", once per build for the farm's log
+                print(f"CLRT: {what[0].lower()}{what[1:]} (first render with these features on this device; "
+                      f"cached afterwards)", flush=True)
+            shown = text
             host.status(shown)
         if host.cancelled():
             stop.set()
@@ -302,6 +308,19 @@ def _prepare(scene, devices, host, report):
         host.warning(f"{d.name} was left out of this render: {str(exc).splitlines()[0]}")
     report.devices = [r.device for r in out["renderers"]]
     return out["renderers"]
+
+
+def _compile_status(devices):
+    """The status line while a device compiles CLRT's kernels from source (the first render with a scene's features
+    on a device: NVIDIA's compiler may take tens of seconds), with the seconds so far, so that it counts up instead
+    of standing still; None while none compiles."""
+    now = time.perf_counter()
+    for d in devices:
+        since = getattr(d, "compiling_since", None)
+        if since is not None:
+            return (f"Compiling kernels for {d.name}: {int(now - since)} s (first render with these features on "
+                    f"this device; cached afterwards)")
+    return None
 
 
 def _sample_tiles(renderers, settings, tiles, passes, finisher, report):

@@ -187,6 +187,38 @@ def test_esc_in_each_phase_stops_there(device, phase, monkeypatch):
         np.testing.assert_allclose(host.image[..., :3], expect, rtol=2e-4)
 
 
+def test_a_cold_kernel_build_shows_its_seconds_counting_in_the_status_line(device, monkeypatch, tmp_path):
+    """The first render with a scene's features compiles CLRT's kernels (tens of seconds on NVIDIA): the status line
+    names the device and counts the seconds instead of standing still. The compile is real (an empty program memo
+    and kernel cache); it is held until the status has counted to 1 s (a gate, not a clock)."""
+    scene, expect = point_plane()
+    monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(device, "_programs", {})
+    statuses = []
+    counted = threading.Event()
+    compile_ = device._compile
+
+    def held_compile(*args):
+        counted.wait(30)
+        return compile_(*args)
+
+    class StatusHost(RecordingHost):
+        def status(self, text):
+            statuses.append(text)
+            if text.startswith(f"Compiling kernels for {device.name}: 1 s"):
+                counted.set()
+
+    monkeypatch.setattr(device, "_compile", held_compile)
+    host = StatusHost()
+    report = session.render_frame(scene, settings(), [(0, 0, RES, RES)], ["Combined"], device, host)
+    assert counted.is_set() and device.compiling_since is None, statuses
+    shown = [t for t in statuses if t.startswith("Compiling kernels")]
+    assert shown[:2] == [f"Compiling kernels for {device.name}: {k} s (first render with these features on this "
+                         f"device; cached afterwards)" for k in (0, 1)], statuses
+    assert report.prepared and host.phases == ["bvh", "kernels", "sampling"]
+    np.testing.assert_allclose(host.image[..., :3], expect, rtol=2e-4)
+
+
 def test_the_time_limit_stops_sampling_with_fewer_samples_and_a_real_image(device):
     scene, expect = point_plane()
     host = RecordingHost()
