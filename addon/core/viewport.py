@@ -320,6 +320,9 @@ class ViewportSession:
         if self.phase == "sampling" and image is not None:
             name = self.device.name if self.device is not None else ""
             return f"Sample {image.samples}/{image.target_samples} | {name}"
+        since = getattr(self.device, "compiling_since", None) if self.device is not None else None
+        if since is not None:  # a compile from source (the first view of these features on the device): counting
+            return f"Compiling kernels for {self.device.name}: {int(time.perf_counter() - since)} s"
         return {"waiting": "Waiting for the scene", "device": "Opening the OpenCL device",
                 "bvh": "Building BVH", "upload": "Uploading the scene", "done": "Done",
                 "sampling": "Rendering"}.get(self.phase, self.phase)

@@ -460,3 +460,28 @@ def test_the_pool_lends_a_device_to_one_session_at_a_time(device):
     assert a is not b and a is not device  # own contexts: no kernel objects shared with renders or each other
     pool.give_back(a)
     assert pool.borrow(spec) is a
+
+
+def test_a_cold_kernel_build_shows_its_seconds_counting_in_the_viewport(tmp_path, monkeypatch, device):
+    """The viewport's first view of a scene's features on a device compiles the kernels: its status text counts the
+    compile's seconds (a real compile on a fresh context and an empty kernel cache, held until the text has shown
+    1 s: a gate, not a clock), then the view renders."""
+    from addon.core.device import Device
+    monkeypatch.setenv("CLRT_CACHE_DIR", str(tmp_path))
+    own = Device(device.info)  # a fresh context: nothing memoised
+    counted = threading.Event()
+    compile_ = own._compile
+    monkeypatch.setattr(own, "_compile", lambda *args: (counted.wait(TIMEOUT), compile_(*args))[1])
+    scene = cornell_box()
+    session = vp.ViewportSession(own, settings())
+    try:
+        generation = session.update(GEOMETRY, scene)
+        session.set_view(vp.View(scene.camera, W, H))
+        shown = []
+        assert session.wait_for(lambda s: shown.append(s.status()) or shown[-1].endswith(": 1 s"), TIMEOUT), shown
+        counted.set()
+        assert f"Compiling kernels for {own.name}: 0 s" in shown
+        wait_done(session, generation)
+    finally:
+        counted.set()
+        assert session.stop()
