@@ -19,10 +19,13 @@ ROOT = Path(__file__).resolve().parents[2]
 OVERLAY = ROOT / "scripts" / "deadline"  # the package `pip install scripts/deadline` installs
 SIZE = ("32", "24")
 TIMEOUT = 240  # seconds for one `openjd run` (a guard against a hang; measured about 14 s for two frames)
+# 256 samples: a frame takes about 1.5 s on PoCL, so CLRT prints several status lines (one each 50 ms poll,
+# core/session.py POLL_SECONDS) before it ends; at 16 samples the second frame (BVH and kernels reused) finished
+# between two polls and only the stock 100 % came.
 SETUP = """
 import bpy
 s = bpy.context.scene
-s.clrt.samples = 16; s.clrt.max_bounces = 2
+s.clrt.samples = 256; s.clrt.max_bounces = 2
 bpy.ops.wm.save_as_mainfile(filepath=r'{out}')
 """
 # A CLRT status line as Blender 4.3 prints it in the background (copied from a render of the demo scene).
@@ -57,6 +60,22 @@ def test_the_progress_pattern_reads_clrt_status_lines_the_stock_ones_do_not():
     assert CLRT_PROGRESS.search("Fra:1 Mem:10.87M | Time:00:00.01 | Building BVH") is None
     ours = ClrtBlenderAdaptor({"render_engine": "clrt"})._get_regex_callbacks()
     assert [p.pattern for c in ours for p in c.regex_list].count(CLRT_PROGRESS.pattern) == 1
+
+
+def test_the_init_data_schema_accepts_clrt_where_the_stock_one_refuses_it():
+    overlay()
+    import jsonschema
+    from deadline.blender_adaptor.BlenderAdaptor import adaptor as stock
+    from deadline.clrt_blender_adaptor.adaptor import _ValidatorsAcceptingClrt
+    from openjd.adaptor_runtime.adaptors import AdaptorDataValidators
+    schemas = os.path.join(os.path.dirname(stock.__file__), "schemas")
+    data = {"scene_file": "/x.blend", "render_engine": "clrt", "gpu_device": "NONE"}
+    with pytest.raises(jsonschema.ValidationError, match="'clrt' is not one of"):  # the issue's error
+        AdaptorDataValidators.for_adaptor(schemas).init_data.validate(data)
+    _ValidatorsAcceptingClrt.for_adaptor(schemas).init_data.validate(data)
+    assert stock.AdaptorDataValidators is _ValidatorsAcceptingClrt  # what the stock on_start and on_run call
+    with pytest.raises(jsonschema.ValidationError):
+        _ValidatorsAcceptingClrt.for_adaptor(schemas).init_data.validate(dict(data, render_engine="luxcore"))
 
 
 def test_gpu_device_to_clrt_device():
@@ -117,7 +136,7 @@ def read_png(path):
 def test_the_stock_template_refuses_clrt(job, tmp_path):
     scene, _, stock, env = job
     rc, log = openjd_run(env, stock, scene, tmp_path / "out", "Frames=1")
-    assert rc != 0 and "clrt" in log and "RenderEngine" in log, log[-3000:]
+    assert rc != 0 and "Parameter RenderEngine value (clrt) not in allowedValues" in log, log[-3000:]
     assert not (tmp_path / "out").exists()
 
 
@@ -147,19 +166,47 @@ def test_daemon_renders_two_clrt_frames_reusing_the_bvh(job, tmp_path):
         inner = [v for v in values if 0 < v < 100]
         assert inner and inner == sorted(inner) and values[-1] == 100, values
     frames = [read_png(out / f"ViewLayer_output_{f:04d}.png") for f in (1, 2)]
-    for image in frames:
-        assert image[..., :3].mean() > 0.02, image[..., :3].mean()  # not black (measured about 0.2)
-    assert np.abs(frames[0] - frames[1]).mean() > 0.005  # the animated scene: frame 2 is not frame 1 again
+    means, change = [image[..., :3].mean() for image in frames], np.abs(frames[0] - frames[1]).mean()
+    print(f"frame means {means}, mean |frame 2 - frame 1| {change:.3f}")
+    # Measured (PoCL, 256 samples): means 0.50 and 0.50, the frames differ by 0.08 on average (the animated scene).
+    assert min(means) > 0.1 and change > 0.01, (means, change)
 
 
 def test_gpu_device_reaches_clrt_and_a_missing_device_fails_the_task(job, tmp_path):
-    """GPUDevice=CUDA becomes CLRT_DEVICE="NVIDIA CUDA", which PoCL's CPU device does not match: CLRT's error
-    names the devices there are, the task fails and writes no image (not a black frame)."""
+    """GPUDevice=METAL becomes CLRT_DEVICE="Apple", which no device of a Linux machine matches: CLRT's error names
+    the devices there are, the task fails and writes no image (not a black frame)."""
     scene, template, _, env = job
     out = tmp_path / "out"
-    rc, log = openjd_run(env, template, scene, out, "Frames=1", "GPUDevice=CUDA")
+    rc, log = openjd_run(env, template, scene, out, "Frames=1", "GPUDevice=METAL")
     assert rc != 0, log[-4000:]
-    assert "CLRT devices: NVIDIA CUDA" in log and "No OpenCL device matches 'NVIDIA CUDA'. Available:" in log, \
-        log[-4000:]
+    assert "CLRT devices: Apple" in log and "No OpenCL device matches 'Apple'. Available:" in log, log[-4000:]
     assert "Blender exited early and did not render successfully" in log, log[-4000:]
     assert not out.exists() or not list(out.glob("*.png")), list(out.iterdir())
+
+
+CHECK_ENGINE = """
+import sys
+sys.path += sys.argv[sys.argv.index("--") + 1:]
+from deadline.clrt_blender_adaptor.clrt_handler import ClrtHandler
+try:
+    ClrtHandler().set_render_scene({"render_scene": "Scene"})
+except RuntimeError as exc:
+    print("refused:", exc)
+else:
+    print("engine set:", __import__("bpy").context.scene.render.engine)
+"""
+
+
+def test_a_blender_without_the_extension_is_told_so(installed, tmp_path):
+    """The handler's engine check, in a Blender whose user folder has no CLRT (a worker where it is missing); with
+    CLRT installed the same handler sets the engine in test_daemon_renders_two_clrt_frames_reusing_the_bvh."""
+    overlay()
+    import deadline.blender_adaptor
+    folders = [str(OVERLAY), str(Path(deadline.blender_adaptor.__file__).parents[2])]
+    script = tmp_path / "check_engine.py"
+    script.write_text(CHECK_ENGINE)
+    bare = tmp_path / "bare_user"
+    bare.mkdir()
+    _, log = installed.run("-b", "--python-exit-code", "1", "--python", script, "--", *folders,
+                           env={"BLENDER_USER_RESOURCES": str(bare)})
+    assert "refused: The CLRT render engine is not installed in this Blender" in log, log[-3000:]
