@@ -3,6 +3,7 @@ machine with the adaptor's daemon mode under `openjd run` of the adaptor's own j
 service: the adaptor's telemetry is opted out and checked to be). Blender is Debian's 4.3 with the extension
 installed (tests/cli/conftest.py)."""
 
+import json
 import os
 import re
 import subprocess
@@ -76,6 +77,24 @@ def test_the_init_data_schema_accepts_clrt_where_the_stock_one_refuses_it():
     assert stock.AdaptorDataValidators is _ValidatorsAcceptingClrt  # what the stock on_start and on_run call
     with pytest.raises(jsonschema.ValidationError):
         _ValidatorsAcceptingClrt.for_adaptor(schemas).init_data.validate(dict(data, render_engine="luxcore"))
+
+
+def test_the_template_is_the_adaptors_own_with_clrt():
+    overlay()
+    import yaml
+    from deadline.clrt_blender_adaptor import job_template
+    with open(job_template.stock_template_path(), encoding="utf-8") as f:
+        stock = yaml.safe_load(f)
+    ours = job_template.clrt_template()
+    text = yaml.safe_dump(ours)
+    assert text.count("command: clrt-blender-openjd") == 3 and "command: blender-openjd" not in text
+    params = {p["name"]: p for p in ours["parameterDefinitions"]}
+    assert params["RenderEngine"]["allowedValues"] == ["eevee", "workbench", "cycles", "clrt"]
+    # Undo the three changes: what is left is the stock template.
+    params["RenderEngine"]["allowedValues"].remove("clrt")
+    params["GPUDevice"]["description"] = params["GPUDevice"]["description"].replace(job_template.GPU_DEVICE_NOTE, "")
+    undone = json.dumps(ours).replace('"command": "clrt-blender-openjd"', '"command": "blender-openjd"')
+    assert json.loads(undone) == stock
 
 
 def test_gpu_device_to_clrt_device():

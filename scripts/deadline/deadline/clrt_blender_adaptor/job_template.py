@@ -54,11 +54,20 @@ def clrt_template(command: str = COMMAND, default_engine: str | None = None) -> 
     return template
 
 
+class _TemplateDumper(yaml.SafeDumper):
+    """Multi-line strings (the embedded init and run data) as block literals, as the stock template writes them."""
+
+
+_TemplateDumper.add_representer(str, lambda dumper, value: dumper.represent_scalar(
+    "tag:yaml.org,2002:str", value, style="|" if "\n" in value else None))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog=f"{COMMAND} template", description=__doc__)
     parser.add_argument("--command", default=COMMAND, help=f"the adaptor command the actions run (default {COMMAND})")
     parser.add_argument("--default-engine", choices=["eevee", "workbench", "cycles", ENGINE],
                         help="RenderEngine's default (the stock template's is cycles)")
     args = parser.parse_args(argv)
-    yaml.safe_dump(clrt_template(args.command, args.default_engine), sys.stdout, sort_keys=False, width=120)
+    yaml.dump(clrt_template(args.command, args.default_engine), sys.stdout, Dumper=_TemplateDumper, sort_keys=False,
+              width=120)
     return 0
