@@ -115,7 +115,7 @@ class SceneArrays:
     # shutter's start and end (a static instance's are its matrix twice). None: nothing moves.
     instance_motion: np.ndarray = None
     # Homogeneous participating media (kernels/volume.cl), each three rows of four: (sigma_s rgb, HG anisotropy g),
-    # (sigma_a rgb, 0), (emission rgb, boundary): world_volume (3, 4) the World's Volume filling all space;
+    # (sigma_a rgb, 0), (emission rgb per unit length, boundary): world_volume (3, 4) the World's Volume filling all space;
     # material_volume (M, 3, 4) each material's Volume inside its closed meshes, a zero record where it has none,
     # boundary 1 where its Surface is unlinked (the mesh only bounds the volume: rays pass it). None: no volume.
     world_volume: np.ndarray = None
@@ -277,8 +277,9 @@ class SceneArrays:
 
     @property
     def has_volumes(self):
-        """Whether any medium scatters or absorbs (the kernels then build with CLRT_FEATURE_VOLUME)."""
-        return any(v is not None and (v[..., :2, :3] > 0).any() for v in (self.world_volume, self.material_volume))
+        """Whether any medium scatters, absorbs or emits (the kernels then build with CLRT_FEATURE_VOLUME)."""
+        return any(v is not None and ((v[..., :2, :3] > 0).any() or (v[..., 2, :3] != 0).any())
+                   for v in (self.world_volume, self.material_volume))
 
     def volume_records(self):
         """(M + 1, 3, 4) float32: the world's medium, then each material's (kernels/types.h VOLUME_ROWS)."""
@@ -295,7 +296,8 @@ class SceneArrays:
         flags = np.zeros(self.material_count, np.int32)
         if self.material_volume is not None:
             v = self.material_volume
-            flags |= np.where((v[:, :2, :3] > 0).any(axis=(1, 2)), 1, 0).astype(np.int32)
+            present = (v[:, :2, :3] > 0).any(axis=(1, 2)) | (v[:, 2, :3] != 0).any(axis=1)
+            flags |= np.where(present, 1, 0).astype(np.int32)
             flags |= np.where(v[:, 2, 3] > 0, 2, 0).astype(np.int32)
         return flags
 

@@ -784,6 +784,11 @@ __kernel void shade(SHADE_PARAMS)
             }
             path.throughput.xyz = entry * weight;
         }
+        if (max3(fabs(medium.emission)) > 0.0f) { /* emitted along the whole segment (medium_emission) */
+            float3 c = clamp_contribution(params, entry * medium_emission(&medium, t1 - t0), path.bounce - 1);
+            path.radiance.xyz += c;
+            light_pass_found(&light, i, path.bounce, c, false);
+        }
         if (params->analytic_light_count > 0) {
             float3 L = lights_on_volume_ray(params, &scene, ray.origin.xyz, path.light_normal, dir, t0,
                                             scatters ? t_scatter : t1, last_pdf, &medium, in_medium, channel_p,

@@ -21,6 +21,7 @@ typedef struct {
     float3 sigma_s;
     float3 sigma_a;
     float g; /* Henyey-Greenstein anisotropy: > 0 forward scattering */
+    float3 emission; /* emitted radiance per unit length (Cycles' volume emission) */
 } Medium;
 
 inline Medium medium_at(__global const float4 *volumes, int medium)
@@ -30,6 +31,7 @@ inline Medium medium_at(__global const float4 *volumes, int medium)
     m.sigma_s = r[0].xyz;
     m.g = r[0].w;
     m.sigma_a = r[1].xyz;
+    m.emission = r[2].xyz;
     return m;
 }
 
@@ -44,6 +46,21 @@ inline float3 medium_transmittance(const Medium *m, float d)
     float3 sigma_t = m->sigma_s + m->sigma_a;
     return (float3)(sigma_t.x > 0.0f ? exp(-sigma_t.x * d) : 1.0f, sigma_t.y > 0.0f ? exp(-sigma_t.y * d) : 1.0f,
                     sigma_t.z > 0.0f ? exp(-sigma_t.z * d) : 1.0f);
+}
+
+/* The radiance a segment of length d emits towards its start: the integral of emission x exp(-sigma_t t) over
+ * [0, d], emission (1 - T(d)) / sigma_t per channel, emission d where the channel does not attenuate (Cycles'
+ * volume_emission_integrate). A segment that escapes (d ~ CLRT_FAR) through a non-attenuating channel adds
+ * nothing there rather than an unbounded value. The estimator adds it whole, whatever the distance sampling
+ * decides: the emission term of the segment's radiance does not depend on that decision. */
+inline float3 medium_emission(const Medium *m, float d)
+{
+    float3 sigma_t = m->sigma_s + m->sigma_a;
+    float3 T = medium_transmittance(m, d);
+    bool escapes = d >= CLRT_FAR;
+    return m->emission * (float3)(sigma_t.x > 0.0f ? (1.0f - T.x) / sigma_t.x : escapes ? 0.0f : d,
+                                  sigma_t.y > 0.0f ? (1.0f - T.y) / sigma_t.y : escapes ? 0.0f : d,
+                                  sigma_t.z > 0.0f ? (1.0f - T.z) / sigma_t.z : escapes ? 0.0f : d);
 }
 
 /* Henyey-Greenstein: the density over solid angle of scattering by the angle whose cosine is cos_theta from the

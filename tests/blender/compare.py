@@ -63,6 +63,12 @@ MEASURED_NOISE_RATIO = {
     "volume_scatter_cube_volume_bounces_4": 1.30,
     "volume_absorption_cube": 0.82,
     "volume_principled_cube": 1.38,
+    # tests/blender/test_volume_emission.py: emitting volume cubes (the emission integral is deterministic)
+    "volume_emission_emission_strength": 0.93,
+    "volume_emission_emission_in_absorbing_scattering_density": 0.99,
+    "volume_emission_blackbody_2500_K": 0.90,
+    "volume_emission_blackbody_4000_K_tinted_half": 0.93,
+    "volume_emission_emission_shader_plus_absorption": 0.89,
     "Attribute_driven_Principled": 1.27,  # tests/blender/test_attributes.py
     "Ramped_Principled_shader_program": 0.98,  # tests/blender/test_shader_nodes.py
     "Layer_Weight_mix_shader_program": 1.34,

@@ -268,3 +268,23 @@ def test_volume_light_is_in_no_surface_light_pass(device):
     assert all(np.isfinite(v).all() for v in sums.values())
     assert sums["diffuse_indirect"].sum() > 0
     assert sum(v.sum() for v in sums.values()) < film.sums("combined")[..., :3].sum()
+
+
+# --- emission ------------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("sigma_a", [(0.0, 0.0, 0.0), (0.8, 0.3, 0.0), (2.0, 1.0, 0.5)])
+def test_emitting_slab_radiance_is_the_emission_integral(device, sigma_a):
+    """A volume-only slab (depth 1.5 along the camera rays) that emits (1.0, 0.5, 0.25) per unit length and
+    absorbs sigma_a, over nothing, black world, no lights: each pixel is the integral of emission x
+    exp(-sigma_a s) over the depth, emission (1 - exp(-sigma_a d)) / sigma_a (emission d where sigma_a is 0),
+    float64. Absorption and emission are deterministic, so one sample is exact but for the boundary's pass-through
+    offset (the ray restarts 1e-5 x its distance past the top face, about 5e-5 of the 1.5 depth): measured
+    3.3e-5 relative at most; allowed 1e-4. Without the emission the image is black."""
+    emission, depth = np.array([1.0, 0.5, 0.25]), 1.5
+    scene = slab_scene((0, 0, 0), sigma_a, 0.0, depth, (0, 0, -1), (0, 0, 0))
+    scene.lights = light_table([])
+    scene.material_volume[0, 2, :3] = emission
+    assert scene.normalized().has_volumes
+    img = render(scene, RES, RES, 1, max_bounces=0, filter_width=1e-4)[..., :3]
+    a = np.asarray(sigma_a, np.float64)
+    expect = emission * np.where(a > 0, -np.expm1(-a * depth) / np.where(a > 0, a, 1), depth)
+    np.testing.assert_allclose(img, np.broadcast_to(expect, img.shape), rtol=1e-4)
