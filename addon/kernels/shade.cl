@@ -665,27 +665,71 @@ inline bool sample_bounce(__global const RenderParams *params, const SceneBuffer
 }
 
 #if CLRT_FEATURE_VOLUME
+/* Where a segment's direct light is sampled, and with what throughput (xyz; w its distance along the ray): one
+ * sample of the mixture of distance sampling and equiangular sampling towards a local light, as Cycles' volume
+ * MIS (each strategy with probability 1/2, its weight 2 x the power heuristic). The direct estimate is made only
+ * where the path scatters on the segment (its shadow ray uses the slot the vertex owns; a path that passes on to
+ * a surface needs it there), so it is divided by the probability of scattering on it, P_s: distance sampling's
+ * point, given a scatter, has the density p_d(t) / P_s, and its estimate is the scatter's own (throughput
+ * `scattered`, entry x sigma_s T / p_d) x 2 w; equiangular's is entry x sigma_s T(t) / (p_eq(t) P_s) x 2 w. The
+ * light aimed at is drawn from the segment's start (choose_emitter); lights without a position (suns, emissive
+ * triangles, none) leave distance sampling alone (weight 1). Either way the light sample itself is
+ * volume_next_event's, which picks its own light, so the estimate stays unbiased for every light. */
+inline float4 volume_direct_point(__global const RenderParams *params, const SceneBuffers *scene, const Ray *ray,
+                                  float t0, float t1, float t_scatter, const Medium *medium, float3 channel_p,
+                                  float3 entry, float3 scattered, float3 u)
+{
+    float4 direct = (float4)(scattered, t_scatter);
+    if (params->analytic_light_count <= 0) return direct;
+    float3 dir = ray->direction.xyz;
+    float3 o = ray->origin.xyz + t0 * dir;
+    float pick;
+    int e = choose_emitter(params, scene->light_tree, scene->emitter_cdf, o, (float4)(0.0f), u.x,
+                           params->split_light_groups ? LIGHT_GROUP_LOCAL : LIGHT_GROUPS_MIXED, &pick);
+    if (e < 0 || EMITTER_KIND(scene->emitters[e]) != EMITTER_LIGHT) return direct;
+    float3 c = scene->lights[EMITTER_INDEX(scene->emitters[e])].position.xyz;
+    float length = t1 - t0;
+    float4 eq;
+    if (!equiangular_setup(o, dir, c, length, &eq)) return direct;
+    float P_s = length >= CLRT_FAR ? 1.0f : 1.0f - dot(channel_p, medium_transmittance(medium, length));
+    if (!(P_s > 0.0f)) return direct;
+    if (u.y < 0.5f) { /* distance sampling's point: the scatter itself */
+        float s = t_scatter - t0;
+        float w = power_heuristic(medium_scatter_pdf(medium, channel_p, s) / P_s, equiangular_pdf(eq, s));
+        direct.xyz = scattered * (2.0f * w);
+        return direct;
+    }
+    float s = clamp(equiangular_sample(eq, u.z), 0.0f, fmin(length, CLRT_FAR));
+    float p_eq = equiangular_pdf(eq, s);
+    if (!(p_eq > 0.0f)) return (float4)(0.0f, 0.0f, 0.0f, t_scatter);
+    float w = power_heuristic(p_eq, medium_scatter_pdf(medium, channel_p, s) / P_s);
+    direct.xyz = entry * medium->sigma_s * medium_transmittance(medium, s) * (2.0f * w / (p_eq * P_s));
+    direct.w = t0 + s;
+    return direct;
+}
+
 /* A scatter event at distance t along the ray in a medium of anisotropy g, as a path vertex: one light sample (two
  * with split light groups: shadow[0..1], c their contributions, *shadows how many) with the phase function, then a
  * phase-sampled bounce into *next (a bounce and a volume bounce, Light Paths > Volume); false ends the path. */
 inline bool volume_scatter(__global const RenderParams *params, const SceneBuffers *scene, PathState *path,
                            const Ray *ray, float t, float g, uint4 *rng, Ray *shadow, float3 *c, int *shadows,
-                           Ray *next)
+                           Ray *next, float4 direct)
 {
     float3 dir = normalize(ray->direction.xyz);
     float3 p = ray->origin.xyz + t * ray->direction.xyz;
     float3 throughput = path->throughput.xyz;
+    float3 pd = ray->origin.xyz + direct.w * ray->direction.xyz; /* where the light sample is taken, and its weight */
     if (path->bounce == 0) path->flags |= PATH_PRIMARY_HIT; /* the film's alpha: the medium stands in front */
     sampler_begin_bounce(rng, path->bounce, 0);
     (void)rng_uniform(rng); /* the closure pick's number: a medium has one phase function */
     int split = params->split_light_groups;
     *shadows = 0;
-    if (volume_next_event(params, scene, path, p, dir, g, throughput, split ? LIGHT_GROUP_LOCAL : LIGHT_GROUPS_MIXED,
+    if (volume_next_event(params, scene, path, pd, dir, g, direct.xyz, split ? LIGHT_GROUP_LOCAL : LIGHT_GROUPS_MIXED,
                           rng, &shadow[0], &c[0]))
         *shadows = 1;
     if (split) {
         sampler_begin_second_light(rng, path->bounce);
-        if (volume_next_event(params, scene, path, p, dir, g, throughput, LIGHT_GROUP_DISTANT, rng,
+        if (volume_next_event(params, scene, path, pd, dir, g, direct.xyz, LIGHT_GROUP_DISTANT, rng,
                               &shadow[*shadows], &c[*shadows]))
             *shadows += 1;
     }
@@ -766,6 +810,7 @@ __kernel void shade(SHADE_PARAMS)
         float3 channel_p = (float3)(1.0f / 3.0f);
         bool sampled = false, scatters = false;
         float t_scatter = t1;
+        float3 u_direct = (float3)(0.0f); /* the direct light's: equiangular light pick, strategy, distance */
         if (in_medium) {
             sampled = max3(medium.sigma_s) > 0.0f && !past_bounce_limits(params, &path);
             float3 weight;
@@ -774,6 +819,9 @@ __kernel void shade(SHADE_PARAMS)
                 sampler_begin_volume(&vrng, path.bounce, as_uint(t0));
                 float uc = rng_uniform(&vrng);
                 float ud = rng_uniform(&vrng);
+                u_direct.x = rng_uniform(&vrng);
+                u_direct.y = rng_uniform(&vrng);
+                u_direct.z = rng_uniform(&vrng);
                 rng_states[i] = vrng;
                 channel_p = medium_channel_probabilities(&medium, entry);
                 float ts;
@@ -807,8 +855,10 @@ __kernel void shade(SHADE_PARAMS)
             float3 c[2];
             int shadows;
             int vertex_bounce = path.bounce;
+            float4 direct = volume_direct_point(params, &scene, &ray, t0, t1, t_scatter, &medium, channel_p, entry,
+                                                path.throughput.xyz, u_direct);
             bool alive = volume_scatter(params, &scene, &path, &ray, t_scatter, medium.g, &rng, shadow, c, &shadows,
-                                        &next);
+                                        &next, direct);
             for (int k = 0; k < shadows; ++k) { /* slot i, then i + slot_count (film.cl) */
                 int s = i + k * params->slot_count;
                 shadow_rays[s] = shadow[k];

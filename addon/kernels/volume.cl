@@ -136,6 +136,38 @@ inline bool medium_sample_distance(const Medium *m, float length, float3 channel
     return false;
 }
 
+/* Equiangular sampling (Kulla and Fajardo 2012) of a distance on a segment [0, length) from o along the unit d,
+ * towards a light at c: density proportional to 1 / |o + t d - c|^2, which cancels the inverse-square falloff of
+ * the light's in-scattering that distance sampling leaves heavy-tailed near the light. The segment's setup is
+ * (delta: the closest approach's t, D: its distance, theta_a, theta_b: the angles of the segment's ends seen from
+ * c); false where the line passes through c (D 0: no density). */
+inline bool equiangular_setup(float3 o, float3 d, float3 c, float length, float4 *eq)
+{
+    float delta = dot(c - o, d);
+    float3 closest = o + delta * d - c;
+    float D = sqrt(dot(closest, closest));
+    if (!(D > 1e-7f)) return false;
+    *eq = (float4)(delta, D, atan2(-delta, D), atan2(fmin(length, CLRT_FAR) - delta, D));
+    return eq->w > eq->z;
+}
+
+inline float equiangular_sample(float4 eq, float u)
+{
+    return eq.x + eq.y * tan(mix(eq.z, eq.w, u));
+}
+
+inline float equiangular_pdf(float4 eq, float t)
+{
+    float x = t - eq.x;
+    return eq.y / ((eq.w - eq.z) * (eq.y * eq.y + x * x));
+}
+
+/* The density of distance sampling scattering at t (per unit length; its one-sample MIS over channels). */
+inline float medium_scatter_pdf(const Medium *m, float3 channel_p, float t)
+{
+    return dot(channel_p, (m->sigma_s + m->sigma_a) * medium_transmittance(m, t));
+}
+
 /* The volume decisions of a ray segment (channel, distance) draw from a stream of their own, seeded by the
  * pixel's key, the sample, the bounce and the segment's start (a path passes several segments in one bounce);
  * the next sampler_begin_bounce returns to the stratified sets. */

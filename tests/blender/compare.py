@@ -56,9 +56,10 @@ CHANNELS = "RGB"
 # at most 9% (the spot/disk/rectangle lights: 74-81x). A comparison fails when CLRT's ratio exceeds NOISE_MARGIN x its measured value: doubled noise fails
 # everywhere, an improvement passes (then lower the number). A new comparison must be measured and added here.
 MEASURED_NOISE_RATIO = {
-    # tests/blender/test_volumes.py: homogeneous volumes (world fog: distance sampling only, no equiangular)
-    "volume_fog_spot": 1.40,
-    "volume_fog_sun_and_point": 2.42,
+    # tests/blender/test_volumes.py: homogeneous volumes (direct light: distance and equiangular sampling, MIS;
+    # distance sampling alone measured 7.33 (spot) and 2.42 (sun and point), above 1.5x these)
+    "volume_fog_spot": 4.67,
+    "volume_fog_sun_and_point": 1.06,
     "volume_scatter_cube": 1.71,
     "volume_scatter_cube_volume_bounces_4": 1.30,
     "volume_absorption_cube": 0.82,

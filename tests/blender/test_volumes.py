@@ -7,13 +7,15 @@ noise plus the systematic allowance; CLRT's noise against its measured ratio to 
 
 Measured (PoCL, bpy 5.0.1, 32x32, 64 samples, seeds 1 and 2; image mean CLRT / Cycles - 1 per channel, its
 1-sigma noise, CLRT's noise over Cycles'): absorption cube +0.02% (noise 0.03%, 0.82x), Principled cube +0.06%
-(0.1%, 1.38x), scatter cube +0.10% (0.09%, 1.71x), the same with Light Paths > Volume 4 -0.29% (0.2%, 1.30x), fog
-with a sun and a point light -3.7% (1.9%, 2.42x), fog with a spot light -10.9% (7%, 1.40x). The fog is noisy in
-CLRT near its lights: CLRT samples scatter distances only (Cycles adds equiangular sampling towards the light), so
-the in-scattered light of a point or spot light, which grows as 1 / distance to the light, is heavy-tailed; the
-spot light itself is kept just out of view. At high sample counts (CLRT 8192, Cycles 2048, one seed) the fog
-scenes differ by -1.0% (sun and point) and -4.9% (spot), not resolved further here; tests/core/test_volume.py
-holds world fog lit by a point light to a float64 quadrature within 0.7%."""
+(0.1%, 1.38x), scatter cube +0.10% (0.09%, 1.70x), the same with Light Paths > Volume 4 -0.32% (0.2%, 1.29x), fog
+with a sun and a point light -2.6% (1.7%, 1.06x); the light shaft of a spot in fog at 512 samples +0.8% (1.2%,
+4.67x). The direct light of fog is sampled at distance-sampled and equiangular points (MIS, as Cycles); with
+distance sampling alone CLRT's noise was 2.42x Cycles' (sun and point) and 7.33x (spot), which the noise check
+catches. The spot's sphere is small (radius 0.02): the fog inside a light's sphere is lit by Cycles (from every
+direction, the cone left out) and left dark by CLRT; with the 0.1 radius this test had first, that made CLRT 4.8%
+darker than Cycles at 4096 / 2048 samples (the fog seen inside the sphere 39% darker, the floor it lights 4%),
+and with radius 0.01 they agreed within 0.1% (README, Volumes). tests/core/test_volume.py holds world fog lit by
+a point light, beside and inside the view, to float64 quadrature."""
 
 import math
 
@@ -25,6 +27,7 @@ pytestmark = pytest.mark.blender
 
 SIZE = 32
 SAMPLES = 64
+SPOT_SAMPLES = 512  # the spot's shaft: its noise at 64 samples (7%) would bound nothing that matters
 
 
 def volume_node(nodes, kind, color=(0.8, 0.8, 0.8), density=1.0, anisotropy=0.0, absorption=(0.0, 0.0, 0.0)):
@@ -48,6 +51,18 @@ def world_fog(scene, density, anisotropy):
     nodes, links = scene.world.node_tree.nodes, scene.world.node_tree.links
     out = next(n for n in nodes if n.bl_idname == "ShaderNodeOutputWorld")
     links.new(volume_node(nodes, "scatter", (1.0, 1.0, 1.0), density, anisotropy).outputs[0], out.inputs["Volume"])
+
+
+def fog_spot():
+    """A light shaft: a spot light (a 0.02-radius sphere, Soft Falloff off) shining down through world fog onto the
+    floor, the light itself just above the view."""
+    scene = scenes.empty_scene(SIZE, SIZE)
+    floor(scene)
+    world_fog(scene, 0.15, 0.3)
+    scenes.add_light('SPOT', (0.5, 0.0, 3.0), rotation=(0, math.radians(15), 0), energy=600.0,
+                     spot_size=math.radians(35), spot_blend=0.2, shadow_soft_size=0.02)
+    scenes.add_camera((0, -6, 2.0), (0, 0, 0.3), lens=40.0)
+    return scene
 
 
 def fog_sun():
@@ -79,10 +94,9 @@ def cube_scene(node_kind, **params):
     return scene
 
 
-# Fog lit by a spot light (a 600 W spot at (0.5, 0, 3) over the floor, fog density 0.15, g 0.3) is not compared: at 64 samples its noise (7%) bounds nothing that
-# matters, and at high sample counts it is 4.9% darker than Cycles, an open difference (README, Volumes).
 CASES = {
     "fog sun and point": (fog_sun, 0),
+    "fog spot": (fog_spot, 0, SPOT_SAMPLES),
     "scatter cube": (lambda: cube_scene("scatter", color=(0.9, 0.9, 0.9), density=1.5, anisotropy=0.4), 0),
     "scatter cube volume bounces 4": (lambda: cube_scene("scatter", color=(0.9, 0.9, 0.9), density=1.5,
                                                          anisotropy=0.4), 4),
@@ -92,8 +106,8 @@ CASES = {
 }
 
 
-def render_volume(scene, engine, seed, volume_bounces):
-    scenes.configure(scene, engine, SAMPLES, seed, bounces=4)
+def render_volume(scene, engine, seed, volume_bounces, samples=None):
+    scenes.configure(scene, engine, SAMPLES if samples is None else samples, seed, bounces=4)
     if engine == "CYCLES":
         scene.cycles.volume_bounces = volume_bounces
     else:
@@ -103,7 +117,7 @@ def render_volume(scene, engine, seed, volume_bounces):
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_homogeneous_volume_matches_cycles(fresh, case):
-    build, volume_bounces = CASES[case]
+    build, volume_bounces, *samples = CASES[case]
     scene = build()
-    renders = [render_volume(scene, e, seed, volume_bounces) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    renders = [render_volume(scene, e, seed, volume_bounces, *samples) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
     compare.compare(*renders, f"volume {case}")

@@ -232,6 +232,36 @@ def test_world_fog_in_scatter_of_a_point_light_matches_quadrature(device):
     np.testing.assert_allclose(img.reshape(-1, 3).mean(axis=0), expect, rtol=0.02)
 
 
+def test_point_light_inside_the_fog_in_view_matches_quadrature(device):
+    """As the test above, with the point light in the middle of the view (x 0.13, y -0.07, z 2), so that camera
+    rays pass it as close as 0.05: the in-scattered light along them grows as 1 / distance to the light, which
+    distance sampling alone leaves heavy-tailed, and equiangular sampling towards the light (kernels/shade.cl
+    volume_direct_point, MIS with distance sampling) is what keeps each pixel near its quadrature. Measured at 64
+    samples, seeds 1, 2, 3: image mean -0.77%, -0.45%, -1.13%, the worst pixel 0.389-0.399 relative off; with
+    distance sampling only: mean -1.6%, +2.9%, -3.6%, worst pixel 0.54-0.87. Allowed: mean 2.5%, worst pixel 0.5."""
+    sigma_s, sigma_a, g = np.array([0.3, 0.2, 0.1]), np.array([0.05, 0.1, 0.0]), 0.3
+    pos, intensity = np.array([0.13, -0.07, 2.0]), np.array([5.0, 5.0, 5.0])
+    far = quad((-1, -1, 50), (2, 0, 0), (0, 2, 0))
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2 * HALF,
+                 clip_start=CLIP, clip_end=100)
+    scene = SceneArrays(triangles=far, material_albedo=[[0.0] * 3], material_emission=[[0, 0, 0]],
+                        lights=light_table([point_light(pos, intensity)]), camera=cam)
+    scene.world_volume = medium(sigma_s, sigma_a, g)
+    img = render(scene, 24, 24, 64, max_bounces=2, filter_width=1e-4, max_volume_bounces=0, seed=1)[..., :3]
+    c = (np.arange(24) + 0.5) / 24 * 2 * HALF - HALF
+    x, y = np.meshgrid(c, -c)
+    t = np.concatenate([np.linspace(CLIP, 30, 120001), np.linspace(30.001, 400, 20001)])
+    depth = 5.0 - t
+    r = np.sqrt((x[..., None] - pos[0]) ** 2 + (y[..., None] - pos[1]) ** 2 + (depth - pos[2]) ** 2)
+    cos = (depth - pos[2]) / r
+    sigma_t = sigma_s + sigma_a
+    integrand = (sigma_s * hg_reference(cos, g)[..., None] * intensity / (r * r)[..., None] *
+                 np.exp(-sigma_t * (t[:, None] - CLIP + r[..., None])))
+    expect = trapezoid(np.moveaxis(integrand, 2, 0), t)
+    np.testing.assert_allclose(img.mean(axis=(0, 1)), expect.mean(axis=(0, 1)), rtol=0.025)
+    assert np.abs(img / expect - 1).max() < 0.5
+
+
 def test_volumes_are_compiled_in_only_for_scenes_that_have_one(device, tmp_path):
     """CLRT_FEATURE_VOLUME follows the scene (a surface-only scene's build has none of the volume code, so its
     images stay bit-identical: scripts/determinism.py), and the media survive .npz save and load."""
