@@ -249,15 +249,19 @@ def test_point_light_inside_the_fog_in_view_matches_quadrature(device):
     scene.world_volume = medium(sigma_s, sigma_a, g)
     img = render(scene, 24, 24, 64, max_bounces=2, filter_width=1e-4, max_volume_bounces=0, seed=1)[..., :3]
     c = (np.arange(24) + 0.5) / 24 * 2 * HALF - HALF
-    x, y = np.meshgrid(c, -c)
-    t = np.concatenate([np.linspace(CLIP, 30, 120001), np.linspace(30.001, 400, 20001)])
+    # trapezoids 2e-5 apart where the rays pass the light (t 2 .. 4), 1.5e-3 elsewhere: the reference moves
+    # under 1e-7 relative when both steps are halved (measured 6.4e-8)
+    t = np.unique(np.concatenate([np.linspace(CLIP, 30, 20001), np.linspace(2.0, 4.0, 100001),
+                                  np.linspace(30.001, 400, 4001)]))
     depth = 5.0 - t
-    r = np.sqrt((x[..., None] - pos[0]) ** 2 + (y[..., None] - pos[1]) ** 2 + (depth - pos[2]) ** 2)
-    cos = (depth - pos[2]) / r
     sigma_t = sigma_s + sigma_a
-    integrand = (sigma_s * hg_reference(cos, g)[..., None] * intensity / (r * r)[..., None] *
-                 np.exp(-sigma_t * (t[:, None] - CLIP + r[..., None])))
-    expect = trapezoid(np.moveaxis(integrand, 2, 0), t)
+    expect = np.zeros((24, 24, 3))
+    for row, y in enumerate(-c):
+        r = np.sqrt((c[:, None] - pos[0]) ** 2 + (y - pos[1]) ** 2 + (depth[None, :] - pos[2]) ** 2)
+        scalar = hg_reference((depth[None, :] - pos[2]) / r, g) / (r * r)
+        for ch in range(3):
+            integrand = sigma_s[ch] * intensity[ch] * scalar * np.exp(-sigma_t[ch] * (t[None, :] - CLIP + r))
+            expect[row, :, ch] = trapezoid(integrand.T, t)
     np.testing.assert_allclose(img.mean(axis=(0, 1)), expect.mean(axis=(0, 1)), rtol=0.025)
     assert np.abs(img / expect - 1).max() < 0.5
 
