@@ -709,8 +709,10 @@ inline float4 volume_direct_point(__global const RenderParams *params, const Sce
 }
 
 /* A scatter event at distance t along the ray in a medium of anisotropy g, as a path vertex: one light sample (two
- * with split light groups: shadow[0..1], c their contributions, *shadows how many) with the phase function, then a
- * phase-sampled bounce into *next (a bounce and a volume bounce, Light Paths > Volume); false ends the path. */
+ * with split light groups: shadow[0..1], c their contributions, *shadows how many) with the phase function, taken
+ * at the distance direct.w along the ray with the throughput direct.xyz (volume_direct_point), then a
+ * phase-sampled bounce from t into *next (a bounce and a volume bounce, Light Paths > Volume); false ends the
+ * path. */
 inline bool volume_scatter(__global const RenderParams *params, const SceneBuffers *scene, PathState *path,
                            const Ray *ray, float t, float g, uint4 *rng, Ray *shadow, float3 *c, int *shadows,
                            Ray *next, float4 direct)
@@ -718,7 +720,7 @@ inline bool volume_scatter(__global const RenderParams *params, const SceneBuffe
     float3 dir = normalize(ray->direction.xyz);
     float3 p = ray->origin.xyz + t * ray->direction.xyz;
     float3 throughput = path->throughput.xyz;
-    float3 pd = ray->origin.xyz + direct.w * ray->direction.xyz; /* where the light sample is taken, and its weight */
+    float3 pd = ray->origin.xyz + direct.w * ray->direction.xyz; /* where the light sample is taken */
     if (path->bounce == 0) path->flags |= PATH_PRIMARY_HIT; /* the film's alpha: the medium stands in front */
     sampler_begin_bounce(rng, path->bounce, 0);
     (void)rng_uniform(rng); /* the closure pick's number: a medium has one phase function */
