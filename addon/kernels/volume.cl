@@ -21,6 +21,7 @@ typedef struct {
     float3 sigma_s;
     float3 sigma_a;
     float g; /* Henyey-Greenstein anisotropy: > 0 forward scattering */
+    float3 emission; /* emitted radiance per unit length (Cycles' volume emission) */
 } Medium;
 
 inline Medium medium_at(__global const float4 *volumes, int medium)
@@ -30,6 +31,7 @@ inline Medium medium_at(__global const float4 *volumes, int medium)
     m.sigma_s = r[0].xyz;
     m.g = r[0].w;
     m.sigma_a = r[1].xyz;
+    m.emission = r[2].xyz;
     return m;
 }
 
@@ -44,6 +46,21 @@ inline float3 medium_transmittance(const Medium *m, float d)
     float3 sigma_t = m->sigma_s + m->sigma_a;
     return (float3)(sigma_t.x > 0.0f ? exp(-sigma_t.x * d) : 1.0f, sigma_t.y > 0.0f ? exp(-sigma_t.y * d) : 1.0f,
                     sigma_t.z > 0.0f ? exp(-sigma_t.z * d) : 1.0f);
+}
+
+/* The radiance a segment of length d emits towards its start: the integral of emission x exp(-sigma_t t) over
+ * [0, d], emission (1 - T(d)) / sigma_t per channel, emission d where the channel does not attenuate (Cycles'
+ * volume_emission_integrate). A segment that escapes (d ~ CLRT_FAR) through a non-attenuating channel adds
+ * nothing there rather than an unbounded value. The estimator adds it whole, whatever the distance sampling
+ * decides: the emission term of the segment's radiance does not depend on that decision. */
+inline float3 medium_emission(const Medium *m, float d)
+{
+    float3 sigma_t = m->sigma_s + m->sigma_a;
+    float3 T = medium_transmittance(m, d);
+    bool escapes = d >= CLRT_FAR;
+    return m->emission * (float3)(sigma_t.x > 0.0f ? (1.0f - T.x) / sigma_t.x : escapes ? 0.0f : d,
+                                  sigma_t.y > 0.0f ? (1.0f - T.y) / sigma_t.y : escapes ? 0.0f : d,
+                                  sigma_t.z > 0.0f ? (1.0f - T.z) / sigma_t.z : escapes ? 0.0f : d);
 }
 
 /* Henyey-Greenstein: the density over solid angle of scattering by the angle whose cosine is cos_theta from the
@@ -117,6 +134,38 @@ inline bool medium_sample_distance(const Medium *m, float length, float3 channel
     *t = length;
     *weight = medium_pass_weight(m, channel_p, true, length);
     return false;
+}
+
+/* Equiangular sampling (Kulla and Fajardo 2012) of a distance on a segment [0, length) from o along the unit d,
+ * towards a light at c: density proportional to 1 / |o + t d - c|^2, which cancels the inverse-square falloff of
+ * the light's in-scattering that distance sampling leaves heavy-tailed near the light. The segment's setup is
+ * (delta: the closest approach's t, D: its distance, theta_a, theta_b: the angles of the segment's ends seen from
+ * c); false where the line passes through c (D 0: no density). */
+inline bool equiangular_setup(float3 o, float3 d, float3 c, float length, float4 *eq)
+{
+    float delta = dot(c - o, d);
+    float3 closest = o + delta * d - c;
+    float D = sqrt(dot(closest, closest));
+    if (!(D > 1e-7f)) return false;
+    *eq = (float4)(delta, D, atan2(-delta, D), atan2(fmin(length, CLRT_FAR) - delta, D));
+    return eq->w > eq->z;
+}
+
+inline float equiangular_sample(float4 eq, float u)
+{
+    return eq.x + eq.y * tan(mix(eq.z, eq.w, u));
+}
+
+inline float equiangular_pdf(float4 eq, float t)
+{
+    float x = t - eq.x;
+    return eq.y / ((eq.w - eq.z) * (eq.y * eq.y + x * x));
+}
+
+/* The density of distance sampling scattering at t (per unit length; its one-sample MIS over channels). */
+inline float medium_scatter_pdf(const Medium *m, float3 channel_p, float t)
+{
+    return dot(channel_p, (m->sigma_s + m->sigma_a) * medium_transmittance(m, t));
 }
 
 /* The volume decisions of a ray segment (channel, distance) draw from a stream of their own, seeded by the

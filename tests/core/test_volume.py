@@ -232,6 +232,40 @@ def test_world_fog_in_scatter_of_a_point_light_matches_quadrature(device):
     np.testing.assert_allclose(img.reshape(-1, 3).mean(axis=0), expect, rtol=0.02)
 
 
+def test_point_light_inside_the_fog_in_view_matches_quadrature(device):
+    """As the test above, with the point light in the middle of the view (x 0.13, y -0.07, z 2), so that camera
+    rays pass it as close as 0.05: the in-scattered light along them grows as 1 / distance to the light, which
+    distance sampling alone leaves heavy-tailed, and equiangular sampling towards the light (kernels/shade.cl
+    volume_direct_point, MIS with distance sampling) is what keeps each pixel near its quadrature. Measured at 64
+    samples, seeds 1, 2, 3: image mean -0.77%, -0.45%, -1.13%, the worst pixel 0.389-0.399 relative off; with
+    distance sampling only: mean -1.6%, +2.9%, -3.6%, worst pixel 0.54-0.87. Allowed: mean 2.5%, worst pixel 0.5."""
+    sigma_s, sigma_a, g = np.array([0.3, 0.2, 0.1]), np.array([0.05, 0.1, 0.0]), 0.3
+    pos, intensity = np.array([0.13, -0.07, 2.0]), np.array([5.0, 5.0, 5.0])
+    far = quad((-1, -1, 50), (2, 0, 0), (0, 2, 0))
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2 * HALF,
+                 clip_start=CLIP, clip_end=100)
+    scene = SceneArrays(triangles=far, material_albedo=[[0.0] * 3], material_emission=[[0, 0, 0]],
+                        lights=light_table([point_light(pos, intensity)]), camera=cam)
+    scene.world_volume = medium(sigma_s, sigma_a, g)
+    img = render(scene, 24, 24, 64, max_bounces=2, filter_width=1e-4, max_volume_bounces=0, seed=1)[..., :3]
+    c = (np.arange(24) + 0.5) / 24 * 2 * HALF - HALF
+    # trapezoids 2e-5 apart where the rays pass the light (t 2 .. 4), 1.5e-3 elsewhere: the reference moves
+    # under 1e-7 relative when both steps are halved (measured 6.4e-8)
+    t = np.unique(np.concatenate([np.linspace(CLIP, 30, 20001), np.linspace(2.0, 4.0, 100001),
+                                  np.linspace(30.001, 400, 4001)]))
+    depth = 5.0 - t
+    sigma_t = sigma_s + sigma_a
+    expect = np.zeros((24, 24, 3))
+    for row, y in enumerate(-c):
+        r = np.sqrt((c[:, None] - pos[0]) ** 2 + (y - pos[1]) ** 2 + (depth[None, :] - pos[2]) ** 2)
+        scalar = hg_reference((depth[None, :] - pos[2]) / r, g) / (r * r)
+        for ch in range(3):
+            integrand = sigma_s[ch] * intensity[ch] * scalar * np.exp(-sigma_t[ch] * (t[None, :] - CLIP + r))
+            expect[row, :, ch] = trapezoid(integrand.T, t)
+    np.testing.assert_allclose(img.mean(axis=(0, 1)), expect.mean(axis=(0, 1)), rtol=0.025)
+    assert np.abs(img / expect - 1).max() < 0.5
+
+
 def test_volumes_are_compiled_in_only_for_scenes_that_have_one(device, tmp_path):
     """CLRT_FEATURE_VOLUME follows the scene (a surface-only scene's build has none of the volume code, so its
     images stay bit-identical: scripts/determinism.py), and the media survive .npz save and load."""
@@ -268,3 +302,23 @@ def test_volume_light_is_in_no_surface_light_pass(device):
     assert all(np.isfinite(v).all() for v in sums.values())
     assert sums["diffuse_indirect"].sum() > 0
     assert sum(v.sum() for v in sums.values()) < film.sums("combined")[..., :3].sum()
+
+
+# --- emission ------------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("sigma_a", [(0.0, 0.0, 0.0), (0.8, 0.3, 0.0), (2.0, 1.0, 0.5)])
+def test_emitting_slab_radiance_is_the_emission_integral(device, sigma_a):
+    """A volume-only slab (depth 1.5 along the camera rays) that emits (1.0, 0.5, 0.25) per unit length and
+    absorbs sigma_a, over nothing, black world, no lights: each pixel is the integral of emission x
+    exp(-sigma_a s) over the depth, emission (1 - exp(-sigma_a d)) / sigma_a (emission d where sigma_a is 0),
+    float64. Absorption and emission are deterministic, so one sample is exact but for the boundary's pass-through
+    offset (the ray restarts 1e-5 x its distance past the top face, about 5e-5 of the 1.5 depth): measured
+    3.3e-5 relative at most; allowed 1e-4. Without the emission the image is black."""
+    emission, depth = np.array([1.0, 0.5, 0.25]), 1.5
+    scene = slab_scene((0, 0, 0), sigma_a, 0.0, depth, (0, 0, -1), (0, 0, 0))
+    scene.lights = light_table([])
+    scene.material_volume[0, 2, :3] = emission
+    assert scene.normalized().has_volumes
+    img = render(scene, RES, RES, 1, max_bounces=0, filter_width=1e-4)[..., :3]
+    a = np.asarray(sigma_a, np.float64)
+    expect = emission * np.where(a > 0, -np.expm1(-a * depth) / np.where(a > 0, a, 1), depth)
+    np.testing.assert_allclose(img, np.broadcast_to(expect, img.shape), rtol=1e-4)
