@@ -10,17 +10,19 @@ import numpy as np
 
 from . import export, viewport
 from .core import DeviceError, KernelBuildError, RenderCancelled, SceneError, film_parts, passes, session
+from .core.errors import KernelNotCached
 from .core.bvh import chosen_builder
 from .core.denoise import NOISY_PASS
-from .settings import denoise_settings, fall_back_on_memory, render_devices, render_settings, sums_path
+from .settings import denoise_settings, device_spec, fall_back_on_memory, render_devices, render_settings, sums_path
 
 class CLRTRenderEngine(bpy.types.RenderEngine):
     bl_idname = "CLRT"
     bl_label = "CLRT"
-    bl_use_preview = False
+    bl_use_preview = True  # material, world and light thumbnails and Preview panels: _render_preview
     bl_use_shading_nodes_custom = False  # Blender's own material, world and light node panels show
     bl_use_postprocess = True
-    # Material Preview stays EEVEE's; Rendered shading is CLRT's own (view_update/view_draw: addon/viewport.py).
+    # The viewport's Material Preview shading stays EEVEE's; Rendered shading is CLRT's own (view_update/view_draw:
+    # addon/viewport.py); data-block previews (thumbnails, the Preview panel) are CLRT's (bl_use_preview).
     bl_use_eevee_viewport = True
     last_export = None  # (SceneArrays, ExportStats) of the latest render, kept only with keep_last_export
     # Tests and scripts/benchmark.py turn this on. Off, the export (its textures: an 8k float image is 1 GiB) is
@@ -54,6 +56,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         self.bvh_reused = False
         self.blas_counts = (0, 0)
         try:
+            if self.is_preview:
+                return self._render_preview(depsgraph)
             self._render(depsgraph)
         except (DeviceError, KernelBuildError, SceneError, ValueError, MemoryError) as exc:
             self._fail(str(exc))
@@ -86,6 +90,67 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         # Blender prints the report itself; the log line repeats only its first line, so a compiler log shows once.
         self.report({'ERROR'}, message)
         print(f"CLRT error: {message.splitlines()[0] if message else ''}", file=sys.stderr, flush=True)
+
+    def _render_preview(self, depsgraph):
+        """A thumbnail or the Properties editor's Preview (Blender's preview scene, in its preview job thread):
+        PREVIEW_SAMPLES samples on a Device of the viewport's pool that uses cached kernels only; when they are
+        not cached nothing is rendered (Blender keeps the previous thumbnail) and they are built in the
+        background, after which the previews are asked for again (_refresh_previews). core/preview.py."""
+        from .core import preview
+        from .core.viewport import POOL
+        from .export.camera import frame_size
+        scene = depsgraph.scene
+        width, height = frame_size(scene.render)
+        settings = preview.preview_settings(render_settings(scene, width, height, None, argv=[]))
+        settings.validate()
+        device = POOL.borrow(device_spec())
+        device.cached_only = True  # a light's node tree evaluated on it at export, too
+        try:
+            arrays, stats = export.export_scene(depsgraph, self.camera_override, cancelled=self.cancel_requested,
+                                                light_device=lambda: device)
+        except KernelNotCached as exc:
+            started = preview.build_in_background(exc.build, device, POOL.give_back)
+            if not started:
+                POOL.give_back(device)
+            print(f"CLRT preview: not rendered, {exc}" + ("; building them in the background" if started else
+                  "; a background build is under way"), flush=True)
+            PreviewRefresh.watch()
+            return
+        except BaseException:
+            device.cached_only = False
+            POOL.give_back(device)
+            if isinstance(sys.exc_info()[1], RenderCancelled):
+                return
+            raise
+        if scene.render.film_transparent:  # a thumbnail: Blender's preview file hides its floor from the camera
+            arrays = preview.hide_icon_floor(arrays)
+        for message in stats.warnings:
+            if not message.startswith(f"Material '{preview.ICON_FLOOR_MATERIAL}'"):
+                print(f"CLRT preview: {message}", flush=True)
+        result = {}
+
+        def on_sample(done, total, film):
+            if "result" not in result:
+                result["result"] = self.begin_result(0, 0, width, height, layer=depsgraph.view_layer.name)
+            image = film.read(passes.COMBINED)
+            result["result"].layers[0].passes["Combined"].rect.foreach_set(
+                np.ascontiguousarray(image[::-1], np.float32).ravel())  # Blender's rows start at the bottom
+            self.update_result(result["result"])
+            self.update_progress(done / max(total, 1))
+            return not self.test_break()
+
+        start = time.perf_counter()
+        film = preview.render_preview(arrays, settings, device, POOL.give_back, on_sample, self.test_break)
+        if film is None and "result" not in result:
+            print("CLRT preview: not rendered, its kernels are not cached yet"
+                  + ("; building them in the background" if preview.building() else ""), flush=True)
+            PreviewRefresh.watch()  # ask again once they are built
+        else:
+            print(f"CLRT preview: {width}x{height}, {settings.samples} samples in "
+                  f"{time.perf_counter() - start:.2f} s", flush=True)
+        if "result" in result:
+            self.end_result(result["result"])
+            self.result_started = True
 
     def _render(self, depsgraph):
         scene = depsgraph.scene
@@ -241,10 +306,44 @@ class BlenderFrame(session.FrameHost):
         self.engine.end_result(result)
 
 
+class PreviewRefresh:
+    """Asks Blender for the previews again once the background kernel build a preview started has ended: a
+    main-thread timer (bpy.app.timers; started from the preview's job thread only through `watch`'s flag, which
+    the add-on's own timer reads) tags the materials, worlds and lights that have a preview, which makes Blender
+    render their previews anew."""
+    INTERVAL = 0.5  # seconds between looks at the build
+    _wanted = [False]
+    _seen = [0]
+
+    @classmethod
+    def watch(cls):
+        cls._wanted[0] = True
+
+    @classmethod
+    def tick(cls):
+        from .core import preview
+        try:
+            if cls._wanted[0] and not preview.building() and preview.builds_finished() != cls._seen[0]:
+                cls._wanted[0] = False
+                cls._seen[0] = preview.builds_finished()
+                tagged = [block for blocks in (bpy.data.materials, bpy.data.worlds, bpy.data.lights)
+                          for block in blocks if block.preview is not None]
+                for block in tagged:
+                    block.update_tag()
+                print(f"CLRT preview: kernels built, {len(tagged)} previews asked for again", flush=True)
+        except Exception:
+            traceback.print_exc()
+        return cls.INTERVAL
+
+
 def register():
     bpy.utils.register_class(CLRTRenderEngine)
+    if not bpy.app.timers.is_registered(PreviewRefresh.tick):
+        bpy.app.timers.register(PreviewRefresh.tick, first_interval=PreviewRefresh.INTERVAL, persistent=True)
 
 
 def unregister():
+    if bpy.app.timers.is_registered(PreviewRefresh.tick):
+        bpy.app.timers.unregister(PreviewRefresh.tick)
     bpy.utils.unregister_class(CLRTRenderEngine)
     session.BLAS_CACHE.clear()  # the last render's mesh BVHs (host memory) go with the add-on

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import kernel_cache
-from .errors import DeviceError, DeviceMemoryError, DeviceSpecError, KernelBuildError
+from .errors import DeviceError, DeviceMemoryError, DeviceSpecError, KernelBuildError, KernelNotCached
 from .kernel_cache import CACHE_ENV
 
 KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
@@ -310,6 +310,9 @@ class Device:
         self.last_build_cached = False
         self.last_build_source = None  # "memory", "disk cache" or "compiler"
         self.compile_count = 0  # programs this Device compiled from source (not from memory or the disk cache)
+        # True: a program that would need the compiler raises KernelNotCached instead (core/preview.py: a
+        # preview must never wait for a cold build). Set only on a Device the caller holds alone.
+        self.cached_only = False
 
     @property
     def name(self):
@@ -363,6 +366,9 @@ class Device:
                     cache.discard(key)  # the driver rejected it, or it lacks a kernel: compiled and stored again
             self.last_build_cached = prog is not None
             self.last_build_source = "disk cache" if prog is not None else "compiler"
+            if prog is None and self.cached_only:
+                raise KernelNotCached(f"the kernels for {self.info.label} with {opt_text} are not cached yet",
+                                      lambda: self.program(defines, extra_source, main))
             if prog is None:
                 prog = self._compile(source, options)
                 self.compile_count += 1

@@ -34,6 +34,16 @@ def build_failure_hint(log):
     return ""
 
 
+class KernelNotCached(RuntimeError):
+    """A Device in cached-only mode (Device.cached_only: material previews) was asked for a program that is
+    neither in memory nor in the disk cache, so it would have to compile it. `build()` compiles that program
+    (and stores it in the cache), for a caller that does so where nobody waits for it."""
+
+    def __init__(self, message, build):
+        super().__init__(message)
+        self.build = build
+
+
 class SceneError(ValueError):
     """Scene data that cannot be rendered, with a message that says what and where."""
 
