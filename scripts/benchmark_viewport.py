@@ -2,8 +2,8 @@
 """Viewport edit-to-refresh latency: the time from an edit reaching the viewport session to its first refreshed
 image (the coarse start level) and to its first full-resolution image, per kind of edit.
 
-Edits: the view moved (VIEW: restart only), a material's colour and a light's power (SHADING: new shading
-buffers), an object moved (GEOMETRY: its mesh BVH rebuilt, scene uploaded), or in the instanced scene an instance
+Edits: the view moved (VIEW: restart only), a material's colour, a light's power and the world's colour
+(SHADING: new shading buffers), an object moved (GEOMETRY: its mesh BVH rebuilt, scene uploaded), or in the instanced scene an instance
 moved (GEOMETRY: a new top level over the cached mesh BVHs). Scenes: the Cornell box, bunny-grid-1M (1.04 M
 triangles, as in scripts/benchmark.py) and bunny-instances-1M (the same grid as 15 instances of one bunny). This is the core session only: in Blender the scene export for
 SHADING and GEOMETRY edits comes on top (see docs/benchmarks.md). Not a test: nothing is asserted.
@@ -44,8 +44,12 @@ def edits(scene):
     tris = relit.triangles.copy()
     n = len(tris)
     tris[n // 2:] += np.array([0.01, 0.0, 0.0], np.float32)  # half the triangles move a little
+    # The world's colour changed (SHADING: the world is a shading buffer, as a material).
+    reworlded = dataclasses.replace(relit, world_color=np.asarray(relit.world_color, np.float32) + 0.05)
+    relit = reworlded
     out = [("view", vp.VIEW, None, moved_cam), ("material", vp.SHADING, recoloured, None),
-           ("light", vp.SHADING, relit, None)]
+           ("light", vp.SHADING, dataclasses.replace(reworlded, world_color=recoloured.world_color), None),
+           ("world", vp.SHADING, reworlded, None)]
     if scene.instances is not None and len(scene.instances) > 1:
         # An instanced object moved: a new matrix, the same mesh (the top level alone is rebuilt).
         instances = relit.instances.copy()
