@@ -28,6 +28,10 @@ PREFILTERS = (
     ('ACCURATE', "Accurate", "Prefilter noisy guiding passes before denoising color. Improves quality when "
      "guiding passes are noisy using extra processing time", 3),
 )
+# Cycles' preview_denoiser: Automatic picks the best one available, which for CLRT is always OIDN on the CPU
+PREVIEW_DENOISERS = (('AUTO', "Automatic", "Use the best available denoiser (OpenImageDenoise on the CPU)", 0),
+                     ('OPENIMAGEDENOISE', "OpenImageDenoise", "Use Intel OpenImageDenoise AI denoiser, on the CPU",
+                      4))
 QUALITIES = (
     ('HIGH', "High", "High quality", 1),
     ('BALANCED', "Balanced", "Balanced between performance and quality", 2),
@@ -116,6 +120,22 @@ class CLRTRenderSettings(bpy.types.PropertyGroup):
                                       "OpenImageDenoise", items=PREFILTERS, default='ACCURATE')
     denoising_quality: EnumProperty(name="Denoising Quality", description="Overall denoising quality when using "
                                     "OpenImageDenoise", items=QUALITIES, default='HIGH')
+    # Sampling > Viewport > Denoise: Cycles' names and defaults (core/viewport.py ViewportSession._denoise)
+    use_preview_denoising: BoolProperty(name="Use Viewport Denoising", description="Denoise the image in the 3D "
+                                        "viewport", default=False)
+    preview_denoiser: EnumProperty(name="Viewport Denoiser", description="Denoise the image after each preview "
+                                   "update with the selected denoiser", items=PREVIEW_DENOISERS, default='AUTO')
+    preview_denoising_input_passes: EnumProperty(name="Viewport Denoising Input Passes", description="Passes used "
+                                                 "by the denoiser to distinguish noise from shader and geometry "
+                                                 "detail", items=INPUT_PASSES, default='RGB_ALBEDO')
+    preview_denoising_prefilter: EnumProperty(name="Viewport Denoising Prefilter", description="Prefilter noisy "
+                                              "guiding (albedo and normal) passes to improve denoising quality when "
+                                              "using OpenImageDenoise", items=PREFILTERS, default='FAST')
+    preview_denoising_quality: EnumProperty(name="Viewport Denoising Quality", description="Overall denoising "
+                                            "quality when using OpenImageDenoise", items=QUALITIES,
+                                            default='BALANCED')
+    preview_denoising_start_sample: IntProperty(name="Start Denoising", description="Sample to start denoising "
+                                                "the preview at", default=1, min=0, max=(1 << 24))
 
 
 class CLRTViewLayerSettings(bpy.types.PropertyGroup):

@@ -137,5 +137,11 @@ def viewport_settings(engine, scene):
                                use_adaptive_sampling=s.use_preview_adaptive_sampling,
                                adaptive_threshold=s.preview_adaptive_threshold,
                                adaptive_min_samples=s.preview_adaptive_min_samples)
+    denoising = None
+    if s.use_preview_denoising:  # Sampling > Viewport > Denoise, Cycles' names (AUTO is OIDN: the only one)
+        denoising = DenoiseSettings(input_passes=s.preview_denoising_input_passes,
+                                    prefilter=s.preview_denoising_prefilter, quality=s.preview_denoising_quality,
+                                    library_folders=blender_library_folders())
     return core_viewport.ViewportSettings(base, engine.get_preview_pixel_size(scene),
-                                          scene.clrt.viewport_start_resolution)
+                                          scene.clrt.viewport_start_resolution, denoising,
+                                          s.preview_denoising_start_sample)

@@ -28,7 +28,8 @@ from .camera import Camera
 from .device import Device, choose_device
 from .errors import DeviceError, KernelBuildError, RenderCancelled, SceneError
 from .integrator import Renderer, RenderSettings
-from .passes import COMBINED
+from . import denoise
+from .passes import COMBINED, by_name
 from .scene_bvh import build_scene_bvh
 
 # What an update needs, cheapest first; a batch of updates needs the most expensive of its records.
@@ -135,10 +136,14 @@ def level_size(width, height, divisor):
 @dataclass
 class ViewportSettings:
     """How the viewport renders: `render` carries samples (Viewport Samples), seed, bounces, clamping and filter
-    (its width, height and region are set per level); pixel size and start resolution as Cycles'."""
+    (its width, height and region are set per level); pixel size and start resolution as Cycles'. `denoising`
+    (core/denoise.py DenoiseSettings; None: off) denoises the full-resolution image from `denoise_start_sample`
+    samples on, as Cycles' viewport denoising (use_preview_denoising, preview_denoising_start_sample)."""
     render: RenderSettings
     pixel_size: int = 1
     start_resolution: int = 64
+    denoising: object = None
+    denoise_start_sample: int = 1
 
     def same_as(self, other):
         return other is not None and self == other
@@ -183,6 +188,7 @@ class DisplayImage:
     generation: int  # the session's update counter the image reflects
     # (left, top, right, bottom) as fractions of the region's width and height, top-left origin: where to draw it.
     placement: tuple = (0.0, 0.0, 1.0, 1.0)
+    denoised: bool = False  # the pixels are the denoiser's output (viewport denoising)
 
     @property
     def done(self):
@@ -249,7 +255,9 @@ class ViewportSession:
         # What the session did (tests, benchmarks); device_bytes: what the render under way holds on the device.
         # bvh_builds counts mesh BVHs built, tlas_builds scene BVHs assembled (a move builds only the latter).
         self.stats = {"bvh_builds": 0, "tlas_builds": 0, "shading_uploads": 0, "renders": 0, "images": 0,
-                      "geometry_fallbacks": 0, "device_bytes": 0}
+                      "geometry_fallbacks": 0, "device_bytes": 0, "denoised_images": 0}
+        self.denoise_note = None  # why viewport denoising is not done (no OIDN library), shown in the status
+        self._denoise_library = None
         self._blas = BLASCache()
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
@@ -317,9 +325,15 @@ class ViewportSession:
         if self.error:
             return f"CLRT error: {self.error.splitlines()[0]}"
         image = self._image
+        note = ""
+        if image is not None:
+            note = " | Denoised" if image.denoised else (" | Not denoised: OpenImageDenoise not found"
+                                                         if self.denoise_note else "")
         if self.phase == "sampling" and image is not None:
             name = self.device.name if self.device is not None else ""
-            return f"Sample {image.samples}/{image.target_samples} | {name}"
+            return f"Sample {image.samples}/{image.target_samples} | {name}{note}"
+        if self.phase == "done":
+            return "Done" + note
         return {"waiting": "Waiting for the scene", "device": "Opening the OpenCL device",
                 "bvh": "Building BVH", "upload": "Uploading the scene", "done": "Done",
                 "sampling": "Rendering"}.get(self.phase, self.phase)
@@ -427,8 +441,11 @@ class ViewportSession:
         wx0, wy0, wx1, wy1 = view.rendered_window()
         divisors = refinement_divisors(wx1 - wx0, wy1 - wy0, settings.pixel_size, settings.start_resolution)
         base = settings.render
+        denoising = settings.denoising
         for level, divisor in enumerate(divisors):
             final = level == len(divisors) - 1
+            # The denoiser's guides (albedo, normal of the first hit) come with the full-resolution level only.
+            guides = tuple(denoising.guide_passes) if final and denoising is not None else ()
             width, height = level_size(view.width, view.height, divisor)
             # The render region in this level's pixels (rounded outwards), and where it lies in the region.
             # Integer arithmetic: a window covering the whole region must come out as the whole level exactly.
@@ -442,15 +459,21 @@ class ViewportSession:
                                      time_limit=0.0,
                                      max_slots=min(base.max_slots, self._slots()),
                                      max_wave_samples=1,  # every sample shows (core/sample_waves.py)
-                                     passes=(),  # the view shows Combined alone: no data passes' buffers
+                                     passes=guides,  # the view shows Combined (and its denoiser's guides)
                                      samples=base.samples if final else 1,
                                      seed=base.seed if final else (base.seed + 7919 * (level + 1)) & 0x7FFFFFFF)
 
             def on_sample(done, total, film, divisor=divisor, final=final, placement=placement):
                 if self._interrupted(generation):
                     return False
-                self._publish(DisplayImage(film.read(COMBINED), done, base.samples if final else 1, divisor,
-                                           final, generation, placement))
+                pixels = film.read(COMBINED)
+                clean = None
+                if final and denoising is not None and done >= max(settings.denoise_start_sample, 1):
+                    clean = self._denoise(pixels, film, denoising, generation)
+                    if self._interrupted(generation):
+                        return False
+                self._publish(DisplayImage(pixels if clean is None else clean, done, base.samples if final else 1,
+                                           divisor, final, generation, placement, denoised=clean is not None))
                 return not self._interrupted(generation)
 
             self.stats["renders"] += 1
@@ -460,6 +483,24 @@ class ViewportSession:
             if self._interrupted(generation):
                 return
         self.phase = "done"
+
+    def _denoise(self, pixels, film, denoising, generation):
+        """The denoised image of one sample's film (OIDN, core/denoise.py), or None: no library (said once in
+        the status), or an edit came meanwhile (the filter stops at its next tile)."""
+        if self._denoise_library is None:
+            if self.denoise_note is not None:
+                return None
+            try:
+                self._denoise_library = denoise.find_library(denoising.library_folders)
+            except denoise.DenoiseUnavailable as exc:
+                self.denoise_note = str(exc)
+                return None
+        guides = {name: film.read(by_name(name)) for name in denoising.guide_passes}
+        clean = denoise.denoise(pixels, guides.get(denoise.ALBEDO_PASS), guides.get(denoise.NORMAL_PASS), denoising,
+                                library=self._denoise_library, cancelled=lambda: self._interrupted(generation))
+        if clean is not None:
+            self.stats["denoised_images"] += 1
+        return clean
 
     def _slots(self):
         """Path slots per launch: an edit waits for the bounce under way, which on a CPU device takes about a

@@ -81,6 +81,26 @@ class CLRT_PT_sampling_denoise(CLRTPanel, bpy.types.Panel):
         col.prop(s, "denoising_quality", text="Quality")
 
 
+class CLRT_PT_sampling_viewport(CLRTPanel, bpy.types.Panel):
+    """Render Properties > Sampling > Viewport: the viewport's denoising, as Cycles' viewport Denoise panel
+    (CYCLES_RENDER_PT_sampling_viewport_denoise)."""
+    bl_label = "Viewport"
+    bl_parent_id = "CLRT_PT_sampling"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        s = context.scene.clrt
+        col = self.property_layout().column()
+        col.prop(s, "use_preview_denoising", text="Denoise")
+        sub = col.column()
+        sub.active = s.use_preview_denoising
+        sub.prop(s, "preview_denoiser", text="Denoiser")
+        sub.prop(s, "preview_denoising_input_passes", text="Passes")
+        sub.prop(s, "preview_denoising_prefilter", text="Prefilter")
+        sub.prop(s, "preview_denoising_quality", text="Quality")
+        sub.prop(s, "preview_denoising_start_sample", text="Start Sample")
+
+
 class CLRT_PT_light_paths(CLRTPanel, bpy.types.Panel):
     bl_label = "Light Paths"
 
@@ -213,7 +233,7 @@ class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):
             self.property_layout().prop(mat, "pass_index")
 
 
-CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_motion_blur,
+CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_sampling_viewport, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_motion_blur,
            CLRT_PT_motion_blur_curve, CLRT_PT_performance,
            CLRT_PT_device, CLRT_PT_passes, CLRT_PT_material_settings)
 

@@ -164,6 +164,44 @@ def test_denoise_properties_have_cycles_names_items_and_defaults(bpy_clrt):
     assert layer.cycles.bl_rna.properties["use_denoising"].default is True
 
 
+VIEWPORT_NAMES = ("use_preview_denoising", "preview_denoiser", "preview_denoising_input_passes",
+                  "preview_denoising_prefilter", "preview_denoising_quality", "preview_denoising_start_sample")
+
+
+def test_viewport_denoise_properties_have_cycles_names_items_and_defaults(bpy_clrt):
+    """Sampling > Viewport > Denoise (core/viewport.py): the same names, defaults and enum items as Cycles';
+    the denoiser's AUTO is Cycles' default, and OIDN, the only one CLRT has, keeps Cycles' item number."""
+    scene = bpy_clrt.context.scene
+    ours, cycles = scene.clrt.bl_rna.properties, scene.cycles.bl_rna.properties
+    for name in VIEWPORT_NAMES:
+        assert getattr(scene.clrt, name) == getattr(scene.cycles, name), name
+    assert [(i.identifier, i.value) for i in ours["preview_denoiser"].enum_items] == \
+        [('AUTO', 0), ('OPENIMAGEDENOISE', 4)]
+    for name in VIEWPORT_NAMES[2:5]:
+        assert [(i.identifier, i.value) for i in ours[name].enum_items] == \
+            [(i.identifier, i.value) for i in cycles[name].enum_items], name
+    start = ours["preview_denoising_start_sample"]
+    assert (start.hard_min, start.hard_max) == (cycles["preview_denoising_start_sample"].hard_min,
+                                                cycles["preview_denoising_start_sample"].hard_max)
+    # ... and they reach the viewport session's settings (off: no denoising)
+    from addon import settings
+
+    class Engine:
+        def get_preview_pixel_size(self, scene):
+            return 1
+
+    assert settings.viewport_settings(Engine(), scene).denoising is None
+    scene.clrt.use_preview_denoising = True
+    scene.clrt.preview_denoising_input_passes, scene.clrt.preview_denoising_start_sample = 'RGB', 5
+    try:
+        vs = settings.viewport_settings(Engine(), scene)
+        assert (vs.denoising.input_passes, vs.denoising.prefilter, vs.denoising.quality, vs.denoise_start_sample) \
+            == ('RGB', 'FAST', 'BALANCED', 5)
+    finally:
+        scene.clrt.use_preview_denoising = False
+        scene.clrt.preview_denoising_input_passes, scene.clrt.preview_denoising_start_sample = 'RGB_ALBEDO', 1
+
+
 @pytest.fixture(scope="module")
 def denoised(bpy_clrt, renders, tmp_path_factory):
     bpy = bpy_clrt
