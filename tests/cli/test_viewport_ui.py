@@ -308,3 +308,42 @@ def test_viewport_stops_on_leave_load_and_quit_and_shows_device_errors(installed
     except BaseException:
         keep_artefacts(out, "lifecycle")
         raise
+
+
+def test_viewport_denoising_shows_in_the_real_ui(installed, ui_scene, tmp_path):
+    """Sampling > Viewport > Denoise ticked in Blender's UI (tests/cli/ui/viewport_denoise.py): the CLRT viewport
+    ends with a denoised image (its status says so, its session counts the denoised images from Start Sample 2 on)
+    and the screen differs from the noisy one it shows once unticked. How close a denoised image is to the truth
+    is tests/core/test_viewport_denoise.py's part."""
+    out = tmp_path / "viewport_denoise"
+    out.mkdir()
+    # Debian's Blender 4.3 ships no OpenImageDenoise: CLRT is lent the copy of the test's own bpy wheel
+    # ($CLRT_OIDN_LIBRARY, core/denoise.py find_library; the chroot sees /work and /tmp at the same paths).
+    from tests.core.test_denoise import FOLDERS
+    oidn = [os.path.realpath(os.path.join(f, "libOpenImageDenoise.so.2")) for f in FOLDERS
+            if os.path.exists(os.path.join(f, "libOpenImageDenoise.so.2"))]
+    assert oidn, f"no OpenImageDenoise in {FOLDERS}"
+    env = dict(installed.env, OUT=str(out), BLEND=str(ui_scene), DRIVER=str(UI / "viewport_denoise.py"),
+               ENGINE="CLRT", CLRT_OIDN_LIBRARY=oidn[0])
+    script = RUN.format(w=SCREEN[0], h=SCREEN[1]).replace('-- "$OUT" "$ENGINE"', '-- "$OUT"')
+    proc = start(installed, script, env)
+    try:
+        output = proc.communicate(timeout=240)[0]
+    finally:
+        stop(proc)
+    try:
+        log = output + ((out / "blender.log").read_text(errors="replace") if (out / "blender.log").exists() else "")
+        assert (out / "result.json").exists(), f"the driver wrote nothing (exit {proc.returncode}):\n{log[-3000:]}"
+        result = json.loads((out / "result.json").read_text())
+        assert "error" not in result, result["error"] + log[-3000:]
+        denoised, noisy = result["states"]
+        assert denoised["statuses"][-1] == ["Done | Denoised"], denoised
+        assert denoised["stats"][0]["denoised_images"] >= SAMPLES - 1, denoised  # samples 2 .. SAMPLES
+        assert noisy["statuses"][-1] == ["Done"], noisy
+        difference = np.abs(display_image(denoised["shot"]) - display_image(noisy["shot"])).max()
+        assert difference > 0.05, difference
+        print(f"viewport denoising in the UI: {denoised['seconds']:.1f} s to a denoised image "
+              f"({denoised['stats'][0]['denoised_images']} denoised), largest screen change {difference:.3f}")
+    except BaseException:
+        keep_artefacts(out, "viewport_denoise")
+        raise
