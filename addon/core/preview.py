@@ -6,9 +6,11 @@ shape, its floor, lights and world). A preview is small and must be quick, so it
 and never waits for a cold kernel build: it renders on a Device of the viewport's pool (core/viewport.py POOL: a
 context of its own, so its kernel objects are nobody else's) set to `cached_only`, where a program that is not in
 memory or the disk cache raises KernelNotCached instead of compiling. The preview then renders nothing (Blender
-keeps what the thumbnail showed), and the program is compiled in a background thread, which holds the Device
-until it is done; `builds_finished()` then counts up, and the Blender layer asks for the previews again. Only one
-such build runs at a time; a preview asked for meanwhile renders nothing either.
+keeps what the thumbnail showed), and every program the preview scene needs is compiled in a background thread
+(it builds the scene's Renderer and drops it), which holds the Device until it is done; `builds_finished()`
+then counts up, and the Blender layer asks for the previews again. Only one such build runs at a time; a preview
+asked for meanwhile renders nothing either. Measured on PoCL here (tests/cli/test_preview.py, 2 shared cores):
+the build takes 20-40 s; the first preview after it 12-36 s (the driver's own first launches), later ones 1-5 s.
 
 Preview renders take turns (a lock): the thumbnail job and the Properties editor's preview may run together, and
 they share one cache of mesh BVHs (the preview scene's few meshes), apart from the final render's.
@@ -68,6 +70,11 @@ def renders():
     return _rendered[0]
 
 
+def rendering():
+    """Whether a preview is being rendered (or its scene's BVH built)."""
+    return _render_lock.locked()
+
+
 def building():
     """Whether a background kernel build is under way."""
     thread = _build["thread"]
@@ -124,8 +131,13 @@ def render_preview(scene, settings, device, give_back=None, on_sample=None, shou
             device.cached_only = True
             try:
                 renderer = Renderer(normalized, device, bvh=bvh)
-            except KernelNotCached as exc:
-                handed_over = build_in_background(exc.build, device, give_back)
+            except KernelNotCached:
+                # The build makes the whole Renderer (then drops it): every program this scene needs is compiled
+                # and cached in one go, not one missing program per preview request.
+                def build():
+                    Renderer(normalized, device, bvh=bvh)
+
+                handed_over = build_in_background(build, device, give_back)
                 return None
             finally:
                 device.cached_only = False

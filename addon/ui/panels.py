@@ -233,8 +233,9 @@ class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):
             self.property_layout().prop(mat, "pass_index")
 
 
-CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_sampling_viewport, CLRT_PT_light_paths, CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_motion_blur,
-           CLRT_PT_motion_blur_curve, CLRT_PT_performance,
+CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_sampling_viewport, CLRT_PT_light_paths,
+           CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_motion_blur, CLRT_PT_motion_blur_curve,
+           CLRT_PT_performance,
            CLRT_PT_device, CLRT_PT_passes, CLRT_PT_material_settings)
 
 

@@ -6,7 +6,8 @@ A bpy.app.timers state machine: for each material of MATERIALS (a Principled BSD
 for the thumbnail as the Asset Browser's "Generate Preview" does (ED_OT_lib_id_generate_preview), and waits until
 `preview.image_pixels_float` holds an image. With CLRT the kernel cache is cold ($CLRT_CACHE_DIR is a fresh
 folder): the first request must render nothing while CLRT builds its kernels in the background; the driver records
-that, waits for the build and asks again. Everything goes to OUT/result.json; each thumbnail to OUT/<engine>_<material>.npy.
+that, waits for the build and asks again. Everything goes to OUT/result.json; each thumbnail to
+OUT/<engine>_<material>.npy.
 """
 
 import json
@@ -93,12 +94,13 @@ def steps():
             log(f"first request: {entry}")
             request(mat)
             entry["requests"] += 1
-        asked = time.monotonic()
+        asked, builds = time.monotonic(), module.builds_finished() if module is not None else 0
         while pixels(mat) is None and time.monotonic() - start < TIMEOUT:
-            if ENGINE == "CLRT" and not module.building() and time.monotonic() - asked > 10.0:
-                request(mat)  # a second program was missing, or the refresh did not come: ask again
+            if ENGINE == "CLRT" and not module.building() and not module.rendering() and \
+                    (module.builds_finished() != builds or time.monotonic() - asked > 30.0):
+                request(mat)  # another build ended, or the preview job did not come back: ask again
                 entry["requests"] += 1
-                asked = time.monotonic()
+                asked, builds = time.monotonic(), module.builds_finished()
             yield 0.2
         image = pixels(mat)
         entry["seconds"] = time.monotonic() - start
