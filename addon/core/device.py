@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import kernel_cache
-from .errors import DeviceError, DeviceMemoryError, DeviceSpecError, KernelBuildError
+from .errors import DeviceError, DeviceMemoryError, DeviceSpecError, KernelBuildError, KernelNotCached
 from .kernel_cache import CACHE_ENV
 
 KERNEL_DIR = Path(__file__).resolve().parent.parent / "kernels"
@@ -313,6 +313,9 @@ class Device:
         # perf_counter() when the compile from source now running began, None when none runs: the session shows
         # the build's time in the status line, so that a first render's long driver build does not look frozen
         self.compiling_since = None
+        # True: a program that would need the compiler raises KernelNotCached instead (core/preview.py: a
+        # preview must never wait for a cold build). Set only on a Device the caller holds alone.
+        self.cached_only = False
 
     @property
     def name(self):
@@ -366,6 +369,9 @@ class Device:
                     cache.discard(key)  # the driver rejected it, or it lacks a kernel: compiled and stored again
             self.last_build_cached = prog is not None
             self.last_build_source = "disk cache" if prog is not None else "compiler"
+            if prog is None and self.cached_only:
+                raise KernelNotCached(f"the kernels for {self.info.label} with {opt_text} are not cached yet",
+                                      lambda: self.program(defines, extra_source, main))
             if prog is None:
                 self.compiling_since = time.perf_counter()
                 try:
