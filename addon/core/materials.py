@@ -39,6 +39,12 @@ TANGENTS = {name[len("TANGENT_"):].lower(): value for name, value in vars(gt).it
             if name.startswith("TANGENT_") and isinstance(value, int)}
 
 
+# Closure.subsurface_method's names -> the SUBSURFACE_* methods of kernels/types.h (Closure.subsurface_radius.w).
+SUBSURFACE_METHODS = {name[len("SUBSURFACE_"):].lower(): value for name, value in vars(gt).items()
+                      if name.startswith("SUBSURFACE_") and name != "SUBSURFACE_MAX_STEPS"
+                      and isinstance(value, int)}
+
+
 @dataclass
 class Closure:
     """One closure. The defaults are Blender's Principled BSDF defaults except Specular IOR Level, which is 0 (no
@@ -69,6 +75,15 @@ class Closure:
     anisotropic_rotation: float = 0.0
     tangent: str = "radial_z"
     normal_strength: float = 1.0
+    # Subsurface scattering (kernels/subsurface.cl): Subsurface Weight, the share of the diffuse base that walks
+    # inside the mesh; Radius (per channel) x Scale is its mean free path; Subsurface IOR (the Skin method's entry)
+    # and Anisotropy; the method ("random_walk" or "random_walk_skin", SUBSURFACE_METHODS). Blender's defaults.
+    subsurface_weight: float = 0.0
+    subsurface_radius: tuple = (1.0, 0.2, 0.1)
+    subsurface_scale: float = 0.05
+    subsurface_ior: float = 1.4
+    subsurface_anisotropy: float = 0.0
+    subsurface_method: str = "random_walk"
     base_color_texture: TextureRef = None
     roughness_texture: TextureRef = None
     metallic_texture: TextureRef = None
@@ -97,6 +112,10 @@ class Closure:
         rec["aniso"][:3] = (self.anisotropy, self.anisotropic_rotation, TANGENTS[self.tangent])
         rec["inputs"] = -1  # every byte SVM_UNBOUND: no program input (pack_materials sets them from a Program)
         rec["inputs_hi"] = -1
+        rec["subsurface"] = (self.subsurface_weight, self.subsurface_scale, self.subsurface_ior,
+                             self.subsurface_anisotropy)
+        rec["subsurface_radius"][:3] = np.broadcast_to(np.asarray(self.subsurface_radius, np.float32), 3)
+        rec["subsurface_radius"][3] = SUBSURFACE_METHODS[self.subsurface_method]
         return rec
 
 
@@ -141,11 +160,15 @@ def validate_closures(closures, material_count, texture_count):
         for c in entries:
             if c.kind not in KINDS:
                 raise ValueError(f"material {m}: unknown closure kind {c.kind!r}")
+            if c.subsurface_method not in SUBSURFACE_METHODS:
+                raise ValueError(f"material {m}: unknown subsurface method {c.subsurface_method!r} "
+                                 f"(one of {sorted(SUBSURFACE_METHODS)})")
             if c.tangent not in TANGENTS:
                 raise ValueError(f"material {m}: unknown tangent {c.tangent!r} (one of {sorted(TANGENTS)})")
             numbers = [c.weight, c.metallic, c.roughness, c.ior, c.specular_ior_level, c.transmission,
                        c.coat_weight, c.coat_roughness, c.coat_ior, c.normal_strength, c.diffuse_roughness,
-                       c.thin_film_thickness, c.thin_film_ior, c.anisotropy, c.anisotropic_rotation, *np.ravel(c.base_color), *np.ravel(c.specular_tint), *np.ravel(c.coat_tint)]
+                       c.thin_film_thickness, c.thin_film_ior, c.anisotropy, c.anisotropic_rotation, c.subsurface_weight, c.subsurface_scale,
+                       c.subsurface_ior, c.subsurface_anisotropy, *np.ravel(c.subsurface_radius), *np.ravel(c.base_color), *np.ravel(c.specular_tint), *np.ravel(c.coat_tint)]
             if not np.isfinite(numbers).all():
                 raise ValueError(f"material {m}: a closure has NaN or infinite values")
             if not c.weight >= 0:

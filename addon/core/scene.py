@@ -280,6 +280,16 @@ class SceneArrays:
         """Whether any medium scatters or absorbs (the kernels then build with CLRT_FEATURE_VOLUME)."""
         return any(v is not None and (v[..., :2, :3] > 0).any() for v in (self.world_volume, self.material_volume))
 
+    @property
+    def has_subsurface(self):
+        """Whether a closure scatters below its surface: a Subsurface Weight above 0, or one a shader program
+        computes (the kernels then build with CLRT_FEATURE_SUBSURFACE)."""
+        closures = self.closures or []
+        if any(c.subsurface_weight > 0 for entries in closures for c in entries):
+            return True
+        programs = self.programs or []
+        return any(p is not None and any("subsurface_weight" in b for b in p.bindings.values()) for p in programs)
+
     def volume_records(self):
         """(M + 1, 3, 4) float32: the world's medium, then each material's (kernels/types.h VOLUME_ROWS)."""
         records = np.zeros((self.material_count + 1, 3, 4), np.float32)

@@ -135,6 +135,17 @@ typedef struct {
     float aniso_rotation; /* Anisotropic Rotation: the tangent turned about the normal by 2 pi of it (surface_orient) */
     float3 tangent;       /* the anisotropic lobes' world-space unit tangent, set by surface_orient; zero: none (an
                              arbitrary frame) */
+#if CLRT_FEATURE_SUBSURFACE
+    /* Subsurface scattering (kernels/subsurface.cl): the share `subsurface` of the diffuse base scatters inside the
+     * mesh instead (a random walk that shade.cl chooses in place of this BSDF, subsurface_choose); diffuse_share
+     * is what of the diffuse base the BSDF itself keeps (1, or 1 - subsurface where the walk was not chosen). */
+    float subsurface;
+    float3 subsurface_radius; /* the mean free path per channel: Radius x Scale */
+    float subsurface_ior;     /* the entry's IOR: the closure's IOR (Random Walk) or Subsurface IOR (Skin) */
+    float subsurface_anisotropy;
+    int subsurface_method;    /* SUBSURFACE_* */
+    float diffuse_share;
+#endif
 } Surface;
 
 /* alpha_x / alpha of an anisotropic closure, as Cycles: the Principled BSDF's Anisotropic a in [0, 1] gives
@@ -197,6 +208,14 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.aniso_k = (s.translucent || s.refraction_only) ? 1.0f : aniso_ratio(s.glossy_bsdf, c->aniso.x);
     s.aniso_rotation = c->aniso.y;
     s.tangent = (float3)(0.0f);
+#if CLRT_FEATURE_SUBSURFACE
+    s.subsurface = CLOSURE_KIND_OF(*c) == CLOSURE_BSDF ? clamp(c->subsurface.x, 0.0f, 1.0f) : 0.0f;
+    s.subsurface_radius = fmax(c->subsurface_radius.xyz * c->subsurface.y, (float3)(0.0f));
+    s.subsurface_method = (int)c->subsurface_radius.w;
+    s.subsurface_ior = s.subsurface_method == SUBSURFACE_RANDOM_WALK_SKIN ? c->subsurface.z : c->specular.y;
+    s.subsurface_anisotropy = c->subsurface.w;
+    s.diffuse_share = 1.0f;
+#endif
     if (CLOSURE_KIND_OF(*c) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
         s.glass_bsdf = 1;
         s.metallic = 0.0f;
@@ -503,6 +522,9 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         layer_f = max3((t0 + ((float3)(1.0f) - t0) * share) * l.ms_layer);
     }
     l.layer_below = 1.0f - layer_f * layer_share;
+#if CLRT_FEATURE_SUBSURFACE
+    l.layer_below *= s->diffuse_share; /* the rest of the diffuse base scatters inside (subsurface_choose) */
+#endif
     if (s->coat > 0.0f && any(s->coat_tint != (float3)(1.0f))) { /* Cycles' Principled: coat_weight > cutoff */
         float inv_eta = 1.0f / s->coat_eta;
         float cos_t = sqrt(fmax(1.0f - inv_eta * inv_eta * (1.0f - cos_o * cos_o), 0.0f));

@@ -23,8 +23,12 @@
 #include "lights.cl"
 #include "environment.cl"
 #include "light_passes.cl"
-#if CLRT_FEATURE_VOLUME
+/* The host inlines each file once, at its first include: volume.cl's media are the walk's too (subsurface.cl). */
+#if CLRT_FEATURE_VOLUME || CLRT_FEATURE_SUBSURFACE
 #include "volume.cl"
+#endif
+#if CLRT_FEATURE_SUBSURFACE
+#include "subsurface.cl"
 #endif
 
 /* Light Paths' clamping, as Cycles: light found at the first hit (its light sample, or emission and world reached
@@ -714,6 +718,64 @@ inline bool volume_scatter(__global const RenderParams *params, const SceneBuffe
 }
 #endif
 
+#if CLRT_FEATURE_SUBSURFACE
+/* Subsurface scattering at a shading point whose surface has a Subsurface Weight w (kernels/subsurface.cl): with
+ * probability p = w x the diffuse strategy's, the path walks inside the mesh and the shading point becomes the
+ * walk's exit (a white Lambertian surface there, *view the direction it is seen from, *weight the diffuse base's
+ * weight w k_diffuse over p times the walk's); otherwise the BSDF keeps 1 - w of its diffuse base and *weight is
+ * 1 / (1 - p). One choice between the two estimators, as a closure pick, so the image is their weighted sum. After
+ * a diffuse bounce the share scatters as the diffuse base (Cycles: a BSSRDF after a diffuse ancestor is diffuse).
+ * False: the walk did not come out (the path ends). */
+inline bool subsurface_choose(const SceneBuffers *scene, const PathState *path, ShadingPoint *sp, const Hit *hit,
+                              const uint4 *rng, float time, float3 *view, float3 *weight)
+{
+    Surface *s = &sp->surf;
+    *weight = (float3)(1.0f);
+    if (!(s->subsurface > 0.0f) || path->lobe_bounces.x > 0 || !(max3(s->subsurface_radius) >= SUBSURFACE_MIN_RADIUS))
+        return true;
+    float3 wo = *view;
+    BsdfVertex bv = bsdf_vertex(s, sp->ns, wo);
+    Lobes l = bv.lobes;
+    float p = s->subsurface * l.p_diffuse;
+    uint4 srng = *rng;
+    sampler_begin_subsurface(&srng, path->bounce);
+    if (!(rng_uniform(&srng) < p)) {
+        s->diffuse_share = 1.0f - s->subsurface;
+        *weight = (float3)(1.0f / (1.0f - p));
+        return true;
+    }
+    float3 k_diffuse = (float3)(l.dielectric * l.layer_below);
+    if (l.tinted) k_diffuse *= l.below_tint;
+    float3 entry_weight = k_diffuse * (s->subsurface / p);
+    float u1 = rng_uniform(&srng);
+    float u2 = rng_uniform(&srng);
+    float3 d;
+    if (!subsurface_entry(s, sp->ns, wo, u1, u2, &d) || !(dot(sp->ng, d) < 0.0f)) return false;
+    Instance inst = instance_for_time(scene->instances, scene->motion, hit->instance, time);
+    Hit exit;
+    float3 walk, origin, out;
+    if (!subsurface_walk(scene, hit->instance, &inst, sp->p, sp->ng, d, s, path->throughput.xyz * entry_weight,
+                         &srng, &walk, &exit, &origin, &out))
+        return false;
+    float handedness;
+    sp->sh = hit_shading(scene->shading, &inst, scene->material_slots, &exit, &handedness);
+    float b = 1.0f - exit.u - exit.v;
+    float3 ns = b * sp->sh.n0.xyz + exit.u * sp->sh.n1.xyz + exit.v * sp->sh.n2.xyz;
+    float3 ng = sp->sh.ng.xyz;
+    ns = dot(ns, ns) > 0.0f ? normalize(ns) : ng;
+    if (dot(ng, out) < 0.0f) ng = -ng; /* both normals face the outside, where the walk leaves */
+    if (dot(ns, ng) < 0.0f) ns = -ns;
+    sp->p = origin + exit.t * out;
+    sp->ns = ns;
+    sp->ng = ng;
+    sp->uv = triangle_uv(&scene->shading[exit.prim], exit.u, exit.v);
+    subsurface_exit_surface(s);
+    *view = out;
+    *weight = entry_weight * walk;
+    return true;
+}
+#endif
+
 /* A shadow ray's split into the light passes (shadow entry s of slot `slot`), which trace_shadow_rays adds if it
  * reaches its light: at the first hit by the BSDF's shares towards the light (direct light), later by the
  * first bounce's (indirect). */
@@ -871,9 +933,17 @@ __kernel void shade(SHADE_PARAMS)
 
     bool alive = !(past_last_bounce || !sp.reflects); /* else the ray only looked for emission, or nothing
                                                          scatters here */
+    float3 view = -dir; /* where the vertex is seen from */
+#if CLRT_FEATURE_SUBSURFACE
+    float3 subsurface_weight = (float3)(1.0f);
+    if (alive) alive = subsurface_choose(&scene, &path, &sp, &hit, &rng, ray_time[i], &view, &subsurface_weight);
+#endif
     if (alive) {
         float3 throughput = path.throughput.xyz * (sp.closure_scale * sp.opaque_scale);
-        BsdfVertex bv = bsdf_vertex(&sp.surf, sp.ns, -dir); /* what its light samples and bounce share */
+#if CLRT_FEATURE_SUBSURFACE
+        throughput *= subsurface_weight;
+#endif
+        BsdfVertex bv = bsdf_vertex(&sp.surf, sp.ns, view); /* what its light samples and bounce share */
         float4 receiver = (float4)(sp.ns, surface_transmits(&sp.surf) ? 1.0f : 0.0f);
         /* With split groups a bounce that reaches the world was the world's group's own choice. */
         float local_share = params->split_light_groups ? 0.0f : local_light_share(params, light_tree, sp.p, receiver);

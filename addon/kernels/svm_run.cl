@@ -248,6 +248,27 @@ inline void svm_apply_surface(__global const Closure *c, const float4 *reg, Surf
         s->film_thickness = reg[r % SVM_REGISTERS].x;
     if ((r = closure_input_register(c, SVM_INPUT_THIN_FILM_IOR)) != SVM_UNBOUND)
         s->film_ior = fmax(reg[r % SVM_REGISTERS].x, 1e-5f);
+#if CLRT_FEATURE_SUBSURFACE
+    if (CLOSURE_KIND_OF(*c) == CLOSURE_BSDF) {
+        if ((r = closure_input_register(c, SVM_INPUT_SUBSURFACE_WEIGHT)) != SVM_UNBOUND)
+            s->subsurface = clamp(reg[r % SVM_REGISTERS].x, 0.0f, 1.0f);
+        int rr = closure_input_register(c, SVM_INPUT_SUBSURFACE_RADIUS);
+        int rs = closure_input_register(c, SVM_INPUT_SUBSURFACE_SCALE);
+        if (rr != SVM_UNBOUND || rs != SVM_UNBOUND) {
+            float3 radius = rr != SVM_UNBOUND ? reg[rr % SVM_REGISTERS].xyz : c->subsurface_radius.xyz;
+            float scale = rs != SVM_UNBOUND ? reg[rs % SVM_REGISTERS].x : c->subsurface.y;
+            s->subsurface_radius = fmax(radius * scale, (float3)(0.0f));
+        }
+        if (s->subsurface_method == SUBSURFACE_RANDOM_WALK_SKIN) {
+            if ((r = closure_input_register(c, SVM_INPUT_SUBSURFACE_IOR)) != SVM_UNBOUND)
+                s->subsurface_ior = reg[r % SVM_REGISTERS].x;
+        } else if ((r = closure_input_register(c, SVM_INPUT_IOR)) != SVM_UNBOUND) {
+            s->subsurface_ior = reg[r % SVM_REGISTERS].x;
+        }
+        if ((r = closure_input_register(c, SVM_INPUT_SUBSURFACE_ANISOTROPY)) != SVM_UNBOUND)
+            s->subsurface_anisotropy = reg[r % SVM_REGISTERS].x;
+    }
+#endif
 }
 
 /* The shading normal a program computed for the chosen closure (Bump, a linked Normal), or ns; kept on the

@@ -189,10 +189,17 @@ typedef struct {
     int4 inputs_hi;   /* closure inputs 16-31 of the shader program (SVM_INPUT_*), as `inputs` holds 0-15 */
     float4 sheen;     /* reserved for the Sheen lobe (x: Sheen Weight, y: Sheen Roughness; 0 weight: none) */
     float4 sheen_tint;/* reserved: rgb Sheen Tint */
-    float4 subsurface;        /* reserved for subsurface scattering (x: Subsurface Weight, 0: none; y: Scale,
-                                 z: Subsurface IOR, w: Subsurface Anisotropy) */
-    float4 subsurface_radius; /* reserved: rgb Subsurface Radius, w: the method */
+    float4 subsurface;        /* subsurface scattering (kernels/subsurface.cl): x Subsurface Weight (0: none),
+                                 y Subsurface Scale, z Subsurface IOR, w Subsurface Anisotropy */
+    float4 subsurface_radius; /* rgb Subsurface Radius (times Scale: the mean free path per channel), w the method
+                                 (SUBSURFACE_* as a float) */
 } Closure;
+
+/* Closure.subsurface_radius.w: Cycles' random-walk methods (Christensen-Burley is exported as Random Walk, with
+ * a warning). */
+#define SUBSURFACE_RANDOM_WALK 0      /* refracting entry through the surface's roughness and IOR */
+#define SUBSURFACE_RANDOM_WALK_SKIN 1 /* half diffuse, half refracting entry at roughness 1 and Subsurface IOR */
+#define SUBSURFACE_MAX_STEPS 256      /* the walk's scattering events before it gives up (Cycles' BSSRDF_MAX_BOUNCES) */
 
 /* Where an anisotropic closure's tangent comes from (Closure.aniso.z): Cycles' Tangent node, radial about an axis
  * of the object's Generated coordinates (an unlinked Tangent input: about Z), or the UV map's tangent. */
@@ -235,6 +242,12 @@ typedef struct {
  * and arithmetic exactly (scripts/determinism.py). */
 #ifndef CLRT_FEATURE_VOLUME
 #define CLRT_FEATURE_VOLUME 1
+#endif
+/* Whether the build has subsurface scattering (kernels/subsurface.cl): 0 for a scene where no closure has a
+ * Subsurface Weight (core/kernel_launch.program_defines), so that every other scene's kernels keep their code and
+ * arithmetic exactly (scripts/determinism.py). */
+#ifndef CLRT_FEATURE_SUBSURFACE
+#define CLRT_FEATURE_SUBSURFACE 1
 #endif
 #define SVM_UNBOUND 255
 
