@@ -4,13 +4,15 @@ The conversion walks the shader tree from the active Material Output's Surface i
 reaches with a non-zero weight becomes closures:
 
 - Principled BSDF: one "bsdf" closure (Base Color, Metallic, Roughness, IOR, Specular IOR Level, Specular Tint,
-  Transmission Weight, Coat Weight / Roughness / IOR, Thin Film Thickness / IOR, Anisotropic / Anisotropic Rotation
+  Transmission Weight, Coat Weight / Roughness / IOR, Thin Film Thickness / IOR, Subsurface Weight / Radius / Scale /
+  IOR / Anisotropy and the method, Anisotropic / Anisotropic Rotation
   / Tangent (constants; the Tangent from a Tangent node or Cycles' default), Normal map); its Emission Color x Strength goes to the
   material's emission; an Alpha below 1 (or from a texture) splits it into the BSDF with weight alpha and a
   "transparent" closure with weight 1 - alpha.
 - Diffuse (Lambertian), Glossy / Anisotropic ("glossy": a GGX reflection of Color at every angle, as Cycles, with
   its Anisotropy / Rotation / Tangent as the Principled BSDF's), Glass ("glass": Cycles' Glass
-  BSDF, Color tints reflection and refraction), Refraction ("refraction": the transmitted lobe only), Transparent.
+  BSDF, Color tints reflection and refraction), Refraction ("refraction": the transmitted lobe only), Transparent,
+  Subsurface Scattering (a "bsdf" closure of Subsurface Weight 1 without a specular layer).
 - Emission: weight x Color x Strength added to the material's emission (no closure).
 - Mix Shader: the two sides get weight x (1 - Fac) and weight x Fac; a Fac from an Image Texture becomes the
   closures' weight texture (inverted on the first side). Add Shader: both sides keep the weight.
@@ -23,7 +25,7 @@ Color and Strength, Mix Shader Fac) compile into the material's shader program (
 core/svm.py), evaluated per shading point on the device. What the compiler cannot evaluate (and a linked Alpha,
 which traversal reads without a program) is named once per material in the render report and the input's own
 (unlinked) value is used. A material whose inputs are all constants or image textures gets no program and
-renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Subsurface Scattering, Sheen, Toon, Holdout,
+renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Sheen, Toon, Holdout,
 groups, ...) are named too and render as a Lambertian surface of their Color input (else the viewport colour).
 """
 
@@ -46,7 +48,12 @@ _DISTRIBUTION_NAMES = {"BECKMANN": "Beckmann", "ASHIKHMIN_SHIRLEY": "Ashikhmin-S
 _RENDERED_DISTRIBUTIONS = ("GGX", "MULTI_GGX")
 
 # Principled inputs CLRT does not render, and the value at which they do nothing.
-_PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Sheen Weight", 0.0))
+_PRINCIPLED_IGNORED = (("Sheen Weight", 0.0),)
+
+# Blender's subsurface methods -> core.materials.SUBSURFACE_METHODS; Christensen-Burley (a diffusion profile, no
+# walk) renders as Random Walk (Skin), whose half-diffuse, rough entry is the closest, and is named.
+_SUBSURFACE_METHODS = {"RANDOM_WALK": "random_walk", "RANDOM_WALK_SKIN": "random_walk_skin",
+                       "BURLEY": "random_walk_skin"}
 
 # Shader nodes the walk understands (the others are named and become a Lambertian fallback).
 _SHADER_HANDLERS = {}
@@ -91,7 +98,7 @@ class MaterialSurface:
 
 # The kind of value each program-computed input reads (Blender converts to it).
 _SLOT_KINDS = {"base_color": "color", "specular_tint": "color", "normal": "vector", "emission_color": "color",
-               "coat_tint": "color"}
+               "coat_tint": "color", "subsurface_radius": "vector"}
 
 
 def lambertian(color, weight=Weight()):
@@ -423,6 +430,47 @@ class _TreeWalk:
             self.note(f"{node.name}: a tinted Transparent BSDF is not supported (rendered as white)")
         self.add_closure(Closure(kind="transparent"), weight)
 
+    def subsurface_method(self, node, attribute):
+        method = getattr(node, attribute, "RANDOM_WALK")
+        if method == "BURLEY":
+            self.note(f"{node.name}: Christensen-Burley subsurface is not supported (rendered as Random Walk "
+                      f"(Skin))")
+        return _SUBSURFACE_METHODS.get(method, "random_walk")
+
+    def subsurface(self, node, closure, p):
+        """The Principled BSDF's Subsurface inputs (kernels/subsurface.cl)."""
+        if "Subsurface Weight" not in node.inputs:
+            return
+        closure.subsurface_weight = float(np.clip(p("Subsurface Weight", 0.0, "subsurface_weight"), 0.0, 1.0))
+        if closure.subsurface_weight <= 0.0 and "subsurface_weight" not in self.pending:
+            return
+        closure.subsurface_radius = tuple(float(v) for v in np.maximum(
+            np.broadcast_to(p("Subsurface Radius", np.array([1.0, 0.2, 0.1]), "subsurface_radius"), 3), 0.0))
+        closure.subsurface_scale = max(float(p("Subsurface Scale", 0.05, "subsurface_scale")), 0.0)
+        closure.subsurface_ior = float(p("Subsurface IOR", 1.4, "subsurface_ior"))
+        closure.subsurface_anisotropy = float(p("Subsurface Anisotropy", 0.0, "subsurface_anisotropy"))
+        closure.subsurface_method = self.subsurface_method(node, "subsurface_method")
+
+    @_handles("ShaderNodeSubsurfaceScattering")
+    def subsurface_scattering(self, node, weight):
+        """The Subsurface Scattering node: a walk of Color with no specular layer over it (Cycles' BSSRDF closure
+        alone), entering through IOR and Roughness (GGX alpha = Roughness, as Cycles: the closure's roughness is
+        its square root)."""
+        color, color_texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
+        p = lambda name, default, slot: self.value(node, name, default, slot=slot)[0]
+        ior = max(float(p("IOR", 1.4, "subsurface_ior")), 1e-3)
+        closure = Closure(base_color=tuple(np.maximum(color, 0.0)), base_color_texture=color_texture,
+                          specular_ior_level=0.0, ior=ior,
+                          roughness=float(np.sqrt(np.clip(p("Roughness", 1.0, None), 0.0, 1.0))),
+                          subsurface_weight=1.0, subsurface_ior=ior,
+                          subsurface_radius=tuple(float(v) for v in np.maximum(np.broadcast_to(
+                              p("Radius", np.array([1.0, 0.2, 0.1]), "subsurface_radius"), 3), 0.0)),
+                          subsurface_scale=max(float(p("Scale", 0.05, "subsurface_scale")), 0.0),
+                          subsurface_anisotropy=float(p("Anisotropy", 0.0, "subsurface_anisotropy")),
+                          subsurface_method=self.subsurface_method(node, "falloff"))
+        self.normal_map(node, closure)
+        self.add_closure(closure, weight)
+
     @_handles("ShaderNodeBsdfPrincipled")
     def principled(self, node, weight):
         base, base_texture = self.value(node, "Base Color", np.full(3, 0.8), texture=True, slot="base_color")
@@ -446,6 +494,7 @@ class _TreeWalk:
         self.normal_map(node, closure)
         self.thin_film(node, closure)
         self.anisotropy(node, closure, "Anisotropic", "Anisotropic Rotation", 0.0, 1.0)
+        self.subsurface(node, closure, p)
         for name, neutral in _PRINCIPLED_IGNORED:
             if name in node.inputs and self.constant(node, name, neutral) != neutral:
                 self.note(f"{node.name}: {name} is not supported yet (ignored)")

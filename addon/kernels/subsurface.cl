@@ -2,7 +2,7 @@
  * CLRT_FEATURE_SUBSURFACE, kernels/types.h). The estimator is Cycles' (Chiang, Kutz and Burley 2016, "Practical
  * and Controllable Subsurface Scattering for Production Path Tracing"), written here from the papers:
  *
- * - The surface's colour A (Base Color) and mean free path d (Subsurface Radius x Scale) per channel become a
+ * - The surface's colour A (Base Color) and mean free path d (subsurface_mean_free_path) per channel become a
  *   homogeneous medium: the single-scattering albedo alpha that makes a semi-infinite medium reflect A in total
  *   (subsurface_albedo_inversion: the fit of Wrenninge, Villemin and Hery 2017, "Path Traced Subsurface
  *   Scattering using Anisotropic Phase Functions and Non-Exponential Free Flights", over the anisotropy g), and
@@ -72,6 +72,45 @@ inline float subsurface_albedo_inversion(float albedo, float g)
     return clamp(a, 0.0f, 0.999999f);
 }
 
+/* The total diffuse reflectance of a semi-infinite medium of reduced albedo a under the dipole approximation
+ * (Jensen, Marschner, Levoy and Hanrahan 2001; k = 4/3 (1 + F_dr) / (1 - F_dr)). */
+inline float subsurface_dipole_reflectance(float a, float k)
+{
+    float s = sqrt(3.0f * (1.0f - a));
+    return 0.5f * a * (1.0f + exp(-k * s)) * exp(-s);
+}
+
+/* The reduced albedo whose dipole reflectance is rd: bisection (the reflectance grows with the albedo). */
+inline float subsurface_dipole_albedo(float rd, float k)
+{
+    if (rd < 1e-4f) return 0.0f;
+    if (rd >= 0.995f) return 0.999999f;
+    float lo = 0.0f, hi = 1.0f, mid = 0.5f;
+    for (int i = 0; i < 12; ++i) {
+        mid = 0.5f * (lo + hi);
+        if (subsurface_dipole_reflectance(mid, k) < rd) lo = mid;
+        else hi = mid;
+    }
+    return mid;
+}
+
+/* The walk's mean free path per channel, as Cycles reads Radius x Scale: Random Walk scales it by 1 / (4 pi) (the
+ * scale that matched its earlier diffusion profiles); Random Walk (Skin) by the diffusion length of the dipole
+ * with the base colour as its reflectance, sqrt(3 (1 - a')), at Subsurface IOR (F_dr: Egan and Hilgeman's fit of
+ * the diffuse Fresnel reflectance), so that a texture's colours keep their look. */
+inline float3 subsurface_mean_free_path(const Surface *s)
+{
+    if (s->subsurface_method != SUBSURFACE_RANDOM_WALK_SKIN) return s->subsurface_radius * (0.25f * CLRT_INV_PI);
+    float ior = clamp(s->subsurface_ior, 1.01f, 3.8f);
+    float inv = 1.0f / ior;
+    float fdr = inv * (-1.440f * inv + 0.710f) + 0.668f + 0.0636f * ior;
+    float k = (4.0f / 3.0f) * (1.0f + fdr) / (1.0f - fdr);
+    float3 A = clamp(s->base, 0.0f, 1.0f);
+    float3 a = (float3)(subsurface_dipole_albedo(A.x, k), subsurface_dipole_albedo(A.y, k),
+                        subsurface_dipole_albedo(A.z, k));
+    return s->subsurface_radius * sqrt(3.0f * ((float3)(1.0f) - a));
+}
+
 /* The walk's medium for surface s, and the weight its coefficients carry (0 where the base colour is, the
  * low-alpha scaling elsewhere). */
 inline Medium subsurface_medium(const Surface *s, float3 *weight)
@@ -80,7 +119,7 @@ inline Medium subsurface_medium(const Surface *s, float3 *weight)
     float3 A = clamp(s->base, 0.0f, 1.0f);
     float3 alpha = (float3)(subsurface_albedo_inversion(A.x, g), subsurface_albedo_inversion(A.y, g),
                             subsurface_albedo_inversion(A.z, g));
-    float3 sigma_t = (1.0f / (1.0f - g)) / fmax(s->subsurface_radius, (float3)(1e-16f));
+    float3 sigma_t = (1.0f / (1.0f - g)) / fmax(subsurface_mean_free_path(s), (float3)(1e-16f));
     float3 w = select((float3)(1.0f), (float3)(0.0f), A <= (float3)(0.0f));
     float3 raised = fmax(alpha, (float3)(SUBSURFACE_MIN_ALPHA));
     *weight = w * alpha / raised;
