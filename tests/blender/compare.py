@@ -164,6 +164,13 @@ MEASURED_NOISE_RATIO = {
     "Rotating_bar_with_motion_blur": 0.941,
     "Panning_camera_with_motion_blur": 1.02,
     "Sliding_cube_with_a_shutter_curve": 1.01,
+    # tests/blender/test_subsurface.py, 32 samples (Cycles guides its walks, Dwivedi sampling, and picks the
+    # subsurface closure by weight; CLRT walks classically and chooses the walk before its light sample)
+    "subsurface_sphere_random_walk": 2.80,
+    "subsurface_sphere_skin_anisotropic": 1.32,
+    "subsurface_slab_random_walk": 2.12,
+    "subsurface_slab_skin": 1.53,
+    "subsurface_sphere_subsurface_node": 1.50,
 }
 NOISE_MARGIN = 1.5
 

@@ -1,0 +1,88 @@
+"""Subsurface scattering (kernels/subsurface.cl) against Cycles (issue #24): the random walk inside a thick and a
+thin object, over both random-walk methods, two base colours, radii, scales and an anisotropy.
+
+- a thick object: a smooth UV sphere of radius 1 (its mean free paths 0.016 to 0.2 of its radius), lit by a sun
+  from the upper left and a dim white world, seen from above;
+- a thin object: a slab 0.1 thick (a cube scaled to 3 x 3 x 0.1 by its object transform, so the walk runs in an
+  instance's space), lit only from behind by a sun 20 degrees off its axis and from the front by the dim world:
+  what the camera sees is mostly light that crossed the slab (mean free paths of 0.04 to 0.16 of its thickness);
+- the Subsurface Scattering node on the sphere (no specular layer, the entry at the node's IOR and Roughness).
+
+Each scene: 32x32 pixels, 32 samples, seeds 1 and 2 in both engines, compared by compare.py (the image, its
+quadrants and 8-32 pixel blocks within 5 sigma of both engines' measured noise plus 1%, CLRT's noise within 1.5x
+the ratio measured in MEASURED_NOISE_RATIO). Measured (PoCL, bpy 5.0.1): the image means agree within 1.3% per
+channel in every case (within 0.6% at 64 samples; the issue asks 3%), the largest excess over a bound 0.35.
+Before the walk existed CLRT rendered Subsurface Weight 1 as the opaque diffuse base: the back-lit slab showed
+only the world it reflects (about 0.15) where Cycles' is 0.5-0.7."""
+
+import math
+
+import pytest
+
+from . import compare, scenes
+
+pytestmark = pytest.mark.blender
+
+SIZE = 32
+SAMPLES = 32
+BOUNCES = 8
+
+# label: (shape, base colour, radius, scale, method, anisotropy)
+CASES = {
+    "sphere random walk": ("sphere", (0.8, 0.5, 0.3), (1.0, 1.0, 1.0), 0.2, "RANDOM_WALK", 0.0),
+    "sphere skin anisotropic": ("sphere", (0.9, 0.7, 0.6), (1.0, 0.5, 0.25), 0.5, "RANDOM_WALK_SKIN", 0.6),
+    "slab random walk": ("slab", (0.8, 0.5, 0.3), (1.0, 1.0, 1.0), 1.0, "RANDOM_WALK", 0.0),
+    "slab skin": ("slab", (0.9, 0.9, 0.9), (1.0, 0.5, 0.25), 2.0, "RANDOM_WALK_SKIN", 0.0),
+    "sphere subsurface node": ("node", (0.7, 0.6, 0.9), (1.0, 0.6, 0.3), 0.3, "RANDOM_WALK", 0.0),
+}
+
+
+def subsurface_scene(shape, base, radius, scale, method, anisotropy):
+    import bpy
+    scene = scenes.empty_scene(SIZE, SIZE)
+    background = scene.world.node_tree.nodes["Background"]
+    background.inputs["Color"].default_value = (1, 1, 1, 1)
+    background.inputs["Strength"].default_value = 0.2
+    mat, nodes, links, out = scenes.blank_material("Subsurface")
+    if shape == "node":
+        node = nodes.new("ShaderNodeSubsurfaceScattering")
+        node.falloff = method
+        node.inputs["Color"].default_value = (*base, 1)
+        node.inputs["Radius"].default_value = radius
+        node.inputs["Scale"].default_value = scale
+        node.inputs["IOR"].default_value = 1.4
+        node.inputs["Roughness"].default_value = 0.6
+    else:
+        node = nodes.new("ShaderNodeBsdfPrincipled")
+        node.subsurface_method = method
+        node.inputs["Base Color"].default_value = (*base, 1)
+        node.inputs["Roughness"].default_value = 0.5
+        node.inputs["Subsurface Weight"].default_value = 1.0
+        node.inputs["Subsurface Radius"].default_value = radius
+        node.inputs["Subsurface Scale"].default_value = scale
+        node.inputs["Subsurface Anisotropy"].default_value = anisotropy
+    links.new(node.outputs[0], out.inputs["Surface"])
+    if shape == "slab":
+        bpy.ops.mesh.primitive_cube_add(size=1.0)
+        obj = bpy.context.object
+        obj.scale = (3.0, 3.0, 0.1)
+        obj.data.materials.append(mat)
+        scenes.add_light('SUN', (0, 0, -3), rotation=(math.pi - math.radians(20), 0, 0), energy=3.0, angle=0.0)
+        scenes.add_camera((0, 0, 5), (0, 0, 0), kind='ORTHO', ortho_scale=2.0)
+    else:
+        bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=1.0)
+        obj = bpy.context.object
+        obj.data.shade_smooth()
+        obj.data.materials.append(mat)
+        scenes.add_light('SUN', (0, 0, 3), rotation=(math.radians(40), 0, math.radians(30)), energy=3.0, angle=0.0)
+        scenes.add_camera((0, 0, 5), (0, 0, 0), kind='ORTHO', ortho_scale=2.2)
+    return scene
+
+
+@pytest.mark.parametrize("label", list(CASES))
+def test_subsurface_matches_cycles(fresh, label):
+    scene = subsurface_scene(*CASES[label])
+    renders = [scenes.render(scene, engine, SAMPLES, seed=seed, bounces=BOUNCES)
+               for engine in ("CLRT", "CYCLES") for seed in (1, 2)]
+    report = compare.compare(*renders, f"subsurface {label}")
+    assert abs(report["rel_mean_diff"]).max() < 0.03  # the issue's bound on the means; compare.py holds 1%
