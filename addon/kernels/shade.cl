@@ -752,11 +752,12 @@ inline bool subsurface_choose(const SceneBuffers *scene, const PathState *path, 
     float3 d;
     if (!subsurface_entry(s, sp->ns, wo, u1, u2, &d) || !(dot(sp->ng, d) < 0.0f)) return false;
     Instance inst = instance_for_time(scene->instances, scene->motion, hit->instance, time);
-    Hit exit;
-    float3 walk, origin, out;
+    SubsurfaceExit walk;
     if (!subsurface_walk(scene, hit->instance, &inst, sp->p, sp->ng, d, s, path->throughput.xyz * entry_weight,
-                         &srng, &walk, &exit, &origin, &out))
+                         &srng, &walk))
         return false;
+    Hit exit = walk.hit;
+    float3 out = walk.dir;
     float handedness;
     sp->sh = hit_shading(scene->shading, &inst, scene->material_slots, &exit, &handedness);
     float b = 1.0f - exit.u - exit.v;
@@ -765,13 +766,13 @@ inline bool subsurface_choose(const SceneBuffers *scene, const PathState *path, 
     ns = dot(ns, ns) > 0.0f ? normalize(ns) : ng;
     if (dot(ng, out) < 0.0f) ng = -ng; /* both normals face the outside, where the walk leaves */
     if (dot(ns, ng) < 0.0f) ns = -ns;
-    sp->p = origin + exit.t * out;
+    sp->p = walk.origin + exit.t * out;
     sp->ns = ns;
     sp->ng = ng;
     sp->uv = triangle_uv(&scene->shading[exit.prim], exit.u, exit.v);
     subsurface_exit_surface(s);
     *view = out;
-    *weight = entry_weight * walk;
+    *weight = entry_weight * walk.weight;
     return true;
 }
 #endif

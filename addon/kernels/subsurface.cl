@@ -157,13 +157,19 @@ inline bool subsurface_entry(const Surface *s, float3 n, float3 wo, float u1, fl
     return true;
 }
 
+/* Where a walk came out: the hit on the mesh's surface of the last step, from `origin` along `dir`, and the
+ * walk's weight (the medium's included). */
+typedef struct {
+    Hit hit;
+    float3 origin, dir;
+    float3 weight;
+} SubsurfaceExit;
+
 /* The walk from the entry point p (ng: the geometric normal on the outside) along d inside the mesh of instance
- * `instance` (inst: its record at the ray's time): true where it comes out, with *exit the hit on its surface from
- * *exit_origin along *exit_dir, and *weight the walk's (the medium's weight included). `throughput` is the path's
- * at the entry (the channels are picked by it). Draws from rng (a stream of its own). */
+ * `instance` (inst: its record at the ray's time): true where it comes out (*out). `throughput` is the path's at
+ * the entry (the channels are picked by it). Draws from rng (a stream of its own). */
 inline bool subsurface_walk(const SceneBuffers *scene, int instance, const Instance *inst, float3 p, float3 ng,
-                            float3 d, const Surface *s, float3 throughput, uint4 *rng, float3 *weight, Hit *exit,
-                            float3 *exit_origin, float3 *exit_dir)
+                            float3 d, const Surface *s, float3 throughput, uint4 *rng, SubsurfaceExit *out)
 {
     float3 w;
     Medium own = subsurface_medium(s, &w);
@@ -207,10 +213,10 @@ inline bool subsurface_walk(const SceneBuffers *scene, int instance, const Insta
         w *= step_weight;
         if (!scatters) {
             if (!found) return false;
-            *exit = h;
-            *exit_origin = origin;
-            *exit_dir = d;
-            *weight = w;
+            out->hit = h;
+            out->origin = origin;
+            out->dir = d;
+            out->weight = w;
             return true;
         }
         origin += t * d;
