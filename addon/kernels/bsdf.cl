@@ -1,4 +1,5 @@
-/* Surface scattering, the Principled composition: Blender 4.x's Principled BSDF without sheen and subsurface, and the
+/* Surface scattering, the Principled composition: Blender 4.x's Principled BSDF without sheen (its subsurface share
+ * of the diffuse base walks inside the mesh instead: kernels/subsurface.cl, Surface.diffuse_share), and the
  * Refraction BSDF. Directions are world-space unit vectors; wo points away from the surface, towards where the
  * light goes (the camera side), and the caller faces the shading normal towards wo.
  *
