@@ -86,3 +86,24 @@ def test_subsurface_matches_cycles(fresh, label):
                for engine in ("CLRT", "CYCLES") for seed in (1, 2)]
     report = compare.compare(*renders, f"subsurface {label}")
     assert abs(report["rel_mean_diff"]).max() < 0.03  # the issue's bound on the means; compare.py holds 1%
+
+
+def test_procedural_subsurface_inputs_render_as_their_constants(fresh):
+    """Subsurface Weight and Scale computed by a shader program (Value nodes linked into them, the sockets' own
+    values set to what would differ: weight 0, scale 5) render the image of the same constants: the program's
+    values reach the walk (svm_apply_surface) and switch the subsurface build on (SceneArrays.has_subsurface).
+    Measured: the same means to the last bit (same numbers drawn); allowed 1e-4 relative."""
+    import bpy
+    import numpy as np
+    scene = subsurface_scene(*CASES["sphere random walk"])
+    constant = scenes.render(scene, 'CLRT', 8, seed=1, bounces=BOUNCES)["Combined"][..., :3].mean(axis=(0, 1))
+    mat = bpy.data.materials["Subsurface"]
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    node = next(n for n in nodes if n.bl_idname == "ShaderNodeBsdfPrincipled")
+    for name, value, own in (("Subsurface Weight", 1.0, 0.0), ("Subsurface Scale", 0.2, 5.0)):
+        source = nodes.new("ShaderNodeValue")
+        source.outputs[0].default_value = value
+        links.new(source.outputs[0], node.inputs[name])
+        node.inputs[name].default_value = own
+    procedural = scenes.render(scene, 'CLRT', 8, seed=1, bounces=BOUNCES)["Combined"][..., :3].mean(axis=(0, 1))
+    np.testing.assert_allclose(procedural, constant, rtol=1e-4)
