@@ -107,3 +107,40 @@ def test_procedural_subsurface_inputs_render_as_their_constants(fresh):
         node.inputs[name].default_value = own
     procedural = scenes.render(scene, 'CLRT', 8, seed=1, bounces=BOUNCES)["Combined"][..., :3].mean(axis=(0, 1))
     np.testing.assert_allclose(procedural, constant, rtol=1e-4)
+
+
+def test_export_reads_the_subsurface_inputs_and_names_christensen_burley(fresh):
+    """The Principled BSDF's Subsurface inputs become the closure's fields with no warning for the random walks;
+    Christensen-Burley is named once and exported as Random Walk (Skin); the Subsurface Scattering node becomes a
+    closure of Subsurface Weight 1 without a specular layer whose GGX alpha is its Roughness (roughness sqrt)."""
+    from .test_materials import convert
+    mat, nodes, links, out = scenes.blank_material("Principled SSS")
+    node = nodes.new("ShaderNodeBsdfPrincipled")
+    node.subsurface_method = "RANDOM_WALK_SKIN"
+    for name, value in (("Subsurface Weight", 0.7), ("Subsurface Radius", (0.5, 0.25, 0.125)),
+                        ("Subsurface Scale", 0.3), ("Subsurface IOR", 1.3), ("Subsurface Anisotropy", 0.4)):
+        node.inputs[name].default_value = value
+    links.new(node.outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(mat)
+    (c,) = surface.closures
+    assert warnings == []
+    assert (c.subsurface_weight, c.subsurface_method) == (pytest.approx(0.7), "random_walk_skin")
+    assert c.subsurface_radius == pytest.approx((0.5, 0.25, 0.125))
+    assert (c.subsurface_scale, c.subsurface_ior, c.subsurface_anisotropy) == pytest.approx((0.3, 1.3, 0.4))
+    node.subsurface_method = "BURLEY"
+    surface, warnings, _ = convert(mat)
+    assert surface.closures[0].subsurface_method == "random_walk_skin"
+    assert len(warnings) == 1 and "Christensen-Burley" in warnings[0]
+
+    mat, nodes, links, out = scenes.blank_material("SSS node")
+    node = nodes.new("ShaderNodeSubsurfaceScattering")
+    node.inputs["Color"].default_value = (0.6, 0.5, 0.4, 1)
+    node.inputs["Roughness"].default_value = 0.25
+    node.inputs["IOR"].default_value = 1.35
+    links.new(node.outputs[0], out.inputs["Surface"])
+    surface, warnings, _ = convert(mat)
+    (c,) = surface.closures
+    assert warnings == []
+    assert (c.subsurface_weight, c.specular_ior_level, c.roughness) == pytest.approx((1.0, 0.0, 0.5))
+    assert (c.ior, c.subsurface_ior) == pytest.approx((1.35, 1.35))
+    assert c.base_color == pytest.approx((0.6, 0.5, 0.4))
