@@ -171,6 +171,7 @@ MEASURED_NOISE_RATIO = {
     "subsurface_slab_random_walk": 2.12,
     "subsurface_slab_skin": 1.53,
     "subsurface_sphere_subsurface_node": 1.50,
+    "subsurface_slab_half_subsurface": 2.37,
 }
 NOISE_MARGIN = 1.5
 

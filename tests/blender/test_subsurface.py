@@ -6,12 +6,15 @@ thin object, over both random-walk methods, two base colours, radii, scales and 
 - a thin object: a slab 0.1 thick (a cube scaled to 3 x 3 x 0.1 by its object transform, so the walk runs in an
   instance's space), lit only from behind by a sun 20 degrees off its axis and from the front by the dim world:
   what the camera sees is mostly light that crossed the slab (mean free paths of 0.04 to 0.16 of its thickness);
-- the Subsurface Scattering node on the sphere (no specular layer, the entry at the node's IOR and Roughness).
+- the Subsurface Scattering node on the sphere (no specular layer, the entry at the node's IOR and Roughness);
+- Subsurface Weight 0.5 on the slab: half the diffuse base walks, half stays an opaque diffuse reflector (the
+  choice between the walk and the BSDF with 1 - w of its diffuse base).
 
 Each scene: 32x32 pixels, 32 samples, seeds 1 and 2 in both engines, compared by compare.py (the image, its
 quadrants and 8-32 pixel blocks within 5 sigma of both engines' measured noise plus 1%, CLRT's noise within 1.5x
 the ratio measured in MEASURED_NOISE_RATIO). Measured (PoCL, bpy 5.0.1): the image means agree within 1.3% per
-channel in every case (within 0.6% at 64 samples; the issue asks 3%), the largest excess over a bound 0.35.
+channel in every case (within 0.6% at 64 samples, the slabs within 0.2% at 128 samples and seeds 3, 4; the issue
+asks 3%), the largest excess over a bound 0.35.
 Before the walk existed CLRT rendered Subsurface Weight 1 as the opaque diffuse base: the back-lit slab showed
 only the world it reflects (about 0.15) where Cycles' is 0.5-0.7."""
 
@@ -27,17 +30,18 @@ SIZE = 32
 SAMPLES = 32
 BOUNCES = 8
 
-# label: (shape, base colour, radius, scale, method, anisotropy)
+# label: (shape, base colour, radius, scale, method, anisotropy[, Subsurface Weight: 1])
 CASES = {
     "sphere random walk": ("sphere", (0.8, 0.5, 0.3), (1.0, 1.0, 1.0), 0.2, "RANDOM_WALK", 0.0),
     "sphere skin anisotropic": ("sphere", (0.9, 0.7, 0.6), (1.0, 0.5, 0.25), 0.5, "RANDOM_WALK_SKIN", 0.6),
     "slab random walk": ("slab", (0.8, 0.5, 0.3), (1.0, 1.0, 1.0), 1.0, "RANDOM_WALK", 0.0),
     "slab skin": ("slab", (0.9, 0.9, 0.9), (1.0, 0.5, 0.25), 2.0, "RANDOM_WALK_SKIN", 0.0),
     "sphere subsurface node": ("node", (0.7, 0.6, 0.9), (1.0, 0.6, 0.3), 0.3, "RANDOM_WALK", 0.0),
+    "slab half subsurface": ("slab", (0.8, 0.5, 0.3), (1.0, 1.0, 1.0), 1.0, "RANDOM_WALK", 0.0, 0.5),
 }
 
 
-def subsurface_scene(shape, base, radius, scale, method, anisotropy):
+def subsurface_scene(shape, base, radius, scale, method, anisotropy, weight=1.0):
     import bpy
     scene = scenes.empty_scene(SIZE, SIZE)
     background = scene.world.node_tree.nodes["Background"]
@@ -57,7 +61,7 @@ def subsurface_scene(shape, base, radius, scale, method, anisotropy):
         node.subsurface_method = method
         node.inputs["Base Color"].default_value = (*base, 1)
         node.inputs["Roughness"].default_value = 0.5
-        node.inputs["Subsurface Weight"].default_value = 1.0
+        node.inputs["Subsurface Weight"].default_value = weight
         node.inputs["Subsurface Radius"].default_value = radius
         node.inputs["Subsurface Scale"].default_value = scale
         node.inputs["Subsurface Anisotropy"].default_value = anisotropy
