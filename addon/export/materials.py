@@ -450,6 +450,16 @@ class _TreeWalk:
         closure.subsurface_ior = float(p("Subsurface IOR", 1.4, "subsurface_ior"))
         closure.subsurface_anisotropy = float(p("Subsurface Anisotropy", 0.0, "subsurface_anisotropy"))
         closure.subsurface_method = self.subsurface_method(node, "subsurface_method")
+        self.check_subsurface_radius(node, closure)
+
+    def check_subsurface_radius(self, node, closure):
+        """A channel of Radius x Scale below Cycles' cutoff scatters as the diffuse base in Cycles; CLRT's walk
+        then leaves every channel to the diffuse base (kernels/shade.cl subsurface_choose): named."""
+        if (closure.subsurface_weight > 0 and "subsurface_radius" not in self.pending
+                and "subsurface_scale" not in self.pending
+                and min(closure.subsurface_radius) * closure.subsurface_scale < 1e-8):
+            self.note(f"{node.name}: a Subsurface Radius channel of 0 is not supported (the subsurface share "
+                      f"renders as the diffuse base in every channel)")
 
     @_handles("ShaderNodeSubsurfaceScattering")
     def subsurface_scattering(self, node, weight):
@@ -468,6 +478,7 @@ class _TreeWalk:
                           subsurface_scale=max(float(p("Scale", 0.05, "subsurface_scale")), 0.0),
                           subsurface_anisotropy=float(p("Anisotropy", 0.0, "subsurface_anisotropy")),
                           subsurface_method=self.subsurface_method(node, "falloff"))
+        self.check_subsurface_radius(node, closure)
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
 

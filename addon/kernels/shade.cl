@@ -724,14 +724,17 @@ inline bool volume_scatter(__global const RenderParams *params, const SceneBuffe
  * walk's exit (a white Lambertian surface there, *view the direction it is seen from, *weight the diffuse base's
  * weight w k_diffuse over p times the walk's); otherwise the BSDF keeps 1 - w of its diffuse base and *weight is
  * 1 / (1 - p). One choice between the two estimators, as a closure pick, so the image is their weighted sum. After
- * a diffuse bounce the share scatters as the diffuse base (Cycles: a BSSRDF after a diffuse ancestor is diffuse).
+ * a diffuse bounce the share scatters as the diffuse base (Cycles: a BSSRDF after a diffuse ancestor is diffuse),
+ * and so it does where a channel's mean free path is below SUBSURFACE_MIN_RADIUS (Cycles: that channel alone; the
+ * export warns).
  * False: the walk did not come out (the path ends). */
 inline bool subsurface_choose(const SceneBuffers *scene, const PathState *path, ShadingPoint *sp, const Hit *hit,
                               const uint4 *rng, float time, float3 *view, float3 *weight)
 {
     Surface *s = &sp->surf;
     *weight = (float3)(1.0f);
-    if (!(s->subsurface > 0.0f) || path->lobe_bounces.x > 0 || !(max3(s->subsurface_radius) >= SUBSURFACE_MIN_RADIUS))
+    float3 r = s->subsurface_radius;
+    if (!(s->subsurface > 0.0f) || path->lobe_bounces.x > 0 || !(fmin(r.x, fmin(r.y, r.z)) >= SUBSURFACE_MIN_RADIUS))
         return true;
     float3 wo = *view;
     BsdfVertex bv = bsdf_vertex(s, sp->ns, wo);

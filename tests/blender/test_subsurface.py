@@ -115,7 +115,7 @@ def test_procedural_subsurface_inputs_render_as_their_constants(fresh):
 
 def test_export_reads_the_subsurface_inputs_and_names_christensen_burley(fresh):
     """The Principled BSDF's Subsurface inputs become the closure's fields with no warning for the random walks;
-    Christensen-Burley is named once and exported as Random Walk (Skin); the Subsurface Scattering node becomes a
+    Christensen-Burley is named once and exported as Random Walk (Skin), and so is a Radius with a zero channel; the Subsurface Scattering node becomes a
     closure of Subsurface Weight 1 without a specular layer whose GGX alpha is its Roughness (roughness sqrt)."""
     from .test_materials import convert
     mat, nodes, links, out = scenes.blank_material("Principled SSS")
@@ -135,6 +135,10 @@ def test_export_reads_the_subsurface_inputs_and_names_christensen_burley(fresh):
     surface, warnings, _ = convert(mat)
     assert surface.closures[0].subsurface_method == "random_walk_skin"
     assert len(warnings) == 1 and "Christensen-Burley" in warnings[0]
+    node.subsurface_method = "RANDOM_WALK"
+    node.inputs["Subsurface Radius"].default_value = (1.0, 0.0, 0.5)  # Cycles: G diffuse; CLRT: all channels
+    _, warnings, _ = convert(mat)
+    assert len(warnings) == 1 and "Radius channel of 0" in warnings[0]
 
     mat, nodes, links, out = scenes.blank_material("SSS node")
     node = nodes.new("ShaderNodeSubsurfaceScattering")
