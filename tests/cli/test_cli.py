@@ -30,7 +30,7 @@ def read_image(path):
 
 def make_scene(installed, path, *flags):
     installed.run("-b", "--factory-startup", "--python-exit-code", "1", "--python",
-                  ROOT / "scripts" / "make_demo_blend.py", "--", path, "--size", *SIZE, *flags)
+                  ROOT / "scripts" / "make_demo_blend.py", "--", path, "--room", "--size", *SIZE, *flags)
     return path
 
 

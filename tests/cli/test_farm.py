@@ -115,7 +115,7 @@ def scenes(installed, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("farm_scenes")
     room = tmp / "room.blend"
     installed.run("-b", "--factory-startup", "--python-exit-code", "1", "--python", ROOT / "scripts" /
-                  "make_demo_blend.py", "--", room, "--size", *SIZE, "--animated")  # frames 1-3 differ
+                  "make_demo_blend.py", "--", room, "--room", "--size", *SIZE, "--animated")  # frames 1-3 differ
     out = {}
     for name, samples, limit in (("tiny", SAMPLES, 0.0), ("slow", 3000, 0.0), ("stopped", 200000, 0.5)):
         out[name] = tmp / f"{name}.blend"
