@@ -19,6 +19,7 @@ The render engine is set to CLRT (with its settings) when the add-on is register
 """
 
 import math
+import os
 import sys
 
 import bpy
@@ -295,7 +296,6 @@ def write_hdr(path, rgb):
 
 
 def studio_world(scene):
-    import os
     import tempfile
     path = os.path.join(tempfile.mkdtemp(), "clrt_studio.hdr")
     write_hdr(path, studio_hdri())
@@ -440,6 +440,8 @@ def main(argv):
         build_room(*size, animated=animated)
     else:
         build_showcase(*size, samples=samples)
+    if os.path.exists(paths[0]):
+        os.remove(paths[0])  # so Blender leaves no OUT.blend1 backup beside it
     bpy.ops.wm.save_as_mainfile(filepath=paths[0], compress=True)
     print(f"saved {paths[0]}")
 
