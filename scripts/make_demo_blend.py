@@ -111,7 +111,9 @@ def build_room(width=320, height=240, animated=False):
 # profiles, procedural wood and tiles, and a studio HDRI written as a Radiance .hdr and packed into the .blend.
 
 SHOWCASE_SIZE = (1280, 720)
-SHOWCASE_SAMPLES = 20  # README "The demo": about a minute at 1280x720 on a 2-core CPU, measured
+SHOWCASE_SAMPLES = 20  # README "The demo": the render time at 1280x720 on a 2-core CPU, measured
+LIFT = 0.0003  # objects stand this far above the counter: a face coplanar with the counter top leaves which of
+# the two a ray hits to rounding (measured: the glass base 40% brighter in CLRT than in Cycles when touching)
 
 
 def revolve(name, runs, segments=64):
@@ -256,7 +258,8 @@ def tile_material():
 
 def studio_hdri(width=512, height=256):
     """Linear RGB (height, width, 3), row 0 at the zenith: a warm room below the horizon, a soft grey-blue sky
-    above it, and two bright window strips to the camera's left with a dimmer one to its right. Directions as
+    above it, two bright window strips to the camera's left and a little behind it, and a dimmer, cooler one
+    behind the objects on the right. Directions as
     Blender's equirectangular mapping: u = atan2(y, -x) / 2pi + 0.5, v = elevation / pi + 0.5."""
     import numpy as np
     v = (np.arange(height)[::-1] + 0.5) / height
@@ -266,7 +269,7 @@ def studio_hdri(width=512, height=256):
     up = np.clip(np.sin(elev), 0, 1)[..., None]
     sky = np.array([0.3, 0.34, 0.42]) * (0.35 + 0.65 * up)
     ground = np.array([0.22, 0.16, 0.11]) * np.clip(1 + np.sin(elev), 0, 1)[..., None] ** 2
-    img = np.where(elev[..., None] > 0, sky, ground + 0.0 * sky)
+    img = np.where(elev[..., None] > 0, sky, ground)
 
     def soft_box(az0, az1, el0, el1, radiance, edge=0.03):
         def ramp(x, lo, hi):
@@ -326,34 +329,34 @@ def build_showcase(width=SHOWCASE_SIZE[0], height=SHOWCASE_SIZE[1], samples=SHOW
     place(scene, "Backsplash", wall, tile_material())
 
     glass = principled("Glass", (1.0, 1.0, 1.0), roughness=0.0, IOR=1.5, Transmission_Weight=1.0)
-    tumbler = revolve("Tumbler", [[(0.0, 0.0), (0.036, 0.0), (0.038, 0.002)],
+    tumbler = revolve("Tumbler", [[(0.0, 0.0), (0.036, 0.0)], [(0.036, 0.0), (0.038, 0.002)],
                                   [(0.038, 0.002), (0.041, 0.105)],
                                   [(0.041, 0.105), (0.039, 0.106), (0.037, 0.105)],
                                   [(0.037, 0.105), (0.034, 0.014)],
                                   [(0.034, 0.014), (0.0, 0.012)]])
-    place(scene, "Tumbler", tumbler, glass, location=(-0.085, 0.05, 0.0))
+    place(scene, "Tumbler", tumbler, glass, location=(-0.085, 0.05, LIFT))
     marble = revolve("Marble", [[(0.0, -1.0)] + [(math.sin(math.pi * k / 24), -math.cos(math.pi * k / 24))
                                                  for k in range(1, 24)] + [(0.0, 1.0)]], segments=48)
-    ball = place(scene, "Glass Ball", marble, glass, location=(-0.02, -0.1, 0.022))
+    ball = place(scene, "Glass Ball", marble, glass, location=(-0.02, -0.1, 0.022 + LIFT))
     ball.scale = (0.022,) * 3
 
     chrome = principled("Chrome", (0.95, 0.93, 0.88), roughness=0.04, metallic=1.0)
-    sphere = place(scene, "Chrome Ball", marble.copy(), chrome, location=(0.02, -0.02, 0.034))
+    sphere = place(scene, "Chrome Ball", marble.copy(), chrome, location=(0.02, -0.02, 0.034 + LIFT))
     sphere.scale = (0.034,) * 3
 
     brushed = principled("Brushed Steel", (0.75, 0.75, 0.76), roughness=0.3, metallic=1.0, Anisotropic=0.85)
     canister = revolve("Canister", [[(0.0, 0.0), (0.032, 0.0)], [(0.032, 0.0), (0.032, 0.15)],
                                     [(0.032, 0.15), (0.03, 0.152)], [(0.03, 0.152), (0.0, 0.152)]])
-    place(scene, "Canister", canister, brushed, location=(0.0, 0.17, 0.0))
+    place(scene, "Canister", canister, brushed, location=(0.0, 0.17, LIFT))
 
     glaze = principled("Glazed Ceramic", (0.02, 0.19, 0.24), roughness=0.5, Coat_Weight=1.0, Coat_Roughness=0.03)
-    mug = revolve("Mug", [[(0.0, 0.0), (0.036, 0.0), (0.04, 0.006)], [(0.04, 0.006), (0.042, 0.09)],
+    mug = revolve("Mug", [[(0.0, 0.0), (0.036, 0.0)], [(0.036, 0.0), (0.04, 0.006)], [(0.04, 0.006), (0.042, 0.09)],
                           [(0.042, 0.09), (0.039, 0.092), (0.037, 0.09)], [(0.037, 0.09), (0.035, 0.012)],
                           [(0.035, 0.012), (0.0, 0.01)]])
-    place(scene, "Mug", mug, glaze, location=(0.105, 0.09, 0.0), rotation=(0, 0, math.radians(200)))
+    place(scene, "Mug", mug, glaze, location=(0.105, 0.09, LIFT), rotation=(0, 0, math.radians(200)))
     bpy.ops.mesh.primitive_torus_add(major_radius=0.022, minor_radius=0.0055, major_segments=32, minor_segments=12,
                                      location=(0.105 + 0.048 * math.cos(math.radians(200)),
-                                               0.09 + 0.048 * math.sin(math.radians(200)), 0.048),
+                                               0.09 + 0.048 * math.sin(math.radians(200)), 0.048 + LIFT),
                                      rotation=(math.radians(90), 0, math.radians(200 + 90)))
     handle = bpy.context.object
     handle.name = "Mug Handle"
@@ -361,7 +364,7 @@ def build_showcase(width=SHOWCASE_SIZE[0], height=SHOWCASE_SIZE[1], samples=SHOW
     handle.data.polygons.foreach_set("use_smooth", [True] * len(handle.data.polygons))
 
     plastic = principled("Orange Plastic", (0.8, 0.18, 0.03), roughness=0.28)
-    bpy.ops.mesh.primitive_cube_add(size=0.045, location=(0.095, -0.075, 0.0225),
+    bpy.ops.mesh.primitive_cube_add(size=0.045, location=(0.095, -0.075, 0.0225 + LIFT),
                                     rotation=(0, 0, math.radians(30)))
     cube = bpy.context.object
     cube.name = "Plastic Cube"
@@ -403,7 +406,6 @@ def build_showcase(width=SHOWCASE_SIZE[0], height=SHOWCASE_SIZE[1], samples=SHOW
     scene.view_settings.view_transform = 'AgX'
     scene.view_settings.look = 'AgX - Medium High Contrast'
     scene.frame_start = scene.frame_end = 1
-    scene.cycles.samples = 256  # for the comparison with Cycles (README, "The demo")
     if hasattr(scene, "clrt"):
         scene.render.engine = 'CLRT'
         c = scene.clrt
