@@ -15,13 +15,16 @@ def program_defines(scene_bvh, shader_programs=True, motion=None, volumes=False)
     (`shader_programs` False), which leaves the interpreter out of the build (kernels/types.h); CLRT_FEATURE_MOTION
     1 where something moves over the shutter (`motion`; None: where the SceneBVH has moving instances), else 0,
     which leaves motion blur's code out (kernels/types.h); CLRT_FEATURE_VOLUME 1 only where the scene has a World
-    or material Volume (`volumes`), so a surface-only build is unchanged."""
+    or material Volume (`volumes`), so a surface-only build is unchanged; CLRT_FEATURE_ROUND 1 only where an
+    instance holds round primitives (point clouds, curves: SceneBVH.has_round), so a triangle-only build is
+    unchanged."""
     if motion is None:
         motion = scene_bvh_moves(scene_bvh)
     return {"BVH_STACK_SIZE": round_up(scene_bvh.blas_stack_size, STACK_ROUNDING),
             "TLAS_STACK_SIZE": round_up(scene_bvh.tlas_stack_size, STACK_ROUNDING),
             "CLRT_FEATURE_SVM": int(bool(shader_programs)), "CLRT_FEATURE_MOTION": int(bool(motion)),
-            "CLRT_FEATURE_VOLUME": int(bool(volumes))}
+            "CLRT_FEATURE_VOLUME": int(bool(volumes)),
+            "CLRT_FEATURE_ROUND": int(bool(getattr(scene_bvh, "has_round", False)))}
 
 
 def scene_bvh_moves(scene_bvh):

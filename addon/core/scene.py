@@ -12,6 +12,7 @@ import numpy as np
 from . import gpu_types as gt
 from .camera import Camera
 from .errors import SceneError
+from . import round_primitives as rp
 from .materials import closures_from_json, closures_to_json, principled_closures, validate_closures
 from .svm import Program
 from .textures import Texture
@@ -120,6 +121,12 @@ class SceneArrays:
     # boundary 1 where its Surface is unlinked (the mesh only bounds the volume: rays pass it). None: no volume.
     world_volume: np.ndarray = None
     material_volume: np.ndarray = None
+    # Round primitives (core/round_primitives.py: point clouds as spheres, curves as round cone segments):
+    # mesh_kinds (K,) int32 per mesh, MESH_TRIANGLES or MESH_ROUND; round_primitives (N, 8) float32, for each
+    # triangle row of a round mesh its (a.xyz, ra, b.xyz, rb) (other rows: zeros). normalized() makes a round
+    # mesh's triangle rows the stand-ins (lo, hi, hi) of the primitives' boxes. None: every mesh is triangles.
+    mesh_kinds: np.ndarray = None
+    round_primitives: np.ndarray = None
 
     PRINCIPLED_DEFAULTS = {"material_metallic": 0.0, "material_roughness": 0.5, "material_ior": 1.5,
                            "material_specular_ior_level": 0.0}
@@ -137,6 +144,10 @@ class SceneArrays:
         tris = np.ascontiguousarray(self.triangles, dtype=np.float32)
         if tris.ndim != 3 or tris.shape[1:] != (3, 3):
             raise SceneError(f"triangles must have shape (N, 3, 3), not {tris.shape}")
+        kinds, prims, round_rows = self._normalized_round(tris)
+        if round_rows is not None:
+            tris = tris.copy()
+            tris[round_rows] = rp.proxy_triangles(prims[round_rows])
         check_finite_triangles(tris)
         n = tris.shape[0]
         normals = geometric_normals(tris) if self.normals is None else np.asarray(self.normals, np.float32)
@@ -145,6 +156,10 @@ class SceneArrays:
         uvs = np.zeros((n, 3, 2), np.float32) if self.uvs is None else np.asarray(self.uvs, np.float32)
         if uvs.shape != (n, 3, 2):
             raise SceneError(f"uvs must have shape ({n}, 3, 2), not {uvs.shape}")
+        if round_rows is not None:  # the device computes a round primitive's normal at the hit; UV is 0
+            normals, uvs = normals.copy(), uvs.copy()
+            normals[round_rows] = 0.0
+            uvs[round_rows] = 0.0
         albedo = np.atleast_2d(np.asarray(self.material_albedo, np.float32))
         emission = np.atleast_2d(np.asarray(self.material_emission, np.float32))
         if albedo.shape[1:] != (3,) or emission.shape != albedo.shape or albedo.shape[0] == 0:
@@ -209,6 +224,7 @@ class SceneArrays:
             if self.world_program.emission < 0:
                 raise SceneError("world: its shader program gives no radiance (emission register)")
         normalized.world_program = self.world_program
+        normalized.mesh_kinds, normalized.round_primitives = kinds, prims
         if self.corner_colors is not None:
             colors = np.ascontiguousarray(self.corner_colors, np.float32)
             if colors.shape != (n, 3, 4):
@@ -274,6 +290,41 @@ class SceneArrays:
                 raise SceneError(f"{name}: coefficients must not be negative, anisotropy within (-1, 1)")
             setattr(normalized, name, value)
         return normalized
+
+    def _normalized_round(self, tris):
+        """(mesh_kinds or None, round_primitives or None, a boolean mask of the round meshes' triangle rows or
+        None), checked."""
+        if self.mesh_kinds is None:
+            if self.round_primitives is not None:
+                raise SceneError("round_primitives need mesh_kinds saying which meshes hold them")
+            return None, None, None
+        kinds = np.asarray(self.mesh_kinds, np.int32).reshape(-1)
+        meshes = np.array([[0, tris.shape[0]]], np.int64) if self.meshes is None else np.asarray(self.meshes,
+                                                                                                  np.int64)
+        if kinds.shape[0] != meshes.shape[0] or not np.isin(kinds, rp.MESH_KINDS).all():
+            raise SceneError(f"mesh_kinds must give one of {rp.MESH_KINDS} for each of the {meshes.shape[0]} meshes")
+        if not (kinds == rp.MESH_ROUND).any():
+            return kinds, None, None
+        if self.round_primitives is None:
+            raise SceneError("a round mesh (mesh_kinds) needs round_primitives")
+        prims = np.ascontiguousarray(self.round_primitives, np.float32)
+        try:
+            rp.check_round_primitives(prims)
+        except ValueError as e:
+            raise SceneError(str(e)) from None
+        if prims.shape[0] != tris.shape[0]:
+            raise SceneError(f"round_primitives must have one row per triangle row ({tris.shape[0]}), "
+                             f"not {prims.shape[0]}")
+        rows = np.zeros(tris.shape[0], bool)
+        for (first, count), kind in zip(meshes, kinds):
+            if kind == rp.MESH_ROUND:
+                rows[first:first + count] = True
+        return kinds, prims, rows
+
+    @property
+    def has_round_primitives(self):
+        """Whether a mesh holds round primitives (the kernels then build with CLRT_FEATURE_ROUND)."""
+        return self.mesh_kinds is not None and bool((np.asarray(self.mesh_kinds) == rp.MESH_ROUND).any())
 
     @property
     def has_volumes(self):
@@ -366,6 +417,8 @@ class SceneArrays:
         float32), normals by the inverse transpose, material slots resolved to materials. For tests and tools that
         want world-space triangles; the renderer itself never needs it."""
         s = self.normalized()
+        if s.has_round_primitives:
+            raise SceneError("a scene with round primitives (point clouds, curves) cannot be flattened to triangles")
         parts = {"t": [], "n": [], "uv": [], "m": [], "c": [], "a": []}
         for row in s.instances:
             first, count = (int(v) for v in s.meshes[row["mesh"]])
@@ -433,6 +486,8 @@ class SceneArrays:
                 "corner_attributes": s.corner_attributes,
                 "attribute_names_json": np.array(json.dumps(s.attribute_names))}),
             **({} if s.instance_motion is None else {"instance_motion": s.instance_motion}),
+            **({} if s.mesh_kinds is None else {"mesh_kinds": s.mesh_kinds}),
+            **({} if s.round_primitives is None else {"round_primitives": s.round_primitives}),
             **({} if cam.motion is None else {"camera_motion": np.asarray(cam.motion, np.float64)}),
             **({} if cam.shutter_curve is None else {"camera_shutter_curve": np.asarray(cam.shutter_curve)}),
             **({} if s.instance_attributes is None else {
@@ -474,7 +529,8 @@ class SceneArrays:
                                                      "instance_random", "corner_colors", "corner_attributes",
                                                      "instance_attributes", "instance_pass_index",
                                                      "material_pass_index", "mist", "instance_motion",
-                                                     "world_volume", "material_volume") if name in z.files},
+                                                     "world_volume", "material_volume", "mesh_kinds",
+                                                     "round_primitives") if name in z.files},
                        attribute_names=(json.loads(str(z["attribute_names_json"])) if "attribute_names_json" in z.files
                                         else None),
                        **(json.loads(str(z["cryptomatte_names_json"])) if "cryptomatte_names_json" in z.files

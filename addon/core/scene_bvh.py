@@ -10,12 +10,13 @@ BVH of the scene and the TLAS is a single leaf, so traversal does the same arith
 
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from . import gpu_types as gt
 from . import motion
+from . import round_primitives as rp
 from .bvh import BVH, build_box_tree, build_bvh, _offset_refs
 
 # A transformed instance's world box is widened by this much of its largest coordinate: the ray moved into object
@@ -37,6 +38,8 @@ class SceneBVH:
     # (M * 8, 4) float32: the moving instances' motion records (core/motion.py; Instance.scale.y points in), one
     # placeholder row where nothing moves
     motion: np.ndarray = None
+    # whether an instance holds round primitives (INSTANCE_ROUND: the kernels build with CLRT_FEATURE_ROUND)
+    has_round: bool = False
 
     @property
     def blas_stack_size(self):
@@ -68,10 +71,16 @@ def build_scene_bvh(scene, blas_for=None, progress=None):
     used[table["mesh"]] = True
     blas = [None] * meshes.shape[0]
     todo = [int(k) for k in np.flatnonzero(used & (meshes[:, 1] > 0))]
+    kinds = getattr(scene, "mesh_kinds", None)
+    round_mesh = np.zeros(meshes.shape[0], bool) if kinds is None else np.asarray(kinds) == rp.MESH_ROUND
 
     def one(k):
         first, count = int(meshes[k, 0]), int(meshes[k, 1])
-        return blas_for(k, None if scene.triangles is None else scene.triangles[first:first + count])
+        bvh = blas_for(k, None if scene.triangles is None else scene.triangles[first:first + count])
+        if round_mesh[k]:  # built over the primitives' box stand-ins; the leaves get the primitives themselves
+            bvh = replace(bvh, triangles=rp.pack_round(scene.round_primitives[first:first + count],
+                                                       bvh.triangle_order))
+        return bvh
 
     if len(todo) <= 1:
         for k in todo:
@@ -96,7 +105,7 @@ def build_scene_bvh(scene, blas_for=None, progress=None):
         identity &= ~moving
     tlas = build_box_tree(lo, hi)
     order = keep[tlas.order]
-    records = _instance_records(table[order], identity[tlas.order], roots)
+    records = _instance_records(table[order], identity[tlas.order], roots, round_mesh)
     motion_records = np.zeros((1, 4), np.float32)  # a placeholder where nothing moves
     moved = np.flatnonzero(moving[tlas.order])
     if moved.size:
@@ -106,7 +115,8 @@ def build_scene_bvh(scene, blas_for=None, progress=None):
     bounds = np.stack([lo.min(axis=0), hi.max(axis=0)]) if keep.size else np.zeros((2, 3), np.float32)
     depth = max((b.depth for b in blas if b is not None), default=1)
     return SceneBVH(blas=blas, nodes=nodes, triangles=packed, blas_root=roots, tlas=tlas, instance_order=order,
-                    instances=records, bounds=bounds.astype(np.float32), blas_depth=depth, motion=motion_records)
+                    instances=records, bounds=bounds.astype(np.float32), blas_depth=depth, motion=motion_records,
+                    has_round=bool(round_mesh[table["mesh"][keep]].any()) if keep.size else False)
 
 
 def _concatenate(blas, mesh_first):
@@ -166,8 +176,9 @@ def _motion_box(mesh_bounds, steps):
             np.nextafter((hi + margin).astype(np.float32), np.float32(np.inf)))
 
 
-def _instance_records(rows, identity, roots):
-    """gpu_types.INSTANCE records for INSTANCE_INPUT rows."""
+def _instance_records(rows, identity, roots, round_mesh=None):
+    """gpu_types.INSTANCE records for INSTANCE_INPUT rows; `round_mesh` (K,) says which meshes hold round
+    primitives (INSTANCE_ROUND)."""
     rec = np.zeros(rows.shape[0], gt.INSTANCE)
     m = rows["matrix"]
     inv = np.linalg.inv(m[:, :3, :3]) if rows.size else np.zeros((0, 3, 3))
@@ -180,6 +191,8 @@ def _instance_records(rows, identity, roots):
     det = np.linalg.det(m[:, :3, :3]) if rows.size else np.zeros(0)
     flags = rows["visibility"] & gt.INSTANCE_VISIBLE_ALL
     flags = flags | np.where(identity, gt.INSTANCE_IDENTITY, 0) | np.where(det < 0, gt.INSTANCE_MIRRORED, 0)
+    if round_mesh is not None and rows.size:
+        flags = flags | np.where(round_mesh[rows["mesh"]], gt.INSTANCE_ROUND, 0)
     rec["info"][:, 0] = roots[rows["mesh"]]
     rec["info"][:, 1] = rows["slot_offset"]
     rec["info"][:, 2] = flags

@@ -305,6 +305,15 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     float w = 1.0f - hit->u - hit->v;
     float3 ns = w * sp.sh.n0.xyz + hit->u * sp.sh.n1.xyz + hit->v * sp.sh.n2.xyz;
     float3 ng = sp.sh.ng.xyz;
+#if CLRT_FEATURE_ROUND
+    if (inst.info.z & INSTANCE_ROUND) { /* a round primitive: the traversal's object-space normal (kernels/round.cl) */
+        float3 n = (float3)(as_float(hit->pad0), as_float(hit->pad1), as_float(hit->pad2));
+        if (!(inst.info.z & INSTANCE_IDENTITY)) n = normalize_or_zero(instance_normal_to_world(&inst, n));
+        ns = ng = n;
+        sp.sh.ng.xyz = n;
+        sp.uv = (float2)(0.0f);
+    }
+#endif
     ns = dot(ns, ns) > 0.0f ? normalize(ns) : ng;
     bool backface = dot(ng, dir) > 0.0f;
     /* Surfaces are two-sided: face both normals towards the incoming ray. */

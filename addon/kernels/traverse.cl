@@ -10,6 +10,7 @@
 #include "material.cl"
 #include "instance.cl"
 #include "work_list.cl"
+#include "round.cl"
 
 #ifndef BVH_STACK_SIZE
 #error "BVH_STACK_SIZE must be defined by the host from the BVH depth"
@@ -174,6 +175,31 @@ HOT_INLINE bool trace_mesh(__global const BVHNode *nodes, __global const PackedT
         if (IS_LEAF(ref)) {
             int first = LEAF_FIRST(ref);
             int count = LEAF_COUNT(ref);
+#if CLRT_FEATURE_ROUND
+            if (inst->info.z & INSTANCE_ROUND) { /* round primitives (kernels/round.cl); their normal rides in the hit */
+                for (int k = 0; k < count; ++k) {
+                    __global const PackedTriangle *rec = &tris[first + k];
+                    float t, u;
+                    float3 n;
+                    if (hit_round(rec, org, dir, tmin, hit->t, &t, &u, &n)) {
+                        int prim = as_int(rec->v0.w);
+                        if (!hit_is_opaque(alpha, rec, inst, prim, 0.0f, 0.0f)) continue;
+                        hit->t = t;
+                        hit->u = u;
+                        hit->v = 0.0f;
+                        hit->prim = prim;
+                        hit->instance = instance;
+                        hit->pad0 = as_int(n.x);
+                        hit->pad1 = as_int(n.y);
+                        hit->pad2 = as_int(n.z);
+                        found = true;
+                        if (any_hit) return true;
+                    }
+                }
+                if (!pop_subtree(stack, stack_t, &sp, hit->t, &ref)) return found;
+                continue;
+            }
+#endif
             for (int k = 0; k < count; ++k) {
                 __global const PackedTriangle *tri = &tris[first + k];
                 float t, u, v;

@@ -64,6 +64,7 @@ typedef struct {
 #define INSTANCE_VISIBLE_SHADOW 16 /* it casts shadows */
 #define INSTANCE_VISIBLE_ALL (INSTANCE_VISIBLE_CAMERA | INSTANCE_VISIBLE_BOUNCE | INSTANCE_VISIBLE_SHADOW)
 #define INSTANCE_MOTION 32         /* transform motion blur: the matrices follow the ray's time (kernels/motion.cl) */
+#define INSTANCE_ROUND 64          /* its mesh holds round primitives, not triangles (kernels/round.cl) */
 
 /* One instance of a mesh: a leaf entry of the top-level BVH. The ray moves into object space with to_object
  * (the parameter t is the same in both spaces: the direction is transformed, not normalised); normals come back
@@ -228,6 +229,11 @@ typedef struct {
  * and arithmetic exactly (scripts/determinism.py). */
 #ifndef CLRT_FEATURE_VOLUME
 #define CLRT_FEATURE_VOLUME 1
+#endif
+/* Round primitives (core/round_primitives.py: point clouds, curves): 1 builds their intersection and shading
+ * normal; a scene of triangles only is built with 0 and keeps its kernels' code and arithmetic exactly. */
+#ifndef CLRT_FEATURE_ROUND
+#define CLRT_FEATURE_ROUND 1
 #endif
 #define SVM_UNBOUND 255
 
