@@ -8,9 +8,10 @@ import numpy as np
 
 from ..core import SceneArrays, light_table, visible_to_camera
 from ..core import gpu_types as gt
+from ..core import round_primitives as rp
 from ..core.errors import RenderCancelled
 from ..core.scene import instance_table
-from . import attributes, camera, lights, materials, meshes, textures, world
+from . import attributes, camera, lights, materials, meshes, round_geometry, textures, world
 from . import motion as shutter
 
 CANCEL_CHECK_EVERY = 32  # instances between two looks at Esc (mesh reads look between their steps as well)
@@ -61,6 +62,7 @@ class _Geometry:
         self.mesh_index = {}  # mesh key -> index into the mesh lists, None for a mesh with nothing to render
         self.positions, self.normals, self.uvs, self.slots = [], [], [], []
         self.colors = []  # per mesh: (N, 3, 4) corner colours or None (Color Attribute)
+        self.round = []  # per mesh: (N, 8) round primitives (point clouds, curves) or None (triangles)
         self.locals, self.kept = [], []  # per mesh: its LocalMesh, and the triangles kept of it (None: all)
         self.channels = []  # per mesh: attribute name -> (N, 3, 4) channel values, None where the mesh lacks it
         self.first = 0
@@ -85,7 +87,10 @@ class _Geometry:
             positions, normals, slots = local.positions, local.normals, local.slots
             uvs = local.uvs if local.uvs is not None else np.zeros((local.triangle_count, 3, 2), np.float32)
             colors = getattr(local, "colors", None)
+            prims = local.round_primitives
             finite = np.isfinite(positions).all(axis=(1, 2))
+            if prims is not None:
+                finite &= np.isfinite(prims).all(axis=1)
             kept = None if finite.all() else finite
             if not finite.all():
                 bad = int(np.count_nonzero(~finite))
@@ -93,6 +98,7 @@ class _Geometry:
                           f"vertex coordinates")
                 positions, normals, uvs, slots = positions[finite], normals[finite], uvs[finite], slots[finite]
                 colors = None if colors is None else colors[finite]
+                prims = None if prims is None else prims[finite]
                 self.skipped_triangles += bad
             if positions.shape[0]:
                 normals, uvs = meshes.finite_shading(positions, normals, uvs)
@@ -104,6 +110,7 @@ class _Geometry:
                 self.slots.append(slots)
                 self.colors.append(None if colors is None else
                                    np.where(np.isfinite(colors), colors, 0.0).astype(np.float32))
+                self.round.append(prims)
                 self.rows.append((self.first, positions.shape[0]))
                 self.locals.append(local)
                 self.kept.append(kept)
@@ -121,6 +128,10 @@ class _Geometry:
         if not wanted:
             return
         local, kept = self.locals[mesh], self.kept[mesh]
+        if local.round_primitives is not None:  # point clouds and curves carry no named attributes yet
+            for name in wanted:
+                have[name] = None
+            return
 
         def read(bpy_mesh):
             for name in wanted:
@@ -199,7 +210,18 @@ class _Geometry:
                 "instance_pass_index": np.asarray(self.inst_pass_index, np.int32),
                 "object_names": list(self.inst_names), "asset_names": list(self.inst_assets),
                 "corner_colors": self._corner_colors(), **self._corner_attributes(attribute_names),
-                **self._instance_attributes(instance_keys), "instance_motion": self._instance_motion()}
+                **self._instance_attributes(instance_keys), "instance_motion": self._instance_motion(),
+                **self._round_primitives()}
+
+    def _round_primitives(self):
+        """mesh_kinds and round_primitives (core/round_primitives.py) where a mesh is a point cloud or curves;
+        nothing otherwise."""
+        if all(r is None for r in self.round):
+            return {}
+        kinds = np.array([rp.MESH_TRIANGLES if r is None else rp.MESH_ROUND for r in self.round], np.int32)
+        return {"mesh_kinds": kinds,
+                "round_primitives": np.concatenate([np.zeros((p.shape[0], rp.ROUND_FLOATS), np.float32) if r is None
+                                                    else r for p, r in zip(self.positions, self.round)])}
 
     def _instance_motion(self):
         """(I, 2, 4, 4) matrices at the shutter's start and end (motion blur), None where no instance has any."""
@@ -256,6 +278,8 @@ def _mesh_key(inst, obj):
     data = obj.data
     if obj.type == "MESH" and data is not None:
         return ("mesh", data.as_pointer())
+    if obj.type in meshes.ROUND_TYPES and data is not None:
+        return (obj.type, data.as_pointer())
     return ("object", obj.as_pointer())
 
 
@@ -273,6 +297,10 @@ def _with_mesh(obj, use):
 
 
 def _read_geometry(obj, check=None):
+    if obj.type == "POINTCLOUD":
+        return round_geometry.read_point_cloud(obj.data)
+    if obj.type == "CURVES":
+        return round_geometry.read_curves(obj.data)
     if obj.type == "MESH":
         return meshes.read_mesh(obj.data, check)
     mesh = obj.to_mesh()
@@ -329,6 +357,8 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
             continue
         if obj.type not in meshes.GEOMETRY_TYPES:
             continue
+        if obj.type == "MESH":
+            _warn_particle_hair(obj, warn)
         visibility = _ray_visibility(obj)
         if not visibility:
             continue
@@ -380,6 +410,15 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     stats.shader_programs = table.program_bytes()
     stats.warnings = warn.messages
     return arrays, stats
+
+
+def _warn_particle_hair(obj, warn):
+    """Particle-system hair is not in the depsgraph as Curves: say so rather than render the emitter alone."""
+    for system in getattr(obj, "particle_systems", ()):
+        settings = system.settings
+        if settings.type == "HAIR" and settings.render_type == "PATH":
+            warn(f"Object {obj.name!r}: particle hair {system.name!r} is not rendered (convert it to a Curves "
+                 f"object: Object > Convert > Curves)")
 
 
 def _asset_name(obj):

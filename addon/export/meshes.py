@@ -7,15 +7,17 @@ from . import attributes, canonical
 
 # Object types whose geometry CLRT reads. Curves, surfaces and text evaluate (since Blender 3.0) to a geometry set
 # whose mesh the depsgraph lists as a separate instance of type MESH, so those objects themselves are skipped;
-# metaballs are converted with to_mesh().
-GEOMETRY_TYPES = {"MESH", "META"}
+# metaballs are converted with to_mesh(); point clouds and hair curves (CURVES) become round primitives
+# (export/round_geometry.py).
+GEOMETRY_TYPES = {"MESH", "META", "POINTCLOUD", "CURVES"}
+ROUND_TYPES = {"POINTCLOUD", "CURVES"}
 
 
 class LocalMesh:
     """One mesh datablock's triangles in its own space; read once and shared by every instance."""
 
     __slots__ = ("positions", "normals", "uvs", "slots", "colors", "corner_loops", "corner_verts", "tri_faces",
-                 "attributes")
+                 "attributes", "round_primitives")
 
     def __init__(self, positions, normals, uvs, slots, colors=None, corner_loops=None, corner_verts=None,
                  tri_faces=None):
@@ -28,6 +30,8 @@ class LocalMesh:
         # attributes (export/attributes.py) are read through them when a material asks for one
         self.corner_loops, self.corner_verts, self.tri_faces = corner_loops, corner_verts, tri_faces
         self.attributes = {}  # name -> (N, 3, 4) float32 channel values, or None: the mesh has no such attribute
+        # (N, 8) float32 round primitives (core/round_primitives.py) of a point cloud or curves; None: triangles
+        self.round_primitives = None
 
     @property
     def triangle_count(self):

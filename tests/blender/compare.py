@@ -58,6 +58,9 @@ CHANNELS = "RGB"
 MEASURED_NOISE_RATIO = {
     # tests/blender/test_volumes.py: homogeneous volumes (world fog: distance sampling only, no equiangular)
     "volume_fog_spot": 1.40,
+    "point_cloud_spheres": 1.19,  # tests/blender/test_round_primitives.py
+    "hair_curves_on_a_sphere_side": 1.01,
+    "hair_curves_on_a_sphere_above": 1.12,
     "volume_fog_sun_and_point": 2.42,
     "volume_scatter_cube": 1.71,
     "volume_scatter_cube_volume_bounces_4": 1.30,
