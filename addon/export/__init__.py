@@ -388,6 +388,10 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
                                for kind, name in channels.instance_keys], obj.pass_index,
                               None if motion is None else motion.instance(shutter.instance_key(inst), matrix),
                               _asset_name(obj))
+    if any(r is not None for r in geometry.round) and _curve_shape(depsgraph.scene) == "RIBBONS" and \
+            any(inst.object.type == "CURVES" for inst in depsgraph.object_instances):
+        warn("Curves are rendered as 3D curves (round tubes), not as Cycles' Rounded Ribbons (Render > Curves > "
+             "Shape)")
     stats.objects = geometry.drop_unplaceable()
     stats.skipped_triangles = geometry.skipped_triangles
     scene = depsgraph.scene
@@ -410,6 +414,12 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     stats.shader_programs = table.program_bytes()
     stats.warnings = warn.messages
     return arrays, stats
+
+
+def _curve_shape(scene):
+    """Cycles' curve shape setting (Render > Curves > Shape: RIBBONS or THICK), None without the Cycles add-on."""
+    settings = getattr(scene, "cycles_curves", None)
+    return getattr(settings, "shape", None)
 
 
 def _warn_particle_hair(obj, warn):

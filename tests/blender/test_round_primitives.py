@@ -147,3 +147,22 @@ def test_hair_curves_on_a_sphere_match_cycles(fresh, bpy_clrt, view):
     assert np.isclose(prims[:, 3].max(), 0.03) and np.isclose(prims[:, 7].min(), 0.012)
     ca, cb, ya, yb = _renders(scene)
     compare.compare(ca, cb, ya, yb, f"hair curves on a sphere {view}")
+
+
+def test_particle_hair_and_ribbons_warn(fresh, bpy_clrt):
+    """Particle-system hair is not exported (the depsgraph gives no Curves for it): the report says so; and curves
+    under Cycles' default Rounded Ribbons shape say they render as 3D curves."""
+    import bpy
+    from addon.export import export_scene
+    scene = hair_scene("side")
+    scene.cycles_curves.shape = 'RIBBONS'
+    bpy.ops.mesh.primitive_plane_add(size=1.0, location=(0, 0, -0.9))
+    plane = bpy.context.active_object
+    modifier = plane.modifiers.new("Hair", 'PARTICLE_SYSTEM')
+    modifier.particle_system.settings.type = 'HAIR'
+    _, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert any("particle hair" in w and plane.name in w for w in stats.warnings), stats.warnings
+    assert any("Rounded Ribbons" in w for w in stats.warnings), stats.warnings
+    scene.cycles_curves.shape = 'THICK'
+    _, stats = export_scene(bpy.context.evaluated_depsgraph_get())
+    assert not any("Rounded Ribbons" in w for w in stats.warnings), stats.warnings
