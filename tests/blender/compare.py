@@ -61,6 +61,7 @@ MEASURED_NOISE_RATIO = {
     "point_cloud_spheres": 1.19,  # tests/blender/test_round_primitives.py
     "hair_curves_on_a_sphere_side": 1.01,
     "hair_curves_on_a_sphere_above": 1.12,
+    "hair_curves_on_a_sphere_bent": 1.03,
     "volume_fog_sun_and_point": 2.42,
     "volume_scatter_cube": 1.71,
     "volume_scatter_cube_volume_bounces_4": 1.30,

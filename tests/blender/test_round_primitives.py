@@ -5,8 +5,10 @@
 - A grid of straight hair curves on a sphere (a Curves object, each hair along the sphere's normal, radius tapering
   along it), as Cycles' 3D curves, with a Principled BSDF; rendered from two sides.
 
-The hairs are straight so that the curve's interpolation (Catmull-Rom in CLRT's tessellation, Cycles' own cubic)
-does not enter: only the round tube, its radius along the curve and its shading normal do.
+The straight hairs (side, above) leave the curve's interpolation out: only the round tube, its radius along the
+curve and its shading normal enter. The bent ones (each hair's two middle points pushed 0.3 sideways, a hook)
+test the tessellation: Catmull-Rom through the points, 8 pieces per span, passes (worst block 0.68 of its bound),
+while straight pieces between the points fail (an 8x8 block at 1.07x its bound).
 
 Tolerance: compare.py's bound (whole image, quadrants, 32/16/8-pixel blocks per channel within 5 sigma of both
 engines' noise + 1%); the noise ratios are measured into compare.MEASURED_NOISE_RATIO.
@@ -92,7 +94,13 @@ def hair_scene(view):
         for phi in np.linspace(0.0, 2 * np.pi, 16, endpoint=False):
             roots.append((np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)))
     roots = np.array(roots)
-    points = np.concatenate([roots[:, None] * (0.6 + 0.45 * np.linspace(0, 1, 4))[None, :, None]]).reshape(-1, 3)
+    along = np.linspace(0, 1, 4)
+    points = roots[:, None] * (0.6 + 0.45 * along)[None, :, None]
+    if view == "bent":  # each hair's middle points pushed sideways (around Z): a hook, far from its polyline
+        side = np.cross(roots, (0.0, 0.0, 1.0))
+        side /= np.maximum(np.linalg.norm(side, axis=1, keepdims=True), 1e-9)
+        points = points + 0.3 * np.array([0.0, 1.0, 1.0, 0.0])[None, :, None] * side[:, None]
+    points = points.reshape(-1, 3)
     radius = np.tile(np.linspace(0.03, 0.012, 4), roots.shape[0])
     curves = bpy.data.hair_curves.new("Hair")
     curves.add_curves([4] * roots.shape[0])
@@ -104,6 +112,8 @@ def hair_scene(view):
     scene.collection.objects.link(obj)
     if view == "side":
         scenes.add_camera((0.0, -4.0, 0.4), (0, 0, 0.1), lens=45.0)
+    elif view == "bent":
+        scenes.add_camera((0.0, -2.2, 2.0), (0, 0, 0.4), lens=40.0)
     else:
         scenes.add_camera((0.0, -2.0, 3.8), (0, 0, 0.2), lens=45.0)
     return scene
@@ -137,7 +147,7 @@ def test_point_cloud_spheres_match_cycles(fresh, bpy_clrt):
     compare.compare(ca, cb, ya, yb, "point cloud spheres")
 
 
-@pytest.mark.parametrize("view", ["side", "above"])
+@pytest.mark.parametrize("view", ["side", "above", "bent"])
 def test_hair_curves_on_a_sphere_match_cycles(fresh, bpy_clrt, view):
     scene = hair_scene(view)
     prims, _, _ = _exported_round(bpy_clrt)
