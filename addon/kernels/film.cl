@@ -30,6 +30,9 @@ inline float3 shadow_transmittance(const SceneBuffers *scene, const AlphaTest *a
         float handedness;
         Instance inst = instance_for_time(scene->instances, scene->motion, h.instance, time);
         TriangleShading sh = hit_shading(scene->shading, &inst, scene->material_slots, &h, &handedness);
+#if CLRT_FEATURE_ROUND
+        if (inst.info.z & INSTANCE_ROUND) sh.ng.xyz = round_hit_normal(&inst, &h); /* which side it crosses */
+#endif
         int material = SHADING_MATERIAL(sh);
         int flags = scene->materials[material].info.y;
         if (!(flags & MATERIAL_VOLUME_BOUNDARY)) break;

@@ -87,6 +87,14 @@ HOT_INLINE TriangleShading hit_shading(__global const TriangleShading *shading, 
     return sh;
 }
 
+/* The world-space outward normal of a hit on a round primitive (INSTANCE_ROUND): the traversal left it, in the
+ * mesh's space, in the hit's pad fields (kernels/traverse.cl). */
+HOT_INLINE float3 round_hit_normal(const Instance *inst, const Hit *hit)
+{
+    float3 n = (float3)(as_float(hit->pad0), as_float(hit->pad1), as_float(hit->pad2));
+    return (inst->info.z & INSTANCE_IDENTITY) ? n : normalize_or_zero(instance_normal_to_world(inst, n));
+}
+
 /* The record of instance `index` as a ray at `time` meets it: a copy of it, or a moving one's at that time
  * (motion blur), as hit_shading takes it. */
 HOT_INLINE Instance instance_for_time(__global const Instance *instances, __global const float4 *motion, int index,

@@ -307,8 +307,7 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     float3 ng = sp.sh.ng.xyz;
 #if CLRT_FEATURE_ROUND
     if (inst.info.z & INSTANCE_ROUND) { /* a round primitive: the traversal's object-space normal (kernels/round.cl) */
-        float3 n = (float3)(as_float(hit->pad0), as_float(hit->pad1), as_float(hit->pad2));
-        if (!(inst.info.z & INSTANCE_IDENTITY)) n = normalize_or_zero(instance_normal_to_world(&inst, n));
+        float3 n = round_hit_normal(&inst, hit);
         ns = ng = n;
         sp.sh.ng.xyz = n;
         sp.uv = (float2)(0.0f);
@@ -840,6 +839,9 @@ __kernel void shade(SHADE_PARAMS)
             float handedness;
             Instance inst = instance_for_time(scene.instances, scene.motion, hit.instance, ray_time[i]);
             TriangleShading sh = hit_shading(scene.shading, &inst, scene.material_slots, &hit, &handedness);
+#if CLRT_FEATURE_ROUND
+            if (inst.info.z & INSTANCE_ROUND) sh.ng.xyz = round_hit_normal(&inst, &hit); /* which side it crosses */
+#endif
             int material = SHADING_MATERIAL(sh);
             int flags = scene.materials[material].info.y;
             if (flags & MATERIAL_VOLUME_BOUNDARY) {

@@ -199,3 +199,52 @@ def test_curve_tessellation_passes_through_the_control_points():
     straight, _, _ = rp.tessellate_curves(line, np.full(3, 0.01), [0, 3], segments=8)
     assert np.allclose(straight[:, [0, 1, 4, 5]], 0.0, atol=1e-7)
     assert np.allclose(along[0], [0, 0.125])
+
+
+def test_a_volume_only_sphere_attenuates_by_its_chords(device):
+    """A round primitive as a volume boundary: an absorbing volume-only sphere (a point cloud of one point) between
+    an orthographic camera and a plane lit by a point light. Each pixel is the plane's answer times
+    exp(-sigma_a (camera chord + shadow ray chord)), the chords of the sphere in float64. Absorption alone is
+    deterministic, so one sample is exact up to float32 (as test_volume's slab: allowed 3e-4); pixels whose
+    camera or shadow ray passes within 2 % of the radius of the sphere's silhouette are left out (a chord's slope
+    is unbounded there). The boundary's side comes from the hit's normal: with the stored triangle normal the
+    sphere's inside would be taken for its outside."""
+    from addon.core import Camera, SceneArrays as Arrays, light_table, look_at, point_light, render
+    from addon.core.procedural import quad
+    from .test_physics import ALBEDO, HALF, RES, pixel_centres
+    from .test_volume import medium
+    pos, intensity = np.array([0.3, -0.2, 2.5]), np.array([10.0, 5.0, 2.0])
+    sigma_a = np.array([0.8, 0.4, 0.2])
+    centre, radius = np.array([0.1, 0.05, 1.0]), 0.6
+    plane = quad((-20, -20, 0), (40, 0, 0), (0, 40, 0))
+    n = len(plane)
+    prims = np.zeros((n + 1, 8), np.float32)
+    prims[n] = rp.spheres(centre, radius)[0]
+    cam = Camera(kind="ORTHO", matrix_world=look_at((0, 0, 5), (0, 0, 0), up=(0, 1, 0)), ortho_scale=2 * HALF,
+                 clip_start=0.1, clip_end=100)
+    scene = Arrays(triangles=np.concatenate([plane, np.zeros((1, 3, 3), np.float32)]),
+                   material_albedo=[[ALBEDO] * 3, [0.0] * 3], material_emission=[[0, 0, 0]] * 2,
+                   material_ids=np.array([0] * n + [1], np.int32), lights=light_table([point_light(pos, intensity)]),
+                   camera=cam, meshes=np.array([[0, n], [n, 1]]), instances=instance_table([0, 1], [np.eye(4)] * 2),
+                   mesh_kinds=np.array([rp.MESH_TRIANGLES, rp.MESH_ROUND]), round_primitives=prims)
+    scene.material_volume = np.stack([medium(), medium(sigma_a=sigma_a, boundary=True)])
+    img = render(scene, RES, RES, 1, max_bounces=0, filter_width=1e-4)[..., :3]
+    x, y = pixel_centres()
+    p = np.stack([x, y, np.zeros_like(x)], axis=-1)
+
+    def chord(origin, direction):
+        """(chord length, closest approach over the radius) of unit rays through the sphere."""
+        f = origin - centre
+        b = np.einsum("...i,...i->...", f, direction)
+        closest = np.linalg.norm(f - b[..., None] * direction, axis=-1)
+        return 2 * np.sqrt(np.maximum(radius ** 2 - closest ** 2, 0.0)), closest / radius
+
+    cam_chord, cam_near = chord(p, np.array([0.0, 0.0, 1.0]))
+    to_light = pos - p
+    r = np.linalg.norm(to_light, axis=-1)
+    light_chord, light_near = chord(p, to_light / r[..., None])
+    expect = ALBEDO / np.pi * (pos[2] / r ** 3)[..., None] * intensity * np.exp(
+        -sigma_a * (cam_chord + light_chord)[..., None])
+    keep = (np.abs(cam_near - 1) > 0.02) & (np.abs(light_near - 1) > 0.02)
+    assert (cam_chord[keep] > 0).sum() > 50 and (light_chord[keep] > 0).sum() > 50
+    np.testing.assert_allclose(img[keep], expect[keep], rtol=3e-4)
