@@ -68,6 +68,30 @@ def pack_round(prims, order):
     return packed.view(gt.PACKED_TRIANGLE).reshape(order.size)
 
 
+def info_uvs(first, second):
+    """(N, 3, 2) float32 uvs rows of round primitives: no UV map (corner 0 is zero, so what reads the UV at a round
+    hit, barycentrics (0, 0), reads 0), corner 1 `first` and corner 2 `second`, each (N, 2), which the device
+    reads as the Point Info and Hair Info outputs (kernels/shade.cl shading_point): a point's (radius, radius)
+    and (0, 0); a curve piece's (intercept at a, intercept at b) and (0, 1: Is Strand)."""
+    first = np.asarray(first, np.float32).reshape(-1, 2)
+    uvs = np.zeros((first.shape[0], 3, 2), np.float32)
+    uvs[:, 1] = first
+    uvs[:, 2] = np.asarray(second, np.float32).reshape(-1, 2)
+    return uvs
+
+
+def sphere_info(radii):
+    """info_uvs of points of these radii."""
+    r = np.asarray(radii, np.float32).reshape(-1)
+    return info_uvs(np.stack([r, r], axis=1), np.zeros((r.size, 2)))
+
+
+def curve_info(along):
+    """info_uvs of curve pieces whose intercepts at their ends are `along` (M, 2) (tessellate_curves)."""
+    along = np.asarray(along, np.float32).reshape(-1, 2)
+    return info_uvs(along, np.tile(np.float32([0.0, 1.0]), (along.shape[0], 1)))
+
+
 def spheres(centers, radii):
     """(N, 8) round primitives of spheres."""
     c = np.asarray(centers, np.float32).reshape(-1, 3)

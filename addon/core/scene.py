@@ -125,6 +125,7 @@ class SceneArrays:
     # mesh_kinds (K,) int32 per mesh, MESH_TRIANGLES or MESH_ROUND; round_primitives (N, 8) float32, for each
     # triangle row of a round mesh its (a.xyz, ra, b.xyz, rb) (other rows: zeros). normalized() makes a round
     # mesh's triangle rows the stand-ins (lo, hi, hi) of the primitives' boxes. None: every mesh is triangles.
+    # A round row's uvs hold no UV map: corners 1 and 2 are its info_uvs (core/round_primitives.py).
     mesh_kinds: np.ndarray = None
     round_primitives: np.ndarray = None
 
@@ -159,7 +160,7 @@ class SceneArrays:
         if round_rows is not None:  # the device computes a round primitive's normal at the hit; UV is 0
             normals, uvs = normals.copy(), uvs.copy()
             normals[round_rows] = 0.0
-            uvs[round_rows] = 0.0
+            uvs[round_rows, 0] = 0.0  # corners 1 and 2 carry its Point / Hair Info (core/round_primitives.py)
         albedo = np.atleast_2d(np.asarray(self.material_albedo, np.float32))
         emission = np.atleast_2d(np.asarray(self.material_emission, np.float32))
         if albedo.shape[1:] != (3,) or emission.shape != albedo.shape or albedo.shape[0] == 0:

@@ -32,11 +32,11 @@ def _material_slots(geometry, domain_size, domain="POINT"):
     return np.maximum(out, 0)
 
 
-def _local(prims, slots):
+def _local(prims, slots, uvs):
     """A LocalMesh of round primitives: box stand-ins as its triangles (SceneArrays.normalized makes them again),
-    no normals (the device computes them), no UVs."""
+    no normals (the device computes them), their Point / Hair Info as uvs (core.round_primitives.info_uvs)."""
     n = prims.shape[0]
-    local = LocalMesh(rp.proxy_triangles(prims), np.zeros((n, 3, 3), np.float32), None,
+    local = LocalMesh(rp.proxy_triangles(prims), np.zeros((n, 3, 3), np.float32), uvs,
                       np.asarray(slots, np.int32))
     local.round_primitives = prims
     return local
@@ -50,7 +50,7 @@ def read_point_cloud(pointcloud):
         return None
     radius = _attribute(pointcloud, "radius", 1, n)
     radius = np.full(n, DEFAULT_RADIUS, np.float32) if radius is None else radius
-    return _local(rp.spheres(positions, radius), _material_slots(pointcloud, n))
+    return _local(rp.spheres(positions, radius), _material_slots(pointcloud, n), rp.sphere_info(radius))
 
 
 def read_curves(curves):
@@ -70,7 +70,7 @@ def read_curves(curves):
     if types is not None and types.domain == "CURVE" and len(types.data) == count:
         types.data.foreach_get("value", kinds)
     slots = _material_slots(curves, count, domain="CURVE")
-    pieces, owners = [], []
+    pieces, owners, intercepts = [], [], []
     poly = kinds == 1  # CURVE_TYPE_POLY: straight between the points; the others as Catmull-Rom
     for linear in (False, True):
         chosen = np.flatnonzero(poly == linear)
@@ -79,8 +79,9 @@ def read_curves(curves):
         idx = np.concatenate([np.arange(offsets[c], offsets[c + 1]) for c in chosen])
         sizes = offsets[chosen + 1] - offsets[chosen]
         sub_offsets = np.concatenate([[0], np.cumsum(sizes)])
-        prims, owner, _ = rp.tessellate_curves(positions[idx], radius[idx], sub_offsets, linear=linear)
+        prims, owner, along = rp.tessellate_curves(positions[idx], radius[idx], sub_offsets, linear=linear)
         pieces.append(prims)
         owners.append(chosen[owner])
+        intercepts.append(along)
     prims = np.concatenate(pieces)
-    return _local(prims, slots[np.concatenate(owners)])
+    return _local(prims, slots[np.concatenate(owners)], rp.curve_info(np.concatenate(intercepts)))

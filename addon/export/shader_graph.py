@@ -304,6 +304,9 @@ _CONTEXT_OUTPUTS = {
                               "Backfacing": ("backfacing", "float")},
     "ShaderNodeObjectInfo": {"Location": ("object_location", "vector"), "Random": ("object_random", "float"),
                              "Color": ("object_color", "color")},
+    # point clouds and curves (core/round_primitives.py); zero on meshes, as in Cycles
+    "ShaderNodePointInfo": {"Position": ("point_position", "vector"), "Radius": ("point_radius", "float")},
+    "ShaderNodeHairInfo": {"Intercept": ("hair_intercept", "float"), "Is Strand": ("hair_is_strand", "float")},
 }
 
 

@@ -132,6 +132,7 @@ inline float3 background_radiance(__global const RenderParams *params, __global 
     ctx.N = ctx.Ng = ctx.I = ctx.object_normal = -d;
     ctx.uv = ctx.duvdx = ctx.duvdy = (float2)(0.0f);
     ctx.color_attribute = (float4)(0.0f);
+    ctx.round_info = (float2)(0.0f);
     ctx.attributes = 0;
     ctx.attribute_triangles = 0;
     ctx.attribute_prim = -1;
@@ -191,6 +192,7 @@ typedef struct {
     float3 ns, ng;       /* shading and geometric normals, both facing the incoming ray */
     float3 p;            /* the hit point */
     float3 emission;     /* what the material emits here (its constant, or its program's) */
+    float2 round_info;   /* a round primitive's Point / Hair Info (SvmContext.round_info); zero on triangles */
 } ShadingPoint;
 
 /* What a material's shader program may read at a hit (kernels/svm.cl SvmContext). */
@@ -254,6 +256,7 @@ inline SvmContext svm_context(__global const Camera *camera, __global const Rend
         ctx.dPdy = ty * footprint;
     }
     ctx.duvdx = ctx.duvdy = (float2)(0.0f);
+    ctx.round_info = sp->round_info;
     svm_context_path(&ctx, path, t);
     ctx.camera_ray = path->bounce == 0;
     ctx.diffuse_ray = path->bounce > 0 && (path->flags & PATH_AFTER_DIFFUSE);
@@ -305,12 +308,18 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     float w = 1.0f - hit->u - hit->v;
     float3 ns = w * sp.sh.n0.xyz + hit->u * sp.sh.n1.xyz + hit->v * sp.sh.n2.xyz;
     float3 ng = sp.sh.ng.xyz;
+    sp.round_info = (float2)(0.0f);
 #if CLRT_FEATURE_ROUND
     if (inst.info.z & INSTANCE_ROUND) { /* a round primitive: the traversal's object-space normal (kernels/round.cl) */
         float3 n = round_hit_normal(&inst, hit);
         ns = ng = n;
         sp.sh.ng.xyz = n;
         sp.uv = (float2)(0.0f);
+        /* its info in the record's UV corners 1 and 2 (core/round_primitives.info_uvs): a curve's intercept at
+         * the piece's ends, interpolated by the hit's parameter along it; a point's radius */
+        __global const TriangleShading *raw = &shading[hit->prim];
+        bool strand = raw->uv2.y > 0.0f;
+        sp.round_info = (float2)(strand ? mix(raw->uv01.z, raw->uv01.w, hit->u) : raw->uv01.z, raw->uv2.y);
     }
 #endif
     ns = dot(ns, ns) > 0.0f ? normalize(ns) : ng;

@@ -50,6 +50,9 @@ typedef struct {
     float3 stored_ng;      /* the true normal as stored (not faced), for the Normal Map's side */
     float bitangent_sign;  /* the UV frame's handedness (mirrored UVs, mirrored instances) */
     float4 color_attribute; /* the mesh's corner colours interpolated at the hit; zero without them */
+    /* A round primitive's info (kernels/shade.cl shading_point): x a point's radius or a curve's intercept,
+     * y 1 on a curve (Is Strand); zero elsewhere */
+    float2 round_info;
     /* Named attributes (SVM_ATTRIBUTE): the scene's channels, attribute_triangles float4 triples each; the hit's
      * triangle and barycentrics. attribute_triangles 0 (the world, or no channels): every attribute is missing. */
     __global const float4 *attributes;
@@ -504,6 +507,12 @@ inline float4 svm_geometry(const SvmContext *ctx, int which)
     case SVM_GEOM_OBJECT_RANDOM: return (float4)(ctx->object_random);
     case SVM_GEOM_OBJECT_COLOR: return (float4)(ctx->object_color, 0.0f);
     case SVM_GEOM_COLOR_ATTRIBUTE: return ctx->color_attribute;
+    case SVM_GEOM_POINT_RADIUS: return (float4)(ctx->round_info.y > 0.0f ? 0.0f : ctx->round_info.x);
+    case SVM_GEOM_POINT_POSITION: /* the centre: one radius behind the surface point along the true normal */
+        return (float4)(ctx->round_info.y > 0.0f || ctx->round_info.x <= 0.0f
+                            ? (float3)(0.0f) : ctx->P - ctx->Ng * ctx->round_info.x, 0.0f);
+    case SVM_GEOM_HAIR_INTERCEPT: return (float4)(ctx->round_info.y > 0.0f ? ctx->round_info.x : 0.0f);
+    case SVM_GEOM_HAIR_IS_STRAND: return (float4)(ctx->round_info.y);
     case SVM_GEOM_IS_CAMERA_RAY: return (float4)(ctx->camera_ray ? 1.0f : 0.0f);
     case SVM_GEOM_IS_DIFFUSE_RAY: return (float4)(ctx->diffuse_ray ? 1.0f : 0.0f);
     case SVM_GEOM_IS_GLOSSY_RAY:

@@ -374,6 +374,10 @@ typedef struct {
 #define SVM_GEOM_IS_REFLECTION_RAY 24
 #define SVM_GEOM_IS_SINGULAR_RAY 25
 #define SVM_GEOM_COLOR_ATTRIBUTE 26 /* the mesh's colour attribute at the hit (rgb, alpha in .w); 0 without one */
+#define SVM_GEOM_POINT_POSITION 27  /* Point Info > Position: a point's centre (world); 0 off point clouds */
+#define SVM_GEOM_POINT_RADIUS 28    /* Point Info > Radius; 0 off point clouds */
+#define SVM_GEOM_HAIR_INTERCEPT 29  /* Hair Info > Intercept: 0 at a curve's root to 1 at its tip; 0 off curves */
+#define SVM_GEOM_HAIR_IS_STRAND 30  /* Hair Info > Is Strand: 1 on curves, else 0 */
 
 /* SVM_ATTRIBUTE. The channels (SceneArrays.corner_attributes) are float4 per triangle corner: xyz the value (a
  * float f as (f, f, f), a 2D value as (x, y, 0)), w the alpha (1 for every type but colours). Two signed zeros mark

@@ -27,12 +27,16 @@ SIZE = 48
 SAMPLES = 32
 
 
-def _principled(name, colour, roughness, metallic=0.0):
+def _principled(name, colour, roughness, metallic=0.0, info=None):
+    """A Principled BSDF material; `info` (node type, output name) drives its Base Color (a float: grey)."""
     mat, nodes, links, out = scenes.blank_material(name)
     node = nodes.new("ShaderNodeBsdfPrincipled")
     node.inputs["Base Color"].default_value = (*colour, 1)
     node.inputs["Roughness"].default_value = roughness
     node.inputs["Metallic"].default_value = metallic
+    if info is not None:
+        source = nodes.new(info[0])
+        links.new(source.outputs[info[1]], node.inputs["Base Color"])
     links.new(node.outputs[0], out.inputs["Surface"])
     return mat
 
@@ -44,7 +48,7 @@ def _lighting(scene):
     background.inputs["Strength"].default_value = 1.0
 
 
-def point_cloud_scene():
+def point_cloud_scene(info=None):
     import bpy
     scene = scenes.empty_scene(SIZE, SIZE)
     _lighting(scene)
@@ -67,7 +71,7 @@ def point_cloud_scene():
     radius.data_type = 'FLOAT'
     radius.inputs["Name"].default_value = "point_radius"
     set_material = nodes.new("GeometryNodeSetMaterial")
-    set_material.inputs["Material"].default_value = _principled("Points", (0.8, 0.3, 0.1), 0.35)
+    set_material.inputs["Material"].default_value = _principled("Points", (0.8, 0.3, 0.1), 0.35, info=info)
     links.new(gin.outputs[0], to_points.inputs["Mesh"])
     links.new(radius.outputs["Attribute"], to_points.inputs["Radius"])
     links.new(to_points.outputs["Points"], set_material.inputs["Geometry"])
@@ -78,7 +82,7 @@ def point_cloud_scene():
     return scene
 
 
-def hair_scene(view):
+def hair_scene(view, info=None):
     import bpy
     scene = scenes.empty_scene(SIZE, SIZE)
     _lighting(scene)
@@ -107,7 +111,7 @@ def hair_scene(view):
     curves.position_data.foreach_set("vector", points.astype(np.float32).ravel())
     attr = curves.attributes.get("radius") or curves.attributes.new("radius", 'FLOAT', 'POINT')
     attr.data.foreach_set("value", radius.astype(np.float32))
-    curves.materials.append(_principled("Hair", (0.25, 0.12, 0.05), 0.4))
+    curves.materials.append(_principled("Hair", (0.25, 0.12, 0.05), 0.4, info=info))
     obj = bpy.data.objects.new("Hair", curves)
     scene.collection.objects.link(obj)
     if view == "side":
@@ -157,6 +161,15 @@ def test_hair_curves_on_a_sphere_match_cycles(fresh, bpy_clrt, view):
     assert np.isclose(prims[:, 3].max(), 0.03) and np.isclose(prims[:, 7].min(), 0.012)
     ca, cb, ya, yb = _renders(scene)
     compare.compare(ca, cb, ya, yb, f"hair curves on a sphere {view}")
+
+
+def test_point_info_and_hair_info_match_cycles(fresh, bpy_clrt):
+    """Point Info > Radius as the spheres' Base Color (grey 0.12 to 0.36 by point) and Hair Info > Intercept as the
+    hairs' (black at the root to white at the tip; bent hairs, so the intercept follows the tessellated curve)."""
+    scene = point_cloud_scene(info=("ShaderNodePointInfo", "Radius"))
+    compare.compare(*_renders(scene), "Point Info Radius as colour")
+    scene = hair_scene("bent", info=("ShaderNodeHairInfo", "Intercept"))
+    compare.compare(*_renders(scene), "Hair Info Intercept as colour")
 
 
 def test_particle_hair_and_ribbons_warn(fresh, bpy_clrt):
