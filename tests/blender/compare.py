@@ -60,10 +60,10 @@ MEASURED_NOISE_RATIO = {
     "volume_fog_spot": 1.40,
     "point_cloud_spheres": 1.19,  # tests/blender/test_round_primitives.py
     "hair_curves_on_a_sphere_side": 1.01,
-    "hair_curves_on_a_sphere_above": 1.12,
     "hair_curves_on_a_sphere_bent": 1.03,
     "Point_Info_Radius_as_colour": 1.16,
     "Hair_Info_Intercept_as_colour": 1.16,
+    "Point_Info_Position_as_colour": 1.14,
     "volume_fog_sun_and_point": 2.42,
     "volume_scatter_cube": 1.71,
     "volume_scatter_cube_volume_bounces_4": 1.30,

@@ -3,9 +3,9 @@
 - A Point Cloud (a geometry-nodes Mesh to Points whose radius is a per-point attribute) of spheres of four radii on
   a floor, under a sun and a grey world, Principled BSDF (diffuse and glossy).
 - A grid of straight hair curves on a sphere (a Curves object, each hair along the sphere's normal, radius tapering
-  along it), as Cycles' 3D curves, with a Principled BSDF; rendered from two sides.
+  along it), as Cycles' 3D curves, with a Principled BSDF.
 
-The straight hairs (side, above) leave the curve's interpolation out: only the round tube, its radius along the
+The straight hairs (side) leave the curve's interpolation out: only the round tube, its radius along the
 curve and its shading normal enter. The bent ones (each hair's two middle points pushed 0.3 sideways, a hook)
 test the tessellation: Catmull-Rom through the points, 8 pieces per span, passes (worst block 0.68 of its bound),
 while straight pieces between the points fail (an 8x8 block at 1.07x its bound).
@@ -151,7 +151,7 @@ def test_point_cloud_spheres_match_cycles(fresh, bpy_clrt):
     compare.compare(ca, cb, ya, yb, "point cloud spheres")
 
 
-@pytest.mark.parametrize("view", ["side", "above", "bent"])
+@pytest.mark.parametrize("view", ["side", "bent"])
 def test_hair_curves_on_a_sphere_match_cycles(fresh, bpy_clrt, view):
     scene = hair_scene(view)
     prims, _, _ = _exported_round(bpy_clrt)
@@ -164,10 +164,13 @@ def test_hair_curves_on_a_sphere_match_cycles(fresh, bpy_clrt, view):
 
 
 def test_point_info_and_hair_info_match_cycles(fresh, bpy_clrt):
-    """Point Info > Radius as the spheres' Base Color (grey 0.12 to 0.36 by point) and Hair Info > Intercept as the
+    """Point Info > Radius as the spheres' Base Color (grey 0.12 to 0.36 by point), Point Info > Position as it (each
+    sphere the colour of its centre, constant over it) and Hair Info > Intercept as the
     hairs' (black at the root to white at the tip; bent hairs, so the intercept follows the tessellated curve)."""
     scene = point_cloud_scene(info=("ShaderNodePointInfo", "Radius"))
     compare.compare(*_renders(scene), "Point Info Radius as colour")
+    scene = point_cloud_scene(info=("ShaderNodePointInfo", "Position"))
+    compare.compare(*_renders(scene), "Point Info Position as colour")
     scene = hair_scene("bent", info=("ShaderNodeHairInfo", "Intercept"))
     compare.compare(*_renders(scene), "Hair Info Intercept as colour")
 

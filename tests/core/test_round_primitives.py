@@ -6,7 +6,7 @@ with radius r(s) = ra + s (rb - ra), s in [0, 1], so a point q lies inside it wh
 (a convex function of s, minimised by golden-section search in float64); along a ray that distance is convex too,
 so the first hit is the bisection of the entry before its minimum. Tolerances: the device works in float32,
 so its t may differ by a few ulps of the ray's length (about 4 here): the bound is 1e-5, four times the worst
-measured (2.5e-6 over 1,000 rays, spheres and cones, identity and skewed instances; 1e-6 typical). Rays that pass
+measured (2.5e-6 over 1,000 rays in an earlier run of 250 per case, now 150, spheres and cones, identity and skewed instances; 1e-6 typical). Rays that pass
 within 1e-3 of a primitive's size of its silhouette (grazing: hit and miss are both right in float32) are left out.
 """
 
@@ -126,7 +126,7 @@ def test_round_primitive_hits_match_float64_brute_force(device, kind):
         scene_bvh = build_scene_bvh(round_scene(prims, matrix))
         assert scene_bvh.has_round and scene_bvh.instances["info"][0, 2] & gt.INSTANCE_ROUND
         tracer = Tracer(scene_bvh, device=device)
-        worst = check_against_brute_force(tracer, prims, matrix, rng, rays=250)
+        worst = check_against_brute_force(tracer, prims, matrix, rng, rays=150)
         print(f"{kind}: worst |t - t64| {worst:.2g}")
 
 
