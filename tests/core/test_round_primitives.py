@@ -248,3 +248,24 @@ def test_a_volume_only_sphere_attenuates_by_its_chords(device):
     keep = (np.abs(cam_near - 1) > 0.02) & (np.abs(light_near - 1) > 0.02)
     assert (cam_chord[keep] > 0).sum() > 50 and (light_chord[keep] > 0).sum() > 50
     np.testing.assert_allclose(img[keep], expect[keep], rtol=3e-4)
+
+
+def test_round_meshes_survive_npz_and_are_validated(tmp_path):
+    """save/load keeps mesh_kinds and round_primitives (the farm and benchmarks load scenes from .npz); a round mesh
+    without primitives, a negative radius and a flattening (world-space triangles cannot hold spheres) are refused."""
+    from addon.core.errors import SceneError
+    rng = np.random.default_rng(5)
+    scene = round_scene(random_prims(rng, 5))
+    scene.save(tmp_path / "round.npz")
+    back = SceneArrays.load(tmp_path / "round.npz").normalized()
+    assert np.array_equal(back.mesh_kinds, scene.mesh_kinds)
+    assert np.array_equal(back.round_primitives, scene.round_primitives)
+    assert np.array_equal(back.triangles, scene.triangles)
+    with pytest.raises(SceneError, match="needs round_primitives"):
+        SceneArrays(triangles=np.zeros((1, 3, 3), np.float32), mesh_kinds=[rp.MESH_ROUND]).normalized()
+    bad = rp.spheres([0, 0, 0], [-1.0])
+    with pytest.raises(SceneError, match="negative radius"):
+        SceneArrays(triangles=np.zeros((1, 3, 3), np.float32), mesh_kinds=[rp.MESH_ROUND],
+                    round_primitives=bad).normalized()
+    with pytest.raises(SceneError, match="cannot be flattened"):
+        scene.flattened()
