@@ -16,13 +16,15 @@ def program_defines(scene_bvh, shader_programs=True, motion=None, volumes=False,
     1 where something moves over the shutter (`motion`; None: where the SceneBVH has moving instances), else 0,
     which leaves motion blur's code out (kernels/types.h); CLRT_FEATURE_VOLUME 1 only where the scene has a World
     or material Volume (`volumes`), so a surface-only build is unchanged; CLRT_FEATURE_SUBSURFACE 1 only where a
-    closure has a Subsurface Weight (`subsurface`: kernels/subsurface.cl), likewise."""
+    closure has a Subsurface Weight (`subsurface`: kernels/subsurface.cl), likewise; CLRT_FEATURE_ROUND 1 only
+    where an instance holds round primitives (point clouds, curves: SceneBVH.has_round), likewise."""
     if motion is None:
         motion = scene_bvh_moves(scene_bvh)
     return {"BVH_STACK_SIZE": round_up(scene_bvh.blas_stack_size, STACK_ROUNDING),
             "TLAS_STACK_SIZE": round_up(scene_bvh.tlas_stack_size, STACK_ROUNDING),
             "CLRT_FEATURE_SVM": int(bool(shader_programs)), "CLRT_FEATURE_MOTION": int(bool(motion)),
-            "CLRT_FEATURE_VOLUME": int(bool(volumes)), "CLRT_FEATURE_SUBSURFACE": int(bool(subsurface))}
+            "CLRT_FEATURE_VOLUME": int(bool(volumes)), "CLRT_FEATURE_SUBSURFACE": int(bool(subsurface)),
+            "CLRT_FEATURE_ROUND": int(bool(getattr(scene_bvh, "has_round", False)))}
 
 
 def scene_bvh_moves(scene_bvh):

@@ -64,6 +64,7 @@ typedef struct {
 #define INSTANCE_VISIBLE_SHADOW 16 /* it casts shadows */
 #define INSTANCE_VISIBLE_ALL (INSTANCE_VISIBLE_CAMERA | INSTANCE_VISIBLE_BOUNCE | INSTANCE_VISIBLE_SHADOW)
 #define INSTANCE_MOTION 32         /* transform motion blur: the matrices follow the ray's time (kernels/motion.cl) */
+#define INSTANCE_ROUND 64          /* its mesh holds round primitives, not triangles (kernels/round.cl) */
 
 /* One instance of a mesh: a leaf entry of the top-level BVH. The ray moves into object space with to_object
  * (the parameter t is the same in both spaces: the direction is transformed, not normalised); normals come back
@@ -249,6 +250,11 @@ typedef struct {
 #ifndef CLRT_FEATURE_SUBSURFACE
 #define CLRT_FEATURE_SUBSURFACE 1
 #endif
+/* Round primitives (core/round_primitives.py: point clouds, curves): 1 builds their intersection and shading
+ * normal; a scene of triangles only is built with 0 and keeps its kernels' code and arithmetic exactly. */
+#ifndef CLRT_FEATURE_ROUND
+#define CLRT_FEATURE_ROUND 1
+#endif
 #define SVM_UNBOUND 255
 
 /* Closure inputs a program may compute (byte k of Closure.inputs). */
@@ -400,6 +406,10 @@ typedef struct {
 #define SVM_GEOM_IS_REFLECTION_RAY 24
 #define SVM_GEOM_IS_SINGULAR_RAY 25
 #define SVM_GEOM_COLOR_ATTRIBUTE 26 /* the mesh's colour attribute at the hit (rgb, alpha in .w); 0 without one */
+#define SVM_GEOM_POINT_POSITION 27  /* Point Info > Position: a point's centre (world); 0 off point clouds */
+#define SVM_GEOM_POINT_RADIUS 28    /* Point Info > Radius; 0 off point clouds */
+#define SVM_GEOM_HAIR_INTERCEPT 29  /* Hair Info > Intercept: 0 at a curve's root to 1 at its tip; 0 off curves */
+#define SVM_GEOM_HAIR_IS_STRAND 30  /* Hair Info > Is Strand: 1 on curves, else 0 */
 
 /* SVM_ATTRIBUTE. The channels (SceneArrays.corner_attributes) are float4 per triangle corner: xyz the value (a
  * float f as (f, f, f), a 2D value as (x, y, 0)), w the alpha (1 for every type but colours). Two signed zeros mark
