@@ -69,6 +69,11 @@ class Closure:
     anisotropic_rotation: float = 0.0
     tangent: str = "radial_z"
     normal_strength: float = 1.0
+    # The sheen lobe (kernels/sheen.cl, Cycles' Microfiber): Principled Sheen Weight / Roughness / Tint, over the
+    # base and under the coat; the Sheen BSDF (kind "sheen") is the lobe alone, of base_color and sheen_roughness.
+    sheen_weight: float = 0.0
+    sheen_roughness: float = 0.5
+    sheen_tint: tuple = (1.0, 1.0, 1.0)
     base_color_texture: TextureRef = None
     roughness_texture: TextureRef = None
     metallic_texture: TextureRef = None
@@ -95,9 +100,19 @@ class Closure:
         rec["diffuse"][0] = self.diffuse_roughness
         rec["thin_film"][:2] = (self.thin_film_thickness, self.thin_film_ior)
         rec["aniso"][:3] = (self.anisotropy, self.anisotropic_rotation, TANGENTS[self.tangent])
+        rec["sheen"][:2] = (self.sheen_weight, self.sheen_roughness)
+        rec["sheen_tint"][:3] = np.broadcast_to(np.asarray(self.sheen_tint, np.float32), 3)
         rec["inputs"] = -1  # every byte SVM_UNBOUND: no program input (pack_materials sets them from a Program)
         rec["inputs_hi"] = -1
         return rec
+
+
+def has_sheen(closure, program=None, index=0):
+    """Whether a closure may have a sheen lobe (the kernels are then built with CLRT_FEATURE_SHEEN): a Sheen BSDF,
+    a Sheen Weight above 0, or a Sheen Weight its material's program (core.svm.Program) computes."""
+    if closure.kind == "sheen" or closure.sheen_weight > 0.0:
+        return True
+    return program is not None and "sheen_weight" in program.bindings.get(index, {})
 
 
 def principled_closures(scene):
@@ -145,7 +160,9 @@ def validate_closures(closures, material_count, texture_count):
                 raise ValueError(f"material {m}: unknown tangent {c.tangent!r} (one of {sorted(TANGENTS)})")
             numbers = [c.weight, c.metallic, c.roughness, c.ior, c.specular_ior_level, c.transmission,
                        c.coat_weight, c.coat_roughness, c.coat_ior, c.normal_strength, c.diffuse_roughness,
-                       c.thin_film_thickness, c.thin_film_ior, c.anisotropy, c.anisotropic_rotation, *np.ravel(c.base_color), *np.ravel(c.specular_tint), *np.ravel(c.coat_tint)]
+                       c.thin_film_thickness, c.thin_film_ior, c.anisotropy, c.anisotropic_rotation, c.sheen_weight,
+                       c.sheen_roughness, *np.ravel(c.base_color), *np.ravel(c.specular_tint), *np.ravel(c.coat_tint),
+                       *np.ravel(c.sheen_tint)]
             if not np.isfinite(numbers).all():
                 raise ValueError(f"material {m}: a closure has NaN or infinite values")
             if not c.weight >= 0:

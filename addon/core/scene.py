@@ -280,6 +280,15 @@ class SceneArrays:
         """Whether any medium scatters or absorbs (the kernels then build with CLRT_FEATURE_VOLUME)."""
         return any(v is not None and (v[..., :2, :3] > 0).any() for v in (self.world_volume, self.material_volume))
 
+    @property
+    def has_sheen(self):
+        """Whether any closure may have a sheen lobe (the kernels then build with CLRT_FEATURE_SHEEN); on a
+        normalized scene."""
+        from .materials import has_sheen
+        programs = self.programs or [None] * len(self.closures or [])
+        return any(has_sheen(c, program, k) for entries, program in zip(self.closures or [], programs)
+                   for k, c in enumerate(entries))
+
     def volume_records(self):
         """(M + 1, 3, 4) float32: the world's medium, then each material's (kernels/types.h VOLUME_ROWS)."""
         records = np.zeros((self.material_count + 1, 3, 4), np.float32)

@@ -4,10 +4,11 @@ The conversion walks the shader tree from the active Material Output's Surface i
 reaches with a non-zero weight becomes closures:
 
 - Principled BSDF: one "bsdf" closure (Base Color, Metallic, Roughness, IOR, Specular IOR Level, Specular Tint,
-  Transmission Weight, Coat Weight / Roughness / IOR, Thin Film Thickness / IOR, Anisotropic / Anisotropic Rotation
+  Transmission Weight, Coat Weight / Roughness / IOR, Sheen Weight / Roughness / Tint, Thin Film Thickness / IOR, Anisotropic / Anisotropic Rotation
   / Tangent (constants; the Tangent from a Tangent node or Cycles' default), Normal map); its Emission Color x Strength goes to the
   material's emission; an Alpha below 1 (or from a texture) splits it into the BSDF with weight alpha and a
   "transparent" closure with weight 1 - alpha.
+- Sheen ("sheen": Cycles' Microfiber sheen lobe alone, of Color and Roughness; Ashikhmin warns and renders as it).
 - Diffuse (Lambertian), Glossy / Anisotropic ("glossy": a GGX reflection of Color at every angle, as Cycles, with
   its Anisotropy / Rotation / Tangent as the Principled BSDF's), Glass ("glass": Cycles' Glass
   BSDF, Color tints reflection and refraction), Refraction ("refraction": the transmitted lobe only), Transparent.
@@ -23,7 +24,7 @@ Color and Strength, Mix Shader Fac) compile into the material's shader program (
 core/svm.py), evaluated per shading point on the device. What the compiler cannot evaluate (and a linked Alpha,
 which traversal reads without a program) is named once per material in the render report and the input's own
 (unlinked) value is used. A material whose inputs are all constants or image textures gets no program and
-renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Subsurface Scattering, Sheen, Toon, Holdout,
+renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Subsurface Scattering, Toon, Holdout,
 groups, ...) are named too and render as a Lambertian surface of their Color input (else the viewport colour).
 """
 
@@ -46,7 +47,7 @@ _DISTRIBUTION_NAMES = {"BECKMANN": "Beckmann", "ASHIKHMIN_SHIRLEY": "Ashikhmin-S
 _RENDERED_DISTRIBUTIONS = ("GGX", "MULTI_GGX")
 
 # Principled inputs CLRT does not render, and the value at which they do nothing.
-_PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0), ("Sheen Weight", 0.0))
+_PRINCIPLED_IGNORED = (("Subsurface Weight", 0.0),)
 
 # Shader nodes the walk understands (the others are named and become a Lambertian fallback).
 _SHADER_HANDLERS = {}
@@ -91,7 +92,7 @@ class MaterialSurface:
 
 # The kind of value each program-computed input reads (Blender converts to it).
 _SLOT_KINDS = {"base_color": "color", "specular_tint": "color", "normal": "vector", "emission_color": "color",
-               "coat_tint": "color"}
+               "coat_tint": "color", "sheen_tint": "color"}
 
 
 def lambertian(color, weight=Weight()):
@@ -349,6 +350,19 @@ class _TreeWalk:
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
 
+    @_handles("ShaderNodeBsdfSheen")
+    def sheen(self, node, weight):
+        """Cycles' Sheen BSDF: the microfiber sheen lobe alone (kernels/sheen.cl), of Color; Ashikhmin (velvet) is
+        named and rendered as Microfiber."""
+        if getattr(node, "distribution", "MICROFIBER") != "MICROFIBER":
+            self.note(f"{node.name}: the Ashikhmin sheen is not supported yet (rendered as Microfiber)")
+        color, texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
+        roughness = self.value(node, "Roughness", 0.5, slot="sheen_roughness")[0]
+        closure = Closure(kind="sheen", base_color=tuple(np.maximum(color, 0.0)), base_color_texture=texture,
+                          specular_ior_level=0.0, sheen_roughness=float(np.clip(roughness, 0.0, 1.0)))
+        self.normal_map(node, closure)
+        self.add_closure(closure, weight)
+
     @_handles("ShaderNodeBsdfGlossy", "ShaderNodeBsdfAnisotropic")  # Blender 4.0 merged them
     def glossy(self, node, weight):
         color, color_texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
@@ -441,6 +455,9 @@ class _TreeWalk:
             coat_ior=max(p("Coat IOR", 1.5, "coat_ior"), 1e-3),
             coat_tint=tuple(np.maximum(p("Coat Tint", np.ones(3), "coat_tint"), 0.0)),
             diffuse_roughness=float(np.clip(p("Diffuse Roughness", 0.0, "diffuse_roughness"), 0.0, 1.0)),
+            sheen_weight=max(float(p("Sheen Weight", 0.0, "sheen_weight")), 0.0),
+            sheen_roughness=float(np.clip(p("Sheen Roughness", 0.5, "sheen_roughness"), 0.0, 1.0)),
+            sheen_tint=tuple(np.maximum(p("Sheen Tint", np.ones(3), "sheen_tint"), 0.0)),
             base_color_texture=base_texture, metallic_texture=metallic_texture,
             roughness_texture=roughness_texture)
         self.normal_map(node, closure)

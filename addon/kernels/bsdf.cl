@@ -86,6 +86,9 @@
 #include "microfacet.cl"
 #include "multiscatter.cl"
 #include "oren_nayar.cl"
+#if CLRT_FEATURE_SHEEN
+#include "sheen.cl"
+#endif
 
 #define BSDF_MIN_COS 1e-4f
 
@@ -135,6 +138,11 @@ typedef struct {
     float aniso_rotation; /* Anisotropic Rotation: the tangent turned about the normal by 2 pi of it (surface_orient) */
     float3 tangent;       /* the anisotropic lobes' world-space unit tangent, set by surface_orient; zero: none (an
                              arbitrary frame) */
+    float sheen;          /* Sheen Weight: the sheen lobe over the base, under the coat (kernels/sheen.cl); 0: none
+                             (always 0 in a build without CLRT_FEATURE_SHEEN) */
+    float sheen_roughness;
+    float3 sheen_tint;    /* Sheen Tint */
+    int sheen_bsdf;       /* Sheen BSDF: the sheen lobe alone, of colour base */
 } Surface;
 
 /* alpha_x / alpha of an anisotropic closure, as Cycles: the Principled BSDF's Anisotropic a in [0, 1] gives
@@ -197,6 +205,23 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.aniso_k = (s.translucent || s.refraction_only) ? 1.0f : aniso_ratio(s.glossy_bsdf, c->aniso.x);
     s.aniso_rotation = c->aniso.y;
     s.tangent = (float3)(0.0f);
+    s.sheen = 0.0f;
+    s.sheen_roughness = 0.0f;
+    s.sheen_tint = (float3)(0.0f);
+    s.sheen_bsdf = 0;
+#if CLRT_FEATURE_SHEEN
+    s.sheen = fmax(c->sheen.x, 0.0f);
+    s.sheen_roughness = clamp(c->sheen.y, 0.0f, 1.0f);
+    s.sheen_tint = fmax(c->sheen_tint.xyz, (float3)(0.0f));
+    if (CLOSURE_KIND_OF(*c) == CLOSURE_SHEEN) { /* nothing but the sheen: no diffuse, layer, metal or coat */
+        s.sheen_bsdf = 1;
+        s.sheen = 1.0f;
+        s.metallic = s.transmission = s.coat = 0.0f;
+        s.eta = 1.0f;
+        s.film_thickness = 0.0f;
+        s.aniso_k = 1.0f;
+    }
+#endif
     if (CLOSURE_KIND_OF(*c) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
         s.glass_bsdf = 1;
         s.metallic = 0.0f;
@@ -310,6 +335,10 @@ inline bool surface_has_layer(const Surface *s)
 inline bool surface_reflects(const Surface *s)
 {
     if (s->refraction_only || s->translucent) return max3(s->base) > 0.0f;
+#if CLRT_FEATURE_SHEEN
+    if (s->sheen_bsdf) return max3(s->base) > 0.0f;
+    if (s->sheen > 0.0f && max3(s->sheen_tint) > 0.0f) return true;
+#endif
     return max3(s->base) > 0.0f || (s->metallic < 1.0f && (s->eta > 1.0f || s->transmission > 0.0f))
         || s->metallic > 0.0f || (s->coat > 0.0f && s->coat_eta > 1.0f) || surface_has_film(s);
 }
@@ -410,7 +439,26 @@ typedef struct {
     float3 below_tint;  /* mix(1, Coat Tint ^ (1 / cos_t), coat): the coat's absorption at this view angle */
     float ms_coat;      /* Multiscatter GGX compensation factors of the lobes at this view angle (1: none) */
     float3 ms_metal, ms_layer, ms_glass;
+    float3 sheen;       /* the sheen lobe's albedo at wo (its colour x R; 0: none); with it, ms_coat, metal, glass
+                           and dielectric hold what the sheen over them leaves (surface_lobes) */
+    float p_sheen;      /* the sheen's strategy probability (a share of the diffuse side's) */
+    float sheen_a, sheen_b; /* its LTC (kernels/sheen.cl) at wo */
 } Lobes;
+
+#if CLRT_FEATURE_SHEEN
+/* The sheen's colour before its albedo: Sheen Weight x Sheen Tint, or the Sheen BSDF's Color. */
+inline float3 sheen_color(const Surface *s) { return s->sheen_bsdf ? s->base : s->sheen * s->sheen_tint; }
+
+/* The sheen's LTC of lobes l at the view cosine (kernels/sheen.cl). */
+inline SheenLtc lobes_sheen_ltc(const Lobes *l)
+{
+    SheenLtc ltc;
+    ltc.a = l->sheen_a;
+    ltc.b = l->sheen_b;
+    ltc.albedo = 1.0f;
+    return ltc;
+}
+#endif
 
 inline Lobes surface_lobes(const Surface *s, float cos_o)
 {
@@ -420,6 +468,8 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     l.p_translucent = 0.0f;
     l.tinted = 0;
     l.below_tint = (float3)(1.0f);
+    l.sheen = (float3)(0.0f);
+    l.p_sheen = l.sheen_a = l.sheen_b = 0.0f;
     if (s->translucent) { /* one lobe below the surface, sampled by its cosine; no energy compensation to apply */
         l.coat_below = 1.0f;
         l.metal = l.glass = l.dielectric = l.layer_below = 0.0f;
@@ -510,6 +560,28 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         l.below_tint = mix((float3)(1.0f), through, s->coat);
         l.tinted = 1;
     }
+#if CLRT_FEATURE_SHEEN
+    /* The sheen is the Principled BSDF's top layer, over the coat, as Cycles' svm_node_closure_principled stacks
+     * them ("First layer: Sheen"): every layer below it, the coat included, takes 1 - max(its albedo at wo) of its
+     * weight (closure_layering_weight). The Sheen BSDF is the lobe alone. */
+    if (s->sheen_bsdf) l.dielectric = 0.0f; /* its Color is the sheen's, not a diffuse base's */
+    float3 sheen_c = (float3)(0.0f);
+    if (s->sheen > 0.0f) sheen_c = sheen_color(s);
+    if (max3(sheen_c) > 0.0f) {
+        SheenLtc ltc = sheen_ltc(cos_o, s->sheen_roughness);
+        if (ltc.albedo > 0.0f) {
+            float3 albedo = sheen_c * ltc.albedo;
+            float below = s->sheen_bsdf ? 0.0f : clamp(1.0f - max3(albedo), 0.0f, 1.0f);
+            l.sheen = albedo;
+            l.sheen_a = ltc.a;
+            l.sheen_b = ltc.b;
+            l.ms_coat *= below; /* the coat lobe's weight factor (eval, e_coat and its pass colour below) */
+            l.metal *= below;
+            l.glass *= below;
+            l.dielectric *= below;
+        }
+    }
+#endif
     /* The albedo estimates that set the strategies' probabilities. */
     float e_coat = coat_f * l.ms_coat;
     float e_reflect = l.metal * max3(metal_fresnel(s, cos_o) * l.ms_metal) + l.dielectric * layer_f;
@@ -526,6 +598,10 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         e_glass *= t;
         e_diffuse *= t;
     }
+#if CLRT_FEATURE_SHEEN
+    float e_sheen = max3(l.sheen); /* sampled on the diffuse side's share, split below */
+    e_diffuse += e_sheen;
+#endif
     float glossy = e_coat + e_reflect + e_glass;
     float total = glossy + e_diffuse;
     if (!(total > 0.0f)) {
@@ -539,6 +615,12 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     l.p_reflect = e_reflect * norm;
     l.p_glass = e_glass * norm;
     l.p_diffuse = 1.0f - g;
+#if CLRT_FEATURE_SHEEN
+    if (e_sheen > 0.0f) {
+        l.p_sheen = l.p_diffuse * (e_sheen / e_diffuse); /* exactly p_diffuse when nothing else is diffuse */
+        l.p_diffuse -= l.p_sheen;
+    }
+#endif
     return l;
 }
 
@@ -589,6 +671,14 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
             f += l.tinted ? diffuse * l.below_tint : diffuse;
         }
         pd += l.p_diffuse * ci * CLRT_INV_PI;
+#if CLRT_FEATURE_SHEEN
+        if (l.sheen_a != 0.0f) { /* the sheen (kernels/sheen.cl), shadowed like the diffuse base */
+            SheenLtc ltc = lobes_sheen_ltc(&l);
+            float shape = sheen_shape(&ltc, sheen_axis(wo), wi);
+            f += l.sheen * (shape * shadow);
+            pd += l.p_sheen * shape * ci;
+        }
+#endif
         if (woh > 0.0f) {
             if (surface_has_coat(s)) {
                 float ca = coat_lobe_alpha(s);
@@ -716,6 +806,12 @@ inline float3 bsdf_diffuse_part(const Surface *s, const BsdfVertex *v, float3 n,
                                                                           dot(wo, l))
                 : (lb.dielectric * lb.layer_below * CLRT_INV_PI * shadow) * s->base;
         if (lb.tinted) f *= lb.below_tint;
+#if CLRT_FEATURE_SHEEN
+        if (lb.sheen_a != 0.0f) { /* Cycles counts its sheen as diffuse */
+            SheenLtc ltc = lobes_sheen_ltc(&lb);
+            f += lb.sheen * (sheen_shape(&ltc, sheen_axis(wo), l) * shadow);
+        }
+#endif
     } else if (l.z < 0.0f && s->translucent) {
         f = (CLRT_INV_PI * shadow) * s->base;
     }
@@ -746,6 +842,7 @@ inline void surface_pass_colors(const Surface *s, const BsdfVertex *v, float3 *d
     float co = v->fr.wo.z;
     float3 below = lb.tinted ? lb.below_tint : (float3)(1.0f);
     *diffuse = s->translucent ? s->base : (lb.dielectric * lb.layer_below) * s->base * below;
+
     float3 g = (float3)(0.0f), t = (float3)(0.0f);
     if (lb.metal > 0.0f) g += lb.metal * metal_fresnel(s, co);
     if (lb.dielectric > 0.0f && surface_has_layer(s)) g += lb.dielectric * layer_fresnel(s, co);
@@ -757,6 +854,13 @@ inline void surface_pass_colors(const Surface *s, const BsdfVertex *v, float3 *d
     }
     *glossy = g * below + (surface_has_coat(s) ? (float3)(s->coat * fresnel_dielectric(co, s->coat_eta)) : 0.0f);
     *transmission = t * below;
+#if CLRT_FEATURE_SHEEN
+    if (lb.sheen_a != 0.0f) { /* the coat under the sheen keeps what it leaves; the sheen counts as diffuse */
+        float coat_g = surface_has_coat(s) ? s->coat * fresnel_dielectric(co, s->coat_eta) : 0.0f;
+        *glossy = g * below + coat_g * (s->sheen_bsdf ? 0.0f : clamp(1.0f - max3(lb.sheen), 0.0f, 1.0f));
+        *diffuse += lb.sheen;
+    }
+#endif
 }
 
 inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float *pdf)
@@ -814,6 +918,12 @@ inline bool bsdf_sample_at(const Surface *s, const BsdfVertex *v, float3 n, floa
             refracted = true;
             *lobe = LOBE_TRANSMISSION;
         }
+#if CLRT_FEATURE_SHEEN
+    } else if (lb.p_sheen > 0.0f && (u0 < c_glass + lb.p_sheen || !(lb.p_diffuse > 0.0f))) {
+        *lobe = LOBE_DIFFUSE; /* as Cycles labels its sheen */
+        SheenLtc ltc = lobes_sheen_ltc(&lb);
+        l = sheen_sample(&ltc, sheen_axis(fr.wo), u1, u2);
+#endif
     } else if (lb.p_translucent > 0.0f) {
         /* Cycles counts it as a transmission bounce (path_state_next: a transmitted ray, whatever its lobe) */
         *lobe = LOBE_TRANSMISSION;

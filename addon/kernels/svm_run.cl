@@ -248,6 +248,14 @@ inline void svm_apply_surface(__global const Closure *c, const float4 *reg, Surf
         s->film_thickness = reg[r % SVM_REGISTERS].x;
     if ((r = closure_input_register(c, SVM_INPUT_THIN_FILM_IOR)) != SVM_UNBOUND)
         s->film_ior = fmax(reg[r % SVM_REGISTERS].x, 1e-5f);
+#if CLRT_FEATURE_SHEEN
+    if ((r = closure_input_register(c, SVM_INPUT_SHEEN_WEIGHT)) != SVM_UNBOUND && !s->sheen_bsdf && !glass)
+        s->sheen = fmax(reg[r % SVM_REGISTERS].x, 0.0f);
+    if ((r = closure_input_register(c, SVM_INPUT_SHEEN_ROUGHNESS)) != SVM_UNBOUND)
+        s->sheen_roughness = clamp(reg[r % SVM_REGISTERS].x, 0.0f, 1.0f);
+    if ((r = closure_input_register(c, SVM_INPUT_SHEEN_TINT)) != SVM_UNBOUND)
+        s->sheen_tint = fmax(reg[r % SVM_REGISTERS].xyz, (float3)(0.0f));
+#endif
 }
 
 /* The shading normal a program computed for the chosen closure (Bump, a linked Normal), or ns; kept on the

@@ -157,6 +157,7 @@ typedef struct {
 #define CLOSURE_GLASS 3       /* Cycles' Glass BSDF: reflection F * Color and refraction (1 - F) * Color */
 #define CLOSURE_GLOSSY 4      /* Cycles' Glossy BSDF: a GGX reflection of Color at every angle (no Fresnel) */
 #define CLOSURE_TRANSLUCENT 5 /* Cycles' Translucent BSDF: Lambertian transmission of Color to the other side */
+#define CLOSURE_SHEEN 6       /* Cycles' Sheen BSDF (Microfiber): the sheen lobe alone, of Color (base) and sheen.y roughness */
 
 /* A texture reference: -1 for none, else (texture index << 1) | TEXREF_ALPHA when the Alpha output is used. A
  * float input fed by a Color output reads its luminance, as Blender converts colour to float. */
@@ -187,8 +188,8 @@ typedef struct {
                          y: its rotation about the normal in turns, z: the tangent's source (TANGENT_* as a float),
                          w: unused */
     int4 inputs_hi;   /* closure inputs 16-31 of the shader program (SVM_INPUT_*), as `inputs` holds 0-15 */
-    float4 sheen;     /* reserved for the Sheen lobe (x: Sheen Weight, y: Sheen Roughness; 0 weight: none) */
-    float4 sheen_tint;/* reserved: rgb Sheen Tint */
+    float4 sheen;     /* the sheen lobe (kernels/sheen.cl): x: Sheen Weight (0: none), y: Sheen Roughness */
+    float4 sheen_tint;/* rgb: Sheen Tint, the sheen's colour */
     float4 subsurface;        /* reserved for subsurface scattering (x: Subsurface Weight, 0: none; y: Scale,
                                  z: Subsurface IOR, w: Subsurface Anisotropy) */
     float4 subsurface_radius; /* reserved: rgb Subsurface Radius, w: the method */
@@ -235,6 +236,11 @@ typedef struct {
  * and arithmetic exactly (scripts/determinism.py). */
 #ifndef CLRT_FEATURE_VOLUME
 #define CLRT_FEATURE_VOLUME 1
+#endif
+/* Whether the build has the sheen lobe (kernels/sheen.cl): 0 for a scene where no closure has a sheen
+ * (core/kernel_launch.program_defines), so that the other scenes' kernels keep their code and arithmetic exactly. */
+#ifndef CLRT_FEATURE_SHEEN
+#define CLRT_FEATURE_SHEEN 1
 #endif
 #define SVM_UNBOUND 255
 
