@@ -139,3 +139,32 @@ def test_principled_sheen_layers_over_the_base(device, grid, weight, roughness, 
         print(f"sheen {weight} r{roughness} cos {c}: quadrature {quad.round(5)} formula {expect.round(5)} "
               f"sampled {mean.round(5)} +- {err.max():.1g}")
         assert np.all(np.abs(mean - quad) < 5 * err + 2e-3), (c, mean, quad, err)
+
+
+def test_sheen_is_compiled_in_only_for_scenes_that_have_one_and_renders_its_lobe(device):
+    """CLRT_FEATURE_SHEEN follows the scene (a scene without a sheen builds without it, so its images stay
+    bit-identical: scripts/determinism.py), and a Sheen BSDF plane seen straight down under a point light above it
+    renders C R a^2 / (pi |M^-1 wi|^4) cos_i I / r^2 per pixel (no bounce: deterministic but for the pixel filter's
+    jitter, which the tiny filter width removes), with A, R read at cos_o = 1 from the table here. B at normal
+    incidence is below 0.003, so it is left out: it moves the value by under 1e-3; allow 1%."""
+    from addon.core import light_table, point_light, render
+    from addon.core.integrator import SceneOnDevice
+    from addon.core.materials import Closure
+    from .test_physics import RES, pixel_centres, plane_scene
+    pos, intensity, colour, roughness = np.array([0.0, 0.0, 1.5]), np.array([10.0, 8.0, 5.0]), (0.9, 0.5, 0.2), 0.8
+    plain = plane_scene([point_light(pos, intensity)])
+    velvet = plane_scene([point_light(pos, intensity)])
+    velvet.closures = [[Closure(kind="sheen", base_color=colour, sheen_roughness=roughness)]]
+    assert not plain.normalized().has_sheen and velvet.normalized().has_sheen
+    assert SceneOnDevice(device, plain).kernel_program is not SceneOnDevice(device, velvet).kernel_program
+    img = render(velvet, RES, RES, 4, max_bounces=0, filter_width=1e-4)[..., :3]
+    a_plane, _, r_plane = table_planes()
+    a, r = lookup(a_plane, 1.0, roughness), lookup(r_plane, 1.0, roughness)
+    x, y = pixel_centres()
+    d = np.stack([pos[0] - x, pos[1] - y, np.full_like(x, pos[2])], -1)
+    dist2 = np.sum(d * d, -1)
+    wi = d / np.sqrt(dist2)[..., None]
+    len2 = a * a * (wi[..., 0] ** 2 + wi[..., 1] ** 2) + wi[..., 2] ** 2
+    expect = (np.asarray(colour) * r / np.pi * ((a / len2) ** 2 * wi[..., 2] / dist2)[..., None]) * intensity
+    print(f"largest relative difference {np.max(np.abs(img / expect - 1)):.2e}")
+    np.testing.assert_allclose(img, expect, rtol=1e-2)
