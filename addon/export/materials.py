@@ -19,8 +19,8 @@ reaches with a non-zero weight becomes closures:
 
 Inputs may come from an Image Texture node where the core has a texture slot (Base Color, Metallic, Roughness,
 Principled Alpha, Mix Fac, and a tangent-space Normal Map's Color). Other graphs feeding a closure input (Base
-Color, Metallic, Roughness, IOR, Specular IOR Level and Tint, Transmission, Coat, Normal through Bump, Emission
-Color and Strength, Mix Shader Fac) compile into the material's shader program (export/shader_graph.py,
+Color, Metallic, Roughness, IOR, Specular IOR Level and Tint, Transmission, Coat, Normal through Bump, Sheen, Anisotropic / Rotation,
+Emission Color and Strength, Mix Shader Fac) compile into the material's shader program (export/shader_graph.py,
 core/svm.py), evaluated per shading point on the device. What the compiler cannot evaluate (and a linked Alpha,
 which traversal reads without a program) is named once per material in the render report and the input's own
 (unlinked) value is used. A material whose inputs are all constants or image textures gets no program and
@@ -395,17 +395,17 @@ class _TreeWalk:
         self.add_closure(closure, weight)
 
     def anisotropy(self, node, closure, amount, rotation, low, high):
-        """Anisotropic GGX (constants: a linked amount or rotation is named and its own value used) and its Tangent
-        input: unlinked, Cycles' default radial tangent about the object's Z; from a Tangent node, its radial axis
-        or its UV map (the triangles' dp/du of the UV map CLRT exports); any other link is named and the default
-        used."""
+        """Anisotropic GGX (a linked amount or rotation compiles into the program: SVM_INPUT_ANISOTROPIC(_ROTATION))
+        and its Tangent input: unlinked, Cycles' default radial tangent about the object's Z; from a Tangent node,
+        its radial axis or its UV map (the triangles' dp/du of the UV map CLRT exports); any other link is named and
+        the default used."""
         if amount not in node.inputs:
             return
-        closure.anisotropy = float(np.clip(self.constant(node, amount, 0.0), low, high))
-        closure.anisotropic_rotation = float(self.constant(node, rotation, 0.0))
+        closure.anisotropy = float(np.clip(self.value(node, amount, 0.0, slot="anisotropic")[0], low, high))
+        closure.anisotropic_rotation = float(self.value(node, rotation, 0.0, slot="anisotropic_rotation")[0])
         socket = node.inputs.get("Tangent")
         found = linked_node(socket) if socket is not None else None
-        if found is None or closure.anisotropy == 0.0:
+        if found is None or (closure.anisotropy == 0.0 and "anisotropic" not in self.pending):
             return
         source = found[0]
         if source.bl_idname != "ShaderNodeTangent":

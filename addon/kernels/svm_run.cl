@@ -248,6 +248,13 @@ inline void svm_apply_surface(__global const Closure *c, const float4 *reg, Surf
         s->film_thickness = reg[r % SVM_REGISTERS].x;
     if ((r = closure_input_register(c, SVM_INPUT_THIN_FILM_IOR)) != SVM_UNBOUND)
         s->film_ior = fmax(reg[r % SVM_REGISTERS].x, 1e-5f);
+    /* Anisotropic (Principled, in [0, 1]) or Anisotropy (Glossy, in [-0.99, 0.99]) and its rotation: the lobes that
+     * have a tangent (surface_from_closure); surface_orient then turns the tangent for the computed rotation */
+    bool has_tangent = !(glass || s->translucent || s->refraction_only || s->sheen_bsdf);
+    if ((r = closure_input_register(c, SVM_INPUT_ANISOTROPIC)) != SVM_UNBOUND && has_tangent)
+        s->aniso_k = aniso_ratio(s->glossy_bsdf, reg[r % SVM_REGISTERS].x);
+    if ((r = closure_input_register(c, SVM_INPUT_ANISOTROPIC_ROTATION)) != SVM_UNBOUND)
+        s->aniso_rotation = reg[r % SVM_REGISTERS].x;
 #if CLRT_FEATURE_SHEEN
     if ((r = closure_input_register(c, SVM_INPUT_SHEEN_WEIGHT)) != SVM_UNBOUND && !s->sheen_bsdf && !glass)
         s->sheen = fmax(reg[r % SVM_REGISTERS].x, 0.0f);

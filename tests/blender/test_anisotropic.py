@@ -129,7 +129,7 @@ def test_anisotropic_highlight_matches_cycles(fresh, case):
 
 def test_export_of_anisotropy_and_tangents(fresh):
     """The Principled and Glossy BSDFs' anisotropy, rotation and tangent source reach the closure; a Tangent node
-    gives its axis or UV map; a linked Anisotropic (no program input) and another node in Tangent warn."""
+    gives its axis or UV map; a linked Anisotropic becomes a program input; another node in Tangent warns."""
     from addon.export import materials
 
     warnings = []
@@ -165,5 +165,54 @@ def test_export_of_anisotropy_and_tangents(fresh):
     assert warnings == [], warnings
     c = one("ShaderNodeBsdfGlossy", {"Anisotropy": 0.5}, tangent=("ShaderNodeNewGeometry",))
     assert c.tangent == "radial_z" and any("Tangent" in w for w in warnings), warnings
-    c = one("ShaderNodeBsdfPrincipled", {"Anisotropic": 0.2}, linked="Anisotropic")
-    assert c.anisotropy == pytest.approx(0.2) and any("Anisotropic" in w for w in warnings), warnings
+    before = len(warnings)
+    c = one("ShaderNodeBsdfPrincipled", {"Anisotropic": 0.0}, tangent=("ShaderNodeTangent", 'RADIAL', 'Y'),
+            linked="Anisotropic")
+    # a linked Anisotropic is the program's input (no warning); the tangent is kept though the constant is 0
+    assert c.anisotropy == 0.0 and c.tangent == "radial_y" and len(warnings) == before, warnings
+    program = table.surfaces[-1].program
+    assert program is not None and "anisotropic" in program.bindings[0], program
+
+
+def linked_plane_scene(kind):
+    """plane_scene's metal with its anisotropy from the shader program: the Generated X across the plane (0 to 1
+    from left to right, so the highlight's stretch changes across it) into Anisotropic / Anisotropy, and a Math
+    node's 0.1 + 0.15 into the Rotation."""
+    scene = plane_scene(kind, 0.4, 0.0, 0.0)
+    mat = bpy_material()
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    out = next(n for n in nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+    node = out.inputs["Surface"].links[0].from_node
+    coords, split, add = nodes.new("ShaderNodeTexCoord"), nodes.new("ShaderNodeSeparateXYZ"), nodes.new("ShaderNodeMath")
+    links.new(coords.outputs["Generated"], split.inputs[0])
+    links.new(split.outputs["X"], node.inputs["Anisotropic" if kind == "principled" else "Anisotropy"])
+    add.operation = 'ADD'
+    add.inputs[0].default_value, add.inputs[1].default_value = 0.1, 0.15
+    links.new(add.outputs[0], node.inputs["Anisotropic Rotation" if kind == "principled" else "Rotation"])
+    return scene
+
+
+def bpy_material():
+    import bpy
+    return bpy.data.materials["Aniso"]
+
+
+@pytest.mark.parametrize("kind", ("principled", "glossy"))
+def test_linked_anisotropy_matches_cycles(fresh, kind):
+    """Anisotropic and its Rotation from a node graph (the shader program's SVM_INPUT_ANISOTROPIC(_ROTATION)),
+    varying across the plane, against Cycles by region (compare.check, as above) and the highlight's elongation.
+    Before, CLRT warned and rendered the inputs' own values (0: isotropic, where Cycles' highlights are stretched
+    1.84x (Principled) and 1.27x (Glossy)). Measured: image means within 0.04% / 0.09%, worst 8x8 block at 0.12 /
+    0.39 of its bound, elongation within 0.3%, long axis within 0.4 degrees."""
+    scene = linked_plane_scene(kind)
+    ca, cb = renders(scene, 'CLRT')
+    ya, yb = renders(scene, 'CYCLES')
+    failures, report = compare.check(ca, cb, ya, yb, systematic=SYSTEMATIC)
+    ec, ac = shape((ca + cb) / 2)
+    ey, ay = shape((ya + yb) / 2)
+    print(f"\nlinked {kind}: image rel diff {np.round(report['rel_mean_diff'], 4).tolist()} (noise "
+          f"{np.round(report['rel_noise'], 4).tolist()}), worst image/quadrant/8x8 excess "
+          f"{report['worst_image']:.2f}/{report['worst_quadrants']:.2f}/{report['worst_8']:.2f}; elongation CLRT "
+          f"{ec:.3f} Cycles {ey:.3f}, long axis CLRT {ac:.1f} Cycles {ay:.1f} deg")
+    assert abs(ec - ey) <= ELONGATION_TOLERANCE * ey, (ec, ey)
+    assert not failures, failures
