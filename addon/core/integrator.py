@@ -336,7 +336,8 @@ class SceneOnDevice:
         uses = self.scene.world_program is not None or (programs is not None and any(p is not None for p in programs))
         self.has_volumes = self.scene.has_volumes
         self.kernel_program = program_for(self.device, self.scene_bvh, shader_programs=uses, motion=self.moves,
-                                          volumes=self.has_volumes, sheen=self.scene.has_sheen)
+                                          volumes=self.has_volumes, sheen=self.scene.has_sheen,
+                                          coat_normal=self.scene.has_coat_normal)
         self.kernels = self.device.kernels(self.kernel_program)
 
     def _upload_shading(self):

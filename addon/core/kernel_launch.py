@@ -9,20 +9,22 @@ def round_up(n, multiple):
     return ((int(n) + multiple - 1) // multiple) * multiple
 
 
-def program_defines(scene_bvh, shader_programs=True, motion=None, volumes=False, sheen=False):
+def program_defines(scene_bvh, shader_programs=True, motion=None, volumes=False, sheen=False, coat_normal=False):
     """The -D defines a program is built with: both traversal stack sizes (mesh BVHs and the top level), from the
     real depths, rounded up; and CLRT_FEATURE_SVM 0 where no material or world of the scene has a shader program
     (`shader_programs` False), which leaves the interpreter out of the build (kernels/types.h); CLRT_FEATURE_MOTION
     1 where something moves over the shutter (`motion`; None: where the SceneBVH has moving instances), else 0,
     which leaves motion blur's code out (kernels/types.h); CLRT_FEATURE_VOLUME 1 only where the scene has a World
     or material Volume (`volumes`), so a surface-only build is unchanged; CLRT_FEATURE_SHEEN 1 only where a closure
-    has a sheen lobe (`sheen`: SceneArrays.has_sheen), so the other scenes' builds are unchanged."""
+    has a sheen lobe (`sheen`: SceneArrays.has_sheen), and CLRT_FEATURE_COAT_NORMAL 1 only where a program computes
+    a Coat Normal (`coat_normal`: SceneArrays.has_coat_normal), so the other scenes' builds are unchanged."""
     if motion is None:
         motion = scene_bvh_moves(scene_bvh)
     return {"BVH_STACK_SIZE": round_up(scene_bvh.blas_stack_size, STACK_ROUNDING),
             "TLAS_STACK_SIZE": round_up(scene_bvh.tlas_stack_size, STACK_ROUNDING),
             "CLRT_FEATURE_SVM": int(bool(shader_programs)), "CLRT_FEATURE_MOTION": int(bool(motion)),
-            "CLRT_FEATURE_VOLUME": int(bool(volumes)), "CLRT_FEATURE_SHEEN": int(bool(sheen))}
+            "CLRT_FEATURE_VOLUME": int(bool(volumes)), "CLRT_FEATURE_SHEEN": int(bool(sheen)),
+            "CLRT_FEATURE_COAT_NORMAL": int(bool(coat_normal))}
 
 
 def scene_bvh_moves(scene_bvh):
@@ -31,10 +33,11 @@ def scene_bvh_moves(scene_bvh):
     return records is not None and records.shape[0] > 1
 
 
-def program_for(device, scene_bvh, shader_programs=True, motion=None, volumes=False, sheen=False):
+def program_for(device, scene_bvh, shader_programs=True, motion=None, volumes=False, sheen=False,
+                coat_normal=False):
     """The kernel program whose fixed traversal stacks fit `scene_bvh` (core.scene_bvh.SceneBVH), with the shader
     interpreter or (`shader_programs` False) without."""
-    return device.program(program_defines(scene_bvh, shader_programs, motion, volumes, sheen))
+    return device.program(program_defines(scene_bvh, shader_programs, motion, volumes, sheen, coat_normal))
 
 
 def enqueue(device, kernel, count):

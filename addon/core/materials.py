@@ -115,6 +115,12 @@ def has_sheen(closure, program=None, index=0):
     return program is not None and "sheen_weight" in program.bindings.get(index, {})
 
 
+def has_coat_normal(program):
+    """Whether a material's program (core.svm.Program or None) computes a Coat Normal for any closure (the kernels
+    are then built with CLRT_FEATURE_COAT_NORMAL)."""
+    return program is not None and any("coat_normal" in inputs for inputs in program.bindings.values())
+
+
 def principled_closures(scene):
     """One Principled closure per material from a normalized scene's material_* arrays (scenes built without
     explicit closures)."""

@@ -289,6 +289,13 @@ class SceneArrays:
         return any(has_sheen(c, program, k) for entries, program in zip(self.closures or [], programs)
                    for k, c in enumerate(entries))
 
+    @property
+    def has_coat_normal(self):
+        """Whether a material's program computes a Coat Normal (the kernels then build with
+        CLRT_FEATURE_COAT_NORMAL)."""
+        from .materials import has_coat_normal
+        return any(has_coat_normal(p) for p in self.programs or [])
+
     def volume_records(self):
         """(M + 1, 3, 4) float32: the world's medium, then each material's (kernels/types.h VOLUME_ROWS)."""
         records = np.zeros((self.material_count + 1, 3, 4), np.float32)

@@ -19,7 +19,8 @@ reaches with a non-zero weight becomes closures:
 
 Inputs may come from an Image Texture node where the core has a texture slot (Base Color, Metallic, Roughness,
 Principled Alpha, Mix Fac, and a tangent-space Normal Map's Color). Other graphs feeding a closure input (Base
-Color, Metallic, Roughness, IOR, Specular IOR Level and Tint, Transmission, Coat, Normal through Bump, Sheen, Anisotropic / Rotation,
+Color, Metallic, Roughness, IOR, Specular IOR Level and Tint, Transmission, Coat, Normal and Coat Normal through Bump or Normal Map, Sheen,
+Anisotropic / Rotation,
 Emission Color and Strength, Mix Shader Fac) compile into the material's shader program (export/shader_graph.py,
 core/svm.py), evaluated per shading point on the device. What the compiler cannot evaluate (and a linked Alpha,
 which traversal reads without a program) is named once per material in the render report and the input's own
@@ -466,9 +467,11 @@ class _TreeWalk:
         for name, neutral in _PRINCIPLED_IGNORED:
             if name in node.inputs and self.constant(node, name, neutral) != neutral:
                 self.note(f"{node.name}: {name} is not supported yet (ignored)")
-        if closure.coat_weight > 0.0:
-            if "Coat Normal" in node.inputs and linked_node(node.inputs["Coat Normal"]) is not None:
-                self.note(f"{node.name}: Coat Normal is not supported yet (the surface normal is used)")
+        coat_normal = node.inputs.get("Coat Normal")
+        if coat_normal is not None and coat_normal.is_linked:  # Normal Map, Bump, ...: the program's coat normal
+            value = self.graph.input(coat_normal, "vector")
+            if value is not None:
+                self.pending["coat_normal"] = value
         if (closure.metallic > 0 or metallic_texture is not None or closure.specular_ior_level > 0
                 or closure.transmission > 0 or closure.coat_weight > 0
                 or self.pending.keys() & {"metallic", "specular_level", "transmission", "coat_weight"}):

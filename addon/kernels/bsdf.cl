@@ -143,6 +143,8 @@ typedef struct {
     float sheen_roughness;
     float3 sheen_tint;    /* Sheen Tint */
     int sheen_bsdf;       /* Sheen BSDF: the sheen lobe alone, of colour base */
+    float3 coat_normal;   /* Coat Normal: the coat lobe's own world-space normal (a shader program's, facing the ray);
+                             zero: the shading normal (always zero without CLRT_FEATURE_COAT_NORMAL) */
 } Surface;
 
 /* alpha_x / alpha of an anisotropic closure, as Cycles: the Principled BSDF's Anisotropic a in [0, 1] gives
@@ -209,6 +211,7 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.sheen_roughness = 0.0f;
     s.sheen_tint = (float3)(0.0f);
     s.sheen_bsdf = 0;
+    s.coat_normal = (float3)(0.0f);
 #if CLRT_FEATURE_SHEEN
     s.sheen = fmax(c->sheen.x, 0.0f);
     s.sheen_roughness = clamp(c->sheen.y, 0.0f, 1.0f);
@@ -443,7 +446,19 @@ typedef struct {
                            and dielectric hold what the sheen over them leaves (surface_lobes) */
     float p_sheen;      /* the sheen's strategy probability (a share of the diffuse side's) */
     float sheen_a, sheen_b; /* its LTC (kernels/sheen.cl) at wo */
+    int coat_frame;     /* the coat has its own normal (Surface.coat_normal): its frame's axes below */
+    float3 coat_t, coat_b, coat_n; /* the coat's frame in the shading frame's coordinates (bsdf_vertex) */
 } Lobes;
+
+#if CLRT_FEATURE_COAT_NORMAL
+/* A direction of the shading frame in the coat's frame, and back. */
+inline float3 coat_local(const Lobes *l, float3 v)
+{
+    return (float3)(dot(v, l->coat_t), dot(v, l->coat_b), dot(v, l->coat_n));
+}
+
+inline float3 coat_to_shading(const Lobes *l, float3 v) { return v.x * l->coat_t + v.y * l->coat_b + v.z * l->coat_n; }
+#endif
 
 #if CLRT_FEATURE_SHEEN
 /* The sheen's colour before its albedo: Sheen Weight x Sheen Tint, or the Sheen BSDF's Color. */
@@ -460,9 +475,11 @@ inline SheenLtc lobes_sheen_ltc(const Lobes *l)
 }
 #endif
 
-inline Lobes surface_lobes(const Surface *s, float cos_o)
+/* cos_o: the view's cosine about the shading normal; cos_c: about the coat's normal (cos_o without a Coat Normal). */
+inline Lobes surface_lobes(const Surface *s, float cos_o, float cos_c)
 {
     Lobes l;
+    l.coat_frame = 0;
     l.ms_coat = 1.0f;
     l.ms_metal = l.ms_layer = l.ms_glass = (float3)(1.0f);
     l.p_translucent = 0.0f;
@@ -526,7 +543,7 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
             l.ms_glass = multiscatter_factor(e, e_avg, fss);
         }
         if (has_coat) {
-            float e = ggx_table_e(s->coat_alpha, cos_o);
+            float e = ggx_table_e(s->coat_alpha, cos_c);
             l.ms_coat = multiscatter_factor(e, ggx_table_eavg(s->coat_alpha),
                                             (float3)(fresnel_dielectric_average(s->coat_eta))).x;
             coat_share = e * l.ms_coat;
@@ -537,7 +554,7 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     float coat_f = 0.0f;
     if (has_coat) {
         float f0 = f0_of_eta(s->coat_eta);
-        coat_f = s->coat * mix(f0, 1.0f, ggx_layer_fresnel_share(s->coat_alpha, cos_o, s->coat_eta));
+        coat_f = s->coat * mix(f0, 1.0f, ggx_layer_fresnel_share(s->coat_alpha, cos_c, s->coat_eta));
     }
     l.coat_below = 1.0f - coat_f * coat_share;
     l.metal = (s->cut & CAUSTICS_REFLECTIVE) ? 0.0f : l.coat_below * s->metallic;
@@ -555,7 +572,7 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     l.layer_below = 1.0f - layer_f * layer_share;
     if (s->coat > 0.0f && any(s->coat_tint != (float3)(1.0f))) { /* Cycles' Principled: coat_weight > cutoff */
         float inv_eta = 1.0f / s->coat_eta;
-        float cos_t = sqrt(fmax(1.0f - inv_eta * inv_eta * (1.0f - cos_o * cos_o), 0.0f));
+        float cos_t = sqrt(fmax(1.0f - inv_eta * inv_eta * (1.0f - cos_c * cos_c), 0.0f));
         float3 through = pow(s->coat_tint, (float3)(1.0f / fmax(cos_t, 1e-6f)));
         l.below_tint = mix((float3)(1.0f), through, s->coat);
         l.tinted = 1;
@@ -681,13 +698,27 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
 #endif
         if (woh > 0.0f) {
             if (surface_has_coat(s)) {
-                float ca = coat_lobe_alpha(s);
-                float d = ggx_d(h, ca);
-                float lo = ggx_lambda(co, ca);
-                float li = ggx_lambda(ci, ca);
-                f += s->coat * l.ms_coat * fresnel_dielectric(woh, s->coat_eta)
-                     * (d / ((1.0f + lo + li) * 4.0f * co * ci));
-                pd += l.p_coat * d / ((1.0f + lo) * 4.0f * co);
+                float3 ch = h;    /* the half vector, and the cosines, about the coat's normal */
+                float cco = co, cci = ci;
+#if CLRT_FEATURE_COAT_NORMAL
+                if (l.coat_frame) {
+                    ch = coat_local(&l, h);
+                    cco = dot(wo, l.coat_n);
+                    cci = dot(wi, l.coat_n);
+                }
+                if (cco > 0.0f && cci > 0.0f)
+#endif
+                {
+                    float ca = coat_lobe_alpha(s);
+                    float d = ggx_d(ch, ca);
+                    float lo = ggx_lambda(cco, ca);
+                    float li = ggx_lambda(cci, ca);
+                    /* over ci, not cci: the caller weighs f by the cosine about the shading normal, where the coat's
+                     * own cosine belongs (Cycles' closures carry their own normal's cosine) */
+                    f += s->coat * l.ms_coat * fresnel_dielectric(woh, s->coat_eta)
+                         * (d / ((1.0f + lo + li) * 4.0f * cco * ci));
+                    pd += l.p_coat * d / ((1.0f + lo) * 4.0f * cco);
+                }
             }
             if (surface_anisotropic(s)) {
                 /* the anisotropic metal and layer (aniso_lobe_alpha), and the isotropic glass reflection */
@@ -774,7 +805,23 @@ inline BsdfVertex bsdf_vertex(const Surface *s, float3 n, float3 wo)
         v.fr = tangent_frame(n, s->tangent, wo);
     else
         v.fr = shading_frame(n, wo);
-    v.lobes = surface_lobes(s, v.fr.wo.z);
+    float cos_c = v.fr.wo.z;
+#if CLRT_FEATURE_COAT_NORMAL
+    float3 ct = (float3)(0.0f), cb = (float3)(0.0f), cn = (float3)(0.0f);
+    bool coat_frame = surface_has_coat(s) && dot(s->coat_normal, s->coat_normal) > 0.0f;
+    if (coat_frame) { /* Coat Normal: the coat lobe and its layering at the view's cosine about it */
+        cn = normalize(frame_local(&v.fr, s->coat_normal));
+        orthonormal_basis(cn, &ct, &cb);
+        cos_c = clamp(dot(v.fr.wo, cn), BSDF_MIN_COS, 1.0f);
+    }
+#endif
+    v.lobes = surface_lobes(s, v.fr.wo.z, cos_c);
+#if CLRT_FEATURE_COAT_NORMAL
+    v.lobes.coat_frame = coat_frame;
+    v.lobes.coat_t = ct;
+    v.lobes.coat_b = cb;
+    v.lobes.coat_n = cn;
+#endif
     return v;
 }
 
@@ -852,11 +899,15 @@ inline void surface_pass_colors(const Surface *s, const BsdfVertex *v, float3 *d
         g += lb.glass * gr;
         t = lb.glass * gt;
     }
-    *glossy = g * below + (surface_has_coat(s) ? (float3)(s->coat * fresnel_dielectric(co, s->coat_eta)) : 0.0f);
+    float cco = co;
+#if CLRT_FEATURE_COAT_NORMAL
+    if (lb.coat_frame) cco = clamp(dot(v->fr.wo, lb.coat_n), BSDF_MIN_COS, 1.0f);
+#endif
+    *glossy = g * below + (surface_has_coat(s) ? (float3)(s->coat * fresnel_dielectric(cco, s->coat_eta)) : 0.0f);
     *transmission = t * below;
 #if CLRT_FEATURE_SHEEN
     if (lb.sheen_a != 0.0f) { /* the coat under the sheen keeps what it leaves; the sheen counts as diffuse */
-        float coat_g = surface_has_coat(s) ? s->coat * fresnel_dielectric(co, s->coat_eta) : 0.0f;
+        float coat_g = surface_has_coat(s) ? s->coat * fresnel_dielectric(cco, s->coat_eta) : 0.0f;
         *glossy = g * below + coat_g * (s->sheen_bsdf ? 0.0f : clamp(1.0f - max3(lb.sheen), 0.0f, 1.0f));
         *diffuse += lb.sheen;
     }
@@ -887,8 +938,18 @@ inline bool bsdf_sample_at(const Surface *s, const BsdfVertex *v, float3 n, floa
     float c_reflect = lb.p_coat + lb.p_reflect;
     float c_glass = c_reflect + lb.p_glass;
     if (u0 < lb.p_coat) {
-        float3 h = ggx_sample_visible_normal(fr.wo, coat_lobe_alpha(s), u1, u2);
-        l = 2.0f * dot(fr.wo, h) * h - fr.wo;
+        float3 cwo = fr.wo;
+#if CLRT_FEATURE_COAT_NORMAL
+        if (lb.coat_frame) {
+            cwo = coat_local(&lb, fr.wo);
+            if (!(cwo.z > 0.0f)) return false; /* the view is below the coat's own horizon */
+        }
+#endif
+        float3 h = ggx_sample_visible_normal(cwo, coat_lobe_alpha(s), u1, u2);
+        l = 2.0f * dot(cwo, h) * h - cwo;
+#if CLRT_FEATURE_COAT_NORMAL
+        if (lb.coat_frame) l = coat_to_shading(&lb, l);
+#endif
         *sharp = coat_lobe_alpha(s) <= GGX_MIN_ALPHA;
     } else if (u0 < c_reflect && surface_anisotropic(s)) {
         float2 a = aniso_lobe_alpha(s);

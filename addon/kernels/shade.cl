@@ -354,6 +354,9 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
             float3 bent = svm_normal(&closures[chosen], program_reg, ns, ng);
             if (any(bent != ns)) sp.surf.bump_ng = ns; /* the smooth normal, for bump shadowing */
             ns = bent;
+#if CLRT_FEATURE_COAT_NORMAL
+            sp.surf.coat_normal = svm_coat_normal(&closures[chosen], program_reg, ng);
+#endif
         }
         sp.surf.transmission_eta = backface ? 1.0f / sp.surf.transmission_eta : sp.surf.transmission_eta;
         sp.reflects = surface_reflects(&sp.surf);

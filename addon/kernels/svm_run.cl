@@ -279,6 +279,19 @@ inline float3 svm_normal(__global const Closure *c, const float4 *reg, float3 ns
     return n;
 }
 
-/* The chosen closure's surface with the inputs its material's program computed (clamped as the export clamps
- * constants). The Glass BSDF keeps its fixed lobes (surface_from_closure). */
+#if CLRT_FEATURE_COAT_NORMAL
+/* The Coat Normal a program computed for the chosen closure (zero: none, the coat keeps the shading normal), kept on
+ * the incoming side of the true surface as svm_normal keeps the shading normal. */
+inline float3 svm_coat_normal(__global const Closure *c, const float4 *reg, float3 ng)
+{
+    int r = closure_input_register(c, SVM_INPUT_COAT_NORMAL);
+    if (r == SVM_UNBOUND) return (float3)(0.0f);
+    float3 n = reg[r % SVM_REGISTERS].xyz;
+    if (!(dot(n, n) > 1e-12f)) return (float3)(0.0f);
+    n = normalize(n);
+    float below = dot(n, ng);
+    if (below < 0.01f) n = normalize(n + (0.01f - below) * ng);
+    return n;
+}
+#endif
 #endif

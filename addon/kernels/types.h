@@ -242,6 +242,11 @@ typedef struct {
 #ifndef CLRT_FEATURE_SHEEN
 #define CLRT_FEATURE_SHEEN 1
 #endif
+/* Whether the build gives the coat its own normal (Principled Coat Normal, a shader program's input): 0 where no
+ * program computes one (core/kernel_launch.program_defines), so that the other scenes' kernels are unchanged. */
+#ifndef CLRT_FEATURE_COAT_NORMAL
+#define CLRT_FEATURE_COAT_NORMAL 1
+#endif
 #define SVM_UNBOUND 255
 
 /* Closure inputs a program may compute (byte k of Closure.inputs). */
