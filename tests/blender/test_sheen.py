@@ -132,3 +132,30 @@ def test_sheen_bsdf_matches_cycles(fresh, roughness):
     the lobe's albedo changing fastest there: inside the noise bound)."""
     check_grid([(f"sheen bsdf r{roughness}", sheen_bsdf((0.9, 0.5, 0.2), roughness), light)
                 for light in ("world", "side 80")])
+
+
+def procedural_sheen():
+    """The default grey Principled BSDF with Sheen Weight = the Generated X (0 to 1 across the sphere), Sheen
+    Roughness = 0.3 + 0.2 (Math) and Sheen Tint from an RGB node: every sheen input from the shader program."""
+    import bpy
+    mat = principled({})()
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    node = nodes["Principled BSDF"]
+    coords, split = nodes.new("ShaderNodeTexCoord"), nodes.new("ShaderNodeSeparateXYZ")
+    links.new(coords.outputs["Generated"], split.inputs[0])
+    links.new(split.outputs["X"], node.inputs["Sheen Weight"])
+    add = nodes.new("ShaderNodeMath")
+    add.operation = 'ADD'
+    add.inputs[0].default_value, add.inputs[1].default_value = 0.3, 0.2
+    links.new(add.outputs[0], node.inputs["Sheen Roughness"])
+    rgb = nodes.new("ShaderNodeRGB")
+    rgb.outputs[0].default_value = (1.0, 0.6, 0.2, 1)
+    links.new(rgb.outputs[0], node.inputs["Sheen Tint"])
+    return mat
+
+
+def test_procedural_sheen_inputs_match_cycles(fresh):
+    """Sheen Weight, Roughness and Tint computed per shading point (SVM_INPUT_SHEEN_*; the scene builds with the
+    sheen because a program binds Sheen Weight, its constant being 0), in the furnace and under the grazing sun.
+    Measured: rings mu 0.3-1 within 0.5%, the rim ring 1.25% (inside its noise bound)."""
+    check_grid([("procedural sheen", procedural_sheen, light) for light in ("world", "side 80")])
