@@ -448,6 +448,8 @@ typedef struct {
     float sheen_a, sheen_b; /* its LTC (kernels/sheen.cl) at wo */
     int coat_frame;     /* the coat has its own normal (Surface.coat_normal): its frame's axes below */
     float3 coat_t, coat_b, coat_n; /* the coat's frame in the shading frame's coordinates (bsdf_vertex) */
+    float3 sheen_n;     /* the sheen's normal in the shading frame's coordinates: +z, or with a Coat Normal
+                           normalize(mix(+z, coat_n, Coat Weight)), as Cycles */
 } Lobes;
 
 #if CLRT_FEATURE_COAT_NORMAL
@@ -464,6 +466,9 @@ inline float3 coat_to_shading(const Lobes *l, float3 v) { return v.x * l->coat_t
 /* The sheen's colour before its albedo: Sheen Weight x Sheen Tint, or the Sheen BSDF's Color. */
 inline float3 sheen_color(const Surface *s) { return s->sheen_bsdf ? s->base : s->sheen * s->sheen_tint; }
 
+/* The sheen's LTC frame of lobes l for the local view direction wo (kernels/sheen.cl). */
+inline SheenFrame lobes_sheen_frame(const Lobes *l, float3 wo) { return sheen_frame(l->sheen_n, wo); }
+
 /* The sheen's LTC of lobes l at the view cosine (kernels/sheen.cl). */
 inline SheenLtc lobes_sheen_ltc(const Lobes *l)
 {
@@ -475,11 +480,13 @@ inline SheenLtc lobes_sheen_ltc(const Lobes *l)
 }
 #endif
 
-/* cos_o: the view's cosine about the shading normal; cos_c: about the coat's normal (cos_o without a Coat Normal). */
-inline Lobes surface_lobes(const Surface *s, float cos_o, float cos_c)
+/* cos_o: the view's cosine about the shading normal; cos_c and cos_s: about the coat's and the sheen's normals (both
+ * cos_o without a Coat Normal). */
+inline Lobes surface_lobes(const Surface *s, float cos_o, float cos_c, float cos_s)
 {
     Lobes l;
     l.coat_frame = 0;
+    l.sheen_n = (float3)(0.0f, 0.0f, 1.0f);
     l.ms_coat = 1.0f;
     l.ms_metal = l.ms_layer = l.ms_glass = (float3)(1.0f);
     l.p_translucent = 0.0f;
@@ -585,7 +592,7 @@ inline Lobes surface_lobes(const Surface *s, float cos_o, float cos_c)
     float3 sheen_c = (float3)(0.0f);
     if (s->sheen > 0.0f) sheen_c = sheen_color(s);
     if (max3(sheen_c) > 0.0f) {
-        SheenLtc ltc = sheen_ltc(cos_o, s->sheen_roughness);
+        SheenLtc ltc = sheen_ltc(cos_s, s->sheen_roughness);
         if (ltc.albedo > 0.0f) {
             float3 albedo = sheen_c * ltc.albedo;
             float below = s->sheen_bsdf ? 0.0f : clamp(1.0f - max3(albedo), 0.0f, 1.0f);
@@ -690,10 +697,15 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
         pd += l.p_diffuse * ci * CLRT_INV_PI;
 #if CLRT_FEATURE_SHEEN
         if (l.sheen_a != 0.0f) { /* the sheen (kernels/sheen.cl), shadowed like the diffuse base */
-            SheenLtc ltc = lobes_sheen_ltc(&l);
-            float shape = sheen_shape(&ltc, sheen_axis(wo), wi);
-            f += l.sheen * (shape * shadow);
-            pd += l.p_sheen * shape * ci;
+            SheenFrame sf = lobes_sheen_frame(&l, wo);
+            float3 w = sheen_local(&sf, wi);
+            if (w.z > 0.0f) {
+                SheenLtc ltc = lobes_sheen_ltc(&l);
+                float shape = sheen_shape(&ltc, w);
+                /* over ci, as the coat's: its own cosine w.z is the lobe's, the caller's is ci */
+                f += l.sheen * (shape * shadow * (w.z / ci));
+                pd += l.p_sheen * shape * w.z;
+            }
         }
 #endif
         if (woh > 0.0f) {
@@ -815,7 +827,16 @@ inline BsdfVertex bsdf_vertex(const Surface *s, float3 n, float3 wo)
         cos_c = clamp(dot(v.fr.wo, cn), BSDF_MIN_COS, 1.0f);
     }
 #endif
-    v.lobes = surface_lobes(s, v.fr.wo.z, cos_c);
+    float cos_s = v.fr.wo.z;
+    float3 sn = (float3)(0.0f, 0.0f, 1.0f);
+#if CLRT_FEATURE_COAT_NORMAL
+    if (coat_frame && s->sheen > 0.0f) { /* Cycles tilts the sheen's normal towards the coat's by Coat Weight */
+        sn = normalize(mix(sn, cn, clamp(s->coat, 0.0f, 1.0f)));
+        cos_s = clamp(dot(v.fr.wo, sn), BSDF_MIN_COS, 1.0f);
+    }
+#endif
+    v.lobes = surface_lobes(s, v.fr.wo.z, cos_c, cos_s);
+    v.lobes.sheen_n = sn;
 #if CLRT_FEATURE_COAT_NORMAL
     v.lobes.coat_frame = coat_frame;
     v.lobes.coat_t = ct;
@@ -856,7 +877,9 @@ inline float3 bsdf_diffuse_part(const Surface *s, const BsdfVertex *v, float3 n,
 #if CLRT_FEATURE_SHEEN
         if (lb.sheen_a != 0.0f) { /* Cycles counts its sheen as diffuse */
             SheenLtc ltc = lobes_sheen_ltc(&lb);
-            f += lb.sheen * (sheen_shape(&ltc, sheen_axis(wo), l) * shadow);
+            SheenFrame sf = lobes_sheen_frame(&lb, wo);
+            float3 w = sheen_local(&sf, l);
+            if (w.z > 0.0f) f += lb.sheen * (sheen_shape(&ltc, w) * shadow * (w.z / l.z));
         }
 #endif
     } else if (l.z < 0.0f && s->translucent) {
@@ -983,7 +1006,8 @@ inline bool bsdf_sample_at(const Surface *s, const BsdfVertex *v, float3 n, floa
     } else if (lb.p_sheen > 0.0f && (u0 < c_glass + lb.p_sheen || !(lb.p_diffuse > 0.0f))) {
         *lobe = LOBE_DIFFUSE; /* as Cycles labels its sheen */
         SheenLtc ltc = lobes_sheen_ltc(&lb);
-        l = sheen_sample(&ltc, sheen_axis(fr.wo), u1, u2);
+        SheenFrame sf = lobes_sheen_frame(&lb, fr.wo);
+        l = sheen_to_shading(&sf, sheen_sample(&ltc, u1, u2));
 #endif
     } else if (lb.p_translucent > 0.0f) {
         /* Cycles counts it as a transmission bounce (path_state_next: a transmitted ray, whatever its lobe) */

@@ -51,32 +51,47 @@ inline SheenLtc sheen_ltc(float cos_o, float roughness)
     return l;
 }
 
-/* The unit x axis of the LTC's frame in the shading frame: wo's azimuth (any axis when wo is the normal). */
-inline float2 sheen_axis(float3 wo)
+/* The LTC's frame in the shading frame: z the sheen's unit normal n, x wo's azimuth about it (any axis when wo is
+ * along n), y = n x x. */
+typedef struct {
+    float3 t, b, n;
+} SheenFrame;
+
+inline SheenFrame sheen_frame(float3 n, float3 wo)
 {
-    float len2 = wo.x * wo.x + wo.y * wo.y;
-    return len2 > 1e-14f ? (float2)(wo.x, wo.y) * rsqrt(len2) : (float2)(1.0f, 0.0f);
+    SheenFrame f;
+    f.n = n;
+    float3 t = wo - dot(wo, n) * n;
+    float len2 = dot(t, t);
+    if (len2 > 1e-14f) {
+        f.t = t * rsqrt(len2);
+        f.b = cross(n, f.t);
+    } else {
+        orthonormal_basis(n, &f.t, &f.b);
+    }
+    return f;
 }
 
-/* The normalised lobe without the cosine, (A / |M^-1 wi|^2)^2 / pi, for a local wi above the surface (wi.z > 0);
- * times wi.z it is the lobe's pdf, times R its f. */
-inline float sheen_shape(const SheenLtc *l, float2 axis, float3 wi)
+inline float3 sheen_local(const SheenFrame *f, float3 v) { return (float3)(dot(v, f->t), dot(v, f->b), dot(v, f->n)); }
+
+inline float3 sheen_to_shading(const SheenFrame *f, float3 v) { return v.x * f->t + v.y * f->b + v.z * f->n; }
+
+/* The normalised lobe without the cosine, (A / |M^-1 w|^2)^2 / pi, for w in the LTC's frame above its horizon
+ * (w.z > 0); times w.z it is the lobe's pdf, times R its f. */
+inline float sheen_shape(const SheenLtc *l, float3 w)
 {
-    float x = axis.x * wi.x + axis.y * wi.y;
-    float y = axis.x * wi.y - axis.y * wi.x;
-    float u = l->a * x + l->b * wi.z, v = l->a * y;
-    float len2 = u * u + v * v + wi.z * wi.z;
+    float u = l->a * w.x + l->b * w.z, v = l->a * w.y;
+    float len2 = u * u + v * v + w.z * w.z;
     float k = l->a / len2;
     return CLRT_INV_PI * k * k;
 }
 
-/* A local direction drawn from the lobe for (u1, u2): a cosine-distributed w' mapped by M. */
-inline float3 sheen_sample(const SheenLtc *l, float2 axis, float u1, float u2)
+/* A direction of the LTC's frame drawn from the lobe for (u1, u2): a cosine-distributed w' mapped by M. */
+inline float3 sheen_sample(const SheenLtc *l, float u1, float u2)
 {
     float2 d = sqrt(u1) * unit_circle(u2);
     float z = sqrt(fmax(0.0f, 1.0f - u1));
-    float x = (d.x - z * l->b) / l->a, y = d.y / l->a;
-    return normalize((float3)(axis.x * x - axis.y * y, axis.y * x + axis.x * y, z));
+    return normalize((float3)((d.x - z * l->b) / l->a, d.y / l->a, z));
 }
 
 #endif

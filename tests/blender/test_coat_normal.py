@@ -31,7 +31,7 @@ SYSTEMATIC = 0.01
 LOCAL_SYSTEMATIC = 0.03
 
 
-def bumped_coat_plane():
+def bumped_coat_plane(sheen=0.0):
     scene = scenes.empty_scene(SIZE, SIZE)
     world = scene.world.node_tree.nodes["Background"]
     world.inputs["Color"].default_value = (0.2, 0.2, 0.2, 1)
@@ -42,6 +42,9 @@ def bumped_coat_plane():
     bsdf.inputs["Roughness"].default_value = 0.5
     bsdf.inputs["Coat Weight"].default_value = 1.0
     bsdf.inputs["Coat Roughness"].default_value = 0.25
+    bsdf.inputs["Sheen Weight"].default_value = sheen
+    bsdf.inputs["Sheen Roughness"].default_value = 0.5
+    bsdf.inputs["Coat Weight"].default_value = 0.8 if sheen else 1.0
     links.new(bsdf.outputs[0], out.inputs["Surface"])
     coords = nodes.new("ShaderNodeTexCoord")
     sep = nodes.new("ShaderNodeSeparateXYZ")
@@ -61,9 +64,14 @@ def bumped_coat_plane():
     return scene
 
 
-def test_bumped_coat_over_a_smooth_base_matches_cycles(fresh):
+@pytest.mark.parametrize("sheen", (0.0, 1.0), ids=("coat", "coat and sheen"))
+def test_bumped_coat_over_a_smooth_base_matches_cycles(fresh, sheen):
+    """The coat alone, and under a sheen (Coat Weight 0.8), whose normal Cycles tilts towards the coat's by the
+    Coat Weight: normalize(mix(N, Coat Normal, Coat Weight)). Measured: image within 0.07%, worst 8x8 block 1.5%;
+    with the sheen on the shading normal (a mutation of bsdf_vertex) the image was 2.4% darker in R and an 8x8
+    block 12.8% off (3.7x its bound)."""
     from addon.export import materials
-    scene = bumped_coat_plane()
+    scene = bumped_coat_plane(sheen)
     warnings = []
     import bpy
     surface = materials.MaterialTable(warnings.append)
@@ -74,7 +82,7 @@ def test_bumped_coat_over_a_smooth_base_matches_cycles(fresh):
     lum = compare.luminance(cycles[0])
     assert np.std(lum) > 0.2 * np.mean(lum), "the bumps do not show: the comparison would not see the coat normal"
     failures, report = compare.check(*clrt, *cycles, systematic=SYSTEMATIC, local_systematic=LOCAL_SYSTEMATIC)
-    print(f"\ncoat normal: image rel diff {np.round(report['rel_mean_diff'], 4).tolist()} (noise "
+    print(f"\ncoat normal, sheen {sheen}: image rel diff {np.round(report['rel_mean_diff'], 4).tolist()} (noise "
           f"{np.round(report['rel_noise'], 4).tolist()}), worst image/quadrant/8x8 excess "
           f"{report['worst_image']:.2f}/{report['worst_quadrants']:.2f}/{report['worst_8']:.2f}, worst 8x8 block "
           f"relative difference {report['worst_block_rel_diff']:.4f}; luminance std/mean {np.std(lum) / np.mean(lum):.3f}")
