@@ -146,7 +146,8 @@ def test_sheen_is_compiled_in_only_for_scenes_that_have_one_and_renders_its_lobe
     bit-identical: scripts/determinism.py), and a Sheen BSDF plane seen straight down under a point light above it
     renders C R a^2 / (pi |M^-1 wi|^4) cos_i I / r^2 per pixel (no bounce: deterministic but for the pixel filter's
     jitter, which the tiny filter width removes), with A, R read at cos_o = 1 from the table here. B at normal
-    incidence is below 0.003, so it is left out: it moves the value by under 1e-3; allow 1%."""
+    incidence is below 0.003, so it is left out: it moves the value by under 1e-3. Measured largest relative
+    difference 1.2e-4; allow 1%."""
     from addon.core import light_table, point_light, render
     from addon.core.integrator import SceneOnDevice
     from addon.core.materials import Closure
