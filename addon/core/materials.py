@@ -84,6 +84,11 @@ class Closure:
     subsurface_ior: float = 1.4
     subsurface_anisotropy: float = 0.0
     subsurface_method: str = "random_walk"
+    # The sheen lobe (kernels/sheen.cl, Cycles' Microfiber): Principled Sheen Weight / Roughness / Tint, over the
+    # base and under the coat; the Sheen BSDF (kind "sheen") is the lobe alone, of base_color and sheen_roughness.
+    sheen_weight: float = 0.0
+    sheen_roughness: float = 0.5
+    sheen_tint: tuple = (1.0, 1.0, 1.0)
     base_color_texture: TextureRef = None
     roughness_texture: TextureRef = None
     metallic_texture: TextureRef = None
@@ -110,6 +115,8 @@ class Closure:
         rec["diffuse"][0] = self.diffuse_roughness
         rec["thin_film"][:2] = (self.thin_film_thickness, self.thin_film_ior)
         rec["aniso"][:3] = (self.anisotropy, self.anisotropic_rotation, TANGENTS[self.tangent])
+        rec["sheen"][:2] = (self.sheen_weight, self.sheen_roughness)
+        rec["sheen_tint"][:3] = np.broadcast_to(np.asarray(self.sheen_tint, np.float32), 3)
         rec["inputs"] = -1  # every byte SVM_UNBOUND: no program input (pack_materials sets them from a Program)
         rec["inputs_hi"] = -1
         rec["subsurface"] = (self.subsurface_weight, self.subsurface_scale, self.subsurface_ior,
@@ -117,6 +124,20 @@ class Closure:
         rec["subsurface_radius"][:3] = np.broadcast_to(np.asarray(self.subsurface_radius, np.float32), 3)
         rec["subsurface_radius"][3] = SUBSURFACE_METHODS[self.subsurface_method]
         return rec
+
+
+def has_sheen(closure, program=None, index=0):
+    """Whether a closure may have a sheen lobe (the kernels are then built with CLRT_FEATURE_SHEEN): a Sheen BSDF,
+    a Sheen Weight above 0, or a Sheen Weight its material's program (core.svm.Program) computes."""
+    if closure.kind == "sheen" or closure.sheen_weight > 0.0:
+        return True
+    return program is not None and "sheen_weight" in program.bindings.get(index, {})
+
+
+def has_coat_normal(program):
+    """Whether a material's program (core.svm.Program or None) computes a Coat Normal for any closure (the kernels
+    are then built with CLRT_FEATURE_COAT_NORMAL)."""
+    return program is not None and any("coat_normal" in inputs for inputs in program.bindings.values())
 
 
 def principled_closures(scene):
@@ -167,8 +188,10 @@ def validate_closures(closures, material_count, texture_count):
                 raise ValueError(f"material {m}: unknown tangent {c.tangent!r} (one of {sorted(TANGENTS)})")
             numbers = [c.weight, c.metallic, c.roughness, c.ior, c.specular_ior_level, c.transmission,
                        c.coat_weight, c.coat_roughness, c.coat_ior, c.normal_strength, c.diffuse_roughness,
-                       c.thin_film_thickness, c.thin_film_ior, c.anisotropy, c.anisotropic_rotation, c.subsurface_weight, c.subsurface_scale,
-                       c.subsurface_ior, c.subsurface_anisotropy, *np.ravel(c.subsurface_radius), *np.ravel(c.base_color), *np.ravel(c.specular_tint), *np.ravel(c.coat_tint)]
+                       c.thin_film_thickness, c.thin_film_ior, c.anisotropy, c.anisotropic_rotation, c.subsurface_weight,
+                       c.subsurface_scale, c.subsurface_ior, c.subsurface_anisotropy, *np.ravel(c.subsurface_radius),
+                       c.sheen_weight, c.sheen_roughness, *np.ravel(c.base_color), *np.ravel(c.specular_tint),
+                       *np.ravel(c.coat_tint), *np.ravel(c.sheen_tint)]
             if not np.isfinite(numbers).all():
                 raise ValueError(f"material {m}: a closure has NaN or infinite values")
             if not c.weight >= 0:

@@ -343,6 +343,22 @@ class SceneArrays:
         programs = self.programs or []
         return any(p is not None and any("subsurface_weight" in b for b in p.bindings.values()) for p in programs)
 
+    @property
+    def has_sheen(self):
+        """Whether any closure may have a sheen lobe (the kernels then build with CLRT_FEATURE_SHEEN); on a
+        normalized scene."""
+        from .materials import has_sheen
+        programs = self.programs or [None] * len(self.closures or [])
+        return any(has_sheen(c, program, k) for entries, program in zip(self.closures or [], programs)
+                   for k, c in enumerate(entries))
+
+    @property
+    def has_coat_normal(self):
+        """Whether a material's program computes a Coat Normal (the kernels then build with
+        CLRT_FEATURE_COAT_NORMAL)."""
+        from .materials import has_coat_normal
+        return any(has_coat_normal(p) for p in self.programs or [])
+
     def volume_records(self):
         """(M + 1, 3, 4) float32: the world's medium, then each material's (kernels/types.h VOLUME_ROWS)."""
         records = np.zeros((self.material_count + 1, 3, 4), np.float32)

@@ -4,11 +4,12 @@ The conversion walks the shader tree from the active Material Output's Surface i
 reaches with a non-zero weight becomes closures:
 
 - Principled BSDF: one "bsdf" closure (Base Color, Metallic, Roughness, IOR, Specular IOR Level, Specular Tint,
-  Transmission Weight, Coat Weight / Roughness / IOR, Thin Film Thickness / IOR, Subsurface Weight / Radius / Scale /
-  IOR / Anisotropy and the method, Anisotropic / Anisotropic Rotation
+  Transmission Weight, Coat Weight / Roughness / IOR, Sheen Weight / Roughness / Tint, Thin Film Thickness / IOR,
+  Subsurface Weight / Radius / Scale / IOR / Anisotropy and the method, Anisotropic / Anisotropic Rotation
   / Tangent (constants; the Tangent from a Tangent node or Cycles' default), Normal map); its Emission Color x Strength goes to the
   material's emission; an Alpha below 1 (or from a texture) splits it into the BSDF with weight alpha and a
   "transparent" closure with weight 1 - alpha.
+- Sheen ("sheen": Cycles' Microfiber sheen lobe alone, of Color and Roughness; Ashikhmin warns and renders as it).
 - Diffuse (Lambertian), Glossy / Anisotropic ("glossy": a GGX reflection of Color at every angle, as Cycles, with
   its Anisotropy / Rotation / Tangent as the Principled BSDF's), Glass ("glass": Cycles' Glass
   BSDF, Color tints reflection and refraction), Refraction ("refraction": the transmitted lobe only), Transparent,
@@ -20,12 +21,13 @@ reaches with a non-zero weight becomes closures:
 
 Inputs may come from an Image Texture node where the core has a texture slot (Base Color, Metallic, Roughness,
 Principled Alpha, Mix Fac, and a tangent-space Normal Map's Color). Other graphs feeding a closure input (Base
-Color, Metallic, Roughness, IOR, Specular IOR Level and Tint, Transmission, Coat, Normal through Bump, Emission
-Color and Strength, Mix Shader Fac) compile into the material's shader program (export/shader_graph.py,
+Color, Metallic, Roughness, IOR, Specular IOR Level and Tint, Transmission, Coat, Normal and Coat Normal through Bump or Normal Map, Sheen,
+Anisotropic / Rotation,
+Emission Color and Strength, Mix Shader Fac) compile into the material's shader program (export/shader_graph.py,
 core/svm.py), evaluated per shading point on the device. What the compiler cannot evaluate (and a linked Alpha,
 which traversal reads without a program) is named once per material in the render report and the input's own
 (unlinked) value is used. A material whose inputs are all constants or image textures gets no program and
-renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Sheen, Toon, Holdout,
+renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Toon, Holdout,
 groups, ...) are named too and render as a Lambertian surface of their Color input (else the viewport colour).
 """
 
@@ -48,7 +50,7 @@ _DISTRIBUTION_NAMES = {"BECKMANN": "Beckmann", "ASHIKHMIN_SHIRLEY": "Ashikhmin-S
 _RENDERED_DISTRIBUTIONS = ("GGX", "MULTI_GGX")
 
 # Principled inputs CLRT does not render, and the value at which they do nothing.
-_PRINCIPLED_IGNORED = (("Sheen Weight", 0.0),)
+_PRINCIPLED_IGNORED = ()
 
 # Blender's subsurface methods -> core.materials.SUBSURFACE_METHODS; Christensen-Burley (a diffusion profile, no
 # walk) renders as Random Walk (Skin), whose half-diffuse, rough entry is the closest, and is named.
@@ -98,7 +100,7 @@ class MaterialSurface:
 
 # The kind of value each program-computed input reads (Blender converts to it).
 _SLOT_KINDS = {"base_color": "color", "specular_tint": "color", "normal": "vector", "emission_color": "color",
-               "coat_tint": "color", "subsurface_radius": "vector"}
+               "coat_tint": "color", "subsurface_radius": "vector", "sheen_tint": "color"}
 
 
 def lambertian(color, weight=Weight()):
@@ -356,6 +358,19 @@ class _TreeWalk:
         self.normal_map(node, closure)
         self.add_closure(closure, weight)
 
+    @_handles("ShaderNodeBsdfSheen")
+    def sheen(self, node, weight):
+        """Cycles' Sheen BSDF: the microfiber sheen lobe alone (kernels/sheen.cl), of Color; Ashikhmin (velvet) is
+        named and rendered as Microfiber."""
+        if getattr(node, "distribution", "MICROFIBER") != "MICROFIBER":
+            self.note(f"{node.name}: the Ashikhmin sheen is not supported yet (rendered as Microfiber)")
+        color, texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
+        roughness = self.value(node, "Roughness", 0.5, slot="sheen_roughness")[0]
+        closure = Closure(kind="sheen", base_color=tuple(np.maximum(color, 0.0)), base_color_texture=texture,
+                          specular_ior_level=0.0, sheen_roughness=float(np.clip(roughness, 0.0, 1.0)))
+        self.normal_map(node, closure)
+        self.add_closure(closure, weight)
+
     @_handles("ShaderNodeBsdfGlossy", "ShaderNodeBsdfAnisotropic")  # Blender 4.0 merged them
     def glossy(self, node, weight):
         color, color_texture = self.value(node, "Color", np.full(3, 0.8), texture=True, slot="base_color")
@@ -388,17 +403,17 @@ class _TreeWalk:
         self.add_closure(closure, weight)
 
     def anisotropy(self, node, closure, amount, rotation, low, high):
-        """Anisotropic GGX (constants: a linked amount or rotation is named and its own value used) and its Tangent
-        input: unlinked, Cycles' default radial tangent about the object's Z; from a Tangent node, its radial axis
-        or its UV map (the triangles' dp/du of the UV map CLRT exports); any other link is named and the default
-        used."""
+        """Anisotropic GGX (a linked amount or rotation compiles into the program: SVM_INPUT_ANISOTROPIC(_ROTATION))
+        and its Tangent input: unlinked, Cycles' default radial tangent about the object's Z; from a Tangent node,
+        its radial axis or its UV map (the triangles' dp/du of the UV map CLRT exports); any other link is named and
+        the default used."""
         if amount not in node.inputs:
             return
-        closure.anisotropy = float(np.clip(self.constant(node, amount, 0.0), low, high))
-        closure.anisotropic_rotation = float(self.constant(node, rotation, 0.0))
+        closure.anisotropy = float(np.clip(self.value(node, amount, 0.0, slot="anisotropic")[0], low, high))
+        closure.anisotropic_rotation = float(self.value(node, rotation, 0.0, slot="anisotropic_rotation")[0])
         socket = node.inputs.get("Tangent")
         found = linked_node(socket) if socket is not None else None
-        if found is None or closure.anisotropy == 0.0:
+        if found is None or (closure.anisotropy == 0.0 and "anisotropic" not in self.pending):
             return
         source = found[0]
         if source.bl_idname != "ShaderNodeTangent":
@@ -500,6 +515,9 @@ class _TreeWalk:
             coat_ior=max(p("Coat IOR", 1.5, "coat_ior"), 1e-3),
             coat_tint=tuple(np.maximum(p("Coat Tint", np.ones(3), "coat_tint"), 0.0)),
             diffuse_roughness=float(np.clip(p("Diffuse Roughness", 0.0, "diffuse_roughness"), 0.0, 1.0)),
+            sheen_weight=max(float(p("Sheen Weight", 0.0, "sheen_weight")), 0.0),
+            sheen_roughness=float(np.clip(p("Sheen Roughness", 0.5, "sheen_roughness"), 0.0, 1.0)),
+            sheen_tint=tuple(np.maximum(p("Sheen Tint", np.ones(3), "sheen_tint"), 0.0)),
             base_color_texture=base_texture, metallic_texture=metallic_texture,
             roughness_texture=roughness_texture)
         self.normal_map(node, closure)
@@ -509,9 +527,11 @@ class _TreeWalk:
         for name, neutral in _PRINCIPLED_IGNORED:
             if name in node.inputs and self.constant(node, name, neutral) != neutral:
                 self.note(f"{node.name}: {name} is not supported yet (ignored)")
-        if closure.coat_weight > 0.0:
-            if "Coat Normal" in node.inputs and linked_node(node.inputs["Coat Normal"]) is not None:
-                self.note(f"{node.name}: Coat Normal is not supported yet (the surface normal is used)")
+        coat_normal = node.inputs.get("Coat Normal")
+        if coat_normal is not None and coat_normal.is_linked:  # Normal Map, Bump, ...: the program's coat normal
+            value = self.graph.input(coat_normal, "vector")
+            if value is not None:
+                self.pending["coat_normal"] = value
         if (closure.metallic > 0 or metallic_texture is not None or closure.specular_ior_level > 0
                 or closure.transmission > 0 or closure.coat_weight > 0
                 or self.pending.keys() & {"metallic", "specular_level", "transmission", "coat_weight"}):

@@ -87,6 +87,9 @@
 #include "microfacet.cl"
 #include "multiscatter.cl"
 #include "oren_nayar.cl"
+#if CLRT_FEATURE_SHEEN
+#include "sheen.cl"
+#endif
 
 #define BSDF_MIN_COS 1e-4f
 
@@ -147,6 +150,13 @@ typedef struct {
     int subsurface_method;    /* SUBSURFACE_* */
     float diffuse_share;
 #endif
+    float sheen;          /* Sheen Weight: the sheen lobe over the base, under the coat (kernels/sheen.cl); 0: none
+                             (always 0 in a build without CLRT_FEATURE_SHEEN) */
+    float sheen_roughness;
+    float3 sheen_tint;    /* Sheen Tint */
+    int sheen_bsdf;       /* Sheen BSDF: the sheen lobe alone, of colour base */
+    float3 coat_normal;   /* Coat Normal: the coat lobe's own world-space normal (a shader program's, facing the ray);
+                             zero: the shading normal (always zero without CLRT_FEATURE_COAT_NORMAL) */
 } Surface;
 
 /* alpha_x / alpha of an anisotropic closure, as Cycles: the Principled BSDF's Anisotropic a in [0, 1] gives
@@ -216,6 +226,24 @@ inline Surface surface_from_closure(__global const Closure *c)
     s.subsurface_ior = s.subsurface_method == SUBSURFACE_RANDOM_WALK_SKIN ? c->subsurface.z : c->specular.y;
     s.subsurface_anisotropy = c->subsurface.w;
     s.diffuse_share = 1.0f;
+#endif
+    s.sheen = 0.0f;
+    s.sheen_roughness = 0.0f;
+    s.sheen_tint = (float3)(0.0f);
+    s.sheen_bsdf = 0;
+    s.coat_normal = (float3)(0.0f);
+#if CLRT_FEATURE_SHEEN
+    s.sheen = fmax(c->sheen.x, 0.0f);
+    s.sheen_roughness = clamp(c->sheen.y, 0.0f, 1.0f);
+    s.sheen_tint = fmax(c->sheen_tint.xyz, (float3)(0.0f));
+    if (CLOSURE_KIND_OF(*c) == CLOSURE_SHEEN) { /* nothing but the sheen: no diffuse, layer, metal or coat */
+        s.sheen_bsdf = 1;
+        s.sheen = 1.0f;
+        s.metallic = s.transmission = s.coat = 0.0f;
+        s.eta = 1.0f;
+        s.film_thickness = 0.0f;
+        s.aniso_k = 1.0f;
+    }
 #endif
     if (CLOSURE_KIND_OF(*c) == CLOSURE_GLASS) { /* the Glass BSDF is all glass lobe */
         s.glass_bsdf = 1;
@@ -330,6 +358,10 @@ inline bool surface_has_layer(const Surface *s)
 inline bool surface_reflects(const Surface *s)
 {
     if (s->refraction_only || s->translucent) return max3(s->base) > 0.0f;
+#if CLRT_FEATURE_SHEEN
+    if (s->sheen_bsdf) return max3(s->base) > 0.0f;
+    if (s->sheen > 0.0f && max3(s->sheen_tint) > 0.0f) return true;
+#endif
     return max3(s->base) > 0.0f || (s->metallic < 1.0f && (s->eta > 1.0f || s->transmission > 0.0f))
         || s->metallic > 0.0f || (s->coat > 0.0f && s->coat_eta > 1.0f) || surface_has_film(s);
 }
@@ -430,16 +462,58 @@ typedef struct {
     float3 below_tint;  /* mix(1, Coat Tint ^ (1 / cos_t), coat): the coat's absorption at this view angle */
     float ms_coat;      /* Multiscatter GGX compensation factors of the lobes at this view angle (1: none) */
     float3 ms_metal, ms_layer, ms_glass;
+    float3 sheen;       /* the sheen lobe's albedo at wo (its colour x R; 0: none); with it, ms_coat, metal, glass
+                           and dielectric hold what the sheen over them leaves (surface_lobes) */
+    float p_sheen;      /* the sheen's strategy probability (a share of the diffuse side's) */
+    float sheen_a, sheen_b; /* its LTC (kernels/sheen.cl) at wo */
+    int coat_frame;     /* the coat has its own normal (Surface.coat_normal): its frame's axes below */
+    float3 coat_t, coat_b, coat_n; /* the coat's frame in the shading frame's coordinates (bsdf_vertex) */
+    float3 sheen_n;     /* the sheen's normal in the shading frame's coordinates: +z, or with a Coat Normal
+                           normalize(mix(+z, coat_n, Coat Weight)), as Cycles */
 } Lobes;
 
-inline Lobes surface_lobes(const Surface *s, float cos_o)
+#if CLRT_FEATURE_COAT_NORMAL
+/* A direction of the shading frame in the coat's frame, and back. */
+inline float3 coat_local(const Lobes *l, float3 v)
+{
+    return (float3)(dot(v, l->coat_t), dot(v, l->coat_b), dot(v, l->coat_n));
+}
+
+inline float3 coat_to_shading(const Lobes *l, float3 v) { return v.x * l->coat_t + v.y * l->coat_b + v.z * l->coat_n; }
+#endif
+
+#if CLRT_FEATURE_SHEEN
+/* The sheen's colour before its albedo: Sheen Weight x Sheen Tint, or the Sheen BSDF's Color. */
+inline float3 sheen_color(const Surface *s) { return s->sheen_bsdf ? s->base : s->sheen * s->sheen_tint; }
+
+/* The sheen's LTC frame of lobes l for the local view direction wo (kernels/sheen.cl). */
+inline SheenFrame lobes_sheen_frame(const Lobes *l, float3 wo) { return sheen_frame(l->sheen_n, wo); }
+
+/* The sheen's LTC of lobes l at the view cosine (kernels/sheen.cl). */
+inline SheenLtc lobes_sheen_ltc(const Lobes *l)
+{
+    SheenLtc ltc;
+    ltc.a = l->sheen_a;
+    ltc.b = l->sheen_b;
+    ltc.albedo = 1.0f;
+    return ltc;
+}
+#endif
+
+/* cos_o: the view's cosine about the shading normal; cos_c and cos_s: about the coat's and the sheen's normals (both
+ * cos_o without a Coat Normal). */
+inline Lobes surface_lobes(const Surface *s, float cos_o, float cos_c, float cos_s)
 {
     Lobes l;
+    l.coat_frame = 0;
+    l.sheen_n = (float3)(0.0f, 0.0f, 1.0f);
     l.ms_coat = 1.0f;
     l.ms_metal = l.ms_layer = l.ms_glass = (float3)(1.0f);
     l.p_translucent = 0.0f;
     l.tinted = 0;
     l.below_tint = (float3)(1.0f);
+    l.sheen = (float3)(0.0f);
+    l.p_sheen = l.sheen_a = l.sheen_b = 0.0f;
     if (s->translucent) { /* one lobe below the surface, sampled by its cosine; no energy compensation to apply */
         l.coat_below = 1.0f;
         l.metal = l.glass = l.dielectric = l.layer_below = 0.0f;
@@ -496,7 +570,7 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
             l.ms_glass = multiscatter_factor(e, e_avg, fss);
         }
         if (has_coat) {
-            float e = ggx_table_e(s->coat_alpha, cos_o);
+            float e = ggx_table_e(s->coat_alpha, cos_c);
             l.ms_coat = multiscatter_factor(e, ggx_table_eavg(s->coat_alpha),
                                             (float3)(fresnel_dielectric_average(s->coat_eta))).x;
             coat_share = e * l.ms_coat;
@@ -507,7 +581,7 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     float coat_f = 0.0f;
     if (has_coat) {
         float f0 = f0_of_eta(s->coat_eta);
-        coat_f = s->coat * mix(f0, 1.0f, ggx_layer_fresnel_share(s->coat_alpha, cos_o, s->coat_eta));
+        coat_f = s->coat * mix(f0, 1.0f, ggx_layer_fresnel_share(s->coat_alpha, cos_c, s->coat_eta));
     }
     l.coat_below = 1.0f - coat_f * coat_share;
     l.metal = (s->cut & CAUSTICS_REFLECTIVE) ? 0.0f : l.coat_below * s->metallic;
@@ -528,11 +602,33 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
 #endif
     if (s->coat > 0.0f && any(s->coat_tint != (float3)(1.0f))) { /* Cycles' Principled: coat_weight > cutoff */
         float inv_eta = 1.0f / s->coat_eta;
-        float cos_t = sqrt(fmax(1.0f - inv_eta * inv_eta * (1.0f - cos_o * cos_o), 0.0f));
+        float cos_t = sqrt(fmax(1.0f - inv_eta * inv_eta * (1.0f - cos_c * cos_c), 0.0f));
         float3 through = pow(s->coat_tint, (float3)(1.0f / fmax(cos_t, 1e-6f)));
         l.below_tint = mix((float3)(1.0f), through, s->coat);
         l.tinted = 1;
     }
+#if CLRT_FEATURE_SHEEN
+    /* The sheen is the Principled BSDF's top layer, over the coat, as Cycles' svm_node_closure_principled stacks
+     * them ("First layer: Sheen"): every layer below it, the coat included, takes 1 - max(its albedo at wo) of its
+     * weight (closure_layering_weight). The Sheen BSDF is the lobe alone. */
+    if (s->sheen_bsdf) l.dielectric = 0.0f; /* its Color is the sheen's, not a diffuse base's */
+    float3 sheen_c = (float3)(0.0f);
+    if (s->sheen > 0.0f) sheen_c = sheen_color(s);
+    if (max3(sheen_c) > 0.0f) {
+        SheenLtc ltc = sheen_ltc(cos_s, s->sheen_roughness);
+        if (ltc.albedo > 0.0f) {
+            float3 albedo = sheen_c * ltc.albedo;
+            float below = s->sheen_bsdf ? 0.0f : clamp(1.0f - max3(albedo), 0.0f, 1.0f);
+            l.sheen = albedo;
+            l.sheen_a = ltc.a;
+            l.sheen_b = ltc.b;
+            l.ms_coat *= below; /* the coat lobe's weight factor (eval, e_coat and its pass colour below) */
+            l.metal *= below;
+            l.glass *= below;
+            l.dielectric *= below;
+        }
+    }
+#endif
     /* The albedo estimates that set the strategies' probabilities. */
     float e_coat = coat_f * l.ms_coat;
     float e_reflect = l.metal * max3(metal_fresnel(s, cos_o) * l.ms_metal) + l.dielectric * layer_f;
@@ -549,6 +645,10 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
         e_glass *= t;
         e_diffuse *= t;
     }
+#if CLRT_FEATURE_SHEEN
+    float e_sheen = max3(l.sheen); /* sampled on the diffuse side's share, split below */
+    e_diffuse += e_sheen;
+#endif
     float glossy = e_coat + e_reflect + e_glass;
     float total = glossy + e_diffuse;
     if (!(total > 0.0f)) {
@@ -562,6 +662,12 @@ inline Lobes surface_lobes(const Surface *s, float cos_o)
     l.p_reflect = e_reflect * norm;
     l.p_glass = e_glass * norm;
     l.p_diffuse = 1.0f - g;
+#if CLRT_FEATURE_SHEEN
+    if (e_sheen > 0.0f) {
+        l.p_sheen = l.p_diffuse * (e_sheen / e_diffuse); /* exactly p_diffuse when nothing else is diffuse */
+        l.p_diffuse -= l.p_sheen;
+    }
+#endif
     return l;
 }
 
@@ -612,15 +718,42 @@ inline float3 bsdf_eval_lobes(const Surface *s, const Lobes *lobes, float3 wo, f
             f += l.tinted ? diffuse * l.below_tint : diffuse;
         }
         pd += l.p_diffuse * ci * CLRT_INV_PI;
+#if CLRT_FEATURE_SHEEN
+        if (l.sheen_a != 0.0f) { /* the sheen (kernels/sheen.cl), shadowed like the diffuse base */
+            SheenFrame sf = lobes_sheen_frame(&l, wo);
+            float3 w = sheen_local(&sf, wi);
+            if (w.z > 0.0f) {
+                SheenLtc ltc = lobes_sheen_ltc(&l);
+                float shape = sheen_shape(&ltc, w);
+                /* over ci, as the coat's: its own cosine w.z is the lobe's, the caller's is ci */
+                f += l.sheen * (shape * shadow * (w.z / ci));
+                pd += l.p_sheen * shape * w.z;
+            }
+        }
+#endif
         if (woh > 0.0f) {
             if (surface_has_coat(s)) {
-                float ca = coat_lobe_alpha(s);
-                float d = ggx_d(h, ca);
-                float lo = ggx_lambda(co, ca);
-                float li = ggx_lambda(ci, ca);
-                f += s->coat * l.ms_coat * fresnel_dielectric(woh, s->coat_eta)
-                     * (d / ((1.0f + lo + li) * 4.0f * co * ci));
-                pd += l.p_coat * d / ((1.0f + lo) * 4.0f * co);
+                float3 ch = h;    /* the half vector, and the cosines, about the coat's normal */
+                float cco = co, cci = ci;
+#if CLRT_FEATURE_COAT_NORMAL
+                if (l.coat_frame) {
+                    ch = coat_local(&l, h);
+                    cco = dot(wo, l.coat_n);
+                    cci = dot(wi, l.coat_n);
+                }
+                if (cco > 0.0f && cci > 0.0f)
+#endif
+                {
+                    float ca = coat_lobe_alpha(s);
+                    float d = ggx_d(ch, ca);
+                    float lo = ggx_lambda(cco, ca);
+                    float li = ggx_lambda(cci, ca);
+                    /* over ci, not cci: the caller weighs f by the cosine about the shading normal, where the coat's
+                     * own cosine belongs (Cycles' closures carry their own normal's cosine) */
+                    f += s->coat * l.ms_coat * fresnel_dielectric(woh, s->coat_eta)
+                         * (d / ((1.0f + lo + li) * 4.0f * cco * ci));
+                    pd += l.p_coat * d / ((1.0f + lo) * 4.0f * cco);
+                }
             }
             if (surface_anisotropic(s)) {
                 /* the anisotropic metal and layer (aniso_lobe_alpha), and the isotropic glass reflection */
@@ -707,7 +840,32 @@ inline BsdfVertex bsdf_vertex(const Surface *s, float3 n, float3 wo)
         v.fr = tangent_frame(n, s->tangent, wo);
     else
         v.fr = shading_frame(n, wo);
-    v.lobes = surface_lobes(s, v.fr.wo.z);
+    float cos_c = v.fr.wo.z;
+#if CLRT_FEATURE_COAT_NORMAL
+    float3 ct = (float3)(0.0f), cb = (float3)(0.0f), cn = (float3)(0.0f);
+    bool coat_frame = surface_has_coat(s) && dot(s->coat_normal, s->coat_normal) > 0.0f;
+    if (coat_frame) { /* Coat Normal: the coat lobe and its layering at the view's cosine about it */
+        cn = normalize(frame_local(&v.fr, s->coat_normal));
+        orthonormal_basis(cn, &ct, &cb);
+        cos_c = clamp(dot(v.fr.wo, cn), BSDF_MIN_COS, 1.0f);
+    }
+#endif
+    float cos_s = v.fr.wo.z;
+    float3 sn = (float3)(0.0f, 0.0f, 1.0f);
+#if CLRT_FEATURE_COAT_NORMAL
+    if (coat_frame && s->sheen > 0.0f) { /* Cycles tilts the sheen's normal towards the coat's by Coat Weight */
+        sn = normalize(mix(sn, cn, clamp(s->coat, 0.0f, 1.0f)));
+        cos_s = clamp(dot(v.fr.wo, sn), BSDF_MIN_COS, 1.0f);
+    }
+#endif
+    v.lobes = surface_lobes(s, v.fr.wo.z, cos_c, cos_s);
+    v.lobes.sheen_n = sn;
+#if CLRT_FEATURE_COAT_NORMAL
+    v.lobes.coat_frame = coat_frame;
+    v.lobes.coat_t = ct;
+    v.lobes.coat_b = cb;
+    v.lobes.coat_n = cn;
+#endif
     return v;
 }
 
@@ -739,6 +897,14 @@ inline float3 bsdf_diffuse_part(const Surface *s, const BsdfVertex *v, float3 n,
                                                                           dot(wo, l))
                 : (lb.dielectric * lb.layer_below * CLRT_INV_PI * shadow) * s->base;
         if (lb.tinted) f *= lb.below_tint;
+#if CLRT_FEATURE_SHEEN
+        if (lb.sheen_a != 0.0f) { /* Cycles counts its sheen as diffuse */
+            SheenLtc ltc = lobes_sheen_ltc(&lb);
+            SheenFrame sf = lobes_sheen_frame(&lb, wo);
+            float3 w = sheen_local(&sf, l);
+            if (w.z > 0.0f) f += lb.sheen * (sheen_shape(&ltc, w) * shadow * (w.z / l.z));
+        }
+#endif
     } else if (l.z < 0.0f && s->translucent) {
         f = (CLRT_INV_PI * shadow) * s->base;
     }
@@ -769,6 +935,7 @@ inline void surface_pass_colors(const Surface *s, const BsdfVertex *v, float3 *d
     float co = v->fr.wo.z;
     float3 below = lb.tinted ? lb.below_tint : (float3)(1.0f);
     *diffuse = s->translucent ? s->base : (lb.dielectric * lb.layer_below) * s->base * below;
+
     float3 g = (float3)(0.0f), t = (float3)(0.0f);
     if (lb.metal > 0.0f) g += lb.metal * metal_fresnel(s, co);
     if (lb.dielectric > 0.0f && surface_has_layer(s)) g += lb.dielectric * layer_fresnel(s, co);
@@ -778,8 +945,19 @@ inline void surface_pass_colors(const Surface *s, const BsdfVertex *v, float3 *d
         g += lb.glass * gr;
         t = lb.glass * gt;
     }
-    *glossy = g * below + (surface_has_coat(s) ? (float3)(s->coat * fresnel_dielectric(co, s->coat_eta)) : 0.0f);
+    float cco = co;
+#if CLRT_FEATURE_COAT_NORMAL
+    if (lb.coat_frame) cco = clamp(dot(v->fr.wo, lb.coat_n), BSDF_MIN_COS, 1.0f);
+#endif
+    *glossy = g * below + (surface_has_coat(s) ? (float3)(s->coat * fresnel_dielectric(cco, s->coat_eta)) : 0.0f);
     *transmission = t * below;
+#if CLRT_FEATURE_SHEEN
+    if (lb.sheen_a != 0.0f) { /* the coat under the sheen keeps what it leaves; the sheen counts as diffuse */
+        float coat_g = surface_has_coat(s) ? s->coat * fresnel_dielectric(cco, s->coat_eta) : 0.0f;
+        *glossy = g * below + coat_g * (s->sheen_bsdf ? 0.0f : clamp(1.0f - max3(lb.sheen), 0.0f, 1.0f));
+        *diffuse += lb.sheen;
+    }
+#endif
 }
 
 inline float3 bsdf_eval(const Surface *s, float3 n, float3 wo, float3 wi, float *pdf)
@@ -806,8 +984,18 @@ inline bool bsdf_sample_at(const Surface *s, const BsdfVertex *v, float3 n, floa
     float c_reflect = lb.p_coat + lb.p_reflect;
     float c_glass = c_reflect + lb.p_glass;
     if (u0 < lb.p_coat) {
-        float3 h = ggx_sample_visible_normal(fr.wo, coat_lobe_alpha(s), u1, u2);
-        l = 2.0f * dot(fr.wo, h) * h - fr.wo;
+        float3 cwo = fr.wo;
+#if CLRT_FEATURE_COAT_NORMAL
+        if (lb.coat_frame) {
+            cwo = coat_local(&lb, fr.wo);
+            if (!(cwo.z > 0.0f)) return false; /* the view is below the coat's own horizon */
+        }
+#endif
+        float3 h = ggx_sample_visible_normal(cwo, coat_lobe_alpha(s), u1, u2);
+        l = 2.0f * dot(cwo, h) * h - cwo;
+#if CLRT_FEATURE_COAT_NORMAL
+        if (lb.coat_frame) l = coat_to_shading(&lb, l);
+#endif
         *sharp = coat_lobe_alpha(s) <= GGX_MIN_ALPHA;
     } else if (u0 < c_reflect && surface_anisotropic(s)) {
         float2 a = aniso_lobe_alpha(s);
@@ -837,6 +1025,13 @@ inline bool bsdf_sample_at(const Surface *s, const BsdfVertex *v, float3 n, floa
             refracted = true;
             *lobe = LOBE_TRANSMISSION;
         }
+#if CLRT_FEATURE_SHEEN
+    } else if (lb.p_sheen > 0.0f && (u0 < c_glass + lb.p_sheen || !(lb.p_diffuse > 0.0f))) {
+        *lobe = LOBE_DIFFUSE; /* as Cycles labels its sheen */
+        SheenLtc ltc = lobes_sheen_ltc(&lb);
+        SheenFrame sf = lobes_sheen_frame(&lb, fr.wo);
+        l = sheen_to_shading(&sf, sheen_sample(&ltc, u1, u2));
+#endif
     } else if (lb.p_translucent > 0.0f) {
         /* Cycles counts it as a transmission bounce (path_state_next: a transmitted ray, whatever its lobe) */
         *lobe = LOBE_TRANSMISSION;

@@ -244,6 +244,9 @@ inline void subsurface_exit_surface(Surface *s)
     s->tangent = (float3)(0.0f);
     s->subsurface = 0.0f;
     s->diffuse_share = 1.0f;
+    s->sheen = 0.0f; /* no sheen or coat normal of the entered surface either */
+    s->sheen_bsdf = 0;
+    s->coat_normal = (float3)(0.0f);
 }
 
 /* The walk's own random numbers: a stream seeded by the pixel's key, the sample and the bounce (as the volume

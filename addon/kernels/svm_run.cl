@@ -269,6 +269,21 @@ inline void svm_apply_surface(__global const Closure *c, const float4 *reg, Surf
             s->subsurface_anisotropy = reg[r % SVM_REGISTERS].x;
     }
 #endif
+    /* Anisotropic (Principled, in [0, 1]) or Anisotropy (Glossy, in [-0.99, 0.99]) and its rotation: the lobes that
+     * have a tangent (surface_from_closure); surface_orient then turns the tangent for the computed rotation */
+    bool has_tangent = !(glass || s->translucent || s->refraction_only || s->sheen_bsdf);
+    if ((r = closure_input_register(c, SVM_INPUT_ANISOTROPIC)) != SVM_UNBOUND && has_tangent)
+        s->aniso_k = aniso_ratio(s->glossy_bsdf, reg[r % SVM_REGISTERS].x);
+    if ((r = closure_input_register(c, SVM_INPUT_ANISOTROPIC_ROTATION)) != SVM_UNBOUND)
+        s->aniso_rotation = reg[r % SVM_REGISTERS].x;
+#if CLRT_FEATURE_SHEEN
+    if ((r = closure_input_register(c, SVM_INPUT_SHEEN_WEIGHT)) != SVM_UNBOUND && !s->sheen_bsdf && !glass)
+        s->sheen = fmax(reg[r % SVM_REGISTERS].x, 0.0f);
+    if ((r = closure_input_register(c, SVM_INPUT_SHEEN_ROUGHNESS)) != SVM_UNBOUND)
+        s->sheen_roughness = clamp(reg[r % SVM_REGISTERS].x, 0.0f, 1.0f);
+    if ((r = closure_input_register(c, SVM_INPUT_SHEEN_TINT)) != SVM_UNBOUND)
+        s->sheen_tint = fmax(reg[r % SVM_REGISTERS].xyz, (float3)(0.0f));
+#endif
 }
 
 /* The shading normal a program computed for the chosen closure (Bump, a linked Normal), or ns; kept on the
@@ -285,6 +300,19 @@ inline float3 svm_normal(__global const Closure *c, const float4 *reg, float3 ns
     return n;
 }
 
-/* The chosen closure's surface with the inputs its material's program computed (clamped as the export clamps
- * constants). The Glass BSDF keeps its fixed lobes (surface_from_closure). */
+#if CLRT_FEATURE_COAT_NORMAL
+/* The Coat Normal a program computed for the chosen closure (zero: none, the coat keeps the shading normal), kept on
+ * the incoming side of the true surface as svm_normal keeps the shading normal. */
+inline float3 svm_coat_normal(__global const Closure *c, const float4 *reg, float3 ng)
+{
+    int r = closure_input_register(c, SVM_INPUT_COAT_NORMAL);
+    if (r == SVM_UNBOUND) return (float3)(0.0f);
+    float3 n = reg[r % SVM_REGISTERS].xyz;
+    if (!(dot(n, n) > 1e-12f)) return (float3)(0.0f);
+    n = normalize(n);
+    float below = dot(n, ng);
+    if (below < 0.01f) n = normalize(n + (0.01f - below) * ng);
+    return n;
+}
+#endif
 #endif
