@@ -1,8 +1,9 @@
 """Materials as closures: what a material node tree becomes, and the device records (kernels/types.h) it packs to.
 
 A material is its emission plus one or more closures. A closure is a Principled-style surface (base colour,
-metallic, roughness, IOR, Specular IOR Level, transmission, coat, specular tint, optional textures) or a
-Transparent one, with a mixing weight: a Mix Shader multiplies its two sides' weights by (1 - factor) and factor,
+metallic, roughness, IOR, Specular IOR Level, transmission, coat, specular tint, optional textures), a
+Transparent one or a Holdout (never shaded: its weight is the coverage a camera ray's hit takes from the alpha),
+with a mixing weight: a Mix Shader multiplies its two sides' weights by (1 - factor) and factor,
 an Add Shader keeps both. The kernels pick one closure per shading point with probability proportional to its
 weight and scale the path by the weights' sum over that probability, so the expected value is the weighted sum.
 """
@@ -174,9 +175,9 @@ def pack_materials(closures, emission, programs=None, pass_index=None):
         materials["emission"][m, :3] = emission[m]
         program = programs[m]
         materials["emission"].view(np.int32)[m, 3] = program.emission if program is not None else -1
-        transparent = any(c.kind == "transparent" for c in entries)
-        materials["closures"][m] = (len(records), len(entries),
-                                    gt.MATERIAL_MAY_BE_TRANSPARENT if transparent else 0, starts[m])
+        flags = (gt.MATERIAL_MAY_BE_TRANSPARENT if any(c.kind == "transparent" for c in entries) else 0) | \
+            (gt.MATERIAL_HAS_HOLDOUT if any(c.kind == "holdout" for c in entries) else 0)
+        materials["closures"][m] = (len(records), len(entries), flags, starts[m])
         for k, c in enumerate(entries):
             rec = c.record()
             if program is not None:

@@ -178,7 +178,7 @@ def _instance_records(rows, identity, roots):
         rec["to_object_" + name][:, :3] = inv[:, axis]
         rec["to_object_" + name][:, 3] = inv_t[:, axis]
     det = np.linalg.det(m[:, :3, :3]) if rows.size else np.zeros(0)
-    flags = rows["visibility"] & gt.INSTANCE_VISIBLE_ALL
+    flags = rows["visibility"] & (gt.INSTANCE_VISIBLE_ALL | gt.INSTANCE_HOLDOUT)
     flags = flags | np.where(identity, gt.INSTANCE_IDENTITY, 0) | np.where(det < 0, gt.INSTANCE_MIRRORED, 0)
     rec["info"][:, 0] = roots[rows["mesh"]]
     rec["info"][:, 1] = rows["slot_offset"]

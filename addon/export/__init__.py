@@ -53,6 +53,17 @@ def _ray_visibility(obj):
     return bits
 
 
+def _is_holdout(inst, obj, view_layer):
+    """Whether an instance is held out (Object > Visibility > Holdout, or its collection's Holdout in the view
+    layer), as Cycles asks it: of the instancer for an instance, of the object itself otherwise."""
+    owner = inst.parent if inst.is_instance and inst.parent is not None else obj
+    owner = getattr(owner, "original", owner)  # an evaluated object answers False: its base flags are not set
+    try:
+        return bool(owner.holdout_get(view_layer=view_layer))
+    except (AttributeError, TypeError, RuntimeError):
+        return bool(getattr(owner, "is_holdout", False))
+
+
 class _Geometry:
     """The exported meshes (object space, each once) and the instances that place them."""
 
@@ -332,6 +343,8 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         visibility = _ray_visibility(obj)
         if not visibility:
             continue
+        if _is_holdout(inst, obj, depsgraph.view_layer):
+            visibility |= gt.INSTANCE_HOLDOUT
         key = _mesh_key(inst, obj)
         mesh = geometry.mesh_index.get(key, False)
         if mesh is False:

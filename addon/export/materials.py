@@ -12,6 +12,7 @@ reaches with a non-zero weight becomes closures:
   its Anisotropy / Rotation / Tangent as the Principled BSDF's), Glass ("glass": Cycles' Glass
   BSDF, Color tints reflection and refraction), Refraction ("refraction": the transmitted lobe only), Transparent.
 - Emission: weight x Color x Strength added to the material's emission (no closure).
+- Holdout: a "holdout" closure of its weight (never shaded; a camera ray's hit loses that much alpha).
 - Mix Shader: the two sides get weight x (1 - Fac) and weight x Fac; a Fac from an Image Texture becomes the
   closures' weight texture (inverted on the first side). Add Shader: both sides keep the weight.
 - Reroutes are looked through; a muted node passes its first shader input on, as Blender does.
@@ -23,7 +24,7 @@ Color and Strength, Mix Shader Fac) compile into the material's shader program (
 core/svm.py), evaluated per shading point on the device. What the compiler cannot evaluate (and a linked Alpha,
 which traversal reads without a program) is named once per material in the render report and the input's own
 (unlinked) value is used. A material whose inputs are all constants or image textures gets no program and
-renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Subsurface Scattering, Sheen, Toon, Holdout,
+renders exactly as before. Procedural emission is found by rays only (not by light sampling). Shader nodes CLRT does not render (Subsurface Scattering, Sheen, Toon,
 groups, ...) are named too and render as a Lambertian surface of their Color input (else the viewport colour).
 """
 
@@ -423,6 +424,13 @@ class _TreeWalk:
             self.note(f"{node.name}: a tinted Transparent BSDF is not supported (rendered as white)")
         self.add_closure(Closure(kind="transparent"), weight)
 
+    @_handles("ShaderNodeHoldout")
+    def holdout(self, node, weight):
+        # Cycles' Holdout: its weight (a Mix Shader's share) is held out of the pixel's alpha where the camera
+        # sees it, and adds no light (the node's Weight input is hidden in Blender's UI; Cycles reads no value
+        # from it either)
+        self.add_closure(Closure(kind="holdout", base_color=(0.0, 0.0, 0.0)), weight)
+
     @_handles("ShaderNodeBsdfPrincipled")
     def principled(self, node, weight):
         base, base_texture = self.value(node, "Base Color", np.full(3, 0.8), texture=True, slot="base_color")
@@ -495,7 +503,7 @@ class _TreeWalk:
             self.note("no shader is connected to the Material Output (black)")
         if out is not None and "Displacement" in out.inputs and linked_node(out.inputs["Displacement"]) is not None:
             self.note("the Material Output's Displacement is not supported (ignored)")
-        shaded = [c for c in result.closures if c.kind != "transparent"]
+        shaded = [c for c in result.closures if c.kind not in ("transparent", "holdout")]
         total = sum(c.weight for c in shaded)
         result.albedo = (sum(np.asarray(c.base_color) * c.weight for c in shaded) / total if total > 0
                          else np.zeros(3))

@@ -152,6 +152,7 @@ __kernel void accumulate_samples(ACCUMULATE_SAMPLES_PARAMS)
         if (!(isfinite(L.x) && isfinite(L.y) && isfinite(L.z))) L = (float3)(0.0f); /* a NaN must not spread */
         bool primary_hit = (path.flags & PATH_PRIMARY_HIT) != 0;
         float alpha = (!params->transparent_film || primary_hit) ? 1.0f : 0.0f;
+        alpha = fmax(alpha - path.radiance.w, 0.0f); /* less what a Holdout took (shade.cl; 0 without one) */
         film[path.pixel] += (float4)(L, alpha);
         if (L.x == path.radiance.x && L.y == path.radiance.y && L.z == path.radiance.z) {
             ACCUMULATE_LIGHT_PASSES(i, path.pixel) /* the light passes (generated), but not a NaN sample's */

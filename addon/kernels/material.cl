@@ -63,9 +63,18 @@ inline float shaded_closure_weight(__global const Closure *c, __global const Tex
     return w;
 }
 
-/* Pick one of the material's shaded (not Transparent) closures with probability proportional to its weight at
- * uv. *scale is the path weight that keeps the estimate unbiased: the shaded weights' sum (the weight over the
- * pick probability). Returns -1 when no closure has weight. `reg`: the material's program registers, or 0. */
+/* Whether a closure is shaded (picked, lit, bounced): Transparent closures are traversal's, Holdout ones only
+ * take coverage (material_holdout). */
+HOT_INLINE bool closure_is_shaded(__global const Closure *c)
+{
+    int kind = CLOSURE_KIND_OF(*c);
+    return kind != CLOSURE_TRANSPARENT && kind != CLOSURE_HOLDOUT;
+}
+
+/* Pick one of the material's shaded closures with probability proportional to its weight at uv. *scale is the
+ * path weight that keeps the estimate unbiased: the shaded weights' sum (the weight over the pick probability),
+ * so a Holdout's share of a mix adds no light, as Cycles drops the holdout closure. Returns -1 when no closure
+ * has weight. `reg`: the material's program registers, or 0. */
 inline int pick_closure(__global const Material *m, __global const Closure *closures,
                         __global const TextureInfo *textures, __global const float4 *texels, float2 uv, float u,
                         const float4 *reg, float *scale)
@@ -73,14 +82,14 @@ inline int pick_closure(__global const Material *m, __global const Closure *clos
     int first = m->closures.x;
     int count = m->closures.y;
     *scale = 0.0f;
-    if (count == 1 && CLOSURE_KIND_OF(closures[first]) != CLOSURE_TRANSPARENT) {
+    if (count == 1 && closure_is_shaded(&closures[first])) {
         *scale = shaded_closure_weight(&closures[first], textures, texels, uv, reg);
         return *scale > 0.0f ? first : -1;
     }
     float total = 0.0f;
     for (int k = 0; k < count; ++k) {
         __global const Closure *c = &closures[first + k];
-        if (CLOSURE_KIND_OF(*c) != CLOSURE_TRANSPARENT) total += shaded_closure_weight(c, textures, texels, uv, reg);
+        if (closure_is_shaded(c)) total += shaded_closure_weight(c, textures, texels, uv, reg);
     }
     if (!(total > 0.0f)) return -1;
     float target = u * total;
@@ -88,7 +97,7 @@ inline int pick_closure(__global const Material *m, __global const Closure *clos
     int chosen = -1;
     for (int k = 0; k < count; ++k) {
         __global const Closure *c = &closures[first + k];
-        if (CLOSURE_KIND_OF(*c) == CLOSURE_TRANSPARENT) continue;
+        if (!closure_is_shaded(c)) continue;
         float w = shaded_closure_weight(c, textures, texels, uv, reg);
         if (!(w > 0.0f)) continue;
         chosen = first + k; /* the last closure with weight takes what rounding leaves */
@@ -97,6 +106,21 @@ inline int pick_closure(__global const Material *m, __global const Closure *clos
     }
     *scale = total;
     return chosen;
+}
+
+/* The weight of the material's Holdout closures at uv (program weights included), as Cycles'
+ * surface_shader_apply_holdout sums them: the coverage a camera ray's hit takes from the pixel's alpha. */
+inline float material_holdout(__global const Material *m, __global const Closure *closures,
+                              __global const TextureInfo *textures, __global const float4 *texels, float2 uv,
+                              const float4 *reg)
+{
+    if (!(m->closures.z & MATERIAL_HAS_HOLDOUT)) return 0.0f;
+    float h = 0.0f;
+    for (int k = 0; k < m->closures.y; ++k) {
+        __global const Closure *c = &closures[m->closures.x + k];
+        if (CLOSURE_KIND_OF(*c) == CLOSURE_HOLDOUT) h += shaded_closure_weight(c, textures, texels, uv, reg);
+    }
+    return h;
 }
 
 /* The closure's surface at uv with its textures applied. */

@@ -191,6 +191,8 @@ typedef struct {
     float3 ns, ng;       /* shading and geometric normals, both facing the incoming ray */
     float3 p;            /* the hit point */
     float3 emission;     /* what the material emits here (its constant, or its program's) */
+    float holdout;       /* at a camera ray's hit, the coverage held out (Holdout closures' weight over the
+                            opacity traversal let stand, 1 on a holdout object); 0 at later bounces */
 } ShadingPoint;
 
 /* What a material's shader program may read at a hit (kernels/svm.cl SvmContext). */
@@ -342,6 +344,12 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
     /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
     float opacity = 1.0f - material_transparency(mat, closures, textures, texels, sp.uv);
     sp.opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
+    /* Holdout, for camera rays only (Cycles: PATH_RAY_TRANSPARENT_BACKGROUND): a holdout object holds out all
+     * that stands (its transparency stays traversal's), a Holdout closure its weight. */
+    sp.holdout = 0.0f;
+    if (path->bounce == 0)
+        sp.holdout = (inst.info.z & INSTANCE_HOLDOUT) ? 1.0f
+                   : material_holdout(mat, closures, textures, texels, sp.uv, program_reg) * sp.opaque_scale;
     sampler_begin_bounce(rng, path->bounce, 0);
     int chosen = pick_closure(mat, closures, textures, texels, sp.uv, rng_uniform(rng), program_reg,
                               &sp.closure_scale);
@@ -862,6 +870,16 @@ __kernel void shade(SHADE_PARAMS)
 
     uint4 rng = rng_states[i];
     ShadingPoint sp = shading_point(params, camera, &scene, &path, &ray, &hit, &rng, ray_time[i]);
+    if (sp.holdout > 0.0f) { /* a camera ray's Holdout: the film's alpha loses it (film.cl), Combined gets none */
+        path.radiance.w = sp.holdout * ((path.throughput.x + path.throughput.y + path.throughput.z) / 3.0f);
+        if (sp.holdout >= 1.0f) { /* all held out: no light, no data passes, the path ends, as Cycles */
+            path.flags &= ~PATH_ALIVE;
+            active[i] = 0;
+            rng_states[i] = rng;
+            paths[i] = path;
+            return;
+        }
+    }
     bool past_last_bounce = past_bounce_limits(params, &path);
     add_emission(params, &scene, &light, i, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) {

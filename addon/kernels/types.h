@@ -64,6 +64,9 @@ typedef struct {
 #define INSTANCE_VISIBLE_SHADOW 16 /* it casts shadows */
 #define INSTANCE_VISIBLE_ALL (INSTANCE_VISIBLE_CAMERA | INSTANCE_VISIBLE_BOUNCE | INSTANCE_VISIBLE_SHADOW)
 #define INSTANCE_MOTION 32         /* transform motion blur: the matrices follow the ray's time (kernels/motion.cl) */
+#define INSTANCE_HOLDOUT 64        /* a holdout object (Object > Visibility > Holdout, or a collection's Holdout in
+                                      the view layer): camera rays that hit it leave alpha 0 and no light, as
+                                      Cycles' SD_OBJECT_HOLDOUT_MASK; other rays see it as it is */
 
 /* One instance of a mesh: a leaf entry of the top-level BVH. The ray moves into object space with to_object
  * (the parameter t is the same in both spaces: the direction is transformed, not normalised); normals come back
@@ -133,6 +136,8 @@ typedef struct {
 Alpha), every shading point picks one closure with probability proportional to its weight (kernels/material.cl),
 so a mix costs no more than one BSDF. Plain data: editing a value never rebuilds a kernel. */
 #define MATERIAL_MAY_BE_TRANSPARENT 1 /* has a Transparent closure: traversal lets rays through it (alpha) */
+#define MATERIAL_HAS_HOLDOUT 2        /* has a Holdout closure: a camera ray's hit drops the pixel's alpha by its
+                                         weight (shade.cl camera_holdout) */
 
 typedef struct {
     float4 emission;  /* rgb: emitted radiance (two-sided), w: SVM register holding the emission instead (int bits;
@@ -157,6 +162,8 @@ typedef struct {
 #define CLOSURE_GLASS 3       /* Cycles' Glass BSDF: reflection F * Color and refraction (1 - F) * Color */
 #define CLOSURE_GLOSSY 4      /* Cycles' Glossy BSDF: a GGX reflection of Color at every angle (no Fresnel) */
 #define CLOSURE_TRANSLUCENT 5 /* Cycles' Translucent BSDF: Lambertian transmission of Color to the other side */
+#define CLOSURE_HOLDOUT 6     /* Cycles' Holdout: never shaded (no light, no bounce); at a camera ray's hit its weight
+                                 is the coverage the pixel's alpha loses (shade.cl camera_holdout) */
 
 /* A texture reference: -1 for none, else (texture index << 1) | TEXREF_ALPHA when the Alpha output is used. A
  * float input fed by a Color output reads its luminance, as Blender converts colour to float. */
@@ -597,7 +604,8 @@ typedef struct {
 
 typedef struct {
     float4 throughput;  /* rgb: path weight so far, w: solid-angle pdf of the last bounce (0: camera ray) */
-    float4 radiance;    /* rgb: radiance gathered by this path in this sample */
+    float4 radiance;    /* rgb: radiance gathered by this path in this sample, w: the coverage held out at the
+                           camera ray's hit (Holdout; the film's alpha loses it), 0 elsewhere */
     int pixel;
     int bounce;         /* bounces so far, of every kind */
     int flags;          /* PATH_* */
