@@ -507,7 +507,7 @@ class Renderer:
                     if live_paths == 0:
                         break  # every path of this chunk has ended: the bounces left would find no work
                     front.intersect(bounce, live_paths)
-                    front.shade(live_paths)
+                    front.shade(bounce, live_paths)
                     if bounce > settings.max_bounces + extra:
                         break  # that last shade wrote no shadow rays
                     front.gather_after_shade(live_paths)  # this bounce's shadow rays, the paths that go on
@@ -589,7 +589,7 @@ class Wavefront:
     host time on PoCL, ~8 us each)."""
 
     KERNELS = ("generate_camera_rays", "gather_work_lists", "intersect_closest", "shade", "trace_shadow_rays",
-               "accumulate_samples", "adaptive_check", "adaptive_filter")
+               "trace_ao_rays", "accumulate_samples", "adaptive_check", "adaptive_filter")
 
     def __init__(self, renderer, settings, layout, film):
         dev, sod = renderer.device, renderer.on_device
@@ -611,6 +611,10 @@ class Wavefront:
                      # the sampler's seed (kernels/sampler.cl): the camera kernel begins every sample with it
                      "sampler_seed": (settings.seed * 0x9E3779B1 + 0x7F4A7C15) & 0xFFFFFFFF}
         self.kernels = {name: KernelArgs(sod.kernels[name], name) for name in self.KERNELS}
+        # the Ambient Occlusion pass's rays: traced after the shade that makes them (first hits), which is the
+        # camera rays' shade, or in a scene with volumes any round's (a boundary pass is no bounce)
+        self.traces_ao = any(b.name == "ao" for b in film.held)
+        self.ao_every_round = sod.has_volumes
         self.uploads = []  # the waves' sample-number copies, kept until the queue has run them
 
     def begin_wave(self, wave):
@@ -636,6 +640,8 @@ class Wavefront:
         k["intersect_closest"].set(work_list=live[0], work_count=self.buffers.live_count[0],
                                    ray_mask=gt.INSTANCE_VISIBLE_CAMERA, alpha_seed=self.alpha_seed_base)
         k["shade"].set(work_list=live[0], work_count=self.buffers.live_count[0])
+        k["trace_ao_rays"].set(work_list=live[0], work_count=self.buffers.live_count[0],
+                               alpha_seed=self.alpha_seed_base + 1)
         k["trace_shadow_rays"].set(work_list=self.buffers.shadow_list, work_count=self.buffers.shadow_count,
                                    alpha_seed=self.alpha_seed_base + 1)
         k["gather_work_lists"].set(from_list=0, served=live[1], served_count=self.buffers.live_count[1],
@@ -656,8 +662,9 @@ class Wavefront:
         k, served = self.kernels, self.served
         if bounce > 0:
             k["intersect_closest"].set(alpha_seed=self.alpha_seed_base + bounce * 2)
-            for name in ("intersect_closest", "shade"):
+            for name in ("intersect_closest", "shade", "trace_ao_rays"):
                 k[name].set(work_list=self.buffers.live[served], work_count=self.buffers.live_count[served])
+            k["trace_ao_rays"].set(alpha_seed=self.alpha_seed_base + bounce * 2 + 1)
         if bounce == 1:
             k["intersect_closest"].set(ray_mask=gt.INSTANCE_VISIBLE_BOUNCE)
         return self.sizes.live()
@@ -666,8 +673,10 @@ class Wavefront:
         ev = enqueue(self.device, self.kernels["intersect_closest"].kernel, live_paths)
         self.count(ev, self.buffers.live_count[self.served], "primary" if bounce == 0 else "diffuse")
 
-    def shade(self, live_paths):
+    def shade(self, bounce, live_paths):
         enqueue(self.device, self.kernels["shade"].kernel, live_paths)
+        if self.traces_ao and (bounce == 0 or self.ao_every_round):  # the AO rays of the first hits just shaded
+            enqueue(self.device, self.kernels["trace_ao_rays"].kernel, live_paths)
 
     def gather_after_shade(self, live_paths):
         """The shadow rays and the paths that go on, from the slots the shade served."""

@@ -34,9 +34,9 @@ HEADER_PATH = Path(__file__).resolve().parent.parent / "kernels" / "kernel_inter
 
 # The kernels of the wavefront and the ray queries, in the order their macros appear in the header.
 KERNELS = ("generate_camera_rays", "intersect_closest", "intersect_any", "shade", "trace_shadow_rays",
-           "gather_work_lists", "accumulate_samples", "adaptive_check", "adaptive_filter")
+           "trace_ao_rays", "gather_work_lists", "accumulate_samples", "adaptive_check", "adaptive_filter")
 # The kernels that take the whole scene group (and build a SceneBuffers from it).
-SCENE_KERNELS = ("intersect_closest", "intersect_any", "shade", "trace_shadow_rays")
+SCENE_KERNELS = ("intersect_closest", "intersect_any", "shade", "trace_shadow_rays", "trace_ao_rays")
 
 # Size rules: how many elements a buffer holds.
 ONE = "one"                  # a single record (or count)
@@ -99,13 +99,15 @@ _CAMERA = ("generate_camera_rays",)
 _ADAPTIVE = ("adaptive_check", "adaptive_filter")  # adaptive sampling's convergence test (core/adaptive.py)
 # film buffers the convergence test reads beside accumulate_samples: the Combined sums and the sample counts
 _FILM_READERS = {"combined": ("adaptive_check",), "sample_count": ("adaptive_check",)}
-_INTERSECT = ("intersect_closest", "intersect_any", "trace_shadow_rays")
-_SERVED = ("intersect_closest", "intersect_any", "shade", "trace_shadow_rays")  # kernels that serve a work list
+_INTERSECT = ("intersect_closest", "intersect_any", "trace_shadow_rays", "trace_ao_rays")
+# kernels that serve a work list
+_SERVED = ("intersect_closest", "intersect_any", "shade", "trace_shadow_rays", "trace_ao_rays")
 
 PARAMS = (
     # --- the frame: one per render (the parameter record one per chunk of pixels and wave length) ---
     Param("params", "RenderParams", "frame", "settings and scene counts (core/render_params.py)", size=ONE,
-          reads=("generate_camera_rays", "shade", "trace_shadow_rays", "accumulate_samples") + _ADAPTIVE),
+          reads=("generate_camera_rays", "shade", "trace_shadow_rays", "trace_ao_rays", "accumulate_samples")
+          + _ADAPTIVE),
     Param("camera", "Camera", "frame", "the camera of the frame (core/camera.py)", size=ONE,
           reads=("generate_camera_rays", "shade")),
     Param("filter_table", "float", "frame", "the pixel filter's inverse CDF (core/pixel_filter.py), then the shutter curve's (core/motion.py)", size=TABLE,
@@ -144,7 +146,7 @@ PARAMS = (
     Param("rays", "Ray", "wave", "each path's ray: camera ray, then its next bounce", size=SLOT,
           reads=("intersect_closest", "intersect_any", "shade"), writes=("generate_camera_rays", "shade")),
     Param("ray_time", "float", "wave", "each path's time in the shutter, [0, 1] (motion blur; kernels/sampler.cl)",
-          size=SLOT, reads=("intersect_closest", "intersect_any", "shade", "trace_shadow_rays"),
+          size=SLOT, reads=("intersect_closest", "intersect_any", "shade", "trace_shadow_rays", "trace_ao_rays"),
           writes=("generate_camera_rays",)),
     Param("hits", "Hit", "wave", "each ray's closest hit", size=SLOT, reads=("shade",),
           writes=("intersect_closest",)),
@@ -162,7 +164,12 @@ PARAMS = (
     # the first hit's passes, one per FILM_BUFFERS entry with a first_hit buffer (core/passes.py): shade writes
     # them (through FirstHitPasses), accumulate_samples adds them to the film (ACCUMULATE_FIRST_HIT_PASSES)
     *(Param(b.first_hit_param, b.first_hit.ctype, "wave", b.first_hit.doc, size=SLOT,
-            reads=("accumulate_samples",), writes=("shade",)) for b in FILM_BUFFERS if b.first_hit is not None),
+            reads=("accumulate_samples",), writes=("shade",) + b.first_hit.written_by)
+      for b in FILM_BUFFERS if b.first_hit is not None),
+    # the Ambient Occlusion pass's rays (held with its first-hit buffer): shade writes one at each first hit
+    # (direction.w its reach; 0: none pending), trace_ao_rays traces it and clears it
+    Param("ao_rays", "Ray", "wave", "each first hit's ambient-occlusion ray (the AO pass)", size=SLOT,
+          reads=("trace_ao_rays",), writes=("shade", "trace_ao_rays")),
     # the light passes, one per FILM_BUFFERS entry with a light sum (core/passes.py): shade and trace_shadow_rays
     # add to them (through LightPasses), accumulate_samples adds them to the film (ACCUMULATE_LIGHT_PASSES)
     *(Param(b.light_param, "float4", "wave", b.light.doc, size=SLOT, light=True,
@@ -359,6 +366,8 @@ def _held(param, first_hit):
         return True
     if param.name in LIGHT_AUX:  # the light passes' own buffers: held with any light pass
         return any(b.name in first_hit for b in LIGHT_BUFFERS)
+    if param.name == "ao_rays":  # held with the Ambient Occlusion pass
+        return "ao" in first_hit
     for prefix in ("first_hit_", "light_"):
         if param.name.startswith(prefix):
             return param.name[len(prefix):] in first_hit

@@ -38,6 +38,8 @@ class FirstHit:
     # Instead of adding: a C statement of `v`, `pixel` and the film buffers that accumulate_samples runs (the
     # Cryptomatte tables, kernels/film.cl cryptomatte_add)
     statement: Optional[str] = None
+    # kernels besides shade that write the per-slot buffer (Ambient Occlusion's: trace_ao_rays)
+    written_by: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -120,6 +122,13 @@ FILM_BUFFERS = (
       for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect")),
     FilmBuffer("emission", 4, "Emission sums", light=PathSum("what the camera ray found emitting")),
     FilmBuffer("environment", 4, "Environment sums", light=PathSum("the world the camera ray found")),
+    # Ambient Occlusion: 1 (rgb) where the first hit's AO ray (a cosine-weighted direction about its shading normal,
+    # World > Ambient Occlusion's Distance long: the wave's ao_rays, which shade writes) meets no shadow caster,
+    # summed over the samples that hit; trace_ao_rays (kernels/film.cl) traces it after the camera rays' shade.
+    # The host divides by every sample, so a miss counts 0, as Cycles' AO pass
+    FilmBuffer("ao", 4, "Ambient Occlusion sums",
+               FirstHit("float4", "the first hit's ambient occlusion (rgb 1: its AO ray got out)",
+                        written_by=("trace_ao_rays",))),
     # the samples each pixel took (1 per sample added to the film): adaptive sampling's converged pixels stop
     # taking them (core/adaptive.py), so every pass divides by its pixel's own count where the film holds this
     FilmBuffer("sample_count", 1, "samples taken per pixel"),
@@ -342,6 +351,7 @@ PASSES = (
       if kind != "color" else
       RenderPass(f"{lobe.title()} Color", "RGB", "COLOR", f"{lobe}_color", _rgb, toggle=f"use_pass_{lobe}_color")
       for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect", "color")),
+    RenderPass("Ambient Occlusion", "RGB", "COLOR", "ao", _rgb, toggle="use_pass_ambient_occlusion"),
     RenderPass("Emission", "RGB", "COLOR", "emission", _rgb, toggle="use_pass_emit"),
     RenderPass("Environment", "RGB", "COLOR", "environment", _rgb, toggle="use_pass_environment"),
     RenderPass("Debug Sample Count", "X", "VALUE", "sample_count", _sample_count,

@@ -88,6 +88,7 @@ def render_params(settings, on_device, layout):
     start, depth, falloff = scene.mist
     params["mist_start"], params["mist_falloff"] = start, falloff
     params["mist_inv_depth"] = 1.0 / depth if depth > 0 else 0.0
+    params["ao_distance"] = scene.ao_distance  # World > Ambient Occlusion (the AO pass's rays, kernels/shade.cl)
     # what the shader programs' attribute reads may index
     params["corner_color_triangles"] = on_device.corner_color_triangles
     params["attribute_triangles"] = on_device.attribute_triangles

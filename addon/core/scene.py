@@ -91,6 +91,8 @@ class SceneArrays:
     instance_pass_index: np.ndarray = None
     material_pass_index: np.ndarray = None
     mist: np.ndarray = None
+    # The Ambient Occlusion pass: World > Ambient Occlusion > Distance, the reach of its rays; None: Blender's 10
+    ao_distance: float = None
     # Cryptomatte (core/cryptomatte.py): each instance's object name and asset name (its object's top parent's)
     # (I,), each material's name (M,): the IDs are their hashes; None (or a None entry): no ID (0)
     object_names: list = None
@@ -246,6 +248,10 @@ class SceneArrays:
         if mist.shape != (3,) or not np.isfinite(mist).all() or mist[1] < 0 or mist[2] <= 0:
             raise SceneError(f"mist must be (start, depth >= 0, falloff exponent > 0), not {self.mist}")
         normalized.mist = mist
+        ao_distance = DEFAULT_AO_DISTANCE if self.ao_distance is None else float(self.ao_distance)
+        if not (np.isfinite(ao_distance) and ao_distance >= 0):
+            raise SceneError(f"ao_distance must be a finite distance >= 0, not {self.ao_distance}")
+        normalized.ao_distance = ao_distance
         if self.instance_attributes is not None:
             values = np.ascontiguousarray(self.instance_attributes, np.float32)
             names = list(self.instance_attribute_names or [])
@@ -424,6 +430,7 @@ class SceneArrays:
             world_program_json=np.array(json.dumps(None if s.world_program is None else s.world_program.to_json())),
             instance_color=s.instance_color, instance_random=s.instance_random,
             instance_pass_index=s.instance_pass_index, material_pass_index=s.material_pass_index, mist=s.mist,
+            ao_distance=np.array(s.ao_distance if s.ao_distance is not None else DEFAULT_AO_DISTANCE),
             cryptomatte_names_json=np.array(json.dumps({"object_names": s.object_names, "asset_names": s.asset_names,
                                                         "material_names": s.material_names})),
             **({} if s.corner_colors is None else {"corner_colors": s.corner_colors}),
@@ -475,6 +482,7 @@ class SceneArrays:
                                                      "instance_attributes", "instance_pass_index",
                                                      "material_pass_index", "mist", "instance_motion",
                                                      "world_volume", "material_volume") if name in z.files},
+                       ao_distance=float(z["ao_distance"]) if "ao_distance" in z.files else None,
                        attribute_names=(json.loads(str(z["attribute_names_json"])) if "attribute_names_json" in z.files
                                         else None),
                        **(json.loads(str(z["cryptomatte_names_json"])) if "cryptomatte_names_json" in z.files
@@ -490,6 +498,7 @@ _CAMERA_NUMBERS = ("lens", "sensor_width", "sensor_height", "shift_x", "shift_y"
                    "latitude_max", "longitude_min", "longitude_max")
 
 
+DEFAULT_AO_DISTANCE = 10.0  # Blender's World > Ambient Occlusion > Distance default
 DEFAULT_MIST = (5.0, 25.0, 2.0)  # Blender's World > Mist Pass defaults: start 5, depth 25, quadratic falloff
 
 

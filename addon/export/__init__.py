@@ -385,6 +385,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         camera=cam,
         world_color=background.color, world_texture=background.texture, world_rotation=background.rotation,
         world_program=background.program, mist=world.export_mist(scene.world),
+        ao_distance=world.export_ao_distance(scene.world),
         world_volume=world.export_world_volume(scene.world, warn),
         textures=texture_table.textures)
     stats.triangles = arrays.triangle_count

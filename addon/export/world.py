@@ -38,6 +38,14 @@ def export_mist(world):
     return np.array([ms.start, ms.depth, MIST_FALLOFF.get(ms.falloff, 2.0)], np.float32)
 
 
+def export_ao_distance(world):
+    """World > Ambient Occlusion > Distance as SceneArrays.ao_distance (the AO pass's reach, as Cycles reads it);
+    None without a world (the default)."""
+    if world is None or getattr(world, "light_settings", None) is None:
+        return None
+    return float(world.light_settings.distance)
+
+
 def export_world_volume(world, warn):
     """The World Output's Volume as a homogeneous medium filling all space (export.volumes record), or None."""
     if world is None or not uses_nodes(world):

@@ -79,6 +79,24 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
     }
 }
 
+/* The Ambient Occlusion pass's rays (shade.cl write_first_hit_passes), after the shade that made them: each
+ * pending one (reach > 0) that meets no shadow caster within its reach sets its slot's AO value to 1, as Cycles'
+ * AO pass (1 unoccluded); then it is cleared. Its alpha test is the slot's third ray of the bounce (the shadow
+ * rays' seed, group 2). */
+__kernel void trace_ao_rays(TRACE_AO_RAYS_PARAMS)
+{
+    int i = work_item_slot(work_list, work_count);
+    if (i < 0) return;
+    Ray r = ao_rays[i];
+    if (!(r.direction.w > 0.0f)) return;
+    SCENE_BUFFERS(scene);
+    AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, 2);
+    Hit h = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true,
+                      &alpha, ray_time[i]);
+    first_hit_ao[i] = h.prim < 0 ? (float4)(1.0f, 1.0f, 1.0f, 0.0f) : (float4)(0.0f);
+    ao_rays[i].direction.w = 0.0f;
+}
+
 /* Adaptive sampling's half of the samples (core/adaptive.py sample_is_class_a): the parity of the sample number's
  * odd bits. */
 HOT_INLINE bool sample_is_class_a(uint sample)

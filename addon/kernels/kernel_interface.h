@@ -83,6 +83,7 @@ typedef struct {
     __global float4 *diffuse_color; /* the first hit's diffuse albedo times its weight */
     __global float4 *glossy_color; /* the first hit's glossy albedo times its weight */
     __global float4 *transmission_color; /* the first hit's transmission albedo times its weight */
+    __global float4 *ao; /* the first hit's ambient occlusion (rgb 1: its AO ray got out) */
     __global float *crypto_object_0; /* the first hit's Cryptomatte object id */
     __global float *crypto_material_0; /* the first hit's Cryptomatte material id */
     __global float *crypto_asset_0; /* the first hit's Cryptomatte asset id */
@@ -102,9 +103,10 @@ typedef struct {
     f.diffuse_color = (params->first_hit_passes & 128) ? first_hit_diffuse_color : 0;            \
     f.glossy_color = (params->first_hit_passes & 256) ? first_hit_glossy_color : 0;              \
     f.transmission_color = (params->first_hit_passes & 512) ? first_hit_transmission_color : 0;  \
-    f.crypto_object_0 = (params->first_hit_passes & 1024) ? first_hit_crypto_object_0 : 0;       \
-    f.crypto_material_0 = (params->first_hit_passes & 2048) ? first_hit_crypto_material_0 : 0;   \
-    f.crypto_asset_0 = (params->first_hit_passes & 4096) ? first_hit_crypto_asset_0 : 0
+    f.ao = (params->first_hit_passes & 1024) ? first_hit_ao : 0;                                 \
+    f.crypto_object_0 = (params->first_hit_passes & 2048) ? first_hit_crypto_object_0 : 0;       \
+    f.crypto_material_0 = (params->first_hit_passes & 4096) ? first_hit_crypto_material_0 : 0;   \
+    f.crypto_asset_0 = (params->first_hit_passes & 8192) ? first_hit_crypto_asset_0 : 0
 
 /* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of
  * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says, for
@@ -120,9 +122,10 @@ typedef struct {
     if (params->first_hit_passes & 128) { float4 v = first_hit_diffuse_color[slot]; film_diffuse_color[pixel] += v; }                                                                                                                                                                                                                                     \
     if (params->first_hit_passes & 256) { float4 v = first_hit_glossy_color[slot]; film_glossy_color[pixel] += v; }                                                                                                                                                                                                                                       \
     if (params->first_hit_passes & 512) { float4 v = first_hit_transmission_color[slot]; film_transmission_color[pixel] += v; }                                                                                                                                                                                                                           \
-    if (params->first_hit_passes & 1024) { float v = first_hit_crypto_object_0[slot]; cryptomatte_add(v, params->cryptomatte_object_slots, pixel, film_crypto_object_0, film_crypto_object_1, film_crypto_object_2, film_crypto_object_3, film_crypto_object_4, film_crypto_object_5, film_crypto_object_6, film_crypto_object_7); }                      \
-    if (params->first_hit_passes & 2048) { float v = first_hit_crypto_material_0[slot]; cryptomatte_add(v, params->cryptomatte_material_slots, pixel, film_crypto_material_0, film_crypto_material_1, film_crypto_material_2, film_crypto_material_3, film_crypto_material_4, film_crypto_material_5, film_crypto_material_6, film_crypto_material_7); }  \
-    if (params->first_hit_passes & 4096) { float v = first_hit_crypto_asset_0[slot]; cryptomatte_add(v, params->cryptomatte_asset_slots, pixel, film_crypto_asset_0, film_crypto_asset_1, film_crypto_asset_2, film_crypto_asset_3, film_crypto_asset_4, film_crypto_asset_5, film_crypto_asset_6, film_crypto_asset_7); }
+    if (params->first_hit_passes & 1024) { float4 v = first_hit_ao[slot]; film_ao[pixel] += v; }                                                                                                                                                                                                                                                          \
+    if (params->first_hit_passes & 2048) { float v = first_hit_crypto_object_0[slot]; cryptomatte_add(v, params->cryptomatte_object_slots, pixel, film_crypto_object_0, film_crypto_object_1, film_crypto_object_2, film_crypto_object_3, film_crypto_object_4, film_crypto_object_5, film_crypto_object_6, film_crypto_object_7); }                      \
+    if (params->first_hit_passes & 4096) { float v = first_hit_crypto_material_0[slot]; cryptomatte_add(v, params->cryptomatte_material_slots, pixel, film_crypto_material_0, film_crypto_material_1, film_crypto_material_2, film_crypto_material_3, film_crypto_material_4, film_crypto_material_5, film_crypto_material_6, film_crypto_material_7); }  \
+    if (params->first_hit_passes & 8192) { float v = first_hit_crypto_asset_0[slot]; cryptomatte_add(v, params->cryptomatte_asset_slots, pixel, film_crypto_asset_0, film_crypto_asset_1, film_crypto_asset_2, film_crypto_asset_3, film_crypto_asset_4, film_crypto_asset_5, film_crypto_asset_6, film_crypto_asset_7); }
 
 /* The light passes' per-slot sums (core/passes.py FILM_BUFFERS with light) and what the light passes keep
  * beside them, as shade and trace_shadow_rays take them: light->name[slot] is the wave buffer
@@ -314,9 +317,11 @@ typedef struct {
     __global float4 *first_hit_diffuse_color,       \
     __global float4 *first_hit_glossy_color,        \
     __global float4 *first_hit_transmission_color,  \
+    __global float4 *first_hit_ao,                  \
     __global float *first_hit_crypto_object_0,      \
     __global float *first_hit_crypto_material_0,    \
     __global float *first_hit_crypto_asset_0,       \
+    __global Ray *ao_rays,                          \
     __global float4 *light_diffuse_direct,          \
     __global float4 *light_diffuse_indirect,        \
     __global float4 *light_glossy_direct,           \
@@ -385,6 +390,45 @@ typedef struct {
     int sample_slots,                              \
     int slot_count
 
+/* trace_ao_rays */
+#define TRACE_AO_RAYS_PARAMS                      \
+    __global const RenderParams *params,          \
+    __global const BVHNode *tlas,                 \
+    int tlas_root,                                \
+    __global const Instance *instances,           \
+    int instance_count,                           \
+    __global const BVHNode *nodes,                \
+    __global const PackedTriangle *tris,          \
+    __global const TriangleShading *shading,      \
+    __global const int *material_slots,           \
+    __global const Material *materials,           \
+    __global const Closure *closures,             \
+    __global const float4 *programs,              \
+    __global const ObjectShading *objects,        \
+    __global const TextureInfo *textures,         \
+    __global const float4 *texels,                \
+    __global const float4 *corner_colors,         \
+    __global const float4 *corner_attributes,     \
+    __global const float4 *instance_attributes,   \
+    __global const Light *lights,                 \
+    __global const Emitter *emitters,             \
+    __global const float *emitter_cdf,            \
+    __global const LightTreeNode *light_tree,     \
+    __global const float *world_cdf,              \
+    __global const float4 *volumes,               \
+    int has_transparency,                         \
+    __global const float4 *motion,                \
+    __global const float2 *cryptomatte_instance,  \
+    __global const float *cryptomatte_material,   \
+    __global const float *ray_time,               \
+    __global float4 *first_hit_ao,                \
+    __global Ray *ao_rays,                        \
+    __global const uint *wave_samples,            \
+    __global const int *work_list,                \
+    __global const int *work_count,               \
+    uint alpha_seed,                              \
+    int sample_slots
+
 /* gather_work_lists */
 #define GATHER_WORK_LISTS_PARAMS       \
     __global const int *active,        \
@@ -412,6 +456,7 @@ typedef struct {
     __global const float4 *first_hit_diffuse_color,       \
     __global const float4 *first_hit_glossy_color,        \
     __global const float4 *first_hit_transmission_color,  \
+    __global const float4 *first_hit_ao,                  \
     __global const float *first_hit_crypto_object_0,      \
     __global const float *first_hit_crypto_material_0,    \
     __global const float *first_hit_crypto_asset_0,       \
@@ -443,6 +488,7 @@ typedef struct {
     __global float4 *film_transmission_indirect,          \
     __global float4 *film_emission,                       \
     __global float4 *film_environment,                    \
+    __global float4 *film_ao,                             \
     __global float *film_sample_count,                    \
     __global float4 *film_crypto_object_0,                \
     __global float4 *film_crypto_object_1,                \

@@ -42,6 +42,7 @@
 #define SAMPLER_SECOND_LIGHT_FIRST (SAMPLER_CAMERA_DIMENSIONS + SAMPLER_BOUNCES * SAMPLER_BOUNCE_DIMENSIONS)
 #define SAMPLER_DIMENSIONS (SAMPLER_SECOND_LIGHT_FIRST + SAMPLER_BOUNCES * 4)
 #define SAMPLER_TIME_SET (SAMPLER_DIMENSIONS / 4) /* motion blur's time (see the header) */
+#define SAMPLER_AO_SET (SAMPLER_TIME_SET + 1) /* the Ambient Occlusion pass's direction (sampler_ao) */
 
 __constant uint SOBOL_DIRECTIONS[4][32] = {
     0x80000000u, 0x40000000u, 0x20000000u, 0x10000000u, 0x08000000u, 0x04000000u, 0x02000000u, 0x01000000u,
@@ -181,6 +182,18 @@ HOT_INLINE float sampler_time(uint key, uint index)
     uint x = owen_scramble(sobol_component(owen_scramble(index, sampler_hash(set_seed)), 0),
                            sampler_hash(set_seed + 1u));
     return (float)(x >> 8) * (1.0f / 16777216.0f);
+}
+
+/* The Ambient Occlusion pass's direction at the first hit of sample `index` of the pixel with key `key`, a 2D
+ * point in [0, 1)^2: components 0 and 1 of set SAMPLER_AO_SET, past the table as the time's set, drawn without
+ * touching the path's state (so no other decision moves), stratified over the pixel's samples. */
+HOT_INLINE float2 sampler_ao(uint key, uint index)
+{
+    uint set_seed = sampler_set_seed(key, SAMPLER_AO_SET);
+    uint shuffled = owen_scramble(index, sampler_hash(set_seed));
+    uint x = owen_scramble(sobol_component(shuffled, 0), sampler_hash(set_seed + 1u));
+    uint y = owen_scramble(sobol_component(shuffled, 1), sampler_hash(set_seed + 2u));
+    return (float2)((float)(x >> 8), (float)(y >> 8)) * (1.0f / 16777216.0f);
 }
 
 /* Move to the second light sample's set of a bounce, at its dimension 1: the light pick, then the position on

@@ -416,9 +416,21 @@ inline float mist_at(__global const RenderParams *params, __global const Camera 
  * FILM_BUFFERS entry with a first_hit buffer (core/passes.py; FirstHitPasses is generated from it). */
 inline void write_first_hit_passes(__global const RenderParams *params, __global const Camera *camera,
                                    const SceneBuffers *scene, const FirstHitPasses *first_hit, int slot,
-                                   PathState *path, const ShadingPoint *sp, const Ray *ray, const Hit *hit)
+                                   PathState *path, const ShadingPoint *sp, const Ray *ray, const Hit *hit,
+                                   __global Ray *ao_rays, uint4 sampler_state)
 {
     path->flags |= PATH_PRIMARY_HIT;
+    /* Ambient Occlusion: a cosine-weighted ray about the shading normal, World > Ambient Occlusion's Distance
+     * long, as Cycles' AO pass; trace_ao_rays (film.cl) traces it and sets the slot's value to 1 if it gets out */
+    if (first_hit->ao) first_hit->ao[slot] = (float4)(0.0f);
+    if (first_hit->ao) {
+        float2 u = sampler_ao(sampler_state.z, sampler_state.w >> SAMPLER_DIMENSION_BITS);
+        float3 wi = sample_cosine_hemisphere(sp->ns, u.x, u.y);
+        Ray r;
+        r.origin = (float4)(offset_ray_origin(sp->p, dot(sp->ng, wi) > 0.0f ? sp->ng : -sp->ng), 0.0f);
+        r.direction = (float4)(wi, params->ao_distance);
+        ao_rays[slot] = r;
+    }
     /* a buffer the render does not hold (no pass asked for reads it) is null: nothing to write */
     if (first_hit->albedo) first_hit->albedo[slot] = (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
     if (first_hit->normal) first_hit->normal[slot] = (float4)(sp->ns, 1.0f);
@@ -761,6 +773,10 @@ __kernel void shade(SHADE_PARAMS)
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
     LIGHT_PASSES(light); /* generated (kernel_interface.h): null pointers where the render holds no light pass */
     if (path.bounce == 0 && light_passes_held(&light)) light_pass_clear(&light, i);
+    if (path.bounce == 0) { /* no AO ray pending unless this shade makes one (write_first_hit_passes) */
+        FIRST_HIT_PASSES(first_hit);
+        if (first_hit.ao) ao_rays[i].direction.w = 0.0f;
+    }
 #if CLRT_FEATURE_VOLUME
     /* The ray's segment in its medium, from its start (origin.w: a ray that passed a volume boundary keeps its
      * vertex as origin, for MIS, and starts past the boundary) to the hit: a free-flight distance, and a scatter
@@ -884,7 +900,7 @@ __kernel void shade(SHADE_PARAMS)
     add_emission(params, &scene, &light, i, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) {
         FIRST_HIT_PASSES(first_hit); /* generated: every first_hit_* parameter (kernels/kernel_interface.h) */
-        write_first_hit_passes(params, camera, &scene, &first_hit, i, &path, &sp, &ray, &hit);
+        write_first_hit_passes(params, camera, &scene, &first_hit, i, &path, &sp, &ray, &hit, ao_rays, rng);
     }
 
     bool alive = !(past_last_bounce || !sp.reflects); /* else the ray only looked for emission, or nothing

@@ -688,7 +688,8 @@ typedef struct {
      * where the render holds none (kernels/film.cl cryptomatte_add) */
     int cryptomatte_object_slots, cryptomatte_material_slots, cryptomatte_asset_slots;
     int max_volume_bounces; /* Light Paths > Volume, counted like the other per-kind limits */
-    int pad1, pad2, pad3; /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
+    float ao_distance;    /* World > Ambient Occlusion > Distance: the reach of the AO pass's rays */
+    int pad2, pad3; /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
 } RenderParams;
 
 /* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:

@@ -412,8 +412,11 @@ def test_only_the_passes_asked_for_cost_memory(device, monkeypatch):
     assert few.nbytes == RES * RES * (16 + 16)
     assert full.nbytes == RES * RES * sum(b.bytes_per_pixel for b in P.FILM_BUFFERS)
     others = [b for b in P.FILM_BUFFERS if b.first_hit is not None and b.name != "normal"]
-    # and the light passes' eight sums, the first bounce's two shares and the shadow rays' two splits (float4)
-    others_slot = sum(ki._VECTOR_BYTES[b.first_hit.ctype] for b in others) + (len(P.LIGHT_FILM_BUFFERS) + 4) * 16
+    # and the light passes' eight sums, the first bounce's two shares and the shadow rays' two splits (float4),
+    # and the Ambient Occlusion pass's rays
+    from addon.core import gpu_types as gt
+    others_slot = sum(ki._VECTOR_BYTES[b.first_hit.ctype] for b in others) + (len(P.LIGHT_FILM_BUFFERS) + 4) * 16 \
+        + gt.RAY.itemsize
     assert made[0].nbytes - made[1].nbytes == (64 - 1) * others_slot
     assert renderer.device_bytes(every) - renderer.device_bytes(normal_only) == \
         64 * others_slot + full.nbytes - few.nbytes
