@@ -31,6 +31,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
     def update_render_passes(self, scene=None, renderlayer=None):
         for p in passes.enabled_passes(renderlayer):  # the pass registry, core/passes.py
             self.register_pass(scene, renderlayer, p.name, p.channels, p.chan_id, p.kind)
+        for name, p in passes.aov_passes(renderlayer):  # the view layer's Shader AOVs, under their own names
+            self.register_pass(scene, renderlayer, name, p.channels, p.chan_id, p.kind)
         if scene is not None and scene.clrt.use_denoising and renderlayer.clrt.use_denoising:
             self.register_pass(scene, renderlayer, NOISY_PASS, 4, "RGBA", 'COLOR')  # as Cycles' engine.py
 
@@ -63,7 +65,9 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
 
     @staticmethod
     def pass_names(depsgraph):
-        return [p.name for p in passes.enabled_passes(depsgraph.view_layer)]
+        """The registry's names of the passes the view layer asks for, its Shader AOVs' slots included."""
+        return [p.name for p in passes.enabled_passes(depsgraph.view_layer)] + \
+            [p.name for _, p in passes.aov_passes(depsgraph.view_layer)]
 
     def _empty_result(self, depsgraph):
         """Begin and end a (black) result: Blender 5.0 crashes writing a still after a render that made none."""
@@ -139,7 +143,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
         what = f"Rendering {x1 - x0}x{y1 - y0}" + (f" in {len(tiles)} tiles" if len(tiles) > 1 else "") + \
             f" ({arrays.triangle_count} triangles)"
         frame = BlenderFrame(self, depsgraph.view_layer.name, self.part,
-                             cryptomatte_metadata(arrays, depsgraph.view_layer.name, self.pass_names(depsgraph)))
+                             cryptomatte_metadata(arrays, depsgraph.view_layer.name, self.pass_names(depsgraph)),
+                             {p.name: name for name, p in passes.aov_passes(depsgraph.view_layer)})
         report = session.render_frame(arrays, settings, tiles, self.pass_names(depsgraph), render_devices(), frame,
                                       fall_back=fall_back_on_memory(), what=what,
                                       denoising=denoise_settings(scene, depsgraph.view_layer))
@@ -189,9 +194,10 @@ class BlenderFrame(session.FrameHost):
     """The session's callbacks, answered with the engine's bpy calls (the session calls them from the engine's
     own thread)."""
 
-    def __init__(self, engine, layer, part=None, metadata=None):
+    def __init__(self, engine, layer, part=None, metadata=None, renamed=None):
         self.engine, self.layer, self.part = engine, layer, part
         self.metadata = metadata or {}  # stamped on the render result once (Cryptomatte's manifest)
+        self.renamed = renamed or {}  # registry name -> Blender's pass name (a Shader AOV slot -> the AOV's name)
 
     def film_done(self, tile, film):
         if self.part is not None:
@@ -224,6 +230,7 @@ class BlenderFrame(session.FrameHost):
     def write_tile(self, result, passes, final):
         layer = result.layers[0]
         for name, image in passes.items():
+            name = self.renamed.get(name, name)
             if name in layer.passes:
                 # Blender's rows start at the bottom of the image, the film's at the top.
                 layer.passes[name].rect.foreach_set(np.ascontiguousarray(image[::-1], np.float32).ravel())

@@ -95,6 +95,13 @@ class CLRTRenderSettings(bpy.types.PropertyGroup):
                                       "resulting in a brighter image (more noise but added realism)", default=True)
     filter_width: FloatProperty(name="Filter Width", description="Width of the Blackman-Harris pixel filter, in "
                                 "pixels", default=1.5, min=0.0, max=10.0, subtype='PIXEL')
+    # Film > Transparent > Transparent Glass, with Cycles' names and defaults (kernels/shade.cl PATH_THROUGH_GLASS)
+    film_transparent_glass: BoolProperty(name="Transparent Glass", description="Render transmissive surfaces as "
+                                         "transparent, for compositing glass over another background",
+                                         default=False)
+    film_transparent_roughness: FloatProperty(name="Roughness Threshold", description="For transparent "
+                                              "transmission, keep surfaces with roughness above the threshold "
+                                              "opaque", default=0.1, min=0.0, max=1.0)
     time_limit: FloatProperty(name="Time Limit", description="Stop after this many seconds (after the current "
                               "sample); 0 means no limit", default=0.0, min=0.0, subtype='TIME_ABSOLUTE',
                               unit='TIME_ABSOLUTE')

@@ -93,6 +93,8 @@ def render_settings(scene, width, height, region, argv=None):
                               filter_width=s.filter_width, filter_glossy=s.blur_glossy,
                               caustics_reflective=s.caustics_reflective, caustics_refractive=s.caustics_refractive,
                               transparent_film=r.film_transparent, pixel_aspect=(r.pixel_aspect_x, r.pixel_aspect_y),
+                              transparent_glass=s.film_transparent_glass,
+                              transparent_roughness=s.film_transparent_roughness,
                               time_limit=s.time_limit, region=region,
                               use_adaptive_sampling=s.use_adaptive_sampling, adaptive_threshold=s.adaptive_threshold,
                               adaptive_min_samples=s.adaptive_min_samples)

@@ -80,6 +80,10 @@ class RenderSettings:
     caustics_reflective: bool = True
     caustics_refractive: bool = True
     transparent_film: bool = False
+    # Film > Transparent Glass (with transparent_film), as Cycles: the world seen only through refractions with a
+    # roughness up to transparent_roughness is transparent (alpha drops by the path's weight) instead of shown
+    transparent_glass: bool = False
+    transparent_roughness: float = 0.1
     pixel_aspect: tuple = (1.0, 1.0)
     time_limit: float = 0.0  # seconds, 0 = none
     max_slots: int = 1 << 21  # path slots on the device (SLOT_BYTES each)

@@ -163,7 +163,7 @@ def pack_materials(closures, emission, programs=None, pass_index=None):
     lists, (M, 3) emission and per-material shader programs (core.svm.Program or None; None: no programs). A
     material without a program gets program start -1 and an unbound emission register, so it shades exactly as
     its constant closures say. pass_index (M,): each material's pass index (Material Index pass); None: 0."""
-    from .svm import pack_programs
+    from .svm import aov_registers, pack_programs
     emission = np.asarray(emission, np.float32)
     programs = list(programs) if programs is not None else [None] * len(closures)
     buffer, starts = pack_programs(programs)
@@ -175,6 +175,7 @@ def pack_materials(closures, emission, programs=None, pass_index=None):
         materials["emission"][m, :3] = emission[m]
         program = programs[m]
         materials["emission"].view(np.int32)[m, 3] = program.emission if program is not None else -1
+        materials["info"][m, 2] = program.aov_registers() if program is not None else aov_registers({})
         flags = (gt.MATERIAL_MAY_BE_TRANSPARENT if any(c.kind == "transparent" for c in entries) else 0) | \
             (gt.MATERIAL_HAS_HOLDOUT if any(c.kind == "holdout" for c in entries) else 0)
         materials["closures"][m] = (len(records), len(entries), flags, starts[m])

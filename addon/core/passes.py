@@ -23,6 +23,7 @@ import numpy as np
 from . import cryptomatte
 
 DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
+MAX_AOVS = 4  # Shader AOV slots (kernels/types.h MAX_AOVS; test_passes checks they agree)
 
 
 @dataclass(frozen=True)
@@ -129,6 +130,13 @@ FILM_BUFFERS = (
     FilmBuffer("ao", 4, "Ambient Occlusion sums",
                FirstHit("float4", "the first hit's ambient occlusion (rgb 1: its AO ray got out)",
                         written_by=("trace_ao_rays",))),
+    # Shader AOVs (the view layer's AOVs, the first MAX_AOVS of them, slot k the k-th): the value the first hit's
+    # material writes through an AOV Output node of that name (rgb, a Value AOV's in x; 0 without one), w 1,
+    # summed over the samples that hit; the host divides by every sample (misses count 0, w is the coverage), as
+    # Cycles' AOV passes
+    *(FilmBuffer(f"aov_{k}", 4, f"Shader AOV slot {k} sums",
+                 FirstHit("float4", f"the first hit's AOV slot {k} value (rgb or x), w 1"))
+      for k in range(MAX_AOVS)),
     # the samples each pixel took (1 per sample added to the film): adaptive sampling's converged pixels stop
     # taking them (core/adaptive.py), so every pass divides by its pixel's own count where the film holds this
     FilmBuffer("sample_count", 1, "samples taken per pixel"),
@@ -249,7 +257,7 @@ class RenderPass:
     # (buffer sums (H, W, floats), samples, partial_pixels) -> (H, W, channels) float32, row 0 at the top
     normalise: Callable
     # The view layer property that turns it on: Blender's ("use_pass_z") or CLRT's own ("clrt.use_pass_albedo",
-    # defined by properties.py from own_toggles()); None: always written.
+    # defined by properties.py from own_toggles()); None: always written (but a Shader AOV pass: see `aov`).
     toggle: Optional[str] = None
     description: str = ""  # CLRT's own toggle's tooltip
     # A second FILM_BUFFERS entry whose sums the pass is divided by (read_pass: a light pass by its colour, as
@@ -262,6 +270,9 @@ class RenderPass:
     level: Optional[int] = None
     # further FILM_BUFFERS entries the render holds with it (not read by `normalise`)
     also_holds: tuple = ()
+    # A Shader AOV pass: its slot. Its Blender name is the view layer's AOV's (aov_passes); the view layer's AOV
+    # list asks for it, not a toggle (it has none), and enabled_passes leaves it out
+    aov: Optional[int] = None
 
     @property
     def channels(self):
@@ -328,6 +339,10 @@ def _cryptomatte(sums, samples, partial_pixels):
     return cryptomatte.coverage(sums, samples)
 
 
+def _aov_value(sums, samples, partial_pixels):
+    return combined_image(sums[..., 0:1], samples, partial_pixels)  # x over every sample: a miss counts 0
+
+
 def _sample_count(sums, samples, partial_pixels):
     # Cycles' Debug Sample Count: the samples a pixel took over the render's maximum (1 without adaptive sampling)
     return (sums[..., 0:1] / np.float32(max(samples, 1))).astype(np.float32)
@@ -365,6 +380,11 @@ PASSES = (
                  also_holds=tuple(f"crypto_{kind}_{j}" for j in range(k)))
       for kind, prefix in cryptomatte.KINDS for k in range(cryptomatte.MAX_PASSES)),
 )
+# Shader AOVs: per slot a Color pass (RGBA: the value and its coverage, as Cycles writes a Color AOV) and a Value
+# pass (X); the engine asks for the one the view layer's AOV type names and writes it under the AOV's name
+PASSES += tuple(p for k in range(MAX_AOVS) for p in (
+    RenderPass(f"AOV {k} Color", "RGBA", "COLOR", f"aov_{k}", combined_image, aov=k),
+    RenderPass(f"AOV {k} Value", "X", "VALUE", f"aov_{k}", _aov_value, aov=k)))
 COMBINED = PASSES[0]
 _BY_NAME = {p.name: p for p in PASSES}
 
@@ -394,6 +414,8 @@ def cryptomatte_passes(depth):
 
 
 def is_enabled(render_pass, view_layer):
+    if render_pass.aov is not None:
+        return False  # the view layer's AOV list asks for it (aov_passes)
     if render_pass.toggle is None:
         return True
     owner, attribute = toggle_owner(view_layer, render_pass.toggle)
@@ -411,3 +433,21 @@ def enabled_passes(view_layer):
 def own_toggles(group="clrt"):
     """{property name: RenderPass} of the toggles CLRT defines itself in the view layer's `group` settings."""
     return {p.toggle.split(".", 1)[1]: p for p in PASSES if p.toggle and p.toggle.startswith(group + ".")}
+
+
+def view_layer_aovs(view_layer):
+    """The view layer's Shader AOVs CLRT renders, in the list's order: (name, type 'COLOR' or 'VALUE') of the
+    first MAX_AOVS valid ones (Blender marks a duplicate or empty name invalid), and the names of those left out."""
+    kept, dropped = [], []
+    for aov in getattr(view_layer, "aovs", ()):
+        if not getattr(aov, "is_valid", True) or not aov.name:
+            continue
+        (kept if len(kept) < MAX_AOVS else dropped).append((aov.name, aov.type))
+    return kept, [name for name, _ in dropped]
+
+
+def aov_passes(view_layer):
+    """[(Blender's pass name, the RenderPass of its slot)] of the view layer's AOVs (view_layer_aovs)."""
+    kept, _ = view_layer_aovs(view_layer)
+    return [(name, by_name(f"AOV {k} {'Value' if kind == 'VALUE' else 'Color'}")) for k, (name, kind) in
+            enumerate(kept)]

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import gpu_types as gt
-from .passes import SAMPLE_COUNT_BUFFER, cryptomatte_slots, first_hit_mask, light_mask
+from .passes import MAX_AOVS, SAMPLE_COUNT_BUFFER, cryptomatte_slots, first_hit_mask, light_mask
 from .sample_waves import wave_shape
 
 
@@ -89,6 +89,7 @@ def render_params(settings, on_device, layout):
     params["mist_start"], params["mist_falloff"] = start, falloff
     params["mist_inv_depth"] = 1.0 / depth if depth > 0 else 0.0
     params["ao_distance"] = scene.ao_distance  # World > Ambient Occlusion (the AO pass's rays, kernels/shade.cl)
+    params["aov_mask"] = sum(1 << k for k in range(MAX_AOVS) if any(b.name == f"aov_{k}" for b in held))
     # what the shader programs' attribute reads may index
     params["corner_color_triangles"] = on_device.corner_color_triangles
     params["attribute_triangles"] = on_device.attribute_triangles
@@ -105,6 +106,11 @@ def render_params(settings, on_device, layout):
                               | (0 if settings.caustics_refractive else gt.CAUSTICS_REFRACTIVE))
     # the film and the frame's layout in path slots
     params["transparent_film"] = int(bool(settings.transparent_film))
+    # Cycles keeps the background transparent through a refraction whose roughness is at most the threshold
+    # (measured: a roughness 0.4 glass turns transparent between thresholds 0.3 and 0.45), i.e. a GGX alpha
+    # (roughness^2) at most the threshold squared
+    glass = bool(settings.transparent_film and getattr(settings, "transparent_glass", False))
+    params["transparent_glass"] = float(settings.transparent_roughness) ** 2 if glass else -1.0
     params["filter_width"] = settings.filter_width
     params["image_width"], params["image_height"] = int(settings.width), int(settings.height)
     params["slot_count"] = layout.slots

@@ -19,6 +19,7 @@ from .header_constants import integer_constants
 
 # The opcodes, variants, flags and input slots have one definition, in kernels/types.h (core/header_constants.py).
 DEFINES = integer_constants("SVM_")
+MAX_AOVS = integer_constants("MAX_AOVS")["MAX_AOVS"]  # the Shader AOV slots (kernels/types.h)
 globals().update(DEFINES)  # SVM_MATH_ADD, SVM_GEOM_UV, ... as module constants
 
 MATH_OPS = {k[len("SVM_MATH_"):]: v for k, v in DEFINES.items() if k.startswith("SVM_MATH_")}
@@ -60,6 +61,13 @@ class Program:
     bindings: dict = field(default_factory=dict)  # closure index -> {input name: register}
     emission: int = -1  # register of the emission (rgb), -1: the material's constant emission
     registers: dict = field(default_factory=dict)  # Value -> register of the values finish(keep=...) kept (tests)
+    # Shader AOVs: AOV slot (core/passes.py, the view layer's AOV k) -> register of the value its AOV Output node
+    # writes there (rgb; a Value AOV's value in x)
+    aovs: dict = field(default_factory=dict)
+
+    def aov_registers(self):
+        """Material.info.z for this program: byte k the register of AOV slot k, SVM_UNBOUND where none."""
+        return aov_registers(self.aovs)
 
     def closure_inputs(self, closure_index):
         """The 16 register bytes of Closure.inputs for one closure, packed as an int32 x 4."""
@@ -70,12 +78,14 @@ class Program:
 
     def to_json(self):
         return {"records": self.records.view(np.int32).ravel().tolist(),
-                "bindings": {str(k): v for k, v in self.bindings.items()}, "emission": self.emission}
+                "bindings": {str(k): v for k, v in self.bindings.items()}, "emission": self.emission,
+                "aovs": {str(k): v for k, v in self.aovs.items()}}
 
     @classmethod
     def from_json(cls, data):
         records = np.asarray(data["records"], np.int32).view(np.float32).reshape(-1, 4)
-        return cls(records, {int(k): dict(v) for k, v in data["bindings"].items()}, int(data["emission"]))
+        return cls(records, {int(k): dict(v) for k, v in data["bindings"].items()}, int(data["emission"]),
+                   aovs={int(k): int(v) for k, v in data.get("aovs", {}).items()})
 
     def validate(self, texture_count=None):
         """Raise ValueError when the records are not a well-formed program (what the interpreter would misread)."""
@@ -89,6 +99,9 @@ class Program:
                     raise ValueError(f"a shader program binds {name!r} to register {reg}")
         if not -1 <= self.emission < DEFINES["SVM_REGISTERS"]:
             raise ValueError(f"a shader program's emission register {self.emission} is out of range")
+        for slot, reg in self.aovs.items():
+            if not 0 <= slot < MAX_AOVS or not 0 <= reg < DEFINES["SVM_REGISTERS"]:
+                raise ValueError(f"a shader program writes AOV slot {slot} from register {reg}")
 
 
 # Opcodes that read the shading point (SvmContext: position, normals, uv, the ray, the instance, an image at a
@@ -139,6 +152,7 @@ class ProgramBuilder:
         self._consts = {}
         self.bindings = {}
         self.emission = None
+        self.aovs = {}  # AOV slot -> Value (bind_aov)
         self._preloaded = {}  # Value -> register filled before the program runs (tests' probe kernel)
 
     def _value(self):
@@ -207,9 +221,13 @@ class ProgramBuilder:
     def bind_emission(self, value):
         self.emission = value
 
+    def bind_aov(self, slot, value):
+        """The value an AOV Output node writes to AOV slot `slot` (at a camera ray's hit)."""
+        self.aovs[int(slot)] = value
+
     @property
     def empty(self):
-        return not self.bindings and self.emission is None
+        return not self.bindings and self.emission is None and not self.aovs
 
     # --- encoding --------------------------------------------------------------------------------------------
     def finish(self, keep=()):
@@ -218,6 +236,7 @@ class ProgramBuilder:
         pinned = {v for regs in self.bindings.values() for v in regs.values()} | set(keep)
         if self.emission is not None:
             pinned.add(self.emission)
+        pinned |= set(self.aovs.values())
         last_use = {}
         for k, ins in enumerate(self.instructions):
             for a in ins.args + ins.extra_args:
@@ -268,7 +287,17 @@ class ProgramBuilder:
         records = np.concatenate(out).astype(np.float32)
         bindings = {c: {name: where[v] for name, v in regs.items()} for c, regs in self.bindings.items()}
         emission = where[self.emission] if self.emission is not None else -1
-        return Program(records, bindings, emission, {v: where[v] for v in keep})
+        return Program(records, bindings, emission, {v: where[v] for v in keep},
+                       {slot: where[v] for slot, v in self.aovs.items()})
+
+
+def aov_registers(aovs):
+    """Material.info.z from {AOV slot: register}: byte k (little-endian) the register of slot k, SVM_UNBOUND for
+    the slots not written (every byte for a material without AOVs)."""
+    regs = np.full(4, DEFINES["SVM_UNBOUND"], np.uint8)
+    for slot, reg in aovs.items():
+        regs[slot] = reg
+    return int(regs.view(np.int32)[0])
 
 
 def pack_programs(programs):

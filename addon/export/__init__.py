@@ -8,6 +8,7 @@ import numpy as np
 
 from ..core import SceneArrays, light_table, visible_to_camera
 from ..core import gpu_types as gt
+from ..core import passes
 from ..core.errors import RenderCancelled
 from ..core.scene import instance_table
 from . import attributes, camera, lights, materials, meshes, textures, world
@@ -319,7 +320,12 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     # the attribute names the materials read, filled as they compile; View Layer ones folded from this view layer
     channels = attributes.AttributeChannels(
         lambda name: attributes.view_layer_rgba(depsgraph.scene, depsgraph.view_layer, name))
-    table = materials.MaterialTable(warn, texture_table, channels)
+    aovs, dropped = passes.view_layer_aovs(depsgraph.view_layer)
+    if dropped:
+        warn(f"View layer {depsgraph.view_layer.name!r}: CLRT renders the first {passes.MAX_AOVS} Shader AOVs; "
+             f"{', '.join(repr(n) for n in dropped)} left out (no pass)")
+    table = materials.MaterialTable(warn, texture_table, channels,
+                                    {name: (k, kind) for k, (name, kind) in enumerate(aovs)})
     geometry = _Geometry(warn)
     slot_tables = {}  # (object name, its slots' materials) -> (name, material indices): one lookup per object
     instancer_cache = {}  # (instancer, name) -> its geometry-nodes instance attribute (Instancer attributes)

@@ -103,8 +103,9 @@ def lambertian(color, weight=Weight()):
 class _TreeWalk:
     """Converts one material's node tree; collects closures, emission and problems (each named once)."""
 
-    def __init__(self, material, textures, attributes=None):
+    def __init__(self, material, textures, attributes=None, aovs=None):
         self.material = material
+        self.aovs = aovs or {}  # the view layer's Shader AOVs: name -> (slot, 'COLOR' or 'VALUE')
         self.textures = textures
         self.result = MaterialSurface()
         self._named_nodes = set()
@@ -503,6 +504,7 @@ class _TreeWalk:
             self.note("no shader is connected to the Material Output (black)")
         if out is not None and "Displacement" in out.inputs and linked_node(out.inputs["Displacement"]) is not None:
             self.note("the Material Output's Displacement is not supported (ignored)")
+        self.aov_outputs(material.node_tree)
         shaded = [c for c in result.closures if c.kind not in ("transparent", "holdout")]
         total = sum(c.weight for c in shaded)
         result.albedo = (sum(np.asarray(c.base_color) * c.weight for c in shaded) / total if total > 0
@@ -512,6 +514,27 @@ class _TreeWalk:
             result.closures.append(Closure(weight=0.0, base_color=(0.0, 0.0, 0.0)))
         self.finish_program()
         return result
+
+    def aov_outputs(self, tree):
+        """The tree's AOV Output nodes (every one not muted, as Cycles compiles them; in the top-level tree) that
+        name one of the view layer's AOVs: the Color input for a Color AOV, the Value input for a Value AOV, into
+        the program (bound to the AOV's slot). A name the view layer lacks writes nothing, as in Cycles."""
+        b = self.graph.b
+        for node in tree.nodes:
+            if node.bl_idname != "ShaderNodeOutputAOV" or node.mute:
+                continue
+            found = self.aovs.get(getattr(node, "aov_name", ""))
+            if found is None:
+                continue
+            slot, kind = found
+            socket = node.inputs["Value" if kind == "VALUE" else "Color"]
+            value = None
+            if socket.is_linked:
+                value = self.graph.input(socket, "float" if kind == "VALUE" else "color")
+            if value is None:  # unlinked, or a graph the compiler refused (named): the input's own value
+                own = socket_value(socket)
+                value = b.const(float(own) if kind == "VALUE" else np.asarray(own, np.float64)[:3])
+            b.bind_aov(slot, value)
 
     def finish_program(self):
         """Encode the material's program, if any input is procedural; the constant emission then joins the
@@ -533,17 +556,18 @@ class _TreeWalk:
             result.emission = np.zeros(3)
 
 
-def surface_of(material, textures=None, attributes=None):
+def surface_of(material, textures=None, attributes=None, aovs=None):
     """MaterialSurface of one material (textures: export.textures.TextureTable, or None for no textures;
     attributes: the export.attributes.AttributeChannels its Attribute nodes add their names to)."""
-    return _TreeWalk(material, textures, attributes).run()
+    return _TreeWalk(material, textures, attributes, aovs).run()
 
 
 class MaterialTable:
     """Global material table; index 0 is the default surface. Each material is converted (and warned about) once."""
 
-    def __init__(self, warn, textures=None, attributes=None):
+    def __init__(self, warn, textures=None, attributes=None, aovs=None):
         self.warn = warn
+        self.aovs = aovs  # the view layer's Shader AOVs: name -> (slot, type); None: none
         self.textures = textures  # export.textures.TextureTable: Image Texture nodes become references into it
         self.attributes = attributes  # export.attributes.AttributeChannels: the names Attribute nodes read
         self.surfaces = [MaterialSurface(closures=[lambertian(np.asarray(DEFAULT_ALBEDO))])]
@@ -557,7 +581,7 @@ class MaterialTable:
         key = material.original.name_full if hasattr(material, "original") else material.name_full
         found = self._index.get(key)
         if found is None:
-            surface = surface_of(material, self.textures, self.attributes)
+            surface = surface_of(material, self.textures, self.attributes, self.aovs)
             if surface.problems:
                 self.warn(f"Material {material.name!r}: " + "; ".join(surface.problems))
             found = len(self.surfaces)

@@ -84,6 +84,10 @@ typedef struct {
     __global float4 *glossy_color; /* the first hit's glossy albedo times its weight */
     __global float4 *transmission_color; /* the first hit's transmission albedo times its weight */
     __global float4 *ao; /* the first hit's ambient occlusion (rgb 1: its AO ray got out) */
+    __global float4 *aov_0; /* the first hit's AOV slot 0 value (rgb or x), w 1 */
+    __global float4 *aov_1; /* the first hit's AOV slot 1 value (rgb or x), w 1 */
+    __global float4 *aov_2; /* the first hit's AOV slot 2 value (rgb or x), w 1 */
+    __global float4 *aov_3; /* the first hit's AOV slot 3 value (rgb or x), w 1 */
     __global float *crypto_object_0; /* the first hit's Cryptomatte object id */
     __global float *crypto_material_0; /* the first hit's Cryptomatte material id */
     __global float *crypto_asset_0; /* the first hit's Cryptomatte asset id */
@@ -104,28 +108,36 @@ typedef struct {
     f.glossy_color = (params->first_hit_passes & 256) ? first_hit_glossy_color : 0;              \
     f.transmission_color = (params->first_hit_passes & 512) ? first_hit_transmission_color : 0;  \
     f.ao = (params->first_hit_passes & 1024) ? first_hit_ao : 0;                                 \
-    f.crypto_object_0 = (params->first_hit_passes & 2048) ? first_hit_crypto_object_0 : 0;       \
-    f.crypto_material_0 = (params->first_hit_passes & 4096) ? first_hit_crypto_material_0 : 0;   \
-    f.crypto_asset_0 = (params->first_hit_passes & 8192) ? first_hit_crypto_asset_0 : 0
+    f.aov_0 = (params->first_hit_passes & 2048) ? first_hit_aov_0 : 0;                           \
+    f.aov_1 = (params->first_hit_passes & 4096) ? first_hit_aov_1 : 0;                           \
+    f.aov_2 = (params->first_hit_passes & 8192) ? first_hit_aov_2 : 0;                           \
+    f.aov_3 = (params->first_hit_passes & 16384) ? first_hit_aov_3 : 0;                          \
+    f.crypto_object_0 = (params->first_hit_passes & 32768) ? first_hit_crypto_object_0 : 0;      \
+    f.crypto_material_0 = (params->first_hit_passes & 65536) ? first_hit_crypto_material_0 : 0;  \
+    f.crypto_asset_0 = (params->first_hit_passes & 131072) ? first_hit_crypto_asset_0 : 0
 
 /* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of
  * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says, for
  * the buffers the render holds. */
-#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                                                                                                                                                                                                                                                                                          \
-    if (params->first_hit_passes & 1) { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                                                                                                                                                                                                                                                     \
-    if (params->first_hit_passes & 2) { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                                                                                                                                                                                                                                                     \
-    if (params->first_hit_passes & 4) { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }                                                                                                                                                                                                                               \
-    if (params->first_hit_passes & 8) { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                                                                                                                                                                                                                                                 \
-    if (params->first_hit_passes & 16) { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                                                                                                                                                                                                                                            \
-    if (params->first_hit_passes & 32) { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }                                                                                                                                                                                                                    \
-    if (params->first_hit_passes & 64) { float v = first_hit_mist[slot]; film_mist[pixel] += v; }                                                                                                                                                                                                                                                         \
-    if (params->first_hit_passes & 128) { float4 v = first_hit_diffuse_color[slot]; film_diffuse_color[pixel] += v; }                                                                                                                                                                                                                                     \
-    if (params->first_hit_passes & 256) { float4 v = first_hit_glossy_color[slot]; film_glossy_color[pixel] += v; }                                                                                                                                                                                                                                       \
-    if (params->first_hit_passes & 512) { float4 v = first_hit_transmission_color[slot]; film_transmission_color[pixel] += v; }                                                                                                                                                                                                                           \
-    if (params->first_hit_passes & 1024) { float4 v = first_hit_ao[slot]; film_ao[pixel] += v; }                                                                                                                                                                                                                                                          \
-    if (params->first_hit_passes & 2048) { float v = first_hit_crypto_object_0[slot]; cryptomatte_add(v, params->cryptomatte_object_slots, pixel, film_crypto_object_0, film_crypto_object_1, film_crypto_object_2, film_crypto_object_3, film_crypto_object_4, film_crypto_object_5, film_crypto_object_6, film_crypto_object_7); }                      \
-    if (params->first_hit_passes & 4096) { float v = first_hit_crypto_material_0[slot]; cryptomatte_add(v, params->cryptomatte_material_slots, pixel, film_crypto_material_0, film_crypto_material_1, film_crypto_material_2, film_crypto_material_3, film_crypto_material_4, film_crypto_material_5, film_crypto_material_6, film_crypto_material_7); }  \
-    if (params->first_hit_passes & 8192) { float v = first_hit_crypto_asset_0[slot]; cryptomatte_add(v, params->cryptomatte_asset_slots, pixel, film_crypto_asset_0, film_crypto_asset_1, film_crypto_asset_2, film_crypto_asset_3, film_crypto_asset_4, film_crypto_asset_5, film_crypto_asset_6, film_crypto_asset_7); }
+#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                                                                                                                                                                                                                                                                                           \
+    if (params->first_hit_passes & 1) { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                                                                                                                                                                                                                                                      \
+    if (params->first_hit_passes & 2) { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                                                                                                                                                                                                                                                      \
+    if (params->first_hit_passes & 4) { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }                                                                                                                                                                                                                                \
+    if (params->first_hit_passes & 8) { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                                                                                                                                                                                                                                                  \
+    if (params->first_hit_passes & 16) { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                                                                                                                                                                                                                                             \
+    if (params->first_hit_passes & 32) { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 64) { float v = first_hit_mist[slot]; film_mist[pixel] += v; }                                                                                                                                                                                                                                                          \
+    if (params->first_hit_passes & 128) { float4 v = first_hit_diffuse_color[slot]; film_diffuse_color[pixel] += v; }                                                                                                                                                                                                                                      \
+    if (params->first_hit_passes & 256) { float4 v = first_hit_glossy_color[slot]; film_glossy_color[pixel] += v; }                                                                                                                                                                                                                                        \
+    if (params->first_hit_passes & 512) { float4 v = first_hit_transmission_color[slot]; film_transmission_color[pixel] += v; }                                                                                                                                                                                                                            \
+    if (params->first_hit_passes & 1024) { float4 v = first_hit_ao[slot]; film_ao[pixel] += v; }                                                                                                                                                                                                                                                           \
+    if (params->first_hit_passes & 2048) { float4 v = first_hit_aov_0[slot]; film_aov_0[pixel] += v; }                                                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 4096) { float4 v = first_hit_aov_1[slot]; film_aov_1[pixel] += v; }                                                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 8192) { float4 v = first_hit_aov_2[slot]; film_aov_2[pixel] += v; }                                                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 16384) { float4 v = first_hit_aov_3[slot]; film_aov_3[pixel] += v; }                                                                                                                                                                                                                                                    \
+    if (params->first_hit_passes & 32768) { float v = first_hit_crypto_object_0[slot]; cryptomatte_add(v, params->cryptomatte_object_slots, pixel, film_crypto_object_0, film_crypto_object_1, film_crypto_object_2, film_crypto_object_3, film_crypto_object_4, film_crypto_object_5, film_crypto_object_6, film_crypto_object_7); }                      \
+    if (params->first_hit_passes & 65536) { float v = first_hit_crypto_material_0[slot]; cryptomatte_add(v, params->cryptomatte_material_slots, pixel, film_crypto_material_0, film_crypto_material_1, film_crypto_material_2, film_crypto_material_3, film_crypto_material_4, film_crypto_material_5, film_crypto_material_6, film_crypto_material_7); }  \
+    if (params->first_hit_passes & 131072) { float v = first_hit_crypto_asset_0[slot]; cryptomatte_add(v, params->cryptomatte_asset_slots, pixel, film_crypto_asset_0, film_crypto_asset_1, film_crypto_asset_2, film_crypto_asset_3, film_crypto_asset_4, film_crypto_asset_5, film_crypto_asset_6, film_crypto_asset_7); }
 
 /* The light passes' per-slot sums (core/passes.py FILM_BUFFERS with light) and what the light passes keep
  * beside them, as shade and trace_shadow_rays take them: light->name[slot] is the wave buffer
@@ -318,6 +330,10 @@ typedef struct {
     __global float4 *first_hit_glossy_color,        \
     __global float4 *first_hit_transmission_color,  \
     __global float4 *first_hit_ao,                  \
+    __global float4 *first_hit_aov_0,               \
+    __global float4 *first_hit_aov_1,               \
+    __global float4 *first_hit_aov_2,               \
+    __global float4 *first_hit_aov_3,               \
     __global float *first_hit_crypto_object_0,      \
     __global float *first_hit_crypto_material_0,    \
     __global float *first_hit_crypto_asset_0,       \
@@ -457,6 +473,10 @@ typedef struct {
     __global const float4 *first_hit_glossy_color,        \
     __global const float4 *first_hit_transmission_color,  \
     __global const float4 *first_hit_ao,                  \
+    __global const float4 *first_hit_aov_0,               \
+    __global const float4 *first_hit_aov_1,               \
+    __global const float4 *first_hit_aov_2,               \
+    __global const float4 *first_hit_aov_3,               \
     __global const float *first_hit_crypto_object_0,      \
     __global const float *first_hit_crypto_material_0,    \
     __global const float *first_hit_crypto_asset_0,       \
@@ -489,6 +509,10 @@ typedef struct {
     __global float4 *film_emission,                       \
     __global float4 *film_environment,                    \
     __global float4 *film_ao,                             \
+    __global float4 *film_aov_0,                          \
+    __global float4 *film_aov_1,                          \
+    __global float4 *film_aov_2,                          \
+    __global float4 *film_aov_3,                          \
     __global float *film_sample_count,                    \
     __global float4 *film_crypto_object_0,                \
     __global float4 *film_crypto_object_1,                \

@@ -171,7 +171,9 @@ inline void shade_escaped(__global const RenderParams *params, __global const Ca
 {
     float3 throughput = path->throughput.xyz;
     float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path->world_pdf) : 1.0f;
-    if (!(path->bounce == 0 && params->transparent_film)) {
+    if (path->bounce > 0 && (path->flags & PATH_THROUGH_GLASS)) /* Transparent Glass: the world shows through */
+        path->radiance.w += (throughput.x + throughput.y + throughput.z) / 3.0f; /* as Cycles: average(throughput) */
+    else if (!(path->bounce == 0 && params->transparent_film)) {
         float3 L = background_radiance(params, camera, scene, path, dir, path->bounce == 0);
         float3 c = clamp_contribution(params, throughput * L * weight, path->bounce - 1);
         path->radiance.xyz += c;
@@ -193,6 +195,8 @@ typedef struct {
     float3 emission;     /* what the material emits here (its constant, or its program's) */
     float holdout;       /* at a camera ray's hit, the coverage held out (Holdout closures' weight over the
                             opacity traversal let stand, 1 on a holdout object); 0 at later bounces */
+    float4 aov[MAX_AOVS]; /* at a camera ray's hit where the render holds Shader AOVs: each slot's value that the
+                             material's AOV Output writes (rgb, w 1), 0 where it writes none */
 } ShadingPoint;
 
 /* What a material's shader program may read at a hit (kernels/svm.cl SvmContext). */
@@ -341,6 +345,14 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
         if (er >= 0) sp.emission = reg[er % SVM_REGISTERS].xyz; /* signed: negative emission subtracts */
     }
     const float4 *program_reg = program >= 0 ? reg : 0;
+    if (path->bounce == 0 && params->aov_mask) { /* Shader AOVs: the program's values, by Material.info.z */
+        int packed = mat->info.z;
+        for (int k = 0; k < MAX_AOVS; ++k) {
+            int r = (packed >> (8 * k)) & 0xFF;
+            sp.aov[k] = program_reg && r != SVM_UNBOUND ? (float4)(program_reg[r % SVM_REGISTERS].xyz, 1.0f)
+                                                        : (float4)(0.0f);
+        }
+    }
     /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
     float opacity = 1.0f - material_transparency(mat, closures, textures, texels, sp.uv);
     sp.opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
@@ -422,6 +434,10 @@ inline void write_first_hit_passes(__global const RenderParams *params, __global
     path->flags |= PATH_PRIMARY_HIT;
     /* Ambient Occlusion: a cosine-weighted ray about the shading normal, World > Ambient Occlusion's Distance
      * long, as Cycles' AO pass; trace_ao_rays (film.cl) traces it and sets the slot's value to 1 if it gets out */
+    if (first_hit->aov_0) first_hit->aov_0[slot] = sp->aov[0]; /* Shader AOVs (shading_point) */
+    if (first_hit->aov_1) first_hit->aov_1[slot] = sp->aov[1];
+    if (first_hit->aov_2) first_hit->aov_2[slot] = sp->aov[2];
+    if (first_hit->aov_3) first_hit->aov_3[slot] = sp->aov[3];
     if (first_hit->ao) first_hit->ao[slot] = (float4)(0.0f);
     if (first_hit->ao) {
         float2 u = sampler_ao(sampler_state.z, sampler_state.w >> SAMPLER_DIMENSION_BITS);
@@ -675,6 +691,12 @@ inline bool sample_bounce(__global const RenderParams *params, const SceneBuffer
     path->throughput = (float4)(throughput, bsdf_pdf);
     path->light_normal = receiver;
     path->world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, scene->world_cdf, ns, wi);
+    if (params->transparent_glass >= 0.0f) { /* Film > Transparent Glass: still only smooth enough refractions */
+        /* (CLRT's smoothest lobe has GGX_MIN_ALPHA: a threshold of 0 keeps smooth glass transparent, as Cycles') */
+        bool glass = lobe == LOBE_TRANSMISSION && sp->surf.alpha <= fmax(params->transparent_glass, GGX_MIN_ALPHA) &&
+                     (path->bounce == 0 || (path->flags & PATH_THROUGH_GLASS));
+        path->flags = glass ? (path->flags | PATH_THROUGH_GLASS) : (path->flags & ~PATH_THROUGH_GLASS);
+    }
     path->bounce += 1;
     record_bounce(path, sharp ? FLT_MAX : bsdf_pdf, lobe);
     path->last_bounce = lobe | (sharp ? LAST_BOUNCE_SINGULAR : 0);
@@ -726,6 +748,7 @@ inline bool volume_scatter(__global const RenderParams *params, const SceneBuffe
     path->throughput = (float4)(throughput, pdf);
     path->light_normal = (float4)(0.0f);
     path->world_pdf = 0.0f;
+    path->flags &= ~PATH_THROUGH_GLASS; /* a scatter is no refraction (Transparent Glass) */
     path->bounce += 1;
     path->volume_bounces += 1;
     record_bounce(path, pdf, -1);

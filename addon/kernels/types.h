@@ -137,15 +137,20 @@ Alpha), every shading point picks one closure with probability proportional to i
 so a mix costs no more than one BSDF. Plain data: editing a value never rebuilds a kernel. */
 #define MATERIAL_MAY_BE_TRANSPARENT 1 /* has a Transparent closure: traversal lets rays through it (alpha) */
 #define MATERIAL_HAS_HOLDOUT 2        /* has a Holdout closure: a camera ray's hit drops the pixel's alpha by its
-                                         weight (shade.cl camera_holdout) */
+                                         weight (shade.cl, ShadingPoint.holdout) */
 
 typedef struct {
     float4 emission;  /* rgb: emitted radiance (two-sided), w: SVM register holding the emission instead (int bits;
                          -1: the constant rgb); see kernels/svm.cl */
     int4 closures;    /* x: first closure, y: closure count (>= 1), z: flags (MATERIAL_*), w: first record of the
                          material's shader program in the program buffer (-1: no program) */
-    int4 info;        /* x: the material's pass index (Material Index pass), y: MATERIAL_VOLUME* flags, zw: unused */
+    int4 info;        /* x: the material's pass index (Material Index pass), y: MATERIAL_VOLUME* flags, z: the
+                         registers of its program's AOV Output values, byte k AOV slot k's (SVM_UNBOUND: none; Shader
+                         AOVs, shade.cl), w: unused */
 } Material;
+
+/* Shader AOVs (the view layer's AOVs, core/passes.py): the first MAX_AOVS of them get a film buffer each. */
+#define MAX_AOVS 4
 
 /* Material.info.y: the material has a homogeneous Volume (its medium is volumes[VOLUME_ROWS * (index + 1)]); its
  * Surface is unlinked, so the mesh is only the volume's boundary, which rays pass (Cycles' volume-only material). */
@@ -163,7 +168,7 @@ typedef struct {
 #define CLOSURE_GLOSSY 4      /* Cycles' Glossy BSDF: a GGX reflection of Color at every angle (no Fresnel) */
 #define CLOSURE_TRANSLUCENT 5 /* Cycles' Translucent BSDF: Lambertian transmission of Color to the other side */
 #define CLOSURE_HOLDOUT 6     /* Cycles' Holdout: never shaded (no light, no bounce); at a camera ray's hit its weight
-                                 is the coverage the pixel's alpha loses (shade.cl camera_holdout) */
+                                 is the coverage the pixel's alpha loses (shade.cl, ShadingPoint.holdout) */
 
 /* A texture reference: -1 for none, else (texture index << 1) | TEXREF_ALPHA when the Alpha output is used. A
  * float input fed by a Color output reads its luminance, as Blender converts colour to float. */
@@ -590,6 +595,9 @@ typedef struct {
 #define PATH_ALIVE 1
 #define PATH_PRIMARY_HIT 2
 #define PATH_AFTER_DIFFUSE 4 /* the last bounce was diffuse (Cycles' PATH_RAY_VISIBILITY_DIFFUSE): Caustics cut here */
+#define PATH_THROUGH_GLASS 8 /* Film > Transparent Glass: every bounce so far refracted through a lobe at most as rough
+                                as the threshold (Cycles' PATH_RAY_TRANSPARENT_BACKGROUND after LABEL_TRANSMIT_TRANSPARENT):
+                                the world it escapes to is transparent */
 
 /* Light Paths > Caustics: the kinds of caustic a render leaves out (RenderParams.caustics_off), and the lobes a
  * Surface drops for them (Surface.cut, kernels/bsdf.cl). */
@@ -689,7 +697,10 @@ typedef struct {
     int cryptomatte_object_slots, cryptomatte_material_slots, cryptomatte_asset_slots;
     int max_volume_bounces; /* Light Paths > Volume, counted like the other per-kind limits */
     float ao_distance;    /* World > Ambient Occlusion > Distance: the reach of the AO pass's rays */
-    int pad2, pad3; /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
+    int aov_mask;         /* the Shader AOV slots the render holds, bit k slot k (0: shade evaluates no AOV) */
+    float transparent_glass; /* Film > Transparent Glass (with a transparent film): the largest GGX alpha a refraction
+                                may have to keep the world behind transparent (Cycles' Roughness Threshold squared:
+                                the roughness at most the threshold); -1: off */ /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
 } RenderParams;
 
 /* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:

@@ -118,6 +118,12 @@ class CLRT_PT_film(CLRTPanel, bpy.types.Panel):
         layout = self.property_layout()
         layout.prop(context.scene.clrt, "filter_width")
         layout.prop(context.scene.render, "film_transparent", text="Transparent")
+        col = layout.column()
+        col.active = context.scene.render.film_transparent
+        col.prop(context.scene.clrt, "film_transparent_glass")
+        sub = col.column()
+        sub.active = context.scene.render.film_transparent and context.scene.clrt.film_transparent_glass
+        sub.prop(context.scene.clrt, "film_transparent_roughness")
 
 
 class CLRT_PT_motion_blur(CLRTPanel, bpy.types.Panel):
@@ -189,6 +195,15 @@ class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
             if p.toggle is not None:
                 col.prop(*passes.toggle_owner(view_layer, p.toggle))
         col.prop(view_layer.clrt, "use_denoising")  # the Noisy Image pass comes with denoising, as in Cycles
+        # Shader AOVs: Blender's own list and operators (the AOV Output node writes them by name)
+        layout.label(text="Shader AOV")
+        row = layout.row()
+        row.template_list("UI_UL_list", "clrt_aovs", view_layer, "aovs", view_layer, "active_aov_index", rows=2)
+        buttons = row.column(align=True)
+        buttons.operator("scene.view_layer_add_aov", icon='ADD', text="")
+        buttons.operator("scene.view_layer_remove_aov", icon='REMOVE', text="")
+        if view_layer.active_aov is not None:
+            layout.prop(view_layer.active_aov, "type")
 
 
 class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):

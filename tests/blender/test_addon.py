@@ -333,6 +333,16 @@ class _RecordingLayout:
     column = row
     template_curve_mapping = prop  # (Motion Blur > Shutter Curve) a real curve-mapping property as well
 
+    def template_list(self, list_type, list_id, data, name, active_data, active_name, **_):
+        # (View Layer > Passes > Shader AOV) a real collection and its real active index
+        self.prop(data, name)
+        self.prop(active_data, active_name)
+
+    def operator(self, idname, **_):
+        import bpy
+        module, name = idname.split(".")
+        assert hasattr(getattr(bpy.ops, module), name), f"no operator {idname!r}"
+
     def label(self, **_):
         pass
 
@@ -402,7 +412,7 @@ def test_the_engine_writes_the_registry_passes(fresh, bpy_clrt, tmp_path):
         for full in names:
             _, name, letter = full.split(".")
             written[name] = written.get(name, "") + letter
-        expected = [p for p in passes.PASSES if on or p.toggle is None]
+        expected = [p for p in passes.PASSES if p.aov is None and (on or p.toggle is None)]  # AOVs: test_aov
         # EXR stores a pass's channels in alphabetical order (RGBA as ABGR), so compare them as sets.
         assert {name: sorted(letters) for name, letters in written.items()} == \
             {p.name: sorted(p.chan_id) for p in expected}, (on, names)

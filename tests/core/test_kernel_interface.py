@@ -97,19 +97,21 @@ def test_slot_bytes_follow_the_size_rules():
     normal, position, UV (float4), depth, pass indices (float2), mist and the three Cryptomatte ids (float), the
     light passes' three colours, eight sums and the first bounce's two
     shares (float4) and each shadow ray's two splits (float4), the Ambient Occlusion value (float4) and its ray
-    (Ray, held with it); split light groups add a second shadow ray, sample
+    (Ray, held with it), the Shader AOV slots' values (float4); split light groups add a second shadow ray, sample
     and split. Without a light pass asked for, none of the light passes' buffers."""
     from addon.core import gpu_types as gt
     light = 3 * 16 + 8 * 16 + 2 * 16 + 2 * 16
     ao = 16 + gt.RAY.itemsize
-    by_hand = ao + (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
+    aovs = gt.MAX_AOVS * 16  # the Shader AOV slots' values (float4)
+    by_hand = ao + aovs + (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize
                + 5 * 4 + 4 + 16 + 16 + 16 + 16 + 8 + 16 + 8 + 4 + 3 * 4 + light)
     assert ki.slot_bytes() == by_hand
     assert ki.slot_bytes(split_light_groups=True) == by_hand + gt.RAY.itemsize + gt.SHADOW_SAMPLE.itemsize + 2 * 16
     data = {"albedo", "normal", "depth", "position", "uv", "index", "mist"}
-    assert ki.slot_bytes(first_hit=data) == by_hand - 3 * 4 - light - ao  # no Cryptomatte id or AO either
-    assert ki.slot_bytes(first_hit=data | {"diffuse_direct"}) == by_hand - 3 * 4 - light - ao + 16 + 2 * 16 + 2 * 16
-    assert ki.slot_bytes(first_hit=data | {"ao"}) == by_hand - 3 * 4 - light
+    assert ki.slot_bytes(first_hit=data) == by_hand - 3 * 4 - light - ao - aovs  # no Cryptomatte id, AO or AOV
+    assert ki.slot_bytes(first_hit=data | {"diffuse_direct"}) == \
+        by_hand - 3 * 4 - light - ao - aovs + 16 + 2 * 16 + 2 * 16
+    assert ki.slot_bytes(first_hit=data | {"ao"}) == by_hand - 3 * 4 - light - aovs
     assert np.int32(ki._scalar("uint", -1).view(np.int32)) == -1
 
 

@@ -131,7 +131,7 @@ def test_the_view_layer_toggles_pick_the_passes():
     assert [p.name for p in P.enabled_passes(view_layer(**{"Denoising Albedo": True, "Depth": True}))] == \
         ["Combined", "Depth", "Denoising Albedo"]
     everything = view_layer(depth=16, **{p.name: True for p in P.PASSES})
-    assert P.enabled_passes(everything) == list(P.PASSES)
+    assert P.enabled_passes(everything) == [p for p in P.PASSES if p.aov is None]  # AOVs: the view layer's list
     # Cryptomatte Levels: two per pass, rounded up (Cycles), one toggle for all of a kind's passes
     for depth, count in ((6, 3), (5, 3), (2, 1), (1, 1), (16, 8), (32, 8)):
         layer = view_layer(depth=depth, CryptoObject00=True)
@@ -428,3 +428,23 @@ def test_only_the_passes_asked_for_cost_memory(device, monkeypatch):
     named = {b.name: b for b in P.FILM_BUFFERS}
     assert P.first_hit_mask(P.held_buffers(("UV", "Object Index", "Material Index"))) == \
         P.first_hit_bit(named["uv"]) | P.first_hit_bit(named["index"])
+
+
+def test_the_view_layer_aov_list_picks_the_aov_passes():
+    """Shader AOVs: the view layer's list, in order, its first MAX_AOVS valid entries (kernels/types.h MAX_AOVS,
+    the same number) each the Color (RGBA) or Value (X) pass of its slot; invalid ones skipped, the rest named as
+    left out; a render of a slot's pass holds that slot's film buffer only."""
+    from addon.core import gpu_types as gt
+    assert P.MAX_AOVS == gt.MAX_AOVS
+    aov = lambda name, kind, valid=True: SimpleNamespace(name=name, type=kind, is_valid=valid)  # noqa: E731
+    layer = SimpleNamespace(aovs=[aov("a", "COLOR"), aov("dup", "VALUE", False), aov("b", "VALUE"),
+                                  aov("c", "COLOR"), aov("d", "VALUE"), aov("e", "VALUE")])
+    kept, dropped = P.view_layer_aovs(layer)
+    assert kept == [("a", "COLOR"), ("b", "VALUE"), ("c", "COLOR"), ("d", "VALUE")] and dropped == ["e"]
+    picked = P.aov_passes(layer)
+    assert [(name, p.name, p.chan_id) for name, p in picked] == [
+        ("a", "AOV 0 Color", "RGBA"), ("b", "AOV 1 Value", "X"), ("c", "AOV 2 Color", "RGBA"),
+        ("d", "AOV 3 Value", "X")]
+    everything = view_layer(depth=16, **{p.name: True for p in P.PASSES})
+    assert not any(p.aov is not None for p in P.enabled_passes(everything))  # no toggle turns one on
+    assert [b.name for b in P.held_buffers(["AOV 1 Value"])] == ["combined", "aov_1"]
