@@ -54,6 +54,23 @@ def _ray_visibility(obj):
     return bits
 
 
+# View layer passes CLRT does not write yet (Blender's toggle -> its pass name): named in the render report.
+_UNSUPPORTED_PASSES = (("cycles.use_pass_shadow_catcher", "Shadow Catcher"), ("use_pass_vector", "Vector"),
+                       ("use_pass_shadow", "Shadow"))
+
+
+def _warn_unsupported_passes(view_layer, warn):
+    for toggle, name in _UNSUPPORTED_PASSES:
+        owner, attribute = view_layer, toggle
+        if "." in toggle:
+            group, attribute = toggle.split(".")
+            owner = getattr(view_layer, group, None)
+        if getattr(owner, attribute, False):
+            warn(f"View layer {view_layer.name!r}: the {name} pass is not supported yet (not written)")
+    if len(getattr(view_layer, "lightgroups", ())):
+        warn(f"View layer {view_layer.name!r}: Light Groups are not supported yet (their passes are not written)")
+
+
 def _is_holdout(inst, obj, view_layer):
     """Whether an instance is held out (Object > Visibility > Holdout, or its collection's Holdout in the view
     layer), as Cycles asks it: of the instancer for an instance, of the object itself otherwise."""
@@ -320,6 +337,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     # the attribute names the materials read, filled as they compile; View Layer ones folded from this view layer
     channels = attributes.AttributeChannels(
         lambda name: attributes.view_layer_rgba(depsgraph.scene, depsgraph.view_layer, name))
+    _warn_unsupported_passes(depsgraph.view_layer, warn)
     aovs, dropped = passes.view_layer_aovs(depsgraph.view_layer)
     if dropped:
         warn(f"View layer {depsgraph.view_layer.name!r}: CLRT renders the first {passes.MAX_AOVS} Shader AOVs; "
@@ -351,6 +369,8 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
             continue
         if _is_holdout(inst, obj, depsgraph.view_layer):
             visibility |= gt.INSTANCE_HOLDOUT
+        if getattr(obj, "is_shadow_catcher", False):
+            warn(f"Object {obj.name!r}: Shadow Catcher is not supported yet (rendered as an ordinary object)")
         key = _mesh_key(inst, obj)
         mesh = geometry.mesh_index.get(key, False)
         if mesh is False:

@@ -432,12 +432,12 @@ inline void write_first_hit_passes(__global const RenderParams *params, __global
                                    __global Ray *ao_rays, uint4 sampler_state)
 {
     path->flags |= PATH_PRIMARY_HIT;
-    /* Ambient Occlusion: a cosine-weighted ray about the shading normal, World > Ambient Occlusion's Distance
-     * long, as Cycles' AO pass; trace_ao_rays (film.cl) traces it and sets the slot's value to 1 if it gets out */
     if (first_hit->aov_0) first_hit->aov_0[slot] = sp->aov[0]; /* Shader AOVs (shading_point) */
     if (first_hit->aov_1) first_hit->aov_1[slot] = sp->aov[1];
     if (first_hit->aov_2) first_hit->aov_2[slot] = sp->aov[2];
     if (first_hit->aov_3) first_hit->aov_3[slot] = sp->aov[3];
+    /* Ambient Occlusion: a cosine-weighted ray about the shading normal, World > Ambient Occlusion's Distance
+     * long, as Cycles' AO pass; trace_ao_rays (film.cl) traces it and sets the slot's value to 1 if it gets out */
     if (first_hit->ao) first_hit->ao[slot] = (float4)(0.0f);
     if (first_hit->ao) {
         float2 u = sampler_ao(sampler_state.z, sampler_state.w >> SAMPLER_DIMENSION_BITS);

@@ -75,3 +75,24 @@ def test_holdout_matches_cycles(fresh, fac, transparent):
         assert inside.sum() > 10, (level, inside.sum())
         print(f"alpha {level:g}: {inside.sum()} whole pixels in Cycles, {100 * same[inside].mean():.1f}% in CLRT")
         assert same[inside].mean() >= 0.85, (level, inside.sum(), same[inside].mean())
+
+
+def test_what_is_not_supported_yet_is_named(fresh):
+    """A shadow catcher object, the Vector and Shadow Catcher passes, Light Groups and a fifth Shader AOV render
+    without them, each named in the render report."""
+    import bpy
+    from addon.engine import CLRTRenderEngine
+    scene = holdout_scene(0.4, False)
+    bpy.data.objects["Floor"].is_shadow_catcher = True
+    layer = scene.view_layers[0]
+    layer.use_pass_vector = True
+    layer.cycles.use_pass_shadow_catcher = True
+    layer.lightgroups.add()
+    for k in range(5):
+        layer.aovs.add().name = f"aov{k}"
+    scenes.configure(scene, "CLRT", 1, bounces=0)
+    scene.render.resolution_x = scene.render.resolution_y = 8
+    bpy.ops.render.render()
+    warnings = CLRTRenderEngine.last_export[1].warnings
+    for said in ("'Floor': Shadow Catcher", "Vector pass", "Shadow Catcher pass", "Light Groups", "'aov4' left out"):
+        assert any(said in w for w in warnings), (said, warnings)
