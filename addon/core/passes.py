@@ -121,6 +121,12 @@ FILM_BUFFERS = (
     *(FilmBuffer(f"{lobe}_{kind}", 4, f"{lobe.title()} {kind.title()} sums",
                  light=PathSum(f"this sample's {lobe} {kind} light so far"))
       for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect")),
+    # Volume Direct / Indirect (Cycles' volume light passes): the light of a path whose first vertex scattered
+    # in a medium, direct where it reached that vertex (its light sample, or what its bounce's ray found), else
+    # indirect; not divided by a colour (there is no Volume Color pass, as in Cycles)
+    FilmBuffer("volume_direct", 4, "Volume Direct sums", light=PathSum("this sample's volume direct light so far")),
+    FilmBuffer("volume_indirect", 4, "Volume Indirect sums",
+               light=PathSum("this sample's volume indirect light so far")),
     FilmBuffer("emission", 4, "Emission sums", light=PathSum("what the camera ray found emitting")),
     FilmBuffer("environment", 4, "Environment sums", light=PathSum("the world the camera ray found")),
     # Ambient Occlusion: 1 (rgb) where the first hit's AO ray (a cosine-weighted direction about its shading normal,
@@ -366,6 +372,10 @@ PASSES = (
       if kind != "color" else
       RenderPass(f"{lobe.title()} Color", "RGB", "COLOR", f"{lobe}_color", _rgb, toggle=f"use_pass_{lobe}_color")
       for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect", "color")),
+    RenderPass("Volume Direct", "RGB", "COLOR", "volume_direct", _rgb, toggle="clrt.use_pass_volume_direct",
+               description="Deliver direct volumetric scattering pass"),
+    RenderPass("Volume Indirect", "RGB", "COLOR", "volume_indirect", _rgb, toggle="clrt.use_pass_volume_indirect",
+               description="Deliver indirect volumetric scattering pass"),
     RenderPass("Ambient Occlusion", "RGB", "COLOR", "ao", _rgb, toggle="use_pass_ambient_occlusion"),
     RenderPass("Emission", "RGB", "COLOR", "emission", _rgb, toggle="use_pass_emit"),
     RenderPass("Environment", "RGB", "COLOR", "environment", _rgb, toggle="use_pass_environment"),

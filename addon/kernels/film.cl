@@ -60,9 +60,13 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
         if (max3(T) > 0.0f) {
             float3 c = shadow_samples[s].contribution.xyz * T;
             paths[i].radiance.xyz += c;
-            float4 d = light_passes_held(&light) ? light.shadow_light_diffuse[s] : (float4)(0.0f, 0.0f, 0.0f, -1.0f);
-            if (d.w >= 0.0f) /* w -1: a scatter point's light sample, in no surface light pass */
-                light_pass_add(&light, i, c, d.xyz * T, light.shadow_light_glossy[s].xyz * T, d.w > 0.0f);
+            if (light_passes_held(&light)) {
+                float4 d = light.shadow_light_diffuse[s];
+                if (d.w >= 0.0f)
+                    light_pass_add(&light, i, c, d.xyz * T, light.shadow_light_glossy[s].xyz * T, d.w > 0.0f);
+                else /* a path whose first vertex scattered in a medium: w -2 that vertex's light, else -1 */
+                    light_pass_volume(&light, i, c, d.w < -1.5f);
+            }
         }
 #else
         Hit h = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW,

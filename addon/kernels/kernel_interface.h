@@ -149,6 +149,8 @@ typedef struct {
     __global float4 *glossy_indirect; /* this sample's glossy indirect light so far */
     __global float4 *transmission_direct; /* this sample's transmission direct light so far */
     __global float4 *transmission_indirect; /* this sample's transmission indirect light so far */
+    __global float4 *volume_direct; /* this sample's volume direct light so far */
+    __global float4 *volume_indirect; /* this sample's volume indirect light so far */
     __global float4 *emission; /* what the camera ray found emitting */
     __global float4 *environment; /* the world the camera ray found */
     __global float4 *light_diffuse_weight; /* the first bounce's diffuse share of the path weight (rgb) */
@@ -168,8 +170,10 @@ typedef struct {
     l.glossy_indirect = (params->light_passes & 8) ? light_glossy_indirect : 0;                   \
     l.transmission_direct = (params->light_passes & 16) ? light_transmission_direct : 0;          \
     l.transmission_indirect = (params->light_passes & 32) ? light_transmission_indirect : 0;      \
-    l.emission = (params->light_passes & 64) ? light_emission : 0;                                \
-    l.environment = (params->light_passes & 128) ? light_environment : 0;                         \
+    l.volume_direct = (params->light_passes & 64) ? light_volume_direct : 0;                      \
+    l.volume_indirect = (params->light_passes & 128) ? light_volume_indirect : 0;                 \
+    l.emission = (params->light_passes & 256) ? light_emission : 0;                               \
+    l.environment = (params->light_passes & 512) ? light_environment : 0;                         \
     l.light_diffuse_weight = params->light_passes ? (__global float4 *)light_diffuse_weight : 0;  \
     l.light_glossy_weight = params->light_passes ? (__global float4 *)light_glossy_weight : 0;    \
     l.shadow_light_diffuse = params->light_passes ? (__global float4 *)shadow_light_diffuse : 0;  \
@@ -184,8 +188,10 @@ typedef struct {
     if (params->light_passes & 8) film_glossy_indirect[pixel] += light_glossy_indirect[slot];               \
     if (params->light_passes & 16) film_transmission_direct[pixel] += light_transmission_direct[slot];      \
     if (params->light_passes & 32) film_transmission_indirect[pixel] += light_transmission_indirect[slot];  \
-    if (params->light_passes & 64) film_emission[pixel] += light_emission[slot];                            \
-    if (params->light_passes & 128) film_environment[pixel] += light_environment[slot];
+    if (params->light_passes & 64) film_volume_direct[pixel] += light_volume_direct[slot];                  \
+    if (params->light_passes & 128) film_volume_indirect[pixel] += light_volume_indirect[slot];             \
+    if (params->light_passes & 256) film_emission[pixel] += light_emission[slot];                           \
+    if (params->light_passes & 512) film_environment[pixel] += light_environment[slot];
 
 /* generate_camera_rays */
 #define GENERATE_CAMERA_RAYS_PARAMS       \
@@ -344,6 +350,8 @@ typedef struct {
     __global float4 *light_glossy_indirect,         \
     __global float4 *light_transmission_direct,     \
     __global float4 *light_transmission_indirect,   \
+    __global float4 *light_volume_direct,           \
+    __global float4 *light_volume_indirect,         \
     __global float4 *light_emission,                \
     __global float4 *light_environment,             \
     __global float4 *light_diffuse_weight,          \
@@ -393,6 +401,8 @@ typedef struct {
     __global float4 *light_glossy_indirect,        \
     __global float4 *light_transmission_direct,    \
     __global float4 *light_transmission_indirect,  \
+    __global float4 *light_volume_direct,          \
+    __global float4 *light_volume_indirect,        \
     __global float4 *light_emission,               \
     __global float4 *light_environment,            \
     __global const float4 *light_diffuse_weight,   \
@@ -486,6 +496,8 @@ typedef struct {
     __global const float4 *light_glossy_indirect,         \
     __global const float4 *light_transmission_direct,     \
     __global const float4 *light_transmission_indirect,   \
+    __global const float4 *light_volume_direct,           \
+    __global const float4 *light_volume_indirect,         \
     __global const float4 *light_emission,                \
     __global const float4 *light_environment,             \
     __global const uint *wave_samples,                    \
@@ -506,6 +518,8 @@ typedef struct {
     __global float4 *film_glossy_indirect,                \
     __global float4 *film_transmission_direct,            \
     __global float4 *film_transmission_indirect,          \
+    __global float4 *film_volume_direct,                  \
+    __global float4 *film_volume_indirect,                \
     __global float4 *film_emission,                       \
     __global float4 *film_environment,                    \
     __global float4 *film_ao,                             \

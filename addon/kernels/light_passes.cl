@@ -23,8 +23,18 @@ inline void light_pass_clear(const LightPasses *l, int slot)
     if (l->glossy_indirect) l->glossy_indirect[slot] = z;
     if (l->transmission_direct) l->transmission_direct[slot] = z;
     if (l->transmission_indirect) l->transmission_indirect[slot] = z;
+    if (l->volume_direct) l->volume_direct[slot] = z;
+    if (l->volume_indirect) l->volume_indirect[slot] = z;
     if (l->emission) l->emission[slot] = z;
     if (l->environment) l->environment[slot] = z;
+}
+
+/* c, added to the path's radiance, of a path whose first vertex scattered in a medium: Volume Direct where it
+ * reached that vertex, else Volume Indirect. */
+inline void light_pass_volume(const LightPasses *l, int slot, float3 c, bool direct)
+{
+    __global float4 *to = direct ? l->volume_direct : l->volume_indirect;
+    if (to) to[slot] += (float4)(c, 0.0f);
 }
 
 /* c, added to the path's radiance, into the passes: d its diffuse part, g its glossy part, the rest
@@ -55,7 +65,10 @@ inline void light_pass_found(const LightPasses *l, int slot, int bounce, float3 
         return;
     }
 #if CLRT_FEATURE_VOLUME
-    if (l->light_diffuse_weight[slot].w < 0.0f) return; /* the path's first vertex scattered in a medium */
+    if (l->light_diffuse_weight[slot].w < 0.0f) { /* the path's first vertex scattered in a medium */
+        light_pass_volume(l, slot, c, bounce == 1);
+        return;
+    }
 #endif
     light_pass_add(l, slot, c, c * l->light_diffuse_weight[slot].xyz, c * l->light_glossy_weight[slot].xyz,
                    bounce == 1);

@@ -776,6 +776,7 @@ inline void light_pass_shadow(const LightPasses *light, int slot, int s, const P
     light->shadow_light_diffuse[s] = (float4)(c * diffuse, path->bounce == 0 ? 1.0f : 0.0f);
     light->shadow_light_glossy[s] = (float4)(c * glossy, 0.0f);
 #if CLRT_FEATURE_VOLUME
+    /* w -1: a path whose first vertex scattered in a medium, Volume Indirect (film.cl) */
     if (path->bounce > 0 && light->light_diffuse_weight[slot].w < 0.0f) light->shadow_light_diffuse[s].w = -1.0f;
 #endif
 }
@@ -857,9 +858,11 @@ __kernel void shade(SHADE_PARAMS)
                 shadow_samples[s].contribution = (float4)(c[k], k == 0 ? (float)shadows : 0.0f);
                 if (light_passes_held(&light)) {
                     /* as a surface's indirect light sample: split by the first bounce's shares; a path whose first
-                     * vertex scattered in a medium is in no surface light pass (w -1: film.cl) */
+                     * vertex scattered in a medium is in no surface light pass but Volume Direct (w -2: this is that
+                     * vertex) or Volume Indirect (w -1; film.cl) */
                     float4 dw = vertex_bounce == 0 ? (float4)(0.0f, 0.0f, 0.0f, -1.0f) : light.light_diffuse_weight[i];
-                    light.shadow_light_diffuse[s] = (float4)(c[k] * dw.xyz, dw.w < 0.0f ? -1.0f : 0.0f);
+                    light.shadow_light_diffuse[s] = (float4)(c[k] * dw.xyz, vertex_bounce == 0 ? -2.0f :
+                                                                           dw.w < 0.0f ? -1.0f : 0.0f);
                     light.shadow_light_glossy[s] = (float4)(vertex_bounce == 0 ? (float3)(0.0f) :
                                                             c[k] * light.light_glossy_weight[i].xyz, 0.0f);
                 }

@@ -107,3 +107,30 @@ def test_homogeneous_volume_matches_cycles(fresh, case):
     scene = build()
     renders = [render_volume(scene, e, seed, volume_bounces) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
     compare.compare(*renders, f"volume {case}")
+
+
+@pytest.mark.parametrize("volume_bounces", [0, 4])
+def test_volume_passes_match_cycles(fresh, volume_bounces):
+    """Volume Direct and Volume Indirect (Cycles' passes; CLRT's toggles view_layer.clrt.use_pass_volume_direct /
+    indirect, Cycles' view_layer.cycles.*) of the scatter cube, single scattering and Light Paths > Volume 4, two
+    seeds per engine at 64 samples. Measured (32x32, seeds 1 and 2; PoCL, bpy 5.0.1), means CLRT / Cycles: Volume
+    Direct 0.02615 / 0.02594 (0.8 % apart) at Volume 0, where Volume Indirect is 0 in both (the path past the
+    limit only looks for emission), and 0.02615 / 0.02603, Indirect 0.07838 / 0.07946 (1.4 %) at Volume 4. Asserted: each pass's image mean within 3 % of
+    Cycles' + both engines' seed-to-seed difference, and compare.check's bound per region (5 sigma + 1 % + 1e-4)."""
+    import numpy as np
+    scene = cube_scene("scatter", color=(0.9, 0.9, 0.9), density=1.5, anisotropy=0.4)
+    layer = scene.view_layers[0]
+    for kind in ("direct", "indirect"):
+        setattr(layer.cycles, f"use_pass_volume_{kind}", True)
+        setattr(layer.clrt, f"use_pass_volume_{kind}", True)
+    renders = [render_volume(scene, e, seed, volume_bounces) for e in ("CLRT", "CYCLES") for seed in (1, 2)]
+    lines = []
+    for name in ("Volume Direct", "Volume Indirect"):
+        images = [r[name][..., :3].astype(np.float64) for r in renders]
+        m = [im.mean() for im in images]
+        noise = abs(m[0] - m[1]) + abs(m[2] - m[3])
+        lines.append(f"{name}: means CLRT {m[0]:.5f} {m[1]:.5f}, Cycles {m[2]:.5f} {m[3]:.5f}")
+        assert abs(m[0] - m[2]) <= 0.03 * abs(m[2]) + noise + 1e-6, lines[-1]
+        failures, _ = compare.check(*images)
+        assert not failures, f"{name}: {failures}"
+    print("\n" + "\n".join(lines))

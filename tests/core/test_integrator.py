@@ -97,10 +97,10 @@ def test_device_bytes_counts_every_buffer(device, monkeypatch):
                                        sod.cryptomatte_material, sod.volumes))
     assert renderer.device_bytes(settings) == scene_bytes + 64 * SLOT_BYTES + film.nbytes
     # ..., two validity flags, three work lists, the ray's time (motion blur), sampler, the first hit's albedo,
-    # normal, depth, position, UV, pass indices and mist, and the light passes' three colours, eight sums, two
+    # normal, depth, position, UV, pass indices and mist, and the light passes' three colours, ten sums, two
     # first-bounce shares and two shadow-ray splits (float4 each), the three Cryptomatte ids (float each), the
     # Ambient Occlusion value and ray (float4, Ray) and the four Shader AOV slots (float4 each)
-    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 4 + 16 + 16 + 16 + 8 + 16 + 16 + 8 + 4 + 15 * 16 + 3 * 4 \
+    assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 4 + 16 + 16 + 16 + 8 + 16 + 16 + 8 + 4 + 17 * 16 + 3 * 4 \
         + 16 + 32 + 4 * 16
     # With a sun beside the point light (both light groups), each slot holds a second shadow ray, its sample and
     # its two light-pass splits.

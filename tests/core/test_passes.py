@@ -138,7 +138,9 @@ def test_the_view_layer_toggles_pick_the_passes():
         assert [p.name for p in P.enabled_passes(layer)] == \
             ["Combined"] + [f"CryptoObject{k:02d}" for k in range(count)], depth
     assert P.own_toggles() == {"use_pass_albedo": P.by_name("Denoising Albedo"),
-                               "pass_debug_sample_count": P.by_name("Debug Sample Count")}
+                               "pass_debug_sample_count": P.by_name("Debug Sample Count"),
+                               "use_pass_volume_direct": P.by_name("Volume Direct"),
+                               "use_pass_volume_indirect": P.by_name("Volume Indirect")}
     assert P.toggle_owner(everything, "clrt.use_pass_albedo") == (everything.clrt, "use_pass_albedo")
 
 
@@ -412,7 +414,7 @@ def test_only_the_passes_asked_for_cost_memory(device, monkeypatch):
     assert few.nbytes == RES * RES * (16 + 16)
     assert full.nbytes == RES * RES * sum(b.bytes_per_pixel for b in P.FILM_BUFFERS)
     others = [b for b in P.FILM_BUFFERS if b.first_hit is not None and b.name != "normal"]
-    # and the light passes' eight sums, the first bounce's two shares and the shadow rays' two splits (float4),
+    # and the light passes' sums, the first bounce's two shares and the shadow rays' two splits (float4),
     # and the Ambient Occlusion pass's rays
     from addon.core import gpu_types as gt
     others_slot = sum(ki._VECTOR_BYTES[b.first_hit.ctype] for b in others) + (len(P.LIGHT_FILM_BUFFERS) + 4) * 16 \

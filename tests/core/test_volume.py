@@ -248,23 +248,39 @@ def test_volumes_are_compiled_in_only_for_scenes_that_have_one(device, tmp_path)
     assert loaded.material_volume is None
 
 
-def test_volume_light_is_in_no_surface_light_pass(device):
-    """The light passes hold surface light only (Cycles' Volume passes are not there yet): light scattered at a
-    path's first vertex in a medium is in none of them (the slab alone: every light pass 0, Combined not), light
-    scattered after a surface bounce is split by that bounce as a surface's (the fogged plane: Diffuse Indirect
-    gets some), and no pass reads a weight a volume vertex left unwritten (they once summed to NaN)."""
+def test_volume_light_is_in_the_volume_passes(device):
+    """Cycles' Volume Direct / Indirect: light of a path whose first vertex scattered in a medium is in them and in
+    no surface light pass (the slab alone, single scattering: every surface pass 0, Volume Direct holds the
+    scatter points' sun light; Volume Bounces 4 add Volume Indirect), light scattered after a surface bounce is
+    split by that bounce as a surface's (the fogged plane: Diffuse Indirect gets some); in both scenes every light
+    pass together is Combined per pixel within float32 rounding of the sums (measured worst 2.3e-7 of the pixel's
+    largest part; 2e-6 allowed, as test_the_light_passes_add_up_to_combined), and no pass reads a weight a volume
+    vertex left unwritten (they once summed to NaN)."""
     from addon.core import Renderer, RenderSettings
     from .test_light_passes import LIGHT
+    every = LIGHT + ["volume_direct", "volume_indirect"]
+
+    def adds_up(film):
+        parts = np.array([film.sums(name)[..., :3] for name in every], np.float64)
+        assert np.isfinite(parts).all()
+        scale = np.abs(parts).max(axis=0) + 1e-30
+        error = np.abs(parts.sum(axis=0) - film.sums("combined")[..., :3]) / scale
+        print(f"light passes vs Combined: worst {error.max():.2g} of the pixel's largest part")
+        assert error.max() < 2e-6, error.max()
+        return dict(zip(every, parts))
+
     sun_dir = np.array([0.3, 0.4, -1.0]) / np.linalg.norm([0.3, 0.4, -1.0])
-    film = Renderer(slab_scene((1.0, 1.0, 1.0), (0, 0, 0), 0.0, 1.0, sun_dir, (1.0, 1.0, 1.0)), device).render(
-        RenderSettings(width=16, height=16, samples=4))
-    assert film.sums("combined")[..., :3].sum() > 10
-    for name in LIGHT:
-        assert np.abs(film.sums(name)[..., :3]).max() == 0.0, name
+    slab = slab_scene((1.0, 1.0, 1.0), (0, 0, 0), 0.0, 1.0, sun_dir, (1.0, 1.0, 1.0))
+    for volume_bounces in (0, 4):
+        film = Renderer(slab, device).render(RenderSettings(width=16, height=16, samples=4,
+                                                            max_volume_bounces=volume_bounces))
+        assert film.sums("combined")[..., :3].sum() > 10
+        sums = adds_up(film)
+        for name in LIGHT:
+            assert np.abs(sums[name]).max() == 0.0, name
+        assert sums["volume_direct"].sum() > 10
+        assert (sums["volume_indirect"].sum() > 0.01 * sums["volume_direct"].sum()) == (volume_bounces > 0)
     scene = plane_scene([point_light((0.3, -0.2, 1.5), (10.0, 5.0, 2.0))])
     scene.world_volume = medium(sigma_s=(0.1, 0.1, 0.1))
-    film = Renderer(scene, device).render(RenderSettings(width=16, height=16, samples=4))
-    sums = {name: film.sums(name)[..., :3].astype(np.float64) for name in LIGHT}
-    assert all(np.isfinite(v).all() for v in sums.values())
-    assert sums["diffuse_indirect"].sum() > 0
-    assert sum(v.sum() for v in sums.values()) < film.sums("combined")[..., :3].sum()
+    sums = adds_up(Renderer(scene, device).render(RenderSettings(width=16, height=16, samples=4)))
+    assert sums["diffuse_indirect"].sum() > 0 and sums["volume_direct"].sum() > 0
