@@ -23,6 +23,7 @@ import numpy as np
 from . import cryptomatte
 
 DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
+MAX_AOVS = 4  # Shader AOV slots (kernels/types.h MAX_AOVS; test_passes checks they agree)
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,8 @@ class FirstHit:
     # Instead of adding: a C statement of `v`, `pixel` and the film buffers that accumulate_samples runs (the
     # Cryptomatte tables, kernels/film.cl cryptomatte_add)
     statement: Optional[str] = None
+    # kernels besides shade that write the per-slot buffer (Ambient Occlusion's: trace_ao_rays)
+    written_by: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -118,8 +121,28 @@ FILM_BUFFERS = (
     *(FilmBuffer(f"{lobe}_{kind}", 4, f"{lobe.title()} {kind.title()} sums",
                  light=PathSum(f"this sample's {lobe} {kind} light so far"))
       for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect")),
+    # Volume Direct / Indirect (Cycles' volume light passes): the light of a path whose first vertex scattered
+    # in a medium, direct where it reached that vertex (its light sample, or what its bounce's ray found), else
+    # indirect; not divided by a colour (there is no Volume Color pass, as in Cycles)
+    FilmBuffer("volume_direct", 4, "Volume Direct sums", light=PathSum("this sample's volume direct light so far")),
+    FilmBuffer("volume_indirect", 4, "Volume Indirect sums",
+               light=PathSum("this sample's volume indirect light so far")),
     FilmBuffer("emission", 4, "Emission sums", light=PathSum("what the camera ray found emitting")),
     FilmBuffer("environment", 4, "Environment sums", light=PathSum("the world the camera ray found")),
+    # Ambient Occlusion: 1 (rgb) where the first hit's AO ray (a cosine-weighted direction about its shading normal,
+    # World > Ambient Occlusion's Distance long: the wave's ao_rays, which shade writes) meets no shadow caster,
+    # summed over the samples that hit; trace_ao_rays (kernels/film.cl) traces it after the camera rays' shade.
+    # The host divides by every sample, so a miss counts 0, as Cycles' AO pass
+    FilmBuffer("ao", 4, "Ambient Occlusion sums",
+               FirstHit("float4", "the first hit's ambient occlusion (rgb 1: its AO ray got out)",
+                        written_by=("trace_ao_rays",))),
+    # Shader AOVs (the view layer's AOVs, the first MAX_AOVS of them, slot k the k-th): the value the first hit's
+    # material writes through an AOV Output node of that name (rgb, a Value AOV's in x; 0 without one), w 1,
+    # summed over the samples that hit; the host divides by every sample (misses count 0, w is the coverage), as
+    # Cycles' AOV passes
+    *(FilmBuffer(f"aov_{k}", 4, f"Shader AOV slot {k} sums",
+                 FirstHit("float4", f"the first hit's AOV slot {k} value (rgb or x), w 1"))
+      for k in range(MAX_AOVS)),
     # the samples each pixel took (1 per sample added to the film): adaptive sampling's converged pixels stop
     # taking them (core/adaptive.py), so every pass divides by its pixel's own count where the film holds this
     FilmBuffer("sample_count", 1, "samples taken per pixel"),
@@ -240,7 +263,7 @@ class RenderPass:
     # (buffer sums (H, W, floats), samples, partial_pixels) -> (H, W, channels) float32, row 0 at the top
     normalise: Callable
     # The view layer property that turns it on: Blender's ("use_pass_z") or CLRT's own ("clrt.use_pass_albedo",
-    # defined by properties.py from own_toggles()); None: always written.
+    # defined by properties.py from own_toggles()); None: always written (but a Shader AOV pass: see `aov`).
     toggle: Optional[str] = None
     description: str = ""  # CLRT's own toggle's tooltip
     # A second FILM_BUFFERS entry whose sums the pass is divided by (read_pass: a light pass by its colour, as
@@ -253,6 +276,9 @@ class RenderPass:
     level: Optional[int] = None
     # further FILM_BUFFERS entries the render holds with it (not read by `normalise`)
     also_holds: tuple = ()
+    # A Shader AOV pass: its slot. Its Blender name is the view layer's AOV's (aov_passes); the view layer's AOV
+    # list asks for it, not a toggle (it has none), and enabled_passes leaves it out
+    aov: Optional[int] = None
 
     @property
     def channels(self):
@@ -319,6 +345,10 @@ def _cryptomatte(sums, samples, partial_pixels):
     return cryptomatte.coverage(sums, samples)
 
 
+def _aov_value(sums, samples, partial_pixels):
+    return combined_image(sums[..., 0:1], samples, partial_pixels)  # x over every sample: a miss counts 0
+
+
 def _sample_count(sums, samples, partial_pixels):
     # Cycles' Debug Sample Count: the samples a pixel took over the render's maximum (1 without adaptive sampling)
     return (sums[..., 0:1] / np.float32(max(samples, 1))).astype(np.float32)
@@ -342,6 +372,11 @@ PASSES = (
       if kind != "color" else
       RenderPass(f"{lobe.title()} Color", "RGB", "COLOR", f"{lobe}_color", _rgb, toggle=f"use_pass_{lobe}_color")
       for lobe in ("diffuse", "glossy", "transmission") for kind in ("direct", "indirect", "color")),
+    RenderPass("Volume Direct", "RGB", "COLOR", "volume_direct", _rgb, toggle="clrt.use_pass_volume_direct",
+               description="Deliver direct volumetric scattering pass"),
+    RenderPass("Volume Indirect", "RGB", "COLOR", "volume_indirect", _rgb, toggle="clrt.use_pass_volume_indirect",
+               description="Deliver indirect volumetric scattering pass"),
+    RenderPass("Ambient Occlusion", "RGB", "COLOR", "ao", _rgb, toggle="use_pass_ambient_occlusion"),
     RenderPass("Emission", "RGB", "COLOR", "emission", _rgb, toggle="use_pass_emit"),
     RenderPass("Environment", "RGB", "COLOR", "environment", _rgb, toggle="use_pass_environment"),
     RenderPass("Debug Sample Count", "X", "VALUE", "sample_count", _sample_count,
@@ -355,6 +390,11 @@ PASSES = (
                  also_holds=tuple(f"crypto_{kind}_{j}" for j in range(k)))
       for kind, prefix in cryptomatte.KINDS for k in range(cryptomatte.MAX_PASSES)),
 )
+# Shader AOVs: per slot a Color pass (RGBA: the value and its coverage, as Cycles writes a Color AOV) and a Value
+# pass (X); the engine asks for the one the view layer's AOV type names and writes it under the AOV's name
+PASSES += tuple(p for k in range(MAX_AOVS) for p in (
+    RenderPass(f"AOV {k} Color", "RGBA", "COLOR", f"aov_{k}", combined_image, aov=k),
+    RenderPass(f"AOV {k} Value", "X", "VALUE", f"aov_{k}", _aov_value, aov=k)))
 COMBINED = PASSES[0]
 _BY_NAME = {p.name: p for p in PASSES}
 
@@ -384,6 +424,8 @@ def cryptomatte_passes(depth):
 
 
 def is_enabled(render_pass, view_layer):
+    if render_pass.aov is not None:
+        return False  # the view layer's AOV list asks for it (aov_passes)
     if render_pass.toggle is None:
         return True
     owner, attribute = toggle_owner(view_layer, render_pass.toggle)
@@ -401,3 +443,21 @@ def enabled_passes(view_layer):
 def own_toggles(group="clrt"):
     """{property name: RenderPass} of the toggles CLRT defines itself in the view layer's `group` settings."""
     return {p.toggle.split(".", 1)[1]: p for p in PASSES if p.toggle and p.toggle.startswith(group + ".")}
+
+
+def view_layer_aovs(view_layer):
+    """The view layer's Shader AOVs CLRT renders, in the list's order: (name, type 'COLOR' or 'VALUE') of the
+    first MAX_AOVS valid ones (Blender marks a duplicate or empty name invalid), and the names of those left out."""
+    kept, dropped = [], []
+    for aov in getattr(view_layer, "aovs", ()):
+        if not getattr(aov, "is_valid", True) or not aov.name:
+            continue
+        (kept if len(kept) < MAX_AOVS else dropped).append((aov.name, aov.type))
+    return kept, [name for name, _ in dropped]
+
+
+def aov_passes(view_layer):
+    """[(Blender's pass name, the RenderPass of its slot)] of the view layer's AOVs (view_layer_aovs)."""
+    kept, _ = view_layer_aovs(view_layer)
+    return [(name, by_name(f"AOV {k} {'Value' if kind == 'VALUE' else 'Color'}")) for k, (name, kind) in
+            enumerate(kept)]

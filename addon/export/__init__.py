@@ -9,6 +9,7 @@ import numpy as np
 from ..core import SceneArrays, light_table, visible_to_camera
 from ..core import gpu_types as gt
 from ..core import round_primitives as rp
+from ..core import passes
 from ..core.errors import RenderCancelled
 from ..core.scene import instance_table
 from . import attributes, camera, lights, materials, meshes, round_geometry, textures, world
@@ -52,6 +53,34 @@ def _ray_visibility(obj):
     if getattr(obj, "visible_shadow", True):
         bits |= gt.INSTANCE_VISIBLE_SHADOW
     return bits
+
+
+# View layer passes CLRT does not write yet (Blender's toggle -> its pass name): named in the render report.
+_UNSUPPORTED_PASSES = (("cycles.use_pass_shadow_catcher", "Shadow Catcher"), ("use_pass_vector", "Vector"),
+                       ("use_pass_shadow", "Shadow"))
+
+
+def _warn_unsupported_passes(view_layer, warn):
+    for toggle, name in _UNSUPPORTED_PASSES:
+        owner, attribute = view_layer, toggle
+        if "." in toggle:
+            group, attribute = toggle.split(".")
+            owner = getattr(view_layer, group, None)
+        if getattr(owner, attribute, False):
+            warn(f"View layer {view_layer.name!r}: the {name} pass is not supported yet (not written)")
+    if len(getattr(view_layer, "lightgroups", ())):
+        warn(f"View layer {view_layer.name!r}: Light Groups are not supported yet (their passes are not written)")
+
+
+def _is_holdout(inst, obj, view_layer):
+    """Whether an instance is held out (Object > Visibility > Holdout, or its collection's Holdout in the view
+    layer), as Cycles asks it: of the instancer for an instance, of the object itself otherwise."""
+    owner = inst.parent if inst.is_instance and inst.parent is not None else obj
+    owner = getattr(owner, "original", owner)  # an evaluated object answers False: its base flags are not set
+    try:
+        return bool(owner.holdout_get(view_layer=view_layer))
+    except (AttributeError, TypeError, RuntimeError):
+        return bool(getattr(owner, "is_holdout", False))
 
 
 class _Geometry:
@@ -336,7 +365,13 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     # the attribute names the materials read, filled as they compile; View Layer ones folded from this view layer
     channels = attributes.AttributeChannels(
         lambda name: attributes.view_layer_rgba(depsgraph.scene, depsgraph.view_layer, name))
-    table = materials.MaterialTable(warn, texture_table, channels)
+    _warn_unsupported_passes(depsgraph.view_layer, warn)
+    aovs, dropped = passes.view_layer_aovs(depsgraph.view_layer)
+    if dropped:
+        warn(f"View layer {depsgraph.view_layer.name!r}: CLRT renders the first {passes.MAX_AOVS} Shader AOVs; "
+             f"{', '.join(repr(n) for n in dropped)} left out (no pass)")
+    table = materials.MaterialTable(warn, texture_table, channels,
+                                    {name: (k, kind) for k, (name, kind) in enumerate(aovs)})
     geometry = _Geometry(warn)
     slot_tables = {}  # (object name, its slots' materials) -> (name, material indices): one lookup per object
     instancer_cache = {}  # (instancer, name) -> its geometry-nodes instance attribute (Instancer attributes)
@@ -362,6 +397,10 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         visibility = _ray_visibility(obj)
         if not visibility:
             continue
+        if _is_holdout(inst, obj, depsgraph.view_layer):
+            visibility |= gt.INSTANCE_HOLDOUT
+        if getattr(obj, "is_shadow_catcher", False):
+            warn(f"Object {obj.name!r}: Shadow Catcher is not supported yet (rendered as an ordinary object)")
         key = _mesh_key(inst, obj)
         mesh = geometry.mesh_index.get(key, False)
         if mesh is False:
@@ -406,6 +445,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         camera=cam,
         world_color=background.color, world_texture=background.texture, world_rotation=background.rotation,
         world_program=background.program, mist=world.export_mist(scene.world),
+        ao_distance=world.export_ao_distance(scene.world),
         world_volume=world.export_world_volume(scene.world, warn),
         textures=texture_table.textures)
     stats.triangles = arrays.triangle_count

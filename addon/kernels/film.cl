@@ -63,9 +63,13 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
         if (max3(T) > 0.0f) {
             float3 c = shadow_samples[s].contribution.xyz * T;
             paths[i].radiance.xyz += c;
-            float4 d = light_passes_held(&light) ? light.shadow_light_diffuse[s] : (float4)(0.0f, 0.0f, 0.0f, -1.0f);
-            if (d.w >= 0.0f) /* w -1: a scatter point's light sample, in no surface light pass */
-                light_pass_add(&light, i, c, d.xyz * T, light.shadow_light_glossy[s].xyz * T, d.w > 0.0f);
+            if (light_passes_held(&light)) {
+                float4 d = light.shadow_light_diffuse[s];
+                if (d.w >= 0.0f)
+                    light_pass_add(&light, i, c, d.xyz * T, light.shadow_light_glossy[s].xyz * T, d.w > 0.0f);
+                else /* a path whose first vertex scattered in a medium: w -2 that vertex's light, else -1 */
+                    light_pass_volume(&light, i, c, d.w < -1.5f);
+            }
         }
 #else
         Hit h = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW,
@@ -80,6 +84,24 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
         }
 #endif
     }
+}
+
+/* The Ambient Occlusion pass's rays (shade.cl write_first_hit_passes), after the shade that made them: each
+ * pending one (reach > 0) that meets no shadow caster within its reach sets its slot's AO value to 1, as Cycles'
+ * AO pass (1 unoccluded); then it is cleared. Its alpha test is the slot's third ray of the bounce (the shadow
+ * rays' seed, group 2). */
+__kernel void trace_ao_rays(TRACE_AO_RAYS_PARAMS)
+{
+    int i = work_item_slot(work_list, work_count);
+    if (i < 0) return;
+    Ray r = ao_rays[i];
+    if (!(r.direction.w > 0.0f)) return;
+    SCENE_BUFFERS(scene);
+    AlphaTest alpha = alpha_test(&scene, alpha_seed, wave_samples, sample_slots, i, 2);
+    Hit h = trace_ray(&scene, r.origin.xyz, r.direction.xyz, r.origin.w, r.direction.w, INSTANCE_VISIBLE_SHADOW, true,
+                      &alpha, ray_time[i]);
+    first_hit_ao[i] = h.prim < 0 ? (float4)(1.0f, 1.0f, 1.0f, 0.0f) : (float4)(0.0f);
+    ao_rays[i].direction.w = 0.0f;
 }
 
 /* Adaptive sampling's half of the samples (core/adaptive.py sample_is_class_a): the parity of the sample number's
@@ -155,6 +177,7 @@ __kernel void accumulate_samples(ACCUMULATE_SAMPLES_PARAMS)
         if (!(isfinite(L.x) && isfinite(L.y) && isfinite(L.z))) L = (float3)(0.0f); /* a NaN must not spread */
         bool primary_hit = (path.flags & PATH_PRIMARY_HIT) != 0;
         float alpha = (!params->transparent_film || primary_hit) ? 1.0f : 0.0f;
+        alpha = fmax(alpha - path.radiance.w, 0.0f); /* less what a Holdout took (shade.cl; 0 without one) */
         film[path.pixel] += (float4)(L, alpha);
         if (L.x == path.radiance.x && L.y == path.radiance.y && L.z == path.radiance.z) {
             ACCUMULATE_LIGHT_PASSES(i, path.pixel) /* the light passes (generated), but not a NaN sample's */

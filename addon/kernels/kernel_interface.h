@@ -83,6 +83,11 @@ typedef struct {
     __global float4 *diffuse_color; /* the first hit's diffuse albedo times its weight */
     __global float4 *glossy_color; /* the first hit's glossy albedo times its weight */
     __global float4 *transmission_color; /* the first hit's transmission albedo times its weight */
+    __global float4 *ao; /* the first hit's ambient occlusion (rgb 1: its AO ray got out) */
+    __global float4 *aov_0; /* the first hit's AOV slot 0 value (rgb or x), w 1 */
+    __global float4 *aov_1; /* the first hit's AOV slot 1 value (rgb or x), w 1 */
+    __global float4 *aov_2; /* the first hit's AOV slot 2 value (rgb or x), w 1 */
+    __global float4 *aov_3; /* the first hit's AOV slot 3 value (rgb or x), w 1 */
     __global float *crypto_object_0; /* the first hit's Cryptomatte object id */
     __global float *crypto_material_0; /* the first hit's Cryptomatte material id */
     __global float *crypto_asset_0; /* the first hit's Cryptomatte asset id */
@@ -102,27 +107,37 @@ typedef struct {
     f.diffuse_color = (params->first_hit_passes & 128) ? first_hit_diffuse_color : 0;            \
     f.glossy_color = (params->first_hit_passes & 256) ? first_hit_glossy_color : 0;              \
     f.transmission_color = (params->first_hit_passes & 512) ? first_hit_transmission_color : 0;  \
-    f.crypto_object_0 = (params->first_hit_passes & 1024) ? first_hit_crypto_object_0 : 0;       \
-    f.crypto_material_0 = (params->first_hit_passes & 2048) ? first_hit_crypto_material_0 : 0;   \
-    f.crypto_asset_0 = (params->first_hit_passes & 4096) ? first_hit_crypto_asset_0 : 0
+    f.ao = (params->first_hit_passes & 1024) ? first_hit_ao : 0;                                 \
+    f.aov_0 = (params->first_hit_passes & 2048) ? first_hit_aov_0 : 0;                           \
+    f.aov_1 = (params->first_hit_passes & 4096) ? first_hit_aov_1 : 0;                           \
+    f.aov_2 = (params->first_hit_passes & 8192) ? first_hit_aov_2 : 0;                           \
+    f.aov_3 = (params->first_hit_passes & 16384) ? first_hit_aov_3 : 0;                          \
+    f.crypto_object_0 = (params->first_hit_passes & 32768) ? first_hit_crypto_object_0 : 0;      \
+    f.crypto_material_0 = (params->first_hit_passes & 65536) ? first_hit_crypto_material_0 : 0;  \
+    f.crypto_asset_0 = (params->first_hit_passes & 131072) ? first_hit_crypto_asset_0 : 0
 
 /* Inside accumulate_samples, for a sample whose camera ray hit: each first-hit buffer's value of
  * `slot` (v) added to its film buffer at `pixel` as core/passes.py's FirstHit.accumulate says, for
  * the buffers the render holds. */
-#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                                                                                                                                                                                                                                                                                          \
-    if (params->first_hit_passes & 1) { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                                                                                                                                                                                                                                                     \
-    if (params->first_hit_passes & 2) { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                                                                                                                                                                                                                                                     \
-    if (params->first_hit_passes & 4) { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }                                                                                                                                                                                                                               \
-    if (params->first_hit_passes & 8) { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                                                                                                                                                                                                                                                 \
-    if (params->first_hit_passes & 16) { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                                                                                                                                                                                                                                            \
-    if (params->first_hit_passes & 32) { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }                                                                                                                                                                                                                    \
-    if (params->first_hit_passes & 64) { float v = first_hit_mist[slot]; film_mist[pixel] += v; }                                                                                                                                                                                                                                                         \
-    if (params->first_hit_passes & 128) { float4 v = first_hit_diffuse_color[slot]; film_diffuse_color[pixel] += v; }                                                                                                                                                                                                                                     \
-    if (params->first_hit_passes & 256) { float4 v = first_hit_glossy_color[slot]; film_glossy_color[pixel] += v; }                                                                                                                                                                                                                                       \
-    if (params->first_hit_passes & 512) { float4 v = first_hit_transmission_color[slot]; film_transmission_color[pixel] += v; }                                                                                                                                                                                                                           \
-    if (params->first_hit_passes & 1024) { float v = first_hit_crypto_object_0[slot]; cryptomatte_add(v, params->cryptomatte_object_slots, pixel, film_crypto_object_0, film_crypto_object_1, film_crypto_object_2, film_crypto_object_3, film_crypto_object_4, film_crypto_object_5, film_crypto_object_6, film_crypto_object_7); }                      \
-    if (params->first_hit_passes & 2048) { float v = first_hit_crypto_material_0[slot]; cryptomatte_add(v, params->cryptomatte_material_slots, pixel, film_crypto_material_0, film_crypto_material_1, film_crypto_material_2, film_crypto_material_3, film_crypto_material_4, film_crypto_material_5, film_crypto_material_6, film_crypto_material_7); }  \
-    if (params->first_hit_passes & 4096) { float v = first_hit_crypto_asset_0[slot]; cryptomatte_add(v, params->cryptomatte_asset_slots, pixel, film_crypto_asset_0, film_crypto_asset_1, film_crypto_asset_2, film_crypto_asset_3, film_crypto_asset_4, film_crypto_asset_5, film_crypto_asset_6, film_crypto_asset_7); }
+#define ACCUMULATE_FIRST_HIT_PASSES(slot, pixel)                                                                                                                                                                                                                                                                                                           \
+    if (params->first_hit_passes & 1) { float4 v = first_hit_albedo[slot]; film_albedo[pixel] += v; }                                                                                                                                                                                                                                                      \
+    if (params->first_hit_passes & 2) { float4 v = first_hit_normal[slot]; film_normal[pixel] += v; }                                                                                                                                                                                                                                                      \
+    if (params->first_hit_passes & 4) { float2 v = first_hit_depth[slot]; film_depth[pixel] += (float2)(v.x * v.y, 1.0f); }                                                                                                                                                                                                                                \
+    if (params->first_hit_passes & 8) { float4 v = first_hit_position[slot]; film_position[pixel] += v; }                                                                                                                                                                                                                                                  \
+    if (params->first_hit_passes & 16) { float4 v = first_hit_uv[slot]; film_uv[pixel] += v; }                                                                                                                                                                                                                                                             \
+    if (params->first_hit_passes & 32) { float2 v = first_hit_index[slot]; film_index[pixel] += (sample == 0u ? v : (float2)(0.0f)); }                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 64) { float v = first_hit_mist[slot]; film_mist[pixel] += v; }                                                                                                                                                                                                                                                          \
+    if (params->first_hit_passes & 128) { float4 v = first_hit_diffuse_color[slot]; film_diffuse_color[pixel] += v; }                                                                                                                                                                                                                                      \
+    if (params->first_hit_passes & 256) { float4 v = first_hit_glossy_color[slot]; film_glossy_color[pixel] += v; }                                                                                                                                                                                                                                        \
+    if (params->first_hit_passes & 512) { float4 v = first_hit_transmission_color[slot]; film_transmission_color[pixel] += v; }                                                                                                                                                                                                                            \
+    if (params->first_hit_passes & 1024) { float4 v = first_hit_ao[slot]; film_ao[pixel] += v; }                                                                                                                                                                                                                                                           \
+    if (params->first_hit_passes & 2048) { float4 v = first_hit_aov_0[slot]; film_aov_0[pixel] += v; }                                                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 4096) { float4 v = first_hit_aov_1[slot]; film_aov_1[pixel] += v; }                                                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 8192) { float4 v = first_hit_aov_2[slot]; film_aov_2[pixel] += v; }                                                                                                                                                                                                                                                     \
+    if (params->first_hit_passes & 16384) { float4 v = first_hit_aov_3[slot]; film_aov_3[pixel] += v; }                                                                                                                                                                                                                                                    \
+    if (params->first_hit_passes & 32768) { float v = first_hit_crypto_object_0[slot]; cryptomatte_add(v, params->cryptomatte_object_slots, pixel, film_crypto_object_0, film_crypto_object_1, film_crypto_object_2, film_crypto_object_3, film_crypto_object_4, film_crypto_object_5, film_crypto_object_6, film_crypto_object_7); }                      \
+    if (params->first_hit_passes & 65536) { float v = first_hit_crypto_material_0[slot]; cryptomatte_add(v, params->cryptomatte_material_slots, pixel, film_crypto_material_0, film_crypto_material_1, film_crypto_material_2, film_crypto_material_3, film_crypto_material_4, film_crypto_material_5, film_crypto_material_6, film_crypto_material_7); }  \
+    if (params->first_hit_passes & 131072) { float v = first_hit_crypto_asset_0[slot]; cryptomatte_add(v, params->cryptomatte_asset_slots, pixel, film_crypto_asset_0, film_crypto_asset_1, film_crypto_asset_2, film_crypto_asset_3, film_crypto_asset_4, film_crypto_asset_5, film_crypto_asset_6, film_crypto_asset_7); }
 
 /* The light passes' per-slot sums (core/passes.py FILM_BUFFERS with light) and what the light passes keep
  * beside them, as shade and trace_shadow_rays take them: light->name[slot] is the wave buffer
@@ -134,6 +149,8 @@ typedef struct {
     __global float4 *glossy_indirect; /* this sample's glossy indirect light so far */
     __global float4 *transmission_direct; /* this sample's transmission direct light so far */
     __global float4 *transmission_indirect; /* this sample's transmission indirect light so far */
+    __global float4 *volume_direct; /* this sample's volume direct light so far */
+    __global float4 *volume_indirect; /* this sample's volume indirect light so far */
     __global float4 *emission; /* what the camera ray found emitting */
     __global float4 *environment; /* the world the camera ray found */
     __global float4 *light_diffuse_weight; /* the first bounce's diffuse share of the path weight (rgb) */
@@ -153,8 +170,10 @@ typedef struct {
     l.glossy_indirect = (params->light_passes & 8) ? light_glossy_indirect : 0;                   \
     l.transmission_direct = (params->light_passes & 16) ? light_transmission_direct : 0;          \
     l.transmission_indirect = (params->light_passes & 32) ? light_transmission_indirect : 0;      \
-    l.emission = (params->light_passes & 64) ? light_emission : 0;                                \
-    l.environment = (params->light_passes & 128) ? light_environment : 0;                         \
+    l.volume_direct = (params->light_passes & 64) ? light_volume_direct : 0;                      \
+    l.volume_indirect = (params->light_passes & 128) ? light_volume_indirect : 0;                 \
+    l.emission = (params->light_passes & 256) ? light_emission : 0;                               \
+    l.environment = (params->light_passes & 512) ? light_environment : 0;                         \
     l.light_diffuse_weight = params->light_passes ? (__global float4 *)light_diffuse_weight : 0;  \
     l.light_glossy_weight = params->light_passes ? (__global float4 *)light_glossy_weight : 0;    \
     l.shadow_light_diffuse = params->light_passes ? (__global float4 *)shadow_light_diffuse : 0;  \
@@ -169,8 +188,10 @@ typedef struct {
     if (params->light_passes & 8) film_glossy_indirect[pixel] += light_glossy_indirect[slot];               \
     if (params->light_passes & 16) film_transmission_direct[pixel] += light_transmission_direct[slot];      \
     if (params->light_passes & 32) film_transmission_indirect[pixel] += light_transmission_indirect[slot];  \
-    if (params->light_passes & 64) film_emission[pixel] += light_emission[slot];                            \
-    if (params->light_passes & 128) film_environment[pixel] += light_environment[slot];
+    if (params->light_passes & 64) film_volume_direct[pixel] += light_volume_direct[slot];                  \
+    if (params->light_passes & 128) film_volume_indirect[pixel] += light_volume_indirect[slot];             \
+    if (params->light_passes & 256) film_emission[pixel] += light_emission[slot];                           \
+    if (params->light_passes & 512) film_environment[pixel] += light_environment[slot];
 
 /* generate_camera_rays */
 #define GENERATE_CAMERA_RAYS_PARAMS       \
@@ -314,15 +335,23 @@ typedef struct {
     __global float4 *first_hit_diffuse_color,       \
     __global float4 *first_hit_glossy_color,        \
     __global float4 *first_hit_transmission_color,  \
+    __global float4 *first_hit_ao,                  \
+    __global float4 *first_hit_aov_0,               \
+    __global float4 *first_hit_aov_1,               \
+    __global float4 *first_hit_aov_2,               \
+    __global float4 *first_hit_aov_3,               \
     __global float *first_hit_crypto_object_0,      \
     __global float *first_hit_crypto_material_0,    \
     __global float *first_hit_crypto_asset_0,       \
+    __global Ray *ao_rays,                          \
     __global float4 *light_diffuse_direct,          \
     __global float4 *light_diffuse_indirect,        \
     __global float4 *light_glossy_direct,           \
     __global float4 *light_glossy_indirect,         \
     __global float4 *light_transmission_direct,     \
     __global float4 *light_transmission_indirect,   \
+    __global float4 *light_volume_direct,           \
+    __global float4 *light_volume_indirect,         \
     __global float4 *light_emission,                \
     __global float4 *light_environment,             \
     __global float4 *light_diffuse_weight,          \
@@ -372,6 +401,8 @@ typedef struct {
     __global float4 *light_glossy_indirect,        \
     __global float4 *light_transmission_direct,    \
     __global float4 *light_transmission_indirect,  \
+    __global float4 *light_volume_direct,          \
+    __global float4 *light_volume_indirect,        \
     __global float4 *light_emission,               \
     __global float4 *light_environment,            \
     __global const float4 *light_diffuse_weight,   \
@@ -384,6 +415,45 @@ typedef struct {
     uint alpha_seed,                               \
     int sample_slots,                              \
     int slot_count
+
+/* trace_ao_rays */
+#define TRACE_AO_RAYS_PARAMS                      \
+    __global const RenderParams *params,          \
+    __global const BVHNode *tlas,                 \
+    int tlas_root,                                \
+    __global const Instance *instances,           \
+    int instance_count,                           \
+    __global const BVHNode *nodes,                \
+    __global const PackedTriangle *tris,          \
+    __global const TriangleShading *shading,      \
+    __global const int *material_slots,           \
+    __global const Material *materials,           \
+    __global const Closure *closures,             \
+    __global const float4 *programs,              \
+    __global const ObjectShading *objects,        \
+    __global const TextureInfo *textures,         \
+    __global const float4 *texels,                \
+    __global const float4 *corner_colors,         \
+    __global const float4 *corner_attributes,     \
+    __global const float4 *instance_attributes,   \
+    __global const Light *lights,                 \
+    __global const Emitter *emitters,             \
+    __global const float *emitter_cdf,            \
+    __global const LightTreeNode *light_tree,     \
+    __global const float *world_cdf,              \
+    __global const float4 *volumes,               \
+    int has_transparency,                         \
+    __global const float4 *motion,                \
+    __global const float2 *cryptomatte_instance,  \
+    __global const float *cryptomatte_material,   \
+    __global const float *ray_time,               \
+    __global float4 *first_hit_ao,                \
+    __global Ray *ao_rays,                        \
+    __global const uint *wave_samples,            \
+    __global const int *work_list,                \
+    __global const int *work_count,               \
+    uint alpha_seed,                              \
+    int sample_slots
 
 /* gather_work_lists */
 #define GATHER_WORK_LISTS_PARAMS       \
@@ -412,6 +482,11 @@ typedef struct {
     __global const float4 *first_hit_diffuse_color,       \
     __global const float4 *first_hit_glossy_color,        \
     __global const float4 *first_hit_transmission_color,  \
+    __global const float4 *first_hit_ao,                  \
+    __global const float4 *first_hit_aov_0,               \
+    __global const float4 *first_hit_aov_1,               \
+    __global const float4 *first_hit_aov_2,               \
+    __global const float4 *first_hit_aov_3,               \
     __global const float *first_hit_crypto_object_0,      \
     __global const float *first_hit_crypto_material_0,    \
     __global const float *first_hit_crypto_asset_0,       \
@@ -421,6 +496,8 @@ typedef struct {
     __global const float4 *light_glossy_indirect,         \
     __global const float4 *light_transmission_direct,     \
     __global const float4 *light_transmission_indirect,   \
+    __global const float4 *light_volume_direct,           \
+    __global const float4 *light_volume_indirect,         \
     __global const float4 *light_emission,                \
     __global const float4 *light_environment,             \
     __global const uint *wave_samples,                    \
@@ -441,8 +518,15 @@ typedef struct {
     __global float4 *film_glossy_indirect,                \
     __global float4 *film_transmission_direct,            \
     __global float4 *film_transmission_indirect,          \
+    __global float4 *film_volume_direct,                  \
+    __global float4 *film_volume_indirect,                \
     __global float4 *film_emission,                       \
     __global float4 *film_environment,                    \
+    __global float4 *film_ao,                             \
+    __global float4 *film_aov_0,                          \
+    __global float4 *film_aov_1,                          \
+    __global float4 *film_aov_2,                          \
+    __global float4 *film_aov_3,                          \
     __global float *film_sample_count,                    \
     __global float4 *film_crypto_object_0,                \
     __global float4 *film_crypto_object_1,                \

@@ -176,7 +176,9 @@ inline void shade_escaped(__global const RenderParams *params, __global const Ca
 {
     float3 throughput = path->throughput.xyz;
     float weight = last_pdf > 0.0f ? power_heuristic(last_pdf, path->world_pdf) : 1.0f;
-    if (!(path->bounce == 0 && params->transparent_film)) {
+    if (path->bounce > 0 && (path->flags & PATH_THROUGH_GLASS)) /* Transparent Glass: the world shows through */
+        path->radiance.w += (throughput.x + throughput.y + throughput.z) / 3.0f; /* as Cycles: average(throughput) */
+    else if (!(path->bounce == 0 && params->transparent_film)) {
         float3 L = background_radiance(params, camera, scene, path, dir, path->bounce == 0);
         float3 c = clamp_contribution(params, throughput * L * weight, path->bounce - 1);
         path->radiance.xyz += c;
@@ -197,6 +199,10 @@ typedef struct {
     float3 p;            /* the hit point */
     float3 emission;     /* what the material emits here (its constant, or its program's) */
     float2 round_info;   /* a round primitive's Point / Hair Info (SvmContext.round_info); zero on triangles */
+    float holdout;       /* at a camera ray's hit, the coverage held out (Holdout closures' weight over the
+                            opacity traversal let stand, 1 on a holdout object); 0 at later bounces */
+    float4 aov[MAX_AOVS]; /* at a camera ray's hit where the render holds Shader AOVs: each slot's value that the
+                             material's AOV Output writes (rgb, w 1), 0 where it writes none */
 } ShadingPoint;
 
 /* What a material's shader program may read at a hit (kernels/svm.cl SvmContext). */
@@ -360,9 +366,23 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
         if (er >= 0) sp.emission = reg[er % SVM_REGISTERS].xyz; /* signed: negative emission subtracts */
     }
     const float4 *program_reg = program >= 0 ? reg : 0;
+    if (path->bounce == 0 && params->aov_mask) { /* Shader AOVs: the program's values, by Material.info.z */
+        int packed = mat->info.z;
+        for (int k = 0; k < MAX_AOVS; ++k) {
+            int r = (packed >> (8 * k)) & 0xFF;
+            sp.aov[k] = program_reg && r != SVM_UNBOUND ? (float4)(program_reg[r % SVM_REGISTERS].xyz, 1.0f)
+                                                        : (float4)(0.0f);
+        }
+    }
     /* Traversal let this hit stand with probability 1 - transparency (stochastic alpha): divide by it. */
     float opacity = 1.0f - material_transparency(mat, closures, textures, texels, sp.uv);
     sp.opaque_scale = opacity > 0.0f ? 1.0f / opacity : 0.0f;
+    /* Holdout, for camera rays only (Cycles: PATH_RAY_TRANSPARENT_BACKGROUND): a holdout object holds out all
+     * that stands (its transparency stays traversal's), a Holdout closure its weight. */
+    sp.holdout = 0.0f;
+    if (path->bounce == 0)
+        sp.holdout = (inst.info.z & INSTANCE_HOLDOUT) ? 1.0f
+                   : material_holdout(mat, closures, textures, texels, sp.uv, program_reg) * sp.opaque_scale;
     sampler_begin_bounce(rng, path->bounce, 0);
     int chosen = pick_closure(mat, closures, textures, texels, sp.uv, rng_uniform(rng), program_reg,
                               &sp.closure_scale);
@@ -432,9 +452,25 @@ inline float mist_at(__global const RenderParams *params, __global const Camera 
  * FILM_BUFFERS entry with a first_hit buffer (core/passes.py; FirstHitPasses is generated from it). */
 inline void write_first_hit_passes(__global const RenderParams *params, __global const Camera *camera,
                                    const SceneBuffers *scene, const FirstHitPasses *first_hit, int slot,
-                                   PathState *path, const ShadingPoint *sp, const Ray *ray, const Hit *hit)
+                                   PathState *path, const ShadingPoint *sp, const Ray *ray, const Hit *hit,
+                                   __global Ray *ao_rays, uint4 sampler_state)
 {
     path->flags |= PATH_PRIMARY_HIT;
+    if (first_hit->aov_0) first_hit->aov_0[slot] = sp->aov[0]; /* Shader AOVs (shading_point) */
+    if (first_hit->aov_1) first_hit->aov_1[slot] = sp->aov[1];
+    if (first_hit->aov_2) first_hit->aov_2[slot] = sp->aov[2];
+    if (first_hit->aov_3) first_hit->aov_3[slot] = sp->aov[3];
+    /* Ambient Occlusion: a cosine-weighted ray about the shading normal, World > Ambient Occlusion's Distance
+     * long, as Cycles' AO pass; trace_ao_rays (film.cl) traces it and sets the slot's value to 1 if it gets out */
+    if (first_hit->ao) first_hit->ao[slot] = (float4)(0.0f);
+    if (first_hit->ao) {
+        float2 u = sampler_ao(sampler_state.z, sampler_state.w >> SAMPLER_DIMENSION_BITS);
+        float3 wi = sample_cosine_hemisphere(sp->ns, u.x, u.y);
+        Ray r;
+        r.origin = (float4)(offset_ray_origin(sp->p, dot(sp->ng, wi) > 0.0f ? sp->ng : -sp->ng), 0.0f);
+        r.direction = (float4)(wi, params->ao_distance);
+        ao_rays[slot] = r;
+    }
     /* a buffer the render does not hold (no pass asked for reads it) is null: nothing to write */
     if (first_hit->albedo) first_hit->albedo[slot] = (float4)(sp->reflects ? sp->surf.base : (float3)(0.0f), 1.0f);
     if (first_hit->normal) first_hit->normal[slot] = (float4)(sp->ns, 1.0f);
@@ -679,6 +715,12 @@ inline bool sample_bounce(__global const RenderParams *params, const SceneBuffer
     path->throughput = (float4)(throughput, bsdf_pdf);
     path->light_normal = receiver;
     path->world_pdf = (1.0f - local_share) * params->world.w * world_direction_pdf(params, scene->world_cdf, ns, wi);
+    if (params->transparent_glass >= 0.0f) { /* Film > Transparent Glass: still only smooth enough refractions */
+        /* (CLRT's smoothest lobe has GGX_MIN_ALPHA: a threshold of 0 keeps smooth glass transparent, as Cycles') */
+        bool glass = lobe == LOBE_TRANSMISSION && sp->surf.alpha <= fmax(params->transparent_glass, GGX_MIN_ALPHA) &&
+                     (path->bounce == 0 || (path->flags & PATH_THROUGH_GLASS));
+        path->flags = glass ? (path->flags | PATH_THROUGH_GLASS) : (path->flags & ~PATH_THROUGH_GLASS);
+    }
     path->bounce += 1;
     record_bounce(path, sharp ? FLT_MAX : bsdf_pdf, lobe);
     path->last_bounce = lobe | (sharp ? LAST_BOUNCE_SINGULAR : 0);
@@ -776,6 +818,7 @@ inline bool volume_scatter(__global const RenderParams *params, const SceneBuffe
     path->throughput = (float4)(throughput, pdf);
     path->light_normal = (float4)(0.0f);
     path->world_pdf = 0.0f;
+    path->flags &= ~PATH_THROUGH_GLASS; /* a scatter is no refraction (Transparent Glass) */
     path->bounce += 1;
     path->volume_bounces += 1;
     record_bounce(path, pdf, -1);
@@ -865,6 +908,7 @@ inline void light_pass_shadow(const LightPasses *light, int slot, int s, const P
     light->shadow_light_diffuse[s] = (float4)(c * diffuse, path->bounce == 0 ? 1.0f : 0.0f);
     light->shadow_light_glossy[s] = (float4)(c * glossy, 0.0f);
 #if CLRT_FEATURE_VOLUME
+    /* w -1: a path whose first vertex scattered in a medium, Volume Indirect (film.cl) */
     if (path->bounce > 0 && light->light_diffuse_weight[slot].w < 0.0f) light->shadow_light_diffuse[s].w = -1.0f;
 #endif
 }
@@ -885,6 +929,10 @@ __kernel void shade(SHADE_PARAMS)
     float last_pdf = path.throughput.w; /* of the bounce that made this ray; 0 for camera rays */
     LIGHT_PASSES(light); /* generated (kernel_interface.h): null pointers where the render holds no light pass */
     if (path.bounce == 0 && light_passes_held(&light)) light_pass_clear(&light, i);
+    if (path.bounce == 0) { /* no AO ray pending unless this shade makes one (write_first_hit_passes) */
+        FIRST_HIT_PASSES(first_hit);
+        if (first_hit.ao) ao_rays[i].direction.w = 0.0f;
+    }
 #if CLRT_FEATURE_VOLUME
     /* The ray's segment in its medium, from its start (origin.w: a ray that passed a volume boundary keeps its
      * vertex as origin, for MIS, and starts past the boundary) to the hit: a free-flight distance, and a scatter
@@ -953,9 +1001,11 @@ __kernel void shade(SHADE_PARAMS)
                 shadow_samples[s].contribution = (float4)(c[k], k == 0 ? (float)shadows : 0.0f);
                 if (light_passes_held(&light)) {
                     /* as a surface's indirect light sample: split by the first bounce's shares; a path whose first
-                     * vertex scattered in a medium is in no surface light pass (w -1: film.cl) */
+                     * vertex scattered in a medium is in no surface light pass but Volume Direct (w -2: this is that
+                     * vertex) or Volume Indirect (w -1; film.cl) */
                     float4 dw = vertex_bounce == 0 ? (float4)(0.0f, 0.0f, 0.0f, -1.0f) : light.light_diffuse_weight[i];
-                    light.shadow_light_diffuse[s] = (float4)(c[k] * dw.xyz, dw.w < 0.0f ? -1.0f : 0.0f);
+                    light.shadow_light_diffuse[s] = (float4)(c[k] * dw.xyz, vertex_bounce == 0 ? -2.0f :
+                                                                           dw.w < 0.0f ? -1.0f : 0.0f);
                     light.shadow_light_glossy[s] = (float4)(vertex_bounce == 0 ? (float3)(0.0f) :
                                                             c[k] * light.light_glossy_weight[i].xyz, 0.0f);
                 }
@@ -1008,11 +1058,21 @@ __kernel void shade(SHADE_PARAMS)
 
     uint4 rng = rng_states[i];
     ShadingPoint sp = shading_point(params, camera, &scene, &path, &ray, &hit, &rng, ray_time[i]);
+    if (sp.holdout > 0.0f) { /* a camera ray's Holdout: the film's alpha loses it (film.cl), Combined gets none */
+        path.radiance.w = sp.holdout * ((path.throughput.x + path.throughput.y + path.throughput.z) / 3.0f);
+        if (sp.holdout >= 1.0f) { /* all held out: no light, no data passes, the path ends, as Cycles */
+            path.flags &= ~PATH_ALIVE;
+            active[i] = 0;
+            rng_states[i] = rng;
+            paths[i] = path;
+            return;
+        }
+    }
     bool past_last_bounce = past_bounce_limits(params, &path);
     add_emission(params, &scene, &light, i, &path, &sp, &ray, &hit, last_pdf);
     if (path.bounce == 0) {
         FIRST_HIT_PASSES(first_hit); /* generated: every first_hit_* parameter (kernels/kernel_interface.h) */
-        write_first_hit_passes(params, camera, &scene, &first_hit, i, &path, &sp, &ray, &hit);
+        write_first_hit_passes(params, camera, &scene, &first_hit, i, &path, &sp, &ray, &hit, ao_rays, rng);
     }
 
     bool alive = !(past_last_bounce || !sp.reflects); /* else the ray only looked for emission, or nothing
