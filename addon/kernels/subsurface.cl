@@ -176,15 +176,7 @@ inline bool subsurface_walk(const SceneBuffers *scene, int instance, const Insta
     Medium similar = own;
     similar.sigma_s = own.sigma_s * (1.0f - own.g); /* sigma_a stays: sigma_t* = sigma_t - sigma_s + sigma_s* */
     similar.g = 0.0f;
-    AlphaTest opaque; /* the walk sees every triangle of its mesh */
-    opaque.shading = scene->shading;
-    opaque.materials = scene->materials;
-    opaque.closures = scene->closures;
-    opaque.textures = scene->textures;
-    opaque.texels = scene->texels;
-    opaque.material_slots = scene->material_slots;
-    opaque.enabled = 0;
-    opaque.seed = 0u;
+    AlphaTest opaque = opaque_alpha_test(scene); /* the walk sees every triangle of its mesh */
     __global const Instance *stored = &scene->instances[instance];
     float3 origin = offset_ray_origin(p, -ng);
     for (int step = 0; step < SUBSURFACE_MAX_STEPS; ++step) {

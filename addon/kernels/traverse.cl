@@ -276,12 +276,9 @@ HOT_INLINE Hit trace_ray(const SceneBuffers *scene, float3 org, float3 dir, floa
     }
 }
 
-/* The alpha test of slot `slot`'s ray (`group` 1: its second shadow ray). alpha_seed is the launch's seed for the
- * wave's first sample; a slot of a later sample of the wave (slot / sample_slots) moves it by that sample's number,
- * and the ray is keyed on its place within its sample, so each ray draws the numbers it would draw in a wave of
- * one sample. */
-HOT_INLINE AlphaTest alpha_test(const SceneBuffers *scene, uint alpha_seed, __global const uint *wave_samples,
-                                int sample_slots, int slot, int group)
+/* The alpha test of a ray that sees every triangle as opaque (a subsurface walk inside its mesh): the scene's
+ * shading tables, the test off. */
+HOT_INLINE AlphaTest opaque_alpha_test(const SceneBuffers *scene)
 {
     AlphaTest a;
     a.shading = scene->shading;
@@ -290,8 +287,20 @@ HOT_INLINE AlphaTest alpha_test(const SceneBuffers *scene, uint alpha_seed, __gl
     a.textures = scene->textures;
     a.texels = scene->texels;
     a.material_slots = scene->material_slots;
-    a.enabled = scene->has_transparency;
+    a.enabled = 0;
     a.seed = 0u;
+    return a;
+}
+
+/* The alpha test of slot `slot`'s ray (`group` 1: its second shadow ray). alpha_seed is the launch's seed for the
+ * wave's first sample; a slot of a later sample of the wave (slot / sample_slots) moves it by that sample's number,
+ * and the ray is keyed on its place within its sample, so each ray draws the numbers it would draw in a wave of
+ * one sample. */
+HOT_INLINE AlphaTest alpha_test(const SceneBuffers *scene, uint alpha_seed, __global const uint *wave_samples,
+                                int sample_slots, int slot, int group)
+{
+    AlphaTest a = opaque_alpha_test(scene);
+    a.enabled = scene->has_transparency;
     if (a.enabled) {
         int sub = slot / sample_slots;
         uint seed = alpha_seed + (wave_samples[sub] - wave_samples[0]) * ALPHA_SEED_SAMPLE_STRIDE;

@@ -10,13 +10,14 @@ that, waits for the build and asks again. Everything goes to OUT/result.json; ea
 OUT/<engine>_<material>.npy.
 """
 
-import json
 import os
 import sys
 import time
-import traceback
 
 import bpy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from ui_steps import Recorder, run_steps  # noqa: E402
 import numpy as np
 
 OUT, ENGINE = sys.argv[sys.argv.index("--") + 1:][:2]
@@ -27,15 +28,8 @@ if ONLY:
 TIMEOUT = 150.0  # seconds for one thumbnail (a cold CLRT build included)
 result = {"engine": ENGINE, "materials": {}, "log": []}
 
-
-def log(message):
-    result["log"].append(f"{time.monotonic():.2f} {message}")
-    print("PREVIEW DRIVER:", message, flush=True)
-
-
-def save():
-    with open(os.path.join(OUT, "result.json"), "w") as f:
-        json.dump(result, f, indent=1)
+recorder = Recorder(OUT, "PREVIEW DRIVER", result)
+log, save = recorder.log, recorder.save
 
 
 def clrt_preview():
@@ -116,23 +110,4 @@ def steps():
         save()
 
 
-class Machine:
-    def __init__(self):
-        self.steps = steps()
-
-    def __call__(self):
-        try:
-            delay = next(self.steps)
-        except StopIteration:
-            delay = None
-        except Exception:
-            result["error"] = traceback.format_exc()
-            log("failed: " + result["error"])
-            delay = None
-        save()
-        if delay is None:
-            bpy.ops.wm.quit_blender()
-        return delay
-
-
-bpy.app.timers.register(Machine(), first_interval=1.0)
+run_steps(steps(), recorder)

@@ -7,28 +7,22 @@ and take a screenshot; then untick it and do the same. The CLRT viewport's statu
 images) of each state go to OUT/result.json.
 """
 
-import json
 import os
 import subprocess
 import sys
 import time
-import traceback
 
 import bpy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from ui_steps import Recorder, run_steps  # noqa: E402
 
 OUT = sys.argv[sys.argv.index("--") + 1]
 TIMEOUT = 120.0
 result = {"states": [], "log": []}
 
-
-def log(message):
-    result["log"].append(f"{time.monotonic():.2f} {message}")
-    print("DENOISE DRIVER:", message, flush=True)
-
-
-def save():
-    with open(os.path.join(OUT, "result.json"), "w") as f:
-        json.dump(result, f, indent=1)
+recorder = Recorder(OUT, "DENOISE DRIVER", result)
+log, save = recorder.log, recorder.save
 
 
 def view3d():
@@ -83,23 +77,4 @@ def steps():
     space.shading.type = "SOLID"
 
 
-class Machine:
-    def __init__(self):
-        self.steps = steps()
-
-    def __call__(self):
-        try:
-            delay = next(self.steps)
-        except StopIteration:
-            delay = None
-        except Exception:
-            result["error"] = traceback.format_exc()
-            log("failed: " + result["error"])
-            delay = None
-        save()
-        if delay is None:
-            bpy.ops.wm.quit_blender()
-        return delay
-
-
-bpy.app.timers.register(Machine(), first_interval=1.0)
+run_steps(steps(), recorder)
