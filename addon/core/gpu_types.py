@@ -62,7 +62,9 @@ RENDER_PARAMS = np.dtype([("world", _f4), ("world_x", _f4), ("world_y", _f4), ("
                           ("first_hit_passes", _i4), ("light_passes", _i4), ("adaptive_threshold", _f),
                           ("count_samples", _i4), ("cryptomatte_object_slots", _i4),
                           ("cryptomatte_material_slots", _i4), ("cryptomatte_asset_slots", _i4),
-                          ("max_volume_bounces", _i4), ("ao_distance", _f), ("aov_mask", _i4), ("transparent_glass", _f)])
+                          ("max_volume_bounces", _i4), ("ao_distance", _f), ("aov_mask", _i4), ("transparent_glass", _f),
+                          ("lightgroups", _i4), ("world_lightgroup", _i4), ("pad_lightgroups_0", _i4),
+                          ("pad_lightgroups_1", _i4)])
 
 # Every mirrored struct, by its C name: the layout test walks this table.
 ALL_STRUCTS = {

@@ -43,6 +43,7 @@ import numpy as np
 
 from . import gpu_types as gt
 from .environment import mean_color
+from .lightgroups import NO_GROUP, group_bits, instance_groups, light_groups
 from .lights import DISTANT_TYPES, TREE_KINDS
 
 MAX_TREE_DEPTH = 31  # trails are 32-bit
@@ -257,7 +258,7 @@ def instance_emissive_triangles(scene, first_entry):
             candidates[m] = mesh_first + local
             rank[mesh_first + local] = np.arange(local.size, dtype=np.int32)
 
-    parts_v, parts_power, parts_material = [], [], []
+    parts_v, parts_power, parts_material, parts_group = [], [], [], []
     offset = first_entry
     for i, row in enumerate(table):
         tri_index = candidates.get(int(row["mesh"]))
@@ -276,12 +277,14 @@ def instance_emissive_triangles(scene, first_entry):
         parts_v.append(t)
         parts_power.append(2 * np.pi * _importance(scene.material_emission[material]) * area)
         parts_material.append(material)
+        parts_group.append(np.full(tri_index.size, instance_groups(row["visibility"]), np.int32))
         first[i] = offset
         offset += tri_index.size
     tri_v = np.concatenate(parts_v) if parts_v else np.zeros((0, 3, 3), np.float32)
     tri_power = np.concatenate(parts_power) if parts_power else np.zeros(0)
     tri_material = np.concatenate(parts_material) if parts_material else np.zeros(0, np.int32)
-    return tri_v, tri_power, tri_material, rank, first
+    tri_group = np.concatenate(parts_group) if parts_group else np.zeros(0, np.int32)
+    return tri_v, tri_power, tri_material, tri_group, rank, first
 
 
 def build_light_sampling(scene):
@@ -291,7 +294,7 @@ def build_light_sampling(scene):
     kind = (lights["position"][:, 3].view(np.int32) & gt.LIGHT_TYPE_MASK) if nl else np.zeros(0, np.int32)
     sun = np.isin(kind, DISTANT_TYPES)  # the distant kinds (suns; core/lights: GROUP = DISTANT)
 
-    world_tris, tri_power, tri_material, rank, first = instance_emissive_triangles(scene, nl)
+    world_tris, tri_power, tri_material, tri_group, rank, first = instance_emissive_triangles(scene, nl)
     tri_energy = tri_power / (2 * np.pi)  # the tree's energy: L A (luminance)
     ne = len(world_tris)
     world_irradiance = np.pi * float(_luminance(world_mean_radiance(scene)))
@@ -305,7 +308,10 @@ def build_light_sampling(scene):
     raw = emitters.view(np.float32).reshape(k, 12)
     kinds = np.concatenate([np.where(sun, gt.EMITTER_SUN, gt.EMITTER_LIGHT), np.full(ne, gt.EMITTER_TRIANGLE),
                             np.full(int(has_world), gt.EMITTER_WORLD)]).astype(np.int32)
-    raw.view(np.int32)[:, 3] = kinds
+    # each entry's Light Group (core/lightgroups.py) beside its kind
+    groups = np.concatenate([light_groups(lights) if nl else np.zeros(0, np.int32), tri_group,
+                             np.full(int(has_world), getattr(scene, "world_lightgroup", NO_GROUP))])
+    raw.view(np.int32)[:, 3] = kinds | group_bits(groups, gt.EMITTER_LIGHTGROUP_SHIFT)
     raw.view(np.int32)[:, 7] = np.concatenate([np.arange(nl), tri_material, np.zeros(int(has_world), np.int64)])
     if ne:
         t = world_tris

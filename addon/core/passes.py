@@ -24,6 +24,8 @@ from . import cryptomatte
 
 DEPTH_BACKGROUND = 1e10  # what Cycles' Depth pass holds where nothing was hit
 MAX_AOVS = 4  # Shader AOV slots (kernels/types.h MAX_AOVS; test_passes checks they agree)
+MAX_LIGHTGROUPS = 8  # Light Group slots (kernels/types.h MAX_LIGHTGROUPS; test_lightgroups checks they agree)
+LIGHTGROUP_PREFIX = "Combined_"  # Cycles names a Light Group's pass "Combined_<group name>" (RGB)
 
 
 @dataclass(frozen=True)
@@ -129,6 +131,12 @@ FILM_BUFFERS = (
                light=PathSum("this sample's volume indirect light so far")),
     FilmBuffer("emission", 4, "Emission sums", light=PathSum("what the camera ray found emitting")),
     FilmBuffer("environment", 4, "Environment sums", light=PathSum("the world the camera ray found")),
+    # Light Groups (the view layer's, the first MAX_LIGHTGROUPS of them, slot k the k-th): the path's radiance (as
+    # Combined adds it) from the lights, emitters and world of group k (light_passes.cl lightgroup_add), summed
+    # over every sample; light of no group is in none of them
+    *(FilmBuffer(f"lightgroup_{k}", 4, f"Light Group slot {k} sums",
+                 light=PathSum(f"this sample's light from Light Group slot {k}"))
+      for k in range(MAX_LIGHTGROUPS)),
     # Ambient Occlusion: 1 (rgb) where the first hit's AO ray (a cosine-weighted direction about its shading normal,
     # World > Ambient Occlusion's Distance long: the wave's ao_rays, which shade writes) meets no shadow caster,
     # summed over the samples that hit; trace_ao_rays (kernels/film.cl) traces it after the camera rays' shade.
@@ -279,6 +287,9 @@ class RenderPass:
     # A Shader AOV pass: its slot. Its Blender name is the view layer's AOV's (aov_passes); the view layer's AOV
     # list asks for it, not a toggle (it has none), and enabled_passes leaves it out
     aov: Optional[int] = None
+    # A Light Group pass: its slot. Its Blender name is "Combined_" + the view layer's group's (lightgroup_passes);
+    # asked for by the view layer's Light Groups list, as a Shader AOV
+    lightgroup: Optional[int] = None
 
     @property
     def channels(self):
@@ -395,6 +406,10 @@ PASSES = (
 PASSES += tuple(p for k in range(MAX_AOVS) for p in (
     RenderPass(f"AOV {k} Color", "RGBA", "COLOR", f"aov_{k}", combined_image, aov=k),
     RenderPass(f"AOV {k} Value", "X", "VALUE", f"aov_{k}", _aov_value, aov=k)))
+# Light Groups: per slot the Combined light of its group (RGB, as Cycles writes it); the engine writes it as
+# "Combined_<group name>"
+PASSES += tuple(RenderPass(f"Light Group {k}", "RGB", "COLOR", f"lightgroup_{k}", _rgb, lightgroup=k)
+                for k in range(MAX_LIGHTGROUPS))
 COMBINED = PASSES[0]
 _BY_NAME = {p.name: p for p in PASSES}
 
@@ -424,8 +439,8 @@ def cryptomatte_passes(depth):
 
 
 def is_enabled(render_pass, view_layer):
-    if render_pass.aov is not None:
-        return False  # the view layer's AOV list asks for it (aov_passes)
+    if render_pass.aov is not None or render_pass.lightgroup is not None:
+        return False  # the view layer's AOV / Light Group list asks for it (aov_passes, lightgroup_passes)
     if render_pass.toggle is None:
         return True
     owner, attribute = toggle_owner(view_layer, render_pass.toggle)
@@ -461,3 +476,26 @@ def aov_passes(view_layer):
     kept, _ = view_layer_aovs(view_layer)
     return [(name, by_name(f"AOV {k} {'Value' if kind == 'VALUE' else 'Color'}")) for k, (name, kind) in
             enumerate(kept)]
+
+
+def view_layer_lightgroups(view_layer):
+    """The view layer's Light Groups CLRT renders, in the list's order: the names of the first MAX_LIGHTGROUPS
+    (slot k the k-th; an empty or repeated name is skipped, as Blender keeps names unique) and those left out."""
+    names = []
+    for group in getattr(view_layer, "lightgroups", ()):
+        if group.name and group.name not in names:
+            names.append(group.name)
+    return names[:MAX_LIGHTGROUPS], names[MAX_LIGHTGROUPS:]
+
+
+def lightgroup_slots(view_layer):
+    """{group name: slot} of the view layer's Light Groups CLRT renders (an object, light or world naming another
+    group is in none, as in Cycles)."""
+    kept, _ = view_layer_lightgroups(view_layer)
+    return {name: k for k, name in enumerate(kept)}
+
+
+def lightgroup_passes(view_layer):
+    """[(Blender's pass name "Combined_<name>", the RenderPass of its slot)] of the view layer's Light Groups."""
+    kept, _ = view_layer_lightgroups(view_layer)
+    return [(LIGHTGROUP_PREFIX + name, by_name(f"Light Group {k}")) for k, name in enumerate(kept)]

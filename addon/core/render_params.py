@@ -89,6 +89,10 @@ def render_params(settings, on_device, layout):
     params["mist_start"], params["mist_falloff"] = start, falloff
     params["mist_inv_depth"] = 1.0 / depth if depth > 0 else 0.0
     params["ao_distance"] = scene.ao_distance  # World > Ambient Occlusion (the AO pass's rays, kernels/shade.cl)
+    # Light Groups (core/lightgroups.py): how many group passes the render holds (0: shade splits nothing by
+    # group), and the world's group
+    params["lightgroups"] = sum(b.name.startswith("lightgroup_") for b in held)
+    params["world_lightgroup"] = int(getattr(scene, "world_lightgroup", -1))
     params["aov_mask"] = sum(1 << k for k in range(MAX_AOVS) if any(b.name == f"aov_{k}" for b in held))
     # what the shader programs' attribute reads may index
     params["corner_color_triangles"] = on_device.corner_color_triangles

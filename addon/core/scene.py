@@ -94,6 +94,9 @@ class SceneArrays:
     mist: np.ndarray = None
     # The Ambient Occlusion pass: World > Ambient Occlusion > Distance, the reach of its rays; None: Blender's 10
     ao_distance: float = None
+    # Light Groups (core/lightgroups.py): the world's group slot (-1: none); lights and instances carry theirs in
+    # their flag bits
+    world_lightgroup: int = -1
     # Cryptomatte (core/cryptomatte.py): each instance's object name and asset name (its object's top parent's)
     # (I,), each material's name (M,): the IDs are their hashes; None (or a None entry): no ID (0)
     object_names: list = None
@@ -269,6 +272,11 @@ class SceneArrays:
         if not (np.isfinite(ao_distance) and ao_distance >= 0):
             raise SceneError(f"ao_distance must be a finite distance >= 0, not {self.ao_distance}")
         normalized.ao_distance = ao_distance
+        group = -1 if self.world_lightgroup is None else int(self.world_lightgroup)
+        if not -1 <= group < gt.MAX_LIGHTGROUPS:
+            raise SceneError(f"world_lightgroup must be -1 (none) or a Light Group slot below {gt.MAX_LIGHTGROUPS}, "
+                             f"not {self.world_lightgroup}")
+        normalized.world_lightgroup = group
         if self.instance_attributes is not None:
             values = np.ascontiguousarray(self.instance_attributes, np.float32)
             names = list(self.instance_attribute_names or [])
@@ -513,6 +521,7 @@ class SceneArrays:
             instance_color=s.instance_color, instance_random=s.instance_random,
             instance_pass_index=s.instance_pass_index, material_pass_index=s.material_pass_index, mist=s.mist,
             ao_distance=np.array(s.ao_distance if s.ao_distance is not None else DEFAULT_AO_DISTANCE),
+            world_lightgroup=np.array(int(s.world_lightgroup)),
             cryptomatte_names_json=np.array(json.dumps({"object_names": s.object_names, "asset_names": s.asset_names,
                                                         "material_names": s.material_names})),
             **({} if s.corner_colors is None else {"corner_colors": s.corner_colors}),
@@ -568,6 +577,7 @@ class SceneArrays:
                                                      "world_volume", "material_volume", "mesh_kinds",
                                                      "round_primitives") if name in z.files},
                        ao_distance=float(z["ao_distance"]) if "ao_distance" in z.files else None,
+                       world_lightgroup=int(z["world_lightgroup"]) if "world_lightgroup" in z.files else -1,
                        attribute_names=(json.loads(str(z["attribute_names_json"])) if "attribute_names_json" in z.files
                                         else None),
                        **(json.loads(str(z["cryptomatte_names_json"])) if "cryptomatte_names_json" in z.files

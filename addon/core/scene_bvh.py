@@ -18,6 +18,7 @@ from . import gpu_types as gt
 from . import motion
 from . import round_primitives as rp
 from .bvh import BVH, build_box_tree, build_bvh, _offset_refs
+from .lightgroups import INSTANCE_GROUP_MASK
 
 # A transformed instance's world box is widened by this much of its largest coordinate: the ray moved into object
 # space carries float32 rounding, so a hit on the mesh's boundary can lie a few ulps outside the exact box.
@@ -189,7 +190,7 @@ def _instance_records(rows, identity, roots, round_mesh=None):
         rec["to_object_" + name][:, :3] = inv[:, axis]
         rec["to_object_" + name][:, 3] = inv_t[:, axis]
     det = np.linalg.det(m[:, :3, :3]) if rows.size else np.zeros(0)
-    flags = rows["visibility"] & (gt.INSTANCE_VISIBLE_ALL | gt.INSTANCE_HOLDOUT)
+    flags = rows["visibility"] & (gt.INSTANCE_VISIBLE_ALL | gt.INSTANCE_HOLDOUT | INSTANCE_GROUP_MASK)
     flags = flags | np.where(identity, gt.INSTANCE_IDENTITY, 0) | np.where(det < 0, gt.INSTANCE_MIRRORED, 0)
     if round_mesh is not None and rows.size:
         flags = flags | np.where(round_mesh[rows["mesh"]], gt.INSTANCE_ROUND, 0)

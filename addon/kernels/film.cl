@@ -69,6 +69,7 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
                     light_pass_add(&light, i, c, d.xyz * T, light.shadow_light_glossy[s].xyz * T, d.w > 0.0f);
                 else /* a path whose first vertex scattered in a medium: w -2 that vertex's light, else -1 */
                     light_pass_volume(&light, i, c, d.w < -1.5f);
+                lightgroup_add(&light, i, (int)light.shadow_light_glossy[s].w - 1, c); /* its light's group */
             }
         }
 #else
@@ -80,6 +81,8 @@ __kernel void trace_shadow_rays(TRACE_SHADOW_RAYS_PARAMS)
                 float4 d = light.shadow_light_diffuse[s];
                 light_pass_add(&light, i, shadow_samples[s].contribution.xyz, d.xyz,
                                light.shadow_light_glossy[s].xyz, d.w > 0.0f);
+                lightgroup_add(&light, i, (int)light.shadow_light_glossy[s].w - 1,  /* its light's group */
+                               shadow_samples[s].contribution.xyz);
             }
         }
 #endif

@@ -153,6 +153,14 @@ typedef struct {
     __global float4 *volume_indirect; /* this sample's volume indirect light so far */
     __global float4 *emission; /* what the camera ray found emitting */
     __global float4 *environment; /* the world the camera ray found */
+    __global float4 *lightgroup_0; /* this sample's light from Light Group slot 0 */
+    __global float4 *lightgroup_1; /* this sample's light from Light Group slot 1 */
+    __global float4 *lightgroup_2; /* this sample's light from Light Group slot 2 */
+    __global float4 *lightgroup_3; /* this sample's light from Light Group slot 3 */
+    __global float4 *lightgroup_4; /* this sample's light from Light Group slot 4 */
+    __global float4 *lightgroup_5; /* this sample's light from Light Group slot 5 */
+    __global float4 *lightgroup_6; /* this sample's light from Light Group slot 6 */
+    __global float4 *lightgroup_7; /* this sample's light from Light Group slot 7 */
     __global float4 *light_diffuse_weight; /* the first bounce's diffuse share of the path weight (rgb) */
     __global float4 *light_glossy_weight; /* the first bounce's glossy share of the path weight (rgb) */
     __global float4 *shadow_light_diffuse; /* a shadow ray's diffuse part (rgb), w 1: direct light */
@@ -174,6 +182,14 @@ typedef struct {
     l.volume_indirect = (params->light_passes & 128) ? light_volume_indirect : 0;                 \
     l.emission = (params->light_passes & 256) ? light_emission : 0;                               \
     l.environment = (params->light_passes & 512) ? light_environment : 0;                         \
+    l.lightgroup_0 = (params->light_passes & 1024) ? light_lightgroup_0 : 0;                      \
+    l.lightgroup_1 = (params->light_passes & 2048) ? light_lightgroup_1 : 0;                      \
+    l.lightgroup_2 = (params->light_passes & 4096) ? light_lightgroup_2 : 0;                      \
+    l.lightgroup_3 = (params->light_passes & 8192) ? light_lightgroup_3 : 0;                      \
+    l.lightgroup_4 = (params->light_passes & 16384) ? light_lightgroup_4 : 0;                     \
+    l.lightgroup_5 = (params->light_passes & 32768) ? light_lightgroup_5 : 0;                     \
+    l.lightgroup_6 = (params->light_passes & 65536) ? light_lightgroup_6 : 0;                     \
+    l.lightgroup_7 = (params->light_passes & 131072) ? light_lightgroup_7 : 0;                    \
     l.light_diffuse_weight = params->light_passes ? (__global float4 *)light_diffuse_weight : 0;  \
     l.light_glossy_weight = params->light_passes ? (__global float4 *)light_glossy_weight : 0;    \
     l.shadow_light_diffuse = params->light_passes ? (__global float4 *)shadow_light_diffuse : 0;  \
@@ -191,7 +207,15 @@ typedef struct {
     if (params->light_passes & 64) film_volume_direct[pixel] += light_volume_direct[slot];                  \
     if (params->light_passes & 128) film_volume_indirect[pixel] += light_volume_indirect[slot];             \
     if (params->light_passes & 256) film_emission[pixel] += light_emission[slot];                           \
-    if (params->light_passes & 512) film_environment[pixel] += light_environment[slot];
+    if (params->light_passes & 512) film_environment[pixel] += light_environment[slot];                     \
+    if (params->light_passes & 1024) film_lightgroup_0[pixel] += light_lightgroup_0[slot];                  \
+    if (params->light_passes & 2048) film_lightgroup_1[pixel] += light_lightgroup_1[slot];                  \
+    if (params->light_passes & 4096) film_lightgroup_2[pixel] += light_lightgroup_2[slot];                  \
+    if (params->light_passes & 8192) film_lightgroup_3[pixel] += light_lightgroup_3[slot];                  \
+    if (params->light_passes & 16384) film_lightgroup_4[pixel] += light_lightgroup_4[slot];                 \
+    if (params->light_passes & 32768) film_lightgroup_5[pixel] += light_lightgroup_5[slot];                 \
+    if (params->light_passes & 65536) film_lightgroup_6[pixel] += light_lightgroup_6[slot];                 \
+    if (params->light_passes & 131072) film_lightgroup_7[pixel] += light_lightgroup_7[slot];
 
 /* generate_camera_rays */
 #define GENERATE_CAMERA_RAYS_PARAMS       \
@@ -354,6 +378,14 @@ typedef struct {
     __global float4 *light_volume_indirect,         \
     __global float4 *light_emission,                \
     __global float4 *light_environment,             \
+    __global float4 *light_lightgroup_0,            \
+    __global float4 *light_lightgroup_1,            \
+    __global float4 *light_lightgroup_2,            \
+    __global float4 *light_lightgroup_3,            \
+    __global float4 *light_lightgroup_4,            \
+    __global float4 *light_lightgroup_5,            \
+    __global float4 *light_lightgroup_6,            \
+    __global float4 *light_lightgroup_7,            \
     __global float4 *light_diffuse_weight,          \
     __global float4 *light_glossy_weight,           \
     __global float4 *shadow_light_diffuse,          \
@@ -405,6 +437,14 @@ typedef struct {
     __global float4 *light_volume_indirect,        \
     __global float4 *light_emission,               \
     __global float4 *light_environment,            \
+    __global float4 *light_lightgroup_0,           \
+    __global float4 *light_lightgroup_1,           \
+    __global float4 *light_lightgroup_2,           \
+    __global float4 *light_lightgroup_3,           \
+    __global float4 *light_lightgroup_4,           \
+    __global float4 *light_lightgroup_5,           \
+    __global float4 *light_lightgroup_6,           \
+    __global float4 *light_lightgroup_7,           \
     __global const float4 *light_diffuse_weight,   \
     __global const float4 *light_glossy_weight,    \
     __global const float4 *shadow_light_diffuse,   \
@@ -500,6 +540,14 @@ typedef struct {
     __global const float4 *light_volume_indirect,         \
     __global const float4 *light_emission,                \
     __global const float4 *light_environment,             \
+    __global const float4 *light_lightgroup_0,            \
+    __global const float4 *light_lightgroup_1,            \
+    __global const float4 *light_lightgroup_2,            \
+    __global const float4 *light_lightgroup_3,            \
+    __global const float4 *light_lightgroup_4,            \
+    __global const float4 *light_lightgroup_5,            \
+    __global const float4 *light_lightgroup_6,            \
+    __global const float4 *light_lightgroup_7,            \
     __global const uint *wave_samples,                    \
     __global float4 *film,                                \
     __global float4 *film_albedo,                         \
@@ -522,6 +570,14 @@ typedef struct {
     __global float4 *film_volume_indirect,                \
     __global float4 *film_emission,                       \
     __global float4 *film_environment,                    \
+    __global float4 *film_lightgroup_0,                   \
+    __global float4 *film_lightgroup_1,                   \
+    __global float4 *film_lightgroup_2,                   \
+    __global float4 *film_lightgroup_3,                   \
+    __global float4 *film_lightgroup_4,                   \
+    __global float4 *film_lightgroup_5,                   \
+    __global float4 *film_lightgroup_6,                   \
+    __global float4 *film_lightgroup_7,                   \
     __global float4 *film_ao,                             \
     __global float4 *film_aov_0,                          \
     __global float4 *film_aov_1,                          \

@@ -13,6 +13,30 @@
 /* Whether the render holds any light pass (its per-slot shares are there with every one). */
 inline bool light_passes_held(const LightPasses *l) { return l->light_diffuse_weight != 0; }
 
+/* Light Group slot k's per-slot sum (null where the render holds none: no such group, or k < 0, no group). */
+inline __global float4 *lightgroup_sum(const LightPasses *l, int k)
+{
+    switch (k) {
+    case 0: return l->lightgroup_0;
+    case 1: return l->lightgroup_1;
+    case 2: return l->lightgroup_2;
+    case 3: return l->lightgroup_3;
+    case 4: return l->lightgroup_4;
+    case 5: return l->lightgroup_5;
+    case 6: return l->lightgroup_6;
+    case 7: return l->lightgroup_7;
+    default: return 0;
+    }
+}
+
+/* c, added to the path's radiance, from a light, emitter or world of Light Group `group` (-1: none): into its
+ * pass, whatever the bounce (a Light Group pass is its group's share of Combined, as in Cycles). */
+inline void lightgroup_add(const LightPasses *l, int slot, int group, float3 c)
+{
+    __global float4 *to = lightgroup_sum(l, group);
+    if (to) to[slot] += (float4)(c, 0.0f);
+}
+
 /* A new sample in the slot: its sums start at zero. */
 inline void light_pass_clear(const LightPasses *l, int slot)
 {
@@ -27,6 +51,10 @@ inline void light_pass_clear(const LightPasses *l, int slot)
     if (l->volume_indirect) l->volume_indirect[slot] = z;
     if (l->emission) l->emission[slot] = z;
     if (l->environment) l->environment[slot] = z;
+    for (int k = 0; k < MAX_LIGHTGROUPS; ++k) {
+        __global float4 *g = lightgroup_sum(l, k);
+        if (g) g[slot] = z;
+    }
 }
 
 /* c, added to the path's radiance, of a path whose first vertex scattered in a medium: Volume Direct where it
@@ -53,12 +81,13 @@ inline void light_pass_add(const LightPasses *l, int slot, float3 c, float3 d, f
     }
 }
 
-/* c, what the ray of a path with `bounce` bounces found (emission, a light with a size, the world): the camera
- * ray's is Emission (Environment for the world); after that the first bounce's shares split it, direct where
- * that bounce's own ray found it. */
-inline void light_pass_found(const LightPasses *l, int slot, int bounce, float3 c, bool world)
+/* c, what the ray of a path with `bounce` bounces found (emission, a light with a size, the world) of Light Group
+ * `group` (-1: none, or split by the caller): the camera ray's is Emission (Environment for the world); after
+ * that the first bounce's shares split it, direct where that bounce's own ray found it. */
+inline void light_pass_found(const LightPasses *l, int slot, int bounce, float3 c, bool world, int group)
 {
     if (!light_passes_held(l)) return;
+    lightgroup_add(l, slot, group, c);
     if (bounce == 0) {
         __global float4 *to = world ? l->environment : l->emission;
         if (to) to[slot] += (float4)(c, 0.0f);

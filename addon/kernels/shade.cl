@@ -83,6 +83,38 @@ inline float3 lights_on_ray(__global const RenderParams *params, const SceneBuff
     return sum;
 }
 
+/* Light Groups: lights_on_ray's light again, each light's share into its group's pass (lightgroup_add), scaled
+ * as the clamp scaled their sum (`total`, what was added to the path: lights_on_ray's L times `throughput`,
+ * clamped). Only for renders that hold a Light Group pass, so the sum itself stays lights_on_ray's. */
+inline void lightgroup_lights_on_ray(__global const RenderParams *params, const SceneBuffers *scene,
+                                     const LightPasses *light, int slot, float3 origin, float4 receiver, float3 dir,
+                                     float tmax, float last_pdf, float3 throughput, float3 total)
+{
+    float3 sum = (float3)(0.0f);
+    float3 split[MAX_LIGHTGROUPS];
+    for (int g = 0; g < MAX_LIGHTGROUPS; ++g) split[g] = (float3)(0.0f);
+    __global const Light *lights = scene->lights;
+    bool camera_ray = !(last_pdf > 0.0f);
+    for (int k = 0; k < params->analytic_light_count; ++k) {
+        float3 L;
+        float pdf;
+        if (camera_ray && !(LIGHT_FLAGS(lights[k]) & LIGHT_VISIBLE_TO_CAMERA)) continue;
+        if (!hit_light(&lights[k], origin, dir, tmax, &L, &pdf)) continue;
+        float3 c = camera_ray ? L : L * power_heuristic(last_pdf, pdf * emitter_pick_probability(
+                                              params, scene->light_tree, scene->emitter_cdf, scene->emitters, k,
+                                              origin, receiver));
+        sum += c;
+        int group = LIGHT_LIGHTGROUP(&lights[k]);
+        if (group >= 0 && group < MAX_LIGHTGROUPS) split[group] += c;
+    }
+    /* the clamp scales the sum as a whole (clamp_contribution): each group takes its share of what was added */
+    float3 unclamped = throughput * sum;
+    float whole = fabs(unclamped.x) + fabs(unclamped.y) + fabs(unclamped.z);
+    float scale = whole > 0.0f ? (fabs(total.x) + fabs(total.y) + fabs(total.z)) / whole : 0.0f;
+    for (int g = 0; g < MAX_LIGHTGROUPS; ++g)
+        if (max3(fabs(split[g])) > 0.0f) lightgroup_add(light, slot, g, throughput * split[g] * scale);
+}
+
 /* Light Paths > Caustics, as Cycles, on the surface a path vertex evaluates and samples (light sample and bounce
  * alike): Filter Glossy blurs its microfacet lobes by the smallest pdf of the path's bounces so far, and after a
  * diffuse bounce the caustics turned off cut their lobes (kernels/bsdf.cl). Emission at the vertex stays. */
@@ -182,7 +214,7 @@ inline void shade_escaped(__global const RenderParams *params, __global const Ca
         float3 L = background_radiance(params, camera, scene, path, dir, path->bounce == 0);
         float3 c = clamp_contribution(params, throughput * L * weight, path->bounce - 1);
         path->radiance.xyz += c;
-        light_pass_found(light, slot, path->bounce, c, true);
+        light_pass_found(light, slot, path->bounce, c, true, params->world_lightgroup);
     }
     path->flags &= ~PATH_ALIVE;
 }
@@ -431,7 +463,7 @@ inline void add_emission(__global const RenderParams *params, const SceneBuffers
     float3 c = clamp_contribution(params, path->throughput.xyz * emission * (weight * sp->opaque_scale),
                                   path->bounce - 1);
     path->radiance.xyz += c;
-    light_pass_found(light, slot, path->bounce, c, false);
+    light_pass_found(light, slot, path->bounce, c, false, INSTANCE_LIGHTGROUP(scene->instances[hit->instance]));
 }
 
 /* World > Mist Pass at a hit: 0 before start, rising to 1 at start + depth with the falloff's exponent, of the
@@ -508,11 +540,11 @@ inline void write_first_hit_passes(__global const RenderParams *params, __global
 /* Next-event estimation: one light sample (the light tree or the distant group, chosen at p), its contribution
  * weighed by MIS against the bounce that could find the same light. Returns whether a shadow ray was written:
  * *shadow the ray (it stops short of the sampled point as seen from its offset origin), *contribution what
- * reaches the path if it is unoccluded. */
+ * reaches the path if it is unoccluded (rgb) and the sampled emitter's Light Group (w, -1: none). */
 inline bool next_event_estimation(__global const RenderParams *params, __global const Camera *camera,
                                   const SceneBuffers *scene, const PathState *path, const ShadingPoint *sp,
                                   const BsdfVertex *bv, float3 throughput, float4 receiver, int group, uint4 *rng,
-                                  Ray *shadow, float3 *contribution)
+                                  Ray *shadow, float4 *contribution)
 {
     if (params->emitter_count <= 0) return false;
     float3 p = sp->p, ns = sp->ns, ng = sp->ng;
@@ -581,7 +613,7 @@ inline bool next_event_estimation(__global const RenderParams *params, __global 
     }
     shadow->origin = (float4)(so, 0.0f);
     shadow->direction = (float4)(wi, reach * (1.0f - 1e-4f));
-    *contribution = c;
+    *contribution = (float4)(c, (float)EMITTER_LIGHTGROUP(*em));
     return true;
 }
 
@@ -891,9 +923,9 @@ inline bool subsurface_choose(const SceneBuffers *scene, const PathState *path, 
 
 /* A shadow ray's split into the light passes (shadow entry s of slot `slot`), which trace_shadow_rays adds if it
  * reaches its light: at the first hit by the BSDF's shares towards the light (direct light), later by the
- * first bounce's (indirect). */
+ * first bounce's (indirect); and its light's Light Group `group` (-1: none). */
 inline void light_pass_shadow(const LightPasses *light, int slot, int s, const PathState *path,
-                              const ShadingPoint *sp, const BsdfVertex *bv, float3 wi, float3 c)
+                              const ShadingPoint *sp, const BsdfVertex *bv, float3 wi, float3 c, int group)
 {
     if (!light_passes_held(light)) return;
     float3 diffuse, glossy;
@@ -906,7 +938,8 @@ inline void light_pass_shadow(const LightPasses *light, int slot, int s, const P
         glossy = light->light_glossy_weight[slot].xyz;
     }
     light->shadow_light_diffuse[s] = (float4)(c * diffuse, path->bounce == 0 ? 1.0f : 0.0f);
-    light->shadow_light_glossy[s] = (float4)(c * glossy, 0.0f);
+    /* w: its light's Light Group + 1 (0: none), which trace_shadow_rays adds it to */
+    light->shadow_light_glossy[s] = (float4)(c * glossy, (float)(group + 1));
 #if CLRT_FEATURE_VOLUME
     /* w -1: a path whose first vertex scattered in a medium, Volume Indirect (film.cl) */
     if (path->bounce > 0 && light->light_diffuse_weight[slot].w < 0.0f) light->shadow_light_diffuse[s].w = -1.0f;
@@ -971,7 +1004,7 @@ __kernel void shade(SHADE_PARAMS)
         if (max3(fabs(medium.emission)) > 0.0f) { /* emitted along the whole segment (medium_emission) */
             float3 c = clamp_contribution(params, entry * medium_emission(&medium, t1 - t0), path.bounce - 1);
             path.radiance.xyz += c;
-            light_pass_found(&light, i, path.bounce, c, false);
+            light_pass_found(&light, i, path.bounce, c, false, -1); /* in no Light Group (unsupported.py) */
         }
         if (params->analytic_light_count > 0) {
             float3 L = lights_on_volume_ray(params, &scene, ray.origin.xyz, path.light_normal, dir, t0,
@@ -979,7 +1012,7 @@ __kernel void shade(SHADE_PARAMS)
                                             sampled);
             float3 c = clamp_contribution(params, entry * L, path.bounce - 1);
             path.radiance.xyz += c;
-            light_pass_found(&light, i, path.bounce, c, false);
+            light_pass_found(&light, i, path.bounce, c, false, -1); /* in no Light Group (unsupported.py) */
         }
         if (scatters) {
             uint4 rng = rng_states[i];
@@ -1046,7 +1079,10 @@ __kernel void shade(SHADE_PARAMS)
                                  hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf);
         float3 c = clamp_contribution(params, path.throughput.xyz * L, path.bounce - 1);
         path.radiance.xyz += c;
-        light_pass_found(&light, i, path.bounce, c, false);
+        light_pass_found(&light, i, path.bounce, c, false, -1); /* by Light Group below */
+        if (params->lightgroups && light_passes_held(&light))
+            lightgroup_lights_on_ray(params, &scene, &light, i, ray.origin.xyz, path.light_normal, dir,
+                                     hit.prim < 0 ? CLRT_FAR : hit.t, last_pdf, path.throughput.xyz, c);
     }
 #endif
     if (hit.prim < 0) { /* escaped to the world */
@@ -1092,14 +1128,14 @@ __kernel void shade(SHADE_PARAMS)
         /* With split groups a bounce that reaches the world was the world's group's own choice. */
         float local_share = params->split_light_groups ? 0.0f : local_light_share(params, light_tree, sp.p, receiver);
         Ray shadow;
-        float3 c;
+        float4 c; /* rgb the light sample's contribution, w its Light Group */
         int split = params->split_light_groups;
         int shadows = 0; /* this vertex's shadow rays: slot i, then slot i + slot_count (film.cl) */
         if (next_event_estimation(params, camera, &scene, &path, &sp, &bv, throughput, receiver,
                                   split ? LIGHT_GROUP_LOCAL : LIGHT_GROUPS_MIXED, &rng, &shadow, &c)) {
             shadow_rays[i] = shadow;
-            shadow_samples[i].contribution = (float4)(c, 1.0f);
-            light_pass_shadow(&light, i, i, &path, &sp, &bv, shadow.direction.xyz, c);
+            shadow_samples[i].contribution = (float4)(c.xyz, 1.0f);
+            light_pass_shadow(&light, i, i, &path, &sp, &bv, shadow.direction.xyz, c.xyz, (int)c.w);
             shadows = 1;
         }
         if (split) {
@@ -1108,8 +1144,8 @@ __kernel void shade(SHADE_PARAMS)
                                       LIGHT_GROUP_DISTANT, &rng, &shadow, &c)) {
                 int s = i + shadows * params->slot_count;
                 shadow_rays[s] = shadow;
-                shadow_samples[s].contribution = (float4)(c, 0.0f);
-                light_pass_shadow(&light, i, s, &path, &sp, &bv, shadow.direction.xyz, c);
+                shadow_samples[s].contribution = (float4)(c.xyz, 0.0f);
+                light_pass_shadow(&light, i, s, &path, &sp, &bv, shadow.direction.xyz, c.xyz, (int)c.w);
                 shadows += 1;
             }
         }

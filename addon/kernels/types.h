@@ -68,6 +68,14 @@ typedef struct {
 #define INSTANCE_HOLDOUT 128       /* a holdout object (Object > Visibility > Holdout, or a collection's Holdout in
                                       the view layer): camera rays that hit it leave alpha 0 and no light, as
                                       Cycles' SD_OBJECT_HOLDOUT_MASK; other rays see it as it is */
+/* Light Groups (the view layer's, core/passes.py): the group of an instance's emission, of a light, of an
+ * emitter entry, stored as group + 1 (0: in no group) in LIGHTGROUP_BITS bits of their flags at these shifts. */
+#define MAX_LIGHTGROUPS 8
+#define LIGHTGROUP_BITS 15
+#define INSTANCE_LIGHTGROUP_SHIFT 8
+#define LIGHT_LIGHTGROUP_SHIFT 12
+#define EMITTER_LIGHTGROUP_SHIFT 8
+#define INSTANCE_LIGHTGROUP(inst) ((((inst).info.z) >> INSTANCE_LIGHTGROUP_SHIFT & LIGHTGROUP_BITS) - 1)
 
 /* One instance of a mesh: a leaf entry of the top-level BVH. The ray moves into object space with to_object
  * (the parameter t is the same in both spaces: the direction is transformed, not normalised); normals come back
@@ -119,7 +127,9 @@ typedef struct {
 } Emitter;
 
 /* The packed fields of Emitter, by name. */
-#define EMITTER_KIND(em) as_int((em).v0.w)        /* EMITTER_* */
+#define EMITTER_KIND(em) (as_int((em).v0.w) & 0xFF) /* EMITTER_* */
+/* the Light Group of its light, emissive triangle or world (-1: none) */
+#define EMITTER_LIGHTGROUP(em) ((as_int((em).v0.w) >> EMITTER_LIGHTGROUP_SHIFT & LIGHTGROUP_BITS) - 1)
 #define EMITTER_INDEX(em) as_int((em).e1.w)       /* a light's table index, a triangle's material */
 
 /* A node of the light tree over the local emitters: where they are, which way they emit and how much. */
@@ -588,6 +598,8 @@ typedef struct {
 #define LIGHT_SOFT_FALLOFF 0x200 /* point/spot with a radius: a disk facing the shading point (Blender's Soft
                                     Falloff, on by default, as Cycles renders it), else a sphere */
 #define LIGHT_TYPE(light) (as_int((light)->position.w) & LIGHT_TYPE_MASK)
+/* the light's Light Group (-1: none; bits from LIGHT_LIGHTGROUP_SHIFT on) */
+#define LIGHT_LIGHTGROUP(light) ((as_int((light)->position.w) >> LIGHT_LIGHTGROUP_SHIFT & LIGHTGROUP_BITS) - 1)
 
 /* The kinds' numbers (LIGHT_POINT, ...) are in light_kinds.h, generated from core/lights/<kind>.py. */
 
@@ -753,7 +765,11 @@ typedef struct {
     int aov_mask;         /* the Shader AOV slots the render holds, bit k slot k (0: shade evaluates no AOV) */
     float transparent_glass; /* Film > Transparent Glass (with a transparent film): the largest GGX alpha a refraction
                                 may have to keep the world behind transparent (Cycles' Roughness Threshold squared:
-                                the roughness at most the threshold); -1: off */ /* the struct's size stays a multiple of its float4 alignment, as the host's dtype */
+                                the roughness at most the threshold); -1: off */
+    int lightgroups;      /* Light Group passes the render holds (0: shade splits no light by group) */
+    int world_lightgroup; /* the world's Light Group slot (-1: none; core/lightgroups.py) */
+    int pad_lightgroups_0, pad_lightgroups_1; /* the struct's size stays a multiple of its float4 alignment, as the
+                                                 host's dtype */
 } RenderParams;
 
 /* Stochastic transparency's seed moves by this much per sample number (core/integrator.py ALPHA_SEED_SAMPLE_STRIDE:
