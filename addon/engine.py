@@ -35,6 +35,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, p.name, p.channels, p.chan_id, p.kind)
         for name, p in passes.aov_passes(renderlayer):  # the view layer's Shader AOVs, under their own names
             self.register_pass(scene, renderlayer, name, p.channels, p.chan_id, p.kind)
+        for name, p in passes.lightgroup_passes(renderlayer):  # Light Groups: "Combined_<group>", as Cycles
+            self.register_pass(scene, renderlayer, name, p.channels, p.chan_id, p.kind)
         if scene is not None and scene.clrt.use_denoising and renderlayer.clrt.use_denoising:
             self.register_pass(scene, renderlayer, NOISY_PASS, 4, "RGBA", 'COLOR')  # as Cycles' engine.py
 
@@ -69,9 +71,11 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
 
     @staticmethod
     def pass_names(depsgraph):
-        """The registry's names of the passes the view layer asks for, its Shader AOVs' slots included."""
+        """The registry's names of the passes the view layer asks for, its Shader AOVs' and Light Groups' slots
+        included."""
         return [p.name for p in passes.enabled_passes(depsgraph.view_layer)] + \
-            [p.name for _, p in passes.aov_passes(depsgraph.view_layer)]
+            [p.name for _, p in passes.aov_passes(depsgraph.view_layer)] + \
+            [p.name for _, p in passes.lightgroup_passes(depsgraph.view_layer)]
 
     def _empty_result(self, depsgraph):
         """Begin and end a (black) result: Blender 5.0 crashes writing a still after a render that made none."""
@@ -209,7 +213,8 @@ class CLRTRenderEngine(bpy.types.RenderEngine):
             f" ({arrays.triangle_count} triangles)"
         frame = BlenderFrame(self, depsgraph.view_layer.name, self.part,
                              cryptomatte_metadata(arrays, depsgraph.view_layer.name, self.pass_names(depsgraph)),
-                             {p.name: name for name, p in passes.aov_passes(depsgraph.view_layer)})
+                             {p.name: name for name, p in passes.aov_passes(depsgraph.view_layer) +
+                              passes.lightgroup_passes(depsgraph.view_layer)})
         report = session.render_frame(arrays, settings, tiles, self.pass_names(depsgraph), render_devices(), frame,
                                       fall_back=fall_back_on_memory(), what=what,
                                       denoising=denoise_settings(scene, depsgraph.view_layer))

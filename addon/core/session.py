@@ -141,7 +141,8 @@ def render_lock(device):
 def read_passes(film, wanted):
     """{pass name: (H, W, C) float32} of the passes asked for (Blender's names) and those always written
     (Combined), read back from the film as the pass registry (core/passes.py) says."""
-    return {p.name: film.read(p) for p in PASSES if (p.toggle is None and p.aov is None) or p.name in wanted}
+    return {p.name: film.read(p) for p in PASSES
+            if (p.toggle is None and p.aov is None and p.lightgroup is None) or p.name in wanted}
 
 
 def render_frame(scene, settings, tiles, passes, device, host, fall_back=True, what="Rendering", denoising=None):

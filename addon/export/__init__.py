@@ -9,7 +9,7 @@ import numpy as np
 from ..core import SceneArrays, light_table, visible_to_camera
 from ..core import gpu_types as gt
 from ..core import round_primitives as rp
-from ..core import passes
+from ..core import lightgroups, passes
 from ..core.errors import RenderCancelled
 from ..core.scene import instance_table
 from . import attributes, camera, lights, materials, meshes, round_geometry, textures, world
@@ -68,8 +68,17 @@ def _warn_unsupported_passes(view_layer, warn):
             owner = getattr(view_layer, group, None)
         if getattr(owner, attribute, False):
             warn(f"View layer {view_layer.name!r}: the {name} pass is not supported yet (not written)")
-    if len(getattr(view_layer, "lightgroups", ())):
-        warn(f"View layer {view_layer.name!r}: Light Groups are not supported yet (their passes are not written)")
+    kept, dropped = passes.view_layer_lightgroups(view_layer)
+    if dropped:
+        warn(f"View layer {view_layer.name!r}: CLRT renders the first {passes.MAX_LIGHTGROUPS} Light Groups; "
+             f"{', '.join(repr(n) for n in dropped)} left out (no pass; their lights are in no group)")
+
+
+def _lightgroup(owner, slots):
+    """The Light Group slot of an object or world (its lightgroup name in the view layer's list), else NO_GROUP:
+    a name the view layer lacks puts it in no group, as in Cycles."""
+    owner = getattr(owner, "original", owner)
+    return slots.get(getattr(owner, "lightgroup", "") or "", lightgroups.NO_GROUP)
 
 
 def _is_holdout(inst, obj, view_layer):
@@ -366,6 +375,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
     channels = attributes.AttributeChannels(
         lambda name: attributes.view_layer_rgba(depsgraph.scene, depsgraph.view_layer, name))
     _warn_unsupported_passes(depsgraph.view_layer, warn)
+    group_slots = passes.lightgroup_slots(depsgraph.view_layer)  # Light Groups: name -> slot
     aovs, dropped = passes.view_layer_aovs(depsgraph.view_layer)
     if dropped:
         warn(f"View layer {depsgraph.view_layer.name!r}: CLRT renders the first {passes.MAX_AOVS} Shader AOVs; "
@@ -388,7 +398,10 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
             rec = lights.light_record(obj.data, meshes.matrix_to_numpy(inst.matrix_world), warn, light_device,
                                       light_factors)
             if rec is not None:
-                light_records.append(visible_to_camera(rec, _visible_to_camera(obj)))
+                rec = lightgroups.light_in_group(visible_to_camera(rec, _visible_to_camera(obj)),
+                                                 _lightgroup(inst.parent if inst.is_instance and inst.parent
+                                                             else obj, group_slots))
+                light_records.append(rec)
             continue
         if obj.type not in meshes.GEOMETRY_TYPES:
             continue
@@ -399,6 +412,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
             continue
         if _is_holdout(inst, obj, depsgraph.view_layer):
             visibility |= gt.INSTANCE_HOLDOUT
+        visibility |= lightgroups.instance_flag(_lightgroup(obj, group_slots))  # its emission's group
         if getattr(obj, "is_shadow_catcher", False):
             warn(f"Object {obj.name!r}: Shadow Catcher is not supported yet (rendered as an ordinary object)")
         key = _mesh_key(inst, obj)
@@ -447,7 +461,12 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
         world_program=background.program, mist=world.export_mist(scene.world),
         ao_distance=world.export_ao_distance(scene.world),
         world_volume=world.export_world_volume(scene.world, warn),
+        world_lightgroup=_lightgroup(scene.world, group_slots) if scene.world is not None else lightgroups.NO_GROUP,
         textures=texture_table.textures)
+    if group_slots and (arrays.world_volume is not None or arrays.material_volume is not None):
+        warn(f"View layer {depsgraph.view_layer.name!r}: in a scene with a volume, Light Groups hold only the light "
+             "of light samples at surfaces and of emitters and the world that rays find; volume emission, light "
+             "scattered in a volume and lights with a size that rays pass are in no group")
     stats.triangles = arrays.triangle_count
     stats.instanced_triangles = geometry.instanced_triangles
     stats.lights = len(light_records)

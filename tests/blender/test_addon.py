@@ -412,7 +412,8 @@ def test_the_engine_writes_the_registry_passes(fresh, bpy_clrt, tmp_path):
         for full in names:
             _, name, letter = full.split(".")
             written[name] = written.get(name, "") + letter
-        expected = [p for p in passes.PASSES if p.aov is None and (on or p.toggle is None)]  # AOVs: test_aov
+        expected = [p for p in passes.PASSES if p.aov is None and p.lightgroup is None and  # test_aov, test_lightgroups
+                    (on or p.toggle is None)]
         # EXR stores a pass's channels in alphabetical order (RGBA as ABGR), so compare them as sets.
         assert {name: sorted(letters) for name, letters in written.items()} == \
             {p.name: sorted(p.chan_id) for p in expected}, (on, names)

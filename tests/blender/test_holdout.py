@@ -78,8 +78,8 @@ def test_holdout_matches_cycles(fresh, fac, transparent):
 
 
 def test_what_is_not_supported_yet_is_named(fresh):
-    """A shadow catcher object, the Vector and Shadow Catcher passes, Light Groups and a fifth Shader AOV render
-    without them, each named in the render report."""
+    """A shadow catcher object, the Vector and Shadow Catcher passes, a ninth Light Group and a fifth Shader AOV
+    render without them, each named in the render report."""
     import bpy
     from addon.engine import CLRTRenderEngine
     scene = holdout_scene(0.4, False)
@@ -87,12 +87,13 @@ def test_what_is_not_supported_yet_is_named(fresh):
     layer = scene.view_layers[0]
     layer.use_pass_vector = True
     layer.cycles.use_pass_shadow_catcher = True
-    layer.lightgroups.add()
+    for k in range(9):
+        layer.lightgroups.add(name=f"group{k}")
     for k in range(5):
         layer.aovs.add().name = f"aov{k}"
     scenes.configure(scene, "CLRT", 1, bounces=0)
     scene.render.resolution_x = scene.render.resolution_y = 8
     bpy.ops.render.render()
     warnings = CLRTRenderEngine.last_export[1].warnings
-    for said in ("'Floor': Shadow Catcher", "Vector pass", "Shadow Catcher pass", "Light Groups", "'aov4' left out"):
+    for said in ("'Floor': Shadow Catcher", "Vector pass", "Shadow Catcher pass", "'group8' left out", "'aov4' left out"):
         assert any(said in w for w in warnings), (said, warnings)
