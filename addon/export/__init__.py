@@ -399,8 +399,7 @@ def export_scene(depsgraph, camera_object=None, cancelled=None, mesh_cache=None,
                                       light_factors)
             if rec is not None:
                 rec = lightgroups.light_in_group(visible_to_camera(rec, _visible_to_camera(obj)),
-                                                 _lightgroup(inst.parent if inst.is_instance and inst.parent
-                                                             else obj, group_slots))
+                                                 _lightgroup(obj, group_slots))
                 light_records.append(rec)
             continue
         if obj.type not in meshes.GEOMETRY_TYPES:

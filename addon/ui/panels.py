@@ -224,6 +224,45 @@ class CLRT_PT_passes(CLRTPanel, bpy.types.Panel):
         buttons.operator("scene.view_layer_remove_aov", icon='REMOVE', text="")
         if view_layer.active_aov is not None:
             layout.prop(view_layer.active_aov, "type")
+        # Light Groups: Blender's own list and operators (objects, lights and the world name theirs); each one a
+        # "Combined_<name>" pass
+        layout.label(text="Light Groups")
+        row = layout.row()
+        row.template_list("UI_UL_list", "clrt_lightgroups", view_layer, "lightgroups", view_layer,
+                          "active_lightgroup_index", rows=2)
+        buttons = row.column(align=True)
+        buttons.operator("scene.view_layer_add_lightgroup", icon='ADD', text="")
+        buttons.operator("scene.view_layer_remove_lightgroup", icon='REMOVE', text="")
+
+
+class CLRT_PT_object_lightgroup(CLRTPanel, bpy.types.Panel):
+    """The object's (or light's) Light Group, from the view layer's list, where Cycles shows it."""
+    bl_label = "Light Group"
+    bl_context = "object"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES and getattr(context, "object", None) is not None
+
+    def draw(self, context):
+        self.property_layout().prop_search(context.object, "lightgroup", context.view_layer, "lightgroups",
+                                           text="Light Group", results_are_suggestions=True)
+
+
+class CLRT_PT_world_lightgroup(CLRTPanel, bpy.types.Panel):
+    """The world's Light Group, from the view layer's list, where Cycles shows it."""
+    bl_label = "Light Group"
+    bl_context = "world"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES and context.scene.world is not None
+
+    def draw(self, context):
+        self.property_layout().prop_search(context.scene.world, "lightgroup", context.view_layer, "lightgroups",
+                                           text="Light Group", results_are_suggestions=True)
 
 
 class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):
@@ -251,7 +290,8 @@ class CLRT_PT_material_settings(CLRTPanel, bpy.types.Panel):
 CLASSES = (CLRT_PT_sampling, CLRT_PT_sampling_denoise, CLRT_PT_sampling_viewport, CLRT_PT_light_paths,
            CLRT_PT_light_paths_caustics, CLRT_PT_film, CLRT_PT_motion_blur, CLRT_PT_motion_blur_curve,
            CLRT_PT_performance,
-           CLRT_PT_device, CLRT_PT_passes, CLRT_PT_material_settings)
+           CLRT_PT_device, CLRT_PT_passes, CLRT_PT_object_lightgroup, CLRT_PT_world_lightgroup,
+           CLRT_PT_material_settings)
 
 
 def register():

@@ -327,6 +327,11 @@ class _RecordingLayout:
         assert name in data.bl_rna.properties, f"{type(data).__name__} has no property {name!r}"
         self.props.append(name)
 
+    def prop_search(self, data, name, search_data, search_name, **_):
+        # (Object / World > Light Group) a real string property, searched in a real collection
+        self.prop(data, name)
+        self.prop(search_data, search_name)
+
     def row(self, **_):
         return self
 

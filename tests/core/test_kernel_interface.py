@@ -97,10 +97,11 @@ def test_slot_bytes_follow_the_size_rules():
     normal, position, UV (float4), depth, pass indices (float2), mist and the three Cryptomatte ids (float), the
     light passes' three colours, ten sums (Volume Direct / Indirect among them) and the first bounce's two
     shares (float4) and each shadow ray's two splits (float4), the Ambient Occlusion value (float4) and its ray
-    (Ray, held with it), the Shader AOV slots' values (float4); split light groups add a second shadow ray, sample
+    (Ray, held with it), the Shader AOV slots' values (float4), the Light Group slots' sums (float4, light
+    passes: held with the others); split light groups add a second shadow ray, sample
     and split. Without a light pass asked for, none of the light passes' buffers."""
     from addon.core import gpu_types as gt
-    light = 3 * 16 + 10 * 16 + 2 * 16 + 2 * 16
+    light = 3 * 16 + 10 * 16 + 2 * 16 + 2 * 16 + gt.MAX_LIGHTGROUPS * 16
     ao = 16 + gt.RAY.itemsize
     aovs = gt.MAX_AOVS * 16  # the Shader AOV slots' values (float4)
     by_hand = ao + aovs + (2 * gt.RAY.itemsize + gt.HIT.itemsize + gt.PATH_STATE.itemsize + gt.SHADOW_SAMPLE.itemsize

@@ -38,7 +38,7 @@ def test_groups_and_the_ungrouped_rest_add_up_to_combined(device):
     with the point and spot lights in groups 0 and 1, the rest in none; the second with the sun, area light,
     emissive quad and world in groups 2, 3, 4 and 5, the point and spot in none. Per pixel in float64, the first's
     groups 0-1 plus the second's 2-5 (the first's ungrouped rest) equal Combined's rgb sums, the same in both
-    renders, within float32 rounding of the sums (measured worst 3.6e-7 of the pixel's largest part; 2e-6
+    renders, within float32 rounding of the sums (measured worst 2.4e-7 of the pixel's largest part; 2e-6
     allowed); every group has light, and a slot no emitter names stays 0 exactly."""
     first = Renderer(grouped([0, 1, NO_GROUP, NO_GROUP], NO_GROUP, NO_GROUP), device).render(
         RenderSettings(**SETTINGS))
@@ -62,7 +62,7 @@ def test_a_point_light_group_over_a_plane(device):
     group 0, a constant world in no group (left to the bounces: the light sample always picks the light). Group 0
     at a pixel over the plane point x is the closed form a / pi x I cos(theta) / d^2 (the light sample of a delta
     light is exact; nothing else reflects), Group 1 (no emitter) is 0, and Combined minus group 0 is the world's
-    a x world (exact for a constant world). Measured: within 1e-6 relative (pixel centres: filter width 1e-4);
+    a x world (exact for a constant world). Measured: within 4.2e-7 relative (pixel centres: filter width 1e-4);
     1e-4 allowed."""
     albedo, world = np.array([0.7, 0.5, 0.3]), np.array([0.05, 0.1, 0.2])
     lights = [((0.3, -0.2, 1.5), (20.0, 16.0, 12.0))]
@@ -86,8 +86,25 @@ def test_a_point_light_group_over_a_plane(device):
         cos = to[..., 2] / np.sqrt(d2)
         expect = albedo / np.pi * np.asarray(intensity) * (cos / d2)[..., None]
         got = film.read(f"Light Group {k}").astype(np.float64)
+        print(f"group {k}: worst relative error {np.abs(got / expect - 1).max():.3g}")
         np.testing.assert_allclose(got, expect, rtol=1e-4)
         groups.append(got)
     np.testing.assert_array_equal(film.read("Light Group 1"), 0.0)
     rest = film.read_combined()[..., :3] - groups[0]
     np.testing.assert_allclose(rest, np.broadcast_to(albedo * world, rest.shape), rtol=1e-4, atol=1e-6)
+
+
+def test_the_view_layer_list_picks_the_group_passes():
+    """The first MAX_LIGHTGROUPS named groups, in the list's order, become "Combined_<name>" passes of slots 0, 1,
+    ...; the rest are reported (export), a name no group has puts its owner in none; only the held slots' sums
+    are allocated, and no toggle turns a group pass on."""
+    from types import SimpleNamespace
+    names = [f"g{k}" for k in range(P.MAX_LIGHTGROUPS + 2)]
+    layer = SimpleNamespace(lightgroups=[SimpleNamespace(name=n) for n in names[:3] + [""] + names[3:]])
+    kept, dropped = P.view_layer_lightgroups(layer)
+    assert kept == names[:P.MAX_LIGHTGROUPS] and dropped == names[P.MAX_LIGHTGROUPS:]
+    assert [(name, p.name) for name, p in P.lightgroup_passes(layer)] == \
+        [(f"Combined_g{k}", f"Light Group {k}") for k in range(P.MAX_LIGHTGROUPS)]
+    assert P.lightgroup_slots(layer).get("g9", NO_GROUP) == NO_GROUP
+    assert [b.name for b in P.held_buffers(["Light Group 2"])] == ["combined", "lightgroup_2"]
+    assert not any(P.is_enabled(p, SimpleNamespace()) for p in P.PASSES if p.lightgroup is not None)

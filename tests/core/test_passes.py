@@ -131,7 +131,7 @@ def test_the_view_layer_toggles_pick_the_passes():
     assert [p.name for p in P.enabled_passes(view_layer(**{"Denoising Albedo": True, "Depth": True}))] == \
         ["Combined", "Depth", "Denoising Albedo"]
     everything = view_layer(depth=16, **{p.name: True for p in P.PASSES})
-    assert P.enabled_passes(everything) == [p for p in P.PASSES if p.aov is None]  # AOVs: the view layer's list
+    assert P.enabled_passes(everything) == [p for p in P.PASSES if p.aov is None and p.lightgroup is None]  # lists
     # Cryptomatte Levels: two per pass, rounded up (Cycles), one toggle for all of a kind's passes
     for depth, count in ((6, 3), (5, 3), (2, 1), (1, 1), (16, 8), (32, 8)):
         layer = view_layer(depth=depth, CryptoObject00=True)
