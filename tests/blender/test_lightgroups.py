@@ -70,3 +70,24 @@ def test_light_groups_match_cycles(fresh):
         assert abs(ours - theirs) <= 0.03 * theirs + noise, lines[-1]
         assert not failures, f"{name}: {failures}"
     print("\n" + "\n".join(lines))
+
+
+def test_what_light_groups_leave_out_is_named(fresh):
+    """A world volume in a scene with Light Groups: the render report says which light is in no group there; a
+    group name the view layer lacks puts its object in none, without a warning (as Cycles)."""
+    import bpy
+    from addon.engine import CLRTRenderEngine
+    scene = lightgroup_scene()
+    bpy.data.objects["Lamp"].lightgroup = "no such group"
+    tree = scene.world.node_tree
+    scatter = tree.nodes.new("ShaderNodeVolumeScatter")
+    scatter.inputs["Density"].default_value = 0.01
+    tree.links.new(scatter.outputs[0], tree.nodes["World Output"].inputs["Volume"])
+    scenes.configure(scene, "CLRT", 1, bounces=1)
+    scene.render.resolution_x = scene.render.resolution_y = 8
+    bpy.ops.render.render()
+    warnings = CLRTRenderEngine.last_export[1].warnings
+    assert any("Light Groups hold only" in w for w in warnings), warnings
+    assert not any("no such group" in w for w in warnings), warnings
+    lamp = [i for i, name in enumerate(CLRTRenderEngine.last_export[0].object_names or []) if name == "Lamp"]
+    assert lamp and not CLRTRenderEngine.last_export[0].instances["visibility"][lamp[0]] >> 8 & 15, lamp
