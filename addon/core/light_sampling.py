@@ -44,6 +44,7 @@ import numpy as np
 from . import gpu_types as gt
 from .environment import mean_color
 from .lights import DISTANT_TYPES, TREE_KINDS
+from .materials import emission_under_layers
 
 MAX_TREE_DEPTH = 31  # trails are 32-bit
 LIGHT_GROUPS_ENV = "CLRT_LIGHT_GROUPS"  # "mixed": one light sample from either group even where both exist
@@ -239,6 +240,8 @@ def instance_emissive_triangles(scene, first_entry):
     n = tris.shape[0]
     table, slots, meshes = scene.instances, scene.material_slots, scene.meshes
     emits = _importance(scene.material_emission) > 0  # negative emission subtracts: sampled by its magnitude
+    if scene.closures is not None:  # emission seen through a coat or sheen depends on the view: found by rays only
+        emits &= ~emission_under_layers(scene.closures)
     rank = np.full(n, -1, np.int32)
     first = np.full(table.shape[0], -1, np.int32)
     candidates = {}

@@ -97,6 +97,10 @@ class Closure:
     # Multiscatter GGX (Blender's default distribution): the microfacet lobes get Cycles' energy compensation
     # (kernels/multiscatter.cl), so rough metals and glass keep the energy single scattering loses. Record: weight.w = 1.
     multiscatter: bool = False
+    # The material's whole emission is this Principled closure's own, seen through its coat and sheen: as Cycles,
+    # the kernels scale it by what those layers let through towards the viewer (kernels/shade.cl
+    # emission_through_layers; Material.info.w). Such an emission is found by rays only (not light-sampled).
+    emits_under_layers: bool = False
 
     def record(self):
         rec = np.zeros((), gt.CLOSURE)
@@ -133,6 +137,12 @@ def has_sheen(closure, program=None, index=0):
     if closure.kind == "sheen" or closure.sheen_weight > 0.0:
         return True
     return program is not None and "sheen_weight" in program.bindings.get(index, {})
+
+
+def emission_under_layers(closures):
+    """(M,) bool: whether each material's emission is seen through a closure's coat and sheen
+    (Closure.emits_under_layers), so that it depends on the view and light sampling leaves it out."""
+    return np.asarray([any(c.emits_under_layers for c in entries) for entries in closures], bool)
 
 
 def has_coat_normal(program):
@@ -226,6 +236,8 @@ def pack_materials(closures, emission, programs=None, pass_index=None):
         flags = (gt.MATERIAL_MAY_BE_TRANSPARENT if any(c.kind == "transparent" for c in entries) else 0) | \
             (gt.MATERIAL_HAS_HOLDOUT if any(c.kind == "holdout" for c in entries) else 0)
         materials["closures"][m] = (len(records), len(entries), flags, starts[m])
+        layered = [k for k, c in enumerate(entries) if c.emits_under_layers]
+        materials["info"][m, 3] = len(records) + layered[0] if layered else -1
         for k, c in enumerate(entries):
             rec = c.record()
             if program is not None:

@@ -121,6 +121,8 @@ class _TreeWalk:
         self.graph = GraphCompiler(textures, note=self.graph_problem, attributes=attributes)
         self.pending = {}  # closure input (core.svm.INPUTS name, or emission_*/fac) -> program Value
         self.emission_terms = []  # program Values (rgb) added to the emission
+        # what added each term of the emission: the Principled closure whose coat and sheen cover it, else None
+        self.emission_sources = []
 
     # --- problems ------------------------------------------------------------------------------------------
     def note(self, message):
@@ -278,8 +280,11 @@ class _TreeWalk:
                 self.graph.b.bind(index, "weight", weight.program)
         return closure
 
-    def add_emission(self, radiance, weight, node, procedural=None):
-        """Add weight x radiance to the emission; `procedural`: a program Value that replaces radiance."""
+    def add_emission(self, radiance, weight, node, procedural=None, layers=None):
+        """Add weight x radiance to the emission; `procedural`: a program Value that replaces radiance; `layers`:
+        the Principled closure whose coat and sheen the emission is seen through (None: nothing covers it)."""
+        if procedural is not None or np.asarray(radiance, np.float64).any():
+            self.emission_sources.append(layers)
         if procedural is not None or weight.program is not None:
             b = self.graph.b
             term = procedural if procedural is not None else b.const(np.asarray(radiance, np.float64))
@@ -550,14 +555,19 @@ class _TreeWalk:
         emission_strength = self.value(node, "Emission Strength", 0.0, slot="emission_strength")[0]
         procedural_emission = self.procedural_emission(emission_color, emission_strength)
 
+        # Cycles scales the Principled emission by what its sheen and coat let through (emission_through_layers)
+        layered = (closure.coat_weight > 0.0 or closure.sheen_weight > 0.0
+                   or bool(self.pending.keys() & {"coat_weight", "sheen_weight"}))
         alpha = float(np.clip(alpha, 0.0, 1.0))
         transparent_weight, surface_weight, textured = self.split(
             weight, alpha, alpha_texture, node, "a textured Alpha under a textured factor", "Alpha")
-        if textured or surface_weight.value > 0.0:
+        added = textured or surface_weight.value > 0.0
+        if added:
             self.add_closure(closure, surface_weight)
         if textured or alpha < 1.0:
             self.add_closure(Closure(kind="transparent"), transparent_weight)
-        self.add_emission(emission_color * emission_strength, surface_weight, node, procedural_emission)
+        self.add_emission(emission_color * emission_strength, surface_weight, node, procedural_emission,
+                          layers=closure if layered and added else None)
 
     # --- the material ----------------------------------------------------------------------------------------
     def run(self):
@@ -585,6 +595,7 @@ class _TreeWalk:
         if out is not None and "Displacement" in out.inputs and linked_node(out.inputs["Displacement"]) is not None:
             self.note("the Material Output's Displacement is not supported (ignored)")
         self.aov_outputs(material.node_tree)
+        self.cover_emission()
         shaded = [c for c in result.closures if c.kind not in ("transparent", "holdout")]
         total = sum(c.weight for c in shaded)
         result.albedo = (sum(np.asarray(c.base_color) * c.weight for c in shaded) / total if total > 0
@@ -615,6 +626,17 @@ class _TreeWalk:
                 own = socket_value(socket)
                 value = b.const(float(own) if kind == "VALUE" else np.asarray(own, np.float64)[:3])
             b.bind_aov(slot, value)
+
+    def cover_emission(self):
+        """Mark the Principled closure whose coat and sheen the material's emission is seen through. The kernels
+        attenuate a material's emission as one: where it also has other emission (an Emission shader, another
+        Principled BSDF), its coat and sheen leave the emission unattenuated, with a warning."""
+        sources = self.emission_sources
+        if len(sources) == 1 and sources[0] is not None:
+            sources[0].emits_under_layers = True
+        elif any(s is not None for s in sources):
+            self.note("the emission of a Principled BSDF with a coat or sheen is not attenuated by them where the "
+                      "material has other emission too (Cycles attenuates it)")
 
     def finish_program(self):
         """Encode the material's program, if any input is procedural; the constant emission then joins the

@@ -291,6 +291,35 @@ inline float3 closure_tangent(__global const Closure *c, const Instance *inst,
     return instance_normal_to_world(inst, t);
 }
 
+/* What reaches the viewer wo of the emission of a Principled BSDF under its coat and sheen (Material.info.w names
+ * the closure c; export/materials.py marks it only where the material's whole emission is that closure's): Cycles'
+ * svm_node_closure_principled scales the emission by the weight left after its layers, the sheen's
+ * 1 - max(albedo at wo), the coat's 1 - its albedo at wo (not where Caustics cut the coat's lobe) and the Coat
+ * Tint's path-length absorption, the very factors that scale the base below them (bsdf.cl surface_lobes). The
+ * closure is built as the picked one is (textures, the program's inputs and normals, Caustics). */
+inline float3 emission_through_layers(__global const RenderParams *params, const PathState *path,
+                                      __global const Closure *c, __global const TextureInfo *textures,
+                                      __global const float4 *texels, const float4 *program_reg,
+                                      const ShadingPoint *sp, float handedness, float3 wo)
+{
+    Surface s = textured_surface(c, textures, texels, sp->uv);
+    if (program_reg) svm_apply_surface(c, program_reg, &s);
+    float3 n = mapped_normal(c, &sp->sh, handedness, textures, texels, sp->uv, sp->ns);
+    if (program_reg) {
+        n = svm_normal(c, program_reg, n, sp->ng);
+#if CLRT_FEATURE_COAT_NORMAL
+        s.coat_normal = svm_coat_normal(c, program_reg, sp->ng);
+#endif
+    }
+    filter_light_path(params, path, &s);
+    BsdfVertex v = bsdf_vertex(&s, n, wo);
+    float3 f = v.lobes.coat_below * v.lobes.below_tint;
+#if CLRT_FEATURE_SHEEN
+    if (!s.sheen_bsdf) f *= clamp(1.0f - max3(v.lobes.sheen), 0.0f, 1.0f);
+#endif
+    return f;
+}
+
 /* The hit's shading point: material (its shader program run here, if it has one), the closure picked with the
  * bounce's first random number (sampler set 0), two-sided normals, the normal map, the Light Paths > Caustics
  * filters. */
@@ -366,6 +395,10 @@ inline ShadingPoint shading_point(__global const RenderParams *params, __global 
         if (er >= 0) sp.emission = reg[er % SVM_REGISTERS].xyz; /* signed: negative emission subtracts */
     }
     const float4 *program_reg = program >= 0 ? reg : 0;
+    int layered = mat->info.w; /* the closure whose coat and sheen cover the emission (-1: none; Material.info) */
+    if (layered >= 0 && max3(fabs(sp.emission)) > 0.0f)
+        sp.emission *= emission_through_layers(params, path, &closures[layered], textures, texels, program_reg, &sp,
+                                               handedness, -normalize(dir));
     if (path->bounce == 0 && params->aov_mask) { /* Shader AOVs: the program's values, by Material.info.z */
         int packed = mat->info.z;
         for (int k = 0; k < MAX_AOVS; ++k) {

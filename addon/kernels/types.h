@@ -147,7 +147,9 @@ typedef struct {
                          material's shader program in the program buffer (-1: no program) */
     int4 info;        /* x: the material's pass index (Material Index pass), y: MATERIAL_VOLUME* flags, z: the
                          registers of its program's AOV Output values, byte k AOV slot k's (SVM_UNBOUND: none; Shader
-                         AOVs, shade.cl), w: unused */
+                         AOVs, shade.cl), w: the closure (its record index) whose coat and sheen the whole
+                         emission is seen through, as Cycles attenuates a Principled BSDF's emission by its layers
+                         (shade.cl emission_through_layers; such a material is left out of light sampling); -1: none */
 } Material;
 
 /* Shader AOVs (the view layer's AOVs, core/passes.py): the first MAX_AOVS of them get a film buffer each. */
