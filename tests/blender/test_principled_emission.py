@@ -8,8 +8,11 @@ itself, so each pixel is the emission it sends to the camera); the image is cut 
 (tests/blender/test_principled_furnace.py) and each ring's mean compared with Cycles' render in the same run.
 
 Tolerance: SIGMAS standard deviations of both engines' noise (two seeds each; only the pixel filter's mix of the
-sphere's rim with the black world is noisy here) plus SYSTEMATIC. Unattenuated (CLRT before this), the emission of
-a sphere under a full coat and sheen was up to 1.3-2x Cycles' (see the test's docstring for the measured numbers).
+sphere's rim with the black world is noisy here) plus SYSTEMATIC, 1%. Measured: rings mu 0.3-1 within 0.22% of
+Cycles in every case; the rim ring (mu 0.15-0.3) 2.8-4.3% darker in every case, the plain emission (no coat, no
+sheen) included (0.957 of Cycles: the silhouette's pixel coverage, not the layers), inside its 5-sigma bound.
+Unattenuated (CLRT before this), a white coat of weight 1 was 1.04-1.07x Cycles (mu 1 to 0.5), coat and sheen
+1.07-2.26x, the orange Coat Tint 1.16-11.5x in blue.
 """
 
 import numpy as np
