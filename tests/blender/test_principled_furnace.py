@@ -87,6 +87,7 @@ def furnace_sphere(make_material, roughness):
     background.inputs["Color"].default_value = (1, 1, 1, 1)
     background.inputs["Strength"].default_value = 1.0
     scene.cycles.blur_glossy = 0.0
+    scene.clrt.blur_glossy = 0.0  # both engines alike (CLRT's own default is Cycles' 1: test_glass_furnace.py)
     bpy.ops.mesh.primitive_uv_sphere_add(segments=128, ring_count=64, radius=1.0)
     obj = bpy.context.object
     obj.data.shade_smooth()
