@@ -277,7 +277,9 @@ def instance_emissive_triangles(scene, first_entry):
         material = own[scene.material_ids[tri_index]]
         area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
         parts_v.append(t)
-        parts_power.append(2 * np.pi * _importance(scene.material_emission[material]) * area)
+        # a triangle whose material here does not emit (or emits through a coat or sheen) is never picked
+        parts_power.append(np.where(emits[material], 2 * np.pi * _importance(scene.material_emission[material]) * area,
+                                    0.0))
         parts_material.append(material)
         first[i] = offset
         offset += tri_index.size
