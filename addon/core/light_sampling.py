@@ -45,6 +45,7 @@ from . import gpu_types as gt
 from .environment import mean_color
 from .lightgroups import NO_GROUP, group_bits, instance_groups, light_groups
 from .lights import DISTANT_TYPES, TREE_KINDS
+from .materials import emission_under_layers
 
 MAX_TREE_DEPTH = 31  # trails are 32-bit
 LIGHT_GROUPS_ENV = "CLRT_LIGHT_GROUPS"  # "mixed": one light sample from either group even where both exist
@@ -240,6 +241,8 @@ def instance_emissive_triangles(scene, first_entry):
     n = tris.shape[0]
     table, slots, meshes = scene.instances, scene.material_slots, scene.meshes
     emits = _importance(scene.material_emission) > 0  # negative emission subtracts: sampled by its magnitude
+    if scene.closures is not None:  # emission seen through a coat or sheen depends on the view: found by rays only
+        emits &= ~emission_under_layers(scene.closures)
     rank = np.full(n, -1, np.int32)
     first = np.full(table.shape[0], -1, np.int32)
     candidates = {}
@@ -275,7 +278,9 @@ def instance_emissive_triangles(scene, first_entry):
         material = own[scene.material_ids[tri_index]]
         area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
         parts_v.append(t)
-        parts_power.append(2 * np.pi * _importance(scene.material_emission[material]) * area)
+        # a triangle whose material here does not emit (or emits through a coat or sheen) is never picked
+        parts_power.append(np.where(emits[material], 2 * np.pi * _importance(scene.material_emission[material]) * area,
+                                    0.0))
         parts_material.append(material)
         parts_group.append(np.full(tri_index.size, instance_groups(row["visibility"]), np.int32))
         first[i] = offset
