@@ -239,9 +239,12 @@ def source():
 #define GGX_LAYER_ROUGH_LO {_c_float(np.sqrt(MIN_ALPHA))}
 
 """
-    body = "\n".join(_c_array(name, t[name]) for name in
-                     ("GGX_E", "GGX_EAVG", "GGX_GLASS_E", "GGX_GLASS_EAVG", "GGX_GLASS_INV_E", "GGX_GLASS_INV_EAVG",
-                      "GGX_LAYER_S"))
+    # The glass tables (34 KiB) only in builds with CLRT_FEATURE_GLASS_TABLES (core/constant_tables.py: the host
+    # leaves them out where a device's 64 KiB of __constant memory cannot hold them beside the others)
+    glass = "\n".join(_c_array(name, t[name]) for name in
+                      ("GGX_GLASS_E", "GGX_GLASS_EAVG", "GGX_GLASS_INV_E", "GGX_GLASS_INV_EAVG"))
+    body = "\n".join(_c_array(name, t[name]) for name in ("GGX_E", "GGX_EAVG")) + \
+        "\n#if CLRT_FEATURE_GLASS_TABLES\n" + glass + "#endif\n\n" + _c_array("GGX_LAYER_S", t["GGX_LAYER_S"])
     return head + body + "\n#endif\n"
 
 

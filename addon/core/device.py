@@ -322,6 +322,14 @@ class Device:
         return self.info.name
 
     @property
+    def max_constant_bytes(self):
+        """The __constant memory a program may hold (NVIDIA: 64 KiB; core/constant_tables.py)."""
+        try:
+            return int(self.device.max_constant_buffer_size)
+        except Exception:  # a driver that does not say: the least OpenCL guarantees
+            return 64 * 1024
+
+    @property
     def is_pocl(self):
         """PoCL, the CPU driver, which calls builtins and non-forced inline functions out of line."""
         return "portable computing language" in self.device.platform.name.lower()

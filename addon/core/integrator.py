@@ -339,9 +339,11 @@ class SceneOnDevice:
         programs = self.scene.programs
         uses = self.scene.world_program is not None or (programs is not None and any(p is not None for p in programs))
         self.has_volumes = self.scene.has_volumes
+        self.notes = []  # what the device leaves out of this scene's build (the render report's warnings)
         self.kernel_program = program_for(self.device, self.scene_bvh, shader_programs=uses, motion=self.moves,
                                           volumes=self.has_volumes, subsurface=self.scene.has_subsurface,
-                                          sheen=self.scene.has_sheen, coat_normal=self.scene.has_coat_normal)
+                                          sheen=self.scene.has_sheen, coat_normal=self.scene.has_coat_normal,
+                                          thin_film=self.scene.has_thin_film, notes=self.notes)
         self.kernels = self.device.kernels(self.kernel_program)
 
     def _upload_shading(self):

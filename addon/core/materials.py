@@ -145,6 +145,14 @@ def emission_under_layers(closures):
     return np.asarray([any(c.emits_under_layers for c in entries) for entries in closures], bool)
 
 
+def has_thin_film(closure, program=None, index=0):
+    """Whether a closure may have a Thin Film (the kernels are then built with CLRT_FEATURE_THIN_FILM): a Thickness
+    above 0 (the kernel's own cutoff, THIN_FILM_CUTOFF, decides the rest), or one its material's program computes."""
+    if closure.thin_film_thickness > 0.0:
+        return True
+    return program is not None and "thin_film_thickness" in program.bindings.get(index, {})
+
+
 def has_coat_normal(program):
     """Whether a material's program (core.svm.Program or None) computes a Coat Normal for any closure (the kernels
     are then built with CLRT_FEATURE_COAT_NORMAL)."""

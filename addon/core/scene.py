@@ -367,6 +367,15 @@ class SceneArrays:
                    for k, c in enumerate(entries))
 
     @property
+    def has_thin_film(self):
+        """Whether any closure may have a Thin Film (the kernels then build with CLRT_FEATURE_THIN_FILM): a Thin
+        Film Thickness above the cutoff, or one a shader program computes; on a normalized scene."""
+        from .materials import has_thin_film
+        programs = self.programs or [None] * len(self.closures or [])
+        return any(has_thin_film(c, program, k) for entries, program in zip(self.closures or [], programs)
+                   for k, c in enumerate(entries))
+
+    @property
     def has_coat_normal(self):
         """Whether a material's program computes a Coat Normal (the kernels then build with
         CLRT_FEATURE_COAT_NORMAL)."""

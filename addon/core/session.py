@@ -307,6 +307,9 @@ def _prepare(scene, devices, host, report):
     report.blas_counts = out.get("blas_counts", (0, 0))
     for d, exc in out["failed"]:
         host.warning(f"{d.name} was left out of this render: {str(exc).splitlines()[0]}")
+    for r in out["renderers"]:  # what a device's build leaves out (core/constant_tables.py)
+        for note in getattr(r.on_device, "notes", []):
+            host.warning(f"{r.device.name}: {note}")
     report.devices = [r.device for r in out["renderers"]]
     return out["renderers"]
 

@@ -320,7 +320,10 @@ inline void surface_orient(Surface *s, float3 n, float3 t)
 }
 
 /* Whether a Thin Film covers the metal, the glass and the specular layer (Cycles: thickness > its cutoff). */
-inline bool surface_has_film(const Surface *s) { return s->film_thickness > THIN_FILM_CUTOFF; }
+inline bool surface_has_film(const Surface *s)
+{
+    return CLRT_FEATURE_THIN_FILM && s->film_thickness > THIN_FILM_CUTOFF; /* no film in a build without one */
+}
 
 /* The metal lobe's reflectance at a microfacet (wo.h = cos_h): Schlick's with F0 = base (Cycles' F82 tint with a
  * white Specular Tint), or base itself for the Glossy BSDF; under a Thin Film the film over that F82 metal. */

@@ -5,7 +5,9 @@
 #ifndef CLRT_FRESNEL_CL
 #define CLRT_FRESNEL_CL
 #include "pocl_builtins.cl"
+#if CLRT_FEATURE_THIN_FILM /* its 12 KiB of __constant table only where a film is (core/constant_tables.py) */
 #include "thin_film_table.cl"
+#endif
 
 /* Unpolarised Fresnel reflectance at a boundary of relative IOR eta (the far side over the near side; eta < 1
  * when leaving a denser medium: 1 beyond the critical angle). */
@@ -76,6 +78,9 @@ inline float fresnel_dielectric_average(float eta)
 /* T(opd) of the table, interpolated linearly; clamped to its ends. */
 inline void thin_film_sensitivity(float opd, float3 *re, float3 *im)
 {
+#if !CLRT_FEATURE_THIN_FILM
+    *re = *im = (float3)(0.0f); /* never called: surface_has_film is false in such a build */
+#else
     float x = clamp(opd * (1.0f / THIN_FILM_OPD_STEP), 0.0f, (float)(THIN_FILM_TABLE_SIZE - 1));
     int i = min((int)x, THIN_FILM_TABLE_SIZE - 2);
     float t = x - (float)i;
@@ -83,6 +88,7 @@ inline void thin_film_sensitivity(float opd, float3 *re, float3 *im)
     __constant const float *b = a + 6;
     *re = mix((float3)(a[0], a[1], a[2]), (float3)(b[0], b[1], b[2]), t);
     *im = mix((float3)(a[3], a[4], a[5]), (float3)(b[3], b[4], b[5]), t);
+#endif
 }
 
 /* One polarisation's Airy sum: R12 of the top interface, R23 of the bottom one, the round trip's phase

@@ -71,6 +71,11 @@ inline float ggx_table_eavg(float alpha)
  * cosine-weighted average (*avg). */
 inline float ggx_glass_table_e(float alpha, float mu, float eta, float *avg)
 {
+#if !CLRT_FEATURE_GLASS_TABLES
+    /* a build without the glass tables (core/constant_tables.py): E = 1 asks for no compensation */
+    *avg = 1.0f;
+    return 1.0f;
+#else
     bool inv = eta < 1.0f;
     float e = inv ? 1.0f / eta : eta;
     __constant const float *table = inv ? GGX_GLASS_INV_E : GGX_GLASS_E;
@@ -82,6 +87,7 @@ inline float ggx_glass_table_e(float alpha, float mu, float eta, float *avg)
     __constant const float *q = table_avg + r * GGX_GLASS_TABLE_Z + z;
     *avg = mix(mix(q[0], q[1], tz), mix(q[GGX_GLASS_TABLE_Z], q[GGX_GLASS_TABLE_Z + 1], tz), tr);
     return ggx_table_trilinear(table, GGX_GLASS_TABLE_MU, GGX_GLASS_TABLE_Z, r, m, z, tr, tm, tz);
+#endif
 }
 
 /* The dielectric layer's Fresnel share at cos_o = mu (scripts/ggx_tables.py layer_fresnel_share): its reflection

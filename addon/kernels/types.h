@@ -282,6 +282,17 @@ typedef struct {
 #endif
 /* Whether the build has the sheen lobe (kernels/sheen.cl): 0 for a scene where no closure has a sheen
  * (core/kernel_launch.program_defines), so that the other scenes' kernels keep their code and arithmetic exactly. */
+/* Whether the build has the Thin Film's table and code (kernels/fresnel.cl): 0 where no closure has a film
+ * (core/kernel_launch.program_defines), which keeps its 12 KiB of __constant table out of the build. */
+#ifndef CLRT_FEATURE_THIN_FILM
+#define CLRT_FEATURE_THIN_FILM 1
+#endif
+/* Whether the build has the rough glass lobe's energy-compensation tables (kernels/ggx_tables.cl, 34 KiB of
+ * __constant memory): 0 only where a device's __constant memory cannot hold them beside the other tables the scene
+ * needs (core/constant_tables.py; rough glass then loses the energy of its multiple scattering, as GGX). */
+#ifndef CLRT_FEATURE_GLASS_TABLES
+#define CLRT_FEATURE_GLASS_TABLES 1
+#endif
 #ifndef CLRT_FEATURE_SHEEN
 #define CLRT_FEATURE_SHEEN 1
 #endif

@@ -241,7 +241,8 @@ def test_ctrl_c_while_the_kernels_build_ends_blender_without_an_abort(installed,
     Blender ends without a crash signal and without "terminate called without an active exception". Before
     core/background.py (the process waits at exit for OpenCL work under way) it aborted with rc -6 in 3 of 8 tries
     (issue 32); if it still did, all SIGINT_TRIES tries would pass with probability (5/8)^6 = 6%. The signal comes
-    once Blender's status line says the kernels are building (not after a sleep)."""
+    once Blender's status line says the driver is compiling them ("Compiling kernels for <device>: N s"; not after
+    a sleep)."""
     blend = make_scene(installed, tmp_path / "room.blend")
     for attempt in range(SIGINT_TRIES):
         env = dict(installed.env, CLRT_CACHE_DIR=str(tmp_path / f"cache_{attempt}"))
@@ -251,7 +252,7 @@ def test_ctrl_c_while_the_kernels_build_ends_blender_without_an_abort(installed,
         try:
             for line in proc.stdout:
                 lines.append(line)
-                if "Building kernels" in line:
+                if "Compiling kernels for" in line:  # the status line while the driver compiles
                     break
             proc.send_signal(signal.SIGINT)
             rest, _ = proc.communicate(timeout=300)  # a guard against a hang: the build finishes, then Blender exits
@@ -261,6 +262,6 @@ def test_ctrl_c_while_the_kernels_build_ends_blender_without_an_abort(installed,
                 proc.wait()
         log = "".join(lines) + rest
         print(f"try {attempt}: Blender exited {proc.returncode} after SIGINT during the kernel build")
-        assert any("Building kernels" in line for line in lines), log[-3000:]
+        assert any("Compiling kernels for" in line for line in lines), log[-3000:]
         assert proc.returncode >= 0, (attempt, proc.returncode, log[-3000:])
         assert "terminate called" not in log, (attempt, log[-3000:])
