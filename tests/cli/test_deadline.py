@@ -117,7 +117,7 @@ def job(installed, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("deadline")
     room, scene = tmp / "room.blend", tmp / "scene.blend"
     installed.run("-b", "--factory-startup", "--python-exit-code", "1", "--python", ROOT / "scripts" /
-                  "make_demo_blend.py", "--", room, "--size", *SIZE, "--animated")  # frames 1 and 2 differ
+                  "make_demo_blend.py", "--", room, "--room", "--size", *SIZE, "--animated")  # frames 1, 2 differ
     installed.script(room, SETUP.format(out=scene))
     # What `pip install scripts/deadline` puts on PATH, without installing into the shared venv.
     bin_dir = tmp / "bin"
