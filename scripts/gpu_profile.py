@@ -53,7 +53,7 @@ def child(name, meshes, size, samples):
     kernel_launch.STACK_ROUNDING = 32
     if spec.get("force_svm"):
         original = integrator.program_for
-        integrator.program_for = lambda device, bvh, shader_programs=True: original(device, bvh, True)
+        integrator.program_for = lambda device, bvh, shader_programs=True, **kw: original(device, bvh, True, **kw)
     device, profiling = Device(info), Device(info, profiling=True)
     scenes = {"cornell": cornell_box()}
     bunny = Path(meshes) / "stanford-bunny.obj"
