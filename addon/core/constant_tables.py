@@ -2,8 +2,8 @@
 
 NVIDIA's compiler refuses a program whose __constant data passes 64 KiB ("File uses too much global constant data"),
 whatever the kernels read of it: every table a build defines counts. CLRT's tables together pass that, so the
-optional ones are in a build only where the scene needs them (the Thin Film's, the sheen's), and where a scene
-needs more than the device holds the rough glass lobe's energy-compensation tables stay out (its multiple
+optional ones are in a build only where the scene needs them (the Thin Film's, the sheen's), and where a build
+(Device.program fits every one, the tests' probe programs too) needs more than the device holds the rough glass lobe's energy-compensation tables stay out (its multiple
 scattering is then lost, as plain GGX), with a warning. tests/core/test_constant_tables.py checks that every
 __constant array of the kernels is listed here with its size, and that every build chosen fits 64 KiB.
 """
@@ -47,10 +47,12 @@ def constant_bytes(defines):
 
 
 def fit_tables(defines, budget=MIN_CONSTANT_BYTES):
-    """The defines with CLRT_FEATURE_GLASS_TABLES chosen, and a warning (or None): the glass tables stay in unless the
-    build would then pass the device's `budget` of __constant bytes (less MARGIN_BYTES)."""
-    out = dict(defines, CLRT_FEATURE_GLASS_TABLES=1)
-    if constant_bytes(out) <= budget - MARGIN_BYTES:
+    """The defines with CLRT_FEATURE_GLASS_TABLES chosen, and a warning (or None): the glass tables stay in (unless the
+    defines leave them out already) where the build then fits the device's `budget` of __constant bytes (less
+    MARGIN_BYTES). Device.program fits every build so."""
+    out = dict(defines)
+    out.setdefault("CLRT_FEATURE_GLASS_TABLES", 1)
+    if not int(out["CLRT_FEATURE_GLASS_TABLES"]) or constant_bytes(out) <= budget - MARGIN_BYTES:
         return out, None
     out["CLRT_FEATURE_GLASS_TABLES"] = 0
     kept = [t.feature[len("CLRT_FEATURE_"):].lower().replace("_", " ") for t in TABLES

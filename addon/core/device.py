@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import kernel_cache
+from . import constant_tables, kernel_cache
 from .errors import DeviceError, DeviceMemoryError, DeviceSpecError, KernelBuildError, KernelNotCached
 from .kernel_cache import CACHE_ENV
 
@@ -313,6 +313,7 @@ class Device:
         # perf_counter() when the compile from source now running began, None when none runs: the session shows
         # the build's time in the status line, so that a first render's long driver build does not look frozen
         self.compiling_since = None
+        self.last_table_note = None  # what the last program() left out to fit the device (core/constant_tables.py)
         # True: a program that would need the compiler raises KernelNotCached instead (core/preview.py: a
         # preview must never wait for a cold build). Set only on a Device the caller holds alone.
         self.cached_only = False
@@ -344,7 +345,9 @@ class Device:
 
         Programs are memoised by source text and options, so an edited kernel (or $CLRT_KERNEL_DIR) is rebuilt,
         and only successful builds are kept: after a KernelBuildError the next call compiles again."""
-        defines = dict(defines or {})
+        # every build within the device's __constant memory (core/constant_tables.py): what that leaves out of it is
+        # last_table_note, for the caller's render report
+        defines, self.last_table_note = constant_tables.fit_tables(dict(defines or {}), self.max_constant_bytes)
         if self.is_pocl:
             defines["CLRT_POCL"] = 1  # kernels/pocl_builtins.cl: inline functions and builtins on PoCL
         if os.environ.get(SVM_OUTLINED_ENV) == "1":

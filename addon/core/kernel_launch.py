@@ -1,8 +1,6 @@
 """How the host launches CLRT's kernels: the work-group size, the rounded global size, and the traversal stack
 sizes a program is compiled for. Shared by the integrator and the ray-query tracer."""
 
-from . import constant_tables
-
 LOCAL_SIZE = 64
 STACK_ROUNDING = 8  # stack sizes are rounded up so that scenes of similar depth share one compiled program
 
@@ -45,14 +43,13 @@ def scene_bvh_moves(scene_bvh):
 def program_for(device, scene_bvh, shader_programs=True, motion=None, volumes=False, subsurface=False, sheen=False,
                 coat_normal=False, thin_film=False, notes=None):
     """The kernel program whose fixed traversal stacks fit `scene_bvh` (core.scene_bvh.SceneBVH), with the shader
-    interpreter or (`shader_programs` False) without, and the __constant tables that fit the device
-    (core/constant_tables.fit_tables): what that leaves out is appended to `notes` (the render report's lines)."""
-    defines, note = constant_tables.fit_tables(
-        program_defines(scene_bvh, shader_programs, motion, volumes, subsurface, sheen, coat_normal, thin_film),
-        device.max_constant_bytes)
-    if note and notes is not None:
-        notes.append(note)
-    return device.program(defines)
+    interpreter or (`shader_programs` False) without; what the device leaves out of it to fit its __constant memory
+    (Device.program, core/constant_tables.py) is appended to `notes` (the render report's lines)."""
+    program = device.program(program_defines(scene_bvh, shader_programs, motion, volumes, subsurface, sheen,
+                                             coat_normal, thin_film))
+    if getattr(device, "last_table_note", None) and notes is not None:
+        notes.append(device.last_table_note)
+    return program
 
 
 def enqueue(device, kernel, count):

@@ -97,3 +97,22 @@ def test_a_build_without_the_glass_tables_renders_rough_glass_and_the_render_say
                          device, host)
     assert any("rough glass renders without its multiple-scattering energy" in w and "thin film" in w
                for w in host.warnings), host.warnings
+
+
+def test_every_program_the_device_builds_fits_it(device, monkeypatch):
+    """Device.program fits any defines, the tests' probe programs too (kernels/types.h defaults every feature on:
+    81 KiB of tables): on a 64 KiB device the glass tables go, and last_table_note says so; a build that fits
+    keeps them and has no note; defines that leave them out themselves are kept as they are."""
+    assert ct.constant_bytes({}) > ct.MIN_CONSTANT_BYTES
+    fitted, note = ct.fit_tables({}, ct.MIN_CONSTANT_BYTES)
+    assert fitted["CLRT_FEATURE_GLASS_TABLES"] == 0 and note
+    assert ct.fit_tables({"CLRT_FEATURE_GLASS_TABLES": 0}, ct.MIN_CONSTANT_BYTES) == \
+        ({"CLRT_FEATURE_GLASS_TABLES": 0}, None)
+    monkeypatch.setattr(Device, "max_constant_bytes", property(lambda self: ct.MIN_CONSTANT_BYTES))
+    defines = {"CLRT_FEATURE_SVM": 0, "CLRT_FEATURE_MOTION": 0, "CLRT_FEATURE_VOLUME": 0,
+               "CLRT_FEATURE_SUBSURFACE": 0, "CLRT_FEATURE_ROUND": 0, "CLRT_FEATURE_COAT_NORMAL": 0,
+               "BVH_STACK_SIZE": 16, "TLAS_STACK_SIZE": 8}
+    device.program(defines)  # thin film and sheen on (the defaults), so the glass tables go
+    assert "rough glass" in device.last_table_note
+    device.program(dict(defines, CLRT_FEATURE_THIN_FILM=0, CLRT_FEATURE_SHEEN=0))
+    assert device.last_table_note is None
