@@ -99,9 +99,10 @@ def test_device_bytes_counts_every_buffer(device, monkeypatch):
     # ..., two validity flags, three work lists, the ray's time (motion blur), sampler, the first hit's albedo,
     # normal, depth, position, UV, pass indices and mist, and the light passes' three colours, ten sums, two
     # first-bounce shares and two shadow-ray splits (float4 each), the three Cryptomatte ids (float each), the
-    # Ambient Occlusion value and ray (float4, Ray) and the four Shader AOV slots (float4 each)
+    # Ambient Occlusion value and ray (float4, Ray), the four Shader AOV slots and the eight Light Group sums (float4
+    # each)
     assert SLOT_BYTES == 32 + 32 + 32 + 96 + 16 + 5 * 4 + 4 + 16 + 16 + 16 + 8 + 16 + 16 + 8 + 4 + 17 * 16 + 3 * 4 \
-        + 16 + 32 + 4 * 16
+        + 16 + 32 + 4 * 16 + 8 * 16
     # With a sun beside the point light (both light groups), each slot holds a second shadow ray, its sample and
     # its two light-pass splits.
     renderer = Renderer(plane_scene([point_light((0, 0, 1), (1, 1, 1)), sun_light((0, 0, -1), (1, 1, 1))]),
