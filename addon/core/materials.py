@@ -85,8 +85,8 @@ class Closure:
     subsurface_ior: float = 1.4
     subsurface_anisotropy: float = 0.0
     subsurface_method: str = "random_walk"
-    # The sheen lobe (kernels/sheen.cl, Cycles' Microfiber): Principled Sheen Weight / Roughness / Tint, over the
-    # base and under the coat; the Sheen BSDF (kind "sheen") is the lobe alone, of base_color and sheen_roughness.
+    # The sheen lobe (kernels/sheen.cl, Cycles' Microfiber): Principled Sheen Weight / Roughness / Tint, the top
+    # layer, over the coat (as Cycles); the Sheen BSDF (kind "sheen") is the lobe alone, of base_color and sheen_roughness.
     sheen_weight: float = 0.0
     sheen_roughness: float = 0.5
     sheen_tint: tuple = (1.0, 1.0, 1.0)

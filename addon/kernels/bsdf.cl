@@ -150,7 +150,7 @@ typedef struct {
     int subsurface_method;    /* SUBSURFACE_* */
     float diffuse_share;
 #endif
-    float sheen;          /* Sheen Weight: the sheen lobe over the base, under the coat (kernels/sheen.cl); 0: none
+    float sheen;          /* Sheen Weight: the sheen lobe, the top layer over the coat (kernels/sheen.cl); 0: none
                              (always 0 in a build without CLRT_FEATURE_SHEEN) */
     float sheen_roughness;
     float3 sheen_tint;    /* Sheen Tint */
